@@ -1,0 +1,186 @@
+# epac — top-level build.  Every job a user has is one target; see README.md.
+#
+#   make sil      build the firmware and the SIL harness, run the paper's two
+#                 simulations in all three controller modes, print a table
+#   make test     every test: C unit/SIL tests (plain and ASan+UBSan), the
+#                 Unity self-test, the Cortex-M4F cross build, the Python tests
+#   make bench    SIL speed and ns per compensator step (figures, no verdict)
+#   make firmware host and (when the toolchain is present) Cortex-M4F libraries
+#   make size     flash and RAM of the Cortex-M4F firmware library
+#
+# UNITY_DIR=/path/to/Unity uses a real ThrowTheSwitch Unity checkout (v2.6/2.7)
+# instead of the small compatible implementation in tests/unity/.
+
+SHELL := /bin/bash
+.DEFAULT_GOAL := all
+
+CC      ?= cc
+ARM_CC  ?= arm-none-eabi-gcc
+ARM_AR  ?= arm-none-eabi-ar
+ARM_SIZE ?= arm-none-eabi-size
+PYTHON  ?= python3
+
+BUILD   := build
+VENV    := .venv
+
+WARN    := -Wall -Wextra -Werror -Wconversion -Wdouble-promotion -Wshadow \
+           -Wstrict-prototypes -Wmissing-prototypes -Wpedantic
+CSTD    := -std=c11
+INC_FW  := -Ifirmware/include -Ihal
+INC_SIL := $(INC_FW) -Isil
+
+HOST_CFLAGS := $(CSTD) $(WARN) -O2 -g -fno-fast-math
+ASAN_CFLAGS := $(CSTD) $(WARN) -O1 -g -fno-omit-frame-pointer \
+               -fsanitize=address,undefined -fno-sanitize-recover=all
+ASAN_LDFLAGS := -fsanitize=address,undefined
+
+ARM_CFLAGS := $(CSTD) $(WARN) -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 \
+              -mfloat-abi=hard -Os -ffunction-sections -fdata-sections
+
+FW_SRC  := $(sort $(wildcard firmware/src/*.c))
+SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c,$(sort $(wildcard sil/*.c)))
+
+# ---- Unity: real checkout or the compatible subset in tests/unity ------------
+ifdef UNITY_DIR
+  UNITY_SRC := $(UNITY_DIR)/src/unity.c
+  UNITY_INC := -I$(UNITY_DIR)/src
+  UNITY_CFLAGS := $(CSTD) -O1 -g
+else
+  UNITY_SRC := tests/unity/unity.c
+  UNITY_INC := -Itests/unity
+  UNITY_CFLAGS := $(CSTD) $(WARN) -O1 -g
+endif
+# unity_config.h (UNITY_INCLUDE_DOUBLE etc.) reaches unity.c and every test.
+UNITY_DEFS := -DUNITY_INCLUDE_CONFIG_H -Itests
+
+TEST_SRC   := $(sort $(wildcard tests/test_*.c))
+TEST_NAMES := $(notdir $(basename $(TEST_SRC)))
+# Extra sources some tests need (fakes); everything else comes from the libraries.
+TEST_EXTRA_test_app := tests/fakes/fake_hal.c
+
+# ---- object rules, one tree per flavour ------------------------------------
+$(BUILD)/host/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(HOST_CFLAGS) $(INC_SIL) -MMD -MP -c $< -o $@
+
+$(BUILD)/asan/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -MMD -MP -c $< -o $@
+
+$(BUILD)/arm/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(ARM_CC) $(ARM_CFLAGS) $(INC_FW) -MMD -MP -c $< -o $@
+
+# test objects see Unity's headers and the test config
+$(BUILD)/host/tests/%.o: tests/%.c
+	@mkdir -p $(dir $@)
+	$(CC) $(HOST_CFLAGS) $(INC_SIL) $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
+$(BUILD)/asan/tests/%.o: tests/%.c
+	@mkdir -p $(dir $@)
+	$(CC) $(ASAN_CFLAGS) $(INC_SIL) $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
+$(BUILD)/host/unity.o: $(UNITY_SRC) tests/unity_config.h
+	@mkdir -p $(dir $@)
+	$(CC) $(UNITY_CFLAGS) $(UNITY_INC) $(UNITY_DEFS) -c $< -o $@
+$(BUILD)/asan/unity.o: $(UNITY_SRC) tests/unity_config.h
+	@mkdir -p $(dir $@)
+	$(CC) $(UNITY_CFLAGS) -fsanitize=address,undefined $(UNITY_INC) $(UNITY_DEFS) -c $< -o $@
+
+# ---- libraries ----------------------------------------------------------------
+define libs
+$(BUILD)/$(1)/libepac.a: $(FW_SRC:%.c=$(BUILD)/$(1)/%.o)
+	@rm -f $$@; $(if $(filter arm,$(1)),$(ARM_AR),$(AR)) rcs $$@ $$^
+endef
+$(eval $(call libs,host))
+$(eval $(call libs,asan))
+$(eval $(call libs,arm))
+
+$(BUILD)/host/libsil.a: $(SIL_SRC:%.c=$(BUILD)/host/%.o)
+	@rm -f $@; $(AR) rcs $@ $^
+$(BUILD)/asan/libsil.a: $(SIL_SRC:%.c=$(BUILD)/asan/%.o)
+	@rm -f $@; $(AR) rcs $@ $^
+
+# ---- programs -------------------------------------------------------------------
+$(BUILD)/bin/epac-sil: $(BUILD)/host/sil/sil_main.o $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
+	@mkdir -p $(dir $@)
+	$(CC) $^ -lm -o $@
+$(BUILD)/bin/epac-bench: $(BUILD)/host/sil/sil_bench.o $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
+	@mkdir -p $(dir $@)
+	$(CC) $^ -lm -o $@
+# The template port must compile (it is the starting point of a new port).
+$(BUILD)/host/hal/template/epac_port_template.o: hal/template/epac_port_template.c
+	@mkdir -p $(dir $@)
+	$(CC) $(HOST_CFLAGS) $(INC_FW) -c $< -o $@
+
+# ---- tests --------------------------------------------------------------------
+define test_bin
+$(BUILD)/$(1)/bin/$(2): $(BUILD)/$(1)/tests/$(2).o $(TEST_EXTRA_$(2):%.c=$(BUILD)/$(1)/%.o) \
+                        $(BUILD)/$(1)/unity.o $(BUILD)/$(1)/libsil.a $(BUILD)/$(1)/libepac.a
+	@mkdir -p $$(dir $$@)
+	$(CC) $$^ $(if $(filter asan,$(1)),$(ASAN_LDFLAGS)) -lm -o $$@
+endef
+$(foreach t,$(TEST_NAMES) unity_selftest,$(eval $(call test_bin,host,$(t))))
+$(foreach t,$(TEST_NAMES),$(eval $(call test_bin,asan,$(t))))
+
+$(BUILD)/host/tests/unity_selftest.o: tests/unity_selftest/unity_selftest.c
+	@mkdir -p $(dir $@)
+	$(CC) $(HOST_CFLAGS) $(UNITY_INC) $(UNITY_DEFS) -c $< -o $@
+
+HOST_TESTS := $(TEST_NAMES:%=$(BUILD)/host/bin/%)
+ASAN_TESTS := $(TEST_NAMES:%=$(BUILD)/asan/bin/%)
+
+.PHONY: all firmware arm size sil test test-c test-asan test-selftest test-arm \
+        test-py bench venv clean help
+
+all: firmware $(BUILD)/bin/epac-sil
+
+firmware: $(BUILD)/host/libepac.a $(BUILD)/host/hal/template/epac_port_template.o
+	@if command -v $(ARM_CC) >/dev/null 2>&1; then $(MAKE) --no-print-directory arm; \
+	 else echo "note: $(ARM_CC) not found; Cortex-M4F build skipped (apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi)"; fi
+
+arm: $(BUILD)/arm/libepac.a
+
+size: $(BUILD)/arm/libepac.a
+	@tools/fw-size $(ARM_SIZE) $<
+
+sil: $(BUILD)/bin/epac-sil
+	@sil/run-paper.sh $(BUILD)/bin/epac-sil $(BUILD)/out
+
+test: test-selftest test-c test-asan test-arm test-py
+	@echo "make test: all test groups passed"
+
+test-c: $(HOST_TESTS) $(BUILD)/bin/epac-sil
+	@tests/run-c-tests.sh host $(HOST_TESTS)
+
+test-asan: $(ASAN_TESTS)
+	@ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	  tests/run-c-tests.sh asan $(ASAN_TESTS)
+
+test-selftest: $(BUILD)/host/bin/unity_selftest
+	@tests/unity_selftest/check.sh $<
+
+test-arm:
+	@if command -v $(ARM_CC) >/dev/null 2>&1; then \
+	   $(MAKE) --no-print-directory arm size; \
+	 else echo "SKIP test-arm: $(ARM_CC) not installed"; fi
+
+VENV_STAMP := $(VENV)/.installed
+$(VENV_STAMP): requirements.txt tools/pyproject.toml
+	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install -q --disable-pip-version-check -r requirements.txt
+	$(VENV)/bin/python -m pip install -q --disable-pip-version-check --no-deps -e tools
+	@touch $@
+venv: $(VENV_STAMP)
+
+test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil
+	$(VENV)/bin/python -m pytest -q tests/python
+
+bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil
+	@$(BUILD)/bin/epac-bench
+
+clean:
+	rm -rf $(BUILD)
+
+help:
+	@sed -n '2,13p' Makefile
+
+-include $(shell find $(BUILD) -name '*.d' 2>/dev/null)

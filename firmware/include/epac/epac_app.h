@@ -1,0 +1,59 @@
+/*
+ * epac_app.h - the application layer: one control tick that talks to the
+ * world only through the HAL (hal/epac_hal.h):
+ *
+ *   read the encoder velocity -> compensator step -> command the motor force.
+ *
+ * The port calls epac_app_tick() from its control-rate timer.  The set-point
+ * (v_d, v̇_d) comes from whoever drives the application (the SIL harness, and
+ * later the CAN protocol layer).
+ */
+#ifndef EPAC_APP_H
+#define EPAC_APP_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include "epac/epac_compensator.h"
+
+/** Diagnostic counters of the application layer. */
+typedef struct {
+    uint32_t ticks;           /**< ticks run */
+    uint32_t sensor_faults;   /**< encoder reads that failed or were not finite */
+    uint32_t actuator_faults; /**< force commands the port refused */
+    uint32_t comp_faults;     /**< compensator steps that returned an error */
+    uint32_t exec_us_max;     /**< longest tick, measured with the HAL clock [us] */
+} epac_app_counters_t;
+
+typedef struct {
+    epac_config_f32_t cfg;        /**< active config (validated) */
+    epac_compensator_f32_t comp;  /**< the compensator */
+    float vd_m_per_s;             /**< set-point v_d [m/s] */
+    float vd_dot_m_per_s2;        /**< set-point v̇_d [m/s^2] */
+    bool enabled;                 /**< force is 0 N unless enabled */
+    float v_meas_m_per_s;         /**< last measured velocity [m/s] */
+    epac_status_t last_status;    /**< status of the last tick */
+    epac_app_counters_t counters; /**< diagnostics */
+} epac_app_t;
+
+/** Validate cfg, combine its force limit with the port's
+ *  (epac_hal_motor_force_limit_n: the smaller one applies), build the
+ *  compensator.  The application starts disabled. */
+epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
+                            epac_param_id_t *bad_param);
+
+/** Set the desired velocity and acceleration used from the next tick on.
+ *  Non-finite values are refused (EPAC_ERR_INPUT) and the old ones kept. */
+epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,
+                                    float vd_dot_m_per_s2);
+
+/** Enable (resets the estimator first) or disable (force 0 N at once). */
+void epac_app_enable(epac_app_t *app, bool enable);
+
+/**
+ * One control period: encoder velocity from the HAL, compensator step with
+ * the nominal period, force to the HAL.  Disabled, or on any fault, it
+ * commands 0 N and counts the fault; it never skips the force command.
+ */
+epac_status_t epac_app_tick(epac_app_t *app);
+
+#endif /* EPAC_APP_H */

@@ -1,0 +1,107 @@
+/*
+ * epac_compensator.h - the adaptive friction compensator of section 3 of the
+ * paper: adaptive observer (eq. 14), adaptation law (eq. 17) and computed-force
+ * controller (eq. 16), with an optional force limit, tied into one step.
+ *
+ *   epac_compensator_f32_t comp;                 caller owns the storage
+ *   epac_compensator_init_f32(&comp, &cfg);      validates cfg, once
+ *   every period: epac_compensator_step_f32(&comp, &in, &out);  out.u_n
+ */
+#ifndef EPAC_COMPENSATOR_H
+#define EPAC_COMPENSATOR_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include "epac/epac_params.h"
+#include "epac/epac_friction.h"
+#include "epac/epac_observer.h"
+#include "epac/epac_adapt.h"
+#include "epac/epac_controller.h"
+
+/** One sample in. */
+typedef struct {
+    float v_m_per_s;        /**< measured velocity v [m/s] */
+    float vd_m_per_s;       /**< desired velocity v_d [m/s] */
+    float vd_dot_m_per_s2;  /**< desired acceleration v̇_d [m/s^2] */
+    float dt_s;             /**< time since the previous step [s] */
+} epac_comp_in_f32_t;
+
+/** One sample out: the force to apply and the estimates behind it. */
+typedef struct {
+    float u_n;              /**< force to apply until the next step [N] */
+    float u_cmd_n;          /**< force before the limit [N] */
+    float vhat_m_per_s;     /**< v̂ [m/s] */
+    float zhat_m;           /**< ẑ [m] */
+    float alpha_hat;        /**< α̂ [-] */
+    float e_o_m_per_s;      /**< e_o = v - v̂ [m/s] */
+    float vtilde_m_per_s;   /**< ṽ = v - v_d [m/s] */
+    bool saturated;         /**< u_n was clipped by the force limit */
+} epac_comp_out_f32_t;
+
+/** Diagnostic counters; never reset except by init. */
+typedef struct {
+    uint32_t steps;         /**< steps that produced a force */
+    uint32_t input_rejects; /**< steps refused for a bad input */
+    uint32_t saturations;   /**< steps whose force was clipped */
+    uint32_t diverged;      /**< estimator resets after a non-finite state */
+} epac_comp_counters_t;
+
+typedef struct {
+    epac_friction_f32_t friction;     /**< model knowledge */
+    epac_observer_f32_t observer;     /**< eq. (14) */
+    epac_adapt_f32_t adapt;           /**< eq. (17) */
+    epac_controller_f32_t controller; /**< eq. (16) */
+    float force_max_n;      /**< |u| limit [N], 0 = none */
+    float dt_nominal_s;     /**< configured period [s] */
+    float dt_max_s;         /**< longest accepted period [s] */
+    epac_mode_t mode;       /**< control law */
+    epac_adapt_in_f32_t pending; /**< eq. (17) signals of the previous sample */
+    float u_prev_n;         /**< force applied since the previous sample [N] */
+    bool primed;            /**< pending/u_prev hold a real sample */
+    epac_comp_out_f32_t out;       /**< last output */
+    epac_comp_counters_t counters; /**< diagnostics */
+    uint32_t magic;         /**< set by a successful init (assert aid) */
+} epac_compensator_f32_t;
+
+/** Validate cfg (epac_config_validate_f32; *bad_param names a bad field, may
+ *  be NULL) and build every module from it.  On error S is still safe to step:
+ *  it outputs 0 N and returns EPAC_ERR_STATE until a good init. */
+epac_status_t epac_compensator_init_f32(epac_compensator_f32_t *S,
+                                        const epac_config_f32_t *cfg,
+                                        epac_param_id_t *bad_param);
+
+/** Clear the estimator: v̂ = ẑ = 0, α̂ = α̂0 (the adapted value is discarded,
+ *  see epac_adapt_reset_f32), force history 0.  Tuning and counters kept.
+ *  Call when the drive is (re-)enabled. */
+void epac_compensator_reset_f32(epac_compensator_f32_t *S);
+
+/** A sample is missing (the encoder read failed): the caller applies 0 N over
+ *  the coming period.  The estimates v̂, ẑ, α̂ are kept; the next step
+ *  restarts the integration from its own sample instead of integrating over
+ *  an interval whose force and velocity are unknown. */
+void epac_compensator_skip_f32(epac_compensator_f32_t *S);
+
+/**
+ * One control period.  Order, so that u uses the newest measurement:
+ *  1. α̂ over the elapsed dt from the previous sample's signals (eq. 17,
+ *     explicit Euler, anti-windup: epac_adapt_step_f32);
+ *  2. observer from the previous sample to this one with the force that was
+ *     actually applied (eq. 14, trapezoidal: epac_observer_step_f32);
+ *  3. u from eq. (16) (or a baseline mode) with this sample's v, v̂, ẑ, α̂;
+ *     clipped to +/-force_max_n when a limit is set.
+ *
+ * The sampled velocity loop is ṽ(n+1) ≈ (1 - k dt) ṽ(n): stable for
+ * k dt < 2, well damped for k dt <= 1.  Validation enforces k dt_nominal <= 1
+ * and a step refuses dt > EPAC_DT_MAX_FACTOR dt_nominal, so k dt < 2 always.
+ *
+ * Returns EPAC_OK; EPAC_ERR_INPUT when v, v_d, v̇_d or dt is not finite or dt
+ * is outside (0, dt_max] (out->u_n = 0, counted; as epac_compensator_skip_f32);
+ * EPAC_ERR_DIVERGED when the estimator state became non-finite (estimator
+ * reset, out->u_n = 0, counted); EPAC_ERR_STATE before a successful init.
+ * In every error case the force is 0 N, the safe output.
+ */
+epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
+                                        const epac_comp_in_f32_t *in,
+                                        epac_comp_out_f32_t *out);
+
+#endif /* EPAC_COMPENSATOR_H */

@@ -1,0 +1,40 @@
+/*
+ * epac_config.h - build-time configuration of the firmware (TinyUSB style).
+ *
+ * A project overrides any of these by defining it before this header is seen,
+ * for example with -DEPAC_CTRL_RATE_HZ_DEFAULT=2000 or from a header named by
+ * EPAC_USER_CONFIG.  Runtime tuning lives in epac_params.h, not here.
+ */
+#ifndef EPAC_CONFIG_H
+#define EPAC_CONFIG_H
+
+#ifdef EPAC_USER_CONFIG
+#include EPAC_USER_CONFIG
+#endif
+
+/** Default control rate in Hz (project choice: 1 kHz, see MODEL.md). */
+#ifndef EPAC_CTRL_RATE_HZ_DEFAULT
+#define EPAC_CTRL_RATE_HZ_DEFAULT 1000
+#endif
+#if (EPAC_CTRL_RATE_HZ_DEFAULT < 10) || (EPAC_CTRL_RATE_HZ_DEFAULT > 100000)
+#error "EPAC_CTRL_RATE_HZ_DEFAULT must lie in [10, 100000] Hz"
+#endif
+
+/** Longest period a step accepts, as a multiple of the nominal period.  With
+ *  k*dt <= 1 enforced at validation, 2x keeps k*dt < 2, the limit of the
+ *  sampled velocity loop (see epac_compensator_step_f32). */
+#ifndef EPAC_DT_MAX_FACTOR
+#define EPAC_DT_MAX_FACTOR 2.0f
+#endif
+
+/** Assertions for programmer bugs.  Define EPAC_ASSERT_DISABLE to compile them
+ *  out (not recommended: they cost a compare and a branch). */
+#ifdef EPAC_ASSERT_DISABLE
+#define EPAC_ASSERT(cond) ((void)0)
+#else
+_Noreturn void epac_hal_assert_failed(const char *file, int line);
+#define EPAC_ASSERT(cond) \
+    do { if (!(cond)) { epac_hal_assert_failed(__FILE__, __LINE__); } } while (0)
+#endif
+
+#endif /* EPAC_CONFIG_H */

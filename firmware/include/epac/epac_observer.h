@@ -1,0 +1,84 @@
+/*
+ * epac_observer.h - the adaptive observer of eq. (14):
+ *
+ *   d/dt (v̂, ẑ)ᵀ = A (v̂, ẑ)ᵀ + (-k_o e_o + α̂ ẑ v / z_ss(v)) b + b_c u + L e_o,
+ *   e_o = v - v̂,   A = [[-(σ1+σ2)/m, -σ0/m], [1, 0]],  b = (σ1/m, -1)ᵀ,
+ *   b_c = (1/m, 0)ᵀ,  L = (l1, l2)ᵀ,  z_ss at the measured v (MODEL.md).
+ *
+ * With ρ = v / z_ss(v) (epac_rho_f32) and q = α̂ ρ, and with v, u, q given,
+ * eq. (14) is linear in x̂ = (v̂, ẑ):
+ *
+ *   dx̂/dt = M(q) x̂ + w(v, u),
+ *   M(q) = [[-(σ1+σ2)/m - l1 + k_o σ1/m,  -σ0/m + q σ1/m],
+ *           [1 - l2 - k_o,                 -q          ]],
+ *   w    = ((l1 - k_o σ1/m) v + u/m,  (l2 + k_o) v)ᵀ.
+ *
+ * The observer is advanced from one sample to the next with that form; see
+ * epac_observer_step_f32 for the method and its limits.
+ */
+#ifndef EPAC_OBSERVER_H
+#define EPAC_OBSERVER_H
+
+#include <stdbool.h>
+#include "epac/epac_params.h"
+#include "epac/epac_status.h"
+
+typedef struct {
+    /* coefficients (init) */
+    float m11_per_s;        /**< -(σ1+σ2)/m - l1 + k_o σ1/m [1/s] */
+    float a12_n_per_m_kg;   /**< -σ0/m [1/s^2] */
+    float b1_per_s;         /**< σ1/m [1/s] */
+    float m21;              /**< 1 - l2 - k_o [-] */
+    float w1_per_s;         /**< l1 - k_o σ1/m [1/s], gain of v into v̂' */
+    float w2;               /**< l2 + k_o [-], gain of v into ẑ' */
+    float inv_mass_per_kg;  /**< 1/m [1/kg] */
+    /* state (reset) */
+    float vhat_m_per_s;     /**< v̂ [m/s] */
+    float zhat_m;           /**< ẑ [m] */
+    float v_prev_m_per_s;   /**< measured v at the previous sample [m/s] */
+    float q_prev_per_s;     /**< α̂ ρ at the previous sample [1/s] */
+    bool primed;            /**< a previous sample exists */
+} epac_observer_f32_t;
+
+/** Turn a validated config into coefficients, then reset. */
+void epac_observer_init_f32(epac_observer_f32_t *S, const epac_config_f32_t *cfg);
+
+/** v̂ = ẑ = 0 (project choice, MODEL.md) and forget the previous sample;
+ *  coefficients are kept. */
+void epac_observer_reset_f32(epac_observer_f32_t *S);
+
+/**
+ * Advance eq. (14) from the previous sample to this one.
+ *
+ * Inputs: the measured v at this sample, q = α̂ ρ(v) at this sample, the force
+ * u_n that was applied (held, zero-order hold) since the previous sample, and
+ * the elapsed period dt_s.  The first call after reset only records the
+ * sample (there is no interval to integrate yet).
+ *
+ * Method: trapezoidal rule (Tustin) on the linear form above, with v and q
+ * taken linear between the two samples and u held:
+ *
+ *   (I - dt/2 M1) x̂1 = (I + dt/2 M0) x̂0 + dt/2 (w0 + w1).
+ *
+ * Why: it is second-order accurate, uses the newest measurement in the
+ * estimate that the controller uses at once (no extra sample of delay), and
+ * it is A-stable: for any dt the discrete observer is stable exactly when the
+ * continuous one is (|(1 + λ dt/2) / (1 - λ dt/2)| < 1 iff Re λ < 0), so
+ * there is no step-size limit from the gains L, k_o or a large α̂ ρ.  The cost
+ * is one 2x2 solve (one division).
+ *
+ * Limit: accuracy, not stability.  For a real eigenvalue λ of M the discrete
+ * pole (1 + λ dt/2)/(1 - λ dt/2) turns negative (sign-alternating ringing)
+ * when |λ| dt > 2; keep dt < 2/|λ_max|.  |λ_max| is at most the row-sum norm
+ * of M: max(|m11| + |m12|, |m21| + q) with m11 = -(σ1+σ2)/m - l1 + k_o σ1/m,
+ * m12 = -σ0/m + q σ1/m, m21 = 1 - l2 - k_o, and q = α̂ ρ <= α̂ σ0 |v| / f_m.
+ * Paper gains, |v| <= 10 m/s, α̂ <= 2 (q <= 40 1/s): |λ_max| < 50 1/s, so
+ * dt < 40 ms; 1 kHz is far inside.
+ *
+ * Returns EPAC_ERR_DIVERGED (state left unchanged) when the 2x2 system is
+ * singular or the result is not finite; the caller resets.
+ */
+epac_status_t epac_observer_step_f32(epac_observer_f32_t *S, float v_m_per_s,
+                                     float q_per_s, float u_n, float dt_s);
+
+#endif /* EPAC_OBSERVER_H */

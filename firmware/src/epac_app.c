@@ -1,0 +1,102 @@
+/*
+ * epac_app.c - the control tick: HAL in, compensator, HAL out.
+ */
+#include <math.h>
+#include <stddef.h>
+#include "epac/epac_config.h"
+#include "epac/epac_app.h"
+#include "epac_hal.h"
+
+epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
+                            epac_param_id_t *bad_param)
+{
+    EPAC_ASSERT(app != NULL && cfg != NULL);
+    app->cfg = *cfg;
+    app->vd_m_per_s = 0.0f;
+    app->vd_dot_m_per_s2 = 0.0f;
+    app->enabled = false;
+    app->v_meas_m_per_s = 0.0f;
+    app->counters = (epac_app_counters_t){0};
+    /* the actuator's own limit wins when it is the tighter one */
+    const float hal_max = epac_hal_motor_force_limit_n();
+    if (isfinite(hal_max) && hal_max > 0.0f &&
+        (app->cfg.force_max_n <= 0.0f || hal_max < app->cfg.force_max_n)) {
+        app->cfg.force_max_n = hal_max;
+    }
+    app->last_status = epac_compensator_init_f32(&app->comp, &app->cfg, bad_param);
+    return app->last_status;
+}
+
+epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,
+                                    float vd_dot_m_per_s2)
+{
+    EPAC_ASSERT(app != NULL);
+    if (!isfinite(vd_m_per_s) || !isfinite(vd_dot_m_per_s2)) {
+        return EPAC_ERR_INPUT;
+    }
+    app->vd_m_per_s = vd_m_per_s;
+    app->vd_dot_m_per_s2 = vd_dot_m_per_s2;
+    return EPAC_OK;
+}
+
+void epac_app_enable(epac_app_t *app, bool enable)
+{
+    EPAC_ASSERT(app != NULL);
+    if (enable && !app->enabled) {
+        epac_compensator_reset_f32(&app->comp);
+    }
+    app->enabled = enable;
+    if (!enable) {
+        (void)epac_hal_motor_force(0.0f);
+    }
+}
+
+epac_status_t epac_app_tick(epac_app_t *app)
+{
+    EPAC_ASSERT(app != NULL);
+    const uint32_t t0 = epac_hal_time_us();
+    app->counters.ticks++;
+
+    float v = 0.0f;
+    epac_status_t st = epac_hal_encoder_velocity(&v);
+    if (st == EPAC_OK && !isfinite(v)) {
+        st = EPAC_ERR_SENSOR;
+    }
+    float force = 0.0f;
+    if (st != EPAC_OK) {
+        app->counters.sensor_faults++;
+        st = EPAC_ERR_SENSOR;
+    } else {
+        app->v_meas_m_per_s = v;
+        if (app->enabled) {
+            const epac_comp_in_f32_t in = {
+                .v_m_per_s = v,
+                .vd_m_per_s = app->vd_m_per_s,
+                .vd_dot_m_per_s2 = app->vd_dot_m_per_s2,
+                .dt_s = app->cfg.dt_s,
+            };
+            epac_comp_out_f32_t out;
+            st = epac_compensator_step_f32(&app->comp, &in, &out);
+            if (st == EPAC_OK) {
+                force = out.u_n;
+            } else {
+                app->counters.comp_faults++;
+            }
+        }
+    }
+    if (st == EPAC_ERR_SENSOR && app->enabled) {
+        epac_compensator_skip_f32(&app->comp);   /* 0 N over this period */
+    }
+    if (epac_hal_motor_force(force) != EPAC_OK) {
+        app->counters.actuator_faults++;
+        if (st == EPAC_OK) {
+            st = EPAC_ERR_ACTUATOR;
+        }
+    }
+    const uint32_t exec_us = epac_hal_time_us() - t0;
+    if (exec_us > app->counters.exec_us_max) {
+        app->counters.exec_us_max = exec_us;
+    }
+    app->last_status = st;
+    return st;
+}

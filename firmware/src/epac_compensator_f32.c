@@ -1,0 +1,164 @@
+/*
+ * epac_compensator_f32.c - observer (eq. 14), adaptation (eq. 17) and
+ * controller (eq. 16) tied into one control step; see epac_compensator.h.
+ */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+#include "epac/epac_config.h"
+#include "epac/epac_compensator.h"
+
+#define COMP_MAGIC 0x45504143u /* "EPAC" */
+
+/* The zero-force output of every error path. */
+static void safe_output(epac_compensator_f32_t *S, epac_comp_out_f32_t *out)
+{
+    S->out.u_n = 0.0f;
+    S->out.u_cmd_n = 0.0f;
+    S->out.saturated = false;
+    *out = S->out;
+}
+
+/* A sample is missing (refused input, failed sensor read): 0 N is applied
+ * over the coming period and the interval cannot be integrated, so the next
+ * good sample restarts the integration; v̂, ẑ and α̂ are kept. */
+static void lose_sample(epac_compensator_f32_t *S)
+{
+    S->u_prev_n = 0.0f;
+    S->primed = false;
+    S->observer.primed = false;
+}
+
+epac_status_t epac_compensator_init_f32(epac_compensator_f32_t *S,
+                                        const epac_config_f32_t *cfg,
+                                        epac_param_id_t *bad_param)
+{
+    EPAC_ASSERT(S != NULL && cfg != NULL);
+    memset(S, 0, sizeof(*S));
+    const epac_status_t st = epac_config_validate_f32(cfg, bad_param);
+    if (st != EPAC_OK) {
+        return st;          /* magic stays 0: steps output 0 N */
+    }
+    epac_friction_init_f32(&S->friction, &cfg->model);
+    epac_observer_init_f32(&S->observer, cfg);
+    epac_adapt_init_f32(&S->adapt, cfg);
+    epac_controller_init_f32(&S->controller, cfg);
+    S->force_max_n = cfg->force_max_n;
+    S->dt_nominal_s = cfg->dt_s;
+    S->dt_max_s = EPAC_DT_MAX_FACTOR * cfg->dt_s;
+    S->mode = cfg->mode;
+    S->magic = COMP_MAGIC;
+    epac_compensator_reset_f32(S);
+    return EPAC_OK;
+}
+
+void epac_compensator_skip_f32(epac_compensator_f32_t *S)
+{
+    EPAC_ASSERT(S != NULL);
+    lose_sample(S);
+    safe_output(S, &S->out);
+}
+
+void epac_compensator_reset_f32(epac_compensator_f32_t *S)
+{
+    EPAC_ASSERT(S != NULL);
+    epac_observer_reset_f32(&S->observer);
+    epac_adapt_reset_f32(&S->adapt);
+    memset(&S->pending, 0, sizeof(S->pending));
+    S->u_prev_n = 0.0f;
+    S->primed = false;
+    memset(&S->out, 0, sizeof(S->out));
+    S->out.alpha_hat = S->adapt.alpha_hat;
+}
+
+epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
+                                        const epac_comp_in_f32_t *in,
+                                        epac_comp_out_f32_t *out)
+{
+    EPAC_ASSERT(S != NULL && in != NULL && out != NULL);
+    if (S->magic != COMP_MAGIC) {
+        *out = (epac_comp_out_f32_t){0};
+        return EPAC_ERR_STATE;
+    }
+    const float v = in->v_m_per_s;
+    const float dt = in->dt_s;
+    if (!isfinite(v) || !isfinite(in->vd_m_per_s) || !isfinite(in->vd_dot_m_per_s2) ||
+        !isfinite(dt) || !(dt > 0.0f) || dt > S->dt_max_s) {
+        S->counters.input_rejects++;
+        lose_sample(S);
+        safe_output(S, out);
+        return EPAC_ERR_INPUT;
+    }
+
+    const float rho = epac_rho_f32(&S->friction, v);
+
+    /* 1. eq. (17) over the elapsed period, from the previous sample */
+    if (S->primed) {
+        epac_adapt_step_f32(&S->adapt, &S->pending, dt);
+    }
+    const float alpha_hat = S->adapt.alpha_hat;
+
+    /* 2. eq. (14) from the previous sample to now, with the applied force */
+    epac_status_t st = epac_observer_step_f32(&S->observer, v, alpha_hat * rho,
+                                              S->u_prev_n, dt);
+    if (st == EPAC_OK && !isfinite(alpha_hat)) {
+        st = EPAC_ERR_DIVERGED;
+    }
+    if (st != EPAC_OK) {
+        S->counters.diverged++;
+        epac_compensator_reset_f32(S);
+        safe_output(S, out);
+        return EPAC_ERR_DIVERGED;
+    }
+    const float vhat = S->observer.vhat_m_per_s;
+    const float zhat = S->observer.zhat_m;
+
+    /* 3. eq. (16), then the optional limit */
+    const float u_cmd = epac_controller_step_f32(&S->controller, v, in->vd_m_per_s,
+                                                 in->vd_dot_m_per_s2, zhat,
+                                                 alpha_hat, rho);
+    float u = u_cmd;
+    int8_t sat = 0;
+    if (S->force_max_n > 0.0f) {
+        if (u > S->force_max_n) {
+            u = S->force_max_n;
+            sat = 1;
+        } else if (u < -S->force_max_n) {
+            u = -S->force_max_n;
+            sat = -1;
+        }
+    }
+    if (!isfinite(u)) {   /* finite inputs and state make this unreachable */
+        S->counters.diverged++;
+        epac_compensator_reset_f32(S);
+        safe_output(S, out);
+        return EPAC_ERR_DIVERGED;
+    }
+    if (sat != 0) {
+        S->counters.saturations++;
+    }
+
+    const float vtilde = v - in->vd_m_per_s;
+    const float e_o = v - vhat;
+    /* signals of this sample for the next eq. (17) update; the limit only
+     * couples with α̂ when α̂ is in the control law */
+    S->pending.e_o_m_per_s = e_o;
+    S->pending.vtilde_m_per_s = vtilde;
+    S->pending.zhat_m = zhat;
+    S->pending.rho_per_s = rho;
+    S->pending.sat_dir = (S->mode == EPAC_MODE_ADAPTIVE) ? sat : 0;
+    S->u_prev_n = u;
+    S->primed = true;
+    S->counters.steps++;
+
+    S->out.u_n = u;
+    S->out.u_cmd_n = u_cmd;
+    S->out.vhat_m_per_s = vhat;
+    S->out.zhat_m = zhat;
+    S->out.alpha_hat = alpha_hat;
+    S->out.e_o_m_per_s = e_o;
+    S->out.vtilde_m_per_s = vtilde;
+    S->out.saturated = (sat != 0);
+    *out = S->out;
+    return EPAC_OK;
+}

@@ -1,0 +1,219 @@
+/*
+ * epac_params_f32.c - defaults (paper Tables 1 and 2), the parameter table and
+ * the one validation function.
+ */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+#include "epac/epac_config.h"
+#include "epac/epac_params.h"
+
+void epac_config_default_f32(epac_config_f32_t *cfg)
+{
+    EPAC_ASSERT(cfg != NULL);
+    memset(cfg, 0, sizeof(*cfg));
+    /* Table 1 */
+    cfg->model.mass_kg = 10.0f;
+    cfg->model.sigma0_n_per_m = 100.0f;
+    cfg->model.sigma1_ns_per_m = 10.0f;
+    cfg->model.sigma2_ns_per_m = 0.4f;
+    cfg->model.fc_n = 50.0f;
+    cfg->model.fs_n = 200.0f;
+    /* eq. (23): exp(-(1000 v)^2), eq. (24): z_ba = 0.7169 z_ss */
+    cfg->model.vs_m_per_s = 1.0e-3f;
+    cfg->model.k_ba = 0.7169f;
+    /* Table 2 */
+    cfg->gains.l1_per_s = 13.96f;
+    cfg->gains.l2 = 0.6667f;
+    cfg->gains.k_per_s = 100.0f;
+    cfg->gains.ko = 10.0f;
+    cfg->gains.gamma = 0.1f;
+    cfg->gains.alpha_hat0 = 0.0f;   /* project choice, MODEL.md */
+    cfg->dt_s = 1.0f / (float)EPAC_CTRL_RATE_HZ_DEFAULT;
+    cfg->force_max_n = 0.0f;        /* the paper's force is unbounded */
+    cfg->mode = EPAC_MODE_ADAPTIVE;
+}
+
+static const epac_param_info_t param_table[EPAC_PARAM_COUNT] = {
+    [EPAC_PARAM_NONE] = {EPAC_PARAM_NONE, NULL, NULL, NULL},
+    [EPAC_PARAM_MASS] = {EPAC_PARAM_MASS, "m", "kg", "moving mass (Table 1)"},
+    [EPAC_PARAM_SIGMA0] = {EPAC_PARAM_SIGMA0, "sigma0", "N/m", "bristle stiffness σ0 (Table 1)"},
+    [EPAC_PARAM_SIGMA1] = {EPAC_PARAM_SIGMA1, "sigma1", "N*s/m", "bristle damping σ1 (Table 1)"},
+    [EPAC_PARAM_SIGMA2] = {EPAC_PARAM_SIGMA2, "sigma2", "N*s/m", "viscous coefficient σ2 (Table 1)"},
+    [EPAC_PARAM_FC] = {EPAC_PARAM_FC, "fc", "N", "Coulomb level f_m (Table 1)"},
+    [EPAC_PARAM_FS] = {EPAC_PARAM_FS, "fs", "N", "static level f_M >= f_m (Table 1)"},
+    [EPAC_PARAM_VS] = {EPAC_PARAM_VS, "vs", "m/s", "Stribeck velocity v_s, eq. (23)"},
+    [EPAC_PARAM_KBA] = {EPAC_PARAM_KBA, "kba", "-", "z_ba/z_ss in (0,1), eq. (24)"},
+    [EPAC_PARAM_L1] = {EPAC_PARAM_L1, "l1", "1/s", "observer gain L(1) (Table 2)"},
+    [EPAC_PARAM_L2] = {EPAC_PARAM_L2, "l2", "-", "observer gain L(2) < 1 (Table 2)"},
+    [EPAC_PARAM_K] = {EPAC_PARAM_K, "k", "1/s", "velocity error gain (Table 2)"},
+    [EPAC_PARAM_KO] = {EPAC_PARAM_KO, "ko", "-", "observer injection gain k_o (Table 2)"},
+    [EPAC_PARAM_GAMMA] = {EPAC_PARAM_GAMMA, "gamma", "s/m^2", "adaptation gain γ (Table 2)"},
+    [EPAC_PARAM_ALPHA_HAT0] = {EPAC_PARAM_ALPHA_HAT0, "alpha_hat0", "-", "α̂ after reset"},
+    [EPAC_PARAM_DT] = {EPAC_PARAM_DT, "dt", "s", "control period, k*dt <= 1"},
+    [EPAC_PARAM_FORCE_MAX] = {EPAC_PARAM_FORCE_MAX, "force_max", "N", "force limit, 0 = none"},
+    [EPAC_PARAM_MODE] = {EPAC_PARAM_MODE, "mode", "-", "0 adaptive, 1 viscous, 2 none"},
+};
+
+const epac_param_info_t *epac_param_info(epac_param_id_t id)
+{
+    if ((int)id <= (int)EPAC_PARAM_NONE || (int)id >= (int)EPAC_PARAM_COUNT) {
+        return NULL;
+    }
+    return &param_table[id];
+}
+
+epac_param_id_t epac_param_find(const char *name)
+{
+    if (name == NULL) {
+        return EPAC_PARAM_NONE;
+    }
+    for (int i = (int)EPAC_PARAM_NONE + 1; i < (int)EPAC_PARAM_COUNT; i++) {
+        if (strcmp(param_table[i].name, name) == 0) {
+            return (epac_param_id_t)i;
+        }
+    }
+    return EPAC_PARAM_NONE;
+}
+
+/* Byte offset of each float field in epac_config_f32_t; 0 marks the ids that
+ * are not floats (NONE, MODE): offset 0 is model.mass_kg, which is MASS. */
+#define FIELD(member) offsetof(epac_config_f32_t, member)
+static const size_t param_offset[EPAC_PARAM_COUNT] = {
+    [EPAC_PARAM_SIGMA0] = FIELD(model.sigma0_n_per_m),
+    [EPAC_PARAM_SIGMA1] = FIELD(model.sigma1_ns_per_m),
+    [EPAC_PARAM_SIGMA2] = FIELD(model.sigma2_ns_per_m),
+    [EPAC_PARAM_FC] = FIELD(model.fc_n),
+    [EPAC_PARAM_FS] = FIELD(model.fs_n),
+    [EPAC_PARAM_VS] = FIELD(model.vs_m_per_s),
+    [EPAC_PARAM_KBA] = FIELD(model.k_ba),
+    [EPAC_PARAM_L1] = FIELD(gains.l1_per_s),
+    [EPAC_PARAM_L2] = FIELD(gains.l2),
+    [EPAC_PARAM_K] = FIELD(gains.k_per_s),
+    [EPAC_PARAM_KO] = FIELD(gains.ko),
+    [EPAC_PARAM_GAMMA] = FIELD(gains.gamma),
+    [EPAC_PARAM_ALPHA_HAT0] = FIELD(gains.alpha_hat0),
+    [EPAC_PARAM_DT] = FIELD(dt_s),
+    [EPAC_PARAM_FORCE_MAX] = FIELD(force_max_n),
+};
+#undef FIELD
+
+static bool is_float_param(epac_param_id_t id)
+{
+    return id == EPAC_PARAM_MASS ||
+           (epac_param_info(id) != NULL && param_offset[id] != 0u);
+}
+
+epac_status_t epac_param_get_f32(const epac_config_f32_t *cfg,
+                                 epac_param_id_t id, float *value)
+{
+    EPAC_ASSERT(cfg != NULL && value != NULL);
+    if (id == EPAC_PARAM_MODE) {
+        *value = (float)cfg->mode;
+        return EPAC_OK;
+    }
+    if (!is_float_param(id)) {
+        return EPAC_ERR_UNKNOWN_PARAM;
+    }
+    memcpy(value, (const char *)cfg + param_offset[id], sizeof(*value));
+    return EPAC_OK;
+}
+
+epac_status_t epac_param_set_f32(epac_config_f32_t *cfg, epac_param_id_t id,
+                                 float value)
+{
+    EPAC_ASSERT(cfg != NULL);
+    if (epac_param_info(id) == NULL) {
+        return EPAC_ERR_UNKNOWN_PARAM;
+    }
+    if (!isfinite(value)) {
+        return EPAC_ERR_NOT_FINITE;
+    }
+    if (id == EPAC_PARAM_MODE) {
+        if (value != floorf(value) || value < 0.0f ||
+            value >= (float)EPAC_MODE_COUNT) {
+            return EPAC_ERR_RANGE;
+        }
+        cfg->mode = (epac_mode_t)(int)value;
+        return EPAC_OK;
+    }
+    memcpy((char *)cfg + param_offset[id], &value, sizeof(value));
+    return EPAC_OK;
+}
+
+/* Record a failure unless an earlier one was recorded already. */
+static void fail(epac_status_t *st, epac_param_id_t *bad, epac_status_t code,
+                 epac_param_id_t id)
+{
+    if (*st == EPAC_OK) {
+        *st = code;
+        *bad = id;
+    }
+}
+
+epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
+                                       epac_param_id_t *bad_param)
+{
+    EPAC_ASSERT(cfg != NULL);
+    epac_status_t st = EPAC_OK;
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+
+    /* 1. every float field finite (checked first: comparisons with NaN lie) */
+    for (int i = (int)EPAC_PARAM_NONE + 1; i < (int)EPAC_PARAM_COUNT; i++) {
+        float v = 0.0f;
+        if (epac_param_get_f32(cfg, (epac_param_id_t)i, &v) == EPAC_OK && !isfinite(v)) {
+            fail(&st, &bad, EPAC_ERR_NOT_FINITE, (epac_param_id_t)i);
+            break;
+        }
+    }
+    if (st == EPAC_OK && ((int)cfg->mode < 0 || (int)cfg->mode >= (int)EPAC_MODE_COUNT)) {
+        fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_MODE);
+    }
+
+    /* 2. signs: eq. (2) needs σ0, σ1, σ2 > 0; m, f_m, v_s > 0; k, k_o, γ > 0 */
+    if (st == EPAC_OK) {
+        static const epac_param_id_t positive[] = {
+            EPAC_PARAM_MASS, EPAC_PARAM_SIGMA0, EPAC_PARAM_SIGMA1,
+            EPAC_PARAM_SIGMA2, EPAC_PARAM_FC, EPAC_PARAM_VS, EPAC_PARAM_K,
+            EPAC_PARAM_KO, EPAC_PARAM_GAMMA, EPAC_PARAM_DT,
+        };
+        for (size_t i = 0; i < sizeof(positive) / sizeof(positive[0]); i++) {
+            float v = 0.0f;
+            (void)epac_param_get_f32(cfg, positive[i], &v);
+            if (!(v > 0.0f)) {
+                fail(&st, &bad, EPAC_ERR_NOT_POSITIVE, positive[i]);
+                break;
+            }
+        }
+    }
+
+    /* 3. order and ranges */
+    const epac_model_f32_t *m = &cfg->model;
+    const epac_gains_f32_t *g = &cfg->gains;
+    if (st == EPAC_OK && m->fs_n < m->fc_n) {
+        fail(&st, &bad, EPAC_ERR_ORDER, EPAC_PARAM_FS);
+    }
+    if (st == EPAC_OK && !(m->k_ba > 0.0f && m->k_ba < 1.0f)) {
+        fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_KBA);
+    }
+    if (st == EPAC_OK && cfg->force_max_n < 0.0f) {
+        fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_FORCE_MAX);
+    }
+
+    /* 4. stability: A - Lc Hurwitz (see header), sampled loop k dt <= 1 */
+    if (st == EPAC_OK &&
+        !(g->l1_per_s > -(m->sigma1_ns_per_m + m->sigma2_ns_per_m) / m->mass_kg)) {
+        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_L1);
+    }
+    if (st == EPAC_OK && !(g->l2 < 1.0f)) {
+        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_L2);
+    }
+    if (st == EPAC_OK && g->k_per_s * cfg->dt_s > 1.0f) {
+        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT);
+    }
+
+    if (bad_param != NULL) {
+        *bad_param = bad;
+    }
+    return st;
+}

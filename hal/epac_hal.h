@@ -1,0 +1,67 @@
+/*
+ * epac_hal.h - the port contract: the only door between the portable firmware
+ * and the world.  A port (an MCU board, the host SIL, a unit-test fake)
+ * implements part 1; the core provides part 2 for the port to call.
+ *
+ * Threading: part 1 functions are called from the control tick (the port's
+ * timer interrupt or its SIL loop) and must not block.
+ */
+#ifndef EPAC_HAL_H
+#define EPAC_HAL_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include "epac/epac_status.h"
+
+/** A classic CAN 2.0 frame as the port hands it over. */
+typedef struct {
+    uint32_t id;            /**< 11-bit (or 29-bit with EPAC_CAN_FLAG_EXT) id */
+    uint8_t dlc;            /**< data length 0..8 */
+    uint8_t flags;          /**< EPAC_CAN_FLAG_* */
+    uint8_t data[8];        /**< payload; bytes past dlc are 0 */
+} epac_can_frame_t;
+
+#define EPAC_CAN_FLAG_EXT 0x01u /**< 29-bit identifier */
+#define EPAC_CAN_FLAG_RTR 0x02u /**< remote request */
+#define EPAC_CAN_FLAG_ERR 0x04u /**< error frame */
+
+/* ==== Part 1: what a port implements =================================== */
+
+/** Bring up the encoder, the motor driver, the clock and the CAN controller.
+ *  Called once before the first tick. */
+epac_status_t epac_hal_init(void);
+
+/** Latest encoder velocity [m/s] of the moving mass (positive in the
+ *  direction of positive force).  EPAC_ERR_SENSOR when no valid reading. */
+epac_status_t epac_hal_encoder_velocity(float *v_m_per_s);
+
+/** Command the motor force [N] until the next call.  The port clips to its
+ *  own limit (epac_hal_motor_force_limit_n); EPAC_ERR_ACTUATOR when the
+ *  driver refuses (fault, not powered). */
+epac_status_t epac_hal_motor_force(float force_n);
+
+/** The largest |force| [N] the actuator can apply; INFINITY when the port
+ *  has no limit (the paper's idealised actuator in the SIL). */
+float epac_hal_motor_force_limit_n(void);
+
+/** Monotonic microsecond clock; wraps modulo 2^32 (use differences). */
+uint32_t epac_hal_time_us(void);
+
+/** Queue a CAN frame for transmission without blocking.  EPAC_ERR_BUSY when
+ *  the transmit mailbox/queue is full (the frame is not sent). */
+epac_status_t epac_hal_can_send(const epac_can_frame_t *frame);
+
+/** Take one received CAN frame without blocking.  EPAC_ERR_EMPTY when none
+ *  is pending. */
+epac_status_t epac_hal_can_receive(epac_can_frame_t *frame);
+
+/** A firmware assertion failed (a programmer bug, see EPAC_ASSERT): put the
+ *  actuator in its safe state (force off) and stop.  Must not return. */
+_Noreturn void epac_hal_assert_failed(const char *file, int line);
+
+/* ==== Part 2: what the core provides to the port ======================== */
+/* epac/epac_app.h: epac_app_init() once, then epac_app_tick() every control
+ * period from the timer; epac_app_set_setpoint()/epac_app_enable() from the
+ * command source. */
+
+#endif /* EPAC_HAL_H */

@@ -1,0 +1,77 @@
+/*
+ * epac_port_template.c - the starting point of a new port.  Copy it to
+ * hal/<board>/, fill in each function with the board's drivers, and call
+ * epac_app_tick() from a timer interrupt at the control rate.  It compiles
+ * as it is (and the build checks that it does) so that the contract in
+ * epac_hal.h and this template can never drift apart.
+ *
+ * What each function must do is written in epac_hal.h; the notes here say
+ * where the usual pitfalls are.
+ */
+#include <math.h>
+#include <stddef.h>
+#include "epac_hal.h"
+
+epac_status_t epac_hal_init(void)
+{
+    /* Clocks, the encoder timer in quadrature mode, the PWM/current loop of
+     * the motor driver (force = motor constant x current), a free-running
+     * microsecond timer, the CAN peripheral at its bit rate. */
+    return EPAC_OK;
+}
+
+epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
+{
+    /* Velocity in m/s: counts differenced over the control period times the
+     * resolution in m/count (or a period-measurement estimate at low speed).
+     * Return EPAC_ERR_SENSOR on an encoder fault (lost index, wire break). */
+    if (v_m_per_s == NULL) {
+        return EPAC_ERR_SENSOR;
+    }
+    *v_m_per_s = 0.0f;
+    return EPAC_OK;
+}
+
+epac_status_t epac_hal_motor_force(float force_n)
+{
+    /* Convert N to the current set-point, clip to the driver's limit, and
+     * refuse (EPAC_ERR_ACTUATOR) when the power stage reports a fault. */
+    (void)force_n;
+    return EPAC_OK;
+}
+
+float epac_hal_motor_force_limit_n(void)
+{
+    /* Peak force the actuator can produce: motor constant x peak current. */
+    return INFINITY;
+}
+
+uint32_t epac_hal_time_us(void)
+{
+    /* A 32-bit free-running microsecond counter (wraps after ~71 min). */
+    return 0u;
+}
+
+epac_status_t epac_hal_can_send(const epac_can_frame_t *frame)
+{
+    /* Put the frame in a free transmit mailbox; never wait for one. */
+    (void)frame;
+    return EPAC_ERR_BUSY;
+}
+
+epac_status_t epac_hal_can_receive(epac_can_frame_t *frame)
+{
+    /* Pop one frame from the receive FIFO filled by the CAN interrupt. */
+    (void)frame;
+    return EPAC_ERR_EMPTY;
+}
+
+_Noreturn void epac_hal_assert_failed(const char *file, int line)
+{
+    /* Switch the power stage off first, then record file/line where a
+     * debugger or the next boot can find them, and halt. */
+    (void)file;
+    (void)line;
+    for (;;) {
+    }
+}

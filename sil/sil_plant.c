@@ -1,0 +1,233 @@
+/*
+ * sil_plant.c - single-state elastoplastic friction plant, MODEL.md reading
+ * of eqs. (1)-(8), (23), (24) of the paper.
+ */
+#include "sil_plant.h"
+
+#include <math.h>
+#include <stddef.h>
+
+static const double SIL_PI = 3.14159265358979323846;
+
+void sil_plant_params_default(sil_plant_params_t *p)
+{
+    if (p == NULL) {
+        return;
+    }
+    p->mass_kg = 10.0;
+    p->sigma0_n_per_m = 100.0;
+    p->sigma1_ns_per_m = 10.0;
+    p->sigma2_ns_per_m = 0.4;
+    p->fc_n = 50.0;
+    p->fs_n = 200.0;
+    p->vs_m_per_s = 1e-3;
+    p->k_ba = 0.7169;
+}
+
+/* Set *bad_field (when asked for) and return -1. */
+static int reject(const char **bad_field, const char *name)
+{
+    if (bad_field != NULL) {
+        *bad_field = name;
+    }
+    return -1;
+}
+
+int sil_plant_params_validate(const sil_plant_params_t *p, const char **bad_field)
+{
+    if (p == NULL) {
+        return reject(bad_field, "p");
+    }
+    if (!isfinite(p->mass_kg) || p->mass_kg <= 0.0) {
+        return reject(bad_field, "mass_kg");
+    }
+    if (!isfinite(p->sigma0_n_per_m) || p->sigma0_n_per_m <= 0.0) {
+        return reject(bad_field, "sigma0_n_per_m");
+    }
+    if (!isfinite(p->sigma1_ns_per_m) || p->sigma1_ns_per_m <= 0.0) {
+        return reject(bad_field, "sigma1_ns_per_m");
+    }
+    if (!isfinite(p->sigma2_ns_per_m) || p->sigma2_ns_per_m < 0.0) {
+        return reject(bad_field, "sigma2_ns_per_m");
+    }
+    if (!isfinite(p->fc_n) || p->fc_n <= 0.0) {
+        return reject(bad_field, "fc_n");
+    }
+    if (!isfinite(p->fs_n) || p->fs_n < p->fc_n) {
+        return reject(bad_field, "fs_n");
+    }
+    if (!isfinite(p->vs_m_per_s) || p->vs_m_per_s <= 0.0) {
+        return reject(bad_field, "vs_m_per_s");
+    }
+    if (!isfinite(p->k_ba) || p->k_ba <= 0.0 || p->k_ba >= 1.0) {
+        return reject(bad_field, "k_ba");
+    }
+    if (bad_field != NULL) {
+        *bad_field = NULL;
+    }
+    return 0;
+}
+
+/* Unsigned Stribeck curve, the bracket of eq. (23); between f_m and f_M. */
+static double stribeck_mag_n(const sil_plant_params_t *p, double v_m_per_s)
+{
+    const double r = v_m_per_s / p->vs_m_per_s;
+    return p->fc_n + (p->fs_n - p->fc_n) * exp(-(r * r));
+}
+
+double sil_fss(const sil_plant_params_t *p, double v_m_per_s)
+{
+    if (v_m_per_s > 0.0) {
+        return stribeck_mag_n(p, v_m_per_s);
+    }
+    if (v_m_per_s < 0.0) {
+        return -stribeck_mag_n(p, v_m_per_s);
+    }
+    if (v_m_per_s == 0.0) {
+        return 0.0;
+    }
+    return v_m_per_s; /* NaN propagates */
+}
+
+double sil_zss(const sil_plant_params_t *p, double v_m_per_s)
+{
+    if (v_m_per_s == 0.0) {
+        /* eq. (4): limit from 0+ of f_ss(v)/sigma0 is f_M/sigma0 */
+        return p->fs_n / p->sigma0_n_per_m;
+    }
+    return sil_fss(p, v_m_per_s) / p->sigma0_n_per_m;
+}
+
+double sil_zba(const sil_plant_params_t *p, double v_m_per_s)
+{
+    return p->k_ba * sil_zss(p, v_m_per_s);
+}
+
+double sil_alpha(const sil_plant_params_t *p, double z_m, double v_m_per_s)
+{
+    const int same_sign = (z_m > 0.0 && v_m_per_s > 0.0) ||
+                          (z_m < 0.0 && v_m_per_s < 0.0);
+    if (!same_sign) {
+        return 0.0; /* eq. (6), last case; covers z = 0 and v = 0 */
+    }
+    const double az = fabs(z_m);
+    const double ass = fabs(sil_zss(p, v_m_per_s));
+    const double aba = p->k_ba * ass;
+    if (az <= aba) {
+        return 0.0; /* elastic pre-sliding */
+    }
+    if (az >= ass) {
+        return 1.0; /* pure sliding */
+    }
+    /* eq. (7) on magnitudes */
+    const double arg = SIL_PI * (az - 0.5 * (ass + aba)) / (ass - aba);
+    return 0.5 * sin(arg) + 0.5;
+}
+
+double sil_zdot(const sil_plant_params_t *p, double z_m, double v_m_per_s)
+{
+    const double a = sil_alpha(p, z_m, v_m_per_s);
+    if (a == 0.0) {
+        return v_m_per_s; /* no plastic motion: z' = v exactly */
+    }
+    return v_m_per_s * (1.0 - a * z_m / sil_zss(p, v_m_per_s));
+}
+
+double sil_friction_n(const sil_plant_params_t *p, double z_m, double v_m_per_s)
+{
+    const double zd = sil_zdot(p, z_m, v_m_per_s);
+    return p->sigma0_n_per_m * z_m + p->sigma1_ns_per_m * zd +
+           p->sigma2_ns_per_m * v_m_per_s;
+}
+
+int sil_plant_init(sil_plant_t *pl, const sil_plant_params_t *p)
+{
+    if (pl == NULL) {
+        return -1;
+    }
+    const sil_plant_state_t zero = { 0.0, 0.0, 0.0, 0.0 };
+    pl->s = zero;
+    pl->t_s = 0.0;
+    if (p == NULL) {
+        sil_plant_params_default(&pl->p);
+        return -1;
+    }
+    pl->p = *p;
+    return sil_plant_params_validate(p, NULL);
+}
+
+int sil_plant_set_state(sil_plant_t *pl, const sil_plant_state_t *s)
+{
+    if (pl == NULL || s == NULL) {
+        return -1;
+    }
+    if (!isfinite(s->x_m) || !isfinite(s->v_m_per_s) || !isfinite(s->z_m) ||
+        !isfinite(s->work_j)) {
+        return -1;
+    }
+    pl->s = *s;
+    return 0;
+}
+
+/* Right-hand side of (x, v, z, work): eqs. (8), (3), and f v from eq. (2). */
+static sil_plant_state_t deriv(const sil_plant_params_t *p,
+                               const sil_plant_state_t *s, double u_n)
+{
+    const double zd = sil_zdot(p, s->z_m, s->v_m_per_s);
+    const double f = p->sigma0_n_per_m * s->z_m + p->sigma1_ns_per_m * zd +
+                     p->sigma2_ns_per_m * s->v_m_per_s;
+    sil_plant_state_t d;
+    d.x_m = s->v_m_per_s;
+    d.v_m_per_s = (u_n - f) / p->mass_kg;
+    d.z_m = zd;
+    d.work_j = f * s->v_m_per_s;
+    return d;
+}
+
+/* s + k d, component-wise. */
+static sil_plant_state_t axpy(const sil_plant_state_t *s, double k,
+                              const sil_plant_state_t *d)
+{
+    sil_plant_state_t r;
+    r.x_m = s->x_m + k * d->x_m;
+    r.v_m_per_s = s->v_m_per_s + k * d->v_m_per_s;
+    r.z_m = s->z_m + k * d->z_m;
+    r.work_j = s->work_j + k * d->work_j;
+    return r;
+}
+
+int sil_plant_rk4_step(sil_plant_t *pl, double u_n, double h_s)
+{
+    if (pl == NULL || !isfinite(u_n) || !isfinite(h_s) || h_s <= 0.0) {
+        return -1;
+    }
+    const sil_plant_params_t *p = &pl->p;
+    const sil_plant_state_t s0 = pl->s;
+    const sil_plant_state_t k1 = deriv(p, &s0, u_n);
+    const sil_plant_state_t s1 = axpy(&s0, 0.5 * h_s, &k1);
+    const sil_plant_state_t k2 = deriv(p, &s1, u_n);
+    const sil_plant_state_t s2 = axpy(&s0, 0.5 * h_s, &k2);
+    const sil_plant_state_t k3 = deriv(p, &s2, u_n);
+    const sil_plant_state_t s3 = axpy(&s0, h_s, &k3);
+    const sil_plant_state_t k4 = deriv(p, &s3, u_n);
+    const double w = h_s / 6.0;
+
+    pl->s.x_m = s0.x_m + w * (k1.x_m + 2.0 * k2.x_m + 2.0 * k3.x_m + k4.x_m);
+    pl->s.v_m_per_s = s0.v_m_per_s + w * (k1.v_m_per_s + 2.0 * k2.v_m_per_s +
+                                          2.0 * k3.v_m_per_s + k4.v_m_per_s);
+    pl->s.z_m = s0.z_m + w * (k1.z_m + 2.0 * k2.z_m + 2.0 * k3.z_m + k4.z_m);
+    pl->s.work_j = s0.work_j + w * (k1.work_j + 2.0 * k2.work_j +
+                                    2.0 * k3.work_j + k4.work_j);
+    pl->t_s += h_s;
+    return 0;
+}
+
+double sil_plant_plastic_m(const sil_plant_t *pl)
+{
+    return pl->s.x_m - pl->s.z_m;
+}
+
+double sil_plant_friction_n(const sil_plant_t *pl)
+{
+    return sil_friction_n(&pl->p, pl->s.z_m, pl->s.v_m_per_s);
+}

@@ -1,0 +1,31 @@
+/*
+ * sil_port.h - the host SIL's implementation of the HAL (hal/epac_hal.h):
+ * the encoder reads the simulated world's sensor, the motor force command
+ * is held for the world's next period, the microsecond clock is simulated
+ * time (so runs are deterministic).  The firmware cannot tell it from a
+ * board.
+ *
+ * The HAL is a set of free functions, so the port serves one bound context
+ * at a time: sil_port_bind() it before epac_app_init().
+ */
+#ifndef SIL_PORT_H
+#define SIL_PORT_H
+
+#include <stdint.h>
+#include "sil_world.h"
+
+typedef struct {
+    sil_world_t *world;        /* the plant, actuator and sensor */
+    double u_cmd_n;            /* last force commanded by the firmware, N */
+    uint64_t time_us;          /* simulated clock, us */
+    uint32_t encoder_faults_to_inject; /* next N encoder reads fail (tests) */
+    uint32_t force_commands;   /* number of epac_hal_motor_force calls, count */
+} sil_port_t;
+
+/** Make ctx the context behind the HAL functions (NULL unbinds). */
+void sil_port_bind(sil_port_t *ctx);
+
+/** Advance the simulated clock by dt_s. */
+void sil_port_advance_clock(sil_port_t *ctx, double dt_s);
+
+#endif /* SIL_PORT_H */

@@ -1,0 +1,121 @@
+/*
+ * sil_run.c - the SIL main loop (see sil_run.h).
+ *
+ * Per tick n at t = n dt:  v_d(t) from the scenario -> the firmware's control
+ * tick (HAL: sensor read, compensator, force command) -> metrics and trace on
+ * the plant's true state at t -> the world advances one period with that force
+ * held.  The trace's v, z and alpha are the plant's truth; the firmware only
+ * ever sees the sensor.
+ */
+#include <math.h>
+#include <string.h>
+#include "epac_hal.h"
+#include "sil_plant.h"
+#include "sil_port.h"
+#include "sil_run.h"
+
+const char sil_trace_header[] = "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat";
+
+void sil_run_config_default(sil_run_config_t *rc)
+{
+    memset(rc, 0, sizeof(*rc));
+    epac_config_default_f32(&rc->fw);
+    sil_world_config_default(&rc->world);
+    sil_metrics_config_default(&rc->metrics);
+    rc->duration_s = 10.0;
+    rc->decimate = 1u;
+}
+
+int sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE *trace,
+            sil_run_result_t *res, char *err, size_t err_len)
+{
+    memset(res, 0, sizeof(*res));
+    if (!(rc->duration_s > 0.0) || !isfinite(rc->duration_s) || rc->decimate < 1u) {
+        snprintf(err, err_len, "duration must be > 0 and decimate >= 1");
+        return -1;
+    }
+    const char *bad = NULL;
+    sil_world_t world;
+    if (sil_world_init(&world, &rc->world, &bad) != 0) {
+        snprintf(err, err_len, "invalid world parameter '%s'", bad ? bad : "?");
+        return -1;
+    }
+    sil_metrics_t metrics;
+    if (sil_metrics_init(&metrics, &rc->metrics, &bad) != 0) {
+        snprintf(err, err_len, "invalid metrics parameter '%s'", bad ? bad : "?");
+        return -1;
+    }
+    sil_port_t port = {.world = &world};
+    sil_port_bind(&port);
+
+    epac_app_t app;
+    epac_param_id_t bad_param = EPAC_PARAM_NONE;
+    epac_status_t st = epac_app_init(&app, &rc->fw, &bad_param);
+    if (st == EPAC_OK) {
+        st = epac_hal_init();
+    }
+    if (st != EPAC_OK) {
+        const epac_param_info_t *info = epac_param_info(bad_param);
+        snprintf(err, err_len, "invalid firmware parameter '%s': %s",
+                 info ? info->name : "?", epac_status_str(st));
+        sil_port_bind(NULL);
+        return -1;
+    }
+    epac_app_enable(&app, true);
+
+    const double dt = (double)rc->fw.dt_s;
+    const uint64_t n_ticks = (uint64_t)llround(rc->duration_s / dt);
+    if (trace != NULL) {
+        fprintf(trace, "%s\n", sil_trace_header);
+    }
+    int rc_out = 0;
+    for (uint64_t n = 0; n < n_ticks; n++) {
+        const double t = (double)n * dt;
+        double vd = 0.0;
+        double vd_dot = 0.0;
+        sil_scenario_eval(sc, t, &vd, &vd_dot);
+        (void)epac_app_set_setpoint(&app, (float)vd, (float)vd_dot);
+        (void)epac_app_tick(&app);   /* faults are counted in app.counters */
+
+        const sil_plant_state_t *ps = sil_world_state(&world);
+        const epac_comp_out_f32_t *out = &app.comp.out;
+        const double u = port.u_cmd_n;
+        const sil_metrics_sample_t ms = {
+            .t_s = t,
+            .v_m_per_s = ps->v_m_per_s,
+            .vd_m_per_s = vd,
+            .z_m = ps->z_m,
+            .zhat_m = (double)out->zhat_m,
+            .alpha_hat = (double)out->alpha_hat,
+            .u_n = u,
+            .time_since_edge_s = sil_scenario_time_since_edge(sc, t),
+        };
+        (void)sil_metrics_add(&metrics, &ms);
+        if (trace != NULL && n % rc->decimate == 0u) {
+            const double alpha = sil_alpha(&world.cfg.plant, ps->z_m, ps->v_m_per_s);
+            if (fprintf(trace, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n",
+                        t, vd, vd_dot, ps->v_m_per_s, u, ps->z_m,
+                        (double)out->zhat_m, (double)out->vhat_m_per_s, alpha,
+                        (double)out->alpha_hat) < 0) {
+                snprintf(err, err_len, "cannot write the trace");
+                rc_out = -1;
+                break;
+            }
+            res->trace_rows++;
+        }
+        if (sil_world_advance(&world, u, dt) != 0) {
+            snprintf(err, err_len, "world refused the force %g N at t = %g s", u, t);
+            rc_out = -1;
+            break;
+        }
+        sil_port_advance_clock(&port, dt);
+        res->ticks++;
+    }
+    (void)sil_metrics_result(&metrics, &res->metrics);
+    res->app = app.counters;
+    res->comp = app.comp.counters;
+    res->adapt_frozen = app.comp.adapt.frozen_count;
+    res->x_final_m = sil_world_state(&world)->x_m;
+    sil_port_bind(NULL);
+    return rc_out;
+}
