@@ -74,10 +74,10 @@ $(BUILD)/arm/%.o: %.c
 # test objects see Unity's headers and the test config
 $(BUILD)/host/tests/%.o: tests/%.c
 	@mkdir -p $(dir $@)
-	$(CC) $(HOST_CFLAGS) $(INC_SIL) $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
+	$(CC) $(HOST_CFLAGS) $(INC_SIL) -Itests/fakes $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
 $(BUILD)/asan/tests/%.o: tests/%.c
 	@mkdir -p $(dir $@)
-	$(CC) $(ASAN_CFLAGS) $(INC_SIL) $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
+	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -Itests/fakes $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
 $(BUILD)/host/unity.o: $(UNITY_SRC) tests/unity_config.h
 	@mkdir -p $(dir $@)
 	$(CC) $(UNITY_CFLAGS) $(UNITY_INC) $(UNITY_DEFS) -c $< -o $@
@@ -100,12 +100,15 @@ $(BUILD)/asan/libsil.a: $(SIL_SRC:%.c=$(BUILD)/asan/%.o)
 	@rm -f $@; $(AR) rcs $@ $^
 
 # ---- programs -------------------------------------------------------------------
+# libsil and libepac refer to each other (the SIL port implements the HAL the
+# firmware calls), hence the link group.
+LINK_LIBS = -Wl,--start-group $(filter %.a,$^) -Wl,--end-group -lm
 $(BUILD)/bin/epac-sil: $(BUILD)/host/sil/sil_main.o $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
 	@mkdir -p $(dir $@)
-	$(CC) $^ -lm -o $@
+	$(CC) $(filter %.o,$^) $(LINK_LIBS) -o $@
 $(BUILD)/bin/epac-bench: $(BUILD)/host/sil/sil_bench.o $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
 	@mkdir -p $(dir $@)
-	$(CC) $^ -lm -o $@
+	$(CC) $(filter %.o,$^) $(LINK_LIBS) -o $@
 # The template port must compile (it is the starting point of a new port).
 $(BUILD)/host/hal/template/epac_port_template.o: hal/template/epac_port_template.c
 	@mkdir -p $(dir $@)
@@ -116,7 +119,7 @@ define test_bin
 $(BUILD)/$(1)/bin/$(2): $(BUILD)/$(1)/tests/$(2).o $(TEST_EXTRA_$(2):%.c=$(BUILD)/$(1)/%.o) \
                         $(BUILD)/$(1)/unity.o $(BUILD)/$(1)/libsil.a $(BUILD)/$(1)/libepac.a
 	@mkdir -p $$(dir $$@)
-	$(CC) $$^ $(if $(filter asan,$(1)),$(ASAN_LDFLAGS)) -lm -o $$@
+	$(CC) $$(filter %.o,$$^) $$(LINK_LIBS) $(if $(filter asan,$(1)),$(ASAN_LDFLAGS)) -o $$@
 endef
 $(foreach t,$(TEST_NAMES) unity_selftest,$(eval $(call test_bin,host,$(t))))
 $(foreach t,$(TEST_NAMES),$(eval $(call test_bin,asan,$(t))))

@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <stdio.h>
 
 #include "sil_plant.h"
 
@@ -358,14 +359,17 @@ static void test_no_creep_below_breakaway(void)
     TEST_ASSERT_TRUE_MESSAGE(r.max_abs_z_m < zba_min, "left pre-sliding: test setup wrong");
     TEST_ASSERT_TRUE_MESSAGE(r.max_abs_z_m > 0.1, "barely moved: test setup wrong");
     TEST_ASSERT_DOUBLE_WITHIN_MESSAGE(TOL_PLASTIC_M, 0.0, r.max_dw_m, "plastic motion in pre-sliding");
+    printf("no creep: max|z| = %.4f m (z_ba >= %.4f), |dw| = %.2e m, x50 - x5 = %.2e m\n",
+           r.max_abs_z_m, zba_min, r.max_dw_m, r.x_end_m - r.x_mark_m);
     TEST_ASSERT_DOUBLE_WITHIN_MESSAGE(TOL_CREEP_M, r.x_mark_m, r.x_end_m, "creep below break-away");
 }
 
-/* Contrast for the test above: well above break-away the same biased force
- * makes the mass slip forward cycle after cycle. */
+/* Contrast for the test above (it can fail): a force whose bias is below the
+ * Coulomb level but whose peaks exceed break-away ratchets the mass forward. */
 static void test_drift_above_breakaway(void)
 {
-    const osc_result_t r = run_oscillation(100.0, 150.0, 1.0, 20, 2000, 5);
+    const osc_result_t r = run_oscillation(30.0, 150.0, 1.0, 20, 2000, 5);
+    printf("above break-away: x20 - x5 = %.3g m\n", r.x_end_m - r.x_mark_m);
     TEST_ASSERT_TRUE(r.max_dw_m > 1.0);
     TEST_ASSERT_TRUE(r.x_end_m - r.x_mark_m > 1.0);
 }
@@ -393,12 +397,15 @@ static double min_cycle_work(double amp_n, double w_rad_per_s, int skip_cycles,
         if (i < (long)skip_cycles * steps) {
             continue;
         }
+        if (crossings > 0) {
+            /* plastic excursion within the current cycle */
+            *max_dw_m = fmax(*max_dw_m, fabs(sil_plant_plastic_m(&pl) - wp_at_cross));
+        }
         if (z_prev < 0.0 && pl.s.z_m >= 0.0) {
             if (crossings > 0) {
                 /* spring energy at both ends <= sigma0 (dz)^2 / 2, negligible */
                 const double work = pl.s.work_j - w_at_cross;
                 min_work = fmin(min_work, work);
-                *max_dw_m = fmax(*max_dw_m, fabs(sil_plant_plastic_m(&pl) - wp_at_cross));
             }
             w_at_cross = pl.s.work_j;
             wp_at_cross = sil_plant_plastic_m(&pl);
@@ -420,6 +427,8 @@ static void test_friction_is_passive_over_closed_cycles(void)
     const double w_sliding = min_cycle_work(400.0, 2.0, 10, 20, &dw);
     TEST_ASSERT_TRUE_MESSAGE(dw > 0.1, "sliding case did not slide: setup wrong");
     TEST_ASSERT_TRUE_MESSAGE(w_sliding > 0.0, "sliding cycle returned energy");
+    printf("cycle work: elastic >= %.4g J, sliding >= %.4g J (slip %.3g m)\n",
+           w_elastic, w_sliding, dw);
     TEST_ASSERT_TRUE(w_sliding > 10.0 * w_elastic);
 }
 

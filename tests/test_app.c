@@ -1,0 +1,187 @@
+/*
+ * test_app.c - the application layer against a fake HAL: the tick reads the
+ * encoder, steps the compensator and commands the force; disabled means 0 N;
+ * sensor and actuator faults are counted and give 0 N; the force limit is
+ * the tighter of config and port; set-points are validated.
+ */
+#include <math.h>
+#include "unity.h"
+#include "epac/epac_app.h"
+#include "fake_hal.h"
+
+#define TOL_FORCE_N 1.0e-3f
+
+void test_starts_disabled_and_commands_zero(void);
+void test_enabled_tick_matches_a_bare_compensator(void);
+void test_sensor_fault_gives_zero_and_counts(void);
+void test_nan_velocity_is_a_sensor_fault(void);
+void test_actuator_refusal_counted(void);
+void test_force_limit_is_the_tighter_one(void);
+void test_setpoint_validation(void);
+void test_disable_commands_zero_at_once(void);
+void test_exec_time_measured_with_hal_clock(void);
+void test_bad_config_refused(void);
+
+static epac_config_f32_t cfg;
+static epac_app_t app;
+
+void setUp(void)
+{
+    fake_hal_reset();
+    epac_config_default_f32(&cfg);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
+}
+
+void tearDown(void)
+{
+}
+
+void test_starts_disabled_and_commands_zero(void)
+{
+    fake_hal.velocity_m_per_s = 1.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, 2.0f, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_EQUAL_UINT32(1u, fake_hal.force_calls);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, fake_hal.last_force_n);
+    TEST_ASSERT_EQUAL_UINT32(0u, app.comp.counters.steps);
+}
+
+void test_enabled_tick_matches_a_bare_compensator(void)
+{
+    epac_compensator_f32_t ref;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&ref, &cfg, NULL));
+    epac_app_enable(&app, true);
+    for (int n = 0; n < 50; n++) {
+        const float t = (float)n * cfg.dt_s;
+        const float vd = sinf(10.0f * t);
+        const float vd_dot = 10.0f * cosf(10.0f * t);
+        fake_hal.velocity_m_per_s = 0.8f * vd;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, vd, vd_dot));
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+        const epac_comp_in_f32_t in = {0.8f * vd, vd, vd_dot, cfg.dt_s};
+        epac_comp_out_f32_t out;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_step_f32(&ref, &in, &out));
+        TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, out.u_n, fake_hal.last_force_n);
+    }
+    TEST_ASSERT_EQUAL_UINT32(50u, fake_hal.encoder_calls);
+    TEST_ASSERT_EQUAL_UINT32(50u, app.counters.ticks);
+}
+
+void test_sensor_fault_gives_zero_and_counts(void)
+{
+    epac_app_enable(&app, true);
+    fake_hal.velocity_m_per_s = 1.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, 2.0f, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_TRUE(fabsf(fake_hal.last_force_n) > 1.0f);
+    fake_hal.encoder_status = EPAC_ERR_SENSOR;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_SENSOR, epac_app_tick(&app));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, fake_hal.last_force_n);
+    TEST_ASSERT_EQUAL_UINT32(1u, app.counters.sensor_faults);
+    fake_hal.encoder_status = EPAC_OK;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_TRUE(fabsf(fake_hal.last_force_n) > 1.0f);
+}
+
+void test_nan_velocity_is_a_sensor_fault(void)
+{
+    epac_app_enable(&app, true);
+    fake_hal.velocity_m_per_s = NAN;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_SENSOR, epac_app_tick(&app));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, fake_hal.last_force_n);
+    fake_hal.velocity_m_per_s = INFINITY;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_SENSOR, epac_app_tick(&app));
+    TEST_ASSERT_EQUAL_UINT32(2u, app.counters.sensor_faults);
+    TEST_ASSERT_EQUAL_UINT32(0u, app.comp.counters.steps);
+}
+
+void test_actuator_refusal_counted(void)
+{
+    epac_app_enable(&app, true);
+    fake_hal.motor_status = EPAC_ERR_ACTUATOR;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_ACTUATOR, epac_app_tick(&app));
+    TEST_ASSERT_EQUAL_UINT32(1u, app.counters.actuator_faults);
+}
+
+void test_force_limit_is_the_tighter_one(void)
+{
+    /* port 80 N, config none -> 80 N */
+    fake_hal.force_limit_n = 80.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 80.0f, app.comp.force_max_n);
+    /* port 80 N, config 50 N -> 50 N */
+    cfg.force_max_n = 50.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 50.0f, app.comp.force_max_n);
+    /* port unlimited, config 50 N -> 50 N; and a tick is clipped to it */
+    fake_hal.force_limit_n = INFINITY;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 50.0f, app.comp.force_max_n);
+    epac_app_enable(&app, true);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, 5.0f, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 50.0f, fake_hal.last_force_n);
+}
+
+void test_setpoint_validation(void)
+{
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, 1.5f, -2.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, epac_app_set_setpoint(&app, NAN, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, epac_app_set_setpoint(&app, 0.0f, INFINITY));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 1.5f, app.vd_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, -2.0f, app.vd_dot_m_per_s2);
+}
+
+void test_disable_commands_zero_at_once(void)
+{
+    epac_app_enable(&app, true);
+    fake_hal.velocity_m_per_s = 1.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, 2.0f, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_TRUE(fabsf(fake_hal.last_force_n) > 1.0f);
+    epac_app_enable(&app, false);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, fake_hal.last_force_n);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, fake_hal.last_force_n);
+}
+
+void test_exec_time_measured_with_hal_clock(void)
+{
+    fake_hal.clock_step_us = 7u;   /* each clock read advances 7 us */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_EQUAL_UINT32(7u, app.counters.exec_us_max);
+    /* wrap-around of the 32-bit clock still gives the right difference */
+    fake_hal.clock_us = 0xFFFFFFFCu;
+    fake_hal.clock_step_us = 9u;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_EQUAL_UINT32(9u, app.counters.exec_us_max);
+}
+
+void test_bad_config_refused(void)
+{
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    cfg.model.fs_n = 10.0f;   /* below f_m = 50 */
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_ORDER, epac_app_init(&app, &cfg, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_FS, bad);
+    epac_app_enable(&app, true);
+    fake_hal.velocity_m_per_s = 1.0f;
+    (void)epac_app_tick(&app);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, fake_hal.last_force_n);
+    TEST_ASSERT_EQUAL_UINT32(1u, app.counters.comp_faults);
+}
+
+int main(void)
+{
+    UNITY_BEGIN();
+    RUN_TEST(test_starts_disabled_and_commands_zero);
+    RUN_TEST(test_enabled_tick_matches_a_bare_compensator);
+    RUN_TEST(test_sensor_fault_gives_zero_and_counts);
+    RUN_TEST(test_nan_velocity_is_a_sensor_fault);
+    RUN_TEST(test_actuator_refusal_counted);
+    RUN_TEST(test_force_limit_is_the_tighter_one);
+    RUN_TEST(test_setpoint_validation);
+    RUN_TEST(test_disable_commands_zero_at_once);
+    RUN_TEST(test_exec_time_measured_with_hal_clock);
+    RUN_TEST(test_bad_config_refused);
+    return UNITY_END();
+}

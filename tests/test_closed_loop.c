@@ -1,0 +1,192 @@
+/*
+ * test_closed_loop.c - the whole loop: firmware application (float32)
+ * through the SIL port against the double-precision plant, the paper's
+ * scenarios at 1 kHz with Tables 1 and 2 (section 4 of the paper).
+ *
+ * Bounds (issue #2): sine RMS |v - v_d| over 1-10 s <= 0.035 m/s, max <=
+ * 0.10 m/s, α̂ in [-0.5, 2]; square settled error <= 0.01 m/s (0.2 s after
+ * each edge left out) with α̂ bounded; adaptive beats none on the sine; the
+ * same seed gives a byte-identical trace.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "unity.h"
+#include "sil_run.h"
+
+#define SINE_RMS_MAX_M_PER_S 0.035
+#define SINE_MAX_MAX_M_PER_S 0.10
+#define SQUARE_SETTLED_MAX_M_PER_S 0.01
+#define ALPHA_HAT_LO (-0.5)
+#define ALPHA_HAT_HI 2.0
+
+void test_sine_adaptive_meets_the_paper_bounds(void);
+void test_square_adaptive_settles(void);
+void test_adaptive_beats_none_on_the_sine(void);
+void test_same_seed_same_trace_bytes(void);
+void test_force_limit_run_stays_bounded(void);
+void test_encoder_and_noise_run_tracks(void);
+void test_bad_firmware_parameter_is_refused(void);
+
+static sil_run_config_t rc;
+static sil_scenario_t sc;
+static char err[256];
+
+void setUp(void)
+{
+    sil_run_config_default(&rc);
+    memset(&sc, 0, sizeof(sc));
+    err[0] = '\0';
+}
+
+void tearDown(void)
+{
+    sil_scenario_free(&sc);
+}
+
+static void run(const char *scenario, sil_run_result_t *res)
+{
+    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_scenario_parse(scenario, &sc, err, sizeof(err)), err);
+    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_run(&rc, &sc, NULL, res, err, sizeof(err)), err);
+    sil_scenario_free(&sc);
+    TEST_ASSERT_EQUAL_UINT32(0u, res->comp.diverged);
+    TEST_ASSERT_EQUAL_UINT32(0u, res->app.sensor_faults);
+}
+
+static void print_metrics(const char *what, const sil_run_result_t *r)
+{
+    printf("  %-22s rms %.5f  max %.5f  alpha_hat [%.4f, %.4f] final %.4f  max|u| %.1f N\n",
+           what, r->metrics.rms_err_m_per_s, r->metrics.max_abs_err_m_per_s,
+           r->metrics.alpha_min, r->metrics.alpha_max, r->metrics.alpha_final,
+           r->metrics.max_abs_u_n);
+}
+
+void test_sine_adaptive_meets_the_paper_bounds(void)
+{
+    sil_run_result_t r;
+    run("sine", &r);
+    print_metrics("sine adaptive", &r);
+    TEST_ASSERT_EQUAL_UINT64(10000u, r.ticks);
+    TEST_ASSERT_EQUAL_UINT64(9000u, r.metrics.n_window);
+    TEST_ASSERT_TRUE(r.metrics.rms_err_m_per_s <= SINE_RMS_MAX_M_PER_S);
+    TEST_ASSERT_TRUE(r.metrics.max_abs_err_m_per_s <= SINE_MAX_MAX_M_PER_S);
+    TEST_ASSERT_TRUE(r.metrics.alpha_min >= ALPHA_HAT_LO);
+    TEST_ASSERT_TRUE(r.metrics.alpha_max <= ALPHA_HAT_HI);
+}
+
+void test_square_adaptive_settles(void)
+{
+    sil_run_result_t r;
+    run("square", &r);
+    print_metrics("square adaptive", &r);
+    /* 9 s of window minus 0.2 s after each of the 9 edges at 1, 2, ... 9 s */
+    TEST_ASSERT_EQUAL_UINT64(7200u, r.metrics.n_window);
+    TEST_ASSERT_TRUE(r.metrics.max_abs_err_m_per_s <= SQUARE_SETTLED_MAX_M_PER_S);
+    TEST_ASSERT_TRUE(r.metrics.alpha_min >= ALPHA_HAT_LO);
+    TEST_ASSERT_TRUE(r.metrics.alpha_max <= ALPHA_HAT_HI);
+}
+
+void test_adaptive_beats_none_on_the_sine(void)
+{
+    sil_run_result_t adaptive;
+    sil_run_result_t none;
+    run("sine", &adaptive);
+    rc.fw.mode = EPAC_MODE_NONE;
+    run("sine", &none);
+    print_metrics("sine none", &none);
+    TEST_ASSERT_TRUE(adaptive.metrics.rms_err_m_per_s < none.metrics.rms_err_m_per_s);
+}
+
+/* Write a trace to a temporary file and return its bytes (malloc'd). */
+static char *trace_bytes(uint64_t seed, size_t *len)
+{
+    rc.world.sensor.noise_std_m_per_s = 0.01;
+    rc.world.sensor.seed = seed;
+    rc.duration_s = 2.0;
+    FILE *f = tmpfile();
+    TEST_ASSERT_NOT_NULL(f);
+    sil_run_result_t r;
+    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_scenario_parse("sine", &sc, err, sizeof(err)), err);
+    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_run(&rc, &sc, f, &r, err, sizeof(err)), err);
+    sil_scenario_free(&sc);
+    const long n = ftell(f);
+    TEST_ASSERT_TRUE(n > 0);
+    char *buf = malloc((size_t)n);
+    TEST_ASSERT_NOT_NULL(buf);
+    rewind(f);
+    TEST_ASSERT_EQUAL_INT((int)n, (int)fread(buf, 1, (size_t)n, f));
+    fclose(f);
+    *len = (size_t)n;
+    return buf;
+}
+
+void test_same_seed_same_trace_bytes(void)
+{
+    size_t la = 0;
+    size_t lb = 0;
+    size_t lc = 0;
+    char *a = trace_bytes(42u, &la);
+    char *b = trace_bytes(42u, &lb);
+    char *c = trace_bytes(43u, &lc);
+    TEST_ASSERT_EQUAL_UINT64(la, lb);
+    TEST_ASSERT_EQUAL_MEMORY(a, b, la);
+    /* and the seed matters: another seed gives another trace */
+    TEST_ASSERT_TRUE(la != lc || memcmp(a, c, la) != 0);
+    /* the header is exactly the documented one */
+    TEST_ASSERT_EQUAL_INT(0, strncmp(a, "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat\n", 39));
+    free(a);
+    free(b);
+    free(c);
+}
+
+/* The sine needs about 1000 N; an actuator limited to 800 N clips, the
+ * anti-windup rule fires and α̂ stays bounded. */
+void test_force_limit_run_stays_bounded(void)
+{
+    rc.world.actuator.force_max_n = 800.0;
+    sil_run_result_t r;
+    run("sine", &r);
+    print_metrics("sine, 800 N limit", &r);
+    TEST_ASSERT_TRUE(r.comp.saturations > 0u);
+    TEST_ASSERT_TRUE(r.adapt_frozen > 0u);
+    TEST_ASSERT_TRUE(r.metrics.max_abs_u_n <= 800.0 + 1e-3);
+    TEST_ASSERT_TRUE(isfinite(r.metrics.alpha_final));
+    TEST_ASSERT_TRUE(r.metrics.alpha_min >= ALPHA_HAT_LO);
+    TEST_ASSERT_TRUE(r.metrics.alpha_max <= ALPHA_HAT_HI);
+}
+
+/* A 1 um encoder and 1 mm/s noise: the loop still tracks the sine within a
+ * few times the ideal-sensor figure (the noise floor alone is ~k m σ_n). */
+void test_encoder_and_noise_run_tracks(void)
+{
+    rc.world.sensor.resolution_m = 1.0e-6;
+    rc.world.sensor.noise_std_m_per_s = 1.0e-3;
+    sil_run_result_t r;
+    run("sine", &r);
+    print_metrics("sine, encoder+noise", &r);
+    TEST_ASSERT_TRUE(r.metrics.rms_err_m_per_s <= 3.0 * SINE_RMS_MAX_M_PER_S);
+    TEST_ASSERT_TRUE(r.metrics.alpha_max <= ALPHA_HAT_HI);
+}
+
+void test_bad_firmware_parameter_is_refused(void)
+{
+    rc.fw.gains.gamma = -1.0f;
+    sil_run_result_t r;
+    TEST_ASSERT_EQUAL_INT(0, sil_scenario_parse("sine", &sc, err, sizeof(err)));
+    TEST_ASSERT_EQUAL_INT(-1, sil_run(&rc, &sc, NULL, &r, err, sizeof(err)));
+    TEST_ASSERT_NOT_NULL(strstr(err, "gamma"));
+}
+
+int main(void)
+{
+    UNITY_BEGIN();
+    RUN_TEST(test_sine_adaptive_meets_the_paper_bounds);
+    RUN_TEST(test_square_adaptive_settles);
+    RUN_TEST(test_adaptive_beats_none_on_the_sine);
+    RUN_TEST(test_same_seed_same_trace_bytes);
+    RUN_TEST(test_force_limit_run_stays_bounded);
+    RUN_TEST(test_encoder_and_noise_run_tracks);
+    RUN_TEST(test_bad_firmware_parameter_is_refused);
+    return UNITY_END();
+}

@@ -1,0 +1,284 @@
+/*
+ * test_compensator.c - the compensator step (eqs. 14, 16, 17 tied together):
+ * first-step values by hand, the modes, input validation and the safe
+ * output, the force limit and its anti-windup invariant, divergence, reset
+ * and skip, determinism.
+ */
+#include <math.h>
+#include <string.h>
+#include "unity.h"
+#include "epac/epac_compensator.h"
+
+#define TOL_FORCE_N 1.0e-3f
+#define TOL_STATE 1.0e-6f
+
+void test_bad_config_names_field_and_outputs_zero(void);
+void test_first_step_adaptive_by_hand(void);
+void test_first_step_modes_by_hand(void);
+void test_second_step_integrates(void);
+void test_input_rejected_gives_zero_force(void);
+void test_dt_limits(void);
+void test_force_limit_clips_and_counts(void);
+void test_anti_windup_never_pushes_into_the_limit(void);
+void test_divergence_resets_and_outputs_zero(void);
+void test_reset_restores_alpha_hat0(void);
+void test_skip_keeps_estimates(void);
+void test_deterministic(void);
+
+static epac_config_f32_t cfg;
+static epac_compensator_f32_t comp;
+
+void setUp(void)
+{
+    epac_config_default_f32(&cfg);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+}
+
+void tearDown(void)
+{
+}
+
+static epac_status_t step(float v, float vd, float vd_dot, float dt, epac_comp_out_f32_t *out)
+{
+    const epac_comp_in_f32_t in = {v, vd, vd_dot, dt};
+    return epac_compensator_step_f32(&comp, &in, out);
+}
+
+void test_bad_config_names_field_and_outputs_zero(void)
+{
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    cfg.model.sigma1_ns_per_m = -1.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_POSITIVE, epac_compensator_init_f32(&comp, &cfg, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_SIGMA1, bad);
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, step(1.0f, 0.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, out.u_n);
+}
+
+/* First step: x̂ = 0, α̂ = 0, so eq. (16) reduces to
+ * u = m (v̇_d - k (v - v_d)) + (σ1+σ2) v
+ *   = 10 (2 - 100 (1 - 1.5)) + 10.4 * 1 = 10 * 52 + 10.4 = 530.4 N. */
+void test_first_step_adaptive_by_hand(void)
+{
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.5f, 2.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4f, out.u_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4f, out.u_cmd_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.vhat_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.zhat_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.alpha_hat);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.0f, out.e_o_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, -0.5f, out.vtilde_m_per_s);
+    TEST_ASSERT_FALSE(out.saturated);
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.steps);
+}
+
+/* viscous: same as above (ẑ = 0 makes the two agree) ... so use none:
+ * u = 10 (2 - 100 (1 - 1.5)) = 520 N; viscous adds 10.4 N. */
+void test_first_step_modes_by_hand(void)
+{
+    epac_comp_out_f32_t out;
+    cfg.mode = EPAC_MODE_NONE;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.5f, 2.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 520.0f, out.u_n);
+    cfg.mode = EPAC_MODE_VISCOUS;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.5f, 2.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4f, out.u_n);
+}
+
+/* Second step: the observer integrates one period with the force of step 1
+ * and ẑ becomes non-zero; the mode then changes u by σ0 ẑ - σ1 α̂ ẑ ρ
+ * (α̂ is still 0 after one step since ẑ was 0: eq. (17) rate is 0). */
+void test_second_step_integrates(void)
+{
+    epac_comp_out_f32_t out1;
+    epac_comp_out_f32_t out2;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.0f, 0.0f, 1e-3f, &out1));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.0f, 0.0f, 1e-3f, &out2));
+    TEST_ASSERT_TRUE(out2.zhat_m > 0.0f);      /* v = 1 > 0 drives ẑ up */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out2.alpha_hat);
+    /* u = 0 + 10.4 v + σ0 ẑ (α̂ = 0) */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 10.4f + 100.0f * out2.zhat_m, out2.u_n);
+}
+
+void test_input_rejected_gives_zero_force(void)
+{
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 0.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_TRUE(fabsf(out.u_n) > 1.0f);
+    const float bad[] = {NAN, INFINITY, -INFINITY};
+    for (unsigned i = 0; i < 3u; i++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, step(bad[i], 0.0f, 0.0f, 1e-3f, &out));
+        TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, out.u_n);
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, step(0.0f, bad[i], 0.0f, 1e-3f, &out));
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, step(0.0f, 0.0f, bad[i], 1e-3f, &out));
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, step(0.0f, 0.0f, 0.0f, bad[i], &out));
+    }
+    TEST_ASSERT_EQUAL_UINT32(12u, comp.counters.input_rejects);
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.steps);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, comp.out.u_n);
+    /* a good sample afterwards works again */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 0.0f, 0.0f, 1e-3f, &out));
+}
+
+/* dt must lie in (0, 2 dt_nominal]. */
+void test_dt_limits(void)
+{
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, step(0.0f, 0.0f, 0.0f, 0.0f, &out));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, step(0.0f, 0.0f, 0.0f, -1e-3f, &out));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, step(0.0f, 0.0f, 0.0f, 2.1e-3f, &out));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 0.0f, 0.0f, 2.0e-3f, &out));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 0.0f, 0.0f, 0.5e-3f, &out));
+}
+
+void test_force_limit_clips_and_counts(void)
+{
+    cfg.force_max_n = 100.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.5f, 2.0f, 1e-3f, &out));  /* 530.4 N */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 100.0f, out.u_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4f, out.u_cmd_n);
+    TEST_ASSERT_TRUE(out.saturated);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 0.5f, -2.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, -100.0f, out.u_n);
+    TEST_ASSERT_EQUAL_UINT32(2u, comp.counters.saturations);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_FALSE(out.saturated);
+}
+
+/* Drive a sine set-point through a crude plant model (the compensator's
+ * own belief, v' = (u - f)/m with f = 100 sgn(v)) under a tight limit; at
+ * every step after a clipped one, the change of α̂ must not move the
+ * commanded force further into the limit: -σ1 ẑ ρ Δα̂ has the opposite sign
+ * of the clip, or is zero.  Also the rule must actually fire. */
+void test_anti_windup_never_pushes_into_the_limit(void)
+{
+    cfg.force_max_n = 150.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    epac_friction_f32_t fr;
+    epac_friction_init_f32(&fr, &cfg.model);
+    float v = 0.0f;
+    epac_comp_out_f32_t prev = {0};
+    float rho_prev = 0.0f;
+    unsigned violations = 0u;
+    unsigned clipped_steps = 0u;
+    for (int n = 0; n < 4000; n++) {
+        const float t = (float)n * 1e-3f;
+        const float vd = 2.0f * sinf(5.0f * t);
+        const float vd_dot = 10.0f * cosf(5.0f * t);
+        epac_comp_out_f32_t out;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(v, vd, vd_dot, 1e-3f, &out));
+        if (n > 0 && prev.saturated) {
+            clipped_steps++;
+            const float dalpha = out.alpha_hat - prev.alpha_hat;
+            const float du = -cfg.model.sigma1_ns_per_m * prev.zhat_m * rho_prev * dalpha;
+            const float dir = (prev.u_cmd_n > 0.0f) ? 1.0f : -1.0f;
+            if (du * dir > 0.0f) {
+                violations++;
+            }
+        }
+        rho_prev = epac_rho_f32(&fr, v);
+        prev = out;
+        const float f = 100.0f * ((v > 0.0f) ? 1.0f : ((v < 0.0f) ? -1.0f : 0.0f));
+        v += 1e-3f * (out.u_n - f) / cfg.model.mass_kg;
+    }
+    TEST_ASSERT_GREATER_THAN_INT(100, (int)clipped_steps);
+    TEST_ASSERT_GREATER_THAN_INT(0, (int)comp.adapt.frozen_count);
+    TEST_ASSERT_EQUAL_INT(0, (int)violations);
+    TEST_ASSERT_TRUE(isfinite(comp.out.alpha_hat));
+}
+
+/* A velocity so large that k m ṽ overflows float: the step must not emit a
+ * non-finite force; it reports divergence, outputs 0 N and resets. */
+void test_divergence_resets_and_outputs_zero(void)
+{
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 0.0f, 0.0f, 1e-3f, &out));
+    const epac_status_t st = step(3.0e37f, 0.0f, 0.0f, 1e-3f, &out);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_DIVERGED, st);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, out.u_n);
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.diverged);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, comp.observer.zhat_m);
+    TEST_ASSERT_FALSE(comp.observer.primed);
+}
+
+void test_reset_restores_alpha_hat0(void)
+{
+    cfg.gains.alpha_hat0 = 0.25f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    epac_comp_out_f32_t out;
+    for (int n = 0; n < 500; n++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.2f, 0.0f, 1e-3f, &out));
+    }
+    TEST_ASSERT_TRUE(fabsf(out.alpha_hat - 0.25f) > 1e-4f);   /* it adapted */
+    TEST_ASSERT_TRUE(fabsf(out.zhat_m) > 1e-3f);
+    epac_compensator_reset_f32(&comp);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.25f, comp.adapt.alpha_hat);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, comp.observer.zhat_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, comp.observer.vhat_m_per_s);
+    TEST_ASSERT_EQUAL_UINT32(500u, comp.counters.steps);   /* counters kept */
+}
+
+void test_skip_keeps_estimates(void)
+{
+    epac_comp_out_f32_t out;
+    for (int n = 0; n < 200; n++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.2f, 0.0f, 1e-3f, &out));
+    }
+    const float zhat = comp.observer.zhat_m;
+    const float ahat = comp.adapt.alpha_hat;
+    epac_compensator_skip_f32(&comp);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, comp.out.u_n);
+    /* next sample only re-primes the integration: estimates unchanged */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.2f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, zhat, out.zhat_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, ahat, out.alpha_hat);
+}
+
+/* Same inputs, same outputs, bit for bit; and a run split in two halves
+ * over a copied instance equals the uninterrupted run. */
+void test_deterministic(void)
+{
+    epac_compensator_f32_t a;
+    epac_compensator_f32_t b;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&a, &cfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&b, &cfg, NULL));
+    epac_comp_out_f32_t oa;
+    epac_comp_out_f32_t ob;
+    for (int n = 0; n < 1000; n++) {
+        const float t = (float)n * 1e-3f;
+        const epac_comp_in_f32_t in = {0.9f * sinf(3.0f * t), sinf(3.0f * t), 3.0f * cosf(3.0f * t), 1e-3f};
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_step_f32(&a, &in, &oa));
+        if (n == 500) {
+            /* all state lives in the instance: move it through a copy while
+             * the original storage is scribbled over */
+            epac_compensator_f32_t copy = b;
+            memset(&b, 0xA5, sizeof(b));
+            b = copy;
+        }
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_step_f32(&b, &in, &ob));
+        TEST_ASSERT_EQUAL_MEMORY(&oa, &ob, sizeof(oa));
+    }
+}
+
+int main(void)
+{
+    UNITY_BEGIN();
+    RUN_TEST(test_bad_config_names_field_and_outputs_zero);
+    RUN_TEST(test_first_step_adaptive_by_hand);
+    RUN_TEST(test_first_step_modes_by_hand);
+    RUN_TEST(test_second_step_integrates);
+    RUN_TEST(test_input_rejected_gives_zero_force);
+    RUN_TEST(test_dt_limits);
+    RUN_TEST(test_force_limit_clips_and_counts);
+    RUN_TEST(test_anti_windup_never_pushes_into_the_limit);
+    RUN_TEST(test_divergence_resets_and_outputs_zero);
+    RUN_TEST(test_reset_restores_alpha_hat0);
+    RUN_TEST(test_skip_keeps_estimates);
+    RUN_TEST(test_deterministic);
+    return UNITY_END();
+}
