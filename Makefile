@@ -131,7 +131,7 @@ $(BUILD)/host/tests/unity_selftest.o: tests/unity_selftest/unity_selftest.c
 HOST_TESTS := $(TEST_NAMES:%=$(BUILD)/host/bin/%)
 ASAN_TESTS := $(TEST_NAMES:%=$(BUILD)/asan/bin/%)
 
-.PHONY: all firmware arm size sil test test-c test-asan test-selftest test-arm \
+.PHONY: all firmware arm size sil test test-c test-asan test-selftest test-arm test-rules \
         test-py bench venv clean help
 
 all: firmware $(BUILD)/bin/epac-sil
@@ -148,8 +148,7 @@ size: $(BUILD)/arm/libepac.a
 sil: $(BUILD)/bin/epac-sil
 	@sil/run-paper.sh $(BUILD)/bin/epac-sil $(BUILD)/out
 
-test: test-selftest test-c test-asan test-arm test-py
-	@echo "make test: all test groups passed"
+test: test-selftest test-rules test-c test-asan test-arm test-py
 
 test-c: $(HOST_TESTS) $(BUILD)/bin/epac-sil
 	@tests/run-c-tests.sh host $(HOST_TESTS)
@@ -157,6 +156,9 @@ test-c: $(HOST_TESTS) $(BUILD)/bin/epac-sil
 test-asan: $(ASAN_TESTS)
 	@ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	  tests/run-c-tests.sh asan $(ASAN_TESTS)
+
+test-rules:
+	@tests/check-firmware-rules.sh
 
 test-selftest: $(BUILD)/host/bin/unity_selftest
 	@tests/unity_selftest/check.sh $<

@@ -67,7 +67,7 @@ for bin in "$@"; do
     elif (( rc > 128 )); then
         why="crashed ($(signame "$rc"))"
     elif [[ -z $summary ]]; then
-        why="printed no Unity summary line (exit status $rc)"
+        why="ended without a Unity summary line (exit status $rc)"
     fi
 
     if [[ -z $why && -n $summary ]]; then
@@ -94,5 +94,5 @@ echo
 for p in ${problems[@]+"${problems[@]}"}; do
     echo "FAILED: $p"
 done
-echo "c-tests $label: $passed passed, $failed failed, $skipped skipped"
+echo "c-tests-$label: $passed passed, $failed failed, $skipped skipped"
 [[ ${#problems[@]} -eq 0 ]]

@@ -166,7 +166,7 @@ epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
             break;
         }
     }
-    if (st == EPAC_OK && ((int)cfg->mode < 0 || (int)cfg->mode >= (int)EPAC_MODE_COUNT)) {
+    if (st == EPAC_OK && (unsigned)cfg->mode >= (unsigned)EPAC_MODE_COUNT) {
         fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_MODE);
     }
 

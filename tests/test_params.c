@@ -1,0 +1,474 @@
+/*
+ * test_params.c - the runtime configuration (firmware/src/epac_params_f32.c):
+ * the defaults against the paper's Tables 1 and 2, every documented rejection
+ * path of epac_config_validate_f32 (status AND the field it names), the
+ * named-parameter table, get/set, and the status strings.
+ */
+#include "unity.h"
+
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include "epac/epac_params.h"
+#include "epac/epac_status.h"
+
+/* Tolerances, named by what they cover. */
+#define TOL_TABLE     1e-6f   /* a default vs its table value (O(1..200)) */
+#define TOL_SMALL     1e-9f   /* small defaults: v_s = 1e-3, dt = 1e-3 */
+#define TOL_ROUNDTRIP 0.0f    /* set then get must return the very same float */
+
+void setUp(void);
+void tearDown(void);
+void test_defaults_are_tables_1_and_2(void);
+void test_defaults_validate_ok(void);
+void test_bad_param_may_be_null(void);
+void test_non_positive_fields_rejected(void);
+void test_non_finite_fields_rejected(void);
+void test_non_finite_wins_over_later_checks(void);
+void test_fs_order(void);
+void test_kba_range(void);
+void test_force_max_range(void);
+void test_mode_range_in_struct(void);
+void test_observer_gain_unstable(void);
+void test_rate_too_slow_for_k(void);
+void test_param_table_names_unique_and_findable(void);
+void test_param_info_out_of_range(void);
+void test_param_get_set_roundtrip(void);
+void test_param_set_non_finite_refused(void);
+void test_param_mode_set(void);
+void test_param_unknown_id_refused(void);
+void test_status_strings_distinct(void);
+
+static epac_config_f32_t cfg;
+
+void setUp(void)
+{
+    epac_config_default_f32(&cfg);
+}
+
+void tearDown(void)
+{
+}
+
+/* ---- defaults ------------------------------------------------------------- */
+
+void test_defaults_are_tables_1_and_2(void)
+{
+    /* Table 1 */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 10.0f, cfg.model.mass_kg);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 100.0f, cfg.model.sigma0_n_per_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 10.0f, cfg.model.sigma1_ns_per_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 0.4f, cfg.model.sigma2_ns_per_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 50.0f, cfg.model.fc_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 200.0f, cfg.model.fs_n);
+    /* eq. (23) exp(-(1000 v)^2) -> v_s = 1e-3; eq. (24) -> k_ba = 0.7169 */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_SMALL, 1.0e-3f, cfg.model.vs_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 0.7169f, cfg.model.k_ba);
+    /* Table 2 */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 13.96f, cfg.gains.l1_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 0.6667f, cfg.gains.l2);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 100.0f, cfg.gains.k_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 10.0f, cfg.gains.ko);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 0.1f, cfg.gains.gamma);
+    /* project choices (MODEL.md): alpha_hat0 = 0, 1 kHz, no limit, adaptive */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 0.0f, cfg.gains.alpha_hat0);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_SMALL, 1.0e-3f, cfg.dt_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 0.0f, cfg.force_max_n);
+    TEST_ASSERT_EQUAL_INT(EPAC_MODE_ADAPTIVE, cfg.mode);
+}
+
+void test_defaults_validate_ok(void)
+{
+    epac_param_id_t bad = EPAC_PARAM_COUNT;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, &bad));
+}
+
+void test_bad_param_may_be_null(void)
+{
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+    cfg.model.mass_kg = 0.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_POSITIVE, epac_config_validate_f32(&cfg, NULL));
+}
+
+/* ---- validation: one bad field at a time ---------------------------------- */
+
+/* Write value into field id of a fresh default config (directly into the
+ * struct, not through epac_param_set_f32, which refuses non-finite values),
+ * validate, and check the status and the named field. */
+typedef struct {
+    epac_param_id_t id;
+    float value;
+    epac_status_t status;
+    epac_param_id_t named;
+} bad_case_t;
+
+static float *field_of(epac_config_f32_t *c, epac_param_id_t id)
+{
+    switch (id) {
+    case EPAC_PARAM_MASS:       return &c->model.mass_kg;
+    case EPAC_PARAM_SIGMA0:     return &c->model.sigma0_n_per_m;
+    case EPAC_PARAM_SIGMA1:     return &c->model.sigma1_ns_per_m;
+    case EPAC_PARAM_SIGMA2:     return &c->model.sigma2_ns_per_m;
+    case EPAC_PARAM_FC:         return &c->model.fc_n;
+    case EPAC_PARAM_FS:         return &c->model.fs_n;
+    case EPAC_PARAM_VS:         return &c->model.vs_m_per_s;
+    case EPAC_PARAM_KBA:        return &c->model.k_ba;
+    case EPAC_PARAM_L1:         return &c->gains.l1_per_s;
+    case EPAC_PARAM_L2:         return &c->gains.l2;
+    case EPAC_PARAM_K:          return &c->gains.k_per_s;
+    case EPAC_PARAM_KO:         return &c->gains.ko;
+    case EPAC_PARAM_GAMMA:      return &c->gains.gamma;
+    case EPAC_PARAM_ALPHA_HAT0: return &c->gains.alpha_hat0;
+    case EPAC_PARAM_DT:         return &c->dt_s;
+    case EPAC_PARAM_FORCE_MAX:  return &c->force_max_n;
+    default:                    return NULL;
+    }
+}
+
+static void run_bad_cases(const bad_case_t *cases, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        epac_config_default_f32(&cfg);
+        float *f = field_of(&cfg, cases[i].id);
+        TEST_ASSERT_NOT_NULL(f);
+        *f = cases[i].value;
+        epac_param_id_t bad = EPAC_PARAM_NONE;
+        const epac_status_t st = epac_config_validate_f32(&cfg, &bad);
+        const epac_param_info_t *info = epac_param_info(cases[i].named);
+        TEST_ASSERT_NOT_NULL(info);
+        TEST_ASSERT_EQUAL_INT_MESSAGE(cases[i].status, st, info->name);
+        TEST_ASSERT_EQUAL_INT_MESSAGE(cases[i].named, bad, info->name);
+    }
+}
+
+void test_non_positive_fields_rejected(void)
+{
+    /* eq. (2) needs σ0, σ1, σ2 > 0; m, f_m, v_s > 0; k, k_o, γ, dt > 0.
+     * Both 0 and a negative value for each. */
+    static const bad_case_t cases[] = {
+        {EPAC_PARAM_MASS, 0.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_MASS},
+        {EPAC_PARAM_MASS, -10.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_MASS},
+        {EPAC_PARAM_SIGMA0, 0.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_SIGMA0},
+        {EPAC_PARAM_SIGMA0, -1.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_SIGMA0},
+        {EPAC_PARAM_SIGMA1, 0.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_SIGMA1},
+        {EPAC_PARAM_SIGMA1, -1.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_SIGMA1},
+        {EPAC_PARAM_SIGMA2, 0.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_SIGMA2},
+        {EPAC_PARAM_SIGMA2, -0.4f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_SIGMA2},
+        {EPAC_PARAM_FC, 0.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_FC},
+        {EPAC_PARAM_FC, -50.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_FC},
+        {EPAC_PARAM_VS, 0.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_VS},
+        {EPAC_PARAM_VS, -1.0e-3f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_VS},
+        {EPAC_PARAM_K, 0.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_K},
+        {EPAC_PARAM_K, -100.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_K},
+        {EPAC_PARAM_KO, 0.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_KO},
+        {EPAC_PARAM_KO, -10.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_KO},
+        {EPAC_PARAM_GAMMA, 0.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_GAMMA},
+        {EPAC_PARAM_GAMMA, -0.1f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_GAMMA},
+        {EPAC_PARAM_DT, 0.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_DT},
+        {EPAC_PARAM_DT, -1.0e-3f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_DT},
+    };
+    run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
+}
+
+void test_non_finite_fields_rejected(void)
+{
+    static const bad_case_t cases[] = {
+        {EPAC_PARAM_MASS, NAN, EPAC_ERR_NOT_FINITE, EPAC_PARAM_MASS},
+        {EPAC_PARAM_SIGMA0, INFINITY, EPAC_ERR_NOT_FINITE, EPAC_PARAM_SIGMA0},
+        {EPAC_PARAM_FS, -INFINITY, EPAC_ERR_NOT_FINITE, EPAC_PARAM_FS},
+        {EPAC_PARAM_KBA, NAN, EPAC_ERR_NOT_FINITE, EPAC_PARAM_KBA},
+        {EPAC_PARAM_L1, NAN, EPAC_ERR_NOT_FINITE, EPAC_PARAM_L1},
+        {EPAC_PARAM_L1, INFINITY, EPAC_ERR_NOT_FINITE, EPAC_PARAM_L1},
+        {EPAC_PARAM_L2, -INFINITY, EPAC_ERR_NOT_FINITE, EPAC_PARAM_L2},
+        {EPAC_PARAM_ALPHA_HAT0, NAN, EPAC_ERR_NOT_FINITE, EPAC_PARAM_ALPHA_HAT0},
+        {EPAC_PARAM_ALPHA_HAT0, INFINITY, EPAC_ERR_NOT_FINITE, EPAC_PARAM_ALPHA_HAT0},
+        {EPAC_PARAM_DT, NAN, EPAC_ERR_NOT_FINITE, EPAC_PARAM_DT},
+        {EPAC_PARAM_FORCE_MAX, INFINITY, EPAC_ERR_NOT_FINITE, EPAC_PARAM_FORCE_MAX},
+    };
+    run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
+}
+
+void test_non_finite_wins_over_later_checks(void)
+{
+    /* finiteness is checked first ("comparisons with NaN lie"): a NaN in a
+     * later field is reported even though m = 0 is also bad */
+    cfg.model.mass_kg = 0.0f;
+    cfg.gains.gamma = NAN;
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_config_validate_f32(&cfg, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_GAMMA, bad);
+}
+
+void test_fs_order(void)
+{
+    static const bad_case_t cases[] = {
+        /* f_M < f_m = 50 -> ORDER naming fs */
+        {EPAC_PARAM_FS, 49.0f, EPAC_ERR_ORDER, EPAC_PARAM_FS},
+        {EPAC_PARAM_FS, 0.0f, EPAC_ERR_ORDER, EPAC_PARAM_FS},
+    };
+    run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
+    /* f_M == f_m (no Stribeck peak) is allowed */
+    epac_config_default_f32(&cfg);
+    cfg.model.fs_n = cfg.model.fc_n;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+}
+
+void test_kba_range(void)
+{
+    /* k_ba must lie in the open interval (0, 1) */
+    static const bad_case_t cases[] = {
+        {EPAC_PARAM_KBA, 0.0f, EPAC_ERR_RANGE, EPAC_PARAM_KBA},
+        {EPAC_PARAM_KBA, 1.0f, EPAC_ERR_RANGE, EPAC_PARAM_KBA},
+        {EPAC_PARAM_KBA, -0.5f, EPAC_ERR_RANGE, EPAC_PARAM_KBA},
+        {EPAC_PARAM_KBA, 1.5f, EPAC_ERR_RANGE, EPAC_PARAM_KBA},
+    };
+    run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
+    epac_config_default_f32(&cfg);
+    cfg.model.k_ba = 0.999f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+}
+
+void test_force_max_range(void)
+{
+    static const bad_case_t cases[] = {
+        {EPAC_PARAM_FORCE_MAX, -1.0f, EPAC_ERR_RANGE, EPAC_PARAM_FORCE_MAX},
+    };
+    run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
+    /* 0 = no limit, and a positive limit, are fine */
+    epac_config_default_f32(&cfg);
+    cfg.force_max_n = 500.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+}
+
+void test_mode_range_in_struct(void)
+{
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    cfg.mode = EPAC_MODE_COUNT;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_config_validate_f32(&cfg, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_MODE, bad);
+    cfg.mode = (epac_mode_t)-1;
+    bad = EPAC_PARAM_NONE;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_config_validate_f32(&cfg, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_MODE, bad);
+    cfg.mode = EPAC_MODE_NONE;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+}
+
+void test_observer_gain_unstable(void)
+{
+    /* A - Lc Hurwitz <=> l1 > -(σ1+σ2)/m = -10.4/10 = -1.04 and l2 < 1 */
+    static const bad_case_t cases[] = {
+        {EPAC_PARAM_L2, 1.0f, EPAC_ERR_UNSTABLE, EPAC_PARAM_L2},
+        {EPAC_PARAM_L2, 1.5f, EPAC_ERR_UNSTABLE, EPAC_PARAM_L2},
+        {EPAC_PARAM_L1, -2.0f, EPAC_ERR_UNSTABLE, EPAC_PARAM_L1},
+        {EPAC_PARAM_L1, -1.05f, EPAC_ERR_UNSTABLE, EPAC_PARAM_L1},  /* trace +0.01 */
+    };
+    run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
+    /* just inside both bounds: trace of A - Lc = -(σ1+σ2)/m - l1
+     * = -1.04 + 1.0 = -0.04 < 0 and det = σ0 (1 - l2)/m = 0.1 > 0 */
+    epac_config_default_f32(&cfg);
+    cfg.gains.l1_per_s = -1.0f;
+    cfg.gains.l2 = 0.99f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+}
+
+void test_rate_too_slow_for_k(void)
+{
+    /* k dt <= 1 required.  dt = 1/128 s is exact in float: k = 128 gives
+     * k dt = 1 exactly (accepted), k = 129 gives 1.0078 (UNSTABLE, dt). */
+    cfg.dt_s = 0.0078125f;
+    cfg.gains.k_per_s = 128.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+    cfg.gains.k_per_s = 129.0f;
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNSTABLE, epac_config_validate_f32(&cfg, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_DT, bad);
+    /* default k = 100 with dt = 20 ms: k dt = 2 */
+    epac_config_default_f32(&cfg);
+    cfg.dt_s = 0.02f;
+    bad = EPAC_PARAM_NONE;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNSTABLE, epac_config_validate_f32(&cfg, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_DT, bad);
+}
+
+/* ---- parameter table ------------------------------------------------------ */
+
+void test_param_table_names_unique_and_findable(void)
+{
+    for (int i = (int)EPAC_PARAM_NONE + 1; i < (int)EPAC_PARAM_COUNT; i++) {
+        const epac_param_info_t *info = epac_param_info((epac_param_id_t)i);
+        TEST_ASSERT_NOT_NULL(info);
+        TEST_ASSERT_EQUAL_INT(i, info->id);
+        TEST_ASSERT_NOT_NULL(info->name);
+        TEST_ASSERT_NOT_NULL(info->unit);
+        TEST_ASSERT_NOT_NULL(info->doc);
+        TEST_ASSERT_TRUE(info->name[0] != '\0');
+        TEST_ASSERT_TRUE(info->unit[0] != '\0');
+        TEST_ASSERT_TRUE(info->doc[0] != '\0');
+        /* find(name) round-trips */
+        TEST_ASSERT_EQUAL_INT_MESSAGE(i, epac_param_find(info->name), info->name);
+        for (int j = i + 1; j < (int)EPAC_PARAM_COUNT; j++) {
+            const epac_param_info_t *other = epac_param_info((epac_param_id_t)j);
+            TEST_ASSERT_NOT_NULL(other);
+            TEST_ASSERT_FALSE_MESSAGE(strcmp(info->name, other->name) == 0, info->name);
+        }
+    }
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_NONE, epac_param_find("nope"));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_NONE, epac_param_find(""));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_NONE, epac_param_find(NULL));
+    /* a few names the front ends rely on */
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_MASS, epac_param_find("m"));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_SIGMA0, epac_param_find("sigma0"));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_MODE, epac_param_find("mode"));
+}
+
+void test_param_info_out_of_range(void)
+{
+    TEST_ASSERT_NULL(epac_param_info(EPAC_PARAM_NONE));
+    TEST_ASSERT_NULL(epac_param_info(EPAC_PARAM_COUNT));
+    TEST_ASSERT_NULL(epac_param_info((epac_param_id_t)-1));
+    TEST_ASSERT_NULL(epac_param_info((epac_param_id_t)200));
+}
+
+void test_param_get_set_roundtrip(void)
+{
+    for (int i = (int)EPAC_PARAM_NONE + 1; i < (int)EPAC_PARAM_COUNT; i++) {
+        const epac_param_id_t id = (epac_param_id_t)i;
+        if (id == EPAC_PARAM_MODE) {
+            continue;   /* test_param_mode_set */
+        }
+        epac_config_default_f32(&cfg);
+        const float value = 1.25f + 0.5f * (float)i;   /* distinct per id */
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_set_f32(&cfg, id, value));
+        /* lands in the right struct field ... */
+        const float *f = field_of(&cfg, id);
+        TEST_ASSERT_NOT_NULL(f);
+        TEST_ASSERT_FLOAT_WITHIN_MESSAGE(TOL_ROUNDTRIP, value, *f,
+                                         epac_param_info(id)->name);
+        /* ... and only there: every other field still has its default */
+        epac_config_f32_t ref;
+        epac_config_default_f32(&ref);
+        *field_of(&ref, id) = value;
+        TEST_ASSERT_TRUE_MESSAGE(memcmp(&ref, &cfg, sizeof(cfg)) == 0,
+                                 epac_param_info(id)->name);
+        /* ... and get reads it back */
+        float got = -1.0f;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_get_f32(&cfg, id, &got));
+        TEST_ASSERT_FLOAT_WITHIN_MESSAGE(TOL_ROUNDTRIP, value, got,
+                                         epac_param_info(id)->name);
+    }
+    /* get of the defaults gives the table values */
+    epac_config_default_f32(&cfg);
+    float got = 0.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_get_f32(&cfg, EPAC_PARAM_MASS, &got));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 10.0f, got);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_get_f32(&cfg, EPAC_PARAM_L2, &got));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 0.6667f, got);
+}
+
+void test_param_set_non_finite_refused(void)
+{
+    for (int i = (int)EPAC_PARAM_NONE + 1; i < (int)EPAC_PARAM_COUNT; i++) {
+        const epac_param_id_t id = (epac_param_id_t)i;
+        epac_config_default_f32(&cfg);
+        const epac_config_f32_t before = cfg;
+        TEST_ASSERT_EQUAL_INT_MESSAGE(EPAC_ERR_NOT_FINITE,
+                                      epac_param_set_f32(&cfg, id, NAN),
+                                      epac_param_info(id)->name);
+        TEST_ASSERT_EQUAL_INT_MESSAGE(EPAC_ERR_NOT_FINITE,
+                                      epac_param_set_f32(&cfg, id, INFINITY),
+                                      epac_param_info(id)->name);
+        TEST_ASSERT_EQUAL_INT_MESSAGE(EPAC_ERR_NOT_FINITE,
+                                      epac_param_set_f32(&cfg, id, -INFINITY),
+                                      epac_param_info(id)->name);
+        /* the config is left untouched */
+        TEST_ASSERT_TRUE_MESSAGE(memcmp(&before, &cfg, sizeof(cfg)) == 0,
+                                 epac_param_info(id)->name);
+    }
+}
+
+void test_param_mode_set(void)
+{
+    static const epac_mode_t modes[] = {EPAC_MODE_ADAPTIVE, EPAC_MODE_VISCOUS,
+                                        EPAC_MODE_NONE};
+    for (size_t i = 0; i < sizeof(modes) / sizeof(modes[0]); i++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK,
+                              epac_param_set_f32(&cfg, EPAC_PARAM_MODE, (float)i));
+        TEST_ASSERT_EQUAL_INT(modes[i], cfg.mode);
+        float got = -1.0f;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_get_f32(&cfg, EPAC_PARAM_MODE, &got));
+        TEST_ASSERT_FLOAT_WITHIN(TOL_ROUNDTRIP, (float)i, got);
+    }
+    /* 3 (= COUNT), -1 and a non-integer are out of range; mode unchanged */
+    cfg.mode = EPAC_MODE_VISCOUS;
+    static const float refused[] = {3.0f, -1.0f, 0.5f, 1.0001f, 100.0f};
+    for (size_t i = 0; i < sizeof(refused) / sizeof(refused[0]); i++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE,
+                              epac_param_set_f32(&cfg, EPAC_PARAM_MODE, refused[i]));
+        TEST_ASSERT_EQUAL_INT(EPAC_MODE_VISCOUS, cfg.mode);
+    }
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE,
+                          epac_param_set_f32(&cfg, EPAC_PARAM_MODE, NAN));
+    TEST_ASSERT_EQUAL_INT(EPAC_MODE_VISCOUS, cfg.mode);
+}
+
+void test_param_unknown_id_refused(void)
+{
+    static const int ids[] = {(int)EPAC_PARAM_NONE, (int)EPAC_PARAM_COUNT, -1, 99};
+    for (size_t i = 0; i < sizeof(ids) / sizeof(ids[0]); i++) {
+        const epac_param_id_t id = (epac_param_id_t)ids[i];
+        const epac_config_f32_t before = cfg;
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNKNOWN_PARAM, epac_param_set_f32(&cfg, id, 1.0f));
+        TEST_ASSERT_TRUE(memcmp(&before, &cfg, sizeof(cfg)) == 0);
+        float got = 12.5f;
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNKNOWN_PARAM, epac_param_get_f32(&cfg, id, &got));
+        TEST_ASSERT_FLOAT_WITHIN(TOL_ROUNDTRIP, 12.5f, got);   /* not written */
+    }
+}
+
+/* ---- status strings ------------------------------------------------------- */
+
+void test_status_strings_distinct(void)
+{
+    TEST_ASSERT_EQUAL_STRING("ok", epac_status_str(EPAC_OK));
+    TEST_ASSERT_EQUAL_STRING("not-finite", epac_status_str(EPAC_ERR_NOT_FINITE));
+    for (int i = 0; i < (int)EPAC_STATUS_COUNT; i++) {
+        const char *s = epac_status_str((epac_status_t)i);
+        TEST_ASSERT_NOT_NULL(s);
+        TEST_ASSERT_TRUE(s[0] != '\0');
+        for (int j = i + 1; j < (int)EPAC_STATUS_COUNT; j++) {
+            const char *t = epac_status_str((epac_status_t)j);
+            TEST_ASSERT_NOT_NULL(t);
+            TEST_ASSERT_FALSE_MESSAGE(strcmp(s, t) == 0, s);
+        }
+    }
+    /* an out-of-range value still gives a usable string */
+    TEST_ASSERT_NOT_NULL(epac_status_str(EPAC_STATUS_COUNT));
+    TEST_ASSERT_NOT_NULL(epac_status_str((epac_status_t)77));
+}
+
+int main(void)
+{
+    UNITY_BEGIN();
+    RUN_TEST(test_defaults_are_tables_1_and_2);
+    RUN_TEST(test_defaults_validate_ok);
+    RUN_TEST(test_bad_param_may_be_null);
+    RUN_TEST(test_non_positive_fields_rejected);
+    RUN_TEST(test_non_finite_fields_rejected);
+    RUN_TEST(test_non_finite_wins_over_later_checks);
+    RUN_TEST(test_fs_order);
+    RUN_TEST(test_kba_range);
+    RUN_TEST(test_force_max_range);
+    RUN_TEST(test_mode_range_in_struct);
+    RUN_TEST(test_observer_gain_unstable);
+    RUN_TEST(test_rate_too_slow_for_k);
+    RUN_TEST(test_param_table_names_unique_and_findable);
+    RUN_TEST(test_param_info_out_of_range);
+    RUN_TEST(test_param_get_set_roundtrip);
+    RUN_TEST(test_param_set_non_finite_refused);
+    RUN_TEST(test_param_mode_set);
+    RUN_TEST(test_param_unknown_id_refused);
+    RUN_TEST(test_status_strings_distinct);
+    return UNITY_END();
+}
