@@ -29,7 +29,7 @@ CSTD    := -std=c11
 INC_FW  := -Ifirmware/include -Ihal
 INC_SIL := $(INC_FW) -Isil
 
-HOST_CFLAGS := $(CSTD) $(WARN) -O2 -g -fno-fast-math
+HOST_CFLAGS := $(CSTD) $(WARN) -O3 -g -fno-fast-math
 ASAN_CFLAGS := $(CSTD) $(WARN) -O1 -g -fno-omit-frame-pointer \
                -fsanitize=address,undefined -fno-sanitize-recover=all
 ASAN_LDFLAGS := -fsanitize=address,undefined

@@ -56,7 +56,7 @@ int main(void)
     qsort(speed, SIL_REPEATS, sizeof(speed[0]), cmp_double);
     printf("SIL speed, sine 10 s, %.0f Hz, %u substeps, no trace: best %.0fx real time, "
            "median %.0fx (%d runs; rms |v-vd| %.6f m/s)\n",
-           1.0 / (double)rc.fw.dt_s, rc.world.substeps, speed[SIL_REPEATS - 1],
+           rc.rate_hz, rc.world.substeps, speed[SIL_REPEATS - 1],
            speed[SIL_REPEATS / 2], SIL_REPEATS, res.metrics.rms_err_m_per_s);
 
     epac_config_f32_t cfg;
@@ -81,7 +81,7 @@ int main(void)
         ns[b] = (now_s() - t0) * 1e9 / STEPS_PER_BATCH;
     }
     qsort(ns, STEP_BATCHES, sizeof(ns[0]), cmp_double);
-    printf("compensator step (host, -O2, incl. the sinf/cosf of the synthetic input): "
+    printf("compensator step (host, -O3, incl. the sinf/cosf of the synthetic input): "
            "best %.1f ns, median %.1f ns (%d x %d steps)\n",
            ns[0], ns[STEP_BATCHES / 2], STEP_BATCHES, STEPS_PER_BATCH);
     (void)sink;

@@ -182,6 +182,9 @@ static int apply_set(sil_run_config_t *rc, const char *arg)
     if (st != EPAC_OK) {
         return fail_usage("--set %s: value rejected (%s)", name, epac_status_str(st));
     }
+    if (id == EPAC_PARAM_DT && v > 0.0) {
+        rc->rate_hz = 1.0 / v;    /* dt and --rate are one setting */
+    }
     double *pf = plant_field(&rc->world.plant, name);
     if (pf != NULL) {
         *pf = v;    /* a bare model name keeps firmware and plant matched */
@@ -245,7 +248,7 @@ static int write_summary(const char *path, const char *scenario, const sil_run_c
     fprintf(f, "\",\n");
     fprintf(f, "  \"mode\": \"%s\",\n", mode_names[rc->fw.mode]);
     fprintf(f, "  \"duration_s\": %.9g,\n", rc->duration_s);
-    fprintf(f, "  \"rate_hz\": %.9g,\n", 1.0 / (double)rc->fw.dt_s);
+    fprintf(f, "  \"rate_hz\": %.9g,\n", rc->rate_hz);
     fprintf(f, "  \"substeps\": %u,\n", rc->world.substeps);
     fprintf(f, "  \"seed\": %llu,\n", (unsigned long long)seed);
     fprintf(f, "  \"ticks\": %llu,\n", (unsigned long long)r->ticks);
@@ -344,6 +347,7 @@ int main(int argc, char **argv)
             if (!parse_double(val, &d) || !(d >= 1.0) || d > 1.0e6) {
                 return fail_usage("--rate: '%s' is not a rate in [1, 1e6] Hz%s", val, "");
             }
+            rc.rate_hz = d;
             rc.fw.dt_s = (float)(1.0 / d);
         } else if (strcmp(key, "--substeps") == 0) {
             if (!parse_u64(val, &u) || u < 1u || u > 100000u) {
@@ -437,7 +441,7 @@ int main(int argc, char **argv)
     }
     const sil_metrics_result_t *m = &res.metrics;
     printf("%s: %s, mode %s, %.6g s at %.6g Hz, %u substeps, %llu ticks\n", PROG, scenario,
-           mode_names[rc.fw.mode], rc.duration_s, 1.0 / (double)rc.fw.dt_s,
+           mode_names[rc.fw.mode], rc.duration_s, rc.rate_hz,
            rc.world.substeps, (unsigned long long)res.ticks);
     printf("  RMS |v - vd|   %.6f m/s   (t >= %g s, %llu samples)\n", m->rms_err_m_per_s,
            rc.metrics.t_start_s, (unsigned long long)m->n_window);

@@ -7,6 +7,8 @@
 #include <stdbool.h>
 #include <stddef.h>
 
+#define METRICS_TIME_SLACK_S 1.0e-9
+
 void sil_metrics_config_default(sil_metrics_config_t *cfg)
 {
     if (cfg == NULL) {
@@ -93,10 +95,13 @@ int sil_metrics_add(sil_metrics_t *m, const sil_metrics_sample_t *s)
     m->max_abs_u_n = fmax(m->max_abs_u_n, fabs(s->u_n));
     m->n_total++;
 
-    if (s->t_s < m->cfg.t_start_s) {
+    /* Window edges are compared with a 1 ns slack: tick times are n dt in
+     * double, so t = 1.2 s may come out as 1.19999999999999996 s, and the
+     * boundary sample must not depend on that last bit. */
+    if (s->t_s < m->cfg.t_start_s - METRICS_TIME_SLACK_S) {
         return 0;
     }
-    if (s->time_since_edge_s < m->cfg.exclude_after_edge_s) {
+    if (s->time_since_edge_s < m->cfg.exclude_after_edge_s - METRICS_TIME_SLACK_S) {
         m->n_excluded++;
         return 0;
     }

@@ -69,10 +69,19 @@ int sil_plant_params_validate(const sil_plant_params_t *p, const char **bad_fiel
 }
 
 /* Unsigned Stribeck curve, the bracket of eq. (23); between f_m and f_M. */
+/* exp(-x) is exactly 0.0 in double for x >= 746 (the smallest subnormal is
+ * e^-744.4), so skipping the call there changes no bit of the result; it
+ * saves libm's underflow path on every evaluation while sliding. */
+#define STRIBECK_EXP_ZERO_ARG 746.0
+
 static double stribeck_mag_n(const sil_plant_params_t *p, double v_m_per_s)
 {
     const double r = v_m_per_s / p->vs_m_per_s;
-    return p->fc_n + (p->fs_n - p->fc_n) * exp(-(r * r));
+    const double x = r * r;
+    if (x >= STRIBECK_EXP_ZERO_ARG) {
+        return p->fc_n;
+    }
+    return p->fc_n + (p->fs_n - p->fc_n) * exp(-x);
 }
 
 double sil_fss(const sil_plant_params_t *p, double v_m_per_s)

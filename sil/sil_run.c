@@ -22,6 +22,7 @@ void sil_run_config_default(sil_run_config_t *rc)
     epac_config_default_f32(&rc->fw);
     sil_world_config_default(&rc->world);
     sil_metrics_config_default(&rc->metrics);
+    rc->rate_hz = 1000.0;
     rc->duration_s = 10.0;
     rc->decimate = 1u;
 }
@@ -30,10 +31,15 @@ int sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE *trace,
             sil_run_result_t *res, char *err, size_t err_len)
 {
     memset(res, 0, sizeof(*res));
-    if (!(rc->duration_s > 0.0) || !isfinite(rc->duration_s) || rc->decimate < 1u) {
-        snprintf(err, err_len, "duration must be > 0 and decimate >= 1");
+    if (!(rc->duration_s > 0.0) || !isfinite(rc->duration_s) || rc->decimate < 1u ||
+        !(rc->rate_hz > 0.0) || !isfinite(rc->rate_hz)) {
+        snprintf(err, err_len, "duration and rate must be > 0 and decimate >= 1");
         return -1;
     }
+    /* the firmware's period is the float nearest to the SIL's exact one */
+    const double dt = 1.0 / rc->rate_hz;
+    epac_config_f32_t fw = rc->fw;
+    fw.dt_s = (float)dt;
     const char *bad = NULL;
     sil_world_t world;
     if (sil_world_init(&world, &rc->world, &bad) != 0) {
@@ -50,7 +56,7 @@ int sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE *trace,
 
     epac_app_t app;
     epac_param_id_t bad_param = EPAC_PARAM_NONE;
-    epac_status_t st = epac_app_init(&app, &rc->fw, &bad_param);
+    epac_status_t st = epac_app_init(&app, &fw, &bad_param);
     if (st == EPAC_OK) {
         st = epac_hal_init();
     }
@@ -63,7 +69,6 @@ int sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE *trace,
     }
     epac_app_enable(&app, true);
 
-    const double dt = (double)rc->fw.dt_s;
     const uint64_t n_ticks = (uint64_t)llround(rc->duration_s / dt);
     if (trace != NULL) {
         fprintf(trace, "%s\n", sil_trace_header);

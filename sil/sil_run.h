@@ -14,7 +14,9 @@
 #include "sil_world.h"
 
 typedef struct {
-    epac_config_f32_t fw;          /* firmware config; fw.dt_s is the period */
+    epac_config_f32_t fw;          /* firmware config; its dt_s is set from rate_hz */
+    double rate_hz;                /* control rate, Hz; the SIL's clock runs in
+                                      exact steps of 1/rate_hz (double) */
     sil_world_config_t world;      /* plant, actuator, sensor, substeps */
     sil_metrics_config_t metrics;  /* metric window */
     double duration_s;             /* simulated time, s */
@@ -31,7 +33,7 @@ typedef struct {
     double x_final_m;              /* plant position at the end, m */
 } sil_run_result_t;
 
-/** Paper defaults: firmware Tables 1-2 at 1 kHz, matched plant, ideal sensor
+/** Paper defaults: firmware Tables 1-2 at 1 kHz (rate_hz = 1000), matched plant, ideal sensor
  *  and actuator, 10 substeps, metrics from 1 s, 10 s, no decimation. */
 void sil_run_config_default(sil_run_config_t *rc);
 
