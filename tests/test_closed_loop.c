@@ -28,6 +28,7 @@ void test_same_seed_same_trace_bytes(void);
 void test_force_limit_run_stays_bounded(void);
 void test_encoder_and_noise_run_tracks(void);
 void test_bad_firmware_parameter_is_refused(void);
+void test_slow_motion_printed_sign_fails_lyapunov_sign_tracks(void);
 
 static sil_run_config_t rc;
 static sil_scenario_t sc;
@@ -169,6 +170,26 @@ void test_encoder_and_noise_run_tracks(void)
     TEST_ASSERT_TRUE(r.metrics.alpha_max <= ALPHA_HAT_HI);
 }
 
+/* Slow motion keeps q = α̂ ρ below the 6.59 1/s bound of the printed sign
+ * (see epac_observer.h): a 0.1 m/s sine.  As printed, the observer error
+ * grows until tracking is lost (α̂ runs away); with ko_sign = +1 the loop
+ * tracks to a few um/s.  Both facts are asserted, with margin. */
+void test_slow_motion_printed_sign_fails_lyapunov_sign_tracks(void)
+{
+    sil_run_result_t printed;
+    sil_run_result_t lyap;
+    run("sine:0.1:1", &printed);
+    print_metrics("sine 0.1 m/s, ko_sign -1", &printed);
+    rc.fw.gains.ko_sign = 1.0f;
+    run("sine:0.1:1", &lyap);
+    print_metrics("sine 0.1 m/s, ko_sign +1", &lyap);
+    TEST_ASSERT_TRUE(printed.metrics.rms_err_m_per_s > 0.05);
+    TEST_ASSERT_TRUE(printed.metrics.alpha_max > 5.0);
+    TEST_ASSERT_TRUE(lyap.metrics.rms_err_m_per_s < 1.0e-4);
+    TEST_ASSERT_TRUE(lyap.metrics.max_abs_err_m_per_s < 1.0e-4);
+    TEST_ASSERT_TRUE(lyap.metrics.rms_zerr_m < 1.0e-4);
+}
+
 void test_bad_firmware_parameter_is_refused(void)
 {
     rc.fw.gains.gamma = -1.0f;
@@ -188,5 +209,6 @@ int main(void)
     RUN_TEST(test_force_limit_run_stays_bounded);
     RUN_TEST(test_encoder_and_noise_run_tracks);
     RUN_TEST(test_bad_firmware_parameter_is_refused);
+    RUN_TEST(test_slow_motion_printed_sign_fails_lyapunov_sign_tracks);
     return UNITY_END();
 }

@@ -28,6 +28,7 @@ void test_non_finite_fields_rejected(void);
 void test_non_finite_wins_over_later_checks(void);
 void test_fs_order(void);
 void test_kba_range(void);
+void test_ko_sign_range(void);
 void test_force_max_range(void);
 void test_mode_range_in_struct(void);
 void test_observer_gain_unstable(void);
@@ -122,6 +123,7 @@ static float *field_of(epac_config_f32_t *c, epac_param_id_t id)
     case EPAC_PARAM_ALPHA_HAT0: return &c->gains.alpha_hat0;
     case EPAC_PARAM_DT:         return &c->dt_s;
     case EPAC_PARAM_FORCE_MAX:  return &c->force_max_n;
+    case EPAC_PARAM_KO_SIGN:    return &c->gains.ko_sign;
     default:                    return NULL;
     }
 }
@@ -211,6 +213,22 @@ void test_fs_order(void)
     /* f_M == f_m (no Stribeck peak) is allowed */
     epac_config_default_f32(&cfg);
     cfg.model.fs_n = cfg.model.fc_n;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+}
+
+/* ko_sign: exactly -1 (printed eq. (14), the default) or +1. */
+void test_ko_sign_range(void)
+{
+    static const bad_case_t cases[] = {
+        {EPAC_PARAM_KO_SIGN, 0.0f, EPAC_ERR_RANGE, EPAC_PARAM_KO_SIGN},
+        {EPAC_PARAM_KO_SIGN, 0.5f, EPAC_ERR_RANGE, EPAC_PARAM_KO_SIGN},
+        {EPAC_PARAM_KO_SIGN, -2.0f, EPAC_ERR_RANGE, EPAC_PARAM_KO_SIGN},
+        {EPAC_PARAM_KO_SIGN, NAN, EPAC_ERR_NOT_FINITE, EPAC_PARAM_KO_SIGN},
+    };
+    run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
+    epac_config_default_f32(&cfg);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ROUNDTRIP, -1.0f, cfg.gains.ko_sign);
+    cfg.gains.ko_sign = 1.0f;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
 }
 
@@ -459,6 +477,7 @@ int main(void)
     RUN_TEST(test_non_finite_wins_over_later_checks);
     RUN_TEST(test_fs_order);
     RUN_TEST(test_kba_range);
+    RUN_TEST(test_ko_sign_range);
     RUN_TEST(test_force_max_range);
     RUN_TEST(test_mode_range_in_struct);
     RUN_TEST(test_observer_gain_unstable);

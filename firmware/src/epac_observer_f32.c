@@ -24,12 +24,14 @@ void epac_observer_init_f32(epac_observer_f32_t *S, const epac_config_f32_t *cfg
     S->inv_mass_per_kg = inv_m;
     S->b1_per_s = b1;
     S->a12_n_per_m_kg = -m->sigma0_n_per_m * inv_m;
-    /* rows of M without the q terms, and w, from eq. (14) expanded (header) */
+    /* rows of M without the q terms, and w, from eq. (14) expanded (header);
+     * sk = ko_sign k_o is the signed injection gain (-k_o as printed) */
+    const float sk = g->ko_sign * g->ko;
     S->m11_per_s = -(m->sigma1_ns_per_m + m->sigma2_ns_per_m) * inv_m
-                   - g->l1_per_s + g->ko * b1;
-    S->m21 = 1.0f - g->l2 - g->ko;
-    S->w1_per_s = g->l1_per_s - g->ko * b1;
-    S->w2 = g->l2 + g->ko;
+                   - g->l1_per_s - sk * b1;
+    S->m21 = 1.0f - g->l2 + sk;
+    S->w1_per_s = g->l1_per_s + sk * b1;
+    S->w2 = g->l2 - sk;
     epac_observer_reset_f32(S);
 }
 

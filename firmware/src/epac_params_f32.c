@@ -29,6 +29,7 @@ void epac_config_default_f32(epac_config_f32_t *cfg)
     cfg->gains.ko = 10.0f;
     cfg->gains.gamma = 0.1f;
     cfg->gains.alpha_hat0 = 0.0f;   /* project choice, MODEL.md */
+    cfg->gains.ko_sign = -1.0f;     /* eq. (14) as printed, MODEL.md */
     cfg->dt_s = 1.0f / (float)EPAC_CTRL_RATE_HZ_DEFAULT;
     cfg->force_max_n = 0.0f;        /* the paper's force is unbounded */
     cfg->mode = EPAC_MODE_ADAPTIVE;
@@ -53,6 +54,7 @@ static const epac_param_info_t param_table[EPAC_PARAM_COUNT] = {
     [EPAC_PARAM_DT] = {EPAC_PARAM_DT, "dt", "s", "control period, k*dt <= 1"},
     [EPAC_PARAM_FORCE_MAX] = {EPAC_PARAM_FORCE_MAX, "force_max", "N", "force limit, 0 = none"},
     [EPAC_PARAM_MODE] = {EPAC_PARAM_MODE, "mode", "-", "0 adaptive, 1 viscous, 2 none"},
+    [EPAC_PARAM_KO_SIGN] = {EPAC_PARAM_KO_SIGN, "ko_sign", "-", "k_o e_o sign in eq. (14): -1 printed, +1 stable"},
 };
 
 const epac_param_info_t *epac_param_info(epac_param_id_t id)
@@ -95,6 +97,7 @@ static const size_t param_offset[EPAC_PARAM_COUNT] = {
     [EPAC_PARAM_ALPHA_HAT0] = FIELD(gains.alpha_hat0),
     [EPAC_PARAM_DT] = FIELD(dt_s),
     [EPAC_PARAM_FORCE_MAX] = FIELD(force_max_n),
+    [EPAC_PARAM_KO_SIGN] = FIELD(gains.ko_sign),
 };
 #undef FIELD
 
@@ -195,6 +198,9 @@ epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
     }
     if (st == EPAC_OK && !(m->k_ba > 0.0f && m->k_ba < 1.0f)) {
         fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_KBA);
+    }
+    if (st == EPAC_OK && g->ko_sign != 1.0f && g->ko_sign != -1.0f) {
+        fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_KO_SIGN);
     }
     if (st == EPAC_OK && cfg->force_max_n < 0.0f) {
         fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_FORCE_MAX);

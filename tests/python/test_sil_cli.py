@@ -29,7 +29,7 @@ def binary():
 def test_help_lists_every_parameter_name():
     out = run("--help").stdout
     for name in ["m", "sigma0", "sigma1", "sigma2", "fc", "fs", "vs", "kba", "l1", "l2",
-                 "k", "ko", "gamma", "alpha_hat0", "dt", "force_max", "mode",
+                 "k", "ko", "gamma", "alpha_hat0", "dt", "force_max", "mode", "ko_sign",
                  "plant.sigma0", "sensor.res", "sensor.noise", "act.force_max", "act.tau"]:
         assert f"  {name} " in out, name
     for opt in ["--scenario", "--duration", "--rate", "--substeps", "--mode", "--set",
@@ -52,6 +52,7 @@ def test_help_lists_every_parameter_name():
     (["--set", "fs=10"], "'fs'"),
     (["--set", "l2=1.5"], "'l2'"),
     (["--set", "mode=7"], "mode"),
+    (["--set", "ko_sign=0"], "ko_sign"),
     (["--set", "plant.m=0"], "mass"),
     (["--set", "sensor.noise=-1"], "noise"),
     (["--rate", "50"], "'dt'"),            # k dt = 2 > 1

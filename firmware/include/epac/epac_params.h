@@ -43,6 +43,10 @@ typedef struct {
     float ko;               /**< k_o, observer nonlinear injection gain [-] */
     float gamma;            /**< γ, adaptation gain [s/m^2] */
     float alpha_hat0;       /**< α̂ after init/reset [-] (project choice: 0) */
+    float ko_sign;          /**< sign of the k_o e_o injection in eq. (14) [-]:
+                                 -1 as printed (MODEL.md, default), +1 as the
+                                 paper's error equation and Lyapunov argument
+                                 need; see README "The k_o sign" */
 } epac_gains_f32_t;
 
 /** Everything the compensator needs. */
@@ -79,6 +83,7 @@ typedef enum {
     EPAC_PARAM_DT = 15,
     EPAC_PARAM_FORCE_MAX = 16,
     EPAC_PARAM_MODE = 17,
+    EPAC_PARAM_KO_SIGN = 18,
     EPAC_PARAM_COUNT
 } epac_param_id_t;
 
@@ -112,7 +117,8 @@ epac_status_t epac_param_set_f32(epac_config_f32_t *cfg, epac_param_id_t id,
  *  - EPAC_ERR_NOT_FINITE   any field NaN or Inf;
  *  - EPAC_ERR_NOT_POSITIVE m, σ0, σ1, σ2, f_m, v_s, k, k_o, γ or dt <= 0;
  *  - EPAC_ERR_ORDER        f_M < f_m (names fs);
- *  - EPAC_ERR_RANGE        k_ba outside (0, 1), force_max < 0, mode unknown;
+ *  - EPAC_ERR_RANGE        k_ba outside (0, 1), force_max < 0, mode unknown,
+ *                          ko_sign not exactly -1 or +1;
  *  - EPAC_ERR_UNSTABLE     L makes A - Lc non-Hurwitz (names l1 or l2), or
  *                          k*dt > 1, too slow a rate for the gain (names dt).
  * With A - Lc = [[-(σ1+σ2)/m - l1, -σ0/m], [1 - l2, 0]] Hurwitz means trace < 0
