@@ -26,7 +26,8 @@ VENV    := .venv
 WARN    := -Wall -Wextra -Werror -Wconversion -Wdouble-promotion -Wshadow \
            -Wstrict-prototypes -Wmissing-prototypes -Wpedantic
 CSTD    := -std=c11
-INC_FW  := -Ifirmware/include -Ihal
+GEN_DIR := $(BUILD)/gen
+INC_FW  := -Ifirmware/include -Ihal -I$(GEN_DIR)
 INC_SIL := $(INC_FW) -Isil
 
 HOST_CFLAGS := $(CSTD) $(WARN) -O3 -g -fno-fast-math
@@ -37,7 +38,11 @@ ASAN_LDFLAGS := -fsanitize=address,undefined
 ARM_CFLAGS := $(CSTD) $(WARN) -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 \
               -mfloat-abi=hard -Os -ffunction-sections -fdata-sections
 
-FW_SRC  := $(sort $(wildcard firmware/src/*.c))
+# The CAN codec is generated from the DBC by cantools at build time (never
+# edited, never committed): build/gen/epac_can.{c,h}.
+CODEC_SRC := $(GEN_DIR)/epac_can.c
+CODEC_HDR := $(GEN_DIR)/epac_can.h
+FW_SRC  := $(sort $(wildcard firmware/src/*.c)) $(CODEC_SRC)
 SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c,$(sort $(wildcard sil/*.c)))
 
 # ---- Unity: real checkout or the compatible subset in tests/unity ------------
@@ -57,25 +62,33 @@ TEST_SRC   := $(sort $(wildcard tests/test_*.c))
 TEST_NAMES := $(notdir $(basename $(TEST_SRC)))
 # Extra sources some tests need (fakes); everything else comes from the libraries.
 TEST_EXTRA_test_app := tests/fakes/fake_hal.c
+TEST_EXTRA_test_drive := tests/fakes/fake_hal.c
+
+# ---- the generated codec --------------------------------------------------------
+CANTOOLS_GEN := generate_c_source --use-float --use-round --database-name epac_can
+$(CODEC_SRC) $(CODEC_HDR) &: firmware/protocol/epac.dbc | $(VENV)/.installed
+	@mkdir -p $(GEN_DIR)
+	$(VENV)/bin/python -m cantools $(CANTOOLS_GEN) -o $(GEN_DIR) $< > /dev/null
+codec: $(CODEC_SRC)
 
 # ---- object rules, one tree per flavour ------------------------------------
-$(BUILD)/host/%.o: %.c
+$(BUILD)/host/%.o: %.c | $(CODEC_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) $(INC_SIL) -MMD -MP -c $< -o $@
 
-$(BUILD)/asan/%.o: %.c
+$(BUILD)/asan/%.o: %.c | $(CODEC_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -MMD -MP -c $< -o $@
 
-$(BUILD)/arm/%.o: %.c
+$(BUILD)/arm/%.o: %.c | $(CODEC_HDR)
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(ARM_CFLAGS) $(INC_FW) -MMD -MP -c $< -o $@
 
 # test objects see Unity's headers and the test config
-$(BUILD)/host/tests/%.o: tests/%.c
+$(BUILD)/host/tests/%.o: tests/%.c | $(CODEC_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) $(INC_SIL) -Itests/fakes $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
-$(BUILD)/asan/tests/%.o: tests/%.c
+$(BUILD)/asan/tests/%.o: tests/%.c | $(CODEC_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -Itests/fakes $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
 $(BUILD)/host/unity.o: $(UNITY_SRC) tests/unity_config.h
@@ -131,7 +144,7 @@ $(BUILD)/host/tests/unity_selftest.o: tests/unity_selftest/unity_selftest.c
 HOST_TESTS := $(TEST_NAMES:%=$(BUILD)/host/bin/%)
 ASAN_TESTS := $(TEST_NAMES:%=$(BUILD)/asan/bin/%)
 
-.PHONY: all firmware arm size sil test test-c test-asan test-selftest test-arm test-rules \
+.PHONY: codec all firmware arm size sil test test-c test-asan test-selftest test-arm test-rules \
         test-py bench venv clean help
 
 all: firmware $(BUILD)/bin/epac-sil

@@ -104,16 +104,15 @@ void sil_bus_close(sil_bus_t *bus);
 /* ==== Part 2: the backend contract (for sil_bus_*.c only) ================= */
 /* sil_bus.c owns the endpoints, the log, validation and the counters; a
  * backend owns its sockets.  A backend provides the ops below; the core
- * provides sil_bus_from_outside(), sil_bus_now(), sil_bus_counters() and
+ * provides sil_bus_from_outside(), sil_bus_now_us(), sil_bus_counters() and
  * sil_bus_iface() to it. */
 
 /** One backend.  ctx is the backend's own state. */
 typedef struct {
-    /** A frame a local endpoint put on the bus (validated, already logged
-     *  and delivered to the other endpoints): take it outside.
-     *  0 ok, -1 it could not leave (the core then counts a tx_error and
-     *  takes it back out of tx_frames: it did not appear on the bus... the
-     *  core logs only after this returns 0). */
+    /** Take a (validated) frame from a local endpoint outside.  0 ok: the
+     *  core then logs it, counts it and queues it for the other endpoints;
+     *  -1 it could not leave (socket full or down): the core counts a
+     *  tx_error and the frame never appeared on the bus.  Never blocks. */
     int (*send)(void *ctx, const epac_can_frame_t *f);
     /** Do the I/O of sil_bus_pump; returns frames arrived or -1. */
     int (*pump)(void *ctx, int timeout_ms);
@@ -135,8 +134,9 @@ int sil_bus_socketcand_open(sil_bus_t *bus, unsigned port, const sil_bus_ops_t *
  *  endpoint.  The backend has validated it. */
 void sil_bus_from_outside(sil_bus_t *bus, const epac_can_frame_t *f);
 
-/** The bus's current timestamp [s]: simulated time if set, else wall clock. */
-double sil_bus_now(const sil_bus_t *bus);
+/** The bus's current timestamp [us]: simulated time if set, else the
+ *  wall clock (CLOCK_REALTIME). */
+uint64_t sil_bus_now_us(const sil_bus_t *bus);
 
 /** The counters, for a backend to bump. */
 sil_bus_stats_t *sil_bus_counters(sil_bus_t *bus);

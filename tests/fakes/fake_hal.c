@@ -14,7 +14,18 @@ void fake_hal_reset(void)
         .motor_status = EPAC_OK,
         .force_limit_n = INFINITY,
         .last_force_n = NAN,
+        .can_tx_budget = -1,
     };
+}
+
+void fake_hal_can_inject(const epac_can_frame_t *frame)
+{
+    if (fake_hal.can_rx_count >= FAKE_HAL_CAN_RX_MAX) {
+        fprintf(stderr, "fake_hal: CAN receive queue full\n");
+        abort();
+    }
+    fake_hal.can_rx[(fake_hal.can_rx_head + fake_hal.can_rx_count) % FAKE_HAL_CAN_RX_MAX] = *frame;
+    fake_hal.can_rx_count++;
 }
 
 epac_status_t epac_hal_init(void)
@@ -56,14 +67,28 @@ uint32_t epac_hal_time_us(void)
 
 epac_status_t epac_hal_can_send(const epac_can_frame_t *frame)
 {
-    (void)frame;
-    return EPAC_ERR_BUSY;
+    if (fake_hal.can_tx_budget == 0) {
+        fake_hal.can_tx_busy++;
+        return EPAC_ERR_BUSY;
+    }
+    if (fake_hal.can_tx_budget > 0) {
+        fake_hal.can_tx_budget--;
+    }
+    fake_hal.can_tx[fake_hal.can_tx_count % FAKE_HAL_CAN_TX_MAX] = *frame;
+    fake_hal.can_tx_count++;
+    fake_hal.can_tx_by_cmd[frame->id & 0x1Fu]++;
+    return EPAC_OK;
 }
 
 epac_status_t epac_hal_can_receive(epac_can_frame_t *frame)
 {
-    (void)frame;
-    return EPAC_ERR_EMPTY;
+    if (fake_hal.can_rx_count == 0u) {
+        return EPAC_ERR_EMPTY;
+    }
+    *frame = fake_hal.can_rx[fake_hal.can_rx_head];
+    fake_hal.can_rx_head = (fake_hal.can_rx_head + 1u) % FAKE_HAL_CAN_RX_MAX;
+    fake_hal.can_rx_count--;
+    return EPAC_OK;
 }
 
 _Noreturn void epac_hal_assert_failed(const char *file, int line)

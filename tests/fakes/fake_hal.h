@@ -8,6 +8,9 @@
 #include <stdint.h>
 #include "epac_hal.h"
 
+#define FAKE_HAL_CAN_RX_MAX 64u
+#define FAKE_HAL_CAN_TX_MAX 512u
+
 typedef struct {
     float velocity_m_per_s;        /* what the encoder returns */
     epac_status_t encoder_status;  /* EPAC_OK or a fault to return */
@@ -18,11 +21,22 @@ typedef struct {
     float last_force_n;            /* last commanded force */
     uint32_t force_calls;          /* number of force commands */
     uint32_t encoder_calls;        /* number of encoder reads */
+    epac_can_frame_t can_rx[FAKE_HAL_CAN_RX_MAX]; /* frames waiting for the firmware */
+    uint32_t can_rx_head;          /* next to deliver */
+    uint32_t can_rx_count;         /* queued */
+    epac_can_frame_t can_tx[FAKE_HAL_CAN_TX_MAX]; /* ring of the last frames sent */
+    uint32_t can_tx_count;         /* frames sent in all (ring index = count % MAX) */
+    uint32_t can_tx_by_cmd[32];    /* frames sent per cmd id (id & 0x1F) */
+    int32_t can_tx_budget;         /* sends accepted before BUSY; < 0 = unlimited */
+    uint32_t can_tx_busy;          /* sends refused with BUSY */
 } fake_hal_t;
 
 /** The fake's state; fake_hal_reset() puts it back to: v = 0, all OK, no
  *  limit (INFINITY), clock 0, step 0, nothing recorded. */
 extern fake_hal_t fake_hal;
 void fake_hal_reset(void);
+
+/** Queue a frame for epac_hal_can_receive (fails the test run if full). */
+void fake_hal_can_inject(const epac_can_frame_t *frame);
 
 #endif /* FAKE_HAL_H */

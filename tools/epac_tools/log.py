@@ -1,0 +1,560 @@
+"""epac-log: decode, summarise, plot, compare and convert epac CAN logs.
+
+The reading and decoding (streaming, python-can + cantools) live in
+epac_tools.logio, the numbers in epac_tools.logstats, the figures in
+epac_tools.logplot; this module only parses options and prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Optional, Sequence
+
+from . import __version__
+from .cli import EXIT_BAD_INPUT, EXIT_OK, BadInput, finite_float
+from .logio import (ALL_SUFFIXES, Decoder, Warnings, convert, format_id, load_dbc,
+                    read_frames)
+from .logstats import (STUFFING_MODES, LogReport, Window, compare_figures,
+                       read_trace, sil_dir_figures, trace_figures)
+
+DESCRIPTION = """\
+Work with CAN logs of the epac drive bus (protocol: firmware/protocol/epac.dbc,
+CAN 2.0A, frame id = node_id << 5 | cmd_id, node 1..62, 63 = broadcast).
+
+Log formats, by file name: .log / .log.gz (candump -L text), .asc / .asc.gz
+(Vector ASCII), .blf (Vector binary). Logs are read one frame at a time, so
+their length does not matter; a progress bar (by bytes) shows on files over
+4 MiB when stderr is a terminal (off with --quiet). A corrupt or truncated
+line is reported as 'FILE:LINE: ...' on stderr and skipped; the rest of the
+file is still read. Standard (11-bit) and extended (29-bit) ids are different
+frames: 0x022 is a Heartbeat of node 1, 0x00000022 is an unknown frame.
+
+Units everywhere: time s, velocity m/s, force N, deflection m, alpha
+dimensionless, bitrate bit/s.
+
+commands:
+  decode   every frame decoded with the DBC into CSV
+  report   tracking error, alpha_hat, force, rates, gaps, states, bus load
+  plot     PNG figures (cf. the paper's Figs. 4-7)
+  compare  the report figures of two runs side by side
+  convert  between .log, .asc and .blf
+
+exit status: 0 done, 2 bad input (missing file, unknown format, bad option).
+Run 'epac-log COMMAND --help' for each command's formats.
+"""
+
+DECODE_EPILOG = """\
+output, -o DIR: one CSV per DBC message, DIR/<Message>.csv, header
+  t,channel,node,id,<signals in DBC order>
+  t: timestamp in s as in the log; channel as logged; node = id >> 5;
+  id: hex, 3 digits for 11-bit ids (0x028), 8 for 29-bit ones; signal values
+  in the DBC's physical units (Vd, V, Eo m/s; U N; ZHat m; AlphaHat -;
+  State, FaultCode, ParamId as numbers, see the DBC's value tables).
+output, --long CSV: one row per signal value, header
+  t,channel,id,ext,node,message,signal,value      (ext: 1 = 29-bit id)
+Both may be given. Frames the DBC does not know are counted per id (and
+listed at the end), error frames counted, frames too short for their message
+counted as decode errors. A summary goes to stdout (--json PATH for it as
+JSON).
+"""
+
+REPORT_EPILOG = """\
+figures (the JSON keys, SI units; times in s after the time origin):
+  tracking.rms_error_m_per_s, .max_error_m_per_s, .samples
+      e = V - Vd of TelemetryA, over t >= --t-start, leaving out
+      --edge-window s after each step of Vd larger than --edge-jump m/s
+  alpha_hat.min/.max/.final (TelemetryB AlphaHat), force.min/.max/.max_abs_n
+      (TelemetryB U, N), observer.zhat_min_m/.zhat_max_m/.eo_rms_m_per_s
+  telemetry.seq_gaps, .frames_lost, .duplicates, .gaps[] (message, t_s,
+      after_seq, seq, lost) and .per_message; Seq counts modulo 256, a gap's
+      size is resolved with the timestamps so whole wraps are not missed
+  heartbeat.count, .max_gap_s, .late (intervals > 1.5 x nominal),
+      .late_positions[], .counter_gaps/.counter_lost (Counter modulo 256),
+      .flags (heartbeats with each flag set)
+  states[] (t_s, node, state, name) on each State change, faults[] (t_s,
+      node, code, name, state, cleared_t_s) on each nonzero FaultCode
+  messages[] per id: count, rate_hz, interval_mean/std/min/max_s,
+      jitter_max_s (largest deviation of an interval from the mean)
+  unknown_ids[], decode_errors[] (id, ext, count)
+  bus.load_percent = 100 * bits / (bitrate * duration), duration = last -
+      first timestamp; bits per frame = 47 + 8 n (11-bit) or 67 + 8 n
+      (29-bit id) incl. SOF, arbitration, control, CRC, ACK, EOF and 3 IFS
+      bits, plus stuff bits: 'count' (default) stuffs each frame's real bits
+      SOF..CRC, 'worst' adds floor((L - 1) / 4) for L stuffable bits;
+      bus.peak_load_percent over 1 s windows; bus.error_frames
+Only one drive node is summarised: --node N, default the lowest node that
+sent telemetry or heartbeats (nodes_seen lists them all).
+"""
+
+PLOT_EPILOG = """\
+input: a log (.log, .log.gz, .asc, .asc.gz, .blf) or a SIL trace.csv (header
+t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat; SI units) or a SIL output folder.
+figures written to DIR: velocity.png (v and v_d, m/s; Figs. 4 and 6),
+alpha.png (alpha_hat, and the plant's alpha from a trace; Figs. 5 and 7),
+tracking_error.png (v - v_d, m/s), force.png (u, N), z.png (z_hat, and the
+plant's z from a trace, m). Time axis in s (after the first frame of a log).
+"""
+
+COMPARE_EPILOG = """\
+RUN: a log, a SIL trace.csv, or a SIL output folder (summary.json and/or
+trace.csv; the summary's metrics are taken as they are, with its own window
+t >= metrics.t_start_s). Prints every numeric figure both runs have (the
+report's keys, SI units) with A, B, B - A and B / A. --json PATH writes
+{"a": ..., "b": ..., "rows": [{key, a, b, diff, ratio}]}.
+--t-start/--edge-window/--edge-jump apply to logs and bare traces.
+"""
+
+CONVERT_EPILOG = """\
+formats by suffix: .log, .log.gz (candump -L), .asc (Vector ASCII), .blf
+(Vector binary); input may also be .asc.gz. Kept: id, 11/29-bit flag, remote
+and error flags, DLC, data, direction, timestamps (candump and ASC store
+1 us, BLF 1 ns; the ASC origin is put on the whole second before the first
+frame so no sub-millisecond offset is lost). Channel names become numbers in
+ASC and BLF (can0 -> 1).
+"""
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--dbc", metavar="PATH",
+                   help="protocol DBC (default $EPAC_DBC or firmware/protocol/epac.dbc)")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress bar, no summary lines on stderr")
+
+
+def _window_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--t-start", type=finite_float, default=0.0, metavar="S",
+                   help="tracking metrics from this time on [s] (default 0)")
+    p.add_argument("--edge-window", type=finite_float, default=0.0, metavar="S",
+                   help="leave out this long after a step of Vd [s] (default 0: off)")
+    p.add_argument("--edge-jump", type=finite_float, default=2.0, metavar="M/S",
+                   help="a Vd change between samples above this is a step [m/s] "
+                        "(default 2)")
+    p.add_argument("--time-origin", choices=("first", "zero"), default="first",
+                   help="times count from the first frame (default) or from "
+                        "timestamp 0 (simulation logs)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    fmt = argparse.RawDescriptionHelpFormatter
+    parser = argparse.ArgumentParser(prog="epac-log", description=DESCRIPTION,
+                                     formatter_class=fmt)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    p = sub.add_parser("decode", help="decode every frame into CSV",
+                       description="Decode every frame of LOG with the DBC.",
+                       epilog=DECODE_EPILOG, formatter_class=fmt)
+    p.add_argument("log", metavar="LOG", help=f"log file ({', '.join(ALL_SUFFIXES)})")
+    p.add_argument("-o", "--out", metavar="DIR", help="one CSV per message into DIR")
+    p.add_argument("--long", metavar="CSV", help="one long table (a row per signal value)")
+    p.add_argument("--json", metavar="PATH", help="decode summary as JSON ('-': stdout)")
+    _common(p)
+
+    p = sub.add_parser("report", help="summary figures of a log",
+                       description="Summarise LOG: tracking, estimates, timing, "
+                                   "gaps, states, faults, bus load.",
+                       epilog=REPORT_EPILOG, formatter_class=fmt)
+    p.add_argument("log", metavar="LOG", help=f"log file ({', '.join(ALL_SUFFIXES)})")
+    p.add_argument("--json", metavar="PATH", help="write the report as JSON ('-': stdout)")
+    p.add_argument("--bitrate", type=finite_float, default=1_000_000.0, metavar="BIT/S",
+                   help="nominal bitrate for the bus load [bit/s] (default 1000000)")
+    p.add_argument("--stuffing", choices=STUFFING_MODES, default="count",
+                   help="stuff bits: count them per frame (default), worst case, none")
+    p.add_argument("--node", type=int, metavar="N", help="drive node to summarise (1..62)")
+    p.add_argument("--heartbeat-period", type=finite_float, metavar="S",
+                   help="nominal heartbeat period [s] (default from the DBC, 0.1)")
+    p.add_argument("--telemetry-period", type=finite_float, metavar="S",
+                   help="nominal telemetry period [s] (default from the DBC, 0.01); "
+                        "only a start value, refined from the log")
+    _window_options(p)
+    _common(p)
+
+    p = sub.add_parser("plot", help="PNG figures of a log or a SIL trace",
+                       description="Plot a run as PNG figures.",
+                       epilog=PLOT_EPILOG, formatter_class=fmt)
+    p.add_argument("run", metavar="LOG|TRACE.csv", help="log, SIL trace.csv or SIL folder")
+    p.add_argument("-o", "--out", metavar="DIR", required=True, help="folder for the PNGs")
+    p.add_argument("--node", type=int, metavar="N", help="drive node (default: first seen)")
+    _common(p)
+
+    p = sub.add_parser("compare", help="two runs side by side",
+                       description="Compare the report figures of two runs.",
+                       epilog=COMPARE_EPILOG, formatter_class=fmt)
+    p.add_argument("run_a", metavar="RUN_A")
+    p.add_argument("run_b", metavar="RUN_B")
+    p.add_argument("--json", metavar="PATH", help="write the comparison as JSON ('-': stdout)")
+    p.add_argument("--node", type=int, metavar="N", help="drive node in logs")
+    p.add_argument("--bitrate", type=finite_float, default=1_000_000.0, metavar="BIT/S",
+                   help="bitrate for the bus load of logs [bit/s]")
+    _window_options(p)
+    _common(p)
+
+    p = sub.add_parser("convert", help="between .log, .asc and .blf",
+                       description="Convert a log between formats (python-can).",
+                       epilog=CONVERT_EPILOG, formatter_class=fmt)
+    p.add_argument("src", metavar="IN")
+    p.add_argument("dst", metavar="OUT")
+    _common(p)
+    return parser
+
+
+# --------------------------------------------------------------------------
+# decode
+
+def _fmt_value(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.9g}"
+    return str(v)
+
+
+class _CsvSet:
+    """Lazily opened per-message CSV files."""
+
+    def __init__(self, out_dir: Path):
+        self.dir = out_dir
+        self.files: dict = {}
+
+    def write(self, msg, dbc_msg, node, signals) -> None:
+        entry = self.files.get(dbc_msg.name)
+        if entry is None:
+            f = open(self.dir / f"{dbc_msg.name}.csv", "w", newline="")
+            w = csv.writer(f)
+            names = [s.name for s in dbc_msg.signals]
+            w.writerow(["t", "channel", "node", "id"] + names)
+            entry = self.files[dbc_msg.name] = (f, w, names)
+        _, w, names = entry
+        w.writerow([f"{msg.timestamp:.6f}", msg.channel if msg.channel is not None else "",
+                    node if node is not None else "",
+                    format_id(msg.arbitration_id, msg.is_extended_id)]
+                   + [_fmt_value(signals.get(n, "")) for n in names])
+
+    def close(self) -> None:
+        for f, _, _ in self.files.values():
+            f.close()
+
+
+def decode_log(path, db, out_dir: Optional[Path] = None, long_csv: Optional[Path] = None,
+               warn=None, progress=None) -> dict:
+    """Decode every frame of a log into CSV; returns the counts (streaming)."""
+    dec = Decoder(db)
+    warn = warn if warn is not None else Warnings()
+    csvs = None
+    long_f = long_w = None
+    if out_dir is not None:
+        try:
+            Path(out_dir).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BadInput(f"{out_dir}: cannot create folder ({exc})") from None
+        csvs = _CsvSet(Path(out_dir))
+    counts: dict = {}
+    unknown: dict = {}
+    bad: dict = {}
+    frames = errors = 0
+    start = time.perf_counter()
+    try:
+        frames_iter = read_frames(path, warn=warn, progress=progress)
+        if long_csv is not None:
+            try:
+                long_f = open(long_csv, "w", newline="")
+            except OSError as exc:
+                raise BadInput(f"{long_csv}: cannot write ({exc})") from None
+            long_w = csv.writer(long_f)
+            long_w.writerow(["t", "channel", "id", "ext", "node", "message", "signal", "value"])
+        for msg, where in frames_iter:
+            frames += 1
+            if msg.is_error_frame:
+                errors += 1
+                continue
+            key = (msg.is_extended_id, msg.arbitration_id)
+            dbc_msg, node = dec.lookup(msg.arbitration_id, msg.is_extended_id)
+            if dbc_msg is None:
+                unknown[key] = unknown.get(key, 0) + 1
+                continue
+            if msg.is_remote_frame:
+                counts[dbc_msg.name] = counts.get(dbc_msg.name, 0) + 1
+                continue
+            try:
+                signals = dbc_msg.decode(bytes(msg.data), decode_choices=False)
+            except Exception as exc:
+                bad[key] = bad.get(key, 0) + 1
+                if bad[key] <= 3:
+                    warn(path, where,
+                         f"{dbc_msg.name} {format_id(msg.arbitration_id, msg.is_extended_id)}: cannot decode "
+                         f"{len(msg.data)} bytes ({exc})")
+                continue
+            counts[dbc_msg.name] = counts.get(dbc_msg.name, 0) + 1
+            if csvs is not None:
+                csvs.write(msg, dbc_msg, node, signals)
+            if long_w is not None:
+                t = f"{msg.timestamp:.6f}"
+                ch = msg.channel if msg.channel is not None else ""
+                ident = format_id(msg.arbitration_id, msg.is_extended_id)
+                ext = int(msg.is_extended_id)
+                nd = node if node is not None else ""
+                for name, value in signals.items():
+                    long_w.writerow([t, ch, ident, ext, nd, dbc_msg.name, name,
+                                     _fmt_value(value)])
+    finally:
+        if csvs is not None:
+            csvs.close()
+        if long_f is not None:
+            long_f.close()
+    elapsed = time.perf_counter() - start
+    return {
+        "source": str(path),
+        "frames": frames,
+        "decoded": dict(sorted(counts.items())),
+        "unknown_ids": [{"id": format_id(i, e), "ext": e, "count": c}
+                        for (e, i), c in sorted(unknown.items())],
+        "decode_errors": [{"id": format_id(i, e), "ext": e, "count": c}
+                          for (e, i), c in sorted(bad.items())],
+        "error_frames": errors,
+        "warnings": getattr(warn, "count", None),
+        "seconds": elapsed,
+        "frames_per_s": frames / elapsed if elapsed > 0 else None,
+    }
+
+
+def _print_decode(s: dict, out) -> None:
+    print(f"{s['source']}: {s['frames']} frames, {s['error_frames']} error frames, "
+          f"{s['warnings'] or 0} warnings", file=out)
+    for name, n in s["decoded"].items():
+        print(f"  {name:<16} {n:>10}", file=out)
+    for u in s["unknown_ids"]:
+        print(f"  unknown {u['id']}{' (ext)' if u['ext'] else ''} {u['count']:>10}", file=out)
+    for u in s["decode_errors"]:
+        print(f"  undecodable {u['id']} {u['count']:>10}", file=out)
+
+
+# --------------------------------------------------------------------------
+# report
+
+def report_log(path, db, window: Window = Window(), bitrate: float = 1e6,
+               stuffing: str = "count", node: Optional[int] = None,
+               origin: str = "first", heartbeat_period_s=None, telemetry_period_s=None,
+               warn=None, progress=None) -> dict:
+    """The report (a dict, see REPORT_EPILOG) of one log, streaming."""
+    dec = Decoder(db)
+    rep = LogReport(db, window=window, bitrate=bitrate, stuffing=stuffing, node=node,
+                    origin=origin, heartbeat_period_s=heartbeat_period_s,
+                    telemetry_period_s=telemetry_period_s)
+    warn = warn if warn is not None else Warnings()
+    for msg, _ in read_frames(path, warn=warn, progress=progress):
+        if msg.is_error_frame:
+            rep.add(msg, None, None, None)
+            continue
+        dbc_msg, nd = dec.lookup(msg.arbitration_id, msg.is_extended_id)
+        signals = None
+        if dbc_msg is not None and not msg.is_remote_frame:
+            try:
+                signals = dbc_msg.decode(bytes(msg.data), decode_choices=False)
+            except Exception:
+                signals = None
+        elif dbc_msg is not None:
+            signals = {}
+        rep.add(msg, dbc_msg, nd, signals)
+    out = rep.result(str(path))
+    out["warnings"] = getattr(warn, "count", None)
+    return out
+
+
+def _g(x, spec=".6g", none="-") -> str:
+    if x is None:
+        return none
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    return format(x, spec)
+
+
+def print_report(r: dict, out=sys.stdout) -> None:
+    tr, a, f, ob = r["tracking"], r["alpha_hat"], r["force"], r["observer"]
+    tm, hb, bus = r["telemetry"], r["heartbeat"], r["bus"]
+    print(f"{r['source']}: node {r['node']} (nodes seen {r['nodes_seen']}), "
+          f"{r['frames']} frames, {r.get('warnings') or 0} warnings", file=out)
+    print("tracking (TelemetryA, e = V - Vd):", file=out)
+    print(f"  RMS |e|        {_g(tr['rms_error_m_per_s'])} m/s   "
+          f"({tr['samples']} samples, t >= {tr['t_start_s']:g} s)", file=out)
+    print(f"  max |e|        {_g(tr['max_error_m_per_s'])} m/s   at t = "
+          f"{_g(tr['max_error_t_s'], '.4f')} s", file=out)
+    print(f"  alpha_hat      min {_g(a['min'], '.4f')}  max {_g(a['max'], '.4f')}  "
+          f"final {_g(a.get('final'), '.4f')}", file=out)
+    print(f"  force u        min {_g(f['min'], '.2f')} N  max {_g(f['max'], '.2f')} N", file=out)
+    print(f"  z_hat          min {_g(ob['zhat_min_m'])} m  max {_g(ob['zhat_max_m'])} m;"
+          f"  RMS e_o {_g(ob['eo_rms_m_per_s'])} m/s", file=out)
+    print(f"telemetry: {tm['frames']} frames, {tm['seq_gaps']} Seq gaps, "
+          f"{tm['frames_lost']} frames lost, {tm['duplicates']} duplicates", file=out)
+    for g in tm["gaps"][:10]:
+        print(f"  gap {g['message']:<10} t = {g['t_s']:.4f} s  Seq {g['after_seq']} -> "
+              f"{g['seq']}  ({g['lost']} lost)", file=out)
+    if len(tm["gaps"]) > 10:
+        print(f"  ... {len(tm['gaps']) - 10} more gaps (see --json)", file=out)
+    print(f"heartbeat: {hb['count']} frames, max gap {_g(hb['max_gap_s'], '.4f')} s, "
+          f"{hb['late']} intervals > 1.5 x {hb['nominal_period_s']:g} s, "
+          f"Counter: {hb['counter_lost']} lost", file=out)
+    for s in r["states"]:
+        print(f"  t = {s['t_s']:10.4f} s  node {s['node']}  state {s['state']} {s['name']}",
+              file=out)
+    for x in r["faults"]:
+        cleared = f", cleared at {x['cleared_t_s']:.4f} s" if "cleared_t_s" in x else ""
+        print(f"  t = {x['t_s']:10.4f} s  node {x['node']}  FAULT {x['code']} "
+              f"{x['name']}{cleared}", file=out)
+    print(f"{'id':<11} {'message':<16} {'node':>4} {'count':>9} {'rate Hz':>9} "
+          f"{'mean ms':>9} {'std ms':>8} {'max ms':>8} {'jit ms':>8}", file=out)
+    for m in r["messages"]:
+        ms = (lambda x: _g(x * 1e3 if x is not None else None, '.3f'))
+        print(f"{m['id']:<11} {(m['name'] or '?'):<16} {_g(m['node'], 'd'):>4} "
+              f"{m['count']:>9} {_g(m['rate_hz'], '.2f'):>9} {ms(m['interval_mean_s']):>9} "
+              f"{ms(m['interval_std_s']):>8} {ms(m['interval_max_s']):>8} "
+              f"{ms(m['jitter_max_s']):>8}", file=out)
+    for u in r["unknown_ids"]:
+        print(f"unknown id {u['id']}{' (29-bit)' if u['ext'] else ''}: {u['count']} frames",
+              file=out)
+    for u in r["decode_errors"]:
+        print(f"undecodable {u['id']}: {u['count']} frames", file=out)
+    print(f"bus: load {_g(bus['load_percent'], '.3f')} % (peak {_g(bus['peak_load_percent'], '.3f')}"
+          f" % over {bus['peak_window_s']:g} s) at {bus['bitrate_bit_per_s']:g} bit/s, "
+          f"{bus['bits']} bits incl. {bus['stuff_bits']} stuff bits ({bus['stuffing']}) "
+          f"in {bus['duration_s']:.4f} s; {bus['error_frames']} error frames", file=out)
+
+
+def _write_json(obj, dest: str) -> None:
+    text = json.dumps(obj, indent=2, allow_nan=False, default=str)
+    if dest == "-":
+        print(text)
+        return
+    try:
+        Path(dest).write_text(text + "\n")
+    except OSError as exc:
+        raise BadInput(f"{dest}: cannot write ({exc})") from None
+
+
+def _clean(obj):
+    """NaN/inf -> None so the JSON stays valid."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+# --------------------------------------------------------------------------
+# runs for plot and compare
+
+def _is_trace(path: Path) -> bool:
+    return path.suffix.lower() == ".csv"
+
+
+def run_figures(path: Path, db, args, warn, progress=None) -> dict:
+    """Report figures of a log, a trace.csv or a SIL folder."""
+    window = Window(args.t_start, args.edge_window, args.edge_jump)
+    if path.is_dir():
+        return sil_dir_figures(path)
+    if _is_trace(path):
+        out = trace_figures(read_trace(path), window)
+        out["source"] = str(path)
+        return out
+    rep = report_log(path, db, window=window, bitrate=args.bitrate, node=args.node,
+                     origin=args.time_origin, warn=warn, progress=progress)
+    rep["message_rates_hz"] = {f"{m['name'] or m['id']}@{m['node']}": m["rate_hz"]
+                               for m in rep["messages"] if m["rate_hz"] is not None}
+    return rep
+
+
+# --------------------------------------------------------------------------
+# main
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    warn = Warnings()
+    progress = False if args.quiet else None
+    try:
+        return _dispatch(args, warn, progress)
+    except BadInput as exc:
+        print(f"epac-log: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        return EXIT_OK
+    finally:
+        warn.summary()
+
+
+def _dispatch(args, warn, progress) -> int:
+    cmd = args.command
+    if cmd == "convert":
+        n = convert(args.src, args.dst, warn=warn, progress=progress)
+        if not args.quiet:
+            print(f"epac-log: {n} frames {args.src} -> {args.dst}", file=sys.stderr)
+        return EXIT_OK
+    db = load_dbc(args.dbc)
+    if cmd == "decode":
+        if args.out is None and args.long is None and args.json is None:
+            raise BadInput("decode: give -o DIR, --long CSV and/or --json PATH")
+        s = decode_log(Path(args.log), db, Path(args.out) if args.out else None,
+                       Path(args.long) if args.long else None, warn, progress)
+        if args.json:
+            _write_json(_clean(s), args.json)
+        if args.json != "-":
+            _print_decode(s, sys.stdout)
+        if not args.quiet and s["frames_per_s"]:
+            print(f"epac-log: {s['frames']} frames in {s['seconds']:.2f} s "
+                  f"({s['frames_per_s']:.0f} frames/s)", file=sys.stderr)
+        return EXIT_OK
+    if cmd == "report":
+        if args.bitrate <= 0:
+            raise BadInput("--bitrate must be > 0 bit/s")
+        if args.node is not None and not 1 <= args.node <= 62:
+            raise BadInput("--node must be 1..62")
+        for name in ("heartbeat_period", "telemetry_period"):
+            v = getattr(args, name)
+            if v is not None and v <= 0:
+                raise BadInput(f"--{name.replace('_', '-')} must be > 0 s")
+        r = report_log(Path(args.log), db, Window(args.t_start, args.edge_window,
+                                                  args.edge_jump),
+                       args.bitrate, args.stuffing, args.node, args.time_origin,
+                       args.heartbeat_period, args.telemetry_period, warn, progress)
+        r = _clean(r)
+        if args.json:
+            _write_json(r, args.json)
+        if args.json != "-":
+            print_report(r)
+        return EXIT_OK
+    if cmd == "plot":
+        from .logplot import plot_series, series_from_log, series_from_trace
+        path = Path(args.run)
+        if path.is_dir():
+            path = path / "trace.csv"
+        if _is_trace(path):
+            s = series_from_trace(read_trace(path))
+        else:
+            s = series_from_log(path, db, node=args.node, warn=warn, progress=progress)
+        for p in plot_series(s, Path(args.out), title=path.name):
+            print(p)
+        return EXIT_OK
+    if cmd == "compare":
+        a = run_figures(Path(args.run_a), db, args, warn, progress)
+        b = run_figures(Path(args.run_b), db, args, warn, progress)
+        rows = compare_figures(a, b)
+        if args.json:
+            _write_json(_clean({"a": a, "b": b, "rows": rows}), args.json)
+        if args.json != "-":
+            print(f"A = {a.get('source')}\nB = {b.get('source')}")
+            print(f"{'figure':<40} {'A':>14} {'B':>14} {'B - A':>14} {'B / A':>10}")
+            for row in rows:
+                print(f"{row['key']:<40} {_g(row['a']):>14} {_g(row['b']):>14} "
+                      f"{_g(row['diff']):>14} {_g(row['ratio'], '.4g'):>10}")
+        return EXIT_OK
+    raise BadInput(f"unknown command {cmd!r}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
