@@ -43,6 +43,7 @@ struct sil_bus {
     struct timespec last_flush;      /* CLOCK_MONOTONIC of the last flush */
     bool sim_clock;                  /* sil_bus_set_clock was called */
     uint64_t sim_us;                 /* simulated time, us */
+    uint64_t frame_us;               /* timestamp of the frame being put on the bus, us */
     sil_bus_stats_t st;              /* counters */
 };
 
@@ -75,7 +76,7 @@ static void log_frame(sil_bus_t *bus, const epac_can_frame_t *f)
         return;
     }
     char line[SIL_CANLOG_LINE_MAX];
-    const size_t n = sil_canlog_format(line, sizeof line, sil_bus_now_us(bus), bus->iface, f);
+    const size_t n = sil_canlog_format(line, sizeof line, bus->frame_us, bus->iface, f);
     if (n > 0u) {
         (void)fwrite(line, 1, n, bus->log);
     }
@@ -211,6 +212,7 @@ int sil_bus_send(sil_bus_t *bus, int ep, const epac_can_frame_t *f)
         return -1;
     }
     const epac_can_frame_t c = normalised(f);
+    bus->frame_us = sil_bus_now_us(bus);
     if (bus->ops != NULL && bus->ops->send(bus->ctx, &c) != 0) {
         bus->st.tx_errors++;
         return -1;
@@ -311,6 +313,7 @@ void sil_bus_close(sil_bus_t *bus)
 void sil_bus_from_outside(sil_bus_t *bus, const epac_can_frame_t *f)
 {
     const epac_can_frame_t c = normalised(f);
+    bus->frame_us = sil_bus_now_us(bus);
     bus->st.rx_frames++;
     if ((c.flags & EPAC_CAN_FLAG_ERR) != 0u) {
         bus->st.error_frames++;
@@ -327,6 +330,11 @@ uint64_t sil_bus_now_us(const sil_bus_t *bus)
     struct timespec ts;
     (void)clock_gettime(CLOCK_REALTIME, &ts);
     return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
+}
+
+uint64_t sil_bus_frame_us(const sil_bus_t *bus)
+{
+    return bus->frame_us;
 }
 
 sil_bus_stats_t *sil_bus_counters(sil_bus_t *bus)

@@ -104,7 +104,8 @@ void sil_bus_close(sil_bus_t *bus);
 /* ==== Part 2: the backend contract (for sil_bus_*.c only) ================= */
 /* sil_bus.c owns the endpoints, the log, validation and the counters; a
  * backend owns its sockets.  A backend provides the ops below; the core
- * provides sil_bus_from_outside(), sil_bus_now_us(), sil_bus_counters() and
+ * provides sil_bus_from_outside(), sil_bus_now_us(), sil_bus_frame_us(),
+ * sil_bus_counters() and
  * sil_bus_iface() to it. */
 
 /** One backend.  ctx is the backend's own state. */
@@ -130,13 +131,18 @@ int sil_bus_socketcan_open(sil_bus_t *bus, const char *iface, const sil_bus_ops_
 int sil_bus_socketcand_open(sil_bus_t *bus, unsigned port, const sil_bus_ops_t **ops, void **ctx,
                             char *err, size_t err_len);
 
-/** A frame arrived from outside: log it, count it, queue it for every local
- *  endpoint.  The backend has validated it. */
+/** A frame arrived from outside: stamp it, log it, count it, queue it for
+ *  every local endpoint.  The backend has validated it. */
 void sil_bus_from_outside(sil_bus_t *bus, const epac_can_frame_t *f);
 
 /** The bus's current timestamp [us]: simulated time if set, else the
  *  wall clock (CLOCK_REALTIME). */
 uint64_t sil_bus_now_us(const sil_bus_t *bus);
+
+/** The timestamp [us] of the frame being put on the bus: valid inside
+ *  ops->send and right after sil_bus_from_outside, so that the log and what
+ *  a backend forwards carry the same time. */
+uint64_t sil_bus_frame_us(const sil_bus_t *bus);
 
 /** The counters, for a backend to bump. */
 sil_bus_stats_t *sil_bus_counters(sil_bus_t *bus);

@@ -205,7 +205,7 @@ static void broadcast(scd_ctx_t *x, const epac_can_frame_t *f, int except)
             continue;
         }
         if (n == 0u) {
-            n = format_frame(msg, sizeof msg, sil_bus_now_us(x->bus), f);
+            n = format_frame(msg, sizeof msg, sil_bus_frame_us(x->bus), f);
             if (n == 0u) {
                 return;
             }
@@ -360,8 +360,8 @@ static void handle_command(scd_ctx_t *x, int ci)
             bad_line(x, c, "bad frame", text);
             return;
         }
+        sil_bus_from_outside(x->bus, &f); /* stamps it */
         broadcast(x, &f, ci);
-        sil_bus_from_outside(x->bus, &f);
         x->arrived++;
     } else {
         bad_line(x, c, "unknown or misplaced command", text);

@@ -14,6 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include "sil_live.h"
 #include "sil_plant.h"
 #include "sil_run.h"
 
@@ -43,6 +44,9 @@ static const sil_name_t plant_names[] = {
     {"act.tau", "s", "actuator first-order lag, 0 = none"},
     {"metrics.t_start", "s", "metrics window start"},
     {"metrics.edge_window", "s", "time left out after each square edge"},
+    {"watchdog_ms", "ms", "drive: SetVelocity watchdog, 0 = off (default 100)"},
+    {"telemetry_hz", "Hz", "drive: telemetry rate, 0 = off ... control rate (default 100)"},
+    {"heartbeat_ms", "ms", "drive: heartbeat period (default 100)"},
 };
 
 static void usage(FILE *f)
@@ -69,6 +73,21 @@ static void usage(FILE *f)
         "  --seed N       seed of the sensor noise (default 1)\n"
         "  --decimate N   write every Nth tick to trace.csv (default 1)\n"
         "  --out DIR      output folder, created if missing (default epac-sil-out)\n"
+        "  --bus SPEC     the drive bus: inproc (default) | socketcan:IFACE |\n"
+        "                 socketcand:PORT | none (no protocol: the harness calls\n"
+        "                 the control application directly); every frame goes to\n"
+        "                 DIR/bus.log (candump -L)\n"
+        "  --node N       drive node id, 1..62 (default 1)\n"
+        "  --master-rate HZ  SetVelocity rate of the in-process master (default:\n"
+        "                 the control rate)\n"
+        "  --live         live mode: no scenario and no in-process master; the\n"
+        "                 drive and plant run paced to wall time on --bus\n"
+        "                 (socketcan:IFACE or socketcand:PORT, PORT 0 = any free)\n"
+        "                 waiting for an outside master, until SIGINT/SIGTERM or\n"
+        "                 --timeout; prints 'epac-sil: live on BUS node N [port P]'\n"
+        "                 once the bus is up\n"
+        "  --rtf X        live: real-time factor, simulated s per wall s (default 1)\n"
+        "  --timeout S    live: stop after S wall seconds (default 0 = never)\n"
         "  --help         this text\n"
         "\n"
         "parameters (--set NAME=VALUE): a bare model name (m, sigma0, sigma1,\n"
@@ -170,6 +189,19 @@ static int apply_set(sil_run_config_t *rc, const char *arg)
     if (strcmp(name, "act.tau") == 0) { rc->world.actuator.tau_s = v; return 0; }
     if (strcmp(name, "metrics.t_start") == 0) { rc->metrics.t_start_s = v; return 0; }
     if (strcmp(name, "metrics.edge_window") == 0) { rc->metrics.exclude_after_edge_s = v; return 0; }
+    if (strcmp(name, "watchdog_ms") == 0 || strcmp(name, "heartbeat_ms") == 0) {
+        if (v < 0.0 || v > 60000.0 || v != floor(v)) {
+            return fail_usage("--set %s: '%s' is not a whole number of ms in [0, 60000]",
+                              name, eq + 1);
+        }
+        if (name[0] == 'w') {
+            rc->drive.watchdog_ms = (uint32_t)v;
+        } else {
+            rc->drive.heartbeat_ms = (uint32_t)v;
+        }
+        return 0;
+    }
+    if (strcmp(name, "telemetry_hz") == 0) { rc->drive.telemetry_hz = (float)v; return 0; }
 
     const epac_param_id_t id = epac_param_find(name);
     if (id == EPAC_PARAM_NONE) {
@@ -226,7 +258,7 @@ static void json_num(FILE *f, const char *key, double v, bool last)
 }
 
 static int write_summary(const char *path, const char *scenario, const sil_run_config_t *rc,
-                         uint64_t seed, const sil_run_result_t *r)
+                         uint64_t seed, const sil_run_result_t *r, const sil_live_result_t *live)
 {
     FILE *f = fopen(path, "w");
     if (f == NULL) {
@@ -273,6 +305,35 @@ static int write_summary(const char *path, const char *scenario, const sil_run_c
     fprintf(f, "    \"diverged\": %u,\n", r->comp.diverged);
     fprintf(f, "    \"adapt_frozen\": %u\n", r->adapt_frozen);
     fprintf(f, "  },\n");
+    if (live != NULL) {
+        fprintf(f, "  \"live\": {\n");
+        fprintf(f, "    \"wall_s\": %.6f,\n", live->wall_s);
+        fprintf(f, "    \"overruns\": %llu,\n", (unsigned long long)live->overruns);
+        fprintf(f, "    \"late_max_s\": %.6f,\n", live->late_max_s);
+        fprintf(f, "    \"port\": %u\n", live->port);
+        fprintf(f, "  },\n");
+    }
+    if (rc->bus_spec != NULL) {
+        const epac_drive_counters_t *dc = &r->drive;
+        fprintf(f, "  \"bus\": {\n");
+        fprintf(f, "    \"spec\": \"%s\",\n", rc->bus_spec);
+        fprintf(f, "    \"node\": %u,\n", (unsigned)rc->drive.node_id);
+        fprintf(f, "    \"final_state\": \"%s\",\n", epac_drive_state_str(r->final_state));
+        fprintf(f, "    \"final_fault\": \"%s\",\n", epac_drive_fault_str(r->final_fault));
+        fprintf(f, "    \"frames_on_bus\": %llu,\n",
+                (unsigned long long)(r->bus.tx_frames + r->bus.rx_frames));
+        fprintf(f, "    \"socket_drops\": %llu,\n", (unsigned long long)r->bus.socket_drops);
+        fprintf(f, "    \"queue_drops\": %llu,\n", (unsigned long long)r->bus.rx_queue_drops);
+        fprintf(f, "    \"master_sent\": %llu,\n", (unsigned long long)r->master_sent);
+        fprintf(f, "    \"master_received\": %llu,\n", (unsigned long long)r->master_received);
+        fprintf(f, "    \"drive_rx_accepted\": %u,\n", dc->rx_accepted);
+        fprintf(f, "    \"drive_rx_rejected\": %u,\n", dc->rx_rejected);
+        fprintf(f, "    \"drive_tx_frames\": %u,\n", dc->tx_frames);
+        fprintf(f, "    \"drive_tx_overflow\": %u,\n", dc->tx_overflow);
+        fprintf(f, "    \"telemetry_samples\": %u,\n", dc->telemetry_samples);
+        fprintf(f, "    \"watchdog_trips\": %u\n", dc->watchdog_trips);
+        fprintf(f, "  },\n");
+    }
     fprintf(f, "  \"params\": {\n");
     for (int i = 1; i < (int)EPAC_PARAM_COUNT; i++) {
         float v = 0.0f;
@@ -302,12 +363,19 @@ int main(int argc, char **argv)
     const char *out_dir = "epac-sil-out";
     uint64_t seed = 1u;
     rc.world.sensor.seed = seed;
+    bool live = false;
+    double rtf = 1.0;
+    double timeout_s = 0.0;
 
     for (int i = 1; i < argc; i++) {
         const char *opt = argv[i];
         if (strcmp(opt, "--help") == 0 || strcmp(opt, "-h") == 0) {
             usage(stdout);
             return 0;
+        }
+        if (strcmp(opt, "--live") == 0) {
+            live = true;
+            continue;
         }
         if (strncmp(opt, "--", 2) != 0) {
             return fail_usage("unexpected argument '%s'%s", opt, "");
@@ -381,6 +449,28 @@ int main(int argc, char **argv)
                 return fail_usage("--decimate: '%s' is not a count in [1, 1e6]%s", val, "");
             }
             rc.decimate = (unsigned)u;
+        } else if (strcmp(key, "--bus") == 0) {
+            rc.bus_spec = (strcmp(val, "none") == 0) ? NULL : val;
+        } else if (strcmp(key, "--node") == 0) {
+            if (!parse_u64(val, &u) || u < 1u || u > 62u) {
+                return fail_usage("--node: '%s' is not a node id in [1, 62]%s", val, "");
+            }
+            rc.drive.node_id = (uint8_t)u;
+        } else if (strcmp(key, "--master-rate") == 0) {
+            if (!parse_double(val, &d) || !(d > 0.0) || d > 1.0e6) {
+                return fail_usage("--master-rate: '%s' is not a rate in (0, 1e6] Hz%s", val, "");
+            }
+            rc.master_rate_hz = d;
+        } else if (strcmp(key, "--rtf") == 0) {
+            if (!parse_double(val, &d) || !(d > 0.0) || d > 1.0e4) {
+                return fail_usage("--rtf: '%s' is not a factor in (0, 1e4]%s", val, "");
+            }
+            rtf = d;
+        } else if (strcmp(key, "--timeout") == 0) {
+            if (!parse_double(val, &d) || d < 0.0 || d > 1.0e7) {
+                return fail_usage("--timeout: '%s' is not a time in [0, 1e7] s%s", val, "");
+            }
+            timeout_s = d;
         } else if (strcmp(key, "--out") == 0) {
             if (*val == '\0') {
                 return fail_usage("--out needs a folder%s%s", "", "");
@@ -403,9 +493,14 @@ int main(int argc, char **argv)
         return fail_usage("invalid plant/sensor/actuator parameter '%s'%s",
                           bad_field ? bad_field : "?", "");
     }
+    if (live && (rc.bus_spec == NULL || strcmp(rc.bus_spec, "inproc") == 0)) {
+        return fail_usage("--live needs --bus socketcan:IFACE or --bus socketcand:PORT%s%s", "", "");
+    }
     sil_scenario_t sc = {0};
     char err[512];
-    if (sil_scenario_parse(scenario, &sc, err, sizeof(err)) != 0) {
+    if (live) {
+        scenario = "live";
+    } else if (sil_scenario_parse(scenario, &sc, err, sizeof(err)) != 0) {
         return fail_usage("--scenario: %s%s", err, "");
     }
     if (make_dirs(out_dir) != 0) {
@@ -414,6 +509,9 @@ int main(int argc, char **argv)
         return 1;
     }
     char path[4200];
+    char log_path[4200];
+    snprintf(log_path, sizeof(log_path), "%s/bus.log", out_dir);
+    rc.bus_log_path = (rc.bus_spec != NULL) ? log_path : NULL;
     snprintf(path, sizeof(path), "%s/trace.csv", out_dir);
     FILE *trace = fopen(path, "w");
     if (trace == NULL) {
@@ -424,7 +522,15 @@ int main(int argc, char **argv)
     static char trace_buf[1 << 16];
     setvbuf(trace, trace_buf, _IOFBF, sizeof(trace_buf));
     sil_run_result_t res;
-    int st = sil_run(&rc, &sc, trace, &res, err, sizeof(err));
+    sil_live_result_t live_res;
+    int st = 0;
+    if (live) {
+        const sil_live_config_t lc = {.run = rc, .rtf = rtf, .timeout_s = timeout_s};
+        st = sil_live(&lc, stdout, trace, &live_res, err, sizeof(err));
+        res = live_res.run;
+    } else {
+        st = sil_run(&rc, &sc, trace, &res, err, sizeof(err));
+    }
     if (fclose(trace) != 0 && st == 0) {
         snprintf(err, sizeof(err), "cannot write the trace: %s", strerror(errno));
         st = -1;
@@ -435,13 +541,13 @@ int main(int argc, char **argv)
         return (strncmp(err, "invalid", 7) == 0) ? 2 : 1;
     }
     snprintf(path, sizeof(path), "%s/summary.json", out_dir);
-    if (write_summary(path, scenario, &rc, seed, &res) != 0) {
+    if (write_summary(path, scenario, &rc, seed, &res, live ? &live_res : NULL) != 0) {
         fprintf(stderr, PROG ": error: cannot write %s\n", path);
         return 1;
     }
     const sil_metrics_result_t *m = &res.metrics;
     printf("%s: %s, mode %s, %.6g s at %.6g Hz, %u substeps, %llu ticks\n", PROG, scenario,
-           mode_names[rc.fw.mode], rc.duration_s, rc.rate_hz,
+           mode_names[rc.fw.mode], (double)res.ticks / rc.rate_hz, rc.rate_hz,
            rc.world.substeps, (unsigned long long)res.ticks);
     printf("  RMS |v - vd|   %.6f m/s   (t >= %g s, %llu samples)\n", m->rms_err_m_per_s,
            rc.metrics.t_start_s, (unsigned long long)m->n_window);
@@ -453,7 +559,21 @@ int main(int argc, char **argv)
     printf("  faults         sensor %u  compensator %u  saturations %u  adapt frozen %u\n",
            res.app.sensor_faults, res.app.comp_faults, res.comp.saturations,
            res.adapt_frozen);
-    printf("  wrote %s/trace.csv (%llu rows) and %s/summary.json\n", out_dir,
-           (unsigned long long)res.trace_rows, out_dir);
+    if (live) {
+        printf("  live           %.1f s wall, %llu overruns, latest tick %.3f ms late, "
+               "socket drops %llu\n", live_res.wall_s, (unsigned long long)live_res.overruns,
+               1e3 * live_res.late_max_s, (unsigned long long)res.bus.socket_drops);
+    }
+    if (rc.bus_spec != NULL) {
+        printf("  bus %-9s  %llu frames (master sent %llu, drive sent %u), drive %s, "
+               "rejected %u, tx overflow %u\n", rc.bus_spec,
+               (unsigned long long)(res.bus.tx_frames + res.bus.rx_frames),
+               (unsigned long long)res.master_sent, res.drive.tx_frames,
+               epac_drive_state_str(res.final_state), res.drive.rx_rejected,
+               res.drive.tx_overflow);
+    }
+    printf("  wrote %s/trace.csv (%llu rows), %s%s/summary.json\n", out_dir,
+           (unsigned long long)res.trace_rows, (rc.bus_spec != NULL) ? "bus.log, " : "",
+           out_dir);
     return 0;
 }

@@ -65,18 +65,25 @@ uint32_t epac_hal_time_us(void)
     return (bound_port != NULL) ? (uint32_t)(bound_port->time_us & 0xFFFFFFFFu) : 0u;
 }
 
-/* The CAN half of the contract: no bus is attached to this port yet, so
- * nothing can be sent (busy) and nothing arrives (empty). */
+/* The CAN half of the contract: the drive's endpoint on the SIL bus
+ * (sil_bus.h).  Without a bus nothing can be sent (busy) and nothing
+ * arrives (empty). */
 epac_status_t epac_hal_can_send(const epac_can_frame_t *frame)
 {
-    (void)frame;
-    return EPAC_ERR_BUSY;
+    if (bound_port == NULL || bound_port->bus == NULL || frame == NULL) {
+        return EPAC_ERR_BUSY;
+    }
+    return (sil_bus_send(bound_port->bus, bound_port->bus_ep, frame) == 0) ? EPAC_OK
+                                                                          : EPAC_ERR_BUSY;
 }
 
 epac_status_t epac_hal_can_receive(epac_can_frame_t *frame)
 {
-    (void)frame;
-    return EPAC_ERR_EMPTY;
+    if (bound_port == NULL || bound_port->bus == NULL || frame == NULL) {
+        return EPAC_ERR_EMPTY;
+    }
+    return (sil_bus_recv(bound_port->bus, bound_port->bus_ep, frame) == 1) ? EPAC_OK
+                                                                          : EPAC_ERR_EMPTY;
 }
 
 _Noreturn void epac_hal_assert_failed(const char *file, int line)

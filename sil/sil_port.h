@@ -12,6 +12,7 @@
 #define SIL_PORT_H
 
 #include <stdint.h>
+#include "sil_bus.h"
 #include "sil_world.h"
 
 typedef struct {
@@ -20,6 +21,8 @@ typedef struct {
     uint64_t time_us;          /* simulated clock, us */
     uint32_t encoder_faults_to_inject; /* next N encoder reads fail (tests) */
     uint32_t force_commands;   /* number of epac_hal_motor_force calls, count */
+    sil_bus_t *bus;            /* the CAN bus, or NULL (no bus attached) */
+    int bus_ep;                /* the drive's endpoint on bus */
 } sil_port_t;
 
 /** Make ctx the context behind the HAL functions (NULL unbinds). */

@@ -10,6 +10,7 @@
 #include <math.h>
 #include <string.h>
 #include "epac_hal.h"
+#include "sil_master.h"
 #include "sil_plant.h"
 #include "sil_port.h"
 #include "sil_run.h"
@@ -25,6 +26,10 @@ void sil_run_config_default(sil_run_config_t *rc)
     rc->rate_hz = 1000.0;
     rc->duration_s = 10.0;
     rc->decimate = 1u;
+    epac_drive_config_default(&rc->drive);
+    rc->bus_spec = "inproc";
+    rc->bus_log_path = NULL;
+    rc->master_rate_hz = 0.0;
 }
 
 int sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE *trace,
@@ -52,22 +57,50 @@ int sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE *trace,
         return -1;
     }
     sil_port_t port = {.world = &world};
+    sil_bus_t *bus = NULL;
+    sil_master_t master;
+    memset(&master, 0, sizeof(master));
+    if (rc->bus_spec != NULL) {
+        if (sil_bus_open(&bus, rc->bus_spec, rc->bus_log_path, err, err_len) != 0) {
+            return -1;
+        }
+        port.bus = bus;
+        port.bus_ep = sil_bus_attach(bus);
+        const double mrate = (rc->master_rate_hz > 0.0) ? rc->master_rate_hz : rc->rate_hz;
+        if (port.bus_ep < 0 || sil_master_init(&master, bus, rc->drive.node_id, mrate) != 0) {
+            snprintf(err, err_len, "no free endpoint on bus %s", rc->bus_spec);
+            sil_bus_close(bus);
+            return -1;
+        }
+        sil_bus_set_clock(bus, 0.0);
+    }
     sil_port_bind(&port);
 
-    epac_app_t app;
+    /* the drive (bus runs) or the bare application (no bus) */
+    epac_drive_t drive;
+    epac_app_t app_direct;
+    epac_app_t *app = (bus != NULL) ? &drive.app : &app_direct;
     epac_param_id_t bad_param = EPAC_PARAM_NONE;
-    epac_status_t st = epac_app_init(&app, &fw, &bad_param);
+    epac_status_t st = (bus != NULL) ? epac_drive_init(&drive, &fw, &rc->drive, &bad_param)
+                                     : epac_app_init(&app_direct, &fw, &bad_param);
     if (st == EPAC_OK) {
         st = epac_hal_init();
     }
     if (st != EPAC_OK) {
         const epac_param_info_t *info = epac_param_info(bad_param);
         snprintf(err, err_len, "invalid firmware parameter '%s': %s",
-                 info ? info->name : "?", epac_status_str(st));
+                 info ? info->name : "drive setting", epac_status_str(st));
         sil_port_bind(NULL);
+        if (bus != NULL) {
+            sil_bus_close(bus);
+        }
         return -1;
     }
-    epac_app_enable(&app, true);
+    if (bus != NULL) {
+        (void)sil_master_enable(&master);
+    } else {
+        epac_app_enable(&app_direct, true);
+    }
 
     const uint64_t n_ticks = (uint64_t)llround(rc->duration_s / dt);
     if (trace != NULL) {
@@ -79,11 +112,19 @@ int sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE *trace,
         double vd = 0.0;
         double vd_dot = 0.0;
         sil_scenario_eval(sc, t, &vd, &vd_dot);
-        (void)epac_app_set_setpoint(&app, (float)vd, (float)vd_dot);
-        (void)epac_app_tick(&app);   /* faults are counted in app.counters */
+        if (bus != NULL) {
+            sil_bus_set_clock(bus, t);
+            sil_master_step(&master, sc, t);        /* SetVelocity onto the bus */
+            (void)sil_bus_pump(bus, 0);
+            (void)epac_drive_tick(&drive);          /* faults are in its counters */
+            (void)sil_bus_pump(bus, 0);
+        } else {
+            (void)epac_app_set_setpoint(&app_direct, (float)vd, (float)vd_dot);
+            (void)epac_app_tick(&app_direct);       /* faults are in app.counters */
+        }
 
         const sil_plant_state_t *ps = sil_world_state(&world);
-        const epac_comp_out_f32_t *out = &app.comp.out;
+        const epac_comp_out_f32_t *out = &app->comp.out;
         const double u = port.u_cmd_n;
         const sil_metrics_sample_t ms = {
             .t_s = t,
@@ -116,10 +157,20 @@ int sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE *trace,
         sil_port_advance_clock(&port, dt);
         res->ticks++;
     }
+    if (bus != NULL) {
+        sil_master_drain(&master);   /* the drive's last frames */
+        res->drive = drive.counters;
+        res->final_state = drive.state;
+        res->final_fault = drive.fault;
+        res->master_sent = master.sent;
+        res->master_received = master.received;
+        sil_bus_stats(bus, &res->bus);
+        sil_bus_close(bus);
+    }
     (void)sil_metrics_result(&metrics, &res->metrics);
-    res->app = app.counters;
-    res->comp = app.comp.counters;
-    res->adapt_frozen = app.comp.adapt.frozen_count;
+    res->app = app->counters;
+    res->comp = app->comp.counters;
+    res->adapt_frozen = app->comp.adapt.frozen_count;
     res->x_final_m = sil_world_state(&world)->x_m;
     sil_port_bind(NULL);
     return rc_out;

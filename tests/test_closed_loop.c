@@ -23,11 +23,14 @@
 
 void test_sine_adaptive_meets_the_paper_bounds(void);
 void test_square_adaptive_settles(void);
+void test_square_default_sign_bounded(void);
+void test_sine_printed_sign_meets_the_paper_bounds(void);
 void test_adaptive_beats_none_on_the_sine(void);
 void test_same_seed_same_trace_bytes(void);
 void test_force_limit_run_stays_bounded(void);
 void test_encoder_and_noise_run_tracks(void);
 void test_bad_firmware_parameter_is_refused(void);
+void test_protocol_run_equals_direct_run(void);
 void test_slow_motion_printed_sign_fails_lyapunov_sign_tracks(void);
 
 static sil_run_config_t rc;
@@ -76,14 +79,45 @@ void test_sine_adaptive_meets_the_paper_bounds(void)
     TEST_ASSERT_TRUE(r.metrics.alpha_max <= ALPHA_HAT_HI);
 }
 
+/* The issue's bound, with eq. (14) as printed (ko_sign = -1, MODEL.md). */
 void test_square_adaptive_settles(void)
 {
     sil_run_result_t r;
+    rc.fw.gains.ko_sign = -1.0f;
     run("square", &r);
-    print_metrics("square adaptive", &r);
+    print_metrics("square adaptive, -1", &r);
     /* 9 s of window minus 0.2 s after each of the 9 edges at 1, 2, ... 9 s */
     TEST_ASSERT_EQUAL_UINT64(7200u, r.metrics.n_window);
     TEST_ASSERT_TRUE(r.metrics.max_abs_err_m_per_s <= SQUARE_SETTLED_MAX_M_PER_S);
+    TEST_ASSERT_TRUE(r.metrics.alpha_min >= ALPHA_HAT_LO);
+    TEST_ASSERT_TRUE(r.metrics.alpha_max <= ALPHA_HAT_HI);
+}
+
+/* The default sign (+1) on the same square: bounded, α̂ bounded and not
+ * converging to α = 1 (the paper's lack of persistent excitation), and the
+ * settled error it leaves, measured 0.0202 m/s at 10 s (README, "The k_o
+ * sign"): it must stay below SQUARE_DEFAULT_SIGN_MAX_M_PER_S. */
+#define SQUARE_DEFAULT_SIGN_MAX_M_PER_S 0.025
+void test_square_default_sign_bounded(void)
+{
+    sil_run_result_t r;
+    run("square", &r);
+    print_metrics("square adaptive, +1", &r);
+    TEST_ASSERT_TRUE(r.metrics.max_abs_err_m_per_s <= SQUARE_DEFAULT_SIGN_MAX_M_PER_S);
+    TEST_ASSERT_TRUE(r.metrics.alpha_min >= ALPHA_HAT_LO);
+    TEST_ASSERT_TRUE(r.metrics.alpha_max <= ALPHA_HAT_HI);
+    TEST_ASSERT_TRUE(fabs(r.metrics.alpha_final - 1.0) > 0.1);
+}
+
+/* The sine bounds hold for both signs. */
+void test_sine_printed_sign_meets_the_paper_bounds(void)
+{
+    sil_run_result_t r;
+    rc.fw.gains.ko_sign = -1.0f;
+    run("sine", &r);
+    print_metrics("sine adaptive, -1", &r);
+    TEST_ASSERT_TRUE(r.metrics.rms_err_m_per_s <= SINE_RMS_MAX_M_PER_S);
+    TEST_ASSERT_TRUE(r.metrics.max_abs_err_m_per_s <= SINE_MAX_MAX_M_PER_S);
     TEST_ASSERT_TRUE(r.metrics.alpha_min >= ALPHA_HAT_LO);
     TEST_ASSERT_TRUE(r.metrics.alpha_max <= ALPHA_HAT_HI);
 }
@@ -178,6 +212,7 @@ void test_slow_motion_printed_sign_fails_lyapunov_sign_tracks(void)
 {
     sil_run_result_t printed;
     sil_run_result_t lyap;
+    rc.fw.gains.ko_sign = -1.0f;
     run("sine:0.1:1", &printed);
     print_metrics("sine 0.1 m/s, ko_sign -1", &printed);
     rc.fw.gains.ko_sign = 1.0f;
@@ -188,6 +223,45 @@ void test_slow_motion_printed_sign_fails_lyapunov_sign_tracks(void)
     TEST_ASSERT_TRUE(lyap.metrics.rms_err_m_per_s < 1.0e-4);
     TEST_ASSERT_TRUE(lyap.metrics.max_abs_err_m_per_s < 1.0e-4);
     TEST_ASSERT_TRUE(lyap.metrics.rms_zerr_m < 1.0e-4);
+}
+
+/* The default runs go over the protocol: the in-process master sends
+ * Enable and SetVelocity frames on the inproc bus, the drive takes them.
+ * The trace is byte-identical to calling the application directly, and the
+ * bus carried what it should: 1 Enable + 2000 SetVelocity, 200 telemetry
+ * samples of 3 frames (100 Hz) and 20 heartbeats (100 ms) in 2 s. */
+void test_protocol_run_equals_direct_run(void)
+{
+    rc.duration_s = 2.0;
+    char *bytes[2];
+    long len[2];
+    sil_run_result_t r[2];
+    for (int k = 0; k < 2; k++) {
+        rc.bus_spec = (k == 0) ? "inproc" : NULL;
+        FILE *f = tmpfile();
+        TEST_ASSERT_NOT_NULL(f);
+        TEST_ASSERT_EQUAL_INT(0, sil_scenario_parse("sine", &sc, err, sizeof(err)));
+        TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_run(&rc, &sc, f, &r[k], err, sizeof(err)), err);
+        sil_scenario_free(&sc);
+        len[k] = ftell(f);
+        bytes[k] = malloc((size_t)len[k]);
+        TEST_ASSERT_NOT_NULL(bytes[k]);
+        rewind(f);
+        TEST_ASSERT_EQUAL_INT((int)len[k], (int)fread(bytes[k], 1, (size_t)len[k], f));
+        fclose(f);
+    }
+    TEST_ASSERT_EQUAL_INT((int)len[1], (int)len[0]);
+    TEST_ASSERT_EQUAL_MEMORY(bytes[1], bytes[0], (size_t)len[0]);
+    free(bytes[0]);
+    free(bytes[1]);
+    TEST_ASSERT_EQUAL_UINT64(2001u, r[0].master_sent);
+    TEST_ASSERT_EQUAL_UINT32(2001u, r[0].drive.rx_accepted);
+    TEST_ASSERT_EQUAL_UINT32(0u, r[0].drive.rx_rejected);
+    TEST_ASSERT_EQUAL_UINT32(200u, r[0].drive.telemetry_samples);
+    TEST_ASSERT_EQUAL_UINT32(600u + 20u, r[0].drive.tx_frames);
+    TEST_ASSERT_EQUAL_UINT64(620u, r[0].master_received);
+    TEST_ASSERT_EQUAL_UINT64(2621u, r[0].bus.tx_frames);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, r[0].final_state);
 }
 
 void test_bad_firmware_parameter_is_refused(void)
@@ -204,11 +278,14 @@ int main(void)
     UNITY_BEGIN();
     RUN_TEST(test_sine_adaptive_meets_the_paper_bounds);
     RUN_TEST(test_square_adaptive_settles);
+    RUN_TEST(test_square_default_sign_bounded);
+    RUN_TEST(test_sine_printed_sign_meets_the_paper_bounds);
     RUN_TEST(test_adaptive_beats_none_on_the_sine);
     RUN_TEST(test_same_seed_same_trace_bytes);
     RUN_TEST(test_force_limit_run_stays_bounded);
     RUN_TEST(test_encoder_and_noise_run_tracks);
     RUN_TEST(test_bad_firmware_parameter_is_refused);
+    RUN_TEST(test_protocol_run_equals_direct_run);
     RUN_TEST(test_slow_motion_printed_sign_fails_lyapunov_sign_tracks);
     return UNITY_END();
 }

@@ -406,10 +406,10 @@ void test_param_read_and_write_at_tick_boundary(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 50.0f, drive.app.comp.controller.k_per_s);
     TEST_ASSERT_EQUAL_UINT32(1u, drive.counters.param_writes);
     /* and the ko_sign switch is a parameter like the others */
-    send_param_write(EPAC_PARAM_KO_SIGN, 1.0f);
+    send_param_write(EPAC_PARAM_KO_SIGN, -1.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 1.0f, drive.cfg.gains.ko_sign);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, -1.0f, drive.cfg.gains.ko_sign);
 }
 
 void test_param_write_refusals(void)

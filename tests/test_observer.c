@@ -136,9 +136,17 @@ static void prime_with_state(float v0, float q0, float vhat, float zhat)
 
 void test_init_coefficients(void)
 {
-    TEST_ASSERT_FLOAT_WITHIN(TOL_COEF, -5.0f, O.m11_per_s);      /* -1.04 - 13.96 + 10 */
+    /* default ko_sign = +1: sk = +10 */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_COEF, -25.0f, O.m11_per_s);     /* -1.04 - 13.96 - 10 */
     TEST_ASSERT_FLOAT_WITHIN(TOL_COEF, -10.0f, O.a12_n_per_m_kg); /* -100/10 */
     TEST_ASSERT_FLOAT_WITHIN(TOL_COEF, 1.0f, O.b1_per_s);         /* 10/10 */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_COEF, 10.3333f, O.m21);          /* 1 - 0.6667 + 10 */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_COEF, 23.96f, O.w1_per_s);       /* 13.96 + 10 */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_COEF, -9.3333f, O.w2);           /* 0.6667 - 10 */
+    /* as printed, ko_sign = -1: sk = -10 */
+    cfg.gains.ko_sign = -1.0f;
+    epac_observer_init_f32(&O, &cfg);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_COEF, -5.0f, O.m11_per_s);      /* -1.04 - 13.96 + 10 */
     TEST_ASSERT_FLOAT_WITHIN(TOL_COEF, -9.6667f, O.m21);          /* 1 - 0.6667 - 10 */
     TEST_ASSERT_FLOAT_WITHIN(TOL_COEF, 3.96f, O.w1_per_s);        /* 13.96 - 10 */
     TEST_ASSERT_FLOAT_WITHIN(TOL_COEF, 10.6667f, O.w2);           /* 0.6667 + 10 */
@@ -276,6 +284,8 @@ void test_bounded_and_converges_paper_gains_50ms(void)
  * within a few seconds.  This is the finding behind the ko_sign parameter. */
 void test_printed_sign_diverges_below_q_bound(void)
 {
+    cfg.gains.ko_sign = -1.0f;
+    epac_observer_init_f32(&O, &cfg);
     prime_with_state(1.0f, 0.0f, 2.0f, -2.0f);
     float peak = 0.0f;
     for (int n = 0; n < 5000; n++) {   /* 5 s: e^(7.6 * 5) ~ 3e16 */

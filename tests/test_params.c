@@ -216,7 +216,7 @@ void test_fs_order(void)
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
 }
 
-/* ko_sign: exactly -1 (printed eq. (14), the default) or +1. */
+/* ko_sign: exactly +1 (the default) or -1 (eq. (14) as printed). */
 void test_ko_sign_range(void)
 {
     static const bad_case_t cases[] = {
@@ -227,8 +227,8 @@ void test_ko_sign_range(void)
     };
     run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
     epac_config_default_f32(&cfg);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_ROUNDTRIP, -1.0f, cfg.gains.ko_sign);
-    cfg.gains.ko_sign = 1.0f;
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ROUNDTRIP, 1.0f, cfg.gains.ko_sign);
+    cfg.gains.ko_sign = -1.0f;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
 }
 

@@ -29,7 +29,10 @@ void epac_config_default_f32(epac_config_f32_t *cfg)
     cfg->gains.ko = 10.0f;
     cfg->gains.gamma = 0.1f;
     cfg->gains.alpha_hat0 = 0.0f;   /* project choice, MODEL.md */
-    cfg->gains.ko_sign = -1.0f;     /* eq. (14) as printed, MODEL.md */
+    /* +1: the sign the paper's error equation and Lyapunov argument need;
+     * eq. (14) as printed (-1, MODEL.md) makes the observer unstable for
+     * q = α̂ ρ < 6.59 1/s, i.e. in all slow motion (README, "The k_o sign") */
+    cfg->gains.ko_sign = 1.0f;
     cfg->dt_s = 1.0f / (float)EPAC_CTRL_RATE_HZ_DEFAULT;
     cfg->force_max_n = 0.0f;        /* the paper's force is unbounded */
     cfg->mode = EPAC_MODE_ADAPTIVE;
@@ -54,7 +57,7 @@ static const epac_param_info_t param_table[EPAC_PARAM_COUNT] = {
     [EPAC_PARAM_DT] = {EPAC_PARAM_DT, "dt", "s", "control period, k*dt <= 1"},
     [EPAC_PARAM_FORCE_MAX] = {EPAC_PARAM_FORCE_MAX, "force_max", "N", "force limit, 0 = none"},
     [EPAC_PARAM_MODE] = {EPAC_PARAM_MODE, "mode", "-", "0 adaptive, 1 viscous, 2 none"},
-    [EPAC_PARAM_KO_SIGN] = {EPAC_PARAM_KO_SIGN, "ko_sign", "-", "k_o e_o sign in eq. (14): -1 printed, +1 stable"},
+    [EPAC_PARAM_KO_SIGN] = {EPAC_PARAM_KO_SIGN, "ko_sign", "-", "k_o e_o sign in eq. (14): +1 (default, stable), -1 as printed"},
 };
 
 const epac_param_info_t *epac_param_info(epac_param_id_t id)

@@ -373,7 +373,8 @@ def _g(x, spec=".6g", none="-") -> str:
     return format(x, spec)
 
 
-def print_report(r: dict, out=sys.stdout) -> None:
+def print_report(r: dict, out=None) -> None:
+    out = out if out is not None else sys.stdout
     tr, a, f, ob = r["tracking"], r["alpha_hat"], r["force"], r["observer"]
     tm, hb, bus = r["telemetry"], r["heartbeat"], r["bus"]
     print(f"{r['source']}: node {r['node']} (nodes seen {r['nodes_seen']}), "

@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
@@ -31,14 +32,38 @@ TRAILER_BITS = 1 + 1 + 1 + 7 + 3
 STUFFING_MODES = ("count", "worst", "none")
 
 
+def _crc15_table() -> list[int]:
+    """CRC-15/CAN of each byte fed MSB first into a zero register."""
+    table = []
+    for byte in range(256):
+        reg = byte << 7
+        for _ in range(8):
+            reg = ((reg << 1) ^ CRC15_POLY) if reg & 0x4000 else (reg << 1)
+            reg &= 0x7FFF
+        table.append(reg)
+    return table
+
+
+_CRC15_TABLE = _crc15_table()
+
+
 def crc15(bits: str) -> int:
-    """CRC-15/CAN (poly 0x4599, init 0) over a string of '0'/'1' bits."""
+    """CRC-15/CAN (poly 0x4599, init 0) over a string of '0'/'1' bits, MSB
+    first: the leading len % 8 bits one by one, then a byte table."""
+    n = len(bits)
+    if n == 0:
+        return 0
+    value = int(bits, 2)
+    lead = n % 8
     crc = 0
-    for bit in bits:
-        top = ((crc >> 14) & 1) ^ (bit == "1")
+    for i in range(n - 1, n - 1 - lead, -1):
+        top = ((crc >> 14) & 1) ^ ((value >> i) & 1)
         crc = (crc << 1) & 0x7FFF
         if top:
             crc ^= CRC15_POLY
+    table = _CRC15_TABLE
+    for shift in range(n - lead - 8, -1, -8):
+        crc = ((crc << 8) & 0x7FFF) ^ table[((crc >> 7) ^ (value >> shift)) & 0xFF]
     return crc
 
 
@@ -63,24 +88,68 @@ def stuffable_bits(arb_id: int, is_extended: bool, is_remote: bool, dlc: int,
                 f"{rtr}00{dlc & 0xF:04b}")
     else:
         head = f"0{arb_id & 0x7FF:011b}{rtr}00{dlc & 0xF:04b}"
-    body = "" if is_remote else "".join(f"{b:08b}" for b in data[:8])
-    bits = head + body
+    body = data[:8] if not is_remote else b""
+    bits = head + (f"{int.from_bytes(body, 'big'):0{8 * len(body)}b}" if body else "")
     return bits + f"{crc15(bits):015b}"
+
+
+def _stuff_step(state: tuple, bit: int) -> tuple[int, tuple]:
+    """One bit through the stuffing rule: state (last level, run length)
+    -> (stuff bits inserted, new state)."""
+    last, run = state
+    run = run + 1 if bit == last else 1
+    if run == 5:
+        return 1, (1 - bit, 1)
+    return 0, (bit, run)
+
+
+#: States of the stuffing rule: (last level, run 1..4), and the start.
+_STUFF_STATES = [(lvl, run) for lvl in (0, 1) for run in (1, 2, 3, 4)] + [(-1, 0)]
+_STUFF_INDEX = {st: i for i, st in enumerate(_STUFF_STATES)}
+
+
+def _stuff_tables():
+    """Per state: (stuff count, next state) for each single bit and byte."""
+    bit_table, byte_table = [], []
+    for st in _STUFF_STATES:
+        bit_table.append([(c, _STUFF_INDEX[n]) for c, n in
+                          (_stuff_step(st, b) for b in (0, 1))])
+        row = []
+        for byte in range(256):
+            cur, count = st, 0
+            for i in range(7, -1, -1):
+                c, cur = _stuff_step(cur, (byte >> i) & 1)
+                count += c
+            row.append((count, _STUFF_INDEX[cur]))
+        byte_table.append(row)
+    return bit_table, byte_table
+
+
+_STUFF_BIT, _STUFF_BYTE = _stuff_tables()
 
 
 def count_stuff_bits(bits: str) -> int:
     """Stuff bits a transmitter inserts: after five equal bits one of the
-    opposite level, which itself starts the next run."""
-    count, run, last = 0, 0, ""
-    for bit in bits:
-        if bit == last:
-            run += 1
-        else:
-            last, run = bit, 1
-        if run == 5:
-            count += 1
-            last = "1" if bit == "0" else "0"
-            run = 1
+    opposite level, which itself starts the next run.
+
+    The rule is a 9-state machine (last level, run length 1..4, or start);
+    the leading len % 8 bits go through it one by one, the rest a byte at a
+    time through a precomputed table (a stuff bit never changes the bits
+    that follow, only the state).
+    """
+    n = len(bits)
+    if n == 0:
+        return 0
+    value = int(bits, 2)
+    lead = n % 8
+    state, count = _STUFF_INDEX[(-1, 0)], 0
+    for i in range(n - 1, n - 1 - lead, -1):
+        c, state = _STUFF_BIT[state][(value >> i) & 1]
+        count += c
+    table = _STUFF_BYTE
+    for shift in range(n - lead - 8, -1, -8):
+        c, state = table[state][(value >> shift) & 0xFF]
+        count += c
     return count
 
 
@@ -694,11 +763,19 @@ def flatten(d: dict, prefix: str = "") -> dict:
     return out
 
 
+#: Settings and positions, not figures of the run: left out of comparisons.
+NOT_FIGURES = ("node", "time_origin_s", "tracking.t_start_s", "tracking.edge_window_s",
+               "tracking.max_error_t_s", "heartbeat.max_gap_t_s",
+               "heartbeat.nominal_period_s", "bus.bitrate_bit_per_s", "bus.peak_window_s",
+               "warnings")
+
+
 def compare_figures(a: dict, b: dict) -> list[dict]:
-    """Rows (key, a, b, b - a, b / a) over the numeric figures both have."""
+    """Rows (key, a, b, b - a, b / a) over the numeric figures both have;
+    ratio is None where a is 0."""
     fa, fb = flatten(a), flatten(b)
     rows = []
-    for key in [k for k in fa if k in fb]:
+    for key in [k for k in fa if k in fb and k not in NOT_FIGURES]:
         x, y = fa[key], fb[key]
         diff = y - x
         ratio = y / x if x not in (0, 0.0) else None

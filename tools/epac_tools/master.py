@@ -128,7 +128,15 @@ class Link:
         self.count_node: int | None = None   # None: count every node by name
         self._stopped = False
         self._receiver = _Receiver(self)
-        self.notifier = can.Notifier(bus, [self._receiver], timeout=0.05)
+        self.notifier: can.Notifier | None = None
+
+    def start(self) -> None:
+        """Start reception (once). Called by send and wait_for, so handlers
+        added before the first of those see every frame: the bus queues
+        what arrives before."""
+        if self.notifier is None and not self._stopped:
+            self.notifier = can.Notifier(self.bus, [self._receiver],
+                                         timeout=0.05)
 
     # -- reception (Notifier thread) -------------------------------------
     def _received(self, msg: can.Message) -> None:
@@ -178,6 +186,7 @@ class Link:
         return msg
 
     def send_message(self, msg: can.Message, name: str) -> None:
+        self.start()
         self.check_bus()
         try:
             self.bus.send(msg, timeout=0.2)
@@ -206,6 +215,7 @@ class Link:
                  after: int = 0) -> Decoded | None:
         """The first kept frame received after ``after`` that satisfies
         ``pred``, waiting up to ``timeout`` s; None on timeout."""
+        self.start()
         deadline = time.monotonic() + timeout
         seen = after
         with self._cond:
@@ -228,7 +238,8 @@ class Link:
         if self._stopped:
             return
         self._stopped = True
-        self.notifier.stop(timeout=1.0)
+        if self.notifier is not None:
+            self.notifier.stop(timeout=1.0)
         while True:
             try:
                 msg = self.bus.recv(0)
@@ -991,6 +1002,7 @@ def cmd_monitor(args: argparse.Namespace, link: Link) -> int:
     frames: queue.Queue = queue.Queue()
     link.handlers.append(lambda d: (node == BROADCAST_NODE or d.node == node)
                          and frames.put(d))
+    link.start()
     trackers: dict[tuple[int, str], SeqTracker] = {}
     end = math.inf if args.duration <= 0 else time.monotonic() + args.duration
     first_deadline = time.monotonic() + args.timeout
@@ -1211,9 +1223,10 @@ def build_parser() -> argparse.ArgumentParser:
                         formatter_class=raw)
     psubs = p.add_subparsers(dest="param_command", metavar="ACTION",
                              required=True)
-    names = "m sigma0 sigma1 sigma2 fc fs vs kba l1 l2 k ko gamma " \
-            "alpha_hat0 dt force_max mode watchdog_ms telemetry_hz " \
-            "heartbeat_ms"
+    try:                      # the names of the default DBC's table
+        names = " ".join(Protocol().param_ids)
+    except (FileNotFoundError, ProtocolError):
+        names = "the names of the DBC's ParamId table"
     q = psubs.add_parser("read", help="read one parameter",
                          description=f"Read one parameter. NAME is one of "
                          f"{names}, or a numeric id (e.g. 33 or 0x21).")

@@ -5,8 +5,8 @@
  *   e_o = v - v̂,   A = [[-(σ1+σ2)/m, -σ0/m], [1, 0]],  b = (σ1/m, -1)ᵀ,
  *   b_c = (1/m, 0)ᵀ,  L = (l1, l2)ᵀ,  z_ss at the measured v (MODEL.md),
  *
- * with s = ko_sign.  s = -1 is eq. (14) as printed and as MODEL.md reads it
- * (the default).  s = +1 is the sign that the paper's own error equation
+ * with s = ko_sign.  s = -1 is eq. (14) as printed and as MODEL.md reads it.
+ * s = +1, the default, is the sign that the paper's own error equation
  * ("(16)": ė = (A - Lc) e + (... - k_o e_o) b) and its Lyapunov term
  * -2 k_o e_o^2 require.  With s = -1 the error dynamics in pre-sliding
  * (α = 0, q = 0) are ė = (A - Lc + k_o b c) e, which for the paper's gains is

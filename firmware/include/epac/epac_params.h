@@ -44,9 +44,9 @@ typedef struct {
     float gamma;            /**< γ, adaptation gain [s/m^2] */
     float alpha_hat0;       /**< α̂ after init/reset [-] (project choice: 0) */
     float ko_sign;          /**< sign of the k_o e_o injection in eq. (14) [-]:
-                                 -1 as printed (MODEL.md, default), +1 as the
-                                 paper's error equation and Lyapunov argument
-                                 need; see README "The k_o sign" */
+                                 +1 (default) as the paper's error equation
+                                 and Lyapunov argument need, -1 as printed
+                                 (MODEL.md); see README "The k_o sign" */
 } epac_gains_f32_t;
 
 /** Everything the compensator needs. */

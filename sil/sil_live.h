@@ -1,0 +1,33 @@
+/*
+ * sil_live.h - live SIL: the drive firmware and the plant paced to wall time
+ * on a real bus (SocketCAN, or the socketcand server), waiting for an outside
+ * master (epac-master, cansend, ...), until a signal or a timeout.
+ */
+#ifndef SIL_LIVE_H
+#define SIL_LIVE_H
+
+#include <stdio.h>
+#include "sil_run.h"
+
+typedef struct {
+    sil_run_config_t run;       /* firmware, world, metrics, drive, bus spec and log */
+    double rtf;                 /* real-time factor: simulated s per wall s (1 = real time) */
+    double timeout_s;           /* stop after this wall time, s; 0 = only on a signal */
+} sil_live_config_t;
+
+typedef struct {
+    sil_run_result_t run;       /* the batch figures, over the live run */
+    uint64_t overruns;          /* ticks that started after their deadline, count */
+    double late_max_s;          /* largest lateness of a tick start, s */
+    double wall_s;              /* wall time of the run, s */
+    unsigned port;              /* socketcand: the TCP port */
+} sil_live_result_t;
+
+/** Run live.  `announce` gets one line once the bus is up ("epac-sil: live
+ *  on BUS node N [port P]"), flushed, so a test or script can wait for it.
+ *  Stops on SIGINT/SIGTERM or after timeout_s.  trace may be NULL.
+ *  Returns 0, or -1 with err set. */
+int sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
+             sil_live_result_t *res, char *err, size_t err_len);
+
+#endif /* SIL_LIVE_H */

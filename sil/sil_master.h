@@ -1,0 +1,43 @@
+/*
+ * sil_master.h - the in-process bus master of batch SIL runs: it enables the
+ * drive and streams the scenario's trajectory as SetVelocity frames over the
+ * SIL bus, so every batch run exercises the real protocol (firmware/protocol/
+ * epac.dbc).  It reads back everything the drive sends and counts it.
+ */
+#ifndef SIL_MASTER_H
+#define SIL_MASTER_H
+
+#include <stdint.h>
+#include "sil_bus.h"
+#include "sil_scenario.h"
+
+typedef struct {
+    sil_bus_t *bus;            /* the bus */
+    int ep;                    /* the master's endpoint */
+    uint8_t node_id;           /* the drive it talks to */
+    double period_s;           /* SetVelocity period, s */
+    double next_send_s;        /* time of the next SetVelocity, s */
+    uint64_t sent;             /* frames sent, count */
+    uint64_t send_failures;    /* frames the bus refused, count */
+    uint64_t received;         /* frames received from the drive, count */
+    uint64_t telemetry;        /* TelemetryA frames received, count */
+    uint64_t heartbeats;       /* Heartbeat frames received, count */
+    uint8_t last_state;        /* State of the last heartbeat */
+    uint8_t last_fault;        /* FaultCode of the last heartbeat */
+} sil_master_t;
+
+/** Attach to bus as a new endpoint; rate_hz is the SetVelocity rate.
+ *  Returns 0, or -1 when the bus has no free endpoint. */
+int sil_master_init(sil_master_t *m, sil_bus_t *bus, uint8_t node_id, double rate_hz);
+
+/** Send the Enable command. */
+int sil_master_enable(sil_master_t *m);
+
+/** At time t_s: send v_d(t), v̇_d(t) when a SetVelocity is due, and drain
+ *  and count what the drive sent. */
+void sil_master_step(sil_master_t *m, const sil_scenario_t *sc, double t_s);
+
+/** Drain and count what the drive sent, sending nothing. */
+void sil_master_drain(sil_master_t *m);
+
+#endif /* SIL_MASTER_H */

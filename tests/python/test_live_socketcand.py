@@ -1,0 +1,140 @@
+"""The drive end to end over the socketcand backend (runs on any host): the
+live SIL (firmware + plant paced to wall time) serves socketcand on
+127.0.0.1; python-can's own socketcand client is the master.  Enable,
+stream a sine as SetVelocity, read telemetry and heartbeats, then go silent
+and see the watchdog trip; the bus.log holds every frame exactly once."""
+import json
+import math
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import can
+import cantools
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SIL = ROOT / "build" / "bin" / "epac-sil"
+DBC = cantools.database.load_file(str(ROOT / "firmware" / "protocol" / "epac.dbc"))
+NODE = 3
+
+
+def fid(name):
+    """Frame id of message `name` for NODE (the DBC holds node 1's ids)."""
+    return (NODE << 5) | (DBC.get_message_by_name(name).frame_id & 0x1F)
+
+
+def send(bus, name, **signals):
+    msg = DBC.get_message_by_name(name)
+    bus.send(can.Message(arbitration_id=fid(name), is_extended_id=False,
+                         data=msg.encode(signals)))
+
+
+def decode(m):
+    if m.is_extended_id or (m.arbitration_id >> 5) != NODE:
+        return None, None
+    msg = DBC.get_message_by_frame_id((1 << 5) | (m.arbitration_id & 0x1F))
+    return msg.name, msg.decode(m.data, decode_choices=False)
+
+
+@pytest.fixture
+def live(tmp_path):
+    if not SIL.exists():
+        pytest.fail(f"{SIL} missing: run make first")
+    out = tmp_path / "live"
+    proc = subprocess.Popen(
+        [str(SIL), "--live", "--bus", "socketcand:0", "--node", str(NODE),
+         "--timeout", "60", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    assert "live on socketcand:0" in line, line + proc.stderr.read()
+    port = int(line.split(" port ")[1].split()[0])
+    yield proc, port, out
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()
+
+
+def test_enable_stream_and_watchdog_over_socketcand(live):
+    proc, port, out = live
+    bus = can.Bus(interface="socketcand", host="127.0.0.1", port=port, channel="can0")
+    seen = []          # every frame this client received
+    sent = 0
+    try:
+        def pump(seconds, until=None):
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                m = bus.recv(timeout=0.01)
+                if m is None:
+                    continue
+                seen.append(m)
+                name, sig = decode(m)
+                if until and name and until(name, sig):
+                    return name, sig
+            return None, None
+
+        # the drive is alive and disabled
+        name, hb = pump(2.0, lambda n, s: n == "Heartbeat")
+        assert name == "Heartbeat" and hb["State"] == 0
+
+        send(bus, "Command", Command=1); sent += 1
+        t0 = time.monotonic()
+        states = []
+        # 3 s of a 0.2 m/s, 2 rad/s sine at 100 Hz, absolute deadlines.  Slow on
+        # purpose: if this (shared, noisy) machine stalls the sender, v_d
+        # jumps by at most a few mm/s per 10 ms of stall.
+        k = 0
+        while True:
+            t = k * 0.01
+            if t >= 3.0:
+                break
+            send(bus, "SetVelocity", Vd=0.2 * math.sin(2 * t), VdDot=0.4 * math.cos(2 * t))
+            sent += 1
+            k += 1
+            while time.monotonic() < t0 + k * 0.01:
+                m = bus.recv(timeout=max(0.0, t0 + k * 0.01 - time.monotonic()))
+                if m is not None:
+                    seen.append(m)
+                    n, s = decode(m)
+                    if n == "Heartbeat":
+                        states.append(s["State"])
+        assert 1 in states, f"never enabled: {states}"
+        streamed = len(seen)
+
+        # silence: the watchdog must trip within 100 ms of drive time
+        name, hb = pump(3.0, lambda n, s: n == "Heartbeat" and s["State"] == 3)
+        assert name == "Heartbeat", "no Fault heartbeat after the master went silent"
+        assert hb["FaultCode"] == 1          # Watchdog
+    finally:
+        bus.shutdown()
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=10)
+    assert proc.returncode == 0, proc.stderr.read()
+
+    # telemetry: Seq without gaps while we listened, tracking reasonable
+    tele = [decode(m) for m in seen]
+    seqs = [s["Seq"] for n, s in tele if n == "TelemetryA"]
+    assert len(seqs) > 200
+    gaps = sum(((b - a) % 256) - 1 for a, b in zip(seqs, seqs[1:]))
+    assert gaps == 0
+    # tracking while streaming (after it the watchdog stops the drive); the
+    # first 0.5 s are the start-up transient
+    during = [decode(m) for m in seen[:streamed]]
+    errs = [s["V"] - s["Vd"] for n, s in during if n == "TelemetryA"]
+    steady = errs[len(errs) // 6:]
+    rms = math.sqrt(sum(e * e for e in steady) / len(steady))
+    print(f"telemetry samples {len(seqs)}, while streaming {len(errs)}, "
+          f"after start-up RMS |V - Vd| {rms:.5f} m/s, max {max(abs(e) for e in steady):.5f}")
+    assert len(steady) > 100 and rms < 0.01
+
+    # bus.log: every frame exactly once (ours and the drive's)
+    logged = list(can.LogReader(str(out / "bus.log")))
+    from_drive = [m for m in logged if (m.arbitration_id & 0x1F) >= 2]
+    to_drive = [m for m in logged if (m.arbitration_id & 0x1F) < 2]
+    assert len(to_drive) == sent
+    summary = json.loads((out / "summary.json").read_text())
+    assert len(from_drive) == summary["bus"]["drive_tx_frames"]
+    assert summary["bus"]["watchdog_trips"] == 1
+    assert summary["bus"]["final_state"] == "Fault"
+    assert summary["bus"]["drive_rx_rejected"] == 0

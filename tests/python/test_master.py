@@ -1,0 +1,500 @@
+"""Tests of epac-master (epac_tools.master) and epac_tools.protocol.
+
+The drive is a fake implemented here: a thread on python-can's ``virtual``
+interface that follows the drive's documented behaviour (state machine,
+SetVelocity watchdog, heartbeat, telemetry A/B/C with one Seq per sample,
+parameters, version). Options make it misbehave on purpose (skipped Seq
+values, a known tracking error, faulted, refusing writes), so every figure
+of the master's summary can be checked exactly. The master runs in-process
+through ``master.run(argv)``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+import uuid
+
+import can
+import can.interfaces.virtual as virtual
+import pytest
+
+from epac_tools import master
+from epac_tools.protocol import (BROADCAST_NODE, Protocol, ScenarioError,
+                                 SeqTracker, parse_scenario, split_id)
+
+PROTO = Protocol()
+PID = PROTO.param_ids
+TOL_FLOAT32 = 1e-5       # telemetry Vd is 24 bit, 1e-5 m/s per step
+
+
+class FakeDrive(threading.Thread):
+    """A drive on a virtual bus channel, as the protocol describes it.
+
+    Records every frame it received (``received``) and sent (``sent``).
+    With ``wait_for_peer`` it sends nothing until a second bus joins the
+    channel; with ``quiet_after_disable`` it goes silent after the first
+    heartbeat that follows a Disable, so its ``sent`` list is exactly what
+    the master could have seen.
+    """
+
+    def __init__(self, channel, node=1, *, state=0, fault=0,
+                 heartbeat_s=0.1, telemetry_hz=100.0, watchdog_s=0.1,
+                 v_error=0.0, skip_seq=(), telemetry_always=False,
+                 refuse=None, wait_for_peer=True, quiet_after_disable=False):
+        super().__init__(daemon=True)
+        self.channel = channel
+        self.node = node
+        self.state = state
+        self.fault = fault
+        self.heartbeat_s = heartbeat_s
+        self.telemetry_hz = telemetry_hz
+        self.watchdog_s = watchdog_s
+        self.v_error = v_error
+        self.skip_seq = set(skip_seq)
+        self.telemetry_always = telemetry_always
+        self.refuse = dict(refuse or {})
+        self.wait_for_peer = wait_for_peer
+        self.quiet_after_disable = quiet_after_disable
+        self.params = {pid: 1.0 for pid in PROTO.param_names}
+        self.params[PID["watchdog_ms"]] = 100.0
+        self.params[PID["telemetry_hz"]] = telemetry_hz
+        self.received: list[can.Message] = []
+        self.sent: list[can.Message] = []
+        self.vd = 0.0
+        self.seq = 0
+        self.samples = 0
+        self.counter = 0
+        self.quiet = False
+        self._disable_seen = False
+        self._halt = threading.Event()
+        self.bus = can.Bus(interface="virtual", channel=channel)
+
+    # -- helpers -----------------------------------------------------------
+    def _send(self, name, signals):
+        if self.quiet:
+            return
+        msg = PROTO.encode(name, self.node, signals)
+        self.bus.send(msg)
+        self.sent.append(msg)
+
+    def _heartbeat(self):
+        self._send("Heartbeat", {
+            "State": self.state, "FaultCode": self.fault,
+            "FlagRxRejected": 0, "FlagTxOverflow": 0, "FlagSaturated": 0,
+            "FlagAdaptFrozen": 0,
+            "FlagWatchdogOn": int(self.watchdog_s is not None),
+            "FlagParamRefused": 0, "Counter": self.counter,
+            "RxErrorCount": 0, "TxOverflowCount": 0})
+        self.counter = (self.counter + 1) % 256
+        if self._disable_seen and self.quiet_after_disable:
+            self.quiet = True
+
+    def _telemetry(self):
+        seq = self.seq
+        self.seq = (self.seq + 1) % 256
+        self.samples += 1
+        if seq in self.skip_seq:
+            self.skip_seq.discard(seq)      # skipped on purpose, once
+            return
+        enabled = self.state == 1
+        vd = self.vd if enabled else 0.0
+        v = vd + self.v_error if enabled else 0.0
+        self._send("TelemetryA", {"Seq": seq, "V": v, "Vd": vd})
+        self._send("TelemetryB", {"Seq": seq, "U": 0.0,
+                                  "AlphaHat": 0.5 + 0.001 * (self.samples % 100)})
+        self._send("TelemetryC", {"Seq": seq, "ZHat": 0.0, "Eo": 0.0})
+
+    def _handle(self, msg, now):
+        node, cmd = split_id(msg.arbitration_id)
+        if node not in (self.node, BROADCAST_NODE):
+            return
+        dec = PROTO.decode(msg)
+        if dec is None:
+            return
+        s = dec.signals
+        if dec.name in ("Command", "CommandBroadcast"):
+            c = s["Command"]
+            if c == 1 and self.state == 0:
+                self.state = 1
+                self.last_sv = now
+            elif c == 2:
+                if self.state == 1:
+                    self.state = 0
+                self._disable_seen = True
+            elif c == 3 and self.state in (2, 3):
+                self.state, self.fault = 0, 0
+            elif c == 4:
+                self.state = 2
+        elif dec.name == "SetVelocity":
+            self.vd = s["Vd"]
+            self.last_sv = now
+        elif dec.name in ("ParamRead", "ParamWrite"):
+            pid = s["ParamId"]
+            op = int(dec.name == "ParamWrite")
+            status = 0
+            if pid not in self.params:
+                status = 1
+            elif op and self.state != 0:
+                status = 3
+            elif op and pid in self.refuse:
+                status = self.refuse[pid]
+            elif op:
+                self.params[pid] = s["Value"]
+            self._send("ParamResponse", {
+                "ParamId": pid, "Status": status, "Op": op,
+                "Value": self.params.get(pid, 0.0)})
+        elif dec.name == "VersionQuery":
+            self._send("Version", {"FwMajor": 1, "FwMinor": 2, "FwPatch": 3,
+                                   "ProtocolVersion": 1, "NodeId": self.node,
+                                   "Numeric": 0, "DeviceType": 0x4550})
+
+    # -- thread ------------------------------------------------------------
+    def run(self):
+        self.last_sv = time.monotonic()
+        while self.wait_for_peer and not self._halt.is_set():
+            with virtual.channels_lock:
+                if len(virtual.channels.get(self.channel, [])) >= 2:
+                    break
+            time.sleep(0.001)
+        t0 = time.monotonic()
+        next_hb = t0
+        next_tel = t0
+        period = 1.0 / self.telemetry_hz
+        while not self._halt.is_set():
+            now = time.monotonic()
+            if now >= next_hb:
+                self._heartbeat()
+                next_hb += self.heartbeat_s
+            if (self.state == 1 or self.telemetry_always) and now >= next_tel:
+                self._telemetry()
+                next_tel += period
+            elif self.state != 1 and not self.telemetry_always:
+                next_tel = now
+            if self.state == 1 and self.watchdog_s is not None and \
+                    now - self.last_sv > self.watchdog_s:
+                self.state, self.fault = 3, 1
+            wait = max(0.0, min(next_hb, next_tel if self.state == 1 else
+                                next_hb) - time.monotonic())
+            msg = self.bus.recv(min(wait, 0.005))
+            if msg is not None:
+                self.received.append(msg)
+                self._handle(msg, time.monotonic())
+
+    def stop(self):
+        self._halt.set()
+        self.join(2.0)
+        self.bus.shutdown()
+
+
+@pytest.fixture
+def channel():
+    return "epac_" + uuid.uuid4().hex[:8]
+
+
+@pytest.fixture
+def drive_factory(channel):
+    drives = []
+
+    def make(**kw):
+        d = FakeDrive(kw.pop("channel", channel), **kw)
+        drives.append(d)
+        d.start()
+        return d
+    yield make
+    for d in drives:
+        d.stop()
+
+
+def bus_args(channel):
+    return ["-i", "virtual", "-c", channel]
+
+
+def run_master(channel, *argv):
+    return master.run(bus_args(channel) + list(argv))
+
+
+# ---------------------------------------------------------------------------
+# protocol.py
+
+def test_frame_ids_follow_node_shift():
+    assert PROTO.frame_id("SetVelocity", 1) == 0x21
+    assert PROTO.frame_id("Heartbeat", 5) == 5 << 5 | 2
+    assert PROTO.encode("Command", BROADCAST_NODE,
+                        {"Command": 4}).arbitration_id == 0x7E0
+    msg = PROTO.encode("TelemetryA", 7, {"Seq": 9, "V": 1.5, "Vd": 1.25})
+    dec = PROTO.decode(msg)
+    assert (dec.name, dec.node, dec.signals["Seq"]) == ("TelemetryA", 7, 9)
+    assert dec.signals["V"] == 1.5
+    assert abs(dec.signals["Vd"] - 1.25) < TOL_FLOAT32
+    assert PROTO.param_id("telemetry_hz") == 33
+    assert PROTO.param_id("0x21") == 33
+    assert PROTO.state_name(3) == "Fault" and PROTO.fault_name(1) == "Watchdog"
+    assert PROTO.decode(can.Message(arbitration_id=0x001, data=b"",
+                                    is_extended_id=False)) is None
+
+
+def test_scenarios_match_the_sil():
+    sine = parse_scenario("sine")
+    vd, vd_dot = sine(0.1)
+    assert math.isclose(vd, 10 * math.sin(1.0))
+    assert math.isclose(vd_dot, 100 * math.cos(1.0))
+    assert parse_scenario("sine:2:3")(0.5) == (2 * math.sin(1.5),
+                                               6 * math.cos(1.5))
+    sq = parse_scenario("square")
+    assert sq(0.0) == (10.0, 0.0) and sq(0.999) == (10.0, 0.0)
+    assert sq(1.0) == (-10.0, 0.0) and sq(2.0) == (10.0, 0.0)
+    assert parse_scenario("square:3:0.5")(0.3) == (-3.0, 0.0)
+    for bad in ("sine:1:0", "square:1:-2", "sine:x", "cosine", "sine:1:2:3"):
+        with pytest.raises(ScenarioError):
+            parse_scenario(bad)
+
+
+def test_file_scenario(tmp_path):
+    f = tmp_path / "traj.csv"
+    f.write_text("t,vd\n0,0\n1,2\n2,2\n")
+    sc = parse_scenario(f"file:{f}")
+    assert sc(-1.0) == (0.0, 0.0)
+    assert sc(0.5) == (1.0, 2.0)            # interpolated, segment slope
+    assert sc(1.5) == (2.0, 0.0)
+    assert sc(5.0) == (2.0, 0.0)            # held after the end
+    g = tmp_path / "dot.csv"
+    g.write_text("t,vd,vd_dot\n0,0,0\n1,1,4\n")
+    assert parse_scenario(f"file:{g}")(0.25) == (0.25, 1.0)
+    h = tmp_path / "bad.csv"
+    h.write_text("t,vd\n0,0\n0,1\n")
+    with pytest.raises(ScenarioError, match=r"bad.csv:3"):
+        parse_scenario(f"file:{h}")
+
+
+def test_seq_tracker_counts_gaps_across_the_wrap():
+    t = SeqTracker()
+    for v in [250, 251, 253, 254, 255, 0, 3, 3, 4]:
+        t.update(v)
+    assert (t.gap_count, t.missing, t.duplicates) == (2, 3, 1)
+    assert [(g.before, g.after, g.missing, g.index) for g in t.gaps] == \
+        [(251, 253, 1, 2), (0, 3, 2, 6)]
+    # With a period, a gap of more than 256 samples is resolved by time.
+    t = SeqTracker(period_s=0.01)
+    t.update(10, 0.0)
+    t.update(12, 2.58)                      # 258 steps later
+    assert t.missing == 257
+
+
+# ---------------------------------------------------------------------------
+# run
+
+def test_run_streams_and_reports_zero_error(channel, drive_factory,
+                                            tmp_path, capsys):
+    drive = drive_factory()
+    js = tmp_path / "s.json"
+    code = run_master(channel, "run", "--node", "1", "--scenario", "sine",
+                      "--rate", "100", "--duration", "0.5", "--json", str(js))
+    out = capsys.readouterr().out
+    assert code == 0, out
+    doc = json.loads(js.read_text())
+    # 50 slots; a slot missed by more than a period (a loaded CI machine)
+    # is skipped, never sent late.
+    assert doc["pacing"]["frames"] + doc["pacing"]["skipped_slots"] == 50
+    assert doc["pacing"]["frames"] >= 45
+    assert doc["frames_sent"]["SetVelocity"] == doc["pacing"]["frames"] \
+        + doc["pacing"]["hold_frames"]
+    assert doc["frames_sent"]["Command"] == 2            # Enable, Disable
+    assert doc["tracking"]["samples"] >= 40
+    assert doc["tracking"]["rms_m_per_s"] < TOL_FLOAT32
+    assert doc["tracking"]["max_abs_m_per_s"] < TOL_FLOAT32
+    assert doc["seq_gaps"]["TelemetryA"]["gaps"] == 0
+    assert doc["heartbeats"]["counter_gaps"] == 0
+    assert doc["final_state"]["state"] == "SwitchOnDisabled"
+    assert 0.5 <= doc["alpha_hat"]["min"] <= doc["alpha_hat"]["max"] < 0.6
+    assert "tracking |V - Vd|" in out and "final state: SwitchOnDisabled" in out
+    # The drive got the scenario: its last Vd is the sine near t = 0.49 s.
+    assert drive.state == 0
+    assert abs(drive.vd - 10 * math.sin(10 * 0.49)) < 1e-4
+
+
+def test_run_reports_a_known_tracking_error(channel, drive_factory, tmp_path,
+                                            capsys):
+    drive_factory(v_error=0.25)
+    js = tmp_path / "s.json"
+    code = run_master(channel, "run", "--scenario", "square:2:0.2",
+                      "--duration", "0.4", "--json", str(js))
+    assert code == 0, capsys.readouterr()
+    t = json.loads(js.read_text())["tracking"]
+    assert abs(t["rms_m_per_s"] - 0.25) < TOL_FLOAT32
+    assert abs(t["max_abs_m_per_s"] - 0.25) < TOL_FLOAT32
+
+
+def test_run_finds_seq_gaps_exactly(channel, drive_factory, tmp_path, capsys):
+    drive_factory(skip_seq=(10, 30, 31))
+    js = tmp_path / "s.json"
+    code = run_master(channel, "run", "--duration", "0.5", "--json", str(js))
+    out = capsys.readouterr().out
+    assert code == 0, out
+    doc = json.loads(js.read_text())
+    for name in ("TelemetryA", "TelemetryB", "TelemetryC"):
+        g = doc["seq_gaps"][name]
+        assert (g["gaps"], g["missing"]) == (2, 3)
+        assert [(w["before"], w["after"], w["missing"], w["after_frame"])
+                for w in g["where"]] == [(9, 11, 1, 10), (29, 32, 2, 29)]
+    assert doc["telemetry_samples"] == doc["telemetry_complete_samples"]
+    assert "Seq gaps TelemetryA: 2 (3 missing): 9->11 after frame 10, " \
+           "29->32 after frame 29" in out
+
+
+def test_log_holds_every_frame_both_ways(channel, drive_factory, tmp_path,
+                                         capsys):
+    drive = drive_factory(quiet_after_disable=True)
+    log = tmp_path / "run.log"
+    code = run_master(channel, "run", "--duration", "0.3", "--telemetry-hz",
+                      "100", "--log", str(log))
+    assert code == 0, capsys.readouterr()
+    time.sleep(0.05)
+    lines = log.read_text().splitlines()
+    assert all(line.endswith((" T", " R")) for line in lines)
+    frames = list(can.LogReader(str(log)))
+    assert len(frames) == len(lines)
+    tx = [(m.arbitration_id, bytes(m.data)) for m in frames if not m.is_rx]
+    rx = [(m.arbitration_id, bytes(m.data)) for m in frames if m.is_rx]
+    assert tx == [(m.arbitration_id, bytes(m.data)) for m in drive.received]
+    assert rx == [(m.arbitration_id, bytes(m.data)) for m in drive.sent]
+    assert any(i == 0x24 for i, _ in tx)                # ParamWrite
+    assert drive.params[PID["telemetry_hz"]] == 100.0
+
+
+def test_stop_mode_silent_reports_the_watchdog(channel, drive_factory,
+                                               tmp_path, capsys):
+    drive = drive_factory()
+    js = tmp_path / "s.json"
+    code = run_master(channel, "run", "--duration", "0.3", "--stop-mode",
+                      "silent", "--json", str(js))
+    out = capsys.readouterr().out
+    assert code == 0, out
+    doc = json.loads(js.read_text())
+    assert doc["watchdog"]["tripped"] is True
+    assert 0.1 <= doc["watchdog"]["after_s"] < 0.5
+    assert doc["final_state"] == {"state": "Fault", "fault": "Watchdog",
+                                  "rx_error_count": 0,
+                                  "tx_overflow_count": 0}
+    assert doc["frames_sent"]["Command"] == 1            # no Disable
+    assert "watchdog: tripped" in out
+    assert drive.state == 3 and drive.fault == 1
+
+
+def test_silent_node_exits_4(channel, capsys):
+    code = run_master(channel, "run", "--timeout", "0.3", "--duration", "1")
+    err = capsys.readouterr().err
+    assert code == master.EXIT_SILENT == 4
+    assert f"node 1 is silent: no heartbeat within 0.3 s on virtual/{channel}" \
+        in err
+
+
+def test_faulted_drive_exits_5(channel, drive_factory, capsys):
+    drive_factory(state=3, fault=2)
+    assert run_master(channel, "enable", "--node", "1") == 5
+    err = capsys.readouterr().err
+    assert "Fault" in err and "Sensor" in err
+    assert run_master(channel, "run", "--duration", "0.2") == 5
+    assert "Fault (fault Sensor)" in capsys.readouterr().err
+
+
+def test_param_write_refused_exits_6(channel, drive_factory, capsys):
+    drive_factory(state=1, watchdog_s=None)
+    code = run_master(channel, "param", "write", "kba", "0.5")
+    assert code == master.EXIT_PARAM == 6
+    assert "RefusedInState" in capsys.readouterr().err
+
+
+def test_param_read_write_apply(channel, drive_factory, tmp_path, capsys):
+    drive = drive_factory(refuse={PID["gamma"]: 2})
+    assert run_master(channel, "param", "write", "l1", "13.96") == 0
+    assert "write l1 (id 9): Ok, value 13.96 1/s" in capsys.readouterr().out
+    assert run_master(channel, "param", "read", "33") == 0
+    assert "read telemetry_hz (id 33): Ok, value 100 Hz" in \
+        capsys.readouterr().out
+    f = tmp_path / "gains.txt"
+    f.write_text("# from epac-gains --emit master\nparam-write l2 0.6667\n\n"
+                 "param-write k 100  # comment\n")
+    assert run_master(channel, "param", "apply", str(f)) == 0
+    assert abs(drive.params[PID["l2"]] - 0.6667) < 1e-6
+    assert drive.params[PID["k"]] == 100.0
+    f.write_text("param-write ko 10\nparam-write gamma 99\n")
+    assert run_master(channel, "param", "apply", str(f)) == 6
+    assert "gains.txt:2" in capsys.readouterr().err
+    f.write_text("param-write nosuch 1\n")
+    assert run_master(channel, "param", "apply", str(f)) == 2
+    assert "gains.txt:1: unknown parameter" in capsys.readouterr().err
+
+
+def test_bad_bus_exits_3(capsys):
+    # A socketcan interface that does not exist (or no AF_CAN at all):
+    # python-can fails at once. (socketcand to a closed port would also give
+    # exit 3, but python-can retries its connect for 10 s.)
+    code = master.run(["-i", "socketcan", "-c", "epacnosuch0", "version"])
+    err = capsys.readouterr().err
+    assert code == master.EXIT_BUS == 3
+    assert "cannot open the bus socketcan/epacnosuch0" in err
+    assert master.run(["-i", "nosuch", "version"]) == 2
+
+
+def test_bus_kwargs_before_the_sub_command(channel, drive_factory, capsys):
+    drive_factory()
+    code = master.run(["-i", "virtual", "-c", channel, "--bus-kwargs",
+                       "rx_queue_size=0", "preserve_timestamps=False",
+                       "version", "--node", "1"])
+    assert code == 0, capsys.readouterr()
+
+
+def test_state_commands_and_broadcast(channel, drive_factory, capsys):
+    d1 = drive_factory(node=1, watchdog_s=None)
+    d2 = drive_factory(node=2, watchdog_s=None, wait_for_peer=False)
+    assert run_master(channel, "enable", "--node", "1") == 0
+    assert d1.state == 1 and d2.state == 0
+    assert run_master(channel, "estop", "--node", "63") == 0
+    out = capsys.readouterr().out
+    assert "confirmed by 2 node(s)" in out
+    assert d1.state == 2 and d2.state == 2
+    assert run_master(channel, "enable", "--node", "2") == 5
+    assert "QuickStopActive" in capsys.readouterr().err
+    assert run_master(channel, "clear", "--node", "63") == 0
+    assert run_master(channel, "disable", "--node", "1") == 0
+    assert d1.state == 0 and d2.state == 0
+    assert run_master(channel, "enable", "--node", "63") == 2
+
+
+def test_monitor_and_version(channel, drive_factory, capsys):
+    drive_factory(telemetry_always=True, skip_seq=(5,))
+    assert run_master(channel, "monitor", "--duration", "0.3") == 0
+    out = capsys.readouterr().out
+    assert "node 1 Heartbeat State=SwitchOnDisabled FaultCode=None" in out
+    assert "node 1 TelemetryA Seq=0 V=0 Vd=0" in out
+    assert "# node 1 TelemetryA: Seq gap 4->6 (1 missing)" in out
+    assert run_master(channel, "version", "--node", "1") == 0
+    assert "firmware 1.2.3, protocol 1, node id 1, numeric Float32, " \
+           "device type 0x4550" in capsys.readouterr().out
+
+
+def test_help_explains_units(capsys):
+    assert master.run(["run", "--help"]) == 0
+    text = capsys.readouterr().out
+    assert "[m/s]" in text and "sine[:AMP[:OMEGA]]" in text and "Hz" in text
+
+
+def test_sigterm_stops_with_disable(channel, drive_factory, tmp_path,
+                                    capsys):
+    import os
+    import signal
+    drive = drive_factory()
+    js = tmp_path / "s.json"
+    killer = threading.Timer(0.4, os.kill, (os.getpid(), signal.SIGTERM))
+    killer.start()
+    code = run_master(channel, "run", "--duration", "5", "--json", str(js))
+    killer.join()
+    assert code == 130, capsys.readouterr()
+    doc = json.loads(js.read_text())
+    assert doc["stop_reason"] == "interrupted"
+    assert doc["final_state"]["state"] == "SwitchOnDisabled"
+    assert 10 < doc["pacing"]["frames"] < 100
+    assert drive.state == 0
