@@ -46,7 +46,8 @@ typedef struct sil_bus sil_bus_t; /* opaque */
 typedef struct {
     uint64_t tx_frames;         /**< frames local endpoints put on the bus */
     uint64_t rx_frames;         /**< frames that arrived from outside (socket, TCP clients); 0 for inproc */
-    uint64_t socket_drops;      /**< frames the kernel dropped on our CAN socket (SO_RXQ_OVFL) */
+    uint64_t socket_drops;      /**< frames the kernel dropped on our CAN socket (SO_RXQ_OVFL; the
+                                     kernel reports drops with the next frame received after them) */
     uint64_t tx_errors;         /**< sends refused: invalid frame, bad endpoint, socket full/down */
     uint64_t rx_queue_drops;    /**< frames lost because an endpoint's receive queue was full */
     uint64_t error_frames;      /**< CAN error frames seen on the bus (also counted in tx/rx) */

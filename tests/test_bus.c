@@ -433,6 +433,18 @@ void test_socketcan_vcan0_round_trip(void)
         while (sil_bus_recv(bus, a, &got) == 1) {
         }
     }
+    /* the kernel reports drops with the next frame queued after them */
+    const epac_can_frame_t marker = frame(0x101, 0, 0, NULL);
+    TEST_ASSERT_EQUAL_INT(0, sil_bus_send(other, b, &marker));
+    sent++;
+    int have_m = 0;
+    for (int i = 0; i < IO_TIMEOUT_MS / PUMP_SLICE_MS && have_m == 0; i++) {
+        (void)sil_bus_pump(bus, PUMP_SLICE_MS);
+        while (sil_bus_recv(bus, a, &got) == 1) {
+            have_m |= got.id == marker.id;
+        }
+    }
+    TEST_ASSERT_EQUAL_INT(1, have_m);
     sil_bus_stats(bus, &st);
     TEST_ASSERT_GREATER_THAN_INT(0, (int)sent);
     TEST_ASSERT_EQUAL_UINT64(sent, st.rx_frames - rx0 + st.socket_drops);

@@ -17,7 +17,7 @@ from can.io.canutils import CanutilsLogWriter
 
 from epac_tools import log as epac_log
 from epac_tools.logio import Decoder, Warnings, convert, load_dbc, read_frames
-from epac_tools.logstats import (Window, count_stuff_bits, crc15_bytes, frame_bits,
+from epac_tools.logstats import (count_stuff_bits, crc15_bytes, frame_bits,
                                  samples_between, stuffable_bits)
 
 ROOT = Path(__file__).resolve().parents[2]

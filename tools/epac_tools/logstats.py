@@ -12,10 +12,8 @@ dimensionless, bitrate bit/s, load percent.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
