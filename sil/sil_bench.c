@@ -2,8 +2,9 @@
  * sil_bench.c - epac-bench: figures, not verdicts (make bench).
  *
  *  1. SIL speed: simulated seconds per wall second for the 10 s sine at
- *     1 kHz with 10 RK4 substeps and no per-tick output (best and median of
- *     several runs; the machines are shared, so the best is the figure).
+ *     1 kHz with 10 RK4 substeps and no per-tick output, over the protocol
+ *     and direct (best and median of several runs; the machines are shared,
+ *     so the best is the figure).
  *  2. Host nanoseconds per compensator step (epac_compensator_step_f32) on
  *     a synthetic sine, best and median of several batches.
  */
@@ -42,22 +43,30 @@ int main(void)
         fprintf(stderr, "epac-bench: %s\n", err);
         return 1;
     }
-    double speed[SIL_REPEATS];
+    /* over the protocol (the default: in-process master, inproc bus, drive)
+     * and with the harness calling the application directly */
+    static const char *const buses[2] = {"inproc", NULL};
     sil_run_result_t res;
-    for (int i = 0; i < SIL_REPEATS; i++) {
-        const double t0 = now_s();
-        if (sil_run(&rc, &sc, NULL, &res, err, sizeof(err)) != 0) {
-            fprintf(stderr, "epac-bench: %s\n", err);
-            return 1;
+    for (int b = 0; b < 2; b++) {
+        rc.bus_spec = buses[b];
+        double speed[SIL_REPEATS];
+        for (int i = 0; i < SIL_REPEATS; i++) {
+            const double t0 = now_s();
+            if (sil_run(&rc, &sc, NULL, &res, err, sizeof(err)) != 0) {
+                fprintf(stderr, "epac-bench: %s\n", err);
+                return 1;
+            }
+            speed[i] = rc.duration_s / (now_s() - t0);
         }
-        speed[i] = rc.duration_s / (now_s() - t0);
+        qsort(speed, SIL_REPEATS, sizeof(speed[0]), cmp_double);
+        printf("SIL speed, sine 10 s, %.0f Hz, %u substeps, no trace, %s: best %.0fx real "
+               "time, median %.0fx (%d runs; rms |v-vd| %.6f m/s)\n",
+               rc.rate_hz, rc.world.substeps,
+               buses[b] ? "over the protocol (inproc bus)" : "direct (no bus)",
+               speed[SIL_REPEATS - 1], speed[SIL_REPEATS / 2], SIL_REPEATS,
+               res.metrics.rms_err_m_per_s);
     }
     sil_scenario_free(&sc);
-    qsort(speed, SIL_REPEATS, sizeof(speed[0]), cmp_double);
-    printf("SIL speed, sine 10 s, %.0f Hz, %u substeps, no trace: best %.0fx real time, "
-           "median %.0fx (%d runs; rms |v-vd| %.6f m/s)\n",
-           rc.rate_hz, rc.world.substeps, speed[SIL_REPEATS - 1],
-           speed[SIL_REPEATS / 2], SIL_REPEATS, res.metrics.rms_err_m_per_s);
 
     epac_config_f32_t cfg;
     epac_config_default_f32(&cfg);

@@ -5,6 +5,7 @@
 #include "sil_plant.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
 
 static const double SIL_PI = 3.14159265358979323846;
@@ -112,15 +113,9 @@ double sil_zba(const sil_plant_params_t *p, double v_m_per_s)
     return p->k_ba * sil_zss(p, v_m_per_s);
 }
 
-double sil_alpha(const sil_plant_params_t *p, double z_m, double v_m_per_s)
+/* eqs. (6)-(7) on magnitudes, signs known to agree: |z|, |z_ss| given. */
+static double alpha_same_sign(const sil_plant_params_t *p, double az, double ass)
 {
-    const int same_sign = (z_m > 0.0 && v_m_per_s > 0.0) ||
-                          (z_m < 0.0 && v_m_per_s < 0.0);
-    if (!same_sign) {
-        return 0.0; /* eq. (6), last case; covers z = 0 and v = 0 */
-    }
-    const double az = fabs(z_m);
-    const double ass = fabs(sil_zss(p, v_m_per_s));
     const double aba = p->k_ba * ass;
     if (az <= aba) {
         return 0.0; /* elastic pre-sliding */
@@ -133,13 +128,33 @@ double sil_alpha(const sil_plant_params_t *p, double z_m, double v_m_per_s)
     return 0.5 * sin(arg) + 0.5;
 }
 
+static bool same_sign(double z_m, double v_m_per_s)
+{
+    return (z_m > 0.0 && v_m_per_s > 0.0) || (z_m < 0.0 && v_m_per_s < 0.0);
+}
+
+double sil_alpha(const sil_plant_params_t *p, double z_m, double v_m_per_s)
+{
+    if (!same_sign(z_m, v_m_per_s)) {
+        return 0.0; /* eq. (6), last case; covers z = 0 and v = 0 */
+    }
+    return alpha_same_sign(p, fabs(z_m), fabs(sil_zss(p, v_m_per_s)));
+}
+
+/* eq. (3).  When the signs agree z/z_ss = |z|/|z_ss|, so z_ss is computed
+ * once for α and the ratio (this is the plant's innermost function). */
 double sil_zdot(const sil_plant_params_t *p, double z_m, double v_m_per_s)
 {
-    const double a = sil_alpha(p, z_m, v_m_per_s);
-    if (a == 0.0) {
-        return v_m_per_s; /* no plastic motion: z' = v exactly */
+    if (!same_sign(z_m, v_m_per_s)) {
+        return v_m_per_s; /* α = 0: no plastic motion, z' = v exactly */
     }
-    return v_m_per_s * (1.0 - a * z_m / sil_zss(p, v_m_per_s));
+    const double az = fabs(z_m);
+    const double ass = fabs(sil_zss(p, v_m_per_s));
+    const double a = alpha_same_sign(p, az, ass);
+    if (a == 0.0) {
+        return v_m_per_s;
+    }
+    return v_m_per_s * (1.0 - a * az / ass);
 }
 
 double sil_friction_n(const sil_plant_params_t *p, double z_m, double v_m_per_s)

@@ -94,7 +94,7 @@ static void open_bus(const char *spec, const char *log)
 /* Whole file as a NUL-terminated string (static storage). */
 static const char *slurp(const char *path)
 {
-    static char text[65536];
+    static char text[1u << 20];
     text[0] = '\0';
     FILE *fp = fopen(path, "r");
     if (fp == NULL) {
