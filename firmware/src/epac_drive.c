@@ -547,7 +547,8 @@ epac_status_t epac_drive_tick(epac_drive_t *d)
         }
     }
 
-    if (d->telemetry_decim > 0u && (d->tick_count % d->telemetry_decim) == 0u) {
+    /* samples on ticks 0, decim, 2 decim, ...: in step with the drive's t = 0 */
+    if (d->telemetry_decim > 0u && ((d->tick_count - 1u) % d->telemetry_decim) == 0u) {
         queue_telemetry(d);
     }
     if (!d->heartbeat_sent ||
