@@ -189,7 +189,7 @@ $(VENV_STAMP): requirements.txt tools/pyproject.toml
 	@touch $@
 venv: $(VENV_STAMP)
 
-test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil
+test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
 	$(VENV)/bin/python -m pytest -q tests/python
 
 bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil

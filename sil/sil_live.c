@@ -143,7 +143,7 @@ int sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
 
         const sil_plant_state_t *ps = sil_world_state(&world);
         const epac_comp_out_f32_t *out = &drive.app.comp.out;
-        const double vd = (double)drive.app.vd_m_per_s;
+        const double vd = (double)drive.app.vd_used_m_per_s;
         const double u = port.u_cmd_n;
         if (drive.state == EPAC_STATE_OPERATION_ENABLED) {
             const sil_metrics_sample_t ms = {

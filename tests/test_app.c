@@ -21,6 +21,7 @@ void test_setpoint_validation(void);
 void test_disable_commands_zero_at_once(void);
 void test_exec_time_measured_with_hal_clock(void);
 void test_bad_config_refused(void);
+void test_setpoint_first_order_hold(void);
 
 static epac_config_f32_t cfg;
 static epac_app_t app;
@@ -170,6 +171,27 @@ void test_bad_config_refused(void)
     TEST_ASSERT_EQUAL_UINT32(1u, app.counters.comp_faults);
 }
 
+/* Between set-points v_d moves along v̇_d (first-order hold) for at most
+ * 0.1 s: set 1 m/s with 10 m/s^2, then 5 ticks of 1 ms give 1.04 m/s at the
+ * fifth (ages 0..4 ms); after 0.1 s it holds at 2 m/s. */
+void test_setpoint_first_order_hold(void)
+{
+    epac_app_enable(&app, true);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, 1.0f, 10.0f));
+    for (int n = 0; n < 5; n++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+        TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 1.0f + 10.0f * 1e-3f * (float)n, app.vd_used_m_per_s);
+    }
+    for (int n = 0; n < 300; n++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    }
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 2.0f, app.vd_used_m_per_s);
+    /* a new set-point is used as it is */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, -3.0f, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, -3.0f, app.vd_used_m_per_s);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -183,5 +205,6 @@ int main(void)
     RUN_TEST(test_disable_commands_zero_at_once);
     RUN_TEST(test_exec_time_measured_with_hal_clock);
     RUN_TEST(test_bad_config_refused);
+    RUN_TEST(test_setpoint_first_order_hold);
     return UNITY_END();
 }

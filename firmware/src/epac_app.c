@@ -7,6 +7,10 @@
 #include "epac/epac_app.h"
 #include "epac_hal.h"
 
+/* The first-order hold extends v_d for at most this long after a set-point
+ * (the default watchdog period); after it v_d holds. */
+#define SETPOINT_HOLD_MAX_S 0.1f
+
 epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
                             epac_param_id_t *bad_param)
 {
@@ -14,6 +18,8 @@ epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
     app->cfg = *cfg;
     app->vd_m_per_s = 0.0f;
     app->vd_dot_m_per_s2 = 0.0f;
+    app->setpoint_age = 0u;
+    app->vd_used_m_per_s = 0.0f;
     app->enabled = false;
     app->v_meas_m_per_s = 0.0f;
     app->counters = (epac_app_counters_t){0};
@@ -36,6 +42,7 @@ epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,
     }
     app->vd_m_per_s = vd_m_per_s;
     app->vd_dot_m_per_s2 = vd_dot_m_per_s2;
+    app->setpoint_age = 0u;
     return EPAC_OK;
 }
 
@@ -62,6 +69,14 @@ epac_status_t epac_app_tick(epac_app_t *app)
     if (st == EPAC_OK && !isfinite(v)) {
         st = EPAC_ERR_SENSOR;
     }
+    /* first-order hold of the set-point between updates, for at most
+     * SETPOINT_HOLD_MAX_S */
+    const float age_s = fminf((float)app->setpoint_age * app->cfg.dt_s, SETPOINT_HOLD_MAX_S);
+    const float vd = app->vd_m_per_s + app->vd_dot_m_per_s2 * age_s;
+    app->vd_used_m_per_s = isfinite(vd) ? vd : app->vd_m_per_s;
+    if (app->setpoint_age < UINT32_MAX) {
+        app->setpoint_age++;
+    }
     float force = 0.0f;
     if (st != EPAC_OK) {
         app->counters.sensor_faults++;
@@ -71,7 +86,7 @@ epac_status_t epac_app_tick(epac_app_t *app)
         if (app->enabled) {
             const epac_comp_in_f32_t in = {
                 .v_m_per_s = v,
-                .vd_m_per_s = app->vd_m_per_s,
+                .vd_m_per_s = app->vd_used_m_per_s,
                 .vd_dot_m_per_s2 = app->vd_dot_m_per_s2,
                 .dt_s = app->cfg.dt_s,
             };

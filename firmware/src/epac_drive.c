@@ -454,7 +454,7 @@ static void queue_telemetry(epac_drive_t *d)
     (void)epac_can_telemetry_a_init(&a);
     a.seq = seq;
     a.v = d->app.v_meas_m_per_s;
-    a.vd = epac_can_telemetry_a_vd_encode(clampf(d->app.vd_m_per_s, -83.886f, 83.886f));
+    a.vd = epac_can_telemetry_a_vd_encode(clampf(d->app.vd_used_m_per_s, -83.886f, 83.886f));
     epac_can_frame_t f = frame_for(d, EPAC_CMD_TELEMETRY_A, 8u);
     (void)epac_can_telemetry_a_pack(f.data, &a, sizeof(f.data));
     txq_push(d, &d->txq_low, &f);

@@ -5,8 +5,11 @@
  *   read the encoder velocity -> compensator step -> command the motor force.
  *
  * The port calls epac_app_tick() from its control-rate timer.  The set-point
- * (v_d, v̇_d) comes from whoever drives the application (the SIL harness, and
- * later the CAN protocol layer).
+ * (v_d, v̇_d) comes from whoever drives the application (the SIL harness, the
+ * CAN drive).  Between set-points the tick extends v_d along v̇_d
+ * (first-order hold): v_d(t) = v_d + v̇_d (t - t_set) for at most 0.1 s,
+ * then v_d holds; a master that streams at 100 Hz still gives the 1 kHz
+ * loop a smooth trajectory, and a new set-point every tick is used as it is.
  */
 #ifndef EPAC_APP_H
 #define EPAC_APP_H
@@ -29,6 +32,8 @@ typedef struct {
     epac_compensator_f32_t comp;  /**< the compensator */
     float vd_m_per_s;             /**< set-point v_d [m/s] */
     float vd_dot_m_per_s2;        /**< set-point v̇_d [m/s^2] */
+    uint32_t setpoint_age;        /**< ticks since the set-point was set */
+    float vd_used_m_per_s;        /**< v_d the last tick used (after the hold) [m/s] */
     bool enabled;                 /**< force is 0 N unless enabled */
     float v_meas_m_per_s;         /**< last measured velocity [m/s] */
     epac_status_t last_status;    /**< status of the last tick */
