@@ -140,8 +140,12 @@ class Link:
 
     # -- reception (Notifier thread) -------------------------------------
     def _received(self, msg: can.Message) -> None:
-        if not msg.is_rx:          # our own frame echoed back: logged at send
-            return
+        # Everything the Notifier hands us came from the bus: the bus is never
+        # opened with receive_own_messages, so our own frames do not come
+        # back (they are logged at send).  python-can's socketcan marks every
+        # frame created on this host is_rx = False (MSG_DONTROUTE), which on
+        # a vcan includes the drive's: do not trust the flag, set it.
+        msg.is_rx = True
         self._log(msg)
         try:
             dec = self.proto.decode(msg)

@@ -1,0 +1,163 @@
+"""Real SocketCAN, end to end (issue #3): run where vcan0 exists (an
+ordinary Linux host, or the VM of tools/vcan-vm; tests/python/test_vcan_live.py
+decides).  can-utils, the live SIL and the python-can master interoperate:
+
+- candump -L logs the bus; epac-sil --live drives node 1 at 1 kHz with
+  100 Hz telemetry on socketcan:vcan0;
+- epac-master streams the paper's sine as SetVelocity (100 Hz) for 14 s and
+  cansend enables the drive while it streams (at least 10 s enabled);
+- the logs show zero telemetry sequence gaps, the drive's socket zero drops;
+- the tracking figures from the log are within 2x of the inproc SIL run with
+  the same 100 Hz SetVelocity stream;
+- the master then goes silent and the drive's watchdog trips (Fault/Watchdog).
+"""
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import can
+import cantools
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SIL = ROOT / "build" / "bin" / "epac-sil"
+VENV_BIN = ROOT / ".venv" / "bin"
+DBC = cantools.database.load_file(str(ROOT / "firmware" / "protocol" / "epac.dbc"))
+IFACE = os.environ.get("EPAC_VCAN", "vcan0")
+NODE = 1
+STREAM_S = 14.0          # master streaming time
+ENABLED_MIN_S = 10.0     # at least this long enabled while streaming
+SETTLE_S = 1.0           # tracking figures from 1 s after enable
+RATIO_MAX = 2.0
+
+
+def tracking_from_log(path, t_from=None, t_to=None):
+    """RMS and max |V - Vd| of TelemetryA for node 1 while enabled (+1 s),
+    the enable time, the telemetry Seq gaps, and the frame count."""
+    frames = 0
+    state = None
+    t_enabled = None
+    errs = []
+    seq_prev = None
+    gaps = 0
+    tel = 0
+    for m in can.LogReader(str(path)):
+        frames += 1
+        if m.is_extended_id or m.is_error_frame or (m.arbitration_id >> 5) != NODE:
+            continue
+        cmd = m.arbitration_id & 0x1F
+        msg = DBC.get_message_by_frame_id((1 << 5) | cmd)
+        if msg.name == "Heartbeat":
+            s = msg.decode(m.data, decode_choices=False)
+            if s["State"] == 1 and state != 1:
+                t_enabled = m.timestamp
+            state = s["State"]
+        elif msg.name == "TelemetryA":
+            s = msg.decode(m.data, decode_choices=False)
+            tel += 1
+            if seq_prev is not None:
+                gaps += ((s["Seq"] - seq_prev) % 256) - 1
+            seq_prev = s["Seq"]
+            if state == 1 and t_enabled is not None and m.timestamp >= t_enabled + SETTLE_S \
+                    and (t_to is None or m.timestamp <= t_to):
+                errs.append(s["V"] - s["Vd"])
+    rms = math.sqrt(sum(e * e for e in errs) / len(errs)) if errs else float("nan")
+    return {"rms": rms, "max": max((abs(e) for e in errs), default=float("nan")),
+            "samples": len(errs), "t_enabled": t_enabled, "gaps": gaps,
+            "telemetry": tel, "frames": frames}
+
+
+@pytest.fixture(scope="module")
+def have_vcan():
+    for tool in ("candump", "cansend"):
+        if shutil.which(tool) is None:
+            pytest.fail(f"{tool} (can-utils) missing")
+    try:
+        s = can.Bus(interface="socketcan", channel=IFACE)
+        s.shutdown()
+    except Exception as exc:   # noqa: BLE001 - say what is wrong, plainly
+        pytest.fail(f"no usable {IFACE} here: {exc}")
+
+
+def test_live_drive_on_vcan(have_vcan, tmp_path):
+    out = tmp_path / "live"
+    cdump_path = tmp_path / "candump.log"
+    cdump = subprocess.Popen(["candump", "-L", IFACE], stdout=open(cdump_path, "w"),
+                             stderr=subprocess.PIPE)
+    sil = subprocess.Popen([str(SIL), "--live", "--bus", f"socketcan:{IFACE}", "--node",
+                            str(NODE), "--timeout", "600", "--out", str(out)],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    master = None
+    try:
+        line = sil.stdout.readline()
+        assert f"live on socketcan:{IFACE}" in line, line + sil.stderr.read()
+        master = subprocess.Popen(
+            [str(VENV_BIN / "epac-master"), "-i", "socketcan", "-c", IFACE, "run",
+             "--node", str(NODE), "--scenario", "sine", "--rate", "100",
+             "--duration", str(STREAM_S), "--no-enable", "--stop-mode", "silent",
+             "--timeout", "20", "--log", str(tmp_path / "master.log"),
+             "--json", str(tmp_path / "master.json")],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # wait for the master's stream (20 SetVelocity frames), then enable
+        # the drive with can-utils' cansend, as a person at the bench would
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if cdump_path.read_text().count(f" {IFACE} 021#") >= 20:
+                break
+            assert master.poll() is None, master.stdout.read() + master.stderr.read()
+            time.sleep(0.05)
+        else:
+            pytest.fail("the master never started streaming")
+        subprocess.run(["cansend", IFACE, f"{(NODE << 5):03X}#01"], check=True)
+        t_enable_wall = time.monotonic()
+        m_out, m_err = master.communicate(timeout=STREAM_S + 120)
+        print(m_out)
+        assert master.returncode == 0, m_out + m_err
+    finally:
+        if master is not None and master.poll() is None:
+            master.kill()
+        sil.send_signal(signal.SIGTERM)
+        try:
+            sil.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            sil.kill()
+        time.sleep(0.2)
+        cdump.send_signal(signal.SIGINT)
+        cdump.wait(timeout=10)
+    assert sil.returncode == 0, sil.stderr.read()
+    summary = json.loads((out / "summary.json").read_text())
+    mjson = json.loads((tmp_path / "master.json").read_text())
+
+    # the watchdog tripped once the master went silent
+    assert mjson["watchdog"]["tripped"] is True
+    assert summary["bus"]["watchdog_trips"] == 1
+    assert summary["bus"]["final_state"] == "Fault"
+    assert summary["bus"]["final_fault"] == "Watchdog"
+    # nothing lost: the drive's socket dropped nothing, no Seq gaps, and
+    # candump saw every frame the drive logged
+    assert summary["bus"]["socket_drops"] == 0
+    assert summary["bus"]["drive_rx_rejected"] == 0
+    live = tracking_from_log(cdump_path)
+    drive_log = tracking_from_log(out / "bus.log")
+    master_log = tracking_from_log(tmp_path / "master.log")
+    print(f"candump: {live}\nbus.log: {drive_log}\nmaster.log: {master_log}")
+    assert live["gaps"] == 0 and drive_log["gaps"] == 0 and master_log["gaps"] == 0
+    assert live["frames"] == drive_log["frames"]
+    assert live["telemetry"] >= 100 * (ENABLED_MIN_S + 1)   # >= 100 Hz throughout
+    assert live["samples"] >= 100 * (ENABLED_MIN_S - SETTLE_S) * 0.9
+
+    # the inproc reference: same scenario and SetVelocity rate, batch SIL
+    ref_dir = tmp_path / "inproc"
+    subprocess.run([str(SIL), "--scenario", "sine", "--duration", str(ENABLED_MIN_S + 2),
+                    "--master-rate", "100", "--out", str(ref_dir)], check=True,
+                   capture_output=True)
+    ref = tracking_from_log(ref_dir / "bus.log")
+    print(f"inproc: {ref}")
+    assert ref["samples"] > 0
+    assert live["rms"] <= RATIO_MAX * ref["rms"], (live, ref)
+    assert live["max"] <= RATIO_MAX * ref["max"], (live, ref)
