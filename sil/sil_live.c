@@ -61,15 +61,9 @@ int sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
     epac_config_f32_t fw = rc->fw;
     fw.dt_s = (float)dt;
 
-    const char *bad = NULL;
     sil_world_t world;
-    if (sil_world_init(&world, &rc->world, &bad) != 0) {
-        snprintf(err, err_len, "invalid world parameter '%s'", bad ? bad : "?");
-        return -1;
-    }
     sil_metrics_t metrics;
-    if (sil_metrics_init(&metrics, &rc->metrics, &bad) != 0) {
-        snprintf(err, err_len, "invalid metrics parameter '%s'", bad ? bad : "?");
+    if (sil_run_prepare(rc, &world, &metrics, err, err_len) != 0) {
         return -1;
     }
     sil_bus_t *bus = NULL;
@@ -154,11 +148,12 @@ int sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
             (void)sil_metrics_add(&metrics, &ms);
         }
         if (trace != NULL && n % rc->decimate == 0u) {
-            const double alpha = sil_alpha(&world.cfg.plant, ps->z_m, ps->v_m_per_s);
-            fprintf(trace, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", t, vd,
-                    (double)drive.app.vd_dot_m_per_s2, ps->v_m_per_s, u, ps->z_m,
-                    (double)out->zhat_m, (double)out->vhat_m_per_s, alpha,
-                    (double)out->alpha_hat);
+            if (sil_trace_row(trace, t, vd, (double)drive.app.vd_dot_m_per_s2, &world, u,
+                              out) != 0) {
+                snprintf(err, err_len, "cannot write the trace");
+                rc_out = -1;
+                break;
+            }
             res->run.trace_rows++;
         }
         if (sil_world_advance(&world, u, dt) != 0) {

@@ -328,6 +328,7 @@ static int write_summary(const char *path, const char *scenario, const sil_run_c
         fprintf(f, "    \"master_received\": %llu,\n", (unsigned long long)r->master_received);
         fprintf(f, "    \"drive_rx_accepted\": %u,\n", dc->rx_accepted);
         fprintf(f, "    \"drive_rx_rejected\": %u,\n", dc->rx_rejected);
+        fprintf(f, "    \"drive_rx_ignored\": %u,\n", dc->rx_ignored);
         fprintf(f, "    \"drive_tx_frames\": %u,\n", dc->tx_frames);
         fprintf(f, "    \"drive_tx_overflow\": %u,\n", dc->tx_overflow);
         fprintf(f, "    \"telemetry_samples\": %u,\n", dc->telemetry_samples);

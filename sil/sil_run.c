@@ -17,6 +17,33 @@
 
 const char sil_trace_header[] = "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat";
 
+int sil_run_prepare(const sil_run_config_t *rc, sil_world_t *world, sil_metrics_t *metrics,
+                    char *err, size_t err_len)
+{
+    const char *bad = NULL;
+    if (sil_world_init(world, &rc->world, &bad) != 0) {
+        snprintf(err, err_len, "invalid world parameter '%s'", bad ? bad : "?");
+        return -1;
+    }
+    if (sil_metrics_init(metrics, &rc->metrics, &bad) != 0) {
+        snprintf(err, err_len, "invalid metrics parameter '%s'", bad ? bad : "?");
+        return -1;
+    }
+    return 0;
+}
+
+int sil_trace_row(FILE *trace, double t_s, double vd, double vd_dot, const sil_world_t *world,
+                  double u_n, const epac_comp_out_f32_t *out)
+{
+    const sil_plant_state_t *ps = sil_world_state(world);
+    const double alpha = sil_alpha(&world->cfg.plant, ps->z_m, ps->v_m_per_s);
+    return (fprintf(trace, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", t_s, vd,
+                    vd_dot, ps->v_m_per_s, u_n, ps->z_m, (double)out->zhat_m,
+                    (double)out->vhat_m_per_s, alpha, (double)out->alpha_hat) < 0)
+               ? -1
+               : 0;
+}
+
 void sil_run_config_default(sil_run_config_t *rc)
 {
     memset(rc, 0, sizeof(*rc));
@@ -45,15 +72,9 @@ int sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE *trace,
     const double dt = 1.0 / rc->rate_hz;
     epac_config_f32_t fw = rc->fw;
     fw.dt_s = (float)dt;
-    const char *bad = NULL;
     sil_world_t world;
-    if (sil_world_init(&world, &rc->world, &bad) != 0) {
-        snprintf(err, err_len, "invalid world parameter '%s'", bad ? bad : "?");
-        return -1;
-    }
     sil_metrics_t metrics;
-    if (sil_metrics_init(&metrics, &rc->metrics, &bad) != 0) {
-        snprintf(err, err_len, "invalid metrics parameter '%s'", bad ? bad : "?");
+    if (sil_run_prepare(rc, &world, &metrics, err, err_len) != 0) {
         return -1;
     }
     sil_port_t port = {.world = &world};
@@ -138,11 +159,7 @@ int sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE *trace,
         };
         (void)sil_metrics_add(&metrics, &ms);
         if (trace != NULL && n % rc->decimate == 0u) {
-            const double alpha = sil_alpha(&world.cfg.plant, ps->z_m, ps->v_m_per_s);
-            if (fprintf(trace, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n",
-                        t, vd, vd_dot, ps->v_m_per_s, u, ps->z_m,
-                        (double)out->zhat_m, (double)out->vhat_m_per_s, alpha,
-                        (double)out->alpha_hat) < 0) {
+            if (sil_trace_row(trace, t, vd, vd_dot, &world, u, out) != 0) {
                 snprintf(err, err_len, "cannot write the trace");
                 rc_out = -1;
                 break;

@@ -9,7 +9,9 @@ decides).  can-utils, the live SIL and the python-can master interoperate:
 - the logs show zero telemetry sequence gaps, the drive's socket zero drops;
 - the tracking figures from the log are within 2x of the inproc SIL run with
   the same 100 Hz SetVelocity stream;
-- the master then goes silent and the drive's watchdog trips (Fault/Watchdog).
+- the master then goes silent and the drive's watchdog trips (Fault/Watchdog);
+- a second drive (node 2) shares the bus all along: it stays disabled,
+  ignores node 1's traffic and refuses nothing.
 """
 import json
 import math
@@ -36,13 +38,37 @@ SETTLE_S = 1.0           # tracking figures from 1 s after enable
 RATIO_MAX = 2.0
 
 
-def tracking_from_log(path, t_from=None, t_to=None):
-    """RMS and max |V - Vd| of TelemetryA for node 1 while enabled (+1 s),
-    the enable time, the telemetry Seq gaps, and the frame count."""
+STREAM_PERIOD_S = 0.01
+STALL_FACTOR = 1.5       # a SetVelocity interval above 1.5 periods is a stall
+STALL_RECOVERY_S = 0.2   # ... and the loop is left 0.2 s to recover from it
+STALLED_MAX_FRACTION = 0.2
+
+
+def setvelocity_stalls(path):
+    """(last SetVelocity time, [(start, end)] of the master's stalls): the
+    intervals where the 100 Hz SetVelocity stream paused (a Python master
+    in a TCG VM on a shared machine does).  The drive extends v_d along v̇_d
+    over a pause and the next frame corrects it: a jump the loop then
+    tracks out.  That transient is the master's timing, not the drive's."""
+    times = [m.timestamp for m in can.LogReader(str(path))
+             if not m.is_extended_id and m.arbitration_id == ((NODE << 5) | 1)]
+    stalls = [(a, b + STALL_RECOVERY_S) for a, b in zip(times, times[1:])
+              if b - a > STALL_FACTOR * STREAM_PERIOD_S]
+    return (times[-1] if times else None), stalls
+
+
+def tracking_from_log(path, t_to=None, stalls=()):
+    """RMS and max |V - Vd| of TelemetryA for node 1 while enabled (from 1 s
+    after the enable up to t_to: once the master falls silent the drive
+    coasts until its watchdog trips, which is not tracking), the enable
+    time, the telemetry Seq gaps, and the frame count."""
     frames = 0
     state = None
     t_enabled = None
     errs = []
+    t_max = None
+    e_max = -1.0
+    stalled = 0
     seq_prev = None
     gaps = 0
     tel = 0
@@ -65,10 +91,16 @@ def tracking_from_log(path, t_from=None, t_to=None):
             seq_prev = s["Seq"]
             if state == 1 and t_enabled is not None and m.timestamp >= t_enabled + SETTLE_S \
                     and (t_to is None or m.timestamp <= t_to):
+                if any(a <= m.timestamp <= b for a, b in stalls):
+                    stalled += 1
+                    continue
                 errs.append(s["V"] - s["Vd"])
+                if abs(errs[-1]) > e_max:
+                    e_max, t_max = abs(errs[-1]), m.timestamp
     rms = math.sqrt(sum(e * e for e in errs) / len(errs)) if errs else float("nan")
     return {"rms": rms, "max": max((abs(e) for e in errs), default=float("nan")),
-            "samples": len(errs), "t_enabled": t_enabled, "gaps": gaps,
+            "t_max_after_enable": None if t_max is None else t_max - t_enabled,
+            "samples": len(errs), "stalled": stalled, "t_enabled": t_enabled, "gaps": gaps,
             "telemetry": tel, "frames": frames}
 
 
@@ -92,10 +124,15 @@ def test_live_drive_on_vcan(have_vcan, tmp_path):
     sil = subprocess.Popen([str(SIL), "--live", "--bus", f"socketcan:{IFACE}", "--node",
                             str(NODE), "--timeout", "600", "--out", str(out)],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    other = subprocess.Popen([str(SIL), "--live", "--bus", f"socketcan:{IFACE}", "--node", "2",
+                              "--timeout", "600", "--out", str(tmp_path / "node2")],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     master = None
     try:
         line = sil.stdout.readline()
         assert f"live on socketcan:{IFACE}" in line, line + sil.stderr.read()
+        line = other.stdout.readline()
+        assert f"live on socketcan:{IFACE} node 2" in line, line + other.stderr.read()
         master = subprocess.Popen(
             [str(VENV_BIN / "epac-master"), "-i", "socketcan", "-c", IFACE, "run",
              "--node", str(NODE), "--scenario", "sine", "--rate", "100",
@@ -121,16 +158,27 @@ def test_live_drive_on_vcan(have_vcan, tmp_path):
     finally:
         if master is not None and master.poll() is None:
             master.kill()
-        sil.send_signal(signal.SIGTERM)
-        try:
-            sil.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            sil.kill()
+        for proc in (sil, other):
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
         time.sleep(0.2)
         cdump.send_signal(signal.SIGINT)
         cdump.wait(timeout=10)
     assert sil.returncode == 0, sil.stderr.read()
+    assert other.returncode == 0, other.stderr.read()
     summary = json.loads((out / "summary.json").read_text())
+    node2 = json.loads((tmp_path / "node2" / "summary.json").read_text())
+    assert node2["bus"]["final_state"] == "SwitchOnDisabled"
+    assert node2["bus"]["drive_rx_rejected"] == 0
+    assert node2["bus"]["drive_rx_accepted"] == 0
+    assert node2["bus"]["drive_rx_ignored"] >= 100 * STREAM_S   # node 1's traffic
+    assert node2["bus"]["socket_drops"] == 0
+    heartbeats_node2 = sum(1 for m in can.LogReader(str(cdump_path))
+                           if not m.is_extended_id and m.arbitration_id == ((2 << 5) | 2))
+    assert heartbeats_node2 >= 10 * (STREAM_S - 2)
     mjson = json.loads((tmp_path / "master.json").read_text())
 
     # the watchdog tripped once the master went silent
@@ -142,14 +190,18 @@ def test_live_drive_on_vcan(have_vcan, tmp_path):
     # candump saw every frame the drive logged
     assert summary["bus"]["socket_drops"] == 0
     assert summary["bus"]["drive_rx_rejected"] == 0
-    live = tracking_from_log(cdump_path)
-    drive_log = tracking_from_log(out / "bus.log")
+    t_last, stalls = setvelocity_stalls(cdump_path)
+    live = tracking_from_log(cdump_path, t_last, stalls)
+    t_last_d, stalls_d = setvelocity_stalls(out / "bus.log")
+    drive_log = tracking_from_log(out / "bus.log", t_last_d, stalls_d)
     master_log = tracking_from_log(tmp_path / "master.log")
+    print(f"master stalls (SetVelocity interval > {STALL_FACTOR} periods): {len(stalls)}")
     print(f"candump: {live}\nbus.log: {drive_log}\nmaster.log: {master_log}")
     assert live["gaps"] == 0 and drive_log["gaps"] == 0 and master_log["gaps"] == 0
     assert live["frames"] == drive_log["frames"]
     assert live["telemetry"] >= 100 * (ENABLED_MIN_S + 1)   # >= 100 Hz throughout
-    assert live["samples"] >= 100 * (ENABLED_MIN_S - SETTLE_S) * 0.9
+    assert live["samples"] + live["stalled"] >= 100 * (ENABLED_MIN_S - SETTLE_S) * 0.9
+    assert live["stalled"] <= STALLED_MAX_FRACTION * (live["samples"] + live["stalled"])
 
     # the inproc reference: same scenario and SetVelocity rate, batch SIL
     ref_dir = tmp_path / "inproc"
