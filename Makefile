@@ -47,8 +47,10 @@ SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c,$(sort $(wildcard sil/*.c
 
 # ---- Unity: real checkout or the compatible subset in tests/unity ------------
 ifdef UNITY_DIR
+  # -isystem: a third-party Unity's own headers and macros are not ours to
+  # hold to -Werror; our test code still is
   UNITY_SRC := $(UNITY_DIR)/src/unity.c
-  UNITY_INC := -I$(UNITY_DIR)/src
+  UNITY_INC := -isystem $(UNITY_DIR)/src
   UNITY_CFLAGS := $(CSTD) -O1 -g
 else
   UNITY_SRC := tests/unity/unity.c

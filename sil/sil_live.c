@@ -18,7 +18,7 @@
 #include "sil_plant.h"
 #include "sil_port.h"
 
-#define LIVE_PUMP_SLICE_S 0.5e-3
+#define LIVE_POLL_MARGIN_S 2.0e-3
 
 static volatile sig_atomic_t stop_requested;
 
@@ -114,10 +114,16 @@ int sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
     for (uint64_t n = 0; !stop_requested; n++) {
         const double deadline = t0 + (double)n * period_wall;
         double now = mono_s();
-        /* serve the bus while waiting, in slices of at most 0.5 ms */
+        /* wait for the deadline: a long wait is spent in the bus's own poll
+         * (it wakes on traffic and serves socketcand clients), the last
+         * LIVE_POLL_MARGIN_S asleep; at 1 kHz that is one wake-up a tick */
         while (now < deadline && !stop_requested) {
-            (void)sil_bus_pump(bus, 0);
-            sleep_until(fmin(deadline, now + LIVE_PUMP_SLICE_S));
+            const double wait_s = deadline - now;
+            if (wait_s > LIVE_POLL_MARGIN_S) {
+                (void)sil_bus_pump(bus, (int)((wait_s - LIVE_POLL_MARGIN_S) * 1e3));
+            } else {
+                sleep_until(deadline);
+            }
             now = mono_s();
         }
         if (now - deadline > 0.5 * period_wall) {

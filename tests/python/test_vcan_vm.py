@@ -91,7 +91,7 @@ def test_vm_passes_output_exit_code_and_cwd(mode, tmp_path):
     """vcan-vm carries stdout, stderr and the exit code back; cwd is writable."""
     if mode != "vm":
         pytest.skip("host has vcan; the VM is not needed here")
-    probe = ROOT / "build" / "vcan-vm-probe-%d" % os.getpid()
+    probe = ROOT / "build" / ("vcan-vm-probe-%d" % os.getpid())
     script = ('echo "out $(pwd)"; echo "err arg=$1" >&2; ip -brief link show vcan1 >/dev/null && '
               'echo two-vcans; echo written > "$2"; exit 7')
     r = _run([VCAN_VM, "--vcan", "2", "--timeout", "600", "--",
