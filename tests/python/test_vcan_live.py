@@ -36,8 +36,10 @@ def test_live_drive_on_real_vcan():
         if not ok:
             pytest.skip("SKIPPED the real-vcan test: this kernel has no SocketCAN and the "
                         "vcan VM is not installed (tools/vcan-vm --install): " + why.strip())
-        cmd = [sys.executable, str(VCAN_VM), "--timeout", str(VM_TIMEOUT_S), "--",
-               py, "-m", "pytest", "-q", "-s", INNER]
+        # two vCPUs: the test runs two drives, candump and a Python master at
+        # once, which one emulated CPU cannot keep in real time
+        cmd = [sys.executable, str(VCAN_VM), "--cpus", "2", "--timeout", str(VM_TIMEOUT_S),
+               "--", py, "-m", "pytest", "-q", "-s", INNER]
         where = "vcan0 in the VM (tools/vcan-vm)"
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT,
                           timeout=VM_TIMEOUT_S + 120)

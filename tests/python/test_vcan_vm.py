@@ -51,7 +51,8 @@ def mode():
         missing = [ln for ln in text.splitlines() if "MISSING" in ln]
         pytest.skip("no vcan on this host and no VM to get one; missing: %s. "
                     "Install with: tools/vcan-vm --install (needs root; see tests/vcan/README.md)"
-                    % "; ".join(m.split("(install:")[0].strip() for m in missing))
+                    % "; ".join(" ".join(m.split("(install:")[0].replace("MISSING", "").split())
+                                for m in missing))
     return "vm"
 
 

@@ -40,7 +40,7 @@ RATIO_MAX = 2.0
 
 STREAM_PERIOD_S = 0.01
 STALL_FACTOR = 1.5       # a SetVelocity interval above 1.5 periods is a stall
-STALL_RECOVERY_S = 0.2   # ... and the loop is left 0.2 s to recover from it
+STALL_RECOVERY_S = 0.05  # ... and the loop is left 5 time constants (1/k) after it
 STALLED_MAX_FRACTION = 0.2
 
 
@@ -124,7 +124,10 @@ def test_live_drive_on_vcan(have_vcan, tmp_path):
     sil = subprocess.Popen([str(SIL), "--live", "--bus", f"socketcan:{IFACE}", "--node",
                             str(NODE), "--timeout", "600", "--out", str(out)],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # node 2 only has to be on the bus (heartbeats); the VM is slow, so it
+    # runs a 100 Hz loop without telemetry
     other = subprocess.Popen([str(SIL), "--live", "--bus", f"socketcan:{IFACE}", "--node", "2",
+                              "--rate", "100", "--set", "telemetry_hz=0",
                               "--timeout", "600", "--out", str(tmp_path / "node2")],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     master = None
