@@ -58,12 +58,10 @@ int sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
         return -1;
     }
     const double dt = 1.0 / rc->rate_hz;
-    epac_config_f32_t fw = rc->fw;
-    fw.dt_s = (float)dt;
-
+    epac_config_f32_t fw;
     sil_world_t world;
     sil_metrics_t metrics;
-    if (sil_run_prepare(rc, &world, &metrics, err, err_len) != 0) {
+    if (sil_run_prepare(rc, &fw, &world, &metrics, err, err_len) != 0) {
         return -1;
     }
     sil_bus_t *bus = NULL;

@@ -17,9 +17,12 @@
 
 const char sil_trace_header[] = "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat";
 
-int sil_run_prepare(const sil_run_config_t *rc, sil_world_t *world, sil_metrics_t *metrics,
-                    char *err, size_t err_len)
+int sil_run_prepare(const sil_run_config_t *rc, epac_config_f32_t *fw, sil_world_t *world,
+                    sil_metrics_t *metrics, char *err, size_t err_len)
 {
+    /* the firmware's period is the float nearest to the SIL's exact one */
+    *fw = rc->fw;
+    fw->dt_s = (float)(1.0 / rc->rate_hz);
     const char *bad = NULL;
     if (sil_world_init(world, &rc->world, &bad) != 0) {
         snprintf(err, err_len, "invalid world parameter '%s'", bad ? bad : "?");
@@ -68,13 +71,11 @@ int sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE *trace,
         snprintf(err, err_len, "duration and rate must be > 0 and decimate >= 1");
         return -1;
     }
-    /* the firmware's period is the float nearest to the SIL's exact one */
     const double dt = 1.0 / rc->rate_hz;
-    epac_config_f32_t fw = rc->fw;
-    fw.dt_s = (float)dt;
+    epac_config_f32_t fw;
     sil_world_t world;
     sil_metrics_t metrics;
-    if (sil_run_prepare(rc, &world, &metrics, err, err_len) != 0) {
+    if (sil_run_prepare(rc, &fw, &world, &metrics, err, err_len) != 0) {
         return -1;
     }
     sil_port_t port = {.world = &world};

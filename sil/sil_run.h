@@ -53,10 +53,11 @@ typedef struct {
  *  master at the control rate, no bus log. */
 void sil_run_config_default(sil_run_config_t *rc);
 
-/** Initialise the world and the metrics of a run from rc.  Returns 0, or -1
- *  with err naming the bad parameter.  (Shared by the batch and live loops.) */
-int sil_run_prepare(const sil_run_config_t *rc, sil_world_t *world, sil_metrics_t *metrics,
-                    char *err, size_t err_len);
+/** The firmware config (rc->fw with dt_s = 1/rate_hz), the world and the
+ *  metrics of a run from rc.  Returns 0, or -1 with err naming the bad
+ *  parameter.  (Shared by the batch and live loops.) */
+int sil_run_prepare(const sil_run_config_t *rc, epac_config_f32_t *fw, sil_world_t *world,
+                    sil_metrics_t *metrics, char *err, size_t err_len);
 
 /** Write one trace.csv row (sil_trace_header's columns) for time t_s: the
  *  set-point, the world's true state, the force and the estimates.  0 or -1
