@@ -39,13 +39,12 @@ int sil_master_enable(sil_master_t *m)
     return (m->sent > before) ? 0 : -1;
 }
 
-void sil_master_step(sil_master_t *m, const sil_scenario_t *sc, double t_s)
+void sil_master_step(sil_master_t *m, double t_s, double vd_m_per_s, double vd_dot_m_per_s2)
 {
     /* a 1e-9 s slack keeps n*period from missing its tick by one ulp */
     if (t_s + 1e-9 >= m->next_send_s) {
-        double vd = 0.0;
-        double vd_dot = 0.0;
-        sil_scenario_eval(sc, t_s, &vd, &vd_dot);
+        const double vd = vd_m_per_s;
+        const double vd_dot = vd_dot_m_per_s2;
         epac_can_frame_t f;
         memset(&f, 0, sizeof(f));
         f.id = EPAC_CAN_ID(m->node_id, EPAC_CMD_SET_VELOCITY);

@@ -9,7 +9,6 @@
 
 #include <stdint.h>
 #include "sil_bus.h"
-#include "sil_scenario.h"
 
 typedef struct {
     sil_bus_t *bus;            /* the bus */
@@ -33,9 +32,10 @@ int sil_master_init(sil_master_t *m, sil_bus_t *bus, uint8_t node_id, double rat
 /** Send the Enable command. */
 int sil_master_enable(sil_master_t *m);
 
-/** At time t_s: send v_d(t), v̇_d(t) when a SetVelocity is due, and drain
- *  and count what the drive sent. */
-void sil_master_step(sil_master_t *m, const sil_scenario_t *sc, double t_s);
+/** At time t_s, with the trajectory's values there (v_d [m/s], v̇_d
+ *  [m/s^2]): send them when a SetVelocity is due, then drain and count what
+ *  the drive sent. */
+void sil_master_step(sil_master_t *m, double t_s, double vd_m_per_s, double vd_dot_m_per_s2);
 
 /** Drain and count what the drive sent, sending nothing. */
 void sil_master_drain(sil_master_t *m);

@@ -136,7 +136,7 @@ int sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE *trace,
         sil_scenario_eval(sc, t, &vd, &vd_dot);
         if (bus != NULL) {
             sil_bus_set_clock(bus, t);
-            sil_master_step(&master, sc, t);        /* SetVelocity onto the bus */
+            sil_master_step(&master, t, vd, vd_dot);  /* SetVelocity onto the bus */
             (void)sil_bus_pump(bus, 0);
             (void)epac_drive_tick(&drive);          /* faults are in its counters */
             (void)sil_bus_pump(bus, 0);
