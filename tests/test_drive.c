@@ -35,6 +35,8 @@ void test_heartbeat_every_100_ms_with_counter(void);
 void test_telemetry_100_hz_shared_seq(void);
 void test_heartbeat_not_starved_by_telemetry(void);
 void test_tx_overflow_counted_and_flagged(void);
+void test_sensor_faults_fault_the_drive_after_5_periods(void);
+void test_actuator_refusal_faults_the_drive(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
@@ -541,6 +543,49 @@ void test_tx_overflow_counted_and_flagged(void)
     TEST_ASSERT_EQUAL_UINT16((uint16_t)drive.counters.tx_overflow, hb.tx_overflow_count);
 }
 
+/* One or four failed encoder reads give 0 N for those periods and no fault;
+ * the fifth in a row faults the drive (EPAC_SENSOR_FAULT_TICKS). */
+void test_sensor_faults_fault_the_drive_after_5_periods(void)
+{
+    fake_hal.velocity_m_per_s = 0.5f;
+    enable_and_run();
+    for (int n = 0; n < 4; n++) {
+        fake_hal.encoder_status = EPAC_ERR_SENSOR;
+        send_setvel(1.0f, 0.0f);
+        tick();
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.0f, fake_hal.last_force_n);
+    }
+    fake_hal.encoder_status = EPAC_OK;      /* a good read resets the count */
+    send_setvel(1.0f, 0.0f);
+    tick();
+    TEST_ASSERT_TRUE(fabsf(fake_hal.last_force_n) > 0.0f);
+    fake_hal.encoder_status = EPAC_ERR_SENSOR;
+    for (unsigned n = 0; n < EPAC_SENSOR_FAULT_TICKS; n++) {
+        send_setvel(1.0f, 0.0f);
+        tick();
+    }
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_SENSOR, drive.fault);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.0f, fake_hal.last_force_n);
+}
+
+void test_actuator_refusal_faults_the_drive(void)
+{
+    enable_and_run();
+    fake_hal.motor_status = EPAC_ERR_ACTUATOR;
+    send_setvel(1.0f, 0.0f);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_ACTUATOR, drive.fault);
+    /* ClearFault brings it back to SwitchOnDisabled */
+    fake_hal.motor_status = EPAC_OK;
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_NONE, drive.fault);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -561,5 +606,7 @@ int main(void)
     RUN_TEST(test_telemetry_100_hz_shared_seq);
     RUN_TEST(test_heartbeat_not_starved_by_telemetry);
     RUN_TEST(test_tx_overflow_counted_and_flagged);
+    RUN_TEST(test_sensor_faults_fault_the_drive_after_5_periods);
+    RUN_TEST(test_actuator_refusal_faults_the_drive);
     return UNITY_END();
 }
