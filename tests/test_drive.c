@@ -37,6 +37,7 @@ void test_heartbeat_not_starved_by_telemetry(void);
 void test_tx_overflow_counted_and_flagged(void);
 void test_sensor_faults_fault_the_drive_after_5_periods(void);
 void test_actuator_refusal_faults_the_drive(void);
+void test_random_frames_never_crash_or_drive_unsafely(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
@@ -586,6 +587,57 @@ void test_actuator_refusal_faults_the_drive(void)
     TEST_ASSERT_EQUAL_INT(EPAC_FAULT_NONE, drive.fault);
 }
 
+/* 20 000 random frames (random command ids for this node, the broadcast
+ * and other nodes, random DLC 0..15, flags and payload bytes), several per
+ * tick: the drive never crashes (this also runs under ASan/UBSan), its
+ * state is always one of the four, the force is always finite and is 0 N
+ * in every state but OperationEnabled, and every frame is accounted for. */
+#define FUZZ_FRAMES 20000u
+static uint32_t fuzz_state = 12345u;
+static uint32_t fuzz_next(void)
+{
+    fuzz_state = fuzz_state * 1664525u + 1013904223u;   /* LCG (Numerical Recipes) */
+    return fuzz_state >> 8;
+}
+
+void test_random_frames_never_crash_or_drive_unsafely(void)
+{
+    fake_hal.velocity_m_per_s = 0.3f;
+    uint32_t injected = 0u;
+    while (injected < FUZZ_FRAMES) {
+        const uint32_t burst = 1u + fuzz_next() % 6u;
+        for (uint32_t k = 0; k < burst; k++) {
+            epac_can_frame_t f;
+            memset(&f, 0, sizeof(f));
+            const uint32_t pick = fuzz_next() % 8u;
+            const unsigned node = (pick < 5u) ? NODE : (pick == 5u) ? EPAC_NODE_BROADCAST
+                                                                    : (unsigned)(fuzz_next() % 64u);
+            f.id = EPAC_CAN_ID(node, fuzz_next() % 32u);
+            f.dlc = (uint8_t)(fuzz_next() % 16u);
+            f.flags = (uint8_t)((fuzz_next() % 10u == 0u) ? (fuzz_next() % 8u) : 0u);
+            for (unsigned b = 0; b < 8u; b++) {
+                f.data[b] = (uint8_t)fuzz_next();
+            }
+            fake_hal_can_inject(&f);
+            injected++;
+        }
+        tick();
+        TEST_ASSERT_TRUE(drive.state <= EPAC_STATE_FAULT);
+        TEST_ASSERT_TRUE(isfinite(fake_hal.last_force_n));
+        if (drive.state != EPAC_STATE_OPERATION_ENABLED) {
+            TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.0f, fake_hal.last_force_n);
+        }
+    }
+    const epac_drive_counters_t *c = &drive.counters;
+    TEST_ASSERT_EQUAL_UINT32(injected, c->rx_frames);
+    TEST_ASSERT_EQUAL_UINT32(c->rx_frames, c->rx_accepted + c->rx_rejected + c->rx_ignored +
+                                               c->rx_error_frames);
+    TEST_ASSERT_EQUAL_UINT32(c->rx_rejected, c->rej_dlc + c->rej_unknown + c->rej_not_finite +
+                                                 c->rej_range + c->rej_state);
+    TEST_ASSERT_TRUE(c->rx_rejected > FUZZ_FRAMES / 4u);   /* most random frames are bad */
+    TEST_ASSERT_TRUE(c->rx_accepted > 0u);                  /* and some are valid */
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -608,5 +660,6 @@ int main(void)
     RUN_TEST(test_tx_overflow_counted_and_flagged);
     RUN_TEST(test_sensor_faults_fault_the_drive_after_5_periods);
     RUN_TEST(test_actuator_refusal_faults_the_drive);
+    RUN_TEST(test_random_frames_never_crash_or_drive_unsafely);
     return UNITY_END();
 }
