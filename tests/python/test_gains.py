@@ -357,3 +357,25 @@ def test_help_explains_units(capsys):
     for text in ("[kg]", "[N/m]", "[m/s]", "param-write NAME VALUE",
                  "exit status"):
         assert text in out
+
+
+def test_ko_injection_sign_report(paper):
+    """Pre-sliding observer error matrix A - Lc - s k_o b c for the paper's
+    numbers, by hand: b c = [[1, 0], [-1, 0]], A - Lc = [[-15, -10],
+    [1/3, 0]] (l2 = 0.6667 gives 0.3333).
+    s = +1: [[-25, -10], [10.3333, 0]], s^2 + 25 s + 103.333 = 0,
+            roots (-25 +- sqrt(625 - 413.333)) / 2 = -5.2256, -19.7744;
+    s = -1: [[-5, -10], [-9.6667, 0]],  s^2 + 5 s - 96.667 = 0,
+            roots (-5 +- sqrt(25 + 386.667)) / 2 = +7.6448, -12.6448."""
+    inj = paper.injection
+    plus = inj["ko_sign_plus1"]
+    minus = inj["ko_sign_minus1_as_printed"]
+    np.testing.assert_allclose(plus["matrix"], [[-25, -10], [10.3333, 0]], atol=1e-9)
+    np.testing.assert_allclose(minus["matrix"], [[-5, -10], [-9.6667, 0]], atol=1e-9)
+    np.testing.assert_allclose(sorted(e[0] for e in plus["eigenvalues"]),
+                               [-19.7744, -5.2256], atol=1e-3)
+    np.testing.assert_allclose(sorted(e[0] for e in minus["eigenvalues"]),
+                               [-12.6448, 7.6448], atol=1e-3)
+    assert plus["hurwitz"] is True and minus["hurwitz"] is False
+    text = gains.format_report(paper)
+    assert "NOT Hurwitz" in text and "eq. (14) as printed" in text

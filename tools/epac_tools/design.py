@@ -457,6 +457,7 @@ class Analysis:
     spr: SprResult
     kyp: KypResult
     ineq: InequalityResult
+    injection: dict               # the k_o sign of eq. (14), see injection_sign_check
     placed: list | None = None    # requested poles when L was placed
 
     def checks(self) -> dict[str, bool]:
@@ -501,8 +502,30 @@ class Analysis:
             "spr": self.spr.as_dict(),
             "kyp": self.kyp.as_dict(),
             "inequalities": self.ineq.as_dict(),
+            "ko_injection": self.injection,
             "checks": self.checks(),
         }
+
+
+def injection_sign_check(f: np.ndarray, b: np.ndarray, c: np.ndarray,
+                         ko: float) -> dict:
+    """The linear observer error dynamics in pre-sliding (alpha = 0,
+    alpha_hat rho = 0) for both signs of the k_o e_o injection of eq. (14):
+    e' = (A - Lc - s k_o b c) e, where s = +1 is the sign the paper's error
+    equation and Lyapunov argument need (the firmware's default ko_sign) and
+    s = -1 is eq. (14) as printed.  Informational: it does not decide the
+    exit code."""
+    out = {}
+    for sign, name in ((1.0, "ko_sign_plus1"), (-1.0, "ko_sign_minus1_as_printed")):
+        m = f - sign * ko * (b.reshape(-1, 1) @ c.reshape(1, -1))
+        eig = np.linalg.eigvals(m)
+        eig = eig[np.lexsort((np.imag(eig), -np.real(eig)))]
+        out[name] = {
+            "matrix": m.tolist(),
+            "eigenvalues": [[float(np.real(v)), float(np.imag(v))] for v in eig],
+            "hurwitz": bool(is_hurwitz(eig, float(np.max(np.abs(m))) or 1.0)),
+        }
+    return out
 
 
 def analyse(p: Params, vmax: float = 10.0,
@@ -523,9 +546,10 @@ def analyse(p: Params, vmax: float = 10.0,
     spr = spr_frequency_test(num, den)
     kyp = kyp_certificate(f, b, c)
     ineq = stability_inequalities(p, kyp.lambda_min_Q, vmax)
+    injection = injection_sign_check(f, b, c, p.ko)
     return Analysis(p, vmax, a, b, c, l, obs, rank, rank == a.shape[0], f,
                     poles, hurwitz, num, den, zeros, min_num, min_den,
-                    cancelled, spr, kyp, ineq,
+                    cancelled, spr, kyp, ineq, injection,
                     list(placed) if placed is not None else None)
 
 

@@ -255,6 +255,15 @@ def format_report(res: Analysis, strict: bool = False) -> str:
         f"{q.k_numerator:.6g} / {0.25 * q.lambda_m:.6g} = {q.k_bound:.6g};"
         f" k = {format_value(q.k)} 1/s: {'met' if q.k_met else 'not met'}")
     add("")
+    add("observer error in pre-sliding, e' = (A - Lc - s k_o b c) e, by the sign s")
+    add("of the k_o e_o injection of eq. (14) (informational; firmware ko_sign):")
+    for key, label in (("ko_sign_plus1", "s = +1 (error eq. and Lyapunov; default)"),
+                       ("ko_sign_minus1_as_printed", "s = -1 (eq. (14) as printed)")):
+        inj = res.injection[key]
+        eig = ", ".join(_cplx(complex(re, im)) for re, im in inj["eigenvalues"])
+        add(f"  {label}: eigenvalues {eig} [1/s]: "
+            + ("Hurwitz" if inj["hurwitz"] else "NOT Hurwitz (the estimate diverges in slow motion)"))
+    add("")
     add(_verdict(res, strict))
     return "\n".join(lines) + "\n"
 
