@@ -11,10 +11,14 @@ num() { sed -n "s/^ *\"$2\": \([^,]*\),\{0,1\}$/\1/p" "$1" | head -n 1; }
 
 printf '%-8s %-9s %12s %12s %12s %9s %9s %9s %10s\n' \
     scenario mode 'rms|e| m/s' 'max|e| m/s' 'rms z~ m' 'ahat min' 'ahat max' 'ahat end' 'max|u| N'
+# "printed": the adaptive mode with eq. (14)'s k_o sign as printed
+# (ko_sign = -1, README "The k_o sign"), for comparison with the default
 for scenario in sine square; do
-    for mode in adaptive viscous none; do
+    for mode in adaptive viscous none printed; do
         dir="$out/$scenario-$mode"
-        if ! "$sil" --scenario "$scenario" --mode "$mode" --out "$dir" > "$dir.txt" 2>&1; then
+        args=(--mode "$mode")
+        [ "$mode" = printed ] && args=(--mode adaptive --set ko_sign=-1)
+        if ! "$sil" --scenario "$scenario" "${args[@]}" --out "$dir" > "$dir.txt" 2>&1; then
             cat "$dir.txt" >&2
             echo "run-paper: $scenario/$mode failed" >&2
             exit 1
@@ -27,4 +31,5 @@ for scenario in sine square; do
     done
 done
 echo "errors e = v - v_d over t >= 1 s (square: 0.2 s after each edge left out);"
+echo "printed = adaptive with the k_o sign of eq. (14) as printed (ko_sign=-1);"
 echo "traces and summaries in $out/<scenario>-<mode>/"
