@@ -95,10 +95,10 @@ $(BUILD)/asan/tests/%.o: tests/%.c | $(CODEC_HDR)
 	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -Itests/fakes $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
 $(BUILD)/host/unity.o: $(UNITY_SRC) tests/unity_config.h
 	@mkdir -p $(dir $@)
-	$(CC) $(UNITY_CFLAGS) $(UNITY_INC) $(UNITY_DEFS) -c $< -o $@
+	$(CC) $(UNITY_CFLAGS) $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
 $(BUILD)/asan/unity.o: $(UNITY_SRC) tests/unity_config.h
 	@mkdir -p $(dir $@)
-	$(CC) $(UNITY_CFLAGS) -fsanitize=address,undefined $(UNITY_INC) $(UNITY_DEFS) -c $< -o $@
+	$(CC) $(UNITY_CFLAGS) -fsanitize=address,undefined $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
 
 # ---- libraries ----------------------------------------------------------------
 define libs
@@ -141,7 +141,7 @@ $(foreach t,$(TEST_NAMES),$(eval $(call test_bin,asan,$(t))))
 
 $(BUILD)/host/tests/unity_selftest.o: tests/unity_selftest/unity_selftest.c
 	@mkdir -p $(dir $@)
-	$(CC) $(HOST_CFLAGS) $(UNITY_INC) $(UNITY_DEFS) -c $< -o $@
+	$(CC) $(HOST_CFLAGS) $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
 
 HOST_TESTS := $(TEST_NAMES:%=$(BUILD)/host/bin/%)
 ASAN_TESTS := $(TEST_NAMES:%=$(BUILD)/asan/bin/%)
@@ -177,6 +177,7 @@ test-rules:
 
 test-selftest: $(BUILD)/host/bin/unity_selftest
 	@tests/unity_selftest/check.sh $<
+	@tests/unity_selftest/check-subset.sh
 
 test-arm:
 	@if command -v $(ARM_CC) >/dev/null 2>&1; then \

@@ -105,7 +105,6 @@ static const char *order_words(UnityOrder order)
     case UNITY_ORDER_GT: return " to be greater than ";
     case UNITY_ORDER_GE: return " to be greater than or equal to ";
     case UNITY_ORDER_LT: return " to be less than ";
-    case UNITY_ORDER_LE: return " to be less than or equal to ";
     }
     return " ? ";
 }
@@ -257,34 +256,26 @@ void UnityCheckEqualInt(UNITY_INT expected, UNITY_INT actual, UnityShow show,
     fail_and_leave(msg);
 }
 
-void UnityCheckOrder(UNITY_INT threshold, UNITY_INT actual, UnityOrder order,
-                     UnityShow show, const char *msg, UNITY_LINE_TYPE line)
+void UnityCheckOrderInt(UNITY_INT threshold, UNITY_INT actual, UnityOrder order,
+                        UNITY_LINE_TYPE line)
 {
-    int cmp;   /* sign of (actual - threshold), signed or unsigned by show */
     int ok = 0;
 
     leave_if_decided();
-    if (show == UNITY_SHOW_INT) {
-        cmp = (actual > threshold) - (actual < threshold);
-    } else {
-        UNITY_UINT ua = (UNITY_UINT)actual, ut = (UNITY_UINT)threshold;
-        cmp = (ua > ut) - (ua < ut);
-    }
     switch (order) {
-    case UNITY_ORDER_GT: ok = cmp > 0;  break;
-    case UNITY_ORDER_GE: ok = cmp >= 0; break;
-    case UNITY_ORDER_LT: ok = cmp < 0;  break;
-    case UNITY_ORDER_LE: ok = cmp <= 0; break;
+    case UNITY_ORDER_GT: ok = actual > threshold;  break;
+    case UNITY_ORDER_GE: ok = actual >= threshold; break;
+    case UNITY_ORDER_LT: ok = actual < threshold;  break;
     }
     if (ok) {
         return;
     }
     begin_failure(line);
     fputs(" Expected ", stdout);
-    put_number(actual, show);
+    put_number(actual, UNITY_SHOW_INT);
     fputs(order_words(order), stdout);
-    put_number(threshold, show);
-    fail_and_leave(msg);
+    put_number(threshold, UNITY_SHOW_INT);
+    fail_and_leave(NULL);
 }
 
 /* ---- arrays, memory, strings ------------------------------------------------------ */
@@ -391,22 +382,16 @@ void UnityCheckString(const char *expected, const char *actual,
 
 /* ---- floating point ---------------------------------------------------------------
  * "Within" as Unity defines it, evaluated in the asserted precision:
- * infinities of the same sign and (unless UNITY_NAN_NOT_EQUAL_NAN) two NaNs
- * are within any delta; otherwise |actual - expected| must be finite and
- * not above |delta|, which is false as soon as either value is NaN. */
-#ifdef UNITY_NAN_NOT_EQUAL_NAN
-#define BOTH_NAN(e, a) 0
-#else
-#define BOTH_NAN(e, a) (isnan(e) && isnan(a))
-#endif
-
+ * infinities of the same sign and two NaNs are within any delta; otherwise
+ * |actual - expected| must be finite and not above |delta|, which is false
+ * as soon as either value is NaN. */
 static int float_within(UNITY_FLOAT delta, UNITY_FLOAT expected, UNITY_FLOAT actual)
 {
     UNITY_FLOAT diff;
     if (isinf(expected) && isinf(actual) && ((expected < 0.0f) == (actual < 0.0f))) {
         return 1;
     }
-    if (BOTH_NAN(expected, actual)) {
+    if (isnan(expected) && isnan(actual)) {
         return 1;
     }
     diff = actual - expected;
@@ -415,19 +400,7 @@ static int float_within(UNITY_FLOAT delta, UNITY_FLOAT expected, UNITY_FLOAT act
     return !(isnan(diff) || isinf(diff) || diff > delta);
 }
 
-/* Order of floats: NaN satisfies no relation; the OR_EQUAL forms also accept
- * actual within UNITY_FLOAT_PRECISION (relative) of the threshold. */
-static int float_order_ok(UNITY_FLOAT threshold, UNITY_FLOAT actual, UnityOrder order)
-{
-    int ok = (order == UNITY_ORDER_GT || order == UNITY_ORDER_GE) ? (actual > threshold)
-                                                                  : (actual < threshold);
-    if (!ok && (order == UNITY_ORDER_GE || order == UNITY_ORDER_LE)) {
-        ok = float_within(threshold * UNITY_FLOAT_PRECISION, threshold, actual);
-    }
-    return ok;
-}
-
-/* Failure lines shared by float and double checks (values shown as double). */
+/* Failure line shared by float and double checks (values shown as double). */
 static _Noreturn void fail_expected_was(double expected, double actual,
                                         const char *msg, UNITY_LINE_TYPE line)
 {
@@ -435,26 +408,6 @@ static _Noreturn void fail_expected_was(double expected, double actual,
     fputs(" Expected ", stdout);
     put_real(expected);
     fputs(" Was ", stdout);
-    put_real(actual);
-    fail_and_leave(msg);
-}
-
-static _Noreturn void fail_order(double threshold, double actual, UnityOrder order,
-                                 const char *msg, UNITY_LINE_TYPE line)
-{
-    begin_failure(line);
-    fputs(" Expected ", stdout);
-    put_real(actual);
-    fputs(order_words(order), stdout);
-    put_real(threshold);
-    fail_and_leave(msg);
-}
-
-static _Noreturn void fail_nan(double actual, int want_nan,
-                               const char *msg, UNITY_LINE_TYPE line)
-{
-    begin_failure(line);
-    fputs(want_nan ? " Expected NaN Was " : " Expected Not NaN Was ", stdout);
     put_real(actual);
     fail_and_leave(msg);
 }
@@ -468,32 +421,15 @@ void UnityCheckFloatWithin(UNITY_FLOAT delta, UNITY_FLOAT expected, UNITY_FLOAT 
     }
 }
 
-void UnityCheckFloatOrder(UNITY_FLOAT threshold, UNITY_FLOAT actual, UnityOrder order,
-                          const char *msg, UNITY_LINE_TYPE line)
-{
-    leave_if_decided();
-    if (!float_order_ok(threshold, actual, order)) {
-        fail_order((double)threshold, (double)actual, order, msg, line);
-    }
-}
-
-void UnityCheckFloatNan(UNITY_FLOAT actual, int want_nan, const char *msg, UNITY_LINE_TYPE line)
-{
-    leave_if_decided();
-    if ((isnan(actual) ? 1 : 0) != (want_nan ? 1 : 0)) {
-        fail_nan((double)actual, want_nan, msg, line);
-    }
-}
-
 #ifdef UNITY_INCLUDE_DOUBLE
-/* The same rules as float_within()/float_order_ok(), in double precision. */
+/* The same rules as float_within(), in double precision. */
 static int double_within(UNITY_DOUBLE delta, UNITY_DOUBLE expected, UNITY_DOUBLE actual)
 {
     UNITY_DOUBLE diff;
     if (isinf(expected) && isinf(actual) && ((expected < 0.0) == (actual < 0.0))) {
         return 1;
     }
-    if (BOTH_NAN(expected, actual)) {
+    if (isnan(expected) && isnan(actual)) {
         return 1;
     }
     diff = actual - expected;
@@ -502,39 +438,12 @@ static int double_within(UNITY_DOUBLE delta, UNITY_DOUBLE expected, UNITY_DOUBLE
     return !(isnan(diff) || isinf(diff) || diff > delta);
 }
 
-static int double_order_ok(UNITY_DOUBLE threshold, UNITY_DOUBLE actual, UnityOrder order)
-{
-    int ok = (order == UNITY_ORDER_GT || order == UNITY_ORDER_GE) ? (actual > threshold)
-                                                                  : (actual < threshold);
-    if (!ok && (order == UNITY_ORDER_GE || order == UNITY_ORDER_LE)) {
-        ok = double_within(threshold * UNITY_DOUBLE_PRECISION, threshold, actual);
-    }
-    return ok;
-}
-
 void UnityCheckDoubleWithin(UNITY_DOUBLE delta, UNITY_DOUBLE expected, UNITY_DOUBLE actual,
                             const char *msg, UNITY_LINE_TYPE line)
 {
     leave_if_decided();
     if (!double_within(delta, expected, actual)) {
         fail_expected_was(expected, actual, msg, line);
-    }
-}
-
-void UnityCheckDoubleOrder(UNITY_DOUBLE threshold, UNITY_DOUBLE actual, UnityOrder order,
-                           const char *msg, UNITY_LINE_TYPE line)
-{
-    leave_if_decided();
-    if (!double_order_ok(threshold, actual, order)) {
-        fail_order(threshold, actual, order, msg, line);
-    }
-}
-
-void UnityCheckDoubleNan(UNITY_DOUBLE actual, int want_nan, const char *msg, UNITY_LINE_TYPE line)
-{
-    leave_if_decided();
-    if ((isnan(actual) ? 1 : 0) != (want_nan ? 1 : 0)) {
-        fail_nan(actual, want_nan, msg, line);
     }
 }
 #endif /* UNITY_INCLUDE_DOUBLE */

@@ -22,14 +22,17 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/* 64-bit integer support, as in Unity: asked for by UNITY_SUPPORT_64 (our
+ * unity_config.h does), and on by itself where long or pointers are 64 bits
+ * wide.  Without it TEST_ASSERT_EQUAL_UINT64 fails "Unity 64-bit Support
+ * Disabled".  (The engine itself always carries integers as 64 bits.) */
+#if !defined(UNITY_SUPPORT_64) && (ULONG_MAX > 0xFFFFFFFFul || UINTPTR_MAX > 0xFFFFFFFFu)
+#define UNITY_SUPPORT_64
+#endif
+
 /* ---- value types (names as in Unity) ------------------------------------ */
-/* Every integer is carried as 64 bits, so 64-bit support is always present. */
 typedef int64_t  UNITY_INT;
 typedef uint64_t UNITY_UINT;
-typedef int8_t   UNITY_INT8;
-typedef int16_t  UNITY_INT16;
-typedef int32_t  UNITY_INT32;
-typedef int64_t  UNITY_INT64;
 typedef uint8_t  UNITY_UINT8;
 typedef uint16_t UNITY_UINT16;
 typedef uint32_t UNITY_UINT32;
@@ -41,19 +44,11 @@ typedef double   UNITY_DOUBLE;
 typedef unsigned long UNITY_LINE_TYPE;
 typedef void (*UnityTestFunction)(void);
 
-/* Relative tolerance of the *_OR_EQUAL_FLOAT/DOUBLE checks (Unity defaults). */
-#ifndef UNITY_FLOAT_PRECISION
-#define UNITY_FLOAT_PRECISION (0.00001f)
-#endif
-#ifndef UNITY_DOUBLE_PRECISION
-#define UNITY_DOUBLE_PRECISION (1e-12)
-#endif
-
-/* How an integer is compared for order and printed in a failure message. */
+/* How an integer is printed in a failure message. */
 typedef enum {
     UNITY_SHOW_INT,    /* signed decimal            */
     UNITY_SHOW_UINT,   /* unsigned decimal          */
-    UNITY_SHOW_HEX8,   /* unsigned, 0x + 2 digits   */
+    UNITY_SHOW_HEX8,   /* unsigned, 0x + 2 digits (bytes of arrays/memory) */
     UNITY_SHOW_HEX32   /* unsigned, 0x + 8 digits   */
 } UnityShow;
 
@@ -61,8 +56,7 @@ typedef enum {
 typedef enum {
     UNITY_ORDER_GT,    /* actual >  threshold */
     UNITY_ORDER_GE,    /* actual >= threshold */
-    UNITY_ORDER_LT,    /* actual <  threshold */
-    UNITY_ORDER_LE     /* actual <= threshold */
+    UNITY_ORDER_LT     /* actual <  threshold */
 } UnityOrder;
 
 /* ---- run state ------------------------------------------------------------ */
@@ -78,10 +72,24 @@ struct UnityRunState {
 };
 extern struct UnityRunState UnityRun;
 
-/* Unity's names for the abort mechanism: TEST_PROTECT() is true when entered
- * normally and false after TEST_ABORT() jumped back to it. */
+/* Unity's names for the abort mechanism, used internally only: TEST_PROTECT()
+ * is true when entered normally and false after TEST_ABORT() jumped back. */
 #define TEST_PROTECT() (setjmp(UnityRun.bail) == 0)
 #define TEST_ABORT()   UnityAbortTest()
+
+/* ---- helpers behind the public macros of unity.h --------------------------- */
+/* Line of the macro's use site, as the type the checks take. */
+#define UNITY_AT_ ((UNITY_LINE_TYPE)(__LINE__))
+
+#define UNITY_COND_(cond, message) \
+    do { if (cond) { } else { UnityFail((message), UNITY_AT_); } } while (0)
+
+#define UNITY_EQ_(width, show, e, a, message) \
+    UnityCheckEqualInt((UNITY_INT)(width)(e), (UNITY_INT)(width)(a), (show), (message), UNITY_AT_)
+
+/* Order asserts of the subset are all on (signed) INT. */
+#define UNITY_ORD_(order, t, a) \
+    UnityCheckOrderInt((UNITY_INT)(t), (UNITY_INT)(a), (order), UNITY_AT_)
 
 /* ---- functions behind the macros ----------------------------------------- */
 void UnityBegin(const char *file);
@@ -95,8 +103,8 @@ void UnityMessage(const char *msg, UNITY_LINE_TYPE line);
 
 void UnityCheckEqualInt(UNITY_INT expected, UNITY_INT actual, UnityShow show,
                         const char *msg, UNITY_LINE_TYPE line);
-void UnityCheckOrder(UNITY_INT threshold, UNITY_INT actual, UnityOrder order,
-                     UnityShow show, const char *msg, UNITY_LINE_TYPE line);
+void UnityCheckOrderInt(UNITY_INT threshold, UNITY_INT actual, UnityOrder order,
+                        UNITY_LINE_TYPE line);
 void UnityCheckHex8Array(const void *expected, const void *actual,
                          UNITY_UINT32 count, const char *msg, UNITY_LINE_TYPE line);
 void UnityCheckMemory(const void *expected, const void *actual,
@@ -106,17 +114,9 @@ void UnityCheckString(const char *expected, const char *actual,
 
 void UnityCheckFloatWithin(UNITY_FLOAT delta, UNITY_FLOAT expected, UNITY_FLOAT actual,
                            const char *msg, UNITY_LINE_TYPE line);
-void UnityCheckFloatOrder(UNITY_FLOAT threshold, UNITY_FLOAT actual, UnityOrder order,
-                          const char *msg, UNITY_LINE_TYPE line);
-void UnityCheckFloatNan(UNITY_FLOAT actual, int want_nan,
-                        const char *msg, UNITY_LINE_TYPE line);
 #ifdef UNITY_INCLUDE_DOUBLE
 void UnityCheckDoubleWithin(UNITY_DOUBLE delta, UNITY_DOUBLE expected, UNITY_DOUBLE actual,
                             const char *msg, UNITY_LINE_TYPE line);
-void UnityCheckDoubleOrder(UNITY_DOUBLE threshold, UNITY_DOUBLE actual, UnityOrder order,
-                           const char *msg, UNITY_LINE_TYPE line);
-void UnityCheckDoubleNan(UNITY_DOUBLE actual, int want_nan,
-                         const char *msg, UNITY_LINE_TYPE line);
 #endif
 
 #endif /* UNITY_INTERNALS_H */

@@ -13,11 +13,19 @@
 # so the check holds for our tests/unity and for a real Unity alike.
 #
 # Required: a non-zero exit status equal to the failure count (UNITY_END's
-# return value) modulo 256, the exact summary line, exactly one verdict per
-# test matching its suffix, and "SELFTEST_MSG" in the verdict line of every
-# failing/ignored test whose name contains "_msg" (the message must be shown).
+# return value) modulo 256, the exact summary line (derived from the names
+# and also pinned below as PINNED_SUMMARY, so a RUN_TEST line lost by an edit
+# is noticed), exactly one verdict per test matching its suffix, and
+# "SELFTEST_MSG" in the verdict line of every failing/ignored test whose name
+# contains "_msg" (the message must be shown).  Before running anything it
+# also requires, for every TEST_ASSERT_* macro used in tests/test_*.c, a
+# MUST_PASS(...) and a MUST_FAIL(...) in unity_selftest.c that use it.
 # Prints "unity-selftest: ok (...)" or "unity-selftest: FAILED: reason".
 set -u
+
+# The summary unity_selftest.c must produce; update it together with the
+# RUN_TEST list there.
+PINNED_SUMMARY="68 Tests 38 Failures 1 Ignored"
 
 fail() { echo "unity-selftest: FAILED: $*" >&2; exit 1; }
 
@@ -42,6 +50,31 @@ for t in "${names[@]}"; do
     esac
 done
 n_tests=${#names[@]}
+expected_summary="$n_tests Tests $n_fail Failures $n_ignore Ignored"
+[[ $expected_summary == "$PINNED_SUMMARY" ]] ||
+    fail "$src runs '$expected_summary', but check.sh pins '$PINNED_SUMMARY'"
+
+# ---- every assertion the tests use has a must_pass and a must_fail case --------
+# A MUST_PASS(/MUST_FAIL( in column 0 opens a case; indented lines continue it.
+tests_dir="$(dirname "${BASH_SOURCE[0]}")/.."
+mapfile -t used < <(grep -oh 'TEST_ASSERT_[A-Z0-9_]*' "$tests_dir"/test_*.c | sort -u)
+[[ ${#used[@]} -gt 0 ]] || fail "no TEST_ASSERT_* found in $tests_dir/test_*.c"
+cases=$(awk '
+    /^MUST_PASS\(/ { kind = "pass" }
+    /^MUST_FAIL\(/ { kind = "fail" }
+    /^[^[:space:]]/ && !/^MUST_(PASS|FAIL)\(/ { kind = "" }
+    kind != "" {
+        line = $0
+        while (match(line, /TEST_ASSERT_[A-Z0-9_]*/)) {
+            print kind, substr(line, RSTART, RLENGTH)
+            line = substr(line, RSTART + RLENGTH)
+        }
+    }' "$src" | sort -u)
+for m in "${used[@]}"; do
+    for k in pass fail; do
+        grep -qx "$k $m" <<< "$cases" || fail "$m has no MUST_${k^^}(...) case in $src"
+    done
+done
 
 # ---- run --------------------------------------------------------------------
 out=$("$bin" 2>&1)
@@ -73,7 +106,6 @@ for t in "${names[@]}"; do
 done
 
 # ---- summary line -------------------------------------------------------------
-expected_summary="$n_tests Tests $n_fail Failures $n_ignore Ignored"
 summary=$(printf '%s\n' "$out" | grep -E '^[0-9]+ Tests [0-9]+ Failures [0-9]+ Ignored[[:space:]]*$' | tail -n 1)
 summary=${summary%"${summary##*[![:space:]]}"}    # drop Unity's trailing blank
 [[ -n $summary ]] || fail "no 'N Tests M Failures K Ignored' line in the output"
@@ -85,4 +117,4 @@ last=$(printf '%s\n' "$out" | grep -v '^[[:space:]]*$' | tail -n 1)
 (( rc != 0 )) || fail "$bin exited 0, but its must_fail tests should make it exit non-zero"
 (( rc == n_fail % 256 )) || fail "exit status $rc, expected the failure count $n_fail (mod 256)"
 
-echo "unity-selftest: ok ($n_tests tests: $n_pass passed, $n_fail failed, $n_ignore ignored, all as intended)"
+echo "unity-selftest: ok ($n_tests tests: $n_pass passed, $n_fail failed, $n_ignore ignored, all as intended; ${#used[@]} assertion macros each pass and fail)"

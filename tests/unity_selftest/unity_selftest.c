@@ -14,16 +14,25 @@
  *     test requires the counter still to be 0;
  *   - tearDown() runs after a failure and after an ignore, and setUp() /
  *     tearDown() are balanced around every test;
- *   - TEST_PASS() and TEST_IGNORE() end the test too.
+ *   - TEST_IGNORE_MESSAGE() ends the test too and counts it as ignored.
  * Tests whose name contains "_msg" use a _MESSAGE variant; check.sh requires
- * their FAIL line to contain SELFTEST_MSG.
+ * their FAIL/IGNORE line to contain SELFTEST_MSG.  check.sh also requires a
+ * must_pass and a must_fail test for every TEST_ASSERT_* macro the project's
+ * tests use, so write each MUST_PASS/MUST_FAIL starting in column 0.
+ *
+ * Only the macros tests/test_*.c use appear here: that is all our
+ * tests/unity/unity.h defines (tests/unity_selftest/check-subset.sh).
  */
 #include "unity.h"
 
+#include <limits.h>
 #include <stdint.h>
 
 #ifndef UNITY_INCLUDE_DOUBLE
 #error "tests/unity_config.h did not reach this file (UNITY_INCLUDE_DOUBLE missing)"
+#endif
+#ifndef UNITY_SUPPORT_64
+#error "Unity has no 64-bit support here (UNITY_SUPPORT_64 missing)"
 #endif
 
 #define MSG "SELFTEST_MSG"
@@ -64,93 +73,57 @@ static volatile double d_nan_v = (double)NAN;
 #define F_INF ((float)INFINITY)
 
 /* ---- boolean ----------------------------------------------------------------------- */
-MUST_PASS(assert,            TEST_ASSERT(1 == 1); TEST_ASSERT_MESSAGE(2 > 1, MSG))
-MUST_FAIL(assert,            TEST_ASSERT(1 == 2))
-MUST_FAIL(assert_msg,        TEST_ASSERT_MESSAGE(1 == 2, MSG))
-MUST_PASS(assert_true,       TEST_ASSERT_TRUE(7); TEST_ASSERT_TRUE_MESSAGE(1, MSG))
+MUST_PASS(assert_true,       TEST_ASSERT_TRUE(7); TEST_ASSERT_TRUE(-1))
 MUST_FAIL(assert_true,       TEST_ASSERT_TRUE(0))
+MUST_PASS(assert_true_msg,   TEST_ASSERT_TRUE_MESSAGE(1, MSG))
 MUST_FAIL(assert_true_msg,   TEST_ASSERT_TRUE_MESSAGE(0, MSG))
-MUST_PASS(assert_false,      TEST_ASSERT_FALSE(0); TEST_ASSERT_FALSE_MESSAGE(0, MSG))
+MUST_PASS(assert_false,      TEST_ASSERT_FALSE(0); TEST_ASSERT_FALSE(NULL))
 MUST_FAIL(assert_false,      TEST_ASSERT_FALSE(1))
+MUST_PASS(assert_false_msg,  TEST_ASSERT_FALSE_MESSAGE(0, MSG))
 MUST_FAIL(assert_false_msg,  TEST_ASSERT_FALSE_MESSAGE(3, MSG))
 
 /* ---- pointers ------------------------------------------------------------------------ */
 static int some_int;
-MUST_PASS(null,              TEST_ASSERT_NULL(NULL); TEST_ASSERT_NULL_MESSAGE(NULL, MSG))
+MUST_PASS(null,              TEST_ASSERT_NULL(NULL))
 MUST_FAIL(null,              TEST_ASSERT_NULL(&some_int))
-MUST_FAIL(null_msg,          TEST_ASSERT_NULL_MESSAGE(&some_int, MSG))
-MUST_PASS(not_null,          TEST_ASSERT_NOT_NULL(&some_int); TEST_ASSERT_NOT_NULL_MESSAGE(&some_int, MSG))
+MUST_PASS(not_null,          TEST_ASSERT_NOT_NULL(&some_int))
 MUST_FAIL(not_null,          TEST_ASSERT_NOT_NULL(NULL))
-MUST_FAIL(not_null_msg,      TEST_ASSERT_NOT_NULL_MESSAGE(NULL, MSG))
 
 /* ---- integer equality ------------------------------------------------------------------ */
-MUST_PASS(equal_int,         TEST_ASSERT_EQUAL_INT(-3, -3); TEST_ASSERT_EQUAL_INT_MESSAGE(0, 0, MSG))
+MUST_PASS(equal_int,         TEST_ASSERT_EQUAL_INT(-3, -3); TEST_ASSERT_EQUAL_INT(INT_MIN, INT_MIN))
 MUST_FAIL(equal_int,         TEST_ASSERT_EQUAL_INT(1, 2))
+MUST_PASS(equal_int_msg,     TEST_ASSERT_EQUAL_INT_MESSAGE(0, 0, MSG))
 MUST_FAIL(equal_int_msg,     TEST_ASSERT_EQUAL_INT_MESSAGE(-1, 1, MSG))
-MUST_PASS(equal_int32,       TEST_ASSERT_EQUAL_INT32(INT32_MIN, INT32_MIN);
-                             TEST_ASSERT_EQUAL_INT32_MESSAGE(-5, -5, MSG))
-MUST_FAIL(equal_int32,       TEST_ASSERT_EQUAL_INT32(INT32_MAX, INT32_MIN))
-MUST_FAIL(equal_int32_msg,   TEST_ASSERT_EQUAL_INT32_MESSAGE(7, 8, MSG))
+/* sized asserts look at the low bits only, as in Unity */
 MUST_PASS(equal_uint8,       TEST_ASSERT_EQUAL_UINT8(200, (uint8_t)200);
-                             TEST_ASSERT_EQUAL_UINT8_MESSAGE(255u, UINT8_MAX, MSG))
+                             TEST_ASSERT_EQUAL_UINT8(0x1FF, UINT8_MAX))
 MUST_FAIL(equal_uint8,       TEST_ASSERT_EQUAL_UINT8(200, 201))
-MUST_FAIL(equal_uint8_msg,   TEST_ASSERT_EQUAL_UINT8_MESSAGE(0, 1, MSG))
 MUST_PASS(equal_uint16,      TEST_ASSERT_EQUAL_UINT16(65535u, UINT16_MAX);
-                             TEST_ASSERT_EQUAL_UINT16_MESSAGE(1000, 1000, MSG))
+                             TEST_ASSERT_EQUAL_UINT16(0x10000, 0))
 MUST_FAIL(equal_uint16,      TEST_ASSERT_EQUAL_UINT16(0x1234, 0x1235))
-MUST_FAIL(equal_uint16_msg,  TEST_ASSERT_EQUAL_UINT16_MESSAGE(1, 2, MSG))
-MUST_PASS(equal_uint32,      TEST_ASSERT_EQUAL_UINT32(UINT32_MAX, 0xFFFFFFFFu);
-                             TEST_ASSERT_EQUAL_UINT32_MESSAGE(9, 9, MSG))
+MUST_PASS(equal_uint32,      TEST_ASSERT_EQUAL_UINT32(UINT32_MAX, 0xFFFFFFFFu))
 MUST_FAIL(equal_uint32,      TEST_ASSERT_EQUAL_UINT32(0x80000000u, 0))
+MUST_PASS(equal_uint32_msg,  TEST_ASSERT_EQUAL_UINT32_MESSAGE(9, 9, MSG))
 MUST_FAIL(equal_uint32_msg,  TEST_ASSERT_EQUAL_UINT32_MESSAGE(3, 4, MSG))
 MUST_PASS(equal_uint64,      TEST_ASSERT_EQUAL_UINT64(UINT64_MAX, UINT64_C(0xFFFFFFFFFFFFFFFF));
-                             TEST_ASSERT_EQUAL_UINT64_MESSAGE(UINT64_C(1) << 40, UINT64_C(1) << 40, MSG))
+                             TEST_ASSERT_EQUAL_UINT64(UINT64_C(1) << 40, UINT64_C(1) << 40))
 /* differs only above bit 31: catches a 32-bit truncation */
 MUST_FAIL(equal_uint64,      TEST_ASSERT_EQUAL_UINT64(UINT64_C(1) << 40, 0))
-MUST_FAIL(equal_uint64_msg,  TEST_ASSERT_EQUAL_UINT64_MESSAGE(UINT64_MAX, 0, MSG))
-MUST_PASS(equal_hex8,        TEST_ASSERT_EQUAL_HEX8(0xA5, 0xA5); TEST_ASSERT_EQUAL_HEX8_MESSAGE(0, 0, MSG))
-MUST_FAIL(equal_hex8,        TEST_ASSERT_EQUAL_HEX8(0xA5, 0x5A))
-MUST_FAIL(equal_hex8_msg,    TEST_ASSERT_EQUAL_HEX8_MESSAGE(0x01, 0x02, MSG))
-MUST_PASS(equal_hex32,       TEST_ASSERT_EQUAL_HEX32(0xDEADBEEFu, 0xDEADBEEFu);
-                             TEST_ASSERT_EQUAL_HEX32_MESSAGE(1, 1, MSG))
+MUST_PASS(equal_hex32,       TEST_ASSERT_EQUAL_HEX32(0xDEADBEEFu, 0xDEADBEEFu))
 MUST_FAIL(equal_hex32,       TEST_ASSERT_EQUAL_HEX32(0x12345678u, 0x12345679u))
-MUST_FAIL(equal_hex32_msg,   TEST_ASSERT_EQUAL_HEX32_MESSAGE(0xFFFFFFFFu, 0, MSG))
 
 /* ---- integer order: (threshold, actual) ------------------------------------------------
- * The pass cases only hold with the threshold first; the UINT32 cases only
- * hold when compared unsigned. */
+ * The pass cases only hold with the threshold first, and only when compared
+ * signed. */
 MUST_PASS(greater_than_int,        TEST_ASSERT_GREATER_THAN_INT(5, 6);
-                                   TEST_ASSERT_GREATER_THAN_INT_MESSAGE(-10, -9, MSG))
+                                   TEST_ASSERT_GREATER_THAN_INT(-10, -9))
 MUST_FAIL(greater_than_int,        TEST_ASSERT_GREATER_THAN_INT(5, 5))
-MUST_FAIL(greater_than_int_msg,    TEST_ASSERT_GREATER_THAN_INT_MESSAGE(5, 4, MSG))
 MUST_PASS(less_than_int,           TEST_ASSERT_LESS_THAN_INT(5, 4);
-                                   TEST_ASSERT_LESS_THAN_INT_MESSAGE(0, -1, MSG))
+                                   TEST_ASSERT_LESS_THAN_INT(0, -1))
 MUST_FAIL(less_than_int,           TEST_ASSERT_LESS_THAN_INT(5, 5))
-MUST_FAIL(less_than_int_msg,       TEST_ASSERT_LESS_THAN_INT_MESSAGE(5, 6, MSG))
 MUST_PASS(greater_or_equal_int,    TEST_ASSERT_GREATER_OR_EQUAL_INT(5, 5);
-                                   TEST_ASSERT_GREATER_OR_EQUAL_INT_MESSAGE(5, 6, MSG))
-MUST_FAIL(greater_or_equal_int,    TEST_ASSERT_GREATER_OR_EQUAL_INT(5, 4))
-MUST_FAIL(greater_or_equal_int_msg, TEST_ASSERT_GREATER_OR_EQUAL_INT_MESSAGE(0, -1, MSG))
-MUST_PASS(less_or_equal_int,       TEST_ASSERT_LESS_OR_EQUAL_INT(5, 5);
-                                   TEST_ASSERT_LESS_OR_EQUAL_INT_MESSAGE(5, -5, MSG))
-MUST_FAIL(less_or_equal_int,       TEST_ASSERT_LESS_OR_EQUAL_INT(5, 6))
-MUST_FAIL(less_or_equal_int_msg,   TEST_ASSERT_LESS_OR_EQUAL_INT_MESSAGE(-1, 0, MSG))
-MUST_PASS(greater_than_uint32,     TEST_ASSERT_GREATER_THAN_UINT32(1u, 0xFFFFFFFFu);
-                                   TEST_ASSERT_GREATER_THAN_UINT32_MESSAGE(0u, 1u, MSG))
-MUST_FAIL(greater_than_uint32,     TEST_ASSERT_GREATER_THAN_UINT32(0xFFFFFFFFu, 1u))
-MUST_FAIL(greater_than_uint32_msg, TEST_ASSERT_GREATER_THAN_UINT32_MESSAGE(7u, 7u, MSG))
-MUST_PASS(less_than_uint32,        TEST_ASSERT_LESS_THAN_UINT32(0xFFFFFFFFu, 1u);
-                                   TEST_ASSERT_LESS_THAN_UINT32_MESSAGE(1u, 0u, MSG))
-MUST_FAIL(less_than_uint32,        TEST_ASSERT_LESS_THAN_UINT32(1u, 0xFFFFFFFFu))
-MUST_FAIL(less_than_uint32_msg,    TEST_ASSERT_LESS_THAN_UINT32_MESSAGE(7u, 7u, MSG))
-MUST_PASS(greater_or_equal_uint32, TEST_ASSERT_GREATER_OR_EQUAL_UINT32(7u, 7u);
-                                   TEST_ASSERT_GREATER_OR_EQUAL_UINT32_MESSAGE(1u, 0x80000000u, MSG))
-MUST_FAIL(greater_or_equal_uint32, TEST_ASSERT_GREATER_OR_EQUAL_UINT32(0x80000000u, 1u))
-MUST_FAIL(greater_or_equal_uint32_msg, TEST_ASSERT_GREATER_OR_EQUAL_UINT32_MESSAGE(2u, 1u, MSG))
-MUST_PASS(less_or_equal_uint32,    TEST_ASSERT_LESS_OR_EQUAL_UINT32(7u, 7u);
-                                   TEST_ASSERT_LESS_OR_EQUAL_UINT32_MESSAGE(0x80000000u, 1u, MSG))
-MUST_FAIL(less_or_equal_uint32,    TEST_ASSERT_LESS_OR_EQUAL_UINT32(1u, 0x80000000u))
-MUST_FAIL(less_or_equal_uint32_msg, TEST_ASSERT_LESS_OR_EQUAL_UINT32_MESSAGE(1u, 2u, MSG))
+                                   TEST_ASSERT_GREATER_OR_EQUAL_INT(-1, 0))
+MUST_FAIL(greater_or_equal_int,    TEST_ASSERT_GREATER_OR_EQUAL_INT(0, -1))
 
 /* ---- arrays, memory, strings -------------------------------------------------------------- */
 static const uint8_t bytes_a[4] = {0x01, 0x02, 0x03, 0x04};
@@ -160,112 +133,63 @@ static const char str_abc[] = "abc";
 static const char str_abc2[] = "abc";
 
 MUST_PASS(equal_hex8_array,     TEST_ASSERT_EQUAL_HEX8_ARRAY(bytes_a, bytes_b, 4);
-                                TEST_ASSERT_EQUAL_HEX8_ARRAY_MESSAGE(bytes_a, bytes_c, 3, MSG))
+                                TEST_ASSERT_EQUAL_HEX8_ARRAY(bytes_a, bytes_c, 3))
 MUST_FAIL(equal_hex8_array,     TEST_ASSERT_EQUAL_HEX8_ARRAY(bytes_a, bytes_c, 4))
-MUST_FAIL(equal_hex8_array_msg, TEST_ASSERT_EQUAL_HEX8_ARRAY_MESSAGE(bytes_c, bytes_a, 4, MSG))
 MUST_FAIL(equal_hex8_array_empty, TEST_ASSERT_EQUAL_HEX8_ARRAY(bytes_a, bytes_b, 0))
 MUST_PASS(equal_memory,         TEST_ASSERT_EQUAL_MEMORY(bytes_a, bytes_b, sizeof bytes_a);
-                                TEST_ASSERT_EQUAL_MEMORY_MESSAGE(bytes_a, bytes_c, 3, MSG))
-MUST_FAIL(equal_memory_one_byte, TEST_ASSERT_EQUAL_MEMORY(bytes_a, bytes_c, sizeof bytes_a))
-MUST_FAIL(equal_memory_msg,     TEST_ASSERT_EQUAL_MEMORY_MESSAGE(bytes_a, bytes_c, 4, MSG))
+                                TEST_ASSERT_EQUAL_MEMORY(bytes_a, bytes_c, 3))
+MUST_FAIL(equal_memory,         TEST_ASSERT_EQUAL_MEMORY(bytes_a, bytes_c, sizeof bytes_a))
 MUST_FAIL(equal_memory_null,    TEST_ASSERT_EQUAL_MEMORY(bytes_a, NULL, 4))
+MUST_PASS(equal_memory_msg,     TEST_ASSERT_EQUAL_MEMORY_MESSAGE(bytes_a, bytes_b, 4, MSG))
+MUST_FAIL(equal_memory_msg,     TEST_ASSERT_EQUAL_MEMORY_MESSAGE(bytes_a, bytes_c, 4, MSG))
 MUST_PASS(equal_string,         TEST_ASSERT_EQUAL_STRING(str_abc, str_abc2);
                                 TEST_ASSERT_EQUAL_STRING(NULL, NULL);
-                                TEST_ASSERT_EQUAL_STRING_MESSAGE("", "", MSG))
+                                TEST_ASSERT_EQUAL_STRING("", ""))
 MUST_FAIL(equal_string,         TEST_ASSERT_EQUAL_STRING("abc", "abd"))
 MUST_FAIL(equal_string_prefix,  TEST_ASSERT_EQUAL_STRING("abc", "ab"))
 MUST_FAIL(equal_string_null,    TEST_ASSERT_EQUAL_STRING(NULL, "abc"))
-MUST_FAIL(equal_string_msg,     TEST_ASSERT_EQUAL_STRING_MESSAGE("x", "y", MSG))
 
 /* ---- float ---------------------------------------------------------------------------------- */
 MUST_PASS(float_within,         TEST_ASSERT_FLOAT_WITHIN(0.01f, 1.0f, 1.005f);
                                 TEST_ASSERT_FLOAT_WITHIN(0.01f, 1.0f, 0.995f);
-                                TEST_ASSERT_FLOAT_WITHIN_MESSAGE(0.5f, -2.0f, -2.25f, MSG))
-MUST_FAIL(float_within_outside, TEST_ASSERT_FLOAT_WITHIN(0.01f, 1.0f, 1.02f))
+                                TEST_ASSERT_FLOAT_WITHIN(0.01f, F_INF, F_INF);
+                                TEST_ASSERT_FLOAT_WITHIN(0.01f, F_NAN, F_NAN))
+MUST_FAIL(float_within,         TEST_ASSERT_FLOAT_WITHIN(0.01f, 1.0f, 1.02f))
 MUST_FAIL(float_within_nan_actual,   TEST_ASSERT_FLOAT_WITHIN(1.0f, 0.0f, F_NAN))
 MUST_FAIL(float_within_nan_expected, TEST_ASSERT_FLOAT_WITHIN(1.0f, F_NAN, 0.0f))
 MUST_FAIL(float_within_inf_actual,   TEST_ASSERT_FLOAT_WITHIN(1.0f, 0.0f, F_INF))
+MUST_PASS(float_within_msg,     TEST_ASSERT_FLOAT_WITHIN_MESSAGE(0.5f, -2.0f, -2.25f, MSG))
 MUST_FAIL(float_within_msg,     TEST_ASSERT_FLOAT_WITHIN_MESSAGE(0.1f, 0.0f, 0.2f, MSG))
-
-MUST_PASS(float_is_nan,         TEST_ASSERT_FLOAT_IS_NAN(F_NAN); TEST_ASSERT_FLOAT_IS_NAN_MESSAGE(F_NAN, MSG))
-MUST_FAIL(float_is_nan,         TEST_ASSERT_FLOAT_IS_NAN(1.0f))
-MUST_FAIL(float_is_nan_msg,     TEST_ASSERT_FLOAT_IS_NAN_MESSAGE(F_INF, MSG))
-MUST_PASS(float_is_not_nan,     TEST_ASSERT_FLOAT_IS_NOT_NAN(1.0f); TEST_ASSERT_FLOAT_IS_NOT_NAN_MESSAGE(F_INF, MSG))
-MUST_FAIL(float_is_not_nan,     TEST_ASSERT_FLOAT_IS_NOT_NAN(F_NAN))
-MUST_FAIL(float_is_not_nan_msg, TEST_ASSERT_FLOAT_IS_NOT_NAN_MESSAGE(F_NAN, MSG))
-
-MUST_PASS(less_than_float,      TEST_ASSERT_LESS_THAN_FLOAT(1.0f, 0.5f);
-                                TEST_ASSERT_LESS_THAN_FLOAT_MESSAGE(0.0f, -1e-6f, MSG))
-MUST_FAIL(less_than_float,      TEST_ASSERT_LESS_THAN_FLOAT(1.0f, 1.0f))
-MUST_FAIL(less_than_float_nan,  TEST_ASSERT_LESS_THAN_FLOAT(1.0f, F_NAN))
-MUST_FAIL(less_than_float_msg,  TEST_ASSERT_LESS_THAN_FLOAT_MESSAGE(1.0f, 2.0f, MSG))
-MUST_PASS(greater_than_float,   TEST_ASSERT_GREATER_THAN_FLOAT(1.0f, 2.0f);
-                                TEST_ASSERT_GREATER_THAN_FLOAT_MESSAGE(-1.0f, 0.0f, MSG))
-MUST_FAIL(greater_than_float,   TEST_ASSERT_GREATER_THAN_FLOAT(1.0f, 1.0f))
-MUST_FAIL(greater_than_float_msg, TEST_ASSERT_GREATER_THAN_FLOAT_MESSAGE(1.0f, 0.5f, MSG))
-MUST_PASS(less_or_equal_float,  TEST_ASSERT_LESS_OR_EQUAL_FLOAT(1.0f, 1.0f);
-                                TEST_ASSERT_LESS_OR_EQUAL_FLOAT_MESSAGE(1.0f, 0.5f, MSG))
-MUST_FAIL(less_or_equal_float,  TEST_ASSERT_LESS_OR_EQUAL_FLOAT(1.0f, 1.5f))
-MUST_FAIL(less_or_equal_float_msg, TEST_ASSERT_LESS_OR_EQUAL_FLOAT_MESSAGE(1.0f, F_NAN, MSG))
-MUST_PASS(greater_or_equal_float, TEST_ASSERT_GREATER_OR_EQUAL_FLOAT(1.0f, 1.0f);
-                                TEST_ASSERT_GREATER_OR_EQUAL_FLOAT_MESSAGE(1.0f, 1.5f, MSG))
-MUST_FAIL(greater_or_equal_float, TEST_ASSERT_GREATER_OR_EQUAL_FLOAT(1.0f, 0.5f))
-MUST_FAIL(greater_or_equal_float_msg, TEST_ASSERT_GREATER_OR_EQUAL_FLOAT_MESSAGE(1.0f, F_NAN, MSG))
+MUST_FAIL(float_within_msg_nan, TEST_ASSERT_FLOAT_WITHIN_MESSAGE(1.0f, 0.0f, F_NAN, MSG))
 
 /* ---- double --------------------------------------------------------------------------------- */
 MUST_PASS(double_within,        TEST_ASSERT_DOUBLE_WITHIN(1e-9, 1.0, 1.0 + 5e-10);
-                                TEST_ASSERT_DOUBLE_WITHIN_MESSAGE(0.5, -2.0, -2.25, MSG))
+                                TEST_ASSERT_DOUBLE_WITHIN(1e-9, D_NAN, D_NAN))
 /* 1e-9 apart with tolerance 1e-12: only fails if evaluated in double */
-MUST_FAIL(double_within_outside, TEST_ASSERT_DOUBLE_WITHIN(1e-12, 1.0, 1.0 + 1e-9))
+MUST_FAIL(double_within,        TEST_ASSERT_DOUBLE_WITHIN(1e-12, 1.0, 1.0 + 1e-9))
 MUST_FAIL(double_within_nan_actual,   TEST_ASSERT_DOUBLE_WITHIN(1.0, 0.0, D_NAN))
 MUST_FAIL(double_within_nan_expected, TEST_ASSERT_DOUBLE_WITHIN(1.0, D_NAN, 0.0))
+MUST_PASS(double_within_msg,    TEST_ASSERT_DOUBLE_WITHIN_MESSAGE(0.5, -2.0, -2.25, MSG))
 MUST_FAIL(double_within_msg,    TEST_ASSERT_DOUBLE_WITHIN_MESSAGE(0.1, 0.0, 0.2, MSG))
-MUST_PASS(double_is_nan,        TEST_ASSERT_DOUBLE_IS_NAN(D_NAN); TEST_ASSERT_DOUBLE_IS_NAN_MESSAGE(D_NAN, MSG))
-MUST_FAIL(double_is_nan,        TEST_ASSERT_DOUBLE_IS_NAN(0.0))
-MUST_FAIL(double_is_nan_msg,    TEST_ASSERT_DOUBLE_IS_NAN_MESSAGE(1.0, MSG))
+MUST_FAIL(double_within_msg_nan, TEST_ASSERT_DOUBLE_WITHIN_MESSAGE(1.0, 0.0, D_NAN, MSG))
 
-MUST_PASS(less_than_double,     TEST_ASSERT_LESS_THAN_DOUBLE(1.0, 1.0 - 1e-12);
-                                TEST_ASSERT_LESS_THAN_DOUBLE_MESSAGE(0.0, -1.0, MSG))
-MUST_FAIL(less_than_double,     TEST_ASSERT_LESS_THAN_DOUBLE(1.0, 1.0))
-MUST_FAIL(less_than_double_msg, TEST_ASSERT_LESS_THAN_DOUBLE_MESSAGE(1.0, D_NAN, MSG))
-MUST_PASS(greater_than_double,  TEST_ASSERT_GREATER_THAN_DOUBLE(1.0, 1.0 + 1e-12);
-                                TEST_ASSERT_GREATER_THAN_DOUBLE_MESSAGE(-1.0, 0.0, MSG))
-MUST_FAIL(greater_than_double,  TEST_ASSERT_GREATER_THAN_DOUBLE(1.0, 1.0))
-MUST_FAIL(greater_than_double_msg, TEST_ASSERT_GREATER_THAN_DOUBLE_MESSAGE(1.0, 0.5, MSG))
-MUST_PASS(less_or_equal_double, TEST_ASSERT_LESS_OR_EQUAL_DOUBLE(1.0, 1.0);
-                                TEST_ASSERT_LESS_OR_EQUAL_DOUBLE_MESSAGE(1.0, 0.5, MSG))
-MUST_FAIL(less_or_equal_double, TEST_ASSERT_LESS_OR_EQUAL_DOUBLE(1.0, 1.5))
-MUST_FAIL(less_or_equal_double_msg, TEST_ASSERT_LESS_OR_EQUAL_DOUBLE_MESSAGE(1.0, D_NAN, MSG))
-MUST_PASS(greater_or_equal_double, TEST_ASSERT_GREATER_OR_EQUAL_DOUBLE(1.0, 1.0);
-                                TEST_ASSERT_GREATER_OR_EQUAL_DOUBLE_MESSAGE(1.0, 1.5, MSG))
-MUST_FAIL(greater_or_equal_double, TEST_ASSERT_GREATER_OR_EQUAL_DOUBLE(1.0, 0.5))
-MUST_FAIL(greater_or_equal_double_msg, TEST_ASSERT_GREATER_OR_EQUAL_DOUBLE_MESSAGE(1.0, D_NAN, MSG))
-
-/* ---- fail / ignore / message / pass --------------------------------------------------------- */
-MUST_FAIL(fail,                 TEST_FAIL())
-MUST_FAIL(fail_msg,             TEST_FAIL_MESSAGE(MSG))
+/* ---- ignore / message / mechanics ------------------------------------------------------------ */
 /* The first failure decides; the second assertion must not run or print. */
 MUST_FAIL(second_assert_skipped, TEST_ASSERT_EQUAL_INT(1, 2); TEST_ASSERT_EQUAL_INT(3, 4))
 MUST_PASS(message,              TEST_MESSAGE("selftest info line"))
-MUST_PASS(pass_ends_test,       TEST_PASS(); TEST_FAIL_MESSAGE("ran past TEST_PASS"))
-
-static void ignore_must_ignore(void)
-{
-    tag_this_test = 1;            /* tearDown must still run */
-    TEST_IGNORE();
-    TEST_FAIL_MESSAGE("ran past TEST_IGNORE");
-}
 
 static void ignore_msg_must_ignore(void)
 {
+    tag_this_test = 1;            /* tearDown must still run */
     TEST_IGNORE_MESSAGE(MSG);
-    TEST_FAIL_MESSAGE("ran past TEST_IGNORE_MESSAGE");
+    TEST_ASSERT_TRUE_MESSAGE(0, "ran past TEST_IGNORE_MESSAGE");
 }
 
 static void fail_with_teardown_must_fail(void)
 {
     tag_this_test = 1;            /* tearDown must still run */
-    TEST_FAIL_MESSAGE("intended failure before tearDown");
+    TEST_ASSERT_TRUE_MESSAGE(0, "intended failure before tearDown");
+    ran_past_failure++;
 }
 
 /* ---- mechanics, checked after the tests above ran ---------------------------------------- */
@@ -280,143 +204,71 @@ MUST_PASS(setup_teardown_balanced,
 int main(void)
 {
     UNITY_BEGIN();
-    RUN_TEST(assert_must_pass);
-    RUN_TEST(assert_must_fail);
-    RUN_TEST(assert_msg_must_fail);
     RUN_TEST(assert_true_must_pass);
     RUN_TEST(assert_true_must_fail);
+    RUN_TEST(assert_true_msg_must_pass);
     RUN_TEST(assert_true_msg_must_fail);
     RUN_TEST(assert_false_must_pass);
     RUN_TEST(assert_false_must_fail);
+    RUN_TEST(assert_false_msg_must_pass);
     RUN_TEST(assert_false_msg_must_fail);
     RUN_TEST(null_must_pass);
     RUN_TEST(null_must_fail);
-    RUN_TEST(null_msg_must_fail);
     RUN_TEST(not_null_must_pass);
     RUN_TEST(not_null_must_fail);
-    RUN_TEST(not_null_msg_must_fail);
-
     RUN_TEST(equal_int_must_pass);
     RUN_TEST(equal_int_must_fail);
+    RUN_TEST(equal_int_msg_must_pass);
     RUN_TEST(equal_int_msg_must_fail);
-    RUN_TEST(equal_int32_must_pass);
-    RUN_TEST(equal_int32_must_fail);
-    RUN_TEST(equal_int32_msg_must_fail);
     RUN_TEST(equal_uint8_must_pass);
     RUN_TEST(equal_uint8_must_fail);
-    RUN_TEST(equal_uint8_msg_must_fail);
     RUN_TEST(equal_uint16_must_pass);
     RUN_TEST(equal_uint16_must_fail);
-    RUN_TEST(equal_uint16_msg_must_fail);
     RUN_TEST(equal_uint32_must_pass);
     RUN_TEST(equal_uint32_must_fail);
+    RUN_TEST(equal_uint32_msg_must_pass);
     RUN_TEST(equal_uint32_msg_must_fail);
     RUN_TEST(equal_uint64_must_pass);
     RUN_TEST(equal_uint64_must_fail);
-    RUN_TEST(equal_uint64_msg_must_fail);
-    RUN_TEST(equal_hex8_must_pass);
-    RUN_TEST(equal_hex8_must_fail);
-    RUN_TEST(equal_hex8_msg_must_fail);
     RUN_TEST(equal_hex32_must_pass);
     RUN_TEST(equal_hex32_must_fail);
-    RUN_TEST(equal_hex32_msg_must_fail);
-
     RUN_TEST(greater_than_int_must_pass);
     RUN_TEST(greater_than_int_must_fail);
-    RUN_TEST(greater_than_int_msg_must_fail);
     RUN_TEST(less_than_int_must_pass);
     RUN_TEST(less_than_int_must_fail);
-    RUN_TEST(less_than_int_msg_must_fail);
     RUN_TEST(greater_or_equal_int_must_pass);
     RUN_TEST(greater_or_equal_int_must_fail);
-    RUN_TEST(greater_or_equal_int_msg_must_fail);
-    RUN_TEST(less_or_equal_int_must_pass);
-    RUN_TEST(less_or_equal_int_must_fail);
-    RUN_TEST(less_or_equal_int_msg_must_fail);
-    RUN_TEST(greater_than_uint32_must_pass);
-    RUN_TEST(greater_than_uint32_must_fail);
-    RUN_TEST(greater_than_uint32_msg_must_fail);
-    RUN_TEST(less_than_uint32_must_pass);
-    RUN_TEST(less_than_uint32_must_fail);
-    RUN_TEST(less_than_uint32_msg_must_fail);
-    RUN_TEST(greater_or_equal_uint32_must_pass);
-    RUN_TEST(greater_or_equal_uint32_must_fail);
-    RUN_TEST(greater_or_equal_uint32_msg_must_fail);
-    RUN_TEST(less_or_equal_uint32_must_pass);
-    RUN_TEST(less_or_equal_uint32_must_fail);
-    RUN_TEST(less_or_equal_uint32_msg_must_fail);
-
     RUN_TEST(equal_hex8_array_must_pass);
     RUN_TEST(equal_hex8_array_must_fail);
-    RUN_TEST(equal_hex8_array_msg_must_fail);
     RUN_TEST(equal_hex8_array_empty_must_fail);
     RUN_TEST(equal_memory_must_pass);
-    RUN_TEST(equal_memory_one_byte_must_fail);
-    RUN_TEST(equal_memory_msg_must_fail);
+    RUN_TEST(equal_memory_must_fail);
     RUN_TEST(equal_memory_null_must_fail);
+    RUN_TEST(equal_memory_msg_must_pass);
+    RUN_TEST(equal_memory_msg_must_fail);
     RUN_TEST(equal_string_must_pass);
     RUN_TEST(equal_string_must_fail);
     RUN_TEST(equal_string_prefix_must_fail);
     RUN_TEST(equal_string_null_must_fail);
-    RUN_TEST(equal_string_msg_must_fail);
-
     RUN_TEST(float_within_must_pass);
-    RUN_TEST(float_within_outside_must_fail);
+    RUN_TEST(float_within_must_fail);
     RUN_TEST(float_within_nan_actual_must_fail);
     RUN_TEST(float_within_nan_expected_must_fail);
     RUN_TEST(float_within_inf_actual_must_fail);
+    RUN_TEST(float_within_msg_must_pass);
     RUN_TEST(float_within_msg_must_fail);
-    RUN_TEST(float_is_nan_must_pass);
-    RUN_TEST(float_is_nan_must_fail);
-    RUN_TEST(float_is_nan_msg_must_fail);
-    RUN_TEST(float_is_not_nan_must_pass);
-    RUN_TEST(float_is_not_nan_must_fail);
-    RUN_TEST(float_is_not_nan_msg_must_fail);
-    RUN_TEST(less_than_float_must_pass);
-    RUN_TEST(less_than_float_must_fail);
-    RUN_TEST(less_than_float_nan_must_fail);
-    RUN_TEST(less_than_float_msg_must_fail);
-    RUN_TEST(greater_than_float_must_pass);
-    RUN_TEST(greater_than_float_must_fail);
-    RUN_TEST(greater_than_float_msg_must_fail);
-    RUN_TEST(less_or_equal_float_must_pass);
-    RUN_TEST(less_or_equal_float_must_fail);
-    RUN_TEST(less_or_equal_float_msg_must_fail);
-    RUN_TEST(greater_or_equal_float_must_pass);
-    RUN_TEST(greater_or_equal_float_must_fail);
-    RUN_TEST(greater_or_equal_float_msg_must_fail);
-
+    RUN_TEST(float_within_msg_nan_must_fail);
     RUN_TEST(double_within_must_pass);
-    RUN_TEST(double_within_outside_must_fail);
+    RUN_TEST(double_within_must_fail);
     RUN_TEST(double_within_nan_actual_must_fail);
     RUN_TEST(double_within_nan_expected_must_fail);
+    RUN_TEST(double_within_msg_must_pass);
     RUN_TEST(double_within_msg_must_fail);
-    RUN_TEST(double_is_nan_must_pass);
-    RUN_TEST(double_is_nan_must_fail);
-    RUN_TEST(double_is_nan_msg_must_fail);
-    RUN_TEST(less_than_double_must_pass);
-    RUN_TEST(less_than_double_must_fail);
-    RUN_TEST(less_than_double_msg_must_fail);
-    RUN_TEST(greater_than_double_must_pass);
-    RUN_TEST(greater_than_double_must_fail);
-    RUN_TEST(greater_than_double_msg_must_fail);
-    RUN_TEST(less_or_equal_double_must_pass);
-    RUN_TEST(less_or_equal_double_must_fail);
-    RUN_TEST(less_or_equal_double_msg_must_fail);
-    RUN_TEST(greater_or_equal_double_must_pass);
-    RUN_TEST(greater_or_equal_double_must_fail);
-    RUN_TEST(greater_or_equal_double_msg_must_fail);
-
-    RUN_TEST(fail_must_fail);
-    RUN_TEST(fail_msg_must_fail);
+    RUN_TEST(double_within_msg_nan_must_fail);
     RUN_TEST(second_assert_skipped_must_fail);
     RUN_TEST(message_must_pass);
-    RUN_TEST(pass_ends_test_must_pass);
-    RUN_TEST(ignore_must_ignore);
     RUN_TEST(ignore_msg_must_ignore);
     RUN_TEST(fail_with_teardown_must_fail);
-
-    /* keep these last: they inspect what the tests above did */
     RUN_TEST(nothing_ran_after_failure_must_pass);
     RUN_TEST(teardown_ran_after_fail_and_ignore_must_pass);
     RUN_TEST(setup_teardown_balanced_must_pass);
