@@ -40,6 +40,7 @@ from can.io.blf import BLFReader, BLFWriter
 from can.io.canutils import CanutilsLogReader, CanutilsLogWriter
 
 from .cli import BadInput
+from .protocol import find_dbc
 
 #: Node id shifts and masks of the protocol: id = node_id << 5 | cmd_id.
 NODE_SHIFT = 5
@@ -59,20 +60,14 @@ ALL_SUFFIXES = (".log", ".log.gz", ".asc", ".asc.gz", ".blf")
 # --------------------------------------------------------------------------
 # DBC and ids
 
-def default_dbc_path() -> Path:
-    """The protocol DBC: $EPAC_DBC, else firmware/protocol/epac.dbc of this
-    checkout (the package lives in tools/epac_tools)."""
-    env = os.environ.get("EPAC_DBC")
-    if env:
-        return Path(env)
-    return Path(__file__).resolve().parents[2] / "firmware" / "protocol" / "epac.dbc"
-
-
 def load_dbc(path: Optional[os.PathLike] = None) -> cantools.database.Database:
-    """Load the DBC; BadInput names the file when it is missing or invalid."""
-    path = Path(path) if path is not None else default_dbc_path()
-    if not path.is_file():
-        raise BadInput(f"{path}: DBC file not found (use --dbc PATH or set EPAC_DBC)")
+    """Load the DBC (located as protocol.find_dbc does: --dbc, $EPAC_DBC, the
+    checkout's firmware/protocol/epac.dbc); BadInput names the file when it
+    is missing or invalid."""
+    try:
+        path = find_dbc(path)
+    except FileNotFoundError as exc:
+        raise BadInput(f"{exc} (use --dbc PATH or set EPAC_DBC)") from None
     try:
         return cantools.database.load_file(str(path))
     except Exception as exc:  # cantools raises several parse error types

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Optional
 
 from .cli import BadInput
+from .protocol import samples_between  # noqa: F401  (re-exported for the tests)
 
 # --------------------------------------------------------------------------
 # bus bits
@@ -307,19 +308,6 @@ class Arrivals:
 
 #: Gap positions kept per report (all gaps are counted).
 MAX_POSITIONS = 10000
-
-
-def samples_between(delta_seq: int, dt: float, period: float, modulo: int = 256) -> int:
-    """Number of sample steps between two frames whose counters differ by
-    delta_seq (mod modulo) and whose times differ by dt: the n = delta + k
-    modulo, k >= 0, closest to dt / period (so 256 lost frames are not taken
-    for none)."""
-    d = delta_seq % modulo
-    if not (period > 0 and math.isfinite(dt)) or dt <= 0:
-        return d if d else modulo
-    k = max(0, round((dt / period - d) / modulo))
-    n = d + k * modulo
-    return n if n else modulo
 
 
 @dataclass

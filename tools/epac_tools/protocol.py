@@ -281,6 +281,20 @@ class SeqGap:
     timestamp: float    # time of the frame after the gap, s (nan if unknown)
 
 
+def samples_between(delta_seq: int, dt: float, period: float, modulo: int = SEQ_MODULO) -> int:
+    """Number of sample steps between two frames whose counters differ by
+    delta_seq (mod modulo) and whose times differ by dt: the n = delta + k
+    modulo, k >= 0, closest to dt / period (so 256 lost frames are not taken
+    for none).  Without a usable period or dt, the counter difference alone
+    (a whole wrap for a difference of 0)."""
+    d = delta_seq % modulo
+    if not (period and period > 0 and math.isfinite(dt)) or dt <= 0:
+        return d if d else modulo
+    k = max(0, round((dt / period - d) / modulo))
+    n = d + k * modulo
+    return n if n else modulo
+
+
 class SeqTracker:
     """Counts gaps in a counter that steps by 1 modulo ``modulo``.
 
@@ -315,10 +329,9 @@ class SeqTracker:
                 self.duplicates += 1
             else:
                 steps = diff
-                if self.period_s and t is not None and self.last_t is not None:
-                    elapsed = (t - self.last_t) / self.period_s
-                    wraps = round((elapsed - diff) / self.modulo)
-                    steps = diff + self.modulo * max(0, wraps)
+                if t is not None and self.last_t is not None:
+                    steps = samples_between(diff, t - self.last_t, self.period_s or 0.0,
+                                            self.modulo)
                 skipped = steps - 1
                 if skipped > 0:
                     self.gap_count += 1
