@@ -3,6 +3,7 @@
  * of eqs. (1)-(8), (23), (24) of the paper.
  */
 #include "sil_plant.h"
+#include "epac/epac_defaults.h"
 
 #include <math.h>
 #include <stdbool.h>
@@ -15,14 +16,15 @@ void sil_plant_params_default(sil_plant_params_t *p)
     if (p == NULL) {
         return;
     }
-    p->mass_kg = 10.0;
-    p->sigma0_n_per_m = 100.0;
-    p->sigma1_ns_per_m = 10.0;
-    p->sigma2_ns_per_m = 0.4;
-    p->fc_n = 50.0;
-    p->fs_n = 200.0;
-    p->vs_m_per_s = 1e-3;
-    p->k_ba = 0.7169;
+    /* the paper's Table 1, the same numbers the firmware starts from */
+    p->mass_kg = EPAC_DEFAULT_M;
+    p->sigma0_n_per_m = EPAC_DEFAULT_SIGMA0;
+    p->sigma1_ns_per_m = EPAC_DEFAULT_SIGMA1;
+    p->sigma2_ns_per_m = EPAC_DEFAULT_SIGMA2;
+    p->fc_n = EPAC_DEFAULT_FC;
+    p->fs_n = EPAC_DEFAULT_FS;
+    p->vs_m_per_s = EPAC_DEFAULT_VS;
+    p->k_ba = EPAC_DEFAULT_KBA;
 }
 
 /* Set *bad_field (when asked for) and return -1. */

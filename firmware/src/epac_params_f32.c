@@ -6,6 +6,7 @@
 #include <stddef.h>
 #include <string.h>
 #include "epac/epac_config.h"
+#include "epac/epac_defaults.h"
 #include "epac/epac_params.h"
 
 void epac_config_default_f32(epac_config_f32_t *cfg)
@@ -13,26 +14,26 @@ void epac_config_default_f32(epac_config_f32_t *cfg)
     EPAC_ASSERT(cfg != NULL);
     memset(cfg, 0, sizeof(*cfg));
     /* Table 1 */
-    cfg->model.mass_kg = 10.0f;
-    cfg->model.sigma0_n_per_m = 100.0f;
-    cfg->model.sigma1_ns_per_m = 10.0f;
-    cfg->model.sigma2_ns_per_m = 0.4f;
-    cfg->model.fc_n = 50.0f;
-    cfg->model.fs_n = 200.0f;
+    cfg->model.mass_kg = (float)EPAC_DEFAULT_M;
+    cfg->model.sigma0_n_per_m = (float)EPAC_DEFAULT_SIGMA0;
+    cfg->model.sigma1_ns_per_m = (float)EPAC_DEFAULT_SIGMA1;
+    cfg->model.sigma2_ns_per_m = (float)EPAC_DEFAULT_SIGMA2;
+    cfg->model.fc_n = (float)EPAC_DEFAULT_FC;
+    cfg->model.fs_n = (float)EPAC_DEFAULT_FS;
     /* eq. (23): exp(-(1000 v)^2), eq. (24): z_ba = 0.7169 z_ss */
-    cfg->model.vs_m_per_s = 1.0e-3f;
-    cfg->model.k_ba = 0.7169f;
+    cfg->model.vs_m_per_s = (float)EPAC_DEFAULT_VS;
+    cfg->model.k_ba = (float)EPAC_DEFAULT_KBA;
     /* Table 2 */
-    cfg->gains.l1_per_s = 13.96f;
-    cfg->gains.l2 = 0.6667f;
-    cfg->gains.k_per_s = 100.0f;
-    cfg->gains.ko = 10.0f;
-    cfg->gains.gamma = 0.1f;
-    cfg->gains.alpha_hat0 = 0.0f;   /* project choice, MODEL.md */
+    cfg->gains.l1_per_s = (float)EPAC_DEFAULT_L1;
+    cfg->gains.l2 = (float)EPAC_DEFAULT_L2;
+    cfg->gains.k_per_s = (float)EPAC_DEFAULT_K;
+    cfg->gains.ko = (float)EPAC_DEFAULT_KO;
+    cfg->gains.gamma = (float)EPAC_DEFAULT_GAMMA;
+    cfg->gains.alpha_hat0 = (float)EPAC_DEFAULT_ALPHA_HAT0;   /* project choice, MODEL.md */
     /* +1: the sign the paper's error equation and Lyapunov argument need;
      * eq. (14) as printed (-1, MODEL.md) makes the observer unstable for
      * q = α̂ ρ < 6.59 1/s, i.e. in all slow motion (README, "The k_o sign") */
-    cfg->gains.ko_sign = 1.0f;
+    cfg->gains.ko_sign = (float)EPAC_DEFAULT_KO_SIGN;
     cfg->dt_s = 1.0f / (float)EPAC_CTRL_RATE_HZ_DEFAULT;
     cfg->force_max_n = 0.0f;        /* the paper's force is unbounded */
     cfg->mode = EPAC_MODE_ADAPTIVE;

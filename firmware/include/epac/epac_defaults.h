@@ -1,0 +1,39 @@
+/*
+ * epac_defaults.h - the paper's numbers, written once.
+ *
+ * Tables 1 and 2 of the paper (and eqs. (23), (24) for v_s and k_ba) are the
+ * defaults of the firmware's config (epac_config_default_f32), of the SIL
+ * plant (sil_plant_params_default, in double precision) and of the Python
+ * tools (tools/epac_tools/model.py reads this file).  Change a value here and
+ * all three follow.
+ *
+ * Format (the Python reader relies on it): one `#define EPAC_DEFAULT_<NAME>
+ * <decimal literal>` per line, NAME the parameter's --set name in upper case,
+ * the value in SI units as a plain double literal (no suffix, no
+ * expression).  C code converts with a cast: (float)EPAC_DEFAULT_M.
+ */
+#ifndef EPAC_DEFAULTS_H
+#define EPAC_DEFAULTS_H
+
+/* Table 1: the friction and rigid-body model */
+#define EPAC_DEFAULT_M 10.0         /* moving mass m [kg] */
+#define EPAC_DEFAULT_SIGMA0 100.0   /* bristle stiffness σ0 [N/m] */
+#define EPAC_DEFAULT_SIGMA1 10.0    /* bristle damping σ1 [N s/m] */
+#define EPAC_DEFAULT_SIGMA2 0.4     /* viscous coefficient σ2 [N s/m] */
+#define EPAC_DEFAULT_FC 50.0        /* Coulomb level f_m [N] */
+#define EPAC_DEFAULT_FS 200.0       /* static (break-away) level f_M [N] */
+#define EPAC_DEFAULT_VS 0.001       /* Stribeck velocity v_s [m/s]: eq. (23) writes exp(-(1000 v)^2) */
+#define EPAC_DEFAULT_KBA 0.7169     /* z_ba / z_ss [-], eq. (24) */
+
+/* Table 2: the gains */
+#define EPAC_DEFAULT_L1 13.96       /* observer gain L(1) [1/s] */
+#define EPAC_DEFAULT_L2 0.6667      /* observer gain L(2) [-] */
+#define EPAC_DEFAULT_K 100.0        /* velocity error gain k [1/s] */
+#define EPAC_DEFAULT_KO 10.0        /* observer injection gain k_o [-] */
+#define EPAC_DEFAULT_GAMMA 0.1      /* adaptation gain γ [s/m^2] */
+
+/* Project choices (README, "Equations" and "The k_o sign") */
+#define EPAC_DEFAULT_ALPHA_HAT0 0.0 /* α̂ after reset [-] */
+#define EPAC_DEFAULT_KO_SIGN 1.0    /* +1: the sign the paper's error equation needs; -1 as printed */
+
+#endif /* EPAC_DEFAULTS_H */
