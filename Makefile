@@ -42,6 +42,8 @@ ARM_CFLAGS := $(CSTD) $(WARN) -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 \
 # edited, never committed): build/gen/epac_can.{c,h}.
 CODEC_SRC := $(GEN_DIR)/epac_can.c
 CODEC_HDR := $(GEN_DIR)/epac_can.h
+# ... and the signal ranges as C constants (tools/dbc-limits)
+LIMITS_HDR := $(GEN_DIR)/epac_can_limits.h
 FW_SRC  := $(sort $(wildcard firmware/src/*.c)) $(CODEC_SRC)
 SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c,$(sort $(wildcard sil/*.c)))
 
@@ -71,26 +73,29 @@ CANTOOLS_GEN := generate_c_source --use-float --use-round --database-name epac_c
 $(CODEC_SRC) $(CODEC_HDR) &: firmware/protocol/epac.dbc | $(VENV)/.installed
 	@mkdir -p $(GEN_DIR)
 	$(VENV)/bin/python -m cantools $(CANTOOLS_GEN) -o $(GEN_DIR) $< > /dev/null
-codec: $(CODEC_SRC)
+$(LIMITS_HDR): firmware/protocol/epac.dbc tools/dbc-limits | $(VENV)/.installed
+	@mkdir -p $(GEN_DIR)
+	$(VENV)/bin/python tools/dbc-limits $< $@
+codec: $(CODEC_SRC) $(LIMITS_HDR)
 
 # ---- object rules, one tree per flavour ------------------------------------
-$(BUILD)/host/%.o: %.c | $(CODEC_HDR)
+$(BUILD)/host/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) $(INC_SIL) -MMD -MP -c $< -o $@
 
-$(BUILD)/asan/%.o: %.c | $(CODEC_HDR)
+$(BUILD)/asan/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -MMD -MP -c $< -o $@
 
-$(BUILD)/arm/%.o: %.c | $(CODEC_HDR)
+$(BUILD)/arm/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(ARM_CFLAGS) $(INC_FW) -MMD -MP -c $< -o $@
 
 # test objects see Unity's headers and the test config
-$(BUILD)/host/tests/%.o: tests/%.c | $(CODEC_HDR)
+$(BUILD)/host/tests/%.o: tests/%.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) $(INC_SIL) -Itests/fakes $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
-$(BUILD)/asan/tests/%.o: tests/%.c | $(CODEC_HDR)
+$(BUILD)/asan/tests/%.o: tests/%.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -Itests/fakes $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
 $(BUILD)/host/unity.o: $(UNITY_SRC) tests/unity_config.h

@@ -2,6 +2,7 @@
  * sil_actuator.c - force limit and exactly discretized first-order lag.
  */
 #include "sil_actuator.h"
+#include "sil_util.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -15,24 +16,16 @@ void sil_actuator_config_default(sil_actuator_config_t *cfg)
     cfg->tau_s = 0.0;
 }
 
-static int reject(const char **bad_field, const char *name)
-{
-    if (bad_field != NULL) {
-        *bad_field = name;
-    }
-    return -1;
-}
-
 int sil_actuator_config_validate(const sil_actuator_config_t *cfg, const char **bad_field)
 {
     if (cfg == NULL) {
-        return reject(bad_field, "cfg");
+        return sil_reject(bad_field, "cfg");
     }
     if (!isfinite(cfg->force_max_n) || cfg->force_max_n < 0.0) {
-        return reject(bad_field, "force_max_n");
+        return sil_reject(bad_field, "force_max_n");
     }
     if (!isfinite(cfg->tau_s) || cfg->tau_s < 0.0) {
-        return reject(bad_field, "tau_s");
+        return sil_reject(bad_field, "tau_s");
     }
     if (bad_field != NULL) {
         *bad_field = NULL;
@@ -59,7 +52,7 @@ int sil_actuator_init(sil_actuator_t *a, const sil_actuator_config_t *cfg,
                       const char **bad_field)
 {
     if (a == NULL) {
-        return reject(bad_field, "a");
+        return sil_reject(bad_field, "a");
     }
     if (sil_actuator_config_validate(cfg, bad_field) != 0) {
         return -1;

@@ -52,7 +52,7 @@ int main(void)
         double speed[SIL_REPEATS];
         for (int i = 0; i < SIL_REPEATS; i++) {
             const double t0 = now_s();
-            if (sil_run(&rc, &sc, NULL, &res, err, sizeof(err)) != 0) {
+            if (sil_run(&rc, &sc, NULL, &res, err, sizeof(err)) != SIL_OK) {
                 fprintf(stderr, "epac-bench: %s\n", err);
                 return 1;
             }

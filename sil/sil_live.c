@@ -5,7 +5,8 @@
  * pumped (socketcand clients are served, SocketCAN frames read) until the
  * next deadline.  A tick that starts late is counted (overrun); the loop
  * never skips plant time, so the simulation stays exact and only the pacing
- * slips.
+ * slips.  The loop body is the session step (sil_session.c), the same as the
+ * batch run's.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
@@ -16,7 +17,7 @@
 #include "epac_hal.h"
 #include "sil_live.h"
 #include "sil_plant.h"
-#include "sil_port.h"
+#include "sil_session.h"
 
 #define LIVE_POLL_MARGIN_S 2.0e-3
 
@@ -47,41 +48,26 @@ static void sleep_until(double t_s)
     }
 }
 
-int sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
-             sil_live_result_t *res, char *err, size_t err_len)
+sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
+                      sil_live_result_t *res, char *err, size_t err_len)
 {
     memset(res, 0, sizeof(*res));
+    res->run.first_fault_t_s = NAN;
     const sil_run_config_t *rc = &lc->run;
     if (!(lc->rtf > 0.0) || !isfinite(lc->rtf) || !(lc->timeout_s >= 0.0) ||
-        rc->bus_spec == NULL || !(rc->rate_hz > 0.0)) {
-        snprintf(err, err_len, "live mode needs a bus, a rate > 0, rtf > 0 and timeout >= 0");
-        return -1;
+        rc->bus_spec == NULL || strcmp(rc->bus_spec, "inproc") == 0) {
+        snprintf(err, err_len, "live mode needs a bus (socketcan or socketcand), rtf > 0 "
+                 "and timeout >= 0");
+        res->run.status = SIL_ERR_CONFIG;
+        return SIL_ERR_CONFIG;
     }
-    const double dt = 1.0 / rc->rate_hz;
-    epac_config_f32_t fw;
-    sil_world_t world;
-    sil_metrics_t metrics;
-    if (sil_run_prepare(rc, &fw, &world, &metrics, err, err_len) != 0) {
-        return -1;
+    sil_session_t s;
+    sil_status_t st = sil_session_open(&s, rc, trace, err, err_len);
+    if (st != SIL_OK) {
+        res->run.status = st;
+        return st;
     }
-    sil_bus_t *bus = NULL;
-    if (sil_bus_open(&bus, rc->bus_spec, rc->bus_log_path, err, err_len) != 0) {
-        return -1;
-    }
-    sil_port_t port = {.world = &world, .bus = bus, .bus_ep = sil_bus_attach(bus)};
-    sil_port_bind(&port);
-    epac_drive_t drive;
-    epac_param_id_t bad_param = EPAC_PARAM_NONE;
-    epac_status_t st = epac_drive_init(&drive, &fw, &rc->drive, &bad_param);
-    if (st != EPAC_OK || port.bus_ep < 0) {
-        const epac_param_info_t *info = epac_param_info(bad_param);
-        snprintf(err, err_len, "invalid firmware parameter '%s': %s",
-                 info ? info->name : "drive setting", epac_status_str(st));
-        sil_port_bind(NULL);
-        sil_bus_close(bus);
-        return -1;
-    }
-    res->port = sil_bus_port(bus);
+    res->port = sil_bus_port(s.bus);
 
     struct sigaction sa;
     memset(&sa, 0, sizeof(sa));
@@ -102,14 +88,10 @@ int sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
         fprintf(announce, " (%.0f Hz, rtf %g)\n", rc->rate_hz, lc->rtf);
         fflush(announce);
     }
-    if (trace != NULL) {
-        fprintf(trace, "%s\n", sil_trace_header);
-    }
 
-    const double period_wall = dt / lc->rtf;
+    const double period_wall = s.dt_s / lc->rtf;
     const double t0 = mono_s();
-    int rc_out = 0;
-    for (uint64_t n = 0; !stop_requested; n++) {
+    for (uint64_t n = 0; !stop_requested && st == SIL_OK; n++) {
         const double deadline = t0 + (double)n * period_wall;
         double now = mono_s();
         /* wait for the deadline: a long wait is spent in the bus's own poll
@@ -118,7 +100,7 @@ int sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
         while (now < deadline && !stop_requested) {
             const double wait_s = deadline - now;
             if (wait_s > LIVE_POLL_MARGIN_S) {
-                (void)sil_bus_pump(bus, (int)((wait_s - LIVE_POLL_MARGIN_S) * 1e3));
+                (void)sil_bus_pump(s.bus, (int)((wait_s - LIVE_POLL_MARGIN_S) * 1e3));
             } else {
                 sleep_until(deadline);
             }
@@ -133,56 +115,18 @@ int sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
         if (lc->timeout_s > 0.0 && now - t0 >= lc->timeout_s) {
             break;
         }
-
-        const double t = (double)n * dt;
-        (void)sil_bus_pump(bus, 0);
-        (void)epac_drive_tick(&drive);
-        (void)sil_bus_pump(bus, 0);
-
-        const sil_plant_state_t *ps = sil_world_state(&world);
-        const epac_comp_out_f32_t *out = &drive.app.comp.out;
-        const double vd = (double)drive.app.vd_used_m_per_s;
-        const double u = port.u_cmd_n;
-        if (drive.state == EPAC_STATE_OPERATION_ENABLED) {
-            const sil_metrics_sample_t ms = {
-                .t_s = t, .v_m_per_s = ps->v_m_per_s, .vd_m_per_s = vd, .z_m = ps->z_m,
-                .zhat_m = (double)out->zhat_m, .alpha_hat = (double)out->alpha_hat,
-                .u_n = u, .time_since_edge_s = INFINITY,
-            };
-            (void)sil_metrics_add(&metrics, &ms);
-        }
-        if (trace != NULL && n % rc->decimate == 0u) {
-            if (sil_trace_row(trace, t, vd, (double)drive.app.vd_dot_m_per_s2, &world, u,
-                              out) != 0) {
-                snprintf(err, err_len, "cannot write the trace");
-                rc_out = -1;
-                break;
-            }
-            res->run.trace_rows++;
-        }
-        if (sil_world_advance(&world, u, dt) != 0) {
-            snprintf(err, err_len, "world refused the force %g N at t = %g s", u, t);
-            rc_out = -1;
-            break;
-        }
-        sil_port_advance_clock(&port, dt);
-        res->run.ticks++;
+        /* the set-point the drive uses is the reference (NAN) */
+        st = sil_session_step(&s, NAN, NAN, INFINITY, err, err_len);
     }
     res->wall_s = mono_s() - t0;
     sigaction(SIGINT, &old_int, NULL);
     sigaction(SIGTERM, &old_term, NULL);
-
-    (void)sil_metrics_result(&metrics, &res->run.metrics);
-    res->run.app = drive.app.counters;
-    res->run.comp = drive.app.comp.counters;
-    res->run.adapt_frozen = drive.app.comp.adapt.frozen_count;
-    res->run.x_final_m = sil_world_state(&world)->x_m;
-    res->run.drive = drive.counters;
-    res->run.final_state = drive.state;
-    res->run.final_fault = drive.fault;
-    (void)sil_bus_pump(bus, 0);
-    sil_bus_stats(bus, &res->run.bus);
-    sil_bus_close(bus);
-    sil_port_bind(NULL);
-    return rc_out;
+    sil_session_close(&s, &res->run);
+    /* a live drive's faults are events of the session (a master that stops
+     * trips the watchdog); only an I/O error or a non-finite state ends it */
+    if (st == SIL_ERR_FAULT) {
+        snprintf(res->run.reason, sizeof(res->run.reason), "%s", err);
+    }
+    res->run.status = st;
+    return st;
 }

@@ -26,8 +26,10 @@ typedef struct {
 /** Run live.  `announce` gets one line once the bus is up ("epac-sil: live
  *  on BUS node N [port P]"), flushed, so a test or script can wait for it.
  *  Stops on SIGINT/SIGTERM or after timeout_s.  trace may be NULL.
- *  Returns 0, or -1 with err set. */
-int sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
-             sil_live_result_t *res, char *err, size_t err_len);
+ *  Returns SIL_OK (the drive's faults are events of a live session, in
+ *  res->run.drive and first_fault_t_s), SIL_ERR_CONFIG / SIL_ERR_IO with err
+ *  set, or SIL_ERR_FAULT when the simulated state went non-finite. */
+sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
+                      sil_live_result_t *res, char *err, size_t err_len);
 
 #endif /* SIL_LIVE_H */

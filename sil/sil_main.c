@@ -1,9 +1,13 @@
 /*
- * sil_main.c - epac-sil, the batch SIL harness: the firmware compensator
- * against the C plant on a scenario; writes DIR/trace.csv and
- * DIR/summary.json and prints a short summary.  `epac-sil --help` for use.
+ * sil_main.c - epac-sil, the SIL harness's command line: the firmware drive
+ * against the C plant, on a scenario (batch) or paced to wall time on a bus
+ * (--live); writes DIR/trace.csv, DIR/summary.json and DIR/bus.log and
+ * prints a short summary.  `epac-sil --help` for use.
  *
- * Exit status: 0 done, 1 the run failed (I/O), 2 bad options or values.
+ * Exit status (sil_status_t): 0 done; 1 a file or the bus failed (no
+ * outputs are left behind); 2 bad options, parameters or scenario (nothing
+ * ran); 3 the run ran but the drive faulted or the simulated state went
+ * non-finite (the outputs are complete and summary.json says why).
  */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
@@ -14,94 +18,116 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
+#include "epac_can_limits.h"
 #include "sil_live.h"
+#include "sil_params.h"
 #include "sil_plant.h"
 #include "sil_run.h"
+#include "sil_summary.h"
 
 #define PROG "epac-sil"
 
-static const char *mode_names[EPAC_MODE_COUNT] = {"adaptive", "viscous", "none"};
+static const char *const mode_names[EPAC_MODE_COUNT] = {"adaptive", "viscous", "none"};
 
-/* SIL-side names accepted by --set, besides the firmware's parameter table. */
+/* ---- the options, in one table ------------------------------------------------ */
+
+typedef enum {
+    OPT_HELP, OPT_LIVE, OPT_SCENARIO, OPT_DURATION, OPT_RATE, OPT_SUBSTEPS, OPT_MODE, OPT_SET,
+    OPT_SEED, OPT_DECIMATE, OPT_OUT, OPT_BUS, OPT_NODE, OPT_MASTER_RATE, OPT_RTF, OPT_TIMEOUT,
+} opt_id_t;
+
+typedef enum { ARG_NONE, ARG_TEXT, ARG_REAL, ARG_COUNT } arg_kind_t;
+
 typedef struct {
-    const char *name;
-    const char *unit;
-    const char *doc;
-} sil_name_t;
+    const char *name;   /* "--duration" */
+    opt_id_t id;
+    arg_kind_t arg;     /* what its value is */
+    double min, max;    /* ARG_REAL / ARG_COUNT: the accepted range */
+    const char *meta;   /* value's placeholder in the help */
+    const char *help;   /* help text (may span lines, each indented by the printer) */
+} option_t;
 
-static const sil_name_t plant_names[] = {
-    {"plant.m", "kg", "plant mass"},
-    {"plant.sigma0", "N/m", "plant bristle stiffness"},
-    {"plant.sigma1", "N*s/m", "plant bristle damping"},
-    {"plant.sigma2", "N*s/m", "plant viscous coefficient"},
-    {"plant.fc", "N", "plant Coulomb level f_m"},
-    {"plant.fs", "N", "plant static level f_M"},
-    {"plant.vs", "m/s", "plant Stribeck velocity"},
-    {"plant.kba", "-", "plant z_ba/z_ss"},
-    {"sensor.res", "m/count", "encoder resolution, 0 = ideal velocity"},
-    {"sensor.noise", "m/s", "std of Gaussian velocity noise, 0 = off"},
-    {"act.force_max", "N", "actuator force limit, 0 = none"},
-    {"act.tau", "s", "actuator first-order lag, 0 = none"},
-    {"metrics.t_start", "s", "metrics window start"},
-    {"metrics.edge_window", "s", "time left out after each square edge"},
-    {"watchdog_ms", "ms", "drive: SetVelocity watchdog, 0 = off (default 100)"},
-    {"telemetry_hz", "Hz", "drive: telemetry rate, 0 = off ... control rate (default 100)"},
-    {"heartbeat_ms", "ms", "drive: heartbeat period (default 100)"},
+static const option_t options[] = {
+    {"--scenario", OPT_SCENARIO, ARG_TEXT, 0, 0, "S",
+     "sine | square | step | file:PATH  (default sine)\n"
+     "sine[:AMP:OMEGA]  AMP sin(OMEGA t), default 10 m/s, 10 rad/s\n"
+     "square[:AMP:PERIOD]  +/-AMP, default 10 m/s, 2 s\n"
+     "step[:AMP:T0]  0 then AMP from T0, default 1 m/s, 0.5 s\n"
+     "file:PATH  CSV with header, columns t,vd[,vd_dot]\n"
+     "|v_d| must stay within v_max and the SetVelocity range, |v_d'| too"},
+    {"--duration", OPT_DURATION, ARG_REAL, 1e-9, 1e6, "S", "simulated seconds, (0, 1e6] (default 10)"},
+    {"--rate", OPT_RATE, ARG_REAL, 10.0, 1e5, "HZ", "control rate, [10, 1e5] Hz (default 1000)"},
+    {"--substeps", OPT_SUBSTEPS, ARG_COUNT, 1, 100000, "N",
+     "RK4 substeps per control period, [1, 100000] (default 10)"},
+    {"--mode", OPT_MODE, ARG_TEXT, 0, 0, "M", "adaptive | viscous | none (default adaptive)"},
+    {"--set", OPT_SET, ARG_TEXT, 0, 0, "N=V", "set a parameter (repeatable; names below)"},
+    {"--seed", OPT_SEED, ARG_COUNT, 0, 18446744073709551615.0, "N",
+     "seed of the sensor noise, an integer >= 0 (default 1)"},
+    {"--decimate", OPT_DECIMATE, ARG_COUNT, 1, 1e6, "N",
+     "write every Nth tick to trace.csv, [1, 1000000] (default 1)"},
+    {"--out", OPT_OUT, ARG_TEXT, 0, 0, "DIR", "output folder, created if missing (default epac-sil-out)"},
+    {"--bus", OPT_BUS, ARG_TEXT, 0, 0, "SPEC",
+     "the drive bus: inproc (default) | socketcan:IFACE |\n"
+     "socketcand:PORT | none (no protocol: the harness calls\n"
+     "the drive's API directly); every frame goes to\n"
+     "DIR/bus.log (candump -L)"},
+    {"--node", OPT_NODE, ARG_COUNT, 1, 62, "N", "drive node id, [1, 62] (default 1)"},
+    {"--master-rate", OPT_MASTER_RATE, ARG_REAL, 1e-3, 1e6, "HZ",
+     "SetVelocity rate of the in-process master (default:\nthe control rate)"},
+    {"--live", OPT_LIVE, ARG_NONE, 0, 0, NULL,
+     "live mode: no scenario and no in-process master; the\n"
+     "drive and plant run paced to wall time on --bus\n"
+     "(socketcan:IFACE or socketcand:PORT, PORT 0 = any free)\n"
+     "waiting for an outside master, until SIGINT/SIGTERM or\n"
+     "--timeout; prints 'epac-sil: live on BUS node N [port P]'\n"
+     "once the bus is up"},
+    {"--rtf", OPT_RTF, ARG_REAL, 1e-6, 1e4, "X",
+     "live: real-time factor, simulated s per wall s, (0, 1e4] (default 1)"},
+    {"--timeout", OPT_TIMEOUT, ARG_REAL, 0, 1e7, "S", "live: stop after S wall seconds (default 0 = never)"},
+    {"--help", OPT_HELP, ARG_NONE, 0, 0, NULL, "this text"},
 };
+#define N_OPTIONS (sizeof(options) / sizeof(options[0]))
 
 static void usage(FILE *f)
 {
     fprintf(f,
         "usage: " PROG " [options]\n"
         "\n"
-        "Runs the epac firmware compensator (float32) against the C plant model of\n"
-        "the single-state elastoplastic friction (double, RK4) and writes\n"
+        "Runs the epac firmware drive (float32) against the C plant model of the\n"
+        "single-state elastoplastic friction (double, RK4) and writes\n"
         "DIR/trace.csv (t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat; SI units: s, m/s,\n"
-        "m/s^2, N, m; v, z, alpha are the plant's truth) and DIR/summary.json.\n"
-        "\n"
-        "options:\n"
-        "  --scenario S   sine | square | step | file:PATH  (default sine)\n"
-        "                 sine[:AMP:OMEGA]  AMP sin(OMEGA t), default 10 m/s, 10 rad/s\n"
-        "                 square[:AMP:PERIOD]  +/-AMP, default 10 m/s, 2 s\n"
-        "                 step[:AMP:T0]  0 then AMP from T0, default 1 m/s, 0.5 s\n"
-        "                 file:PATH  CSV with header, columns t,vd[,vd_dot]\n"
-        "  --duration S   simulated seconds (default 10)\n"
-        "  --rate HZ      control rate (default 1000)\n"
-        "  --substeps N   RK4 substeps per control period (default 10)\n"
-        "  --mode M       adaptive | viscous | none (default adaptive)\n"
-        "  --set N=V      set a parameter (repeatable; names below)\n"
-        "  --seed N       seed of the sensor noise (default 1)\n"
-        "  --decimate N   write every Nth tick to trace.csv (default 1)\n"
-        "  --out DIR      output folder, created if missing (default epac-sil-out)\n"
-        "  --bus SPEC     the drive bus: inproc (default) | socketcan:IFACE |\n"
-        "                 socketcand:PORT | none (no protocol: the harness calls\n"
-        "                 the control application directly); every frame goes to\n"
-        "                 DIR/bus.log (candump -L)\n"
-        "  --node N       drive node id, 1..62 (default 1)\n"
-        "  --master-rate HZ  SetVelocity rate of the in-process master (default:\n"
-        "                 the control rate)\n"
-        "  --live         live mode: no scenario and no in-process master; the\n"
-        "                 drive and plant run paced to wall time on --bus\n"
-        "                 (socketcan:IFACE or socketcand:PORT, PORT 0 = any free)\n"
-        "                 waiting for an outside master, until SIGINT/SIGTERM or\n"
-        "                 --timeout; prints 'epac-sil: live on BUS node N [port P]'\n"
-        "                 once the bus is up\n"
-        "  --rtf X        live: real-time factor, simulated s per wall s (default 1)\n"
-        "  --timeout S    live: stop after S wall seconds (default 0 = never)\n"
-        "  --help         this text\n"
-        "\n"
-        "parameters (--set NAME=VALUE): a bare model name (m, sigma0, sigma1,\n"
+        "m/s^2, N, m; v, z, alpha are the plant's truth), DIR/summary.json and\n"
+        "DIR/bus.log.\n\noptions:\n");
+    for (size_t i = 0; i < N_OPTIONS; i++) {
+        const option_t *o = &options[i];
+        char head[40];
+        snprintf(head, sizeof(head), "%s%s%s", o->name, o->meta ? " " : "", o->meta ? o->meta : "");
+        fprintf(f, "  %-16s ", head);
+        for (const char *c = o->help; *c != '\0'; c++) {
+            fputc(*c, f);
+            if (*c == '\n') {
+                fprintf(f, "  %-16s ", "");
+            }
+        }
+        fputc('\n', f);
+    }
+    fprintf(f,
+        "\nparameters (--set NAME=VALUE): a bare model name (m, sigma0, sigma1,\n"
         "sigma2, fc, fs, vs, kba) sets the firmware's model AND the plant's (a\n"
         "matched model); plant.NAME sets the plant only (model mismatch).\n");
-    for (int i = 1; i < (int)EPAC_PARAM_COUNT; i++) {
+    for (int i = 1; i < (int)EPAC_PARAM_DRIVE_END; i++) {
         const epac_param_info_t *p = epac_param_info((epac_param_id_t)i);
-        fprintf(f, "  %-20s [%s] %s\n", p->name, p->unit, p->doc);
+        if (p != NULL) {
+            fprintf(f, "  %-20s [%s] %s\n", p->name, p->unit, p->doc);
+        }
     }
-    for (size_t i = 0; i < sizeof(plant_names) / sizeof(plant_names[0]); i++) {
-        fprintf(f, "  %-20s [%s] %s\n", plant_names[i].name, plant_names[i].unit,
-                plant_names[i].doc);
+    for (size_t i = 0; i < sil_params_count; i++) {
+        fprintf(f, "  %-20s [%s] %s\n", sil_params[i].name, sil_params[i].unit, sil_params[i].doc);
     }
-    fprintf(f, "\nexit status: 0 done, 1 run failed, 2 bad options or values\n");
+    fprintf(f, "\nexit status: 0 done; 1 a file or the bus failed (no outputs left);\n"
+               "2 bad options, parameters or scenario (nothing ran); 3 the run ran but\n"
+               "the drive faulted or the state went non-finite (summary.json says why)\n");
 }
 
 static int fail_usage(const char *fmt, const char *a, const char *b)
@@ -109,13 +135,13 @@ static int fail_usage(const char *fmt, const char *a, const char *b)
     fprintf(stderr, PROG ": error: ");
     fprintf(stderr, fmt, a, b);
     fprintf(stderr, "\n(try " PROG " --help)\n");
-    return 2;
+    return SIL_ERR_CONFIG;
 }
 
-/* Strict number parsing: the whole string, finite. */
+/* Strict number parsing: the whole string, no leading blanks, finite. */
 static bool parse_double(const char *s, double *out)
 {
-    if (s == NULL || *s == '\0') {
+    if (s == NULL || *s == '\0' || *s == ' ' || *s == '\t' || *s == '\n') {
         return false;
     }
     char *end = NULL;
@@ -128,36 +154,32 @@ static bool parse_double(const char *s, double *out)
     return true;
 }
 
-static bool parse_u64(const char *s, uint64_t *out)
+/* A whole number in [lo, hi], written as digits ("1000000") or, where the
+ * value is whole and below 2^53, in any float notation ("1e6"). */
+static bool parse_count(const char *s, double lo, double hi, uint64_t *out)
 {
-    if (s == NULL || *s == '\0' || *s == '-' || *s == '+') {
-        return false;
+    if (s == NULL || !(*s >= '0' && *s <= '9')) {
+        return false;   /* no sign, no blank: " -5" must not wrap around */
     }
     char *end = NULL;
     errno = 0;
-    const unsigned long long v = strtoull(s, &end, 10);
-    if (errno != 0 || *end != '\0') {
+    const unsigned long long u = strtoull(s, &end, 10);
+    if (errno == 0 && *end == '\0') {
+        if ((double)u < lo || (double)u > hi) {
+            return false;
+        }
+        *out = (uint64_t)u;
+        return true;
+    }
+    double d = 0.0;
+    if (!parse_double(s, &d) || d != floor(d) || d < lo || d > hi || d >= 9007199254740992.0) {
         return false;
     }
-    *out = (uint64_t)v;
+    *out = (uint64_t)d;
     return true;
 }
 
-/* Plant field behind a model name ("m", "sigma0", ...), or NULL. */
-static double *plant_field(sil_plant_params_t *p, const char *name)
-{
-    if (strcmp(name, "m") == 0) return &p->mass_kg;
-    if (strcmp(name, "sigma0") == 0) return &p->sigma0_n_per_m;
-    if (strcmp(name, "sigma1") == 0) return &p->sigma1_ns_per_m;
-    if (strcmp(name, "sigma2") == 0) return &p->sigma2_ns_per_m;
-    if (strcmp(name, "fc") == 0) return &p->fc_n;
-    if (strcmp(name, "fs") == 0) return &p->fs_n;
-    if (strcmp(name, "vs") == 0) return &p->vs_m_per_s;
-    if (strcmp(name, "kba") == 0) return &p->k_ba;
-    return NULL;
-}
-
-/* Apply one NAME=VALUE; returns 0 or an exit status (2). */
+/* Apply one NAME=VALUE; SIL_OK or SIL_ERR_CONFIG (message printed). */
 static int apply_set(sil_run_config_t *rc, const char *arg)
 {
     const char *eq = strchr(arg, '=');
@@ -175,54 +197,41 @@ static int apply_set(sil_run_config_t *rc, const char *arg)
     if (!parse_double(eq + 1, &v)) {
         return fail_usage("--set %s: '%s' is not a finite number", name, eq + 1);
     }
-    if (strncmp(name, "plant.", 6) == 0) {
-        double *f = plant_field(&rc->world.plant, name + 6);
-        if (f == NULL) {
-            return fail_usage("unknown parameter '%s'%s", name, "");
-        }
-        *f = v;
-        return 0;
+    char err[256];
+    if (sil_params_set(rc, name, v, err, sizeof(err)) != SIL_OK) {
+        return fail_usage("%s%s", err, "");
     }
-    if (strcmp(name, "sensor.res") == 0) { rc->world.sensor.resolution_m = v; return 0; }
-    if (strcmp(name, "sensor.noise") == 0) { rc->world.sensor.noise_std_m_per_s = v; return 0; }
-    if (strcmp(name, "act.force_max") == 0) { rc->world.actuator.force_max_n = v; return 0; }
-    if (strcmp(name, "act.tau") == 0) { rc->world.actuator.tau_s = v; return 0; }
-    if (strcmp(name, "metrics.t_start") == 0) { rc->metrics.t_start_s = v; return 0; }
-    if (strcmp(name, "metrics.edge_window") == 0) { rc->metrics.exclude_after_edge_s = v; return 0; }
-    if (strcmp(name, "watchdog_ms") == 0 || strcmp(name, "heartbeat_ms") == 0) {
-        if (v < 0.0 || v > 60000.0 || v != floor(v)) {
-            return fail_usage("--set %s: '%s' is not a whole number of ms in [0, 60000]",
-                              name, eq + 1);
-        }
-        if (name[0] == 'w') {
-            rc->drive.watchdog_ms = (uint32_t)v;
-        } else {
-            rc->drive.heartbeat_ms = (uint32_t)v;
-        }
-        return 0;
-    }
-    if (strcmp(name, "telemetry_hz") == 0) { rc->drive.telemetry_hz = (float)v; return 0; }
-
-    const epac_param_id_t id = epac_param_find(name);
-    if (id == EPAC_PARAM_NONE) {
-        return fail_usage("unknown parameter '%s'%s", name, "");
-    }
-    if ((double)(float)v != v && fabs(v) > (double)3.4e38f) {
-        return fail_usage("--set %s: '%s' does not fit a float", name, eq + 1);
-    }
-    const epac_status_t st = epac_param_set_f32(&rc->fw, id, (float)v);
-    if (st != EPAC_OK) {
-        return fail_usage("--set %s: value rejected (%s)", name, epac_status_str(st));
-    }
-    if (id == EPAC_PARAM_DT && v > 0.0) {
-        rc->rate_hz = 1.0 / v;    /* dt and --rate are one setting */
-    }
-    double *pf = plant_field(&rc->world.plant, name);
-    if (pf != NULL) {
-        *pf = v;    /* a bare model name keeps firmware and plant matched */
-    }
-    return 0;
+    return SIL_OK;
 }
+
+/* The scenario must fit the drive: |v_d| within v_max and the SetVelocity
+ * range of the DBC, |v_d'| within its range; otherwise every frame would be
+ * refused one by one.  SIL_OK or SIL_ERR_CONFIG (message printed). */
+static int check_scenario(const sil_scenario_t *sc, const sil_run_config_t *rc)
+{
+    double vmax = 0.0;
+    double amax = 0.0;
+    sil_scenario_bounds(sc, &vmax, &amax);
+    const double vlim = fmin((double)rc->fw.v_max_m_per_s, (double)EPAC_CAN_SET_VELOCITY_VD_MAX);
+    const double alim = (double)EPAC_CAN_SET_VELOCITY_VD_DOT_MAX;
+    char a[64];
+    char b[64];
+    if (!(vmax <= vlim)) {
+        snprintf(a, sizeof(a), "%g", vmax);
+        snprintf(b, sizeof(b), "%g", vlim);
+        return fail_usage("--scenario: |v_d| reaches %s m/s, beyond the drive's limit %s m/s "
+                          "(v_max, and the SetVelocity range of the DBC)", a, b);
+    }
+    if (!(amax <= alim)) {
+        snprintf(a, sizeof(a), "%g", amax);
+        snprintf(b, sizeof(b), "%g", alim);
+        return fail_usage("--scenario: |v_d'| reaches %s m/s^2, beyond the SetVelocity "
+                          "range %s m/s^2", a, b);
+    }
+    return SIL_OK;
+}
+
+/* ---- outputs: complete files or none ----------------------------------------- */
 
 static int make_dirs(const char *path)
 {
@@ -247,118 +256,92 @@ static int make_dirs(const char *path)
     return 0;
 }
 
-/* JSON number, or null for NaN/Inf. */
-static void json_num(FILE *f, const char *key, double v, bool last)
+/* The run writes NAME.partial and renames it to NAME only when every output
+ * is complete; a failure removes the partial files. */
+enum { OUT_TRACE, OUT_BUS_LOG, OUT_SUMMARY, OUT_COUNT };
+static const char *const out_names[OUT_COUNT] = {"trace.csv", "bus.log", "summary.json"};
+
+typedef struct {
+    char final[OUT_COUNT][4200];
+    char partial[OUT_COUNT][4210];
+} outputs_t;
+
+static void outputs_init(outputs_t *o, const char *dir)
 {
-    if (isfinite(v)) {
-        fprintf(f, "    \"%s\": %.9g%s\n", key, v, last ? "" : ",");
-    } else {
-        fprintf(f, "    \"%s\": null%s\n", key, last ? "" : ",");
+    for (int i = 0; i < OUT_COUNT; i++) {
+        snprintf(o->final[i], sizeof(o->final[i]), "%s/%s", dir, out_names[i]);
+        snprintf(o->partial[i], sizeof(o->partial[i]), "%s.partial", o->final[i]);
+        (void)unlink(o->final[i]);     /* an old run's files would be taken for this one's */
+        (void)unlink(o->partial[i]);
     }
 }
 
-static int write_summary(const char *path, const char *scenario, const sil_run_config_t *rc,
-                         uint64_t seed, const sil_run_result_t *r, const sil_live_result_t *live)
+static void outputs_discard(const outputs_t *o)
 {
-    FILE *f = fopen(path, "w");
-    if (f == NULL) {
-        return -1;
+    for (int i = 0; i < OUT_COUNT; i++) {
+        (void)unlink(o->partial[i]);
     }
-    const sil_metrics_result_t *m = &r->metrics;
-    fprintf(f, "{\n");
-    fprintf(f, "  \"scenario\": \"");
-    for (const char *c = scenario; *c != '\0'; c++) {   /* JSON string escape */
-        if (*c == '"' || *c == '\\') {
-            fputc('\\', f);
+}
+
+static int outputs_commit(const outputs_t *o, bool with_bus_log)
+{
+    for (int i = 0; i < OUT_COUNT; i++) {
+        if (i == OUT_BUS_LOG && !with_bus_log) {
+            continue;
         }
-        if ((unsigned char)*c < 0x20u) {
-            fprintf(f, "\\u%04x", (unsigned)(unsigned char)*c);
-        } else {
-            fputc(*c, f);
+        if (rename(o->partial[i], o->final[i]) != 0) {
+            fprintf(stderr, PROG ": error: cannot rename %s: %s\n", o->partial[i], strerror(errno));
+            for (int k = 0; k < i; k++) {
+                (void)unlink(o->final[k]);
+            }
+            outputs_discard(o);
+            return -1;
         }
     }
-    fprintf(f, "\",\n");
-    fprintf(f, "  \"mode\": \"%s\",\n", mode_names[rc->fw.mode]);
-    fprintf(f, "  \"duration_s\": %.9g,\n", rc->duration_s);
-    fprintf(f, "  \"rate_hz\": %.9g,\n", rc->rate_hz);
-    fprintf(f, "  \"substeps\": %u,\n", rc->world.substeps);
-    fprintf(f, "  \"seed\": %llu,\n", (unsigned long long)seed);
-    fprintf(f, "  \"ticks\": %llu,\n", (unsigned long long)r->ticks);
-    fprintf(f, "  \"metrics\": {\n");
-    json_num(f, "t_start_s", rc->metrics.t_start_s, false);
-    json_num(f, "edge_window_s", rc->metrics.exclude_after_edge_s, false);
-    json_num(f, "rms_err_m_per_s", m->rms_err_m_per_s, false);
-    json_num(f, "max_err_m_per_s", m->max_abs_err_m_per_s, false);
-    json_num(f, "rms_z_err_m", m->rms_zerr_m, false);
-    json_num(f, "alpha_hat_min", m->alpha_min, false);
-    json_num(f, "alpha_hat_max", m->alpha_max, false);
-    json_num(f, "alpha_hat_final", m->alpha_final, false);
-    json_num(f, "max_abs_u_n", m->max_abs_u_n, false);
-    fprintf(f, "    \"window_samples\": %llu\n", (unsigned long long)m->n_window);
-    fprintf(f, "  },\n");
-    fprintf(f, "  \"counters\": {\n");
-    fprintf(f, "    \"sensor_faults\": %u,\n", r->app.sensor_faults);
-    fprintf(f, "    \"actuator_faults\": %u,\n", r->app.actuator_faults);
-    fprintf(f, "    \"compensator_faults\": %u,\n", r->app.comp_faults);
-    fprintf(f, "    \"input_rejects\": %u,\n", r->comp.input_rejects);
-    fprintf(f, "    \"saturations\": %u,\n", r->comp.saturations);
-    fprintf(f, "    \"diverged\": %u,\n", r->comp.diverged);
-    fprintf(f, "    \"adapt_frozen\": %u\n", r->adapt_frozen);
-    fprintf(f, "  },\n");
+    return 0;
+}
+
+static void print_result(const sil_run_config_t *rc, const char *scenario, const char *out_dir,
+                         const sil_run_result_t *res, const sil_live_result_t *live)
+{
+    const sil_metrics_result_t *m = &res->metrics;
+    const epac_drive_status_t *d = &res->drive;
+    printf("%s: %s, mode %s, %.6g s at %.6g Hz, %u substeps, %llu ticks\n", PROG, scenario,
+           mode_names[rc->fw.mode], (double)res->ticks / rc->rate_hz, rc->rate_hz,
+           rc->world.substeps, (unsigned long long)res->ticks);
+    printf("  RMS |v - vd|   %.6f m/s   (t >= %g s, %llu samples)\n", m->rms_err_m_per_s,
+           rc->metrics.t_start_s, (unsigned long long)m->n_window);
+    printf("  max |v - vd|   %.6f m/s\n", m->max_abs_err_m_per_s);
+    printf("  RMS (z - zhat) %.6f m\n", m->rms_zerr_m);
+    printf("  alpha_hat      min %.4f  max %.4f  final %.4f\n", m->alpha_min, m->alpha_max,
+           m->alpha_final);
+    printf("  max |u|        %.2f N\n", m->max_abs_u_n);
+    printf("  faults         sensor %u  compensator %u  overspeed %u  saturations %u  "
+           "adapt frozen %u\n", d->app.sensor_faults, d->app.comp_faults, d->app.overspeed,
+           d->comp.saturations, d->adapt_frozen);
     if (live != NULL) {
-        fprintf(f, "  \"live\": {\n");
-        fprintf(f, "    \"wall_s\": %.6f,\n", live->wall_s);
-        fprintf(f, "    \"overruns\": %llu,\n", (unsigned long long)live->overruns);
-        fprintf(f, "    \"late_max_s\": %.6f,\n", live->late_max_s);
-        fprintf(f, "    \"port\": %u\n", live->port);
-        fprintf(f, "  },\n");
+        printf("  live           %.1f s wall, %llu overruns, latest tick %.3f ms late, "
+               "socket drops %llu\n", live->wall_s, (unsigned long long)live->overruns,
+               1e3 * live->late_max_s, (unsigned long long)res->bus.socket_drops);
     }
     if (rc->bus_spec != NULL) {
-        const epac_drive_counters_t *dc = &r->drive;
-        fprintf(f, "  \"bus\": {\n");
-        fprintf(f, "    \"spec\": \"%s\",\n", rc->bus_spec);
-        fprintf(f, "    \"node\": %u,\n", (unsigned)rc->drive.node_id);
-        fprintf(f, "    \"final_state\": \"%s\",\n", epac_drive_state_str(r->final_state));
-        fprintf(f, "    \"final_fault\": \"%s\",\n", epac_drive_fault_str(r->final_fault));
-        fprintf(f, "    \"frames_on_bus\": %llu,\n",
-                (unsigned long long)(r->bus.tx_frames + r->bus.rx_frames));
-        fprintf(f, "    \"socket_drops\": %llu,\n", (unsigned long long)r->bus.socket_drops);
-        fprintf(f, "    \"queue_drops\": %llu,\n", (unsigned long long)r->bus.rx_queue_drops);
-        fprintf(f, "    \"master_sent\": %llu,\n", (unsigned long long)r->master_sent);
-        fprintf(f, "    \"master_received\": %llu,\n", (unsigned long long)r->master_received);
-        fprintf(f, "    \"drive_rx_accepted\": %u,\n", dc->rx_accepted);
-        fprintf(f, "    \"drive_rx_rejected\": %u,\n", dc->rx_rejected);
-        fprintf(f, "    \"drive_rx_ignored\": %u,\n", dc->rx_ignored);
-        fprintf(f, "    \"drive_tx_frames\": %u,\n", dc->tx_frames);
-        fprintf(f, "    \"drive_tx_overflow\": %u,\n", dc->tx_overflow);
-        fprintf(f, "    \"telemetry_samples\": %u,\n", dc->telemetry_samples);
-        fprintf(f, "    \"watchdog_trips\": %u\n", dc->watchdog_trips);
-        fprintf(f, "  },\n");
+        printf("  bus %-9s  %llu frames (master sent %llu, drive sent %u), drive %s, "
+               "rejected %u, tx overflow %u\n", rc->bus_spec,
+               (unsigned long long)(res->bus.tx_frames + res->bus.rx_frames),
+               (unsigned long long)res->master_sent, d->tx_sent, epac_drive_state_str(d->state),
+               d->rx.rx_rejected, d->tx_overflow);
     }
-    fprintf(f, "  \"params\": {\n");
-    for (int i = 1; i < (int)EPAC_PARAM_COUNT; i++) {
-        float v = 0.0f;
-        (void)epac_param_get_f32(&rc->fw, (epac_param_id_t)i, &v);
-        fprintf(f, "    \"%s\": %.9g,\n", epac_param_info((epac_param_id_t)i)->name, (double)v);
+    if (res->status != SIL_OK) {
+        printf("  outcome        %s: %s\n", sil_status_str(res->status), res->reason);
     }
-    const sil_plant_params_t *pp = &rc->world.plant;
-    fprintf(f, "    \"plant.m\": %.9g,\n    \"plant.sigma0\": %.9g,\n"
-               "    \"plant.sigma1\": %.9g,\n    \"plant.sigma2\": %.9g,\n"
-               "    \"plant.fc\": %.9g,\n    \"plant.fs\": %.9g,\n"
-               "    \"plant.vs\": %.9g,\n    \"plant.kba\": %.9g,\n",
-            pp->mass_kg, pp->sigma0_n_per_m, pp->sigma1_ns_per_m, pp->sigma2_ns_per_m,
-            pp->fc_n, pp->fs_n, pp->vs_m_per_s, pp->k_ba);
-    fprintf(f, "    \"sensor.res\": %.9g,\n    \"sensor.noise\": %.9g,\n"
-               "    \"act.force_max\": %.9g,\n    \"act.tau\": %.9g\n",
-            rc->world.sensor.resolution_m, rc->world.sensor.noise_std_m_per_s,
-            rc->world.actuator.force_max_n, rc->world.actuator.tau_s);
-    fprintf(f, "  }\n}\n");
-    return (fclose(f) == 0) ? 0 : -1;
+    printf("  wrote %s/trace.csv (%llu rows), %s%s/summary.json\n", out_dir,
+           (unsigned long long)res->trace_rows, (rc->bus_spec != NULL) ? "bus.log, " : "",
+           out_dir);
 }
 
 int main(int argc, char **argv)
 {
-    sil_run_config_t rc;
+    static sil_run_config_t rc;
     sil_run_config_default(&rc);
     const char *scenario = "sine";
     const char *out_dir = "epac-sil-out";
@@ -369,61 +352,61 @@ int main(int argc, char **argv)
     double timeout_s = 0.0;
 
     for (int i = 1; i < argc; i++) {
-        const char *opt = argv[i];
-        if (strcmp(opt, "--help") == 0 || strcmp(opt, "-h") == 0) {
-            usage(stdout);
-            return 0;
+        const char *arg = argv[i];
+        if (strncmp(arg, "--", 2) != 0 && strcmp(arg, "-h") != 0) {
+            return fail_usage("unexpected argument '%s'%s", arg, "");
         }
-        if (strcmp(opt, "--live") == 0) {
-            live = true;
-            continue;
-        }
-        if (strncmp(opt, "--", 2) != 0) {
-            return fail_usage("unexpected argument '%s'%s", opt, "");
-        }
-        /* every other option takes a value: --opt VALUE or --opt=VALUE */
+        /* --opt VALUE or --opt=VALUE */
         char key[32];
         const char *val = NULL;
-        const char *eq = strchr(opt, '=');
-        if (eq != NULL) {
-            const size_t len = (size_t)(eq - opt);
-            if (len >= sizeof(key)) {
-                return fail_usage("unknown option '%s'%s", opt, "");
+        const char *eq = strchr(arg, '=');
+        const size_t klen = (eq != NULL) ? (size_t)(eq - arg) : strlen(arg);
+        if (klen >= sizeof(key)) {
+            return fail_usage("unknown option '%s'%s", arg, "");
+        }
+        memcpy(key, arg, klen);
+        key[klen] = '\0';
+        const option_t *o = NULL;
+        for (size_t k = 0; k < N_OPTIONS; k++) {
+            if (strcmp(options[k].name, key) == 0 || (strcmp(key, "-h") == 0 && options[k].id == OPT_HELP)) {
+                o = &options[k];
             }
-            memcpy(key, opt, len);
-            key[len] = '\0';
+        }
+        if (o == NULL) {
+            return fail_usage("unknown option '%s'%s", key, "");
+        }
+        if (o->arg == ARG_NONE) {
+            if (eq != NULL) {
+                return fail_usage("option %s takes no value%s", key, "");
+            }
+        } else if (eq != NULL) {
             val = eq + 1;
-        } else {
-            if (strlen(opt) >= sizeof(key)) {
-                return fail_usage("unknown option '%s'%s", opt, "");
-            }
-            strcpy(key, opt);
-            if (i + 1 >= argc) {
-                return fail_usage("option %s needs a value%s", opt, "");
-            }
+        } else if (i + 1 < argc) {
             val = argv[++i];
+        } else {
+            return fail_usage("option %s needs a value%s", key, "");
         }
         double d = 0.0;
         uint64_t u = 0u;
-        if (strcmp(key, "--scenario") == 0) {
-            scenario = val;
-        } else if (strcmp(key, "--duration") == 0) {
-            if (!parse_double(val, &d) || !(d > 0.0) || d > 1.0e6) {
-                return fail_usage("--duration: '%s' is not a time in (0, 1e6] s%s", val, "");
-            }
-            rc.duration_s = d;
-        } else if (strcmp(key, "--rate") == 0) {
-            if (!parse_double(val, &d) || !(d >= 1.0) || d > 1.0e6) {
-                return fail_usage("--rate: '%s' is not a rate in [1, 1e6] Hz%s", val, "");
-            }
+        if (o->arg == ARG_REAL && (!parse_double(val, &d) || d < o->min || d > o->max)) {
+            return fail_usage("%s: '%s' is outside the range (see --help)", key, val);
+        }
+        if (o->arg == ARG_COUNT && !parse_count(val, o->min, o->max, &u)) {
+            return fail_usage("%s: '%s' is not a whole number in the range (see --help)", key, val);
+        }
+        switch (o->id) {
+        case OPT_HELP:
+            usage(stdout);
+            return 0;
+        case OPT_LIVE:      live = true; break;
+        case OPT_SCENARIO:  scenario = val; break;
+        case OPT_DURATION:  rc.duration_s = d; break;
+        case OPT_RATE:
             rc.rate_hz = d;
             rc.fw.dt_s = (float)(1.0 / d);
-        } else if (strcmp(key, "--substeps") == 0) {
-            if (!parse_u64(val, &u) || u < 1u || u > 100000u) {
-                return fail_usage("--substeps: '%s' is not a count in [1, 100000]%s", val, "");
-            }
-            rc.world.substeps = (unsigned)u;
-        } else if (strcmp(key, "--mode") == 0) {
+            break;
+        case OPT_SUBSTEPS:  rc.world.substeps = (unsigned)u; break;
+        case OPT_MODE: {
             int m = -1;
             for (int k = 0; k < (int)EPAC_MODE_COUNT; k++) {
                 if (strcmp(val, mode_names[k]) == 0) {
@@ -434,97 +417,68 @@ int main(int argc, char **argv)
                 return fail_usage("--mode: '%s' is not adaptive, viscous or none%s", val, "");
             }
             rc.fw.mode = (epac_mode_t)m;
-        } else if (strcmp(key, "--set") == 0) {
-            const int st = apply_set(&rc, val);
-            if (st != 0) {
-                return st;
+            break;
+        }
+        case OPT_SET:
+            if (apply_set(&rc, val) != SIL_OK) {
+                return SIL_ERR_CONFIG;
             }
-        } else if (strcmp(key, "--seed") == 0) {
-            if (!parse_u64(val, &u)) {
-                return fail_usage("--seed: '%s' is not a non-negative integer%s", val, "");
-            }
+            break;
+        case OPT_SEED:
             seed = u;
             rc.world.sensor.seed = seed;
-        } else if (strcmp(key, "--decimate") == 0) {
-            if (!parse_u64(val, &u) || u < 1u || u > 1000000u) {
-                return fail_usage("--decimate: '%s' is not a count in [1, 1e6]%s", val, "");
-            }
-            rc.decimate = (unsigned)u;
-        } else if (strcmp(key, "--bus") == 0) {
-            rc.bus_spec = (strcmp(val, "none") == 0) ? NULL : val;
-        } else if (strcmp(key, "--node") == 0) {
-            if (!parse_u64(val, &u) || u < 1u || u > 62u) {
-                return fail_usage("--node: '%s' is not a node id in [1, 62]%s", val, "");
-            }
-            rc.drive.node_id = (uint8_t)u;
-        } else if (strcmp(key, "--master-rate") == 0) {
-            if (!parse_double(val, &d) || !(d > 0.0) || d > 1.0e6) {
-                return fail_usage("--master-rate: '%s' is not a rate in (0, 1e6] Hz%s", val, "");
-            }
-            rc.master_rate_hz = d;
-        } else if (strcmp(key, "--rtf") == 0) {
-            if (!parse_double(val, &d) || !(d > 0.0) || d > 1.0e4) {
-                return fail_usage("--rtf: '%s' is not a factor in (0, 1e4]%s", val, "");
-            }
-            rtf = d;
-        } else if (strcmp(key, "--timeout") == 0) {
-            if (!parse_double(val, &d) || d < 0.0 || d > 1.0e7) {
-                return fail_usage("--timeout: '%s' is not a time in [0, 1e7] s%s", val, "");
-            }
-            timeout_s = d;
-        } else if (strcmp(key, "--out") == 0) {
+            break;
+        case OPT_DECIMATE:  rc.decimate = (unsigned)u; break;
+        case OPT_OUT:
             if (*val == '\0') {
                 return fail_usage("--out needs a folder%s%s", "", "");
             }
             out_dir = val;
-        } else {
-            return fail_usage("unknown option '%s'%s", key, "");
+            break;
+        case OPT_BUS:       rc.bus_spec = (strcmp(val, "none") == 0) ? NULL : val; break;
+        case OPT_NODE:      rc.drive.node_id = (uint8_t)u; break;
+        case OPT_MASTER_RATE: rc.master_rate_hz = d; break;
+        case OPT_RTF:       rtf = d; break;
+        case OPT_TIMEOUT:   timeout_s = d; break;
         }
     }
 
-    epac_param_id_t bad = EPAC_PARAM_NONE;
-    const epac_status_t vst = epac_config_validate_f32(&rc.fw, &bad);
-    if (vst != EPAC_OK) {
-        const epac_param_info_t *info = epac_param_info(bad);
-        return fail_usage("invalid firmware parameter '%s': %s",
-                          info ? info->name : "?", epac_status_str(vst));
-    }
-    const char *bad_field = NULL;
-    if (sil_world_config_validate(&rc.world, &bad_field) != 0) {
-        return fail_usage("invalid plant/sensor/actuator parameter '%s'%s",
-                          bad_field ? bad_field : "?", "");
+    char err[8192];
+    if (sil_run_check(&rc, err, sizeof(err)) != SIL_OK) {
+        return fail_usage("%s%s", err, "");
     }
     if (live && (rc.bus_spec == NULL || strcmp(rc.bus_spec, "inproc") == 0)) {
         return fail_usage("--live needs --bus socketcan:IFACE or --bus socketcand:PORT%s%s", "", "");
     }
     sil_scenario_t sc = {0};
-    char err[512];
     if (live) {
         scenario = "live";
     } else if (sil_scenario_parse(scenario, &sc, err, sizeof(err)) != 0) {
         return fail_usage("--scenario: %s%s", err, "");
+    } else if (check_scenario(&sc, &rc) != SIL_OK) {
+        sil_scenario_free(&sc);
+        return SIL_ERR_CONFIG;
     }
     if (make_dirs(out_dir) != 0) {
         fprintf(stderr, PROG ": error: cannot create %s: %s\n", out_dir, strerror(errno));
         sil_scenario_free(&sc);
-        return 1;
+        return SIL_ERR_IO;
     }
-    char path[4200];
-    char log_path[4200];
-    snprintf(log_path, sizeof(log_path), "%s/bus.log", out_dir);
-    rc.bus_log_path = (rc.bus_spec != NULL) ? log_path : NULL;
-    snprintf(path, sizeof(path), "%s/trace.csv", out_dir);
-    FILE *trace = fopen(path, "w");
+    static outputs_t out;
+    outputs_init(&out, out_dir);
+    rc.bus_log_path = (rc.bus_spec != NULL) ? out.partial[OUT_BUS_LOG] : NULL;
+    FILE *trace = fopen(out.partial[OUT_TRACE], "w");
     if (trace == NULL) {
-        fprintf(stderr, PROG ": error: cannot write %s: %s\n", path, strerror(errno));
+        fprintf(stderr, PROG ": error: cannot write %s: %s\n", out.partial[OUT_TRACE],
+                strerror(errno));
         sil_scenario_free(&sc);
-        return 1;
+        return SIL_ERR_IO;
     }
     static char trace_buf[1 << 16];
     setvbuf(trace, trace_buf, _IOFBF, sizeof(trace_buf));
-    sil_run_result_t res;
-    sil_live_result_t live_res;
-    int st = 0;
+    static sil_run_result_t res;
+    static sil_live_result_t live_res;
+    sil_status_t st = SIL_OK;
     if (live) {
         const sil_live_config_t lc = {.run = rc, .rtf = rtf, .timeout_s = timeout_s};
         st = sil_live(&lc, stdout, trace, &live_res, err, sizeof(err));
@@ -532,49 +486,34 @@ int main(int argc, char **argv)
     } else {
         st = sil_run(&rc, &sc, trace, &res, err, sizeof(err));
     }
-    if (fclose(trace) != 0 && st == 0) {
-        snprintf(err, sizeof(err), "cannot write the trace: %s", strerror(errno));
-        st = -1;
-    }
     sil_scenario_free(&sc);
-    if (st != 0) {
+    if (fclose(trace) != 0 && (st == SIL_OK || st == SIL_ERR_FAULT)) {
+        snprintf(err, sizeof(err), "cannot write %s: %s", out.partial[OUT_TRACE], strerror(errno));
+        st = SIL_ERR_IO;
+    }
+    if (st == SIL_OK || st == SIL_ERR_FAULT) {
+        /* the run ran: its summary, then every file complete at once */
+        FILE *f = fopen(out.partial[OUT_SUMMARY], "w");
+        const sil_summary_t sum = {scenario, &rc, seed, &res, live ? &live_res : NULL};
+        const bool ok = f != NULL && sil_summary_write(f, &sum) == 0;
+        if (f == NULL || fclose(f) != 0 || !ok) {
+            snprintf(err, sizeof(err), "cannot write %s", out.partial[OUT_SUMMARY]);
+            st = SIL_ERR_IO;
+        } else if (outputs_commit(&out, rc.bus_spec != NULL) != 0) {
+            return SIL_ERR_IO;
+        }
+    }
+    if (st != SIL_OK && st != SIL_ERR_FAULT) {
+        outputs_discard(&out);
         fprintf(stderr, PROG ": error: %s\n", err);
-        return (strncmp(err, "invalid", 7) == 0) ? 2 : 1;
+        if (st == SIL_ERR_IO) {
+            fprintf(stderr, PROG ": no outputs were left in %s\n", out_dir);
+        }
+        return (int)st;
     }
-    snprintf(path, sizeof(path), "%s/summary.json", out_dir);
-    if (write_summary(path, scenario, &rc, seed, &res, live ? &live_res : NULL) != 0) {
-        fprintf(stderr, PROG ": error: cannot write %s\n", path);
-        return 1;
+    print_result(&rc, scenario, out_dir, &res, live ? &live_res : NULL);
+    if (st == SIL_ERR_FAULT) {
+        fprintf(stderr, PROG ": the run ended in a fault: %s\n", res.reason);
     }
-    const sil_metrics_result_t *m = &res.metrics;
-    printf("%s: %s, mode %s, %.6g s at %.6g Hz, %u substeps, %llu ticks\n", PROG, scenario,
-           mode_names[rc.fw.mode], (double)res.ticks / rc.rate_hz, rc.rate_hz,
-           rc.world.substeps, (unsigned long long)res.ticks);
-    printf("  RMS |v - vd|   %.6f m/s   (t >= %g s, %llu samples)\n", m->rms_err_m_per_s,
-           rc.metrics.t_start_s, (unsigned long long)m->n_window);
-    printf("  max |v - vd|   %.6f m/s\n", m->max_abs_err_m_per_s);
-    printf("  RMS (z - zhat) %.6f m\n", m->rms_zerr_m);
-    printf("  alpha_hat      min %.4f  max %.4f  final %.4f\n", m->alpha_min,
-           m->alpha_max, m->alpha_final);
-    printf("  max |u|        %.2f N\n", m->max_abs_u_n);
-    printf("  faults         sensor %u  compensator %u  saturations %u  adapt frozen %u\n",
-           res.app.sensor_faults, res.app.comp_faults, res.comp.saturations,
-           res.adapt_frozen);
-    if (live) {
-        printf("  live           %.1f s wall, %llu overruns, latest tick %.3f ms late, "
-               "socket drops %llu\n", live_res.wall_s, (unsigned long long)live_res.overruns,
-               1e3 * live_res.late_max_s, (unsigned long long)res.bus.socket_drops);
-    }
-    if (rc.bus_spec != NULL) {
-        printf("  bus %-9s  %llu frames (master sent %llu, drive sent %u), drive %s, "
-               "rejected %u, tx overflow %u\n", rc.bus_spec,
-               (unsigned long long)(res.bus.tx_frames + res.bus.rx_frames),
-               (unsigned long long)res.master_sent, res.drive.tx_frames,
-               epac_drive_state_str(res.final_state), res.drive.rx_rejected,
-               res.drive.tx_overflow);
-    }
-    printf("  wrote %s/trace.csv (%llu rows), %s%s/summary.json\n", out_dir,
-           (unsigned long long)res.trace_rows, (rc.bus_spec != NULL) ? "bus.log, " : "",
-           out_dir);
-    return 0;
+    return (int)st;
 }

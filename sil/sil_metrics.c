@@ -2,6 +2,7 @@
  * sil_metrics.c - streaming tracking / estimation metrics.
  */
 #include "sil_metrics.h"
+#include "sil_util.h"
 
 #include <math.h>
 #include <stdbool.h>
@@ -18,24 +19,16 @@ void sil_metrics_config_default(sil_metrics_config_t *cfg)
     cfg->exclude_after_edge_s = 0.2;
 }
 
-static int reject(const char **bad_field, const char *name)
-{
-    if (bad_field != NULL) {
-        *bad_field = name;
-    }
-    return -1;
-}
-
 int sil_metrics_config_validate(const sil_metrics_config_t *cfg, const char **bad_field)
 {
     if (cfg == NULL) {
-        return reject(bad_field, "cfg");
+        return sil_reject(bad_field, "cfg");
     }
     if (!isfinite(cfg->t_start_s)) {
-        return reject(bad_field, "t_start_s");
+        return sil_reject(bad_field, "t_start_s");
     }
     if (!isfinite(cfg->exclude_after_edge_s) || cfg->exclude_after_edge_s < 0.0) {
-        return reject(bad_field, "exclude_after_edge_s");
+        return sil_reject(bad_field, "exclude_after_edge_s");
     }
     if (bad_field != NULL) {
         *bad_field = NULL;
@@ -47,7 +40,7 @@ int sil_metrics_init(sil_metrics_t *m, const sil_metrics_config_t *cfg,
                      const char **bad_field)
 {
     if (m == NULL) {
-        return reject(bad_field, "m");
+        return sil_reject(bad_field, "m");
     }
     if (sil_metrics_config_validate(cfg, bad_field) != 0) {
         return -1;

@@ -3,6 +3,7 @@
  * of eqs. (1)-(8), (23), (24) of the paper.
  */
 #include "sil_plant.h"
+#include "sil_util.h"
 #include "epac/epac_defaults.h"
 
 #include <math.h>
@@ -27,48 +28,50 @@ void sil_plant_params_default(sil_plant_params_t *p)
     p->k_ba = EPAC_DEFAULT_KBA;
 }
 
-/* Set *bad_field (when asked for) and return -1. */
-static int reject(const char **bad_field, const char *name)
-{
-    if (bad_field != NULL) {
-        *bad_field = name;
-    }
-    return -1;
-}
-
 int sil_plant_params_validate(const sil_plant_params_t *p, const char **bad_field)
 {
     if (p == NULL) {
-        return reject(bad_field, "p");
+        return sil_reject(bad_field, "p");
     }
     if (!isfinite(p->mass_kg) || p->mass_kg <= 0.0) {
-        return reject(bad_field, "mass_kg");
+        return sil_reject(bad_field, "mass_kg");
     }
     if (!isfinite(p->sigma0_n_per_m) || p->sigma0_n_per_m <= 0.0) {
-        return reject(bad_field, "sigma0_n_per_m");
+        return sil_reject(bad_field, "sigma0_n_per_m");
     }
     if (!isfinite(p->sigma1_ns_per_m) || p->sigma1_ns_per_m <= 0.0) {
-        return reject(bad_field, "sigma1_ns_per_m");
+        return sil_reject(bad_field, "sigma1_ns_per_m");
     }
     if (!isfinite(p->sigma2_ns_per_m) || p->sigma2_ns_per_m < 0.0) {
-        return reject(bad_field, "sigma2_ns_per_m");
+        return sil_reject(bad_field, "sigma2_ns_per_m");
     }
     if (!isfinite(p->fc_n) || p->fc_n <= 0.0) {
-        return reject(bad_field, "fc_n");
+        return sil_reject(bad_field, "fc_n");
     }
     if (!isfinite(p->fs_n) || p->fs_n < p->fc_n) {
-        return reject(bad_field, "fs_n");
+        return sil_reject(bad_field, "fs_n");
     }
     if (!isfinite(p->vs_m_per_s) || p->vs_m_per_s <= 0.0) {
-        return reject(bad_field, "vs_m_per_s");
+        return sil_reject(bad_field, "vs_m_per_s");
     }
     if (!isfinite(p->k_ba) || p->k_ba <= 0.0 || p->k_ba >= 1.0) {
-        return reject(bad_field, "k_ba");
+        return sil_reject(bad_field, "k_ba");
     }
     if (bad_field != NULL) {
         *bad_field = NULL;
     }
     return 0;
+}
+
+double sil_plant_stiffness_per_s(const sil_plant_params_t *p)
+{
+    const double tr = -(p->sigma1_ns_per_m + p->sigma2_ns_per_m) / p->mass_kg;
+    const double det = p->sigma0_n_per_m / p->mass_kg;
+    const double disc = tr * tr - 4.0 * det;
+    if (disc < 0.0) {
+        return sqrt(det);   /* complex pair: |λ|^2 = det */
+    }
+    return 0.5 * (fabs(tr) + sqrt(disc));
 }
 
 /* Unsigned Stribeck curve, the bracket of eq. (23); between f_m and f_M. */

@@ -35,6 +35,14 @@ void sil_plant_params_default(sil_plant_params_t *p);
  * k_ba outside the open interval (0, 1). */
 int sil_plant_params_validate(const sil_plant_params_t *p, const char **bad_field);
 
+/* The fastest rate of the plant's pre-sliding dynamics, 1/s: the largest
+ * |λ| of A = [[-(σ1+σ2)/m, -σ0/m], [1, 0]] (eqs. (9)-(12) with α = 0, the
+ * stiffest regime).  Fixed-step RK4 with step h stays inside its stability
+ * region while h |λ| <= SIL_RK4_STEP_LIMIT (the region reaches 2.78 on the
+ * real axis and 2.83 on the imaginary one). */
+double sil_plant_stiffness_per_s(const sil_plant_params_t *p);
+#define SIL_RK4_STEP_LIMIT 2.5
+
 /* Stribeck steady-state friction, eq. (23), signed:
  * f_ss(v) = [f_m + (f_M - f_m) exp(-(v/v_s)^2)] sgn(v); f_ss(0) = 0. N. */
 double sil_fss(const sil_plant_params_t *p, double v_m_per_s);

@@ -14,9 +14,13 @@ void sil_port_bind(sil_port_t *ctx)
     bound_port = ctx;
 }
 
-void sil_port_advance_clock(sil_port_t *ctx, double dt_s)
+int sil_port_advance(sil_port_t *ctx, double dt_s)
 {
+    if (sil_world_advance(ctx->world, ctx->u_cmd_n, dt_s) != 0) {
+        return -1;
+    }
     ctx->time_us += (uint64_t)llround(dt_s * 1.0e6);
+    return 0;
 }
 
 epac_status_t epac_hal_init(void)
@@ -46,7 +50,7 @@ epac_status_t epac_hal_motor_force(float force_n)
     if (bound_port == NULL || !isfinite(force_n)) {
         return EPAC_ERR_ACTUATOR;
     }
-    bound_port->u_cmd_n = (double)force_n;   /* the world's actuator clips */
+    bound_port->u_cmd_n = (double)force_n;   /* held; the world's actuator clips */
     bound_port->force_commands++;
     return EPAC_OK;
 }

@@ -1,12 +1,14 @@
 /*
- * sil_port.h - the host SIL's implementation of the HAL (hal/epac_hal.h):
- * the encoder reads the simulated world's sensor, the motor force command
- * is held for the world's next period, the microsecond clock is simulated
- * time (so runs are deterministic).  The firmware cannot tell it from a
- * board.
+ * sil_port.h - the host SIL's implementation of the HAL (hal/epac_hal.h),
+ * symmetric in its two directions: the encoder velocity is read from the
+ * simulated world's sensor, and the force the firmware commands is held by
+ * the port and applied to the world when the port advances it one period.
+ * The microsecond clock is simulated time (so runs are deterministic).  The
+ * firmware cannot tell it from a board; the harness never carries the force
+ * itself.
  *
  * The HAL is a set of free functions, so the port serves one bound context
- * at a time: sil_port_bind() it before epac_app_init().
+ * at a time: sil_port_bind() it before the firmware is initialised.
  */
 #ifndef SIL_PORT_H
 #define SIL_PORT_H
@@ -17,7 +19,7 @@
 
 typedef struct {
     sil_world_t *world;        /* the plant, actuator and sensor */
-    double u_cmd_n;            /* last force commanded by the firmware, N */
+    double u_cmd_n;            /* force the firmware commanded last, held, N */
     uint64_t time_us;          /* simulated clock, us */
     uint32_t encoder_faults_to_inject; /* next N encoder reads fail (tests) */
     uint32_t force_commands;   /* number of epac_hal_motor_force calls, count */
@@ -28,7 +30,9 @@ typedef struct {
 /** Make ctx the context behind the HAL functions (NULL unbinds). */
 void sil_port_bind(sil_port_t *ctx);
 
-/** Advance the simulated clock by dt_s. */
-void sil_port_advance_clock(sil_port_t *ctx, double dt_s);
+/** One control period of dt_s: the world advances with the held force, then
+ *  the clock.  0, or -1 when the world refuses (non-finite state or force;
+ *  then neither moves). */
+int sil_port_advance(sil_port_t *ctx, double dt_s);
 
 #endif /* SIL_PORT_H */

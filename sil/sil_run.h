@@ -1,11 +1,14 @@
 /*
- * sil_run.h - one closed-loop SIL run: the firmware application (through the
- * SIL port) against the simulated world, on a scenario, with metrics and an
- * optional per-tick trace.  Shared by epac-sil, the benchmark and the tests.
+ * sil_run.h - a SIL run's configuration, result and status, and the batch
+ * run: the firmware drive (through the SIL port) against the simulated world
+ * on a scenario, with metrics and an optional per-tick trace.  Shared by
+ * epac-sil, the benchmark and the tests; the loop body is the session step
+ * (sil_session.h), which the live loop (sil_live.h) shares.
  */
 #ifndef SIL_RUN_H
 #define SIL_RUN_H
 
+#include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
 #include "epac/epac_drive.h"
@@ -13,6 +16,15 @@
 #include "sil_metrics.h"
 #include "sil_scenario.h"
 #include "sil_world.h"
+
+/** Outcome of a run; the numbers are epac-sil's exit codes. */
+typedef enum {
+    SIL_OK = 0,            /**< done, the drive never faulted, the state stayed finite */
+    SIL_ERR_IO = 1,        /**< a file or the bus could not be opened or written */
+    SIL_ERR_CONFIG = 2,    /**< a bad option, parameter or scenario (nothing ran) */
+    SIL_ERR_FAULT = 3,     /**< the run ended, but the drive faulted (or was stopped by
+                                an emergency stop) or the simulated state went non-finite */
+} sil_status_t;
 
 typedef struct {
     epac_config_f32_t fw;          /* firmware config; its dt_s is set from rate_hz */
@@ -25,23 +37,27 @@ typedef struct {
     epac_drive_config_t drive;     /* node id, watchdog, heartbeat, telemetry */
     const char *bus_spec;          /* "inproc" (default), "socketcan:IFACE",
                                       "socketcand:PORT"; NULL = no bus: the
-                                      harness calls the application directly */
+                                      harness calls the drive's API directly */
     const char *bus_log_path;      /* candump -L log of every frame, or NULL */
-    double master_rate_hz;         /* in-process master's SetVelocity rate, Hz;
+    double master_rate_hz;         /* SetVelocity rate of the in-process master
+                                      (or of the direct calls without a bus), Hz;
                                       0 = the control rate */
 } sil_run_config_t;
 
 typedef struct {
+    sil_status_t status;           /* outcome */
+    char reason[160];              /* why, when status != SIL_OK (also in summary.json) */
+    double first_fault_t_s;        /* simulated time the drive first left OperationEnabled
+                                      for Fault or QuickStop, s; NAN if never */
     sil_metrics_result_t metrics;  /* tracking and estimate figures */
-    epac_app_counters_t app;       /* application counters */
-    epac_comp_counters_t comp;     /* compensator counters */
-    uint32_t adapt_frozen;         /* anti-windup skips, count */
+    epac_drive_status_t drive;     /* the drive's status snapshot at the end */
+    epac_settings_t settings_start; /* parameters in force at the start */
+    epac_settings_t settings_end;  /* parameters in force at the end (after any CAN write) */
     uint64_t ticks;                /* control ticks run, count */
     uint64_t trace_rows;           /* rows written to the trace, count */
+    uint64_t report_mismatch;      /* ticks where the force the drive reported differed
+                                      from the force the port applied, count (must be 0) */
     double x_final_m;              /* plant position at the end, m */
-    epac_drive_counters_t drive;   /* drive counters (bus runs) */
-    epac_drive_state_t final_state; /* drive state at the end (bus runs) */
-    epac_fault_t final_fault;      /* drive fault at the end (bus runs) */
     sil_bus_stats_t bus;           /* bus counters (bus runs) */
     uint64_t master_sent;          /* frames the in-process master sent */
     uint64_t master_received;      /* frames it received from the drive */
@@ -53,30 +69,25 @@ typedef struct {
  *  master at the control rate, no bus log. */
 void sil_run_config_default(sil_run_config_t *rc);
 
-/** The firmware config (rc->fw with dt_s = 1/rate_hz), the world and the
- *  metrics of a run from rc.  Returns 0, or -1 with err naming the bad
- *  parameter.  (Shared by the batch and live loops.) */
-int sil_run_prepare(const sil_run_config_t *rc, epac_config_f32_t *fw, sil_world_t *world,
-                    sil_metrics_t *metrics, char *err, size_t err_len);
-
-/** Write one trace.csv row (sil_trace_header's columns) for time t_s: the
- *  set-point, the world's true state, the force and the estimates.  0 or -1
- *  on a write error. */
-int sil_trace_row(FILE *trace, double t_s, double vd, double vd_dot, const sil_world_t *world,
-                  double u_n, const epac_comp_out_f32_t *out);
+/** Check a run config before anything runs: the firmware's parameters (the
+ *  drive's own validation, epac_settings_validate, with dt = 1/rate_hz),
+ *  the world's, the metrics', duration, rate, decimation.  SIL_OK, or
+ *  SIL_ERR_CONFIG with a message in err naming the parameter. */
+sil_status_t sil_run_check(const sil_run_config_t *rc, char *err, size_t err_len);
 
 /** The exact header line of trace.csv (without newline). */
 extern const char sil_trace_header[];
 
-/** Run.  trace may be NULL (no per-tick output).  Returns 0, or -1 with a
- *  message in err (bad firmware config naming the field, bad world config,
- *  a bus that cannot be opened, a write error).
+/** Run a batch.  trace may be NULL (no per-tick output).  The scenario must
+ *  fit the protocol (sil_scenario_check).  Returns SIL_OK, SIL_ERR_CONFIG or
+ *  SIL_ERR_IO with a message in err (nothing meaningful ran), or
+ *  SIL_ERR_FAULT with res->reason (the run ran; res holds its figures).
  *
  *  With a bus, per tick n at t = n dt: the master sends (Enable at t = 0,
- *  then SetVelocity(v_d(t), v̇_d(t)) at its rate), the drive ticks (it takes
- *  the frames, runs the control tick, queues telemetry and heartbeat), the
- *  master drains what the drive sent, then the world advances one period. */
-int sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE *trace,
-            sil_run_result_t *res, char *err, size_t err_len);
+ *  then SetVelocity(v_d(t), v̇_d(t)) at its rate), then the session step
+ *  (sil_session_step).  Without a bus the same values go to the drive's API
+ *  (epac_drive_command, epac_drive_set_velocity) directly. */
+sil_status_t sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE *trace,
+                     sil_run_result_t *res, char *err, size_t err_len);
 
 #endif /* SIL_RUN_H */

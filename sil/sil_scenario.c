@@ -1,6 +1,7 @@
 /*
  * sil_scenario.c - desired trajectories: sine, square, step, CSV file.
  */
+#define _POSIX_C_SOURCE 200809L   /* getline */
 #include "sil_scenario.h"
 
 #include <errno.h>
@@ -190,7 +191,8 @@ static int load_file(const char *path, sil_scenario_t *sc, char *err, size_t err
         set_err(err, err_len, "%s: cannot open: %s", path, strerror(errno));
         return -1;
     }
-    char line[LINE_MAX_CHARS + 2];
+    char *line = NULL;
+    size_t line_cap = 0;
     unsigned long lineno = 0;
     int ncols = 0;
     size_t cap = 0;
@@ -198,12 +200,21 @@ static int load_file(const char *path, sil_scenario_t *sc, char *err, size_t err
     int rc = 0;
     sc->kind = SIL_SCENARIO_FILE;
 
-    while (fgets(line, (int)sizeof(line), fp) != NULL) {
+    ssize_t got = 0;
+    while ((got = getline(&line, &line_cap, fp)) >= 0) {
         lineno++;
-        const size_t len = strlen(line);
-        if (len > LINE_MAX_CHARS && line[len - 1] != '\n') {
+        const size_t len = (size_t)got;
+        if (len > LINE_MAX_CHARS + 1u) {
             set_err(err, err_len, "%s:%lu: line longer than %d characters",
                     path, lineno, LINE_MAX_CHARS);
+            rc = -1;
+            break;
+        }
+        const char *nul = memchr(line, '\0', len);
+        if (nul != NULL) {
+            /* C string functions would silently drop the rest of the line */
+            set_err(err, err_len, "%s:%lu: NUL byte at column %lu", path, lineno,
+                    (unsigned long)(nul - line) + 1ul);
             rc = -1;
             break;
         }
@@ -274,6 +285,7 @@ static int load_file(const char *path, sil_scenario_t *sc, char *err, size_t err
         set_err(err, err_len, "%s: no data rows after the header", path);
         rc = -1;
     }
+    free(line);
     (void)fclose(fp);
     return rc;
 }
@@ -414,6 +426,40 @@ void sil_scenario_eval(const sil_scenario_t *sc, double t_s, double *vd, double 
     if (vd_dot != NULL) {
         *vd_dot = d;
     }
+}
+
+void sil_scenario_bounds(const sil_scenario_t *sc, double *vd_max, double *vd_dot_max)
+{
+    double v = 0.0;
+    double d = 0.0;
+    switch (sc->kind) {
+    case SIL_SCENARIO_SINE:
+        v = fabs(sc->amp_m_per_s);
+        d = fabs(sc->amp_m_per_s * sc->omega_rad_per_s);
+        break;
+    case SIL_SCENARIO_SQUARE:
+    case SIL_SCENARIO_STEP:
+        v = fabs(sc->amp_m_per_s);
+        break;
+    case SIL_SCENARIO_FILE:
+        /* linear interpolation stays between the samples, and so does the
+         * interpolated vd_dot column; without it the slopes are the values */
+        for (size_t i = 0; i < sc->n; i++) {
+            v = fmax(v, fabs(sc->vd_m_per_s[i]));
+            if (sc->vd_dot_m_per_s2 != NULL) {
+                d = fmax(d, fabs(sc->vd_dot_m_per_s2[i]));
+            } else if (i + 1u < sc->n) {
+                d = fmax(d, fabs((sc->vd_m_per_s[i + 1u] - sc->vd_m_per_s[i]) /
+                                 (sc->t_s[i + 1u] - sc->t_s[i])));
+            }
+        }
+        break;
+    case SIL_SCENARIO_NONE:
+    default:
+        break;
+    }
+    *vd_max = v;
+    *vd_dot_max = d;
 }
 
 double sil_scenario_time_since_edge(const sil_scenario_t *sc, double t_s)

@@ -58,6 +58,9 @@ void sil_scenario_eval(const sil_scenario_t *sc, double t_s, double *vd, double 
  * INFINITY when there is none (sine, file, step before T0). */
 double sil_scenario_time_since_edge(const sil_scenario_t *sc, double t_s);
 
+/* The largest |v_d| (m/s) and |v_d'| (m/s^2) the scenario ever gives. */
+void sil_scenario_bounds(const sil_scenario_t *sc, double *vd_max, double *vd_dot_max);
+
 /* Free what sc owns and leave it empty; safe on an empty scenario. */
 void sil_scenario_free(sil_scenario_t *sc);
 

@@ -2,6 +2,7 @@
  * sil_sensor.c - ideal / incremental-encoder velocity sensor with noise.
  */
 #include "sil_sensor.h"
+#include "sil_util.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -19,24 +20,16 @@ void sil_sensor_config_default(sil_sensor_config_t *cfg)
     cfg->seed = 1u;
 }
 
-static int reject(const char **bad_field, const char *name)
-{
-    if (bad_field != NULL) {
-        *bad_field = name;
-    }
-    return -1;
-}
-
 int sil_sensor_config_validate(const sil_sensor_config_t *cfg, const char **bad_field)
 {
     if (cfg == NULL) {
-        return reject(bad_field, "cfg");
+        return sil_reject(bad_field, "cfg");
     }
     if (!isfinite(cfg->resolution_m) || cfg->resolution_m < 0.0) {
-        return reject(bad_field, "resolution_m");
+        return sil_reject(bad_field, "resolution_m");
     }
     if (!isfinite(cfg->noise_std_m_per_s) || cfg->noise_std_m_per_s < 0.0) {
-        return reject(bad_field, "noise_std_m_per_s");
+        return sil_reject(bad_field, "noise_std_m_per_s");
     }
     if (bad_field != NULL) {
         *bad_field = NULL;
@@ -83,7 +76,7 @@ int sil_sensor_init(sil_sensor_t *s, const sil_sensor_config_t *cfg,
                     double x0_m, double v0_m_per_s, const char **bad_field)
 {
     if (s == NULL) {
-        return reject(bad_field, "s");
+        return sil_reject(bad_field, "s");
     }
     if (sil_sensor_config_validate(cfg, bad_field) != 0) {
         return -1;
@@ -93,13 +86,13 @@ int sil_sensor_init(sil_sensor_t *s, const sil_sensor_config_t *cfg,
     s->v_est_m_per_s = 0.0;
     sil_rng_seed(&s->rng, cfg->seed);
     if (!isfinite(x0_m)) {
-        return reject(bad_field, "x0_m");
+        return sil_reject(bad_field, "x0_m");
     }
     if (!isfinite(v0_m_per_s)) {
-        return reject(bad_field, "v0_m_per_s");
+        return sil_reject(bad_field, "v0_m_per_s");
     }
     if (sil_sensor_reset(s, x0_m, v0_m_per_s) != 0) {
-        return reject(bad_field, "x0_m");
+        return sil_reject(bad_field, "x0_m");
     }
     return 0;
 }

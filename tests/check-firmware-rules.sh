@@ -13,7 +13,7 @@ done < <(grep -n -H -E '^\s*#\s*include\s*<' firmware/ -r | grep -v -E "<($allow
 while IFS= read -r line; do
     echo "firmware-rules: only epac/ and epac_hal.h headers may be included: $line"
     bad=1
-done < <(grep -n -H -E '^\s*#\s*include\s*"' firmware/ -r | grep -v -E '"(epac/[a-z_]+\.h|epac_hal\.h|epac_can\.h)"|EPAC_USER_CONFIG')
+done < <(grep -n -H -E '^\s*#\s*include\s*"' firmware/ -r | grep -v -E '"(epac/[a-z_]+\.h|epac_hal\.h|epac_can\.h|epac_can_limits\.h)"|EPAC_USER_CONFIG')
 while IFS= read -r line; do
     echo "firmware-rules: heap use: $line"
     bad=1

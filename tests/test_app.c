@@ -127,8 +127,14 @@ void test_force_limit_is_the_tighter_one(void)
 void test_setpoint_validation(void)
 {
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, 1.5f, -2.0f));
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, epac_app_set_setpoint(&app, NAN, 0.0f));
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, epac_app_set_setpoint(&app, 0.0f, INFINITY));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_app_set_setpoint(&app, NAN, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_app_set_setpoint(&app, 0.0f, INFINITY));
+    /* beyond the velocity limit: refused, the old set-point kept */
+    const float vmax = app.cfg.v_max_m_per_s;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_app_set_setpoint(&app, 1.001f * vmax, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_app_set_setpoint(&app, -1.001f * vmax, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, vmax, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, 1.5f, -2.0f));
     TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 1.5f, app.vd_m_per_s);
     TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, -2.0f, app.vd_dot_m_per_s2);
 }

@@ -54,8 +54,8 @@ static void run(const char *scenario, sil_run_result_t *res)
     TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_scenario_parse(scenario, &sc, err, sizeof(err)), err);
     TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_run(&rc, &sc, NULL, res, err, sizeof(err)), err);
     sil_scenario_free(&sc);
-    TEST_ASSERT_EQUAL_UINT32(0u, res->comp.diverged);
-    TEST_ASSERT_EQUAL_UINT32(0u, res->app.sensor_faults);
+    TEST_ASSERT_EQUAL_UINT32(0u, res->drive.comp.diverged);
+    TEST_ASSERT_EQUAL_UINT32(0u, res->drive.app.sensor_faults);
 }
 
 static void print_metrics(const char *what, const sil_run_result_t *r)
@@ -183,8 +183,8 @@ void test_force_limit_run_stays_bounded(void)
     sil_run_result_t r;
     run("sine", &r);
     print_metrics("sine, 800 N limit", &r);
-    TEST_ASSERT_TRUE(r.comp.saturations > 0u);
-    TEST_ASSERT_TRUE(r.adapt_frozen > 0u);
+    TEST_ASSERT_TRUE(r.drive.comp.saturations > 0u);
+    TEST_ASSERT_TRUE(r.drive.adapt_frozen > 0u);
     TEST_ASSERT_TRUE(r.metrics.max_abs_u_n <= 800.0 + 1e-3);
     TEST_ASSERT_TRUE(isfinite(r.metrics.alpha_final));
     TEST_ASSERT_TRUE(r.metrics.alpha_min >= ALPHA_HAT_LO);
@@ -255,13 +255,13 @@ void test_protocol_run_equals_direct_run(void)
     free(bytes[0]);
     free(bytes[1]);
     TEST_ASSERT_EQUAL_UINT64(2001u, r[0].master_sent);
-    TEST_ASSERT_EQUAL_UINT32(2001u, r[0].drive.rx_accepted);
-    TEST_ASSERT_EQUAL_UINT32(0u, r[0].drive.rx_rejected);
-    TEST_ASSERT_EQUAL_UINT32(200u, r[0].drive.telemetry_samples);
-    TEST_ASSERT_EQUAL_UINT32(600u + 20u, r[0].drive.tx_frames);
+    TEST_ASSERT_EQUAL_UINT32(2001u, r[0].drive.rx.rx_accepted);
+    TEST_ASSERT_EQUAL_UINT32(0u, r[0].drive.rx.rx_rejected);
+    TEST_ASSERT_EQUAL_UINT32(200u, r[0].drive.drive.telemetry_samples);
+    TEST_ASSERT_EQUAL_UINT32(600u + 20u, r[0].drive.tx_sent);
     TEST_ASSERT_EQUAL_UINT64(620u, r[0].master_received);
     TEST_ASSERT_EQUAL_UINT64(2621u, r[0].bus.tx_frames);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, r[0].final_state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, r[0].drive.state);
 }
 
 void test_bad_firmware_parameter_is_refused(void)
@@ -269,7 +269,7 @@ void test_bad_firmware_parameter_is_refused(void)
     rc.fw.gains.gamma = -1.0f;
     sil_run_result_t r;
     TEST_ASSERT_EQUAL_INT(0, sil_scenario_parse("sine", &sc, err, sizeof(err)));
-    TEST_ASSERT_EQUAL_INT(-1, sil_run(&rc, &sc, NULL, &r, err, sizeof(err)));
+    TEST_ASSERT_EQUAL_INT(SIL_ERR_CONFIG, sil_run(&rc, &sc, NULL, &r, err, sizeof(err)));
     TEST_ASSERT_NOT_NULL(strstr(err, "gamma"));
 }
 

@@ -38,6 +38,8 @@ void test_tx_overflow_counted_and_flagged(void);
 void test_sensor_faults_fault_the_drive_after_5_periods(void);
 void test_actuator_refusal_faults_the_drive(void);
 void test_random_frames_never_crash_or_drive_unsafely(void);
+void test_regress_param_write_and_enable_in_one_tick(void);
+void test_regress_tiny_telemetry_rate_refused(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
@@ -186,7 +188,7 @@ void test_emergency_stop_latches_until_cleared(void)
     send_setvel(1.0f, 0.0f);
     tick();
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, drive.state);
-    TEST_ASSERT_EQUAL_UINT32(2u, drive.counters.rej_state);
+    TEST_ASSERT_EQUAL_UINT32(2u, drive.proto.counters.rej_state);
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.0f, fake_hal.last_force_n);
     send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
     tick();
@@ -273,11 +275,11 @@ typedef struct {
 static uint32_t rej_count(rej_kind_t k)
 {
     switch (k) {
-    case REJ_DLC:        return drive.counters.rej_dlc;
-    case REJ_UNKNOWN:    return drive.counters.rej_unknown;
-    case REJ_NOT_FINITE: return drive.counters.rej_not_finite;
-    case REJ_RANGE:      return drive.counters.rej_range;
-    case REJ_STATE:      return drive.counters.rej_state;
+    case REJ_DLC:        return drive.proto.counters.rej_dlc;
+    case REJ_UNKNOWN:    return drive.proto.counters.rej_unknown;
+    case REJ_NOT_FINITE: return drive.proto.counters.rej_not_finite;
+    case REJ_RANGE:      return drive.proto.counters.rej_range;
+    case REJ_STATE:      return drive.proto.counters.rej_state;
     }
     return 0u;
 }
@@ -338,19 +340,19 @@ void test_bad_frames_rejected_counted_and_safe(void)
     /* running, with a set-point in force: nothing bad may change it */
     fake_hal.velocity_m_per_s = 0.5f;
     enable_and_run();
-    const epac_config_f32_t cfg_before = drive.cfg;
+    const epac_config_f32_t cfg_before = drive.app.cfg;
     for (size_t i = 0; i < sizeof(table) / sizeof(table[0]); i++) {
         send_setvel(1.0f, 0.0f);   /* keep the watchdog fed */
         tick();
-        const uint32_t rejected = drive.counters.rx_rejected;
+        const uint32_t rejected = drive.proto.counters.rx_rejected;
         const uint32_t kind = rej_count(table[i].kind);
         fake_hal_can_inject(&table[i].frame);
         tick();
-        TEST_ASSERT_EQUAL_UINT32_MESSAGE(rejected + 1u, drive.counters.rx_rejected, table[i].what);
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE(rejected + 1u, drive.proto.counters.rx_rejected, table[i].what);
         TEST_ASSERT_EQUAL_UINT32_MESSAGE(kind + 1u, rej_count(table[i].kind), table[i].what);
         TEST_ASSERT_EQUAL_INT_MESSAGE(EPAC_STATE_OPERATION_ENABLED, drive.state, table[i].what);
         TEST_ASSERT_FLOAT_WITHIN_MESSAGE(TOL_VALUE, 1.0f, drive.app.vd_m_per_s, table[i].what);
-        TEST_ASSERT_EQUAL_MEMORY_MESSAGE(&cfg_before, &drive.cfg, sizeof(cfg_before), table[i].what);
+        TEST_ASSERT_EQUAL_MEMORY_MESSAGE(&cfg_before, &drive.app.cfg, sizeof(cfg_before), table[i].what);
         TEST_ASSERT_TRUE_MESSAGE(isfinite(fake_hal.last_force_n), table[i].what);
     }
     /* parameter writes while enabled: refused in this state */
@@ -358,7 +360,7 @@ void test_bad_frames_rejected_counted_and_safe(void)
     send_param_write(EPAC_PARAM_K, 50.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_REFUSED_IN_STATE, last_response().status);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, drive.cfg.gains.k_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, drive.app.cfg.gains.k_per_s);
     /* the next heartbeat reports it: flag and count */
     for (int n = 0; n < 100; n++) {
         send_setvel(1.0f, 0.0f);
@@ -383,9 +385,9 @@ void test_other_nodes_and_extended_ids_are_ignored(void)
     fake_hal_can_inject(&err);
     tick();
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
-    TEST_ASSERT_EQUAL_UINT32(2u, drive.counters.rx_ignored);
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.counters.rx_error_frames);
-    TEST_ASSERT_EQUAL_UINT32(0u, drive.counters.rx_rejected);
+    TEST_ASSERT_EQUAL_UINT32(2u, drive.proto.counters.rx_ignored);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rx_error_frames);
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.counters.rx_rejected);
 }
 
 void test_param_read_and_write_at_tick_boundary(void)
@@ -412,7 +414,7 @@ void test_param_read_and_write_at_tick_boundary(void)
     send_param_write(EPAC_PARAM_KO_SIGN, -1.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, -1.0f, drive.cfg.gains.ko_sign);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, -1.0f, drive.app.cfg.gains.ko_sign);
 }
 
 void test_param_write_refusals(void)
@@ -425,29 +427,29 @@ void test_param_write_refusals(void)
     send_param_write(EPAC_PARAM_DT, 0.002f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_READ_ONLY, last_response().status);
-    const uint32_t not_finite = drive.counters.rej_not_finite;
-    const uint32_t range = drive.counters.rej_range;
+    const uint32_t not_finite = drive.proto.counters.rej_not_finite;
+    const uint32_t range = drive.proto.counters.rej_range;
     send_param_write(EPAC_PARAM_K, NAN);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
-    TEST_ASSERT_EQUAL_UINT32(not_finite + 1u, drive.counters.rej_not_finite);
+    TEST_ASSERT_EQUAL_UINT32(not_finite + 1u, drive.proto.counters.rej_not_finite);
     send_param_write(EPAC_PARAM_SIGMA0, -1.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
     send_param_write(EPAC_PARAM_FS, 10.0f);   /* f_M < f_m */
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
-    TEST_ASSERT_EQUAL_UINT32(range + 2u, drive.counters.rej_range);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, drive.cfg.model.sigma0_n_per_m);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 200.0f, drive.cfg.model.fs_n);
+    TEST_ASSERT_EQUAL_UINT32(range + 2u, drive.proto.counters.rej_range);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, drive.app.cfg.model.sigma0_n_per_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 200.0f, drive.app.cfg.model.fs_n);
     send_param_write(EPAC_PARAM_L2, 1.5f);   /* A - Lc not Hurwitz */
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.6667f, last_response().value);   /* value in force */
-    send_param_write(EPAC_DPARAM_WATCHDOG_MS, 12.5f);   /* not whole ms */
+    send_param_write(EPAC_PARAM_WATCHDOG_MS, 12.5f);   /* not whole ms */
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
-    send_param_write(EPAC_DPARAM_TELEMETRY_HZ, 5000.0f);   /* above the control rate */
+    send_param_write(EPAC_PARAM_TELEMETRY_HZ, 5000.0f);   /* above the control rate */
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
     ticks(100);   /* the next heartbeat carries the refusal flag */
@@ -458,13 +460,13 @@ void test_param_write_refusals(void)
 
 void test_drive_param_telemetry_rate(void)
 {
-    send_param_write(EPAC_DPARAM_TELEMETRY_HZ, 1000.0f);
+    send_param_write(EPAC_PARAM_TELEMETRY_HZ, 1000.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
     const uint32_t before = count_tx(EPAC_CMD_TELEMETRY_A);
     ticks(100);
     TEST_ASSERT_EQUAL_UINT32(100u, count_tx(EPAC_CMD_TELEMETRY_A) - before);
-    send_param_write(EPAC_DPARAM_TELEMETRY_HZ, 0.0f);   /* off */
+    send_param_write(EPAC_PARAM_TELEMETRY_HZ, 0.0f);   /* off */
     tick();
     const uint32_t off = count_tx(EPAC_CMD_TELEMETRY_A);
     ticks(100);
@@ -529,7 +531,7 @@ void test_heartbeat_not_starved_by_telemetry(void)
         tick();
     }
     TEST_ASSERT_EQUAL_UINT32(10u, count_tx(EPAC_CMD_HEARTBEAT));
-    TEST_ASSERT_TRUE(drive.counters.tx_overflow > 0u);       /* telemetry did pile up */
+    TEST_ASSERT_TRUE(drive.txq.overflow > 0u);       /* telemetry did pile up */
     TEST_ASSERT_TRUE(count_tx(EPAC_CMD_TELEMETRY_A) > 0u);
 }
 
@@ -537,11 +539,11 @@ void test_tx_overflow_counted_and_flagged(void)
 {
     fake_hal.can_tx_budget = 0;   /* the bus is gone */
     ticks(300);                   /* 30 telemetry samples = 90 frames > 16 */
-    TEST_ASSERT_TRUE(drive.counters.tx_overflow > 0u);
+    TEST_ASSERT_TRUE(drive.txq.overflow > 0u);
     fake_hal.can_tx_budget = -1;
     ticks(100);
     const struct epac_can_heartbeat_t hb = last_heartbeat();
-    TEST_ASSERT_EQUAL_UINT16((uint16_t)drive.counters.tx_overflow, hb.tx_overflow_count);
+    TEST_ASSERT_EQUAL_UINT16((uint16_t)drive.txq.overflow, hb.tx_overflow_count);
 }
 
 /* One or four failed encoder reads give 0 N for those periods and no fault;
@@ -628,7 +630,7 @@ void test_random_frames_never_crash_or_drive_unsafely(void)
             TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.0f, fake_hal.last_force_n);
         }
     }
-    const epac_drive_counters_t *c = &drive.counters;
+    const epac_proto_counters_t *c = &drive.proto.counters;
     TEST_ASSERT_EQUAL_UINT32(injected, c->rx_frames);
     TEST_ASSERT_EQUAL_UINT32(c->rx_frames, c->rx_accepted + c->rx_rejected + c->rx_ignored +
                                                c->rx_error_frames);
@@ -636,6 +638,41 @@ void test_random_frames_never_crash_or_drive_unsafely(void)
                                                  c->rej_range + c->rej_state);
     TEST_ASSERT_TRUE(c->rx_rejected > FUZZ_FRAMES / 4u);   /* most random frames are bad */
     TEST_ASSERT_TRUE(c->rx_accepted > 0u);                  /* and some are valid */
+}
+
+/* Issue 7 A1: a ParamWrite and an Enable handled in the same tick.  The
+ * drive must either drive (state OperationEnabled and a force) or say it is
+ * not enabled; it must never report OperationEnabled while commanding 0 N. */
+void test_regress_param_write_and_enable_in_one_tick(void)
+{
+    fake_hal.velocity_m_per_s = 0.0f;
+    send_param_write(EPAC_PARAM_K, 50.0f);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    send_setvel(1.0f, 0.0f);
+    tick();
+    for (int n = 0; n < 20; n++) {
+        send_setvel(1.0f, 0.0f);
+        tick();
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+        TEST_ASSERT_TRUE(drive.app.enabled);
+        TEST_ASSERT_TRUE(fabsf(fake_hal.last_force_n) > 1.0f);
+    }
+}
+
+/* Issue 7 A2: telemetry_hz so small that its tick count overflows uint32 is
+ * refused, by ParamWrite and at init alike. */
+void test_regress_tiny_telemetry_rate_refused(void)
+{
+    const float tiny[] = {1.0e-40f, 2.0e-7f, 1.0e-9f};
+    for (size_t i = 0; i < sizeof(tiny) / sizeof(tiny[0]); i++) {
+        send_param_write(EPAC_PARAM_TELEMETRY_HZ, tiny[i]);
+        tick();
+        TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+        epac_drive_config_t d2 = dcfg;
+        d2.telemetry_hz = tiny[i];
+        epac_drive_t other;
+        TEST_ASSERT_TRUE(epac_drive_init(&other, &cfg, &d2, NULL) != EPAC_OK);
+    }
 }
 
 int main(void)
@@ -661,5 +698,7 @@ int main(void)
     RUN_TEST(test_sensor_faults_fault_the_drive_after_5_periods);
     RUN_TEST(test_actuator_refusal_faults_the_drive);
     RUN_TEST(test_random_frames_never_crash_or_drive_unsafely);
+    RUN_TEST(test_regress_param_write_and_enable_in_one_tick);
+    RUN_TEST(test_regress_tiny_telemetry_rate_refused);
     return UNITY_END();
 }

@@ -40,6 +40,10 @@ void test_param_set_non_finite_refused(void);
 void test_param_mode_set(void);
 void test_param_unknown_id_refused(void);
 void test_status_strings_distinct(void);
+void test_adaptation_loop_bound(void);
+void test_observer_step_bound(void);
+void test_v_max_range_and_bounds(void);
+void test_param_set_checks_the_range(void);
 
 static epac_config_f32_t cfg;
 
@@ -124,6 +128,7 @@ static float *field_of(epac_config_f32_t *c, epac_param_id_t id)
     case EPAC_PARAM_DT:         return &c->dt_s;
     case EPAC_PARAM_FORCE_MAX:  return &c->force_max_n;
     case EPAC_PARAM_KO_SIGN:    return &c->gains.ko_sign;
+    case EPAC_PARAM_V_MAX:      return &c->v_max_m_per_s;
     default:                    return NULL;
     }
 }
@@ -357,7 +362,15 @@ void test_param_get_set_roundtrip(void)
             continue;   /* test_param_mode_set */
         }
         epac_config_default_f32(&cfg);
-        const float value = 1.25f + 0.5f * (float)i;   /* distinct per id */
+        /* distinct per id, inside the parameter's range */
+        const epac_param_info_t *info = epac_param_info(id);
+        float value = 1.25f + 0.5f * (float)i;
+        if ((info->flags & EPAC_PF_SIGN) != 0u) {
+            value = -1.0f;
+        } else if (!epac_param_in_range(info, value)) {
+            value = 0.5f * (info->min + info->max);
+        }
+        TEST_ASSERT_TRUE(epac_param_in_range(info, value));
         TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_set_f32(&cfg, id, value));
         /* lands in the right struct field ... */
         const float *f = field_of(&cfg, id);
@@ -466,6 +479,69 @@ void test_status_strings_distinct(void)
     TEST_ASSERT_NOT_NULL(epac_status_str((epac_status_t)77));
 }
 
+/* Issue 7 A6: the sampled adaptation loop.  With c = (σ1/m) f_M v_max / f_m
+ * the (ṽ, α̃) loop of epac_adapt.h is stable while dt γ c^2 < k.  The paper:
+ * c = 1 * 200 * 80 / 50 = 320 m/s^2, N_a = 1e-3 * 0.1 * 320^2 / 100 = 0.1024. */
+void test_adaptation_loop_bound(void)
+{
+    TEST_ASSERT_FLOAT_WITHIN(1e-5f, 0.1024f, epac_config_adapt_loop_number(&cfg));
+    static const bad_case_t cases[] = {
+        {EPAC_PARAM_GAMMA, 1.0e6f, EPAC_ERR_UNSTABLE, EPAC_PARAM_GAMMA},    /* ran to RMS 33 m/s */
+        /* these two fail the observer's bound first (σ1/m = 1e3, 1e4 1/s) */
+        {EPAC_PARAM_SIGMA1, 1.0e4f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT},      /* RMS 2161 m/s */
+        {EPAC_PARAM_MASS, 1.0e-3f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT},       /* RMS 8.9e14 m/s */
+        {EPAC_PARAM_GAMMA, 0.98f, EPAC_ERR_UNSTABLE, EPAC_PARAM_GAMMA},     /* N_a = 1.0035 */
+    };
+    run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
+    epac_config_default_f32(&cfg);
+    cfg.gains.gamma = 0.97f;   /* N_a = 0.9933: just inside */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+}
+
+/* The observer's accuracy limit dt |M(q_max)|_inf <= 2 (epac_observer.h).
+ * Paper, v_max 80: q = 100 * 80 / 50 = 160, row 1 = |-1.04 - 13.96 - 10| +
+ * |-10 + 160| = 175, row 2 = |1 - 0.6667 + 10| + 160 = 170.33 -> 0.175. */
+void test_observer_step_bound(void)
+{
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 0.175f, epac_config_observer_step_number(&cfg));
+    static const bad_case_t cases[] = {
+        {EPAC_PARAM_SIGMA0, 1.0e38f, EPAC_ERR_RANGE, EPAC_PARAM_SIGMA0},  /* wrote NaN rows */
+        {EPAC_PARAM_SIGMA0, 1.3e3f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT},    /* row 2: 2090 -> 2.09 */
+        {EPAC_PARAM_L1, 2.0e3f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT},
+    };
+    run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
+    epac_config_default_f32(&cfg);
+    cfg.model.sigma0_n_per_m = 1.1e3f;   /* q = 1760, row 2 = 1770.3 -> 1.77 */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+}
+
+/* v_max: (0, 1000] m/s; both bounds above scale with it. */
+void test_v_max_range_and_bounds(void)
+{
+    static const bad_case_t cases[] = {
+        {EPAC_PARAM_V_MAX, 0.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_V_MAX},
+        {EPAC_PARAM_V_MAX, -1.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_V_MAX},
+        {EPAC_PARAM_V_MAX, 1001.0f, EPAC_ERR_RANGE, EPAC_PARAM_V_MAX},
+        {EPAC_PARAM_V_MAX, 1000.0f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT},   /* observer: 2.015 */
+        {EPAC_PARAM_V_MAX, 300.0f, EPAC_ERR_UNSTABLE, EPAC_PARAM_GAMMA},  /* N_a = 1.44 */
+    };
+    run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
+    epac_config_default_f32(&cfg);
+    cfg.v_max_m_per_s = 20.0f;
+    TEST_ASSERT_FLOAT_WITHIN(1e-6f, 0.0064f, epac_config_adapt_loop_number(&cfg));
+}
+
+/* The single-value check of set uses the table's range. */
+void test_param_set_checks_the_range(void)
+{
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_param_set_f32(&cfg, EPAC_PARAM_KBA, 1.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_param_set_f32(&cfg, EPAC_PARAM_KO_SIGN, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_param_set_f32(&cfg, EPAC_PARAM_FORCE_MAX, 1e-4f));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_set_f32(&cfg, EPAC_PARAM_FORCE_MAX, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_param_set_f32(&cfg, EPAC_PARAM_MASS, 0.0f));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 10.0f, cfg.model.mass_kg);   /* unchanged */
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -489,5 +565,9 @@ int main(void)
     RUN_TEST(test_param_mode_set);
     RUN_TEST(test_param_unknown_id_refused);
     RUN_TEST(test_status_strings_distinct);
+    RUN_TEST(test_adaptation_loop_bound);
+    RUN_TEST(test_observer_step_bound);
+    RUN_TEST(test_v_max_range_and_bounds);
+    RUN_TEST(test_param_set_checks_the_range);
     return UNITY_END();
 }

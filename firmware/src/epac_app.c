@@ -22,6 +22,7 @@ epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
     app->vd_used_m_per_s = 0.0f;
     app->enabled = false;
     app->v_meas_m_per_s = 0.0f;
+    app->u_n = 0.0f;
     app->counters = (epac_app_counters_t){0};
     /* the actuator's own limit wins when it is the tighter one */
     const float hal_max = epac_hal_motor_force_limit_n();
@@ -38,7 +39,10 @@ epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,
 {
     EPAC_ASSERT(app != NULL);
     if (!isfinite(vd_m_per_s) || !isfinite(vd_dot_m_per_s2)) {
-        return EPAC_ERR_INPUT;
+        return EPAC_ERR_NOT_FINITE;
+    }
+    if (fabsf(vd_m_per_s) > app->cfg.v_max_m_per_s) {
+        return EPAC_ERR_RANGE;
     }
     app->vd_m_per_s = vd_m_per_s;
     app->vd_dot_m_per_s2 = vd_dot_m_per_s2;
@@ -54,6 +58,7 @@ void epac_app_enable(epac_app_t *app, bool enable)
     }
     app->enabled = enable;
     if (!enable) {
+        app->u_n = 0.0f;
         (void)epac_hal_motor_force(0.0f);
     }
 }
@@ -83,7 +88,11 @@ epac_status_t epac_app_tick(epac_app_t *app)
         st = EPAC_ERR_SENSOR;
     } else {
         app->v_meas_m_per_s = v;
-        if (app->enabled) {
+        if (app->enabled && fabsf(v) > EPAC_OVERSPEED_FACTOR * app->cfg.v_max_m_per_s) {
+            app->counters.overspeed++;
+            st = EPAC_ERR_OVERSPEED;
+            epac_compensator_skip_f32(&app->comp);   /* 0 N over this period */
+        } else if (app->enabled) {
             const epac_comp_in_f32_t in = {
                 .v_m_per_s = v,
                 .vd_m_per_s = app->vd_used_m_per_s,
@@ -102,6 +111,7 @@ epac_status_t epac_app_tick(epac_app_t *app)
     if (st == EPAC_ERR_SENSOR && app->enabled) {
         epac_compensator_skip_f32(&app->comp);   /* 0 N over this period */
     }
+    app->u_n = force;
     if (epac_hal_motor_force(force) != EPAC_OK) {
         app->counters.actuator_faults++;
         if (st == EPAC_OK) {

@@ -1,6 +1,7 @@
 /*
- * epac_params_f32.c - defaults (paper Tables 1 and 2), the parameter table and
- * the one validation function.
+ * epac_params_f32.c - the compensator's config: defaults (the paper's Tables
+ * 1 and 2, epac_defaults.h), named access to its fields, and its one
+ * validation function with the stability bounds (see epac_params.h).
  */
 #include <math.h>
 #include <stddef.h>
@@ -29,57 +30,15 @@ void epac_config_default_f32(epac_config_f32_t *cfg)
     cfg->gains.k_per_s = (float)EPAC_DEFAULT_K;
     cfg->gains.ko = (float)EPAC_DEFAULT_KO;
     cfg->gains.gamma = (float)EPAC_DEFAULT_GAMMA;
-    cfg->gains.alpha_hat0 = (float)EPAC_DEFAULT_ALPHA_HAT0;   /* project choice, MODEL.md */
+    cfg->gains.alpha_hat0 = (float)EPAC_DEFAULT_ALPHA_HAT0;   /* project choice */
     /* +1: the sign the paper's error equation and Lyapunov argument need;
-     * eq. (14) as printed (-1, MODEL.md) makes the observer unstable for
+     * eq. (14) as printed (-1) makes the observer unstable for
      * q = α̂ ρ < 6.59 1/s, i.e. in all slow motion (README, "The k_o sign") */
     cfg->gains.ko_sign = (float)EPAC_DEFAULT_KO_SIGN;
     cfg->dt_s = 1.0f / (float)EPAC_CTRL_RATE_HZ_DEFAULT;
-    cfg->force_max_n = 0.0f;        /* the paper's force is unbounded */
+    cfg->force_max_n = (float)EPAC_DEFAULT_FORCE_MAX;
+    cfg->v_max_m_per_s = (float)EPAC_DEFAULT_V_MAX;
     cfg->mode = EPAC_MODE_ADAPTIVE;
-}
-
-static const epac_param_info_t param_table[EPAC_PARAM_COUNT] = {
-    [EPAC_PARAM_NONE] = {EPAC_PARAM_NONE, NULL, NULL, NULL},
-    [EPAC_PARAM_MASS] = {EPAC_PARAM_MASS, "m", "kg", "moving mass (Table 1)"},
-    [EPAC_PARAM_SIGMA0] = {EPAC_PARAM_SIGMA0, "sigma0", "N/m", "bristle stiffness σ0 (Table 1)"},
-    [EPAC_PARAM_SIGMA1] = {EPAC_PARAM_SIGMA1, "sigma1", "N*s/m", "bristle damping σ1 (Table 1)"},
-    [EPAC_PARAM_SIGMA2] = {EPAC_PARAM_SIGMA2, "sigma2", "N*s/m", "viscous coefficient σ2 (Table 1)"},
-    [EPAC_PARAM_FC] = {EPAC_PARAM_FC, "fc", "N", "Coulomb level f_m (Table 1)"},
-    [EPAC_PARAM_FS] = {EPAC_PARAM_FS, "fs", "N", "static level f_M >= f_m (Table 1)"},
-    [EPAC_PARAM_VS] = {EPAC_PARAM_VS, "vs", "m/s", "Stribeck velocity v_s, eq. (23)"},
-    [EPAC_PARAM_KBA] = {EPAC_PARAM_KBA, "kba", "-", "z_ba/z_ss in (0,1), eq. (24)"},
-    [EPAC_PARAM_L1] = {EPAC_PARAM_L1, "l1", "1/s", "observer gain L(1) (Table 2)"},
-    [EPAC_PARAM_L2] = {EPAC_PARAM_L2, "l2", "-", "observer gain L(2) < 1 (Table 2)"},
-    [EPAC_PARAM_K] = {EPAC_PARAM_K, "k", "1/s", "velocity error gain (Table 2)"},
-    [EPAC_PARAM_KO] = {EPAC_PARAM_KO, "ko", "-", "observer injection gain k_o (Table 2)"},
-    [EPAC_PARAM_GAMMA] = {EPAC_PARAM_GAMMA, "gamma", "s/m^2", "adaptation gain γ (Table 2)"},
-    [EPAC_PARAM_ALPHA_HAT0] = {EPAC_PARAM_ALPHA_HAT0, "alpha_hat0", "-", "α̂ after reset"},
-    [EPAC_PARAM_DT] = {EPAC_PARAM_DT, "dt", "s", "control period, k*dt <= 1"},
-    [EPAC_PARAM_FORCE_MAX] = {EPAC_PARAM_FORCE_MAX, "force_max", "N", "force limit, 0 = none"},
-    [EPAC_PARAM_MODE] = {EPAC_PARAM_MODE, "mode", "-", "0 adaptive, 1 viscous, 2 none"},
-    [EPAC_PARAM_KO_SIGN] = {EPAC_PARAM_KO_SIGN, "ko_sign", "-", "k_o e_o sign in eq. (14): +1 (default, stable), -1 as printed"},
-};
-
-const epac_param_info_t *epac_param_info(epac_param_id_t id)
-{
-    if ((int)id <= (int)EPAC_PARAM_NONE || (int)id >= (int)EPAC_PARAM_COUNT) {
-        return NULL;
-    }
-    return &param_table[id];
-}
-
-epac_param_id_t epac_param_find(const char *name)
-{
-    if (name == NULL) {
-        return EPAC_PARAM_NONE;
-    }
-    for (int i = (int)EPAC_PARAM_NONE + 1; i < (int)EPAC_PARAM_COUNT; i++) {
-        if (strcmp(param_table[i].name, name) == 0) {
-            return (epac_param_id_t)i;
-        }
-    }
-    return EPAC_PARAM_NONE;
 }
 
 /* Byte offset of each float field in epac_config_f32_t; 0 marks the ids that
@@ -102,13 +61,18 @@ static const size_t param_offset[EPAC_PARAM_COUNT] = {
     [EPAC_PARAM_DT] = FIELD(dt_s),
     [EPAC_PARAM_FORCE_MAX] = FIELD(force_max_n),
     [EPAC_PARAM_KO_SIGN] = FIELD(gains.ko_sign),
+    [EPAC_PARAM_V_MAX] = FIELD(v_max_m_per_s),
 };
 #undef FIELD
 
+static bool is_comp_param(epac_param_id_t id)
+{
+    return (int)id > (int)EPAC_PARAM_NONE && (int)id < (int)EPAC_PARAM_COUNT;
+}
+
 static bool is_float_param(epac_param_id_t id)
 {
-    return id == EPAC_PARAM_MASS ||
-           (epac_param_info(id) != NULL && param_offset[id] != 0u);
+    return id == EPAC_PARAM_MASS || (is_comp_param(id) && param_offset[id] != 0u);
 }
 
 epac_status_t epac_param_get_f32(const epac_config_f32_t *cfg,
@@ -130,17 +94,17 @@ epac_status_t epac_param_set_f32(epac_config_f32_t *cfg, epac_param_id_t id,
                                  float value)
 {
     EPAC_ASSERT(cfg != NULL);
-    if (epac_param_info(id) == NULL) {
+    const epac_param_info_t *info = is_comp_param(id) ? epac_param_info(id) : NULL;
+    if (info == NULL) {
         return EPAC_ERR_UNKNOWN_PARAM;
     }
     if (!isfinite(value)) {
         return EPAC_ERR_NOT_FINITE;
     }
+    if (!epac_param_in_range(info, value)) {
+        return EPAC_ERR_RANGE;
+    }
     if (id == EPAC_PARAM_MODE) {
-        if (value != floorf(value) || value < 0.0f ||
-            value >= (float)EPAC_MODE_COUNT) {
-            return EPAC_ERR_RANGE;
-        }
         cfg->mode = (epac_mode_t)(int)value;
         return EPAC_OK;
     }
@@ -158,6 +122,33 @@ static void fail(epac_status_t *st, epac_param_id_t *bad, epac_status_t code,
     }
 }
 
+float epac_config_observer_step_number(const epac_config_f32_t *cfg)
+{
+    /* |M(q)|_inf of epac_observer.h at the largest q = α̂ ρ the drive can
+     * see, α̂ = 1 and ρ = σ0 |v| / |f_ss(v)| <= σ0 v_max / f_m */
+    const epac_model_f32_t *m = &cfg->model;
+    const epac_gains_f32_t *g = &cfg->gains;
+    const float inv_m = 1.0f / m->mass_kg;
+    const float sk = g->ko_sign * g->ko;
+    const float b1 = m->sigma1_ns_per_m * inv_m;
+    const float q = m->sigma0_n_per_m * cfg->v_max_m_per_s / m->fc_n;
+    const float m11 = -(m->sigma1_ns_per_m + m->sigma2_ns_per_m) * inv_m - g->l1_per_s - sk * b1;
+    const float m12 = -m->sigma0_n_per_m * inv_m + q * b1;
+    const float m21 = 1.0f - g->l2 + sk;
+    const float row1 = fabsf(m11) + fabsf(m12);
+    const float row2 = fabsf(m21) + q;
+    return cfg->dt_s * fmaxf(row1, row2);
+}
+
+float epac_config_adapt_loop_number(const epac_config_f32_t *cfg)
+{
+    /* see epac_adapt.h: the sampled (ṽ, α̃) loop is stable while
+     * dt γ c^2 < k with c = (σ1/m) φ, φ = |ẑ ρ| <= (f_M/σ0)(σ0 v_max/f_m) */
+    const epac_model_f32_t *m = &cfg->model;
+    const float c = (m->sigma1_ns_per_m / m->mass_kg) * (m->fs_n * cfg->v_max_m_per_s / m->fc_n);
+    return cfg->dt_s * cfg->gains.gamma * c * c / cfg->gains.k_per_s;
+}
+
 epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
                                        epac_param_id_t *bad_param)
 {
@@ -166,51 +157,39 @@ epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
     epac_param_id_t bad = EPAC_PARAM_NONE;
 
     /* 1. every float field finite (checked first: comparisons with NaN lie) */
-    for (int i = (int)EPAC_PARAM_NONE + 1; i < (int)EPAC_PARAM_COUNT; i++) {
+    for (int i = (int)EPAC_PARAM_NONE + 1; i < (int)EPAC_PARAM_COUNT && st == EPAC_OK; i++) {
         float v = 0.0f;
         if (epac_param_get_f32(cfg, (epac_param_id_t)i, &v) == EPAC_OK && !isfinite(v)) {
             fail(&st, &bad, EPAC_ERR_NOT_FINITE, (epac_param_id_t)i);
-            break;
         }
     }
     if (st == EPAC_OK && (unsigned)cfg->mode >= (unsigned)EPAC_MODE_COUNT) {
         fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_MODE);
     }
 
-    /* 2. signs: eq. (2) needs σ0, σ1, σ2 > 0; m, f_m, v_s > 0; k, k_o, γ > 0 */
-    if (st == EPAC_OK) {
-        static const epac_param_id_t positive[] = {
-            EPAC_PARAM_MASS, EPAC_PARAM_SIGMA0, EPAC_PARAM_SIGMA1,
-            EPAC_PARAM_SIGMA2, EPAC_PARAM_FC, EPAC_PARAM_VS, EPAC_PARAM_K,
-            EPAC_PARAM_KO, EPAC_PARAM_GAMMA, EPAC_PARAM_DT,
-        };
-        for (size_t i = 0; i < sizeof(positive) / sizeof(positive[0]); i++) {
-            float v = 0.0f;
-            (void)epac_param_get_f32(cfg, positive[i], &v);
-            if (!(v > 0.0f)) {
-                fail(&st, &bad, EPAC_ERR_NOT_POSITIVE, positive[i]);
-                break;
-            }
+    /* 2. each value in its own range (the table); a value that must be > 0
+     *    and is not is "not positive" (eq. (2) needs σ0, σ1, σ2 > 0; m, f_m,
+     *    v_s, k, k_o, γ, dt, v_max must be > 0 too) */
+    for (int i = (int)EPAC_PARAM_NONE + 1; i < (int)EPAC_PARAM_COUNT && st == EPAC_OK; i++) {
+        const epac_param_info_t *info = epac_param_info((epac_param_id_t)i);
+        float v = 0.0f;
+        (void)epac_param_get_f32(cfg, (epac_param_id_t)i, &v);
+        if (!epac_param_in_range(info, v)) {
+            const bool below_zero = (info->flags & EPAC_PF_POSITIVE) != 0u && !(v > 0.0f);
+            fail(&st, &bad, below_zero ? EPAC_ERR_NOT_POSITIVE : EPAC_ERR_RANGE,
+                 (epac_param_id_t)i);
         }
     }
 
-    /* 3. order and ranges */
+    /* 3. order */
     const epac_model_f32_t *m = &cfg->model;
     const epac_gains_f32_t *g = &cfg->gains;
     if (st == EPAC_OK && m->fs_n < m->fc_n) {
         fail(&st, &bad, EPAC_ERR_ORDER, EPAC_PARAM_FS);
     }
-    if (st == EPAC_OK && !(m->k_ba > 0.0f && m->k_ba < 1.0f)) {
-        fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_KBA);
-    }
-    if (st == EPAC_OK && g->ko_sign != 1.0f && g->ko_sign != -1.0f) {
-        fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_KO_SIGN);
-    }
-    if (st == EPAC_OK && cfg->force_max_n < 0.0f) {
-        fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_FORCE_MAX);
-    }
 
-    /* 4. stability: A - Lc Hurwitz (see header), sampled loop k dt <= 1 */
+    /* 4. stability (epac_params.h): A - Lc Hurwitz, sampled loop k dt <= 1,
+     *    the observer's accuracy limit, the sampled adaptation loop */
     if (st == EPAC_OK &&
         !(g->l1_per_s > -(m->sigma1_ns_per_m + m->sigma2_ns_per_m) / m->mass_kg)) {
         fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_L1);
@@ -220,6 +199,12 @@ epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
     }
     if (st == EPAC_OK && g->k_per_s * cfg->dt_s > 1.0f) {
         fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT);
+    }
+    if (st == EPAC_OK && !(epac_config_observer_step_number(cfg) <= 2.0f)) {
+        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT);
+    }
+    if (st == EPAC_OK && !(epac_config_adapt_loop_number(cfg) < 1.0f)) {
+        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_GAMMA);
     }
 
     if (bad_param != NULL) {

@@ -24,11 +24,13 @@ typedef struct {
     uint32_t sensor_faults;   /**< encoder reads that failed or were not finite */
     uint32_t actuator_faults; /**< force commands the port refused */
     uint32_t comp_faults;     /**< compensator steps that returned an error */
+    uint32_t overspeed;       /**< ticks with |v| > EPAC_OVERSPEED_FACTOR v_max */
     uint32_t exec_us_max;     /**< longest tick, measured with the HAL clock [us] */
 } epac_app_counters_t;
 
 typedef struct {
-    epac_config_f32_t cfg;        /**< active config (validated) */
+    epac_config_f32_t cfg;        /**< the config in force: validated, with the
+                                       port's force limit applied */
     epac_compensator_f32_t comp;  /**< the compensator */
     float vd_m_per_s;             /**< set-point v_d [m/s] */
     float vd_dot_m_per_s2;        /**< set-point v̇_d [m/s^2] */
@@ -36,6 +38,7 @@ typedef struct {
     float vd_used_m_per_s;        /**< v_d the last tick used (after the hold) [m/s] */
     bool enabled;                 /**< force is 0 N unless enabled */
     float v_meas_m_per_s;         /**< last measured velocity [m/s] */
+    float u_n;                    /**< force commanded at the last tick [N] */
     epac_status_t last_status;    /**< status of the last tick */
     epac_app_counters_t counters; /**< diagnostics */
 } epac_app_t;
@@ -47,7 +50,8 @@ epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
                             epac_param_id_t *bad_param);
 
 /** Set the desired velocity and acceleration used from the next tick on.
- *  Non-finite values are refused (EPAC_ERR_INPUT) and the old ones kept. */
+ *  Refused, the old ones kept: non-finite values (EPAC_ERR_NOT_FINITE) and
+ *  |vd| > v_max (EPAC_ERR_RANGE). */
 epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,
                                     float vd_dot_m_per_s2);
 
@@ -58,6 +62,8 @@ void epac_app_enable(epac_app_t *app, bool enable);
  * One control period: encoder velocity from the HAL, compensator step with
  * the nominal period, force to the HAL.  Disabled, or on any fault, it
  * commands 0 N and counts the fault; it never skips the force command.
+ * Enabled with |v| > EPAC_OVERSPEED_FACTOR v_max it commands 0 N and returns
+ * EPAC_ERR_OVERSPEED (the drive faults on it).
  */
 epac_status_t epac_app_tick(epac_app_t *app);
 

@@ -35,5 +35,13 @@
 /* Project choices (README, "Equations" and "The k_o sign") */
 #define EPAC_DEFAULT_ALPHA_HAT0 0.0 /* α̂ after reset [-] */
 #define EPAC_DEFAULT_KO_SIGN 1.0    /* +1: the sign the paper's error equation needs; -1 as printed */
+#define EPAC_DEFAULT_FORCE_MAX 0.0  /* force limit [N], 0 = none (the paper's actuator) */
+#define EPAC_DEFAULT_V_MAX 80.0     /* velocity limit [m/s]: the protocol's SetVelocity range */
+
+/* The drive's settings */
+#define EPAC_DEFAULT_NODE_ID 1.0        /* CAN node id [-] */
+#define EPAC_DEFAULT_WATCHDOG_MS 100.0  /* SetVelocity watchdog [ms], 0 = off */
+#define EPAC_DEFAULT_HEARTBEAT_MS 100.0 /* heartbeat period [ms] */
+#define EPAC_DEFAULT_TELEMETRY_HZ 100.0 /* telemetry rate [Hz], 0 = off */
 
 #endif /* EPAC_DEFAULTS_H */

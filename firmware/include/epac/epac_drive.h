@@ -1,15 +1,24 @@
 /*
- * epac_drive.h - the CAN drive: the application (epac_app.h) behind the
- * protocol of firmware/protocol/epac.dbc, with a drive state machine (CiA 402
- * names where they fit), a SetVelocity watchdog, validation of every received
- * frame, parameter access, telemetry, heartbeat and a prioritised transmit
- * queue.  Frames move only through the HAL (epac_hal_can_send/receive).
+ * epac_drive.h - the drive: the control application (epac_app.h) behind a
+ * state machine (CiA 402 names where they fit), a SetVelocity watchdog and
+ * the drive's settings.  The CAN protocol (epac_protocol.h) turns frames into
+ * calls of this API and packs the drive's status snapshot into frames; a
+ * port without CAN, or a test, calls the same API directly.
  *
  * States:   SWITCH_ON_DISABLED --Enable--> OPERATION_ENABLED --Disable--> back
  *           any --EmergencyStop--> QUICK_STOP_ACTIVE (latched)
- *           OPERATION_ENABLED --watchdog/sensor/actuator/diverged--> FAULT
+ *           OPERATION_ENABLED --watchdog/sensor/actuator/diverged/overspeed--> FAULT
  *           FAULT, QUICK_STOP_ACTIVE --ClearFault--> SWITCH_ON_DISABLED
- * The force is 0 N in every state but OPERATION_ENABLED.
+ * Invariant, after every call: state == OPERATION_ENABLED exactly when the
+ * application is enabled; in every other state the force is 0 N.
+ *
+ * One config in force: the compensator's is app.cfg (with the port's force
+ * limit applied, epac_app_init), the drive's is dcfg; parameter reads return
+ * those values, writes validate a copy and apply it at once (only while
+ * SWITCH_ON_DISABLED, so nothing runs on a half-applied config).
+ *
+ * Context: every function here runs in the tick's context (the port's timer
+ * interrupt, or the SIL loop); none is reentrant.
  */
 #ifndef EPAC_DRIVE_H
 #define EPAC_DRIVE_H
@@ -17,6 +26,8 @@
 #include <stdbool.h>
 #include <stdint.h>
 #include "epac/epac_app.h"
+#include "epac/epac_protocol.h"
+#include "epac/epac_txq.h"
 #include "epac_hal.h"
 
 /** Drive states; the numbers are the Heartbeat State signal. */
@@ -35,110 +46,77 @@ typedef enum {
     EPAC_FAULT_ACTUATOR = 3,
     EPAC_FAULT_DIVERGED = 4,
     EPAC_FAULT_CONFIG = 5,
+    EPAC_FAULT_OVERSPEED = 6,
 } epac_fault_t;
 
-/** ParamResponse Status values. */
+/** Drive commands; the numbers are the Command signal's values. */
 typedef enum {
-    EPAC_PSTATUS_OK = 0,
-    EPAC_PSTATUS_UNKNOWN_ID = 1,
-    EPAC_PSTATUS_OUT_OF_RANGE = 2,
-    EPAC_PSTATUS_REFUSED_IN_STATE = 3,
-    EPAC_PSTATUS_READ_ONLY = 4,
-} epac_param_status_t;
+    EPAC_DRIVE_CMD_ENABLE = 1,
+    EPAC_DRIVE_CMD_DISABLE = 2,
+    EPAC_DRIVE_CMD_CLEAR_FAULT = 3,
+    EPAC_DRIVE_CMD_EMERGENCY_STOP = 4,
+} epac_drive_cmd_t;
 
-/** Protocol command ids (low 5 bits of the frame id). */
-enum {
-    EPAC_CMD_COMMAND = 0,
-    EPAC_CMD_SET_VELOCITY = 1,
-    EPAC_CMD_HEARTBEAT = 2,
-    EPAC_CMD_PARAM_READ = 3,
-    EPAC_CMD_PARAM_WRITE = 4,
-    EPAC_CMD_PARAM_RESPONSE = 5,
-    EPAC_CMD_VERSION_QUERY = 6,
-    EPAC_CMD_VERSION = 7,
-    EPAC_CMD_TELEMETRY_A = 8,
-    EPAC_CMD_TELEMETRY_B = 9,
-    EPAC_CMD_TELEMETRY_C = 10,
-};
-#define EPAC_NODE_BROADCAST 63u
-#define EPAC_CAN_ID(node, cmd) ((uint32_t)(((uint32_t)(node) << 5) | (uint32_t)(cmd)))
-
-/** Drive-level parameters (ids above the compensator's, see the DBC). */
-enum {
-    EPAC_DPARAM_WATCHDOG_MS = 32,
-    EPAC_DPARAM_TELEMETRY_HZ = 33,
-    EPAC_DPARAM_HEARTBEAT_MS = 34,
-};
-
-/** Drive settings besides the compensator config. */
-typedef struct {
-    uint8_t node_id;        /**< 1..62 */
-    uint32_t watchdog_ms;   /**< SetVelocity timeout while enabled [ms], 0 = off */
-    uint32_t heartbeat_ms;  /**< heartbeat period [ms], 10..10000 */
-    float telemetry_hz;     /**< telemetry rate [Hz], 0 = off, up to 1/dt */
-} epac_drive_config_t;
-
-/** Defaults: node 1, watchdog 100 ms, heartbeat 100 ms, telemetry 100 Hz. */
-void epac_drive_config_default(epac_drive_config_t *dcfg);
-
-#define EPAC_TXQ_LEN 16u    /**< frames per transmit priority level */
 #define EPAC_RX_MAX_PER_TICK 32u /**< received frames handled per tick */
 
-/** One transmit priority level: a ring of frames. */
-typedef struct {
-    epac_can_frame_t frame[EPAC_TXQ_LEN]; /**< storage */
-    uint8_t head;           /**< next to send */
-    uint8_t count;          /**< frames queued */
-} epac_txq_t;
+/** Consecutive sensor faults (control periods) that fault an enabled drive. */
+#define EPAC_SENSOR_FAULT_TICKS 5u
 
-/** Counters of the drive; never reset except by init. */
+/** Counters of the drive proper; never reset except by init. */
 typedef struct {
-    uint32_t rx_frames;        /**< frames taken from the HAL */
-    uint32_t rx_accepted;      /**< frames addressed to us and applied */
-    uint32_t rx_rejected;      /**< frames addressed to us and refused */
-    uint32_t rx_ignored;       /**< frames for other nodes / extended ids */
-    uint32_t rx_error_frames;  /**< error frames seen */
-    uint32_t rej_dlc;          /**< ... refused: wrong DLC */
-    uint32_t rej_unknown;      /**< ... refused: unknown command or cmd id */
-    uint32_t rej_not_finite;   /**< ... refused: NaN or Inf */
-    uint32_t rej_range;        /**< ... refused: value out of range */
-    uint32_t rej_state;        /**< ... refused: not allowed in this state */
-    uint32_t tx_frames;        /**< frames the HAL accepted */
-    uint32_t tx_overflow;      /**< frames dropped, queue full */
     uint32_t watchdog_trips;   /**< watchdog faults */
     uint32_t param_writes;     /**< parameter writes applied */
     uint32_t telemetry_samples; /**< telemetry samples queued */
+    uint32_t heartbeats;       /**< heartbeats queued */
 } epac_drive_counters_t;
 
-typedef struct {
-    epac_app_t app;                 /**< the control application */
-    epac_config_f32_t cfg;          /**< compensator config in force */
+/** The read-only status snapshot the drive publishes (for telemetry, the
+ *  SIL, the tools): what it does, as it does it. */
+typedef struct epac_drive_status {
+    epac_drive_state_t state;   /**< drive state */
+    epac_fault_t fault;         /**< cause of FAULT (NONE otherwise) */
+    uint32_t tick_count;        /**< ticks since init */
+    float v_m_per_s;            /**< measured velocity of the last tick [m/s] */
+    float vd_m_per_s;           /**< set-point v_d in use at the last tick [m/s] */
+    float vd_dot_m_per_s2;      /**< set-point v̇_d in use [m/s^2] */
+    float u_n;                  /**< force commanded at the last tick [N] (0 unless enabled) */
+    float vhat_m_per_s;         /**< observer v̂ [m/s] */
+    float zhat_m;               /**< observer ẑ [m] */
+    float alpha_hat;            /**< adapted α̂ [-] */
+    float e_o_m_per_s;          /**< observer error e_o = v - v̂ [m/s] */
+    bool saturated;             /**< the last force was clipped by the limit */
+    epac_drive_counters_t drive; /**< drive counters */
+    epac_proto_counters_t rx;   /**< receive counters */
+    uint32_t tx_pushed;         /**< frames queued for transmission */
+    uint32_t tx_sent;           /**< frames the HAL accepted */
+    uint32_t tx_overflow;       /**< frames dropped, queue full */
+    epac_app_counters_t app;    /**< application counters */
+    epac_comp_counters_t comp;  /**< compensator counters */
+    uint32_t adapt_frozen;      /**< anti-windup skips of α̂ */
+} epac_drive_status_t;
+
+typedef struct epac_drive {
+    epac_app_t app;                 /**< the control application; app.cfg is
+                                         the compensator config in force */
     epac_drive_config_t dcfg;       /**< drive settings in force */
-    bool reinit_pending;            /**< a write changed cfg: re-init at the tick */
     epac_drive_state_t state;       /**< drive state */
     epac_fault_t fault;             /**< cause of FAULT (NONE otherwise) */
     uint32_t now_us;                /**< HAL time at the start of this tick */
     uint32_t last_setvel_us;        /**< time of the last accepted SetVelocity */
     uint32_t last_heartbeat_us;     /**< time of the last heartbeat */
     bool heartbeat_sent;            /**< a heartbeat went out since init */
-    uint8_t heartbeat_counter;      /**< Heartbeat Counter */
-    uint8_t telemetry_seq;          /**< Telemetry Seq */
     uint32_t telemetry_decim;       /**< control ticks per telemetry sample, 0 = off */
     uint32_t tick_count;            /**< ticks since init */
     uint32_t sensor_fault_run;      /**< consecutive sensor faults while enabled */
-    uint16_t flags_since_hb;        /**< heartbeat flag bits collected since the last one */
-    epac_txq_t txq_high;            /**< heartbeat, responses, version */
-    epac_txq_t txq_low;             /**< telemetry */
+    epac_protocol_t proto;          /**< the protocol layer's state */
+    epac_txq_t txq;                 /**< the transmit queue */
     epac_drive_counters_t counters; /**< diagnostics */
 } epac_drive_t;
 
-/** Consecutive sensor faults (control periods) that fault an enabled drive. */
-#define EPAC_SENSOR_FAULT_TICKS 5u
-
 /**
- * Validate both configs (*bad_param names a bad compensator field; a bad
- * drive setting returns EPAC_ERR_RANGE with *bad_param = EPAC_PARAM_NONE) and
- * start in SWITCH_ON_DISABLED.  The drive may then be ticked.
+ * Validate the drive settings (epac_drive_config_validate) and build the
+ * application from cfg (epac_app_init, which validates it); *bad_param names
+ * a bad field of either (may be NULL).  Starts in SWITCH_ON_DISABLED.
  */
 epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
                               const epac_drive_config_t *dcfg,
@@ -146,18 +124,49 @@ epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
 
 /**
  * One control period, called from the port's timer:
- *  1. take up to EPAC_RX_MAX_PER_TICK frames from the HAL and handle each
- *     (validated first; refused ones are counted and flagged, never applied);
- *  2. apply accepted parameter writes (tick boundary: the compensator is
- *     re-initialised before it runs again);
- *  3. the watchdog: enabled and no accepted SetVelocity for watchdog_ms ->
+ *  1. take up to EPAC_RX_MAX_PER_TICK frames from the HAL, each through the
+ *     protocol (validated first; refused ones are counted and flagged, never
+ *     applied);
+ *  2. the watchdog: enabled and no accepted SetVelocity for watchdog_ms ->
  *     FAULT(WATCHDOG), and this very tick commands 0 N;
- *  4. the control tick (epac_app_tick), force 0 N unless enabled; faults it
+ *  3. the control tick (epac_app_tick), force 0 N unless enabled; faults it
  *     reports move the drive to FAULT;
- *  5. telemetry and heartbeat into the queues, then the queues to the HAL,
+ *  4. telemetry and heartbeat into the queue, then the queue to the HAL,
  *     high priority first, as many as the HAL takes.
  */
 epac_status_t epac_drive_tick(epac_drive_t *d);
+
+/** A drive command.  EPAC_OK when done (or already so: Enable while enabled,
+ *  Disable while disabled); EPAC_ERR_STATE when refused in this state
+ *  (Enable from FAULT or QUICK_STOP_ACTIVE, Disable there); EPAC_ERR_RANGE
+ *  for a value that is no command.  Enable restarts the watchdog and the
+ *  sensor-fault count and resets the estimator. */
+epac_status_t epac_drive_command(epac_drive_t *d, epac_drive_cmd_t cmd);
+
+/** A new set-point (from the next tick on); the only call that feeds the
+ *  watchdog.  EPAC_ERR_NOT_FINITE, or EPAC_ERR_RANGE when |vd| > v_max:
+ *  refused, nothing changes. */
+epac_status_t epac_drive_set_velocity(epac_drive_t *d, float vd_m_per_s, float vd_dot_m_per_s2);
+
+/** The value in force of any parameter; EPAC_ERR_UNKNOWN_PARAM. */
+epac_status_t epac_drive_param_read(const epac_drive_t *d, epac_param_id_t id, float *value);
+
+/**
+ * Write a parameter from outside (CAN): EPAC_ERR_UNKNOWN_PARAM,
+ * EPAC_ERR_READ_ONLY (dt is the port's timer, node_id the port's wiring),
+ * EPAC_ERR_STATE unless SWITCH_ON_DISABLED, or validation's status for the
+ * value (the same checks as at init; *bad_param names the field that failed,
+ * may be NULL).  On EPAC_OK the new config is in force at once: the
+ * compensator is rebuilt (estimates reset, as at every Enable).
+ */
+epac_status_t epac_drive_param_write(epac_drive_t *d, epac_param_id_t id, float value,
+                                     epac_param_id_t *bad_param);
+
+/** The read-only status snapshot. */
+void epac_drive_status(const epac_drive_t *d, epac_drive_status_t *st);
+
+/** The settings in force (compensator and drive). */
+void epac_drive_settings(const epac_drive_t *d, epac_settings_t *s);
 
 /** Name of a state / fault (for logs and tools). */
 const char *epac_drive_state_str(epac_drive_state_t s);

@@ -1,12 +1,17 @@
 /*
- * epac_params.h - runtime configuration of the compensator: the model the
- * controller believes in (Table 1 of the paper), the gains (Table 2), the
- * sample period, the optional force limit and the controller mode; one
- * validation function; a table of named parameters used by every front end
- * (SIL --set, CAN parameter read/write, help texts).
+ * epac_params.h - everything a user can set, in one table: the compensator's
+ * config (the model the controller believes in, Table 1 of the paper; the
+ * gains, Table 2; the sample period, the force and velocity limits, the
+ * controller mode) and the drive's settings (node id, watchdog, heartbeat,
+ * telemetry).  Every front end goes through it: the SIL's --set, the CAN
+ * ParamRead/ParamWrite, the help texts, the tools.
  *
- * A config is plain data owned by the caller.  It is validated once, when a
- * module is initialised from it; the modules never re-check it per step.
+ * A setting has ONE range, in the table (epac_param_info), checked by
+ * epac_param_in_range(); epac_settings_set() checks a single value with it and
+ * epac_settings_validate() checks every value with it plus the couplings
+ * between values (f_M >= f_m, the stability bounds).  A config is plain data
+ * owned by the caller; it is validated once, when a module is initialised
+ * from it, and the modules never re-check it per step.
  */
 #ifndef EPAC_PARAMS_H
 #define EPAC_PARAMS_H
@@ -45,8 +50,8 @@ typedef struct {
     float alpha_hat0;       /**< α̂ after init/reset [-] (project choice: 0) */
     float ko_sign;          /**< sign of the k_o e_o injection in eq. (14) [-]:
                                  +1 (default) as the paper's error equation
-                                 and Lyapunov argument need, -1 as printed
-                                 (MODEL.md); see README "The k_o sign" */
+                                 and Lyapunov argument need, -1 as printed;
+                                 see README "The k_o sign" */
 } epac_gains_f32_t;
 
 /** Everything the compensator needs. */
@@ -55,15 +60,35 @@ typedef struct {
     epac_gains_f32_t gains; /**< observer/controller/adaptation gains */
     float dt_s;             /**< nominal control period [s] (1/rate) */
     float force_max_n;      /**< |u| limit [N]; 0 = no limit (as in the paper) */
+    float v_max_m_per_s;    /**< velocity limit V_M [m/s]: set-points beyond it
+                                 are refused, |v| beyond EPAC_OVERSPEED_FACTOR
+                                 times it faults the drive, and the stability
+                                 bounds of validation assume |v| <= it */
     epac_mode_t mode;       /**< control law */
 } epac_config_f32_t;
 
-/** Fill cfg with the paper's Tables 1 and 2, v_s = 1e-3 m/s, k_ba = 0.7169,
- *  1 kHz, no force limit, adaptive mode. */
-void epac_config_default_f32(epac_config_f32_t *cfg);
+/** Drive settings besides the compensator config. */
+typedef struct {
+    uint8_t node_id;        /**< CAN node id, 1..62 */
+    uint32_t watchdog_ms;   /**< SetVelocity timeout while enabled [ms], 0 = off */
+    uint32_t heartbeat_ms;  /**< heartbeat period [ms] */
+    float telemetry_hz;     /**< telemetry rate [Hz], 0 = off, at most 1/dt */
+} epac_drive_config_t;
 
-/** Named parameters.  The numeric ids are part of the CAN protocol: append
- *  new ones, never renumber. */
+/** The whole configuration of a drive. */
+typedef struct {
+    epac_config_f32_t comp;    /**< the compensator's config */
+    epac_drive_config_t drive; /**< the drive's settings */
+} epac_settings_t;
+
+/** |v| above EPAC_OVERSPEED_FACTOR * v_max faults the drive (Overspeed); the
+ *  margin lets a loop that tracks a set-point at v_max overshoot a little. */
+#define EPAC_OVERSPEED_FACTOR 1.25f
+
+/** Named parameters.  The numeric ids are part of the CAN protocol (the
+ *  ParamId signal of firmware/protocol/epac.dbc): append new ones, never
+ *  renumber.  1..EPAC_PARAM_COUNT-1 are the compensator's (they re-initialise
+ *  it when written), EPAC_PARAM_DRIVE_FIRST.. the drive's. */
 typedef enum {
     EPAC_PARAM_NONE = 0,
     EPAC_PARAM_MASS = 1,
@@ -84,16 +109,47 @@ typedef enum {
     EPAC_PARAM_FORCE_MAX = 16,
     EPAC_PARAM_MODE = 17,
     EPAC_PARAM_KO_SIGN = 18,
-    EPAC_PARAM_COUNT
+    EPAC_PARAM_V_MAX = 19,
+    EPAC_PARAM_COUNT,               /**< one past the compensator's ids */
+    EPAC_PARAM_DRIVE_FIRST = 32,
+    EPAC_PARAM_WATCHDOG_MS = 32,
+    EPAC_PARAM_TELEMETRY_HZ = 33,
+    EPAC_PARAM_HEARTBEAT_MS = 34,
+    EPAC_PARAM_NODE_ID = 35,
+    EPAC_PARAM_DRIVE_END,           /**< one past the drive's ids */
+    EPAC_PARAM_ID_LIMIT = 256       /**< ids are 8-bit on the bus */
 } epac_param_id_t;
 
-/** Description of one parameter. */
+/** Flags of a parameter (epac_param_info_t.flags). */
+#define EPAC_PF_INTEGER   0x01u /**< whole numbers only */
+#define EPAC_PF_MIN_EXCL  0x02u /**< value > min (else value >= min) */
+#define EPAC_PF_ZERO_OFF  0x04u /**< 0 is also allowed and means "off" */
+#define EPAC_PF_READ_ONLY 0x08u /**< not writable over CAN (the port's choice) */
+#define EPAC_PF_DRIVE     0x10u /**< a drive setting, not the compensator's */
+#define EPAC_PF_MAX_EXCL  0x20u /**< value < max (else value <= max) */
+#define EPAC_PF_SIGN      0x40u /**< exactly -1 or +1 */
+#define EPAC_PF_POSITIVE  0x80u /**< must be > 0: a value <= 0 is EPAC_ERR_NOT_POSITIVE */
+
+/** Description of one parameter, with its one range. */
 typedef struct {
     epac_param_id_t id;     /**< numeric id (CAN) */
     const char *name;       /**< short name used by --set and the tools */
     const char *unit;       /**< SI unit ("kg", "N/m", "-") */
     const char *doc;        /**< one line: what it is, where it comes from */
+    float min;              /**< lower end of the range (see EPAC_PF_MIN_EXCL) */
+    float max;              /**< upper end of the range, inclusive */
+    uint8_t flags;          /**< EPAC_PF_* */
 } epac_param_info_t;
+
+/** Fill cfg with the paper's Tables 1 and 2 (epac_defaults.h), 1 kHz, no
+ *  force limit, v_max EPAC_DEFAULT_V_MAX, adaptive mode. */
+void epac_config_default_f32(epac_config_f32_t *cfg);
+
+/** Defaults: node 1, watchdog 100 ms, heartbeat 100 ms, telemetry 100 Hz. */
+void epac_drive_config_default(epac_drive_config_t *dcfg);
+
+/** Both of the above. */
+void epac_settings_default(epac_settings_t *s);
 
 /** Table entry for id, or NULL when id is not a parameter. */
 const epac_param_info_t *epac_param_info(epac_param_id_t id);
@@ -101,30 +157,63 @@ const epac_param_info_t *epac_param_info(epac_param_id_t id);
 /** Id of the parameter called name, or EPAC_PARAM_NONE. */
 epac_param_id_t epac_param_find(const char *name);
 
-/** Read parameter id of cfg into *value (mode as 0/1/2). */
+/** Is value allowed for the parameter on its own (finite, in the table's
+ *  range, whole where it must be)?  Couplings are validate's job. */
+bool epac_param_in_range(const epac_param_info_t *info, float value);
+
+/** Read parameter id of cfg (compensator ids only; mode as 0/1/2). */
 epac_status_t epac_param_get_f32(const epac_config_f32_t *cfg,
                                  epac_param_id_t id, float *value);
 
-/** Write value into parameter id of cfg.  Only the single value is checked
- *  here (finite; mode an integer 0..2); run epac_config_validate_f32 on the
- *  whole config before using it, since limits couple fields (f_M >= f_m). */
+/** Write value into compensator parameter id of cfg.  The single value is
+ *  checked against its range (EPAC_ERR_NOT_FINITE, EPAC_ERR_RANGE); run
+ *  epac_config_validate_f32 on the whole config before using it. */
 epac_status_t epac_param_set_f32(epac_config_f32_t *cfg, epac_param_id_t id,
                                  float value);
 
+/** Read any parameter (compensator or drive) of s. */
+epac_status_t epac_settings_get(const epac_settings_t *s, epac_param_id_t id,
+                                float *value);
+
+/** Write any parameter of s, the single value checked against its range;
+ *  EPAC_ERR_UNKNOWN_PARAM when id is none.  Validate s before use. */
+epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float value);
+
 /**
- * Validate a whole config.  Returns EPAC_OK, or the first problem found with
- * *bad_param naming the field (bad_param may be NULL):
+ * Validate a compensator config.  Returns EPAC_OK, or the first problem found
+ * with *bad_param naming the field (bad_param may be NULL):
  *  - EPAC_ERR_NOT_FINITE   any field NaN or Inf;
- *  - EPAC_ERR_NOT_POSITIVE m, σ0, σ1, σ2, f_m, v_s, k, k_o, γ or dt <= 0;
+ *  - EPAC_ERR_NOT_POSITIVE a field that must be > 0 (EPAC_PF_POSITIVE) is not;
+ *  - EPAC_ERR_RANGE        any other value outside its table range (k_ba in
+ *                          (0, 1), ko_sign exactly -1 or +1, mode 0..2, ...);
  *  - EPAC_ERR_ORDER        f_M < f_m (names fs);
- *  - EPAC_ERR_RANGE        k_ba outside (0, 1), force_max < 0, mode unknown,
- *                          ko_sign not exactly -1 or +1;
- *  - EPAC_ERR_UNSTABLE     L makes A - Lc non-Hurwitz (names l1 or l2), or
- *                          k*dt > 1, too slow a rate for the gain (names dt).
- * With A - Lc = [[-(σ1+σ2)/m - l1, -σ0/m], [1 - l2, 0]] Hurwitz means trace < 0
- * and det = σ0 (1 - l2) / m > 0, i.e. l1 > -(σ1+σ2)/m and l2 < 1.
+ *  - EPAC_ERR_UNSTABLE     a stability bound fails:
+ *      * A - Lc Hurwitz: trace < 0 and det = σ0 (1 - l2) / m > 0, i.e.
+ *        l1 > -(σ1+σ2)/m (names l1) and l2 < 1 (names l2);
+ *      * the sampled velocity loop: k dt <= 1 (names dt);
+ *      * the observer's accuracy limit (epac_observer.h): dt |M(q)|_inf <= 2
+ *        at |v| = v_max, α̂ = 1 (names dt);
+ *      * the sampled adaptation loop (epac_adapt.h):
+ *        dt γ (σ1/m)^2 φ_max^2 < k with φ_max = f_M v_max / f_m, the largest
+ *        |ẑ v / z_ss(v)| for |v| <= v_max (names gamma).
  */
 epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
                                        epac_param_id_t *bad_param);
+
+/** Validate drive settings against the period dt_s: every value in its
+ *  range, telemetry at most one sample per control period.  EPAC_OK or
+ *  EPAC_ERR_RANGE / EPAC_ERR_NOT_FINITE with *bad_param naming it. */
+epac_status_t epac_drive_config_validate(const epac_drive_config_t *dcfg, float dt_s,
+                                         epac_param_id_t *bad_param);
+
+/** Both validations, compensator first. */
+epac_status_t epac_settings_validate(const epac_settings_t *s, epac_param_id_t *bad_param);
+
+/** The adaptation loop number N_a = dt γ (σ1/m)^2 φ_max^2 / k of a config
+ *  (validation needs N_a < 1; see epac_config_validate_f32). */
+float epac_config_adapt_loop_number(const epac_config_f32_t *cfg);
+
+/** The observer's dt |M(q_max)|_inf (validation needs <= 2). */
+float epac_config_observer_step_number(const epac_config_f32_t *cfg);
 
 #endif /* EPAC_PARAMS_H */

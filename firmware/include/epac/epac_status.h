@@ -1,7 +1,7 @@
 /*
  * epac_status.h - status codes shared by the firmware, the HAL and the ports.
  *
- * Two kinds of failure (STYLE.md): runtime or input faults are returned as an
+ * Two kinds of failure: runtime or input faults are returned as an
  * epac_status_t that the caller must handle; programmer bugs (a NULL instance,
  * a step before init) trip EPAC_ASSERT, which calls the port's
  * epac_hal_assert_failed().
@@ -24,6 +24,8 @@ typedef enum {
     EPAC_ERR_BUSY,          /**< a queue is full (non-blocking send) */
     EPAC_ERR_EMPTY,         /**< nothing to receive (non-blocking receive) */
     EPAC_ERR_STATE,         /**< refused in the current state */
+    EPAC_ERR_READ_ONLY,     /**< the parameter cannot be written from outside */
+    EPAC_ERR_OVERSPEED,     /**< |v| beyond the velocity limit; 0 N commanded */
     EPAC_STATUS_COUNT
 } epac_status_t;
 

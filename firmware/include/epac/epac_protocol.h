@@ -1,0 +1,95 @@
+/*
+ * epac_protocol.h - the drive's CAN protocol layer (firmware/protocol/
+ * epac.dbc): it only translates.  A received frame is validated (id space,
+ * DLC, command value, NaN/Inf, the DBC's signal ranges) and turned into a
+ * call of the drive's API (epac_drive.h), whose answer decides whether the
+ * frame counts as accepted or as refused, and why; a refused frame is never
+ * applied.  The periodic and answer frames are packed from the drive's
+ * status snapshot.  The state machine lives in the drive, the transmit queue
+ * in epac_txq.h; packing and unpacking use the C codec that cantools
+ * generates from the DBC at build time (epac_can.h), and every signal range
+ * the layer clamps to or checks comes from the DBC (epac_can_limits.h).
+ *
+ * Id space: frame id = node_id << 5 | cmd_id, node 1..62, 63 = broadcast.
+ */
+#ifndef EPAC_PROTOCOL_H
+#define EPAC_PROTOCOL_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include "epac_hal.h"
+
+/** Protocol command ids (low 5 bits of the frame id). */
+enum {
+    EPAC_CMD_COMMAND = 0,
+    EPAC_CMD_SET_VELOCITY = 1,
+    EPAC_CMD_HEARTBEAT = 2,
+    EPAC_CMD_PARAM_READ = 3,
+    EPAC_CMD_PARAM_WRITE = 4,
+    EPAC_CMD_PARAM_RESPONSE = 5,
+    EPAC_CMD_VERSION_QUERY = 6,
+    EPAC_CMD_VERSION = 7,
+    EPAC_CMD_TELEMETRY_A = 8,
+    EPAC_CMD_TELEMETRY_B = 9,
+    EPAC_CMD_TELEMETRY_C = 10,
+};
+#define EPAC_NODE_BROADCAST 63u
+#define EPAC_CAN_ID(node, cmd) ((uint32_t)(((uint32_t)(node) << 5) | (uint32_t)(cmd)))
+
+/** ParamResponse Status values. */
+typedef enum {
+    EPAC_PSTATUS_OK = 0,
+    EPAC_PSTATUS_UNKNOWN_ID = 1,
+    EPAC_PSTATUS_OUT_OF_RANGE = 2,
+    EPAC_PSTATUS_REFUSED_IN_STATE = 3,
+    EPAC_PSTATUS_READ_ONLY = 4,
+} epac_param_status_t;
+
+/** Heartbeat flag bits (the order of the flag signals in the DBC). */
+#define EPAC_HBF_RX_REJECTED 0x01u  /**< a received frame was refused */
+#define EPAC_HBF_TX_OVERFLOW 0x02u  /**< the transmit queue dropped a frame */
+#define EPAC_HBF_SATURATED 0x04u    /**< the force limit clipped */
+#define EPAC_HBF_ADAPT_FROZEN 0x08u /**< anti-windup held α̂ */
+#define EPAC_HBF_PARAM_REFUSED 0x20u /**< a parameter access was refused */
+
+/** Receive counters.  Invariants: frames = accepted + rejected + ignored +
+ *  error_frames; rejected = the sum of the rej_ counters. */
+typedef struct {
+    uint32_t rx_frames;        /**< frames taken from the HAL */
+    uint32_t rx_accepted;      /**< frames addressed to us and applied */
+    uint32_t rx_rejected;      /**< frames addressed to us and refused */
+    uint32_t rx_ignored;       /**< frames for other nodes / extended ids */
+    uint32_t rx_error_frames;  /**< error frames seen */
+    uint32_t rej_dlc;          /**< ... refused: wrong DLC */
+    uint32_t rej_unknown;      /**< ... refused: unknown command, cmd id, parameter */
+    uint32_t rej_not_finite;   /**< ... refused: NaN or Inf */
+    uint32_t rej_range;        /**< ... refused: value out of range */
+    uint32_t rej_state;        /**< ... refused: not allowed in this state */
+} epac_proto_counters_t;
+
+/** The layer's own state. */
+typedef struct {
+    epac_proto_counters_t counters; /**< receive diagnostics */
+    uint16_t hb_flags;         /**< EPAC_HBF_* collected since the last heartbeat */
+    uint8_t hb_counter;        /**< Heartbeat Counter of the next heartbeat */
+    uint8_t telemetry_seq;     /**< Seq of the next telemetry sample */
+} epac_protocol_t;
+
+struct epac_drive;
+struct epac_drive_status;
+
+/** Counters and sequence numbers to 0. */
+void epac_protocol_init(epac_protocol_t *p);
+
+/** Handle one received frame for drive d: ignore it (another node, an
+ *  extended id), count an error frame, or validate it and call the drive;
+ *  count the outcome; answer parameter accesses and version queries. */
+void epac_protocol_receive(struct epac_drive *d, const epac_can_frame_t *f);
+
+/** Queue TelemetryA/B/C of one sample (one Seq) from the snapshot. */
+void epac_protocol_queue_telemetry(struct epac_drive *d, const struct epac_drive_status *st);
+
+/** Queue a Heartbeat from the snapshot; the collected flags start afresh. */
+void epac_protocol_queue_heartbeat(struct epac_drive *d, const struct epac_drive_status *st);
+
+#endif /* EPAC_PROTOCOL_H */

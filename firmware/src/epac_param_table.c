@@ -1,0 +1,225 @@
+/*
+ * epac_param_table.c - the one table of named parameters (compensator and
+ * drive), each with its one range; get/set over a whole epac_settings_t; the
+ * drive settings' defaults and validation (see epac_params.h).
+ */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+#include "epac/epac_config.h"
+#include "epac/epac_defaults.h"
+#include "epac/epac_params.h"
+
+#define POS (EPAC_PF_MIN_EXCL | EPAC_PF_POSITIVE)     /* a range (0, max] */
+#define BIG 1.0e9f                 /* upper end where physics sets none */
+
+static const epac_param_info_t comp_table[EPAC_PARAM_COUNT] = {
+    [EPAC_PARAM_NONE] = {EPAC_PARAM_NONE, NULL, NULL, NULL, 0.0f, 0.0f, 0u},
+    [EPAC_PARAM_MASS] = {EPAC_PARAM_MASS, "m", "kg", "moving mass (Table 1)", 0.0f, 1.0e6f, POS},
+    [EPAC_PARAM_SIGMA0] = {EPAC_PARAM_SIGMA0, "sigma0", "N/m", "bristle stiffness σ0 (Table 1)",
+                           0.0f, BIG, POS},
+    [EPAC_PARAM_SIGMA1] = {EPAC_PARAM_SIGMA1, "sigma1", "N*s/m", "bristle damping σ1 (Table 1)",
+                           0.0f, BIG, POS},
+    [EPAC_PARAM_SIGMA2] = {EPAC_PARAM_SIGMA2, "sigma2", "N*s/m",
+                           "viscous coefficient σ2 (Table 1)", 0.0f, BIG, POS},
+    [EPAC_PARAM_FC] = {EPAC_PARAM_FC, "fc", "N", "Coulomb level f_m (Table 1)", 0.0f, BIG, POS},
+    [EPAC_PARAM_FS] = {EPAC_PARAM_FS, "fs", "N", "static level f_M >= f_m (Table 1)",
+                       0.0f, BIG, 0u},
+    [EPAC_PARAM_VS] = {EPAC_PARAM_VS, "vs", "m/s", "Stribeck velocity v_s, eq. (23)",
+                       0.0f, 1.0e3f, POS},
+    [EPAC_PARAM_KBA] = {EPAC_PARAM_KBA, "kba", "-", "z_ba/z_ss in (0,1), eq. (24)", 0.0f, 1.0f,
+                        EPAC_PF_MIN_EXCL | EPAC_PF_MAX_EXCL},
+    [EPAC_PARAM_L1] = {EPAC_PARAM_L1, "l1", "1/s", "observer gain L(1) (Table 2)",
+                       -1.0e6f, 1.0e6f, 0u},
+    [EPAC_PARAM_L2] = {EPAC_PARAM_L2, "l2", "-", "observer gain L(2) < 1 (Table 2)",
+                       -1.0e6f, 1.0e6f, 0u},
+    [EPAC_PARAM_K] = {EPAC_PARAM_K, "k", "1/s", "velocity error gain (Table 2)", 0.0f, 1.0e6f, POS},
+    [EPAC_PARAM_KO] = {EPAC_PARAM_KO, "ko", "-", "observer injection gain k_o (Table 2)",
+                       0.0f, 1.0e6f, POS},
+    [EPAC_PARAM_GAMMA] = {EPAC_PARAM_GAMMA, "gamma", "s/m^2", "adaptation gain γ (Table 2)",
+                          0.0f, BIG, POS},
+    [EPAC_PARAM_ALPHA_HAT0] = {EPAC_PARAM_ALPHA_HAT0, "alpha_hat0", "-", "α̂ after reset",
+                               -100.0f, 100.0f, 0u},
+    [EPAC_PARAM_DT] = {EPAC_PARAM_DT, "dt", "s", "control period (the port's timer), k*dt <= 1",
+                       1.0e-5f, 0.1f, EPAC_PF_READ_ONLY | EPAC_PF_POSITIVE},
+    [EPAC_PARAM_FORCE_MAX] = {EPAC_PARAM_FORCE_MAX, "force_max", "N",
+                              "force limit, 0 = none, else 1e-3..1e7", 1.0e-3f, 1.0e7f,
+                              EPAC_PF_ZERO_OFF},
+    [EPAC_PARAM_MODE] = {EPAC_PARAM_MODE, "mode", "-", "0 adaptive, 1 viscous, 2 none", 0.0f,
+                         (float)(EPAC_MODE_COUNT - 1), EPAC_PF_INTEGER},
+    [EPAC_PARAM_KO_SIGN] = {EPAC_PARAM_KO_SIGN, "ko_sign", "-",
+                            "k_o e_o sign in eq. (14): +1 (default, stable), -1 as printed",
+                            -1.0f, 1.0f, EPAC_PF_SIGN},
+    [EPAC_PARAM_V_MAX] = {EPAC_PARAM_V_MAX, "v_max", "m/s",
+                          "velocity limit: set-points beyond refused, 1.25x faults",
+                          0.0f, 1000.0f, POS},
+};
+
+static const epac_param_info_t drive_table[EPAC_PARAM_DRIVE_END - EPAC_PARAM_DRIVE_FIRST] = {
+    [EPAC_PARAM_WATCHDOG_MS - EPAC_PARAM_DRIVE_FIRST] = {
+        EPAC_PARAM_WATCHDOG_MS, "watchdog_ms", "ms",
+        "SetVelocity watchdog while enabled, 0 = off, else 1..60000", 1.0f, 60000.0f,
+        EPAC_PF_DRIVE | EPAC_PF_INTEGER | EPAC_PF_ZERO_OFF},
+    [EPAC_PARAM_TELEMETRY_HZ - EPAC_PARAM_DRIVE_FIRST] = {
+        EPAC_PARAM_TELEMETRY_HZ, "telemetry_hz", "Hz",
+        "telemetry rate, 0 = off, else 0.01 .. the control rate", 0.01f, 1.0e5f,
+        EPAC_PF_DRIVE | EPAC_PF_ZERO_OFF},
+    [EPAC_PARAM_HEARTBEAT_MS - EPAC_PARAM_DRIVE_FIRST] = {
+        EPAC_PARAM_HEARTBEAT_MS, "heartbeat_ms", "ms", "heartbeat period, 10..10000",
+        10.0f, 10000.0f, EPAC_PF_DRIVE | EPAC_PF_INTEGER},
+    [EPAC_PARAM_NODE_ID - EPAC_PARAM_DRIVE_FIRST] = {
+        EPAC_PARAM_NODE_ID, "node_id", "-", "CAN node id 1..62 (63 is the broadcast)",
+        1.0f, 62.0f, EPAC_PF_DRIVE | EPAC_PF_INTEGER | EPAC_PF_READ_ONLY},
+};
+
+#undef POS
+#undef BIG
+
+void epac_drive_config_default(epac_drive_config_t *dcfg)
+{
+    EPAC_ASSERT(dcfg != NULL);
+    dcfg->node_id = (uint8_t)EPAC_DEFAULT_NODE_ID;
+    dcfg->watchdog_ms = (uint32_t)EPAC_DEFAULT_WATCHDOG_MS;
+    dcfg->heartbeat_ms = (uint32_t)EPAC_DEFAULT_HEARTBEAT_MS;
+    dcfg->telemetry_hz = (float)EPAC_DEFAULT_TELEMETRY_HZ;
+}
+
+void epac_settings_default(epac_settings_t *s)
+{
+    EPAC_ASSERT(s != NULL);
+    epac_config_default_f32(&s->comp);
+    epac_drive_config_default(&s->drive);
+}
+
+const epac_param_info_t *epac_param_info(epac_param_id_t id)
+{
+    const int i = (int)id;
+    if (i > (int)EPAC_PARAM_NONE && i < (int)EPAC_PARAM_COUNT) {
+        return &comp_table[i];
+    }
+    if (i >= (int)EPAC_PARAM_DRIVE_FIRST && i < (int)EPAC_PARAM_DRIVE_END) {
+        return &drive_table[i - (int)EPAC_PARAM_DRIVE_FIRST];
+    }
+    return NULL;
+}
+
+epac_param_id_t epac_param_find(const char *name)
+{
+    if (name == NULL) {
+        return EPAC_PARAM_NONE;
+    }
+    for (int i = 1; i < (int)EPAC_PARAM_DRIVE_END; i++) {
+        const epac_param_info_t *info = epac_param_info((epac_param_id_t)i);
+        if (info != NULL && strcmp(info->name, name) == 0) {
+            return (epac_param_id_t)i;
+        }
+    }
+    return EPAC_PARAM_NONE;
+}
+
+bool epac_param_in_range(const epac_param_info_t *info, float value)
+{
+    EPAC_ASSERT(info != NULL);
+    if (!isfinite(value)) {
+        return false;
+    }
+    if ((info->flags & EPAC_PF_ZERO_OFF) != 0u && value == 0.0f) {
+        return true;
+    }
+    if ((info->flags & EPAC_PF_SIGN) != 0u) {
+        return value == 1.0f || value == -1.0f;
+    }
+    if ((info->flags & EPAC_PF_INTEGER) != 0u && value != floorf(value)) {
+        return false;
+    }
+    const bool lo_ok = ((info->flags & EPAC_PF_MIN_EXCL) != 0u) ? (value > info->min)
+                                                                 : (value >= info->min);
+    const bool hi_ok = ((info->flags & EPAC_PF_MAX_EXCL) != 0u) ? (value < info->max)
+                                                                 : (value <= info->max);
+    return lo_ok && hi_ok;
+}
+
+static bool is_drive_param(epac_param_id_t id)
+{
+    return (int)id >= (int)EPAC_PARAM_DRIVE_FIRST && (int)id < (int)EPAC_PARAM_DRIVE_END;
+}
+
+epac_status_t epac_settings_get(const epac_settings_t *s, epac_param_id_t id, float *value)
+{
+    EPAC_ASSERT(s != NULL && value != NULL);
+    if (!is_drive_param(id)) {
+        return epac_param_get_f32(&s->comp, id, value);
+    }
+    const epac_drive_config_t *d = &s->drive;
+    switch (id) {
+    case EPAC_PARAM_WATCHDOG_MS:  *value = (float)d->watchdog_ms; break;
+    case EPAC_PARAM_TELEMETRY_HZ: *value = d->telemetry_hz; break;
+    case EPAC_PARAM_HEARTBEAT_MS: *value = (float)d->heartbeat_ms; break;
+    case EPAC_PARAM_NODE_ID:      *value = (float)d->node_id; break;
+    default:                      return EPAC_ERR_UNKNOWN_PARAM;
+    }
+    return EPAC_OK;
+}
+
+epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float value)
+{
+    EPAC_ASSERT(s != NULL);
+    if (!is_drive_param(id)) {
+        return epac_param_set_f32(&s->comp, id, value);
+    }
+    const epac_param_info_t *info = epac_param_info(id);
+    if (!isfinite(value)) {
+        return EPAC_ERR_NOT_FINITE;
+    }
+    if (!epac_param_in_range(info, value)) {
+        return EPAC_ERR_RANGE;
+    }
+    /* in range, so whole numbers convert exactly */
+    epac_drive_config_t *d = &s->drive;
+    switch (id) {
+    case EPAC_PARAM_WATCHDOG_MS:  d->watchdog_ms = (uint32_t)value; break;
+    case EPAC_PARAM_TELEMETRY_HZ: d->telemetry_hz = value; break;
+    case EPAC_PARAM_HEARTBEAT_MS: d->heartbeat_ms = (uint32_t)value; break;
+    case EPAC_PARAM_NODE_ID:      d->node_id = (uint8_t)value; break;
+    default:                      return EPAC_ERR_UNKNOWN_PARAM;
+    }
+    return EPAC_OK;
+}
+
+epac_status_t epac_drive_config_validate(const epac_drive_config_t *dcfg, float dt_s,
+                                         epac_param_id_t *bad_param)
+{
+    EPAC_ASSERT(dcfg != NULL);
+    epac_settings_t s;
+    s.drive = *dcfg;
+    epac_status_t st = EPAC_OK;
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    for (int i = (int)EPAC_PARAM_DRIVE_FIRST; i < (int)EPAC_PARAM_DRIVE_END; i++) {
+        float v = 0.0f;
+        (void)epac_settings_get(&s, (epac_param_id_t)i, &v);
+        if (!epac_param_in_range(epac_param_info((epac_param_id_t)i), v)) {
+            st = isfinite(v) ? EPAC_ERR_RANGE : EPAC_ERR_NOT_FINITE;
+            bad = (epac_param_id_t)i;
+            break;
+        }
+    }
+    /* at most one telemetry sample per control period */
+    if (st == EPAC_OK && !(dcfg->telemetry_hz * dt_s <= 1.0f + 1.0e-6f)) {
+        st = EPAC_ERR_RANGE;
+        bad = EPAC_PARAM_TELEMETRY_HZ;
+    }
+    if (bad_param != NULL) {
+        *bad_param = bad;
+    }
+    return st;
+}
+
+epac_status_t epac_settings_validate(const epac_settings_t *s, epac_param_id_t *bad_param)
+{
+    EPAC_ASSERT(s != NULL);
+    const epac_status_t st = epac_config_validate_f32(&s->comp, bad_param);
+    if (st != EPAC_OK) {
+        return st;
+    }
+    return epac_drive_config_validate(&s->drive, s->comp.dt_s, bad_param);
+}

@@ -1,0 +1,295 @@
+/*
+ * epac_protocol.c - frames in, drive calls out; snapshot in, frames out (see
+ * epac_protocol.h).  The codec (epac_can.h) and the signal ranges
+ * (epac_can_limits.h) are generated from firmware/protocol/epac.dbc.
+ */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+#include "epac/epac_config.h"
+#include "epac/epac_drive.h"
+#include "epac/epac_protocol.h"
+#include "epac/epac_version.h"
+#include "epac_can.h"
+#include "epac_can_limits.h"
+
+/* Why a frame was refused (or RX_OK). */
+typedef enum { RX_OK, RX_DLC, RX_UNKNOWN, RX_NOT_FINITE, RX_RANGE, RX_STATE } rx_result_t;
+
+void epac_protocol_init(epac_protocol_t *p)
+{
+    EPAC_ASSERT(p != NULL);
+    memset(p, 0, sizeof(*p));
+}
+
+static epac_can_frame_t frame_for(const epac_drive_t *d, unsigned cmd, uint8_t dlc)
+{
+    epac_can_frame_t f;
+    memset(&f, 0, sizeof(f));
+    f.id = EPAC_CAN_ID(d->dcfg.node_id, cmd);
+    f.dlc = dlc;
+    return f;
+}
+
+static void push(epac_drive_t *d, epac_txq_prio_t prio, const epac_can_frame_t *f)
+{
+    if (!epac_txq_push(&d->txq, prio, f)) {
+        d->proto.hb_flags |= EPAC_HBF_TX_OVERFLOW;
+    }
+}
+
+/* A drive status -> a refusal reason of the frame that asked for it. */
+static rx_result_t rx_result(epac_status_t st)
+{
+    switch (st) {
+    case EPAC_OK:               return RX_OK;
+    case EPAC_ERR_NOT_FINITE:   return RX_NOT_FINITE;
+    case EPAC_ERR_STATE:        return RX_STATE;
+    case EPAC_ERR_READ_ONLY:    return RX_STATE;
+    case EPAC_ERR_UNKNOWN_PARAM: return RX_UNKNOWN;
+    default:                    return RX_RANGE;
+    }
+}
+
+static epac_param_status_t param_status(epac_status_t st)
+{
+    switch (st) {
+    case EPAC_OK:                return EPAC_PSTATUS_OK;
+    case EPAC_ERR_UNKNOWN_PARAM: return EPAC_PSTATUS_UNKNOWN_ID;
+    case EPAC_ERR_STATE:         return EPAC_PSTATUS_REFUSED_IN_STATE;
+    case EPAC_ERR_READ_ONLY:     return EPAC_PSTATUS_READ_ONLY;
+    default:                     return EPAC_PSTATUS_OUT_OF_RANGE;
+    }
+}
+
+/* ParamResponse with the value now in force (0 for an unknown id). */
+static void send_param_response(epac_drive_t *d, uint8_t id, epac_status_t st, uint8_t op)
+{
+    struct epac_can_param_response_t msg;
+    (void)epac_can_param_response_init(&msg);
+    float value = 0.0f;
+    (void)epac_drive_param_read(d, (epac_param_id_t)id, &value);
+    msg.param_id = id;
+    msg.status = (uint8_t)param_status(st);
+    msg.op = op;
+    msg.value = value;
+    epac_can_frame_t f = frame_for(d, EPAC_CMD_PARAM_RESPONSE, EPAC_CAN_PARAM_RESPONSE_LENGTH);
+    (void)epac_can_param_response_pack(f.data, &msg, sizeof(f.data));
+    push(d, EPAC_TXQ_HIGH, &f);
+    if (st != EPAC_OK) {
+        d->proto.hb_flags |= EPAC_HBF_PARAM_REFUSED;
+    }
+}
+
+static void send_version(epac_drive_t *d)
+{
+    struct epac_can_version_t msg;
+    (void)epac_can_version_init(&msg);
+    msg.fw_major = EPAC_FW_VERSION_MAJOR;
+    msg.fw_minor = EPAC_FW_VERSION_MINOR;
+    msg.fw_patch = EPAC_FW_VERSION_PATCH;
+    msg.protocol_version = EPAC_PROTOCOL_VERSION;
+    msg.node_id = d->dcfg.node_id;
+    msg.numeric = EPAC_CAN_VERSION_NUMERIC_FLOAT32_CHOICE;
+    msg.device_type = EPAC_DEVICE_TYPE;
+    epac_can_frame_t f = frame_for(d, EPAC_CMD_VERSION, EPAC_CAN_VERSION_LENGTH);
+    (void)epac_can_version_pack(f.data, &msg, sizeof(f.data));
+    push(d, EPAC_TXQ_HIGH, &f);
+}
+
+static rx_result_t rx_command(epac_drive_t *d, const epac_can_frame_t *f)
+{
+    if (f->dlc != EPAC_CAN_COMMAND_LENGTH) {
+        return RX_DLC;
+    }
+    struct epac_can_command_t msg;
+    (void)epac_can_command_unpack(&msg, f->data, f->dlc);
+    if (!epac_can_command_command_is_in_range(msg.command)) {
+        return RX_UNKNOWN;   /* no such command */
+    }
+    const epac_status_t st = epac_drive_command(d, (epac_drive_cmd_t)msg.command);
+    return (st == EPAC_ERR_RANGE) ? RX_UNKNOWN : rx_result(st);
+}
+
+static rx_result_t rx_set_velocity(epac_drive_t *d, const epac_can_frame_t *f)
+{
+    if (f->dlc != EPAC_CAN_SET_VELOCITY_LENGTH) {
+        return RX_DLC;
+    }
+    struct epac_can_set_velocity_t msg;
+    (void)epac_can_set_velocity_unpack(&msg, f->data, f->dlc);
+    if (!isfinite(msg.vd) || !isfinite(msg.vd_dot)) {
+        return RX_NOT_FINITE;
+    }
+    if (!epac_can_set_velocity_vd_is_in_range(msg.vd) ||
+        !epac_can_set_velocity_vd_dot_is_in_range(msg.vd_dot)) {
+        return RX_RANGE;
+    }
+    return rx_result(epac_drive_set_velocity(d, msg.vd, msg.vd_dot));
+}
+
+static rx_result_t rx_param_read(epac_drive_t *d, const epac_can_frame_t *f)
+{
+    if (f->dlc != EPAC_CAN_PARAM_READ_LENGTH) {
+        return RX_DLC;
+    }
+    struct epac_can_param_read_t msg;
+    (void)epac_can_param_read_unpack(&msg, f->data, f->dlc);
+    float value = 0.0f;
+    const epac_status_t st = epac_drive_param_read(d, (epac_param_id_t)msg.param_id, &value);
+    send_param_response(d, msg.param_id, st, EPAC_CAN_PARAM_RESPONSE_OP_READ_CHOICE);
+    return rx_result(st);
+}
+
+static rx_result_t rx_param_write(epac_drive_t *d, const epac_can_frame_t *f)
+{
+    if (f->dlc != EPAC_CAN_PARAM_WRITE_LENGTH) {
+        return RX_DLC;
+    }
+    struct epac_can_param_write_t msg;
+    (void)epac_can_param_write_unpack(&msg, f->data, f->dlc);
+    const epac_status_t st =
+        epac_drive_param_write(d, (epac_param_id_t)msg.param_id, msg.value, NULL);
+    send_param_response(d, msg.param_id, st, EPAC_CAN_PARAM_RESPONSE_OP_WRITE_CHOICE);
+    if (st == EPAC_ERR_STATE || st == EPAC_ERR_READ_ONLY || st == EPAC_ERR_UNKNOWN_PARAM) {
+        return rx_result(st);
+    }
+    /* a value the drive refused: not finite, or out of range or unstable */
+    return (st == EPAC_OK) ? RX_OK : (isfinite(msg.value) ? RX_RANGE : RX_NOT_FINITE);
+}
+
+static rx_result_t rx_frame(epac_drive_t *d, const epac_can_frame_t *f, unsigned cmd,
+                            bool broadcast)
+{
+    if (f->dlc > 8u) {
+        return RX_DLC;
+    }
+    if ((f->flags & EPAC_CAN_FLAG_RTR) != 0u) {
+        return RX_UNKNOWN;
+    }
+    if (broadcast && cmd != EPAC_CMD_COMMAND) {
+        return RX_UNKNOWN;   /* only the Command may be broadcast */
+    }
+    switch (cmd) {
+    case EPAC_CMD_COMMAND:      return rx_command(d, f);
+    case EPAC_CMD_SET_VELOCITY: return rx_set_velocity(d, f);
+    case EPAC_CMD_PARAM_READ:   return rx_param_read(d, f);
+    case EPAC_CMD_PARAM_WRITE:  return rx_param_write(d, f);
+    case EPAC_CMD_VERSION_QUERY:
+        if (f->dlc != EPAC_CAN_VERSION_QUERY_LENGTH) {
+            return RX_DLC;
+        }
+        send_version(d);
+        return RX_OK;
+    default:
+        /* our own transmit ids (an id clash on the bus) and unused cmd ids */
+        return RX_UNKNOWN;
+    }
+}
+
+void epac_protocol_receive(epac_drive_t *d, const epac_can_frame_t *f)
+{
+    EPAC_ASSERT(d != NULL && f != NULL);
+    epac_proto_counters_t *c = &d->proto.counters;
+    c->rx_frames++;
+    if ((f->flags & EPAC_CAN_FLAG_ERR) != 0u) {
+        c->rx_error_frames++;
+        return;
+    }
+    const unsigned node = (unsigned)(f->id >> 5);
+    const unsigned cmd = (unsigned)(f->id & 0x1Fu);
+    const bool ours = node == d->dcfg.node_id;
+    const bool broadcast = node == EPAC_NODE_BROADCAST;
+    if ((f->flags & EPAC_CAN_FLAG_EXT) != 0u || f->id > 0x7FFu || (!ours && !broadcast)) {
+        c->rx_ignored++;   /* another node's traffic, or not our id space */
+        return;
+    }
+    const rx_result_t r = rx_frame(d, f, cmd, broadcast);
+    if (r == RX_OK) {
+        c->rx_accepted++;
+        return;
+    }
+    c->rx_rejected++;
+    d->proto.hb_flags |= EPAC_HBF_RX_REJECTED;
+    switch (r) {
+    case RX_DLC:        c->rej_dlc++; break;
+    case RX_UNKNOWN:    c->rej_unknown++; break;
+    case RX_NOT_FINITE: c->rej_not_finite++; break;
+    case RX_RANGE:      c->rej_range++; break;
+    case RX_STATE:      c->rej_state++; break;
+    case RX_OK:         break;
+    }
+}
+
+/* ---- periodic frames ----------------------------------------------------------- */
+
+static float clampf(float v, float lo, float hi)
+{
+    return (v < lo) ? lo : ((v > hi) ? hi : v);
+}
+
+void epac_protocol_queue_telemetry(epac_drive_t *d, const epac_drive_status_t *st)
+{
+    EPAC_ASSERT(d != NULL && st != NULL);
+    const uint8_t seq = d->proto.telemetry_seq++;
+
+    struct epac_can_telemetry_a_t a;
+    (void)epac_can_telemetry_a_init(&a);
+    a.seq = seq;
+    a.v = st->v_m_per_s;
+    a.vd = epac_can_telemetry_a_vd_encode(
+        clampf(st->vd_m_per_s, EPAC_CAN_TELEMETRY_A_VD_MIN, EPAC_CAN_TELEMETRY_A_VD_MAX));
+    epac_can_frame_t f = frame_for(d, EPAC_CMD_TELEMETRY_A, EPAC_CAN_TELEMETRY_A_LENGTH);
+    (void)epac_can_telemetry_a_pack(f.data, &a, sizeof(f.data));
+    push(d, EPAC_TXQ_LOW, &f);
+
+    struct epac_can_telemetry_b_t b;
+    (void)epac_can_telemetry_b_init(&b);
+    b.seq = seq;
+    b.u = st->u_n;
+    b.alpha_hat = epac_can_telemetry_b_alpha_hat_encode(
+        clampf(st->alpha_hat, EPAC_CAN_TELEMETRY_B_ALPHA_HAT_MIN,
+               EPAC_CAN_TELEMETRY_B_ALPHA_HAT_MAX));
+    f = frame_for(d, EPAC_CMD_TELEMETRY_B, EPAC_CAN_TELEMETRY_B_LENGTH);
+    (void)epac_can_telemetry_b_pack(f.data, &b, sizeof(f.data));
+    push(d, EPAC_TXQ_LOW, &f);
+
+    struct epac_can_telemetry_c_t c;
+    (void)epac_can_telemetry_c_init(&c);
+    c.seq = seq;
+    c.z_hat = st->zhat_m;
+    c.eo = epac_can_telemetry_c_eo_encode(
+        clampf(st->e_o_m_per_s, EPAC_CAN_TELEMETRY_C_EO_MIN, EPAC_CAN_TELEMETRY_C_EO_MAX));
+    f = frame_for(d, EPAC_CMD_TELEMETRY_C, EPAC_CAN_TELEMETRY_C_LENGTH);
+    (void)epac_can_telemetry_c_pack(f.data, &c, sizeof(f.data));
+    push(d, EPAC_TXQ_LOW, &f);
+}
+
+static uint16_t saturate_u16(uint32_t v)
+{
+    return (uint16_t)((v > 0xFFFFu) ? 0xFFFFu : v);
+}
+
+void epac_protocol_queue_heartbeat(epac_drive_t *d, const epac_drive_status_t *st)
+{
+    EPAC_ASSERT(d != NULL && st != NULL);
+    const uint16_t fl = d->proto.hb_flags;
+    struct epac_can_heartbeat_t hb;
+    (void)epac_can_heartbeat_init(&hb);
+    hb.state = (uint8_t)st->state;
+    hb.fault_code = (uint8_t)st->fault;
+    hb.flag_rx_rejected = (fl & EPAC_HBF_RX_REJECTED) ? 1u : 0u;
+    hb.flag_tx_overflow = (fl & EPAC_HBF_TX_OVERFLOW) ? 1u : 0u;
+    hb.flag_saturated = (fl & EPAC_HBF_SATURATED) ? 1u : 0u;
+    hb.flag_adapt_frozen = (fl & EPAC_HBF_ADAPT_FROZEN) ? 1u : 0u;
+    hb.flag_watchdog_on = (d->dcfg.watchdog_ms > 0u) ? 1u : 0u;
+    hb.flag_param_refused = (fl & EPAC_HBF_PARAM_REFUSED) ? 1u : 0u;
+    hb.counter = d->proto.hb_counter++;
+    /* the counters as they are now, after this tick's other frames */
+    hb.rx_error_count = saturate_u16(d->proto.counters.rx_rejected);
+    hb.tx_overflow_count = saturate_u16(d->txq.overflow);
+    epac_can_frame_t f = frame_for(d, EPAC_CMD_HEARTBEAT, EPAC_CAN_HEARTBEAT_LENGTH);
+    (void)epac_can_heartbeat_pack(f.data, &hb, sizeof(f.data));
+    push(d, EPAC_TXQ_HIGH, &f);
+    d->proto.hb_flags = 0u;
+}

@@ -1,0 +1,181 @@
+/*
+ * sil_summary.c - summary.json (see sil_summary.h).
+ */
+#include <math.h>
+#include <stdbool.h>
+#include "sil_params.h"
+#include "sil_summary.h"
+
+static const char *const mode_names[EPAC_MODE_COUNT] = {"adaptive", "viscous", "none"};
+
+const char *sil_status_str(sil_status_t st)
+{
+    switch (st) {
+    case SIL_OK:         return "ok";
+    case SIL_ERR_IO:     return "io-error";
+    case SIL_ERR_CONFIG: return "config-error";
+    case SIL_ERR_FAULT:  return "fault";
+    }
+    return "?";
+}
+
+static void json_string(FILE *f, const char *s)
+{
+    fputc('"', f);
+    for (const char *c = s; *c != '\0'; c++) {
+        if (*c == '"' || *c == '\\') {
+            fputc('\\', f);
+        }
+        if ((unsigned char)*c < 0x20u) {
+            fprintf(f, "\\u%04x", (unsigned)(unsigned char)*c);
+        } else {
+            fputc(*c, f);
+        }
+    }
+    fputc('"', f);
+}
+
+/* "key": number (null for NaN/Inf), with a comma unless last */
+static void json_num(FILE *f, const char *indent, const char *key, double v, bool last)
+{
+    if (isfinite(v)) {
+        fprintf(f, "%s\"%s\": %.9g%s\n", indent, key, v, last ? "" : ",");
+    } else {
+        fprintf(f, "%s\"%s\": null%s\n", indent, key, last ? "" : ",");
+    }
+}
+
+static void json_u64(FILE *f, const char *indent, const char *key, uint64_t v, bool last)
+{
+    fprintf(f, "%s\"%s\": %llu%s\n", indent, key, (unsigned long long)v, last ? "" : ",");
+}
+
+/* Every firmware and drive parameter of s, then the SIL's of rc. */
+static void write_params(FILE *f, const char *key, const epac_settings_t *s,
+                         const sil_run_config_t *rc, bool last)
+{
+    fprintf(f, "  \"%s\": {\n", key);
+    for (int i = 1; i < (int)EPAC_PARAM_DRIVE_END; i++) {
+        const epac_param_info_t *info = epac_param_info((epac_param_id_t)i);
+        float v = 0.0f;
+        if (info != NULL && epac_settings_get(s, (epac_param_id_t)i, &v) == EPAC_OK) {
+            json_num(f, "    ", info->name, (double)v, false);
+        }
+    }
+    for (size_t i = 0; i < sil_params_count; i++) {
+        json_num(f, "    ", sil_params[i].name, sil_param_get(rc, &sil_params[i]),
+                 i + 1 == sil_params_count);
+    }
+    fprintf(f, "  }%s\n", last ? "" : ",");
+}
+
+int sil_summary_write(FILE *f, const sil_summary_t *s)
+{
+    const sil_run_config_t *rc = s->rc;
+    const sil_run_result_t *r = s->res;
+    const sil_metrics_result_t *m = &r->metrics;
+    const epac_drive_status_t *d = &r->drive;
+    const char *in1 = "    ";
+    fprintf(f, "{\n  \"scenario\": ");
+    json_string(f, s->scenario);
+    fprintf(f, ",\n");
+    fprintf(f, "  \"mode\": \"%s\",\n", mode_names[rc->fw.mode]);
+    fprintf(f, "  \"duration_s\": %.9g,\n", rc->duration_s);
+    fprintf(f, "  \"rate_hz\": %.9g,\n", rc->rate_hz);
+    fprintf(f, "  \"substeps\": %u,\n", rc->world.substeps);
+    fprintf(f, "  \"seed\": %llu,\n", (unsigned long long)s->seed);
+    fprintf(f, "  \"ticks\": %llu,\n", (unsigned long long)r->ticks);
+
+    fprintf(f, "  \"outcome\": {\n    \"status\": \"%s\",\n    \"reason\": ",
+            sil_status_str(r->status));
+    json_string(f, r->reason);
+    fprintf(f, ",\n");
+    json_num(f, in1, "first_fault_t_s", r->first_fault_t_s, false);
+    json_u64(f, in1, "report_mismatch_ticks", r->report_mismatch, true);
+    fprintf(f, "  },\n");
+
+    fprintf(f, "  \"metrics\": {\n");
+    json_num(f, in1, "t_start_s", rc->metrics.t_start_s, false);
+    json_num(f, in1, "edge_window_s", rc->metrics.exclude_after_edge_s, false);
+    json_num(f, in1, "rms_err_m_per_s", m->rms_err_m_per_s, false);
+    json_num(f, in1, "max_err_m_per_s", m->max_abs_err_m_per_s, false);
+    json_num(f, in1, "rms_z_err_m", m->rms_zerr_m, false);
+    json_num(f, in1, "alpha_hat_min", m->alpha_min, false);
+    json_num(f, in1, "alpha_hat_max", m->alpha_max, false);
+    json_num(f, in1, "alpha_hat_final", m->alpha_final, false);
+    json_num(f, in1, "max_abs_u_n", m->max_abs_u_n, false);
+    json_u64(f, in1, "window_samples", m->n_window, true);
+    fprintf(f, "  },\n");
+
+    fprintf(f, "  \"counters\": {\n");
+    json_u64(f, in1, "sensor_faults", d->app.sensor_faults, false);
+    json_u64(f, in1, "actuator_faults", d->app.actuator_faults, false);
+    json_u64(f, in1, "compensator_faults", d->app.comp_faults, false);
+    json_u64(f, in1, "overspeed", d->app.overspeed, false);
+    json_u64(f, in1, "input_rejects", d->comp.input_rejects, false);
+    json_u64(f, in1, "saturations", d->comp.saturations, false);
+    json_u64(f, in1, "diverged", d->comp.diverged, false);
+    json_u64(f, in1, "adapt_frozen", d->adapt_frozen, true);
+    fprintf(f, "  },\n");
+
+    if (s->live != NULL) {
+        fprintf(f, "  \"live\": {\n");
+        fprintf(f, "    \"wall_s\": %.6f,\n", s->live->wall_s);
+        json_u64(f, in1, "overruns", s->live->overruns, false);
+        fprintf(f, "    \"late_max_s\": %.6f,\n", s->live->late_max_s);
+        fprintf(f, "    \"port\": %u\n", s->live->port);
+        fprintf(f, "  },\n");
+    }
+    fprintf(f, "  \"drive\": {\n");
+    fprintf(f, "    \"final_state\": \"%s\",\n", epac_drive_state_str(d->state));
+    fprintf(f, "    \"final_fault\": \"%s\",\n", epac_drive_fault_str(d->fault));
+    json_u64(f, in1, "ticks", d->tick_count, false);
+    json_u64(f, in1, "rx_frames", d->rx.rx_frames, false);
+    json_u64(f, in1, "rx_accepted", d->rx.rx_accepted, false);
+    json_u64(f, in1, "rx_rejected", d->rx.rx_rejected, false);
+    json_u64(f, in1, "rx_ignored", d->rx.rx_ignored, false);
+    json_u64(f, in1, "rx_error_frames", d->rx.rx_error_frames, false);
+    json_u64(f, in1, "rej_dlc", d->rx.rej_dlc, false);
+    json_u64(f, in1, "rej_unknown", d->rx.rej_unknown, false);
+    json_u64(f, in1, "rej_not_finite", d->rx.rej_not_finite, false);
+    json_u64(f, in1, "rej_range", d->rx.rej_range, false);
+    json_u64(f, in1, "rej_state", d->rx.rej_state, false);
+    json_u64(f, in1, "tx_pushed", d->tx_pushed, false);
+    json_u64(f, in1, "tx_sent", d->tx_sent, false);
+    json_u64(f, in1, "tx_overflow", d->tx_overflow, false);
+    json_u64(f, in1, "telemetry_samples", d->drive.telemetry_samples, false);
+    json_u64(f, in1, "heartbeats", d->drive.heartbeats, false);
+    json_u64(f, in1, "param_writes", d->drive.param_writes, false);
+    json_u64(f, in1, "watchdog_trips", d->drive.watchdog_trips, true);
+    fprintf(f, "  },\n");
+    if (rc->bus_spec != NULL) {
+        fprintf(f, "  \"bus\": {\n    \"spec\": ");
+        json_string(f, rc->bus_spec);
+        fprintf(f, ",\n    \"node\": %u,\n", (unsigned)rc->drive.node_id);
+        /* the drive's figures again, under the names the tools have read */
+        fprintf(f, "    \"final_state\": \"%s\",\n", epac_drive_state_str(d->state));
+        fprintf(f, "    \"final_fault\": \"%s\",\n", epac_drive_fault_str(d->fault));
+        json_u64(f, in1, "frames_on_bus", r->bus.tx_frames + r->bus.rx_frames, false);
+        json_u64(f, in1, "socket_drops", r->bus.socket_drops, false);
+        json_u64(f, in1, "queue_drops", r->bus.rx_queue_drops, false);
+        json_u64(f, in1, "tx_errors", r->bus.tx_errors, false);
+        json_u64(f, in1, "error_frames", r->bus.error_frames, false);
+        json_u64(f, in1, "bad_client_lines", r->bus.bad_client_lines, false);
+        json_u64(f, in1, "clients_connected", r->bus.clients_connected, false);
+        json_u64(f, in1, "client_drops", r->bus.client_drops, false);
+        json_u64(f, in1, "master_sent", r->master_sent, false);
+        json_u64(f, in1, "master_received", r->master_received, false);
+        json_u64(f, in1, "drive_rx_accepted", d->rx.rx_accepted, false);
+        json_u64(f, in1, "drive_rx_rejected", d->rx.rx_rejected, false);
+        json_u64(f, in1, "drive_rx_ignored", d->rx.rx_ignored, false);
+        json_u64(f, in1, "drive_tx_frames", d->tx_sent, false);
+        json_u64(f, in1, "drive_tx_overflow", d->tx_overflow, false);
+        json_u64(f, in1, "telemetry_samples", d->drive.telemetry_samples, false);
+        json_u64(f, in1, "watchdog_trips", d->drive.watchdog_trips, true);
+        fprintf(f, "  },\n");
+    }
+    write_params(f, "params", &r->settings_start, rc, false);
+    write_params(f, "params_end", &r->settings_end, rc, true);
+    fprintf(f, "}\n");
+    return ferror(f) ? -1 : 0;
+}
