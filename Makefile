@@ -66,7 +66,9 @@ TEST_SRC   := $(sort $(wildcard tests/test_*.c))
 TEST_NAMES := $(notdir $(basename $(TEST_SRC)))
 # Extra sources some tests need (fakes); everything else comes from the libraries.
 TEST_EXTRA_test_app := tests/fakes/fake_hal.c
-TEST_EXTRA_test_drive := tests/fakes/fake_hal.c
+TEST_EXTRA_test_drive := tests/fakes/fake_hal.c tests/support/drive_check.c
+TEST_EXTRA_test_txq := tests/fakes/fake_hal.c
+TEST_EXTRA_test_param_table := tests/fakes/fake_hal.c
 
 # ---- the generated codec --------------------------------------------------------
 CANTOOLS_GEN := generate_c_source --use-float --use-round --database-name epac_can
@@ -94,10 +96,10 @@ $(BUILD)/arm/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
 # test objects see Unity's headers and the test config
 $(BUILD)/host/tests/%.o: tests/%.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
-	$(CC) $(HOST_CFLAGS) $(INC_SIL) -Itests/fakes $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
+	$(CC) $(HOST_CFLAGS) $(INC_SIL) -Itests/fakes -Itests/support $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
 $(BUILD)/asan/tests/%.o: tests/%.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
-	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -Itests/fakes $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
+	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -Itests/fakes -Itests/support $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
 $(BUILD)/host/unity.o: $(UNITY_SRC) tests/unity_config.h
 	@mkdir -p $(dir $@)
 	$(CC) $(UNITY_CFLAGS) $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@

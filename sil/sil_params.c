@@ -66,6 +66,20 @@ double sil_param_get(const sil_run_config_t *rc, const sil_param_t *p)
     return v;
 }
 
+/* The range of a firmware parameter as text: "(0, 1e+09]", "0 (off) or
+ * [0.001, 1e+07]", "-1 or +1", with "whole numbers in" where it applies. */
+static void range_text(const epac_param_info_t *info, char *buf, size_t len)
+{
+    if ((info->flags & EPAC_PF_SIGN) != 0u) {
+        snprintf(buf, len, "-1 or +1");
+        return;
+    }
+    snprintf(buf, len, "%s%s%c%g, %g%c", (info->flags & EPAC_PF_ZERO_OFF) ? "0 (off) or " : "",
+             (info->flags & EPAC_PF_INTEGER) ? "whole numbers in " : "",
+             (info->flags & EPAC_PF_MIN_EXCL) ? '(' : '[', (double)info->min, (double)info->max,
+             (info->flags & EPAC_PF_MAX_EXCL) ? ')' : ']');
+}
+
 sil_status_t sil_params_set(sil_run_config_t *rc, const char *name, double value,
                             char *err, size_t err_len)
 {
@@ -96,8 +110,10 @@ sil_status_t sil_params_set(sil_run_config_t *rc, const char *name, double value
     epac_settings_t s = {.comp = rc->fw, .drive = rc->drive};
     const epac_status_t st = epac_settings_set(&s, id, (float)value);
     if (st != EPAC_OK) {
-        snprintf(err, err_len, "--set %s: %g is outside its range [%s] (%s)", name, value,
-                 info->doc, epac_status_str(st));
+        char range[96];
+        range_text(info, range, sizeof(range));
+        snprintf(err, err_len, "--set %s: %g is outside the range of %s, %s [%s]", name, value,
+                 name, range, info->unit);
         return SIL_ERR_CONFIG;
     }
     rc->fw = s.comp;

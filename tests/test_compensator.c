@@ -24,6 +24,8 @@ void test_divergence_resets_and_outputs_zero(void);
 void test_reset_restores_alpha_hat0(void);
 void test_skip_keeps_estimates(void);
 void test_deterministic(void);
+void test_force_exactly_at_the_limit_is_not_saturated(void);
+void test_anti_windup_only_where_alpha_hat_is_in_the_law(void);
 
 static epac_config_f32_t cfg;
 static epac_compensator_f32_t comp;
@@ -265,6 +267,55 @@ void test_deterministic(void)
     }
 }
 
+/* u_cmd exactly at the limit is applied as it is: not clipped, not counted.
+ * First step, x̂ = 0, v = 0: u = m (v̇_d + k v_d) = 10 (10 + 100 * 0) = 100 N. */
+void test_force_exactly_at_the_limit_is_not_saturated(void)
+{
+    cfg.force_max_n = 100.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 0.0f, 10.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 100.0f, out.u_cmd_n);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 100.0f, out.u_n);
+    TEST_ASSERT_FALSE(out.saturated);
+    TEST_ASSERT_EQUAL_UINT32(0u, comp.counters.saturations);
+    /* a hair above it is clipped and counted */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 0.0f, 10.001f, 1e-3f, &out));
+    TEST_ASSERT_TRUE(out.saturated);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 100.0f, out.u_n);
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.saturations);
+}
+
+/* In the viscous and none modes α̂ is not in the control law, so clipping
+ * says nothing about it: it keeps adapting (nothing frozen); the same run
+ * in the adaptive mode does freeze it. */
+void test_anti_windup_only_where_alpha_hat_is_in_the_law(void)
+{
+    const epac_mode_t modes[3] = {EPAC_MODE_VISCOUS, EPAC_MODE_NONE, EPAC_MODE_ADAPTIVE};
+    for (int k = 0; k < 3; k++) {
+        cfg.force_max_n = 150.0f;
+        cfg.mode = modes[k];
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+        float v = 0.0f;
+        for (int n = 0; n < 4000; n++) {
+            const float t = (float)n * 1e-3f;
+            epac_comp_out_f32_t out;
+            TEST_ASSERT_EQUAL_INT(EPAC_OK, step(v, 2.0f * sinf(5.0f * t), 10.0f * cosf(5.0f * t),
+                                                1e-3f, &out));
+            const float f = 100.0f * ((v > 0.0f) ? 1.0f : ((v < 0.0f) ? -1.0f : 0.0f));
+            v += 1e-3f * (out.u_n - f) / cfg.model.mass_kg;
+        }
+        TEST_ASSERT_GREATER_THAN_INT(100, (int)comp.counters.saturations);
+        if (modes[k] == EPAC_MODE_ADAPTIVE) {
+            TEST_ASSERT_GREATER_THAN_INT(0, (int)comp.adapt.frozen_count);
+        } else {
+            TEST_ASSERT_EQUAL_UINT32(0u, comp.adapt.frozen_count);
+            TEST_ASSERT_TRUE(comp.out.alpha_hat != cfg.gains.alpha_hat0);
+        }
+    }
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -280,5 +331,7 @@ int main(void)
     RUN_TEST(test_reset_restores_alpha_hat0);
     RUN_TEST(test_skip_keeps_estimates);
     RUN_TEST(test_deterministic);
+    RUN_TEST(test_force_exactly_at_the_limit_is_not_saturated);
+    RUN_TEST(test_anti_windup_only_where_alpha_hat_is_in_the_law);
     return UNITY_END();
 }

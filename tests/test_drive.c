@@ -12,6 +12,7 @@
 #include "unity.h"
 #include "epac/epac_drive.h"
 #include "epac_can.h"
+#include "drive_check.h"
 #include "fake_hal.h"
 
 #define TICK_US 1000u
@@ -40,14 +41,28 @@ void test_actuator_refusal_faults_the_drive(void);
 void test_random_frames_never_crash_or_drive_unsafely(void);
 void test_regress_param_write_and_enable_in_one_tick(void);
 void test_regress_tiny_telemetry_rate_refused(void);
+void test_enable_restarts_the_watchdog(void);
+void test_good_read_resets_the_sensor_fault_run(void);
+void test_enable_resets_the_sensor_fault_run(void);
+void test_overspeed_faults_with_zero_force_in_that_tick(void);
+void test_set_velocity_beyond_v_max_refused(void);
+void test_status_snapshot_is_what_the_drive_does(void);
+void test_direct_api_without_frames(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
 static epac_drive_t drive;
 
+static drive_check_t check;
+static bool tick_clear_fault;   /* a ClearFault was injected for this tick */
+static bool tick_estop;         /* an EmergencyStop was injected for this tick */
+
 void setUp(void)
 {
     fake_hal_reset();
+    drive_check_init(&check);
+    tick_clear_fault = false;
+    tick_estop = false;
     epac_config_default_f32(&cfg);
     epac_drive_config_default(&dcfg);
     dcfg.node_id = NODE;
@@ -58,10 +73,29 @@ void tearDown(void)
 {
 }
 
-/* one control period: the clock moves by 1 ms, then the drive ticks */
+/* A frame for the drive's next tick; ClearFault and EmergencyStop for this
+ * node or the broadcast are noted for the latch invariant. */
+static void inject(const epac_can_frame_t *f)
+{
+    const unsigned node = (unsigned)(f->id >> 5);
+    if ((f->id & 0x1Fu) == EPAC_CMD_COMMAND && f->dlc == 1u && f->flags == 0u &&
+        (node == NODE || node == EPAC_NODE_BROADCAST)) {
+        tick_clear_fault |= f->data[0] == EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE;
+        tick_estop |= f->data[0] == EPAC_CAN_COMMAND_COMMAND_EMERGENCY_STOP_CHOICE;
+    }
+    fake_hal_can_inject(f);
+    check.injected++;
+}
+
+/* One control period: the drive ticks, its invariants are checked
+ * (tests/support/drive_check.h), then the clock moves by 1 ms. */
 static void tick(void)
 {
     (void)epac_drive_tick(&drive);
+    const char *broken = drive_check_tick(&check, &drive, tick_clear_fault, tick_estop);
+    TEST_ASSERT_TRUE_MESSAGE(broken == NULL, broken ? broken : "");
+    tick_clear_fault = false;
+    tick_estop = false;
     fake_hal.clock_us += TICK_US;
 }
 
@@ -86,7 +120,7 @@ static void send_command(unsigned node, uint8_t command)
     epac_can_frame_t f = mk(node, EPAC_CMD_COMMAND, 1u);
     struct epac_can_command_t m = {.command = command};
     TEST_ASSERT_EQUAL_INT(1, epac_can_command_pack(f.data, &m, sizeof(f.data)));
-    fake_hal_can_inject(&f);
+    inject(&f);
 }
 
 static void send_setvel(float vd, float vd_dot)
@@ -94,7 +128,7 @@ static void send_setvel(float vd, float vd_dot)
     epac_can_frame_t f = mk(NODE, EPAC_CMD_SET_VELOCITY, 8u);
     struct epac_can_set_velocity_t m = {.vd = vd, .vd_dot = vd_dot};
     TEST_ASSERT_EQUAL_INT(8, epac_can_set_velocity_pack(f.data, &m, sizeof(f.data)));
-    fake_hal_can_inject(&f);
+    inject(&f);
 }
 
 static void send_param_write(uint8_t id, float value)
@@ -102,7 +136,7 @@ static void send_param_write(uint8_t id, float value)
     epac_can_frame_t f = mk(NODE, EPAC_CMD_PARAM_WRITE, 8u);
     struct epac_can_param_write_t m = {.param_id = id, .value = value};
     TEST_ASSERT_EQUAL_INT(8, epac_can_param_write_pack(f.data, &m, sizeof(f.data)));
-    fake_hal_can_inject(&f);
+    inject(&f);
 }
 
 /* The last frame sent with cmd id `cmd` (within the fake's ring), or NULL. */
@@ -245,7 +279,7 @@ void test_watchdog_fed_only_by_set_velocity(void)
     for (int n = 0; n < 150; n++) {
         send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
         epac_can_frame_t q = mk(NODE, EPAC_CMD_VERSION_QUERY, 0u);
-        fake_hal_can_inject(&q);
+        inject(&q);
         tick();
     }
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
@@ -346,7 +380,7 @@ void test_bad_frames_rejected_counted_and_safe(void)
         tick();
         const uint32_t rejected = drive.proto.counters.rx_rejected;
         const uint32_t kind = rej_count(table[i].kind);
-        fake_hal_can_inject(&table[i].frame);
+        inject(&table[i].frame);
         tick();
         TEST_ASSERT_EQUAL_UINT32_MESSAGE(rejected + 1u, drive.proto.counters.rx_rejected, table[i].what);
         TEST_ASSERT_EQUAL_UINT32_MESSAGE(kind + 1u, rej_count(table[i].kind), table[i].what);
@@ -380,9 +414,9 @@ void test_other_nodes_and_extended_ids_are_ignored(void)
     ext.flags = EPAC_CAN_FLAG_EXT;       /* same number, extended: not ours */
     epac_can_frame_t err = mk(0u, 0u, 8u);
     err.flags = EPAC_CAN_FLAG_ERR;
-    fake_hal_can_inject(&other);
-    fake_hal_can_inject(&ext);
-    fake_hal_can_inject(&err);
+    inject(&other);
+    inject(&ext);
+    inject(&err);
     tick();
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
     TEST_ASSERT_EQUAL_UINT32(2u, drive.proto.counters.rx_ignored);
@@ -394,7 +428,7 @@ void test_param_read_and_write_at_tick_boundary(void)
 {
     epac_can_frame_t rd = mk(NODE, EPAC_CMD_PARAM_READ, 1u);
     rd.data[0] = EPAC_PARAM_SIGMA0;
-    fake_hal_can_inject(&rd);
+    inject(&rd);
     tick();
     struct epac_can_param_response_t r = last_response();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, r.status);
@@ -421,7 +455,7 @@ void test_param_write_refusals(void)
 {
     epac_can_frame_t rd = mk(NODE, EPAC_CMD_PARAM_READ, 1u);
     rd.data[0] = 200u;
-    fake_hal_can_inject(&rd);
+    inject(&rd);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_UNKNOWN_ID, last_response().status);
     send_param_write(EPAC_PARAM_DT, 0.002f);
@@ -476,7 +510,7 @@ void test_drive_param_telemetry_rate(void)
 void test_version(void)
 {
     epac_can_frame_t q = mk(NODE, EPAC_CMD_VERSION_QUERY, 0u);
-    fake_hal_can_inject(&q);
+    inject(&q);
     tick();
     const epac_can_frame_t *f = last_tx(EPAC_CMD_VERSION);
     TEST_ASSERT_NOT_NULL(f);
@@ -620,7 +654,7 @@ void test_random_frames_never_crash_or_drive_unsafely(void)
             for (unsigned b = 0; b < 8u; b++) {
                 f.data[b] = (uint8_t)fuzz_next();
             }
-            fake_hal_can_inject(&f);
+            inject(&f);
             injected++;
         }
         tick();
@@ -675,6 +709,154 @@ void test_regress_tiny_telemetry_rate_refused(void)
     }
 }
 
+/* Enable alone (no SetVelocity in that tick) after a long idle: the
+ * watchdog counts from the Enable, not from some older SetVelocity. */
+void test_enable_restarts_the_watchdog(void)
+{
+    fake_hal.velocity_m_per_s = 0.2f;
+    send_setvel(0.5f, 0.0f);
+    ticks(500);   /* disabled, so the old SetVelocity does not matter */
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    ticks(99);    /* the last of these ticks is 99 ms after the Enable's */
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    tick();       /* 100 ms */
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, drive.fault);
+}
+
+/* 4 failed reads, a good one, 4 more: the good read restarts the count, so
+ * there is no fault (5 in a row are needed). */
+void test_good_read_resets_the_sensor_fault_run(void)
+{
+    fake_hal.velocity_m_per_s = 0.5f;
+    enable_and_run();
+    for (int round = 0; round < 3; round++) {
+        fake_hal.encoder_status = EPAC_ERR_SENSOR;
+        for (unsigned n = 0; n + 1u < EPAC_SENSOR_FAULT_TICKS; n++) {
+            send_setvel(1.0f, 0.0f);
+            tick();
+        }
+        fake_hal.encoder_status = EPAC_OK;
+        send_setvel(1.0f, 0.0f);
+        tick();
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    }
+}
+
+/* 4 failed reads, Disable, Enable, 1 failed read: no fault; the run of
+ * failures restarts at Enable. */
+void test_enable_resets_the_sensor_fault_run(void)
+{
+    fake_hal.velocity_m_per_s = 0.5f;
+    enable_and_run();
+    fake_hal.encoder_status = EPAC_ERR_SENSOR;
+    for (unsigned n = 0; n + 1u < EPAC_SENSOR_FAULT_TICKS; n++) {
+        send_setvel(1.0f, 0.0f);
+        tick();
+    }
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
+    tick();
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    send_setvel(1.0f, 0.0f);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    fake_hal.encoder_status = EPAC_OK;
+    send_setvel(1.0f, 0.0f);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+}
+
+/* |v| beyond 1.25 v_max: Fault(Overspeed), and that very tick commands 0 N;
+ * just below it the drive still drives. */
+void test_overspeed_faults_with_zero_force_in_that_tick(void)
+{
+    cfg.v_max_m_per_s = 20.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    fake_hal.velocity_m_per_s = 24.9f;
+    enable_and_run();
+    TEST_ASSERT_TRUE(fabsf(fake_hal.last_cmd_n) > 1.0f);
+    fake_hal.velocity_m_per_s = -25.1f;
+    send_setvel(1.0f, 0.0f);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_OVERSPEED, drive.fault);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.0f, fake_hal.last_cmd_n);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.app.counters.overspeed);
+    ticks(100);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FAULT_OVERSPEED, last_heartbeat().fault_code);
+}
+
+/* A SetVelocity beyond v_max (inside the DBC's range) is refused and
+ * counted as out of range; it neither changes v_d nor feeds the watchdog. */
+void test_set_velocity_beyond_v_max_refused(void)
+{
+    cfg.v_max_m_per_s = 20.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    enable_and_run();
+    const uint32_t range = drive.proto.counters.rej_range;
+    for (int n = 0; n < 150; n++) {
+        send_setvel(20.5f, 0.0f);
+        tick();
+    }
+    TEST_ASSERT_EQUAL_UINT32(range + 150u, drive.proto.counters.rej_range);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 1.0f, drive.app.vd_m_per_s);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, drive.fault);
+}
+
+/* The snapshot reports what the drive does, tick by tick. */
+void test_status_snapshot_is_what_the_drive_does(void)
+{
+    fake_hal.velocity_m_per_s = 0.4f;
+    enable_and_run();
+    for (int n = 0; n < 50; n++) {
+        send_setvel(1.0f, 2.0f);
+        tick();
+        epac_drive_status_t st;
+        epac_drive_status(&drive, &st);
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, st.state);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, fake_hal.last_cmd_n, st.u_n);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.4f, st.v_m_per_s);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 1.0f, st.vd_m_per_s);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 2.0f, st.vd_dot_m_per_s2);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, drive.app.comp.out.alpha_hat, st.alpha_hat);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.4f - st.vhat_m_per_s, st.e_o_m_per_s);
+        TEST_ASSERT_EQUAL_UINT32(drive.tick_count, st.tick_count);
+    }
+}
+
+/* A port without CAN drives through the API; the watchdog still holds. */
+void test_direct_api_without_frames(void)
+{
+    fake_hal.velocity_m_per_s = 0.3f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_set_velocity(&drive, 1.0f, 0.0f));
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    TEST_ASSERT_TRUE(fabsf(fake_hal.last_cmd_n) > 1.0f);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_drive_set_velocity(&drive, NAN, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_drive_command(&drive, (epac_drive_cmd_t)9));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE,
+                          epac_drive_param_write(&drive, EPAC_PARAM_K, 50.0f, NULL));
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_READ_ONLY,
+                          epac_drive_param_write(&drive, EPAC_PARAM_DT, 0.002f, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_DISABLE));
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNSTABLE,
+                          epac_drive_param_write(&drive, EPAC_PARAM_GAMMA, 1.0e6f, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_GAMMA, bad);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE,
+                          epac_drive_param_write(&drive, EPAC_PARAM_TELEMETRY_HZ, 1.0e-40f, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_TELEMETRY_HZ, bad);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&drive, EPAC_PARAM_K, 50.0f, &bad));
+    float v = 0.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&drive, EPAC_PARAM_K, &v));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 50.0f, v);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNKNOWN_PARAM, epac_drive_param_read(&drive, (epac_param_id_t)99, &v));
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -700,5 +882,12 @@ int main(void)
     RUN_TEST(test_random_frames_never_crash_or_drive_unsafely);
     RUN_TEST(test_regress_param_write_and_enable_in_one_tick);
     RUN_TEST(test_regress_tiny_telemetry_rate_refused);
+    RUN_TEST(test_enable_restarts_the_watchdog);
+    RUN_TEST(test_good_read_resets_the_sensor_fault_run);
+    RUN_TEST(test_enable_resets_the_sensor_fault_run);
+    RUN_TEST(test_overspeed_faults_with_zero_force_in_that_tick);
+    RUN_TEST(test_set_velocity_beyond_v_max_refused);
+    RUN_TEST(test_status_snapshot_is_what_the_drive_does);
+    RUN_TEST(test_direct_api_without_frames);
     return UNITY_END();
 }

@@ -46,6 +46,7 @@ epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
 epac_status_t epac_hal_motor_force(float force_n)
 {
     fake_hal.force_calls++;
+    fake_hal.last_cmd_n = force_n;
     if (fake_hal.motor_status != EPAC_OK) {
         return fake_hal.motor_status;
     }

@@ -18,7 +18,8 @@ typedef struct {
     float force_limit_n;           /* what epac_hal_motor_force_limit_n says */
     uint32_t clock_us;             /* current time */
     uint32_t clock_step_us;        /* added on every epac_hal_time_us call */
-    float last_force_n;            /* last commanded force */
+    float last_force_n;            /* last force the "driver" accepted */
+    float last_cmd_n;              /* last force the firmware commanded (accepted or not) */
     uint32_t force_calls;          /* number of force commands */
     uint32_t encoder_calls;        /* number of encoder reads */
     epac_can_frame_t can_rx[FAKE_HAL_CAN_RX_MAX]; /* frames waiting for the firmware */

@@ -151,3 +151,138 @@ def test_modes_square_and_step_run(tmp_path):
             s = json.loads((out / "summary.json").read_text())
             assert s["mode"] == mode
             assert s["counters"]["diverged"] == 0
+
+
+# ---- issue 7: defects found by trying (each failed before its fix) ---------------
+
+def expect_config_error(*args, needle):
+    proc = run(*args, check=False)
+    assert proc.returncode == 2, (args, proc.returncode, proc.stdout, proc.stderr)
+    assert needle in proc.stderr, (args, proc.stderr)
+    return proc
+
+
+@pytest.mark.parametrize("setting, needle", [
+    ("heartbeat_ms=5", "heartbeat_ms"),        # was "invalid firmware parameter 'drive setting'"
+    ("heartbeat_ms=20000", "heartbeat_ms"),    # the CLI took up to 60000, the drive 10000
+    ("heartbeat_ms=0", "heartbeat_ms"),
+    ("watchdog_ms=60001", "watchdog_ms"),
+    ("watchdog_ms=1.5", "watchdog_ms"),
+    ("telemetry_hz=1e-40", "telemetry_hz"),    # was accepted: telemetry silently off
+    ("telemetry_hz=2e-7", "telemetry_hz"),     # was accepted: UB in the tick-count cast
+    ("telemetry_hz=2000", "telemetry_hz"),     # more than one sample per period
+    ("node_id=63", "node_id"),
+])
+def test_drive_settings_have_one_range_named_in_the_message(tmp_path, setting, needle):
+    expect_config_error("--duration", "0.1", "--set", setting, "--out", tmp_path / "o",
+                        needle=needle)
+    assert not (tmp_path / "o" / "trace.csv").exists()
+
+
+@pytest.mark.parametrize("setting, needle", [
+    ("gamma=1e6", "'gamma': unstable"),        # ran to RMS 33 m/s, exit 0
+    ("sigma1=1e4", "'dt': unstable"),          # RMS 2161 m/s, exit 0
+    ("m=1e-3", "'dt': unstable"),              # RMS 8.9e14 m/s, exit 0
+    ("sigma0=1e38", "range of sigma0"),        # 1999 NaN rows, exit 0
+    ("plant.m=1e-30", "too stiff for the RK4 step"),  # NaN rows, exit 0
+])
+def test_diverging_combinations_are_refused(tmp_path, setting, needle):
+    expect_config_error("--duration", "2", "--set", setting, "--out", tmp_path / "o",
+                        needle=needle)
+
+
+@pytest.mark.parametrize("scenario, needle", [
+    ("sine:100:1", "|v_d| reaches 100 m/s"),     # was sent anyway, refused frame by frame
+    ("sine:1:1e6", "|v_d'| reaches 1e+06"),
+    ("square:81:2", "|v_d| reaches 81 m/s"),
+])
+def test_scenarios_outside_the_protocol_are_refused_up_front(tmp_path, scenario, needle):
+    expect_config_error("--scenario", scenario, "--duration", "1", "--out", tmp_path / "o",
+                        needle=needle)
+
+
+def test_scenario_beyond_v_max_is_refused(tmp_path):
+    expect_config_error("--scenario", "sine:15:1", "--set", "v_max=12", "--duration", "1",
+                        "--out", tmp_path / "o", needle="beyond the drive's limit 12 m/s")
+
+
+def test_a_faulted_batch_run_exits_3_with_the_reason(tmp_path):
+    # a master at 5 Hz feeds a 100 ms watchdog too slowly: Fault(Watchdog)
+    out = tmp_path / "f"
+    proc = run("--duration", "1", "--master-rate", "5", "--out", out, check=False)
+    assert proc.returncode == 3, proc.stderr
+    assert "Watchdog" in proc.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["outcome"]["status"] == "fault"
+    assert "Watchdog" in s["outcome"]["reason"]
+    assert s["outcome"]["first_fault_t_s"] == pytest.approx(0.1, abs=2e-3)
+    assert s["drive"]["final_state"] == "Fault"
+    # the outputs are complete: every tick is in the trace
+    assert len(read_trace(out / "trace.csv")) == s["ticks"] == 1000
+    assert (out / "bus.log").stat().st_size > 0
+
+
+def test_an_ok_run_says_so(tmp_path):
+    run("--duration", "0.2", "--out", tmp_path / "ok")
+    s = json.loads((tmp_path / "ok" / "summary.json").read_text())
+    assert s["outcome"] == {"status": "ok", "reason": "", "first_fault_t_s": None,
+                            "report_mismatch_ticks": 0}
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--seed", " -5"], "--seed"),              # wrapped to 18446744073709551611
+    (["--seed=-5"], "--seed"),
+    (["--seed", "+5"], "--seed"),
+    (["--set", "force_max=1e-50"], "underflows to 0 in float32"),  # meant "no limit"
+    (["--set", "force_max=1e-4"], "force_max"),  # below the smallest limit, 1e-3 N
+    (["--decimate", "1e6.5"], "--decimate"),
+    (["--decimate", "1000001"], "--decimate"),
+])
+def test_cli_edge_cases(tmp_path, args, needle):
+    expect_config_error("--duration", "0.1", *args, "--out", tmp_path / "o", needle=needle)
+
+
+def test_decimate_as_the_help_writes_it(tmp_path):
+    # the help says [1, 1e6]; 1e6 was refused
+    run("--duration", "0.01", "--decimate", "1e6", "--out", tmp_path / "d")
+    assert len(read_trace(tmp_path / "d" / "trace.csv")) == 1
+
+
+def test_nul_byte_in_a_scenario_file_is_an_error_naming_the_line(tmp_path):
+    traj = tmp_path / "nul.csv"
+    traj.write_bytes(b"t,vd\n0,0\n1,2\x00,7\n2,2\n")   # the NUL used to drop ",7"
+    proc = expect_config_error("--scenario", f"file:{traj}", "--duration", "1",
+                               "--out", tmp_path / "o", needle="NUL byte")
+    assert f"{traj}:3" in proc.stderr
+
+
+def _limit_file_size(limit_bytes):
+    import resource
+    import signal as sig
+
+    def pre():
+        sig.signal(sig.SIGXFSZ, sig.SIG_IGN)   # a write past the limit fails with EFBIG
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit_bytes, limit_bytes))
+    return pre
+
+
+def test_disk_full_leaves_no_partial_outputs(tmp_path):
+    out = tmp_path / "full"
+    out.mkdir()
+    (out / "trace.csv").write_text("an old run's trace\n")
+    proc = subprocess.run([str(SIL), "--duration", "3", "--out", str(out)],
+                          capture_output=True, text=True, preexec_fn=_limit_file_size(64 * 1024))
+    assert proc.returncode == 1, proc.stderr
+    assert "no outputs were left" in proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == []
+
+
+def test_unwritable_summary_leaves_no_partial_outputs(tmp_path):
+    out = tmp_path / "ro"
+    out.mkdir()
+    (out / "summary.json.partial").mkdir()    # fopen of the summary fails
+    proc = run("--duration", "0.2", "--out", out, check=False)
+    assert proc.returncode == 1, proc.stderr
+    assert "summary.json" in proc.stderr
+    left = sorted(p.name for p in out.iterdir())
+    assert left == ["summary.json.partial"], left   # only the obstacle itself

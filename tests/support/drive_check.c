@@ -1,0 +1,84 @@
+/*
+ * drive_check.c - the drive's invariants (see drive_check.h).
+ */
+#include <math.h>
+#include <stddef.h>
+#include "drive_check.h"
+#include "fake_hal.h"
+
+void drive_check_init(drive_check_t *c)
+{
+    c->have_prev = false;
+    c->prev_state = EPAC_STATE_SWITCH_ON_DISABLED;
+    c->injected = 0u;
+}
+
+const char *drive_check_tick(drive_check_t *c, const epac_drive_t *d, bool clear_fault_seen,
+                             bool estop_seen)
+{
+    epac_drive_status_t st;
+    epac_drive_status(d, &st);
+    const bool enabled = d->state == EPAC_STATE_OPERATION_ENABLED;
+    if ((unsigned)d->state > (unsigned)EPAC_STATE_FAULT || st.state != d->state) {
+        return "state is not one of the four, or the snapshot disagrees";
+    }
+    if (enabled != d->app.enabled) {
+        return "state and application disagree (OperationEnabled <=> app enabled)";
+    }
+    if (!isfinite(fake_hal.last_cmd_n)) {
+        return "force not finite";
+    }
+    if (!enabled && fake_hal.last_cmd_n != 0.0f) {
+        return "force not 0 N outside OperationEnabled";
+    }
+    if (fake_hal.force_calls > 0u && st.u_n != fake_hal.last_cmd_n) {
+        return "the snapshot's force is not the force commanded";
+    }
+    const epac_proto_counters_t *r = &st.rx;
+    if (r->rx_frames != r->rx_accepted + r->rx_rejected + r->rx_ignored + r->rx_error_frames) {
+        return "rx counters do not add up";
+    }
+    if (r->rx_rejected != r->rej_dlc + r->rej_unknown + r->rej_not_finite + r->rej_range +
+                              r->rej_state) {
+        return "rejection reasons do not add up";
+    }
+    if (c->injected != r->rx_frames + fake_hal.can_rx_count) {
+        return "an injected frame was neither taken nor is it waiting";
+    }
+    if (st.tx_pushed != st.tx_sent + epac_txq_pending(&d->txq, EPAC_TXQ_HIGH) +
+                            epac_txq_pending(&d->txq, EPAC_TXQ_LOW)) {
+        return "tx counters do not add up";
+    }
+    if (st.tx_sent != fake_hal.can_tx_count) {
+        return "frames counted as sent differ from those the HAL took";
+    }
+    if (enabled && d->dcfg.watchdog_ms > 0u &&
+        (uint32_t)(d->now_us - d->last_setvel_us) >= d->dcfg.watchdog_ms * 1000u) {
+        return "enabled although the watchdog period passed without a SetVelocity";
+    }
+    if (!d->heartbeat_sent ||
+        (uint32_t)(d->now_us - d->last_heartbeat_us) >= d->dcfg.heartbeat_ms * 1000u) {
+        return "heartbeat late";
+    }
+    if (c->have_prev && c->prev_state != d->state && d->state == EPAC_STATE_QUICK_STOP_ACTIVE &&
+        !estop_seen) {
+        return "entered QuickStop without an EmergencyStop";
+    }
+    if (c->have_prev && c->prev_state != d->state) {
+        const bool from_latched = c->prev_state == EPAC_STATE_QUICK_STOP_ACTIVE ||
+                                  c->prev_state == EPAC_STATE_FAULT;
+        if (from_latched) {
+            const bool cleared = d->state == EPAC_STATE_SWITCH_ON_DISABLED && clear_fault_seen;
+            const bool stopped = c->prev_state == EPAC_STATE_FAULT &&
+                                 d->state == EPAC_STATE_QUICK_STOP_ACTIVE && estop_seen;
+            /* ClearFault then Enable in one tick may pass through disabled */
+            const bool re_enabled = d->state == EPAC_STATE_OPERATION_ENABLED && clear_fault_seen;
+            if (!cleared && !stopped && !re_enabled) {
+                return "left QuickStop/Fault without ClearFault";
+            }
+        }
+    }
+    c->have_prev = true;
+    c->prev_state = d->state;
+    return NULL;
+}

@@ -1,0 +1,44 @@
+/*
+ * drive_check.h - the drive's invariants, checked after every tick by the
+ * drive tests (tests/test_drive.c) and the drive fuzz target
+ * (tests/fuzz/fuzz_drive.c), against the fake HAL (tests/fakes/fake_hal.h):
+ *
+ *  - the state is one of the four, and state == OPERATION_ENABLED exactly
+ *    when the application is enabled;
+ *  - the commanded force is finite, and 0 N in every state but
+ *    OPERATION_ENABLED; the status snapshot reports that very force;
+ *  - the receive counters add up (frames = accepted + rejected + ignored +
+ *    error frames, rejected = the sum of the reasons), and every frame the
+ *    test injected was taken (rx_frames == injected - still waiting);
+ *  - the transmit side adds up (pushed = sent + queued) and what the queue
+ *    counts as sent is what the HAL accepted;
+ *  - the watchdog is on time: enabled with the watchdog on means the last
+ *    accepted SetVelocity is less than watchdog_ms old;
+ *  - the heartbeat is on time: the last one is less than heartbeat_ms old;
+ *  - EmergencyStop latches: QUICK_STOP_ACTIVE is left only for
+ *    SWITCH_ON_DISABLED, and only in a tick that received a ClearFault;
+ *    FAULT likewise (or for QUICK_STOP_ACTIVE on an EmergencyStop).
+ */
+#ifndef DRIVE_CHECK_H
+#define DRIVE_CHECK_H
+
+#include <stdbool.h>
+#include <stdint.h>
+#include "epac/epac_drive.h"
+
+typedef struct {
+    bool have_prev;                 /* a tick was checked before */
+    epac_drive_state_t prev_state;  /* state after the previous tick */
+    uint32_t injected;              /* frames the test gave the fake HAL, in all */
+} drive_check_t;
+
+void drive_check_init(drive_check_t *c);
+
+/* Check d after a tick.  clear_fault_seen / estop_seen: a ClearFault or an
+ * EmergencyStop addressed to the drive (its node or the broadcast) was among
+ * the frames of this tick.  NULL when every invariant holds, else a message
+ * naming the first that failed. */
+const char *drive_check_tick(drive_check_t *c, const epac_drive_t *d, bool clear_fault_seen,
+                             bool estop_seen);
+
+#endif /* DRIVE_CHECK_H */
