@@ -154,7 +154,7 @@ HOST_TESTS := $(TEST_NAMES:%=$(BUILD)/host/bin/%)
 ASAN_TESTS := $(TEST_NAMES:%=$(BUILD)/asan/bin/%)
 
 .PHONY: codec all firmware arm size sil test test-c test-asan test-selftest test-arm test-rules \
-        test-py bench venv clean help
+        test-py bench venv clean help fuzz fuzz-ci
 
 all: firmware $(BUILD)/bin/epac-sil
 
@@ -170,7 +170,7 @@ size: $(BUILD)/arm/libepac.a
 sil: $(BUILD)/bin/epac-sil
 	@sil/run-paper.sh $(BUILD)/bin/epac-sil $(BUILD)/out
 
-test: test-selftest test-rules test-c test-asan test-arm test-py
+test: test-selftest test-rules test-c test-asan test-arm fuzz-ci test-py
 
 test-c: $(HOST_TESTS) $(BUILD)/bin/epac-sil
 	@tests/run-c-tests.sh host $(HOST_TESTS)
@@ -201,6 +201,32 @@ venv: $(VENV_STAMP)
 
 test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
 	$(VENV)/bin/python -m pytest -q -rs tests/python
+
+# ---- fuzzing (clang's libFuzzer, with ASan + UBSan) ------------------------------
+# make fuzz-ci: every target for a bounded number of runs (part of make test);
+# make fuzz: every target for FUZZ_SECONDS each (default 600), printing
+# executions, exec/s and coverage.  Corpora: tests/fuzz/corpus/<target>/ (the
+# committed seeds; new finds go to build/fuzz/corpus/<target>/).
+FUZZ_CC ?= $(shell command -v clang-14 || command -v clang)
+FUZZ_CFLAGS := -std=c11 -g -O2 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+               $(INC_SIL) -Itests/fakes -Itests/support
+FUZZ_TARGETS := fuzz_drive fuzz_scenario
+FUZZ_RUNS ?= 100000
+FUZZ_SECONDS ?= 600
+$(BUILD)/fuzz/fuzz_drive: tests/fuzz/fuzz_drive.c $(FW_SRC) tests/fakes/fake_hal.c \
+                          tests/support/drive_check.c | $(CODEC_HDR) $(LIMITS_HDR)
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) $(filter %.c,$^) -lm -o $@
+$(BUILD)/fuzz/fuzz_scenario: tests/fuzz/fuzz_scenario.c sil/sil_scenario.c
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) $(filter %.c,$^) -lm -o $@
+FUZZ_BINS = $(FUZZ_TARGETS:%=$(BUILD)/fuzz/%)
+fuzz-ci:
+	@if [ -z "$(FUZZ_CC)" ]; then echo "SKIP fuzz-ci: clang not installed (apt-get install clang-14 libclang-rt-14-dev)"; \
+	 else $(MAKE) --no-print-directory $(FUZZ_BINS) && \
+	   tests/fuzz/run-fuzz.sh ci $(FUZZ_RUNS) $(BUILD)/fuzz $(FUZZ_TARGETS); fi
+fuzz: $(FUZZ_BINS)
+	@tests/fuzz/run-fuzz.sh long $(FUZZ_SECONDS) $(BUILD)/fuzz $(FUZZ_TARGETS)
 
 bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil
 	@$(BUILD)/bin/epac-bench

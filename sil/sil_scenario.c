@@ -180,17 +180,9 @@ static int push_row(sil_scenario_t *sc, size_t *cap, const double vals[3], bool 
 }
 
 /* Load a CSV file (see the header). sc is empty on entry. */
-static int load_file(const char *path, sil_scenario_t *sc, char *err, size_t err_len)
+/* Read the CSV rows of fp (named path in messages) into sc. */
+static int load_stream(FILE *fp, const char *path, sil_scenario_t *sc, char *err, size_t err_len)
 {
-    if (*path == '\0') {
-        set_err(err, err_len, "scenario 'file:': missing path");
-        return -1;
-    }
-    FILE *fp = fopen(path, "r");
-    if (fp == NULL) {
-        set_err(err, err_len, "%s: cannot open: %s", path, strerror(errno));
-        return -1;
-    }
     char *line = NULL;
     size_t line_cap = 0;
     unsigned long lineno = 0;
@@ -286,7 +278,33 @@ static int load_file(const char *path, sil_scenario_t *sc, char *err, size_t err
         rc = -1;
     }
     free(line);
+    return rc;
+}
+
+static int load_file(const char *path, sil_scenario_t *sc, char *err, size_t err_len)
+{
+    if (*path == '\0') {
+        set_err(err, err_len, "scenario 'file:': missing path");
+        return -1;
+    }
+    FILE *fp = fopen(path, "r");
+    if (fp == NULL) {
+        set_err(err, err_len, "%s: cannot open: %s", path, strerror(errno));
+        return -1;
+    }
+    const int rc = load_stream(fp, path, sc, err, err_len);
     (void)fclose(fp);
+    return rc;
+}
+
+int sil_scenario_parse_stream(FILE *fp, const char *name, sil_scenario_t *sc, char *err,
+                              size_t err_len)
+{
+    sil_scenario_free(sc);
+    const int rc = load_stream(fp, name, sc, err, err_len);
+    if (rc != 0) {
+        sil_scenario_free(sc);
+    }
     return rc;
 }
 

@@ -20,6 +20,7 @@
 #define SIL_SCENARIO_H
 
 #include <stddef.h>
+#include <stdio.h>
 
 /* Kind of trajectory. */
 typedef enum {
@@ -49,6 +50,11 @@ typedef struct {
  * or -1 with a message in err (when err_len > 0) naming the spec, or the file
  * and line, and sc left empty (kind NONE, nothing allocated). */
 int sil_scenario_parse(const char *spec, sil_scenario_t *sc, char *err, size_t err_len);
+
+/* Parse the CSV rows (as file:PATH reads them) from an open stream; name
+ * stands for the file in messages.  Returns as sil_scenario_parse. */
+int sil_scenario_parse_stream(FILE *fp, const char *name, sil_scenario_t *sc, char *err,
+                              size_t err_len);
 
 /* v_d (m/s) and v_d' (m/s^2) at t_s (s). Either output pointer may be NULL.
  * An empty scenario gives 0, 0. */

@@ -10,6 +10,7 @@ void drive_check_init(drive_check_t *c)
 {
     c->have_prev = false;
     c->prev_state = EPAC_STATE_SWITCH_ON_DISABLED;
+    c->prev_fault = EPAC_FAULT_NONE;
     c->injected = 0u;
 }
 
@@ -68,17 +69,28 @@ const char *drive_check_tick(drive_check_t *c, const epac_drive_t *d, bool clear
         const bool from_latched = c->prev_state == EPAC_STATE_QUICK_STOP_ACTIVE ||
                                   c->prev_state == EPAC_STATE_FAULT;
         if (from_latched) {
-            const bool cleared = d->state == EPAC_STATE_SWITCH_ON_DISABLED && clear_fault_seen;
+            /* a ClearFault in this tick may be followed, in the same tick, by
+             * an Enable and even a new fault: any state then; without one
+             * only Fault -> QuickStop on an EmergencyStop */
             const bool stopped = c->prev_state == EPAC_STATE_FAULT &&
                                  d->state == EPAC_STATE_QUICK_STOP_ACTIVE && estop_seen;
-            /* ClearFault then Enable in one tick may pass through disabled */
-            const bool re_enabled = d->state == EPAC_STATE_OPERATION_ENABLED && clear_fault_seen;
-            if (!cleared && !stopped && !re_enabled) {
+            if (!clear_fault_seen && !stopped) {
                 return "left QuickStop/Fault without ClearFault";
             }
         }
     }
+    if (c->have_prev && c->prev_state == EPAC_STATE_FAULT && d->state == EPAC_STATE_FAULT &&
+        d->fault != c->prev_fault && !clear_fault_seen) {
+        return "the fault cause changed while latched (the first cause stays)";
+    }
+    /* a cause exactly in Fault, and in a QuickStop that followed a Fault */
+    if ((d->state == EPAC_STATE_FAULT && d->fault == EPAC_FAULT_NONE) ||
+        (d->fault != EPAC_FAULT_NONE && d->state != EPAC_STATE_FAULT &&
+         d->state != EPAC_STATE_QUICK_STOP_ACTIVE)) {
+        return "a fault cause outside Fault/QuickStop, or Fault without a cause";
+    }
     c->have_prev = true;
     c->prev_state = d->state;
+    c->prev_fault = d->fault;
     return NULL;
 }

@@ -17,7 +17,9 @@
  *  - the heartbeat is on time: the last one is less than heartbeat_ms old;
  *  - EmergencyStop latches: QUICK_STOP_ACTIVE is left only for
  *    SWITCH_ON_DISABLED, and only in a tick that received a ClearFault;
- *    FAULT likewise (or for QUICK_STOP_ACTIVE on an EmergencyStop).
+ *    FAULT likewise (or for QUICK_STOP_ACTIVE on an EmergencyStop), and its
+ *    cause does not change while latched; a cause is set in FAULT, and is
+ *    kept through an EmergencyStop that follows it, nowhere else.
  */
 #ifndef DRIVE_CHECK_H
 #define DRIVE_CHECK_H
@@ -29,6 +31,7 @@
 typedef struct {
     bool have_prev;                 /* a tick was checked before */
     epac_drive_state_t prev_state;  /* state after the previous tick */
+    epac_fault_t prev_fault;        /* fault after the previous tick */
     uint32_t injected;              /* frames the test gave the fake HAL, in all */
 } drive_check_t;
 

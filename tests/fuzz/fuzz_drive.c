@@ -1,0 +1,205 @@
+/*
+ * fuzz_drive.c - libFuzzer target for the drive's receive path (issue: the
+ * drive/SIL seam).  The input is a program: each byte picks an operation,
+ * the bytes after it are its operands (missing operands read as 0):
+ *
+ *   0..5  a frame for the next tick: 2 bytes id selector and cmd id, 1 byte
+ *         DLC (0..15), 1 byte flags (mostly 0), 8 payload bytes; the id
+ *         selector makes most frames the drive's own or the broadcast, so
+ *         the fuzzer spends its time inside the protocol
+ *   6, 7  a tick (the clock moves 1 ms first)
+ *   8     a time step without a tick: the clock jumps 1..256 ms
+ *   9     the encoder: 4 bytes of float velocity, or a read failure
+ *   10    the actuator refuses / accepts; the CAN controller takes 0..3
+ *         frames per tick or is unlimited
+ *   11    a valid SetVelocity with a float from the input (exact bits)
+ *   12    a ParamWrite of parameter (byte) with a float value (4 bytes)
+ *
+ * After every tick the drive's invariants hold (tests/support/
+ * drive_check.h): finite force, 0 N unless OperationEnabled, state and
+ * application agree, rx and tx counters add up, watchdog and heartbeat on
+ * time, EmergencyStop latched until ClearFault.  A broken invariant aborts
+ * (a finding).  Build: make build/fuzz/fuzz_drive (clang, libFuzzer,
+ * ASan + UBSan); run: make fuzz.
+ */
+#include <math.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "drive_check.h"
+#include "epac/epac_drive.h"
+#include "epac_can.h"
+#include "fake_hal.h"
+
+#define NODE 7u
+#define MAX_TICKS 300u    /* per input: keeps every execution short; time jumps (op 8) reach further */
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+typedef struct {
+    const uint8_t *p;
+    size_t n;
+} input_t;
+
+static uint8_t take(input_t *in)
+{
+    if (in->n == 0u) {
+        return 0u;
+    }
+    in->n--;
+    return *in->p++;
+}
+
+static float take_float(input_t *in)
+{
+    uint8_t b[4];
+    for (int i = 0; i < 4; i++) {
+        b[i] = take(in);
+    }
+    float f;
+    memcpy(&f, b, sizeof(f));
+    return f;
+}
+
+static epac_drive_t drive;
+static drive_check_t check;
+static bool tick_clear;
+static bool tick_estop;
+
+static void note(const epac_can_frame_t *f)
+{
+    const unsigned node = (unsigned)(f->id >> 5);
+    if ((f->id & 0x1Fu) == EPAC_CMD_COMMAND && f->dlc == 1u && f->flags == 0u &&
+        (node == NODE || node == EPAC_NODE_BROADCAST)) {
+        tick_clear |= f->data[0] == EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE;
+        tick_estop |= f->data[0] == EPAC_CAN_COMMAND_COMMAND_EMERGENCY_STOP_CHOICE;
+    }
+}
+
+static void inject(const epac_can_frame_t *f)
+{
+    if (fake_hal.can_rx_count >= FAKE_HAL_CAN_RX_MAX) {
+        return;   /* the controller's FIFO is full: the frame never arrives */
+    }
+    note(f);
+    fake_hal_can_inject(f);
+    check.injected++;
+}
+
+static void do_tick(void)
+{
+    fake_hal.clock_us += 1000u;
+    (void)epac_drive_tick(&drive);
+    const char *broken = drive_check_tick(&check, &drive, tick_clear, tick_estop);
+    if (broken != NULL) {
+        fprintf(stderr, "fuzz_drive: invariant broken: %s (state %d, fault %d)\n", broken,
+                (int)drive.state, (int)drive.fault);
+        abort();
+    }
+    /* frames left waiting (more than a tick takes) keep their marks */
+    if (fake_hal.can_rx_count == 0u) {
+        tick_clear = false;
+        tick_estop = false;
+    }
+}
+
+static epac_can_frame_t frame_from(input_t *in)
+{
+    epac_can_frame_t f;
+    memset(&f, 0, sizeof(f));
+    const uint8_t sel = take(in);
+    const uint8_t cmd = take(in);
+    unsigned node = NODE;
+    switch (sel & 7u) {
+    case 5u: node = EPAC_NODE_BROADCAST; break;
+    case 6u: node = (unsigned)(sel >> 3) & 63u; break;   /* any node */
+    case 7u: node = (unsigned)(sel >> 2); break;         /* beyond 11 bits too */
+    default: break;
+    }
+    f.id = (uint32_t)((node << 5) | (cmd & 0x1Fu));
+    f.dlc = (uint8_t)(take(in) & 0x0Fu);
+    const uint8_t fl = take(in);
+    f.flags = ((fl & 0xF0u) == 0xF0u) ? (uint8_t)(fl & 0x07u) : 0u;
+    for (int i = 0; i < 8; i++) {
+        f.data[i] = take(in);
+    }
+    return f;
+}
+
+static void setvel(float vd, float vd_dot)
+{
+    epac_can_frame_t f;
+    memset(&f, 0, sizeof(f));
+    f.id = EPAC_CAN_ID(NODE, EPAC_CMD_SET_VELOCITY);
+    f.dlc = EPAC_CAN_SET_VELOCITY_LENGTH;
+    const struct epac_can_set_velocity_t m = {.vd = vd, .vd_dot = vd_dot};
+    (void)epac_can_set_velocity_pack(f.data, &m, sizeof(f.data));
+    inject(&f);
+}
+
+static void param_write(uint8_t id, float value)
+{
+    epac_can_frame_t f;
+    memset(&f, 0, sizeof(f));
+    f.id = EPAC_CAN_ID(NODE, EPAC_CMD_PARAM_WRITE);
+    f.dlc = EPAC_CAN_PARAM_WRITE_LENGTH;
+    const struct epac_can_param_write_t m = {.param_id = id, .value = value};
+    (void)epac_can_param_write_pack(f.data, &m, sizeof(f.data));
+    inject(&f);
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    fake_hal_reset();
+    fake_hal.velocity_m_per_s = 0.1f;
+    drive_check_init(&check);
+    tick_clear = false;
+    tick_estop = false;
+    epac_config_f32_t cfg;
+    epac_drive_config_t dcfg;
+    epac_config_default_f32(&cfg);
+    epac_drive_config_default(&dcfg);
+    dcfg.node_id = NODE;
+    if (epac_drive_init(&drive, &cfg, &dcfg, NULL) != EPAC_OK) {
+        abort();
+    }
+    input_t in = {data, size};
+    unsigned ticks = 0u;
+    while (in.n > 0u && ticks < MAX_TICKS) {
+        const uint8_t op = take(&in) % 13u;
+        if (op <= 5u) {
+            const epac_can_frame_t f = frame_from(&in);
+            inject(&f);
+        } else if (op <= 7u) {
+            do_tick();
+            ticks++;
+        } else if (op == 8u) {
+            fake_hal.clock_us += 1000u * (1u + (uint32_t)take(&in));
+        } else if (op == 9u) {
+            const uint8_t how = take(&in);
+            const float v = take_float(&in);
+            fake_hal.encoder_status = ((how & 3u) == 0u) ? EPAC_ERR_SENSOR : EPAC_OK;
+            fake_hal.velocity_m_per_s = v;
+        } else if (op == 10u) {
+            const uint8_t how = take(&in);
+            fake_hal.motor_status = ((how & 7u) == 0u) ? EPAC_ERR_ACTUATOR : EPAC_OK;
+            fake_hal.can_tx_budget = ((how >> 3) & 1u) ? -1 : (int32_t)((how >> 4) & 3u);
+        } else if (op == 11u) {
+            const float vd = take_float(&in);
+            const float vd_dot = take_float(&in);
+            setvel(vd, vd_dot);
+        } else {
+            const uint8_t id = take(&in);
+            param_write(id, take_float(&in));
+        }
+    }
+    /* let everything queued drain */
+    fake_hal.can_tx_budget = -1;
+    for (int i = 0; i < 8; i++) {
+        do_tick();
+    }
+    return 0;
+}
