@@ -3,14 +3,26 @@
  * and the world.  A port (an MCU board, the host SIL, a unit-test fake)
  * implements part 1; the core provides part 2 for the port to call.
  *
- * Threading: part 1 functions are called from the control tick (the port's
- * timer interrupt or its SIL loop) and must not block.
+ * Who calls what, and in which context:
+ *  - The port's start-up code (main) calls epac_hal_init() once, itself,
+ *    before anything else: its own bring-up (clocks, encoder, force output
+ *    held at 0 N, the microsecond clock, CAN).  Then epac_drive_init() once,
+ *    then it starts the control-rate timer.
+ *  - The timer interrupt calls epac_drive_tick() once per control period:
+ *    the one entry point of the core.  Every part 1 function except
+ *    epac_hal_init() is called from inside it (tick context) and must not
+ *    block; the core is not reentrant, so nothing else may call into it
+ *    while a tick runs.
+ *  - Other interrupts (a CAN receive FIFO, a UART) only move data into the
+ *    port's own buffers; epac_hal_can_receive() hands it over in tick
+ *    context.  epac_hal_assert_failed() may be called from any context.
  */
 #ifndef EPAC_HAL_H
 #define EPAC_HAL_H
 
 #include <stdbool.h>
 #include <stdint.h>
+#include "epac/epac_params.h"
 #include "epac/epac_status.h"
 
 /** A classic CAN 2.0 frame as the port hands it over. */
@@ -27,8 +39,9 @@ typedef struct {
 
 /* ==== Part 1: what a port implements =================================== */
 
-/** Bring up the encoder, the motor driver, the clock and the CAN controller.
- *  Called once before the first tick. */
+/** Bring up the encoder, the motor driver (force output at 0 N), the clock
+ *  and the CAN controller.  Called once by the port itself, before
+ *  epac_drive_init() (which already reads the force limit below). */
 epac_status_t epac_hal_init(void);
 
 /** Latest encoder velocity [m/s] of the moving mass (positive in the
@@ -60,8 +73,18 @@ epac_status_t epac_hal_can_receive(epac_can_frame_t *frame);
 _Noreturn void epac_hal_assert_failed(const char *file, int line);
 
 /* ==== Part 2: what the core provides to the port ======================== */
-/* epac/epac_app.h: epac_app_init() once, then epac_app_tick() every control
- * period from the timer; epac_app_set_setpoint()/epac_app_enable() from the
- * command source. */
+/* The drive (epac/epac_drive.h has the whole API; the caller owns the
+ * instance, epac_drive_t).  hal/template/epac_port_template.c shows the
+ * calls in order. */
+struct epac_drive;
+
+/** Validate the settings and start the drive, disabled (0 N).  Once, after
+ *  epac_hal_init(), before the tick timer starts. */
+epac_status_t epac_drive_init(struct epac_drive *d, const epac_config_f32_t *cfg,
+                              const epac_drive_config_t *dcfg, epac_param_id_t *bad_param);
+
+/** One control period: frames in, watchdog, control (encoder -> force),
+ *  frames out.  From the control-rate timer interrupt; the one entry point. */
+epac_status_t epac_drive_tick(struct epac_drive *d);
 
 #endif /* EPAC_HAL_H */

@@ -1,5 +1,5 @@
 /*
- * sil_plant.c - single-state elastoplastic friction plant, MODEL.md reading
+ * sil_plant.c - single-state elastoplastic friction plant, docs/model.md reading
  * of eqs. (1)-(8), (23), (24) of the paper.
  */
 #include "sil_plant.h"

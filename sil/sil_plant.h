@@ -1,6 +1,6 @@
 /*
  * sil_plant.h - the simulated "world": a rigid mass with single-state
- * elastoplastic friction (Dupont et al. 2002), as read in /work/shared/MODEL.md.
+ * elastoplastic friction (Dupont et al. 2002), as read in docs/model.md.
  *
  *   m v' = u - f                                     eq. (8)
  *   f    = sigma0 z + sigma1 z' + sigma2 v           eq. (2)

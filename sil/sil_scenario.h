@@ -6,7 +6,7 @@
  *                         defaults 10 m/s, 10 rad/s (the paper's section 4)
  *   square[:AMP[:PERIOD]] +AMP for the first half of each period, -AMP for the
  *                         second, v_d' = 0 (edges are steps); defaults 10 m/s,
- *                         2 s (project choice, MODEL.md). t = 0 counts as an
+ *                         2 s (project choice, docs/model.md). t = 0 counts as an
  *                         edge (the plant starts at rest).
  *   step[:AMP[:T0]]       0 before T0, AMP from T0 on, v_d' = 0; defaults
  *                         1 m/s, 0.5 s

@@ -79,7 +79,7 @@ void test_sine_adaptive_meets_the_paper_bounds(void)
     TEST_ASSERT_TRUE(r.metrics.alpha_max <= ALPHA_HAT_HI);
 }
 
-/* The bound, with eq. (14) as printed (ko_sign = -1, MODEL.md). */
+/* The bound, with eq. (14) as printed (ko_sign = -1, docs/model.md). */
 void test_square_adaptive_settles(void)
 {
     sil_run_result_t r;

@@ -76,7 +76,7 @@ void test_defaults_are_tables_1_and_2(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 100.0f, cfg.gains.k_per_s);
     TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 10.0f, cfg.gains.ko);
     TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 0.1f, cfg.gains.gamma);
-    /* project choices (MODEL.md): alpha_hat0 = 0, 1 kHz, no limit, adaptive */
+    /* project choices (docs/model.md): alpha_hat0 = 0, 1 kHz, no limit, adaptive */
     TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 0.0f, cfg.gains.alpha_hat0);
     TEST_ASSERT_FLOAT_WITHIN(TOL_SMALL, 1.0e-3f, cfg.dt_s);
     TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 0.0f, cfg.force_max_n);

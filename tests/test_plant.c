@@ -1,7 +1,7 @@
 /*
  * test_plant.c - the SIL plant (sil/sil_plant.c) against hand-derived values
  * of eqs. (2)-(7), (23), (24) and against the properties the elastoplastic
- * model is meant to have (MODEL.md): steady sliding friction, exact elastic
+ * model is meant to have (docs/model.md): steady sliding friction, exact elastic
  * pre-sliding, no creep below break-away, passivity over a cycle, and
  * fourth-order convergence of the RK4 step.
  */

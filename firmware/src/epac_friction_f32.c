@@ -1,6 +1,6 @@
 /*
  * epac_friction_f32.c - the elastoplastic friction model as the compensator
- * knows it, float32 (section 2 of the paper, MODEL.md).
+ * knows it, float32 (section 2 of the paper, docs/model.md).
  */
 #include <math.h>
 #include <stddef.h>

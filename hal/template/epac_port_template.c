@@ -1,15 +1,17 @@
 /*
  * epac_port_template.c - the starting point of a new port.  Copy it to
  * hal/<board>/, fill in each function with the board's drivers, and call
- * epac_app_tick() from a timer interrupt at the control rate.  It compiles
- * as it is (and the build checks that it does) so that the contract in
- * epac_hal.h and this template can never drift apart.
+ * epac_drive_tick() from a timer interrupt at the control rate (see
+ * port_main and port_tick_isr at the end).  It compiles as it is (and the
+ * build checks that it does) so that the contract in epac_hal.h and this
+ * template can never drift apart.
  *
  * What each function must do is written in epac_hal.h; the notes here say
  * where the usual pitfalls are.
  */
 #include <math.h>
 #include <stddef.h>
+#include "epac/epac_drive.h"
 #include "epac_hal.h"
 
 epac_status_t epac_hal_init(void)
@@ -74,4 +76,33 @@ _Noreturn void epac_hal_assert_failed(const char *file, int line)
     (void)line;
     for (;;) {
     }
+}
+
+/* ---- how a port starts the core (epac_hal.h, "Who calls what") -------------- */
+
+static epac_drive_t port_drive;   /* the caller owns the instance */
+
+/* The control-rate timer interrupt: the one entry point of the core. */
+void port_tick_isr(void);
+void port_tick_isr(void)
+{
+    (void)epac_drive_tick(&port_drive);
+}
+
+/* From the reset handler, after the C run-time is set up. */
+int port_main(void);
+int port_main(void)
+{
+    if (epac_hal_init() != EPAC_OK) {
+        return 1;   /* stay safe: the force output was never enabled */
+    }
+    epac_config_f32_t cfg;
+    epac_drive_config_t dcfg;
+    epac_config_default_f32(&cfg);        /* or the board's stored parameters */
+    epac_drive_config_default(&dcfg);
+    if (epac_drive_init(&port_drive, &cfg, &dcfg, NULL) != EPAC_OK) {
+        return 1;
+    }
+    /* start the control-rate timer here; its interrupt calls port_tick_isr */
+    return 0;
 }

@@ -4,7 +4,7 @@
  * controller (eq. 16), with an optional force limit, tied into one step.
  *
  *   epac_compensator_f32_t comp;                 caller owns the storage
- *   epac_compensator_init_f32(&comp, &cfg);      validates cfg, once
+ *   epac_compensator_init_f32(&comp, &cfg, &bad);  validates cfg once; bad names a bad field
  *   every period: epac_compensator_step_f32(&comp, &in, &out);  out.u_n
  */
 #ifndef EPAC_COMPENSATOR_H

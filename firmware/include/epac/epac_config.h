@@ -12,7 +12,7 @@
 #include EPAC_USER_CONFIG
 #endif
 
-/** Default control rate in Hz (project choice: 1 kHz, see MODEL.md). */
+/** Default control rate in Hz (project choice: 1 kHz, see docs/model.md). */
 #ifndef EPAC_CTRL_RATE_HZ_DEFAULT
 #define EPAC_CTRL_RATE_HZ_DEFAULT 1000
 #endif

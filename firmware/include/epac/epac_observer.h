@@ -3,9 +3,9 @@
  *
  *   d/dt (v̂, ẑ)ᵀ = A (v̂, ẑ)ᵀ + (s k_o e_o + α̂ ẑ v / z_ss(v)) b + b_c u + L e_o,
  *   e_o = v - v̂,   A = [[-(σ1+σ2)/m, -σ0/m], [1, 0]],  b = (σ1/m, -1)ᵀ,
- *   b_c = (1/m, 0)ᵀ,  L = (l1, l2)ᵀ,  z_ss at the measured v (MODEL.md),
+ *   b_c = (1/m, 0)ᵀ,  L = (l1, l2)ᵀ,  z_ss at the measured v (docs/model.md),
  *
- * with s = ko_sign.  s = -1 is eq. (14) as printed and as MODEL.md reads it.
+ * with s = ko_sign.  s = -1 is eq. (14) as printed and as docs/model.md records it.
  * s = +1, the default, is the sign that the paper's own error equation
  * ("(16)": ė = (A - Lc) e + (... - k_o e_o) b) and its Lyapunov term
  * -2 k_o e_o^2 require.  With s = -1 the error dynamics in pre-sliding
@@ -52,7 +52,7 @@ typedef struct {
 /** Turn a validated config into coefficients, then reset. */
 void epac_observer_init_f32(epac_observer_f32_t *S, const epac_config_f32_t *cfg);
 
-/** v̂ = ẑ = 0 (project choice, MODEL.md) and forget the previous sample;
+/** v̂ = ẑ = 0 (project choice, docs/model.md) and forget the previous sample;
  *  coefficients are kept. */
 void epac_observer_reset_f32(epac_observer_f32_t *S);
 
