@@ -18,7 +18,8 @@ for scenario in sine square; do
         dir="$out/$scenario-$mode"
         args=(--mode "$mode")
         [ "$mode" = printed ] && args=(--mode adaptive --set ko_sign=-1)
-        if ! "$sil" --scenario "$scenario" "${args[@]}" --out "$dir" > "$dir.txt" 2>&1; then
+        # --paper: the paper's idealised drive, no force or velocity limit
+        if ! "$sil" --paper --scenario "$scenario" "${args[@]}" --out "$dir" > "$dir.txt" 2>&1; then
             cat "$dir.txt" >&2
             echo "run-paper: $scenario/$mode failed" >&2
             exit 1

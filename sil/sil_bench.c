@@ -37,6 +37,7 @@ int main(void)
 {
     sil_run_config_t rc;
     sil_run_config_default(&rc);
+    sil_run_config_paper(&rc);   /* the paper's sine needs no limits */
     sil_scenario_t sc = {0};
     char err[256];
     if (sil_scenario_parse("sine", &sc, err, sizeof(err)) != 0) {

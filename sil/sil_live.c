@@ -3,10 +3,10 @@
  *
  * Tick n starts at wall time t0 + n dt / rtf.  Between ticks the bus is
  * pumped (socketcand clients are served, SocketCAN frames read) until the
- * next deadline.  A tick that starts late is counted (overrun); the loop
- * never skips plant time, so the simulation stays exact and only the pacing
- * slips.  The loop body is the session step (sil_session.c), the same as the
- * batch run's.
+ * next deadline.  A tick that starts more than half a period late is counted
+ * (overrun); one a whole period or more behind is a stall, whose missed
+ * periods the plant runs through with the force held (sil_live.h).  The loop
+ * body is the session step (sil_session.c), the same as the batch run's.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
@@ -20,6 +20,11 @@
 #include "sil_session.h"
 
 #define LIVE_POLL_MARGIN_S 2.0e-3
+/* A stall of at least this many periods disturbs the loop enough to leave
+ * metrics.edge_window seconds after it out of the metrics.  With the force
+ * held over a gap T the error grows like |v̈_d| T^2 / 2: 2 mm/s for the
+ * paper's sine after 2 ms, 0.1 m/s after 15 ms; shorter gaps are jitter. */
+#define LIVE_STALL_LEFT_OUT_TICKS 5u
 
 static volatile sig_atomic_t stop_requested;
 
@@ -91,6 +96,7 @@ sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
 
     const double period_wall = s.dt_s / lc->rtf;
     const double t0 = mono_s();
+    double stall_end_t = -INFINITY;   /* simulated time the last stall ended, s */
     for (uint64_t n = 0; !stop_requested && st == SIL_OK; n++) {
         const double deadline = t0 + (double)n * period_wall;
         double now = mono_s();
@@ -106,17 +112,40 @@ sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
             }
             now = mono_s();
         }
-        if (now - deadline > 0.5 * period_wall) {
-            res->overruns++;
-        }
-        if (now - deadline > res->late_max_s) {
-            res->late_max_s = now - deadline;
-        }
         if (lc->timeout_s > 0.0 && now - t0 >= lc->timeout_s) {
             break;
         }
-        /* the set-point the drive uses is the reference (NAN) */
-        st = sil_session_step(&s, NAN, NAN, INFINITY, err, err_len);
+        /* a whole period or more behind: the missed periods pass for the
+         * plant only (see sil_live.h), then this tick runs on the grid */
+        const uint64_t due = (uint64_t)floor((now - t0) / period_wall);
+        if (due > n) {
+            const uint64_t missed = due - n;
+            res->stalls++;
+            res->missed_ticks += missed;
+            if ((double)missed * period_wall > res->stall_max_s) {
+                res->stall_max_s = (double)missed * period_wall;
+            }
+            st = sil_session_skip(&s, missed, err, err_len);
+            n = due;
+            if (missed >= LIVE_STALL_LEFT_OUT_TICKS) {
+                res->stalls_left_out++;
+                stall_end_t = sil_session_time_s(&s);
+            }
+            if (st != SIL_OK) {
+                break;
+            }
+        }
+        const double late = now - (t0 + (double)n * period_wall);
+        if (late > 0.5 * period_wall) {
+            res->overruns++;
+        }
+        if (late > res->late_max_s) {
+            res->late_max_s = late;
+        }
+        /* the set-point the drive uses is the reference (NAN); the metrics
+         * treat the end of a stall like a square wave's edge */
+        const double t = sil_session_time_s(&s);
+        st = sil_session_step(&s, NAN, NAN, t - stall_end_t, err, err_len);
     }
     res->wall_s = mono_s() - t0;
     sigaction(SIGINT, &old_int, NULL);

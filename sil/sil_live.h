@@ -2,6 +2,14 @@
  * sil_live.h - live SIL: the drive firmware and the plant paced to wall time
  * on a real bus (SocketCAN, or the socketcand server), waiting for an outside
  * master (epac-master, cansend, ...), until a signal or a timeout.
+ *
+ * Keeping time: plant time equals wall time (times rtf).  When the host
+ * falls a whole period or more behind (a stall: the process was descheduled,
+ * the disk was slow), the firmware does not catch up with a burst of ticks,
+ * as no MCU would: the missed periods pass for the plant with the force
+ * held (sil_session_skip), they are counted, and after a stall of 5 periods
+ * or more the metrics leave out metrics.edge_window seconds (as the log
+ * analysis leaves out a stall); then ticks resume on the wall-clock grid.
  */
 #ifndef SIL_LIVE_H
 #define SIL_LIVE_H
@@ -17,7 +25,13 @@ typedef struct {
 
 typedef struct {
     sil_run_result_t run;       /* the batch figures, over the live run */
-    uint64_t overruns;          /* ticks that started after their deadline, count */
+    uint64_t overruns;          /* ticks that started more than half a period late, count */
+    uint64_t stalls;            /* times the host fell a whole period or more behind, count */
+    uint64_t missed_ticks;      /* firmware ticks those stalls cost (the plant ran on with
+                                   the force held; sil_session_skip), count */
+    double stall_max_s;         /* longest stall, s */
+    uint64_t stalls_left_out;   /* stalls of 5 periods or more, after which the metrics
+                                   left metrics.edge_window out, count */
     double late_max_s;          /* largest lateness of a tick start, s */
     double wall_s;              /* wall time of the run, s */
     unsigned port;              /* socketcand: the TCP port */

@@ -35,6 +35,7 @@ static const char *const mode_names[EPAC_MODE_COUNT] = {"adaptive", "viscous", "
 typedef enum {
     OPT_HELP, OPT_LIVE, OPT_SCENARIO, OPT_DURATION, OPT_RATE, OPT_SUBSTEPS, OPT_MODE, OPT_SET,
     OPT_SEED, OPT_DECIMATE, OPT_OUT, OPT_BUS, OPT_NODE, OPT_MASTER_RATE, OPT_RTF, OPT_TIMEOUT,
+    OPT_PAPER,
 } opt_id_t;
 
 typedef enum { ARG_NONE, ARG_TEXT, ARG_REAL, ARG_COUNT } arg_kind_t;
@@ -61,6 +62,10 @@ static const option_t options[] = {
     {"--substeps", OPT_SUBSTEPS, ARG_COUNT, 1, 100000, "N",
      "RK4 substeps per control period, [1, 100000] (default 10)"},
     {"--mode", OPT_MODE, ARG_TEXT, 0, 0, "M", "adaptive | viscous | none (default adaptive)"},
+    {"--paper", OPT_PAPER, ARG_NONE, 0, 0, NULL,
+     "the paper's idealised drive: no force limit and no velocity\n"
+     "limit (the same as --set force_max=0 --set v_max=0); without\n"
+     "it the drive has a flashed drive's defaults, 500 N and 2 m/s"},
     {"--set", OPT_SET, ARG_TEXT, 0, 0, "N=V", "set a parameter (repeatable; names below)"},
     {"--seed", OPT_SEED, ARG_COUNT, 0, 18446744073709551615.0, "N",
      "seed of the sensor noise, an integer >= 0 (default 1)"},
@@ -212,7 +217,9 @@ static int check_scenario(const sil_scenario_t *sc, const sil_run_config_t *rc)
     double vmax = 0.0;
     double amax = 0.0;
     sil_scenario_bounds(sc, &vmax, &amax);
-    const double vlim = fmin((double)rc->fw.v_max_m_per_s, (double)EPAC_CAN_SET_VELOCITY_VD_MAX);
+    const double vlim = (rc->fw.v_max_m_per_s > 0.0f)
+                            ? fmin((double)rc->fw.v_max_m_per_s, (double)EPAC_CAN_SET_VELOCITY_VD_MAX)
+                            : (double)EPAC_CAN_SET_VELOCITY_VD_MAX;
     const double alim = (double)EPAC_CAN_SET_VELOCITY_VD_DOT_MAX;
     char a[64];
     char b[64];
@@ -220,7 +227,8 @@ static int check_scenario(const sil_scenario_t *sc, const sil_run_config_t *rc)
         snprintf(a, sizeof(a), "%g", vmax);
         snprintf(b, sizeof(b), "%g", vlim);
         return fail_usage("--scenario: |v_d| reaches %s m/s, beyond the drive's limit %s m/s "
-                          "(v_max, and the SetVelocity range of the DBC)", a, b);
+                          "(v_max, and the SetVelocity range of the DBC; the paper's "
+                          "runs use --paper)", a, b);
     }
     if (!(amax <= alim)) {
         snprintf(a, sizeof(a), "%g", amax);
@@ -321,8 +329,10 @@ static void print_result(const sil_run_config_t *rc, const char *scenario, const
            d->comp.saturations, d->adapt_frozen);
     if (live != NULL) {
         printf("  live           %.1f s wall, %llu overruns, latest tick %.3f ms late, "
-               "socket drops %llu\n", live->wall_s, (unsigned long long)live->overruns,
-               1e3 * live->late_max_s, (unsigned long long)res->bus.socket_drops);
+               "%llu stalls (%llu ticks missed, longest %.1f ms), socket drops %llu\n",
+               live->wall_s, (unsigned long long)live->overruns, 1e3 * live->late_max_s,
+               (unsigned long long)live->stalls, (unsigned long long)live->missed_ticks,
+               1e3 * live->stall_max_s, (unsigned long long)res->bus.socket_drops);
     }
     if (rc->bus_spec != NULL) {
         printf("  bus %-9s  %llu frames (master sent %llu, drive sent %u), drive %s, "
@@ -399,6 +409,7 @@ int main(int argc, char **argv)
             usage(stdout);
             return 0;
         case OPT_LIVE:      live = true; break;
+        case OPT_PAPER:     sil_run_config_paper(&rc); break;
         case OPT_SCENARIO:  scenario = val; break;
         case OPT_DURATION:  rc.duration_s = d; break;
         case OPT_RATE:

@@ -27,6 +27,12 @@ void sil_run_config_default(sil_run_config_t *rc)
     rc->master_rate_hz = 0.0;
 }
 
+void sil_run_config_paper(sil_run_config_t *rc)
+{
+    rc->fw.force_max_n = 0.0f;      /* the paper's force is unbounded */
+    rc->fw.v_max_m_per_s = 0.0f;    /* and so is its velocity */
+}
+
 sil_status_t sil_run_check(const sil_run_config_t *rc, char *err, size_t err_len)
 {
     if (!(rc->duration_s > 0.0) || !isfinite(rc->duration_s) || rc->decimate < 1u ||

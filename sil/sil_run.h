@@ -69,6 +69,11 @@ typedef struct {
  *  master at the control rate, no bus log. */
 void sil_run_config_default(sil_run_config_t *rc);
 
+/** The paper's idealised drive: no force limit, no velocity limit (the
+ *  firmware's defaults are a flashed drive's: 500 N, 2 m/s).  epac-sil
+ *  --paper; the reference runs and tests call it explicitly. */
+void sil_run_config_paper(sil_run_config_t *rc);
+
 /** Check a run config before anything runs: the firmware's parameters (the
  *  drive's own validation, epac_settings_validate, with dt = 1/rate_hz),
  *  the world's, the metrics', duration, rate, decimation.  SIL_OK, or

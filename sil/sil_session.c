@@ -68,7 +68,41 @@ sil_status_t sil_session_open(sil_session_t *s, const sil_run_config_t *rc, FILE
 
 double sil_session_time_s(const sil_session_t *s)
 {
-    return (double)s->ticks * s->dt_s;
+    return (double)(s->ticks + s->skipped) * s->dt_s;
+}
+
+/* The plant's state went non-finite: say so. */
+static sil_status_t check_finite(sil_session_t *s, double t, char *err, size_t err_len)
+{
+    const sil_plant_state_t *ps = sil_world_state(&s->world);
+    if (!isfinite(ps->v_m_per_s) || !isfinite(ps->z_m) || !isfinite(ps->x_m)) {
+        s->nonfinite = true;
+        snprintf(err, err_len, "the plant's state became non-finite at t = %g s", t);
+        return SIL_ERR_FAULT;
+    }
+    return SIL_OK;
+}
+
+sil_status_t sil_session_skip(sil_session_t *s, uint64_t n, char *err, size_t err_len)
+{
+    for (uint64_t i = 0; i < n; i++) {
+        const double t = sil_session_time_s(s);
+        if (s->bus != NULL) {
+            sil_bus_set_clock(s->bus, t);
+        }
+        if (sil_port_advance(&s->port, s->dt_s) != 0) {
+            s->nonfinite = true;
+            snprintf(err, err_len, "the world refused the force %g N at t = %g s",
+                     s->port.u_cmd_n, t);
+            return SIL_ERR_FAULT;
+        }
+        s->skipped++;
+        const sil_status_t st = check_finite(s, t, err, err_len);
+        if (st != SIL_OK) {
+            return st;
+        }
+    }
+    return SIL_OK;
 }
 
 /* One trace.csv row (sil_trace_header's columns) for time t_s: the set-point,
@@ -136,13 +170,7 @@ sil_status_t sil_session_step(sil_session_t *s, double vd_ref, double vd_dot_ref
         return SIL_ERR_FAULT;
     }
     s->ticks++;
-    ps = sil_world_state(&s->world);
-    if (!isfinite(ps->v_m_per_s) || !isfinite(ps->z_m) || !isfinite(ps->x_m)) {
-        s->nonfinite = true;
-        snprintf(err, err_len, "the plant's state became non-finite at t = %g s", t);
-        return SIL_ERR_FAULT;
-    }
-    return SIL_OK;
+    return check_finite(s, t, err, err_len);
 }
 
 void sil_session_close(sil_session_t *s, sil_run_result_t *res)

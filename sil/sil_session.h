@@ -39,6 +39,8 @@ typedef struct {
     epac_settings_t settings_start; /* parameters in force after init */
     FILE *trace;                   /* trace.csv, or NULL */
     uint64_t ticks;                /* steps run, count */
+    uint64_t skipped;              /* periods the plant ran without a firmware tick
+                                      (live stalls, sil_session_skip), count */
     uint64_t trace_rows;           /* rows written, count */
     uint64_t report_mismatch;      /* steps whose reported force != the applied one */
     double first_fault_t_s;        /* first step in FAULT or QUICK_STOP_ACTIVE, s; NAN if none */
@@ -53,7 +55,7 @@ sil_status_t sil_session_open(sil_session_t *s, const sil_run_config_t *rc, FILE
                               char *err, size_t err_len);
 
 /**
- * One control period at t = ticks * dt (see the header comment).  vd_ref,
+ * One control period at t = (ticks + skipped) * dt (see the header comment).  vd_ref,
  * vd_dot_ref: the reference for the metrics and the trace (the scenario's,
  * in a batch run); NAN = the set-point the drive reports it used.
  * time_since_edge_s: for the metrics' edge window (INFINITY: none).
@@ -63,6 +65,12 @@ sil_status_t sil_session_open(sil_session_t *s, const sil_run_config_t *rc, FILE
  */
 sil_status_t sil_session_step(sil_session_t *s, double vd_ref, double vd_dot_ref,
                               double time_since_edge_s, char *err, size_t err_len);
+
+/** The host fell behind (live mode): n periods pass for the plant with the
+ *  force held and the clock running, but no firmware tick, as on a real MCU
+ *  whose control loop missed them; no metrics or trace rows for them.
+ *  SIL_OK or SIL_ERR_FAULT (non-finite state). */
+sil_status_t sil_session_skip(sil_session_t *s, uint64_t n, char *err, size_t err_len);
 
 /** Simulated time of the next step, s. */
 double sil_session_time_s(const sil_session_t *s);

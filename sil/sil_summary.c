@@ -122,6 +122,10 @@ int sil_summary_write(FILE *f, const sil_summary_t *s)
         fprintf(f, "  \"live\": {\n");
         fprintf(f, "    \"wall_s\": %.6f,\n", s->live->wall_s);
         json_u64(f, in1, "overruns", s->live->overruns, false);
+        json_u64(f, in1, "stalls", s->live->stalls, false);
+        json_u64(f, in1, "missed_ticks", s->live->missed_ticks, false);
+        json_u64(f, in1, "stalls_left_out", s->live->stalls_left_out, false);
+        json_num(f, in1, "stall_max_s", s->live->stall_max_s, false);
         fprintf(f, "    \"late_max_s\": %.6f,\n", s->live->late_max_s);
         fprintf(f, "    \"port\": %u\n", s->live->port);
         fprintf(f, "  },\n");

@@ -30,6 +30,8 @@ void setUp(void)
 {
     fake_hal_reset();
     epac_config_default_f32(&cfg);
+    cfg.force_max_n = 0.0f;     /* the paper's idealised actuator ... */
+    cfg.v_max_m_per_s = 0.0f;   /* ... and no velocity limit */
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
 }
 
@@ -130,9 +132,13 @@ void test_setpoint_validation(void)
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_app_set_setpoint(&app, NAN, 0.0f));
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_app_set_setpoint(&app, 0.0f, INFINITY));
     /* beyond the velocity limit: refused, the old set-point kept */
+    cfg.v_max_m_per_s = 2.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, 1.5f, -2.0f));
     const float vmax = app.cfg.v_max_m_per_s;
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_app_set_setpoint(&app, 1.001f * vmax, 0.0f));
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_app_set_setpoint(&app, -1.001f * vmax, 0.0f));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 1.5f, app.vd_m_per_s);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, vmax, 0.0f));
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, 1.5f, -2.0f));
     TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 1.5f, app.vd_m_per_s);

@@ -40,6 +40,7 @@ static char err[256];
 void setUp(void)
 {
     sil_run_config_default(&rc);
+    sil_run_config_paper(&rc);   /* the paper's idealised drive: no force or velocity limit */
     memset(&sc, 0, sizeof(sc));
     err[0] = '\0';
 }

@@ -33,6 +33,8 @@ static epac_compensator_f32_t comp;
 void setUp(void)
 {
     epac_config_default_f32(&cfg);
+    cfg.force_max_n = 0.0f;     /* the paper's idealised actuator ... */
+    cfg.v_max_m_per_s = 0.0f;   /* ... and no velocity limit */
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
 }
 

@@ -8,6 +8,7 @@
  * against cantools in Python.
  */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 #include "unity.h"
 #include "epac/epac_drive.h"
@@ -48,6 +49,8 @@ void test_overspeed_faults_with_zero_force_in_that_tick(void);
 void test_set_velocity_beyond_v_max_refused(void);
 void test_status_snapshot_is_what_the_drive_does(void);
 void test_direct_api_without_frames(void);
+void test_random_traffic_stays_within_the_limits(void);
+void test_heartbeat_at_once_on_every_state_change(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
@@ -857,6 +860,102 @@ void test_direct_api_without_frames(void)
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNKNOWN_PARAM, epac_drive_param_read(&drive, (epac_param_id_t)99, &v));
 }
 
+/* Issue 11, defect 5: random standard-id frames at the bus's full rate
+ * (cangen style: random id, DLC and payload; 8 frames per 1 ms tick, about
+ * what 1 Mbit/s carries) against the default drive, driving a simple plant
+ * (10 kg, 50 N Coulomb friction).  The drive must move only within its
+ * limits: |u| <= force_max (500 N), every set-point in use within v_max
+ * (2 m/s), and |v| never far past the overspeed trip at 1.25 v_max. */
+void test_random_traffic_stays_within_the_limits(void)
+{
+    epac_config_default_f32(&cfg);   /* the flashed drive's defaults */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    const float fmax = drive.app.cfg.force_max_n;
+    const float vmax = drive.app.cfg.v_max_m_per_s;
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 500.0f, fmax);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 2.0f, vmax);
+    float v = 0.0f;
+    float v_peak = 0.0f;
+    float u_peak = 0.0f;
+    uint32_t enabled_ticks = 0u;
+    for (int n = 0; n < 30000; n++) {
+        for (int k = 0; k < 8; k++) {
+            epac_can_frame_t f;
+            memset(&f, 0, sizeof(f));
+            const uint32_t r = fuzz_next();
+            /* half of them aimed at this node (random cmd id), half anywhere */
+            f.id = (r & 1u) ? EPAC_CAN_ID(NODE, (r >> 1) & 0x1Fu) : ((r >> 1) & 0x7FFu);
+            f.dlc = (uint8_t)(fuzz_next() % 9u);
+            for (unsigned b = 0; b < f.dlc; b++) {
+                f.data[b] = (uint8_t)fuzz_next();
+            }
+            if ((f.id & 0x1Fu) == EPAC_CMD_SET_VELOCITY && (fuzz_next() % 4u) == 0u) {
+                /* a share of well-formed set-points, some beyond the limit */
+                const struct epac_can_set_velocity_t m = {
+                    .vd = 4.0f * ((float)(fuzz_next() % 2001u) / 1000.0f - 1.0f),
+                    .vd_dot = 50.0f * ((float)(fuzz_next() % 2001u) / 1000.0f - 1.0f)};
+                f.dlc = 8u;
+                (void)epac_can_set_velocity_pack(f.data, &m, sizeof(f.data));
+            }
+            if ((f.id & 0x1Fu) == EPAC_CMD_COMMAND && (fuzz_next() % 4u) == 0u) {
+                f.dlc = 1u;   /* a share of real commands, mostly Enable */
+                f.data[0] = (uint8_t)((fuzz_next() % 8u == 0u) ? 1u + fuzz_next() % 4u : 1u);
+            }
+            inject(&f);
+        }
+        fake_hal.velocity_m_per_s = v;
+        tick();
+        const float u = fake_hal.last_cmd_n;
+        TEST_ASSERT_TRUE(fabsf(u) <= fmax);
+        TEST_ASSERT_TRUE(fabsf(drive.app.vd_m_per_s) <= vmax);
+        if (drive.state == EPAC_STATE_OPERATION_ENABLED) {
+            enabled_ticks++;
+        }
+        /* the plant over the next 1 ms: m dv/dt = u - f_c sgn(v) */
+        const float fr = (v > 0.0f) ? 50.0f : ((v < 0.0f) ? -50.0f : 0.0f);
+        float dv = 1e-3f * (u - fr) / 10.0f;
+        if (v != 0.0f && fabsf(dv) > fabsf(v) && (dv > 0.0f) != (v > 0.0f) && fabsf(u) < 50.0f) {
+            dv = -v;   /* friction stops the body, it does not reverse it */
+        }
+        v += dv;
+        v_peak = fmaxf(v_peak, fabsf(v));
+        u_peak = fmaxf(u_peak, fabsf(u));
+    }
+    printf("  random traffic: enabled %u of 30000 ticks, |u| <= %.1f N, |v| <= %.3f m/s, "
+           "watchdog trips %u, overspeed %u\n", enabled_ticks, (double)u_peak, (double)v_peak,
+           drive.counters.watchdog_trips, drive.app.counters.overspeed);
+    TEST_ASSERT_TRUE(enabled_ticks > 1000u);   /* the traffic did drive it */
+    TEST_ASSERT_TRUE(u_peak > 100.0f);
+    TEST_ASSERT_TRUE(v_peak <= EPAC_OVERSPEED_FACTOR * vmax + 0.1f);
+}
+
+/* A state change is reported in the tick that made it, so that a log shows
+ * each state's stretch to the tick (epac-log relies on it). */
+void test_heartbeat_at_once_on_every_state_change(void)
+{
+    ticks(10);
+    const uint32_t hb0 = count_tx(EPAC_CMD_HEARTBEAT);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    send_setvel(0.5f, 0.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(hb0 + 1u, count_tx(EPAC_CMD_HEARTBEAT));
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STATE_OPERATION_ENABLED, last_heartbeat().state);
+    for (int n = 0; n < 20; n++) {   /* no change: no extra heartbeat */
+        send_setvel(0.5f, 0.0f);
+        tick();
+    }
+    TEST_ASSERT_EQUAL_UINT32(hb0 + 1u, count_tx(EPAC_CMD_HEARTBEAT));
+    ticks(150);   /* the watchdog trips: that tick reports Fault */
+    const struct epac_can_heartbeat_t hb = last_heartbeat();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STATE_FAULT, hb.state);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FAULT_WATCHDOG, hb.fault_code);
+    const uint32_t hb1 = count_tx(EPAC_CMD_HEARTBEAT);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(hb1 + 1u, count_tx(EPAC_CMD_HEARTBEAT));
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STATE_SWITCH_ON_DISABLED, last_heartbeat().state);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -889,5 +988,7 @@ int main(void)
     RUN_TEST(test_set_velocity_beyond_v_max_refused);
     RUN_TEST(test_status_snapshot_is_what_the_drive_does);
     RUN_TEST(test_direct_api_without_frames);
+    RUN_TEST(test_random_traffic_stays_within_the_limits);
+    RUN_TEST(test_heartbeat_at_once_on_every_state_change);
     return UNITY_END();
 }

@@ -46,10 +46,12 @@ void test_v_max_range_and_bounds(void);
 void test_param_set_checks_the_range(void);
 
 static epac_config_f32_t cfg;
+static epac_config_f32_t base;   /* what run_bad_cases starts each case from */
 
 void setUp(void)
 {
     epac_config_default_f32(&cfg);
+    base = cfg;
 }
 
 void tearDown(void)
@@ -76,10 +78,12 @@ void test_defaults_are_tables_1_and_2(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 100.0f, cfg.gains.k_per_s);
     TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 10.0f, cfg.gains.ko);
     TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 0.1f, cfg.gains.gamma);
-    /* project choices (docs/model.md): alpha_hat0 = 0, 1 kHz, no limit, adaptive */
+    /* project choices (docs/model.md): alpha_hat0 = 0, 1 kHz, adaptive; and a
+     * flashed drive's safe limits: 500 N, 2 m/s (the paper's runs set 0, 0) */
     TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 0.0f, cfg.gains.alpha_hat0);
     TEST_ASSERT_FLOAT_WITHIN(TOL_SMALL, 1.0e-3f, cfg.dt_s);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 0.0f, cfg.force_max_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 500.0f, cfg.force_max_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 2.0f, cfg.v_max_m_per_s);
     TEST_ASSERT_EQUAL_INT(EPAC_MODE_ADAPTIVE, cfg.mode);
 }
 
@@ -136,7 +140,7 @@ static float *field_of(epac_config_f32_t *c, epac_param_id_t id)
 static void run_bad_cases(const bad_case_t *cases, size_t n)
 {
     for (size_t i = 0; i < n; i++) {
-        epac_config_default_f32(&cfg);
+        cfg = base;
         float *f = field_of(&cfg, cases[i].id);
         TEST_ASSERT_NOT_NULL(f);
         *f = cases[i].value;
@@ -484,6 +488,9 @@ void test_status_strings_distinct(void)
  * c = 1 * 200 * 80 / 50 = 320 m/s^2, N_a = 1e-3 * 0.1 * 320^2 / 100 = 0.1024. */
 void test_adaptation_loop_bound(void)
 {
+    cfg.v_max_m_per_s = 0.0f;   /* off: the bounds assume 80 m/s */
+    base = cfg;
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 80.0f, epac_config_speed_bound(&cfg));
     TEST_ASSERT_FLOAT_WITHIN(1e-5f, 0.1024f, epac_config_adapt_loop_number(&cfg));
     static const bad_case_t cases[] = {
         {EPAC_PARAM_GAMMA, 1.0e6f, EPAC_ERR_UNSTABLE, EPAC_PARAM_GAMMA},    /* ran to RMS 33 m/s */
@@ -493,7 +500,7 @@ void test_adaptation_loop_bound(void)
         {EPAC_PARAM_GAMMA, 0.98f, EPAC_ERR_UNSTABLE, EPAC_PARAM_GAMMA},     /* N_a = 1.0035 */
     };
     run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
-    epac_config_default_f32(&cfg);
+    cfg = base;
     cfg.gains.gamma = 0.97f;   /* N_a = 0.9933: just inside */
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
 }
@@ -503,6 +510,8 @@ void test_adaptation_loop_bound(void)
  * |-10 + 160| = 175, row 2 = |1 - 0.6667 + 10| + 160 = 170.33 -> 0.175. */
 void test_observer_step_bound(void)
 {
+    cfg.v_max_m_per_s = 80.0f;
+    base = cfg;
     TEST_ASSERT_FLOAT_WITHIN(1e-4f, 0.175f, epac_config_observer_step_number(&cfg));
     static const bad_case_t cases[] = {
         {EPAC_PARAM_SIGMA0, 1.0e38f, EPAC_ERR_RANGE, EPAC_PARAM_SIGMA0},  /* wrote NaN rows */
@@ -510,25 +519,27 @@ void test_observer_step_bound(void)
         {EPAC_PARAM_L1, 2.0e3f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT},
     };
     run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
-    epac_config_default_f32(&cfg);
+    cfg = base;
     cfg.model.sigma0_n_per_m = 1.1e3f;   /* q = 1760, row 2 = 1770.3 -> 1.77 */
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
 }
 
-/* v_max: (0, 1000] m/s; both bounds above scale with it. */
+/* v_max: 0 (off) or [1e-3, 1000] m/s; both bounds above scale with it. */
 void test_v_max_range_and_bounds(void)
 {
     static const bad_case_t cases[] = {
-        {EPAC_PARAM_V_MAX, 0.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_V_MAX},
-        {EPAC_PARAM_V_MAX, -1.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_V_MAX},
+        {EPAC_PARAM_V_MAX, -1.0f, EPAC_ERR_RANGE, EPAC_PARAM_V_MAX},
+        {EPAC_PARAM_V_MAX, 1.0e-4f, EPAC_ERR_RANGE, EPAC_PARAM_V_MAX},
         {EPAC_PARAM_V_MAX, 1001.0f, EPAC_ERR_RANGE, EPAC_PARAM_V_MAX},
         {EPAC_PARAM_V_MAX, 1000.0f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT},   /* observer: 2.015 */
         {EPAC_PARAM_V_MAX, 300.0f, EPAC_ERR_UNSTABLE, EPAC_PARAM_GAMMA},  /* N_a = 1.44 */
     };
     run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
-    epac_config_default_f32(&cfg);
     cfg.v_max_m_per_s = 20.0f;
     TEST_ASSERT_FLOAT_WITHIN(1e-6f, 0.0064f, epac_config_adapt_loop_number(&cfg));
+    cfg.v_max_m_per_s = 0.0f;   /* off is valid: the bounds assume 80 m/s */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+    TEST_ASSERT_FLOAT_WITHIN(1e-5f, 0.1024f, epac_config_adapt_loop_number(&cfg));
 }
 
 /* The single-value check of set uses the table's range. */

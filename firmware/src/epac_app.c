@@ -41,7 +41,7 @@ epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,
     if (!isfinite(vd_m_per_s) || !isfinite(vd_dot_m_per_s2)) {
         return EPAC_ERR_NOT_FINITE;
     }
-    if (fabsf(vd_m_per_s) > app->cfg.v_max_m_per_s) {
+    if (app->cfg.v_max_m_per_s > 0.0f && fabsf(vd_m_per_s) > app->cfg.v_max_m_per_s) {
         return EPAC_ERR_RANGE;
     }
     app->vd_m_per_s = vd_m_per_s;
@@ -88,7 +88,8 @@ epac_status_t epac_app_tick(epac_app_t *app)
         st = EPAC_ERR_SENSOR;
     } else {
         app->v_meas_m_per_s = v;
-        if (app->enabled && fabsf(v) > EPAC_OVERSPEED_FACTOR * app->cfg.v_max_m_per_s) {
+        if (app->enabled && app->cfg.v_max_m_per_s > 0.0f &&
+            fabsf(v) > EPAC_OVERSPEED_FACTOR * app->cfg.v_max_m_per_s) {
             app->counters.overspeed++;
             st = EPAC_ERR_OVERSPEED;
             epac_compensator_skip_f32(&app->comp);   /* 0 N over this period */

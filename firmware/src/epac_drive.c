@@ -72,6 +72,9 @@ epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
  * state == OPERATION_ENABLED exactly when the application drives. */
 static void set_state(epac_drive_t *d, epac_drive_state_t s)
 {
+    if (s != d->state) {
+        d->state_changed = true;   /* reported by a heartbeat in this tick */
+    }
     d->state = s;
     epac_app_enable(&d->app, s == EPAC_STATE_OPERATION_ENABLED);   /* 0 N at once otherwise */
 }
@@ -264,7 +267,9 @@ epac_status_t epac_drive_tick(epac_drive_t *d)
 
     const bool telemetry = d->telemetry_decim > 0u &&
                            ((d->tick_count - 1u) % d->telemetry_decim) == 0u;
-    const bool heartbeat = !d->heartbeat_sent ||
+    /* periodic, and at once on every change of state, so that a log shows
+     * each state's stretch to the tick */
+    const bool heartbeat = !d->heartbeat_sent || d->state_changed ||
         (uint32_t)(d->now_us - d->last_heartbeat_us) >= d->dcfg.heartbeat_ms * 1000u;
     if (telemetry || heartbeat) {
         epac_drive_status_t s;
@@ -278,6 +283,7 @@ epac_status_t epac_drive_tick(epac_drive_t *d)
             d->counters.heartbeats++;
             epac_protocol_queue_heartbeat(d, &s);
             d->heartbeat_sent = true;
+            d->state_changed = false;
             d->last_heartbeat_us = d->now_us;
         }
     }

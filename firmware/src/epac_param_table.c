@@ -51,8 +51,8 @@ static const epac_param_info_t comp_table[EPAC_PARAM_COUNT] = {
                             "k_o e_o sign in eq. (14): +1 (default, stable), -1 as printed",
                             -1.0f, 1.0f, EPAC_PF_SIGN},
     [EPAC_PARAM_V_MAX] = {EPAC_PARAM_V_MAX, "v_max", "m/s",
-                          "velocity limit: set-points beyond refused, 1.25x faults",
-                          0.0f, 1000.0f, POS},
+                          "velocity limit, 0 = none: set-points beyond refused, 1.25x faults",
+                          1.0e-3f, 1000.0f, EPAC_PF_ZERO_OFF},
 };
 
 static const epac_param_info_t drive_table[EPAC_PARAM_DRIVE_END - EPAC_PARAM_DRIVE_FIRST] = {

@@ -122,6 +122,11 @@ static void fail(epac_status_t *st, epac_param_id_t *bad, epac_status_t code,
     }
 }
 
+float epac_config_speed_bound(const epac_config_f32_t *cfg)
+{
+    return (cfg->v_max_m_per_s > 0.0f) ? cfg->v_max_m_per_s : EPAC_V_UNLIMITED_M_PER_S;
+}
+
 float epac_config_observer_step_number(const epac_config_f32_t *cfg)
 {
     /* |M(q)|_inf of epac_observer.h at the largest q = α̂ ρ the drive can
@@ -131,7 +136,7 @@ float epac_config_observer_step_number(const epac_config_f32_t *cfg)
     const float inv_m = 1.0f / m->mass_kg;
     const float sk = g->ko_sign * g->ko;
     const float b1 = m->sigma1_ns_per_m * inv_m;
-    const float q = m->sigma0_n_per_m * cfg->v_max_m_per_s / m->fc_n;
+    const float q = m->sigma0_n_per_m * epac_config_speed_bound(cfg) / m->fc_n;
     const float m11 = -(m->sigma1_ns_per_m + m->sigma2_ns_per_m) * inv_m - g->l1_per_s - sk * b1;
     const float m12 = -m->sigma0_n_per_m * inv_m + q * b1;
     const float m21 = 1.0f - g->l2 + sk;
@@ -145,7 +150,8 @@ float epac_config_adapt_loop_number(const epac_config_f32_t *cfg)
     /* see epac_adapt.h: the sampled (ṽ, α̃) loop is stable while
      * dt γ c^2 < k with c = (σ1/m) φ, φ = |ẑ ρ| <= (f_M/σ0)(σ0 v_max/f_m) */
     const epac_model_f32_t *m = &cfg->model;
-    const float c = (m->sigma1_ns_per_m / m->mass_kg) * (m->fs_n * cfg->v_max_m_per_s / m->fc_n);
+    const float c = (m->sigma1_ns_per_m / m->mass_kg) *
+                    (m->fs_n * epac_config_speed_bound(cfg) / m->fc_n);
     return cfg->dt_s * cfg->gains.gamma * c * c / cfg->gains.k_per_s;
 }
 
@@ -169,7 +175,7 @@ epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
 
     /* 2. each value in its own range (the table); a value that must be > 0
      *    and is not is "not positive" (eq. (2) needs σ0, σ1, σ2 > 0; m, f_m,
-     *    v_s, k, k_o, γ, dt, v_max must be > 0 too) */
+     *    v_s, k, k_o, γ, dt must be > 0 too) */
     for (int i = (int)EPAC_PARAM_NONE + 1; i < (int)EPAC_PARAM_COUNT && st == EPAC_OK; i++) {
         const epac_param_info_t *info = epac_param_info((epac_param_id_t)i);
         float v = 0.0f;

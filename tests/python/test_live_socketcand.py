@@ -44,7 +44,7 @@ def live(tmp_path):
         pytest.fail(f"{SIL} missing: run make first")
     out = tmp_path / "live"
     proc = subprocess.Popen(
-        [str(SIL), "--live", "--bus", "socketcand:0", "--node", str(NODE),
+        [str(SIL), "--live", "--paper", "--bus", "socketcand:0", "--node", str(NODE),
          "--timeout", "60", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stdout.readline()
@@ -138,3 +138,62 @@ def test_enable_stream_and_watchdog_over_socketcand(live):
     assert summary["bus"]["watchdog_trips"] == 1
     assert summary["bus"]["final_state"] == "Fault"
     assert summary["bus"]["drive_rx_rejected"] == 0
+
+
+def _stream(bus, seconds, amp, omega, t_offset=0.0, sent=None):
+    """SetVelocity at 100 Hz on absolute deadlines for `seconds`, draining
+    what arrives; returns the number of frames sent."""
+    t0 = time.monotonic()
+    k = 0
+    while k * 0.01 < seconds:
+        t = t_offset + k * 0.01
+        send(bus, "SetVelocity", Vd=amp * math.sin(omega * t),
+             VdDot=amp * omega * math.cos(omega * t))
+        k += 1
+        while time.monotonic() < t0 + k * 0.01:
+            bus.recv(timeout=max(0.0, t0 + k * 0.01 - time.monotonic()))
+    return k
+
+
+def test_a_stall_costs_ticks_not_a_burst(live):
+    """Issue 11, defect 4: the SIL process is stopped (SIGSTOP) for 80 ms
+    while the master streams.  The firmware must not run the missed ticks
+    back to back (a burst that extrapolates v_d and then steps it back:
+    a 5.3 m/s error spike after a 36 ms stall); the missed ticks are
+    counted, the plant runs through them with the force held, and the
+    metrics leave the stall out."""
+    proc, port, out = live
+    bus = can.Bus(interface="socketcand", host="127.0.0.1", port=port, channel="can0",
+                  tcp_tune=True)
+    try:
+        send(bus, "Command", Command=1)
+        _stream(bus, 1.5, 1.0, 5.0)
+        proc.send_signal(signal.SIGSTOP)
+        try:
+            _stream(bus, 0.08, 1.0, 5.0, t_offset=1.5)   # frames queue in the socket
+        finally:
+            proc.send_signal(signal.SIGCONT)
+        _stream(bus, 1.5, 1.0, 5.0, t_offset=1.58)
+        send(bus, "Command", Command=2)
+        time.sleep(0.3)
+    finally:
+        bus.shutdown()
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=10)
+    assert proc.returncode == 0, proc.stderr.read()
+    s = json.loads((out / "summary.json").read_text())
+    live_figs = s["live"]
+    print("live:", live_figs, "metrics:", s["metrics"])
+    # the stop itself: at least 60 of its 80 periods missed (a loaded host
+    # may add stalls of its own; they are handled the same way)
+    assert live_figs["stalls"] >= 1 and live_figs["stalls_left_out"] >= 1
+    assert live_figs["missed_ticks"] >= 60
+    assert live_figs["stall_max_s"] >= 0.06
+    # no spike: 1 sin(5t) at 100 Hz tracks within a few mm/s; a burst of
+    # extrapolated set-points would have put ~0.4 m/s in the metrics
+    # (a loaded host stalls often and leaves much out: some must remain)
+    assert s["metrics"]["window_samples"] > 0
+    assert s["metrics"]["max_err_m_per_s"] < 0.1
+    # plant time kept up with wall time: ticks + missed cover the run
+    assert s["ticks"] + live_figs["missed_ticks"] == pytest.approx(
+        live_figs["wall_s"] * 1000, rel=0.02)

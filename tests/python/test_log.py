@@ -493,7 +493,7 @@ def sil_run(tmp_path_factory):
     if not SIL.exists():
         pytest.skip(f"{SIL} not built (make build/bin/epac-sil)")
     out = tmp_path_factory.mktemp("sil")
-    subprocess.run([str(SIL), "--duration", "2", "--out", str(out)], check=True,
+    subprocess.run([str(SIL), "--paper", "--duration", "2", "--out", str(out)], check=True,
                    capture_output=True)
     return out
 

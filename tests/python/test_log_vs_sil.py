@@ -19,7 +19,7 @@ WIRE_RESOLUTION_M_PER_S = 2e-5
 
 
 def sil(out, *args):
-    subprocess.run([str(SIL), "--out", str(out), *map(str, args)], check=True,
+    subprocess.run([str(SIL), "--paper", "--out", str(out), *map(str, args)], check=True,
                    capture_output=True)
     return json.loads((out / "summary.json").read_text())
 

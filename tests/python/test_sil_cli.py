@@ -13,8 +13,12 @@ SIL = ROOT / "build" / "bin" / "epac-sil"
 HEADER = "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat"
 
 
-def run(*args, check=True):
-    proc = subprocess.run([str(SIL), *map(str, args)], capture_output=True, text=True)
+def run(*args, check=True, paper=True):
+    """epac-sil with args; paper=True puts --paper first (the paper's
+    idealised drive, which the paper's scenarios need; later options still
+    override it)."""
+    pre = ["--paper"] if paper else []
+    proc = subprocess.run([str(SIL), *pre, *map(str, args)], capture_output=True, text=True)
     if check and proc.returncode != 0:
         raise AssertionError(f"epac-sil {args} exited {proc.returncode}: {proc.stderr}")
     return proc
@@ -270,7 +274,7 @@ def test_disk_full_leaves_no_partial_outputs(tmp_path):
     out = tmp_path / "full"
     out.mkdir()
     (out / "trace.csv").write_text("an old run's trace\n")
-    proc = subprocess.run([str(SIL), "--duration", "3", "--out", str(out)],
+    proc = subprocess.run([str(SIL), "--paper", "--duration", "3", "--out", str(out)],
                           capture_output=True, text=True, preexec_fn=_limit_file_size(64 * 1024))
     assert proc.returncode == 1, proc.stderr
     assert "no outputs were left" in proc.stderr
@@ -286,3 +290,17 @@ def test_unwritable_summary_leaves_no_partial_outputs(tmp_path):
     assert "summary.json" in proc.stderr
     left = sorted(p.name for p in out.iterdir())
     assert left == ["summary.json.partial"], left   # only the obstacle itself
+
+
+# ---- issue 11, defect 5: a flashed drive's defaults are safe -----------------------
+
+def test_without_paper_the_drive_has_safe_limits(tmp_path):
+    # the paper's 10 m/s sine is beyond the default 2 m/s limit: refused, with the way out
+    proc = run("--duration", "0.1", "--out", tmp_path / "o", check=False, paper=False)
+    assert proc.returncode == 2 and "--paper" in proc.stderr, proc.stderr
+    run("--scenario", "sine:1:5", "--duration", "0.5", "--out", tmp_path / "s", paper=False)
+    p = json.loads((tmp_path / "s" / "summary.json").read_text())["params"]
+    assert p["force_max"] == 500 and p["v_max"] == 2
+    run("--scenario", "sine:1:5", "--duration", "0.5", "--out", tmp_path / "p")
+    p = json.loads((tmp_path / "p" / "summary.json").read_text())["params"]
+    assert p["force_max"] == 0 and p["v_max"] == 0

@@ -138,12 +138,12 @@ def test_live_drive_on_vcan(have_vcan, tmp_path):
     cdump_path = tmp_path / "candump.log"
     cdump = subprocess.Popen(["candump", "-L", IFACE], stdout=open(cdump_path, "w"),
                              stderr=subprocess.PIPE)
-    sil = subprocess.Popen([str(SIL), "--live", "--bus", f"socketcan:{IFACE}", "--node",
+    sil = subprocess.Popen([str(SIL), "--live", "--paper", "--bus", f"socketcan:{IFACE}", "--node",
                             str(NODE), "--timeout", "600", "--out", str(out)],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     # node 2 only has to be on the bus (heartbeats); the VM is slow, so it
     # runs a 100 Hz loop without telemetry
-    other = subprocess.Popen([str(SIL), "--live", "--bus", f"socketcan:{IFACE}", "--node", "2",
+    other = subprocess.Popen([str(SIL), "--live", "--paper", "--bus", f"socketcan:{IFACE}", "--node", "2",
                               "--rate", "100", "--set", "telemetry_hz=0",
                               "--timeout", "600", "--out", str(tmp_path / "node2")],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -236,7 +236,7 @@ def test_live_drive_on_vcan(have_vcan, tmp_path):
 
     # the inproc reference: same scenario and SetVelocity rate, batch SIL
     ref_dir = tmp_path / "inproc"
-    subprocess.run([str(SIL), "--scenario", "sine", "--duration", str(ENABLED_MIN_S + 2),
+    subprocess.run([str(SIL), "--paper", "--scenario", "sine", "--duration", str(ENABLED_MIN_S + 2),
                     "--master-rate", "100", "--out", str(ref_dir)], check=True,
                    capture_output=True)
     ref = tracking_from_log(ref_dir / "bus.log")

@@ -51,7 +51,7 @@ epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
 
 /** Set the desired velocity and acceleration used from the next tick on.
  *  Refused, the old ones kept: non-finite values (EPAC_ERR_NOT_FINITE) and
- *  |vd| > v_max (EPAC_ERR_RANGE). */
+ *  |vd| > v_max when the limit is on (EPAC_ERR_RANGE). */
 epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,
                                     float vd_dot_m_per_s2);
 
@@ -62,8 +62,8 @@ void epac_app_enable(epac_app_t *app, bool enable);
  * One control period: encoder velocity from the HAL, compensator step with
  * the nominal period, force to the HAL.  Disabled, or on any fault, it
  * commands 0 N and counts the fault; it never skips the force command.
- * Enabled with |v| > EPAC_OVERSPEED_FACTOR v_max it commands 0 N and returns
- * EPAC_ERR_OVERSPEED (the drive faults on it).
+ * Enabled with the velocity limit on and |v| > EPAC_OVERSPEED_FACTOR v_max
+ * it commands 0 N and returns EPAC_ERR_OVERSPEED (the drive faults on it).
  */
 epac_status_t epac_app_tick(epac_app_t *app);
 

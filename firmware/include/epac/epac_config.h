@@ -27,6 +27,14 @@
 #define EPAC_DT_MAX_FACTOR 2.0f
 #endif
 
+/** The speed the stability bounds of validation assume when the velocity
+ *  limit is off (v_max = 0), m/s: the largest set-point the protocol can
+ *  carry (SetVelocity's Vd range in firmware/protocol/epac.dbc; a test holds
+ *  the two equal). */
+#ifndef EPAC_V_UNLIMITED_M_PER_S
+#define EPAC_V_UNLIMITED_M_PER_S 80.0f
+#endif
+
 /** Assertions for programmer bugs.  Define EPAC_ASSERT_DISABLE to compile them
  *  out (not recommended: they cost a compare and a branch). */
 #ifdef EPAC_ASSERT_DISABLE

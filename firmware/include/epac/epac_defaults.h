@@ -35,8 +35,8 @@
 /* Project choices (README, "Equations" and "The k_o sign") */
 #define EPAC_DEFAULT_ALPHA_HAT0 0.0 /* α̂ after reset [-] */
 #define EPAC_DEFAULT_KO_SIGN 1.0    /* +1: the sign the paper's error equation needs; -1 as printed */
-#define EPAC_DEFAULT_FORCE_MAX 0.0  /* force limit [N], 0 = none (the paper's actuator) */
-#define EPAC_DEFAULT_V_MAX 80.0     /* velocity limit [m/s]: the protocol's SetVelocity range */
+#define EPAC_DEFAULT_FORCE_MAX 500.0 /* force limit [N]; 0 = none, the paper's idealised actuator */
+#define EPAC_DEFAULT_V_MAX 2.0      /* velocity limit [m/s]; 0 = none, as in the paper */
 
 /* The drive's settings */
 #define EPAC_DEFAULT_NODE_ID 1.0        /* CAN node id [-] */

@@ -105,6 +105,7 @@ typedef struct epac_drive {
     uint32_t last_setvel_us;        /**< time of the last accepted SetVelocity */
     uint32_t last_heartbeat_us;     /**< time of the last heartbeat */
     bool heartbeat_sent;            /**< a heartbeat went out since init */
+    bool state_changed;             /**< the state changed since the last heartbeat */
     uint32_t telemetry_decim;       /**< control ticks per telemetry sample, 0 = off */
     uint32_t tick_count;            /**< ticks since init */
     uint32_t sensor_fault_run;      /**< consecutive sensor faults while enabled */
@@ -131,8 +132,9 @@ epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
  *     FAULT(WATCHDOG), and this very tick commands 0 N;
  *  3. the control tick (epac_app_tick), force 0 N unless enabled; faults it
  *     reports move the drive to FAULT;
- *  4. telemetry and heartbeat into the queue, then the queue to the HAL,
- *     high priority first, as many as the HAL takes.
+ *  4. telemetry and heartbeat into the queue (the heartbeat every
+ *     heartbeat_ms, and at once in a tick that changed the state), then the
+ *     queue to the HAL, high priority first, as many as the HAL takes.
  */
 epac_status_t epac_drive_tick(epac_drive_t *d);
 

@@ -63,7 +63,9 @@ typedef struct {
     float v_max_m_per_s;    /**< velocity limit V_M [m/s]: set-points beyond it
                                  are refused, |v| beyond EPAC_OVERSPEED_FACTOR
                                  times it faults the drive, and the stability
-                                 bounds of validation assume |v| <= it */
+                                 bounds of validation assume |v| <= it;
+                                 0 = no limit (as in the paper; the bounds
+                                 then assume EPAC_V_UNLIMITED_M_PER_S) */
     epac_mode_t mode;       /**< control law */
 } epac_config_f32_t;
 
@@ -141,8 +143,9 @@ typedef struct {
     uint8_t flags;          /**< EPAC_PF_* */
 } epac_param_info_t;
 
-/** Fill cfg with the paper's Tables 1 and 2 (epac_defaults.h), 1 kHz, no
- *  force limit, v_max EPAC_DEFAULT_V_MAX, adaptive mode. */
+/** Fill cfg with the paper's Tables 1 and 2 (epac_defaults.h), 1 kHz, the
+ *  adaptive mode, and a flashed drive's safe limits (force_max 500 N,
+ *  v_max 2 m/s); the paper's own runs switch both off (0). */
 void epac_config_default_f32(epac_config_f32_t *cfg);
 
 /** Defaults: node 1, watchdog 100 ms, heartbeat 100 ms, telemetry 100 Hz. */
@@ -192,10 +195,11 @@ epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float va
  *        l1 > -(σ1+σ2)/m (names l1) and l2 < 1 (names l2);
  *      * the sampled velocity loop: k dt <= 1 (names dt);
  *      * the observer's accuracy limit (epac_observer.h): dt |M(q)|_inf <= 2
- *        at |v| = v_max, α̂ = 1 (names dt);
+ *        at |v| = V_M, α̂ = 1 (names dt), V_M = v_max or, with v_max off,
+ *        EPAC_V_UNLIMITED_M_PER_S;
  *      * the sampled adaptation loop (epac_adapt.h):
- *        dt γ (σ1/m)^2 φ_max^2 < k with φ_max = f_M v_max / f_m, the largest
- *        |ẑ v / z_ss(v)| for |v| <= v_max (names gamma).
+ *        dt γ (σ1/m)^2 φ_max^2 < k with φ_max = f_M V_M / f_m, the largest
+ *        |ẑ v / z_ss(v)| for |v| <= V_M (names gamma).
  */
 epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
                                        epac_param_id_t *bad_param);
@@ -208,6 +212,10 @@ epac_status_t epac_drive_config_validate(const epac_drive_config_t *dcfg, float 
 
 /** Both validations, compensator first. */
 epac_status_t epac_settings_validate(const epac_settings_t *s, epac_param_id_t *bad_param);
+
+/** The speed V_M the bounds assume: v_max, or EPAC_V_UNLIMITED_M_PER_S when
+ *  the limit is off. */
+float epac_config_speed_bound(const epac_config_f32_t *cfg);
 
 /** The adaptation loop number N_a = dt γ (σ1/m)^2 φ_max^2 / k of a config
  *  (validation needs N_a < 1; see epac_config_validate_f32). */
