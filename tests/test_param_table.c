@@ -12,6 +12,8 @@
 #include "epac/epac_drive.h"
 #include "epac/epac_params.h"
 #include "epac_can.h"
+#include "epac_can_limits.h"
+#include "epac/epac_config.h"
 #include "fake_hal.h"
 
 void setUp(void);
@@ -230,6 +232,10 @@ void test_ids_match_the_dbc(void)
     SAME(HEARTBEAT_MS, EPAC_PARAM_HEARTBEAT_MS, "heartbeat_ms");
     SAME(NODE_ID, EPAC_PARAM_NODE_ID, "node_id");
 #undef SAME
+    /* with v_max off, validation assumes the largest set-point the protocol
+     * carries: the same number as the DBC's SetVelocity range */
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, EPAC_CAN_SET_VELOCITY_VD_MAX, EPAC_V_UNLIMITED_M_PER_S);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, -EPAC_CAN_SET_VELOCITY_VD_MIN, EPAC_V_UNLIMITED_M_PER_S);
 }
 
 void test_in_range_flags(void)
