@@ -3,6 +3,7 @@ live SIL (firmware + plant paced to wall time) serves socketcand on
 127.0.0.1; python-can's own socketcand client is the master.  Enable,
 stream a sine as SetVelocity, read telemetry and heartbeats, then go silent
 and see the watchdog trip; the bus.log holds every frame exactly once."""
+import csv
 import json
 import math
 import signal
@@ -197,3 +198,65 @@ def test_a_stall_costs_ticks_not_a_burst(live):
     # plant time kept up with wall time: ticks + missed cover the run
     assert s["ticks"] + live_figs["missed_ticks"] == pytest.approx(
         live_figs["wall_s"] * 1000, rel=0.02)
+
+
+def _raw_client(port):
+    """A socketcand client on a plain TCP socket, in raw mode: the test
+    decides how many frames go into one TCP write."""
+    import socket
+    sock = socket.create_connection(("127.0.0.1", port), timeout=5)
+    buf = b""
+
+    def expect(token):
+        nonlocal buf
+        while token not in buf:
+            chunk = sock.recv(4096)
+            assert chunk, f"connection closed waiting for {token!r}"
+            buf += chunk
+        buf = buf[buf.index(token) + len(token):]
+    expect(b"< hi >")
+    sock.sendall(b"< open can0 >")
+    expect(b"< ok >")
+    sock.sendall(b"< rawmode >")
+    expect(b"< ok >")
+    return sock
+
+
+def _send_line(name, **signals):
+    msg = DBC.get_message_by_name(name)
+    data = msg.encode(signals)
+    return f"< send {fid(name):03X} {len(data)} {' '.join(f'{b:02X}' for b in data)} >".encode()
+
+
+def test_param_write_and_enable_in_one_tcp_write_drive(live):
+    """Issue 7, defect A1, end to end: ParamWrite k=50 and Enable in ONE TCP
+    write (so the drive handles both in one tick), then v_d = 1 m/s.  The
+    drive used to report OperationEnabled while commanding 0 N forever.
+    summary.json reports k at the start (100) and in force at the end (50)."""
+    proc, port, out = live
+    sock = _raw_client(port)
+    try:
+        k_id = DBC.get_message_by_name("ParamWrite").get_signal_by_name("ParamId") \
+            .conversion.choice_to_number("k")
+        sock.sendall(_send_line("ParamWrite", ParamId=k_id, Value=50.0)
+                     + _send_line("Command", Command=1))
+        t0 = time.monotonic()
+        k = 0
+        while k * 0.01 < 1.5:
+            sock.sendall(_send_line("SetVelocity", Vd=1.0, VdDot=0.0))
+            k += 1
+            time.sleep(max(0.0, t0 + k * 0.01 - time.monotonic()))
+        sock.sendall(_send_line("Command", Command=2))
+        time.sleep(0.2)
+    finally:
+        sock.close()
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=10)
+    assert proc.returncode == 0, proc.stderr.read()
+    s = json.loads((out / "summary.json").read_text())
+    assert s["params"]["k"] == 100 and s["params_end"]["k"] == 50
+    assert s["drive"]["param_writes"] == 1
+    assert s["metrics"]["max_abs_u_n"] > 50.0          # it drove
+    rows = list(csv.DictReader(open(out / "trace.csv")))
+    moving = [r for r in rows if float(r["vd"]) == 1.0]
+    assert moving and max(float(r["v"]) for r in moving) > 0.9
