@@ -12,6 +12,7 @@
 #include <string.h>
 #include "unity.h"
 #include "epac/epac_drive.h"
+#include "epac/epac_version.h"
 #include "epac_can.h"
 #include "drive_check.h"
 #include "fake_hal.h"
@@ -520,7 +521,10 @@ void test_version(void)
     struct epac_can_version_t v;
     TEST_ASSERT_EQUAL_INT(0, epac_can_version_unpack(&v, f->data, f->dlc));
     TEST_ASSERT_EQUAL_UINT8(NODE, v.node_id);
-    TEST_ASSERT_EQUAL_UINT8(1u, v.protocol_version);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PROTOCOL_VERSION, v.protocol_version);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FW_VERSION_MAJOR, v.fw_major);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FW_VERSION_MINOR, v.fw_minor);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FW_VERSION_PATCH, v.fw_patch);
     TEST_ASSERT_EQUAL_UINT16(0x4550u, v.device_type);
 }
 
