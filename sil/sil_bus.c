@@ -1,7 +1,9 @@
 /*
  * sil_bus.c - the bus core: spec parsing, local endpoints and their
- * receive rings, validation, the candump -L log, the counters, and the
- * inproc backend (which is just the core with no outside).
+ * receive rings, validation, the capacity of the bus with the queues and
+ * records of its sources (socketcand clients), the candump -L log, the
+ * counters, and the inproc backend (which is just the core with no
+ * outside).
  */
 #define _POSIX_C_SOURCE 200809L
 #include "sil_bus.h"
@@ -16,6 +18,7 @@
 #include <time.h>
 
 #include "sil_canlog.h"
+#include "sil_socketcand_proto.h"
 
 /* stdio buffer of the log; lines are < 100 bytes, so ~10k lines per write. */
 #define LOG_BUFFER_BYTES (1u << 20)
@@ -24,6 +27,13 @@
 /* Longest interface name kept (Linux IFNAMSIZ - 1 is 15). */
 #define IFACE_CHARS 32u
 #define US_PER_S 1000000.0
+#define NS_PER_US 1000u
+/* Bit time, ns (1000 at 1 Mbit/s). */
+#define NS_PER_BIT (1000000000u / SIL_BUS_BITRATE_BPS)
+_Static_assert(1000000000u % SIL_BUS_BITRATE_BPS == 0u, "bit time must be a whole number of ns");
+#define IDLE_CREDIT_NS ((uint64_t)SIL_BUS_IDLE_CREDIT_US * NS_PER_US)
+/* Default channel name of the socketcand backend. */
+#define SCD_DEFAULT_CHANNEL "can0"
 
 /* One endpoint's receive ring. */
 typedef struct {
@@ -31,6 +41,15 @@ typedef struct {
     size_t head;              /* index of the oldest frame */
     size_t count;             /* frames queued, frames */
 } ep_queue_t;
+
+/* One source (a socketcand client): its frames waiting for the bus. */
+typedef struct {
+    bool open;                                       /* slot in use */
+    epac_can_frame_t q[SIL_BUS_SOURCE_QUEUE_FRAMES]; /* ring of frames waiting */
+    size_t head;                                     /* index of the oldest, frames */
+    size_t count;                                    /* frames waiting, frames */
+    int rec;                                         /* index in recs, -1 = no record */
+} source_t;
 
 struct sil_bus {
     const sil_bus_ops_t *ops;        /* backend; NULL for inproc */
@@ -45,6 +64,14 @@ struct sil_bus {
     uint64_t sim_us;                 /* simulated time, us */
     uint64_t frame_us;               /* timestamp of the frame being put on the bus, us */
     sil_bus_stats_t st;              /* counters */
+    source_t src[SIL_BUS_MAX_SOURCES]; /* socketcand clients' queues */
+    int n_src_open;                  /* sources open now */
+    int rr;                          /* source whose turn it is next */
+    sil_bus_client_stats_t recs[SIL_BUS_CLIENT_RECORDS]; /* per-client records */
+    size_t n_recs;                   /* records in use */
+    bool cap_started;                /* the capacity timeline has a start */
+    uint64_t cap_last_ns;            /* capacity clock at the last use, ns */
+    uint64_t busy_ns;                /* the bus is busy up to here (capacity clock), ns */
 };
 
 static void set_err(char *err, size_t err_len, const char *msg, const char *arg)
@@ -99,6 +126,112 @@ static void deliver(sil_bus_t *bus, const epac_can_frame_t *f, int except)
     }
 }
 
+/* ---- capacity --------------------------------------------------------------- */
+
+static uint64_t cap_now_ns(const sil_bus_t *bus)
+{
+    const uint64_t us = sil_bus_clock_us(bus);
+    return us > UINT64_MAX / NS_PER_US ? UINT64_MAX : us * NS_PER_US;
+}
+
+/* Bring the timeline to now: at most IDLE_CREDIT_NS of idle bus time is
+ * kept; a clock that went back (a new simulated run) restarts it. */
+static void cap_sync(sil_bus_t *bus, uint64_t now_ns)
+{
+    const uint64_t floor_ns = now_ns > IDLE_CREDIT_NS ? now_ns - IDLE_CREDIT_NS : 0u;
+    if (!bus->cap_started || now_ns < bus->cap_last_ns) {
+        bus->cap_started = true;
+        bus->busy_ns = floor_ns;
+    }
+    bus->cap_last_ns = now_ns;
+    if (bus->busy_ns < floor_ns) {
+        bus->busy_ns = floor_ns;
+    }
+}
+
+/* A frame that is never held (local endpoint, CAN socket) takes its bus
+ * time now; the timeline may run ahead of now by at most IDLE_CREDIT_NS,
+ * so that an overloaded drive cannot lock the clients out for longer. */
+static void cap_take(sil_bus_t *bus, const epac_can_frame_t *f)
+{
+    const uint32_t bits = sil_can_frame_bits(f);
+    bus->st.bus_bits += bits;
+    const uint64_t now = cap_now_ns(bus);
+    cap_sync(bus, now);
+    bus->busy_ns += (uint64_t)bits * NS_PER_BIT;
+    const uint64_t ceil_ns = now > UINT64_MAX - IDLE_CREDIT_NS ? UINT64_MAX : now + IDLE_CREDIT_NS;
+    if (bus->busy_ns > ceil_ns) {
+        bus->busy_ns = ceil_ns;
+    }
+}
+
+static sil_bus_client_stats_t *record_of(sil_bus_t *bus, int src)
+{
+    if (src < 0 || src >= SIL_BUS_MAX_SOURCES || bus->src[src].rec < 0) {
+        return NULL;
+    }
+    return &bus->recs[bus->src[src].rec];
+}
+
+/* The bus carries frame f of source s: stamp, log, count, deliver, and hand
+ * it to the backend for its other clients. */
+static void carry(sil_bus_t *bus, int s, const epac_can_frame_t *f, uint32_t bits)
+{
+    bus->frame_us = sil_bus_now_us(bus);
+    bus->st.rx_frames++;
+    bus->st.bus_bits += bits;
+    if ((f->flags & EPAC_CAN_FLAG_ERR) != 0u) {
+        bus->st.error_frames++;
+    }
+    sil_bus_client_stats_t *r = record_of(bus, s);
+    if (r != NULL) {
+        r->frames_in++;
+        r->queued = (uint32_t)bus->src[s].count;
+    }
+    log_frame(bus, f);
+    deliver(bus, f, -1);
+    if (bus->ops != NULL && bus->ops->carried != NULL) {
+        bus->ops->carried(bus->ctx, s, f);
+    }
+}
+
+/* Put the sources' waiting frames on the bus as far as its time allows,
+ * one frame per source in turn.  Returns the frames carried (at most
+ * IDLE_CREDIT_NS / the shortest frame's bus time). */
+static int admit_sources(sil_bus_t *bus)
+{
+    if (bus->n_src_open == 0) {
+        return 0;
+    }
+    const uint64_t now = cap_now_ns(bus);
+    cap_sync(bus, now);
+    int carried = 0;
+    int idle_turns = 0; /* sources in a row with nothing waiting */
+    int s = bus->rr;
+    while (idle_turns < SIL_BUS_MAX_SOURCES) {
+        source_t *src = &bus->src[s];
+        if (src->open && src->count > 0u) {
+            const epac_can_frame_t f = src->q[src->head];
+            const uint32_t bits = sil_can_frame_bits(&f);
+            const uint64_t dur = (uint64_t)bits * NS_PER_BIT;
+            if (bus->busy_ns + dur > now) {
+                break; /* the bus is full up to now; s keeps its turn */
+            }
+            bus->busy_ns += dur;
+            src->head = (src->head + 1u) % SIL_BUS_SOURCE_QUEUE_FRAMES;
+            src->count--;
+            carry(bus, s, &f, bits);
+            carried++;
+            idle_turns = 0;
+        } else {
+            idle_turns++;
+        }
+        s = (s + 1) % SIL_BUS_MAX_SOURCES;
+    }
+    bus->rr = s;
+    return carried;
+}
+
 /* A clean copy of f: bytes past dlc zeroed. */
 static epac_can_frame_t normalised(const epac_can_frame_t *f)
 {
@@ -122,6 +255,48 @@ static bool parse_port(const char *s, unsigned *port)
         return false;
     }
     *port = (unsigned)v;
+    return true;
+}
+
+/* "PORT[,channel=NAME][,beacon=on|off]" -> *opt; false with a message. */
+static bool parse_scd_spec(const char *spec, sil_bus_scd_options_t *opt, char *err, size_t err_len)
+{
+    char work[128];
+    if (strlen(spec) >= sizeof work) {
+        set_err(err, err_len, "socketcand spec too long: '%.60s...'", spec);
+        return false;
+    }
+    (void)snprintf(work, sizeof work, "%s", spec);
+    memset(opt, 0, sizeof *opt);
+    (void)snprintf(opt->channel, sizeof opt->channel, "%s", SCD_DEFAULT_CHANNEL);
+    opt->beacon = true;
+    char *comma = strchr(work, ',');
+    if (comma != NULL) {
+        *comma = '\0';
+    }
+    if (!parse_port(work, &opt->port)) {
+        set_err(err, err_len, "bad socketcand port '%s' (want 0..65535, 0 = any free port)", work);
+        return false;
+    }
+    for (char *item = comma != NULL ? comma + 1 : NULL; item != NULL;) {
+        char *next = strchr(item, ',');
+        if (next != NULL) {
+            *next++ = '\0';
+        }
+        if (strncmp(item, "channel=", 8) == 0) {
+            if (!sil_scd_channel_is_valid(item + 8)) {
+                set_err(err, err_len, "bad socketcand channel '%s' (want 1..16 of A-Z a-z 0-9 _ . -)", item + 8);
+                return false;
+            }
+            (void)snprintf(opt->channel, sizeof opt->channel, "%s", item + 8);
+        } else if (strcmp(item, "beacon=on") == 0 || strcmp(item, "beacon=off") == 0) {
+            opt->beacon = item[8] == 'n';
+        } else {
+            set_err(err, err_len, "unknown socketcand option '%s' (want channel=NAME or beacon=on|off)", item);
+            return false;
+        }
+        item = next;
+    }
     return true;
 }
 
@@ -156,12 +331,10 @@ int sil_bus_open(sil_bus_t **busp, const char *spec, const char *log_path, char 
             rc = sil_bus_socketcan_open(bus, iface, &bus->ops, &bus->ctx, err, err_len);
         }
     } else if (strncmp(spec, "socketcand:", 11) == 0) {
-        unsigned port = 0;
-        if (!parse_port(spec + 11, &port)) {
-            set_err(err, err_len, "bad socketcand port '%s' (want 0..65535, 0 = any free port)", spec + 11);
-        } else {
+        sil_bus_scd_options_t opt;
+        if (parse_scd_spec(spec + 11, &opt, err, err_len)) {
             (void)snprintf(bus->iface, sizeof bus->iface, "socketcand0");
-            rc = sil_bus_socketcand_open(bus, port, &bus->ops, &bus->ctx, err, err_len);
+            rc = sil_bus_socketcand_open(bus, &opt, &bus->ops, &bus->ctx, err, err_len);
         }
     } else {
         set_err(err, err_len, "unknown bus '%s' (want inproc, socketcan:IFACE or socketcand:PORT)", spec);
@@ -221,6 +394,7 @@ int sil_bus_send(sil_bus_t *bus, int ep, const epac_can_frame_t *f)
     if ((c.flags & EPAC_CAN_FLAG_ERR) != 0u) {
         bus->st.error_frames++;
     }
+    cap_take(bus, &c);
     log_frame(bus, &c);
     deliver(bus, &c, ep);
     flush_log_if_due(bus);
@@ -251,8 +425,12 @@ int sil_bus_pump(sil_bus_t *bus, int timeout_ms)
     if (bus->ops != NULL) {
         rc = bus->ops->pump(bus->ctx, timeout_ms < 0 ? 0 : timeout_ms);
     }
+    const int carried = admit_sources(bus);
+    if (carried > 0 && bus->ops != NULL && bus->ops->flush != NULL) {
+        bus->ops->flush(bus->ctx);
+    }
     flush_log_if_due(bus);
-    return rc;
+    return rc < 0 ? -1 : rc + carried;
 }
 
 void sil_bus_set_clock(sil_bus_t *bus, double t_s)
@@ -290,6 +468,24 @@ void sil_bus_stats(const sil_bus_t *bus, sil_bus_stats_t *st)
     *st = bus->st;
 }
 
+size_t sil_bus_client_count(const sil_bus_t *bus)
+{
+    return bus == NULL ? 0u : bus->n_recs;
+}
+
+int sil_bus_client_stats(const sil_bus_t *bus, size_t i, sil_bus_client_stats_t *cs)
+{
+    if (cs == NULL) {
+        return -1;
+    }
+    if (bus == NULL || i >= bus->n_recs) {
+        memset(cs, 0, sizeof *cs);
+        return -1;
+    }
+    *cs = bus->recs[i];
+    return 0;
+}
+
 void sil_bus_close(sil_bus_t *bus)
 {
     if (bus == NULL) {
@@ -318,8 +514,128 @@ void sil_bus_from_outside(sil_bus_t *bus, const epac_can_frame_t *f)
     if ((c.flags & EPAC_CAN_FLAG_ERR) != 0u) {
         bus->st.error_frames++;
     }
+    cap_take(bus, &c);
     log_frame(bus, &c);
     deliver(bus, &c, -1);
+}
+
+int sil_bus_source_open(sil_bus_t *bus, const char *peer)
+{
+    int s = -1;
+    for (int i = 0; i < SIL_BUS_MAX_SOURCES && s < 0; i++) {
+        if (!bus->src[i].open) {
+            s = i;
+        }
+    }
+    if (s < 0) {
+        return -1;
+    }
+    source_t *src = &bus->src[s];
+    src->open = true;
+    src->head = 0u;
+    src->count = 0u;
+    src->rec = -1;
+    bus->n_src_open++;
+    bus->st.clients_connected++;
+    bus->st.clients_active++;
+    if (bus->n_recs < SIL_BUS_CLIENT_RECORDS) {
+        src->rec = (int)bus->n_recs++;
+        sil_bus_client_stats_t *r = &bus->recs[src->rec];
+        memset(r, 0, sizeof *r);
+        (void)snprintf(r->peer, sizeof r->peer, "%s", peer != NULL ? peer : "?");
+        r->connect_s = (double)sil_bus_now_us(bus) / US_PER_S;
+        r->connected = true;
+    } else {
+        bus->st.clients_unrecorded++;
+    }
+    return s;
+}
+
+void sil_bus_source_close(sil_bus_t *bus, int s)
+{
+    if (s < 0 || s >= SIL_BUS_MAX_SOURCES || !bus->src[s].open) {
+        return;
+    }
+    source_t *src = &bus->src[s];
+    sil_bus_client_stats_t *r = record_of(bus, s);
+    bus->st.capacity_drops += src->count;
+    if (r != NULL) {
+        r->drops_capacity += src->count;
+        r->queued = 0u;
+        r->connected = false;
+        r->disconnect_s = (double)sil_bus_now_us(bus) / US_PER_S;
+    }
+    src->open = false;
+    src->count = 0u;
+    src->rec = -1;
+    bus->n_src_open--;
+    bus->st.clients_active--;
+}
+
+int sil_bus_source_offer(sil_bus_t *bus, int s, const epac_can_frame_t *f)
+{
+    if (s < 0 || s >= SIL_BUS_MAX_SOURCES || !bus->src[s].open || !sil_can_frame_is_valid(f)) {
+        return -1;
+    }
+    source_t *src = &bus->src[s];
+    sil_bus_client_stats_t *r = record_of(bus, s);
+    if (src->count == SIL_BUS_SOURCE_QUEUE_FRAMES) {
+        bus->st.capacity_drops++;
+        if (r != NULL) {
+            r->drops_capacity++;
+        }
+        return -1;
+    }
+    src->q[(src->head + src->count) % SIL_BUS_SOURCE_QUEUE_FRAMES] = normalised(f);
+    src->count++;
+    if (r != NULL) {
+        r->queued = (uint32_t)src->count;
+        if (r->queued > r->queue_max) {
+            r->queue_max = r->queued;
+        }
+    }
+    return 0;
+}
+
+void sil_bus_source_count(sil_bus_t *bus, int s, sil_bus_src_event_t ev, uint64_t n)
+{
+    sil_bus_client_stats_t *r = record_of(bus, s);
+    switch (ev) {
+    case SIL_BUS_SRC_BYTES_IN:
+        if (r != NULL) {
+            r->bytes_in += n;
+        }
+        break;
+    case SIL_BUS_SRC_COMMAND:
+        if (r != NULL) {
+            r->commands += n;
+        }
+        break;
+    case SIL_BUS_SRC_BAD_LINE:
+        bus->st.bad_client_lines += n;
+        if (r != NULL) {
+            r->bad_lines += n;
+        }
+        break;
+    case SIL_BUS_SRC_OUT_DROP:
+        bus->st.client_drops += n;
+        if (r != NULL) {
+            r->drops_out += n;
+        }
+        break;
+    default:
+        break;
+    }
+}
+
+uint64_t sil_bus_clock_us(const sil_bus_t *bus)
+{
+    if (bus->sim_clock) {
+        return bus->sim_us;
+    }
+    struct timespec ts;
+    (void)clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
 }
 
 uint64_t sil_bus_now_us(const sil_bus_t *bus)

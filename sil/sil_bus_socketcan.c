@@ -38,8 +38,10 @@
 
 /* Receive buffer asked for, bytes. */
 #define RCVBUF_BYTES (1 << 20)
-/* Most frames read in one pump (so one pump call is bounded in time). */
-#define PUMP_MAX_FRAMES 65536
+/* Most frames read in one pump (so one pump call is bounded in time): a
+ * 1 Mbit/s bus carries at most ~18 500 frames/s, so at one pump per
+ * millisecond this keeps up with any real bus with room to spare. */
+#define PUMP_MAX_FRAMES 4096
 /* Error frames told on stderr before we only count them. */
 #define ERR_FRAMES_TOLD 10u
 
@@ -231,7 +233,7 @@ static unsigned sc_port(const void *vctx)
     return 0u;
 }
 
-static const sil_bus_ops_t sc_ops = {sc_send, sc_pump, sc_port, sc_close};
+static const sil_bus_ops_t sc_ops = {sc_send, sc_pump, NULL, NULL, sc_port, sc_close};
 
 static void errf(char *err, size_t err_len, const char *fmt, const char *a, const char *b)
 {

@@ -1,45 +1,80 @@
 /*
  * sil_bus_socketcand.c - the socketcand:PORT backend: epac-sil is a
- * socketcand server (raw mode) on 127.0.0.1:PORT, speaking the protocol of
- * linux-can/socketcand's doc/protocol.md as python-can's "socketcand"
- * interface (can/interfaces/socketcand) uses it:
+ * socketcand server on 127.0.0.1:PORT, speaking the protocol of
+ * linux-can/socketcand's doc/protocol.md (parsed and formatted by
+ * sil_socketcand_proto.c) as socketcand itself answers it, and as
+ * python-can's "socketcand" interface (can/interfaces/socketcand) uses it.
  *
- *   server: < hi >                    on connect
- *   client: < open CHANNEL >          server: < ok >   (any 1..16 char name)
- *   client: < rawmode >               server: < ok >   (frames flow from now)
- *   client: < send ID DLC B0 B1 .. >  a frame onto the bus; ID 3 hex digits
- *                                     = standard, 8 = extended; bytes hex
- *   client: < sendrtr ID DLC >        a remote frame onto the bus
- *   client: < echo >                  server: < echo >
- *   client: < bcmmode >               server: < ok >   (frames stop)
- *   server: < frame ID SECS.USECS DATA >   DATA = 2 hex digits per byte, no
- *                                          spaces (python-can needs that)
- *   server: < rtr ID SECS.USECS DLC >      remote frame
- *   server: < error CLASS SECS.USECS >     error frame (CLASS = 8 hex digits)
+ * Modes of a client, and what each accepts (anything else is refused,
+ * counted in the client's bad_lines, and answered as socketcand answers it):
+ *
+ *   NO_BUS   after "< hi >".  "< open CHANNEL >": "< ok >" and BCM mode
+ *            when CHANNEL is the configured channel (socketcand:PORT,
+ *            channel=NAME; default can0); any other name, or a malformed
+ *            open, gets "< error could not open bus >" and the connection
+ *            is closed, as socketcand does.
+ *   BCM      "< send ... >", "< sendrtr ... >" (frames onto the bus; the
+ *            client gets no frames: the broadcast manager's receive jobs are
+ *            not implemented); "< rawmode >", "< controlmode >".
+ *            socketcand's BCM jobs "< add >", "< update >", "< delete >",
+ *            "< filter >", "< muxfilter >", "< subscribe >",
+ *            "< unsubscribe >", and "< isotpmode >" (and its isotpconf,
+ *            sendpdu), "< fdsend >" get "< error VERB not supported >".
+ *   RAW      "< send >", "< sendrtr >"; every frame of the bus but the
+ *            client's own comes as "< frame ID SECS.USECS DATA >",
+ *            "< rtr ID SECS.USECS DLC >" or "< error CLASS SECS.USECS >"
+ *            (CLASS = the error class of CAN_ERR_MASK in at least 3
+ *            upper-case hex digits; like socketcand, the error data bytes are
+ *            not sent); "< bcmmode >", "< controlmode >".  As in socketcand,
+ *            raw mode has no receive filters: "< filter ... >" there is an
+ *            unknown command.
+ *   CONTROL  "< statistics IVAL >": every IVAL ms (0 = off) the line
+ *            "< stat RBYTES RPACKETS TBYTES TPACKETS >", the counters of the
+ *            channel as the socketcand host's interface would count them:
+ *            R = frames (data bytes) the bus carried from its other nodes (the
+ *            local endpoints: the drive, an in-process master), T = frames
+ *            (data bytes) the socketcand clients put on the bus; since the
+ *            bus opened, modulo 2^32.  IVAL runs on sil_bus_clock_us()
+ *            (simulated time when set, else CLOCK_MONOTONIC).  "< rawmode >",
+ *            "< bcmmode >" leave (and stop the statistics).
+ *   any      "< echo >" -> "< echo >".
+ *
+ * Refusals: an unknown (or empty, or in this mode not allowed) command gets
+ * "< error unknown command >", socketcand's answer; a known command with bad
+ * arguments (an id not exactly 3 or 8 hex digits, a dlc over 8, bytes that
+ * do not match the dlc, ...) is not answered, as socketcand only logs it;
+ * text outside < >, over-long and unterminated commands are not answered.
+ * Every refusal is counted (bad_lines of the client, bad_client_lines of
+ * the bus) and the first of each client is told on stderr.  A client that
+ * does not read gets its frames and replies dropped (drops_out) when its
+ * output buffer is full; the drive never waits.
  *
  * Every raw-mode client sees every frame of the other clients and of the
  * local endpoints; a client does not get its own frames back (as with
  * socketcand over a real bus: its RAW socket does not receive its own
- * messages).  Commands are delimited by < and >; newlines and spaces
- * between them are ignored.
- *
- * Nothing blocks the drive: sockets are non-blocking, each client has a
- * bounded output buffer (a frame that does not fit is dropped and counted in
- * client_drops), garbage is counted in bad_client_lines and told on stderr
- * once per client, and is never answered (python-can would take a
- * "< error ... >" reply for an error frame and fail to parse it).
+ * messages).  A client's frames go on the bus through the core's capacity
+ * model (sil_bus.h): they wait in the client's queue until the bus has time
+ * for them.
  *
  * python-can reads each handshake reply with ONE recv() and compares it
  * with "< ok >" exactly, so nothing may follow the rawmode "< ok >" in the
  * same TCP read: frames for a new raw-mode client are held (not lost) for
  * RAW_GRACE_MS after its "< ok >" went out.
+ *
+ * Discovery beacon (on by default; socketcand:PORT,beacon=off turns it
+ * off): every BEACON_PERIOD_MS of wall time a UDP datagram of socketcand's
+ * <CANBeacon> XML (sil_scd_format_beacon: URL can://127.0.0.1:PORT, one Bus
+ * with the channel name) to 127.0.0.1:42000, where python-can's
+ * can.detect_available_configs(["socketcand"]) listens.  socketcand
+ * broadcasts it on its network; this server listens on 127.0.0.1 only, so
+ * the beacon goes to 127.0.0.1 only: no packet leaves the host, and with
+ * nobody listening the datagram is just discarded (harmless on CI).
  */
 #define _GNU_SOURCE
 #include "sil_bus.h"
 
 #include <arpa/inet.h>
 #include <errno.h>
-#include <inttypes.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
@@ -52,55 +87,68 @@
 #include <unistd.h>
 
 #include "sil_canlog.h"
+#include "sil_socketcand_proto.h"
 
 /* Most TCP clients at once; more are accepted and closed at once. */
-#define MAX_CLIENTS 16
+#define MAX_CLIENTS SIL_BUS_MAX_SOURCES
 /* Output buffer per client, bytes (~5000 frames of ~50 bytes). */
 #define CLIENT_OUT_BYTES (256u * 1024u)
-/* Longest command accepted from a client, bytes including < and >. */
-#define CMD_MAX 256u
-/* Most tokens in a command ("send" ID DLC and 8 bytes = 11). */
-#define CMD_TOKENS 16
-/* Most bytes read from one client in one pump (fairness), bytes. */
-#define READ_BUDGET_BYTES (64u * 1024u)
 /* Frames to a new raw-mode client are held this long after its "< ok >". */
 #define RAW_GRACE_MS 100
-/* Longest channel name in "< open NAME >", characters (as socketcand). */
-#define CHANNEL_MAX 16u
-/* Longest server message, bytes. */
-#define MSG_MAX 96u
+/* New connections accepted in one pump (bounded work). */
+#define ACCEPTS_PER_PUMP 4
+/* Period of the discovery beacon, ms of wall time (socketcand's protocol
+ * asks for at most 3 s; python-can listens 3.1 s). */
+#define BEACON_PERIOD_MS 1000
+/* Longest wait in poll while a client has statistics on, ms. */
+#define STAT_POLL_MS 10
+#define NS_PER_MS 1000000LL
+#define US_PER_MS 1000u
+#define BEACON_DESCRIPTION "epac SIL drive bus"
 
 typedef enum {
-    CL_GREETED, /* "< hi >" sent, waiting for "< open >" */
-    CL_OPEN,    /* bus opened (socketcand's BCM mode): may send, gets nothing */
-    CL_RAW      /* raw mode: gets every frame */
+    CL_NO_BUS,  /* "< hi >" sent, waiting for "< open >" */
+    CL_BCM,     /* bus opened (socketcand's BCM mode): may send, gets nothing */
+    CL_RAW,     /* raw mode: gets every frame */
+    CL_CONTROL  /* control mode: statistics */
 } cl_state_t;
 
 typedef struct {
     int fd;                   /* TCP socket; -1 = slot free */
-    cl_state_t state;         /* protocol state */
+    int src;                  /* the core's source id */
+    cl_state_t state;         /* protocol mode */
     char peer[48];            /* "127.0.0.1:PORT" for messages */
-    char cmd[CMD_MAX];        /* command being received */
-    size_t cmd_len;           /* bytes in cmd, bytes */
-    bool in_cmd;              /* between < and > */
-    bool skipping;            /* an over-long command: drop until > */
-    bool in_garbage;          /* inside a run of bytes outside < > */
+    sil_scd_framer_t fr;      /* cuts the byte stream into commands */
+    char in[SIL_BUS_CLIENT_READ_BYTES]; /* bytes read, not yet framed */
+    size_t in_off;            /* first unframed byte in in, bytes */
+    size_t in_len;            /* bytes in in, bytes */
     bool bad_told;            /* a bad line of this client told on stderr */
-    bool full_told;           /* a client drop of this client told */
+    bool full_told;           /* an output drop of this client told */
     bool dead;                /* disconnect at the end of this pump */
     char *out;                /* output buffer, CLIENT_OUT_BYTES */
     size_t out_off;           /* first unsent byte, bytes */
     size_t out_len;           /* end of queued bytes, bytes */
     int64_t hold_until_ns;    /* CLOCK_MONOTONIC; no flush before this */
+    uint32_t stat_ival_ms;    /* statistics interval, ms; 0 = off */
+    uint64_t stat_next_us;    /* next statistics line due (sil_bus_clock_us), us */
 } client_t;
 
 typedef struct {
     sil_bus_t *bus;              /* the core */
     int lfd;                     /* listening socket */
     unsigned port;               /* bound port */
+    char channel[SIL_SCD_CHANNEL_MAX + 1u]; /* the one channel served */
     client_t cl[MAX_CLIENTS];    /* clients */
     bool full_told;              /* "too many clients" told */
-    int arrived;                 /* frames from clients in this pump */
+    int bfd;                     /* beacon UDP socket; -1 = no beacon */
+    int64_t beacon_next_ns;      /* CLOCK_MONOTONIC of the next beacon */
+    bool beacon_told;            /* a beacon send error told */
+    char beacon[SIL_SCD_BEACON_MAX]; /* the beacon datagram */
+    size_t beacon_len;           /* its length, bytes */
+    uint64_t local_frames;       /* frames of local endpoints on the bus, frames */
+    uint64_t local_bytes;        /* their data bytes, bytes */
+    uint64_t client_frames;      /* frames of clients the bus carried, frames */
+    uint64_t client_bytes;       /* their data bytes, bytes */
 } scd_ctx_t;
 
 static int64_t mono_ns(void)
@@ -108,6 +156,11 @@ static int64_t mono_ns(void)
     struct timespec ts;
     (void)clock_gettime(CLOCK_MONOTONIC, &ts);
     return (int64_t)ts.tv_sec * 1000000000LL + (int64_t)ts.tv_nsec;
+}
+
+static unsigned data_bytes(const epac_can_frame_t *f)
+{
+    return (f->flags & (EPAC_CAN_FLAG_RTR | EPAC_CAN_FLAG_ERR)) != 0u ? 0u : f->dlc;
 }
 
 /* ---- output ---------------------------------------------------------------- */
@@ -156,48 +209,35 @@ static bool has_output(const client_t *c)
     return c->out_off < c->out_len;
 }
 
+static bool has_input(const client_t *c)
+{
+    return c->in_off < c->in_len;
+}
+
+/* Queue msg for c; counted in its drops_out when its buffer is full. */
+static void queue_msg(scd_ctx_t *x, client_t *c, const char *msg, size_t n)
+{
+    if (!queue_bytes(c, msg, n)) {
+        sil_bus_source_count(x->bus, c->src, SIL_BUS_SRC_OUT_DROP, 1u);
+        if (!c->full_told) {
+            fprintf(stderr, "sil_bus: socketcand client %s cannot keep up: frames to it are dropped "
+                            "(counted in client_drops)\n", c->peer);
+            c->full_told = true;
+        }
+    }
+}
+
 /* A control reply ("< ok >", ...): queued and sent at once. */
 static void reply(scd_ctx_t *x, client_t *c, const char *msg)
 {
-    if (!queue_bytes(c, msg, strlen(msg))) {
-        sil_bus_counters(x->bus)->client_drops++;
-    }
+    queue_msg(x, c, msg, strlen(msg));
     flush_client(c, mono_ns());
-}
-
-/* The socketcand text of a frame. */
-static size_t format_frame(char *buf, size_t len, uint64_t t_us, const epac_can_frame_t *f)
-{
-    const unsigned long long sec = (unsigned long long)(t_us / 1000000u);
-    const unsigned long long usec = (unsigned long long)(t_us % 1000000u);
-    int n;
-    if ((f->flags & EPAC_CAN_FLAG_ERR) != 0u) {
-        n = snprintf(buf, len, "< error %08" PRIX32 " %llu.%06llu >", f->id, sec, usec);
-    } else {
-        char id[12];
-        if ((f->flags & EPAC_CAN_FLAG_EXT) != 0u) {
-            (void)snprintf(id, sizeof id, "%08" PRIX32, f->id);
-        } else {
-            (void)snprintf(id, sizeof id, "%03" PRIX32, f->id);
-        }
-        if ((f->flags & EPAC_CAN_FLAG_RTR) != 0u) {
-            n = snprintf(buf, len, "< rtr %s %llu.%06llu %u >", id, sec, usec, (unsigned)f->dlc);
-        } else {
-            char data[17];
-            for (unsigned i = 0; i < f->dlc; i++) {
-                (void)snprintf(data + 2u * i, 3, "%02X", f->data[i]);
-            }
-            data[2u * f->dlc] = '\0';
-            n = snprintf(buf, len, "< frame %s %llu.%06llu %s >", id, sec, usec, data);
-        }
-    }
-    return (n < 0 || (size_t)n >= len) ? 0u : (size_t)n;
 }
 
 /* Queue f for every raw-mode client but `except` (-1: all). */
 static void broadcast(scd_ctx_t *x, const epac_can_frame_t *f, int except)
 {
-    char msg[MSG_MAX];
+    char msg[SIL_SCD_MSG_MAX];
     size_t n = 0;
     for (int i = 0; i < MAX_CLIENTS; i++) {
         client_t *c = &x->cl[i];
@@ -205,19 +245,12 @@ static void broadcast(scd_ctx_t *x, const epac_can_frame_t *f, int except)
             continue;
         }
         if (n == 0u) {
-            n = format_frame(msg, sizeof msg, sil_bus_frame_us(x->bus), f);
+            n = sil_scd_format_frame(msg, sizeof msg, sil_bus_frame_us(x->bus), f);
             if (n == 0u) {
                 return;
             }
         }
-        if (!queue_bytes(c, msg, n)) {
-            sil_bus_counters(x->bus)->client_drops++;
-            if (!c->full_told) {
-                fprintf(stderr, "sil_bus: socketcand client %s cannot keep up: frames to it are dropped "
-                                "(counted in client_drops)\n", c->peer);
-                c->full_told = true;
-            }
-        }
+        queue_msg(x, c, msg, n);
     }
 }
 
@@ -225,192 +258,220 @@ static void broadcast(scd_ctx_t *x, const epac_can_frame_t *f, int except)
 
 static void bad_line(scd_ctx_t *x, client_t *c, const char *what, const char *text)
 {
-    sil_bus_counters(x->bus)->bad_client_lines++;
+    sil_bus_source_count(x->bus, c->src, SIL_BUS_SRC_BAD_LINE, 1u);
     if (!c->bad_told) {
-        fprintf(stderr, "sil_bus: socketcand client %s: %s '%.60s' ignored (further bad lines only counted)\n",
+        fprintf(stderr, "sil_bus: socketcand client %s: %s: '%.60s' refused (further bad lines only counted)\n",
                 c->peer, what, text);
         c->bad_told = true;
     }
 }
 
-static bool parse_hex(const char *s, size_t max_digits, uint32_t *v)
+/* A refused command that socketcand answers with "< error unknown command >". */
+static void unknown_command(scd_ctx_t *x, client_t *c, const char *what, const char *text)
 {
-    const size_t n = strlen(s);
-    if (n == 0u || n > max_digits) {
-        return false;
+    bad_line(x, c, what, text);
+    reply(x, c, "< error unknown command >");
+}
+
+static void set_mode(client_t *c, cl_state_t mode)
+{
+    if (mode != CL_RAW) {
+        c->out_off = c->out_len = 0u; /* frames not yet sent are no longer wanted */
     }
-    uint32_t acc = 0;
-    for (size_t i = 0; i < n; i++) {
-        const char ch = s[i];
-        uint32_t d;
-        if (ch >= '0' && ch <= '9') {
-            d = (uint32_t)(ch - '0');
-        } else if (ch >= 'a' && ch <= 'f') {
-            d = (uint32_t)(ch - 'a' + 10);
-        } else if (ch >= 'A' && ch <= 'F') {
-            d = (uint32_t)(ch - 'A' + 10);
+    if (mode == CL_RAW && c->state != CL_RAW) {
+        c->hold_until_ns = mono_ns() + (int64_t)RAW_GRACE_MS * NS_PER_MS;
+    }
+    c->stat_ival_ms = 0u; /* leaving (or re-entering) control mode stops the statistics */
+    c->state = mode;
+}
+
+/* One complete "< ... >" command of client c. */
+static void handle_command(scd_ctx_t *x, client_t *c, const char *text, size_t len)
+{
+    sil_scd_cmd_t cmd;
+    const sil_scd_status_t st = sil_scd_parse(text, len, &cmd);
+    if (st != SIL_SCD_OK) {
+        if (cmd.kind == SIL_SCD_CMD_OPEN && c->state == CL_NO_BUS) {
+            bad_line(x, c, sil_scd_status_str(st), text);
+            reply(x, c, "< error could not open bus >");
+            c->dead = true; /* as socketcand: error, then the connection ends */
+        } else if (sil_scd_status_is_syntax(st) && (cmd.kind == SIL_SCD_CMD_SEND ||
+                                                    cmd.kind == SIL_SCD_CMD_SENDRTR ||
+                                                    cmd.kind == SIL_SCD_CMD_STATISTICS)) {
+            bad_line(x, c, sil_scd_status_str(st), text); /* socketcand logs it, no answer */
         } else {
-            return false;
+            unknown_command(x, c, sil_scd_status_str(st), text);
         }
-        acc = (acc << 4) | d;
-    }
-    *v = acc;
-    return true;
-}
-
-/* "< send ID DLC B.. >" / "< sendrtr ID DLC >" tokens -> frame. */
-static bool parse_send(char **tok, int ntok, bool rtr, epac_can_frame_t *f)
-{
-    memset(f, 0, sizeof *f);
-    uint32_t id;
-    uint32_t dlc;
-    if (ntok < 3 || !parse_hex(tok[1], 8u, &id) || !parse_hex(tok[2], 1u, &dlc) || dlc > 8u) {
-        return false;
-    }
-    if (strlen(tok[1]) == 8u) {
-        f->flags = EPAC_CAN_FLAG_EXT;
-    }
-    f->id = id;
-    f->dlc = (uint8_t)dlc;
-    if (rtr) {
-        f->flags |= EPAC_CAN_FLAG_RTR;
-        return ntok == 3 && sil_can_frame_is_valid(f);
-    }
-    if (ntok != 3 + (int)dlc) {
-        return false;
-    }
-    for (uint32_t i = 0; i < dlc; i++) {
-        uint32_t b;
-        if (!parse_hex(tok[3 + i], 2u, &b)) {
-            return false;
-        }
-        f->data[i] = (uint8_t)b;
-    }
-    return sil_can_frame_is_valid(f);
-}
-
-static bool channel_ok(const char *s)
-{
-    const size_t n = strlen(s);
-    if (n == 0u || n > CHANNEL_MAX) {
-        return false;
-    }
-    for (size_t i = 0; i < n; i++) {
-        const char ch = s[i];
-        if (!((ch >= '0' && ch <= '9') || (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || ch == '_' ||
-              ch == '-' || ch == '.')) {
-            return false;
-        }
-    }
-    return true;
-}
-
-/* One complete "< ... >" command of client index ci. */
-static void handle_command(scd_ctx_t *x, int ci)
-{
-    client_t *c = &x->cl[ci];
-    char text[CMD_MAX];
-    memcpy(text, c->cmd, c->cmd_len);
-    text[c->cmd_len] = '\0';
-    char work[CMD_MAX];
-    memcpy(work, text, c->cmd_len + 1u);
-    /* strip < and >, split on white space */
-    work[c->cmd_len - 1u] = '\0';
-    char *tok[CMD_TOKENS];
-    int ntok = 0;
-    char *save = NULL;
-    for (char *t = strtok_r(work + 1, " \t\r\n", &save); t != NULL; t = strtok_r(NULL, " \t\r\n", &save)) {
-        if (ntok == CMD_TOKENS) {
-            bad_line(x, c, "too long a command", text);
-            return;
-        }
-        tok[ntok++] = t;
-    }
-    if (ntok == 0) {
-        bad_line(x, c, "empty command", text);
         return;
     }
-    const char *verb = tok[0];
-    if (strcmp(verb, "echo") == 0 && ntok == 1) {
+    const bool opened = c->state != CL_NO_BUS;
+    switch (cmd.kind) {
+    case SIL_SCD_CMD_ECHO:
         reply(x, c, "< echo >");
-    } else if (strcmp(verb, "open") == 0) {
-        if (c->state != CL_GREETED || ntok != 2 || !channel_ok(tok[1])) {
-            bad_line(x, c, "bad open", text);
-            if (c->state == CL_GREETED) {
-                reply(x, c, "< error could not open bus >");
-                c->dead = true; /* as socketcand: error, then the connection ends */
-            }
-            return;
+        break;
+    case SIL_SCD_CMD_OPEN:
+        if (opened) {
+            unknown_command(x, c, "open on an open bus", text);
+        } else if (strcmp(cmd.channel, x->channel) != 0) {
+            char what[64];
+            (void)snprintf(what, sizeof what, "channel not served (only '%s')", x->channel);
+            bad_line(x, c, what, text);
+            reply(x, c, "< error could not open bus >");
+            c->dead = true;
+        } else {
+            c->state = CL_BCM;
+            reply(x, c, "< ok >");
         }
-        c->state = CL_OPEN;
-        reply(x, c, "< ok >");
-    } else if (strcmp(verb, "rawmode") == 0 && ntok == 1 && c->state != CL_GREETED) {
-        reply(x, c, "< ok >");
-        if (c->state != CL_RAW) {
-            c->state = CL_RAW;
-            c->hold_until_ns = mono_ns() + (int64_t)RAW_GRACE_MS * 1000000LL;
+        break;
+    case SIL_SCD_CMD_RAWMODE:
+    case SIL_SCD_CMD_BCMMODE:
+    case SIL_SCD_CMD_CONTROLMODE:
+        if (!opened) {
+            unknown_command(x, c, "mode change before open", text);
+            break;
         }
-    } else if (strcmp(verb, "bcmmode") == 0 && ntok == 1 && c->state != CL_GREETED) {
-        c->state = CL_OPEN;
-        c->out_off = c->out_len = 0u; /* frames not yet sent are no longer wanted */
-        reply(x, c, "< ok >");
-    } else if ((strcmp(verb, "send") == 0 || strcmp(verb, "sendrtr") == 0) && c->state != CL_GREETED) {
-        epac_can_frame_t f;
-        if (!parse_send(tok, ntok, verb[4] == 'r', &f)) {
-            bad_line(x, c, "bad frame", text);
-            return;
+        if (cmd.kind == SIL_SCD_CMD_RAWMODE) {
+            reply(x, c, "< ok >"); /* out before the hold of raw mode starts */
+            set_mode(c, CL_RAW);
+        } else {
+            set_mode(c, cmd.kind == SIL_SCD_CMD_BCMMODE ? CL_BCM : CL_CONTROL); /* clears the output */
+            reply(x, c, "< ok >");
         }
-        sil_bus_from_outside(x->bus, &f); /* stamps it */
-        broadcast(x, &f, ci);
-        x->arrived++;
-    } else {
-        bad_line(x, c, "unknown or misplaced command", text);
+        break;
+    case SIL_SCD_CMD_SEND:
+    case SIL_SCD_CMD_SENDRTR:
+        if (c->state != CL_BCM && c->state != CL_RAW) {
+            unknown_command(x, c, "send outside bcm and raw mode", text);
+        } else {
+            (void)sil_bus_source_offer(x->bus, c->src, &cmd.frame); /* a full queue is counted there */
+        }
+        break;
+    case SIL_SCD_CMD_STATISTICS:
+        if (c->state != CL_CONTROL) {
+            unknown_command(x, c, "statistics outside control mode", text);
+        } else {
+            c->stat_ival_ms = cmd.ival_ms;
+            c->stat_next_us = sil_bus_clock_us(x->bus) + (uint64_t)cmd.ival_ms * US_PER_MS;
+        }
+        break;
+    case SIL_SCD_CMD_UNSUPPORTED:
+    case SIL_SCD_CMD_NONE:
+    default:
+        if (c->state == CL_BCM) {
+            char msg[SIL_SCD_MSG_MAX];
+            (void)snprintf(msg, sizeof msg, "< error %s not supported >", cmd.verb);
+            bad_line(x, c, "command not supported", text);
+            reply(x, c, msg);
+        } else {
+            unknown_command(x, c, "not a command of this mode", text);
+        }
+        break;
     }
 }
 
-/* Feed received bytes through the < ... > framer. */
-static void feed(scd_ctx_t *x, int ci, const char *buf, size_t n)
+/* One framer event of client c. */
+static void handle_event(scd_ctx_t *x, client_t *c, sil_scd_event_t ev)
 {
-    client_t *c = &x->cl[ci];
-    for (size_t i = 0; i < n && !c->dead; i++) {
-        const char ch = buf[i];
-        if (c->skipping) {
-            if (ch == '>') {
-                c->skipping = false;
+    switch (ev) {
+    case SIL_SCD_EV_COMMAND:
+        handle_command(x, c, c->fr.text, c->fr.len);
+        break;
+    case SIL_SCD_EV_GARBAGE:
+        bad_line(x, c, "text outside < > starting with", c->fr.text);
+        break;
+    case SIL_SCD_EV_OVERLONG:
+        bad_line(x, c, "over-long command", c->fr.text);
+        break;
+    case SIL_SCD_EV_UNTERMINATED:
+        bad_line(x, c, "unterminated command", c->fr.text);
+        break;
+    case SIL_SCD_EV_NONE:
+    default:
+        break;
+    }
+}
+
+/* Read and handle at most SIL_BUS_CLIENT_READ_BYTES new bytes and at most
+ * SIL_BUS_CLIENT_LINES_PER_PUMP commands of client c; bytes past the
+ * command budget stay in c->in for the next pump. */
+static void read_client(scd_ctx_t *x, client_t *c)
+{
+    size_t got = 0;
+    unsigned lines = 0;
+    while (!c->dead && lines < SIL_BUS_CLIENT_LINES_PER_PUMP) {
+        if (!has_input(c)) {
+            if (got >= SIL_BUS_CLIENT_READ_BYTES) {
+                break;
             }
-        } else if (c->in_cmd) {
-            if (ch == '<' || ch == '\0') { /* a new command before the end of this one */
-                c->cmd[c->cmd_len] = '\0';
-                bad_line(x, c, "unterminated command", c->cmd);
-                c->cmd_len = 0u;
-                c->in_cmd = ch == '<';
-                if (c->in_cmd) {
-                    c->cmd[c->cmd_len++] = ch;
-                }
-            } else if (c->cmd_len + 1u >= CMD_MAX) {
-                c->cmd[c->cmd_len] = '\0';
-                bad_line(x, c, "over-long command", c->cmd);
-                c->in_cmd = false;
-                c->skipping = ch != '>';
+            const ssize_t n = recv(c->fd, c->in, SIL_BUS_CLIENT_READ_BYTES - got, MSG_DONTWAIT);
+            if (n > 0) {
+                c->in_off = 0u;
+                c->in_len = (size_t)n;
+                got += (size_t)n;
+                sil_bus_source_count(x->bus, c->src, SIL_BUS_SRC_BYTES_IN, (uint64_t)n);
+            } else if (n == 0) {
+                c->dead = true; /* orderly close */
+            } else if (errno == EINTR) {
+                continue;
+            } else if (errno == EAGAIN || errno == EWOULDBLOCK) {
+                break;
             } else {
-                c->cmd[c->cmd_len++] = ch;
-                if (ch == '>') {
-                    c->in_cmd = false;
-                    handle_command(x, ci);
-                }
+                c->dead = true; /* ECONNRESET, ... */
             }
-        } else if (ch == '<') {
-            c->in_cmd = true;
-            c->in_garbage = false;
-            c->cmd_len = 0u;
-            c->cmd[c->cmd_len++] = ch;
-        } else if (ch == ' ' || ch == '\t' || ch == '\r' || ch == '\n') {
-            c->in_garbage = false;
-        } else if (!c->in_garbage) {
-            char one[2] = {ch, '\0'};
-            bad_line(x, c, "text outside < > starting with", one);
-            c->in_garbage = true;
+            continue;
         }
+        size_t used = 0;
+        const sil_scd_event_t ev = sil_scd_framer_feed(&c->fr, c->in + c->in_off, c->in_len - c->in_off, &used);
+        c->in_off += used;
+        if (ev != SIL_SCD_EV_NONE) {
+            lines++;
+            sil_bus_source_count(x->bus, c->src, SIL_BUS_SRC_COMMAND, 1u);
+            handle_event(x, c, ev);
+        }
+    }
+}
+
+/* Statistics lines that are due. */
+static void send_statistics(scd_ctx_t *x)
+{
+    uint64_t now_us = 0;
+    bool have_now = false;
+    for (int i = 0; i < MAX_CLIENTS; i++) {
+        client_t *c = &x->cl[i];
+        if (c->fd < 0 || c->dead || c->state != CL_CONTROL || c->stat_ival_ms == 0u) {
+            continue;
+        }
+        if (!have_now) {
+            now_us = sil_bus_clock_us(x->bus);
+            have_now = true;
+        }
+        if (now_us < c->stat_next_us) {
+            continue;
+        }
+        char msg[SIL_SCD_MSG_MAX];
+        const size_t n = sil_scd_format_stat(msg, sizeof msg, x->local_bytes, x->local_frames, x->client_bytes,
+                                             x->client_frames);
+        queue_msg(x, c, msg, n);
+        c->stat_next_us = now_us + (uint64_t)c->stat_ival_ms * US_PER_MS;
+    }
+}
+
+static void send_beacon(scd_ctx_t *x, int64_t now_ns)
+{
+    if (x->bfd < 0 || now_ns < x->beacon_next_ns) {
+        return;
+    }
+    x->beacon_next_ns = now_ns + (int64_t)BEACON_PERIOD_MS * NS_PER_MS;
+    struct sockaddr_in to;
+    memset(&to, 0, sizeof to);
+    to.sin_family = AF_INET;
+    to.sin_port = htons((uint16_t)SIL_SCD_BEACON_PORT);
+    to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    const ssize_t n = sendto(x->bfd, x->beacon, x->beacon_len, MSG_DONTWAIT | MSG_NOSIGNAL,
+                             (const struct sockaddr *)&to, sizeof to);
+    if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != ECONNREFUSED && !x->beacon_told) {
+        fprintf(stderr, "sil_bus: socketcand: discovery beacon not sent: %s\n", strerror(errno));
+        x->beacon_told = true;
     }
 }
 
@@ -425,7 +486,8 @@ static void drop_client(scd_ctx_t *x, client_t *c, bool tell)
     c->fd = -1;
     free(c->out);
     c->out = NULL;
-    sil_bus_counters(x->bus)->clients_active--;
+    sil_bus_source_close(x->bus, c->src);
+    c->src = -1;
     if (tell) {
         fprintf(stderr, "sil_bus: socketcand client %s disconnected\n", c->peer);
     }
@@ -433,7 +495,7 @@ static void drop_client(scd_ctx_t *x, client_t *c, bool tell)
 
 static void accept_clients(scd_ctx_t *x)
 {
-    for (;;) {
+    for (int k = 0; k < ACCEPTS_PER_PUMP; k++) {
         struct sockaddr_in peer;
         socklen_t plen = sizeof peer;
         const int fd = accept4(x->lfd, (struct sockaddr *)&peer, &plen, SOCK_NONBLOCK | SOCK_CLOEXEC);
@@ -449,12 +511,18 @@ static void accept_clients(scd_ctx_t *x)
                 slot = i;
             }
         }
+        char addr[INET_ADDRSTRLEN] = "?";
+        (void)inet_ntop(AF_INET, &peer.sin_addr, addr, sizeof addr);
+        char name[48];
+        (void)snprintf(name, sizeof name, "%s:%u", addr, (unsigned)ntohs(peer.sin_port));
         char *out = slot >= 0 ? malloc(CLIENT_OUT_BYTES) : NULL;
-        if (out == NULL) {
+        const int src = out != NULL ? sil_bus_source_open(x->bus, name) : -1;
+        if (src < 0) {
             if (!x->full_told) {
                 fprintf(stderr, "sil_bus: socketcand: more than %d clients; the new one is closed\n", MAX_CLIENTS);
                 x->full_told = true;
             }
+            free(out);
             (void)close(fd);
             continue;
         }
@@ -463,38 +531,13 @@ static void accept_clients(scd_ctx_t *x)
         client_t *c = &x->cl[slot];
         memset(c, 0, sizeof *c);
         c->fd = fd;
+        c->src = src;
         c->out = out;
-        c->state = CL_GREETED;
-        char addr[INET_ADDRSTRLEN] = "?";
-        (void)inet_ntop(AF_INET, &peer.sin_addr, addr, sizeof addr);
-        (void)snprintf(c->peer, sizeof c->peer, "%s:%u", addr, (unsigned)ntohs(peer.sin_port));
-        sil_bus_stats_t *st = sil_bus_counters(x->bus);
-        st->clients_connected++;
-        st->clients_active++;
+        c->state = CL_NO_BUS;
+        sil_scd_framer_init(&c->fr);
+        (void)snprintf(c->peer, sizeof c->peer, "%s", name);
         fprintf(stderr, "sil_bus: socketcand client %s connected\n", c->peer);
         reply(x, c, "< hi >");
-    }
-}
-
-static void read_client(scd_ctx_t *x, int ci)
-{
-    client_t *c = &x->cl[ci];
-    size_t budget = READ_BUDGET_BYTES;
-    char buf[4096];
-    while (budget > 0u && !c->dead) {
-        const ssize_t n = recv(c->fd, buf, sizeof buf, MSG_DONTWAIT);
-        if (n > 0) {
-            feed(x, ci, buf, (size_t)n);
-            budget = (size_t)n >= budget ? 0u : budget - (size_t)n;
-        } else if (n == 0) {
-            c->dead = true; /* orderly close */
-        } else if (errno == EINTR) {
-            continue;
-        } else if (errno == EAGAIN || errno == EWOULDBLOCK) {
-            return;
-        } else {
-            c->dead = true; /* ECONNRESET, ... */
-        }
     }
 }
 
@@ -502,18 +545,44 @@ static void read_client(scd_ctx_t *x, int ci)
 
 static int scd_send(void *vctx, const epac_can_frame_t *f)
 {
-    broadcast(vctx, f, -1);
+    scd_ctx_t *x = vctx;
+    x->local_frames++;
+    x->local_bytes += data_bytes(f);
+    broadcast(x, f, -1);
     return 0;
+}
+
+static void scd_carried(void *vctx, int src, const epac_can_frame_t *f)
+{
+    scd_ctx_t *x = vctx;
+    x->client_frames++;
+    x->client_bytes += data_bytes(f);
+    int from = -1;
+    for (int i = 0; i < MAX_CLIENTS && from < 0; i++) {
+        if (x->cl[i].fd >= 0 && x->cl[i].src == src) {
+            from = i;
+        }
+    }
+    broadcast(x, f, from);
+}
+
+static void scd_flush(void *vctx)
+{
+    scd_ctx_t *x = vctx;
+    const int64_t now = mono_ns();
+    for (int i = 0; i < MAX_CLIENTS; i++) {
+        flush_client(&x->cl[i], now);
+    }
 }
 
 static int scd_pump(void *vctx, int timeout_ms)
 {
     scd_ctx_t *x = vctx;
-    x->arrived = 0;
     int64_t now = mono_ns();
     for (int i = 0; i < MAX_CLIENTS; i++) {
         flush_client(&x->cl[i], now);
     }
+    send_beacon(x, now);
     struct pollfd pfd[MAX_CLIENTS + 1];
     int who[MAX_CLIENTS + 1];
     nfds_t np = 0;
@@ -522,6 +591,12 @@ static int scd_pump(void *vctx, int timeout_ms)
     pfd[np].revents = 0;
     who[np++] = -1;
     int wait_ms = timeout_ms;
+    if (x->bfd >= 0) { /* wake for the beacon */
+        const int64_t left_ms = (x->beacon_next_ns - now) / NS_PER_MS + 1;
+        if (left_ms < wait_ms) {
+            wait_ms = left_ms < 0 ? 0 : (int)left_ms;
+        }
+    }
     for (int i = 0; i < MAX_CLIENTS; i++) {
         client_t *c = &x->cl[i];
         if (c->fd < 0) {
@@ -530,7 +605,7 @@ static int scd_pump(void *vctx, int timeout_ms)
         short ev = POLLIN;
         if (has_output(c) && !c->dead) {
             if (now < c->hold_until_ns) { /* wake when the hold ends */
-                const int64_t left_ms = (c->hold_until_ns - now) / 1000000LL + 1;
+                const int64_t left_ms = (c->hold_until_ns - now) / NS_PER_MS + 1;
                 if (left_ms < wait_ms) {
                     wait_ms = (int)left_ms;
                 }
@@ -538,8 +613,11 @@ static int scd_pump(void *vctx, int timeout_ms)
                 ev = (short)(ev | POLLOUT);
             }
         }
-        if (c->dead) {
+        if (c->dead || has_input(c)) { /* work to do now */
             wait_ms = 0;
+        }
+        if (c->state == CL_CONTROL && c->stat_ival_ms > 0u && wait_ms > STAT_POLL_MS) {
+            wait_ms = STAT_POLL_MS;
         }
         pfd[np].fd = c->fd;
         pfd[np].events = ev;
@@ -551,16 +629,17 @@ static int scd_pump(void *vctx, int timeout_ms)
         fprintf(stderr, "sil_bus: socketcand: poll failed: %s\n", strerror(errno));
         return -1;
     }
-    if (r > 0) {
-        for (nfds_t k = 1; k < np; k++) {
-            if ((pfd[k].revents & (POLLIN | POLLHUP | POLLERR)) != 0) {
-                read_client(x, who[k]);
-            }
-        }
-        if ((pfd[0].revents & POLLIN) != 0) {
-            accept_clients(x);
+    for (nfds_t k = 1; k < np; k++) {
+        client_t *c = &x->cl[who[k]];
+        const bool readable = r > 0 && (pfd[k].revents & (POLLIN | POLLHUP | POLLERR)) != 0;
+        if (c->fd >= 0 && !c->dead && (readable || has_input(c))) {
+            read_client(x, c);
         }
     }
+    if (r > 0 && (pfd[0].revents & POLLIN) != 0) {
+        accept_clients(x);
+    }
+    send_statistics(x);
     now = mono_ns();
     for (int i = 0; i < MAX_CLIENTS; i++) {
         client_t *c = &x->cl[i];
@@ -569,7 +648,7 @@ static int scd_pump(void *vctx, int timeout_ms)
             drop_client(x, c, true);
         }
     }
-    return x->arrived;
+    return 0; /* clients' frames reach the bus through their sources */
 }
 
 static unsigned scd_port(const void *vctx)
@@ -593,13 +672,34 @@ static void scd_close(void *vctx)
     if (x->lfd >= 0) {
         (void)close(x->lfd);
     }
+    if (x->bfd >= 0) {
+        (void)close(x->bfd);
+    }
     free(x);
 }
 
-static const sil_bus_ops_t scd_ops = {scd_send, scd_pump, scd_port, scd_close};
+static const sil_bus_ops_t scd_ops = {scd_send, scd_pump, scd_carried, scd_flush, scd_port, scd_close};
 
-int sil_bus_socketcand_open(sil_bus_t *bus, unsigned port, const sil_bus_ops_t **ops, void **vctx,
-                            char *err, size_t err_len)
+/* The beacon socket and datagram; on failure the bus works without one. */
+static void open_beacon(scd_ctx_t *x)
+{
+    char host[64] = "epac-sil";
+    if (gethostname(host, sizeof host) != 0) {
+        (void)snprintf(host, sizeof host, "epac-sil");
+    }
+    host[sizeof host - 1u] = '\0';
+    x->beacon_len = sil_scd_format_beacon(x->beacon, sizeof x->beacon, host, BEACON_DESCRIPTION, "127.0.0.1",
+                                          x->port, x->channel);
+    x->bfd = x->beacon_len > 0u ? socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0) : -1;
+    if (x->bfd < 0) {
+        fprintf(stderr, "sil_bus: socketcand: no discovery beacon: %s\n",
+                x->beacon_len > 0u ? strerror(errno) : "beacon text does not fit");
+    }
+    x->beacon_next_ns = 0; /* the first one at the first pump */
+}
+
+int sil_bus_socketcand_open(sil_bus_t *bus, const sil_bus_scd_options_t *opt, const sil_bus_ops_t **ops,
+                            void **vctx, char *err, size_t err_len)
 {
     scd_ctx_t *x = calloc(1, sizeof *x);
     if (x == NULL) {
@@ -607,8 +707,11 @@ int sil_bus_socketcand_open(sil_bus_t *bus, unsigned port, const sil_bus_ops_t *
         return -1;
     }
     x->bus = bus;
+    x->bfd = -1;
+    (void)snprintf(x->channel, sizeof x->channel, "%s", opt->channel);
     for (int i = 0; i < MAX_CLIENTS; i++) {
         x->cl[i].fd = -1;
+        x->cl[i].src = -1;
     }
     x->lfd = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
     if (x->lfd < 0) {
@@ -621,17 +724,17 @@ int sil_bus_socketcand_open(sil_bus_t *bus, unsigned port, const sil_bus_ops_t *
     struct sockaddr_in a;
     memset(&a, 0, sizeof a);
     a.sin_family = AF_INET;
-    a.sin_port = htons((uint16_t)port);
+    a.sin_port = htons((uint16_t)opt->port);
     a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
     if (bind(x->lfd, (struct sockaddr *)&a, sizeof a) < 0) {
         const int e = errno;
-        (void)snprintf(err, err_len, "socketcand: cannot listen on 127.0.0.1:%u: %s%s", port, strerror(e),
+        (void)snprintf(err, err_len, "socketcand: cannot listen on 127.0.0.1:%u: %s%s", opt->port, strerror(e),
                        e == EADDRINUSE ? " (pick another port, or 0 for any free one)" : "");
         scd_close(x);
         return -1;
     }
     if (listen(x->lfd, MAX_CLIENTS) < 0) {
-        (void)snprintf(err, err_len, "socketcand: listen on 127.0.0.1:%u failed: %s", port, strerror(errno));
+        (void)snprintf(err, err_len, "socketcand: listen on 127.0.0.1:%u failed: %s", opt->port, strerror(errno));
         scd_close(x);
         return -1;
     }
@@ -642,6 +745,9 @@ int sil_bus_socketcand_open(sil_bus_t *bus, unsigned port, const sil_bus_ops_t *
         return -1;
     }
     x->port = ntohs(a.sin_port);
+    if (opt->beacon) {
+        open_beacon(x);
+    }
     *ops = &scd_ops;
     *vctx = x;
     return 0;

@@ -1,5 +1,6 @@
 /*
- * sil_canlog.c - frame validity and the candump -L line of a frame.
+ * sil_canlog.c - frame validity, frame length on the wire, and the
+ * candump -L line of a frame.
  */
 #include "sil_canlog.h"
 
@@ -20,6 +21,26 @@ bool sil_can_frame_is_valid(const epac_can_frame_t *f)
     }
     const bool wide = (f->flags & (EPAC_CAN_FLAG_EXT | EPAC_CAN_FLAG_ERR)) != 0u;
     return f->id <= (wide ? SIL_CAN_EFF_MAX : SIL_CAN_SFF_MAX);
+}
+
+/* Classic CAN frame fields, bits (ISO 11898-1): SOF, id, RTR, IDE, r0, DLC
+ * for an 11-bit id; SOF, id 11, SRR, IDE, id 18, RTR, r1, r0, DLC for a
+ * 29-bit id; then CRC 15; after the CRC (never stuffed) CRC delimiter, ACK
+ * slot, ACK delimiter, EOF 7 and the 3 intermission bits. */
+#define HEAD_BITS_STD (1u + 11u + 1u + 1u + 1u + 4u)
+#define HEAD_BITS_EXT (1u + 11u + 1u + 1u + 18u + 1u + 1u + 1u + 4u)
+#define CRC_BITS 15u
+#define TRAILER_BITS (1u + 1u + 1u + 7u + 3u)
+
+uint32_t sil_can_frame_bits(const epac_can_frame_t *f)
+{
+    if (!sil_can_frame_is_valid(f) || (f->flags & EPAC_CAN_FLAG_ERR) != 0u) {
+        return 0u;
+    }
+    const uint32_t data_bits = (f->flags & EPAC_CAN_FLAG_RTR) != 0u ? 0u : 8u * (uint32_t)f->dlc;
+    const uint32_t stuffed =
+        ((f->flags & EPAC_CAN_FLAG_EXT) != 0u ? HEAD_BITS_EXT : HEAD_BITS_STD) + data_bits + CRC_BITS;
+    return stuffed + TRAILER_BITS + (stuffed - 1u) / 4u;
 }
 
 size_t sil_canlog_format(char *buf, size_t len, uint64_t t_us, const char *iface, const epac_can_frame_t *f)

@@ -1,6 +1,7 @@
 /*
- * sil_canlog.h - CAN frame validity and the `candump -L` text form of a
- * frame, shared by the bus log and the tests.
+ * sil_canlog.h - CAN frame validity, the length of a frame on the wire,
+ * and the `candump -L` text form of a frame, shared by the bus, its log and
+ * the tests.
  *
  * Line format (as can-utils' candump -L writes it, and as python-can's
  * can.LogReader and `cantools decode` read it):
@@ -29,6 +30,18 @@
 /** Is f a frame the bus accepts?  dlc <= 8, only known flag bits, standard
  *  id <= 0x7FF, extended or error id <= 0x1FFFFFFF. */
 bool sil_can_frame_is_valid(const epac_can_frame_t *f);
+
+/** Bits f occupies on a classic CAN 2.0 bus, interframe space included,
+ *  with the WORST-CASE bit stuffing: nominal 47 + 8 n bits (11-bit id) or
+ *  67 + 8 n (29-bit id), n data bytes (0 for a remote frame), plus
+ *  floor((L - 1) / 4) stuff bits for the L = 34 + 8 n (or 54 + 8 n) bits
+ *  from SOF to the end of the CRC that are stuffed.  So 8 data bytes take
+ *  135 bits (11-bit) or 160 (29-bit).  Worst case, so that a bus model
+ *  built on it never carries more than a real bus could, whatever the data
+ *  (`epac-log report --stuffing worst` counts the same).  An error frame
+ *  (a SocketCAN error report, not a frame of its own on the wire) takes 0;
+ *  an invalid frame (sil_can_frame_is_valid) takes 0. */
+uint32_t sil_can_frame_bits(const epac_can_frame_t *f);
 
 /** Write the candump -L line of f, stamped t_us [us since the epoch or
  *  since simulation start], followed by '\n', into buf (NUL-terminated).
