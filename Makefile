@@ -198,6 +198,39 @@ test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil $(BUILD)/host/libsil.a $(BUILD)/hos
 bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil
 	@$(BUILD)/bin/epac-bench
 
+# ==== fuzz: the socketcand line parser (issue 7 B) ==== [from branch bus-seam]
+# Self-contained: the lead folds fuzz-socketcand-ci into `make fuzz` / `make test`.
+#   make build/fuzz/fuzz_socketcand   the libFuzzer target (clang, ASan+UBSan)
+#   make fuzz-socketcand-ci           bounded run: FUZZ_SCD_RUNS executions (CI)
+#   make fuzz-socketcand              long run: FUZZ_SCD_SECONDS of fuzzing
+# Both start from the committed seeds in tests/fuzz/corpus/socketcand/ and
+# write what they find new to build/fuzz/corpus-socketcand/ (never to the
+# committed corpus); a finding (crash-*, leak-*, ...) lands in build/fuzz/.
+FUZZ_CC      ?= clang-14
+FUZZ_CFLAGS  := $(CSTD) $(WARN) -g -O1 -fno-omit-frame-pointer \
+                -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all
+FUZZ_SCD_SRC := tests/fuzz/fuzz_socketcand.c sil/sil_socketcand_proto.c sil/sil_canlog.c
+FUZZ_SCD_HDR := sil/sil_socketcand_proto.h sil/sil_canlog.h hal/epac_hal.h
+FUZZ_SCD_SEEDS := tests/fuzz/corpus/socketcand
+FUZZ_SCD_WORK  := $(BUILD)/fuzz/corpus-socketcand
+FUZZ_SCD_RUNS    ?= 200000
+FUZZ_SCD_SECONDS ?= 300
+FUZZ_SCD_OPTS  := -max_len=1024 -print_final_stats=1 -artifact_prefix=$(BUILD)/fuzz/
+
+$(BUILD)/fuzz/fuzz_socketcand: $(FUZZ_SCD_SRC) $(FUZZ_SCD_HDR)
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) -Isil -Ihal -Ifirmware/include $(FUZZ_SCD_SRC) -o $@
+
+.PHONY: fuzz-socketcand-ci fuzz-socketcand
+fuzz-socketcand-ci: $(BUILD)/fuzz/fuzz_socketcand
+	@mkdir -p $(FUZZ_SCD_WORK)
+	$< $(FUZZ_SCD_OPTS) -runs=$(FUZZ_SCD_RUNS) $(FUZZ_SCD_WORK) $(FUZZ_SCD_SEEDS)
+
+fuzz-socketcand: $(BUILD)/fuzz/fuzz_socketcand
+	@mkdir -p $(FUZZ_SCD_WORK)
+	$< $(FUZZ_SCD_OPTS) -max_total_time=$(FUZZ_SCD_SECONDS) $(FUZZ_SCD_WORK) $(FUZZ_SCD_SEEDS)
+# ==== end of fuzz-socketcand [bus-seam] ====
+
 clean:
 	rm -rf $(BUILD)
 

@@ -597,6 +597,14 @@ int sil_bus_source_offer(sil_bus_t *bus, int s, const epac_can_frame_t *f)
     return 0;
 }
 
+size_t sil_bus_source_room(const sil_bus_t *bus, int s)
+{
+    if (s < 0 || s >= SIL_BUS_MAX_SOURCES || !bus->src[s].open) {
+        return 0u;
+    }
+    return SIL_BUS_SOURCE_QUEUE_FRAMES - bus->src[s].count;
+}
+
 void sil_bus_source_count(sil_bus_t *bus, int s, sil_bus_src_event_t ev, uint64_t n)
 {
     sil_bus_client_stats_t *r = record_of(bus, s);

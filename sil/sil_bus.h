@@ -52,7 +52,11 @@
  * SIL_BUS_CLIENT_READ_BYTES read and SIL_BUS_CLIENT_LINES_PER_PUMP commands
  * parsed per client, at most SIL_BUS_IDLE_CREDIT_US of bus time admitted,
  * at most a few new connections accepted; so the control tick never waits
- * on a client, and the log grows at most as fast as the bus carries.
+ * on a client, and the log grows at most as fast as the bus carries.  A
+ * client whose queue is full is read again only after
+ * SIL_BUS_FULL_PAUSE_US of the capacity clock (still far faster than the
+ * bus drains it, so its excess is still dropped and counted, but a flood
+ * does not keep the pump spinning).
  *
  * Bus log: every frame that appears on the bus, in both directions, exactly
  * once, in `candump -L` format, e.g.
@@ -92,8 +96,8 @@ typedef struct {
                                      (sum over clients of sil_bus_client_stats_t.bad_lines), commands */
     uint64_t clients_connected; /**< socketcand: TCP clients accepted since open, clients */
     uint64_t clients_active;    /**< socketcand: TCP clients connected now, clients */
-    uint64_t client_drops;      /**< socketcand: frames not delivered TO a client whose output buffer was
-                                     full (sum of drops_out) */
+    uint64_t client_drops;      /**< socketcand: frames (and replies) not delivered TO a client whose
+                                     output buffer was full (sum of drops_out), messages */
     uint64_t capacity_drops;    /**< socketcand: frames FROM clients the bus did not carry: the client's
                                      queue was full while the bus was busy, or the client left with
                                      frames queued (sum of drops_capacity) */
@@ -118,7 +122,8 @@ typedef struct {
     uint64_t frames_in;         /**< its frames the bus carried, frames */
     uint64_t drops_capacity;    /**< its frames the bus did not carry (queue full while the bus was
                                      busy, or queued when it left), frames */
-    uint64_t drops_out;         /**< frames not delivered TO it: its output buffer was full, frames */
+    uint64_t drops_out;         /**< frames (and replies) not delivered TO it: its output buffer was
+                                     full, messages */
     uint32_t queued;            /**< its frames waiting for the bus now, frames */
     uint32_t queue_max;         /**< most of its frames waiting at once, frames */
 } sil_bus_client_stats_t;
@@ -135,6 +140,8 @@ typedef struct {
  *  commands; below SIL_BUS_SOURCE_QUEUE_FRAMES, so one pump's burst always
  *  fits an empty queue. */
 #define SIL_BUS_CLIENT_LINES_PER_PUMP 128u
+/** A client whose queue is full is not read for this long, us. */
+#define SIL_BUS_FULL_PAUSE_US 1000u
 /** Clients with a record of their own (the first ones to connect). */
 #define SIL_BUS_CLIENT_RECORDS 64u
 
@@ -262,6 +269,9 @@ void sil_bus_source_close(sil_bus_t *bus, int src);
 /** A valid frame from source src for the bus: queued for the bus (0), or
  *  dropped and counted because its queue is full (-1). */
 int sil_bus_source_offer(sil_bus_t *bus, int src, const epac_can_frame_t *f);
+
+/** Frames source src can still queue (0 for a full queue or a bad src). */
+size_t sil_bus_source_room(const sil_bus_t *bus, int src);
 
 /** Count n of event ev for source src (its record and the totals). */
 void sil_bus_source_count(sil_bus_t *bus, int src, sil_bus_src_event_t ev, uint64_t n);

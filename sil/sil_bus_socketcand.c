@@ -102,6 +102,8 @@
 #define BEACON_PERIOD_MS 1000
 /* Longest wait in poll while a client has statistics on, ms. */
 #define STAT_POLL_MS 10
+/* Longest wait in poll while a client's reading is paused, ms. */
+#define PAUSE_POLL_MS 1
 #define NS_PER_MS 1000000LL
 #define US_PER_MS 1000u
 #define BEACON_DESCRIPTION "epac SIL drive bus"
@@ -129,6 +131,7 @@ typedef struct {
     size_t out_off;           /* first unsent byte, bytes */
     size_t out_len;           /* end of queued bytes, bytes */
     int64_t hold_until_ns;    /* CLOCK_MONOTONIC; no flush before this */
+    uint64_t paused_until_us; /* its queue was full: not read before this (sil_bus_clock_us), us */
     uint32_t stat_ival_ms;    /* statistics interval, ms; 0 = off */
     uint64_t stat_next_us;    /* next statistics line due (sil_bus_clock_us), us */
 } client_t;
@@ -429,6 +432,14 @@ static void read_client(scd_ctx_t *x, client_t *c)
             handle_event(x, c, ev);
         }
     }
+    if (sil_bus_source_room(x->bus, c->src) == 0u) { /* flooding: let the bus drain it first */
+        c->paused_until_us = sil_bus_clock_us(x->bus) + SIL_BUS_FULL_PAUSE_US;
+    }
+}
+
+static bool is_paused(const scd_ctx_t *x, const client_t *c, uint64_t now_us)
+{
+    return now_us < c->paused_until_us && sil_bus_source_room(x->bus, c->src) == 0u;
 }
 
 /* Statistics lines that are due. */
@@ -597,12 +608,16 @@ static int scd_pump(void *vctx, int timeout_ms)
             wait_ms = left_ms < 0 ? 0 : (int)left_ms;
         }
     }
+    const uint64_t clock_us = sil_bus_clock_us(x->bus);
+    bool paused[MAX_CLIENTS];
     for (int i = 0; i < MAX_CLIENTS; i++) {
         client_t *c = &x->cl[i];
+        paused[i] = false;
         if (c->fd < 0) {
             continue;
         }
-        short ev = POLLIN;
+        paused[i] = !c->dead && is_paused(x, c, clock_us);
+        short ev = paused[i] ? 0 : POLLIN;
         if (has_output(c) && !c->dead) {
             if (now < c->hold_until_ns) { /* wake when the hold ends */
                 const int64_t left_ms = (c->hold_until_ns - now) / NS_PER_MS + 1;
@@ -613,8 +628,11 @@ static int scd_pump(void *vctx, int timeout_ms)
                 ev = (short)(ev | POLLOUT);
             }
         }
-        if (c->dead || has_input(c)) { /* work to do now */
+        if (c->dead || (has_input(c) && !paused[i])) { /* work to do now */
             wait_ms = 0;
+        }
+        if (paused[i] && wait_ms > PAUSE_POLL_MS) {
+            wait_ms = PAUSE_POLL_MS;
         }
         if (c->state == CL_CONTROL && c->stat_ival_ms > 0u && wait_ms > STAT_POLL_MS) {
             wait_ms = STAT_POLL_MS;
@@ -632,7 +650,7 @@ static int scd_pump(void *vctx, int timeout_ms)
     for (nfds_t k = 1; k < np; k++) {
         client_t *c = &x->cl[who[k]];
         const bool readable = r > 0 && (pfd[k].revents & (POLLIN | POLLHUP | POLLERR)) != 0;
-        if (c->fd >= 0 && !c->dead && (readable || has_input(c))) {
+        if (c->fd >= 0 && !c->dead && !paused[who[k]] && (readable || has_input(c))) {
             read_client(x, c);
         }
     }

@@ -7,14 +7,24 @@ id + 1.  The tests connect python-can clients to it and check what a bus
 must do: clients see each other's frames and the local endpoint's, never
 their own; the candump -L log holds every frame exactly once and reads back
 with can.LogReader and `cantools decode`; a client leaving disturbs nobody.
+And the protocol as socketcand has it (issue 11): python-can's
+can.detect_available_configs(["socketcand"]) finds the bus by its UDP
+beacon; only the configured channel opens; unknown commands get socketcand's
+error; and (issue 7, A3) a client flooding frames is held to what 1 Mbit/s
+carries, its excess dropped and counted for it alone, while another client's
+frames all get through.
 """
 
 import collections
 import pathlib
+import re
 import shutil
 import signal
+import socket
 import subprocess
 import sys
+import threading
+import time
 
 import can
 import cantools
@@ -57,10 +67,10 @@ def relay_exe(tmp_path_factory):
 class Relay:
     """A running bus_relay: its port, its log, and stop() to end it."""
 
-    def __init__(self, exe, log_path):
+    def __init__(self, exe, log_path, spec="socketcand:0"):
         self.log_path = log_path
         self.proc = subprocess.Popen(
-            [str(exe), "--bus", "socketcand:0", "--log", str(log_path),
+            [str(exe), "--bus", spec, "--log", str(log_path),
              "--seconds", str(RELAY_SECONDS)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )
@@ -77,6 +87,20 @@ class Relay:
             self.proc.send_signal(signal.SIGTERM)
         _, self.stderr = self.proc.communicate(timeout=10)
         return self.proc.returncode
+
+    def clients(self):
+        """The per-client records the relay printed at exit (after stop()),
+        in connection order: [{"peer": ..., "frames_in": int, ...}]."""
+        out = []
+        for line in self.stderr.splitlines():
+            m = re.match(r"bus_relay: client (\S+) (.*)$", line)
+            if m:
+                rec = {"peer": m.group(1)}
+                for kv in m.group(2).split():
+                    k, v = kv.split("=")
+                    rec[k] = float(v) if "." in v else int(v)
+                out.append(rec)
+        return out
 
 
 @pytest.fixture
@@ -213,3 +237,180 @@ def test_a_client_leaving_does_not_disturb_the_others(relay):
     assert "connected" in relay.stderr and "disconnected" in relay.stderr
     assert "bad_client_lines=0" in relay.stderr
     assert "client_drops=0" in relay.stderr
+
+
+# --------------------------------------------------------------------------
+# socketcand as socketcand does it (issue 11) and the bus capacity (issue 7)
+
+DETECT_TRIES = 8            # each detect call listens up to 3.1 s
+BEACON_OFF_WATCH_S = 2.5    # more than two beacon periods (1 s)
+BITRATE_BPS = 1_000_000
+IDLE_CREDIT_S = 0.010       # SIL_BUS_IDLE_CREDIT_US
+BITS_STD8 = 135             # an 8-byte 11-bit frame, worst-case stuffing
+FLOOD_S = 2.0
+GOOD_PERIOD_S = 0.01
+FLOOD_ID = 0x7FF
+GOOD_ID = 0x123
+
+
+@pytest.fixture
+def relay_factory(relay_exe, tmp_path):
+    started = []
+
+    def start(spec):
+        r = Relay(relay_exe, tmp_path / f"bus{len(started)}.log", spec)
+        started.append(r)
+        return r
+    yield start
+    for r in started:
+        if r.proc.poll() is None:
+            r.stop()
+        sys.stderr.write(r.stderr)
+
+
+def raw_session(port, *commands, expect_close=False):
+    """Connect over plain TCP, send each command, return everything the
+    server sent (read until it is quiet or closes)."""
+    with socket.create_connection(("127.0.0.1", port), timeout=RECV_TIMEOUT_S) as s:
+        got = b""
+        for cmd in commands:
+            s.sendall(cmd.encode("ascii"))
+            time.sleep(0.05)
+        s.settimeout(QUIET_S)
+        try:
+            while True:
+                chunk = s.recv(4096)
+                if not chunk:
+                    assert expect_close, f"server closed the connection: {got!r}"
+                    break
+                got += chunk
+        except socket.timeout:
+            assert not expect_close, f"server did not close the connection: {got!r}"
+    return got.decode("ascii")
+
+
+def test_detect_available_configs_finds_the_bus(relay_factory):
+    """python-can's discovery finds the relay by its beacon (to 127.0.0.1),
+    and the config it returns opens the bus.  Other SILs on this machine may
+    beacon too: a config with our port is looked for, a busy UDP port 42000
+    (another detect running) is retried."""
+    relay = relay_factory("socketcand:0")
+    found = None
+    for _ in range(DETECT_TRIES):
+        configs = can.detect_available_configs(["socketcand"])
+        found = next((c for c in configs if c.get("port") == relay.port), None)
+        if found is not None:
+            break
+    assert found == {"interface": "socketcand", "host": "127.0.0.1", "port": relay.port,
+                     "channel": CHANNEL}
+    bus = can.Bus(**found)
+    try:
+        bus.send(can.Message(arbitration_id=0x021, data=[9], is_extended_id=False))
+        assert key(recv_n(bus, 1)[0]) == (0x022, False, b"\x09")  # the relay's echo
+    finally:
+        bus.shutdown()
+
+
+def test_beacon_off_is_not_found(relay_factory):
+    relay = relay_factory("socketcand:0,beacon=off")
+    end = time.monotonic() + BEACON_OFF_WATCH_S
+    while time.monotonic() < end:
+        configs = can.interfaces.socketcand.socketcand.detect_beacon(timeout_ms=500)
+        assert all(c.get("port") != relay.port for c in configs), configs
+
+
+def test_only_the_configured_channel_opens(relay_factory):
+    relay = relay_factory("socketcand:0,channel=vcan7")
+    with pytest.raises(can.CanError, match="could not open bus"):
+        can.Bus(interface="socketcand", host="127.0.0.1", port=relay.port, channel=CHANNEL)
+    bus = can.Bus(interface="socketcand", host="127.0.0.1", port=relay.port, channel="vcan7")
+    try:
+        bus.send(can.Message(arbitration_id=0x030, data=[1], is_extended_id=False))
+        assert key(recv_n(bus, 1)[0]) == (0x031, False, b"\x01")
+    finally:
+        bus.shutdown()
+    assert relay.stop() == 0
+    first, second = relay.clients()
+    assert first["bad_lines"] == 1 and first["frames_in"] == 0
+    assert second["bad_lines"] == 0 and second["frames_in"] == 1
+
+
+def test_unknown_and_unsupported_commands_answered_as_socketcand(relay_factory):
+    relay = relay_factory("socketcand:0")
+    got = raw_session(relay.port, "< open can0 >", "< filter 0 0 123 1 FF >", "< frobnicate >",
+                      "< send 20 1 01 >", "< rawmode >", "< filter 0 0 123 1 FF >", "< echo >")
+    assert got == ("< hi >< ok >< error filter not supported >< error unknown command >"
+                   "< ok >< error unknown command >< echo >")
+    got = raw_session(relay.port, "< open vcan0 >", expect_close=True)
+    assert got == "< hi >< error could not open bus >"
+    assert relay.stop() == 0
+    assert "bad_client_lines=5" in relay.stderr
+
+
+def test_error_frame_text_is_what_python_can_reads():
+    """The text test_bus.c asserts for an error frame of class 0x004 reads in
+    python-can as that error frame."""
+    msg = can.interfaces.socketcand.socketcand.convert_ascii_message_to_can_message(
+        "< error 004 12.500000 >")
+    assert msg.is_error_frame and msg.arbitration_id == 0x004 and msg.timestamp == 12.5
+
+
+def test_flooding_client_is_held_to_the_bit_rate(relay_factory):
+    """One client floods 8-byte frames as fast as TCP takes them (in BCM
+    mode, so it reads nothing) while a python-can client sends one frame
+    every 10 ms.  The log holds at most what 1 Mbit/s carries over the
+    relay's whole life (measured around it, so a slow machine only makes the
+    bound looser), the flooder's excess is counted as its drops, and every
+    frame of the other client is on the bus."""
+    t_start = time.monotonic()
+    relay = relay_factory("socketcand:0,beacon=off")
+    flooder = socket.create_connection(("127.0.0.1", relay.port), timeout=RECV_TIMEOUT_S)
+    assert flooder.recv(64) == b"< hi >"
+    flooder.sendall(b"< open can0 >")
+    assert flooder.recv(64) == b"< ok >"
+    stop = threading.Event()
+    line = f"< send {FLOOD_ID:03X} 8 11 22 33 44 55 66 77 88 >".encode("ascii")
+    block = line * 1000
+
+    def flood():
+        while not stop.is_set():
+            try:
+                flooder.sendall(block)
+            except OSError:
+                return
+    worker = threading.Thread(target=flood, daemon=True)
+    worker.start()
+    good = client(relay)
+    sent = 0
+    try:
+        end = time.monotonic() + FLOOD_S
+        while time.monotonic() < end:
+            good.send(can.Message(arbitration_id=GOOD_ID, data=[sent & 0xFF], is_extended_id=False))
+            sent += 1
+            time.sleep(GOOD_PERIOD_S)
+        time.sleep(QUIET_S)  # the last frames through TCP
+    finally:
+        stop.set()
+        good.shutdown()
+    assert relay.stop() == 0
+    life_s = time.monotonic() - t_start
+    flooder.close()
+    worker.join(timeout=10)
+
+    flood_lines = good_lines = 0
+    with open(relay.log_path) as f:
+        for text in f:
+            frame_id = text.split()[2].split("#")[0]
+            flood_lines += frame_id == f"{FLOOD_ID:03X}"
+            good_lines += frame_id == f"{GOOD_ID:03X}"
+    bound = (life_s + IDLE_CREDIT_S) * BITRATE_BPS / BITS_STD8
+    print(f"flood frames on the bus {flood_lines} (bound {bound:.0f} over {life_s:.2f} s), "
+          f"good {good_lines} of {sent}")
+    assert flood_lines <= bound
+    assert good_lines == sent
+    flood_rec, good_rec = relay.clients()
+    assert flood_rec["frames_in"] == flood_lines
+    assert flood_rec["drops_capacity"] > 0
+    assert flood_rec["bad_lines"] == 0
+    assert good_rec["frames_in"] == sent and good_rec["drops_capacity"] == 0
+    assert good_rec["bad_lines"] == 0

@@ -4,7 +4,8 @@
  * endpoint that echoes every received data or remote frame back with
  * id + 1 (wrapping inside the id range), and exits after --seconds or on
  * SIGINT/SIGTERM, closing (and so flushing) the log.  Counters go to stderr
- * as one "bus_relay: key=value ..." line at exit.
+ * at exit as one "bus_relay: key=value ..." line for the bus, then one
+ * "bus_relay: client PEER key=value ..." line per client record.
  *
  * usage: bus_relay [--bus SPEC] [--log PATH] [--seconds S]
  *        SPEC as sil_bus_open (default socketcand:0), S in seconds (default 10)
@@ -102,13 +103,29 @@ int main(int argc, char **argv)
     }
     sil_bus_stats_t st;
     sil_bus_stats(bus, &st);
+    const size_t n_clients = sil_bus_client_count(bus);
+    sil_bus_client_stats_t cs[SIL_BUS_CLIENT_RECORDS];
+    for (size_t i = 0; i < n_clients; i++) {
+        (void)sil_bus_client_stats(bus, i, &cs[i]);
+    }
     sil_bus_close(bus);
     fprintf(stderr,
             "bus_relay: tx_frames=%llu rx_frames=%llu tx_errors=%llu rx_queue_drops=%llu socket_drops=%llu "
-            "error_frames=%llu bad_client_lines=%llu clients_connected=%llu client_drops=%llu\n",
+            "error_frames=%llu bad_client_lines=%llu clients_connected=%llu client_drops=%llu "
+            "capacity_drops=%llu bus_bits=%llu\n",
             (unsigned long long)st.tx_frames, (unsigned long long)st.rx_frames, (unsigned long long)st.tx_errors,
             (unsigned long long)st.rx_queue_drops, (unsigned long long)st.socket_drops,
             (unsigned long long)st.error_frames, (unsigned long long)st.bad_client_lines,
-            (unsigned long long)st.clients_connected, (unsigned long long)st.client_drops);
+            (unsigned long long)st.clients_connected, (unsigned long long)st.client_drops,
+            (unsigned long long)st.capacity_drops, (unsigned long long)st.bus_bits);
+    for (size_t i = 0; i < n_clients; i++) {
+        fprintf(stderr,
+                "bus_relay: client %s connect_s=%.6f disconnect_s=%.6f bytes_in=%llu commands=%llu "
+                "bad_lines=%llu frames_in=%llu drops_capacity=%llu drops_out=%llu queue_max=%u\n",
+                cs[i].peer, cs[i].connect_s, cs[i].disconnect_s, (unsigned long long)cs[i].bytes_in,
+                (unsigned long long)cs[i].commands, (unsigned long long)cs[i].bad_lines,
+                (unsigned long long)cs[i].frames_in, (unsigned long long)cs[i].drops_capacity,
+                (unsigned long long)cs[i].drops_out, (unsigned)cs[i].queue_max);
+    }
     return 0;
 }
