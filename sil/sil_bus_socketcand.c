@@ -127,6 +127,7 @@ typedef struct {
     bool bad_told;            /* a bad line of this client told on stderr */
     bool full_told;           /* an output drop of this client told */
     bool dead;                /* disconnect at the end of this pump */
+    bool quiet;               /* past the recorded clients: connect/disconnect not told */
     char *out;                /* output buffer, CLIENT_OUT_BYTES */
     size_t out_off;           /* first unsent byte, bytes */
     size_t out_len;           /* end of queued bytes, bytes */
@@ -143,6 +144,7 @@ typedef struct {
     char channel[SIL_SCD_CHANNEL_MAX + 1u]; /* the one channel served */
     client_t cl[MAX_CLIENTS];    /* clients */
     bool full_told;              /* "too many clients" told */
+    bool quiet_told;             /* "further connections only counted" told */
     int bfd;                     /* beacon UDP socket; -1 = no beacon */
     int64_t beacon_next_ns;      /* CLOCK_MONOTONIC of the next beacon */
     bool beacon_told;            /* a beacon send error told */
@@ -499,7 +501,7 @@ static void drop_client(scd_ctx_t *x, client_t *c, bool tell)
     c->out = NULL;
     sil_bus_source_close(x->bus, c->src);
     c->src = -1;
-    if (tell) {
+    if (tell && !c->quiet) {
         fprintf(stderr, "sil_bus: socketcand client %s disconnected\n", c->peer);
     }
 }
@@ -547,7 +549,16 @@ static void accept_clients(scd_ctx_t *x)
         c->state = CL_NO_BUS;
         sil_scd_framer_init(&c->fr);
         (void)snprintf(c->peer, sizeof c->peer, "%s", name);
-        fprintf(stderr, "sil_bus: socketcand client %s connected\n", c->peer);
+        c->quiet = sil_bus_counters(x->bus)->clients_unrecorded > 0u;
+        c->bad_told = c->quiet; /* stderr stays bounded under a reconnect flood */
+        c->full_told = c->quiet;
+        if (!c->quiet) {
+            fprintf(stderr, "sil_bus: socketcand client %s connected\n", c->peer);
+        } else if (!x->quiet_told) {
+            fprintf(stderr, "sil_bus: socketcand: more than %u clients so far; further connections are only "
+                            "counted\n", SIL_BUS_CLIENT_RECORDS);
+            x->quiet_told = true;
+        }
         reply(x, c, "< hi >");
     }
 }

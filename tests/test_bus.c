@@ -82,6 +82,7 @@ void test_socketcand_pump_work_bounded(void);
 void test_socketcand_client_records(void);
 void test_socketcand_answers_as_socketcand(void);
 void test_socketcand_options_in_spec(void);
+void test_socketcand_records_bounded(void);
 
 static sil_bus_t *bus;
 static char err[ERR_LEN];
@@ -1395,6 +1396,38 @@ void test_socketcand_options_in_spec(void)
     (void)close(c.fd);
 }
 
+/* The first SIL_BUS_CLIENT_RECORDS clients get a record; later ones are
+ * counted in the totals and in clients_unrecorded. */
+void test_socketcand_records_bounded(void)
+{
+    open_bus("socketcand:0,beacon=off", NULL);
+    const uint32_t extra = 6u;
+    for (uint32_t i = 0; i < SIL_BUS_CLIENT_RECORDS + extra; i++) {
+        const int fd = connect_to(sil_bus_port(bus), 0);
+        TEST_ASSERT_TRUE(fd >= 0);
+        sil_bus_stats_t st;
+        sil_bus_stats(bus, &st);
+        for (int k = 0; k < IO_TIMEOUT_MS / PUMP_SLICE_MS && st.clients_connected == i; k++) {
+            (void)sil_bus_pump(bus, PUMP_SLICE_MS);
+            sil_bus_stats(bus, &st);
+        }
+        TEST_ASSERT_EQUAL_UINT64(i + 1u, st.clients_connected);
+        (void)close(fd);
+    }
+    sil_bus_stats_t st;
+    sil_bus_stats(bus, &st);
+    for (int k = 0; k < IO_TIMEOUT_MS / PUMP_SLICE_MS && st.clients_active > 0u; k++) {
+        (void)sil_bus_pump(bus, PUMP_SLICE_MS);
+        sil_bus_stats(bus, &st);
+    }
+    TEST_ASSERT_EQUAL_UINT64(0u, st.clients_active);
+    TEST_ASSERT_EQUAL_UINT64(extra, st.clients_unrecorded);
+    TEST_ASSERT_EQUAL_UINT32(SIL_BUS_CLIENT_RECORDS, (uint32_t)sil_bus_client_count(bus));
+    const sil_bus_client_stats_t last = record(SIL_BUS_CLIENT_RECORDS - 1u);
+    TEST_ASSERT_FALSE(last.connected);
+    TEST_ASSERT_TRUE(last.disconnect_s >= last.connect_s);
+}
+
 int main(void)
 {
     (void)snprintf(log_path, sizeof log_path, "/tmp/epac_test_bus.%ld.log", (long)getpid());
@@ -1423,5 +1456,6 @@ int main(void)
     RUN_TEST(test_socketcand_client_records);
     RUN_TEST(test_socketcand_answers_as_socketcand);
     RUN_TEST(test_socketcand_options_in_spec);
+    RUN_TEST(test_socketcand_records_bounded);
     return UNITY_END();
 }
