@@ -314,9 +314,16 @@ def test_detect_available_configs_finds_the_bus(relay_factory):
 def test_beacon_off_is_not_found(relay_factory):
     relay = relay_factory("socketcand:0,beacon=off")
     end = time.monotonic() + BEACON_OFF_WATCH_S
+    listened = False
     while time.monotonic() < end:
-        configs = can.interfaces.socketcand.socketcand.detect_beacon(timeout_ms=500)
+        try:
+            configs = can.interfaces.socketcand.socketcand.detect_beacon(timeout_ms=500)
+        except OSError:  # UDP port 42000 taken by another listener just now
+            time.sleep(0.1)
+            continue
+        listened = True
         assert all(c.get("port") != relay.port for c in configs), configs
+    assert listened, "could not listen on UDP port 42000 at all"
 
 
 def test_only_the_configured_channel_opens(relay_factory):
