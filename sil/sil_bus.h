@@ -5,7 +5,7 @@
  *   "inproc"           an in-memory bus (the default in batch SIL runs)
  *   "socketcan:IFACE"  a raw CAN socket bound to IFACE (vcan0, can0, ...)
  *   "socketcand:PORT[,channel=NAME][,beacon=on|off]"
- *                      epac-sil is a socketcand server (raw mode) on
+ *                      epac-sil is a socketcand server on
  *                      127.0.0.1:PORT that python-can's "socketcand"
  *                      interface connects to; PORT 0 picks a free port
  *                      (sil_bus_port() tells which).  NAME is the one
