@@ -74,9 +74,11 @@ static const option_t options[] = {
     {"--out", OPT_OUT, ARG_TEXT, 0, 0, "DIR", "output folder, created if missing (default epac-sil-out)"},
     {"--bus", OPT_BUS, ARG_TEXT, 0, 0, "SPEC",
      "the drive bus: inproc (default) | socketcan:IFACE |\n"
-     "socketcand:PORT | none (no protocol: the harness calls\n"
-     "the drive's API directly); every frame goes to\n"
-     "DIR/bus.log (candump -L)"},
+     "socketcand:PORT[,channel=NAME][,beacon=on|off] (channel\n"
+     "default can0; the UDP discovery beacon to 127.0.0.1:42000,\n"
+     "default on) | none (no protocol: the harness calls the\n"
+     "drive's API directly); every frame goes to DIR/bus.log\n"
+     "(candump -L)"},
     {"--node", OPT_NODE, ARG_COUNT, 1, 62, "N", "drive node id, [1, 62] (default 1)"},
     {"--master-rate", OPT_MASTER_RATE, ARG_REAL, 1e-3, 1e6, "HZ",
      "SetVelocity rate of the in-process master (default:\nthe control rate)"},

@@ -59,6 +59,8 @@ typedef struct {
                                       from the force the port applied, count (must be 0) */
     double x_final_m;              /* plant position at the end, m */
     sil_bus_stats_t bus;           /* bus counters (bus runs) */
+    size_t n_clients;              /* socketcand: client records below, count */
+    sil_bus_client_stats_t clients[SIL_BUS_CLIENT_RECORDS]; /* socketcand: per client */
     uint64_t master_sent;          /* frames the in-process master sent */
     uint64_t master_received;      /* frames it received from the drive */
 } sil_run_result_t;

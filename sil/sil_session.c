@@ -187,6 +187,12 @@ void sil_session_close(sil_session_t *s, sil_run_result_t *res)
     if (s->bus != NULL) {
         (void)sil_bus_pump(s->bus, 0);
         sil_bus_stats(s->bus, &res->bus);
+        res->n_clients = 0;
+        for (size_t i = 0; i < sil_bus_client_count(s->bus) && i < SIL_BUS_CLIENT_RECORDS; i++) {
+            if (sil_bus_client_stats(s->bus, i, &res->clients[res->n_clients]) == 0) {
+                res->n_clients++;
+            }
+        }
         sil_bus_close(s->bus);
         s->bus = NULL;
     }

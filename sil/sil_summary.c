@@ -167,6 +167,9 @@ int sil_summary_write(FILE *f, const sil_summary_t *s)
         json_u64(f, in1, "bad_client_lines", r->bus.bad_client_lines, false);
         json_u64(f, in1, "clients_connected", r->bus.clients_connected, false);
         json_u64(f, in1, "client_drops", r->bus.client_drops, false);
+        json_u64(f, in1, "capacity_drops", r->bus.capacity_drops, false);
+        json_u64(f, in1, "bus_bits", r->bus.bus_bits, false);
+        json_u64(f, in1, "clients_unrecorded", r->bus.clients_unrecorded, false);
         json_u64(f, in1, "master_sent", r->master_sent, false);
         json_u64(f, in1, "master_received", r->master_received, false);
         json_u64(f, in1, "drive_rx_accepted", d->rx.rx_accepted, false);
@@ -175,7 +178,27 @@ int sil_summary_write(FILE *f, const sil_summary_t *s)
         json_u64(f, in1, "drive_tx_frames", d->tx_sent, false);
         json_u64(f, in1, "drive_tx_overflow", d->tx_overflow, false);
         json_u64(f, in1, "telemetry_samples", d->drive.telemetry_samples, false);
-        json_u64(f, in1, "watchdog_trips", d->drive.watchdog_trips, true);
+        json_u64(f, in1, "watchdog_trips", d->drive.watchdog_trips, false);
+        /* socketcand: one record per client */
+        fprintf(f, "    \"clients\": [");
+        for (size_t i = 0; i < r->n_clients; i++) {
+            const sil_bus_client_stats_t *c = &r->clients[i];
+            const char *in2 = "        ";
+            fprintf(f, "%s\n      {\n        \"peer\": ", i ? "," : "");
+            json_string(f, c->peer);
+            fprintf(f, ",\n");
+            json_num(f, in2, "connect_s", c->connect_s, false);
+            json_num(f, in2, "disconnect_s", c->connected ? (double)NAN : c->disconnect_s, false);
+            json_u64(f, in2, "bytes_in", c->bytes_in, false);
+            json_u64(f, in2, "commands", c->commands, false);
+            json_u64(f, in2, "bad_lines", c->bad_lines, false);
+            json_u64(f, in2, "frames_in", c->frames_in, false);
+            json_u64(f, in2, "drops_capacity", c->drops_capacity, false);
+            json_u64(f, in2, "drops_out", c->drops_out, false);
+            json_u64(f, in2, "queue_max", c->queue_max, true);
+            fprintf(f, "      }");
+        }
+        fprintf(f, "%s]\n", r->n_clients ? "\n    " : "");
         fprintf(f, "  },\n");
     }
     write_params(f, "params", &r->settings_start, rc, false);

@@ -260,3 +260,28 @@ def test_param_write_and_enable_in_one_tcp_write_drive(live):
     rows = list(csv.DictReader(open(out / "trace.csv")))
     moving = [r for r in rows if float(r["vd"]) == 1.0]
     assert moving and max(float(r["v"]) for r in moving) > 0.9
+
+
+def test_summary_counts_each_client(live):
+    """Issue 7, defect A5: per-client frames, drops and bad lines in summary.json."""
+    proc, port, out = live
+    good = _raw_client(port)
+    bad = _raw_client(port)
+    try:
+        good.sendall(_send_line("VersionQuery"))
+        bad.sendall(b"< send 20 1 01 >< send 0020 1 01 >< bogus >")   # 2- and 4-digit ids
+        time.sleep(0.3)
+    finally:
+        good.close()
+        bad.close()
+    time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=10)
+    s = json.loads((out / "summary.json").read_text())
+    clients = s["bus"]["clients"]
+    assert len(clients) == 2
+    by_bad = sorted(clients, key=lambda c: c["bad_lines"])
+    assert by_bad[0]["bad_lines"] == 0 and by_bad[0]["frames_in"] == 1
+    assert by_bad[1]["bad_lines"] == 3 and by_bad[1]["frames_in"] == 0
+    assert all(c["disconnect_s"] is not None for c in clients)
+    assert s["bus"]["bad_client_lines"] == 3
