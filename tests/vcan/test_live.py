@@ -142,8 +142,8 @@ def test_live_drive_on_vcan(have_vcan, tmp_path):
                             str(NODE), "--timeout", "600", "--out", str(out)],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     # node 2 only has to be on the bus (heartbeats); the VM is slow, so it
-    # runs a 100 Hz loop without telemetry
-    other = subprocess.Popen([str(SIL), "--live", "--paper", "--bus", f"socketcan:{IFACE}", "--node", "2",
+    # runs a 100 Hz loop without telemetry, with the drive's default limits
+    other = subprocess.Popen([str(SIL), "--live", "--bus", f"socketcan:{IFACE}", "--node", "2",
                               "--rate", "100", "--set", "telemetry_hz=0",
                               "--timeout", "600", "--out", str(tmp_path / "node2")],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -169,7 +169,11 @@ def test_live_drive_on_vcan(have_vcan, tmp_path):
             assert master.poll() is None, master.stdout.read() + master.stderr.read()
             time.sleep(0.05)
         else:
-            pytest.fail("the master never started streaming")
+            master.kill()
+            sil.kill()
+            pytest.fail("the master never started streaming; master: %s %s; drive: %s; candump: %s"
+                        % (master.stdout.read()[-2000:], master.stderr.read()[-2000:],
+                           sil.stderr.read()[-2000:], cdump_path.read_text()[-1500:]))
         subprocess.run(["cansend", IFACE, f"{(NODE << 5):03X}#01"], check=True)
         t_enable_wall = time.monotonic()
         m_out, m_err = master.communicate(timeout=STREAM_S + 120)
