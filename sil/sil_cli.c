@@ -1,0 +1,358 @@
+/*
+ * sil_cli.c - epac-sil's options (see sil_cli.h): one table, the parser, the
+ * usage text and the checks before a run.  Moved here from sil_main.c as it
+ * was, so that the shared library parses the same argument lists.
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdbool.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "epac_can_limits.h"
+#include "sil_cli.h"
+#include "sil_params.h"
+
+#define PROG "epac-sil"
+
+const char *const sil_mode_names[EPAC_MODE_COUNT] = {"adaptive", "viscous", "none"};
+
+/* ---- the options, in one table ------------------------------------------------ */
+
+typedef enum {
+    OPT_HELP, OPT_LIVE, OPT_SCENARIO, OPT_DURATION, OPT_RATE, OPT_SUBSTEPS, OPT_MODE, OPT_SET,
+    OPT_SEED, OPT_DECIMATE, OPT_OUT, OPT_BUS, OPT_NODE, OPT_MASTER_RATE, OPT_RTF, OPT_TIMEOUT,
+    OPT_PAPER,
+} opt_id_t;
+
+typedef enum { ARG_NONE, ARG_TEXT, ARG_REAL, ARG_COUNT } arg_kind_t;
+
+typedef struct {
+    const char *name;   /* "--duration" */
+    opt_id_t id;
+    arg_kind_t arg;     /* what its value is */
+    double min, max;    /* ARG_REAL / ARG_COUNT: the accepted range */
+    const char *meta;   /* value's placeholder in the help */
+    const char *help;   /* help text (may span lines, each indented by the printer) */
+} option_t;
+
+static const option_t options[] = {
+    {"--scenario", OPT_SCENARIO, ARG_TEXT, 0, 0, "S",
+     "sine | square | step | file:PATH  (default sine)\n"
+     "sine[:AMP:OMEGA]  AMP sin(OMEGA t), default 10 m/s, 10 rad/s\n"
+     "square[:AMP:PERIOD]  +/-AMP, default 10 m/s, 2 s\n"
+     "step[:AMP:T0]  0 then AMP from T0, default 1 m/s, 0.5 s\n"
+     "file:PATH  CSV with header, columns t,vd[,vd_dot]\n"
+     "|v_d| must stay within v_max and the SetVelocity range, |v_d'| too"},
+    {"--duration", OPT_DURATION, ARG_REAL, 1e-9, 1e6, "S", "simulated seconds, (0, 1e6] (default 10)"},
+    {"--rate", OPT_RATE, ARG_REAL, 10.0, 1e5, "HZ", "control rate, [10, 1e5] Hz (default 1000)"},
+    {"--substeps", OPT_SUBSTEPS, ARG_COUNT, 1, 100000, "N",
+     "RK4 substeps per control period, [1, 100000] (default 10)"},
+    {"--mode", OPT_MODE, ARG_TEXT, 0, 0, "M", "adaptive | viscous | none (default adaptive)"},
+    {"--paper", OPT_PAPER, ARG_NONE, 0, 0, NULL,
+     "the paper's idealised drive: no force limit and no velocity\n"
+     "limit (the same as --set force_max=0 --set v_max=0); without\n"
+     "it the drive has a flashed drive's defaults, 500 N and 2 m/s"},
+    {"--set", OPT_SET, ARG_TEXT, 0, 0, "N=V", "set a parameter (repeatable; names below)"},
+    {"--seed", OPT_SEED, ARG_COUNT, 0, 18446744073709551615.0, "N",
+     "seed of the sensor noise, an integer >= 0 (default 1)"},
+    {"--decimate", OPT_DECIMATE, ARG_COUNT, 1, 1e6, "N",
+     "write every Nth tick to trace.csv, [1, 1000000] (default 1)"},
+    {"--out", OPT_OUT, ARG_TEXT, 0, 0, "DIR", "output folder, created if missing (default epac-sil-out)"},
+    {"--bus", OPT_BUS, ARG_TEXT, 0, 0, "SPEC",
+     "the drive bus: inproc (default) | socketcan:IFACE |\n"
+     "socketcand:PORT | none (no protocol: the harness calls\n"
+     "the drive's API directly); every frame goes to\n"
+     "DIR/bus.log (candump -L)"},
+    {"--node", OPT_NODE, ARG_COUNT, 1, 62, "N", "drive node id, [1, 62] (default 1)"},
+    {"--master-rate", OPT_MASTER_RATE, ARG_REAL, 1e-3, 1e6, "HZ",
+     "SetVelocity rate of the in-process master (default:\nthe control rate)"},
+    {"--live", OPT_LIVE, ARG_NONE, 0, 0, NULL,
+     "live mode: no scenario and no in-process master; the\n"
+     "drive and plant run paced to wall time on --bus\n"
+     "(socketcan:IFACE or socketcand:PORT, PORT 0 = any free)\n"
+     "waiting for an outside master, until SIGINT/SIGTERM or\n"
+     "--timeout; prints 'epac-sil: live on BUS node N [port P]'\n"
+     "once the bus is up"},
+    {"--rtf", OPT_RTF, ARG_REAL, 1e-6, 1e4, "X",
+     "live: real-time factor, simulated s per wall s, (0, 1e4] (default 1)"},
+    {"--timeout", OPT_TIMEOUT, ARG_REAL, 0, 1e7, "S", "live: stop after S wall seconds (default 0 = never)"},
+    {"--help", OPT_HELP, ARG_NONE, 0, 0, NULL, "this text"},
+};
+#define N_OPTIONS (sizeof(options) / sizeof(options[0]))
+
+void sil_cli_usage(FILE *f)
+{
+    fprintf(f,
+        "usage: " PROG " [options]\n"
+        "\n"
+        "Runs the epac firmware drive (float32) against the C plant model of the\n"
+        "single-state elastoplastic friction (double, RK4) and writes\n"
+        "DIR/trace.csv (t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat; SI units: s, m/s,\n"
+        "m/s^2, N, m; v, z, alpha are the plant's truth), DIR/summary.json and\n"
+        "DIR/bus.log.\n\noptions:\n");
+    for (size_t i = 0; i < N_OPTIONS; i++) {
+        const option_t *o = &options[i];
+        char head[40];
+        snprintf(head, sizeof(head), "%s%s%s", o->name, o->meta ? " " : "", o->meta ? o->meta : "");
+        fprintf(f, "  %-16s ", head);
+        for (const char *c = o->help; *c != '\0'; c++) {
+            fputc(*c, f);
+            if (*c == '\n') {
+                fprintf(f, "  %-16s ", "");
+            }
+        }
+        fputc('\n', f);
+    }
+    fprintf(f,
+        "\nparameters (--set NAME=VALUE): a bare model name (m, sigma0, sigma1,\n"
+        "sigma2, fc, fs, vs, kba) sets the firmware's model AND the plant's (a\n"
+        "matched model); plant.NAME sets the plant only (model mismatch).\n");
+    for (int i = 1; i < (int)EPAC_PARAM_DRIVE_END; i++) {
+        const epac_param_info_t *p = epac_param_info((epac_param_id_t)i);
+        if (p != NULL) {
+            fprintf(f, "  %-20s [%s] %s\n", p->name, p->unit, p->doc);
+        }
+    }
+    for (size_t i = 0; i < sil_params_count; i++) {
+        fprintf(f, "  %-20s [%s] %s\n", sil_params[i].name, sil_params[i].unit, sil_params[i].doc);
+    }
+    fprintf(f, "\nexit status: 0 done; 1 a file or the bus failed (no outputs left);\n"
+               "2 bad options, parameters or scenario (nothing ran); 3 the run ran but\n"
+               "the drive faulted or the state went non-finite (summary.json says why)\n");
+}
+
+/* The message of a bad option into err (epac-sil prints it); SIL_ERR_CONFIG. */
+static sil_status_t fail_usage(char *err, size_t err_len, const char *fmt, const char *a,
+                               const char *b)
+{
+    snprintf(err, err_len, fmt, a, b);
+    return SIL_ERR_CONFIG;
+}
+
+/* Strict number parsing: the whole string, no leading blanks, finite. */
+static bool parse_double(const char *s, double *out)
+{
+    if (s == NULL || *s == '\0' || *s == ' ' || *s == '\t' || *s == '\n') {
+        return false;
+    }
+    char *end = NULL;
+    errno = 0;
+    const double v = strtod(s, &end);
+    if (errno != 0 || end == s || *end != '\0' || !isfinite(v)) {
+        return false;
+    }
+    *out = v;
+    return true;
+}
+
+/* A whole number in [lo, hi], written as digits ("1000000") or, where the
+ * value is whole and below 2^53, in any float notation ("1e6"). */
+static bool parse_count(const char *s, double lo, double hi, uint64_t *out)
+{
+    if (s == NULL || !(*s >= '0' && *s <= '9')) {
+        return false;   /* no sign, no blank: " -5" must not wrap around */
+    }
+    char *end = NULL;
+    errno = 0;
+    const unsigned long long u = strtoull(s, &end, 10);
+    if (errno == 0 && *end == '\0') {
+        if ((double)u < lo || (double)u > hi) {
+            return false;
+        }
+        *out = (uint64_t)u;
+        return true;
+    }
+    double d = 0.0;
+    if (!parse_double(s, &d) || d != floor(d) || d < lo || d > hi || d >= 9007199254740992.0) {
+        return false;
+    }
+    *out = (uint64_t)d;
+    return true;
+}
+
+/* Apply one NAME=VALUE; SIL_OK or SIL_ERR_CONFIG (message in err). */
+static sil_status_t apply_set(sil_run_config_t *rc, const char *arg, char *err, size_t err_len)
+{
+    const char *eq = strchr(arg, '=');
+    if (eq == NULL || eq == arg) {
+        return fail_usage(err, err_len, "--set needs NAME=VALUE, got '%s'%s", arg, "");
+    }
+    char name[64];
+    const size_t len = (size_t)(eq - arg);
+    if (len >= sizeof(name)) {
+        return fail_usage(err, err_len, "parameter name too long: '%s'%s", arg, "");
+    }
+    memcpy(name, arg, len);
+    name[len] = '\0';
+    double v = 0.0;
+    if (!parse_double(eq + 1, &v)) {
+        return fail_usage(err, err_len, "--set %s: '%s' is not a finite number", name, eq + 1);
+    }
+    return sil_params_set(rc, name, v, err, err_len);
+}
+
+/* The scenario must fit the drive: |v_d| within v_max and the SetVelocity
+ * range of the DBC, |v_d'| within its range; otherwise every frame would be
+ * refused one by one.  SIL_OK or SIL_ERR_CONFIG (message in err). */
+static sil_status_t check_scenario(const sil_scenario_t *sc, const sil_run_config_t *rc,
+                                   char *err, size_t err_len)
+{
+    double vmax = 0.0;
+    double amax = 0.0;
+    sil_scenario_bounds(sc, &vmax, &amax);
+    const double vlim = (rc->fw.v_max_m_per_s > 0.0f)
+                            ? fmin((double)rc->fw.v_max_m_per_s, (double)EPAC_CAN_SET_VELOCITY_VD_MAX)
+                            : (double)EPAC_CAN_SET_VELOCITY_VD_MAX;
+    const double alim = (double)EPAC_CAN_SET_VELOCITY_VD_DOT_MAX;
+    char a[64];
+    char b[64];
+    if (!(vmax <= vlim)) {
+        snprintf(a, sizeof(a), "%g", vmax);
+        snprintf(b, sizeof(b), "%g", vlim);
+        return fail_usage(err, err_len, "--scenario: |v_d| reaches %s m/s, beyond the drive's limit %s m/s "
+                          "(v_max, and the SetVelocity range of the DBC; the paper's "
+                          "runs use --paper)", a, b);
+    }
+    if (!(amax <= alim)) {
+        snprintf(a, sizeof(a), "%g", amax);
+        snprintf(b, sizeof(b), "%g", alim);
+        return fail_usage(err, err_len, "--scenario: |v_d'| reaches %s m/s^2, beyond the SetVelocity "
+                          "range %s m/s^2", a, b);
+    }
+    return SIL_OK;
+}
+
+sil_status_t sil_cli_parse(sil_cli_t *cli, int argc, const char *const *argv, char *err,
+                           size_t err_len)
+{
+    memset(cli, 0, sizeof(*cli));
+    sil_run_config_t *rc = &cli->rc;
+    sil_run_config_default(rc);
+    cli->scenario = "sine";
+    cli->out_dir = "epac-sil-out";
+    cli->seed = 1u;
+    rc->world.sensor.seed = cli->seed;
+    cli->rtf = 1.0;
+    cli->timeout_s = 0.0;
+
+    for (int i = 1; i < argc; i++) {
+        const char *arg = argv[i];
+        if (strncmp(arg, "--", 2) != 0 && strcmp(arg, "-h") != 0) {
+            return fail_usage(err, err_len, "unexpected argument '%s'%s", arg, "");
+        }
+        /* --opt VALUE or --opt=VALUE */
+        char key[32];
+        const char *val = NULL;
+        const char *eq = strchr(arg, '=');
+        const size_t klen = (eq != NULL) ? (size_t)(eq - arg) : strlen(arg);
+        if (klen >= sizeof(key)) {
+            return fail_usage(err, err_len, "unknown option '%s'%s", arg, "");
+        }
+        memcpy(key, arg, klen);
+        key[klen] = '\0';
+        const option_t *o = NULL;
+        for (size_t k = 0; k < N_OPTIONS; k++) {
+            if (strcmp(options[k].name, key) == 0 || (strcmp(key, "-h") == 0 && options[k].id == OPT_HELP)) {
+                o = &options[k];
+            }
+        }
+        if (o == NULL) {
+            return fail_usage(err, err_len, "unknown option '%s'%s", key, "");
+        }
+        if (o->arg == ARG_NONE) {
+            if (eq != NULL) {
+                return fail_usage(err, err_len, "option %s takes no value%s", key, "");
+            }
+        } else if (eq != NULL) {
+            val = eq + 1;
+        } else if (i + 1 < argc) {
+            val = argv[++i];
+        } else {
+            return fail_usage(err, err_len, "option %s needs a value%s", key, "");
+        }
+        double d = 0.0;
+        uint64_t u = 0u;
+        if (o->arg == ARG_REAL && (!parse_double(val, &d) || d < o->min || d > o->max)) {
+            return fail_usage(err, err_len, "%s: '%s' is outside the range (see --help)", key, val);
+        }
+        if (o->arg == ARG_COUNT && !parse_count(val, o->min, o->max, &u)) {
+            return fail_usage(err, err_len, "%s: '%s' is not a whole number in the range (see --help)", key, val);
+        }
+        switch (o->id) {
+        case OPT_HELP:      cli->help = true; return SIL_OK;
+        case OPT_LIVE:      cli->live = true; break;
+        case OPT_PAPER:     sil_run_config_paper(rc); break;
+        case OPT_SCENARIO:  cli->scenario = val; break;
+        case OPT_DURATION:  rc->duration_s = d; break;
+        case OPT_RATE:
+            rc->rate_hz = d;
+            rc->fw.dt_s = (float)(1.0 / d);
+            break;
+        case OPT_SUBSTEPS:  rc->world.substeps = (unsigned)u; break;
+        case OPT_MODE: {
+            int m = -1;
+            for (int k = 0; k < (int)EPAC_MODE_COUNT; k++) {
+                if (strcmp(val, sil_mode_names[k]) == 0) {
+                    m = k;
+                }
+            }
+            if (m < 0) {
+                return fail_usage(err, err_len, "--mode: '%s' is not adaptive, viscous or none%s", val, "");
+            }
+            rc->fw.mode = (epac_mode_t)m;
+            break;
+        }
+        case OPT_SET:
+            if (apply_set(rc, val, err, err_len) != SIL_OK) {
+                return SIL_ERR_CONFIG;
+            }
+            break;
+        case OPT_SEED:
+            cli->seed = u;
+            rc->world.sensor.seed = u;
+            break;
+        case OPT_DECIMATE:  rc->decimate = (unsigned)u; break;
+        case OPT_OUT:
+            if (*val == '\0') {
+                return fail_usage(err, err_len, "--out needs a folder%s%s", "", "");
+            }
+            cli->out_dir = val;
+            cli->out_given = true;
+            break;
+        case OPT_BUS:       rc->bus_spec = (strcmp(val, "none") == 0) ? NULL : val; break;
+        case OPT_NODE:      rc->drive.node_id = (uint8_t)u; break;
+        case OPT_MASTER_RATE: rc->master_rate_hz = d; break;
+        case OPT_RTF:       cli->rtf = d; break;
+        case OPT_TIMEOUT:   cli->timeout_s = d; break;
+        }
+    }
+
+    return SIL_OK;
+}
+
+sil_status_t sil_cli_prepare(const sil_cli_t *cli, sil_scenario_t *sc, char *err,
+                             size_t err_len)
+{
+    const sil_run_config_t *rc = &cli->rc;
+    if (sil_run_check(rc, err, err_len) != SIL_OK) {
+        return SIL_ERR_CONFIG;
+    }
+    if (cli->live && (rc->bus_spec == NULL || strcmp(rc->bus_spec, "inproc") == 0)) {
+        return fail_usage(err, err_len,
+                          "--live needs --bus socketcan:IFACE or --bus socketcand:PORT%s%s", "", "");
+    }
+    if (cli->live) {
+        return SIL_OK;
+    }
+    char why[4400];
+    if (sil_scenario_parse(cli->scenario, sc, why, sizeof(why)) != 0) {
+        return fail_usage(err, err_len, "--scenario: %s%s", why, "");
+    }
+    if (check_scenario(sc, rc, err, err_len) != SIL_OK) {
+        sil_scenario_free(sc);
+        return SIL_ERR_CONFIG;
+    }
+    return SIL_OK;
+}
