@@ -26,6 +26,15 @@ typedef enum {
                                 an emergency stop) or the simulated state went non-finite */
 } sil_status_t;
 
+/** The number of trace columns (sil_trace_header's). */
+#define SIL_TRACE_COLUMNS 10
+
+/** A trace row handed to a caller in memory (sil_run_config_t.trace_sink):
+ *  the columns of sil_trace_header in order, as the doubles that trace.csv
+ *  prints (t with %.6f, the others with %.9g).  Returns 0, or -1 to stop the
+ *  run with SIL_ERR_IO. */
+typedef int (*sil_trace_sink_t)(void *ctx, const double row[SIL_TRACE_COLUMNS]);
+
 typedef struct {
     epac_config_f32_t fw;          /* firmware config; its dt_s is set from rate_hz */
     double rate_hz;                /* control rate, Hz; the SIL's clock runs in
@@ -42,6 +51,10 @@ typedef struct {
     double master_rate_hz;         /* SetVelocity rate of the in-process master
                                       (or of the direct calls without a bus), Hz;
                                       0 = the control rate */
+    sil_trace_sink_t trace_sink;   /* gets every row the trace file would get (the
+                                      same decimation), with or without a trace
+                                      file; NULL = none (the Python binding's hook) */
+    void *trace_sink_ctx;          /* trace_sink's first argument */
 } sil_run_config_t;
 
 typedef struct {

@@ -105,16 +105,30 @@ sil_status_t sil_session_skip(sil_session_t *s, uint64_t n, char *err, size_t er
     return SIL_OK;
 }
 
-/* One trace.csv row (sil_trace_header's columns) for time t_s: the set-point,
- * the world's true state, the force and the drive's estimates. */
-static int trace_row(FILE *trace, double t_s, double vd, double vd_dot, const sil_world_t *world,
-                     const epac_drive_status_t *st)
+/* One trace row (sil_trace_header's columns) for time t_s: the set-point,
+ * the world's true state, the force and the drive's estimates.  The same
+ * doubles go to trace.csv and to the in-memory sink (rc->trace_sink). */
+static void trace_values(double row[SIL_TRACE_COLUMNS], double t_s, double vd, double vd_dot,
+                         const sil_world_t *world, const epac_drive_status_t *st)
 {
     const sil_plant_state_t *ps = sil_world_state(world);
-    const double alpha = sil_alpha(&world->cfg.plant, ps->z_m, ps->v_m_per_s);
-    return (fprintf(trace, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", t_s, vd,
-                    vd_dot, ps->v_m_per_s, (double)st->u_n, ps->z_m, (double)st->zhat_m,
-                    (double)st->vhat_m_per_s, alpha, (double)st->alpha_hat) < 0)
+    row[0] = t_s;
+    row[1] = vd;
+    row[2] = vd_dot;
+    row[3] = ps->v_m_per_s;
+    row[4] = (double)st->u_n;
+    row[5] = ps->z_m;
+    row[6] = (double)st->zhat_m;
+    row[7] = (double)st->vhat_m_per_s;
+    row[8] = sil_alpha(&world->cfg.plant, ps->z_m, ps->v_m_per_s);
+    row[9] = (double)st->alpha_hat;
+}
+
+/* The row as one trace.csv line. */
+static int trace_row(FILE *trace, const double r[SIL_TRACE_COLUMNS])
+{
+    return (fprintf(trace, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", r[0], r[1],
+                    r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9]) < 0)
                ? -1
                : 0;
 }
@@ -157,8 +171,12 @@ sil_status_t sil_session_step(sil_session_t *s, double vd_ref, double vd_dot_ref
         };
         (void)sil_metrics_add(&s->metrics, &ms);
     }
-    if (s->trace != NULL && s->ticks % s->rc->decimate == 0u) {
-        if (trace_row(s->trace, t, vd, vd_dot, &s->world, st) != 0) {
+    const sil_trace_sink_t sink = s->rc->trace_sink;
+    if ((s->trace != NULL || sink != NULL) && s->ticks % s->rc->decimate == 0u) {
+        double row[SIL_TRACE_COLUMNS];
+        trace_values(row, t, vd, vd_dot, &s->world, st);
+        if ((s->trace != NULL && trace_row(s->trace, row) != 0) ||
+            (sink != NULL && sink(s->rc->trace_sink_ctx, row) != 0)) {
             snprintf(err, err_len, "cannot write the trace");
             return SIL_ERR_IO;
         }
