@@ -30,7 +30,10 @@ GEN_DIR := $(BUILD)/gen
 INC_FW  := -Ifirmware/include -Ihal -I$(GEN_DIR)
 INC_SIL := $(INC_FW) -Isil
 
-HOST_CFLAGS := $(CSTD) $(WARN) -O3 -g -fno-fast-math
+# -fPIC: the host objects also make the SIL's shared library for Python
+# (libepacsil.so), the very objects epac-sil links; -fno-semantic-interposition
+# keeps the compiler's inlining as without -fPIC.
+HOST_CFLAGS := $(CSTD) $(WARN) -O3 -g -fno-fast-math -fPIC -fno-semantic-interposition
 ASAN_CFLAGS := $(CSTD) $(WARN) -O1 -g -fno-omit-frame-pointer \
                -fsanitize=address,undefined -fno-sanitize-recover=all
 ASAN_LDFLAGS := -fsanitize=address,undefined
@@ -81,7 +84,14 @@ $(LIMITS_HDR): firmware/protocol/epac.dbc tools/dbc-limits | $(VENV)/.installed
 codec: $(CODEC_SRC) $(LIMITS_HDR)
 
 # ---- object rules, one tree per flavour ------------------------------------
-$(BUILD)/host/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
+# The host objects are rebuilt when HOST_CFLAGS change (the file holds them).
+HOST_FLAGS_STAMP := $(BUILD)/host/cflags.txt
+$(HOST_FLAGS_STAMP): FORCE
+	@mkdir -p $(dir $@)
+	@echo '$(HOST_CFLAGS)' | cmp -s - $@ || echo '$(HOST_CFLAGS)' > $@
+FORCE:
+
+$(BUILD)/host/%.o: %.c $(HOST_FLAGS_STAMP) | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) $(INC_SIL) -MMD -MP -c $< -o $@
 
@@ -94,7 +104,7 @@ $(BUILD)/arm/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
 	$(ARM_CC) $(ARM_CFLAGS) $(INC_FW) -MMD -MP -c $< -o $@
 
 # test objects see Unity's headers and the test config
-$(BUILD)/host/tests/%.o: tests/%.c | $(CODEC_HDR) $(LIMITS_HDR)
+$(BUILD)/host/tests/%.o: tests/%.c $(HOST_FLAGS_STAMP) | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) $(INC_SIL) -Itests/fakes -Itests/support $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
 $(BUILD)/asan/tests/%.o: tests/%.c | $(CODEC_HDR) $(LIMITS_HDR)
@@ -120,6 +130,11 @@ $(BUILD)/host/libsil.a: $(SIL_SRC:%.c=$(BUILD)/host/%.o)
 	@rm -f $@; $(AR) rcs $@ $^
 $(BUILD)/asan/libsil.a: $(SIL_SRC:%.c=$(BUILD)/asan/%.o)
 	@rm -f $@; $(AR) rcs $@ $^
+
+# The SIL as a shared library for the Python binding (epac_tools.sil): the same
+# objects as epac-sil's libraries (sil/sil_lib.c is the entry point).
+$(BUILD)/host/libepacsil.so: $(SIL_SRC:%.c=$(BUILD)/host/%.o) $(FW_SRC:%.c=$(BUILD)/host/%.o)
+	$(CC) -shared -Wl,--no-undefined $^ -lm -o $@
 
 # ---- programs -------------------------------------------------------------------
 # libsil and libepac refer to each other (the SIL port implements the HAL the
@@ -153,10 +168,10 @@ $(BUILD)/host/tests/unity_selftest.o: tests/unity_selftest/unity_selftest.c
 HOST_TESTS := $(TEST_NAMES:%=$(BUILD)/host/bin/%)
 ASAN_TESTS := $(TEST_NAMES:%=$(BUILD)/asan/bin/%)
 
-.PHONY: codec all firmware arm size sil test test-c test-asan test-selftest test-arm test-rules \
+.PHONY: FORCE codec all firmware arm size sil test test-c test-asan test-selftest test-arm test-rules \
         test-py bench venv clean help fuzz fuzz-ci
 
-all: firmware $(BUILD)/bin/epac-sil
+all: firmware $(BUILD)/bin/epac-sil $(BUILD)/host/libepacsil.so
 
 firmware: $(BUILD)/host/libepac.a $(BUILD)/host/hal/template/epac_port_template.o
 	@if command -v $(ARM_CC) >/dev/null 2>&1; then $(MAKE) --no-print-directory arm; \
@@ -199,7 +214,8 @@ $(VENV_STAMP): requirements.txt tools/pyproject.toml
 	@touch $@
 venv: $(VENV_STAMP)
 
-test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
+test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a \
+         $(BUILD)/host/libepacsil.so
 	$(VENV)/bin/python -m pytest -q -rs tests/python
 
 # ---- fuzzing (clang's libFuzzer, with ASan + UBSan) ------------------------------
