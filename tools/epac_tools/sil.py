@@ -314,6 +314,16 @@ def run(scenario: str = "sine", duration: float = 10.0, rate: float = 1000.0,
     """
     args = argv(scenario, duration, rate, mode, params, seed, paper=paper, bus=bus,
                 substeps=substeps, decimate=decimate, master_rate=master_rate)
+    return run_argv(args, trace=trace, wait=wait)
+
+
+def run_argv(args: list[str], *, trace: bool = True, wait: bool = False) -> dict:
+    """Run an epac-sil argument list (without the program name, as argv()
+    makes it, or a campaign row's argv) in this process; returns as run().
+    --out, --live and --help are epac-sil's only."""
+    args = [str(a) for a in args]
+    if any("\0" in a for a in args):
+        raise SilConfigError("an argument with a NUL character")
     lib = _load()
     err = ctypes.create_string_buffer(_ERR_LEN)
     with _acquire(wait):
@@ -401,7 +411,7 @@ def metric_names() -> tuple[list[str], list[str]]:
     return list(r["metrics"]), list(r["counters"])
 
 
-__all__ = ["run", "argv", "check", "trace_columns", "trace_csv_lines", "write_run_dir",
+__all__ = ["run", "run_argv", "argv", "check", "trace_columns", "trace_csv_lines", "write_run_dir",
            "find_library", "library_path", "metric_names", "SilError", "SilConfigError",
            "SilIOError", "SilBusyError", "BUSES", "EXIT_OK", "EXIT_IO", "EXIT_CONFIG",
            "EXIT_FAULT"]
