@@ -309,8 +309,11 @@ def plot_overview_montecarlo(res: Results, metrics: list[str], out: pathlib.Path
     axes[0][0].set_ylabel("fraction of runs ≤ x")
     axes[0][0].legend(loc="lower right", fontsize=8)
     n = len(res.rows)
+    draws = len({r["draw"] for r in res.rows})
     varied = ", ".join(res.random)
-    fig.suptitle(f"{res.meta['name']}: {n} runs; random: {varied}", fontsize=10)
+    fig.suptitle(f"{res.meta['name']}: {n} runs ({draws} draws"
+                 f"{', each in ' + str(len(groups)) + ' settings of ' + '/'.join(keys) if keys else ''}); "
+                 f"drawn: {varied}", fontsize=10)
     fig.tight_layout()
     path = out / "overview.png"
     fig.savefig(path)
