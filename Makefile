@@ -226,7 +226,7 @@ test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil $(BUILD)/host/libsil.a $(BUILD)/hos
 FUZZ_CC ?= $(shell command -v clang-14 || command -v clang)
 FUZZ_CFLAGS := -std=c11 -g -O2 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
                $(INC_SIL) -Itests/fakes -Itests/support
-FUZZ_TARGETS := fuzz_drive fuzz_scenario
+FUZZ_TARGETS := fuzz_drive fuzz_scenario fuzz_socketcand
 FUZZ_RUNS ?= 100000
 FUZZ_SECONDS ?= 600
 $(BUILD)/fuzz/fuzz_drive: tests/fuzz/fuzz_drive.c $(FW_SRC) tests/fakes/fake_hal.c \
@@ -234,6 +234,10 @@ $(BUILD)/fuzz/fuzz_drive: tests/fuzz/fuzz_drive.c $(FW_SRC) tests/fakes/fake_hal
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) $(filter %.c,$^) -lm -o $@
 $(BUILD)/fuzz/fuzz_scenario: tests/fuzz/fuzz_scenario.c sil/sil_scenario.c
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) $(filter %.c,$^) -lm -o $@
+$(BUILD)/fuzz/fuzz_socketcand: tests/fuzz/fuzz_socketcand.c sil/sil_socketcand_proto.c \
+                               sil/sil_canlog.c sil/sil_socketcand_proto.h
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) $(filter %.c,$^) -lm -o $@
 FUZZ_BINS = $(FUZZ_TARGETS:%=$(BUILD)/fuzz/%)
@@ -246,6 +250,7 @@ fuzz: $(FUZZ_BINS)
 
 bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil
 	@$(BUILD)/bin/epac-bench
+
 
 clean:
 	rm -rf $(BUILD)
