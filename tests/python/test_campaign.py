@@ -85,11 +85,27 @@ def rows(path):
     return pq.read_table(path).to_pylist()
 
 
-def cli(*args, env=None, **kw):
-    e = dict(os.environ)
-    e.update(env or {})
+def cli(*args):
+    """The epac-campaign console script, as a separate process."""
     return subprocess.run([str(VENV_BIN / "epac-campaign"), *map(str, args)],
-                          capture_output=True, text=True, env=e, **kw)
+                          capture_output=True, text=True)
+
+
+class Done:
+    def __init__(self, returncode, stdout, stderr):
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
+
+
+@pytest.fixture
+def command(capsys):
+    """epac-campaign's main() in this process (the same code as the console
+    script, without a Python start-up per call)."""
+    def call(*args):
+        capsys.readouterr()
+        rc = campaign.main([str(a) for a in args])
+        out = capsys.readouterr()
+        return Done(rc, out.out, out.err)
+    return call
 
 
 # ---- the campaign file ----------------------------------------------------------
@@ -251,9 +267,9 @@ def dask_cluster(tmp_path):
                 p.wait()
 
 
-def test_existing_cluster_gives_the_serial_rows(tiny, serial, tmp_path, dask_cluster):
+def test_existing_cluster_gives_the_serial_rows(tiny, serial, tmp_path, dask_cluster, command):
     out = tmp_path / "remote.parquet"
-    proc = cli("run", tiny, "-o", out, "--scheduler", dask_cluster, "--chunk", "4",
+    proc = command("run", tiny, "-o", out, "--scheduler", dask_cluster, "--chunk", "4",
                "--no-traces")
     assert proc.returncode == 0, proc.stderr
     assert "36 of 36 rows" in proc.stdout and "on 2 worker processes" in proc.stdout
@@ -262,7 +278,8 @@ def test_existing_cluster_gives_the_serial_rows(tiny, serial, tmp_path, dask_clu
 
 # ---- resume -----------------------------------------------------------------------
 
-def test_resume_after_a_killed_campaign_loses_and_repeats_no_row(tiny, serial, tmp_path):
+def test_resume_after_a_killed_campaign_loses_and_repeats_no_row(tiny, serial, tmp_path,
+                                                                 command):
     out = tmp_path / "killed.parquet"
     p = subprocess.Popen(
         [str(VENV_BIN / "epac-campaign"), "run", str(tiny), "-o", str(out), "--workers", "2",
@@ -282,13 +299,13 @@ def test_resume_after_a_killed_campaign_loses_and_repeats_no_row(tiny, serial, t
     saved = [r for part in campaign.parts_dir(out).glob("part-*.parquet") for r in rows(part)]
     assert 10 <= len(saved) < 36
     assert len({r["run"] for r in saved}) == len(saved)
-    proc = cli("run", tiny, "-o", out, "--workers", "0", "--no-traces")
+    proc = command("run", tiny, "-o", out, "--workers", "0", "--no-traces")
     assert proc.returncode == 0, proc.stderr
     assert f"({len(saved)} already done, {36 - len(saved)} run now" in proc.stdout
     assert rows(out) == serial                     # every row once, in order
     assert not campaign.parts_dir(out).exists()
     # and again: nothing to do
-    proc = cli("run", tiny, "-o", out, "--workers", "0", "--no-traces")
+    proc = command("run", tiny, "-o", out, "--workers", "0", "--no-traces")
     assert proc.returncode == 0 and "(36 already done, 0 run now" in proc.stdout
     assert rows(out) == serial
 
@@ -302,24 +319,24 @@ def test_limit_then_the_rest(tiny, serial, tmp_path):
     assert s.skipped == 5 and s.ran == 31 and rows(out) == serial
 
 
-def test_a_changed_campaign_is_not_mixed_in(tiny, tmp_path):
+def test_a_changed_campaign_is_not_mixed_in(tiny, tmp_path, command):
     out = tmp_path / "changed.parquet"
     c = campaign.load(tiny)
     campaign.run_campaign(c, out, workers=0, limit=2, quiet=True)
     changed = tmp_path / "changed.toml"
     changed.write_text(TINY.replace("seed = 3", "seed = 4"))
-    proc = cli("run", changed, "-o", out, "--workers", "0")
+    proc = command("run", changed, "-o", out, "--workers", "0")
     assert proc.returncode == 2
     assert f"{out}: holds rows of another campaign" in proc.stderr and "--restart" in proc.stderr
-    proc = cli("run", changed, "-o", out, "--workers", "0", "--restart", "--limit", "3",
-               "--no-traces")
+    proc = command("run", changed, "-o", out, "--workers", "0", "--restart", "--limit", "3",
+                   "--no-traces")
     assert proc.returncode == 0, proc.stderr
     assert [r["run"] for r in rows(out)] == [0, 1, 2]
 
 
 # ---- report and plot ---------------------------------------------------------------
 
-def test_report_and_plot(tiny, serial, tmp_path):
+def test_report_and_plot(tiny, serial, tmp_path, command):
     out = tmp_path / "r.parquet"
     c = campaign.load(tiny)
     campaign.run_campaign(c, out, workers=0, quiet=True)
@@ -328,7 +345,7 @@ def test_report_and_plot(tiny, serial, tmp_path):
     worst = campaign.worst_rows(pq.read_table(out), c.worst_by, 1)[0]
     assert worst["status"] == "fault"              # a fault is the worst
 
-    proc = cli("report", out, "--json", tmp_path / "r.json")
+    proc = command("report", out, "--json", tmp_path / "r.json")
     assert proc.returncode == 0, proc.stderr
     assert "36 of 36 runs" in proc.stdout and "config-error 12" in proc.stdout
     rep = json.loads((tmp_path / "r.json").read_text())
@@ -338,7 +355,7 @@ def test_report_and_plot(tiny, serial, tmp_path):
     assert len(groups) == 12 and groups[("none", 1600.0, 10.0)]["status"] == {"config-error": 3}
 
     figs = tmp_path / "figs"
-    proc = cli("plot", out, "-o", figs, "--metric", "rms_err_m_per_s", "--worst", "1")
+    proc = command("plot", out, "-o", figs, "--metric", "rms_err_m_per_s", "--worst", "1")
     assert proc.returncode == 0, proc.stderr
     names = {p.name for p in figs.glob("*.png")}
     assert {"heatmap_rms_err_m_per_s_mode_k.png", "heatmap_rms_err_m_per_s_k_plant_m.png",
@@ -346,5 +363,5 @@ def test_report_and_plot(tiny, serial, tmp_path):
     worst_dir = figs / "worst" / f"run-{worst['run']:06d}"
     assert (worst_dir / "trace.csv").exists()
     assert {"velocity.png", "alpha.png"} <= {p.name for p in (worst_dir / "figs").glob("*.png")}
-    proc = cli("plot", out, "-o", figs, "--metric", "nope")
+    proc = command("plot", out, "-o", figs, "--metric", "nope")
     assert proc.returncode == 2 and "--metric nope" in proc.stderr

@@ -1020,7 +1020,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise CampaignError("--checkpoint must be > 0 s")
             c = load(args.file)
             out = pathlib.Path(args.out)
-            signal.signal(signal.SIGTERM, _sigterm)
+            previous = signal.signal(signal.SIGTERM, _sigterm)
             try:
                 s = run_campaign(c, out, workers=args.workers, scheduler=args.scheduler,
                                  limit=args.limit, chunk=args.chunk, restart=args.restart,
@@ -1029,6 +1029,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"epac-campaign: interrupted; the finished rows are saved in "
                       f"{parts_dir(out)}: rerun the same command to resume", file=sys.stderr)
                 return EXIT_INTERRUPTED
+            finally:
+                signal.signal(signal.SIGTERM, previous)
             if not args.quiet:
                 _print_stats(c, out, s)
             if not args.no_traces:
