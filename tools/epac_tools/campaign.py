@@ -823,8 +823,11 @@ def _run_dask(c: Campaign, items: list, collect, workers, scheduler, chunk, clie
                     from None
         else:
             n = workers if workers else (os.cpu_count() or 1)
+            # the workers' own log stays quiet: what goes wrong in a run comes
+            # back as its row, a lost worker as "crashed" rows; their shutdown
+            # races (a heartbeat to a scheduler already closed) are no news
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.ERROR)
+                                   dashboard_address=None, silence_logs=logging.CRITICAL)
             client = Client(cluster)
     try:
         info = client.scheduler_info()["workers"]

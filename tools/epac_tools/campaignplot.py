@@ -32,6 +32,19 @@ from .cli import EXIT_OK
 _UNITS = (("_m_per_s", "m/s"), ("_m", "m"), ("_n", "N"), ("_s", "s"))
 
 
+#: units of the run keywords a grid may vary (the --set names carry theirs in
+#: epac-sil --help)
+_AXIS_UNITS = {"rate": "Hz", "duration": "s", "master_rate": "Hz", "poles": "1/s"}
+
+
+def _axis_label(name: str) -> str:
+    return f"{name} [{_AXIS_UNITS[name]}]" if name in _AXIS_UNITS else name
+
+
+def _tick(v: Any) -> str:
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
 def unit_of(name: str) -> str:
     for suffix, unit in _UNITS:
         if name.endswith(suffix):
@@ -382,11 +395,11 @@ def plot_heatmaps(res: Results, metric: str, out: pathlib.Path,
                 if txt:
                     ax.text(j, i, "\n".join(txt), ha="center", va="center", fontsize=7,
                             color="red" if faulted[i, j] else "black", path_effects=halo)
-        ax.set_xticks(range(len(av)), [_fmt(v) for v in av], rotation=45 if len(av) > 6 else 0,
+        ax.set_xticks(range(len(av)), [_tick(v) for v in av], rotation=45 if len(av) > 6 else 0,
                       fontsize=8)
-        ax.set_yticks(range(len(bv)), [_fmt(v) for v in bv], fontsize=8)
-        ax.set_xlabel(a)
-        ax.set_ylabel(b)
+        ax.set_yticks(range(len(bv)), [_tick(v) for v in bv], fontsize=8)
+        ax.set_xlabel(_axis_label(a))
+        ax.set_ylabel(_axis_label(b))
         if fin.size:
             fig.colorbar(im, ax=ax, label=f"{metric} [{unit_of(metric)}]")
         how = f"{agg} over {', '.join(others)}" if others else "one run per cell"
@@ -429,7 +442,7 @@ def plot_lines(res: Results, metric: str, out: pathlib.Path) -> list[pathlib.Pat
     ys_all = _finite([r[metric] for r in res.rows if r["status"] in ("ok", "fault")])
     if _logscale(ys_all):
         ax.set_yscale("log")
-    ax.set_xlabel(x_ax)
+    ax.set_xlabel(_axis_label(x_ax))
     ax.set_ylabel(f"{metric} [{unit_of(metric)}]" + (" (median over draws)" if res.random
                                                       else ""))
     ax.set_title(f"{res.meta['name']}: {metric} over {x_ax} (dotted: a run not ok)")
