@@ -64,6 +64,11 @@ METADATA_KEY = b"epac.campaign"
 
 EXIT_INTERRUPTED = 130
 
+#: Dask settings of the LocalCluster's workers: no statistical profiler (a
+#: sample every 10 ms costs CPU the runs would use; a campaign's tasks are
+#: all the same function)
+LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+
 
 class CampaignError(BadInput):
     """A campaign file or results file that cannot be used; names file and key."""
@@ -512,15 +517,16 @@ def run_one(kwargs: dict, row: dict, metrics: Sequence[str], kinds: dict) -> dic
     return out
 
 
-def run_chunk(items: list, metrics: Sequence[str], kinds: dict) -> tuple[list, float]:
-    """Runs [(index, kwargs, row), ...] -> (rows, seconds spent in the runs)."""
+def run_chunk(items: list, metrics: Sequence[str], kinds: dict) -> tuple[list, float, float]:
+    """Runs [(index, kwargs, row), ...] -> (rows, wall seconds and CPU seconds
+    of this thread spent in the runs)."""
     rows = []
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     for i, kwargs, row in items:
         r = run_one(kwargs, row, metrics, kinds)
         r["run"] = i
         rows.append(r)
-    return rows, time.perf_counter() - t0
+    return rows, time.perf_counter() - t0, time.thread_time() - c0
 
 
 # --------------------------------------------------------------------------
@@ -705,6 +711,7 @@ class RunStats:
     not_ok: int = 0           # of which status != ok
     wall_s: float = 0.0       # wall time of the runs (cluster start excluded)
     compute_s: float = 0.0    # time inside the runs, summed over workers
+    compute_cpu_s: float = 0.0  # CPU time of the runs' threads, summed
     workers: int = 0          # worker processes (0 = this process)
     rows: int = 0             # rows in the output at the end
 
@@ -764,11 +771,12 @@ def run_campaign(c: Campaign, out: pathlib.Path, *, workers: int | None = None,
     pending: list = []
     last_flush = time.monotonic()
 
-    def collect(rows: list, seconds: float) -> None:
+    def collect(rows: list, seconds: float, cpu_s: float = 0.0) -> None:
         nonlocal last_flush
         pending.extend(rows)
         stats.ran += len(rows)
         stats.compute_s += seconds
+        stats.compute_cpu_s += cpu_s
         stats.not_ok += sum(1 for r in rows if r["status"] != "ok")
         progress.update(len(rows), stats.not_ok)
         if time.monotonic() - last_flush >= checkpoint_s:
@@ -808,6 +816,8 @@ def run_campaign(c: Campaign, out: pathlib.Path, *, workers: int | None = None,
 def _run_dask(c: Campaign, items: list, collect, workers, scheduler, chunk, client,
               quiet, started) -> tuple[int, float]:
     import logging
+
+    import dask
     from distributed import Client, LocalCluster, as_completed
     from distributed.client import FutureCancelledError
     from distributed.scheduler import KilledWorker
@@ -826,8 +836,9 @@ def _run_dask(c: Campaign, items: list, collect, workers, scheduler, chunk, clie
             # the workers' own log stays quiet: what goes wrong in a run comes
             # back as its row, a lost worker as "crashed" rows; their shutdown
             # races (a heartbeat to a scheduler already closed) are no news
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.CRITICAL)
+            with dask.config.set(LOCAL_WORKER_CONFIG):   # the nannies pass it on
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, silence_logs=logging.CRITICAL)
             client = Client(cluster)
     try:
         info = client.scheduler_info()["workers"]
