@@ -16,7 +16,11 @@
 
 #define PROG "epac-sil"
 
-const char *const sil_mode_names[EPAC_MODE_COUNT] = {"adaptive", "viscous", "none"};
+/* One name per epac_mode_t, in its order: a new mode needs its name here
+ * (a missing one would be a NULL that --mode compares against). */
+const char *const sil_mode_names[] = {"adaptive", "viscous", "none"};
+_Static_assert(sizeof(sil_mode_names) / sizeof(sil_mode_names[0]) == EPAC_MODE_COUNT,
+               "sil_mode_names needs one name per epac_mode_t");
 
 /* ---- the options, in one table ------------------------------------------------ */
 

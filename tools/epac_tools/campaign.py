@@ -16,7 +16,7 @@ gives the same rows in any order, on any machine, and the grid points of
 one draw share their random plant (modes are compared on the same plants).
 
 Resumable: finished rows are checkpointed next to the output as they come
-(OUT.parts/); a rerun of the same command skips them; the end merges
+(OUT.parquet.parts/); a rerun of the same command skips them; the end merges
 everything into OUT, sorted by run. A killed campaign loses only the runs
 in flight.
 """
@@ -950,7 +950,8 @@ run's number, draw and axis values, seed, status (ok, fault, config-error,
 io-error, error, crashed), exit_status (epac-sil's), reason, the metrics
 kept (summary.json's names and units) and argv (the epac-sil command line of
 the same run). Rerunning the same command resumes: finished rows are kept
-(checkpointed in OUT.parts/ as they come), only the missing ones run.
+(checkpointed in OUT.parquet.parts/ as they come), only the missing ones
+run. The traces of the worst runs (campaign.keep_traces) go to OUT.traces/.
 
 Exit status: 0 done (runs that faulted are rows, not errors); 2 bad input
 (the message names the file and key); 130 interrupted (rerun to resume).
@@ -1054,7 +1055,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "report":
             return campaignplot.report_main(args)
         return campaignplot.plot_main(args)
-    except (BadInput, sil.SilError, FileNotFoundError) as exc:
+    except (BadInput, sil.SilError, OSError) as exc:   # OSError names its file
         print(f"epac-campaign: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:
