@@ -1,0 +1,187 @@
+/*
+ * epac_pstore.c - the persistent parameter record (see epac_pstore.h).
+ */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+#include "epac/epac_config.h"
+#include "epac/epac_pstore.h"
+
+#define HEADER_BYTES 12u
+#define ENTRY_BYTES 8u
+#define CRC_BYTES 4u
+
+/* CRC-32 four bits at a time: a 16-entry table (64 bytes of flash) instead
+ * of the usual 256 entries (1 KiB); a record of 30 entries takes ~500 steps. */
+static const uint32_t crc_nibble[16] = {
+    0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu,
+    0x76DC4190u, 0x6B6B51F4u, 0x4DB26158u, 0x5005713Cu,
+    0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu,
+    0x9B64C2B0u, 0x86D3D2D4u, 0xA00AE278u, 0xBDBDF21Cu,
+};
+
+uint32_t epac_crc32(uint32_t crc, const uint8_t *data, size_t len)
+{
+    EPAC_ASSERT(data != NULL || len == 0u);
+    crc = ~crc;
+    for (size_t i = 0; i < len; i++) {
+        crc ^= data[i];
+        crc = (crc >> 4) ^ crc_nibble[crc & 0xFu];
+        crc = (crc >> 4) ^ crc_nibble[crc & 0xFu];
+    }
+    return ~crc;
+}
+
+static void put_u16(uint8_t *p, uint16_t v)
+{
+    p[0] = (uint8_t)v;
+    p[1] = (uint8_t)(v >> 8);
+}
+
+static void put_u32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v;
+    p[1] = (uint8_t)(v >> 8);
+    p[2] = (uint8_t)(v >> 16);
+    p[3] = (uint8_t)(v >> 24);
+}
+
+static uint16_t get_u16(const uint8_t *p)
+{
+    return (uint16_t)(p[0] | (uint16_t)(p[1] << 8));
+}
+
+static uint32_t get_u32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) |
+           ((uint32_t)p[3] << 24);
+}
+
+size_t epac_pstore_record_size(size_t n)
+{
+    return HEADER_BYTES + ENTRY_BYTES * n + CRC_BYTES;
+}
+
+epac_status_t epac_pstore_encode(uint8_t *buf, size_t cap, uint32_t seq,
+                                 const epac_pstore_entry_t *entries, size_t n,
+                                 size_t *len)
+{
+    EPAC_ASSERT(buf != NULL && len != NULL && (entries != NULL || n == 0u));
+    *len = 0u;
+    if (n > EPAC_PSTORE_MAX_ENTRIES || cap < epac_pstore_record_size(n)) {
+        return EPAC_ERR_RANGE;
+    }
+    for (size_t i = 0; i < n; i++) {
+        if (!isfinite(entries[i].value)) {
+            return EPAC_ERR_NOT_FINITE;
+        }
+    }
+    put_u32(&buf[0], EPAC_PSTORE_MAGIC);
+    put_u16(&buf[4], (uint16_t)EPAC_PSTORE_FORMAT);
+    put_u16(&buf[6], (uint16_t)n);
+    put_u32(&buf[8], seq);
+    for (size_t i = 0; i < n; i++) {
+        uint8_t *p = &buf[HEADER_BYTES + ENTRY_BYTES * i];
+        uint32_t bits;
+        memcpy(&bits, &entries[i].value, sizeof(bits));
+        put_u16(&p[0], entries[i].id);
+        put_u16(&p[2], 0u);
+        put_u32(&p[4], bits);
+    }
+    const size_t body = HEADER_BYTES + ENTRY_BYTES * n;
+    put_u32(&buf[body], epac_crc32(0u, buf, body));
+    *len = body + CRC_BYTES;
+    return EPAC_OK;
+}
+
+epac_status_t epac_pstore_decode(const uint8_t *buf, size_t len, uint32_t *seq,
+                                 epac_pstore_entry_t *entries, size_t cap,
+                                 size_t *n, size_t *used)
+{
+    EPAC_ASSERT(buf != NULL && seq != NULL && n != NULL && used != NULL &&
+                (entries != NULL || cap == 0u));
+    *n = 0u;
+    *used = 0u;
+    if (len < 4u || get_u32(buf) == 0xFFFFFFFFu) {
+        return EPAC_ERR_EMPTY;
+    }
+    if (len < epac_pstore_record_size(0u) || get_u32(buf) != EPAC_PSTORE_MAGIC ||
+        get_u16(&buf[4]) != EPAC_PSTORE_FORMAT) {
+        return EPAC_ERR_INPUT;
+    }
+    const size_t count = get_u16(&buf[6]);
+    const size_t size = epac_pstore_record_size(count);
+    if (count > EPAC_PSTORE_MAX_ENTRIES || size > len) {
+        return EPAC_ERR_INPUT;
+    }
+    const size_t body = size - CRC_BYTES;
+    if (epac_crc32(0u, buf, body) != get_u32(&buf[body])) {
+        return EPAC_ERR_INPUT;
+    }
+    for (size_t i = 0; i < count; i++) {
+        const uint8_t *p = &buf[HEADER_BYTES + ENTRY_BYTES * i];
+        const uint32_t bits = get_u32(&p[4]);
+        float v;
+        memcpy(&v, &bits, sizeof(v));
+        if (get_u16(&p[2]) != 0u || !isfinite(v)) {
+            return EPAC_ERR_INPUT;
+        }
+    }
+    *seq = get_u32(&buf[8]);
+    *used = size;
+    if (count > cap) {
+        return EPAC_ERR_RANGE;
+    }
+    for (size_t i = 0; i < count; i++) {
+        const uint8_t *p = &buf[HEADER_BYTES + ENTRY_BYTES * i];
+        const uint32_t bits = get_u32(&p[4]);
+        entries[i].id = get_u16(&p[0]);
+        memcpy(&entries[i].value, &bits, sizeof(entries[i].value));
+    }
+    *n = count;
+    return EPAC_OK;
+}
+
+epac_status_t epac_pstore_find_latest(const uint8_t *area, size_t area_len,
+                                      uint32_t *seq, epac_pstore_entry_t *entries,
+                                      size_t cap, size_t *n, size_t *free_off)
+{
+    EPAC_ASSERT(area != NULL && seq != NULL && n != NULL && free_off != NULL);
+    epac_status_t best = EPAC_ERR_EMPTY;
+    *n = 0u;
+    size_t off = 0u;
+    for (;;) {
+        uint32_t s = 0u;
+        size_t cnt = 0u;
+        size_t used = 0u;
+        epac_pstore_entry_t *dst = entries;
+        size_t dst_cap = cap;
+        /* decode into the output only when this record would win; a record
+         * with a lower sequence number is still checked (into no buffer) */
+        const epac_status_t st = epac_pstore_decode(&area[off], area_len - off, &s,
+                                                    NULL, 0u, &cnt, &used);
+        if (st == EPAC_ERR_EMPTY) {
+            *free_off = off;
+            return best;
+        }
+        if (st == EPAC_ERR_INPUT) {
+            *free_off = area_len;     /* damaged: append nothing after it */
+            return best;
+        }
+        if (best != EPAC_OK || s > *seq) {
+            size_t got = 0u;
+            const epac_status_t st2 = epac_pstore_decode(&area[off], area_len - off, &s,
+                                                         dst, dst_cap, &got, &used);
+            if (st2 == EPAC_OK) {
+                *seq = s;
+                *n = got;
+                best = EPAC_OK;
+            }
+        }
+        off += used;
+        if (off >= area_len) {
+            *free_off = area_len;
+            return best;
+        }
+    }
+}
