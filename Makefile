@@ -65,6 +65,8 @@ TEST_NAMES := $(notdir $(basename $(TEST_SRC)))
 # Extra sources some tests need (fakes); everything else comes from the libraries.
 TEST_EXTRA_test_app := tests/fakes/fake_hal.c
 TEST_EXTRA_test_drive := tests/fakes/fake_hal.c
+# The STM32F405 port: its host-testable logic, the image, the PIL and the bench.
+include hal/stm32f405/f405.mk
 
 # ---- the generated codec --------------------------------------------------------
 CANTOOLS_GEN := generate_c_source --use-float --use-round --database-name epac_can
