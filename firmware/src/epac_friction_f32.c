@@ -6,6 +6,7 @@
 #include <stddef.h>
 #include "epac/epac_config.h"
 #include "epac/epac_friction.h"
+#include "epac/epac_mathf.h"
 
 #define EPAC_PI_F 3.14159265358979f
 
@@ -25,7 +26,7 @@ void epac_friction_init_f32(epac_friction_f32_t *S, const epac_model_f32_t *mode
 float epac_fss_mag_f32(const epac_friction_f32_t *S, float v_m_per_s)
 {
     const float r = v_m_per_s * S->inv_vs_s_per_m;
-    return S->fc_n + S->dfs_n * expf(-(r * r));
+    return S->fc_n + S->dfs_n * epac_expf(-(r * r));
 }
 
 /* eq. (23) with sgn(v); sgn(0) = 0. */
