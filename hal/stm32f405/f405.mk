@@ -4,3 +4,52 @@
 TEST_EXTRA_test_f405_encoder := hal/stm32f405/f405_encoder.c
 TEST_EXTRA_test_f405_dac := hal/stm32f405/f405_dac.c
 TEST_EXTRA_test_f405_can := hal/stm32f405/f405_can_util.c
+
+# ---- the board image: make image -> build/stm32f405/epac.{elf,hex,bin,map} ----
+ARM_OBJCOPY ?= arm-none-eabi-objcopy
+F405_SRC_DIR := hal/stm32f405
+F405_OUT := $(BUILD)/stm32f405
+# -fstack-usage writes a .su file beside each object: tools/stack-check reads
+# them with the linked image's call graph (make test-image).
+F405_CFLAGS := $(ARM_CFLAGS) -fstack-usage
+F405_INC := $(INC_FW) -I$(F405_SRC_DIR)
+F405_LDFLAGS := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -nostartfiles \
+                -T $(F405_SRC_DIR)/f405.ld -Wl,--gc-sections -Wl,--no-warn-rwx-segments
+F405_LIBS := -Wl,--start-group -lc -lm -lgcc -Wl,--end-group
+# the port's drivers, shared by every image
+F405_COMMON := f405_startup.c f405_clock.c f405_periph.c f405_encoder.c f405_dac.c \
+               f405_can_util.c
+F405_BOARD_SRC := $(addprefix $(F405_SRC_DIR)/,$(F405_COMMON) f405_bxcan.c f405_flash.c \
+                    f405_port.c f405_main.c) $(FW_SRC)
+
+$(F405_OUT)/obj/%.o: %.c | $(CODEC_HDR)
+	@mkdir -p $(dir $@)
+	$(ARM_CC) $(F405_CFLAGS) $(F405_INC) -MMD -MP -c $< -o $@
+
+# $(1) image name, $(2) sources
+define f405_image
+$(F405_OUT)/$(1).elf: $(2:%.c=$(F405_OUT)/obj/%.o) $(F405_SRC_DIR)/f405.ld
+	$(ARM_CC) $(F405_LDFLAGS) -Wl,-Map=$(F405_OUT)/$(1).map $$(filter %.o,$$^) $(F405_LIBS) -o $$@
+$(F405_OUT)/$(1).hex: $(F405_OUT)/$(1).elf
+	$(ARM_OBJCOPY) -O ihex $$< $$@
+$(F405_OUT)/$(1).bin: $(F405_OUT)/$(1).elf
+	$(ARM_OBJCOPY) -O binary $$< $$@
+endef
+$(eval $(call f405_image,epac,$(F405_BOARD_SRC)))
+
+F405_IMAGE := $(F405_OUT)/epac.elf $(F405_OUT)/epac.hex $(F405_OUT)/epac.bin
+image: $(F405_IMAGE)
+	@$(ARM_SIZE) $(F405_OUT)/epac.elf
+
+# ---- flash it (needs an ST-LINK probe and the board; not testable here) ----
+# FLASH_TOOL=openocd (default) or st-flash; Debian: apt-get install openocd / stlink-tools
+FLASH_TOOL ?= openocd
+flash: $(F405_IMAGE)
+ifeq ($(FLASH_TOOL),st-flash)
+	st-flash --reset write $(F405_OUT)/epac.bin 0x08000000
+else
+	openocd -f interface/stlink.cfg -f target/stm32f4x.cfg \
+	        -c "program $(F405_OUT)/epac.elf verify reset exit"
+endif
+
+.PHONY: image flash

@@ -318,9 +318,9 @@ typedef struct {
     volatile uint32_t DHR12R1;    /* 0x08 channel 1, 12-bit right-aligned */
     uint32_t reserved0[8];        /* 0x0C */
     volatile uint32_t DOR1;       /* 0x2C channel 1 output */
-} f405_dac_t;
-F405_CHECK_OFFSET(f405_dac_t, DOR1, 0x2C);
-#define F405_DAC F405_REG_AT(f405_dac_t, 0x40007400u)
+} f405_dac_regs_t;
+F405_CHECK_OFFSET(f405_dac_regs_t, DOR1, 0x2C);
+#define F405_DAC F405_REG_AT(f405_dac_regs_t, 0x40007400u)
 #define DAC_CR_EN1     (1u << 0)
 
 /* ---- IWDG (RM0090 19.4), 0x4000 3000 ----------------------------------------- */
