@@ -7,15 +7,21 @@
  * sector erases fast, and nothing of the image shares it.  Sectors 4-11 are
  * left free.
  *
- * RAM: SRAM1+SRAM2 (128 KiB contiguous at 0x2000 0000) holds .data, .bss and
- * .noinit.  The stack is the whole 64 KiB CCM (0x1000 0000): the initial SP
- * is the top of CCM, 0x1001 0000, and the stack grows down towards the
- * bottom of CCM.  Below CCM (0x0FFF FFFF and down) the address space is
- * reserved, so an overflow faults on its first push (a precise BusFault)
- * instead of silently overwriting .data/.bss: the guard costs no RAM and no
- * MPU region.  The fault entry resets the SP to the top before it runs any
- * C, so it works on an overflowed stack.  CCM is data-only (no DMA, no code),
- * which suits a stack.
+ * RAM: the stack is the bottom 8 KiB of SRAM1 (0x2000 0000 - 0x2000 1FFF):
+ * the initial SP is the top of that region, 0x2000 2000, and the stack
+ * grows down towards 0x2000 0000.  Directly below SRAM the address space is
+ * reserved (0x1FFF C010 - 0x1FFF FFFF, above the option bytes), so an
+ * overflow faults on its first push (a precise BusFault) instead of silently
+ * overwriting .data/.bss: the guard costs no RAM and no MPU region.  The
+ * fault entry resets the SP to the top before it runs any C, so it works on
+ * an overflowed stack.  8 KiB is far above the worst case that
+ * tools/image-check computes (every interrupt nested on main).  .data, .bss
+ * and .noinit follow in the remaining 120 KiB of SRAM1+SRAM2.
+ *
+ * Why not the bottom of the 64 KiB CCM, the other reserved-hole guard:
+ * QEMU's netduinoplus2 (the F405 model the PIL and the boot test run on)
+ * does not map CCM in QEMU 7.2, and the image must boot there unchanged.
+ * CCM stays free.
  */
 ENTRY(Reset_Handler)
 
@@ -23,12 +29,13 @@ MEMORY
 {
     FLASH  (rx)  : ORIGIN = 0x08000000, LENGTH = 48K
     PARAMS (r)   : ORIGIN = 0x0800C000, LENGTH = 16K
-    SRAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 128K
+    STACK  (rw)  : ORIGIN = 0x20000000, LENGTH = 8K
+    SRAM   (rwx) : ORIGIN = 0x20002000, LENGTH = 120K
     CCM    (rw)  : ORIGIN = 0x10000000, LENGTH = 64K
 }
 
-_estack = ORIGIN(CCM) + LENGTH(CCM);
-_sstack = ORIGIN(CCM);
+_sstack = ORIGIN(STACK);
+_estack = ORIGIN(STACK) + LENGTH(STACK);
 _param_start = ORIGIN(PARAMS);
 _param_end = ORIGIN(PARAMS) + LENGTH(PARAMS);
 
@@ -80,8 +87,8 @@ SECTIONS
 
     .stack (NOLOAD) :
     {
-        . = . + LENGTH(CCM);
-    } > CCM
+        . = . + LENGTH(STACK);
+    } > STACK
 
     /DISCARD/ :
     {

@@ -53,3 +53,15 @@ else
 endif
 
 .PHONY: image flash
+
+# ---- checks of the image (part of make test) ----
+F405_OWNED := f405_drive f405_can_rx
+$(F405_OUT)/layout.o: tests/qemu/layout.c $(CODEC_HDR)
+	@mkdir -p $(dir $@)
+	$(ARM_CC) $(F405_CFLAGS) $(F405_INC) -c $< -o $@
+test-image: $(F405_IMAGE)
+	@tools/image-check $(F405_OUT)/epac.elf --su-dir $(F405_OUT)/obj --owned $(F405_OWNED) \
+	    --isr TIM3_IRQHandler CAN1_RX0_IRQHandler f405_fault_entry
+test-qemu: $(F405_OUT)/epac.elf $(F405_OUT)/layout.o
+	@python3 tests/qemu/boot_test.py $(F405_OUT)/epac.elf $(F405_OUT)/layout.o
+.PHONY: test-image test-qemu

@@ -165,6 +165,10 @@ typedef struct {
 #define F405_FAULT_MAGIC 0xFA017EC0u
 extern f405_fault_record_t f405_fault_record;
 
+/** The stack region of f405.ld: [_sstack, _estack). */
+extern uint32_t _sstack;
+extern uint32_t _estack;
+
 /** Called by the fault entry after the safe state, on a fresh stack.  Each
  *  image provides it (the board: record and wait for the watchdog). */
 _Noreturn void f405_fault_report(uint32_t sp, uint32_t exc_return);

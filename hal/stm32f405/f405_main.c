@@ -88,8 +88,9 @@ _Noreturn void f405_fault_report(uint32_t sp, uint32_t exc_return)
     r->sp = sp;
     r->lr = exc_return;
     /* the stacked PC is at sp + 24 if the frame lies inside the stack */
-    r->pc = (sp >= F405_CCM_BASE && sp + 32u <= F405_CCM_BASE + F405_CCM_SIZE)
-                ? *(const uint32_t *)(uintptr_t)(sp + 24u) : 0u;
+    const uint32_t lo = (uint32_t)(uintptr_t)&_sstack;
+    const uint32_t hi = (uint32_t)(uintptr_t)&_estack;
+    r->pc = (sp >= lo && sp + 32u <= hi) ? *(const uint32_t *)(uintptr_t)(sp + 24u) : 0u;
     r->file = NULL;
     r->line = 0;
     r->count = count;

@@ -14,7 +14,6 @@
 #include "f405_regs.h"
 
 /* Linker script symbols (f405.ld). */
-extern uint32_t _estack;
 extern uint32_t _sidata;
 extern uint32_t _sdata;
 extern uint32_t _edata;
