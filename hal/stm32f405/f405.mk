@@ -65,3 +65,12 @@ test-image: $(F405_IMAGE)
 test-qemu: $(F405_OUT)/epac.elf $(F405_OUT)/layout.o
 	@python3 tests/qemu/boot_test.py $(F405_OUT)/epac.elf $(F405_OUT)/layout.o
 .PHONY: test-image test-qemu
+
+# ---- make bench-mcu: instructions per compensator step and drive tick ----
+F405_BENCH_SRC := $(addprefix $(F405_SRC_DIR)/,f405_startup.c f405_semihost.c bench/f405_bench_main.c) $(FW_SRC)
+$(eval $(call f405_image,epac-bench,$(F405_BENCH_SRC)))
+QEMU_ARM ?= qemu-system-arm
+bench-mcu: $(F405_OUT)/epac-bench.elf
+	@$(QEMU_ARM) -M netduinoplus2 -nographic -monitor none -serial none -icount shift=0 \
+	    -semihosting-config enable=on,target=native -kernel $<
+.PHONY: bench-mcu

@@ -1,0 +1,267 @@
+/*
+ * f405_bench_main.c - make bench-mcu: instructions per compensator step and
+ * per drive tick on the Cortex-M4F, counted by QEMU.
+ *
+ * Counter: QEMU 7.2 runs its STM32 timers from the virtual clock at 1 GHz;
+ * with -icount shift=0 every instruction advances that clock by exactly
+ * 1 ns, so TIM2 with prescaler 0 counts executed instructions.  The image
+ * checks this itself first: a loop of 2 x 1000 instructions must count
+ * 2000 more than an empty region (else it says so and exits 2).  Every
+ * figure is the counter difference around one call minus the empty-region
+ * overhead.
+ *
+ * Workload: the paper's sine, v = 10 sin(10 t) m/s measured (v_d the same
+ * plus a 1 % error), 1 kHz, 2000 periods, with this image's own HAL (no
+ * peripherals): the encoder returns v, the force is recorded, the clock
+ * advances 1000 us per tick, every CAN frame is accepted.
+ *   compensator step   epac_compensator_step_f32 alone (steps 2..2000)
+ *   drive tick plain   enabled, no frame in, telemetry off, no heartbeat due
+ *   + SetVelocity      the same with one SetVelocity frame received per tick
+ *   + telemetry        telemetry at the control rate (3 frames per tick)
+ *   + heartbeat        the ticks on which a heartbeat is due (every 10 ms)
+ * Each line: mean, min, max over the measured calls.  Semihosting prints
+ * them; QEMU exits with the image's status.
+ */
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+#include "epac/epac_compensator.h"
+#include "epac/epac_drive.h"
+#include "epac_can.h"
+#include "epac_hal.h"
+#include "f405_regs.h"
+#include "f405_semihost.h"
+
+#define N_TICKS 2000u
+#define DT_S 1e-3f
+
+int main(void);
+_Noreturn void f405_fault_report(uint32_t sp, uint32_t exc_return);
+
+/* ---- the bench's HAL -------------------------------------------------------------- */
+static float bench_v;
+static float bench_force;
+static uint32_t bench_time_us;
+static uint32_t bench_tx;
+static epac_can_frame_t bench_rx;
+static uint32_t bench_rx_pending;
+
+epac_status_t epac_hal_init(void) { return EPAC_OK; }
+epac_status_t epac_hal_encoder_velocity(float *v) { *v = bench_v; return EPAC_OK; }
+epac_status_t epac_hal_motor_force(float f) { bench_force = f; return EPAC_OK; }
+float epac_hal_motor_force_limit_n(void) { return INFINITY; }
+uint32_t epac_hal_time_us(void) { return bench_time_us; }
+epac_status_t epac_hal_can_send(const epac_can_frame_t *f) { (void)f; bench_tx++; return EPAC_OK; }
+epac_status_t epac_hal_can_receive(epac_can_frame_t *f)
+{
+    if (bench_rx_pending == 0u) {
+        return EPAC_ERR_EMPTY;
+    }
+    bench_rx_pending--;
+    *f = bench_rx;
+    return EPAC_OK;
+}
+_Noreturn void epac_hal_assert_failed(const char *file, int line)
+{
+    (void)line;
+    f405_sh_puts("assert failed: ");
+    f405_sh_puts(file);
+    f405_sh_puts("\n");
+    f405_sh_exit(3u);
+}
+_Noreturn void f405_fault_report(uint32_t sp, uint32_t exc_return)
+{
+    (void)sp;
+    (void)exc_return;
+    f405_sh_puts("fault\n");
+    f405_sh_exit(3u);
+}
+
+/* ---- counting ------------------------------------------------------------------------ */
+static inline uint32_t count_now(void)
+{
+    return F405_TIM2->CNT;
+}
+
+typedef struct {
+    uint64_t sum;
+    uint32_t n;
+    uint32_t min;
+    uint32_t max;
+} stats_t;
+
+static uint32_t overhead;
+
+static void stats_add(stats_t *s, uint32_t raw)
+{
+    const uint32_t v = raw - overhead;
+    s->sum += v;
+    s->n++;
+    s->min = (s->n == 1u || v < s->min) ? v : s->min;
+    s->max = (v > s->max) ? v : s->max;
+}
+
+static void stats_print(const char *label, const stats_t *s)
+{
+    f405_sh_puts(label);
+    f405_sh_putu((uint32_t)((s->sum + s->n / 2u) / s->n));
+    f405_sh_puts(" instructions (mean of ");
+    f405_sh_putu(s->n);
+    f405_sh_puts("; min ");
+    f405_sh_putu(s->min);
+    f405_sh_puts(", max ");
+    f405_sh_putu(s->max);
+    f405_sh_puts(")\n");
+}
+
+static void calibrate(void)
+{
+    F405_TIM2->PSC = 0u;
+    F405_TIM2->ARR = 0xFFFFFFFFu;
+    F405_TIM2->EGR = TIM_EGR_UG;
+    F405_TIM2->CR1 = TIM_CR1_CEN;
+    uint32_t a = count_now();
+    uint32_t b = count_now();
+    overhead = b - a;
+    uint32_t k = 1000u;
+    a = count_now();
+    __asm__ volatile("1: subs %0, %0, #1\n\tbne 1b" : "+r"(k) :: "cc");
+    b = count_now();
+    /* the loop adds its 2000 instructions and the two that set k up */
+    const uint32_t loop = b - a - overhead;
+    if (loop < 2000u || loop > 2003u) {
+        f405_sh_puts("bench-mcu: the counter does not count instructions (run under -icount shift=0): 2000-instruction loop counted ");
+        f405_sh_putu(loop);
+        f405_sh_puts("\n");
+        f405_sh_exit(2u);
+    }
+}
+
+static void sine_at(uint32_t i, float *v, float *vd, float *vd_dot)
+{
+    const float t = (float)i * DT_S;
+    *vd = 10.0f * sinf(10.0f * t);
+    *vd_dot = 100.0f * cosf(10.0f * t);
+    *v = 0.99f * *vd;
+}
+
+static void bench_compensator(void)
+{
+    epac_config_f32_t cfg;
+    epac_config_default_f32(&cfg);
+    static epac_compensator_f32_t comp;
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    if (epac_compensator_init_f32(&comp, &cfg, &bad) != EPAC_OK) {
+        f405_sh_puts("bench-mcu: compensator init failed\n");
+        f405_sh_exit(3u);
+    }
+    stats_t s = {0};
+    for (uint32_t i = 0u; i < N_TICKS; i++) {
+        epac_comp_in_f32_t in = { .dt_s = DT_S };
+        sine_at(i, &in.v_m_per_s, &in.vd_m_per_s, &in.vd_dot_m_per_s2);
+        epac_comp_out_f32_t out;
+        const uint32_t a = count_now();
+        const epac_status_t st = epac_compensator_step_f32(&comp, &in, &out);
+        const uint32_t b = count_now();
+        if (st != EPAC_OK) {
+            f405_sh_puts("bench-mcu: compensator step failed\n");
+            f405_sh_exit(3u);
+        }
+        if (i > 0u) {                 /* the first step only primes the observer */
+            stats_add(&s, b - a);
+        }
+        bench_force = out.u_n;
+    }
+    stats_print("compensator step: ", &s);
+}
+
+static epac_can_frame_t command_frame(uint8_t command)
+{
+    epac_can_frame_t f;
+    memset(&f, 0, sizeof(f));
+    f.id = EPAC_CAN_ID(1u, EPAC_CMD_COMMAND);
+    f.dlc = 1u;
+    f.data[0] = command;
+    return f;
+}
+
+static epac_can_frame_t setvel_frame(float vd, float vd_dot)
+{
+    struct epac_can_set_velocity_t m;
+    (void)epac_can_set_velocity_init(&m);
+    m.vd = vd;
+    m.vd_dot = vd_dot;
+    epac_can_frame_t f;
+    memset(&f, 0, sizeof(f));
+    f.id = EPAC_CAN_ID(1u, EPAC_CMD_SET_VELOCITY);
+    f.dlc = 8u;
+    (void)epac_can_set_velocity_pack(f.data, &m, sizeof(f.data));
+    return f;
+}
+
+/* A drive run: telemetry rate, heartbeat period, SetVelocity each tick;
+ * only_heartbeat_ticks measures just the ticks on which one is due. */
+static void bench_drive(const char *label, float telemetry_hz, uint32_t heartbeat_ms,
+                        bool setvel, bool only_heartbeat_ticks)
+{
+    static epac_drive_t d;
+    epac_config_f32_t cfg;
+    epac_config_default_f32(&cfg);
+    epac_drive_config_t dcfg;
+    epac_drive_config_default(&dcfg);
+    dcfg.watchdog_ms = 0u;
+    dcfg.telemetry_hz = telemetry_hz;
+    dcfg.heartbeat_ms = heartbeat_ms;
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    bench_time_us = 0u;
+    if (epac_drive_init(&d, &cfg, &dcfg, &bad) != EPAC_OK) {
+        f405_sh_puts("bench-mcu: drive init failed\n");
+        f405_sh_exit(3u);
+    }
+    bench_rx = command_frame(1u);          /* Enable */
+    bench_rx_pending = 1u;
+    float v = 0.0f;
+    float vd = 0.0f;
+    float vd_dot = 0.0f;
+    (void)epac_drive_tick(&d);             /* tick 0: enable, first heartbeat */
+    stats_t s = {0};
+    for (uint32_t i = 1u; i < N_TICKS; i++) {
+        bench_time_us += 1000u;
+        sine_at(i, &v, &vd, &vd_dot);
+        bench_v = v;
+        if (setvel) {
+            bench_rx = setvel_frame(vd, vd_dot);
+            bench_rx_pending = 1u;
+        } else if (i == 1u) {
+            (void)epac_app_set_setpoint(&d.app, vd, vd_dot);
+        }
+        const bool hb_due = (uint32_t)(bench_time_us - d.last_heartbeat_us) >= heartbeat_ms * 1000u;
+        const uint32_t a = count_now();
+        (void)epac_drive_tick(&d);
+        const uint32_t b = count_now();
+        if (d.state != EPAC_STATE_OPERATION_ENABLED) {
+            f405_sh_puts("bench-mcu: the drive left OperationEnabled\n");
+            f405_sh_exit(3u);
+        }
+        if (!only_heartbeat_ticks || hb_due) {
+            if (i > 1u) {                  /* tick 1 primes the observer */
+                stats_add(&s, b - a);
+            }
+        }
+    }
+    stats_print(label, &s);
+}
+
+int main(void)
+{
+    calibrate();
+    bench_compensator();
+    bench_drive("drive tick (plain): ", 0.0f, 10000u, false, false);
+    bench_drive("drive tick (SetVelocity received): ", 0.0f, 10000u, true, false);
+    bench_drive("drive tick (telemetry every tick): ", 1000.0f, 10000u, false, false);
+    bench_drive("drive tick (heartbeat due): ", 0.0f, 10u, false, true);
+    f405_sh_puts("counted by QEMU netduinoplus2 -icount shift=0 (TIM2 = instructions), -Os, measurement overhead ");
+    f405_sh_putu(overhead);
+    f405_sh_puts(" subtracted\n");
+    f405_sh_exit(0u);
+}
