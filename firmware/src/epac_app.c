@@ -5,6 +5,7 @@
 #include <stddef.h>
 #include "epac/epac_config.h"
 #include "epac/epac_app.h"
+#include "epac/epac_mathf.h"
 #include "epac_hal.h"
 
 /* The first-order hold extends v_d for at most this long after a set-point
@@ -71,7 +72,7 @@ epac_status_t epac_app_tick(epac_app_t *app)
     }
     /* first-order hold of the set-point between updates, for at most
      * SETPOINT_HOLD_MAX_S */
-    const float age_s = fminf((float)app->setpoint_age * app->cfg.dt_s, SETPOINT_HOLD_MAX_S);
+    const float age_s = epac_fminf((float)app->setpoint_age * app->cfg.dt_s, SETPOINT_HOLD_MAX_S);
     const float vd = app->vd_m_per_s + app->vd_dot_m_per_s2 * age_s;
     app->vd_used_m_per_s = isfinite(vd) ? vd : app->vd_m_per_s;
     if (app->setpoint_age < UINT32_MAX) {
