@@ -173,6 +173,45 @@ static void bench_compensator(void)
         bench_force = out.u_n;
     }
     stats_print("compensator step: ", &s);
+
+    /* where a step's instructions go: its parts, called alone on the same
+     * state and inputs (each includes its own call and return) */
+    stats_t rho = {0};
+    stats_t obs = {0};
+    stats_t ada = {0};
+    stats_t ctl = {0};
+    epac_adapt_f32_t adapt = comp.adapt;
+    epac_observer_f32_t observer = comp.observer;
+    for (uint32_t i = 1u; i < 200u; i++) {
+        float v = 0.0f;
+        float vd = 0.0f;
+        float vd_dot = 0.0f;
+        sine_at(i, &v, &vd, &vd_dot);
+        uint32_t a = count_now();
+        const float r = epac_rho_f32(&comp.friction, v);
+        uint32_t b = count_now();
+        stats_add(&rho, b - a);
+        a = count_now();
+        (void)epac_observer_step_f32(&observer, v, adapt.alpha_hat * r, bench_force, DT_S);
+        b = count_now();
+        stats_add(&obs, b - a);
+        const epac_adapt_in_f32_t ain = { .e_o_m_per_s = v - observer.vhat_m_per_s,
+                                          .vtilde_m_per_s = v - vd, .zhat_m = observer.zhat_m,
+                                          .rho_per_s = r, .sat_dir = 0 };
+        a = count_now();
+        epac_adapt_step_f32(&adapt, &ain, DT_S);
+        b = count_now();
+        stats_add(&ada, b - a);
+        a = count_now();
+        bench_force = epac_controller_step_f32(&comp.controller, v, vd, vd_dot, observer.zhat_m,
+                                               adapt.alpha_hat, r);
+        b = count_now();
+        stats_add(&ctl, b - a);
+    }
+    stats_print("  of which rho (eq. 23 via epac_expf): ", &rho);
+    stats_print("  of which observer step (eq. 14): ", &obs);
+    stats_print("  of which adaptation step (eq. 17): ", &ada);
+    stats_print("  of which controller step (eq. 16): ", &ctl);
 }
 
 static epac_can_frame_t command_frame(uint8_t command)
