@@ -4,6 +4,7 @@
 TEST_EXTRA_test_f405_encoder := hal/stm32f405/f405_encoder.c
 TEST_EXTRA_test_f405_dac := hal/stm32f405/f405_dac.c
 TEST_EXTRA_test_f405_can := hal/stm32f405/f405_can_util.c
+TEST_EXTRA_test_pil_link := hal/pil/epac_pil_link.c
 
 # ---- the board image: make image -> build/stm32f405/epac.{elf,hex,bin,map} ----
 ARM_OBJCOPY ?= arm-none-eabi-objcopy

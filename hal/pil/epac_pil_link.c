@@ -1,0 +1,249 @@
+/*
+ * epac_pil_link.c - PIL link framing and payloads (epac_pil_link.h).
+ */
+#include <string.h>
+#include "epac_pil_link.h"
+
+uint16_t epac_pil_crc16(uint16_t crc, const uint8_t *p, size_t len)
+{
+    for (size_t i = 0; i < len; i++) {
+        crc ^= (uint16_t)((uint16_t)p[i] << 8);
+        for (int b = 0; b < 8; b++) {
+            const uint32_t shifted = (uint32_t)crc << 1;
+            crc = (uint16_t)(((crc & 0x8000u) != 0u) ? (shifted ^ 0x1021u) : shifted);
+        }
+    }
+    return crc;
+}
+
+size_t epac_pil_frame(uint8_t *out, uint8_t type, const uint8_t *payload, size_t len)
+{
+    if (len > EPAC_PIL_MAX_PAYLOAD) {
+        return 0u;
+    }
+    out[0] = EPAC_PIL_SOF;
+    out[1] = type;
+    out[2] = (uint8_t)len;
+    if (len > 0u) {
+        memcpy(&out[3], payload, len);
+    }
+    const uint16_t crc = epac_pil_crc16(0xFFFFu, &out[1], len + 2u);
+    out[3 + len] = (uint8_t)crc;
+    out[4 + len] = (uint8_t)(crc >> 8);
+    return len + 5u;
+}
+
+static void put32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v;
+    p[1] = (uint8_t)(v >> 8);
+    p[2] = (uint8_t)(v >> 16);
+    p[3] = (uint8_t)(v >> 24);
+}
+
+static uint32_t get32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) |
+           ((uint32_t)p[3] << 24);
+}
+
+static void putf(uint8_t *p, float f)
+{
+    uint32_t v;
+    memcpy(&v, &f, sizeof(v));
+    put32(p, v);
+}
+
+static float getf(const uint8_t *p)
+{
+    const uint32_t v = get32(p);
+    float f;
+    memcpy(&f, &v, sizeof(f));
+    return f;
+}
+
+static size_t put_can(uint8_t *p, const epac_can_frame_t *f)
+{
+    put32(p, f->id);
+    p[4] = f->dlc;
+    p[5] = f->flags;
+    memcpy(&p[6], f->data, 8u);
+    return EPAC_PIL_CAN_BYTES;
+}
+
+static bool get_can(const uint8_t *p, epac_can_frame_t *f)
+{
+    f->id = get32(p);
+    f->dlc = p[4];
+    f->flags = p[5];
+    memcpy(f->data, &p[6], 8u);
+    return f->dlc <= 8u;
+}
+
+#define TICK_FIXED 15u
+#define REPLY_FIXED 33u
+
+size_t epac_pil_put_tick(uint8_t *p, const epac_pil_tick_t *t)
+{
+    put32(&p[0], t->seq);
+    put32(&p[4], t->time_us);
+    p[8] = t->enc_kind;
+    p[9] = t->enc_status;
+    put32(&p[10], t->enc_value);
+    const uint8_t n = (t->n_rx > EPAC_PIL_MAX_CAN) ? (uint8_t)EPAC_PIL_MAX_CAN : t->n_rx;
+    p[14] = n;
+    size_t off = TICK_FIXED;
+    for (uint8_t i = 0u; i < n; i++) {
+        off += put_can(&p[off], &t->rx[i]);
+    }
+    return off;
+}
+
+bool epac_pil_get_tick(const uint8_t *p, size_t len, epac_pil_tick_t *t)
+{
+    if (len < TICK_FIXED) {
+        return false;
+    }
+    t->seq = get32(&p[0]);
+    t->time_us = get32(&p[4]);
+    t->enc_kind = p[8];
+    t->enc_status = p[9];
+    t->enc_value = get32(&p[10]);
+    t->n_rx = p[14];
+    if (t->enc_kind > 1u || t->n_rx > EPAC_PIL_MAX_CAN ||
+        len != TICK_FIXED + (size_t)t->n_rx * EPAC_PIL_CAN_BYTES) {
+        return false;
+    }
+    for (uint8_t i = 0u; i < t->n_rx; i++) {
+        if (!get_can(&p[TICK_FIXED + (size_t)i * EPAC_PIL_CAN_BYTES], &t->rx[i])) {
+            return false;
+        }
+    }
+    return true;
+}
+
+size_t epac_pil_put_reply(uint8_t *p, const epac_pil_reply_t *r)
+{
+    put32(&p[0], r->seq);
+    p[4] = r->status;
+    p[5] = r->state;
+    p[6] = r->fault;
+    p[7] = r->amp_enable;
+    putf(&p[8], r->u_n);
+    putf(&p[12], r->v_m_per_s);
+    putf(&p[16], r->zhat_m);
+    putf(&p[20], r->vhat_m_per_s);
+    putf(&p[24], r->alpha_hat);
+    put32(&p[28], r->exec_instr);
+    const uint8_t n = (r->n_tx > EPAC_PIL_MAX_CAN) ? (uint8_t)EPAC_PIL_MAX_CAN : r->n_tx;
+    p[32] = n;
+    size_t off = REPLY_FIXED;
+    for (uint8_t i = 0u; i < n; i++) {
+        off += put_can(&p[off], &r->tx[i]);
+    }
+    return off;
+}
+
+bool epac_pil_get_reply(const uint8_t *p, size_t len, epac_pil_reply_t *r)
+{
+    if (len < REPLY_FIXED) {
+        return false;
+    }
+    r->seq = get32(&p[0]);
+    r->status = p[4];
+    r->state = p[5];
+    r->fault = p[6];
+    r->amp_enable = p[7];
+    r->u_n = getf(&p[8]);
+    r->v_m_per_s = getf(&p[12]);
+    r->zhat_m = getf(&p[16]);
+    r->vhat_m_per_s = getf(&p[20]);
+    r->alpha_hat = getf(&p[24]);
+    r->exec_instr = get32(&p[28]);
+    r->n_tx = p[32];
+    if (r->n_tx > EPAC_PIL_MAX_CAN || len != REPLY_FIXED + (size_t)r->n_tx * EPAC_PIL_CAN_BYTES) {
+        return false;
+    }
+    for (uint8_t i = 0u; i < r->n_tx; i++) {
+        if (!get_can(&p[REPLY_FIXED + (size_t)i * EPAC_PIL_CAN_BYTES], &r->tx[i])) {
+            return false;
+        }
+    }
+    return true;
+}
+
+void epac_pil_rx_init(epac_pil_rx_t *rx)
+{
+    memset(rx, 0, sizeof(*rx));
+}
+
+/* A header worth waiting for: a known type with a length its payload can
+ * have.  Checked before the payload arrives, so a false 0xA5 in noise does
+ * not swallow the frames behind it while "waiting" for a long payload. */
+static bool header_ok(uint8_t type, size_t n)
+{
+    switch (type) {
+    case EPAC_PIL_TICK:
+        return n >= TICK_FIXED && (n - TICK_FIXED) % EPAC_PIL_CAN_BYTES == 0u &&
+               (n - TICK_FIXED) / EPAC_PIL_CAN_BYTES <= EPAC_PIL_MAX_CAN;
+    case EPAC_PIL_REPLY:
+        return n >= REPLY_FIXED && (n - REPLY_FIXED) % EPAC_PIL_CAN_BYTES == 0u &&
+               (n - REPLY_FIXED) / EPAC_PIL_CAN_BYTES <= EPAC_PIL_MAX_CAN;
+    case EPAC_PIL_HELLO:  return n == 4u;
+    case EPAC_PIL_QUIT:   return n == 0u;
+    case EPAC_PIL_INJECT: return n == 1u;
+    case EPAC_PIL_FAULT:  return n == 10u;
+    case EPAC_PIL_NAK:    return n == 5u;
+    default:              return false;
+    }
+}
+
+/* Drop buf[0 .. next SOF after 0) and count it. */
+static void resync(epac_pil_rx_t *rx)
+{
+    size_t k = 1u;
+    while (k < rx->have && rx->buf[k] != EPAC_PIL_SOF) {
+        k++;
+    }
+    rx->resync_bytes += (uint32_t)k;
+    memmove(rx->buf, &rx->buf[k], rx->have - k);
+    rx->have -= k;
+}
+
+bool epac_pil_rx_push(epac_pil_rx_t *rx, uint8_t byte, uint8_t *type,
+                      const uint8_t **payload, size_t *len)
+{
+    if (rx->have == 0u && byte != EPAC_PIL_SOF) {
+        rx->resync_bytes++;
+        return false;
+    }
+    rx->buf[rx->have++] = byte;
+    for (;;) {
+        if (rx->have < 3u) {
+            return false;
+        }
+        const size_t n = rx->buf[2];
+        if (!header_ok(rx->buf[1], n)) {
+            rx->crc_errors++;
+            resync(rx);
+            continue;
+        }
+        if (rx->have < n + 5u) {
+            return false;
+        }
+        const uint16_t want = epac_pil_crc16(0xFFFFu, &rx->buf[1], n + 2u);
+        const uint16_t got = (uint16_t)(rx->buf[3 + n] | (uint16_t)(rx->buf[4 + n] << 8));
+        if (want == got) {
+            rx->have = 0u;
+            rx->frames_ok++;
+            *type = rx->buf[1];
+            *payload = &rx->buf[3];
+            *len = n;
+            return true;
+        }
+        /* bad CRC: drop up to the next SOF in what was received and look
+         * again (a whole frame may already be buffered behind it) */
+        rx->crc_errors++;
+        resync(rx);
+    }
+}

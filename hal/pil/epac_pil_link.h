@@ -1,0 +1,115 @@
+/*
+ * epac_pil_link.h - the processor-in-the-loop link between the host (the
+ * SIL's plant and bus) and the emulated MCU, over a serial line (QEMU's
+ * USART1).  Lock step: the host sends one TICK, the MCU runs one drive tick
+ * and answers one REPLY; nothing else moves.  Portable C, compiled into the
+ * PIL image and into the host; tests/test_pil_link.c checks it.
+ *
+ * Frame: 0xA5, type (u8), length n (u8), n payload bytes, CRC-16 (CCITT:
+ * poly 0x1021, init 0xFFFF, no reflection; little-endian) over type, length
+ * and payload.  A receiver that meets an unknown type or a length its
+ * type cannot have (checked on the header, before waiting for the payload)
+ * or a bad CRC drops the frame, counts it and hunts for the next 0xA5; the MCU answers NAK so the host can resend (the sequence number
+ * tells a repeat from a new tick).
+ *
+ * Payloads (all little-endian; f32 = IEEE 754 bits; CAN frame = id u32,
+ * dlc u8, flags u8, data 8 bytes: 14 bytes):
+ *   HELLO  M->H  proto u8, drive init status u8, clock source u8, reserved u8
+ *   TICK   H->M  seq u32, time_us u32, enc_kind u8 (0 velocity, 1 count),
+ *                enc_status u8 (0 ok, else the sensor fails this period),
+ *                enc_value u32 (f32 m/s, or the encoder count), n_rx u8,
+ *                n_rx CAN frames
+ *   REPLY  M->H  seq u32, tick status u8, drive state u8, fault u8,
+ *                amp_enable u8, u f32 [N] (the force commanded),
+ *                v f32 [m/s] (as the drive read it), zhat f32 [m],
+ *                vhat f32 [m/s], alpha_hat f32, exec_instr u32 (0 if not
+ *                measured), n_tx u8, n_tx CAN frames
+ *   QUIT   H->M  (empty) the MCU ends the emulation
+ *   INJECT H->M  kind u8 (1 stack overflow, 2 bus fault, 3 assert): a fault
+ *                for the fault-handler tests
+ *   FAULT  M->H  kind u8 (0 fault, 1 assert), ipsr u32, u f32 (the force
+ *                the port holds after the handler), amp_enable u8
+ *   NAK    M->H  reason u8 (1 CRC, 2 type/length), last good seq u32
+ */
+#ifndef EPAC_PIL_LINK_H
+#define EPAC_PIL_LINK_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include "epac_hal.h"
+
+#define EPAC_PIL_SOF 0xA5u
+#define EPAC_PIL_PROTO 1u
+#define EPAC_PIL_MAX_PAYLOAD 255u
+#define EPAC_PIL_MAX_FRAME (3u + EPAC_PIL_MAX_PAYLOAD + 2u)
+#define EPAC_PIL_MAX_CAN 8u      /**< CAN frames per TICK / REPLY */
+#define EPAC_PIL_CAN_BYTES 14u
+
+typedef enum {
+    EPAC_PIL_HELLO = 0x80,
+    EPAC_PIL_TICK = 0x01,
+    EPAC_PIL_REPLY = 0x81,
+    EPAC_PIL_QUIT = 0x02,
+    EPAC_PIL_INJECT = 0x03,
+    EPAC_PIL_FAULT = 0x83,
+    EPAC_PIL_NAK = 0x8F,
+} epac_pil_type_t;
+
+typedef struct {
+    uint32_t seq;                 /**< tick number from the host */
+    uint32_t time_us;             /**< the drive's clock this tick [us] */
+    uint8_t enc_kind;             /**< 0 velocity, 1 count */
+    uint8_t enc_status;           /**< 0 ok, else a sensor failure */
+    uint32_t enc_value;           /**< f32 bits [m/s] or count */
+    uint8_t n_rx;                 /**< CAN frames for the drive */
+    epac_can_frame_t rx[EPAC_PIL_MAX_CAN];
+} epac_pil_tick_t;
+
+typedef struct {
+    uint32_t seq;                 /**< the TICK's seq */
+    uint8_t status;               /**< epac_drive_tick's status */
+    uint8_t state;                /**< drive state */
+    uint8_t fault;                /**< drive fault */
+    uint8_t amp_enable;           /**< amplifier enable after the tick */
+    float u_n;                    /**< force commanded [N] */
+    float v_m_per_s;              /**< velocity the drive used [m/s] */
+    float zhat_m;                 /**< observer ẑ [m] */
+    float vhat_m_per_s;           /**< observer v̂ [m/s] */
+    float alpha_hat;              /**< adapted α̂ [-] */
+    uint32_t exec_instr;          /**< instructions of the tick, 0 = not measured */
+    uint8_t n_tx;                 /**< CAN frames the drive sent */
+    epac_can_frame_t tx[EPAC_PIL_MAX_CAN];
+} epac_pil_reply_t;
+
+/** CRC-16/CCITT-FALSE of len bytes continuing from crc (start 0xFFFF);
+ *  crc16("123456789") = 0x29B1. */
+uint16_t epac_pil_crc16(uint16_t crc, const uint8_t *p, size_t len);
+
+/** Frame a payload: out gets 0xA5, type, len, payload, CRC; returns the
+ *  frame's size, 0 if len > EPAC_PIL_MAX_PAYLOAD. */
+size_t epac_pil_frame(uint8_t *out, uint8_t type, const uint8_t *payload, size_t len);
+
+/** Payload encoders (return the payload length) and decoders (false on a
+ *  wrong length or a field out of range: n > EPAC_PIL_MAX_CAN, dlc > 8). */
+size_t epac_pil_put_tick(uint8_t *p, const epac_pil_tick_t *t);
+bool epac_pil_get_tick(const uint8_t *p, size_t len, epac_pil_tick_t *t);
+size_t epac_pil_put_reply(uint8_t *p, const epac_pil_reply_t *r);
+bool epac_pil_get_reply(const uint8_t *p, size_t len, epac_pil_reply_t *r);
+
+/** Byte-wise frame receiver (resynchronising). */
+typedef struct {
+    uint8_t buf[EPAC_PIL_MAX_FRAME]; /**< frame being received */
+    size_t have;                  /**< bytes in buf */
+    uint32_t frames_ok;           /**< frames accepted */
+    uint32_t crc_errors;          /**< frames dropped: bad header or CRC */
+    uint32_t resync_bytes;        /**< bytes skipped hunting for 0xA5 */
+} epac_pil_rx_t;
+
+void epac_pil_rx_init(epac_pil_rx_t *rx);
+/** Feed one byte; true when a whole frame with a good CRC has arrived:
+ *  *type, *payload (inside rx->buf, valid until the next push) and *len. */
+bool epac_pil_rx_push(epac_pil_rx_t *rx, uint8_t byte, uint8_t *type,
+                      const uint8_t **payload, size_t *len);
+
+#endif /* EPAC_PIL_LINK_H */
