@@ -75,3 +75,19 @@ bench-mcu: $(F405_OUT)/epac-bench.elf
 	@$(QEMU_ARM) -M netduinoplus2 -nographic -monitor none -serial none -icount shift=0 \
 	    -semihosting-config enable=on,target=native -kernel $<
 .PHONY: bench-mcu
+
+# ---- the PIL image: the drive on netduinoplus2, I/O over USART1 ----
+F405_PIL_SRC := $(addprefix $(F405_SRC_DIR)/,$(F405_COMMON) f405_semihost.c pil/f405_pil_main.c) \
+                hal/pil/epac_pil_link.c $(FW_SRC)
+$(eval $(call f405_image,epac-pil,$(F405_PIL_SRC)))
+pil-image: $(F405_OUT)/epac-pil.elf
+.PHONY: pil-image
+$(BUILD)/host/bin/pil_replay: $(BUILD)/host/tests/tools/pil_replay.o $(BUILD)/host/libepac.a
+	@mkdir -p $(dir $@)
+	$(CC) $^ -lm -o $@
+$(BUILD)/host/tests/tools/pil_replay.o: tests/tools/pil_replay.c | $(CODEC_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(HOST_CFLAGS) $(INC_FW) -MMD -MP -c $< -o $@
+test-pil: $(F405_OUT)/epac-pil.elf $(BUILD)/host/bin/pil_replay
+	@cd tests/qemu && python3 pil_test.py ../../$(F405_OUT)/epac-pil.elf ../../$(BUILD)/host/bin/pil_replay
+.PHONY: test-pil

@@ -1,0 +1,139 @@
+/*
+ * pil_replay.c - the host twin of the PIL image's tick, for
+ * tests/qemu/pil_test.py: the same portable firmware compiled for the host,
+ * behind a HAL with the PIL port's semantics (time and velocity from the
+ * input, ideal actuator, up to EPAC_PIL_MAX_CAN frames sent per tick).  It
+ * reads one tick per line and prints what the PIL REPLY carries, so the
+ * test can hold the emulated MCU to the host bit for bit.
+ *
+ * input line:  time_us v_bits(hex) n_rx {id(hex) dlc flags(hex) data(16 hex)}...
+ * output line: status state fault u zhat vhat ahat (f32 bits, hex) n_tx {id dlc data}...
+ */
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "epac/epac_drive.h"
+#include "epac_hal.h"
+
+#define MAX_CAN 8u
+
+static uint32_t now_us;
+static float vel;
+static float force;
+static epac_can_frame_t rx[MAX_CAN];
+static unsigned n_rx;
+static unsigned rx_next;
+static epac_can_frame_t tx[MAX_CAN];
+static unsigned n_tx;
+
+epac_status_t epac_hal_init(void) { return EPAC_OK; }
+epac_status_t epac_hal_encoder_velocity(float *v) { *v = vel; return EPAC_OK; }
+epac_status_t epac_hal_motor_force(float f)
+{
+    if (!isfinite(f)) {
+        force = 0.0f;
+        return EPAC_ERR_ACTUATOR;
+    }
+    force = f;
+    return EPAC_OK;
+}
+float epac_hal_motor_force_limit_n(void) { return INFINITY; }
+uint32_t epac_hal_time_us(void) { return now_us; }
+epac_status_t epac_hal_can_send(const epac_can_frame_t *f)
+{
+    if (n_tx >= MAX_CAN) {
+        return EPAC_ERR_BUSY;
+    }
+    tx[n_tx++] = *f;
+    return EPAC_OK;
+}
+epac_status_t epac_hal_can_receive(epac_can_frame_t *f)
+{
+    if (rx_next >= n_rx) {
+        return EPAC_ERR_EMPTY;
+    }
+    *f = rx[rx_next++];
+    return EPAC_OK;
+}
+_Noreturn void epac_hal_assert_failed(const char *file, int line)
+{
+    fprintf(stderr, "pil_replay: assert %s:%d\n", file, line);
+    exit(3);
+}
+
+static uint32_t bits(float f)
+{
+    uint32_t b;
+    memcpy(&b, &f, sizeof(b));
+    return b;
+}
+
+int main(void)
+{
+    static epac_drive_t d;
+    epac_config_f32_t cfg;
+    epac_config_default_f32(&cfg);
+    epac_drive_config_t dcfg;
+    epac_drive_config_default(&dcfg);
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    if (epac_drive_init(&d, &cfg, &dcfg, &bad) != EPAC_OK) {
+        fprintf(stderr, "pil_replay: drive init failed\n");
+        return 2;
+    }
+    char line[4096];
+    unsigned lineno = 0u;
+    while (fgets(line, sizeof(line), stdin) != NULL) {
+        lineno++;
+        char *p = line;
+        char *end = NULL;
+        now_us = (uint32_t)strtoul(p, &end, 10);
+        p = end;
+        const uint32_t vb = (uint32_t)strtoul(p, &end, 16);
+        p = end;
+        memcpy(&vel, &vb, sizeof(vel));
+        n_rx = (unsigned)strtoul(p, &end, 10);
+        p = end;
+        if (end == NULL || n_rx > MAX_CAN) {
+            fprintf(stderr, "pil_replay: stdin:%u: bad line\n", lineno);
+            return 2;
+        }
+        for (unsigned i = 0; i < n_rx; i++) {
+            memset(&rx[i], 0, sizeof(rx[i]));
+            rx[i].id = (uint32_t)strtoul(p, &end, 16);
+            p = end;
+            rx[i].dlc = (uint8_t)strtoul(p, &end, 10);
+            p = end;
+            rx[i].flags = (uint8_t)strtoul(p, &end, 16);
+            p = end;
+            while (*p == ' ') {
+                p++;
+            }
+            for (unsigned k = 0; k < 8u; k++) {
+                unsigned byte = 0u;
+                if (sscanf(p + 2u * k, "%2x", &byte) != 1) {
+                    fprintf(stderr, "pil_replay: stdin:%u: bad frame data\n", lineno);
+                    return 2;
+                }
+                rx[i].data[k] = (uint8_t)byte;
+            }
+            p += 16;
+        }
+        rx_next = 0u;
+        n_tx = 0u;
+        const epac_status_t st = epac_drive_tick(&d);
+        const epac_comp_out_f32_t *o = &d.app.comp.out;
+        printf("%d %d %d %08x %08x %08x %08x %u", (int)st, (int)d.state, (int)d.fault,
+               (unsigned)bits(force), (unsigned)bits(o->zhat_m), (unsigned)bits(o->vhat_m_per_s),
+               (unsigned)bits(o->alpha_hat), n_tx);
+        for (unsigned i = 0; i < n_tx; i++) {
+            printf(" %x %u ", (unsigned)tx[i].id, (unsigned)tx[i].dlc);
+            for (unsigned k = 0; k < 8u; k++) {
+                printf("%02x", tx[i].data[k]);
+            }
+        }
+        printf("\n");
+    }
+    return 0;
+}
