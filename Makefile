@@ -6,7 +6,10 @@
 #                 Unity self-test, the Cortex-M4F cross build, the Python tests
 #   make bench    SIL speed and ns per compensator step (figures, no verdict)
 #   make firmware host and (when the toolchain is present) Cortex-M4F libraries
-#   make size     flash and RAM of the Cortex-M4F firmware library
+#   make size     flash and RAM of the Cortex-M4F firmware library and of the linked
+#                 STM32F405 image
+#   make image    the STM32F405 image build/stm32f405/epac.{elf,hex,bin,map}
+#   make bench-mcu instructions per compensator step / drive tick, counted in QEMU
 #
 # UNITY_DIR=/path/to/Unity uses a real ThrowTheSwitch Unity checkout (v2.6/2.7)
 # instead of the small compatible implementation in tests/unity/.
@@ -159,13 +162,16 @@ firmware: $(BUILD)/host/libepac.a $(BUILD)/host/hal/template/epac_port_template.
 
 arm: $(BUILD)/arm/libepac.a
 
-size: $(BUILD)/arm/libepac.a
+size: $(BUILD)/arm/libepac.a $(F405_OUT)/epac.elf
 	@tools/fw-size $(ARM_SIZE) $<
+	@tools/image-check $(F405_OUT)/epac.elf --su-dir $(F405_OUT)/obj --owned $(F405_OWNED) --size-only
 
 sil: $(BUILD)/bin/epac-sil
 	@sil/run-paper.sh $(BUILD)/bin/epac-sil $(BUILD)/out
 
 test: test-selftest test-rules test-c test-asan test-arm test-py
+	@if command -v $(ARM_CC) >/dev/null 2>&1; then $(MAKE) --no-print-directory test-stm32; \
+	 else echo "SKIP test-stm32: $(ARM_CC) not installed"; fi
 
 test-c: $(HOST_TESTS) $(BUILD)/bin/epac-sil
 	@tests/run-c-tests.sh host $(HOST_TESTS)
@@ -204,6 +210,6 @@ clean:
 	rm -rf $(BUILD)
 
 help:
-	@sed -n '2,13p' Makefile
+	@sed -n '2,16p' Makefile
 
 -include $(shell find $(BUILD) -name '*.d' 2>/dev/null)

@@ -91,3 +91,12 @@ $(BUILD)/host/tests/tools/pil_replay.o: tests/tools/pil_replay.c | $(CODEC_HDR)
 test-pil: $(F405_OUT)/epac-pil.elf $(BUILD)/host/bin/pil_replay
 	@cd tests/qemu && python3 pil_test.py ../../$(F405_OUT)/epac-pil.elf ../../$(BUILD)/host/bin/pil_replay
 .PHONY: test-pil
+
+# ---- make test-stm32: everything about the port that needs no hardware ----
+test-image-selftest: $(F405_OUT)/obj/hal/stm32f405/f405_startup.o
+	@tests/image/check.sh $(F405_OUT)/image-selftest $<
+test-stm32: test-image test-image-selftest
+	@if command -v $(QEMU_ARM) >/dev/null 2>&1; then \
+	   $(MAKE) --no-print-directory test-qemu test-pil; \
+	 else echo "SKIP test-qemu, test-pil: $(QEMU_ARM) not installed (apt-get install qemu-system-arm)"; fi
+.PHONY: test-image-selftest test-stm32
