@@ -45,6 +45,8 @@ ARM_CFLAGS := $(CSTD) $(WARN) -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 \
 # edited, never committed): build/gen/epac_can.{c,h}.
 CODEC_SRC := $(GEN_DIR)/epac_can.c
 CODEC_HDR := $(GEN_DIR)/epac_can.h
+# ... and the signal ranges as C constants (tools/dbc-limits)
+LIMITS_HDR := $(GEN_DIR)/epac_can_limits.h
 FW_SRC  := $(sort $(wildcard firmware/src/*.c)) $(CODEC_SRC)
 SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c,$(sort $(wildcard sil/*.c)))
 
@@ -67,7 +69,9 @@ TEST_SRC   := $(sort $(wildcard tests/test_*.c))
 TEST_NAMES := $(notdir $(basename $(TEST_SRC)))
 # Extra sources some tests need (fakes); everything else comes from the libraries.
 TEST_EXTRA_test_app := tests/fakes/fake_hal.c
-TEST_EXTRA_test_drive := tests/fakes/fake_hal.c
+TEST_EXTRA_test_drive := tests/fakes/fake_hal.c tests/support/drive_check.c
+TEST_EXTRA_test_txq := tests/fakes/fake_hal.c
+TEST_EXTRA_test_param_table := tests/fakes/fake_hal.c
 # The STM32F405 port: its host-testable logic, the image, the PIL and the bench.
 include hal/stm32f405/f405.mk
 
@@ -76,28 +80,31 @@ CANTOOLS_GEN := generate_c_source --use-float --use-round --database-name epac_c
 $(CODEC_SRC) $(CODEC_HDR) &: firmware/protocol/epac.dbc | $(VENV)/.installed
 	@mkdir -p $(GEN_DIR)
 	$(VENV)/bin/python -m cantools $(CANTOOLS_GEN) -o $(GEN_DIR) $< > /dev/null
-codec: $(CODEC_SRC)
+$(LIMITS_HDR): firmware/protocol/epac.dbc tools/dbc-limits | $(VENV)/.installed
+	@mkdir -p $(GEN_DIR)
+	$(VENV)/bin/python tools/dbc-limits $< $@
+codec: $(CODEC_SRC) $(LIMITS_HDR)
 
 # ---- object rules, one tree per flavour ------------------------------------
-$(BUILD)/host/%.o: %.c | $(CODEC_HDR)
+$(BUILD)/host/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) $(INC_SIL) -MMD -MP -c $< -o $@
 
-$(BUILD)/asan/%.o: %.c | $(CODEC_HDR)
+$(BUILD)/asan/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -MMD -MP -c $< -o $@
 
-$(BUILD)/arm/%.o: %.c | $(CODEC_HDR)
+$(BUILD)/arm/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(ARM_CFLAGS) $(INC_FW) -MMD -MP -c $< -o $@
 
 # test objects see Unity's headers and the test config
-$(BUILD)/host/tests/%.o: tests/%.c | $(CODEC_HDR)
+$(BUILD)/host/tests/%.o: tests/%.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
-	$(CC) $(HOST_CFLAGS) $(INC_SIL) -Itests/fakes $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
-$(BUILD)/asan/tests/%.o: tests/%.c | $(CODEC_HDR)
+	$(CC) $(HOST_CFLAGS) $(INC_SIL) -Itests/fakes -Itests/support $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
+$(BUILD)/asan/tests/%.o: tests/%.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
-	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -Itests/fakes $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
+	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -Itests/fakes -Itests/support $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
 $(BUILD)/host/unity.o: $(UNITY_SRC) tests/unity_config.h
 	@mkdir -p $(dir $@)
 	$(CC) $(UNITY_CFLAGS) $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
@@ -152,7 +159,7 @@ HOST_TESTS := $(TEST_NAMES:%=$(BUILD)/host/bin/%)
 ASAN_TESTS := $(TEST_NAMES:%=$(BUILD)/asan/bin/%)
 
 .PHONY: codec all firmware arm size sil test test-c test-asan test-selftest test-arm test-rules \
-        test-py bench venv clean help
+        test-py bench venv clean help fuzz fuzz-ci
 
 all: firmware $(BUILD)/bin/epac-sil
 
@@ -169,7 +176,7 @@ size: $(BUILD)/arm/libepac.a $(F405_OUT)/epac.elf
 sil: $(BUILD)/bin/epac-sil
 	@sil/run-paper.sh $(BUILD)/bin/epac-sil $(BUILD)/out
 
-test: test-selftest test-rules test-c test-asan test-arm test-py
+test: test-selftest test-rules test-c test-asan test-arm fuzz-ci test-py
 	@if command -v $(ARM_CC) >/dev/null 2>&1; then $(MAKE) --no-print-directory test-stm32; \
 	 else echo "SKIP test-stm32: $(ARM_CC) not installed"; fi
 
@@ -202,6 +209,32 @@ venv: $(VENV_STAMP)
 
 test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
 	$(VENV)/bin/python -m pytest -q -rs tests/python
+
+# ---- fuzzing (clang's libFuzzer, with ASan + UBSan) ------------------------------
+# make fuzz-ci: every target for a bounded number of runs (part of make test);
+# make fuzz: every target for FUZZ_SECONDS each (default 600), printing
+# executions, exec/s and coverage.  Corpora: tests/fuzz/corpus/<target>/ (the
+# committed seeds; new finds go to build/fuzz/corpus/<target>/).
+FUZZ_CC ?= $(shell command -v clang-14 || command -v clang)
+FUZZ_CFLAGS := -std=c11 -g -O2 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+               $(INC_SIL) -Itests/fakes -Itests/support
+FUZZ_TARGETS := fuzz_drive fuzz_scenario
+FUZZ_RUNS ?= 100000
+FUZZ_SECONDS ?= 600
+$(BUILD)/fuzz/fuzz_drive: tests/fuzz/fuzz_drive.c $(FW_SRC) tests/fakes/fake_hal.c \
+                          tests/support/drive_check.c | $(CODEC_HDR) $(LIMITS_HDR)
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) $(filter %.c,$^) -lm -o $@
+$(BUILD)/fuzz/fuzz_scenario: tests/fuzz/fuzz_scenario.c sil/sil_scenario.c
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) $(filter %.c,$^) -lm -o $@
+FUZZ_BINS = $(FUZZ_TARGETS:%=$(BUILD)/fuzz/%)
+fuzz-ci:
+	@if [ -z "$(FUZZ_CC)" ]; then echo "SKIP fuzz-ci: clang not installed (apt-get install clang-14 libclang-rt-14-dev)"; \
+	 else $(MAKE) --no-print-directory $(FUZZ_BINS) && \
+	   tests/fuzz/run-fuzz.sh ci $(FUZZ_RUNS) $(BUILD)/fuzz $(FUZZ_TARGETS); fi
+fuzz: $(FUZZ_BINS)
+	@tests/fuzz/run-fuzz.sh long $(FUZZ_SECONDS) $(BUILD)/fuzz $(FUZZ_TARGETS)
 
 bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil
 	@$(BUILD)/bin/epac-bench

@@ -8,10 +8,13 @@
  * against cantools in Python.
  */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 #include "unity.h"
 #include "epac/epac_drive.h"
+#include "epac/epac_version.h"
 #include "epac_can.h"
+#include "drive_check.h"
 #include "fake_hal.h"
 
 #define TICK_US 1000u
@@ -38,14 +41,32 @@ void test_tx_overflow_counted_and_flagged(void);
 void test_sensor_faults_fault_the_drive_after_5_periods(void);
 void test_actuator_refusal_faults_the_drive(void);
 void test_random_frames_never_crash_or_drive_unsafely(void);
+void test_regress_param_write_and_enable_in_one_tick(void);
+void test_regress_tiny_telemetry_rate_refused(void);
+void test_enable_restarts_the_watchdog(void);
+void test_good_read_resets_the_sensor_fault_run(void);
+void test_enable_resets_the_sensor_fault_run(void);
+void test_overspeed_faults_with_zero_force_in_that_tick(void);
+void test_set_velocity_beyond_v_max_refused(void);
+void test_status_snapshot_is_what_the_drive_does(void);
+void test_direct_api_without_frames(void);
+void test_random_traffic_stays_within_the_limits(void);
+void test_heartbeat_at_once_on_every_state_change(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
 static epac_drive_t drive;
 
+static drive_check_t check;
+static bool tick_clear_fault;   /* a ClearFault was injected for this tick */
+static bool tick_estop;         /* an EmergencyStop was injected for this tick */
+
 void setUp(void)
 {
     fake_hal_reset();
+    drive_check_init(&check);
+    tick_clear_fault = false;
+    tick_estop = false;
     epac_config_default_f32(&cfg);
     epac_drive_config_default(&dcfg);
     dcfg.node_id = NODE;
@@ -56,10 +77,29 @@ void tearDown(void)
 {
 }
 
-/* one control period: the clock moves by 1 ms, then the drive ticks */
+/* A frame for the drive's next tick; ClearFault and EmergencyStop for this
+ * node or the broadcast are noted for the latch invariant. */
+static void inject(const epac_can_frame_t *f)
+{
+    const unsigned node = (unsigned)(f->id >> 5);
+    if ((f->id & 0x1Fu) == EPAC_CMD_COMMAND && f->dlc == 1u && f->flags == 0u &&
+        (node == NODE || node == EPAC_NODE_BROADCAST)) {
+        tick_clear_fault |= f->data[0] == EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE;
+        tick_estop |= f->data[0] == EPAC_CAN_COMMAND_COMMAND_EMERGENCY_STOP_CHOICE;
+    }
+    fake_hal_can_inject(f);
+    check.injected++;
+}
+
+/* One control period: the drive ticks, its invariants are checked
+ * (tests/support/drive_check.h), then the clock moves by 1 ms. */
 static void tick(void)
 {
     (void)epac_drive_tick(&drive);
+    const char *broken = drive_check_tick(&check, &drive, tick_clear_fault, tick_estop);
+    TEST_ASSERT_TRUE_MESSAGE(broken == NULL, broken ? broken : "");
+    tick_clear_fault = false;
+    tick_estop = false;
     fake_hal.clock_us += TICK_US;
 }
 
@@ -84,7 +124,7 @@ static void send_command(unsigned node, uint8_t command)
     epac_can_frame_t f = mk(node, EPAC_CMD_COMMAND, 1u);
     struct epac_can_command_t m = {.command = command};
     TEST_ASSERT_EQUAL_INT(1, epac_can_command_pack(f.data, &m, sizeof(f.data)));
-    fake_hal_can_inject(&f);
+    inject(&f);
 }
 
 static void send_setvel(float vd, float vd_dot)
@@ -92,7 +132,7 @@ static void send_setvel(float vd, float vd_dot)
     epac_can_frame_t f = mk(NODE, EPAC_CMD_SET_VELOCITY, 8u);
     struct epac_can_set_velocity_t m = {.vd = vd, .vd_dot = vd_dot};
     TEST_ASSERT_EQUAL_INT(8, epac_can_set_velocity_pack(f.data, &m, sizeof(f.data)));
-    fake_hal_can_inject(&f);
+    inject(&f);
 }
 
 static void send_param_write(uint8_t id, float value)
@@ -100,7 +140,7 @@ static void send_param_write(uint8_t id, float value)
     epac_can_frame_t f = mk(NODE, EPAC_CMD_PARAM_WRITE, 8u);
     struct epac_can_param_write_t m = {.param_id = id, .value = value};
     TEST_ASSERT_EQUAL_INT(8, epac_can_param_write_pack(f.data, &m, sizeof(f.data)));
-    fake_hal_can_inject(&f);
+    inject(&f);
 }
 
 /* The last frame sent with cmd id `cmd` (within the fake's ring), or NULL. */
@@ -186,7 +226,7 @@ void test_emergency_stop_latches_until_cleared(void)
     send_setvel(1.0f, 0.0f);
     tick();
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, drive.state);
-    TEST_ASSERT_EQUAL_UINT32(2u, drive.counters.rej_state);
+    TEST_ASSERT_EQUAL_UINT32(2u, drive.proto.counters.rej_state);
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.0f, fake_hal.last_force_n);
     send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
     tick();
@@ -243,7 +283,7 @@ void test_watchdog_fed_only_by_set_velocity(void)
     for (int n = 0; n < 150; n++) {
         send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
         epac_can_frame_t q = mk(NODE, EPAC_CMD_VERSION_QUERY, 0u);
-        fake_hal_can_inject(&q);
+        inject(&q);
         tick();
     }
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
@@ -273,11 +313,11 @@ typedef struct {
 static uint32_t rej_count(rej_kind_t k)
 {
     switch (k) {
-    case REJ_DLC:        return drive.counters.rej_dlc;
-    case REJ_UNKNOWN:    return drive.counters.rej_unknown;
-    case REJ_NOT_FINITE: return drive.counters.rej_not_finite;
-    case REJ_RANGE:      return drive.counters.rej_range;
-    case REJ_STATE:      return drive.counters.rej_state;
+    case REJ_DLC:        return drive.proto.counters.rej_dlc;
+    case REJ_UNKNOWN:    return drive.proto.counters.rej_unknown;
+    case REJ_NOT_FINITE: return drive.proto.counters.rej_not_finite;
+    case REJ_RANGE:      return drive.proto.counters.rej_range;
+    case REJ_STATE:      return drive.proto.counters.rej_state;
     }
     return 0u;
 }
@@ -338,19 +378,19 @@ void test_bad_frames_rejected_counted_and_safe(void)
     /* running, with a set-point in force: nothing bad may change it */
     fake_hal.velocity_m_per_s = 0.5f;
     enable_and_run();
-    const epac_config_f32_t cfg_before = drive.cfg;
+    const epac_config_f32_t cfg_before = drive.app.cfg;
     for (size_t i = 0; i < sizeof(table) / sizeof(table[0]); i++) {
         send_setvel(1.0f, 0.0f);   /* keep the watchdog fed */
         tick();
-        const uint32_t rejected = drive.counters.rx_rejected;
+        const uint32_t rejected = drive.proto.counters.rx_rejected;
         const uint32_t kind = rej_count(table[i].kind);
-        fake_hal_can_inject(&table[i].frame);
+        inject(&table[i].frame);
         tick();
-        TEST_ASSERT_EQUAL_UINT32_MESSAGE(rejected + 1u, drive.counters.rx_rejected, table[i].what);
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE(rejected + 1u, drive.proto.counters.rx_rejected, table[i].what);
         TEST_ASSERT_EQUAL_UINT32_MESSAGE(kind + 1u, rej_count(table[i].kind), table[i].what);
         TEST_ASSERT_EQUAL_INT_MESSAGE(EPAC_STATE_OPERATION_ENABLED, drive.state, table[i].what);
         TEST_ASSERT_FLOAT_WITHIN_MESSAGE(TOL_VALUE, 1.0f, drive.app.vd_m_per_s, table[i].what);
-        TEST_ASSERT_EQUAL_MEMORY_MESSAGE(&cfg_before, &drive.cfg, sizeof(cfg_before), table[i].what);
+        TEST_ASSERT_EQUAL_MEMORY_MESSAGE(&cfg_before, &drive.app.cfg, sizeof(cfg_before), table[i].what);
         TEST_ASSERT_TRUE_MESSAGE(isfinite(fake_hal.last_force_n), table[i].what);
     }
     /* parameter writes while enabled: refused in this state */
@@ -358,7 +398,7 @@ void test_bad_frames_rejected_counted_and_safe(void)
     send_param_write(EPAC_PARAM_K, 50.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_REFUSED_IN_STATE, last_response().status);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, drive.cfg.gains.k_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, drive.app.cfg.gains.k_per_s);
     /* the next heartbeat reports it: flag and count */
     for (int n = 0; n < 100; n++) {
         send_setvel(1.0f, 0.0f);
@@ -378,21 +418,21 @@ void test_other_nodes_and_extended_ids_are_ignored(void)
     ext.flags = EPAC_CAN_FLAG_EXT;       /* same number, extended: not ours */
     epac_can_frame_t err = mk(0u, 0u, 8u);
     err.flags = EPAC_CAN_FLAG_ERR;
-    fake_hal_can_inject(&other);
-    fake_hal_can_inject(&ext);
-    fake_hal_can_inject(&err);
+    inject(&other);
+    inject(&ext);
+    inject(&err);
     tick();
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
-    TEST_ASSERT_EQUAL_UINT32(2u, drive.counters.rx_ignored);
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.counters.rx_error_frames);
-    TEST_ASSERT_EQUAL_UINT32(0u, drive.counters.rx_rejected);
+    TEST_ASSERT_EQUAL_UINT32(2u, drive.proto.counters.rx_ignored);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rx_error_frames);
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.counters.rx_rejected);
 }
 
 void test_param_read_and_write_at_tick_boundary(void)
 {
     epac_can_frame_t rd = mk(NODE, EPAC_CMD_PARAM_READ, 1u);
     rd.data[0] = EPAC_PARAM_SIGMA0;
-    fake_hal_can_inject(&rd);
+    inject(&rd);
     tick();
     struct epac_can_param_response_t r = last_response();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, r.status);
@@ -412,42 +452,42 @@ void test_param_read_and_write_at_tick_boundary(void)
     send_param_write(EPAC_PARAM_KO_SIGN, -1.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, -1.0f, drive.cfg.gains.ko_sign);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, -1.0f, drive.app.cfg.gains.ko_sign);
 }
 
 void test_param_write_refusals(void)
 {
     epac_can_frame_t rd = mk(NODE, EPAC_CMD_PARAM_READ, 1u);
     rd.data[0] = 200u;
-    fake_hal_can_inject(&rd);
+    inject(&rd);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_UNKNOWN_ID, last_response().status);
     send_param_write(EPAC_PARAM_DT, 0.002f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_READ_ONLY, last_response().status);
-    const uint32_t not_finite = drive.counters.rej_not_finite;
-    const uint32_t range = drive.counters.rej_range;
+    const uint32_t not_finite = drive.proto.counters.rej_not_finite;
+    const uint32_t range = drive.proto.counters.rej_range;
     send_param_write(EPAC_PARAM_K, NAN);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
-    TEST_ASSERT_EQUAL_UINT32(not_finite + 1u, drive.counters.rej_not_finite);
+    TEST_ASSERT_EQUAL_UINT32(not_finite + 1u, drive.proto.counters.rej_not_finite);
     send_param_write(EPAC_PARAM_SIGMA0, -1.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
     send_param_write(EPAC_PARAM_FS, 10.0f);   /* f_M < f_m */
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
-    TEST_ASSERT_EQUAL_UINT32(range + 2u, drive.counters.rej_range);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, drive.cfg.model.sigma0_n_per_m);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 200.0f, drive.cfg.model.fs_n);
+    TEST_ASSERT_EQUAL_UINT32(range + 2u, drive.proto.counters.rej_range);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, drive.app.cfg.model.sigma0_n_per_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 200.0f, drive.app.cfg.model.fs_n);
     send_param_write(EPAC_PARAM_L2, 1.5f);   /* A - Lc not Hurwitz */
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.6667f, last_response().value);   /* value in force */
-    send_param_write(EPAC_DPARAM_WATCHDOG_MS, 12.5f);   /* not whole ms */
+    send_param_write(EPAC_PARAM_WATCHDOG_MS, 12.5f);   /* not whole ms */
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
-    send_param_write(EPAC_DPARAM_TELEMETRY_HZ, 5000.0f);   /* above the control rate */
+    send_param_write(EPAC_PARAM_TELEMETRY_HZ, 5000.0f);   /* above the control rate */
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
     ticks(100);   /* the next heartbeat carries the refusal flag */
@@ -458,13 +498,13 @@ void test_param_write_refusals(void)
 
 void test_drive_param_telemetry_rate(void)
 {
-    send_param_write(EPAC_DPARAM_TELEMETRY_HZ, 1000.0f);
+    send_param_write(EPAC_PARAM_TELEMETRY_HZ, 1000.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
     const uint32_t before = count_tx(EPAC_CMD_TELEMETRY_A);
     ticks(100);
     TEST_ASSERT_EQUAL_UINT32(100u, count_tx(EPAC_CMD_TELEMETRY_A) - before);
-    send_param_write(EPAC_DPARAM_TELEMETRY_HZ, 0.0f);   /* off */
+    send_param_write(EPAC_PARAM_TELEMETRY_HZ, 0.0f);   /* off */
     tick();
     const uint32_t off = count_tx(EPAC_CMD_TELEMETRY_A);
     ticks(100);
@@ -474,14 +514,17 @@ void test_drive_param_telemetry_rate(void)
 void test_version(void)
 {
     epac_can_frame_t q = mk(NODE, EPAC_CMD_VERSION_QUERY, 0u);
-    fake_hal_can_inject(&q);
+    inject(&q);
     tick();
     const epac_can_frame_t *f = last_tx(EPAC_CMD_VERSION);
     TEST_ASSERT_NOT_NULL(f);
     struct epac_can_version_t v;
     TEST_ASSERT_EQUAL_INT(0, epac_can_version_unpack(&v, f->data, f->dlc));
     TEST_ASSERT_EQUAL_UINT8(NODE, v.node_id);
-    TEST_ASSERT_EQUAL_UINT8(1u, v.protocol_version);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PROTOCOL_VERSION, v.protocol_version);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FW_VERSION_MAJOR, v.fw_major);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FW_VERSION_MINOR, v.fw_minor);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FW_VERSION_PATCH, v.fw_patch);
     TEST_ASSERT_EQUAL_UINT16(0x4550u, v.device_type);
 }
 
@@ -529,7 +572,7 @@ void test_heartbeat_not_starved_by_telemetry(void)
         tick();
     }
     TEST_ASSERT_EQUAL_UINT32(10u, count_tx(EPAC_CMD_HEARTBEAT));
-    TEST_ASSERT_TRUE(drive.counters.tx_overflow > 0u);       /* telemetry did pile up */
+    TEST_ASSERT_TRUE(drive.txq.overflow > 0u);       /* telemetry did pile up */
     TEST_ASSERT_TRUE(count_tx(EPAC_CMD_TELEMETRY_A) > 0u);
 }
 
@@ -537,11 +580,11 @@ void test_tx_overflow_counted_and_flagged(void)
 {
     fake_hal.can_tx_budget = 0;   /* the bus is gone */
     ticks(300);                   /* 30 telemetry samples = 90 frames > 16 */
-    TEST_ASSERT_TRUE(drive.counters.tx_overflow > 0u);
+    TEST_ASSERT_TRUE(drive.txq.overflow > 0u);
     fake_hal.can_tx_budget = -1;
     ticks(100);
     const struct epac_can_heartbeat_t hb = last_heartbeat();
-    TEST_ASSERT_EQUAL_UINT16((uint16_t)drive.counters.tx_overflow, hb.tx_overflow_count);
+    TEST_ASSERT_EQUAL_UINT16((uint16_t)drive.txq.overflow, hb.tx_overflow_count);
 }
 
 /* One or four failed encoder reads give 0 N for those periods and no fault;
@@ -618,7 +661,7 @@ void test_random_frames_never_crash_or_drive_unsafely(void)
             for (unsigned b = 0; b < 8u; b++) {
                 f.data[b] = (uint8_t)fuzz_next();
             }
-            fake_hal_can_inject(&f);
+            inject(&f);
             injected++;
         }
         tick();
@@ -628,7 +671,7 @@ void test_random_frames_never_crash_or_drive_unsafely(void)
             TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.0f, fake_hal.last_force_n);
         }
     }
-    const epac_drive_counters_t *c = &drive.counters;
+    const epac_proto_counters_t *c = &drive.proto.counters;
     TEST_ASSERT_EQUAL_UINT32(injected, c->rx_frames);
     TEST_ASSERT_EQUAL_UINT32(c->rx_frames, c->rx_accepted + c->rx_rejected + c->rx_ignored +
                                                c->rx_error_frames);
@@ -636,6 +679,285 @@ void test_random_frames_never_crash_or_drive_unsafely(void)
                                                  c->rej_range + c->rej_state);
     TEST_ASSERT_TRUE(c->rx_rejected > FUZZ_FRAMES / 4u);   /* most random frames are bad */
     TEST_ASSERT_TRUE(c->rx_accepted > 0u);                  /* and some are valid */
+}
+
+/* Issue 7 A1: a ParamWrite and an Enable handled in the same tick.  The
+ * drive must either drive (state OperationEnabled and a force) or say it is
+ * not enabled; it must never report OperationEnabled while commanding 0 N. */
+void test_regress_param_write_and_enable_in_one_tick(void)
+{
+    fake_hal.velocity_m_per_s = 0.0f;
+    send_param_write(EPAC_PARAM_K, 50.0f);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    send_setvel(1.0f, 0.0f);
+    tick();
+    for (int n = 0; n < 20; n++) {
+        send_setvel(1.0f, 0.0f);
+        tick();
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+        TEST_ASSERT_TRUE(drive.app.enabled);
+        TEST_ASSERT_TRUE(fabsf(fake_hal.last_force_n) > 1.0f);
+    }
+}
+
+/* Issue 7 A2: telemetry_hz so small that its tick count overflows uint32 is
+ * refused, by ParamWrite and at init alike. */
+void test_regress_tiny_telemetry_rate_refused(void)
+{
+    const float tiny[] = {1.0e-40f, 2.0e-7f, 1.0e-9f};
+    for (size_t i = 0; i < sizeof(tiny) / sizeof(tiny[0]); i++) {
+        send_param_write(EPAC_PARAM_TELEMETRY_HZ, tiny[i]);
+        tick();
+        TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+        epac_drive_config_t d2 = dcfg;
+        d2.telemetry_hz = tiny[i];
+        epac_drive_t other;
+        TEST_ASSERT_TRUE(epac_drive_init(&other, &cfg, &d2, NULL) != EPAC_OK);
+    }
+}
+
+/* Enable alone (no SetVelocity in that tick) after a long idle: the
+ * watchdog counts from the Enable, not from some older SetVelocity. */
+void test_enable_restarts_the_watchdog(void)
+{
+    fake_hal.velocity_m_per_s = 0.2f;
+    send_setvel(0.5f, 0.0f);
+    ticks(500);   /* disabled, so the old SetVelocity does not matter */
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    ticks(99);    /* the last of these ticks is 99 ms after the Enable's */
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    tick();       /* 100 ms */
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, drive.fault);
+}
+
+/* 4 failed reads, a good one, 4 more: the good read restarts the count, so
+ * there is no fault (5 in a row are needed). */
+void test_good_read_resets_the_sensor_fault_run(void)
+{
+    fake_hal.velocity_m_per_s = 0.5f;
+    enable_and_run();
+    for (int round = 0; round < 3; round++) {
+        fake_hal.encoder_status = EPAC_ERR_SENSOR;
+        for (unsigned n = 0; n + 1u < EPAC_SENSOR_FAULT_TICKS; n++) {
+            send_setvel(1.0f, 0.0f);
+            tick();
+        }
+        fake_hal.encoder_status = EPAC_OK;
+        send_setvel(1.0f, 0.0f);
+        tick();
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    }
+}
+
+/* 4 failed reads, Disable, Enable, 1 failed read: no fault; the run of
+ * failures restarts at Enable. */
+void test_enable_resets_the_sensor_fault_run(void)
+{
+    fake_hal.velocity_m_per_s = 0.5f;
+    enable_and_run();
+    fake_hal.encoder_status = EPAC_ERR_SENSOR;
+    for (unsigned n = 0; n + 1u < EPAC_SENSOR_FAULT_TICKS; n++) {
+        send_setvel(1.0f, 0.0f);
+        tick();
+    }
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
+    tick();
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    send_setvel(1.0f, 0.0f);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    fake_hal.encoder_status = EPAC_OK;
+    send_setvel(1.0f, 0.0f);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+}
+
+/* |v| beyond 1.25 v_max: Fault(Overspeed), and that very tick commands 0 N;
+ * just below it the drive still drives. */
+void test_overspeed_faults_with_zero_force_in_that_tick(void)
+{
+    cfg.v_max_m_per_s = 20.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    fake_hal.velocity_m_per_s = 24.9f;
+    enable_and_run();
+    TEST_ASSERT_TRUE(fabsf(fake_hal.last_cmd_n) > 1.0f);
+    fake_hal.velocity_m_per_s = -25.1f;
+    send_setvel(1.0f, 0.0f);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_OVERSPEED, drive.fault);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.0f, fake_hal.last_cmd_n);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.app.counters.overspeed);
+    ticks(100);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FAULT_OVERSPEED, last_heartbeat().fault_code);
+}
+
+/* A SetVelocity beyond v_max (inside the DBC's range) is refused and
+ * counted as out of range; it neither changes v_d nor feeds the watchdog. */
+void test_set_velocity_beyond_v_max_refused(void)
+{
+    cfg.v_max_m_per_s = 20.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    enable_and_run();
+    const uint32_t range = drive.proto.counters.rej_range;
+    for (int n = 0; n < 150; n++) {
+        send_setvel(20.5f, 0.0f);
+        tick();
+    }
+    TEST_ASSERT_EQUAL_UINT32(range + 150u, drive.proto.counters.rej_range);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 1.0f, drive.app.vd_m_per_s);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, drive.fault);
+}
+
+/* The snapshot reports what the drive does, tick by tick. */
+void test_status_snapshot_is_what_the_drive_does(void)
+{
+    fake_hal.velocity_m_per_s = 0.4f;
+    enable_and_run();
+    for (int n = 0; n < 50; n++) {
+        send_setvel(1.0f, 2.0f);
+        tick();
+        epac_drive_status_t st;
+        epac_drive_status(&drive, &st);
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, st.state);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, fake_hal.last_cmd_n, st.u_n);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.4f, st.v_m_per_s);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 1.0f, st.vd_m_per_s);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 2.0f, st.vd_dot_m_per_s2);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, drive.app.comp.out.alpha_hat, st.alpha_hat);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.4f - st.vhat_m_per_s, st.e_o_m_per_s);
+        TEST_ASSERT_EQUAL_UINT32(drive.tick_count, st.tick_count);
+    }
+}
+
+/* A port without CAN drives through the API; the watchdog still holds. */
+void test_direct_api_without_frames(void)
+{
+    fake_hal.velocity_m_per_s = 0.3f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_set_velocity(&drive, 1.0f, 0.0f));
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    TEST_ASSERT_TRUE(fabsf(fake_hal.last_cmd_n) > 1.0f);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_drive_set_velocity(&drive, NAN, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_drive_command(&drive, (epac_drive_cmd_t)9));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE,
+                          epac_drive_param_write(&drive, EPAC_PARAM_K, 50.0f, NULL));
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_READ_ONLY,
+                          epac_drive_param_write(&drive, EPAC_PARAM_DT, 0.002f, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_DISABLE));
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNSTABLE,
+                          epac_drive_param_write(&drive, EPAC_PARAM_GAMMA, 1.0e6f, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_GAMMA, bad);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE,
+                          epac_drive_param_write(&drive, EPAC_PARAM_TELEMETRY_HZ, 1.0e-40f, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_TELEMETRY_HZ, bad);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&drive, EPAC_PARAM_K, 50.0f, &bad));
+    float v = 0.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&drive, EPAC_PARAM_K, &v));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 50.0f, v);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNKNOWN_PARAM, epac_drive_param_read(&drive, (epac_param_id_t)99, &v));
+}
+
+/* Issue 11, defect 5: random standard-id frames at the bus's full rate
+ * (cangen style: random id, DLC and payload; 8 frames per 1 ms tick, about
+ * what 1 Mbit/s carries) against the default drive, driving a simple plant
+ * (10 kg, 50 N Coulomb friction).  The drive must move only within its
+ * limits: |u| <= force_max (500 N), every set-point in use within v_max
+ * (2 m/s), and |v| never far past the overspeed trip at 1.25 v_max. */
+void test_random_traffic_stays_within_the_limits(void)
+{
+    epac_config_default_f32(&cfg);   /* the flashed drive's defaults */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    const float fmax = drive.app.cfg.force_max_n;
+    const float vmax = drive.app.cfg.v_max_m_per_s;
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 500.0f, fmax);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 2.0f, vmax);
+    float v = 0.0f;
+    float v_peak = 0.0f;
+    float u_peak = 0.0f;
+    uint32_t enabled_ticks = 0u;
+    for (int n = 0; n < 30000; n++) {
+        for (int k = 0; k < 8; k++) {
+            epac_can_frame_t f;
+            memset(&f, 0, sizeof(f));
+            const uint32_t r = fuzz_next();
+            /* half of them aimed at this node (random cmd id), half anywhere */
+            f.id = (r & 1u) ? EPAC_CAN_ID(NODE, (r >> 1) & 0x1Fu) : ((r >> 1) & 0x7FFu);
+            f.dlc = (uint8_t)(fuzz_next() % 9u);
+            for (unsigned b = 0; b < f.dlc; b++) {
+                f.data[b] = (uint8_t)fuzz_next();
+            }
+            if ((f.id & 0x1Fu) == EPAC_CMD_SET_VELOCITY && (fuzz_next() % 4u) == 0u) {
+                /* a share of well-formed set-points, some beyond the limit */
+                const struct epac_can_set_velocity_t m = {
+                    .vd = 4.0f * ((float)(fuzz_next() % 2001u) / 1000.0f - 1.0f),
+                    .vd_dot = 50.0f * ((float)(fuzz_next() % 2001u) / 1000.0f - 1.0f)};
+                f.dlc = 8u;
+                (void)epac_can_set_velocity_pack(f.data, &m, sizeof(f.data));
+            }
+            if ((f.id & 0x1Fu) == EPAC_CMD_COMMAND && (fuzz_next() % 4u) == 0u) {
+                f.dlc = 1u;   /* a share of real commands, mostly Enable */
+                f.data[0] = (uint8_t)((fuzz_next() % 8u == 0u) ? 1u + fuzz_next() % 4u : 1u);
+            }
+            inject(&f);
+        }
+        fake_hal.velocity_m_per_s = v;
+        tick();
+        const float u = fake_hal.last_cmd_n;
+        TEST_ASSERT_TRUE(fabsf(u) <= fmax);
+        TEST_ASSERT_TRUE(fabsf(drive.app.vd_m_per_s) <= vmax);
+        if (drive.state == EPAC_STATE_OPERATION_ENABLED) {
+            enabled_ticks++;
+        }
+        /* the plant over the next 1 ms: m dv/dt = u - f_c sgn(v) */
+        const float fr = (v > 0.0f) ? 50.0f : ((v < 0.0f) ? -50.0f : 0.0f);
+        float dv = 1e-3f * (u - fr) / 10.0f;
+        if (v != 0.0f && fabsf(dv) > fabsf(v) && (dv > 0.0f) != (v > 0.0f) && fabsf(u) < 50.0f) {
+            dv = -v;   /* friction stops the body, it does not reverse it */
+        }
+        v += dv;
+        v_peak = fmaxf(v_peak, fabsf(v));
+        u_peak = fmaxf(u_peak, fabsf(u));
+    }
+    printf("  random traffic: enabled %u of 30000 ticks, |u| <= %.1f N, |v| <= %.3f m/s, "
+           "watchdog trips %u, overspeed %u\n", enabled_ticks, (double)u_peak, (double)v_peak,
+           drive.counters.watchdog_trips, drive.app.counters.overspeed);
+    TEST_ASSERT_TRUE(enabled_ticks > 1000u);   /* the traffic did drive it */
+    TEST_ASSERT_TRUE(u_peak > 100.0f);
+    TEST_ASSERT_TRUE(v_peak <= EPAC_OVERSPEED_FACTOR * vmax + 0.1f);
+}
+
+/* A state change is reported in the tick that made it, so that a log shows
+ * each state's stretch to the tick (epac-log relies on it). */
+void test_heartbeat_at_once_on_every_state_change(void)
+{
+    ticks(10);
+    const uint32_t hb0 = count_tx(EPAC_CMD_HEARTBEAT);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    send_setvel(0.5f, 0.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(hb0 + 1u, count_tx(EPAC_CMD_HEARTBEAT));
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STATE_OPERATION_ENABLED, last_heartbeat().state);
+    for (int n = 0; n < 20; n++) {   /* no change: no extra heartbeat */
+        send_setvel(0.5f, 0.0f);
+        tick();
+    }
+    TEST_ASSERT_EQUAL_UINT32(hb0 + 1u, count_tx(EPAC_CMD_HEARTBEAT));
+    ticks(150);   /* the watchdog trips: that tick reports Fault */
+    const struct epac_can_heartbeat_t hb = last_heartbeat();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STATE_FAULT, hb.state);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FAULT_WATCHDOG, hb.fault_code);
+    const uint32_t hb1 = count_tx(EPAC_CMD_HEARTBEAT);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(hb1 + 1u, count_tx(EPAC_CMD_HEARTBEAT));
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STATE_SWITCH_ON_DISABLED, last_heartbeat().state);
 }
 
 int main(void)
@@ -661,5 +983,16 @@ int main(void)
     RUN_TEST(test_sensor_faults_fault_the_drive_after_5_periods);
     RUN_TEST(test_actuator_refusal_faults_the_drive);
     RUN_TEST(test_random_frames_never_crash_or_drive_unsafely);
+    RUN_TEST(test_regress_param_write_and_enable_in_one_tick);
+    RUN_TEST(test_regress_tiny_telemetry_rate_refused);
+    RUN_TEST(test_enable_restarts_the_watchdog);
+    RUN_TEST(test_good_read_resets_the_sensor_fault_run);
+    RUN_TEST(test_enable_resets_the_sensor_fault_run);
+    RUN_TEST(test_overspeed_faults_with_zero_force_in_that_tick);
+    RUN_TEST(test_set_velocity_beyond_v_max_refused);
+    RUN_TEST(test_status_snapshot_is_what_the_drive_does);
+    RUN_TEST(test_direct_api_without_frames);
+    RUN_TEST(test_random_traffic_stays_within_the_limits);
+    RUN_TEST(test_heartbeat_at_once_on_every_state_change);
     return UNITY_END();
 }

@@ -23,7 +23,7 @@ F405_COMMON := f405_startup.c f405_clock.c f405_periph.c f405_encoder.c f405_dac
 F405_BOARD_SRC := $(addprefix $(F405_SRC_DIR)/,$(F405_COMMON) f405_bxcan.c f405_flash.c \
                     f405_port.c f405_main.c) $(FW_SRC)
 
-$(F405_OUT)/obj/%.o: %.c | $(CODEC_HDR)
+$(F405_OUT)/obj/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(F405_CFLAGS) $(F405_INC) -MMD -MP -c $< -o $@
 
@@ -57,7 +57,7 @@ endif
 
 # ---- checks of the image (part of make test) ----
 F405_OWNED := f405_drive f405_can_rx
-$(F405_OUT)/layout.o: tests/qemu/layout.c $(CODEC_HDR)
+$(F405_OUT)/layout.o: tests/qemu/layout.c $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(F405_CFLAGS) $(F405_INC) -c $< -o $@
 test-image: $(F405_IMAGE)
@@ -85,7 +85,7 @@ pil-image: $(F405_OUT)/epac-pil.elf
 $(BUILD)/host/bin/pil_replay: $(BUILD)/host/tests/tools/pil_replay.o $(BUILD)/host/libepac.a
 	@mkdir -p $(dir $@)
 	$(CC) $^ -lm -o $@
-$(BUILD)/host/tests/tools/pil_replay.o: tests/tools/pil_replay.c | $(CODEC_HDR)
+$(BUILD)/host/tests/tools/pil_replay.o: tests/tools/pil_replay.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) $(INC_FW) -MMD -MP -c $< -o $@
 test-pil: $(F405_OUT)/epac-pil.elf $(BUILD)/host/bin/pil_replay

@@ -27,7 +27,9 @@ void TIM3_IRQHandler(void)
     f405_tick_ack();
     f405_can_poll();
     (void)epac_drive_tick(&f405_drive);
-    f405_port_after_tick(f405_drive.state == EPAC_STATE_OPERATION_ENABLED);
+    epac_drive_status_t st;
+    epac_drive_status(&f405_drive, &st);
+    f405_port_after_tick(st.state == EPAC_STATE_OPERATION_ENABLED);
     f405_tick_stats_t *ts = &f405_port.tick;
     ts->ticks++;
     if (f405_tick_overran()) {

@@ -3,6 +3,7 @@ live SIL (firmware + plant paced to wall time) serves socketcand on
 127.0.0.1; python-can's own socketcand client is the master.  Enable,
 stream a sine as SetVelocity, read telemetry and heartbeats, then go silent
 and see the watchdog trip; the bus.log holds every frame exactly once."""
+import csv
 import json
 import math
 import signal
@@ -44,7 +45,7 @@ def live(tmp_path):
         pytest.fail(f"{SIL} missing: run make first")
     out = tmp_path / "live"
     proc = subprocess.Popen(
-        [str(SIL), "--live", "--bus", "socketcand:0", "--node", str(NODE),
+        [str(SIL), "--live", "--paper", "--bus", "socketcand:0", "--node", str(NODE),
          "--timeout", "60", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stdout.readline()
@@ -138,3 +139,124 @@ def test_enable_stream_and_watchdog_over_socketcand(live):
     assert summary["bus"]["watchdog_trips"] == 1
     assert summary["bus"]["final_state"] == "Fault"
     assert summary["bus"]["drive_rx_rejected"] == 0
+
+
+def _stream(bus, seconds, amp, omega, t_offset=0.0, sent=None):
+    """SetVelocity at 100 Hz on absolute deadlines for `seconds`, draining
+    what arrives; returns the number of frames sent."""
+    t0 = time.monotonic()
+    k = 0
+    while k * 0.01 < seconds:
+        t = t_offset + k * 0.01
+        send(bus, "SetVelocity", Vd=amp * math.sin(omega * t),
+             VdDot=amp * omega * math.cos(omega * t))
+        k += 1
+        while time.monotonic() < t0 + k * 0.01:
+            bus.recv(timeout=max(0.0, t0 + k * 0.01 - time.monotonic()))
+    return k
+
+
+def test_a_stall_costs_ticks_not_a_burst(live):
+    """Issue 11, defect 4: the SIL process is stopped (SIGSTOP) for 80 ms
+    while the master streams.  The firmware must not run the missed ticks
+    back to back (a burst that extrapolates v_d and then steps it back:
+    a 5.3 m/s error spike after a 36 ms stall); the missed ticks are
+    counted, the plant runs through them with the force held, and the
+    metrics leave the stall out."""
+    proc, port, out = live
+    bus = can.Bus(interface="socketcand", host="127.0.0.1", port=port, channel="can0",
+                  tcp_tune=True)
+    try:
+        send(bus, "Command", Command=1)
+        _stream(bus, 1.5, 1.0, 5.0)
+        proc.send_signal(signal.SIGSTOP)
+        try:
+            _stream(bus, 0.08, 1.0, 5.0, t_offset=1.5)   # frames queue in the socket
+        finally:
+            proc.send_signal(signal.SIGCONT)
+        _stream(bus, 1.5, 1.0, 5.0, t_offset=1.58)
+        send(bus, "Command", Command=2)
+        time.sleep(0.3)
+    finally:
+        bus.shutdown()
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=10)
+    assert proc.returncode == 0, proc.stderr.read()
+    s = json.loads((out / "summary.json").read_text())
+    live_figs = s["live"]
+    print("live:", live_figs, "metrics:", s["metrics"])
+    # the stop itself: at least 60 of its 80 periods missed (a loaded host
+    # may add stalls of its own; they are handled the same way)
+    assert live_figs["stalls"] >= 1 and live_figs["stalls_left_out"] >= 1
+    assert live_figs["missed_ticks"] >= 60
+    assert live_figs["stall_max_s"] >= 0.06
+    # no spike: 1 sin(5t) at 100 Hz tracks within a few mm/s; a burst of
+    # extrapolated set-points would have put ~0.4 m/s in the metrics
+    # (a loaded host stalls often and leaves much out: some must remain)
+    assert s["metrics"]["window_samples"] > 0
+    assert s["metrics"]["max_err_m_per_s"] < 0.1
+    # plant time kept up with wall time: ticks + missed cover the run
+    assert s["ticks"] + live_figs["missed_ticks"] == pytest.approx(
+        live_figs["wall_s"] * 1000, rel=0.02)
+
+
+def _raw_client(port):
+    """A socketcand client on a plain TCP socket, in raw mode: the test
+    decides how many frames go into one TCP write."""
+    import socket
+    sock = socket.create_connection(("127.0.0.1", port), timeout=5)
+    buf = b""
+
+    def expect(token):
+        nonlocal buf
+        while token not in buf:
+            chunk = sock.recv(4096)
+            assert chunk, f"connection closed waiting for {token!r}"
+            buf += chunk
+        buf = buf[buf.index(token) + len(token):]
+    expect(b"< hi >")
+    sock.sendall(b"< open can0 >")
+    expect(b"< ok >")
+    sock.sendall(b"< rawmode >")
+    expect(b"< ok >")
+    return sock
+
+
+def _send_line(name, **signals):
+    msg = DBC.get_message_by_name(name)
+    data = msg.encode(signals)
+    return f"< send {fid(name):03X} {len(data)} {' '.join(f'{b:02X}' for b in data)} >".encode()
+
+
+def test_param_write_and_enable_in_one_tcp_write_drive(live):
+    """Issue 7, defect A1, end to end: ParamWrite k=50 and Enable in ONE TCP
+    write (so the drive handles both in one tick), then v_d = 1 m/s.  The
+    drive used to report OperationEnabled while commanding 0 N forever.
+    summary.json reports k at the start (100) and in force at the end (50)."""
+    proc, port, out = live
+    sock = _raw_client(port)
+    try:
+        k_id = DBC.get_message_by_name("ParamWrite").get_signal_by_name("ParamId") \
+            .conversion.choice_to_number("k")
+        sock.sendall(_send_line("ParamWrite", ParamId=k_id, Value=50.0)
+                     + _send_line("Command", Command=1))
+        t0 = time.monotonic()
+        k = 0
+        while k * 0.01 < 1.5:
+            sock.sendall(_send_line("SetVelocity", Vd=1.0, VdDot=0.0))
+            k += 1
+            time.sleep(max(0.0, t0 + k * 0.01 - time.monotonic()))
+        sock.sendall(_send_line("Command", Command=2))
+        time.sleep(0.2)
+    finally:
+        sock.close()
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=10)
+    assert proc.returncode == 0, proc.stderr.read()
+    s = json.loads((out / "summary.json").read_text())
+    assert s["params"]["k"] == 100 and s["params_end"]["k"] == 50
+    assert s["drive"]["param_writes"] == 1
+    assert s["metrics"]["max_abs_u_n"] > 50.0          # it drove
+    rows = list(csv.DictReader(open(out / "trace.csv")))
+    moving = [r for r in rows if float(r["vd"]) == 1.0]
+    assert moving and max(float(r["v"]) for r in moving) > 0.9

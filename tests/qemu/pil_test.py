@@ -4,7 +4,8 @@ in lock step with a plant here, over the emulated USART.
 
   1. link: HELLO; the clock fallback the image reports (QEMU has no RCC).
   2. closed loop, 2 s of the paper's sine (v_d = 10 sin 10t, a SetVelocity
-     frame every tick) against a 10 kg mass with viscous and Coulomb
+     frame every tick; ParamWrite force_max = 0 and v_max = 0 first: the
+     paper's idealised drive) against a 10 kg mass with viscous and Coulomb
      friction: the drive enables, tracks, sends heartbeats and telemetry.
   3. the same inputs through the host build of the firmware (REPLAY_BIN):
      force, ẑ, v̂, α̂, state and every CAN frame bit for bit.
@@ -31,7 +32,8 @@ from pil_client import FAULT, HELLO, INJECT, Pil, bits_f32, f32_bits
 
 M_KG, SIGMA2, FC_N = 10.0, 0.4, 50.0
 DT = 1e-3
-NODE_CMD, NODE_SETVEL = 0x20, 0x21
+NODE_CMD, NODE_SETVEL, NODE_PARAM_WRITE = 0x20, 0x21, 0x24
+PARAM_FORCE_MAX, PARAM_V_MAX = 16, 19
 RES_M = 1e-6
 
 
@@ -56,6 +58,10 @@ class Plant:
 
 def pad8(d):
     return bytes(d).ljust(8, bytes(1)).hex()
+
+
+def paramwrite(pid, value):
+    return (NODE_PARAM_WRITE, struct.pack("<B3xf", pid, value))
 
 
 def setvel(t):
@@ -86,7 +92,10 @@ def main():
         for k in range(ticks):
             seq += 1
             t = k * DT
-            rx = [(NODE_CMD, b"\x01")] if k == 0 else []
+            # the paper's idealised drive, set explicitly (a flashed drive's
+            # defaults limit it to 500 N and 2 m/s), then Enable
+            rx = [paramwrite(PARAM_FORCE_MAX, 0.0), paramwrite(PARAM_V_MAX, 0.0),
+                  (NODE_CMD, b"\x01")] if k == 0 else []
             rx.append(setvel(t))
             v_meas = f32(plant.v)
             if k == 500:          # a corrupted TICK: NAK, then the resend

@@ -123,10 +123,11 @@ int main(void)
         rx_next = 0u;
         n_tx = 0u;
         const epac_status_t st = epac_drive_tick(&d);
-        const epac_comp_out_f32_t *o = &d.app.comp.out;
-        printf("%d %d %d %08x %08x %08x %08x %u", (int)st, (int)d.state, (int)d.fault,
-               (unsigned)bits(force), (unsigned)bits(o->zhat_m), (unsigned)bits(o->vhat_m_per_s),
-               (unsigned)bits(o->alpha_hat), n_tx);
+        epac_drive_status_t ds;
+        epac_drive_status(&d, &ds);
+        printf("%d %d %d %08x %08x %08x %08x %u", (int)st, (int)ds.state, (int)ds.fault,
+               (unsigned)bits(force), (unsigned)bits(ds.zhat_m), (unsigned)bits(ds.vhat_m_per_s),
+               (unsigned)bits(ds.alpha_hat), n_tx);
         for (unsigned i = 0; i < n_tx; i++) {
             printf(" %x %u ", (unsigned)tx[i].id, (unsigned)tx[i].dlc);
             for (unsigned k = 0; k < 8u; k++) {

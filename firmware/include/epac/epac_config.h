@@ -12,7 +12,7 @@
 #include EPAC_USER_CONFIG
 #endif
 
-/** Default control rate in Hz (project choice: 1 kHz, see MODEL.md). */
+/** Default control rate in Hz (project choice: 1 kHz, see docs/model.md). */
 #ifndef EPAC_CTRL_RATE_HZ_DEFAULT
 #define EPAC_CTRL_RATE_HZ_DEFAULT 1000
 #endif
@@ -25,6 +25,14 @@
  *  sampled velocity loop (see epac_compensator_step_f32). */
 #ifndef EPAC_DT_MAX_FACTOR
 #define EPAC_DT_MAX_FACTOR 2.0f
+#endif
+
+/** The speed the stability bounds of validation assume when the velocity
+ *  limit is off (v_max = 0), m/s: the largest set-point the protocol can
+ *  carry (SetVelocity's Vd range in firmware/protocol/epac.dbc; a test holds
+ *  the two equal). */
+#ifndef EPAC_V_UNLIMITED_M_PER_S
+#define EPAC_V_UNLIMITED_M_PER_S 80.0f
 #endif
 
 /** Assertions for programmer bugs.  Define EPAC_ASSERT_DISABLE to compile them

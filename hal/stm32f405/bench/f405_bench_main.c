@@ -43,6 +43,7 @@ static float bench_v;
 static float bench_force;
 static uint32_t bench_time_us;
 static uint32_t bench_tx;
+static uint32_t bench_tx_heartbeats;
 static epac_can_frame_t bench_rx;
 static uint32_t bench_rx_pending;
 
@@ -51,7 +52,14 @@ epac_status_t epac_hal_encoder_velocity(float *v) { *v = bench_v; return EPAC_OK
 epac_status_t epac_hal_motor_force(float f) { bench_force = f; return EPAC_OK; }
 float epac_hal_motor_force_limit_n(void) { return INFINITY; }
 uint32_t epac_hal_time_us(void) { return bench_time_us; }
-epac_status_t epac_hal_can_send(const epac_can_frame_t *f) { (void)f; bench_tx++; return EPAC_OK; }
+epac_status_t epac_hal_can_send(const epac_can_frame_t *f)
+{
+    bench_tx++;
+    if ((f->id & 0x1Fu) == EPAC_CMD_HEARTBEAT) {
+        bench_tx_heartbeats++;
+    }
+    return EPAC_OK;
+}
 epac_status_t epac_hal_can_receive(epac_can_frame_t *f)
 {
     if (bench_rx_pending == 0u) {
@@ -145,10 +153,19 @@ static void sine_at(uint32_t i, float *v, float *vd, float *vd_dot)
     *v = 0.99f * *vd;
 }
 
+/* The paper's idealised drive (no force or velocity limit): the workload's
+ * 10 m/s sine is beyond a flashed drive's default limits (500 N, 2 m/s). */
+static void paper_config(epac_config_f32_t *cfg)
+{
+    epac_config_default_f32(cfg);
+    cfg->force_max_n = 0.0f;
+    cfg->v_max_m_per_s = 0.0f;
+}
+
 static void bench_compensator(void)
 {
     epac_config_f32_t cfg;
-    epac_config_default_f32(&cfg);
+    paper_config(&cfg);
     static epac_compensator_f32_t comp;
     epac_param_id_t bad = EPAC_PARAM_NONE;
     if (epac_compensator_init_f32(&comp, &cfg, &bad) != EPAC_OK) {
@@ -245,7 +262,7 @@ static void bench_drive(const char *label, float telemetry_hz, uint32_t heartbea
 {
     static epac_drive_t d;
     epac_config_f32_t cfg;
-    epac_config_default_f32(&cfg);
+    paper_config(&cfg);
     epac_drive_config_t dcfg;
     epac_drive_config_default(&dcfg);
     dcfg.watchdog_ms = 0u;
@@ -272,13 +289,16 @@ static void bench_drive(const char *label, float telemetry_hz, uint32_t heartbea
             bench_rx = setvel_frame(vd, vd_dot);
             bench_rx_pending = 1u;
         } else if (i == 1u) {
-            (void)epac_app_set_setpoint(&d.app, vd, vd_dot);
+            (void)epac_drive_set_velocity(&d, vd, vd_dot);
         }
-        const bool hb_due = (uint32_t)(bench_time_us - d.last_heartbeat_us) >= heartbeat_ms * 1000u;
+        const uint32_t hb_before = bench_tx_heartbeats;
         const uint32_t a = count_now();
         (void)epac_drive_tick(&d);
         const uint32_t b = count_now();
-        if (d.state != EPAC_STATE_OPERATION_ENABLED) {
+        const bool hb_due = bench_tx_heartbeats != hb_before;   /* one went out in this tick */
+        epac_drive_status_t ds;
+        epac_drive_status(&d, &ds);
+        if (ds.state != EPAC_STATE_OPERATION_ENABLED) {
             f405_sh_puts("bench-mcu: the drive left OperationEnabled\n");
             f405_sh_exit(3u);
         }

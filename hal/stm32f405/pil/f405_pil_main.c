@@ -46,6 +46,7 @@ static f405_enc_t pil_enc;
 static epac_pil_rx_t pil_rx;
 static epac_pil_tick_t pil_in;           /* the TICK being served */
 static epac_pil_reply_t pil_out;         /* its REPLY */
+static epac_drive_status_t pil_status;   /* the drive's snapshot after the tick */
 static uint8_t pil_rx_next;              /* next CAN frame of pil_in to deliver */
 static volatile float pil_force_n;       /* the force the port holds [N] */
 static volatile uint8_t pil_amp_enable;  /* the amplifier enable the port holds */
@@ -154,7 +155,8 @@ void TIM3_IRQHandler(void)
 {
     const uint32_t t0 = F405_TIM2->CNT;
     pil_tick_status = epac_drive_tick(&f405_drive);
-    pil_amp_enable = (f405_drive.state == EPAC_STATE_OPERATION_ENABLED) ? 1u : 0u;
+    epac_drive_status(&f405_drive, &pil_status);
+    pil_amp_enable = (pil_status.state == EPAC_STATE_OPERATION_ENABLED) ? 1u : 0u;
     /* instructions of the tick when QEMU runs with -icount shift=0 */
     pil_out.exec_instr = F405_TIM2->CNT - t0;
     pil_tick_done = true;
@@ -170,13 +172,13 @@ static void run_tick(void)
     __asm__ volatile("dsb\n\tisb" ::: "memory");
     while (!pil_tick_done) {
     }
-    const epac_comp_out_f32_t *o = &f405_drive.app.comp.out;
+    const epac_drive_status_t *o = &pil_status;
     pil_out.status = (uint8_t)pil_tick_status;
-    pil_out.state = (uint8_t)f405_drive.state;
-    pil_out.fault = (uint8_t)f405_drive.fault;
+    pil_out.state = (uint8_t)o->state;
+    pil_out.fault = (uint8_t)o->fault;
     pil_out.amp_enable = pil_amp_enable;
     pil_out.u_n = pil_force_n;
-    pil_out.v_m_per_s = f405_drive.app.v_meas_m_per_s;
+    pil_out.v_m_per_s = o->v_m_per_s;
     pil_out.zhat_m = o->zhat_m;
     pil_out.vhat_m_per_s = o->vhat_m_per_s;
     pil_out.alpha_hat = o->alpha_hat;
