@@ -141,9 +141,13 @@ void epac_drive_settings(const epac_drive_t *d, epac_settings_t *s)
 epac_status_t epac_drive_param_read(const epac_drive_t *d, epac_param_id_t id, float *value)
 {
     EPAC_ASSERT(d != NULL && value != NULL);
-    epac_settings_t s;
-    epac_drive_settings(d, &s);
-    return epac_settings_get(&s, id, value);
+    const epac_param_info_t *info = epac_param_info(id);
+    if (info == NULL) {
+        return EPAC_ERR_UNKNOWN_PARAM;
+    }
+    /* straight from the settings in force, no copy (this runs in the tick) */
+    return ((info->flags & EPAC_PF_DRIVE) != 0u) ? epac_drive_config_get(&d->dcfg, id, value)
+                                                 : epac_param_get_f32(&d->app.cfg, id, value);
 }
 
 epac_status_t epac_drive_param_write(epac_drive_t *d, epac_param_id_t id, float value,
@@ -164,11 +168,11 @@ epac_status_t epac_drive_param_write(epac_drive_t *d, epac_param_id_t id, float 
         return EPAC_ERR_STATE;
     }
     /* the same checks as at init, on a copy: nothing changes unless all pass */
-    epac_settings_t s;
-    epac_drive_settings(d, &s);
-    epac_status_t st = epac_settings_set(&s, id, value);
+    epac_settings_t *s = &d->scratch;
+    epac_drive_settings(d, s);
+    epac_status_t st = epac_settings_set(s, id, value);
     if (st == EPAC_OK) {
-        st = epac_settings_validate(&s, bad_param);
+        st = epac_settings_validate(s, bad_param);
     }
     if (st != EPAC_OK) {
         return st;
@@ -176,13 +180,13 @@ epac_status_t epac_drive_param_write(epac_drive_t *d, epac_param_id_t id, float 
     if ((info->flags & EPAC_PF_DRIVE) == 0u) {
         /* disabled, so the rebuild is safe: it applies at once, and an Enable
          * that follows in the same tick enables the new compensator */
-        st = epac_app_init(&d->app, &s.comp, bad_param);
+        st = epac_app_init(&d->app, &s->comp, bad_param);
         if (st != EPAC_OK) {
             enter_fault(d, EPAC_FAULT_CONFIG);   /* validated above: unreachable */
             return st;
         }
     }
-    d->dcfg = s.drive;
+    d->dcfg = s->drive;
     d->telemetry_decim = telemetry_decimation(&d->dcfg, d->app.cfg.dt_s);
     d->counters.param_writes++;
     return EPAC_OK;
@@ -212,6 +216,18 @@ void epac_drive_status(const epac_drive_t *d, epac_drive_status_t *st)
     st->app = d->app.counters;
     st->comp = d->app.comp.counters;
     st->adapt_frozen = d->app.comp.adapt.frozen_count;
+}
+
+void epac_drive_sample(const epac_drive_t *d, epac_drive_sample_t *s)
+{
+    EPAC_ASSERT(d != NULL && s != NULL);
+    const epac_comp_out_f32_t *o = &d->app.comp.out;
+    s->v_m_per_s = d->app.v_meas_m_per_s;
+    s->vd_m_per_s = d->app.vd_used_m_per_s;
+    s->u_n = d->app.u_n;
+    s->alpha_hat = o->alpha_hat;
+    s->zhat_m = o->zhat_m;
+    s->e_o_m_per_s = o->e_o_m_per_s;
 }
 
 /* Map the control tick's status to the drive's faults (enabled only). */
@@ -271,21 +287,19 @@ epac_status_t epac_drive_tick(epac_drive_t *d)
      * each state's stretch to the tick */
     const bool heartbeat = !d->heartbeat_sent || d->state_changed ||
         (uint32_t)(d->now_us - d->last_heartbeat_us) >= d->dcfg.heartbeat_ms * 1000u;
-    if (telemetry || heartbeat) {
-        epac_drive_status_t s;
-        epac_drive_status(d, &s);
-        /* samples on ticks 0, decim, 2 decim, ...: in step with the drive's t = 0 */
-        if (telemetry) {
-            d->counters.telemetry_samples++;
-            epac_protocol_queue_telemetry(d, &s);
-        }
-        if (heartbeat) {
-            d->counters.heartbeats++;
-            epac_protocol_queue_heartbeat(d, &s);
-            d->heartbeat_sent = true;
-            d->state_changed = false;
-            d->last_heartbeat_us = d->now_us;
-        }
+    /* samples on ticks 0, decim, 2 decim, ...: in step with the drive's t = 0 */
+    if (telemetry) {
+        epac_drive_sample_t s;
+        epac_drive_sample(d, &s);
+        d->counters.telemetry_samples++;
+        epac_protocol_queue_telemetry(d, &s);
+    }
+    if (heartbeat) {
+        d->counters.heartbeats++;
+        epac_protocol_queue_heartbeat(d);
+        d->heartbeat_sent = true;
+        d->state_changed = false;
+        d->last_heartbeat_us = d->now_us;
     }
     (void)epac_txq_flush(&d->txq);
     return st;

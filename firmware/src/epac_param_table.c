@@ -144,13 +144,10 @@ static bool is_drive_param(epac_param_id_t id)
     return (int)id >= (int)EPAC_PARAM_DRIVE_FIRST && (int)id < (int)EPAC_PARAM_DRIVE_END;
 }
 
-epac_status_t epac_settings_get(const epac_settings_t *s, epac_param_id_t id, float *value)
+epac_status_t epac_drive_config_get(const epac_drive_config_t *d, epac_param_id_t id,
+                                    float *value)
 {
-    EPAC_ASSERT(s != NULL && value != NULL);
-    if (!is_drive_param(id)) {
-        return epac_param_get_f32(&s->comp, id, value);
-    }
-    const epac_drive_config_t *d = &s->drive;
+    EPAC_ASSERT(d != NULL && value != NULL);
     switch (id) {
     case EPAC_PARAM_WATCHDOG_MS:  *value = (float)d->watchdog_ms; break;
     case EPAC_PARAM_TELEMETRY_HZ: *value = d->telemetry_hz; break;
@@ -159,6 +156,15 @@ epac_status_t epac_settings_get(const epac_settings_t *s, epac_param_id_t id, fl
     default:                      return EPAC_ERR_UNKNOWN_PARAM;
     }
     return EPAC_OK;
+}
+
+epac_status_t epac_settings_get(const epac_settings_t *s, epac_param_id_t id, float *value)
+{
+    EPAC_ASSERT(s != NULL && value != NULL);
+    if (!is_drive_param(id)) {
+        return epac_param_get_f32(&s->comp, id, value);
+    }
+    return epac_drive_config_get(&s->drive, id, value);
 }
 
 epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float value)
@@ -190,13 +196,11 @@ epac_status_t epac_drive_config_validate(const epac_drive_config_t *dcfg, float 
                                          epac_param_id_t *bad_param)
 {
     EPAC_ASSERT(dcfg != NULL);
-    epac_settings_t s;
-    s.drive = *dcfg;
     epac_status_t st = EPAC_OK;
     epac_param_id_t bad = EPAC_PARAM_NONE;
     for (int i = (int)EPAC_PARAM_DRIVE_FIRST; i < (int)EPAC_PARAM_DRIVE_END; i++) {
         float v = 0.0f;
-        (void)epac_settings_get(&s, (epac_param_id_t)i, &v);
+        (void)epac_drive_config_get(dcfg, (epac_param_id_t)i, &v);
         if (!epac_param_in_range(epac_param_info((epac_param_id_t)i), v)) {
             st = isfinite(v) ? EPAC_ERR_RANGE : EPAC_ERR_NOT_FINITE;
             bad = (epac_param_id_t)i;

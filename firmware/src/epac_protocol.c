@@ -228,7 +228,7 @@ static float clampf(float v, float lo, float hi)
     return (v < lo) ? lo : ((v > hi) ? hi : v);
 }
 
-void epac_protocol_queue_telemetry(epac_drive_t *d, const epac_drive_status_t *st)
+void epac_protocol_queue_telemetry(epac_drive_t *d, const epac_drive_sample_t *st)
 {
     EPAC_ASSERT(d != NULL && st != NULL);
     const uint8_t seq = d->proto.telemetry_seq++;
@@ -270,14 +270,14 @@ static uint16_t saturate_u16(uint32_t v)
     return (uint16_t)((v > 0xFFFFu) ? 0xFFFFu : v);
 }
 
-void epac_protocol_queue_heartbeat(epac_drive_t *d, const epac_drive_status_t *st)
+void epac_protocol_queue_heartbeat(epac_drive_t *d)
 {
-    EPAC_ASSERT(d != NULL && st != NULL);
+    EPAC_ASSERT(d != NULL);
     const uint16_t fl = d->proto.hb_flags;
     struct epac_can_heartbeat_t hb;
     (void)epac_can_heartbeat_init(&hb);
-    hb.state = (uint8_t)st->state;
-    hb.fault_code = (uint8_t)st->fault;
+    hb.state = (uint8_t)d->state;
+    hb.fault_code = (uint8_t)d->fault;
     hb.flag_rx_rejected = (fl & EPAC_HBF_RX_REJECTED) ? 1u : 0u;
     hb.flag_tx_overflow = (fl & EPAC_HBF_TX_OVERFLOW) ? 1u : 0u;
     hb.flag_saturated = (fl & EPAC_HBF_SATURATED) ? 1u : 0u;

@@ -95,6 +95,17 @@ typedef struct epac_drive_status {
     uint32_t adapt_frozen;      /**< anti-windup skips of α̂ */
 } epac_drive_status_t;
 
+/** The control sample of the last tick, the part of the snapshot that
+ *  telemetry reports (TelemetryA/B/C). */
+typedef struct epac_drive_sample {
+    float v_m_per_s;            /**< measured velocity [m/s] */
+    float vd_m_per_s;           /**< set-point v_d in use [m/s] */
+    float u_n;                  /**< force commanded [N] */
+    float alpha_hat;            /**< adapted α̂ [-] */
+    float zhat_m;               /**< observer ẑ [m] */
+    float e_o_m_per_s;          /**< observer error e_o = v - v̂ [m/s] */
+} epac_drive_sample_t;
+
 typedef struct epac_drive {
     epac_app_t app;                 /**< the control application; app.cfg is
                                          the compensator config in force */
@@ -112,6 +123,8 @@ typedef struct epac_drive {
     epac_protocol_t proto;          /**< the protocol layer's state */
     epac_txq_t txq;                 /**< the transmit queue */
     epac_drive_counters_t counters; /**< diagnostics */
+    epac_settings_t scratch;        /**< the copy a parameter write validates (kept
+                                         here, off the tick interrupt's stack) */
 } epac_drive_t;
 
 /**
@@ -166,6 +179,10 @@ epac_status_t epac_drive_param_write(epac_drive_t *d, epac_param_id_t id, float 
 
 /** The read-only status snapshot. */
 void epac_drive_status(const epac_drive_t *d, epac_drive_status_t *st);
+
+/** The control sample of the last tick (the snapshot's v, v_d, u, α̂, ẑ,
+ *  e_o; what telemetry packs). */
+void epac_drive_sample(const epac_drive_t *d, epac_drive_sample_t *s);
 
 /** The settings in force (compensator and drive). */
 void epac_drive_settings(const epac_drive_t *d, epac_settings_t *s);

@@ -178,6 +178,11 @@ epac_status_t epac_param_set_f32(epac_config_f32_t *cfg, epac_param_id_t id,
 epac_status_t epac_settings_get(const epac_settings_t *s, epac_param_id_t id,
                                 float *value);
 
+/** Read a drive parameter (EPAC_PARAM_DRIVE_FIRST..) of d; EPAC_ERR_UNKNOWN_PARAM
+ *  for any other id. */
+epac_status_t epac_drive_config_get(const epac_drive_config_t *d, epac_param_id_t id,
+                                    float *value);
+
 /** Write any parameter of s, the single value checked against its range;
  *  EPAC_ERR_UNKNOWN_PARAM when id is none.  Validate s before use. */
 epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float value);

@@ -76,7 +76,7 @@ typedef struct {
 } epac_protocol_t;
 
 struct epac_drive;
-struct epac_drive_status;
+struct epac_drive_sample;
 
 /** Counters and sequence numbers to 0. */
 void epac_protocol_init(epac_protocol_t *p);
@@ -86,10 +86,11 @@ void epac_protocol_init(epac_protocol_t *p);
  *  count the outcome; answer parameter accesses and version queries. */
 void epac_protocol_receive(struct epac_drive *d, const epac_can_frame_t *f);
 
-/** Queue TelemetryA/B/C of one sample (one Seq) from the snapshot. */
-void epac_protocol_queue_telemetry(struct epac_drive *d, const struct epac_drive_status *st);
+/** Queue TelemetryA/B/C of one sample (one Seq). */
+void epac_protocol_queue_telemetry(struct epac_drive *d, const struct epac_drive_sample *s);
 
-/** Queue a Heartbeat from the snapshot; the collected flags start afresh. */
-void epac_protocol_queue_heartbeat(struct epac_drive *d, const struct epac_drive_status *st);
+/** Queue a Heartbeat of the drive's state, fault and counters as they are
+ *  now; the collected flags start afresh. */
+void epac_protocol_queue_heartbeat(struct epac_drive *d);
 
 #endif /* EPAC_PROTOCOL_H */
