@@ -56,7 +56,8 @@ EXTRA_UNITS = {"alpha_hat0": "1", "dt": "s", "force_max": "N", "mode": "",
                "heartbeat_ms": "ms"}
 
 FLAG_SIGNALS = ("FlagRxRejected", "FlagTxOverflow", "FlagSaturated",
-                "FlagAdaptFrozen", "FlagWatchdogOn", "FlagParamRefused")
+                "FlagAdaptFrozen", "FlagWatchdogOn", "FlagParamRefused",
+                "FlagPortAlarm", "FlagParamStoreBad")
 
 
 class Failure(Exception):
@@ -934,10 +935,40 @@ def cmd_state(args: argparse.Namespace, link: Link) -> int:
     return EXIT_OK
 
 
+def param_store(link: Link, node: int, save: bool, timeout: float) -> Decoded:
+    """ParamSave or ParamLoad; the matching ParamStoreResponse.
+
+    Failure(EXIT_SILENT) without an answer, Failure(EXIT_PARAM) with a
+    status other than Ok (the message names it)."""
+    name = "ParamSave" if save else "ParamLoad"
+    op = 0 if save else 1
+    mark = link.mark()
+    link.send(name, node)
+    resp = link.wait_for(lambda d: (d.name == "ParamStoreResponse" and d.node == node
+                                    and d.signals["Op"] == op), timeout, after=mark)
+    if resp is None:
+        raise Failure(EXIT_SILENT, f"node {node} did not answer {name} within "
+                                   f"{timeout:g} s on {link.where}")
+    s = resp.signals
+    status = link.proto.choices("ParamStoreResponse", "Status").get(s["Status"],
+                                                                    str(s["Status"]))
+    if s["Status"] != 0:
+        bad = (f", parameter {link.proto.param_label(s['BadParamId'])}"
+               if s["BadParamId"] else "")
+        raise Failure(EXIT_PARAM, f"node {node} {name}: {status}{bad}")
+    return resp
+
+
 def cmd_param(args: argparse.Namespace, link: Link) -> int:
     proto = link.proto
     node = args.node
     wait_alive(link, node, args.timeout)
+    if args.param_command in ("save", "load"):
+        resp = param_store(link, node, args.param_command == "save", args.timeout)
+        s = resp.signals
+        print(f"node {node} {args.param_command}: Ok, {s['Count']} parameter(s), "
+              f"record {s['Seq']}")
+        return EXIT_OK
     if args.param_command == "apply":
         try:
             items = parse_param_file(args.file, proto)
@@ -982,6 +1013,27 @@ def cmd_version(args: argparse.Namespace, link: Link) -> int:
           f"{s['NodeId']}, numeric {numeric}, device type "
           f"0x{s['DeviceType']:04X}"
           + ("" if s["DeviceType"] == 0x4550 else " (not an epac drive)"))
+    return EXIT_OK
+
+
+def cmd_port_status(args: argparse.Namespace, link: Link) -> int:
+    node = args.node
+    wait_alive(link, node, args.timeout)
+    mark = link.mark()
+    link.send("PortStatusQuery", node)
+    ps = link.wait_for(lambda d: d.name == "PortStatus" and d.node == node,
+                       args.timeout, after=mark)
+    if ps is None:
+        raise Failure(EXIT_SILENT, f"node {node} did not answer PortStatusQuery "
+                                   f"within {args.timeout:g} s on {link.where}")
+    s = ps.signals
+    clock = link.proto.choices("PortStatus", "ClockSource").get(s["ClockSource"],
+                                                                str(s["ClockSource"]))
+    print(f"node {node}: CAN TEC {s['CanTec']} REC {s['CanRec']}"
+          f"{' error-passive' if s['FlagErrorPassive'] else ''}"
+          f"{' bus-off' if s['FlagBusOff'] else ''}, bus-off entries "
+          f"{s['BusOffCount']}, received frames lost {s['RxOverflowCount']}, "
+          f"tick overruns {s['TickOverrunCount']}, clock {clock}")
     return EXIT_OK
 
 
@@ -1251,6 +1303,26 @@ def build_parser() -> argparse.ArgumentParser:
                          "line).")
     _common(q, "drive node id 1..62 (default 1)")
     q.add_argument("file", metavar="FILE")
+    q = psubs.add_parser("save", help="save the parameters in force to the drive's store",
+                         description="ParamSave: the drive writes every parameter "
+                         "writable over CAN to its parameter store (a CRC-checked "
+                         "record; flash on a board) and answers ParamStoreResponse. "
+                         "Only while disabled. A status other than Ok exits 6.")
+    _common(q, "drive node id 1..62 (default 1)")
+    q = psubs.add_parser("load", help="put the stored parameters in force",
+                         description="ParamLoad: the drive reads its store and puts "
+                         "the record in force, all or nothing, through the same "
+                         "checks as a write (Corrupt: a damaged record; Invalid: "
+                         "a value refused, named). Only while disabled. A status "
+                         "other than Ok exits 6.")
+    _common(q, "drive node id 1..62 (default 1)")
+
+    p = subs.add_parser("port-status", help="ask for the drive port's health",
+                        description="Send PortStatusQuery and print the PortStatus "
+                        "frame: CAN error counters, bus-off entries, received "
+                        "frames lost, control periods overrun, the clock the MCU "
+                        "runs on.", epilog=EPILOG, formatter_class=raw)
+    _common(p, "drive node id 1..62 (default 1)")
 
     p = subs.add_parser("version", help="ask for the firmware version",
                         description="Send VersionQuery and print the "
@@ -1308,7 +1380,8 @@ def _move_bus_kwargs(argv: list[str]) -> list[str]:
 
 COMMAND_FUNCS = {"run": cmd_run, "enable": cmd_state, "disable": cmd_state,
                  "estop": cmd_state, "clear": cmd_state, "param": cmd_param,
-                 "version": cmd_version, "monitor": cmd_monitor}
+                 "version": cmd_version, "monitor": cmd_monitor,
+                 "port-status": cmd_port_status}
 
 
 def run(argv: Sequence[str] | None = None) -> int:
