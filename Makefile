@@ -48,7 +48,8 @@ CODEC_HDR := $(GEN_DIR)/epac_can.h
 # ... and the signal ranges as C constants (tools/dbc-limits)
 LIMITS_HDR := $(GEN_DIR)/epac_can_limits.h
 FW_SRC  := $(sort $(wildcard firmware/src/*.c)) $(CODEC_SRC)
-SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c,$(sort $(wildcard sil/*.c)))
+SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c,$(sort $(wildcard sil/*.c))) \
+           hal/pil/epac_pil_link.c
 
 # ---- Unity: real checkout or the compatible subset in tests/unity ------------
 ifdef UNITY_DIR

@@ -10,9 +10,14 @@
  *    then it starts the control-rate timer.
  *  - The timer interrupt calls epac_drive_tick() once per control period:
  *    the one entry point of the core.  Every part 1 function except
- *    epac_hal_init() is called from inside it (tick context) and must not
- *    block; the core is not reentrant, so nothing else may call into it
- *    while a tick runs.
+ *    epac_hal_init() is called from inside it (tick context; epac_drive_init
+ *    calls some of them too) and must not block, except the parameter
+ *    store's, which the drive calls only while the power stage is off; the
+ *    core is not reentrant, so nothing else may call into it while a tick
+ *    runs.
+ *  - The port never reads the drive's state: the drive tells it what it
+ *    needs (epac_hal_motor_enable), and polls what it reports
+ *    (epac_hal_port_status).
  *  - Other interrupts (a CAN receive FIFO, a UART) only move data into the
  *    port's own buffers; epac_hal_can_receive() hands it over in tick
  *    context.  epac_hal_assert_failed() may be called from any context.
@@ -21,6 +26,7 @@
 #define EPAC_HAL_H
 
 #include <stdbool.h>
+#include <stddef.h>
 #include <stdint.h>
 #include "epac/epac_params.h"
 #include "epac/epac_status.h"
@@ -57,6 +63,15 @@ epac_status_t epac_hal_motor_force(float force_n);
  *  has no limit (the paper's idealised actuator in the SIL). */
 float epac_hal_motor_force_limit_n(void);
 
+/** Switch the power stage (the amplifier's enable) on or off.  The drive
+ *  calls it with true when it enters OperationEnabled (the force is 0 N
+ *  then; the first control output follows in the same tick) and with false
+ *  when it leaves (after it commanded 0 N), and once with false from
+ *  epac_drive_init.  EPAC_ERR_ACTUATOR when the stage refuses to switch on
+ *  (the drive then faults, Actuator, and switches it off again); a port
+ *  without an enable line returns EPAC_OK. */
+epac_status_t epac_hal_motor_enable(bool enable);
+
 /** Monotonic microsecond clock; wraps modulo 2^32 (use differences). */
 uint32_t epac_hal_time_us(void);
 
@@ -67,6 +82,49 @@ epac_status_t epac_hal_can_send(const epac_can_frame_t *frame);
 /** Take one received CAN frame without blocking.  EPAC_ERR_EMPTY when none
  *  is pending. */
 epac_status_t epac_hal_can_receive(epac_can_frame_t *frame);
+
+/** What the port runs on (PortStatus ClockSource). */
+typedef enum {
+    EPAC_CLOCK_CRYSTAL = 0,       /**< the intended clock (crystal and PLL; the host's in the SIL) */
+    EPAC_CLOCK_INTERNAL_PLL = 1,  /**< fallback: the internal RC oscillator and the PLL */
+    EPAC_CLOCK_INTERNAL = 2,      /**< fallback: the internal RC oscillator alone */
+} epac_clock_source_t;
+
+/** The port's own health, as it stands now (PortStatus).  Counters count
+ *  since start and never go back. */
+typedef struct {
+    uint8_t can_tec;              /**< CAN transmit error counter */
+    uint8_t can_rec;              /**< CAN receive error counter */
+    bool can_error_passive;       /**< an error counter is above 127 */
+    bool can_bus_off;             /**< the controller is bus-off now */
+    uint32_t can_bus_off_count;   /**< entries into bus-off */
+    uint32_t can_rx_overflow;     /**< received frames lost (controller FIFO and the
+                                       port's receive buffer) */
+    uint32_t tick_overruns;       /**< control periods the tick started late or missed */
+    epac_clock_source_t clock;    /**< the clock the port came up on */
+} epac_port_status_t;
+
+/** Fill *st with the port's status now.  The drive polls it in each tick
+ *  that sends a heartbeat and on a PortStatusQuery. */
+void epac_hal_port_status(epac_port_status_t *st);
+
+/** The parameter store: one record, its bytes as epac/epac_pstore.h lays
+ *  them out.  Read: the record last written, up to cap bytes, into buf
+ *  (EPAC_OK, *len set; the drive checks its CRC and contents, so a port
+ *  hands over a damaged record as it is); EPAC_ERR_EMPTY when none was
+ *  ever written (a fresh or erased store); EPAC_ERR_UNSUPPORTED when the
+ *  port has no store; EPAC_ERR_INPUT when it cannot be read.  Called by
+ *  epac_drive_init and on a ParamLoad. */
+epac_status_t epac_hal_param_store_read(uint8_t *buf, size_t cap, size_t *len);
+
+/** Write a record of len bytes (a multiple of 4) so that the next read
+ *  returns it: EPAC_OK once written and read back; EPAC_ERR_STATE when
+ *  the port refuses (its power stage is on); EPAC_ERR_UNSUPPORTED without a
+ *  store; EPAC_ERR_INPUT when writing failed.  The drive calls it on a
+ *  ParamSave, only while disabled (0 N, power stage off); it may block
+ *  (a flash erase takes up to ~0.5 s), and the port keeps its watchdog
+ *  fed meanwhile. */
+epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len);
 
 /** A firmware assertion failed (a programmer bug, see EPAC_ASSERT): put the
  *  actuator in its safe state (force off) and stop.  Must not return. */

@@ -35,7 +35,7 @@ static const char *const mode_names[EPAC_MODE_COUNT] = {"adaptive", "viscous", "
 typedef enum {
     OPT_HELP, OPT_LIVE, OPT_SCENARIO, OPT_DURATION, OPT_RATE, OPT_SUBSTEPS, OPT_MODE, OPT_SET,
     OPT_SEED, OPT_DECIMATE, OPT_OUT, OPT_BUS, OPT_NODE, OPT_MASTER_RATE, OPT_RTF, OPT_TIMEOUT,
-    OPT_PAPER,
+    OPT_PAPER, OPT_PARAM_STORE, OPT_PIL, OPT_PIL_ELF, OPT_PIL_TIMEOUT, OPT_PIL_ICOUNT,
 } opt_id_t;
 
 typedef enum { ARG_NONE, ARG_TEXT, ARG_REAL, ARG_COUNT } arg_kind_t;
@@ -67,6 +67,12 @@ static const option_t options[] = {
      "limit (the same as --set force_max=0 --set v_max=0); without\n"
      "it the drive has a flashed drive's defaults, 500 N and 2 m/s"},
     {"--set", OPT_SET, ARG_TEXT, 0, 0, "N=V", "set a parameter (repeatable; names below)"},
+    {"--param-store", OPT_PARAM_STORE, ARG_TEXT, 0, 0, "PATH",
+     "the drive's parameter store is the file PATH (one\n"
+     "CRC-checked record; missing = empty): at start the drive\n"
+     "loads it over the settings above, all or nothing (a bad\n"
+     "record leaves them in force and is reported); ParamSave\n"
+     "writes it, ParamLoad reads it.  Default: no store"},
     {"--seed", OPT_SEED, ARG_COUNT, 0, 18446744073709551615.0, "N",
      "seed of the sensor noise, an integer >= 0 (default 1)"},
     {"--decimate", OPT_DECIMATE, ARG_COUNT, 1, 1e6, "N",
@@ -87,6 +93,19 @@ static const option_t options[] = {
      "waiting for an outside master, until SIGINT/SIGTERM or\n"
      "--timeout; prints 'epac-sil: live on BUS node N [port P]'\n"
      "once the bus is up"},
+    {"--pil", OPT_PIL, ARG_NONE, 0, 0, NULL,
+     "processor in the loop: the firmware runs on an emulated\n"
+     "STM32F405 (qemu-system-arm -M netduinoplus2, the image\n"
+     "build/stm32f405/epac-pil.elf) in lock step with the plant;\n"
+     "each tick the encoder reading and the frames for the drive\n"
+     "go to the MCU, its force, status and frames come back and\n"
+     "onto --bus (needs a bus); the same outputs as a SIL run"},
+    {"--pil-elf", OPT_PIL_ELF, ARG_TEXT, 0, 0, "PATH", "the PIL image (default: beside this binary)"},
+    {"--pil-timeout", OPT_PIL_TIMEOUT, ARG_REAL, 1.0, 1e5, "S",
+     "longest wait for one answer of the MCU, wall s (default 120)"},
+    {"--pil-icount", OPT_PIL_ICOUNT, ARG_NONE, 0, 0, NULL,
+     "QEMU counts instructions (-icount shift=0): summary.json\n"
+     "gives the instructions per tick on the MCU"},
     {"--rtf", OPT_RTF, ARG_REAL, 1e-6, 1e4, "X",
      "live: real-time factor, simulated s per wall s, (0, 1e4] (default 1)"},
     {"--timeout", OPT_TIMEOUT, ARG_REAL, 0, 1e7, "S", "live: stop after S wall seconds (default 0 = never)"},
@@ -334,6 +353,17 @@ static void print_result(const sil_run_config_t *rc, const char *scenario, const
                (unsigned long long)live->stalls, (unsigned long long)live->missed_ticks,
                1e3 * live->stall_max_s, (unsigned long long)res->bus.socket_drops);
     }
+    if (res->pil) {
+        static const char *const clocks[] = {"HSE+PLL", "HSI+PLL", "HSI"};
+        printf("  pil            emulated STM32F405 (clock %s), %llu TICKs resent, %llu frames "
+               "dropped", (res->pil_mcu_clock < 3u) ? clocks[res->pil_mcu_clock] : "?",
+               (unsigned long long)res->pil_resends, (unsigned long long)res->pil_bridge_drops);
+        if (res->pil_exec_instr_max > 0u) {
+            printf(", %.0f instructions per tick (max %u)", res->pil_exec_instr_mean,
+                   res->pil_exec_instr_max);
+        }
+        printf("\n");
+    }
     if (rc->bus_spec != NULL) {
         printf("  bus %-9s  %llu frames (master sent %llu, drive sent %u), drive %s, "
                "rejected %u, tx overflow %u\n", rc->bus_spec,
@@ -358,6 +388,9 @@ int main(int argc, char **argv)
     uint64_t seed = 1u;
     rc.world.sensor.seed = seed;
     bool live = false;
+    static sil_pil_config_t pil;
+    sil_pil_config_default(&pil);
+    bool use_pil = false;
     double rtf = 1.0;
     double timeout_s = 0.0;
 
@@ -447,13 +480,28 @@ int main(int argc, char **argv)
             out_dir = val;
             break;
         case OPT_BUS:       rc.bus_spec = (strcmp(val, "none") == 0) ? NULL : val; break;
+        case OPT_PARAM_STORE:
+            if (*val == '\0') {
+                return fail_usage("--param-store needs a file%s%s", "", "");
+            }
+            rc.param_store_path = val;
+            break;
         case OPT_NODE:      rc.drive.node_id = (uint8_t)u; break;
         case OPT_MASTER_RATE: rc.master_rate_hz = d; break;
+        case OPT_PIL:       use_pil = true; break;
+        case OPT_PIL_ELF:   pil.elf = val; use_pil = true; break;
+        case OPT_PIL_TIMEOUT: pil.timeout_s = d; break;
+        case OPT_PIL_ICOUNT: pil.icount = true; use_pil = true; break;
         case OPT_RTF:       rtf = d; break;
         case OPT_TIMEOUT:   timeout_s = d; break;
         }
     }
 
+    rc.pil = use_pil ? &pil : NULL;
+    if (use_pil && rc.bus_spec == NULL) {
+        return fail_usage("--pil needs a bus (the MCU takes CAN frames); --bus none calls the "
+                          "drive's API in this process%s%s", "", "");
+    }
     char err[8192];
     if (sil_run_check(&rc, err, sizeof(err)) != SIL_OK) {
         return fail_usage("%s%s", err, "");

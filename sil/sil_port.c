@@ -1,9 +1,12 @@
 /*
  * sil_port.c - HAL port for the host SIL (see sil_port.h).
  */
+#define _POSIX_C_SOURCE 200809L
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include "epac_hal.h"
 #include "sil_port.h"
 
@@ -16,7 +19,7 @@ void sil_port_bind(sil_port_t *ctx)
 
 int sil_port_advance(sil_port_t *ctx, double dt_s)
 {
-    if (sil_world_advance(ctx->world, ctx->u_cmd_n, dt_s) != 0) {
+    if (sil_world_advance(ctx->world, ctx->motor_enabled ? ctx->u_cmd_n : 0.0, dt_s) != 0) {
         return -1;
     }
     ctx->time_us += (uint64_t)llround(dt_s * 1.0e6);
@@ -28,21 +31,43 @@ epac_status_t epac_hal_init(void)
     return (bound_port != NULL && bound_port->world != NULL) ? EPAC_OK : EPAC_ERR_STATE;
 }
 
-epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
+epac_status_t sil_port_sample_encoder(sil_port_t *ctx, float *v_m_per_s)
 {
-    if (bound_port == NULL || bound_port->world == NULL || v_m_per_s == NULL) {
+    if (ctx == NULL || ctx->world == NULL || v_m_per_s == NULL) {
         return EPAC_ERR_SENSOR;
     }
-    if (bound_port->encoder_faults_to_inject > 0u) {
-        bound_port->encoder_faults_to_inject--;
+    if (ctx->encoder_faults_to_inject > 0u) {
+        ctx->encoder_faults_to_inject--;
         return EPAC_ERR_SENSOR;
     }
-    const double v = sil_world_measure(bound_port->world);
+    const double v = sil_world_measure(ctx->world);
     if (!isfinite(v)) {
         return EPAC_ERR_SENSOR;
     }
     *v_m_per_s = (float)v;
     return EPAC_OK;
+}
+
+epac_status_t sil_port_command(sil_port_t *ctx, float force_n, bool motor_enabled)
+{
+    if (ctx == NULL) {
+        return EPAC_ERR_ACTUATOR;
+    }
+    if (motor_enabled != ctx->motor_enabled) {
+        ctx->motor_enabled = motor_enabled;
+        ctx->motor_enable_calls++;
+    }
+    if (!isfinite(force_n)) {
+        return EPAC_ERR_ACTUATOR;
+    }
+    ctx->u_cmd_n = (double)force_n;   /* held; the world's actuator clips */
+    ctx->force_commands++;
+    return EPAC_OK;
+}
+
+epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
+{
+    return sil_port_sample_encoder(bound_port, v_m_per_s);
 }
 
 epac_status_t epac_hal_motor_force(float force_n)
@@ -53,6 +78,87 @@ epac_status_t epac_hal_motor_force(float force_n)
     bound_port->u_cmd_n = (double)force_n;   /* held; the world's actuator clips */
     bound_port->force_commands++;
     return EPAC_OK;
+}
+
+epac_status_t epac_hal_motor_enable(bool enable)
+{
+    if (bound_port == NULL) {
+        return enable ? EPAC_ERR_ACTUATOR : EPAC_OK;
+    }
+    bound_port->motor_enabled = enable;
+    bound_port->motor_enable_calls++;
+    return EPAC_OK;
+}
+
+void epac_hal_port_status(epac_port_status_t *st)
+{
+    memset(st, 0, sizeof(*st));
+    st->clock = EPAC_CLOCK_CRYSTAL;   /* the host's clock */
+    if (bound_port != NULL) {
+        st->tick_overruns = (uint32_t)((bound_port->tick_overruns > UINT32_MAX)
+                                           ? UINT32_MAX : bound_port->tick_overruns);
+    }
+}
+
+epac_status_t sil_port_store_read(const sil_port_t *ctx, uint8_t *buf, size_t cap, size_t *len)
+{
+    *len = 0u;
+    if (ctx == NULL || ctx->store_path == NULL) {
+        return EPAC_ERR_UNSUPPORTED;
+    }
+    FILE *f = fopen(ctx->store_path, "rb");
+    if (f == NULL) {
+        return (errno == ENOENT) ? EPAC_ERR_EMPTY : EPAC_ERR_INPUT;
+    }
+    /* a file longer than cap: its first cap bytes (the drive judges them) */
+    const size_t n = fread(buf, 1u, cap, f);
+    const int bad = ferror(f);
+    (void)fclose(f);
+    if (bad) {
+        return EPAC_ERR_INPUT;
+    }
+    *len = n;
+    return (n == 0u) ? EPAC_ERR_EMPTY : EPAC_OK;
+}
+
+epac_status_t sil_port_store_write(sil_port_t *ctx, const uint8_t *rec, size_t len)
+{
+    if (ctx != NULL && ctx->store_path != NULL && ctx->motor_enabled) {
+        return EPAC_ERR_STATE;   /* as a board refuses to write its flash */
+    }
+    return sil_port_store_put(ctx, rec, len);
+}
+
+epac_status_t sil_port_store_put(sil_port_t *ctx, const uint8_t *rec, size_t len)
+{
+    if (ctx == NULL || ctx->store_path == NULL) {
+        return EPAC_ERR_UNSUPPORTED;
+    }
+    char tmp[4200];
+    if (snprintf(tmp, sizeof(tmp), "%s.tmp", ctx->store_path) >= (int)sizeof(tmp)) {
+        return EPAC_ERR_INPUT;
+    }
+    FILE *f = fopen(tmp, "wb");
+    if (f == NULL) {
+        return EPAC_ERR_INPUT;
+    }
+    const bool ok = fwrite(rec, 1u, len, f) == len;
+    if (fclose(f) != 0 || !ok || rename(tmp, ctx->store_path) != 0) {
+        (void)remove(tmp);
+        return EPAC_ERR_INPUT;
+    }
+    ctx->store_writes++;
+    return EPAC_OK;
+}
+
+epac_status_t epac_hal_param_store_read(uint8_t *buf, size_t cap, size_t *len)
+{
+    return sil_port_store_read(bound_port, buf, cap, len);
+}
+
+epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len)
+{
+    return sil_port_store_write(bound_port, rec, len);
 }
 
 float epac_hal_motor_force_limit_n(void)

@@ -14,6 +14,7 @@
 #include "epac/epac_drive.h"
 #include "sil_bus.h"
 #include "sil_metrics.h"
+#include "sil_pil.h"
 #include "sil_scenario.h"
 #include "sil_world.h"
 
@@ -42,6 +43,11 @@ typedef struct {
     double master_rate_hz;         /* SetVelocity rate of the in-process master
                                       (or of the direct calls without a bus), Hz;
                                       0 = the control rate */
+    const char *param_store_path;  /* the parameter store's file (sil_port.h), or
+                                      NULL: the port has no store */
+    const sil_pil_config_t *pil;   /* the firmware target: NULL = the drive here,
+                                      through the SIL port; else the PIL image on
+                                      the emulated MCU (sil_pil.h; needs a bus) */
 } sil_run_config_t;
 
 typedef struct {
@@ -61,6 +67,13 @@ typedef struct {
     sil_bus_stats_t bus;           /* bus counters (bus runs) */
     uint64_t master_sent;          /* frames the in-process master sent */
     uint64_t master_received;      /* frames it received from the drive */
+    uint32_t store_writes;         /* records the port wrote to the store's file */
+    bool pil;                      /* the firmware ran on the emulated MCU */
+    uint64_t pil_resends;          /* TICKs sent again after a NAK */
+    uint64_t pil_bridge_drops;     /* MCU frames the host bus refused */
+    uint32_t pil_exec_instr_max;   /* most instructions in one tick (--pil-icount), else 0 */
+    double pil_exec_instr_mean;    /* their mean */
+    uint8_t pil_mcu_clock;         /* the clock the MCU came up on (f405_clk_source_t) */
 } sil_run_result_t;
 
 /** Paper defaults: firmware Tables 1-2 at 1 kHz (rate_hz = 1000), matched

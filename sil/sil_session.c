@@ -9,6 +9,49 @@
 
 const char sil_trace_header[] = "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat";
 
+static sil_status_t write_header(FILE *trace, char *err, size_t err_len)
+{
+    if (trace != NULL && fprintf(trace, "%s\n", sil_trace_header) < 0) {
+        snprintf(err, err_len, "cannot write the trace");
+        return SIL_ERR_IO;
+    }
+    return SIL_OK;
+}
+
+/* The PIL target: the MCU starts the drive with these settings (the same
+ * the local target's epac_drive_init gets) and the SIL actuator's limit
+ * (what the SIL port's epac_hal_motor_force_limit_n says). */
+static sil_status_t open_pil(sil_session_t *s, const epac_config_f32_t *fw, FILE *trace,
+                             char *err, size_t err_len)
+{
+    const epac_settings_t want = {.comp = *fw, .drive = s->rc->drive};
+    const double act_max = s->world.cfg.actuator.force_max_n;
+    const float limit = (act_max > 0.0) ? (float)act_max : INFINITY;
+    bool config = false;
+    sil_status_t st = SIL_OK;
+    if (sil_pil_open(&s->pil, s->rc->pil, &want, limit, &s->port, &config, err, err_len) != 0 ||
+        sil_pil_settings(&s->pil, &s->settings_start, err, err_len) != 0) {
+        st = config ? SIL_ERR_CONFIG : SIL_ERR_IO;
+    }
+    if (st == SIL_OK) {
+        s->on_pil = true;
+        memset(&s->status, 0, sizeof(s->status));   /* the MCU's first snapshot comes with tick 0 */
+        s->status.state = EPAC_STATE_SWITCH_ON_DISABLED;
+        s->status.store_boot.result = (epac_store_result_t)s->pil.ready[2];
+        st = write_header(trace, err, err_len);
+    }
+    if (st != SIL_OK) {
+        sil_pil_close(&s->pil);
+        s->on_pil = false;
+        sil_port_bind(NULL);
+        if (s->bus != NULL) {
+            sil_bus_close(s->bus);
+            s->bus = NULL;
+        }
+    }
+    return st;
+}
+
 sil_status_t sil_session_open(sil_session_t *s, const sil_run_config_t *rc, FILE *trace,
                               char *err, size_t err_len)
 {
@@ -25,6 +68,12 @@ sil_status_t sil_session_open(sil_session_t *s, const sil_run_config_t *rc, FILE
     (void)sil_world_init(&s->world, &rc->world, NULL);
     (void)sil_metrics_init(&s->metrics, &rc->metrics, NULL);
     s->port.world = &s->world;
+    s->port.store_path = rc->param_store_path;
+    if (rc->pil != NULL && rc->bus_spec == NULL) {
+        snprintf(err, err_len, "--pil needs a bus (the MCU takes CAN frames; --bus none "
+                 "calls the drive's API in this process)");
+        return SIL_ERR_CONFIG;
+    }
     if (rc->bus_spec != NULL) {
         if (sil_bus_open(&s->bus, rc->bus_spec, rc->bus_log_path, err, err_len) != 0) {
             return SIL_ERR_IO;
@@ -38,6 +87,9 @@ sil_status_t sil_session_open(sil_session_t *s, const sil_run_config_t *rc, FILE
     /* the firmware's period is the float nearest to the SIL's exact one */
     epac_config_f32_t fw = rc->fw;
     fw.dt_s = (float)s->dt_s;
+    if (rc->pil != NULL) {
+        return open_pil(s, &fw, trace, err, err_len);
+    }
     epac_param_id_t bad = EPAC_PARAM_NONE;
     epac_status_t st = epac_hal_init();
     if (st == EPAC_OK) {
@@ -97,6 +149,7 @@ sil_status_t sil_session_skip(sil_session_t *s, uint64_t n, char *err, size_t er
             return SIL_ERR_FAULT;
         }
         s->skipped++;
+        s->port.tick_overruns++;   /* the port reports the periods the firmware missed */
         const sil_status_t st = check_finite(s, t, err, err_len);
         if (st != SIL_OK) {
             return st;
@@ -127,11 +180,21 @@ sil_status_t sil_session_step(sil_session_t *s, double vd_ref, double vd_dot_ref
         sil_bus_set_clock(s->bus, t);
         (void)sil_bus_pump(s->bus, 0);
     }
-    (void)epac_drive_tick(&s->drive);   /* faults are in its status */
+    if (s->on_pil) {
+        epac_status_t tick_st = EPAC_OK;   /* faults are in its status */
+        if (sil_pil_tick(&s->pil, &s->port, s->bus, s->port.bus_ep, &tick_st, &s->status, err,
+                         err_len) != 0) {
+            return SIL_ERR_IO;
+        }
+    } else {
+        (void)epac_drive_tick(&s->drive);   /* faults are in its status */
+    }
     if (s->bus != NULL) {
         (void)sil_bus_pump(s->bus, 0);
     }
-    epac_drive_status(&s->drive, &s->status);
+    if (!s->on_pil) {
+        epac_drive_status(&s->drive, &s->status);
+    }
     const epac_drive_status_t *st = &s->status;
     if ((double)st->u_n != s->port.u_cmd_n) {
         s->report_mismatch++;   /* what the drive reports must be what it does */
@@ -178,12 +241,29 @@ void sil_session_close(sil_session_t *s, sil_run_result_t *res)
     (void)sil_metrics_result(&s->metrics, &res->metrics);
     res->drive = s->status;
     res->settings_start = s->settings_start;
-    epac_drive_settings(&s->drive, &res->settings_end);
+    if (s->on_pil) {
+        char err[160];
+        if (sil_pil_settings(&s->pil, &res->settings_end, err, sizeof(err)) != 0) {
+            res->settings_end = s->settings_start;   /* the link failed: what is known */
+        }
+        res->pil = true;
+        res->pil_resends = s->pil.resends;
+        res->pil_bridge_drops = s->pil.bridge_drops;
+        res->pil_exec_instr_max = s->pil.exec_instr_max;
+        res->pil_exec_instr_mean =
+            (s->pil.ticks > 0u) ? (double)s->pil.exec_instr_sum / (double)s->pil.ticks : 0.0;
+        res->pil_mcu_clock = s->pil.hello[2];
+        sil_pil_close(&s->pil);
+        s->on_pil = false;
+    } else {
+        epac_drive_settings(&s->drive, &res->settings_end);
+    }
     res->ticks = s->ticks;
     res->trace_rows = s->trace_rows;
     res->report_mismatch = s->report_mismatch;
     res->first_fault_t_s = s->first_fault_t_s;
     res->x_final_m = sil_world_state(&s->world)->x_m;
+    res->store_writes = s->port.store_writes;
     if (s->bus != NULL) {
         (void)sil_bus_pump(s->bus, 0);
         sil_bus_stats(s->bus, &res->bus);

@@ -13,6 +13,12 @@
  * drive's public API (epac_drive.h): it reads what it reports in the status
  * snapshot, and checks every tick that the force the drive reports is the
  * force the port applied.
+ *
+ * The firmware target, chosen at open (rc->pil): the drive here, whose HAL
+ * calls go to the SIL port; or the PIL image on the emulated MCU
+ * (sil_pil.h), whose HAL the host serves through the same port (the sensor
+ * sampled, the force and the power stage applied) with the frames bridged
+ * to the same bus endpoint.  Everything else in the step is the same.
  */
 #ifndef SIL_SESSION_H
 #define SIL_SESSION_H
@@ -23,6 +29,7 @@
 #include "epac/epac_drive.h"
 #include "sil_bus.h"
 #include "sil_metrics.h"
+#include "sil_pil.h"
 #include "sil_port.h"
 #include "sil_run.h"
 #include "sil_world.h"
@@ -34,7 +41,9 @@ typedef struct {
     sil_port_t port;               /* the HAL's SIL port */
     sil_metrics_t metrics;         /* tracking figures */
     sil_bus_t *bus;                /* the bus, or NULL */
-    epac_drive_t drive;            /* the firmware */
+    epac_drive_t drive;            /* the firmware (the local target) */
+    sil_pil_t pil;                 /* the PIL target's link */
+    bool on_pil;                   /* the target is the emulated MCU */
     epac_drive_status_t status;    /* the snapshot of the last step */
     epac_settings_t settings_start; /* parameters in force after init */
     FILE *trace;                   /* trace.csv, or NULL */

@@ -178,6 +178,40 @@ int sil_summary_write(FILE *f, const sil_summary_t *s)
         json_u64(f, in1, "watchdog_trips", d->drive.watchdog_trips, true);
         fprintf(f, "  },\n");
     }
+    if (r->pil) {
+        fprintf(f, "  \"pil\": {\n    \"target\": \"qemu-system-arm -M netduinoplus2\",\n");
+        fprintf(f, "    \"image\": ");
+        json_string(f, (rc->pil != NULL && rc->pil->elf != NULL) ? rc->pil->elf
+                                                                : "build/stm32f405/epac-pil.elf");
+        fprintf(f, ",\n");
+        json_u64(f, in1, "mcu_clock_source", r->pil_mcu_clock, false);
+        json_u64(f, in1, "tick_resends", r->pil_resends, false);
+        json_u64(f, in1, "frames_dropped", r->pil_bridge_drops, false);
+        json_u64(f, in1, "exec_instr_max", r->pil_exec_instr_max, false);
+        json_num(f, in1, "exec_instr_mean", r->pil_exec_instr_mean, true);
+        fprintf(f, "  },\n");
+    }
+    if (rc->param_store_path != NULL) {
+        const epac_store_report_t *b = &d->store_boot;
+        const epac_param_info_t *bad = epac_param_info(b->bad_param);
+        fprintf(f, "  \"param_store\": {\n    \"path\": ");
+        json_string(f, rc->param_store_path);
+        fprintf(f, ",\n    \"boot\": \"%s\",\n", epac_drive_store_result_str(b->result));
+        fprintf(f, "    \"boot_bad_param\": ");
+        if (bad != NULL) {
+            json_string(f, bad->name);
+        } else {
+            fprintf(f, "null");
+        }
+        fprintf(f, ",\n");
+        json_u64(f, in1, "boot_seq", b->seq, false);
+        json_u64(f, in1, "boot_count", b->count, false);
+        fprintf(f, "    \"store_bad_end\": %s,\n", d->store_bad ? "true" : "false");
+        json_u64(f, in1, "saves", d->drive.param_saves, false);
+        json_u64(f, in1, "loads", d->drive.param_loads, false);
+        json_u64(f, in1, "file_writes", r->store_writes, true);
+        fprintf(f, "  },\n");
+    }
     write_params(f, "params", &r->settings_start, rc, false);
     write_params(f, "params_end", &r->settings_end, rc, true);
     fprintf(f, "}\n");

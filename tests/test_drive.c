@@ -3,7 +3,11 @@
  * state machine, the watchdog, a table of bad frames (each rejected, counted,
  * flagged, never applied, the drive left safe), parameter access at the tick
  * boundary, version, heartbeat and telemetry timing, and the transmit
- * priorities.  Frames are built with the generated codec (epac_can.h), the
+ * priorities; the power stage (epac_hal_motor_enable) following the state,
+ * the port's status (PortStatus, the heartbeat's port alarm), and the
+ * parameter store (ParamSave, ParamLoad, the load at init: all or nothing,
+ * defaults when the record is bad, never written while enabled) against the
+ * fake's RAM store.  Frames are built with the generated codec (epac_can.h), the
  * same one the firmware uses; test_codec_conformance.py holds that codec
  * against cantools in Python.
  */
@@ -12,6 +16,7 @@
 #include <string.h>
 #include "unity.h"
 #include "epac/epac_drive.h"
+#include "epac/epac_pstore.h"
 #include "epac/epac_version.h"
 #include "epac_can.h"
 #include "drive_check.h"
@@ -52,6 +57,16 @@ void test_status_snapshot_is_what_the_drive_does(void);
 void test_direct_api_without_frames(void);
 void test_random_traffic_stays_within_the_limits(void);
 void test_heartbeat_at_once_on_every_state_change(void);
+void test_power_stage_follows_the_state(void);
+void test_power_stage_refusing_to_switch_on_faults_the_drive(void);
+void test_port_status_follows_a_heartbeat_when_it_changed(void);
+void test_port_alarm_flag(void);
+void test_port_status_query(void);
+void test_param_save_and_load_round_trip(void);
+void test_param_store_never_written_while_enabled(void);
+void test_boot_with_a_corrupt_record_keeps_the_defaults_and_says_so(void);
+void test_boot_record_is_all_or_nothing(void);
+void test_store_absent_empty_and_failing(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
@@ -960,6 +975,461 @@ void test_heartbeat_at_once_on_every_state_change(void)
     TEST_ASSERT_EQUAL_UINT8(EPAC_STATE_SWITCH_ON_DISABLED, last_heartbeat().state);
 }
 
+/* ---- the power stage ------------------------------------------------------------ */
+
+void test_power_stage_follows_the_state(void)
+{
+    /* init switched it off once, explicitly */
+    TEST_ASSERT_EQUAL_UINT32(1u, fake_hal.motor_enable_calls);
+    TEST_ASSERT_FALSE(fake_hal.motor_enabled);
+    enable_and_run();
+    TEST_ASSERT_TRUE(fake_hal.motor_enabled);
+    TEST_ASSERT_EQUAL_UINT32(2u, fake_hal.motor_enable_calls);
+    send_setvel(1.0f, 0.0f);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);   /* already: no call */
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(2u, fake_hal.motor_enable_calls);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
+    tick();
+    TEST_ASSERT_FALSE(fake_hal.motor_enabled);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.0f, fake_hal.last_cmd_n);
+    TEST_ASSERT_EQUAL_UINT32(3u, fake_hal.motor_enable_calls);
+    enable_and_run();
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_EMERGENCY_STOP_CHOICE);
+    tick();
+    TEST_ASSERT_FALSE(fake_hal.motor_enabled);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);   /* QS -> off: no call */
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(5u, fake_hal.motor_enable_calls);
+    enable_and_run();
+    ticks(150);   /* no SetVelocity: the watchdog switches it off */
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_FALSE(fake_hal.motor_enabled);
+    TEST_ASSERT_EQUAL_UINT32(7u, fake_hal.motor_enable_calls);
+}
+
+void test_power_stage_refusing_to_switch_on_faults_the_drive(void)
+{
+    fake_hal.motor_enable_status = EPAC_ERR_ACTUATOR;
+    fake_hal.velocity_m_per_s = 0.5f;
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    send_setvel(1.0f, 0.0f);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_ACTUATOR, drive.fault);
+    TEST_ASSERT_FALSE(fake_hal.motor_enabled);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.0f, fake_hal.last_cmd_n);
+    /* the Enable frame was carried out, not refused */
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.counters.rx_rejected);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FAULT_ACTUATOR, last_heartbeat().fault_code);
+    /* the direct API says so */
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_ACTUATOR, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_FALSE(fake_hal.motor_enabled);
+    tick();
+    fake_hal.motor_enable_status = EPAC_OK;
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
+    tick();
+    enable_and_run();
+    TEST_ASSERT_TRUE(fake_hal.motor_enabled);
+}
+
+/* ---- the port's status ----------------------------------------------------------- */
+
+static uint32_t heartbeats_until_next(void)
+{
+    const uint32_t hb0 = count_tx(EPAC_CMD_HEARTBEAT);
+    uint32_t n = 0u;
+    while (count_tx(EPAC_CMD_HEARTBEAT) == hb0 && n < 1000u) {
+        tick();
+        n++;
+    }
+    TEST_ASSERT_TRUE(n < 1000u);
+    return n;
+}
+
+static struct epac_can_port_status_t last_port_status(void)
+{
+    struct epac_can_port_status_t ps;
+    const epac_can_frame_t *f = last_tx(EPAC_CMD_PORT_STATUS);
+    TEST_ASSERT_NOT_NULL(f);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_CAN_PORT_STATUS_LENGTH, f->dlc);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_port_status_unpack(&ps, f->data, f->dlc));
+    return ps;
+}
+
+void test_port_status_follows_a_heartbeat_when_it_changed(void)
+{
+    ticks(350);   /* nominal: heartbeats, no PortStatus */
+    TEST_ASSERT_TRUE(count_tx(EPAC_CMD_HEARTBEAT) >= 4u);
+    TEST_ASSERT_EQUAL_UINT32(0u, count_tx(EPAC_CMD_PORT_STATUS));
+    TEST_ASSERT_TRUE(fake_hal.port_polls >= 4u);   /* polled at each heartbeat */
+    fake_hal.port.can_tec = 17u;
+    fake_hal.port.can_rec = 3u;
+    fake_hal.port.can_rx_overflow = 70000u;          /* saturates on the bus */
+    fake_hal.port.can_bus_off_count = 2u;
+    (void)heartbeats_until_next();
+    TEST_ASSERT_EQUAL_UINT32(1u, count_tx(EPAC_CMD_PORT_STATUS));
+    /* it comes right after its heartbeat (telemetry, low priority, follows) */
+    uint32_t at = fake_hal.can_tx_count - 1u;
+    while (fake_hal.can_tx[at % FAKE_HAL_CAN_TX_MAX].id != EPAC_CAN_ID(NODE, EPAC_CMD_HEARTBEAT)) {
+        at--;
+    }
+    TEST_ASSERT_EQUAL_HEX32(EPAC_CAN_ID(NODE, EPAC_CMD_PORT_STATUS),
+                            fake_hal.can_tx[(at + 1u) % FAKE_HAL_CAN_TX_MAX].id);
+    struct epac_can_port_status_t ps = last_port_status();
+    TEST_ASSERT_EQUAL_UINT8(17u, ps.can_tec);
+    TEST_ASSERT_EQUAL_UINT8(3u, ps.can_rec);
+    TEST_ASSERT_EQUAL_UINT16(65535u, ps.rx_overflow_count);
+    TEST_ASSERT_EQUAL_UINT8(2u, ps.bus_off_count);
+    TEST_ASSERT_EQUAL_UINT8(0u, ps.flag_bus_off);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_CLOCK_CRYSTAL, ps.clock_source);
+    /* unchanged: none with the next heartbeats */
+    (void)heartbeats_until_next();
+    (void)heartbeats_until_next();
+    TEST_ASSERT_EQUAL_UINT32(1u, count_tx(EPAC_CMD_PORT_STATUS));
+    fake_hal.port.tick_overruns = 70000u;
+    fake_hal.port.can_bus_off = true;
+    fake_hal.port.can_error_passive = true;
+    fake_hal.port.clock = EPAC_CLOCK_INTERNAL_PLL;
+    (void)heartbeats_until_next();
+    ps = last_port_status();
+    TEST_ASSERT_EQUAL_UINT32(2u, count_tx(EPAC_CMD_PORT_STATUS));
+    TEST_ASSERT_EQUAL_UINT16(65535u, ps.tick_overrun_count);
+    TEST_ASSERT_EQUAL_UINT8(1u, ps.flag_bus_off);
+    TEST_ASSERT_EQUAL_UINT8(1u, ps.flag_error_passive);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_CLOCK_INTERNAL_PLL, ps.clock_source);
+    epac_drive_status_t st;
+    epac_drive_status(&drive, &st);
+    TEST_ASSERT_EQUAL_UINT32(70000u, st.port.tick_overruns);
+    TEST_ASSERT_EQUAL_UINT32(2u, st.drive.port_reports);
+}
+
+void test_port_alarm_flag(void)
+{
+    ticks(5);
+    TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_port_alarm);
+    fake_hal.port.can_tec = 100u;   /* a count alone is no alarm */
+    (void)heartbeats_until_next();
+    TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_port_alarm);
+    fake_hal.port.tick_overruns = 1u;   /* something lost: once */
+    (void)heartbeats_until_next();
+    TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_port_alarm);
+    (void)heartbeats_until_next();
+    TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_port_alarm);
+    fake_hal.port.can_rx_overflow = 1u;
+    (void)heartbeats_until_next();
+    TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_port_alarm);
+    fake_hal.port.can_bus_off_count = 1u;
+    (void)heartbeats_until_next();
+    TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_port_alarm);
+    fake_hal.port.can_error_passive = true;   /* a condition: while it lasts */
+    (void)heartbeats_until_next();
+    (void)heartbeats_until_next();
+    TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_port_alarm);
+    fake_hal.port.can_error_passive = false;
+    fake_hal.port.clock = EPAC_CLOCK_INTERNAL;
+    (void)heartbeats_until_next();
+    (void)heartbeats_until_next();
+    TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_port_alarm);
+    fake_hal.port.clock = EPAC_CLOCK_CRYSTAL;
+    fake_hal.port.can_bus_off = true;
+    (void)heartbeats_until_next();
+    TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_port_alarm);
+    fake_hal.port.can_bus_off = false;
+    (void)heartbeats_until_next();
+    (void)heartbeats_until_next();
+    TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_port_alarm);
+}
+
+void test_port_status_query(void)
+{
+    tick();
+    const epac_can_frame_t q = mk(NODE, EPAC_CMD_PORT_STATUS_QUERY, 0u);
+    inject(&q);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(1u, count_tx(EPAC_CMD_PORT_STATUS));   /* nominal, on request */
+    TEST_ASSERT_EQUAL_UINT8(0u, last_port_status().can_tec);
+    fake_hal.port.can_rec = 9u;
+    inject(&q);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(9u, last_port_status().can_rec);
+    const epac_can_frame_t bad = mk(NODE, EPAC_CMD_PORT_STATUS_QUERY, 1u);
+    inject(&bad);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(2u, count_tx(EPAC_CMD_PORT_STATUS));
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_dlc);
+}
+
+/* ---- the parameter store ----------------------------------------------------------- */
+
+static void send_store_op(unsigned cmd)
+{
+    const epac_can_frame_t f = mk(NODE, cmd, 0u);
+    inject(&f);
+}
+
+static struct epac_can_param_store_response_t last_store_response(void)
+{
+    struct epac_can_param_store_response_t r;
+    const epac_can_frame_t *f = last_tx(EPAC_CMD_PARAM_STORE_RESPONSE);
+    TEST_ASSERT_NOT_NULL(f);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_param_store_response_unpack(&r, f->data, f->dlc));
+    return r;
+}
+
+static float param_value(epac_param_id_t id)
+{
+    float v = NAN;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&drive, id, &v));
+    return v;
+}
+
+/* A fresh drive on the same fake (a reboot: the store stays). */
+static void reboot(void)
+{
+    const bool present = fake_hal.store_present;
+    uint8_t keep[FAKE_HAL_STORE_MAX];
+    const size_t len = fake_hal.store_len;
+    memcpy(keep, fake_hal.store, len);
+    fake_hal_reset();
+    fake_hal.store_present = present;
+    memcpy(fake_hal.store, keep, len);
+    fake_hal.store_len = len;
+    drive_check_init(&check);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+}
+
+/* A record of the given entries in the fake's store. */
+static void store_record(const epac_pstore_entry_t *e, size_t n)
+{
+    fake_hal.store_present = true;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_encode(fake_hal.store, sizeof(fake_hal.store), 7u,
+                                                      e, n, &fake_hal.store_len));
+}
+
+void test_param_save_and_load_round_trip(void)
+{
+    fake_hal.store_present = true;
+    send_param_write(EPAC_PARAM_K, 50.0f);
+    send_param_write(EPAC_PARAM_WATCHDOG_MS, 250.0f);
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    tick();
+    struct epac_can_param_store_response_t r = last_store_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OP_SAVE, r.op);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, r.status);
+    TEST_ASSERT_EQUAL_UINT8(21u, r.count);   /* every parameter but dt and node_id */
+    TEST_ASSERT_EQUAL_UINT32(1u, r.seq);
+    TEST_ASSERT_EQUAL_UINT32(1u, fake_hal.store_writes);
+    /* the record itself: CRC-checked, k = 50, no read-only parameter */
+    uint32_t seq = 0u;
+    epac_pstore_entry_t e[EPAC_PSTORE_MAX_ENTRIES];
+    size_t n = 0u;
+    size_t used = 0u;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_decode(fake_hal.store, fake_hal.store_len, &seq, e,
+                                                      EPAC_PSTORE_MAX_ENTRIES, &n, &used));
+    TEST_ASSERT_EQUAL_UINT32(21u, (uint32_t)n);
+    bool k_found = false;
+    for (size_t i = 0; i < n; i++) {
+        TEST_ASSERT_TRUE(e[i].id != EPAC_PARAM_DT && e[i].id != EPAC_PARAM_NODE_ID);
+        if (e[i].id == EPAC_PARAM_K) {
+            k_found = e[i].value == 50.0f;
+        }
+    }
+    TEST_ASSERT_TRUE(k_found);
+    /* ParamLoad puts the stored values back */
+    send_param_write(EPAC_PARAM_K, 20.0f);
+    tick();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 20.0f, param_value(EPAC_PARAM_K));
+    send_store_op(EPAC_CMD_PARAM_LOAD);
+    tick();
+    r = last_store_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OP_LOAD, r.op);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, r.status);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 50.0f, param_value(EPAC_PARAM_K));
+    /* a second save counts the sequence on */
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(2u, last_store_response().seq);
+    /* at the next start the stored settings replace the defaults */
+    reboot();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 50.0f, param_value(EPAC_PARAM_K));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 250.0f, param_value(EPAC_PARAM_WATCHDOG_MS));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, (float)NODE, param_value(EPAC_PARAM_NODE_ID));   /* the port's */
+    tick();
+    r = last_store_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OP_BOOT, r.op);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, r.status);
+    TEST_ASSERT_EQUAL_UINT32(2u, r.seq);
+    epac_drive_status_t st;
+    epac_drive_status(&drive, &st);
+    TEST_ASSERT_EQUAL_INT(EPAC_STORE_OK, st.store_boot.result);
+    TEST_ASSERT_FALSE(st.store_bad);
+    TEST_ASSERT_EQUAL_UINT32(1u, st.drive.param_loads);
+    TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_param_store_bad);
+    /* and it drives with them */
+    enable_and_run();
+}
+
+void test_param_store_never_written_while_enabled(void)
+{
+    fake_hal.store_present = true;
+    enable_and_run();
+    send_setvel(1.0f, 0.0f);
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    tick();
+    struct epac_can_param_store_response_t r = last_store_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_REFUSED_IN_STATE, r.status);
+    TEST_ASSERT_EQUAL_UINT32(0u, fake_hal.store_writes);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    send_setvel(1.0f, 0.0f);
+    send_store_op(EPAC_CMD_PARAM_LOAD);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_REFUSED_IN_STATE, last_store_response().status);
+    (void)heartbeats_until_next();
+    TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_param_refused);
+    /* in Fault too (only SwitchOnDisabled writes) */
+    ticks(150);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_param_save(&drive, NULL));
+    TEST_ASSERT_EQUAL_UINT32(0u, fake_hal.store_writes);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, last_store_response().status);
+    TEST_ASSERT_EQUAL_UINT32(1u, fake_hal.store_writes);
+    /* a DLC other than 0 is a bad frame */
+    const epac_can_frame_t bad = mk(NODE, EPAC_CMD_PARAM_SAVE, 1u);
+    inject(&bad);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_dlc);
+    TEST_ASSERT_EQUAL_UINT32(1u, fake_hal.store_writes);
+}
+
+void test_boot_with_a_corrupt_record_keeps_the_defaults_and_says_so(void)
+{
+    const epac_pstore_entry_t e[1] = {{EPAC_PARAM_K, 50.0f}};
+    store_record(e, 1u);
+    fake_hal.store[12] ^= 0x01u;   /* one bit of the stored record */
+    reboot();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, cfg.gains.k_per_s, param_value(EPAC_PARAM_K));
+    epac_drive_status_t st;
+    epac_drive_status(&drive, &st);
+    TEST_ASSERT_EQUAL_INT(EPAC_STORE_CORRUPT, st.store_boot.result);
+    TEST_ASSERT_TRUE(st.store_bad);
+    tick();
+    struct epac_can_param_store_response_t r = last_store_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OP_BOOT, r.op);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_CORRUPT, r.status);
+    TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_param_store_bad);
+    TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_param_refused);
+    /* ParamLoad finds it damaged too; the settings in force stay */
+    send_param_write(EPAC_PARAM_K, 30.0f);
+    send_store_op(EPAC_CMD_PARAM_LOAD);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_CORRUPT, last_store_response().status);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 30.0f, param_value(EPAC_PARAM_K));
+    /* a save repairs the store and clears the flag */
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    ticks(101);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, last_store_response().status);
+    TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_param_store_bad);
+    reboot();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 30.0f, param_value(EPAC_PARAM_K));
+    /* the drive still runs on the defaults after a bad boot */
+    enable_and_run();
+}
+
+void test_boot_record_is_all_or_nothing(void)
+{
+    static const struct {
+        const char *what;
+        epac_pstore_entry_t e[2];
+        epac_param_id_t bad;
+    } cases[] = {
+        {"unstable l2 (validation)", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_L2, 2.0f}}, EPAC_PARAM_L2},
+        {"k out of range", {{EPAC_PARAM_FC, 40.0f}, {EPAC_PARAM_K, -1.0f}}, EPAC_PARAM_K},
+        {"read-only dt", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_DT, 0.002f}}, EPAC_PARAM_DT},
+        {"read-only node_id", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_NODE_ID, 9.0f}}, EPAC_PARAM_NODE_ID},
+        {"unknown id 99", {{EPAC_PARAM_K, 50.0f}, {99u, 1.0f}}, (epac_param_id_t)99},
+        {"k twice", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_K, 60.0f}}, EPAC_PARAM_K},
+        {"fs below fc (order)", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_FS, 1.0f}}, EPAC_PARAM_FS},
+        {"mode not whole", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_MODE, 0.5f}}, EPAC_PARAM_MODE},
+    };
+    for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+        store_record(cases[i].e, 2u);
+        reboot();
+        epac_drive_status_t st;
+        epac_drive_status(&drive, &st);
+        TEST_ASSERT_EQUAL_INT_MESSAGE(EPAC_STORE_INVALID, st.store_boot.result, cases[i].what);
+        TEST_ASSERT_EQUAL_INT_MESSAGE(cases[i].bad, st.store_boot.bad_param, cases[i].what);
+        TEST_ASSERT_TRUE_MESSAGE(st.store_bad, cases[i].what);
+        /* nothing of it applied, not even the good entry */
+        TEST_ASSERT_FLOAT_WITHIN_MESSAGE(0.0f, cfg.gains.k_per_s, param_value(EPAC_PARAM_K), cases[i].what);
+        TEST_ASSERT_FLOAT_WITHIN_MESSAGE(0.0f, cfg.model.fc_n, param_value(EPAC_PARAM_FC), cases[i].what);
+        TEST_ASSERT_FLOAT_WITHIN_MESSAGE(0.0f, (float)NODE, param_value(EPAC_PARAM_NODE_ID), cases[i].what);
+        tick();
+        const struct epac_can_param_store_response_t r = last_store_response();
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE(EPAC_STORE_INVALID, r.status, cases[i].what);
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE((uint8_t)cases[i].bad, r.bad_param_id, cases[i].what);
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE(2u, r.count, cases[i].what);
+    }
+}
+
+void test_store_absent_empty_and_failing(void)
+{
+    /* no store (setUp's drive): no boot report; ParamSave/Load say so */
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(0u, count_tx(EPAC_CMD_PARAM_STORE_RESPONSE));
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_NO_STORE, last_store_response().status);
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.counters.rx_rejected);   /* answered, not refused */
+    /* an empty store: reported at boot, nothing changes, no flag */
+    fake_hal.store_present = true;
+    fake_hal.store_len = 0u;
+    reboot();
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_EMPTY, last_store_response().status);
+    TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_param_store_bad);
+    send_param_write(EPAC_PARAM_K, 30.0f);
+    send_store_op(EPAC_CMD_PARAM_LOAD);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_EMPTY, last_store_response().status);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 30.0f, param_value(EPAC_PARAM_K));
+    /* the port fails to write: IoError, nothing counted as saved */
+    fake_hal.store_write_status = EPAC_ERR_INPUT;
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_IO_ERROR, last_store_response().status);
+    epac_drive_status_t st;
+    epac_drive_status(&drive, &st);
+    TEST_ASSERT_EQUAL_UINT32(0u, st.drive.param_saves);
+    /* ... or to read at boot: IoError, the defaults, the flag */
+    fake_hal.store_write_status = EPAC_OK;
+    const epac_pstore_entry_t e[1] = {{EPAC_PARAM_K, 50.0f}};
+    store_record(e, 1u);
+    reboot();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 50.0f, param_value(EPAC_PARAM_K));
+    fake_hal.store_read_status = EPAC_ERR_INPUT;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    epac_drive_status(&drive, &st);
+    TEST_ASSERT_EQUAL_INT(EPAC_STORE_IO_ERROR, st.store_boot.result);
+    TEST_ASSERT_TRUE(st.store_bad);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, cfg.gains.k_per_s, param_value(EPAC_PARAM_K));
+    /* a store that holds no record where the port says there is one */
+    fake_hal.store_read_status = EPAC_OK;
+    memset(fake_hal.store, 0xFF, 64u);
+    fake_hal.store_len = 64u;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    epac_drive_status(&drive, &st);
+    TEST_ASSERT_EQUAL_INT(EPAC_STORE_CORRUPT, st.store_boot.result);
+    TEST_ASSERT_TRUE(st.store_bad);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -994,5 +1464,15 @@ int main(void)
     RUN_TEST(test_direct_api_without_frames);
     RUN_TEST(test_random_traffic_stays_within_the_limits);
     RUN_TEST(test_heartbeat_at_once_on_every_state_change);
+    RUN_TEST(test_power_stage_follows_the_state);
+    RUN_TEST(test_power_stage_refusing_to_switch_on_faults_the_drive);
+    RUN_TEST(test_port_status_follows_a_heartbeat_when_it_changed);
+    RUN_TEST(test_port_alarm_flag);
+    RUN_TEST(test_port_status_query);
+    RUN_TEST(test_param_save_and_load_round_trip);
+    RUN_TEST(test_param_store_never_written_while_enabled);
+    RUN_TEST(test_boot_with_a_corrupt_record_keeps_the_defaults_and_says_so);
+    RUN_TEST(test_boot_record_is_all_or_nothing);
+    RUN_TEST(test_store_absent_empty_and_failing);
     return UNITY_END();
 }

@@ -1,7 +1,8 @@
 /*
  * test_pil_link.c - the PIL link (hal/pil/epac_pil_link.c): CRC check value,
- * framing, TICK and REPLY round trips bit for bit, refusal of bad lengths
- * and fields, and the receiver's resynchronisation after noise, a corrupted
+ * framing, TICK and REPLY round trips bit for bit, the status snapshot's
+ * every field, refusal of bad lengths and fields, the header rules of every
+ * type, and the receiver's resynchronisation after noise, a corrupted
  * frame and a frame cut short.
  */
 #include "unity.h"
@@ -20,6 +21,8 @@ void test_reply_roundtrip(void);
 void test_bad_payloads_refused(void);
 void test_receiver_resyncs(void);
 void test_receiver_every_bit_flip(void);
+void test_status_roundtrip(void);
+void test_new_headers(void);
 
 static epac_pil_rx_t rx;
 
@@ -197,6 +200,134 @@ void test_receiver_every_bit_flip(void)
     TEST_ASSERT_EQUAL_UINT32(0u, accepted_bad);
 }
 
+void test_status_roundtrip(void)
+{
+    epac_drive_status_t st;
+    memset(&st, 0, sizeof(st));
+    st.state = EPAC_STATE_FAULT;
+    st.fault = EPAC_FAULT_OVERSPEED;
+    st.saturated = true;
+    st.store_bad = true;
+    st.tick_count = 0x01020304u;
+    st.v_m_per_s = -1.5f;
+    st.vd_m_per_s = 2.25f;
+    st.vd_dot_m_per_s2 = -100.0f;
+    st.u_n = 1006.0625f;
+    st.vhat_m_per_s = 1.0e-7f;
+    st.zhat_m = -3.0e-6f;
+    st.alpha_hat = 0.6843f;
+    st.e_o_m_per_s = NAN;   /* carried as bits */
+    uint32_t *counters[] = {
+        &st.drive.watchdog_trips, &st.drive.param_writes, &st.drive.telemetry_samples,
+        &st.drive.heartbeats, &st.drive.param_saves, &st.drive.param_loads,
+        &st.drive.port_reports, &st.rx.rx_frames, &st.rx.rx_accepted, &st.rx.rx_rejected,
+        &st.rx.rx_ignored, &st.rx.rx_error_frames, &st.rx.rej_dlc, &st.rx.rej_unknown,
+        &st.rx.rej_not_finite, &st.rx.rej_range, &st.rx.rej_state, &st.tx_pushed, &st.tx_sent,
+        &st.tx_overflow, &st.app.ticks, &st.app.sensor_faults, &st.app.actuator_faults,
+        &st.app.comp_faults, &st.app.overspeed, &st.app.exec_us_max, &st.comp.steps,
+        &st.comp.input_rejects, &st.comp.saturations, &st.comp.diverged, &st.adapt_frozen,
+        &st.port.can_bus_off_count, &st.port.can_rx_overflow, &st.port.tick_overruns,
+        &st.store_boot.seq,
+    };
+    const size_t n_counters = sizeof(counters) / sizeof(counters[0]);
+    for (size_t i = 0; i < n_counters; i++) {
+        *counters[i] = 0xA0000000u + (uint32_t)i * 0x00010203u;   /* each its own value */
+    }
+    st.port.can_tec = 200u;
+    st.port.can_rec = 7u;
+    st.port.can_error_passive = true;
+    st.port.can_bus_off = false;
+    st.port.clock = EPAC_CLOCK_INTERNAL;
+    st.store_boot.result = EPAC_STORE_INVALID;
+    st.store_boot.count = 21u;
+    st.store_boot.bad_param = EPAC_PARAM_L2;
+    uint8_t p[EPAC_PIL_MAX_PAYLOAD];
+    TEST_ASSERT_EQUAL_UINT32(EPAC_PIL_STATUS_BYTES, (uint32_t)epac_pil_put_status(p, &st));
+    epac_drive_status_t back;
+    TEST_ASSERT_TRUE(epac_pil_get_status(p, EPAC_PIL_STATUS_BYTES, &back));
+    TEST_ASSERT_EQUAL_INT(st.state, back.state);
+    TEST_ASSERT_EQUAL_INT(st.fault, back.fault);
+    TEST_ASSERT_TRUE(back.saturated && back.store_bad);
+    TEST_ASSERT_EQUAL_UINT32(st.tick_count, back.tick_count);
+    TEST_ASSERT_EQUAL_MEMORY(&st.v_m_per_s, &back.v_m_per_s, sizeof(float));
+    TEST_ASSERT_EQUAL_MEMORY(&st.vd_m_per_s, &back.vd_m_per_s, sizeof(float));
+    TEST_ASSERT_EQUAL_MEMORY(&st.vd_dot_m_per_s2, &back.vd_dot_m_per_s2, sizeof(float));
+    TEST_ASSERT_EQUAL_MEMORY(&st.u_n, &back.u_n, sizeof(float));
+    TEST_ASSERT_EQUAL_MEMORY(&st.vhat_m_per_s, &back.vhat_m_per_s, sizeof(float));
+    TEST_ASSERT_EQUAL_MEMORY(&st.zhat_m, &back.zhat_m, sizeof(float));
+    TEST_ASSERT_EQUAL_MEMORY(&st.alpha_hat, &back.alpha_hat, sizeof(float));
+    TEST_ASSERT_EQUAL_MEMORY(&st.e_o_m_per_s, &back.e_o_m_per_s, sizeof(float));
+    /* every counter lands in its own field */
+    const epac_drive_status_t *bp = &back;
+    for (size_t i = 0; i < n_counters; i++) {
+        const size_t off = (size_t)((const uint8_t *)counters[i] - (const uint8_t *)&st);
+        uint32_t v = 0u;
+        memcpy(&v, (const uint8_t *)bp + off, sizeof(v));
+        TEST_ASSERT_EQUAL_HEX32(*counters[i], v);
+    }
+    TEST_ASSERT_EQUAL_UINT8(200u, back.port.can_tec);
+    TEST_ASSERT_EQUAL_UINT8(7u, back.port.can_rec);
+    TEST_ASSERT_TRUE(back.port.can_error_passive);
+    TEST_ASSERT_FALSE(back.port.can_bus_off);
+    TEST_ASSERT_EQUAL_INT(EPAC_CLOCK_INTERNAL, back.port.clock);
+    TEST_ASSERT_EQUAL_INT(EPAC_STORE_INVALID, back.store_boot.result);
+    TEST_ASSERT_EQUAL_UINT8(21u, back.store_boot.count);
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_L2, back.store_boot.bad_param);
+    /* refusals: length, a state / fault / clock / store result that is none */
+    TEST_ASSERT_FALSE(epac_pil_get_status(p, EPAC_PIL_STATUS_BYTES - 1u, &back));
+    p[0] = 4u;
+    TEST_ASSERT_FALSE(epac_pil_get_status(p, EPAC_PIL_STATUS_BYTES, &back));
+    p[0] = 3u;
+    p[1] = 7u;
+    TEST_ASSERT_FALSE(epac_pil_get_status(p, EPAC_PIL_STATUS_BYTES, &back));
+    p[1] = 6u;
+    p[EPAC_PIL_STATUS_BYTES - 12u] = 3u;   /* clock */
+    TEST_ASSERT_FALSE(epac_pil_get_status(p, EPAC_PIL_STATUS_BYTES, &back));
+    p[EPAC_PIL_STATUS_BYTES - 12u] = 2u;
+    p[EPAC_PIL_STATUS_BYTES - 8u] = 7u;    /* store result */
+    TEST_ASSERT_FALSE(epac_pil_get_status(p, EPAC_PIL_STATUS_BYTES, &back));
+    p[EPAC_PIL_STATUS_BYTES - 8u] = 5u;
+    TEST_ASSERT_TRUE(epac_pil_get_status(p, EPAC_PIL_STATUS_BYTES, &back));
+}
+
+/* A frame of type with len payload bytes: is it received? */
+static bool received(uint8_t type, size_t len)
+{
+    uint8_t pl[EPAC_PIL_MAX_PAYLOAD];
+    memset(pl, 0x5A, sizeof(pl));
+    uint8_t frame[EPAC_PIL_MAX_FRAME];
+    const size_t fn = epac_pil_frame(frame, type, pl, len);
+    epac_pil_rx_init(&rx);
+    uint8_t t = 0u;
+    uint8_t got[EPAC_PIL_MAX_PAYLOAD];
+    size_t n = 0u;
+    return feed(frame, fn, &t, got, &n) == 1u && t == type && n == len;
+}
+
+void test_new_headers(void)
+{
+    TEST_ASSERT_TRUE(received(EPAC_PIL_STATUS, 4u + EPAC_PIL_STATUS_BYTES));
+    TEST_ASSERT_FALSE(received(EPAC_PIL_STATUS, 3u + EPAC_PIL_STATUS_BYTES));
+    TEST_ASSERT_TRUE(received(EPAC_PIL_SETUP, 4u + 16u + 8u * 23u));
+    TEST_ASSERT_TRUE(received(EPAC_PIL_SETUP, 4u + 16u));
+    TEST_ASSERT_FALSE(received(EPAC_PIL_SETUP, 4u + 17u));
+    TEST_ASSERT_FALSE(received(EPAC_PIL_SETUP, 3u));
+    TEST_ASSERT_TRUE(received(EPAC_PIL_STORE, 1u));
+    TEST_ASSERT_TRUE(received(EPAC_PIL_STORE, 1u + 37u));   /* a damaged record as it is */
+    TEST_ASSERT_FALSE(received(EPAC_PIL_STORE, 0u));
+    TEST_ASSERT_TRUE(received(EPAC_PIL_READY, 4u));
+    TEST_ASSERT_FALSE(received(EPAC_PIL_READY, 5u));
+    TEST_ASSERT_TRUE(received(EPAC_PIL_STORE_WRITE, 16u + 8u * 21u));
+    TEST_ASSERT_FALSE(received(EPAC_PIL_STORE_WRITE, 20u));
+    TEST_ASSERT_TRUE(received(EPAC_PIL_STORE_ACK, 1u));
+    TEST_ASSERT_FALSE(received(EPAC_PIL_STORE_ACK, 0u));
+    TEST_ASSERT_TRUE(received(EPAC_PIL_SETTINGS_QUERY, 0u));
+    TEST_ASSERT_FALSE(received(EPAC_PIL_SETTINGS_QUERY, 1u));
+    TEST_ASSERT_TRUE(received(EPAC_PIL_SETTINGS, 16u + 8u * 23u));
+    TEST_ASSERT_FALSE(received(EPAC_PIL_SETTINGS, 15u));
+    TEST_ASSERT_FALSE(received(0x55u, 0u));   /* no such type */
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -206,5 +337,7 @@ int main(void)
     RUN_TEST(test_bad_payloads_refused);
     RUN_TEST(test_receiver_resyncs);
     RUN_TEST(test_receiver_every_bit_flip);
+    RUN_TEST(test_status_roundtrip);
+    RUN_TEST(test_new_headers);
     return UNITY_END();
 }

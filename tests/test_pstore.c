@@ -3,8 +3,8 @@
  * the CRC against its check value and a bitwise reference, encode/decode
  * round trips, the exact byte layout, every rejection (erased, magic, format,
  * count, truncation, CRC, reserved bits, non-finite), every single-bit flip
- * detected, and the append-and-scan rule of a sector (newest valid record,
- * damaged tail, full area).
+ * detected, the record-at-a-time access, and the append rule of a sector
+ * (the last record is the one a port reads, valid or damaged).
  */
 #include "unity.h"
 
@@ -27,8 +27,9 @@ void test_truncated_and_crc(void);
 void test_every_bit_flip_detected(void);
 void test_encode_refuses(void);
 void test_decode_cap(void);
-void test_scan_newest_wins(void);
-void test_scan_damaged_tail_and_full(void);
+void test_locate_last(void);
+void test_locate_last_damaged(void);
+void test_entry_at_a_time(void);
 
 static uint8_t area[1024];
 static const epac_pstore_entry_t three[3] = {
@@ -214,43 +215,90 @@ static size_t append(size_t off, uint32_t seq, const epac_pstore_entry_t *e, siz
     return off + len;
 }
 
-void test_scan_newest_wins(void)
+void test_locate_last(void)
 {
-    epac_pstore_entry_t out[8];
-    uint32_t seq = 0u;
-    size_t n = 0u;
-    size_t free_off = 1u;
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_EMPTY, epac_pstore_find_latest(area, sizeof(area), &seq, out, 8u, &n, &free_off));
-    TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)free_off);
+    size_t off = 1u;
+    size_t len = 1u;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_EMPTY, epac_pstore_locate_last(area, sizeof(area), &off, &len));
+    TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)len);
     const epac_pstore_entry_t a = { 2u, 110.0f };
     const epac_pstore_entry_t b = { 2u, 120.0f };
-    size_t off = append(0u, 5u, &a, 1u);
-    off = append(off, 6u, &b, 1u);
-    off = append(off, 3u, three, 3u);      /* an older number later on does not win */
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_find_latest(area, sizeof(area), &seq, out, 8u, &n, &free_off));
-    TEST_ASSERT_EQUAL_UINT32(6u, seq);
-    TEST_ASSERT_EQUAL_UINT32(1u, (uint32_t)n);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 120.0f, out[0].value);
-    TEST_ASSERT_EQUAL_UINT32((uint32_t)off, (uint32_t)free_off);
+    const size_t o1 = append(0u, 5u, &a, 1u);
+    const size_t o2 = append(o1, 6u, &b, 1u);
+    const size_t o3 = append(o2, 3u, three, 3u);   /* the last one, whatever its number */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_locate_last(area, sizeof(area), &off, &len));
+    TEST_ASSERT_EQUAL_UINT32((uint32_t)o2, (uint32_t)off);
+    TEST_ASSERT_EQUAL_UINT32((uint32_t)(o3 - o2), (uint32_t)len);
+    /* an area that ends exactly after the records */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_locate_last(area, o3, &off, &len));
+    TEST_ASSERT_EQUAL_UINT32((uint32_t)o2, (uint32_t)off);
 }
 
-void test_scan_damaged_tail_and_full(void)
+void test_locate_last_damaged(void)
 {
-    epac_pstore_entry_t out[8];
+    size_t off = 0u;
+    size_t len = 0u;
+    const epac_pstore_entry_t a = { 2u, 110.0f };
+    const size_t o1 = append(0u, 1u, &a, 1u);
+    const size_t o2 = append(o1, 2u, three, 3u);
+    area[o2 - 2u] ^= 0x10u;                /* the newest record is torn: its CRC */
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, epac_pstore_locate_last(area, sizeof(area), &off, &len));
+    TEST_ASSERT_EQUAL_UINT32((uint32_t)o1, (uint32_t)off);   /* not the older good one */
+    TEST_ASSERT_EQUAL_UINT32((uint32_t)(o2 - o1), (uint32_t)len);
+    /* a damaged count: to the end of the area */
+    area[o1 + 6u] = 0xFFu;
+    area[o1 + 7u] = 0x7Fu;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, epac_pstore_locate_last(area, sizeof(area), &off, &len));
+    TEST_ASSERT_EQUAL_UINT32((uint32_t)(sizeof(area) - o1), (uint32_t)len);
+    /* a header cut short by the end of the area */
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, epac_pstore_locate_last(area, o1 + 6u, &off, &len));
+    TEST_ASSERT_EQUAL_UINT32(6u, (uint32_t)len);
+    /* garbage at the start */
+    area[0] = 0x00u;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, epac_pstore_locate_last(area, sizeof(area), &off, &len));
+    TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)off);
+}
+
+void test_entry_at_a_time(void)
+{
+    /* put_entry + seal gives the bytes encode gives */
+    uint8_t buf[64];
+    memset(buf, 0xEE, sizeof(buf));
+    for (size_t i = 0; i < 3u; i++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_put_entry(buf, sizeof(buf), i, &three[i]));
+    }
+    size_t len = 0u;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_seal(buf, sizeof(buf), 9u, 3u, &len));
+    size_t len2 = 0u;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_encode(area, sizeof(area), 9u, three, 3u, &len2));
+    TEST_ASSERT_EQUAL_UINT32((uint32_t)len2, (uint32_t)len);
+    TEST_ASSERT_EQUAL_HEX8_ARRAY(area, buf, len);
+    /* check + get_entry read it back */
     uint32_t seq = 0u;
     size_t n = 0u;
-    size_t free_off = 0u;
-    const epac_pstore_entry_t a = { 2u, 110.0f };
-    const size_t off = append(0u, 1u, &a, 1u);
-    const size_t off2 = append(off, 2u, three, 3u);
-    area[off2 - 2u] ^= 0x10u;              /* the newest record is torn */
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_find_latest(area, sizeof(area), &seq, out, 8u, &n, &free_off));
-    TEST_ASSERT_EQUAL_UINT32(1u, seq);     /* falls back to the older good one */
-    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 110.0f, out[0].value);
-    TEST_ASSERT_EQUAL_UINT32((uint32_t)sizeof(area), (uint32_t)free_off);   /* erase first */
-    /* an area that ends exactly after a record is full */
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_find_latest(area, off, &seq, out, 8u, &n, &free_off));
-    TEST_ASSERT_EQUAL_UINT32((uint32_t)off, (uint32_t)free_off);
+    size_t used = 0u;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_check(buf, len, &seq, &n, &used));
+    TEST_ASSERT_EQUAL_UINT32(9u, seq);
+    TEST_ASSERT_EQUAL_UINT32(3u, (uint32_t)n);
+    TEST_ASSERT_EQUAL_UINT32((uint32_t)len, (uint32_t)used);
+    epac_pstore_entry_t e;
+    epac_pstore_get_entry(buf, 2u, &e);
+    TEST_ASSERT_EQUAL_UINT16(32u, e.id);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 250.0f, e.value);
+    /* refusals: no room, too many, a non-finite value */
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_pstore_put_entry(buf, 23u, 1u, &three[0]));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_pstore_put_entry(area, sizeof(area),
+                                                                EPAC_PSTORE_MAX_ENTRIES, &three[0]));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_pstore_seal(buf, 39u, 1u, 3u, &len));
+    TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)len);
+    const epac_pstore_entry_t bad = { 2u, NAN };
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_put_entry(buf, sizeof(buf), 1u, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_pstore_seal(buf, sizeof(buf), 1u, 3u, &len));
+    /* check: the rejections decode has */
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_EMPTY, epac_pstore_check(buf, 3u, &seq, &n, &used));
+    buf[0] ^= 1u;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, epac_pstore_check(buf, sizeof(buf), &seq, &n, &used));
+    TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)used);
 }
 
 int main(void)
@@ -265,7 +313,8 @@ int main(void)
     RUN_TEST(test_every_bit_flip_detected);
     RUN_TEST(test_encode_refuses);
     RUN_TEST(test_decode_cap);
-    RUN_TEST(test_scan_newest_wins);
-    RUN_TEST(test_scan_damaged_tail_and_full);
+    RUN_TEST(test_locate_last);
+    RUN_TEST(test_locate_last_damaged);
+    RUN_TEST(test_entry_at_a_time);
     return UNITY_END();
 }

@@ -34,6 +34,20 @@ const char *epac_drive_fault_str(epac_fault_t f)
     return "?";
 }
 
+const char *epac_drive_store_result_str(epac_store_result_t r)
+{
+    switch (r) {
+    case EPAC_STORE_OK:               return "Ok";
+    case EPAC_STORE_REFUSED_IN_STATE: return "RefusedInState";
+    case EPAC_STORE_NO_STORE:         return "NoStore";
+    case EPAC_STORE_EMPTY:            return "Empty";
+    case EPAC_STORE_CORRUPT:          return "Corrupt";
+    case EPAC_STORE_INVALID:          return "Invalid";
+    case EPAC_STORE_IO_ERROR:         return "IoError";
+    }
+    return "?";
+}
+
 /* Control ticks per telemetry sample: the nearest whole number, >= 1.
  * Validation keeps telemetry_hz in {0} or [0.01 Hz, 1/dt] and dt in
  * [1e-5, 0.1] s, so the count is at most 1e7 and fits. */
@@ -65,18 +79,53 @@ epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
     d->telemetry_decim = telemetry_decimation(&d->dcfg, d->app.cfg.dt_s);
     epac_protocol_init(&d->proto);
     epac_txq_init(&d->txq);
+    d->port_reported.clock = EPAC_CLOCK_CRYSTAL;   /* the nominal status */
+    d->port = d->port_reported;
+    (void)epac_hal_motor_enable(false);   /* a known state: off until Enable */
+
+    /* the stored settings replace the defaults, all or nothing */
+    (void)epac_drive_param_load(d, &d->store_boot);
+    if (d->store_boot.result != EPAC_STORE_NO_STORE) {
+        epac_protocol_queue_store_response(d, EPAC_STORE_OP_BOOT, &d->store_boot);
+    }
+    return EPAC_OK;
+}
+
+/* Put settings s (validated) in force while disabled: the compensator is
+ * rebuilt (estimates reset, as at every Enable) unless only drive settings
+ * changed, which apply at once. */
+static epac_status_t put_in_force(epac_drive_t *d, const epac_settings_t *s, bool comp_changed,
+                                  epac_param_id_t *bad_param)
+{
+    if (comp_changed) {
+        const epac_status_t st = epac_app_init(&d->app, &s->comp, bad_param);
+        if (st != EPAC_OK) {
+            return st;
+        }
+    }
+    d->dcfg = s->drive;
+    d->telemetry_decim = telemetry_decimation(&d->dcfg, d->app.cfg.dt_s);
     return EPAC_OK;
 }
 
 /* The one place the state changes: the application follows it, so that
  * state == OPERATION_ENABLED exactly when the application drives. */
-static void set_state(epac_drive_t *d, epac_drive_state_t s)
+/* The one place the state changes: the application and the power stage
+ * follow it, so that state == OPERATION_ENABLED exactly when the
+ * application drives.  Entering: the estimator is reset (0 N until the
+ * first control output) and the stage switched on; leaving: 0 N first,
+ * then the stage off.  Returns false when the stage refused to switch on
+ * (the caller then faults the drive). */
+static bool set_state(epac_drive_t *d, epac_drive_state_t s)
 {
+    const bool was_enabled = d->state == EPAC_STATE_OPERATION_ENABLED;
+    const bool enabled = s == EPAC_STATE_OPERATION_ENABLED;
     if (s != d->state) {
         d->state_changed = true;   /* reported by a heartbeat in this tick */
     }
     d->state = s;
-    epac_app_enable(&d->app, s == EPAC_STATE_OPERATION_ENABLED);   /* 0 N at once otherwise */
+    epac_app_enable(&d->app, enabled);   /* 0 N at once otherwise */
+    return enabled == was_enabled || epac_hal_motor_enable(enabled) == EPAC_OK || !enabled;
 }
 
 static void enter_fault(epac_drive_t *d, epac_fault_t fault)
@@ -85,7 +134,7 @@ static void enter_fault(epac_drive_t *d, epac_fault_t fault)
         return;   /* the first cause stays */
     }
     d->fault = fault;
-    set_state(d, EPAC_STATE_FAULT);
+    (void)set_state(d, EPAC_STATE_FAULT);
 }
 
 epac_status_t epac_drive_command(epac_drive_t *d, epac_drive_cmd_t cmd)
@@ -101,21 +150,24 @@ epac_status_t epac_drive_command(epac_drive_t *d, epac_drive_cmd_t cmd)
         }
         d->last_setvel_us = epac_hal_time_us();   /* the watchdog starts now */
         d->sensor_fault_run = 0u;
-        set_state(d, EPAC_STATE_OPERATION_ENABLED);
+        if (!set_state(d, EPAC_STATE_OPERATION_ENABLED)) {
+            enter_fault(d, EPAC_FAULT_ACTUATOR);   /* and the stage off again */
+            return EPAC_ERR_ACTUATOR;
+        }
         return EPAC_OK;
     case EPAC_DRIVE_CMD_DISABLE:
         if (d->state == EPAC_STATE_OPERATION_ENABLED) {
-            set_state(d, EPAC_STATE_SWITCH_ON_DISABLED);
+            (void)set_state(d, EPAC_STATE_SWITCH_ON_DISABLED);
         }
         return (d->state == EPAC_STATE_SWITCH_ON_DISABLED) ? EPAC_OK : EPAC_ERR_STATE;
     case EPAC_DRIVE_CMD_CLEAR_FAULT:
         if (d->state == EPAC_STATE_FAULT || d->state == EPAC_STATE_QUICK_STOP_ACTIVE) {
             d->fault = EPAC_FAULT_NONE;
-            set_state(d, EPAC_STATE_SWITCH_ON_DISABLED);
+            (void)set_state(d, EPAC_STATE_SWITCH_ON_DISABLED);
         }
         return (d->state == EPAC_STATE_SWITCH_ON_DISABLED) ? EPAC_OK : EPAC_ERR_STATE;
     case EPAC_DRIVE_CMD_EMERGENCY_STOP:
-        set_state(d, EPAC_STATE_QUICK_STOP_ACTIVE);   /* latched until ClearFault */
+        (void)set_state(d, EPAC_STATE_QUICK_STOP_ACTIVE);   /* latched until ClearFault */
         return EPAC_OK;
     }
     return EPAC_ERR_RANGE;
@@ -177,18 +229,115 @@ epac_status_t epac_drive_param_write(epac_drive_t *d, epac_param_id_t id, float 
     if (st != EPAC_OK) {
         return st;
     }
-    if ((info->flags & EPAC_PF_DRIVE) == 0u) {
-        /* disabled, so the rebuild is safe: it applies at once, and an Enable
-         * that follows in the same tick enables the new compensator */
-        st = epac_app_init(&d->app, &s->comp, bad_param);
-        if (st != EPAC_OK) {
-            enter_fault(d, EPAC_FAULT_CONFIG);   /* validated above: unreachable */
-            return st;
-        }
+    /* disabled, so the rebuild is safe: it applies at once, and an Enable
+     * that follows in the same tick enables the new compensator */
+    st = put_in_force(d, s, (info->flags & EPAC_PF_DRIVE) == 0u, bad_param);
+    if (st != EPAC_OK) {
+        enter_fault(d, EPAC_FAULT_CONFIG);   /* validated above: unreachable */
+        return st;
     }
-    d->dcfg = s->drive;
-    d->telemetry_decim = telemetry_decimation(&d->dcfg, d->app.cfg.dt_s);
     d->counters.param_writes++;
+    return EPAC_OK;
+}
+
+/* ---- the parameter store --------------------------------------------------------- */
+
+static void report(epac_store_report_t *rep, epac_store_result_t result, size_t count,
+                   epac_param_id_t bad, uint32_t seq)
+{
+    if (rep != NULL) {
+        rep->result = result;
+        rep->count = (uint8_t)((count > 255u) ? 255u : count);
+        rep->bad_param = bad;
+        rep->seq = seq;
+    }
+}
+
+/* A HAL store status -> the report's result. */
+static epac_store_result_t store_result(epac_status_t st)
+{
+    switch (st) {
+    case EPAC_OK:              return EPAC_STORE_OK;
+    case EPAC_ERR_STATE:       return EPAC_STORE_REFUSED_IN_STATE;
+    case EPAC_ERR_UNSUPPORTED: return EPAC_STORE_NO_STORE;
+    case EPAC_ERR_EMPTY:       return EPAC_STORE_EMPTY;
+    default:                   return EPAC_STORE_IO_ERROR;
+    }
+}
+
+epac_status_t epac_drive_param_save(epac_drive_t *d, epac_store_report_t *rep)
+{
+    EPAC_ASSERT(d != NULL);
+    if (d->state != EPAC_STATE_SWITCH_ON_DISABLED) {
+        report(rep, EPAC_STORE_REFUSED_IN_STATE, 0u, EPAC_PARAM_NONE, 0u);
+        return EPAC_ERR_STATE;
+    }
+    epac_drive_settings(d, &d->scratch);
+    const uint32_t seq = d->store_seq + 1u;
+    size_t len = 0u;
+    size_t count = 0u;
+    epac_status_t st = epac_param_record_write(&d->scratch, true, seq, d->record,
+                                               sizeof(d->record), &len, &count);
+    if (st == EPAC_OK) {
+        st = epac_hal_param_store_write(d->record, len);
+    }
+    if (st != EPAC_OK) {
+        report(rep, store_result(st), count, EPAC_PARAM_NONE, seq);
+        return st;
+    }
+    d->store_seq = seq;
+    d->store_bad = false;   /* the store now holds the settings in force */
+    d->counters.param_saves++;
+    report(rep, EPAC_STORE_OK, count, EPAC_PARAM_NONE, seq);
+    return EPAC_OK;
+}
+
+epac_status_t epac_drive_param_load(epac_drive_t *d, epac_store_report_t *rep)
+{
+    EPAC_ASSERT(d != NULL);
+    if (d->state != EPAC_STATE_SWITCH_ON_DISABLED) {
+        report(rep, EPAC_STORE_REFUSED_IN_STATE, 0u, EPAC_PARAM_NONE, 0u);
+        return EPAC_ERR_STATE;
+    }
+    size_t len = 0u;
+    epac_status_t st = epac_hal_param_store_read(d->record, sizeof(d->record), &len);
+    if (st == EPAC_OK && len > sizeof(d->record)) {
+        st = EPAC_ERR_INPUT;   /* a port that overstates what it read */
+    }
+    if (st != EPAC_OK) {
+        const epac_store_result_t r = store_result(st);
+        if (r == EPAC_STORE_IO_ERROR) {
+            d->store_bad = true;
+        }
+        report(rep, r, 0u, EPAC_PARAM_NONE, 0u);
+        return st;
+    }
+    /* the same checks as a parameter write, on a copy */
+    epac_drive_settings(d, &d->scratch);
+    uint32_t seq = 0u;
+    size_t count = 0u;
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    st = epac_param_record_apply_entries(&d->scratch, d->record, len, false, &seq, &count, &bad);
+    if (st == EPAC_OK) {
+        st = epac_settings_validate(&d->scratch, &bad);   /* all or nothing */
+    }
+    if (st == EPAC_OK) {
+        st = put_in_force(d, &d->scratch, true, &bad);
+    }
+    if (st != EPAC_OK) {
+        /* a port that hands over no record where it said there is one, or a
+         * damaged one, is a corrupt store; a record whose values the checks
+         * refuse is an invalid one */
+        const bool corrupt = st == EPAC_ERR_INPUT || st == EPAC_ERR_EMPTY;
+        d->store_bad = true;
+        report(rep, corrupt ? EPAC_STORE_CORRUPT : EPAC_STORE_INVALID, count,
+               corrupt ? EPAC_PARAM_NONE : bad, seq);
+        return st;
+    }
+    d->store_seq = seq;
+    d->store_bad = false;
+    d->counters.param_loads++;
+    report(rep, EPAC_STORE_OK, count, EPAC_PARAM_NONE, seq);
     return EPAC_OK;
 }
 
@@ -216,6 +365,9 @@ void epac_drive_status(const epac_drive_t *d, epac_drive_status_t *st)
     st->app = d->app.counters;
     st->comp = d->app.comp.counters;
     st->adapt_frozen = d->app.comp.adapt.frozen_count;
+    st->port = d->port;
+    st->store_boot = d->store_boot;
+    st->store_bad = d->store_bad;
 }
 
 void epac_drive_sample(const epac_drive_t *d, epac_drive_sample_t *s)
@@ -255,6 +407,30 @@ static void check_tick(epac_drive_t *d, epac_status_t st, uint32_t frozen_before
     }
 }
 
+static bool port_status_equal(const epac_port_status_t *a, const epac_port_status_t *b)
+{
+    return a->can_tec == b->can_tec && a->can_rec == b->can_rec &&
+           a->can_error_passive == b->can_error_passive && a->can_bus_off == b->can_bus_off &&
+           a->can_bus_off_count == b->can_bus_off_count &&
+           a->can_rx_overflow == b->can_rx_overflow && a->tick_overruns == b->tick_overruns &&
+           a->clock == b->clock;
+}
+
+/* Poll the port; raise the heartbeat's port alarm when it is in trouble now
+ * (bus-off, error passive, a fallback clock) or lost something since the
+ * last report (bus-off entries, received frames, control periods). */
+static void poll_port(epac_drive_t *d)
+{
+    epac_port_status_t *p = &d->port;
+    epac_hal_port_status(p);
+    const epac_port_status_t *r = &d->port_reported;
+    if (p->can_bus_off || p->can_error_passive || p->clock != EPAC_CLOCK_CRYSTAL ||
+        p->can_bus_off_count != r->can_bus_off_count ||
+        p->can_rx_overflow != r->can_rx_overflow || p->tick_overruns != r->tick_overruns) {
+        d->proto.hb_flags |= EPAC_HBF_PORT_ALARM;
+    }
+}
+
 epac_status_t epac_drive_tick(epac_drive_t *d)
 {
     EPAC_ASSERT(d != NULL);
@@ -289,14 +465,19 @@ epac_status_t epac_drive_tick(epac_drive_t *d)
         (uint32_t)(d->now_us - d->last_heartbeat_us) >= d->dcfg.heartbeat_ms * 1000u;
     /* samples on ticks 0, decim, 2 decim, ...: in step with the drive's t = 0 */
     if (telemetry) {
-        epac_drive_sample_t s;
-        epac_drive_sample(d, &s);
         d->counters.telemetry_samples++;
-        epac_protocol_queue_telemetry(d, &s);
+        epac_protocol_queue_telemetry(d);
     }
     if (heartbeat) {
+        poll_port(d);
         d->counters.heartbeats++;
         epac_protocol_queue_heartbeat(d);
+        if (!port_status_equal(&d->port, &d->port_reported)) {
+            /* the PortStatus follows its heartbeat when anything changed */
+            d->port_reported = d->port;
+            d->counters.port_reports++;
+            epac_protocol_queue_port_status(d, &d->port);
+        }
         d->heartbeat_sent = true;
         d->state_changed = false;
         d->last_heartbeat_us = d->now_us;

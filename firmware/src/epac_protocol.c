@@ -108,6 +108,9 @@ static rx_result_t rx_command(epac_drive_t *d, const epac_can_frame_t *f)
         return RX_UNKNOWN;   /* no such command */
     }
     const epac_status_t st = epac_drive_command(d, (epac_drive_cmd_t)msg.command);
+    if (st == EPAC_ERR_ACTUATOR) {
+        return RX_OK;   /* carried out: the power stage refused, the drive faulted */
+    }
     return (st == EPAC_ERR_RANGE) ? RX_UNKNOWN : rx_result(st);
 }
 
@@ -158,6 +161,50 @@ static rx_result_t rx_param_write(epac_drive_t *d, const epac_can_frame_t *f)
     return (st == EPAC_OK) ? RX_OK : (isfinite(msg.value) ? RX_RANGE : RX_NOT_FINITE);
 }
 
+void epac_protocol_queue_store_response(epac_drive_t *d, int op, const epac_store_report_t *rep)
+{
+    EPAC_ASSERT(d != NULL && rep != NULL);
+    struct epac_can_param_store_response_t msg;
+    (void)epac_can_param_store_response_init(&msg);
+    msg.op = (uint8_t)op;
+    msg.status = (uint8_t)rep->result;
+    msg.count = rep->count;
+    msg.bad_param_id = (uint8_t)rep->bad_param;
+    msg.seq = rep->seq;
+    epac_can_frame_t f = frame_for(d, EPAC_CMD_PARAM_STORE_RESPONSE,
+                                   EPAC_CAN_PARAM_STORE_RESPONSE_LENGTH);
+    (void)epac_can_param_store_response_pack(f.data, &msg, sizeof(f.data));
+    push(d, EPAC_TXQ_HIGH, &f);
+    if (rep->result != EPAC_STORE_OK) {
+        d->proto.hb_flags |= EPAC_HBF_PARAM_REFUSED;
+    }
+}
+
+/* ParamSave / ParamLoad: the drive does it (or refuses), the answer says
+ * how it went.  Only a refusal in this state counts as a refused frame; a
+ * store that is missing, empty or damaged is an answer, not a bad frame. */
+static rx_result_t rx_param_store(epac_drive_t *d, const epac_can_frame_t *f, bool save)
+{
+    if (f->dlc != 0u) {
+        return RX_DLC;
+    }
+    epac_store_report_t *rep = &d->store_last;   /* in the instance: off the tick's stack */
+    const epac_status_t st = save ? epac_drive_param_save(d, rep) : epac_drive_param_load(d, rep);
+    epac_protocol_queue_store_response(d, save ? EPAC_STORE_OP_SAVE : EPAC_STORE_OP_LOAD, rep);
+    return (st == EPAC_ERR_STATE && rep->result == EPAC_STORE_REFUSED_IN_STATE) ? RX_STATE : RX_OK;
+}
+
+static rx_result_t rx_port_status_query(epac_drive_t *d, const epac_can_frame_t *f)
+{
+    if (f->dlc != EPAC_CAN_PORT_STATUS_QUERY_LENGTH) {
+        return RX_DLC;
+    }
+    epac_port_status_t ps;
+    epac_hal_port_status(&ps);
+    epac_protocol_queue_port_status(d, &ps);
+    return RX_OK;
+}
+
 static rx_result_t rx_frame(epac_drive_t *d, const epac_can_frame_t *f, unsigned cmd,
                             bool broadcast)
 {
@@ -181,6 +228,9 @@ static rx_result_t rx_frame(epac_drive_t *d, const epac_can_frame_t *f, unsigned
         }
         send_version(d);
         return RX_OK;
+    case EPAC_CMD_PARAM_SAVE:   return rx_param_store(d, f, true);
+    case EPAC_CMD_PARAM_LOAD:   return rx_param_store(d, f, false);
+    case EPAC_CMD_PORT_STATUS_QUERY: return rx_port_status_query(d, f);
     default:
         /* our own transmit ids (an id clash on the bus) and unused cmd ids */
         return RX_UNKNOWN;
@@ -228,9 +278,12 @@ static float clampf(float v, float lo, float hi)
     return (v < lo) ? lo : ((v > hi) ? hi : v);
 }
 
-void epac_protocol_queue_telemetry(epac_drive_t *d, const epac_drive_sample_t *st)
+void epac_protocol_queue_telemetry(epac_drive_t *d)
 {
-    EPAC_ASSERT(d != NULL && st != NULL);
+    EPAC_ASSERT(d != NULL);
+    epac_drive_sample_t sample;
+    epac_drive_sample(d, &sample);
+    const epac_drive_sample_t *st = &sample;
     const uint8_t seq = d->proto.telemetry_seq++;
 
     struct epac_can_telemetry_a_t a;
@@ -284,6 +337,8 @@ void epac_protocol_queue_heartbeat(epac_drive_t *d)
     hb.flag_adapt_frozen = (fl & EPAC_HBF_ADAPT_FROZEN) ? 1u : 0u;
     hb.flag_watchdog_on = (d->dcfg.watchdog_ms > 0u) ? 1u : 0u;
     hb.flag_param_refused = (fl & EPAC_HBF_PARAM_REFUSED) ? 1u : 0u;
+    hb.flag_port_alarm = (fl & EPAC_HBF_PORT_ALARM) ? 1u : 0u;
+    hb.flag_param_store_bad = d->store_bad ? 1u : 0u;
     hb.counter = d->proto.hb_counter++;
     /* the counters as they are now, after this tick's other frames */
     hb.rx_error_count = saturate_u16(d->proto.counters.rx_rejected);
@@ -292,4 +347,27 @@ void epac_protocol_queue_heartbeat(epac_drive_t *d)
     (void)epac_can_heartbeat_pack(f.data, &hb, sizeof(f.data));
     push(d, EPAC_TXQ_HIGH, &f);
     d->proto.hb_flags = 0u;
+}
+
+static uint8_t saturate_u8(uint32_t v)
+{
+    return (uint8_t)((v > 0xFFu) ? 0xFFu : v);
+}
+
+void epac_protocol_queue_port_status(epac_drive_t *d, const epac_port_status_t *ps)
+{
+    EPAC_ASSERT(d != NULL && ps != NULL);
+    struct epac_can_port_status_t msg;
+    (void)epac_can_port_status_init(&msg);
+    msg.can_tec = ps->can_tec;
+    msg.can_rec = ps->can_rec;
+    msg.bus_off_count = saturate_u8(ps->can_bus_off_count);
+    msg.clock_source = (uint8_t)ps->clock;
+    msg.flag_error_passive = ps->can_error_passive ? 1u : 0u;
+    msg.flag_bus_off = ps->can_bus_off ? 1u : 0u;
+    msg.rx_overflow_count = saturate_u16(ps->can_rx_overflow);
+    msg.tick_overrun_count = saturate_u16(ps->tick_overruns);
+    epac_can_frame_t f = frame_for(d, EPAC_CMD_PORT_STATUS, EPAC_CAN_PORT_STATUS_LENGTH);
+    (void)epac_can_port_status_pack(f.data, &msg, sizeof(f.data));
+    push(d, EPAC_TXQ_HIGH, &f);
 }

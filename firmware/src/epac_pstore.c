@@ -62,6 +62,53 @@ size_t epac_pstore_record_size(size_t n)
     return HEADER_BYTES + ENTRY_BYTES * n + CRC_BYTES;
 }
 
+epac_status_t epac_pstore_put_entry(uint8_t *buf, size_t cap, size_t i,
+                                    const epac_pstore_entry_t *e)
+{
+    EPAC_ASSERT(buf != NULL && e != NULL);
+    if (i >= EPAC_PSTORE_MAX_ENTRIES || cap < epac_pstore_record_size(i + 1u)) {
+        return EPAC_ERR_RANGE;
+    }
+    uint8_t *p = &buf[HEADER_BYTES + ENTRY_BYTES * i];
+    uint32_t bits;
+    memcpy(&bits, &e->value, sizeof(bits));
+    put_u16(&p[0], e->id);
+    put_u16(&p[2], 0u);
+    put_u32(&p[4], bits);
+    return EPAC_OK;
+}
+
+/* The value of entry i as stored. */
+static float entry_value(const uint8_t *rec, size_t i)
+{
+    const uint32_t bits = get_u32(&rec[HEADER_BYTES + ENTRY_BYTES * i + 4u]);
+    float v;
+    memcpy(&v, &bits, sizeof(v));
+    return v;
+}
+
+epac_status_t epac_pstore_seal(uint8_t *buf, size_t cap, uint32_t seq, size_t n, size_t *len)
+{
+    EPAC_ASSERT(buf != NULL && len != NULL);
+    *len = 0u;
+    if (n > EPAC_PSTORE_MAX_ENTRIES || cap < epac_pstore_record_size(n)) {
+        return EPAC_ERR_RANGE;
+    }
+    for (size_t i = 0; i < n; i++) {
+        if (!isfinite(entry_value(buf, i))) {
+            return EPAC_ERR_NOT_FINITE;
+        }
+    }
+    put_u32(&buf[0], EPAC_PSTORE_MAGIC);
+    put_u16(&buf[4], (uint16_t)EPAC_PSTORE_FORMAT);
+    put_u16(&buf[6], (uint16_t)n);
+    put_u32(&buf[8], seq);
+    const size_t body = HEADER_BYTES + ENTRY_BYTES * n;
+    put_u32(&buf[body], epac_crc32(0u, buf, body));
+    *len = body + CRC_BYTES;
+    return EPAC_OK;
+}
+
 epac_status_t epac_pstore_encode(uint8_t *buf, size_t cap, uint32_t seq,
                                  const epac_pstore_entry_t *entries, size_t n,
                                  size_t *len)
@@ -72,34 +119,15 @@ epac_status_t epac_pstore_encode(uint8_t *buf, size_t cap, uint32_t seq,
         return EPAC_ERR_RANGE;
     }
     for (size_t i = 0; i < n; i++) {
-        if (!isfinite(entries[i].value)) {
-            return EPAC_ERR_NOT_FINITE;
-        }
+        (void)epac_pstore_put_entry(buf, cap, i, &entries[i]);   /* fits: checked above */
     }
-    put_u32(&buf[0], EPAC_PSTORE_MAGIC);
-    put_u16(&buf[4], (uint16_t)EPAC_PSTORE_FORMAT);
-    put_u16(&buf[6], (uint16_t)n);
-    put_u32(&buf[8], seq);
-    for (size_t i = 0; i < n; i++) {
-        uint8_t *p = &buf[HEADER_BYTES + ENTRY_BYTES * i];
-        uint32_t bits;
-        memcpy(&bits, &entries[i].value, sizeof(bits));
-        put_u16(&p[0], entries[i].id);
-        put_u16(&p[2], 0u);
-        put_u32(&p[4], bits);
-    }
-    const size_t body = HEADER_BYTES + ENTRY_BYTES * n;
-    put_u32(&buf[body], epac_crc32(0u, buf, body));
-    *len = body + CRC_BYTES;
-    return EPAC_OK;
+    return epac_pstore_seal(buf, cap, seq, n, len);
 }
 
-epac_status_t epac_pstore_decode(const uint8_t *buf, size_t len, uint32_t *seq,
-                                 epac_pstore_entry_t *entries, size_t cap,
-                                 size_t *n, size_t *used)
+epac_status_t epac_pstore_check(const uint8_t *buf, size_t len, uint32_t *seq, size_t *n,
+                                size_t *used)
 {
-    EPAC_ASSERT(buf != NULL && seq != NULL && n != NULL && used != NULL &&
-                (entries != NULL || cap == 0u));
+    EPAC_ASSERT(buf != NULL && seq != NULL && n != NULL && used != NULL);
     *n = 0u;
     *used = 0u;
     if (len < 4u || get_u32(buf) == 0xFFFFFFFFu) {
@@ -119,69 +147,73 @@ epac_status_t epac_pstore_decode(const uint8_t *buf, size_t len, uint32_t *seq,
         return EPAC_ERR_INPUT;
     }
     for (size_t i = 0; i < count; i++) {
-        const uint8_t *p = &buf[HEADER_BYTES + ENTRY_BYTES * i];
-        const uint32_t bits = get_u32(&p[4]);
-        float v;
-        memcpy(&v, &bits, sizeof(v));
-        if (get_u16(&p[2]) != 0u || !isfinite(v)) {
+        if (get_u16(&buf[HEADER_BYTES + ENTRY_BYTES * i + 2u]) != 0u ||
+            !isfinite(entry_value(buf, i))) {
             return EPAC_ERR_INPUT;
         }
     }
     *seq = get_u32(&buf[8]);
+    *n = count;
     *used = size;
+    return EPAC_OK;
+}
+
+void epac_pstore_get_entry(const uint8_t *rec, size_t i, epac_pstore_entry_t *e)
+{
+    EPAC_ASSERT(rec != NULL && e != NULL && i < EPAC_PSTORE_MAX_ENTRIES);
+    e->id = get_u16(&rec[HEADER_BYTES + ENTRY_BYTES * i]);
+    e->value = entry_value(rec, i);
+}
+
+epac_status_t epac_pstore_decode(const uint8_t *buf, size_t len, uint32_t *seq,
+                                 epac_pstore_entry_t *entries, size_t cap,
+                                 size_t *n, size_t *used)
+{
+    EPAC_ASSERT(buf != NULL && seq != NULL && n != NULL && used != NULL &&
+                (entries != NULL || cap == 0u));
+    size_t count = 0u;
+    const epac_status_t st = epac_pstore_check(buf, len, seq, &count, used);
+    *n = 0u;
+    if (st != EPAC_OK) {
+        return st;
+    }
     if (count > cap) {
         return EPAC_ERR_RANGE;
     }
     for (size_t i = 0; i < count; i++) {
-        const uint8_t *p = &buf[HEADER_BYTES + ENTRY_BYTES * i];
-        const uint32_t bits = get_u32(&p[4]);
-        entries[i].id = get_u16(&p[0]);
-        memcpy(&entries[i].value, &bits, sizeof(entries[i].value));
+        epac_pstore_get_entry(buf, i, &entries[i]);
     }
     *n = count;
     return EPAC_OK;
 }
 
-epac_status_t epac_pstore_find_latest(const uint8_t *area, size_t area_len,
-                                      uint32_t *seq, epac_pstore_entry_t *entries,
-                                      size_t cap, size_t *n, size_t *free_off)
+epac_status_t epac_pstore_locate_last(const uint8_t *area, size_t area_len, size_t *off,
+                                      size_t *len)
 {
-    EPAC_ASSERT(area != NULL && seq != NULL && n != NULL && free_off != NULL);
-    epac_status_t best = EPAC_ERR_EMPTY;
-    *n = 0u;
-    size_t off = 0u;
-    for (;;) {
-        uint32_t s = 0u;
-        size_t cnt = 0u;
+    EPAC_ASSERT(area != NULL && off != NULL && len != NULL);
+    epac_status_t last = EPAC_ERR_EMPTY;
+    *off = 0u;
+    *len = 0u;
+    size_t at = 0u;
+    while (at < area_len) {
+        uint32_t seq = 0u;
+        size_t n = 0u;
         size_t used = 0u;
-        epac_pstore_entry_t *dst = entries;
-        size_t dst_cap = cap;
-        /* decode into the output only when this record would win; a record
-         * with a lower sequence number is still checked (into no buffer) */
-        const epac_status_t st = epac_pstore_decode(&area[off], area_len - off, &s,
-                                                    NULL, 0u, &cnt, &used);
+        const epac_status_t st = epac_pstore_check(&area[at], area_len - at, &seq, &n, &used);
         if (st == EPAC_ERR_EMPTY) {
-            *free_off = off;
-            return best;
+            break;
         }
-        if (st == EPAC_ERR_INPUT) {
-            *free_off = area_len;     /* damaged: append nothing after it */
-            return best;
+        *off = at;
+        if (st != EPAC_OK) {
+            /* damaged: as long as its header claims, if that fits, else to the end */
+            const size_t claimed = (area_len - at >= 8u)
+                ? epac_pstore_record_size((size_t)get_u16(&area[at + 6u])) : area_len - at;
+            *len = (claimed <= area_len - at) ? claimed : area_len - at;
+            return EPAC_ERR_INPUT;
         }
-        if (best != EPAC_OK || s > *seq) {
-            size_t got = 0u;
-            const epac_status_t st2 = epac_pstore_decode(&area[off], area_len - off, &s,
-                                                         dst, dst_cap, &got, &used);
-            if (st2 == EPAC_OK) {
-                *seq = s;
-                *n = got;
-                best = EPAC_OK;
-            }
-        }
-        off += used;
-        if (off >= area_len) {
-            *free_off = area_len;
-            return best;
-        }
+        *len = used;
+        last = EPAC_OK;
+        at += used;
     }
+    return last;
 }

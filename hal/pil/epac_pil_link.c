@@ -172,9 +172,209 @@ bool epac_pil_get_reply(const uint8_t *p, size_t len, epac_pil_reply_t *r)
     return true;
 }
 
+/* ---- the status snapshot: a cursor over the payload ------------------------------------ */
+typedef struct {
+    uint8_t *w;
+    const uint8_t *r;
+    size_t off;
+} cursor_t;
+
+static void w8(cursor_t *c, uint32_t v)
+{
+    c->w[c->off++] = (uint8_t)v;
+}
+static void w32(cursor_t *c, uint32_t v)
+{
+    put32(&c->w[c->off], v);
+    c->off += 4u;
+}
+static void wf(cursor_t *c, float f)
+{
+    putf(&c->w[c->off], f);
+    c->off += 4u;
+}
+static uint8_t r8(cursor_t *c)
+{
+    return c->r[c->off++];
+}
+static uint32_t r32(cursor_t *c)
+{
+    const uint32_t v = get32(&c->r[c->off]);
+    c->off += 4u;
+    return v;
+}
+static float rf(cursor_t *c)
+{
+    const float f = getf(&c->r[c->off]);
+    c->off += 4u;
+    return f;
+}
+
+size_t epac_pil_put_status(uint8_t *p, const epac_drive_status_t *st)
+{
+    cursor_t c = {.w = p, .r = NULL, .off = 0u};
+    w8(&c, (uint32_t)st->state);
+    w8(&c, (uint32_t)st->fault);
+    w8(&c, st->saturated ? 1u : 0u);
+    w8(&c, st->store_bad ? 1u : 0u);
+    w32(&c, st->tick_count);
+    wf(&c, st->v_m_per_s);
+    wf(&c, st->vd_m_per_s);
+    wf(&c, st->vd_dot_m_per_s2);
+    wf(&c, st->u_n);
+    wf(&c, st->vhat_m_per_s);
+    wf(&c, st->zhat_m);
+    wf(&c, st->alpha_hat);
+    wf(&c, st->e_o_m_per_s);
+    const epac_drive_counters_t *dc = &st->drive;
+    w32(&c, dc->watchdog_trips);
+    w32(&c, dc->param_writes);
+    w32(&c, dc->telemetry_samples);
+    w32(&c, dc->heartbeats);
+    w32(&c, dc->param_saves);
+    w32(&c, dc->param_loads);
+    w32(&c, dc->port_reports);
+    const epac_proto_counters_t *rx = &st->rx;
+    w32(&c, rx->rx_frames);
+    w32(&c, rx->rx_accepted);
+    w32(&c, rx->rx_rejected);
+    w32(&c, rx->rx_ignored);
+    w32(&c, rx->rx_error_frames);
+    w32(&c, rx->rej_dlc);
+    w32(&c, rx->rej_unknown);
+    w32(&c, rx->rej_not_finite);
+    w32(&c, rx->rej_range);
+    w32(&c, rx->rej_state);
+    w32(&c, st->tx_pushed);
+    w32(&c, st->tx_sent);
+    w32(&c, st->tx_overflow);
+    const epac_app_counters_t *a = &st->app;
+    w32(&c, a->ticks);
+    w32(&c, a->sensor_faults);
+    w32(&c, a->actuator_faults);
+    w32(&c, a->comp_faults);
+    w32(&c, a->overspeed);
+    w32(&c, a->exec_us_max);
+    const epac_comp_counters_t *k = &st->comp;
+    w32(&c, k->steps);
+    w32(&c, k->input_rejects);
+    w32(&c, k->saturations);
+    w32(&c, k->diverged);
+    w32(&c, st->adapt_frozen);
+    const epac_port_status_t *ps = &st->port;
+    w8(&c, ps->can_tec);
+    w8(&c, ps->can_rec);
+    w8(&c, ps->can_error_passive ? 1u : 0u);
+    w8(&c, ps->can_bus_off ? 1u : 0u);
+    w32(&c, ps->can_bus_off_count);
+    w32(&c, ps->can_rx_overflow);
+    w32(&c, ps->tick_overruns);
+    w8(&c, (uint32_t)ps->clock);
+    w8(&c, 0u);
+    w8(&c, 0u);
+    w8(&c, 0u);
+    const epac_store_report_t *sb = &st->store_boot;
+    w8(&c, (uint32_t)sb->result);
+    w8(&c, sb->count);
+    w8(&c, (uint32_t)sb->bad_param & 0xFFu);
+    w8(&c, 0u);
+    w32(&c, sb->seq);
+    return c.off;
+}
+
+bool epac_pil_get_status(const uint8_t *p, size_t len, epac_drive_status_t *st)
+{
+    if (len != EPAC_PIL_STATUS_BYTES) {
+        return false;
+    }
+    memset(st, 0, sizeof(*st));
+    cursor_t c = {.w = NULL, .r = p, .off = 0u};
+    const uint8_t state = r8(&c);
+    const uint8_t fault = r8(&c);
+    st->saturated = r8(&c) != 0u;
+    st->store_bad = r8(&c) != 0u;
+    if (state > (uint8_t)EPAC_STATE_FAULT || fault > (uint8_t)EPAC_FAULT_OVERSPEED) {
+        return false;
+    }
+    st->state = (epac_drive_state_t)state;
+    st->fault = (epac_fault_t)fault;
+    st->tick_count = r32(&c);
+    st->v_m_per_s = rf(&c);
+    st->vd_m_per_s = rf(&c);
+    st->vd_dot_m_per_s2 = rf(&c);
+    st->u_n = rf(&c);
+    st->vhat_m_per_s = rf(&c);
+    st->zhat_m = rf(&c);
+    st->alpha_hat = rf(&c);
+    st->e_o_m_per_s = rf(&c);
+    epac_drive_counters_t *dc = &st->drive;
+    dc->watchdog_trips = r32(&c);
+    dc->param_writes = r32(&c);
+    dc->telemetry_samples = r32(&c);
+    dc->heartbeats = r32(&c);
+    dc->param_saves = r32(&c);
+    dc->param_loads = r32(&c);
+    dc->port_reports = r32(&c);
+    epac_proto_counters_t *rx = &st->rx;
+    rx->rx_frames = r32(&c);
+    rx->rx_accepted = r32(&c);
+    rx->rx_rejected = r32(&c);
+    rx->rx_ignored = r32(&c);
+    rx->rx_error_frames = r32(&c);
+    rx->rej_dlc = r32(&c);
+    rx->rej_unknown = r32(&c);
+    rx->rej_not_finite = r32(&c);
+    rx->rej_range = r32(&c);
+    rx->rej_state = r32(&c);
+    st->tx_pushed = r32(&c);
+    st->tx_sent = r32(&c);
+    st->tx_overflow = r32(&c);
+    epac_app_counters_t *a = &st->app;
+    a->ticks = r32(&c);
+    a->sensor_faults = r32(&c);
+    a->actuator_faults = r32(&c);
+    a->comp_faults = r32(&c);
+    a->overspeed = r32(&c);
+    a->exec_us_max = r32(&c);
+    epac_comp_counters_t *k = &st->comp;
+    k->steps = r32(&c);
+    k->input_rejects = r32(&c);
+    k->saturations = r32(&c);
+    k->diverged = r32(&c);
+    st->adapt_frozen = r32(&c);
+    epac_port_status_t *ps = &st->port;
+    ps->can_tec = r8(&c);
+    ps->can_rec = r8(&c);
+    ps->can_error_passive = r8(&c) != 0u;
+    ps->can_bus_off = r8(&c) != 0u;
+    ps->can_bus_off_count = r32(&c);
+    ps->can_rx_overflow = r32(&c);
+    ps->tick_overruns = r32(&c);
+    const uint8_t clock = r8(&c);
+    c.off += 3u;
+    epac_store_report_t *sb = &st->store_boot;
+    const uint8_t result = r8(&c);
+    sb->count = r8(&c);
+    sb->bad_param = (epac_param_id_t)r8(&c);
+    c.off += 1u;
+    sb->seq = r32(&c);
+    if (clock > (uint8_t)EPAC_CLOCK_INTERNAL || result > (uint8_t)EPAC_STORE_IO_ERROR) {
+        return false;
+    }
+    ps->clock = (epac_clock_source_t)clock;
+    sb->result = (epac_store_result_t)result;
+    return c.off == EPAC_PIL_STATUS_BYTES;
+}
+
 void epac_pil_rx_init(epac_pil_rx_t *rx)
 {
     memset(rx, 0, sizeof(*rx));
+}
+
+/* The length of a parameter record: 16 + 8 n bytes. */
+static bool record_len_ok(size_t n)
+{
+    return n >= EPAC_PIL_RECORD_MIN && (n - EPAC_PIL_RECORD_MIN) % 8u == 0u;
 }
 
 /* A header worth waiting for: a known type with a length its payload can
@@ -194,6 +394,14 @@ static bool header_ok(uint8_t type, size_t n)
     case EPAC_PIL_INJECT: return n == 1u;
     case EPAC_PIL_FAULT:  return n == 10u;
     case EPAC_PIL_NAK:    return n == 5u;
+    case EPAC_PIL_STORE:  return n >= 1u;   /* a stored record as it is, damaged or not */
+    case EPAC_PIL_SETUP:  return n >= 4u && record_len_ok(n - 4u);
+    case EPAC_PIL_READY:  return n == 4u;
+    case EPAC_PIL_STATUS: return n == 4u + EPAC_PIL_STATUS_BYTES;
+    case EPAC_PIL_STORE_WRITE: return record_len_ok(n);
+    case EPAC_PIL_STORE_ACK:   return n == 1u;
+    case EPAC_PIL_SETTINGS_QUERY: return n == 0u;
+    case EPAC_PIL_SETTINGS:    return record_len_ok(n);
     default:              return false;
     }
 }

@@ -12,24 +12,47 @@
  * or a bad CRC drops the frame, counts it and hunts for the next 0xA5; the MCU answers NAK so the host can resend (the sequence number
  * tells a repeat from a new tick).
  *
+ * Sequence: the MCU sends HELLO after reset; the host may send STORE (the
+ * parameter store the MCU's port then holds), then SETUP (the settings the
+ * drive starts from, the port's force limit); the MCU initialises the drive
+ * exactly as a board does (defaults, then the store) and answers READY.
+ * Then one TICK -> STATUS + REPLY per control period.  When the drive saves
+ * its parameters inside a tick, the MCU sends STORE_WRITE and waits for
+ * STORE_ACK before it goes on (the host keeps the store: a file).
+ *
  * Payloads (all little-endian; f32 = IEEE 754 bits; CAN frame = id u32,
- * dlc u8, flags u8, data 8 bytes: 14 bytes):
- *   HELLO  M->H  proto u8, drive init status u8, clock source u8, reserved u8
+ * dlc u8, flags u8, data 8 bytes: 14 bytes; record = a parameter record of
+ * epac/epac_pstore.h):
+ *   HELLO  M->H  proto u8, reserved u8, clock source u8, reserved u8
+ *   STORE  H->M  state u8 (0: the port has no store, 1: it has, 2: it has
+ *                but cannot read it), the stored record's bytes as they
+ *                are (none: an empty store)
+ *   SETUP  H->M  force limit f32 [N] (+Inf: none), record of the settings
+ *                (every parameter, dt and node_id included)
+ *   READY  M->H  status u8 (epac_status_t of the settings or the drive's
+ *                init), bad parameter id u8, boot store result u8
+ *                (epac_store_result_t), reserved u8
  *   TICK   H->M  seq u32, time_us u32, enc_kind u8 (0 velocity, 1 count),
  *                enc_status u8 (0 ok, else the sensor fails this period),
  *                enc_value u32 (f32 m/s, or the encoder count), n_rx u8,
  *                n_rx CAN frames
+ *   STATUS M->H  seq u32, the drive's status snapshot after the tick
+ *                (epac_pil_put_status: EPAC_PIL_STATUS_BYTES)
  *   REPLY  M->H  seq u32, tick status u8, drive state u8, fault u8,
  *                amp_enable u8, u f32 [N] (the force commanded),
  *                v f32 [m/s] (as the drive read it), zhat f32 [m],
  *                vhat f32 [m/s], alpha_hat f32, exec_instr u32 (0 if not
  *                measured), n_tx u8, n_tx CAN frames
+ *   STORE_WRITE M->H  record: the drive's ParamSave, to be stored
+ *   STORE_ACK   H->M  status u8 (epac_status_t of the host's write)
+ *   SETTINGS_QUERY H->M  (empty)
+ *   SETTINGS    M->H  record of the settings in force (every parameter)
  *   QUIT   H->M  (empty) the MCU ends the emulation
  *   INJECT H->M  kind u8 (1 stack overflow, 2 bus fault, 3 assert): a fault
  *                for the fault-handler tests
  *   FAULT  M->H  kind u8 (0 fault, 1 assert), ipsr u32, u f32 (the force
  *                the port holds after the handler), amp_enable u8
- *   NAK    M->H  reason u8 (1 CRC, 2 type/length), last good seq u32
+ *   NAK    M->H  reason u8 (1 CRC, 2 type/length/state), last good seq u32
  */
 #ifndef EPAC_PIL_LINK_H
 #define EPAC_PIL_LINK_H
@@ -37,14 +60,17 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include "epac/epac_drive.h"
 #include "epac_hal.h"
 
 #define EPAC_PIL_SOF 0xA5u
-#define EPAC_PIL_PROTO 1u
+#define EPAC_PIL_PROTO 2u
 #define EPAC_PIL_MAX_PAYLOAD 255u
 #define EPAC_PIL_MAX_FRAME (3u + EPAC_PIL_MAX_PAYLOAD + 2u)
 #define EPAC_PIL_MAX_CAN 8u      /**< CAN frames per TICK / REPLY */
 #define EPAC_PIL_CAN_BYTES 14u
+#define EPAC_PIL_STATUS_BYTES 192u /**< a status snapshot on the link */
+#define EPAC_PIL_RECORD_MIN 16u  /**< the smallest parameter record (no entries) */
 
 typedef enum {
     EPAC_PIL_HELLO = 0x80,
@@ -54,6 +80,14 @@ typedef enum {
     EPAC_PIL_INJECT = 0x03,
     EPAC_PIL_FAULT = 0x83,
     EPAC_PIL_NAK = 0x8F,
+    EPAC_PIL_STORE = 0x04,
+    EPAC_PIL_SETUP = 0x05,
+    EPAC_PIL_READY = 0x84,
+    EPAC_PIL_STATUS = 0x85,
+    EPAC_PIL_STORE_WRITE = 0x86,
+    EPAC_PIL_STORE_ACK = 0x06,
+    EPAC_PIL_SETTINGS_QUERY = 0x07,
+    EPAC_PIL_SETTINGS = 0x87,
 } epac_pil_type_t;
 
 typedef struct {
@@ -96,6 +130,12 @@ size_t epac_pil_put_tick(uint8_t *p, const epac_pil_tick_t *t);
 bool epac_pil_get_tick(const uint8_t *p, size_t len, epac_pil_tick_t *t);
 size_t epac_pil_put_reply(uint8_t *p, const epac_pil_reply_t *r);
 bool epac_pil_get_reply(const uint8_t *p, size_t len, epac_pil_reply_t *r);
+
+/** The drive's status snapshot, every field (EPAC_PIL_STATUS_BYTES bytes;
+ *  floats bit for bit).  get: false on a wrong length or a state, fault,
+ *  clock or store result that is no such value. */
+size_t epac_pil_put_status(uint8_t *p, const epac_drive_status_t *st);
+bool epac_pil_get_status(const uint8_t *p, size_t len, epac_drive_status_t *st);
 
 /** Byte-wise frame receiver (resynchronising). */
 typedef struct {

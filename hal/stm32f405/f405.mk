@@ -4,7 +4,7 @@
 TEST_EXTRA_test_f405_encoder := hal/stm32f405/f405_encoder.c
 TEST_EXTRA_test_f405_dac := hal/stm32f405/f405_dac.c
 TEST_EXTRA_test_f405_can := hal/stm32f405/f405_can_util.c
-TEST_EXTRA_test_pil_link := hal/pil/epac_pil_link.c
+# (test_pil_link: the link is part of libsil, the PIL host side)
 
 # ---- the board image: make image -> build/stm32f405/epac.{elf,hex,bin,map} ----
 ARM_OBJCOPY ?= arm-none-eabi-objcopy
@@ -88,8 +88,10 @@ $(BUILD)/host/bin/pil_replay: $(BUILD)/host/tests/tools/pil_replay.o $(BUILD)/ho
 $(BUILD)/host/tests/tools/pil_replay.o: tests/tools/pil_replay.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) $(INC_FW) -MMD -MP -c $< -o $@
-test-pil: $(F405_OUT)/epac-pil.elf $(BUILD)/host/bin/pil_replay
+# the link and the MCU against the host twin; then epac-sil --pil against the host SIL
+test-pil: $(F405_OUT)/epac-pil.elf $(BUILD)/host/bin/pil_replay $(BUILD)/bin/epac-sil $(VENV_STAMP)
 	@cd tests/qemu && python3 pil_test.py ../../$(F405_OUT)/epac-pil.elf ../../$(BUILD)/host/bin/pil_replay
+	@$(VENV)/bin/python tests/qemu/pil_vs_sil.py $(BUILD)/bin/epac-sil
 .PHONY: test-pil
 
 # ---- make test-stm32: everything about the port that needs no hardware ----

@@ -79,10 +79,12 @@ epac_status_t f405_flash_param_append(const uint8_t *rec, uint32_t len)
         return EPAC_ERR_RANGE;
     }
     const uint8_t *area = (const uint8_t *)(uintptr_t)F405_PARAM_BASE;
-    uint32_t seq = 0u;
-    size_t n = 0u;
-    size_t free_off = 0u;
-    (void)epac_pstore_find_latest(area, F405_PARAM_SIZE, &seq, NULL, 0u, &n, &free_off);
+    size_t last_off = 0u;
+    size_t last_len = 0u;
+    /* after the last record; a damaged one (a torn write) means erase first */
+    const epac_status_t last = epac_pstore_locate_last(area, F405_PARAM_SIZE, &last_off, &last_len);
+    size_t free_off = (last == EPAC_OK) ? last_off + last_len
+                                        : ((last == EPAC_ERR_EMPTY) ? 0u : F405_PARAM_SIZE);
     bool erase = free_off + len > F405_PARAM_SIZE || !is_erased(&area[free_off], len);
     if (erase) {
         free_off = 0u;

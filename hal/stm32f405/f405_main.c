@@ -4,9 +4,17 @@
  *
  * The tick interrupt: acknowledge, read the CAN error state, run the drive
  * tick (which reads the encoder, runs the compensator, writes the DAC,
- * exchanges frames), set the amplifier enable from the drive state, count an
- * overrun when the next period already began, and only then feed the IWDG:
- * a tick that hangs or keeps overrunning resets the MCU within ~20 ms.
+ * switches the amplifier enable as it enters or leaves OperationEnabled,
+ * exchanges frames), count an overrun when the next period already began,
+ * and only then feed the IWDG: a tick that hangs or keeps overrunning
+ * resets the MCU within ~20 ms.  (A ParamSave erases and programs the
+ * parameter sector inside the tick, only while disabled; the flash routine
+ * feeds the IWDG while it waits, and the tick counts the overruns.)
+ *
+ * Start-up: epac_hal_init (clock, GPIO with the enable low, DAC at the
+ * zero-force code, encoder, microsecond clock, CAN), then epac_drive_init
+ * with the defaults, which loads the parameters stored in flash sector 3
+ * over them (all or nothing), then the tick timer and the IWDG.
  */
 #include <stddef.h>
 #include <stdint.h>
@@ -26,10 +34,7 @@ void TIM3_IRQHandler(void)
     const uint32_t t0 = epac_hal_time_us();
     f405_tick_ack();
     f405_can_poll();
-    (void)epac_drive_tick(&f405_drive);
-    epac_drive_status_t st;
-    epac_drive_status(&f405_drive, &st);
-    f405_port_after_tick(st.state == EPAC_STATE_OPERATION_ENABLED);
+    (void)epac_drive_tick(&f405_drive);   /* it switches the amplifier (epac_hal_motor_enable) */
     f405_tick_stats_t *ts = &f405_port.tick;
     ts->ticks++;
     if (f405_tick_overran()) {
@@ -108,7 +113,13 @@ _Noreturn void f405_assert_stop(const char *file, int line)
     __asm__ volatile("cpsid i" ::: "memory");
     f405_fault_record_t *r = &f405_fault_record;
     const uint32_t count = (r->magic == F405_FAULT_MAGIC) ? r->count + 1u : 1u;
-    *r = (f405_fault_record_t){0};
+    r->ipsr = 0u;
+    r->cfsr = 0u;
+    r->hfsr = 0u;
+    r->bfar = 0u;
+    r->sp = 0u;
+    r->pc = 0u;
+    r->lr = 0u;
     r->file = file;
     r->line = line;
     r->count = count;

@@ -8,6 +8,8 @@
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
+#include "epac/epac_pstore.h"
 #include "epac_hal.h"
 #include "f405_board.h"
 #include "f405_port.h"
@@ -19,7 +21,6 @@ epac_status_t f405_port_init(const f405_board_config_t *cfg, f405_can_ring_t *ca
     f405_port_t *p = &f405_port;
     p->cfg = *cfg;
     p->force_applied_n = 0.0f;
-    p->amp_was_enabled = false;
     f405_clock_init(&p->clock);
     f405_debug_freeze();
     f405_gpio_init();
@@ -57,8 +58,11 @@ epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
     if (v_m_per_s == NULL) {
         return EPAC_ERR_SENSOR;
     }
+    /* the stall rule judges the period just ended by the force and the
+     * enable that held over it: the last DAC force, and the enable (the
+     * drive switches it only with 0 N commanded) */
     return f405_enc_step(&p->enc, f405_encoder_count(), p->force_applied_n,
-                         p->amp_was_enabled, v_m_per_s);
+                         f405_amp_enabled(), v_m_per_s);
 }
 
 epac_status_t epac_hal_motor_force(float force_n)
@@ -95,15 +99,60 @@ epac_status_t epac_hal_can_receive(epac_can_frame_t *frame)
     return f405_can_receive(frame);
 }
 
+epac_status_t epac_hal_motor_enable(bool enable)
+{
+    f405_port_t *p = &f405_port;
+    if (enable && p->init_error != F405_INIT_OK && p->init_error != F405_INIT_CAN) {
+        return EPAC_ERR_ACTUATOR;   /* the amplifier scaling or the encoder is not set up */
+    }
+    f405_amp_enable(enable);
+    p->amp_switches++;
+    return EPAC_OK;
+}
+
+void epac_hal_port_status(epac_port_status_t *st)
+{
+    const f405_port_t *p = &f405_port;
+    f405_can_status_t cs;
+    f405_can_get_status(&cs);
+    st->can_tec = cs.tec;
+    st->can_rec = cs.rec;
+    st->can_error_passive = cs.error_passive;
+    st->can_bus_off = cs.bus_off;
+    st->can_bus_off_count = cs.bus_off_events;
+    st->can_rx_overflow = cs.rx_fifo_overruns + cs.rx_ring_overflow;
+    st->tick_overruns = p->tick.overruns;
+    st->clock = (p->clock.source == F405_CLK_HSE_PLL)   ? EPAC_CLOCK_CRYSTAL
+                : (p->clock.source == F405_CLK_HSI_PLL) ? EPAC_CLOCK_INTERNAL_PLL
+                                                        : EPAC_CLOCK_INTERNAL;
+}
+
+epac_status_t epac_hal_param_store_read(uint8_t *buf, size_t cap, size_t *len)
+{
+    /* the last record of the sector, valid or damaged: the drive judges it */
+    const uint8_t *area = (const uint8_t *)(uintptr_t)F405_PARAM_BASE;
+    size_t off = 0u;
+    size_t n = 0u;
+    *len = 0u;
+    if (epac_pstore_locate_last(area, F405_PARAM_SIZE, &off, &n) == EPAC_ERR_EMPTY) {
+        return EPAC_ERR_EMPTY;
+    }
+    n = (n < cap) ? n : cap;
+    memcpy(buf, &area[off], n);
+    *len = n;
+    return EPAC_OK;
+}
+
+epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len)
+{
+    if (len > F405_PARAM_SIZE) {
+        return EPAC_ERR_INPUT;
+    }
+    const epac_status_t st = f405_flash_param_append(rec, (uint32_t)len);
+    return (st == EPAC_ERR_STATE) ? EPAC_ERR_STATE : ((st == EPAC_OK) ? EPAC_OK : EPAC_ERR_INPUT);
+}
+
 _Noreturn void epac_hal_assert_failed(const char *file, int line)
 {
     f405_assert_stop(file, line);
-}
-
-void f405_port_after_tick(bool drive_enabled)
-{
-    f405_port_t *p = &f405_port;
-    f405_amp_enable(drive_enabled);
-    /* the encoder's stall rule judges the coming period by this state */
-    p->amp_was_enabled = drive_enabled;
 }

@@ -32,7 +32,7 @@ typedef struct {
     f405_dac_t dac;                /**< force -> code */
     f405_enc_t enc;                /**< counts -> velocity */
     float force_applied_n;         /**< force of the last DAC code [N] */
-    bool amp_was_enabled;          /**< amplifier enable over the current period */
+    uint32_t amp_switches;         /**< epac_hal_motor_enable calls (the drive's) */
     uint32_t force_clips;          /**< commands clipped to the force limit */
     f405_init_error_t init_error;  /**< first init problem, F405_INIT_OK if none */
     f405_tick_stats_t tick;        /**< tick statistics */
@@ -46,8 +46,5 @@ epac_status_t f405_port_init(const f405_board_config_t *cfg, f405_can_ring_t *ca
 
 /** The CAN receive ring: storage the image's main owns, like the drive. */
 extern f405_can_ring_t f405_can_rx;
-
-/** After each drive tick: the amplifier enable follows the drive state. */
-void f405_port_after_tick(bool drive_enabled);
 
 #endif /* F405_PORT_H */

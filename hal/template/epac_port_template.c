@@ -42,6 +42,48 @@ epac_status_t epac_hal_motor_force(float force_n)
     return EPAC_OK;
 }
 
+epac_status_t epac_hal_motor_enable(bool enable)
+{
+    /* The amplifier's enable line: the drive switches it on when it enters
+     * OperationEnabled and off when it leaves.  The line must also be off
+     * in hardware whenever the MCU is not running this code (reset, lock-up):
+     * a pull-down, and every fault handler drops it first.  Return
+     * EPAC_ERR_ACTUATOR if the stage reports a fault instead of coming on. */
+    (void)enable;
+    return EPAC_OK;
+}
+
+void epac_hal_port_status(epac_port_status_t *st)
+{
+    /* What the port knows about itself: the CAN controller's error counters
+     * and bus-off entries, frames its receive FIFO or buffer lost, control
+     * periods the tick missed, the clock it came up on.  Counters since
+     * start; the drive polls this at each heartbeat. */
+    *st = (epac_port_status_t){.clock = EPAC_CLOCK_CRYSTAL};
+}
+
+epac_status_t epac_hal_param_store_read(uint8_t *buf, size_t cap, size_t *len)
+{
+    /* The record last written, as it is (the drive checks its CRC): from a
+     * flash sector, an EEPROM, a file.  EPAC_ERR_EMPTY when none was ever
+     * written; EPAC_ERR_UNSUPPORTED when the board keeps no parameters. */
+    (void)buf;
+    (void)cap;
+    *len = 0u;
+    return EPAC_ERR_UNSUPPORTED;
+}
+
+epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len)
+{
+    /* Store the record so that the next read returns it; refuse
+     * (EPAC_ERR_STATE) while the power stage is on.  Flash: erase when it
+     * does not fit, program, read back; keep the watchdog fed while the
+     * flash is busy (the drive calls this only while disabled). */
+    (void)rec;
+    (void)len;
+    return EPAC_ERR_UNSUPPORTED;
+}
+
 float epac_hal_motor_force_limit_n(void)
 {
     /* Peak force the actuator can produce: motor constant x peak current. */
@@ -89,7 +131,9 @@ void port_tick_isr(void)
     (void)epac_drive_tick(&port_drive);
 }
 
-/* From the reset handler, after the C run-time is set up. */
+/* From the reset handler, after the C run-time is set up.  epac_drive_init
+ * takes the defaults and replaces them with what the parameter store holds
+ * (all or nothing; see epac_drive.h). */
 int port_main(void);
 int port_main(void)
 {

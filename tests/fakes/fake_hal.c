@@ -2,6 +2,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include "fake_hal.h"
 
 fake_hal_t fake_hal;
@@ -15,6 +16,7 @@ void fake_hal_reset(void)
         .force_limit_n = INFINITY,
         .last_force_n = NAN,
         .can_tx_budget = -1,
+        .port = {.clock = EPAC_CLOCK_CRYSTAL},
     };
 }
 
@@ -51,6 +53,61 @@ epac_status_t epac_hal_motor_force(float force_n)
         return fake_hal.motor_status;
     }
     fake_hal.last_force_n = force_n;
+    return EPAC_OK;
+}
+
+epac_status_t epac_hal_motor_enable(bool enable)
+{
+    fake_hal.motor_enable_calls++;
+    if (enable && fake_hal.motor_enable_status != EPAC_OK) {
+        return fake_hal.motor_enable_status;   /* the stage stays off */
+    }
+    fake_hal.motor_enabled = enable;
+    return EPAC_OK;
+}
+
+void epac_hal_port_status(epac_port_status_t *st)
+{
+    fake_hal.port_polls++;
+    *st = fake_hal.port;
+}
+
+epac_status_t epac_hal_param_store_read(uint8_t *buf, size_t cap, size_t *len)
+{
+    fake_hal.store_reads++;
+    *len = 0u;
+    if (!fake_hal.store_present) {
+        return EPAC_ERR_UNSUPPORTED;
+    }
+    if (fake_hal.store_read_status != EPAC_OK) {
+        return fake_hal.store_read_status;
+    }
+    if (fake_hal.store_len == 0u) {
+        return EPAC_ERR_EMPTY;
+    }
+    const size_t n = (fake_hal.store_len < cap) ? fake_hal.store_len : cap;
+    memcpy(buf, fake_hal.store, n);
+    *len = n;
+    return EPAC_OK;
+}
+
+epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len)
+{
+    if (fake_hal.motor_enabled) {
+        fake_hal.store_written_enabled = true;   /* the drive must never do this */
+    }
+    if (!fake_hal.store_present) {
+        return EPAC_ERR_UNSUPPORTED;
+    }
+    if (fake_hal.store_write_status != EPAC_OK) {
+        return fake_hal.store_write_status;
+    }
+    if (len > FAKE_HAL_STORE_MAX) {
+        return EPAC_ERR_INPUT;
+    }
+    memcpy(fake_hal.store, rec, len);
+    fake_hal.store_len = len;
+    fake_hal.store_writes++;
     return EPAC_OK;
 }
 

@@ -5,11 +5,14 @@
 #ifndef FAKE_HAL_H
 #define FAKE_HAL_H
 
+#include <stdbool.h>
+#include <stddef.h>
 #include <stdint.h>
 #include "epac_hal.h"
 
 #define FAKE_HAL_CAN_RX_MAX 64u
 #define FAKE_HAL_CAN_TX_MAX 512u
+#define FAKE_HAL_STORE_MAX 512u
 
 typedef struct {
     float velocity_m_per_s;        /* what the encoder returns */
@@ -30,10 +33,24 @@ typedef struct {
     uint32_t can_tx_by_cmd[32];    /* frames sent per cmd id (id & 0x1F) */
     int32_t can_tx_budget;         /* sends accepted before BUSY; < 0 = unlimited */
     uint32_t can_tx_busy;          /* sends refused with BUSY */
+    bool motor_enabled;            /* the power stage as the drive last set it */
+    uint32_t motor_enable_calls;   /* number of epac_hal_motor_enable calls */
+    epac_status_t motor_enable_status; /* what switching on returns (switching off: OK) */
+    epac_port_status_t port;       /* what epac_hal_port_status reports */
+    uint32_t port_polls;           /* number of epac_hal_port_status calls */
+    bool store_present;            /* the port has a parameter store (false: UNSUPPORTED) */
+    uint8_t store[FAKE_HAL_STORE_MAX]; /* its one record, in RAM */
+    size_t store_len;              /* bytes in it, 0 = empty */
+    epac_status_t store_read_status;  /* EPAC_OK, or a read failure to return */
+    epac_status_t store_write_status; /* EPAC_OK, or a write failure to return */
+    uint32_t store_reads;          /* number of reads */
+    uint32_t store_writes;         /* number of writes that stored a record */
+    bool store_written_enabled;    /* a write came while the power stage was on */
 } fake_hal_t;
 
 /** The fake's state; fake_hal_reset() puts it back to: v = 0, all OK, no
- *  limit (INFINITY), clock 0, step 0, nothing recorded. */
+ *  limit (INFINITY), clock 0, step 0, nothing recorded, the power stage
+ *  off, the port's status nominal, no parameter store (store_present). */
 extern fake_hal_t fake_hal;
 void fake_hal_reset(void);
 

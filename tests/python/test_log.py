@@ -40,7 +40,8 @@ def hb_data(db, state, fault, counter):
     return db.get_message_by_name("Heartbeat").encode({
         "State": state, "FaultCode": fault, "FlagRxRejected": 0, "FlagTxOverflow": 0,
         "FlagSaturated": 0, "FlagAdaptFrozen": 0, "FlagWatchdogOn": 1,
-        "FlagParamRefused": 0, "Counter": counter % 256, "RxErrorCount": 0,
+        "FlagParamRefused": 0, "FlagPortAlarm": 0, "FlagParamStoreBad": 0,
+        "Counter": counter % 256, "RxErrorCount": 0,
         "TxOverflowCount": 0})
 
 

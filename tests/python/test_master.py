@@ -86,7 +86,8 @@ class FakeDrive(threading.Thread):
             "FlagRxRejected": 0, "FlagTxOverflow": 0, "FlagSaturated": 0,
             "FlagAdaptFrozen": 0,
             "FlagWatchdogOn": int(self.watchdog_s is not None),
-            "FlagParamRefused": 0, "Counter": self.counter,
+            "FlagParamRefused": 0, "FlagPortAlarm": 0, "FlagParamStoreBad": 0,
+            "Counter": self.counter,
             "RxErrorCount": 0, "TxOverflowCount": 0})
         self.counter = (self.counter + 1) % 256
         if self._disable_seen and self.quiet_after_disable:

@@ -8,9 +8,12 @@ import struct
 import subprocess
 import tempfile
 import time
+import zlib
 
 SOF = 0xA5
 HELLO, TICK, REPLY, QUIT, INJECT, FAULT, NAK = 0x80, 0x01, 0x81, 0x02, 0x03, 0x83, 0x8F
+STORE, SETUP, READY, STATUS = 0x04, 0x05, 0x84, 0x85
+PSTORE_MAGIC = 0x53504145
 
 
 def crc16(data, crc=0xFFFF):
@@ -33,6 +36,15 @@ def f32_bits(x):
 
 def bits_f32(b):
     return struct.unpack("<f", struct.pack("<I", b))[0]
+
+
+def record(entries, seq=0):
+    """A parameter record (firmware/include/epac/epac_pstore.h) of
+    [(param id, value)]: zlib's CRC-32 is the record's IEEE 802.3 CRC."""
+    body = struct.pack("<IHHI", PSTORE_MAGIC, 1, len(entries), seq)
+    for pid, value in entries:
+        body += struct.pack("<HHf", pid, 0, value)
+    return body + struct.pack("<I", zlib.crc32(body))
 
 
 def can_bytes(fid, data, flags=0):
@@ -104,17 +116,37 @@ class Pil:
             if crc16(body) == crc:
                 return body[0], body[2:]
 
+    def setup(self, entries, force_limit=float("inf")):
+        """SETUP: the settings on the firmware's defaults, [(param id,
+        value)]; returns READY's (status, bad parameter, boot store result)."""
+        self.send(SETUP, struct.pack("<f", force_limit) + record(entries))
+        ftype, payload = self.recv()
+        if ftype != READY:
+            raise RuntimeError(f"expected READY, got type 0x{ftype:02x}")
+        return tuple(payload[:3])
+
     def tick(self, seq, time_us, v=None, count=None, enc_fail=False, rx=(), corrupt=False):
+        """One TICK; the REPLY as a dict (its STATUS snapshot's raw bytes under
+        "status"), or ("nak", payload)."""
         kind, value = (0, f32_bits(v)) if count is None else (1, count & 0xFFFFFFFF)
         p = struct.pack("<IIBBIB", seq, time_us, kind, 1 if enc_fail else 0, value, len(rx))
         p += b"".join(can_bytes(*f) for f in rx)
         self.send(TICK, p, corrupt=corrupt)
-        ftype, payload = self.recv()
-        if ftype == NAK:
-            return ("nak", payload)
-        if ftype != REPLY:
-            raise RuntimeError(f"expected REPLY, got type 0x{ftype:02x}")
-        return parse_reply(payload)
+        status = None
+        while True:
+            ftype, payload = self.recv()
+            if ftype == NAK:
+                return ("nak", payload)
+            if ftype == STATUS:
+                status = payload
+                continue
+            if ftype != REPLY:
+                raise RuntimeError(f"expected STATUS/REPLY, got type 0x{ftype:02x}")
+            r = parse_reply(payload)
+            if status is None or struct.unpack_from("<I", status, 0)[0] != r["seq"]:
+                raise RuntimeError(f"REPLY of tick {r['seq']} without its STATUS")
+            r["status_bytes"] = status[4:]
+            return r
 
     def close(self):
         try:

@@ -2,10 +2,12 @@
 """pil_test.py PIL_ELF REPLAY_BIN - the PIL image on QEMU's netduinoplus2,
 in lock step with a plant here, over the emulated USART.
 
-  1. link: HELLO; the clock fallback the image reports (QEMU has no RCC).
+  1. link: HELLO; the clock fallback the image reports (QEMU has no RCC);
+     SETUP with the paper's idealised drive (force_max = 0, v_max = 0, set
+     explicitly: a flashed drive's defaults limit it to 500 N and 2 m/s),
+     READY.
   2. closed loop, 2 s of the paper's sine (v_d = 10 sin 10t, a SetVelocity
-     frame every tick; ParamWrite force_max = 0 and v_max = 0 first: the
-     paper's idealised drive) against a 10 kg mass with viscous and Coulomb
+     frame every tick) against a 10 kg mass with viscous and Coulomb
      friction: the drive enables, tracks, sends heartbeats and telemetry.
   3. the same inputs through the host build of the firmware (REPLAY_BIN):
      force, ẑ, v̂, α̂, state and every CAN frame bit for bit.
@@ -30,10 +32,12 @@ import tempfile
 
 from pil_client import FAULT, HELLO, INJECT, Pil, bits_f32, f32_bits
 
+PAPER = [(16, 0.0), (19, 0.0)]            # force_max = 0, v_max = 0
+PAPER_ARGS = ["force_max=0", "v_max=0"]   # the same for the host twin
+
 M_KG, SIGMA2, FC_N = 10.0, 0.4, 50.0
 DT = 1e-3
-NODE_CMD, NODE_SETVEL, NODE_PARAM_WRITE = 0x20, 0x21, 0x24
-PARAM_FORCE_MAX, PARAM_V_MAX = 16, 19
+NODE_CMD, NODE_SETVEL = 0x20, 0x21
 RES_M = 1e-6
 
 
@@ -60,10 +64,6 @@ def pad8(d):
     return bytes(d).ljust(8, bytes(1)).hex()
 
 
-def paramwrite(pid, value):
-    return (NODE_PARAM_WRITE, struct.pack("<B3xf", pid, value))
-
-
 def setvel(t):
     vd, vdd = 10.0 * math.sin(10.0 * t), 100.0 * math.cos(10.0 * t)
     return (NODE_SETVEL, struct.pack("<ff", vd, vdd))
@@ -80,9 +80,13 @@ def main():
     pil = Pil(elf)
     try:
         ftype, hello = pil.recv()
-        check("HELLO", ftype == HELLO and hello[0] == 1 and hello[1] == 0,
-              f"protocol {hello[0]}, drive init status {hello[1]}, clock source {hello[2]} "
-              f"(2 = HSI: QEMU's RCC is not modelled, the fallback is reported)")
+        check("HELLO", ftype == HELLO and hello[0] == 2 and hello[1] == 0,
+              f"link protocol {hello[0]}, encoder init status {hello[1]}, clock source "
+              f"{hello[2]} (2 = HSI: QEMU's RCC is not modelled, the fallback is reported)")
+        ready = pil.setup(PAPER)
+        check("SETUP -> READY", ready == (0, 0, 2),
+              f"settings status {ready[0]}, bad parameter {ready[1]}, store {ready[2]} "
+              f"(2 = no store)")
         plant = Plant()
         lines, replies = [], []
         seq = 0
@@ -92,10 +96,7 @@ def main():
         for k in range(ticks):
             seq += 1
             t = k * DT
-            # the paper's idealised drive, set explicitly (a flashed drive's
-            # defaults limit it to 500 N and 2 m/s), then Enable
-            rx = [paramwrite(PARAM_FORCE_MAX, 0.0), paramwrite(PARAM_V_MAX, 0.0),
-                  (NODE_CMD, b"\x01")] if k == 0 else []
+            rx = [(NODE_CMD, b"\x01")] if k == 0 else []
             rx.append(setvel(t))
             v_meas = f32(plant.v)
             if k == 500:          # a corrupted TICK: NAK, then the resend
@@ -104,7 +105,7 @@ def main():
             r = pil.tick(seq, k * 1000, v=v_meas, rx=rx)
             if k == 700:          # the same TICK again: same answer, not run twice
                 r2 = pil.tick(seq, k * 1000, v=v_meas, rx=rx)
-                check("repeated TICK answered, not re-run", r2 == r, "identical REPLY")
+                check("repeated TICK answered, not re-run", r2 == r, "identical STATUS and REPLY")
             lines.append(f"{k * 1000} {f32_bits(v_meas):08x} {len(rx)}" + "".join(
                 f" {fid:x} {len(d)} 0 {pad8(d)}" for fid, d in rx))
             replies.append(r)
@@ -122,7 +123,7 @@ def main():
         check("heartbeat and telemetry", hb == 20 and tel == 200, "every 100 ms and at 100 Hz")
 
         # host twin, bit for bit
-        out = subprocess.run([replay], input="\n".join(lines) + "\n", capture_output=True,
+        out = subprocess.run([replay, *PAPER_ARGS], input="\n".join(lines) + "\n", capture_output=True,
                              text=True, check=True).stdout.splitlines()
         mism = []
         max_du = max_da = 0.0

@@ -26,6 +26,12 @@ const char *drive_check_tick(drive_check_t *c, const epac_drive_t *d, bool clear
     if (enabled != d->app.enabled) {
         return "state and application disagree (OperationEnabled <=> app enabled)";
     }
+    if (fake_hal.motor_enabled != enabled) {
+        return "the power stage does not follow the state (on <=> OperationEnabled)";
+    }
+    if (fake_hal.store_written_enabled) {
+        return "the parameter store was written with the power stage on";
+    }
     if (!isfinite(fake_hal.last_cmd_n)) {
         return "force not finite";
     }

@@ -6,6 +6,9 @@
  * reads one tick per line and prints what the PIL REPLY carries, so the
  * test can hold the emulated MCU to the host bit for bit.
  *
+ * usage: pil_replay [NAME=VALUE ...]   the settings on the firmware's
+ *        defaults, as the PIL image's SETUP puts them (the paper's drive:
+ *        force_max=0 v_max=0); no parameter store, the port's status nominal.
  * input line:  time_us v_bits(hex) n_rx {id(hex) dlc flags(hex) data(16 hex)}...
  * output line: status state fault u zhat vhat ahat (f32 bits, hex) n_tx {id dlc data}...
  */
@@ -40,6 +43,24 @@ epac_status_t epac_hal_motor_force(float f)
     return EPAC_OK;
 }
 float epac_hal_motor_force_limit_n(void) { return INFINITY; }
+epac_status_t epac_hal_motor_enable(bool enable) { (void)enable; return EPAC_OK; }
+void epac_hal_port_status(epac_port_status_t *st)
+{
+    *st = (epac_port_status_t){.clock = EPAC_CLOCK_CRYSTAL};
+}
+epac_status_t epac_hal_param_store_read(uint8_t *buf, size_t cap, size_t *len)
+{
+    (void)buf;
+    (void)cap;
+    *len = 0u;
+    return EPAC_ERR_UNSUPPORTED;
+}
+epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len)
+{
+    (void)rec;
+    (void)len;
+    return EPAC_ERR_UNSUPPORTED;
+}
 uint32_t epac_hal_time_us(void) { return now_us; }
 epac_status_t epac_hal_can_send(const epac_can_frame_t *f)
 {
@@ -70,15 +91,22 @@ static uint32_t bits(float f)
     return b;
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
     static epac_drive_t d;
-    epac_config_f32_t cfg;
-    epac_config_default_f32(&cfg);
-    epac_drive_config_t dcfg;
-    epac_drive_config_default(&dcfg);
+    epac_settings_t s;
+    epac_settings_default(&s);
+    for (int i = 1; i < argc; i++) {
+        char name[64];
+        float value = 0.0f;
+        if (sscanf(argv[i], "%63[^=]=%f", name, &value) != 2 ||
+            epac_settings_set(&s, epac_param_find(name), value) != EPAC_OK) {
+            fprintf(stderr, "pil_replay: bad setting '%s'\n", argv[i]);
+            return 2;
+        }
+    }
     epac_param_id_t bad = EPAC_PARAM_NONE;
-    if (epac_drive_init(&d, &cfg, &dcfg, &bad) != EPAC_OK) {
+    if (epac_drive_init(&d, &s.comp, &s.drive, &bad) != EPAC_OK) {
         fprintf(stderr, "pil_replay: drive init failed\n");
         return 2;
     }

@@ -26,6 +26,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 #include "epac/epac_app.h"
+#include "epac/epac_param_record.h"
 #include "epac/epac_protocol.h"
 #include "epac/epac_txq.h"
 #include "epac_hal.h"
@@ -57,6 +58,33 @@ typedef enum {
     EPAC_DRIVE_CMD_EMERGENCY_STOP = 4,
 } epac_drive_cmd_t;
 
+/** What a parameter-store operation found; the numbers are the
+ *  ParamStoreResponse Status signal. */
+typedef enum {
+    EPAC_STORE_OK = 0,               /**< saved / loaded */
+    EPAC_STORE_REFUSED_IN_STATE = 1, /**< not SwitchOnDisabled: nothing done */
+    EPAC_STORE_NO_STORE = 2,         /**< the port has no parameter store */
+    EPAC_STORE_EMPTY = 3,            /**< nothing stored: the settings stay as they are */
+    EPAC_STORE_CORRUPT = 4,          /**< the stored record is damaged (CRC, layout) */
+    EPAC_STORE_INVALID = 5,          /**< a stored value was refused by validation */
+    EPAC_STORE_IO_ERROR = 6,         /**< the port could not read or write its store */
+} epac_store_result_t;
+
+/** ParamStoreResponse Op values: which operation a report answers. */
+typedef enum {
+    EPAC_STORE_OP_SAVE = 0,
+    EPAC_STORE_OP_LOAD = 1,
+    EPAC_STORE_OP_BOOT = 2,          /**< the load epac_drive_init did */
+} epac_store_op_t;
+
+/** The outcome of a save or load. */
+typedef struct epac_store_report {
+    epac_store_result_t result;      /**< what happened */
+    uint8_t count;                   /**< parameters in the record (0 if none) */
+    epac_param_id_t bad_param;       /**< the refused parameter (INVALID), else NONE */
+    uint32_t seq;                    /**< sequence number of the record read or written */
+} epac_store_report_t;
+
 #define EPAC_RX_MAX_PER_TICK 32u /**< received frames handled per tick */
 
 /** Consecutive sensor faults (control periods) that fault an enabled drive. */
@@ -68,6 +96,9 @@ typedef struct {
     uint32_t param_writes;     /**< parameter writes applied */
     uint32_t telemetry_samples; /**< telemetry samples queued */
     uint32_t heartbeats;       /**< heartbeats queued */
+    uint32_t param_saves;      /**< parameter records written to the store */
+    uint32_t param_loads;      /**< parameter records loaded (boot included) */
+    uint32_t port_reports;     /**< PortStatus frames queued */
 } epac_drive_counters_t;
 
 /** The read-only status snapshot the drive publishes (for telemetry, the
@@ -93,6 +124,11 @@ typedef struct epac_drive_status {
     epac_app_counters_t app;    /**< application counters */
     epac_comp_counters_t comp;  /**< compensator counters */
     uint32_t adapt_frozen;      /**< anti-windup skips of α̂ */
+    epac_port_status_t port;    /**< the port's status as last polled (heartbeat) */
+    epac_store_report_t store_boot; /**< what the load at init found */
+    bool store_bad;             /**< the settings in force are not the stored ones:
+                                     the store's record was unusable at init or at
+                                     the last ParamLoad (FlagParamStoreBad) */
 } epac_drive_status_t;
 
 /** The control sample of the last tick, the part of the snapshot that
@@ -123,14 +159,32 @@ typedef struct epac_drive {
     epac_protocol_t proto;          /**< the protocol layer's state */
     epac_txq_t txq;                 /**< the transmit queue */
     epac_drive_counters_t counters; /**< diagnostics */
-    epac_settings_t scratch;        /**< the copy a parameter write validates (kept
-                                         here, off the tick interrupt's stack) */
+    epac_settings_t scratch;        /**< the copy a parameter write or load validates
+                                         (kept here, off the tick interrupt's stack) */
+    uint8_t record[EPAC_PARAM_RECORD_MAX_BYTES]; /**< a stored record being read/written */
+    uint32_t store_seq;             /**< sequence number of the record last loaded/saved */
+    epac_store_report_t store_boot; /**< what the load at init found */
+    epac_store_report_t store_last; /**< the outcome of the last ParamSave/ParamLoad frame */
+    bool store_bad;                 /**< see epac_drive_status_t.store_bad */
+    epac_port_status_t port;        /**< the port's status last polled */
+    epac_port_status_t port_reported; /**< ... and last sent in a PortStatus (initially
+                                         the nominal status: all 0, crystal clock) */
 } epac_drive_t;
 
 /**
  * Validate the drive settings (epac_drive_config_validate) and build the
  * application from cfg (epac_app_init, which validates it); *bad_param names
- * a bad field of either (may be NULL).  Starts in SWITCH_ON_DISABLED.
+ * a bad field of either (may be NULL).  Starts in SWITCH_ON_DISABLED, the
+ * power stage off (epac_hal_motor_enable(false)).
+ *
+ * cfg and dcfg are the defaults: then the port's parameter store is read
+ * (epac_hal_param_store_read) and a stored record replaces them, all or
+ * nothing, through the same checks as a parameter write
+ * (epac_param_record_apply).  A record that cannot be used leaves the
+ * defaults in force, sets store_bad (the heartbeat's FlagParamStoreBad)
+ * and is reported, as every outcome but "no store" is, by a
+ * ParamStoreResponse (Op Boot) in the first tick; store_boot in the status
+ * snapshot says what was found.
  */
 epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
                               const epac_drive_config_t *dcfg,
@@ -154,8 +208,10 @@ epac_status_t epac_drive_tick(epac_drive_t *d);
 /** A drive command.  EPAC_OK when done (or already so: Enable while enabled,
  *  Disable while disabled); EPAC_ERR_STATE when refused in this state
  *  (Enable from FAULT or QUICK_STOP_ACTIVE, Disable there); EPAC_ERR_RANGE
- *  for a value that is no command.  Enable restarts the watchdog and the
- *  sensor-fault count and resets the estimator. */
+ *  for a value that is no command; EPAC_ERR_ACTUATOR when the port refused
+ *  to switch the power stage on (the drive is then in FAULT, Actuator).
+ *  Enable restarts the watchdog and the sensor-fault count and resets the
+ *  estimator. */
 epac_status_t epac_drive_command(epac_drive_t *d, epac_drive_cmd_t cmd);
 
 /** A new set-point (from the next tick on); the only call that feeds the
@@ -177,6 +233,22 @@ epac_status_t epac_drive_param_read(const epac_drive_t *d, epac_param_id_t id, f
 epac_status_t epac_drive_param_write(epac_drive_t *d, epac_param_id_t id, float value,
                                      epac_param_id_t *bad_param);
 
+/** ParamSave: write the settings in force (every parameter writable over
+ *  CAN) to the port's store as a record with the next sequence number.
+ *  Only in SWITCH_ON_DISABLED (EPAC_ERR_STATE otherwise: the store is never
+ *  written while the power stage may be on); else the HAL's status
+ *  (EPAC_ERR_UNSUPPORTED, EPAC_ERR_STATE, EPAC_ERR_INPUT).  rep (may be
+ *  NULL) gets the outcome.  A successful save clears store_bad. */
+epac_status_t epac_drive_param_save(epac_drive_t *d, epac_store_report_t *rep);
+
+/** ParamLoad: read the store's record and put it in force, all or nothing,
+ *  as at init; only in SWITCH_ON_DISABLED.  EPAC_OK (store_bad cleared);
+ *  EPAC_ERR_STATE; EPAC_ERR_EMPTY (nothing stored: nothing changes); the
+ *  HAL's read status; or the record's problem (epac_param_record_apply:
+ *  the settings in force stay, store_bad is set).  rep (may be NULL) gets
+ *  the outcome. */
+epac_status_t epac_drive_param_load(epac_drive_t *d, epac_store_report_t *rep);
+
 /** The read-only status snapshot. */
 void epac_drive_status(const epac_drive_t *d, epac_drive_status_t *st);
 
@@ -187,8 +259,9 @@ void epac_drive_sample(const epac_drive_t *d, epac_drive_sample_t *s);
 /** The settings in force (compensator and drive). */
 void epac_drive_settings(const epac_drive_t *d, epac_settings_t *s);
 
-/** Name of a state / fault (for logs and tools). */
+/** Name of a state / fault / store result (the DBC's names; for logs and tools). */
 const char *epac_drive_state_str(epac_drive_state_t s);
 const char *epac_drive_fault_str(epac_fault_t f);
+const char *epac_drive_store_result_str(epac_store_result_t r);
 
 #endif /* EPAC_DRIVE_H */

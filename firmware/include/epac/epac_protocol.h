@@ -32,6 +32,11 @@ enum {
     EPAC_CMD_TELEMETRY_A = 8,
     EPAC_CMD_TELEMETRY_B = 9,
     EPAC_CMD_TELEMETRY_C = 10,
+    EPAC_CMD_PARAM_SAVE = 11,
+    EPAC_CMD_PARAM_LOAD = 12,
+    EPAC_CMD_PARAM_STORE_RESPONSE = 13,
+    EPAC_CMD_PORT_STATUS_QUERY = 14,
+    EPAC_CMD_PORT_STATUS = 15,
 };
 #define EPAC_NODE_BROADCAST 63u
 #define EPAC_CAN_ID(node, cmd) ((uint32_t)(((uint32_t)(node) << 5) | (uint32_t)(cmd)))
@@ -51,6 +56,7 @@ typedef enum {
 #define EPAC_HBF_SATURATED 0x04u    /**< the force limit clipped */
 #define EPAC_HBF_ADAPT_FROZEN 0x08u /**< anti-windup held α̂ */
 #define EPAC_HBF_PARAM_REFUSED 0x20u /**< a parameter access was refused */
+#define EPAC_HBF_PORT_ALARM 0x40u   /**< the port is in trouble or lost something (PortStatus) */
 
 /** Receive counters.  Invariants: frames = accepted + rejected + ignored +
  *  error_frames; rejected = the sum of the rej_ counters. */
@@ -76,7 +82,7 @@ typedef struct {
 } epac_protocol_t;
 
 struct epac_drive;
-struct epac_drive_sample;
+struct epac_store_report;
 
 /** Counters and sequence numbers to 0. */
 void epac_protocol_init(epac_protocol_t *p);
@@ -86,11 +92,19 @@ void epac_protocol_init(epac_protocol_t *p);
  *  count the outcome; answer parameter accesses and version queries. */
 void epac_protocol_receive(struct epac_drive *d, const epac_can_frame_t *f);
 
-/** Queue TelemetryA/B/C of one sample (one Seq). */
-void epac_protocol_queue_telemetry(struct epac_drive *d, const struct epac_drive_sample *s);
+/** Queue TelemetryA/B/C of one sample (one Seq): the drive's control
+ *  sample of this tick (epac_drive_sample). */
+void epac_protocol_queue_telemetry(struct epac_drive *d);
 
 /** Queue a Heartbeat of the drive's state, fault and counters as they are
  *  now; the collected flags start afresh. */
 void epac_protocol_queue_heartbeat(struct epac_drive *d);
+
+/** Queue a PortStatus of *ps. */
+void epac_protocol_queue_port_status(struct epac_drive *d, const epac_port_status_t *ps);
+
+/** Queue a ParamStoreResponse for operation op (epac_store_op_t). */
+void epac_protocol_queue_store_response(struct epac_drive *d, int op,
+                                        const struct epac_store_report *rep);
 
 #endif /* EPAC_PROTOCOL_H */

@@ -40,6 +40,26 @@ uint32_t epac_crc32(uint32_t crc, const uint8_t *data, size_t len);
 /** Bytes a record of n entries takes: 16 + 8 n. */
 size_t epac_pstore_record_size(size_t n);
 
+/** Record-at-a-time access, for callers that keep no array of entries (the
+ *  drive, on the tick's stack budget): put_entry writes entry i of the
+ *  record being built in buf (cap bytes; EPAC_ERR_RANGE when it does not
+ *  fit or i >= EPAC_PSTORE_MAX_ENTRIES); seal writes the header for n
+ *  entries and the CRC (EPAC_ERR_RANGE, or EPAC_ERR_NOT_FINITE when an
+ *  entry's value is NaN or Inf: never stored), *len the record's size. */
+epac_status_t epac_pstore_put_entry(uint8_t *buf, size_t cap, size_t i,
+                                    const epac_pstore_entry_t *e);
+epac_status_t epac_pstore_seal(uint8_t *buf, size_t cap, uint32_t seq, size_t n,
+                               size_t *len);
+
+/** Check the record at the start of buf (len bytes available) as
+ *  epac_pstore_decode does, without copying entries out: EPAC_OK with
+ *  *seq, *n and *used; EPAC_ERR_EMPTY; EPAC_ERR_INPUT (then *used is 0). */
+epac_status_t epac_pstore_check(const uint8_t *buf, size_t len, uint32_t *seq, size_t *n,
+                                size_t *used);
+
+/** Entry i (< n) of a record that epac_pstore_check accepted. */
+void epac_pstore_get_entry(const uint8_t *rec, size_t i, epac_pstore_entry_t *e);
+
 /** Write a record of n entries with sequence number seq into buf.
  *  EPAC_ERR_RANGE when n > EPAC_PSTORE_MAX_ENTRIES or cap is too small;
  *  EPAC_ERR_NOT_FINITE when a value is NaN or Inf (never stored). */
@@ -57,14 +77,11 @@ epac_status_t epac_pstore_decode(const uint8_t *buf, size_t len, uint32_t *seq,
                                  epac_pstore_entry_t *entries, size_t cap,
                                  size_t *n, size_t *used);
 
-/** Scan an area of appended records (a flash sector): the valid record with
- *  the highest sequence number is copied out (EPAC_OK), or EPAC_ERR_EMPTY
- *  when there is none.  *free_off is the offset of the first erased byte
- *  after the last record (where the next one goes), or area_len when the
- *  area is full or a damaged record stops the scan (then erase first).
- *  A damaged record also stops the scan for valid records behind it. */
-epac_status_t epac_pstore_find_latest(const uint8_t *area, size_t area_len,
-                                      uint32_t *seq, epac_pstore_entry_t *entries,
-                                      size_t cap, size_t *n, size_t *free_off);
+/** The last record of an area of appended records, valid or not: its
+ *  offset and length (up to the area's end when its header is unreadable).
+ *  EPAC_OK: a valid record; EPAC_ERR_INPUT: the chain ends in a damaged
+ *  record (which a reader must see as such); EPAC_ERR_EMPTY: none. */
+epac_status_t epac_pstore_locate_last(const uint8_t *area, size_t area_len, size_t *off,
+                                      size_t *len);
 
 #endif /* EPAC_PSTORE_H */

@@ -26,6 +26,7 @@ typedef enum {
     EPAC_ERR_STATE,         /**< refused in the current state */
     EPAC_ERR_READ_ONLY,     /**< the parameter cannot be written from outside */
     EPAC_ERR_OVERSPEED,     /**< |v| beyond the velocity limit; 0 N commanded */
+    EPAC_ERR_UNSUPPORTED,   /**< the port does not provide this (no parameter store) */
     EPAC_STATUS_COUNT
 } epac_status_t;
 

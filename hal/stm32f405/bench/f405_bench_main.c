@@ -51,6 +51,24 @@ epac_status_t epac_hal_init(void) { return EPAC_OK; }
 epac_status_t epac_hal_encoder_velocity(float *v) { *v = bench_v; return EPAC_OK; }
 epac_status_t epac_hal_motor_force(float f) { bench_force = f; return EPAC_OK; }
 float epac_hal_motor_force_limit_n(void) { return INFINITY; }
+epac_status_t epac_hal_motor_enable(bool enable) { (void)enable; return EPAC_OK; }
+void epac_hal_port_status(epac_port_status_t *st)
+{
+    *st = (epac_port_status_t){.clock = EPAC_CLOCK_CRYSTAL};
+}
+epac_status_t epac_hal_param_store_read(uint8_t *buf, size_t cap, size_t *len)
+{
+    (void)buf;
+    (void)cap;
+    *len = 0u;
+    return EPAC_ERR_UNSUPPORTED;
+}
+epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len)
+{
+    (void)rec;
+    (void)len;
+    return EPAC_ERR_UNSUPPORTED;
+}
 uint32_t epac_hal_time_us(void) { return bench_time_us; }
 epac_status_t epac_hal_can_send(const epac_can_frame_t *f)
 {

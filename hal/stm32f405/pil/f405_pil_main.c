@@ -4,17 +4,25 @@
  * encoder timer, the DAC and bxCAN (QEMU models none of those; it models the
  * USART).  Lock step with the host (hal/pil/epac_pil_link.h):
  *
+ *   HELLO; host STORE (optional) and SETUP (the settings, the force limit)
+ *     -> epac_drive_init as on the board: the defaults, then the store
+ *     -> READY
  *   host TICK (time, encoder reading, CAN frames in)
  *     -> the tick interrupt (TIM3's vector, pended in the NVIC by main) runs
  *        epac_drive_tick exactly as on the board
- *     -> REPLY (force, observer state, α̂, CAN frames out)
+ *     -> STATUS (the drive's snapshot) and REPLY (force, observer state, α̂,
+ *        CAN frames out)
  *
  * The drive's clock is the host's time_us, so the watchdog, heartbeat and
- * telemetry follow simulated time as in the SIL.  The encoder reading is a
- * velocity (ideal sensor, as the SIL's default) or a count, which then goes
- * through the board's counts -> velocity logic (f405_encoder.c: wrap, jump
- * and stall checks) with the amplifier enable following the drive state.
- * The actuator is ideal (no limit), as the SIL's port.
+ * telemetry follow simulated time as in the SIL; the port's status reports
+ * that host-paced clock as the nominal one (the MCU's own clock source,
+ * which falls back to HSI on QEMU, is in HELLO).  The encoder reading is a
+ * velocity (the SIL's sensor model, sampled by the host) or a count, which
+ * then goes through the board's counts -> velocity logic (f405_encoder.c:
+ * wrap, jump and stall checks) with the amplifier enable the drive set.
+ * The actuator's limit is the host's (SETUP).  The parameter store is the
+ * host's: STORE hands its record over, a ParamSave goes back as STORE_WRITE
+ * and waits for STORE_ACK.
  *
  * Faults: INJECT makes a stack overflow, a bus fault or a failed assertion;
  * the shared fault entry (f405_startup.c) drops the force first (its stores
@@ -28,6 +36,7 @@
 #include <string.h>
 #include "epac/epac_config.h"
 #include "epac/epac_drive.h"
+#include "epac/epac_param_record.h"
 #include "epac_hal.h"
 #include "f405_board.h"
 #include "f405_encoder.h"
@@ -53,6 +62,12 @@ static volatile uint8_t pil_amp_enable;  /* the amplifier enable the port holds 
 static volatile bool pil_tick_done;
 static epac_status_t pil_tick_status;
 static uint32_t pil_last_seq;
+static bool pil_ready;                   /* SETUP done: the drive runs */
+static float pil_force_limit_n = INFINITY; /* the host actuator's limit [N] */
+static uint8_t pil_store_state;          /* the host's store: 0 none, 1 present,
+                                            2 present but unreadable (STORE) */
+static uint8_t pil_store[EPAC_PIL_MAX_PAYLOAD]; /* its record */
+static size_t pil_store_len;             /* bytes in it, 0 = empty */
 
 /* ---- USART1, polled ------------------------------------------------------------------ */
 static void usart_init(uint32_t pclk2_hz)
@@ -119,7 +134,64 @@ epac_status_t epac_hal_motor_force(float force_n)
 
 float epac_hal_motor_force_limit_n(void)
 {
-    return INFINITY;
+    return pil_force_limit_n;
+}
+
+epac_status_t epac_hal_motor_enable(bool enable)
+{
+    pil_amp_enable = enable ? 1u : 0u;
+    return EPAC_OK;
+}
+
+void epac_hal_port_status(epac_port_status_t *st)
+{
+    /* no CAN controller, nothing lost on the link (lock step), and the
+     * control clock is the host's */
+    *st = (epac_port_status_t){.clock = EPAC_CLOCK_CRYSTAL};
+}
+
+epac_status_t epac_hal_param_store_read(uint8_t *buf, size_t cap, size_t *len)
+{
+    *len = 0u;
+    if (pil_store_state == 0u) {
+        return EPAC_ERR_UNSUPPORTED;
+    }
+    if (pil_store_state != 1u) {
+        return EPAC_ERR_INPUT;
+    }
+    if (pil_store_len == 0u) {
+        return EPAC_ERR_EMPTY;
+    }
+    const size_t n = (pil_store_len < cap) ? pil_store_len : cap;
+    memcpy(buf, pil_store, n);
+    *len = n;
+    return EPAC_OK;
+}
+
+/* Wait for the next frame of the given type (others: NAK), in the tick. */
+static bool wait_frame(uint8_t want, const uint8_t **payload, size_t *len);
+
+epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len)
+{
+    if (pil_store_state == 0u) {
+        return EPAC_ERR_UNSUPPORTED;
+    }
+    if (pil_amp_enable != 0u) {
+        return EPAC_ERR_STATE;
+    }
+    if (len > sizeof(pil_store)) {
+        return EPAC_ERR_INPUT;
+    }
+    send(EPAC_PIL_STORE_WRITE, rec, len);
+    const uint8_t *p = NULL;
+    size_t n = 0u;
+    if (!wait_frame(EPAC_PIL_STORE_ACK, &p, &n) || p[0] != (uint8_t)EPAC_OK) {
+        return EPAC_ERR_INPUT;
+    }
+    memcpy(pil_store, rec, len);
+    pil_store_len = len;
+    pil_store_state = 1u;   /* readable again, whatever it was */
+    return EPAC_OK;
 }
 
 uint32_t epac_hal_time_us(void)
@@ -155,8 +227,6 @@ void TIM3_IRQHandler(void)
 {
     const uint32_t t0 = F405_TIM2->CNT;
     pil_tick_status = epac_drive_tick(&f405_drive);
-    epac_drive_status(&f405_drive, &pil_status);
-    pil_amp_enable = (pil_status.state == EPAC_STATE_OPERATION_ENABLED) ? 1u : 0u;
     /* instructions of the tick when QEMU runs with -icount shift=0 */
     pil_out.exec_instr = F405_TIM2->CNT - t0;
     pil_tick_done = true;
@@ -172,6 +242,7 @@ static void run_tick(void)
     __asm__ volatile("dsb\n\tisb" ::: "memory");
     while (!pil_tick_done) {
     }
+    epac_drive_status(&f405_drive, &pil_status);
     const epac_drive_status_t *o = &pil_status;
     pil_out.status = (uint8_t)pil_tick_status;
     pil_out.state = (uint8_t)o->state;
@@ -269,6 +340,88 @@ _Noreturn void f405_assert_stop(const char *file, int line)
     fault_tail(1u, 0u);
 }
 
+/* ---- set-up ---------------------------------------------------------------------------- */
+static void send_nak(uint8_t reason)
+{
+    const uint8_t nak[5] = { reason, (uint8_t)pil_last_seq, (uint8_t)(pil_last_seq >> 8),
+                             (uint8_t)(pil_last_seq >> 16), (uint8_t)(pil_last_seq >> 24) };
+    send(EPAC_PIL_NAK, nak, sizeof(nak));
+}
+
+/* The next good frame from the host; NAK for each damaged one. */
+static void next_frame(uint8_t *type, const uint8_t **payload, size_t *len)
+{
+    for (;;) {
+        const uint32_t bad_before = pil_rx.crc_errors;
+        const bool got = epac_pil_rx_push(&pil_rx, usart_read(), type, payload, len);
+        if (pil_rx.crc_errors != bad_before) {
+            send_nak(1u);
+        }
+        if (got) {
+            return;
+        }
+    }
+}
+
+static bool wait_frame(uint8_t want, const uint8_t **payload, size_t *len)
+{
+    uint8_t type = 0u;
+    for (;;) {
+        next_frame(&type, payload, len);
+        if (type == want) {
+            return true;
+        }
+        if (type == EPAC_PIL_QUIT) {
+            f405_sh_exit(0u);
+        }
+        send_nak(2u);
+    }
+}
+
+/* SETUP: the settings on the firmware's defaults (every parameter may be
+ * given, dt and node_id included: they are this port's), then the drive's
+ * own init, which reads the store. */
+static void setup(const uint8_t *p, size_t len)
+{
+    uint8_t ready[4] = {0u, 0u, (uint8_t)EPAC_STORE_NO_STORE, 0u};
+    uint32_t bits = 0u;
+    for (uint32_t i = 0u; i < 4u; i++) {
+        bits |= (uint32_t)p[i] << (8u * i);
+    }
+    float limit;
+    memcpy(&limit, &bits, sizeof(limit));
+    epac_settings_t s;
+    epac_settings_default(&s);
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    epac_status_t st = (limit > 0.0f) ? EPAC_OK : EPAC_ERR_RANGE;   /* +Inf: none; NaN fails */
+    if (st == EPAC_OK) {
+        pil_force_limit_n = limit;
+        st = epac_param_record_apply(&s, &p[4], len - 4u, true, NULL, NULL, &bad);
+    }
+    if (st == EPAC_OK) {
+        st = epac_drive_init(&f405_drive, &s.comp, &s.drive, &bad);
+    }
+    if (st == EPAC_OK) {
+        epac_drive_status(&f405_drive, &pil_status);
+        ready[2] = (uint8_t)pil_status.store_boot.result;
+        pil_ready = true;
+    }
+    ready[0] = (uint8_t)st;
+    ready[1] = (uint8_t)bad;
+    send(EPAC_PIL_READY, ready, sizeof(ready));
+}
+
+static void send_settings(void)
+{
+    epac_settings_t s;
+    epac_drive_settings(&f405_drive, &s);
+    uint8_t rec[EPAC_PARAM_RECORD_MAX_BYTES];
+    size_t len = 0u;
+    size_t count = 0u;
+    (void)epac_param_record_write(&s, false, 0u, rec, sizeof(rec), &len, &count);
+    send(EPAC_PIL_SETTINGS, rec, len);
+}
+
 /* ---- main ------------------------------------------------------------------------------------ */
 int main(void)
 {
@@ -284,14 +437,7 @@ int main(void)
     f405_board_config_t bcfg;
     f405_board_config_default(&bcfg);
     const epac_status_t enc_st = f405_enc_init(&pil_enc, &bcfg.enc);
-    epac_config_f32_t cfg;
-    epac_config_default_f32(&cfg);
-    epac_drive_config_t dcfg;
-    epac_drive_config_default(&dcfg);
-    epac_param_id_t bad = EPAC_PARAM_NONE;
-    const epac_status_t st = epac_drive_init(&f405_drive, &cfg, &dcfg, &bad);
-    const uint8_t hello[4] = { EPAC_PIL_PROTO, (uint8_t)((st != EPAC_OK) ? st : enc_st),
-                               (uint8_t)pil_clock.source, 0u };
+    const uint8_t hello[4] = { EPAC_PIL_PROTO, (uint8_t)enc_st, (uint8_t)pil_clock.source, 0u };
     send(EPAC_PIL_HELLO, hello, sizeof(hello));
 
     epac_pil_rx_init(&pil_rx);
@@ -299,31 +445,33 @@ int main(void)
         uint8_t type = 0u;
         const uint8_t *payload = NULL;
         size_t len = 0u;
-        const uint32_t bad_before = pil_rx.crc_errors;
-        const bool got = epac_pil_rx_push(&pil_rx, usart_read(), &type, &payload, &len);
-        if (pil_rx.crc_errors != bad_before) {
-            const uint8_t nak[5] = { 1u, (uint8_t)pil_last_seq, (uint8_t)(pil_last_seq >> 8),
-                                     (uint8_t)(pil_last_seq >> 16), (uint8_t)(pil_last_seq >> 24) };
-            send(EPAC_PIL_NAK, nak, sizeof(nak));
-        }
-        if (!got) {
-            continue;
-        }
-        if (type == EPAC_PIL_TICK && epac_pil_get_tick(payload, len, &pil_in)) {
+        next_frame(&type, &payload, &len);
+        if (type == EPAC_PIL_TICK && pil_ready && epac_pil_get_tick(payload, len, &pil_in)) {
             if (pil_in.seq != pil_last_seq || pil_last_seq == 0u) {
                 run_tick();                       /* a repeat is answered, not re-run */
                 pil_last_seq = pil_in.seq;
             }
             uint8_t p[EPAC_PIL_MAX_PAYLOAD];
+            p[0] = (uint8_t)pil_out.seq;
+            p[1] = (uint8_t)(pil_out.seq >> 8);
+            p[2] = (uint8_t)(pil_out.seq >> 16);
+            p[3] = (uint8_t)(pil_out.seq >> 24);
+            send(EPAC_PIL_STATUS, p, 4u + epac_pil_put_status(&p[4], &pil_status));
             send(EPAC_PIL_REPLY, p, epac_pil_put_reply(p, &pil_out));
+        } else if (type == EPAC_PIL_STORE && !pil_ready && len - 1u <= sizeof(pil_store)) {
+            pil_store_state = payload[0];
+            pil_store_len = len - 1u;
+            memcpy(pil_store, &payload[1], pil_store_len);
+        } else if (type == EPAC_PIL_SETUP && !pil_ready) {
+            setup(payload, len);
+        } else if (type == EPAC_PIL_SETTINGS_QUERY && pil_ready) {
+            send_settings();
         } else if (type == EPAC_PIL_QUIT) {
             f405_sh_exit(0u);
         } else if (type == EPAC_PIL_INJECT && len == 1u) {
             inject(payload[0]);
         } else {
-            const uint8_t nak[5] = { 2u, (uint8_t)pil_last_seq, (uint8_t)(pil_last_seq >> 8),
-                                     (uint8_t)(pil_last_seq >> 16), (uint8_t)(pil_last_seq >> 24) };
-            send(EPAC_PIL_NAK, nak, sizeof(nak));
+            send_nak(2u);
         }
     }
 }
