@@ -172,7 +172,7 @@ arm: $(BUILD)/arm/libepac.a
 
 size: $(BUILD)/arm/libepac.a $(F405_OUT)/epac.elf
 	@tools/fw-size $(ARM_SIZE) $<
-	@tools/image-check $(F405_OUT)/epac.elf --su-dir $(F405_OUT)/obj --owned $(F405_OWNED) --size-only
+	@tools/image-check $(F405_OUT)/epac.elf --su $(call f405_su,epac) --owned $(F405_OWNED) --size-only
 
 sil: $(BUILD)/bin/epac-sil
 	@sil/run-paper.sh $(BUILD)/bin/epac-sil $(BUILD)/out

@@ -101,10 +101,9 @@ epac_status_t epac_app_tick(epac_app_t *app)
                 .vd_dot_m_per_s2 = app->vd_dot_m_per_s2,
                 .dt_s = app->cfg.dt_s,
             };
-            epac_comp_out_f32_t out;
-            st = epac_compensator_step_f32(&app->comp, &in, &out);
+            st = epac_compensator_step_f32(&app->comp, &in, NULL);   /* out: app->comp.out */
             if (st == EPAC_OK) {
-                force = out.u_n;
+                force = app->comp.out.u_n;
             } else {
                 app->counters.comp_faults++;
             }

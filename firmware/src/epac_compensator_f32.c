@@ -16,7 +16,18 @@ static void safe_output(epac_compensator_f32_t *S, epac_comp_out_f32_t *out)
     S->out.u_n = 0.0f;
     S->out.u_cmd_n = 0.0f;
     S->out.saturated = false;
-    *out = S->out;
+    if (out != NULL) {
+        *out = S->out;
+    }
+}
+
+/* The estimator state is no longer finite: reset it, 0 N, counted. */
+static epac_status_t diverged(epac_compensator_f32_t *S, epac_comp_out_f32_t *out)
+{
+    S->counters.diverged++;
+    epac_compensator_reset_f32(S);
+    safe_output(S, out);
+    return EPAC_ERR_DIVERGED;
 }
 
 /* A sample is missing (refused input, failed sensor read): 0 N is applied
@@ -44,6 +55,7 @@ epac_status_t epac_compensator_init_f32(epac_compensator_f32_t *S,
     epac_adapt_init_f32(&S->adapt, cfg);
     epac_controller_init_f32(&S->controller, cfg);
     S->force_max_n = cfg->force_max_n;
+    S->limited = cfg->force_max_n > 0.0f;
     S->dt_nominal_s = cfg->dt_s;
     S->dt_max_s = EPAC_DT_MAX_FACTOR * cfg->dt_s;
     S->mode = cfg->mode;
@@ -75,15 +87,24 @@ epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
                                         const epac_comp_in_f32_t *in,
                                         epac_comp_out_f32_t *out)
 {
-    EPAC_ASSERT(S != NULL && in != NULL && out != NULL);
-    if (S->magic != COMP_MAGIC) {
-        *out = (epac_comp_out_f32_t){0};
-        return EPAC_ERR_STATE;
-    }
+    EPAC_ASSERT(S != NULL && in != NULL);
     const float v = in->v_m_per_s;
     const float dt = in->dt_s;
-    if (!isfinite(v) || !isfinite(in->vd_m_per_s) || !isfinite(in->vd_dot_m_per_s2) ||
-        !isfinite(dt) || !(dt > 0.0f) || dt > S->dt_max_s) {
+    /* x - x is +0 for every finite x and NaN for +-Inf and NaN, so the sum
+     * is 0 exactly when v, v_d and v̇_d are all finite (one compare instead
+     * of three); 0 < dt <= dt_max is false for a NaN and for +Inf dt */
+    const float finite_probe = (v - v) + (in->vd_m_per_s - in->vd_m_per_s) +
+                               (in->vd_dot_m_per_s2 - in->vd_dot_m_per_s2);
+    if (!(finite_probe == 0.0f) || !(dt > 0.0f && dt <= S->dt_max_s)) {
+        /* before a successful init dt_max is 0 (init clears S first), so a
+         * compensator that was never built lands here too, off the path
+         * of every good step */
+        if (S->magic != COMP_MAGIC) {
+            if (out != NULL) {
+                *out = (epac_comp_out_f32_t){0};
+            }
+            return EPAC_ERR_STATE;
+        }
         S->counters.input_rejects++;
         lose_sample(S);
         safe_output(S, out);
@@ -99,16 +120,8 @@ epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
     const float alpha_hat = S->adapt.alpha_hat;
 
     /* 2. eq. (14) from the previous sample to now, with the applied force */
-    epac_status_t st = epac_observer_step_f32(&S->observer, v, alpha_hat * rho,
-                                              S->u_prev_n, dt);
-    if (st == EPAC_OK && !isfinite(alpha_hat)) {
-        st = EPAC_ERR_DIVERGED;
-    }
-    if (st != EPAC_OK) {
-        S->counters.diverged++;
-        epac_compensator_reset_f32(S);
-        safe_output(S, out);
-        return EPAC_ERR_DIVERGED;
+    if (epac_observer_step_f32(&S->observer, v, alpha_hat * rho, S->u_prev_n, dt) != EPAC_OK) {
+        return diverged(S, out);
     }
     const float vhat = S->observer.vhat_m_per_s;
     const float zhat = S->observer.zhat_m;
@@ -119,7 +132,7 @@ epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
                                                  alpha_hat, rho);
     float u = u_cmd;
     int8_t sat = 0;
-    if (S->force_max_n > 0.0f) {
+    if (S->limited) {
         if (u > S->force_max_n) {
             u = S->force_max_n;
             sat = 1;
@@ -128,11 +141,11 @@ epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
             sat = -1;
         }
     }
-    if (!isfinite(u)) {   /* finite inputs and state make this unreachable */
-        S->counters.diverged++;
-        epac_compensator_reset_f32(S);
-        safe_output(S, out);
-        return EPAC_ERR_DIVERGED;
+    /* α̂ and u finite (the x - x probe as for the inputs): α̂ diverges only
+     * when γ is far beyond the adaptation bound, u never with finite inputs
+     * and state; α̂ is checked even where the mode leaves it out of u */
+    if (!((alpha_hat - alpha_hat) + (u - u) == 0.0f)) {
+        return diverged(S, out);
     }
     if (sat != 0) {
         S->counters.saturations++;
@@ -159,6 +172,8 @@ epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
     S->out.e_o_m_per_s = e_o;
     S->out.vtilde_m_per_s = vtilde;
     S->out.saturated = (sat != 0);
-    *out = S->out;
+    if (out != NULL) {
+        *out = S->out;
+    }
     return EPAC_OK;
 }

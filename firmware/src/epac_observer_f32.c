@@ -81,13 +81,14 @@ epac_status_t epac_observer_step_f32(epac_observer_f32_t *S, float v_m_per_s,
     const float a21 = -h * S->m21;
     const float a22 = 1.0f + h * q_per_s;
     const float det = a11 * a22 - a12 * a21;
-    if (!(det > OBS_DET_MIN) && !(det < -OBS_DET_MIN)) {
+    if (!(fabsf(det) > OBS_DET_MIN)) {
         return EPAC_ERR_DIVERGED;   /* also catches det = NaN */
     }
     const float inv_det = 1.0f / det;
     const float vhat = (a22 * r1 - a12 * r2) * inv_det;
     const float zhat = (a11 * r2 - a21 * r1) * inv_det;
-    if (!isfinite(vhat) || !isfinite(zhat)) {
+    /* x - x is 0 for a finite x, NaN for Inf and NaN: both finite in one compare */
+    if (!((vhat - vhat) + (zhat - zhat) == 0.0f)) {
         return EPAC_ERR_DIVERGED;
     }
     S->vhat_m_per_s = vhat;

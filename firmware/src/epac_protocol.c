@@ -24,11 +24,8 @@ void epac_protocol_init(epac_protocol_t *p)
 
 static epac_can_frame_t frame_for(const epac_drive_t *d, unsigned cmd, uint8_t dlc)
 {
-    epac_can_frame_t f;
-    memset(&f, 0, sizeof(f));
-    f.id = EPAC_CAN_ID(d->dcfg.node_id, cmd);
-    f.dlc = dlc;
-    return f;
+    const epac_can_frame_t f = {.id = EPAC_CAN_ID(d->dcfg.node_id, cmd), .dlc = dlc};
+    return f;   /* flags and data 0 */
 }
 
 static void push(epac_drive_t *d, epac_txq_prio_t prio, const epac_can_frame_t *f)
@@ -281,38 +278,38 @@ static float clampf(float v, float lo, float hi)
 void epac_protocol_queue_telemetry(epac_drive_t *d)
 {
     EPAC_ASSERT(d != NULL);
-    epac_drive_sample_t sample;
-    epac_drive_sample(d, &sample);
-    const epac_drive_sample_t *st = &sample;
+    epac_drive_sample_t st;
+    epac_drive_sample(d, &st);
     const uint8_t seq = d->proto.telemetry_seq++;
-
-    struct epac_can_telemetry_a_t a;
-    (void)epac_can_telemetry_a_init(&a);
-    a.seq = seq;
-    a.v = st->v_m_per_s;
-    a.vd = epac_can_telemetry_a_vd_encode(
-        clampf(st->vd_m_per_s, EPAC_CAN_TELEMETRY_A_VD_MIN, EPAC_CAN_TELEMETRY_A_VD_MAX));
+    /* the messages are initialised whole (no _init calls: every signal is
+     * set here), the scaled signals clamped to their DBC range */
+    const struct epac_can_telemetry_a_t a = {
+        .seq = seq,
+        .v = st.v_m_per_s,
+        .vd = epac_can_telemetry_a_vd_encode(
+            clampf(st.vd_m_per_s, EPAC_CAN_TELEMETRY_A_VD_MIN, EPAC_CAN_TELEMETRY_A_VD_MAX)),
+    };
     epac_can_frame_t f = frame_for(d, EPAC_CMD_TELEMETRY_A, EPAC_CAN_TELEMETRY_A_LENGTH);
     (void)epac_can_telemetry_a_pack(f.data, &a, sizeof(f.data));
     push(d, EPAC_TXQ_LOW, &f);
 
-    struct epac_can_telemetry_b_t b;
-    (void)epac_can_telemetry_b_init(&b);
-    b.seq = seq;
-    b.u = st->u_n;
-    b.alpha_hat = epac_can_telemetry_b_alpha_hat_encode(
-        clampf(st->alpha_hat, EPAC_CAN_TELEMETRY_B_ALPHA_HAT_MIN,
-               EPAC_CAN_TELEMETRY_B_ALPHA_HAT_MAX));
+    const struct epac_can_telemetry_b_t b = {
+        .seq = seq,
+        .u = st.u_n,
+        .alpha_hat = epac_can_telemetry_b_alpha_hat_encode(
+            clampf(st.alpha_hat, EPAC_CAN_TELEMETRY_B_ALPHA_HAT_MIN,
+                   EPAC_CAN_TELEMETRY_B_ALPHA_HAT_MAX)),
+    };
     f = frame_for(d, EPAC_CMD_TELEMETRY_B, EPAC_CAN_TELEMETRY_B_LENGTH);
     (void)epac_can_telemetry_b_pack(f.data, &b, sizeof(f.data));
     push(d, EPAC_TXQ_LOW, &f);
 
-    struct epac_can_telemetry_c_t c;
-    (void)epac_can_telemetry_c_init(&c);
-    c.seq = seq;
-    c.z_hat = st->zhat_m;
-    c.eo = epac_can_telemetry_c_eo_encode(
-        clampf(st->e_o_m_per_s, EPAC_CAN_TELEMETRY_C_EO_MIN, EPAC_CAN_TELEMETRY_C_EO_MAX));
+    const struct epac_can_telemetry_c_t c = {
+        .seq = seq,
+        .z_hat = st.zhat_m,
+        .eo = epac_can_telemetry_c_eo_encode(
+            clampf(st.e_o_m_per_s, EPAC_CAN_TELEMETRY_C_EO_MIN, EPAC_CAN_TELEMETRY_C_EO_MAX)),
+    };
     f = frame_for(d, EPAC_CMD_TELEMETRY_C, EPAC_CAN_TELEMETRY_C_LENGTH);
     (void)epac_can_telemetry_c_pack(f.data, &c, sizeof(f.data));
     push(d, EPAC_TXQ_LOW, &f);

@@ -10,11 +10,21 @@ TEST_EXTRA_test_f405_can := hal/stm32f405/f405_can_util.c
 ARM_OBJCOPY ?= arm-none-eabi-objcopy
 F405_SRC_DIR := hal/stm32f405
 F405_OUT := $(BUILD)/stm32f405
-# -fstack-usage writes a .su file beside each object: tools/stack-check reads
-# them with the linked image's call graph (make test-image).
+# Link-time optimisation: the firmware stays modular in its sources (one
+# module per file), and the image's compiler inlines across them (the
+# compensator's parts into its step, the codec and the queue into the
+# protocol): fewer instructions per tick and a smaller image, the same
+# arithmetic (no FMA contraction in -std=c11; tests/qemu/pil_vs_sil.py holds
+# the MCU to the host build bit for bit).  The start-up file is compiled
+# without it: its naked fault entry calls by name from assembly.
+# -fstack-usage writes the stack frames at link time, one file per image
+# (IMAGE.elf.ltrans0.ltrans.su, -flto-partition=one), and beside the
+# start-up object: tools/image-check reads both with the linked image's call
+# graph (make test-image).
+F405_LTO := -flto -flto-partition=one
 F405_CFLAGS := $(ARM_CFLAGS) -fstack-usage
 F405_INC := $(INC_FW) -I$(F405_SRC_DIR)
-F405_LDFLAGS := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -nostartfiles \
+F405_LDFLAGS := $(ARM_CFLAGS) $(F405_LTO) -fstack-usage -nostartfiles \
                 -T $(F405_SRC_DIR)/f405.ld -Wl,--gc-sections -Wl,--no-warn-rwx-segments
 F405_LIBS := -Wl,--start-group -lc -lm -lgcc -Wl,--end-group
 # the port's drivers, shared by every image
@@ -26,11 +36,20 @@ F405_BOARD_SRC := $(addprefix $(F405_SRC_DIR)/,$(F405_COMMON) f405_bxcan.c f405_
 $(F405_OUT)/obj/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(F405_CFLAGS) $(F405_INC) -MMD -MP -c $< -o $@
+$(F405_OUT)/lto/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
+	@mkdir -p $(dir $@)
+	$(ARM_CC) $(F405_CFLAGS) $(F405_LTO) $(F405_INC) -MMD -MP -c $< -o $@
+F405_STARTUP_OBJ := $(F405_OUT)/obj/$(F405_SRC_DIR)/f405_startup.o
+# the objects of an image's sources: the start-up plain, the rest LTO
+# ($(2) = plain: every object plain, linked without LTO)
+f405_objs = $(foreach f,$(1),$(if $(or $(filter %/f405_startup.c,$(f)),$(2)),$(F405_OUT)/obj/$(f:%.c=%.o),$(F405_OUT)/lto/$(f:%.c=%.o)))
+# the stack frames of an image (see F405_LTO)
+f405_su = $(F405_STARTUP_OBJ:%.o=%.su) $(F405_OUT)/$(1).elf.ltrans0.ltrans.su
 
-# $(1) image name, $(2) sources
+# $(1) image name, $(2) sources, $(3) "plain" for an image without LTO
 define f405_image
-$(F405_OUT)/$(1).elf: $(2:%.c=$(F405_OUT)/obj/%.o) $(F405_SRC_DIR)/f405.ld
-	$(ARM_CC) $(F405_LDFLAGS) -Wl,-Map=$(F405_OUT)/$(1).map $$(filter %.o,$$^) $(F405_LIBS) -o $$@
+$(F405_OUT)/$(1).elf: $(call f405_objs,$(2),$(3)) $(F405_SRC_DIR)/f405.ld
+	$(ARM_CC) $(if $(3),$(filter-out $(F405_LTO),$(F405_LDFLAGS)),$(F405_LDFLAGS)) -Wl,-Map=$(F405_OUT)/$(1).map $$(filter %.o,$$^) $(F405_LIBS) -o $$@
 $(F405_OUT)/$(1).hex: $(F405_OUT)/$(1).elf
 	$(ARM_OBJCOPY) -O ihex $$< $$@
 $(F405_OUT)/$(1).bin: $(F405_OUT)/$(1).elf
@@ -61,19 +80,30 @@ $(F405_OUT)/layout.o: tests/qemu/layout.c $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(F405_CFLAGS) $(F405_INC) -c $< -o $@
 test-image: $(F405_IMAGE)
-	@tools/image-check $(F405_OUT)/epac.elf --su-dir $(F405_OUT)/obj --owned $(F405_OWNED) \
+	@tools/image-check $(F405_OUT)/epac.elf --su $(call f405_su,epac) --owned $(F405_OWNED) \
 	    --isr TIM3_IRQHandler CAN1_RX0_IRQHandler f405_fault_entry
 test-qemu: $(F405_OUT)/epac.elf $(F405_OUT)/layout.o
 	@python3 tests/qemu/boot_test.py $(F405_OUT)/epac.elf $(F405_OUT)/layout.o
 .PHONY: test-image test-qemu
 
 # ---- make bench-mcu: instructions per compensator step and drive tick ----
+# Two images: the figures from one that links the firmware as the board
+# does (LTO); the breakdown of a step into its parts from a second without
+# LTO (BENCH_PARTS), where each part is a function of its own: inlined into
+# the step, a part has no instructions of its own to count.
 F405_BENCH_SRC := $(addprefix $(F405_SRC_DIR)/,f405_startup.c f405_semihost.c bench/f405_bench_main.c) $(FW_SRC)
 $(eval $(call f405_image,epac-bench,$(F405_BENCH_SRC)))
+F405_BENCH_PARTS_SRC := $(F405_BENCH_SRC:$(F405_SRC_DIR)/bench/f405_bench_main.c=$(F405_SRC_DIR)/bench/f405_bench_parts.c)
+$(F405_OUT)/obj/$(F405_SRC_DIR)/bench/f405_bench_parts.o: $(F405_SRC_DIR)/bench/f405_bench_main.c | $(CODEC_HDR) $(LIMITS_HDR)
+	@mkdir -p $(dir $@)
+	$(ARM_CC) $(F405_CFLAGS) $(F405_INC) -DBENCH_PARTS -MMD -MP -c $< -o $@
+$(eval $(call f405_image,epac-bench-parts,$(F405_BENCH_PARTS_SRC),plain))
 QEMU_ARM ?= qemu-system-arm
-bench-mcu: $(F405_OUT)/epac-bench.elf
-	@$(QEMU_ARM) -M netduinoplus2 -nographic -monitor none -serial none -icount shift=0 \
-	    -semihosting-config enable=on,target=native -kernel $<
+F405_QEMU_BENCH = $(QEMU_ARM) -M netduinoplus2 -nographic -monitor none -serial none -icount shift=0 \
+	    -semihosting-config enable=on,target=native -kernel
+bench-mcu: $(F405_OUT)/epac-bench.elf $(F405_OUT)/epac-bench-parts.elf
+	@$(F405_QEMU_BENCH) $(F405_OUT)/epac-bench.elf
+	@$(F405_QEMU_BENCH) $(F405_OUT)/epac-bench-parts.elf
 .PHONY: bench-mcu
 
 # ---- the PIL image: the drive on netduinoplus2, I/O over USART1 ----
@@ -95,7 +125,7 @@ test-pil: $(F405_OUT)/epac-pil.elf $(BUILD)/host/bin/pil_replay $(BUILD)/bin/epa
 .PHONY: test-pil
 
 # ---- make test-stm32: everything about the port that needs no hardware ----
-test-image-selftest: $(F405_OUT)/obj/hal/stm32f405/f405_startup.o
+test-image-selftest: $(F405_STARTUP_OBJ)
 	@tests/image/check.sh $(F405_OUT)/image-selftest $<
 test-stm32: test-image test-image-selftest
 	@if command -v $(QEMU_ARM) >/dev/null 2>&1; then \

@@ -11,14 +11,19 @@
  *   8     a time step without a tick: the clock jumps 1..256 ms
  *   9     the encoder: 4 bytes of float velocity, or a read failure
  *   10    the actuator refuses / accepts; the CAN controller takes 0..3
- *         frames per tick or is unlimited
+ *         frames per tick or is unlimited; the power stage refuses to
+ *         switch on / switches
+ *   13    the parameter store: present or not, writes failing or not, one
+ *         bit of the stored record flipped; or a restart of the drive (its
+ *         init loads the store)
  *   11    a valid SetVelocity with a float from the input (exact bits)
  *   12    a ParamWrite of parameter (byte) with a float value (4 bytes)
  *
  * After every tick the drive's invariants hold (tests/support/
  * drive_check.h): finite force, 0 N unless OperationEnabled, state and
- * application agree, rx and tx counters add up, watchdog and heartbeat on
- * time, EmergencyStop latched until ClearFault.  A broken invariant aborts
+ * application agree, the power stage on exactly when enabled, the store
+ * never written with it on, rx and tx counters add up, watchdog and
+ * heartbeat on time, EmergencyStop latched until ClearFault.  A broken invariant aborts
  * (a finding).  Build: make build/fuzz/fuzz_drive (clang, libFuzzer,
  * ASan + UBSan); run: make fuzz.
  */
@@ -129,6 +134,25 @@ static epac_can_frame_t frame_from(input_t *in)
     return f;
 }
 
+static void start_drive(void)
+{
+    drive_check_init(&check);
+    tick_clear = false;
+    tick_estop = false;
+    epac_config_f32_t cfg;
+    epac_drive_config_t dcfg;
+    epac_config_default_f32(&cfg);
+    epac_drive_config_default(&dcfg);
+    dcfg.node_id = NODE;
+    if (epac_drive_init(&drive, &cfg, &dcfg, NULL) != EPAC_OK) {
+        abort();
+    }
+    /* frames still waiting in the fake are the new drive's to take; its
+     * transmit count starts again with the drive's */
+    check.injected = fake_hal.can_rx_count;
+    fake_hal.can_tx_count = 0u;
+}
+
 static void setvel(float vd, float vd_dot)
 {
     epac_can_frame_t f;
@@ -155,21 +179,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     fake_hal_reset();
     fake_hal.velocity_m_per_s = 0.1f;
-    drive_check_init(&check);
-    tick_clear = false;
-    tick_estop = false;
-    epac_config_f32_t cfg;
-    epac_drive_config_t dcfg;
-    epac_config_default_f32(&cfg);
-    epac_drive_config_default(&dcfg);
-    dcfg.node_id = NODE;
-    if (epac_drive_init(&drive, &cfg, &dcfg, NULL) != EPAC_OK) {
-        abort();
-    }
+    start_drive();
     input_t in = {data, size};
     unsigned ticks = 0u;
     while (in.n > 0u && ticks < MAX_TICKS) {
-        const uint8_t op = take(&in) % 13u;
+        const uint8_t op = take(&in) % 14u;
         if (op <= 5u) {
             const epac_can_frame_t f = frame_from(&in);
             inject(&f);
@@ -187,6 +201,19 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             const uint8_t how = take(&in);
             fake_hal.motor_status = ((how & 7u) == 0u) ? EPAC_ERR_ACTUATOR : EPAC_OK;
             fake_hal.can_tx_budget = ((how >> 3) & 1u) ? -1 : (int32_t)((how >> 4) & 3u);
+            fake_hal.motor_enable_status = ((how & 0xC0u) == 0xC0u) ? EPAC_ERR_ACTUATOR : EPAC_OK;
+        } else if (op == 13u) {
+            const uint8_t how = take(&in);
+            if ((how & 0x80u) != 0u) {
+                start_drive();   /* a restart: the store survives it */
+            } else {
+                fake_hal.store_present = (how & 1u) != 0u;
+                fake_hal.store_write_status = ((how & 2u) != 0u) ? EPAC_ERR_INPUT : EPAC_OK;
+                const size_t at = (size_t)(how >> 2) * 3u;
+                if ((how & 4u) != 0u && at < fake_hal.store_len) {
+                    fake_hal.store[at] ^= (uint8_t)(1u << (how & 7u));
+                }
+            }
         } else if (op == 11u) {
             const float vd = take_float(&in);
             const float vd_dot = take_float(&in);

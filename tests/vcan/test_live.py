@@ -142,8 +142,10 @@ def test_live_drive_on_vcan(have_vcan, tmp_path):
                             str(NODE), "--timeout", "600", "--out", str(out)],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     # node 2 only has to be on the bus (heartbeats); the VM is slow, so it
-    # runs a 100 Hz loop without telemetry
-    other = subprocess.Popen([str(SIL), "--live", "--paper", "--bus", f"socketcan:{IFACE}", "--node", "2",
+    # runs a 100 Hz loop without telemetry, with a flashed drive's default
+    # limits (the paper's unlimited drive fails the stability bounds of
+    # validation at 100 Hz: gamma)
+    other = subprocess.Popen([str(SIL), "--live", "--bus", f"socketcan:{IFACE}", "--node", "2",
                               "--rate", "100", "--set", "telemetry_hz=0",
                               "--timeout", "600", "--out", str(tmp_path / "node2")],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

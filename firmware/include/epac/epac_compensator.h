@@ -52,6 +52,7 @@ typedef struct {
     epac_adapt_f32_t adapt;           /**< eq. (17) */
     epac_controller_f32_t controller; /**< eq. (16) */
     float force_max_n;      /**< |u| limit [N], 0 = none */
+    bool limited;           /**< force_max_n > 0 (decided once, at init) */
     float dt_nominal_s;     /**< configured period [s] */
     float dt_max_s;         /**< longest accepted period [s] */
     epac_mode_t mode;       /**< control law */
@@ -98,7 +99,9 @@ void epac_compensator_skip_f32(epac_compensator_f32_t *S);
  * is outside (0, dt_max] (out->u_n = 0, counted; as epac_compensator_skip_f32);
  * EPAC_ERR_DIVERGED when the estimator state became non-finite (estimator
  * reset, out->u_n = 0, counted); EPAC_ERR_STATE before a successful init.
- * In every error case the force is 0 N, the safe output.
+ * In every error case the force is 0 N, the safe output.  The output is
+ * always also in S->out; out may be NULL when the caller reads it there
+ * (the application does: one copy less per tick).
  */
 epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
                                         const epac_comp_in_f32_t *in,

@@ -43,7 +43,6 @@ static float bench_v;
 static float bench_force;
 static uint32_t bench_time_us;
 static uint32_t bench_tx;
-static uint32_t bench_tx_heartbeats;
 static epac_can_frame_t bench_rx;
 static uint32_t bench_rx_pending;
 
@@ -70,14 +69,7 @@ epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len)
     return EPAC_ERR_UNSUPPORTED;
 }
 uint32_t epac_hal_time_us(void) { return bench_time_us; }
-epac_status_t epac_hal_can_send(const epac_can_frame_t *f)
-{
-    bench_tx++;
-    if ((f->id & 0x1Fu) == EPAC_CMD_HEARTBEAT) {
-        bench_tx_heartbeats++;
-    }
-    return EPAC_OK;
-}
+epac_status_t epac_hal_can_send(const epac_can_frame_t *f) { (void)f; bench_tx++; return EPAC_OK; }
 epac_status_t epac_hal_can_receive(epac_can_frame_t *f)
 {
     if (bench_rx_pending == 0u) {
@@ -180,6 +172,10 @@ static void paper_config(epac_config_f32_t *cfg)
     cfg->v_max_m_per_s = 0.0f;
 }
 
+#ifdef BENCH_PARTS
+static void bench_parts(const epac_compensator_f32_t *c);
+#endif
+
 static void bench_compensator(void)
 {
     epac_config_f32_t cfg;
@@ -194,9 +190,9 @@ static void bench_compensator(void)
     for (uint32_t i = 0u; i < N_TICKS; i++) {
         epac_comp_in_f32_t in = { .dt_s = DT_S };
         sine_at(i, &in.v_m_per_s, &in.vd_m_per_s, &in.vd_dot_m_per_s2);
-        epac_comp_out_f32_t out;
         const uint32_t a = count_now();
-        const epac_status_t st = epac_compensator_step_f32(&comp, &in, &out);
+        /* as the application calls it: the output read in comp.out */
+        const epac_status_t st = epac_compensator_step_f32(&comp, &in, NULL);
         const uint32_t b = count_now();
         if (st != EPAC_OK) {
             f405_sh_puts("bench-mcu: compensator step failed\n");
@@ -205,10 +201,24 @@ static void bench_compensator(void)
         if (i > 0u) {                 /* the first step only primes the observer */
             stats_add(&s, b - a);
         }
-        bench_force = out.u_n;
+        bench_force = comp.out.u_n;
     }
+#ifdef BENCH_PARTS
+    bench_parts(&comp);
+#else
     stats_print("compensator step: ", &s);
+#endif
+}
 
+#ifdef BENCH_PARTS
+/* Where a step's instructions go: its parts, called alone on the state of
+ * comp and the same inputs (each includes its own call and return).  In an
+ * image of its own (epac-bench-parts.elf): called from here the parts are
+ * no longer inlined into the step, which would change what the first
+ * image measures. */
+static void bench_parts(const epac_compensator_f32_t *c)
+{
+    epac_compensator_f32_t comp = *c;
     /* where a step's instructions go: its parts, called alone on the same
      * state and inputs (each includes its own call and return) */
     stats_t rho = {0};
@@ -248,6 +258,7 @@ static void bench_compensator(void)
     stats_print("  of which adaptation step (eq. 17): ", &ada);
     stats_print("  of which controller step (eq. 16): ", &ctl);
 }
+#endif
 
 static epac_can_frame_t command_frame(uint8_t command)
 {
@@ -309,13 +320,14 @@ static void bench_drive(const char *label, float telemetry_hz, uint32_t heartbea
         } else if (i == 1u) {
             (void)epac_drive_set_velocity(&d, vd, vd_dot);
         }
-        const uint32_t hb_before = bench_tx_heartbeats;
+        epac_drive_status_t ds;
+        epac_drive_status(&d, &ds);
+        const uint32_t hb_before = ds.drive.heartbeats;
         const uint32_t a = count_now();
         (void)epac_drive_tick(&d);
         const uint32_t b = count_now();
-        const bool hb_due = bench_tx_heartbeats != hb_before;   /* one went out in this tick */
-        epac_drive_status_t ds;
         epac_drive_status(&d, &ds);
+        const bool hb_due = ds.drive.heartbeats != hb_before;   /* one went out in this tick */
         if (ds.state != EPAC_STATE_OPERATION_ENABLED) {
             f405_sh_puts("bench-mcu: the drive left OperationEnabled\n");
             f405_sh_exit(3u);
@@ -329,10 +341,66 @@ static void bench_drive(const char *label, float telemetry_hz, uint32_t heartbea
     stats_print(label, &s);
 }
 
+#ifdef BENCH_PARTS
+/* Where a telemetry tick's instructions go: the drive's telemetry packing
+ * and the queue's flush to the HAL, called alone on an enabled drive (in
+ * the parts image, where they are functions of their own). */
+static void bench_telemetry_parts(void)
+{
+    static epac_drive_t d;
+    epac_config_f32_t cfg;
+    paper_config(&cfg);
+    epac_drive_config_t dcfg;
+    epac_drive_config_default(&dcfg);
+    dcfg.watchdog_ms = 0u;
+    dcfg.telemetry_hz = 0.0f;
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    bench_time_us = 0u;
+    if (epac_drive_init(&d, &cfg, &dcfg, &bad) != EPAC_OK ||
+        epac_drive_command(&d, EPAC_DRIVE_CMD_ENABLE) != EPAC_OK) {
+        f405_sh_puts("bench-mcu: drive init failed\n");
+        f405_sh_exit(3u);
+    }
+    stats_t pack = {0};
+    stats_t flush = {0};
+    stats_t hb = {0};
+    for (uint32_t i = 1u; i < 200u; i++) {
+        bench_time_us += 1000u;
+        float v = 0.0f;
+        float vd = 0.0f;
+        float vd_dot = 0.0f;
+        sine_at(i, &v, &vd, &vd_dot);
+        bench_v = v;
+        (void)epac_drive_set_velocity(&d, vd, vd_dot);
+        (void)epac_drive_tick(&d);
+        uint32_t a = count_now();
+        epac_protocol_queue_telemetry(&d);
+        uint32_t b = count_now();
+        stats_add(&pack, b - a);
+        a = count_now();
+        (void)epac_txq_flush(&d.txq);
+        b = count_now();
+        stats_add(&flush, b - a);
+        a = count_now();
+        epac_protocol_queue_heartbeat(&d);
+        b = count_now();
+        stats_add(&hb, b - a);
+        (void)epac_txq_flush(&d.txq);
+    }
+    stats_print("  of which telemetry packed and queued (3 frames): ", &pack);
+    stats_print("  of which queue to the HAL (3 frames): ", &flush);
+    stats_print("  a heartbeat packed and queued: ", &hb);
+}
+#endif
+
 int main(void)
 {
     calibrate();
     bench_compensator();
+#ifdef BENCH_PARTS
+    bench_telemetry_parts();
+    f405_sh_exit(0u);
+#endif
     bench_drive("drive tick (plain): ", 0.0f, 10000u, false, false);
     bench_drive("drive tick (SetVelocity received): ", 0.0f, 10000u, true, false);
     bench_drive("drive tick (telemetry every tick): ", 1000.0f, 10000u, false, false);
