@@ -6,7 +6,10 @@
 #                 Unity self-test, the Cortex-M4F cross build, the Python tests
 #   make bench    SIL speed and ns per compensator step (figures, no verdict)
 #   make firmware host and (when the toolchain is present) Cortex-M4F libraries
-#   make size     flash and RAM of the Cortex-M4F firmware library
+#   make size     flash and RAM of the Cortex-M4F firmware library and of the linked
+#                 STM32F405 image
+#   make image    the STM32F405 image build/stm32f405/epac.{elf,hex,bin,map}
+#   make bench-mcu instructions per compensator step / drive tick, counted in QEMU
 #
 # UNITY_DIR=/path/to/Unity uses a real ThrowTheSwitch Unity checkout (v2.6/2.7)
 # instead of the small compatible implementation in tests/unity/.
@@ -48,7 +51,8 @@ CODEC_HDR := $(GEN_DIR)/epac_can.h
 # ... and the signal ranges as C constants (tools/dbc-limits)
 LIMITS_HDR := $(GEN_DIR)/epac_can_limits.h
 FW_SRC  := $(sort $(wildcard firmware/src/*.c)) $(CODEC_SRC)
-SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c,$(sort $(wildcard sil/*.c)))
+SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c,$(sort $(wildcard sil/*.c))) \
+           hal/pil/epac_pil_link.c
 
 # ---- Unity: real checkout or the compatible subset in tests/unity ------------
 ifdef UNITY_DIR
@@ -72,6 +76,8 @@ TEST_EXTRA_test_app := tests/fakes/fake_hal.c
 TEST_EXTRA_test_drive := tests/fakes/fake_hal.c tests/support/drive_check.c
 TEST_EXTRA_test_txq := tests/fakes/fake_hal.c
 TEST_EXTRA_test_param_table := tests/fakes/fake_hal.c
+# The STM32F405 port: its host-testable logic, the image, the PIL and the bench.
+include hal/stm32f405/f405.mk
 
 # ---- the generated codec --------------------------------------------------------
 CANTOOLS_GEN := generate_c_source --use-float --use-round --database-name epac_can
@@ -179,13 +185,16 @@ firmware: $(BUILD)/host/libepac.a $(BUILD)/host/hal/template/epac_port_template.
 
 arm: $(BUILD)/arm/libepac.a
 
-size: $(BUILD)/arm/libepac.a
+size: $(BUILD)/arm/libepac.a $(F405_OUT)/epac.elf
 	@tools/fw-size $(ARM_SIZE) $<
+	@tools/image-check $(F405_OUT)/epac.elf --su $(call f405_su,epac) --owned $(F405_OWNED) --size-only
 
 sil: $(BUILD)/bin/epac-sil
 	@sil/run-paper.sh $(BUILD)/bin/epac-sil $(BUILD)/out
 
 test: test-selftest test-rules test-c test-asan test-arm fuzz-ci test-py
+	@if command -v $(ARM_CC) >/dev/null 2>&1; then $(MAKE) --no-print-directory test-stm32; \
+	 else echo "SKIP test-stm32: $(ARM_CC) not installed"; fi
 
 test-c: $(HOST_TESTS) $(BUILD)/bin/epac-sil
 	@tests/run-c-tests.sh host $(HOST_TESTS)
@@ -256,6 +265,6 @@ clean:
 	rm -rf $(BUILD)
 
 help:
-	@sed -n '2,13p' Makefile
+	@sed -n '2,16p' Makefile
 
 -include $(shell find $(BUILD) -name '*.d' 2>/dev/null)

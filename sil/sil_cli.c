@@ -27,7 +27,7 @@ _Static_assert(sizeof(sil_mode_names) / sizeof(sil_mode_names[0]) == EPAC_MODE_C
 typedef enum {
     OPT_HELP, OPT_LIVE, OPT_SCENARIO, OPT_DURATION, OPT_RATE, OPT_SUBSTEPS, OPT_MODE, OPT_SET,
     OPT_SEED, OPT_DECIMATE, OPT_OUT, OPT_BUS, OPT_NODE, OPT_MASTER_RATE, OPT_RTF, OPT_TIMEOUT,
-    OPT_PAPER,
+    OPT_PAPER, OPT_PARAM_STORE, OPT_PIL, OPT_PIL_ELF, OPT_PIL_TIMEOUT, OPT_PIL_ICOUNT,
 } opt_id_t;
 
 typedef enum { ARG_NONE, ARG_TEXT, ARG_REAL, ARG_COUNT } arg_kind_t;
@@ -59,6 +59,12 @@ static const option_t options[] = {
      "limit (the same as --set force_max=0 --set v_max=0); without\n"
      "it the drive has a flashed drive's defaults, 500 N and 2 m/s"},
     {"--set", OPT_SET, ARG_TEXT, 0, 0, "N=V", "set a parameter (repeatable; names below)"},
+    {"--param-store", OPT_PARAM_STORE, ARG_TEXT, 0, 0, "PATH",
+     "the drive's parameter store is the file PATH (one\n"
+     "CRC-checked record; missing = empty): at start the drive\n"
+     "loads it over the settings above, all or nothing (a bad\n"
+     "record leaves them in force and is reported); ParamSave\n"
+     "writes it, ParamLoad reads it.  Default: no store"},
     {"--seed", OPT_SEED, ARG_COUNT, 0, 18446744073709551615.0, "N",
      "seed of the sensor noise, an integer >= 0 (default 1)"},
     {"--decimate", OPT_DECIMATE, ARG_COUNT, 1, 1e6, "N",
@@ -81,6 +87,19 @@ static const option_t options[] = {
      "waiting for an outside master, until SIGINT/SIGTERM or\n"
      "--timeout; prints 'epac-sil: live on BUS node N [port P]'\n"
      "once the bus is up"},
+    {"--pil", OPT_PIL, ARG_NONE, 0, 0, NULL,
+     "processor in the loop: the firmware runs on an emulated\n"
+     "STM32F405 (qemu-system-arm -M netduinoplus2, the image\n"
+     "build/stm32f405/epac-pil.elf) in lock step with the plant;\n"
+     "each tick the encoder reading and the frames for the drive\n"
+     "go to the MCU, its force, status and frames come back and\n"
+     "onto --bus (needs a bus); the same outputs as a SIL run"},
+    {"--pil-elf", OPT_PIL_ELF, ARG_TEXT, 0, 0, "PATH", "the PIL image (default: beside this binary)"},
+    {"--pil-timeout", OPT_PIL_TIMEOUT, ARG_REAL, 1.0, 1e5, "S",
+     "longest wait for one answer of the MCU, wall s (default 120)"},
+    {"--pil-icount", OPT_PIL_ICOUNT, ARG_NONE, 0, 0, NULL,
+     "QEMU counts instructions (-icount shift=0): summary.json\n"
+     "gives the instructions per tick on the MCU"},
     {"--rtf", OPT_RTF, ARG_REAL, 1e-6, 1e4, "X",
      "live: real-time factor, simulated s per wall s, (0, 1e4] (default 1)"},
     {"--timeout", OPT_TIMEOUT, ARG_REAL, 0, 1e7, "S", "live: stop after S wall seconds (default 0 = never)"},
@@ -242,6 +261,7 @@ sil_status_t sil_cli_parse(sil_cli_t *cli, int argc, const char *const *argv, ch
     rc->world.sensor.seed = cli->seed;
     cli->rtf = 1.0;
     cli->timeout_s = 0.0;
+    sil_pil_config_default(&cli->pil);
 
     for (int i = 1; i < argc; i++) {
         const char *arg = argv[i];
@@ -330,11 +350,24 @@ sil_status_t sil_cli_parse(sil_cli_t *cli, int argc, const char *const *argv, ch
         case OPT_BUS:       rc->bus_spec = (strcmp(val, "none") == 0) ? NULL : val; break;
         case OPT_NODE:      rc->drive.node_id = (uint8_t)u; break;
         case OPT_MASTER_RATE: rc->master_rate_hz = d; break;
+        case OPT_PARAM_STORE:
+            if (*val == '\0') {
+                snprintf(err, err_len, "--param-store needs a file");
+                return SIL_ERR_CONFIG;
+            }
+            rc->param_store_path = val;
+            break;
+        case OPT_PIL:       cli->pil_given = true; break;
+        case OPT_PIL_ELF:   cli->pil.elf = val; cli->pil_given = true; break;
+        case OPT_PIL_TIMEOUT: cli->pil.timeout_s = d; break;
+        case OPT_PIL_ICOUNT: cli->pil.icount = true; cli->pil_given = true; break;
         case OPT_RTF:       cli->rtf = d; break;
         case OPT_TIMEOUT:   cli->timeout_s = d; break;
         }
     }
 
+    /* the PIL target's settings live in cli; rc points at them */
+    rc->pil = cli->pil_given ? &cli->pil : NULL;
     return SIL_OK;
 }
 
@@ -348,6 +381,10 @@ sil_status_t sil_cli_prepare(const sil_cli_t *cli, sil_scenario_t *sc, char *err
     if (cli->live && (rc->bus_spec == NULL || strcmp(rc->bus_spec, "inproc") == 0)) {
         return fail_usage(err, err_len,
                           "--live needs --bus socketcan:IFACE or --bus socketcand:PORT%s%s", "", "");
+    }
+    if (rc->pil != NULL && rc->bus_spec == NULL) {
+        return fail_usage(err, err_len, "--pil needs a bus (the MCU takes CAN frames); --bus "
+                          "none calls the drive's API in this process%s%s", "", "");
     }
     if (cli->live) {
         return SIL_OK;

@@ -12,6 +12,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+#include "sil_pil.h"
 #include "sil_run.h"
 #include "sil_scenario.h"
 
@@ -29,6 +30,8 @@ typedef struct {
     bool out_given;         /* --out was given */
     double rtf;             /* --rtf, live real-time factor (default 1) */
     double timeout_s;       /* --timeout, live wall seconds, 0 = none */
+    bool pil_given;         /* --pil, --pil-elf or --pil-icount: rc.pil points at pil */
+    sil_pil_config_t pil;   /* the PIL target's settings (sil_pil.h) */
 } sil_cli_t;
 
 /** Parse argv[1..argc-1] (argv[0] is the program) as epac-sil does.  SIL_OK,

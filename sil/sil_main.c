@@ -129,6 +129,17 @@ static void print_result(const sil_run_config_t *rc, const char *scenario, const
                (unsigned long long)live->stalls, (unsigned long long)live->missed_ticks,
                1e3 * live->stall_max_s, (unsigned long long)res->bus.socket_drops);
     }
+    if (res->pil) {
+        static const char *const clocks[] = {"HSE+PLL", "HSI+PLL", "HSI"};
+        printf("  pil            emulated STM32F405 (clock %s), %llu TICKs resent, %llu frames "
+               "dropped", (res->pil_mcu_clock < 3u) ? clocks[res->pil_mcu_clock] : "?",
+               (unsigned long long)res->pil_resends, (unsigned long long)res->pil_bridge_drops);
+        if (res->pil_exec_instr_max > 0u) {
+            printf(", %.0f instructions per tick (max %u)", res->pil_exec_instr_mean,
+                   res->pil_exec_instr_max);
+        }
+        printf("\n");
+    }
     if (rc->bus_spec != NULL) {
         printf("  bus %-9s  %llu frames (master sent %llu, drive sent %u), drive %s, "
                "rejected %u, tx overflow %u\n", rc->bus_spec,

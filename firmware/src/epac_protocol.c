@@ -24,11 +24,8 @@ void epac_protocol_init(epac_protocol_t *p)
 
 static epac_can_frame_t frame_for(const epac_drive_t *d, unsigned cmd, uint8_t dlc)
 {
-    epac_can_frame_t f;
-    memset(&f, 0, sizeof(f));
-    f.id = EPAC_CAN_ID(d->dcfg.node_id, cmd);
-    f.dlc = dlc;
-    return f;
+    const epac_can_frame_t f = {.id = EPAC_CAN_ID(d->dcfg.node_id, cmd), .dlc = dlc};
+    return f;   /* flags and data 0 */
 }
 
 static void push(epac_drive_t *d, epac_txq_prio_t prio, const epac_can_frame_t *f)
@@ -108,6 +105,9 @@ static rx_result_t rx_command(epac_drive_t *d, const epac_can_frame_t *f)
         return RX_UNKNOWN;   /* no such command */
     }
     const epac_status_t st = epac_drive_command(d, (epac_drive_cmd_t)msg.command);
+    if (st == EPAC_ERR_ACTUATOR) {
+        return RX_OK;   /* carried out: the power stage refused, the drive faulted */
+    }
     return (st == EPAC_ERR_RANGE) ? RX_UNKNOWN : rx_result(st);
 }
 
@@ -158,6 +158,50 @@ static rx_result_t rx_param_write(epac_drive_t *d, const epac_can_frame_t *f)
     return (st == EPAC_OK) ? RX_OK : (isfinite(msg.value) ? RX_RANGE : RX_NOT_FINITE);
 }
 
+void epac_protocol_queue_store_response(epac_drive_t *d, int op, const epac_store_report_t *rep)
+{
+    EPAC_ASSERT(d != NULL && rep != NULL);
+    struct epac_can_param_store_response_t msg;
+    (void)epac_can_param_store_response_init(&msg);
+    msg.op = (uint8_t)op;
+    msg.status = (uint8_t)rep->result;
+    msg.count = rep->count;
+    msg.bad_param_id = (uint8_t)rep->bad_param;
+    msg.seq = rep->seq;
+    epac_can_frame_t f = frame_for(d, EPAC_CMD_PARAM_STORE_RESPONSE,
+                                   EPAC_CAN_PARAM_STORE_RESPONSE_LENGTH);
+    (void)epac_can_param_store_response_pack(f.data, &msg, sizeof(f.data));
+    push(d, EPAC_TXQ_HIGH, &f);
+    if (rep->result != EPAC_STORE_OK) {
+        d->proto.hb_flags |= EPAC_HBF_PARAM_REFUSED;
+    }
+}
+
+/* ParamSave / ParamLoad: the drive does it (or refuses), the answer says
+ * how it went.  Only a refusal in this state counts as a refused frame; a
+ * store that is missing, empty or damaged is an answer, not a bad frame. */
+static rx_result_t rx_param_store(epac_drive_t *d, const epac_can_frame_t *f, bool save)
+{
+    if (f->dlc != 0u) {
+        return RX_DLC;
+    }
+    epac_store_report_t *rep = &d->store_last;   /* in the instance: off the tick's stack */
+    const epac_status_t st = save ? epac_drive_param_save(d, rep) : epac_drive_param_load(d, rep);
+    epac_protocol_queue_store_response(d, save ? EPAC_STORE_OP_SAVE : EPAC_STORE_OP_LOAD, rep);
+    return (st == EPAC_ERR_STATE && rep->result == EPAC_STORE_REFUSED_IN_STATE) ? RX_STATE : RX_OK;
+}
+
+static rx_result_t rx_port_status_query(epac_drive_t *d, const epac_can_frame_t *f)
+{
+    if (f->dlc != EPAC_CAN_PORT_STATUS_QUERY_LENGTH) {
+        return RX_DLC;
+    }
+    epac_port_status_t ps;
+    epac_hal_port_status(&ps);
+    epac_protocol_queue_port_status(d, &ps);
+    return RX_OK;
+}
+
 static rx_result_t rx_frame(epac_drive_t *d, const epac_can_frame_t *f, unsigned cmd,
                             bool broadcast)
 {
@@ -181,6 +225,9 @@ static rx_result_t rx_frame(epac_drive_t *d, const epac_can_frame_t *f, unsigned
         }
         send_version(d);
         return RX_OK;
+    case EPAC_CMD_PARAM_SAVE:   return rx_param_store(d, f, true);
+    case EPAC_CMD_PARAM_LOAD:   return rx_param_store(d, f, false);
+    case EPAC_CMD_PORT_STATUS_QUERY: return rx_port_status_query(d, f);
     default:
         /* our own transmit ids (an id clash on the bus) and unused cmd ids */
         return RX_UNKNOWN;
@@ -228,38 +275,41 @@ static float clampf(float v, float lo, float hi)
     return (v < lo) ? lo : ((v > hi) ? hi : v);
 }
 
-void epac_protocol_queue_telemetry(epac_drive_t *d, const epac_drive_status_t *st)
+void epac_protocol_queue_telemetry(epac_drive_t *d)
 {
-    EPAC_ASSERT(d != NULL && st != NULL);
+    EPAC_ASSERT(d != NULL);
+    epac_drive_sample_t st;
+    epac_drive_sample(d, &st);
     const uint8_t seq = d->proto.telemetry_seq++;
-
-    struct epac_can_telemetry_a_t a;
-    (void)epac_can_telemetry_a_init(&a);
-    a.seq = seq;
-    a.v = st->v_m_per_s;
-    a.vd = epac_can_telemetry_a_vd_encode(
-        clampf(st->vd_m_per_s, EPAC_CAN_TELEMETRY_A_VD_MIN, EPAC_CAN_TELEMETRY_A_VD_MAX));
+    /* the messages are initialised whole (no _init calls: every signal is
+     * set here), the scaled signals clamped to their DBC range */
+    const struct epac_can_telemetry_a_t a = {
+        .seq = seq,
+        .v = st.v_m_per_s,
+        .vd = epac_can_telemetry_a_vd_encode(
+            clampf(st.vd_m_per_s, EPAC_CAN_TELEMETRY_A_VD_MIN, EPAC_CAN_TELEMETRY_A_VD_MAX)),
+    };
     epac_can_frame_t f = frame_for(d, EPAC_CMD_TELEMETRY_A, EPAC_CAN_TELEMETRY_A_LENGTH);
     (void)epac_can_telemetry_a_pack(f.data, &a, sizeof(f.data));
     push(d, EPAC_TXQ_LOW, &f);
 
-    struct epac_can_telemetry_b_t b;
-    (void)epac_can_telemetry_b_init(&b);
-    b.seq = seq;
-    b.u = st->u_n;
-    b.alpha_hat = epac_can_telemetry_b_alpha_hat_encode(
-        clampf(st->alpha_hat, EPAC_CAN_TELEMETRY_B_ALPHA_HAT_MIN,
-               EPAC_CAN_TELEMETRY_B_ALPHA_HAT_MAX));
+    const struct epac_can_telemetry_b_t b = {
+        .seq = seq,
+        .u = st.u_n,
+        .alpha_hat = epac_can_telemetry_b_alpha_hat_encode(
+            clampf(st.alpha_hat, EPAC_CAN_TELEMETRY_B_ALPHA_HAT_MIN,
+                   EPAC_CAN_TELEMETRY_B_ALPHA_HAT_MAX)),
+    };
     f = frame_for(d, EPAC_CMD_TELEMETRY_B, EPAC_CAN_TELEMETRY_B_LENGTH);
     (void)epac_can_telemetry_b_pack(f.data, &b, sizeof(f.data));
     push(d, EPAC_TXQ_LOW, &f);
 
-    struct epac_can_telemetry_c_t c;
-    (void)epac_can_telemetry_c_init(&c);
-    c.seq = seq;
-    c.z_hat = st->zhat_m;
-    c.eo = epac_can_telemetry_c_eo_encode(
-        clampf(st->e_o_m_per_s, EPAC_CAN_TELEMETRY_C_EO_MIN, EPAC_CAN_TELEMETRY_C_EO_MAX));
+    const struct epac_can_telemetry_c_t c = {
+        .seq = seq,
+        .z_hat = st.zhat_m,
+        .eo = epac_can_telemetry_c_eo_encode(
+            clampf(st.e_o_m_per_s, EPAC_CAN_TELEMETRY_C_EO_MIN, EPAC_CAN_TELEMETRY_C_EO_MAX)),
+    };
     f = frame_for(d, EPAC_CMD_TELEMETRY_C, EPAC_CAN_TELEMETRY_C_LENGTH);
     (void)epac_can_telemetry_c_pack(f.data, &c, sizeof(f.data));
     push(d, EPAC_TXQ_LOW, &f);
@@ -270,20 +320,22 @@ static uint16_t saturate_u16(uint32_t v)
     return (uint16_t)((v > 0xFFFFu) ? 0xFFFFu : v);
 }
 
-void epac_protocol_queue_heartbeat(epac_drive_t *d, const epac_drive_status_t *st)
+void epac_protocol_queue_heartbeat(epac_drive_t *d)
 {
-    EPAC_ASSERT(d != NULL && st != NULL);
+    EPAC_ASSERT(d != NULL);
     const uint16_t fl = d->proto.hb_flags;
     struct epac_can_heartbeat_t hb;
     (void)epac_can_heartbeat_init(&hb);
-    hb.state = (uint8_t)st->state;
-    hb.fault_code = (uint8_t)st->fault;
+    hb.state = (uint8_t)d->state;
+    hb.fault_code = (uint8_t)d->fault;
     hb.flag_rx_rejected = (fl & EPAC_HBF_RX_REJECTED) ? 1u : 0u;
     hb.flag_tx_overflow = (fl & EPAC_HBF_TX_OVERFLOW) ? 1u : 0u;
     hb.flag_saturated = (fl & EPAC_HBF_SATURATED) ? 1u : 0u;
     hb.flag_adapt_frozen = (fl & EPAC_HBF_ADAPT_FROZEN) ? 1u : 0u;
     hb.flag_watchdog_on = (d->dcfg.watchdog_ms > 0u) ? 1u : 0u;
     hb.flag_param_refused = (fl & EPAC_HBF_PARAM_REFUSED) ? 1u : 0u;
+    hb.flag_port_alarm = (fl & EPAC_HBF_PORT_ALARM) ? 1u : 0u;
+    hb.flag_param_store_bad = d->store_bad ? 1u : 0u;
     hb.counter = d->proto.hb_counter++;
     /* the counters as they are now, after this tick's other frames */
     hb.rx_error_count = saturate_u16(d->proto.counters.rx_rejected);
@@ -292,4 +344,27 @@ void epac_protocol_queue_heartbeat(epac_drive_t *d, const epac_drive_status_t *s
     (void)epac_can_heartbeat_pack(f.data, &hb, sizeof(f.data));
     push(d, EPAC_TXQ_HIGH, &f);
     d->proto.hb_flags = 0u;
+}
+
+static uint8_t saturate_u8(uint32_t v)
+{
+    return (uint8_t)((v > 0xFFu) ? 0xFFu : v);
+}
+
+void epac_protocol_queue_port_status(epac_drive_t *d, const epac_port_status_t *ps)
+{
+    EPAC_ASSERT(d != NULL && ps != NULL);
+    struct epac_can_port_status_t msg;
+    (void)epac_can_port_status_init(&msg);
+    msg.can_tec = ps->can_tec;
+    msg.can_rec = ps->can_rec;
+    msg.bus_off_count = saturate_u8(ps->can_bus_off_count);
+    msg.clock_source = (uint8_t)ps->clock;
+    msg.flag_error_passive = ps->can_error_passive ? 1u : 0u;
+    msg.flag_bus_off = ps->can_bus_off ? 1u : 0u;
+    msg.rx_overflow_count = saturate_u16(ps->can_rx_overflow);
+    msg.tick_overrun_count = saturate_u16(ps->tick_overruns);
+    epac_can_frame_t f = frame_for(d, EPAC_CMD_PORT_STATUS, EPAC_CAN_PORT_STATUS_LENGTH);
+    (void)epac_can_port_status_pack(f.data, &msg, sizeof(f.data));
+    push(d, EPAC_TXQ_HIGH, &f);
 }
