@@ -65,10 +65,18 @@ UNITY_DEFS := -DUNITY_INCLUDE_CONFIG_H -Itests
 TEST_SRC   := $(sort $(wildcard tests/test_*.c))
 TEST_NAMES := $(notdir $(basename $(TEST_SRC)))
 # Extra sources some tests need (fakes); everything else comes from the libraries.
-TEST_EXTRA_test_app := tests/fakes/fake_hal.c
-TEST_EXTRA_test_drive := tests/fakes/fake_hal.c tests/support/drive_check.c
-TEST_EXTRA_test_txq := tests/fakes/fake_hal.c
-TEST_EXTRA_test_param_table := tests/fakes/fake_hal.c
+TEST_EXTRA_test_app := tests/fakes/fake_hal.c tests/support/expect_assert.c
+TEST_EXTRA_test_drive := tests/fakes/fake_hal.c tests/support/drive_check.c tests/support/expect_assert.c
+TEST_EXTRA_test_txq := tests/fakes/fake_hal.c tests/support/expect_assert.c
+TEST_EXTRA_test_param_table := tests/fakes/fake_hal.c tests/support/expect_assert.c
+TEST_EXTRA_test_protocol := tests/fakes/fake_hal.c tests/support/expect_assert.c
+# death tests of EPAC_ASSERT (tests/support/expect_assert.h)
+TEST_EXTRA_test_adapt := tests/support/expect_assert.c
+TEST_EXTRA_test_compensator := tests/support/expect_assert.c
+TEST_EXTRA_test_controller := tests/support/expect_assert.c
+TEST_EXTRA_test_friction := tests/support/expect_assert.c
+TEST_EXTRA_test_observer := tests/support/expect_assert.c
+TEST_EXTRA_test_params := tests/support/expect_assert.c
 
 # ---- the generated codec --------------------------------------------------------
 CANTOOLS_GEN := generate_c_source --use-float --use-round --database-name epac_can
@@ -227,6 +235,19 @@ fuzz-ci:
 	   tests/fuzz/run-fuzz.sh ci $(FUZZ_RUNS) $(BUILD)/fuzz $(FUZZ_TARGETS); fi
 fuzz: $(FUZZ_BINS)
 	@tests/fuzz/run-fuzz.sh long $(FUZZ_SECONDS) $(BUILD)/fuzz $(FUZZ_TARGETS)
+
+# ---- mutation testing (long: not part of make test, not run in CI) ---------------
+# make mutate-c: the firmware (firmware/src/*.c) with universalmutator, score per
+# module and the survivors (tests/mutation/mutate-c --help); MUTATE_C_ARGS passes
+# options or module names.  make mutate: that, then tools/epac_tools with mutmut
+# (tests/mutation/mutate-py) when present.
+.PHONY: mutate mutate-c
+mutate-c: $(VENV_STAMP)
+	@$(VENV)/bin/python tests/mutation/mutate-c $(MUTATE_C_ARGS)
+mutate: $(VENV_STAMP)
+	@rc=0; $(VENV)/bin/python tests/mutation/mutate-c $(MUTATE_C_ARGS) || rc=$$?; \
+	 if [ -x tests/mutation/mutate-py ]; then tests/mutation/mutate-py || rc=$$?; \
+	 else echo "SKIP mutate-py: tests/mutation/mutate-py not present"; fi; exit $$rc
 
 bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil
 	@$(BUILD)/bin/epac-bench

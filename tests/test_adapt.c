@@ -9,6 +9,7 @@
  * Defaults: γ = 0.1 s/m^2, σ1/m = 10/10 = 1 1/s.
  */
 #include "unity.h"
+#include "expect_assert.h"
 
 #include <math.h>
 #include <stdint.h>
@@ -34,6 +35,7 @@ void test_antiwindup_negative_zhat(void);
 void test_no_limit_always_integrates(void);
 void test_reset_restores_alpha_hat0_keeps_frozen_count(void);
 void test_two_halves_equal_one_run(void);
+void test_programmer_bugs_assert(void);
 
 static epac_config_f32_t cfg;
 static epac_adapt_f32_t A;
@@ -264,6 +266,24 @@ void test_two_halves_equal_one_run(void)
     TEST_ASSERT_EQUAL_UINT32(one.frozen_count, A.frozen_count);
 }
 
+#define ADAPT_C "firmware/src/epac_adapt_f32.c"
+
+/* Programmer bugs trip EPAC_ASSERT: a NULL instance, config or input, and a
+ * mass that is not > 0 (σ1/m would be inf or of the wrong sign). */
+void test_programmer_bugs_assert(void)
+{
+    const epac_adapt_in_f32_t in = {0};
+    EXPECT_EPAC_ASSERT(ADAPT_C, epac_adapt_init_f32(NULL, &cfg));
+    EXPECT_EPAC_ASSERT(ADAPT_C, epac_adapt_init_f32(&A, NULL));
+    cfg.model.mass_kg = 0.0f;
+    EXPECT_EPAC_ASSERT(ADAPT_C, epac_adapt_init_f32(&A, &cfg));
+    cfg.model.mass_kg = -1.0f;
+    EXPECT_EPAC_ASSERT(ADAPT_C, epac_adapt_init_f32(&A, &cfg));
+    EXPECT_EPAC_ASSERT(ADAPT_C, epac_adapt_reset_f32(NULL));
+    EXPECT_EPAC_ASSERT(ADAPT_C, epac_adapt_step_f32(NULL, &in, 1.0e-3f));
+    EXPECT_EPAC_ASSERT(ADAPT_C, epac_adapt_step_f32(&A, NULL, 1.0e-3f));
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -278,5 +298,6 @@ int main(void)
     RUN_TEST(test_no_limit_always_integrates);
     RUN_TEST(test_reset_restores_alpha_hat0_keeps_frozen_count);
     RUN_TEST(test_two_halves_equal_one_run);
+    RUN_TEST(test_programmer_bugs_assert);
     return UNITY_END();
 }

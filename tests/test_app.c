@@ -6,6 +6,7 @@
  */
 #include <math.h>
 #include "unity.h"
+#include "expect_assert.h"
 #include "epac/epac_app.h"
 #include "fake_hal.h"
 
@@ -22,6 +23,7 @@ void test_disable_commands_zero_at_once(void);
 void test_exec_time_measured_with_hal_clock(void);
 void test_bad_config_refused(void);
 void test_setpoint_first_order_hold(void);
+void test_programmer_bugs_assert(void);
 
 static epac_config_f32_t cfg;
 static epac_app_t app;
@@ -198,6 +200,18 @@ void test_setpoint_first_order_hold(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, -3.0f, app.vd_used_m_per_s);
 }
 
+#define APP_C "firmware/src/epac_app.c"
+
+/* Programmer bugs trip EPAC_ASSERT: a NULL application or config. */
+void test_programmer_bugs_assert(void)
+{
+    EXPECT_EPAC_ASSERT(APP_C, (void)epac_app_init(NULL, &cfg, NULL));
+    EXPECT_EPAC_ASSERT(APP_C, (void)epac_app_init(&app, NULL, NULL));
+    EXPECT_EPAC_ASSERT(APP_C, (void)epac_app_set_setpoint(NULL, 0.0f, 0.0f));
+    EXPECT_EPAC_ASSERT(APP_C, epac_app_enable(NULL, true));
+    EXPECT_EPAC_ASSERT(APP_C, (void)epac_app_tick(NULL));
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -212,5 +226,6 @@ int main(void)
     RUN_TEST(test_exec_time_measured_with_hal_clock);
     RUN_TEST(test_bad_config_refused);
     RUN_TEST(test_setpoint_first_order_hold);
+    RUN_TEST(test_programmer_bugs_assert);
     return UNITY_END();
 }

@@ -7,6 +7,7 @@
 #include <math.h>
 #include <string.h>
 #include "unity.h"
+#include "expect_assert.h"
 #include "epac/epac_compensator.h"
 
 #define TOL_FORCE_N 1.0e-3f
@@ -26,6 +27,7 @@ void test_skip_keeps_estimates(void);
 void test_deterministic(void);
 void test_force_exactly_at_the_limit_is_not_saturated(void);
 void test_anti_windup_only_where_alpha_hat_is_in_the_law(void);
+void test_programmer_bugs_assert(void);
 
 static epac_config_f32_t cfg;
 static epac_compensator_f32_t comp;
@@ -316,6 +318,23 @@ void test_anti_windup_only_where_alpha_hat_is_in_the_law(void)
     }
 }
 
+#define COMP_C "firmware/src/epac_compensator_f32.c"
+
+/* Programmer bugs trip EPAC_ASSERT: a NULL instance, config, input or output. */
+void test_programmer_bugs_assert(void)
+{
+    const epac_comp_in_f32_t in = {.v_m_per_s = 0.0f, .vd_m_per_s = 0.0f,
+                                   .vd_dot_m_per_s2 = 0.0f, .dt_s = cfg.dt_s};
+    epac_comp_out_f32_t out;
+    EXPECT_EPAC_ASSERT(COMP_C, (void)epac_compensator_init_f32(NULL, &cfg, NULL));
+    EXPECT_EPAC_ASSERT(COMP_C, (void)epac_compensator_init_f32(&comp, NULL, NULL));
+    EXPECT_EPAC_ASSERT(COMP_C, epac_compensator_skip_f32(NULL));
+    EXPECT_EPAC_ASSERT(COMP_C, epac_compensator_reset_f32(NULL));
+    EXPECT_EPAC_ASSERT(COMP_C, (void)epac_compensator_step_f32(NULL, &in, &out));
+    EXPECT_EPAC_ASSERT(COMP_C, (void)epac_compensator_step_f32(&comp, NULL, &out));
+    EXPECT_EPAC_ASSERT(COMP_C, (void)epac_compensator_step_f32(&comp, &in, NULL));
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -333,5 +352,6 @@ int main(void)
     RUN_TEST(test_deterministic);
     RUN_TEST(test_force_exactly_at_the_limit_is_not_saturated);
     RUN_TEST(test_anti_windup_only_where_alpha_hat_is_in_the_law);
+    RUN_TEST(test_programmer_bugs_assert);
     return UNITY_END();
 }

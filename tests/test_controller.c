@@ -9,6 +9,7 @@
  *   none:     u = m (v̇_d - k ṽ)
  */
 #include "unity.h"
+#include "expect_assert.h"
 
 #include <math.h>
 
@@ -30,6 +31,7 @@ void test_rho_from_friction_model(void);
 void test_zero_velocity_alpha_term_vanishes(void);
 void test_sign_change_of_v(void);
 void test_modes_differ_only_by_their_terms(void);
+void test_programmer_bugs_assert(void);
 
 static epac_config_f32_t cfg;
 static epac_controller_f32_t C;
@@ -189,6 +191,17 @@ void test_modes_differ_only_by_their_terms(void)
     }
 }
 
+#define CTRL_C "firmware/src/epac_controller_f32.c"
+
+/* Programmer bugs trip EPAC_ASSERT: a NULL instance or config. */
+void test_programmer_bugs_assert(void)
+{
+    EXPECT_EPAC_ASSERT(CTRL_C, epac_controller_init_f32(NULL, &cfg));
+    EXPECT_EPAC_ASSERT(CTRL_C, epac_controller_init_f32(&C, NULL));
+    EXPECT_EPAC_ASSERT(CTRL_C, (void)epac_controller_step_f32(NULL, 0.0f, 0.0f, 0.0f, 0.0f,
+                                                              1.0f, 0.0f));
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -200,5 +213,6 @@ int main(void)
     RUN_TEST(test_zero_velocity_alpha_term_vanishes);
     RUN_TEST(test_sign_change_of_v);
     RUN_TEST(test_modes_differ_only_by_their_terms);
+    RUN_TEST(test_programmer_bugs_assert);
     return UNITY_END();
 }

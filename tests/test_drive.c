@@ -10,6 +10,7 @@
 #include <math.h>
 #include <string.h>
 #include "unity.h"
+#include "expect_assert.h"
 #include "epac/epac_drive.h"
 #include "epac_can.h"
 #include "drive_check.h"
@@ -48,6 +49,8 @@ void test_overspeed_faults_with_zero_force_in_that_tick(void);
 void test_set_velocity_beyond_v_max_refused(void);
 void test_status_snapshot_is_what_the_drive_does(void);
 void test_direct_api_without_frames(void);
+void test_programmer_bugs_assert(void);
+void test_state_and_fault_names(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
@@ -857,6 +860,48 @@ void test_direct_api_without_frames(void)
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNKNOWN_PARAM, epac_drive_param_read(&drive, (epac_param_id_t)99, &v));
 }
 
+#define DRIVE_C "firmware/src/epac_drive.c"
+
+/* Programmer bugs trip EPAC_ASSERT: a NULL drive, config or result pointer. */
+void test_programmer_bugs_assert(void)
+{
+    float v = 0.0f;
+    epac_settings_t st;
+    epac_drive_status_t snap;
+    EXPECT_EPAC_ASSERT(DRIVE_C, (void)epac_drive_init(NULL, &cfg, &dcfg, NULL));
+    EXPECT_EPAC_ASSERT(DRIVE_C, (void)epac_drive_init(&drive, NULL, &dcfg, NULL));
+    EXPECT_EPAC_ASSERT(DRIVE_C, (void)epac_drive_init(&drive, &cfg, NULL, NULL));
+    EXPECT_EPAC_ASSERT(DRIVE_C, (void)epac_drive_command(NULL, EPAC_DRIVE_CMD_ENABLE));
+    EXPECT_EPAC_ASSERT(DRIVE_C, (void)epac_drive_set_velocity(NULL, 0.0f, 0.0f));
+    EXPECT_EPAC_ASSERT(DRIVE_C, epac_drive_settings(NULL, &st));
+    EXPECT_EPAC_ASSERT(DRIVE_C, epac_drive_settings(&drive, NULL));
+    EXPECT_EPAC_ASSERT(DRIVE_C, (void)epac_drive_param_read(NULL, EPAC_PARAM_K, &v));
+    EXPECT_EPAC_ASSERT(DRIVE_C, (void)epac_drive_param_read(&drive, EPAC_PARAM_K, NULL));
+    EXPECT_EPAC_ASSERT(DRIVE_C, (void)epac_drive_param_write(NULL, EPAC_PARAM_K, 1.0f, NULL));
+    EXPECT_EPAC_ASSERT(DRIVE_C, epac_drive_status(NULL, &snap));
+    EXPECT_EPAC_ASSERT(DRIVE_C, epac_drive_status(&drive, NULL));
+    EXPECT_EPAC_ASSERT(DRIVE_C, (void)epac_drive_tick(NULL));
+}
+
+/* The names summary.json and epac-sil print for each state and fault (the
+ * value tables of State and FaultCode in firmware/protocol/epac.dbc), and "?" for a value outside the enum. */
+void test_state_and_fault_names(void)
+{
+    TEST_ASSERT_EQUAL_STRING("SwitchOnDisabled", epac_drive_state_str(EPAC_STATE_SWITCH_ON_DISABLED));
+    TEST_ASSERT_EQUAL_STRING("OperationEnabled", epac_drive_state_str(EPAC_STATE_OPERATION_ENABLED));
+    TEST_ASSERT_EQUAL_STRING("QuickStopActive", epac_drive_state_str(EPAC_STATE_QUICK_STOP_ACTIVE));
+    TEST_ASSERT_EQUAL_STRING("Fault", epac_drive_state_str(EPAC_STATE_FAULT));
+    TEST_ASSERT_EQUAL_STRING("?", epac_drive_state_str((epac_drive_state_t)4));
+    TEST_ASSERT_EQUAL_STRING("None", epac_drive_fault_str(EPAC_FAULT_NONE));
+    TEST_ASSERT_EQUAL_STRING("Watchdog", epac_drive_fault_str(EPAC_FAULT_WATCHDOG));
+    TEST_ASSERT_EQUAL_STRING("Sensor", epac_drive_fault_str(EPAC_FAULT_SENSOR));
+    TEST_ASSERT_EQUAL_STRING("Actuator", epac_drive_fault_str(EPAC_FAULT_ACTUATOR));
+    TEST_ASSERT_EQUAL_STRING("Diverged", epac_drive_fault_str(EPAC_FAULT_DIVERGED));
+    TEST_ASSERT_EQUAL_STRING("Config", epac_drive_fault_str(EPAC_FAULT_CONFIG));
+    TEST_ASSERT_EQUAL_STRING("Overspeed", epac_drive_fault_str(EPAC_FAULT_OVERSPEED));
+    TEST_ASSERT_EQUAL_STRING("?", epac_drive_fault_str((epac_fault_t)7));
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -889,5 +934,7 @@ int main(void)
     RUN_TEST(test_set_velocity_beyond_v_max_refused);
     RUN_TEST(test_status_snapshot_is_what_the_drive_does);
     RUN_TEST(test_direct_api_without_frames);
+    RUN_TEST(test_programmer_bugs_assert);
+    RUN_TEST(test_state_and_fault_names);
     return UNITY_END();
 }

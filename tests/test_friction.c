@@ -8,6 +8,7 @@
  * σ0 = 100 N/m, k_ba = 0.7169.
  */
 #include "unity.h"
+#include "expect_assert.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -45,6 +46,7 @@ void test_alpha_mirrored(void);
 void test_rho_hand_values(void);
 void test_rho_is_v_over_zss(void);
 void test_matches_double_plant(void);
+void test_programmer_bugs_assert(void);
 
 static epac_config_f32_t cfg;
 static epac_friction_f32_t F;
@@ -321,6 +323,25 @@ void test_matches_double_plant(void)
     }
 }
 
+#define FRIC_C "firmware/src/epac_friction_f32.c"
+
+/* Programmer bugs trip EPAC_ASSERT: a NULL instance or model, σ0 or v_s not
+ * > 0 (1/σ0 and 1/v_s are precomputed). */
+void test_programmer_bugs_assert(void)
+{
+    EXPECT_EPAC_ASSERT(FRIC_C, epac_friction_init_f32(NULL, &cfg.model));
+    EXPECT_EPAC_ASSERT(FRIC_C, epac_friction_init_f32(&F, NULL));
+    const float bad[2] = {0.0f, -1.0f};
+    for (int i = 0; i < 2; i++) {
+        epac_config_default_f32(&cfg);
+        cfg.model.sigma0_n_per_m = bad[i];
+        EXPECT_EPAC_ASSERT(FRIC_C, epac_friction_init_f32(&F, &cfg.model));
+        epac_config_default_f32(&cfg);
+        cfg.model.vs_m_per_s = bad[i];
+        EXPECT_EPAC_ASSERT(FRIC_C, epac_friction_init_f32(&F, &cfg.model));
+    }
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -340,5 +361,6 @@ int main(void)
     RUN_TEST(test_rho_hand_values);
     RUN_TEST(test_rho_is_v_over_zss);
     RUN_TEST(test_matches_double_plant);
+    RUN_TEST(test_programmer_bugs_assert);
     return UNITY_END();
 }

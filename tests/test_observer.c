@@ -22,6 +22,7 @@
  * model issue: the sign of the k_o term of eq. (14).)
  */
 #include "unity.h"
+#include "expect_assert.h"
 
 #include <math.h>
 #include <stdbool.h>
@@ -52,6 +53,7 @@ void test_printed_sign_diverges_below_q_bound(void);
 void test_lyapunov_sign_stable_for_all_q(void);
 void test_reset_zeroes_and_unprimes(void);
 void test_two_halves_equal_one_run(void);
+void test_programmer_bugs_assert(void);
 
 static epac_config_f32_t cfg;
 static epac_observer_f32_t O;
@@ -411,6 +413,22 @@ void test_two_halves_equal_one_run(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, one.q_prev_per_s, O.q_prev_per_s);
 }
 
+#define OBS_C "firmware/src/epac_observer_f32.c"
+
+/* Programmer bugs trip EPAC_ASSERT: a NULL instance or config, a mass that is
+ * not > 0. */
+void test_programmer_bugs_assert(void)
+{
+    EXPECT_EPAC_ASSERT(OBS_C, epac_observer_init_f32(NULL, &cfg));
+    EXPECT_EPAC_ASSERT(OBS_C, epac_observer_init_f32(&O, NULL));
+    cfg.model.mass_kg = 0.0f;
+    EXPECT_EPAC_ASSERT(OBS_C, epac_observer_init_f32(&O, &cfg));
+    cfg.model.mass_kg = -1.0f;
+    EXPECT_EPAC_ASSERT(OBS_C, epac_observer_init_f32(&O, &cfg));
+    EXPECT_EPAC_ASSERT(OBS_C, epac_observer_reset_f32(NULL));
+    EXPECT_EPAC_ASSERT(OBS_C, (void)epac_observer_step_f32(NULL, 0.0f, 0.0f, 0.0f, 1.0e-3f));
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -427,5 +445,6 @@ int main(void)
     RUN_TEST(test_non_finite_input_diverged_state_unchanged);
     RUN_TEST(test_reset_zeroes_and_unprimes);
     RUN_TEST(test_two_halves_equal_one_run);
+    RUN_TEST(test_programmer_bugs_assert);
     return UNITY_END();
 }

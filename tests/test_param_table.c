@@ -9,6 +9,7 @@
 #include <math.h>
 #include <string.h>
 #include "unity.h"
+#include "expect_assert.h"
 #include "epac/epac_drive.h"
 #include "epac/epac_params.h"
 #include "epac_can.h"
@@ -25,6 +26,7 @@ void test_settings_get_set_roundtrip(void);
 void test_names_unique_and_findable(void);
 void test_ids_match_the_dbc(void);
 void test_in_range_flags(void);
+void test_programmer_bugs_assert(void);
 
 static epac_settings_t s;
 
@@ -252,6 +254,22 @@ void test_in_range_flags(void)
     TEST_ASSERT_FALSE(epac_param_in_range(mode, (float)EPAC_MODE_COUNT));
 }
 
+#define PTAB_C "firmware/src/epac_param_table.c"
+
+/* Programmer bugs trip EPAC_ASSERT: NULL settings, info or result pointer. */
+void test_programmer_bugs_assert(void)
+{
+    float v = 0.0f;
+    EXPECT_EPAC_ASSERT(PTAB_C, epac_drive_config_default(NULL));
+    EXPECT_EPAC_ASSERT(PTAB_C, epac_settings_default(NULL));
+    EXPECT_EPAC_ASSERT(PTAB_C, (void)epac_param_in_range(NULL, 1.0f));
+    EXPECT_EPAC_ASSERT(PTAB_C, (void)epac_settings_get(NULL, EPAC_PARAM_NODE_ID, &v));
+    EXPECT_EPAC_ASSERT(PTAB_C, (void)epac_settings_get(&s, EPAC_PARAM_NODE_ID, NULL));
+    EXPECT_EPAC_ASSERT(PTAB_C, (void)epac_settings_set(NULL, EPAC_PARAM_NODE_ID, 1.0f));
+    EXPECT_EPAC_ASSERT(PTAB_C, (void)epac_drive_config_validate(NULL, 1.0e-3f, NULL));
+    EXPECT_EPAC_ASSERT(PTAB_C, (void)epac_settings_validate(NULL, NULL));
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -264,5 +282,6 @@ int main(void)
     RUN_TEST(test_names_unique_and_findable);
     RUN_TEST(test_ids_match_the_dbc);
     RUN_TEST(test_in_range_flags);
+    RUN_TEST(test_programmer_bugs_assert);
     return UNITY_END();
 }

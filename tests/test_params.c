@@ -5,6 +5,7 @@
  * named-parameter table, get/set, and the status strings.
  */
 #include "unity.h"
+#include "expect_assert.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -44,6 +45,7 @@ void test_adaptation_loop_bound(void);
 void test_observer_step_bound(void);
 void test_v_max_range_and_bounds(void);
 void test_param_set_checks_the_range(void);
+void test_programmer_bugs_assert(void);
 
 static epac_config_f32_t cfg;
 
@@ -542,6 +544,19 @@ void test_param_set_checks_the_range(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 10.0f, cfg.model.mass_kg);   /* unchanged */
 }
 
+#define PARAMS_C "firmware/src/epac_params_f32.c"
+
+/* Programmer bugs trip EPAC_ASSERT: a NULL config or result pointer. */
+void test_programmer_bugs_assert(void)
+{
+    float v = 0.0f;
+    EXPECT_EPAC_ASSERT(PARAMS_C, epac_config_default_f32(NULL));
+    EXPECT_EPAC_ASSERT(PARAMS_C, (void)epac_param_get_f32(NULL, EPAC_PARAM_MASS, &v));
+    EXPECT_EPAC_ASSERT(PARAMS_C, (void)epac_param_get_f32(&cfg, EPAC_PARAM_MASS, NULL));
+    EXPECT_EPAC_ASSERT(PARAMS_C, (void)epac_param_set_f32(NULL, EPAC_PARAM_MASS, 1.0f));
+    EXPECT_EPAC_ASSERT(PARAMS_C, (void)epac_config_validate_f32(NULL, NULL));
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -569,5 +584,6 @@ int main(void)
     RUN_TEST(test_observer_step_bound);
     RUN_TEST(test_v_max_range_and_bounds);
     RUN_TEST(test_param_set_checks_the_range);
+    RUN_TEST(test_programmer_bugs_assert);
     return UNITY_END();
 }

@@ -2,11 +2,13 @@
  * test_txq.c - the drive's two-level transmit queue (firmware/src/epac_txq.c)
  * against the fake HAL: exact capacity, what an overflow drops and counts,
  * order within a level, high before low, a busy HAL, and the invariant
- * pushed == sent + queued after every call.
+ * pushed == sent + queued after every call; a NULL queue or frame and a
+ * level outside the enum trip EPAC_ASSERT.
  */
 #include <string.h>
 #include "unity.h"
 #include "epac/epac_txq.h"
+#include "expect_assert.h"
 #include "fake_hal.h"
 
 void setUp(void);
@@ -16,6 +18,7 @@ void test_overflow_drops_the_new_frame_and_keeps_order(void);
 void test_high_level_first(void);
 void test_busy_hal_keeps_order_and_resumes(void);
 void test_levels_are_independent(void);
+void test_programmer_bugs_assert(void);
 
 static epac_txq_t q;
 
@@ -145,6 +148,24 @@ void test_levels_are_independent(void)
     TEST_ASSERT_EQUAL_HEX32(4u * 16u + 9u, fake_hal.can_tx[fake_hal.can_tx_count - 1u].id);
 }
 
+#define TXQ_C "firmware/src/epac_txq.c"
+
+void test_programmer_bugs_assert(void)
+{
+    const epac_can_frame_t f = frame(1u);
+    EXPECT_EPAC_ASSERT(TXQ_C, epac_txq_init(NULL));
+    EXPECT_EPAC_ASSERT(TXQ_C, (void)epac_txq_push(NULL, EPAC_TXQ_HIGH, &f));
+    EXPECT_EPAC_ASSERT(TXQ_C, (void)epac_txq_push(&q, EPAC_TXQ_HIGH, NULL));
+    EXPECT_EPAC_ASSERT(TXQ_C, (void)epac_txq_push(&q, EPAC_TXQ_LEVELS, &f));
+    EXPECT_EPAC_ASSERT(TXQ_C, (void)epac_txq_push(&q, (epac_txq_prio_t)(EPAC_TXQ_LEVELS + 1), &f));
+    EXPECT_EPAC_ASSERT(TXQ_C, (void)epac_txq_flush(NULL));
+    EXPECT_EPAC_ASSERT(TXQ_C, (void)epac_txq_pending(NULL, EPAC_TXQ_LOW));
+    EXPECT_EPAC_ASSERT(TXQ_C, (void)epac_txq_pending(&q, EPAC_TXQ_LEVELS));
+    EXPECT_EPAC_ASSERT(TXQ_C, (void)epac_txq_pending(&q, (epac_txq_prio_t)(EPAC_TXQ_LEVELS + 1)));
+    /* the parent's queue is untouched by what the children did */
+    TEST_ASSERT_EQUAL_UINT32(0u, q.pushed);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -153,5 +174,6 @@ int main(void)
     RUN_TEST(test_high_level_first);
     RUN_TEST(test_busy_hal_keeps_order_and_resumes);
     RUN_TEST(test_levels_are_independent);
+    RUN_TEST(test_programmer_bugs_assert);
     return UNITY_END();
 }
