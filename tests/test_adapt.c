@@ -36,6 +36,7 @@ void test_no_limit_always_integrates(void);
 void test_reset_restores_alpha_hat0_keeps_frozen_count(void);
 void test_two_halves_equal_one_run(void);
 void test_programmer_bugs_assert(void);
+void test_light_mass(void);
 
 static epac_config_f32_t cfg;
 static epac_adapt_f32_t A;
@@ -132,11 +133,28 @@ void test_zero_when_zhat_or_rho_zero(void)
     in = make_in(1.0f, -1.0f, 0.7f, 3.0f, 0);
     epac_adapt_step_f32(&A, &in, 0.01f);
     TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.25f, A.alpha_hat);
-    /* with a limit active the zero update is not counted as frozen */
-    in = make_in(3.0f, -2.0f, 0.0f, 5.0f, 1);
-    epac_adapt_step_f32(&A, &in, 0.01f);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.25f, A.alpha_hat);
-    TEST_ASSERT_EQUAL_UINT32(0u, A.frozen_count);
+    /* with a limit active, in either direction, the zero update is not
+     * counted as frozen (there is nothing to hold back): for φ = 0 and for
+     * φ != 0 of either sign with e_o + σ1 ṽ / m = 0 */
+    const int8_t dirs[2] = {1, -1};
+    const float zhats[3] = {0.0f, 0.7f, -0.7f};
+    for (int d = 0; d < 2; d++) {
+        for (int z = 0; z < 3; z++) {
+            in = make_in(1.0f, -1.0f, zhats[z], 3.0f, dirs[d]);
+            epac_adapt_step_f32(&A, &in, 0.01f);
+            TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.25f, A.alpha_hat);
+            TEST_ASSERT_EQUAL_UINT32(0u, A.frozen_count);
+        }
+    }
+}
+
+/* A light carriage (m = 0.05 kg, inside the range of m) is a valid config:
+ * init takes it, with σ1/m = 200 1/s. */
+void test_light_mass(void)
+{
+    cfg.model.mass_kg = 0.05f;
+    epac_adapt_init_f32(&A, &cfg);
+    TEST_ASSERT_FLOAT_WITHIN(200.0f * TOL_COEF, 200.0f, A.sigma1_over_m_per_s);
 }
 
 /* With ẑ = 0.5, ρ = 4 (φ = 2 > 0):
@@ -299,5 +317,6 @@ int main(void)
     RUN_TEST(test_reset_restores_alpha_hat0_keeps_frozen_count);
     RUN_TEST(test_two_halves_equal_one_run);
     RUN_TEST(test_programmer_bugs_assert);
+    RUN_TEST(test_light_mass);
     return UNITY_END();
 }

@@ -20,6 +20,7 @@
 /* Tolerances, named by what they cover. */
 #define TOL_FORCE_N   1e-4f   /* closed-form f_ss values up to 200 N */
 #define TOL_DEFL_M    1e-6f   /* closed-form deflections up to 2 m */
+#define TOL_DEFL_SOFT_M 1e-4f /* a deflection of 100 m (soft bristles), float */
 #define TOL_ALPHA     1e-6f   /* closed-form α values in [0, 1] */
 #define TOL_ALPHA_BLEND 1e-5f /* α inside the blend (slope up to 11 1/m) */
 #define TOL_ALPHA_EDGE 1e-4f  /* α 1e-5 m inside either edge of the blend */
@@ -47,6 +48,8 @@ void test_rho_hand_values(void);
 void test_rho_is_v_over_zss(void);
 void test_matches_double_plant(void);
 void test_programmer_bugs_assert(void);
+void test_alpha_stiff_bristles(void);
+void test_soft_bristles_init(void);
 
 static epac_config_f32_t cfg;
 static epac_friction_f32_t F;
@@ -323,6 +326,36 @@ void test_matches_double_plant(void)
     }
 }
 
+/* Stiffer bristles (σ0 = 1000 N/m): z_ss = f_m/σ0 = 0.05 m and z_ba =
+ * 0.0358 m when sliding at |v| = 1 m/s, so deflections under 0.1 m already
+ * reach full sliding, α = 1, when z and v agree in sign, and α = 0 when they
+ * do not. */
+void test_alpha_stiff_bristles(void)
+{
+    cfg.model.sigma0_n_per_m = 1000.0f;
+    epac_friction_init_f32(&F, &cfg.model);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_DEFL_M, 0.05f, epac_zss_f32(&F, 1.0f));
+    static const float z_list[] = {0.05f, 0.06f, 0.09f};
+    for (size_t i = 0; i < sizeof(z_list) / sizeof(z_list[0]); i++) {
+        const float z = z_list[i];
+        TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 1.0f, epac_alpha_f32(&F, z, 1.0f));
+        TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 1.0f, epac_alpha_f32(&F, -z, -1.0f));
+        TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 0.0f, epac_alpha_f32(&F, z, -1.0f));
+        TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 0.0f, epac_alpha_f32(&F, -z, 1.0f));
+    }
+    /* and inside the blend: the midpoint (z_ss + z_ba)/2 gives 1/2 */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA_BLEND, 0.5f, epac_alpha_f32(&F, 0.0429225f, 1.0f));
+}
+
+/* Soft bristles (σ0 = 0.5 N/m, inside the range of σ0) are a valid model:
+ * init takes them, and z_ss = f_ss/σ0 follows (100 m when sliding). */
+void test_soft_bristles_init(void)
+{
+    cfg.model.sigma0_n_per_m = 0.5f;
+    epac_friction_init_f32(&F, &cfg.model);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_DEFL_SOFT_M, 100.0f, epac_zss_f32(&F, 1.0f));
+}
+
 #define FRIC_C "firmware/src/epac_friction_f32.c"
 
 /* Programmer bugs trip EPAC_ASSERT: a NULL instance or model, σ0 or v_s not
@@ -362,5 +395,7 @@ int main(void)
     RUN_TEST(test_rho_is_v_over_zss);
     RUN_TEST(test_matches_double_plant);
     RUN_TEST(test_programmer_bugs_assert);
+    RUN_TEST(test_alpha_stiff_bristles);
+    RUN_TEST(test_soft_bristles_init);
     return UNITY_END();
 }

@@ -36,6 +36,7 @@
 #define TOL_STEP       2e-6    /* one float step vs the double formula, O(1) state */
 #define TOL_STEADY     1e-4    /* long float run vs x* = -M^-1 w (relative to 1) */
 #define TOL_IDENTICAL  0.0f    /* same operations in the same order */
+#define TOL_DET        1e-6    /* det(I - dt/2 M1) the test aims a step at, O(1) terms */
 #define BOUND_STATE    10.0f   /* |x̂| bound in the stability runs (x* < 1, x0 = 2) */
 
 void setUp(void);
@@ -54,6 +55,8 @@ void test_lyapunov_sign_stable_for_all_q(void);
 void test_reset_zeroes_and_unprimes(void);
 void test_two_halves_equal_one_run(void);
 void test_programmer_bugs_assert(void);
+void test_one_step_non_unit_sigma1_over_m(void);
+void test_near_singular_implicit_step_refused(void);
 
 static epac_config_f32_t cfg;
 static epac_observer_f32_t O;
@@ -413,6 +416,65 @@ void test_two_halves_equal_one_run(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, one.q_prev_per_s, O.q_prev_per_s);
 }
 
+/* The paper's m and σ1 make σ1/m = 1, where multiplying and dividing by it
+ * agree; with m = 4 kg (σ1/m = 2.5 1/s) and m = 0.05 kg (200 1/s) one step
+ * still matches the double formula of the header. */
+void test_one_step_non_unit_sigma1_over_m(void)
+{
+    const float masses[2] = {4.0f, 0.05f};
+    const float dts[2] = {0.01f, 1.0e-4f};
+    for (int i = 0; i < 2; i++) {
+        cfg.model.mass_kg = masses[i];
+        epac_observer_init_f32(&O, &cfg);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_COEF * 200.0f, cfg.model.sigma1_ns_per_m / masses[i],
+                                 O.b1_per_s);
+        prime_with_state(0.5f, 2.0f, 0.1f, 0.05f);
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_observer_step_f32(&O, 0.7f, 6.0f, 15.0f, dts[i]));
+        const double x0[2] = {0.1, 0.05};
+        double x1[2];
+        trap_ref(&cfg, x0, (double)0.5f, 2.0, (double)0.7f, 6.0, 15.0, (double)dts[i], x1);
+        TEST_ASSERT_DOUBLE_WITHIN(TOL_STEP, x1[0], (double)O.vhat_m_per_s);
+        TEST_ASSERT_DOUBLE_WITHIN(TOL_STEP, x1[1], (double)O.zhat_m);
+    }
+}
+
+/* The implicit half solves (I - dt/2 M1) x1 = r.  A step whose determinant
+ * is within 1e-3 of zero (the smallest accepted, epac_observer_f32.c) is
+ * refused as diverged and leaves the state as it was; a small but clear one,
+ * of either sign, is solved.  q1 is chosen to aim det at each value: det is
+ * linear in q1, det = c0 + c1 q1. */
+void test_near_singular_implicit_step_refused(void)
+{
+    static const struct {
+        double det;
+        epac_status_t want;
+    } cases[] = {
+        {5.0e-4, EPAC_ERR_DIVERGED}, {-5.0e-4, EPAC_ERR_DIVERGED},
+        {0.95e-3, EPAC_ERR_DIVERGED}, {-0.95e-3, EPAC_ERR_DIVERGED},
+        {1.05e-3, EPAC_OK}, {-1.05e-3, EPAC_OK},
+        {0.05, EPAC_OK}, {-0.05, EPAC_OK}, {0.5, EPAC_OK},
+    };
+    const float dt = 1.0e-3f;
+    const double h = 0.5 * (double)dt;
+    const double a11 = 1.0 - h * (double)O.m11_per_s;
+    const double a21 = -h * (double)O.m21;
+    const double c0 = a11 + h * a21 * (double)O.a12_n_per_m_kg;
+    const double c1 = a11 * h + h * a21 * (double)O.b1_per_s;
+    for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+        const float q1 = (float)((cases[i].det - c0) / c1);
+        TEST_ASSERT_DOUBLE_WITHIN(TOL_DET, cases[i].det, c0 + c1 * (double)q1);
+        epac_observer_reset_f32(&O);
+        prime_with_state(0.5f, 0.0f, 0.1f, 0.05f);
+        TEST_ASSERT_EQUAL_INT(cases[i].want, epac_observer_step_f32(&O, 0.5f, q1, 0.0f, dt));
+        if (cases[i].want != EPAC_OK) {
+            TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.1f, O.vhat_m_per_s);
+            TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.05f, O.zhat_m);
+        } else {
+            TEST_ASSERT_TRUE(isfinite(O.vhat_m_per_s) && isfinite(O.zhat_m));
+        }
+    }
+}
+
 #define OBS_C "firmware/src/epac_observer_f32.c"
 
 /* Programmer bugs trip EPAC_ASSERT: a NULL instance or config, a mass that is
@@ -446,5 +508,7 @@ int main(void)
     RUN_TEST(test_reset_zeroes_and_unprimes);
     RUN_TEST(test_two_halves_equal_one_run);
     RUN_TEST(test_programmer_bugs_assert);
+    RUN_TEST(test_one_step_non_unit_sigma1_over_m);
+    RUN_TEST(test_near_singular_implicit_step_refused);
     return UNITY_END();
 }

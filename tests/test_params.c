@@ -476,9 +476,9 @@ void test_status_strings_distinct(void)
             TEST_ASSERT_FALSE_MESSAGE(strcmp(s, t) == 0, s);
         }
     }
-    /* an out-of-range value still gives a usable string */
-    TEST_ASSERT_NOT_NULL(epac_status_str(EPAC_STATUS_COUNT));
-    TEST_ASSERT_NOT_NULL(epac_status_str((epac_status_t)77));
+    /* an out-of-range value still gives a usable string, and says so */
+    TEST_ASSERT_EQUAL_STRING("unknown-status", epac_status_str(EPAC_STATUS_COUNT));
+    TEST_ASSERT_EQUAL_STRING("unknown-status", epac_status_str((epac_status_t)77));
 }
 
 /* Issue 7 A6: the sampled adaptation loop.  With c = (σ1/m) f_M v_max / f_m

@@ -19,6 +19,7 @@ void test_high_level_first(void);
 void test_busy_hal_keeps_order_and_resumes(void);
 void test_levels_are_independent(void);
 void test_programmer_bugs_assert(void);
+void test_a_refused_high_frame_holds_the_low_level(void);
 
 static epac_txq_t q;
 
@@ -148,6 +149,27 @@ void test_levels_are_independent(void)
     TEST_ASSERT_EQUAL_HEX32(4u * 16u + 9u, fake_hal.can_tx[fake_hal.can_tx_count - 1u].id);
 }
 
+/* A HAL busy for one send (it would take the next): the flush stops at the
+ * refused high frame, so no low frame overtakes it; the next flush sends
+ * both in order. */
+void test_a_refused_high_frame_holds_the_low_level(void)
+{
+    const epac_can_frame_t hi = frame(0x31u);
+    const epac_can_frame_t lo = frame(0x41u);
+    TEST_ASSERT_TRUE(epac_txq_push(&q, EPAC_TXQ_HIGH, &hi));
+    TEST_ASSERT_TRUE(epac_txq_push(&q, EPAC_TXQ_LOW, &lo));
+    fake_hal.can_tx_refuse = 1u;
+    TEST_ASSERT_EQUAL_UINT32(0u, epac_txq_flush(&q));
+    TEST_ASSERT_EQUAL_UINT32(0u, fake_hal.can_tx_count);
+    TEST_ASSERT_EQUAL_UINT32(1u, epac_txq_pending(&q, EPAC_TXQ_HIGH));
+    TEST_ASSERT_EQUAL_UINT32(1u, epac_txq_pending(&q, EPAC_TXQ_LOW));
+    check_invariant();
+    TEST_ASSERT_EQUAL_UINT32(2u, epac_txq_flush(&q));
+    TEST_ASSERT_EQUAL_HEX32(0x31u, fake_hal.can_tx[0].id);
+    TEST_ASSERT_EQUAL_HEX32(0x41u, fake_hal.can_tx[1].id);
+    check_invariant();
+}
+
 #define TXQ_C "firmware/src/epac_txq.c"
 
 void test_programmer_bugs_assert(void)
@@ -175,5 +197,6 @@ int main(void)
     RUN_TEST(test_busy_hal_keeps_order_and_resumes);
     RUN_TEST(test_levels_are_independent);
     RUN_TEST(test_programmer_bugs_assert);
+    RUN_TEST(test_a_refused_high_frame_holds_the_low_level);
     return UNITY_END();
 }

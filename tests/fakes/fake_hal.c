@@ -68,6 +68,11 @@ uint32_t epac_hal_time_us(void)
 
 epac_status_t epac_hal_can_send(const epac_can_frame_t *frame)
 {
+    if (fake_hal.can_tx_refuse > 0u) {   /* a mailbox busy for a moment */
+        fake_hal.can_tx_refuse--;
+        fake_hal.can_tx_busy++;
+        return EPAC_ERR_BUSY;
+    }
     if (fake_hal.can_tx_budget == 0) {
         fake_hal.can_tx_busy++;
         return EPAC_ERR_BUSY;

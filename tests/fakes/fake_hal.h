@@ -29,6 +29,7 @@ typedef struct {
     uint32_t can_tx_count;         /* frames sent in all (ring index = count % MAX) */
     uint32_t can_tx_by_cmd[32];    /* frames sent per cmd id (id & 0x1F) */
     int32_t can_tx_budget;         /* sends accepted before BUSY; < 0 = unlimited */
+    uint32_t can_tx_refuse;        /* the next this many sends are refused BUSY first */
     uint32_t can_tx_busy;          /* sends refused with BUSY */
 } fake_hal_t;
 
