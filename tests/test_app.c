@@ -11,6 +11,7 @@
 #include "fake_hal.h"
 
 #define TOL_FORCE_N 1.0e-3f
+#define TOL_EXACT 0.0f   /* a value stored or copied, not computed */
 
 void test_starts_disabled_and_commands_zero(void);
 void test_enabled_tick_matches_a_bare_compensator(void);
@@ -24,6 +25,15 @@ void test_exec_time_measured_with_hal_clock(void);
 void test_bad_config_refused(void);
 void test_setpoint_first_order_hold(void);
 void test_programmer_bugs_assert(void);
+void test_reinit_clears_a_used_app(void);
+void test_force_limit_merge_edges(void);
+void test_enable_edge_resets_and_repeat_keeps(void);
+void test_any_encoder_error_is_a_sensor_fault_and_loses_the_sample(void);
+void test_sensor_fault_wins_over_actuator_refusal(void);
+void test_overspeed_exactly_at_the_limit_and_only_enabled(void);
+void test_good_ticks_are_no_comp_faults(void);
+void test_setpoint_age_saturates(void);
+void test_exec_time_keeps_the_maximum(void);
 
 static epac_config_f32_t cfg;
 static epac_app_t app;
@@ -200,6 +210,181 @@ void test_setpoint_first_order_hold(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, -3.0f, app.vd_used_m_per_s);
 }
 
+/* Run the app enabled for a few ticks with v != v_d, so that the set-point,
+ * the hold, the compensator and the counters all move. */
+static void run_a_little(void)
+{
+    epac_app_enable(&app, true);
+    fake_hal.velocity_m_per_s = 1.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, 2.0f, 5.0f));
+    for (int n = 0; n < 20; n++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    }
+}
+
+/* The drive re-initialises the app on every parameter write: a used app is
+ * then exactly as a first init leaves it (no old set-point, speed or force). */
+void test_reinit_clears_a_used_app(void)
+{
+    run_a_little();
+    TEST_ASSERT_TRUE(fabsf(app.u_n) > 1.0f);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, app.vd_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, app.vd_dot_m_per_s2);
+    TEST_ASSERT_EQUAL_UINT32(0u, app.setpoint_age);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, app.vd_used_m_per_s);
+    TEST_ASSERT_FALSE(app.enabled);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, app.v_meas_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, app.u_n);
+    TEST_ASSERT_EQUAL_UINT32(0u, app.counters.ticks);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, app.last_status);
+}
+
+/* The port's limit is used only when it is a real one (finite, > 0) and
+ * tighter than the config's; a config limit that is not 0 ("none") or in
+ * range is refused, whatever the port says. */
+void test_force_limit_merge_edges(void)
+{
+    static const struct {
+        float port_n, cfg_n, want_n;
+    } cases[] = {
+        {0.0f, 50.0f, 50.0f},     /* a port that says 0: no limit of its own */
+        {-5.0f, 50.0f, 50.0f},    /* nonsense from the port: ignored */
+        {-5.0f, 0.0f, 0.0f},
+        {0.5f, 0.0f, 0.5f},       /* a small actuator */
+        {100.0f, 200.0f, 100.0f}, /* the port is tighter */
+        {100.0f, 0.5f, 0.5f},     /* the config is tighter */
+        {100.0f, 100.0f, 100.0f},
+    };
+    for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+        fake_hal.force_limit_n = cases[i].port_n;
+        cfg.force_max_n = cases[i].cfg_n;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
+        TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, cases[i].want_n, app.comp.force_max_n);
+    }
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    fake_hal.force_limit_n = 100.0f;
+    cfg.force_max_n = -1.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_app_init(&app, &cfg, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_FORCE_MAX, bad);
+}
+
+/* Enable from disabled starts the compensator afresh (α̂ = α̂0, unprimed);
+ * a repeated Enable changes nothing: no reset, no 0 N glitch; a repeated
+ * Disable keeps the last estimates (status, telemetry) until the next Enable. */
+void test_enable_edge_resets_and_repeat_keeps(void)
+{
+    run_a_little();
+    const float ahat = app.comp.adapt.alpha_hat;
+    const float vhat = app.comp.observer.vhat_m_per_s;
+    TEST_ASSERT_TRUE(ahat != cfg.gains.alpha_hat0);
+    const uint32_t calls = fake_hal.force_calls;
+    const float force = fake_hal.last_force_n;
+    epac_app_enable(&app, true);   /* again */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, ahat, app.comp.adapt.alpha_hat);
+    TEST_ASSERT_TRUE(app.comp.primed);
+    TEST_ASSERT_EQUAL_UINT32(calls, fake_hal.force_calls);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, force, fake_hal.last_force_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, force, app.u_n);
+    epac_app_enable(&app, false);
+    epac_app_enable(&app, false);   /* again */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, ahat, app.comp.adapt.alpha_hat);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, ahat, app.comp.out.alpha_hat);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, vhat, app.comp.observer.vhat_m_per_s);
+    epac_app_enable(&app, true);   /* the rising edge */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, cfg.gains.alpha_hat0, app.comp.adapt.alpha_hat);
+    TEST_ASSERT_FALSE(app.comp.primed);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, app.comp.observer.vhat_m_per_s);
+}
+
+/* Whatever error the port's encoder read returns, the tick reports
+ * EPAC_ERR_SENSOR (the status the drive counts), commands 0 N, and tells the
+ * compensator the sample is lost: the next good sample starts afresh. */
+void test_any_encoder_error_is_a_sensor_fault_and_loses_the_sample(void)
+{
+    static const epac_status_t errs[] = {EPAC_ERR_BUSY, EPAC_ERR_INPUT, EPAC_ERR_SENSOR};
+    for (size_t i = 0; i < sizeof(errs) / sizeof(errs[0]); i++) {
+        fake_hal_reset();
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
+        run_a_little();
+        TEST_ASSERT_TRUE(app.comp.primed);
+        fake_hal.encoder_status = errs[i];
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_SENSOR, epac_app_tick(&app));
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_SENSOR, app.last_status);
+        TEST_ASSERT_EQUAL_UINT32(1u, app.counters.sensor_faults);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, fake_hal.last_force_n);
+        TEST_ASSERT_FALSE(app.comp.primed);
+        TEST_ASSERT_FALSE(app.comp.observer.primed);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, app.comp.u_prev_n);
+    }
+}
+
+/* A failed encoder read and a refused force in the same tick: the sensor
+ * fault is what the tick reports (it came first), both are counted. */
+void test_sensor_fault_wins_over_actuator_refusal(void)
+{
+    epac_app_enable(&app, true);
+    fake_hal.encoder_status = EPAC_ERR_SENSOR;
+    fake_hal.motor_status = EPAC_ERR_ACTUATOR;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_SENSOR, epac_app_tick(&app));
+    TEST_ASSERT_EQUAL_UINT32(1u, app.counters.sensor_faults);
+    TEST_ASSERT_EQUAL_UINT32(1u, app.counters.actuator_faults);
+}
+
+/* Overspeed is |v| > 1.25 v_max = 100 m/s: exactly 100 m/s is not, and a
+ * disabled drive pushed by hand is never in overspeed. */
+void test_overspeed_exactly_at_the_limit_and_only_enabled(void)
+{
+    const float limit = EPAC_OVERSPEED_FACTOR * cfg.v_max_m_per_s;
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 100.0f, limit);
+    fake_hal.velocity_m_per_s = 2.0f * limit;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_EQUAL_UINT32(0u, app.counters.overspeed);
+    epac_app_enable(&app, true);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, cfg.v_max_m_per_s, 0.0f));
+    fake_hal.velocity_m_per_s = limit;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    fake_hal.velocity_m_per_s = -limit;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_EQUAL_UINT32(0u, app.counters.overspeed);
+    fake_hal.velocity_m_per_s = -1.001f * limit;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_OVERSPEED, epac_app_tick(&app));
+    TEST_ASSERT_EQUAL_UINT32(1u, app.counters.overspeed);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, fake_hal.last_force_n);
+}
+
+void test_good_ticks_are_no_comp_faults(void)
+{
+    run_a_little();
+    TEST_ASSERT_EQUAL_UINT32(0u, app.counters.comp_faults);
+    TEST_ASSERT_EQUAL_UINT32(20u, app.comp.counters.steps);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, app.last_status);
+}
+
+/* A set-point left alone for 2^32 ticks (49.7 days at 1 kHz) keeps its age
+ * at the maximum instead of wrapping to 0, so the hold does not restart. */
+void test_setpoint_age_saturates(void)
+{
+    epac_app_enable(&app, true);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, 1.0f, 10.0f));
+    app.setpoint_age = UINT32_MAX - 1u;
+    for (int n = 0; n < 3; n++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+        TEST_ASSERT_EQUAL_UINT32(UINT32_MAX, app.setpoint_age);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 2.0f, app.vd_used_m_per_s);
+    }
+}
+
+/* exec_us_max is the longest tick so far: a shorter one does not lower it. */
+void test_exec_time_keeps_the_maximum(void)
+{
+    fake_hal.clock_step_us = 9u;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    fake_hal.clock_step_us = 3u;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_EQUAL_UINT32(9u, app.counters.exec_us_max);
+}
+
 #define APP_C "firmware/src/epac_app.c"
 
 /* Programmer bugs trip EPAC_ASSERT: a NULL application or config. */
@@ -227,5 +412,14 @@ int main(void)
     RUN_TEST(test_bad_config_refused);
     RUN_TEST(test_setpoint_first_order_hold);
     RUN_TEST(test_programmer_bugs_assert);
+    RUN_TEST(test_reinit_clears_a_used_app);
+    RUN_TEST(test_force_limit_merge_edges);
+    RUN_TEST(test_enable_edge_resets_and_repeat_keeps);
+    RUN_TEST(test_any_encoder_error_is_a_sensor_fault_and_loses_the_sample);
+    RUN_TEST(test_sensor_fault_wins_over_actuator_refusal);
+    RUN_TEST(test_overspeed_exactly_at_the_limit_and_only_enabled);
+    RUN_TEST(test_good_ticks_are_no_comp_faults);
+    RUN_TEST(test_setpoint_age_saturates);
+    RUN_TEST(test_exec_time_keeps_the_maximum);
     return UNITY_END();
 }

@@ -24,10 +24,12 @@ epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
     app->v_meas_m_per_s = 0.0f;
     app->u_n = 0.0f;
     app->counters = (epac_app_counters_t){0};
-    /* the actuator's own limit wins when it is the tighter one */
+    /* the actuator's own limit wins when it is the tighter one; a config
+     * limit that is neither 0 (none) nor in range is left for validation to
+     * refuse, not replaced */
     const float hal_max = epac_hal_motor_force_limit_n();
     if (isfinite(hal_max) && hal_max > 0.0f &&
-        (app->cfg.force_max_n <= 0.0f || hal_max < app->cfg.force_max_n)) {
+        (app->cfg.force_max_n == 0.0f || hal_max < app->cfg.force_max_n)) {
         app->cfg.force_max_n = hal_max;
     }
     app->last_status = epac_compensator_init_f32(&app->comp, &app->cfg, bad_param);
