@@ -8,6 +8,8 @@
 #include <string.h>
 #include "unity.h"
 #include "expect_assert.h"
+
+#define TOL_EXACT 0.0f   /* a value stored or clipped to, not computed */
 #include "epac/epac_compensator.h"
 
 #define TOL_FORCE_N 1.0e-3f
@@ -28,6 +30,14 @@ void test_deterministic(void);
 void test_force_exactly_at_the_limit_is_not_saturated(void);
 void test_anti_windup_only_where_alpha_hat_is_in_the_law(void);
 void test_programmer_bugs_assert(void);
+void test_refused_sample_outputs_zero_and_restarts(void);
+void test_init_and_reset_start_from_alpha_hat0(void);
+void test_storage_never_initialised_is_refused(void);
+void test_non_finite_alpha_hat_is_diverged(void);
+void test_observer_divergence_resets(void);
+void test_absurd_feedforward_is_diverged_not_inf(void);
+void test_tiny_force_limit_applies(void);
+void test_negative_limit_exactly_and_beyond(void);
 
 static epac_config_f32_t cfg;
 static epac_compensator_f32_t comp;
@@ -318,6 +328,143 @@ void test_anti_windup_only_where_alpha_hat_is_in_the_law(void)
     }
 }
 
+/* Every output of a refused step is the zero-force output: u, u_cmd and the
+ * saturated flag (which telemetry and the heartbeat report), and the
+ * interval cannot be integrated: the next good sample starts afresh. */
+void test_refused_sample_outputs_zero_and_restarts(void)
+{
+    cfg.force_max_n = 100.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 0.0f, 20.0f, 1e-3f, &out));   /* 200 N wanted */
+    TEST_ASSERT_TRUE(out.saturated);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.01f, 0.0f, 20.0f, 1e-3f, &out));
+    TEST_ASSERT_TRUE(comp.primed && comp.observer.primed);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, step(NAN, 0.0f, 20.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.u_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.u_cmd_n);
+    TEST_ASSERT_FALSE(out.saturated);
+    TEST_ASSERT_FALSE(comp.out.saturated);
+    TEST_ASSERT_FALSE(comp.primed);
+    TEST_ASSERT_FALSE(comp.observer.primed);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, comp.u_prev_n);
+}
+
+/* After init and after a reset the outputs are all zero but α̂, which is
+ * α̂0 (what the status snapshot shows before the first step). */
+void test_init_and_reset_start_from_alpha_hat0(void)
+{
+    cfg.gains.alpha_hat0 = 0.5f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    for (int pass = 0; pass < 2; pass++) {
+        TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.5f, comp.out.alpha_hat);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, comp.out.u_n);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, comp.out.u_cmd_n);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, comp.out.vhat_m_per_s);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, comp.out.zhat_m);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, comp.out.e_o_m_per_s);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, comp.out.vtilde_m_per_s);
+        TEST_ASSERT_FALSE(comp.out.saturated);
+        TEST_ASSERT_FALSE(comp.primed);
+        epac_comp_out_f32_t out;
+        for (int n = 0; n < 50; n++) {
+            TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.3f, 1.0f, 2.0f, 1e-3f, &out));
+        }
+        TEST_ASSERT_TRUE(comp.out.vhat_m_per_s != 0.0f && comp.out.u_n != 0.0f);
+        epac_compensator_reset_f32(&comp);
+    }
+}
+
+/* Storage that init never reached (here filled with 0xFF) is refused:
+ * EPAC_ERR_STATE and the zero output, whatever the output held before. */
+void test_storage_never_initialised_is_refused(void)
+{
+    memset(&comp, 0xFF, sizeof(comp));
+    epac_comp_out_f32_t out;
+    memset(&out, 0x55, sizeof(out));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, step(0.0f, 1.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.u_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.u_cmd_n);
+    TEST_ASSERT_FALSE(out.saturated);
+}
+
+/* A blown-up α̂ is caught: diverged, counted, reset to α̂0, 0 N. */
+void test_non_finite_alpha_hat_is_diverged(void)
+{
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.3f, 1.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.3f, 1.0f, 0.0f, 1e-3f, &out));
+    comp.adapt.alpha_hat = INFINITY;
+    comp.primed = false;   /* no eq. (17) update before the check */
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_DIVERGED, step(0.3f, 1.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.diverged);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.u_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, cfg.gains.alpha_hat0, comp.adapt.alpha_hat);
+}
+
+/* A diverged observer (its state made non-finite) is caught the same way. */
+void test_observer_divergence_resets(void)
+{
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.3f, 1.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.3f, 1.0f, 0.0f, 1e-3f, &out));
+    comp.observer.vhat_m_per_s = INFINITY;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_DIVERGED, step(0.3f, 1.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.diverged);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.u_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, comp.observer.vhat_m_per_s);
+    TEST_ASSERT_FALSE(comp.primed);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.3f, 1.0f, 0.0f, 1e-3f, &out));   /* and goes on */
+}
+
+/* A finite but absurd v̇_d (3e38 m/s^2) makes m v̇_d overflow to inf: with no
+ * force limit that is a diverged step with 0 N, never an infinite command;
+ * with a limit it is clipped like any other. */
+void test_absurd_feedforward_is_diverged_not_inf(void)
+{
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_DIVERGED, step(0.0f, 0.0f, 3.0e38f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.u_n);
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.diverged);
+    TEST_ASSERT_EQUAL_UINT32(0u, comp.counters.steps);
+    cfg.force_max_n = 100.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 0.0f, 3.0e38f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 100.0f, out.u_n);
+    TEST_ASSERT_TRUE(out.saturated);
+}
+
+/* The smallest limits in range (0.05 N) apply like any other. */
+void test_tiny_force_limit_applies(void)
+{
+    cfg.force_max_n = 0.05f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 0.0f, 10.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.05f, out.u_n);
+    TEST_ASSERT_TRUE(out.saturated);
+}
+
+/* The negative side of the limit: -100 N exactly is applied as it is; a hair
+ * beyond it is clipped to -100 N, flagged and counted. */
+void test_negative_limit_exactly_and_beyond(void)
+{
+    cfg.force_max_n = 100.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 0.0f, -10.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, -100.0f, out.u_n);
+    TEST_ASSERT_FALSE(out.saturated);
+    TEST_ASSERT_EQUAL_UINT32(0u, comp.counters.saturations);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 0.0f, -10.001f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, -100.0f, out.u_n);
+    TEST_ASSERT_TRUE(out.saturated);
+    TEST_ASSERT_TRUE(comp.out.saturated);
+    TEST_ASSERT_EQUAL_INT(-1, (int)comp.pending.sat_dir);
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.saturations);
+}
+
 #define COMP_C "firmware/src/epac_compensator_f32.c"
 
 /* Programmer bugs trip EPAC_ASSERT: a NULL instance, config, input or output. */
@@ -353,5 +500,13 @@ int main(void)
     RUN_TEST(test_force_exactly_at_the_limit_is_not_saturated);
     RUN_TEST(test_anti_windup_only_where_alpha_hat_is_in_the_law);
     RUN_TEST(test_programmer_bugs_assert);
+    RUN_TEST(test_refused_sample_outputs_zero_and_restarts);
+    RUN_TEST(test_init_and_reset_start_from_alpha_hat0);
+    RUN_TEST(test_storage_never_initialised_is_refused);
+    RUN_TEST(test_non_finite_alpha_hat_is_diverged);
+    RUN_TEST(test_observer_divergence_resets);
+    RUN_TEST(test_absurd_feedforward_is_diverged_not_inf);
+    RUN_TEST(test_tiny_force_limit_applies);
+    RUN_TEST(test_negative_limit_exactly_and_beyond);
     return UNITY_END();
 }

@@ -128,7 +128,7 @@ epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
             sat = -1;
         }
     }
-    if (!isfinite(u)) {   /* finite inputs and state make this unreachable */
+    if (!isfinite(u)) {   /* an absurd finite input can overflow (v̇_d ~ 3e38) */
         S->counters.diverged++;
         epac_compensator_reset_f32(S);
         safe_output(S, out);

@@ -44,15 +44,17 @@ _Noreturn void expect_assert_returned(void)
 bool expect_assert_tripped(const char *file)
 {
     char buf[4096];
+    char spill[256];
     size_t len = 0;
-    for (;;) {
-        const ssize_t n = read(pipe_rd, buf + len, sizeof(buf) - 1u - len);
+    for (;;) {   /* read to the end, keeping the first part: the child never blocks */
+        const bool room = len < sizeof(buf) - 1u;
+        const ssize_t n = room ? read(pipe_rd, buf + len, sizeof(buf) - 1u - len)
+                               : read(pipe_rd, spill, sizeof(spill));
         if (n <= 0) {
             break;
         }
-        len += (size_t)n;
-        if (len == sizeof(buf) - 1u) {
-            break;
+        if (room) {
+            len += (size_t)n;
         }
     }
     buf[len] = '\0';
