@@ -51,6 +51,18 @@ void test_status_snapshot_is_what_the_drive_does(void);
 void test_direct_api_without_frames(void);
 void test_programmer_bugs_assert(void);
 void test_state_and_fault_names(void);
+void test_command_results_in_every_state(void);
+void test_enable_restarts_the_sensor_fault_count(void);
+void test_actuator_refusal_after_sensor_errors_is_an_actuator_fault(void);
+void test_divergence_faults_the_drive(void);
+void test_snapshot_counters_and_flags(void);
+void test_rx_frames_per_tick_bounded(void);
+void test_uneven_ticks_watchdog_and_heartbeat(void);
+void test_watchdog_of_1_ms_and_only_while_enabled(void);
+void test_telemetry_phase_off_and_slow(void);
+void test_heartbeat_flags_follow_saturation_and_freezing(void);
+void test_drive_setting_write_keeps_the_application(void);
+void test_write_that_cannot_be_applied_faults_config(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
@@ -902,6 +914,283 @@ void test_state_and_fault_names(void)
     TEST_ASSERT_EQUAL_STRING("?", epac_drive_fault_str((epac_fault_t)7));
 }
 
+/* Re-init the drive with dc (after changing a setting of the test's dcfg). */
+static void reinit(void)
+{
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    drive_check_init(&check);
+}
+
+/* What each command returns in each state (direct API): a repeated Enable
+ * or Disable and a ClearFault with nothing to clear are fine, a ClearFault
+ * while enabled is refused and leaves the drive enabled. */
+void test_command_results_in_every_state(void)
+{
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_DISABLE));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_CLEAR_FAULT));
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_command(&drive, EPAC_DRIVE_CMD_CLEAR_FAULT));
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_EMERGENCY_STOP));
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_command(&drive, EPAC_DRIVE_CMD_DISABLE));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_CLEAR_FAULT));
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
+    /* over the bus the same commands are accepted frames */
+    const uint32_t accepted = drive.proto.counters.rx_accepted;
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_EMERGENCY_STOP_CHOICE);
+    tick();
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
+    tick();
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(accepted + 3u, drive.proto.counters.rx_accepted);
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.counters.rx_rejected);
+}
+
+/* After an Enable it takes exactly EPAC_SENSOR_FAULT_TICKS failed reads in
+ * a row to fault: one fewer does not. */
+void test_enable_restarts_the_sensor_fault_count(void)
+{
+    dcfg.watchdog_ms = 0u;
+    reinit();
+    for (int round = 0; round < 2; round++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
+        fake_hal.encoder_status = EPAC_ERR_SENSOR;
+        for (uint32_t n = 0; n + 1u < EPAC_SENSOR_FAULT_TICKS; n++) {
+            tick();
+            TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+        }
+        if (round == 0) {   /* stop short, disable, and start again */
+            TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_DISABLE));
+            fake_hal.encoder_status = EPAC_OK;
+            tick();
+            continue;
+        }
+        tick();
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+        TEST_ASSERT_EQUAL_INT(EPAC_FAULT_SENSOR, drive.fault);
+    }
+}
+
+/* Four failed reads, then a read that works but a force the driver refuses:
+ * the fault is the actuator's, not the sensor's. */
+void test_actuator_refusal_after_sensor_errors_is_an_actuator_fault(void)
+{
+    dcfg.watchdog_ms = 0u;
+    reinit();
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
+    fake_hal.encoder_status = EPAC_ERR_SENSOR;
+    ticks((int)EPAC_SENSOR_FAULT_TICKS - 1);
+    fake_hal.encoder_status = EPAC_OK;
+    fake_hal.motor_status = EPAC_ERR_ACTUATOR;
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_ACTUATOR, drive.fault);
+}
+
+/* A compensator whose estimate blows up (its observer state made
+ * non-finite) faults the drive as Diverged, with 0 N in that tick. */
+void test_divergence_faults_the_drive(void)
+{
+    fake_hal.velocity_m_per_s = 0.4f;
+    enable_and_run();
+    drive.app.comp.observer.vhat_m_per_s = INFINITY;
+    send_setvel(1.0f, 0.0f);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_DIVERGED, drive.fault);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_cmd_n);
+}
+
+/* The snapshot carries the counters and flags as the drive has them. */
+void test_snapshot_counters_and_flags(void)
+{
+    cfg.force_max_n = 5.0f;   /* saturates at once */
+    reinit();
+    fake_hal.velocity_m_per_s = 0.4f;
+    enable_and_run();
+    fake_hal.can_tx_budget = 0;   /* nothing leaves: the queue overflows */
+    for (int n = 0; n < 60; n++) {
+        send_setvel(1.0f, 0.0f);
+        tick();
+    }
+    epac_drive_status_t st;
+    memset(&st, 0xA5, sizeof(st));
+    epac_drive_status(&drive, &st);
+    TEST_ASSERT_EQUAL_UINT32(61u, st.tick_count);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, st.state);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 5.0f, drive.app.comp.force_max_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 5.0f, fabsf(st.u_n));
+    TEST_ASSERT_TRUE(st.saturated);
+    TEST_ASSERT_TRUE(drive.txq.overflow > 0u);
+    TEST_ASSERT_EQUAL_UINT32(drive.txq.overflow, st.tx_overflow);
+    TEST_ASSERT_EQUAL_UINT32(61u, st.app.ticks);
+    TEST_ASSERT_EQUAL_UINT32(drive.app.counters.sensor_faults, st.app.sensor_faults);
+    TEST_ASSERT_EQUAL_UINT32(1u, st.drive.heartbeats);   /* the first tick's */
+    fake_hal.can_tx_budget = -1;
+    ticks(250);
+    TEST_ASSERT_EQUAL_UINT32(drive.counters.heartbeats, count_tx(EPAC_CMD_HEARTBEAT));
+    TEST_ASSERT_EQUAL_UINT32(4u, count_tx(EPAC_CMD_HEARTBEAT));   /* 0 ... 300 ms */
+}
+
+/* At most EPAC_RX_MAX_PER_TICK frames are taken per tick; the rest wait. */
+void test_rx_frames_per_tick_bounded(void)
+{
+    for (uint32_t n = 0; n < EPAC_RX_MAX_PER_TICK + 8u; n++) {
+        epac_can_frame_t f = mk(NODE, EPAC_CMD_VERSION_QUERY, 0u);
+        inject(&f);
+    }
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(EPAC_RX_MAX_PER_TICK, drive.proto.counters.rx_frames);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(EPAC_RX_MAX_PER_TICK + 8u, drive.proto.counters.rx_frames);
+}
+
+/* A port whose timer ticks every 1.5 ms: elapsed times jump past the exact
+ * 100 ms, and the watchdog and the heartbeat still come at the first tick at
+ * or after it. */
+void test_uneven_ticks_watchdog_and_heartbeat(void)
+{
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
+    uint32_t hb = 0u;
+    for (int n = 0; n < 200; n++) {   /* 300 ms */
+        (void)epac_drive_tick(&drive);
+        if (drive.counters.heartbeats != hb) {
+            hb = drive.counters.heartbeats;
+        }
+        if (fake_hal.clock_us < 100000u) {
+            TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+        }
+        fake_hal.clock_us += 1500u;
+    }
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, drive.fault);
+    TEST_ASSERT_EQUAL_UINT32(3u, hb);   /* at 0, 100.5 and 201 ms (300 ms is past the end) */
+}
+
+/* watchdog_ms = 1, the smallest on: it trips 1 ms after the last
+ * set-point; and it counts only while enabled. */
+void test_watchdog_of_1_ms_and_only_while_enabled(void)
+{
+    dcfg.watchdog_ms = 1u;
+    reinit();
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, drive.fault);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.counters.watchdog_trips);
+    ticks(50);   /* faulted: nothing more to trip */
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.counters.watchdog_trips);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_EMERGENCY_STOP_CHOICE);
+    ticks(50);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, drive.state);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.counters.watchdog_trips);
+}
+
+/* Telemetry samples on the first tick and every decimation after it (100 Hz
+ * at 1 kHz: ticks 1, 11, 21, ...); off means none at all; 0.5 Hz means one
+ * every 2000 ticks. */
+void test_telemetry_phase_off_and_slow(void)
+{
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(1u, count_tx(EPAC_CMD_TELEMETRY_A));
+    ticks(9);
+    TEST_ASSERT_EQUAL_UINT32(1u, count_tx(EPAC_CMD_TELEMETRY_A));
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(2u, count_tx(EPAC_CMD_TELEMETRY_A));
+    fake_hal_reset();
+    dcfg.telemetry_hz = 0.0f;
+    reinit();
+    ticks(300);
+    TEST_ASSERT_EQUAL_UINT32(0u, count_tx(EPAC_CMD_TELEMETRY_A));
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.counters.telemetry_samples);
+    fake_hal_reset();
+    dcfg.telemetry_hz = 0.5f;
+    reinit();
+    ticks(2000);
+    TEST_ASSERT_EQUAL_UINT32(1u, count_tx(EPAC_CMD_TELEMETRY_A));
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(2u, count_tx(EPAC_CMD_TELEMETRY_A));
+}
+
+/* The heartbeat's Saturated and AdaptFrozen flags say whether the force was
+ * clipped / α̂ held since the previous heartbeat; after an EmergencyStop
+ * there is no force, so no longer saturated. */
+void test_heartbeat_flags_follow_saturation_and_freezing(void)
+{
+    cfg.force_max_n = 150.0f;
+    reinit();
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
+    float v = 0.0f;
+    uint32_t sat0 = 0u;
+    uint32_t frz0 = 0u;
+    uint32_t hb = drive.counters.heartbeats;
+    int seen_sat = 0;
+    int seen_frz = 0;
+    int seen_quiet = 0;
+    for (int n = 0; n < 4000; n++) {
+        const float t = (float)n * 1e-3f;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_set_velocity(&drive, 2.0f * sinf(5.0f * t),
+                                                               10.0f * cosf(5.0f * t)));
+        fake_hal.velocity_m_per_s = v;
+        tick();
+        const float f = 100.0f * ((v > 0.0f) ? 1.0f : ((v < 0.0f) ? -1.0f : 0.0f));
+        v += 1e-3f * (fake_hal.last_cmd_n - f) / cfg.model.mass_kg;
+        if (drive.counters.heartbeats != hb) {
+            hb = drive.counters.heartbeats;
+            const struct epac_can_heartbeat_t h = last_heartbeat();
+            const uint32_t sat = drive.app.comp.counters.saturations;
+            const uint32_t frz = drive.app.comp.adapt.frozen_count;
+            TEST_ASSERT_EQUAL_UINT8(sat != sat0 ? 1u : 0u, h.flag_saturated);
+            TEST_ASSERT_EQUAL_UINT8(frz != frz0 ? 1u : 0u, h.flag_adapt_frozen);
+            seen_sat += (sat != sat0);
+            seen_frz += (frz != frz0);
+            seen_quiet += (sat == sat0);
+            sat0 = sat;
+            frz0 = frz;
+        }
+    }
+    TEST_ASSERT_GREATER_THAN_INT(0, seen_sat);
+    TEST_ASSERT_GREATER_THAN_INT(0, seen_frz);
+    TEST_ASSERT_GREATER_THAN_INT(0, seen_quiet);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_EMERGENCY_STOP_CHOICE);
+    ticks(250);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, drive.state);
+    TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_saturated);
+    TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_adapt_frozen);
+}
+
+/* Writing a drive setting (heartbeat_ms) does not rebuild the application:
+ * its counters keep counting. */
+void test_drive_setting_write_keeps_the_application(void)
+{
+    ticks(10);
+    TEST_ASSERT_EQUAL_UINT32(10u, drive.app.counters.ticks);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK,
+                          epac_drive_param_write(&drive, EPAC_PARAM_HEARTBEAT_MS, 200.0f, NULL));
+    TEST_ASSERT_EQUAL_UINT32(10u, drive.app.counters.ticks);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&drive, EPAC_PARAM_K, 50.0f, NULL));
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.app.counters.ticks);   /* a compensator one does */
+}
+
+/* A port whose force limit changed to one the config cannot take (below
+ * the 1e-3 N floor): a compensator write that must rebuild refuses, faults
+ * the drive as Config, and nothing is counted as written. */
+void test_write_that_cannot_be_applied_faults_config(void)
+{
+    fake_hal.force_limit_n = 1.0e-4f;
+    TEST_ASSERT_TRUE(epac_drive_param_write(&drive, EPAC_PARAM_K, 50.0f, NULL) != EPAC_OK);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_CONFIG, drive.fault);
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.counters.param_writes);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -936,5 +1225,17 @@ int main(void)
     RUN_TEST(test_direct_api_without_frames);
     RUN_TEST(test_programmer_bugs_assert);
     RUN_TEST(test_state_and_fault_names);
+    RUN_TEST(test_command_results_in_every_state);
+    RUN_TEST(test_enable_restarts_the_sensor_fault_count);
+    RUN_TEST(test_actuator_refusal_after_sensor_errors_is_an_actuator_fault);
+    RUN_TEST(test_divergence_faults_the_drive);
+    RUN_TEST(test_snapshot_counters_and_flags);
+    RUN_TEST(test_rx_frames_per_tick_bounded);
+    RUN_TEST(test_uneven_ticks_watchdog_and_heartbeat);
+    RUN_TEST(test_watchdog_of_1_ms_and_only_while_enabled);
+    RUN_TEST(test_telemetry_phase_off_and_slow);
+    RUN_TEST(test_heartbeat_flags_follow_saturation_and_freezing);
+    RUN_TEST(test_drive_setting_write_keeps_the_application);
+    RUN_TEST(test_write_that_cannot_be_applied_faults_config);
     return UNITY_END();
 }
