@@ -13,6 +13,7 @@
 #include "expect_assert.h"
 #include "epac/epac_drive.h"
 #include "epac/epac_protocol.h"
+#include "epac/epac_version.h"
 #include "epac_can.h"
 #include "epac_can_limits.h"
 #include "fake_hal.h"
@@ -23,6 +24,14 @@
 void setUp(void);
 void tearDown(void);
 void test_programmer_bugs_assert(void);
+void test_telemetry_carries_the_snapshot_clamped_to_the_dbc(void);
+void test_heartbeat_flags_each_and_cleared(void);
+void test_heartbeat_counters_saturate_at_16_bits(void);
+void test_tx_overflow_flag(void);
+void test_every_frame_sent_is_a_plain_data_frame(void);
+void test_version_frame_fields(void);
+void test_param_answers_and_counts(void);
+void test_frames_that_are_not_for_us_or_malformed(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
@@ -56,9 +65,253 @@ void test_programmer_bugs_assert(void)
     EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_heartbeat(&drive, NULL));
 }
 
+#define TOL_ENC 2e-5f   /* one step of the 1e-5 scaled telemetry signals */
+
+/* Send what the queue holds and return the last frame sent with cmd. */
+static const epac_can_frame_t *sent(unsigned cmd)
+{
+    (void)epac_txq_flush(&drive.txq);
+    for (uint32_t k = 0; k < fake_hal.can_tx_count && k < FAKE_HAL_CAN_TX_MAX; k++) {
+        const epac_can_frame_t *f =
+            &fake_hal.can_tx[(fake_hal.can_tx_count - 1u - k) % FAKE_HAL_CAN_TX_MAX];
+        if (f->id == EPAC_CAN_ID(NODE, cmd)) {
+            return f;
+        }
+    }
+    TEST_ASSERT_TRUE_MESSAGE(false, "frame not sent");
+    return NULL;
+}
+
+static void receive(unsigned node, unsigned cmd, uint8_t dlc, const uint8_t *data, uint8_t flags)
+{
+    epac_can_frame_t f;
+    memset(&f, 0, sizeof(f));
+    f.id = EPAC_CAN_ID(node, cmd);
+    f.dlc = dlc;
+    f.flags = flags;
+    if (data != NULL) {
+        memcpy(f.data, data, 8u);
+    }
+    epac_protocol_receive(&drive, &f);
+}
+
+/* Telemetry A/B/C carry v, v_d, u, α̂, ẑ, e_o of the snapshot under one Seq;
+ * a value beyond a signal's DBC range is sent as the range's end. */
+void test_telemetry_carries_the_snapshot_clamped_to_the_dbc(void)
+{
+    static const float scale[3] = {0.5f, 1.0e6f, -1.0e6f};
+    for (int i = 0; i < 3; i++) {
+        epac_drive_status_t st;
+        epac_drive_status(&drive, &st);
+        st.v_m_per_s = 1.5f * scale[i];
+        st.vd_m_per_s = 2.0f * scale[i];
+        st.u_n = -3.0f * scale[i];
+        st.alpha_hat = 1.25f * scale[i];
+        st.zhat_m = 4.0e-3f * scale[i];
+        st.e_o_m_per_s = -0.75f * scale[i];
+        epac_protocol_queue_telemetry(&drive, &st);
+        struct epac_can_telemetry_a_t a;
+        struct epac_can_telemetry_b_t b;
+        struct epac_can_telemetry_c_t c;
+        const epac_can_frame_t *fa = sent(EPAC_CMD_TELEMETRY_A);
+        TEST_ASSERT_EQUAL_INT(0, epac_can_telemetry_a_unpack(&a, fa->data, fa->dlc));
+        const epac_can_frame_t *fb = sent(EPAC_CMD_TELEMETRY_B);
+        TEST_ASSERT_EQUAL_INT(0, epac_can_telemetry_b_unpack(&b, fb->data, fb->dlc));
+        const epac_can_frame_t *fc = sent(EPAC_CMD_TELEMETRY_C);
+        TEST_ASSERT_EQUAL_INT(0, epac_can_telemetry_c_unpack(&c, fc->data, fc->dlc));
+        TEST_ASSERT_EQUAL_UINT8((uint8_t)i, a.seq);
+        TEST_ASSERT_EQUAL_UINT8((uint8_t)i, b.seq);
+        TEST_ASSERT_EQUAL_UINT8((uint8_t)i, c.seq);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, st.v_m_per_s, a.v);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, st.u_n, b.u);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, st.zhat_m, c.z_hat);
+        const float vd = epac_can_telemetry_a_vd_decode(a.vd);
+        const float ah = epac_can_telemetry_b_alpha_hat_decode(b.alpha_hat);
+        const float eo = epac_can_telemetry_c_eo_decode(c.eo);
+        if (i == 0) {   /* inside the ranges: as they are */
+            TEST_ASSERT_FLOAT_WITHIN(TOL_ENC, 1.0f, vd);
+            TEST_ASSERT_FLOAT_WITHIN(TOL_ENC, 0.625f, ah);
+            TEST_ASSERT_FLOAT_WITHIN(TOL_ENC, -0.375f, eo);
+        } else {
+            const bool up = scale[i] > 0.0f;
+            TEST_ASSERT_FLOAT_WITHIN(TOL_ENC, up ? EPAC_CAN_TELEMETRY_A_VD_MAX
+                                                 : EPAC_CAN_TELEMETRY_A_VD_MIN, vd);
+            TEST_ASSERT_FLOAT_WITHIN(TOL_ENC, up ? EPAC_CAN_TELEMETRY_B_ALPHA_HAT_MAX
+                                                 : EPAC_CAN_TELEMETRY_B_ALPHA_HAT_MIN, ah);
+            TEST_ASSERT_FLOAT_WITHIN(TOL_ENC, up ? EPAC_CAN_TELEMETRY_C_EO_MIN
+                                                 : EPAC_CAN_TELEMETRY_C_EO_MAX, eo);
+        }
+    }
+}
+
+/* Each heartbeat flag bit shows as its own signal, WatchdogOn follows
+ * watchdog_ms (1 ms is on), and the flags start again from 0 after each
+ * heartbeat. */
+void test_heartbeat_flags_each_and_cleared(void)
+{
+    static const uint16_t bits[] = {EPAC_HBF_RX_REJECTED, EPAC_HBF_TX_OVERFLOW, EPAC_HBF_SATURATED,
+                                    EPAC_HBF_ADAPT_FROZEN, EPAC_HBF_PARAM_REFUSED, 0u};
+    dcfg.watchdog_ms = 1u;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    for (size_t i = 0; i < sizeof(bits) / sizeof(bits[0]); i++) {
+        drive.proto.hb_flags = bits[i];
+        epac_drive_status_t st;
+        epac_drive_status(&drive, &st);
+        epac_protocol_queue_heartbeat(&drive, &st);
+        TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.hb_flags);
+        struct epac_can_heartbeat_t hb;
+        const epac_can_frame_t *f = sent(EPAC_CMD_HEARTBEAT);
+        TEST_ASSERT_EQUAL_INT(0, epac_can_heartbeat_unpack(&hb, f->data, f->dlc));
+        TEST_ASSERT_EQUAL_UINT8(bits[i] == EPAC_HBF_RX_REJECTED, hb.flag_rx_rejected);
+        TEST_ASSERT_EQUAL_UINT8(bits[i] == EPAC_HBF_TX_OVERFLOW, hb.flag_tx_overflow);
+        TEST_ASSERT_EQUAL_UINT8(bits[i] == EPAC_HBF_SATURATED, hb.flag_saturated);
+        TEST_ASSERT_EQUAL_UINT8(bits[i] == EPAC_HBF_ADAPT_FROZEN, hb.flag_adapt_frozen);
+        TEST_ASSERT_EQUAL_UINT8(bits[i] == EPAC_HBF_PARAM_REFUSED, hb.flag_param_refused);
+        TEST_ASSERT_EQUAL_UINT8(1u, hb.flag_watchdog_on);
+        TEST_ASSERT_EQUAL_UINT8((uint8_t)i, hb.counter);
+    }
+}
+
+/* The 32-bit counters go into 16-bit signals as min(count, 65535). */
+void test_heartbeat_counters_saturate_at_16_bits(void)
+{
+    static const uint32_t n[] = {0xFFFEu, 0xFFFFu, 0x10000u, 0x12345u};
+    static const uint16_t want[] = {0xFFFEu, 0xFFFFu, 0xFFFFu, 0xFFFFu};
+    for (size_t i = 0; i < 4u; i++) {
+        drive.proto.counters.rx_rejected = n[i];
+        drive.txq.overflow = n[i];
+        epac_drive_status_t st;
+        epac_drive_status(&drive, &st);
+        epac_protocol_queue_heartbeat(&drive, &st);
+        struct epac_can_heartbeat_t hb;
+        const epac_can_frame_t *f = sent(EPAC_CMD_HEARTBEAT);
+        TEST_ASSERT_EQUAL_INT(0, epac_can_heartbeat_unpack(&hb, f->data, f->dlc));
+        TEST_ASSERT_EQUAL_UINT16(want[i], hb.rx_error_count);
+        TEST_ASSERT_EQUAL_UINT16(want[i], hb.tx_overflow_count);
+    }
+}
+
+/* A frame the full queue cannot take sets TxOverflow; one it takes does not. */
+void test_tx_overflow_flag(void)
+{
+    epac_drive_status_t st;
+    epac_drive_status(&drive, &st);
+    fake_hal.can_tx_budget = 0;
+    for (uint32_t k = 0; k < 5u; k++) {   /* 15 low frames: room left */
+        epac_protocol_queue_telemetry(&drive, &st);
+    }
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.hb_flags & EPAC_HBF_TX_OVERFLOW);
+    epac_protocol_queue_telemetry(&drive, &st);   /* 18 > 16 */
+    TEST_ASSERT_EQUAL_UINT32(EPAC_HBF_TX_OVERFLOW, drive.proto.hb_flags & EPAC_HBF_TX_OVERFLOW);
+}
+
+/* Everything the drive sends is a standard data frame: no EXT, RTR or ERR. */
+void test_every_frame_sent_is_a_plain_data_frame(void)
+{
+    epac_drive_status_t st;
+    epac_drive_status(&drive, &st);
+    epac_protocol_queue_telemetry(&drive, &st);
+    epac_protocol_queue_heartbeat(&drive, &st);
+    receive(NODE, EPAC_CMD_VERSION_QUERY, 0u, NULL, 0u);
+    const uint8_t rd[8] = {(uint8_t)EPAC_PARAM_K};
+    receive(NODE, EPAC_CMD_PARAM_READ, 1u, rd, 0u);
+    (void)epac_txq_flush(&drive.txq);
+    TEST_ASSERT_EQUAL_UINT32(6u, fake_hal.can_tx_count);
+    for (uint32_t k = 0; k < fake_hal.can_tx_count; k++) {
+        TEST_ASSERT_EQUAL_UINT32(0u, fake_hal.can_tx[k].flags);
+        TEST_ASSERT_TRUE(fake_hal.can_tx[k].id <= 0x7FFu);
+    }
+}
+
+void test_version_frame_fields(void)
+{
+    receive(NODE, EPAC_CMD_VERSION_QUERY, 0u, NULL, 0u);
+    struct epac_can_version_t v;
+    const epac_can_frame_t *f = sent(EPAC_CMD_VERSION);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_version_unpack(&v, f->data, f->dlc));
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FW_VERSION_MAJOR, v.fw_major);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FW_VERSION_MINOR, v.fw_minor);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FW_VERSION_PATCH, v.fw_patch);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PROTOCOL_VERSION, v.protocol_version);
+    TEST_ASSERT_EQUAL_UINT8(NODE, v.node_id);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_CAN_VERSION_NUMERIC_FLOAT32_CHOICE, v.numeric);
+    TEST_ASSERT_EQUAL_UINT16(EPAC_DEVICE_TYPE, v.device_type);
+}
+
+/* A good read or write is an accepted frame and raises no ParamRefused; an
+ * unknown id is answered with the value 0; a short ParamRead is a DLC
+ * refusal. */
+void test_param_answers_and_counts(void)
+{
+    uint8_t data[8] = {0};
+    struct epac_can_param_write_t w = {.param_id = (uint8_t)EPAC_PARAM_K, .value = 50.0f};
+    TEST_ASSERT_EQUAL_INT(8, epac_can_param_write_pack(data, &w, sizeof(data)));
+    receive(NODE, EPAC_CMD_PARAM_WRITE, 8u, data, 0u);
+    const uint8_t rd[8] = {(uint8_t)EPAC_PARAM_K};
+    receive(NODE, EPAC_CMD_PARAM_READ, 1u, rd, 0u);
+    TEST_ASSERT_EQUAL_UINT32(2u, drive.proto.counters.rx_accepted);
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.counters.rx_rejected);
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.hb_flags & EPAC_HBF_PARAM_REFUSED);
+    struct epac_can_param_response_t r;
+    const epac_can_frame_t *f = sent(EPAC_CMD_PARAM_RESPONSE);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_param_response_unpack(&r, f->data, f->dlc));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 50.0f, r.value);
+    const uint8_t unk[8] = {200u};
+    receive(NODE, EPAC_CMD_PARAM_READ, 1u, unk, 0u);
+    f = sent(EPAC_CMD_PARAM_RESPONSE);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_param_response_unpack(&r, f->data, f->dlc));
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_UNKNOWN_ID, r.status);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, r.value);
+    receive(NODE, EPAC_CMD_PARAM_READ, 0u, rd, 0u);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_dlc);
+}
+
+/* Frames not for this node or malformed: a lower node's Enable is ignored;
+ * id 0x7FF (broadcast, cmd 31) is refused as unknown; cmd ids 16..31 are not
+ * 0..15 (a SetVelocity on cmd 17 is refused); an RTR SetVelocity with a good
+ * payload is refused and not applied; DLC 9..15 of an unused cmd is a DLC
+ * refusal; a SetVelocity beyond the DBC's range is refused even when v_max
+ * would allow it. */
+void test_frames_that_are_not_for_us_or_malformed(void)
+{
+    const uint8_t en[8] = {EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE};
+    receive(NODE - 1u, EPAC_CMD_COMMAND, 1u, en, 0u);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rx_ignored);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
+    epac_can_frame_t f;
+    memset(&f, 0, sizeof(f));
+    f.id = 0x7FFu;
+    epac_protocol_receive(&drive, &f);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_unknown);
+    uint8_t sv[8] = {0};
+    struct epac_can_set_velocity_t m = {.vd = 1.0f, .vd_dot = 0.0f};
+    TEST_ASSERT_EQUAL_INT(8, epac_can_set_velocity_pack(sv, &m, sizeof(sv)));
+    receive(NODE, 17u, 8u, sv, 0u);
+    TEST_ASSERT_EQUAL_UINT32(2u, drive.proto.counters.rej_unknown);
+    receive(NODE, EPAC_CMD_SET_VELOCITY, 8u, sv, EPAC_CAN_FLAG_RTR);
+    TEST_ASSERT_EQUAL_UINT32(3u, drive.proto.counters.rej_unknown);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, drive.app.vd_m_per_s);
+    receive(NODE, 15u, 9u, NULL, 0u);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_dlc);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&drive, EPAC_PARAM_V_MAX, 90.0f, NULL));
+    m.vd = 85.0f;   /* beyond the DBC range of +-80 m/s */
+    TEST_ASSERT_EQUAL_INT(8, epac_can_set_velocity_pack(sv, &m, sizeof(sv)));
+    receive(NODE, EPAC_CMD_SET_VELOCITY, 8u, sv, 0u);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_range);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, drive.app.vd_m_per_s);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
     RUN_TEST(test_programmer_bugs_assert);
+    RUN_TEST(test_telemetry_carries_the_snapshot_clamped_to_the_dbc);
+    RUN_TEST(test_heartbeat_flags_each_and_cleared);
+    RUN_TEST(test_heartbeat_counters_saturate_at_16_bits);
+    RUN_TEST(test_tx_overflow_flag);
+    RUN_TEST(test_every_frame_sent_is_a_plain_data_frame);
+    RUN_TEST(test_version_frame_fields);
+    RUN_TEST(test_param_answers_and_counts);
+    RUN_TEST(test_frames_that_are_not_for_us_or_malformed);
     return UNITY_END();
 }
