@@ -46,6 +46,11 @@ void test_observer_step_bound(void);
 void test_v_max_range_and_bounds(void);
 void test_param_set_checks_the_range(void);
 void test_programmer_bugs_assert(void);
+void test_mode_outside_the_enum_is_named_first(void);
+void test_dt_outside_its_range_is_a_range_error(void);
+void test_l1_at_the_hurwitz_bound_is_unstable(void);
+void test_observer_step_number_by_hand(void);
+void test_set_mode_touches_only_the_mode(void);
 
 static epac_config_f32_t cfg;
 
@@ -544,6 +549,85 @@ void test_param_set_checks_the_range(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_TABLE, 10.0f, cfg.model.mass_kg);   /* unchanged */
 }
 
+/* A mode outside the enum (3 = EPAC_MODE_COUNT, or 7) is checked right after
+ * finiteness: it is the error named even when a range error follows. */
+void test_mode_outside_the_enum_is_named_first(void)
+{
+    static const int modes[2] = {(int)EPAC_MODE_COUNT, 7};
+    for (int i = 0; i < 2; i++) {
+        epac_config_default_f32(&cfg);
+        cfg.mode = (epac_mode_t)modes[i];
+        cfg.gains.k_per_s = -1.0f;
+        epac_param_id_t bad = EPAC_PARAM_NONE;
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_config_validate_f32(&cfg, &bad));
+        TEST_ASSERT_EQUAL_INT(EPAC_PARAM_MODE, bad);
+    }
+}
+
+/* dt beyond either end of [1e-5, 0.1] s is out of range, not "not
+ * positive": it is > 0. */
+void test_dt_outside_its_range_is_a_range_error(void)
+{
+    static const float dts[3] = {5.0e-6f, 0.5f, 2.0f};
+    for (int i = 0; i < 3; i++) {
+        epac_config_default_f32(&cfg);
+        cfg.dt_s = dts[i];
+        epac_param_id_t bad = EPAC_PARAM_NONE;
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_config_validate_f32(&cfg, &bad));
+        TEST_ASSERT_EQUAL_INT(EPAC_PARAM_DT, bad);
+    }
+}
+
+/* A - Lc is Hurwitz only for l1 > -(σ1 + σ2)/m: at the bound itself it has
+ * an eigenvalue 0, and is refused. */
+void test_l1_at_the_hurwitz_bound_is_unstable(void)
+{
+    cfg.gains.l1_per_s = -(cfg.model.sigma1_ns_per_m + cfg.model.sigma2_ns_per_m) /
+                         cfg.model.mass_kg;
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNSTABLE, epac_config_validate_f32(&cfg, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_L1, bad);
+}
+
+/* dt |M(q)|_inf at q = σ0 v_max / f_m, from M as documented in
+ * epac_observer.h, in double: for the paper's config (row 1 is the larger),
+ * with the printed k_o sign (row 2 is), and with m = 4 kg (σ1/m != 1). */
+void test_observer_step_number_by_hand(void)
+{
+    for (int c = 0; c < 3; c++) {
+        epac_config_default_f32(&cfg);
+        if (c == 1) {
+            cfg.gains.ko_sign = -1.0f;
+        } else if (c == 2) {
+            cfg.model.mass_kg = 4.0f;
+        }
+        const double m = (double)cfg.model.mass_kg;
+        const double s0 = (double)cfg.model.sigma0_n_per_m;
+        const double s1 = (double)cfg.model.sigma1_ns_per_m;
+        const double s2 = (double)cfg.model.sigma2_ns_per_m;
+        const double sk = (double)cfg.gains.ko_sign * (double)cfg.gains.ko;
+        const double q = s0 * (double)cfg.v_max_m_per_s / (double)cfg.model.fc_n;
+        const double m11 = -(s1 + s2) / m - (double)cfg.gains.l1_per_s - sk * s1 / m;
+        const double m12 = -s0 / m + q * s1 / m;
+        const double m21 = 1.0 - (double)cfg.gains.l2 + sk;
+        const double row1 = fabs(m11) + fabs(m12);
+        const double row2 = fabs(m21) + q;
+        TEST_ASSERT_TRUE((c == 1) ? (row2 > row1 + 1.0) : (row1 > row2 + 1.0));
+        const double want = (double)cfg.dt_s * (row1 > row2 ? row1 : row2);
+        TEST_ASSERT_DOUBLE_WITHIN(1e-5 * want, want, (double)epac_config_observer_step_number(&cfg));
+    }
+}
+
+/* Setting the mode (the one integer field) changes the mode and nothing else. */
+void test_set_mode_touches_only_the_mode(void)
+{
+    epac_config_f32_t before = cfg;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_set_f32(&cfg, EPAC_PARAM_MODE, 2.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_MODE_NONE, cfg.mode);
+    before.mode = EPAC_MODE_NONE;
+    TEST_ASSERT_EQUAL_MEMORY(&before, &cfg, sizeof(cfg));
+}
+
 #define PARAMS_C "firmware/src/epac_params_f32.c"
 
 /* Programmer bugs trip EPAC_ASSERT: a NULL config or result pointer. */
@@ -585,5 +669,10 @@ int main(void)
     RUN_TEST(test_v_max_range_and_bounds);
     RUN_TEST(test_param_set_checks_the_range);
     RUN_TEST(test_programmer_bugs_assert);
+    RUN_TEST(test_mode_outside_the_enum_is_named_first);
+    RUN_TEST(test_dt_outside_its_range_is_a_range_error);
+    RUN_TEST(test_l1_at_the_hurwitz_bound_is_unstable);
+    RUN_TEST(test_observer_step_number_by_hand);
+    RUN_TEST(test_set_mode_touches_only_the_mode);
     return UNITY_END();
 }
