@@ -7,6 +7,7 @@
  * drift apart.
  */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 #include "unity.h"
 #include "expect_assert.h"
@@ -27,6 +28,8 @@ void test_names_unique_and_findable(void);
 void test_ids_match_the_dbc(void);
 void test_in_range_flags(void);
 void test_programmer_bugs_assert(void);
+void test_every_range_at_both_ends(void);
+void test_units_as_documented(void);
 
 static epac_settings_t s;
 
@@ -254,6 +257,90 @@ void test_in_range_flags(void)
     TEST_ASSERT_FALSE(epac_param_in_range(mode, (float)EPAC_MODE_COUNT));
 }
 
+/* The range of every parameter as its description in the table and
+ * epac_params.h states it (the CLI, ParamWrite and init all use the table):
+ * lo/hi, whether each end is
+ * excluded, whole numbers only, 0 = off.  Written out here, not read from the
+ * table, so that a changed limit shows. */
+typedef struct {
+    epac_param_id_t id;
+    float lo, hi;
+    bool lo_excl, hi_excl, integer, zero_off;
+    const char *unit;
+} range_doc_t;
+
+static const range_doc_t RANGES[] = {
+    {EPAC_PARAM_MASS, 0.0f, 1.0e6f, true, false, false, false, "kg"},
+    {EPAC_PARAM_SIGMA0, 0.0f, 1.0e9f, true, false, false, false, "N/m"},
+    {EPAC_PARAM_SIGMA1, 0.0f, 1.0e9f, true, false, false, false, "N*s/m"},
+    {EPAC_PARAM_SIGMA2, 0.0f, 1.0e9f, true, false, false, false, "N*s/m"},
+    {EPAC_PARAM_FC, 0.0f, 1.0e9f, true, false, false, false, "N"},
+    {EPAC_PARAM_FS, 0.0f, 1.0e9f, false, false, false, false, "N"},
+    {EPAC_PARAM_VS, 0.0f, 1.0e3f, true, false, false, false, "m/s"},
+    {EPAC_PARAM_KBA, 0.0f, 1.0f, true, true, false, false, "-"},
+    {EPAC_PARAM_L1, -1.0e6f, 1.0e6f, false, false, false, false, "1/s"},
+    {EPAC_PARAM_L2, -1.0e6f, 1.0e6f, false, false, false, false, "-"},
+    {EPAC_PARAM_K, 0.0f, 1.0e6f, true, false, false, false, "1/s"},
+    {EPAC_PARAM_KO, 0.0f, 1.0e6f, true, false, false, false, "-"},
+    {EPAC_PARAM_GAMMA, 0.0f, 1.0e9f, true, false, false, false, "s/m^2"},
+    {EPAC_PARAM_ALPHA_HAT0, -100.0f, 100.0f, false, false, false, false, "-"},
+    {EPAC_PARAM_DT, 1.0e-5f, 0.1f, false, false, false, false, "s"},
+    {EPAC_PARAM_FORCE_MAX, 1.0e-3f, 1.0e7f, false, false, false, true, "N"},
+    {EPAC_PARAM_MODE, 0.0f, 2.0f, false, false, true, false, "-"},
+    {EPAC_PARAM_V_MAX, 0.0f, 1000.0f, true, false, false, false, "m/s"},
+    {EPAC_PARAM_WATCHDOG_MS, 1.0f, 60000.0f, false, false, true, true, "ms"},
+    {EPAC_PARAM_TELEMETRY_HZ, 0.01f, 1.0e5f, false, false, false, true, "Hz"},
+    {EPAC_PARAM_HEARTBEAT_MS, 10.0f, 10000.0f, false, false, true, false, "ms"},
+    {EPAC_PARAM_NODE_ID, 1.0f, 62.0f, false, false, true, false, "-"},
+};
+
+static void expect_in(epac_param_id_t id, float v, bool in)
+{
+    char msg[96];
+    (void)snprintf(msg, sizeof(msg), "%s = %g", epac_param_info(id)->name, (double)v);
+    TEST_ASSERT_TRUE_MESSAGE(epac_param_in_range(epac_param_info(id), v) == in, msg);
+}
+
+/* Each end as documented, and a hair beyond it (1e-3 of the end, 1e-3 beyond
+ * an end at 0, or 1 for whole numbers); inside a (0, x] range, 0.05 is taken. */
+void test_every_range_at_both_ends(void)
+{
+    for (size_t i = 0; i < sizeof(RANGES) / sizeof(RANGES[0]); i++) {
+        const range_doc_t *r = &RANGES[i];
+        TEST_ASSERT_NOT_NULL(epac_param_info(r->id));
+        const float step_lo = r->integer ? 1.0f : ((r->lo == 0.0f) ? 1.0e-3f : fabsf(r->lo) * 1.0e-3f);
+        const float step_hi = r->integer ? 1.0f : fabsf(r->hi) * 1.0e-3f;
+        expect_in(r->id, r->lo, !r->lo_excl);
+        expect_in(r->id, r->hi, !r->hi_excl);
+        expect_in(r->id, r->hi + step_hi, false);
+        const float below = r->lo - step_lo;
+        if (!(r->zero_off && below == 0.0f)) {
+            expect_in(r->id, below, false);
+        }
+        if (r->lo_excl) {
+            expect_in(r->id, r->lo + 0.05f * fminf(r->hi - r->lo, 1.0f), true);
+        } else {
+            expect_in(r->id, r->lo + step_lo * 0.5f, !r->integer);
+        }
+        if (r->zero_off) {
+            expect_in(r->id, 0.0f, true);
+        }
+    }
+    /* ko_sign: exactly -1 or +1 */
+    expect_in(EPAC_PARAM_KO_SIGN, 1.0f, true);
+    expect_in(EPAC_PARAM_KO_SIGN, -1.0f, true);
+    expect_in(EPAC_PARAM_KO_SIGN, 0.0f, false);
+    expect_in(EPAC_PARAM_KO_SIGN, 0.5f, false);
+}
+
+void test_units_as_documented(void)
+{
+    for (size_t i = 0; i < sizeof(RANGES) / sizeof(RANGES[0]); i++) {
+        TEST_ASSERT_EQUAL_STRING(RANGES[i].unit, epac_param_info(RANGES[i].id)->unit);
+    }
+    TEST_ASSERT_EQUAL_STRING("-", epac_param_info(EPAC_PARAM_KO_SIGN)->unit);
+}
+
 #define PTAB_C "firmware/src/epac_param_table.c"
 
 /* Programmer bugs trip EPAC_ASSERT: NULL settings, info or result pointer. */
@@ -283,5 +370,7 @@ int main(void)
     RUN_TEST(test_ids_match_the_dbc);
     RUN_TEST(test_in_range_flags);
     RUN_TEST(test_programmer_bugs_assert);
+    RUN_TEST(test_every_range_at_both_ends);
+    RUN_TEST(test_units_as_documented);
     return UNITY_END();
 }
