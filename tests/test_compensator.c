@@ -391,11 +391,14 @@ void test_storage_never_initialised_is_refused(void)
 /* A blown-up α̂ is caught: diverged, counted, reset to α̂0, 0 N. */
 void test_non_finite_alpha_hat_is_diverged(void)
 {
+    cfg.force_max_n = 100.0f;   /* an infinite command would be clipped, not caught */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
     epac_comp_out_f32_t out;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.3f, 1.0f, 0.0f, 1e-3f, &out));
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.3f, 1.0f, 0.0f, 1e-3f, &out));
     comp.adapt.alpha_hat = INFINITY;
-    comp.primed = false;   /* no eq. (17) update before the check */
+    comp.primed = false;            /* no eq. (17) update before the check */
+    comp.observer.primed = false;   /* and an observer that only primes: it cannot tell */
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_DIVERGED, step(0.3f, 1.0f, 0.0f, 1e-3f, &out));
     TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.diverged);
     TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.u_n);
@@ -423,10 +426,15 @@ void test_observer_divergence_resets(void)
 void test_absurd_feedforward_is_diverged_not_inf(void)
 {
     epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.3f, 1.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.3f, 1.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_TRUE(comp.primed && comp.observer.vhat_m_per_s != 0.0f);
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_DIVERGED, step(0.0f, 0.0f, 3.0e38f, 1e-3f, &out));
     TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.u_n);
     TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.diverged);
-    TEST_ASSERT_EQUAL_UINT32(0u, comp.counters.steps);
+    TEST_ASSERT_EQUAL_UINT32(2u, comp.counters.steps);
+    TEST_ASSERT_FALSE(comp.primed);   /* reset: it starts afresh */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, comp.observer.vhat_m_per_s);
     cfg.force_max_n = 100.0f;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 0.0f, 3.0e38f, 1e-3f, &out));
@@ -461,7 +469,7 @@ void test_negative_limit_exactly_and_beyond(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, -100.0f, out.u_n);
     TEST_ASSERT_TRUE(out.saturated);
     TEST_ASSERT_TRUE(comp.out.saturated);
-    TEST_ASSERT_EQUAL_INT(-1, (int)comp.pending.sat_dir);
+    TEST_ASSERT_TRUE(comp.pending.sat_dir < 0);   /* eq. (17)'s anti-windup sees the side */
     TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.saturations);
 }
 
