@@ -20,7 +20,7 @@
 /* Tolerances, named by what they cover. */
 #define TOL_FORCE_N   1e-4f   /* closed-form f_ss values up to 200 N */
 #define TOL_DEFL_M    1e-6f   /* closed-form deflections up to 2 m */
-#define TOL_DEFL_SOFT_M 1e-4f /* a deflection of 100 m (soft bristles), float */
+#define TOL_DEFL_SOFT_M 1e-3f /* a deflection of 1000 m (soft bristles), float */
 #define TOL_ALPHA     1e-6f   /* closed-form α values in [0, 1] */
 #define TOL_ALPHA_BLEND 1e-5f /* α inside the blend (slope up to 11 1/m) */
 #define TOL_ALPHA_EDGE 1e-4f  /* α 1e-5 m inside either edge of the blend */
@@ -347,13 +347,13 @@ void test_alpha_stiff_bristles(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA_BLEND, 0.5f, epac_alpha_f32(&F, 0.0429225f, 1.0f));
 }
 
-/* Soft bristles (σ0 = 0.5 N/m, inside the range of σ0) are a valid model:
- * init takes them, and z_ss = f_ss/σ0 follows (100 m when sliding). */
+/* Soft bristles (σ0 = 0.05 N/m, inside the range of σ0) are a valid model:
+ * init takes them, and z_ss = f_ss/σ0 follows (1000 m when sliding). */
 void test_soft_bristles_init(void)
 {
-    cfg.model.sigma0_n_per_m = 0.5f;
+    cfg.model.sigma0_n_per_m = 0.05f;
     epac_friction_init_f32(&F, &cfg.model);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_DEFL_SOFT_M, 100.0f, epac_zss_f32(&F, 1.0f));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_DEFL_SOFT_M, 1000.0f, epac_zss_f32(&F, 1.0f));
 }
 
 #define FRIC_C "firmware/src/epac_friction_f32.c"
