@@ -142,8 +142,9 @@ epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
         }
     }
     /* α̂ and u finite (the x - x probe as for the inputs): α̂ diverges only
-     * when γ is far beyond the adaptation bound, u never with finite inputs
-     * and state; α̂ is checked even where the mode leaves it out of u */
+     * when γ is far beyond the adaptation bound, u only for an absurd
+     * finite input (v̇_d ~ 3e38 overflows m v̇_d); α̂ is checked even where
+     * the mode leaves it out of u */
     if (!((alpha_hat - alpha_hat) + (u - u) == 0.0f)) {
         return diverged(S, out);
     }
