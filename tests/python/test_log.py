@@ -55,10 +55,12 @@ def state_at(k):
 
 
 def make_log(path, db, n=600, node=1, drop=(), drop_messages=("A", "B", "C"),
-             err=TRACK_ERR, t0=T0, heartbeats=True, extra=()):
+             err=TRACK_ERR, t0=T0, heartbeats=True, extra=(), bad=None):
     """Telemetry of n samples at 100 Hz (V = Vd +/- err alternately),
     heartbeats every 10 samples; samples in `drop` are left out of the
-    messages in drop_messages. extra: more can.Message objects, appended."""
+    messages in drop_messages. extra: more can.Message objects, appended.
+    bad: {sample: {signal: value}} overrides (e.g. V = nan) of float32
+    signals, encoded without range checks."""
     a, b, c = (db.get_message_by_name(f"Telemetry{x}") for x in "ABC")
     base = node << 5
     drop = set(drop)
@@ -68,10 +70,17 @@ def make_log(path, db, n=600, node=1, drop=(), drop_messages=("A", "B", "C"),
         seq = k % 256
         vd = round(10.0 * math.sin(2 * math.pi * k / 200), 3)
         v = vd + (err if k % 2 else -err)
+        over = (bad or {}).get(k, {})
+        sig = {"A": {"Seq": seq, "V": v, "Vd": vd},
+               "B": {"Seq": seq, "U": 100.0 * vd, "AlphaHat": k / n},
+               "C": {"Seq": seq, "ZHat": 1e-3 * vd, "Eo": 0.0}}
+        for x in sig:
+            sig[x].update({key: val for key, val in over.items() if key in sig[x]})
+        strict = not over
         frames = {
-            "A": (0x08, a.encode({"Seq": seq, "V": v, "Vd": vd})),
-            "B": (0x09, b.encode({"Seq": seq, "U": 100.0 * vd, "AlphaHat": k / n})),
-            "C": (0x0A, c.encode({"Seq": seq, "ZHat": 1e-3 * vd, "Eo": 0.0})),
+            "A": (0x08, a.encode(sig["A"], strict=strict)),
+            "B": (0x09, b.encode(sig["B"], strict=strict)),
+            "C": (0x0A, c.encode(sig["C"], strict=strict)),
         }
         for i, (x, (cmd, data)) in enumerate(frames.items()):
             if k in drop and x in drop_messages:
@@ -124,6 +133,54 @@ def test_report_tracking_alpha_force_states_faults(tmp_path, db):
     assert rates["TelemetryA"]["count"] == 600
     assert rates["TelemetryA"]["interval_std_s"] < 1e-5
     assert rates["Heartbeat"]["rate_hz"] == pytest.approx(10.0, rel=1e-4)
+
+
+def test_nonfinite_telemetry_is_counted_warned_and_left_out(tmp_path, db, capsys):
+    # issue 7 A8: one NaN or inf sample used to turn the RMS or the force
+    # range into null without a word.
+    nan, inf = float("nan"), float("inf")
+    bad = {250: {"V": nan}, 260: {"V": inf}, 300: {"U": inf}, 310: {"U": -inf},
+           320: {"ZHat": nan}}
+    log = make_log(tmp_path / "nan.log", db, bad=bad)
+    warn = Warnings(stream=None)
+    r = epac_log.report_log(log, db, warn=warn, progress=False)
+    tr = r["tracking"]
+    assert tr["samples"] == 598
+    assert tr["rms_error_m_per_s"] == pytest.approx(TRACK_ERR, abs=ERR_TOL)
+    assert tr["max_error_m_per_s"] == pytest.approx(TRACK_ERR, abs=ERR_TOL)
+    assert r["force"]["max"] == pytest.approx(1000.0, abs=1e-3)
+    assert r["force"]["min"] == pytest.approx(-1000.0, abs=1e-3)
+    assert r["force"]["max_abs_n"] == pytest.approx(1000.0, abs=1e-3)
+    assert r["force"]["samples"] == 598
+    assert r["observer"]["zhat_max_m"] == pytest.approx(1e-2, abs=1e-6)
+    assert r["nonfinite"] == {"TelemetryA.V": 2, "TelemetryB.U": 2, "TelemetryC.ZHat": 1}
+    # each one is a warning naming the file, the line and the signal
+    assert warn.count == 5
+    assert any(w.startswith(f"{log}:") and "TelemetryA V = nan" in w for w in warn.first)
+    assert any("TelemetryB U = -inf" in w for w in warn.first)
+    # the CLI says so too, and its JSON stays valid
+    assert epac_log.main(["report", str(log), "--json", str(tmp_path / "r.json")]) == 0
+    cap = capsys.readouterr()
+    assert "non-finite samples left out of the metrics: TelemetryA.V 2" in cap.out
+    assert "TelemetryC ZHat = nan" in cap.err
+    assert json.loads((tmp_path / "r.json").read_text())["nonfinite"]["TelemetryB.U"] == 2
+
+
+def test_nonfinite_trace_rows_are_left_out(tmp_path):
+    from epac_tools.logstats import TRACE_HEADER, read_trace, trace_figures
+    path = tmp_path / "trace.csv"
+    rows = [TRACE_HEADER]
+    for k in range(100):
+        v = "nan" if k == 40 else f"{0.5 + (0.01 if k % 2 else -0.01)}"
+        u = "inf" if k == 41 else f"{k}"
+        rows.append(f"{k * 1e-3},0.5,0,{v},{u},0.001,0.001,0.5,0.1,0.2")
+    path.write_text("\n".join(rows) + "\n")
+    f = trace_figures(read_trace(path))
+    assert f["tracking"]["samples"] == 99
+    assert f["tracking"]["rms_error_m_per_s"] == pytest.approx(0.01, abs=1e-12)
+    assert f["force"]["max"] == 99.0 and f["force"]["max_abs_n"] == 99.0
+    assert f["observer"]["z_rms_error_m"] == 0.0
+    assert f["nonfinite"] == {"trace.v": 1, "trace.u": 1}
 
 
 def test_report_window_and_cli_json(tmp_path, db, capsys):

@@ -327,6 +327,20 @@ def test_run_reports_a_known_tracking_error(channel, drive_factory, tmp_path,
     assert abs(t["max_abs_m_per_s"] - 0.25) < TOL_FLOAT32
 
 
+def test_run_leaves_nonfinite_telemetry_out(channel, drive_factory, tmp_path,
+                                           capsys):
+    drive_factory(v_error=math.nan)
+    js = tmp_path / "s.json"
+    code = run_master(channel, "run", "--duration", "0.3", "--json", str(js))
+    out = capsys.readouterr().out
+    assert code == 0, out
+    doc = json.loads(js.read_text())
+    assert doc["tracking"]["samples"] == 0
+    assert doc["telemetry_nonfinite"] >= 20
+    assert f"WARNING: {doc['telemetry_nonfinite']} NaN/inf telemetry values" in out
+    assert doc["alpha_hat"]["min"] is not None
+
+
 def test_run_finds_seq_gaps_exactly(channel, drive_factory, tmp_path, capsys):
     drive_factory(skip_seq=(10, 30, 31))
     js = tmp_path / "s.json"

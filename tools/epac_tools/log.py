@@ -71,6 +71,8 @@ figures (the JSON keys, SI units; times in s after the time origin):
       --edge-window s after each step of Vd larger than --edge-jump m/s
   alpha_hat.min/.max/.final (TelemetryB AlphaHat), force.min/.max/.max_abs_n
       (TelemetryB U, N), observer.zhat_min_m/.zhat_max_m/.eo_rms_m_per_s
+  nonfinite {"Message.Signal": count}: NaN or infinite values, each warned
+      about (FILE:LINE) and left out of the figures above
   telemetry.seq_gaps, .frames_lost, .duplicates, .gaps[] (message, t_s,
       after_seq, seq, lost) and .per_message; Seq counts modulo 256, a gap's
       size is resolved with the timestamps so whole wraps are not missed
@@ -342,13 +344,13 @@ def report_log(path, db, window: Window = Window(), bitrate: float = 1e6,
                warn=None, progress=None) -> dict:
     """The report (a dict, see REPORT_EPILOG) of one log, streaming."""
     dec = Decoder(db)
+    warn = warn if warn is not None else Warnings()
     rep = LogReport(db, window=window, bitrate=bitrate, stuffing=stuffing, node=node,
                     origin=origin, heartbeat_period_s=heartbeat_period_s,
-                    telemetry_period_s=telemetry_period_s)
-    warn = warn if warn is not None else Warnings()
-    for msg, _ in read_frames(path, warn=warn, progress=progress):
+                    telemetry_period_s=telemetry_period_s, warn=warn, source=str(path))
+    for msg, where in read_frames(path, warn=warn, progress=progress):
         if msg.is_error_frame:
-            rep.add(msg, None, None, None)
+            rep.add(msg, None, None, None, where)
             continue
         dbc_msg, nd = dec.lookup(msg.arbitration_id, msg.is_extended_id)
         signals = None
@@ -359,7 +361,7 @@ def report_log(path, db, window: Window = Window(), bitrate: float = 1e6,
                 signals = None
         elif dbc_msg is not None:
             signals = {}
-        rep.add(msg, dbc_msg, nd, signals)
+        rep.add(msg, dbc_msg, nd, signals, where)
     out = rep.result(str(path))
     out["warnings"] = getattr(warn, "count", None)
     return out
@@ -389,6 +391,9 @@ def print_report(r: dict, out=None) -> None:
     print(f"  force u        min {_g(f['min'], '.2f')} N  max {_g(f['max'], '.2f')} N", file=out)
     print(f"  z_hat          min {_g(ob['zhat_min_m'])} m  max {_g(ob['zhat_max_m'])} m;"
           f"  RMS e_o {_g(ob['eo_rms_m_per_s'])} m/s", file=out)
+    if r.get("nonfinite"):
+        print("  non-finite samples left out of the metrics: "
+              + ", ".join(f"{k} {n}" for k, n in r["nonfinite"].items()), file=out)
     print(f"telemetry: {tm['frames']} frames, {tm['seq_gaps']} Seq gaps, "
           f"{tm['frames_lost']} frames lost, {tm['duplicates']} duplicates", file=out)
     for g in tm["gaps"][:10]:

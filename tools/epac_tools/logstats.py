@@ -416,29 +416,49 @@ class NodeStats:
     states: list = field(default_factory=list)
     faults: list = field(default_factory=list)
     seq: dict = field(default_factory=dict)
+    nonfinite: dict = field(default_factory=dict)
 
     def __post_init__(self):
         self.seq = {name: SeqTracker(name, self.telemetry_period_s) for name in TELEMETRY}
         self.hb_counter = SeqTracker("Heartbeat", self.heartbeat_period_s)
 
-    def add(self, name: str, t: float, t_rel: float, sig: dict, choices) -> None:
-        if name == "TelemetryA":
+    def add(self, name: str, t: float, t_rel: float, sig: dict, choices) -> list:
+        """One decoded frame of this node. Returns the (signal, value) pairs
+        that were NaN or infinite: counted in ``nonfinite`` and left out of
+        the metrics they feed (the rest of the frame still counts)."""
+        bad = []
+        if name in TELEMETRY:
             self.seq[name].add(t, int(sig["Seq"]), t_rel)
-            self._tracking(t_rel, float(sig["V"]), float(sig["Vd"]))
-        elif name == "TelemetryB":
-            self.seq[name].add(t, int(sig["Seq"]), t_rel)
-            a, u = float(sig["AlphaHat"]), float(sig["U"])
-            self.alpha.add(a)
-            self.alpha_final = a
-            self.force.add(u)
-        elif name == "TelemetryC":
-            self.seq[name].add(t, int(sig["Seq"]), t_rel)
-            self.zhat.add(float(sig["ZHat"]))
-            eo = float(sig["Eo"])
-            self.eo_sumsq += eo * eo
-            self.eo_n += 1
+            values = {}
+            for key, value in sig.items():
+                if key == "Seq":
+                    continue
+                value = float(value)
+                if math.isfinite(value):
+                    values[key] = value
+                else:
+                    bad.append((key, value))
+                    label = f"{name}.{key}"
+                    self.nonfinite[label] = self.nonfinite.get(label, 0) + 1
+            if name == "TelemetryA":
+                if "V" in values and "Vd" in values:
+                    self._tracking(t_rel, values["V"], values["Vd"])
+            elif name == "TelemetryB":
+                if "AlphaHat" in values:
+                    self.alpha.add(values["AlphaHat"])
+                    self.alpha_final = values["AlphaHat"]
+                if "U" in values:
+                    self.force.add(values["U"])
+            else:
+                if "ZHat" in values:
+                    self.zhat.add(values["ZHat"])
+                if "Eo" in values:
+                    eo = values["Eo"]
+                    self.eo_sumsq += eo * eo
+                    self.eo_n += 1
         elif name == "Heartbeat":
             self._heartbeat(t, t_rel, sig, choices)
+        return bad
 
     def _tracking(self, t_rel: float, v: float, vd: float) -> None:
         w = self.window
@@ -531,6 +551,7 @@ class NodeStats:
             },
             "states": self.states,
             "faults": self.faults,
+            "nonfinite": dict(sorted(self.nonfinite.items())),
         }
 
 
@@ -558,8 +579,10 @@ class LogReport:
     def __init__(self, db, window: Window = Window(), bitrate: float = 1e6,
                  stuffing: str = "count", node: Optional[int] = None,
                  origin: str = "first", heartbeat_period_s: Optional[float] = None,
-                 telemetry_period_s: Optional[float] = None):
+                 telemetry_period_s: Optional[float] = None, warn=None, source: str = ""):
         self.window = window
+        self.warn = warn          # warn(source, where, text), or None
+        self.source = source
         self.bus = BusLoad(bitrate=bitrate, stuffing=stuffing)
         self.node = node
         self.origin = origin
@@ -576,9 +599,11 @@ class LogReport:
         for m in db.messages:
             self._choices[m.name] = {s.name: dict(s.choices or {}) for s in m.signals}
 
-    def add(self, msg, dbc_msg, node: Optional[int], signals: Optional[dict]) -> None:
+    def add(self, msg, dbc_msg, node: Optional[int], signals: Optional[dict],
+            where: str = "") -> None:
         """One frame: dbc_msg None for an unknown id; signals None when the
-        payload did not decode (too short)."""
+        payload did not decode (too short). ``where`` (the line or object
+        number) goes into warnings."""
         t = float(msg.timestamp)
         if self.t0 is None:
             self.t0 = t
@@ -615,7 +640,11 @@ class LogReport:
                 return
             stats = NodeStats(node, self.window, self.hb_period, self.tm_period)
             self.nodes[node] = stats
-        stats.add(dbc_msg.name, t, t - self.t0, signals, self._choices[dbc_msg.name])
+        bad = stats.add(dbc_msg.name, t, t - self.t0, signals, self._choices[dbc_msg.name])
+        if bad and self.warn is not None:
+            for key, value in bad:
+                self.warn(self.source, where, f"node {node} {dbc_msg.name} {key} = "
+                          f"{value!r}: left out of the metrics")
 
     def result(self, source: str = "") -> dict:
         from .logio import format_id
@@ -682,25 +711,32 @@ def trace_figures(cols, window: Window = Window()) -> dict:
         last = np.concatenate([[np.nan], np.fmax.accumulate(edge_t)])
         near = (t - last) < window.edge_window_s - window.SLACK_S
         keep &= ~near
+    nonfinite = {f"trace.{k}": int(np.count_nonzero(~np.isfinite(cols[k])))
+                 for k in ("v", "vd", "u", "zhat", "z", "ahat")}
+    keep &= np.isfinite(v) & np.isfinite(vd)
     e = (v - vd)[keep]
-    u, a, zhat, z = cols["u"], cols["ahat"], cols["zhat"], cols["z"]
-    n = len(t)
-    return {
+    zkeep = keep & np.isfinite(cols["z"]) & np.isfinite(cols["zhat"])
+    u, a, zhat = (c[np.isfinite(c)] for c in (cols["u"], cols["ahat"], cols["zhat"]))
+    out = {
         "tracking": {
             "rms_error_m_per_s": float(np.sqrt(np.mean(e * e))) if e.size else None,
             "max_error_m_per_s": float(np.max(np.abs(e))) if e.size else None,
             "samples": int(e.size),
         },
-        "alpha_hat": {"min": float(a.min()) if n else None,
-                      "max": float(a.max()) if n else None,
-                      "final": float(a[-1]) if n else None},
-        "force": {"min": float(u.min()) if n else None, "max": float(u.max()) if n else None,
-                  "max_abs_n": float(np.abs(u).max()) if n else None},
-        "observer": {"zhat_min_m": float(zhat.min()) if n else None,
-                     "zhat_max_m": float(zhat.max()) if n else None,
-                     "z_rms_error_m": float(np.sqrt(np.mean((z - zhat)[keep] ** 2)))
-                     if e.size else None},
+        "alpha_hat": {"min": float(a.min()) if a.size else None,
+                      "max": float(a.max()) if a.size else None,
+                      "final": float(a[-1]) if a.size else None},
+        "force": {"min": float(u.min()) if u.size else None,
+                  "max": float(u.max()) if u.size else None,
+                  "max_abs_n": float(np.abs(u).max()) if u.size else None},
+        "observer": {"zhat_min_m": float(zhat.min()) if zhat.size else None,
+                     "zhat_max_m": float(zhat.max()) if zhat.size else None,
+                     "z_rms_error_m": float(np.sqrt(np.mean(
+                         (cols["z"] - cols["zhat"])[zkeep] ** 2)))
+                     if np.any(zkeep) else None},
     }
+    out["nonfinite"] = {k: n for k, n in nonfinite.items() if n}
+    return out
 
 
 def sil_dir_figures(path: Path, window: Optional[Window] = None) -> dict:

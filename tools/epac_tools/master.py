@@ -495,6 +495,7 @@ class RunStats:
         self._cur_seq: int | None = None
         self._cur_mask = 0
         self.track = _Track()
+        self.nonfinite = 0            # NaN/inf V, Vd or AlphaHat left out
         self.window_samples = 0
         self.alpha_min = math.inf
         self.alpha_max = -math.inf
@@ -522,10 +523,18 @@ class RunStats:
             self._cur_mask |= bit
             if self.window:
                 if d.name == "TelemetryA":
-                    self.track.add(s["V"] - s["Vd"])
+                    e = s["V"] - s["Vd"]
+                    if math.isfinite(e):
+                        self.track.add(e)
+                    else:
+                        self.nonfinite += 1
                 elif d.name == "TelemetryB":
-                    self.alpha_min = min(self.alpha_min, s["AlphaHat"])
-                    self.alpha_max = max(self.alpha_max, s["AlphaHat"])
+                    a = s["AlphaHat"]
+                    if math.isfinite(a):
+                        self.alpha_min = min(self.alpha_min, a)
+                        self.alpha_max = max(self.alpha_max, a)
+                    else:
+                        self.nonfinite += 1
         elif d.name == "Heartbeat":
             self.hb_count += 1
             self.hb_counter.update(d.signals["Counter"], d.timestamp)
@@ -574,6 +583,7 @@ def run_summary(link: Link, stats: RunStats, pacing: Pacing,
     doc["telemetry_samples"] = stats.samples
     doc["telemetry_complete_samples"] = stats.complete
     doc["telemetry_samples_enabled"] = stats.window_samples
+    doc["telemetry_nonfinite"] = stats.nonfinite
     doc["seq_gaps"] = {
         name: {"gaps": t.gap_count, "missing": t.missing,
                "duplicates": t.duplicates,
@@ -632,6 +642,9 @@ def format_summary(doc: dict[str, Any]) -> str:
             if len(g["where"]) > 20:
                 text += ", ..."
         add(text)
+    if doc.get("telemetry_nonfinite"):
+        add(f"  WARNING: {doc['telemetry_nonfinite']} NaN/inf telemetry values "
+            "left out of the figures below")
     t = doc["tracking"]
     if t["samples"]:
         add(f"  tracking |V - Vd| (TelemetryA, {t['samples']} samples while "
