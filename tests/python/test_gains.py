@@ -274,6 +274,63 @@ def test_bad_input_exits_2(argv, capsys):
     assert "error" in err
 
 
+@pytest.mark.parametrize("argv, needle", [
+    (["--place", "1e200", "1e200"], "--place"),
+    (["--place", "-1e200", "-1e200"], "--place"),
+    (["--place", "-1e300", "-1"], "poles -1e+300, -1"),
+    (["--m", "1e-320"], "m = 1e-320 kg"),
+    (["--m", "1e-300", "--sigma0", "1e10"], "sigma0 = 10000000000 N/m"),
+    (["--sigma0", "1e300"], "sigma0 = 1e+300 N/m"),
+])
+def test_numbers_beyond_double_precision_exit_2(argv, needle, capsys):
+    # issue 7 A9: these ended in a numpy LinAlgError / OverflowError traceback
+    assert gains.run(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("epac-gains: error: "), err
+    assert needle in err and "double precision" in err, err
+
+
+def test_huge_vmax_gives_an_unmet_bound_not_a_crash(capsys):
+    # (sigma0 V_M / f_m)^2 overflows: the bound is infinite (null in JSON)
+    assert gains.run(["--vmax", "1e300", "--json", "-"]) == 0
+    q = json.loads(capsys.readouterr().out)["inequalities"]
+    assert q["ko_bound"] is None and q["ko_met"] is False
+    assert q["k_bound"] is None and q["k_met"] is False
+
+
+def test_observability_rank_is_scale_free():
+    obs = np.array([[1.0, 0.0], [-1.04, -1e299]])
+    assert design.observability_rank(obs) == 2
+    assert design.observability_rank(np.array([[1.0, 0.0], [2.0, 0.0]])) == 1
+    assert design.observability_rank(np.zeros((2, 2))) == 0
+
+
+def test_negative_option_values_in_both_spellings(capsys):
+    # issue 7 A9: '--l1 -1e9' was refused by argparse while '--l1=-1e9' worked
+    assert gains.run(["--l1=-1e9", "--json", "-"]) == 1
+    joined = json.loads(capsys.readouterr().out)
+    assert gains.run(["--l1", "-1e9", "--json", "-"]) == 1
+    spaced = json.loads(capsys.readouterr().out)
+    assert spaced["params"]["l1"] == joined["params"]["l1"] == -1e9
+    assert spaced == joined
+    # every value that may be negative: l1, l2, and the placed poles
+    assert gains.run(["--l2", "-4e0", "--l1", "13.96", "--json", "-"]) == 0
+    assert json.loads(capsys.readouterr().out)["params"]["l2"] == -4.0
+    assert gains.run(["--place", "-1e1", "-5e0", "--json", "-"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert sorted(r for r, _ in doc["observer_poles"]) == pytest.approx([-10.0, -5.0])
+    assert gains.run(["--place", "-3+2j", "-3-2j", "--json", "-"]) == 1   # not SPR
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["placed_poles"] == [[-3.0, 2.0], [-3.0, -2.0]]
+    # a negative value where the rule forbids it gets the rule, not a usage error
+    assert gains.run(["--m", "-1e3"]) == 2
+    assert "m (moving mass) must be > 0" in capsys.readouterr().err
+    assert gains.run(["--vmax", "-1e1"]) == 2
+    assert "--vmax must be a finite speed > 0" in capsys.readouterr().err
+    assert gains.run(["--m", "-inf"]) == 2
+    assert "must be finite" in capsys.readouterr().err
+
+
 def test_bad_input_message_names_parameter(capsys):
     assert gains.run(["--m", "0"]) == 2
     err = capsys.readouterr().err

@@ -203,6 +203,16 @@ def test_report_window_and_cli_json(tmp_path, db, capsys):
     assert r["tracking"]["samples"] == 200
 
 
+def test_negative_times_with_exponents(tmp_path, db):
+    # issue 7 A9: '--t-start -1e-3' was refused by argparse ('expected one argument')
+    log = make_log(tmp_path / "run.log", db, n=100)
+    out = tmp_path / "r.json"
+    assert epac_log.main(["report", str(log), "--t-start", "-1e-3", "--json", str(out),
+                          "-q"]) == 0
+    r = json.loads(out.read_text())
+    assert r["tracking"]["samples"] == 100 and r["tracking"]["t_start_s"] == -1e-3
+
+
 def test_heartbeat_gap_found(tmp_path, db):
     # a heartbeat missing at sample 200: one interval of 0.2 s > 1.5 x 0.1 s
     path = tmp_path / "hb.log"

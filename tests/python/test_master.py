@@ -442,6 +442,16 @@ def test_param_read_write_apply(channel, drive_factory, tmp_path, capsys):
     assert "gains.txt:1: unknown parameter" in capsys.readouterr().err
 
 
+def test_negative_values_with_exponents(channel, drive_factory, capsys):
+    # issue 7 A9: a negative number with an exponent is a value, not an option
+    drive = drive_factory()
+    assert run_master(channel, "param", "write", "l2", "-4e-1") == 0
+    assert "write l2 (id 10): Ok, value -0.4" in capsys.readouterr().out
+    assert abs(drive.params[PID["l2"]] + 0.4) < 1e-7
+    assert run_master(channel, "param", "write", "l2", "-inf") == 2
+    assert "not a finite number: '-inf'" in capsys.readouterr().err
+
+
 def test_bad_bus_exits_3(capsys):
     # A socketcan interface that does not exist (or no AF_CAN at all):
     # python-can fails at once. (socketcand to a closed port would also give

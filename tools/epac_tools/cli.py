@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 
 from .model import PARAM_SPECS, Params, validate
 
@@ -20,6 +21,29 @@ EXIT_BAD_INPUT = 2
 
 class BadInput(Exception):
     """Input the tool cannot work with; the CLI exits with EXIT_BAD_INPUT."""
+
+
+#: What argparse must take for a (negative) number, not for an option:
+#: '-' then a digit or '.digit' (-5, -1e9, -.5, -3+2j), or -inf / -nan so
+#: that the type check can name the rule. None of the tools has an option
+#: that starts like that.
+NEGATIVE_NUMBER = re.compile(r"^-(?:\.?\d|inf(?:inity)?$|nan$)", re.IGNORECASE)
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse.ArgumentParser that takes every negative number for a value.
+
+    Plain argparse only knows -5 and -0.5 as numbers: '--l1 -1e9' or
+    '--place -3+2j -3-2j' fail with 'expected one argument' although
+    '--l1=-1e9' works, and '-inf' would even be read as '-i nf'.
+    Sub-parsers are made with the same class.
+    """
+
+    def _parse_optional(self, arg_string):
+        if NEGATIVE_NUMBER.match(arg_string) and \
+                arg_string not in self._option_string_actions:
+            return None                      # a value (positional)
+        return super()._parse_optional(arg_string)
 
 
 def finite_float(text: str) -> float:

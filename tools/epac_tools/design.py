@@ -26,6 +26,40 @@ CANCEL_RTOL = 1e-6
 GRID_POINTS = 4001
 
 
+class NumericRangeError(ValueError):
+    """Parameters whose figures do not fit in double precision (overflow to
+    infinity or underflow to a division by zero); the message names them."""
+
+
+def _num(x) -> str:
+    """A number for a message: 12 significant digits or the exact shortest
+    form, whichever is shorter (1e-320, not 9.99988671826e-321)."""
+    x = complex(x)
+    if x.imag != 0:
+        return f"{_num(x.real)}{'+' if x.imag >= 0 else '-'}{_num(abs(x.imag))}j"
+    return min((f"{x.real:.12g}", repr(x.real)), key=len)
+
+
+#: Largest magnitude of an element of A, b, L or A - L c the checks accept:
+#: they square such figures (the KY-lemma Q, w^2 Re G_o(jw), the
+#: discriminant of the poles), and a square beyond ~1.8e308 overflows.
+MAX_MAGNITUDE = 1e150
+
+
+def require_finite(what: str, value, cause: str) -> None:
+    """NumericRangeError unless every element of ``value`` is finite and at
+    most MAX_MAGNITUDE in magnitude."""
+    arr = np.asarray(value, dtype=complex)
+    if not np.all(np.isfinite(arr)):
+        raise NumericRangeError(f"{what} is not finite in double precision "
+                                f"({cause})")
+    big = float(np.max(np.abs(arr))) if arr.size else 0.0
+    if big > MAX_MAGNITUDE:
+        raise NumericRangeError(f"{what} has an element of magnitude {_num(big)}, "
+                                f"more than the {_num(MAX_MAGNITUDE)} whose square "
+                                f"double precision holds ({cause})")
+
+
 # ---- eqs. (14)-(15): the observer error matrix and its poles ---------------
 
 def observer_matrix(a: np.ndarray, c: np.ndarray, l: np.ndarray) -> np.ndarray:
@@ -40,6 +74,18 @@ def observability_matrix(a: np.ndarray, c: np.ndarray) -> np.ndarray:
     for _ in range(n - 1):
         rows.append(rows[-1] @ a)
     return np.vstack(rows)
+
+
+def observability_rank(obs: np.ndarray) -> int:
+    """Rank of the observability matrix with each row scaled by its largest
+    element.
+
+    Scaling a row does not change the rank, but it keeps numpy's tolerance
+    (relative to the largest singular value) from calling a matrix like
+    [[1, 0], [-1, -1e299]] (sigma0 = 1e300 N/m) rank 1."""
+    scale = np.max(np.abs(obs), axis=1, keepdims=True)   # no overflow, unlike a norm
+    rows = obs[scale[:, 0] > 0] / scale[scale[:, 0] > 0]
+    return int(np.linalg.matrix_rank(rows)) if rows.size else 0
 
 
 def is_hurwitz(eigenvalues: Sequence[complex], scale: float = 1.0) -> bool:
@@ -65,16 +111,23 @@ def place_observer_poles(a: np.ndarray, c: np.ndarray,
     if not _is_conjugate_closed(poles):
         raise ValueError("complex poles must come as a conjugate pair, "
                          "e.g. -3+2j -3-2j")
-    phi = np.real(np.poly(poles))
+    with np.errstate(over="ignore", invalid="ignore"):
+        phi = np.real(np.poly(poles))
+    text = ", ".join(_num(z) for z in poles)
+    require_finite("the characteristic polynomial of the poles", phi,
+                   f"poles {text}: too large")
     obs = observability_matrix(a, c)
-    if np.linalg.matrix_rank(obs) < n:
+    if observability_rank(obs) < n:
         raise ValueError("(c, A) is not observable: poles cannot be placed")
     phi_a = np.zeros_like(a)
     for coeff in phi:                     # Horner: phi(A)
         phi_a = phi_a @ a + coeff * np.eye(n)
     e_n = np.zeros((n, 1))
     e_n[-1, 0] = 1.0
-    return phi_a @ np.linalg.solve(obs, e_n)
+    with np.errstate(over="ignore", invalid="ignore"):
+        l = phi_a @ np.linalg.solve(obs, e_n)
+    require_finite("the observer gain L", l, f"poles {text}: too large")
+    return l
 
 
 def _is_conjugate_closed(values: np.ndarray) -> bool:
@@ -418,8 +471,12 @@ def stability_inequalities(p: Params, lambda_m: float,
     They are sufficient only; the paper's own gains do not meet them. With
     lambda_m <= 0 there is no bound (reported as infinity, not met).
     """
-    ko_num = (p.sigma0 * vmax / p.fc) ** 2
-    k_num = (p.sigma1 * p.sigma0 * vmax / (p.m * p.fc) + p.sigma0 / p.m) ** 2
+    # x * x, not x ** 2: a float power raises OverflowError, a product
+    # overflows to inf (a bound that cannot be met).
+    ko_base = p.sigma0 * vmax / p.fc
+    k_base = p.sigma1 * p.sigma0 * vmax / (p.m * p.fc) + p.sigma0 / p.m
+    ko_num = ko_base * ko_base
+    k_num = k_base * k_base
     if lambda_m > 0.0:
         ko_bound = ko_num / (0.5 * lambda_m)
         k_bound = k_num / (0.25 * lambda_m)
@@ -530,12 +587,32 @@ def injection_sign_check(f: np.ndarray, b: np.ndarray, c: np.ndarray,
 
 def analyse(p: Params, vmax: float = 10.0,
             placed: Sequence[complex] | None = None) -> Analysis:
-    """Run every check on the parameters and gains in ``p``."""
-    a, b, _, c = state_space(p)
+    """Run every check on the parameters and gains in ``p``.
+
+    Raises NumericRangeError when the parameters put a figure the checks
+    need (A, b, L, A - L c, its poles, G_o) outside double precision."""
+    model = (f"m = {_num(p.m)} kg, sigma0 = {_num(p.sigma0)} N/m, sigma1 = {_num(p.sigma1)} "
+             f"N*s/m, sigma2 = {_num(p.sigma2)} N*s/m")
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        a, b, _, c = state_space(p)
+    require_finite("A or b of eqs. (9)-(12)", np.concatenate([a.ravel(), b.ravel()]),
+                   model)
     l = observer_gain(p)
-    obs = observability_matrix(a, c)
-    rank = int(np.linalg.matrix_rank(obs))
     f = observer_matrix(a, c, l)
+    require_finite("A - L c", f, f"{model}, l1 = {_num(p.l1)} 1/s, l2 = {_num(p.l2)}")
+    try:
+        with np.errstate(over="raise", invalid="raise"):
+            return _analyse(p, vmax, placed, a, b, c, l, f)
+    except (np.linalg.LinAlgError, FloatingPointError, OverflowError,
+            ZeroDivisionError) as exc:
+        raise NumericRangeError(f"the analysis overflows double precision "
+                                f"({model}, l1 = {_num(p.l1)} 1/s, l2 = {_num(p.l2)}, "
+                                f"V_M = {_num(vmax)} m/s: {exc})") from None
+
+
+def _analyse(p: Params, vmax: float, placed, a, b, c, l, f) -> Analysis:
+    obs = observability_matrix(a, c)
+    rank = observability_rank(obs)
     poles = np.linalg.eigvals(f)
     poles = poles[np.lexsort((np.imag(poles), -np.real(poles)))]
     hurwitz = is_hurwitz(poles, float(np.max(np.abs(f))))

@@ -19,9 +19,9 @@ from typing import Sequence
 import numpy as np
 
 from . import __version__
-from .cli import (EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, BadInput,
-                  add_param_options, finite_float, params_from_args)
-from .design import Analysis, analyse, place
+from .cli import (EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, ArgumentParser,
+                  BadInput, add_param_options, finite_float, params_from_args)
+from .design import Analysis, NumericRangeError, analyse, place
 from .model import (GAIN_NAMES, PARAM_NAMES, Params, format_value,
                     master_lines, select, sil_set_options)
 
@@ -79,7 +79,7 @@ exit status: 0 all checks pass, 1 a check failed (report still printed),
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="epac-gains", description=DESCRIPTION, epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version",
@@ -103,23 +103,6 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="no verdict line on stderr with --emit/--json -")
     return parser
-
-
-def _protect_place_values(argv: list[str]) -> list[str]:
-    """Let '--place -3+2j -3-2j' through argparse.
-
-    argparse takes any token that starts with '-' and is not a plain number
-    for an option. A leading space makes it a value; complex() and float()
-    ignore the space.
-    """
-    out = list(argv)
-    for i, token in enumerate(out):
-        if token == "--place":
-            for j in (i + 1, i + 2):
-                if j < len(out) and out[j].startswith("-") \
-                        and not out[j].startswith("--"):
-                    out[j] = " " + out[j]
-    return out
 
 
 def parse_pole(text: str, params: Params) -> complex:
@@ -307,7 +290,7 @@ def run(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     try:
-        args = parser.parse_args(_protect_place_values(argv))
+        args = parser.parse_args(argv)
     except SystemExit as exc:               # argparse: --help or bad usage
         return int(exc.code) if exc.code is not None else EXIT_OK
     try:
@@ -325,7 +308,10 @@ def run(argv: Sequence[str] | None = None) -> int:
                 params = place(params, placed)
             except ValueError as exc:
                 raise BadInput(f"--place: {exc}") from None
-        result = analyse(params, args.vmax, placed)
+        try:
+            result = analyse(params, args.vmax, placed)
+        except NumericRangeError as exc:
+            raise BadInput(str(exc)) from None
     except BadInput as exc:
         print(f"epac-gains: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Optional, Sequence
 
 from . import __version__
-from .cli import EXIT_BAD_INPUT, EXIT_OK, BadInput, finite_float
+from .cli import EXIT_BAD_INPUT, EXIT_OK, ArgumentParser, BadInput, finite_float
 from .logio import (ALL_SUFFIXES, Decoder, Warnings, convert, format_id, load_dbc,
                     read_frames)
 from .logstats import (STUFFING_MODES, LogReport, Window, compare_figures,
@@ -144,7 +144,7 @@ def _window_options(p: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     fmt = argparse.RawDescriptionHelpFormatter
-    parser = argparse.ArgumentParser(prog="epac-log", description=DESCRIPTION,
+    parser = ArgumentParser(prog="epac-log", description=DESCRIPTION,
                                      formatter_class=fmt)
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

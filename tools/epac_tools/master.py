@@ -32,7 +32,8 @@ import can
 import can.cli
 
 from . import __version__
-from .cli import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, BadInput
+from .cli import (EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, ArgumentParser,
+                  BadInput)
 from .model import SPEC_BY_NAME, format_value
 from .protocol import (BROADCAST_NODE, TELEMETRY_NAMES, Decoded, Protocol,
                        ProtocolError, ScenarioError, SeqTracker,
@@ -1181,7 +1182,7 @@ def _common(sub: argparse.ArgumentParser, node_help: str) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     raw = argparse.RawDescriptionHelpFormatter
-    parser = argparse.ArgumentParser(prog=PROG, description=DESCRIPTION,
+    parser = ArgumentParser(prog=PROG, description=DESCRIPTION,
                                      epilog=EPILOG, formatter_class=raw)
     parser.add_argument("--version", action="version",
                         version=f"%(prog)s {__version__}")
