@@ -16,9 +16,10 @@ import pytest
 from can.io.canutils import CanutilsLogWriter
 
 from epac_tools import log as epac_log
-from epac_tools.logio import Decoder, Warnings, convert, load_dbc, read_frames
-from epac_tools.logstats import (count_stuff_bits, crc15_bytes, frame_bits,
-                                 samples_between, stuffable_bits)
+from epac_tools.logio import Warnings, convert, read_frames
+from epac_tools.logstats import count_stuff_bits, crc15_bytes, frame_bits, stuffable_bits
+from epac_tools.protocol import Decoder, load_dbc
+from epac_tools.seq import samples_between
 
 ROOT = Path(__file__).resolve().parents[2]
 DBC = ROOT / "firmware" / "protocol" / "epac.dbc"
@@ -633,9 +634,8 @@ def test_bad_trace_header(tmp_path, capsys):
     ("convert", [".asc", ".blf", "timestamps"]),
 ])
 def test_help_explains_units_and_formats(capsys, cmd, words):
-    with pytest.raises(SystemExit) as exc:
-        epac_log.main(([cmd] if cmd else []) + ["--help"])
-    assert exc.value.code == 0
+    # run_main returns argparse's status for --help instead of exiting
+    assert epac_log.main(([cmd] if cmd else []) + ["--help"]) == 0
     out = capsys.readouterr().out
     for w in words:
         assert w in out, w

@@ -22,8 +22,9 @@ import can.interfaces.virtual as virtual
 import pytest
 
 from epac_tools import master
-from epac_tools.protocol import (BROADCAST_NODE, Protocol, ScenarioError,
-                                 SeqTracker, parse_scenario, split_id)
+from epac_tools.protocol import BROADCAST_NODE, Protocol, split_id
+from epac_tools.scenario import ScenarioError, parse_scenario
+from epac_tools.seq import SeqTracker
 
 PROTO = Protocol()
 PID = PROTO.param_ids
@@ -449,7 +450,7 @@ def test_negative_values_with_exponents(channel, drive_factory, capsys):
     assert "write l2 (id 10): Ok, value -0.4" in capsys.readouterr().out
     assert abs(drive.params[PID["l2"]] + 0.4) < 1e-7
     assert run_master(channel, "param", "write", "l2", "-inf") == 2
-    assert "not a finite number: '-inf'" in capsys.readouterr().err
+    assert "must be finite, got '-inf'" in capsys.readouterr().err
 
 
 def test_bad_bus_exits_3(capsys):

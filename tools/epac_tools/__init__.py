@@ -1,19 +1,35 @@
 """Host-side tools for epac, the adaptive friction compensator.
 
-One module per job, one console command per module:
+Commands (one console script each, ``[project.scripts]`` in pyproject.toml):
 
 * ``epac_tools.gains``  -> ``epac-gains``: observer/controller gain checks
   (observability, Hurwitz, SPR with a KYP certificate, the paper's
-  sufficient stability inequalities) and pole placement.
+  sufficient stability inequalities) and pole placement; the math is
+  ``epac_tools.design``.
+* ``epac_tools.master`` -> ``epac-master``: the CAN bus master (run a
+  scenario, state commands, parameters, version, monitor); built from
+  ``link`` (bus, log, reception), ``runstats`` (the run summary) and
+  ``commands`` (one function per sub-command).
+* ``epac_tools.log``    -> ``epac-log``: decode, report, plot, compare and
+  convert CAN logs; built from ``logio`` (streaming readers and writers),
+  ``logstats`` (report figures, bus load) and ``logplot`` (figures).
 
-Shared pieces that every tool should use rather than redefine:
+Shared pieces that every tool uses rather than redefines:
 
-* ``epac_tools.model``  -- the paper's parameter defaults, their units and
-  valid ranges, the state-space matrices of eqs. (9)-(12), and the text
-  formats in which parameters travel to the SIL harness and the drive.
-* ``epac_tools.cli``    -- argparse helpers (one ``--NAME`` option per
-  parameter) and the exit-code convention (0 pass, 1 check failed,
-  2 bad input).
+* ``errors``   -- the exit codes of all tools and ToolError / BadInput;
+* ``cli``      -- ``run_main`` (the one main loop: error printing, exit
+  codes, Ctrl-C), an ArgumentParser that takes negative numbers, argparse
+  types, one ``--NAME`` option per model parameter;
+* ``paths``    -- where the repository files (the DBC, the defaults header)
+  are found, with an environment override;
+* ``model``    -- the paper's parameters (defaults read from the firmware's
+  epac_defaults.h), their units and valid ranges, the state-space matrices
+  of eqs. (9)-(12), and the text formats in which parameters travel to the
+  SIL harness and the drive;
+* ``protocol`` -- the CAN id constants, the DBC, the one id -> message
+  decoder (``Decoder``) and ``Protocol`` (encode/decode for any node);
+* ``seq``      -- the one tracker of the modulo-256 Seq and Counter;
+* ``scenario`` -- the desired-velocity scenarios, as sil/sil_scenario.c.
 """
 
 __version__ = "0.1.0"

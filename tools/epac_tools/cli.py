@@ -1,27 +1,35 @@
-"""Command-line helpers shared by the epac tools.
+"""Command-line pieces shared by the epac tools.
 
-Exit codes, the same for every tool:
-  0  everything checked passed
-  1  a check failed (the tool still prints what it found)
-  2  bad input (message on stderr names the option and the rule)
+* ``run_main`` -- the one main loop of every CLI: parse, run, print
+  ``PROG: error: ...`` for a ToolError and return its code, 130 on Ctrl-C,
+  quiet on a closed stdout pipe; ``--help`` and usage errors return
+  argparse's code (0, 2) instead of exiting;
+* ``ArgumentParser`` -- argparse that takes negative numbers (-1e9, -3+2j)
+  for values;
+* argparse types ``finite_float``, ``positive_float``;
+* one ``--NAME VALUE`` option per model parameter (``add_param_options``,
+  ``params_from_args``).
+
+Exit codes (errors.py has the table): 0 pass, 1 a check failed, 2 bad input,
+3-6 epac-master's bus/node/drive/parameter failures, 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import re
+import sys
+from typing import Callable, Sequence
 
+from .errors import (EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERRUPTED,
+                     EXIT_OK, BadInput, ToolError)
 from .model import PARAM_SPECS, Params, validate
 
-EXIT_OK = 0
-EXIT_CHECK_FAILED = 1
-EXIT_BAD_INPUT = 2
-
-
-class BadInput(Exception):
-    """Input the tool cannot work with; the CLI exits with EXIT_BAD_INPUT."""
-
+__all__ = ["EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED",
+           "ToolError", "BadInput", "NEGATIVE_NUMBER", "ArgumentParser", "run_main",
+           "finite_float", "positive_float", "add_param_options", "params_from_args"]
 
 #: What argparse must take for a (negative) number, not for an option:
 #: '-' then a digit or '.digit' (-5, -1e9, -.5, -3+2j), or -inf / -nan so
@@ -46,6 +54,41 @@ class ArgumentParser(argparse.ArgumentParser):
         return super()._parse_optional(arg_string)
 
 
+def run_main(prog: str, build_parser: Callable[[], argparse.ArgumentParser],
+             body: Callable[[argparse.Namespace], int],
+             argv: Sequence[str] | None = None) -> int:
+    """Parse ``argv`` (default sys.argv[1:]) and run ``body(args)``.
+
+    Returns the exit status: body's, argparse's for --help (0) and bad usage
+    (2), a ToolError's code (its message printed as 'PROG: error: ...' on
+    stderr), 130 on KeyboardInterrupt ('PROG: interrupted'), 0 when stdout
+    is a pipe that was closed (epac-log report ... | head).
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        parser = build_parser()
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:               # argparse: --help or bad usage
+            return int(exc.code) if exc.code is not None else EXIT_OK
+        return body(args)
+    except ToolError as exc:
+        print(f"{prog}: error: {exc.message}", file=sys.stderr)
+        return exc.code
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # The reader went away: nothing more to say, and no second error
+        # when Python flushes stdout at exit.
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return EXIT_OK
+
+
 def finite_float(text: str) -> float:
     """argparse type: a finite float (NaN and infinities are refused)."""
     try:
@@ -54,6 +97,15 @@ def finite_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite float > 0."""
+    value = finite_float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got "
+                                         f"{text!r}")
     return value
 
 
@@ -79,8 +131,7 @@ def add_param_options(parser: argparse.ArgumentParser,
                  f"(default {spec.default:g})")
 
 
-def params_from_args(args: argparse.Namespace,
-                     base: Params | None = None) -> Params:
+def params_from_args(args: argparse.Namespace, base: Params | None = None) -> Params:
     """Params from the options, starting at ``base`` (the paper's).
 
     Raises BadInput with a readable message when a value is out of range.

@@ -19,8 +19,8 @@ from typing import Sequence
 import numpy as np
 
 from . import __version__
-from .cli import (EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, ArgumentParser,
-                  BadInput, add_param_options, finite_float, params_from_args)
+from .cli import (EXIT_CHECK_FAILED, EXIT_OK, ArgumentParser, BadInput,
+                  add_param_options, params_from_args, run_main)
 from .design import Analysis, NumericRangeError, analyse, place
 from .model import (GAIN_NAMES, PARAM_NAMES, Params, format_value,
                     master_lines, select, sil_set_options)
@@ -287,34 +287,28 @@ def emit_text(params: Params, fmt: str, include_all: bool = False) -> str:
 
 def run(argv: Sequence[str] | None = None) -> int:
     """The CLI, returning the exit status (for tests)."""
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:               # argparse: --help or bad usage
-        return int(exc.code) if exc.code is not None else EXIT_OK
-    try:
-        if not (math.isfinite(args.vmax) and args.vmax > 0.0):
-            raise BadInput(f"--vmax must be a finite speed > 0 m/s, "
-                           f"got {args.vmax!r}")
-        params = params_from_args(args)
-        placed = None
-        if args.place is not None:
-            if args.param_l1 is not None or args.param_l2 is not None:
-                raise BadInput("--place computes l1 and l2; do not give "
-                               "--l1/--l2 with it")
-            placed = [parse_pole(t, params) for t in args.place]
-            try:
-                params = place(params, placed)
-            except ValueError as exc:
-                raise BadInput(f"--place: {exc}") from None
+    return run_main("epac-gains", build_parser, _body, argv)
+
+
+def _body(args: argparse.Namespace) -> int:
+    if not (math.isfinite(args.vmax) and args.vmax > 0.0):
+        raise BadInput(f"--vmax must be a finite speed > 0 m/s, "
+                       f"got {args.vmax!r}")
+    params = params_from_args(args)
+    placed = None
+    if args.place is not None:
+        if args.param_l1 is not None or args.param_l2 is not None:
+            raise BadInput("--place computes l1 and l2; do not give "
+                           "--l1/--l2 with it")
+        placed = [parse_pole(t, params) for t in args.place]
         try:
-            result = analyse(params, args.vmax, placed)
-        except NumericRangeError as exc:
-            raise BadInput(str(exc)) from None
-    except BadInput as exc:
-        print(f"epac-gains: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+            params = place(params, placed)
+        except ValueError as exc:
+            raise BadInput(f"--place: {exc}") from None
+    try:
+        result = analyse(params, args.vmax, placed)
+    except NumericRangeError as exc:
+        raise BadInput(str(exc)) from None
 
     ok = result.all_pass(args.strict)
     verdict = _verdict(result, args.strict)
@@ -335,9 +329,7 @@ def run(argv: Sequence[str] | None = None) -> int:
                 with open(args.json, "w", encoding="utf-8") as fh:
                     fh.write(text)
             except OSError as exc:
-                print(f"epac-gains: error: cannot write {args.json}: "
-                      f"{exc.strerror}", file=sys.stderr)
-                return EXIT_BAD_INPUT
+                raise BadInput(f"cannot write {args.json}: {exc.strerror}") from None
     if args.emit is not None:
         sys.stdout.write(emit_text(params, args.emit, args.emit_all))
     if stdout_taken:

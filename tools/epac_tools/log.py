@@ -17,9 +17,9 @@ from pathlib import Path
 from typing import Optional, Sequence
 
 from . import __version__
-from .cli import EXIT_BAD_INPUT, EXIT_OK, ArgumentParser, BadInput, finite_float
-from .logio import (ALL_SUFFIXES, Decoder, Warnings, convert, format_id, load_dbc,
-                    read_frames)
+from .cli import EXIT_OK, ArgumentParser, BadInput, finite_float, run_main
+from .logio import ALL_SUFFIXES, Warnings, convert, read_frames
+from .protocol import Decoder, format_id, load_dbc
 from .logstats import (STUFFING_MODES, LogReport, Window, compare_figures,
                        read_trace, sil_dir_figures, trace_figures)
 
@@ -275,21 +275,19 @@ def decode_log(path, db, out_dir: Optional[Path] = None, long_csv: Optional[Path
                 errors += 1
                 continue
             key = (msg.is_extended_id, msg.arbitration_id)
-            dbc_msg, node = dec.lookup(msg.arbitration_id, msg.is_extended_id)
+            dbc_msg, node, signals, problem = dec.decode(msg)
             if dbc_msg is None:
                 unknown[key] = unknown.get(key, 0) + 1
                 continue
             if msg.is_remote_frame:
                 counts[dbc_msg.name] = counts.get(dbc_msg.name, 0) + 1
                 continue
-            try:
-                signals = dbc_msg.decode(bytes(msg.data), decode_choices=False)
-            except Exception as exc:
+            if signals is None:
                 bad[key] = bad.get(key, 0) + 1
                 if bad[key] <= 3:
                     warn(path, where,
                          f"{dbc_msg.name} {format_id(msg.arbitration_id, msg.is_extended_id)}: cannot decode "
-                         f"{len(msg.data)} bytes ({exc})")
+                         f"{len(msg.data)} bytes ({problem})")
                 continue
             counts[dbc_msg.name] = counts.get(dbc_msg.name, 0) + 1
             if csvs is not None:
@@ -349,18 +347,7 @@ def report_log(path, db, window: Window = Window(), bitrate: float = 1e6,
                     origin=origin, heartbeat_period_s=heartbeat_period_s,
                     telemetry_period_s=telemetry_period_s, warn=warn, source=str(path))
     for msg, where in read_frames(path, warn=warn, progress=progress):
-        if msg.is_error_frame:
-            rep.add(msg, None, None, None, where)
-            continue
-        dbc_msg, nd = dec.lookup(msg.arbitration_id, msg.is_extended_id)
-        signals = None
-        if dbc_msg is not None and not msg.is_remote_frame:
-            try:
-                signals = dbc_msg.decode(bytes(msg.data), decode_choices=False)
-            except Exception:
-                signals = None
-        elif dbc_msg is not None:
-            signals = {}
+        dbc_msg, nd, signals, _ = dec.decode(msg)
         rep.add(msg, dbc_msg, nd, signals, where)
     out = rep.result(str(path))
     out["warnings"] = getattr(warn, "count", None)
@@ -479,17 +466,15 @@ def run_figures(path: Path, db, args, warn, progress=None) -> dict:
 # main
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """The CLI, returning the exit status (the console script exits with it)."""
+    return run_main("epac-log", build_parser, _body, argv)
+
+
+def _body(args) -> int:
     warn = Warnings()
     progress = False if args.quiet else None
     try:
         return _dispatch(args, warn, progress)
-    except BadInput as exc:
-        print(f"epac-log: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except BrokenPipeError:
-        return EXIT_OK
     finally:
         warn.summary()
 

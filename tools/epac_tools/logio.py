@@ -14,10 +14,8 @@ through python-can's readers; for the text formats each line is checked first
 or truncated line costs a warning naming the file and line, not the rest of the
 file.
 
-Decoding uses the DBC (firmware/protocol/epac.dbc). Its ids are node 1's
-(``1 << 5 | cmd``) plus the broadcast command 0x7E0; a standard id of node N
-(1..62) is looked up as ``1 << 5 | (id & 0x1F)``. Extended ids are never taken
-for standard ones: 0x022 and 0x00000022 are different frames.
+Decoding is not done here: ``protocol.Decoder`` maps ids to DBC messages
+for every command of epac-log.
 """
 
 from __future__ import annotations
@@ -34,18 +32,11 @@ from pathlib import Path
 from typing import Callable, Iterator, Optional
 
 import can
-import cantools
 from can.io.asc import ASCReader, ASCWriter
 from can.io.blf import BLFReader, BLFWriter
 from can.io.canutils import CanutilsLogReader, CanutilsLogWriter
 
-from .cli import BadInput
-from .protocol import find_dbc
-
-#: Node id shifts and masks of the protocol: id = node_id << 5 | cmd_id.
-NODE_SHIFT = 5
-CMD_MASK = 0x1F
-NODE_MIN, NODE_MAX, NODE_BROADCAST = 1, 62, 63
+from .errors import BadInput
 
 #: Files larger than this get a progress bar (when stderr is a terminal).
 PROGRESS_MIN_BYTES = 4 * 1024 * 1024
@@ -55,65 +46,6 @@ WARN_PRINT_LIMIT = 20
 
 TEXT_FORMATS = ("log", "asc")
 ALL_SUFFIXES = (".log", ".log.gz", ".asc", ".asc.gz", ".blf")
-
-
-# --------------------------------------------------------------------------
-# DBC and ids
-
-def load_dbc(path: Optional[os.PathLike] = None) -> cantools.database.Database:
-    """Load the DBC (located as protocol.find_dbc does: --dbc, $EPAC_DBC, the
-    checkout's firmware/protocol/epac.dbc); BadInput names the file when it
-    is missing or invalid."""
-    try:
-        path = find_dbc(path)
-    except FileNotFoundError as exc:
-        raise BadInput(f"{exc} (use --dbc PATH or set EPAC_DBC)") from None
-    try:
-        return cantools.database.load_file(str(path))
-    except Exception as exc:  # cantools raises several parse error types
-        raise BadInput(f"{path}: cannot load DBC: {exc}") from None
-
-
-def format_id(arb_id: int, is_extended: bool) -> str:
-    """0x028 for a standard id, 0x00000028 for an extended one."""
-    return f"0x{arb_id:08X}" if is_extended else f"0x{arb_id:03X}"
-
-
-def node_of(arb_id: int, is_extended: bool) -> Optional[int]:
-    """node_id of a standard protocol id (id >> 5); None for extended ids."""
-    return None if is_extended else (arb_id >> NODE_SHIFT) & 0x3F
-
-
-class Decoder:
-    """Maps (extended?, id) to the DBC message and node; decodes payloads.
-
-    Lookups are cached per id, so the per-frame cost is one dict access.
-    """
-
-    def __init__(self, db: cantools.database.Database):
-        self.db = db
-        self._std = {m.frame_id: m for m in db.messages if not m.is_extended_frame}
-        self._ext = {m.frame_id: m for m in db.messages if m.is_extended_frame}
-        self._cache: dict[tuple[bool, int], tuple[Optional[object], Optional[int]]] = {}
-
-    def lookup(self, arb_id: int, is_extended: bool):
-        """(cantools Message or None, node id or None) for a frame id."""
-        key = (is_extended, arb_id)
-        hit = self._cache.get(key)
-        if hit is not None:
-            return hit
-        if is_extended:
-            result = (self._ext.get(arb_id), None)
-        else:
-            node = arb_id >> NODE_SHIFT
-            msg = None
-            if NODE_MIN <= node <= NODE_MAX:
-                msg = self._std.get((1 << NODE_SHIFT) | (arb_id & CMD_MASK))
-            if msg is None:
-                msg = self._std.get(arb_id)
-            result = (msg, node)
-        self._cache[key] = result
-        return result
 
 
 # --------------------------------------------------------------------------

@@ -15,7 +15,8 @@ from typing import Optional
 
 import numpy as np
 
-from .cli import BadInput
+from .errors import BadInput
+from .protocol import TELEMETRY_NAMES, Decoder
 
 FIGURES = ("velocity", "tracking_error", "alpha", "force", "z")
 
@@ -28,7 +29,7 @@ def series_from_log(path, db, node: Optional[int] = None, warn=None,
     lists of frames. Keys: tA, v, vd (TelemetryA), tB, u, ahat (B), tC,
     zhat (C).
     """
-    from .logio import Decoder, read_frames
+    from .logio import read_frames
     dec = Decoder(db)
     cols = {k: array("d") for k in ("tA", "v", "vd", "tB", "u", "ahat", "tC", "zhat")}
     t0 = None
@@ -39,15 +40,14 @@ def series_from_log(path, db, node: Optional[int] = None, warn=None,
         if msg.is_error_frame or msg.is_remote_frame:
             continue
         m, n = dec.lookup(msg.arbitration_id, msg.is_extended_id)
-        if m is None or m.name not in ("TelemetryA", "TelemetryB", "TelemetryC"):
+        if m is None or m.name not in TELEMETRY_NAMES:
             continue
         if chosen is None:
             chosen = n
         if n != chosen:
             continue
-        try:
-            s = m.decode(bytes(msg.data), decode_choices=False)
-        except Exception:
+        _, _, s, _ = dec.decode(msg)
+        if s is None:
             continue
         t = msg.timestamp - t0
         if m.name == "TelemetryA":

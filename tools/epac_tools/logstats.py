@@ -3,7 +3,7 @@
 * CAN 2.0 frame length in bits with bit stuffing (counted on the frame's real
   bits, CRC included, or the worst case), and bus load at a bitrate;
 * running statistics (Welford) for inter-arrival times and errors;
-* telemetry Seq gaps modulo 256, resolved with the timestamps;
+* telemetry Seq and heartbeat Counter gaps (``seq.SeqTracker``) per node;
 * the report of a log (`LogReport`) and the same figures from a SIL trace.csv.
 
 Units: time s, velocity m/s, force N, bristle deflection m, alpha
@@ -18,8 +18,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
-from .cli import BadInput
-from .protocol import samples_between  # noqa: F401  (re-exported for the tests)
+from .errors import BadInput
+from .protocol import TELEMETRY_NAMES, format_id
+from .seq import SeqTracker
+
+#: Gap and late-heartbeat positions kept per report (all are counted).
+MAX_POSITIONS = 10000
 
 # --------------------------------------------------------------------------
 # bus bits
@@ -304,70 +308,7 @@ class Arrivals:
 
 
 # --------------------------------------------------------------------------
-# sequence counters
-
-#: Gap positions kept per report (all gaps are counted).
-MAX_POSITIONS = 10000
-
-
-@dataclass
-class SeqTracker:
-    """Frames lost from a counter that steps by one per sample, modulo 256.
-
-    The sample period comes from the steps seen with delta 1 (running mean),
-    starting at nominal_period_s; it resolves whole wraps of lost frames.
-    A repeated counter value (delta 0 with little time passed) counts as a
-    duplicate, not as 256 lost.
-    """
-
-    name: str
-    nominal_period_s: float = 0.01
-    modulo: int = 256
-    frames: int = 0
-    gaps: int = 0
-    lost: int = 0
-    duplicates: int = 0
-    positions: list = field(default_factory=list)
-    _last_seq: Optional[int] = None
-    _last_t: Optional[float] = None
-    _period: Running = field(default_factory=Running)
-
-    @property
-    def period_s(self) -> float:
-        return self._period.mean if self._period.n >= 3 else self.nominal_period_s
-
-    def add(self, t: float, seq: int, t_rel: float) -> None:
-        self.frames += 1
-        if self._last_seq is not None:
-            dt = t - self._last_t
-            d = (seq - self._last_seq) % self.modulo
-            if d == 1 and dt < 1.5 * self.period_s:
-                if dt > 0:
-                    self._period.add(dt)
-            elif d == 0 and dt < 0.5 * self.modulo * self.period_s:
-                self.duplicates += 1
-            else:
-                n = samples_between(d, dt, self.period_s, self.modulo)
-                if n > 1:
-                    self.gaps += 1
-                    self.lost += n - 1
-                    if len(self.positions) < MAX_POSITIONS:
-                        self.positions.append({
-                            "message": self.name, "t_s": t_rel,
-                            "after_seq": self._last_seq, "seq": seq, "lost": n - 1})
-        self._last_seq, self._last_t = seq, t
-
-    def result(self) -> dict:
-        return {"frames": self.frames, "seq_gaps": self.gaps,
-                "frames_lost": self.lost, "duplicates": self.duplicates,
-                "period_s": self.period_s}
-
-
-# --------------------------------------------------------------------------
 # the report of one node
-
-TELEMETRY = ("TelemetryA", "TelemetryB", "TelemetryC")
-
 
 @dataclass
 class Window:
@@ -391,6 +332,7 @@ class NodeStats:
     window: Window
     heartbeat_period_s: float
     telemetry_period_s: float
+    t0: float = 0.0                  # time origin of the report's times, s
     err_sumsq: float = 0.0
     err_n: int = 0
     err_max: float = 0.0
@@ -419,16 +361,18 @@ class NodeStats:
     nonfinite: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        self.seq = {name: SeqTracker(name, self.telemetry_period_s) for name in TELEMETRY}
-        self.hb_counter = SeqTracker("Heartbeat", self.heartbeat_period_s)
+        self.seq = {name: SeqTracker(name, period_s=self.telemetry_period_s,
+                                     keep=MAX_POSITIONS) for name in TELEMETRY_NAMES}
+        self.hb_counter = SeqTracker("Heartbeat", period_s=self.heartbeat_period_s,
+                                     keep=MAX_POSITIONS)
 
     def add(self, name: str, t: float, t_rel: float, sig: dict, choices) -> list:
         """One decoded frame of this node. Returns the (signal, value) pairs
         that were NaN or infinite: counted in ``nonfinite`` and left out of
         the metrics they feed (the rest of the frame still counts)."""
         bad = []
-        if name in TELEMETRY:
-            self.seq[name].add(t, int(sig["Seq"]), t_rel)
+        if name in TELEMETRY_NAMES:
+            self.seq[name].update(int(sig["Seq"]), t)
             values = {}
             for key, value in sig.items():
                 if key == "Seq":
@@ -488,7 +432,7 @@ class NodeStats:
                 if len(self.hb_late_positions) < MAX_POSITIONS:
                     self.hb_late_positions.append({"t_s": t_rel, "interval_s": gap})
         self.hb_last_t = t
-        self.hb_counter.add(t, int(sig["Counter"]), t_rel)
+        self.hb_counter.update(int(sig["Counter"]), t)
         for key, value in sig.items():
             if key.startswith("Flag") and value:
                 self.flags[key] = self.flags.get(key, 0) + 1
@@ -507,7 +451,9 @@ class NodeStats:
             self.fault = fault
 
     def result(self) -> dict:
-        gaps = [p for s in self.seq.values() for p in s.positions]
+        gaps = [{"message": s.name, "t_s": g.timestamp - self.t0, "after_seq": g.before,
+                 "seq": g.after, "lost": g.missing}
+                for s in self.seq.values() for g in s.gaps]
         gaps.sort(key=lambda p: p["t_s"])
         per = {name: s.result() for name, s in self.seq.items()}
         hb = self.hb_counter.result()
@@ -531,9 +477,9 @@ class NodeStats:
                 "samples": self.eo_n,
             },
             "telemetry": {
-                "frames": sum(s.frames for s in self.seq.values()),
-                "seq_gaps": sum(s.gaps for s in self.seq.values()),
-                "frames_lost": sum(s.lost for s in self.seq.values()),
+                "frames": sum(s.count for s in self.seq.values()),
+                "seq_gaps": sum(s.gap_count for s in self.seq.values()),
+                "frames_lost": sum(s.missing for s in self.seq.values()),
                 "duplicates": sum(s.duplicates for s in self.seq.values()),
                 "per_message": per,
                 "gaps": gaps,
@@ -618,7 +564,6 @@ class LogReport:
         key = (msg.is_extended_id, msg.arbitration_id)
         arr = self.arrivals.get(key)
         if arr is None:
-            from .logio import format_id
             arr = Arrivals(dbc_msg.name if dbc_msg is not None else None, node,
                            format_id(msg.arbitration_id, msg.is_extended_id),
                            msg.is_extended_id)
@@ -636,9 +581,9 @@ class LogReport:
             return
         stats = self.nodes.get(node)
         if stats is None:
-            if dbc_msg.name not in TELEMETRY + ("Heartbeat",):
+            if dbc_msg.name not in TELEMETRY_NAMES + ("Heartbeat",):
                 return
-            stats = NodeStats(node, self.window, self.hb_period, self.tm_period)
+            stats = NodeStats(node, self.window, self.hb_period, self.tm_period, self.t0)
             self.nodes[node] = stats
         bad = stats.add(dbc_msg.name, t, t - self.t0, signals, self._choices[dbc_msg.name])
         if bad and self.warn is not None:
@@ -647,12 +592,12 @@ class LogReport:
                           f"{value!r}: left out of the metrics")
 
     def result(self, source: str = "") -> dict:
-        from .logio import format_id
         nodes = sorted(self.nodes)
         chosen = self.node if self.node is not None else (nodes[0] if nodes else None)
         stats = self.nodes.get(chosen) if chosen is not None else None
         if stats is None:
-            stats = NodeStats(chosen or 0, self.window, self.hb_period, self.tm_period)
+            stats = NodeStats(chosen or 0, self.window, self.hb_period, self.tm_period,
+                              self.t0 or 0.0)
         out = {"source": source, "node": chosen, "nodes_seen": nodes,
                "time_origin_s": self.t0, "frames": self.frames,
                "remote_frames": self.remote_frames}

@@ -1,0 +1,589 @@
+"""epac-master's commands: the shared steps (heartbeat, state changes,
+parameter access) and one ``cmd_*`` function per sub-command (run, enable /
+disable / estop / clear, param, version, monitor).
+
+Each ``cmd_*(args, link)`` returns the exit status or raises ToolError with
+the code and message (errors.py lists the codes); ``master.py`` parses the
+options and opens the link.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import contextlib
+import json
+import math
+import queue
+import signal
+import sys
+import threading
+import time
+from typing import Callable
+
+from .errors import (EXIT_BAD_INPUT, EXIT_BUS, EXIT_CHECK_FAILED, EXIT_DRIVE,
+                     EXIT_INTERRUPTED, EXIT_OK, EXIT_PARAM, EXIT_SILENT, BadInput,
+                     ToolError)
+from .link import PROG, Link
+from .model import SPEC_BY_NAME, format_value
+from .protocol import (BROADCAST_NODE, STATE_DISABLED, STATE_ENABLED, STATE_FAULT,
+                       STATE_QUICKSTOP, TELEMETRY_NAMES, Decoded, Protocol,
+                       ProtocolError)
+from .runstats import Pacing, RunStats, _counts, format_summary, run_summary
+from .scenario import ScenarioError, parse_scenario
+from .seq import SeqTracker
+
+#: Units of the drive-only parameters (the model's come from model.py).
+EXTRA_UNITS = {"alpha_hat0": "1", "dt": "s", "force_max": "N", "mode": "",
+               "watchdog_ms": "ms", "telemetry_hz": "Hz",
+               "heartbeat_ms": "ms"}
+
+FLAG_SIGNALS = ("FlagRxRejected", "FlagTxOverflow", "FlagSaturated",
+                "FlagAdaptFrozen", "FlagWatchdogOn", "FlagParamRefused")
+
+
+def param_unit(name: str) -> str:
+    if name in SPEC_BY_NAME:
+        unit = SPEC_BY_NAME[name].unit
+        return "" if unit == "1" else unit
+    unit = EXTRA_UNITS.get(name, "")
+    return "" if unit == "1" else unit
+
+
+# ---------------------------------------------------------------------------
+# Shared steps: heartbeat, state changes, parameters
+
+def describe_state(proto: Protocol, hb: Decoded) -> str:
+    s = hb.signals
+    text = proto.state_name(s["State"])
+    if s["FaultCode"]:
+        text += f" (fault {proto.fault_name(s['FaultCode'])})"
+    return text
+
+
+def wait_alive(link: Link, node: int, timeout: float) -> Decoded:
+    """The node's next heartbeat, or ToolError(EXIT_SILENT)."""
+    hb = link.wait_for(lambda d: d.name == "Heartbeat" and d.node == node,
+                       timeout)
+    if hb is None:
+        raise ToolError(EXIT_SILENT, f"node {node} is silent: no heartbeat "
+                                     f"within {timeout:g} s on {link.where}")
+    return hb
+
+
+def discover_nodes(link: Link, timeout: float, listen_s: float) -> set[int]:
+    """Nodes heard (heartbeats) within ``listen_s`` (up to ``timeout`` for
+    the first one). ToolError(EXIT_SILENT) when none."""
+    first = link.wait_for(lambda d: d.name == "Heartbeat", timeout)
+    if first is None:
+        raise ToolError(EXIT_SILENT, f"no node answers: no heartbeat within "
+                                     f"{timeout:g} s on {link.where}")
+    time.sleep(listen_s)
+    with link._cond:
+        return set(link.last_heartbeat)
+
+
+#: What each state command should lead to: command name, accepted states.
+COMMANDS = {
+    "enable": ("Enable", (STATE_ENABLED,)),
+    "disable": ("Disable", (STATE_DISABLED,)),
+    "estop": ("EmergencyStop", (STATE_QUICKSTOP, STATE_FAULT)),
+    "clear": ("ClearFault", (STATE_DISABLED,)),
+}
+
+
+def command_and_confirm(link: Link, node: int, what: str, timeout: float,
+                        before: Callable[[], None] | None = None) -> Decoded:
+    """Send Command ``what`` to ``node`` and wait for a heartbeat in one of
+    the accepted states. A heartbeat in Fault/QuickStop that is not accepted
+    ends the wait at once. ToolError(EXIT_DRIVE) when refused,
+    ToolError(EXIT_SILENT) when no heartbeat came at all."""
+    cmd, accepted = COMMANDS[what]
+    mark = link.mark()
+    link.send("Command", node, {"Command": link.proto.command_code(cmd)})
+    if before is not None:
+        before()
+    last: list[Decoded] = []
+
+    def done(d: Decoded) -> bool:
+        if d.name != "Heartbeat" or d.node != node:
+            return False
+        last[:] = [d]
+        st = d.signals["State"]
+        return st in accepted or st in (STATE_FAULT, STATE_QUICKSTOP)
+
+    hb = link.wait_for(done, timeout, after=mark)
+    if hb is not None and hb.signals["State"] in accepted:
+        return hb
+    if hb is None and not last:
+        raise ToolError(EXIT_SILENT, f"node {node} is silent: no heartbeat "
+                                     f"within {timeout:g} s after {cmd} on "
+                                     f"{link.where}")
+    hb = hb or last[0]
+    raise ToolError(EXIT_DRIVE, f"node {node} refused {cmd}: state "
+                                f"{describe_state(link.proto, hb)}")
+
+
+def param_access(link: Link, node: int, pid: int, value: float | None,
+                 timeout: float) -> Decoded:
+    """ParamRead (value None) or ParamWrite; the matching ParamResponse.
+
+    ToolError(EXIT_SILENT) without an answer, ToolError(EXIT_PARAM) with a
+    status other than Ok (the message names it)."""
+    proto = link.proto
+    op = 0 if value is None else 1
+    name = "ParamRead" if op == 0 else "ParamWrite"
+    mark = link.mark()
+    try:
+        if op == 0:
+            link.send(name, node, {"ParamId": pid})
+        else:
+            link.send(name, node, {"ParamId": pid, "Value": value})
+    except ProtocolError as exc:
+        raise ToolError(EXIT_BAD_INPUT, str(exc)) from None
+    resp = link.wait_for(
+        lambda d: (d.name == "ParamResponse" and d.node == node
+                   and d.signals["ParamId"] == pid and d.signals["Op"] == op),
+        timeout, after=mark)
+    label = proto.param_label(pid)
+    if resp is None:
+        raise ToolError(EXIT_SILENT, f"node {node} did not answer {name} "
+                                     f"{label} within {timeout:g} s on "
+                                     f"{link.where}")
+    status = resp.signals["Status"]
+    if status != 0:
+        what = f"{label} = {format_value(value)}" if op else label
+        raise ToolError(EXIT_PARAM, f"node {node} {name} {what}: "
+                                    f"{proto.status_name(status)} (value in "
+                                    f"force {_fmt32(resp.signals['Value'])})")
+    return resp
+
+
+def _fmt32(x: float) -> str:
+    """A float32 value with the digits it really has."""
+    return f"{float(x):.7g}"
+
+
+def format_param_response(proto: Protocol, resp: Decoded) -> str:
+    s = resp.signals
+    name = proto.param_label(s["ParamId"])
+    unit = param_unit(name)
+    op = "write" if s["Op"] else "read"
+    return (f"node {resp.node} {op} {name} (id {s['ParamId']}): "
+            f"{proto.status_name(s['Status'])}, value {_fmt32(s['Value'])}"
+            + (f" {unit}" if unit else ""))
+
+
+def parse_param_file(path: str, proto: Protocol) -> list[tuple[str, float,
+                                                               int]]:
+    """``param-write NAME VALUE`` lines (the format of model.master_lines,
+    with any parameter of the DBC's table); blank lines and ``#`` comments
+    are skipped. Returns (name, value, line) triples; BadInput names the
+    file and line."""
+    out = []
+    try:
+        fh = open(path, encoding="utf-8")
+    except OSError as exc:
+        raise BadInput(f"{path}: cannot open: {exc.strerror}") from None
+    with fh:
+        for lineno, line in enumerate(fh, 1):
+            text = line.split("#", 1)[0].strip()
+            if not text:
+                continue
+            fields = text.split()
+            if len(fields) != 3 or fields[0] != "param-write":
+                raise BadInput(f"{path}:{lineno}: expected 'param-write NAME "
+                               f"VALUE', got {text!r}")
+            if fields[1] not in proto.param_ids:
+                raise BadInput(f"{path}:{lineno}: unknown parameter "
+                               f"{fields[1]!r}")
+            try:
+                value = float(fields[2])
+            except ValueError:
+                value = math.nan
+            if not math.isfinite(value):
+                raise BadInput(f"{path}:{lineno}: not a finite number: "
+                               f"{fields[2]!r}")
+            out.append((fields[1], value, lineno))
+    return out
+
+# ---------------------------------------------------------------------------
+# run: the sender
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM raises KeyboardInterrupt like Ctrl-C (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def cmd_run(args: argparse.Namespace, link: Link) -> int:
+    proto = link.proto
+    node = args.node
+    try:
+        scenario = parse_scenario(args.scenario)
+    except ScenarioError as exc:
+        raise ToolError(EXIT_BAD_INPUT, f"--scenario: {exc}") from None
+    stats = RunStats(node, args.heartbeat_ms / 1e3)
+    link.handlers.append(stats)
+    link.count_node = node
+    pacing = Pacing()
+    info = {"node": node, "bus": link.where, "scenario": args.scenario,
+            "scenario_text": scenario.text, "rate_hz": args.rate,
+            "duration_s": args.duration, "stop_mode": args.stop_mode,
+            "log": args.log}
+    code = EXIT_OK
+    error: ToolError | None = None
+    period = 1.0 / args.rate
+    n_frames = int(round(args.duration * args.rate))
+
+    hb = wait_alive(link, node, args.timeout)
+    state = hb.signals["State"]
+    if state in (STATE_FAULT, STATE_QUICKSTOP):
+        raise ToolError(EXIT_DRIVE, f"node {node} is in "
+                                    f"{describe_state(proto, hb)}; clear it "
+                                    f"first ({PROG} clear --node {node})")
+    if args.telemetry_hz is not None:
+        resp = param_access(link, node, proto.param_ids["telemetry_hz"],
+                            args.telemetry_hz, args.timeout)
+        print(format_param_response(proto, resp))
+
+    last_sent = [time.time()]            # wall time of the last SetVelocity
+    stop_reason = "duration reached"
+    enabled_state = state == STATE_ENABLED
+    need_enable = not args.no_enable and not enabled_state
+    if enabled_state:
+        print(f"node {node} is already OperationEnabled; streaming at once")
+
+    def send_vd(vd: float, vd_dot: float) -> None:
+        try:
+            msg = proto.encode("SetVelocity", node, {"Vd": vd, "VdDot": vd_dot})
+        except ProtocolError as exc:
+            raise ToolError(EXIT_BAD_INPUT, f"scenario {args.scenario}: "
+                                            f"{exc}") from None
+        link.send_message(msg, "SetVelocity")
+        last_sent[0] = time.time()
+
+    with _sigterm_as_interrupt():
+        try:
+            t_start = time.perf_counter()
+            k = 0
+            if need_enable:
+                # Hold v_d(0) from just before Enable until a heartbeat shows
+                # OperationEnabled, so the watchdog never starves meanwhile.
+                vd0 = scenario(0.0)[0]
+                send_vd(vd0, 0.0)
+                pacing.hold_frames += 1
+                mark = link.mark()
+                link.send("Command", node,
+                          {"Command": proto.command_code("Enable")})
+                give_up = time.perf_counter() + args.timeout
+                next_t = time.perf_counter() + period
+                last: list[Decoded] = []
+
+                def seen(d: Decoded) -> bool:
+                    if d.name == "Heartbeat" and d.node == node:
+                        last[:] = [d]
+                        return d.signals["State"] != STATE_DISABLED
+                    return False
+
+                while True:
+                    hb = link.wait_for(seen, max(0.0, next_t
+                                                 - time.perf_counter()),
+                                       after=mark)
+                    if hb is not None:
+                        if hb.signals["State"] == STATE_ENABLED:
+                            break
+                        raise ToolError(EXIT_DRIVE, f"node {node} refused "
+                                        f"Enable: state "
+                                        f"{describe_state(proto, hb)}")
+                    now = time.perf_counter()
+                    if now >= give_up:
+                        if not last:
+                            raise ToolError(EXIT_SILENT, f"node {node} is "
+                                            f"silent: no heartbeat within "
+                                            f"{args.timeout:g} s after Enable "
+                                            f"on {link.where}")
+                        raise ToolError(EXIT_DRIVE, f"node {node} refused "
+                                        f"Enable: state still "
+                                        f"{describe_state(proto, last[0])} "
+                                        f"after {args.timeout:g} s")
+                    if now >= next_t:
+                        send_vd(vd0, 0.0)
+                        pacing.hold_frames += 1
+                        next_t += period
+                        if next_t < now:
+                            next_t = now + period
+                # The scenario starts one period after the last hold frame.
+                t_start = next_t
+            stats.window = not args.no_enable
+            # Absolute deadlines: frame k is due at t_start + k * period.
+            while k < n_frames:
+                due = t_start + k * period
+                now = time.perf_counter()
+                if due > now:
+                    time.sleep(due - now)
+                    now = time.perf_counter()
+                late = now - due
+                if late > period:          # missed whole slots: skip them
+                    behind = int(late / period)
+                    pacing.skipped_slots += behind
+                    k += behind
+                    if k >= n_frames:
+                        break
+                    due = t_start + k * period
+                    late = now - due
+                pacing.late_max_s = max(pacing.late_max_s, late)
+                vd, vd_dot = scenario(k * period)
+                send_vd(vd, vd_dot)
+                pacing.frames += 1
+                k += 1
+                link.check_bus()
+                lh = stats.last_hb
+                if lh is not None and lh.signals["State"] in (STATE_FAULT,
+                                                              STATE_QUICKSTOP):
+                    stop_reason = ("drive went to "
+                                   + describe_state(proto, lh))
+                    error = ToolError(EXIT_DRIVE, f"node {node} {stop_reason} "
+                                                  "during the run")
+                    break
+        except KeyboardInterrupt:
+            stop_reason = "interrupted"
+            code = EXIT_INTERRUPTED
+        except ToolError as exc:
+            if exc.code == EXIT_BUS:
+                raise
+            error = exc
+            stop_reason = f"error: {exc.message}"
+        stats.window = False
+
+        # Stop.
+        try:
+            if args.stop_mode == "silent" and error is None:
+                tripped = link.wait_for(
+                    lambda d: (d.name == "Heartbeat" and d.node == node
+                               and d.signals["State"] == STATE_FAULT
+                               and d.signals["FaultCode"] ==
+                               proto.code_of("Heartbeat", "FaultCode",
+                                             "Watchdog")),
+                    args.timeout, after=link.mark())
+                # Time from the last SetVelocity to the arrival of the
+                # heartbeat showing the trip (an upper bound of the trip time).
+                info["watchdog"] = {
+                    "tripped": tripped is not None,
+                    "after_s": None if tripped is None else
+                    time.time() - last_sent[0]}
+                if tripped is None and code == EXIT_OK:
+                    error = ToolError(EXIT_CHECK_FAILED,
+                                      f"node {node}: watchdog did not trip "
+                                      f"within {args.timeout:g} s of silence")
+            elif error is None or error.code != EXIT_DRIVE:
+                try:
+                    command_and_confirm(link, node, "disable", args.timeout)
+                except ToolError as exc:
+                    if error is None:
+                        error = exc
+        except KeyboardInterrupt:
+            code = EXIT_INTERRUPTED
+    link.stop_reception()
+    stats.finish()
+    info["stop_reason"] = stop_reason
+    doc = run_summary(link, stats, pacing, info)
+    sys.stdout.write(format_summary(doc))
+    if args.json:
+        try:
+            with open(args.json, "w", encoding="utf-8") as fh:
+                json.dump(doc, fh, indent=2)
+                fh.write("\n")
+        except OSError as exc:
+            raise ToolError(EXIT_BAD_INPUT, f"cannot write {args.json}: "
+                                            f"{exc.strerror}") from None
+    if error is not None:
+        raise error
+    return code
+
+# ---------------------------------------------------------------------------
+# the other sub-commands
+
+def cmd_state(args: argparse.Namespace, link: Link) -> int:
+    """enable / disable / estop / clear."""
+    proto = link.proto
+    what = args.command
+    node = args.node
+    listen = 2.5 * args.heartbeat_ms / 1e3
+    if node == BROADCAST_NODE:
+        if what == "enable":
+            raise ToolError(EXIT_BAD_INPUT, "enable cannot be broadcast (node "
+                                            "63): enable one node at a time")
+        nodes = sorted(discover_nodes(link, args.timeout, listen))
+        cmd, accepted = COMMANDS[what]
+        mark = link.mark()
+        link.send("Command", BROADCAST_NODE,
+                  {"Command": proto.command_code(cmd)})
+        pending = set(nodes)
+        deadline = time.monotonic() + args.timeout
+        states: dict[int, Decoded] = {}
+
+        def ok(d: Decoded) -> bool:
+            if d.name == "Heartbeat" and d.node in pending:
+                states[d.node] = d
+                if d.signals["State"] in accepted:
+                    pending.discard(d.node)
+            return not pending
+
+        link.wait_for(ok, max(0.0, deadline - time.monotonic()), after=mark)
+        for n in nodes:
+            if n in states:
+                print(f"node {n}: {describe_state(proto, states[n])}")
+        if pending:
+            bad = ", ".join(
+                f"node {n} " + (describe_state(proto, states[n])
+                                if n in states else "silent")
+                for n in sorted(pending))
+            raise ToolError(EXIT_DRIVE, f"broadcast {cmd} not confirmed: {bad}")
+        print(f"broadcast {cmd}: confirmed by {len(nodes)} node(s)")
+        return EXIT_OK
+    hb = wait_alive(link, node, args.timeout)
+    st = hb.signals["State"]
+    if what == "enable":
+        if st in (STATE_FAULT, STATE_QUICKSTOP):
+            raise ToolError(EXIT_DRIVE, f"node {node} cannot be enabled: state "
+                                        f"{describe_state(proto, hb)}; clear "
+                                        f"it first ({PROG} clear --node "
+                                        f"{node})")
+        if st == STATE_ENABLED:
+            print(f"node {node}: already OperationEnabled")
+            return EXIT_OK
+        print(f"note: the drive's watchdog trips unless SetVelocity frames "
+              f"follow (use '{PROG} run')", file=sys.stderr)
+    hb = command_and_confirm(link, node, what, args.timeout)
+    print(f"node {node}: {describe_state(proto, hb)}")
+    return EXIT_OK
+
+
+def cmd_param(args: argparse.Namespace, link: Link) -> int:
+    proto = link.proto
+    node = args.node
+    wait_alive(link, node, args.timeout)
+    if args.param_command == "apply":
+        items = parse_param_file(args.file, proto)
+        for name, value, lineno in items:
+            try:
+                resp = param_access(link, node, proto.param_ids[name], value,
+                                    args.timeout)
+            except ToolError as exc:
+                raise ToolError(exc.code, f"{args.file}:{lineno}: "
+                                          f"{exc.message}") from None
+            print(format_param_response(proto, resp))
+        print(f"{args.file}: {len(items)} parameter(s) written")
+        return EXIT_OK
+    try:
+        pid = proto.param_id(args.name)
+    except ProtocolError as exc:
+        raise ToolError(EXIT_BAD_INPUT, str(exc)) from None
+    value = None if args.param_command == "read" else args.value
+    resp = param_access(link, node, pid, value, args.timeout)
+    print(format_param_response(proto, resp))
+    return EXIT_OK
+
+
+def cmd_version(args: argparse.Namespace, link: Link) -> int:
+    node = args.node
+    wait_alive(link, node, args.timeout)
+    mark = link.mark()
+    link.send("VersionQuery", node)
+    v = link.wait_for(lambda d: d.name == "Version" and d.node == node,
+                      args.timeout, after=mark)
+    if v is None:
+        raise ToolError(EXIT_SILENT, f"node {node} did not answer VersionQuery "
+                                     f"within {args.timeout:g} s on "
+                                     f"{link.where}")
+    s = v.signals
+    numeric = link.proto.choices("Version", "Numeric").get(s["Numeric"],
+                                                            str(s["Numeric"]))
+    print(f"node {node}: firmware {s['FwMajor']}.{s['FwMinor']}."
+          f"{s['FwPatch']}, protocol {s['ProtocolVersion']}, node id "
+          f"{s['NodeId']}, numeric {numeric}, device type "
+          f"0x{s['DeviceType']:04X}"
+          + ("" if s["DeviceType"] == 0x4550 else " (not an epac drive)"))
+    return EXIT_OK
+
+
+def format_frame(proto: Protocol, d: Decoded) -> str:
+    s = d.signals
+    head = f"{d.timestamp:.6f} node {d.node} {d.name}"
+    if d.name == "Heartbeat":
+        flags = [f[4:] for f in FLAG_SIGNALS if s.get(f)]
+        return (f"{head} State={proto.state_name(s['State'])} "
+                f"FaultCode={proto.fault_name(s['FaultCode'])} "
+                f"flags={','.join(flags) or '-'} Counter={s['Counter']} "
+                f"RxErrorCount={s['RxErrorCount']} "
+                f"TxOverflowCount={s['TxOverflowCount']}")
+    body = " ".join(f"{k}={_fmt32(v) if isinstance(v, float) else v}"
+                    for k, v in s.items())
+    return f"{head} {body}"
+
+
+def cmd_monitor(args: argparse.Namespace, link: Link) -> int:
+    proto = link.proto
+    node = args.node
+    frames: queue.Queue = queue.Queue()
+    link.handlers.append(lambda d: (node == BROADCAST_NODE or d.node == node)
+                         and frames.put(d))
+    link.start()
+    trackers: dict[tuple[int, str], SeqTracker] = {}
+    end = math.inf if args.duration <= 0 else time.monotonic() + args.duration
+    first_deadline = time.monotonic() + args.timeout
+    heard = False
+    shown = collections.Counter()
+    try:
+        with _sigterm_as_interrupt():
+            while time.monotonic() < end:
+                link.check_bus()
+                try:
+                    d = frames.get(timeout=0.05)
+                except queue.Empty:
+                    if not heard and time.monotonic() > first_deadline:
+                        raise ToolError(EXIT_SILENT, f"node {node} is silent: "
+                                        f"no heartbeat within "
+                                        f"{args.timeout:g} s on {link.where}")
+                    continue
+                if d.name == "Heartbeat":
+                    heard = True
+                if d.name in TELEMETRY_NAMES:
+                    t = trackers.setdefault((d.node, d.name), SeqTracker())
+                    if t.update(d.signals["Seq"]):
+                        g = t.gaps[-1] if t.gaps else None
+                        if g is not None:
+                            print(f"# node {d.node} {d.name}: Seq gap "
+                                  f"{g.before}->{g.after} ({g.missing} "
+                                  "missing)")
+                    if args.no_telemetry:
+                        continue
+                shown[d.name] += 1
+                print(format_frame(proto, d))
+    except KeyboardInterrupt:
+        pass
+    print("# frames: " + _counts(dict(sorted(link.rx_counts.items()))))
+    for (n, name), t in sorted(trackers.items()):
+        print(f"# node {n} {name}: {t.count} frames, {t.gap_count} Seq gaps "
+              f"({t.missing} missing)")
+    if not heard:
+        raise ToolError(EXIT_SILENT, f"node {node} is silent: no heartbeat "
+                                     f"on {link.where}")
+    return EXIT_OK
+
+
+COMMAND_FUNCS = {"run": cmd_run, "enable": cmd_state, "disable": cmd_state,
+                 "estop": cmd_state, "clear": cmd_state, "param": cmd_param,
+                 "version": cmd_version, "monitor": cmd_monitor}

@@ -1,0 +1,245 @@
+"""epac-master's bus link: opening the bus, sending, logging, reception and
+waiting for an answer.
+
+The bus is python-can's (``can.Bus`` chosen with python-can's own
+-i/-c/-b/--bus-kwargs options and config files), reception runs in a
+``can.Notifier`` thread, every frame in both directions goes to the log
+through python-can's writer. Received frames are decoded with
+``protocol.Protocol`` and handed to the handlers (run statistics, monitor).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import threading
+import time
+from typing import Any, Callable
+
+import can
+import can.cli
+
+from .errors import EXIT_BUS, BadInput, ToolError
+from .protocol import (BROADCAST_NODE, TELEMETRY_NAMES, Decoded, Protocol,
+                       ProtocolError)
+
+PROG = "epac-master"
+
+
+# ---------------------------------------------------------------------------
+# The bus link: sending, logging, reception and waiting
+
+class _Receiver(can.Listener):
+    """Notifier callback: log, count and decode every received frame."""
+
+    def __init__(self, link: "Link"):
+        self.link = link
+
+    def on_message_received(self, msg: can.Message) -> None:
+        self.link._received(msg)
+
+    def on_error(self, exc: Exception) -> None:
+        self.link._bus_failed(exc)
+
+
+class Link:
+    """A bus, its log, and what has been received on it.
+
+    ``send`` transmits and logs one frame; received frames are logged,
+    counted per message name, decoded and passed to the ``handlers`` (in
+    the Notifier thread). Heartbeats, ParamResponses and Versions are also
+    kept for ``wait_for``.
+    """
+
+    def __init__(self, bus: can.BusABC, proto: Protocol, where: str,
+                 channel: Any = None, log_path: str | None = None):
+        self.bus = bus
+        self.proto = proto
+        self.where = where                    # "socketcand/can0", for messages
+        self.channel = channel
+        self.handlers: list[Callable[[Decoded], None]] = []
+        self.tx_counts: collections.Counter = collections.Counter()
+        self.rx_counts: collections.Counter = collections.Counter()
+        self.undecodable = 0
+        self.bus_error: Exception | None = None
+        self._log_lock = threading.Lock()
+        self._cond = threading.Condition()
+        self._serial = 0
+        self._recent: collections.deque = collections.deque(maxlen=4096)
+        self.last_heartbeat: dict[int, Decoded] = {}
+        self.writer = None
+        self.log_path = log_path
+        if log_path:
+            try:
+                self.writer = can.Logger(log_path)
+            except (OSError, ValueError) as exc:
+                raise BadInput(f"cannot write log {log_path}: {exc}") from None
+        self.count_node: int | None = None   # None: count every node by name
+        self._stopped = False
+        self._receiver = _Receiver(self)
+        self.notifier: can.Notifier | None = None
+
+    def start(self) -> None:
+        """Start reception (once). Called by send and wait_for, so handlers
+        added before the first of those see every frame: the bus queues
+        what arrives before."""
+        if self.notifier is None and not self._stopped:
+            self.notifier = can.Notifier(self.bus, [self._receiver],
+                                         timeout=0.05)
+
+    # -- reception (Notifier thread) -------------------------------------
+    def _received(self, msg: can.Message) -> None:
+        # Everything the Notifier hands us came from the bus: the bus is never
+        # opened with receive_own_messages, so our own frames do not come
+        # back (they are logged at send).  python-can's socketcan marks every
+        # frame created on this host is_rx = False (MSG_DONTROUTE), which on
+        # a vcan includes the drive's: do not trust the flag, set it.
+        msg.is_rx = True
+        self._log(msg)
+        try:
+            dec = self.proto.decode(msg)
+        except ProtocolError:
+            self.undecodable += 1
+            self.rx_counts["undecodable"] += 1
+            return
+        if dec is None:
+            self.rx_counts["other ids"] += 1
+            return
+        if self.count_node in (None, BROADCAST_NODE) or \
+                dec.node == self.count_node:
+            self.rx_counts[dec.name] += 1
+        else:
+            self.rx_counts["other nodes"] += 1
+        for handler in self.handlers:
+            handler(dec)
+        if dec.name not in TELEMETRY_NAMES:
+            with self._cond:
+                self._serial += 1
+                self._recent.append((self._serial, dec))
+                if dec.name == "Heartbeat":
+                    self.last_heartbeat[dec.node] = dec
+                self._cond.notify_all()
+
+    def _bus_failed(self, exc: Exception) -> None:
+        with self._cond:
+            self.bus_error = exc
+            self._cond.notify_all()
+
+    def _log(self, msg: can.Message) -> None:
+        if self.writer is not None:
+            with self._log_lock:
+                self.writer.on_message_received(msg)
+
+    # -- sending (main thread) -------------------------------------------
+    def send(self, name: str, node: int,
+             signals: dict[str, Any] | None = None) -> can.Message:
+        """Encode, send and log one frame. Raises ToolError(EXIT_BUS)."""
+        msg = self.proto.encode(name, node, signals)
+        self.send_message(msg, name)
+        return msg
+
+    def send_message(self, msg: can.Message, name: str) -> None:
+        self.start()
+        self.check_bus()
+        try:
+            self.bus.send(msg, timeout=0.2)
+        except can.CanError as exc:
+            raise ToolError(EXIT_BUS, f"cannot send {name} on {self.where}: "
+                                      f"{exc}") from None
+        msg.timestamp = time.time()
+        msg.is_rx = False
+        if msg.channel is None and self.channel is not None:
+            msg.channel = self.channel
+        self.tx_counts[name] += 1
+        self._log(msg)
+
+    def check_bus(self) -> None:
+        if self.bus_error is not None:
+            raise ToolError(EXIT_BUS, f"bus {self.where} failed: "
+                                      f"{self.bus_error}")
+
+    # -- waiting -----------------------------------------------------------
+    def mark(self) -> int:
+        """A point in the reception history; wait_for looks after it."""
+        with self._cond:
+            return self._serial
+
+    def wait_for(self, pred: Callable[[Decoded], bool], timeout: float,
+                 after: int = 0) -> Decoded | None:
+        """The first kept frame received after ``after`` that satisfies
+        ``pred``, waiting up to ``timeout`` s; None on timeout."""
+        self.start()
+        deadline = time.monotonic() + timeout
+        seen = after
+        with self._cond:
+            while True:
+                for serial, dec in self._recent:
+                    if serial > seen:
+                        seen = serial
+                        if pred(dec):
+                            return dec
+                if self.bus_error is not None:
+                    self.check_bus()
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return None
+                self._cond.wait(remaining)
+
+    def stop_reception(self) -> None:
+        """Stop the Notifier, then take (log, count, decode) every frame
+        still queued in the bus, so nothing received is lost."""
+        if self._stopped:
+            return
+        self._stopped = True
+        if self.notifier is not None:
+            self.notifier.stop(timeout=1.0)
+        while True:
+            try:
+                msg = self.bus.recv(0)
+            except can.CanError:
+                break
+            if msg is None:
+                break
+            self._received(msg)
+
+    def close(self) -> None:
+        """Stop reception, close log and bus."""
+        try:
+            self.stop_reception()
+        finally:
+            if self.writer is not None:
+                with self._log_lock:
+                    self.writer.stop()
+            self.bus.shutdown()
+
+
+def open_link(args: argparse.Namespace) -> Link:
+    """Open the bus and the log as the options say (python-can's rules)."""
+    proto = Protocol(getattr(args, "dbc", None))   # BadInput names the DBC
+    given = {k: getattr(args, k) for k in ("interface", "channel")
+             if k in args}
+    try:
+        cfg = can.util.load_config(config=given)
+    except can.CanInterfaceNotImplementedError as exc:
+        raise BadInput(str(exc)) from None
+    if not cfg.get("interface"):
+        raise BadInput("no CAN interface: give -i/--interface (and -c/"
+                       "--channel) or set one in a python-can config file "
+                       "or $CAN_INTERFACE")
+    where = f"{cfg.get('interface')}/{cfg.get('channel')}"
+    try:
+        bus = can.cli.create_bus_from_namespace(args)
+    except argparse.ArgumentError as exc:
+        cause = exc.__cause__ or exc
+        raise ToolError(EXIT_BUS, f"cannot open the bus {where}: "
+                                  f"{type(cause).__name__}: {cause}") from None
+    except Exception as exc:  # interface back-ends raise all sorts
+        raise ToolError(EXIT_BUS, f"cannot open the bus {where}: "
+                                  f"{type(exc).__name__}: {exc}") from None
+    channel = cfg.get("channel")
+    try:
+        return Link(bus, proto, where, channel=None if channel is None
+                    else str(channel), log_path=getattr(args, "log", None))
+    except BaseException:
+        bus.shutdown()
+        raise
