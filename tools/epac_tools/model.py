@@ -1,59 +1,124 @@
 """The paper's parameters, shared by every epac tool.
 
-Defaults are Tables 1 and 2 of the paper (see shared/MODEL.md). Names are the
-ones the SIL harness (``--set NAME=VALUE``) and the drive's parameter table
-(``param-write NAME VALUE``) use, so a value can travel between tools without
-renaming.
+The defaults are not written here: they are read from the firmware's
+``firmware/include/epac/epac_defaults.h`` (Tables 1 and 2 of the paper, and
+eqs. (23), (24) for v_s and k_ba), the one place the firmware config, the
+SIL plant and these tools take them from. The header is found like the DBC
+(``paths.find_repo_file``): $EPAC_DEFAULTS, then the repository that holds
+this package, then upwards from the current directory; it is read on first
+use, and a missing or malformed header is a BadInput naming the file (and
+line).
+
+Names are the ones the SIL harness (``--set NAME=VALUE``) and the drive's
+parameter table (``param-write NAME VALUE``) use, so a value can travel
+between tools without renaming.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import os
+import pathlib
+import re
 from typing import Iterable
 
 import numpy as np
 
+from .errors import BadInput
+from .paths import DEFAULTS_RELATIVE, find_repo_file
+
+#: Environment variable that overrides the location of epac_defaults.h.
+DEFAULTS_ENV = "EPAC_DEFAULTS"
+
+#: One default in the header: ``#define EPAC_DEFAULT_<NAME> <decimal literal>``
+#: (the format its header comment fixes), then an optional comment.
+_DEFINE = re.compile(r"^\s*#\s*define\s+EPAC_DEFAULT_(\w+)\s+(.*?)\s*(?:/[*/].*)?$")
+_DECIMAL = re.compile(r"^[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$")
+
+
+def find_defaults(path: str | os.PathLike | None = None) -> pathlib.Path:
+    """epac_defaults.h: ``path`` if given, then $EPAC_DEFAULTS, then the
+    repository's firmware/include/epac/epac_defaults.h (BadInput if none)."""
+    return find_repo_file(DEFAULTS_RELATIVE, DEFAULTS_ENV, path, "defaults header")
+
+
+def read_defaults(path: str | os.PathLike) -> dict[str, float]:
+    """Every ``EPAC_DEFAULT_<NAME>`` of the header, as lower-case name ->
+    value (SI units). BadInput names the file and line of a value that is
+    not a plain decimal literal or not finite, and a name defined twice."""
+    path = pathlib.Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise BadInput(f"{path}: cannot read the defaults header ({exc})") from None
+    out: dict[str, float] = {}
+    for lineno, line in enumerate(lines, 1):
+        m = _DEFINE.match(line)
+        if m is None:
+            continue
+        name, literal = m.group(1).lower(), m.group(2)
+        if not _DECIMAL.match(literal) or not math.isfinite(float(literal)):
+            raise BadInput(f"{path}:{lineno}: EPAC_DEFAULT_{m.group(1)} must be a plain "
+                           f"decimal literal (no suffix, no expression), got {literal!r}")
+        if name in out:
+            raise BadInput(f"{path}:{lineno}: EPAC_DEFAULT_{m.group(1)} defined twice")
+        out[name] = float(literal)
+    return out
+
+
+@functools.lru_cache(maxsize=None)
+def firmware_defaults() -> dict[str, float]:
+    """The defaults header's values (read once), checked to hold every
+    parameter of PARAM_SPECS."""
+    path = find_defaults()
+    values = read_defaults(path)
+    missing = [s.name for s in PARAM_SPECS if s.name not in values]
+    if missing:
+        raise BadInput(f"{path}: no EPAC_DEFAULT_ line for "
+                       + ", ".join(n.upper() for n in missing))
+    return values
+
 
 @dataclasses.dataclass(frozen=True)
 class ParamSpec:
-    """How one parameter is named, measured and bounded."""
+    """How one parameter is named, measured and bounded (its default comes
+    from the firmware's defaults header)."""
 
     name: str          # key used by --set / param-write
-    default: float     # paper value
     unit: str          # SI unit, for --help and reports
     symbol: str        # the paper's symbol
     text: str          # one-line meaning
     rule: str          # validity rule: "pos", "nonneg", "any", "unit_open"
     is_gain: bool      # True for compensator gains (L, k, k_o, gamma)
 
+    @property
+    def default(self) -> float:
+        """The paper's value, from epac_defaults.h."""
+        return firmware_defaults()[self.name]
+
 
 PARAM_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec("m", 10.0, "kg", "m", "moving mass", "pos", False),
-    ParamSpec("sigma0", 100.0, "N/m", "sigma0",
-              "bristle (elastic) stiffness", "pos", False),
-    ParamSpec("sigma1", 10.0, "N*s/m", "sigma1", "bristle damping",
-              "nonneg", False),
-    ParamSpec("sigma2", 0.4, "N*s/m", "sigma2", "viscous coefficient",
-              "nonneg", False),
-    ParamSpec("fc", 50.0, "N", "f_m", "Coulomb friction level", "pos", False),
-    ParamSpec("fs", 200.0, "N", "f_M", "static (break-away) friction level",
-              "pos", False),
-    ParamSpec("vs", 1e-3, "m/s", "v_s", "Stribeck velocity, eq. (23)", "pos",
-              False),
-    ParamSpec("kba", 0.7169, "1", "k_ba",
+    ParamSpec("m", "kg", "m", "moving mass", "pos", False),
+    ParamSpec("sigma0", "N/m", "sigma0", "bristle (elastic) stiffness", "pos", False),
+    ParamSpec("sigma1", "N*s/m", "sigma1", "bristle damping", "nonneg", False),
+    ParamSpec("sigma2", "N*s/m", "sigma2", "viscous coefficient", "nonneg", False),
+    ParamSpec("fc", "N", "f_m", "Coulomb friction level", "pos", False),
+    ParamSpec("fs", "N", "f_M", "static (break-away) friction level", "pos", False),
+    ParamSpec("vs", "m/s", "v_s", "Stribeck velocity, eq. (23)", "pos", False),
+    ParamSpec("kba", "1", "k_ba",
               "break-away ratio z_ba = k_ba*z_ss, eq. (24); 0 <= k_ba < 1",
               "unit_open", False),
-    ParamSpec("l1", 13.96, "1/s", "l1",
+    ParamSpec("l1", "1/s", "l1",
               "observer gain on the velocity row (adds l1*e_o to dv-hat/dt)",
               "any", True),
-    ParamSpec("l2", 0.6667, "1", "l2",
+    ParamSpec("l2", "1", "l2",
               "observer gain on the bristle row (adds l2*e_o to dz-hat/dt)",
               "any", True),
-    ParamSpec("k", 100.0, "1/s", "k", "velocity error gain", "pos", True),
-    ParamSpec("ko", 10.0, "1", "k_o", "observer nonlinear injection gain",
-              "pos", True),
-    ParamSpec("gamma", 0.1, "1", "gamma", "adaptation gain", "pos", True),
+    ParamSpec("k", "1/s", "k", "velocity error gain", "pos", True),
+    ParamSpec("ko", "1", "k_o", "observer nonlinear injection gain", "pos", True),
+    ParamSpec("gamma", "1", "gamma", "adaptation gain", "pos", True),
 )
 
 PARAM_NAMES: tuple[str, ...] = tuple(s.name for s in PARAM_SPECS)
@@ -61,26 +126,31 @@ GAIN_NAMES: tuple[str, ...] = tuple(s.name for s in PARAM_SPECS if s.is_gain)
 SPEC_BY_NAME = {s.name: s for s in PARAM_SPECS}
 
 
+def _default(name: str):
+    return dataclasses.field(default_factory=lambda: firmware_defaults()[name])
+
+
 @dataclasses.dataclass(frozen=True)
 class Params:
     """Plant/model parameters and compensator gains, SI units.
 
-    Field names match ``PARAM_NAMES``; defaults are the paper's.
+    Field names match ``PARAM_NAMES``; a field not given takes its default
+    from epac_defaults.h (the paper's values).
     """
 
-    m: float = 10.0
-    sigma0: float = 100.0
-    sigma1: float = 10.0
-    sigma2: float = 0.4
-    fc: float = 50.0
-    fs: float = 200.0
-    vs: float = 1e-3
-    kba: float = 0.7169
-    l1: float = 13.96
-    l2: float = 0.6667
-    k: float = 100.0
-    ko: float = 10.0
-    gamma: float = 0.1
+    m: float = _default("m")
+    sigma0: float = _default("sigma0")
+    sigma1: float = _default("sigma1")
+    sigma2: float = _default("sigma2")
+    fc: float = _default("fc")
+    fs: float = _default("fs")
+    vs: float = _default("vs")
+    kba: float = _default("kba")
+    l1: float = _default("l1")
+    l2: float = _default("l2")
+    k: float = _default("k")
+    ko: float = _default("ko")
+    gamma: float = _default("gamma")
 
     def replace(self, **changes: float) -> "Params":
         return dataclasses.replace(self, **changes)
@@ -89,7 +159,13 @@ class Params:
         return {n: float(getattr(self, n)) for n in PARAM_NAMES}
 
 
-PAPER = Params()
+def __getattr__(name: str):
+    """``PAPER``: Params() with every default, made on first use (so that a
+    missing header is an error of the command that needs it, not of the
+    import)."""
+    if name == "PAPER":
+        return Params()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def validate(p: Params) -> None:
