@@ -86,7 +86,7 @@ def test_missing_or_bad_header_is_a_clear_error(tmp_path):
                                   "($EPAC_DEFAULTS): defaults header not found")
     # the package outside any checkout, no variable: every place tried is named
     pkg = tmp_path / "pkg"
-    shutil.copytree(ROOT / "tools" / "epac_tools", pkg / "epac_tools",
+    shutil.copytree(Path(model.__file__).parent, pkg / "epac_tools",
                     ignore=shutil.ignore_patterns("__pycache__"))
     env = {k: v for k, v in os.environ.items() if k != "EPAC_DEFAULTS"}
     proc = subprocess.run([sys.executable, "-m", "epac_tools.gains"], capture_output=True,
