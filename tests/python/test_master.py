@@ -35,6 +35,9 @@ class FakeDrive(threading.Thread):
     """A drive on a virtual bus channel, as the protocol describes it.
 
     Records every frame it received (``received``) and sent (``sent``).
+    Its SetVelocity watchdog is 1 s by default, not the drive's 100 ms, so
+    that a master stalled by a loaded machine does not fail tests that are
+    not about the watchdog (the silent-stop test sets 0.1 s).
     With ``wait_for_peer`` it sends nothing until a second bus joins the
     channel; with ``quiet_after_disable`` it goes silent after the first
     heartbeat that follows a Disable, so its ``sent`` list is exactly what
@@ -42,7 +45,7 @@ class FakeDrive(threading.Thread):
     """
 
     def __init__(self, channel, node=1, *, state=0, fault=0,
-                 heartbeat_s=0.1, telemetry_hz=100.0, watchdog_s=0.1,
+                 heartbeat_s=0.1, telemetry_hz=100.0, watchdog_s=1.0,
                  v_error=0.0, skip_seq=(), telemetry_always=False,
                  refuse=None, wait_for_peer=True, quiet_after_disable=False):
         super().__init__(daemon=True)
@@ -381,7 +384,7 @@ def test_log_holds_every_frame_both_ways(channel, drive_factory, tmp_path,
 
 def test_stop_mode_silent_reports_the_watchdog(channel, drive_factory,
                                                tmp_path, capsys):
-    drive = drive_factory()
+    drive = drive_factory(watchdog_s=0.1)
     js = tmp_path / "s.json"
     code = run_master(channel, "run", "--duration", "0.3", "--stop-mode",
                       "silent", "--json", str(js))
