@@ -336,7 +336,7 @@ def cmd_run(args: argparse.Namespace, link: Link) -> int:
                     now = time.perf_counter()
                 late = now - due
                 if late > period:          # missed whole slots: skip them
-                    behind = int(late / period)
+                    behind = min(int(late / period), n_frames - k)   # slots of the run only
                     pacing.skipped_slots += behind
                     k += behind
                     if k >= n_frames:
