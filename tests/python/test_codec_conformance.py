@@ -212,3 +212,70 @@ def test_scaled_encode_rounding_matches_cantools(tmp_path):
         identical += int(g) == raw
     print(f"scaled encode: {identical}/{len(values)} identical to cantools, "
           "the rest one raw step off (float32 at |raw| > 2^20)")
+
+
+# ---------------------------------------------------------------------------
+# the DBC for the whole bus (epac-log dbc) and the numpy batch decoder
+
+EPAC_LOG = ROOT / ".venv" / "bin" / "epac-log"
+
+
+def test_bus_dbc_decodes_node_2_with_cantools(tmp_path):
+    bus = tmp_path / "bus.dbc"
+    proc = subprocess.run([str(EPAC_LOG), "dbc", "--nodes", "1,2", "-o", str(bus)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    db2 = cantools.database.load_file(str(bus))
+    per_node = [m for m in DB.messages if m.frame_id >> 5 == 1]
+    assert len(db2.messages) == 2 * len(per_node) + 1          # + CommandBroadcast
+    for node in (1, 2):
+        for m in per_node:
+            copy = db2.get_message_by_frame_id(node << 5 | (m.frame_id & 0x1F))
+            assert copy.name == f"{m.name}_N{node}"
+            assert [(s.name, s.start, s.length, s.is_signed, s.is_float, s.scale, s.offset,
+                     s.unit, s.choices) for s in copy.signals] == \
+                [(s.name, s.start, s.length, s.is_signed, s.is_float, s.scale, s.offset,
+                  s.unit, s.choices) for s in m.signals]
+            assert copy.cycle_time == m.cycle_time
+            payload = bytes(random.Random(node).randrange(256) for _ in range(m.length))
+            assert copy.decode(payload, decode_choices=False) == \
+                m.decode(payload, decode_choices=False)
+    # cantools' own command line on candump output of node 2 (and node 3,
+    # which is not in it)
+    hb = DB.get_message_by_name("Heartbeat").encode({
+        "State": 1, "FaultCode": 0, "FlagRxRejected": 0, "FlagTxOverflow": 0,
+        "FlagSaturated": 0, "FlagAdaptFrozen": 0, "FlagWatchdogOn": 1,
+        "FlagParamRefused": 0, "Counter": 5, "RxErrorCount": 0, "TxOverflowCount": 0})
+    tel = DB.get_message_by_name("TelemetryA").encode({"Seq": 7, "V": 1.0, "Vd": 0.1})
+    lines = "".join(f"  vcan0  {fid:03X}   [{len(d)}]  {' '.join(f'{b:02X}' for b in d)}\n"
+                    for fid, d in ((0x042, hb), (0x048, tel), (0x7E0, b"\x04"), (0x062, hb)))
+    out = subprocess.run([str(ROOT / ".venv" / "bin" / "python"), "-m", "cantools", "decode",
+                          str(bus)], input=lines, capture_output=True, text=True, check=True)
+    text = out.stdout
+    assert "Heartbeat_N2(" in text and "State: OperationEnabled" in text
+    assert "TelemetryA_N2(" in text and "V: 1.0 m/s" in text and "Seq: 7" in text
+    assert "CommandBroadcast(" in text and "Command: EmergencyStop" in text
+    assert "Unknown frame id 98 (0x62)" in text               # node 3: not in this DBC
+    every = subprocess.run([str(EPAC_LOG), "dbc", "--nodes", "all", "-o", "-"],
+                           capture_output=True, text=True, check=True).stdout
+    assert len(cantools.database.load_string(every, "dbc").messages) == 62 * len(per_node) + 1
+    for bad in ("0", "63", "2-1", "x", ""):
+        proc = subprocess.run([str(EPAC_LOG), "dbc", "--nodes", bad, "-o", "-"],
+                              capture_output=True, text=True)
+        assert proc.returncode == 2 and "--nodes" in proc.stderr, bad
+
+
+def test_batch_decoder_equals_cantools_on_random_payloads():
+    import numpy as np
+    from epac_tools.protocol import decode_arrays
+    rng = np.random.default_rng(5)
+    for m in DB.messages:
+        data = rng.integers(0, 256, size=(N_RANDOM, 8), dtype=np.uint8)
+        data[:20] = 0
+        data[20:40] = 255
+        got = decode_arrays(m, data)
+        for i in range(N_RANDOM):
+            ref = m.decode(bytes(data[i, :m.length]), decode_choices=False)
+            for name, value in ref.items():
+                g = got[name][i]
+                assert g == value or (value != value and g != g), (m.name, name, i, g, value)

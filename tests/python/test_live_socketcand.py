@@ -6,7 +6,9 @@ and see the watchdog trip; the bus.log holds every frame exactly once."""
 import json
 import math
 import signal
+import socket
 import subprocess
+import threading
 import time
 from pathlib import Path
 
@@ -16,6 +18,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 SIL = ROOT / "build" / "bin" / "epac-sil"
+EPAC_MASTER = ROOT / ".venv" / "bin" / "epac-master"
 DBC = cantools.database.load_file(str(ROOT / "firmware" / "protocol" / "epac.dbc"))
 NODE = 3
 
@@ -138,3 +141,121 @@ def test_enable_stream_and_watchdog_over_socketcand(live):
     assert summary["bus"]["watchdog_trips"] == 1
     assert summary["bus"]["final_state"] == "Fault"
     assert summary["bus"]["drive_rx_rejected"] == 0
+
+
+class Flooder(threading.Thread):
+    """A raw TCP socketcand client that sends frames of an id no drive uses
+    as fast as TCP allows, and reads (and drops) what it is sent."""
+
+    def __init__(self, port):
+        super().__init__(daemon=True)
+        self.sock = socket.create_connection(("127.0.0.1", port), timeout=5)
+        self.sent = 0
+        self.halt = threading.Event()
+
+    def _expect(self, token):
+        data = b""
+        while token not in data:
+            chunk = self.sock.recv(256)
+            if not chunk:
+                raise ConnectionError("socketcand closed the connection")
+            data += chunk
+
+    def run(self):
+        self._expect(b"< hi >")
+        self.sock.sendall(b"< open can0 >")
+        self._expect(b"< ok >")
+        self.sock.sendall(b"< rawmode >")
+        self._expect(b"< ok >")
+        self.sock.setblocking(False)
+        line = b"< send 7ff 8 de ad be ef 01 02 03 04 >" * 64
+        while not self.halt.is_set():
+            try:
+                self.sent += self.sock.send(line) // 38
+            except BlockingIOError:
+                pass
+            try:
+                while self.sock.recv(65536):
+                    pass
+            except BlockingIOError:
+                pass
+            except OSError:
+                return
+
+    def stop(self):
+        self.halt.set()
+        self.join(5)
+        self.sock.close()
+
+
+def test_master_exits_in_bounded_time_on_a_flooded_socketcand(live, tmp_path):
+    # issue 11 defect 3: with two clients flooding socketcand, 'run
+    # --duration 3' was still running at 50 s. Its bound: the wait for the
+    # heartbeat (--timeout), Enable's confirmation (--timeout), the stream
+    # (--duration), Disable's confirmation (--timeout), the Notifier's stop
+    # (1 s) and the drain at shutdown (0.5 s).
+    proc, port, out = live
+    floods = [Flooder(port), Flooder(port)]
+    for f in floods:
+        f.start()
+    js = tmp_path / "run.json"
+    duration, timeout = 2.0, 1.0
+    bound = timeout + timeout + duration + timeout + 1.0 + 0.5
+    try:
+        time.sleep(0.5)
+        t0 = time.monotonic()
+        run = subprocess.run(
+            [str(EPAC_MASTER), "-i", "socketcand", "-c", "can0", "--bus-kwargs",
+             "host=127.0.0.1", f"port={port}", "run", "--node", str(NODE),
+             "--duration", str(duration), "--timeout", str(timeout), "--json", str(js)],
+            capture_output=True, text=True, timeout=120)
+        took = time.monotonic() - t0
+    finally:
+        for f in floods:
+            f.stop()
+    print(f"flooders sent {sum(f.sent for f in floods)} frames; master exit "
+          f"{run.returncode} after {took:.1f} s (bound {bound:.1f} s + slack)\n"
+          f"{run.stdout}{run.stderr}")
+    # the bound, with slack for a loaded machine (the 2026 failure was 50 s+)
+    assert took < bound + 30.0
+    assert run.returncode in (0, 4, 5), run.stderr     # done, silent or faulted drive
+    if run.returncode != 0:
+        assert "epac-master: error: node 3" in run.stderr
+    if not js.exists():
+        # the heartbeat drowned in the flood before the run began (the socketcand
+        # server does not limit the bus to 1 Mbit/s yet): a silent node, and
+        # what the bounded shutdown left unread, on stderr
+        assert run.returncode == 4 and "node 3 is silent" in run.stderr
+        assert "busier than this master could read: frames were still arriving" \
+            in run.stderr
+        return
+    doc = json.loads(js.read_text())
+    assert doc["shutdown"]["drain_s"] == 0.5
+    assert doc["frames_received"].get("other ids", 0) > 0       # the flood reached it
+    if doc["shutdown"]["unread"] is not None:
+        assert "WARNING: the bus was busier than this master could read" in run.stdout
+        assert "still arriving after 0.5 s" in doc["shutdown"]["unread"]
+
+
+def test_master_opens_socketcand_with_tcp_tune(live, monkeypatch):
+    # without tcp_tune python-can's socketcand client loses its last frames
+    # on close (can.player's final Disable never arrived)
+    import can.interfaces.socketcand.socketcand as scd
+    from epac_tools import master
+    seen = {}
+    real = scd.SocketCanDaemonBus.__init__
+
+    def spy(self, *args, **kwargs):
+        seen.update(kwargs)
+        real(self, *args, **kwargs)
+    monkeypatch.setattr(scd.SocketCanDaemonBus, "__init__", spy)
+    proc, port, out = live
+    code = master.run(["-i", "socketcand", "-c", "can0", "--bus-kwargs", "host=127.0.0.1",
+                       f"port={port}", "version", "--node", str(NODE), "--timeout", "2"])
+    assert code == 0
+    assert seen.get("tcp_tune") is True
+    seen.clear()
+    code = master.run(["-i", "socketcand", "-c", "can0", "--bus-kwargs", "host=127.0.0.1",
+                       f"port={port}", "tcp_tune=False", "version", "--node", str(NODE),
+                       "--timeout", "2"])
+    assert code == 0 and seen.get("tcp_tune") is False

@@ -12,12 +12,15 @@ from pathlib import Path
 
 import can
 import cantools
+import numpy as np
 import pytest
 from can.io.canutils import CanutilsLogWriter
 
 from epac_tools import log as epac_log
+from epac_tools import logio
 from epac_tools.logio import Warnings, convert, read_frames
-from epac_tools.logstats import count_stuff_bits, crc15_bytes, frame_bits, stuffable_bits
+from epac_tools.logstats import (Window, count_stuff_bits, crc15_bytes, frame_bits,
+                                 stuffable_bits)
 from epac_tools.protocol import Decoder, load_dbc
 from epac_tools.seq import samples_between
 
@@ -100,6 +103,11 @@ def make_log(path, db, n=600, node=1, drop=(), drop_messages=("A", "B", "C"),
     return path
 
 
+#: Every sample counts, whatever the drive's state (the report's default
+#: counts OperationEnabled stretches only, see the state tests below).
+ANY_STATE = Window(states=None)
+
+
 def report(path, db, **kw):
     return epac_log.report_log(path, db, warn=Warnings(stream=None), progress=False, **kw)
 
@@ -109,7 +117,7 @@ def report(path, db, **kw):
 
 def test_report_tracking_alpha_force_states_faults(tmp_path, db):
     log = make_log(tmp_path / "run.log", db)
-    r = report(log, db)
+    r = report(log, db, window=ANY_STATE)
     assert r["node"] == 1 and r["nodes_seen"] == [1]
     tr = r["tracking"]
     assert tr["samples"] == 600
@@ -144,7 +152,7 @@ def test_nonfinite_telemetry_is_counted_warned_and_left_out(tmp_path, db, capsys
            320: {"ZHat": nan}}
     log = make_log(tmp_path / "nan.log", db, bad=bad)
     warn = Warnings(stream=None)
-    r = epac_log.report_log(log, db, warn=warn, progress=False)
+    r = epac_log.report_log(log, db, window=ANY_STATE, warn=warn, progress=False)
     tr = r["tracking"]
     assert tr["samples"] == 598
     assert tr["rms_error_m_per_s"] == pytest.approx(TRACK_ERR, abs=ERR_TOL)
@@ -188,7 +196,7 @@ def test_report_window_and_cli_json(tmp_path, db, capsys):
     log = make_log(tmp_path / "run.log", db, n=300)
     out = tmp_path / "r.json"
     assert epac_log.main(["report", str(log), "--json", str(out), "--t-start", "1",
-                          "-q"]) == 0
+                          "--state", "any", "-q"]) == 0
     text = capsys.readouterr().out
     assert "RMS |e|" in text and "bus: load" in text
     r = json.loads(out.read_text())
@@ -209,7 +217,7 @@ def test_negative_times_with_exponents(tmp_path, db):
     log = make_log(tmp_path / "run.log", db, n=100)
     out = tmp_path / "r.json"
     assert epac_log.main(["report", str(log), "--t-start", "-1e-3", "--json", str(out),
-                          "-q"]) == 0
+                          "--state", "any", "-q"]) == 0
     r = json.loads(out.read_text())
     assert r["tracking"]["samples"] == 100 and r["tracking"]["t_start_s"] == -1e-3
 
@@ -233,7 +241,11 @@ def test_heartbeat_gap_found(tmp_path, db):
 
 def test_seq_gaps_exact_count_and_position(tmp_path, db):
     # single sample 50, five samples 120..124 (only TelemetryA), and 300
-    # consecutive samples 700..999: more than one Seq wrap, found by time.
+    # consecutive samples 700..999: more than one Seq wrap. Loss is what the
+    # counters say (issue 11): 300 = 256 + 44, so 44 lost, and the step,
+    # 3.01 s for 45 counter steps, is reported as one the counters cannot
+    # tell (no heartbeats in this log to tell it either), with the 300 the
+    # timestamps suggest.
     drop_all = {50} | set(range(700, 1000))
     log = tmp_path / "gaps.log"
     a_only = set(range(120, 125))
@@ -245,15 +257,21 @@ def test_seq_gaps_exact_count_and_position(tmp_path, db):
     r = report(log, db)
     tm = r["telemetry"]
     per = tm["per_message"]
-    assert per["TelemetryA"]["seq_gaps"] == 3 and per["TelemetryA"]["frames_lost"] == 1 + 5 + 300
-    assert per["TelemetryB"]["seq_gaps"] == 2 and per["TelemetryB"]["frames_lost"] == 1 + 300
-    assert per["TelemetryC"]["frames_lost"] == 301
-    assert tm["seq_gaps"] == 7 and tm["frames_lost"] == 306 + 301 + 301
+    assert per["TelemetryA"]["seq_gaps"] == 3 and per["TelemetryA"]["frames_lost"] == 1 + 5 + 44
+    assert per["TelemetryB"]["seq_gaps"] == 2 and per["TelemetryB"]["frames_lost"] == 1 + 44
+    assert per["TelemetryC"]["frames_lost"] == 45
+    assert tm["seq_gaps"] == 7 and tm["frames_lost"] == 50 + 45 + 45
     a_gaps = [(g["after_seq"], g["seq"], g["lost"], round(g["t_s"], 4))
               for g in tm["gaps"] if g["message"] == "TelemetryA"]
     assert a_gaps == [(49, 51, 1, 0.51), (119, 125, 5, 1.25),
-                      (699 % 256, 1000 % 256, 300, 10.0)]
+                      (699 % 256, 1000 % 256, 44, 10.0)]
     assert tm["duplicates"] == 0
+    un = tm["unresolved"]
+    assert un["count"] == 3 and un["resolved_by_heartbeat"] == 0
+    assert [(p["message"], p["lost"], p["lost_if_the_time_is_right"], round(p["t_s"], 4))
+            for p in un["positions"]] == [(m, 44, 300, round(10.0 + 1e-4 * i, 4))
+                                          for i, m in enumerate(("TelemetryA", "TelemetryB",
+                                                                 "TelemetryC"))]
 
 
 def test_samples_between_wrap():
@@ -367,9 +385,9 @@ def test_node_mapping(tmp_path, db):
     m, node = dec.lookup(3 << 5 | 8, False)
     assert (m.name, node) == ("TelemetryA", 3)
     assert dec.lookup(0x7E0, False)[0].name == "CommandBroadcast"
-    r = report(log, db)
+    r = report(log, db, window=ANY_STATE)
     assert r["node"] == 3 and r["tracking"]["samples"] == 50
-    assert report(log, db, node=1)["tracking"]["samples"] == 0
+    assert report(log, db, node=1, window=ANY_STATE)["tracking"]["samples"] == 0
 
 
 # --------------------------------------------------------------------------
@@ -517,7 +535,12 @@ def _write_big_log(path, n_samples):
                 f.write(f"({t + 1e-4 * i:.6f}) can0 {cmd}#{seq:02X}0000803F00E803 R\n")
 
 
-def test_memory_flat_on_large_log(tmp_path, db):
+def test_memory_flat_on_large_log(tmp_path, db, monkeypatch):
+    # report reads numpy batches of logio.BATCH_FRAMES frames (16384: a few
+    # MiB of arrays); with batches of 500 both logs span several batches, so
+    # the same bounds as for the frame-at-a-time reader show that memory
+    # does not grow with the log.
+    monkeypatch.setattr(logio, "BATCH_FRAMES", 500)
     small, large = tmp_path / "small.log", tmp_path / "large.log"
     _write_big_log(small, 500)       # 1 500 frames
     _write_big_log(large, 5000)      # 15 000 frames (tracemalloc slows Python ~5x)
@@ -554,6 +577,37 @@ def test_plot_log(tmp_path, db, capsys):
     log = make_log(tmp_path / "run.log", db, n=300)
     assert epac_log.main(["plot", str(log), "-o", str(tmp_path / "fig"), "-q"]) == 0
     _check_pngs([Path(x) for x in capsys.readouterr().out.split()])
+
+
+def test_plot_window_states_and_settled_error(tmp_path, db, capsys):
+    from epac_tools.logplot import _state_spans, series_from_log, settled_mask
+    log = make_log(tmp_path / "run.log", db, n=600)
+    s = series_from_log(log, db, warn=Warnings(stream=None), progress=False)
+    # the states shade the figures: disabled, enabled from 1.0005 s, fault from 4.0005 s
+    assert [st for _, st in s["states"]] == [0, 1, 3]
+    assert [t for t, _ in s["states"]] == pytest.approx([5e-4, 1.0005, 4.0005], abs=TIME_TOL)
+    assert _state_spans(s["states"], s["t_last"], 2.0, 5.0) == [
+        (2.0, pytest.approx(4.0005, abs=TIME_TOL), 1), (pytest.approx(4.0005, abs=TIME_TOL),
+                                                          5.0, 3)]
+    assert epac_log.main(["plot", str(log), "-o", str(tmp_path / "w"), "--t-start", "1",
+                          "--t-end", "3", "-q"]) == 0
+    _check_pngs([Path(x) for x in capsys.readouterr().out.split()])
+    assert epac_log.main(["plot", str(log), "-o", str(tmp_path / "w"), "--t-start", "3",
+                          "--t-end", "2", "-q"]) == 2
+    assert "--t-end (2 s) must be after --t-start (3 s)" in capsys.readouterr().err
+    assert epac_log.main(["plot", str(log), "-o", str(tmp_path / "w"), "--t-start", "50",
+                          "-q"]) == 2
+    assert "no telemetry between 50 s and inf s" in capsys.readouterr().err
+    # the settled error: 0.2 s after the start, an Enable and each step left out
+    t = np.arange(0, 4, 0.01)
+    vd = np.where((t // 1) % 2 == 0, 10.0, -10.0)
+    m = settled_mask(t, vd, 0.2, 2.0, starts=[2.5])
+    left_out = t[~m]
+    for edge in (0.0, 1.0, 2.0, 2.5, 3.0):
+        near = (t >= edge - 1e-9) & (t < edge + 0.2 - 1e-9)
+        assert np.all(~m[near]), edge
+    assert len(left_out) == 5 * 20
+    assert np.all(settled_mask(t, vd, 0.0, 2.0))
 
 
 @pytest.fixture(scope="module")

@@ -280,11 +280,16 @@ def test_seq_tracker_counts_gaps_across_the_wrap():
     assert (t.gap_count, t.missing, t.duplicates) == (2, 3, 1)
     assert [(g.before, g.after, g.missing, g.index) for g in t.gaps] == \
         [(251, 253, 1, 2), (0, 3, 2, 6)]
-    # With a period, a gap of more than 256 samples is resolved by time.
+    # Loss is what the counter says (issue 11): a step of 2 skipped one value
+    # however long it took; a step long enough for a whole wrap more is
+    # flagged as unresolved, with what the time suggests (258 steps).
     t = SeqTracker(period_s=0.01)
     t.update(10, 0.0)
-    t.update(12, 2.58)                      # 258 steps later
-    assert t.missing == 257
+    t.update(12, 2.58)                      # 258 steps later, or 2
+    assert (t.missing, t.gap_count, t.unresolved_count) == (1, 1, 1)
+    u = t.unresolved[0]
+    assert (u.before, u.after, u.missing, u.missing_by_time) == (10, 12, 1, 257)
+    assert u.interval_s == pytest.approx(2.58)
 
 
 # ---------------------------------------------------------------------------
@@ -454,6 +459,44 @@ def test_negative_values_with_exponents(channel, drive_factory, capsys):
     assert abs(drive.params[PID["l2"]] + 0.4) < 1e-7
     assert run_master(channel, "param", "write", "l2", "-inf") == 2
     assert "must be finite, got '-inf'" in capsys.readouterr().err
+
+
+def test_shutdown_is_bounded_on_a_bus_busier_than_the_master(channel):
+    # issue 11 defect 3: the master read until the queue was empty, which a
+    # flooded bus never is. Here a thread sends faster than the link reads
+    # (a handler that takes 1 ms a frame): shutdown must end within its
+    # bound and say what was left.
+    from epac_tools.link import Link
+    flood = can.Bus(interface="virtual", channel=channel)
+    stop = threading.Event()
+
+    def sender():                 # floods for 8 s at most (a master that reads
+        msg = PROTO.encode("TelemetryA", 2, {"Seq": 1, "V": 0.0, "Vd": 0.0})
+        end = time.monotonic() + 8.0  # until the queue is empty returns then)
+        while not stop.is_set() and time.monotonic() < end:
+            for _ in range(20):
+                flood.send(msg)
+            time.sleep(0.0005)
+    link = Link(can.Bus(interface="virtual", channel=channel), PROTO, f"virtual/{channel}")
+    link.handlers.append(lambda d: time.sleep(0.001))
+    link.drain_s = 0.3
+    thread = threading.Thread(target=sender, daemon=True)
+    thread.start()
+    try:
+        link.start()
+        time.sleep(0.3)
+        t0 = time.monotonic()
+        link.close()
+        took = time.monotonic() - t0
+    finally:
+        stop.set()
+        thread.join(2.0)
+        flood.shutdown()
+    # bound: the Notifier's stop (1 s) + the drain (0.3 s), generous slack
+    assert took < 1.0 + 0.3 + 3.0, took
+    assert link.unread is not None and link.drained > 0
+    assert "frames were still arriving after 0.3 s of reading at shutdown" in link.unread
+    assert "not counted and not in the log" in link.unread
 
 
 def test_bad_bus_exits_3(capsys):

@@ -10,9 +10,11 @@ Commands (one console script each, ``[project.scripts]`` in pyproject.toml):
   scenario, state commands, parameters, version, monitor); built from
   ``link`` (bus, log, reception), ``runstats`` (the run summary) and
   ``commands`` (one function per sub-command).
-* ``epac_tools.log``    -> ``epac-log``: decode, report, plot, compare and
-  convert CAN logs; built from ``logio`` (streaming readers and writers),
-  ``logstats`` (report figures, bus load) and ``logplot`` (figures).
+* ``epac_tools.log``    -> ``epac-log``: decode, report, plot, compare,
+  convert CAN logs and write a DBC for the whole bus; built from ``logio``
+  (streaming readers and writers, frames or numpy batches), ``logreport``
+  (the report of a log), ``logstats`` (bus load, statistics, SIL traces),
+  ``logplot`` (figures) and ``busdbc`` (the bus DBC).
 
 Shared pieces that every tool uses rather than redefines:
 

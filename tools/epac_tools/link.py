@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import argparse
 import collections
+import struct
+import sys
 import threading
 import time
 from typing import Any, Callable
@@ -24,6 +26,40 @@ from .protocol import (BROADCAST_NODE, TELEMETRY_NAMES, Decoded, Protocol,
                        ProtocolError)
 
 PROG = "epac-master"
+
+#: At shutdown, frames still queued are read (and logged) for this long at
+#: most [s]; a bus that delivers more than that is left unread (and said so).
+DRAIN_S = 0.5
+#: About how many bytes a frame takes on python-can's socketcand TCP stream
+#: (< frame 028 1700000000.123456 0102030405060708 >).
+SOCKETCAND_FRAME_BYTES = 50
+
+
+def unread_text(bus: can.BusABC, drained: int, drain_s: float) -> str:
+    """What a bounded shutdown left unread, as far as the interface tells:
+    python-can's socketcand client keeps parsed frames in a queue and the
+    rest in its TCP socket (both counted here when python-can has them);
+    other interfaces only say that frames were still coming."""
+    text = (f"frames were still arriving after {drain_s:g} s of reading at shutdown "
+            f"({drained} read then)")
+    parts = []
+    queue = getattr(bus, "_SocketCanDaemonBus__message_buffer", None)
+    if queue is not None:
+        parts.append(f"{len(queue)} frames queued in python-can")
+    sock = getattr(bus, "_SocketCanDaemonBus__socket", None)
+    if sock is not None:
+        try:
+            import fcntl
+            import termios
+            nbytes = struct.unpack("i", fcntl.ioctl(sock.fileno(), termios.FIONREAD,
+                                                    b"\0\0\0\0"))[0]
+            parts.append(f"{nbytes} bytes in the TCP socket (about "
+                         f"{nbytes // SOCKETCAND_FRAME_BYTES} frames)")
+        except (OSError, ValueError, ImportError):
+            pass
+    if parts:
+        text += "; left unread: " + ", ".join(parts)
+    return text + "; they are not counted and not in the log"
 
 
 # ---------------------------------------------------------------------------
@@ -75,6 +111,9 @@ class Link:
             except (OSError, ValueError) as exc:
                 raise BadInput(f"cannot write log {log_path}: {exc}") from None
         self.count_node: int | None = None   # None: count every node by name
+        self.drain_s = DRAIN_S                # shutdown reads the queue this long at most
+        self.drained = 0                      # frames read at shutdown
+        self.unread: str | None = None        # what shutdown left unread
         self._stopped = False
         self._receiver = _Receiver(self)
         self.notifier: can.Notifier | None = None
@@ -186,14 +225,20 @@ class Link:
                 self._cond.wait(remaining)
 
     def stop_reception(self) -> None:
-        """Stop the Notifier, then take (log, count, decode) every frame
-        still queued in the bus, so nothing received is lost."""
+        """Stop the Notifier, then take (log, count, decode) the frames still
+        queued in the bus for at most ``drain_s`` seconds: on a bus busier
+        than this process can read, shutdown ends in bounded time, and
+        ``unread`` says what was left (None when the queue ran dry)."""
         if self._stopped:
             return
         self._stopped = True
         if self.notifier is not None:
             self.notifier.stop(timeout=1.0)
+        deadline = time.monotonic() + self.drain_s
         while True:
+            if time.monotonic() >= deadline:
+                self.unread = unread_text(self.bus, self.drained, self.drain_s)
+                break
             try:
                 msg = self.bus.recv(0)
             except can.CanError:
@@ -201,11 +246,17 @@ class Link:
             if msg is None:
                 break
             self._received(msg)
+            self.drained += 1
 
     def close(self) -> None:
-        """Stop reception, close log and bus."""
+        """Stop reception, close log and bus. What a bounded shutdown left
+        unread is said on stderr (once: run reports it in its summary)."""
         try:
+            reported = self._stopped
             self.stop_reception()
+            if self.unread and not reported:
+                print(f"{PROG}: warning: the bus was busier than this master could "
+                      f"read: {self.unread}", file=sys.stderr)
         finally:
             if self.writer is not None:
                 with self._log_lock:
@@ -227,8 +278,12 @@ def open_link(args: argparse.Namespace) -> Link:
                        "--channel) or set one in a python-can config file "
                        "or $CAN_INTERFACE")
     where = f"{cfg.get('interface')}/{cfg.get('channel')}"
+    # python-can's socketcand client loses its last frames on close unless
+    # tcp_tune (TCP_NODELAY, quick ACKs) is on; --bus-kwargs tcp_tune=False
+    # still turns it off.
+    extra = {"tcp_tune": True} if cfg.get("interface") == "socketcand" else {}
     try:
-        bus = can.cli.create_bus_from_namespace(args)
+        bus = can.cli.create_bus_from_namespace(args, **extra)
     except argparse.ArgumentError as exc:
         cause = exc.__cause__ or exc
         raise ToolError(EXIT_BUS, f"cannot open the bus {where}: "

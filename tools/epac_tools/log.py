@@ -18,9 +18,10 @@ from typing import Optional, Sequence
 
 from . import __version__
 from .cli import EXIT_OK, ArgumentParser, BadInput, finite_float, run_main
-from .logio import ALL_SUFFIXES, Warnings, convert, read_frames
+from .logio import ALL_SUFFIXES, Warnings, convert, read_batches, read_frames
 from .protocol import Decoder, format_id, load_dbc
-from .logstats import (STUFFING_MODES, LogReport, Window, compare_figures,
+from .logreport import LogReport
+from .logstats import (STUFFING_MODES, Window, compare_figures,
                        read_trace, sil_dir_figures, trace_figures)
 
 DESCRIPTION = """\
@@ -44,6 +45,7 @@ commands:
   plot     PNG figures (cf. the paper's Figs. 4-7)
   compare  the report figures of two runs side by side
   convert  between .log, .asc and .blf
+  dbc      a DBC for the whole bus (the protocol for every chosen node)
 
 exit status: 0 done, 2 bad input (missing file, unknown format, bad option).
 Run 'epac-log COMMAND --help' for each command's formats.
@@ -67,18 +69,32 @@ JSON).
 REPORT_EPILOG = """\
 figures (the JSON keys, SI units; times in s after the time origin):
   tracking.rms_error_m_per_s, .max_error_m_per_s, .samples
-      e = V - Vd of TelemetryA, over t >= --t-start, leaving out
-      --edge-window s after each step of Vd larger than --edge-jump m/s
+      e = V - Vd of TelemetryA, over --t-start <= t <= --t-end, leaving out
+      --edge-window s after each step of Vd larger than --edge-jump m/s, and
+      only while the drive's heartbeat shows a state of --state (default
+      OperationEnabled; a sample takes the State of the last heartbeat before
+      it, and before the first heartbeat it does not count);
+      .samples_in_other_states (left out by --state), .stretches[] (start_t_s,
+      end_t_s, name, samples, rms/max error) per stretch of a chosen state
   alpha_hat.min/.max/.final (TelemetryB AlphaHat), force.min/.max/.max_abs_n
       (TelemetryB U, N), observer.zhat_min_m/.zhat_max_m/.eo_rms_m_per_s
+      (over every sample, whatever the state)
   nonfinite {"Message.Signal": count}: NaN or infinite values, each warned
       about (FILE:LINE) and left out of the figures above
   telemetry.seq_gaps, .frames_lost, .duplicates, .gaps[] (message, t_s,
-      after_seq, seq, lost) and .per_message; Seq counts modulo 256, a gap's
-      size is resolved with the timestamps so whole wraps are not missed
+      after_seq, seq, lost) and .per_message: loss is what the Seq counters
+      say, modulo 256, and nothing else (time never adds loss);
+      .pauses (count, longest_s, positions[]: a frame later than its Seq step
+      accounts for by more than one period, with interval_s and pause_s);
+      .unresolved (count, positions[] with lost_if_the_time_is_right): steps
+      long enough for a whole wrap more, where the counters cannot tell; a
+      step the heartbeat Counter shows too short for a wrap counts as
+      .resolved_by_heartbeat instead
   heartbeat.count, .max_gap_s, .late (intervals > 1.5 x nominal),
       .late_positions[], .counter_gaps/.counter_lost (Counter modulo 256),
-      .flags (heartbeats with each flag set)
+      .flags (heartbeats with each flag set), .invalid (frames on the
+      heartbeat id whose State or FaultCode is not in the DBC's tables: not a
+      drive's heartbeat, left out)
   states[] (t_s, node, state, name) on each State change, faults[] (t_s,
       node, code, name, state, cleared_t_s) on each nonzero FaultCode
   messages[] per id: count, rate_hz, interval_mean/std/min/max_s,
@@ -91,16 +107,23 @@ figures (the JSON keys, SI units; times in s after the time origin):
       SOF..CRC, 'worst' adds floor((L - 1) / 4) for L stuffable bits;
       bus.peak_load_percent over 1 s windows; bus.error_frames
 Only one drive node is summarised: --node N, default the lowest node that
-sent telemetry or heartbeats (nodes_seen lists them all).
+sent heartbeats (or telemetry; nodes_seen lists them all).
 """
 
 PLOT_EPILOG = """\
 input: a log (.log, .log.gz, .asc, .asc.gz, .blf) or a SIL trace.csv (header
 t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat; SI units) or a SIL output folder.
 figures written to DIR: velocity.png (v and v_d, m/s; Figs. 4 and 6),
-alpha.png (alpha_hat, and the plant's alpha from a trace; Figs. 5 and 7),
-tracking_error.png (v - v_d, m/s), force.png (u, N), z.png (z_hat, and the
-plant's z from a trace, m). Time axis in s (after the first frame of a log).
+alpha.png (the estimate alpha_hat, and the plant's alpha from a trace only;
+Figs. 5 and 7), tracking_error.png (v - v_d, m/s: in full, and below on its
+own axis the settled error, --edge-window s after each step of v_d left
+out, so that a square wave's 0.02 m/s shows beside its 20 m/s edges),
+force.png (u, N), z.png (the estimate z_hat, and the plant's z from a trace
+only, m). Time axis in s (after the first frame of a log; from 0 for a SIL
+trace). The drive's heartbeat states shade every figure (from the log, or
+from the bus.log beside a SIL trace): OperationEnabled green,
+SwitchOnDisabled grey, QuickStopActive orange, Fault red; unknown before
+the first heartbeat. --t-start/--t-end crop to a window.
 """
 
 COMPARE_EPILOG = """\
@@ -110,6 +133,17 @@ t >= metrics.t_start_s). Prints every numeric figure both runs have (the
 report's keys, SI units) with A, B, B - A and B / A. --json PATH writes
 {"a": ..., "b": ..., "rows": [{key, a, b, diff, ratio}]}.
 --t-start/--edge-window/--edge-jump apply to logs and bare traces.
+"""
+
+DBC_EPILOG = """\
+The protocol DBC (firmware/protocol/epac.dbc) holds node 1's ids (1 << 5 |
+cmd) and the broadcast Command (0x7E0); node N uses N << 5 | cmd. The DBC
+written has each of node 1's messages once per chosen node, named
+<Message>_N<node> (Heartbeat_N2 is id 0x042), with the same signals, units,
+value tables, float types and cycle times, and CommandBroadcast once.
+Frames of nodes not chosen stay unknown to it. Example:
+  epac-log dbc --nodes 1,2 -o bus.dbc
+  candump vcan0 | python -m cantools decode bus.dbc
 """
 
 CONVERT_EPILOG = """\
@@ -132,6 +166,14 @@ def _common(p: argparse.ArgumentParser) -> None:
 def _window_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--t-start", type=finite_float, default=0.0, metavar="S",
                    help="tracking metrics from this time on [s] (default 0)")
+    p.add_argument("--t-end", type=finite_float, default=math.inf, metavar="S",
+                   help="tracking metrics up to this time [s] (default: the end)")
+    p.add_argument("--state", default="OperationEnabled", metavar="NAME[,NAME]|any",
+                   help="tracking metrics only while the drive's heartbeat shows one "
+                        "of these states (names of the DBC's State table: "
+                        "SwitchOnDisabled, OperationEnabled, QuickStopActive, Fault), "
+                        "or 'any' (every sample, also before the first heartbeat); "
+                        "logs only (default OperationEnabled)")
     p.add_argument("--edge-window", type=finite_float, default=0.0, metavar="S",
                    help="leave out this long after a step of Vd [s] (default 0: off)")
     p.add_argument("--edge-jump", type=finite_float, default=2.0, metavar="M/S",
@@ -173,8 +215,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--heartbeat-period", type=finite_float, metavar="S",
                    help="nominal heartbeat period [s] (default from the DBC, 0.1)")
     p.add_argument("--telemetry-period", type=finite_float, metavar="S",
-                   help="nominal telemetry period [s] (default from the DBC, 0.01); "
-                        "only a start value, refined from the log")
+                   help="the drive's telemetry period [s], if known, for pauses and "
+                        "wraps (default: the median interval measured in the log; "
+                        "loss is counted by the Seq counters either way)")
     _window_options(p)
     _common(p)
 
@@ -184,6 +227,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run", metavar="LOG|TRACE.csv", help="log, SIL trace.csv or SIL folder")
     p.add_argument("-o", "--out", metavar="DIR", required=True, help="folder for the PNGs")
     p.add_argument("--node", type=int, metavar="N", help="drive node (default: first seen)")
+    p.add_argument("--t-start", type=finite_float, metavar="S",
+                   help="plot from this time on [s] (default: the start)")
+    p.add_argument("--t-end", type=finite_float, metavar="S",
+                   help="plot up to this time [s] (default: the end)")
+    p.add_argument("--edge-window", type=finite_float, default=0.2, metavar="S",
+                   help="the settled error leaves this long out after each step of "
+                        "v_d [s] (default 0.2)")
+    p.add_argument("--edge-jump", type=finite_float, default=2.0, metavar="M/S",
+                   help="a v_d change between samples above this is a step [m/s] "
+                        "(default 2)")
+    p.add_argument("--time-origin", choices=("first", "zero"), default=None,
+                   help="log times from the first frame or from 0 (default: first for "
+                        "a log, zero for the bus.log of a SIL folder)")
     _common(p)
 
     p = sub.add_parser("compare", help="two runs side by side",
@@ -196,6 +252,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bitrate", type=finite_float, default=1_000_000.0, metavar="BIT/S",
                    help="bitrate for the bus load of logs [bit/s]")
     _window_options(p)
+    _common(p)
+
+    p = sub.add_parser("dbc", help="a DBC for the whole bus (every chosen node)",
+                       description="Write a DBC with the protocol's messages for each "
+                                   "chosen drive node, so that tools reading a DBC "
+                                   "literally (cantools decode, bus monitors) decode "
+                                   "every node.",
+                       epilog=DBC_EPILOG, formatter_class=fmt)
+    p.add_argument("--nodes", required=True, metavar="LIST",
+                   help="node ids: 1,2 or 1-4,7 or all (1..62)")
+    p.add_argument("-o", "--out", required=True, metavar="PATH",
+                   help="the DBC to write ('-': stdout)")
     _common(p)
 
     p = sub.add_parser("convert", help="between .log, .asc and .blf",
@@ -341,17 +409,38 @@ def report_log(path, db, window: Window = Window(), bitrate: float = 1e6,
                origin: str = "first", heartbeat_period_s=None, telemetry_period_s=None,
                warn=None, progress=None) -> dict:
     """The report (a dict, see REPORT_EPILOG) of one log, streaming."""
-    dec = Decoder(db)
     warn = warn if warn is not None else Warnings()
     rep = LogReport(db, window=window, bitrate=bitrate, stuffing=stuffing, node=node,
                     origin=origin, heartbeat_period_s=heartbeat_period_s,
                     telemetry_period_s=telemetry_period_s, warn=warn, source=str(path))
-    for msg, where in read_frames(path, warn=warn, progress=progress):
-        dbc_msg, nd, signals, _ = dec.decode(msg)
-        rep.add(msg, dbc_msg, nd, signals, where)
+    for batch in read_batches(path, warn=warn, progress=progress):
+        rep.add_batch(batch)
     out = rep.result(str(path))
     out["warnings"] = getattr(warn, "count", None)
     return out
+
+
+def window_from_args(args, db) -> Window:
+    """The tracking window of --t-start, --t-end, --edge-window, --edge-jump
+    and --state (names of the DBC's State table, or 'any')."""
+    if not args.t_end >= args.t_start:
+        raise BadInput(f"--t-end ({args.t_end:g} s) must not be before --t-start "
+                       f"({args.t_start:g} s)")
+    table = {str(v): int(k) for k, v in
+             (db.get_message_by_name("Heartbeat").get_signal_by_name("State").choices
+              or {}).items()}
+    text = args.state.strip()
+    if text.lower() == "any":
+        states = None
+    else:
+        states = []
+        for name in (x.strip() for x in text.split(",")):
+            if name not in table:
+                raise BadInput(f"--state: unknown state {name!r} (known: "
+                               + ", ".join(table) + ", or any)")
+            states.append(table[name])
+        states = tuple(states)
+    return Window(args.t_start, args.edge_window, args.edge_jump, args.t_end, states)
 
 
 def _g(x, spec=".6g", none="-") -> str:
@@ -368,11 +457,26 @@ def print_report(r: dict, out=None) -> None:
     tm, hb, bus = r["telemetry"], r["heartbeat"], r["bus"]
     print(f"{r['source']}: node {r['node']} (nodes seen {r['nodes_seen']}), "
           f"{r['frames']} frames, {r.get('warnings') or 0} warnings", file=out)
-    print("tracking (TelemetryA, e = V - Vd):", file=out)
+    where = f"t >= {tr['t_start_s']:g} s" + (
+        f", t <= {tr['t_end_s']:g} s" if tr.get("t_end_s") is not None else "")
+    states = tr.get("states")
+    print("tracking (TelemetryA, e = V - Vd, "
+          + ("every sample" if states is None else "while " + " or ".join(states))
+          + "):", file=out)
     print(f"  RMS |e|        {_g(tr['rms_error_m_per_s'])} m/s   "
-          f"({tr['samples']} samples, t >= {tr['t_start_s']:g} s)", file=out)
+          f"({tr['samples']} samples, {where}"
+          + (f"; {tr['samples_in_other_states']} in other states left out"
+             if tr.get("samples_in_other_states") else "") + ")", file=out)
     print(f"  max |e|        {_g(tr['max_error_m_per_s'])} m/s   at t = "
           f"{_g(tr['max_error_t_s'], '.4f')} s", file=out)
+    for k, st in enumerate(tr.get("stretches") or []):
+        if k == 10:
+            print(f"  ... {len(tr['stretches']) - 10} more stretches (see --json)", file=out)
+            break
+        end = "end of log" if st["end_t_s"] is None else f"{st['end_t_s']:.4f} s"
+        print(f"  {st['name']} {st['start_t_s']:.4f} s .. {end}: RMS "
+              f"{_g(st['rms_error_m_per_s'])} m/s, max {_g(st['max_error_m_per_s'])} m/s "
+              f"({st['samples']} samples)", file=out)
     print(f"  alpha_hat      min {_g(a['min'], '.4f')}  max {_g(a['max'], '.4f')}  "
           f"final {_g(a.get('final'), '.4f')}", file=out)
     print(f"  force u        min {_g(f['min'], '.2f')} N  max {_g(f['max'], '.2f')} N", file=out)
@@ -382,15 +486,41 @@ def print_report(r: dict, out=None) -> None:
         print("  non-finite samples left out of the metrics: "
               + ", ".join(f"{k} {n}" for k, n in r["nonfinite"].items()), file=out)
     print(f"telemetry: {tm['frames']} frames, {tm['seq_gaps']} Seq gaps, "
-          f"{tm['frames_lost']} frames lost, {tm['duplicates']} duplicates", file=out)
+          f"{tm['frames_lost']} frames lost (by the Seq counters), "
+          f"{tm['duplicates']} duplicates", file=out)
     for g in tm["gaps"][:10]:
         print(f"  gap {g['message']:<10} t = {g['t_s']:.4f} s  Seq {g['after_seq']} -> "
               f"{g['seq']}  ({g['lost']} lost)", file=out)
     if len(tm["gaps"]) > 10:
         print(f"  ... {len(tm['gaps']) - 10} more gaps (see --json)", file=out)
+    pa = tm["pauses"]
+    if pa["count"]:
+        print(f"  pauses: {pa['count']} (a frame later than its Seq step accounts for, "
+              f"by more than a period; not loss), longest {_g(pa['longest_s'], '.4f')} s",
+              file=out)
+        for p in pa["positions"][:10]:
+            print(f"  pause {p['message']:<10} t = {p['t_s']:.4f} s  Seq {p['after_seq']} -> "
+                  f"{p['seq']}  {p['interval_s']:.4f} s ({p['pause_s']:.4f} s more than "
+                  f"the Seq step)", file=out)
+    un = tm["unresolved"]
+    if un["count"]:
+        print(f"  WARNING: {un['count']} Seq steps took longer than a full wrap of 256 "
+              "samples: there the counters cannot tell whether whole wraps were lost "
+              "(the loss above counts none)", file=out)
+        for p in un["positions"][:10]:
+            print(f"  unresolved {p['message']:<10} t = {p['t_s']:.4f} s  Seq "
+                  f"{p['after_seq']} -> {p['seq']} after {p['interval_s']:.4f} s: "
+                  f"{p['lost']} lost, or {p['lost_if_the_time_is_right']} if the "
+                  "timestamps are right", file=out)
+    if un.get("resolved_by_heartbeat"):
+        print(f"  {un['resolved_by_heartbeat']} Seq steps longer than a wrap hold no wrap "
+              "by the heartbeat Counter (the drive's time was too short for one)", file=out)
     print(f"heartbeat: {hb['count']} frames, max gap {_g(hb['max_gap_s'], '.4f')} s, "
           f"{hb['late']} intervals > 1.5 x {hb['nominal_period_s']:g} s, "
           f"Counter: {hb['counter_lost']} lost", file=out)
+    if hb.get("invalid"):
+        print(f"  {hb['invalid']} frames on the heartbeat id with a State or FaultCode "
+              "outside the DBC's tables: not a drive's heartbeat, left out", file=out)
     for s in r["states"]:
         print(f"  t = {s['t_s']:10.4f} s  node {s['node']}  state {s['state']} {s['name']}",
               file=out)
@@ -448,7 +578,7 @@ def _is_trace(path: Path) -> bool:
 
 def run_figures(path: Path, db, args, warn, progress=None) -> dict:
     """Report figures of a log, a trace.csv or a SIL folder."""
-    window = Window(args.t_start, args.edge_window, args.edge_jump)
+    window = window_from_args(args, db)
     if path.is_dir():
         return sil_dir_figures(path)
     if _is_trace(path):
@@ -487,6 +617,21 @@ def _dispatch(args, warn, progress) -> int:
             print(f"epac-log: {n} frames {args.src} -> {args.dst}", file=sys.stderr)
         return EXIT_OK
     db = load_dbc(args.dbc)
+    if cmd == "dbc":
+        from .busdbc import bus_dbc_text, parse_nodes
+        nodes = parse_nodes(args.nodes)
+        text = bus_dbc_text(db, nodes)
+        if args.out == "-":
+            sys.stdout.write(text)
+        else:
+            try:
+                Path(args.out).write_text(text, encoding="ascii")
+            except OSError as exc:
+                raise BadInput(f"{args.out}: cannot write ({exc})") from None
+            if not args.quiet:
+                print(f"epac-log: {args.out}: DBC for nodes "
+                      f"{args.nodes} ({len(nodes)} nodes)", file=sys.stderr)
+        return EXIT_OK
     if cmd == "decode":
         if args.out is None and args.long is None and args.json is None:
             raise BadInput("decode: give -o DIR, --long CSV and/or --json PATH")
@@ -509,8 +654,7 @@ def _dispatch(args, warn, progress) -> int:
             v = getattr(args, name)
             if v is not None and v <= 0:
                 raise BadInput(f"--{name.replace('_', '-')} must be > 0 s")
-        r = report_log(Path(args.log), db, Window(args.t_start, args.edge_window,
-                                                  args.edge_jump),
+        r = report_log(Path(args.log), db, window_from_args(args, db),
                        args.bitrate, args.stuffing, args.node, args.time_origin,
                        args.heartbeat_period, args.telemetry_period, warn, progress)
         r = _clean(r)
@@ -525,10 +669,19 @@ def _dispatch(args, warn, progress) -> int:
         if path.is_dir():
             path = path / "trace.csv"
         if _is_trace(path):
-            s = series_from_trace(read_trace(path))
+            states = []
+            bus_log = path.parent / "bus.log"           # a SIL run's, same time base
+            if bus_log.is_file():
+                states = series_from_log(bus_log, db, node=args.node, warn=warn,
+                                         progress=progress,
+                                         origin=args.time_origin or "zero")["states"]
+            s = series_from_trace(read_trace(path), states)
         else:
-            s = series_from_log(path, db, node=args.node, warn=warn, progress=progress)
-        for p in plot_series(s, Path(args.out), title=path.name):
+            s = series_from_log(path, db, node=args.node, warn=warn, progress=progress,
+                                origin=args.time_origin or "first")
+        for p in plot_series(s, Path(args.out), title=path.name, t_start=args.t_start,
+                             t_end=args.t_end, edge_window_s=args.edge_window,
+                             edge_jump_m_per_s=args.edge_jump):
             print(p)
         return EXIT_OK
     if cmd == "compare":

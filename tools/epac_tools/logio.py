@@ -20,6 +20,7 @@ for every command of epac-log.
 
 from __future__ import annotations
 
+import binascii
 import gzip
 import io
 import os
@@ -32,6 +33,7 @@ from pathlib import Path
 from typing import Callable, Iterator, Optional
 
 import can
+import numpy as np
 from can.io.asc import ASCReader, ASCWriter
 from can.io.blf import BLFReader, BLFWriter
 from can.io.canutils import CanutilsLogReader, CanutilsLogWriter
@@ -276,6 +278,351 @@ def _read_blf(path, raw, warn, bar) -> Iterator[tuple[can.Message, str]]:
     except Exception as exc:  # BLFParseError, struct.error, zlib.error
         warn(path, f"byte {raw.tell()}",
              f"damaged BLF data after frame {n} ({type(exc).__name__}: {exc}); rest skipped")
+
+
+# --------------------------------------------------------------------------
+# batches: the same frames as read_frames, as numpy arrays
+
+#: Frames per batch of read_batches: large enough that numpy's per-call cost
+#: is small against the frames, small enough that the arrays of one batch
+#: stay a few MiB.
+BATCH_FRAMES = 16384
+CAN_ERR_FLAG = 0x20000000      # candump: error frame flag in the id
+CAN_ERR_BUSERROR = 0x00000080  # python-can reads an error frame when both are set
+
+
+@dataclass
+class FrameBatch:
+    """Consecutive frames of a log as arrays (one element a frame).
+
+    ``data`` is (n, 8), zero padded past ``dlc`` bytes (a CAN FD frame keeps
+    its first 8 bytes and ``fd`` is set); a remote frame has its dlc and no
+    data; an error frame has id 0, dlc 0 (as python-can reads it).
+    ``where`` is the line number (text logs) or the object number (BLF).
+    """
+
+    t: np.ndarray          # float64 timestamps, s
+    arb: np.ndarray        # uint32 arbitration ids
+    ext: np.ndarray        # bool: 29-bit id
+    rtr: np.ndarray        # bool: remote frame
+    err: np.ndarray        # bool: error frame
+    fd: np.ndarray         # bool: CAN FD frame
+    dlc: np.ndarray        # int64 data length, bytes
+    data: np.ndarray       # (n, 8) uint8
+    where: np.ndarray      # int64 line or object numbers
+    kind: str = "line"     # "line" or "object"
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+    def where_text(self, i: int) -> str:
+        """'123' (a line) or 'object 123', as read_frames names places."""
+        n = int(self.where[i])
+        return str(n) if self.kind == "line" else f"object {n}"
+
+
+_HEXVAL = np.full(256, 0, dtype=np.uint32)
+for _i, _c in enumerate(b"0123456789abcdef"):
+    _HEXVAL[_c] = _i
+for _i, _c in enumerate(b"ABCDEF"):
+    _HEXVAL[_c] = 10 + _i
+_HEXNIB = _HEXVAL.astype(np.uint8)
+
+#: A classic candump -L line, with groups (timestamp, id, remote flag,
+#: remote dlc, data); the same lines LOG_LINE and python-can accept but CAN
+#: FD ones, which go the slow way.
+_FAST_LINE = re.compile(
+    rb"^\((\d+(?:\.\d+)?)\)[ \t]+\S+[ \t]+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#"
+    rb"(?:([Rr])(\d?)|((?:[0-9A-Fa-f]{2}){0,8}))(?:[ \t]+[RrTt])?[ \t\r]*$", re.M)
+_FD_LINE = re.compile(
+    rb"^\((\d+(?:\.\d+)?)\)[ \t]+\S+[ \t]+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})##"
+    rb"[0-9A-Fa-f]((?:[0-9A-Fa-f]{2}){0,64})(?:[ \t]+[RrTt])?[ \t\r]*$")
+
+
+def read_batches(path: os.PathLike, warn: Optional[Callable] = None,
+                 progress: Optional[bool] = None,
+                 size: Optional[int] = None) -> Iterator[FrameBatch]:
+    """Yield the frames of a log as FrameBatch arrays of up to ``size``
+    frames (default BATCH_FRAMES), streaming (memory stays flat).
+
+    The same frames, values and warnings as read_frames (tests check it):
+    a candump .log is parsed a batch of lines at a time (one regular
+    expression over the batch, numpy for the numbers; a batch with a line it
+    does not take is read line by line, and a bad line warned about as in
+    read_frames); .asc and .blf go through python-can's readers.
+    """
+    path = Path(path)
+    fmt, gz = log_format(path)
+    if not path.is_file():
+        raise BadInput(f"{path}: no such file")
+    warn = warn if warn is not None else Warnings()
+    size = BATCH_FRAMES if size is None else int(size)
+    if fmt != "log":
+        yield from _batches_of_messages(read_frames(path, warn=warn, progress=progress),
+                                        size, "object" if fmt == "blf" else "line")
+        return
+    nbytes = path.stat().st_size
+    bar = _progress_bar(path, nbytes, progress)
+    raw = open(path, "rb")
+    try:
+        stream = gzip.GzipFile(fileobj=raw, mode="rb") if gz else raw
+        lineno = 0
+        pos = 0
+        for lines in _line_blocks(path, stream, gz, size, warn, lambda: lineno):
+            batch = _parse_log_lines(path, lines, lineno, warn)
+            lineno += len(lines)
+            if bar is not None:
+                now = raw.tell()
+                bar.update(now - pos)
+                pos = now
+            if len(batch):
+                yield batch
+    finally:
+        if bar is not None:
+            bar.update(max(0, nbytes - bar.n))
+            bar.close()
+        raw.close()
+
+
+def _line_blocks(path, stream, gz, size, warn, lineno) -> Iterator[list]:
+    """Lists of up to ``size`` lines (bytes). A damaged or truncated gzip
+    stream ends the file with a warning, as in read_frames; gzip is read a
+    line at a time so that no line before the damage is lost."""
+    if not gz:
+        while True:
+            lines = stream.readlines(size * 40)
+            if not lines:
+                return
+            yield lines
+    block: list = []
+    while True:
+        try:
+            line = stream.readline()
+        except (EOFError, OSError, zlib.error) as exc:
+            if block:
+                yield block
+            warn(path, f"{lineno() + len(block) + 1}",
+                 f"file ends early or is damaged ({exc}); rest skipped")
+            return
+        if not line:
+            break
+        block.append(line)
+        if len(block) >= size:
+            yield block
+            block = []
+    if block:
+        yield block
+
+
+_IS_DIGIT = np.zeros(256, dtype=bool)
+_IS_DIGIT[list(b"0123456789")] = True
+_IS_HEX = np.zeros(256, dtype=bool)
+_IS_HEX[list(b"0123456789abcdefABCDEF")] = True
+_IS_DIR = np.zeros(256, dtype=bool)
+_IS_DIR[list(b"RrTt")] = True
+
+
+def _token_spans(tokens: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(joined bytes as uint8, start, end) of a list of byte strings."""
+    lens = np.fromiter(map(len, tokens), dtype=np.int64, count=len(tokens))
+    end = np.cumsum(lens)
+    return np.frombuffer(b"".join(tokens), dtype=np.uint8), end - lens, end
+
+
+def _count_in(flags: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """How many True flags lie in [start, end) of each span."""
+    cs = np.concatenate(([0], np.cumsum(flags, dtype=np.int64)))
+    return cs[end] - cs[start]
+
+
+def _parse_fast(chunk: bytes, lines: list, first_lineno: int) -> Optional[FrameBatch]:
+    """The block as a FrameBatch when every line is a classic candump -L
+    frame line with the same number of fields (3, or 4 with the direction)
+    -- what LOG_LINE and python-can accept, checked with numpy on the whole
+    block; None otherwise (the caller then goes line by line)."""
+    n = len(lines)
+    toks = chunk.split()
+    if len(toks) not in (3 * n, 4 * n) or n == 0:
+        return None
+    k = len(toks) // n
+    whole = np.frombuffer(chunk, dtype=np.uint8)
+    newlines = np.flatnonzero(whole == ord("\n"))
+    if newlines.size not in (n, n - 1):
+        return None                                # a lone '\r' line break
+    starts = np.concatenate(([0], newlines[:n - 1] + 1))
+    if not np.all(whole[starts] == ord("(")):
+        return None
+    # (timestamp): digits with at most one inner dot
+    buf, a, b = _token_spans(toks[0::k])
+    a1, b1 = a + 1, b - 1
+    if not (np.all(b1 - a1 >= 1) and np.all(buf[b - 1] == ord(")"))
+            and np.all(_IS_DIGIT[buf[a1]]) and np.all(_IS_DIGIT[buf[b1 - 1]])):
+        return None
+    dots = _count_in(buf == ord("."), a1, b1)
+    if np.any(dots > 1) or np.any(_count_in(_IS_DIGIT[buf], a1, b1) + dots != b1 - a1):
+        return None
+    t = np.array(b"".join(toks[0::k]).replace(b"(", b" ").replace(b")", b" ").split(),
+                 dtype=np.float64)
+    if k == 4:                                     # the direction flag
+        dbuf, da, db = _token_spans(toks[3::4])
+        if not (np.all(db - da == 1) and np.all(_IS_DIR[dbuf[da]])):
+            return None
+    # ID#DATA
+    buf, a, b = _token_spans(toks[2::k])
+    hashes = np.flatnonzero(buf == ord("#"))
+    if hashes.size != n:
+        return None                                # CAN FD (##) or no '#'
+    idlen = hashes - a
+    dlen_chars = b - hashes - 1
+    if not np.all((idlen == 3) | (idlen == 8)):
+        return None
+    if not np.all(_count_in(_IS_HEX[buf], a, hashes) == idlen):
+        return None
+    first = buf[np.minimum(hashes + 1, buf.size - 1)]
+    rtr = (dlen_chars > 0) & ((first == ord("R")) | (first == ord("r")))
+    data_hex = _count_in(_IS_HEX[buf], hashes + 1, b)
+    ok_data = (dlen_chars % 2 == 0) & (dlen_chars <= 16) & (data_hex == dlen_chars)
+    ok_remote = rtr & ((dlen_chars == 1) | ((dlen_chars == 2)
+                                             & _IS_DIGIT[buf[np.minimum(hashes + 2,
+                                                                        buf.size - 1)]]))
+    if not np.all(np.where(rtr, ok_remote, ok_data)):
+        return None
+    arb = np.zeros(n, dtype=np.uint32)
+    for width in (3, 8):
+        sel = np.flatnonzero(idlen == width)
+        for col in range(width):
+            arb[sel] = (arb[sel] << np.uint32(4)) | _HEXVAL[buf[a[sel] + col]]
+    cols = np.arange(16, dtype=np.int32)
+    idx = np.minimum(hashes[:, None].astype(np.int32) + 1 + cols, buf.size - 1)
+    chars = np.where((cols < dlen_chars[:, None]) & ~rtr[:, None], buf[idx], np.uint8(48))
+    nib = _HEXNIB[chars]
+    data = (nib[:, 0::2] << np.uint8(4)) | nib[:, 1::2]
+    dlc = np.where(rtr, 0, dlen_chars // 2).astype(np.int64)
+    if rtr.any():
+        digit = buf[np.minimum(hashes + 2, buf.size - 1)].astype(np.int64) - ord("0")
+        dlc = np.where(rtr & (dlen_chars == 2), digit, dlc)
+    ext = idlen > 3
+    err = ((arb & np.uint32(CAN_ERR_FLAG)) != 0) & ((arb & np.uint32(CAN_ERR_BUSERROR)) != 0)
+    arb &= np.uint32(0x1FFFFFFF)
+    if err.any():
+        arb[err] = 0
+        dlc[err] = 0
+        data[err] = 0
+        ext[err] = True            # python-can's Message default
+        rtr[err] = False
+    where = np.arange(first_lineno + 1, first_lineno + 1 + n, dtype=np.int64)
+    return FrameBatch(t, arb, ext, rtr, err, np.zeros(n, dtype=bool), dlc, data, where)
+
+
+def _parse_log_lines(path, lines: list, first_lineno: int, warn) -> FrameBatch:
+    """One block of candump -L lines (bytes) as a FrameBatch."""
+    fast = _parse_fast(b"".join(lines), lines, first_lineno)
+    if fast is not None:
+        return fast
+    # the slow way: line by line, FD frames, blank and bad lines
+    good, where, fd = [], [], []
+    for k, line in enumerate(lines):
+        m = _FAST_LINE.match(line)
+        if m:
+            good.append(tuple(g or b"" for g in m.groups()))
+            where.append(first_lineno + 1 + k)
+            fd.append(False)
+            continue
+        m = _FD_LINE.match(line)
+        if m:
+            ts, ident, data = m.groups()
+            good.append((ts, ident, b"", b"", data))
+            where.append(first_lineno + 1 + k)
+            fd.append(True)
+            continue
+        if not line.strip():
+            continue
+        text = line.decode("ascii", "replace").rstrip("\r\n")
+        if len(text) > 60:
+            text = text[:57] + "..."
+        warn(path, f"{first_lineno + 1 + k}",
+             f"malformed or truncated candump line: {text!r} (skipped)")
+    return _rows_to_batch(good, np.array(where, dtype=np.int64), np.array(fd, dtype=bool))
+
+
+def _rows_to_batch(rows: list, where: np.ndarray, fd: np.ndarray) -> FrameBatch:
+    n = len(rows)
+    if n == 0:
+        return _empty_batch()
+    ts, ids, rflag, rdlc, datas = zip(*rows)
+    t = np.array(ts, dtype=np.float64)
+    idlen = np.fromiter(map(len, ids), dtype=np.int64, count=n)
+    arb = np.zeros(n, dtype=np.uint32)
+    for width in (3, 8):
+        sel = np.flatnonzero(idlen == width)
+        if sel.size:
+            chars = np.frombuffer(b"".join(ids[i] for i in sel) if sel.size < n
+                                  else b"".join(ids), dtype=np.uint8).reshape(-1, width)
+            nib = _HEXVAL[chars]
+            value = np.zeros(sel.size, dtype=np.uint32)
+            for col in range(width):
+                value = (value << np.uint32(4)) | nib[:, col]
+            arb[sel] = value
+    ext = idlen > 3
+    dlen = np.fromiter(map(len, datas), dtype=np.int64, count=n) // 2
+    if fd.any():
+        datas = tuple(d[:16] for d in datas)
+    padded = b"".join(d.ljust(16, b"0") for d in datas)
+    data = np.frombuffer(binascii.unhexlify(padded), dtype=np.uint8).reshape(n, 8).copy()
+    dlc = dlen.copy()
+    rtr = np.zeros(n, dtype=bool)
+    if any(rflag):
+        rtr = np.fromiter((bool(f) for f in rflag), dtype=bool, count=n)
+        rd = np.fromiter((int(x) if x else 0 for x in rdlc), dtype=np.int64, count=n)
+        dlc[rtr] = rd[rtr]
+    err = ((arb & np.uint32(CAN_ERR_FLAG)) != 0) & ((arb & np.uint32(CAN_ERR_BUSERROR)) != 0)
+    arb &= np.uint32(0x1FFFFFFF)
+    if err.any():
+        arb[err] = 0
+        dlc[err] = 0
+        data[err] = 0
+        ext[err] = True            # python-can's Message default
+        rtr[err] = False
+    return FrameBatch(t, arb, ext, rtr, err, fd, dlc, data, where)
+
+
+def _empty_batch(kind: str = "line") -> FrameBatch:
+    z = np.zeros(0)
+    return FrameBatch(z, z.astype(np.uint32), z.astype(bool), z.astype(bool), z.astype(bool),
+                      z.astype(bool), z.astype(np.int64), np.zeros((0, 8), dtype=np.uint8),
+                      z.astype(np.int64), kind)
+
+
+def _batches_of_messages(frames, size: int, kind: str) -> Iterator[FrameBatch]:
+    """(can.Message, location) pairs gathered into FrameBatch arrays."""
+    cols: dict = {k: [] for k in ("t", "arb", "ext", "rtr", "err", "fd", "dlc", "data",
+                                  "where")}
+    for msg, where in frames:
+        cols["t"].append(msg.timestamp)
+        cols["arb"].append(msg.arbitration_id)
+        cols["ext"].append(msg.is_extended_id)
+        cols["rtr"].append(msg.is_remote_frame)
+        cols["err"].append(msg.is_error_frame)
+        cols["fd"].append(msg.is_fd)
+        cols["dlc"].append(msg.dlc if msg.is_remote_frame else min(len(msg.data), 64))
+        cols["data"].append(bytes(msg.data[:8]).ljust(8, b"\0"))
+        cols["where"].append(int(where.split()[-1]))
+        if len(cols["t"]) >= size:
+            yield _columns_to_batch(cols, kind)
+            cols = {k: [] for k in cols}
+    if cols["t"]:
+        yield _columns_to_batch(cols, kind)
+
+
+def _columns_to_batch(cols: dict, kind: str) -> FrameBatch:
+    n = len(cols["t"])
+    return FrameBatch(np.array(cols["t"], dtype=np.float64),
+                      np.array(cols["arb"], dtype=np.uint32),
+                      np.array(cols["ext"], dtype=bool), np.array(cols["rtr"], dtype=bool),
+                      np.array(cols["err"], dtype=bool), np.array(cols["fd"], dtype=bool),
+                      np.array(cols["dlc"], dtype=np.int64),
+                      np.frombuffer(b"".join(cols["data"]), dtype=np.uint8).reshape(n, 8).copy(),
+                      np.array(cols["where"], dtype=np.int64), kind)
 
 
 # --------------------------------------------------------------------------

@@ -1,10 +1,14 @@
-"""The numbers behind `epac-log report` and `compare`, one frame at a time.
+"""The numbers behind `epac-log report` and `compare`.
 
 * CAN 2.0 frame length in bits with bit stuffing (counted on the frame's real
-  bits, CRC included, or the worst case), and bus load at a bitrate;
-* running statistics (Welford) for inter-arrival times and errors;
-* telemetry Seq and heartbeat Counter gaps (``seq.SeqTracker``) per node;
-* the report of a log (`LogReport`) and the same figures from a SIL trace.csv.
+  bits, CRC included, or the worst case), one frame at a time (the
+  reference) and for numpy batches; bus load at a bitrate;
+* running statistics (Welford, and combined over arrays) for inter-arrival
+  times;
+* the window of the tracking figures (``Window``), and the report's figures
+  from a SIL trace.csv or output folder; comparison of two runs.
+
+The report of a log itself is ``logreport.LogReport``.
 
 Units: time s, velocity m/s, force N, bristle deflection m, alpha
 dimensionless, bitrate bit/s, load percent.
@@ -18,12 +22,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
-from .errors import BadInput
-from .protocol import TELEMETRY_NAMES, format_id
-from .seq import SeqTracker
+import numpy as np
 
-#: Gap and late-heartbeat positions kept per report (all are counted).
-MAX_POSITIONS = 10000
+from .errors import BadInput
+from .protocol import STATE_ENABLED
 
 # --------------------------------------------------------------------------
 # bus bits
@@ -176,6 +178,96 @@ def frame_bits(arb_id: int, is_extended: bool, is_remote: bool, dlc: int,
     return stuffable + TRAILER_BITS + stuff, stuff
 
 
+# -- the same, for numpy batches of frames -------------------------------------
+
+_CRC15_NP = np.array(_CRC15_TABLE, dtype=np.int64)
+_STUFF_BIT_COUNT = np.array([[c for c, _ in row] for row in _STUFF_BIT], dtype=np.int64)
+_STUFF_BIT_NEXT = np.array([[n for _, n in row] for row in _STUFF_BIT], dtype=np.int64)
+_STUFF_BYTE_COUNT = np.array([[c for c, _ in row] for row in _STUFF_BYTE], dtype=np.int64)
+_STUFF_BYTE_NEXT = np.array([[n for _, n in row] for row in _STUFF_BYTE], dtype=np.int64)
+_STUFF_START = _STUFF_INDEX[(-1, 0)]
+
+
+def _bits_msb(values: np.ndarray, width: int) -> np.ndarray:
+    """(n, width) 0/1 matrix of the low ``width`` bits of each value, MSB first."""
+    shifts = np.arange(width - 1, -1, -1, dtype=np.int64)
+    return ((values.astype(np.int64)[:, None] >> shifts) & 1).astype(np.uint8)
+
+
+def _crc15_rows(bits: np.ndarray) -> np.ndarray:
+    """CRC-15/CAN of each row of a 0/1 matrix (MSB first): zero bits put in
+    front do not change a CRC with a zero start, so the rows are padded to
+    whole bytes and fed through the byte table."""
+    n, length = bits.shape
+    pad = (-length) % 8
+    packed = np.packbits(np.concatenate((np.zeros((n, pad), dtype=np.uint8), bits), axis=1),
+                         axis=1).astype(np.int64)
+    crc = np.zeros(n, dtype=np.int64)
+    for col in range(packed.shape[1]):
+        crc = ((crc << 8) & 0x7FFF) ^ _CRC15_NP[((crc >> 7) ^ packed[:, col]) & 0xFF]
+    return crc
+
+
+def _stuff_rows(bits: np.ndarray) -> np.ndarray:
+    """count_stuff_bits of each row of a 0/1 matrix: the leading len % 8 bits
+    one at a time, the rest a byte at a time (the same tables)."""
+    n, length = bits.shape
+    lead = length % 8
+    state = np.full(n, _STUFF_START, dtype=np.int64)
+    count = np.zeros(n, dtype=np.int64)
+    for col in range(lead):
+        b = bits[:, col].astype(np.int64)
+        count += _STUFF_BIT_COUNT[state, b]
+        state = _STUFF_BIT_NEXT[state, b]
+    packed = np.packbits(bits[:, lead:], axis=1).astype(np.int64)
+    for col in range(packed.shape[1]):
+        byte = packed[:, col]
+        count += _STUFF_BYTE_COUNT[state, byte]
+        state = _STUFF_BYTE_NEXT[state, byte]
+    return count
+
+
+def frame_bits_array(arb, ext, rtr, dlc, data, stuffing: str = "count"
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """frame_bits for arrays of frames (ids, 29-bit flags, remote flags,
+    dlc, (n, 8) data): (total bits, stuff bits) per frame, the same numbers
+    (tests check them against frame_bits)."""
+    ext = np.asarray(ext, dtype=bool)
+    rtr = np.asarray(rtr, dtype=bool)
+    dlc = np.asarray(dlc, dtype=np.int64)
+    nbytes = np.where(rtr, 0, np.minimum(dlc, 8))
+    stuffable = np.where(ext, 54, 34) + 8 * nbytes
+    if stuffing == "none":
+        stuff = np.zeros(len(dlc), dtype=np.int64)
+    elif stuffing == "worst":
+        stuff = (stuffable - 1) // 4
+    else:
+        stuff = np.zeros(len(dlc), dtype=np.int64)
+        arb = np.asarray(arb, dtype=np.int64)
+        for is_ext in (False, True):
+            for nb in range(9):
+                sel = np.flatnonzero((ext == is_ext) & (nbytes == nb))
+                if sel.size == 0:
+                    continue
+                a, r, d = arb[sel], rtr[sel].astype(np.int64), dlc[sel] & 0xF
+                zero = np.zeros(sel.size, dtype=np.int64)
+                one = zero + 1
+                if is_ext:
+                    head = [zero[:, None], _bits_msb(a >> 18, 11), one[:, None], one[:, None],
+                            _bits_msb(a & 0x3FFFF, 18), r[:, None], zero[:, None],
+                            zero[:, None], _bits_msb(d, 4)]
+                else:
+                    head = [zero[:, None], _bits_msb(a & 0x7FF, 11), r[:, None], zero[:, None],
+                            zero[:, None], _bits_msb(d, 4)]
+                parts = [h.astype(np.uint8) for h in head]
+                if nb:
+                    parts.append(np.unpackbits(np.asarray(data)[sel, :nb], axis=1))
+                bits = np.concatenate(parts, axis=1)
+                crc = _crc15_rows(bits)
+                stuff[sel] = _stuff_rows(np.concatenate((bits, _bits_msb(crc, 15)), axis=1))
+    return stuffable + TRAILER_BITS + stuff, stuff
+
+
 @dataclass
 class BusLoad:
     """Bits on the bus over the span of the log, and a per-window peak."""
@@ -189,43 +281,41 @@ class BusLoad:
     stuff_bits: int = 0
     first_t: Optional[float] = None
     last_t: Optional[float] = None
-    _win_index: Optional[int] = None
-    _win_bits: int = 0
-    peak_window_bits: int = 0
+    origin_t: Optional[float] = None          # windows count from the first frame
+    window_bits: dict = field(default_factory=dict)
 
-    def add(self, t: float, arb_id: int, is_extended: bool, is_remote: bool,
-            dlc: int, data: bytes) -> None:
-        bits, stuff = frame_bits(arb_id, is_extended, is_remote, dlc, data, self.stuffing)
-        self._time(t)
-        self.frames += 1
-        self.bits += bits
-        self.stuff_bits += stuff
-        index = int((t - self.first_t) // self.window_s)
-        if self._win_index is None or index > self._win_index:
-            self._win_index, self._win_bits = index, 0
-        self._win_bits += bits
-        self.peak_window_bits = max(self.peak_window_bits, self._win_bits)
-
-    def add_error(self, t: float) -> None:
-        self._time(t)
-        self.error_frames += 1
-
-    def _time(self, t: float) -> None:
-        # first_t/last_t are the earliest and latest timestamps: a log that
-        # is not in time order still spans the right duration.
-        if self.first_t is None:
-            self.first_t = self.last_t = t
-        elif t < self.first_t:
-            self.first_t = t
-        elif t > self.last_t:
-            self.last_t = t
+    def add_batch(self, batch) -> None:
+        """All frames of a logio.FrameBatch (error frames only span time)."""
+        if len(batch) == 0:
+            return
+        t = batch.t
+        if self.origin_t is None:
+            self.origin_t = float(t[0])
+        lo, hi = float(np.min(t)), float(np.max(t))
+        self.first_t = lo if self.first_t is None else min(self.first_t, lo)
+        self.last_t = hi if self.last_t is None else max(self.last_t, hi)
+        ok = ~batch.err
+        self.error_frames += int(np.count_nonzero(batch.err))
+        if not ok.any():
+            return
+        bits, stuff = frame_bits_array(batch.arb[ok], batch.ext[ok], batch.rtr[ok],
+                                       batch.dlc[ok], batch.data[ok], self.stuffing)
+        self.frames += int(bits.size)
+        self.bits += int(np.sum(bits))
+        self.stuff_bits += int(np.sum(stuff))
+        index = np.floor((t[ok] - self.origin_t) / self.window_s).astype(np.int64)
+        base = int(index.min())
+        sums = np.bincount(index - base, weights=bits)
+        for k in np.flatnonzero(sums):
+            key = base + int(k)
+            self.window_bits[key] = self.window_bits.get(key, 0) + int(sums[k])
 
     def result(self) -> dict:
         span = (self.last_t - self.first_t) if self.first_t is not None else 0.0
         load = 100.0 * self.bits / (self.bitrate * span) if span > 0 else None
         full = span >= self.window_s
-        peak = (100.0 * self.peak_window_bits / (self.bitrate * self.window_s)
-                if full else load)
+        peak_bits = max(self.window_bits.values(), default=0)
+        peak = (100.0 * peak_bits / (self.bitrate * self.window_s) if full else load)
         return {
             "bitrate_bit_per_s": self.bitrate,
             "stuffing": self.stuffing,
@@ -245,7 +335,8 @@ class BusLoad:
 
 @dataclass
 class Running:
-    """Count, mean, std (Welford), min and max of a stream of numbers."""
+    """Count, mean, std, min and max of a stream of numbers, fed one at a
+    time (Welford) or in arrays (Chan et al.'s pairwise combination)."""
 
     n: int = 0
     mean: float = 0.0
@@ -262,6 +353,21 @@ class Running:
             self.min = x
         if x > self.max:
             self.max = x
+
+    def add_many(self, xs: np.ndarray) -> None:
+        xs = np.asarray(xs, dtype=np.float64)
+        k = xs.size
+        if k == 0:
+            return
+        mean_b = float(np.mean(xs))
+        m2_b = float(np.sum((xs - mean_b) ** 2))
+        n = self.n + k
+        delta = mean_b - self.mean
+        self.mean += delta * k / n
+        self.m2 += m2_b + delta * delta * self.n * k / n
+        self.n = n
+        self.min = min(self.min, float(np.min(xs)))
+        self.max = max(self.max, float(np.max(xs)))
 
     @property
     def std(self) -> float:
@@ -281,13 +387,17 @@ class Arrivals:
     last_t: Optional[float] = None
     dt: Running = field(default_factory=Running)
 
-    def add(self, t: float) -> None:
+    def add_times(self, ts: np.ndarray) -> None:
+        """Arrival times of this id, in log order."""
+        if ts.size == 0:
+            return
         if self.last_t is not None:
-            self.dt.add(t - self.last_t)
+            self.dt.add_many(np.diff(np.concatenate(([self.last_t], ts))))
         else:
-            self.first_t = t
-        self.last_t = t
-        self.count += 1
+            self.first_t = float(ts[0])
+            self.dt.add_many(np.diff(ts))
+        self.last_t = float(ts[-1])
+        self.count += int(ts.size)
 
     def result(self) -> dict:
         span = (self.last_t - self.first_t) if self.count > 1 else 0.0
@@ -308,316 +418,24 @@ class Arrivals:
 
 
 # --------------------------------------------------------------------------
-# the report of one node
+# the window of the tracking figures
 
 @dataclass
 class Window:
-    """Which tracking samples count: t >= t_start_s (time after the origin)
-    and not within edge_window_s after a step of v_d larger than
-    edge_jump_m_per_s between consecutive samples."""
+    """Which tracking samples count: t_start_s <= t <= t_end_s (time after
+    the origin), not within edge_window_s after a step of v_d larger than
+    edge_jump_m_per_s between consecutive samples, and (logs only) while the
+    drive's heartbeat State is one of ``states`` (None: any state, also
+    before the first heartbeat)."""
 
     t_start_s: float = 0.0
     edge_window_s: float = 0.0
     edge_jump_m_per_s: float = 2.0
+    t_end_s: float = math.inf
+    states: Optional[tuple] = (STATE_ENABLED,)
 
     #: slack on window edges, as in the SIL's metrics (tick times n dt).
     SLACK_S = 1e-9
-
-
-@dataclass
-class NodeStats:
-    """Everything the report says about one drive node."""
-
-    node: int
-    window: Window
-    heartbeat_period_s: float
-    telemetry_period_s: float
-    t0: float = 0.0                  # time origin of the report's times, s
-    err_sumsq: float = 0.0
-    err_n: int = 0
-    err_max: float = 0.0
-    err_max_t: Optional[float] = None
-    last_vd: Optional[float] = None
-    last_edge_t: Optional[float] = None
-    alpha: Running = field(default_factory=Running)
-    alpha_final: Optional[float] = None
-    force: Running = field(default_factory=Running)
-    zhat: Running = field(default_factory=Running)
-    eo_sumsq: float = 0.0
-    eo_n: int = 0
-    hb_last_t: Optional[float] = None
-    hb_count: int = 0
-    hb_max_gap: Optional[float] = None
-    hb_max_gap_t: Optional[float] = None
-    hb_late: int = 0
-    hb_late_positions: list = field(default_factory=list)
-    hb_counter: Optional[SeqTracker] = None
-    flags: dict = field(default_factory=dict)
-    state: Optional[int] = None
-    fault: int = 0
-    states: list = field(default_factory=list)
-    faults: list = field(default_factory=list)
-    seq: dict = field(default_factory=dict)
-    nonfinite: dict = field(default_factory=dict)
-
-    def __post_init__(self):
-        self.seq = {name: SeqTracker(name, period_s=self.telemetry_period_s,
-                                     keep=MAX_POSITIONS) for name in TELEMETRY_NAMES}
-        self.hb_counter = SeqTracker("Heartbeat", period_s=self.heartbeat_period_s,
-                                     keep=MAX_POSITIONS)
-
-    def add(self, name: str, t: float, t_rel: float, sig: dict, choices) -> list:
-        """One decoded frame of this node. Returns the (signal, value) pairs
-        that were NaN or infinite: counted in ``nonfinite`` and left out of
-        the metrics they feed (the rest of the frame still counts)."""
-        bad = []
-        if name in TELEMETRY_NAMES:
-            self.seq[name].update(int(sig["Seq"]), t)
-            values = {}
-            for key, value in sig.items():
-                if key == "Seq":
-                    continue
-                value = float(value)
-                if math.isfinite(value):
-                    values[key] = value
-                else:
-                    bad.append((key, value))
-                    label = f"{name}.{key}"
-                    self.nonfinite[label] = self.nonfinite.get(label, 0) + 1
-            if name == "TelemetryA":
-                if "V" in values and "Vd" in values:
-                    self._tracking(t_rel, values["V"], values["Vd"])
-            elif name == "TelemetryB":
-                if "AlphaHat" in values:
-                    self.alpha.add(values["AlphaHat"])
-                    self.alpha_final = values["AlphaHat"]
-                if "U" in values:
-                    self.force.add(values["U"])
-            else:
-                if "ZHat" in values:
-                    self.zhat.add(values["ZHat"])
-                if "Eo" in values:
-                    eo = values["Eo"]
-                    self.eo_sumsq += eo * eo
-                    self.eo_n += 1
-        elif name == "Heartbeat":
-            self._heartbeat(t, t_rel, sig, choices)
-        return bad
-
-    def _tracking(self, t_rel: float, v: float, vd: float) -> None:
-        w = self.window
-        if self.last_vd is not None and abs(vd - self.last_vd) > w.edge_jump_m_per_s:
-            self.last_edge_t = t_rel
-        self.last_vd = vd
-        if t_rel < w.t_start_s - w.SLACK_S:
-            return
-        if (w.edge_window_s > 0 and self.last_edge_t is not None
-                and t_rel - self.last_edge_t < w.edge_window_s - w.SLACK_S):
-            return
-        e = v - vd
-        self.err_sumsq += e * e
-        self.err_n += 1
-        if abs(e) > self.err_max or self.err_max_t is None:
-            self.err_max = max(self.err_max, abs(e))
-            self.err_max_t = t_rel
-
-    def _heartbeat(self, t: float, t_rel: float, sig: dict, choices) -> None:
-        self.hb_count += 1
-        if self.hb_last_t is not None:
-            gap = t - self.hb_last_t
-            if self.hb_max_gap is None or gap > self.hb_max_gap:
-                self.hb_max_gap, self.hb_max_gap_t = gap, t_rel
-            if gap > 1.5 * self.heartbeat_period_s:
-                self.hb_late += 1
-                if len(self.hb_late_positions) < MAX_POSITIONS:
-                    self.hb_late_positions.append({"t_s": t_rel, "interval_s": gap})
-        self.hb_last_t = t
-        self.hb_counter.update(int(sig["Counter"]), t)
-        for key, value in sig.items():
-            if key.startswith("Flag") and value:
-                self.flags[key] = self.flags.get(key, 0) + 1
-        state, fault = int(sig["State"]), int(sig["FaultCode"])
-        if state != self.state:
-            self.states.append({"t_s": t_rel, "node": self.node, "state": state,
-                                "name": _choice(choices, "State", state)})
-            self.state = state
-        if fault != self.fault:
-            if fault != 0:
-                self.faults.append({"t_s": t_rel, "node": self.node, "code": fault,
-                                    "name": _choice(choices, "FaultCode", fault),
-                                    "state": _choice(choices, "State", state)})
-            elif self.faults and "cleared_t_s" not in self.faults[-1]:
-                self.faults[-1]["cleared_t_s"] = t_rel
-            self.fault = fault
-
-    def result(self) -> dict:
-        gaps = [{"message": s.name, "t_s": g.timestamp - self.t0, "after_seq": g.before,
-                 "seq": g.after, "lost": g.missing}
-                for s in self.seq.values() for g in s.gaps]
-        gaps.sort(key=lambda p: p["t_s"])
-        per = {name: s.result() for name, s in self.seq.items()}
-        hb = self.hb_counter.result()
-        return {
-            "tracking": {
-                "rms_error_m_per_s": math.sqrt(self.err_sumsq / self.err_n) if self.err_n else None,
-                "max_error_m_per_s": self.err_max if self.err_n else None,
-                "max_error_t_s": self.err_max_t,
-                "samples": self.err_n,
-                "t_start_s": self.window.t_start_s,
-                "edge_window_s": self.window.edge_window_s,
-            },
-            "alpha_hat": _range(self.alpha, final=self.alpha_final),
-            "force": dict(_range(self.force),
-                          max_abs_n=max(abs(self.force.min), abs(self.force.max))
-                          if self.force.n else None),
-            "observer": {
-                "zhat_min_m": self.zhat.min if self.zhat.n else None,
-                "zhat_max_m": self.zhat.max if self.zhat.n else None,
-                "eo_rms_m_per_s": math.sqrt(self.eo_sumsq / self.eo_n) if self.eo_n else None,
-                "samples": self.eo_n,
-            },
-            "telemetry": {
-                "frames": sum(s.count for s in self.seq.values()),
-                "seq_gaps": sum(s.gap_count for s in self.seq.values()),
-                "frames_lost": sum(s.missing for s in self.seq.values()),
-                "duplicates": sum(s.duplicates for s in self.seq.values()),
-                "per_message": per,
-                "gaps": gaps,
-            },
-            "heartbeat": {
-                "count": self.hb_count,
-                "nominal_period_s": self.heartbeat_period_s,
-                "max_gap_s": self.hb_max_gap,
-                "max_gap_t_s": self.hb_max_gap_t,
-                "late": self.hb_late,
-                "late_positions": self.hb_late_positions,
-                "counter_gaps": hb["seq_gaps"],
-                "counter_lost": hb["frames_lost"],
-                "flags": dict(sorted(self.flags.items())),
-            },
-            "states": self.states,
-            "faults": self.faults,
-            "nonfinite": dict(sorted(self.nonfinite.items())),
-        }
-
-
-def _choice(choices, signal: str, value: int) -> str:
-    names = choices.get(signal) or {}
-    name = names.get(value)
-    return str(name) if name is not None else f"unknown({value})"
-
-
-def _range(r: Running, final=None) -> dict:
-    out = {"min": r.min if r.n else None, "max": r.max if r.n else None,
-           "samples": r.n}
-    if final is not None or r.n == 0:
-        out["final"] = final
-    return out
-
-
-class LogReport:
-    """Feeds on (message, decoded signals) pairs; `result()` gives the report.
-
-    Times in the result are seconds after the time origin: the first frame's
-    timestamp (origin='first') or 0 (origin='zero', for simulation logs).
-    """
-
-    def __init__(self, db, window: Window = Window(), bitrate: float = 1e6,
-                 stuffing: str = "count", node: Optional[int] = None,
-                 origin: str = "first", heartbeat_period_s: Optional[float] = None,
-                 telemetry_period_s: Optional[float] = None, warn=None, source: str = ""):
-        self.window = window
-        self.warn = warn          # warn(source, where, text), or None
-        self.source = source
-        self.bus = BusLoad(bitrate=bitrate, stuffing=stuffing)
-        self.node = node
-        self.origin = origin
-        self.t0: Optional[float] = None if origin == "first" else 0.0
-        self.hb_period = heartbeat_period_s or _cycle_s(db, "Heartbeat", 0.1)
-        self.tm_period = telemetry_period_s or _cycle_s(db, "TelemetryA", 0.01)
-        self.arrivals: dict = {}
-        self.nodes: dict[int, NodeStats] = {}
-        self.unknown: dict = {}
-        self.decode_errors: dict = {}
-        self.frames = 0
-        self.remote_frames = 0
-        self._choices = {}
-        for m in db.messages:
-            self._choices[m.name] = {s.name: dict(s.choices or {}) for s in m.signals}
-
-    def add(self, msg, dbc_msg, node: Optional[int], signals: Optional[dict],
-            where: str = "") -> None:
-        """One frame: dbc_msg None for an unknown id; signals None when the
-        payload did not decode (too short). ``where`` (the line or object
-        number) goes into warnings."""
-        t = float(msg.timestamp)
-        if self.t0 is None:
-            self.t0 = t
-        if msg.is_error_frame:
-            self.bus.add_error(t)
-            return
-        self.frames += 1
-        if msg.is_remote_frame:
-            self.remote_frames += 1
-        self.bus.add(t, msg.arbitration_id, msg.is_extended_id, msg.is_remote_frame,
-                     msg.dlc, bytes(msg.data))
-        key = (msg.is_extended_id, msg.arbitration_id)
-        arr = self.arrivals.get(key)
-        if arr is None:
-            arr = Arrivals(dbc_msg.name if dbc_msg is not None else None, node,
-                           format_id(msg.arbitration_id, msg.is_extended_id),
-                           msg.is_extended_id)
-            self.arrivals[key] = arr
-        arr.add(t)
-        if dbc_msg is None:
-            self.unknown[key] = self.unknown.get(key, 0) + 1
-            return
-        if signals is None:
-            self.decode_errors[key] = self.decode_errors.get(key, 0) + 1
-            return
-        if node is None or msg.is_remote_frame:
-            return
-        if self.node is not None and node != self.node:
-            return
-        stats = self.nodes.get(node)
-        if stats is None:
-            if dbc_msg.name not in TELEMETRY_NAMES + ("Heartbeat",):
-                return
-            stats = NodeStats(node, self.window, self.hb_period, self.tm_period, self.t0)
-            self.nodes[node] = stats
-        bad = stats.add(dbc_msg.name, t, t - self.t0, signals, self._choices[dbc_msg.name])
-        if bad and self.warn is not None:
-            for key, value in bad:
-                self.warn(self.source, where, f"node {node} {dbc_msg.name} {key} = "
-                          f"{value!r}: left out of the metrics")
-
-    def result(self, source: str = "") -> dict:
-        nodes = sorted(self.nodes)
-        chosen = self.node if self.node is not None else (nodes[0] if nodes else None)
-        stats = self.nodes.get(chosen) if chosen is not None else None
-        if stats is None:
-            stats = NodeStats(chosen or 0, self.window, self.hb_period, self.tm_period,
-                              self.t0 or 0.0)
-        out = {"source": source, "node": chosen, "nodes_seen": nodes,
-               "time_origin_s": self.t0, "frames": self.frames,
-               "remote_frames": self.remote_frames}
-        out.update(stats.result())
-        msgs = sorted(self.arrivals.values(), key=lambda a: (a.extended, a.id_text))
-        out["messages"] = [a.result() for a in msgs]
-        out["unknown_ids"] = [{"id": format_id(i, e), "ext": e, "count": c}
-                              for (e, i), c in sorted(self.unknown.items())]
-        out["decode_errors"] = [{"id": format_id(i, e), "ext": e, "count": c}
-                                for (e, i), c in sorted(self.decode_errors.items())]
-        out["bus"] = self.bus.result()
-        return out
-
-
-def _cycle_s(db, name: str, default: float) -> float:
-    try:
-        ms = db.get_message_by_name(name).cycle_time
-    except KeyError:
-        ms = None
-    return ms / 1000.0 if ms else default
 
 
 # --------------------------------------------------------------------------
@@ -650,7 +468,7 @@ def trace_figures(cols, window: Window = Window()) -> dict:
     """Report figures of a SIL trace, with the log report's keys."""
     import numpy as np
     t, v, vd = cols["t"], cols["v"], cols["vd"]
-    keep = t >= window.t_start_s - window.SLACK_S
+    keep = (t >= window.t_start_s - window.SLACK_S) & (t <= window.t_end_s + window.SLACK_S)
     if window.edge_window_s > 0 and len(vd) > 1:
         edge_t = np.where(np.abs(np.diff(vd)) > window.edge_jump_m_per_s, t[1:], np.nan)
         last = np.concatenate([[np.nan], np.fmax.accumulate(edge_t)])

@@ -26,6 +26,7 @@ from typing import Any, NamedTuple, Optional
 
 import can
 import cantools
+import numpy as np
 
 from .errors import BadInput
 from .paths import DBC_RELATIVE, find_repo_file
@@ -156,6 +157,41 @@ class Decoder:
                          None)
         except Exception as exc:  # cantools: DecodeError, struct/bitstruct errors
             return Frame(spec, node, None, str(exc))
+
+
+def decode_arrays(spec, data: np.ndarray) -> dict[str, np.ndarray]:
+    """Every signal of message ``spec`` for a batch of payloads at once.
+
+    ``data`` is an (n, 8) uint8 array, zero padded; the caller leaves out
+    payloads shorter than ``spec.length``. Little-endian signals (all of the
+    epac DBC's) are cut from the payload as one 64-bit little-endian word:
+    float signals as IEEE floats, integers with their sign, then
+    raw * scale + offset, the same arithmetic as cantools' decode (value
+    tables as their codes). Integer signals without scaling stay int64.
+    Raises ProtocolError for a big-endian signal (not in the epac protocol).
+    """
+    words = np.ascontiguousarray(data, dtype=np.uint8).reshape(-1, 8).view("<u8")[:, 0]
+    out = {}
+    for sig in spec.signals:
+        if sig.byte_order != "little_endian":
+            raise ProtocolError(f"{spec.name}.{sig.name}: big-endian signals are not "
+                                "decoded in batches")
+        raw = (words >> np.uint64(sig.start)) & np.uint64((1 << sig.length) - 1)
+        if sig.is_float:
+            with np.errstate(invalid="ignore"):      # signalling NaNs stay NaN
+                if sig.length == 32:
+                    value = raw.astype(np.uint32).view(np.float32).astype(np.float64)
+                else:
+                    value = raw.view(np.float64).copy()
+        else:
+            value = raw.astype(np.int64)
+            if sig.is_signed:
+                top = np.int64(1) << np.int64(sig.length - 1)
+                value = np.where(value & top, value - (top << np.int64(1)), value)
+        if sig.scale != 1 or sig.offset != 0:
+            value = value * sig.scale + sig.offset
+        out[sig.name] = value
+    return out
 
 
 class Decoded(NamedTuple):

@@ -137,6 +137,8 @@ def run_summary(link: Link, stats: RunStats, pacing: Pacing,
     doc: dict[str, Any] = dict(info)
     doc["frames_sent"] = dict(sorted(link.tx_counts.items()))
     doc["frames_received"] = dict(sorted(link.rx_counts.items()))
+    doc["shutdown"] = {"drain_s": link.drain_s, "frames_read": link.drained,
+                       "unread": link.unread}
     doc["pacing"] = dataclasses.asdict(pacing)
     doc["telemetry_samples"] = stats.samples
     doc["telemetry_complete_samples"] = stats.complete
@@ -186,6 +188,9 @@ def format_summary(doc: dict[str, Any]) -> str:
         f"{p['skipped_slots']} slots skipped")
     add("  frames sent:     " + _counts(doc["frames_sent"]))
     add("  frames received: " + _counts(doc["frames_received"]))
+    if doc.get("shutdown", {}).get("unread"):
+        add(f"  WARNING: the bus was busier than this master could read: "
+            f"{doc['shutdown']['unread']}")
     add(f"  telemetry samples: {doc['telemetry_samples']} "
         f"({doc['telemetry_complete_samples']} with A, B and C; "
         f"{doc['telemetry_samples_enabled']} while enabled)")

@@ -1,20 +1,46 @@
 """Sequence counters: the telemetry Seq and the heartbeat Counter.
 
 Both step by one per sample (per heartbeat) modulo 256. One tracker, one
-rule, used by epac-master (live) and epac-log (logs).
+rule, used by epac-master (live, a frame at a time) and epac-log (logs, in
+numpy batches):
+
+* **loss is what the counters say**: a step of d (modulo 256) means d - 1
+  values were skipped; a step of 0 is a duplicate. Time never adds loss: a
+  sender that pauses is not a sender that lost frames.
+* **a pause** is reported as a pause, with its length: a step whose time
+  exceeds what its counter step accounts for by more than one period
+  (dt > (d + 1) x period).
+* **where the counters cannot tell**: a step whose time is long enough for
+  a whole wrap more (dt >= (d + 256 - 1/2) x period, a repeat included) may
+  hide 256 k more lost values; it is counted as *unresolved*, with the loss
+  the time would suggest, and the loss above still counts only what the
+  counters say (epac-log resolves such a telemetry step with the heartbeat
+  Counter where it can, logreport.NodeStats).
+
+The period is the nominal one when given (``period_s``), otherwise the median
+interval of the steps of one in the batch being read (or of the last 64 such
+steps), falling back to the batch's time span over its steps when
+timestamps are bunched (median 0).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Optional
+
+import numpy as np
 
 SEQ_MODULO = 256       # telemetry Seq and heartbeat Counter wrap here
+#: Steps of one kept for the period estimate.
+PERIOD_HISTORY = 64
+#: A batch needs this many steps of one to estimate the period by itself.
+PERIOD_MIN_STEPS = 16
 
 
 @dataclasses.dataclass(frozen=True)
 class SeqGap:
-    """One hole in a modulo-256 counter."""
+    """One hole in a modulo-256 counter (values skipped, by the counter)."""
 
     index: int          # how many values had been seen before the gap
     before: int         # last value before the gap
@@ -23,12 +49,27 @@ class SeqGap:
     timestamp: float    # time of the frame after the gap, s (nan if unknown)
 
 
+@dataclasses.dataclass(frozen=True)
+class SeqPause:
+    """A step that took longer than its counter step accounts for."""
+
+    index: int          # how many values had been seen before the step
+    before: int         # counter value before the step
+    after: int          # counter value after it
+    timestamp: float    # time of the frame after the step, s
+    interval_s: float   # time of the step, s
+    extra_s: float      # interval_s - steps x period: the pause, s
+    missing: int        # values skipped by the counter (d - 1)
+    missing_by_time: int  # values skipped if the time is believed (unresolved steps)
+
+
 def samples_between(delta_seq: int, dt: float, period: float, modulo: int = SEQ_MODULO) -> int:
-    """Number of sample steps between two frames whose counters differ by
-    delta_seq (mod modulo) and whose times differ by dt: the n = delta + k
-    modulo, k >= 0, closest to dt / period (so 256 lost frames are not taken
-    for none).  Without a usable period or dt, the counter difference alone
-    (a whole wrap for a difference of 0)."""
+    """What the time suggests: the number n = delta + k modulo, k >= 0, of
+    sample steps closest to dt / period between two frames whose counters
+    differ by delta_seq (mod modulo) and whose times differ by dt. Without a
+    usable period or dt, the counter difference alone (a whole wrap for a
+    difference of 0). Only an estimate for reports: loss is counted by the
+    counters (SeqTracker)."""
     d = delta_seq % modulo
     if not (period and period > 0 and math.isfinite(dt)) or dt <= 0:
         return d if d else modulo
@@ -38,22 +79,17 @@ def samples_between(delta_seq: int, dt: float, period: float, modulo: int = SEQ_
 
 
 class SeqTracker:
-    """Counts gaps in a counter that steps by 1 modulo ``modulo``.
+    """Counts a counter that steps by 1 modulo ``modulo`` (module docstring).
 
-    ``update(value, t)`` once per frame in arrival order. Without a period
-    (``period_s`` None) or without timestamps a gap is the counter
-    difference, at most modulo - 1, and a repeated value is a duplicate.
-    With ``period_s`` (the nominal time per step) and timestamps, the period
-    is refined from the steps of 1 that take less than 1.5 periods, and a
-    gap is resolved from the elapsed time (the step count congruent to the
-    counter difference that is nearest to elapsed / period, so whole wraps
-    are counted); a repeated value is then a duplicate only when less than
-    half a wrap of time has passed. Only the first ``keep`` gaps are stored
+    ``update(value, t)`` once per frame in arrival order, or
+    ``update_many(values, times)`` for a batch: the same rule (update is a
+    batch of one). ``t`` may be None (no pause or unresolved steps then).
+    Only the first ``keep`` gaps, pauses and unresolved steps are stored
     (all are counted).
     """
 
     def __init__(self, name: str = "", modulo: int = SEQ_MODULO,
-                 period_s: float | None = None, keep: int = 1000):
+                 period_s: Optional[float] = None, keep: int = 1000):
         self.name = name
         self.modulo = int(modulo)
         self.nominal_period_s = period_s
@@ -61,55 +97,134 @@ class SeqTracker:
         self.count = 0            # values seen
         self.duplicates = 0       # values equal to the previous one
         self.gap_count = 0        # number of gaps
-        self.missing = 0          # values missing in all gaps
+        self.missing = 0          # values skipped in all gaps (by the counter)
         self.gaps: list[SeqGap] = []
-        self.last: int | None = None
-        self.last_t: float | None = None
-        self._period_n = 0
-        self._period_mean = 0.0
+        self.pause_count = 0
+        self.pause_total_s = 0.0  # sum of the pauses' extra time
+        self.longest_pause_s = 0.0
+        self.pauses: list[SeqPause] = []
+        self.unresolved_count = 0
+        self.unresolved: list[SeqPause] = []
+        self.resolved_count = 0   # long steps another counter showed hold no wrap
+        self.last: Optional[int] = None
+        self.last_t: Optional[float] = None
+        self._history = np.zeros(0)        # the last steps of one, s
+        self._estimate: Optional[float] = None
 
     @property
-    def period_s(self) -> float | None:
-        """The refined period once three steps were measured, else the
-        nominal one (None without)."""
-        if self._period_n >= 3:
-            return self._period_mean
-        return self.nominal_period_s
+    def period_s(self) -> Optional[float]:
+        """The nominal period if given, else the latest estimate (None
+        before one)."""
+        return self.nominal_period_s or self._estimate
 
-    def update(self, value: int, t: float | None = None) -> int:
-        """Feed one value; returns how many values were skipped before it."""
-        value = int(value) % self.modulo
-        skipped = 0
-        if self.last is not None:
-            diff = (value - self.last) % self.modulo
-            timed = (t is not None and self.last_t is not None
-                     and self.nominal_period_s is not None)
-            dt = (t - self.last_t) if timed else math.nan
-            period = self.period_s or 0.0
-            if diff == 1 and timed and dt < 1.5 * period:
-                if dt > 0:
-                    self._period_n += 1
-                    self._period_mean += (dt - self._period_mean) / self._period_n
-            elif diff == 0 and (not timed or dt < 0.5 * self.modulo * period):
-                self.duplicates += 1
-            else:
-                steps = samples_between(diff, dt, period, self.modulo) if timed \
-                    else (diff if diff else self.modulo)
-                skipped = steps - 1
-                if skipped > 0:
-                    self.gap_count += 1
-                    self.missing += skipped
-                    if len(self.gaps) < self.keep:
-                        self.gaps.append(SeqGap(
-                            self.count, self.last, value, skipped,
-                            math.nan if t is None else float(t)))
-        self.last = value
-        self.last_t = t
-        self.count += 1
-        return skipped
+    @property
+    def measured_period_s(self) -> Optional[float]:
+        """The latest estimate from the steps (None before one)."""
+        return self._estimate
+
+    def update(self, value: int, t: Optional[float] = None) -> int:
+        """Feed one value; returns how many values the counter skipped before it."""
+        before = self.missing
+        self.update_many(np.array([int(value)]), None if t is None else np.array([float(t)]))
+        return self.missing - before
+
+    def update_many(self, values, times=None, resolve=None) -> None:
+        """Feed a batch of values (and their times, s) in arrival order.
+
+        ``resolve(t_before, t_after, steps)``, if given, is asked about the
+        steps that are long enough for a whole wrap more and returns a bool
+        array: True where another counter shows that no wrap fits (the step
+        is then not unresolved: counted in ``resolved_count``)."""
+        vals = np.asarray(values, dtype=np.int64) % self.modulo
+        if vals.size == 0:
+            return
+        ts = None if times is None else np.asarray(times, dtype=float)
+        if self.last is None:            # the first value is no step
+            prev_v, cur_v = vals[:-1], vals[1:]
+            prev_t = None if ts is None else ts[:-1]
+            cur_t = None if ts is None else ts[1:]
+            base = self.count + 1
+        else:
+            prev_v, cur_v = np.concatenate(([self.last], vals[:-1])), vals
+            prev_t = None if ts is None else np.concatenate(
+                ([math.nan if self.last_t is None else self.last_t], ts[:-1]))
+            cur_t = ts
+            base = self.count
+        # index: how many values were seen before the value after the step
+        index = base + np.arange(cur_v.size)
+        diff = (cur_v - prev_v) % self.modulo
+        self.duplicates += int(np.count_nonzero(diff == 0))
+        gap = diff > 1
+        ngap = int(np.count_nonzero(gap))
+        if ngap:
+            self.gap_count += ngap
+            self.missing += int(np.sum(diff[gap] - 1))
+            for i in np.flatnonzero(gap)[:max(0, self.keep - len(self.gaps))]:
+                self.gaps.append(SeqGap(
+                    int(index[i]), int(prev_v[i]), int(cur_v[i]), int(diff[i] - 1),
+                    math.nan if cur_t is None else float(cur_t[i])))
+        if ts is not None and diff.size:
+            self._timing(diff, cur_t - prev_t, prev_v, cur_v, cur_t, index, prev_t, resolve)
+        self.count += vals.size
+        self.last = int(vals[-1])
+        self.last_t = None if ts is None else float(ts[-1])
+
+    # -- pauses and unresolved steps ---------------------------------------
+    def _timing(self, diff, dts, prev_v, cur_v, cur_t, index, prev_t, resolve) -> None:
+        ok = np.isfinite(dts)
+        ones = dts[(diff == 1) & ok & (dts > 0)]
+        if ones.size >= PERIOD_MIN_STEPS:
+            est = float(np.median(ones))
+        else:
+            hist = np.concatenate((self._history, ones))
+            est = float(np.median(hist)) if hist.size else 0.0
+        if not est > 0:                      # bunched timestamps: time over steps
+            steps = float(np.sum(diff[ok]))
+            span = float(np.sum(dts[ok]))
+            est = span / steps if steps > 0 else 0.0
+        if est > 0:
+            self._estimate = est
+        self._history = np.concatenate((self._history, ones))[-PERIOD_HISTORY:]
+        period = self.nominal_period_s or self._estimate
+        if not period:
+            return
+        expected = diff * period
+        pause = ok & (dts > expected + period)
+        wrap = ok & (dts >= (diff + self.modulo - 0.5) * period)
+        npause = int(np.count_nonzero(pause))
+        if npause:
+            extra = dts[pause] - expected[pause]
+            self.pause_count += npause
+            self.pause_total_s += float(np.sum(extra))
+            self.longest_pause_s = max(self.longest_pause_s, float(np.max(dts[pause])))
+            self._keep_steps(self.pauses, np.flatnonzero(pause), diff, dts, expected,
+                             prev_v, cur_v, cur_t, index, period)
+        if resolve is not None and wrap.any():
+            cand = np.flatnonzero(wrap)
+            done = np.asarray(resolve(prev_t[cand], cur_t[cand], diff[cand]), dtype=bool)
+            self.resolved_count += int(np.count_nonzero(done))
+            wrap[cand[done]] = False
+        nwrap = int(np.count_nonzero(wrap))
+        if nwrap:
+            self.unresolved_count += nwrap
+            self._keep_steps(self.unresolved, np.flatnonzero(wrap), diff, dts, expected,
+                             prev_v, cur_v, cur_t, index, period)
+
+    def _keep_steps(self, where: list, idx, diff, dts, expected, prev_v, cur_v,
+                    cur_t, index, period) -> None:
+        for i in idx[:max(0, self.keep - len(where))]:
+            d = int(diff[i])
+            where.append(SeqPause(
+                int(index[i]), int(prev_v[i]), int(cur_v[i]), float(cur_t[i]),
+                float(dts[i]), float(dts[i] - expected[i]), max(0, d - 1),
+                samples_between(d, float(dts[i]), period, self.modulo) - 1))
 
     def result(self) -> dict:
         """The counts as a JSON-able dict."""
         return {"frames": self.count, "seq_gaps": self.gap_count,
                 "frames_lost": self.missing, "duplicates": self.duplicates,
-                "period_s": self.period_s}
+                "period_s": self.period_s, "pauses": self.pause_count,
+                "pause_total_s": self.pause_total_s,
+                "longest_pause_s": self.longest_pause_s if self.pause_count else None,
+                "unresolved": self.unresolved_count,
+                "resolved_by_heartbeat": self.resolved_count}
