@@ -547,6 +547,34 @@ def test_monitor_and_version(channel, drive_factory, capsys):
            "device type 0x4550" in capsys.readouterr().out
 
 
+def test_random_frames_on_a_heartbeat_id_are_not_shown_as_states(channel, drive_factory,
+                                                                  capsys):
+    # issue 11: frames on node 5's heartbeat id with State 133 (cangen) are
+    # not a drive's heartbeat: counted, never printed as a state
+    drive_factory(telemetry_always=True)
+    junk = can.Bus(interface="virtual", channel=channel)
+    stop = threading.Event()
+
+    def noise():
+        while not stop.is_set():
+            junk.send(can.Message(arbitration_id=(5 << 5) | 2, is_extended_id=False,
+                                  data=bytes([133, 200, 1, 2, 3, 4, 5, 6])))
+            time.sleep(0.01)
+    thread = threading.Thread(target=noise, daemon=True)
+    thread.start()
+    try:
+        assert run_master(channel, "monitor", "--node", "63", "--duration", "0.4",
+                          "--no-telemetry") == 0
+    finally:
+        stop.set()
+        thread.join(2.0)
+        junk.shutdown()
+    out = capsys.readouterr().out
+    assert "node 1 Heartbeat State=SwitchOnDisabled" in out
+    assert "node 5" not in out.split("# frames:")[0] and "?133" not in out
+    assert "invalid heartbeats" in out.split("# frames:")[1]
+
+
 def test_help_explains_units(capsys):
     assert master.run(["run", "--help"]) == 0
     text = capsys.readouterr().out

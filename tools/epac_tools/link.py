@@ -144,6 +144,11 @@ class Link:
         if dec is None:
             self.rx_counts["other ids"] += 1
             return
+        if dec.name == "Heartbeat" and not self.proto.valid_heartbeat(dec.signals):
+            # a State or FaultCode outside the DBC's tables: random traffic
+            # on a heartbeat id, not a drive's heartbeat (never a state)
+            self.rx_counts["invalid heartbeats"] += 1
+            return
         if self.count_node in (None, BROADCAST_NODE) or \
                 dec.node == self.count_node:
             self.rx_counts[dec.name] += 1

@@ -220,6 +220,7 @@ class Protocol:
             self.choices("ParamRead", "ParamId").items()}
         self.param_names: dict[int, str] = {v: k for k, v in
                                             self.param_ids.items()}
+        self._hb_codes: tuple | None = None
 
     # -- ids ------------------------------------------------------------
     def cmd_id(self, name: str) -> int:
@@ -293,6 +294,15 @@ class Protocol:
 
     def _choice(self, message: str, signal: str, code: int) -> str:
         return self.choices(message, signal).get(int(code), f"?{int(code)}")
+
+    def valid_heartbeat(self, signals: dict) -> bool:
+        """True when a Heartbeat's State and FaultCode are codes of the
+        DBC's tables (anything else is not a drive's heartbeat)."""
+        if self._hb_codes is None:
+            self._hb_codes = (set(self.choices("Heartbeat", "State")),
+                              set(self.choices("Heartbeat", "FaultCode")))
+        states, faults = self._hb_codes
+        return int(signals["State"]) in states and int(signals["FaultCode"]) in faults
 
     def state_name(self, code: int) -> str:
         """Heartbeat State code -> name (e.g. 3 -> "Fault")."""
