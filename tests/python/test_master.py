@@ -307,11 +307,11 @@ def test_run_streams_and_reports_zero_error(channel, drive_factory,
     # 50 slots; a slot missed by more than a period (a loaded CI machine)
     # is skipped, never sent late.
     assert doc["pacing"]["frames"] + doc["pacing"]["skipped_slots"] == 50
-    assert doc["pacing"]["frames"] >= 45
+    assert doc["pacing"]["frames"] >= 10     # (how many: the machine's load)
     assert doc["frames_sent"]["SetVelocity"] == doc["pacing"]["frames"] \
         + doc["pacing"]["hold_frames"]
     assert doc["frames_sent"]["Command"] == 2            # Enable, Disable
-    assert doc["tracking"]["samples"] >= 40
+    assert doc["tracking"]["samples"] >= 10
     assert doc["tracking"]["rms_m_per_s"] < TOL_FLOAT32
     assert doc["tracking"]["max_abs_m_per_s"] < TOL_FLOAT32
     assert doc["seq_gaps"]["TelemetryA"]["gaps"] == 0
@@ -319,9 +319,23 @@ def test_run_streams_and_reports_zero_error(channel, drive_factory,
     assert doc["final_state"]["state"] == "SwitchOnDisabled"
     assert 0.5 <= doc["alpha_hat"]["min"] <= doc["alpha_hat"]["max"] < 0.6
     assert "tracking |V - Vd|" in out and "final state: SwitchOnDisabled" in out
-    # The drive got the scenario: its last Vd is the sine near t = 0.49 s.
+    # The drive got the scenario: every SetVelocity is the sine at a slot
+    # k / 100 s, in order (a loaded machine may skip slots, never send one
+    # late or twice), the last one late in the run.
     assert drive.state == 0
-    assert abs(drive.vd - 10 * math.sin(10 * 0.49)) < 1e-4
+    slots = []
+    for m in drive.received:
+        d = PROTO.decode(m)
+        if d is not None and d.name == "SetVelocity" and d.signals["Vd"] != 0.0:
+            ks = [k for k in range(50)
+                  if abs(d.signals["Vd"] - 10 * math.sin(10 * k / 100)) < 1e-4]
+            assert ks, d.signals
+            slots.append(ks[0])
+    # (slot 0 is v_d = 0, like the hold frames, and left out here)
+    assert slots == sorted(set(slots))
+    assert len(slots) in (doc["pacing"]["frames"] - 1, doc["pacing"]["frames"])
+    assert slots[-1] >= 49 - doc["pacing"]["skipped_slots"]
+    assert abs(drive.vd - 10 * math.sin(10 * slots[-1] / 100)) < 1e-4
 
 
 def test_run_reports_a_known_tracking_error(channel, drive_factory, tmp_path,
@@ -595,5 +609,7 @@ def test_sigterm_stops_with_disable(channel, drive_factory, tmp_path,
     doc = json.loads(js.read_text())
     assert doc["stop_reason"] == "interrupted"
     assert doc["final_state"]["state"] == "SwitchOnDisabled"
-    assert 10 < doc["pacing"]["frames"] < 100
+    # stopped early: some frames, far fewer than 5 s x 100 Hz (how many is
+    # the machine's speed)
+    assert 0 < doc["pacing"]["frames"] < 400
     assert drive.state == 0

@@ -8,8 +8,8 @@ numpy batches):
   values were skipped; a step of 0 is a duplicate. Time never adds loss: a
   sender that pauses is not a sender that lost frames.
 * **a pause** is reported as a pause, with its length: a step whose time
-  exceeds what its counter step accounts for by more than one period
-  (dt > (d + 1) x period).
+  exceeds what its counter step accounts for by at least two periods and
+  PAUSE_MIN_S (dt - d x period >= max(2 period, 20 ms)).
 * **where the counters cannot tell**: a step whose time is long enough for
   a whole wrap more (dt >= (d + 256 - 1/2) x period, a repeat included) may
   hide 256 k more lost values; it is counted as *unresolved*, with the loss
@@ -17,10 +17,12 @@ numpy batches):
   counters say (epac-log resolves such a telemetry step with the heartbeat
   Counter where it can, logreport.NodeStats).
 
-The period is the nominal one when given (``period_s``), otherwise the median
-interval of the steps of one in the batch being read (or of the last 64 such
-steps), falling back to the batch's time span over its steps when
-timestamps are bunched (median 0).
+The period is the nominal one when given (``period_s``), otherwise the
+measured one, over the batch being read and the last PERIOD_HISTORY steps
+before it: the median interval of the steps of one (a long gap or a pause
+does not move it), unless the timestamps come in bursts (that median less
+than a quarter of the time over the counter steps), then the time over the
+steps (bunched or jittered timestamps keep the total time).
 """
 
 from __future__ import annotations
@@ -32,10 +34,17 @@ from typing import Optional
 import numpy as np
 
 SEQ_MODULO = 256       # telemetry Seq and heartbeat Counter wrap here
-#: Steps of one kept for the period estimate.
-PERIOD_HISTORY = 64
-#: A batch needs this many steps of one to estimate the period by itself.
-PERIOD_MIN_STEPS = 16
+#: Steps kept from earlier batches for the period estimate.
+PERIOD_HISTORY = 256
+#: Steps of one needed for their median to count.
+PERIOD_MIN_STEPS = 8
+#: Timestamps come in bursts when the median step is this much shorter than
+#: the time over the steps.
+BURST_RATIO = 4.0
+#: A pause is at least this much (and two periods) more than the counter
+#: step accounts for: a logger that stamps frames in bursts of a few ms is
+#: not pausing.
+PAUSE_MIN_S = 0.02
 
 
 @dataclasses.dataclass(frozen=True)
@@ -108,7 +117,9 @@ class SeqTracker:
         self.resolved_count = 0   # long steps another counter showed hold no wrap
         self.last: Optional[int] = None
         self.last_t: Optional[float] = None
-        self._history = np.zeros(0)        # the last steps of one, s
+        self.pause_min_s = PAUSE_MIN_S
+        self._hist_dt = np.zeros(0)        # the last steps: their times, s
+        self._hist_d = np.zeros(0, dtype=np.int64)   # and their counter steps
         self._estimate: Optional[float] = None
 
     @property
@@ -172,24 +183,28 @@ class SeqTracker:
     # -- pauses and unresolved steps ---------------------------------------
     def _timing(self, diff, dts, prev_v, cur_v, cur_t, index, prev_t, resolve) -> None:
         ok = np.isfinite(dts)
-        ones = dts[(diff == 1) & ok & (dts > 0)]
-        if ones.size >= PERIOD_MIN_STEPS:
-            est = float(np.median(ones))
-        else:
-            hist = np.concatenate((self._history, ones))
-            est = float(np.median(hist)) if hist.size else 0.0
-        if not est > 0:                      # bunched timestamps: time over steps
-            steps = float(np.sum(diff[ok]))
-            span = float(np.sum(dts[ok]))
-            est = span / steps if steps > 0 else 0.0
-        if est > 0:
-            self._estimate = est
-        self._history = np.concatenate((self._history, ones))[-PERIOD_HISTORY:]
+        use = ok & (diff > 0) & (dts >= 0)
+        hist_dt = np.concatenate((self._hist_dt, dts[use]))
+        hist_d = np.concatenate((self._hist_d, diff[use]))
+        if hist_d.size:
+            est = float(np.sum(hist_dt)) / float(np.sum(hist_d))    # time over steps
+            ones = hist_dt[(hist_d == 1) & (hist_dt > 0)]
+            if ones.size >= PERIOD_MIN_STEPS:
+                median = float(np.median(ones))
+                # the median step, unless the timestamps come in bursts (then
+                # most steps are far shorter than the period, and only time
+                # over steps is right); a long gap does not pull the median
+                if median >= est / BURST_RATIO:
+                    est = median
+            if est > 0:
+                self._estimate = est
+        self._hist_dt = hist_dt[-PERIOD_HISTORY:]
+        self._hist_d = hist_d[-PERIOD_HISTORY:]
         period = self.nominal_period_s or self._estimate
         if not period:
             return
         expected = diff * period
-        pause = ok & (dts > expected + period)
+        pause = ok & (dts - expected >= max(2.0 * period, self.pause_min_s))
         wrap = ok & (dts >= (diff + self.modulo - 0.5) * period)
         npause = int(np.count_nonzero(pause))
         if npause:
