@@ -502,16 +502,8 @@ def _parse_fast(chunk: bytes, lines: list, first_lineno: int) -> Optional[FrameB
         digit = buf[np.minimum(hashes + 2, buf.size - 1)].astype(np.int64) - ord("0")
         dlc = np.where(rtr & (dlen_chars == 2), digit, dlc)
     ext = idlen > 3
-    err = ((arb & np.uint32(CAN_ERR_FLAG)) != 0) & ((arb & np.uint32(CAN_ERR_BUSERROR)) != 0)
-    arb &= np.uint32(0x1FFFFFFF)
-    if err.any():
-        arb[err] = 0
-        dlc[err] = 0
-        data[err] = 0
-        ext[err] = True            # python-can's Message default
-        rtr[err] = False
     where = np.arange(first_lineno + 1, first_lineno + 1 + n, dtype=np.int64)
-    return FrameBatch(t, arb, ext, rtr, err, np.zeros(n, dtype=bool), dlc, data, where)
+    return _candump_batch(t, arb, ext, rtr, np.zeros(n, dtype=bool), dlc, data, where)
 
 
 def _parse_log_lines(path, lines: list, first_lineno: int, warn) -> FrameBatch:
@@ -575,6 +567,13 @@ def _rows_to_batch(rows: list, where: np.ndarray, fd: np.ndarray) -> FrameBatch:
         rtr = np.fromiter((bool(f) for f in rflag), dtype=bool, count=n)
         rd = np.fromiter((int(x) if x else 0 for x in rdlc), dtype=np.int64, count=n)
         dlc[rtr] = rd[rtr]
+    return _candump_batch(t, arb, ext, rtr, fd, dlc, data, where)
+
+
+def _candump_batch(t, arb, ext, rtr, fd, dlc, data, where) -> FrameBatch:
+    """The batch of parsed candump ids: an id with CAN_ERR_FLAG and
+    CAN_ERR_BUSERROR is an error frame (id 0, no data), as python-can reads
+    it; the other ids lose candump's flag bits."""
     err = ((arb & np.uint32(CAN_ERR_FLAG)) != 0) & ((arb & np.uint32(CAN_ERR_BUSERROR)) != 0)
     arb &= np.uint32(0x1FFFFFFF)
     if err.any():
