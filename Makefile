@@ -278,8 +278,16 @@ mutate: $(VENV_STAMP)
 	 if [ -x tests/mutation/mutate-py ]; then tests/mutation/mutate-py || rc=$$?; \
 	 else echo "SKIP mutate-py: tests/mutation/mutate-py not present"; fi; exit $$rc
 
-bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil
+# make bench: figures only, never a verdict (the machine is shared): the SIL's
+# speed and ns per step, then the log tools' speed (tools/bench-log, a 300 000
+# frame log) and campaign throughput (tools/bench-campaign); BENCH_LOG_ARGS and
+# BENCH_CAMPAIGN_ARGS pass options.  make bench-mcu counts instructions in QEMU.
+BENCH_LOG_ARGS ?= --frames 300000
+BENCH_CAMPAIGN_ARGS ?=
+bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil $(BUILD)/host/libepacsil.so $(VENV_STAMP)
 	@$(BUILD)/bin/epac-bench
+	@echo; $(VENV)/bin/python tools/bench-log $(BENCH_LOG_ARGS)
+	@echo; $(VENV)/bin/python tools/bench-campaign $(BENCH_CAMPAIGN_ARGS)
 
 
 clean:

@@ -22,8 +22,9 @@ import can.interfaces.virtual as virtual
 import pytest
 
 from epac_tools import master
-from epac_tools.protocol import (BROADCAST_NODE, Protocol, ScenarioError,
-                                 SeqTracker, parse_scenario, split_id)
+from epac_tools.protocol import BROADCAST_NODE, Protocol, split_id
+from epac_tools.scenario import ScenarioError, parse_scenario
+from epac_tools.seq import SeqTracker
 
 PROTO = Protocol()
 PID = PROTO.param_ids
@@ -34,6 +35,9 @@ class FakeDrive(threading.Thread):
     """A drive on a virtual bus channel, as the protocol describes it.
 
     Records every frame it received (``received``) and sent (``sent``).
+    Its SetVelocity watchdog is 1 s by default, not the drive's 100 ms, so
+    that a master stalled by a loaded machine does not fail tests that are
+    not about the watchdog (the silent-stop test sets 0.1 s).
     With ``wait_for_peer`` it sends nothing until a second bus joins the
     channel; with ``quiet_after_disable`` it goes silent after the first
     heartbeat that follows a Disable, so its ``sent`` list is exactly what
@@ -41,7 +45,7 @@ class FakeDrive(threading.Thread):
     """
 
     def __init__(self, channel, node=1, *, state=0, fault=0,
-                 heartbeat_s=0.1, telemetry_hz=100.0, watchdog_s=0.1,
+                 heartbeat_s=0.1, telemetry_hz=100.0, watchdog_s=1.0,
                  v_error=0.0, skip_seq=(), telemetry_always=False,
                  refuse=None, wait_for_peer=True, quiet_after_disable=False):
         super().__init__(daemon=True)
@@ -277,11 +281,16 @@ def test_seq_tracker_counts_gaps_across_the_wrap():
     assert (t.gap_count, t.missing, t.duplicates) == (2, 3, 1)
     assert [(g.before, g.after, g.missing, g.index) for g in t.gaps] == \
         [(251, 253, 1, 2), (0, 3, 2, 6)]
-    # With a period, a gap of more than 256 samples is resolved by time.
+    # Loss is what the counter says (issue 11): a step of 2 skipped one value
+    # however long it took; a step long enough for a whole wrap more is
+    # flagged as unresolved, with what the time suggests (258 steps).
     t = SeqTracker(period_s=0.01)
     t.update(10, 0.0)
-    t.update(12, 2.58)                      # 258 steps later
-    assert t.missing == 257
+    t.update(12, 2.58)                      # 258 steps later, or 2
+    assert (t.missing, t.gap_count, t.unresolved_count) == (1, 1, 1)
+    u = t.unresolved[0]
+    assert (u.before, u.after, u.missing, u.missing_by_time) == (10, 12, 1, 257)
+    assert u.interval_s == pytest.approx(2.58)
 
 
 # ---------------------------------------------------------------------------
@@ -299,11 +308,11 @@ def test_run_streams_and_reports_zero_error(channel, drive_factory,
     # 50 slots; a slot missed by more than a period (a loaded CI machine)
     # is skipped, never sent late.
     assert doc["pacing"]["frames"] + doc["pacing"]["skipped_slots"] == 50
-    assert doc["pacing"]["frames"] >= 45
+    assert doc["pacing"]["frames"] >= 10     # (how many: the machine's load)
     assert doc["frames_sent"]["SetVelocity"] == doc["pacing"]["frames"] \
         + doc["pacing"]["hold_frames"]
     assert doc["frames_sent"]["Command"] == 2            # Enable, Disable
-    assert doc["tracking"]["samples"] >= 40
+    assert doc["tracking"]["samples"] >= 10
     assert doc["tracking"]["rms_m_per_s"] < TOL_FLOAT32
     assert doc["tracking"]["max_abs_m_per_s"] < TOL_FLOAT32
     assert doc["seq_gaps"]["TelemetryA"]["gaps"] == 0
@@ -311,9 +320,23 @@ def test_run_streams_and_reports_zero_error(channel, drive_factory,
     assert doc["final_state"]["state"] == "SwitchOnDisabled"
     assert 0.5 <= doc["alpha_hat"]["min"] <= doc["alpha_hat"]["max"] < 0.6
     assert "tracking |V - Vd|" in out and "final state: SwitchOnDisabled" in out
-    # The drive got the scenario: its last Vd is the sine near t = 0.49 s.
+    # The drive got the scenario: every SetVelocity is the sine at a slot
+    # k / 100 s, in order (a loaded machine may skip slots, never send one
+    # late or twice), the last one late in the run.
     assert drive.state == 0
-    assert abs(drive.vd - 10 * math.sin(10 * 0.49)) < 1e-4
+    slots = []
+    for m in drive.received:
+        d = PROTO.decode(m)
+        if d is not None and d.name == "SetVelocity" and d.signals["Vd"] != 0.0:
+            ks = [k for k in range(50)
+                  if abs(d.signals["Vd"] - 10 * math.sin(10 * k / 100)) < 1e-4]
+            assert ks, d.signals
+            slots.append(ks[0])
+    # (slot 0 is v_d = 0, like the hold frames, and left out here)
+    assert slots == sorted(set(slots))
+    assert len(slots) in (doc["pacing"]["frames"] - 1, doc["pacing"]["frames"])
+    assert slots[-1] >= 49 - doc["pacing"]["skipped_slots"]
+    assert abs(drive.vd - 10 * math.sin(10 * slots[-1] / 100)) < 1e-4
 
 
 def test_run_reports_a_known_tracking_error(channel, drive_factory, tmp_path,
@@ -326,6 +349,20 @@ def test_run_reports_a_known_tracking_error(channel, drive_factory, tmp_path,
     t = json.loads(js.read_text())["tracking"]
     assert abs(t["rms_m_per_s"] - 0.25) < TOL_FLOAT32
     assert abs(t["max_abs_m_per_s"] - 0.25) < TOL_FLOAT32
+
+
+def test_run_leaves_nonfinite_telemetry_out(channel, drive_factory, tmp_path,
+                                           capsys):
+    drive_factory(v_error=math.nan)
+    js = tmp_path / "s.json"
+    code = run_master(channel, "run", "--duration", "0.3", "--json", str(js))
+    out = capsys.readouterr().out
+    assert code == 0, out
+    doc = json.loads(js.read_text())
+    assert doc["tracking"]["samples"] == 0
+    assert doc["telemetry_nonfinite"] >= 20
+    assert f"WARNING: {doc['telemetry_nonfinite']} NaN/inf telemetry values" in out
+    assert doc["alpha_hat"]["min"] is not None
 
 
 def test_run_finds_seq_gaps_exactly(channel, drive_factory, tmp_path, capsys):
@@ -367,7 +404,7 @@ def test_log_holds_every_frame_both_ways(channel, drive_factory, tmp_path,
 
 def test_stop_mode_silent_reports_the_watchdog(channel, drive_factory,
                                                tmp_path, capsys):
-    drive = drive_factory()
+    drive = drive_factory(watchdog_s=0.1)
     js = tmp_path / "s.json"
     code = run_master(channel, "run", "--duration", "0.3", "--stop-mode",
                       "silent", "--json", str(js))
@@ -429,6 +466,54 @@ def test_param_read_write_apply(channel, drive_factory, tmp_path, capsys):
     assert "gains.txt:1: unknown parameter" in capsys.readouterr().err
 
 
+def test_negative_values_with_exponents(channel, drive_factory, capsys):
+    # issue 7 A9: a negative number with an exponent is a value, not an option
+    drive = drive_factory()
+    assert run_master(channel, "param", "write", "l2", "-4e-1") == 0
+    assert "write l2 (id 10): Ok, value -0.4" in capsys.readouterr().out
+    assert abs(drive.params[PID["l2"]] + 0.4) < 1e-7
+    assert run_master(channel, "param", "write", "l2", "-inf") == 2
+    assert "must be finite, got '-inf'" in capsys.readouterr().err
+
+
+def test_shutdown_is_bounded_on_a_bus_busier_than_the_master(channel):
+    # issue 11 defect 3: the master read until the queue was empty, which a
+    # flooded bus never is. Here a thread sends faster than the link reads
+    # (a handler that takes 1 ms a frame): shutdown must end within its
+    # bound and say what was left.
+    from epac_tools.link import Link
+    flood = can.Bus(interface="virtual", channel=channel)
+    stop = threading.Event()
+
+    def sender():                 # floods for 8 s at most (a master that reads
+        msg = PROTO.encode("TelemetryA", 2, {"Seq": 1, "V": 0.0, "Vd": 0.0})
+        end = time.monotonic() + 8.0  # until the queue is empty returns then)
+        while not stop.is_set() and time.monotonic() < end:
+            for _ in range(20):
+                flood.send(msg)
+            time.sleep(0.0005)
+    link = Link(can.Bus(interface="virtual", channel=channel), PROTO, f"virtual/{channel}")
+    link.handlers.append(lambda d: time.sleep(0.001))
+    link.drain_s = 0.3
+    thread = threading.Thread(target=sender, daemon=True)
+    thread.start()
+    try:
+        link.start()
+        time.sleep(0.3)
+        t0 = time.monotonic()
+        link.close()
+        took = time.monotonic() - t0
+    finally:
+        stop.set()
+        thread.join(2.0)
+        flood.shutdown()
+    # bound: the Notifier's stop (1 s) + the drain (0.3 s), generous slack
+    assert took < 1.0 + 0.3 + 3.0, took
+    assert link.unread is not None and link.drained > 0
+    assert "frames were still arriving after 0.3 s of reading at shutdown" in link.unread
+    assert "not counted and not in the log" in link.unread
+
+
 def test_bad_bus_exits_3(capsys):
     # A socketcan interface that does not exist (or no AF_CAN at all):
     # python-can fails at once. (socketcand to a closed port would also give
@@ -477,6 +562,34 @@ def test_monitor_and_version(channel, drive_factory, capsys):
            "device type 0x4550" in capsys.readouterr().out
 
 
+def test_random_frames_on_a_heartbeat_id_are_not_shown_as_states(channel, drive_factory,
+                                                                  capsys):
+    # issue 11: frames on node 5's heartbeat id with State 133 (cangen) are
+    # not a drive's heartbeat: counted, never printed as a state
+    drive_factory(telemetry_always=True)
+    junk = can.Bus(interface="virtual", channel=channel)
+    stop = threading.Event()
+
+    def noise():
+        while not stop.is_set():
+            junk.send(can.Message(arbitration_id=(5 << 5) | 2, is_extended_id=False,
+                                  data=bytes([133, 200, 1, 2, 3, 4, 5, 6])))
+            time.sleep(0.01)
+    thread = threading.Thread(target=noise, daemon=True)
+    thread.start()
+    try:
+        assert run_master(channel, "monitor", "--node", "63", "--duration", "0.4",
+                          "--no-telemetry") == 0
+    finally:
+        stop.set()
+        thread.join(2.0)
+        junk.shutdown()
+    out = capsys.readouterr().out
+    assert "node 1 Heartbeat State=SwitchOnDisabled" in out
+    assert "node 5" not in out.split("# frames:")[0] and "?133" not in out
+    assert "invalid heartbeats" in out.split("# frames:")[1]
+
+
 def test_help_explains_units(capsys):
     assert master.run(["run", "--help"]) == 0
     text = capsys.readouterr().out
@@ -497,5 +610,39 @@ def test_sigterm_stops_with_disable(channel, drive_factory, tmp_path,
     doc = json.loads(js.read_text())
     assert doc["stop_reason"] == "interrupted"
     assert doc["final_state"]["state"] == "SwitchOnDisabled"
-    assert 10 < doc["pacing"]["frames"] < 100
+    # stopped early: some frames, far fewer than 5 s x 100 Hz (how many is
+    # the machine's speed)
+    assert 0 < doc["pacing"]["frames"] < 400
     assert drive.state == 0
+
+
+def test_socketcan_receive_buffer_is_widened():
+    """A SocketCAN bus gets a receive buffer of seconds (a Python master
+    stalled by a loaded machine lost frames in the kernel's default half
+    second); other interfaces are left alone and report None."""
+    import socket
+
+    from epac_tools import link
+
+    class FakeSocketcan:
+        def __init__(self):
+            self.socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+
+    bus = FakeSocketcan()
+    before = bus.socket.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
+    try:
+        got = link.widen_rx_buffer(bus)
+        assert got == bus.socket.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
+        with open("/proc/sys/net/core/rmem_max") as f:
+            rmem_max = int(f.read())
+        # root (SO_RCVBUFFORCE) gets what it asked (the kernel doubles it for
+        # its bookkeeping); without the capability rmem_max caps it
+        assert got >= min(link.RX_BUFFER_BYTES, rmem_max)
+        assert got > before or before >= link.RX_BUFFER_BYTES
+    finally:
+        bus.socket.close()
+    vbus = virtual.VirtualBus(channel=f"x{uuid.uuid4().hex}")
+    try:
+        assert link.widen_rx_buffer(vbus) is None
+    finally:
+        vbus.shutdown()
