@@ -47,6 +47,8 @@ STALL_RECOVERY_S = 0.05  # ... and the loop is left 5 time constants (1/k) after
 KEPT_MIN_FRACTION = 0.4
 VD_DOT_MAX_M_PER_S2 = 100.0   # the paper's sine: |v̇_d| <= 100 m/s^2
 RX_BUFFER_BYTES = 4 << 20     # receive buffer of candump (epac-master sets its own)
+WATCHDOG_MS = 2000            # node 1's SetVelocity watchdog in this test
+MASTER_START_S = 600          # epac-master's start-up under TCG: about a minute, more loaded
 
 
 def stream_stalls(path):
@@ -142,31 +144,46 @@ def test_live_drive_on_vcan(have_vcan, tmp_path):
     # processes for that long (candump -r here, epac-master on its own)
     cdump = subprocess.Popen(["candump", "-L", "-r", str(RX_BUFFER_BYTES), IFACE],
                              stdout=open(cdump_path, "w"), stderr=subprocess.PIPE)
-    # trace.csv every 10th tick: formatting a trace row every tick is two
-    # thirds of the drive's user time, which an emulator multiplies (the
-    # metrics and bus.log still see every tick and every frame)
-    sil = subprocess.Popen([str(SIL), "--live", "--paper", "--bus", f"socketcan:{IFACE}", "--node",
-                            str(NODE), "--decimate", "10", "--timeout", "600", "--out", str(out)],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    # node 2 only has to be on the bus (heartbeats); the VM is slow, so it
-    # runs a 100 Hz loop without telemetry, with the drive's default limits
-    other = subprocess.Popen([str(SIL), "--live", "--bus", f"socketcan:{IFACE}", "--node", "2",
-                              "--rate", "100", "--set", "telemetry_hz=0", "--decimate", "10",
-                              "--timeout", "600", "--out", str(tmp_path / "node2")],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    master = None
+    # the master first: under TCG a Python start-up (python-can, cantools,
+    # numpy) takes about a minute of emulated CPU, more on a loaded host;
+    # the drives start once it has its bus open (its log file exists), so
+    # they do not compete with it, and it then waits for node 1's heartbeat
+    master_log_path = tmp_path / "master.log"
+    master = subprocess.Popen(
+        [str(VENV_BIN / "epac-master"), "-i", "socketcan", "-c", IFACE, "run",
+         "--node", str(NODE), "--scenario", "sine", "--rate", "100",
+         "--duration", str(STREAM_S), "--no-enable", "--stop-mode", "silent",
+         "--timeout", "60", "--log", str(master_log_path),
+         "--json", str(tmp_path / "master.json")],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    sil = other = None
     try:
+        deadline = time.monotonic() + MASTER_START_S
+        while not master_log_path.exists():
+            assert master.poll() is None, master.stdout.read() + master.stderr.read()
+            assert time.monotonic() < deadline, \
+                f"epac-master did not open {IFACE} within {MASTER_START_S} s"
+            time.sleep(0.2)
+        # trace.csv every 10th tick: formatting a trace row every tick is two
+        # thirds of the drive's user time, which an emulator multiplies (the
+        # metrics and bus.log still see every tick and every frame)
+        # the watchdog at WATCHDOG_MS: a Python master under TCG on a loaded
+        # host pauses for hundreds of ms (872 ms seen); at the default 100 ms
+        # that trips the drive in mid-stream
+        sil = subprocess.Popen([str(SIL), "--live", "--paper", "--bus", f"socketcan:{IFACE}",
+                                "--node", str(NODE), "--decimate", "10", "--timeout", "600",
+                                "--set", f"watchdog_ms={WATCHDOG_MS}", "--out", str(out)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # node 2 only has to be on the bus (heartbeats); the VM is slow, so it
+        # runs a 100 Hz loop without telemetry, with the drive's default limits
+        other = subprocess.Popen([str(SIL), "--live", "--bus", f"socketcan:{IFACE}", "--node",
+                                  "2", "--rate", "100", "--set", "telemetry_hz=0", "--decimate",
+                                  "10", "--timeout", "600", "--out", str(tmp_path / "node2")],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         line = sil.stdout.readline()
         assert f"live on socketcan:{IFACE}" in line, line + sil.stderr.read()
         line = other.stdout.readline()
         assert f"live on socketcan:{IFACE} node 2" in line, line + other.stderr.read()
-        master = subprocess.Popen(
-            [str(VENV_BIN / "epac-master"), "-i", "socketcan", "-c", IFACE, "run",
-             "--node", str(NODE), "--scenario", "sine", "--rate", "100",
-             "--duration", str(STREAM_S), "--no-enable", "--stop-mode", "silent",
-             "--timeout", "20", "--log", str(tmp_path / "master.log"),
-             "--json", str(tmp_path / "master.json")],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         # wait for the master's stream (20 SetVelocity frames), then enable
         # the drive with can-utils' cansend, as a person at the bench would
         deadline = time.monotonic() + 120
@@ -189,7 +206,7 @@ def test_live_drive_on_vcan(have_vcan, tmp_path):
     finally:
         if master is not None and master.poll() is None:
             master.kill()
-        for proc in (sil, other):
+        for proc in (p for p in (sil, other) if p is not None):
             proc.send_signal(signal.SIGTERM)
             try:
                 proc.wait(timeout=30)
@@ -214,6 +231,9 @@ def test_live_drive_on_vcan(have_vcan, tmp_path):
 
     # the watchdog tripped once the master went silent
     assert mjson["watchdog"]["tripped"] is True
+    # not before its time (the master times the heartbeat's arrival: an
+    # upper bound of the trip, never less than the watchdog less a tick)
+    assert mjson["watchdog"]["after_s"] >= WATCHDOG_MS / 1000 - 0.01
     assert summary["bus"]["watchdog_trips"] == 1
     assert summary["bus"]["final_state"] == "Fault"
     assert summary["bus"]["final_fault"] == "Watchdog"

@@ -472,6 +472,21 @@ def cmd_state(args: argparse.Namespace, link: Link) -> int:
     return EXIT_OK
 
 
+def ask(link: Link, node: int, query: str, answer: str, timeout: float,
+        match: Callable[[Decoded], bool] = lambda d: True) -> Decoded:
+    """Send the signal-less frame ``query`` to node and return its next
+    ``answer`` frame that ``match`` accepts; ToolError(EXIT_SILENT) when
+    none comes within timeout seconds."""
+    mark = link.mark()
+    link.send(query, node)
+    resp = link.wait_for(lambda d: d.name == answer and d.node == node and match(d),
+                         timeout, after=mark)
+    if resp is None:
+        raise ToolError(EXIT_SILENT, f"node {node} did not answer {query} within "
+                                     f"{timeout:g} s on {link.where}")
+    return resp
+
+
 def param_store(link: Link, node: int, save: bool, timeout: float) -> Decoded:
     """ParamSave or ParamLoad; the matching ParamStoreResponse.
 
@@ -479,13 +494,8 @@ def param_store(link: Link, node: int, save: bool, timeout: float) -> Decoded:
     status other than Ok (the message names it)."""
     name = "ParamSave" if save else "ParamLoad"
     op = 0 if save else 1
-    mark = link.mark()
-    link.send(name, node)
-    resp = link.wait_for(lambda d: (d.name == "ParamStoreResponse" and d.node == node
-                                    and d.signals["Op"] == op), timeout, after=mark)
-    if resp is None:
-        raise ToolError(EXIT_SILENT, f"node {node} did not answer {name} within "
-                                     f"{timeout:g} s on {link.where}")
+    resp = ask(link, node, name, "ParamStoreResponse", timeout,
+               lambda d: d.signals["Op"] == op)
     s = resp.signals
     status = link.proto.choices("ParamStoreResponse", "Status").get(s["Status"],
                                                                     str(s["Status"]))
@@ -531,15 +541,7 @@ def cmd_param(args: argparse.Namespace, link: Link) -> int:
 def cmd_version(args: argparse.Namespace, link: Link) -> int:
     node = args.node
     wait_alive(link, node, args.timeout)
-    mark = link.mark()
-    link.send("VersionQuery", node)
-    v = link.wait_for(lambda d: d.name == "Version" and d.node == node,
-                      args.timeout, after=mark)
-    if v is None:
-        raise ToolError(EXIT_SILENT, f"node {node} did not answer VersionQuery "
-                                     f"within {args.timeout:g} s on "
-                                     f"{link.where}")
-    s = v.signals
+    s = ask(link, node, "VersionQuery", "Version", args.timeout).signals
     numeric = link.proto.choices("Version", "Numeric").get(s["Numeric"],
                                                             str(s["Numeric"]))
     print(f"node {node}: firmware {s['FwMajor']}.{s['FwMinor']}."
@@ -553,14 +555,7 @@ def cmd_version(args: argparse.Namespace, link: Link) -> int:
 def cmd_port_status(args: argparse.Namespace, link: Link) -> int:
     node = args.node
     wait_alive(link, node, args.timeout)
-    mark = link.mark()
-    link.send("PortStatusQuery", node)
-    ps = link.wait_for(lambda d: d.name == "PortStatus" and d.node == node,
-                       args.timeout, after=mark)
-    if ps is None:
-        raise ToolError(EXIT_SILENT, f"node {node} did not answer PortStatusQuery "
-                                     f"within {args.timeout:g} s on {link.where}")
-    s = ps.signals
+    s = ask(link, node, "PortStatusQuery", "PortStatus", args.timeout).signals
     clock = link.proto.choices("PortStatus", "ClockSource").get(s["ClockSource"],
                                                                 str(s["ClockSource"]))
     print(f"node {node}: CAN TEC {s['CanTec']} REC {s['CanRec']}"
