@@ -620,6 +620,7 @@ def test_socketcan_receive_buffer_is_widened():
     """A SocketCAN bus gets a receive buffer of seconds (a Python master
     stalled by a loaded machine lost frames in the kernel's default half
     second); other interfaces are left alone and report None."""
+    import os
     import socket
 
     from epac_tools import link
@@ -638,6 +639,8 @@ def test_socketcan_receive_buffer_is_widened():
         # root (SO_RCVBUFFORCE) gets what it asked (the kernel doubles it for
         # its bookkeeping); without the capability rmem_max caps it
         assert got >= min(link.RX_BUFFER_BYTES, rmem_max)
+        if os.geteuid() == 0:   # SO_RCVBUFFORCE passes rmem_max
+            assert got >= link.RX_BUFFER_BYTES
         assert got > before or before >= link.RX_BUFFER_BYTES
     finally:
         bus.socket.close()

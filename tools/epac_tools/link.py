@@ -316,6 +316,9 @@ def open_link(args: argparse.Namespace) -> Link:
 #: loaded machine stalls for longer loses frames in its socket. 4 MiB holds
 #: several seconds.
 RX_BUFFER_BYTES = 4 << 20
+#: Python's socket module does not name SO_RCVBUFFORCE; Linux's generic
+#: socket.h gives it 33 (the architectures Python runs SocketCAN on here).
+SO_RCVBUFFORCE_LINUX = 33
 
 
 def widen_rx_buffer(bus: can.BusABC) -> int | None:
@@ -327,7 +330,8 @@ def widen_rx_buffer(bus: can.BusABC) -> int | None:
     sock = getattr(bus, "socket", None)
     if not isinstance(sock, socket.socket):
         return None
-    force = getattr(socket, "SO_RCVBUFFORCE", None)
+    force = getattr(socket, "SO_RCVBUFFORCE", SO_RCVBUFFORCE_LINUX
+                    if sys.platform.startswith("linux") else None)
     try:
         if force is None:
             raise OSError("no SO_RCVBUFFORCE")
