@@ -30,6 +30,7 @@ void test_fs_order(void);
 void test_kba_range(void);
 void test_ko_sign_range(void);
 void test_force_max_range(void);
+void test_robust_tuning_ranges(void);
 void test_mode_range_in_struct(void);
 void test_observer_gain_unstable(void);
 void test_rate_too_slow_for_k(void);
@@ -124,6 +125,16 @@ static float *field_of(epac_config_f32_t *c, epac_param_id_t id)
     case EPAC_PARAM_DT:         return &c->dt_s;
     case EPAC_PARAM_FORCE_MAX:  return &c->force_max_n;
     case EPAC_PARAM_KO_SIGN:    return &c->gains.ko_sign;
+    case EPAC_PARAM_ROB_VEL_AVG: return &c->robust.vel_avg;
+    case EPAC_PARAM_ROB_LO:     return &c->robust.lo_per_s;
+    case EPAC_PARAM_ROB_G_MASS: return &c->robust.g_mass;
+    case EPAC_PARAM_ROB_G_SIGMA0: return &c->robust.g_sigma0;
+    case EPAC_PARAM_ROB_G_FC:   return &c->robust.g_fc;
+    case EPAC_PARAM_ROB_G_SIGMA1: return &c->robust.g_sigma1;
+    case EPAC_PARAM_ROB_G_SIGMA2: return &c->robust.g_sigma2;
+    case EPAC_PARAM_ROB_P_MIN:  return &c->robust.p_min;
+    case EPAC_PARAM_ROB_P_MAX:  return &c->robust.p_max;
+    case EPAC_PARAM_ROB_V_ON:   return &c->robust.v_on_m_per_s;
     default:                    return NULL;
     }
 }
@@ -256,6 +267,44 @@ void test_force_max_range(void)
     /* 0 = no limit, and a positive limit, are fine */
     epac_config_default_f32(&cfg);
     cfg.force_max_n = 500.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+}
+
+/* The robust mode's tuning (validated in every mode): rob_vel_avg exactly
+ * 0 or 1, gains and v_on >= 0 (0 = that estimate fixed), the box
+ * 0 < p_min <= 1 <= p_max, rob_lo > 0 with rob_lo dt <= 1. */
+void test_robust_tuning_ranges(void)
+{
+    static const bad_case_t cases[] = {
+        {EPAC_PARAM_ROB_VEL_AVG, 0.5f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_VEL_AVG},
+        {EPAC_PARAM_ROB_VEL_AVG, -1.0f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_VEL_AVG},
+        {EPAC_PARAM_ROB_VEL_AVG, 2.0f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_VEL_AVG},
+        {EPAC_PARAM_ROB_LO, 0.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_ROB_LO},
+        {EPAC_PARAM_ROB_LO, -5.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_ROB_LO},
+        {EPAC_PARAM_ROB_LO, 1001.0f, EPAC_ERR_UNSTABLE, EPAC_PARAM_ROB_LO},
+        {EPAC_PARAM_ROB_G_MASS, -0.01f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_G_MASS},
+        {EPAC_PARAM_ROB_G_SIGMA0, -1.0f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_G_SIGMA0},
+        {EPAC_PARAM_ROB_G_FC, -1.0f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_G_FC},
+        {EPAC_PARAM_ROB_G_SIGMA1, -1.0f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_G_SIGMA1},
+        {EPAC_PARAM_ROB_G_SIGMA2, -1.0f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_G_SIGMA2},
+        {EPAC_PARAM_ROB_P_MIN, 0.0f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_P_MIN},
+        {EPAC_PARAM_ROB_P_MIN, 1.01f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_P_MIN},
+        {EPAC_PARAM_ROB_P_MAX, 0.99f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_P_MAX},
+        {EPAC_PARAM_ROB_V_ON, -0.001f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_V_ON},
+        {EPAC_PARAM_ROB_V_ON, NAN, EPAC_ERR_NOT_FINITE, EPAC_PARAM_ROB_V_ON},
+    };
+    run_bad_cases(cases, sizeof(cases) / sizeof(cases[0]));
+    /* the edges are accepted: l_o dt = 1 exactly (dt = 1/128), gains 0, a
+     * degenerate box [1, 1] (no adaptation at all), v_on = 0 */
+    epac_config_default_f32(&cfg);
+    cfg.dt_s = 0.0078125f;
+    cfg.gains.k_per_s = 128.0f;
+    cfg.robust.lo_per_s = 128.0f;
+    cfg.robust.g_mass = 0.0f;
+    cfg.robust.p_min = 1.0f;
+    cfg.robust.p_max = 1.0f;
+    cfg.robust.v_on_m_per_s = 0.0f;
+    cfg.robust.vel_avg = 1.0f;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
 }
 
@@ -409,7 +458,7 @@ void test_param_set_non_finite_refused(void)
 void test_param_mode_set(void)
 {
     static const epac_mode_t modes[] = {EPAC_MODE_ADAPTIVE, EPAC_MODE_VISCOUS,
-                                        EPAC_MODE_NONE};
+                                        EPAC_MODE_NONE, EPAC_MODE_ROBUST};
     for (size_t i = 0; i < sizeof(modes) / sizeof(modes[0]); i++) {
         TEST_ASSERT_EQUAL_INT(EPAC_OK,
                               epac_param_set_f32(&cfg, EPAC_PARAM_MODE, (float)i));
@@ -418,9 +467,9 @@ void test_param_mode_set(void)
         TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_get_f32(&cfg, EPAC_PARAM_MODE, &got));
         TEST_ASSERT_FLOAT_WITHIN(TOL_ROUNDTRIP, (float)i, got);
     }
-    /* 3 (= COUNT), -1 and a non-integer are out of range; mode unchanged */
+    /* 4 (= COUNT), -1 and a non-integer are out of range; mode unchanged */
     cfg.mode = EPAC_MODE_VISCOUS;
-    static const float refused[] = {3.0f, -1.0f, 0.5f, 1.0001f, 100.0f};
+    static const float refused[] = {4.0f, -1.0f, 0.5f, 1.0001f, 100.0f};
     for (size_t i = 0; i < sizeof(refused) / sizeof(refused[0]); i++) {
         TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE,
                               epac_param_set_f32(&cfg, EPAC_PARAM_MODE, refused[i]));
@@ -479,6 +528,7 @@ int main(void)
     RUN_TEST(test_kba_range);
     RUN_TEST(test_ko_sign_range);
     RUN_TEST(test_force_max_range);
+    RUN_TEST(test_robust_tuning_ranges);
     RUN_TEST(test_mode_range_in_struct);
     RUN_TEST(test_observer_gain_unstable);
     RUN_TEST(test_rate_too_slow_for_k);

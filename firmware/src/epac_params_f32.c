@@ -37,6 +37,17 @@ void epac_config_default_f32(epac_config_f32_t *cfg)
     cfg->dt_s = 1.0f / (float)EPAC_CTRL_RATE_HZ_DEFAULT;
     cfg->force_max_n = 0.0f;        /* the paper's force is unbounded */
     cfg->mode = EPAC_MODE_ADAPTIVE;
+    /* the robust mode's tuning (project choices, epac_defaults.h) */
+    cfg->robust.vel_avg = (float)EPAC_DEFAULT_ROB_VEL_AVG;
+    cfg->robust.lo_per_s = (float)EPAC_DEFAULT_ROB_LO;
+    cfg->robust.g_mass = (float)EPAC_DEFAULT_ROB_GM;
+    cfg->robust.g_sigma0 = (float)EPAC_DEFAULT_ROB_GSIGMA0;
+    cfg->robust.g_fc = (float)EPAC_DEFAULT_ROB_GFC;
+    cfg->robust.g_sigma1 = (float)EPAC_DEFAULT_ROB_GSIGMA1;
+    cfg->robust.g_sigma2 = (float)EPAC_DEFAULT_ROB_GSIGMA2;
+    cfg->robust.p_min = (float)EPAC_DEFAULT_ROB_PMIN;
+    cfg->robust.p_max = (float)EPAC_DEFAULT_ROB_PMAX;
+    cfg->robust.v_on_m_per_s = (float)EPAC_DEFAULT_ROB_VON;
 }
 
 static const epac_param_info_t param_table[EPAC_PARAM_COUNT] = {
@@ -57,8 +68,18 @@ static const epac_param_info_t param_table[EPAC_PARAM_COUNT] = {
     [EPAC_PARAM_ALPHA_HAT0] = {EPAC_PARAM_ALPHA_HAT0, "alpha_hat0", "-", "α̂ after reset"},
     [EPAC_PARAM_DT] = {EPAC_PARAM_DT, "dt", "s", "control period, k*dt <= 1"},
     [EPAC_PARAM_FORCE_MAX] = {EPAC_PARAM_FORCE_MAX, "force_max", "N", "force limit, 0 = none"},
-    [EPAC_PARAM_MODE] = {EPAC_PARAM_MODE, "mode", "-", "0 adaptive, 1 viscous, 2 none"},
+    [EPAC_PARAM_MODE] = {EPAC_PARAM_MODE, "mode", "-", "0 adaptive, 1 viscous, 2 none, 3 robust"},
     [EPAC_PARAM_KO_SIGN] = {EPAC_PARAM_KO_SIGN, "ko_sign", "-", "k_o e_o sign in eq. (14): +1 (default, stable), -1 as printed"},
+    [EPAC_PARAM_ROB_VEL_AVG] = {EPAC_PARAM_ROB_VEL_AVG, "rob_vel_avg", "-", "robust: 1 = measured v is the mean over the last period (encoder), 0 = a sample"},
+    [EPAC_PARAM_ROB_LO] = {EPAC_PARAM_ROB_LO, "rob_lo", "1/s", "robust: velocity predictor gain l_o, l_o*dt <= 1"},
+    [EPAC_PARAM_ROB_G_MASS] = {EPAC_PARAM_ROB_G_MASS, "rob_gm", "1/(N*m)", "robust: adaptation gain of m, 0 = fixed"},
+    [EPAC_PARAM_ROB_G_SIGMA0] = {EPAC_PARAM_ROB_G_SIGMA0, "rob_gsigma0", "1/(N*m)", "robust: adaptation gain of sigma0, 0 = fixed"},
+    [EPAC_PARAM_ROB_G_FC] = {EPAC_PARAM_ROB_G_FC, "rob_gfc", "1/(N*m)", "robust: adaptation gain of f_m, 0 = fixed"},
+    [EPAC_PARAM_ROB_G_SIGMA1] = {EPAC_PARAM_ROB_G_SIGMA1, "rob_gsigma1", "1/(N*m)", "robust: adaptation gain of sigma1, 0 = fixed"},
+    [EPAC_PARAM_ROB_G_SIGMA2] = {EPAC_PARAM_ROB_G_SIGMA2, "rob_gsigma2", "1/(N*m)", "robust: adaptation gain of sigma2, 0 = fixed"},
+    [EPAC_PARAM_ROB_P_MIN] = {EPAC_PARAM_ROB_P_MIN, "rob_pmin", "-", "robust: estimates >= rob_pmin x model, in (0, 1]"},
+    [EPAC_PARAM_ROB_P_MAX] = {EPAC_PARAM_ROB_P_MAX, "rob_pmax", "-", "robust: estimates <= rob_pmax x model, >= 1"},
+    [EPAC_PARAM_ROB_V_ON] = {EPAC_PARAM_ROB_V_ON, "rob_von", "m/s", "robust: adaptation only while |v| >= rob_von"},
 };
 
 const epac_param_info_t *epac_param_info(epac_param_id_t id)
@@ -102,6 +123,16 @@ static const size_t param_offset[EPAC_PARAM_COUNT] = {
     [EPAC_PARAM_DT] = FIELD(dt_s),
     [EPAC_PARAM_FORCE_MAX] = FIELD(force_max_n),
     [EPAC_PARAM_KO_SIGN] = FIELD(gains.ko_sign),
+    [EPAC_PARAM_ROB_VEL_AVG] = FIELD(robust.vel_avg),
+    [EPAC_PARAM_ROB_LO] = FIELD(robust.lo_per_s),
+    [EPAC_PARAM_ROB_G_MASS] = FIELD(robust.g_mass),
+    [EPAC_PARAM_ROB_G_SIGMA0] = FIELD(robust.g_sigma0),
+    [EPAC_PARAM_ROB_G_FC] = FIELD(robust.g_fc),
+    [EPAC_PARAM_ROB_G_SIGMA1] = FIELD(robust.g_sigma1),
+    [EPAC_PARAM_ROB_G_SIGMA2] = FIELD(robust.g_sigma2),
+    [EPAC_PARAM_ROB_P_MIN] = FIELD(robust.p_min),
+    [EPAC_PARAM_ROB_P_MAX] = FIELD(robust.p_max),
+    [EPAC_PARAM_ROB_V_ON] = FIELD(robust.v_on_m_per_s),
 };
 #undef FIELD
 
@@ -182,7 +213,7 @@ epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
         static const epac_param_id_t positive[] = {
             EPAC_PARAM_MASS, EPAC_PARAM_SIGMA0, EPAC_PARAM_SIGMA1,
             EPAC_PARAM_SIGMA2, EPAC_PARAM_FC, EPAC_PARAM_VS, EPAC_PARAM_K,
-            EPAC_PARAM_KO, EPAC_PARAM_GAMMA, EPAC_PARAM_DT,
+            EPAC_PARAM_KO, EPAC_PARAM_GAMMA, EPAC_PARAM_DT, EPAC_PARAM_ROB_LO,
         };
         for (size_t i = 0; i < sizeof(positive) / sizeof(positive[0]); i++) {
             float v = 0.0f;
@@ -209,6 +240,32 @@ epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
     if (st == EPAC_OK && cfg->force_max_n < 0.0f) {
         fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_FORCE_MAX);
     }
+    /* the robust mode's tuning (checked in every mode: a later mode write
+     * must not reach an invalid tuning) */
+    const epac_robust_gains_f32_t *r = &cfg->robust;
+    if (st == EPAC_OK && r->vel_avg != 0.0f && r->vel_avg != 1.0f) {
+        fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_ROB_VEL_AVG);
+    }
+    if (st == EPAC_OK) {
+        static const epac_param_id_t nonneg[] = {
+            EPAC_PARAM_ROB_G_MASS, EPAC_PARAM_ROB_G_SIGMA0, EPAC_PARAM_ROB_G_FC,
+            EPAC_PARAM_ROB_G_SIGMA1, EPAC_PARAM_ROB_G_SIGMA2, EPAC_PARAM_ROB_V_ON,
+        };
+        for (size_t i = 0; i < sizeof(nonneg) / sizeof(nonneg[0]); i++) {
+            float v = 0.0f;
+            (void)epac_param_get_f32(cfg, nonneg[i], &v);
+            if (!(v >= 0.0f)) {
+                fail(&st, &bad, EPAC_ERR_RANGE, nonneg[i]);
+                break;
+            }
+        }
+    }
+    if (st == EPAC_OK && !(r->p_min > 0.0f && r->p_min <= 1.0f)) {
+        fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_ROB_P_MIN);
+    }
+    if (st == EPAC_OK && !(r->p_max >= 1.0f)) {
+        fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_ROB_P_MAX);
+    }
 
     /* 4. stability: A - Lc Hurwitz (see header), sampled loop k dt <= 1 */
     if (st == EPAC_OK &&
@@ -220,6 +277,10 @@ epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
     }
     if (st == EPAC_OK && g->k_per_s * cfg->dt_s > 1.0f) {
         fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT);
+    }
+    /* robust mode: the explicit velocity predictor, l_o dt <= 1 */
+    if (st == EPAC_OK && r->lo_per_s * cfg->dt_s > 1.0f) {
+        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_ROB_LO);
     }
 
     if (bad_param != NULL) {

@@ -36,4 +36,17 @@
 #define EPAC_DEFAULT_ALPHA_HAT0 0.0 /* α̂ after reset [-] */
 #define EPAC_DEFAULT_KO_SIGN 1.0    /* +1: the sign the paper's error equation needs; -1 as printed */
 
+/* Project choices: the robust mode's tuning (firmware/include/epac/epac_robust.h,
+ * README "The robust mode"), measured on the paper's plant and a ±30 % Monte Carlo */
+#define EPAC_DEFAULT_ROB_VEL_AVG 0.0  /* 0: v is a sample (the SIL's default sensor); 1 for an encoder's count difference */
+#define EPAC_DEFAULT_ROB_LO 50.0      /* velocity predictor gain l_o [1/s] */
+#define EPAC_DEFAULT_ROB_GM 0.02      /* adaptation gain of m [1/(N m)] */
+#define EPAC_DEFAULT_ROB_GSIGMA0 0.5  /* adaptation gain of sigma0 [1/(N m)] */
+#define EPAC_DEFAULT_ROB_GFC 1.0      /* adaptation gain of f_m [1/(N m)] */
+#define EPAC_DEFAULT_ROB_GSIGMA1 0.6  /* adaptation gain of sigma1 [1/(N m)] */
+#define EPAC_DEFAULT_ROB_GSIGMA2 1.0  /* adaptation gain of sigma2 [1/(N m)] */
+#define EPAC_DEFAULT_ROB_PMIN 0.5     /* projection box, lower end relative to the model [-] */
+#define EPAC_DEFAULT_ROB_PMAX 2.0     /* projection box, upper end relative to the model [-] */
+#define EPAC_DEFAULT_ROB_VON 0.01     /* adapt only while |v| >= 0.01 m/s = 10 v_s (Stribeck bump e^-100) */
+
 #endif /* EPAC_DEFAULTS_H */

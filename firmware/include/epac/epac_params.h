@@ -15,11 +15,14 @@
 #include <stdbool.h>
 #include "epac/epac_status.h"
 
-/** Control law used by the controller, eq. (16) and two baselines. */
+/** Control law: eq. (16), two baselines, and the robust mode. */
 typedef enum {
     EPAC_MODE_ADAPTIVE = 0, /**< eq. (16): full computed-force compensator */
     EPAC_MODE_VISCOUS = 1,  /**< m(v̇_d - k ṽ) + (σ1+σ2) v only */
     EPAC_MODE_NONE = 2,     /**< m(v̇_d - k ṽ) alone: no friction feed-forward */
+    EPAC_MODE_ROBUST = 3,   /**< certainty-equivalence α(ẑ, v), projected
+                                 parameter adaptation, hold-aware
+                                 feed-forward (epac_robust.h) */
     EPAC_MODE_COUNT
 } epac_mode_t;
 
@@ -49,17 +52,37 @@ typedef struct {
                                  (MODEL.md); see README "The k_o sign" */
 } epac_gains_f32_t;
 
+/** Tuning of the robust mode (epac_robust.h); the other modes ignore it. */
+typedef struct {
+    float vel_avg;          /**< 1: the measured velocity is the mean over the
+                                 last period (an encoder's count difference),
+                                 0: a sample at the tick [-] */
+    float lo_per_s;         /**< l_o, gain of the velocity predictor whose
+                                 error e_o drives the adaptation [1/s] */
+    float g_mass;           /**< adaptation gain of m [1/(N m)] */
+    float g_sigma0;         /**< adaptation gain of σ0 [1/(N m)] */
+    float g_fc;             /**< adaptation gain of f_m [1/(N m)] */
+    float g_sigma1;         /**< adaptation gain of σ1 [1/(N m)] */
+    float g_sigma2;         /**< adaptation gain of σ2 [1/(N m)] */
+    float p_min;            /**< lower end of every parameter's projection
+                                 box, relative to the model [-], in (0, 1] */
+    float p_max;            /**< upper end, relative [-], >= 1 */
+    float v_on_m_per_s;     /**< adaptation runs only while |v| >= v_on [m/s] */
+} epac_robust_gains_f32_t;
+
 /** Everything the compensator needs. */
 typedef struct {
     epac_model_f32_t model; /**< friction and mass model */
     epac_gains_f32_t gains; /**< observer/controller/adaptation gains */
+    epac_robust_gains_f32_t robust; /**< robust-mode tuning */
     float dt_s;             /**< nominal control period [s] (1/rate) */
     float force_max_n;      /**< |u| limit [N]; 0 = no limit (as in the paper) */
     epac_mode_t mode;       /**< control law */
 } epac_config_f32_t;
 
 /** Fill cfg with the paper's Tables 1 and 2, v_s = 1e-3 m/s, k_ba = 0.7169,
- *  1 kHz, no force limit, adaptive mode. */
+ *  1 kHz, no force limit, adaptive mode, the robust mode's default tuning
+ *  (EPAC_DEFAULT_ROB_* in epac_defaults.h). */
 void epac_config_default_f32(epac_config_f32_t *cfg);
 
 /** Named parameters.  The numeric ids are part of the CAN protocol: append
@@ -84,6 +107,16 @@ typedef enum {
     EPAC_PARAM_FORCE_MAX = 16,
     EPAC_PARAM_MODE = 17,
     EPAC_PARAM_KO_SIGN = 18,
+    EPAC_PARAM_ROB_VEL_AVG = 19,
+    EPAC_PARAM_ROB_LO = 20,
+    EPAC_PARAM_ROB_G_MASS = 21,
+    EPAC_PARAM_ROB_G_SIGMA0 = 22,
+    EPAC_PARAM_ROB_G_FC = 23,
+    EPAC_PARAM_ROB_G_SIGMA1 = 24,
+    EPAC_PARAM_ROB_G_SIGMA2 = 25,
+    EPAC_PARAM_ROB_P_MIN = 26,
+    EPAC_PARAM_ROB_P_MAX = 27,
+    EPAC_PARAM_ROB_V_ON = 28,
     EPAC_PARAM_COUNT
 } epac_param_id_t;
 
@@ -101,12 +134,12 @@ const epac_param_info_t *epac_param_info(epac_param_id_t id);
 /** Id of the parameter called name, or EPAC_PARAM_NONE. */
 epac_param_id_t epac_param_find(const char *name);
 
-/** Read parameter id of cfg into *value (mode as 0/1/2). */
+/** Read parameter id of cfg into *value (mode as 0/1/2/3). */
 epac_status_t epac_param_get_f32(const epac_config_f32_t *cfg,
                                  epac_param_id_t id, float *value);
 
 /** Write value into parameter id of cfg.  Only the single value is checked
- *  here (finite; mode an integer 0..2); run epac_config_validate_f32 on the
+ *  here (finite; mode an integer 0..3); run epac_config_validate_f32 on the
  *  whole config before using it, since limits couple fields (f_M >= f_m). */
 epac_status_t epac_param_set_f32(epac_config_f32_t *cfg, epac_param_id_t id,
                                  float value);
@@ -118,9 +151,13 @@ epac_status_t epac_param_set_f32(epac_config_f32_t *cfg, epac_param_id_t id,
  *  - EPAC_ERR_NOT_POSITIVE m, σ0, σ1, σ2, f_m, v_s, k, k_o, γ or dt <= 0;
  *  - EPAC_ERR_ORDER        f_M < f_m (names fs);
  *  - EPAC_ERR_RANGE        k_ba outside (0, 1), force_max < 0, mode unknown,
- *                          ko_sign not exactly -1 or +1;
+ *                          ko_sign not exactly -1 or +1; robust mode:
+ *                          rob_vel_avg not exactly 0 or 1, a rob_g* < 0,
+ *                          rob_pmin outside (0, 1], rob_pmax < 1, rob_von < 0;
+ *  - EPAC_ERR_NOT_POSITIVE also rob_lo <= 0;
  *  - EPAC_ERR_UNSTABLE     L makes A - Lc non-Hurwitz (names l1 or l2), or
- *                          k*dt > 1, too slow a rate for the gain (names dt).
+ *                          k*dt > 1, too slow a rate for the gain (names dt),
+ *                          or rob_lo*dt > 1 (names rob_lo).
  * With A - Lc = [[-(σ1+σ2)/m - l1, -σ0/m], [1 - l2, 0]] Hurwitz means trace < 0
  * and det = σ0 (1 - l2) / m > 0, i.e. l1 > -(σ1+σ2)/m and l2 < 1.
  */
