@@ -1,0 +1,331 @@
+/*
+ * epac_robust_f32.c - the robust compensator: certainty-equivalence bristle
+ * model, projected parameter adaptation on a velocity-prediction error,
+ * hold-aware feed-forward (see epac_robust.h for the equations, the
+ * discretization and the stability sketch).
+ */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+#include "epac/epac_config.h"
+#include "epac/epac_robust.h"
+
+#define ROB_PI_F 3.14159265358979f
+
+/* exp(-x) for x >= this cannot change f_m + (f_M - f_m) exp(-x) in float32
+ * for any (f_M - f_m) / f_m below 1e4: (f_M - f_m) e^-30 < 1e-9 f_m, far
+ * under half an ulp (6e-8 f_m).  Skipping expf there is exact. */
+#define ROB_EXP_SKIP 30.0f
+
+/* Odd polynomial for sin(x) on [-π/2, π/2] (least squares on a fine grid,
+ * scaled so that p(π/2) = 1 exactly, so α_m meets 0 and 1 at the ends of the
+ * blend): max error 1.4e-8.  Even polynomial for cos(x) on the same range,
+ * max error 1.3e-7 (at the ends, where it is 1.3e-7 instead of 0). */
+static const float SIN_C1 = 0.99999997290f;
+static const float SIN_C3 = -0.16666651350f;
+static const float SIN_C5 = 0.0083329638267f;
+static const float SIN_C7 = -0.00019804747939f;
+static const float SIN_C9 = 2.5980950869e-06f;
+static const float COS_C0 = 0.99999996725f;
+static const float COS_C2 = -0.49999926870f;
+static const float COS_C4 = 0.041664090612f;
+static const float COS_C6 = -0.0013857415779f;
+static const float COS_C8 = 2.3237497011e-05f;
+
+/* The argument of smaller magnitude when both have the same sign, else 0. */
+static float minmodf(float a, float b)
+{
+    if (a > 0.0f && b > 0.0f) {
+        return (a < b) ? a : b;
+    }
+    if (a < 0.0f && b < 0.0f) {
+        return (a > b) ? a : b;
+    }
+    return 0.0f;
+}
+
+static float clampf(float x, float lo, float hi)
+{
+    return (x < lo) ? lo : ((x > hi) ? hi : x);
+}
+
+void epac_robust_init_f32(epac_robust_f32_t *S, const epac_config_f32_t *cfg)
+{
+    EPAC_ASSERT(S != NULL && cfg != NULL);
+    const epac_model_f32_t *m = &cfg->model;
+    const epac_robust_gains_f32_t *g = &cfg->robust;
+    EPAC_ASSERT(m->mass_kg > 0.0f && m->vs_m_per_s > 0.0f && m->k_ba < 1.0f);
+    memset(S, 0, sizeof(*S));
+    S->theta0[EPAC_ROB_MASS] = m->mass_kg;
+    S->theta0[EPAC_ROB_SIGMA0] = m->sigma0_n_per_m;
+    S->theta0[EPAC_ROB_FC] = m->fc_n;
+    S->theta0[EPAC_ROB_SIGMA1] = m->sigma1_ns_per_m;
+    S->theta0[EPAC_ROB_SIGMA2] = m->sigma2_ns_per_m;
+    const float rel_gain[EPAC_ROB_NPAR] = {g->g_mass, g->g_sigma0, g->g_fc,
+                                           g->g_sigma1, g->g_sigma2};
+    for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+        const float t0 = S->theta0[i];
+        /* d(θ/θ0)/dt = -γ e_o θ0 s  <=>  dθ/dt = -(γ θ0^2) e_o s (before the
+         * normalization, epac_robust.h) */
+        S->gain[i] = rel_gain[i] * t0 * t0;
+        S->lo_bound[i] = g->p_min * t0;
+        S->hi_bound[i] = g->p_max * t0;
+    }
+    S->dfs_n = m->fs_n - m->fc_n;
+    S->inv_vs_s_per_m = 1.0f / m->vs_m_per_s;
+    S->k_ba = m->k_ba;
+    S->inv_1m_kba = 1.0f / (1.0f - m->k_ba);
+    S->k_per_s = cfg->gains.k_per_s;
+    S->lo_per_s = g->lo_per_s;
+    S->v_on_m_per_s = g->v_on_m_per_s;
+    S->vel_avg = (g->vel_avg != 0.0f);
+    epac_robust_reset_f32(S);
+}
+
+void epac_robust_reset_f32(epac_robust_f32_t *S)
+{
+    EPAC_ASSERT(S != NULL);
+    for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+        S->theta[i] = S->theta0[i];
+        S->phi_prev[i] = 0.0f;
+    }
+    S->s_n = 0.0f;
+    S->s_comp_n = 0.0f;
+    S->psi_sigma0_m = 0.0f;
+    S->psi_fc = 0.0f;
+    S->vhat_m_per_s = 0.0f;
+    S->e_o_prev = 0.0f;
+    S->v_prev = 0.0f;
+    S->zdot_prev = 0.0f;
+    S->q_prev = 0.0f;
+    S->lam_prev = 0.0f;
+    S->r_prev = 0.0f;
+    S->fbar_prev_n = 0.0f;
+    S->a_cmd_prev = 0.0f;
+    S->u_cmd_prev_n = 0.0f;
+    S->vd_dot_prev = 0.0f;
+    S->dvd_prev = 0.0f;
+    S->primed = false;
+}
+
+void epac_robust_unprime_f32(epac_robust_f32_t *S)
+{
+    EPAC_ASSERT(S != NULL);
+    S->primed = false;
+}
+
+/* eqs. (6)-(7) on r = s/F: α_m = 1/2 + 1/2 sin(π (w - 1/2)) with
+ * w = (|r| - k_ba) / (1 - k_ba) in (0, 1) (the reading on magnitudes of the
+ * README's equation table: |z| - (|z_ss| + |z_ba|)/2 over |z_ss| - |z_ba|,
+ * divided through by |z_ss|). */
+float epac_robust_alpha_f32(const epac_robust_f32_t *S, float s_n, float v_m_per_s,
+                            float inv_f_per_n, float *gprime)
+{
+    *gprime = 0.0f;
+    const bool same_sign = (s_n > 0.0f && v_m_per_s > 0.0f) ||
+                           (s_n < 0.0f && v_m_per_s < 0.0f);
+    if (!same_sign) {
+        return 0.0f;
+    }
+    const float ar = fabsf(s_n) * inv_f_per_n;
+    if (ar <= S->k_ba) {
+        return 0.0f;
+    }
+    if (ar >= 1.0f) {
+        *gprime = 1.0f;
+        return 1.0f;
+    }
+    const float w = (ar - S->k_ba) * S->inv_1m_kba;
+    const float x = ROB_PI_F * (w - 0.5f);
+    const float x2 = x * x;
+    const float sin_x = x * (SIN_C1 + x2 * (SIN_C3 + x2 * (SIN_C5 + x2 * (SIN_C7 + x2 * SIN_C9))));
+    const float cos_x = COS_C0 + x2 * (COS_C2 + x2 * (COS_C4 + x2 * (COS_C6 + x2 * COS_C8)));
+    /* the clamp only removes float32 rounding at the ends of the blend */
+    const float alpha = clampf(0.5f + 0.5f * sin_x, 0.0f, 1.0f);
+    /* dα/d|r| = (π/2) cos(x) / (1 - k_ba) */
+    *gprime = alpha + ar * (0.5f * ROB_PI_F) * cos_x * S->inv_1m_kba;
+    return alpha;
+}
+
+epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f32_t *in,
+                                   epac_robust_out_f32_t *out)
+{
+    EPAC_ASSERT(S != NULL && in != NULL && out != NULL);
+    const float dt = in->dt_s;
+    const float h = 0.5f * dt;
+    float *th = S->theta;
+    const float y = in->y_m_per_s;
+
+    /* 1. the mean acceleration the model predicts for the last period (the
+     *    force applied, the mean friction predicted for it), the velocity at
+     *    the sample, the predictor's v̂ and e_o */
+    float a_last = 0.0f;
+    float e_o = 0.0f;
+    float v = y;
+    if (S->primed) {
+        /* = the commanded acceleration, unless the force applied differed
+         * from the command (clipped): only then a division */
+        a_last = S->a_cmd_prev;
+        if (in->u_applied_n != S->u_cmd_prev_n) {
+            a_last = (in->u_applied_n - S->fbar_prev_n) / th[EPAC_ROB_MASS];
+        }
+        if (S->vel_avg) {
+            v = y + h * a_last;
+        }
+        S->vhat_m_per_s += dt * (a_last + S->lo_per_s * S->e_o_prev);
+        e_o = v - S->vhat_m_per_s;
+    } else {
+        S->vhat_m_per_s = v;        /* no prediction yet: e_o = 0 */
+    }
+
+    /* 2. adaptation, normalized gradient (explicit Euler) with the
+     *    sensitivities of the previous sample, the mass's being the mean
+     *    acceleration the predictor integrated; frozen while the force was
+     *    clipped or the motion is slow */
+    if (S->primed) {
+        if (in->clipped) {
+            S->counters.frozen_clip++;
+        } else if (!(fabsf(v) >= S->v_on_m_per_s)) {
+            S->counters.frozen_slow++;
+        } else {
+            S->phi_prev[EPAC_ROB_MASS] = a_last;
+            /* 1 / (1 + Σ γ_i θ_i0^2 s_i^2 / (m̂ l_o^2)): the adaptation's rate
+             * never exceeds l_o, however large the excitation (a square
+             * wave's edge asks for 2000 m/s^2) */
+            const float m_lo2 = th[EPAC_ROB_MASS] * S->lo_per_s * S->lo_per_s;
+            float excite = 0.0f;
+            for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+                excite += S->gain[i] * S->phi_prev[i] * S->phi_prev[i];
+            }
+            const float step_gain = dt * e_o * m_lo2 / (m_lo2 + excite);
+            bool hit = false;
+            for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+                const float t = th[i] - step_gain * S->gain[i] * S->phi_prev[i];
+                th[i] = clampf(t, S->lo_bound[i], S->hi_bound[i]);
+                hit = hit || (th[i] != t);
+            }
+            S->counters.adapt_steps++;
+            if (hit) {
+                S->counters.proj_hits++;
+            }
+        }
+    }
+    const float sigma0 = th[EPAC_ROB_SIGMA0];
+    const float sigma1 = th[EPAC_ROB_SIGMA1];
+    const float sigma2 = th[EPAC_ROB_SIGMA2];
+
+    /* Stribeck level F(v) = |f_ss(v)| of eq. (23) with the adapted f_m */
+    const float rv = v * S->inv_vs_s_per_m;
+    const float rv2 = rv * rv;
+    const float bump = (rv2 < ROB_EXP_SKIP) ? S->dfs_n * expf(-rv2) : 0.0f;
+    const float f_level = th[EPAC_ROB_FC] + bump;
+    const float f_max = th[EPAC_ROB_FC] + S->dfs_n;
+    const float abs_v = fabsf(v);
+
+    /* 3. s, ψ_σ, ψ_F over the last period: predictor for α at the new end,
+     *    then the trapezoidal rule on the linear forms.  Two divisions: 1/F
+     *    (α needs it first), and one for the two implicit denominators and
+     *    1/σ̂0 together */
+    float gp = 0.0f;
+    float alpha;
+    float q1;
+    float lam1;
+    float inv_f;
+    float inv_sigma0;
+    if (S->primed) {
+        const float vbar = S->vel_avg ? y : 0.5f * (S->v_prev + v);
+        const float s_pred = S->s_n + sigma0 * dt * (vbar - S->q_prev * S->s_n);
+        /* F >= p_min f_m0 > 0 */
+        inv_f = 1.0f / f_level;
+        alpha = epac_robust_alpha_f32(S, s_pred, v, inv_f, &gp);
+        q1 = alpha * abs_v * inv_f;
+        lam1 = sigma0 * abs_v * gp * inv_f;
+        const float d_s = 1.0f + h * sigma0 * q1;
+        const float d_psi = 1.0f + h * lam1;
+        const float inv_dd = 1.0f / (d_s * d_psi * sigma0);   /* 1/σ̂0 comes with it */
+        /* s1 - s0 = (σ̂0 dt v̄ - dt/2 σ̂0 (q0 + q1) s0) / d_s, added with
+         * compensated (Kahan) summation: in pre-sliding s is a long sum of
+         * small increments (1e-3 N per step against |s| ~ 10 N at 0.01 m/s),
+         * and float32 rounding would otherwise drift it by ~1e-3 N over 10 s
+         * with nothing in the dynamics to pull it back (q = 0) */
+        const float ds = (sigma0 * dt * vbar - h * sigma0 * (S->q_prev + q1) * S->s_n)
+                         * d_psi * sigma0 * inv_dd;
+        const float ds_c = ds - S->s_comp_n;
+        float s1 = S->s_n + ds_c;
+        S->s_comp_n = (s1 - S->s_n) - ds_c;
+        if (s1 > f_max || s1 < -f_max) {
+            s1 = clampf(s1, -f_max, f_max);
+            S->s_comp_n = 0.0f;
+            S->counters.s_clips++;
+        }
+        const float zdot1 = v - q1 * s1;
+        const float r1 = s1 * inv_f;
+        const float keep = 1.0f - h * S->lam_prev;
+        S->psi_sigma0_m = (S->psi_sigma0_m * keep + h * (S->zdot_prev + zdot1)) * d_s * sigma0 * inv_dd;
+        S->psi_fc = (S->psi_fc * keep + h * (S->lam_prev * S->r_prev + lam1 * r1)) * d_s * sigma0 * inv_dd;
+        inv_sigma0 = d_s * d_psi * inv_dd;
+        S->s_n = s1;
+    } else {
+        inv_f = 1.0f / f_level;
+        alpha = epac_robust_alpha_f32(S, S->s_n, v, inv_f, &gp);
+        q1 = alpha * abs_v * inv_f;
+        lam1 = sigma0 * abs_v * gp * inv_f;
+        inv_sigma0 = 1.0f / sigma0;
+        S->vd_dot_prev = in->vd_dot_m_per_s2;
+    }
+    const float s1 = S->s_n;
+    const float zdot = v - q1 * s1;
+    const float r1 = s1 * inv_f;
+
+    /* 4. control for the coming period: mean acceleration and mean friction
+     *    over it (the force is held) */
+    const float vtilde = v - in->vd_m_per_s;
+    /* mean acceleration over the coming period, v̇_d + dt/2 v̈_d, with v̈_d dt
+     * the change of v̇_d since the last sample, limited by minmod against the
+     * change before it: on a smooth trajectory the two agree (the
+     * correction stands), at a corner of v_d or a set-point stream slower
+     * than the loop one of them is 0 (no correction: the new slope is the
+     * mean over the period) */
+    const float dvd = S->primed ? (in->vd_dot_m_per_s2 - S->vd_dot_prev) : 0.0f;
+    const float a_ff = in->vd_dot_m_per_s2 + 0.5f * minmodf(dvd, S->dvd_prev);
+    const float a_cmd = a_ff - S->k_per_s * vtilde;
+    const float zdot_change = S->primed ? (zdot - S->zdot_prev) : 0.0f;
+    const float f_hat = s1 + sigma1 * zdot + sigma2 * v;
+    const float f_bar = f_hat + h * (sigma0 * zdot + sigma2 * a_cmd) + 0.5f * sigma1 * zdot_change;
+    const float u_cmd = th[EPAC_ROB_MASS] * a_cmd + f_bar;
+
+    /* 5. sensitivities of this sample: ∂(m v̇ + f)/∂θ_i (epac_robust.h) */
+    const float c = sigma1 * lam1 / sigma0;
+    S->phi_prev[EPAC_ROB_MASS] = 0.0f;   /* set from a_last at the next step */
+    S->phi_prev[EPAC_ROB_SIGMA0] = S->psi_sigma0_m * (1.0f - c);
+    S->phi_prev[EPAC_ROB_FC] = S->psi_fc - c * (S->psi_fc - r1);
+    S->phi_prev[EPAC_ROB_SIGMA1] = zdot;
+    S->phi_prev[EPAC_ROB_SIGMA2] = v;
+
+    const float zhat = s1 * inv_sigma0;
+    if (!isfinite(u_cmd) || !isfinite(zhat) || !isfinite(S->vhat_m_per_s) ||
+        !isfinite(S->psi_sigma0_m) || !isfinite(S->psi_fc) || !isfinite(e_o)) {
+        return EPAC_ERR_DIVERGED;
+    }
+    S->e_o_prev = e_o;
+    S->v_prev = v;
+    S->zdot_prev = zdot;
+    S->q_prev = q1;
+    S->lam_prev = lam1;
+    S->r_prev = r1;
+    S->fbar_prev_n = f_bar;
+    S->a_cmd_prev = a_cmd;
+    S->u_cmd_prev_n = u_cmd;
+    S->vd_dot_prev = in->vd_dot_m_per_s2;
+    S->dvd_prev = dvd;
+    S->primed = true;
+
+    out->u_cmd_n = u_cmd;
+    out->v_m_per_s = v;
+    out->vhat_m_per_s = S->vhat_m_per_s;
+    out->zhat_m = zhat;
+    out->alpha = alpha;
+    out->e_o_m_per_s = e_o;
+    out->vtilde_m_per_s = vtilde;
+    return EPAC_OK;
+}

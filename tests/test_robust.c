@@ -1,0 +1,544 @@
+/*
+ * test_robust.c - the robust mode's estimator and law (firmware/src/
+ * epac_robust_f32.c, equations and discretization in epac_robust.h):
+ * coefficients, α(ẑ, v) against the friction module, the first two steps by
+ * hand, steady sliding, the sensitivities, the freezes (clipped force, slow
+ * motion), the encoder correction, projection under adversarial inputs,
+ * reset / unprime, and a run in two halves.
+ *
+ * Defaults (epac_defaults.h, paper Table 1): m = 10, σ0 = 100, f_m = 50,
+ * f_M = 200, σ1 = 10, σ2 = 0.4, k_ba = 0.7169, v_s = 1e-3, k = 100, l_o = 50,
+ * gains (m, σ0, f_m, σ1, σ2) = (0.02, 0.5, 1, 0.6, 1) 1/(N m), box [0.5, 2],
+ * v_on = 0.01 m/s, vel_avg = 0; dt = 1 ms.  Scaled gains γ θ0^2:
+ * m 0.02*100 = 2, σ0 0.5*1e4 = 5000, f_m 1*2500 = 2500, σ1 0.6*100 = 60,
+ * σ2 1*0.16 = 0.16.
+ */
+#include "unity.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "epac/epac_params.h"
+#include "epac/epac_friction.h"
+#include "epac/epac_robust.h"
+
+/* Tolerances, named by what they cover. */
+#define TOL_COEF 1e-6f       /* coefficients computed at init (relative 1e-7) */
+#define TOL_FORCE_N 2e-4f    /* hand-computed forces of O(500 N): float32 rounding */
+#define TOL_STATE 1e-6f      /* hand-computed states of O(1) */
+#define TOL_PARAM 1e-6f      /* one adaptation step of O(10) parameters */
+#define TOL_ALPHA 1e-6f      /* polynomial blend vs sinf (error < 1.4e-8 + rounding) */
+#define TOL_IDENTICAL 0.0f   /* same operations in the same order */
+
+void setUp(void);
+void tearDown(void);
+void test_init_coefficients(void);
+void test_alpha_matches_the_friction_module(void);
+void test_alpha_by_hand(void);
+void test_first_step_by_hand(void);
+void test_second_step_by_hand(void);
+void test_steady_sliding_by_hand(void);
+void test_presliding_sensitivities(void);
+void test_clipped_force_freezes_adaptation(void);
+void test_slow_motion_freezes_adaptation(void);
+void test_encoder_mean_velocity_by_hand(void);
+void test_feed_forward_hold_correction_and_minmod(void);
+void test_projection_holds_under_adversarial_inputs(void);
+void test_zero_gains_keep_the_model(void);
+void test_reset_and_unprime(void);
+void test_two_halves_equal_one_run(void);
+
+static epac_config_f32_t cfg;
+static epac_robust_f32_t R;
+
+void setUp(void)
+{
+    epac_config_default_f32(&cfg);
+    cfg.mode = EPAC_MODE_ROBUST;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+    epac_robust_init_f32(&R, &cfg);
+}
+
+void tearDown(void)
+{
+}
+
+static epac_status_t step(epac_robust_f32_t *S, float y, float vd, float vd_dot, float u_applied,
+                          bool clipped, epac_robust_out_f32_t *out)
+{
+    const epac_robust_in_f32_t in = {
+        .y_m_per_s = y,
+        .vd_m_per_s = vd,
+        .vd_dot_m_per_s2 = vd_dot,
+        .dt_s = 1.0e-3f,
+        .u_applied_n = u_applied,
+        .clipped = clipped,
+    };
+    return epac_robust_step_f32(S, &in, out);
+}
+
+void test_init_coefficients(void)
+{
+    static const float theta0[EPAC_ROB_NPAR] = {10.0f, 100.0f, 50.0f, 10.0f, 0.4f};
+    static const float gain[EPAC_ROB_NPAR] = {2.0f, 5000.0f, 2500.0f, 60.0f, 0.16f};
+    for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+        TEST_ASSERT_FLOAT_WITHIN(TOL_COEF * theta0[i], theta0[i], R.theta0[i]);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_COEF * theta0[i], theta0[i], R.theta[i]);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_COEF * gain[i], gain[i], R.gain[i]);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_COEF * theta0[i], 0.5f * theta0[i], R.lo_bound[i]);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_COEF * theta0[i], 2.0f * theta0[i], R.hi_bound[i]);
+    }
+    TEST_ASSERT_FLOAT_WITHIN(TOL_COEF * 150.0f, 150.0f, R.dfs_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_COEF * 1000.0f, 1000.0f, R.inv_vs_s_per_m);
+    /* 1 / (1 - 0.7169) = 3.532320... */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_COEF * 4.0f, 3.5323207f, R.inv_1m_kba);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_COEF, 100.0f, R.k_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_COEF, 50.0f, R.lo_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_COEF, 0.01f, R.v_on_m_per_s);
+    TEST_ASSERT_FALSE(R.vel_avg);
+    TEST_ASSERT_FALSE(R.primed);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, R.s_n);
+    TEST_ASSERT_EQUAL_UINT32(0u, R.counters.adapt_steps);
+    /* vel_avg and the box follow the config */
+    cfg.robust.vel_avg = 1.0f;
+    cfg.robust.p_min = 0.8f;
+    cfg.robust.p_max = 1.25f;
+    epac_robust_init_f32(&R, &cfg);
+    TEST_ASSERT_TRUE(R.vel_avg);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_COEF * 10.0f, 8.0f, R.lo_bound[EPAC_ROB_MASS]);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_COEF * 50.0f, 62.5f, R.hi_bound[EPAC_ROB_FC]);
+}
+
+/* α(s = σ0 z, v) of the robust mode is eqs. (6)-(7) as the friction module
+ * evaluates them (epac_alpha_f32 on z), over both signs, pre-sliding, the
+ * blend (polynomial vs sinf) and sliding, at velocities from the Stribeck
+ * region to 10 m/s. */
+void test_alpha_matches_the_friction_module(void)
+{
+    epac_friction_f32_t fr;
+    epac_friction_init_f32(&fr, &cfg.model);
+    static const float vs[] = {-10.0f, -0.5f, -1.0e-3f, -1.0e-4f, 1.0e-4f, 5.0e-4f, 2.0e-3f, 1.0f, 10.0f};
+    int blended = 0;
+    for (size_t i = 0; i < sizeof(vs) / sizeof(vs[0]); i++) {
+        const float v = vs[i];
+        const float f_level = epac_fss_mag_f32(&fr, v);
+        for (int k = -120; k <= 120; k++) {
+            const float z = 0.01f * (float)k * f_level / 100.0f;  /* |z| up to 1.2 z_ss */
+            float gp = -1.0f;
+            const float a = epac_robust_alpha_f32(&R, 100.0f * z, v, 1.0f / f_level, &gp);
+            const float ref = epac_alpha_f32(&fr, z, v);
+            TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, ref, a);
+            TEST_ASSERT_TRUE(a >= 0.0f && a <= 1.0f);
+            TEST_ASSERT_TRUE(gp >= 0.0f);
+            blended += (a > 0.0f && a < 1.0f);
+        }
+    }
+    TEST_ASSERT_TRUE(blended > 50);   /* the blend was exercised */
+}
+
+/* F = 50 N (v = 1 m/s, the Stribeck bump is e^-1e6), r = s/F:
+ *   r = k_ba -> 0, r = 1 -> 1 (G' = 1), opposite signs and s = 0 -> 0;
+ *   w = 1/2 (r = (1 + k_ba)/2 = 0.85845): α = 1/2, G' = 1/2 + r (π/2) / (1 - k_ba)
+ *     = 0.5 + 0.85845 * 1.5707963 * 3.5323207 = 5.2631583;
+ *   w = 1/4 (r = k_ba + (1 - k_ba)/4 = 0.787675): α = 1/2 - sin(π/4)/2 = 0.1464466. */
+void test_alpha_by_hand(void)
+{
+    const float inv_f = 1.0f / 50.0f;
+    float gp = -1.0f;
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 0.0f, epac_robust_alpha_f32(&R, 0.7169f * 50.0f, 1.0f, inv_f, &gp));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 0.0f, gp);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 1.0f, epac_robust_alpha_f32(&R, 50.0f, 1.0f, inv_f, &gp));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 1.0f, gp);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 1.0f, epac_robust_alpha_f32(&R, -60.0f, -1.0f, inv_f, &gp));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 0.0f, epac_robust_alpha_f32(&R, 45.0f, -1.0f, inv_f, &gp));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 0.0f, gp);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 0.0f, epac_robust_alpha_f32(&R, 0.0f, 1.0f, inv_f, &gp));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 0.0f, epac_robust_alpha_f32(&R, 45.0f, 0.0f, inv_f, &gp));
+    const float r_half = 0.5f * (1.0f + 0.7169f);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 0.5f, epac_robust_alpha_f32(&R, r_half * 50.0f, 1.0f, inv_f, &gp));
+    TEST_ASSERT_FLOAT_WITHIN(5e-6f, 5.2631583f, gp);
+    const float r_q = 0.7169f + 0.25f * (1.0f - 0.7169f);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 0.1464466f,
+                             epac_robust_alpha_f32(&R, -r_q * 50.0f, -1.0f, inv_f, &gp));
+}
+
+/* First step after reset (no previous sample): y = 1, v_d = 1.5, v̇_d = 2.
+ * s = 0 -> α = 0, ż = v = 1, ṽ = -0.5, a_ff = v̇_d = 2 (no change of v̇_d
+ * yet), a_cmd = 2 - 100 (-0.5) = 52, f̂ = σ1 ż + σ2 v = 10.4 N,
+ * f̄ = f̂ + dt/2 (σ0 ż + σ2 a_cmd) = 10.4 + 0.0005 (100 + 20.8) = 10.4604 N,
+ * u = m a_cmd + f̄ = 520 + 10.4604 = 530.4604 N; v̂ = v, e_o = 0. */
+void test_first_step_by_hand(void)
+{
+    epac_robust_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.5f, 2.0f, 0.0f, false, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4604f, out.u_cmd_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.0f, out.v_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.0f, out.vhat_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.e_o_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.zhat_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.alpha);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, -0.5f, out.vtilde_m_per_s);
+    TEST_ASSERT_TRUE(R.primed);
+    TEST_ASSERT_EQUAL_UINT32(0u, R.counters.adapt_steps);   /* nothing to adapt from yet */
+}
+
+/* Second step, y = 1.1, same set-point, the force of step 1 applied:
+ *  v̂ = 1 + dt (a_cmd,1 + l_o e_o,1) = 1 + 0.001 * 52 = 1.052, e_o = 0.048;
+ *  adaptation with the sensitivities of the period: the mass's is the mean
+ *  acceleration the predictor integrated, a = 52; step 1's ż = 1, v = 1,
+ *  ψ = 0.  Normalization: Σ γθ0² s² = 2*52² + 60*1 + 0.16*1 = 5468.16 against
+ *  m̂ l_o² = 25000, factor 25000/30468.16 = 0.8205287, so the step gain is
+ *  dt e_o 0.8205287 = 3.9385378e-5 and
+ *   m̂  = 10  - 3.9385378e-5 * 2    * 52 = 9.9959039
+ *   σ̂1 = 10  - 3.9385378e-5 * 60   * 1  = 9.9976369
+ *   σ̂2 = 0.4 - 3.9385378e-5 * 0.16 * 1  = 0.3999937;  σ̂0, f̂_m unchanged (ψ = 0);
+ *  bristle: v̄ = 1.05, s = σ0 dt v̄ = 0.105 N (r = 0.0021, pre-sliding, α = 0),
+ *   ẑ = 0.00105 m, ψ_σ = dt (ż0 + ż1)/2 = 0.00105 m;
+ *  ṽ = -0.4, a_cmd = 2 + 40 = 42, ż = 1.1, Δż = 0.1,
+ *  f̂ = 0.105 + 1.1 (σ̂1 + σ̂2) = 11.5423936,
+ *  f̄ = f̂ + 0.0005 (100 * 1.1 + 42 σ̂2) + 0.5 σ̂1 * 0.1 = 12.1056753,
+ *  u = 42 m̂ + f̄ = 431.9336400 N. */
+void test_second_step_by_hand(void)
+{
+    epac_robust_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.5f, 2.0f, 0.0f, false, &out));
+    const float u1 = out.u_cmd_n;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.1f, 1.5f, 2.0f, u1, false, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.052f, out.vhat_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.048f, out.e_o_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_PARAM, 9.9959039f, R.theta[EPAC_ROB_MASS]);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_PARAM, 100.0f, R.theta[EPAC_ROB_SIGMA0]);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_PARAM, 50.0f, R.theta[EPAC_ROB_FC]);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_PARAM, 9.9976369f, R.theta[EPAC_ROB_SIGMA1]);
+    TEST_ASSERT_FLOAT_WITHIN(1e-7f, 0.3999937f, R.theta[EPAC_ROB_SIGMA2]);   /* ulp(0.4) = 3e-8 */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.105f, R.s_n);
+    TEST_ASSERT_FLOAT_WITHIN(1e-8f, 0.00105f, out.zhat_m);
+    TEST_ASSERT_FLOAT_WITHIN(1e-8f, 0.00105f, R.psi_sigma0_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, R.psi_fc);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.alpha);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 431.93364f, out.u_cmd_n);
+    TEST_ASSERT_EQUAL_UINT32(1u, R.counters.adapt_steps);
+    TEST_ASSERT_EQUAL_UINT32(0u, R.counters.proj_hits);
+}
+
+/* Constant v = v_d = 2 m/s, v̇_d = 0, each step told that its own command was
+ * applied and the measured velocity agreeing: the model slides (α -> 1), s
+ * -> F(2) = f_m = 50 N, ż -> 0, ψ_F -> sgn(v) = 1 (∂s/∂f_m in steady
+ * sliding), and u -> f_m + σ2 v = 50.8 N.  The predictor is exact (e_o = 0),
+ * so no estimate moves. */
+void test_steady_sliding_by_hand(void)
+{
+    epac_robust_out_f32_t out;
+    float u = 0.0f;
+    for (int n = 0; n < 3000; n++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 2.0f, 2.0f, 0.0f, u, false, &out));
+        u = out.u_cmd_n;
+    }
+    TEST_ASSERT_FLOAT_WITHIN(1e-3f, 50.0f, R.s_n);
+    TEST_ASSERT_FLOAT_WITHIN(1e-5f, 0.5f, out.zhat_m);    /* z_ss = f_m/σ0 */
+    TEST_ASSERT_FLOAT_WITHIN(1e-6f, 1.0f, out.alpha);
+    TEST_ASSERT_FLOAT_WITHIN(1e-3f, 50.8f, out.u_cmd_n);
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 1.0f, R.psi_fc);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.e_o_m_per_s);
+    for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+        TEST_ASSERT_FLOAT_WITHIN(TOL_PARAM * R.theta0[i], R.theta0[i], R.theta[i]);
+    }
+    TEST_ASSERT_TRUE(R.counters.adapt_steps > 2900u);
+    TEST_ASSERT_TRUE(R.counters.s_clips == 0u);
+}
+
+/* Pre-sliding: from rest, v = 0.01 m/s for 1000 steps moves 0.01 m, far below
+ * z_ba: s = σ0 x = 1 N exactly (trapezoid of a constant, compensated sum),
+ * ψ_σ = ∂s/∂σ0 = x = 0.01 m, ψ_F = 0 (the level has not been reached). */
+void test_presliding_sensitivities(void)
+{
+    epac_robust_out_f32_t out;
+    float u = 0.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 0.01f, 0.01f, 0.0f, u, false, &out));
+    u = out.u_cmd_n;
+    for (int n = 0; n < 1000; n++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 0.01f, 0.01f, 0.0f, u, false, &out));
+        u = out.u_cmd_n;
+    }
+    TEST_ASSERT_FLOAT_WITHIN(1e-6f, 1.0f, R.s_n);
+    TEST_ASSERT_FLOAT_WITHIN(1e-8f, 0.01f, out.zhat_m);
+    /* ψ_σ is a plain float sum (a sensitivity needs no compensated sum):
+     * 1000 additions of 1e-5 to 0.01, each rounded by <= 4.7e-10 */
+    TEST_ASSERT_FLOAT_WITHIN(5e-7f, 0.01f, R.psi_sigma0_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, R.psi_fc);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.alpha);
+    /* u = s + (σ1 + σ2) v + dt/2 σ0 v = 1 + 0.104 + 0.0005 = 1.1045 N */
+    TEST_ASSERT_FLOAT_WITHIN(1e-5f, 1.1045f, out.u_cmd_n);
+}
+
+/* The force of step 1 was clipped to 300 N (u_cmd was 530.4604): the
+ * predictor uses the force applied, a = (300 - f̄1)/m̂ = (300 - 10.4604)/10
+ * = 28.95396, v̂ = 1.02895396, e_o = 1.1 - v̂ = 0.07104604; the adaptation
+ * is held and counted. */
+void test_clipped_force_freezes_adaptation(void)
+{
+    epac_robust_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.5f, 2.0f, 0.0f, false, &out));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.1f, 1.5f, 2.0f, 300.0f, true, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.02895396f, out.vhat_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.07104604f, out.e_o_m_per_s);
+    TEST_ASSERT_EQUAL_UINT32(1u, R.counters.frozen_clip);
+    TEST_ASSERT_EQUAL_UINT32(0u, R.counters.adapt_steps);
+    for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+        TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, R.theta0[i], R.theta[i]);
+    }
+}
+
+/* |v| < v_on: no estimate moves, whatever e_o. */
+void test_slow_motion_freezes_adaptation(void)
+{
+    epac_robust_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 0.005f, 0.0f, 5.0f, 0.0f, false, &out));
+    for (int n = 0; n < 50; n++) {
+        /* a velocity that the model does not predict: e_o != 0 */
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, (n % 2) ? 0.009f : -0.009f, 0.0f, 5.0f,
+                                            out.u_cmd_n + 40.0f, false, &out));
+    }
+    TEST_ASSERT_TRUE(fabsf(out.e_o_m_per_s) > 1e-3f);
+    TEST_ASSERT_EQUAL_UINT32(50u, R.counters.frozen_slow);
+    TEST_ASSERT_EQUAL_UINT32(0u, R.counters.adapt_steps);
+    for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+        TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, R.theta0[i], R.theta[i]);
+    }
+}
+
+/* vel_avg = 1: y is the mean over the last period, v = y + dt/2 a.
+ * Step 1 (no previous period) is step 1 above; step 2 with y = 1.1 and
+ * a = a_cmd,1 = 52: v = 1.1 + 0.0005 * 52 = 1.126, v̂ = 1.052, e_o = 0.074;
+ * the bristle integrates the count: s = σ0 dt y = 0.11 N. */
+void test_encoder_mean_velocity_by_hand(void)
+{
+    cfg.robust.vel_avg = 1.0f;
+    epac_robust_init_f32(&R, &cfg);
+    epac_robust_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.5f, 2.0f, 0.0f, false, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4604f, out.u_cmd_n);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.1f, 1.5f, 2.0f, out.u_cmd_n, false, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.126f, out.v_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.052f, out.vhat_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.074f, out.e_o_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.11f, R.s_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, -0.374f, out.vtilde_m_per_s);
+}
+
+/* a_ff = v̇_d + minmod(Δ1, Δ0)/2.  With every other term of u fixed (m̂, f̄
+ * frozen by zero gains, v = v_d, pre-sliding), the change of u between two
+ * set-point histories is m Δa_ff:
+ *  v̇_d = 0, 1, 2 (a ramp, v̈_d dt = 1): a_ff = 2 + 1/2 = 2.5 at the third step;
+ *  v̇_d = 0, 0, 2 (a corner): minmod(2, 0) = 0, a_ff = 2;
+ *  v̇_d = 0, 2, 2 (after the corner): minmod(0, 2) = 0, a_ff = 2;
+ *  v̇_d = 3, 2, 0 (slowing down): minmod(-2, -1) = -1, a_ff = -0.5. */
+void test_feed_forward_hold_correction_and_minmod(void)
+{
+    cfg.robust.g_mass = 0.0f;
+    cfg.robust.g_sigma0 = 0.0f;
+    cfg.robust.g_fc = 0.0f;
+    cfg.robust.g_sigma1 = 0.0f;
+    cfg.robust.g_sigma2 = 0.0f;
+    static const float hist[4][3] = {{0.0f, 1.0f, 2.0f}, {0.0f, 0.0f, 2.0f},
+                                     {0.0f, 2.0f, 2.0f}, {3.0f, 2.0f, 0.0f}};
+    static const float a_ff[4] = {2.5f, 2.0f, 2.0f, -0.5f};
+    for (int c = 0; c < 4; c++) {
+        float u_ref = 0.0f;
+        for (int pass = 0; pass < 2; pass++) {
+            epac_robust_init_f32(&R, &cfg);
+            epac_robust_out_f32_t out;
+            float u = 0.0f;
+            for (int n = 0; n < 3; n++) {
+                /* pass 0: v̇_d = 0 throughout (reference); pass 1: the history */
+                const float vdd = (pass == 0) ? 0.0f : hist[c][n];
+                TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 0.02f, 0.02f, vdd, u, false, &out));
+                u = out.u_cmd_n;
+            }
+            if (pass == 0) {
+                u_ref = u;
+            } else {
+                /* m = 10 kg times a_ff; f̄'s dt/2 σ2 a_cmd term adds 0.0002 a_ff */
+                TEST_ASSERT_FLOAT_WITHIN(1e-4f, 10.0002f * a_ff[c], u - u_ref);
+            }
+        }
+    }
+}
+
+/* Adversarial inputs (finite, but wild: velocities jumping by up to 4 km/s,
+ * forces that have nothing to do with the commands, set-points of ±1e3,
+ * long stretches of one sign): every parameter estimate stays in its box,
+ * α in [0, 1], |s| <= f̂_m + f_M - f_m, ẑ consistent with s; a step may
+ * report divergence only with non-finite states, which it never reaches
+ * here. */
+void test_projection_holds_under_adversarial_inputs(void)
+{
+    uint32_t x = 12345u;   /* xorshift32: deterministic */
+    epac_robust_out_f32_t out;
+    uint32_t hits_seen = 0u;
+    for (int n = 0; n < 200000; n++) {
+        x ^= x << 13;
+        x ^= x >> 17;
+        x ^= x << 5;
+        const float r1 = (float)(x & 0xFFFFu) / 65535.0f - 0.5f;
+        const float r2 = (float)((x >> 16) & 0xFFFFu) / 65535.0f - 0.5f;
+        /* amplitude 2, 100 or 4000 m/s around a bias of -20 or +20 m/s */
+        static const float amp[3] = {2.0f, 100.0f, 4000.0f};
+        const float y = amp[(n / 500) % 3] * r1 + ((n / 3000) % 2 ? 20.0f : -20.0f);
+        const float vd = 2000.0f * r2;
+        const float vdd = 1.0e4f * r1 * r2;
+        const float u_applied = 5.0e4f * r2;
+        const bool clipped = (n % 97) == 0;
+        const epac_status_t st = step(&R, y, vd, vdd, u_applied, clipped, &out);
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, st);
+        for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+            TEST_ASSERT_TRUE(R.theta[i] >= R.lo_bound[i] && R.theta[i] <= R.hi_bound[i]);
+        }
+        TEST_ASSERT_TRUE(out.alpha >= 0.0f && out.alpha <= 1.0f);
+        const float f_max = R.theta[EPAC_ROB_FC] + R.dfs_n;
+        TEST_ASSERT_TRUE(fabsf(R.s_n) <= f_max);
+        TEST_ASSERT_FLOAT_WITHIN(1e-5f * f_max, R.s_n, out.zhat_m * R.theta[EPAC_ROB_SIGMA0]);
+        TEST_ASSERT_TRUE(isfinite(out.u_cmd_n));
+        hits_seen = R.counters.proj_hits;
+    }
+    /* the inputs did push estimates into their bounds, and |s| into F_max */
+    TEST_ASSERT_TRUE(hits_seen > 1000u);
+    TEST_ASSERT_TRUE(R.counters.s_clips > 0u);
+    TEST_ASSERT_TRUE(R.counters.frozen_clip > 1000u);
+}
+
+/* With all gains 0 the estimates stay exactly at the model, whatever e_o. */
+void test_zero_gains_keep_the_model(void)
+{
+    cfg.robust.g_mass = 0.0f;
+    cfg.robust.g_sigma0 = 0.0f;
+    cfg.robust.g_fc = 0.0f;
+    cfg.robust.g_sigma1 = 0.0f;
+    cfg.robust.g_sigma2 = 0.0f;
+    epac_robust_init_f32(&R, &cfg);
+    epac_robust_out_f32_t out;
+    for (int n = 0; n < 2000; n++) {
+        const float t = 1.0e-3f * (float)n;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 5.0f * sinf(7.0f * t), 5.0f * sinf(7.0f * t + 0.1f),
+                                            35.0f * cosf(7.0f * t), 300.0f * cosf(3.0f * t), false, &out));
+    }
+    TEST_ASSERT_TRUE(R.counters.adapt_steps > 1000u);
+    for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+        TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, R.theta0[i], R.theta[i]);
+    }
+}
+
+/* reset: the rest state and the model again, counters kept; unprime: the
+ * estimates kept, the next step integrates nothing (s unchanged) and
+ * predicts nothing (e_o = 0). */
+void test_reset_and_unprime(void)
+{
+    epac_robust_out_f32_t out;
+    float u = 0.0f;
+    for (int n = 0; n < 500; n++) {
+        const float t = 1.0e-3f * (float)n;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 3.0f * sinf(10.0f * t) + 0.2f, 3.0f * sinf(10.0f * t),
+                                            30.0f * cosf(10.0f * t), u + 25.0f, false, &out));
+        u = out.u_cmd_n;
+    }
+    TEST_ASSERT_TRUE(fabsf(R.s_n) > 1.0f);
+    TEST_ASSERT_TRUE(fabsf(R.theta[EPAC_ROB_MASS] - 10.0f) > 1e-3f);
+    const uint32_t adapted = R.counters.adapt_steps;
+
+    /* unprime */
+    const float s_before = R.s_n;
+    float theta_before[EPAC_ROB_NPAR];
+    memcpy(theta_before, R.theta, sizeof(theta_before));
+    epac_robust_unprime_f32(&R);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.0f, 0.0f, 999.0f, false, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, s_before, R.s_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, out.e_o_m_per_s);
+    TEST_ASSERT_EQUAL_MEMORY(theta_before, R.theta, sizeof(theta_before));
+    TEST_ASSERT_EQUAL_UINT32(adapted, R.counters.adapt_steps);
+
+    /* reset */
+    epac_robust_reset_f32(&R);
+    TEST_ASSERT_FALSE(R.primed);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, R.s_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, R.psi_sigma0_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, R.psi_fc);
+    TEST_ASSERT_EQUAL_MEMORY(R.theta0, R.theta, sizeof(R.theta));
+    TEST_ASSERT_EQUAL_UINT32(adapted, R.counters.adapt_steps);
+    /* after reset the first step is the first step by hand again */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.5f, 2.0f, 0.0f, false, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4604f, out.u_cmd_n);
+}
+
+/* A closed-loop-like sequence: a plant of 12 kg with the model's friction
+ * replaced by 60 N Coulomb + 12 N s/m (not the model), integrated in the
+ * test by explicit Euler so every estimate moves. */
+static void seq_step(epac_robust_f32_t *S, int n, float *v, float *u, epac_robust_out_f32_t *out)
+{
+    const float t = 1.0e-3f * (float)n;
+    const float vd = 4.0f * sinf(8.0f * t);
+    const float vdd = 32.0f * cosf(8.0f * t);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(S, *v, vd, vdd, *u, false, out));
+    *u = out->u_cmd_n;
+    const float fr = ((*v > 0.0f) ? 60.0f : ((*v < 0.0f) ? -60.0f : 0.0f)) + 12.0f * *v;
+    *v += 1.0e-3f * (*u - fr) / 12.0f;
+}
+
+void test_two_halves_equal_one_run(void)
+{
+    enum { N = 3000 };
+    epac_robust_f32_t one;
+    epac_robust_init_f32(&one, &cfg);
+    epac_robust_out_f32_t out_one;
+    float v1 = 0.0f;
+    float u1 = 0.0f;
+    for (int n = 0; n < N; n++) {
+        seq_step(&one, n, &v1, &u1, &out_one);
+    }
+    /* the fixture in two halves, an unrelated instance stepped in between */
+    epac_robust_out_f32_t out_two;
+    float v2 = 0.0f;
+    float u2 = 0.0f;
+    for (int n = 0; n < N / 2; n++) {
+        seq_step(&R, n, &v2, &u2, &out_two);
+    }
+    epac_robust_f32_t other;
+    epac_robust_init_f32(&other, &cfg);
+    epac_robust_out_f32_t out_other;
+    float vo = 0.5f;
+    float uo = 100.0f;
+    for (int n = 0; n < 333; n++) {
+        seq_step(&other, 7 * n, &vo, &uo, &out_other);
+    }
+    for (int n = N / 2; n < N; n++) {
+        seq_step(&R, n, &v2, &u2, &out_two);
+    }
+    /* a non-trivial state: the estimates moved */
+    TEST_ASSERT_TRUE(fabsf(one.theta[EPAC_ROB_MASS] - 10.0f) > 0.1f);
+    TEST_ASSERT_TRUE(fabsf(one.theta[EPAC_ROB_FC] - 50.0f) > 0.1f);
+    TEST_ASSERT_TRUE(fabsf(one.s_n) > 1.0f);
+    TEST_ASSERT_EQUAL_MEMORY(&one, &R, sizeof(R));
+    TEST_ASSERT_EQUAL_MEMORY(&out_one, &out_two, sizeof(out_one));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, v1, v2);
+}
+
+int main(void)
+{
+    UNITY_BEGIN();
+    RUN_TEST(test_init_coefficients);
+    RUN_TEST(test_alpha_matches_the_friction_module);
+    RUN_TEST(test_alpha_by_hand);
+    RUN_TEST(test_first_step_by_hand);
+    RUN_TEST(test_second_step_by_hand);
+    RUN_TEST(test_steady_sliding_by_hand);
+    RUN_TEST(test_presliding_sensitivities);
+    RUN_TEST(test_clipped_force_freezes_adaptation);
+    RUN_TEST(test_slow_motion_freezes_adaptation);
+    RUN_TEST(test_encoder_mean_velocity_by_hand);
+    RUN_TEST(test_feed_forward_hold_correction_and_minmod);
+    RUN_TEST(test_projection_holds_under_adversarial_inputs);
+    RUN_TEST(test_zero_gains_keep_the_model);
+    RUN_TEST(test_reset_and_unprime);
+    RUN_TEST(test_two_halves_equal_one_run);
+    return UNITY_END();
+}
