@@ -2,7 +2,8 @@
  * test_compensator.c - the compensator step (eqs. 14, 16, 17 tied together):
  * first-step values by hand, the modes, input validation and the safe
  * output, the force limit and its anti-windup invariant, divergence, reset
- * and skip, determinism.
+ * and skip, determinism; the robust mode through the same step (dispatch,
+ * limit and anti-windup hold, bad input, divergence, skip).
  */
 #include <math.h>
 #include <string.h>
@@ -24,6 +25,10 @@ void test_divergence_resets_and_outputs_zero(void);
 void test_reset_restores_alpha_hat0(void);
 void test_skip_keeps_estimates(void);
 void test_deterministic(void);
+void test_robust_first_step_by_hand(void);
+void test_robust_limit_holds_adaptation_predictor_uses_applied_force(void);
+void test_robust_input_rejected_and_divergence_give_zero_force(void);
+void test_robust_skip_keeps_estimates(void);
 
 static epac_config_f32_t cfg;
 static epac_compensator_f32_t comp;
@@ -265,6 +270,108 @@ void test_deterministic(void)
     }
 }
 
+/* ---- the robust mode (EPAC_MODE_ROBUST, epac_robust.h) --------------------- */
+
+/* First step: s = 0, a_cmd = 2 - 100 (1 - 1.5) = 52, f̂ = 10.4 v = 10.4 N,
+ * f̄ = f̂ + dt/2 (σ0 ż + σ2 a_cmd) = 10.4 + 0.0005 (100 + 20.8) = 10.4604 N,
+ * u = 10 * 52 + 10.4604 = 530.4604 N (tests/test_robust.c has the details). */
+void test_robust_first_step_by_hand(void)
+{
+    cfg.mode = EPAC_MODE_ROBUST;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.5f, 2.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4604f, out.u_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4604f, out.u_cmd_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.0f, out.vhat_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.zhat_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.alpha_hat);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.e_o_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, -0.5f, out.vtilde_m_per_s);
+    TEST_ASSERT_FALSE(out.saturated);
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.steps);
+    /* the paper's estimator does not run in this mode */
+    TEST_ASSERT_FALSE(comp.observer.primed);
+}
+
+/* A 100 N limit: step 1 is clipped (530.4604 -> 100 N).  At step 2 the
+ * robust predictor integrates the force that was applied, v̂ = 1 + 0.001 *
+ * (100 - 10.4604)/10 = 1.00895396, and its adaptation is held; the hold is
+ * counted where the drive and the SIL read the anti-windup count. */
+void test_robust_limit_holds_adaptation_predictor_uses_applied_force(void)
+{
+    cfg.mode = EPAC_MODE_ROBUST;
+    cfg.force_max_n = 100.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.5f, 2.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 100.0f, out.u_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4604f, out.u_cmd_n);
+    TEST_ASSERT_TRUE(out.saturated);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.1f, 1.5f, 2.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.00895396f, out.vhat_m_per_s);
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.robust.counters.frozen_clip);
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.adapt.frozen_count);
+    TEST_ASSERT_EQUAL_UINT32(0u, comp.robust.counters.adapt_steps);
+    TEST_ASSERT_EQUAL_MEMORY(comp.robust.theta0, comp.robust.theta, sizeof(comp.robust.theta));
+    TEST_ASSERT_EQUAL_UINT32(2u, comp.counters.saturations);
+    /* out of the limit: adaptation runs again */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.5f, 1.5f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.5f, 1.5f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_FALSE(out.saturated);
+    TEST_ASSERT_TRUE(comp.robust.counters.adapt_steps >= 1u);
+}
+
+/* Bad inputs are refused before the mode's law (0 N, counted); a velocity
+ * so large that m k ṽ overflows float makes the robust step report
+ * divergence: 0 N, counted, the estimator back to its start. */
+void test_robust_input_rejected_and_divergence_give_zero_force(void)
+{
+    cfg.mode = EPAC_MODE_ROBUST;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    epac_comp_out_f32_t out;
+    for (int n = 0; n < 100; n++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.2f, 0.0f, 1e-3f, &out));
+    }
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, step(NAN, 0.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, out.u_n);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, step(1.0f, 0.0f, 0.0f, 5e-3f, &out));
+    TEST_ASSERT_EQUAL_UINT32(2u, comp.counters.input_rejects);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.2f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_TRUE(fabsf(comp.robust.s_n) > 1e-3f);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_DIVERGED, step(3.0e37f, 0.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, out.u_n);
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.diverged);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, comp.robust.s_n);
+    TEST_ASSERT_FALSE(comp.robust.primed);
+    TEST_ASSERT_EQUAL_MEMORY(comp.robust.theta0, comp.robust.theta, sizeof(comp.robust.theta));
+    /* and it steps again */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.5f, 2.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4604f, out.u_n);
+}
+
+/* A lost sample: 0 N over the period, estimates kept, the next step only
+ * re-primes (no prediction error from the unknown period). */
+void test_robust_skip_keeps_estimates(void)
+{
+    cfg.mode = EPAC_MODE_ROBUST;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    epac_comp_out_f32_t out;
+    for (int n = 0; n < 200; n++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.2f, 0.0f, 1e-3f, &out));
+    }
+    const float s = comp.robust.s_n;
+    const float m_hat = comp.robust.theta[EPAC_ROB_MASS];
+    epac_compensator_skip_f32(&comp);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, comp.out.u_n);
+    TEST_ASSERT_FALSE(comp.robust.primed);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.3f, 1.2f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, s, comp.robust.s_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, m_hat, comp.robust.theta[EPAC_ROB_MASS]);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.e_o_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.3f, out.vhat_m_per_s);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -280,5 +387,9 @@ int main(void)
     RUN_TEST(test_reset_restores_alpha_hat0);
     RUN_TEST(test_skip_keeps_estimates);
     RUN_TEST(test_deterministic);
+    RUN_TEST(test_robust_first_step_by_hand);
+    RUN_TEST(test_robust_limit_holds_adaptation_predictor_uses_applied_force);
+    RUN_TEST(test_robust_input_rejected_and_divergence_give_zero_force);
+    RUN_TEST(test_robust_skip_keeps_estimates);
     return UNITY_END();
 }

@@ -27,6 +27,7 @@ static void lose_sample(epac_compensator_f32_t *S)
     S->u_prev_n = 0.0f;
     S->primed = false;
     S->observer.primed = false;
+    epac_robust_unprime_f32(&S->robust);
 }
 
 epac_status_t epac_compensator_init_f32(epac_compensator_f32_t *S,
@@ -43,6 +44,7 @@ epac_status_t epac_compensator_init_f32(epac_compensator_f32_t *S,
     epac_observer_init_f32(&S->observer, cfg);
     epac_adapt_init_f32(&S->adapt, cfg);
     epac_controller_init_f32(&S->controller, cfg);
+    epac_robust_init_f32(&S->robust, cfg);
     S->force_max_n = cfg->force_max_n;
     S->dt_nominal_s = cfg->dt_s;
     S->dt_max_s = EPAC_DT_MAX_FACTOR * cfg->dt_s;
@@ -64,11 +66,76 @@ void epac_compensator_reset_f32(epac_compensator_f32_t *S)
     EPAC_ASSERT(S != NULL);
     epac_observer_reset_f32(&S->observer);
     epac_adapt_reset_f32(&S->adapt);
+    epac_robust_reset_f32(&S->robust);
     memset(&S->pending, 0, sizeof(S->pending));
     S->u_prev_n = 0.0f;
     S->primed = false;
     memset(&S->out, 0, sizeof(S->out));
-    S->out.alpha_hat = S->adapt.alpha_hat;
+    S->out.alpha_hat = (S->mode == EPAC_MODE_ROBUST) ? 0.0f : S->adapt.alpha_hat;
+}
+
+/* The force limit of the robust path: clip u to +/-force_max_n (0 = no
+ * limit); *sat = +1/-1 when clipped at +/-limit, 0 otherwise. */
+static float apply_limit(const epac_compensator_f32_t *S, float u, int8_t *sat)
+{
+    *sat = 0;
+    if (S->force_max_n > 0.0f) {
+        if (u > S->force_max_n) {
+            *sat = 1;
+            return S->force_max_n;
+        }
+        if (u < -S->force_max_n) {
+            *sat = -1;
+            return -S->force_max_n;
+        }
+    }
+    return u;
+}
+
+/* EPAC_MODE_ROBUST: epac_robust_step_f32 (estimator and law), then the
+ * limit.  Inputs are validated by the caller. */
+static epac_status_t robust_step(epac_compensator_f32_t *S, const epac_comp_in_f32_t *in,
+                                 epac_comp_out_f32_t *out)
+{
+    const epac_robust_in_f32_t rin = {
+        .y_m_per_s = in->v_m_per_s,
+        .vd_m_per_s = in->vd_m_per_s,
+        .vd_dot_m_per_s2 = in->vd_dot_m_per_s2,
+        .dt_s = in->dt_s,
+        .u_applied_n = S->u_prev_n,
+        .clipped = (S->pending.sat_dir != 0),
+    };
+    epac_robust_out_f32_t rout;
+    int8_t sat = 0;
+    const uint32_t held_before = S->robust.counters.frozen_clip;
+    epac_status_t st = epac_robust_step_f32(&S->robust, &rin, &rout);
+    if (S->robust.counters.frozen_clip != held_before) {
+        S->adapt.frozen_count++;    /* the active mode's anti-windup hold */
+    }
+    const float u = (st == EPAC_OK) ? apply_limit(S, rout.u_cmd_n, &sat) : 0.0f;
+    if (st != EPAC_OK || !isfinite(u)) {
+        S->counters.diverged++;
+        epac_compensator_reset_f32(S);
+        safe_output(S, out);
+        return EPAC_ERR_DIVERGED;
+    }
+    if (sat != 0) {
+        S->counters.saturations++;
+    }
+    S->pending.sat_dir = sat;
+    S->u_prev_n = u;
+    S->primed = true;
+    S->counters.steps++;
+    S->out.u_n = u;
+    S->out.u_cmd_n = rout.u_cmd_n;
+    S->out.vhat_m_per_s = rout.vhat_m_per_s;
+    S->out.zhat_m = rout.zhat_m;
+    S->out.alpha_hat = rout.alpha;
+    S->out.e_o_m_per_s = rout.e_o_m_per_s;
+    S->out.vtilde_m_per_s = rout.vtilde_m_per_s;
+    S->out.saturated = (sat != 0);
+    *out = S->out;
+    return EPAC_OK;
 }
 
 epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
@@ -88,6 +155,9 @@ epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
         lose_sample(S);
         safe_output(S, out);
         return EPAC_ERR_INPUT;
+    }
+    if (S->mode == EPAC_MODE_ROBUST) {
+        return robust_step(S, in, out);
     }
 
     const float rho = epac_rho_f32(&S->friction, v);

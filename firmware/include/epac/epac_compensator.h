@@ -17,6 +17,7 @@
 #include "epac/epac_observer.h"
 #include "epac/epac_adapt.h"
 #include "epac/epac_controller.h"
+#include "epac/epac_robust.h"
 
 /** One sample in. */
 typedef struct {
@@ -51,6 +52,7 @@ typedef struct {
     epac_observer_f32_t observer;     /**< eq. (14) */
     epac_adapt_f32_t adapt;           /**< eq. (17) */
     epac_controller_f32_t controller; /**< eq. (16) */
+    epac_robust_f32_t robust;         /**< the robust mode's estimator and law */
     float force_max_n;      /**< |u| limit [N], 0 = none */
     float dt_nominal_s;     /**< configured period [s] */
     float dt_max_s;         /**< longest accepted period [s] */
@@ -89,6 +91,12 @@ void epac_compensator_skip_f32(epac_compensator_f32_t *S);
  *     actually applied (eq. 14, trapezoidal: epac_observer_step_f32);
  *  3. u from eq. (16) (or a baseline mode) with this sample's v, v̂, ẑ, α̂;
  *     clipped to +/-force_max_n when a limit is set.
+ * In EPAC_MODE_ROBUST steps 1-3 are epac_robust_step_f32 instead (its own
+ * estimator; the paper's observer and adaptation do not run), told the force
+ * applied over the last period and whether it was clipped; out->alpha_hat
+ * is then α(ẑ, v) in [0, 1] and out->vhat_m_per_s its velocity predictor;
+ * adapt.frozen_count counts its adaptation steps held because the force was
+ * clipped (the drive's FlagAdaptFrozen and the SIL's adapt_frozen read it).
  *
  * The sampled velocity loop is ṽ(n+1) ≈ (1 - k dt) ṽ(n): stable for
  * k dt < 2, well damped for k dt <= 1.  Validation enforces k dt_nominal <= 1
