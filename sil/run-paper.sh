@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # run-paper.sh EPAC_SIL OUTDIR - the paper's two simulations (section 4) in all
-# three controller modes; one comparison table from the summaries.
+# controller modes; one comparison table from the summaries.
 set -euo pipefail
 sil=$1
 out=$2
@@ -14,7 +14,7 @@ printf '%-8s %-9s %12s %12s %12s %9s %9s %9s %10s\n' \
 # "printed": the adaptive mode with eq. (14)'s k_o sign as printed
 # (ko_sign = -1, README "The k_o sign"), for comparison with the default
 for scenario in sine square; do
-    for mode in adaptive viscous none printed; do
+    for mode in adaptive viscous none printed robust; do
         dir="$out/$scenario-$mode"
         args=(--mode "$mode")
         [ "$mode" = printed ] && args=(--mode adaptive --set ko_sign=-1)

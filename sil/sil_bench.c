@@ -6,7 +6,8 @@
  *     and direct (best and median of several runs; the machines are shared,
  *     so the best is the figure).
  *  2. Host nanoseconds per compensator step (epac_compensator_step_f32) on
- *     a synthetic sine, best and median of several batches.
+ *     a synthetic sine, best and median of several batches, for the paper's
+ *     mode (adaptive) and the robust mode.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
@@ -68,31 +69,37 @@ int main(void)
     }
     sil_scenario_free(&sc);
 
-    epac_config_f32_t cfg;
-    epac_config_default_f32(&cfg);
-    epac_compensator_f32_t comp;
-    if (epac_compensator_init_f32(&comp, &cfg, NULL) != EPAC_OK) {
-        return 1;
-    }
-    double ns[STEP_BATCHES];
-    volatile float sink = 0.0f;
-    for (int b = 0; b < STEP_BATCHES; b++) {
-        epac_compensator_reset_f32(&comp);
-        const double t0 = now_s();
-        for (int n = 0; n < STEPS_PER_BATCH; n++) {
-            const float t = (float)(n % 6284) * 1e-3f;
-            const epac_comp_in_f32_t in = {9.9f * sinf(10.0f * t), 10.0f * sinf(10.0f * t),
-                                           100.0f * cosf(10.0f * t), 1e-3f};
-            epac_comp_out_f32_t out;
-            (void)epac_compensator_step_f32(&comp, &in, &out);
-            sink += out.u_n;
+    /* the paper's mode, then the robust mode, on the same synthetic input */
+    static const epac_mode_t modes[2] = {EPAC_MODE_ADAPTIVE, EPAC_MODE_ROBUST};
+    static const char *const mode_names[2] = {"adaptive", "robust"};
+    for (int m = 0; m < 2; m++) {
+        epac_config_f32_t cfg;
+        epac_config_default_f32(&cfg);
+        cfg.mode = modes[m];
+        epac_compensator_f32_t comp;
+        if (epac_compensator_init_f32(&comp, &cfg, NULL) != EPAC_OK) {
+            return 1;
         }
-        ns[b] = (now_s() - t0) * 1e9 / STEPS_PER_BATCH;
+        double ns[STEP_BATCHES];
+        volatile float sink = 0.0f;
+        for (int b = 0; b < STEP_BATCHES; b++) {
+            epac_compensator_reset_f32(&comp);
+            const double t0 = now_s();
+            for (int n = 0; n < STEPS_PER_BATCH; n++) {
+                const float t = (float)(n % 6284) * 1e-3f;
+                const epac_comp_in_f32_t in = {9.9f * sinf(10.0f * t), 10.0f * sinf(10.0f * t),
+                                               100.0f * cosf(10.0f * t), 1e-3f};
+                epac_comp_out_f32_t out;
+                (void)epac_compensator_step_f32(&comp, &in, &out);
+                sink += out.u_n;
+            }
+            ns[b] = (now_s() - t0) * 1e9 / STEPS_PER_BATCH;
+        }
+        qsort(ns, STEP_BATCHES, sizeof(ns[0]), cmp_double);
+        printf("compensator step, mode %s (host, -O3, incl. the sinf/cosf of the synthetic "
+               "input): best %.1f ns, median %.1f ns (%d x %d steps)\n",
+               mode_names[m], ns[0], ns[STEP_BATCHES / 2], STEP_BATCHES, STEPS_PER_BATCH);
+        (void)sink;
     }
-    qsort(ns, STEP_BATCHES, sizeof(ns[0]), cmp_double);
-    printf("compensator step (host, -O3, incl. the sinf/cosf of the synthetic input): "
-           "best %.1f ns, median %.1f ns (%d x %d steps)\n",
-           ns[0], ns[STEP_BATCHES / 2], STEP_BATCHES, STEPS_PER_BATCH);
-    (void)sink;
     return 0;
 }

@@ -20,7 +20,7 @@
 
 #define PROG "epac-sil"
 
-static const char *mode_names[EPAC_MODE_COUNT] = {"adaptive", "viscous", "none"};
+static const char *mode_names[EPAC_MODE_COUNT] = {"adaptive", "viscous", "none", "robust"};
 
 /* SIL-side names accepted by --set, besides the firmware's parameter table. */
 typedef struct {
@@ -68,7 +68,7 @@ static void usage(FILE *f)
         "  --duration S   simulated seconds (default 10)\n"
         "  --rate HZ      control rate (default 1000)\n"
         "  --substeps N   RK4 substeps per control period (default 10)\n"
-        "  --mode M       adaptive | viscous | none (default adaptive)\n"
+        "  --mode M       adaptive | viscous | none | robust (default adaptive)\n"
         "  --set N=V      set a parameter (repeatable; names below)\n"
         "  --seed N       seed of the sensor noise (default 1)\n"
         "  --decimate N   write every Nth tick to trace.csv (default 1)\n"
@@ -431,7 +431,7 @@ int main(int argc, char **argv)
                 }
             }
             if (m < 0) {
-                return fail_usage("--mode: '%s' is not adaptive, viscous or none%s", val, "");
+                return fail_usage("--mode: '%s' is not adaptive, viscous, none or robust%s", val, "");
             }
             rc.fw.mode = (epac_mode_t)m;
         } else if (strcmp(key, "--set") == 0) {
