@@ -5,6 +5,7 @@
 #   make test     every test: C unit/SIL tests (plain and ASan+UBSan), the
 #                 Unity self-test, the Cortex-M4F cross build, the Python tests
 #   make bench    SIL speed and ns per compensator step (figures, no verdict)
+#   make mc       the robust mode's Monte Carlo against the paper's (1000 plants)
 #   make firmware host and (when the toolchain is present) Cortex-M4F libraries
 #   make size     flash and RAM of the Cortex-M4F firmware library
 #
@@ -43,7 +44,7 @@ ARM_CFLAGS := $(CSTD) $(WARN) -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 \
 CODEC_SRC := $(GEN_DIR)/epac_can.c
 CODEC_HDR := $(GEN_DIR)/epac_can.h
 FW_SRC  := $(sort $(wildcard firmware/src/*.c)) $(CODEC_SRC)
-SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c,$(sort $(wildcard sil/*.c)))
+SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c sil/sil_mc_main.c,$(sort $(wildcard sil/*.c)))
 
 # ---- Unity: real checkout or the compatible subset in tests/unity ------------
 ifdef UNITY_DIR
@@ -124,6 +125,9 @@ $(BUILD)/bin/epac-sil: $(BUILD)/host/sil/sil_main.o $(BUILD)/host/libsil.a $(BUI
 $(BUILD)/bin/epac-bench: $(BUILD)/host/sil/sil_bench.o $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
 	@mkdir -p $(dir $@)
 	$(CC) $(filter %.o,$^) $(LINK_LIBS) -o $@
+$(BUILD)/bin/epac-mc: $(BUILD)/host/sil/sil_mc_main.o $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
+	@mkdir -p $(dir $@)
+	$(CC) $(filter %.o,$^) $(LINK_LIBS) -o $@
 # The template port must compile (it is the starting point of a new port).
 $(BUILD)/host/hal/template/epac_port_template.o: hal/template/epac_port_template.c
 	@mkdir -p $(dir $@)
@@ -147,9 +151,9 @@ HOST_TESTS := $(TEST_NAMES:%=$(BUILD)/host/bin/%)
 ASAN_TESTS := $(TEST_NAMES:%=$(BUILD)/asan/bin/%)
 
 .PHONY: codec all firmware arm size sil test test-c test-asan test-selftest test-arm test-rules \
-        test-py bench venv clean help
+        test-py bench mc venv clean help
 
-all: firmware $(BUILD)/bin/epac-sil
+all: firmware $(BUILD)/bin/epac-sil $(BUILD)/bin/epac-mc
 
 firmware: $(BUILD)/host/libepac.a $(BUILD)/host/hal/template/epac_port_template.o
 	@if command -v $(ARM_CC) >/dev/null 2>&1; then $(MAKE) --no-print-directory arm; \
@@ -192,11 +196,16 @@ $(VENV_STAMP): requirements.txt tools/pyproject.toml
 	@touch $@
 venv: $(VENV_STAMP)
 
-test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
+test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil $(BUILD)/bin/epac-mc $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
 	$(VENV)/bin/python -m pytest -q -rs tests/python
 
 bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil
 	@$(BUILD)/bin/epac-bench
+
+# The Monte Carlo of the robust mode against the paper's (README, "The robust
+# mode"): 1000 plants, both modes, table and CDF figure in build/mc/.
+mc: $(BUILD)/bin/epac-mc $(VENV_STAMP)
+	@tools/mc-robust --out $(BUILD)/mc
 
 clean:
 	rm -rf $(BUILD)
