@@ -66,6 +66,7 @@ TEST_NAMES := $(notdir $(basename $(TEST_SRC)))
 # Extra sources some tests need (fakes); everything else comes from the libraries.
 TEST_EXTRA_test_app := tests/fakes/fake_hal.c
 TEST_EXTRA_test_drive := tests/fakes/fake_hal.c
+TEST_EXTRA_test_drive_robust := tests/fakes/fake_hal.c
 
 # ---- the generated codec --------------------------------------------------------
 CANTOOLS_GEN := generate_c_source --use-float --use-round --database-name epac_can

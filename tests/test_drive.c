@@ -16,6 +16,11 @@
 
 #define TICK_US 1000u
 #define NODE 5u
+/* The compensator mode of every test (tests/test_drive_robust.c runs this
+ * file unchanged in the robust mode). */
+#ifndef EPAC_DRIVE_TEST_MODE
+#define EPAC_DRIVE_TEST_MODE EPAC_MODE_ADAPTIVE
+#endif
 #define TOL_VALUE 1.0e-6f
 
 void test_starts_disabled_and_sends_heartbeat(void);
@@ -47,6 +52,7 @@ void setUp(void)
 {
     fake_hal_reset();
     epac_config_default_f32(&cfg);
+    cfg.mode = EPAC_DRIVE_TEST_MODE;
     epac_drive_config_default(&dcfg);
     dcfg.node_id = NODE;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
@@ -150,6 +156,7 @@ static void enable_and_run(void)
 
 void test_starts_disabled_and_sends_heartbeat(void)
 {
+    TEST_ASSERT_EQUAL_INT(EPAC_DRIVE_TEST_MODE, drive.app.comp.mode);
     fake_hal.velocity_m_per_s = 0.5f;
     send_setvel(2.0f, 0.0f);
     tick();
