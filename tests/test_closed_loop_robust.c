@@ -1,0 +1,345 @@
+/*
+ * test_closed_loop_robust.c - the robust mode (EPAC_MODE_ROBUST) in the
+ * whole loop over the protocol (in-process master, drive, SIL port, the
+ * double-precision plant), the paper's scenarios at 1 kHz: the issue's
+ * goals as bounds, with the measured figures (README, "The robust mode") far
+ * inside them; the encoder with noise; force limits, anti-windup included;
+ * low speed no worse than the paper's mode; plants that are not the model.
+ *
+ * Measured (make sil, epac-sil): sine RMS 5.7e-5, max 2.1e-4 m/s; square
+ * settled RMS 1.6e-6 m/s; sine with the encoder and noise (rob_vel_avg = 1)
+ * RMS 2.4e-4 m/s (seed 7).
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+#include "unity.h"
+#include "sil_run.h"
+
+/* the goals for the robust mode */
+#define GOAL_SINE_RMS_M_PER_S 0.0015
+#define GOAL_SINE_MAX_M_PER_S 0.005
+#define GOAL_SQUARE_RMS_M_PER_S 0.0005
+#define GOAL_NOISY_SINE_RMS_M_PER_S 0.012
+
+void test_sine_meets_the_goal(void);
+void test_square_settles_within_the_goal(void);
+void test_encoder_and_noise_sine_meets_the_goal(void);
+void test_wrong_sensor_setting_costs_the_half_period_lag(void);
+void test_force_limit_that_clips_the_sine(void);
+void test_force_limit_on_the_square_edges(void);
+void test_feasible_force_limit_changes_nothing(void);
+void test_low_speed_no_worse_than_the_paper_mode(void);
+void test_plants_that_are_not_the_model(void);
+void test_same_seed_same_trace_bytes(void);
+
+static sil_run_config_t rc;
+static sil_scenario_t sc;
+static char err[256];
+
+void setUp(void)
+{
+    sil_run_config_default(&rc);
+    rc.fw.mode = EPAC_MODE_ROBUST;
+    memset(&sc, 0, sizeof(sc));
+    err[0] = '\0';
+}
+
+void tearDown(void)
+{
+    sil_scenario_free(&sc);
+}
+
+static void run(const char *scenario, sil_run_result_t *res)
+{
+    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_scenario_parse(scenario, &sc, err, sizeof(err)), err);
+    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_run(&rc, &sc, NULL, res, err, sizeof(err)), err);
+    sil_scenario_free(&sc);
+    TEST_ASSERT_EQUAL_UINT32(0u, res->comp.diverged);
+    TEST_ASSERT_EQUAL_UINT32(0u, res->app.comp_faults);
+    TEST_ASSERT_EQUAL_UINT32(0u, res->app.sensor_faults);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, res->final_state);
+    if (rc.fw.mode == EPAC_MODE_ROBUST) {
+        /* α(ẑ, v) lies in [0, 1] by construction */
+        TEST_ASSERT_TRUE(res->metrics.alpha_min >= 0.0 && res->metrics.alpha_max <= 1.0);
+    }
+}
+
+static void print_metrics(const char *what, const sil_run_result_t *r)
+{
+    printf("  %-34s rms %.3g  max %.3g  rms z~ %.3g  max|u| %.1f N  clipped %u  held %u\n",
+           what, r->metrics.rms_err_m_per_s, r->metrics.max_abs_err_m_per_s,
+           r->metrics.rms_zerr_m, r->metrics.max_abs_u_n, r->comp.saturations, r->adapt_frozen);
+}
+
+void test_sine_meets_the_goal(void)
+{
+    sil_run_result_t r;
+    run("sine", &r);
+    print_metrics("sine", &r);
+    TEST_ASSERT_EQUAL_UINT64(9000u, r.metrics.n_window);
+    TEST_ASSERT_TRUE(r.metrics.rms_err_m_per_s <= GOAL_SINE_RMS_M_PER_S);
+    TEST_ASSERT_TRUE(r.metrics.max_abs_err_m_per_s <= GOAL_SINE_MAX_M_PER_S);
+    /* ẑ follows the plant's z (the certainty-equivalence model is the plant) */
+    TEST_ASSERT_TRUE(r.metrics.rms_zerr_m <= 1.0e-3);
+}
+
+void test_square_settles_within_the_goal(void)
+{
+    sil_run_result_t r;
+    run("square", &r);
+    print_metrics("square", &r);
+    TEST_ASSERT_EQUAL_UINT64(7200u, r.metrics.n_window);
+    TEST_ASSERT_TRUE(r.metrics.rms_err_m_per_s <= GOAL_SQUARE_RMS_M_PER_S);
+    TEST_ASSERT_TRUE(r.metrics.max_abs_err_m_per_s <= 2.0 * GOAL_SQUARE_RMS_M_PER_S);
+    /* in steady sliding α = 1, not above (the paper's α̂ drifts to 1.25) */
+    TEST_ASSERT_TRUE(r.metrics.alpha_final > 0.999 && r.metrics.alpha_final <= 1.0);
+}
+
+/* The issue's noisy case: 1 um encoder (the velocity is a count difference,
+ * the mean over the period: rob_vel_avg = 1) and 1 mm/s noise. */
+void test_encoder_and_noise_sine_meets_the_goal(void)
+{
+    rc.world.sensor.resolution_m = 1.0e-6;
+    rc.world.sensor.noise_std_m_per_s = 1.0e-3;
+    rc.world.sensor.seed = 7u;
+    rc.fw.robust.vel_avg = 1.0f;
+    sil_run_result_t r;
+    run("sine", &r);
+    print_metrics("sine, encoder + noise", &r);
+    TEST_ASSERT_TRUE(r.metrics.rms_err_m_per_s <= GOAL_NOISY_SINE_RMS_M_PER_S);
+    /* the noise floor: measured 2.4e-4 m/s, about ten times that as a bound */
+    TEST_ASSERT_TRUE(r.metrics.rms_err_m_per_s <= 3.0e-3);
+}
+
+/* The same encoder with the robust mode told that v is a sample: the
+ * half-period lag of the count difference, dt/2 v̇ = 0.05 m/s at the sine's
+ * 100 m/s^2, shows up as ~0.035 m/s RMS (as in the paper's mode, which
+ * never corrects it).  Documents why rob_vel_avg must match the sensor. */
+void test_wrong_sensor_setting_costs_the_half_period_lag(void)
+{
+    rc.world.sensor.resolution_m = 1.0e-6;
+    rc.world.sensor.noise_std_m_per_s = 1.0e-3;
+    rc.world.sensor.seed = 7u;
+    rc.fw.robust.vel_avg = 0.0f;
+    sil_run_result_t r;
+    run("sine", &r);
+    print_metrics("sine, encoder, rob_vel_avg 0", &r);
+    TEST_ASSERT_TRUE(r.metrics.rms_err_m_per_s > 0.02 && r.metrics.rms_err_m_per_s < 0.05);
+}
+
+/* The sine needs about 1000 N; an actuator limited to 800 N clips it.  The
+ * loop stays bounded, the adaptation is held while clipped (counted), every
+ * estimate stays in its box, and the error is no worse than the paper
+ * mode's with the same limit (measured 0.635 against 0.667 m/s RMS). */
+void test_force_limit_that_clips_the_sine(void)
+{
+    rc.world.actuator.force_max_n = 800.0;
+    sil_run_result_t robust;
+    run("sine", &robust);
+    print_metrics("sine, 800 N limit", &robust);
+    TEST_ASSERT_TRUE(robust.comp.saturations > 1000u);
+    TEST_ASSERT_TRUE(robust.adapt_frozen > 1000u);
+    TEST_ASSERT_TRUE(robust.metrics.max_abs_u_n <= 800.0 + 1e-3);
+    rc.fw.mode = EPAC_MODE_ADAPTIVE;
+    sil_run_result_t paper;
+    TEST_ASSERT_EQUAL_INT(0, sil_scenario_parse("sine", &sc, err, sizeof(err)));
+    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_run(&rc, &sc, NULL, &paper, err, sizeof(err)), err);
+    print_metrics("sine, 800 N limit, adaptive", &paper);
+    TEST_ASSERT_TRUE(robust.metrics.rms_err_m_per_s <= paper.metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(robust.metrics.rms_err_m_per_s < 1.0);
+}
+
+/* A firmware limit of 2000 N clips every square edge (the step asks for
+ * ~20 kN): between the edges the loop settles as without a limit. */
+void test_force_limit_on_the_square_edges(void)
+{
+    rc.fw.force_max_n = 2000.0f;
+    sil_run_result_t r;
+    run("square", &r);
+    print_metrics("square, 2000 N limit", &r);
+    TEST_ASSERT_TRUE(r.comp.saturations > 100u);
+    TEST_ASSERT_TRUE(r.adapt_frozen > 100u);
+    TEST_ASSERT_TRUE(r.metrics.max_abs_u_n <= 2000.0 + 1e-3);
+    TEST_ASSERT_TRUE(r.metrics.rms_err_m_per_s <= GOAL_SQUARE_RMS_M_PER_S);
+}
+
+/* A limit above what the sine needs (1100 N > 1006 N) never clips: the run
+ * is the run without a limit, to the bit. */
+void test_feasible_force_limit_changes_nothing(void)
+{
+    sil_run_result_t free_run;
+    run("sine", &free_run);
+    rc.fw.force_max_n = 1100.0f;
+    sil_run_result_t limited;
+    run("sine", &limited);
+    TEST_ASSERT_EQUAL_UINT32(0u, limited.comp.saturations);
+    TEST_ASSERT_DOUBLE_WITHIN(0.0, free_run.metrics.rms_err_m_per_s,
+                              limited.metrics.rms_err_m_per_s);
+    TEST_ASSERT_DOUBLE_WITHIN(0.0, free_run.metrics.max_abs_err_m_per_s,
+                              limited.metrics.max_abs_err_m_per_s);
+}
+
+/* A slow triangle through zero, ±0.05 m/s with 0.02 m/s^2 ramps (t,vd rows
+ * every 10 ms: v̇_d is the segment slope), written to a temporary file. */
+static void write_reversals(char *path, size_t len)
+{
+    snprintf(path, len, "/tmp/epac-reversals-XXXXXX");
+    const int fd = mkstemp(path);
+    TEST_ASSERT_TRUE(fd >= 0);
+    FILE *f = fdopen(fd, "w");
+    TEST_ASSERT_NOT_NULL(f);
+    fprintf(f, "t,vd\n");
+    for (int i = 0; i <= 1000; i++) {
+        const double t = 0.01 * (double)i;
+        double v;
+        if (t < 2.5) {
+            v = 0.02 * t;
+        } else if (t < 7.5) {
+            v = 0.05 - 0.02 * (t - 2.5);
+        } else {
+            v = -0.05 + 0.02 * (t - 7.5);
+        }
+        fprintf(f, "%.3f,%.6f\n", t, v);
+    }
+    TEST_ASSERT_EQUAL_INT(0, fclose(f));
+}
+
+/* Low speed, the ideal sensor and the encoder with noise (the same noise in
+ * both modes): 0.1 sin(t), a step to 0.01 m/s, a slow sine and a slow
+ * triangle through zero; in each the robust mode's RMS and max are no worse
+ * than the paper mode's (measured: 100x to 300x better with the ideal
+ * sensor, 1 % to 8 % better on the noise floor). */
+void test_low_speed_no_worse_than_the_paper_mode(void)
+{
+    char path[64];
+    write_reversals(path, sizeof(path));
+    char file_spec[80];
+    snprintf(file_spec, sizeof(file_spec), "file:%s", path);
+    const char *const scenarios[] = {"sine:0.1:1", "step:0.01:0.5", "sine:0.05:1", file_spec};
+    for (size_t i = 0; i < sizeof(scenarios) / sizeof(scenarios[0]); i++) {
+        for (int noisy = 0; noisy < 2; noisy++) {
+            sil_run_result_t r[2];
+            for (int m = 0; m < 2; m++) {
+                sil_run_config_default(&rc);
+                rc.fw.mode = (m == 0) ? EPAC_MODE_ADAPTIVE : EPAC_MODE_ROBUST;
+                if (noisy) {
+                    rc.world.sensor.resolution_m = 1.0e-6;
+                    rc.world.sensor.noise_std_m_per_s = 1.0e-3;
+                    rc.fw.robust.vel_avg = 1.0f;
+                }
+                run(scenarios[i], &r[m]);
+            }
+            char what[96];
+            snprintf(what, sizeof(what), "%s%s", (i == 3) ? "triangle" : scenarios[i],
+                     noisy ? ", noisy" : "");
+            printf("  %-24s rms adaptive %.3g robust %.3g, max adaptive %.3g robust %.3g\n",
+                   what, r[0].metrics.rms_err_m_per_s, r[1].metrics.rms_err_m_per_s,
+                   r[0].metrics.max_abs_err_m_per_s, r[1].metrics.max_abs_err_m_per_s);
+            TEST_ASSERT_TRUE_MESSAGE(r[1].metrics.rms_err_m_per_s <=
+                                     r[0].metrics.rms_err_m_per_s, what);
+            TEST_ASSERT_TRUE_MESSAGE(r[1].metrics.max_abs_err_m_per_s <=
+                                     r[0].metrics.max_abs_err_m_per_s, what);
+        }
+    }
+    TEST_ASSERT_EQUAL_INT(0, remove(path));
+}
+
+/* Plants outside the model's structure or numbers, one at a time: the
+ * Stribeck velocity and the break-away ratio (neither is adapted), an
+ * actuator lag, the mass and the Coulomb level off by 30 %.  The robust
+ * mode stays bounded and at least five times better than the paper mode
+ * (measured: 12x to 600x). */
+void test_plants_that_are_not_the_model(void)
+{
+    struct {
+        const char *what;
+        double vs, kba, tau, m, fc;
+    } cases[] = {
+        {"plant v_s 2e-3", 2.0e-3, 0.7169, 0.0, 10.0, 50.0},
+        {"plant k_ba 0.5", 1.0e-3, 0.5, 0.0, 10.0, 50.0},
+        {"plant k_ba 0.9", 1.0e-3, 0.9, 0.0, 10.0, 50.0},
+        {"actuator lag 1 ms", 1.0e-3, 0.7169, 1.0e-3, 10.0, 50.0},
+        {"plant m 13 kg, f_m 35 N", 1.0e-3, 0.7169, 0.0, 13.0, 35.0},
+        {"plant m 7 kg, f_m 65 N", 1.0e-3, 0.7169, 0.0, 7.0, 65.0},
+    };
+    for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+        sil_run_result_t r[2];
+        for (int m = 0; m < 2; m++) {
+            sil_run_config_default(&rc);
+            rc.fw.mode = (m == 0) ? EPAC_MODE_ADAPTIVE : EPAC_MODE_ROBUST;
+            rc.world.plant.vs_m_per_s = cases[i].vs;
+            rc.world.plant.k_ba = cases[i].kba;
+            rc.world.actuator.tau_s = cases[i].tau;
+            rc.world.plant.mass_kg = cases[i].m;
+            rc.world.plant.fc_n = cases[i].fc;
+            run("sine", &r[m]);
+        }
+        printf("  %-24s rms adaptive %.3g robust %.3g m/s\n", cases[i].what,
+               r[0].metrics.rms_err_m_per_s, r[1].metrics.rms_err_m_per_s);
+        TEST_ASSERT_TRUE_MESSAGE(5.0 * r[1].metrics.rms_err_m_per_s <=
+                                 r[0].metrics.rms_err_m_per_s, cases[i].what);
+        TEST_ASSERT_TRUE_MESSAGE(r[1].metrics.rms_err_m_per_s <= 0.01, cases[i].what);
+    }
+}
+
+/* Determinism in this mode too: the same seed, the same trace bytes. */
+static size_t trace_bytes(uint64_t seed, char **buf)
+{
+    sil_run_config_default(&rc);
+    rc.fw.mode = EPAC_MODE_ROBUST;
+    rc.fw.robust.vel_avg = 1.0f;
+    rc.world.sensor.resolution_m = 1.0e-6;
+    rc.world.sensor.noise_std_m_per_s = 1.0e-3;
+    rc.world.sensor.seed = seed;
+    rc.duration_s = 1.0;
+    FILE *f = tmpfile();
+    TEST_ASSERT_NOT_NULL(f);
+    sil_run_result_t r;
+    TEST_ASSERT_EQUAL_INT(0, sil_scenario_parse("sine", &sc, err, sizeof(err)));
+    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_run(&rc, &sc, f, &r, err, sizeof(err)), err);
+    sil_scenario_free(&sc);
+    const long n = ftell(f);
+    TEST_ASSERT_TRUE(n > 0);
+    *buf = malloc((size_t)n);
+    TEST_ASSERT_NOT_NULL(*buf);
+    rewind(f);
+    TEST_ASSERT_EQUAL_INT((int)n, (int)fread(*buf, 1, (size_t)n, f));
+    fclose(f);
+    return (size_t)n;
+}
+
+void test_same_seed_same_trace_bytes(void)
+{
+    char *a = NULL;
+    char *b = NULL;
+    char *c = NULL;
+    const size_t la = trace_bytes(5u, &a);
+    const size_t lb = trace_bytes(5u, &b);
+    const size_t lc = trace_bytes(6u, &c);
+    TEST_ASSERT_EQUAL_UINT64(la, lb);
+    TEST_ASSERT_EQUAL_MEMORY(a, b, la);
+    TEST_ASSERT_TRUE(la != lc || memcmp(a, c, la) != 0);
+    free(a);
+    free(b);
+    free(c);
+}
+
+int main(void)
+{
+    UNITY_BEGIN();
+    RUN_TEST(test_sine_meets_the_goal);
+    RUN_TEST(test_square_settles_within_the_goal);
+    RUN_TEST(test_encoder_and_noise_sine_meets_the_goal);
+    RUN_TEST(test_wrong_sensor_setting_costs_the_half_period_lag);
+    RUN_TEST(test_force_limit_that_clips_the_sine);
+    RUN_TEST(test_force_limit_on_the_square_edges);
+    RUN_TEST(test_feasible_force_limit_changes_nothing);
+    RUN_TEST(test_low_speed_no_worse_than_the_paper_mode);
+    RUN_TEST(test_plants_that_are_not_the_model);
+    RUN_TEST(test_same_seed_same_trace_bytes);
+    return UNITY_END();
+}
