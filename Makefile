@@ -1,13 +1,16 @@
 # epac — top-level build.  Every job a user has is one target; see README.md.
 #
 #   make sil      build the firmware and the SIL harness, run the paper's two
-#                 simulations in all three controller modes, print a table
+#                 simulations in every controller mode, print a table
 #   make test     every test: C unit/SIL tests (plain and ASan+UBSan), the
 #                 Unity self-test, the Cortex-M4F cross build, the Python tests
 #   make bench    SIL speed and ns per compensator step (figures, no verdict)
 #   make mc       the robust mode's Monte Carlo against the paper's (1000 plants)
 #   make firmware host and (when the toolchain is present) Cortex-M4F libraries
-#   make size     flash and RAM of the Cortex-M4F firmware library
+#   make size     flash and RAM of the Cortex-M4F firmware library and of the linked
+#                 STM32F405 image
+#   make image    the STM32F405 image build/stm32f405/epac.{elf,hex,bin,map}
+#   make bench-mcu instructions per compensator step / drive tick, counted in QEMU
 #
 # UNITY_DIR=/path/to/Unity uses a real ThrowTheSwitch Unity checkout (v2.6/2.7)
 # instead of the small compatible implementation in tests/unity/.
@@ -31,7 +34,10 @@ GEN_DIR := $(BUILD)/gen
 INC_FW  := -Ifirmware/include -Ihal -I$(GEN_DIR)
 INC_SIL := $(INC_FW) -Isil
 
-HOST_CFLAGS := $(CSTD) $(WARN) -O3 -g -fno-fast-math
+# -fPIC: the host objects also make the SIL's shared library for Python
+# (libepacsil.so), the very objects epac-sil links; -fno-semantic-interposition
+# keeps the compiler's inlining as without -fPIC.
+HOST_CFLAGS := $(CSTD) $(WARN) -O3 -g -fno-fast-math -fPIC -fno-semantic-interposition
 ASAN_CFLAGS := $(CSTD) $(WARN) -O1 -g -fno-omit-frame-pointer \
                -fsanitize=address,undefined -fno-sanitize-recover=all
 ASAN_LDFLAGS := -fsanitize=address,undefined
@@ -43,8 +49,11 @@ ARM_CFLAGS := $(CSTD) $(WARN) -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 \
 # edited, never committed): build/gen/epac_can.{c,h}.
 CODEC_SRC := $(GEN_DIR)/epac_can.c
 CODEC_HDR := $(GEN_DIR)/epac_can.h
+# ... and the signal ranges as C constants (tools/dbc-limits)
+LIMITS_HDR := $(GEN_DIR)/epac_can_limits.h
 FW_SRC  := $(sort $(wildcard firmware/src/*.c)) $(CODEC_SRC)
-SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c sil/sil_mc_main.c,$(sort $(wildcard sil/*.c)))
+SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c sil/sil_mc_main.c,$(sort $(wildcard sil/*.c))) \
+           hal/pil/epac_pil_link.c
 
 # ---- Unity: real checkout or the compatible subset in tests/unity ------------
 ifdef UNITY_DIR
@@ -65,36 +74,50 @@ TEST_SRC   := $(sort $(wildcard tests/test_*.c))
 TEST_NAMES := $(notdir $(basename $(TEST_SRC)))
 # Extra sources some tests need (fakes); everything else comes from the libraries.
 TEST_EXTRA_test_app := tests/fakes/fake_hal.c
-TEST_EXTRA_test_drive := tests/fakes/fake_hal.c
-TEST_EXTRA_test_drive_robust := tests/fakes/fake_hal.c
+TEST_EXTRA_test_drive := tests/fakes/fake_hal.c tests/support/drive_check.c
+TEST_EXTRA_test_drive_robust := tests/fakes/fake_hal.c tests/support/drive_check.c
+TEST_EXTRA_test_txq := tests/fakes/fake_hal.c
+TEST_EXTRA_test_param_table := tests/fakes/fake_hal.c
+# The STM32F405 port: its host-testable logic, the image, the PIL and the bench.
+include hal/stm32f405/f405.mk
 
 # ---- the generated codec --------------------------------------------------------
 CANTOOLS_GEN := generate_c_source --use-float --use-round --database-name epac_can
 $(CODEC_SRC) $(CODEC_HDR) &: firmware/protocol/epac.dbc | $(VENV)/.installed
 	@mkdir -p $(GEN_DIR)
 	$(VENV)/bin/python -m cantools $(CANTOOLS_GEN) -o $(GEN_DIR) $< > /dev/null
-codec: $(CODEC_SRC)
+$(LIMITS_HDR): firmware/protocol/epac.dbc tools/dbc-limits | $(VENV)/.installed
+	@mkdir -p $(GEN_DIR)
+	$(VENV)/bin/python tools/dbc-limits $< $@
+codec: $(CODEC_SRC) $(LIMITS_HDR)
 
 # ---- object rules, one tree per flavour ------------------------------------
-$(BUILD)/host/%.o: %.c | $(CODEC_HDR)
+# The host objects are rebuilt when HOST_CFLAGS change (the file holds them).
+HOST_FLAGS_STAMP := $(BUILD)/host/cflags.txt
+$(HOST_FLAGS_STAMP): FORCE
+	@mkdir -p $(dir $@)
+	@echo '$(HOST_CFLAGS)' | cmp -s - $@ || echo '$(HOST_CFLAGS)' > $@
+FORCE:
+
+$(BUILD)/host/%.o: %.c $(HOST_FLAGS_STAMP) | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) $(INC_SIL) -MMD -MP -c $< -o $@
 
-$(BUILD)/asan/%.o: %.c | $(CODEC_HDR)
+$(BUILD)/asan/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -MMD -MP -c $< -o $@
 
-$(BUILD)/arm/%.o: %.c | $(CODEC_HDR)
+$(BUILD)/arm/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(ARM_CFLAGS) $(INC_FW) -MMD -MP -c $< -o $@
 
 # test objects see Unity's headers and the test config
-$(BUILD)/host/tests/%.o: tests/%.c | $(CODEC_HDR)
+$(BUILD)/host/tests/%.o: tests/%.c $(HOST_FLAGS_STAMP) | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
-	$(CC) $(HOST_CFLAGS) $(INC_SIL) -Itests/fakes $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
-$(BUILD)/asan/tests/%.o: tests/%.c | $(CODEC_HDR)
+	$(CC) $(HOST_CFLAGS) $(INC_SIL) -Itests/fakes -Itests/support $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
+$(BUILD)/asan/tests/%.o: tests/%.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
-	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -Itests/fakes $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
+	$(CC) $(ASAN_CFLAGS) $(INC_SIL) -Itests/fakes -Itests/support $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
 $(BUILD)/host/unity.o: $(UNITY_SRC) tests/unity_config.h
 	@mkdir -p $(dir $@)
 	$(CC) $(UNITY_CFLAGS) $(UNITY_INC) $(UNITY_DEFS) -MMD -MP -c $< -o $@
@@ -115,6 +138,11 @@ $(BUILD)/host/libsil.a: $(SIL_SRC:%.c=$(BUILD)/host/%.o)
 	@rm -f $@; $(AR) rcs $@ $^
 $(BUILD)/asan/libsil.a: $(SIL_SRC:%.c=$(BUILD)/asan/%.o)
 	@rm -f $@; $(AR) rcs $@ $^
+
+# The SIL as a shared library for the Python binding (epac_tools.sil): the same
+# objects as epac-sil's libraries (sil/sil_lib.c is the entry point).
+$(BUILD)/host/libepacsil.so: $(SIL_SRC:%.c=$(BUILD)/host/%.o) $(FW_SRC:%.c=$(BUILD)/host/%.o)
+	$(CC) -shared -Wl,--no-undefined $^ -lm -o $@
 
 # ---- programs -------------------------------------------------------------------
 # libsil and libepac refer to each other (the SIL port implements the HAL the
@@ -151,10 +179,10 @@ $(BUILD)/host/tests/unity_selftest.o: tests/unity_selftest/unity_selftest.c
 HOST_TESTS := $(TEST_NAMES:%=$(BUILD)/host/bin/%)
 ASAN_TESTS := $(TEST_NAMES:%=$(BUILD)/asan/bin/%)
 
-.PHONY: codec all firmware arm size sil test test-c test-asan test-selftest test-arm test-rules \
-        test-py bench mc venv clean help
+.PHONY: FORCE codec all firmware arm size sil test test-c test-asan test-selftest test-arm test-rules \
+        test-py bench mc venv clean help fuzz fuzz-ci
 
-all: firmware $(BUILD)/bin/epac-sil $(BUILD)/bin/epac-mc
+all: firmware $(BUILD)/bin/epac-sil $(BUILD)/bin/epac-mc $(BUILD)/host/libepacsil.so
 
 firmware: $(BUILD)/host/libepac.a $(BUILD)/host/hal/template/epac_port_template.o
 	@if command -v $(ARM_CC) >/dev/null 2>&1; then $(MAKE) --no-print-directory arm; \
@@ -162,13 +190,16 @@ firmware: $(BUILD)/host/libepac.a $(BUILD)/host/hal/template/epac_port_template.
 
 arm: $(BUILD)/arm/libepac.a
 
-size: $(BUILD)/arm/libepac.a
+size: $(BUILD)/arm/libepac.a $(F405_OUT)/epac.elf
 	@tools/fw-size $(ARM_SIZE) $<
+	@tools/image-check $(F405_OUT)/epac.elf --su $(call f405_su,epac) --owned $(F405_OWNED) --size-only
 
 sil: $(BUILD)/bin/epac-sil
 	@sil/run-paper.sh $(BUILD)/bin/epac-sil $(BUILD)/out
 
-test: test-selftest test-rules test-c test-asan test-arm test-py
+test: test-selftest test-rules test-c test-asan test-arm fuzz-ci test-py
+	@if command -v $(ARM_CC) >/dev/null 2>&1; then $(MAKE) --no-print-directory test-stm32; \
+	 else echo "SKIP test-stm32: $(ARM_CC) not installed"; fi
 
 test-c: $(HOST_TESTS) $(BUILD)/bin/epac-sil
 	@tests/run-c-tests.sh host $(HOST_TESTS)
@@ -197,8 +228,39 @@ $(VENV_STAMP): requirements.txt tools/pyproject.toml
 	@touch $@
 venv: $(VENV_STAMP)
 
-test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil $(BUILD)/bin/epac-mc $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
+test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil $(BUILD)/bin/epac-mc $(BUILD)/host/libsil.a \
+         $(BUILD)/host/libepac.a $(BUILD)/host/libepacsil.so
 	$(VENV)/bin/python -m pytest -q -rs tests/python
+
+# ---- fuzzing (clang's libFuzzer, with ASan + UBSan) ------------------------------
+# make fuzz-ci: every target for a bounded number of runs (part of make test);
+# make fuzz: every target for FUZZ_SECONDS each (default 600), printing
+# executions, exec/s and coverage.  Corpora: tests/fuzz/corpus/<target>/ (the
+# committed seeds; new finds go to build/fuzz/corpus/<target>/).
+FUZZ_CC ?= $(shell command -v clang-14 || command -v clang)
+FUZZ_CFLAGS := -std=c11 -g -O2 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+               $(INC_SIL) -Itests/fakes -Itests/support
+FUZZ_TARGETS := fuzz_drive fuzz_scenario fuzz_socketcand
+FUZZ_RUNS ?= 100000
+FUZZ_SECONDS ?= 600
+$(BUILD)/fuzz/fuzz_drive: tests/fuzz/fuzz_drive.c $(FW_SRC) tests/fakes/fake_hal.c \
+                          tests/support/drive_check.c | $(CODEC_HDR) $(LIMITS_HDR)
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) $(filter %.c,$^) -lm -o $@
+$(BUILD)/fuzz/fuzz_scenario: tests/fuzz/fuzz_scenario.c sil/sil_scenario.c
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) $(filter %.c,$^) -lm -o $@
+$(BUILD)/fuzz/fuzz_socketcand: tests/fuzz/fuzz_socketcand.c sil/sil_socketcand_proto.c \
+                               sil/sil_canlog.c sil/sil_socketcand_proto.h
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(FUZZ_CFLAGS) $(filter %.c,$^) -lm -o $@
+FUZZ_BINS = $(FUZZ_TARGETS:%=$(BUILD)/fuzz/%)
+fuzz-ci:
+	@if [ -z "$(FUZZ_CC)" ]; then echo "SKIP fuzz-ci: clang not installed (apt-get install clang-14 libclang-rt-14-dev)"; \
+	 else $(MAKE) --no-print-directory $(FUZZ_BINS) && \
+	   tests/fuzz/run-fuzz.sh ci $(FUZZ_RUNS) $(BUILD)/fuzz $(FUZZ_TARGETS); fi
+fuzz: $(FUZZ_BINS)
+	@tests/fuzz/run-fuzz.sh long $(FUZZ_SECONDS) $(BUILD)/fuzz $(FUZZ_TARGETS)
 
 bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil
 	@$(BUILD)/bin/epac-bench
@@ -212,6 +274,6 @@ clean:
 	rm -rf $(BUILD)
 
 help:
-	@sed -n '2,13p' Makefile
+	@sed -n '2,16p' Makefile
 
 -include $(shell find $(BUILD) -name '*.d' 2>/dev/null)

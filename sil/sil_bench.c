@@ -38,6 +38,7 @@ int main(void)
 {
     sil_run_config_t rc;
     sil_run_config_default(&rc);
+    sil_run_config_paper(&rc);   /* the paper's sine needs no limits */
     sil_scenario_t sc = {0};
     char err[256];
     if (sil_scenario_parse("sine", &sc, err, sizeof(err)) != 0) {
@@ -53,7 +54,7 @@ int main(void)
         double speed[SIL_REPEATS];
         for (int i = 0; i < SIL_REPEATS; i++) {
             const double t0 = now_s();
-            if (sil_run(&rc, &sc, NULL, &res, err, sizeof(err)) != 0) {
+            if (sil_run(&rc, &sc, NULL, &res, err, sizeof(err)) != SIL_OK) {
                 fprintf(stderr, "epac-bench: %s\n", err);
                 return 1;
             }

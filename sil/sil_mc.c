@@ -130,7 +130,10 @@ int sil_mc_run(const sil_mc_config_t *mc, const epac_config_f32_t *fw, const sil
     const double dt = 1.0 / mc->rate_hz;
     epac_config_f32_t cfg = *fw;
     cfg.dt_s = (float)dt;
-    sil_port_t port = {.world = &world};
+    /* the application alone, as epac-sil --bus none runs it inside the
+     * drive: the drive would switch the power stage on at Enable; here it
+     * is on from the start, so that the port hands the force to the world */
+    sil_port_t port = {.world = &world, .motor_enabled = true};
     sil_port_bind(&port);
     epac_app_t app;
     epac_param_id_t bad_param = EPAC_PARAM_NONE;
@@ -180,11 +183,10 @@ int sil_mc_run(const sil_mc_config_t *mc, const epac_config_f32_t *fw, const sil
         (void)sil_metrics_add(&metrics, &ms);
         r->ticks++;
         if (!isfinite(ps->v_m_per_s) || fabs(ps->v_m_per_s - vd) > SIL_MC_RUNAWAY_M_PER_S ||
-            sil_world_advance(&world, port.u_cmd_n, dt) != 0) {
+            sil_port_advance(&port, dt) != 0) {
             r->diverged = true;
             break;
         }
-        sil_port_advance_clock(&port, dt);
     }
     sil_metrics_result_t mr;
     (void)sil_metrics_result(&metrics, &mr);

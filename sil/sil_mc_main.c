@@ -16,13 +16,13 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include "sil_cli.h"
 #include "sil_mc.h"
 
 #define PROG "epac-mc"
 #define MAX_MODES 8
 #define MAX_RUNS 1000000u
 
-static const char *const mode_names[EPAC_MODE_COUNT] = {"adaptive", "viscous", "none", "robust"};
 
 static void usage(FILE *f)
 {
@@ -49,7 +49,9 @@ static void usage(FILE *f)
         "  --mode M       adaptive | viscous | none | robust, repeatable (default:\n"
         "                 adaptive and robust)\n"
         "  --set N=V      firmware parameter (epac-sil --help lists them), for every\n"
-        "                 mode; plant.NAME=V sets the base plant (m, sigma0, sigma1,\n"
+        "                 mode, on the firmware's defaults with the paper's idealised\n"
+        "                 drive (as epac-sil --paper: force_max 0, v_max 0);\n"
+        "                 plant.NAME=V sets the base plant (m, sigma0, sigma1,\n"
         "                 sigma2, fc, fs, vs, kba); repeatable\n"
         "  --res M        encoder resolution, m/count, 0 = ideal (default 1e-6)\n"
         "  --noise X      sensor noise std, m/s (default 1e-3)\n"
@@ -187,6 +189,10 @@ int main(int argc, char **argv)
     sil_mc_config_default(&mc);
     epac_config_f32_t fw;
     epac_config_default_f32(&fw);
+    /* the paper's idealised drive (epac-sil --paper): the issue's Monte
+     * Carlo is the paper's sine at 10 m/s with no force limit */
+    fw.force_max_n = 0.0f;
+    fw.v_max_m_per_s = 0.0f;
     uint64_t runs = 1000u;
     uint64_t first = 0u;
     const char *scenario = "sine";
@@ -241,7 +247,7 @@ int main(int argc, char **argv)
         } else if (strcmp(key, "--mode") == 0) {
             int m = -1;
             for (int k = 0; k < (int)EPAC_MODE_COUNT; k++) {
-                if (strcmp(val, mode_names[k]) == 0) {
+                if (strcmp(val, sil_mode_names[k]) == 0) {
                     m = k;
                 }
             }
@@ -353,7 +359,7 @@ int main(int argc, char **argv)
             a_lo[k] = fmin(a_lo[k], r.alpha_min);
             a_hi[k] = fmax(a_hi[k], r.alpha_max);
             if (csv != NULL) {
-                fprintf(csv, "%s,%llu", mode_names[modes[k]], (unsigned long long)index);
+                fprintf(csv, "%s,%llu", sil_mode_names[modes[k]], (unsigned long long)index);
                 for (int j = 0; j < SIL_MC_NPARAM; j++) {
                     fprintf(csv, ",%.6f", draw.factor[j]);
                 }
@@ -391,7 +397,7 @@ int main(int argc, char **argv)
             qsort(scratch, (size_t)runs, sizeof(double), cmp_double);
             printf("%-9s %6llu %9.5f %9.5f %9.5f %8llu %7llu %6llu %8llu %7llu   [%7.4f, %7.4f] "
                    "%9.5f %9.5f\n",
-                   mode_names[modes[k]], (unsigned long long)runs,
+                   sil_mode_names[modes[k]], (unsigned long long)runs,
                    percentile(scratch, (size_t)runs, 50.0), percentile(scratch, (size_t)runs, 95.0),
                    scratch[runs - 1], (unsigned long long)oob_runs[k],
                    (unsigned long long)end_out_runs[k],

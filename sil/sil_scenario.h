@@ -6,7 +6,7 @@
  *                         defaults 10 m/s, 10 rad/s (the paper's section 4)
  *   square[:AMP[:PERIOD]] +AMP for the first half of each period, -AMP for the
  *                         second, v_d' = 0 (edges are steps); defaults 10 m/s,
- *                         2 s (project choice, MODEL.md). t = 0 counts as an
+ *                         2 s (project choice, docs/model.md). t = 0 counts as an
  *                         edge (the plant starts at rest).
  *   step[:AMP[:T0]]       0 before T0, AMP from T0 on, v_d' = 0; defaults
  *                         1 m/s, 0.5 s
@@ -20,6 +20,7 @@
 #define SIL_SCENARIO_H
 
 #include <stddef.h>
+#include <stdio.h>
 
 /* Kind of trajectory. */
 typedef enum {
@@ -50,6 +51,11 @@ typedef struct {
  * and line, and sc left empty (kind NONE, nothing allocated). */
 int sil_scenario_parse(const char *spec, sil_scenario_t *sc, char *err, size_t err_len);
 
+/* Parse the CSV rows (as file:PATH reads them) from an open stream; name
+ * stands for the file in messages.  Returns as sil_scenario_parse. */
+int sil_scenario_parse_stream(FILE *fp, const char *name, sil_scenario_t *sc, char *err,
+                              size_t err_len);
+
 /* v_d (m/s) and v_d' (m/s^2) at t_s (s). Either output pointer may be NULL.
  * An empty scenario gives 0, 0. */
 void sil_scenario_eval(const sil_scenario_t *sc, double t_s, double *vd, double *vd_dot);
@@ -57,6 +63,9 @@ void sil_scenario_eval(const sil_scenario_t *sc, double t_s, double *vd, double 
 /* Time (s) since the last step discontinuity of v_d at or before t_s, or
  * INFINITY when there is none (sine, file, step before T0). */
 double sil_scenario_time_since_edge(const sil_scenario_t *sc, double t_s);
+
+/* The largest |v_d| (m/s) and |v_d'| (m/s^2) the scenario ever gives. */
+void sil_scenario_bounds(const sil_scenario_t *sc, double *vd_max, double *vd_dot_max);
 
 /* Free what sc owns and leave it empty; safe on an empty scenario. */
 void sil_scenario_free(sil_scenario_t *sc);

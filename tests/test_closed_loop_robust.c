@@ -43,6 +43,7 @@ static char err[256];
 void setUp(void)
 {
     sil_run_config_default(&rc);
+    sil_run_config_paper(&rc);   /* the paper's idealised drive: no force or velocity limit */
     rc.fw.mode = EPAC_MODE_ROBUST;
     memset(&sc, 0, sizeof(sc));
     err[0] = '\0';
@@ -58,10 +59,10 @@ static void run(const char *scenario, sil_run_result_t *res)
     TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_scenario_parse(scenario, &sc, err, sizeof(err)), err);
     TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_run(&rc, &sc, NULL, res, err, sizeof(err)), err);
     sil_scenario_free(&sc);
-    TEST_ASSERT_EQUAL_UINT32(0u, res->comp.diverged);
-    TEST_ASSERT_EQUAL_UINT32(0u, res->app.comp_faults);
-    TEST_ASSERT_EQUAL_UINT32(0u, res->app.sensor_faults);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, res->final_state);
+    TEST_ASSERT_EQUAL_UINT32(0u, res->drive.comp.diverged);
+    TEST_ASSERT_EQUAL_UINT32(0u, res->drive.app.comp_faults);
+    TEST_ASSERT_EQUAL_UINT32(0u, res->drive.app.sensor_faults);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, res->drive.state);
     if (rc.fw.mode == EPAC_MODE_ROBUST) {
         /* α(ẑ, v) lies in [0, 1] by construction */
         TEST_ASSERT_TRUE(res->metrics.alpha_min >= 0.0 && res->metrics.alpha_max <= 1.0);
@@ -72,7 +73,8 @@ static void print_metrics(const char *what, const sil_run_result_t *r)
 {
     printf("  %-34s rms %.3g  max %.3g  rms z~ %.3g  max|u| %.1f N  clipped %u  held %u\n",
            what, r->metrics.rms_err_m_per_s, r->metrics.max_abs_err_m_per_s,
-           r->metrics.rms_zerr_m, r->metrics.max_abs_u_n, r->comp.saturations, r->adapt_frozen);
+           r->metrics.rms_zerr_m, r->metrics.max_abs_u_n, r->drive.comp.saturations,
+           r->drive.adapt_frozen);
 }
 
 void test_sine_meets_the_goal(void)
@@ -141,8 +143,8 @@ void test_force_limit_that_clips_the_sine(void)
     sil_run_result_t robust;
     run("sine", &robust);
     print_metrics("sine, 800 N limit", &robust);
-    TEST_ASSERT_TRUE(robust.comp.saturations > 1000u);
-    TEST_ASSERT_TRUE(robust.adapt_frozen > 1000u);
+    TEST_ASSERT_TRUE(robust.drive.comp.saturations > 1000u);
+    TEST_ASSERT_TRUE(robust.drive.adapt_frozen > 1000u);
     TEST_ASSERT_TRUE(robust.metrics.max_abs_u_n <= 800.0 + 1e-3);
     rc.fw.mode = EPAC_MODE_ADAPTIVE;
     sil_run_result_t paper;
@@ -161,8 +163,8 @@ void test_force_limit_on_the_square_edges(void)
     sil_run_result_t r;
     run("square", &r);
     print_metrics("square, 2000 N limit", &r);
-    TEST_ASSERT_TRUE(r.comp.saturations > 100u);
-    TEST_ASSERT_TRUE(r.adapt_frozen > 100u);
+    TEST_ASSERT_TRUE(r.drive.comp.saturations > 100u);
+    TEST_ASSERT_TRUE(r.drive.adapt_frozen > 100u);
     TEST_ASSERT_TRUE(r.metrics.max_abs_u_n <= 2000.0 + 1e-3);
     TEST_ASSERT_TRUE(r.metrics.rms_err_m_per_s <= GOAL_SQUARE_RMS_M_PER_S);
 }
@@ -176,7 +178,7 @@ void test_feasible_force_limit_changes_nothing(void)
     rc.fw.force_max_n = 1100.0f;
     sil_run_result_t limited;
     run("sine", &limited);
-    TEST_ASSERT_EQUAL_UINT32(0u, limited.comp.saturations);
+    TEST_ASSERT_EQUAL_UINT32(0u, limited.drive.comp.saturations);
     TEST_ASSERT_DOUBLE_WITHIN(0.0, free_run.metrics.rms_err_m_per_s,
                               limited.metrics.rms_err_m_per_s);
     TEST_ASSERT_DOUBLE_WITHIN(0.0, free_run.metrics.max_abs_err_m_per_s,
@@ -225,6 +227,7 @@ void test_low_speed_no_worse_than_the_paper_mode(void)
             sil_run_result_t r[2];
             for (int m = 0; m < 2; m++) {
                 sil_run_config_default(&rc);
+                sil_run_config_paper(&rc);
                 rc.fw.mode = (m == 0) ? EPAC_MODE_ADAPTIVE : EPAC_MODE_ROBUST;
                 if (noisy) {
                     rc.world.sensor.resolution_m = 1.0e-6;
@@ -270,6 +273,7 @@ void test_plants_that_are_not_the_model(void)
         sil_run_result_t r[2];
         for (int m = 0; m < 2; m++) {
             sil_run_config_default(&rc);
+            sil_run_config_paper(&rc);
             rc.fw.mode = (m == 0) ? EPAC_MODE_ADAPTIVE : EPAC_MODE_ROBUST;
             rc.world.plant.vs_m_per_s = cases[i].vs;
             rc.world.plant.k_ba = cases[i].kba;
@@ -290,6 +294,7 @@ void test_plants_that_are_not_the_model(void)
 static size_t trace_bytes(uint64_t seed, char **buf)
 {
     sil_run_config_default(&rc);
+    sil_run_config_paper(&rc);   /* the paper's idealised drive: no force or velocity limit */
     rc.fw.mode = EPAC_MODE_ROBUST;
     rc.fw.robust.vel_avg = 1.0f;
     rc.world.sensor.resolution_m = 1.0e-6;

@@ -41,6 +41,8 @@ void setUp(void)
 {
     sil_mc_config_default(&mc);
     epac_config_default_f32(&fw);
+    fw.force_max_n = 0.0f;      /* the paper's idealised drive, as epac-mc's */
+    fw.v_max_m_per_s = 0.0f;
     memset(&sc, 0, sizeof(sc));
     TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_scenario_parse("sine", &sc, err, sizeof(err)), err);
     err[0] = '\0';

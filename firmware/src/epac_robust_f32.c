@@ -8,11 +8,14 @@
 #include <stddef.h>
 #include <string.h>
 #include "epac/epac_config.h"
+#include "epac/epac_mathf.h"
 #include "epac/epac_robust.h"
 
 #define ROB_PI_F 3.14159265358979f
 
 /* exp(-x) for x >= this cannot change f_m + (f_M - f_m) exp(-x) in float32
+ * (epac_expf, epac_mathf.h: the Stribeck curve's exponential without libm,
+ * bit-identical on the host and the MCU)
  * for any (f_M - f_m) / f_m below 1e4: (f_M - f_m) e^-30 < 1e-9 f_m, far
  * under half an ulp (6e-8 f_m).  Skipping expf there is exact. */
 #define ROB_EXP_SKIP 30.0f
@@ -217,7 +220,7 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     /* Stribeck level F(v) = |f_ss(v)| of eq. (23) with the adapted f_m */
     const float rv = v * S->inv_vs_s_per_m;
     const float rv2 = rv * rv;
-    const float bump = (rv2 < ROB_EXP_SKIP) ? S->dfs_n * expf(-rv2) : 0.0f;
+    const float bump = (rv2 < ROB_EXP_SKIP) ? S->dfs_n * epac_expf(-rv2) : 0.0f;
     const float f_level = th[EPAC_ROB_FC] + bump;
     const float f_max = th[EPAC_ROB_FC] + S->dfs_n;
     const float abs_v = fabsf(v);

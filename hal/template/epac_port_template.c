@@ -1,15 +1,17 @@
 /*
  * epac_port_template.c - the starting point of a new port.  Copy it to
  * hal/<board>/, fill in each function with the board's drivers, and call
- * epac_app_tick() from a timer interrupt at the control rate.  It compiles
- * as it is (and the build checks that it does) so that the contract in
- * epac_hal.h and this template can never drift apart.
+ * epac_drive_tick() from a timer interrupt at the control rate (see
+ * port_main and port_tick_isr at the end).  It compiles as it is (and the
+ * build checks that it does) so that the contract in epac_hal.h and this
+ * template can never drift apart.
  *
  * What each function must do is written in epac_hal.h; the notes here say
  * where the usual pitfalls are.
  */
 #include <math.h>
 #include <stddef.h>
+#include "epac/epac_drive.h"
 #include "epac_hal.h"
 
 epac_status_t epac_hal_init(void)
@@ -38,6 +40,48 @@ epac_status_t epac_hal_motor_force(float force_n)
      * refuse (EPAC_ERR_ACTUATOR) when the power stage reports a fault. */
     (void)force_n;
     return EPAC_OK;
+}
+
+epac_status_t epac_hal_motor_enable(bool enable)
+{
+    /* The amplifier's enable line: the drive switches it on when it enters
+     * OperationEnabled and off when it leaves.  The line must also be off
+     * in hardware whenever the MCU is not running this code (reset, lock-up):
+     * a pull-down, and every fault handler drops it first.  Return
+     * EPAC_ERR_ACTUATOR if the stage reports a fault instead of coming on. */
+    (void)enable;
+    return EPAC_OK;
+}
+
+void epac_hal_port_status(epac_port_status_t *st)
+{
+    /* What the port knows about itself: the CAN controller's error counters
+     * and bus-off entries, frames its receive FIFO or buffer lost, control
+     * periods the tick missed, the clock it came up on.  Counters since
+     * start; the drive polls this at each heartbeat. */
+    *st = (epac_port_status_t){.clock = EPAC_CLOCK_CRYSTAL};
+}
+
+epac_status_t epac_hal_param_store_read(uint8_t *buf, size_t cap, size_t *len)
+{
+    /* The record last written, as it is (the drive checks its CRC): from a
+     * flash sector, an EEPROM, a file.  EPAC_ERR_EMPTY when none was ever
+     * written; EPAC_ERR_UNSUPPORTED when the board keeps no parameters. */
+    (void)buf;
+    (void)cap;
+    *len = 0u;
+    return EPAC_ERR_UNSUPPORTED;
+}
+
+epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len)
+{
+    /* Store the record so that the next read returns it; refuse
+     * (EPAC_ERR_STATE) while the power stage is on.  Flash: erase when it
+     * does not fit, program, read back; keep the watchdog fed while the
+     * flash is busy (the drive calls this only while disabled). */
+    (void)rec;
+    (void)len;
+    return EPAC_ERR_UNSUPPORTED;
 }
 
 float epac_hal_motor_force_limit_n(void)
@@ -74,4 +118,35 @@ _Noreturn void epac_hal_assert_failed(const char *file, int line)
     (void)line;
     for (;;) {
     }
+}
+
+/* ---- how a port starts the core (epac_hal.h, "Who calls what") -------------- */
+
+static epac_drive_t port_drive;   /* the caller owns the instance */
+
+/* The control-rate timer interrupt: the one entry point of the core. */
+void port_tick_isr(void);
+void port_tick_isr(void)
+{
+    (void)epac_drive_tick(&port_drive);
+}
+
+/* From the reset handler, after the C run-time is set up.  epac_drive_init
+ * takes the defaults and replaces them with what the parameter store holds
+ * (all or nothing; see epac_drive.h). */
+int port_main(void);
+int port_main(void)
+{
+    if (epac_hal_init() != EPAC_OK) {
+        return 1;   /* stay safe: the force output was never enabled */
+    }
+    epac_config_f32_t cfg;
+    epac_drive_config_t dcfg;
+    epac_config_default_f32(&cfg);        /* or the board's stored parameters */
+    epac_drive_config_default(&dcfg);
+    if (epac_drive_init(&port_drive, &cfg, &dcfg, NULL) != EPAC_OK) {
+        return 1;
+    }
+    /* start the control-rate timer here; its interrupt calls port_tick_isr */
+    return 0;
 }

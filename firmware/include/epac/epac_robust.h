@@ -151,10 +151,10 @@
  *   stable while (m̂/m) k dt < 2, i.e. for any m̂ <= p_max m0 with the
  *   validated k dt <= 1 as long as the plant's mass exceeds p_max m0 k dt/2.
  *
- * Cost per step: one expf (skipped where it cannot change the float
- * result), three divisions (a fourth while the force is clipped), polynomials
- * for the sine blend of eq. (7) and its derivative; no double, no libm
- * besides expf and fabsf.
+ * Cost per step: one exponential (epac_expf, epac_mathf.h; skipped where it
+ * cannot change the float result), three divisions (a fourth while the force
+ * is clipped), polynomials for the sine blend of eq. (7) and its derivative;
+ * no double, no libm call (fabsf and isfinite are inline).
  */
 #ifndef EPAC_ROBUST_H
 #define EPAC_ROBUST_H

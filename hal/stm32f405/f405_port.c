@@ -1,0 +1,158 @@
+/*
+ * f405_port.c - part 1 of hal/epac_hal.h for the STM32F405 board: the
+ * drivers of f405_board.h behind the portable contract.
+ *
+ * epac_hal_init is called once by main, before the tick starts; every
+ * other function here is called from the drive tick (TIM3 interrupt).
+ */
+#include <math.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+#include "epac/epac_pstore.h"
+#include "epac_hal.h"
+#include "f405_board.h"
+#include "f405_port.h"
+
+f405_port_t f405_port;
+
+epac_status_t f405_port_init(const f405_board_config_t *cfg, f405_can_ring_t *can_rx)
+{
+    f405_port_t *p = &f405_port;
+    p->cfg = *cfg;
+    p->force_applied_n = 0.0f;
+    f405_clock_init(&p->clock);
+    f405_debug_freeze();
+    f405_gpio_init();
+    epac_status_t st = f405_dac_init(&p->dac, &cfg->dac);
+    f405_dac_hw_init((st == EPAC_OK) ? p->dac.zero_code : (uint16_t)f405_dac_zero_code);
+    if (st != EPAC_OK) {
+        p->init_error = F405_INIT_DAC_CONFIG;
+        return st;
+    }
+    f405_enc_config_t enc = cfg->enc;
+    enc.dt_s = 1.0f / (float)cfg->ctrl_rate_hz;
+    st = f405_enc_init(&p->enc, &enc);
+    if (st != EPAC_OK) {
+        p->init_error = F405_INIT_ENCODER_CONFIG;
+        return st;
+    }
+    f405_encoder_timer_init();
+    f405_us_clock_init(p->clock.tim_apb1_hz);
+    if (f405_can_init(p->clock.pclk1_hz, cfg->node_id, can_rx) != EPAC_OK) {
+        p->init_error = F405_INIT_CAN;   /* reported; the drive runs without a bus */
+    }
+    return EPAC_OK;
+}
+
+epac_status_t epac_hal_init(void)
+{
+    f405_board_config_t cfg;
+    f405_board_config_default(&cfg);
+    return f405_port_init(&cfg, &f405_can_rx);
+}
+
+epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
+{
+    f405_port_t *p = &f405_port;
+    if (v_m_per_s == NULL) {
+        return EPAC_ERR_SENSOR;
+    }
+    /* the stall rule judges the period just ended by the force and the
+     * enable that held over it: the last DAC force, and the enable (the
+     * drive switches it only with 0 N commanded) */
+    return f405_enc_step(&p->enc, f405_encoder_count(), p->force_applied_n,
+                         f405_amp_enabled(), v_m_per_s);
+}
+
+epac_status_t epac_hal_motor_force(float force_n)
+{
+    f405_port_t *p = &f405_port;
+    uint16_t code = 0u;
+    bool clipped = false;
+    const epac_status_t st = f405_dac_code(&p->dac, force_n, &code, &clipped);
+    f405_dac_write(code);
+    p->force_applied_n = (st == EPAC_OK) ? f405_dac_force_of_code(&p->dac, code) : 0.0f;
+    if (clipped) {
+        p->force_clips++;
+    }
+    return st;
+}
+
+float epac_hal_motor_force_limit_n(void)
+{
+    return f405_port.dac.force_limit_n;
+}
+
+uint32_t epac_hal_time_us(void)
+{
+    return F405_TIM5->CNT;
+}
+
+epac_status_t epac_hal_can_send(const epac_can_frame_t *frame)
+{
+    return f405_can_send(frame);
+}
+
+epac_status_t epac_hal_can_receive(epac_can_frame_t *frame)
+{
+    return f405_can_receive(frame);
+}
+
+epac_status_t epac_hal_motor_enable(bool enable)
+{
+    f405_port_t *p = &f405_port;
+    if (enable && p->init_error != F405_INIT_OK && p->init_error != F405_INIT_CAN) {
+        return EPAC_ERR_ACTUATOR;   /* the amplifier scaling or the encoder is not set up */
+    }
+    f405_amp_enable(enable);
+    p->amp_switches++;
+    return EPAC_OK;
+}
+
+void epac_hal_port_status(epac_port_status_t *st)
+{
+    const f405_port_t *p = &f405_port;
+    f405_can_status_t cs;
+    f405_can_get_status(&cs);
+    st->can_tec = cs.tec;
+    st->can_rec = cs.rec;
+    st->can_error_passive = cs.error_passive;
+    st->can_bus_off = cs.bus_off;
+    st->can_bus_off_count = cs.bus_off_events;
+    st->can_rx_overflow = cs.rx_fifo_overruns + cs.rx_ring_overflow;
+    st->tick_overruns = p->tick.overruns;
+    st->clock = (p->clock.source == F405_CLK_HSE_PLL)   ? EPAC_CLOCK_CRYSTAL
+                : (p->clock.source == F405_CLK_HSI_PLL) ? EPAC_CLOCK_INTERNAL_PLL
+                                                        : EPAC_CLOCK_INTERNAL;
+}
+
+epac_status_t epac_hal_param_store_read(uint8_t *buf, size_t cap, size_t *len)
+{
+    /* the last record of the sector, valid or damaged: the drive judges it */
+    const uint8_t *area = (const uint8_t *)(uintptr_t)F405_PARAM_BASE;
+    size_t off = 0u;
+    size_t n = 0u;
+    *len = 0u;
+    if (epac_pstore_locate_last(area, F405_PARAM_SIZE, &off, &n) == EPAC_ERR_EMPTY) {
+        return EPAC_ERR_EMPTY;
+    }
+    n = (n < cap) ? n : cap;
+    memcpy(buf, &area[off], n);
+    *len = n;
+    return EPAC_OK;
+}
+
+epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len)
+{
+    if (len > F405_PARAM_SIZE) {
+        return EPAC_ERR_INPUT;
+    }
+    const epac_status_t st = f405_flash_param_append(rec, (uint32_t)len);
+    return (st == EPAC_ERR_STATE) ? EPAC_ERR_STATE : ((st == EPAC_OK) ? EPAC_OK : EPAC_ERR_INPUT);
+}
+
+_Noreturn void epac_hal_assert_failed(const char *file, int line)
+{
+    f405_assert_stop(file, line);
+}
