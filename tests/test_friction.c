@@ -8,6 +8,7 @@
  * σ0 = 100 N/m, k_ba = 0.7169.
  */
 #include "unity.h"
+#include "expect_assert.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -19,6 +20,7 @@
 /* Tolerances, named by what they cover. */
 #define TOL_FORCE_N   1e-4f   /* closed-form f_ss values up to 200 N */
 #define TOL_DEFL_M    1e-6f   /* closed-form deflections up to 2 m */
+#define TOL_DEFL_SOFT_M 1e-3f /* a deflection of 1000 m (soft bristles), float */
 #define TOL_ALPHA     1e-6f   /* closed-form α values in [0, 1] */
 #define TOL_ALPHA_BLEND 1e-5f /* α inside the blend (slope up to 11 1/m) */
 #define TOL_ALPHA_EDGE 1e-4f  /* α 1e-5 m inside either edge of the blend */
@@ -45,6 +47,9 @@ void test_alpha_mirrored(void);
 void test_rho_hand_values(void);
 void test_rho_is_v_over_zss(void);
 void test_matches_double_plant(void);
+void test_programmer_bugs_assert(void);
+void test_alpha_stiff_bristles(void);
+void test_soft_bristles_init(void);
 
 static epac_config_f32_t cfg;
 static epac_friction_f32_t F;
@@ -321,6 +326,55 @@ void test_matches_double_plant(void)
     }
 }
 
+/* Stiffer bristles (σ0 = 1000 N/m): z_ss = f_m/σ0 = 0.05 m and z_ba =
+ * 0.0358 m when sliding at |v| = 1 m/s, so deflections under 0.1 m already
+ * reach full sliding, α = 1, when z and v agree in sign, and α = 0 when they
+ * do not. */
+void test_alpha_stiff_bristles(void)
+{
+    cfg.model.sigma0_n_per_m = 1000.0f;
+    epac_friction_init_f32(&F, &cfg.model);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_DEFL_M, 0.05f, epac_zss_f32(&F, 1.0f));
+    static const float z_list[] = {0.05f, 0.06f, 0.09f};
+    for (size_t i = 0; i < sizeof(z_list) / sizeof(z_list[0]); i++) {
+        const float z = z_list[i];
+        TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 1.0f, epac_alpha_f32(&F, z, 1.0f));
+        TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 1.0f, epac_alpha_f32(&F, -z, -1.0f));
+        TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 0.0f, epac_alpha_f32(&F, z, -1.0f));
+        TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, 0.0f, epac_alpha_f32(&F, -z, 1.0f));
+    }
+    /* and inside the blend: the midpoint (z_ss + z_ba)/2 gives 1/2 */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA_BLEND, 0.5f, epac_alpha_f32(&F, 0.0429225f, 1.0f));
+}
+
+/* Soft bristles (σ0 = 0.05 N/m, inside the range of σ0) are a valid model:
+ * init takes them, and z_ss = f_ss/σ0 follows (1000 m when sliding). */
+void test_soft_bristles_init(void)
+{
+    cfg.model.sigma0_n_per_m = 0.05f;
+    epac_friction_init_f32(&F, &cfg.model);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_DEFL_SOFT_M, 1000.0f, epac_zss_f32(&F, 1.0f));
+}
+
+#define FRIC_C "firmware/src/epac_friction_f32.c"
+
+/* Programmer bugs trip EPAC_ASSERT: a NULL instance or model, σ0 or v_s not
+ * > 0 (1/σ0 and 1/v_s are precomputed). */
+void test_programmer_bugs_assert(void)
+{
+    EXPECT_EPAC_ASSERT(FRIC_C, epac_friction_init_f32(NULL, &cfg.model));
+    EXPECT_EPAC_ASSERT(FRIC_C, epac_friction_init_f32(&F, NULL));
+    const float bad[2] = {0.0f, -1.0f};
+    for (int i = 0; i < 2; i++) {
+        epac_config_default_f32(&cfg);
+        cfg.model.sigma0_n_per_m = bad[i];
+        EXPECT_EPAC_ASSERT(FRIC_C, epac_friction_init_f32(&F, &cfg.model));
+        epac_config_default_f32(&cfg);
+        cfg.model.vs_m_per_s = bad[i];
+        EXPECT_EPAC_ASSERT(FRIC_C, epac_friction_init_f32(&F, &cfg.model));
+    }
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -340,5 +394,8 @@ int main(void)
     RUN_TEST(test_rho_hand_values);
     RUN_TEST(test_rho_is_v_over_zss);
     RUN_TEST(test_matches_double_plant);
+    RUN_TEST(test_programmer_bugs_assert);
+    RUN_TEST(test_alpha_stiff_bristles);
+    RUN_TEST(test_soft_bristles_init);
     return UNITY_END();
 }

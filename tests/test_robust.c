@@ -22,6 +22,7 @@
 #include "epac/epac_params.h"
 #include "epac/epac_friction.h"
 #include "epac/epac_robust.h"
+#include "expect_assert.h"
 
 /* Tolerances, named by what they cover. */
 #define TOL_COEF 1e-6f       /* coefficients computed at init (relative 1e-7) */
@@ -48,6 +49,7 @@ void test_projection_holds_under_adversarial_inputs(void);
 void test_zero_gains_keep_the_model(void);
 void test_reset_and_unprime(void);
 void test_two_halves_equal_one_run(void);
+void test_programmer_bugs_assert(void);
 
 static epac_config_f32_t cfg;
 static epac_robust_f32_t R;
@@ -522,6 +524,35 @@ void test_two_halves_equal_one_run(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, v1, v2);
 }
 
+#define ROBUST_C "firmware/src/epac_robust_f32.c"
+
+/* Programmer bugs trip EPAC_ASSERT: a NULL instance, config, input or
+ * output, and a model that validation would have refused (init divides by
+ * m and v_s and by 1 - k_ba). */
+void test_programmer_bugs_assert(void)
+{
+    const epac_robust_in_f32_t in = {.y_m_per_s = 0.0f, .vd_m_per_s = 0.0f,
+                                     .vd_dot_m_per_s2 = 0.0f, .dt_s = 1.0e-3f,
+                                     .u_applied_n = 0.0f, .clipped = false};
+    epac_robust_out_f32_t out;
+    EXPECT_EPAC_ASSERT(ROBUST_C, epac_robust_init_f32(NULL, &cfg));
+    EXPECT_EPAC_ASSERT(ROBUST_C, epac_robust_init_f32(&R, NULL));
+    EXPECT_EPAC_ASSERT(ROBUST_C, epac_robust_reset_f32(NULL));
+    EXPECT_EPAC_ASSERT(ROBUST_C, epac_robust_unprime_f32(NULL));
+    EXPECT_EPAC_ASSERT(ROBUST_C, (void)epac_robust_step_f32(NULL, &in, &out));
+    EXPECT_EPAC_ASSERT(ROBUST_C, (void)epac_robust_step_f32(&R, NULL, &out));
+    EXPECT_EPAC_ASSERT(ROBUST_C, (void)epac_robust_step_f32(&R, &in, NULL));
+    epac_config_f32_t bad = cfg;
+    bad.model.mass_kg = 0.0f;
+    EXPECT_EPAC_ASSERT(ROBUST_C, epac_robust_init_f32(&R, &bad));
+    bad = cfg;
+    bad.model.k_ba = 1.0f;
+    EXPECT_EPAC_ASSERT(ROBUST_C, epac_robust_init_f32(&R, &bad));
+    /* and a valid call does not assert: the harness tells the two apart */
+    epac_robust_init_f32(&R, &cfg);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_robust_step_f32(&R, &in, &out));
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -540,5 +571,6 @@ int main(void)
     RUN_TEST(test_zero_gains_keep_the_model);
     RUN_TEST(test_reset_and_unprime);
     RUN_TEST(test_two_halves_equal_one_run);
+    RUN_TEST(test_programmer_bugs_assert);
     return UNITY_END();
 }

@@ -30,7 +30,7 @@ import subprocess
 import sys
 import tempfile
 
-from pil_client import FAULT, HELLO, INJECT, Pil, bits_f32, f32_bits
+from pil_client import FAULT, HELLO, INJECT, LINK_PROTO, Pil, bits_f32, f32_bits
 
 PAPER = [(16, 0.0), (19, 0.0)]            # force_max = 0, v_max = 0
 PAPER_ARGS = ["force_max=0", "v_max=0"]   # the same for the host twin
@@ -80,7 +80,7 @@ def main():
     pil = Pil(elf)
     try:
         ftype, hello = pil.recv()
-        check("HELLO", ftype == HELLO and hello[0] == 2 and hello[1] == 0,
+        check("HELLO", ftype == HELLO and hello[0] == LINK_PROTO and hello[1] == 0,
               f"link protocol {hello[0]}, encoder init status {hello[1]}, clock source "
               f"{hello[2]} (2 = HSI: QEMU's RCC is not modelled, the fallback is reported)")
         ready = pil.setup(PAPER)

@@ -96,9 +96,14 @@ static uint8_t usart_read(void)
     return (uint8_t)F405_USART1->DR;
 }
 
+/* The frame and payload buffers are the port's, not the stack's: a frame
+ * is up to EPAC_PIL_MAX_FRAME bytes (a whole parameter record). */
+static uint8_t pil_frame[EPAC_PIL_MAX_FRAME];
+static uint8_t pil_payload[EPAC_PIL_MAX_PAYLOAD];
+
 static void send(uint8_t type, const uint8_t *payload, size_t len)
 {
-    uint8_t frame[EPAC_PIL_MAX_FRAME];
+    uint8_t *frame = pil_frame;
     const size_t n = epac_pil_frame(frame, type, payload, len);
     usart_write(frame, n);
 }
@@ -451,7 +456,7 @@ int main(void)
                 run_tick();                       /* a repeat is answered, not re-run */
                 pil_last_seq = pil_in.seq;
             }
-            uint8_t p[EPAC_PIL_MAX_PAYLOAD];
+            uint8_t *p = pil_payload;
             p[0] = (uint8_t)pil_out.seq;
             p[1] = (uint8_t)(pil_out.seq >> 8);
             p[2] = (uint8_t)(pil_out.seq >> 16);
