@@ -137,8 +137,12 @@ static epac_can_frame_t frame_from(input_t *in)
 static void start_drive(void)
 {
     drive_check_init(&check);
-    tick_clear = false;
-    tick_estop = false;
+    /* frames still waiting in the fake (a restart between an inject and
+     * the tick) keep their marks: the new drive takes them */
+    if (fake_hal.can_rx_count == 0u) {
+        tick_clear = false;
+        tick_estop = false;
+    }
     epac_config_f32_t cfg;
     epac_drive_config_t dcfg;
     epac_config_default_f32(&cfg);
