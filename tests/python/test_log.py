@@ -12,13 +12,17 @@ from pathlib import Path
 
 import can
 import cantools
+import numpy as np
 import pytest
 from can.io.canutils import CanutilsLogWriter
 
 from epac_tools import log as epac_log
-from epac_tools.logio import Decoder, Warnings, convert, load_dbc, read_frames
-from epac_tools.logstats import (count_stuff_bits, crc15_bytes, frame_bits,
-                                 samples_between, stuffable_bits)
+from epac_tools import logio
+from epac_tools.logio import Warnings, convert, read_frames
+from epac_tools.logstats import (Window, count_stuff_bits, crc15_bytes, frame_bits,
+                                 stuffable_bits)
+from epac_tools.protocol import Decoder, load_dbc
+from epac_tools.seq import samples_between
 
 ROOT = Path(__file__).resolve().parents[2]
 DBC = ROOT / "firmware" / "protocol" / "epac.dbc"
@@ -56,10 +60,12 @@ def state_at(k):
 
 
 def make_log(path, db, n=600, node=1, drop=(), drop_messages=("A", "B", "C"),
-             err=TRACK_ERR, t0=T0, heartbeats=True, extra=()):
+             err=TRACK_ERR, t0=T0, heartbeats=True, extra=(), bad=None):
     """Telemetry of n samples at 100 Hz (V = Vd +/- err alternately),
     heartbeats every 10 samples; samples in `drop` are left out of the
-    messages in drop_messages. extra: more can.Message objects, appended."""
+    messages in drop_messages. extra: more can.Message objects, appended.
+    bad: {sample: {signal: value}} overrides (e.g. V = nan) of float32
+    signals, encoded without range checks."""
     a, b, c = (db.get_message_by_name(f"Telemetry{x}") for x in "ABC")
     base = node << 5
     drop = set(drop)
@@ -69,10 +75,17 @@ def make_log(path, db, n=600, node=1, drop=(), drop_messages=("A", "B", "C"),
         seq = k % 256
         vd = round(10.0 * math.sin(2 * math.pi * k / 200), 3)
         v = vd + (err if k % 2 else -err)
+        over = (bad or {}).get(k, {})
+        sig = {"A": {"Seq": seq, "V": v, "Vd": vd},
+               "B": {"Seq": seq, "U": 100.0 * vd, "AlphaHat": k / n},
+               "C": {"Seq": seq, "ZHat": 1e-3 * vd, "Eo": 0.0}}
+        for x in sig:
+            sig[x].update({key: val for key, val in over.items() if key in sig[x]})
+        strict = not over
         frames = {
-            "A": (0x08, a.encode({"Seq": seq, "V": v, "Vd": vd})),
-            "B": (0x09, b.encode({"Seq": seq, "U": 100.0 * vd, "AlphaHat": k / n})),
-            "C": (0x0A, c.encode({"Seq": seq, "ZHat": 1e-3 * vd, "Eo": 0.0})),
+            "A": (0x08, a.encode(sig["A"], strict=strict)),
+            "B": (0x09, b.encode(sig["B"], strict=strict)),
+            "C": (0x0A, c.encode(sig["C"], strict=strict)),
         }
         for i, (x, (cmd, data)) in enumerate(frames.items()):
             if k in drop and x in drop_messages:
@@ -91,6 +104,11 @@ def make_log(path, db, n=600, node=1, drop=(), drop_messages=("A", "B", "C"),
     return path
 
 
+#: Every sample counts, whatever the drive's state (the report's default
+#: counts OperationEnabled stretches only, see the state tests below).
+ANY_STATE = Window(states=None)
+
+
 def report(path, db, **kw):
     return epac_log.report_log(path, db, warn=Warnings(stream=None), progress=False, **kw)
 
@@ -100,7 +118,7 @@ def report(path, db, **kw):
 
 def test_report_tracking_alpha_force_states_faults(tmp_path, db):
     log = make_log(tmp_path / "run.log", db)
-    r = report(log, db)
+    r = report(log, db, window=ANY_STATE)
     assert r["node"] == 1 and r["nodes_seen"] == [1]
     tr = r["tracking"]
     assert tr["samples"] == 600
@@ -127,11 +145,59 @@ def test_report_tracking_alpha_force_states_faults(tmp_path, db):
     assert rates["Heartbeat"]["rate_hz"] == pytest.approx(10.0, rel=1e-4)
 
 
+def test_nonfinite_telemetry_is_counted_warned_and_left_out(tmp_path, db, capsys):
+    # issue 7 A8: one NaN or inf sample used to turn the RMS or the force
+    # range into null without a word.
+    nan, inf = float("nan"), float("inf")
+    bad = {250: {"V": nan}, 260: {"V": inf}, 300: {"U": inf}, 310: {"U": -inf},
+           320: {"ZHat": nan}}
+    log = make_log(tmp_path / "nan.log", db, bad=bad)
+    warn = Warnings(stream=None)
+    r = epac_log.report_log(log, db, window=ANY_STATE, warn=warn, progress=False)
+    tr = r["tracking"]
+    assert tr["samples"] == 598
+    assert tr["rms_error_m_per_s"] == pytest.approx(TRACK_ERR, abs=ERR_TOL)
+    assert tr["max_error_m_per_s"] == pytest.approx(TRACK_ERR, abs=ERR_TOL)
+    assert r["force"]["max"] == pytest.approx(1000.0, abs=1e-3)
+    assert r["force"]["min"] == pytest.approx(-1000.0, abs=1e-3)
+    assert r["force"]["max_abs_n"] == pytest.approx(1000.0, abs=1e-3)
+    assert r["force"]["samples"] == 598
+    assert r["observer"]["zhat_max_m"] == pytest.approx(1e-2, abs=1e-6)
+    assert r["nonfinite"] == {"TelemetryA.V": 2, "TelemetryB.U": 2, "TelemetryC.ZHat": 1}
+    # each one is a warning naming the file, the line and the signal
+    assert warn.count == 5
+    assert any(w.startswith(f"{log}:") and "TelemetryA V = nan" in w for w in warn.first)
+    assert any("TelemetryB U = -inf" in w for w in warn.first)
+    # the CLI says so too, and its JSON stays valid
+    assert epac_log.main(["report", str(log), "--json", str(tmp_path / "r.json")]) == 0
+    cap = capsys.readouterr()
+    assert "non-finite samples left out of the metrics: TelemetryA.V 2" in cap.out
+    assert "TelemetryC ZHat = nan" in cap.err
+    assert json.loads((tmp_path / "r.json").read_text())["nonfinite"]["TelemetryB.U"] == 2
+
+
+def test_nonfinite_trace_rows_are_left_out(tmp_path):
+    from epac_tools.logstats import TRACE_HEADER, read_trace, trace_figures
+    path = tmp_path / "trace.csv"
+    rows = [TRACE_HEADER]
+    for k in range(100):
+        v = "nan" if k == 40 else f"{0.5 + (0.01 if k % 2 else -0.01)}"
+        u = "inf" if k == 41 else f"{k}"
+        rows.append(f"{k * 1e-3},0.5,0,{v},{u},0.001,0.001,0.5,0.1,0.2")
+    path.write_text("\n".join(rows) + "\n")
+    f = trace_figures(read_trace(path))
+    assert f["tracking"]["samples"] == 99
+    assert f["tracking"]["rms_error_m_per_s"] == pytest.approx(0.01, abs=1e-12)
+    assert f["force"]["max"] == 99.0 and f["force"]["max_abs_n"] == 99.0
+    assert f["observer"]["z_rms_error_m"] == 0.0
+    assert f["nonfinite"] == {"trace.v": 1, "trace.u": 1}
+
+
 def test_report_window_and_cli_json(tmp_path, db, capsys):
     log = make_log(tmp_path / "run.log", db, n=300)
     out = tmp_path / "r.json"
     assert epac_log.main(["report", str(log), "--json", str(out), "--t-start", "1",
-                          "-q"]) == 0
+                          "--state", "any", "-q"]) == 0
     text = capsys.readouterr().out
     assert "RMS |e|" in text and "bus: load" in text
     r = json.loads(out.read_text())
@@ -145,6 +211,16 @@ def test_report_window_and_cli_json(tmp_path, db, capsys):
     assert isinstance(r["states"], list) and isinstance(r["faults"], list)
     # samples at t = 0, 0.01, ... 2.99 s after the origin; t >= 1 s leaves 200
     assert r["tracking"]["samples"] == 200
+
+
+def test_negative_times_with_exponents(tmp_path, db):
+    # issue 7 A9: '--t-start -1e-3' was refused by argparse ('expected one argument')
+    log = make_log(tmp_path / "run.log", db, n=100)
+    out = tmp_path / "r.json"
+    assert epac_log.main(["report", str(log), "--t-start", "-1e-3", "--json", str(out),
+                          "--state", "any", "-q"]) == 0
+    r = json.loads(out.read_text())
+    assert r["tracking"]["samples"] == 100 and r["tracking"]["t_start_s"] == -1e-3
 
 
 def test_heartbeat_gap_found(tmp_path, db):
@@ -166,7 +242,11 @@ def test_heartbeat_gap_found(tmp_path, db):
 
 def test_seq_gaps_exact_count_and_position(tmp_path, db):
     # single sample 50, five samples 120..124 (only TelemetryA), and 300
-    # consecutive samples 700..999: more than one Seq wrap, found by time.
+    # consecutive samples 700..999: more than one Seq wrap. Loss is what the
+    # counters say (issue 11): 300 = 256 + 44, so 44 lost, and the step,
+    # 3.01 s for 45 counter steps, is reported as one the counters cannot
+    # tell (no heartbeats in this log to tell it either), with the 300 the
+    # timestamps suggest.
     drop_all = {50} | set(range(700, 1000))
     log = tmp_path / "gaps.log"
     a_only = set(range(120, 125))
@@ -178,15 +258,21 @@ def test_seq_gaps_exact_count_and_position(tmp_path, db):
     r = report(log, db)
     tm = r["telemetry"]
     per = tm["per_message"]
-    assert per["TelemetryA"]["seq_gaps"] == 3 and per["TelemetryA"]["frames_lost"] == 1 + 5 + 300
-    assert per["TelemetryB"]["seq_gaps"] == 2 and per["TelemetryB"]["frames_lost"] == 1 + 300
-    assert per["TelemetryC"]["frames_lost"] == 301
-    assert tm["seq_gaps"] == 7 and tm["frames_lost"] == 306 + 301 + 301
+    assert per["TelemetryA"]["seq_gaps"] == 3 and per["TelemetryA"]["frames_lost"] == 1 + 5 + 44
+    assert per["TelemetryB"]["seq_gaps"] == 2 and per["TelemetryB"]["frames_lost"] == 1 + 44
+    assert per["TelemetryC"]["frames_lost"] == 45
+    assert tm["seq_gaps"] == 7 and tm["frames_lost"] == 50 + 45 + 45
     a_gaps = [(g["after_seq"], g["seq"], g["lost"], round(g["t_s"], 4))
               for g in tm["gaps"] if g["message"] == "TelemetryA"]
     assert a_gaps == [(49, 51, 1, 0.51), (119, 125, 5, 1.25),
-                      (699 % 256, 1000 % 256, 300, 10.0)]
+                      (699 % 256, 1000 % 256, 44, 10.0)]
     assert tm["duplicates"] == 0
+    un = tm["unresolved"]
+    assert un["count"] == 3 and un["resolved_by_heartbeat"] == 0
+    assert [(p["message"], p["lost"], p["lost_if_the_time_is_right"], round(p["t_s"], 4))
+            for p in un["positions"]] == [(m, 44, 300, round(10.0 + 1e-4 * i, 4))
+                                          for i, m in enumerate(("TelemetryA", "TelemetryB",
+                                                                 "TelemetryC"))]
 
 
 def test_samples_between_wrap():
@@ -300,9 +386,9 @@ def test_node_mapping(tmp_path, db):
     m, node = dec.lookup(3 << 5 | 8, False)
     assert (m.name, node) == ("TelemetryA", 3)
     assert dec.lookup(0x7E0, False)[0].name == "CommandBroadcast"
-    r = report(log, db)
+    r = report(log, db, window=ANY_STATE)
     assert r["node"] == 3 and r["tracking"]["samples"] == 50
-    assert report(log, db, node=1)["tracking"]["samples"] == 0
+    assert report(log, db, node=1, window=ANY_STATE)["tracking"]["samples"] == 0
 
 
 # --------------------------------------------------------------------------
@@ -450,7 +536,12 @@ def _write_big_log(path, n_samples):
                 f.write(f"({t + 1e-4 * i:.6f}) can0 {cmd}#{seq:02X}0000803F00E803 R\n")
 
 
-def test_memory_flat_on_large_log(tmp_path, db):
+def test_memory_flat_on_large_log(tmp_path, db, monkeypatch):
+    # report reads numpy batches of logio.BATCH_FRAMES frames (16384: a few
+    # MiB of arrays); with batches of 500 both logs span several batches, so
+    # the same bounds as for the frame-at-a-time reader show that memory
+    # does not grow with the log.
+    monkeypatch.setattr(logio, "BATCH_FRAMES", 500)
     small, large = tmp_path / "small.log", tmp_path / "large.log"
     _write_big_log(small, 500)       # 1 500 frames
     _write_big_log(large, 5000)      # 15 000 frames (tracemalloc slows Python ~5x)
@@ -487,6 +578,37 @@ def test_plot_log(tmp_path, db, capsys):
     log = make_log(tmp_path / "run.log", db, n=300)
     assert epac_log.main(["plot", str(log), "-o", str(tmp_path / "fig"), "-q"]) == 0
     _check_pngs([Path(x) for x in capsys.readouterr().out.split()])
+
+
+def test_plot_window_states_and_settled_error(tmp_path, db, capsys):
+    from epac_tools.logplot import _state_spans, series_from_log, settled_mask
+    log = make_log(tmp_path / "run.log", db, n=600)
+    s = series_from_log(log, db, warn=Warnings(stream=None), progress=False)
+    # the states shade the figures: disabled, enabled from 1.0005 s, fault from 4.0005 s
+    assert [st for _, st in s["states"]] == [0, 1, 3]
+    assert [t for t, _ in s["states"]] == pytest.approx([5e-4, 1.0005, 4.0005], abs=TIME_TOL)
+    assert _state_spans(s["states"], s["t_last"], 2.0, 5.0) == [
+        (2.0, pytest.approx(4.0005, abs=TIME_TOL), 1), (pytest.approx(4.0005, abs=TIME_TOL),
+                                                          5.0, 3)]
+    assert epac_log.main(["plot", str(log), "-o", str(tmp_path / "w"), "--t-start", "1",
+                          "--t-end", "3", "-q"]) == 0
+    _check_pngs([Path(x) for x in capsys.readouterr().out.split()])
+    assert epac_log.main(["plot", str(log), "-o", str(tmp_path / "w"), "--t-start", "3",
+                          "--t-end", "2", "-q"]) == 2
+    assert "--t-end (2 s) must be after --t-start (3 s)" in capsys.readouterr().err
+    assert epac_log.main(["plot", str(log), "-o", str(tmp_path / "w"), "--t-start", "50",
+                          "-q"]) == 2
+    assert "no telemetry between 50 s and inf s" in capsys.readouterr().err
+    # the settled error: 0.2 s after the start, an Enable and each step left out
+    t = np.arange(0, 4, 0.01)
+    vd = np.where((t // 1) % 2 == 0, 10.0, -10.0)
+    m = settled_mask(t, vd, 0.2, 2.0, starts=[2.5])
+    left_out = t[~m]
+    for edge in (0.0, 1.0, 2.0, 2.5, 3.0):
+        near = (t >= edge - 1e-9) & (t < edge + 0.2 - 1e-9)
+        assert np.all(~m[near]), edge
+    assert len(left_out) == 5 * 20
+    assert np.all(settled_mask(t, vd, 0.0, 2.0))
 
 
 @pytest.fixture(scope="module")
@@ -567,9 +689,8 @@ def test_bad_trace_header(tmp_path, capsys):
     ("convert", [".asc", ".blf", "timestamps"]),
 ])
 def test_help_explains_units_and_formats(capsys, cmd, words):
-    with pytest.raises(SystemExit) as exc:
-        epac_log.main(([cmd] if cmd else []) + ["--help"])
-    assert exc.value.code == 0
+    # run_main returns argparse's status for --help instead of exiting
+    assert epac_log.main(([cmd] if cmd else []) + ["--help"]) == 0
     out = capsys.readouterr().out
     for w in words:
         assert w in out, w
