@@ -14,7 +14,11 @@
  * plus a 1 % error), 1 kHz, 2000 periods, with this image's own HAL (no
  * peripherals): the encoder returns v, the force is recorded, the clock
  * advances 1000 us per tick, every CAN frame is accepted.
- *   compensator step   epac_compensator_step_f32 alone (steps 2..2000)
+ *   compensator step   epac_compensator_step_f32 alone (steps 2..2000), in
+ *                      the paper's adaptive mode and in the robust mode
+ *                      (epac_robust.h), on the sine and at low speed
+ *                      (0.1 sin(t) m/s, where the Stribeck exponential is
+ *                      never skipped and pre-sliding alternates with sliding)
  *   drive tick plain   enabled, no frame in, telemetry off, no heartbeat due
  *   + SetVelocity      the same with one SetVelocity frame received per tick
  *   + telemetry        telemetry at the control rate (3 frames per tick)
@@ -155,12 +159,19 @@ static void calibrate(void)
     }
 }
 
-static void sine_at(uint32_t i, float *v, float *vd, float *vd_dot)
+/* v_d = a sin(w t), v 1 % short of it */
+static void wave_at(uint32_t i, float a_m_per_s, float w_rad_per_s, float *v, float *vd,
+                    float *vd_dot)
 {
     const float t = (float)i * DT_S;
-    *vd = 10.0f * sinf(10.0f * t);
-    *vd_dot = 100.0f * cosf(10.0f * t);
+    *vd = a_m_per_s * sinf(w_rad_per_s * t);
+    *vd_dot = a_m_per_s * w_rad_per_s * cosf(w_rad_per_s * t);
     *v = 0.99f * *vd;
+}
+
+static void sine_at(uint32_t i, float *v, float *vd, float *vd_dot)
+{
+    wave_at(i, 10.0f, 10.0f, v, vd, vd_dot);
 }
 
 /* The paper's idealised drive (no force or velocity limit): the workload's
@@ -176,10 +187,13 @@ static void paper_config(epac_config_f32_t *cfg)
 static void bench_parts(const epac_compensator_f32_t *c);
 #endif
 
-static void bench_compensator(void)
+/* One compensator run: mode, the wave v_d = a sin(w t). */
+static void bench_compensator(const char *label, epac_mode_t mode, float a_m_per_s,
+                              float w_rad_per_s)
 {
     epac_config_f32_t cfg;
     paper_config(&cfg);
+    cfg.mode = mode;
     static epac_compensator_f32_t comp;
     epac_param_id_t bad = EPAC_PARAM_NONE;
     if (epac_compensator_init_f32(&comp, &cfg, &bad) != EPAC_OK) {
@@ -189,7 +203,7 @@ static void bench_compensator(void)
     stats_t s = {0};
     for (uint32_t i = 0u; i < N_TICKS; i++) {
         epac_comp_in_f32_t in = { .dt_s = DT_S };
-        sine_at(i, &in.v_m_per_s, &in.vd_m_per_s, &in.vd_dot_m_per_s2);
+        wave_at(i, a_m_per_s, w_rad_per_s, &in.v_m_per_s, &in.vd_m_per_s, &in.vd_dot_m_per_s2);
         const uint32_t a = count_now();
         /* as the application calls it: the output read in comp.out */
         const epac_status_t st = epac_compensator_step_f32(&comp, &in, NULL);
@@ -204,9 +218,10 @@ static void bench_compensator(void)
         bench_force = comp.out.u_n;
     }
 #ifdef BENCH_PARTS
+    (void)label;
     bench_parts(&comp);
 #else
-    stats_print("compensator step: ", &s);
+    stats_print(label, &s);
 #endif
 }
 
@@ -284,14 +299,15 @@ static epac_can_frame_t setvel_frame(float vd, float vd_dot)
     return f;
 }
 
-/* A drive run: telemetry rate, heartbeat period, SetVelocity each tick;
- * only_heartbeat_ticks measures just the ticks on which one is due. */
-static void bench_drive(const char *label, float telemetry_hz, uint32_t heartbeat_ms,
-                        bool setvel, bool only_heartbeat_ticks)
+/* A drive run: mode, telemetry rate, heartbeat period, SetVelocity each
+ * tick; only_heartbeat_ticks measures just the ticks on which one is due. */
+static void bench_drive(const char *label, epac_mode_t mode, float telemetry_hz,
+                        uint32_t heartbeat_ms, bool setvel, bool only_heartbeat_ticks)
 {
     static epac_drive_t d;
     epac_config_f32_t cfg;
     paper_config(&cfg);
+    cfg.mode = mode;
     epac_drive_config_t dcfg;
     epac_drive_config_default(&dcfg);
     dcfg.watchdog_ms = 0u;
@@ -396,15 +412,22 @@ static void bench_telemetry_parts(void)
 int main(void)
 {
     calibrate();
-    bench_compensator();
+    bench_compensator("compensator step: ", EPAC_MODE_ADAPTIVE, 10.0f, 10.0f);
 #ifdef BENCH_PARTS
     bench_telemetry_parts();
     f405_sh_exit(0u);
 #endif
-    bench_drive("drive tick (plain): ", 0.0f, 10000u, false, false);
-    bench_drive("drive tick (SetVelocity received): ", 0.0f, 10000u, true, false);
-    bench_drive("drive tick (telemetry every tick): ", 1000.0f, 10000u, false, false);
-    bench_drive("drive tick (heartbeat due): ", 0.0f, 10u, false, true);
+    bench_compensator("compensator step (robust mode): ", EPAC_MODE_ROBUST, 10.0f, 10.0f);
+    bench_compensator("compensator step, low speed 0.1 sin(t): ", EPAC_MODE_ADAPTIVE, 0.1f, 1.0f);
+    bench_compensator("compensator step, low speed 0.1 sin(t) (robust mode): ", EPAC_MODE_ROBUST,
+                      0.1f, 1.0f);
+    bench_drive("drive tick (plain): ", EPAC_MODE_ADAPTIVE, 0.0f, 10000u, false, false);
+    bench_drive("drive tick (plain, robust mode): ", EPAC_MODE_ROBUST, 0.0f, 10000u, false, false);
+    bench_drive("drive tick (SetVelocity received): ", EPAC_MODE_ADAPTIVE, 0.0f, 10000u, true,
+                false);
+    bench_drive("drive tick (telemetry every tick): ", EPAC_MODE_ADAPTIVE, 1000.0f, 10000u, false,
+                false);
+    bench_drive("drive tick (heartbeat due): ", EPAC_MODE_ADAPTIVE, 0.0f, 10u, false, true);
     f405_sh_puts("counted by QEMU netduinoplus2 -icount shift=0 (TIM2 = instructions), -Os, measurement overhead ");
     f405_sh_putu(overhead);
     f405_sh_puts(" subtracted\n");
