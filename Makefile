@@ -1,10 +1,11 @@
 # epac — top-level build.  Every job a user has is one target; see README.md.
 #
 #   make sil      build the firmware and the SIL harness, run the paper's two
-#                 simulations in all three controller modes, print a table
+#                 simulations in every controller mode, print a table
 #   make test     every test: C unit/SIL tests (plain and ASan+UBSan), the
 #                 Unity self-test, the Cortex-M4F cross build, the Python tests
 #   make bench    SIL speed and ns per compensator step (figures, no verdict)
+#   make mc       the robust mode's Monte Carlo against the paper's (1000 plants)
 #   make firmware host and (when the toolchain is present) Cortex-M4F libraries
 #   make size     flash and RAM of the Cortex-M4F firmware library and of the linked
 #                 STM32F405 image
@@ -51,7 +52,7 @@ CODEC_HDR := $(GEN_DIR)/epac_can.h
 # ... and the signal ranges as C constants (tools/dbc-limits)
 LIMITS_HDR := $(GEN_DIR)/epac_can_limits.h
 FW_SRC  := $(sort $(wildcard firmware/src/*.c)) $(CODEC_SRC)
-SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c,$(sort $(wildcard sil/*.c))) \
+SIL_SRC := $(filter-out sil/sil_main.c sil/sil_bench.c sil/sil_mc_main.c,$(sort $(wildcard sil/*.c))) \
            hal/pil/epac_pil_link.c
 
 # ---- Unity: real checkout or the compatible subset in tests/unity ------------
@@ -74,6 +75,7 @@ TEST_NAMES := $(notdir $(basename $(TEST_SRC)))
 # Extra sources some tests need (fakes); everything else comes from the libraries.
 TEST_EXTRA_test_app := tests/fakes/fake_hal.c tests/support/expect_assert.c
 TEST_EXTRA_test_drive := tests/fakes/fake_hal.c tests/support/drive_check.c tests/support/expect_assert.c
+TEST_EXTRA_test_drive_robust := tests/fakes/fake_hal.c tests/support/drive_check.c tests/support/expect_assert.c
 TEST_EXTRA_test_txq := tests/fakes/fake_hal.c tests/support/expect_assert.c
 TEST_EXTRA_test_param_table := tests/fakes/fake_hal.c tests/support/expect_assert.c
 TEST_EXTRA_test_protocol := tests/fakes/fake_hal.c tests/support/expect_assert.c
@@ -84,6 +86,7 @@ TEST_EXTRA_test_controller := tests/support/expect_assert.c
 TEST_EXTRA_test_friction := tests/support/expect_assert.c
 TEST_EXTRA_test_observer := tests/support/expect_assert.c
 TEST_EXTRA_test_params := tests/support/expect_assert.c
+TEST_EXTRA_test_robust := tests/support/expect_assert.c
 # The STM32F405 port: its host-testable logic, the image, the PIL and the bench.
 include hal/stm32f405/f405.mk
 
@@ -160,6 +163,9 @@ $(BUILD)/bin/epac-sil: $(BUILD)/host/sil/sil_main.o $(BUILD)/host/libsil.a $(BUI
 $(BUILD)/bin/epac-bench: $(BUILD)/host/sil/sil_bench.o $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
 	@mkdir -p $(dir $@)
 	$(CC) $(filter %.o,$^) $(LINK_LIBS) -o $@
+$(BUILD)/bin/epac-mc: $(BUILD)/host/sil/sil_mc_main.o $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
+	@mkdir -p $(dir $@)
+	$(CC) $(filter %.o,$^) $(LINK_LIBS) -o $@
 # The template port must compile (it is the starting point of a new port).
 $(BUILD)/host/hal/template/epac_port_template.o: hal/template/epac_port_template.c
 	@mkdir -p $(dir $@)
@@ -183,9 +189,9 @@ HOST_TESTS := $(TEST_NAMES:%=$(BUILD)/host/bin/%)
 ASAN_TESTS := $(TEST_NAMES:%=$(BUILD)/asan/bin/%)
 
 .PHONY: FORCE codec all firmware arm size sil test test-c test-asan test-selftest test-arm test-rules \
-        test-py bench venv clean help fuzz fuzz-ci
+        test-py bench mc venv clean help fuzz fuzz-ci
 
-all: firmware $(BUILD)/bin/epac-sil $(BUILD)/host/libepacsil.so
+all: firmware $(BUILD)/bin/epac-sil $(BUILD)/bin/epac-mc $(BUILD)/host/libepacsil.so
 
 firmware: $(BUILD)/host/libepac.a $(BUILD)/host/hal/template/epac_port_template.o
 	@if command -v $(ARM_CC) >/dev/null 2>&1; then $(MAKE) --no-print-directory arm; \
@@ -231,8 +237,8 @@ $(VENV_STAMP): requirements.txt tools/pyproject.toml
 	@touch $@
 venv: $(VENV_STAMP)
 
-test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a \
-         $(BUILD)/host/libepacsil.so
+test-py: $(VENV_STAMP) $(BUILD)/bin/epac-sil $(BUILD)/bin/epac-mc $(BUILD)/host/libsil.a \
+         $(BUILD)/host/libepac.a $(BUILD)/host/libepacsil.so
 	$(VENV)/bin/python -m pytest -q -rs tests/python
 
 # ---- fuzzing (clang's libFuzzer, with ASan + UBSan) ------------------------------
@@ -289,6 +295,10 @@ bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil $(BUILD)/host/libepacsil.so
 	@echo; $(VENV)/bin/python tools/bench-log $(BENCH_LOG_ARGS)
 	@echo; $(VENV)/bin/python tools/bench-campaign $(BENCH_CAMPAIGN_ARGS)
 
+# The Monte Carlo of the robust mode against the paper's (README, "The robust
+# mode"): 1000 plants, both modes, table and CDF figure in build/mc/.
+mc: $(BUILD)/bin/epac-mc $(VENV_STAMP)
+	@tools/mc-robust --out $(BUILD)/mc
 
 clean:
 	rm -rf $(BUILD)

@@ -18,7 +18,7 @@
 
 /* One name per epac_mode_t, in its order: a new mode needs its name here
  * (a missing one would be a NULL that --mode compares against). */
-const char *const sil_mode_names[] = {"adaptive", "viscous", "none"};
+const char *const sil_mode_names[] = {"adaptive", "viscous", "none", "robust"};
 _Static_assert(sizeof(sil_mode_names) / sizeof(sil_mode_names[0]) == EPAC_MODE_COUNT,
                "sil_mode_names needs one name per epac_mode_t");
 
@@ -53,7 +53,7 @@ static const option_t options[] = {
     {"--rate", OPT_RATE, ARG_REAL, 10.0, 1e5, "HZ", "control rate, [10, 1e5] Hz (default 1000)"},
     {"--substeps", OPT_SUBSTEPS, ARG_COUNT, 1, 100000, "N",
      "RK4 substeps per control period, [1, 100000] (default 10)"},
-    {"--mode", OPT_MODE, ARG_TEXT, 0, 0, "M", "adaptive | viscous | none (default adaptive)"},
+    {"--mode", OPT_MODE, ARG_TEXT, 0, 0, "M", "adaptive | viscous | none | robust (default adaptive)"},
     {"--paper", OPT_PAPER, ARG_NONE, 0, 0, NULL,
      "the paper's idealised drive: no force limit and no velocity\n"
      "limit (the same as --set force_max=0 --set v_max=0); without\n"
@@ -325,7 +325,7 @@ sil_status_t sil_cli_parse(sil_cli_t *cli, int argc, const char *const *argv, ch
                 }
             }
             if (m < 0) {
-                return fail_usage(err, err_len, "--mode: '%s' is not adaptive, viscous or none%s", val, "");
+                return fail_usage(err, err_len, "--mode: '%s' is not adaptive, viscous, none or robust%s", val, "");
             }
             rc->fw.mode = (epac_mode_t)m;
             break;

@@ -6,7 +6,10 @@
 #include "sil_params.h"
 #include "sil_summary.h"
 
-static const char *const mode_names[EPAC_MODE_COUNT] = {"adaptive", "viscous", "none"};
+/* One name per epac_mode_t, in its order (sil_cli.c's sil_mode_names). */
+static const char *const mode_names[] = {"adaptive", "viscous", "none", "robust"};
+_Static_assert(sizeof(mode_names) / sizeof(mode_names[0]) == EPAC_MODE_COUNT,
+               "mode_names needs one name per epac_mode_t");
 
 const char *sil_status_str(sil_status_t st)
 {

@@ -25,6 +25,11 @@
 
 #define TICK_US 1000u
 #define NODE 5u
+/* The compensator mode of every test (tests/test_drive_robust.c runs this
+ * file unchanged in the robust mode). */
+#ifndef EPAC_DRIVE_TEST_MODE
+#define EPAC_DRIVE_TEST_MODE EPAC_MODE_ADAPTIVE
+#endif
 #define TOL_VALUE 1.0e-6f
 
 void test_starts_disabled_and_sends_heartbeat(void);
@@ -98,6 +103,7 @@ void setUp(void)
     tick_clear_fault = false;
     tick_estop = false;
     epac_config_default_f32(&cfg);
+    cfg.mode = EPAC_DRIVE_TEST_MODE;
     epac_drive_config_default(&dcfg);
     dcfg.node_id = NODE;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
@@ -220,6 +226,7 @@ static void enable_and_run(void)
 
 void test_starts_disabled_and_sends_heartbeat(void)
 {
+    TEST_ASSERT_EQUAL_INT(EPAC_DRIVE_TEST_MODE, drive.app.comp.mode);
     fake_hal.velocity_m_per_s = 0.5f;
     send_setvel(2.0f, 0.0f);
     tick();
@@ -1235,7 +1242,7 @@ void test_param_save_and_load_round_trip(void)
     struct epac_can_param_store_response_t r = last_store_response();
     TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OP_SAVE, r.op);
     TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, r.status);
-    TEST_ASSERT_EQUAL_UINT8(21u, r.count);   /* every parameter but dt and node_id */
+    TEST_ASSERT_EQUAL_UINT8(31u, r.count);   /* every parameter but dt and node_id */
     TEST_ASSERT_EQUAL_UINT32(1u, r.seq);
     TEST_ASSERT_EQUAL_UINT32(1u, fake_hal.store_writes);
     /* the record itself: CRC-checked, k = 50, no read-only parameter */
@@ -1245,7 +1252,7 @@ void test_param_save_and_load_round_trip(void)
     size_t used = 0u;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_decode(fake_hal.store, fake_hal.store_len, &seq, e,
                                                       EPAC_PSTORE_MAX_ENTRIES, &n, &used));
-    TEST_ASSERT_EQUAL_UINT32(21u, (uint32_t)n);
+    TEST_ASSERT_EQUAL_UINT32(31u, (uint32_t)n);
     bool k_found = false;
     for (size_t i = 0; i < n; i++) {
         TEST_ASSERT_TRUE(e[i].id != EPAC_PARAM_DT && e[i].id != EPAC_PARAM_NODE_ID);
@@ -1567,12 +1574,17 @@ void test_actuator_refusal_after_sensor_errors_is_an_actuator_fault(void)
 }
 
 /* A compensator whose estimate blows up (its observer state made
- * non-finite) faults the drive as Diverged, with 0 N in that tick. */
+ * non-finite: the paper's observer, or the robust mode's predictor) faults
+ * the drive as Diverged, with 0 N in that tick. */
 void test_divergence_faults_the_drive(void)
 {
     fake_hal.velocity_m_per_s = 0.4f;
     enable_and_run();
-    drive.app.comp.observer.vhat_m_per_s = INFINITY;
+    if (drive.app.comp.mode == EPAC_MODE_ROBUST) {
+        drive.app.comp.robust.vhat_m_per_s = INFINITY;
+    } else {
+        drive.app.comp.observer.vhat_m_per_s = INFINITY;
+    }
     send_setvel(1.0f, 0.0f);
     tick();
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);

@@ -53,7 +53,7 @@ void test_record_holds_every_parameter_in_id_order(void)
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_record_write(&s, false, 42u, rec, sizeof(rec),
                                                            &len, &count));
     TEST_ASSERT_EQUAL_UINT32((uint32_t)EPAC_PARAM_RECORD_MAX_PARAMS, (uint32_t)count);
-    TEST_ASSERT_EQUAL_UINT32(23u, (uint32_t)count);   /* 19 compensator + 4 drive */
+    TEST_ASSERT_EQUAL_UINT32(33u, (uint32_t)count);   /* 29 compensator + 4 drive */
     TEST_ASSERT_EQUAL_UINT32((uint32_t)EPAC_PARAM_RECORD_MAX_BYTES, (uint32_t)len);
     uint32_t seq = 0u;
     size_t n = 0u;
@@ -78,7 +78,7 @@ void test_writable_only_leaves_out_the_ports_parameters(void)
     size_t count = 0u;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_record_write(&s, true, 1u, rec, sizeof(rec),
                                                            &len, &count));
-    TEST_ASSERT_EQUAL_UINT32(21u, (uint32_t)count);
+    TEST_ASSERT_EQUAL_UINT32(31u, (uint32_t)count);   /* all but dt and node_id */
     for (size_t i = 0; i < count; i++) {
         epac_pstore_entry_t e;
         epac_pstore_get_entry(rec, i, &e);
@@ -151,7 +151,7 @@ void test_apply_refusals_name_the_parameter(void)
         epac_status_t want;
         epac_param_id_t bad;
     } cases[] = {
-        {"unknown id", {{EPAC_PARAM_K, 50.0f}, {20u, 1.0f}}, EPAC_ERR_UNKNOWN_PARAM, (epac_param_id_t)20},
+        {"unknown id", {{EPAC_PARAM_K, 50.0f}, {(uint16_t)EPAC_PARAM_COUNT, 1.0f}}, EPAC_ERR_UNKNOWN_PARAM, EPAC_PARAM_COUNT},
         {"id beyond 8 bits", {{EPAC_PARAM_K, 50.0f}, {300u, 1.0f}}, EPAC_ERR_UNKNOWN_PARAM, EPAC_PARAM_NONE},
         {"read-only dt", {{EPAC_PARAM_DT, 0.002f}, {EPAC_PARAM_K, 50.0f}}, EPAC_ERR_READ_ONLY, EPAC_PARAM_DT},
         {"twice", {{EPAC_PARAM_WATCHDOG_MS, 50.0f}, {EPAC_PARAM_WATCHDOG_MS, 60.0f}}, EPAC_ERR_RANGE, EPAC_PARAM_WATCHDOG_MS},

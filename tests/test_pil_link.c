@@ -23,6 +23,7 @@ void test_receiver_resyncs(void);
 void test_receiver_every_bit_flip(void);
 void test_status_roundtrip(void);
 void test_new_headers(void);
+void test_overlong_length_dropped(void);
 
 static epac_pil_rx_t rx;
 
@@ -147,7 +148,8 @@ void test_bad_payloads_refused(void)
     p[8] = 0u;
     TEST_ASSERT_TRUE(epac_pil_get_tick(p, n, &back));
     uint8_t frame[EPAC_PIL_MAX_FRAME];
-    TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)epac_pil_frame(frame, EPAC_PIL_TICK, p, 256u));
+    TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)epac_pil_frame(frame, EPAC_PIL_TICK, p,
+                                                          EPAC_PIL_MAX_PAYLOAD + 1u));
 }
 
 void test_receiver_resyncs(void)
@@ -326,6 +328,38 @@ void test_new_headers(void)
     TEST_ASSERT_TRUE(received(EPAC_PIL_SETTINGS, 16u + 8u * 23u));
     TEST_ASSERT_FALSE(received(EPAC_PIL_SETTINGS, 15u));
     TEST_ASSERT_FALSE(received(0x55u, 0u));   /* no such type */
+    /* beyond 255 bytes (the u16 length): a record of every parameter (33
+     * entries, the robust mode's included) and the largest stored record */
+    TEST_ASSERT_TRUE(received(EPAC_PIL_SETUP, 4u + 16u + 8u * 33u));
+    TEST_ASSERT_TRUE(received(EPAC_PIL_SETTINGS, 16u + 8u * 33u));
+    TEST_ASSERT_TRUE(received(EPAC_PIL_STORE, 1u + 16u + 8u * 64u));
+    TEST_ASSERT_TRUE(received(EPAC_PIL_STORE, EPAC_PIL_MAX_PAYLOAD));
+}
+
+/* A header whose length is beyond EPAC_PIL_MAX_PAYLOAD (it would not fit
+ * the receiver's buffer) is dropped at once, and the frame behind it is
+ * received: the length bytes are little-endian, low byte first. */
+void test_overlong_length_dropped(void)
+{
+    uint8_t stream[64];
+    const size_t big = EPAC_PIL_MAX_PAYLOAD + 1u;
+    stream[0] = EPAC_PIL_SOF;
+    stream[1] = EPAC_PIL_STORE;             /* a type that takes any length >= 1 */
+    stream[2] = (uint8_t)big;
+    stream[3] = (uint8_t)(big >> 8);
+    const uint8_t pl[4] = { 1u, 2u, 3u, 4u };
+    const size_t fn = epac_pil_frame(&stream[4], EPAC_PIL_HELLO, pl, 4u);
+    TEST_ASSERT_EQUAL_UINT32(10u, (uint32_t)fn);   /* 4 header + 4 + CRC */
+    TEST_ASSERT_EQUAL_UINT8(4u, stream[4 + 2]);
+    TEST_ASSERT_EQUAL_UINT8(0u, stream[4 + 3]);
+    epac_pil_rx_init(&rx);
+    uint8_t type = 0u;
+    uint8_t got[EPAC_PIL_MAX_PAYLOAD];
+    size_t len = 0u;
+    TEST_ASSERT_EQUAL_UINT32(1u, feed(stream, 4u + fn, &type, got, &len));
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PIL_HELLO, type);
+    TEST_ASSERT_EQUAL_HEX8_ARRAY(pl, got, 4u);
+    TEST_ASSERT_EQUAL_UINT32(1u, rx.crc_errors);
 }
 
 int main(void)
@@ -339,5 +373,6 @@ int main(void)
     RUN_TEST(test_receiver_every_bit_flip);
     RUN_TEST(test_status_roundtrip);
     RUN_TEST(test_new_headers);
+    RUN_TEST(test_overlong_length_dropped);
     return UNITY_END();
 }

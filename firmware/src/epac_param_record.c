@@ -8,15 +8,15 @@
 #include "epac/epac_param_record.h"
 #include "epac/epac_pstore.h"
 
-/* Bit of each parameter in a 32-bit "seen" mask: the compensator's ids as
+/* Bit of each parameter in a 64-bit "seen" mask: the compensator's ids as
  * they are, the drive's after them. */
-_Static_assert((int)EPAC_PARAM_COUNT + ((int)EPAC_PARAM_DRIVE_END - (int)EPAC_PARAM_DRIVE_FIRST) <= 32,
+_Static_assert((int)EPAC_PARAM_COUNT + ((int)EPAC_PARAM_DRIVE_END - (int)EPAC_PARAM_DRIVE_FIRST) <= 64,
                "every parameter needs a bit of the seen mask");
-static uint32_t param_bit(epac_param_id_t id)
+static uint64_t param_bit(epac_param_id_t id)
 {
     const int i = ((int)id < (int)EPAC_PARAM_COUNT)
                       ? (int)id : (int)id - (int)EPAC_PARAM_DRIVE_FIRST + (int)EPAC_PARAM_COUNT;
-    return (uint32_t)1u << (unsigned)i;
+    return (uint64_t)1u << (unsigned)i;
 }
 
 /* The parameter ids in record order; NONE past the last. */
@@ -84,7 +84,7 @@ epac_status_t epac_param_record_apply_entries(epac_settings_t *s, const uint8_t 
     if (count != NULL) {
         *count = n;
     }
-    uint32_t seen = 0u;
+    uint64_t seen = 0u;
     for (size_t i = 0; i < n; i++) {
         epac_pstore_entry_t e;
         epac_pstore_get_entry(rec, i, &e);
@@ -99,7 +99,7 @@ epac_status_t epac_param_record_apply_entries(epac_settings_t *s, const uint8_t 
         if (!allow_read_only && (info->flags & EPAC_PF_READ_ONLY) != 0u) {
             return EPAC_ERR_READ_ONLY;
         }
-        const uint32_t bit = param_bit(id);
+        const uint64_t bit = param_bit(id);
         if ((seen & bit) != 0u) {
             return EPAC_ERR_RANGE;   /* the same parameter twice */
         }

@@ -39,6 +39,17 @@ void epac_config_default_f32(epac_config_f32_t *cfg)
     cfg->force_max_n = (float)EPAC_DEFAULT_FORCE_MAX;
     cfg->v_max_m_per_s = (float)EPAC_DEFAULT_V_MAX;
     cfg->mode = EPAC_MODE_ADAPTIVE;
+    /* the robust mode's tuning (project choices, epac_defaults.h) */
+    cfg->robust.vel_avg = (float)EPAC_DEFAULT_ROB_VEL_AVG;
+    cfg->robust.lo_per_s = (float)EPAC_DEFAULT_ROB_LO;
+    cfg->robust.g_mass = (float)EPAC_DEFAULT_ROB_GM;
+    cfg->robust.g_sigma0 = (float)EPAC_DEFAULT_ROB_GSIGMA0;
+    cfg->robust.g_fc = (float)EPAC_DEFAULT_ROB_GFC;
+    cfg->robust.g_sigma1 = (float)EPAC_DEFAULT_ROB_GSIGMA1;
+    cfg->robust.g_sigma2 = (float)EPAC_DEFAULT_ROB_GSIGMA2;
+    cfg->robust.p_min = (float)EPAC_DEFAULT_ROB_PMIN;
+    cfg->robust.p_max = (float)EPAC_DEFAULT_ROB_PMAX;
+    cfg->robust.v_on_m_per_s = (float)EPAC_DEFAULT_ROB_VON;
 }
 
 /* Byte offset of each float field in epac_config_f32_t; 0 marks the ids that
@@ -62,6 +73,16 @@ static const size_t param_offset[EPAC_PARAM_COUNT] = {
     [EPAC_PARAM_FORCE_MAX] = FIELD(force_max_n),
     [EPAC_PARAM_KO_SIGN] = FIELD(gains.ko_sign),
     [EPAC_PARAM_V_MAX] = FIELD(v_max_m_per_s),
+    [EPAC_PARAM_ROB_VEL_AVG] = FIELD(robust.vel_avg),
+    [EPAC_PARAM_ROB_LO] = FIELD(robust.lo_per_s),
+    [EPAC_PARAM_ROB_G_MASS] = FIELD(robust.g_mass),
+    [EPAC_PARAM_ROB_G_SIGMA0] = FIELD(robust.g_sigma0),
+    [EPAC_PARAM_ROB_G_FC] = FIELD(robust.g_fc),
+    [EPAC_PARAM_ROB_G_SIGMA1] = FIELD(robust.g_sigma1),
+    [EPAC_PARAM_ROB_G_SIGMA2] = FIELD(robust.g_sigma2),
+    [EPAC_PARAM_ROB_P_MIN] = FIELD(robust.p_min),
+    [EPAC_PARAM_ROB_P_MAX] = FIELD(robust.p_max),
+    [EPAC_PARAM_ROB_V_ON] = FIELD(robust.v_on_m_per_s),
 };
 #undef FIELD
 
@@ -211,6 +232,12 @@ epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
     }
     if (st == EPAC_OK && !(epac_config_adapt_loop_number(cfg) < 1.0f)) {
         fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_GAMMA);
+    }
+    /* the robust mode's explicit velocity predictor, stable for l_o dt < 2
+     * and kept well damped (epac_robust.h); checked in every mode, as the
+     * whole tuning is, so that a later mode write meets a valid one */
+    if (st == EPAC_OK && cfg->robust.lo_per_s * cfg->dt_s > 1.0f) {
+        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_ROB_LO);
     }
 
     if (bad_param != NULL) {

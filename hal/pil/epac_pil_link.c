@@ -3,6 +3,16 @@
  */
 #include <string.h>
 #include "epac_pil_link.h"
+#include "epac/epac_param_record.h"
+#include "epac/epac_pstore.h"
+
+/* a SETUP carries the force limit and a record of every parameter; a STORE
+ * a stored record of up to EPAC_PSTORE_MAX_ENTRIES entries and a state byte */
+_Static_assert(EPAC_PIL_MAX_PAYLOAD >= 4u + EPAC_PARAM_RECORD_MAX_BYTES,
+               "a SETUP must fit one frame");
+_Static_assert(EPAC_PIL_MAX_PAYLOAD >= 1u + EPAC_PIL_RECORD_MIN + 8u * EPAC_PSTORE_MAX_ENTRIES,
+               "a STORE of the largest record must fit one frame");
+_Static_assert(EPAC_PIL_MAX_PAYLOAD <= 0xFFFFu, "the length is a u16");
 
 uint16_t epac_pil_crc16(uint16_t crc, const uint8_t *p, size_t len)
 {
@@ -23,14 +33,15 @@ size_t epac_pil_frame(uint8_t *out, uint8_t type, const uint8_t *payload, size_t
     }
     out[0] = EPAC_PIL_SOF;
     out[1] = type;
-    out[2] = (uint8_t)len;
+    out[2] = (uint8_t)len;          /* length, little-endian u16 */
+    out[3] = (uint8_t)(len >> 8);
     if (len > 0u) {
-        memcpy(&out[3], payload, len);
+        memcpy(&out[EPAC_PIL_HEADER], payload, len);
     }
-    const uint16_t crc = epac_pil_crc16(0xFFFFu, &out[1], len + 2u);
-    out[3 + len] = (uint8_t)crc;
-    out[4 + len] = (uint8_t)(crc >> 8);
-    return len + 5u;
+    const uint16_t crc = epac_pil_crc16(0xFFFFu, &out[1], len + (EPAC_PIL_HEADER - 1u));
+    out[EPAC_PIL_HEADER + len] = (uint8_t)crc;
+    out[EPAC_PIL_HEADER + 1u + len] = (uint8_t)(crc >> 8);
+    return len + EPAC_PIL_HEADER + 2u;
 }
 
 static void put32(uint8_t *p, uint32_t v)
@@ -427,25 +438,27 @@ bool epac_pil_rx_push(epac_pil_rx_t *rx, uint8_t byte, uint8_t *type,
     }
     rx->buf[rx->have++] = byte;
     for (;;) {
-        if (rx->have < 3u) {
+        if (rx->have < EPAC_PIL_HEADER) {
             return false;
         }
-        const size_t n = rx->buf[2];
-        if (!header_ok(rx->buf[1], n)) {
+        const size_t n = (size_t)rx->buf[2] | ((size_t)rx->buf[3] << 8);
+        /* beyond the largest payload it would not fit buf: a bad header */
+        if (n > EPAC_PIL_MAX_PAYLOAD || !header_ok(rx->buf[1], n)) {
             rx->crc_errors++;
             resync(rx);
             continue;
         }
-        if (rx->have < n + 5u) {
+        if (rx->have < n + EPAC_PIL_HEADER + 2u) {
             return false;
         }
-        const uint16_t want = epac_pil_crc16(0xFFFFu, &rx->buf[1], n + 2u);
-        const uint16_t got = (uint16_t)(rx->buf[3 + n] | (uint16_t)(rx->buf[4 + n] << 8));
+        const uint16_t want = epac_pil_crc16(0xFFFFu, &rx->buf[1], n + (EPAC_PIL_HEADER - 1u));
+        const uint16_t got = (uint16_t)(rx->buf[EPAC_PIL_HEADER + n] |
+                                        (uint16_t)(rx->buf[EPAC_PIL_HEADER + 1u + n] << 8));
         if (want == got) {
             rx->have = 0u;
             rx->frames_ok++;
             *type = rx->buf[1];
-            *payload = &rx->buf[3];
+            *payload = &rx->buf[EPAC_PIL_HEADER];
             *len = n;
             return true;
         }

@@ -5,11 +5,15 @@
  * and answers one REPLY; nothing else moves.  Portable C, compiled into the
  * PIL image and into the host; tests/test_pil_link.c checks it.
  *
- * Frame: 0xA5, type (u8), length n (u8), n payload bytes, CRC-16 (CCITT:
- * poly 0x1021, init 0xFFFF, no reflection; little-endian) over type, length
- * and payload.  A receiver that meets an unknown type or a length its
- * type cannot have (checked on the header, before waiting for the payload)
- * or a bad CRC drops the frame, counts it and hunts for the next 0xA5; the MCU answers NAK so the host can resend (the sequence number
+ * Frame: 0xA5, type (u8), length n (u16, little-endian; at most
+ * EPAC_PIL_MAX_PAYLOAD), n payload bytes, CRC-16 (CCITT: poly 0x1021, init
+ * 0xFFFF, no reflection; little-endian) over type, length and payload.
+ * (Link protocol 3: the length grew from a u8 when the parameter record,
+ * with the robust mode's ten parameters, outgrew 255 bytes.)  A receiver
+ * that meets an unknown type, a length its type cannot have or one beyond
+ * EPAC_PIL_MAX_PAYLOAD (checked on the header, before waiting for the
+ * payload) or a bad CRC drops the frame, counts it and hunts for the next
+ * 0xA5; the MCU answers NAK so the host can resend (the sequence number
  * tells a repeat from a new tick).
  *
  * Sequence: the MCU sends HELLO after reset; the host may send STORE (the
@@ -64,9 +68,12 @@
 #include "epac_hal.h"
 
 #define EPAC_PIL_SOF 0xA5u
-#define EPAC_PIL_PROTO 2u
-#define EPAC_PIL_MAX_PAYLOAD 255u
-#define EPAC_PIL_MAX_FRAME (3u + EPAC_PIL_MAX_PAYLOAD + 2u)
+#define EPAC_PIL_PROTO 3u
+#define EPAC_PIL_HEADER 4u       /**< SOF, type, length (u16) */
+/** The largest payload: a STORE of a stored record of EPAC_PSTORE_MAX_ENTRIES
+ *  entries (16 + 8 * 64 bytes) and its state byte fits, with room. */
+#define EPAC_PIL_MAX_PAYLOAD 640u
+#define EPAC_PIL_MAX_FRAME (EPAC_PIL_HEADER + EPAC_PIL_MAX_PAYLOAD + 2u)
 #define EPAC_PIL_MAX_CAN 8u      /**< CAN frames per TICK / REPLY */
 #define EPAC_PIL_CAN_BYTES 14u
 #define EPAC_PIL_STATUS_BYTES 192u /**< a status snapshot on the link */
@@ -120,7 +127,7 @@ typedef struct {
  *  crc16("123456789") = 0x29B1. */
 uint16_t epac_pil_crc16(uint16_t crc, const uint8_t *p, size_t len);
 
-/** Frame a payload: out gets 0xA5, type, len, payload, CRC; returns the
+/** Frame a payload: out gets 0xA5, type, len (u16), payload, CRC; returns the
  *  frame's size, 0 if len > EPAC_PIL_MAX_PAYLOAD. */
 size_t epac_pil_frame(uint8_t *out, uint8_t type, const uint8_t *payload, size_t len);
 

@@ -11,6 +11,7 @@ import time
 import zlib
 
 SOF = 0xA5
+LINK_PROTO = 3   # EPAC_PIL_PROTO: the u16 length
 HELLO, TICK, REPLY, QUIT, INJECT, FAULT, NAK = 0x80, 0x01, 0x81, 0x02, 0x03, 0x83, 0x8F
 STORE, SETUP, READY, STATUS = 0x04, 0x05, 0x84, 0x85
 PSTORE_MAGIC = 0x53504145
@@ -26,7 +27,8 @@ def crc16(data, crc=0xFFFF):
 
 
 def frame(ftype, payload=b""):
-    body = bytes([ftype, len(payload)]) + payload
+    """0xA5, type, length (u16 little-endian, link protocol 3), payload, CRC"""
+    body = struct.pack("<BH", ftype, len(payload)) + payload
     return bytes([SOF]) + body + struct.pack("<H", crc16(body))
 
 
@@ -103,18 +105,22 @@ class Pil:
     def recv(self):
         """the next well-formed frame: (type, payload)"""
         while True:
-            while len(self.buf) < 3 or len(self.buf) < 5 + self.buf[2]:
+            while len(self.buf) < 4 or len(self.buf) < 6 + self._length():
                 chunk = self.sock.recv(4096)
                 if not chunk:
                     raise RuntimeError("PIL link closed")
                 self.buf += chunk
                 while self.buf and self.buf[0] != SOF:
                     self.buf = self.buf[1:]
-            n = self.buf[2]
-            body, crc = self.buf[1:3 + n], struct.unpack("<H", self.buf[3 + n:5 + n])[0]
-            self.buf = self.buf[5 + n:]
+            n = self._length()
+            body, crc = self.buf[1:4 + n], struct.unpack("<H", self.buf[4 + n:6 + n])[0]
+            self.buf = self.buf[6 + n:]
             if crc16(body) == crc:
-                return body[0], body[2:]
+                return body[0], body[3:]
+
+    def _length(self):
+        """the payload length of the frame at the head of buf (u16 LE)"""
+        return self.buf[2] | (self.buf[3] << 8)
 
     def setup(self, entries, force_limit=float("inf")):
         """SETUP: the settings on the firmware's defaults, [(param id,

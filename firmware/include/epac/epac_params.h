@@ -20,11 +20,14 @@
 #include <stdbool.h>
 #include "epac/epac_status.h"
 
-/** Control law used by the controller, eq. (16) and two baselines. */
+/** Control law: eq. (16), two baselines, and the robust mode. */
 typedef enum {
     EPAC_MODE_ADAPTIVE = 0, /**< eq. (16): full computed-force compensator */
     EPAC_MODE_VISCOUS = 1,  /**< m(v̇_d - k ṽ) + (σ1+σ2) v only */
     EPAC_MODE_NONE = 2,     /**< m(v̇_d - k ṽ) alone: no friction feed-forward */
+    EPAC_MODE_ROBUST = 3,   /**< certainty-equivalence α(ẑ, v), projected
+                                 parameter adaptation, hold-aware
+                                 feed-forward (epac_robust.h) */
     EPAC_MODE_COUNT
 } epac_mode_t;
 
@@ -54,10 +57,29 @@ typedef struct {
                                  see README "The k_o sign" */
 } epac_gains_f32_t;
 
+/** Tuning of the robust mode (epac_robust.h); the other modes ignore it. */
+typedef struct {
+    float vel_avg;          /**< 1: the measured velocity is the mean over the
+                                 last period (an encoder's count difference),
+                                 0: a sample at the tick [-] */
+    float lo_per_s;         /**< l_o, gain of the velocity predictor whose
+                                 error e_o drives the adaptation [1/s] */
+    float g_mass;           /**< adaptation gain of m [1/(N m)] */
+    float g_sigma0;         /**< adaptation gain of σ0 [1/(N m)] */
+    float g_fc;             /**< adaptation gain of f_m [1/(N m)] */
+    float g_sigma1;         /**< adaptation gain of σ1 [1/(N m)] */
+    float g_sigma2;         /**< adaptation gain of σ2 [1/(N m)] */
+    float p_min;            /**< lower end of every parameter's projection
+                                 box, relative to the model [-], in (0, 1] */
+    float p_max;            /**< upper end, relative [-], >= 1 */
+    float v_on_m_per_s;     /**< adaptation runs only while |v| >= v_on [m/s] */
+} epac_robust_gains_f32_t;
+
 /** Everything the compensator needs. */
 typedef struct {
     epac_model_f32_t model; /**< friction and mass model */
     epac_gains_f32_t gains; /**< observer/controller/adaptation gains */
+    epac_robust_gains_f32_t robust; /**< robust-mode tuning */
     float dt_s;             /**< nominal control period [s] (1/rate) */
     float force_max_n;      /**< |u| limit [N]; 0 = no limit (as in the paper) */
     float v_max_m_per_s;    /**< velocity limit V_M [m/s]: set-points beyond it
@@ -112,6 +134,16 @@ typedef enum {
     EPAC_PARAM_MODE = 17,
     EPAC_PARAM_KO_SIGN = 18,
     EPAC_PARAM_V_MAX = 19,
+    EPAC_PARAM_ROB_VEL_AVG = 20,
+    EPAC_PARAM_ROB_LO = 21,
+    EPAC_PARAM_ROB_G_MASS = 22,
+    EPAC_PARAM_ROB_G_SIGMA0 = 23,
+    EPAC_PARAM_ROB_G_FC = 24,
+    EPAC_PARAM_ROB_G_SIGMA1 = 25,
+    EPAC_PARAM_ROB_G_SIGMA2 = 26,
+    EPAC_PARAM_ROB_P_MIN = 27,
+    EPAC_PARAM_ROB_P_MAX = 28,
+    EPAC_PARAM_ROB_V_ON = 29,
     EPAC_PARAM_COUNT,               /**< one past the compensator's ids */
     EPAC_PARAM_DRIVE_FIRST = 32,
     EPAC_PARAM_WATCHDOG_MS = 32,
@@ -144,8 +176,9 @@ typedef struct {
 } epac_param_info_t;
 
 /** Fill cfg with the paper's Tables 1 and 2 (epac_defaults.h), 1 kHz, the
- *  adaptive mode, and a flashed drive's safe limits (force_max 500 N,
- *  v_max 2 m/s); the paper's own runs switch both off (0). */
+ *  adaptive mode, a flashed drive's safe limits (force_max 500 N,
+ *  v_max 2 m/s; the paper's own runs switch both off, 0) and the robust
+ *  mode's default tuning (EPAC_DEFAULT_ROB_* in epac_defaults.h). */
 void epac_config_default_f32(epac_config_f32_t *cfg);
 
 /** Defaults: node 1, watchdog 100 ms, heartbeat 100 ms, telemetry 100 Hz. */
@@ -164,7 +197,7 @@ epac_param_id_t epac_param_find(const char *name);
  *  range, whole where it must be)?  Couplings are validate's job. */
 bool epac_param_in_range(const epac_param_info_t *info, float value);
 
-/** Read parameter id of cfg (compensator ids only; mode as 0/1/2). */
+/** Read parameter id of cfg (compensator ids only; mode as 0/1/2/3). */
 epac_status_t epac_param_get_f32(const epac_config_f32_t *cfg,
                                  epac_param_id_t id, float *value);
 
@@ -193,7 +226,7 @@ epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float va
  *  - EPAC_ERR_NOT_FINITE   any field NaN or Inf;
  *  - EPAC_ERR_NOT_POSITIVE a field that must be > 0 (EPAC_PF_POSITIVE) is not;
  *  - EPAC_ERR_RANGE        any other value outside its table range (k_ba in
- *                          (0, 1), ko_sign exactly -1 or +1, mode 0..2, ...);
+ *                          (0, 1), ko_sign exactly -1 or +1, mode 0..3, ...);
  *  - EPAC_ERR_ORDER        f_M < f_m (names fs);
  *  - EPAC_ERR_UNSTABLE     a stability bound fails:
  *      * A - Lc Hurwitz: trace < 0 and det = σ0 (1 - l2) / m > 0, i.e.
@@ -204,7 +237,12 @@ epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float va
  *        EPAC_V_UNLIMITED_M_PER_S;
  *      * the sampled adaptation loop (epac_adapt.h):
  *        dt γ (σ1/m)^2 φ_max^2 < k with φ_max = f_M V_M / f_m, the largest
- *        |ẑ v / z_ss(v)| for |v| <= V_M (names gamma).
+ *        |ẑ v / z_ss(v)| for |v| <= V_M (names gamma);
+ *      * the robust mode's explicit velocity predictor (epac_robust.h):
+ *        rob_lo dt <= 1 (names rob_lo).
+ * The robust mode's tuning is checked in every mode (a later mode write must
+ * not reach an invalid tuning): rob_pmin <= 1 <= rob_pmax and the gains >= 0
+ * are table ranges, rob_lo > 0 is "not positive".
  */
 epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
                                        epac_param_id_t *bad_param);
