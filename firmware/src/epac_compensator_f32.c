@@ -106,8 +106,9 @@ static float apply_limit(const epac_compensator_f32_t *S, float u, int8_t *sat)
 
 /* EPAC_MODE_ROBUST: epac_robust_step_f32 (estimator and law), then the
  * limit.  Inputs are validated by the caller. */
-static epac_status_t robust_step(epac_compensator_f32_t *S, const epac_comp_in_f32_t *in,
-                                 epac_comp_out_f32_t *out)
+static EPAC_NOINLINE epac_status_t robust_step(epac_compensator_f32_t *S,
+                                               const epac_comp_in_f32_t *in,
+                                               epac_comp_out_f32_t *out)
 {
     const epac_robust_in_f32_t rin = {
         .y_m_per_s = in->v_m_per_s,

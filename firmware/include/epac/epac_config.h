@@ -45,4 +45,15 @@ _Noreturn void epac_hal_assert_failed(const char *file, int line);
     do { if (!(cond)) { epac_hal_assert_failed(__FILE__, __LINE__); } } while (0)
 #endif
 
+/** Keep a function out of its caller: a rarely taken path inlined into a hot
+ *  one costs the hot one registers and instructions (the robust mode's step
+ *  inlined into the paper mode's cost that mode 7 instructions a step on the
+ *  Cortex-M4F, make bench-mcu).  Empty for a compiler without the GNU
+ *  attribute. */
+#if defined(__GNUC__)
+#define EPAC_NOINLINE __attribute__((noinline))
+#else
+#define EPAC_NOINLINE
+#endif
+
 #endif /* EPAC_CONFIG_H */
