@@ -156,8 +156,7 @@ static sil_status_t fail_usage(char *err, size_t err_len, const char *fmt, const
     return SIL_ERR_CONFIG;
 }
 
-/* Strict number parsing: the whole string, no leading blanks, finite. */
-static bool parse_double(const char *s, double *out)
+bool sil_cli_parse_double(const char *s, double *out)
 {
     if (s == NULL || *s == '\0' || *s == ' ' || *s == '\t' || *s == '\n') {
         return false;
@@ -190,7 +189,7 @@ static bool parse_count(const char *s, double lo, double hi, uint64_t *out)
         return true;
     }
     double d = 0.0;
-    if (!parse_double(s, &d) || d != floor(d) || d < lo || d > hi || d >= 9007199254740992.0) {
+    if (!sil_cli_parse_double(s, &d) || d != floor(d) || d < lo || d > hi || d >= 9007199254740992.0) {
         return false;
     }
     *out = (uint64_t)d;
@@ -212,7 +211,7 @@ static sil_status_t apply_set(sil_run_config_t *rc, const char *arg, char *err, 
     memcpy(name, arg, len);
     name[len] = '\0';
     double v = 0.0;
-    if (!parse_double(eq + 1, &v)) {
+    if (!sil_cli_parse_double(eq + 1, &v)) {
         return fail_usage(err, err_len, "--set %s: '%s' is not a finite number", name, eq + 1);
     }
     return sil_params_set(rc, name, v, err, err_len);
@@ -300,7 +299,7 @@ sil_status_t sil_cli_parse(sil_cli_t *cli, int argc, const char *const *argv, ch
         }
         double d = 0.0;
         uint64_t u = 0u;
-        if (o->arg == ARG_REAL && (!parse_double(val, &d) || d < o->min || d > o->max)) {
+        if (o->arg == ARG_REAL && (!sil_cli_parse_double(val, &d) || d < o->min || d > o->max)) {
             return fail_usage(err, err_len, "%s: '%s' is outside the range (see --help)", key, val);
         }
         if (o->arg == ARG_COUNT && !parse_count(val, o->min, o->max, &u)) {

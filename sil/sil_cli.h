@@ -52,4 +52,9 @@ sil_status_t sil_cli_prepare(const sil_cli_t *cli, sil_scenario_t *sc, char *err
 /** epac-sil --help. */
 void sil_cli_usage(FILE *f);
 
+/** Strict number parsing, as every option of epac-sil and epac-mc takes a
+ *  number: the whole string, no leading blanks, finite.  false (and *out
+ *  untouched) otherwise. */
+bool sil_cli_parse_double(const char *s, double *out);
+
 #endif /* SIL_CLI_H */

@@ -75,21 +75,6 @@ static int fail_usage(const char *fmt, const char *a)
     return 2;
 }
 
-static bool parse_double(const char *s, double *out)
-{
-    if (s == NULL || *s == '\0') {
-        return false;
-    }
-    char *end = NULL;
-    errno = 0;
-    const double v = strtod(s, &end);
-    if (errno != 0 || end == s || *end != '\0' || !isfinite(v)) {
-        return false;
-    }
-    *out = v;
-    return true;
-}
-
 static bool parse_u64(const char *s, uint64_t *out)
 {
     if (s == NULL || *s == '\0' || *s == '-' || *s == '+') {
@@ -129,7 +114,7 @@ static int apply_set(epac_config_f32_t *fw, sil_mc_config_t *mc, const char *arg
     memcpy(name, arg, (size_t)(eq - arg));
     name[eq - arg] = '\0';
     double v = 0.0;
-    if (!parse_double(eq + 1, &v)) {
+    if (!sil_cli_parse_double(eq + 1, &v)) {
         return fail_usage("--set: '%s' is not NAME=finite number", arg);
     }
     if (strncmp(name, "plant.", 6) == 0) {
@@ -228,19 +213,19 @@ int main(int argc, char **argv)
             }
             mc.seed = u;
         } else if (strcmp(key, "--spread") == 0) {
-            if (!parse_double(val, &d) || d < 0.0 || d > 0.9) {
+            if (!sil_cli_parse_double(val, &d) || d < 0.0 || d > 0.9) {
                 return fail_usage("--spread: '%s' is not in [0, 0.9]", val);
             }
             mc.spread = d;
         } else if (strcmp(key, "--scenario") == 0) {
             scenario = val;
         } else if (strcmp(key, "--duration") == 0) {
-            if (!parse_double(val, &d) || d <= 0.0 || d > 1.0e5) {
+            if (!sil_cli_parse_double(val, &d) || d <= 0.0 || d > 1.0e5) {
                 return fail_usage("--duration: '%s' is not a time in (0, 1e5] s", val);
             }
             mc.duration_s = d;
         } else if (strcmp(key, "--rate") == 0) {
-            if (!parse_double(val, &d) || d < 10.0 || d > 1.0e5) {
+            if (!sil_cli_parse_double(val, &d) || d < 10.0 || d > 1.0e5) {
                 return fail_usage("--rate: '%s' is not a rate in [10, 1e5] Hz", val);
             }
             mc.rate_hz = d;
@@ -264,17 +249,17 @@ int main(int argc, char **argv)
                 return st;
             }
         } else if (strcmp(key, "--res") == 0) {
-            if (!parse_double(val, &d) || d < 0.0) {
+            if (!sil_cli_parse_double(val, &d) || d < 0.0) {
                 return fail_usage("--res: '%s' is not a resolution >= 0 m", val);
             }
             mc.sensor_res_m = d;
         } else if (strcmp(key, "--noise") == 0) {
-            if (!parse_double(val, &d) || d < 0.0) {
+            if (!sil_cli_parse_double(val, &d) || d < 0.0) {
                 return fail_usage("--noise: '%s' is not a std >= 0 m/s", val);
             }
             mc.sensor_noise_m_per_s = d;
         } else if (strcmp(key, "--act-force-max") == 0) {
-            if (!parse_double(val, &d) || d < 0.0) {
+            if (!sil_cli_parse_double(val, &d) || d < 0.0) {
                 return fail_usage("--act-force-max: '%s' is not a force >= 0 N", val);
             }
             mc.actuator_force_max_n = d;

@@ -82,7 +82,9 @@ def test_epac_mc_binary_help_and_errors():
     proc = subprocess.run([str(MC_BIN), "--help"], capture_output=True, text=True)
     assert proc.returncode == 0 and "--runs" in proc.stdout and "nearest-rank" in proc.stdout
     for args in (["--runs", "x"], ["--scenario", "triangle"], ["--set", "plant.m=0"],
-                 ["--bogus", "1"], ["--runs"]):
+                 ["--bogus", "1"], ["--runs"],
+                 # numbers as epac-sil takes them (one parser): no leading blank
+                 ["--spread", " 0.3"], ["--noise", "\t1e-3"], ["--set", "plant.m= 10"]):
         proc = subprocess.run([str(MC_BIN), *args], capture_output=True, text=True)
         assert proc.returncode == 2, args
         assert "error" in proc.stderr
