@@ -125,8 +125,10 @@ static EPAC_NOINLINE epac_status_t robust_step(epac_compensator_f32_t *S,
     if (S->robust.counters.frozen_clip != held_before) {
         S->adapt.frozen_count++;    /* the active mode's anti-windup hold */
     }
+    /* EPAC_OK promises a finite u_cmd (the step checks it), and the limit
+     * keeps it finite */
     const float u = (st == EPAC_OK) ? apply_limit(S, rout.u_cmd_n, &sat) : 0.0f;
-    if (st != EPAC_OK || !isfinite(u)) {
+    if (st != EPAC_OK) {
         S->counters.diverged++;
         epac_compensator_reset_f32(S);
         safe_output(S, out);

@@ -13,6 +13,9 @@
 
 #define ROB_PI_F 3.14159265358979f
 
+/* the adaptation is written out for the five parameters */
+_Static_assert(EPAC_ROB_NPAR == 5, "epac_robust_step_f32 adapts five parameters");
+
 /* exp(-x) for x >= this cannot change f_m + (f_M - f_m) exp(-x) in float32
  * (epac_expf, epac_mathf.h: the Stribeck curve's exponential without libm,
  * bit-identical on the host and the MCU)
@@ -35,21 +38,41 @@ static const float COS_C4 = 0.041664090612f;
 static const float COS_C6 = -0.0013857415779f;
 static const float COS_C8 = 2.3237497011e-05f;
 
-/* The argument of smaller magnitude when both have the same sign, else 0. */
+/* The argument of smaller magnitude when both have the same sign, else 0
+ * (also for a NaN) */
 static float minmodf(float a, float b)
 {
-    if (a > 0.0f && b > 0.0f) {
-        return (a < b) ? a : b;
+    if (!(a * b > 0.0f)) {
+        return 0.0f;
     }
-    if (a < 0.0f && b < 0.0f) {
-        return (a > b) ? a : b;
-    }
-    return 0.0f;
+    return (fabsf(a) < fabsf(b)) ? a : b;
 }
 
 static float clampf(float x, float lo, float hi)
 {
     return (x < lo) ? lo : ((x > hi) ? hi : x);
+}
+
+/* θ_i <- θ_i - step, projected onto [lo_i, hi_i].  The common case, well
+ * inside the box, costs one compare: |t - mid_i| <= half_in_i, where
+ * half_in_i is the half width less a margin (init) that covers the rounding
+ * of t - mid_i, so that passing it proves lo_i <= t <= hi_i.  Near or beyond
+ * a bound the exact clamp decides, and *hit is set when it moved t.  A NaN
+ * step leaves θ_i NaN, for the step's finiteness check to find. */
+static EPAC_ALWAYS_INLINE void project_step(epac_robust_f32_t *S, int i, float step,
+                                            bool *hit)
+{
+    float t = S->theta[i] - step;
+    if (!(fabsf(t - S->box_mid[i]) <= S->box_half_in[i])) {
+        if (t < S->lo_bound[i]) {
+            t = S->lo_bound[i];
+            *hit = true;
+        } else if (t > S->hi_bound[i]) {
+            t = S->hi_bound[i];
+            *hit = true;
+        }
+    }
+    S->theta[i] = t;
 }
 
 void epac_robust_init_f32(epac_robust_f32_t *S, const epac_config_f32_t *cfg)
@@ -73,6 +96,14 @@ void epac_robust_init_f32(epac_robust_f32_t *S, const epac_config_f32_t *cfg)
         S->gain[i] = rel_gain[i] * t0 * t0;
         S->lo_bound[i] = g->p_min * t0;
         S->hi_bound[i] = g->p_max * t0;
+        /* the fast test of project_step: |fl(t - mid) - (t - mid_exact)| is
+         * below 2^-22 hi whenever it passes (t, mid and the half width are
+         * all below hi then), so a margin of 2^-20 hi is safe; a box
+         * narrower than that always takes the exact clamp */
+        S->box_mid[i] = 0.5f * (S->lo_bound[i] + S->hi_bound[i]);
+        const float half_in = 0.5f * (S->hi_bound[i] - S->lo_bound[i]) -
+                              9.5367431640625e-07f * S->hi_bound[i];
+        S->box_half_in[i] = (half_in > 0.0f) ? half_in : -1.0f;
     }
     S->dfs_n = m->fs_n - m->fc_n;
     S->inv_vs_s_per_m = 1.0f / m->vs_m_per_s;
@@ -80,6 +111,7 @@ void epac_robust_init_f32(epac_robust_f32_t *S, const epac_config_f32_t *cfg)
     S->inv_1m_kba = 1.0f / (1.0f - m->k_ba);
     S->k_per_s = cfg->gains.k_per_s;
     S->lo_per_s = g->lo_per_s;
+    S->lo2_per_s2 = g->lo_per_s * g->lo_per_s;
     S->v_on_m_per_s = g->v_on_m_per_s;
     S->vel_avg = (g->vel_avg != 0.0f);
     epac_robust_reset_f32(S);
@@ -102,7 +134,7 @@ void epac_robust_reset_f32(epac_robust_f32_t *S)
     S->zdot_prev = 0.0f;
     S->q_prev = 0.0f;
     S->lam_prev = 0.0f;
-    S->r_prev = 0.0f;
+    S->lam_r_prev = 0.0f;
     S->fbar_prev_n = 0.0f;
     S->a_cmd_prev = 0.0f;
     S->u_cmd_prev_n = 0.0f;
@@ -121,8 +153,8 @@ void epac_robust_unprime_f32(epac_robust_f32_t *S)
  * w = (|r| - k_ba) / (1 - k_ba) in (0, 1) (the reading on magnitudes of the
  * README's equation table: |z| - (|z_ss| + |z_ba|)/2 over |z_ss| - |z_ba|,
  * divided through by |z_ss|). */
-float epac_robust_alpha_f32(const epac_robust_f32_t *S, float s_n, float v_m_per_s,
-                            float inv_f_per_n, float *gprime)
+static inline float alpha_of(const epac_robust_f32_t *S, float s_n, float v_m_per_s,
+                             float inv_f_per_n, float *gprime)
 {
     *gprime = 0.0f;
     const bool same_sign = (s_n > 0.0f && v_m_per_s > 0.0f) ||
@@ -148,6 +180,56 @@ float epac_robust_alpha_f32(const epac_robust_f32_t *S, float s_n, float v_m_per
     /* dα/d|r| = (π/2) cos(x) / (1 - k_ba) */
     *gprime = alpha + ar * (0.5f * ROB_PI_F) * cos_x * S->inv_1m_kba;
     return alpha;
+}
+
+float epac_robust_alpha_f32(const epac_robust_f32_t *S, float s_n, float v_m_per_s,
+                            float inv_f_per_n, float *gprime)
+{
+    EPAC_ASSERT(S != NULL && gprime != NULL);
+    return alpha_of(S, s_n, v_m_per_s, inv_f_per_n, gprime);
+}
+
+/* 2. adaptation, normalized gradient (explicit Euler) with the
+ *    sensitivities of the previous sample, the mass's being the mean
+ *    acceleration a_last the predictor integrated; frozen while the force
+ *    was clipped or the motion is slow */
+static inline void adapt_step(epac_robust_f32_t *S, float e_o, float a_last, float v,
+                              float dt, bool clipped)
+{
+    float *th = S->theta;
+    if (clipped) {
+        S->counters.frozen_clip++;
+    } else if (!(fabsf(v) >= S->v_on_m_per_s)) {
+        S->counters.frozen_slow++;
+    } else {
+        S->phi_prev[EPAC_ROB_MASS] = a_last;
+        /* 1 / (1 + Σ γ_i θ_i0^2 s_i^2 / (m̂ l_o^2)): the adaptation's rate
+         * never exceeds l_o, however large the excitation (a square
+         * wave's edge asks for 2000 m/s^2) */
+        const float m_lo2 = th[EPAC_ROB_MASS] * S->lo2_per_s2;
+        /* γ_i θ_i0^2 s_i, then N; written out for the five parameters
+         * (a loop costs the MCU a third more instructions per step) */
+        const float *phi = S->phi_prev;
+        const float *gain = S->gain;
+        const float gp0 = gain[0] * phi[0];
+        const float gp1 = gain[1] * phi[1];
+        const float gp2 = gain[2] * phi[2];
+        const float gp3 = gain[3] * phi[3];
+        const float gp4 = gain[4] * phi[4];
+        const float excite = gp0 * phi[0] + gp1 * phi[1] + gp2 * phi[2] + gp3 * phi[3] +
+                             gp4 * phi[4];
+        const float step_gain = dt * e_o * m_lo2 / (m_lo2 + excite);
+        bool hit = false;
+        project_step(S, 0, step_gain * gp0, &hit);
+        project_step(S, 1, step_gain * gp1, &hit);
+        project_step(S, 2, step_gain * gp2, &hit);
+        project_step(S, 3, step_gain * gp3, &hit);
+        project_step(S, 4, step_gain * gp4, &hit);
+        S->counters.adapt_steps++;
+        if (hit) {
+            S->counters.proj_hits++;
+        }
+    }
 }
 
 epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f32_t *in,
@@ -177,42 +259,11 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
         }
         S->vhat_m_per_s += dt * (a_last + S->lo_per_s * S->e_o_prev);
         e_o = v - S->vhat_m_per_s;
+        adapt_step(S, e_o, a_last, v, dt, in->clipped);    /* 2. */
     } else {
         S->vhat_m_per_s = v;        /* no prediction yet: e_o = 0 */
     }
 
-    /* 2. adaptation, normalized gradient (explicit Euler) with the
-     *    sensitivities of the previous sample, the mass's being the mean
-     *    acceleration the predictor integrated; frozen while the force was
-     *    clipped or the motion is slow */
-    if (S->primed) {
-        if (in->clipped) {
-            S->counters.frozen_clip++;
-        } else if (!(fabsf(v) >= S->v_on_m_per_s)) {
-            S->counters.frozen_slow++;
-        } else {
-            S->phi_prev[EPAC_ROB_MASS] = a_last;
-            /* 1 / (1 + Σ γ_i θ_i0^2 s_i^2 / (m̂ l_o^2)): the adaptation's rate
-             * never exceeds l_o, however large the excitation (a square
-             * wave's edge asks for 2000 m/s^2) */
-            const float m_lo2 = th[EPAC_ROB_MASS] * S->lo_per_s * S->lo_per_s;
-            float excite = 0.0f;
-            for (int i = 0; i < EPAC_ROB_NPAR; i++) {
-                excite += S->gain[i] * S->phi_prev[i] * S->phi_prev[i];
-            }
-            const float step_gain = dt * e_o * m_lo2 / (m_lo2 + excite);
-            bool hit = false;
-            for (int i = 0; i < EPAC_ROB_NPAR; i++) {
-                const float t = th[i] - step_gain * S->gain[i] * S->phi_prev[i];
-                th[i] = clampf(t, S->lo_bound[i], S->hi_bound[i]);
-                hit = hit || (th[i] != t);
-            }
-            S->counters.adapt_steps++;
-            if (hit) {
-                S->counters.proj_hits++;
-            }
-        }
-    }
     const float sigma0 = th[EPAC_ROB_SIGMA0];
     const float sigma1 = th[EPAC_ROB_SIGMA1];
     const float sigma2 = th[EPAC_ROB_SIGMA2];
@@ -229,34 +280,33 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
      *    then the trapezoidal rule on the linear forms.  Two divisions: 1/F
      *    (α needs it first), and one for the two implicit denominators and
      *    1/σ̂0 together */
+    /* F >= p_min f_m0 > 0 */
+    const float inv_f = 1.0f / f_level;
+    const float vbar = S->vel_avg ? y : 0.5f * (S->v_prev + v);
+    const float s_arg = S->primed ? S->s_n + sigma0 * dt * (vbar - S->q_prev * S->s_n) : S->s_n;
     float gp = 0.0f;
-    float alpha;
-    float q1;
-    float lam1;
-    float inv_f;
+    const float alpha = alpha_of(S, s_arg, v, inv_f, &gp);
+    const float q1 = alpha * abs_v * inv_f;
+    const float lam1 = sigma0 * abs_v * gp * inv_f;
     float inv_sigma0;
     if (S->primed) {
-        const float vbar = S->vel_avg ? y : 0.5f * (S->v_prev + v);
-        const float s_pred = S->s_n + sigma0 * dt * (vbar - S->q_prev * S->s_n);
-        /* F >= p_min f_m0 > 0 */
-        inv_f = 1.0f / f_level;
-        alpha = epac_robust_alpha_f32(S, s_pred, v, inv_f, &gp);
-        q1 = alpha * abs_v * inv_f;
-        lam1 = sigma0 * abs_v * gp * inv_f;
         const float d_s = 1.0f + h * sigma0 * q1;
         const float d_psi = 1.0f + h * lam1;
-        const float inv_dd = 1.0f / (d_s * d_psi * sigma0);   /* 1/σ̂0 comes with it */
+        /* one division for 1/d_s, 1/d_psi and 1/σ̂0 */
+        const float inv_dd = 1.0f / (d_s * d_psi * sigma0);
+        const float inv_d_s = d_psi * sigma0 * inv_dd;
+        const float inv_d_psi = d_s * sigma0 * inv_dd;
         /* s1 - s0 = (σ̂0 dt v̄ - dt/2 σ̂0 (q0 + q1) s0) / d_s, added with
          * compensated (Kahan) summation: in pre-sliding s is a long sum of
          * small increments (1e-3 N per step against |s| ~ 10 N at 0.01 m/s),
          * and float32 rounding would otherwise drift it by ~1e-3 N over 10 s
          * with nothing in the dynamics to pull it back (q = 0) */
         const float ds = (sigma0 * dt * vbar - h * sigma0 * (S->q_prev + q1) * S->s_n)
-                         * d_psi * sigma0 * inv_dd;
+                         * inv_d_s;
         const float ds_c = ds - S->s_comp_n;
         float s1 = S->s_n + ds_c;
         S->s_comp_n = (s1 - S->s_n) - ds_c;
-        if (s1 > f_max || s1 < -f_max) {
+        if (fabsf(s1) > f_max) {
             s1 = clampf(s1, -f_max, f_max);
             S->s_comp_n = 0.0f;
             S->counters.s_clips++;
@@ -264,17 +314,15 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
         const float zdot1 = v - q1 * s1;
         const float r1 = s1 * inv_f;
         const float keep = 1.0f - h * S->lam_prev;
-        S->psi_sigma0_m = (S->psi_sigma0_m * keep + h * (S->zdot_prev + zdot1)) * d_s * sigma0 * inv_dd;
-        S->psi_fc = (S->psi_fc * keep + h * (S->lam_prev * S->r_prev + lam1 * r1)) * d_s * sigma0 * inv_dd;
+        S->psi_sigma0_m = (S->psi_sigma0_m * keep + h * (S->zdot_prev + zdot1)) * inv_d_psi;
+        S->psi_fc = (S->psi_fc * keep + h * (S->lam_r_prev + lam1 * r1)) * inv_d_psi;
         inv_sigma0 = d_s * d_psi * inv_dd;
         S->s_n = s1;
     } else {
-        inv_f = 1.0f / f_level;
-        alpha = epac_robust_alpha_f32(S, S->s_n, v, inv_f, &gp);
-        q1 = alpha * abs_v * inv_f;
-        lam1 = sigma0 * abs_v * gp * inv_f;
         inv_sigma0 = 1.0f / sigma0;
+        /* no previous sample: the changes of v̇_d and ż below come out 0 */
         S->vd_dot_prev = in->vd_dot_m_per_s2;
+        S->zdot_prev = v - q1 * S->s_n;
     }
     const float s1 = S->s_n;
     const float zdot = v - q1 * s1;
@@ -289,16 +337,16 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
      * correction stands), at a corner of v_d or a set-point stream slower
      * than the loop one of them is 0 (no correction: the new slope is the
      * mean over the period) */
-    const float dvd = S->primed ? (in->vd_dot_m_per_s2 - S->vd_dot_prev) : 0.0f;
+    const float dvd = in->vd_dot_m_per_s2 - S->vd_dot_prev;
     const float a_ff = in->vd_dot_m_per_s2 + 0.5f * minmodf(dvd, S->dvd_prev);
     const float a_cmd = a_ff - S->k_per_s * vtilde;
-    const float zdot_change = S->primed ? (zdot - S->zdot_prev) : 0.0f;
+    const float zdot_change = zdot - S->zdot_prev;
     const float f_hat = s1 + sigma1 * zdot + sigma2 * v;
     const float f_bar = f_hat + h * (sigma0 * zdot + sigma2 * a_cmd) + 0.5f * sigma1 * zdot_change;
     const float u_cmd = th[EPAC_ROB_MASS] * a_cmd + f_bar;
 
     /* 5. sensitivities of this sample: ∂(m v̇ + f)/∂θ_i (epac_robust.h) */
-    const float c = sigma1 * lam1 / sigma0;
+    const float c = sigma1 * lam1 * inv_sigma0;
     S->phi_prev[EPAC_ROB_MASS] = 0.0f;   /* set from a_last at the next step */
     S->phi_prev[EPAC_ROB_SIGMA0] = S->psi_sigma0_m * (1.0f - c);
     S->phi_prev[EPAC_ROB_FC] = S->psi_fc - c * (S->psi_fc - r1);
@@ -306,8 +354,12 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     S->phi_prev[EPAC_ROB_SIGMA2] = v;
 
     const float zhat = s1 * inv_sigma0;
-    if (!isfinite(u_cmd) || !isfinite(zhat) || !isfinite(S->vhat_m_per_s) ||
-        !isfinite(S->psi_sigma0_m) || !isfinite(S->psi_fc) || !isfinite(e_o)) {
+    /* x - x is +0 for every finite x and NaN for NaN and +-Inf: one compare
+     * for the five (v̂ is finite exactly when e_o = v - v̂ is: v is) */
+    const float finite_probe = (u_cmd - u_cmd) + (zhat - zhat) +
+                               (S->psi_sigma0_m - S->psi_sigma0_m) +
+                               (S->psi_fc - S->psi_fc) + (e_o - e_o);
+    if (!(finite_probe == 0.0f)) {
         return EPAC_ERR_DIVERGED;
     }
     S->e_o_prev = e_o;
@@ -315,7 +367,7 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     S->zdot_prev = zdot;
     S->q_prev = q1;
     S->lam_prev = lam1;
-    S->r_prev = r1;
+    S->lam_r_prev = lam1 * r1;
     S->fbar_prev_n = f_bar;
     S->a_cmd_prev = a_cmd;
     S->u_cmd_prev_n = u_cmd;

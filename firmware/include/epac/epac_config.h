@@ -50,10 +50,14 @@ _Noreturn void epac_hal_assert_failed(const char *file, int line);
  *  inlined into the paper mode's cost that mode 7 instructions a step on the
  *  Cortex-M4F, make bench-mcu).  Empty for a compiler without the GNU
  *  attribute. */
+/** The opposite, for a small helper written once and used several times in
+ *  a hot step, which -Os would otherwise keep as a function of its own. */
 #if defined(__GNUC__)
 #define EPAC_NOINLINE __attribute__((noinline))
+#define EPAC_ALWAYS_INLINE inline __attribute__((always_inline))
 #else
 #define EPAC_NOINLINE
+#define EPAC_ALWAYS_INLINE inline
 #endif
 
 #endif /* EPAC_CONFIG_H */

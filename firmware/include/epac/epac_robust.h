@@ -214,12 +214,16 @@ typedef struct {
     float gain[EPAC_ROB_NPAR];   /**< γ_i θ_i0^2, the rate of θ̂_i per e_o s_i */
     float lo_bound[EPAC_ROB_NPAR]; /**< p_min θ_i0 */
     float hi_bound[EPAC_ROB_NPAR]; /**< p_max θ_i0 */
+    float box_mid[EPAC_ROB_NPAR];  /**< (lo + hi) / 2 */
+    float box_half_in[EPAC_ROB_NPAR]; /**< (hi - lo) / 2 less a rounding
+                                           margin (-1: always clamp exactly) */
     float dfs_n;            /**< f_M - f_m of the model [N] */
     float inv_vs_s_per_m;   /**< 1 / v_s [s/m] */
     float k_ba;             /**< z_ba / z_ss [-] */
     float inv_1m_kba;       /**< 1 / (1 - k_ba) [-] */
     float k_per_s;          /**< k [1/s] */
     float lo_per_s;         /**< l_o [1/s] */
+    float lo2_per_s2;       /**< l_o^2 [1/s^2] */
     float v_on_m_per_s;     /**< adaptation threshold [m/s] */
     bool vel_avg;           /**< y is the mean over the last period */
     /* state (reset) */
@@ -235,7 +239,7 @@ typedef struct {
     float zdot_prev;        /**< ż at the previous sample [m/s] */
     float q_prev;           /**< q = α |v| / F at the previous sample [m/(N s)] */
     float lam_prev;         /**< λ at the previous sample [1/s] */
-    float r_prev;           /**< r = s/F at the previous sample [-] */
+    float lam_r_prev;       /**< λ r, r = s/F, at the previous sample [1/s] */
     float fbar_prev_n;      /**< mean friction predicted for the last period [N] */
     float a_cmd_prev;       /**< acceleration commanded for the last period [m/s^2] */
     float u_cmd_prev_n;     /**< force commanded for the last period [N] */
