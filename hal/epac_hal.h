@@ -54,6 +54,14 @@ epac_status_t epac_hal_init(void);
  *  direction of positive force).  EPAC_ERR_SENSOR when no valid reading. */
 epac_status_t epac_hal_encoder_velocity(float *v_m_per_s);
 
+/** What epac_hal_encoder_velocity returns: true when it is the mean over
+ *  the last control period (a count difference: position change / dt, which
+ *  describes the velocity half a period ago), false when it is a sample at
+ *  the tick (a velocity sensor, an observer in the drive electronics).  A
+ *  property of the port, constant; the robust mode corrects the mean's lag
+ *  when rob_vel_avg is 2 (auto, the default) and this says true. */
+bool epac_hal_encoder_velocity_is_mean(void);
+
 /** Command the motor force [N] until the next call.  The port clips to its
  *  own limit (epac_hal_motor_force_limit_n); EPAC_ERR_ACTUATOR when the
  *  driver refuses (fault, not powered). */

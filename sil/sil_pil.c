@@ -330,9 +330,17 @@ int sil_pil_open(sil_pil_t *p, const sil_pil_config_t *pc, const epac_settings_t
     for (unsigned i = 0; i < 4u; i++) {
         payload[i] = (uint8_t)(bits >> (8u * i));
     }
+    /* rob_vel_avg auto: the velocity the board receives is this host's
+     * sensor's (TICK sends a velocity), so the answer is this port's, as in
+     * the host SIL, and the board gets it resolved */
+    epac_settings_t sent = *s;
+    if (sent.comp.robust.vel_avg == EPAC_ROB_VEL_AVG_AUTO) {
+        sent.comp.robust.vel_avg = (port != NULL && port->world != NULL &&
+                                    port->world->cfg.sensor.resolution_m > 0.0) ? 1.0f : 0.0f;
+    }
     size_t rec_len = 0u;
     size_t count = 0u;
-    if (epac_param_record_write(s, false, 0u, &payload[4], sizeof(payload) - 4u, &rec_len,
+    if (epac_param_record_write(&sent, false, 0u, &payload[4], sizeof(payload) - 4u, &rec_len,
                                 &count) != EPAC_OK) {
         snprintf(err, err_len, "PIL: the settings do not fit a record");
         *config = true;

@@ -70,6 +70,14 @@ epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
     return sil_port_sample_encoder(bound_port, v_m_per_s);
 }
 
+bool epac_hal_encoder_velocity_is_mean(void)
+{
+    /* the sensor model's incremental encoder (resolution > 0) differences
+     * counts; the ideal sensor returns the plant's velocity now */
+    return bound_port != NULL && bound_port->world != NULL &&
+           bound_port->world->cfg.sensor.resolution_m > 0.0;
+}
+
 epac_status_t epac_hal_motor_force(float force_n)
 {
     if (bound_port == NULL || !isfinite(force_n)) {

@@ -27,6 +27,7 @@ void test_setpoint_first_order_hold(void);
 void test_programmer_bugs_assert(void);
 void test_reinit_clears_a_used_app(void);
 void test_force_limit_merge_edges(void);
+void test_velocity_kind_auto_asks_the_port(void);
 void test_enable_edge_resets_and_repeat_keeps(void);
 void test_any_encoder_error_is_a_sensor_fault_and_loses_the_sample(void);
 void test_sensor_fault_wins_over_actuator_refusal(void);
@@ -275,6 +276,31 @@ void test_force_limit_merge_edges(void)
     TEST_ASSERT_EQUAL_INT(EPAC_PARAM_FORCE_MAX, bad);
 }
 
+/* rob_vel_avg 2 (auto, the default) takes the kind of velocity the port's
+ * encoder gives; 0 and 1 are the user's and stay, whatever the port says. */
+void test_velocity_kind_auto_asks_the_port(void)
+{
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, EPAC_ROB_VEL_AVG_AUTO, cfg.robust.vel_avg);   /* the default */
+    static const struct {
+        float setting;
+        bool port_mean;
+        bool want_mean;
+    } cases[] = {
+        {EPAC_ROB_VEL_AVG_AUTO, false, false},
+        {EPAC_ROB_VEL_AVG_AUTO, true, true},
+        {0.0f, true, false},
+        {1.0f, false, true},
+    };
+    for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+        fake_hal.velocity_is_mean = cases[i].port_mean;
+        cfg.robust.vel_avg = cases[i].setting;
+        cfg.mode = EPAC_MODE_ROBUST;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
+        TEST_ASSERT_EQUAL_INT(cases[i].want_mean, app.comp.robust.vel_avg);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, cases[i].want_mean ? 1.0f : 0.0f, app.cfg.robust.vel_avg);
+    }
+}
+
 /* Enable from disabled starts the compensator afresh (α̂ = α̂0, unprimed);
  * a repeated Enable changes nothing: no reset, no 0 N glitch; a repeated
  * Disable keeps the last estimates (status, telemetry) until the next Enable. */
@@ -422,6 +448,7 @@ int main(void)
     RUN_TEST(test_programmer_bugs_assert);
     RUN_TEST(test_reinit_clears_a_used_app);
     RUN_TEST(test_force_limit_merge_edges);
+    RUN_TEST(test_velocity_kind_auto_asks_the_port);
     RUN_TEST(test_enable_edge_resets_and_repeat_keeps);
     RUN_TEST(test_any_encoder_error_is_a_sensor_fault_and_loses_the_sample);
     RUN_TEST(test_sensor_fault_wins_over_actuator_refusal);

@@ -102,13 +102,15 @@ void test_square_settles_within_the_goal(void)
 }
 
 /* The issue's noisy case: 1 um encoder (the velocity is a count difference,
- * the mean over the period: rob_vel_avg = 1) and 1 mm/s noise. */
+ * the mean over the period) and 1 mm/s noise, with the default rob_vel_avg
+ * 2 (auto): the SIL's port says its velocity is a mean
+ * (epac_hal_encoder_velocity_is_mean), and the drive corrects the lag. */
 void test_encoder_and_noise_sine_meets_the_goal(void)
 {
     rc.world.sensor.resolution_m = 1.0e-6;
     rc.world.sensor.noise_std_m_per_s = 1.0e-3;
     rc.world.sensor.seed = 7u;
-    rc.fw.robust.vel_avg = 1.0f;
+    TEST_ASSERT_TRUE(rc.fw.robust.vel_avg == EPAC_ROB_VEL_AVG_AUTO);
     sil_run_result_t r;
     run("sine", &r);
     print_metrics("sine, encoder + noise", &r);

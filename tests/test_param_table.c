@@ -294,7 +294,7 @@ static const range_doc_t RANGES[] = {
     {EPAC_PARAM_FORCE_MAX, 1.0e-3f, 1.0e7f, false, false, false, true, "N"},
     {EPAC_PARAM_MODE, 0.0f, 3.0f, false, false, true, false, "-"},
     {EPAC_PARAM_V_MAX, 1.0e-3f, 1000.0f, false, false, false, true, "m/s"},
-    {EPAC_PARAM_ROB_VEL_AVG, 0.0f, 1.0f, false, false, true, false, "-"},
+    {EPAC_PARAM_ROB_VEL_AVG, 0.0f, 2.0f, false, false, true, false, "-"},
     {EPAC_PARAM_ROB_LO, 0.0f, 1.0e6f, true, false, false, false, "1/s"},
     {EPAC_PARAM_ROB_G_MASS, 0.0f, 1.0e9f, false, false, false, false, "1/(N*m)"},
     {EPAC_PARAM_ROB_G_SIGMA0, 0.0f, 1.0e9f, false, false, false, false, "1/(N*m)"},

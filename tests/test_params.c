@@ -287,14 +287,15 @@ void test_force_max_range(void)
 }
 
 /* The robust mode's tuning (validated in every mode): rob_vel_avg exactly
- * 0 or 1, gains and v_on >= 0 (0 = that estimate fixed), the box
+ * 0, 1 or 2 (auto), gains and v_on >= 0 (0 = that estimate fixed), the box
  * 0 < p_min <= 1 <= p_max, rob_lo > 0 with rob_lo dt <= 1. */
 void test_robust_tuning_ranges(void)
 {
     static const bad_case_t cases[] = {
         {EPAC_PARAM_ROB_VEL_AVG, 0.5f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_VEL_AVG},
         {EPAC_PARAM_ROB_VEL_AVG, -1.0f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_VEL_AVG},
-        {EPAC_PARAM_ROB_VEL_AVG, 2.0f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_VEL_AVG},
+        {EPAC_PARAM_ROB_VEL_AVG, 1.5f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_VEL_AVG},
+        {EPAC_PARAM_ROB_VEL_AVG, 3.0f, EPAC_ERR_RANGE, EPAC_PARAM_ROB_VEL_AVG},
         {EPAC_PARAM_ROB_LO, 0.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_ROB_LO},
         {EPAC_PARAM_ROB_LO, -5.0f, EPAC_ERR_NOT_POSITIVE, EPAC_PARAM_ROB_LO},
         {EPAC_PARAM_ROB_LO, 1001.0f, EPAC_ERR_UNSTABLE, EPAC_PARAM_ROB_LO},

@@ -33,6 +33,10 @@ epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
         (app->cfg.force_max_n == 0.0f || hal_max < app->cfg.force_max_n)) {
         app->cfg.force_max_n = hal_max;
     }
+    /* rob_vel_avg 2 (auto): the kind of velocity the port's encoder gives */
+    if (app->cfg.robust.vel_avg == EPAC_ROB_VEL_AVG_AUTO) {
+        app->cfg.robust.vel_avg = epac_hal_encoder_velocity_is_mean() ? 1.0f : 0.0f;
+    }
     app->last_status = epac_compensator_init_f32(&app->comp, &app->cfg, bad_param);
     return app->last_status;
 }

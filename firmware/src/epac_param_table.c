@@ -55,8 +55,8 @@ static const epac_param_info_t comp_table[EPAC_PARAM_COUNT] = {
                           1.0e-3f, 1000.0f, EPAC_PF_ZERO_OFF},
     /* the robust mode's tuning (epac_robust.h); every mode checks it */
     [EPAC_PARAM_ROB_VEL_AVG] = {EPAC_PARAM_ROB_VEL_AVG, "rob_vel_avg", "-",
-                                "robust: 1 = measured v is the mean over the last period (encoder), 0 = a sample",
-                                0.0f, 1.0f, EPAC_PF_INTEGER},
+                                "robust: measured v is 0 = a sample, 1 = the mean over the last period (encoder count difference), 2 = as the port says",
+                                0.0f, 2.0f, EPAC_PF_INTEGER},
     [EPAC_PARAM_ROB_LO] = {EPAC_PARAM_ROB_LO, "rob_lo", "1/s",
                            "robust: velocity predictor gain l_o, l_o*dt <= 1", 0.0f, 1.0e6f, POS},
     [EPAC_PARAM_ROB_G_MASS] = {EPAC_PARAM_ROB_G_MASS, "rob_gm", "1/(N*m)",

@@ -113,7 +113,7 @@ void epac_robust_init_f32(epac_robust_f32_t *S, const epac_config_f32_t *cfg)
     S->lo_per_s = g->lo_per_s;
     S->lo2_per_s2 = g->lo_per_s * g->lo_per_s;
     S->v_on_m_per_s = g->v_on_m_per_s;
-    S->vel_avg = (g->vel_avg != 0.0f);
+    S->vel_avg = (g->vel_avg == 1.0f);   /* 2 (auto) unresolved: a sample */
     epac_robust_reset_f32(S);
 }
 

@@ -65,6 +65,11 @@ epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
                          f405_amp_enabled(), v_m_per_s);
 }
 
+bool epac_hal_encoder_velocity_is_mean(void)
+{
+    return true;    /* TIM2's count difference over the period (f405_encoder.c) */
+}
+
 epac_status_t epac_hal_motor_force(float force_n)
 {
     f405_port_t *p = &f405_port;

@@ -34,6 +34,13 @@ epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
     return EPAC_OK;
 }
 
+bool epac_hal_encoder_velocity_is_mean(void)
+{
+    /* true for an incremental encoder read as a count difference per
+     * period; false for a velocity sampled at the tick */
+    return true;
+}
+
 epac_status_t epac_hal_motor_force(float force_n)
 {
     /* Convert N to the current set-point, clip to the driver's limit, and

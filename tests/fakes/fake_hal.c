@@ -45,6 +45,11 @@ epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
     return EPAC_OK;
 }
 
+bool epac_hal_encoder_velocity_is_mean(void)
+{
+    return fake_hal.velocity_is_mean;
+}
+
 epac_status_t epac_hal_motor_force(float force_n)
 {
     fake_hal.force_calls++;

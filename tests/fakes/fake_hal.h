@@ -34,6 +34,7 @@ typedef struct {
     int32_t can_tx_budget;         /* sends accepted before BUSY; < 0 = unlimited */
     uint32_t can_tx_refuse;        /* the next this many sends are refused BUSY first */
     uint32_t can_tx_busy;          /* sends refused with BUSY */
+    bool velocity_is_mean;         /* what epac_hal_encoder_velocity_is_mean says */
     bool motor_enabled;            /* the power stage as the drive last set it */
     uint32_t motor_enable_calls;   /* number of epac_hal_motor_enable calls */
     epac_status_t motor_enable_status; /* what switching on returns (switching off: OK) */

@@ -33,6 +33,7 @@ static unsigned n_tx;
 
 epac_status_t epac_hal_init(void) { return EPAC_OK; }
 epac_status_t epac_hal_encoder_velocity(float *v) { *v = vel; return EPAC_OK; }
+bool epac_hal_encoder_velocity_is_mean(void) { return false; }
 epac_status_t epac_hal_motor_force(float f)
 {
     if (!isfinite(f)) {

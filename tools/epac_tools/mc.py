@@ -32,10 +32,11 @@ REPO = Path(__file__).resolve().parents[2]
 DEFAULT_MC = REPO / "build" / "bin" / "epac-mc"
 
 # The Monte Carlo: the paper's sine, +/-30 % on six parameters, an
-# encoder of 1e-6 m with 1e-3 m/s noise; the robust mode is told that its
-# velocity is an encoder's mean over the period.
+# encoder of 1e-6 m with 1e-3 m/s noise.  The robust mode learns from the
+# SIL's port that this velocity is an encoder's mean over the period
+# (rob_vel_avg 2, auto, the default; epac_hal_encoder_velocity_is_mean).
 DEFAULT_MC_ARGS = ["--scenario", "sine", "--spread", "0.3", "--res", "1e-6",
-                   "--noise", "1e-3", "--set", "rob_vel_avg=1"]
+                   "--noise", "1e-3"]
 
 # --check: the goals for the robust mode
 CHECK_P95_M_PER_S = 0.02

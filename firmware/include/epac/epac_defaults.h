@@ -46,7 +46,7 @@
 
 /* Project choices: the robust mode's tuning (firmware/include/epac/epac_robust.h,
  * README "The robust mode"), measured on the paper's plant and a ±30 % Monte Carlo */
-#define EPAC_DEFAULT_ROB_VEL_AVG 0.0  /* 0: v is a sample (the SIL's default sensor); 1 for an encoder's count difference */
+#define EPAC_DEFAULT_ROB_VEL_AVG 2.0  /* 2: as the port's encoder says (epac_hal_encoder_velocity_is_mean); 0: v is a sample; 1: the mean over the period (count difference) */
 #define EPAC_DEFAULT_ROB_LO 50.0      /* velocity predictor gain l_o [1/s] */
 #define EPAC_DEFAULT_ROB_GM 0.02      /* adaptation gain of m [1/(N m)] */
 #define EPAC_DEFAULT_ROB_GSIGMA0 0.5  /* adaptation gain of sigma0 [1/(N m)] */

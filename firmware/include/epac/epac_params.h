@@ -57,11 +57,18 @@ typedef struct {
                                  see README "The k_o sign" */
 } epac_gains_f32_t;
 
+/** rob_vel_avg's "as the port says": the application (epac_app_init)
+ *  replaces it by 1 or 0 from epac_hal_encoder_velocity_is_mean; a
+ *  compensator built without the application takes it as 0 (a sample). */
+#define EPAC_ROB_VEL_AVG_AUTO 2.0f
+
 /** Tuning of the robust mode (epac_robust.h); the other modes ignore it. */
 typedef struct {
     float vel_avg;          /**< 1: the measured velocity is the mean over the
                                  last period (an encoder's count difference),
-                                 0: a sample at the tick [-] */
+                                 0: a sample at the tick, 2
+                                 (EPAC_ROB_VEL_AVG_AUTO): as the port says
+                                 (epac_hal_encoder_velocity_is_mean) [-] */
     float lo_per_s;         /**< l_o, gain of the velocity predictor whose
                                  error e_o drives the adaptation [1/s] */
     float g_mass;           /**< adaptation gain of m [1/(N m)] */

@@ -52,6 +52,7 @@ static uint32_t bench_rx_pending;
 
 epac_status_t epac_hal_init(void) { return EPAC_OK; }
 epac_status_t epac_hal_encoder_velocity(float *v) { *v = bench_v; return EPAC_OK; }
+bool epac_hal_encoder_velocity_is_mean(void) { return false; }
 epac_status_t epac_hal_motor_force(float f) { bench_force = f; return EPAC_OK; }
 float epac_hal_motor_force_limit_n(void) { return INFINITY; }
 epac_status_t epac_hal_motor_enable(bool enable) { (void)enable; return EPAC_OK; }

@@ -127,6 +127,14 @@ epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
                          v_m_per_s);
 }
 
+bool epac_hal_encoder_velocity_is_mean(void)
+{
+    /* a count goes through the board's count difference; a velocity is the
+     * host sensor's, whose kind the host resolves into rob_vel_avg before
+     * SETUP (sil_pil.c), so this answer only matters for counts */
+    return pil_in.enc_kind != 0u;
+}
+
 epac_status_t epac_hal_motor_force(float force_n)
 {
     if (!isfinite(force_n)) {
