@@ -117,9 +117,11 @@
  *
  * ---- Discretization (dt = the elapsed period, force held over it) ----------
  *
- * - velocity at the sample: v = y (vel_avg = 0) or v = y + dt/2 â with â the
- *   predicted mean acceleration of the last period (vel_avg = 1: y is the
- *   mean over the period, i.e. v half a period ago);
+ * - velocity at the sample (vel_avg from rob_vel_avg; its default, 2,
+ *   asks the port, epac_hal_encoder_velocity_is_mean): v = y (vel_avg = 0)
+ *   or v = y + dt/2 â with â the predicted mean acceleration of the last
+ *   period (vel_avg = 1: y is the mean over the period, i.e. v half a
+ *   period ago);
  * - mean velocity over the last period v̄ = (v_prev + v)/2, or y itself when
  *   y is that mean (vel_avg = 1: then ∫ v dt is exactly the encoder's count);
  * - bristle force and the two sensitivities: trapezoidal rule on their linear
@@ -152,9 +154,13 @@
  *   validated k dt <= 1 as long as the plant's mass exceeds p_max m0 k dt/2.
  *
  * Cost per step: one exponential (epac_expf, epac_mathf.h; skipped where it
- * cannot change the float result), three divisions (a fourth while the force
- * is clipped), polynomials for the sine blend of eq. (7) and its derivative;
- * no double, no libm call (fabsf and isfinite are inline).
+ * cannot change the float result), three divisions (two while the
+ * adaptation is held, a fourth while the force is clipped), polynomials for
+ * the sine blend of eq. (7) and its derivative; no double, no libm call
+ * (fabsf is inline), no loop: the adaptation is written out for the five
+ * parameters, and the projection's common case is one compare.  About 400
+ * Cortex-M4F instructions against the paper mode's 203 (make bench-mcu,
+ * README "Cost").
  */
 #ifndef EPAC_ROBUST_H
 #define EPAC_ROBUST_H
