@@ -13,6 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "unity.h"
+#include "closed_loop_run.h"
 #include "sil_run.h"
 
 #define SINE_RMS_MAX_M_PER_S 0.035
@@ -34,29 +35,19 @@ void test_protocol_run_equals_direct_run(void);
 void test_slow_motion_printed_sign_fails_lyapunov_sign_tracks(void);
 
 static sil_run_config_t rc;
-static sil_scenario_t sc;
-static char err[256];
 
 void setUp(void)
 {
-    sil_run_config_default(&rc);
-    sil_run_config_paper(&rc);   /* the paper's idealised drive: no force or velocity limit */
-    memset(&sc, 0, sizeof(sc));
-    err[0] = '\0';
+    cl_config_paper(&rc, EPAC_MODE_ADAPTIVE);
 }
 
 void tearDown(void)
 {
-    sil_scenario_free(&sc);
 }
 
 static void run(const char *scenario, sil_run_result_t *res)
 {
-    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_scenario_parse(scenario, &sc, err, sizeof(err)), err);
-    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_run(&rc, &sc, NULL, res, err, sizeof(err)), err);
-    sil_scenario_free(&sc);
-    TEST_ASSERT_EQUAL_UINT32(0u, res->drive.comp.diverged);
-    TEST_ASSERT_EQUAL_UINT32(0u, res->drive.app.sensor_faults);
+    cl_run(&rc, scenario, res);
 }
 
 static void print_metrics(const char *what, const sil_run_result_t *r)
@@ -134,26 +125,14 @@ void test_adaptive_beats_none_on_the_sine(void)
     TEST_ASSERT_TRUE(adaptive.metrics.rms_err_m_per_s < none.metrics.rms_err_m_per_s);
 }
 
-/* Write a trace to a temporary file and return its bytes (malloc'd). */
+/* A 2 s sine with noise of that seed: its trace's bytes (malloc'd). */
 static char *trace_bytes(uint64_t seed, size_t *len)
 {
     rc.world.sensor.noise_std_m_per_s = 0.01;
     rc.world.sensor.seed = seed;
     rc.duration_s = 2.0;
-    FILE *f = tmpfile();
-    TEST_ASSERT_NOT_NULL(f);
-    sil_run_result_t r;
-    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_scenario_parse("sine", &sc, err, sizeof(err)), err);
-    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_run(&rc, &sc, f, &r, err, sizeof(err)), err);
-    sil_scenario_free(&sc);
-    const long n = ftell(f);
-    TEST_ASSERT_TRUE(n > 0);
-    char *buf = malloc((size_t)n);
-    TEST_ASSERT_NOT_NULL(buf);
-    rewind(f);
-    TEST_ASSERT_EQUAL_INT((int)n, (int)fread(buf, 1, (size_t)n, f));
-    fclose(f);
-    *len = (size_t)n;
+    char *buf = NULL;
+    *len = cl_trace_bytes(&rc, "sine", NULL, &buf);
     return buf;
 }
 
@@ -239,17 +218,7 @@ void test_protocol_run_equals_direct_run(void)
     sil_run_result_t r[2];
     for (int k = 0; k < 2; k++) {
         rc.bus_spec = (k == 0) ? "inproc" : NULL;
-        FILE *f = tmpfile();
-        TEST_ASSERT_NOT_NULL(f);
-        TEST_ASSERT_EQUAL_INT(0, sil_scenario_parse("sine", &sc, err, sizeof(err)));
-        TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_run(&rc, &sc, f, &r[k], err, sizeof(err)), err);
-        sil_scenario_free(&sc);
-        len[k] = ftell(f);
-        bytes[k] = malloc((size_t)len[k]);
-        TEST_ASSERT_NOT_NULL(bytes[k]);
-        rewind(f);
-        TEST_ASSERT_EQUAL_INT((int)len[k], (int)fread(bytes[k], 1, (size_t)len[k], f));
-        fclose(f);
+        len[k] = (long)cl_trace_bytes(&rc, "sine", &r[k], &bytes[k]);
     }
     TEST_ASSERT_EQUAL_INT((int)len[1], (int)len[0]);
     TEST_ASSERT_EQUAL_MEMORY(bytes[1], bytes[0], (size_t)len[0]);
@@ -269,8 +238,12 @@ void test_bad_firmware_parameter_is_refused(void)
 {
     rc.fw.gains.gamma = -1.0f;
     sil_run_result_t r;
+    sil_scenario_t sc = {0};
+    char err[256] = "";
     TEST_ASSERT_EQUAL_INT(0, sil_scenario_parse("sine", &sc, err, sizeof(err)));
-    TEST_ASSERT_EQUAL_INT(SIL_ERR_CONFIG, sil_run(&rc, &sc, NULL, &r, err, sizeof(err)));
+    const sil_status_t st = sil_run(&rc, &sc, NULL, &r, err, sizeof(err));
+    sil_scenario_free(&sc);
+    TEST_ASSERT_EQUAL_INT(SIL_ERR_CONFIG, st);
     TEST_ASSERT_NOT_NULL(strstr(err, "gamma"));
 }
 

@@ -7,8 +7,8 @@
  * low speed no worse than the paper's mode; plants that are not the model.
  *
  * Measured (make sil, epac-sil): sine RMS 5.7e-5, max 2.1e-4 m/s; square
- * settled RMS 1.6e-6 m/s; sine with the encoder and noise (rob_vel_avg = 1)
- * RMS 2.4e-4 m/s (seed 7).
+ * settled RMS 1.6e-6 m/s; sine with the encoder and noise (rob_vel_avg auto,
+ * from the SIL's port) RMS 2.4e-4 m/s (seed 7).
  */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
@@ -17,6 +17,7 @@
 #include <string.h>
 #include <unistd.h>
 #include "unity.h"
+#include "closed_loop_run.h"
 #include "sil_run.h"
 
 /* the goals for the robust mode */
@@ -37,31 +38,20 @@ void test_plants_that_are_not_the_model(void);
 void test_same_seed_same_trace_bytes(void);
 
 static sil_run_config_t rc;
-static sil_scenario_t sc;
-static char err[256];
 
 void setUp(void)
 {
-    sil_run_config_default(&rc);
-    sil_run_config_paper(&rc);   /* the paper's idealised drive: no force or velocity limit */
-    rc.fw.mode = EPAC_MODE_ROBUST;
-    memset(&sc, 0, sizeof(sc));
-    err[0] = '\0';
+    cl_config_paper(&rc, EPAC_MODE_ROBUST);
 }
 
 void tearDown(void)
 {
-    sil_scenario_free(&sc);
 }
 
 static void run(const char *scenario, sil_run_result_t *res)
 {
-    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_scenario_parse(scenario, &sc, err, sizeof(err)), err);
-    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_run(&rc, &sc, NULL, res, err, sizeof(err)), err);
-    sil_scenario_free(&sc);
-    TEST_ASSERT_EQUAL_UINT32(0u, res->drive.comp.diverged);
+    cl_run(&rc, scenario, res);
     TEST_ASSERT_EQUAL_UINT32(0u, res->drive.app.comp_faults);
-    TEST_ASSERT_EQUAL_UINT32(0u, res->drive.app.sensor_faults);
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, res->drive.state);
     if (rc.fw.mode == EPAC_MODE_ROBUST) {
         /* α(ẑ, v) lies in [0, 1] by construction */
@@ -150,8 +140,7 @@ void test_force_limit_that_clips_the_sine(void)
     TEST_ASSERT_TRUE(robust.metrics.max_abs_u_n <= 800.0 + 1e-3);
     rc.fw.mode = EPAC_MODE_ADAPTIVE;
     sil_run_result_t paper;
-    TEST_ASSERT_EQUAL_INT(0, sil_scenario_parse("sine", &sc, err, sizeof(err)));
-    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_run(&rc, &sc, NULL, &paper, err, sizeof(err)), err);
+    cl_run(&rc, "sine", &paper);
     print_metrics("sine, 800 N limit, adaptive", &paper);
     TEST_ASSERT_TRUE(robust.metrics.rms_err_m_per_s <= paper.metrics.rms_err_m_per_s);
     TEST_ASSERT_TRUE(robust.metrics.rms_err_m_per_s < 1.0);
@@ -295,28 +284,12 @@ void test_plants_that_are_not_the_model(void)
 /* Determinism in this mode too: the same seed, the same trace bytes. */
 static size_t trace_bytes(uint64_t seed, char **buf)
 {
-    sil_run_config_default(&rc);
-    sil_run_config_paper(&rc);   /* the paper's idealised drive: no force or velocity limit */
-    rc.fw.mode = EPAC_MODE_ROBUST;
-    rc.fw.robust.vel_avg = 1.0f;
+    cl_config_paper(&rc, EPAC_MODE_ROBUST);
     rc.world.sensor.resolution_m = 1.0e-6;
     rc.world.sensor.noise_std_m_per_s = 1.0e-3;
     rc.world.sensor.seed = seed;
     rc.duration_s = 1.0;
-    FILE *f = tmpfile();
-    TEST_ASSERT_NOT_NULL(f);
-    sil_run_result_t r;
-    TEST_ASSERT_EQUAL_INT(0, sil_scenario_parse("sine", &sc, err, sizeof(err)));
-    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_run(&rc, &sc, f, &r, err, sizeof(err)), err);
-    sil_scenario_free(&sc);
-    const long n = ftell(f);
-    TEST_ASSERT_TRUE(n > 0);
-    *buf = malloc((size_t)n);
-    TEST_ASSERT_NOT_NULL(*buf);
-    rewind(f);
-    TEST_ASSERT_EQUAL_INT((int)n, (int)fread(*buf, 1, (size_t)n, f));
-    fclose(f);
-    return (size_t)n;
+    return cl_trace_bytes(&rc, "sine", NULL, buf);
 }
 
 void test_same_seed_same_trace_bytes(void)
