@@ -47,6 +47,7 @@ void test_encoder_mean_velocity_by_hand(void);
 void test_feed_forward_hold_correction_and_minmod(void);
 void test_projection_holds_under_adversarial_inputs(void);
 void test_zero_gains_keep_the_model(void);
+void test_box_fast_test_never_admits_a_value_outside(void);
 void test_reset_and_unprime(void);
 void test_two_halves_equal_one_run(void);
 void test_programmer_bugs_assert(void);
@@ -410,6 +411,57 @@ void test_projection_holds_under_adversarial_inputs(void)
     TEST_ASSERT_TRUE(R.counters.frozen_clip > 1000u);
 }
 
+/* The projection's fast test (epac_robust_f32.c, project_step): a value t
+ * that passes |t - mid| <= half_in must lie in [lo, hi], for every box the
+ * validation allows, from the widest to a degenerate one, and for every
+ * float near either bound; and the fast test must still take the values well
+ * inside (the model's own value), or it is no fast path. */
+void test_box_fast_test_never_admits_a_value_outside(void)
+{
+    static const float boxes[][2] = {
+        {0.5f, 2.0f}, {1.0f, 1.0f}, {0.999f, 1.001f}, {1.0e-6f, 1.0e6f},
+        {0.1f, 1.0f}, {1.0f, 3.0f}, {0.9999999f, 1.0000001f},
+    };
+    uint32_t admitted_near = 0u;
+    uint32_t admitted_model = 0u;
+    for (size_t b = 0; b < sizeof(boxes) / sizeof(boxes[0]); b++) {
+        cfg.robust.p_min = boxes[b][0];
+        cfg.robust.p_max = boxes[b][1];
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+        epac_robust_init_f32(&R, &cfg);
+        for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+            const float lo = R.lo_bound[i];
+            const float hi = R.hi_bound[i];
+            const float ends[2] = {lo, hi};
+            for (int e = 0; e < 2; e++) {
+                float t = ends[e];
+                for (int k = 0; k < 256; k++) {
+                    t = nextafterf(t, -INFINITY);
+                }
+                for (int k = 0; k < 512; k++) {
+                    if (fabsf(t - R.box_mid[i]) <= R.box_half_in[i]) {
+                        TEST_ASSERT_TRUE(t >= lo && t <= hi);
+                        admitted_near++;
+                    }
+                    t = nextafterf(t, INFINITY);
+                }
+            }
+            /* the margin is 2^-20 hi: the model's value, when it lies well
+             * beyond that from both bounds, takes the fast path */
+            const float t0 = R.theta0[i];
+            if (t0 - lo > 4.0e-6f * hi && hi - t0 > 4.0e-6f * hi) {
+                TEST_ASSERT_TRUE(fabsf(t0 - R.box_mid[i]) <= R.box_half_in[i]);
+                admitted_model++;
+            }
+        }
+    }
+    /* values within a few hundred ulps of a bound do take the fast path, and
+     * so does the model's value where it lies inside (two boxes; in the
+     * others it is a bound, or within the margin of one) */
+    TEST_ASSERT_TRUE(admitted_near > 1000u);
+    TEST_ASSERT_EQUAL_UINT32(2u * EPAC_ROB_NPAR, admitted_model);
+}
+
 /* With all gains 0 the estimates stay exactly at the model, whatever e_o. */
 void test_zero_gains_keep_the_model(void)
 {
@@ -569,6 +621,7 @@ int main(void)
     RUN_TEST(test_feed_forward_hold_correction_and_minmod);
     RUN_TEST(test_projection_holds_under_adversarial_inputs);
     RUN_TEST(test_zero_gains_keep_the_model);
+    RUN_TEST(test_box_fast_test_never_admits_a_value_outside);
     RUN_TEST(test_reset_and_unprime);
     RUN_TEST(test_two_halves_equal_one_run);
     RUN_TEST(test_programmer_bugs_assert);
