@@ -157,9 +157,11 @@ static inline float alpha_of(const epac_robust_f32_t *S, float s_n, float v_m_pe
                              float inv_f_per_n, float *gprime)
 {
     *gprime = 0.0f;
-    const bool same_sign = (s_n > 0.0f && v_m_per_s > 0.0f) ||
-                           (s_n < 0.0f && v_m_per_s < 0.0f);
-    if (!same_sign) {
+    /* s and v of the same sign, in one compare.  The product underflows to
+     * 0 only for |s| |v| < 1e-45: |v| < 1e-45 m/s for any |s| above 1 N,
+     * where the α this returns enters the step only through q = α |v| / F
+     * and λ ∝ |v|, both 0 to float precision anyway.  A NaN compares false. */
+    if (!(s_n * v_m_per_s > 0.0f)) {
         return 0.0f;
     }
     const float ar = fabsf(s_n) * inv_f_per_n;
