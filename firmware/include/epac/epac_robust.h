@@ -159,8 +159,8 @@
  * the sine blend of eq. (7) and its derivative; no double, no libm call
  * (fabsf is inline), no loop: the adaptation is written out for the five
  * parameters, and the projection's common case is one compare.  About 400
- * Cortex-M4F instructions against the paper mode's 203 (make bench-mcu,
- * README "Cost").
+ * Cortex-M4F instructions against the paper mode's 203 (396 on make
+ * bench-mcu's sine; README "Cost").
  */
 #ifndef EPAC_ROBUST_H
 #define EPAC_ROBUST_H
