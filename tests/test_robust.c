@@ -48,6 +48,14 @@ void test_feed_forward_hold_correction_and_minmod(void);
 void test_projection_holds_under_adversarial_inputs(void);
 void test_zero_gains_keep_the_model(void);
 void test_box_fast_test_never_admits_a_value_outside(void);
+void test_gprime_is_the_derivative_of_alpha_r(void);
+void test_stribeck_level_at_low_speed(void);
+void test_adaptation_step_with_every_sensitivity(void);
+void test_projection_at_the_bounds(void);
+void test_minmod_opposite_signs_and_the_smaller_change(void);
+void test_unprimed_step_after_a_lost_sample_by_hand(void);
+void test_reset_equals_a_fresh_instance(void);
+void test_bristle_step_in_sliding_by_hand(void);
 void test_reset_and_unprime(void);
 void test_two_halves_equal_one_run(void);
 void test_programmer_bugs_assert(void);
@@ -462,6 +470,298 @@ void test_box_fast_test_never_admits_a_value_outside(void)
     TEST_ASSERT_EQUAL_UINT32(2u * EPAC_ROB_NPAR, admitted_model);
 }
 
+/* G'(r) = d(α r)/dr = α + r dα/dr, with dα/dr = (π/2) cos(π (w - 1/2)) /
+ * (1 - k_ba), against double precision over the blend (the polynomial for
+ * cos is the part of G' that nothing else checks). */
+void test_gprime_is_the_derivative_of_alpha_r(void)
+{
+    const double kba = 0.7169;
+    const double pi = 3.14159265358979323846;   /* k_ba in float below, as the module has it */
+    const float f_n = 50.0f;
+    for (int k = 1; k < 100; k++) {
+        /* r as the module sees it: |s| (1/F) in float */
+        const float s_f = (float)(kba + (1.0 - kba) * (double)k / 100.0) * f_n;
+        const float inv_f = 1.0f / f_n;
+        const double r = (double)(s_f * inv_f);
+        const double w = (r - (double)0.7169f) / (1.0 - (double)0.7169f);
+        const double x = pi * (w - 0.5);
+        const double alpha = 0.5 + 0.5 * sin(x);
+        const double g_want = alpha + r * 0.5 * pi * cos(x) / (1.0 - (double)0.7169f);
+        float gp = -1.0f;
+        const float a = epac_robust_alpha_f32(&R, s_f, 1.0f, inv_f, &gp);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_ALPHA, (float)alpha, a);
+        TEST_ASSERT_FLOAT_WITHIN(5e-6f, (float)g_want, gp);
+    }
+}
+
+/* The level F(v) = f_m + (f_M - f_m) exp(-(v/v_s)^2) of eq. (23) at low
+ * speed: held at v = 2 v_s, the bristle force slides to F(2 v_s) = 50 + 150
+ * e^-4 = 52.747 N (not f_m's 50), and ẑ to F/σ0.  A stiff bristle (σ0 =
+ * 1e5 N/m, as real contacts have) so that z_ss = 0.5 mm is crossed in a
+ * quarter of a second at 2 mm/s. */
+void test_stribeck_level_at_low_speed(void)
+{
+    cfg.model.sigma0_n_per_m = 1.0e5f;
+    cfg.robust.g_mass = 0.0f;   /* the level alone: no estimate moves */
+    cfg.robust.g_sigma0 = 0.0f;
+    cfg.robust.g_fc = 0.0f;
+    cfg.robust.g_sigma1 = 0.0f;
+    cfg.robust.g_sigma2 = 0.0f;
+    epac_robust_init_f32(&R, &cfg);
+    epac_robust_out_f32_t out;
+    float u = 0.0f;
+    for (int n = 0; n < 5000; n++) {     /* 5 s: 10 mm, twenty z_ss */
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 0.002f, 0.002f, 0.0f, u, false, &out));
+        u = out.u_cmd_n;
+    }
+    const float f_want = (float)(50.0 + 150.0 * exp(-4.0));
+    TEST_ASSERT_FLOAT_WITHIN(1e-3f, f_want, R.s_n);
+    TEST_ASSERT_FLOAT_WITHIN(1e-8f, f_want / 1.0e5f, out.zhat_m);
+}
+
+/* One adaptation step with all five sensitivities nonzero, against the law
+ * of epac_robust.h evaluated in double: φ = (a_last, ψ_σ(1-c), ..., v)
+ * placed in the state, e_o from the step itself,
+ *   N = Σ γ_i θ_i0² φ_i², g = dt e_o m̂ l_o² / (m̂ l_o² + N),
+ *   θ_i <- θ_i - g γ_i θ_i0² φ_i. */
+static void adaptation_setup(float a_last, const float phi[EPAC_ROB_NPAR])
+{
+    epac_robust_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.0f, 0.0f, 0.0f, false, &out));   /* primed */
+    R.a_cmd_prev = a_last;        /* the force applied = the command: a_last = a_cmd */
+    R.e_o_prev = 0.0f;
+    R.vhat_m_per_s = 1.0f;
+    for (int i = 1; i < EPAC_ROB_NPAR; i++) {
+        R.phi_prev[i] = phi[i];
+    }
+}
+
+static float adaptation_y(float a_last, float e_o)
+{
+    return 1.0f + 1.0e-3f * a_last + e_o;   /* v̂ = 1 + dt a_last, e_o = y - v̂ */
+}
+
+static void expected_theta(const float before[EPAC_ROB_NPAR], float a_last,
+                           const float phi[EPAC_ROB_NPAR], float e_o, double want[EPAC_ROB_NPAR])
+{
+    double ph[EPAC_ROB_NPAR];
+    double excite = 0.0;
+    for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+        ph[i] = (i == EPAC_ROB_MASS) ? (double)a_last : (double)phi[i];
+        excite += (double)R.gain[i] * ph[i] * ph[i];
+    }
+    const double m_lo2 = (double)before[EPAC_ROB_MASS] * 50.0 * 50.0;
+    const double g = 1.0e-3 * (double)e_o * m_lo2 / (m_lo2 + excite);
+    for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+        double t = (double)before[i] - g * (double)R.gain[i] * ph[i];
+        t = (t < (double)R.lo_bound[i]) ? (double)R.lo_bound[i] : t;
+        want[i] = (t > (double)R.hi_bound[i]) ? (double)R.hi_bound[i] : t;
+    }
+}
+
+void test_adaptation_step_with_every_sensitivity(void)
+{
+    /* γθ0²φ²: 2*30² + 5000*0.5² + 2500*0.8² + 60*1.5² + 0.16*40² = 5041
+     * against m̂ l_o² = 25000 (each term at least 0.5 % of the sum, so that
+     * each shows in m̂'s step) */
+    static const float phi[EPAC_ROB_NPAR] = {0.0f, 0.5f, 0.8f, 1.5f, 40.0f};
+    const float a_last = 30.0f;
+    static const float e_os[2] = {0.05f, -0.03f};
+    for (int c = 0; c < 2; c++) {
+        epac_robust_init_f32(&R, &cfg);
+        adaptation_setup(a_last, phi);
+        float before[EPAC_ROB_NPAR];
+        memcpy(before, R.theta, sizeof(before));
+        epac_robust_out_f32_t out;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, adaptation_y(a_last, e_os[c]), 1.0f, 0.0f,
+                                            R.u_cmd_prev_n, false, &out));
+        TEST_ASSERT_FLOAT_WITHIN(1e-6f, e_os[c], out.e_o_m_per_s);
+        double want[EPAC_ROB_NPAR];
+        expected_theta(before, a_last, phi, out.e_o_m_per_s, want);
+        for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+            /* every estimate moved, by what the law says (float rounding:
+             * a few ulps of θ, and 1e-5 of the step) */
+            const double moved = want[i] - (double)before[i];
+            TEST_ASSERT_TRUE(fabs(moved) > 4.0 * 1.2e-7 * (double)before[i]);
+            const float tol = (float)(4.0 * 1.2e-7 * (double)before[i] + 1e-5 * fabs(moved));
+            TEST_ASSERT_FLOAT_WITHIN(tol, (float)want[i], R.theta[i]);
+        }
+        TEST_ASSERT_EQUAL_UINT32(1u, R.counters.adapt_steps);
+        TEST_ASSERT_EQUAL_UINT32(0u, R.counters.proj_hits);
+    }
+}
+
+/* The exact clamp near a bound (project_step's slow path): an estimate on
+ * its bound pushed outward stays on it and counts a hit; pushed inward it
+ * leaves by the law's step and counts none; not pushed at all it stays,
+ * bit for bit, and counts none.  σ2 moves alone (only its φ is nonzero and
+ * a_last = 0). */
+void test_projection_at_the_bounds(void)
+{
+    static const float phi[EPAC_ROB_NPAR] = {0.0f, 0.0f, 0.0f, 0.0f, 2.0f};
+    static const struct {
+        bool at_hi;
+        float e_o;      /* > 0 moves σ̂2 down (φ > 0), < 0 up */
+        bool hit;
+    } cases[] = {
+        {true, -0.05f, true}, {true, 0.05f, false}, {false, 0.05f, true},
+        {false, -0.05f, false}, {true, 0.0f, false}, {false, 0.0f, false},
+    };
+    const int i2 = EPAC_ROB_SIGMA2;
+    for (size_t c = 0; c < sizeof(cases) / sizeof(cases[0]); c++) {
+        epac_robust_init_f32(&R, &cfg);
+        adaptation_setup(0.0f, phi);
+        const float bound = cases[c].at_hi ? R.hi_bound[i2] : R.lo_bound[i2];
+        R.theta[i2] = bound;
+        float before[EPAC_ROB_NPAR];
+        memcpy(before, R.theta, sizeof(before));
+        epac_robust_out_f32_t out;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, adaptation_y(0.0f, cases[c].e_o), 1.0f, 0.0f,
+                                            R.u_cmd_prev_n, false, &out));
+        TEST_ASSERT_EQUAL_UINT32(cases[c].hit ? 1u : 0u, R.counters.proj_hits);
+        TEST_ASSERT_TRUE(R.theta[i2] >= R.lo_bound[i2] && R.theta[i2] <= R.hi_bound[i2]);
+        if (cases[c].hit || cases[c].e_o == 0.0f) {
+            TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, bound, R.theta[i2]);
+        } else {
+            double want[EPAC_ROB_NPAR];
+            expected_theta(before, 0.0f, phi, out.e_o_m_per_s, want);
+            TEST_ASSERT_TRUE(R.theta[i2] != bound);
+            TEST_ASSERT_FLOAT_WITHIN(1e-7f, (float)want[i2], R.theta[i2]);
+        }
+        for (int i = 0; i < EPAC_ROB_NPAR; i++) {   /* the others did not move */
+            if (i != i2) {
+                TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, before[i], R.theta[i]);
+            }
+        }
+    }
+}
+
+/* minmod's other two rules, in the set-up of the test above: v̇_d = 0, 2, 1
+ * (the change reverses: minmod(-1, 2) = 0, a_ff = 1) and v̇_d = 0, 2, 3 (the
+ * newer change is the smaller: minmod(1, 2) = 1, a_ff = 3.5). */
+void test_minmod_opposite_signs_and_the_smaller_change(void)
+{
+    cfg.robust.g_mass = 0.0f;
+    cfg.robust.g_sigma0 = 0.0f;
+    cfg.robust.g_fc = 0.0f;
+    cfg.robust.g_sigma1 = 0.0f;
+    cfg.robust.g_sigma2 = 0.0f;
+    static const float hist[2][3] = {{0.0f, 2.0f, 1.0f}, {0.0f, 2.0f, 3.0f}};
+    static const float a_ff[2] = {1.0f, 3.5f};
+    for (int c = 0; c < 2; c++) {
+        float u_end[2] = {0.0f, 0.0f};
+        for (int pass = 0; pass < 2; pass++) {
+            epac_robust_init_f32(&R, &cfg);
+            epac_robust_out_f32_t out;
+            float u = 0.0f;
+            for (int n = 0; n < 3; n++) {
+                const float vdd = (pass == 0) ? 0.0f : hist[c][n];
+                TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 0.02f, 0.02f, vdd, u, false, &out));
+                u = out.u_cmd_n;
+            }
+            u_end[pass] = u;
+        }
+        TEST_ASSERT_FLOAT_WITHIN(1e-4f, 10.0002f * a_ff[c], u_end[1] - u_end[0]);
+    }
+}
+
+/* The step after a lost sample (unprimed, estimates and s kept), by hand
+ * from its own outputs: ẑ = s/σ̂0, e_o = 0, and u = m̂ a_cmd + f̂ + dt/2
+ * (σ̂0 ż + σ̂2 a_cmd) with a_ff = v̇_d (no change of v̇_d or ż counted across
+ * the gap) and ż = v - α |v| s / F, F = f̂_m at 1 m/s. */
+void test_unprimed_step_after_a_lost_sample_by_hand(void)
+{
+    epac_robust_out_f32_t out;
+    float u = 0.0f;
+    for (int n = 0; n < 700; n++) {   /* 0.84 m: sliding; v̇_d rising, its changes > 0 */
+        const float t = 1.0e-3f * (float)n;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 2.0f * t + 0.5f, 2.0f * t + 0.5f, 20.0f * t, u, false,
+                                            &out));
+        u = out.u_cmd_n;
+    }
+    TEST_ASSERT_TRUE(R.s_n > 40.0f && R.dvd_prev > 0.0f);
+    const float s = R.s_n;
+    epac_robust_unprime_f32(&R);
+    const float y = 1.0f;
+    const float vd = 1.2f;
+    const float vdd = 30.0f;     /* a change of v̇_d across the gap that minmod would take */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, y, vd, vdd, 123.0f, false, &out));
+    const float *th = R.theta;
+    TEST_ASSERT_FLOAT_WITHIN(1e-6f * fabsf(s / th[EPAC_ROB_SIGMA0]), s / th[EPAC_ROB_SIGMA0],
+                             out.zhat_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, out.e_o_m_per_s);
+    const double zdot = (double)y - (double)out.alpha * (double)y * (double)s / (double)th[EPAC_ROB_FC];
+    const double a_cmd = (double)vdd - 100.0 * ((double)y - (double)vd);
+    const double f_hat = (double)s + (double)th[EPAC_ROB_SIGMA1] * zdot + (double)th[EPAC_ROB_SIGMA2] * (double)y;
+    const double f_bar = f_hat + 0.5e-3 * ((double)th[EPAC_ROB_SIGMA0] * zdot +
+                                           (double)th[EPAC_ROB_SIGMA2] * a_cmd);
+    const double u_want = (double)th[EPAC_ROB_MASS] * a_cmd + f_bar;
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, (float)u_want, out.u_cmd_n);
+}
+
+/* One bristle step in sliding by hand: the trapezoidal rule of
+ * epac_robust.h, s1 = (s0 (1 - dt/2 σ̂0 q0) + σ̂0 dt v̄) / (1 + dt/2 σ̂0 q1)
+ * with v̄ the mean velocity and q1 = α1 |v| / F from the step's own α
+ * (F = f̂_m at 2 m/s). */
+void test_bristle_step_in_sliding_by_hand(void)
+{
+    cfg.robust.g_mass = 0.0f;   /* estimates fixed at the model */
+    cfg.robust.g_sigma0 = 0.0f;
+    cfg.robust.g_fc = 0.0f;
+    cfg.robust.g_sigma1 = 0.0f;
+    cfg.robust.g_sigma2 = 0.0f;
+    epac_robust_init_f32(&R, &cfg);
+    epac_robust_out_f32_t out;
+    float u = 0.0f;
+    for (int n = 0; n < 450; n++) {            /* 0.45 m at 1 m/s: into the blend */
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.0f, 0.0f, u, false, &out));
+        u = out.u_cmd_n;
+    }
+    const double s0 = (double)R.s_n;
+    const double q0 = (double)R.q_prev;
+    TEST_ASSERT_TRUE(out.alpha > 0.2f && out.alpha < 1.0f);   /* inside the blend */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 2.0f, 2.0f, 0.0f, u, false, &out));
+    const double h_s0 = 0.5e-3 * 100.0;
+    const double q1 = (double)out.alpha * 2.0 / 50.0;
+    const double s1 = (s0 * (1.0 - h_s0 * q0) + 100.0 * 1.0e-3 * 1.5) / (1.0 + h_s0 * q1);
+    TEST_ASSERT_FLOAT_WITHIN(1e-5f, (float)s1, R.s_n);
+    TEST_ASSERT_TRUE(fabs(s1 - s0) > 0.01);
+}
+
+/* reset is init without the coefficients: the same inputs after a reset
+ * give the trace of a freshly initialised instance, bit for bit (a state
+ * that reset forgot, such as the compensated sum's remainder, shows). */
+void test_reset_equals_a_fresh_instance(void)
+{
+    epac_robust_out_f32_t out;
+    float u = 0.0f;
+    for (int n = 0; n < 700; n++) {
+        const float t = 1.0e-3f * (float)n;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 0.03f * sinf(3.0f * t) + 0.001f, 0.03f * sinf(3.0f * t),
+                                            0.09f * cosf(3.0f * t), u + 5.0f, (n % 50) == 0, &out));
+        u = out.u_cmd_n;
+    }
+    TEST_ASSERT_TRUE(R.s_comp_n != 0.0f);
+    epac_robust_reset_f32(&R);
+    epac_robust_f32_t fresh;
+    epac_robust_init_f32(&fresh, &cfg);
+    float u_r = 0.0f;
+    float u_f = 0.0f;
+    for (int n = 0; n < 400; n++) {
+        const float t = 1.0e-3f * (float)n;
+        const float y = 0.02f * sinf(5.0f * t);
+        epac_robust_out_f32_t o_r;
+        epac_robust_out_f32_t o_f;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, y, y, 0.1f * cosf(5.0f * t), u_r, false, &o_r));
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&fresh, y, y, 0.1f * cosf(5.0f * t), u_f, false, &o_f));
+        TEST_ASSERT_EQUAL_MEMORY(&o_f, &o_r, sizeof(o_f));
+        u_r = o_r.u_cmd_n;
+        u_f = o_f.u_cmd_n;
+    }
+    TEST_ASSERT_EQUAL_MEMORY(fresh.theta, R.theta, sizeof(R.theta));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, fresh.s_n, R.s_n);
+}
+
 /* With all gains 0 the estimates stay exactly at the model, whatever e_o. */
 void test_zero_gains_keep_the_model(void)
 {
@@ -622,6 +922,14 @@ int main(void)
     RUN_TEST(test_projection_holds_under_adversarial_inputs);
     RUN_TEST(test_zero_gains_keep_the_model);
     RUN_TEST(test_box_fast_test_never_admits_a_value_outside);
+    RUN_TEST(test_gprime_is_the_derivative_of_alpha_r);
+    RUN_TEST(test_stribeck_level_at_low_speed);
+    RUN_TEST(test_adaptation_step_with_every_sensitivity);
+    RUN_TEST(test_projection_at_the_bounds);
+    RUN_TEST(test_minmod_opposite_signs_and_the_smaller_change);
+    RUN_TEST(test_unprimed_step_after_a_lost_sample_by_hand);
+    RUN_TEST(test_reset_equals_a_fresh_instance);
+    RUN_TEST(test_bristle_step_in_sliding_by_hand);
     RUN_TEST(test_reset_and_unprime);
     RUN_TEST(test_two_halves_equal_one_run);
     RUN_TEST(test_programmer_bugs_assert);
