@@ -50,6 +50,8 @@ void test_zero_gains_keep_the_model(void);
 void test_box_fast_test_never_admits_a_value_outside(void);
 void test_gprime_is_the_derivative_of_alpha_r(void);
 void test_stribeck_level_at_low_speed(void);
+void test_adaptation_runs_at_exactly_v_on(void);
+void test_bristle_force_beyond_f_max_is_clipped_on_its_side(void);
 void test_adaptation_step_with_every_sensitivity(void);
 void test_projection_at_the_bounds(void);
 void test_minmod_opposite_signs_and_the_smaller_change(void);
@@ -401,8 +403,15 @@ void test_projection_holds_under_adversarial_inputs(void)
         const float vdd = 1.0e4f * r1 * r2;
         const float u_applied = 5.0e4f * r2;
         const bool clipped = (n % 97) == 0;
+        const uint32_t s_clips_before = R.counters.s_clips;
         const epac_status_t st = step(&R, y, vd, vdd, u_applied, clipped, &out);
         TEST_ASSERT_EQUAL_INT(EPAC_OK, st);
+        if (R.counters.s_clips != s_clips_before) {
+            /* a clip lands on ±F_max and drops the compensated sum's remainder */
+            TEST_ASSERT_EQUAL_UINT32(s_clips_before + 1u, R.counters.s_clips);
+            TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, R.s_comp_n);
+            TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, R.theta[EPAC_ROB_FC] + R.dfs_n, fabsf(R.s_n));
+        }
         for (int i = 0; i < EPAC_ROB_NPAR; i++) {
             TEST_ASSERT_TRUE(R.theta[i] >= R.lo_bound[i] && R.theta[i] <= R.hi_bound[i]);
         }
@@ -499,6 +508,35 @@ void test_gprime_is_the_derivative_of_alpha_r(void)
  * e^-4 = 52.747 N (not f_m's 50), and ẑ to F/σ0.  A stiff bristle (σ0 =
  * 1e5 N/m, as real contacts have) so that z_ss = 0.5 mm is crossed in a
  * quarter of a second at 2 mm/s. */
+/* |s| <= F_max = f̂_m + f_M - f_m (200 N here) after every step: a bristle
+ * force beyond it (placed there) comes back to the bound on its own side,
+ * counted, with the compensated sum's remainder dropped. */
+void test_bristle_force_beyond_f_max_is_clipped_on_its_side(void)
+{
+    static const float s_out[2] = {-250.0f, 260.0f};
+    for (int c = 0; c < 2; c++) {
+        epac_robust_init_f32(&R, &cfg);
+        epac_robust_out_f32_t out;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 0.0f, 0.0f, 0.0f, 0.0f, false, &out));
+        R.s_n = s_out[c];
+        R.s_comp_n = 1.0e-6f;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 0.0f, 0.0f, 0.0f, out.u_cmd_n, false, &out));
+        TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, (s_out[c] > 0.0f) ? 200.0f : -200.0f, R.s_n);
+        TEST_ASSERT_EQUAL_UINT32(1u, R.counters.s_clips);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, R.s_comp_n);
+    }
+}
+
+void test_adaptation_runs_at_exactly_v_on(void)
+{
+    epac_robust_out_f32_t out;
+    const float v_on = cfg.robust.v_on_m_per_s;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, v_on, v_on, 0.0f, 0.0f, false, &out));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, v_on, v_on, 0.0f, out.u_cmd_n, false, &out));
+    TEST_ASSERT_EQUAL_UINT32(1u, R.counters.adapt_steps);   /* |v| >= v_on */
+    TEST_ASSERT_EQUAL_UINT32(0u, R.counters.frozen_slow);
+}
+
 void test_stribeck_level_at_low_speed(void)
 {
     cfg.model.sigma0_n_per_m = 1.0e5f;
@@ -638,7 +676,9 @@ void test_projection_at_the_bounds(void)
 
 /* minmod's other two rules, in the set-up of the test above: v̇_d = 0, 2, 1
  * (the change reverses: minmod(-1, 2) = 0, a_ff = 1) and v̇_d = 0, 2, 3 (the
- * newer change is the smaller: minmod(1, 2) = 1, a_ff = 3.5). */
+ * newer change is the smaller: minmod(1, 2) = 1, a_ff = 3.5); and a reversal
+ * whose changes are small, v̇_d = 0, 0.5, 0.2 (minmod(-0.3, 0.5) = 0, a_ff =
+ * 0.2). */
 void test_minmod_opposite_signs_and_the_smaller_change(void)
 {
     cfg.robust.g_mass = 0.0f;
@@ -646,9 +686,9 @@ void test_minmod_opposite_signs_and_the_smaller_change(void)
     cfg.robust.g_fc = 0.0f;
     cfg.robust.g_sigma1 = 0.0f;
     cfg.robust.g_sigma2 = 0.0f;
-    static const float hist[2][3] = {{0.0f, 2.0f, 1.0f}, {0.0f, 2.0f, 3.0f}};
-    static const float a_ff[2] = {1.0f, 3.5f};
-    for (int c = 0; c < 2; c++) {
+    static const float hist[3][3] = {{0.0f, 2.0f, 1.0f}, {0.0f, 2.0f, 3.0f}, {0.0f, 0.5f, 0.2f}};
+    static const float a_ff[3] = {1.0f, 3.5f, 0.2f};
+    for (int c = 0; c < 3; c++) {
         float u_end[2] = {0.0f, 0.0f};
         for (int pass = 0; pass < 2; pass++) {
             epac_robust_init_f32(&R, &cfg);
@@ -720,7 +760,25 @@ void test_bristle_step_in_sliding_by_hand(void)
     const double s0 = (double)R.s_n;
     const double q0 = (double)R.q_prev;
     TEST_ASSERT_TRUE(out.alpha > 0.2f && out.alpha < 1.0f);   /* inside the blend */
+    /* the sensitivities kept for the next step (epac_robust.h): with
+     * c = σ̂1 λ / σ̂0, s_σ0 = ψ_σ (1 - c), s_fm = ψ_F - c (ψ_F - r),
+     * s_σ1 = ż, s_σ2 = v */
+    const float *th = R.theta;
+    const float c = th[EPAC_ROB_SIGMA1] * R.lam_prev / th[EPAC_ROB_SIGMA0];
+    const float r = R.lam_r_prev / R.lam_prev;
+    TEST_ASSERT_TRUE(c > 0.01f);
+    TEST_ASSERT_FLOAT_WITHIN(1e-6f * fabsf(R.psi_sigma0_m), R.psi_sigma0_m * (1.0f - c),
+                             R.phi_prev[EPAC_ROB_SIGMA0]);
+    TEST_ASSERT_FLOAT_WITHIN(1e-6f, R.psi_fc - c * (R.psi_fc - r), R.phi_prev[EPAC_ROB_FC]);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, R.zdot_prev, R.phi_prev[EPAC_ROB_SIGMA1]);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 1.0f, R.phi_prev[EPAC_ROB_SIGMA2]);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 2.0f, 2.0f, 0.0f, u, false, &out));
+    /* α of the step: eqs. (6)-(7) at the explicit predictor's end value
+     * s0 + σ̂0 dt (v̄ - q0 s0) */
+    float gp = 0.0f;
+    const float s_pred = (float)(s0 + 100.0 * 1.0e-3 * (1.5 - q0 * s0));
+    TEST_ASSERT_FLOAT_WITHIN(1e-5f, epac_robust_alpha_f32(&R, s_pred, 2.0f, 1.0f / 50.0f, &gp),
+                             out.alpha);
     const double h_s0 = 0.5e-3 * 100.0;
     const double q1 = (double)out.alpha * 2.0 / 50.0;
     const double s1 = (s0 * (1.0 - h_s0 * q0) + 100.0 * 1.0e-3 * 1.5) / (1.0 + h_s0 * q1);
@@ -894,12 +952,31 @@ void test_programmer_bugs_assert(void)
     EXPECT_EPAC_ASSERT(ROBUST_C, (void)epac_robust_step_f32(NULL, &in, &out));
     EXPECT_EPAC_ASSERT(ROBUST_C, (void)epac_robust_step_f32(&R, NULL, &out));
     EXPECT_EPAC_ASSERT(ROBUST_C, (void)epac_robust_step_f32(&R, &in, NULL));
+    float gp = 0.0f;
+    EXPECT_EPAC_ASSERT(ROBUST_C, (void)epac_robust_alpha_f32(NULL, 1.0f, 1.0f, 0.02f, &gp));
+    EXPECT_EPAC_ASSERT(ROBUST_C, (void)epac_robust_alpha_f32(&R, 1.0f, 1.0f, 0.02f, NULL));
     epac_config_f32_t bad = cfg;
     bad.model.mass_kg = 0.0f;
     EXPECT_EPAC_ASSERT(ROBUST_C, epac_robust_init_f32(&R, &bad));
     bad = cfg;
     bad.model.k_ba = 1.0f;
     EXPECT_EPAC_ASSERT(ROBUST_C, epac_robust_init_f32(&R, &bad));
+    bad.model.k_ba = 1.5f;
+    EXPECT_EPAC_ASSERT(ROBUST_C, epac_robust_init_f32(&R, &bad));
+    bad = cfg;
+    bad.model.mass_kg = -1.0f;
+    EXPECT_EPAC_ASSERT(ROBUST_C, epac_robust_init_f32(&R, &bad));
+    bad = cfg;
+    bad.model.vs_m_per_s = 0.0f;
+    EXPECT_EPAC_ASSERT(ROBUST_C, epac_robust_init_f32(&R, &bad));
+    bad.model.vs_m_per_s = -1.0e-3f;
+    EXPECT_EPAC_ASSERT(ROBUST_C, epac_robust_init_f32(&R, &bad));
+    /* small but valid: no assertion */
+    bad = cfg;
+    bad.model.mass_kg = 0.05f;
+    bad.model.vs_m_per_s = 1.0e-5f;
+    epac_robust_init_f32(&R, &bad);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.05f, R.theta0[EPAC_ROB_MASS]);
     /* and a valid call does not assert: the harness tells the two apart */
     epac_robust_init_f32(&R, &cfg);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_robust_step_f32(&R, &in, &out));
@@ -924,6 +1001,8 @@ int main(void)
     RUN_TEST(test_box_fast_test_never_admits_a_value_outside);
     RUN_TEST(test_gprime_is_the_derivative_of_alpha_r);
     RUN_TEST(test_stribeck_level_at_low_speed);
+    RUN_TEST(test_adaptation_runs_at_exactly_v_on);
+    RUN_TEST(test_bristle_force_beyond_f_max_is_clipped_on_its_side);
     RUN_TEST(test_adaptation_step_with_every_sensitivity);
     RUN_TEST(test_projection_at_the_bounds);
     RUN_TEST(test_minmod_opposite_signs_and_the_smaller_change);
