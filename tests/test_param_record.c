@@ -14,6 +14,7 @@
 
 #include "epac/epac_param_record.h"
 #include "epac/epac_pstore.h"
+#include "expect_assert.h"
 
 #define TOL_EXACT 0.0f   /* values come back bit for bit */
 
@@ -25,6 +26,8 @@ void test_round_trip(void);
 void test_write_refusals(void);
 void test_apply_refusals_name_the_parameter(void);
 void test_apply_entries_does_not_validate(void);
+void test_every_parameter_twice_is_refused(void);
+void test_programmer_bugs_assert(void);
 
 static epac_settings_t s;
 static uint8_t rec[EPAC_PARAM_RECORD_MAX_BYTES];
@@ -139,8 +142,11 @@ void test_write_refusals(void)
     TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)len);
     TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)count);
     s.comp.gains.k_per_s = NAN;   /* never validated: never stored */
+    count = 1u;
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_param_record_write(&s, false, 1u, rec,
                                                                        sizeof(rec), &len, &count));
+    TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)len);
+    TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)count);
 }
 
 void test_apply_refusals_name_the_parameter(void)
@@ -153,6 +159,7 @@ void test_apply_refusals_name_the_parameter(void)
     } cases[] = {
         {"unknown id", {{EPAC_PARAM_K, 50.0f}, {(uint16_t)EPAC_PARAM_COUNT, 1.0f}}, EPAC_ERR_UNKNOWN_PARAM, EPAC_PARAM_COUNT},
         {"id beyond 8 bits", {{EPAC_PARAM_K, 50.0f}, {300u, 1.0f}}, EPAC_ERR_UNKNOWN_PARAM, EPAC_PARAM_NONE},
+        {"id 256, the first beyond", {{EPAC_PARAM_K, 50.0f}, {(uint16_t)EPAC_PARAM_ID_LIMIT, 1.0f}}, EPAC_ERR_UNKNOWN_PARAM, EPAC_PARAM_NONE},
         {"read-only dt", {{EPAC_PARAM_DT, 0.002f}, {EPAC_PARAM_K, 50.0f}}, EPAC_ERR_READ_ONLY, EPAC_PARAM_DT},
         {"twice", {{EPAC_PARAM_WATCHDOG_MS, 50.0f}, {EPAC_PARAM_WATCHDOG_MS, 60.0f}}, EPAC_ERR_RANGE, EPAC_PARAM_WATCHDOG_MS},
         {"out of range", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_KBA, 1.0f}}, EPAC_ERR_RANGE, EPAC_PARAM_KBA},
@@ -182,6 +189,7 @@ void test_apply_refusals_name_the_parameter(void)
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_EMPTY, epac_param_record_apply(&s, rec, 0u, false, NULL, NULL, &bad));
     const size_t len = make(dt, 1u);
     rec[len - 1u] ^= 0x80u;
+    bad = EPAC_PARAM_MASS;
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, epac_param_record_apply(&s, rec, len, true, NULL, NULL, &bad));
     TEST_ASSERT_EQUAL_INT(EPAC_PARAM_NONE, bad);
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, epac_param_record_apply(&s, rec, len - 4u, true, NULL, NULL, &bad));
@@ -200,6 +208,57 @@ void test_apply_entries_does_not_validate(void)
     TEST_ASSERT_EQUAL_INT(EPAC_PARAM_L2, bad);
 }
 
+/* Every parameter of the table, the compensator's and the drive's, is
+ * refused when a record holds it twice, and named; once, next to every
+ * other, it is taken (the record of every parameter loads). */
+void test_every_parameter_twice_is_refused(void)
+{
+    uint32_t tried = 0u;
+    for (int i = 1; i < (int)EPAC_PARAM_ID_LIMIT; i++) {
+        const epac_param_id_t id = (epac_param_id_t)i;
+        if (epac_param_info(id) == NULL) {
+            continue;
+        }
+        epac_settings_default(&s);
+        float v = 0.0f;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_settings_get(&s, id, &v));
+        const epac_pstore_entry_t e[2] = {{(uint16_t)id, v}, {(uint16_t)id, v}};
+        const size_t len = make(e, 2u);
+        epac_param_id_t bad = EPAC_PARAM_NONE;
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_param_record_apply_entries(&s, rec, len, true, NULL,
+                                                                              NULL, &bad));
+        TEST_ASSERT_EQUAL_INT(id, bad);
+        tried++;
+    }
+    TEST_ASSERT_EQUAL_UINT32((uint32_t)(EPAC_PARAM_COUNT - 1) +
+                             (uint32_t)(EPAC_PARAM_DRIVE_END - EPAC_PARAM_DRIVE_FIRST), tried);
+    epac_settings_default(&s);
+    size_t len = 0u;
+    size_t count = 0u;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_record_write(&s, false, 1u, rec, sizeof(rec), &len, &count));
+    TEST_ASSERT_EQUAL_UINT32(tried, (uint32_t)count);
+    epac_param_id_t bad = EPAC_PARAM_MASS;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_record_apply_entries(&s, rec, len, true, NULL, NULL, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_NONE, bad);
+}
+
+#define PARAM_RECORD_C "firmware/src/epac_param_record.c"
+void test_programmer_bugs_assert(void)
+{
+    size_t len = 0u;
+    size_t count = 0u;
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    EXPECT_EPAC_ASSERT(PARAM_RECORD_C, (void)epac_param_record_write(NULL, false, 1u, rec, sizeof(rec), &len, &count));
+    EXPECT_EPAC_ASSERT(PARAM_RECORD_C, (void)epac_param_record_write(&s, false, 1u, NULL, sizeof(rec), &len, &count));
+    EXPECT_EPAC_ASSERT(PARAM_RECORD_C, (void)epac_param_record_write(&s, false, 1u, rec, sizeof(rec), NULL, &count));
+    EXPECT_EPAC_ASSERT(PARAM_RECORD_C, (void)epac_param_record_write(&s, false, 1u, rec, sizeof(rec), &len, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_record_write(&s, false, 1u, rec, sizeof(rec), &len, &count));
+    EXPECT_EPAC_ASSERT(PARAM_RECORD_C, (void)epac_param_record_apply_entries(NULL, rec, len, true, NULL, NULL, &bad));
+    EXPECT_EPAC_ASSERT(PARAM_RECORD_C, (void)epac_param_record_apply_entries(&s, NULL, len, true, NULL, NULL, &bad));
+    EXPECT_EPAC_ASSERT(PARAM_RECORD_C, (void)epac_param_record_apply_entries(&s, rec, len, true, NULL, NULL, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_record_apply_entries(&s, rec, len, true, NULL, NULL, &bad));
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -209,5 +268,7 @@ int main(void)
     RUN_TEST(test_write_refusals);
     RUN_TEST(test_apply_refusals_name_the_parameter);
     RUN_TEST(test_apply_entries_does_not_validate);
+    RUN_TEST(test_every_parameter_twice_is_refused);
+    RUN_TEST(test_programmer_bugs_assert);
     return UNITY_END();
 }

@@ -16,6 +16,7 @@ static uint64_t param_bit(epac_param_id_t id)
 {
     const int i = ((int)id < (int)EPAC_PARAM_COUNT)
                       ? (int)id : (int)id - (int)EPAC_PARAM_DRIVE_FIRST + (int)EPAC_PARAM_COUNT;
+    EPAC_ASSERT(i >= 0 && i < 64);   /* a shift by more is undefined */
     return (uint64_t)1u << (unsigned)i;
 }
 
