@@ -335,8 +335,7 @@ int sil_pil_open(sil_pil_t *p, const sil_pil_config_t *pc, const epac_settings_t
      * the host SIL, and the board gets it resolved */
     epac_settings_t sent = *s;
     if (sent.comp.robust.vel_avg == EPAC_ROB_VEL_AVG_AUTO) {
-        sent.comp.robust.vel_avg = (port != NULL && port->world != NULL &&
-                                    port->world->cfg.sensor.resolution_m > 0.0) ? 1.0f : 0.0f;
+        sent.comp.robust.vel_avg = sil_port_velocity_is_mean(port) ? 1.0f : 0.0f;
     }
     size_t rec_len = 0u;
     size_t count = 0u;

@@ -48,6 +48,11 @@ epac_status_t sil_port_sample_encoder(sil_port_t *ctx, float *v_m_per_s)
     return EPAC_OK;
 }
 
+bool sil_port_velocity_is_mean(const sil_port_t *ctx)
+{
+    return ctx != NULL && ctx->world != NULL && ctx->world->cfg.sensor.resolution_m > 0.0;
+}
+
 epac_status_t sil_port_command(sil_port_t *ctx, float force_n, bool motor_enabled)
 {
     if (ctx == NULL) {
@@ -72,10 +77,7 @@ epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
 
 bool epac_hal_encoder_velocity_is_mean(void)
 {
-    /* the sensor model's incremental encoder (resolution > 0) differences
-     * counts; the ideal sensor returns the plant's velocity now */
-    return bound_port != NULL && bound_port->world != NULL &&
-           bound_port->world->cfg.sensor.resolution_m > 0.0;
+    return sil_port_velocity_is_mean(bound_port);
 }
 
 epac_status_t epac_hal_motor_force(float force_n)

@@ -52,6 +52,11 @@ int sil_port_advance(sil_port_t *ctx, double dt_s);
  *  (EPAC_ERR_SENSOR when the read fails), and a force command and power
  *  stage state taken as the HAL's would take them. */
 epac_status_t sil_port_sample_encoder(sil_port_t *ctx, float *v_m_per_s);
+/** What that velocity is (epac_hal_encoder_velocity_is_mean): the sensor
+ *  model's incremental encoder (resolution > 0) differences counts, a mean
+ *  over the period; the ideal sensor gives the plant's velocity now.  False
+ *  without a world. */
+bool sil_port_velocity_is_mean(const sil_port_t *ctx);
 epac_status_t sil_port_command(sil_port_t *ctx, float force_n, bool motor_enabled);
 
 /** The parameter store's file (PATH of epac-sil --param-store): one record

@@ -53,6 +53,7 @@ void test_sensor_faults_fault_the_drive_after_5_periods(void);
 void test_actuator_refusal_faults_the_drive(void);
 void test_random_frames_never_crash_or_drive_unsafely(void);
 void test_regress_param_write_and_enable_in_one_tick(void);
+void test_velocity_kind_written_over_can(void);
 void test_regress_tiny_telemetry_rate_refused(void);
 void test_enable_restarts_the_watchdog(void);
 void test_good_read_resets_the_sensor_fault_run(void);
@@ -735,6 +736,55 @@ void test_regress_param_write_and_enable_in_one_tick(void)
         TEST_ASSERT_TRUE(drive.app.enabled);
         TEST_ASSERT_TRUE(fabsf(fake_hal.last_force_n) > 1.0f);
     }
+}
+
+/* rob_vel_avg over CAN, in the tick of an Enable (written while disabled,
+ * as every compensator parameter): 2 (auto) takes the port's kind at once,
+ * 0 and 1 override it, 3 is refused and changes nothing; written while
+ * enabled it is refused in that state.  ParamRead reports the setting in
+ * force, as for force_max's merge with the port's limit: what the port
+ * said (1), which is also what ParamSave stores. */
+void test_velocity_kind_written_over_can(void)
+{
+    fake_hal.velocity_is_mean = true;
+    fake_hal.velocity_m_per_s = 0.0f;
+    static const struct {
+        float value;
+        uint8_t status;
+        bool mean;
+    } steps[] = {
+        {0.0f, EPAC_PSTATUS_OK, false},
+        {2.0f, EPAC_PSTATUS_OK, true},
+        {3.0f, EPAC_PSTATUS_OUT_OF_RANGE, true},
+        {1.0f, EPAC_PSTATUS_OK, true},
+    };
+    for (size_t i = 0; i < sizeof(steps) / sizeof(steps[0]); i++) {
+        send_param_write(EPAC_PARAM_ROB_VEL_AVG, steps[i].value);
+        send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+        send_setvel(0.5f, 0.0f);
+        tick();
+        TEST_ASSERT_EQUAL_UINT8(steps[i].status, last_response().status);
+        TEST_ASSERT_EQUAL_INT(steps[i].mean, drive.app.comp.robust.vel_avg);
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+        /* while enabled: refused, and the running compensator keeps its kind */
+        send_param_write(EPAC_PARAM_ROB_VEL_AVG, steps[i].mean ? 0.0f : 1.0f);
+        send_setvel(0.5f, 0.0f);
+        tick();
+        TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_REFUSED_IN_STATE, last_response().status);
+        TEST_ASSERT_EQUAL_INT(steps[i].mean, drive.app.comp.robust.vel_avg);
+        send_command(NODE, EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
+        tick();
+    }
+    send_param_write(EPAC_PARAM_ROB_VEL_AVG, 2.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
+    epac_can_frame_t rd = mk(NODE, EPAC_CMD_PARAM_READ, 1u);
+    rd.data[0] = EPAC_PARAM_ROB_VEL_AVG;
+    inject(&rd);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 1.0f, last_response().value);
+    TEST_ASSERT_TRUE(drive.app.comp.robust.vel_avg);
 }
 
 /* Issue 7 A2: telemetry_hz so small that its tick count overflows uint32 is
@@ -1800,6 +1850,7 @@ int main(void)
     RUN_TEST(test_actuator_refusal_faults_the_drive);
     RUN_TEST(test_random_frames_never_crash_or_drive_unsafely);
     RUN_TEST(test_regress_param_write_and_enable_in_one_tick);
+    RUN_TEST(test_velocity_kind_written_over_can);
     RUN_TEST(test_regress_tiny_telemetry_rate_refused);
     RUN_TEST(test_enable_restarts_the_watchdog);
     RUN_TEST(test_good_read_resets_the_sensor_fault_run);

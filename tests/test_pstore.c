@@ -226,6 +226,7 @@ void test_locate_last(void)
     size_t off = 1u;
     size_t len = 1u;
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_EMPTY, epac_pstore_locate_last(area, sizeof(area), &off, &len));
+    TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)off);
     TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)len);
     const epac_pstore_entry_t a = { 2u, 110.0f };
     const epac_pstore_entry_t b = { 2u, 120.0f };
@@ -389,8 +390,6 @@ void test_locate_last_at_the_area_end(void)
 {
     size_t off = 9u;
     size_t len = 9u;
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_EMPTY, epac_pstore_locate_last(area, sizeof(area), &off, &len));
-    TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)off);
     const epac_pstore_entry_t a = { 2u, 110.0f };
     const size_t o1 = append(0u, 1u, &a, 1u);
     const size_t o2 = append(o1, 2u, three, 3u);

@@ -54,7 +54,6 @@ void test_adaptation_runs_at_exactly_v_on(void);
 void test_bristle_force_beyond_f_max_is_clipped_on_its_side(void);
 void test_adaptation_step_with_every_sensitivity(void);
 void test_projection_at_the_bounds(void);
-void test_minmod_opposite_signs_and_the_smaller_change(void);
 void test_unprimed_step_after_a_lost_sample_by_hand(void);
 void test_reset_equals_a_fresh_instance(void);
 void test_bristle_step_in_sliding_by_hand(void);
@@ -75,6 +74,16 @@ void setUp(void)
 
 void tearDown(void)
 {
+}
+
+/* Every adaptation gain 0 in cfg: the estimates stay at the model. */
+static void zero_gains(void)
+{
+    cfg.robust.g_mass = 0.0f;
+    cfg.robust.g_sigma0 = 0.0f;
+    cfg.robust.g_fc = 0.0f;
+    cfg.robust.g_sigma1 = 0.0f;
+    cfg.robust.g_sigma2 = 0.0f;
 }
 
 static epac_status_t step(epac_robust_f32_t *S, float y, float vd, float vd_dot, float u_applied,
@@ -346,18 +355,21 @@ void test_encoder_mean_velocity_by_hand(void)
  *  v̇_d = 0, 1, 2 (a ramp, v̈_d dt = 1): a_ff = 2 + 1/2 = 2.5 at the third step;
  *  v̇_d = 0, 0, 2 (a corner): minmod(2, 0) = 0, a_ff = 2;
  *  v̇_d = 0, 2, 2 (after the corner): minmod(0, 2) = 0, a_ff = 2;
- *  v̇_d = 3, 2, 0 (slowing down): minmod(-2, -1) = -1, a_ff = -0.5. */
+ *  v̇_d = 3, 2, 0 (slowing down): minmod(-2, -1) = -1, a_ff = -0.5;
+ *  v̇_d = 0, 2, 1 (the change reverses): minmod(-1, 2) = 0, a_ff = 1;
+ *  v̇_d = 0, 2, 3 (the newer change is the smaller): minmod(1, 2) = 1,
+ *  a_ff = 3.5;
+ *  v̇_d = 0, 0.5, 0.2 (a reversal of small changes): minmod(-0.3, 0.5) = 0,
+ *  a_ff = 0.2. */
 void test_feed_forward_hold_correction_and_minmod(void)
 {
-    cfg.robust.g_mass = 0.0f;
-    cfg.robust.g_sigma0 = 0.0f;
-    cfg.robust.g_fc = 0.0f;
-    cfg.robust.g_sigma1 = 0.0f;
-    cfg.robust.g_sigma2 = 0.0f;
-    static const float hist[4][3] = {{0.0f, 1.0f, 2.0f}, {0.0f, 0.0f, 2.0f},
-                                     {0.0f, 2.0f, 2.0f}, {3.0f, 2.0f, 0.0f}};
-    static const float a_ff[4] = {2.5f, 2.0f, 2.0f, -0.5f};
-    for (int c = 0; c < 4; c++) {
+    zero_gains();
+    static const float hist[7][3] = {{0.0f, 1.0f, 2.0f}, {0.0f, 0.0f, 2.0f},
+                                     {0.0f, 2.0f, 2.0f}, {3.0f, 2.0f, 0.0f},
+                                     {0.0f, 2.0f, 1.0f}, {0.0f, 2.0f, 3.0f},
+                                     {0.0f, 0.5f, 0.2f}};
+    static const float a_ff[7] = {2.5f, 2.0f, 2.0f, -0.5f, 1.0f, 3.5f, 0.2f};
+    for (int c = 0; c < 7; c++) {
         float u_ref = 0.0f;
         for (int pass = 0; pass < 2; pass++) {
             epac_robust_init_f32(&R, &cfg);
@@ -540,11 +552,7 @@ void test_adaptation_runs_at_exactly_v_on(void)
 void test_stribeck_level_at_low_speed(void)
 {
     cfg.model.sigma0_n_per_m = 1.0e5f;
-    cfg.robust.g_mass = 0.0f;   /* the level alone: no estimate moves */
-    cfg.robust.g_sigma0 = 0.0f;
-    cfg.robust.g_fc = 0.0f;
-    cfg.robust.g_sigma1 = 0.0f;
-    cfg.robust.g_sigma2 = 0.0f;
+    zero_gains();   /* the level alone: no estimate moves */
     epac_robust_init_f32(&R, &cfg);
     epac_robust_out_f32_t out;
     float u = 0.0f;
@@ -674,37 +682,6 @@ void test_projection_at_the_bounds(void)
     }
 }
 
-/* minmod's other two rules, in the set-up of the test above: v̇_d = 0, 2, 1
- * (the change reverses: minmod(-1, 2) = 0, a_ff = 1) and v̇_d = 0, 2, 3 (the
- * newer change is the smaller: minmod(1, 2) = 1, a_ff = 3.5); and a reversal
- * whose changes are small, v̇_d = 0, 0.5, 0.2 (minmod(-0.3, 0.5) = 0, a_ff =
- * 0.2). */
-void test_minmod_opposite_signs_and_the_smaller_change(void)
-{
-    cfg.robust.g_mass = 0.0f;
-    cfg.robust.g_sigma0 = 0.0f;
-    cfg.robust.g_fc = 0.0f;
-    cfg.robust.g_sigma1 = 0.0f;
-    cfg.robust.g_sigma2 = 0.0f;
-    static const float hist[3][3] = {{0.0f, 2.0f, 1.0f}, {0.0f, 2.0f, 3.0f}, {0.0f, 0.5f, 0.2f}};
-    static const float a_ff[3] = {1.0f, 3.5f, 0.2f};
-    for (int c = 0; c < 3; c++) {
-        float u_end[2] = {0.0f, 0.0f};
-        for (int pass = 0; pass < 2; pass++) {
-            epac_robust_init_f32(&R, &cfg);
-            epac_robust_out_f32_t out;
-            float u = 0.0f;
-            for (int n = 0; n < 3; n++) {
-                const float vdd = (pass == 0) ? 0.0f : hist[c][n];
-                TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 0.02f, 0.02f, vdd, u, false, &out));
-                u = out.u_cmd_n;
-            }
-            u_end[pass] = u;
-        }
-        TEST_ASSERT_FLOAT_WITHIN(1e-4f, 10.0002f * a_ff[c], u_end[1] - u_end[0]);
-    }
-}
-
 /* The step after a lost sample (unprimed, estimates and s kept), by hand
  * from its own outputs: ẑ = s/σ̂0, e_o = 0, and u = m̂ a_cmd + f̂ + dt/2
  * (σ̂0 ż + σ̂2 a_cmd) with a_ff = v̇_d (no change of v̇_d or ż counted across
@@ -745,11 +722,7 @@ void test_unprimed_step_after_a_lost_sample_by_hand(void)
  * (F = f̂_m at 2 m/s). */
 void test_bristle_step_in_sliding_by_hand(void)
 {
-    cfg.robust.g_mass = 0.0f;   /* estimates fixed at the model */
-    cfg.robust.g_sigma0 = 0.0f;
-    cfg.robust.g_fc = 0.0f;
-    cfg.robust.g_sigma1 = 0.0f;
-    cfg.robust.g_sigma2 = 0.0f;
+    zero_gains();   /* estimates fixed at the model */
     epac_robust_init_f32(&R, &cfg);
     epac_robust_out_f32_t out;
     float u = 0.0f;
@@ -823,11 +796,7 @@ void test_reset_equals_a_fresh_instance(void)
 /* With all gains 0 the estimates stay exactly at the model, whatever e_o. */
 void test_zero_gains_keep_the_model(void)
 {
-    cfg.robust.g_mass = 0.0f;
-    cfg.robust.g_sigma0 = 0.0f;
-    cfg.robust.g_fc = 0.0f;
-    cfg.robust.g_sigma1 = 0.0f;
-    cfg.robust.g_sigma2 = 0.0f;
+    zero_gains();
     epac_robust_init_f32(&R, &cfg);
     epac_robust_out_f32_t out;
     for (int n = 0; n < 2000; n++) {
@@ -1005,7 +974,6 @@ int main(void)
     RUN_TEST(test_bristle_force_beyond_f_max_is_clipped_on_its_side);
     RUN_TEST(test_adaptation_step_with_every_sensitivity);
     RUN_TEST(test_projection_at_the_bounds);
-    RUN_TEST(test_minmod_opposite_signs_and_the_smaller_change);
     RUN_TEST(test_unprimed_step_after_a_lost_sample_by_hand);
     RUN_TEST(test_reset_equals_a_fresh_instance);
     RUN_TEST(test_bristle_step_in_sliding_by_hand);

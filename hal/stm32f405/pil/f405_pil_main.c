@@ -129,10 +129,10 @@ epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
 
 bool epac_hal_encoder_velocity_is_mean(void)
 {
-    /* a count goes through the board's count difference; a velocity is the
-     * host sensor's, whose kind the host resolves into rob_vel_avg before
-     * SETUP (sil_pil.c), so this answer only matters for counts */
-    return pil_in.enc_kind != 0u;
+    /* never asked with rob_vel_avg auto: the host resolves it from its
+     * sensor before SETUP (sil_pil.c), and the drive asks only at init,
+     * before any TICK says what the readings are */
+    return false;
 }
 
 epac_status_t epac_hal_motor_force(float force_n)
