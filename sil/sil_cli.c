@@ -98,8 +98,9 @@ static const option_t options[] = {
     {"--pil-timeout", OPT_PIL_TIMEOUT, ARG_REAL, 1.0, 1e5, "S",
      "longest wait for one answer of the MCU, wall s (default 120)"},
     {"--pil-icount", OPT_PIL_ICOUNT, ARG_NONE, 0, 0, NULL,
-     "QEMU counts instructions (-icount shift=0): summary.json\n"
-     "gives the instructions per tick on the MCU"},
+     "(the default, kept for scripts) QEMU counts instructions\n"
+     "(-icount shift=0): the MCU's clock runs with its\n"
+     "instructions, and summary.json gives the instructions per tick"},
     {"--rtf", OPT_RTF, ARG_REAL, 1e-6, 1e4, "X",
      "live: real-time factor, simulated s per wall s, (0, 1e4] (default 1)"},
     {"--timeout", OPT_TIMEOUT, ARG_REAL, 0, 1e7, "S", "live: stop after S wall seconds (default 0 = never)"},

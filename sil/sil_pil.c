@@ -26,7 +26,7 @@ void sil_pil_config_default(sil_pil_config_t *pc)
     pc->elf = NULL;
     pc->qemu = NULL;
     pc->timeout_s = 120.0;
-    pc->icount = false;
+    pc->icount = true;
 }
 
 static double mono_s(void)

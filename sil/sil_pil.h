@@ -41,11 +41,13 @@ typedef struct {
                               the running binary's build/bin */
     const char *qemu;      /* the emulator; NULL = $QEMU_ARM or qemu-system-arm */
     double timeout_s;      /* longest wait for one answer of the MCU, wall s */
-    bool icount;           /* run QEMU with -icount shift=0: exec_instr counts
-                              the instructions of each tick */
+    bool icount;           /* run QEMU with -icount shift=0: the MCU's clock
+                              advances 1 ns per instruction, so its time within a
+                              tick is the tick's own and repeatable, and
+                              exec_instr counts the instructions of each tick */
 } sil_pil_config_t;
 
-/** Defaults: the image beside the binary, qemu-system-arm, 120 s, no icount. */
+/** Defaults: the image beside the binary, qemu-system-arm, 120 s, icount. */
 void sil_pil_config_default(sil_pil_config_t *pc);
 
 typedef struct {

@@ -17,7 +17,7 @@ done < <(grep -n -H -E '^\s*#\s*include\s*"' firmware/ -r | grep -v -E '"(epac/[
 while IFS= read -r line; do
     echo "firmware-rules: heap use: $line"
     bad=1
-done < <(grep -n -H -w -E 'malloc|calloc|realloc|free' firmware/src/*.c)
+done < <(grep -n -H -E '\b(malloc|calloc|realloc|free)[[:space:]]*\(' firmware/src/*.c)
 # file-scope variables that are not const (static or not) in firmware/src
 while IFS= read -r line; do
     echo "firmware-rules: mutable file-scope variable: $line"

@@ -183,17 +183,31 @@ void test_exec_time_measured_with_hal_clock(void)
     TEST_ASSERT_EQUAL_UINT32(9u, app.counters.exec_us_max);
 }
 
+/* A refused config changes nothing: the application keeps the config and
+ * compensator it had (here the setUp's) and drives with them; storage that
+ * was never built commands 0 N and counts the failed steps. */
 void test_bad_config_refused(void)
 {
     epac_param_id_t bad = EPAC_PARAM_NONE;
-    cfg.model.fs_n = 10.0f;   /* below f_m = 50 */
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_ORDER, epac_app_init(&app, &cfg, &bad));
+    epac_config_f32_t bad_cfg = cfg;
+    bad_cfg.model.fs_n = 10.0f;   /* below f_m = 50 */
+    bad_cfg.gains.k_per_s = 50.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_ORDER, epac_app_init(&app, &bad_cfg, &bad));
     TEST_ASSERT_EQUAL_INT(EPAC_PARAM_FS, bad);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 200.0f, app.cfg.model.fs_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 100.0f, app.cfg.gains.k_per_s);
     epac_app_enable(&app, true);
     fake_hal.velocity_m_per_s = 1.0f;
-    (void)epac_app_tick(&app);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_TRUE(fabsf(fake_hal.last_force_n) > 1.0f);
+    TEST_ASSERT_EQUAL_UINT32(0u, app.counters.comp_faults);
+
+    static epac_app_t never_built;   /* zeroed storage */
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_ORDER, epac_app_init(&never_built, &bad_cfg, NULL));
+    epac_app_enable(&never_built, true);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_app_tick(&never_built));
     TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 0.0f, fake_hal.last_force_n);
-    TEST_ASSERT_EQUAL_UINT32(1u, app.counters.comp_faults);
+    TEST_ASSERT_EQUAL_UINT32(1u, never_built.counters.comp_faults);
 }
 
 /* Between set-points v_d moves along v̇_d (first-order hold) for at most
@@ -247,21 +261,25 @@ void test_reinit_clears_a_used_app(void)
     TEST_ASSERT_EQUAL_INT(EPAC_OK, app.last_status);
 }
 
-/* The port's limit is used only when it is a real one (finite, > 0) and
- * tighter than the config's; a config limit that is not 0 ("none") or in
- * range is refused, whatever the port says. */
+/* The port's limit is INFINITY (none) or a value inside force_max's range,
+ * and applies when it is tighter than the config's; any other value (0, a
+ * negative one, NaN, outside 1e-3..1e7 N) is one the drive cannot use: init
+ * refuses it as the port's error and leaves the application as it was.  A
+ * config limit that is not 0 ("none") or in range is refused, whatever the
+ * port says. */
 void test_force_limit_merge_edges(void)
 {
     static const struct {
         float port_n, cfg_n, want_n;
     } cases[] = {
-        {0.0f, 50.0f, 50.0f},     /* a port that says 0: no limit of its own */
-        {-5.0f, 50.0f, 50.0f},    /* nonsense from the port: ignored */
-        {-5.0f, 0.0f, 0.0f},
+        {INFINITY, 50.0f, 50.0f}, /* a port without a limit of its own */
+        {INFINITY, 0.0f, 0.0f},
         {0.5f, 0.0f, 0.5f},       /* a small actuator */
         {100.0f, 200.0f, 100.0f}, /* the port is tighter */
         {100.0f, 0.5f, 0.5f},     /* the config is tighter */
         {100.0f, 100.0f, 100.0f},
+        {1.0e-3f, 0.0f, 1.0e-3f}, /* the ends of the range */
+        {1.0e7f, 0.0f, 1.0e7f},
     };
     for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
         fake_hal.force_limit_n = cases[i].port_n;
@@ -269,6 +287,21 @@ void test_force_limit_merge_edges(void)
         TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
         TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, cases[i].want_n, app.comp.force_max_n);
     }
+    static const float unusable[] = {0.0f, -5.0f, 9.99e-4f, 1.0e-4f, 1.01e7f, 1.0e8f,
+                                     -INFINITY, NAN};
+    cfg.force_max_n = 50.0f;
+    cfg.gains.k_per_s = 60.0f;
+    for (size_t i = 0; i < sizeof(unusable) / sizeof(unusable[0]); i++) {
+        epac_param_id_t bad = EPAC_PARAM_NONE;
+        fake_hal.force_limit_n = unusable[i];
+        TEST_ASSERT_FALSE(epac_app_port_limit_usable(unusable[i]));
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_PORT, epac_app_init(&app, &cfg, &bad));
+        TEST_ASSERT_EQUAL_INT(EPAC_PARAM_FORCE_MAX, bad);
+        /* the application of the last good init, unchanged */
+        TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 1.0e7f, app.comp.force_max_n);
+        TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 100.0f, app.cfg.gains.k_per_s);
+    }
+    TEST_ASSERT_EQUAL_STRING("port", epac_status_str(EPAC_ERR_PORT));
     epac_param_id_t bad = EPAC_PARAM_NONE;
     fake_hal.force_limit_n = 100.0f;
     cfg.force_max_n = -1.0f;

@@ -29,6 +29,7 @@ void test_reset_restores_alpha_hat0(void);
 void test_skip_keeps_estimates(void);
 void test_deterministic(void);
 void test_force_exactly_at_the_limit_is_not_saturated(void);
+void test_robust_force_exactly_at_the_limit_is_not_saturated(void);
 void test_anti_windup_only_where_alpha_hat_is_in_the_law(void);
 void test_robust_first_step_by_hand(void);
 void test_robust_limit_holds_adaptation_predictor_uses_applied_force(void);
@@ -304,6 +305,36 @@ void test_force_exactly_at_the_limit_is_not_saturated(void)
     TEST_ASSERT_TRUE(out.saturated);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 100.0f, out.u_n);
     TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.saturations);
+}
+
+/* The robust mode's path too: u_cmd exactly at +/-force_max is applied as
+ * it is, not counted as a saturation, and does not hold the next step's
+ * adaptation (its anti-windup hold is for a clipped force only).  The limit
+ * is set to the very command a run without one gives. */
+void test_robust_force_exactly_at_the_limit_is_not_saturated(void)
+{
+    for (int sign = -1; sign <= 1; sign += 2) {
+        cfg.mode = EPAC_MODE_ROBUST;
+        cfg.force_max_n = 0.0f;
+        const float acc = 10.0f * (float)sign;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+        epac_comp_out_f32_t out;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 0.0f, acc, 1e-3f, &out));
+        const float u_free = out.u_cmd_n;
+        TEST_ASSERT_FLOAT_WITHIN(0.01f, 100.0f * (float)sign, u_free);
+        cfg.force_max_n = fabsf(u_free);
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 0.0f, acc, 1e-3f, &out));
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, u_free, out.u_cmd_n);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, u_free, out.u_n);
+        TEST_ASSERT_FALSE(out.saturated);
+        TEST_ASSERT_EQUAL_UINT32(0u, comp.counters.saturations);
+        /* the next step adapts (|v| above v_on): nothing held */
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.5f * (float)sign, 0.0f, 0.0f, 1e-3f, &out));
+        TEST_ASSERT_EQUAL_UINT32(0u, comp.robust.counters.frozen_clip);
+        TEST_ASSERT_EQUAL_UINT32(1u, comp.robust.counters.adapt_steps);
+        TEST_ASSERT_EQUAL_UINT32(0u, comp.adapt.frozen_count);
+    }
 }
 
 /* In the viscous and none modes α̂ is not in the control law, so clipping
@@ -615,6 +646,7 @@ int main(void)
     RUN_TEST(test_skip_keeps_estimates);
     RUN_TEST(test_deterministic);
     RUN_TEST(test_force_exactly_at_the_limit_is_not_saturated);
+    RUN_TEST(test_robust_force_exactly_at_the_limit_is_not_saturated);
     RUN_TEST(test_anti_windup_only_where_alpha_hat_is_in_the_law);
     RUN_TEST(test_robust_first_step_by_hand);
     RUN_TEST(test_robust_limit_holds_adaptation_predictor_uses_applied_force);

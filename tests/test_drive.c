@@ -87,7 +87,14 @@ void test_watchdog_of_1_ms_and_only_while_enabled(void);
 void test_telemetry_phase_off_and_slow(void);
 void test_heartbeat_flags_follow_saturation_and_freezing(void);
 void test_drive_setting_write_keeps_the_application(void);
-void test_write_that_cannot_be_applied_faults_config(void);
+void test_write_that_cannot_be_applied_changes_nothing(void);
+void test_init_refuses_a_port_limit_it_cannot_use(void);
+void test_watchdog_and_heartbeat_with_a_clock_that_runs_during_the_tick(void);
+void test_heartbeat_never_displaced_by_answers(void);
+void test_negligible_gains_refused(void);
+void test_unbuilt_compensator_faults_the_enabled_drive(void);
+void test_telemetry_decimation_rounds_to_nearest(void);
+
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
@@ -301,7 +308,11 @@ void test_watchdog_trips_and_force_is_zero_in_the_same_tick(void)
     }
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
     TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, drive.fault);
-    TEST_ASSERT_EQUAL_UINT32(100000u, drive.now_us - last_feed_us);
+    /* the 100th tick after the last feed: 100 ms, give or take what the
+     * running clock adds within the ticks (under half a period) */
+    TEST_ASSERT_EQUAL_INT(100, n);
+    const uint32_t quiet_us = drive.now_us - last_feed_us;
+    TEST_ASSERT_TRUE(quiet_us >= 100000u && quiet_us < 100000u + TICK_US / 2u);
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.0f, fake_hal.last_force_n);
     TEST_ASSERT_EQUAL_UINT32(1u, drive.counters.watchdog_trips);
     ticks(100);   /* the heartbeat reports it */
@@ -1814,16 +1825,192 @@ void test_drive_setting_write_keeps_the_application(void)
     TEST_ASSERT_EQUAL_UINT32(0u, drive.app.counters.ticks);   /* a compensator one does */
 }
 
-/* A port whose force limit changed to one the config cannot take (below
- * the 1e-3 N floor): a compensator write that must rebuild refuses, faults
- * the drive as Config, and nothing is counted as written. */
-void test_write_that_cannot_be_applied_faults_config(void)
+/* A port whose force limit changed to one the drive cannot use (below the
+ * 1e-3 N floor): a compensator write that must rebuild is refused and
+ * changes nothing (the value in force reads back, nothing is counted as
+ * written, the drive is still disabled and not faulted); a ClearFault,
+ * ParamSave and Enable that follow store and run the settings in force. */
+void test_write_that_cannot_be_applied_changes_nothing(void)
 {
+    fake_hal.store_present = true;
     fake_hal.force_limit_n = 1.0e-4f;
-    TEST_ASSERT_TRUE(epac_drive_param_write(&drive, EPAC_PARAM_K, 50.0f, NULL) != EPAC_OK);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_CONFIG, drive.fault);
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_PORT,
+                          epac_drive_param_write(&drive, EPAC_PARAM_K, 50.0f, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_FORCE_MAX, bad);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_NONE, drive.fault);
     TEST_ASSERT_EQUAL_UINT32(0u, drive.counters.param_writes);
+    float k = 0.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&drive, EPAC_PARAM_K, &k));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, k);
+    /* over CAN: OutOfRange, answered with the value in force */
+    send_param_write(EPAC_PARAM_K, 50.0f);
+    tick();
+    const struct epac_can_param_response_t r = last_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, r.status);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, r.value);
+    /* the port's limit back to a usable one: what follows stores and runs
+     * the settings that were in force all along */
+    fake_hal.force_limit_n = INFINITY;
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_save(&drive, NULL));
+    epac_drive_t again;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&again, &cfg, &dcfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_STORE_OK, again.store_boot.result);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, again.app.cfg.gains.k_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 500.0f, again.app.cfg.force_max_n);
+    fake_hal.velocity_m_per_s = 0.5f;
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    send_setvel(1.0f, 0.0f);
+    tick();
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    TEST_ASSERT_TRUE(fabsf(fake_hal.last_force_n) > 1.0f);
+}
+
+/* A port limit the drive cannot use is a configuration error at init,
+ * named: the port's, on force_max. */
+void test_init_refuses_a_port_limit_it_cannot_use(void)
+{
+    static const float unusable[] = {1.0e-4f, 2.0e7f, 0.0f, -1.0f, NAN};
+    for (size_t i = 0; i < sizeof(unusable) / sizeof(unusable[0]); i++) {
+        epac_drive_t d2;
+        epac_param_id_t bad = EPAC_PARAM_NONE;
+        fake_hal.force_limit_n = unusable[i];
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_PORT, epac_drive_init(&d2, &cfg, &dcfg, &bad));
+        TEST_ASSERT_EQUAL_INT(EPAC_PARAM_FORCE_MAX, bad);
+    }
+}
+
+/* The clock runs while a tick runs (the STM32F405's TIM5 does): an Enable
+ * and a SetVelocity in one tick stamp the watchdog later than the tick's
+ * first clock read.  With a slow tick (50 us per read) and the clock
+ * wrapping through 2^32 meanwhile, streaming at the control rate keeps the
+ * drive enabled; silence trips the watchdog in the 100th tick, and the
+ * heartbeat keeps its 100-tick period. */
+void test_watchdog_and_heartbeat_with_a_clock_that_runs_during_the_tick(void)
+{
+    /* each tick starts on the period's grid, and the clock runs on while
+     * it runs (three reads of 50 us) */
+    uint32_t start_us = 0xFFFF0000u;   /* wraps after some 65 ticks */
+    fake_hal.clock_step_us = 50u;
+    fake_hal.velocity_m_per_s = 0.5f;
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    send_setvel(0.5f, 0.0f);
+    fake_hal.clock_us = start_us;
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    const uint32_t hb0 = count_tx(EPAC_CMD_HEARTBEAT);
+    for (int n = 0; n < 1000; n++) {
+        send_setvel(0.5f, 0.0f);
+        start_us += TICK_US;
+        fake_hal.clock_us = start_us;
+        tick();
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    }
+    TEST_ASSERT_TRUE(fake_hal.clock_us < 0xFFFF0000u);   /* it wrapped */
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.counters.watchdog_trips);
+    TEST_ASSERT_EQUAL_UINT32(10u, count_tx(EPAC_CMD_HEARTBEAT) - hb0);
+    int n = 0;
+    while (drive.state == EPAC_STATE_OPERATION_ENABLED && n < 1000) {
+        start_us += TICK_US;
+        fake_hal.clock_us = start_us;
+        tick();
+        n++;
+    }
+    TEST_ASSERT_EQUAL_INT(100, n);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, drive.fault);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.counters.watchdog_trips);
+}
+
+/* Parameter answers never push the heartbeat out: 16 and then 32
+ * ParamReads (more than the answer level holds) in the ticks a heartbeat
+ * is due; every heartbeat goes out in its tick, its Counter counts on
+ * without a gap, and the answers that did not fit are counted and flagged. */
+void test_heartbeat_never_displaced_by_answers(void)
+{
+    ticks(100);   /* t = 0 .. 99 ms: the next tick, t = 100 ms, is a heartbeat's */
+    const uint32_t hb0 = count_tx(EPAC_CMD_HEARTBEAT);
+    uint8_t counter = last_heartbeat().counter;
+    for (int round = 0; round < 4; round++) {
+        const int reads = (round % 2 == 0) ? 16 : 32;
+        for (int i = 0; i < reads; i++) {
+            epac_can_frame_t f = mk(NODE, EPAC_CMD_PARAM_READ, 1u);
+            f.data[0] = (uint8_t)EPAC_PARAM_K;
+            inject(&f);
+        }
+        tick();
+        TEST_ASSERT_EQUAL_UINT32(hb0 + (uint32_t)round + 1u, count_tx(EPAC_CMD_HEARTBEAT));
+        const struct epac_can_heartbeat_t hb = last_heartbeat();
+        TEST_ASSERT_EQUAL_UINT8((uint8_t)(counter + 1u), hb.counter);
+        counter = hb.counter;
+        ticks(99);
+    }
+    TEST_ASSERT_EQUAL_UINT32(2u * (32u - EPAC_TXQ_LEN), drive.txq.overflow);
+    TEST_ASSERT_EQUAL_UINT32(2u * 16u + 2u * EPAC_TXQ_LEN, count_tx(EPAC_CMD_PARAM_RESPONSE));
+    TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_tx_overflow);
+}
+
+/* A gain or model parameter of 1e-38 is refused: each has a floor with
+ * physical meaning (epac_param_table.c), so an enabled drive never runs
+ * with a feedback that commands nothing. */
+void test_negligible_gains_refused(void)
+{
+    static const epac_param_id_t ids[] = {EPAC_PARAM_MASS, EPAC_PARAM_SIGMA0, EPAC_PARAM_SIGMA1,
+                                          EPAC_PARAM_SIGMA2, EPAC_PARAM_FC, EPAC_PARAM_VS,
+                                          EPAC_PARAM_K, EPAC_PARAM_KO, EPAC_PARAM_GAMMA,
+                                          EPAC_PARAM_ROB_LO};
+    for (size_t i = 0; i < sizeof(ids) / sizeof(ids[0]); i++) {
+        float before = 0.0f;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&drive, ids[i], &before));
+        send_param_write((uint8_t)ids[i], 1.0e-38f);
+        tick();
+        const struct epac_can_param_response_t r = last_response();
+        TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, r.status);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, before, r.value);
+        const epac_param_info_t *info = epac_param_info(ids[i]);
+        TEST_ASSERT_TRUE(info->min > 1.0e-30f);
+    }
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.counters.param_writes);
+}
+
+/* A compensator that was never built (its init failed: magic 0) makes the
+ * application's tick answer EPAC_ERR_STATE; an enabled drive treats that as
+ * a control it cannot trust and faults (Diverged, 0 N), never runs on at
+ * 0 N as if enabled. */
+void test_unbuilt_compensator_faults_the_enabled_drive(void)
+{
+    fake_hal.velocity_m_per_s = 0.5f;
+    enable_and_run();
+    memset(&drive.app.comp, 0, sizeof(drive.app.comp));   /* as a failed init leaves it */
+    send_setvel(0.5f, 0.0f);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_DIVERGED, drive.fault);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_cmd_n);
+}
+
+/* Telemetry decimation is the nearest whole number of ticks: at 1 kHz,
+ * 600 Hz is every 2nd tick (1.67 rounds up), 400 Hz every 3rd (2.5 rounds
+ * up), 300 Hz every 3rd (3.33 rounds down). */
+void test_telemetry_decimation_rounds_to_nearest(void)
+{
+    static const struct {
+        float hz;
+        uint32_t every;
+    } cases[] = {{600.0f, 2u}, {400.0f, 3u}, {300.0f, 3u}, {1000.0f, 1u}, {0.05f, 20000u}};
+    for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&drive, EPAC_PARAM_TELEMETRY_HZ,
+                                                              cases[i].hz, NULL));
+        TEST_ASSERT_EQUAL_UINT32(cases[i].every, drive.telemetry_decim);
+    }
+    TEST_ASSERT_EQUAL_INT(EPAC_OK,
+                          epac_drive_param_write(&drive, EPAC_PARAM_TELEMETRY_HZ, 600.0f, NULL));
+    const uint32_t before = count_tx(EPAC_CMD_TELEMETRY_A);
+    ticks(600);
+    TEST_ASSERT_EQUAL_UINT32(300u, count_tx(EPAC_CMD_TELEMETRY_A) - before);
 }
 
 int main(void)
@@ -1884,6 +2071,12 @@ int main(void)
     RUN_TEST(test_telemetry_phase_off_and_slow);
     RUN_TEST(test_heartbeat_flags_follow_saturation_and_freezing);
     RUN_TEST(test_drive_setting_write_keeps_the_application);
-    RUN_TEST(test_write_that_cannot_be_applied_faults_config);
+    RUN_TEST(test_write_that_cannot_be_applied_changes_nothing);
+    RUN_TEST(test_init_refuses_a_port_limit_it_cannot_use);
+    RUN_TEST(test_watchdog_and_heartbeat_with_a_clock_that_runs_during_the_tick);
+    RUN_TEST(test_heartbeat_never_displaced_by_answers);
+    RUN_TEST(test_negligible_gains_refused);
+    RUN_TEST(test_unbuilt_compensator_faults_the_enabled_drive);
+    RUN_TEST(test_telemetry_decimation_rounds_to_nearest);
     return UNITY_END();
 }

@@ -1,5 +1,5 @@
 /*
- * test_txq.c - the drive's two-level transmit queue (firmware/src/epac_txq.c)
+ * test_txq.c - the drive's three-level transmit queue (firmware/src/epac_txq.c)
  * against the fake HAL: exact capacity, what an overflow drops and counts,
  * order within a level, high before low, a busy HAL, and the invariant
  * pushed == sent + queued after every call; a NULL queue or frame and a
@@ -16,6 +16,7 @@ void tearDown(void);
 void test_capacity_is_exactly_16_per_level(void);
 void test_overflow_drops_the_new_frame_and_keeps_order(void);
 void test_high_level_first(void);
+void test_status_level_is_never_displaced_by_answers(void);
 void test_busy_hal_keeps_order_and_resumes(void);
 void test_levels_are_independent(void);
 void test_programmer_bugs_assert(void);
@@ -45,7 +46,8 @@ static epac_can_frame_t frame(uint32_t id)
 
 static void check_invariant(void)
 {
-    TEST_ASSERT_EQUAL_UINT32(q.pushed, q.sent + epac_txq_pending(&q, EPAC_TXQ_HIGH) +
+    TEST_ASSERT_EQUAL_UINT32(q.pushed, q.sent + epac_txq_pending(&q, EPAC_TXQ_STATUS) +
+                                           epac_txq_pending(&q, EPAC_TXQ_HIGH) +
                                            epac_txq_pending(&q, EPAC_TXQ_LOW));
     TEST_ASSERT_EQUAL_UINT32(fake_hal.can_tx_count, q.sent);
 }
@@ -89,13 +91,35 @@ void test_high_level_first(void)
     const epac_can_frame_t lo1 = frame(1u);
     const epac_can_frame_t lo2 = frame(2u);
     const epac_can_frame_t hi = frame(3u);
+    const epac_can_frame_t hb = frame(4u);
     TEST_ASSERT_TRUE(epac_txq_push(&q, EPAC_TXQ_LOW, &lo1));
     TEST_ASSERT_TRUE(epac_txq_push(&q, EPAC_TXQ_LOW, &lo2));
     TEST_ASSERT_TRUE(epac_txq_push(&q, EPAC_TXQ_HIGH, &hi));
-    TEST_ASSERT_EQUAL_UINT32(3u, epac_txq_flush(&q));
-    TEST_ASSERT_EQUAL_HEX32(3u, fake_hal.can_tx[0].id);
-    TEST_ASSERT_EQUAL_HEX32(1u, fake_hal.can_tx[1].id);
-    TEST_ASSERT_EQUAL_HEX32(2u, fake_hal.can_tx[2].id);
+    TEST_ASSERT_TRUE(epac_txq_push(&q, EPAC_TXQ_STATUS, &hb));
+    TEST_ASSERT_EQUAL_UINT32(4u, epac_txq_flush(&q));
+    TEST_ASSERT_EQUAL_HEX32(4u, fake_hal.can_tx[0].id);
+    TEST_ASSERT_EQUAL_HEX32(3u, fake_hal.can_tx[1].id);
+    TEST_ASSERT_EQUAL_HEX32(1u, fake_hal.can_tx[2].id);
+    TEST_ASSERT_EQUAL_HEX32(2u, fake_hal.can_tx[3].id);
+    check_invariant();
+}
+
+/* The status level has room of its own: a high level filled with answers
+ * neither refuses a heartbeat nor sends before it. */
+void test_status_level_is_never_displaced_by_answers(void)
+{
+    fake_hal.can_tx_budget = 0;
+    for (uint32_t i = 0; i < EPAC_TXQ_LEN + 4u; i++) {
+        const epac_can_frame_t a = frame(0x300u + i);
+        (void)epac_txq_push(&q, EPAC_TXQ_HIGH, &a);
+    }
+    TEST_ASSERT_EQUAL_UINT32(4u, q.overflow);
+    const epac_can_frame_t hb = frame(0x2u);
+    TEST_ASSERT_TRUE(epac_txq_push(&q, EPAC_TXQ_STATUS, &hb));
+    fake_hal.can_tx_budget = 1;
+    TEST_ASSERT_EQUAL_UINT32(1u, epac_txq_flush(&q));
+    TEST_ASSERT_EQUAL_HEX32(0x2u, fake_hal.can_tx[0].id);
+    TEST_ASSERT_EQUAL_UINT32(EPAC_TXQ_LEN, epac_txq_pending(&q, EPAC_TXQ_HIGH));
     check_invariant();
 }
 
@@ -194,6 +218,7 @@ int main(void)
     RUN_TEST(test_capacity_is_exactly_16_per_level);
     RUN_TEST(test_overflow_drops_the_new_frame_and_keeps_order);
     RUN_TEST(test_high_level_first);
+    RUN_TEST(test_status_level_is_never_displaced_by_answers);
     RUN_TEST(test_busy_hal_keeps_order_and_resumes);
     RUN_TEST(test_levels_are_independent);
     RUN_TEST(test_programmer_bugs_assert);

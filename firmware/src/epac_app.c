@@ -12,10 +12,32 @@
  * (the default watchdog period); after it v_d holds. */
 #define SETPOINT_HOLD_MAX_S 0.1f
 
+bool epac_app_port_limit_usable(float limit_n)
+{
+    const epac_param_info_t *info = epac_param_info(EPAC_PARAM_FORCE_MAX);
+    return limit_n == INFINITY || (limit_n > 0.0f && epac_param_in_range(info, limit_n));
+}
+
 epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
                             epac_param_id_t *bad_param)
 {
     EPAC_ASSERT(app != NULL && cfg != NULL);
+    /* all or nothing: every check comes before the first store into app, so
+     * a refused config leaves the application as it was */
+    const float hal_max = epac_hal_motor_force_limit_n();
+    if (!epac_app_port_limit_usable(hal_max)) {
+        if (bad_param != NULL) {
+            *bad_param = EPAC_PARAM_FORCE_MAX;
+        }
+        return EPAC_ERR_PORT;
+    }
+    /* the merged config below validates whenever cfg does: force_max and
+     * rob_vel_avg enter validation only through their own ranges, and the
+     * merge picks values inside them */
+    const epac_status_t st = epac_config_validate_f32(cfg, bad_param);
+    if (st != EPAC_OK) {
+        return st;
+    }
     app->cfg = *cfg;
     app->vd_m_per_s = 0.0f;
     app->vd_dot_m_per_s2 = 0.0f;
@@ -25,12 +47,8 @@ epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
     app->v_meas_m_per_s = 0.0f;
     app->u_n = 0.0f;
     app->counters = (epac_app_counters_t){0};
-    /* the actuator's own limit wins when it is the tighter one; a config
-     * limit that is neither 0 (none) nor in range is left for validation to
-     * refuse, not replaced */
-    const float hal_max = epac_hal_motor_force_limit_n();
-    if (isfinite(hal_max) && hal_max > 0.0f &&
-        (app->cfg.force_max_n == 0.0f || hal_max < app->cfg.force_max_n)) {
+    /* the actuator's own limit wins when it is the tighter one */
+    if (hal_max < INFINITY && (app->cfg.force_max_n == 0.0f || hal_max < app->cfg.force_max_n)) {
         app->cfg.force_max_n = hal_max;
     }
     /* rob_vel_avg 2 (auto): the kind of velocity the port's encoder gives */

@@ -60,6 +60,34 @@ static uint32_t telemetry_decimation(const epac_drive_config_t *dc, float dt_s)
     return (r < 1.0f) ? 1u : (uint32_t)r;
 }
 
+/* Half a control period in microseconds, the tolerance of the drive's
+ * period decisions (period_over). */
+static uint32_t half_period_us(float dt_s)
+{
+    return (uint32_t)roundf(dt_s * 5.0e5f);   /* dt <= 0.1 s: at most 50 000 */
+}
+
+/* Microseconds from stamp `then` to `now` on the HAL's wrapping clock.  Both
+ * are reads of the clock, `then` the earlier one, so the wrapped difference is
+ * the time between them (up to 71 minutes); a stamp that lies ahead of now
+ * (a call of the drive's API from outside the tick, after the tick's read)
+ * counts as no time at all rather than as 71 minutes. */
+static uint32_t elapsed_us(uint32_t now, uint32_t then)
+{
+    const uint32_t d = now - then;
+    return (d > 0x7FFFFFFFu) ? 0u : d;
+}
+
+/* Is a period of period_us over after elapsed_us?  Decided to the tick: the
+ * clock runs while a tick runs (a free-running timer, the interrupt's
+ * latency), so stamps taken in different ticks lie a few microseconds off
+ * whole periods; half a control period of tolerance keeps every decision on
+ * the tick where a clock held still would put it. */
+static bool period_over(const epac_drive_t *d, uint32_t elapsed, uint32_t period_us)
+{
+    return elapsed + d->half_period_us >= period_us;   /* both < 2^31 */
+}
+
 epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
                               const epac_drive_config_t *dcfg,
                               epac_param_id_t *bad_param)
@@ -77,6 +105,7 @@ epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
     d->state = EPAC_STATE_SWITCH_ON_DISABLED;
     d->fault = EPAC_FAULT_NONE;
     d->telemetry_decim = telemetry_decimation(&d->dcfg, d->app.cfg.dt_s);
+    d->half_period_us = half_period_us(d->app.cfg.dt_s);
     epac_protocol_init(&d->proto);
     epac_txq_init(&d->txq);
     d->port_reported.clock = EPAC_CLOCK_CRYSTAL;   /* the nominal status */
@@ -108,8 +137,6 @@ static epac_status_t put_in_force(epac_drive_t *d, const epac_settings_t *s, boo
     return EPAC_OK;
 }
 
-/* The one place the state changes: the application follows it, so that
- * state == OPERATION_ENABLED exactly when the application drives. */
 /* The one place the state changes: the application and the power stage
  * follow it, so that state == OPERATION_ENABLED exactly when the
  * application drives.  Entering: the estimator is reset (0 N until the
@@ -233,7 +260,9 @@ epac_status_t epac_drive_param_write(epac_drive_t *d, epac_param_id_t id, float 
      * that follows in the same tick enables the new compensator */
     st = put_in_force(d, s, (info->flags & EPAC_PF_DRIVE) == 0u, bad_param);
     if (st != EPAC_OK) {
-        enter_fault(d, EPAC_FAULT_CONFIG);   /* validated above: unreachable */
+        /* the port's force limit is one the application cannot use
+         * (EPAC_ERR_PORT): refused, and the rebuild, all or nothing, left
+         * everything as it was */
         return st;
     }
     d->counters.param_writes++;
@@ -434,7 +463,6 @@ static void poll_port(epac_drive_t *d)
 epac_status_t epac_drive_tick(epac_drive_t *d)
 {
     EPAC_ASSERT(d != NULL);
-    d->now_us = epac_hal_time_us();
     d->tick_count++;
 
     epac_can_frame_t f;
@@ -444,9 +472,12 @@ epac_status_t epac_drive_tick(epac_drive_t *d)
         }
         epac_protocol_receive(d, &f);
     }
+    /* the tick's time, read after its frames: every stamp they took
+     * (SetVelocity, Enable) lies before it, however the clock ran */
+    d->now_us = epac_hal_time_us();
 
     if (d->state == EPAC_STATE_OPERATION_ENABLED && d->dcfg.watchdog_ms > 0u &&
-        (uint32_t)(d->now_us - d->last_setvel_us) >= d->dcfg.watchdog_ms * 1000u) {
+        period_over(d, elapsed_us(d->now_us, d->last_setvel_us), d->dcfg.watchdog_ms * 1000u)) {
         d->counters.watchdog_trips++;
         enter_fault(d, EPAC_FAULT_WATCHDOG);
     }
@@ -462,7 +493,7 @@ epac_status_t epac_drive_tick(epac_drive_t *d)
     /* periodic, and at once on every change of state, so that a log shows
      * each state's stretch to the tick */
     const bool heartbeat = !d->heartbeat_sent || d->state_changed ||
-        (uint32_t)(d->now_us - d->last_heartbeat_us) >= d->dcfg.heartbeat_ms * 1000u;
+        period_over(d, elapsed_us(d->now_us, d->last_heartbeat_us), d->dcfg.heartbeat_ms * 1000u);
     /* samples on ticks 0, decim, 2 decim, ...: in step with the drive's t = 0 */
     if (telemetry) {
         d->counters.telemetry_samples++;

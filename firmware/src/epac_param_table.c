@@ -10,34 +10,39 @@
 #include "epac/epac_defaults.h"
 #include "epac/epac_params.h"
 
-#define POS (EPAC_PF_MIN_EXCL | EPAC_PF_POSITIVE)     /* a range (0, max] */
+/* a range [floor, max] with floor > 0: a value <= 0 is "not positive", one
+ * in (0, floor) out of range.  The floors keep every value one with physical
+ * meaning (a gain of 1e-38 would enable a drive that commands nothing) and
+ * keep products and reciprocals of them normal floats. */
+#define FLOOR EPAC_PF_POSITIVE
 #define BIG 1.0e9f                 /* upper end where physics sets none */
 
 static const epac_param_info_t comp_table[EPAC_PARAM_COUNT] = {
     [EPAC_PARAM_NONE] = {EPAC_PARAM_NONE, NULL, NULL, NULL, 0.0f, 0.0f, 0u},
-    [EPAC_PARAM_MASS] = {EPAC_PARAM_MASS, "m", "kg", "moving mass (Table 1)", 0.0f, 1.0e6f, POS},
-    [EPAC_PARAM_SIGMA0] = {EPAC_PARAM_SIGMA0, "sigma0", "N/m", "bristle stiffness σ0 (Table 1)",
-                           0.0f, BIG, POS},
-    [EPAC_PARAM_SIGMA1] = {EPAC_PARAM_SIGMA1, "sigma1", "N*s/m", "bristle damping σ1 (Table 1)",
-                           0.0f, BIG, POS},
+    [EPAC_PARAM_MASS] = {EPAC_PARAM_MASS, "m", "kg", "moving mass (Table 1), 1 g .. 1000 t", 1.0e-3f, 1.0e6f, FLOOR},
+    [EPAC_PARAM_SIGMA0] = {EPAC_PARAM_SIGMA0, "sigma0", "N/m", "bristle stiffness σ0 (Table 1), >= 1e-3",
+                           1.0e-3f, BIG, FLOOR},
+    [EPAC_PARAM_SIGMA1] = {EPAC_PARAM_SIGMA1, "sigma1", "N*s/m", "bristle damping σ1 (Table 1), >= 1e-6",
+                           1.0e-6f, BIG, FLOOR},
     [EPAC_PARAM_SIGMA2] = {EPAC_PARAM_SIGMA2, "sigma2", "N*s/m",
-                           "viscous coefficient σ2 (Table 1)", 0.0f, BIG, POS},
-    [EPAC_PARAM_FC] = {EPAC_PARAM_FC, "fc", "N", "Coulomb level f_m (Table 1)", 0.0f, BIG, POS},
+                           "viscous coefficient σ2 (Table 1), >= 1e-6", 1.0e-6f, BIG, FLOOR},
+    [EPAC_PARAM_FC] = {EPAC_PARAM_FC, "fc", "N", "Coulomb level f_m (Table 1), >= 1 mN", 1.0e-3f, BIG, FLOOR},
     [EPAC_PARAM_FS] = {EPAC_PARAM_FS, "fs", "N", "static level f_M >= f_m (Table 1)",
                        0.0f, BIG, 0u},
-    [EPAC_PARAM_VS] = {EPAC_PARAM_VS, "vs", "m/s", "Stribeck velocity v_s, eq. (23)",
-                       0.0f, 1.0e3f, POS},
+    [EPAC_PARAM_VS] = {EPAC_PARAM_VS, "vs", "m/s", "Stribeck velocity v_s, eq. (23), 1 um/s .. 1 km/s",
+                       1.0e-6f, 1.0e3f, FLOOR},
     [EPAC_PARAM_KBA] = {EPAC_PARAM_KBA, "kba", "-", "z_ba/z_ss in (0,1), eq. (24)", 0.0f, 1.0f,
                         EPAC_PF_MIN_EXCL | EPAC_PF_MAX_EXCL},
     [EPAC_PARAM_L1] = {EPAC_PARAM_L1, "l1", "1/s", "observer gain L(1) (Table 2)",
                        -1.0e6f, 1.0e6f, 0u},
     [EPAC_PARAM_L2] = {EPAC_PARAM_L2, "l2", "-", "observer gain L(2) < 1 (Table 2)",
                        -1.0e6f, 1.0e6f, 0u},
-    [EPAC_PARAM_K] = {EPAC_PARAM_K, "k", "1/s", "velocity error gain (Table 2)", 0.0f, 1.0e6f, POS},
-    [EPAC_PARAM_KO] = {EPAC_PARAM_KO, "ko", "-", "observer injection gain k_o (Table 2)",
-                       0.0f, 1.0e6f, POS},
-    [EPAC_PARAM_GAMMA] = {EPAC_PARAM_GAMMA, "gamma", "s/m^2", "adaptation gain γ (Table 2)",
-                          0.0f, BIG, POS},
+    [EPAC_PARAM_K] = {EPAC_PARAM_K, "k", "1/s", "velocity error gain (Table 2), >= 0.1 (a 10 s time constant)",
+                     0.1f, 1.0e6f, FLOOR},
+    [EPAC_PARAM_KO] = {EPAC_PARAM_KO, "ko", "-", "observer injection gain k_o (Table 2), >= 1e-6",
+                       1.0e-6f, 1.0e6f, FLOOR},
+    [EPAC_PARAM_GAMMA] = {EPAC_PARAM_GAMMA, "gamma", "s/m^2", "adaptation gain γ (Table 2), >= 1e-9",
+                          1.0e-9f, BIG, FLOOR},
     [EPAC_PARAM_ALPHA_HAT0] = {EPAC_PARAM_ALPHA_HAT0, "alpha_hat0", "-", "α̂ after reset",
                                -100.0f, 100.0f, 0u},
     [EPAC_PARAM_DT] = {EPAC_PARAM_DT, "dt", "s", "control period (the port's timer), k*dt <= 1",
@@ -58,7 +63,8 @@ static const epac_param_info_t comp_table[EPAC_PARAM_COUNT] = {
                                 "robust: measured v is 0 = a sample, 1 = the mean over the last period (encoder count difference), 2 = as the port says",
                                 0.0f, 2.0f, EPAC_PF_INTEGER},
     [EPAC_PARAM_ROB_LO] = {EPAC_PARAM_ROB_LO, "rob_lo", "1/s",
-                           "robust: velocity predictor gain l_o, l_o*dt <= 1", 0.0f, 1.0e6f, POS},
+                           "robust: velocity predictor gain l_o, l_o*dt <= 1, >= 1e-3",
+                           1.0e-3f, 1.0e6f, FLOOR},
     [EPAC_PARAM_ROB_G_MASS] = {EPAC_PARAM_ROB_G_MASS, "rob_gm", "1/(N*m)",
                                "robust: adaptation gain of m, 0 = fixed", 0.0f, BIG, 0u},
     [EPAC_PARAM_ROB_G_SIGMA0] = {EPAC_PARAM_ROB_G_SIGMA0, "rob_gsigma0", "1/(N*m)",
@@ -95,7 +101,7 @@ static const epac_param_info_t drive_table[EPAC_PARAM_DRIVE_END - EPAC_PARAM_DRI
         1.0f, 62.0f, EPAC_PF_DRIVE | EPAC_PF_INTEGER | EPAC_PF_READ_ONLY},
 };
 
-#undef POS
+#undef FLOOR
 #undef BIG
 
 void epac_drive_config_default(epac_drive_config_t *dcfg)

@@ -342,7 +342,7 @@ void epac_protocol_queue_heartbeat(epac_drive_t *d)
     hb.tx_overflow_count = saturate_u16(d->txq.overflow);
     epac_can_frame_t f = frame_for(d, EPAC_CMD_HEARTBEAT, EPAC_CAN_HEARTBEAT_LENGTH);
     (void)epac_can_heartbeat_pack(f.data, &hb, sizeof(f.data));
-    push(d, EPAC_TXQ_HIGH, &f);
+    push(d, EPAC_TXQ_STATUS, &f);
     d->proto.hb_flags = 0u;
 }
 
@@ -366,5 +366,5 @@ void epac_protocol_queue_port_status(epac_drive_t *d, const epac_port_status_t *
     msg.tick_overrun_count = saturate_u16(ps->tick_overruns);
     epac_can_frame_t f = frame_for(d, EPAC_CMD_PORT_STATUS, EPAC_CAN_PORT_STATUS_LENGTH);
     (void)epac_can_port_status_pack(f.data, &msg, sizeof(f.data));
-    push(d, EPAC_TXQ_HIGH, &f);
+    push(d, EPAC_TXQ_STATUS, &f);
 }

@@ -21,6 +21,7 @@ const char *epac_status_str(epac_status_t status)
     case EPAC_ERR_READ_ONLY:     return "read-only";
     case EPAC_ERR_OVERSPEED:     return "overspeed";
     case EPAC_ERR_UNSUPPORTED:   return "unsupported";
+    case EPAC_ERR_PORT:          return "port";
     case EPAC_STATUS_COUNT:      break;
     }
     return "unknown-status";

@@ -14,6 +14,9 @@ void fake_hal_reset(void)
         .encoder_status = EPAC_OK,
         .motor_status = EPAC_OK,
         .force_limit_n = INFINITY,
+        /* a clock that runs, as a board's free-running timer does: every
+         * read is a microsecond after the one before */
+        .clock_step_us = FAKE_HAL_CLOCK_STEP_US,
         .last_force_n = NAN,
         .can_tx_budget = -1,
         .port = {.clock = EPAC_CLOCK_CRYSTAL},
@@ -123,6 +126,9 @@ float epac_hal_motor_force_limit_n(void)
 
 uint32_t epac_hal_time_us(void)
 {
+    if (fake_hal.on_time_read != NULL) {
+        fake_hal.on_time_read();
+    }
     const uint32_t now = fake_hal.clock_us;
     fake_hal.clock_us += fake_hal.clock_step_us;
     return now;
@@ -150,6 +156,9 @@ epac_status_t epac_hal_can_send(const epac_can_frame_t *frame)
 
 epac_status_t epac_hal_can_receive(epac_can_frame_t *frame)
 {
+    if (fake_hal.on_can_receive != NULL) {
+        fake_hal.on_can_receive();
+    }
     if (fake_hal.can_rx_count == 0u) {
         return EPAC_ERR_EMPTY;
     }

@@ -13,6 +13,10 @@
 #define FAKE_HAL_CAN_RX_MAX 64u
 #define FAKE_HAL_CAN_TX_MAX 512u
 #define FAKE_HAL_STORE_MAX 512u
+/** What every clock read adds by default: the clock runs while the firmware
+ *  runs, as the STM32F405's TIM5 does (a test sets clock_step_us = 0 for a
+ *  clock held still, as the SIL's). */
+#define FAKE_HAL_CLOCK_STEP_US 1u
 
 typedef struct {
     float velocity_m_per_s;        /* what the encoder returns */
@@ -48,10 +52,13 @@ typedef struct {
     uint32_t store_reads;          /* number of reads */
     uint32_t store_writes;         /* number of writes that stored a record */
     bool store_written_enabled;    /* a write came while the power stage was on */
+    void (*on_can_receive)(void);  /* called at every epac_hal_can_receive, before
+                                      it hands a frame over (NULL: none) */
+    void (*on_time_read)(void);    /* called at every epac_hal_time_us (NULL: none) */
 } fake_hal_t;
 
 /** The fake's state; fake_hal_reset() puts it back to: v = 0, all OK, no
- *  limit (INFINITY), clock 0, step 0, nothing recorded, the power stage
+ *  limit (INFINITY), clock 0, step FAKE_HAL_CLOCK_STEP_US, nothing recorded, the power stage
  *  off, the port's status nominal, no parameter store (store_present). */
 extern fake_hal_t fake_hal;
 void fake_hal_reset(void);

@@ -18,13 +18,21 @@
  *         init loads the store)
  *   11    a valid SetVelocity with a float from the input (exact bits)
  *   12    a ParamWrite of parameter (byte) with a float value (4 bytes)
+ *   14    the port's force limit: none, 100 N, or one the drive cannot use
+ *         (1e-4 N, 2e7 N, 0)
  *
  * After every tick the drive's invariants hold (tests/support/
  * drive_check.h): finite force, 0 N unless OperationEnabled, state and
  * application agree, the power stage on exactly when enabled, the store
  * never written with it on, rx and tx counters add up, watchdog and
- * heartbeat on time, EmergencyStop latched until ClearFault.  A broken invariant aborts
- * (a finding).  Build: make build/fuzz/fuzz_drive (clang, libFuzzer,
+ * heartbeat on time, and sent in its tick whatever the receive load while
+ * the CAN controller takes every frame, EmergencyStop latched until
+ * ClearFault.  Frame by frame (the fake's receive hook runs before each
+ * frame is handed over, and once more after the tick's last): a frame the
+ * drive refused changed nothing, neither a setting (every parameter, bit
+ * for bit), nor the state, the fault, the set-point, the watchdog's stamp,
+ * the stored record or the counters of what the drive did.  A broken
+ * invariant aborts (a finding).  Build: make build/fuzz/fuzz_drive (clang, libFuzzer,
  * ASan + UBSan); run: make fuzz.
  */
 #include <math.h>
@@ -74,6 +82,105 @@ static drive_check_t check;
 static bool tick_clear;
 static bool tick_estop;
 
+/* What a refused frame must leave as it was. */
+typedef struct {
+    epac_drive_state_t state;
+    epac_fault_t fault;
+    uint32_t param_bits[EPAC_PARAM_DRIVE_END];   /* every parameter's value, as bits */
+    float vd, vd_dot;
+    uint32_t last_setvel_us;
+    uint32_t store_seq;
+    bool store_bad;
+    bool motor_enabled;
+    size_t store_len;
+    uint32_t store_writes;
+    epac_drive_counters_t counters;
+} frame_snap_t;
+
+static frame_snap_t snap_before;
+static bool frame_pending;           /* a frame went in since the last snapshot */
+static uint32_t rejected_before;
+
+static void take_snap(frame_snap_t *sn)
+{
+    memset(sn, 0, sizeof(*sn));
+    sn->state = drive.state;
+    sn->fault = drive.fault;
+    for (int id = 1; id < (int)EPAC_PARAM_DRIVE_END; id++) {
+        float v = 0.0f;
+        if (epac_drive_param_read(&drive, (epac_param_id_t)id, &v) == EPAC_OK) {
+            memcpy(&sn->param_bits[id], &v, sizeof(v));
+        }
+    }
+    sn->vd = drive.app.vd_m_per_s;
+    sn->vd_dot = drive.app.vd_dot_m_per_s2;
+    sn->last_setvel_us = drive.last_setvel_us;
+    sn->store_seq = drive.store_seq;
+    sn->store_bad = drive.store_bad;
+    sn->motor_enabled = fake_hal.motor_enabled;
+    sn->store_len = fake_hal.store_len;
+    sn->store_writes = fake_hal.store_writes;
+    sn->counters = drive.counters;
+}
+
+static bool snap_equal(const frame_snap_t *a, const frame_snap_t *b)
+{
+    return a->state == b->state && a->fault == b->fault &&
+           memcmp(a->param_bits, b->param_bits, sizeof(a->param_bits)) == 0 &&
+           memcmp(&a->vd, &b->vd, sizeof(a->vd)) == 0 &&
+           memcmp(&a->vd_dot, &b->vd_dot, sizeof(a->vd_dot)) == 0 &&
+           a->last_setvel_us == b->last_setvel_us && a->store_seq == b->store_seq &&
+           a->store_bad == b->store_bad && a->motor_enabled == b->motor_enabled &&
+           a->store_len == b->store_len && a->store_writes == b->store_writes &&
+           memcmp(&a->counters, &b->counters, sizeof(a->counters)) == 0;
+}
+
+/* The frame handed over last is done: if the drive refused it, nothing it
+ * could have changed did. */
+static void settle_frame(void)
+{
+    if (!frame_pending) {
+        return;
+    }
+    frame_pending = false;
+    if (drive.proto.counters.rx_rejected == rejected_before) {
+        return;
+    }
+    frame_snap_t now;
+    take_snap(&now);
+    if (!snap_equal(&snap_before, &now)) {
+        fprintf(stderr, "fuzz_drive: invariant broken: a refused frame changed the drive "
+                        "(state %d -> %d, fault %d -> %d)\n",
+                (int)snap_before.state, (int)now.state, (int)snap_before.fault, (int)now.fault);
+        abort();
+    }
+}
+
+static unsigned frames_in_tick;      /* frames handed over in this tick */
+
+/* The fake's receive hook: before each frame is handed over (and at the
+ * call that finds none). */
+static void on_can_receive(void)
+{
+    settle_frame();
+    if (fake_hal.can_rx_count > 0u) {
+        frames_in_tick++;
+        take_snap(&snap_before);
+        rejected_before = drive.proto.counters.rx_rejected;
+        frame_pending = true;
+    }
+}
+
+/* The fake's clock hook: a tick that took its most frames reads the clock
+ * next, with its last frame done (earlier reads are those a frame makes
+ * itself, an accepted Enable's or SetVelocity's stamp). */
+static void on_time_read(void)
+{
+    if (frames_in_tick >= EPAC_RX_MAX_PER_TICK) {
+        settle_frame();
+    }
+}
+
 static void note(const epac_can_frame_t *f)
 {
     const unsigned node = (unsigned)(f->id >> 5);
@@ -97,7 +204,12 @@ static void inject(const epac_can_frame_t *f)
 static void do_tick(void)
 {
     fake_hal.clock_us += 1000u;
+    frames_in_tick = 0u;
     (void)epac_drive_tick(&drive);
+    if (frame_pending) {
+        fprintf(stderr, "fuzz_drive: a frame of the tick was never settled\n");
+        abort();
+    }
     const char *broken = drive_check_tick(&check, &drive, tick_clear, tick_estop);
     if (broken != NULL) {
         fprintf(stderr, "fuzz_drive: invariant broken: %s (state %d, fault %d)\n", broken,
@@ -148,7 +260,14 @@ static void start_drive(void)
     epac_config_default_f32(&cfg);
     epac_drive_config_default(&dcfg);
     dcfg.node_id = NODE;
-    if (epac_drive_init(&drive, &cfg, &dcfg, NULL) != EPAC_OK) {
+    const epac_status_t st = epac_drive_init(&drive, &cfg, &dcfg, NULL);
+    if (st == EPAC_ERR_PORT && !epac_app_port_limit_usable(fake_hal.force_limit_n)) {
+        /* refused at init, as it must be: start with a port that can */
+        fake_hal.force_limit_n = INFINITY;
+        if (epac_drive_init(&drive, &cfg, &dcfg, NULL) != EPAC_OK) {
+            abort();
+        }
+    } else if (st != EPAC_OK) {
         abort();
     }
     /* frames still waiting in the fake are the new drive's to take; its
@@ -183,11 +302,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     fake_hal_reset();
     fake_hal.velocity_m_per_s = 0.1f;
+    fake_hal.on_can_receive = on_can_receive;
+    fake_hal.on_time_read = on_time_read;
+    frame_pending = false;
     start_drive();
     input_t in = {data, size};
     unsigned ticks = 0u;
     while (in.n > 0u && ticks < MAX_TICKS) {
-        const uint8_t op = take(&in) % 14u;
+        const uint8_t op = take(&in) % 15u;
         if (op <= 5u) {
             const epac_can_frame_t f = frame_from(&in);
             inject(&f);
@@ -218,6 +340,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                     fake_hal.store[at] ^= (uint8_t)(1u << (how & 7u));
                 }
             }
+        } else if (op == 14u) {
+            static const float limits[] = {INFINITY, 100.0f, 1.0e-4f, 2.0e7f, 0.0f};
+            fake_hal.force_limit_n = limits[take(&in) % 5u];
         } else if (op == 11u) {
             const float vd = take_float(&in);
             const float vd_dot = take_float(&in);

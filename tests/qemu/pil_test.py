@@ -77,7 +77,7 @@ def main():
         results.append(bool(ok))
         print(f"  {'ok  ' if ok else 'FAIL'} {name}: {detail}")
 
-    pil = Pil(elf)
+    pil = Pil(elf, icount=True)   # as epac-sil --pil runs it: the MCU's clock runs by its instructions
     try:
         ftype, hello = pil.recv()
         check("HELLO", ftype == HELLO and hello[0] == LINK_PROTO and hello[1] == 0,
@@ -121,6 +121,14 @@ def main():
               f"{ticks} ticks enabled={enabled}, RMS(v - v_d) over t >= 1 s {rms:.4f} m/s, "
               f"{hb} heartbeats, {tel} telemetry samples")
         check("heartbeat and telemetry", hb == 20 and tel == 200, "every 100 ms and at 100 Hz")
+        # the STATUS snapshot (hal/pil/epac_pil_link.c, epac_pil_put_status): watchdog_trips at
+        # byte 40, the application's exec_us_max at byte 140
+        last = replies[-1]["status_bytes"]
+        wd_trips, = struct.unpack_from("<I", last, 40)
+        exec_us, = struct.unpack_from("<I", last, 140)
+        check("the MCU's clock runs while its tick runs", exec_us >= 1 and wd_trips == 0 and enabled,
+              f"longest tick {exec_us} us by the MCU's own clock; Enable and SetVelocity in the "
+              f"first tick, no watchdog trip in {ticks} ticks")
 
         # host twin, bit for bit
         out = subprocess.run([replay, *PAPER_ARGS], input="\n".join(lines) + "\n", capture_output=True,

@@ -12,6 +12,8 @@ void drive_check_init(drive_check_t *c)
     c->prev_state = EPAC_STATE_SWITCH_ON_DISABLED;
     c->prev_fault = EPAC_FAULT_NONE;
     c->injected = 0u;
+    c->tx_unlimited = true;
+    c->hb_sent_base = fake_hal.can_tx_by_cmd[EPAC_CMD_HEARTBEAT];
 }
 
 const char *drive_check_tick(drive_check_t *c, const epac_drive_t *d, bool clear_fault_seen,
@@ -52,7 +54,8 @@ const char *drive_check_tick(drive_check_t *c, const epac_drive_t *d, bool clear
     if (c->injected != r->rx_frames + fake_hal.can_rx_count) {
         return "an injected frame was neither taken nor is it waiting";
     }
-    if (st.tx_pushed != st.tx_sent + epac_txq_pending(&d->txq, EPAC_TXQ_HIGH) +
+    if (st.tx_pushed != st.tx_sent + epac_txq_pending(&d->txq, EPAC_TXQ_STATUS) +
+                            epac_txq_pending(&d->txq, EPAC_TXQ_HIGH) +
                             epac_txq_pending(&d->txq, EPAC_TXQ_LOW)) {
         return "tx counters do not add up";
     }
@@ -66,6 +69,13 @@ const char *drive_check_tick(drive_check_t *c, const epac_drive_t *d, bool clear
     if (!d->heartbeat_sent ||
         (uint32_t)(d->now_us - d->last_heartbeat_us) >= d->dcfg.heartbeat_ms * 1000u) {
         return "heartbeat late";
+    }
+    if (fake_hal.can_tx_budget >= 0 || fake_hal.can_tx_refuse > 0u) {
+        c->tx_unlimited = false;
+    }
+    if (c->tx_unlimited &&
+        fake_hal.can_tx_by_cmd[EPAC_CMD_HEARTBEAT] - c->hb_sent_base != d->counters.heartbeats) {
+        return "a heartbeat queued in this tick did not go out (displaced)";
     }
     if (c->have_prev && c->prev_state != d->state && d->state == EPAC_STATE_QUICK_STOP_ACTIVE &&
         !estop_seen) {

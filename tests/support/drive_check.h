@@ -15,6 +15,9 @@
  *  - the watchdog is on time: enabled with the watchdog on means the last
  *    accepted SetVelocity is less than watchdog_ms old;
  *  - the heartbeat is on time: the last one is less than heartbeat_ms old;
+ *    and while the fake's CAN controller has taken every frame offered
+ *    since init, every heartbeat the drive queued went out in its tick,
+ *    whatever else the tick answered (no load displaces it);
  *  - EmergencyStop latches: QUICK_STOP_ACTIVE is left only for
  *    SWITCH_ON_DISABLED, and only in a tick that received a ClearFault;
  *    FAULT likewise (or for QUICK_STOP_ACTIVE on an EmergencyStop), and its
@@ -33,6 +36,8 @@ typedef struct {
     epac_drive_state_t prev_state;  /* state after the previous tick */
     epac_fault_t prev_fault;        /* fault after the previous tick */
     uint32_t injected;              /* frames the test gave the fake HAL, in all */
+    bool tx_unlimited;              /* the fake took every frame offered since init */
+    uint32_t hb_sent_base;          /* heartbeats the fake had sent at init */
 } drive_check_t;
 
 void drive_check_init(drive_check_t *c);

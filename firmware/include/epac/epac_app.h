@@ -44,10 +44,18 @@ typedef struct {
 } epac_app_t;
 
 /** Validate cfg, combine its force limit with the port's
- *  (epac_hal_motor_force_limit_n: the smaller one applies), build the
- *  compensator.  The application starts disabled. */
+ *  (epac_hal_motor_force_limit_n: the smaller one applies), resolve
+ *  rob_vel_avg 2 (auto) from epac_hal_encoder_velocity_is_mean, build the
+ *  compensator.  The application starts disabled.  All or nothing: on any
+ *  refusal app is left exactly as it was.  EPAC_ERR_PORT (*bad_param =
+ *  force_max) when the port's limit is one the drive cannot use
+ *  (epac_app_port_limit_usable); else validation's status. */
 epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
                             epac_param_id_t *bad_param);
+
+/** A port force limit the application can combine with its own: INFINITY
+ *  (the port has none) or a value inside force_max's range. */
+bool epac_app_port_limit_usable(float limit_n);
 
 /** Set the desired velocity and acceleration used from the next tick on.
  *  Refused, the old ones kept: non-finite values (EPAC_ERR_NOT_FINITE) and

@@ -148,7 +148,9 @@ typedef struct epac_drive {
     epac_drive_config_t dcfg;       /**< drive settings in force */
     epac_drive_state_t state;       /**< drive state */
     epac_fault_t fault;             /**< cause of FAULT (NONE otherwise) */
-    uint32_t now_us;                /**< HAL time at the start of this tick */
+    uint32_t now_us;                /**< HAL time of this tick, read after its frames [us] */
+    uint32_t half_period_us;        /**< half the control period, the tolerance of
+                                         the watchdog's and heartbeat's decisions [us] */
     uint32_t last_setvel_us;        /**< time of the last accepted SetVelocity */
     uint32_t last_heartbeat_us;     /**< time of the last heartbeat */
     bool heartbeat_sent;            /**< a heartbeat went out since init */
@@ -195,8 +197,13 @@ epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
  *  1. take up to EPAC_RX_MAX_PER_TICK frames from the HAL, each through the
  *     protocol (validated first; refused ones are counted and flagged, never
  *     applied);
- *  2. the watchdog: enabled and no accepted SetVelocity for watchdog_ms ->
- *     FAULT(WATCHDOG), and this very tick commands 0 N;
+ *  2. read the clock (after the frames, so that every stamp they took lies
+ *     before it), then the watchdog: enabled and no accepted SetVelocity for
+ *     watchdog_ms -> FAULT(WATCHDOG), and this very tick commands 0 N.  The
+ *     watchdog's and the heartbeat's periods are decided to the tick, with
+ *     half a control period of tolerance, so that a clock that runs while
+ *     the tick runs (a free-running timer) decides as one held still would;
+ *     differences are taken modulo 2^32 (the clock wraps);
  *  3. the control tick (epac_app_tick), force 0 N unless enabled; faults it
  *     reports move the drive to FAULT;
  *  4. telemetry and heartbeat into the queue (the heartbeat every

@@ -27,6 +27,8 @@ typedef enum {
     EPAC_ERR_READ_ONLY,     /**< the parameter cannot be written from outside */
     EPAC_ERR_OVERSPEED,     /**< |v| beyond the velocity limit; 0 N commanded */
     EPAC_ERR_UNSUPPORTED,   /**< the port does not provide this (no parameter store) */
+    EPAC_ERR_PORT,          /**< the port reports a value the drive cannot use (a
+                                 force limit outside the force_max range) */
     EPAC_STATUS_COUNT
 } epac_status_t;
 

@@ -1,8 +1,10 @@
 /*
- * epac_txq.h - the drive's transmit queue: two priority levels of frames
- * waiting for the CAN controller.  Heartbeats, parameter responses and the
- * version go to the high level, telemetry to the low one; a flush sends the
- * high level first, so telemetry can never starve a heartbeat.  A push into a
+ * epac_txq.h - the drive's transmit queue: three priority levels of frames
+ * waiting for the CAN controller.  The heartbeat (and the PortStatus that
+ * follows it) has a level of its own, so that no number of answers can
+ * displace it; parameter and store answers and the version go to the high
+ * level, telemetry to the low one.  A flush sends the levels in that order,
+ * so neither answers nor telemetry can starve a heartbeat.  A push into a
  * full level drops the NEW frame (what is queued keeps its order) and counts
  * it.  Frames leave only through the HAL (epac_hal_can_send).
  */
@@ -17,8 +19,9 @@
 
 /** Priority levels. */
 typedef enum {
-    EPAC_TXQ_HIGH = 0,      /**< heartbeat, responses, version */
-    EPAC_TXQ_LOW = 1,       /**< telemetry */
+    EPAC_TXQ_STATUS = 0,    /**< heartbeat, PortStatus */
+    EPAC_TXQ_HIGH = 1,      /**< answers: parameter and store responses, version */
+    EPAC_TXQ_LOW = 2,       /**< telemetry */
     EPAC_TXQ_LEVELS
 } epac_txq_prio_t;
 

@@ -13,8 +13,15 @@
  *     -> STATUS (the drive's snapshot) and REPLY (force, observer state, α̂,
  *        CAN frames out)
  *
- * The drive's clock is the host's time_us, so the watchdog, heartbeat and
- * telemetry follow simulated time as in the SIL; the port's status reports
+ * The drive's clock is the host's time_us at the TICK plus the time the
+ * MCU's own instructions took since the TICK arrived, counted by its TIM2
+ * (free-running on QEMU's 1 GHz timer clock, which -icount shift=0, the
+ * PIL's default, advances 1 ns per instruction) and read as the board's
+ * 168 MHz core would run them, one instruction per cycle: the watchdog,
+ * heartbeat and telemetry follow simulated time as in the SIL, and the clock
+ * runs while the tick runs, as the board's TIM5 does (a tick of 600
+ * instructions moves it 3 us).  Without -icount TIM2 counts wall time,
+ * which a stalled emulator stretches.  The port's status reports
  * that host-paced clock as the nominal one (the MCU's own clock source,
  * which falls back to HSI on QEMU, is in HELLO).  The encoder reading is a
  * velocity (the SIL's sensor model, sampled by the host) or a count, which
@@ -57,6 +64,8 @@ static epac_pil_tick_t pil_in;           /* the TICK being served */
 static epac_pil_reply_t pil_out;         /* its REPLY */
 static epac_drive_status_t pil_status;   /* the drive's snapshot after the tick */
 static uint8_t pil_rx_next;              /* next CAN frame of pil_in to deliver */
+static uint32_t pil_tick_ns0;            /* TIM2 when pil_in arrived [instructions
+                                            under -icount shift=0] */
 static volatile float pil_force_n;       /* the force the port holds [N] */
 static volatile uint8_t pil_amp_enable;  /* the amplifier enable the port holds */
 static volatile bool pil_tick_done;
@@ -209,7 +218,8 @@ epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len)
 
 uint32_t epac_hal_time_us(void)
 {
-    return pil_in.time_us;
+    /* instructions since the TICK, at the board's F405_SYSCLK_HZ */
+    return pil_in.time_us + (F405_TIM2->CNT - pil_tick_ns0) / (F405_SYSCLK_HZ / 1000000u);
 }
 
 epac_status_t epac_hal_can_send(const epac_can_frame_t *frame)
@@ -247,6 +257,7 @@ void TIM3_IRQHandler(void)
 
 static void run_tick(void)
 {
+    pil_tick_ns0 = F405_TIM2->CNT;   /* the host's time_us is now */
     pil_rx_next = 0u;
     pil_out = (epac_pil_reply_t){0};
     pil_out.seq = pil_in.seq;
