@@ -82,6 +82,7 @@ TEST_EXTRA_test_protocol := tests/fakes/fake_hal.c tests/support/expect_assert.c
 # the closed-loop files' shared run (tests/support/closed_loop_run.h)
 TEST_EXTRA_test_closed_loop := tests/support/closed_loop_run.c
 TEST_EXTRA_test_closed_loop_robust := tests/support/closed_loop_run.c
+TEST_EXTRA_test_closed_loop_pi := tests/support/closed_loop_run.c
 # death tests of EPAC_ASSERT (tests/support/expect_assert.h)
 TEST_EXTRA_test_adapt := tests/support/expect_assert.c
 TEST_EXTRA_test_compensator := tests/support/expect_assert.c
@@ -90,6 +91,7 @@ TEST_EXTRA_test_friction := tests/support/expect_assert.c
 TEST_EXTRA_test_observer := tests/support/expect_assert.c
 TEST_EXTRA_test_params := tests/support/expect_assert.c
 TEST_EXTRA_test_robust := tests/support/expect_assert.c
+TEST_EXTRA_test_pi := tests/support/expect_assert.c
 TEST_EXTRA_test_pstore := tests/support/expect_assert.c
 TEST_EXTRA_test_param_record := tests/support/expect_assert.c
 # The STM32F405 port: its host-testable logic, the image, the PIL and the bench.

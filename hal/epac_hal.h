@@ -62,6 +62,29 @@ epac_status_t epac_hal_encoder_velocity(float *v_m_per_s);
  *  when rob_vel_avg is 2 (auto, the default) and this says true. */
 bool epac_hal_encoder_velocity_is_mean(void);
 
+/** The encoder's count [counts], positive in the direction of positive
+ *  force (the port applies the board's enc_dir), wrapping modulo 2^32: the
+ *  drive keeps the axis position from the differences of successive reads
+ *  (an integer count times enc_res, so that it never drifts as a sum of
+ *  velocities would).  Read once per tick, after epac_hal_encoder_velocity.
+ *  EPAC_ERR_UNSUPPORTED when the port has no count (the drive then has no
+ *  position and refuses travel limits); EPAC_ERR_SENSOR when the read
+ *  failed. */
+epac_status_t epac_hal_encoder_count(int32_t *count);
+
+/** Put the board's own settings in force (epac_board_config_t, validated
+ *  against their ranges by the drive): the encoder's resolution and
+ *  direction, the amplifier's scale, zero-force output and enable polarity.
+ *  Called by the drive at init and after a board setting was written or
+ *  loaded, only while the power stage is off; the port's force limit
+ *  (epac_hal_motor_force_limit_n) may change with it, and the drive reads
+ *  it again afterwards.  EPAC_OK once in force; EPAC_ERR_RANGE when the
+ *  port cannot use them (an output range that cannot reach its force
+ *  limit), *bad_param (not NULL) naming the setting, or NONE: nothing
+ *  changed. */
+epac_status_t epac_hal_board_configure(const epac_board_config_t *board,
+                                       epac_param_id_t *bad_param);
+
 /** Command the motor force [N] until the next call.  The port clips to its
  *  own limit (epac_hal_motor_force_limit_n); EPAC_ERR_ACTUATOR when the
  *  driver refuses (fault, not powered). */

@@ -14,7 +14,7 @@ printf '%-8s %-9s %12s %12s %12s %9s %9s %9s %10s\n' \
 # "printed": the adaptive mode with eq. (14)'s k_o sign as printed
 # (ko_sign = -1, README "The k_o sign"), for comparison with the default
 for scenario in sine square; do
-    for mode in adaptive viscous none printed robust; do
+    for mode in adaptive viscous none printed robust pi; do
         dir="$out/$scenario-$mode"
         args=(--mode "$mode")
         [ "$mode" = printed ] && args=(--mode adaptive --set ko_sign=-1)

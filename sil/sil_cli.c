@@ -18,7 +18,7 @@
 
 /* One name per epac_mode_t, in its order: a new mode needs its name here
  * (a missing one would be a NULL that --mode compares against). */
-const char *const sil_mode_names[] = {"adaptive", "viscous", "none", "robust"};
+const char *const sil_mode_names[] = {"adaptive", "viscous", "none", "robust", "pi"};
 _Static_assert(sizeof(sil_mode_names) / sizeof(sil_mode_names[0]) == EPAC_MODE_COUNT,
                "sil_mode_names needs one name per epac_mode_t");
 
@@ -55,9 +55,11 @@ static const option_t options[] = {
      "RK4 substeps per control period, [1, 100000] (default 10)"},
     {"--mode", OPT_MODE, ARG_TEXT, 0, 0, "M", "adaptive | viscous | none | robust (default adaptive)"},
     {"--paper", OPT_PAPER, ARG_NONE, 0, 0, NULL,
-     "the paper's idealised drive: no force limit and no velocity\n"
-     "limit (the same as --set force_max=0 --set v_max=0); without\n"
-     "it the drive has a flashed drive's defaults, 500 N and 2 m/s"},
+     "the paper's idealised drive: no force, velocity or set-point\n"
+     "acceleration limit and stops that cut at once (the same as\n"
+     "--set force_max=0 --set v_max=0 --set a_max=0 --set stop_cat=0);\n"
+     "without it the drive has a flashed drive's defaults, 500 N,\n"
+     "2 m/s, 20 m/s^2, stops that decelerate first"},
     {"--set", OPT_SET, ARG_TEXT, 0, 0, "N=V", "set a parameter (repeatable; names below)"},
     {"--param-store", OPT_PARAM_STORE, ARG_TEXT, 0, 0, "PATH",
      "the drive's parameter store is the file PATH (one\n"

@@ -133,7 +133,9 @@ int sil_mc_run(const sil_mc_config_t *mc, const epac_config_f32_t *fw, const sil
     /* the application alone, as epac-sil --bus none runs it inside the
      * drive: the drive would switch the power stage on at Enable; here it
      * is on from the start, so that the port hands the force to the world */
-    sil_port_t port = {.world = &world, .motor_enabled = true};
+    sil_port_t port;
+    sil_port_init(&port, &world);
+    port.motor_enabled = true;
     sil_port_bind(&port);
     epac_app_t app;
     epac_param_id_t bad_param = EPAC_PARAM_NONE;

@@ -379,6 +379,9 @@ int sil_pil_tick(sil_pil_t *p, sil_port_t *port, sil_bus_t *bus, int ep,
     float v = 0.0f;
     t.enc_status = (uint8_t)((sil_port_sample_encoder(port, &v) == EPAC_OK) ? 0u : 1u);
     memcpy(&t.enc_value, &v, sizeof(t.enc_value));
+    int32_t count = 0;
+    t.count_kind = (uint8_t)((sil_port_sample_count(port, &count) == EPAC_OK) ? 1u : 0u);
+    t.count = (uint32_t)count;
     while (bus != NULL && t.n_rx < EPAC_PIL_MAX_CAN && sil_bus_recv(bus, ep, &t.rx[t.n_rx]) == 1) {
         t.n_rx++;
     }

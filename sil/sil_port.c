@@ -7,19 +7,68 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include "epac/epac_defaults.h"
 #include "epac_hal.h"
 #include "sil_port.h"
 
 static sil_port_t *bound_port;
+
+void sil_port_init(sil_port_t *ctx, sil_world_t *world)
+{
+    memset(ctx, 0, sizeof(*ctx));
+    ctx->world = world;
+    ctx->bus_ep = -1;
+    epac_drive_config_t d;
+    epac_drive_config_default(&d);
+    ctx->board = d.board;
+    sil_port_map_board((world != NULL) ? &world->cfg : NULL, &ctx->board);
+}
 
 void sil_port_bind(sil_port_t *ctx)
 {
     bound_port = ctx;
 }
 
+/* The amplifier the world has: the board's defaults (epac_defaults.h). */
+#define TRUE_AMP_N_PER_V EPAC_DEFAULT_AMP_N_PER_V
+#define TRUE_AMP_OFFSET_V EPAC_DEFAULT_AMP_OFFSET_V
+#define TRUE_ENABLE_ACTIVE_HIGH EPAC_DEFAULT_ENABLE_ACTIVE_HIGH
+
+void sil_port_map_board(const sil_world_config_t *w, epac_board_config_t *b)
+{
+    if (w != NULL && w->sensor.resolution_m > 0.0) {
+        b->enc_res_m = (float)w->sensor.resolution_m;
+    }
+}
+
+/* The force the world's amplifier makes of the command through the board's
+ * settings: the port outputs offset + F / scale volts, the amplifier turns
+ * volts - its offset into its scale's newtons.  Settings equal to the
+ * world's give F exactly. */
+static double amp_force(const sil_port_t *ctx, double f_n)
+{
+    const epac_board_config_t *b = &ctx->board;
+    if ((double)b->amp_n_per_v == (double)(float)TRUE_AMP_N_PER_V &&
+        (double)b->amp_offset_v == (double)(float)TRUE_AMP_OFFSET_V) {
+        return f_n;
+    }
+    const double volts = (double)b->amp_offset_v + f_n / (double)b->amp_n_per_v;
+    return (volts - TRUE_AMP_OFFSET_V) * TRUE_AMP_N_PER_V;
+}
+
+/* The amplifier's enable as the world sees the line: the drive's state
+ * through the board's polarity against the amplifier's own. */
+static bool amp_enabled(const sil_port_t *ctx)
+{
+    const bool inverted = (double)ctx->board.enable_active_high != TRUE_ENABLE_ACTIVE_HIGH;
+    return ctx->motor_enabled != inverted;
+}
+
 int sil_port_advance(sil_port_t *ctx, double dt_s)
 {
-    if (sil_world_advance(ctx->world, ctx->motor_enabled ? ctx->u_cmd_n : 0.0, dt_s) != 0) {
+    const double u = amp_enabled(ctx) ? amp_force(ctx, ctx->motor_enabled ? ctx->u_cmd_n : 0.0)
+                                      : 0.0;
+    if (sil_world_advance(ctx->world, u, dt_s) != 0) {
         return -1;
     }
     ctx->time_us += (uint64_t)llround(dt_s * 1.0e6);
@@ -40,11 +89,55 @@ epac_status_t sil_port_sample_encoder(sil_port_t *ctx, float *v_m_per_s)
         ctx->encoder_faults_to_inject--;
         return EPAC_ERR_SENSOR;
     }
-    const double v = sil_world_measure(ctx->world);
+    double v = sil_world_measure(ctx->world);
     if (!isfinite(v)) {
         return EPAC_ERR_SENSOR;
     }
+    /* the board's resolution against the encoder's own, and its direction */
+    const double res = ctx->world->cfg.sensor.resolution_m;
+    if (res > 0.0 && (double)ctx->board.enc_res_m != (double)(float)res) {
+        v *= (double)ctx->board.enc_res_m / res;
+    }
+    if (ctx->board.enc_dir < 0.0f) {
+        v = -v;
+    }
     *v_m_per_s = (float)v;
+    return EPAC_OK;
+}
+
+epac_status_t sil_port_sample_count(const sil_port_t *ctx, int32_t *count)
+{
+    if (ctx == NULL || ctx->world == NULL || count == NULL) {
+        return EPAC_ERR_SENSOR;
+    }
+    const double res = (ctx->world->cfg.sensor.resolution_m > 0.0)
+                           ? ctx->world->cfg.sensor.resolution_m : (double)ctx->board.enc_res_m;
+    const double c = floor(sil_world_state(ctx->world)->x_m / res);
+    if (!isfinite(c) || fabs(c) > 9.0e18) {
+        return EPAC_ERR_SENSOR;
+    }
+    int64_t n = (int64_t)c;
+    if (ctx->board.enc_dir < 0.0f) {
+        n = -n;
+    }
+    *count = (int32_t)(uint32_t)((uint64_t)n & 0xFFFFFFFFu);   /* the counter wraps */
+    return EPAC_OK;
+}
+
+epac_status_t epac_hal_encoder_count(int32_t *count)
+{
+    return sil_port_sample_count(bound_port, count);
+}
+
+epac_status_t epac_hal_board_configure(const epac_board_config_t *board, epac_param_id_t *bad_param)
+{
+    if (bad_param != NULL) {
+        *bad_param = EPAC_PARAM_NONE;
+    }
+    if (bound_port == NULL || board == NULL) {
+        return EPAC_ERR_RANGE;
+    }
+    bound_port->board = *board;   /* the drive validated the ranges; the world takes any */
     return EPAC_OK;
 }
 

@@ -36,7 +36,20 @@ typedef struct {
     uint32_t store_writes;     /* records written to it, count */
     uint64_t tick_overruns;    /* control periods the firmware missed (live stalls),
                                   reported as the port's tick overruns */
+    epac_board_config_t board; /* the board settings the firmware put in force
+                                  (epac_hal_board_configure): the encoder's
+                                  resolution and direction and the amplifier's
+                                  scale, offset and enable polarity the drive
+                                  believes in, against the world's own: the
+                                  sensor's resolution (sensor.res, or enc_res
+                                  for the ideal sensor), direction +1, and the
+                                  board's default amplifier */
 } sil_port_t;
+
+/** A port on world with nothing commanded, the power stage off, no bus, no
+ *  store, and the board's default settings mapped onto the world
+ *  (sil_port_map_board) until the firmware configures its own. */
+void sil_port_init(sil_port_t *ctx, sil_world_t *world);
 
 /** Make ctx the context behind the HAL functions (NULL unbinds). */
 void sil_port_bind(sil_port_t *ctx);
@@ -52,6 +65,13 @@ int sil_port_advance(sil_port_t *ctx, double dt_s);
  *  (EPAC_ERR_SENSOR when the read fails), and a force command and power
  *  stage state taken as the HAL's would take them. */
 epac_status_t sil_port_sample_encoder(sil_port_t *ctx, float *v_m_per_s);
+/** The encoder's count as the board's settings read it (epac_hal_encoder_count):
+ *  floor(x / physical resolution) times enc_dir, modulo 2^32. */
+epac_status_t sil_port_sample_count(const sil_port_t *ctx, int32_t *count);
+/** The SIL's sensor maps onto the board settings: enc_res = the sensor's
+ *  resolution when it has one (the other settings stay as given).  For the
+ *  drive's config before its init. */
+void sil_port_map_board(const sil_world_config_t *w, epac_board_config_t *b);
 /** What that velocity is (epac_hal_encoder_velocity_is_mean): the sensor
  *  model's incremental encoder (resolution > 0) differences counts, a mean
  *  over the period; the ideal sensor gives the plant's velocity now.  False

@@ -31,6 +31,8 @@ void sil_run_config_paper(sil_run_config_t *rc)
 {
     rc->fw.force_max_n = 0.0f;      /* the paper's force is unbounded */
     rc->fw.v_max_m_per_s = 0.0f;    /* and so is its velocity */
+    rc->drive.a_max_m_per_s2 = 0.0f;  /* its set-points are used as they are */
+    rc->drive.stop_cat = EPAC_STOP_CAT0;  /* with no deceleration to stop within */
 }
 
 sil_status_t sil_run_check(const sil_run_config_t *rc, char *err, size_t err_len)

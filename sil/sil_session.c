@@ -24,7 +24,7 @@ static sil_status_t write_header(FILE *trace, char *err, size_t err_len)
 static sil_status_t open_pil(sil_session_t *s, const epac_config_f32_t *fw, FILE *trace,
                              char *err, size_t err_len)
 {
-    const epac_settings_t want = {.comp = *fw, .drive = s->rc->drive};
+    const epac_settings_t want = {.comp = *fw, .drive = s->dcfg};
     const double act_max = s->world.cfg.actuator.force_max_n;
     const float limit = (act_max > 0.0) ? (float)act_max : INFINITY;
     bool config = false;
@@ -67,7 +67,7 @@ sil_status_t sil_session_open(sil_session_t *s, const sil_run_config_t *rc, FILE
     /* validated by sil_run_check: these cannot fail */
     (void)sil_world_init(&s->world, &rc->world, NULL);
     (void)sil_metrics_init(&s->metrics, &rc->metrics, NULL);
-    s->port.world = &s->world;
+    sil_port_init(&s->port, &s->world);
     s->port.store_path = rc->param_store_path;
     if (rc->pil != NULL && rc->bus_spec == NULL) {
         snprintf(err, err_len, "--pil needs a bus (the MCU takes CAN frames; --bus none "
@@ -83,6 +83,11 @@ sil_status_t sil_session_open(sil_session_t *s, const sil_run_config_t *rc, FILE
         sil_bus_set_clock(s->bus, 0.0);
     }
     sil_port_bind(&s->port);
+    /* the world's sensor and amplifier are the board the drive is set up
+     * for (enc_res = the sensor's resolution) */
+    s->dcfg = rc->drive;
+    sil_port_map_board(&rc->world, &s->dcfg.board);
+    s->port.board = s->dcfg.board;
 
     /* the firmware's period is the float nearest to the SIL's exact one */
     epac_config_f32_t fw = rc->fw;
@@ -93,7 +98,7 @@ sil_status_t sil_session_open(sil_session_t *s, const sil_run_config_t *rc, FILE
     epac_param_id_t bad = EPAC_PARAM_NONE;
     epac_status_t st = epac_hal_init();
     if (st == EPAC_OK) {
-        st = epac_drive_init(&s->drive, &fw, &rc->drive, &bad);
+        st = epac_drive_init(&s->drive, &fw, &s->dcfg, &bad);
     }
     if (st != EPAC_OK || (s->bus != NULL && s->port.bus_ep < 0)) {
         const epac_param_info_t *info = epac_param_info(bad);

@@ -42,6 +42,9 @@ typedef struct {
     sil_metrics_t metrics;         /* tracking figures */
     sil_bus_t *bus;                /* the bus, or NULL */
     epac_drive_t drive;            /* the firmware (the local target) */
+    epac_drive_config_t dcfg;      /* the drive's settings at init: rc->drive with
+                                      the world's sensor mapped onto the board's
+                                      (sil_port_map_board) */
     sil_pil_t pil;                 /* the PIL target's link */
     bool on_pil;                   /* the target is the emulated MCU */
     epac_drive_status_t status;    /* the snapshot of the last step */

@@ -7,7 +7,7 @@
 #include "sil_summary.h"
 
 /* One name per epac_mode_t, in its order (sil_cli.c's sil_mode_names). */
-static const char *const mode_names[] = {"adaptive", "viscous", "none", "robust"};
+static const char *const mode_names[] = {"adaptive", "viscous", "none", "robust", "pi"};
 _Static_assert(sizeof(mode_names) / sizeof(mode_names[0]) == EPAC_MODE_COUNT,
                "mode_names needs one name per epac_mode_t");
 

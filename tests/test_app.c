@@ -151,11 +151,11 @@ void test_setpoint_validation(void)
     const float vmax = app.cfg.v_max_m_per_s;
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_app_set_setpoint(&app, 1.001f * vmax, 0.0f));
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_app_set_setpoint(&app, -1.001f * vmax, 0.0f));
-    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 1.5f, app.vd_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 1.5f, app.sp.cmd_vd_m_per_s);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, vmax, 0.0f));
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, 1.5f, -2.0f));
-    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 1.5f, app.vd_m_per_s);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, -2.0f, app.vd_dot_m_per_s2);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 1.5f, app.sp.cmd_vd_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, -2.0f, app.sp.cmd_ad_m_per_s2);
 }
 
 void test_disable_commands_zero_at_once(void)
@@ -250,9 +250,9 @@ void test_reinit_clears_a_used_app(void)
     run_a_little();
     TEST_ASSERT_TRUE(fabsf(app.u_n) > 1.0f);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
-    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, app.vd_m_per_s);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, app.vd_dot_m_per_s2);
-    TEST_ASSERT_EQUAL_UINT32(0u, app.setpoint_age);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, app.sp.cmd_vd_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, app.sp.cmd_ad_m_per_s2);
+    TEST_ASSERT_EQUAL_UINT32(0u, app.sp.age);
     TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, app.vd_used_m_per_s);
     TEST_ASSERT_FALSE(app.enabled);
     TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, app.v_meas_m_per_s);
@@ -434,10 +434,10 @@ void test_setpoint_age_saturates(void)
 {
     epac_app_enable(&app, true);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_setpoint(&app, 1.0f, 10.0f));
-    app.setpoint_age = UINT32_MAX - 1u;
+    app.sp.age = UINT32_MAX - 1u;
     for (int n = 0; n < 3; n++) {
         TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
-        TEST_ASSERT_EQUAL_UINT32(UINT32_MAX, app.setpoint_age);
+        TEST_ASSERT_EQUAL_UINT32(UINT32_MAX, app.sp.age);
         TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 2.0f, app.vd_used_m_per_s);
     }
 }

@@ -228,9 +228,9 @@ void test_protocol_run_equals_direct_run(void)
     TEST_ASSERT_EQUAL_UINT32(2001u, r[0].drive.rx.rx_accepted);
     TEST_ASSERT_EQUAL_UINT32(0u, r[0].drive.rx.rx_rejected);
     TEST_ASSERT_EQUAL_UINT32(200u, r[0].drive.drive.telemetry_samples);
-    TEST_ASSERT_EQUAL_UINT32(600u + 20u, r[0].drive.tx_sent);
-    TEST_ASSERT_EQUAL_UINT64(620u, r[0].master_received);
-    TEST_ASSERT_EQUAL_UINT64(2621u, r[0].bus.tx_frames);
+    TEST_ASSERT_EQUAL_UINT32(800u + 20u, r[0].drive.tx_sent);   /* 4 frames a sample */
+    TEST_ASSERT_EQUAL_UINT64(820u, r[0].master_received);
+    TEST_ASSERT_EQUAL_UINT64(2821u, r[0].bus.tx_frames);
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, r[0].drive.state);
 }
 

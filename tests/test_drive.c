@@ -114,6 +114,11 @@ void setUp(void)
     cfg.mode = EPAC_DRIVE_TEST_MODE;
     epac_drive_config_default(&dcfg);
     dcfg.node_id = NODE;
+    /* the drive these tests were written for: stops that cut at once and
+     * set-points used as they come (tests/test_drive_motion.c covers the
+     * defaults' decelerating stops, a_max and the travel limits) */
+    dcfg.stop_cat = EPAC_STOP_CAT0;
+    dcfg.a_max_m_per_s2 = 0.0f;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
 }
 
@@ -438,7 +443,7 @@ void test_bad_frames_rejected_counted_and_safe(void)
         TEST_ASSERT_EQUAL_UINT32_MESSAGE(rejected + 1u, drive.proto.counters.rx_rejected, table[i].what);
         TEST_ASSERT_EQUAL_UINT32_MESSAGE(kind + 1u, rej_count(table[i].kind), table[i].what);
         TEST_ASSERT_EQUAL_INT_MESSAGE(EPAC_STATE_OPERATION_ENABLED, drive.state, table[i].what);
-        TEST_ASSERT_FLOAT_WITHIN_MESSAGE(TOL_VALUE, 1.0f, drive.app.vd_m_per_s, table[i].what);
+        TEST_ASSERT_FLOAT_WITHIN_MESSAGE(TOL_VALUE, 1.0f, drive.app.sp.cmd_vd_m_per_s, table[i].what);
         TEST_ASSERT_EQUAL_MEMORY_MESSAGE(&cfg_before, &drive.app.cfg, sizeof(cfg_before), table[i].what);
         TEST_ASSERT_TRUE_MESSAGE(isfinite(fake_hal.last_force_n), table[i].what);
     }
@@ -906,7 +911,7 @@ void test_set_velocity_beyond_v_max_refused(void)
         tick();
     }
     TEST_ASSERT_EQUAL_UINT32(range + 150u, drive.proto.counters.rej_range);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 1.0f, drive.app.vd_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 1.0f, drive.app.sp.cmd_vd_m_per_s);
     TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, drive.fault);
 }
 
@@ -1009,7 +1014,7 @@ void test_random_traffic_stays_within_the_limits(void)
         tick();
         const float u = fake_hal.last_cmd_n;
         TEST_ASSERT_TRUE(fabsf(u) <= fmax);
-        TEST_ASSERT_TRUE(fabsf(drive.app.vd_m_per_s) <= vmax);
+        TEST_ASSERT_TRUE(fabsf(drive.app.sp.cmd_vd_m_per_s) <= vmax);
         if (drive.state == EPAC_STATE_OPERATION_ENABLED) {
             enabled_ticks++;
         }
@@ -1303,7 +1308,7 @@ void test_param_save_and_load_round_trip(void)
     struct epac_can_param_store_response_t r = last_store_response();
     TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OP_SAVE, r.op);
     TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, r.status);
-    TEST_ASSERT_EQUAL_UINT8(31u, r.count);   /* every parameter but dt and node_id */
+    TEST_ASSERT_EQUAL_UINT8(41u, r.count);   /* every parameter but dt and node_id */
     TEST_ASSERT_EQUAL_UINT32(1u, r.seq);
     TEST_ASSERT_EQUAL_UINT32(1u, fake_hal.store_writes);
     /* the record itself: CRC-checked, k = 50, no read-only parameter */
@@ -1313,7 +1318,7 @@ void test_param_save_and_load_round_trip(void)
     size_t used = 0u;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_decode(fake_hal.store, fake_hal.store_len, &seq, e,
                                                       EPAC_PSTORE_MAX_ENTRIES, &n, &used));
-    TEST_ASSERT_EQUAL_UINT32(31u, (uint32_t)n);
+    TEST_ASSERT_EQUAL_UINT32(41u, (uint32_t)n);
     bool k_found = false;
     for (size_t i = 0; i < n; i++) {
         TEST_ASSERT_TRUE(e[i].id != EPAC_PARAM_DT && e[i].id != EPAC_PARAM_NODE_ID);
@@ -1544,7 +1549,8 @@ void test_state_and_fault_names(void)
     TEST_ASSERT_EQUAL_STRING("OperationEnabled", epac_drive_state_str(EPAC_STATE_OPERATION_ENABLED));
     TEST_ASSERT_EQUAL_STRING("QuickStopActive", epac_drive_state_str(EPAC_STATE_QUICK_STOP_ACTIVE));
     TEST_ASSERT_EQUAL_STRING("Fault", epac_drive_state_str(EPAC_STATE_FAULT));
-    TEST_ASSERT_EQUAL_STRING("?", epac_drive_state_str((epac_drive_state_t)4));
+    TEST_ASSERT_EQUAL_STRING("Stopping", epac_drive_state_str(EPAC_STATE_STOPPING));
+    TEST_ASSERT_EQUAL_STRING("?", epac_drive_state_str((epac_drive_state_t)5));
     TEST_ASSERT_EQUAL_STRING("None", epac_drive_fault_str(EPAC_FAULT_NONE));
     TEST_ASSERT_EQUAL_STRING("Watchdog", epac_drive_fault_str(EPAC_FAULT_WATCHDOG));
     TEST_ASSERT_EQUAL_STRING("Sensor", epac_drive_fault_str(EPAC_FAULT_SENSOR));
@@ -1552,7 +1558,8 @@ void test_state_and_fault_names(void)
     TEST_ASSERT_EQUAL_STRING("Diverged", epac_drive_fault_str(EPAC_FAULT_DIVERGED));
     TEST_ASSERT_EQUAL_STRING("Config", epac_drive_fault_str(EPAC_FAULT_CONFIG));
     TEST_ASSERT_EQUAL_STRING("Overspeed", epac_drive_fault_str(EPAC_FAULT_OVERSPEED));
-    TEST_ASSERT_EQUAL_STRING("?", epac_drive_fault_str((epac_fault_t)7));
+    TEST_ASSERT_EQUAL_STRING("TravelLimit", epac_drive_fault_str(EPAC_FAULT_TRAVEL_LIMIT));
+    TEST_ASSERT_EQUAL_STRING("?", epac_drive_fault_str((epac_fault_t)8));
 }
 
 /* Re-init the drive with dc (after changing a setting of the test's dcfg). */

@@ -140,6 +140,7 @@ void test_run_equals_the_sil_loop(void)
     TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_mc_run(&mc, &fw, &sc, 0u, &r, err, sizeof(err)), err);
     sil_run_config_t rc;
     sil_run_config_default(&rc);
+    sil_run_config_paper(&rc);   /* the application alone shapes no set-point */
     rc.fw = fw;
     rc.bus_spec = NULL;
     rc.duration_s = 3.0;

@@ -56,7 +56,7 @@ void test_record_holds_every_parameter_in_id_order(void)
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_record_write(&s, false, 42u, rec, sizeof(rec),
                                                            &len, &count));
     TEST_ASSERT_EQUAL_UINT32((uint32_t)EPAC_PARAM_RECORD_MAX_PARAMS, (uint32_t)count);
-    TEST_ASSERT_EQUAL_UINT32(33u, (uint32_t)count);   /* 29 compensator + 4 drive */
+    TEST_ASSERT_EQUAL_UINT32(43u, (uint32_t)count);   /* 30 compensator + 13 drive */
     TEST_ASSERT_EQUAL_UINT32((uint32_t)EPAC_PARAM_RECORD_MAX_BYTES, (uint32_t)len);
     uint32_t seq = 0u;
     size_t n = 0u;
@@ -81,7 +81,7 @@ void test_writable_only_leaves_out_the_ports_parameters(void)
     size_t count = 0u;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_record_write(&s, true, 1u, rec, sizeof(rec),
                                                            &len, &count));
-    TEST_ASSERT_EQUAL_UINT32(31u, (uint32_t)count);   /* all but dt and node_id */
+    TEST_ASSERT_EQUAL_UINT32(41u, (uint32_t)count);   /* all but dt and node_id */
     for (size_t i = 0; i < count; i++) {
         epac_pstore_entry_t e;
         epac_pstore_get_entry(rec, i, &e);

@@ -292,7 +292,7 @@ static const range_doc_t RANGES[] = {
     {EPAC_PARAM_ALPHA_HAT0, -100.0f, 100.0f, false, false, false, false, "-"},
     {EPAC_PARAM_DT, 1.0e-5f, 0.1f, false, false, false, false, "s"},
     {EPAC_PARAM_FORCE_MAX, 1.0e-3f, 1.0e7f, false, false, false, true, "N"},
-    {EPAC_PARAM_MODE, 0.0f, 3.0f, false, false, true, false, "-"},
+    {EPAC_PARAM_MODE, 0.0f, 4.0f, false, false, true, false, "-"},
     {EPAC_PARAM_V_MAX, 1.0e-3f, 1000.0f, false, false, false, true, "m/s"},
     {EPAC_PARAM_ROB_VEL_AVG, 0.0f, 2.0f, false, false, true, false, "-"},
     {EPAC_PARAM_ROB_LO, 1.0e-3f, 1.0e6f, false, false, false, false, "1/s"},
@@ -304,10 +304,19 @@ static const range_doc_t RANGES[] = {
     {EPAC_PARAM_ROB_P_MIN, 0.0f, 1.0f, true, false, false, false, "-"},
     {EPAC_PARAM_ROB_P_MAX, 1.0f, 1.0e6f, false, false, false, false, "-"},
     {EPAC_PARAM_ROB_V_ON, 0.0f, 1000.0f, false, false, false, false, "m/s"},
+    {EPAC_PARAM_KI, 0.0f, 1.0e9f, false, false, false, false, "1/s^2"},
     {EPAC_PARAM_WATCHDOG_MS, 1.0f, 60000.0f, false, false, true, true, "ms"},
     {EPAC_PARAM_TELEMETRY_HZ, 0.01f, 1.0e5f, false, false, false, true, "Hz"},
     {EPAC_PARAM_HEARTBEAT_MS, 10.0f, 10000.0f, false, false, true, false, "ms"},
     {EPAC_PARAM_NODE_ID, 1.0f, 62.0f, false, false, true, false, "-"},
+    {EPAC_PARAM_A_MAX, 1.0e-3f, 1.0e6f, false, false, false, true, "m/s^2"},
+    {EPAC_PARAM_STOP_CAT, 0.0f, 1.0f, false, false, true, false, "-"},
+    {EPAC_PARAM_POS_MIN, -1.0e6f, 1.0e6f, false, false, false, false, "m"},
+    {EPAC_PARAM_POS_MAX, -1.0e6f, 1.0e6f, false, false, false, false, "m"},
+    {EPAC_PARAM_ENC_RES, 1.0e-9f, 1.0e-2f, false, false, false, false, "m/count"},
+    {EPAC_PARAM_AMP_N_PER_V, 1.0e-3f, 1.0e7f, false, false, false, false, "N/V"},
+    {EPAC_PARAM_AMP_OFFSET_V, -100.0f, 100.0f, false, false, false, false, "V"},
+    {EPAC_PARAM_ENABLE_ACTIVE_HIGH, 0.0f, 1.0f, false, false, true, false, "-"},
 };
 
 static void expect_in(epac_param_id_t id, float v, bool in)
@@ -347,6 +356,10 @@ void test_every_range_at_both_ends(void)
     expect_in(EPAC_PARAM_KO_SIGN, -1.0f, true);
     expect_in(EPAC_PARAM_KO_SIGN, 0.0f, false);
     expect_in(EPAC_PARAM_KO_SIGN, 0.5f, false);
+    /* enc_dir likewise */
+    expect_in(EPAC_PARAM_ENC_DIR, 1.0f, true);
+    expect_in(EPAC_PARAM_ENC_DIR, -1.0f, true);
+    expect_in(EPAC_PARAM_ENC_DIR, 0.0f, false);
 }
 
 void test_units_as_documented(void)

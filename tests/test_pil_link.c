@@ -81,14 +81,14 @@ static uint32_t feed(const uint8_t *b, size_t n, uint8_t *type, uint8_t *payload
 void test_tick_roundtrip(void)
 {
     epac_pil_tick_t t = { .seq = 123456u, .time_us = 0xFFFFFF00u, .enc_kind = 0u,
-                          .enc_status = 0u, .n_rx = 2u };
+                          .enc_status = 0u, .count_kind = 1u, .count = 0xFFFFFFF6u, .n_rx = 2u };
     const float v = -3.25e-3f;
     memcpy(&t.enc_value, &v, sizeof(v));
     t.rx[0] = can(0x21u, 8u, 10u);
     t.rx[1] = can(0x7E0u, 1u, 2u);
     uint8_t payload[EPAC_PIL_MAX_PAYLOAD];
     const size_t n = epac_pil_put_tick(payload, &t);
-    TEST_ASSERT_EQUAL_UINT32(15u + 2u * 14u, (uint32_t)n);
+    TEST_ASSERT_EQUAL_UINT32(20u + 2u * 14u, (uint32_t)n);
     uint8_t frame[EPAC_PIL_MAX_FRAME];
     const size_t fn = epac_pil_frame(frame, EPAC_PIL_TICK, payload, n);
     uint8_t type = 0u;
@@ -137,15 +137,18 @@ void test_bad_payloads_refused(void)
     epac_pil_tick_t back;
     TEST_ASSERT_FALSE(epac_pil_get_tick(p, n - 1u, &back));     /* short */
     TEST_ASSERT_FALSE(epac_pil_get_tick(p, 10u, &back));
-    p[14] = 9u;                                                 /* n_rx > 8 */
+    p[19] = 9u;                                                 /* n_rx > 8 */
     TEST_ASSERT_FALSE(epac_pil_get_tick(p, n, &back));
-    p[14] = 1u;
-    p[15 + 4] = 9u;                                             /* dlc 9 */
+    p[19] = 1u;
+    p[20 + 4] = 9u;                                             /* dlc 9 */
     TEST_ASSERT_FALSE(epac_pil_get_tick(p, n, &back));
-    p[15 + 4] = 8u;
+    p[20 + 4] = 8u;
     p[8] = 2u;                                                  /* unknown encoder kind */
     TEST_ASSERT_FALSE(epac_pil_get_tick(p, n, &back));
     p[8] = 0u;
+    p[14] = 2u;                                                 /* unknown count kind */
+    TEST_ASSERT_FALSE(epac_pil_get_tick(p, n, &back));
+    p[14] = 0u;
     TEST_ASSERT_TRUE(epac_pil_get_tick(p, n, &back));
     uint8_t frame[EPAC_PIL_MAX_FRAME];
     TEST_ASSERT_EQUAL_UINT32(0u, (uint32_t)epac_pil_frame(frame, EPAC_PIL_TICK, p,
@@ -229,7 +232,7 @@ void test_status_roundtrip(void)
         &st.app.comp_faults, &st.app.overspeed, &st.app.exec_us_max, &st.comp.steps,
         &st.comp.input_rejects, &st.comp.saturations, &st.comp.diverged, &st.adapt_frozen,
         &st.port.can_bus_off_count, &st.port.can_rx_overflow, &st.port.tick_overruns,
-        &st.store_boot.seq,
+        &st.store_boot.seq, &st.drive.travel_stops, &st.app.travel_stops,
     };
     const size_t n_counters = sizeof(counters) / sizeof(counters[0]);
     for (size_t i = 0; i < n_counters; i++) {
@@ -243,6 +246,10 @@ void test_status_roundtrip(void)
     st.store_boot.result = EPAC_STORE_INVALID;
     st.store_boot.count = 21u;
     st.store_boot.bad_param = EPAC_PARAM_L2;
+    st.pos_m = -0.125f;
+    st.pos_valid = true;
+    st.stop_target = EPAC_STATE_QUICK_STOP_ACTIVE;
+    st.setpoint_limited = 0x05u;
     uint8_t p[EPAC_PIL_MAX_PAYLOAD];
     TEST_ASSERT_EQUAL_UINT32(EPAC_PIL_STATUS_BYTES, (uint32_t)epac_pil_put_status(p, &st));
     epac_drive_status_t back;
@@ -275,20 +282,27 @@ void test_status_roundtrip(void)
     TEST_ASSERT_EQUAL_INT(EPAC_STORE_INVALID, back.store_boot.result);
     TEST_ASSERT_EQUAL_UINT8(21u, back.store_boot.count);
     TEST_ASSERT_EQUAL_INT(EPAC_PARAM_L2, back.store_boot.bad_param);
+    TEST_ASSERT_EQUAL_MEMORY(&st.pos_m, &back.pos_m, sizeof(float));
+    TEST_ASSERT_TRUE(back.pos_valid);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, back.stop_target);
+    TEST_ASSERT_EQUAL_UINT8(0x05u, back.setpoint_limited);
     /* refusals: length, a state / fault / clock / store result that is none */
     TEST_ASSERT_FALSE(epac_pil_get_status(p, EPAC_PIL_STATUS_BYTES - 1u, &back));
+    p[0] = 5u;
+    TEST_ASSERT_FALSE(epac_pil_get_status(p, EPAC_PIL_STATUS_BYTES, &back));
     p[0] = 4u;
+    p[1] = 8u;
     TEST_ASSERT_FALSE(epac_pil_get_status(p, EPAC_PIL_STATUS_BYTES, &back));
-    p[0] = 3u;
     p[1] = 7u;
+    p[EPAC_PIL_STATUS_BYTES - 28u] = 3u;   /* clock */
     TEST_ASSERT_FALSE(epac_pil_get_status(p, EPAC_PIL_STATUS_BYTES, &back));
-    p[1] = 6u;
-    p[EPAC_PIL_STATUS_BYTES - 12u] = 3u;   /* clock */
+    p[EPAC_PIL_STATUS_BYTES - 28u] = 2u;
+    p[EPAC_PIL_STATUS_BYTES - 24u] = 7u;   /* store result */
     TEST_ASSERT_FALSE(epac_pil_get_status(p, EPAC_PIL_STATUS_BYTES, &back));
-    p[EPAC_PIL_STATUS_BYTES - 12u] = 2u;
-    p[EPAC_PIL_STATUS_BYTES - 8u] = 7u;    /* store result */
+    p[EPAC_PIL_STATUS_BYTES - 24u] = 5u;
+    p[EPAC_PIL_STATUS_BYTES - 11u] = 5u;   /* stop target */
     TEST_ASSERT_FALSE(epac_pil_get_status(p, EPAC_PIL_STATUS_BYTES, &back));
-    p[EPAC_PIL_STATUS_BYTES - 8u] = 5u;
+    p[EPAC_PIL_STATUS_BYTES - 11u] = 4u;
     TEST_ASSERT_TRUE(epac_pil_get_status(p, EPAC_PIL_STATUS_BYTES, &back));
 }
 
@@ -330,8 +344,8 @@ void test_new_headers(void)
     TEST_ASSERT_FALSE(received(0x55u, 0u));   /* no such type */
     /* beyond 255 bytes (the u16 length): a record of every parameter (33
      * entries, the robust mode's included) and the largest stored record */
-    TEST_ASSERT_TRUE(received(EPAC_PIL_SETUP, 4u + 16u + 8u * 33u));
-    TEST_ASSERT_TRUE(received(EPAC_PIL_SETTINGS, 16u + 8u * 33u));
+    TEST_ASSERT_TRUE(received(EPAC_PIL_SETUP, 4u + 16u + 8u * 43u));
+    TEST_ASSERT_TRUE(received(EPAC_PIL_SETTINGS, 16u + 8u * 43u));
     TEST_ASSERT_TRUE(received(EPAC_PIL_STORE, 1u + 16u + 8u * 64u));
     TEST_ASSERT_TRUE(received(EPAC_PIL_STORE, EPAC_PIL_MAX_PAYLOAD));
 }

@@ -25,6 +25,7 @@ void setUp(void);
 void tearDown(void);
 void test_programmer_bugs_assert(void);
 void test_telemetry_carries_the_snapshot_clamped_to_the_dbc(void);
+void test_telemetry_d_carries_the_axis(void);
 void test_heartbeat_flags_each_and_cleared(void);
 void test_heartbeat_counters_saturate_at_16_bits(void);
 void test_tx_overflow_flag(void);
@@ -177,6 +178,59 @@ void test_heartbeat_flags_each_and_cleared(void)
     }
 }
 
+/* TelemetryD carries the axis of the same sample (its Seq): position, state,
+ * fault and the flags, each from the drive as it is; a position beyond the
+ * DBC's range is sent as the range's end; without counts the position is 0
+ * and FlagPositionValid clear. */
+void test_telemetry_d_carries_the_axis(void)
+{
+    drive.app.pos_valid = true;
+    drive.app.enc_res_m = 1.0e-6f;
+    drive.app.pos_counts = -123456;               /* -0.123456 m */
+    drive.state = EPAC_STATE_STOPPING;
+    drive.stop_target = EPAC_STATE_FAULT;
+    drive.fault = EPAC_FAULT_TRAVEL_LIMIT;
+    drive.app.comp.out.saturated = true;
+    drive.app.sp.limited = EPAC_SP_RAMP;
+    epac_protocol_queue_telemetry(&drive);
+    struct epac_can_telemetry_a_t a;
+    struct epac_can_telemetry_d_t x;
+    const epac_can_frame_t *fa = sent(EPAC_CMD_TELEMETRY_A);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_telemetry_a_unpack(&a, fa->data, fa->dlc));
+    const epac_can_frame_t *fd = sent(EPAC_CMD_TELEMETRY_D);
+    TEST_ASSERT_NOT_NULL(fd);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_CAN_TELEMETRY_D_LENGTH, fd->dlc);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_telemetry_d_unpack(&x, fd->data, fd->dlc));
+    TEST_ASSERT_EQUAL_UINT8(a.seq, x.seq);
+    TEST_ASSERT_FLOAT_WITHIN(1.0e-9f, -0.123456f, x.position);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STATE_STOPPING, x.state);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FAULT_TRAVEL_LIMIT, x.fault_code);
+    TEST_ASSERT_EQUAL_UINT8(1u, x.flag_saturated);
+    TEST_ASSERT_EQUAL_UINT8(1u, x.flag_travel_brake);
+    TEST_ASSERT_EQUAL_UINT8(1u, x.flag_setpoint_limited);
+    TEST_ASSERT_EQUAL_UINT8(1u, x.flag_position_valid);
+    TEST_ASSERT_EQUAL_UINT8(0u, x.flag_model_bad);
+    /* disabled: nothing is clipped, nothing brakes; beyond the range: its end */
+    drive.state = EPAC_STATE_SWITCH_ON_DISABLED;
+    drive.fault = EPAC_FAULT_NONE;
+    drive.app.sp.limited = 0u;
+    drive.app.enc_res_m = 1.0e-2f;
+    drive.app.pos_counts = 1000000000;            /* 1e7 m */
+    epac_protocol_queue_telemetry(&drive);
+    fd = sent(EPAC_CMD_TELEMETRY_D);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_telemetry_d_unpack(&x, fd->data, fd->dlc));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, EPAC_CAN_TELEMETRY_D_POSITION_MAX, x.position);
+    TEST_ASSERT_EQUAL_UINT8(0u, x.flag_saturated);
+    TEST_ASSERT_EQUAL_UINT8(0u, x.flag_travel_brake);
+    TEST_ASSERT_EQUAL_UINT8(0u, x.flag_setpoint_limited);
+    drive.app.pos_valid = false;
+    epac_protocol_queue_telemetry(&drive);
+    fd = sent(EPAC_CMD_TELEMETRY_D);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_telemetry_d_unpack(&x, fd->data, fd->dlc));
+    TEST_ASSERT_EQUAL_UINT8(0u, x.flag_position_valid);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, x.position);
+}
+
 /* The 32-bit counters go into 16-bit signals as min(count, 65535). */
 void test_heartbeat_counters_saturate_at_16_bits(void)
 {
@@ -198,11 +252,11 @@ void test_heartbeat_counters_saturate_at_16_bits(void)
 void test_tx_overflow_flag(void)
 {
     fake_hal.can_tx_budget = 0;
-    for (uint32_t k = 0; k < 5u; k++) {   /* 15 low frames: room left */
+    for (uint32_t k = 0; k < 4u; k++) {   /* 16 low frames: exactly the room */
         epac_protocol_queue_telemetry(&drive);
     }
     TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.hb_flags & EPAC_HBF_TX_OVERFLOW);
-    epac_protocol_queue_telemetry(&drive);   /* 18 > 16 */
+    epac_protocol_queue_telemetry(&drive);   /* 20 > 16 */
     TEST_ASSERT_EQUAL_UINT32(EPAC_HBF_TX_OVERFLOW, drive.proto.hb_flags & EPAC_HBF_TX_OVERFLOW);
 }
 
@@ -215,7 +269,7 @@ void test_every_frame_sent_is_a_plain_data_frame(void)
     const uint8_t rd[8] = {(uint8_t)EPAC_PARAM_K};
     receive(NODE, EPAC_CMD_PARAM_READ, 1u, rd, 0u);
     (void)epac_txq_flush(&drive.txq);
-    TEST_ASSERT_EQUAL_UINT32(6u, fake_hal.can_tx_count);
+    TEST_ASSERT_EQUAL_UINT32(7u, fake_hal.can_tx_count);
     for (uint32_t k = 0; k < fake_hal.can_tx_count; k++) {
         TEST_ASSERT_EQUAL_UINT32(0u, fake_hal.can_tx[k].flags);
         TEST_ASSERT_TRUE(fake_hal.can_tx[k].id <= 0x7FFu);
@@ -289,7 +343,7 @@ void test_frames_that_are_not_for_us_or_malformed(void)
     TEST_ASSERT_EQUAL_UINT32(2u, drive.proto.counters.rej_unknown);
     receive(NODE, EPAC_CMD_SET_VELOCITY, 8u, sv, EPAC_CAN_FLAG_RTR);
     TEST_ASSERT_EQUAL_UINT32(3u, drive.proto.counters.rej_unknown);
-    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, drive.app.vd_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, drive.app.sp.cmd_vd_m_per_s);
     receive(NODE, 15u, 9u, NULL, 0u);
     TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_dlc);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&drive, EPAC_PARAM_V_MAX, 90.0f, NULL));
@@ -297,7 +351,7 @@ void test_frames_that_are_not_for_us_or_malformed(void)
     TEST_ASSERT_EQUAL_INT(8, epac_can_set_velocity_pack(sv, &m, sizeof(sv)));
     receive(NODE, EPAC_CMD_SET_VELOCITY, 8u, sv, 0u);
     TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_range);
-    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, drive.app.vd_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, drive.app.sp.cmd_vd_m_per_s);
 }
 
 int main(void)
@@ -305,6 +359,7 @@ int main(void)
     UNITY_BEGIN();
     RUN_TEST(test_programmer_bugs_assert);
     RUN_TEST(test_telemetry_carries_the_snapshot_clamped_to_the_dbc);
+    RUN_TEST(test_telemetry_d_carries_the_axis);
     RUN_TEST(test_heartbeat_flags_each_and_cleared);
     RUN_TEST(test_heartbeat_counters_saturate_at_16_bits);
     RUN_TEST(test_tx_overflow_flag);

@@ -1,16 +1,17 @@
 /*
- * epac_app.c - the control tick: HAL in, compensator, HAL out.
+ * epac_app.c - the control tick: HAL in, position and travel, set-point in
+ * use, compensator, HAL out (see epac_app.h).
  */
 #include <math.h>
 #include <stddef.h>
 #include "epac/epac_config.h"
 #include "epac/epac_app.h"
+#include "epac/epac_defaults.h"
 #include "epac/epac_mathf.h"
 #include "epac_hal.h"
 
-/* The first-order hold extends v_d for at most this long after a set-point
- * (the default watchdog period); after it v_d holds. */
-#define SETPOINT_HOLD_MAX_S 0.1f
+/* Encoder counts of margin a travel limit keeps besides the loop's lag. */
+#define TRAVEL_MARGIN_COUNTS 10.0f
 
 bool epac_app_port_limit_usable(float limit_n)
 {
@@ -18,36 +19,35 @@ bool epac_app_port_limit_usable(float limit_n)
     return limit_n == INFINITY || (limit_n > 0.0f && epac_param_in_range(info, limit_n));
 }
 
-epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
-                            epac_param_id_t *bad_param)
+/* What init and rebuild both check before they touch app: a port limit the
+ * application can use, and the config.  The merged config of build()
+ * validates whenever cfg does: force_max and rob_vel_avg enter validation
+ * only through their own ranges, and the merge picks values inside them. */
+static epac_status_t check_config(const epac_config_f32_t *cfg, epac_param_id_t *bad_param)
 {
-    EPAC_ASSERT(app != NULL && cfg != NULL);
-    /* all or nothing: every check comes before the first store into app, so
-     * a refused config leaves the application as it was */
-    const float hal_max = epac_hal_motor_force_limit_n();
-    if (!epac_app_port_limit_usable(hal_max)) {
+    if (!epac_app_port_limit_usable(epac_hal_motor_force_limit_n())) {
         if (bad_param != NULL) {
             *bad_param = EPAC_PARAM_FORCE_MAX;
         }
         return EPAC_ERR_PORT;
     }
-    /* the merged config below validates whenever cfg does: force_max and
-     * rob_vel_avg enter validation only through their own ranges, and the
-     * merge picks values inside them */
-    const epac_status_t st = epac_config_validate_f32(cfg, bad_param);
-    if (st != EPAC_OK) {
-        return st;
-    }
+    return epac_config_validate_f32(cfg, bad_param);
+}
+
+/* Everything but the position, the measured velocity and the motion
+ * settings (a_max, enc_res, travel) from a checked config. */
+static epac_status_t build(epac_app_t *app, const epac_config_f32_t *cfg,
+                           epac_param_id_t *bad_param)
+{
     app->cfg = *cfg;
-    app->vd_m_per_s = 0.0f;
-    app->vd_dot_m_per_s2 = 0.0f;
-    app->setpoint_age = 0u;
     app->vd_used_m_per_s = 0.0f;
+    app->vd_dot_used_m_per_s2 = 0.0f;
     app->enabled = false;
-    app->v_meas_m_per_s = 0.0f;
     app->u_n = 0.0f;
+    app->events = 0u;
     app->counters = (epac_app_counters_t){0};
     /* the actuator's own limit wins when it is the tighter one */
+    const float hal_max = epac_hal_motor_force_limit_n();
     if (hal_max < INFINITY && (app->cfg.force_max_n == 0.0f || hal_max < app->cfg.force_max_n)) {
         app->cfg.force_max_n = hal_max;
     }
@@ -55,8 +55,94 @@ epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
     if (app->cfg.robust.vel_avg == EPAC_ROB_VEL_AVG_AUTO) {
         app->cfg.robust.vel_avg = epac_hal_encoder_velocity_is_mean() ? 1.0f : 0.0f;
     }
+    const epac_setpoint_config_t spc = {
+        .dt_s = app->cfg.dt_s,
+        .v_max_m_per_s = app->cfg.v_max_m_per_s,
+        .a_max_m_per_s2 = app->sp.cfg.a_max_m_per_s2,
+    };
+    epac_setpoint_init_f32(&app->sp, &spc);
     app->last_status = epac_compensator_init_f32(&app->comp, &app->cfg, bad_param);
     return app->last_status;
+}
+
+epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
+                            epac_param_id_t *bad_param)
+{
+    EPAC_ASSERT(app != NULL && cfg != NULL);
+    const epac_status_t st = check_config(cfg, bad_param);
+    if (st != EPAC_OK) {
+        return st;   /* all or nothing: app is as it was */
+    }
+    app->v_meas_m_per_s = 0.0f;
+    app->pos_valid = false;
+    app->pos_counts = 0;
+    app->count_last = 0u;
+    app->enc_res_m = (float)EPAC_DEFAULT_ENC_RES;
+    app->travel = (epac_app_travel_t){0};
+    app->sp.cfg.a_max_m_per_s2 = 0.0f;
+    return build(app, cfg, bad_param);
+}
+
+epac_status_t epac_app_rebuild(epac_app_t *app, const epac_config_f32_t *cfg,
+                               epac_param_id_t *bad_param)
+{
+    EPAC_ASSERT(app != NULL && cfg != NULL);
+    const epac_status_t st = check_config(cfg, bad_param);
+    if (st != EPAC_OK) {
+        return st;
+    }
+    return build(app, cfg, bad_param);
+}
+
+void epac_app_set_motion(epac_app_t *app, float a_max_m_per_s2, float enc_res_m,
+                         const epac_app_travel_t *travel)
+{
+    EPAC_ASSERT(app != NULL && travel != NULL && a_max_m_per_s2 >= 0.0f && enc_res_m > 0.0f);
+    EPAC_ASSERT(!travel->on || (travel->pos_min_m < travel->pos_max_m &&
+                                travel->a_brake_m_per_s2 > 0.0f));
+    epac_setpoint_config_t spc = app->sp.cfg;
+    spc.a_max_m_per_s2 = a_max_m_per_s2;
+    epac_setpoint_configure_f32(&app->sp, &spc);
+    if (enc_res_m != app->enc_res_m) {
+        /* another encoder scale: the counts so far mean something else */
+        app->pos_valid = false;
+        app->pos_counts = 0;
+    }
+    app->enc_res_m = enc_res_m;
+    app->travel = *travel;
+}
+
+float epac_app_position_m(const epac_app_t *app)
+{
+    EPAC_ASSERT(app != NULL);
+    return app->pos_valid ? (float)app->pos_counts * app->enc_res_m : 0.0f;
+}
+
+/* The distance an axis at velocity v needs to stop at the braking
+ * deceleration, with the loop's lag (about 1/k behind the set-point, plus
+ * two periods of latency) and a few counts of margin [m]. */
+static float stop_distance_m(const epac_app_t *app, float v)
+{
+    const float av = fabsf(v);
+    return av * av / (2.0f * app->travel.a_brake_m_per_s2) +
+           av * (1.0f / app->cfg.gains.k_per_s + 2.0f * app->cfg.dt_s) +
+           TRAVEL_MARGIN_COUNTS * app->enc_res_m;
+}
+
+/* Would an axis at position pos moving at v > 0 (< 0) end beyond pos_max
+ * (pos_min) if it braked now? */
+static bool leaves_travel(const epac_app_t *app, float pos, float v)
+{
+    if (!app->travel.on || !app->pos_valid) {
+        return false;
+    }
+    if (v > 0.0f) {
+        return pos + stop_distance_m(app, v) >= app->travel.pos_max_m;
+    }
+    if (v < 0.0f) {
+        return pos - stop_distance_m(app, v) <= app->travel.pos_min_m;
+    }
+    return false;
 }
 
 epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,
@@ -69,9 +155,12 @@ epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,
     if (app->cfg.v_max_m_per_s > 0.0f && fabsf(vd_m_per_s) > app->cfg.v_max_m_per_s) {
         return EPAC_ERR_RANGE;
     }
-    app->vd_m_per_s = vd_m_per_s;
-    app->vd_dot_m_per_s2 = vd_dot_m_per_s2;
-    app->setpoint_age = 0u;
+    /* a set-point that points further out than the axis could stop inside
+     * the travel from */
+    if (leaves_travel(app, epac_app_position_m(app), vd_m_per_s)) {
+        return EPAC_ERR_RANGE;
+    }
+    epac_setpoint_set_f32(&app->sp, vd_m_per_s, vd_dot_m_per_s2);
     return EPAC_OK;
 }
 
@@ -80,6 +169,7 @@ void epac_app_enable(epac_app_t *app, bool enable)
     EPAC_ASSERT(app != NULL);
     if (enable && !app->enabled) {
         epac_compensator_reset_f32(&app->comp);
+        epac_setpoint_start_f32(&app->sp, app->v_meas_m_per_s);
     }
     app->enabled = enable;
     if (!enable) {
@@ -88,31 +178,71 @@ void epac_app_enable(epac_app_t *app, bool enable)
     }
 }
 
+void epac_app_stop(epac_app_t *app, float a_m_per_s2)
+{
+    EPAC_ASSERT(app != NULL && a_m_per_s2 > 0.0f);
+    epac_setpoint_stop_f32(&app->sp, app->v_meas_m_per_s, a_m_per_s2);
+}
+
+/* The encoder's count: the position extended past 32 bits (the difference
+ * of two reads as a signed 32-bit number: exact while the axis moves less
+ * than 2^31 counts per period). */
+static epac_status_t read_position(epac_app_t *app)
+{
+    int32_t c = 0;
+    const epac_status_t st = epac_hal_encoder_count(&c);
+    if (st == EPAC_ERR_UNSUPPORTED) {
+        app->pos_valid = false;
+        return EPAC_OK;
+    }
+    if (st != EPAC_OK) {
+        return EPAC_ERR_SENSOR;
+    }
+    const uint32_t raw = (uint32_t)c;
+    if (!app->pos_valid) {
+        app->pos_counts = (int64_t)c;   /* the port's count is the origin */
+        app->pos_valid = true;
+    } else {
+        app->pos_counts += (int64_t)(int32_t)(raw - app->count_last);
+    }
+    app->count_last = raw;
+    return EPAC_OK;
+}
+
 epac_status_t epac_app_tick(epac_app_t *app)
 {
     EPAC_ASSERT(app != NULL);
     const uint32_t t0 = epac_hal_time_us();
     app->counters.ticks++;
+    app->events = 0u;
 
     float v = 0.0f;
     epac_status_t st = epac_hal_encoder_velocity(&v);
     if (st == EPAC_OK && !isfinite(v)) {
         st = EPAC_ERR_SENSOR;
     }
-    /* first-order hold of the set-point between updates, for at most
-     * SETPOINT_HOLD_MAX_S */
-    const float age_s = epac_fminf((float)app->setpoint_age * app->cfg.dt_s, SETPOINT_HOLD_MAX_S);
-    const float vd = app->vd_m_per_s + app->vd_dot_m_per_s2 * age_s;
-    app->vd_used_m_per_s = isfinite(vd) ? vd : app->vd_m_per_s;
-    if (app->setpoint_age < UINT32_MAX) {
-        app->setpoint_age++;
+    if (st == EPAC_OK) {
+        st = read_position(app);
     }
+    if (st == EPAC_OK) {
+        app->v_meas_m_per_s = v;
+        /* a travel limit: brake now if the axis could not stop inside later */
+        if (app->enabled && !app->sp.ramp && leaves_travel(app, epac_app_position_m(app), v)) {
+            epac_setpoint_stop_f32(&app->sp, v, app->travel.a_brake_m_per_s2);
+            app->events |= EPAC_APP_EV_TRAVEL;
+            app->counters.travel_stops++;
+        }
+    }
+    /* the set-point in use: hold, v_max, a_max, a stop ramp */
+    epac_setpoint_step_f32(&app->sp);
+    app->vd_used_m_per_s = app->sp.vd_m_per_s;
+    app->vd_dot_used_m_per_s2 = app->sp.ad_m_per_s2;
+
     float force = 0.0f;
     if (st != EPAC_OK) {
         app->counters.sensor_faults++;
         st = EPAC_ERR_SENSOR;
     } else {
-        app->v_meas_m_per_s = v;
         if (app->enabled && app->cfg.v_max_m_per_s > 0.0f &&
             fabsf(v) > EPAC_OVERSPEED_FACTOR * app->cfg.v_max_m_per_s) {
             app->counters.overspeed++;
@@ -122,7 +252,7 @@ epac_status_t epac_app_tick(epac_app_t *app)
             const epac_comp_in_f32_t in = {
                 .v_m_per_s = v,
                 .vd_m_per_s = app->vd_used_m_per_s,
-                .vd_dot_m_per_s2 = app->vd_dot_m_per_s2,
+                .vd_dot_m_per_s2 = app->vd_dot_used_m_per_s2,
                 .dt_s = app->cfg.dt_s,
             };
             st = epac_compensator_step_f32(&app->comp, &in, NULL);   /* out: app->comp.out */

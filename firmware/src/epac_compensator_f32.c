@@ -56,6 +56,7 @@ epac_status_t epac_compensator_init_f32(epac_compensator_f32_t *S,
     epac_adapt_init_f32(&S->adapt, cfg);
     epac_controller_init_f32(&S->controller, cfg);
     epac_robust_init_f32(&S->robust, cfg);
+    epac_pi_init_f32(&S->pi, cfg);
     S->force_max_n = cfg->force_max_n;
     S->limited = cfg->force_max_n > 0.0f;
     S->dt_nominal_s = cfg->dt_s;
@@ -79,11 +80,13 @@ void epac_compensator_reset_f32(epac_compensator_f32_t *S)
     epac_observer_reset_f32(&S->observer);
     epac_adapt_reset_f32(&S->adapt);
     epac_robust_reset_f32(&S->robust);
+    epac_pi_reset_f32(&S->pi);
     memset(&S->pending, 0, sizeof(S->pending));
     S->u_prev_n = 0.0f;
     S->primed = false;
     memset(&S->out, 0, sizeof(S->out));
-    S->out.alpha_hat = (S->mode == EPAC_MODE_ROBUST) ? 0.0f : S->adapt.alpha_hat;
+    S->out.alpha_hat = (S->mode == EPAC_MODE_ROBUST || S->mode == EPAC_MODE_PI)
+                           ? 0.0f : S->adapt.alpha_hat;
 }
 
 /* The force limit of the robust path: clip u to +/-force_max_n (0 = no
@@ -155,6 +158,52 @@ static EPAC_NOINLINE epac_status_t robust_step(epac_compensator_f32_t *S,
     return EPAC_OK;
 }
 
+/* EPAC_MODE_PI: epac_pi_step_f32, then the limit.  Inputs are validated by
+ * the caller. */
+static EPAC_NOINLINE epac_status_t pi_step(epac_compensator_f32_t *S,
+                                           const epac_comp_in_f32_t *in,
+                                           epac_comp_out_f32_t *out)
+{
+    const epac_pi_in_f32_t pin = {
+        .v_m_per_s = in->v_m_per_s,
+        .vd_m_per_s = in->vd_m_per_s,
+        .vd_dot_m_per_s2 = in->vd_dot_m_per_s2,
+        .dt_s = in->dt_s,
+        .clipped_dir = S->pending.sat_dir,
+    };
+    const uint32_t held_before = S->pi.counters.held;
+    const float u_cmd = epac_pi_step_f32(&S->pi, &pin);
+    if (S->pi.counters.held != held_before) {
+        S->adapt.frozen_count++;    /* the active mode's anti-windup hold */
+    }
+    /* the integral is bounded, so only an absurd finite input (v̇_d ~ 3e38)
+     * overflows m v̇_d */
+    if (!(u_cmd - u_cmd == 0.0f)) {
+        return diverged(S, out);
+    }
+    int8_t sat = 0;
+    const float u = apply_limit(S, u_cmd, &sat);
+    if (sat != 0) {
+        S->counters.saturations++;
+    }
+    S->pending.sat_dir = sat;
+    S->u_prev_n = u;
+    S->primed = true;
+    S->counters.steps++;
+    S->out.u_n = u;
+    S->out.u_cmd_n = u_cmd;
+    S->out.vhat_m_per_s = 0.0f;
+    S->out.zhat_m = 0.0f;
+    S->out.alpha_hat = 0.0f;
+    S->out.e_o_m_per_s = 0.0f;
+    S->out.vtilde_m_per_s = S->pi.vtilde_m_per_s;
+    S->out.saturated = (sat != 0);
+    if (out != NULL) {
+        *out = S->out;
+    }
+    return EPAC_OK;
+}
+
 epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
                                         const epac_comp_in_f32_t *in,
                                         epac_comp_out_f32_t *out)
@@ -184,6 +233,9 @@ epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
     }
     if (S->mode == EPAC_MODE_ROBUST) {
         return robust_step(S, in, out);
+    }
+    if (S->mode == EPAC_MODE_PI) {
+        return pi_step(S, in, out);
     }
 
     const float rho = epac_rho_f32(&S->friction, v);
@@ -252,4 +304,10 @@ epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
         *out = S->out;
     }
     return EPAC_OK;
+}
+
+bool epac_compensator_model_bad(const epac_compensator_f32_t *S)
+{
+    EPAC_ASSERT(S != NULL);
+    return S->mode == EPAC_MODE_ROBUST && epac_robust_model_bad_f32(&S->robust);
 }

@@ -16,6 +16,7 @@ const char *epac_drive_state_str(epac_drive_state_t s)
     case EPAC_STATE_OPERATION_ENABLED:  return "OperationEnabled";
     case EPAC_STATE_QUICK_STOP_ACTIVE:  return "QuickStopActive";
     case EPAC_STATE_FAULT:              return "Fault";
+    case EPAC_STATE_STOPPING:           return "Stopping";
     }
     return "?";
 }
@@ -30,6 +31,7 @@ const char *epac_drive_fault_str(epac_fault_t f)
     case EPAC_FAULT_DIVERGED:  return "Diverged";
     case EPAC_FAULT_CONFIG:    return "Config";
     case EPAC_FAULT_OVERSPEED: return "Overspeed";
+    case EPAC_FAULT_TRAVEL_LIMIT: return "TravelLimit";
     }
     return "?";
 }
@@ -88,13 +90,66 @@ static bool period_over(const epac_drive_t *d, uint32_t elapsed, uint32_t period
     return elapsed + d->half_period_us >= period_us;   /* both < 2^31 */
 }
 
+/* The braking deceleration a_b of stops and travel limits: a_max, and half
+ * of what the force limit gives the mass, whichever is smaller; 0 when both
+ * are off (validation then refuses stop_cat 1 and travel limits). */
+static float brake_decel(const epac_drive_t *d)
+{
+    float a = d->dcfg.a_max_m_per_s2;
+    const float f = d->app.cfg.force_max_n;
+    if (f > 0.0f) {
+        const float a_force = 0.5f * f / d->app.cfg.model.mass_kg;
+        a = (a > 0.0f && a < a_force) ? a : a_force;
+    }
+    return a;
+}
+
+/* The drive's motion settings into the application: a_max, the encoder's
+ * resolution, the travel limits with the braking deceleration. */
+static void apply_motion(epac_drive_t *d)
+{
+    const epac_drive_config_t *c = &d->dcfg;
+    const float a_b = brake_decel(d);
+    const epac_app_travel_t t = {
+        .on = c->pos_min_m < c->pos_max_m && a_b > 0.0f,
+        .pos_min_m = c->pos_min_m,
+        .pos_max_m = c->pos_max_m,
+        .a_brake_m_per_s2 = a_b,
+    };
+    d->brake_m_per_s2 = a_b;
+    epac_app_set_motion(&d->app, c->a_max_m_per_s2, c->board.enc_res_m, &t);
+}
+
+static bool board_equal(const epac_board_config_t *a, const epac_board_config_t *b)
+{
+    return a->enc_res_m == b->enc_res_m && a->enc_dir == b->enc_dir &&
+           a->amp_n_per_v == b->amp_n_per_v && a->amp_offset_v == b->amp_offset_v &&
+           a->enable_active_high == b->enable_active_high;
+}
+
+/* The port takes the board settings; a refusal names the board's first
+ * parameter when the port names none. */
+static epac_status_t configure_board(const epac_board_config_t *b, epac_param_id_t *bad_param)
+{
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    const epac_status_t st = epac_hal_board_configure(b, &bad);
+    if (st != EPAC_OK && bad_param != NULL) {
+        *bad_param = (bad != EPAC_PARAM_NONE) ? bad : EPAC_PARAM_AMP_N_PER_V;
+    }
+    return st;
+}
+
 epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
                               const epac_drive_config_t *dcfg,
                               epac_param_id_t *bad_param)
 {
     EPAC_ASSERT(d != NULL && cfg != NULL && dcfg != NULL);
     memset(d, 0, sizeof(*d));
-    epac_status_t st = epac_drive_config_validate(dcfg, cfg->dt_s, bad_param);
+    const epac_settings_t s = {.comp = *cfg, .drive = *dcfg};
+    epac_status_t st = epac_settings_validate(&s, bad_param);
+    if (st == EPAC_OK) {
+        st = configure_board(&dcfg->board, bad_param);   /* the port's limit may follow it */
+    }
     if (st == EPAC_OK) {
         st = epac_app_init(&d->app, cfg, bad_param);
     }
@@ -102,6 +157,7 @@ epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
         return st;
     }
     d->dcfg = *dcfg;
+    apply_motion(d);
     d->state = EPAC_STATE_SWITCH_ON_DISABLED;
     d->fault = EPAC_FAULT_NONE;
     d->telemetry_decim = telemetry_decimation(&d->dcfg, d->app.cfg.dt_s);
@@ -120,33 +176,52 @@ epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
     return EPAC_OK;
 }
 
-/* Put settings s (validated) in force while disabled: the compensator is
- * rebuilt (estimates reset, as at every Enable) unless only drive settings
- * changed, which apply at once. */
+/* Put settings s (validated) in force while disabled, all or nothing: the
+ * board's settings go to the port first (its force limit may follow them),
+ * then the application is rebuilt (estimates reset, as at every Enable;
+ * the position kept) unless only drive settings changed, which apply at
+ * once.  A refusal (the port's) leaves everything as it was. */
 static epac_status_t put_in_force(epac_drive_t *d, const epac_settings_t *s, bool comp_changed,
                                   epac_param_id_t *bad_param)
 {
-    if (comp_changed) {
-        const epac_status_t st = epac_app_init(&d->app, &s->comp, bad_param);
+    const bool board_changed = !board_equal(&s->drive.board, &d->dcfg.board);
+    if (board_changed) {
+        const epac_status_t st = configure_board(&s->drive.board, bad_param);
         if (st != EPAC_OK) {
+            return st;
+        }
+    }
+    if (comp_changed || board_changed) {
+        const epac_status_t st = epac_app_rebuild(&d->app, &s->comp, bad_param);
+        if (st != EPAC_OK) {
+            if (board_changed) {
+                (void)configure_board(&d->dcfg.board, NULL);   /* back as it was */
+            }
             return st;
         }
     }
     d->dcfg = s->drive;
     d->telemetry_decim = telemetry_decimation(&d->dcfg, d->app.cfg.dt_s);
+    apply_motion(d);
     return EPAC_OK;
 }
 
+static bool is_enabled_state(epac_drive_state_t s)
+{
+    return s == EPAC_STATE_OPERATION_ENABLED || s == EPAC_STATE_STOPPING;
+}
+
 /* The one place the state changes: the application and the power stage
- * follow it, so that state == OPERATION_ENABLED exactly when the
- * application drives.  Entering: the estimator is reset (0 N until the
- * first control output) and the stage switched on; leaving: 0 N first,
- * then the stage off.  Returns false when the stage refused to switch on
- * (the caller then faults the drive). */
+ * follow it, so that the application drives exactly in OperationEnabled
+ * and Stopping.  Entering them: the estimator is reset and the set-point
+ * starts from the measured velocity (0 N until the first control output),
+ * and the stage is switched on; leaving: 0 N first, then the stage off.
+ * Returns false when the stage refused to switch on (the caller then
+ * faults the drive). */
 static bool set_state(epac_drive_t *d, epac_drive_state_t s)
 {
-    const bool was_enabled = d->state == EPAC_STATE_OPERATION_ENABLED;
-    const bool enabled = s == EPAC_STATE_OPERATION_ENABLED;
+    const bool was_enabled = is_enabled_state(d->state);
+    const bool enabled = is_enabled_state(s);
     if (s != d->state) {
         d->state_changed = true;   /* reported by a heartbeat in this tick */
     }
@@ -155,13 +230,56 @@ static bool set_state(epac_drive_t *d, epac_drive_state_t s)
     return enabled == was_enabled || epac_hal_motor_enable(enabled) == EPAC_OK || !enabled;
 }
 
+/* A fault that cuts at once (the control cannot be trusted, or the stop
+ * category is 0): FAULT, 0 N, the stage off.  The first cause stays. */
 static void enter_fault(epac_drive_t *d, epac_fault_t fault)
 {
     if (d->state == EPAC_STATE_FAULT || d->state == EPAC_STATE_QUICK_STOP_ACTIVE) {
         return;   /* the first cause stays */
     }
-    d->fault = fault;
+    if (d->fault == EPAC_FAULT_NONE) {
+        d->fault = fault;   /* a stop toward a fault keeps its own cause */
+    }
     (void)set_state(d, EPAC_STATE_FAULT);
+}
+
+/* Stop toward target (SWITCH_ON_DISABLED, QUICK_STOP_ACTIVE or FAULT with
+ * fault): category 1 (stop_cat, or always for a travel limit) decelerates
+ * in STOPPING first; category 0 enters target at once.  A stop under way
+ * goes on with the stronger target (QuickStop over Disable, a fault over
+ * both); its cause stays the first. */
+static void begin_stop(epac_drive_t *d, epac_drive_state_t target, epac_fault_t fault,
+                       bool cat1)
+{
+    if (d->state == EPAC_STATE_STOPPING) {
+        if (target == EPAC_STATE_FAULT || d->stop_target == EPAC_STATE_SWITCH_ON_DISABLED) {
+            d->stop_target = target;
+        }
+        if (d->fault == EPAC_FAULT_NONE) {
+            d->fault = fault;
+        }
+        return;
+    }
+    if (!cat1 || d->brake_m_per_s2 <= 0.0f) {
+        if (target == EPAC_STATE_FAULT) {
+            enter_fault(d, fault);
+        } else {
+            (void)set_state(d, target);
+        }
+        return;
+    }
+    if (d->fault == EPAC_FAULT_NONE) {
+        d->fault = fault;   /* reported while it stops */
+    }
+    d->stop_target = target;
+    d->stop_ticks = 0u;
+    epac_app_stop(&d->app, d->brake_m_per_s2);   /* from the measured velocity */
+    (void)set_state(d, EPAC_STATE_STOPPING);
+}
+
+static bool stop_cat1(const epac_drive_t *d)
+{
+    return d->dcfg.stop_cat == EPAC_STOP_CAT1;
 }
 
 epac_status_t epac_drive_command(epac_drive_t *d, epac_drive_cmd_t cmd)
@@ -173,7 +291,10 @@ epac_status_t epac_drive_command(epac_drive_t *d, epac_drive_cmd_t cmd)
             return EPAC_OK;
         }
         if (d->state != EPAC_STATE_SWITCH_ON_DISABLED) {
-            return EPAC_ERR_STATE;
+            return EPAC_ERR_STATE;   /* Stopping included: the stop ends first */
+        }
+        if (d->app.travel.on && !d->app.pos_valid) {
+            return EPAC_ERR_STATE;   /* travel limits, and no position to keep them */
         }
         d->last_setvel_us = epac_hal_time_us();   /* the watchdog starts now */
         d->sensor_fault_run = 0u;
@@ -184,9 +305,11 @@ epac_status_t epac_drive_command(epac_drive_t *d, epac_drive_cmd_t cmd)
         return EPAC_OK;
     case EPAC_DRIVE_CMD_DISABLE:
         if (d->state == EPAC_STATE_OPERATION_ENABLED) {
-            (void)set_state(d, EPAC_STATE_SWITCH_ON_DISABLED);
+            begin_stop(d, EPAC_STATE_SWITCH_ON_DISABLED, EPAC_FAULT_NONE, stop_cat1(d));
         }
-        return (d->state == EPAC_STATE_SWITCH_ON_DISABLED) ? EPAC_OK : EPAC_ERR_STATE;
+        return (d->state == EPAC_STATE_SWITCH_ON_DISABLED ||
+                (d->state == EPAC_STATE_STOPPING &&
+                 d->stop_target == EPAC_STATE_SWITCH_ON_DISABLED)) ? EPAC_OK : EPAC_ERR_STATE;
     case EPAC_DRIVE_CMD_CLEAR_FAULT:
         if (d->state == EPAC_STATE_FAULT || d->state == EPAC_STATE_QUICK_STOP_ACTIVE) {
             d->fault = EPAC_FAULT_NONE;
@@ -194,7 +317,11 @@ epac_status_t epac_drive_command(epac_drive_t *d, epac_drive_cmd_t cmd)
         }
         return (d->state == EPAC_STATE_SWITCH_ON_DISABLED) ? EPAC_OK : EPAC_ERR_STATE;
     case EPAC_DRIVE_CMD_EMERGENCY_STOP:
-        (void)set_state(d, EPAC_STATE_QUICK_STOP_ACTIVE);   /* latched until ClearFault */
+        if (is_enabled_state(d->state)) {
+            begin_stop(d, EPAC_STATE_QUICK_STOP_ACTIVE, EPAC_FAULT_NONE, stop_cat1(d));
+        } else {
+            (void)set_state(d, EPAC_STATE_QUICK_STOP_ACTIVE);   /* latched until ClearFault */
+        }
         return EPAC_OK;
     }
     return EPAC_ERR_RANGE;
@@ -203,6 +330,9 @@ epac_status_t epac_drive_command(epac_drive_t *d, epac_drive_cmd_t cmd)
 epac_status_t epac_drive_set_velocity(epac_drive_t *d, float vd_m_per_s, float vd_dot_m_per_s2)
 {
     EPAC_ASSERT(d != NULL);
+    if (d->state == EPAC_STATE_STOPPING) {
+        return EPAC_ERR_STATE;   /* a stop ramp runs: the set-point would not be used */
+    }
     const epac_status_t st = epac_app_set_setpoint(&d->app, vd_m_per_s, vd_dot_m_per_s2);
     if (st == EPAC_OK) {
         d->last_setvel_us = epac_hal_time_us();   /* the only call that feeds the watchdog */
@@ -379,7 +509,7 @@ void epac_drive_status(const epac_drive_t *d, epac_drive_status_t *st)
     st->tick_count = d->tick_count;
     st->v_m_per_s = d->app.v_meas_m_per_s;
     st->vd_m_per_s = d->app.vd_used_m_per_s;
-    st->vd_dot_m_per_s2 = d->app.vd_dot_m_per_s2;
+    st->vd_dot_m_per_s2 = d->app.vd_dot_used_m_per_s2;
     st->u_n = d->app.u_n;
     st->vhat_m_per_s = o->vhat_m_per_s;
     st->zhat_m = o->zhat_m;
@@ -397,6 +527,10 @@ void epac_drive_status(const epac_drive_t *d, epac_drive_status_t *st)
     st->port = d->port;
     st->store_boot = d->store_boot;
     st->store_bad = d->store_bad;
+    st->pos_m = epac_app_position_m(&d->app);
+    st->pos_valid = d->app.pos_valid;
+    st->stop_target = (d->state == EPAC_STATE_STOPPING) ? d->stop_target : d->state;
+    st->setpoint_limited = d->app.sp.limited;
 }
 
 void epac_drive_sample(const epac_drive_t *d, epac_drive_sample_t *s)
@@ -409,9 +543,19 @@ void epac_drive_sample(const epac_drive_t *d, epac_drive_sample_t *s)
     s->alpha_hat = o->alpha_hat;
     s->zhat_m = o->zhat_m;
     s->e_o_m_per_s = o->e_o_m_per_s;
+    s->pos_m = epac_app_position_m(&d->app);
+    s->pos_valid = d->app.pos_valid;
+    s->state = d->state;
+    s->fault = d->fault;
+    s->saturated = is_enabled_state(d->state) && o->saturated;
+    s->model_bad = is_enabled_state(d->state) && epac_compensator_model_bad(&d->app.comp);
+    s->travel_brake = d->state == EPAC_STATE_STOPPING &&
+                      d->stop_target == EPAC_STATE_FAULT && d->fault == EPAC_FAULT_TRAVEL_LIMIT;
+    s->setpoint_limited = d->app.sp.limited != 0u;
 }
 
-/* Map the control tick's status to the drive's faults (enabled only). */
+/* Map the control tick's status to the drive's faults (enabled only):
+ * those that make the control untrustworthy cut at once. */
 static void check_tick(epac_drive_t *d, epac_status_t st, uint32_t frozen_before)
 {
     if (st == EPAC_ERR_SENSOR) {
@@ -433,6 +577,28 @@ static void check_tick(epac_drive_t *d, epac_status_t st, uint32_t frozen_before
     }
     if (d->app.comp.adapt.frozen_count != frozen_before) {
         d->proto.hb_flags |= EPAC_HBF_ADAPT_FROZEN;
+    }
+}
+
+/* Standstill at the end of a stop: below two counts per period (what the
+ * encoder can tell from 0) or 0.1 mm/s [m/s]. */
+static float still_m_per_s(const epac_drive_t *d)
+{
+    return 2.0f * d->dcfg.board.enc_res_m / d->app.cfg.dt_s + 1.0e-4f;
+}
+
+/* A stop in progress: once its ramp reached 0 and the axis stands still,
+ * or EPAC_STOP_SETTLE_S after the ramp ended whatever the axis does, the
+ * force is cut and the stop's target entered. */
+static void progress_stop(epac_drive_t *d)
+{
+    if (d->state != EPAC_STATE_STOPPING || !epac_setpoint_ramp_done(&d->app.sp)) {
+        return;
+    }
+    d->stop_ticks++;
+    const float settle_ticks = EPAC_STOP_SETTLE_S / d->app.cfg.dt_s;
+    if (fabsf(d->app.v_meas_m_per_s) <= still_m_per_s(d) || (float)d->stop_ticks >= settle_ticks) {
+        (void)set_state(d, d->stop_target);   /* 0 N, the stage off */
     }
 }
 
@@ -479,13 +645,20 @@ epac_status_t epac_drive_tick(epac_drive_t *d)
     if (d->state == EPAC_STATE_OPERATION_ENABLED && d->dcfg.watchdog_ms > 0u &&
         period_over(d, elapsed_us(d->now_us, d->last_setvel_us), d->dcfg.watchdog_ms * 1000u)) {
         d->counters.watchdog_trips++;
-        enter_fault(d, EPAC_FAULT_WATCHDOG);
+        begin_stop(d, EPAC_STATE_FAULT, EPAC_FAULT_WATCHDOG, stop_cat1(d));
     }
 
     const uint32_t frozen_before = d->app.comp.adapt.frozen_count;
     const epac_status_t st = epac_app_tick(&d->app);   /* 0 N unless enabled */
-    if (d->state == EPAC_STATE_OPERATION_ENABLED) {
+    if (is_enabled_state(d->state)) {
+        if ((d->app.events & EPAC_APP_EV_TRAVEL) != 0u) {
+            /* the ramp runs already, from this tick on: always category 1
+             * (a cut would let the axis coast into the end) */
+            d->counters.travel_stops++;
+            begin_stop(d, EPAC_STATE_FAULT, EPAC_FAULT_TRAVEL_LIMIT, true);
+        }
         check_tick(d, st, frozen_before);
+        progress_stop(d);
     }
 
     const bool telemetry = d->telemetry_decim > 0u &&

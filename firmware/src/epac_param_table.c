@@ -50,7 +50,7 @@ static const epac_param_info_t comp_table[EPAC_PARAM_COUNT] = {
     [EPAC_PARAM_FORCE_MAX] = {EPAC_PARAM_FORCE_MAX, "force_max", "N",
                               "force limit, 0 = none, else 1e-3..1e7", 1.0e-3f, 1.0e7f,
                               EPAC_PF_ZERO_OFF},
-    [EPAC_PARAM_MODE] = {EPAC_PARAM_MODE, "mode", "-", "0 adaptive, 1 viscous, 2 none, 3 robust", 0.0f,
+    [EPAC_PARAM_MODE] = {EPAC_PARAM_MODE, "mode", "-", "0 adaptive, 1 viscous, 2 none, 3 robust, 4 pi", 0.0f,
                          (float)(EPAC_MODE_COUNT - 1), EPAC_PF_INTEGER},
     [EPAC_PARAM_KO_SIGN] = {EPAC_PARAM_KO_SIGN, "ko_sign", "-",
                             "k_o e_o sign in eq. (14): +1 (default, stable), -1 as printed",
@@ -82,6 +82,8 @@ static const epac_param_info_t comp_table[EPAC_PARAM_COUNT] = {
                               "robust: estimates <= rob_pmax x model, 1..1e6", 1.0f, 1.0e6f, 0u},
     [EPAC_PARAM_ROB_V_ON] = {EPAC_PARAM_ROB_V_ON, "rob_von", "m/s",
                              "robust: adaptation only while |v| >= rob_von", 0.0f, 1000.0f, 0u},
+    [EPAC_PARAM_KI] = {EPAC_PARAM_KI, "ki", "1/s^2",
+                       "PI integral gain k_i, 0 = none; ki*dt^2 < 4 - 2*k*dt", 0.0f, 1.0e9f, 0u},
 };
 
 static const epac_param_info_t drive_table[EPAC_PARAM_DRIVE_END - EPAC_PARAM_DRIVE_FIRST] = {
@@ -99,6 +101,38 @@ static const epac_param_info_t drive_table[EPAC_PARAM_DRIVE_END - EPAC_PARAM_DRI
     [EPAC_PARAM_NODE_ID - EPAC_PARAM_DRIVE_FIRST] = {
         EPAC_PARAM_NODE_ID, "node_id", "-", "CAN node id 1..62 (63 is the broadcast)",
         1.0f, 62.0f, EPAC_PF_DRIVE | EPAC_PF_INTEGER | EPAC_PF_READ_ONLY},
+    [EPAC_PARAM_A_MAX - EPAC_PARAM_DRIVE_FIRST] = {
+        EPAC_PARAM_A_MAX, "a_max", "m/s^2",
+        "set-point acceleration limit, 0 = none, else 1e-3..1e6", 1.0e-3f, 1.0e6f,
+        EPAC_PF_DRIVE | EPAC_PF_ZERO_OFF},
+    [EPAC_PARAM_STOP_CAT - EPAC_PARAM_DRIVE_FIRST] = {
+        EPAC_PARAM_STOP_CAT, "stop_cat", "-",
+        "stop category: 1 decelerate to standstill then cut, 0 cut at once", 0.0f, 1.0f,
+        EPAC_PF_DRIVE | EPAC_PF_INTEGER},
+    [EPAC_PARAM_POS_MIN - EPAC_PARAM_DRIVE_FIRST] = {
+        EPAC_PARAM_POS_MIN, "pos_min", "m", "travel limit, low end; off while pos_min >= pos_max",
+        -1.0e6f, 1.0e6f, EPAC_PF_DRIVE},
+    [EPAC_PARAM_POS_MAX - EPAC_PARAM_DRIVE_FIRST] = {
+        EPAC_PARAM_POS_MAX, "pos_max", "m", "travel limit, high end; off while pos_min >= pos_max",
+        -1.0e6f, 1.0e6f, EPAC_PF_DRIVE},
+    [EPAC_PARAM_ENC_RES - EPAC_PARAM_DRIVE_FIRST] = {
+        EPAC_PARAM_ENC_RES, "enc_res", "m/count", "board: encoder resolution, 1e-9..1e-2",
+        1.0e-9f, 1.0e-2f, EPAC_PF_DRIVE | EPAC_PF_BOARD | EPAC_PF_POSITIVE},
+    [EPAC_PARAM_ENC_DIR - EPAC_PARAM_DRIVE_FIRST] = {
+        EPAC_PARAM_ENC_DIR, "enc_dir", "-",
+        "board: encoder direction, +1 counts up with positive force, -1 reversed",
+        -1.0f, 1.0f, EPAC_PF_DRIVE | EPAC_PF_BOARD | EPAC_PF_SIGN},
+    [EPAC_PARAM_AMP_N_PER_V - EPAC_PARAM_DRIVE_FIRST] = {
+        EPAC_PARAM_AMP_N_PER_V, "amp_n_per_v", "N/V",
+        "board: amplifier scale, force per volt of the port's output, 1e-3..1e7", 1.0e-3f, 1.0e7f,
+        EPAC_PF_DRIVE | EPAC_PF_BOARD | EPAC_PF_POSITIVE},
+    [EPAC_PARAM_AMP_OFFSET_V - EPAC_PARAM_DRIVE_FIRST] = {
+        EPAC_PARAM_AMP_OFFSET_V, "amp_offset_v", "V", "board: the port's output for 0 N, -100..100",
+        -100.0f, 100.0f, EPAC_PF_DRIVE | EPAC_PF_BOARD},
+    [EPAC_PARAM_ENABLE_ACTIVE_HIGH - EPAC_PARAM_DRIVE_FIRST] = {
+        EPAC_PARAM_ENABLE_ACTIVE_HIGH, "enable_active_high", "-",
+        "board: amplifier enable polarity, 1 active high, 0 active low", 0.0f, 1.0f,
+        EPAC_PF_DRIVE | EPAC_PF_BOARD | EPAC_PF_INTEGER},
 };
 
 #undef FLOOR
@@ -111,6 +145,15 @@ void epac_drive_config_default(epac_drive_config_t *dcfg)
     dcfg->watchdog_ms = (uint32_t)EPAC_DEFAULT_WATCHDOG_MS;
     dcfg->heartbeat_ms = (uint32_t)EPAC_DEFAULT_HEARTBEAT_MS;
     dcfg->telemetry_hz = (float)EPAC_DEFAULT_TELEMETRY_HZ;
+    dcfg->a_max_m_per_s2 = (float)EPAC_DEFAULT_A_MAX;
+    dcfg->stop_cat = (float)EPAC_DEFAULT_STOP_CAT;
+    dcfg->pos_min_m = (float)EPAC_DEFAULT_POS_MIN;
+    dcfg->pos_max_m = (float)EPAC_DEFAULT_POS_MAX;
+    dcfg->board.enc_res_m = (float)EPAC_DEFAULT_ENC_RES;
+    dcfg->board.enc_dir = (float)EPAC_DEFAULT_ENC_DIR;
+    dcfg->board.amp_n_per_v = (float)EPAC_DEFAULT_AMP_N_PER_V;
+    dcfg->board.amp_offset_v = (float)EPAC_DEFAULT_AMP_OFFSET_V;
+    dcfg->board.enable_active_high = (float)EPAC_DEFAULT_ENABLE_ACTIVE_HIGH;
 }
 
 void epac_settings_default(epac_settings_t *s)
@@ -182,6 +225,15 @@ epac_status_t epac_drive_config_get(const epac_drive_config_t *d, epac_param_id_
     case EPAC_PARAM_TELEMETRY_HZ: *value = d->telemetry_hz; break;
     case EPAC_PARAM_HEARTBEAT_MS: *value = (float)d->heartbeat_ms; break;
     case EPAC_PARAM_NODE_ID:      *value = (float)d->node_id; break;
+    case EPAC_PARAM_A_MAX:        *value = d->a_max_m_per_s2; break;
+    case EPAC_PARAM_STOP_CAT:     *value = d->stop_cat; break;
+    case EPAC_PARAM_POS_MIN:      *value = d->pos_min_m; break;
+    case EPAC_PARAM_POS_MAX:      *value = d->pos_max_m; break;
+    case EPAC_PARAM_ENC_RES:      *value = d->board.enc_res_m; break;
+    case EPAC_PARAM_ENC_DIR:      *value = d->board.enc_dir; break;
+    case EPAC_PARAM_AMP_N_PER_V:  *value = d->board.amp_n_per_v; break;
+    case EPAC_PARAM_AMP_OFFSET_V: *value = d->board.amp_offset_v; break;
+    case EPAC_PARAM_ENABLE_ACTIVE_HIGH: *value = d->board.enable_active_high; break;
     default:                      return EPAC_ERR_UNKNOWN_PARAM;
     }
     return EPAC_OK;
@@ -216,6 +268,15 @@ epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float va
     case EPAC_PARAM_TELEMETRY_HZ: d->telemetry_hz = value; break;
     case EPAC_PARAM_HEARTBEAT_MS: d->heartbeat_ms = (uint32_t)value; break;
     case EPAC_PARAM_NODE_ID:      d->node_id = (uint8_t)value; break;
+    case EPAC_PARAM_A_MAX:        d->a_max_m_per_s2 = value; break;
+    case EPAC_PARAM_STOP_CAT:     d->stop_cat = value; break;
+    case EPAC_PARAM_POS_MIN:      d->pos_min_m = value; break;
+    case EPAC_PARAM_POS_MAX:      d->pos_max_m = value; break;
+    case EPAC_PARAM_ENC_RES:      d->board.enc_res_m = value; break;
+    case EPAC_PARAM_ENC_DIR:      d->board.enc_dir = value; break;
+    case EPAC_PARAM_AMP_N_PER_V:  d->board.amp_n_per_v = value; break;
+    case EPAC_PARAM_AMP_OFFSET_V: d->board.amp_offset_v = value; break;
+    case EPAC_PARAM_ENABLE_ACTIVE_HIGH: d->board.enable_active_high = value; break;
     default:                      return EPAC_ERR_UNKNOWN_PARAM;
     }
     return EPAC_OK;
@@ -230,8 +291,11 @@ epac_status_t epac_drive_config_validate(const epac_drive_config_t *dcfg, float 
     for (int i = (int)EPAC_PARAM_DRIVE_FIRST; i < (int)EPAC_PARAM_DRIVE_END; i++) {
         float v = 0.0f;
         (void)epac_drive_config_get(dcfg, (epac_param_id_t)i, &v);
-        if (!epac_param_in_range(epac_param_info((epac_param_id_t)i), v)) {
-            st = isfinite(v) ? EPAC_ERR_RANGE : EPAC_ERR_NOT_FINITE;
+        const epac_param_info_t *info = epac_param_info((epac_param_id_t)i);
+        if (!epac_param_in_range(info, v)) {
+            st = !isfinite(v) ? EPAC_ERR_NOT_FINITE
+                 : ((info->flags & EPAC_PF_POSITIVE) != 0u && !(v > 0.0f)) ? EPAC_ERR_NOT_POSITIVE
+                                                                             : EPAC_ERR_RANGE;
             bad = (epac_param_id_t)i;
             break;
         }
@@ -250,9 +314,27 @@ epac_status_t epac_drive_config_validate(const epac_drive_config_t *dcfg, float 
 epac_status_t epac_settings_validate(const epac_settings_t *s, epac_param_id_t *bad_param)
 {
     EPAC_ASSERT(s != NULL);
-    const epac_status_t st = epac_config_validate_f32(&s->comp, bad_param);
+    epac_status_t st = epac_config_validate_f32(&s->comp, bad_param);
+    if (st == EPAC_OK) {
+        st = epac_drive_config_validate(&s->drive, s->comp.dt_s, bad_param);
+    }
     if (st != EPAC_OK) {
         return st;
     }
-    return epac_drive_config_validate(&s->drive, s->comp.dt_s, bad_param);
+    /* a stop of category 1 and the travel limits brake at a_max or within
+     * the force limit: with both off there is no deceleration to brake at */
+    const bool decel = s->drive.a_max_m_per_s2 > 0.0f || s->comp.force_max_n > 0.0f;
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    if (!decel && s->drive.stop_cat == EPAC_STOP_CAT1) {
+        bad = EPAC_PARAM_STOP_CAT;
+    } else if (!decel && s->drive.pos_min_m < s->drive.pos_max_m) {
+        bad = EPAC_PARAM_POS_MAX;
+    }
+    if (bad != EPAC_PARAM_NONE) {
+        if (bad_param != NULL) {
+            *bad_param = bad;
+        }
+        return EPAC_ERR_RANGE;
+    }
+    return EPAC_OK;
 }

@@ -31,6 +31,7 @@ void epac_config_default_f32(epac_config_f32_t *cfg)
     cfg->gains.ko = (float)EPAC_DEFAULT_KO;
     cfg->gains.gamma = (float)EPAC_DEFAULT_GAMMA;
     cfg->gains.alpha_hat0 = (float)EPAC_DEFAULT_ALPHA_HAT0;   /* project choice */
+    cfg->gains.ki_per_s2 = (float)EPAC_DEFAULT_KI;             /* the PI mode's, epac_pi.h */
     /* +1: the sign the paper's error equation and Lyapunov argument need;
      * eq. (14) as printed (-1) makes the observer unstable for
      * q = α̂ ρ < 6.59 1/s, i.e. in all slow motion (README, "The k_o sign") */
@@ -83,6 +84,7 @@ static const size_t param_offset[EPAC_PARAM_COUNT] = {
     [EPAC_PARAM_ROB_P_MIN] = FIELD(robust.p_min),
     [EPAC_PARAM_ROB_P_MAX] = FIELD(robust.p_max),
     [EPAC_PARAM_ROB_V_ON] = FIELD(robust.v_on_m_per_s),
+    [EPAC_PARAM_KI] = FIELD(gains.ki_per_s2),
 };
 #undef FIELD
 
@@ -238,6 +240,12 @@ epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
      * whole tuning is, so that a later mode write meets a valid one */
     if (st == EPAC_OK && cfg->robust.lo_per_s * cfg->dt_s > 1.0f) {
         fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_ROB_LO);
+    }
+    /* the sampled PI loop (epac_pi.h), checked in every mode as the robust
+     * tuning is: k_i dt^2 < 4 - 2 k dt */
+    if (st == EPAC_OK && !(g->ki_per_s2 * cfg->dt_s * cfg->dt_s <
+                           4.0f - 2.0f * g->k_per_s * cfg->dt_s)) {
+        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_KI);
     }
 
     if (bad_param != NULL) {

@@ -313,6 +313,22 @@ void epac_protocol_queue_telemetry(epac_drive_t *d)
     f = frame_for(d, EPAC_CMD_TELEMETRY_C, EPAC_CAN_TELEMETRY_C_LENGTH);
     (void)epac_can_telemetry_c_pack(f.data, &c, sizeof(f.data));
     push(d, EPAC_TXQ_LOW, &f);
+
+    const struct epac_can_telemetry_d_t ax = {
+        .seq = seq,
+        .state = (uint8_t)st.state,
+        .fault_code = (uint8_t)st.fault,
+        .flag_saturated = st.saturated ? 1u : 0u,
+        .flag_model_bad = st.model_bad ? 1u : 0u,
+        .flag_travel_brake = st.travel_brake ? 1u : 0u,
+        .flag_setpoint_limited = st.setpoint_limited ? 1u : 0u,
+        .flag_position_valid = st.pos_valid ? 1u : 0u,
+        .position = clampf(st.pos_m, EPAC_CAN_TELEMETRY_D_POSITION_MIN,
+                           EPAC_CAN_TELEMETRY_D_POSITION_MAX),
+    };
+    f = frame_for(d, EPAC_CMD_TELEMETRY_D, EPAC_CAN_TELEMETRY_D_LENGTH);
+    (void)epac_can_telemetry_d_pack(f.data, &ax, sizeof(f.data));
+    push(d, EPAC_TXQ_LOW, &f);
 }
 
 static uint16_t saturate_u16(uint32_t v)

@@ -386,3 +386,9 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     out->vtilde_m_per_s = vtilde;
     return EPAC_OK;
 }
+
+bool epac_robust_model_bad_f32(const epac_robust_f32_t *S)
+{
+    EPAC_ASSERT(S != NULL);
+    return S->model_bad;
+}

@@ -91,7 +91,7 @@ static bool get_can(const uint8_t *p, epac_can_frame_t *f)
     return f->dlc <= 8u;
 }
 
-#define TICK_FIXED 15u
+#define TICK_FIXED 20u
 #define REPLY_FIXED 33u
 
 size_t epac_pil_put_tick(uint8_t *p, const epac_pil_tick_t *t)
@@ -101,8 +101,10 @@ size_t epac_pil_put_tick(uint8_t *p, const epac_pil_tick_t *t)
     p[8] = t->enc_kind;
     p[9] = t->enc_status;
     put32(&p[10], t->enc_value);
+    p[14] = t->count_kind;
+    put32(&p[15], t->count);
     const uint8_t n = (t->n_rx > EPAC_PIL_MAX_CAN) ? (uint8_t)EPAC_PIL_MAX_CAN : t->n_rx;
-    p[14] = n;
+    p[19] = n;
     size_t off = TICK_FIXED;
     for (uint8_t i = 0u; i < n; i++) {
         off += put_can(&p[off], &t->rx[i]);
@@ -120,8 +122,10 @@ bool epac_pil_get_tick(const uint8_t *p, size_t len, epac_pil_tick_t *t)
     t->enc_kind = p[8];
     t->enc_status = p[9];
     t->enc_value = get32(&p[10]);
-    t->n_rx = p[14];
-    if (t->enc_kind > 1u || t->n_rx > EPAC_PIL_MAX_CAN ||
+    t->count_kind = p[14];
+    t->count = get32(&p[15]);
+    t->n_rx = p[19];
+    if (t->enc_kind > 1u || t->count_kind > 1u || t->n_rx > EPAC_PIL_MAX_CAN ||
         len != TICK_FIXED + (size_t)t->n_rx * EPAC_PIL_CAN_BYTES) {
         return false;
     }
@@ -290,6 +294,13 @@ size_t epac_pil_put_status(uint8_t *p, const epac_drive_status_t *st)
     w8(&c, (uint32_t)sb->bad_param & 0xFFu);
     w8(&c, 0u);
     w32(&c, sb->seq);
+    wf(&c, st->pos_m);
+    w8(&c, st->pos_valid ? 1u : 0u);
+    w8(&c, (uint32_t)st->stop_target);
+    w8(&c, st->setpoint_limited);
+    w8(&c, 0u);
+    w32(&c, dc->travel_stops);
+    w32(&c, a->travel_stops);
     return c.off;
 }
 
@@ -304,7 +315,7 @@ bool epac_pil_get_status(const uint8_t *p, size_t len, epac_drive_status_t *st)
     const uint8_t fault = r8(&c);
     st->saturated = r8(&c) != 0u;
     st->store_bad = r8(&c) != 0u;
-    if (state > (uint8_t)EPAC_STATE_FAULT || fault > (uint8_t)EPAC_FAULT_OVERSPEED) {
+    if (state > (uint8_t)EPAC_STATE_STOPPING || fault > (uint8_t)EPAC_FAULT_TRAVEL_LIMIT) {
         return false;
     }
     st->state = (epac_drive_state_t)state;
@@ -369,9 +380,18 @@ bool epac_pil_get_status(const uint8_t *p, size_t len, epac_drive_status_t *st)
     sb->bad_param = (epac_param_id_t)r8(&c);
     c.off += 1u;
     sb->seq = r32(&c);
-    if (clock > (uint8_t)EPAC_CLOCK_INTERNAL || result > (uint8_t)EPAC_STORE_IO_ERROR) {
+    st->pos_m = rf(&c);
+    st->pos_valid = r8(&c) != 0u;
+    const uint8_t target = r8(&c);
+    st->setpoint_limited = r8(&c);
+    c.off += 1u;
+    dc->travel_stops = r32(&c);
+    a->travel_stops = r32(&c);
+    if (clock > (uint8_t)EPAC_CLOCK_INTERNAL || result > (uint8_t)EPAC_STORE_IO_ERROR ||
+        target > (uint8_t)EPAC_STATE_STOPPING) {
         return false;
     }
+    st->stop_target = (epac_drive_state_t)target;
     ps->clock = (epac_clock_source_t)clock;
     sb->result = (epac_store_result_t)result;
     return c.off == EPAC_PIL_STATUS_BYTES;

@@ -38,8 +38,10 @@
  *                (epac_store_result_t), reserved u8
  *   TICK   H->M  seq u32, time_us u32, enc_kind u8 (0 velocity, 1 count),
  *                enc_status u8 (0 ok, else the sensor fails this period),
- *                enc_value u32 (f32 m/s, or the encoder count), n_rx u8,
- *                n_rx CAN frames
+ *                enc_value u32 (f32 m/s, or the encoder count), count_kind
+ *                u8 (0: the host's port has no count, 1: count holds it),
+ *                count u32 (the encoder's count, for the position; with
+ *                enc_kind 1 the same as enc_value), n_rx u8, n_rx CAN frames
  *   STATUS M->H  seq u32, the drive's status snapshot after the tick
  *                (epac_pil_put_status: EPAC_PIL_STATUS_BYTES)
  *   REPLY  M->H  seq u32, tick status u8, drive state u8, fault u8,
@@ -68,7 +70,7 @@
 #include "epac_hal.h"
 
 #define EPAC_PIL_SOF 0xA5u
-#define EPAC_PIL_PROTO 3u
+#define EPAC_PIL_PROTO 4u
 #define EPAC_PIL_HEADER 4u       /**< SOF, type, length (u16) */
 /** The largest payload: a STORE of a stored record of EPAC_PSTORE_MAX_ENTRIES
  *  entries (16 + 8 * 64 bytes) and its state byte fits, with room. */
@@ -76,7 +78,7 @@
 #define EPAC_PIL_MAX_FRAME (EPAC_PIL_HEADER + EPAC_PIL_MAX_PAYLOAD + 2u)
 #define EPAC_PIL_MAX_CAN 8u      /**< CAN frames per TICK / REPLY */
 #define EPAC_PIL_CAN_BYTES 14u
-#define EPAC_PIL_STATUS_BYTES 192u /**< a status snapshot on the link */
+#define EPAC_PIL_STATUS_BYTES 208u /**< a status snapshot on the link */
 #define EPAC_PIL_RECORD_MIN 16u  /**< the smallest parameter record (no entries) */
 
 typedef enum {
@@ -103,6 +105,8 @@ typedef struct {
     uint8_t enc_kind;             /**< 0 velocity, 1 count */
     uint8_t enc_status;           /**< 0 ok, else a sensor failure */
     uint32_t enc_value;           /**< f32 bits [m/s] or count */
+    uint8_t count_kind;           /**< 0: no count, 1: count is the encoder's */
+    uint32_t count;               /**< the encoder's count (the position) */
     uint8_t n_rx;                 /**< CAN frames for the drive */
     epac_can_frame_t rx[EPAC_PIL_MAX_CAN];
 } epac_pil_tick_t;

@@ -140,10 +140,19 @@ void f405_debug_freeze(void);
  *  before that, mid-scale of the default configuration). */
 extern volatile uint32_t f405_dac_zero_code;
 
+/** The GPIOB_BSRR words that switch the amplifier enable off and on, as the
+ *  board's polarity (enable_active_high) wants them; read by the fault
+ *  handlers.  Active high until the drive's init configures the board. */
+extern volatile uint32_t f405_amp_off_bsrr;
+extern volatile uint32_t f405_amp_on_bsrr;
+
+/** The enable's polarity: active_high true drives the pin high to enable. */
+void f405_amp_polarity(bool active_high);
+
 /** Amplifier enable off, DAC to the zero-force code: two stores. */
 static inline void f405_safe_state(void)
 {
-    F405_AMP_EN_GPIO->BSRR = F405_AMP_EN_BSRR_OFF;
+    F405_AMP_EN_GPIO->BSRR = f405_amp_off_bsrr;
     F405_DAC->DHR12R1 = f405_dac_zero_code;
 }
 

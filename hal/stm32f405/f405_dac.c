@@ -60,3 +60,29 @@ float f405_dac_force_of_code(const f405_dac_t *S, uint16_t code)
     EPAC_ASSERT(S != NULL);
     return ((float)code - S->zero_code_f) / S->code_per_n;
 }
+
+epac_status_t f405_dac_config_for_board(const f405_dac_config_t *base, float amp_n_per_v,
+                                        float amp_offset_v, f405_dac_config_t *out)
+{
+    EPAC_ASSERT(base != NULL && out != NULL);
+    if (!isfinite(amp_n_per_v) || !(amp_n_per_v > 0.0f) || !isfinite(amp_offset_v)) {
+        return EPAC_ERR_RANGE;
+    }
+    const float room_v = fminf(amp_offset_v, base->vref_v - amp_offset_v);
+    if (!(room_v > 0.0f)) {
+        return EPAC_ERR_RANGE;
+    }
+    f405_dac_config_t c = *base;
+    c.zero_v = amp_offset_v;
+    c.v_per_n = 1.0f / amp_n_per_v;
+    /* the range's reach, a millionth short so that its ends stay inside
+     * [0, vref] after rounding */
+    const float reach_n = room_v * amp_n_per_v * (1.0f - 1.0e-6f);
+    c.force_limit_n = fminf(base->force_limit_n, reach_n);
+    f405_dac_t probe;
+    if (f405_dac_init(&probe, &c) != EPAC_OK) {
+        return EPAC_ERR_RANGE;
+    }
+    *out = c;
+    return EPAC_OK;
+}

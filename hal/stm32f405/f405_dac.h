@@ -41,6 +41,16 @@ typedef struct {
  *  force_limit_n <= 0, or ±force_limit_n leaves [0, vref]. */
 epac_status_t f405_dac_init(f405_dac_t *S, const f405_dac_config_t *cfg);
 
+/** The DAC config for the board settings amp_n_per_v [N/V] (> 0, the force
+ *  per volt of the DAC's output) and amp_offset_v [V] (the output for 0 N),
+ *  on base's reference: v_per_n = 1 / amp_n_per_v, zero_v = amp_offset_v,
+ *  and the force limit the smaller of base's and what the output range
+ *  reaches on both sides of zero.  EPAC_ERR_RANGE when the offset leaves
+ *  no room on one side (outside (0, vref)) or the result does not validate
+ *  (f405_dac_init). */
+epac_status_t f405_dac_config_for_board(const f405_dac_config_t *base, float amp_n_per_v,
+                                        float amp_offset_v, f405_dac_config_t *out);
+
 /** The code for force_n, clipped to ±force_limit_n (*clipped tells);
  *  a non-finite force gives the zero-force code and EPAC_ERR_ACTUATOR. */
 epac_status_t f405_dac_code(const f405_dac_t *S, float force_n, uint16_t *code,

@@ -101,12 +101,20 @@ void f405_dac_write(uint16_t code)
 
 void f405_amp_enable(bool on)
 {
-    F405_AMP_EN_GPIO->BSRR = on ? F405_AMP_EN_BSRR_ON : F405_AMP_EN_BSRR_OFF;
+    F405_AMP_EN_GPIO->BSRR = on ? f405_amp_on_bsrr : f405_amp_off_bsrr;
+}
+
+void f405_amp_polarity(bool active_high)
+{
+    f405_amp_off_bsrr = active_high ? F405_AMP_EN_BSRR_OFF : F405_AMP_EN_BSRR_ON;
+    f405_amp_on_bsrr = active_high ? F405_AMP_EN_BSRR_ON : F405_AMP_EN_BSRR_OFF;
+    F405_AMP_EN_GPIO->BSRR = f405_amp_off_bsrr;   /* off, in the new sense */
 }
 
 bool f405_amp_enabled(void)
 {
-    return (F405_AMP_EN_GPIO->ODR & (1u << F405_AMP_EN_PIN)) != 0u;
+    const bool high = (F405_AMP_EN_GPIO->ODR & (1u << F405_AMP_EN_PIN)) != 0u;
+    return high == (f405_amp_on_bsrr == F405_AMP_EN_BSRR_ON);
 }
 
 static void nvic_enable(uint32_t irq, uint32_t prio)

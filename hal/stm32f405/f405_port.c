@@ -20,6 +20,8 @@ epac_status_t f405_port_init(const f405_board_config_t *cfg, f405_can_ring_t *ca
 {
     f405_port_t *p = &f405_port;
     p->cfg = *cfg;
+    p->dac_base = cfg->dac;
+    p->enc_reversed = false;
     p->force_applied_n = 0.0f;
     f405_clock_init(&p->clock);
     f405_debug_freeze();
@@ -32,6 +34,7 @@ epac_status_t f405_port_init(const f405_board_config_t *cfg, f405_can_ring_t *ca
     }
     f405_enc_config_t enc = cfg->enc;
     enc.dt_s = 1.0f / (float)cfg->ctrl_rate_hz;
+    p->cfg.enc = enc;
     st = f405_enc_init(&p->enc, &enc);
     if (st != EPAC_OK) {
         p->init_error = F405_INIT_ENCODER_CONFIG;
@@ -52,6 +55,13 @@ epac_status_t epac_hal_init(void)
     return f405_port_init(&cfg, &f405_can_rx);
 }
 
+/* TIM2's count in the direction of positive force (the board's enc_dir). */
+static uint32_t board_count(const f405_port_t *p)
+{
+    const uint32_t c = f405_encoder_count();
+    return p->enc_reversed ? 0u - c : c;
+}
+
 epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
 {
     f405_port_t *p = &f405_port;
@@ -61,8 +71,56 @@ epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
     /* the stall rule judges the period just ended by the force and the
      * enable that held over it: the last DAC force, and the enable (the
      * drive switches it only with 0 N commanded) */
-    return f405_enc_step(&p->enc, f405_encoder_count(), p->force_applied_n,
+    return f405_enc_step(&p->enc, board_count(p), p->force_applied_n,
                          f405_amp_enabled(), v_m_per_s);
+}
+
+epac_status_t epac_hal_encoder_count(int32_t *count)
+{
+    if (count == NULL) {
+        return EPAC_ERR_SENSOR;
+    }
+    *count = (int32_t)board_count(&f405_port);
+    return EPAC_OK;
+}
+
+/* The board settings: the encoder's resolution (counts -> velocity) and
+ * direction, the DAC's scale and zero from the amplifier's N/V and offset
+ * (the port's force limit follows: what the DAC range reaches), the enable's
+ * polarity.  All checked before any is put in force. */
+epac_status_t epac_hal_board_configure(const epac_board_config_t *board, epac_param_id_t *bad_param)
+{
+    f405_port_t *p = &f405_port;
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    f405_dac_config_t dac_cfg;
+    f405_dac_t dac;
+    f405_enc_config_t enc_cfg = p->cfg.enc;
+    enc_cfg.resolution_m = board->enc_res_m;
+    f405_enc_t enc;
+    if (f405_dac_config_for_board(&p->dac_base, board->amp_n_per_v, board->amp_offset_v,
+                                  &dac_cfg) != EPAC_OK ||
+        f405_dac_init(&dac, &dac_cfg) != EPAC_OK) {
+        bad = (board->amp_offset_v > 0.0f && board->amp_offset_v < p->dac_base.vref_v)
+                  ? EPAC_PARAM_AMP_N_PER_V : EPAC_PARAM_AMP_OFFSET_V;
+    } else if (f405_enc_init(&enc, &enc_cfg) != EPAC_OK) {
+        bad = EPAC_PARAM_ENC_RES;
+    }
+    if (bad_param != NULL) {
+        *bad_param = bad;
+    }
+    if (bad != EPAC_PARAM_NONE) {
+        return EPAC_ERR_RANGE;
+    }
+    p->cfg.dac = dac_cfg;
+    p->dac = dac;
+    p->cfg.enc = enc_cfg;
+    p->enc = enc;
+    p->enc_reversed = board->enc_dir < 0.0f;
+    f405_dac_hw_init(dac.zero_code);     /* the stage is off: 0 N in the new scale */
+    f405_amp_polarity(board->enable_active_high != 0.0f);
+    p->init_error = (p->init_error == F405_INIT_DAC_CONFIG ||
+                     p->init_error == F405_INIT_ENCODER_CONFIG) ? F405_INIT_OK : p->init_error;
+    return EPAC_OK;
 }
 
 bool epac_hal_encoder_velocity_is_mean(void)

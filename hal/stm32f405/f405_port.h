@@ -36,6 +36,9 @@ typedef struct {
     uint32_t force_clips;          /**< commands clipped to the force limit */
     f405_init_error_t init_error;  /**< first init problem, F405_INIT_OK if none */
     f405_tick_stats_t tick;        /**< tick statistics */
+    f405_dac_config_t dac_base;    /**< the DAC's reference and force cap before
+                                        the board settings' scale and offset */
+    bool enc_reversed;             /**< the board's enc_dir is -1 */
 } f405_port_t;
 
 extern f405_port_t f405_port;

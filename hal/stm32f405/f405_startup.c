@@ -29,6 +29,12 @@ void USART1_IRQHandler(void) __attribute__((weak, alias("f405_fault_entry")));
 
 /* Mid-scale until epac_hal_init computes it from the board config. */
 volatile uint32_t f405_dac_zero_code = 2048u;
+/* The enable's words, active high until the board's settings say otherwise
+ * (a fault before the startup code copied .data finds RAM's content: a
+ * BSRR word of 0 changes no pin, and the pin then is still the reset
+ * state's floating input, held off by the board's pull resistor). */
+volatile uint32_t f405_amp_off_bsrr = F405_AMP_EN_BSRR_OFF;
+volatile uint32_t f405_amp_on_bsrr = F405_AMP_EN_BSRR_ON;
 f405_fault_record_t f405_fault_record __attribute__((section(".noinit")));
 
 typedef void (*f405_vector_t)(void);
@@ -166,7 +172,8 @@ void Reset_Handler(void)
 /*
  * Every fault and every unexpected interrupt.  Naked, in assembly, so that
  * its first instructions need neither a stack nor the FPU:
- *   1. amplifier enable off (one store to GPIOB_BSRR),
+ *   1. amplifier enable off (one load of the board polarity's word, one
+ *      store to GPIOB_BSRR),
  *   2. DAC to the zero-force code (one load, one store),
  *   3. note MSP and EXC_RETURN, reset MSP to the top of the stack (the
  *      fault may be a stack overflow), and only then branch to C.
@@ -177,7 +184,8 @@ void f405_fault_entry(void)
     __asm__ volatile(
         "cpsid i\n\t"
         "ldr r0, =%c[bsrr]\n\t"
-        "ldr r1, =%c[off]\n\t"
+        "ldr r1, =f405_amp_off_bsrr\n\t"
+        "ldr r1, [r1]\n\t"
         "str r1, [r0]\n\t"
         "ldr r0, =%c[dhr]\n\t"
         "ldr r1, =f405_dac_zero_code\n\t"
@@ -190,8 +198,7 @@ void f405_fault_entry(void)
         "b f405_fault_report\n\t"
         ".ltorg\n\t"
         :
-        : [bsrr] "i" (0x40020418u), [off] "i" (F405_AMP_EN_BSRR_OFF),
-          [dhr] "i" (0x40007408u));
+        : [bsrr] "i" (0x40020418u), [dhr] "i" (0x40007408u));
 }
 
 /* The register addresses in the assembly above, checked against the

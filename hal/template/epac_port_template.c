@@ -41,6 +41,27 @@ bool epac_hal_encoder_velocity_is_mean(void)
     return true;
 }
 
+epac_status_t epac_hal_encoder_count(int32_t *count)
+{
+    /* the encoder timer's counter, negated when the board's enc_dir is -1;
+     * a port without a count returns EPAC_ERR_UNSUPPORTED (no position,
+     * no travel limits) */
+    *count = 0;
+    return EPAC_OK;
+}
+
+epac_status_t epac_hal_board_configure(const epac_board_config_t *board, epac_param_id_t *bad_param)
+{
+    /* take the encoder's resolution and direction, the amplifier's scale,
+     * zero-force output and enable polarity; refuse (EPAC_ERR_RANGE, naming
+     * the setting) what the hardware cannot do, changing nothing */
+    (void)board;
+    if (bad_param != NULL) {
+        *bad_param = EPAC_PARAM_NONE;
+    }
+    return EPAC_OK;
+}
+
 epac_status_t epac_hal_motor_force(float force_n)
 {
     /* Convert N to the current set-point, clip to the driver's limit, and

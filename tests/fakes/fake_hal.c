@@ -53,6 +53,32 @@ bool epac_hal_encoder_velocity_is_mean(void)
     return fake_hal.velocity_is_mean;
 }
 
+epac_status_t epac_hal_encoder_count(int32_t *count)
+{
+    fake_hal.count_reads++;
+    if (fake_hal.count_status != EPAC_OK) {
+        return fake_hal.count_status;
+    }
+    *count = fake_hal.count;
+    return EPAC_OK;
+}
+
+epac_status_t epac_hal_board_configure(const epac_board_config_t *board, epac_param_id_t *bad_param)
+{
+    fake_hal.board_calls++;
+    if (fake_hal.motor_enabled) {
+        fake_hal.board_while_enabled = true;   /* the drive must never do this */
+    }
+    if (fake_hal.board_status != EPAC_OK) {
+        if (bad_param != NULL) {
+            *bad_param = fake_hal.board_bad;
+        }
+        return fake_hal.board_status;
+    }
+    fake_hal.board = *board;
+    return EPAC_OK;
+}
+
 epac_status_t epac_hal_motor_force(float force_n)
 {
     fake_hal.force_calls++;

@@ -52,6 +52,14 @@ typedef struct {
     uint32_t store_reads;          /* number of reads */
     uint32_t store_writes;         /* number of writes that stored a record */
     bool store_written_enabled;    /* a write came while the power stage was on */
+    int32_t count;                 /* what epac_hal_encoder_count returns */
+    epac_status_t count_status;    /* EPAC_OK, EPAC_ERR_UNSUPPORTED or a failure */
+    uint32_t count_reads;          /* number of epac_hal_encoder_count calls */
+    epac_board_config_t board;     /* the board settings last put in force */
+    epac_status_t board_status;    /* what epac_hal_board_configure returns */
+    epac_param_id_t board_bad;     /* ... and the setting it names on a refusal */
+    uint32_t board_calls;          /* number of epac_hal_board_configure calls */
+    bool board_while_enabled;      /* a board change came with the stage on */
     void (*on_can_receive)(void);  /* called at every epac_hal_can_receive, before
                                       it hands a frame over (NULL: none) */
     void (*on_time_read)(void);    /* called at every epac_hal_time_us (NULL: none) */

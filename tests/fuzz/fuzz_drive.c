@@ -112,8 +112,8 @@ static void take_snap(frame_snap_t *sn)
             memcpy(&sn->param_bits[id], &v, sizeof(v));
         }
     }
-    sn->vd = drive.app.vd_m_per_s;
-    sn->vd_dot = drive.app.vd_dot_m_per_s2;
+    sn->vd = drive.app.sp.cmd_vd_m_per_s;
+    sn->vd_dot = drive.app.sp.cmd_ad_m_per_s2;
     sn->last_setvel_us = drive.last_setvel_us;
     sn->store_seq = drive.store_seq;
     sn->store_bad = drive.store_bad;

@@ -149,7 +149,7 @@ def test_file_scenario_follows_the_csv(tmp_path):
 
 def test_modes_square_and_step_run(tmp_path):
     for scen in ["square", "step"]:
-        for mode in ["adaptive", "viscous", "none", "robust"]:
+        for mode in ["adaptive", "viscous", "none", "robust", "pi"]:
             out = tmp_path / f"{scen}-{mode}"
             run("--scenario", scen, "--mode", mode, "--duration", "2", "--out", out)
             s = json.loads((out / "summary.json").read_text())

@@ -11,7 +11,7 @@ import time
 import zlib
 
 SOF = 0xA5
-LINK_PROTO = 3   # EPAC_PIL_PROTO: the u16 length
+LINK_PROTO = 4   # EPAC_PIL_PROTO: the TICK carries the count
 HELLO, TICK, REPLY, QUIT, INJECT, FAULT, NAK = 0x80, 0x01, 0x81, 0x02, 0x03, 0x83, 0x8F
 STORE, SETUP, READY, STATUS = 0x04, 0x05, 0x84, 0x85
 PSTORE_MAGIC = 0x53504145
@@ -135,7 +135,9 @@ class Pil:
         """One TICK; the REPLY as a dict (its STATUS snapshot's raw bytes under
         "status"), or ("nak", payload)."""
         kind, value = (0, f32_bits(v)) if count is None else (1, count & 0xFFFFFFFF)
-        p = struct.pack("<IIBBIB", seq, time_us, kind, 1 if enc_fail else 0, value, len(rx))
+        count_kind = 0 if count is None else 1   # the position's count: with counts only
+        p = struct.pack("<IIBBIBIB", seq, time_us, kind, 1 if enc_fail else 0, value,
+                        count_kind, value if count_kind else 0, len(rx))
         p += b"".join(can_bytes(*f) for f in rx)
         self.send(TICK, p, corrupt=corrupt)
         status = None

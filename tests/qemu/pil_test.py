@@ -32,8 +32,9 @@ import tempfile
 
 from pil_client import FAULT, HELLO, INJECT, LINK_PROTO, Pil, bits_f32, f32_bits
 
-PAPER = [(16, 0.0), (19, 0.0)]            # force_max = 0, v_max = 0
-PAPER_ARGS = ["force_max=0", "v_max=0"]   # the same for the host twin
+# the paper's idealised drive: force_max = 0, v_max = 0, a_max = 0, stop_cat = 0
+PAPER = [(16, 0.0), (19, 0.0), (36, 0.0), (37, 0.0)]
+PAPER_ARGS = ["force_max=0", "v_max=0", "a_max=0", "stop_cat=0"]   # the same for the host twin
 
 M_KG, SIGMA2, FC_N = 10.0, 0.4, 50.0
 DT = 1e-3

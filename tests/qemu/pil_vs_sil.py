@@ -170,7 +170,7 @@ def live_save(sil, tmp):
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=300)
     ok = (proc.returncode == 0 and wr["Status"] == 0 and saved is not None
-          and (saved["Op"], saved["Status"], saved["Count"], saved["Seq"]) == (0, 0, 31, 1)
+          and (saved["Op"], saved["Status"], saved["Count"], saved["Seq"]) == (0, 0, 41, 1)
           and store.exists())
     check("ParamSave on the MCU reaches the store's file", ok,
           f"ParamWrite k=50 {wr['Status'] if ok else '?'}, ParamStoreResponse {saved}, "

@@ -21,15 +21,35 @@ const char *drive_check_tick(drive_check_t *c, const epac_drive_t *d, bool clear
 {
     epac_drive_status_t st;
     epac_drive_status(d, &st);
-    const bool enabled = d->state == EPAC_STATE_OPERATION_ENABLED;
-    if ((unsigned)d->state > (unsigned)EPAC_STATE_FAULT || st.state != d->state) {
-        return "state is not one of the four, or the snapshot disagrees";
+    const bool enabled = d->state == EPAC_STATE_OPERATION_ENABLED ||
+                         d->state == EPAC_STATE_STOPPING;
+    if ((unsigned)d->state > (unsigned)EPAC_STATE_STOPPING || st.state != d->state) {
+        return "state is not one of the five, or the snapshot disagrees";
     }
     if (enabled != d->app.enabled) {
-        return "state and application disagree (OperationEnabled <=> app enabled)";
+        return "state and application disagree (OperationEnabled/Stopping <=> app enabled)";
     }
     if (fake_hal.motor_enabled != enabled) {
-        return "the power stage does not follow the state (on <=> OperationEnabled)";
+        return "the power stage does not follow the state (on <=> OperationEnabled/Stopping)";
+    }
+    if (fake_hal.board_while_enabled) {
+        return "the board settings changed with the power stage on";
+    }
+    if (d->state == EPAC_STATE_STOPPING &&
+        !(d->stop_target == EPAC_STATE_SWITCH_ON_DISABLED ||
+          d->stop_target == EPAC_STATE_QUICK_STOP_ACTIVE || d->stop_target == EPAC_STATE_FAULT)) {
+        return "a stop toward no state a stop ends in";
+    }
+    if (d->state == EPAC_STATE_STOPPING && !d->app.sp.ramp) {
+        return "stopping without a stop ramp";
+    }
+    const float vm = d->app.cfg.v_max_m_per_s;
+    if (vm > 0.0f && !(fabsf(d->app.vd_used_m_per_s) <= vm)) {
+        return "the set-point in use beyond v_max";
+    }
+    const float am = d->dcfg.a_max_m_per_s2;
+    if (am > 0.0f && !d->app.sp.ramp && !(fabsf(d->app.vd_dot_used_m_per_s2) <= am * 1.0001f)) {
+        return "the set-point's acceleration beyond a_max";
     }
     if (fake_hal.store_written_enabled) {
         return "the parameter store was written with the power stage on";
@@ -62,7 +82,7 @@ const char *drive_check_tick(drive_check_t *c, const epac_drive_t *d, bool clear
     if (st.tx_sent != fake_hal.can_tx_count) {
         return "frames counted as sent differ from those the HAL took";
     }
-    if (enabled && d->dcfg.watchdog_ms > 0u &&
+    if (d->state == EPAC_STATE_OPERATION_ENABLED && d->dcfg.watchdog_ms > 0u &&
         (uint32_t)(d->now_us - d->last_setvel_us) >= d->dcfg.watchdog_ms * 1000u) {
         return "enabled although the watchdog period passed without a SetVelocity";
     }
@@ -77,9 +97,17 @@ const char *drive_check_tick(drive_check_t *c, const epac_drive_t *d, bool clear
         fake_hal.can_tx_by_cmd[EPAC_CMD_HEARTBEAT] - c->hb_sent_base != d->counters.heartbeats) {
         return "a heartbeat queued in this tick did not go out (displaced)";
     }
+    /* an EmergencyStop in this tick, or a stop toward QuickStop that one began */
+    const bool estop_ok = estop_seen || (c->prev_state == EPAC_STATE_STOPPING &&
+                                         c->prev_target == EPAC_STATE_QUICK_STOP_ACTIVE);
     if (c->have_prev && c->prev_state != d->state && d->state == EPAC_STATE_QUICK_STOP_ACTIVE &&
-        !estop_seen) {
+        !estop_ok) {
         return "entered QuickStop without an EmergencyStop";
+    }
+    if (c->have_prev && c->prev_state == EPAC_STATE_STOPPING && d->state == EPAC_STATE_STOPPING &&
+        c->prev_target == EPAC_STATE_QUICK_STOP_ACTIVE &&
+        d->stop_target == EPAC_STATE_SWITCH_ON_DISABLED) {
+        return "a stop toward QuickStop turned into a Disable";
     }
     if (c->have_prev && c->prev_state != d->state) {
         const bool from_latched = c->prev_state == EPAC_STATE_QUICK_STOP_ACTIVE ||
@@ -99,14 +127,18 @@ const char *drive_check_tick(drive_check_t *c, const epac_drive_t *d, bool clear
         d->fault != c->prev_fault && !clear_fault_seen) {
         return "the fault cause changed while latched (the first cause stays)";
     }
-    /* a cause exactly in Fault, and in a QuickStop that followed a Fault */
+    /* a cause exactly in Fault, in a stop toward it, and in a QuickStop (or a
+     * stop toward one) that followed a Fault */
     if ((d->state == EPAC_STATE_FAULT && d->fault == EPAC_FAULT_NONE) ||
+        (d->state == EPAC_STATE_STOPPING && d->stop_target == EPAC_STATE_FAULT &&
+         d->fault == EPAC_FAULT_NONE) ||
         (d->fault != EPAC_FAULT_NONE && d->state != EPAC_STATE_FAULT &&
-         d->state != EPAC_STATE_QUICK_STOP_ACTIVE)) {
-        return "a fault cause outside Fault/QuickStop, or Fault without a cause";
+         d->state != EPAC_STATE_QUICK_STOP_ACTIVE && d->state != EPAC_STATE_STOPPING)) {
+        return "a fault cause outside Fault/QuickStop/Stopping, or Fault without a cause";
     }
     c->have_prev = true;
     c->prev_state = d->state;
     c->prev_fault = d->fault;
+    c->prev_target = d->stop_target;
     return NULL;
 }

@@ -3,10 +3,14 @@
  * drive tests (tests/test_drive.c) and the drive fuzz target
  * (tests/fuzz/fuzz_drive.c), against the fake HAL (tests/fakes/fake_hal.h):
  *
- *  - the state is one of the four, and state == OPERATION_ENABLED exactly
- *    when the application is enabled;
- *  - the commanded force is finite, and 0 N in every state but
- *    OPERATION_ENABLED; the status snapshot reports that very force;
+ *  - the state is one of the five, and the application is enabled exactly
+ *    in OPERATION_ENABLED and STOPPING (a stop toward SwitchOnDisabled,
+ *    QuickStop or Fault, with its ramp running);
+ *  - the commanded force is finite, and 0 N in every state but those two;
+ *    the status snapshot reports that very force;
+ *  - the set-point in use is within v_max, and (outside a stop ramp) its
+ *    acceleration within a_max; the board settings never change with the
+ *    power stage on;
  *  - the receive counters add up (frames = accepted + rejected + ignored +
  *    error frames, rejected = the sum of the reasons), and every frame the
  *    test injected was taken (rx_frames == injected - still waiting);
@@ -18,8 +22,9 @@
  *    and while the fake's CAN controller has taken every frame offered
  *    since init, every heartbeat the drive queued went out in its tick,
  *    whatever else the tick answered (no load displaces it);
- *  - EmergencyStop latches: QUICK_STOP_ACTIVE is left only for
- *    SWITCH_ON_DISABLED, and only in a tick that received a ClearFault;
+ *  - EmergencyStop latches: QUICK_STOP_ACTIVE is entered only in a tick
+ *    that received an EmergencyStop or at the end of a stop one began, and
+ *    left only for SWITCH_ON_DISABLED, in a tick that received a ClearFault;
  *    FAULT likewise (or for QUICK_STOP_ACTIVE on an EmergencyStop), and its
  *    cause does not change while latched; a cause is set in FAULT, and is
  *    kept through an EmergencyStop that follows it, nowhere else.
@@ -35,6 +40,7 @@ typedef struct {
     bool have_prev;                 /* a tick was checked before */
     epac_drive_state_t prev_state;  /* state after the previous tick */
     epac_fault_t prev_fault;        /* fault after the previous tick */
+    epac_drive_state_t prev_target; /* the stop's target after the previous tick */
     uint32_t injected;              /* frames the test gave the fake HAL, in all */
     bool tx_unlimited;              /* the fake took every frame offered since init */
     uint32_t hb_sent_base;          /* heartbeats the fake had sent at init */

@@ -34,6 +34,16 @@ static unsigned n_tx;
 epac_status_t epac_hal_init(void) { return EPAC_OK; }
 epac_status_t epac_hal_encoder_velocity(float *v) { *v = vel; return EPAC_OK; }
 bool epac_hal_encoder_velocity_is_mean(void) { return false; }
+/* pil_replay: the TICK lines carry no count (as pil_test.py sends velocities) */
+epac_status_t epac_hal_encoder_count(int32_t *count) { (void)count; return EPAC_ERR_UNSUPPORTED; }
+epac_status_t epac_hal_board_configure(const epac_board_config_t *board, epac_param_id_t *bad)
+{
+    (void)board;
+    if (bad != NULL) {
+        *bad = EPAC_PARAM_NONE;
+    }
+    return EPAC_OK;
+}
 epac_status_t epac_hal_motor_force(float f)
 {
     if (!isfinite(f)) {

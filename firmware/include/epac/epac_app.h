@@ -2,14 +2,22 @@
  * epac_app.h - the application layer: one control tick that talks to the
  * world only through the HAL (hal/epac_hal.h):
  *
- *   read the encoder velocity -> compensator step -> command the motor force.
+ *   read the encoder (velocity, count) -> position, travel check ->
+ *   set-point in use (epac_setpoint.h) -> compensator step -> motor force.
  *
- * The port calls epac_app_tick() from its control-rate timer.  The set-point
- * (v_d, v̇_d) comes from whoever drives the application (the SIL harness, the
- * CAN drive).  Between set-points the tick extends v_d along v̇_d
- * (first-order hold): v_d(t) = v_d + v̇_d (t - t_set) for at most 0.1 s,
- * then v_d holds; a master that streams at 100 Hz still gives the 1 kHz
- * loop a smooth trajectory, and a new set-point every tick is used as it is.
+ * The port calls epac_app_tick() (through the drive) from its control-rate
+ * timer.  The set-point (v_d, v̇_d) comes from whoever drives the
+ * application (the SIL harness, the CAN drive) and is shaped by
+ * epac_setpoint.h: a first-order hold between set-points for at most 0.1 s,
+ * v_max, a_max, stop ramps; an Enable starts from the measured velocity.
+ *
+ * Position: the encoder's count (epac_hal_encoder_count), extended past its
+ * 32 bits by the differences of successive reads, times the board's
+ * resolution enc_res.  Travel limits (epac_app_set_travel): while enabled,
+ * when the axis at its measured velocity could no longer stop inside
+ * [pos_min, pos_max] at the braking deceleration a_b (v^2 / (2 a_b) plus a
+ * margin for the loop's lag), a stop ramp at a_b starts in that very tick
+ * and the tick reports EPAC_APP_EV_TRAVEL (the drive stops and faults).
  */
 #ifndef EPAC_APP_H
 #define EPAC_APP_H
@@ -17,6 +25,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 #include "epac/epac_compensator.h"
+#include "epac/epac_setpoint.h"
 
 /** Diagnostic counters of the application layer. */
 typedef struct {
@@ -26,19 +35,36 @@ typedef struct {
     uint32_t comp_faults;     /**< compensator steps that returned an error */
     uint32_t overspeed;       /**< ticks with |v| > EPAC_OVERSPEED_FACTOR v_max */
     uint32_t exec_us_max;     /**< longest tick, measured with the HAL clock [us] */
+    uint32_t travel_stops;    /**< stop ramps a travel limit started */
 } epac_app_counters_t;
+
+/** Events of the last tick (epac_app_t.events). */
+#define EPAC_APP_EV_TRAVEL 0x01u  /**< a travel limit started a stop ramp */
+
+/** Travel limits in force (epac_app_set_travel). */
+typedef struct {
+    bool on;                  /**< limits set (pos_min < pos_max) */
+    float pos_min_m;          /**< low end [m] */
+    float pos_max_m;          /**< high end [m] */
+    float a_brake_m_per_s2;   /**< braking deceleration a_b [m/s^2], > 0 when on */
+} epac_app_travel_t;
 
 typedef struct {
     epac_config_f32_t cfg;        /**< the config in force: validated, with the
                                        port's force limit applied */
     epac_compensator_f32_t comp;  /**< the compensator */
-    float vd_m_per_s;             /**< set-point v_d [m/s] */
-    float vd_dot_m_per_s2;        /**< set-point v̇_d [m/s^2] */
-    uint32_t setpoint_age;        /**< ticks since the set-point was set */
-    float vd_used_m_per_s;        /**< v_d the last tick used (after the hold) [m/s] */
+    epac_setpoint_f32_t sp;       /**< the set-point in use */
+    epac_app_travel_t travel;     /**< travel limits */
+    float vd_used_m_per_s;        /**< v_d the last tick used [m/s] */
+    float vd_dot_used_m_per_s2;   /**< v̇_d the last tick used [m/s^2] */
     bool enabled;                 /**< force is 0 N unless enabled */
     float v_meas_m_per_s;         /**< last measured velocity [m/s] */
     float u_n;                    /**< force commanded at the last tick [N] */
+    bool pos_valid;               /**< the port gives counts: the position is known */
+    uint32_t count_last;          /**< the last count read [counts, mod 2^32] */
+    int64_t pos_counts;           /**< position [counts], the port's count extended */
+    float enc_res_m;              /**< encoder resolution [m/count] */
+    uint8_t events;               /**< EPAC_APP_EV_* of the last tick */
     epac_status_t last_status;    /**< status of the last tick */
     epac_app_counters_t counters; /**< diagnostics */
 } epac_app_t;
@@ -47,31 +73,57 @@ typedef struct {
  *  (epac_hal_motor_force_limit_n: the smaller one applies), resolve
  *  rob_vel_avg 2 (auto) from epac_hal_encoder_velocity_is_mean, build the
  *  compensator.  The application starts disabled.  All or nothing: on any
- *  refusal app is left exactly as it was.  EPAC_ERR_PORT (*bad_param =
+ *  refusal app is left exactly as it was.  The position starts unknown
+ *  (the first count read is its origin), a_max 0, no travel limits, the
+ *  default resolution.  EPAC_ERR_PORT (*bad_param =
  *  force_max) when the port's limit is one the drive cannot use
  *  (epac_app_port_limit_usable); else validation's status. */
 epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
                             epac_param_id_t *bad_param);
 
+/** As epac_app_init, but the position, the measured velocity and the
+ *  motion settings (epac_app_set_motion) are kept: a parameter written
+ *  while disabled did not move the axis. */
+epac_status_t epac_app_rebuild(epac_app_t *app, const epac_config_f32_t *cfg,
+                               epac_param_id_t *bad_param);
+
 /** A port force limit the application can combine with its own: INFINITY
  *  (the port has none) or a value inside force_max's range. */
 bool epac_app_port_limit_usable(float limit_n);
 
+/** The drive's motion settings: the set-point's acceleration limit a_max
+ *  (0 = none), the encoder's resolution enc_res (> 0) and the travel limits
+ *  (travel.on false = none).  Validated by the caller. */
+void epac_app_set_motion(epac_app_t *app, float a_max_m_per_s2, float enc_res_m,
+                         const epac_app_travel_t *travel);
+
 /** Set the desired velocity and acceleration used from the next tick on.
- *  Refused, the old ones kept: non-finite values (EPAC_ERR_NOT_FINITE) and
- *  |vd| > v_max when the limit is on (EPAC_ERR_RANGE). */
+ *  Refused, the old ones kept: non-finite values (EPAC_ERR_NOT_FINITE);
+ *  |vd| > v_max when the limit is on, or, with travel limits and a known
+ *  position, a v_d that points further out than the axis could stop
+ *  inside the travel from (EPAC_ERR_RANGE). */
 epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,
                                     float vd_dot_m_per_s2);
 
-/** Enable (resets the estimator first) or disable (force 0 N at once). */
+/** Enable (resets the estimator and starts the set-point in use from the
+ *  measured velocity) or disable (force 0 N at once). */
 void epac_app_enable(epac_app_t *app, bool enable);
 
+/** Start a stop ramp from the measured velocity to 0 at a_m_per_s2 (> 0);
+ *  the master's set-points are ignored from now on until the next Enable. */
+void epac_app_stop(epac_app_t *app, float a_m_per_s2);
+
+/** The position [m] (0 while the port gives no counts). */
+float epac_app_position_m(const epac_app_t *app);
+
 /**
- * One control period: encoder velocity from the HAL, compensator step with
- * the nominal period, force to the HAL.  Disabled, or on any fault, it
- * commands 0 N and counts the fault; it never skips the force command.
- * Enabled with the velocity limit on and |v| > EPAC_OVERSPEED_FACTOR v_max
- * it commands 0 N and returns EPAC_ERR_OVERSPEED (the drive faults on it).
+ * One control period: encoder velocity and count from the HAL, position,
+ * the travel check, the set-point in use, compensator step with the nominal
+ * period, force to the HAL.  Disabled, or on any fault, it commands 0 N and
+ * counts the fault; it never skips the force command.  Enabled with the
+ * velocity limit on and |v| > EPAC_OVERSPEED_FACTOR v_max it commands 0 N
+ * and returns EPAC_ERR_OVERSPEED (the drive faults on it).  events tells
+ * what else happened (EPAC_APP_EV_TRAVEL).
  */
 epac_status_t epac_app_tick(epac_app_t *app);
 

@@ -18,6 +18,7 @@
 #include "epac/epac_adapt.h"
 #include "epac/epac_controller.h"
 #include "epac/epac_robust.h"
+#include "epac/epac_pi.h"
 
 /** One sample in. */
 typedef struct {
@@ -53,6 +54,7 @@ typedef struct {
     epac_adapt_f32_t adapt;           /**< eq. (17) */
     epac_controller_f32_t controller; /**< eq. (16) */
     epac_robust_f32_t robust;         /**< the robust mode's estimator and law */
+    epac_pi_f32_t pi;                 /**< the PI mode's loop */
     float force_max_n;      /**< |u| limit [N], 0 = none */
     bool limited;           /**< force_max_n > 0 (decided once, at init) */
     float dt_nominal_s;     /**< configured period [s] */
@@ -98,6 +100,9 @@ void epac_compensator_skip_f32(epac_compensator_f32_t *S);
  * is then α(ẑ, v) in [0, 1] and out->vhat_m_per_s its velocity predictor;
  * adapt.frozen_count counts its adaptation steps held because the force was
  * clipped (the drive's FlagAdaptFrozen and the SIL's adapt_frozen read it).
+ * In EPAC_MODE_PI they are epac_pi_step_f32 (no estimator: v̂, ẑ, α̂ and e_o
+ * are 0), told on which side the force was clipped; adapt.frozen_count
+ * counts its integration steps held by the anti-windup.
  *
  * The sampled velocity loop is ṽ(n+1) ≈ (1 - k dt) ṽ(n): stable for
  * k dt < 2, well damped for k dt <= 1.  Validation enforces k dt_nominal <= 1
@@ -114,5 +119,9 @@ void epac_compensator_skip_f32(epac_compensator_f32_t *S);
 epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
                                         const epac_comp_in_f32_t *in,
                                         epac_comp_out_f32_t *out);
+
+/** The model monitor: true while the robust mode finds its friction model
+ *  at odds with the axis (epac_robust.h); false in the other modes. */
+bool epac_compensator_model_bad(const epac_compensator_f32_t *S);
 
 #endif /* EPAC_COMPENSATOR_H */

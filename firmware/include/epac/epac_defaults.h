@@ -32,6 +32,9 @@
 #define EPAC_DEFAULT_KO 10.0        /* observer injection gain k_o [-] */
 #define EPAC_DEFAULT_GAMMA 0.1      /* adaptation gain γ [s/m^2] */
 
+/* Project choice: the PI mode's integral gain (firmware/include/epac/epac_pi.h) */
+#define EPAC_DEFAULT_KI 9794.0     /* PI integral gain k_i [1/s^2]: phase margin 45 deg at k = 100 1/s, dt = 1 ms, T_d = dt (epac-gains pi) */
+
 /* Project choices (README, "Equations" and "The k_o sign") */
 #define EPAC_DEFAULT_ALPHA_HAT0 0.0 /* α̂ after reset [-] */
 #define EPAC_DEFAULT_KO_SIGN 1.0    /* +1: the sign the paper's error equation needs; -1 as printed */
@@ -43,6 +46,17 @@
 #define EPAC_DEFAULT_WATCHDOG_MS 100.0  /* SetVelocity watchdog [ms], 0 = off */
 #define EPAC_DEFAULT_HEARTBEAT_MS 100.0 /* heartbeat period [ms] */
 #define EPAC_DEFAULT_TELEMETRY_HZ 100.0 /* telemetry rate [Hz], 0 = off */
+#define EPAC_DEFAULT_A_MAX 20.0         /* set-point acceleration limit [m/s^2]; 0 = none, as in the paper */
+#define EPAC_DEFAULT_STOP_CAT 1.0       /* stop category: 1 decelerates to standstill, 0 cuts at once */
+#define EPAC_DEFAULT_POS_MIN 0.0        /* travel limit [m]; off while pos_min >= pos_max */
+#define EPAC_DEFAULT_POS_MAX 0.0        /* travel limit [m] */
+
+/* The board's settings: the STM32F405 board's encoder and amplifier (README "The STM32F405 board") */
+#define EPAC_DEFAULT_ENC_RES 1.0e-6     /* encoder resolution [m/count] */
+#define EPAC_DEFAULT_ENC_DIR 1.0        /* encoder direction [-]: +1 counts up with positive force */
+#define EPAC_DEFAULT_AMP_N_PER_V 1212.121212 /* amplifier scale [N/V]: 2000 N per 1.65 V at the DAC */
+#define EPAC_DEFAULT_AMP_OFFSET_V 1.65  /* output voltage for 0 N [V] */
+#define EPAC_DEFAULT_ENABLE_ACTIVE_HIGH 1.0 /* amplifier enable polarity [-]: 1 active high, 0 active low */
 
 /* Project choices: the robust mode's tuning (firmware/include/epac/epac_robust.h,
  * README "The robust mode"), measured on the paper's plant and a ±30 % Monte Carlo */

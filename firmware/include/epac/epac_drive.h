@@ -7,10 +7,25 @@
  *
  * States:   SWITCH_ON_DISABLED --Enable--> OPERATION_ENABLED --Disable--> back
  *           any --EmergencyStop--> QUICK_STOP_ACTIVE (latched)
- *           OPERATION_ENABLED --watchdog/sensor/actuator/diverged/overspeed--> FAULT
+ *           OPERATION_ENABLED --watchdog--> FAULT
+ *           OPERATION_ENABLED, STOPPING --sensor/actuator/diverged/overspeed--> FAULT
  *           FAULT, QUICK_STOP_ACTIVE --ClearFault--> SWITCH_ON_DISABLED
- * Invariant, after every call: state == OPERATION_ENABLED exactly when the
- * application is enabled; in every other state the force is 0 N.
+ * Stops: with stop_cat 1 (the default) a Disable, an EmergencyStop and the
+ * watchdog do not cut the force at once: the drive enters STOPPING, whose
+ * set-point ramps from the measured velocity to 0 at the braking
+ * deceleration (a_max, or half what the force limit gives the mass,
+ * whichever is smaller), and enters the stop's target (SWITCH_ON_DISABLED,
+ * QUICK_STOP_ACTIVE, FAULT) once the axis stands still, or
+ * EPAC_STOP_SETTLE_S after the ramp ended (a stop of category 1, as CiA
+ * 402's disable and quick-stop options 1 and 2).  stop_cat 0 cuts at once
+ * (category 0).  A travel limit always brakes (category 1) and ends in
+ * FAULT(TRAVEL_LIMIT).  Faults that make the control untrustworthy (sensor,
+ * actuator, divergence, overspeed) cut at once, also while stopping.
+ * During a stop, Enable, ClearFault and SetVelocity are refused (state);
+ * an EmergencyStop makes its target QUICK_STOP_ACTIVE; the fault code is
+ * the stop's cause, and the first cause stays.
+ * Invariant, after every call: the application drives (is enabled) exactly
+ * in OPERATION_ENABLED and STOPPING; in every other state the force is 0 N.
  *
  * One config in force: the compensator's is app.cfg (with the port's force
  * limit applied, epac_app_init), the drive's is dcfg; parameter reads return
@@ -37,6 +52,10 @@ typedef enum {
     EPAC_STATE_OPERATION_ENABLED = 1,
     EPAC_STATE_QUICK_STOP_ACTIVE = 2,
     EPAC_STATE_FAULT = 3,
+    EPAC_STATE_STOPPING = 4,        /**< a category 1 stop: decelerating within
+                                         the force limit to standstill, then the
+                                         force is cut and the stop's target
+                                         state entered */
 } epac_drive_state_t;
 
 /** Fault causes; the numbers are the Heartbeat FaultCode signal. */
@@ -48,6 +67,7 @@ typedef enum {
     EPAC_FAULT_DIVERGED = 4,
     EPAC_FAULT_CONFIG = 5,
     EPAC_FAULT_OVERSPEED = 6,
+    EPAC_FAULT_TRAVEL_LIMIT = 7,    /**< the axis was braked at a travel limit */
 } epac_fault_t;
 
 /** Drive commands; the numbers are the Command signal's values. */
@@ -90,6 +110,10 @@ typedef struct epac_store_report {
 /** Consecutive sensor faults (control periods) that fault an enabled drive. */
 #define EPAC_SENSOR_FAULT_TICKS 5u
 
+/** A category 1 stop cuts the force this long after its ramp reached 0 even
+ *  if the axis has not come to a standstill [s]. */
+#define EPAC_STOP_SETTLE_S 0.2f
+
 /** Counters of the drive proper; never reset except by init. */
 typedef struct {
     uint32_t watchdog_trips;   /**< watchdog faults */
@@ -99,6 +123,7 @@ typedef struct {
     uint32_t param_saves;      /**< parameter records written to the store */
     uint32_t param_loads;      /**< parameter records loaded (boot included) */
     uint32_t port_reports;     /**< PortStatus frames queued */
+    uint32_t travel_stops;     /**< stops a travel limit started */
 } epac_drive_counters_t;
 
 /** The read-only status snapshot the drive publishes (for telemetry, the
@@ -129,6 +154,10 @@ typedef struct epac_drive_status {
     bool store_bad;             /**< the settings in force are not the stored ones:
                                      the store's record was unusable at init or at
                                      the last ParamLoad (FlagParamStoreBad) */
+    float pos_m;                /**< axis position [m] (0 unless pos_valid) */
+    bool pos_valid;             /**< the port gives encoder counts */
+    epac_drive_state_t stop_target; /**< where a stop under way ends (STOPPING) */
+    uint8_t setpoint_limited;   /**< EPAC_SP_* of the last tick (epac_setpoint.h) */
 } epac_drive_status_t;
 
 /** The control sample of the last tick, the part of the snapshot that
@@ -140,6 +169,14 @@ typedef struct epac_drive_sample {
     float alpha_hat;            /**< adapted α̂ [-] */
     float zhat_m;               /**< observer ẑ [m] */
     float e_o_m_per_s;          /**< observer error e_o = v - v̂ [m/s] */
+    float pos_m;                /**< axis position [m] (0 unless pos_valid) */
+    bool pos_valid;             /**< the port gives encoder counts */
+    epac_drive_state_t state;   /**< drive state after the tick */
+    epac_fault_t fault;         /**< fault cause after the tick */
+    bool saturated;             /**< the force was clipped */
+    bool model_bad;             /**< the robust mode's model monitor */
+    bool travel_brake;          /**< a travel limit brakes the axis */
+    bool setpoint_limited;      /**< the set-point in use was limited */
 } epac_drive_sample_t;
 
 typedef struct epac_drive {
@@ -158,6 +195,10 @@ typedef struct epac_drive {
     uint32_t telemetry_decim;       /**< control ticks per telemetry sample, 0 = off */
     uint32_t tick_count;            /**< ticks since init */
     uint32_t sensor_fault_run;      /**< consecutive sensor faults while enabled */
+    epac_drive_state_t stop_target; /**< where a stop under way ends (STOPPING) */
+    uint32_t stop_ticks;            /**< ticks since its ramp reached 0 */
+    float brake_m_per_s2;           /**< deceleration of stops and travel limits
+                                         [m/s^2] (0: none, stops cut at once) */
     epac_protocol_t proto;          /**< the protocol layer's state */
     epac_txq_t txq;                 /**< the transmit queue */
     epac_drive_counters_t counters; /**< diagnostics */
@@ -260,7 +301,7 @@ epac_status_t epac_drive_param_load(epac_drive_t *d, epac_store_report_t *rep);
 void epac_drive_status(const epac_drive_t *d, epac_drive_status_t *st);
 
 /** The control sample of the last tick (the snapshot's v, v_d, u, α̂, ẑ,
- *  e_o; what telemetry packs). */
+ *  e_o, the position, state, fault and flags; what telemetry packs). */
 void epac_drive_sample(const epac_drive_t *d, epac_drive_sample_t *s);
 
 /** The settings in force (compensator and drive). */

@@ -20,7 +20,8 @@
 #include <stdbool.h>
 #include "epac/epac_status.h"
 
-/** Control law: eq. (16), two baselines, and the robust mode. */
+/** Control law: eq. (16), three baselines (the PI loop among them), and the
+ *  robust mode. */
 typedef enum {
     EPAC_MODE_ADAPTIVE = 0, /**< eq. (16): full computed-force compensator */
     EPAC_MODE_VISCOUS = 1,  /**< m(v̇_d - k ṽ) + (σ1+σ2) v only */
@@ -28,6 +29,8 @@ typedef enum {
     EPAC_MODE_ROBUST = 3,   /**< certainty-equivalence α(ẑ, v), projected
                                  parameter adaptation, hold-aware
                                  feed-forward (epac_robust.h) */
+    EPAC_MODE_PI = 4,       /**< m(v̇_d - k ṽ - k_i ∫ṽ): the PI velocity loop
+                                 drives ship, no friction model (epac_pi.h) */
     EPAC_MODE_COUNT
 } epac_mode_t;
 
@@ -51,6 +54,8 @@ typedef struct {
     float ko;               /**< k_o, observer nonlinear injection gain [-] */
     float gamma;            /**< γ, adaptation gain [s/m^2] */
     float alpha_hat0;       /**< α̂ after init/reset [-] (project choice: 0) */
+    float ki_per_s2;        /**< k_i, integral gain of the PI mode [1/s^2]
+                                 (epac_pi.h) */
     float ko_sign;          /**< sign of the k_o e_o injection in eq. (14) [-]:
                                  +1 (default) as the paper's error equation
                                  and Lyapunov argument need, -1 as printed;
@@ -98,12 +103,41 @@ typedef struct {
     epac_mode_t mode;       /**< control law */
 } epac_config_f32_t;
 
+/** The board's own settings, which the drive keeps, validates, persists and
+ *  hands to the port (epac_hal_board_configure): what differs from one
+ *  encoder or amplifier to the next. */
+typedef struct {
+    float enc_res_m;        /**< encoder resolution [m/count], > 0 */
+    float enc_dir;          /**< +1: counts rise with positive force, -1: the
+                                 encoder is mounted the other way [-] */
+    float amp_n_per_v;      /**< amplifier scale, force per volt of its
+                                 command input as the port drives it [N/V], > 0 */
+    float amp_offset_v;     /**< the port's output voltage for 0 N [V] */
+    float enable_active_high; /**< 1: the amplifier's enable is active high,
+                                   0: active low [-] */
+} epac_board_config_t;
+
+/** Stop categories (IEC 60204-1), the parameter stop_cat. */
+#define EPAC_STOP_CAT0 0.0f     /**< cut the force at once */
+#define EPAC_STOP_CAT1 1.0f     /**< decelerate within the force limit to
+                                     standstill, then cut the force */
+
 /** Drive settings besides the compensator config. */
 typedef struct {
     uint8_t node_id;        /**< CAN node id, 1..62 */
     uint32_t watchdog_ms;   /**< SetVelocity timeout while enabled [ms], 0 = off */
     uint32_t heartbeat_ms;  /**< heartbeat period [ms] */
     float telemetry_hz;     /**< telemetry rate [Hz], 0 = off, at most 1/dt */
+    float a_max_m_per_s2;   /**< acceleration limit of the set-point in use
+                                 [m/s^2], 0 = none (as in the paper) */
+    float stop_cat;         /**< how Disable, EmergencyStop, the watchdog and a
+                                 travel limit stop: EPAC_STOP_CAT1 (default)
+                                 or EPAC_STOP_CAT0 */
+    float pos_min_m;        /**< travel limits [m]: the axis brakes to stay
+                                 inside [pos_min, pos_max]; off while
+                                 pos_min >= pos_max (default 0, 0) */
+    float pos_max_m;        /**< see pos_min_m [m] */
+    epac_board_config_t board; /**< the board's encoder and amplifier */
 } epac_drive_config_t;
 
 /** The whole configuration of a drive. */
@@ -151,12 +185,22 @@ typedef enum {
     EPAC_PARAM_ROB_P_MIN = 27,
     EPAC_PARAM_ROB_P_MAX = 28,
     EPAC_PARAM_ROB_V_ON = 29,
+    EPAC_PARAM_KI = 30,
     EPAC_PARAM_COUNT,               /**< one past the compensator's ids */
     EPAC_PARAM_DRIVE_FIRST = 32,
     EPAC_PARAM_WATCHDOG_MS = 32,
     EPAC_PARAM_TELEMETRY_HZ = 33,
     EPAC_PARAM_HEARTBEAT_MS = 34,
     EPAC_PARAM_NODE_ID = 35,
+    EPAC_PARAM_A_MAX = 36,
+    EPAC_PARAM_STOP_CAT = 37,
+    EPAC_PARAM_POS_MIN = 38,
+    EPAC_PARAM_POS_MAX = 39,
+    EPAC_PARAM_ENC_RES = 40,
+    EPAC_PARAM_ENC_DIR = 41,
+    EPAC_PARAM_AMP_N_PER_V = 42,
+    EPAC_PARAM_AMP_OFFSET_V = 43,
+    EPAC_PARAM_ENABLE_ACTIVE_HIGH = 44,
     EPAC_PARAM_DRIVE_END,           /**< one past the drive's ids */
     EPAC_PARAM_ID_LIMIT = 256       /**< ids are 8-bit on the bus */
 } epac_param_id_t;
@@ -170,6 +214,8 @@ typedef enum {
 #define EPAC_PF_MAX_EXCL  0x20u /**< value < max (else value <= max) */
 #define EPAC_PF_SIGN      0x40u /**< exactly -1 or +1 */
 #define EPAC_PF_POSITIVE  0x80u /**< must be > 0: a value <= 0 is EPAC_ERR_NOT_POSITIVE */
+#define EPAC_PF_BOARD     0x100u /**< a board setting (epac_board_config_t): the
+                                      port applies it (epac_hal_board_configure) */
 
 /** Description of one parameter, with its one range. */
 typedef struct {
@@ -179,7 +225,7 @@ typedef struct {
     const char *doc;        /**< one line: what it is, where it comes from */
     float min;              /**< lower end of the range (see EPAC_PF_MIN_EXCL) */
     float max;              /**< upper end of the range, inclusive */
-    uint8_t flags;          /**< EPAC_PF_* */
+    uint16_t flags;         /**< EPAC_PF_* */
 } epac_param_info_t;
 
 /** Fill cfg with the paper's Tables 1 and 2 (epac_defaults.h), 1 kHz, the
@@ -188,7 +234,10 @@ typedef struct {
  *  mode's default tuning (EPAC_DEFAULT_ROB_* in epac_defaults.h). */
 void epac_config_default_f32(epac_config_f32_t *cfg);
 
-/** Defaults: node 1, watchdog 100 ms, heartbeat 100 ms, telemetry 100 Hz. */
+/** Defaults: node 1, watchdog 100 ms, heartbeat 100 ms, telemetry 100 Hz,
+ *  a_max 20 m/s^2, stop category 1, travel limits off, and the STM32F405
+ *  board's encoder (1 um/count, +1) and amplifier (1212.12 N/V, 0 N at
+ *  1.65 V, enable active high); epac_defaults.h. */
 void epac_drive_config_default(epac_drive_config_t *dcfg);
 
 /** Both of the above. */
@@ -204,7 +253,7 @@ epac_param_id_t epac_param_find(const char *name);
  *  range, whole where it must be)?  Couplings are validate's job. */
 bool epac_param_in_range(const epac_param_info_t *info, float value);
 
-/** Read parameter id of cfg (compensator ids only; mode as 0/1/2/3). */
+/** Read parameter id of cfg (compensator ids only; mode as 0..4). */
 epac_status_t epac_param_get_f32(const epac_config_f32_t *cfg,
                                  epac_param_id_t id, float *value);
 
@@ -233,7 +282,7 @@ epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float va
  *  - EPAC_ERR_NOT_FINITE   any field NaN or Inf;
  *  - EPAC_ERR_NOT_POSITIVE a field that must be > 0 (EPAC_PF_POSITIVE) is not;
  *  - EPAC_ERR_RANGE        any other value outside its table range (k_ba in
- *                          (0, 1), ko_sign exactly -1 or +1, mode 0..3, ...);
+ *                          (0, 1), ko_sign exactly -1 or +1, mode 0..4, ...);
  *  - EPAC_ERR_ORDER        f_M < f_m (names fs);
  *  - EPAC_ERR_UNSTABLE     a stability bound fails:
  *      * A - Lc Hurwitz: trace < 0 and det = σ0 (1 - l2) / m > 0, i.e.
@@ -246,7 +295,8 @@ epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float va
  *        dt γ (σ1/m)^2 φ_max^2 < k with φ_max = f_M V_M / f_m, the largest
  *        |ẑ v / z_ss(v)| for |v| <= V_M (names gamma);
  *      * the robust mode's explicit velocity predictor (epac_robust.h):
- *        rob_lo dt <= 1 (names rob_lo).
+ *        rob_lo dt <= 1 (names rob_lo);
+ *      * the sampled PI loop (epac_pi.h): k_i dt^2 < 4 - 2 k dt (names ki).
  * The robust mode's tuning is checked in every mode (a later mode write must
  * not reach an invalid tuning): rob_pmin <= 1 <= rob_pmax and the gains >= 0
  * are table ranges, rob_lo > 0 is "not positive".
@@ -256,11 +306,14 @@ epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
 
 /** Validate drive settings against the period dt_s: every value in its
  *  range, telemetry at most one sample per control period.  EPAC_OK or
- *  EPAC_ERR_RANGE / EPAC_ERR_NOT_FINITE with *bad_param naming it. */
+ *  EPAC_ERR_RANGE / EPAC_ERR_NOT_FINITE / EPAC_ERR_NOT_POSITIVE with
+ *  *bad_param naming it. */
 epac_status_t epac_drive_config_validate(const epac_drive_config_t *dcfg, float dt_s,
                                          epac_param_id_t *bad_param);
 
-/** Both validations, compensator first. */
+/** Both validations, compensator first, then the couplings between them:
+ *  stop_cat 1 and travel limits need a deceleration to brake at (a_max > 0
+ *  or force_max > 0; EPAC_ERR_RANGE naming stop_cat or pos_max). */
 epac_status_t epac_settings_validate(const epac_settings_t *s, epac_param_id_t *bad_param);
 
 /** The speed V_M the bounds assume: v_max, or EPAC_V_UNLIMITED_M_PER_S when

@@ -37,6 +37,7 @@ enum {
     EPAC_CMD_PARAM_STORE_RESPONSE = 13,
     EPAC_CMD_PORT_STATUS_QUERY = 14,
     EPAC_CMD_PORT_STATUS = 15,
+    EPAC_CMD_TELEMETRY_D = 16,
 };
 #define EPAC_NODE_BROADCAST 63u
 #define EPAC_CAN_ID(node, cmd) ((uint32_t)(((uint32_t)(node) << 5) | (uint32_t)(cmd)))
@@ -92,7 +93,7 @@ void epac_protocol_init(epac_protocol_t *p);
  *  count the outcome; answer parameter accesses and version queries. */
 void epac_protocol_receive(struct epac_drive *d, const epac_can_frame_t *f);
 
-/** Queue TelemetryA/B/C of one sample (one Seq): the drive's control
+/** Queue TelemetryA/B/C/D of one sample (one Seq): the drive's control
  *  sample of this tick (epac_drive_sample). */
 void epac_protocol_queue_telemetry(struct epac_drive *d);
 

@@ -252,6 +252,7 @@ typedef struct {
     float vd_dot_prev;      /**< v̇_d at the previous sample [m/s^2] */
     float dvd_prev;         /**< change of v̇_d at the previous sample [m/s^2] */
     bool primed;            /**< the *_prev fields hold a real sample */
+    bool model_bad;         /**< the model monitor's verdict of the last step */
     epac_robust_counters_t counters; /**< diagnostics */
 } epac_robust_f32_t;
 
@@ -283,6 +284,10 @@ void epac_robust_unprime_f32(epac_robust_f32_t *S);
  */
 epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f32_t *in,
                                    epac_robust_out_f32_t *out);
+
+/** The model monitor: true while the step finds the friction model at odds
+ *  with the axis. */
+bool epac_robust_model_bad_f32(const epac_robust_f32_t *S);
 
 /** α(z, v) of eqs. (6)-(7) as the robust mode evaluates it, from the
  *  bristle force s = σ0 z and F = |f_ss(v)|: 0 when the signs differ or

@@ -53,6 +53,16 @@ static uint32_t bench_rx_pending;
 epac_status_t epac_hal_init(void) { return EPAC_OK; }
 epac_status_t epac_hal_encoder_velocity(float *v) { *v = bench_v; return EPAC_OK; }
 bool epac_hal_encoder_velocity_is_mean(void) { return false; }
+/* the bench drives the compensator with velocities only */
+epac_status_t epac_hal_encoder_count(int32_t *count) { (void)count; return EPAC_ERR_UNSUPPORTED; }
+epac_status_t epac_hal_board_configure(const epac_board_config_t *board, epac_param_id_t *bad)
+{
+    (void)board;
+    if (bad != NULL) {
+        *bad = EPAC_PARAM_NONE;
+    }
+    return EPAC_OK;
+}
 epac_status_t epac_hal_motor_force(float f) { bench_force = f; return EPAC_OK; }
 float epac_hal_motor_force_limit_n(void) { return INFINITY; }
 epac_status_t epac_hal_motor_enable(bool enable) { (void)enable; return EPAC_OK; }

@@ -59,6 +59,8 @@ void f405_nvic_enable(uint32_t irq, uint32_t prio);
 epac_drive_t f405_drive;
 static f405_clock_status_t pil_clock;
 static f405_enc_t pil_enc;
+static f405_enc_config_t pil_enc_cfg;    /* its config (the board's, with enc_res) */
+static epac_board_config_t pil_board;    /* the board settings in force */
 static epac_pil_rx_t pil_rx;
 static epac_pil_tick_t pil_in;           /* the TICK being served */
 static epac_pil_reply_t pil_out;         /* its REPLY */
@@ -132,7 +134,8 @@ epac_status_t epac_hal_encoder_velocity(float *v_m_per_s)
         memcpy(v_m_per_s, &pil_in.enc_value, sizeof(*v_m_per_s));
         return EPAC_OK;
     }
-    return f405_enc_step(&pil_enc, pil_in.enc_value, pil_force_n, pil_amp_enable != 0u,
+    const uint32_t c = (pil_board.enc_dir < 0.0f) ? 0u - pil_in.enc_value : pil_in.enc_value;
+    return f405_enc_step(&pil_enc, c, pil_force_n, pil_amp_enable != 0u,
                          v_m_per_s);
 }
 
@@ -162,6 +165,45 @@ float epac_hal_motor_force_limit_n(void)
 epac_status_t epac_hal_motor_enable(bool enable)
 {
     pil_amp_enable = enable ? 1u : 0u;
+    return EPAC_OK;
+}
+
+/* The position's count: the host's encoder count, through the board's
+ * direction; none when the host's port has no count. */
+epac_status_t epac_hal_encoder_count(int32_t *count)
+{
+    if (count == NULL || pil_in.enc_status != 0u) {
+        return EPAC_ERR_SENSOR;
+    }
+    if (pil_in.count_kind == 0u) {
+        return EPAC_ERR_UNSUPPORTED;
+    }
+    const uint32_t c = pil_in.count;
+    *count = (int32_t)((pil_board.enc_dir < 0.0f) ? 0u - c : c);
+    return EPAC_OK;
+}
+
+/* The board settings: kept, the encoder's resolution put into the counts ->
+ * velocity logic (the amplifier's are the host's to model: its force limit
+ * came with SETUP). */
+epac_status_t epac_hal_board_configure(const epac_board_config_t *board,
+                                       epac_param_id_t *bad_param)
+{
+    if (bad_param != NULL) {
+        *bad_param = EPAC_PARAM_NONE;
+    }
+    f405_enc_config_t enc = pil_enc_cfg;
+    enc.resolution_m = board->enc_res_m;
+    f405_enc_t fresh;
+    if (f405_enc_init(&fresh, &enc) != EPAC_OK) {
+        if (bad_param != NULL) {
+            *bad_param = EPAC_PARAM_ENC_RES;
+        }
+        return EPAC_ERR_RANGE;
+    }
+    pil_enc = fresh;
+    pil_enc_cfg = enc;
+    pil_board = *board;
     return EPAC_OK;
 }
 
@@ -460,6 +502,10 @@ int main(void)
 
     f405_board_config_t bcfg;
     f405_board_config_default(&bcfg);
+    pil_enc_cfg = bcfg.enc;
+    epac_drive_config_t dcfg_default;
+    epac_drive_config_default(&dcfg_default);
+    pil_board = dcfg_default.board;
     const epac_status_t enc_st = f405_enc_init(&pil_enc, &bcfg.enc);
     const uint8_t hello[4] = { EPAC_PIL_PROTO, (uint8_t)enc_st, (uint8_t)pil_clock.source, 0u };
     send(EPAC_PIL_HELLO, hello, sizeof(hello));
