@@ -76,6 +76,7 @@ TEST_NAMES := $(notdir $(basename $(TEST_SRC)))
 TEST_EXTRA_test_app := tests/fakes/fake_hal.c tests/support/expect_assert.c
 TEST_EXTRA_test_drive := tests/fakes/fake_hal.c tests/support/drive_check.c tests/support/expect_assert.c
 TEST_EXTRA_test_drive_robust := tests/fakes/fake_hal.c tests/support/drive_check.c tests/support/expect_assert.c
+TEST_EXTRA_test_drive_motion := tests/fakes/fake_hal.c tests/support/drive_check.c tests/support/axis_sim.c
 TEST_EXTRA_test_txq := tests/fakes/fake_hal.c tests/support/expect_assert.c
 TEST_EXTRA_test_param_table := tests/fakes/fake_hal.c tests/support/expect_assert.c
 TEST_EXTRA_test_protocol := tests/fakes/fake_hal.c tests/support/expect_assert.c
@@ -260,7 +261,7 @@ FUZZ_TARGETS := fuzz_drive fuzz_scenario fuzz_socketcand
 FUZZ_RUNS ?= 100000
 FUZZ_SECONDS ?= 600
 $(BUILD)/fuzz/fuzz_drive: tests/fuzz/fuzz_drive.c $(FW_SRC) tests/fakes/fake_hal.c \
-                          tests/support/drive_check.c | $(CODEC_HDR) $(LIMITS_HDR)
+                          tests/support/drive_check.c tests/support/axis_sim.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) $(filter %.c,$^) -lm -o $@
 $(BUILD)/fuzz/fuzz_scenario: tests/fuzz/fuzz_scenario.c sil/sil_scenario.c

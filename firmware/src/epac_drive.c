@@ -145,6 +145,9 @@ epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
 {
     EPAC_ASSERT(d != NULL && cfg != NULL && dcfg != NULL);
     memset(d, 0, sizeof(*d));
+    /* a known state first: off until Enable (and the board's settings are
+     * only ever changed with the stage off) */
+    (void)epac_hal_motor_enable(false);
     const epac_settings_t s = {.comp = *cfg, .drive = *dcfg};
     epac_status_t st = epac_settings_validate(&s, bad_param);
     if (st == EPAC_OK) {
@@ -166,7 +169,6 @@ epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
     epac_txq_init(&d->txq);
     d->port_reported.clock = EPAC_CLOCK_CRYSTAL;   /* the nominal status */
     d->port = d->port_reported;
-    (void)epac_hal_motor_enable(false);   /* a known state: off until Enable */
 
     /* the stored settings replace the defaults, all or nothing */
     (void)epac_drive_param_load(d, &d->store_boot);

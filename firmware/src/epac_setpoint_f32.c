@@ -57,7 +57,12 @@ void epac_setpoint_stop_f32(epac_setpoint_f32_t *S, float v_from_m_per_s, float 
     }
     S->ramp = true;
     S->ramp_a_m_per_s2 = a_m_per_s2;
-    S->vd_m_per_s = isfinite(v_from_m_per_s) ? v_from_m_per_s : S->vd_m_per_s;
+    float v = isfinite(v_from_m_per_s) ? v_from_m_per_s : S->vd_m_per_s;
+    const float vm = S->cfg.v_max_m_per_s;
+    if (vm > 0.0f && fabsf(v) > vm) {
+        v = (v > 0.0f) ? vm : -vm;   /* the set-point in use stays within v_max */
+    }
+    S->vd_m_per_s = v;
 }
 
 /* x moved toward target by at most step (>= 0) */

@@ -21,6 +21,16 @@
  *   14    the port's force limit: none, 100 N, or one the drive cannot use
  *         (1e-4 N, 2e7 N, 0)
  *
+ * Axis mode (the first byte odd): the drive has its defaults (stops of
+ * category 1, a_max) and travel limits [-0.1, 0.1] m, and moves an axis
+ * (tests/support/axis_sim.h) whose encoder it reads; the input's frames are
+ * every kind but parameter writes (which could move the limits themselves
+ * or weaken the braking), and the operations on time and the HAL (8, 9,
+ * 10, 13, 14: a stalled clock leaves the axis unwatched,
+ * a sensor that fails cuts the force and lets the axis coast) are left
+ * out.  Then, whatever the frames: the axis never reaches an end of its
+ * travel, 5 mm beyond each limit.
+ *
  * After every tick the drive's invariants hold (tests/support/
  * drive_check.h): finite force, 0 N unless OperationEnabled, state and
  * application agree, the power stage on exactly when enabled, the store
@@ -42,6 +52,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include "axis_sim.h"
 #include "drive_check.h"
 #include "epac/epac_drive.h"
 #include "epac_can.h"
@@ -77,8 +88,13 @@ static float take_float(input_t *in)
     return f;
 }
 
+#define AXIS_LIMIT_M 0.1f
+#define AXIS_END_M 0.105     /* the travel's ends, beyond the limits */
+
 static epac_drive_t drive;
 static drive_check_t check;
+static bool axis_mode;
+static axis_sim_t axis;
 static bool tick_clear;
 static bool tick_estop;
 
@@ -205,7 +221,19 @@ static void do_tick(void)
 {
     fake_hal.clock_us += 1000u;
     frames_in_tick = 0u;
+    if (axis_mode) {
+        axis_sim_sense(&axis);
+    }
     (void)epac_drive_tick(&drive);
+    if (axis_mode) {
+        axis_sim_move(&axis);
+        if (!(fabs(axis.x_m) < AXIS_END_M)) {
+            fprintf(stderr, "fuzz_drive: invariant broken: the axis reached an end of its "
+                            "travel (x = %g m, state %d, fault %d)\n",
+                    axis.x_m, (int)drive.state, (int)drive.fault);
+            abort();
+        }
+    }
     if (frame_pending) {
         fprintf(stderr, "fuzz_drive: a frame of the tick was never settled\n");
         abort();
@@ -260,6 +288,11 @@ static void start_drive(void)
     epac_config_default_f32(&cfg);
     epac_drive_config_default(&dcfg);
     dcfg.node_id = NODE;
+    if (axis_mode) {
+        cfg.mode = EPAC_MODE_PI;
+        dcfg.pos_min_m = -AXIS_LIMIT_M;
+        dcfg.pos_max_m = AXIS_LIMIT_M;
+    }
     const epac_status_t st = epac_drive_init(&drive, &cfg, &dcfg, NULL);
     if (st == EPAC_ERR_PORT && !epac_app_port_limit_usable(fake_hal.force_limit_n)) {
         /* refused at init, as it must be: start with a port that can */
@@ -305,13 +338,21 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fake_hal.on_can_receive = on_can_receive;
     fake_hal.on_time_read = on_time_read;
     frame_pending = false;
-    start_drive();
     input_t in = {data, size};
+    axis_mode = (take(&in) & 1u) != 0u;
+    axis_sim_init(&axis);
+    start_drive();
     unsigned ticks = 0u;
     while (in.n > 0u && ticks < MAX_TICKS) {
-        const uint8_t op = take(&in) % 15u;
+        uint8_t op = take(&in) % 15u;
+        if (axis_mode && (op >= 8u && op != 11u)) {
+            op = 6u;   /* the axis mode's frames only: a tick instead */
+        }
         if (op <= 5u) {
-            const epac_can_frame_t f = frame_from(&in);
+            epac_can_frame_t f = frame_from(&in);
+            if (axis_mode && (f.id & 0x1Fu) == EPAC_CMD_PARAM_WRITE) {
+                f.id = (f.id & ~0x1Fu) | EPAC_CMD_PARAM_READ;   /* no parameter writes */
+            }
             inject(&f);
         } else if (op <= 7u) {
             do_tick();

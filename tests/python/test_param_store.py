@@ -148,7 +148,7 @@ def _await(bus, name, node, timeout_s=20.0):
 
 def test_param_save_over_the_bus_then_the_next_start_loads_it(tmp_path):
     """Live over socketcand: ParamWrite k=50, ParamSave -> the file holds a
-    record (read back here: 31 parameters, all but dt and node_id; k = 50,
+    record (read back here: 41 parameters, all but dt and node_id; k = 50,
     sequence 1); ParamSave while enabled is refused and the file stays; the next run loads k = 50."""
     node = 4
     store = tmp_path / "params.rec"
@@ -166,9 +166,9 @@ def test_param_save_over_the_bus_then_the_next_start_loads_it(tmp_path):
             assert _await(bus, "ParamResponse", node)["Status"] == 0
             _send(bus, "ParamSave", node)
             r = _await(bus, "ParamStoreResponse", node)
-            assert (r["Op"], r["Status"], r["Count"], r["Seq"]) == (0, 0, 31, 1)
+            assert (r["Op"], r["Status"], r["Count"], r["Seq"]) == (0, 0, 41, 1)
             seq, values = decode_record(store.read_bytes())
-            assert seq == 1 and len(values) == 31 and values["k"] == 50.0
+            assert seq == 1 and len(values) == 41 and values["k"] == 50.0
             assert "dt" not in values and "node_id" not in values
             saved = store.read_bytes()
             # enabled: refused, answered, the file untouched

@@ -76,7 +76,8 @@ void epac_setpoint_start_f32(epac_setpoint_f32_t *S, float v_m_per_s);
  *  |v_d| <= v_max); ignored while a stop ramp runs. */
 void epac_setpoint_set_f32(epac_setpoint_f32_t *S, float vd_m_per_s, float vd_dot_m_per_s2);
 
-/** Start a stop ramp from v_from_m_per_s to 0 at a_m_per_s2 (> 0). */
+/** Start a stop ramp from v_from_m_per_s (within ±v_max) to 0 at
+ *  a_m_per_s2 (> 0); a ramp under way goes on as it is. */
 void epac_setpoint_stop_f32(epac_setpoint_f32_t *S, float v_from_m_per_s, float a_m_per_s2);
 
 /** One control period: the set-point in use (vd_m_per_s, ad_m_per_s2) and
