@@ -146,7 +146,8 @@ void sil_cli_usage(FILE *f)
     }
     fprintf(f, "\nexit status: 0 done; 1 a file or the bus failed (no outputs left);\n"
                "2 bad options, parameters or scenario (nothing ran); 3 the run ran but\n"
-               "the drive faulted or the state went non-finite (summary.json says why)\n");
+               "the drive faulted, the state went non-finite or the plant hit an end\n"
+               "stop (summary.json says why)\n");
 }
 
 /* The message of a bad option into err (epac-sil prints it); SIL_ERR_CONFIG. */

@@ -58,6 +58,7 @@ sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
 {
     memset(res, 0, sizeof(*res));
     res->run.first_fault_t_s = NAN;
+    res->run.first_end_stop_t_s = NAN;
     const sil_run_config_t *rc = &lc->run;
     if (!(lc->rtf > 0.0) || !isfinite(lc->rtf) || !(lc->timeout_s >= 0.0) ||
         rc->bus_spec == NULL || strcmp(rc->bus_spec, "inproc") == 0) {
@@ -152,7 +153,9 @@ sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
     sigaction(SIGTERM, &old_term, NULL);
     sil_session_close(&s, &res->run);
     /* a live drive's faults are events of the session (a master that stops
-     * trips the watchdog); only an I/O error or a non-finite state ends it */
+     * trips the watchdog), and so are the plant's end-stop hits (the master
+     * drove it there; summary.json counts them); only an I/O error or a
+     * non-finite state ends it */
     if (st == SIL_ERR_FAULT) {
         snprintf(res->run.reason, sizeof(res->run.reason), "%s", err);
     }

@@ -6,8 +6,9 @@
  *
  * Exit status (sil_status_t): 0 done; 1 a file or the bus failed (no
  * outputs are left behind); 2 bad options, parameters or scenario (nothing
- * ran); 3 the run ran but the drive faulted or the simulated state went
- * non-finite (the outputs are complete and summary.json says why).
+ * ran); 3 the run ran but the drive faulted, the simulated state went
+ * non-finite or the plant hit an end stop (the outputs are complete and
+ * summary.json says why).
  */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>

@@ -1,6 +1,7 @@
 /*
  * sil_plant.c - single-state elastoplastic friction plant, docs/model.md reading
- * of eqs. (1)-(8), (23), (24) of the paper.
+ * of eqs. (1)-(8), (23), (24) of the paper, with the Stribeck exponent, the
+ * position ripple, the load and the end stops of sil_plant.h.
  */
 #include "sil_plant.h"
 #include "sil_util.h"
@@ -26,6 +27,11 @@ void sil_plant_params_default(sil_plant_params_t *p)
     p->fs_n = EPAC_DEFAULT_FS;
     p->vs_m_per_s = EPAC_DEFAULT_VS;
     p->k_ba = EPAC_DEFAULT_KBA;
+    p->delta = 2.0;   /* eq. (23) */
+    p->ripple_n = 0.0;
+    p->ripple_period_m = SIL_PLANT_RIPPLE_PERIOD_DEFAULT_M;
+    p->load_n = 0.0;
+    p->travel_m = 0.0;
 }
 
 int sil_plant_params_validate(const sil_plant_params_t *p, const char **bad_field)
@@ -57,16 +63,30 @@ int sil_plant_params_validate(const sil_plant_params_t *p, const char **bad_fiel
     if (!isfinite(p->k_ba) || p->k_ba <= 0.0 || p->k_ba >= 1.0) {
         return sil_reject(bad_field, "k_ba");
     }
+    if (!isfinite(p->delta) || p->delta <= 0.0 || p->delta > SIL_PLANT_DELTA_MAX) {
+        return sil_reject(bad_field, "delta");
+    }
+    if (!isfinite(p->ripple_n) || p->ripple_n < 0.0) {
+        return sil_reject(bad_field, "ripple_n");
+    }
+    if (!isfinite(p->ripple_period_m) || p->ripple_period_m <= 0.0) {
+        return sil_reject(bad_field, "ripple_period_m");
+    }
+    if (!isfinite(p->load_n)) {
+        return sil_reject(bad_field, "load_n");
+    }
+    if (!isfinite(p->travel_m) || p->travel_m < 0.0) {
+        return sil_reject(bad_field, "travel_m");
+    }
     if (bad_field != NULL) {
         *bad_field = NULL;
     }
     return 0;
 }
 
-double sil_plant_stiffness_per_s(const sil_plant_params_t *p)
+/* The largest |λ| of [[tr, -det], [1, 0]]: the roots of λ² - tr λ + det. */
+static double largest_root_mag(double tr, double det)
 {
-    const double tr = -(p->sigma1_ns_per_m + p->sigma2_ns_per_m) / p->mass_kg;
-    const double det = p->sigma0_n_per_m / p->mass_kg;
     const double disc = tr * tr - 4.0 * det;
     if (disc < 0.0) {
         return sqrt(det);   /* complex pair: |λ|^2 = det */
@@ -74,7 +94,19 @@ double sil_plant_stiffness_per_s(const sil_plant_params_t *p)
     return 0.5 * (fabs(tr) + sqrt(disc));
 }
 
-/* Unsigned Stribeck curve, the bracket of eq. (23); between f_m and f_M. */
+double sil_plant_stiffness_per_s(const sil_plant_params_t *p)
+{
+    const double tr = -(p->sigma1_ns_per_m + p->sigma2_ns_per_m) / p->mass_kg;
+    const double kr = 2.0 * SIL_PI * p->ripple_n / p->ripple_period_m;   /* max |dF_r/dx| */
+    if (kr == 0.0) {
+        return largest_root_mag(tr, p->sigma0_n_per_m / p->mass_kg);
+    }
+    return fmax(largest_root_mag(tr, (p->sigma0_n_per_m + kr) / p->mass_kg),
+                largest_root_mag(tr, (p->sigma0_n_per_m - kr) / p->mass_kg));
+}
+
+/* Unsigned Stribeck curve, the bracket of eq. (23) with the exponent
+ * delta; between f_m and f_M. */
 /* exp(-x) is exactly 0.0 in double for x >= 746 (the smallest subnormal is
  * e^-744.4), so skipping the call there changes no bit of the result; it
  * saves libm's underflow path on every evaluation while sliding. */
@@ -83,7 +115,9 @@ double sil_plant_stiffness_per_s(const sil_plant_params_t *p)
 static double stribeck_mag_n(const sil_plant_params_t *p, double v_m_per_s)
 {
     const double r = v_m_per_s / p->vs_m_per_s;
-    const double x = r * r;
+    /* delta = 2 is eq. (23) as printed: keep the product r r (pow need not
+     * round the same), so that the paper's plant stays the same bit for bit */
+    const double x = (p->delta == 2.0) ? r * r : pow(fabs(r), p->delta);
     if (x >= STRIBECK_EXP_ZERO_ARG) {
         return p->fc_n;
     }
@@ -169,6 +203,33 @@ double sil_friction_n(const sil_plant_params_t *p, double z_m, double v_m_per_s)
            p->sigma2_ns_per_m * v_m_per_s;
 }
 
+double sil_ripple_n(const sil_plant_params_t *p, double x_m)
+{
+    return p->ripple_n * sin(2.0 * SIL_PI * x_m / p->ripple_period_m);
+}
+
+/* eq. (8)'s right side from the friction f_n: u - f - F_r(x) - F_l.  A term
+ * that is off is not subtracted at all, so that without ripple and load the
+ * result is u - f to the bit (subtracting a zero can flip the sign of a
+ * zero result). */
+static double balance_n(const sil_plant_params_t *p, double x_m, double u_n, double f_n)
+{
+    double net = u_n - f_n;
+    if (p->ripple_n != 0.0) {
+        net -= sil_ripple_n(p, x_m);
+    }
+    if (p->load_n != 0.0) {
+        net -= p->load_n;
+    }
+    return net;
+}
+
+double sil_net_force_n(const sil_plant_params_t *p, double x_m, double z_m,
+                       double v_m_per_s, double u_n)
+{
+    return balance_n(p, x_m, u_n, sil_friction_n(p, z_m, v_m_per_s));
+}
+
 int sil_plant_init(sil_plant_t *pl, const sil_plant_params_t *p)
 {
     if (pl == NULL) {
@@ -177,6 +238,10 @@ int sil_plant_init(sil_plant_t *pl, const sil_plant_params_t *p)
     const sil_plant_state_t zero = { 0.0, 0.0, 0.0, 0.0 };
     pl->s = zero;
     pl->t_s = 0.0;
+    pl->x0_m = 0.0;
+    pl->contact = 0;
+    pl->end_stop_hits = 0u;
+    pl->first_hit_t_s = (double)NAN;
     if (p == NULL) {
         sil_plant_params_default(&pl->p);
         return -1;
@@ -185,20 +250,38 @@ int sil_plant_init(sil_plant_t *pl, const sil_plant_params_t *p)
     return sil_plant_params_validate(p, NULL);
 }
 
+static bool state_finite(const sil_plant_state_t *s)
+{
+    return isfinite(s->x_m) && isfinite(s->v_m_per_s) && isfinite(s->z_m) &&
+           isfinite(s->work_j);
+}
+
 int sil_plant_set_state(sil_plant_t *pl, const sil_plant_state_t *s)
 {
-    if (pl == NULL || s == NULL) {
-        return -1;
-    }
-    if (!isfinite(s->x_m) || !isfinite(s->v_m_per_s) || !isfinite(s->z_m) ||
-        !isfinite(s->work_j)) {
+    if (pl == NULL || s == NULL || !state_finite(s)) {
         return -1;
     }
     pl->s = *s;
+    pl->contact = 0;
     return 0;
 }
 
-/* Right-hand side of (x, v, z, work): eqs. (8), (3), and f v from eq. (2). */
+int sil_plant_start(sil_plant_t *pl, const sil_plant_state_t *s)
+{
+    if (pl == NULL || s == NULL || !state_finite(s)) {
+        return -1;
+    }
+    pl->s = *s;
+    pl->t_s = 0.0;
+    pl->x0_m = s->x_m;
+    pl->contact = 0;
+    pl->end_stop_hits = 0u;
+    pl->first_hit_t_s = (double)NAN;
+    return 0;
+}
+
+/* Right-hand side of (x, v, z, work): eqs. (8) (with F_r and F_l), (3), and
+ * f v from eq. (2). */
 static sil_plant_state_t deriv(const sil_plant_params_t *p,
                                const sil_plant_state_t *s, double u_n)
 {
@@ -207,7 +290,7 @@ static sil_plant_state_t deriv(const sil_plant_params_t *p,
                      p->sigma2_ns_per_m * s->v_m_per_s;
     sil_plant_state_t d;
     d.x_m = s->v_m_per_s;
-    d.v_m_per_s = (u_n - f) / p->mass_kg;
+    d.v_m_per_s = balance_n(p, s->x_m, u_n, f) / p->mass_kg;
     d.z_m = zd;
     d.work_j = f * s->v_m_per_s;
     return d;
@@ -225,10 +308,52 @@ static sil_plant_state_t axpy(const sil_plant_state_t *s, double k,
     return r;
 }
 
+/* In contact with a stop (side +1 or -1, v = 0): does the net force at
+ * v = 0 push into the stop, or not at all?  Then the stop holds the mass. */
+static bool held_by_stop(const sil_plant_t *pl, double u_n)
+{
+    const double net = sil_net_force_n(&pl->p, pl->s.x_m, pl->s.z_m, 0.0, u_n);
+    return (double)pl->contact * net >= 0.0;
+}
+
+/* After a step: a mass beyond a stop, or on it and not moving inward, is
+ * put on the stop with v = 0 (z kept); the first step of a contact is a hit. */
+static void apply_end_stops(sil_plant_t *pl)
+{
+    if (pl->p.travel_m == 0.0) {
+        return;   /* no stops */
+    }
+    const double hi = pl->x0_m + pl->p.travel_m;
+    const double lo = pl->x0_m - pl->p.travel_m;
+    sil_plant_state_t *s = &pl->s;
+    int side = 0;
+    if (s->x_m > hi || (s->x_m == hi && s->v_m_per_s >= 0.0)) {
+        side = 1;
+        s->x_m = hi;
+    } else if (s->x_m < lo || (s->x_m == lo && s->v_m_per_s <= 0.0)) {
+        side = -1;
+        s->x_m = lo;
+    }
+    if (side != 0) {
+        s->v_m_per_s = 0.0;   /* inelastic: the stop takes the momentum */
+        if (pl->contact != side) {
+            pl->end_stop_hits++;
+            if (isnan(pl->first_hit_t_s)) {
+                pl->first_hit_t_s = pl->t_s;
+            }
+        }
+    }
+    pl->contact = side;
+}
+
 int sil_plant_rk4_step(sil_plant_t *pl, double u_n, double h_s)
 {
     if (pl == NULL || !isfinite(u_n) || !isfinite(h_s) || h_s <= 0.0) {
         return -1;
+    }
+    if (pl->contact != 0 && held_by_stop(pl, u_n)) {
+        pl->t_s += h_s;   /* v = 0 and z' = v = 0: nothing moves */
+        return 0;
     }
     const sil_plant_params_t *p = &pl->p;
     const sil_plant_state_t s0 = pl->s;
@@ -248,6 +373,7 @@ int sil_plant_rk4_step(sil_plant_t *pl, double u_n, double h_s)
     pl->s.work_j = s0.work_j + w * (k1.work_j + 2.0 * k2.work_j +
                                     2.0 * k3.work_j + k4.work_j);
     pl->t_s += h_s;
+    apply_end_stops(pl);
     return 0;
 }
 

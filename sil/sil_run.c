@@ -8,6 +8,7 @@
 #include <math.h>
 #include <string.h>
 #include "sil_master.h"
+#include "sil_params.h"
 #include "sil_plant.h"
 #include "sil_run.h"
 #include "sil_session.h"
@@ -54,8 +55,16 @@ sil_status_t sil_run_check(const sil_run_config_t *rc, char *err, size_t err_len
     }
     const char *field = NULL;
     if (sil_world_config_validate(&rc->world, &field) != 0) {
-        snprintf(err, err_len, "invalid plant/sensor/actuator parameter '%s'",
-                 field ? field : "?");
+        /* the --set name, its value and what it may be, where it has one */
+        const sil_param_t *sp = sil_param_by_field("", field);
+        if (sp != NULL) {
+            snprintf(err, err_len,
+                     "invalid plant/sensor/actuator parameter '%s': %s = %g [%s] (%s)", field,
+                     sp->name, sil_param_get(rc, sp), sp->unit, sp->doc);
+        } else {
+            snprintf(err, err_len, "invalid plant/sensor/actuator parameter '%s'",
+                     field ? field : "?");
+        }
         return SIL_ERR_CONFIG;
     }
     const double h_lambda = sil_plant_stiffness_per_s(&rc->world.plant) /
@@ -63,7 +72,8 @@ sil_status_t sil_run_check(const sil_run_config_t *rc, char *err, size_t err_len
     if (!(h_lambda <= SIL_RK4_STEP_LIMIT)) {
         snprintf(err, err_len, "invalid plant parameters: too stiff for the RK4 step "
                  "(h |lambda| = %.3g > %.2g; check plant.m, plant.sigma0, plant.sigma1, "
-                 "or raise --substeps)", h_lambda, SIL_RK4_STEP_LIMIT);
+                 "plant.ripple / plant.ripple_period, or raise --substeps)", h_lambda,
+                 SIL_RK4_STEP_LIMIT);
         return SIL_ERR_CONFIG;
     }
     sil_metrics_t m;
@@ -74,7 +84,8 @@ sil_status_t sil_run_check(const sil_run_config_t *rc, char *err, size_t err_len
     return SIL_OK;
 }
 
-/* The outcome of a run that ran: a fault or a non-finite state is not ok. */
+/* The outcome of a run that ran: a fault, a non-finite state or an end-stop
+ * hit is not ok (the first that applies gives the reason). */
 static sil_status_t outcome(const sil_session_t *s, sil_status_t step, const char *step_err,
                             sil_run_result_t *res)
 {
@@ -88,6 +99,13 @@ static sil_status_t outcome(const sil_session_t *s, sil_status_t step, const cha
                  s->first_fault_t_s);
         return SIL_ERR_FAULT;
     }
+    if (res->end_stop_hits > 0u) {
+        snprintf(res->reason, sizeof(res->reason),
+                 "end stop hit: %llu hit(s) of the plant's stops (plant.travel = %g m), "
+                 "the first at t = %.6g s", (unsigned long long)res->end_stop_hits,
+                 s->rc->world.plant.travel_m, res->first_end_stop_t_s);
+        return SIL_ERR_FAULT;
+    }
     return SIL_OK;
 }
 
@@ -96,6 +114,7 @@ sil_status_t sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE 
 {
     memset(res, 0, sizeof(*res));
     res->first_fault_t_s = NAN;
+    res->first_end_stop_t_s = NAN;
     sil_session_t s;
     sil_status_t st = sil_session_open(&s, rc, trace, err, err_len);
     if (st != SIL_OK) {

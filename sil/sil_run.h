@@ -24,7 +24,8 @@ typedef enum {
     SIL_ERR_IO = 1,        /**< a file or the bus could not be opened or written */
     SIL_ERR_CONFIG = 2,    /**< a bad option, parameter or scenario (nothing ran) */
     SIL_ERR_FAULT = 3,     /**< the run ended, but the drive faulted (or was stopped by
-                                an emergency stop) or the simulated state went non-finite */
+                                an emergency stop), the simulated state went non-finite,
+                                or the plant hit an end stop (plant.travel) */
 } sil_status_t;
 
 /** The number of trace columns (sil_trace_header's). */
@@ -77,6 +78,9 @@ typedef struct {
     uint64_t report_mismatch;      /* ticks where the force the drive reported differed
                                       from the force the port applied, count (must be 0) */
     double x_final_m;              /* plant position at the end, m */
+    uint64_t end_stop_hits;        /* the plant's entries into contact with an end stop,
+                                      count (sil_plant_rk4_step; 0 without plant.travel) */
+    double first_end_stop_t_s;     /* simulated time of the first hit, s; NAN if none */
     sil_bus_stats_t bus;           /* bus counters (bus runs) */
     size_t n_clients;              /* socketcand: client records below, count */
     sil_bus_client_stats_t clients[SIL_BUS_CLIENT_RECORDS]; /* socketcand: per client */

@@ -281,6 +281,8 @@ void sil_session_close(sil_session_t *s, sil_run_result_t *res)
     res->report_mismatch = s->report_mismatch;
     res->first_fault_t_s = s->first_fault_t_s;
     res->x_final_m = sil_world_state(&s->world)->x_m;
+    res->end_stop_hits = sil_world_plant(&s->world)->end_stop_hits;
+    res->first_end_stop_t_s = sil_world_plant(&s->world)->first_hit_t_s;
     res->store_writes = s->port.store_writes;
     if (s->bus != NULL) {
         (void)sil_bus_pump(s->bus, 0);

@@ -121,6 +121,11 @@ int sil_summary_write(FILE *f, const sil_summary_t *s)
     json_u64(f, in1, "adapt_frozen", d->adapt_frozen, true);
     fprintf(f, "  },\n");
 
+    fprintf(f, "  \"plant\": {\n");
+    json_u64(f, in1, "end_stop_hits", r->end_stop_hits, false);
+    json_num(f, in1, "first_end_stop_t_s", r->first_end_stop_t_s, true);
+    fprintf(f, "  },\n");
+
     if (s->live != NULL) {
         fprintf(f, "  \"live\": {\n");
         fprintf(f, "    \"wall_s\": %.6f,\n", s->live->wall_s);

@@ -1,9 +1,10 @@
 /*
  * sil_summary.h - DIR/summary.json of an epac-sil run: the run's identity,
  * its outcome, the metrics, the drive's counters (from its status
- * snapshot), the bus's, the live figures, and every parameter at the start
- * and in force at the end (a CAN ParamWrite during a live run changes the
- * second).  README "Outputs" documents the keys.
+ * snapshot), the plant's end-stop hits, the bus's, the live figures, and
+ * every parameter at the start and in force at the end (a CAN ParamWrite
+ * during a live run changes the second).  README "Outputs" documents the
+ * keys.
  */
 #ifndef SIL_SUMMARY_H
 #define SIL_SUMMARY_H

@@ -77,8 +77,7 @@ int sil_world_reset(sil_world_t *w, const sil_plant_state_t *s0)
         sil_sensor_reset(&sensor, s0->x_m, s0->v_m_per_s) != 0) {
         return -1;
     }
-    (void)sil_plant_set_state(&w->plant, s0);  /* cannot fail: checked above */
-    w->plant.t_s = 0.0;
+    (void)sil_plant_start(&w->plant, s0);  /* cannot fail: checked above */
     (void)sil_actuator_reset(&w->act, 0.0);
     w->sensor = sensor;
     w->applied_force_n = 0.0;
@@ -140,4 +139,9 @@ double sil_world_time_s(const sil_world_t *w)
 const sil_plant_state_t *sil_world_state(const sil_world_t *w)
 {
     return &w->plant.s;
+}
+
+const sil_plant_t *sil_world_plant(const sil_world_t *w)
+{
+    return &w->plant;
 }

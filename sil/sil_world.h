@@ -49,9 +49,10 @@ int sil_world_config_validate(const sil_world_config_t *cfg, const char **bad_fi
  * Returns 0 or -1 (see sil_world_config_validate). */
 int sil_world_init(sil_world_t *w, const sil_world_config_t *cfg, const char **bad_field);
 
-/* Restart from state s0 at t = 0: actuator output 0, sensor counts from
- * s0->x_m, sensor estimate s0->v_m_per_s, noise reseeded. Returns 0 or -1
- * (s0 NULL or not finite; the world is then unchanged). */
+/* Restart from state s0 at t = 0 (sil_plant_start: the end stops centred
+ * on s0->x_m, no hits): actuator output 0, sensor counts from s0->x_m,
+ * sensor estimate s0->v_m_per_s, noise reseeded. Returns 0 or -1 (s0 NULL
+ * or not finite; the world is then unchanged). */
 int sil_world_reset(sil_world_t *w, const sil_plant_state_t *s0);
 
 /* Advance one control period of dt_s (s) with the command u_cmd_n (N) held.
@@ -72,5 +73,8 @@ double sil_world_time_s(const sil_world_t *w);
 
 /* Current plant state (read-only view). */
 const sil_plant_state_t *sil_world_state(const sil_world_t *w);
+
+/* The plant itself (read-only view): its end-stop hits and their time. */
+const sil_plant_t *sil_world_plant(const sil_world_t *w);
 
 #endif /* SIL_WORLD_H */

@@ -3,15 +3,25 @@
  * of eqs. (2)-(7), (23), (24) and against the properties the elastoplastic
  * model is meant to have (docs/model.md): steady sliding friction, exact elastic
  * pre-sliding, no creep below break-away, passivity over a cycle, and
- * fourth-order convergence of the RK4 step.
+ * fourth-order convergence of the RK4 step.  Then the effects beyond the
+ * paper's model: the Stribeck exponent (hand values; 2 is the paper's curve
+ * bit for bit), the position ripple, the load and the end stops (in the
+ * plant, and a hit failing a SIL run with the count in summary.json).
  */
 #include "unity.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 
 #include "sil_plant.h"
+#include "sil_run.h"
+#include "sil_scenario.h"
+#include "sil_summary.h"
 
 /* Tolerances, named by what they cover. */
 #define TOL_EXACT_N      1e-12  /* closed-form force values, N */
@@ -22,6 +32,9 @@
 #define TOL_STEADY_M     1e-8   /* settled z vs z_ss, m */
 #define TOL_CREEP_M      1e-6   /* x after cycle 50 vs after cycle 5, m */
 #define TOL_PLASTIC_M    1e-12  /* drift of w = x - z during pre-sliding, m */
+#define TOL_RIPPLE_HELD  1e-6   /* |v - v0| with the ripple fed forward, m/s */
+#define TOL_RIPPLE_PHASE 0.01   /* velocity minimum vs the ripple's hill top, periods */
+#define TOL_SETTLED_M    1e-4   /* pre-sliding deflection settled vs -load/sigma0, m */
 
 static const double PI = 3.14159265358979323846;
 
@@ -48,6 +61,13 @@ static void test_defaults_are_table1(void)
     TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 200.0, P.fs_n);
     TEST_ASSERT_DOUBLE_WITHIN(1e-15, 1e-3, P.vs_m_per_s);
     TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 0.7169, P.k_ba);
+    /* beyond the paper: its exponent, and every added effect off */
+    TEST_ASSERT_TRUE(P.delta == 2.0);
+    TEST_ASSERT_TRUE(P.ripple_n == 0.0);
+    TEST_ASSERT_TRUE(P.ripple_period_m == SIL_PLANT_RIPPLE_PERIOD_DEFAULT_M);
+    TEST_ASSERT_TRUE(P.ripple_period_m > 0.0);
+    TEST_ASSERT_TRUE(P.load_n == 0.0);
+    TEST_ASSERT_TRUE(P.travel_m == 0.0);
     const char *bad = "unset";
     TEST_ASSERT_EQUAL_INT(0, sil_plant_params_validate(&P, &bad));
     TEST_ASSERT_TRUE(bad == NULL);
@@ -85,12 +105,33 @@ static void test_validate_rejects_each_bad_field(void)
     expect_bad(&P.k_ba, 0.0, "k_ba");
     expect_bad(&P.k_ba, 1.0, "k_ba");
     expect_bad(&P.k_ba, NAN, "k_ba");
+    expect_bad(&P.delta, 0.0, "delta");
+    expect_bad(&P.delta, -2.0, "delta");
+    expect_bad(&P.delta, 10.000001, "delta");
+    expect_bad(&P.delta, NAN, "delta");
+    expect_bad(&P.delta, INFINITY, "delta");
+    expect_bad(&P.ripple_n, -1e-9, "ripple_n");
+    expect_bad(&P.ripple_n, NAN, "ripple_n");
+    expect_bad(&P.ripple_period_m, 0.0, "ripple_period_m");
+    expect_bad(&P.ripple_period_m, -0.01, "ripple_period_m");
+    expect_bad(&P.ripple_period_m, INFINITY, "ripple_period_m");
+    expect_bad(&P.load_n, NAN, "load_n");
+    expect_bad(&P.load_n, -INFINITY, "load_n");
+    expect_bad(&P.travel_m, -1e-3, "travel_m");
+    expect_bad(&P.travel_m, NAN, "travel_m");
     const char *bad = NULL;
     TEST_ASSERT_EQUAL_INT(-1, sil_plant_params_validate(NULL, &bad));
     TEST_ASSERT_EQUAL_STRING("p", bad);
     /* allowed edge values */
     P.sigma2_ns_per_m = 0.0;
     P.fs_n = P.fc_n;
+    P.delta = SIL_PLANT_DELTA_MAX;
+    P.load_n = -1e6;   /* any finite load, either sign */
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_params_validate(&P, NULL));
+    P.delta = 1e-3;
+    P.ripple_n = 5.0;
+    P.ripple_period_m = 1e-6;
+    P.travel_m = 0.0;
     TEST_ASSERT_EQUAL_INT(0, sil_plant_params_validate(&P, NULL));
 }
 
@@ -245,6 +286,10 @@ static void test_init_set_state_and_bad_steps(void)
     TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_M, 0.0, pl.s.z_m);
     TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_M, 0.0, pl.s.work_j);
     TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_M, 0.0, pl.t_s);
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_M, 0.0, pl.x0_m);
+    TEST_ASSERT_EQUAL_INT(0, pl.contact);
+    TEST_ASSERT_EQUAL_UINT64(0u, pl.end_stop_hits);
+    TEST_ASSERT_TRUE(isnan(pl.first_hit_t_s));
 
     const sil_plant_state_t s = { 1.0, 2.0, 0.1, 3.0 };
     TEST_ASSERT_EQUAL_INT(0, sil_plant_set_state(&pl, &s));
@@ -477,6 +522,428 @@ static void test_rk4_fourth_order_convergence(void)
     TEST_ASSERT_DOUBLE_WITHIN(4.0, 16.0, r2);
 }
 
+/* ---- the Stribeck exponent, eq. (23) with delta ------------------------------ */
+
+/* f_ss at v = 2 v_s, by hand: |2|^delta in the exponent.
+ *   delta = 2:   50 + 150 e^-4            = 52.747345833310127
+ *   delta = 1.5: 50 + 150 e^-(2 sqrt 2)   = 50 + 150 * 0.0591057465619562
+ *                                         = 58.865861984293430
+ *   delta = 1:   50 + 150 e^-2            = 70.300292485491910 */
+static void test_fss_stribeck_exponent_hand_values(void)
+{
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 52.747345833310127, sil_fss(&P, 2e-3));
+    P.delta = 1.5;
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 58.865861984293430, sil_fss(&P, 2e-3));
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, -58.865861984293430, sil_fss(&P, -2e-3));
+    /* at v = v_s every exponent gives e^-1 */
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 105.18191617571635, sil_fss(&P, 1e-3));
+    /* the Coulomb level far out, the static level near 0, sgn(0) = 0 */
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 50.0, sil_fss(&P, 1.0));
+    TEST_ASSERT_DOUBLE_WITHIN(1e-3, 200.0, sil_fss(&P, 1e-9));
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 0.0, sil_fss(&P, 0.0));
+    /* and z_ss follows it, eq. (4) */
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_M, 0.58865861984293430, sil_zss(&P, 2e-3));
+    P.delta = 1.0;
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 70.300292485491910, sil_fss(&P, 2e-3));
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, -70.300292485491910, sil_fss(&P, -2e-3));
+}
+
+/* eq. (23) exactly as the plant computed it before the exponent existed. */
+static double fss_paper(const sil_plant_params_t *p, double v)
+{
+    const double r = v / p->vs_m_per_s;
+    const double mag = p->fc_n + (p->fs_n - p->fc_n) * exp(-(r * r));
+    return (v > 0.0) ? mag : ((v < 0.0) ? -mag : 0.0);
+}
+
+/* delta = 2 is the paper's curve to the bit, over 12 decades of v and both
+ * signs (and so are z_ss, alpha, z' and f, built on it). */
+static void test_delta_two_is_the_paper_curve_bit_for_bit(void)
+{
+    TEST_ASSERT_TRUE(P.delta == 2.0);
+    for (int e = -90; e <= 30; e++) {
+        for (int m = 1; m <= 9; m += 2) {
+            const double v = (double)m * pow(10.0, (double)e / 10.0);
+            const double want_pos = fss_paper(&P, v);
+            const double want_neg = fss_paper(&P, -v);
+            const double got_pos = sil_fss(&P, v);
+            const double got_neg = sil_fss(&P, -v);
+            TEST_ASSERT_EQUAL_MEMORY(&want_pos, &got_pos, sizeof(double));
+            TEST_ASSERT_EQUAL_MEMORY(&want_neg, &got_neg, sizeof(double));
+        }
+    }
+}
+
+/* ---- the position ripple and the load in eq. (8) ------------------------------ */
+
+static void test_ripple_force_balance_at_positions(void)
+{
+    P.ripple_n = 5.0;
+    P.ripple_period_m = 0.01;
+    const double q = 0.25 * P.ripple_period_m;
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 0.0, sil_ripple_n(&P, 0.0));
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 5.0, sil_ripple_n(&P, q));
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 0.0, sil_ripple_n(&P, 2.0 * q));
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, -5.0, sil_ripple_n(&P, 3.0 * q));
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, -5.0, sil_ripple_n(&P, -q));
+    TEST_ASSERT_DOUBLE_WITHIN(1e-9, 5.0, sil_ripple_n(&P, 7.0 * P.ripple_period_m + q));
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 5.0 * sqrt(0.5), sil_ripple_n(&P, 0.5 * q));
+    /* m v' = u - f - F_r(x): at rest with z = 0.1 (f = sigma0 z = 10 N), u = 30 N */
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 30.0 - 10.0 - 5.0, sil_net_force_n(&P, q, 0.1, 0.0, 30.0));
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 30.0 - 10.0 + 5.0,
+                              sil_net_force_n(&P, 3.0 * q, 0.1, 0.0, 30.0));
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 30.0 - 10.0, sil_net_force_n(&P, 0.0, 0.1, 0.0, 30.0));
+    /* sliding at v = 1 with z = z_ss = 0.5: f = 50.4 N */
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 100.0 - 50.4 - 5.0,
+                              sil_net_force_n(&P, q, 0.5, 1.0, 100.0));
+    /* the plant's own step sees it: from rest at the hill (x = q, z = 0) with
+     * u = 5 N the ripple balances the force and nothing moves */
+    sil_plant_t pl;
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_init(&pl, &P));
+    const sil_plant_state_t s0 = { q, 0.0, 0.0, 0.0 };
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_set_state(&pl, &s0));
+    for (int i = 0; i < 100; i++) {
+        TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, 5.0, 1e-3));
+    }
+    TEST_ASSERT_DOUBLE_WITHIN(1e-12, q, pl.s.x_m);
+    TEST_ASSERT_DOUBLE_WITHIN(1e-12, 0.0, pl.s.v_m_per_s);
+    /* without ripple there is no such term at all */
+    P.ripple_n = 0.0;
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 30.0 - 10.0, sil_net_force_n(&P, q, 0.1, 0.0, 30.0));
+}
+
+/* Slide at v0 = 0.1 m/s (z = z_ss) for 0.5 s, about 5 ripple periods, with
+ * the steady friction f_ss(v0) + sigma2 v0 as the force, plus (feed_forward)
+ * the ripple at the step's midpoint position.  Reports max |v - v0|, the
+ * number of velocity minima, and the largest distance (in periods) of a
+ * minimum from a hill top x = (k + 1/2) period. */
+typedef struct {
+    double max_dev_m_per_s;
+    int minima;
+    double max_phase_err;
+    double x_end_m;
+} ripple_run_t;
+
+static ripple_run_t slide_over_ripple(bool feed_forward)
+{
+    const double v0 = 0.1;
+    const double h = 1e-4;
+    sil_plant_t pl;
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_init(&pl, &P));
+    const sil_plant_state_t s0 = { 0.0, v0, sil_zss(&P, v0), 0.0 };
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_set_state(&pl, &s0));
+    const double u_steady = sil_fss(&P, v0) + P.sigma2_ns_per_m * v0;
+    ripple_run_t r = { 0.0, 0, 0.0, 0.0 };
+    double dv_prev = 0.0;
+    for (int i = 0; i < 5000; i++) {
+        const double x_mid = pl.s.x_m + 0.5 * h * pl.s.v_m_per_s;
+        const double u = u_steady + (feed_forward ? sil_ripple_n(&P, x_mid) : 0.0);
+        const double v_before = pl.s.v_m_per_s;
+        TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, u, h));
+        const double dv = pl.s.v_m_per_s - v_before;
+        if (i > 0 && dv_prev < 0.0 && dv >= 0.0) {
+            const double phase = fmod(pl.s.x_m, P.ripple_period_m) / P.ripple_period_m;
+            r.max_phase_err = fmax(r.max_phase_err, fabs(phase - 0.5));
+            r.minima++;
+        }
+        dv_prev = dv;
+        r.max_dev_m_per_s = fmax(r.max_dev_m_per_s, fabs(pl.s.v_m_per_s - v0));
+    }
+    r.x_end_m = pl.s.x_m;
+    return r;
+}
+
+/* At constant velocity the force needed is the steady friction plus F_r(x):
+ * fed forward, it holds v; without it, v dips once per ripple period, at
+ * the top of each hill of F_r (where F_r, opposing the motion, turns). */
+static void test_ripple_at_constant_velocity_has_the_ripple_period(void)
+{
+    P.ripple_n = 2.0;
+    P.ripple_period_m = 0.01;
+    const ripple_run_t held = slide_over_ripple(true);
+    const ripple_run_t free_run = slide_over_ripple(false);
+    printf("ripple: fed forward max|v - v0| = %.2e m/s; without: %.2e m/s, %d minima "
+           "over %.4f m, phase error <= %.4f\n", held.max_dev_m_per_s,
+           free_run.max_dev_m_per_s, free_run.minima, free_run.x_end_m,
+           free_run.max_phase_err);
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_RIPPLE_HELD, 0.0, held.max_dev_m_per_s);
+    TEST_ASSERT_TRUE(free_run.max_dev_m_per_s > 5e-3);
+    /* hill tops at 0.005, 0.015, ... below x_end: one minimum at each */
+    const int tops = (int)floor(free_run.x_end_m / P.ripple_period_m - 0.5) + 1;
+    TEST_ASSERT_EQUAL_INT(5, tops);
+    TEST_ASSERT_EQUAL_INT(tops, free_run.minima);
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_RIPPLE_PHASE, 0.0, free_run.max_phase_err);
+}
+
+/* Run the plant from rest with the force u for n steps of h; report the
+ * largest |z| and the largest change of w = x - z. */
+static void run_from_rest(sil_plant_t *pl, double u_n, int n, double h_s, double *max_abs_z_m,
+                          double *max_dw_m)
+{
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_init(pl, &P));
+    const double w0 = sil_plant_plastic_m(pl);
+    *max_abs_z_m = 0.0;
+    *max_dw_m = 0.0;
+    for (int i = 0; i < n; i++) {
+        TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(pl, u_n, h_s));
+        *max_abs_z_m = fmax(*max_abs_z_m, fabs(pl->s.z_m));
+        *max_dw_m = fmax(*max_dw_m, fabs(sil_plant_plastic_m(pl) - w0));
+    }
+}
+
+static void test_load_in_the_force_balance(void)
+{
+    P.load_n = 30.0;
+    /* m v' = u - f - load: at rest, z = 0.1 */
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 50.0 - 10.0 - 30.0, sil_net_force_n(&P, 0.0, 0.1, 0.0, 50.0));
+    P.load_n = -30.0;
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 50.0 - 10.0 + 30.0, sil_net_force_n(&P, 0.0, 0.1, 0.0, 50.0));
+    /* with the ripple: both terms */
+    P.ripple_n = 5.0;
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_EXACT_N, 50.0 - 10.0 - 5.0 + 30.0,
+                              sil_net_force_n(&P, 0.25 * P.ripple_period_m, 0.1, 0.0, 50.0));
+}
+
+/* A load beyond break-away: u = load holds the mass exactly (friction need
+ * not act); u = 0 lets it break away and slide in the load's direction. */
+static void test_load_above_breakaway(void)
+{
+    sil_plant_t pl;
+    double max_z = 0.0;
+    double dw = 0.0;
+    P.load_n = 300.0;
+    run_from_rest(&pl, 300.0, 2000, 1e-3, &max_z, &dw);
+    TEST_ASSERT_TRUE(pl.s.x_m == 0.0 && pl.s.v_m_per_s == 0.0 && pl.s.z_m == 0.0);
+    P.load_n = 250.0;
+    run_from_rest(&pl, 0.0, 1000, 1e-3, &max_z, &dw);
+    printf("load 250 N, u = 0: after 1 s x = %.4f m, v = %.4f m/s, slip %.4f m\n", pl.s.x_m,
+           pl.s.v_m_per_s, dw);
+    TEST_ASSERT_TRUE(pl.s.x_m < -1.0);
+    TEST_ASSERT_TRUE(pl.s.v_m_per_s < -1.0);
+    TEST_ASSERT_TRUE(dw > 1.0);   /* it slides: plastic motion */
+    /* and mirrored */
+    const sil_plant_state_t down = pl.s;
+    P.load_n = -250.0;
+    run_from_rest(&pl, 0.0, 1000, 1e-3, &max_z, &dw);
+    TEST_ASSERT_DOUBLE_WITHIN(1e-9, -down.x_m, pl.s.x_m);
+    TEST_ASSERT_DOUBLE_WITHIN(1e-9, -down.v_m_per_s, pl.s.v_m_per_s);
+}
+
+/* A load below break-away stays on the bristles: from rest, 20 N (a step)
+ * deflects them in pure pre-sliding (w = x - z never changes) and the mass
+ * settles at z = x = -load/sigma0; a load above the Coulomb level, 150 N,
+ * is held at rest at z = -1.5 m (the static level f_M = 200 N is not
+ * reached).  (A step of 100-199 N from rest is not held: its overshoot
+ * takes |z| past z_ba at a velocity where f_ss has dropped to f_m.) */
+static void test_load_below_breakaway_stays_presliding(void)
+{
+    sil_plant_t pl;
+    double max_z = 0.0;
+    double dw = 0.0;
+    P.load_n = 20.0;
+    run_from_rest(&pl, 0.0, 30000, 1e-3, &max_z, &dw);
+    const double zba_min = P.k_ba * P.fc_n / P.sigma0_n_per_m;  /* smallest |z_ba| */
+    TEST_ASSERT_TRUE_MESSAGE(max_z < zba_min, "left pre-sliding: test setup wrong");
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_PLASTIC_M, 0.0, dw);
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_SETTLED_M, -0.2, pl.s.x_m);
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_SETTLED_M, -0.2, pl.s.z_m);
+    TEST_ASSERT_TRUE(pl.s.x_m < 0.0);   /* toward -x */
+
+    P.load_n = 150.0;
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_init(&pl, &P));
+    const sil_plant_state_t held = { -1.5, 0.0, -1.5, 0.0 };
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_set_state(&pl, &held));
+    for (int i = 0; i < 10000; i++) {
+        TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, 0.0, 1e-3));
+    }
+    TEST_ASSERT_EQUAL_MEMORY(&held, &pl.s, sizeof(held));
+}
+
+/* ---- the end stops -------------------------------------------------------------- */
+
+/* Push into the upper stop, hold there, pull back into the lower one. */
+static void test_end_stops_hit_hold_and_release(void)
+{
+    P.travel_m = 0.05;
+    const double h = 1e-4;
+    sil_plant_t pl;
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_init(&pl, &P));
+    double x_max = -INFINITY;
+    double t_hit = NAN;
+    double z_hit = NAN;
+    for (int i = 0; i < 20000; i++) {
+        TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, 300.0, h));
+        x_max = fmax(x_max, pl.s.x_m);
+        if (pl.end_stop_hits > 0u && isnan(t_hit)) {
+            t_hit = pl.t_s;
+            z_hit = pl.s.z_m;
+            TEST_ASSERT_TRUE(pl.s.v_m_per_s == 0.0);   /* inelastic */
+        }
+    }
+    /* one hit, x never past the stop, and 2 s later still on it, at rest,
+     * the bristles as they were at the hit */
+    TEST_ASSERT_EQUAL_UINT64(1u, pl.end_stop_hits);
+    TEST_ASSERT_TRUE(t_hit > 0.0 && t_hit < 0.2);
+    TEST_ASSERT_TRUE(pl.first_hit_t_s == t_hit);
+    TEST_ASSERT_TRUE(x_max == 0.05);
+    TEST_ASSERT_TRUE(pl.s.x_m == 0.05);
+    TEST_ASSERT_TRUE(pl.s.v_m_per_s == 0.0);
+    TEST_ASSERT_TRUE(pl.s.z_m == z_hit);
+    TEST_ASSERT_EQUAL_INT(1, pl.contact);
+    TEST_ASSERT_DOUBLE_WITHIN(1e-9, 2.0, pl.t_s);
+
+    /* the boundary: a net force at v = 0 (u - sigma0 z) 1 N outward holds it,
+     * 1 N inward moves it off the stop */
+    const double f_spring = P.sigma0_n_per_m * pl.s.z_m;
+    const sil_plant_state_t on_stop = pl.s;
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, f_spring + 1.0, h));
+    TEST_ASSERT_EQUAL_MEMORY(&on_stop, &pl.s, sizeof(on_stop));
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, f_spring - 1.0, h));
+    TEST_ASSERT_TRUE(pl.s.x_m < 0.05 && pl.s.v_m_per_s < 0.0);
+    TEST_ASSERT_EQUAL_INT(0, pl.contact);
+    TEST_ASSERT_EQUAL_UINT64(1u, pl.end_stop_hits);
+
+    /* pull back: off the upper stop, across, onto the lower one: a second hit */
+    double x_min = INFINITY;
+    for (int i = 0; i < 40000; i++) {
+        TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, -300.0, h));
+        x_min = fmin(x_min, pl.s.x_m);
+        TEST_ASSERT_TRUE(pl.s.x_m <= 0.05);
+    }
+    TEST_ASSERT_EQUAL_UINT64(2u, pl.end_stop_hits);
+    TEST_ASSERT_TRUE(x_min == -0.05);
+    TEST_ASSERT_TRUE(pl.s.x_m == -0.05 && pl.s.v_m_per_s == 0.0);
+    TEST_ASSERT_EQUAL_INT(-1, pl.contact);
+    TEST_ASSERT_TRUE(pl.first_hit_t_s == t_hit);
+}
+
+/* No stops (travel 0): the same push goes straight through; a restart
+ * (sil_plant_start) centres the stops on the new start position. */
+static void test_end_stops_off_and_centred_on_the_start(void)
+{
+    sil_plant_t pl;
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_init(&pl, &P));
+    for (int i = 0; i < 5000; i++) {
+        TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, 300.0, 1e-4));
+    }
+    TEST_ASSERT_TRUE(pl.s.x_m > 0.1);
+    TEST_ASSERT_EQUAL_UINT64(0u, pl.end_stop_hits);
+    TEST_ASSERT_EQUAL_INT(0, pl.contact);
+
+    P.travel_m = 0.05;
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_init(&pl, &P));
+    const sil_plant_state_t s0 = { 1.0, 0.0, 0.0, 0.0 };
+    TEST_ASSERT_EQUAL_INT(-1, sil_plant_start(&pl, NULL));
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_start(&pl, &s0));
+    TEST_ASSERT_TRUE(pl.x0_m == 1.0 && pl.t_s == 0.0);
+    for (int i = 0; i < 5000; i++) {
+        TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, -300.0, 1e-4));
+    }
+    TEST_ASSERT_EQUAL_UINT64(1u, pl.end_stop_hits);
+    TEST_ASSERT_TRUE(pl.s.x_m == 1.0 - 0.05);
+    /* a state put beyond a stop is brought onto it at the next step, a hit */
+    const sil_plant_state_t beyond = { 2.0, 0.0, 0.0, 0.0 };
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_set_state(&pl, &beyond));
+    TEST_ASSERT_EQUAL_INT(0, pl.contact);
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, 0.0, 1e-4));
+    TEST_ASSERT_TRUE(pl.s.x_m == 1.0 + 0.05 && pl.s.v_m_per_s == 0.0);
+    TEST_ASSERT_EQUAL_UINT64(2u, pl.end_stop_hits);
+}
+
+/* Without the added effects the step is the paper model's to the bit: the
+ * RK4 step on eqs. (2), (3), (8) as the plant computed it before them. */
+static sil_plant_state_t deriv_paper(const sil_plant_state_t *s, double u)
+{
+    const double zd = sil_zdot(&P, s->z_m, s->v_m_per_s);
+    const double f = P.sigma0_n_per_m * s->z_m + P.sigma1_ns_per_m * zd +
+                     P.sigma2_ns_per_m * s->v_m_per_s;
+    const sil_plant_state_t d = { s->v_m_per_s, (u - f) / P.mass_kg, zd, f * s->v_m_per_s };
+    return d;
+}
+
+static sil_plant_state_t add_scaled(const sil_plant_state_t *s, double k, const sil_plant_state_t *d)
+{
+    const sil_plant_state_t r = { s->x_m + k * d->x_m, s->v_m_per_s + k * d->v_m_per_s,
+                                  s->z_m + k * d->z_m, s->work_j + k * d->work_j };
+    return r;
+}
+
+static void test_without_the_added_effects_the_step_is_the_papers(void)
+{
+    sil_plant_t pl;
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_init(&pl, &P));
+    sil_plant_state_t ref = pl.s;
+    const double h = 1e-3;
+    for (int i = 0; i < 4000; i++) {
+        const double u = 300.0 * sin(2.0 * (double)i * h);   /* slides both ways */
+        const sil_plant_state_t k1 = deriv_paper(&ref, u);
+        const sil_plant_state_t s1 = add_scaled(&ref, 0.5 * h, &k1);
+        const sil_plant_state_t k2 = deriv_paper(&s1, u);
+        const sil_plant_state_t s2 = add_scaled(&ref, 0.5 * h, &k2);
+        const sil_plant_state_t k3 = deriv_paper(&s2, u);
+        const sil_plant_state_t s3 = add_scaled(&ref, h, &k3);
+        const sil_plant_state_t k4 = deriv_paper(&s3, u);
+        const double w = h / 6.0;
+        ref.x_m = ref.x_m + w * (k1.x_m + 2.0 * k2.x_m + 2.0 * k3.x_m + k4.x_m);
+        ref.v_m_per_s = ref.v_m_per_s + w * (k1.v_m_per_s + 2.0 * k2.v_m_per_s +
+                                             2.0 * k3.v_m_per_s + k4.v_m_per_s);
+        ref.z_m = ref.z_m + w * (k1.z_m + 2.0 * k2.z_m + 2.0 * k3.z_m + k4.z_m);
+        ref.work_j = ref.work_j + w * (k1.work_j + 2.0 * k2.work_j + 2.0 * k3.work_j + k4.work_j);
+        TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, u, h));
+        TEST_ASSERT_EQUAL_MEMORY(&ref, &pl.s, sizeof(ref));
+    }
+    TEST_ASSERT_TRUE(fabs(pl.s.x_m) > 1.0);   /* it did slide */
+}
+
+/* ---- an end-stop hit fails a SIL run ----------------------------------------- */
+
+/* The paper's sine moves x = 1 - cos(10 t) in [0, 2]: a stop at +-0.5 m is
+ * hit at t = pi/30 s.  The run ends, fails with the reason and exit status 3,
+ * and summary.json counts the hits. */
+static void test_end_stop_hit_fails_the_run(void)
+{
+    static sil_run_config_t rc;
+    static sil_run_result_t res;
+    static char err[512];
+    sil_scenario_t sc;
+    memset(&sc, 0, sizeof(sc));
+    TEST_ASSERT_EQUAL_INT(0, sil_scenario_parse("sine", &sc, err, sizeof(err)));
+    sil_run_config_default(&rc);
+    sil_run_config_paper(&rc);
+    rc.duration_s = 0.5;
+    TEST_ASSERT_EQUAL_INT(SIL_OK, sil_run(&rc, &sc, NULL, &res, err, sizeof(err)));
+    TEST_ASSERT_EQUAL_UINT64(0u, res.end_stop_hits);
+    TEST_ASSERT_TRUE(isnan(res.first_end_stop_t_s));
+
+    rc.world.plant.travel_m = 0.5;
+    TEST_ASSERT_EQUAL_INT(3, (int)SIL_ERR_FAULT);   /* epac-sil's exit status */
+    TEST_ASSERT_EQUAL_INT(SIL_ERR_FAULT, sil_run(&rc, &sc, NULL, &res, err, sizeof(err)));
+    TEST_ASSERT_EQUAL_INT(SIL_ERR_FAULT, res.status);
+    TEST_ASSERT_NOT_NULL(strstr(res.reason, "end stop hit"));
+    TEST_ASSERT_NOT_NULL(strstr(err, "end stop hit"));
+    TEST_ASSERT_TRUE(res.end_stop_hits >= 1u);
+    TEST_ASSERT_DOUBLE_WITHIN(2e-3, 3.14159265358979323846 / 30.0, res.first_end_stop_t_s);
+    TEST_ASSERT_EQUAL_UINT64(500u, res.ticks);   /* the run ran to its end */
+    TEST_ASSERT_TRUE(res.x_final_m <= 0.5 && res.x_final_m >= -0.5);
+
+    FILE *f = tmpfile();
+    TEST_ASSERT_NOT_NULL(f);
+    const sil_summary_t sum = {"sine", &rc, 0u, &res, NULL};
+    TEST_ASSERT_EQUAL_INT(0, sil_summary_write(f, &sum));
+    static char text[1 << 16];
+    rewind(f);
+    const size_t n = fread(text, 1, sizeof(text) - 1u, f);
+    text[n] = '\0';
+    fclose(f);
+    char want[96];
+    snprintf(want, sizeof(want), "\"plant\": {\n    \"end_stop_hits\": %llu,",
+             (unsigned long long)res.end_stop_hits);
+    TEST_ASSERT_NOT_NULL(strstr(text, want));
+    TEST_ASSERT_NOT_NULL(strstr(text, "\"status\": \"fault\""));
+    TEST_ASSERT_NOT_NULL(strstr(text, "\"plant.travel\": 0.5"));
+    sil_scenario_free(&sc);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -497,5 +964,16 @@ int main(void)
     RUN_TEST(test_drift_above_breakaway);
     RUN_TEST(test_friction_is_passive_over_closed_cycles);
     RUN_TEST(test_rk4_fourth_order_convergence);
+    RUN_TEST(test_fss_stribeck_exponent_hand_values);
+    RUN_TEST(test_delta_two_is_the_paper_curve_bit_for_bit);
+    RUN_TEST(test_ripple_force_balance_at_positions);
+    RUN_TEST(test_ripple_at_constant_velocity_has_the_ripple_period);
+    RUN_TEST(test_load_in_the_force_balance);
+    RUN_TEST(test_load_above_breakaway);
+    RUN_TEST(test_load_below_breakaway_stays_presliding);
+    RUN_TEST(test_end_stops_hit_hold_and_release);
+    RUN_TEST(test_end_stops_off_and_centred_on_the_start);
+    RUN_TEST(test_without_the_added_effects_the_step_is_the_papers);
+    RUN_TEST(test_end_stop_hit_fails_the_run);
     return UNITY_END();
 }

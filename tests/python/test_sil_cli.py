@@ -34,7 +34,9 @@ def test_help_lists_every_parameter_name():
     out = run("--help").stdout
     for name in ["m", "sigma0", "sigma1", "sigma2", "fc", "fs", "vs", "kba", "l1", "l2",
                  "k", "ko", "gamma", "alpha_hat0", "dt", "force_max", "mode", "ko_sign",
-                 "plant.sigma0", "sensor.res", "sensor.noise", "act.force_max", "act.tau"]:
+                 "plant.sigma0", "plant.delta", "plant.ripple", "plant.ripple_period",
+                 "plant.load", "plant.travel", "sensor.res", "sensor.noise", "act.force_max",
+                 "act.tau"]:
         assert f"  {name} " in out, name
     for opt in ["--scenario", "--duration", "--rate", "--substeps", "--mode", "--set",
                 "--seed", "--decimate", "--out"]:
@@ -58,6 +60,12 @@ def test_help_lists_every_parameter_name():
     (["--set", "mode=7"], "mode"),
     (["--set", "ko_sign=0"], "ko_sign"),
     (["--set", "plant.m=0"], "mass"),
+    (["--set", "plant.delta=0"], "'delta': plant.delta = 0 [-] (plant Stribeck exponent"),
+    (["--set", "plant.delta=10.5"], "(0, 10]"),
+    (["--set", "plant.ripple=-1"], "'ripple_n': plant.ripple = -1 [N]"),
+    (["--set", "plant.ripple_period=0"], "'ripple_period_m': plant.ripple_period = 0 [m]"),
+    (["--set", "plant.travel=-0.1"], "'travel_m': plant.travel = -0.1 [m]"),
+    (["--set", "plant.ripple=1000", "--set", "plant.ripple_period=1e-6"], "too stiff"),
     (["--set", "sensor.noise=-1"], "noise"),
     (["--rate", "50"], "'dt'"),            # k dt = 2 > 1
     (["--seed", "-3"], "--seed"),
@@ -231,6 +239,33 @@ def test_an_ok_run_says_so(tmp_path):
     s = json.loads((tmp_path / "ok" / "summary.json").read_text())
     assert s["outcome"] == {"status": "ok", "reason": "", "first_fault_t_s": None,
                             "report_mismatch_ticks": 0}
+    assert s["plant"] == {"end_stop_hits": 0, "first_end_stop_t_s": None}
+
+
+# ---- the plant's end stops -------------------------------------------------------
+
+def test_an_end_stop_hit_exits_3_and_is_counted(tmp_path):
+    # the sine's x = 1 - cos(10 t) reaches +0.5 at t = pi/30 s
+    out = tmp_path / "hit"
+    proc = run("--scenario", "sine", "--duration", "1", "--set", "plant.travel=0.5",
+               "--out", out, check=False)
+    assert proc.returncode == 3, proc.stderr
+    assert "end stop hit" in proc.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["outcome"]["status"] == "fault" and "end stop hit" in s["outcome"]["reason"]
+    assert s["params"]["plant.travel"] == 0.5
+    assert s["plant"]["end_stop_hits"] >= 1
+    assert s["plant"]["first_end_stop_t_s"] == pytest.approx(math.pi / 30, abs=2e-3)
+    assert len(read_trace(out / "trace.csv")) == s["ticks"] == 1000   # complete outputs
+
+
+def test_stops_that_are_never_reached_change_nothing(tmp_path):
+    run("--scenario", "sine", "--duration", "1", "--out", tmp_path / "a")
+    run("--scenario", "sine", "--duration", "1", "--set", "plant.travel=3",
+        "--out", tmp_path / "b")
+    assert (tmp_path / "a" / "trace.csv").read_bytes() == (tmp_path / "b" / "trace.csv").read_bytes()
+    s = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert s["outcome"]["status"] == "ok" and s["plant"]["end_stop_hits"] == 0
 
 
 @pytest.mark.parametrize("args, needle", [
