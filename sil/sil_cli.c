@@ -115,9 +115,9 @@ void sil_cli_usage(FILE *f)
         "\n"
         "Runs the epac firmware drive (float32) against the C plant model of the\n"
         "single-state elastoplastic friction (double, RK4) and writes\n"
-        "DIR/trace.csv (t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat; SI units: s, m/s,\n"
-        "m/s^2, N, m; v, z, alpha are the plant's truth), DIR/summary.json and\n"
-        "DIR/bus.log.\n\noptions:\n");
+        "DIR/trace.csv (t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat,x_m; SI units: s,\n"
+        "m/s, m/s^2, N, m; v, z, alpha, x_m are the plant's truth), DIR/summary.json\n"
+        "and DIR/bus.log.\n\noptions:\n");
     for (size_t i = 0; i < N_OPTIONS; i++) {
         const option_t *o = &options[i];
         char head[40];

@@ -29,7 +29,7 @@ typedef enum {
 } sil_status_t;
 
 /** The number of trace columns (sil_trace_header's). */
-#define SIL_TRACE_COLUMNS 10
+#define SIL_TRACE_COLUMNS 11
 
 /** A trace row handed to a caller in memory (sil_run_config_t.trace_sink):
  *  the columns of sil_trace_header in order, as the doubles that trace.csv

@@ -7,7 +7,7 @@
 #include "sil_plant.h"
 #include "sil_session.h"
 
-const char sil_trace_header[] = "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat";
+const char sil_trace_header[] = "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat,x_m";
 
 static sil_status_t write_header(FILE *trace, char *err, size_t err_len)
 {
@@ -159,8 +159,9 @@ sil_status_t sil_session_skip(sil_session_t *s, uint64_t n, char *err, size_t er
 }
 
 /* One trace row (sil_trace_header's columns) for time t_s: the set-point,
- * the world's true state, the force and the drive's estimates.  The same
- * doubles go to trace.csv and to the in-memory sink (rc->trace_sink). */
+ * the world's true state, the force and the drive's estimates, then the
+ * plant's position.  The same doubles go to trace.csv and to the in-memory
+ * sink (rc->trace_sink). */
 static void trace_values(double row[SIL_TRACE_COLUMNS], double t_s, double vd, double vd_dot,
                          const sil_world_t *world, const epac_drive_status_t *st)
 {
@@ -175,13 +176,14 @@ static void trace_values(double row[SIL_TRACE_COLUMNS], double t_s, double vd, d
     row[7] = (double)st->vhat_m_per_s;
     row[8] = sil_alpha(&world->cfg.plant, ps->z_m, ps->v_m_per_s);
     row[9] = (double)st->alpha_hat;
+    row[10] = ps->x_m;
 }
 
 /* The row as one trace.csv line. */
 static int trace_row(FILE *trace, const double r[SIL_TRACE_COLUMNS])
 {
-    return (fprintf(trace, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", r[0], r[1],
-                    r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9]) < 0)
+    return (fprintf(trace, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", r[0],
+                    r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10]) < 0)
                ? -1
                : 0;
 }

@@ -149,7 +149,7 @@ void test_same_seed_same_trace_bytes(void)
     /* and the seed matters: another seed gives another trace */
     TEST_ASSERT_TRUE(la != lc || memcmp(a, c, la) != 0);
     /* the header is exactly the documented one */
-    TEST_ASSERT_EQUAL_INT(0, strncmp(a, "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat\n", 39));
+    TEST_ASSERT_EQUAL_INT(0, strncmp(a, "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat,x_m\n", 43));
     free(a);
     free(b);
     free(c);

@@ -66,8 +66,8 @@ void tearDown(void)
 /* A row as trace.csv prints it. */
 static void format_row(const double r[SIL_TRACE_COLUMNS], char *line, size_t len)
 {
-    snprintf(line, len, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", r[0], r[1], r[2],
-             r[3], r[4], r[5], r[6], r[7], r[8], r[9]);
+    snprintf(line, len, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", r[0], r[1],
+             r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10]);
 }
 
 /* Run rc with a trace file and the sink at once; every line of the file must

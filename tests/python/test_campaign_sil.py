@@ -63,7 +63,7 @@ def test_binding_equals_epac_sil(name, tmp_path):
     # trace: every field, printed as trace.csv prints it
     csv = (tmp_path / "trace.csv").read_text().splitlines()
     ours = list(sil.trace_csv_lines(r["trace"]))
-    assert csv[0] == "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat" == ours[0]
+    assert csv[0] == "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat,x_m" == ours[0]
     assert len(ours) == len(csv) == len(r["trace"]["t"]) + 1
     for k, (a, b) in enumerate(zip(ours, csv)):
         assert a.split(",") == b.split(","), f"{name}: trace.csv line {k + 1}"
@@ -81,7 +81,7 @@ def test_binding_equals_epac_sil(name, tmp_path):
 def test_trace_holds_the_doubles_before_printing():
     r = sil.run(paper=True, bus="none", duration=1)
     t = r["trace"]
-    assert set(t) == {"t", "vd", "vd_dot", "v", "u", "z", "zhat", "vhat", "alpha", "ahat"}
+    assert set(t) == {"t", "vd", "vd_dot", "v", "u", "z", "zhat", "vhat", "alpha", "ahat", "x_m"}
     assert all(isinstance(v, np.ndarray) and v.dtype == np.float64 and v.flags.c_contiguous
                for v in t.values())
     assert len(t["t"]) == 1000

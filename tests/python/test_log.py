@@ -183,7 +183,7 @@ def test_nonfinite_trace_rows_are_left_out(tmp_path):
     for k in range(100):
         v = "nan" if k == 40 else f"{0.5 + (0.01 if k % 2 else -0.01)}"
         u = "inf" if k == 41 else f"{k}"
-        rows.append(f"{k * 1e-3},0.5,0,{v},{u},0.001,0.001,0.5,0.1,0.2")
+        rows.append(f"{k * 1e-3},0.5,0,{v},{u},0.001,0.001,0.5,0.1,0.2,{k * 5e-4}")
     path.write_text("\n".join(rows) + "\n")
     f = trace_figures(read_trace(path))
     assert f["tracking"]["samples"] == 99
@@ -191,6 +191,30 @@ def test_nonfinite_trace_rows_are_left_out(tmp_path):
     assert f["force"]["max"] == 99.0 and f["force"]["max_abs_n"] == 99.0
     assert f["observer"]["z_rms_error_m"] == 0.0
     assert f["nonfinite"] == {"trace.v": 1, "trace.u": 1}
+
+
+def test_trace_columns_are_read_by_name(tmp_path):
+    from epac_tools.errors import BadInput
+    from epac_tools.logstats import TRACE_HEADER, TRACE_REQUIRED, read_trace
+    assert TRACE_HEADER.split(",")[-1] == "x_m"
+    assert TRACE_HEADER.split(",")[:len(TRACE_REQUIRED)] == list(TRACE_REQUIRED)
+    # the header's order, whatever it is: here reversed, with one column more
+    names = list(reversed(TRACE_HEADER.split(","))) + ["extra"]
+    path = tmp_path / "trace.csv"
+    path.write_text(",".join(names) + "\n" +
+                    ",".join(str(i) for i in range(len(names))) + "\n")
+    cols = read_trace(path)
+    assert set(cols) == set(names)
+    assert all(cols[n][0] == i for i, n in enumerate(names))
+    # a trace without x_m (an older epac-sil's) is still read
+    old = tmp_path / "old.csv"
+    old.write_text(",".join(TRACE_REQUIRED) + "\n" + ",".join(["1"] * 10) + "\n")
+    assert set(read_trace(old)) == set(TRACE_REQUIRED)
+    # rows that do not match the header are an error naming the file
+    bad = tmp_path / "short.csv"
+    bad.write_text(TRACE_HEADER + "\n" + ",".join(["1"] * 10) + "\n")
+    with pytest.raises(BadInput, match="short.csv: 10 columns in the rows, 11 in the header"):
+        read_trace(bad)
 
 
 def test_report_window_and_cli_json(tmp_path, db, capsys):

@@ -2,6 +2,7 @@
 the SIL's summary.json (telemetry is the 1 kHz loop sampled at 100 Hz, so
 within a tolerance), nothing is lost on a clean run, and frames removed from
 a real log are found exactly (count and position)."""
+import csv
 import json
 import subprocess
 from pathlib import Path
@@ -48,9 +49,9 @@ def test_report_agrees_with_summary(tmp_path, scenario, extra):
     # steps, V in float32)
     assert t["max_error_m_per_s"] <= m["max_err_m_per_s"] + WIRE_RESOLUTION_M_PER_S
     # the last telemetry sample is the one of t = 4.99 s (samples at 0, 10, 20 ... ms)
-    rows = (tmp_path / "trace.csv").read_text().splitlines()
-    at = {round(float(l.split(",")[0]), 6): l.split(",") for l in rows[1:]}
-    assert r["alpha_hat"]["final"] == pytest.approx(float(at[4.99][9]), abs=ABS_TOL_ALPHA)
+    with open(tmp_path / "trace.csv", newline="") as f:
+        at = {round(float(row["t"]), 6): row for row in csv.DictReader(f)}
+    assert r["alpha_hat"]["final"] == pytest.approx(float(at[4.99]["ahat"]), abs=ABS_TOL_ALPHA)
     # nothing lost, and the log holds every frame the SIL put on the bus
     assert r["telemetry"]["seq_gaps"] == 0 and r["telemetry"]["frames_lost"] == 0
     assert r["frames"] == s["bus"]["frames_on_bus"]

@@ -10,7 +10,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 SIL = ROOT / "build" / "bin" / "epac-sil"
-HEADER = "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat"
+HEADER = "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat,x_m"
 
 
 def run(*args, check=True, paper=True):
@@ -84,11 +84,11 @@ def test_bad_options_exit_2_with_a_clear_message(args, needle, tmp_path):
 
 
 def read_trace(path):
+    """The rows of a trace.csv as dicts of floats, by column name."""
     with open(path, newline="") as f:
-        lines = f.read().splitlines()
-    assert lines[0] == HEADER
-    rows = [list(map(float, r)) for r in csv.reader(lines[1:])]
-    return rows
+        assert f.readline().rstrip("\n") == HEADER
+        f.seek(0)
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
 def test_outputs_agree_with_each_other(tmp_path):
@@ -99,18 +99,18 @@ def test_outputs_agree_with_each_other(tmp_path):
     assert len(rows) == 3000 == summary["ticks"]
     assert summary["scenario"] == "sine" and summary["mode"] == "adaptive"
     # recompute the metrics from the trace: RMS and max |v - vd| for t >= 1 s
-    err = [r[3] - r[1] for r in rows if r[0] >= 1.0 - 1e-9]
+    err = [r["v"] - r["vd"] for r in rows if r["t"] >= 1.0 - 1e-9]
     rms = math.sqrt(sum(e * e for e in err) / len(err))
     m = summary["metrics"]
     assert m["window_samples"] == len(err) == 2000
     assert rms == pytest.approx(m["rms_err_m_per_s"], rel=1e-6)
     assert max(abs(e) for e in err) == pytest.approx(m["max_err_m_per_s"], rel=1e-6)
-    assert max(abs(r[4]) for r in rows) == pytest.approx(m["max_abs_u_n"], rel=1e-6)
-    assert rows[-1][9] == pytest.approx(m["alpha_hat_final"], rel=1e-6)
+    assert max(abs(r["u"]) for r in rows) == pytest.approx(m["max_abs_u_n"], rel=1e-6)
+    assert rows[-1]["ahat"] == pytest.approx(m["alpha_hat_final"], rel=1e-6)
     # the desired trajectory is the paper's: vd = 10 sin(10 t), vd_dot = 100 cos(10 t)
     for r in rows[::250]:
-        assert r[1] == pytest.approx(10 * math.sin(10 * r[0]), abs=1e-6)
-        assert r[2] == pytest.approx(100 * math.cos(10 * r[0]), abs=1e-4)
+        assert r["vd"] == pytest.approx(10 * math.sin(10 * r["t"]), abs=1e-6)
+        assert r["vd_dot"] == pytest.approx(100 * math.cos(10 * r["t"]), abs=1e-4)
     assert f"{m['rms_err_m_per_s']:.6f}" in proc.stdout
 
 
@@ -129,7 +129,7 @@ def test_decimate_rate_and_substeps(tmp_path):
         "--out", tmp_path / "d")
     rows = read_trace(tmp_path / "d" / "trace.csv")
     assert len(rows) == 200
-    assert rows[1][0] == pytest.approx(10 / 2000)
+    assert rows[1]["t"] == pytest.approx(10 / 2000)
     s = json.loads((tmp_path / "d" / "summary.json").read_text())
     assert s["rate_hz"] == pytest.approx(2000) and s["substeps"] == 4
     assert s["params"]["dt"] == pytest.approx(0.0005)
@@ -148,11 +148,11 @@ def test_file_scenario_follows_the_csv(tmp_path):
     traj.write_text("t,vd\n0,0\n1,2\n2,2\n")
     run("--scenario", f"file:{traj}", "--duration", "2", "--out", tmp_path / "f")
     rows = read_trace(tmp_path / "f" / "trace.csv")
-    by_t = {round(r[0], 3): r for r in rows}
-    assert by_t[0.5][1] == pytest.approx(1.0)       # interpolated
-    assert by_t[0.5][2] == pytest.approx(2.0)       # slope of the segment
-    assert by_t[1.5][1] == pytest.approx(2.0) and by_t[1.5][2] == pytest.approx(0.0)
-    assert abs(by_t[1.999][3] - 2.0) < 0.05         # and the drive follows it
+    by_t = {round(r["t"], 3): r for r in rows}
+    assert by_t[0.5]["vd"] == pytest.approx(1.0)       # interpolated
+    assert by_t[0.5]["vd_dot"] == pytest.approx(2.0)   # slope of the segment
+    assert by_t[1.5]["vd"] == pytest.approx(2.0) and by_t[1.5]["vd_dot"] == pytest.approx(0.0)
+    assert abs(by_t[1.999]["v"] - 2.0) < 0.05          # and the drive follows it
 
 
 def test_modes_square_and_step_run(tmp_path):
@@ -242,7 +242,22 @@ def test_an_ok_run_says_so(tmp_path):
     assert s["plant"] == {"end_stop_hits": 0, "first_end_stop_t_s": None}
 
 
-# ---- the plant's end stops -------------------------------------------------------
+# ---- the plant's position and its end stops -----------------------------------------
+
+def test_trace_x_m_is_the_plants_position(tmp_path):
+    run("--scenario", "sine", "--duration", "2", "--out", tmp_path / "x")
+    rows = read_trace(tmp_path / "x" / "trace.csv")
+    assert rows[0]["x_m"] == 0.0
+    # x is the integral of v (trapezoids over 1 ms), and once the sine
+    # 10 sin(10 t) is tracked (after the start's transient) it moves as
+    # -cos(10 t) does
+    for a, b in zip(rows, rows[1:]):
+        assert b["x_m"] - a["x_m"] == pytest.approx(0.5e-3 * (a["v"] + b["v"]), abs=1e-5)
+    r0 = rows[500]
+    for r in rows[600::100]:
+        assert r["x_m"] - r0["x_m"] == pytest.approx(
+            math.cos(10 * r0["t"]) - math.cos(10 * r["t"]), abs=0.02)   # |v - vd| < 0.07
+
 
 def test_an_end_stop_hit_exits_3_and_is_counted(tmp_path):
     # the sine's x = 1 - cos(10 t) reaches +0.5 at t = pi/30 s
@@ -254,9 +269,18 @@ def test_an_end_stop_hit_exits_3_and_is_counted(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert s["outcome"]["status"] == "fault" and "end stop hit" in s["outcome"]["reason"]
     assert s["params"]["plant.travel"] == 0.5
-    assert s["plant"]["end_stop_hits"] >= 1
+    hits = s["plant"]["end_stop_hits"]
     assert s["plant"]["first_end_stop_t_s"] == pytest.approx(math.pi / 30, abs=2e-3)
-    assert len(read_trace(out / "trace.csv")) == s["ticks"] == 1000   # complete outputs
+    rows = read_trace(out / "trace.csv")
+    assert len(rows) == s["ticks"] == 1000          # the outputs are complete
+    x = [r["x_m"] for r in rows]
+    assert max(x) == 0.5 and min(x) >= -0.5          # never beyond a stop, exactly on it
+    # every contact the 1 kHz trace shows is a hit (the plant counts per substep)
+    entries = sum(1 for a, b in zip(x, x[1:]) if abs(b) == 0.5 and abs(a) != 0.5)
+    assert 1 <= entries <= hits
+    for a, b in zip(rows, rows[1:]):
+        if a["x_m"] == 0.5 and b["x_m"] == 0.5:
+            assert a["v"] == 0.0                      # at rest while held
 
 
 def test_stops_that_are_never_reached_change_nothing(tmp_path):

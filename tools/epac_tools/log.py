@@ -112,7 +112,8 @@ sent heartbeats (or telemetry; nodes_seen lists them all).
 
 PLOT_EPILOG = """\
 input: a log (.log, .log.gz, .asc, .asc.gz, .blf) or a SIL trace.csv (header
-t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat; SI units) or a SIL output folder.
+t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat,x_m, columns read by name; SI units)
+or a SIL output folder.
 figures written to DIR: velocity.png (v and v_d, m/s; Figs. 4 and 6),
 alpha.png (the estimate alpha_hat, and the plant's alpha from a trace only;
 Figs. 5 and 7), tracking_error.png (v - v_d, m/s: in full, and below on its

@@ -441,26 +441,35 @@ class Window:
 # --------------------------------------------------------------------------
 # SIL outputs
 
-TRACE_HEADER = "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat"
+#: the header epac-sil writes (sil_trace_header)
+TRACE_HEADER = "t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat,x_m"
+#: the columns a SIL trace must have; the reader goes by name, so a trace
+#: without x_m (an older one) or with more columns is read as well
+TRACE_REQUIRED = ("t", "vd", "vd_dot", "v", "u", "z", "zhat", "vhat", "alpha", "ahat")
 
 
 def read_trace(path: Path):
-    """Columns of a SIL trace.csv as a dict of numpy arrays (SI units)."""
+    """Columns of a SIL trace.csv as a dict of numpy arrays (SI units), by
+    the names of its header line (TRACE_REQUIRED at least)."""
     import numpy as np
     path = Path(path)
     if not path.is_file():
         raise BadInput(f"{path}: no such file")
     with open(path, newline="") as f:
-        header = f.readline().strip()
-        if header != TRACE_HEADER:
-            raise BadInput(f"{path}:1: not a SIL trace (header must be {TRACE_HEADER!r})")
+        names = f.readline().strip().split(",")
+        missing = [n for n in TRACE_REQUIRED if n not in names]
+        if missing or len(set(names)) != len(names):
+            raise BadInput(f"{path}:1: not a SIL trace (the header must name the columns "
+                           f"{','.join(TRACE_REQUIRED)}, once each; missing: "
+                           f"{','.join(missing) or 'none'})")
         try:
             data = np.loadtxt(f, delimiter=",", ndmin=2)
         except ValueError as exc:
             raise BadInput(f"{path}: bad number in trace ({exc})") from None
-    names = TRACE_HEADER.split(",")
     if data.size == 0:
         data = np.zeros((0, len(names)))
+    if data.shape[1] != len(names):
+        raise BadInput(f"{path}: {data.shape[1]} columns in the rows, {len(names)} in the header")
     return {n: data[:, i] for i, n in enumerate(names)}
 
 

@@ -15,8 +15,10 @@ batch run and hands back the trace rows and summary.json's text::
 
 Names and units are trace.csv's and summary.json's (README "Outputs"):
 trace columns t [s], vd [m/s], vd_dot [m/s^2], v [m/s], u [N], z [m],
-zhat [m], vhat [m/s], alpha [-], ahat [-]; ``params`` takes every
-``--set NAME=VALUE`` name (``epac-sil --help``), SI units.
+zhat [m], vhat [m/s], alpha [-], ahat [-], x_m [m] (the plant's position;
+the columns and their order are the library's, ``trace_columns()``);
+``params`` takes every ``--set NAME=VALUE`` name (``epac-sil --help``), SI
+units.
 
 What "bit-identical to epac-sil with the same arguments" means here, and what
 tests/python/test_campaign_sil.py checks: ``r["argv"]`` is the epac-sil
