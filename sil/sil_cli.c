@@ -117,9 +117,9 @@ void sil_cli_usage(FILE *f)
         "\n"
         "Runs the epac firmware drive (float32) against the C plant model of the\n"
         "single-state elastoplastic friction (double, RK4) and writes\n"
-        "DIR/trace.csv (t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat; SI units: s, m/s,\n"
-        "m/s^2, N, m; v, z, alpha are the plant's truth), DIR/summary.json and\n"
-        "DIR/bus.log.\n\noptions:\n");
+        "DIR/trace.csv (t,vd,vd_dot,v,u,z,zhat,vhat,alpha,ahat,x_m; SI units: s,\n"
+        "m/s, m/s^2, N, m; v, z, alpha, x_m are the plant's truth), DIR/summary.json\n"
+        "and DIR/bus.log.\n\noptions:\n");
     for (size_t i = 0; i < N_OPTIONS; i++) {
         const option_t *o = &options[i];
         char head[40];
@@ -148,7 +148,8 @@ void sil_cli_usage(FILE *f)
     }
     fprintf(f, "\nexit status: 0 done; 1 a file or the bus failed (no outputs left);\n"
                "2 bad options, parameters or scenario (nothing ran); 3 the run ran but\n"
-               "the drive faulted or the state went non-finite (summary.json says why)\n");
+               "the drive faulted, the state went non-finite or the plant hit an end\n"
+               "stop (summary.json says why)\n");
 }
 
 /* The message of a bad option into err (epac-sil prints it); SIL_ERR_CONFIG. */
