@@ -6,6 +6,39 @@ state (v, z), b a 2x1 column, c a 1x2 row, L a 2x1 column.
 
 Polynomials are numpy coefficient arrays, highest power first
 (``np.polyval`` order).
+
+The PI velocity loop (mode 4, ``pi``; ``epac-gains pi``)
+--------------------------------------------------------
+The firmware's PI mode applies u = m (v_d' - k v~ - k_i int v~ dt), v~ = v - v_d,
+with m the configured (model) mass, k [1/s] and k_i [1/s^2]. With the plant's
+mass equal to the model's, m cancels and the loop is
+
+    L(s) = (k + k_i/s) / s * exp(-s T_d) / (1 + s tau)
+
+where tau [s] is an actuator's first-order lag (0: none) and T_d [s] the
+loop's delay: dt/2 for the zero-order hold on the force, plus dt/2 more when
+the measured velocity is the mean over the last period (an encoder's count
+difference), so T_d = dt for an encoder ("mean") and dt/2 for a velocity
+sampled at the tick ("sample"). The phase margin is PM = 180 deg + arg
+L(j w_c) at the crossover |L(j w_c)| = 1, the gain margin 1/|L(j w_180)| at
+the phase crossover arg L(j w_180) = -180 deg above w_c.
+
+arg L(jw) = -90 deg - atan(k_i/(k w)) - w T_d - atan(w tau), so for a requested
+crossover w_c [rad/s] and PM [deg] the PI's zero may take
+
+    phi = 90 deg - PM - w_c T_d - atan(w_c tau),   which must lie in (0, 90) deg,
+
+and then k_i = k w_c tan(phi) and, from |L(j w_c)| = 1,
+k = w_c sqrt(1 + w_c^2 tau^2) cos(phi). phi <= 0 means no PI reaches that
+margin at that bandwidth (the largest PM there is 90 deg - w_c T_d -
+atan(w_c tau), with k_i -> 0); ``pi_design_bandwidth`` says so and gives the
+largest PM at w_c and the largest w_c for PM. Given k and PM instead,
+w cos(phi(w)) sqrt(1 + w^2 tau^2) rises monotonically from 0 to its value at
+phi = 0, so w_c is found by bisection (``pi_design_gain``) and then k_i. The
+firmware's default ``ki`` (EPAC_DEFAULT_KI) is this rule at k = 100 1/s,
+PM = 45 deg, dt = 1 ms, tau = 0 and an encoder (T_d = dt): 9794.13 1/s^2.
+``pi_margins`` measures the margins of any (k, k_i) on L(jw) over a fine
+log-spaced grid, independently of the rule.
 """
 
 from __future__ import annotations
@@ -635,3 +668,261 @@ def place(p: Params, poles: Sequence[complex]) -> Params:
     a, _, _, c = state_space(p)
     l = place_observer_poles(a, c, poles)
     return p.replace(l1=float(l[0, 0]), l2=float(l[1, 0]))
+
+
+# ---- the PI velocity loop (mode 4, pi): see the module docstring ---------------
+
+#: The measured velocity: "mean" over the last period (an encoder's count
+#: difference, T_d = dt) or "sample" at the tick (T_d = dt/2).
+PI_VELOCITY_KINDS = ("mean", "sample")
+#: Points per decade of the frequency grid ``pi_margins`` measures on.
+PI_GRID_POINTS_PER_DECADE = 4000
+#: The grid spans at most this many decades (it starts 3 decades below the
+#: slowest figure of the loop and ends 3 above the fastest).
+PI_GRID_MAX_DECADES = 16.0
+#: Bisection steps (far more than the 53 bits of a double need).
+_BISECT_STEPS = 400
+
+
+class PiDesignError(ValueError):
+    """A PI request that no (k, k_i) meets; the message says how far one can
+    go (the largest phase margin, crossover or k)."""
+
+
+def pi_delay(dt: float, velocity: str) -> float:
+    """T_d [s]: dt/2 for the zero-order hold, plus dt/2 for a velocity that
+    is the mean over the last period."""
+    if velocity not in PI_VELOCITY_KINDS:
+        raise ValueError(f"velocity must be one of {', '.join(PI_VELOCITY_KINDS)}, "
+                         f"got {velocity!r}")
+    return 0.5 * dt + (0.5 * dt if velocity == "mean" else 0.0)
+
+
+def pi_lag_deg(omega: float, td: float, tau: float) -> float:
+    """The phase the delay and the actuator lag take at omega [rad/s]:
+    omega T_d + atan(omega tau), in degrees."""
+    return math.degrees(omega * td + math.atan(omega * tau))
+
+
+def pi_max_pm_deg(omega: float, td: float, tau: float) -> float:
+    """The largest phase margin [deg] a PI loop can have at the crossover
+    omega (the supremum, approached as k_i -> 0)."""
+    return 90.0 - pi_lag_deg(omega, td, tau)
+
+
+def pi_max_bandwidth(pm_deg: float, td: float, tau: float) -> float:
+    """The largest crossover [rad/s] at which a PI loop can still have the
+    phase margin pm_deg (the supremum: there phi = 0, k_i = 0); 0 when
+    pm_deg >= 90. omega T_d + atan(omega tau) rises monotonically with omega,
+    so bisection finds it."""
+    budget = 90.0 - pm_deg
+    if not budget > 0.0:
+        return 0.0
+    hi = math.radians(budget) / td            # the delay alone takes it all here
+    lo = 0.0
+    for _ in range(_BISECT_STEPS):
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            break
+        if pi_lag_deg(mid, td, tau) < budget:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def _pi_k_at(omega: float, td: float, tau: float, pm_deg: float) -> float:
+    """k = w sqrt(1 + w^2 tau^2) cos(phi(w)) of the rule at crossover w."""
+    phi = math.radians(90.0 - pm_deg - pi_lag_deg(omega, td, tau))
+    return omega * math.sqrt(1.0 + (omega * tau) ** 2) * math.cos(phi)
+
+
+@dataclasses.dataclass
+class PiDesign:
+    """The PI gains the design rule gives, and what it was asked."""
+
+    k: float            # velocity error gain [1/s]
+    ki: float           # integral gain [1/s^2]
+    omega_c: float      # the crossover the rule puts |L| = 1 at [rad/s]
+    pm_deg: float       # the requested phase margin [deg]
+    phi_deg: float      # phase lag of the PI's zero at omega_c, atan(k_i/(k w_c)) [deg]
+    td: float           # loop delay T_d [s]
+    tau: float          # actuator lag [s]
+    given: str          # "bandwidth" (w_c asked) or "k" (k asked)
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def _pi_where(td: float, tau: float) -> str:
+    return f"T_d = {_num(td)} s, tau = {_num(tau)} s"
+
+
+def _check_pi_inputs(pm_deg: float, td: float, tau: float) -> None:
+    if not (math.isfinite(pm_deg) and pm_deg > 0.0):
+        raise ValueError(f"the phase margin must be a finite angle > 0 deg, got {pm_deg!r}")
+    if not (math.isfinite(td) and td > 0.0):
+        raise ValueError(f"T_d must be a finite delay > 0 s, got {td!r}")
+    if not (math.isfinite(tau) and tau >= 0.0):
+        raise ValueError(f"tau must be a finite lag >= 0 s, got {tau!r}")
+
+
+def pi_design_bandwidth(omega_c: float, pm_deg: float, td: float,
+                        tau: float = 0.0) -> PiDesign:
+    """k and k_i for the crossover omega_c [rad/s] and the phase margin
+    pm_deg: phi = 90 - PM - w_c T_d - atan(w_c tau) in (0, 90) deg,
+    k_i = k w_c tan(phi), k = w_c sqrt(1 + w_c^2 tau^2) cos(phi).
+
+    Raises PiDesignError when phi <= 0 (the message gives the largest PM at
+    omega_c and the largest crossover for pm_deg), ValueError on inputs out
+    of range."""
+    _check_pi_inputs(pm_deg, td, tau)
+    if not (math.isfinite(omega_c) and omega_c > 0.0):
+        raise ValueError(f"the crossover must be a finite frequency > 0 rad/s, "
+                         f"got {omega_c!r}")
+    lag = pi_lag_deg(omega_c, td, tau)
+    phi_deg = 90.0 - pm_deg - lag
+    if not phi_deg > 0.0:
+        best = 90.0 - lag
+        w_max = pi_max_bandwidth(pm_deg, td, tau)
+        at = (f"the largest phase margin at {_num(omega_c)} rad/s is {best:.4g} deg "
+              "(k_i -> 0, a P loop)" if best > 0.0 else
+              f"at {_num(omega_c)} rad/s no PI loop has a positive phase margin")
+        reach = (f"the largest crossover for {_num(pm_deg)} deg is {w_max:.6g} rad/s"
+                 if w_max > 0.0 else
+                 f"no crossover reaches {_num(pm_deg)} deg (a PI loop's phase "
+                 "margin stays below 90 deg)")
+        raise PiDesignError(
+            f"no PI reaches a phase margin of {_num(pm_deg)} deg at a crossover of "
+            f"{_num(omega_c)} rad/s ({_pi_where(td, tau)}: the delay and the lag take "
+            f"{lag:.4g} deg there): {at}; {reach}")
+    phi = math.radians(phi_deg)
+    k = omega_c * math.sqrt(1.0 + (omega_c * tau) ** 2) * math.cos(phi)
+    ki = k * omega_c * math.tan(phi)
+    return PiDesign(k, ki, omega_c, pm_deg, phi_deg, td, tau, "bandwidth")
+
+
+def pi_design_gain(k: float, pm_deg: float, td: float,
+                   tau: float = 0.0) -> PiDesign:
+    """k_i (and the crossover) for the gain k [1/s] and the phase margin
+    pm_deg: the crossover w_c solves w sqrt(1 + w^2 tau^2) cos(phi(w)) = k
+    (bisection: the left side rises monotonically from 0 at w = 0 to its
+    value at phi = 0, the largest crossover for pm_deg), then
+    k_i = k w_c tan(phi).
+
+    Raises PiDesignError when k is at or above that largest value (the
+    message gives it, and the largest PM at k), ValueError on inputs out of
+    range."""
+    _check_pi_inputs(pm_deg, td, tau)
+    if not (math.isfinite(k) and k > 0.0):
+        raise ValueError(f"k must be a finite gain > 0 1/s, got {k!r}")
+    w_max = pi_max_bandwidth(pm_deg, td, tau)
+    k_max = w_max * math.sqrt(1.0 + (w_max * tau) ** 2)
+    if not k < k_max:
+        # the largest PM at k: k_i = 0, crossover w sqrt(1 + w^2 tau^2) = k
+        if tau > 0.0:
+            w_p = math.sqrt((math.sqrt(1.0 + 4.0 * (k * tau) ** 2) - 1.0)
+                            / (2.0 * tau * tau))
+        else:
+            w_p = k
+        best = pi_max_pm_deg(w_p, td, tau)
+        at = (f"the largest phase margin at k = {_num(k)} 1/s is {best:.4g} deg "
+              "(k_i -> 0, a P loop)" if best > 0.0 else
+              f"at k = {_num(k)} 1/s no PI loop has a positive phase margin")
+        limit = (f"k must stay below {k_max:.6g} 1/s for {_num(pm_deg)} deg "
+                 "(there k_i -> 0)" if k_max > 0.0 else
+                 f"no k reaches {_num(pm_deg)} deg (a PI loop's phase margin "
+                 "stays below 90 deg)")
+        raise PiDesignError(
+            f"no PI reaches a phase margin of {_num(pm_deg)} deg with k = {_num(k)} 1/s "
+            f"({_pi_where(td, tau)}): {limit}; {at}")
+    lo, hi = 0.0, w_max
+    for _ in range(_BISECT_STEPS):
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            break
+        if _pi_k_at(mid, td, tau, pm_deg) < k:
+            lo = mid
+        else:
+            hi = mid
+    omega_c = 0.5 * (lo + hi)
+    phi_deg = 90.0 - pm_deg - pi_lag_deg(omega_c, td, tau)
+    ki = k * omega_c * math.tan(math.radians(phi_deg))
+    return PiDesign(k, ki, omega_c, pm_deg, phi_deg, td, tau, "k")
+
+
+def pi_loop(k: float, ki: float, td: float, tau: float,
+            omega: np.ndarray) -> np.ndarray:
+    """L(jw) = (k + k_i/(jw)) / (jw) * exp(-jw T_d) / (1 + jw tau) on the
+    frequencies omega [rad/s]."""
+    s = 1j * np.asarray(omega, dtype=float)
+    return (k + ki / s) / s * np.exp(-s * td) / (1.0 + s * tau)
+
+
+@dataclasses.dataclass
+class PiMargins:
+    """The margins of L(jw), measured on a log-spaced grid (linear
+    interpolation in log w between its points)."""
+
+    omega_c: float           # gain crossover |L| = 1 [rad/s]; nan if none on the grid
+    pm_deg: float            # 180 + arg L(j w_c) [deg] (arg unwrapped from -180 at w -> 0)
+    omega_180: float         # phase crossover arg L = -180 deg above w_c [rad/s]; inf if none
+    gm: float                # 1 / |L(j w_180)| [-]; inf if no phase crossover
+    gm_db: float             # 20 log10(gm) [dB]
+    grid_points: int
+    grid_w_range: tuple[float, float]
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def pi_margins(k: float, ki: float, td: float, tau: float = 0.0,
+               points_per_decade: int = PI_GRID_POINTS_PER_DECADE) -> PiMargins:
+    """Phase and gain margins of the PI loop L(jw) for any k > 0, k_i >= 0,
+    found numerically on a log grid from 3 decades below the slowest of
+    (k, sqrt(k_i), k_i/k, 1/tau) to 3 decades above the fastest of
+    (k, sqrt(k_i), 1/T_d); nothing here uses the design rule.
+
+    arg L is unwrapped and anchored at -180 deg as w -> 0 (the double
+    integrator of the PI loop), so PM = 180 + arg L(j w_c) and the phase
+    crossover is the first w > w_c where arg L falls through -180 deg."""
+    fast = [k, math.sqrt(ki), 1.0 / td]
+    slow = [x for x in (k, math.sqrt(ki), ki / k, (1.0 / tau) if tau > 0.0 else 0.0)
+            if x > 0.0]
+    w_hi = 1e3 * max(fast)
+    w_lo = max(1e-3 * min(slow), w_hi * 10.0 ** -PI_GRID_MAX_DECADES)
+    decades = math.log10(w_hi / w_lo)
+    n = int(math.ceil(decades * points_per_decade)) + 1
+    omega = np.logspace(math.log10(w_lo), math.log10(w_hi), n)
+    loop = pi_loop(k, ki, td, tau, omega)
+    log_mag = np.log(np.abs(loop))
+    phase = np.degrees(np.unwrap(np.angle(loop)))
+    phase -= 360.0 * np.round((phase[0] + 180.0) / 360.0)
+    log_w = np.log(omega)
+
+    def interp(i: int, x: np.ndarray) -> float:
+        """Where x (falling) crosses 0 between grid points i and i+1, as a
+        fraction of the step."""
+        return float(x[i] / (x[i] - x[i + 1]))
+
+    down = np.nonzero((log_mag[:-1] >= 0.0) & (log_mag[1:] < 0.0))[0]
+    if down.size == 0:
+        return PiMargins(math.nan, math.nan, math.nan, math.nan, math.nan, n,
+                         (float(omega[0]), float(omega[-1])))
+    i = int(down[0])
+    t = interp(i, log_mag)
+    w_c = float(np.exp(log_w[i] + t * (log_w[i + 1] - log_w[i])))
+    pm = float(180.0 + phase[i] + t * (phase[i + 1] - phase[i]))
+
+    above = phase + 180.0
+    cross = np.nonzero((above[:-1] > 0.0) & (above[1:] <= 0.0)
+                       & (omega[1:] > w_c))[0]
+    if cross.size == 0:
+        w_180, gm = math.inf, math.inf
+    else:
+        j = int(cross[0])
+        t = interp(j, above)
+        w_180 = float(np.exp(log_w[j] + t * (log_w[j + 1] - log_w[j])))
+        gm = float(np.exp(-(log_mag[j] + t * (log_mag[j + 1] - log_mag[j]))))
+    gm_db = 20.0 * math.log10(gm) if math.isfinite(gm) else math.inf
+    return PiMargins(w_c, pm, w_180, gm, gm_db, n, (float(omega[0]), float(omega[-1])))

@@ -6,6 +6,8 @@ A - L c and its poles, strict positive realness of
 G_o(s) = c (sI - A + L c)^-1 b (frequency test and a KY-lemma certificate,
 eq. (15)), and the paper's sufficient stability inequalities for k_o and k.
 The math lives in epac_tools.design; this module only parses and prints.
+``epac-gains pi ...`` (the PI velocity mode's designer) is handed to
+epac_tools.gains_pi; every other command line is read as it always was.
 """
 
 from __future__ import annotations
@@ -46,6 +48,9 @@ It also reports the paper's sufficient inequalities at |v| < V_M (--vmax):
   k   > (sigma1 sigma0 V_M / (m f_m) + sigma0/m)^2 / (0.25 lambda_m)
 These are informational (the paper's own gains do not meet them) unless
 --strict is given. Gains are never changed silently: only --place changes L.
+
+epac-gains pi designs the PI velocity mode's k and k_i for a phase margin
+(its own options: epac-gains pi --help).
 """
 
 EPILOG = """\
@@ -286,7 +291,12 @@ def emit_text(params: Params, fmt: str, include_all: bool = False) -> str:
 
 
 def run(argv: Sequence[str] | None = None) -> int:
-    """The CLI, returning the exit status (for tests)."""
+    """The CLI, returning the exit status (for tests). A command line that
+    starts with ``pi`` is the PI designer's (epac_tools.gains_pi)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["pi"]:
+        from . import gains_pi
+        return gains_pi.run(argv[1:])
     return run_main("epac-gains", build_parser, _body, argv)
 
 

@@ -27,7 +27,7 @@ from typing import Iterable
 import numpy as np
 
 from .errors import BadInput
-from .paths import DEFAULTS_RELATIVE, find_repo_file
+from .paths import CONFIG_RELATIVE, DEFAULTS_RELATIVE, find_repo_file
 
 #: Environment variable that overrides the location of epac_defaults.h.
 DEFAULTS_ENV = "EPAC_DEFAULTS"
@@ -79,6 +79,35 @@ def firmware_defaults() -> dict[str, float]:
         raise BadInput(f"{path}: no EPAC_DEFAULT_ line for "
                        + ", ".join(n.upper() for n in missing))
     return values
+
+
+#: Environment variable that overrides the location of epac_config.h.
+CONFIG_ENV = "EPAC_CONFIG"
+
+#: The control rate's default in epac_config.h (an integer number of Hz).
+_CTRL_RATE = re.compile(r"^\s*#\s*define\s+EPAC_CTRL_RATE_HZ_DEFAULT\s+(\S+)")
+
+
+@functools.lru_cache(maxsize=None)
+def ctrl_rate_hz_default() -> float:
+    """EPAC_CTRL_RATE_HZ_DEFAULT [Hz] of the firmware's epac_config.h
+    ($EPAC_CONFIG, then the repository's firmware/include/epac/), read once;
+    the firmware's default control period is its inverse. BadInput names
+    the file (and line) when the define is missing or not a plain integer."""
+    path = find_repo_file(CONFIG_RELATIVE, CONFIG_ENV, None, "config header")
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise BadInput(f"{path}: cannot read the config header ({exc})") from None
+    for lineno, line in enumerate(lines, 1):
+        m = _CTRL_RATE.match(line)
+        if m is None:
+            continue
+        if not re.fullmatch(r"\d+", m.group(1)) or int(m.group(1)) <= 0:
+            raise BadInput(f"{path}:{lineno}: EPAC_CTRL_RATE_HZ_DEFAULT must be a "
+                           f"plain positive integer, got {m.group(1)!r}")
+        return float(m.group(1))
+    raise BadInput(f"{path}: no #define EPAC_CTRL_RATE_HZ_DEFAULT line")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,5 +1,6 @@
 """Where the tools find the repository files they read (the DBC, the
-firmware's default parameters): one rule for all of them.
+firmware's default parameters, its build-time config): one rule for all of
+them.
 
 Order: an explicit path (an option such as --dbc) if given, then the
 environment variable if set (either must name an existing file), then the
@@ -18,6 +19,7 @@ from .errors import BadInput
 #: The repository files the tools read, relative to the repository root.
 DBC_RELATIVE = pathlib.PurePath("firmware", "protocol", "epac.dbc")
 DEFAULTS_RELATIVE = pathlib.PurePath("firmware", "include", "epac", "epac_defaults.h")
+CONFIG_RELATIVE = pathlib.PurePath("firmware", "include", "epac", "epac_config.h")
 
 
 def find_repo_file(relative: pathlib.PurePath, env: str,
