@@ -40,7 +40,6 @@
 #define EPAC_DEFAULT_KO_SIGN 1.0    /* +1: the sign the paper's error equation needs; -1 as printed */
 #define EPAC_DEFAULT_FORCE_MAX 500.0 /* force limit [N]; 0 = none, the paper's idealised actuator */
 #define EPAC_DEFAULT_V_MAX 2.0      /* velocity limit [m/s]; 0 = none, as in the paper */
-#define EPAC_DEFAULT_KI 9794.0     /* PI integral gain k_i [1/s^2]: phase margin 45 deg at k = 100 1/s, dt = 1 ms, T_d = dt (epac-gains pi) */
 
 /* The drive's settings */
 #define EPAC_DEFAULT_NODE_ID 1.0        /* CAN node id [-] */
