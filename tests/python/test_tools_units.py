@@ -209,8 +209,10 @@ def test_parameter_ids_by_name_and_number():
     with pytest.raises(ProtocolError, match="unknown command 'Reboot'"):
         PROTO.command_code("Reboot")
     assert PROTO.valid_heartbeat({"State": 3, "FaultCode": 5})
-    assert not PROTO.valid_heartbeat({"State": 4, "FaultCode": 0})
-    assert not PROTO.valid_heartbeat({"State": 0, "FaultCode": 7})
+    assert PROTO.valid_heartbeat({"State": 4, "FaultCode": 0})      # Stopping
+    assert PROTO.valid_heartbeat({"State": 3, "FaultCode": 7})      # TravelLimit
+    assert not PROTO.valid_heartbeat({"State": 5, "FaultCode": 0})
+    assert not PROTO.valid_heartbeat({"State": 0, "FaultCode": 8})
 
 
 # ---------------------------------------------------------------------------

@@ -27,7 +27,7 @@ def crc16(data, crc=0xFFFF):
 
 
 def frame(ftype, payload=b""):
-    """0xA5, type, length (u16 little-endian, link protocol 3), payload, CRC"""
+    """0xA5, type, length (u16 little-endian, link protocol 4), payload, CRC"""
     body = struct.pack("<BH", ftype, len(payload)) + payload
     return bytes([SOF]) + body + struct.pack("<H", crc16(body))
 
