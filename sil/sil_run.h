@@ -77,6 +77,8 @@ typedef struct {
     uint64_t trace_rows;           /* rows written to the trace, count */
     uint64_t report_mismatch;      /* ticks where the force the drive reported differed
                                       from the force the port applied, count (must be 0) */
+    uint64_t model_bad_ticks;      /* ticks whose status reported the model bad (the robust
+                                      mode's model monitor, FlagModelBad), count */
     double x_final_m;              /* plant position at the end, m */
     uint64_t end_stop_hits;        /* the plant's entries into contact with an end stop,
                                       count (sil_plant_rk4_step; 0 without plant.travel) */

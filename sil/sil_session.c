@@ -220,6 +220,9 @@ sil_status_t sil_session_step(sil_session_t *s, double vd_ref, double vd_dot_ref
     if ((double)st->u_n != s->port.u_cmd_n) {
         s->report_mismatch++;   /* what the drive reports must be what it does */
     }
+    if (st->model_bad) {
+        s->model_bad_ticks++;
+    }
     if (isnan(s->first_fault_t_s) &&
         (st->state == EPAC_STATE_FAULT || st->state == EPAC_STATE_QUICK_STOP_ACTIVE)) {
         s->first_fault_t_s = t;
@@ -286,6 +289,7 @@ void sil_session_close(sil_session_t *s, sil_run_result_t *res)
     res->ticks = s->ticks;
     res->trace_rows = s->trace_rows;
     res->report_mismatch = s->report_mismatch;
+    res->model_bad_ticks = s->model_bad_ticks;
     res->first_fault_t_s = s->first_fault_t_s;
     res->x_final_m = sil_world_state(&s->world)->x_m;
     res->end_stop_hits = sil_world_plant(&s->world)->end_stop_hits;

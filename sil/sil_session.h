@@ -55,6 +55,7 @@ typedef struct {
                                       (live stalls, sil_session_skip), count */
     uint64_t trace_rows;           /* rows written, count */
     uint64_t report_mismatch;      /* steps whose reported force != the applied one */
+    uint64_t model_bad_ticks;      /* steps whose status had the model monitor's flag */
     double first_fault_t_s;        /* first step in FAULT or QUICK_STOP_ACTIVE, s; NAN if none */
     bool nonfinite;                /* the plant's state became non-finite */
 } sil_session_t;

@@ -36,6 +36,9 @@ void test_feasible_force_limit_changes_nothing(void);
 void test_low_speed_no_worse_than_the_paper_mode(void);
 void test_plants_that_are_not_the_model(void);
 void test_same_seed_same_trace_bytes(void);
+void test_integral_rescues_a_model_three_times_off(void);
+void test_integral_stays_out_where_the_model_fits(void);
+void test_integral_removes_a_constant_load(void);
 
 static sil_run_config_t rc;
 
@@ -308,6 +311,88 @@ void test_same_seed_same_trace_bytes(void)
     free(c);
 }
 
+/* The scheduled integral (epac_robust.h, "Integral action scheduled by the
+ * model monitor") on a plant 3x heavier than the model with 3x its
+ * friction, sine:1:5: without the integral the bounded adaptation leaves
+ * 0.026 m/s RMS (measured), with it the mode must do at least as well as
+ * the PI mode at the same k and k_i (measured 9.5e-5 against 2.3e-4). */
+static void heavy_plant(sil_run_config_t *c, epac_mode_t mode, float ki)
+{
+    sil_run_config_default(c);
+    sil_run_config_paper(c);
+    c->fw.mode = mode;
+    c->fw.gains.ki_per_s2 = ki;
+    c->world.plant.mass_kg *= 3.0;
+    c->world.plant.sigma0_n_per_m *= 3.0;
+    c->world.plant.sigma1_ns_per_m *= 3.0;
+    c->world.plant.sigma2_ns_per_m *= 3.0;
+    c->world.plant.fc_n *= 3.0;
+    c->world.plant.fs_n *= 3.0;
+}
+
+void test_integral_rescues_a_model_three_times_off(void)
+{
+    sil_run_result_t none, rob, pi;
+    heavy_plant(&rc, EPAC_MODE_ROBUST, 0.0f);
+    run("sine:1:5", &none);
+    heavy_plant(&rc, EPAC_MODE_ROBUST, 8.0e4f);
+    run("sine:1:5", &rob);
+    heavy_plant(&rc, EPAC_MODE_PI, 8.0e4f);
+    run("sine:1:5", &pi);
+    printf("  plant 3x: robust k_i 0 %.3g, robust k_i 8e4 %.3g, PI k_i 8e4 %.3g m/s\n",
+           none.metrics.rms_err_m_per_s, rob.metrics.rms_err_m_per_s,
+           pi.metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(rob.metrics.rms_err_m_per_s <= pi.metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(rob.metrics.rms_err_m_per_s * 20.0 <= none.metrics.rms_err_m_per_s);
+    /* the monitor said so on the bus's flag: it was set for most ticks */
+    TEST_ASSERT_TRUE(rob.model_bad_ticks > rob.ticks / 2u);
+}
+
+/* On a plant the model fits, seen through a noisy encoder, the integral
+ * must stay out: a fixed integral of 8e4 1/s^2 raises the RMS from 2.6e-4
+ * to 7.3e-4 m/s (measured), the scheduled one by less than 5 %. */
+void test_integral_stays_out_where_the_model_fits(void)
+{
+    sil_run_result_t r[2];
+    for (int i = 0; i < 2; i++) {
+        cl_config_paper(&rc, EPAC_MODE_ROBUST);
+        rc.fw.gains.ki_per_s2 = (i == 0) ? 0.0f : 8.0e4f;
+        rc.world.sensor.resolution_m = 1.0e-6;
+        rc.world.sensor.noise_std_m_per_s = 1.0e-3;
+        rc.world.sensor.seed = 7u;
+        run("sine", &r[i]);
+    }
+    printf("  noisy nominal sine: k_i 0 %.3g, k_i 8e4 %.3g m/s\n",
+           r[0].metrics.rms_err_m_per_s, r[1].metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(r[1].metrics.rms_err_m_per_s <= 1.05 * r[0].metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(r[1].model_bad_ticks < r[1].ticks / 100u);
+}
+
+/* A constant load of 20 N (plant.load) that no friction parameter can
+ * represent: the integral takes it, the robust mode at k_i = 1.6e5 beats
+ * the PI mode at the same gain (measured 2.0e-3 against 3.5e-3 m/s) and
+ * itself without the integral (1.0e-2 at the default k_i, 2.1e-2 at 0). */
+void test_integral_removes_a_constant_load(void)
+{
+    sil_run_result_t r[3];
+    const epac_mode_t mode[3] = {EPAC_MODE_ROBUST, EPAC_MODE_ROBUST, EPAC_MODE_PI};
+    const float ki[3] = {0.0f, 1.6e5f, 1.6e5f};
+    for (int i = 0; i < 3; i++) {
+        cl_config_paper(&rc, mode[i]);
+        rc.fw.gains.ki_per_s2 = ki[i];
+        rc.world.plant.load_n = 20.0;
+        rc.world.sensor.resolution_m = 1.0e-6;
+        rc.world.sensor.noise_std_m_per_s = 1.0e-3;
+        rc.world.sensor.seed = 7u;
+        run("sine", &r[i]);
+    }
+    printf("  load 20 N: robust k_i 0 %.3g, robust 1.6e5 %.3g, PI 1.6e5 %.3g m/s\n",
+           r[0].metrics.rms_err_m_per_s, r[1].metrics.rms_err_m_per_s,
+           r[2].metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(r[1].metrics.rms_err_m_per_s <= r[2].metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(r[1].metrics.rms_err_m_per_s * 4.0 <= r[0].metrics.rms_err_m_per_s);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -321,5 +406,8 @@ int main(void)
     RUN_TEST(test_low_speed_no_worse_than_the_paper_mode);
     RUN_TEST(test_plants_that_are_not_the_model);
     RUN_TEST(test_same_seed_same_trace_bytes);
+    RUN_TEST(test_integral_rescues_a_model_three_times_off);
+    RUN_TEST(test_integral_stays_out_where_the_model_fits);
+    RUN_TEST(test_integral_removes_a_constant_load);
     return UNITY_END();
 }

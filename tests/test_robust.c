@@ -16,6 +16,7 @@
 #include "unity.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdint.h>
 #include <string.h>
 
@@ -60,6 +61,9 @@ void test_bristle_step_in_sliding_by_hand(void);
 void test_reset_and_unprime(void);
 void test_two_halves_equal_one_run(void);
 void test_programmer_bugs_assert(void);
+void test_monitor_and_integral_follow_a_bias(void);
+void test_monitor_ignores_a_zero_mean_error(void);
+void test_integral_held_while_clipped_and_leaks_without_evidence(void);
 
 static epac_config_f32_t cfg;
 static epac_robust_f32_t R;
@@ -951,6 +955,124 @@ void test_programmer_bugs_assert(void)
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_robust_step_f32(&R, &in, &out));
 }
 
+/* The model monitor and the scheduled integral (epac_robust.h, "Integral
+ * action scheduled by the model monitor").  A "plant" that never moves:
+ * y stays at 0.5 m/s while the force applied is the command plus 20 N the
+ * model does not know of, so the predictor expects 2 m/s^2 that never
+ * comes and e_o is a growing bias.  Adaptation off (zero_gains) so that
+ * only the monitor and J act.  w rises at w_up = 2 1/s: after n steps
+ * with evidence, w = n dt w_up exactly until it meets 1. */
+static int bias_run(epac_robust_f32_t *S, int n_steps, bool clipped, int *first_bad)
+{
+    epac_robust_out_f32_t out;
+    float u = 0.0f;
+    int evidence_steps = 0;
+    *first_bad = -1;
+    for (int n = 0; n < n_steps; n++) {
+        const float w_before = S->w_int;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(S, 0.5f, 0.51f, 0.0f, u + 20.0f, clipped, &out));
+        u = out.u_cmd_n;
+        if (S->w_int > w_before) {
+            evidence_steps++;
+        }
+        TEST_ASSERT_TRUE(S->w_int >= 0.0f && S->w_int <= 1.0f);
+        /* the flag is w >= 1/2 with the force error above 5 % of f_m */
+        TEST_ASSERT_TRUE((S->w_int >= 0.5f && fabsf(S->eo_lp) > S->bad_eo_m_per_s) ==
+                         epac_robust_model_bad_f32(S));
+        if (*first_bad < 0 && epac_robust_model_bad_f32(S)) {
+            *first_bad = n;
+        }
+    }
+    return evidence_steps;
+}
+
+void test_monitor_and_integral_follow_a_bias(void)
+{
+    zero_gains();
+    cfg.gains.ki_per_s2 = 8.0e4f;
+    epac_robust_init_f32(&R, &cfg);
+    /* the flag's threshold: 0.05 f_m / (m l_o) = 0.05 * 50 / (10 * 50) */
+    TEST_ASSERT_FLOAT_WITHIN(1e-9f, 5.0e-3f, R.bad_eo_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(1e-9f, 5.0e-4f, R.ev_floor_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(1e-7f, 0.05f, R.ev_c);
+    int first_bad;
+    const int ev = bias_run(&R, 400, false, &first_bad);
+    /* evidence from (almost) the start, once |ē| passes the floor (measured:
+     * 383 of 400 steps); w = 1/2 takes 250 steps of it, and the flag also
+     * waits for |ē| > 5 mm/s (measured: from step 266) */
+    TEST_ASSERT_TRUE(ev >= 375);
+    TEST_ASSERT_TRUE(first_bad >= 249 && first_bad <= 280);
+    TEST_ASSERT_FLOAT_WITHIN(2e-5f, (float)ev * 2.0e-3f, R.w_int);
+    TEST_ASSERT_EQUAL_UINT32((uint32_t)(400 - first_bad), R.counters.bad_steps);
+    /* ṽ = -0.01 < 0: J falls (the law adds -J) until |m0 J| meets the
+     * force limit, 500 N / 10 kg */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, -50.0f, R.j_m_per_s2);
+    /* the same run without the integral's gain: the monitor alike, J = 0 */
+    epac_robust_f32_t R0;
+    cfg.gains.ki_per_s2 = 0.0f;
+    epac_robust_init_f32(&R0, &cfg);
+    int first_bad0;
+    TEST_ASSERT_EQUAL_INT(ev, bias_run(&R0, 400, false, &first_bad0));
+    TEST_ASSERT_EQUAL_INT(first_bad, first_bad0);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, R0.j_m_per_s2);
+    /* reset clears the monitor and J */
+    epac_robust_reset_f32(&R);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, R.j_m_per_s2);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, R.w_int);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, R.eo_lp);
+    TEST_ASSERT_FALSE(epac_robust_model_bad_f32(&R));
+}
+
+/* An error of zero mean (a measured velocity that alternates by 1 mm/s
+ * about the set-point, a sensor's noise at its worst frequency): ē stays
+ * small against the RMS and the integral never engages. */
+void test_monitor_ignores_a_zero_mean_error(void)
+{
+    zero_gains();
+    cfg.gains.ki_per_s2 = 8.0e4f;
+    epac_robust_init_f32(&R, &cfg);
+    epac_robust_out_f32_t out;
+    float u = 0.0f;
+    for (int n = 0; n < 2000; n++) {
+        const float y = 0.5f + (((n & 1) != 0) ? 1.0e-3f : -1.0e-3f);
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, y, 0.5f, 0.0f, u, false, &out));
+        u = out.u_cmd_n;
+        TEST_ASSERT_FALSE(epac_robust_model_bad_f32(&R));
+        TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, R.j_m_per_s2);
+    }
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, R.w_int);
+    TEST_ASSERT_TRUE(R.eo_lp * R.eo_lp < EPAC_ROB_EV_RATIO * R.eo2_lp);
+}
+
+/* J is held while the force was clipped (anti-windup), and without
+ * evidence it leaks away: w falls at 1 1/s, then J decays at λ_J = 5 1/s. */
+void test_integral_held_while_clipped_and_leaks_without_evidence(void)
+{
+    zero_gains();
+    cfg.gains.ki_per_s2 = 8.0e4f;
+    epac_robust_init_f32(&R, &cfg);
+    int first_bad;
+    (void)bias_run(&R, 600, false, &first_bad);
+    const float j_built = R.j_m_per_s2;
+    TEST_ASSERT_TRUE(j_built < 0.0f);
+    (void)bias_run(&R, 50, true, &first_bad);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, j_built, R.j_m_per_s2);
+    /* a plant that is the model: y is exactly the predictor's v̂ (the
+     * force applied is the command, so â is the commanded acceleration),
+     * e_o = 0, no evidence; after 3 s w is 0 and J has leaked */
+    epac_robust_out_f32_t out;
+    float u = R.u_cmd_prev_n;
+    for (int n = 0; n < 3000; n++) {
+        const float y = R.vhat_m_per_s + 1.0e-3f * (R.a_cmd_prev + R.lo_per_s * R.e_o_prev);
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, y, 0.5f, 0.0f, u, false, &out));
+        TEST_ASSERT_FLOAT_WITHIN(1e-6f, 0.0f, out.e_o_m_per_s);
+        u = out.u_cmd_n;
+    }
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, R.w_int);
+    TEST_ASSERT_TRUE(fabsf(R.j_m_per_s2) < 0.01f * fabsf(j_built));
+    TEST_ASSERT_FALSE(epac_robust_model_bad_f32(&R));
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -980,5 +1102,8 @@ int main(void)
     RUN_TEST(test_reset_and_unprime);
     RUN_TEST(test_two_halves_equal_one_run);
     RUN_TEST(test_programmer_bugs_assert);
+    RUN_TEST(test_monitor_and_integral_follow_a_bias);
+    RUN_TEST(test_monitor_ignores_a_zero_mean_error);
+    RUN_TEST(test_integral_held_while_clipped_and_leaks_without_evidence);
     return UNITY_END();
 }

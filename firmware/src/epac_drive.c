@@ -533,6 +533,7 @@ void epac_drive_status(const epac_drive_t *d, epac_drive_status_t *st)
     st->pos_valid = d->app.pos_valid;
     st->stop_target = (d->state == EPAC_STATE_STOPPING) ? d->stop_target : d->state;
     st->setpoint_limited = d->app.sp.limited;
+    st->model_bad = is_enabled_state(d->state) && epac_compensator_model_bad(&d->app.comp);
 }
 
 void epac_drive_sample(const epac_drive_t *d, epac_drive_sample_t *s)

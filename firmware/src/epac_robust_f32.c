@@ -114,6 +114,15 @@ void epac_robust_init_f32(epac_robust_f32_t *S, const epac_config_f32_t *cfg)
     S->lo2_per_s2 = g->lo_per_s * g->lo_per_s;
     S->v_on_m_per_s = g->v_on_m_per_s;
     S->vel_avg = (g->vel_avg == 1.0f);   /* 2 (auto) unresolved: a sample */
+    S->ki_per_s2 = cfg->gains.ki_per_s2;
+    const float ev_c = cfg->dt_s / EPAC_ROB_EV_TAU_S;
+    S->ev_c = (ev_c < 1.0f) ? ev_c : 1.0f;
+    /* no force limit: no bound but the float range's */
+    S->j_max_m_per_s2 = (cfg->force_max_n > 0.0f) ? cfg->force_max_n / m->mass_kg : 3.0e38f;
+    /* m0 l_o |ē| > 0.05 f_m: the predictor's steady error for a force
+     * error δ is δ / (m l_o) */
+    S->bad_eo_m_per_s = EPAC_ROB_BAD_FC * m->fc_n / (m->mass_kg * g->lo_per_s);
+    S->ev_floor_m_per_s = EPAC_ROB_EV_FLOOR * S->bad_eo_m_per_s;
     epac_robust_reset_f32(S);
 }
 
@@ -140,7 +149,12 @@ void epac_robust_reset_f32(epac_robust_f32_t *S)
     S->u_cmd_prev_n = 0.0f;
     S->vd_dot_prev = 0.0f;
     S->dvd_prev = 0.0f;
+    S->j_m_per_s2 = 0.0f;
+    S->eo_lp = 0.0f;
+    S->eo2_lp = 0.0f;
+    S->w_int = 0.0f;
     S->primed = false;
+    S->model_bad = false;
 }
 
 void epac_robust_unprime_f32(epac_robust_f32_t *S)
@@ -232,6 +246,40 @@ static inline void adapt_step(epac_robust_f32_t *S, float e_o, float a_last, flo
             S->counters.proj_hits++;
         }
     }
+}
+
+/* 4a. the model monitor, the integral's weight and the integral J
+ *     (epac_robust.h, "Integral action scheduled by the model monitor");
+ *     from the second sample on, when e_o is a prediction's error */
+static inline void integral_step(epac_robust_f32_t *S, float e_o, float vtilde, float dt,
+                                 bool clipped)
+{
+    const float c = S->ev_c;
+    const float eo_lp = S->eo_lp + c * (e_o - S->eo_lp);
+    const float eo2_lp = S->eo2_lp + c * (e_o * e_o - S->eo2_lp);
+    S->eo_lp = eo_lp;
+    S->eo2_lp = eo2_lp;
+    const float abs_eo = fabsf(eo_lp);
+    const bool evidence = (abs_eo > S->ev_floor_m_per_s) &&
+                          (eo_lp * eo_lp > EPAC_ROB_EV_RATIO * eo2_lp);
+    float w = S->w_int + (evidence ? EPAC_ROB_W_UP_PER_S * dt : -EPAC_ROB_W_DOWN_PER_S * dt);
+    w = clampf(w, 0.0f, 1.0f);
+    S->w_int = w;
+    S->model_bad = (w >= 0.5f) && (abs_eo > S->bad_eo_m_per_s);
+    if (S->model_bad) {
+        S->counters.bad_steps++;
+    }
+    /* nothing to integrate and nothing to leak: the common case on an
+     * axis the model fits; held while the force was clipped (anti-windup,
+     * as the adaptation) */
+    const float j0 = S->j_m_per_s2;
+    if (clipped || (w == 0.0f && j0 == 0.0f)) {
+        return;
+    }
+    const float lim = EPAC_ROB_J_CLAMP * abs_eo;
+    const float j = j0 + dt * (w * S->ki_per_s2 * clampf(vtilde, -lim, lim) -
+                               (1.0f - w) * EPAC_ROB_J_LEAK_PER_S * j0);
+    S->j_m_per_s2 = clampf(j, -S->j_max_m_per_s2, S->j_max_m_per_s2);
 }
 
 epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f32_t *in,
@@ -341,7 +389,10 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
      * mean over the period) */
     const float dvd = in->vd_dot_m_per_s2 - S->vd_dot_prev;
     const float a_ff = in->vd_dot_m_per_s2 + 0.5f * minmodf(dvd, S->dvd_prev);
-    const float a_cmd = a_ff - S->k_per_s * vtilde;
+    if (S->primed) {
+        integral_step(S, e_o, vtilde, dt, in->clipped);
+    }
+    const float a_cmd = a_ff - S->k_per_s * vtilde - S->j_m_per_s2;
     const float zdot_change = zdot - S->zdot_prev;
     const float f_hat = s1 + sigma1 * zdot + sigma2 * v;
     const float f_bar = f_hat + h * (sigma0 * zdot + sigma2 * a_cmd) + 0.5f * sigma1 * zdot_change;

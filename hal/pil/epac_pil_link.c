@@ -298,7 +298,7 @@ size_t epac_pil_put_status(uint8_t *p, const epac_drive_status_t *st)
     w8(&c, st->pos_valid ? 1u : 0u);
     w8(&c, (uint32_t)st->stop_target);
     w8(&c, st->setpoint_limited);
-    w8(&c, 0u);
+    w8(&c, st->model_bad ? 1u : 0u);
     w32(&c, dc->travel_stops);
     w32(&c, a->travel_stops);
     return c.off;
@@ -384,7 +384,7 @@ bool epac_pil_get_status(const uint8_t *p, size_t len, epac_drive_status_t *st)
     st->pos_valid = r8(&c) != 0u;
     const uint8_t target = r8(&c);
     st->setpoint_limited = r8(&c);
-    c.off += 1u;
+    st->model_bad = r8(&c) != 0u;
     dc->travel_stops = r32(&c);
     a->travel_stops = r32(&c);
     if (clock > (uint8_t)EPAC_CLOCK_INTERNAL || result > (uint8_t)EPAC_STORE_IO_ERROR ||

@@ -158,6 +158,8 @@ typedef struct epac_drive_status {
     bool pos_valid;             /**< the port gives encoder counts */
     epac_drive_state_t stop_target; /**< where a stop under way ends (STOPPING) */
     uint8_t setpoint_limited;   /**< EPAC_SP_* of the last tick (epac_setpoint.h) */
+    bool model_bad;             /**< the robust mode's model monitor, while enabled
+                                     (FlagModelBad; epac_robust.h) */
 } epac_drive_status_t;
 
 /** The control sample of the last tick, the part of the snapshot that

@@ -58,6 +58,40 @@
  * force: a change of σ0 or f_m moves the end of pre-sliding, where σ1 ż
  * falls from σ1 v to 0.
  *
+ * ---- Integral action scheduled by the model monitor -------------------------
+ *
+ * A model that is wrong (a plant 3x heavier than the model, a k_ba of 0.3
+ * against 0.7169, a constant load) leaves a force error δ that the bounded
+ * adaptation cannot remove, and the proportional loop alone then tracks
+ * with ṽ ≈ δ / (m k).  A PI velocity loop removes it with its integral; a
+ * fixed integral here, though, amplifies the sensor's noise on an axis the
+ * model fits (the noisy nominal sine: 0.00026 -> 0.00073 m/s at k_i = 8e4).
+ * So the integral follows the evidence that the model is wrong:
+ *
+ *   monitor   ē = LP(e_o), ē2 = LP(e_o^2)   (first order, τ_e = 20 ms)
+ *             evidence while ē^2 > ρ ē2 (ρ = 1/2): the prediction error is
+ *             mostly a bias over τ_e, not noise (white noise gives
+ *             ē^2 / ē2 ≈ dt / (2 τ_e) = 0.025 at 1 kHz)
+ *   weight    ẇ = +w_up with evidence, -w_dn without, w in [0, 1]
+ *             (w_up = 2 1/s, w_dn = 1 1/s: a burst at a set-point edge
+ *             raises w a little, a bias for 0.5 s fully)
+ *   integral  J̇ = w k_i sat(ṽ, c |ē|) - (1 - w) λ_J J,   |m0 J| <= force_max
+ *   law       a_cmd = a_ff - k ṽ - J
+ *
+ * with k_i the PI mode's gain (parameter ki: a drive tuned as a PI keeps
+ * that tuning here), c = 1 and λ_J = 5 1/s.  The clamp of the integrated
+ * error to c |ē| keeps a set-point edge (ṽ of metres per second while e_o,
+ * which knows the force applied, stays small) from winding J up: the error
+ * a model error causes is ṽ ≈ (l_o / k) ē.  J is a known part of the
+ * applied force, so the predictor, the adaptation and the monitor still see
+ * the model's own error: J never hides the evidence, and a J that is no
+ * longer needed leaks away.  The flag the bus reports (ModelBad) is w >= 1/2
+ * with a force error m0 l_o |ē| above 5 % of f_m.
+ *
+ * Measured (make compare): with k_i swept like the PI's, this mode is below
+ * the best PI in every row; at the PI's default k_i it loses only where the
+ * best PI's own k_i is far higher.
+ *
  * ---- Why it is stable (sketch), and where the argument ends ----------------
  *
  * (a) Tracking, whatever the estimates do.  With v̇_d = a_ff and the force
@@ -100,6 +134,16 @@
  *     force is clipped).  σ0 and f_m enter through the nonlinear bristle
  *     dynamics: for them this is a sensitivity (gradient-descent) law,
  *     convergent only locally and under persistent excitation.
+ *
+ * (d) The integral.  With w = 1 and |ṽ| within the clamp, the loop is the
+ *     PI mode's, m dṽ/dt = -m̂ (k ṽ + J) + δ, J̇ = k_i ṽ, stable under the
+ *     PI's condition (epac_pi.h: k_i dt^2 < 4 - 2 k dt with m̂ = m) and its
+ *     residual is the PI's response to δ, the model's error, instead of to
+ *     the whole friction; the clamp and w only slow J down (a sector
+ *     nonlinearity of an integrator: they never add phase lag), and the
+ *     leak makes J a bounded, first-order-stable state whenever w < 1.
+ *     |m0 J| <= force_max bounds it like the PI's anti-windup, and J is
+ *     held while the force is clipped.
  *
  * Where it ends: (a) needs the force unclipped (with a limit the demand must
  * be feasible; while clipped, ṽ is bounded only by the plant's own damping);
@@ -205,6 +249,16 @@ typedef struct {
     float vtilde_m_per_s;   /**< ṽ = v - v_d [m/s] */
 } epac_robust_out_f32_t;
 
+/* The model monitor and the integral's schedule (see above) */
+#define EPAC_ROB_EV_TAU_S 0.02f     /**< τ_e, the monitor's filter [s] */
+#define EPAC_ROB_EV_RATIO 0.5f      /**< ρ: evidence while ē^2 > ρ ē2 */
+#define EPAC_ROB_W_UP_PER_S 2.0f   /**< w's rise with evidence [1/s] */
+#define EPAC_ROB_W_DOWN_PER_S 1.0f  /**< w's fall without [1/s] */
+#define EPAC_ROB_J_LEAK_PER_S 5.0f  /**< λ_J, J's leak at w = 0 [1/s] */
+#define EPAC_ROB_J_CLAMP 1.0f       /**< c: the integrated ṽ within c |ē| */
+#define EPAC_ROB_BAD_FC 0.05f       /**< the flag: m0 l_o |ē| > this x f_m */
+#define EPAC_ROB_EV_FLOOR 0.1f      /**< evidence needs |ē| > this x the flag's */
+
 /** Diagnostics; kept by reset, cleared by init. */
 typedef struct {
     uint32_t adapt_steps;   /**< steps whose adaptation ran */
@@ -212,6 +266,7 @@ typedef struct {
     uint32_t frozen_slow;   /**< adaptation skipped: |v| < v_on */
     uint32_t proj_hits;     /**< steps where a parameter met its box */
     uint32_t s_clips;       /**< steps where |s| met F_max */
+    uint32_t bad_steps;     /**< steps the monitor reported the model bad */
 } epac_robust_counters_t;
 
 typedef struct {
@@ -251,6 +306,15 @@ typedef struct {
     float u_cmd_prev_n;     /**< force commanded for the last period [N] */
     float vd_dot_prev;      /**< v̇_d at the previous sample [m/s^2] */
     float dvd_prev;         /**< change of v̇_d at the previous sample [m/s^2] */
+    float ki_per_s2;        /**< k_i, the integral's gain [1/s^2] (0: none) */
+    float ev_c;             /**< the monitor's filter coefficient dt / τ_e [-] */
+    float j_max_m_per_s2;   /**< |J| limit: force_max / m0 (3e38: none) [m/s^2] */
+    float bad_eo_m_per_s;   /**< |ē| above which the flag may show [m/s] */
+    float ev_floor_m_per_s; /**< |ē| below which there is no evidence [m/s] */
+    float j_m_per_s2;       /**< the integral J [m/s^2] */
+    float eo_lp;            /**< ē, e_o low-passed [m/s] */
+    float eo2_lp;           /**< ē2, e_o^2 low-passed [m^2/s^2] */
+    float w_int;            /**< the integral's weight w [-], in [0, 1] */
     bool primed;            /**< the *_prev fields hold a real sample */
     bool model_bad;         /**< the model monitor's verdict of the last step */
     epac_robust_counters_t counters; /**< diagnostics */
@@ -262,7 +326,7 @@ void epac_robust_init_f32(epac_robust_f32_t *S, const epac_config_f32_t *cfg);
 
 /** Estimator back to its start: s = ψ = 0 (the rest state, ẑ = 0 as the
  *  paper mode starts), every parameter estimate back to the configured model, no
- *  previous sample.  Coefficients and counters kept. */
+ *  previous sample, J = w = 0, the monitor cleared.  Coefficients and counters kept. */
 void epac_robust_reset_f32(epac_robust_f32_t *S);
 
 /** The next step has no previous sample to integrate from (a sample was
@@ -276,7 +340,8 @@ void epac_robust_unprime_f32(epac_robust_f32_t *S);
  *  2. adaptation with e_o and the previous sample's sensitivities, unless the
  *     force was clipped or |v| < v_on; projection;
  *  3. s, ψ_σ, ψ_F from the previous sample to this one (trapezoidal);
- *  4. α(ẑ, v), ż, f̂ and its mid-period value f̄, u_cmd = m̂ (a_ff - k ṽ) + f̄;
+ *  4. α(ẑ, v), ż, f̂ and its mid-period value f̄; the monitor, w and J;
+ *     u_cmd = m̂ (a_ff - k ṽ - J) + f̄;
  *  5. the sensitivities of this sample, kept for the next step.
  * The caller validated the inputs (finite, 0 < dt <= 2 dt_nominal).
  * Returns EPAC_OK, or EPAC_ERR_DIVERGED when a state became non-finite (S
@@ -285,8 +350,8 @@ void epac_robust_unprime_f32(epac_robust_f32_t *S);
 epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f32_t *in,
                                    epac_robust_out_f32_t *out);
 
-/** The model monitor: true while the step finds the friction model at odds
- *  with the axis. */
+/** The model monitor: true while the integral's weight is at least 1/2
+ *  and the model's force error is above 5 % of f_m (see above). */
 bool epac_robust_model_bad_f32(const epac_robust_f32_t *S);
 
 /** α(z, v) of eqs. (6)-(7) as the robust mode evaluates it, from the
