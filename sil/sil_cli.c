@@ -53,7 +53,7 @@ static const option_t options[] = {
     {"--rate", OPT_RATE, ARG_REAL, 10.0, 1e5, "HZ", "control rate, [10, 1e5] Hz (default 1000)"},
     {"--substeps", OPT_SUBSTEPS, ARG_COUNT, 1, 100000, "N",
      "RK4 substeps per control period, [1, 100000] (default 10)"},
-    {"--mode", OPT_MODE, ARG_TEXT, 0, 0, "M", "adaptive | viscous | none | robust (default adaptive)"},
+    {"--mode", OPT_MODE, ARG_TEXT, 0, 0, "M", "adaptive | viscous | none | robust | pi (default adaptive)"},
     {"--paper", OPT_PAPER, ARG_NONE, 0, 0, NULL,
      "the paper's idealised drive: no force, velocity or set-point\n"
      "acceleration limit and stops that cut at once (the same as\n"
@@ -328,7 +328,7 @@ sil_status_t sil_cli_parse(sil_cli_t *cli, int argc, const char *const *argv, ch
                 }
             }
             if (m < 0) {
-                return fail_usage(err, err_len, "--mode: '%s' is not adaptive, viscous, none or robust%s", val, "");
+                return fail_usage(err, err_len, "--mode: '%s' is not adaptive, viscous, none, robust or pi%s", val, "");
             }
             rc->fw.mode = (epac_mode_t)m;
             break;
