@@ -94,8 +94,7 @@ int sil_summary_write(FILE *f, const sil_summary_t *s)
     json_string(f, r->reason);
     fprintf(f, ",\n");
     json_num(f, in1, "first_fault_t_s", r->first_fault_t_s, false);
-    json_u64(f, in1, "report_mismatch_ticks", r->report_mismatch, false);
-    json_u64(f, in1, "model_bad_ticks", r->model_bad_ticks, true);
+    json_u64(f, in1, "report_mismatch_ticks", r->report_mismatch, true);
     fprintf(f, "  },\n");
 
     fprintf(f, "  \"metrics\": {\n");
@@ -119,7 +118,8 @@ int sil_summary_write(FILE *f, const sil_summary_t *s)
     json_u64(f, in1, "input_rejects", d->comp.input_rejects, false);
     json_u64(f, in1, "saturations", d->comp.saturations, false);
     json_u64(f, in1, "diverged", d->comp.diverged, false);
-    json_u64(f, in1, "adapt_frozen", d->adapt_frozen, true);
+    json_u64(f, in1, "adapt_frozen", d->adapt_frozen, false);
+    json_u64(f, in1, "model_bad_ticks", r->model_bad_ticks, true);
     fprintf(f, "  },\n");
 
     fprintf(f, "  \"plant\": {\n");

@@ -363,3 +363,19 @@ def test_without_paper_the_drive_has_safe_limits(tmp_path):
     run("--scenario", "sine:1:5", "--duration", "0.5", "--out", tmp_path / "p")
     p = json.loads((tmp_path / "p" / "summary.json").read_text())["params"]
     assert p["force_max"] == 0 and p["v_max"] == 0
+
+
+def test_the_model_monitor_is_counted(tmp_path):
+    """summary.json's counters.model_bad_ticks counts the ticks whose status
+    had the robust mode's model monitor set: most of a run on a plant 3x
+    heavier than the model with 3x its friction, none on the model's own."""
+    heavy = [a for p, v in (("m", 30), ("sigma0", 300), ("sigma1", 30), ("sigma2", 1.2),
+                            ("fc", 150), ("fs", 600)) for a in ("--set", f"plant.{p}={v}")]
+    run("--mode", "robust", "--scenario", "sine:1:5", "--duration", "2", "--set", "ki=8e4",
+        *heavy, "--out", tmp_path / "heavy")
+    run("--mode", "robust", "--scenario", "sine:1:5", "--duration", "2", "--set", "ki=8e4",
+        "--out", tmp_path / "own")
+    bad = json.loads((tmp_path / "heavy" / "summary.json").read_text())
+    own = json.loads((tmp_path / "own" / "summary.json").read_text())
+    assert bad["counters"]["model_bad_ticks"] > bad["ticks"] // 2
+    assert own["counters"]["model_bad_ticks"] == 0
