@@ -6,6 +6,8 @@
 #                 Unity self-test, the Cortex-M4F cross build, the Python tests
 #   make bench    SIL speed and ns per compensator step (figures, no verdict)
 #   make mc       the robust mode's Monte Carlo against the paper's (1000 plants)
+#   make compare  every control mode side by side on the same runs, best PI by a
+#                 k_i sweep, and a 1000-plant Monte Carlo: one table
 #   make firmware host and (when the toolchain is present) Cortex-M4F libraries
 #   make size     flash and RAM of the Cortex-M4F firmware library and of the linked
 #                 STM32F405 image
@@ -197,7 +199,7 @@ HOST_TESTS := $(TEST_NAMES:%=$(BUILD)/host/bin/%)
 ASAN_TESTS := $(TEST_NAMES:%=$(BUILD)/asan/bin/%)
 
 .PHONY: FORCE codec all firmware arm size sil test test-c test-asan test-selftest test-arm test-rules \
-        test-py bench mc venv clean help fuzz fuzz-ci
+        test-py bench mc compare venv clean help fuzz fuzz-ci
 
 all: firmware $(BUILD)/bin/epac-sil $(BUILD)/bin/epac-mc $(BUILD)/host/libepacsil.so
 
@@ -308,10 +310,17 @@ bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil $(BUILD)/host/libepacsil.so
 mc: $(BUILD)/bin/epac-mc $(VENV_STAMP)
 	@tools/mc-robust --out $(BUILD)/mc
 
+# Every control mode side by side (tools/epac_tools/compare.py, README of the
+# tools, "epac-compare"): the issue's rows, best PI by a k_i sweep, the Monte
+# Carlo; COMPARE_ARGS passes options (e.g. --quick, --markdown, --json FILE).
+COMPARE_ARGS ?=
+compare: $(BUILD)/bin/epac-sil $(BUILD)/bin/epac-mc $(VENV_STAMP)
+	@$(VENV)/bin/epac-compare --jobs 2 $(COMPARE_ARGS)
+
 clean:
 	rm -rf $(BUILD)
 
 help:
-	@sed -n '2,16p' Makefile
+	@sed -n '2,18p' Makefile
 
 -include $(shell find $(BUILD) -name '*.d' 2>/dev/null)

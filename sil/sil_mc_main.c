@@ -46,7 +46,7 @@ static void usage(FILE *f)
         "  --scenario S   as epac-sil: sine | square | step | file:PATH (default sine)\n"
         "  --duration S   simulated seconds per run (default 10)\n"
         "  --rate HZ      control rate (default 1000)\n"
-        "  --mode M       adaptive | viscous | none | robust, repeatable (default:\n"
+        "  --mode M       adaptive | viscous | none | robust | pi, repeatable (default:\n"
         "                 adaptive and robust)\n"
         "  --set N=V      firmware parameter (epac-sil --help lists them), for every\n"
         "                 mode, on the firmware's defaults with the paper's idealised\n"
@@ -237,7 +237,7 @@ int main(int argc, char **argv)
                 }
             }
             if (m < 0) {
-                return fail_usage("--mode: '%s' is not adaptive, viscous, none or robust", val);
+                return fail_usage("--mode: '%s' is not adaptive, viscous, none, robust or pi", val);
             }
             if (n_modes >= MAX_MODES) {
                 return fail_usage("--mode: at most 8 modes, '%s' is one too many", val);

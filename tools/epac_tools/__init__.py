@@ -15,6 +15,8 @@ Commands (one console script each, ``[project.scripts]`` in pyproject.toml):
   (streaming readers and writers, frames or numpy batches), ``logreport``
   (the report of a log), ``logstats`` (bus load, statistics, SIL traces),
   ``logplot`` (figures) and ``busdbc`` (the bus DBC).
+* ``epac_tools.compare`` -> ``epac-compare``: every control mode side by
+  side on the same SIL runs (epac-sil, epac-mc), best PI by a k_i sweep.
 
 Shared pieces that every tool uses rather than redefines:
 
