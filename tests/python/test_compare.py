@@ -166,7 +166,8 @@ def test_json_content(two_rows):
                               "--set", "sensor.res=1e-6"]
     ok = enc["modes"]["robust"]
     assert ok["status"] == "ok" and ok["rms_m_per_s"] > 0 and ok["max_m_per_s"] >= ok["rms_m_per_s"]
-    assert math.isfinite(ok["growth"]) and ok["growing"] is False
+    # a 1 s window is too short to judge growth: not judged, never excluded
+    assert ok["growth"] is None and ok["growing"] is False
 
 
 def test_monte_carlo_line(tmp_path):
@@ -242,6 +243,10 @@ def test_growth_marks_an_unstable_run(tmp_path):
     write_trace(growing, t, vd, vd + 1e-6 * np.exp(2 * t) * np.sin(300 * t))
     g = compare.error_growth(growing, 1.0, 0.2)
     assert g > compare.GROWTH_LIMIT
+    # too short a window is not judged
+    short = tmp_path / "short.csv"
+    write_trace(short, t[:3000], vd[:3000], vd[:3000] + 1e-6 * np.exp(4 * t[:3000]))
+    assert math.isnan(compare.error_growth(short, 1.0, 0.2))
     # the square's edges are left out as the SIL's metrics leave them out:
     # a large error right after each jump of v_d does not count
     n = np.arange(len(t))

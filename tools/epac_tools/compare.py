@@ -65,6 +65,9 @@ K_PAPER = 100.0
 #: A run whose error's RMS over the last third of the window exceeds this
 #: many times the first third's is growing (unstable): no best PI.
 GROWTH_LIMIT = 4.0
+#: ... judged only over a window of at least this many seconds (shorter
+#: windows see a transient or a fraction of the trajectory's period).
+GROWTH_MIN_WINDOW_S = 2.5
 #: The realistic sensor of the issue: an encoder of 1e-6 m, 1e-3 m/s noise.
 SENSOR = ("sensor.noise=1e-3", "sensor.res=1e-6")
 #: Monte Carlo: draws per epac-mc process (the draws are split for --jobs).
@@ -130,7 +133,8 @@ def default_rows() -> list[Row]:
 def error_growth(trace: Path, t_start: float, edge_window: float) -> float:
     """RMS of e = v - v_d over the last third of the metric window divided by
     the first third's (the window as summary.json's metrics: t >= t_start,
-    edge_window s after each jump of v_d left out); NaN for < 30 samples."""
+    edge_window s after each jump of v_d left out); NaN (not judged) for a
+    window shorter than GROWTH_MIN_WINDOW_S or of fewer than 30 samples."""
     data = np.loadtxt(trace, delimiter=",", skiprows=1, usecols=(0, 1, 3), ndmin=2)
     t, vd, v = data[:, 0], data[:, 1], data[:, 2]
     since = np.full_like(t, np.inf)
@@ -140,9 +144,10 @@ def error_growth(trace: Path, t_start: float, edge_window: float) -> float:
         if len(edges):
             k = np.searchsorted(t[edges], t, side="right") - 1
             since = np.where(k >= 0, t - t[edges][np.maximum(k, 0)], np.inf)
-    e = (v - vd)[(t >= t_start - 1e-9) & (since >= edge_window - 1e-9)]
+    window = (t >= t_start - 1e-9) & (since >= edge_window - 1e-9)
+    e, tw = (v - vd)[window], t[window]
     third = len(e) // 3
-    if third < 10:
+    if third < 10 or tw[-1] - tw[0] < GROWTH_MIN_WINDOW_S:
         return math.nan
     first = float(np.sqrt(np.mean(e[:third] ** 2)))
     last = float(np.sqrt(np.mean(e[-third:] ** 2)))
@@ -354,7 +359,8 @@ def header_lines(doc: dict[str, Any]) -> list[str]:
            "best PI: mode pi, the smallest RMS over ki in {"
            + ", ".join(fmt_ki(k) for k in s["ki_grid"]) + "} 1/s^2 x k in {"
            + ", ".join(f"{k:g}" for k in s["k_grid"]) + "} 1/s; excl = sweep runs left out "
-           f"(faulted, refused, or error growing > {GROWTH_LIMIT:g}x); ^ = the grid's largest ki"]
+           f"(faulted, refused, or error growing > {GROWTH_LIMIT:g}x, judged from "
+           f"{GROWTH_MIN_WINDOW_S:g} s of window); ^ = the grid's largest ki"]
     mc = doc.get("mc")
     if mc:
         out.append(f"mc: {mc['draws']} seeded draws of m sigma0 sigma1 sigma2 fc fs within "
@@ -610,7 +616,8 @@ def _body(args: argparse.Namespace) -> int:
         "tool": PROG, "command": shlex.join([PROG, *args.argv]),
         "setup": {"base_options": ["epac-sil", *base], "duration_s": args.duration,
                   "rate_hz": 1000.0, "k": K_PAPER, "ki_grid": args.ki, "k_grid": args.k,
-                  "growth_limit": GROWTH_LIMIT, "seed": args.seed},
+                  "growth_limit": GROWTH_LIMIT, "growth_min_window_s": GROWTH_MIN_WINDOW_S,
+                  "seed": args.seed},
         "rows": []}
     for r in rows:
         modes = {m: done[(r.name, m)] for m in MODES}
