@@ -106,10 +106,22 @@ def test_best_pi_is_the_minimum_of_its_sweep(two_rows):
         assert r[6].rstrip("^") == compare.fmt_ki(best["ki"])
         ratio = row["modes"]["robust"]["rms_m_per_s"] / best["rms_m_per_s"]
         assert row["ratio_robust_best_pi"] == pytest.approx(ratio, rel=1e-12)
-        assert r[8] == f"{ratio:.3g}"
+        assert r[10] == f"{ratio:.3g}"
+        # best robust: the robust mode over the same ki grid, chosen the same way
+        rsweep = row["robust_sweep"]
+        assert [p["ki"] for p in rsweep] == KI
+        rok = [p for p in rsweep
+               if p["status"] == "ok" and not p["growing"] and p["rms_m_per_s"] is not None]
+        rbest = min(rok, key=lambda p: p["rms_m_per_s"])
+        assert row["best_robust"] == {"k": 100, "ki": rbest["ki"],
+                                      "rms_m_per_s": rbest["rms_m_per_s"]}
+        assert r[8] == f"{rbest['rms_m_per_s']:.2e}"
+        assert r[9].rstrip("^") == compare.fmt_ki(rbest["ki"])
+        assert r[11] == f"{rbest['rms_m_per_s'] / best['rms_m_per_s']:.3g}"
         values = {m: row["modes"][m]["rms_m_per_s"] for m in compare.MODES}
         values["best PI"] = best["rms_m_per_s"]
-        assert row["winner"] == r[9] == min(values, key=values.get)
+        values["best robust"] = rbest["rms_m_per_s"]
+        assert row["winner"] == r[12] == min(values, key=values.get)
     # the sine-enc row: the run with ki 3.2e5 on the encoder is unstable
     # (faults) at the time of writing; whatever it does, a fault is excluded
     for p in doc["rows"][0]["sweep"]:
@@ -134,7 +146,7 @@ def test_a_faulting_run_is_shown_as_a_fault(two_rows):
     _, body = table(out)
     trip = body[2]
     assert all(c.startswith("fault") for c in trip[1:5]), trip
-    assert trip[5:] == ["none ok", "-", f"{len(KI)}/{len(KI)}", "-", "-"]
+    assert trip[5:] == ["none ok", "-", f"{len(KI)}/{len(KI)}", "none ok", "-", "-", "-", "-"]
     row = doc["rows"][2]
     for m in compare.MODES:
         r = row["modes"][m]
@@ -150,7 +162,7 @@ def test_json_content(two_rows):
     assert doc["tool"] == "epac-compare"
     assert doc["setup"]["ki_grid"] == KI and doc["setup"]["k_grid"] == [100.0]
     assert doc["setup"]["duration_s"] == 2 and doc["setup"]["rate_hz"] == 1000
-    assert doc["runs"] == {"epac_sil": 3 * (4 + len(KI)), "epac_mc_draws": 0}
+    assert doc["runs"] == {"epac_sil": 3 * (4 + 2 * len(KI)), "epac_mc_draws": 0}
     assert "mc" not in doc
     ki_default = firmware_defaults()["ki"]
     for row in doc["rows"]:
@@ -178,7 +190,7 @@ def test_monte_carlo_line(tmp_path):
     doc = strict_json(path)
     mc = doc["mc"]
     assert doc["rows"] == [] and mc["draws"] == 6
-    assert doc["runs"]["epac_mc_draws"] == 6 * (4 + 2)
+    assert doc["runs"]["epac_mc_draws"] == 6 * (4 + 2 * 2)
     for st in [*mc["modes"].values(), *mc["sweep"]]:
         x = np.sort([math.inf if v is None else v for v in st["rms_m_per_s"]])
         assert len(x) == st["draws"] == 6

@@ -57,6 +57,9 @@ DEFAULT_MC = REPO / "build" / "bin" / "epac-mc"
 #: The modes of the table's columns, each at its defaults (pi: the
 #: firmware's default k_i).
 MODES = ("none", "adaptive", "robust", "pi")
+#: The swept modes: (mode, key tag) -- the pi mode (best PI) and the robust
+#: mode, whose scheduled integral takes the same parameter ki (best robust).
+SWEEPS = (("pi", "sweep"), ("robust", "rsweep"))
 #: The pi mode's k_i grid [1/s^2] of best PI (the firmware refuses
 #: k_i dt^2 >= 4 - 2 k dt: 3.8e6 at k = 100 1/s, 1 kHz).
 KI_GRID = (0.0, 1e4, 2e4, 4e4, 8e4, 1.6e5, 3.2e5, 6.4e5, 1.28e6, 2.56e6)
@@ -278,35 +281,49 @@ def ratio(a: float | None, b: float | None) -> float | None:
     return a / b
 
 
-def summarise_row(row: Row, modes: dict[str, dict], sweep: list[dict]) -> dict[str, Any]:
-    """The row's figures: its runs, best PI, robust / best PI, the winner."""
-    for p in sweep:
+def summarise_row(row: Row, modes: dict[str, dict], sweep: list[dict],
+                  rsweep: list[dict]) -> dict[str, Any]:
+    """The row's figures: its runs, best PI, best robust (the robust mode's
+    integral gain swept the same way), their ratios, the winner."""
+    for p in (*sweep, *rsweep):
         p["admissible"] = admissible(p)
     best = best_of(sweep, "rms_m_per_s")
+    rbest = best_of(rsweep, "rms_m_per_s")
     value = {m: (r["rms_m_per_s"] if r.get("status") == "ok" else None)
              for m, r in modes.items()}
     value["best PI"] = best["rms_m_per_s"] if best else None
+    value["best robust"] = rbest["rms_m_per_s"] if rbest else None
+
+    def point(b: dict | None) -> dict | None:
+        return None if b is None else {"k": b["k"], "ki": b["ki"], "rms_m_per_s": b["rms_m_per_s"]}
     return {"name": row.name, "text": row.text, "options": row.options(),
-            "modes": modes, "sweep": sweep,
-            "best_pi": None if best is None else
-            {"k": best["k"], "ki": best["ki"], "rms_m_per_s": best["rms_m_per_s"]},
+            "modes": modes, "sweep": sweep, "robust_sweep": rsweep,
+            "best_pi": point(best), "best_robust": point(rbest),
             "excluded": sum(not p["admissible"] for p in sweep),
             "ratio_robust_best_pi": ratio(value.get("robust"), value["best PI"]),
+            "ratio_best_robust_best_pi": ratio(value["best robust"], value["best PI"]),
             "winner": winner(value)}
 
 
-def summarise_mc(stats: dict[str, dict], sweep: list[dict], which: str) -> dict[str, Any]:
+def summarise_mc(stats: dict[str, dict], sweep: list[dict], rsweep: list[dict],
+                 which: str) -> dict[str, Any]:
     """One Monte Carlo line (``which`` = median_m_per_s or p95_m_per_s)."""
     best = best_of(sweep, which)
+    rbest = best_of(rsweep, which)
     value = {m: stats[m][which] for m in MODES if m in stats}
     value["best PI"] = best[which] if best else None
+    value["best robust"] = rbest[which] if rbest else None
     return {"best_pi": None if best is None else
             {"k": best["k"], "ki": best["ki"], which: best[which]},
+            "best_robust": None if rbest is None else
+            {"k": rbest["k"], "ki": rbest["ki"], which: rbest[which]},
             "ratio_robust_best_pi": ratio(value.get("robust"), value["best PI"]),
+            "ratio_best_robust_best_pi": ratio(value["best robust"], value["best PI"]),
             "winner": winner(value), "values": value}
 
 
-COLUMNS = ("row", *MODES, "best PI", "best ki", "excl", "rob/bestPI", "winner")
+COLUMNS = ("row", *MODES, "best PI", "best ki", "excl", "best rob", "rob ki",
+           "rob/bestPI", "bestrob/bestPI", "winner")
 
 
 def table_lines(doc: dict[str, Any]) -> list[list[str]]:
@@ -325,23 +342,30 @@ def table_lines(doc: dict[str, Any]) -> list[list[str]]:
             text += f" k{best['k']:g}"
         return text
 
+    def rat_text(x: float | None) -> str:
+        return "-" if x is None else f"{x:.3g}"
+
     for r in doc["rows"]:
-        rat = r["ratio_robust_best_pi"]
         lines.append([r["name"], *(cell(r["modes"][m]) for m in MODES),
                       fmt_num(r["best_pi"]["rms_m_per_s"]) if r["best_pi"] else "none ok",
                       best_ki(r["best_pi"]), f"{r['excluded']}/{n_sweep}",
-                      "-" if rat is None else f"{rat:.3g}", r["winner"]])
+                      fmt_num(r["best_robust"]["rms_m_per_s"]) if r["best_robust"] else "none ok",
+                      best_ki(r["best_robust"]),
+                      rat_text(r["ratio_robust_best_pi"]),
+                      rat_text(r["ratio_best_robust_best_pi"]), r["winner"]])
     mc = doc.get("mc")
     if mc:
         excl = sum(not p["admissible"] for p in mc["sweep"])
         for which, label in (("median_m_per_s", "mc median"), ("p95_m_per_s", "mc p95")):
             s = mc[which.split("_")[0]]
-            rat = s["ratio_robust_best_pi"]
             best = s["best_pi"]
+            rbest = s["best_robust"]
             lines.append([label, *(fmt_num(mc["modes"][m][which]) for m in MODES),
                           fmt_num(best[which]) if best else "none ok", best_ki(best),
-                          f"{excl}/{n_sweep}", "-" if rat is None else f"{rat:.3g}",
-                          s["winner"]])
+                          f"{excl}/{n_sweep}",
+                          fmt_num(rbest[which]) if rbest else "none ok", best_ki(rbest),
+                          rat_text(s["ratio_robust_best_pi"]),
+                          rat_text(s["ratio_best_robust_best_pi"]), s["winner"]])
     return lines
 
 
@@ -360,7 +384,10 @@ def header_lines(doc: dict[str, Any]) -> list[str]:
            + ", ".join(fmt_ki(k) for k in s["ki_grid"]) + "} 1/s^2 x k in {"
            + ", ".join(f"{k:g}" for k in s["k_grid"]) + "} 1/s; excl = sweep runs left out "
            f"(faulted, refused, or error growing > {GROWTH_LIMIT:g}x, judged from "
-           f"{GROWTH_MIN_WINDOW_S:g} s of window); ^ = the grid's largest ki"]
+           f"{GROWTH_MIN_WINDOW_S:g} s of window); ^ = the grid's largest ki",
+           "best rob: mode robust with its integral gain ki (the PI's parameter) swept "
+           "over the same grid, the same exclusions; rob/bestPI = robust at its defaults "
+           "over best PI, bestrob/bestPI = tuned against tuned"]
     mc = doc.get("mc")
     if mc:
         out.append(f"mc: {mc['draws']} seeded draws of m sigma0 sigma1 sigma2 fc fs within "
@@ -549,9 +576,11 @@ def run_all(args: argparse.Namespace, rows: list[Row], grid: list[tuple[float, f
     mc_configs: dict[str, list[str]] = {}
     if n_mc > 0:
         mc_configs["modes"] = [arg for m in MODES for arg in ("--mode", m)]
-        for k, ki in grid:
-            mc_configs[grid_key(k, ki)] = ["--mode", "pi", "--set", f"k={format_value(k)}",
-                                           "--set", f"ki={format_value(ki)}"]
+        for sweep_mode, tag in SWEEPS:
+            for k, ki in grid:
+                mc_configs[f"{tag}-{grid_key(k, ki)}"] = [
+                    "--mode", sweep_mode, "--set", f"k={format_value(k)}",
+                    "--set", f"ki={format_value(ki)}"]
     with tempfile.TemporaryDirectory(prefix="epac-compare-") as tmp:
         work = args.out if args.out is not None else Path(tmp)
         try:
@@ -565,12 +594,13 @@ def run_all(args: argparse.Namespace, rows: list[Row], grid: list[tuple[float, f
                     futures[(r.name, m)] = pool.submit(
                         run_sil, args.epac_sil, [*base, "--mode", m, *r.options()],
                         work / f"{r.name}-{m}")
-                for k, ki in grid:
-                    futures[(r.name, "sweep", k, ki)] = pool.submit(
-                        run_sil, args.epac_sil,
-                        [*base, "--mode", "pi", *r.options(), "--set", f"k={format_value(k)}",
-                         "--set", f"ki={format_value(ki)}"],
-                        work / f"{r.name}-pi-{grid_key(k, ki)}")
+                for sweep_mode, tag in SWEEPS:
+                    for k, ki in grid:
+                        futures[(r.name, tag, k, ki)] = pool.submit(
+                            run_sil, args.epac_sil,
+                            [*base, "--mode", sweep_mode, *r.options(),
+                             "--set", f"k={format_value(k)}", "--set", f"ki={format_value(ki)}"],
+                            work / f"{r.name}-{sweep_mode}-{grid_key(k, ki)}")
             for name, opts in mc_configs.items():
                 for first in range(0, n_mc, MC_CHUNK):
                     futures[("mc", name, first)] = pool.submit(
@@ -624,22 +654,27 @@ def _body(args: argparse.Namespace) -> int:
         if all(x["status"] == "refused" for x in modes.values()):
             raise BadInput(f"row {r.name}: epac-sil refused it: {modes['none']['reason']}")
         sweep = [dict(done[(r.name, "sweep", k, ki)], k=k, ki=ki) for k, ki in grid]
-        doc["rows"].append(summarise_row(r, modes, sweep))
+        rsweep = [dict(done[(r.name, "rsweep", k, ki)], k=k, ki=ki) for k, ki in grid]
+        doc["rows"].append(summarise_row(r, modes, sweep, rsweep))
     if n_mc > 0:
         per_cfg: dict[str, list] = {}
         for key, value in done.items():
             if key[0] == "mc":
                 per_cfg.setdefault(key[1], []).extend(value)
         stats = {m: mc_stats([x for x in per_cfg["modes"] if x["mode"] == m]) for m in MODES}
-        sweep = []
-        for k, ki in grid:
-            st = mc_stats(per_cfg[grid_key(k, ki)])
-            sweep.append(dict(st, k=k, ki=ki, admissible=st["faulted"] == 0))
+        sweeps: dict[str, list] = {}
+        for _, tag in SWEEPS:
+            sweeps[tag] = []
+            for k, ki in grid:
+                st = mc_stats(per_cfg[f"{tag}-{grid_key(k, ki)}"])
+                sweeps[tag].append(dict(st, k=k, ki=ki, admissible=st["faulted"] == 0))
+        sweep, rsweep = sweeps["sweep"], sweeps["rsweep"]
         doc["mc"] = {"draws": n_mc, "options": mc_base, "modes": stats, "sweep": sweep,
-                     "median": summarise_mc(stats, sweep, "median_m_per_s"),
-                     "p95": summarise_mc(stats, sweep, "p95_m_per_s")}
+                     "robust_sweep": rsweep,
+                     "median": summarise_mc(stats, sweep, rsweep, "median_m_per_s"),
+                     "p95": summarise_mc(stats, sweep, rsweep, "p95_m_per_s")}
     doc["runs"] = {"epac_sil": sum(1 for key in done if key[0] != "mc"),
-                   "epac_mc_draws": n_mc * (len(MODES) + len(grid))}
+                   "epac_mc_draws": n_mc * (len(MODES) + len(SWEEPS) * len(grid))}
     doc["elapsed_s"] = time.monotonic() - start
     sys.stdout.write(format_markdown(doc) if args.markdown else format_text(doc))
     print(f"\n{doc['runs']['epac_sil']} epac-sil runs, {doc['runs']['epac_mc_draws']} "
