@@ -1003,7 +1003,6 @@ void test_monitor_and_integral_follow_a_bias(void)
     TEST_ASSERT_TRUE(ev >= 375);
     TEST_ASSERT_TRUE(first_bad >= 249 && first_bad <= 280);
     TEST_ASSERT_FLOAT_WITHIN(2e-5f, (float)ev * 2.0e-3f, R.w_int);
-    TEST_ASSERT_EQUAL_UINT32((uint32_t)(400 - first_bad), R.counters.bad_steps);
     /* ṽ = -0.01 < 0: J falls (the law adds -J) until |m0 J| meets the
      * force limit, 500 N / 10 kg */
     TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, -50.0f, R.j_m_per_s2);

@@ -154,7 +154,6 @@ void epac_robust_reset_f32(epac_robust_f32_t *S)
     S->eo2_lp = 0.0f;
     S->w_int = 0.0f;
     S->primed = false;
-    S->model_bad = false;
 }
 
 void epac_robust_unprime_f32(epac_robust_f32_t *S)
@@ -260,26 +259,40 @@ static inline void integral_step(epac_robust_f32_t *S, float e_o, float vtilde, 
     S->eo_lp = eo_lp;
     S->eo2_lp = eo2_lp;
     const float abs_eo = fabsf(eo_lp);
-    const bool evidence = (abs_eo > S->ev_floor_m_per_s) &&
-                          (eo_lp * eo_lp > EPAC_ROB_EV_RATIO * eo2_lp);
-    float w = S->w_int + (evidence ? EPAC_ROB_W_UP_PER_S * dt : -EPAC_ROB_W_DOWN_PER_S * dt);
-    w = clampf(w, 0.0f, 1.0f);
-    S->w_int = w;
-    S->model_bad = (w >= 0.5f) && (abs_eo > S->bad_eo_m_per_s);
-    if (S->model_bad) {
-        S->counters.bad_steps++;
-    }
-    /* nothing to integrate and nothing to leak: the common case on an
-     * axis the model fits; held while the force was clipped (anti-windup,
-     * as the adaptation) */
-    const float j0 = S->j_m_per_s2;
-    if (clipped || (w == 0.0f && j0 == 0.0f)) {
+    float w = S->w_int;
+    if (abs_eo > S->ev_floor_m_per_s && eo_lp * eo_lp > EPAC_ROB_EV_RATIO * eo2_lp) {
+        w += EPAC_ROB_W_UP_PER_S * dt;
+        if (w > 1.0f) {
+            w = 1.0f;
+        }
+    } else if (w > 0.0f) {
+        w -= EPAC_ROB_W_DOWN_PER_S * dt;
+        if (w < 0.0f) {
+            w = 0.0f;
+        }
+    } else {
+        /* w = 0, the common case on an axis the model fits: nothing to
+         * integrate, J only leaks (held while the force was clipped) */
+        if (!clipped) {
+            S->j_m_per_s2 -= dt * EPAC_ROB_J_LEAK_PER_S * S->j_m_per_s2;
+        }
         return;
     }
-    const float lim = EPAC_ROB_J_CLAMP * abs_eo;
-    const float j = j0 + dt * (w * S->ki_per_s2 * clampf(vtilde, -lim, lim) -
-                               (1.0f - w) * EPAC_ROB_J_LEAK_PER_S * j0);
-    S->j_m_per_s2 = clampf(j, -S->j_max_m_per_s2, S->j_max_m_per_s2);
+    S->w_int = w;
+    /* held while the force was clipped: anti-windup, as the adaptation */
+    if (clipped) {
+        return;
+    }
+    float vt = vtilde;
+    if (fabsf(vt) > EPAC_ROB_J_CLAMP * abs_eo) {
+        vt = (vt > 0.0f) ? EPAC_ROB_J_CLAMP * abs_eo : -EPAC_ROB_J_CLAMP * abs_eo;
+    }
+    const float j0 = S->j_m_per_s2;
+    float j = j0 + dt * (w * S->ki_per_s2 * vt - (1.0f - w) * EPAC_ROB_J_LEAK_PER_S * j0);
+    if (fabsf(j) > S->j_max_m_per_s2) {
+        j = (j > 0.0f) ? S->j_max_m_per_s2 : -S->j_max_m_per_s2;
+    }
+    S->j_m_per_s2 = j;
 }
 
 epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f32_t *in,
@@ -441,5 +454,7 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
 bool epac_robust_model_bad_f32(const epac_robust_f32_t *S)
 {
     EPAC_ASSERT(S != NULL);
-    return S->model_bad;
+    /* decided here, not in every step: the drive asks for it once per tick
+     * at most (status, telemetry) */
+    return S->w_int >= 0.5f && fabsf(S->eo_lp) > S->bad_eo_m_per_s;
 }

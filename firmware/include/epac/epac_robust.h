@@ -202,9 +202,10 @@
  * adaptation is held, a fourth while the force is clipped), polynomials for
  * the sine blend of eq. (7) and its derivative; no double, no libm call
  * (fabsf is inline), no loop: the adaptation is written out for the five
- * parameters, and the projection's common case is one compare.  About 400
- * Cortex-M4F instructions against the paper mode's 203 (396 on make
- * bench-mcu's sine; README "Cost").
+ * parameters, and the projection's common case is one compare.  458
+ * Cortex-M4F instructions against the paper mode's 205 on make bench-mcu's
+ * open-loop sine, where the monitor and the integral run in full (396
+ * before them; README "Cost"); while w = 0 the integral is one leak.
  */
 #ifndef EPAC_ROBUST_H
 #define EPAC_ROBUST_H
@@ -266,7 +267,6 @@ typedef struct {
     uint32_t frozen_slow;   /**< adaptation skipped: |v| < v_on */
     uint32_t proj_hits;     /**< steps where a parameter met its box */
     uint32_t s_clips;       /**< steps where |s| met F_max */
-    uint32_t bad_steps;     /**< steps the monitor reported the model bad */
 } epac_robust_counters_t;
 
 typedef struct {
@@ -316,7 +316,6 @@ typedef struct {
     float eo2_lp;           /**< ē2, e_o^2 low-passed [m^2/s^2] */
     float w_int;            /**< the integral's weight w [-], in [0, 1] */
     bool primed;            /**< the *_prev fields hold a real sample */
-    bool model_bad;         /**< the model monitor's verdict of the last step */
     epac_robust_counters_t counters; /**< diagnostics */
 } epac_robust_f32_t;
 
