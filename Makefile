@@ -33,8 +33,11 @@ WARN    := -Wall -Wextra -Werror -Wconversion -Wdouble-promotion -Wshadow \
            -Wstrict-prototypes -Wmissing-prototypes -Wpedantic
 CSTD    := -std=c11
 GEN_DIR := $(BUILD)/gen
-INC_FW  := -Ifirmware/include -Ihal -I$(GEN_DIR)
-INC_SIL := $(INC_FW) -Isil
+# the core sees its own headers and the generated codec only (the HAL
+# contract is firmware/include/epac/epac_hal.h); ports also see hal/
+INC_FW  := -Ifirmware/include -I$(GEN_DIR)
+INC_PORT := $(INC_FW) -Ihal
+INC_SIL := $(INC_PORT) -Isil
 
 # -fPIC: the host objects also make the SIL's shared library for Python
 # (libepacsil.so), the very objects epac-sil links; -fno-semantic-interposition
@@ -121,6 +124,14 @@ FORCE:
 $(BUILD)/host/%.o: %.c $(HOST_FLAGS_STAMP) | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(HOST_CFLAGS) $(INC_SIL) -MMD -MP -c $< -o $@
+
+# the core, on every build, without -Ihal
+$(BUILD)/host/firmware/%.o: firmware/%.c $(HOST_FLAGS_STAMP) | $(CODEC_HDR) $(LIMITS_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(HOST_CFLAGS) $(INC_FW) -MMD -MP -c $< -o $@
+$(BUILD)/asan/firmware/%.o: firmware/%.c | $(CODEC_HDR) $(LIMITS_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(ASAN_CFLAGS) $(INC_FW) -MMD -MP -c $< -o $@
 
 $(BUILD)/asan/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)

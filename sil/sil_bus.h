@@ -76,7 +76,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 
 /* ==== Part 1: the bus, for its users ===================================== */
 

@@ -16,7 +16,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 
 /** CAN_ERR_FLAG of linux/can.h: marks an error frame's id in the log. */
 #define SIL_CAN_ERR_FLAG 0x20000000u

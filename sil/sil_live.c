@@ -14,7 +14,7 @@
 #include <signal.h>
 #include <string.h>
 #include <time.h>
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 #include "sil_live.h"
 #include "sil_plant.h"
 #include "sil_session.h"

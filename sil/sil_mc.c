@@ -7,7 +7,7 @@
 #include <stdio.h>
 #include <string.h>
 #include "epac/epac_app.h"
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 #include "sil_port.h"
 #include "sil_rng.h"
 #include "sil_world.h"

@@ -8,7 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "epac/epac_defaults.h"
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 #include "sil_port.h"
 
 static sil_port_t *bound_port;

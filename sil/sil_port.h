@@ -1,5 +1,5 @@
 /*
- * sil_port.h - the host SIL's implementation of the HAL (hal/epac_hal.h),
+ * sil_port.h - the host SIL's implementation of the HAL (firmware/include/epac/epac_hal.h),
  * symmetric in its two directions: the encoder velocity is read from the
  * simulated world's sensor, and the force the firmware commands is held by
  * the port and applied to the world when the port advances it one period.
@@ -17,7 +17,7 @@
 
 #include <stdbool.h>
 #include <stdint.h>
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 #include "sil_bus.h"
 #include "sil_world.h"
 

@@ -3,7 +3,7 @@
  */
 #include <math.h>
 #include <string.h>
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 #include "sil_plant.h"
 #include "sil_session.h"
 

@@ -38,7 +38,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 
 /** Longest command accepted, bytes including '<' and '>'. */
 #define SIL_SCD_CMD_MAX 256u

@@ -11,9 +11,9 @@ while IFS= read -r line; do
     bad=1
 done < <(grep -n -H -E '^\s*#\s*include\s*<' firmware/ -r | grep -v -E "<($allowed)>")
 while IFS= read -r line; do
-    echo "firmware-rules: only epac/ and epac_hal.h headers may be included: $line"
+    echo "firmware-rules: only epac/ and the generated codec headers may be included: $line"
     bad=1
-done < <(grep -n -H -E '^\s*#\s*include\s*"' firmware/ -r | grep -v -E '"(epac/[a-z_]+\.h|epac_hal\.h|epac_can\.h|epac_can_limits\.h)"|EPAC_USER_CONFIG')
+done < <(grep -n -H -E '^\s*#\s*include\s*"' firmware/ -r | grep -v -E '"(epac/[a-z_]+\.h|epac_can\.h|epac_can_limits\.h)"|EPAC_USER_CONFIG')
 while IFS= read -r line; do
     echo "firmware-rules: heap use: $line"
     bad=1

@@ -8,7 +8,7 @@
 #include "epac/epac_app.h"
 #include "epac/epac_defaults.h"
 #include "epac/epac_mathf.h"
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 
 /* Encoder counts of margin a travel limit keeps besides the loop's lag. */
 #define TRAVEL_MARGIN_COUNTS 10.0f

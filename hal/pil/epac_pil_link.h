@@ -67,7 +67,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include "epac/epac_drive.h"
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 
 #define EPAC_PIL_SOF 0xA5u
 #define EPAC_PIL_PROTO 4u

@@ -23,7 +23,7 @@ F405_OUT := $(BUILD)/stm32f405
 # graph (make test-image).
 F405_LTO := -flto -flto-partition=one
 F405_CFLAGS := $(ARM_CFLAGS) -fstack-usage
-F405_INC := $(INC_FW) -I$(F405_SRC_DIR)
+F405_INC := $(INC_PORT) -I$(F405_SRC_DIR)
 F405_LDFLAGS := $(ARM_CFLAGS) $(F405_LTO) -fstack-usage -nostartfiles \
                 -T $(F405_SRC_DIR)/f405.ld -Wl,--gc-sections -Wl,--no-warn-rwx-segments
 F405_LIBS := -Wl,--start-group -lc -lm -lgcc -Wl,--end-group

@@ -24,7 +24,7 @@
  * tick; the RX interrupt takes at most the FIFO's 3 frames per entry.
  *
  * Contexts: epac_hal_init runs in main before the tick starts; the drive tick
- * and every other part-1 HAL function run in the TIM3 interrupt; only the
+ * and every other HAL function run in the TIM3 interrupt; only the
  * RX FIFO interrupt touches the receive ring's head (the tick owns its tail).
  */
 #ifndef F405_BOARD_H
@@ -33,7 +33,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 #include "epac/epac_status.h"
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 #include "f405_can_util.h"
 #include "f405_dac.h"
 #include "f405_encoder.h"

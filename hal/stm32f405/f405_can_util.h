@@ -10,7 +10,7 @@
 
 #include <stdbool.h>
 #include <stdint.h>
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 
 /* ---- bit timing ------------------------------------------------------------ */
 typedef struct {

@@ -19,7 +19,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include "epac/epac_drive.h"
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 #include "f405_board.h"
 #include "f405_port.h"
 

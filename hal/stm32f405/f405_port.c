@@ -1,5 +1,5 @@
 /*
- * f405_port.c - part 1 of hal/epac_hal.h for the STM32F405 board: the
+ * f405_port.c - the HAL contract (epac/epac_hal.h) for the STM32F405 board: the
  * drivers of f405_board.h behind the portable contract.
  *
  * epac_hal_init is called once by main, before the tick starts; every
@@ -10,7 +10,7 @@
 #include <stdint.h>
 #include <string.h>
 #include "epac/epac_pstore.h"
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 #include "f405_board.h"
 #include "f405_port.h"
 

@@ -12,7 +12,7 @@
 #include <math.h>
 #include <stddef.h>
 #include "epac/epac_drive.h"
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 
 epac_status_t epac_hal_init(void)
 {

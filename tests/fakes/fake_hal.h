@@ -8,7 +8,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 
 #define FAKE_HAL_CAN_RX_MAX 64u
 #define FAKE_HAL_CAN_TX_MAX 512u

@@ -18,7 +18,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "epac/epac_drive.h"
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 
 #define MAX_CAN 8u
 

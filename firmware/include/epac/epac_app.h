@@ -1,6 +1,6 @@
 /*
  * epac_app.h - the application layer: one control tick that talks to the
- * world only through the HAL (hal/epac_hal.h):
+ * world only through the HAL (firmware/include/epac/epac_hal.h):
  *
  *   read the encoder (velocity, count) -> position, travel check ->
  *   set-point in use (epac_setpoint.h) -> compensator step -> motor force.

@@ -37,10 +37,12 @@
 
 /** Assertions for programmer bugs.  Define EPAC_ASSERT_DISABLE to compile them
  *  out (not recommended: they cost a compare and a branch). */
+/** Implemented by the port (epac/epac_hal.h): put the actuator in its safe
+ *  state (force off) and stop; must not return.  Callable from any context. */
+_Noreturn void epac_hal_assert_failed(const char *file, int line);
 #ifdef EPAC_ASSERT_DISABLE
 #define EPAC_ASSERT(cond) ((void)0)
 #else
-_Noreturn void epac_hal_assert_failed(const char *file, int line);
 #define EPAC_ASSERT(cond) \
     do { if (!(cond)) { epac_hal_assert_failed(__FILE__, __LINE__); } } while (0)
 #endif

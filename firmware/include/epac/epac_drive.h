@@ -44,7 +44,7 @@
 #include "epac/epac_param_record.h"
 #include "epac/epac_protocol.h"
 #include "epac/epac_txq.h"
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 
 /** Drive states; the numbers are the Heartbeat State signal. */
 typedef enum {

@@ -17,7 +17,7 @@
 
 #include <stdbool.h>
 #include <stdint.h>
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 
 /** Protocol command ids (low 5 bits of the frame id). */
 enum {

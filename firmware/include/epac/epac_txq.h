@@ -13,7 +13,7 @@
 
 #include <stdbool.h>
 #include <stdint.h>
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 
 #define EPAC_TXQ_LEN 16u    /**< frames per priority level */
 

@@ -32,7 +32,7 @@
 #include "epac/epac_compensator.h"
 #include "epac/epac_drive.h"
 #include "epac_can.h"
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 #include "f405_regs.h"
 #include "f405_semihost.h"
 

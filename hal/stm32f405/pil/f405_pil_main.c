@@ -44,7 +44,7 @@
 #include "epac/epac_config.h"
 #include "epac/epac_drive.h"
 #include "epac/epac_param_record.h"
-#include "epac_hal.h"
+#include "epac/epac_hal.h"
 #include "f405_board.h"
 #include "f405_encoder.h"
 #include "f405_regs.h"

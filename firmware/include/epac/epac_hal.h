@@ -1,7 +1,8 @@
 /*
  * epac_hal.h - the port contract: the only door between the portable firmware
- * and the world.  A port (an MCU board, the host SIL, a unit-test fake)
- * implements part 1; the core provides part 2 for the port to call.
+ * and the world.  A port (an MCU board, the host SIL, a unit-test fake;
+ * hal/ holds the ports) implements the functions below; what the core
+ * provides for the port to call is epac/epac_drive.h.
  *
  * Who calls what, and in which context:
  *  - The port's start-up code (main) calls epac_hal_init() once, itself,
@@ -9,7 +10,7 @@
  *    held at 0 N, the microsecond clock, CAN).  Then epac_drive_init() once,
  *    then it starts the control-rate timer.
  *  - The timer interrupt calls epac_drive_tick() once per control period:
- *    the one entry point of the core.  Every part 1 function except
+ *    the one entry point of the core.  Every function below except
  *    epac_hal_init() is called from inside it (tick context; epac_drive_init
  *    calls some of them too) and must not block, except the parameter
  *    store's, which the drive calls only while the power stage is off; the
@@ -28,6 +29,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include "epac/epac_config.h"   /* epac_hal_assert_failed, which a port implements */
 #include "epac/epac_params.h"
 #include "epac/epac_status.h"
 
@@ -43,7 +45,7 @@ typedef struct {
 #define EPAC_CAN_FLAG_RTR 0x02u /**< remote request */
 #define EPAC_CAN_FLAG_ERR 0x04u /**< error frame */
 
-/* ==== Part 1: what a port implements =================================== */
+/* ==== What a port implements ============================================ */
 
 /** Bring up the encoder, the motor driver (force output at 0 N), the clock
  *  and the CAN controller.  Called once by the port itself, before
@@ -157,23 +159,14 @@ epac_status_t epac_hal_param_store_read(uint8_t *buf, size_t cap, size_t *len);
  *  fed meanwhile. */
 epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len);
 
-/** A firmware assertion failed (a programmer bug, see EPAC_ASSERT): put the
- *  actuator in its safe state (force off) and stop.  Must not return. */
-_Noreturn void epac_hal_assert_failed(const char *file, int line);
-
-/* ==== Part 2: what the core provides to the port ======================== */
-/* The drive (epac/epac_drive.h has the whole API; the caller owns the
- * instance, epac_drive_t).  hal/template/epac_port_template.c shows the
- * calls in order. */
-struct epac_drive;
-
-/** Validate the settings and start the drive, disabled (0 N).  Once, after
- *  epac_hal_init(), before the tick timer starts. */
-epac_status_t epac_drive_init(struct epac_drive *d, const epac_config_f32_t *cfg,
-                              const epac_drive_config_t *dcfg, epac_param_id_t *bad_param);
-
-/** One control period: frames in, watchdog, control (encoder -> force),
- *  frames out.  From the control-rate timer interrupt; the one entry point. */
-epac_status_t epac_drive_tick(struct epac_drive *d);
+/* epac_hal_assert_failed(file, line), which a port also implements, is
+ * declared with the assertion macro in epac/epac_config.h: a firmware
+ * assertion failed (a programmer bug, see EPAC_ASSERT); the port puts the
+ * actuator in its safe state (force off) and stops; it must not return.
+ *
+ * What the core provides to the port, the drive, is epac/epac_drive.h
+ * (epac_drive_init once after epac_hal_init, epac_drive_tick from the
+ * control-rate timer interrupt); hal/template/epac_port_template.c shows
+ * the calls in order. */
 
 #endif /* EPAC_HAL_H */
