@@ -5,6 +5,7 @@
 #include <stdbool.h>
 #include "sil_params.h"
 #include "sil_summary.h"
+#include "epac/epac_status_fields.h"
 
 /* One name per epac_mode_t, in its order (sil_cli.c's sil_mode_names). */
 static const char *const mode_names[] = {"adaptive", "viscous", "none", "robust", "pi"};
@@ -51,6 +52,30 @@ static void json_num(FILE *f, const char *indent, const char *key, double v, boo
 static void json_u64(FILE *f, const char *indent, const char *key, uint64_t v, bool last)
 {
     fprintf(f, "%s\"%s\": %llu%s\n", indent, key, (unsigned long long)v, last ? "" : ",");
+}
+
+/* The status fields that epac_status_fields.h puts in the JSON object obj,
+ * one per line, in the list's order, each but the first after a comma (the
+ * caller ends the line of the last).  The object's name is the caller's. */
+enum { JSON_NONE, JSON_DRIVE, JSON_COUNTERS };
+#define JSON_FIELD_U32(m, jo, jn) \
+    if ((jo) == obj) { \
+        fprintf(f, "%s    \"%s\": %llu", sep, jn, (unsigned long long)d->m); \
+        sep = ",\n"; \
+    }
+#define JSON_FIELD_OTHER(jo) _Static_assert((jo) == JSON_NONE, "summary.json takes U32 fields");
+#define JSON_FIELD_U8(m, jo, jn) JSON_FIELD_OTHER(jo)
+#define JSON_FIELD_BOOL(m, jo, jn) JSON_FIELD_OTHER(jo)
+#define JSON_FIELD_E8(m, jo, jn) JSON_FIELD_OTHER(jo)
+#define JSON_FIELD_ID8(m, jo, jn) JSON_FIELD_OTHER(jo)
+#define JSON_FIELD_PAD8(m, jo, jn) JSON_FIELD_OTHER(jo)
+#define JSON_FIELD_F32(m, jo, jn) JSON_FIELD_OTHER(jo)
+#define JSON_STATUS_FIELD(kind, m, t, max, src, jo, jn) JSON_FIELD_##kind(m, jo, jn)
+static void json_status_fields(FILE *f, const epac_drive_status_t *d, int obj)
+{
+    const char *sep = "";
+    EPAC_STATUS_FIELDS(JSON_STATUS_FIELD)
+    (void)sep;
 }
 
 /* Every firmware and drive parameter of s, then the SIL's of rc. */
@@ -111,14 +136,8 @@ int sil_summary_write(FILE *f, const sil_summary_t *s)
     fprintf(f, "  },\n");
 
     fprintf(f, "  \"counters\": {\n");
-    json_u64(f, in1, "sensor_faults", d->app.sensor_faults, false);
-    json_u64(f, in1, "actuator_faults", d->app.actuator_faults, false);
-    json_u64(f, in1, "compensator_faults", d->app.comp_faults, false);
-    json_u64(f, in1, "overspeed", d->app.overspeed, false);
-    json_u64(f, in1, "input_rejects", d->comp.input_rejects, false);
-    json_u64(f, in1, "saturations", d->comp.saturations, false);
-    json_u64(f, in1, "diverged", d->comp.diverged, false);
-    json_u64(f, in1, "adapt_frozen", d->adapt_frozen, false);
+    json_status_fields(f, d, JSON_COUNTERS);
+    fprintf(f, ",\n");
     json_u64(f, in1, "model_bad_ticks", r->model_bad_ticks, true);
     fprintf(f, "  },\n");
 
@@ -142,24 +161,8 @@ int sil_summary_write(FILE *f, const sil_summary_t *s)
     fprintf(f, "  \"drive\": {\n");
     fprintf(f, "    \"final_state\": \"%s\",\n", epac_drive_state_str(d->state));
     fprintf(f, "    \"final_fault\": \"%s\",\n", epac_drive_fault_str(d->fault));
-    json_u64(f, in1, "ticks", d->tick_count, false);
-    json_u64(f, in1, "rx_frames", d->rx.rx_frames, false);
-    json_u64(f, in1, "rx_accepted", d->rx.rx_accepted, false);
-    json_u64(f, in1, "rx_rejected", d->rx.rx_rejected, false);
-    json_u64(f, in1, "rx_ignored", d->rx.rx_ignored, false);
-    json_u64(f, in1, "rx_error_frames", d->rx.rx_error_frames, false);
-    json_u64(f, in1, "rej_dlc", d->rx.rej_dlc, false);
-    json_u64(f, in1, "rej_unknown", d->rx.rej_unknown, false);
-    json_u64(f, in1, "rej_not_finite", d->rx.rej_not_finite, false);
-    json_u64(f, in1, "rej_range", d->rx.rej_range, false);
-    json_u64(f, in1, "rej_state", d->rx.rej_state, false);
-    json_u64(f, in1, "tx_pushed", d->tx_pushed, false);
-    json_u64(f, in1, "tx_sent", d->tx_sent, false);
-    json_u64(f, in1, "tx_overflow", d->tx_overflow, false);
-    json_u64(f, in1, "telemetry_samples", d->drive.telemetry_samples, false);
-    json_u64(f, in1, "heartbeats", d->drive.heartbeats, false);
-    json_u64(f, in1, "param_writes", d->drive.param_writes, false);
-    json_u64(f, in1, "watchdog_trips", d->drive.watchdog_trips, true);
+    json_status_fields(f, d, JSON_DRIVE);
+    fprintf(f, "\n");
     fprintf(f, "  },\n");
     if (rc->bus_spec != NULL) {
         fprintf(f, "  \"bus\": {\n    \"spec\": ");

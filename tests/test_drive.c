@@ -22,6 +22,7 @@
 #include "epac_can.h"
 #include "drive_check.h"
 #include "fake_hal.h"
+#include "status_fields_table.h"
 
 #define TICK_US 1000u
 #define NODE 5u
@@ -94,6 +95,7 @@ void test_heartbeat_never_displaced_by_answers(void);
 void test_negligible_gains_refused(void);
 void test_unbuilt_compensator_faults_the_enabled_drive(void);
 void test_telemetry_decimation_rounds_to_nearest(void);
+void test_status_copy_writes_every_listed_field(void);
 
 
 static epac_config_f32_t cfg;
@@ -2020,6 +2022,29 @@ void test_telemetry_decimation_rounds_to_nearest(void)
     TEST_ASSERT_EQUAL_UINT32(300u, count_tx(EPAC_CMD_TELEMETRY_A) - before);
 }
 
+/* epac_drive_status writes every field of the list (epac_status_fields.h):
+ * over a pattern no field holds after init, no listed member keeps it. */
+void test_status_copy_writes_every_listed_field(void)
+{
+    epac_drive_status_t st;
+    memset(&st, 0xA5, sizeof(st));
+    epac_drive_status(&drive, &st);
+    const uint8_t *raw = (const uint8_t *)&st;
+    int checked = 0;
+    for (size_t i = 0; i < N_FIELDS; i++) {
+        if (FIELDS[i].kind == 'p') {
+            continue;
+        }
+        bool all_pattern = true;
+        for (size_t b = 0; b < FIELDS[i].size; b++) {
+            all_pattern = all_pattern && raw[FIELDS[i].offset + b] == 0xA5u;
+        }
+        TEST_ASSERT_FALSE_MESSAGE(all_pattern, FIELDS[i].name);
+        checked++;
+    }
+    TEST_ASSERT_EQUAL_INT(63, checked);   /* every field but the 4 padding bytes */
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -2085,5 +2110,6 @@ int main(void)
     RUN_TEST(test_negligible_gains_refused);
     RUN_TEST(test_unbuilt_compensator_faults_the_enabled_drive);
     RUN_TEST(test_telemetry_decimation_rounds_to_nearest);
+    RUN_TEST(test_status_copy_writes_every_listed_field);
     return UNITY_END();
 }

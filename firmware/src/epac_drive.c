@@ -8,6 +8,7 @@
 #include <string.h>
 #include "epac/epac_config.h"
 #include "epac/epac_drive.h"
+#include "epac/epac_status_fields.h"
 
 const char *epac_drive_state_str(epac_drive_state_t s)
 {
@@ -502,38 +503,21 @@ epac_status_t epac_drive_param_load(epac_drive_t *d, epac_store_report_t *rep)
     return EPAC_OK;
 }
 
+/* one assignment per field of epac_status_fields.h, from its source */
+#define STATUS_COPY_U8(m, src) st->m = (src);
+#define STATUS_COPY_BOOL(m, src) st->m = (src);
+#define STATUS_COPY_E8(m, src) st->m = (src);
+#define STATUS_COPY_ID8(m, src) st->m = (src);
+#define STATUS_COPY_U32(m, src) st->m = (src);
+#define STATUS_COPY_F32(m, src) st->m = (src);
+#define STATUS_COPY_PAD8(m, src)
+#define STATUS_COPY(kind, m, t, max, src, jo, jn) STATUS_COPY_##kind(m, src)
+
 void epac_drive_status(const epac_drive_t *d, epac_drive_status_t *st)
 {
     EPAC_ASSERT(d != NULL && st != NULL);
     const epac_comp_out_f32_t *o = &d->app.comp.out;
-    st->state = d->state;
-    st->fault = d->fault;
-    st->tick_count = d->tick_count;
-    st->v_m_per_s = d->app.v_meas_m_per_s;
-    st->vd_m_per_s = d->app.vd_used_m_per_s;
-    st->vd_dot_m_per_s2 = d->app.vd_dot_used_m_per_s2;
-    st->u_n = d->app.u_n;
-    st->vhat_m_per_s = o->vhat_m_per_s;
-    st->zhat_m = o->zhat_m;
-    st->alpha_hat = o->alpha_hat;
-    st->e_o_m_per_s = o->e_o_m_per_s;
-    st->saturated = o->saturated;
-    st->drive = d->counters;
-    st->rx = d->proto.counters;
-    st->tx_pushed = d->txq.pushed;
-    st->tx_sent = d->txq.sent;
-    st->tx_overflow = d->txq.overflow;
-    st->app = d->app.counters;
-    st->comp = d->app.comp.counters;
-    st->adapt_frozen = d->app.comp.adapt.frozen_count;
-    st->port = d->port;
-    st->store_boot = d->store_boot;
-    st->store_bad = d->store_bad;
-    st->pos_m = epac_app_position_m(&d->app);
-    st->pos_valid = d->app.pos_valid;
-    st->stop_target = (d->state == EPAC_STATE_STOPPING) ? d->stop_target : d->state;
-    st->setpoint_limited = d->app.sp.limited;
-    st->model_bad = is_enabled_state(d->state) && epac_compensator_model_bad(&d->app.comp);
+    EPAC_STATUS_FIELDS(STATUS_COPY)
 }
 
 void epac_drive_sample(const epac_drive_t *d, epac_drive_sample_t *s)

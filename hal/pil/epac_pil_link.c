@@ -5,6 +5,7 @@
 #include "epac_pil_link.h"
 #include "epac/epac_param_record.h"
 #include "epac/epac_pstore.h"
+#include "epac/epac_status_fields.h"
 
 /* a SETUP carries the force limit and a record of every parameter; a STORE
  * a stored record of up to EPAC_PSTORE_MAX_ENTRIES entries and a state byte */
@@ -225,82 +226,34 @@ static float rf(cursor_t *c)
     return f;
 }
 
+/* the snapshot in the order of epac_status_fields.h */
+#define STATUS_PUT_U8(m, t, max) w8(&c, st->m);
+#define STATUS_PUT_BOOL(m, t, max) w8(&c, st->m ? 1u : 0u);
+#define STATUS_PUT_E8(m, t, max) w8(&c, (uint32_t)st->m);
+#define STATUS_PUT_ID8(m, t, max) w8(&c, (uint32_t)st->m & 0xFFu);
+#define STATUS_PUT_PAD8(m, t, max) w8(&c, 0u);
+#define STATUS_PUT_U32(m, t, max) w32(&c, st->m);
+#define STATUS_PUT_F32(m, t, max) wf(&c, st->m);
+#define STATUS_PUT(kind, m, t, max, src, jo, jn) STATUS_PUT_##kind(m, t, max)
+
+/* ... and back; an enum byte beyond its last value refuses the snapshot */
+#define STATUS_GET_U8(m, t, max) st->m = r8(&c);
+#define STATUS_GET_BOOL(m, t, max) st->m = (r8(&c) != 0u);
+#define STATUS_GET_E8(m, t, max) \
+    { const uint8_t v_ = r8(&c); ok = ok && v_ <= (uint8_t)(max); st->m = (t)v_; }
+#define STATUS_GET_ID8(m, t, max) st->m = (t)r8(&c);
+#define STATUS_GET_PAD8(m, t, max) c.off += 1u;
+#define STATUS_GET_U32(m, t, max) st->m = r32(&c);
+#define STATUS_GET_F32(m, t, max) st->m = rf(&c);
+#define STATUS_GET(kind, m, t, max, src, jo, jn) STATUS_GET_##kind(m, t, max)
+
+_Static_assert(EPAC_STATUS_WIRE_BYTES == EPAC_PIL_STATUS_BYTES,
+               "EPAC_PIL_STATUS_BYTES is the length of epac_status_fields.h on the link");
+
 size_t epac_pil_put_status(uint8_t *p, const epac_drive_status_t *st)
 {
     cursor_t c = {.w = p, .r = NULL, .off = 0u};
-    w8(&c, (uint32_t)st->state);
-    w8(&c, (uint32_t)st->fault);
-    w8(&c, st->saturated ? 1u : 0u);
-    w8(&c, st->store_bad ? 1u : 0u);
-    w32(&c, st->tick_count);
-    wf(&c, st->v_m_per_s);
-    wf(&c, st->vd_m_per_s);
-    wf(&c, st->vd_dot_m_per_s2);
-    wf(&c, st->u_n);
-    wf(&c, st->vhat_m_per_s);
-    wf(&c, st->zhat_m);
-    wf(&c, st->alpha_hat);
-    wf(&c, st->e_o_m_per_s);
-    const epac_drive_counters_t *dc = &st->drive;
-    w32(&c, dc->watchdog_trips);
-    w32(&c, dc->param_writes);
-    w32(&c, dc->telemetry_samples);
-    w32(&c, dc->heartbeats);
-    w32(&c, dc->param_saves);
-    w32(&c, dc->param_loads);
-    w32(&c, dc->port_reports);
-    const epac_proto_counters_t *rx = &st->rx;
-    w32(&c, rx->rx_frames);
-    w32(&c, rx->rx_accepted);
-    w32(&c, rx->rx_rejected);
-    w32(&c, rx->rx_ignored);
-    w32(&c, rx->rx_error_frames);
-    w32(&c, rx->rej_dlc);
-    w32(&c, rx->rej_unknown);
-    w32(&c, rx->rej_not_finite);
-    w32(&c, rx->rej_range);
-    w32(&c, rx->rej_state);
-    w32(&c, st->tx_pushed);
-    w32(&c, st->tx_sent);
-    w32(&c, st->tx_overflow);
-    const epac_app_counters_t *a = &st->app;
-    w32(&c, a->ticks);
-    w32(&c, a->sensor_faults);
-    w32(&c, a->actuator_faults);
-    w32(&c, a->comp_faults);
-    w32(&c, a->overspeed);
-    w32(&c, a->exec_us_max);
-    const epac_comp_counters_t *k = &st->comp;
-    w32(&c, k->steps);
-    w32(&c, k->input_rejects);
-    w32(&c, k->saturations);
-    w32(&c, k->diverged);
-    w32(&c, st->adapt_frozen);
-    const epac_port_status_t *ps = &st->port;
-    w8(&c, ps->can_tec);
-    w8(&c, ps->can_rec);
-    w8(&c, ps->can_error_passive ? 1u : 0u);
-    w8(&c, ps->can_bus_off ? 1u : 0u);
-    w32(&c, ps->can_bus_off_count);
-    w32(&c, ps->can_rx_overflow);
-    w32(&c, ps->tick_overruns);
-    w8(&c, (uint32_t)ps->clock);
-    w8(&c, 0u);
-    w8(&c, 0u);
-    w8(&c, 0u);
-    const epac_store_report_t *sb = &st->store_boot;
-    w8(&c, (uint32_t)sb->result);
-    w8(&c, sb->count);
-    w8(&c, (uint32_t)sb->bad_param & 0xFFu);
-    w8(&c, 0u);
-    w32(&c, sb->seq);
-    wf(&c, st->pos_m);
-    w8(&c, st->pos_valid ? 1u : 0u);
-    w8(&c, (uint32_t)st->stop_target);
-    w8(&c, st->setpoint_limited);
-    w8(&c, st->model_bad ? 1u : 0u);
-    w32(&c, dc->travel_stops);
-    w32(&c, a->travel_stops);
+    EPAC_STATUS_FIELDS(STATUS_PUT)
     return c.off;
 }
 
@@ -311,90 +264,9 @@ bool epac_pil_get_status(const uint8_t *p, size_t len, epac_drive_status_t *st)
     }
     memset(st, 0, sizeof(*st));
     cursor_t c = {.w = NULL, .r = p, .off = 0u};
-    const uint8_t state = r8(&c);
-    const uint8_t fault = r8(&c);
-    st->saturated = r8(&c) != 0u;
-    st->store_bad = r8(&c) != 0u;
-    if (state > (uint8_t)EPAC_STATE_STOPPING || fault > (uint8_t)EPAC_FAULT_TRAVEL_LIMIT) {
-        return false;
-    }
-    st->state = (epac_drive_state_t)state;
-    st->fault = (epac_fault_t)fault;
-    st->tick_count = r32(&c);
-    st->v_m_per_s = rf(&c);
-    st->vd_m_per_s = rf(&c);
-    st->vd_dot_m_per_s2 = rf(&c);
-    st->u_n = rf(&c);
-    st->vhat_m_per_s = rf(&c);
-    st->zhat_m = rf(&c);
-    st->alpha_hat = rf(&c);
-    st->e_o_m_per_s = rf(&c);
-    epac_drive_counters_t *dc = &st->drive;
-    dc->watchdog_trips = r32(&c);
-    dc->param_writes = r32(&c);
-    dc->telemetry_samples = r32(&c);
-    dc->heartbeats = r32(&c);
-    dc->param_saves = r32(&c);
-    dc->param_loads = r32(&c);
-    dc->port_reports = r32(&c);
-    epac_proto_counters_t *rx = &st->rx;
-    rx->rx_frames = r32(&c);
-    rx->rx_accepted = r32(&c);
-    rx->rx_rejected = r32(&c);
-    rx->rx_ignored = r32(&c);
-    rx->rx_error_frames = r32(&c);
-    rx->rej_dlc = r32(&c);
-    rx->rej_unknown = r32(&c);
-    rx->rej_not_finite = r32(&c);
-    rx->rej_range = r32(&c);
-    rx->rej_state = r32(&c);
-    st->tx_pushed = r32(&c);
-    st->tx_sent = r32(&c);
-    st->tx_overflow = r32(&c);
-    epac_app_counters_t *a = &st->app;
-    a->ticks = r32(&c);
-    a->sensor_faults = r32(&c);
-    a->actuator_faults = r32(&c);
-    a->comp_faults = r32(&c);
-    a->overspeed = r32(&c);
-    a->exec_us_max = r32(&c);
-    epac_comp_counters_t *k = &st->comp;
-    k->steps = r32(&c);
-    k->input_rejects = r32(&c);
-    k->saturations = r32(&c);
-    k->diverged = r32(&c);
-    st->adapt_frozen = r32(&c);
-    epac_port_status_t *ps = &st->port;
-    ps->can_tec = r8(&c);
-    ps->can_rec = r8(&c);
-    ps->can_error_passive = r8(&c) != 0u;
-    ps->can_bus_off = r8(&c) != 0u;
-    ps->can_bus_off_count = r32(&c);
-    ps->can_rx_overflow = r32(&c);
-    ps->tick_overruns = r32(&c);
-    const uint8_t clock = r8(&c);
-    c.off += 3u;
-    epac_store_report_t *sb = &st->store_boot;
-    const uint8_t result = r8(&c);
-    sb->count = r8(&c);
-    sb->bad_param = (epac_param_id_t)r8(&c);
-    c.off += 1u;
-    sb->seq = r32(&c);
-    st->pos_m = rf(&c);
-    st->pos_valid = r8(&c) != 0u;
-    const uint8_t target = r8(&c);
-    st->setpoint_limited = r8(&c);
-    st->model_bad = r8(&c) != 0u;
-    dc->travel_stops = r32(&c);
-    a->travel_stops = r32(&c);
-    if (clock > (uint8_t)EPAC_CLOCK_INTERNAL || result > (uint8_t)EPAC_STORE_IO_ERROR ||
-        target > (uint8_t)EPAC_STATE_STOPPING) {
-        return false;
-    }
-    st->stop_target = (epac_drive_state_t)target;
-    ps->clock = (epac_clock_source_t)clock;
-    sb->result = (epac_store_result_t)result;
-    return c.off == EPAC_PIL_STATUS_BYTES;
+    bool ok = true;
+    EPAC_STATUS_FIELDS(STATUS_GET)
+    return ok && c.off == EPAC_PIL_STATUS_BYTES;
 }
 
 void epac_pil_rx_init(epac_pil_rx_t *rx)

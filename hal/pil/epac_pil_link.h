@@ -43,7 +43,8 @@
  *                count u32 (the encoder's count, for the position; with
  *                enc_kind 1 the same as enc_value), n_rx u8, n_rx CAN frames
  *   STATUS M->H  seq u32, the drive's status snapshot after the tick
- *                (epac_pil_put_status: EPAC_PIL_STATUS_BYTES)
+ *                (epac_pil_put_status: EPAC_PIL_STATUS_BYTES, the fields of
+ *                epac_status_fields.h in its order)
  *   REPLY  M->H  seq u32, tick status u8, drive state u8, fault u8,
  *                amp_enable u8, u f32 [N] (the force commanded),
  *                v f32 [m/s] (as the drive read it), zhat f32 [m],
@@ -142,9 +143,11 @@ bool epac_pil_get_tick(const uint8_t *p, size_t len, epac_pil_tick_t *t);
 size_t epac_pil_put_reply(uint8_t *p, const epac_pil_reply_t *r);
 bool epac_pil_get_reply(const uint8_t *p, size_t len, epac_pil_reply_t *r);
 
-/** The drive's status snapshot, every field (EPAC_PIL_STATUS_BYTES bytes;
- *  floats bit for bit).  get: false on a wrong length or a state, fault,
- *  clock or store result that is no such value. */
+/** The drive's status snapshot, every field in the order of
+ *  firmware/include/epac/epac_status_fields.h (EPAC_PIL_STATUS_BYTES bytes,
+ *  little-endian, floats bit for bit).  get: false on a wrong length or an
+ *  enum byte (state, fault, clock, store result, stop target) that is no
+ *  such value. */
 size_t epac_pil_put_status(uint8_t *p, const epac_drive_status_t *st);
 bool epac_pil_get_status(const uint8_t *p, size_t len, epac_drive_status_t *st);
 
