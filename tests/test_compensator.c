@@ -44,6 +44,8 @@ void test_observer_divergence_resets(void);
 void test_absurd_feedforward_is_diverged_not_inf(void);
 void test_tiny_force_limit_applies(void);
 void test_negative_limit_exactly_and_beyond(void);
+void test_pi_mode_through_the_compensator(void);
+void test_pi_absurd_feedforward_is_diverged(void);
 
 static epac_config_f32_t cfg;
 static epac_compensator_f32_t comp;
@@ -630,6 +632,67 @@ void test_programmer_bugs_assert(void)
     EXPECT_EPAC_ASSERT(COMP_C, (void)epac_compensator_step_f32(&comp, NULL, &out));
 }
 
+/* The PI mode through the compensator (epac_pi.h for the law): m = 10,
+ * k = 100, k_i = 9794, force_max = 100 N.  v = 0 with v_d = 1: ṽ = -1,
+ * I = ṽ dt = -1e-3, u_cmd = 10 (100 + 9.794) = 1097.94 N, clipped to +100.
+ * The next step at +limit with ṽ < 0 would wind further: held, and counted
+ * as the active mode's anti-windup hold.  Then ṽ = +1: integrates (away
+ * from +limit), u_cmd = 10 (-100 - 9794 * 0) = -1000 -> -100; the step
+ * after it at -limit with ṽ > 0 is held: the limit's side matters. */
+void test_pi_mode_through_the_compensator(void)
+{
+    cfg.mode = EPAC_MODE_PI;
+    cfg.force_max_n = 100.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 1.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 1097.94f, out.u_cmd_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 100.0f, out.u_n);
+    TEST_ASSERT_TRUE(out.saturated);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, -1.0f, out.vtilde_m_per_s);
+    /* no observer in this mode: its outputs are 0 */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.vhat_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.zhat_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.alpha_hat);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.e_o_m_per_s);
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.steps);
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.saturations);
+    TEST_ASSERT_EQUAL_UINT32(0u, comp.adapt.frozen_count);
+
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 1.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.adapt.frozen_count);      /* held at +limit */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, -1.0e-3f, comp.pi.i_m);
+
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, -1.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.adapt.frozen_count);      /* away from +limit */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, comp.pi.i_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, -1000.0f, out.u_cmd_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, -100.0f, out.u_n);
+    TEST_ASSERT_EQUAL_UINT32(3u, comp.counters.saturations);   /* every step so far */
+
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, -1.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_EQUAL_UINT32(2u, comp.adapt.frozen_count);      /* held at -limit */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, comp.pi.i_m);
+    TEST_ASSERT_EQUAL_UINT32(4u, comp.counters.steps);
+
+    /* within the limit: not saturated, not counted */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 0.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_FALSE(out.saturated);
+    TEST_ASSERT_EQUAL_UINT32(4u, comp.counters.saturations);    /* unchanged */
+}
+
+/* A finite but absurd feed-forward (m v̇_d beyond the float range) is a
+ * divergence in the PI mode too: 0 N, counted, not an infinite force. */
+void test_pi_absurd_feedforward_is_diverged(void)
+{
+    cfg.mode = EPAC_MODE_PI;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_DIVERGED, step(0.0f, 0.0f, 3.0e38f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.u_n);
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.diverged);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -661,5 +724,7 @@ int main(void)
     RUN_TEST(test_absurd_feedforward_is_diverged_not_inf);
     RUN_TEST(test_tiny_force_limit_applies);
     RUN_TEST(test_negative_limit_exactly_and_beyond);
+    RUN_TEST(test_pi_mode_through_the_compensator);
+    RUN_TEST(test_pi_absurd_feedforward_is_diverged);
     return UNITY_END();
 }
