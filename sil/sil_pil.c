@@ -18,6 +18,7 @@
 #include <unistd.h>
 #include "epac/epac_param_record.h"
 #include "sil_pil.h"
+#include "epac/epac_le.h"
 
 #define PIL_RESENDS_MAX 8   /* a TICK the MCU keeps refusing: the link is broken */
 
@@ -403,8 +404,7 @@ int sil_pil_tick(sil_pil_t *p, sil_port_t *port, sil_bus_t *bus, int ep,
                 return -1;
             }
         } else if (type == EPAC_PIL_STATUS && len == 4u + EPAC_PIL_STATUS_BYTES) {
-            const uint32_t seq = (uint32_t)p->payload[0] | ((uint32_t)p->payload[1] << 8) |
-                                 ((uint32_t)p->payload[2] << 16) | ((uint32_t)p->payload[3] << 24);
+            const uint32_t seq = epac_le_get_u32(&p->payload[0]);
             have_status = seq == t.seq && epac_pil_get_status(&p->payload[4], len - 4u, st);
         } else if (type == EPAC_PIL_REPLY) {
             epac_pil_reply_t r;

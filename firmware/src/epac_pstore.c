@@ -5,6 +5,7 @@
 #include <stddef.h>
 #include <string.h>
 #include "epac/epac_config.h"
+#include "epac/epac_le.h"
 #include "epac/epac_pstore.h"
 
 #define HEADER_BYTES 12u
@@ -32,31 +33,6 @@ uint32_t epac_crc32(uint32_t crc, const uint8_t *data, size_t len)
     return ~crc;
 }
 
-static void put_u16(uint8_t *p, uint16_t v)
-{
-    p[0] = (uint8_t)v;
-    p[1] = (uint8_t)(v >> 8);
-}
-
-static void put_u32(uint8_t *p, uint32_t v)
-{
-    p[0] = (uint8_t)v;
-    p[1] = (uint8_t)(v >> 8);
-    p[2] = (uint8_t)(v >> 16);
-    p[3] = (uint8_t)(v >> 24);
-}
-
-static uint16_t get_u16(const uint8_t *p)
-{
-    return (uint16_t)(p[0] | (uint16_t)(p[1] << 8));
-}
-
-static uint32_t get_u32(const uint8_t *p)
-{
-    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) |
-           ((uint32_t)p[3] << 24);
-}
-
 size_t epac_pstore_record_size(size_t n)
 {
     return HEADER_BYTES + ENTRY_BYTES * n + CRC_BYTES;
@@ -70,21 +46,16 @@ epac_status_t epac_pstore_put_entry(uint8_t *buf, size_t cap, size_t i,
         return EPAC_ERR_RANGE;
     }
     uint8_t *p = &buf[HEADER_BYTES + ENTRY_BYTES * i];
-    uint32_t bits;
-    memcpy(&bits, &e->value, sizeof(bits));
-    put_u16(&p[0], e->id);
-    put_u16(&p[2], 0u);
-    put_u32(&p[4], bits);
+    epac_le_put_u16(&p[0], e->id);
+    epac_le_put_u16(&p[2], 0u);
+    epac_le_put_f32(&p[4], e->value);
     return EPAC_OK;
 }
 
 /* The value of entry i as stored. */
 static float entry_value(const uint8_t *rec, size_t i)
 {
-    const uint32_t bits = get_u32(&rec[HEADER_BYTES + ENTRY_BYTES * i + 4u]);
-    float v;
-    memcpy(&v, &bits, sizeof(v));
-    return v;
+    return epac_le_get_f32(&rec[HEADER_BYTES + ENTRY_BYTES * i + 4u]);
 }
 
 epac_status_t epac_pstore_seal(uint8_t *buf, size_t cap, uint32_t seq, size_t n, size_t *len)
@@ -99,12 +70,12 @@ epac_status_t epac_pstore_seal(uint8_t *buf, size_t cap, uint32_t seq, size_t n,
             return EPAC_ERR_NOT_FINITE;
         }
     }
-    put_u32(&buf[0], EPAC_PSTORE_MAGIC);
-    put_u16(&buf[4], (uint16_t)EPAC_PSTORE_FORMAT);
-    put_u16(&buf[6], (uint16_t)n);
-    put_u32(&buf[8], seq);
+    epac_le_put_u32(&buf[0], EPAC_PSTORE_MAGIC);
+    epac_le_put_u16(&buf[4], (uint16_t)EPAC_PSTORE_FORMAT);
+    epac_le_put_u16(&buf[6], (uint16_t)n);
+    epac_le_put_u32(&buf[8], seq);
     const size_t body = HEADER_BYTES + ENTRY_BYTES * n;
-    put_u32(&buf[body], epac_crc32(0u, buf, body));
+    epac_le_put_u32(&buf[body], epac_crc32(0u, buf, body));
     *len = body + CRC_BYTES;
     return EPAC_OK;
 }
@@ -130,29 +101,29 @@ epac_status_t epac_pstore_check(const uint8_t *buf, size_t len, uint32_t *seq, s
     EPAC_ASSERT(buf != NULL && seq != NULL && n != NULL && used != NULL);
     *n = 0u;
     *used = 0u;
-    if (len < 4u || get_u32(buf) == 0xFFFFFFFFu) {
+    if (len < 4u || epac_le_get_u32(buf) == 0xFFFFFFFFu) {
         return EPAC_ERR_EMPTY;
     }
-    if (len < epac_pstore_record_size(0u) || get_u32(buf) != EPAC_PSTORE_MAGIC ||
-        get_u16(&buf[4]) != EPAC_PSTORE_FORMAT) {
+    if (len < epac_pstore_record_size(0u) || epac_le_get_u32(buf) != EPAC_PSTORE_MAGIC ||
+        epac_le_get_u16(&buf[4]) != EPAC_PSTORE_FORMAT) {
         return EPAC_ERR_INPUT;
     }
-    const size_t count = get_u16(&buf[6]);
+    const size_t count = epac_le_get_u16(&buf[6]);
     const size_t size = epac_pstore_record_size(count);
     if (count > EPAC_PSTORE_MAX_ENTRIES || size > len) {
         return EPAC_ERR_INPUT;
     }
     const size_t body = size - CRC_BYTES;
-    if (epac_crc32(0u, buf, body) != get_u32(&buf[body])) {
+    if (epac_crc32(0u, buf, body) != epac_le_get_u32(&buf[body])) {
         return EPAC_ERR_INPUT;
     }
     for (size_t i = 0; i < count; i++) {
-        if (get_u16(&buf[HEADER_BYTES + ENTRY_BYTES * i + 2u]) != 0u ||
+        if (epac_le_get_u16(&buf[HEADER_BYTES + ENTRY_BYTES * i + 2u]) != 0u ||
             !isfinite(entry_value(buf, i))) {
             return EPAC_ERR_INPUT;
         }
     }
-    *seq = get_u32(&buf[8]);
+    *seq = epac_le_get_u32(&buf[8]);
     *n = count;
     *used = size;
     return EPAC_OK;
@@ -161,7 +132,7 @@ epac_status_t epac_pstore_check(const uint8_t *buf, size_t len, uint32_t *seq, s
 void epac_pstore_get_entry(const uint8_t *rec, size_t i, epac_pstore_entry_t *e)
 {
     EPAC_ASSERT(rec != NULL && e != NULL && i < EPAC_PSTORE_MAX_ENTRIES);
-    e->id = get_u16(&rec[HEADER_BYTES + ENTRY_BYTES * i]);
+    e->id = epac_le_get_u16(&rec[HEADER_BYTES + ENTRY_BYTES * i]);
     e->value = entry_value(rec, i);
 }
 
@@ -207,7 +178,7 @@ epac_status_t epac_pstore_locate_last(const uint8_t *area, size_t area_len, size
         if (st != EPAC_OK) {
             /* damaged: as long as its header claims, if that fits, else to the end */
             const size_t claimed = (area_len - at >= 8u)
-                ? epac_pstore_record_size((size_t)get_u16(&area[at + 6u])) : area_len - at;
+                ? epac_pstore_record_size((size_t)epac_le_get_u16(&area[at + 6u])) : area_len - at;
             *len = (claimed <= area_len - at) ? claimed : area_len - at;
             return EPAC_ERR_INPUT;
         }

@@ -3,6 +3,7 @@
  */
 #include <string.h>
 #include "epac_pil_link.h"
+#include "epac/epac_le.h"
 #include "epac/epac_param_record.h"
 #include "epac/epac_pstore.h"
 #include "epac/epac_status_fields.h"
@@ -34,49 +35,18 @@ size_t epac_pil_frame(uint8_t *out, uint8_t type, const uint8_t *payload, size_t
     }
     out[0] = EPAC_PIL_SOF;
     out[1] = type;
-    out[2] = (uint8_t)len;          /* length, little-endian u16 */
-    out[3] = (uint8_t)(len >> 8);
+    epac_le_put_u16(&out[2], (uint16_t)len);     /* length, little-endian u16 */
     if (len > 0u) {
         memcpy(&out[EPAC_PIL_HEADER], payload, len);
     }
     const uint16_t crc = epac_pil_crc16(0xFFFFu, &out[1], len + (EPAC_PIL_HEADER - 1u));
-    out[EPAC_PIL_HEADER + len] = (uint8_t)crc;
-    out[EPAC_PIL_HEADER + 1u + len] = (uint8_t)(crc >> 8);
+    epac_le_put_u16(&out[EPAC_PIL_HEADER + len], crc);
     return len + EPAC_PIL_HEADER + 2u;
-}
-
-static void put32(uint8_t *p, uint32_t v)
-{
-    p[0] = (uint8_t)v;
-    p[1] = (uint8_t)(v >> 8);
-    p[2] = (uint8_t)(v >> 16);
-    p[3] = (uint8_t)(v >> 24);
-}
-
-static uint32_t get32(const uint8_t *p)
-{
-    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) |
-           ((uint32_t)p[3] << 24);
-}
-
-static void putf(uint8_t *p, float f)
-{
-    uint32_t v;
-    memcpy(&v, &f, sizeof(v));
-    put32(p, v);
-}
-
-static float getf(const uint8_t *p)
-{
-    const uint32_t v = get32(p);
-    float f;
-    memcpy(&f, &v, sizeof(f));
-    return f;
 }
 
 static size_t put_can(uint8_t *p, const epac_can_frame_t *f)
 {
-    put32(p, f->id);
+    epac_le_put_u32(p, f->id);
     p[4] = f->dlc;
     p[5] = f->flags;
     memcpy(&p[6], f->data, 8u);
@@ -85,7 +55,7 @@ static size_t put_can(uint8_t *p, const epac_can_frame_t *f)
 
 static bool get_can(const uint8_t *p, epac_can_frame_t *f)
 {
-    f->id = get32(p);
+    f->id = epac_le_get_u32(p);
     f->dlc = p[4];
     f->flags = p[5];
     memcpy(f->data, &p[6], 8u);
@@ -97,13 +67,13 @@ static bool get_can(const uint8_t *p, epac_can_frame_t *f)
 
 size_t epac_pil_put_tick(uint8_t *p, const epac_pil_tick_t *t)
 {
-    put32(&p[0], t->seq);
-    put32(&p[4], t->time_us);
+    epac_le_put_u32(&p[0], t->seq);
+    epac_le_put_u32(&p[4], t->time_us);
     p[8] = t->enc_kind;
     p[9] = t->enc_status;
-    put32(&p[10], t->enc_value);
+    epac_le_put_u32(&p[10], t->enc_value);
     p[14] = t->count_kind;
-    put32(&p[15], t->count);
+    epac_le_put_u32(&p[15], t->count);
     const uint8_t n = (t->n_rx > EPAC_PIL_MAX_CAN) ? (uint8_t)EPAC_PIL_MAX_CAN : t->n_rx;
     p[19] = n;
     size_t off = TICK_FIXED;
@@ -118,13 +88,13 @@ bool epac_pil_get_tick(const uint8_t *p, size_t len, epac_pil_tick_t *t)
     if (len < TICK_FIXED) {
         return false;
     }
-    t->seq = get32(&p[0]);
-    t->time_us = get32(&p[4]);
+    t->seq = epac_le_get_u32(&p[0]);
+    t->time_us = epac_le_get_u32(&p[4]);
     t->enc_kind = p[8];
     t->enc_status = p[9];
-    t->enc_value = get32(&p[10]);
+    t->enc_value = epac_le_get_u32(&p[10]);
     t->count_kind = p[14];
-    t->count = get32(&p[15]);
+    t->count = epac_le_get_u32(&p[15]);
     t->n_rx = p[19];
     if (t->enc_kind > 1u || t->count_kind > 1u || t->n_rx > EPAC_PIL_MAX_CAN ||
         len != TICK_FIXED + (size_t)t->n_rx * EPAC_PIL_CAN_BYTES) {
@@ -140,17 +110,17 @@ bool epac_pil_get_tick(const uint8_t *p, size_t len, epac_pil_tick_t *t)
 
 size_t epac_pil_put_reply(uint8_t *p, const epac_pil_reply_t *r)
 {
-    put32(&p[0], r->seq);
+    epac_le_put_u32(&p[0], r->seq);
     p[4] = r->status;
     p[5] = r->state;
     p[6] = r->fault;
     p[7] = r->amp_enable;
-    putf(&p[8], r->u_n);
-    putf(&p[12], r->v_m_per_s);
-    putf(&p[16], r->zhat_m);
-    putf(&p[20], r->vhat_m_per_s);
-    putf(&p[24], r->alpha_hat);
-    put32(&p[28], r->exec_instr);
+    epac_le_put_f32(&p[8], r->u_n);
+    epac_le_put_f32(&p[12], r->v_m_per_s);
+    epac_le_put_f32(&p[16], r->zhat_m);
+    epac_le_put_f32(&p[20], r->vhat_m_per_s);
+    epac_le_put_f32(&p[24], r->alpha_hat);
+    epac_le_put_u32(&p[28], r->exec_instr);
     const uint8_t n = (r->n_tx > EPAC_PIL_MAX_CAN) ? (uint8_t)EPAC_PIL_MAX_CAN : r->n_tx;
     p[32] = n;
     size_t off = REPLY_FIXED;
@@ -165,17 +135,17 @@ bool epac_pil_get_reply(const uint8_t *p, size_t len, epac_pil_reply_t *r)
     if (len < REPLY_FIXED) {
         return false;
     }
-    r->seq = get32(&p[0]);
+    r->seq = epac_le_get_u32(&p[0]);
     r->status = p[4];
     r->state = p[5];
     r->fault = p[6];
     r->amp_enable = p[7];
-    r->u_n = getf(&p[8]);
-    r->v_m_per_s = getf(&p[12]);
-    r->zhat_m = getf(&p[16]);
-    r->vhat_m_per_s = getf(&p[20]);
-    r->alpha_hat = getf(&p[24]);
-    r->exec_instr = get32(&p[28]);
+    r->u_n = epac_le_get_f32(&p[8]);
+    r->v_m_per_s = epac_le_get_f32(&p[12]);
+    r->zhat_m = epac_le_get_f32(&p[16]);
+    r->vhat_m_per_s = epac_le_get_f32(&p[20]);
+    r->alpha_hat = epac_le_get_f32(&p[24]);
+    r->exec_instr = epac_le_get_u32(&p[28]);
     r->n_tx = p[32];
     if (r->n_tx > EPAC_PIL_MAX_CAN || len != REPLY_FIXED + (size_t)r->n_tx * EPAC_PIL_CAN_BYTES) {
         return false;
@@ -201,12 +171,12 @@ static void w8(cursor_t *c, uint32_t v)
 }
 static void w32(cursor_t *c, uint32_t v)
 {
-    put32(&c->w[c->off], v);
+    epac_le_put_u32(&c->w[c->off], v);
     c->off += 4u;
 }
 static void wf(cursor_t *c, float f)
 {
-    putf(&c->w[c->off], f);
+    epac_le_put_f32(&c->w[c->off], f);
     c->off += 4u;
 }
 static uint8_t r8(cursor_t *c)
@@ -215,13 +185,13 @@ static uint8_t r8(cursor_t *c)
 }
 static uint32_t r32(cursor_t *c)
 {
-    const uint32_t v = get32(&c->r[c->off]);
+    const uint32_t v = epac_le_get_u32(&c->r[c->off]);
     c->off += 4u;
     return v;
 }
 static float rf(cursor_t *c)
 {
-    const float f = getf(&c->r[c->off]);
+    const float f = epac_le_get_f32(&c->r[c->off]);
     c->off += 4u;
     return f;
 }
@@ -333,7 +303,7 @@ bool epac_pil_rx_push(epac_pil_rx_t *rx, uint8_t byte, uint8_t *type,
         if (rx->have < EPAC_PIL_HEADER) {
             return false;
         }
-        const size_t n = (size_t)rx->buf[2] | ((size_t)rx->buf[3] << 8);
+        const size_t n = epac_le_get_u16(&rx->buf[2]);
         /* beyond the largest payload it would not fit buf: a bad header */
         if (n > EPAC_PIL_MAX_PAYLOAD || !header_ok(rx->buf[1], n)) {
             rx->crc_errors++;
@@ -344,8 +314,7 @@ bool epac_pil_rx_push(epac_pil_rx_t *rx, uint8_t byte, uint8_t *type,
             return false;
         }
         const uint16_t want = epac_pil_crc16(0xFFFFu, &rx->buf[1], n + (EPAC_PIL_HEADER - 1u));
-        const uint16_t got = (uint16_t)(rx->buf[EPAC_PIL_HEADER + n] |
-                                        (uint16_t)(rx->buf[EPAC_PIL_HEADER + 1u + n] << 8));
+        const uint16_t got = epac_le_get_u16(&rx->buf[EPAC_PIL_HEADER + n]);
         if (want == got) {
             rx->have = 0u;
             rx->frames_ok++;

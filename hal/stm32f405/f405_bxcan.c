@@ -19,6 +19,7 @@
  */
 #include <stdbool.h>
 #include <stdint.h>
+#include "epac/epac_le.h"
 #include "f405_board.h"
 #include "f405_can_util.h"
 #include "f405_regs.h"
@@ -145,10 +146,8 @@ epac_status_t f405_can_send(const epac_can_frame_t *f)
     const uint8_t dlc = (f->dlc > 8u) ? 8u : f->dlc;
     mb->IR = ir;
     mb->DTR = dlc;
-    mb->DLR = (uint32_t)f->data[0] | ((uint32_t)f->data[1] << 8) |
-              ((uint32_t)f->data[2] << 16) | ((uint32_t)f->data[3] << 24);
-    mb->DHR = (uint32_t)f->data[4] | ((uint32_t)f->data[5] << 8) |
-              ((uint32_t)f->data[6] << 16) | ((uint32_t)f->data[7] << 24);
+    mb->DLR = epac_le_get_u32(&f->data[0]);     /* byte 0 in the register's low byte */
+    mb->DHR = epac_le_get_u32(&f->data[4]);
     mb->IR = ir | CAN_TIR_TXRQ;
     return EPAC_OK;
 }

@@ -14,6 +14,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include "epac/epac_le.h"
 #include "epac/epac_pstore.h"
 #include "f405_board.h"
 #include "f405_regs.h"
@@ -49,8 +50,7 @@ static uint32_t ram_program(bool erase, uint32_t dst, const uint8_t *src, uint32
     }
     fl->CR = FLASH_CR_PG | FLASH_CR_PSIZE_X32;
     for (uint32_t off = 0u; off < len && errors == 0u; off += 4u) {
-        const uint32_t w = (uint32_t)src[off] | ((uint32_t)src[off + 1u] << 8) |
-                           ((uint32_t)src[off + 2u] << 16) | ((uint32_t)src[off + 3u] << 24);
+        const uint32_t w = epac_le_get_u32(&src[off]);   /* the Cortex-M4 is little-endian */
         *(volatile uint32_t *)(uintptr_t)(dst + off) = w;
         __asm__ volatile("dsb" ::: "memory");
         ram_wait_idle();
