@@ -46,6 +46,7 @@ void test_tiny_force_limit_applies(void);
 void test_negative_limit_exactly_and_beyond(void);
 void test_pi_mode_through_the_compensator(void);
 void test_pi_absurd_feedforward_is_diverged(void);
+void test_pi_first_step_after_reset_is_not_clipped(void);
 
 static epac_config_f32_t cfg;
 static epac_compensator_f32_t comp;
@@ -693,6 +694,23 @@ void test_pi_absurd_feedforward_is_diverged(void)
     TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.diverged);
 }
 
+/* The PI mode reads the last step's limit side (anti-windup), so a reset
+ * must clear it: the first step, v = 1 above v_d = 0 (ṽ = +1), integrates,
+ * I = 1e-3, u = 10 (-100 - 9794e-3) = -1097.94 N (a stale "clipped at
+ * -limit" would hold I at 0: -1000 N); likewise below the set-point. */
+void test_pi_first_step_after_reset_is_not_clipped(void)
+{
+    cfg.mode = EPAC_MODE_PI;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 0.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, -1097.94f, out.u_n);
+    epac_compensator_reset_f32(&comp);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 1.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 1097.94f, out.u_n);
+    TEST_ASSERT_EQUAL_UINT32(0u, comp.adapt.frozen_count);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -726,5 +744,6 @@ int main(void)
     RUN_TEST(test_negative_limit_exactly_and_beyond);
     RUN_TEST(test_pi_mode_through_the_compensator);
     RUN_TEST(test_pi_absurd_feedforward_is_diverged);
+    RUN_TEST(test_pi_first_step_after_reset_is_not_clipped);
     return UNITY_END();
 }
