@@ -590,9 +590,12 @@ def test_memory_flat_on_large_log(tmp_path, db, monkeypatch):
 # --------------------------------------------------------------------------
 # plots
 
-def _check_pngs(paths):
+def _check_pngs(paths, position=False):
+    """The figures; position.png when the run has an axis position
+    (TelemetryD Position, or a trace's x_m)."""
     assert {p.name for p in paths} == {"velocity.png", "tracking_error.png", "alpha.png",
-                                       "force.png", "z.png"}
+                                       "force.png", "z.png"} | (
+        {"position.png"} if position else set())
     for p in paths:
         data = p.read_bytes()
         assert data[:8] == PNG_SIGNATURE and len(data) > 5000, p
@@ -647,7 +650,7 @@ def sil_run(tmp_path_factory):
 
 def test_plot_sil_trace(tmp_path, sil_run, capsys):
     assert epac_log.main(["plot", str(sil_run / "trace.csv"), "-o", str(tmp_path / "f")]) == 0
-    _check_pngs([Path(x) for x in capsys.readouterr().out.split()])
+    _check_pngs([Path(x) for x in capsys.readouterr().out.split()], position=True)
 
 
 # --------------------------------------------------------------------------

@@ -55,7 +55,14 @@ def test_report_agrees_with_summary(tmp_path, scenario, extra):
     # nothing lost, and the log holds every frame the SIL put on the bus
     assert r["telemetry"]["seq_gaps"] == 0 and r["telemetry"]["frames_lost"] == 0
     assert r["frames"] == s["bus"]["frames_on_bus"]
-    assert r["telemetry"]["frames"] == 3 * s["bus"]["telemetry_samples"]
+    # a sample is TelemetryA, B, C and D (protocol 4), one Seq
+    assert r["telemetry"]["frames"] == 4 * s["bus"]["telemetry_samples"]
+    assert r["telemetry"]["per_message"]["TelemetryD"]["frames"] == s["bus"]["telemetry_samples"]
+    # every sample's state is its TelemetryD's: enabled throughout (the
+    # in-process master enables at once)
+    assert r["tracking"]["state_source"] == "TelemetryD"
+    assert [x["name"] for x in r["sample_states"]] == ["OperationEnabled"]
+    assert r["axis"]["samples"] == s["bus"]["telemetry_samples"]
     assert r["heartbeat"]["late"] == 0
     assert [x["name"] for x in r["states"]] == ["OperationEnabled"]
     assert r["faults"] == []

@@ -26,17 +26,27 @@ from .errors import (EXIT_BAD_INPUT, EXIT_BUS, EXIT_CHECK_FAILED, EXIT_DRIVE,
                      ToolError)
 from .link import PROG, Link
 from .model import SPEC_BY_NAME, format_value
-from .protocol import (BROADCAST_NODE, STATE_DISABLED, STATE_ENABLED, STATE_FAULT,
-                       STATE_QUICKSTOP, TELEMETRY_NAMES, Decoded, Protocol,
-                       ProtocolError)
+from .protocol import (BROADCAST_NODE, MODE_CODES, MODE_NAMES, SAMPLE_NAMES,
+                       STATE_DISABLED, STATE_ENABLED, STATE_FAULT, STATE_QUICKSTOP,
+                       TELEMETRY_D, Decoded, Protocol, ProtocolError)
 from .runstats import Pacing, RunStats, _counts, format_summary, run_summary
 from .scenario import ScenarioError, parse_scenario
 from .seq import SeqTracker
 
-#: Units of the drive-only parameters (the model's come from model.py).
+#: Units of the drive-only parameters (the model's come from model.py), as
+#: firmware/src/epac_param_table.c gives them ("" for its "-").
 EXTRA_UNITS = {"alpha_hat0": "1", "dt": "s", "force_max": "N", "mode": "",
+               "ko_sign": "", "v_max": "m/s",
+               "rob_vel_avg": "", "rob_lo": "1/s", "rob_gm": "1/(N*m)",
+               "rob_gsigma0": "1/(N*m)", "rob_gfc": "1/(N*m)", "rob_gsigma1": "1/(N*m)",
+               "rob_gsigma2": "1/(N*m)", "rob_pmin": "", "rob_pmax": "", "rob_von": "m/s",
+               "ki": "1/s^2",
                "watchdog_ms": "ms", "telemetry_hz": "Hz",
-               "heartbeat_ms": "ms"}
+               "heartbeat_ms": "ms", "node_id": "",
+               "a_max": "m/s^2", "stop_cat": "", "pos_min": "m", "pos_max": "m",
+               "enc_res": "m/count", "enc_dir": "", "amp_n_per_v": "N/V",
+               "amp_offset_v": "V", "enable_active_high": ""}
+
 
 FLAG_SIGNALS = ("FlagRxRejected", "FlagTxOverflow", "FlagSaturated",
                 "FlagAdaptFrozen", "FlagWatchdogOn", "FlagParamRefused",
@@ -170,9 +180,33 @@ def format_param_response(proto: Protocol, resp: Decoded) -> str:
     name = proto.param_label(s["ParamId"])
     unit = param_unit(name)
     op = "write" if s["Op"] else "read"
+    mode = MODE_NAMES.get(int(s["Value"])) if name == "mode" and \
+        float(s["Value"]).is_integer() else None
     return (f"node {resp.node} {op} {name} (id {s['ParamId']}): "
             f"{proto.status_name(s['Status'])}, value {_fmt32(s['Value'])}"
-            + (f" {unit}" if unit else ""))
+            + (f" {unit}" if unit else "") + (f" ({mode})" if mode else ""))
+
+
+def param_value(name: str, value) -> float:
+    """A parameter's value from the command line or a param file: a
+    number, or for ``mode`` one of its names (adaptive, viscous, none,
+    robust, pi). BadInput otherwise."""
+    if isinstance(value, (int, float)):
+        return float(value)
+    text = str(value).strip()
+    if text in MODE_CODES:
+        if name != "mode":
+            raise BadInput(f"{text!r} is a value of parameter mode, not of {name}")
+        return float(MODE_CODES[text])
+    try:
+        out = float(text)
+    except ValueError:
+        out = math.nan
+    if not math.isfinite(out):
+        raise BadInput(f"not a finite number: {text!r}"
+                       + (" (mode takes " + ", ".join(MODE_CODES) + " or 0..4)"
+                          if name == "mode" else ""))
+    return out
 
 
 def parse_param_file(path: str, proto: Protocol) -> list[tuple[str, float,
@@ -199,12 +233,9 @@ def parse_param_file(path: str, proto: Protocol) -> list[tuple[str, float,
                 raise BadInput(f"{path}:{lineno}: unknown parameter "
                                f"{fields[1]!r}")
             try:
-                value = float(fields[2])
-            except ValueError:
-                value = math.nan
-            if not math.isfinite(value):
-                raise BadInput(f"{path}:{lineno}: not a finite number: "
-                               f"{fields[2]!r}")
+                value = param_value(fields[1], fields[2])
+            except BadInput as exc:
+                raise BadInput(f"{path}:{lineno}: {exc.message}") from None
             out.append((fields[1], value, lineno))
     return out
 
@@ -532,7 +563,8 @@ def cmd_param(args: argparse.Namespace, link: Link) -> int:
         pid = proto.param_id(args.name)
     except ProtocolError as exc:
         raise ToolError(EXIT_BAD_INPUT, str(exc)) from None
-    value = None if args.param_command == "read" else args.value
+    value = None if args.param_command == "read" else \
+        param_value(proto.param_label(pid), args.value)
     resp = param_access(link, node, pid, value, args.timeout)
     print(format_param_response(proto, resp))
     return EXIT_OK
@@ -576,6 +608,13 @@ def format_frame(proto: Protocol, d: Decoded) -> str:
                 f"flags={','.join(flags) or '-'} Counter={s['Counter']} "
                 f"RxErrorCount={s['RxErrorCount']} "
                 f"TxOverflowCount={s['TxOverflowCount']}")
+    if d.name == TELEMETRY_D:
+        flags = [f[4:] for f in ("FlagSaturated", "FlagModelBad", "FlagTravelBrake",
+                                 "FlagSetpointLimited") if s.get(f)]
+        pos = _fmt32(s["Position"]) + " m" if s["FlagPositionValid"] else "none"
+        return (f"{head} Seq={s['Seq']} State={proto.state_name(s['State'])} "
+                f"FaultCode={proto.fault_name(s['FaultCode'])} "
+                f"flags={','.join(flags) or '-'} Position={pos}")
     body = " ".join(f"{k}={_fmt32(v) if isinstance(v, float) else v}"
                     for k, v in s.items())
     return f"{head} {body}"
@@ -607,7 +646,7 @@ def cmd_monitor(args: argparse.Namespace, link: Link) -> int:
                     continue
                 if d.name == "Heartbeat":
                     heard = True
-                if d.name in TELEMETRY_NAMES:
+                if d.name in SAMPLE_NAMES:
                     t = trackers.setdefault((d.node, d.name), SeqTracker())
                     if t.update(d.signals["Seq"]):
                         g = t.gaps[-1] if t.gaps else None

@@ -23,7 +23,7 @@ import can
 import can.cli
 
 from .errors import EXIT_BUS, BadInput, ToolError
-from .protocol import (BROADCAST_NODE, TELEMETRY_NAMES, Decoded, Protocol,
+from .protocol import (BROADCAST_NODE, SAMPLE_NAMES, Decoded, Protocol,
                        ProtocolError)
 
 PROG = "epac-master"
@@ -158,7 +158,7 @@ class Link:
             self.rx_counts["other nodes"] += 1
         for handler in self.handlers:
             handler(dec)
-        if dec.name not in TELEMETRY_NAMES:
+        if dec.name not in SAMPLE_NAMES:
             with self._cond:
                 self._serial += 1
                 self._recent.append((self._serial, dec))

@@ -19,6 +19,8 @@ from typing import Optional, Sequence
 from . import __version__
 from .cli import EXIT_OK, ArgumentParser, BadInput, finite_float, run_main
 from .logio import ALL_SUFFIXES, Warnings, convert, read_batches, read_frames
+from .logstate import (SAMPLE_COLUMNS, SOURCE_TEXT, STATE_SOURCE_MODES,
+                       SampleJoiner)
 from .protocol import Decoder, format_id, load_dbc
 from .logreport import LogReport
 from .logstats import (STUFFING_MODES, Window, compare_figures,
@@ -60,28 +62,51 @@ output, -o DIR: one CSV per DBC message, DIR/<Message>.csv, header
   State, FaultCode, ParamId as numbers, see the DBC's value tables).
 output, --long CSV: one row per signal value, header
   t,channel,id,ext,node,message,signal,value      (ext: 1 = 29-bit id)
-Both may be given. Frames the DBC does not know are counted per id (and
-listed at the end), error frames counted, frames too short for their message
-counted as decode errors. A summary goes to stdout (--json PATH for it as
-JSON).
+Both may be given. With -o, DIR/samples.csv has one row per telemetry
+sample (TelemetryA/B/C/D of one node and Seq), header
+  t,node,seq,V,Vd,U,AlphaHat,ZHat,Eo,State,state_name,state_source,FaultCode,
+  Position,PositionValid,FlagSaturated,FlagModelBad,FlagTravelBrake,
+  FlagSetpointLimited
+  t: the sample's first frame; Position in m (valid where PositionValid = 1);
+  State: the drive's state at the sample, state_source where it comes from:
+  TelemetryD (the sample's own, protocol 4), Command frames (the master's
+  Command frames between heartbeats: logs without TelemetryD), heartbeat
+  (the last heartbeat before the sample), unknown (State -1: before the
+  first heartbeat); empty cells: that frame of the sample is not in the log.
+Frames the DBC does not know are counted per id (and listed at the end),
+error frames counted, frames too short for their message counted as decode
+errors. A summary goes to stdout (--json PATH for it as JSON).
 """
 
 REPORT_EPILOG = """\
 figures (the JSON keys, SI units; times in s after the time origin):
   tracking.rms_error_m_per_s, .max_error_m_per_s, .samples
       e = V - Vd of TelemetryA, over --t-start <= t <= --t-end, leaving out
-      --edge-window s after each step of Vd larger than --edge-jump m/s, and
-      only while the drive's heartbeat shows a state of --state (default
-      OperationEnabled; a sample takes the State of the last heartbeat before
-      it, and before the first heartbeat it does not count);
-      .samples_in_other_states (left out by --state), .stretches[] (start_t_s,
-      end_t_s, name, samples, rms/max error) per stretch of a chosen state
+      the --exclude intervals and --edge-window s after each step of Vd
+      larger than --edge-jump m/s, and only while the drive's state at the
+      sample is one of --state (default OperationEnabled: Stopping, a stop
+      ramp that no longer tracks v_d, is left out; .stopping_left_out counts
+      those samples);
+      each sample's state comes from (.state_source, .state_sources per
+      source, --state-source): its own TelemetryD State (same Seq; protocol
+      4), else the master's Command frames to the node or broadcast between
+      the heartbeats (Enable from SwitchOnDisabled enables, Disable and
+      EmergencyStop end it at the frame; logs of older firmware and of other
+      masters), else the last heartbeat before it ("heartbeat" fallback);
+      before the first heartbeat or command it is unknown and never counts;
+      .samples_by_state, .samples_in_other_states (left out by --state),
+      .stretches[] (start_t_s, end_t_s, name, samples, rms/max error) per
+      stretch of a chosen state (from its first sample to the first sample
+      in another state); sample_states[] (t_s, state, name, source) at each
+      change of the per-sample state
+  axis.position_min_m/.position_max_m/.position_final_m (TelemetryD Position,
+      where FlagPositionValid), .flags (samples with each TelemetryD flag)
   alpha_hat.min/.max/.final (TelemetryB AlphaHat), force.min/.max/.max_abs_n
       (TelemetryB U, N), observer.zhat_min_m/.zhat_max_m/.eo_rms_m_per_s
       (over every sample, whatever the state)
   nonfinite {"Message.Signal": count}: NaN or infinite values, each warned
       about (FILE:LINE) and left out of the figures above
-  telemetry.seq_gaps, .frames_lost, .duplicates, .gaps[] (message, t_s,
+  telemetry.seq_gaps, .frames_lost, .duplicates (TelemetryA/B/C/D), .gaps[] (message, t_s,
       after_seq, seq, lost) and .per_message: loss is what the Seq counters
       say, modulo 256, and nothing else (time never adds loss);
       .pauses (count, longest_s, positions[]: a frame later than its Seq step
@@ -120,11 +145,15 @@ Figs. 5 and 7), tracking_error.png (v - v_d, m/s: in full, and below on its
 own axis the settled error, --edge-window s after each step of v_d left
 out, so that a square wave's 0.02 m/s shows beside its 20 m/s edges),
 force.png (u, N), z.png (the estimate z_hat, and the plant's z from a trace
-only, m). Time axis in s (after the first frame of a log; from 0 for a SIL
-trace). The drive's heartbeat states shade every figure (from the log, or
-from the bus.log beside a SIL trace): OperationEnabled green,
-SwitchOnDisabled grey, QuickStopActive orange, Fault red; unknown before
-the first heartbeat. --t-start/--t-end crop to a window.
+only, m), position.png (TelemetryD Position, or the plant's x_m of a trace,
+m; when there is one). Time axis in s (after the first frame of a log; from
+0 for a SIL trace). The drive's states shade every figure (from the log, or
+from the bus.log beside a SIL trace; each sample's TelemetryD State where
+the log has it, else the heartbeats' with the master's Command frames in
+between): OperationEnabled green, SwitchOnDisabled grey, QuickStopActive
+orange, Fault red, Stopping blue; unknown before the first heartbeat. The
+settled error is shown where the drive is OperationEnabled only.
+--t-start/--t-end crop to a window.
 """
 
 COMPARE_EPILOG = """\
@@ -170,11 +199,21 @@ def _window_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--t-end", type=finite_float, default=math.inf, metavar="S",
                    help="tracking metrics up to this time [s] (default: the end)")
     p.add_argument("--state", default="OperationEnabled", metavar="NAME[,NAME]|any",
-                   help="tracking metrics only while the drive's heartbeat shows one "
-                        "of these states (names of the DBC's State table: "
-                        "SwitchOnDisabled, OperationEnabled, QuickStopActive, Fault), "
-                        "or 'any' (every sample, also before the first heartbeat); "
-                        "logs only (default OperationEnabled)")
+                   help="tracking metrics only while the drive is in one of these "
+                        "states (names of the DBC's State table: SwitchOnDisabled, "
+                        "OperationEnabled, QuickStopActive, Fault, Stopping), or 'any' "
+                        "(every sample, also where the state is unknown); logs only "
+                        "(default OperationEnabled: Stopping is a stop ramp that no "
+                        "longer tracks v_d)")
+    p.add_argument("--state-source", choices=STATE_SOURCE_MODES, default="auto",
+                   help="where a sample's state comes from: auto (its TelemetryD, "
+                        "else the Command frames between the heartbeats), commands "
+                        "(TelemetryD ignored), heartbeat (only the last heartbeat "
+                        "before the sample, as epac-log 0.5 did); default auto")
+    p.add_argument("--exclude", action="append", default=[], metavar="T0:T1[,T0:T1]",
+                   help="leave out the samples with T0 <= t < T1 [s] (repeatable), e.g. "
+                        "a disturbance; the SIL's live metrics leave out 0.2 s after "
+                        "each stall of its own")
     p.add_argument("--edge-window", type=finite_float, default=0.0, metavar="S",
                    help="leave out this long after a step of Vd [s] (default 0: off)")
     p.add_argument("--edge-jump", type=finite_float, default=2.0, metavar="M/S",
@@ -328,8 +367,24 @@ def decode_log(path, db, out_dir: Optional[Path] = None, long_csv: Optional[Path
     unknown: dict = {}
     bad: dict = {}
     frames = errors = 0
+    samples_f = None
+    samples = [0]
+    state_choices = {int(k): str(v) for k, v in (
+        db.get_message_by_name("Heartbeat").get_signal_by_name("State").choices or {}).items()}
+
+    samples_w = None
+
+    def emit(row):
+        samples[0] += 1
+        if samples_w is not None:
+            samples_w.writerow([_sample_cell(k, row[k]) for k in SAMPLE_COLUMNS])
+    joiner = SampleJoiner(state_choices, emit)
     start = time.perf_counter()
     try:
+        if out_dir is not None:
+            samples_f = open(Path(out_dir) / "samples.csv", "w", newline="")
+            samples_w = csv.writer(samples_f)
+            samples_w.writerow(SAMPLE_COLUMNS)
         frames_iter = read_frames(path, warn=warn, progress=progress)
         if long_csv is not None:
             try:
@@ -359,6 +414,8 @@ def decode_log(path, db, out_dir: Optional[Path] = None, long_csv: Optional[Path
                          f"{len(msg.data)} bytes ({problem})")
                 continue
             counts[dbc_msg.name] = counts.get(dbc_msg.name, 0) + 1
+            if not msg.is_extended_id:
+                joiner.frame(float(msg.timestamp), dbc_msg.name, node, signals)
             if csvs is not None:
                 csvs.write(msg, dbc_msg, node, signals)
             if long_w is not None:
@@ -370,11 +427,14 @@ def decode_log(path, db, out_dir: Optional[Path] = None, long_csv: Optional[Path
                 for name, value in signals.items():
                     long_w.writerow([t, ch, ident, ext, nd, dbc_msg.name, name,
                                      _fmt_value(value)])
+        joiner.flush()
     finally:
         if csvs is not None:
             csvs.close()
         if long_f is not None:
             long_f.close()
+        if samples_f is not None:
+            samples_f.close()
     elapsed = time.perf_counter() - start
     return {
         "source": str(path),
@@ -385,10 +445,18 @@ def decode_log(path, db, out_dir: Optional[Path] = None, long_csv: Optional[Path
         "decode_errors": [{"id": format_id(i, e), "ext": e, "count": c}
                           for (e, i), c in sorted(bad.items())],
         "error_frames": errors,
+        "samples": samples[0],
+        "samples_state_source": {k: n for k, n in joiner.counts.items() if n},
         "warnings": getattr(warn, "count", None),
         "seconds": elapsed,
         "frames_per_s": frames / elapsed if elapsed > 0 else None,
     }
+
+
+def _sample_cell(key: str, value) -> str:
+    if key == "t" and isinstance(value, float):
+        return f"{value:.6f}"
+    return _fmt_value(value)
 
 
 def _print_decode(s: dict, out) -> None:
@@ -396,6 +464,10 @@ def _print_decode(s: dict, out) -> None:
           f"{s['warnings'] or 0} warnings", file=out)
     for name, n in s["decoded"].items():
         print(f"  {name:<16} {n:>10}", file=out)
+    if s.get("samples"):
+        print(f"  {'samples':<16} {s['samples']:>10}  (state from "
+              + ", ".join(f"{k} {n}" for k, n in s["samples_state_source"].items()) + ")",
+              file=out)
     for u in s["unknown_ids"]:
         print(f"  unknown {u['id']}{' (ext)' if u['ext'] else ''} {u['count']:>10}", file=out)
     for u in s["decode_errors"]:
@@ -441,7 +513,26 @@ def window_from_args(args, db) -> Window:
                                + ", ".join(table) + ", or any)")
             states.append(table[name])
         states = tuple(states)
-    return Window(args.t_start, args.edge_window, args.edge_jump, args.t_end, states)
+    return Window(args.t_start, args.edge_window, args.edge_jump, args.t_end, states,
+                  exclude=parse_exclude(getattr(args, "exclude", None) or []),
+                  state_source=getattr(args, "state_source", "auto"))
+
+
+def parse_exclude(texts) -> tuple:
+    """--exclude T0:T1[,T0:T1] (repeatable) -> ((T0, T1), ...), T0 < T1."""
+    out = []
+    for text in texts:
+        for part in (p.strip() for p in str(text).split(",")):
+            if not part:
+                continue
+            try:
+                a, b = (float(x) for x in part.split(":"))
+            except ValueError:
+                raise BadInput(f"--exclude: {part!r} is not T0:T1 (seconds)") from None
+            if not (math.isfinite(a) and math.isfinite(b) and a < b):
+                raise BadInput(f"--exclude: {part!r}: T0 < T1, both finite")
+            out.append((a, b))
+    return tuple(out)
 
 
 def _g(x, spec=".6g", none="-") -> str:
@@ -460,10 +551,28 @@ def print_report(r: dict, out=None) -> None:
           f"{r['frames']} frames, {r.get('warnings') or 0} warnings", file=out)
     where = f"t >= {tr['t_start_s']:g} s" + (
         f", t <= {tr['t_end_s']:g} s" if tr.get("t_end_s") is not None else "")
+    if tr.get("exclude"):
+        where += ", not in " + " ".join(f"[{a:g}, {b:g})" for a, b in tr["exclude"])
     states = tr.get("states")
     print("tracking (TelemetryA, e = V - Vd, "
           + ("every sample" if states is None else "while " + " or ".join(states))
           + "):", file=out)
+    label = tr.get("state_source")
+    if label is not None:
+        counts = tr.get("state_sources") or {}
+        if label in SOURCE_TEXT:
+            text = SOURCE_TEXT[label]
+        else:
+            text = ", ".join(f"{k} {n} samples" for k, n in counts.items()) + \
+                " (a sample whose TelemetryD is not in the log takes the Command frames' " \
+                "and heartbeats' state)"
+        print(f"  state per sample from {text}"
+              + {"commands": " (--state-source commands: TelemetryD ignored)",
+               "heartbeat": " (--state-source heartbeat: TelemetryD and Command frames "
+                            "ignored)"}.get(tr.get("state_source_mode"), ""), file=out)
+    if states is not None and "Stopping" not in states:
+        print(f"  Stopping (a stop ramp that no longer tracks v_d) is left out: "
+              f"{tr.get('stopping_left_out', 0)} samples", file=out)
     print(f"  RMS |e|        {_g(tr['rms_error_m_per_s'])} m/s   "
           f"({tr['samples']} samples, {where}"
           + (f"; {tr['samples_in_other_states']} in other states left out"
@@ -478,11 +587,32 @@ def print_report(r: dict, out=None) -> None:
         print(f"  {st['name']} {st['start_t_s']:.4f} s .. {end}: RMS "
               f"{_g(st['rms_error_m_per_s'])} m/s, max {_g(st['max_error_m_per_s'])} m/s "
               f"({st['samples']} samples)", file=out)
+    changes = r.get("sample_states") or []
+    if changes:
+        shown = ", ".join(f"{c['t_s']:.4f} s {c['name']}" for c in changes[:10])
+        more = r.get("sample_state_changes", len(changes)) - min(10, len(changes))
+        print(f"  state per sample: {shown}" + (f", ... {more} more (see --json)"
+                                                if more > 0 else ""), file=out)
     print(f"  alpha_hat      min {_g(a['min'], '.4f')}  max {_g(a['max'], '.4f')}  "
           f"final {_g(a.get('final'), '.4f')}", file=out)
     print(f"  force u        min {_g(f['min'], '.2f')} N  max {_g(f['max'], '.2f')} N", file=out)
     print(f"  z_hat          min {_g(ob['zhat_min_m'])} m  max {_g(ob['zhat_max_m'])} m;"
           f"  RMS e_o {_g(ob['eo_rms_m_per_s'])} m/s", file=out)
+    ax = r.get("axis") or {}
+    if ax.get("samples"):
+        if ax.get("position_samples"):
+            print(f"  position       min {_g(ax['position_min_m'], '.6g')} m  max "
+                  f"{_g(ax['position_max_m'], '.6g')} m  final "
+                  f"{_g(ax['position_final_m'], '.6g')} m  ({ax['position_samples']} "
+                  "samples with a position)", file=out)
+        else:
+            print(f"  position       none (TelemetryD without a valid position, "
+                  f"{ax['samples']} samples)", file=out)
+        flags = ", ".join(f"{k[4:]} {n}" for k, n in (ax.get("flags") or {}).items())
+        print(f"  axis flags     samples with {flags}", file=out)
+    elif ax:
+        print("  axis           no TelemetryD (a drive of protocol 3 or older): no "
+              "position, states from the Command frames and heartbeats", file=out)
     if r.get("nonfinite"):
         print("  non-finite samples left out of the metrics: "
               + ", ".join(f"{k} {n}" for k, n in r["nonfinite"].items()), file=out)

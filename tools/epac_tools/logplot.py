@@ -7,10 +7,14 @@ the force u and the bristle deflection z with its estimate z_hat. alpha and
 z are the plant's truth and exist only in a SIL trace.csv; from a CAN log
 the estimates are plotted alone and labelled as estimates.
 
-The drive's states (heartbeat State; from a log, or from the bus.log next
-to a SIL trace) shade every figure: OperationEnabled, SwitchOnDisabled,
-QuickStopActive, Fault; before the first heartbeat the state is unknown
-(no shade). ``t_start``/``t_end`` crop the figures to a time window.
+The drive's states shade every figure (from a log, or from the bus.log next
+to a SIL trace): OperationEnabled, SwitchOnDisabled, QuickStopActive, Fault,
+Stopping; where the state is unknown (before the first heartbeat) there is
+no shade. A log's states are its TelemetryD States, sample by sample, where
+it has them; otherwise the heartbeats' with the master's Command frames in
+between (``logstate``). The axis position (TelemetryD Position, or the
+plant's x_m of a trace) is a figure of its own. ``t_start``/``t_end`` crop
+the figures to a time window.
 """
 
 from __future__ import annotations
@@ -23,34 +27,45 @@ from typing import Optional
 import numpy as np
 
 from .errors import BadInput
+from .logstate import StateTimeline
 from .logstats import Window
-from .protocol import NODE_MAX, NODE_MIN, TELEMETRY_NAMES, Decoder, decode_arrays
+from .protocol import (BROADCAST_NODE, NODE_MAX, NODE_MIN, SAMPLE_NAMES, STATE_ENABLED,
+                       TELEMETRY_D, TELEMETRY_NAMES, Decoder, decode_arrays)
 
-FIGURES = ("velocity", "tracking_error", "alpha", "force", "z")
+FIGURES = ("velocity", "tracking_error", "alpha", "force", "z", "position")
 
-#: Shade and legend text per heartbeat State code.
+#: Shade and legend text per State code.
 STATE_SHADES = {0: ("#b0b0b0", "SwitchOnDisabled"), 1: ("#9be39b", "OperationEnabled"),
-                2: ("#ffc266", "QuickStopActive"), 3: ("#ff8080", "Fault")}
+                2: ("#ffc266", "QuickStopActive"), 3: ("#ff8080", "Fault"),
+                4: ("#80b0ff", "Stopping")}
 
 
 def series_from_log(path, db, node: Optional[int] = None, warn=None, progress=None,
                     origin: str = "first") -> dict:
-    """Telemetry and heartbeat states of one node as numpy arrays (t in s
-    after the first frame, or after 0 with origin='zero').
+    """Telemetry and states of one node as numpy arrays (t in s after the
+    first frame, or after 0 with origin='zero').
 
     The arrays grow as compact float arrays (8 bytes a value), never as
     lists of frames. Keys: tA, v, vd (TelemetryA), tB, u, ahat (B), tC,
-    zhat (C), states [(t, State code)] at each change, t_last, node.
+    zhat (C), tD, pos (D; pos NaN where the port has no position), states
+    [(t, State code)] at each change (TelemetryD's where the log has them,
+    else the heartbeats' and the Command frames'), states_source
+    ("TelemetryD", "Command frames", "heartbeat" or None), t_last, node.
     """
     from .logio import read_batches
     dec = Decoder(db)
-    cols = {k: array("d") for k in ("tA", "v", "vd", "tB", "u", "ahat", "tC", "zhat")}
+    cols = {k: array("d") for k in ("tA", "v", "vd", "tB", "u", "ahat", "tC", "zhat",
+                                    "tD", "pos")}
     keys = {"TelemetryA": (("tA", None), ("v", "V"), ("vd", "Vd")),
             "TelemetryB": (("tB", None), ("u", "U"), ("ahat", "AlphaHat")),
-            "TelemetryC": (("tC", None), ("zhat", "ZHat"))}
-    states_by_node: dict = {}
+            "TelemetryC": (("tC", None), ("zhat", "ZHat")),
+            TELEMETRY_D: (("tD", None), ("pos", "Position"))}
+    d_states: list = []                       # TelemetryD's State at each change
+    tl_states: list = []                      # the heartbeats' and commands'
+    timeline = StateTimeline()
     choices = {int(k) for k in (db.get_message_by_name("Heartbeat")
                                 .get_signal_by_name("State").choices or {})}
+    cmd_spec = db.get_message_by_name("Command")
     t0 = None if origin == "first" else 0.0
     t_last = None
     chosen = node
@@ -68,30 +83,54 @@ def series_from_log(path, db, node: Optional[int] = None, warn=None, progress=No
                     chosen = n if chosen is None else min(chosen, n)
             if chosen is None:
                 continue
-        drive = ok & (node_of >= NODE_MIN) & (node_of <= NODE_MAX)
-        for name in TELEMETRY_NAMES + ("Heartbeat",):
+        mine = ok & (node_of == chosen)
+        events = []                           # (row, kind, value) of the timeline
+        for name in SAMPLE_NAMES + ("Heartbeat",):
             spec = db.get_message_by_name(name)
             cmd = spec.frame_id & 0x1F
-            sel = drive & ((batch.arb & 0x1F) == cmd) & (batch.dlc >= spec.length)
-            if name != "Heartbeat":
-                sel &= node_of == chosen
-            rows = np.flatnonzero(sel)
+            rows = np.flatnonzero(mine & ((batch.arb & 0x1F) == cmd)
+                                  & (batch.dlc >= spec.length))
             if rows.size == 0:
                 continue
             sig = decode_arrays(spec, batch.data[rows])
             t = batch.t[rows] - t0
             if name == "Heartbeat":
-                for n, ti, st in zip(node_of[rows], t, sig["State"]):
-                    states = states_by_node.setdefault(int(n), [])
-                    if int(st) in choices and (not states or states[-1][1] != int(st)):
-                        states.append((float(ti), int(st)))
+                for r, st in zip(rows, sig["State"]):
+                    if int(st) in choices:
+                        events.append((int(r), 0, int(st)))
                 continue
+            if name == TELEMETRY_D:
+                sig = dict(sig, Position=np.where(sig["FlagPositionValid"] != 0,
+                                                  sig["Position"], np.nan))
+                for ti, st in zip(t, sig["State"]):
+                    if not d_states or d_states[-1][1] != int(st):
+                        d_states.append((float(ti), int(st)))
             for key, signal in keys[name]:
                 cols[key].frombytes(np.ascontiguousarray(
                     t if signal is None else sig[signal], dtype=np.float64).tobytes())
+        cmd_rows = np.flatnonzero(ok & ((batch.arb & 0x1F) == (cmd_spec.frame_id & 0x1F))
+                                  & ((node_of == chosen) | (node_of == BROADCAST_NODE))
+                                  & (batch.dlc >= cmd_spec.length))
+        if cmd_rows.size:
+            codes = decode_arrays(cmd_spec, batch.data[cmd_rows])["Command"]
+            events.extend((int(r), 1, int(c)) for r, c in zip(cmd_rows, codes))
+        for r, kind, value in sorted(events):
+            if kind == 0:
+                timeline.heartbeat(value)
+            else:
+                timeline.command(value)
+            if timeline.state is not None and (not tl_states
+                                               or tl_states[-1][1] != timeline.state):
+                tl_states.append((float(batch.t[r]) - t0, timeline.state))
     out = {k: np.frombuffer(v, dtype=float) if len(v) else np.zeros(0)
            for k, v in cols.items()}
-    out["states"] = states_by_node.get(chosen, []) if chosen is not None else []
+    if d_states:
+        out["states"], out["states_source"] = d_states, "TelemetryD"
+    elif tl_states:
+        out["states"] = tl_states
+        out["states_source"] = "Command frames" if timeline.commands else "heartbeat"
+    else:
+        out["states"], out["states_source"] = [], None
     out["t_last"] = t_last
     out["node"] = chosen
     out["source"] = "log"
@@ -102,8 +141,10 @@ def series_from_trace(cols: dict, states: Optional[list] = None) -> dict:
     """A SIL trace (read_trace columns) in the same keys, plus truth alpha, z;
     ``states`` from the run's bus.log if there is one."""
     t = cols["t"]
+    has_x = "x_m" in cols
     return {"tA": t, "v": cols["v"], "vd": cols["vd"], "tB": t, "u": cols["u"],
             "ahat": cols["ahat"], "tC": t, "zhat": cols["zhat"],
+            "tD": t if has_x else np.zeros(0), "pos": cols["x_m"] if has_x else np.zeros(0),
             "alpha": cols["alpha"], "z": cols["z"], "node": None,
             "states": states or [], "t_last": float(t[-1]) if len(t) else None,
             "source": "trace"}
@@ -178,8 +219,8 @@ def plot_series(s: dict, out_dir: Path, title: str = "", t_start: Optional[float
             ax.grid(True, alpha=0.3)
         axes[-1].set_xlabel("time t [s]")
         if state_note and not spans:
-            axes[0].text(0.99, 0.02, "no heartbeat states" + (" (trace only)" if from_trace
-                                                              else ""),
+            axes[0].text(0.99, 0.02, "no drive states" + (" (trace only)" if from_trace
+                                                          else ""),
                          transform=axes[0].transAxes, ha="right", va="bottom",
                          fontsize=8, color="0.4")
         fig.tight_layout()
@@ -206,12 +247,12 @@ def plot_series(s: dict, out_dir: Path, title: str = "", t_start: Optional[float
 
     # tracking error: in full, and settled on its own axis
     e = v - vd
-    enabled_at = [a for a, _, st in spans if st == 1]
+    enabled_at = [a for a, _, st in spans if st == STATE_ENABLED]
     settled = settled_mask(tA, vd, edge_window_s, edge_jump_m_per_s, enabled_at)
-    if spans:                                   # only where the drive is enabled
+    if spans:                # only where the drive is enabled (Stopping: a ramp, left out)
         on = np.zeros(len(tA), dtype=bool)
         for a, b, st in spans:
-            if st == 1:
+            if st == STATE_ENABLED:
                 on |= (tA >= a) & (tA < b)
         settled &= on
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 6.4), dpi=100, sharex=True)
@@ -255,6 +296,11 @@ def plot_series(s: dict, out_dir: Path, title: str = "", t_start: Optional[float
         single("z", r"bristle deflection estimate $\hat z$ [m]",
                [(tC, zhat, r"$\hat z$ (TelemetryC ZHat)", "-")],
                "Bristle deflection estimate (the log has no plant z)")
+    tD, pos = cut("tD", "pos") if "tD" in s else (np.zeros(0), np.zeros(0))
+    if len(tD) and np.isfinite(pos).any():
+        single("position", "axis position [m]",
+               [(tD, pos, "x (plant)" if from_trace else "TelemetryD Position", "-")],
+               "Axis position")
     return written
 
 

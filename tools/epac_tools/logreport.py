@@ -8,10 +8,14 @@ states, faults and the OperationEnabled stretches. Memory stays flat: what
 is kept per node is counts, sums and the first MAX_POSITIONS positions.
 
 Which samples count for the tracking figures is ``logstats.Window``: by
-default only those the drive's heartbeat shows OperationEnabled (a sample
-takes the State of the last heartbeat before it in the log; before the first
-heartbeat the state is unknown and the sample does not count), within
---t-start/--t-end, and away from the steps of Vd by --edge-window.
+default only those where the drive was OperationEnabled (Stopping, a stop
+ramp that no longer tracks v_d, does not count), within --t-start/--t-end,
+outside --exclude, and away from the steps of Vd by --edge-window. Each
+sample's state comes from its own TelemetryD where the log has it, else
+from the master's Command frames between the heartbeats, else from the last
+heartbeat (``logstate``); the report says which. A TelemetryA whose
+TelemetryD may still come in the next batch waits for it (at most
+JOIN_HORIZON samples normally, MAX_PENDING ever).
 
 Units: time s, velocity m/s, force N, bristle deflection m, alpha
 dimensionless.
@@ -24,9 +28,12 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from .logstate import (JOIN_HORIZON, SOURCES, SRC_COMMANDS, SRC_D, SRC_HEARTBEAT,
+                       SRC_NONE, UNKNOWN, StateTimeline,
+                       d_after, join_seq, state_name)
 from .logstats import Arrivals, BusLoad, Running, Window
-from .protocol import (NODE_MAX, NODE_MIN, TELEMETRY_NAMES, Decoder, decode_arrays,
-                       format_id)
+from .protocol import (BROADCAST_NODE, NODE_MAX, NODE_MIN, SAMPLE_NAMES, STATE_STOPPING,
+                       TELEMETRY_D, Decoder, decode_arrays, format_id)
 from .seq import SEQ_MODULO, SeqTracker
 
 #: Gap, pause, late-heartbeat and stretch positions kept per report (all are counted).
@@ -35,18 +42,33 @@ MAX_POSITIONS = 10000
 HEARTBEAT_HISTORY = 4096
 #: Warnings per kind of problem and node; the rest are counted.
 WARN_EACH = 20
+#: TelemetryA samples at most that wait for their TelemetryD in the next batch.
+MAX_PENDING = 1024
 #: Margin on the heartbeat period when it bounds the drive's time (the
 #: drive counts ticks; the margin is for a period measured from timestamps).
 HB_MARGIN = 1.1
 
 
+#: The flags of TelemetryD counted per sample.
+AXIS_FLAGS = ("FlagSaturated", "FlagModelBad", "FlagTravelBrake", "FlagSetpointLimited")
+#: Event kinds of the state timeline.
+EV_HEARTBEAT, EV_COMMAND = 0, 1
+
+
 def _choice_name(choices: dict, value: int) -> str:
-    name = choices.get(int(value))
-    return str(name) if name is not None else f"unknown({int(value)})"
+    """A value-table name; 'unknown' for a state not known (-1)."""
+    return state_name(choices, value)
 
 
 class NodeStats:
-    """Everything the report says about one drive node, fed in batches."""
+    """Everything the report says about one drive node, fed in batches.
+
+    Per batch, in this order: ``add_heartbeats`` (figures, states[],
+    faults[]), ``set_events`` (heartbeats and Command frames in log order:
+    the state timeline), ``add_telemetry`` for TelemetryB, C and D (D's
+    State is kept for the join), then ``add_samples`` with TelemetryA,
+    then ``end_batch``; ``finish`` once at the end.
+    """
 
     def __init__(self, node: int, window: Window, heartbeat_period_s: float,
                  telemetry_period_s: Optional[float], t0: float, choices: dict,
@@ -58,7 +80,7 @@ class NodeStats:
         self.choices = choices                # {"State": {...}, "FaultCode": {...}}
         self.warn = warn
         self.seq = {name: SeqTracker(name, period_s=telemetry_period_s, keep=MAX_POSITIONS)
-                    for name in TELEMETRY_NAMES}
+                    for name in SAMPLE_NAMES}
         self.hb_counter = SeqTracker("Heartbeat", period_s=heartbeat_period_s,
                                      keep=MAX_POSITIONS)
         # tracking
@@ -69,6 +91,8 @@ class NodeStats:
         self.last_vd: Optional[float] = None
         self.last_edge_t = -math.inf
         self.samples_not_selected = 0         # TelemetryA samples outside the states
+        self.by_state: dict[int, int] = {}    # window samples per state code
+        self.by_source: dict[int, int] = {}   # window samples per state source
         # estimates
         self.alpha = Running()
         self.alpha_final: Optional[float] = None
@@ -78,6 +102,11 @@ class NodeStats:
         self.eo_n = 0
         self.nonfinite: dict[str, int] = {}
         self._warned: dict[str, int] = {}
+        # the axis (TelemetryD)
+        self.d_frames = 0
+        self.position = Running()
+        self.position_final: Optional[float] = None
+        self.axis_flags: dict[str, int] = {}
         # heartbeats
         self.hb_count = 0
         self.hb_last_t: Optional[float] = None
@@ -86,7 +115,7 @@ class NodeStats:
         self.hb_late = 0
         self.hb_late_positions: list = []
         self.flags: dict[str, int] = {}
-        self.state: Optional[int] = None
+        self.state: Optional[int] = None      # the last heartbeat's State
         self.fault = 0
         self.states: list = []
         self.faults: list = []
@@ -94,21 +123,37 @@ class NodeStats:
         self._hb_cum = np.zeros(0, dtype=np.int64)   # and Counter steps since the first
         self._hb_trimmed = False
         self._cum = 0
-        # stretches of the selected states: [start_t, end_t, state, n, sumsq, max, max_t]
+        # the state of each sample (logstate): the timeline of heartbeats and
+        # commands, this batch's events and TelemetryD frames, TelemetryA
+        # samples waiting for their TelemetryD
+        mode = window.state_source
+        self.use_d = mode == "auto"
+        self.timeline = StateTimeline(use_commands=mode != "heartbeat")
+        self.commands = 0                     # Command frames to this node (or broadcast)
+        self._ev_pos = np.zeros(0, dtype=np.int64)
+        self._ev_state = np.zeros(0, dtype=np.int64)
+        self._ev_src = np.zeros(0, dtype=np.int64)
+        self._tl_carry = (UNKNOWN, SRC_NONE)
+        self._d_pos = np.zeros(0, dtype=np.int64)
+        self._d_seq = np.zeros(0, dtype=np.int64)
+        self._d_state = np.zeros(0, dtype=np.int64)
+        self._pending: Optional[dict] = None
+        self._finished = False
+        # per-sample state changes and the stretches of the selected states:
+        # [start_t, end_t, state, n, sumsq, max, max_t]
+        self.sample_states: list = []
+        self.sample_state_changes = 0
+        self._last_state = -2                 # no sample yet
         self.stretches: list = []
         self.stretch_count = 0
         self._open: Optional[int] = None      # index in stretches (or -1 past the limit)
-        self._events_pos = np.zeros(0, dtype=np.int64)
-        self._events_val = np.zeros(0, dtype=np.int64)
-        self._carry = -2                      # stretch in force before this batch; -2 none
+        self._carry_stretch = -2              # stretch in force after the last sample; -2 none
 
     # -- heartbeats --------------------------------------------------------
     def add_heartbeats(self, t: np.ndarray, pos: np.ndarray, sig: dict) -> None:
         """Valid heartbeats of this node (State and FaultCode in the DBC's
         tables), in log order; ``pos`` their frame numbers in the log."""
         n = t.size
-        self._events_pos = np.zeros(0, dtype=np.int64)
-        self._events_val = np.zeros(0, dtype=np.int64)
         if n == 0:
             return
         t_rel = t - self.t0
@@ -146,13 +191,11 @@ class NodeStats:
         fault = sig["FaultCode"].astype(np.int64)
         prev_state = np.concatenate(([-1 if self.state is None else self.state], state[:-1]))
         prev_fault = np.concatenate(([self.fault], fault[:-1]))
-        events_pos, events_val = [], []
         for i in np.flatnonzero((state != prev_state) | (fault != prev_fault)):
             st, ft = int(state[i]), int(fault[i])
             if st != self.state:
                 self.states.append({"t_s": float(t_rel[i]), "node": self.node, "state": st,
                                     "name": _choice_name(self.choices["State"], st)})
-                self._stretch_edge(st, float(t_rel[i]), int(pos[i]), events_pos, events_val)
                 self.state = st
             if ft != self.fault:
                 if ft != 0:
@@ -163,48 +206,52 @@ class NodeStats:
                 elif self.faults and "cleared_t_s" not in self.faults[-1]:
                     self.faults[-1]["cleared_t_s"] = float(t_rel[i])
                 self.fault = ft
-        self._events_pos = np.array(events_pos, dtype=np.int64)
-        self._events_val = np.array(events_val, dtype=np.int64)
 
-    def _stretch_edge(self, state: int, t_rel: float, pos: int, events_pos, events_val) -> None:
-        """The heartbeat at ``pos`` shows ``state``: open or close a stretch."""
-        states = self.window.states
-        if states is None:
-            return
-        if self._open is not None:                 # a stretch is one state's
-            if self._open >= 0:
-                self.stretches[self._open][1] = t_rel
-            self._open = None
-        if state in states:
-            self.stretch_count += 1
-            if len(self.stretches) < MAX_POSITIONS:
-                self.stretches.append([t_rel, None, state, 0, 0.0, 0.0, None])
-                self._open = len(self.stretches) - 1
+    # -- the state timeline ------------------------------------------------
+    def set_events(self, pos: np.ndarray, kind: np.ndarray, value: np.ndarray) -> None:
+        """This batch's heartbeats (EV_HEARTBEAT, State) and Command frames
+        (EV_COMMAND, code) in log order: the state after each (logstate)."""
+        tl = self.timeline
+        self._tl_carry = (tl.code, tl.source)
+        n = int(pos.size)
+        self._ev_pos = np.asarray(pos, dtype=np.int64)
+        self._ev_state = np.empty(n, dtype=np.int64)
+        self._ev_src = np.empty(n, dtype=np.int64)
+        for i in range(n):
+            if kind[i] == EV_HEARTBEAT:
+                tl.heartbeat(int(value[i]))
             else:
-                self._open = -1
-        events_pos.append(pos)
-        events_val.append(-2 if self._open is None else self._open)
+                self.commands += 1
+                tl.command(int(value[i]))
+            self._ev_state[i] = tl.code
+            self._ev_src[i] = tl.source
 
-    def _stretch_of(self, pos: np.ndarray) -> np.ndarray:
-        """The stretch (index; -1 past the limit, -2 none) each frame is in."""
-        if self._events_pos.size == 0:
-            return np.full(pos.size, self._carry, dtype=np.int64)
-        k = np.searchsorted(self._events_pos, pos, side="right") - 1
-        return np.where(k >= 0, self._events_val[np.maximum(k, 0)], self._carry)
+    def _fallback(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """State and source of the timeline at each log position of this batch."""
+        carry_state, carry_src = self._tl_carry
+        if self._ev_pos.size == 0:
+            return (np.full(pos.size, carry_state, dtype=np.int64),
+                    np.full(pos.size, carry_src, dtype=np.int64))
+        k = np.searchsorted(self._ev_pos, pos, side="right") - 1
+        kc = np.maximum(k, 0)
+        return (np.where(k >= 0, self._ev_state[kc], carry_state),
+                np.where(k >= 0, self._ev_src[kc], carry_src))
 
     def end_batch(self) -> None:
-        """The stretch in force carries into the next batch."""
-        self._carry = -2 if self._open is None else self._open
-        self._events_pos = np.zeros(0, dtype=np.int64)
-        self._events_val = np.zeros(0, dtype=np.int64)
+        """The timeline carries into the next batch; this batch's events and
+        TelemetryD frames are done with."""
+        self._tl_carry = (self.timeline.code, self.timeline.source)
+        self._ev_pos = np.zeros(0, dtype=np.int64)
+        self._ev_state = np.zeros(0, dtype=np.int64)
+        self._ev_src = np.zeros(0, dtype=np.int64)
+        self._d_pos = np.zeros(0, dtype=np.int64)
+        self._d_seq = np.zeros(0, dtype=np.int64)
+        self._d_state = np.zeros(0, dtype=np.int64)
 
     # -- telemetry ---------------------------------------------------------
-    def add_telemetry(self, name: str, t: np.ndarray, pos: np.ndarray, sig: dict,
-                      where: Callable[[int], str]) -> None:
-        """TelemetryA/B/C frames of this node, in log order (``where(i)``
-        names the i-th one's place in the log, for warnings)."""
-        tracker = self.seq[name]
-        tracker.update_many(sig["Seq"], t, resolve=self._resolver(tracker))
+    def _finite(self, name: str, sig: dict, where: Callable[[int], str]) -> dict:
+        """Finiteness per signal (the Seq left out); non-finite values are
+        counted and the first WARN_EACH per signal warned about."""
         finite = {}
         for key, values in sig.items():
             if key == "Seq":
@@ -221,23 +268,160 @@ class NodeStats:
                         self.warn(where(int(i)), f"node {self.node} {name} {key} = "
                                   f"{float(values[i])!r}: left out of the metrics")
                     self._warned[label] = done + int(bad.size)
-        if name == "TelemetryA":
-            ok = finite["V"] & finite["Vd"]
-            self._tracking(t[ok] - self.t0, pos[ok], sig["V"][ok], sig["Vd"][ok])
-        elif name == "TelemetryB":
+        return finite
+
+    def add_telemetry(self, name: str, t: np.ndarray, pos: np.ndarray, sig: dict,
+                      where: Callable[[int], str]) -> dict:
+        """TelemetryA/B/C/D frames of this node, in log order (``where(i)``
+        names the i-th one's place in the log, for warnings): the Seq
+        counters, non-finite values, the estimates (B, C) and the axis (D).
+        Returns the finiteness per signal."""
+        tracker = self.seq[name]
+        tracker.update_many(sig["Seq"], t, resolve=self._resolver(tracker))
+        finite = self._finite(name, sig, where)
+        if name == "TelemetryB":
             a = sig["AlphaHat"][finite["AlphaHat"]]
             if a.size:
                 self.alpha.add_many(a)
                 self.alpha_final = float(a[-1])
             self.force.add_many(sig["U"][finite["U"]])
-        else:
+        elif name == "TelemetryC":
             self.zhat.add_many(sig["ZHat"][finite["ZHat"]])
             eo = sig["Eo"][finite["Eo"]]
             self.eo_sumsq += float(np.sum(eo * eo))
             self.eo_n += int(eo.size)
+        elif name == TELEMETRY_D:
+            self.d_frames += int(t.size)
+            self._d_pos = np.asarray(pos, dtype=np.int64)
+            self._d_seq = sig["Seq"].astype(np.int64)
+            self._d_state = sig["State"].astype(np.int64)
+            valid = (sig["FlagPositionValid"] != 0) & finite["Position"]
+            p = sig["Position"][valid]
+            if p.size:
+                self.position.add_many(p)
+                self.position_final = float(p[-1])
+            for key in AXIS_FLAGS:
+                k = int(np.count_nonzero(sig[key]))
+                if k:
+                    self.axis_flags[key] = self.axis_flags.get(key, 0) + k
+        return finite
 
-    def _tracking(self, t_rel: np.ndarray, pos: np.ndarray, v: np.ndarray,
-                  vd: np.ndarray) -> None:
+    def add_samples(self, t: np.ndarray, pos: np.ndarray, sig: dict,
+                    where: Callable[[int], str]) -> None:
+        """The TelemetryA frames of this node in this batch (after
+        add_telemetry of the batch's TelemetryD): each sample's state, then
+        the tracking figures."""
+        finite = self.add_telemetry("TelemetryA", t, pos, sig, where)
+        fb_state, fb_src = self._fallback(pos)
+        self._join({"t": t, "pos": np.asarray(pos, dtype=np.int64), "v": sig["V"],
+                    "vd": sig["Vd"], "ok": finite["V"] & finite["Vd"],
+                    "seq": sig["Seq"].astype(np.int64), "state": fb_state, "src": fb_src,
+                    "joined": np.zeros(t.size, dtype=bool),
+                    "d_seen": np.zeros(t.size, dtype=np.int64)})
+
+    def join_pending(self) -> None:
+        """A batch with TelemetryD but no TelemetryA of the node: the
+        samples waiting for their TelemetryD may find it here."""
+        if self._pending is not None:
+            self._join(None)
+
+    def _join(self, cur: Optional[dict]) -> None:
+        """Pair the samples (those waiting from earlier batches, then
+        ``cur``) with this batch's TelemetryD; the samples that may still
+        find theirs wait; the others go to the tracking figures, in order.
+        A sample waits until JOIN_HORIZON TelemetryD frames or JOIN_HORIZON
+        samples of the node came after it (a batch may end within a sample;
+        a log of older firmware has no TelemetryD at all), MAX_PENDING
+        samples at most; it then takes the timeline's state at its place."""
+        rows = cur
+        if self._pending is not None:
+            rows = self._pending if cur is None else {
+                k: np.concatenate((self._pending[k], cur[k])) for k in cur}
+        self._pending = None
+        if rows is None or rows["t"].size == 0:
+            return
+        if not self.use_d:
+            self._samples(rows)
+            return
+        if self._d_pos.size:
+            open_ = ~rows["joined"]
+            j = join_seq(rows["pos"][open_], rows["seq"][open_], self._d_pos, self._d_seq)
+            hit = j >= 0
+            idx = np.flatnonzero(open_)[hit]
+            rows["state"][idx] = self._d_state[j[hit]]
+            rows["src"][idx] = SRC_D
+            rows["joined"][idx] = True
+            rows["d_seen"] += d_after(rows["pos"], self._d_pos)
+        n = rows["t"].size
+        a_seen = n - 1 - np.arange(n)              # samples after it
+        wait = np.flatnonzero(~rows["joined"] & (rows["d_seen"] < JOIN_HORIZON)
+                              & (a_seen < JOIN_HORIZON))
+        if wait.size:
+            cut = max(int(wait[0]), n - MAX_PENDING)
+            self._pending = {k: v[cut:] for k, v in rows.items()}
+            rows = {k: v[:cut] for k, v in rows.items()}
+        self._samples(rows)
+
+    def finish(self) -> None:
+        """The samples still waiting for a TelemetryD take the timeline's
+        state (their TelemetryD never came)."""
+        if self._finished:
+            return
+        self._finished = True
+        if self._pending is not None:
+            rows, self._pending = self._pending, None
+            self._samples(rows)
+
+    def _samples(self, rows: dict) -> None:
+        ok = rows["ok"]
+        if not ok.any():
+            return
+        self._tracking(rows["t"][ok] - self.t0, rows["v"][ok], rows["vd"][ok],
+                       rows["state"][ok], rows["src"][ok])
+
+    def _state_runs(self, t_rel: np.ndarray, state: np.ndarray,
+                    src: np.ndarray) -> Optional[np.ndarray]:
+        """The per-sample state changes (sample_states[]) and the stretch of
+        the selected states each sample is in (index; -1 past the limit, -2
+        none), or None when every state counts."""
+        states = self.window.states
+        prev = np.concatenate(([self._last_state], state[:-1]))
+        change = np.flatnonzero(state != prev)
+        marks = np.empty(change.size, dtype=np.int64)
+        for c, i in enumerate(change):
+            st, ti = int(state[i]), float(t_rel[i])
+            self.sample_state_changes += 1
+            if len(self.sample_states) < MAX_POSITIONS:
+                self.sample_states.append({"t_s": ti, "node": self.node, "state": st,
+                                           "name": _choice_name(self.choices["State"], st),
+                                           "source": SOURCES[int(src[i])]})
+            if states is None:
+                continue
+            if self._open is not None:                 # a stretch is one state's
+                if self._open >= 0:
+                    self.stretches[self._open][1] = ti
+                self._open = None
+            if st in states:
+                self.stretch_count += 1
+                if len(self.stretches) < MAX_POSITIONS:
+                    self.stretches.append([ti, None, st, 0, 0.0, 0.0, None])
+                    self._open = len(self.stretches) - 1
+                else:
+                    self._open = -1
+            marks[c] = -2 if self._open is None else self._open
+        self._last_state = int(state[-1])
+        if states is None:
+            return None
+        at = np.full(state.size, -1, dtype=np.int64)
+        at[change] = np.arange(change.size)
+        last = np.maximum.accumulate(at)
+        stretch = np.where(last >= 0, marks[np.maximum(last, 0)] if marks.size else -2,
+                           self._carry_stretch)
+        self._carry_stretch = int(stretch[-1])
+        return stretch
+
+    def _tracking(self, t_rel: np.ndarray, v: np.ndarray, vd: np.ndarray,
+                  state: np.ndarray, src: np.ndarray) -> None:
         if t_rel.size == 0:
             return
         w = self.window
@@ -248,11 +432,16 @@ class NodeStats:
         self.last_edge_t = float(last_edge[-1])
         self.last_vd = float(vd[-1])
         keep = (t_rel >= w.t_start_s - w.SLACK_S) & (t_rel <= w.t_end_s + w.SLACK_S)
+        if w.exclude:
+            keep &= ~w.excluded(t_rel)
         if w.edge_window_s > 0:
             keep &= ~((t_rel - last_edge) < w.edge_window_s - w.SLACK_S)
-        stretch = None
-        if w.states is not None:
-            stretch = self._stretch_of(pos)
+        stretch = self._state_runs(t_rel, state, src)
+        for arr, counts in ((state, self.by_state), (src, self.by_source)):
+            codes, n = np.unique(arr[keep], return_counts=True)
+            for c, k in zip(codes, n):
+                counts[int(c)] = counts.get(int(c), 0) + int(k)
+        if stretch is not None:
             selected = stretch >= -1
             self.samples_not_selected += int(np.count_nonzero(keep & ~selected))
             keep &= selected
@@ -308,7 +497,24 @@ class NodeStats:
         return resolve
 
     # -- result ------------------------------------------------------------
+    def state_sources(self) -> dict:
+        """Window samples per state source (logstate.SOURCES names), and the
+        one-line label: the sources that gave states, best first. Samples
+        without TelemetryD take the timeline's state: "Command frames" when
+        the log has Command frames for the node (before the first one only
+        heartbeats had spoken, but the method is the same), else the
+        "heartbeat" fallback."""
+        by = dict(self.by_source)
+        timeline = by.pop(SRC_COMMANDS, 0) + by.pop(SRC_HEARTBEAT, 0)
+        if timeline:
+            by[SRC_COMMANDS if self.timeline.commands else SRC_HEARTBEAT] = timeline
+        counts = {SOURCES[k]: n for k, n in sorted(by.items())}
+        known = [SOURCES[k] for k in sorted(by) if k != SRC_NONE]
+        return {"counts": counts, "label": " + ".join(known) if known else SOURCES[SRC_NONE]}
+
     def result(self) -> dict:
+        self.finish()
+
         def rel(ts):
             return ts - self.t0
         gaps = [{"message": s.name, "t_s": rel(g.timestamp), "after_seq": g.before,
@@ -333,6 +539,7 @@ class NodeStats:
                       "max_error_m_per_s": r[5] if r[3] else None, "max_error_t_s": r[6]}
                      for r in self.stretches]
         states = self.window.states
+        src = self.state_sources()
         return {
             "tracking": {
                 "rms_error_m_per_s": math.sqrt(self.err_sumsq / self.err_n) if self.err_n else None,
@@ -342,9 +549,19 @@ class NodeStats:
                 "t_start_s": self.window.t_start_s,
                 "t_end_s": self.window.t_end_s if math.isfinite(self.window.t_end_s) else None,
                 "edge_window_s": self.window.edge_window_s,
+                "exclude": [list(x) for x in self.window.exclude],
                 "states": None if states is None else
                 [_choice_name(self.choices["State"], s) for s in states],
+                "state_source": src["label"],
+                "state_source_mode": self.window.state_source,
+                "state_sources": src["counts"],
+                "command_frames": self.commands,
+                "samples_by_state": {_choice_name(self.choices["State"], k): n
+                                     for k, n in sorted(self.by_state.items())},
                 "samples_in_other_states": self.samples_not_selected,
+                "stopping_left_out": (self.by_state.get(STATE_STOPPING, 0)
+                                      if states is not None and STATE_STOPPING not in states
+                                      else 0),
                 "stretch_count": self.stretch_count,
                 "stretches": stretches,
             },
@@ -357,6 +574,14 @@ class NodeStats:
                 "zhat_max_m": self.zhat.max if self.zhat.n else None,
                 "eo_rms_m_per_s": math.sqrt(self.eo_sumsq / self.eo_n) if self.eo_n else None,
                 "samples": self.eo_n,
+            },
+            "axis": {
+                "samples": self.d_frames,
+                "position_samples": self.position.n,
+                "position_min_m": self.position.min if self.position.n else None,
+                "position_max_m": self.position.max if self.position.n else None,
+                "position_final_m": self.position_final,
+                "flags": {k: self.axis_flags.get(k, 0) for k in AXIS_FLAGS},
             },
             "telemetry": {
                 "frames": sum(s.count for s in self.seq.values()),
@@ -387,6 +612,8 @@ class NodeStats:
                 "flags": dict(sorted(self.flags.items())),
             },
             "states": self.states,
+            "sample_states": self.sample_states,
+            "sample_state_changes": self.sample_state_changes,
             "faults": self.faults,
             "nonfinite": dict(sorted(self.nonfinite.items())),
         }
@@ -470,8 +697,10 @@ class LogReport:
             arr.add_times(batch.t[idx[order[bounds[u]:bounds[u + 1]]]])
             if spec is None:
                 self.unknown[(ext, arb)] = self.unknown.get((ext, arb), 0) + int(counts[u])
-        # the DBC's messages of the drive nodes, a message of a node at a time
+        # the DBC's messages of the drive nodes, a message of a node at a time,
+        # and the master's Command frames (to a node, or broadcast)
         by_message: dict = {}
+        commands: dict = {}                    # node -> [rows]; BROADCAST_NODE: all
         for u, spec in enumerate(specs):
             if spec is None:
                 continue
@@ -485,28 +714,74 @@ class LogReport:
                 self.decode_errors[key] = self.decode_errors.get(key, 0) + int(short.size)
                 rows = rows[batch.dlc[rows] >= spec.length]
             node = int(batch.arb[rows[0]]) >> 5 if rows.size and not batch.ext[rows[0]] else None
-            if (rows.size == 0 or node is None or not NODE_MIN <= node <= NODE_MAX
+            if rows.size == 0 or node is None:
+                continue
+            if spec.name in ("Command", "CommandBroadcast"):
+                if node == BROADCAST_NODE or (NODE_MIN <= node <= NODE_MAX and (
+                        self.node is None or node == self.node)):
+                    commands.setdefault(node, []).append((spec, rows))
+                continue
+            if (not NODE_MIN <= node <= NODE_MAX
                     or (self.node is not None and node != self.node)
-                    or spec.name not in TELEMETRY_NAMES + ("Heartbeat",)):
+                    or spec.name not in SAMPLE_NAMES + ("Heartbeat",)):
                 continue
             by_message.setdefault(node, []).append((spec, np.sort(rows)))
-        for node, items in sorted(by_message.items()):
-            items.sort(key=lambda it: it[0].name != "Heartbeat")    # heartbeats first
-            for spec, rows in items:
-                sig = decode_arrays(spec, batch.data[rows])
+        # heartbeats first, then B, C, D, then A (the samples take D's State)
+        rank = {"Heartbeat": 0, "TelemetryB": 1, "TelemetryC": 2, TELEMETRY_D: 3,
+                "TelemetryA": 4}
+        broadcast = commands.pop(BROADCAST_NODE, [])
+        for node in sorted(set(by_message) | (set(commands) & set(self.nodes))
+                           | (set(self.nodes) if broadcast else set())):
+            items = [(spec, rows, decode_arrays(spec, batch.data[rows])) for spec, rows in
+                     sorted(by_message.get(node, []), key=lambda it: rank[it[0].name])]
+            valid_hb = None
+            if items and items[0][0].name == "Heartbeat":
+                valid_hb = self._valid_heartbeats(node, items[0][2], batch, items[0][1])
+                if not valid_hb.any():
+                    items = items[1:]
+            if not items and node not in self.nodes:
+                continue                  # nothing of a drive (random heartbeat ids)
+            stats = self._stats(node)
+            ev_rows, ev_kind, ev_val = [], [], []
+            for spec, rows in commands.get(node, []) + broadcast:
+                code = decode_arrays(spec, batch.data[rows])["Command"].astype(np.int64)
+                ev_rows.append(rows)
+                ev_kind.append(np.full(rows.size, EV_COMMAND))
+                ev_val.append(code)
+            for spec, rows, sig in items:
+                where = (lambda i, rows=rows: batch.where_text(int(rows[i])))
                 if spec.name == "Heartbeat":
-                    valid = self._valid_heartbeats(node, sig, batch, rows)
-                    if not valid.any():
-                        continue
-                    stats = self._stats(node)
-                    stats.add_heartbeats(batch.t[rows[valid]], pos[rows[valid]],
-                                         {k: v[valid] for k, v in sig.items()})
+                    valid = valid_hb
+                    hb_sig = {k: v[valid] for k, v in sig.items()}
+                    stats.add_heartbeats(batch.t[rows[valid]], pos[rows[valid]], hb_sig)
+                    ev_rows.append(rows[valid])
+                    ev_kind.append(np.full(int(np.count_nonzero(valid)), EV_HEARTBEAT))
+                    ev_val.append(hb_sig["State"].astype(np.int64))
+                    continue
+                if spec.name == "TelemetryA":
+                    self._events(stats, pos, ev_rows, ev_kind, ev_val)
+                    ev_rows = None
+                    stats.add_samples(batch.t[rows], pos[rows], sig, where)
                 else:
-                    stats = self._stats(node)
-                    stats.add_telemetry(spec.name, batch.t[rows], pos[rows], sig,
-                                        lambda i, rows=rows: batch.where_text(int(rows[i])))
+                    stats.add_telemetry(spec.name, batch.t[rows], pos[rows], sig, where)
+            if ev_rows is not None:
+                self._events(stats, pos, ev_rows, ev_kind, ev_val)
+                stats.join_pending()
         for stats in self.nodes.values():
             stats.end_batch()
+
+    @staticmethod
+    def _events(stats: NodeStats, pos, rows: list, kind: list, val: list) -> None:
+        """Heartbeats and Command frames of a node into its state timeline,
+        in log order."""
+        if not rows:
+            stats.set_events(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64),
+                             np.zeros(0, dtype=np.int64))
+            return
+        r = np.concatenate(rows)
+        order = np.argsort(r, kind="stable")
+        stats.set_events(pos[r[order]], np.concatenate(kind)[order],
+                         np.concatenate(val)[order])
 
     def _valid_heartbeats(self, node: int, sig: dict, batch, rows) -> np.ndarray:
         """Heartbeats whose State and FaultCode are codes of the DBC's tables;

@@ -424,18 +424,31 @@ class Arrivals:
 class Window:
     """Which tracking samples count: t_start_s <= t <= t_end_s (time after
     the origin), not within edge_window_s after a step of v_d larger than
-    edge_jump_m_per_s between consecutive samples, and (logs only) while the
-    drive's heartbeat State is one of ``states`` (None: any state, also
-    before the first heartbeat)."""
+    edge_jump_m_per_s between consecutive samples, not in any of the
+    ``exclude`` intervals (a, b): a <= t < b, and (logs only) while the
+    drive's State at the sample is one of ``states`` (None: any state, also
+    where it is unknown). The default is OperationEnabled only: Stopping
+    (a stop ramp, protocol 4) no longer tracks v_d. ``state_source`` is
+    where a log's states may come from (logstate.STATE_SOURCE_MODES)."""
 
     t_start_s: float = 0.0
     edge_window_s: float = 0.0
     edge_jump_m_per_s: float = 2.0
     t_end_s: float = math.inf
     states: Optional[tuple] = (STATE_ENABLED,)
+    exclude: tuple = ()
+    state_source: str = "auto"
 
     #: slack on window edges, as in the SIL's metrics (tick times n dt).
     SLACK_S = 1e-9
+
+    def excluded(self, t: np.ndarray) -> np.ndarray:
+        """True for the times inside one of the ``exclude`` intervals."""
+        t = np.asarray(t, dtype=np.float64)
+        out = np.zeros(t.shape, dtype=bool)
+        for a, b in self.exclude:
+            out |= (t >= a - self.SLACK_S) & (t < b - self.SLACK_S)
+        return out
 
 
 # --------------------------------------------------------------------------
@@ -478,6 +491,7 @@ def trace_figures(cols, window: Window = Window()) -> dict:
     import numpy as np
     t, v, vd = cols["t"], cols["v"], cols["vd"]
     keep = (t >= window.t_start_s - window.SLACK_S) & (t <= window.t_end_s + window.SLACK_S)
+    keep &= ~window.excluded(t)
     if window.edge_window_s > 0 and len(vd) > 1:
         edge_t = np.where(np.abs(np.diff(vd)) > window.edge_jump_m_per_s, t[1:], np.nan)
         last = np.concatenate([[np.nan], np.fmax.accumulate(edge_t)])

@@ -29,7 +29,7 @@ from .commands import COMMAND_FUNCS
 from .errors import (EXIT_BUS, EXIT_DRIVE, EXIT_PARAM, EXIT_SILENT,  # noqa: F401 (re-exported)
                      BadInput)
 from .link import PROG, open_link
-from .protocol import BROADCAST_NODE, NODE_MAX, NODE_MIN, Protocol
+from .protocol import BROADCAST_NODE, MODE_NAMES, NODE_MAX, NODE_MIN, Protocol
 
 __all__ = ["run", "main", "build_parser", "PROG", "EXIT_BUS", "EXIT_SILENT",
            "EXIT_DRIVE", "EXIT_PARAM"]
@@ -97,6 +97,14 @@ the same as JSON. --log writes every frame on the bus, both directions,
 with python-can's writer chosen by suffix (.log = candump -L, "T"/"R"
 marks the direction; also .asc, .blf, .csv, ...).
 """
+
+
+def param_value_text(text: str):
+    """argparse type: a finite float, or a name of a mode (kept as text;
+    commands.param_value checks that the parameter is mode)."""
+    if text.strip() in MODE_NAMES.values():
+        return text.strip()
+    return finite_float(text)
 
 
 def node_id(text: str) -> int:
@@ -205,7 +213,9 @@ def build_parser() -> argparse.ArgumentParser:
                          f"is one of {names}, or a numeric id.")
     _common(q, "drive node id 1..62 (default 1)")
     q.add_argument("name", metavar="NAME|ID")
-    q.add_argument("value", type=finite_float, metavar="VALUE")
+    q.add_argument("value", type=param_value_text, metavar="VALUE",
+                   help="a number in the parameter's SI unit; for mode also "
+                        + ", ".join(f"{n} ({c})" for c, n in MODE_NAMES.items()))
     q = psubs.add_parser("apply", help="write the parameters of a file",
                          description="Write every 'param-write NAME VALUE' "
                          "line of FILE (as printed by 'epac-gains --emit "

@@ -40,13 +40,31 @@ BROADCAST_NODE = 63    # node id of the broadcast Command (id 0x7E0)
 CMD_MASK = 0x1F        # low 5 bits of a frame id: the command id
 NODE_SHIFT = 5         # frame id = node << NODE_SHIFT | cmd
 
+#: The estimator's telemetry of one sample (protocol 1 on).
 TELEMETRY_NAMES = ("TelemetryA", "TelemetryB", "TelemetryC")
+#: The axis frame of a sample (protocol 4 on): State, FaultCode, flags, Position.
+TELEMETRY_D = "TelemetryD"
+#: Every frame of one telemetry sample, in the order the drive sends them
+#: (one Seq); a drive of protocol 3 or older sends the first three only.
+SAMPLE_NAMES = TELEMETRY_NAMES + (TELEMETRY_D,)
 
-#: Heartbeat State codes (the DBC's value table, CiA 402 names).
+#: Heartbeat / TelemetryD State codes (the DBC's value table, CiA 402 names).
 STATE_DISABLED = 0    # SwitchOnDisabled
 STATE_ENABLED = 1     # OperationEnabled
 STATE_QUICKSTOP = 2   # QuickStopActive (e-stop latched)
 STATE_FAULT = 3       # Fault
+STATE_STOPPING = 4    # Stopping: a category-1 stop ramp, still under control (protocol 4)
+
+#: Values of parameter ``mode`` (ParamId 17): the compensator's modes, as
+#: firmware/src/epac_param_table.c names them (EPAC_MODE_* in epac_params.h).
+MODE_NAMES = {0: "adaptive", 1: "viscous", 2: "none", 3: "robust", 4: "pi"}
+MODE_CODES = {name: code for code, name in MODE_NAMES.items()}
+
+#: Command codes (the DBC's Command value table).
+CMD_ENABLE = 1
+CMD_DISABLE = 2
+CMD_CLEAR_FAULT = 3
+CMD_EMERGENCY_STOP = 4
 
 
 class ProtocolError(BadInput):

@@ -2,10 +2,13 @@
 decoded frame of the node in the Notifier thread, and the summary itself
 (as a dict for --json and as text).
 
-Figures: telemetry samples (complete when A, B and C of one Seq arrived),
-Seq gaps per message (``seq.SeqTracker``), tracking |V - Vd| and the
-AlphaHat range while the drive is enabled and the scenario streams, the
-heartbeat Counter, its intervals and the faults seen.
+Figures: telemetry samples (complete when A, B and C of one Seq arrived,
+and D from a drive that sends TelemetryD, protocol 4), Seq gaps per message
+(``seq.SeqTracker``), tracking |V - Vd| and the AlphaHat range while the
+drive is enabled and the scenario streams (a sample with a TelemetryD counts
+only if its State is OperationEnabled: a Stopping ramp or a fault the sender
+has not seen yet are left out), the heartbeat Counter, its intervals and
+the faults seen.
 """
 
 from __future__ import annotations
@@ -15,7 +18,8 @@ import math
 from typing import Any
 
 from .link import PROG, Link
-from .protocol import STATE_FAULT, STATE_QUICKSTOP, TELEMETRY_NAMES, Decoded
+from .protocol import (SAMPLE_NAMES, STATE_ENABLED, STATE_FAULT, STATE_QUICKSTOP,
+                       TELEMETRY_D, TELEMETRY_NAMES, Decoded)
 from .seq import SeqTracker
 
 
@@ -47,11 +51,14 @@ class RunStats:
         self.node = node
         self.heartbeat_s = heartbeat_s
         self.window = False
-        self.seq = {n: SeqTracker() for n in TELEMETRY_NAMES}
+        self.seq = {n: SeqTracker() for n in TELEMETRY_NAMES}   # + TelemetryD once seen
         self.samples = 0              # distinct Seq values seen
-        self.complete = 0             # samples with A, B and C
+        self.complete = 0             # samples with A, B and C (and D from a protocol-4 drive)
         self._cur_seq: int | None = None
         self._cur_mask = 0
+        self._cur_e: float | None = None   # this sample's V - Vd, waiting for its TelemetryD
+        self.d_seen = False
+        self.not_enabled = 0          # window samples whose TelemetryD State was not enabled
         self.track = _Track()
         self.nonfinite = 0            # NaN/inf V, Vd or AlphaHat left out
         self.window_samples = 0
@@ -68,10 +75,13 @@ class RunStats:
     def __call__(self, d: Decoded) -> None:
         if d.node != self.node:
             return
-        if d.name in TELEMETRY_NAMES:
+        if d.name in SAMPLE_NAMES:
             s = d.signals
+            if d.name == TELEMETRY_D and not self.d_seen:
+                self.d_seen = True
+                self.seq[TELEMETRY_D] = SeqTracker()
             self.seq[d.name].update(s["Seq"])
-            bit = 1 << TELEMETRY_NAMES.index(d.name)
+            bit = 1 << SAMPLE_NAMES.index(d.name)
             if s["Seq"] != self._cur_seq or self._cur_mask & bit:
                 self._finish_sample()
                 self._cur_seq = s["Seq"]
@@ -79,11 +89,19 @@ class RunStats:
                 if self.window:
                     self.window_samples += 1
             self._cur_mask |= bit
-            if self.window:
+            if d.name == TELEMETRY_D:
+                # the sample's own state decides whether its error counts
+                if self._cur_e is not None:
+                    if s["State"] == STATE_ENABLED:
+                        self.track.add(self._cur_e)
+                    else:
+                        self.not_enabled += 1
+                    self._cur_e = None
+            elif self.window:
                 if d.name == "TelemetryA":
                     e = s["V"] - s["Vd"]
                     if math.isfinite(e):
-                        self.track.add(e)
+                        self._cur_e = e            # counted when its TelemetryD says
                     else:
                         self.nonfinite += 1
                 elif d.name == "TelemetryB":
@@ -110,8 +128,12 @@ class RunStats:
                     self.faults_seen.append(d)
 
     def _finish_sample(self) -> None:
-        if self._cur_seq is not None and self._cur_mask == 0b111:
+        want = 0b1111 if self.d_seen else 0b0111
+        if self._cur_seq is not None and self._cur_mask & want == want:
             self.complete += 1
+        if self._cur_e is not None:        # no TelemetryD (older drive, or lost)
+            self.track.add(self._cur_e)
+            self._cur_e = None
         self._cur_mask = 0
 
     def finish(self) -> None:
@@ -153,6 +175,7 @@ def run_summary(link: Link, stats: RunStats, pacing: Pacing,
                          for g in t.gaps]}
         for name, t in stats.seq.items()}
     doc["tracking"] = {"samples": stats.track.n,
+                       "left_out_not_enabled": stats.not_enabled,
                        "rms_m_per_s": _num(stats.track.rms),
                        "max_abs_m_per_s": _num(stats.track.max_abs
                                                if stats.track.n else math.nan)}
@@ -192,8 +215,9 @@ def format_summary(doc: dict[str, Any]) -> str:
     if doc.get("shutdown", {}).get("unread"):
         add(f"  WARNING: the bus was busier than this master could read: "
             f"{doc['shutdown']['unread']}")
+    abc = "A, B, C and D" if "TelemetryD" in doc["seq_gaps"] else "A, B and C"
     add(f"  telemetry samples: {doc['telemetry_samples']} "
-        f"({doc['telemetry_complete_samples']} with A, B and C; "
+        f"({doc['telemetry_complete_samples']} with {abc}; "
         f"{doc['telemetry_samples_enabled']} while enabled)")
     for name, g in doc["seq_gaps"].items():
         text = f"  Seq gaps {name}: {g['gaps']} ({g['missing']} missing)"
@@ -213,7 +237,9 @@ def format_summary(doc: dict[str, Any]) -> str:
     if t["samples"]:
         add(f"  tracking |V - Vd| (TelemetryA, {t['samples']} samples while "
             f"enabled): RMS {t['rms_m_per_s']:.6g} m/s, max "
-            f"{t['max_abs_m_per_s']:.6g} m/s")
+            f"{t['max_abs_m_per_s']:.6g} m/s"
+            + (f"; {t['left_out_not_enabled']} samples whose TelemetryD State was not "
+               "OperationEnabled left out" if t.get("left_out_not_enabled") else ""))
     else:
         add("  tracking: no TelemetryA while enabled")
     a = doc["alpha_hat"]
