@@ -316,13 +316,13 @@ bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil $(BUILD)/host/libepacsil.so
 	@echo; $(VENV)/bin/python tools/bench-log $(BENCH_LOG_ARGS)
 	@echo; $(VENV)/bin/python tools/bench-campaign $(BENCH_CAMPAIGN_ARGS)
 
-# The Monte Carlo of the robust mode against the paper's (README, "The robust
+# The Monte Carlo of the robust mode against the paper's (docs/robust-mode.md, "The robust
 # mode"): 1000 plants, both modes, table and CDF figure in build/mc/.
 mc: $(BUILD)/bin/epac-mc $(VENV_STAMP)
 	@tools/mc-robust --out $(BUILD)/mc
 
 # Every control mode side by side (tools/epac_tools/compare.py, README of the
-# tools, "epac-compare"): the issue's rows, best PI by a k_i sweep, the Monte
+# tools, "epac-compare"): the comparison's rows, best PI by a k_i sweep, the Monte
 # Carlo; COMPARE_ARGS passes options (e.g. --quick, --markdown, --json FILE).
 COMPARE_ARGS ?=
 compare: $(BUILD)/bin/epac-sil $(BUILD)/bin/epac-mc $(VENV_STAMP)

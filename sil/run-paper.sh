@@ -12,7 +12,7 @@ num() { sed -n "s/^ *\"$2\": \([^,]*\),\{0,1\}$/\1/p" "$1" | head -n 1; }
 printf '%-8s %-9s %12s %12s %12s %9s %9s %9s %10s\n' \
     scenario mode 'rms|e| m/s' 'max|e| m/s' 'rms z~ m' 'ahat min' 'ahat max' 'ahat end' 'max|u| N'
 # "printed": the adaptive mode with eq. (14)'s k_o sign as printed
-# (ko_sign = -1, README "The k_o sign"), for comparison with the default
+# (ko_sign = -1, docs/firmware.md "The k_o sign"), for comparison with the default
 for scenario in sine square; do
     for mode in adaptive viscous none printed robust pi; do
         dir="$out/$scenario-$mode"

@@ -25,7 +25,7 @@
  * endpoint queues only in sil_bus_pump().  So a SIL loop is
  *     send ... ; sil_bus_pump(bus, 0); ... recv
  *
- * Capacity (issue 7, A3).  The bus is a classic CAN bus of
+ * Capacity.  The bus is a classic CAN bus of
  * SIL_BUS_BITRATE_BPS: each frame occupies sil_can_frame_bits(f) bit times
  * (worst-case stuffing, see sil_canlog.h).  Frames from socketcand clients
  * ("sources") wait in a queue of SIL_BUS_SOURCE_QUEUE_FRAMES per client
@@ -107,7 +107,7 @@ typedef struct {
                                       in the totals above but without a record of their own, clients */
 } sil_bus_stats_t;
 
-/** One socketcand client's counters (issue 7, A5), kept from its connection
+/** One socketcand client's counters, kept from its connection
  *  on, also after it left.  Times are bus timestamps, the clock of the bus
  *  log: simulated time [s] after sil_bus_set_clock(), else Unix time [s]. */
 typedef struct {

@@ -84,7 +84,7 @@ typedef struct {
     bool diverged;                 /* see the header comment */
 } sil_mc_result_t;
 
-/* Paper plant, seed 1, spread 0.3, the encoder and noise of the issue
+/* Paper plant, seed 1, spread 0.3, the realistic encoder and noise
  * (1e-6 m, 1e-3 m/s), no force limit, 1 kHz, 10 s, metrics from 1 s. */
 void sil_mc_config_default(sil_mc_config_t *mc);
 

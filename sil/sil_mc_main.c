@@ -174,7 +174,7 @@ int main(int argc, char **argv)
     sil_mc_config_default(&mc);
     epac_config_f32_t fw;
     epac_config_default_f32(&fw);
-    /* the paper's idealised drive (epac-sil --paper): the issue's Monte
+    /* the paper's idealised drive (epac-sil --paper): the robust mode's Monte
      * Carlo is the paper's sine at 10 m/s with no force limit */
     fw.force_max_n = 0.0f;
     fw.v_max_m_per_s = 0.0f;

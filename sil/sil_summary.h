@@ -3,7 +3,7 @@
  * its outcome, the metrics, the drive's counters (from its status
  * snapshot), the plant's end-stop hits, the bus's, the live figures, and
  * every parameter at the start and in force at the end (a CAN ParamWrite
- * during a live run changes the second).  README "Outputs" documents the
+ * during a live run changes the second).  docs/sil.md "Outputs" documents the
  * keys.
  */
 #ifndef SIL_SUMMARY_H

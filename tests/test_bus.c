@@ -5,7 +5,7 @@
  * socketcan backend's clear error on a kernel without SocketCAN (or a real
  * vcan0 round trip where there is one), and the socketcand server spoken
  * to over raw TCP sockets from this test: its protocol as socketcand
- * answers it (issue 11), strict ids (issue 7, A4), the bus capacity against
+ * answers it, strict ids, the bus capacity against
  * a flooding client with bounded work per pump (A3), and the per-client
  * records (A5).  Capacity tests run on the simulated clock and assert on
  * counts, never on wall time.
@@ -43,7 +43,7 @@ static char log_path[64];
 #define WALL_SLACK_S 5
 #define FRAMES_AFTER_OK 3
 #define VCAN_BURST_FRAMES 50000u
-/* capacity (issue 7, A3): simulated time of the flood, its step, and the
+/* capacity: simulated time of the flood, its step, and the
  * period of the well-behaved client's frames */
 #define FLOOD_SIM_MS 3000u
 #define FLOOD_STEP_S 1.0e-3
@@ -912,7 +912,7 @@ void test_socketcand_slow_client_never_blocks(void)
     (void)close(fast.fd);
 }
 
-/* issue 7 A4: socketcand's ids are exactly 3 hex digits (11-bit) or exactly
+/* socketcand's ids are exactly 3 hex digits (11-bit) or exactly
  * 8 (29-bit); every other width is refused and counted, never taken for a
  * standard id. */
 void test_socketcand_id_digits_strict(void)

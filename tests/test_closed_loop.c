@@ -87,7 +87,7 @@ void test_square_adaptive_settles(void)
 
 /* The default sign (+1) on the same square: bounded, α̂ bounded and not
  * converging to α = 1 (the paper's lack of persistent excitation), and the
- * settled error it leaves, measured 0.0202 m/s at 10 s (README, "The k_o
+ * settled error it leaves, measured 0.0202 m/s at 10 s (docs/firmware.md, "The k_o
  * sign"): it must stay below SQUARE_DEFAULT_SIGN_MAX_M_PER_S. */
 #define SQUARE_DEFAULT_SIGN_MAX_M_PER_S 0.025
 void test_square_default_sign_bounded(void)

@@ -1,8 +1,8 @@
 /*
  * test_closed_loop_robust.c - the robust mode (EPAC_MODE_ROBUST) in the
  * whole loop over the protocol (in-process master, drive, SIL port, the
- * double-precision plant), the paper's scenarios at 1 kHz: the issue's
- * goals as bounds, with the measured figures (README, "The robust mode") far
+ * double-precision plant), the paper's scenarios at 1 kHz: the robust mode's
+ * goals as bounds, with the measured figures (docs/robust-mode.md) far
  * inside them; the encoder with noise; force limits, anti-windup included;
  * low speed no worse than the paper's mode; plants that are not the model.
  *
@@ -20,7 +20,7 @@
 #include "closed_loop_run.h"
 #include "sil_run.h"
 
-/* the goals for the robust mode */
+/* the goals for the robust mode */
 #define GOAL_SINE_RMS_M_PER_S 0.0015
 #define GOAL_SINE_MAX_M_PER_S 0.005
 #define GOAL_SQUARE_RMS_M_PER_S 0.0005

@@ -2,12 +2,12 @@
  * test_mc.c - the Monte Carlo module (sil/sil_mc.c): draws (deterministic per
  * (seed, index), inside the spread, centred), the drawn plant, bad settings,
  * a run equal to the SIL loop of epac-sil --bus none, and the CI subset of
- * the issue's Monte Carlo: 50 plants within ±30 % (seed 1, plants 0-49, the
+ * the robust mode's Monte Carlo: 50 plants within ±30 % (seed 1, plants 0-49, the
  * paper's sine, encoder 1e-6 m with 1e-3 m/s noise) where the robust mode
  * keeps every estimate inside its physical bounds, never faults or
  * diverges, and tracks within SUBSET_RMS_MAX_M_PER_S in every run.
  *
- * Margins: over the 1000 plants of `tools/mc-robust` (README, "The robust
+ * Margins: over the 1000 plants of `tools/mc-robust` (docs/robust-mode.md, "The robust
  * mode") the robust RMS was at most 0.0059 m/s and its p95 0.0032 m/s (over
  * these 50: 0.0042 and 0.0032); the bounds below are 1.7x and 1.6x the
  * 1000-plant figures.

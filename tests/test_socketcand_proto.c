@@ -1,8 +1,8 @@
 /*
  * test_socketcand_proto.c - the socketcand text protocol as pure functions
  * (sil/sil_socketcand_proto.h): every command form socketcand's protocol
- * defines, accepted exactly as wide as socketcand accepts it (issue 7, A4:
- * ids of exactly 3 or 8 hex digits), refused with the right reason
+ * defines, accepted exactly as wide as socketcand accepts it
+ * (ids of exactly 3 or 8 hex digits), refused with the right reason
  * otherwise; frames formatted as socketcand sends them and parsed back; the
  * beacon; the framer over split, garbled and over-long streams.
  */

@@ -34,7 +34,7 @@ void epac_config_default_f32(epac_config_f32_t *cfg)
     cfg->gains.ki_per_s2 = (float)EPAC_DEFAULT_KI;             /* the PI mode's, epac_pi.h */
     /* +1: the sign the paper's error equation and Lyapunov argument need;
      * eq. (14) as printed (-1) makes the observer unstable for
-     * q = α̂ ρ < 6.59 1/s, i.e. in all slow motion (README, "The k_o sign") */
+     * q = α̂ ρ < 6.59 1/s, i.e. in all slow motion (docs/firmware.md, "The k_o sign") */
     cfg->gains.ko_sign = (float)EPAC_DEFAULT_KO_SIGN;
     cfg->dt_s = 1.0f / (float)EPAC_CTRL_RATE_HZ_DEFAULT;
     cfg->force_max_n = (float)EPAC_DEFAULT_FORCE_MAX;

@@ -164,7 +164,7 @@ void epac_robust_unprime_f32(epac_robust_f32_t *S)
 
 /* eqs. (6)-(7) on r = s/F: α_m = 1/2 + 1/2 sin(π (w - 1/2)) with
  * w = (|r| - k_ba) / (1 - k_ba) in (0, 1) (the reading on magnitudes of the
- * README's equation table: |z| - (|z_ss| + |z_ba|)/2 over |z_ss| - |z_ba|,
+ * equation table of docs/firmware.md: |z| - (|z_ss| + |z_ba|)/2 over |z_ss| - |z_ba|,
  * divided through by |z_ss|). */
 static inline float alpha_of(const epac_robust_f32_t *S, float s_n, float v_m_per_s,
                              float inv_f_per_n, float *gprime)

@@ -1,6 +1,6 @@
 /*
  * fuzz_socketcand.c - libFuzzer target for the socketcand line parser
- * (sil/sil_socketcand_proto.h; issue 7, B).  No sockets: the input is a
+ * (sil/sil_socketcand_proto.h).  No sockets: the input is a
  * client's byte stream.
  *
  * Each input is cut into commands by the framer, in pieces whose sizes come
@@ -13,7 +13,7 @@
  *   - a parsed frame is valid: dlc <= 8, id within 11 bits (or 29 with the
  *     extended flag), only known flags, bytes past dlc (all bytes of a
  *     remote frame) 0; the id token had exactly 3 hex digits for an 11-bit
- *     id and exactly 8 for a 29-bit one (issue 7, A4);
+ *     id and exactly 8 for a 29-bit one;
  *   - a parsed frame formatted as a client command parses back to the same
  *     frame, and formats as a server message that fits SIL_SCD_MSG_MAX;
  *   - a refused command leaves nothing half-filled (frame, channel, ival,

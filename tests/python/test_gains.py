@@ -283,7 +283,7 @@ def test_bad_input_exits_2(argv, capsys):
     (["--sigma0", "1e300"], "sigma0 = 1e+300 N/m"),
 ])
 def test_numbers_beyond_double_precision_exit_2(argv, needle, capsys):
-    # issue 7 A9: these ended in a numpy LinAlgError / OverflowError traceback
+    # these ended in a numpy LinAlgError / OverflowError traceback
     assert gains.run(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("epac-gains: error: "), err
@@ -306,7 +306,7 @@ def test_observability_rank_is_scale_free():
 
 
 def test_negative_option_values_in_both_spellings(capsys):
-    # issue 7 A9: '--l1 -1e9' was refused by argparse while '--l1=-1e9' worked
+    # '--l1 -1e9' was refused by argparse while '--l1=-1e9' worked
     assert gains.run(["--l1=-1e9", "--json", "-"]) == 1
     joined = json.loads(capsys.readouterr().out)
     assert gains.run(["--l1", "-1e9", "--json", "-"]) == 1

@@ -334,7 +334,7 @@ class Flooder(threading.Thread):
 
 
 def test_master_exits_in_bounded_time_on_a_flooded_socketcand(live, tmp_path):
-    # issue 11 defect 3: with two clients flooding socketcand, 'run
+    # with two clients flooding socketcand, 'run
     # --duration 3' was still running at 50 s. Its bound: the wait for the
     # heartbeat (--timeout), Enable's confirmation (--timeout), the stream
     # (--duration), Disable's confirmation (--timeout), the Notifier's stop

@@ -146,7 +146,7 @@ def test_report_tracking_alpha_force_states_faults(tmp_path, db):
 
 
 def test_nonfinite_telemetry_is_counted_warned_and_left_out(tmp_path, db, capsys):
-    # issue 7 A8: one NaN or inf sample used to turn the RMS or the force
+    # one NaN or inf sample used to turn the RMS or the force
     # range into null without a word.
     nan, inf = float("nan"), float("inf")
     bad = {250: {"V": nan}, 260: {"V": inf}, 300: {"U": inf}, 310: {"U": -inf},
@@ -238,7 +238,7 @@ def test_report_window_and_cli_json(tmp_path, db, capsys):
 
 
 def test_negative_times_with_exponents(tmp_path, db):
-    # issue 7 A9: '--t-start -1e-3' was refused by argparse ('expected one argument')
+    # '--t-start -1e-3' was refused by argparse ('expected one argument')
     log = make_log(tmp_path / "run.log", db, n=100)
     out = tmp_path / "r.json"
     assert epac_log.main(["report", str(log), "--t-start", "-1e-3", "--json", str(out),
@@ -267,7 +267,7 @@ def test_heartbeat_gap_found(tmp_path, db):
 def test_seq_gaps_exact_count_and_position(tmp_path, db):
     # single sample 50, five samples 120..124 (only TelemetryA), and 300
     # consecutive samples 700..999: more than one Seq wrap. Loss is what the
-    # counters say (issue 11): 300 = 256 + 44, so 44 lost, and the step,
+    # counters say: 300 = 256 + 44, so 44 lost, and the step,
     # 3.01 s for 45 counter steps, is reported as one the counters cannot
     # tell (no heartbeats in this log to tell it either), with the 300 the
     # timestamps suggest.

@@ -1,4 +1,4 @@
-"""The live log of the issue: a master enables the live SIL's drive over
+"""A live log that ends with a Disable: a master enables the live SIL's drive over
 socketcand, streams a sine and ends with a Disable while the axis moves;
 the plant coasts away from v_d.  epac-log's enabled-only tracking RMS of the
 SIL's bus.log must agree with the SIL's own summary.json over the same

@@ -1,4 +1,4 @@
-"""epac-log report tells the truth (issue 11): loss is what the Seq counters
+"""epac-log report tells the truth: loss is what the Seq counters
 say, a timing pause is a pause with its length, a step the counters cannot
 tell is said to be one; tracking counts the OperationEnabled stretches by
 default, each with its figures; random frames on a heartbeat id are not
@@ -88,7 +88,7 @@ def report(path, **kw):
 # defect 1: loss is what the counters say
 
 def test_stall_without_loss_reports_zero_lost_and_a_pause(tmp_path):
-    # issue 11, first case: a 1 kHz batch log with 0.3 s added after t = 5 s.
+    # first case: a 1 kHz batch log with 0.3 s added after t = 5 s.
     # Every Seq and heartbeat Counter is consecutive; the 0.3 s is longer than
     # a Seq wrap (256 ms) but the heartbeat Counter shows the drive's time was
     # not.
@@ -168,7 +168,7 @@ def vm_clock(n, seed=7):
 
 
 def test_jittery_live_log_with_every_seq_consecutive_loses_nothing(tmp_path):
-    # issue 11, second case: a complete live log (every Seq consecutive) from
+    # second case: a complete live log (every Seq consecutive) from
     # a loaded VM; the old report refined its period from the 15 us steps
     # inside the bursts and counted every burst gap as whole wraps lost
     times = vm_clock(20_000)
@@ -182,7 +182,7 @@ def test_jittery_live_log_with_every_seq_consecutive_loses_nothing(tmp_path):
 
 
 def test_bunched_candump_timestamps_never_lose_more_than_was_sent(tmp_path):
-    # issue 11, third case: candump stamped 64 frames 1 us apart, then
+    # third case: candump stamped 64 frames 1 us apart, then
     # jumped 64 ms (a reader that wakes up rarely): the period the old
     # report refined was tiny, and it counted more frames lost than were
     # ever sent

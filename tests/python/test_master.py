@@ -281,7 +281,7 @@ def test_seq_tracker_counts_gaps_across_the_wrap():
     assert (t.gap_count, t.missing, t.duplicates) == (2, 3, 1)
     assert [(g.before, g.after, g.missing, g.index) for g in t.gaps] == \
         [(251, 253, 1, 2), (0, 3, 2, 6)]
-    # Loss is what the counter says (issue 11): a step of 2 skipped one value
+    # Loss is what the counter says: a step of 2 skipped one value
     # however long it took; a step long enough for a whole wrap more is
     # flagged as unresolved, with what the time suggests (258 steps).
     t = SeqTracker(period_s=0.01)
@@ -467,7 +467,7 @@ def test_param_read_write_apply(channel, drive_factory, tmp_path, capsys):
 
 
 def test_negative_values_with_exponents(channel, drive_factory, capsys):
-    # issue 7 A9: a negative number with an exponent is a value, not an option
+    # a negative number with an exponent is a value, not an option
     drive = drive_factory()
     assert run_master(channel, "param", "write", "l2", "-4e-1") == 0
     assert "write l2 (id 10): Ok, value -0.4" in capsys.readouterr().out
@@ -477,7 +477,7 @@ def test_negative_values_with_exponents(channel, drive_factory, capsys):
 
 
 def test_shutdown_is_bounded_on_a_bus_busier_than_the_master(channel):
-    # issue 11 defect 3: the master read until the queue was empty, which a
+    # the master read until the queue was empty, which a
     # flooded bus never is. Here a thread sends faster than the link reads
     # (a handler that takes 1 ms a frame): shutdown must end within its
     # bound and say what was left.
@@ -564,7 +564,7 @@ def test_monitor_and_version(channel, drive_factory, capsys):
 
 def test_random_frames_on_a_heartbeat_id_are_not_shown_as_states(channel, drive_factory,
                                                                   capsys):
-    # issue 11: frames on node 5's heartbeat id with State 133 (cangen) are
+    # frames on node 5's heartbeat id with State 133 (cangen) are
     # not a drive's heartbeat: counted, never printed as a state
     drive_factory(telemetry_always=True)
     junk = can.Bus(interface="virtual", channel=channel)

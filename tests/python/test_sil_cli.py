@@ -165,7 +165,7 @@ def test_modes_square_and_step_run(tmp_path):
             assert s["counters"]["diverged"] == 0
 
 
-# ---- issue 7: defects found by trying (each failed before its fix) ---------------
+# ---- defects found by trying (each failed before its fix) ---------------
 
 def expect_config_error(*args, needle):
     proc = run(*args, check=False)
@@ -351,7 +351,7 @@ def test_unwritable_summary_leaves_no_partial_outputs(tmp_path):
     assert left == ["summary.json.partial"], left   # only the obstacle itself
 
 
-# ---- issue 11, defect 5: a flashed drive's defaults are safe -----------------------
+# ---- a flashed drive's defaults are safe -----------------------
 
 def test_without_paper_the_drive_has_safe_limits(tmp_path):
     # the paper's 10 m/s sine is beyond the default 2 m/s limit: refused, with the way out

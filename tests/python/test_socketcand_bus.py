@@ -7,10 +7,10 @@ id + 1.  The tests connect python-can clients to it and check what a bus
 must do: clients see each other's frames and the local endpoint's, never
 their own; the candump -L log holds every frame exactly once and reads back
 with can.LogReader and `cantools decode`; a client leaving disturbs nobody.
-And the protocol as socketcand has it (issue 11): python-can's
+And the protocol as socketcand has it: python-can's
 can.detect_available_configs(["socketcand"]) finds the bus by its UDP
 beacon; only the configured channel opens; unknown commands get socketcand's
-error; and (issue 7, A3) a client flooding frames is held to what 1 Mbit/s
+error; and a client flooding frames is held to what 1 Mbit/s
 carries, its excess dropped and counted for it alone, while another client's
 frames all get through.
 """
@@ -240,7 +240,7 @@ def test_a_client_leaving_does_not_disturb_the_others(relay):
 
 
 # --------------------------------------------------------------------------
-# socketcand as socketcand does it (issue 11) and the bus capacity (issue 7)
+# socketcand as socketcand does it and the bus capacity
 
 DETECT_TRIES = 8            # each detect call listens up to 3.1 s
 BEACON_OFF_WATCH_S = 2.5    # more than two beacon periods (1 s)

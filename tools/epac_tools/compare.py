@@ -71,7 +71,7 @@ GROWTH_LIMIT = 4.0
 #: ... judged only over a window of at least this many seconds (shorter
 #: windows see a transient or a fraction of the trajectory's period).
 GROWTH_MIN_WINDOW_S = 2.5
-#: The realistic sensor of the issue: an encoder of 1e-6 m, 1e-3 m/s noise.
+#: The realistic sensor: an encoder of 1e-6 m, 1e-3 m/s noise.
 SENSOR = ("sensor.noise=1e-3", "sensor.res=1e-6")
 #: Monte Carlo: draws per epac-mc process (the draws are split for --jobs).
 MC_CHUNK = 250

@@ -38,7 +38,7 @@ DEFAULT_MC = REPO / "build" / "bin" / "epac-mc"
 DEFAULT_MC_ARGS = ["--scenario", "sine", "--spread", "0.3", "--res", "1e-6",
                    "--noise", "1e-3"]
 
-# --check: the goals for the robust mode
+# --check: the goals for the robust mode
 CHECK_P95_M_PER_S = 0.02
 
 COLUMNS = ("mode", "index", "m", "sigma0", "sigma1", "sigma2", "fc", "fs",

@@ -13,7 +13,7 @@ batch run and hands back the trace rows and summary.json's text::
     r["counters"]["saturations"]        # summary.json's "counters"
     r["status"]                         # "ok" or "fault" (summary.json's outcome.status)
 
-Names and units are trace.csv's and summary.json's (README "Outputs"):
+Names and units are trace.csv's and summary.json's (docs/sil.md "Outputs"):
 trace columns t [s], vd [m/s], vd_dot [m/s^2], v [m/s], u [N], z [m],
 zhat [m], vhat [m/s], alpha [-], ahat [-], x_m [m] (the plant's position;
 the columns and their order are the library's, ``trace_columns()``);
@@ -31,7 +31,7 @@ command line of the same run; for it,
 * ``r["summary"]`` is summary.json parsed (the library writes it with the
   same writer), so ``metrics`` and ``counters`` equal summary.json's exactly.
 
-Outcomes follow epac-sil's exit status (README "Exit status"): a run that
+Outcomes follow epac-sil's exit status (docs/sil.md "Exit status"): a run that
 ran returns, with ``r["exit_status"]`` 0 (ok) or 3 (the drive faulted or the
 state went non-finite: ``r["status"] == "fault"``, ``r["reason"]`` says why).
 A bad option, parameter or scenario (exit status 2) raises

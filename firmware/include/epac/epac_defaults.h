@@ -35,7 +35,7 @@
 /* Project choice: the PI mode's integral gain (firmware/include/epac/epac_pi.h) */
 #define EPAC_DEFAULT_KI 9794.0     /* PI integral gain k_i [1/s^2]: phase margin 45 deg at k = 100 1/s, dt = 1 ms, T_d = dt (epac-gains pi) */
 
-/* Project choices (README, "Equations" and "The k_o sign") */
+/* Project choices (docs/firmware.md, "Equations" and "The k_o sign") */
 #define EPAC_DEFAULT_ALPHA_HAT0 0.0 /* α̂ after reset [-] */
 #define EPAC_DEFAULT_KO_SIGN 1.0    /* +1: the sign the paper's error equation needs; -1 as printed */
 #define EPAC_DEFAULT_FORCE_MAX 500.0 /* force limit [N]; 0 = none, the paper's idealised actuator */
@@ -51,7 +51,7 @@
 #define EPAC_DEFAULT_POS_MIN 0.0        /* travel limit [m]; off while pos_min >= pos_max */
 #define EPAC_DEFAULT_POS_MAX 0.0        /* travel limit [m] */
 
-/* The board's settings: the STM32F405 board's encoder and amplifier (README "The STM32F405 board") */
+/* The board's settings: the STM32F405 board's encoder and amplifier (docs/stm32f405.md "The board") */
 #define EPAC_DEFAULT_ENC_RES 1.0e-6     /* encoder resolution [m/count] */
 #define EPAC_DEFAULT_ENC_DIR 1.0        /* encoder direction [-]: +1 counts up with positive force */
 #define EPAC_DEFAULT_AMP_N_PER_V 1212.121212 /* amplifier scale [N/V]: 2000 N per 1.65 V at the DAC */
@@ -59,7 +59,7 @@
 #define EPAC_DEFAULT_ENABLE_ACTIVE_HIGH 1.0 /* amplifier enable polarity [-]: 1 active high, 0 active low */
 
 /* Project choices: the robust mode's tuning (firmware/include/epac/epac_robust.h,
- * README "The robust mode"), measured on the paper's plant and a ±30 % Monte Carlo */
+ * docs/robust-mode.md), measured on the paper's plant and a ±30 % Monte Carlo */
 #define EPAC_DEFAULT_ROB_VEL_AVG 2.0  /* 2: as the port's encoder says (epac_hal_encoder_velocity_is_mean); 0: v is a sample; 1: the mean over the period (count difference) */
 #define EPAC_DEFAULT_ROB_LO 50.0      /* velocity predictor gain l_o [1/s] */
 #define EPAC_DEFAULT_ROB_GM 0.02      /* adaptation gain of m [1/(N m)] */

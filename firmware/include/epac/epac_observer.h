@@ -11,7 +11,7 @@
  * -2 k_o e_o^2 require.  With s = -1 the error dynamics in pre-sliding
  * (α = 0, q = 0) are ė = (A - Lc + k_o b c) e, which for the paper's gains is
  * [[-5, -10], [-9.667, 0]] with eigenvalues +7.65 and -12.65 1/s: the
- * estimate diverges whenever q = α̂ ρ < 6.59 1/s (slow motion).  See README,
+ * estimate diverges whenever q = α̂ ρ < 6.59 1/s (slow motion).  See docs/firmware.md,
  * "The k_o sign", for the measurements.
  *
  * With ρ = v / z_ss(v) (epac_rho_f32), q = α̂ ρ and sk = s k_o, and with v, u,

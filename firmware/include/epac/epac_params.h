@@ -59,7 +59,7 @@ typedef struct {
     float ko_sign;          /**< sign of the k_o e_o injection in eq. (14) [-]:
                                  +1 (default) as the paper's error equation
                                  and Lyapunov argument need, -1 as printed;
-                                 see README "The k_o sign" */
+                                 see docs/firmware.md "The k_o sign" */
 } epac_gains_f32_t;
 
 /** rob_vel_avg's "as the port says": the application (epac_app_init)

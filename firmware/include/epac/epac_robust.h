@@ -6,7 +6,7 @@
  *  1. certainty equivalence instead of one adapted scalar α̂: the friction
  *     state is the model's own bristle dynamics, eq. (3), driven by the
  *     measured velocity, with α(ẑ, v) of eqs. (6)-(7) evaluated on the
- *     estimate (project reading, README "The robust mode");
+ *     estimate (project reading, docs/robust-mode.md);
  *  2. on-line estimates of the plant parameters that matter: m, σ0, f_m,
  *     σ1, σ2, by a normalized gradient law on the error e_o of a velocity
  *     predictor, each kept inside a box around the configured model
@@ -151,7 +151,7 @@
  * structure leaves a residual δ; (c) proves no convergence of σ̂0, f̂_m, and
  * none at all without excitation (a constant velocity gives no mass
  * information: m̂ then simply stays).  Without the normalization
- * (measured, README "The robust mode"), the predictor and the mass
+ * (measured, docs/robust-mode.md), the predictor and the mass
  * adaptation form a second-order loop with ω² = γ_m m0² â² / m̂ that a
  * hundred times the default gain drives into oscillation, the edges of a
  * square wave kick the friction estimates far off whenever the mass is
@@ -205,7 +205,7 @@
  * parameters, and the projection's common case is one compare.  458
  * Cortex-M4F instructions against the paper mode's 205 on make bench-mcu's
  * open-loop sine, where the monitor and the integral run in full (396
- * before them; README "Cost"); while w = 0 the integral is one leak.
+ * before them; docs/robust-mode.md "Cost"); while w = 0 the integral is one leak.
  */
 #ifndef EPAC_ROBUST_H
 #define EPAC_ROBUST_H
