@@ -79,8 +79,18 @@ TEST_SRC   := $(sort $(wildcard tests/test_*.c))
 TEST_NAMES := $(notdir $(basename $(TEST_SRC)))
 # Extra sources some tests need (fakes); everything else comes from the libraries.
 TEST_EXTRA_test_app := tests/fakes/fake_hal.c tests/support/expect_assert.c
-TEST_EXTRA_test_drive := tests/fakes/fake_hal.c tests/support/drive_check.c tests/support/expect_assert.c
-TEST_EXTRA_test_drive_robust := tests/fakes/fake_hal.c tests/support/drive_check.c tests/support/expect_assert.c
+# the drive's tests by topic (states in test_drive.c, params, frames, limits),
+# each also in the robust mode (test_drive*_robust.c), on one fixture
+DRIVE_TEST_EXTRA := tests/fakes/fake_hal.c tests/support/drive_check.c tests/support/expect_assert.c \
+                    tests/support/drive_fixture.c
+TEST_EXTRA_test_drive := $(DRIVE_TEST_EXTRA)
+TEST_EXTRA_test_drive_robust := $(DRIVE_TEST_EXTRA)
+TEST_EXTRA_test_drive_params := $(DRIVE_TEST_EXTRA)
+TEST_EXTRA_test_drive_params_robust := $(DRIVE_TEST_EXTRA)
+TEST_EXTRA_test_drive_frames := $(DRIVE_TEST_EXTRA)
+TEST_EXTRA_test_drive_frames_robust := $(DRIVE_TEST_EXTRA)
+TEST_EXTRA_test_drive_limits := $(DRIVE_TEST_EXTRA)
+TEST_EXTRA_test_drive_limits_robust := $(DRIVE_TEST_EXTRA)
 TEST_EXTRA_test_drive_motion := tests/fakes/fake_hal.c tests/support/drive_check.c tests/support/axis_sim.c
 TEST_EXTRA_test_txq := tests/fakes/fake_hal.c tests/support/expect_assert.c
 TEST_EXTRA_test_param_table := tests/fakes/fake_hal.c tests/support/expect_assert.c

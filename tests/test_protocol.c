@@ -5,7 +5,7 @@
  * its end, counters beyond 16 bits as 65535), the heartbeat flags, and the
  * programmer bugs that trip EPAC_ASSERT.  The frame-by-frame behaviour
  * through the drive's tick (bad-frame table, state machine, timing) is in
- * tests/test_drive.c.
+ * tests/test_drive_frames.c and tests/test_drive.c.
  */
 #include <math.h>
 #include <string.h>

@@ -3,7 +3,7 @@
  * (firmware/include/epac/epac_status_fields.h) against what is generated
  * from it: it covers epac_drive_status_t (a member the list forgets leaves
  * a hole wider than padding; the drive's copy of every field is checked in
- * tests/test_drive.c), the PIL link carries each of them and refuses an enum byte beyond its
+ * tests/test_drive_frames.c), the PIL link carries each of them and refuses an enum byte beyond its
  * last value, and summary.json has each field it names, with its value.
  */
 #include "unity.h"

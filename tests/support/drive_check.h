@@ -1,6 +1,6 @@
 /*
  * drive_check.h - the drive's invariants, checked after every tick by the
- * drive tests (tests/test_drive.c) and the drive fuzz target
+ * drive tests (tests/test_drive*.c) and the drive fuzz target
  * (tests/fuzz/fuzz_drive.c), against the fake HAL (tests/fakes/fake_hal.h):
  *
  *  - the state is one of the five, and the application is enabled exactly

@@ -1,7 +1,7 @@
 /*
  * status_fields_table.h - the status field list (epac_status_fields.h) as
  * a table of offsets, sizes and kinds, for tests/test_status_fields.c and
- * tests/test_drive.c (the drive's copy of it).
+ * tests/test_drive_frames.c (the drive's copy of it).
  */
 #ifndef STATUS_FIELDS_TABLE_H
 #define STATUS_FIELDS_TABLE_H

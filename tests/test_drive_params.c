@@ -1,0 +1,600 @@
+/*
+ * test_drive_params.c - the CAN drive's parameters in simulated time against
+ * the fake HAL: ParamRead and ParamWrite at the tick boundary, the refusals
+ * (unknown, read-only, out of range, not finite, in the wrong state; a
+ * write that cannot be applied changes nothing), the floors of gains and
+ * model parameters, the telemetry rate and rob_vel_avg as parameters, the
+ * port's force limit at init, and the parameter store (ParamSave,
+ * ParamLoad, the load at init: all or nothing, defaults when the record is
+ * bad, never written while enabled) against the fake's RAM store.
+ *
+ * The fixture (setUp's drive, inject/tick and the frame helpers, NODE) is
+ * tests/support/drive_fixture.h; the drive's invariants
+ * (tests/support/drive_check.h) are checked after every tick.  Frames are
+ * built with the generated codec (epac_can.h), the same one the firmware
+ * uses; test_codec_conformance.py holds that codec against cantools in
+ * Python.  tests/test_drive_params_robust.c runs this file
+ * unchanged in the robust mode.
+ */
+#include <math.h>
+#include <string.h>
+#include "unity.h"
+#include "epac/epac_drive.h"
+#include "epac/epac_pstore.h"
+#include "epac_can.h"
+#include "drive_fixture.h"
+
+void test_param_read_and_write_at_tick_boundary(void);
+void test_param_write_refusals(void);
+void test_drive_param_telemetry_rate(void);
+void test_regress_param_write_and_enable_in_one_tick(void);
+void test_velocity_kind_written_over_can(void);
+void test_regress_tiny_telemetry_rate_refused(void);
+void test_param_save_and_load_round_trip(void);
+void test_param_store_never_written_while_enabled(void);
+void test_boot_with_a_corrupt_record_keeps_the_defaults_and_says_so(void);
+void test_boot_record_is_all_or_nothing(void);
+void test_store_absent_empty_and_failing(void);
+void test_drive_setting_write_keeps_the_application(void);
+void test_write_that_cannot_be_applied_changes_nothing(void);
+void test_init_refuses_a_port_limit_it_cannot_use(void);
+void test_negligible_gains_refused(void);
+
+void setUp(void)
+{
+    drive_fixture_set_up(EPAC_DRIVE_TEST_MODE);
+}
+
+void tearDown(void)
+{
+}
+
+void test_param_read_and_write_at_tick_boundary(void)
+{
+    epac_can_frame_t rd = mk(NODE, EPAC_CMD_PARAM_READ, 1u);
+    rd.data[0] = EPAC_PARAM_SIGMA0;
+    inject(&rd);
+    tick();
+    struct epac_can_param_response_t r = last_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, r.status);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_CAN_PARAM_RESPONSE_OP_READ_CHOICE, r.op);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, r.value);
+
+    send_param_write(EPAC_PARAM_K, 50.0f);
+    tick();
+    r = last_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, r.status);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PARAM_K, r.param_id);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 50.0f, r.value);
+    /* in force in the compensator that runs next: its controller gain */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 50.0f, drive.app.comp.controller.k_per_s);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.counters.param_writes);
+    /* and the ko_sign switch is a parameter like the others */
+    send_param_write(EPAC_PARAM_KO_SIGN, -1.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, -1.0f, drive.app.cfg.gains.ko_sign);
+}
+
+void test_param_write_refusals(void)
+{
+    epac_can_frame_t rd = mk(NODE, EPAC_CMD_PARAM_READ, 1u);
+    rd.data[0] = 200u;
+    inject(&rd);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_UNKNOWN_ID, last_response().status);
+    send_param_write(EPAC_PARAM_DT, 0.002f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_READ_ONLY, last_response().status);
+    const uint32_t not_finite = drive.proto.counters.rej_not_finite;
+    const uint32_t range = drive.proto.counters.rej_range;
+    send_param_write(EPAC_PARAM_K, NAN);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+    TEST_ASSERT_EQUAL_UINT32(not_finite + 1u, drive.proto.counters.rej_not_finite);
+    send_param_write(EPAC_PARAM_SIGMA0, -1.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+    send_param_write(EPAC_PARAM_FS, 10.0f);   /* f_M < f_m */
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+    TEST_ASSERT_EQUAL_UINT32(range + 2u, drive.proto.counters.rej_range);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, drive.app.cfg.model.sigma0_n_per_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 200.0f, drive.app.cfg.model.fs_n);
+    send_param_write(EPAC_PARAM_L2, 1.5f);   /* A - Lc not Hurwitz */
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.6667f, last_response().value);   /* value in force */
+    send_param_write(EPAC_PARAM_WATCHDOG_MS, 12.5f);   /* not whole ms */
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+    send_param_write(EPAC_PARAM_TELEMETRY_HZ, 5000.0f);   /* above the control rate */
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+    ticks(100);   /* the next heartbeat carries the refusal flag */
+    TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_param_refused);
+    ticks(100);   /* and the one after it is clean again */
+    TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_param_refused);
+}
+
+void test_drive_param_telemetry_rate(void)
+{
+    send_param_write(EPAC_PARAM_TELEMETRY_HZ, 1000.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
+    const uint32_t before = count_tx(EPAC_CMD_TELEMETRY_A);
+    ticks(100);
+    TEST_ASSERT_EQUAL_UINT32(100u, count_tx(EPAC_CMD_TELEMETRY_A) - before);
+    send_param_write(EPAC_PARAM_TELEMETRY_HZ, 0.0f);   /* off */
+    tick();
+    const uint32_t off = count_tx(EPAC_CMD_TELEMETRY_A);
+    ticks(100);
+    TEST_ASSERT_EQUAL_UINT32(off, count_tx(EPAC_CMD_TELEMETRY_A));
+}
+
+/* Issue 7 A1: a ParamWrite and an Enable handled in the same tick.  The
+ * drive must either drive (state OperationEnabled and a force) or say it is
+ * not enabled; it must never report OperationEnabled while commanding 0 N. */
+void test_regress_param_write_and_enable_in_one_tick(void)
+{
+    fake_hal.velocity_m_per_s = 0.0f;
+    send_param_write(EPAC_PARAM_K, 50.0f);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    send_setvel(1.0f, 0.0f);
+    tick();
+    for (int n = 0; n < 20; n++) {
+        send_setvel(1.0f, 0.0f);
+        tick();
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+        TEST_ASSERT_TRUE(drive.app.enabled);
+        TEST_ASSERT_TRUE(fabsf(fake_hal.last_force_n) > 1.0f);
+    }
+}
+
+/* rob_vel_avg over CAN, in the tick of an Enable (written while disabled,
+ * as every compensator parameter): 2 (auto) takes the port's kind at once,
+ * 0 and 1 override it, 3 is refused and changes nothing; written while
+ * enabled it is refused in that state.  ParamRead reports the setting in
+ * force, as for force_max's merge with the port's limit: what the port
+ * said (1), which is also what ParamSave stores. */
+void test_velocity_kind_written_over_can(void)
+{
+    fake_hal.velocity_is_mean = true;
+    fake_hal.velocity_m_per_s = 0.0f;
+    static const struct {
+        float value;
+        uint8_t status;
+        bool mean;
+    } steps[] = {
+        {0.0f, EPAC_PSTATUS_OK, false},
+        {2.0f, EPAC_PSTATUS_OK, true},
+        {3.0f, EPAC_PSTATUS_OUT_OF_RANGE, true},
+        {1.0f, EPAC_PSTATUS_OK, true},
+    };
+    for (size_t i = 0; i < sizeof(steps) / sizeof(steps[0]); i++) {
+        send_param_write(EPAC_PARAM_ROB_VEL_AVG, steps[i].value);
+        send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+        send_setvel(0.5f, 0.0f);
+        tick();
+        TEST_ASSERT_EQUAL_UINT8(steps[i].status, last_response().status);
+        TEST_ASSERT_EQUAL_INT(steps[i].mean, drive.app.comp.robust.vel_avg);
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+        /* while enabled: refused, and the running compensator keeps its kind */
+        send_param_write(EPAC_PARAM_ROB_VEL_AVG, steps[i].mean ? 0.0f : 1.0f);
+        send_setvel(0.5f, 0.0f);
+        tick();
+        TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_REFUSED_IN_STATE, last_response().status);
+        TEST_ASSERT_EQUAL_INT(steps[i].mean, drive.app.comp.robust.vel_avg);
+        send_command(NODE, EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
+        tick();
+    }
+    send_param_write(EPAC_PARAM_ROB_VEL_AVG, 2.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
+    epac_can_frame_t rd = mk(NODE, EPAC_CMD_PARAM_READ, 1u);
+    rd.data[0] = EPAC_PARAM_ROB_VEL_AVG;
+    inject(&rd);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 1.0f, last_response().value);
+    TEST_ASSERT_TRUE(drive.app.comp.robust.vel_avg);
+}
+
+/* Issue 7 A2: telemetry_hz so small that its tick count overflows uint32 is
+ * refused, by ParamWrite and at init alike. */
+void test_regress_tiny_telemetry_rate_refused(void)
+{
+    const float tiny[] = {1.0e-40f, 2.0e-7f, 1.0e-9f};
+    for (size_t i = 0; i < sizeof(tiny) / sizeof(tiny[0]); i++) {
+        send_param_write(EPAC_PARAM_TELEMETRY_HZ, tiny[i]);
+        tick();
+        TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+        epac_drive_config_t d2 = dcfg;
+        d2.telemetry_hz = tiny[i];
+        epac_drive_t other;
+        TEST_ASSERT_TRUE(epac_drive_init(&other, &cfg, &d2, NULL) != EPAC_OK);
+    }
+}
+
+/* ---- the parameter store ----------------------------------------------------------- */
+
+static void send_store_op(unsigned cmd)
+{
+    const epac_can_frame_t f = mk(NODE, cmd, 0u);
+    inject(&f);
+}
+
+static struct epac_can_param_store_response_t last_store_response(void)
+{
+    struct epac_can_param_store_response_t r;
+    const epac_can_frame_t *f = last_tx(EPAC_CMD_PARAM_STORE_RESPONSE);
+    TEST_ASSERT_NOT_NULL(f);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_param_store_response_unpack(&r, f->data, f->dlc));
+    return r;
+}
+
+static float param_value(epac_param_id_t id)
+{
+    float v = NAN;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&drive, id, &v));
+    return v;
+}
+
+/* A fresh drive on the same fake (a reboot: the store stays). */
+static void reboot(void)
+{
+    const bool present = fake_hal.store_present;
+    uint8_t keep[FAKE_HAL_STORE_MAX];
+    const size_t len = fake_hal.store_len;
+    memcpy(keep, fake_hal.store, len);
+    fake_hal_reset();
+    fake_hal.store_present = present;
+    memcpy(fake_hal.store, keep, len);
+    fake_hal.store_len = len;
+    drive_check_init(&check);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+}
+
+/* A record of the given entries in the fake's store. */
+static void store_record(const epac_pstore_entry_t *e, size_t n)
+{
+    fake_hal.store_present = true;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_encode(fake_hal.store, sizeof(fake_hal.store), 7u,
+                                                      e, n, &fake_hal.store_len));
+}
+
+void test_param_save_and_load_round_trip(void)
+{
+    fake_hal.store_present = true;
+    send_param_write(EPAC_PARAM_K, 50.0f);
+    send_param_write(EPAC_PARAM_WATCHDOG_MS, 250.0f);
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    tick();
+    struct epac_can_param_store_response_t r = last_store_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OP_SAVE, r.op);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, r.status);
+    TEST_ASSERT_EQUAL_UINT8(41u, r.count);   /* every parameter but dt and node_id */
+    TEST_ASSERT_EQUAL_UINT32(1u, r.seq);
+    TEST_ASSERT_EQUAL_UINT32(1u, fake_hal.store_writes);
+    /* the record itself: CRC-checked, k = 50, no read-only parameter */
+    uint32_t seq = 0u;
+    epac_pstore_entry_t e[EPAC_PSTORE_MAX_ENTRIES];
+    size_t n = 0u;
+    size_t used = 0u;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_pstore_decode(fake_hal.store, fake_hal.store_len, &seq, e,
+                                                      EPAC_PSTORE_MAX_ENTRIES, &n, &used));
+    TEST_ASSERT_EQUAL_UINT32(41u, (uint32_t)n);
+    bool k_found = false;
+    for (size_t i = 0; i < n; i++) {
+        TEST_ASSERT_TRUE(e[i].id != EPAC_PARAM_DT && e[i].id != EPAC_PARAM_NODE_ID);
+        if (e[i].id == EPAC_PARAM_K) {
+            k_found = e[i].value == 50.0f;
+        }
+    }
+    TEST_ASSERT_TRUE(k_found);
+    /* ParamLoad puts the stored values back */
+    send_param_write(EPAC_PARAM_K, 20.0f);
+    tick();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 20.0f, param_value(EPAC_PARAM_K));
+    send_store_op(EPAC_CMD_PARAM_LOAD);
+    tick();
+    r = last_store_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OP_LOAD, r.op);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, r.status);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 50.0f, param_value(EPAC_PARAM_K));
+    /* a second save counts the sequence on */
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(2u, last_store_response().seq);
+    /* at the next start the stored settings replace the defaults */
+    reboot();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 50.0f, param_value(EPAC_PARAM_K));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 250.0f, param_value(EPAC_PARAM_WATCHDOG_MS));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, (float)NODE, param_value(EPAC_PARAM_NODE_ID));   /* the port's */
+    tick();
+    r = last_store_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OP_BOOT, r.op);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, r.status);
+    TEST_ASSERT_EQUAL_UINT32(2u, r.seq);
+    epac_drive_status_t st;
+    epac_drive_status(&drive, &st);
+    TEST_ASSERT_EQUAL_INT(EPAC_STORE_OK, st.store_boot.result);
+    TEST_ASSERT_FALSE(st.store_bad);
+    TEST_ASSERT_EQUAL_UINT32(1u, st.drive.param_loads);
+    TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_param_store_bad);
+    /* and it drives with them */
+    enable_and_run();
+}
+
+void test_param_store_never_written_while_enabled(void)
+{
+    fake_hal.store_present = true;
+    enable_and_run();
+    send_setvel(1.0f, 0.0f);
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    tick();
+    struct epac_can_param_store_response_t r = last_store_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_REFUSED_IN_STATE, r.status);
+    TEST_ASSERT_EQUAL_UINT32(0u, fake_hal.store_writes);
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    send_setvel(1.0f, 0.0f);
+    send_store_op(EPAC_CMD_PARAM_LOAD);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_REFUSED_IN_STATE, last_store_response().status);
+    (void)heartbeats_until_next();
+    TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_param_refused);
+    /* in Fault too (only SwitchOnDisabled writes) */
+    ticks(150);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_param_save(&drive, NULL));
+    TEST_ASSERT_EQUAL_UINT32(0u, fake_hal.store_writes);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, last_store_response().status);
+    TEST_ASSERT_EQUAL_UINT32(1u, fake_hal.store_writes);
+    /* a DLC other than 0 is a bad frame */
+    const epac_can_frame_t bad = mk(NODE, EPAC_CMD_PARAM_SAVE, 1u);
+    inject(&bad);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_dlc);
+    TEST_ASSERT_EQUAL_UINT32(1u, fake_hal.store_writes);
+}
+
+void test_boot_with_a_corrupt_record_keeps_the_defaults_and_says_so(void)
+{
+    const epac_pstore_entry_t e[1] = {{EPAC_PARAM_K, 50.0f}};
+    store_record(e, 1u);
+    fake_hal.store[12] ^= 0x01u;   /* one bit of the stored record */
+    reboot();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, cfg.gains.k_per_s, param_value(EPAC_PARAM_K));
+    epac_drive_status_t st;
+    epac_drive_status(&drive, &st);
+    TEST_ASSERT_EQUAL_INT(EPAC_STORE_CORRUPT, st.store_boot.result);
+    TEST_ASSERT_TRUE(st.store_bad);
+    tick();
+    struct epac_can_param_store_response_t r = last_store_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OP_BOOT, r.op);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_CORRUPT, r.status);
+    TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_param_store_bad);
+    TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_param_refused);
+    /* ParamLoad finds it damaged too; the settings in force stay */
+    send_param_write(EPAC_PARAM_K, 30.0f);
+    send_store_op(EPAC_CMD_PARAM_LOAD);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_CORRUPT, last_store_response().status);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 30.0f, param_value(EPAC_PARAM_K));
+    /* a save repairs the store and clears the flag */
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    ticks(101);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, last_store_response().status);
+    TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_param_store_bad);
+    reboot();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 30.0f, param_value(EPAC_PARAM_K));
+    /* the drive still runs on the defaults after a bad boot */
+    enable_and_run();
+}
+
+void test_boot_record_is_all_or_nothing(void)
+{
+    static const struct {
+        const char *what;
+        epac_pstore_entry_t e[2];
+        epac_param_id_t bad;
+    } cases[] = {
+        {"unstable l2 (validation)", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_L2, 2.0f}}, EPAC_PARAM_L2},
+        {"k out of range", {{EPAC_PARAM_FC, 40.0f}, {EPAC_PARAM_K, -1.0f}}, EPAC_PARAM_K},
+        {"read-only dt", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_DT, 0.002f}}, EPAC_PARAM_DT},
+        {"read-only node_id", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_NODE_ID, 9.0f}}, EPAC_PARAM_NODE_ID},
+        {"unknown id 99", {{EPAC_PARAM_K, 50.0f}, {99u, 1.0f}}, (epac_param_id_t)99},
+        {"k twice", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_K, 60.0f}}, EPAC_PARAM_K},
+        {"fs below fc (order)", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_FS, 1.0f}}, EPAC_PARAM_FS},
+        {"mode not whole", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_MODE, 0.5f}}, EPAC_PARAM_MODE},
+    };
+    for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+        store_record(cases[i].e, 2u);
+        reboot();
+        epac_drive_status_t st;
+        epac_drive_status(&drive, &st);
+        TEST_ASSERT_EQUAL_INT_MESSAGE(EPAC_STORE_INVALID, st.store_boot.result, cases[i].what);
+        TEST_ASSERT_EQUAL_INT_MESSAGE(cases[i].bad, st.store_boot.bad_param, cases[i].what);
+        TEST_ASSERT_TRUE_MESSAGE(st.store_bad, cases[i].what);
+        /* nothing of it applied, not even the good entry */
+        TEST_ASSERT_FLOAT_WITHIN_MESSAGE(0.0f, cfg.gains.k_per_s, param_value(EPAC_PARAM_K), cases[i].what);
+        TEST_ASSERT_FLOAT_WITHIN_MESSAGE(0.0f, cfg.model.fc_n, param_value(EPAC_PARAM_FC), cases[i].what);
+        TEST_ASSERT_FLOAT_WITHIN_MESSAGE(0.0f, (float)NODE, param_value(EPAC_PARAM_NODE_ID), cases[i].what);
+        tick();
+        const struct epac_can_param_store_response_t r = last_store_response();
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE(EPAC_STORE_INVALID, r.status, cases[i].what);
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE((uint8_t)cases[i].bad, r.bad_param_id, cases[i].what);
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE(2u, r.count, cases[i].what);
+    }
+}
+
+void test_store_absent_empty_and_failing(void)
+{
+    /* no store (setUp's drive): no boot report; ParamSave/Load say so */
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(0u, count_tx(EPAC_CMD_PARAM_STORE_RESPONSE));
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_NO_STORE, last_store_response().status);
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.counters.rx_rejected);   /* answered, not refused */
+    /* an empty store: reported at boot, nothing changes, no flag */
+    fake_hal.store_present = true;
+    fake_hal.store_len = 0u;
+    reboot();
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_EMPTY, last_store_response().status);
+    TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_param_store_bad);
+    send_param_write(EPAC_PARAM_K, 30.0f);
+    send_store_op(EPAC_CMD_PARAM_LOAD);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_EMPTY, last_store_response().status);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 30.0f, param_value(EPAC_PARAM_K));
+    /* the port fails to write: IoError, nothing counted as saved */
+    fake_hal.store_write_status = EPAC_ERR_INPUT;
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_IO_ERROR, last_store_response().status);
+    epac_drive_status_t st;
+    epac_drive_status(&drive, &st);
+    TEST_ASSERT_EQUAL_UINT32(0u, st.drive.param_saves);
+    /* ... or to read at boot: IoError, the defaults, the flag */
+    fake_hal.store_write_status = EPAC_OK;
+    const epac_pstore_entry_t e[1] = {{EPAC_PARAM_K, 50.0f}};
+    store_record(e, 1u);
+    reboot();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 50.0f, param_value(EPAC_PARAM_K));
+    fake_hal.store_read_status = EPAC_ERR_INPUT;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    epac_drive_status(&drive, &st);
+    TEST_ASSERT_EQUAL_INT(EPAC_STORE_IO_ERROR, st.store_boot.result);
+    TEST_ASSERT_TRUE(st.store_bad);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, cfg.gains.k_per_s, param_value(EPAC_PARAM_K));
+    /* a store that holds no record where the port says there is one */
+    fake_hal.store_read_status = EPAC_OK;
+    memset(fake_hal.store, 0xFF, 64u);
+    fake_hal.store_len = 64u;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    epac_drive_status(&drive, &st);
+    TEST_ASSERT_EQUAL_INT(EPAC_STORE_CORRUPT, st.store_boot.result);
+    TEST_ASSERT_TRUE(st.store_bad);
+}
+
+/* Writing a drive setting (heartbeat_ms) does not rebuild the application:
+ * its counters keep counting. */
+void test_drive_setting_write_keeps_the_application(void)
+{
+    ticks(10);
+    TEST_ASSERT_EQUAL_UINT32(10u, drive.app.counters.ticks);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK,
+                          epac_drive_param_write(&drive, EPAC_PARAM_HEARTBEAT_MS, 200.0f, NULL));
+    TEST_ASSERT_EQUAL_UINT32(10u, drive.app.counters.ticks);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&drive, EPAC_PARAM_K, 50.0f, NULL));
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.app.counters.ticks);   /* a compensator one does */
+}
+
+/* A port whose force limit changed to one the drive cannot use (below the
+ * 1e-3 N floor): a compensator write that must rebuild is refused and
+ * changes nothing (the value in force reads back, nothing is counted as
+ * written, the drive is still disabled and not faulted); a ClearFault,
+ * ParamSave and Enable that follow store and run the settings in force. */
+void test_write_that_cannot_be_applied_changes_nothing(void)
+{
+    fake_hal.store_present = true;
+    fake_hal.force_limit_n = 1.0e-4f;
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_PORT,
+                          epac_drive_param_write(&drive, EPAC_PARAM_K, 50.0f, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_FORCE_MAX, bad);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_NONE, drive.fault);
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.counters.param_writes);
+    float k = 0.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&drive, EPAC_PARAM_K, &k));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, k);
+    /* over CAN: OutOfRange, answered with the value in force */
+    send_param_write(EPAC_PARAM_K, 50.0f);
+    tick();
+    const struct epac_can_param_response_t r = last_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, r.status);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, r.value);
+    /* the port's limit back to a usable one: what follows stores and runs
+     * the settings that were in force all along */
+    fake_hal.force_limit_n = INFINITY;
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_save(&drive, NULL));
+    epac_drive_t again;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&again, &cfg, &dcfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_STORE_OK, again.store_boot.result);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, again.app.cfg.gains.k_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 500.0f, again.app.cfg.force_max_n);
+    fake_hal.velocity_m_per_s = 0.5f;
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    send_setvel(1.0f, 0.0f);
+    tick();
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    TEST_ASSERT_TRUE(fabsf(fake_hal.last_force_n) > 1.0f);
+}
+
+/* A port limit the drive cannot use is a configuration error at init,
+ * named: the port's, on force_max. */
+void test_init_refuses_a_port_limit_it_cannot_use(void)
+{
+    static const float unusable[] = {1.0e-4f, 2.0e7f, 0.0f, -1.0f, NAN};
+    for (size_t i = 0; i < sizeof(unusable) / sizeof(unusable[0]); i++) {
+        epac_drive_t d2;
+        epac_param_id_t bad = EPAC_PARAM_NONE;
+        fake_hal.force_limit_n = unusable[i];
+        TEST_ASSERT_EQUAL_INT(EPAC_ERR_PORT, epac_drive_init(&d2, &cfg, &dcfg, &bad));
+        TEST_ASSERT_EQUAL_INT(EPAC_PARAM_FORCE_MAX, bad);
+    }
+}
+
+/* A gain or model parameter of 1e-38 is refused: each has a floor with
+ * physical meaning (epac_param_table.c), so an enabled drive never runs
+ * with a feedback that commands nothing. */
+void test_negligible_gains_refused(void)
+{
+    static const epac_param_id_t ids[] = {EPAC_PARAM_MASS, EPAC_PARAM_SIGMA0, EPAC_PARAM_SIGMA1,
+                                          EPAC_PARAM_SIGMA2, EPAC_PARAM_FC, EPAC_PARAM_VS,
+                                          EPAC_PARAM_K, EPAC_PARAM_KO, EPAC_PARAM_GAMMA,
+                                          EPAC_PARAM_ROB_LO};
+    for (size_t i = 0; i < sizeof(ids) / sizeof(ids[0]); i++) {
+        float before = 0.0f;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&drive, ids[i], &before));
+        send_param_write((uint8_t)ids[i], 1.0e-38f);
+        tick();
+        const struct epac_can_param_response_t r = last_response();
+        TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, r.status);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, before, r.value);
+        const epac_param_info_t *info = epac_param_info(ids[i]);
+        TEST_ASSERT_TRUE(info->min > 1.0e-30f);
+    }
+    TEST_ASSERT_EQUAL_UINT32(0u, drive.counters.param_writes);
+}
+
+int main(void)
+{
+    UNITY_BEGIN();
+    RUN_TEST(test_param_read_and_write_at_tick_boundary);
+    RUN_TEST(test_param_write_refusals);
+    RUN_TEST(test_drive_param_telemetry_rate);
+    RUN_TEST(test_regress_param_write_and_enable_in_one_tick);
+    RUN_TEST(test_velocity_kind_written_over_can);
+    RUN_TEST(test_regress_tiny_telemetry_rate_refused);
+    RUN_TEST(test_param_save_and_load_round_trip);
+    RUN_TEST(test_param_store_never_written_while_enabled);
+    RUN_TEST(test_boot_with_a_corrupt_record_keeps_the_defaults_and_says_so);
+    RUN_TEST(test_boot_record_is_all_or_nothing);
+    RUN_TEST(test_store_absent_empty_and_failing);
+    RUN_TEST(test_drive_setting_write_keeps_the_application);
+    RUN_TEST(test_write_that_cannot_be_applied_changes_nothing);
+    RUN_TEST(test_init_refuses_a_port_limit_it_cannot_use);
+    RUN_TEST(test_negligible_gains_refused);
+    return UNITY_END();
+}

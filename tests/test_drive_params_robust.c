@@ -1,0 +1,7 @@
+/*
+ * test_drive_params_robust.c - tests/test_drive_params.c unchanged, with the
+ * compensator in the robust mode (EPAC_MODE_ROBUST): the mode must survive
+ * every one of them as the paper's mode does.
+ */
+#define EPAC_DRIVE_TEST_MODE EPAC_MODE_ROBUST
+#include "test_drive_params.c"
