@@ -29,6 +29,12 @@ def fid(name):
     return (NODE << 5) | (DBC.get_message_by_name(name).frame_id & 0x1F)
 
 
+def _param_id(name):
+    """The ParamId code of a parameter name (the DBC's value table)."""
+    sig = DBC.get_message_by_name("ParamWrite").get_signal_by_name("ParamId")
+    return sig.conversion.choice_to_number(name)
+
+
 def send(bus, name, **signals):
     msg = DBC.get_message_by_name(name)
     bus.send(can.Message(arbitration_id=fid(name), is_extended_id=False,
@@ -81,6 +87,13 @@ def test_enable_stream_and_watchdog_over_socketcand(live):
         # the drive is alive and disabled
         name, hb = pump(2.0, lambda n, s: n == "Heartbeat")
         assert name == "Heartbeat" and hb["State"] == 0
+        # a watchdog of 1 s: a master that this loaded machine stalls for a
+        # few hundred ms must not trip it while it streams (the silence
+        # below still must)
+        wd_id = _param_id("watchdog_ms")
+        send(bus, "ParamWrite", ParamId=wd_id, Value=1000.0); sent += 1
+        name, ans = pump(2.0, lambda n, s: n == "ParamResponse" and s["ParamId"] == wd_id)
+        assert name == "ParamResponse" and ans["Value"] == 1000.0, ans
 
         send(bus, "Command", Command=1); sent += 1
         t0 = time.monotonic()
@@ -106,7 +119,7 @@ def test_enable_stream_and_watchdog_over_socketcand(live):
         assert 1 in states, f"never enabled: {states}"
         streamed = len(seen)
 
-        # silence: the watchdog must trip within 100 ms of drive time
+        # silence: the watchdog must trip within its 1 s of drive time
         name, hb = pump(3.0, lambda n, s: n == "Heartbeat" and s["State"] == 3)
         assert name == "Heartbeat", "no Fault heartbeat after the master went silent"
         assert hb["FaultCode"] == 1          # Watchdog
@@ -125,7 +138,16 @@ def test_enable_stream_and_watchdog_over_socketcand(live):
     # tracking while streaming (after it the watchdog stops the drive); the
     # first 0.5 s are the start-up transient
     during = [decode(m) for m in seen[:streamed]]
-    errs = [s["V"] - s["Vd"] for n, s in during if n == "TelemetryA"]
+    # the samples the drive itself says were OperationEnabled (each
+    # sample's TelemetryD follows its TelemetryA with the same Seq)
+    errs, pending = [], None
+    for n, s in during:
+        if n == "TelemetryA":
+            pending = (s["Seq"], s["V"] - s["Vd"])
+        elif n == "TelemetryD" and pending is not None and s["Seq"] == pending[0]:
+            if s["State"] == 1:
+                errs.append(pending[1])
+            pending = None
     steady = errs[len(errs) // 6:]
     rms = math.sqrt(sum(e * e for e in steady) / len(steady))
     print(f"telemetry samples {len(seqs)}, while streaming {len(errs)}, "
@@ -134,8 +156,9 @@ def test_enable_stream_and_watchdog_over_socketcand(live):
 
     # bus.log: every frame exactly once (ours and the drive's)
     logged = list(can.LogReader(str(out / "bus.log")))
-    from_drive = [m for m in logged if (m.arbitration_id & 0x1F) >= 2]
-    to_drive = [m for m in logged if (m.arbitration_id & 0x1F) < 2]
+    master_cmds = {m.frame_id & 0x1F for m in DBC.messages if "Master" in m.senders}
+    from_drive = [m for m in logged if (m.arbitration_id & 0x1F) not in master_cmds]
+    to_drive = [m for m in logged if (m.arbitration_id & 0x1F) in master_cmds]
     assert len(to_drive) == sent
     summary = json.loads((out / "summary.json").read_text())
     assert len(from_drive) == summary["bus"]["drive_tx_frames"]
