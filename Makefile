@@ -178,9 +178,25 @@ $(BUILD)/host/libepacsil.so: $(SIL_SRC:%.c=$(BUILD)/host/%.o) $(FW_SRC:%.c=$(BUI
 # libsil and libepac refer to each other (the SIL port implements the HAL the
 # firmware calls), hence the link group.
 LINK_LIBS = -Wl,--start-group $(filter %.a,$^) -Wl,--end-group -lm
-$(BUILD)/bin/epac-sil: $(BUILD)/host/sil/sil_main.o $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
+# epac-sil is linked statically where the C library has a static form (glibc's
+# libc.a and libm.a: Debian's libc6-dev): the process starts about 0.3 ms
+# sooner, 2 % of the paper's 10 s run (docs/sil-profile.md), and computes the
+# same bits (the same libm code, picked by the same CPU check).  Without one,
+# or with SIL_STATIC=0, it is linked as the other programs are.
+SIL_STATIC ?= 1
+SIL_STATIC_STAMP := $(BUILD)/host/sil-static.txt
+$(SIL_STATIC_STAMP): FORCE
 	@mkdir -p $(dir $@)
-	$(CC) $(filter %.o,$^) $(LINK_LIBS) -o $@
+	@echo '$(SIL_STATIC)' | cmp -s - $@ || echo '$(SIL_STATIC)' > $@
+$(BUILD)/bin/epac-sil: $(BUILD)/host/sil/sil_main.o $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a \
+                       $(SIL_STATIC_STAMP)
+	@mkdir -p $(dir $@)
+	@link='$(CC) $(filter %.o,$^) $(LINK_LIBS) -o $@'; \
+	 if [ '$(SIL_STATIC)' = 1 ]; then \
+	   if $$link -static 2> $@.err; then echo "$$link -static"; cat $@.err >&2; rm -f $@.err; exit 0; fi; \
+	   echo "note: no static link ($$(head -n 1 $@.err)); epac-sil linked dynamically"; rm -f $@.err; \
+	 fi; \
+	 echo "$$link"; $$link
 $(BUILD)/bin/epac-bench: $(BUILD)/host/sil/sil_bench.o $(BUILD)/host/libsil.a $(BUILD)/host/libepac.a
 	@mkdir -p $(dir $@)
 	$(CC) $(filter %.o,$^) $(LINK_LIBS) -o $@
@@ -306,13 +322,17 @@ mutate: $(VENV_STAMP)
 	 else echo "SKIP mutate-py: tests/mutation/mutate-py not present"; fi; exit $$rc
 
 # make bench: figures only, never a verdict (the machine is shared): the SIL's
-# speed and ns per step, then the log tools' speed (tools/bench-log, a 300 000
-# frame log) and campaign throughput (tools/bench-campaign); BENCH_LOG_ARGS and
-# BENCH_CAMPAIGN_ARGS pass options.  make bench-mcu counts instructions in QEMU.
+# speed and ns per step, the SIL as a whole process (tools/bench-sil-process,
+# docs/sil-profile.md), then the log tools' speed (tools/bench-log, a 300 000
+# frame log) and campaign throughput (tools/bench-campaign); BENCH_SIL_ARGS,
+# BENCH_LOG_ARGS and BENCH_CAMPAIGN_ARGS pass options.  make bench-mcu counts
+# instructions in QEMU.
+BENCH_SIL_ARGS ?=
 BENCH_LOG_ARGS ?= --frames 300000
 BENCH_CAMPAIGN_ARGS ?=
 bench: $(BUILD)/bin/epac-bench $(BUILD)/bin/epac-sil $(BUILD)/host/libepacsil.so $(VENV_STAMP)
 	@$(BUILD)/bin/epac-bench
+	@echo; $(VENV)/bin/python tools/bench-sil-process $(BENCH_SIL_ARGS)
 	@echo; $(VENV)/bin/python tools/bench-log $(BENCH_LOG_ARGS)
 	@echo; $(VENV)/bin/python tools/bench-campaign $(BENCH_CAMPAIGN_ARGS)
 

@@ -20,10 +20,17 @@
 #include "sil_canlog.h"
 #include "sil_socketcand_proto.h"
 
-/* stdio buffer of the log; lines are < 100 bytes, so ~10k lines per write. */
-#define LOG_BUFFER_BYTES (1u << 20)
+/* The log's own buffer: each line is formatted straight into it, and it is
+ * written out (one write) when the next line might not fit, when a flush is
+ * due and on close; lines are < 100 bytes, so ~700 lines per write.  Small
+ * enough to stay in the cache, and no stdio copy of each line. */
+#define LOG_BUFFER_BYTES (64u * 1024u)
 /* The log is flushed when the last flush is older than this. */
 #define LOG_FLUSH_PERIOD_NS 1000000000LL
+/* The clock of that check, read on every send and pump: the coarse clock
+ * (a few ms resolution, plenty for a period of a second) is a plain read of
+ * the kernel's tick time, without the time stamp counter and its scaling. */
+#define LOG_FLUSH_CLOCK CLOCK_MONOTONIC_COARSE
 /* Longest interface name kept (Linux IFNAMSIZ - 1 is 15). */
 #define IFACE_CHARS 32u
 #define US_PER_S 1000000.0
@@ -57,9 +64,10 @@ struct sil_bus {
     char iface[IFACE_CHARS];         /* name in the log */
     ep_queue_t eps[SIL_BUS_MAX_ENDPOINTS];
     int n_eps;                       /* endpoints attached */
-    FILE *log;                       /* NULL = no log */
-    char *log_buf;                   /* setvbuf storage of log */
-    struct timespec last_flush;      /* CLOCK_MONOTONIC of the last flush */
+    FILE *log;                       /* NULL = no log; unbuffered: log_buf is its buffer */
+    char log_buf[LOG_BUFFER_BYTES];  /* lines not yet written to log */
+    size_t log_len;                  /* bytes in log_buf, bytes */
+    struct timespec last_flush;      /* LOG_FLUSH_CLOCK at the last flush */
     bool sim_clock;                  /* sil_bus_set_clock was called */
     uint64_t sim_us;                 /* simulated time, us */
     uint64_t frame_us;               /* timestamp of the frame being put on the bus, us */
@@ -81,17 +89,26 @@ static void set_err(char *err, size_t err_len, const char *msg, const char *arg)
     }
 }
 
+/* Write out the lines in log_buf. */
+static void log_write_out(sil_bus_t *bus)
+{
+    if (bus->log_len > 0u) {
+        (void)fwrite(bus->log_buf, 1, bus->log_len, bus->log);
+        bus->log_len = 0u;
+    }
+}
+
 static void flush_log_if_due(sil_bus_t *bus)
 {
     if (bus->log == NULL) {
         return;
     }
     struct timespec now;
-    (void)clock_gettime(CLOCK_MONOTONIC, &now);
+    (void)clock_gettime(LOG_FLUSH_CLOCK, &now);
     const int64_t age = ((int64_t)now.tv_sec - (int64_t)bus->last_flush.tv_sec) * 1000000000LL +
                         ((int64_t)now.tv_nsec - (int64_t)bus->last_flush.tv_nsec);
     if (age >= LOG_FLUSH_PERIOD_NS) {
-        (void)fflush(bus->log);
+        log_write_out(bus);
         bus->last_flush = now;
     }
 }
@@ -102,11 +119,11 @@ static void log_frame(sil_bus_t *bus, const epac_can_frame_t *f)
     if (bus->log == NULL) {
         return;
     }
-    char line[SIL_CANLOG_LINE_MAX];
-    const size_t n = sil_canlog_format(line, sizeof line, bus->frame_us, bus->iface, f);
-    if (n > 0u) {
-        (void)fwrite(line, 1, n, bus->log);
+    if (LOG_BUFFER_BYTES - bus->log_len < SIL_CANLOG_LINE_MAX) {
+        log_write_out(bus);
     }
+    bus->log_len += sil_canlog_format(bus->log_buf + bus->log_len, LOG_BUFFER_BYTES - bus->log_len,
+                                      bus->frame_us, bus->iface, f);
 }
 
 /* Queue f for every endpoint but `except` (-1: all). */
@@ -341,16 +358,15 @@ int sil_bus_open(sil_bus_t **busp, const char *spec, const char *log_path, char 
     }
     if (rc == 0 && log_path != NULL) {
         bus->log = fopen(log_path, "w");
-        bus->log_buf = malloc(LOG_BUFFER_BYTES);
         if (bus->log == NULL) {
             char msg[256];
             (void)snprintf(msg, sizeof msg, "cannot write bus log '%s': %s", log_path, strerror(errno));
             set_err(err, err_len, "%s", msg);
             rc = -1;
-        } else if (bus->log_buf != NULL) {
-            (void)setvbuf(bus->log, bus->log_buf, _IOFBF, LOG_BUFFER_BYTES);
+        } else {
+            (void)setvbuf(bus->log, NULL, _IONBF, 0); /* log_buf is the buffer */
         }
-        (void)clock_gettime(CLOCK_MONOTONIC, &bus->last_flush);
+        (void)clock_gettime(LOG_FLUSH_CLOCK, &bus->last_flush);
     }
     if (rc != 0) {
         sil_bus_close(bus);
@@ -495,9 +511,9 @@ void sil_bus_close(sil_bus_t *bus)
         bus->ops->close(bus->ctx);
     }
     if (bus->log != NULL) {
+        log_write_out(bus);
         (void)fclose(bus->log);
     }
-    free(bus->log_buf);
     for (int e = 0; e < bus->n_eps; e++) {
         free(bus->eps[e].frames);
     }

@@ -5,6 +5,7 @@
  */
 #include "sil_plant.h"
 #include "sil_util.h"
+#include "epac/epac_config.h"
 #include "epac/epac_defaults.h"
 
 #include <math.h>
@@ -112,12 +113,18 @@ double sil_plant_stiffness_per_s(const sil_plant_params_t *p)
  * saves libm's underflow path on every evaluation while sliding. */
 #define STRIBECK_EXP_ZERO_ARG 746.0
 
-static double stribeck_mag_n(const sil_plant_params_t *p, double v_m_per_s)
+/* The argument of the exponential of eq. (23), |v/v_s|^delta. */
+static double stribeck_arg(const sil_plant_params_t *p, double v_m_per_s)
 {
     const double r = v_m_per_s / p->vs_m_per_s;
     /* delta = 2 is eq. (23) as printed: keep the product r r (pow need not
      * round the same), so that the paper's plant stays the same bit for bit */
-    const double x = (p->delta == 2.0) ? r * r : pow(fabs(r), p->delta);
+    return (p->delta == 2.0) ? r * r : pow(fabs(r), p->delta);
+}
+
+static double stribeck_mag_n(const sil_plant_params_t *p, double v_m_per_s)
+{
+    const double x = stribeck_arg(p, v_m_per_s);
     if (x >= STRIBECK_EXP_ZERO_ARG) {
         return p->fc_n;
     }
@@ -152,18 +159,36 @@ double sil_zba(const sil_plant_params_t *p, double v_m_per_s)
     return p->k_ba * sil_zss(p, v_m_per_s);
 }
 
-/* eqs. (6)-(7) on magnitudes, signs known to agree: |z|, |z_ss| given. */
-static double alpha_same_sign(const sil_plant_params_t *p, double az, double ass)
+/* What eqs. (6)-(7) need of one |z_ss|: the magnitudes |z_ss| and
+ * |z_ba| = k_ba |z_ss| (eq. (24)) and eq. (7)'s centre and width. */
+typedef struct {
+    double zss_m;      /* |z_ss|, m */
+    double zba_m;      /* |z_ba|, m */
+    double mid_m;      /* 0.5 (|z_ss| + |z_ba|), m */
+    double width_m;    /* |z_ss| - |z_ba|, m */
+} zss_terms_t;
+
+static zss_terms_t zss_terms(const sil_plant_params_t *p, double zss_abs_m)
 {
-    const double aba = p->k_ba * ass;
-    if (az <= aba) {
+    zss_terms_t t;
+    t.zss_m = zss_abs_m;
+    t.zba_m = p->k_ba * zss_abs_m;
+    t.mid_m = 0.5 * (zss_abs_m + t.zba_m);
+    t.width_m = zss_abs_m - t.zba_m;
+    return t;
+}
+
+/* eqs. (6)-(7) on magnitudes, signs known to agree: |z| given. */
+static double alpha_same_sign(const zss_terms_t *t, double az)
+{
+    if (az <= t->zba_m) {
         return 0.0; /* elastic pre-sliding */
     }
-    if (az >= ass) {
+    if (az >= t->zss_m) {
         return 1.0; /* pure sliding */
     }
     /* eq. (7) on magnitudes */
-    const double arg = SIL_PI * (az - 0.5 * (ass + aba)) / (ass - aba);
+    const double arg = SIL_PI * (az - t->mid_m) / t->width_m;
     return 0.5 * sin(arg) + 0.5;
 }
 
@@ -177,23 +202,49 @@ double sil_alpha(const sil_plant_params_t *p, double z_m, double v_m_per_s)
     if (!same_sign(z_m, v_m_per_s)) {
         return 0.0; /* eq. (6), last case; covers z = 0 and v = 0 */
     }
-    return alpha_same_sign(p, fabs(z_m), fabs(sil_zss(p, v_m_per_s)));
+    const zss_terms_t t = zss_terms(p, fabs(sil_zss(p, v_m_per_s)));
+    return alpha_same_sign(&t, fabs(z_m));
+}
+
+/* eq. (3) with the signs agreeing, so that z/z_ss = |z|/|z_ss|. */
+static double zdot_same_sign(const zss_terms_t *t, double az, double v_m_per_s)
+{
+    const double a = alpha_same_sign(t, az);
+    if (a == 0.0) {
+        return v_m_per_s;
+    }
+    return v_m_per_s * (1.0 - a * az / t->zss_m);
 }
 
 /* eq. (3).  When the signs agree z/z_ss = |z|/|z_ss|, so z_ss is computed
- * once for α and the ratio (this is the plant's innermost function). */
+ * once for α and the ratio. */
 double sil_zdot(const sil_plant_params_t *p, double z_m, double v_m_per_s)
 {
     if (!same_sign(z_m, v_m_per_s)) {
         return v_m_per_s; /* α = 0: no plastic motion, z' = v exactly */
     }
-    const double az = fabs(z_m);
-    const double ass = fabs(sil_zss(p, v_m_per_s));
-    const double a = alpha_same_sign(p, az, ass);
-    if (a == 0.0) {
-        return v_m_per_s;
+    const zss_terms_t t = zss_terms(p, fabs(sil_zss(p, v_m_per_s)));
+    return zdot_same_sign(&t, fabs(z_m), v_m_per_s);
+}
+
+/* sil_zdot inside the RK4 step (the plant's innermost function, 40 calls a
+ * control period), given `coulomb`, the terms of |z_ss| = f_m / sigma0 of
+ * every velocity beyond the Stribeck dip (f_ss = +-f_m there, sil_fss), so
+ * that while sliding they are not computed again for each derivative.  The
+ * same operations on the same values as sil_zdot, hence the same result to
+ * the bit.  Kept out of its caller: inlined, the registers the sin call
+ * clobbers would cost the step spills around each of its four calls. */
+EPAC_NOINLINE static double zdot_in_step(const sil_plant_params_t *p, const zss_terms_t *coulomb,
+                                         double z_m, double v_m_per_s)
+{
+    if (!same_sign(z_m, v_m_per_s)) {
+        return v_m_per_s; /* α = 0: no plastic motion, z' = v exactly */
     }
-    return v_m_per_s * (1.0 - a * az / ass);
+    if (stribeck_arg(p, v_m_per_s) >= STRIBECK_EXP_ZERO_ARG) {
+        return zdot_same_sign(coulomb, fabs(z_m), v_m_per_s);
+    }
+    const zss_terms_t t = zss_terms(p, fabs(sil_zss(p, v_m_per_s)));
+    return zdot_same_sign(&t, fabs(z_m), v_m_per_s);
 }
 
 double sil_friction_n(const sil_plant_params_t *p, double z_m, double v_m_per_s)
@@ -282,10 +333,10 @@ int sil_plant_start(sil_plant_t *pl, const sil_plant_state_t *s)
 
 /* Right-hand side of (x, v, z, work): eqs. (8) (with F_r and F_l), (3), and
  * f v from eq. (2). */
-static sil_plant_state_t deriv(const sil_plant_params_t *p,
+static sil_plant_state_t deriv(const sil_plant_params_t *p, const zss_terms_t *coulomb,
                                const sil_plant_state_t *s, double u_n)
 {
-    const double zd = sil_zdot(p, s->z_m, s->v_m_per_s);
+    const double zd = zdot_in_step(p, coulomb, s->z_m, s->v_m_per_s);
     const double f = p->sigma0_n_per_m * s->z_m + p->sigma1_ns_per_m * zd +
                      p->sigma2_ns_per_m * s->v_m_per_s;
     sil_plant_state_t d;
@@ -356,14 +407,17 @@ int sil_plant_rk4_step(sil_plant_t *pl, double u_n, double h_s)
         return 0;
     }
     const sil_plant_params_t *p = &pl->p;
+    /* |z_ss| beyond the Stribeck dip, as sil_zss computes it there:
+     * |(+-f_m) / sigma0| */
+    const zss_terms_t coulomb = zss_terms(p, fabs(p->fc_n / p->sigma0_n_per_m));
     const sil_plant_state_t s0 = pl->s;
-    const sil_plant_state_t k1 = deriv(p, &s0, u_n);
+    const sil_plant_state_t k1 = deriv(p, &coulomb, &s0, u_n);
     const sil_plant_state_t s1 = axpy(&s0, 0.5 * h_s, &k1);
-    const sil_plant_state_t k2 = deriv(p, &s1, u_n);
+    const sil_plant_state_t k2 = deriv(p, &coulomb, &s1, u_n);
     const sil_plant_state_t s2 = axpy(&s0, 0.5 * h_s, &k2);
-    const sil_plant_state_t k3 = deriv(p, &s2, u_n);
+    const sil_plant_state_t k3 = deriv(p, &coulomb, &s2, u_n);
     const sil_plant_state_t s3 = axpy(&s0, h_s, &k3);
-    const sil_plant_state_t k4 = deriv(p, &s3, u_n);
+    const sil_plant_state_t k4 = deriv(p, &coulomb, &s3, u_n);
     const double w = h_s / 6.0;
 
     pl->s.x_m = s0.x_m + w * (k1.x_m + 2.0 * k2.x_m + 2.0 * k3.x_m + k4.x_m);

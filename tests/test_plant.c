@@ -19,6 +19,7 @@
 #include <string.h>
 
 #include "sil_plant.h"
+#include "sil_rng.h"
 #include "sil_run.h"
 #include "sil_scenario.h"
 #include "sil_summary.h"
@@ -895,6 +896,76 @@ static void test_without_the_added_effects_the_step_is_the_papers(void)
     TEST_ASSERT_TRUE(fabs(pl.s.x_m) > 1.0);   /* it did slide */
 }
 
+/* The step computes the sliding terms of |z_ss| (beyond the Stribeck dip)
+ * once per step instead of in each derivative: still the RK4 step of the
+ * public right-hand side (sil_zdot, sil_friction_n, sil_net_force_n) to the
+ * bit, from random states in every regime (z and v of either sign or 0, v
+ * in the Stribeck dip and beyond, z elastic, blending and fully sliding),
+ * for the paper's parameters and for others (a Stribeck exponent, ripple,
+ * load, untidy f_m / sigma0). */
+static sil_plant_state_t deriv_public(const sil_plant_params_t *p, const sil_plant_state_t *s,
+                                      double u)
+{
+    const sil_plant_state_t d = {
+        s->v_m_per_s, sil_net_force_n(p, s->x_m, s->z_m, s->v_m_per_s, u) / p->mass_kg,
+        sil_zdot(p, s->z_m, s->v_m_per_s), sil_friction_n(p, s->z_m, s->v_m_per_s) * s->v_m_per_s};
+    return d;
+}
+
+#define RANDOM_STATES 20000
+#define RANDOM_SEED 20261223u
+
+static void test_step_is_rk4_of_the_public_rhs_in_every_regime(void)
+{
+    sil_plant_params_t sets[3];
+    sil_plant_params_default(&sets[0]);
+    sets[1] = sets[0];
+    sets[1].delta = 1.5;
+    sets[1].ripple_n = 5.0;
+    sets[1].load_n = 20.0;
+    sets[2] = sets[0];
+    sets[2].fc_n = 37.3;
+    sets[2].fs_n = 123.4;
+    sets[2].sigma0_n_per_m = 98.7;
+    sets[2].vs_m_per_s = 0.013;
+    sets[2].k_ba = 0.31;
+    sil_rng_t r;
+    sil_rng_seed(&r, RANDOM_SEED);
+    const double h = 1e-4;
+    for (size_t k = 0; k < sizeof sets / sizeof sets[0]; k++) {
+        const sil_plant_params_t *p = &sets[k];
+        const double zss_max_m = p->fs_n / p->sigma0_n_per_m;
+        for (int i = 0; i < RANDOM_STATES; i++) {
+            const double sz = (sil_rng_uniform(&r) < 0.5) ? -1.0 : 1.0;
+            const double sv = (sil_rng_uniform(&r) < 0.5) ? -1.0 : 1.0;
+            /* |v| log-uniform over 1e-6 .. 10 m/s, sometimes 0; |z| up to 1.2 |z_ss(0)| */
+            const double v = (i % 50 == 0) ? 0.0 : sv * pow(10.0, -6.0 + 7.0 * sil_rng_uniform(&r));
+            const double z = (i % 50 == 1) ? 0.0 : sz * 1.2 * zss_max_m * sil_rng_uniform(&r);
+            const double u = 2000.0 * (sil_rng_uniform(&r) - 0.5);
+            const sil_plant_state_t s0 = {sil_rng_uniform(&r), v, z, 0.0};
+            const sil_plant_state_t k1 = deriv_public(p, &s0, u);
+            const sil_plant_state_t s1 = add_scaled(&s0, 0.5 * h, &k1);
+            const sil_plant_state_t k2 = deriv_public(p, &s1, u);
+            const sil_plant_state_t s2 = add_scaled(&s0, 0.5 * h, &k2);
+            const sil_plant_state_t k3 = deriv_public(p, &s2, u);
+            const sil_plant_state_t s3 = add_scaled(&s0, h, &k3);
+            const sil_plant_state_t k4 = deriv_public(p, &s3, u);
+            const double w = h / 6.0;
+            const sil_plant_state_t ref = {
+                s0.x_m + w * (k1.x_m + 2.0 * k2.x_m + 2.0 * k3.x_m + k4.x_m),
+                s0.v_m_per_s + w * (k1.v_m_per_s + 2.0 * k2.v_m_per_s + 2.0 * k3.v_m_per_s +
+                                    k4.v_m_per_s),
+                s0.z_m + w * (k1.z_m + 2.0 * k2.z_m + 2.0 * k3.z_m + k4.z_m),
+                s0.work_j + w * (k1.work_j + 2.0 * k2.work_j + 2.0 * k3.work_j + k4.work_j)};
+            sil_plant_t pl;
+            TEST_ASSERT_EQUAL_INT(0, sil_plant_init(&pl, p));
+            TEST_ASSERT_EQUAL_INT(0, sil_plant_set_state(&pl, &s0));
+            TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, u, h));
+            TEST_ASSERT_EQUAL_MEMORY(&ref, &pl.s, sizeof(ref));
+        }
+    }
+}
+
 /* ---- an end-stop hit fails a SIL run ----------------------------------------- */
 
 /* The paper's sine moves x = 1 - cos(10 t) in [0, 2]: a stop at +-0.5 m is
@@ -974,6 +1045,7 @@ int main(void)
     RUN_TEST(test_end_stops_hit_hold_and_release);
     RUN_TEST(test_end_stops_off_and_centred_on_the_start);
     RUN_TEST(test_without_the_added_effects_the_step_is_the_papers);
+    RUN_TEST(test_step_is_rk4_of_the_public_rhs_in_every_regime);
     RUN_TEST(test_end_stop_hit_fails_the_run);
     return UNITY_END();
 }
