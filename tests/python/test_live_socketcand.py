@@ -273,7 +273,6 @@ def test_param_write_and_enable_in_one_tcp_write_drive(live):
             k += 1
             time.sleep(max(0.0, t0 + k * 0.01 - time.monotonic()))
         sock.sendall(_send_line("Command", Command=2))
-        time.sleep(0.2)
     finally:
         sock.close()
     proc.send_signal(signal.SIGTERM)

@@ -25,6 +25,7 @@ from epac_tools import master
 from epac_tools.protocol import BROADCAST_NODE, Protocol, split_id
 from epac_tools.scenario import ScenarioError, parse_scenario
 from epac_tools.seq import SeqTracker
+from waiting import wait_until
 
 PROTO = Protocol()
 PID = PROTO.param_ids
@@ -389,7 +390,10 @@ def test_log_holds_every_frame_both_ways(channel, drive_factory, tmp_path,
     code = run_master(channel, "run", "--duration", "0.3", "--telemetry-hz",
                       "100", "--log", str(log))
     assert code == 0, capsys.readouterr()
-    time.sleep(0.05)
+    # every frame the fake drive saw or sent is in the log (its thread may
+    # still be handing over the last one)
+    wait_until(lambda: log.exists() and len(log.read_text().splitlines())
+               == len(drive.received) + len(drive.sent), timeout_s=10.0)
     lines = log.read_text().splitlines()
     assert all(line.endswith((" T", " R")) for line in lines)
     frames = list(can.LogReader(str(log)))
