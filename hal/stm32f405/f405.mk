@@ -91,7 +91,8 @@ test-qemu: $(F405_OUT)/epac.elf $(F405_OUT)/layout.o
 # does (LTO); the breakdown of a step into its parts from a second without
 # LTO (BENCH_PARTS), where each part is a function of its own: inlined into
 # the step, a part has no instructions of its own to count.
-F405_BENCH_SRC := $(addprefix $(F405_SRC_DIR)/,f405_startup.c f405_semihost.c bench/f405_bench_main.c) $(FW_SRC)
+F405_BENCH_SRC := $(addprefix $(F405_SRC_DIR)/,f405_startup.c f405_semihost.c bench/f405_bench_main.c) \
+                  hal/null/epac_port_null.c $(FW_SRC)
 $(eval $(call f405_image,epac-bench,$(F405_BENCH_SRC)))
 F405_BENCH_PARTS_SRC := $(F405_BENCH_SRC:$(F405_SRC_DIR)/bench/f405_bench_main.c=$(F405_SRC_DIR)/bench/f405_bench_parts.c)
 $(F405_OUT)/obj/$(F405_SRC_DIR)/bench/f405_bench_parts.o: $(F405_SRC_DIR)/bench/f405_bench_main.c | $(CODEC_HDR) $(LIMITS_HDR)
@@ -112,12 +113,13 @@ F405_PIL_SRC := $(addprefix $(F405_SRC_DIR)/,$(F405_COMMON) f405_semihost.c pil/
 $(eval $(call f405_image,epac-pil,$(F405_PIL_SRC)))
 pil-image: $(F405_OUT)/epac-pil.elf
 .PHONY: pil-image
-$(BUILD)/host/bin/pil_replay: $(BUILD)/host/tests/tools/pil_replay.o $(BUILD)/host/libepac.a
+$(BUILD)/host/bin/pil_replay: $(BUILD)/host/tests/tools/pil_replay.o \
+                              $(BUILD)/host/hal/null/epac_port_null.o $(BUILD)/host/libepac.a
 	@mkdir -p $(dir $@)
 	$(CC) $^ -lm -o $@
 $(BUILD)/host/tests/tools/pil_replay.o: tests/tools/pil_replay.c | $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
-	$(CC) $(HOST_CFLAGS) $(INC_FW) -MMD -MP -c $< -o $@
+	$(CC) $(HOST_CFLAGS) $(INC_PORT) -MMD -MP -c $< -o $@
 # the link and the MCU against the host twin; then epac-sil --pil against the host SIL
 test-pil: $(F405_OUT)/epac-pil.elf $(BUILD)/host/bin/pil_replay $(BUILD)/bin/epac-sil $(VENV_STAMP)
 	@cd tests/qemu && python3 pil_test.py ../../$(F405_OUT)/epac-pil.elf ../../$(BUILD)/host/bin/pil_replay

@@ -1,8 +1,9 @@
 /*
  * pil_replay.c - the host twin of the PIL image's tick, for
  * tests/qemu/pil_test.py: the same portable firmware compiled for the host,
- * behind a HAL with the PIL port's semantics (time and velocity from the
- * input, ideal actuator, up to EPAC_PIL_MAX_CAN frames sent per tick).  It
+ * behind the null port (hal/null/epac_port_null.h: time and velocity from
+ * the input, ideal actuator, up to EPAC_PIL_MAX_CAN frames sent per tick,
+ * the PIL port's semantics).  It
  * reads one tick per line and prints what the PIL REPLY carries, so the
  * test can hold the emulated MCU to the host bit for bit.
  *
@@ -19,76 +20,14 @@
 #include <string.h>
 #include "epac/epac_drive.h"
 #include "epac/epac_hal.h"
+#include "null/epac_port_null.h"
 
 #define MAX_CAN 8u
 
-static uint32_t now_us;
-static float vel;
-static float force;
+/* the null port (hal/null/epac_port_null.h) answers the HAL from these */
 static epac_can_frame_t rx[MAX_CAN];
-static unsigned n_rx;
-static unsigned rx_next;
 static epac_can_frame_t tx[MAX_CAN];
-static unsigned n_tx;
 
-epac_status_t epac_hal_init(void) { return EPAC_OK; }
-epac_status_t epac_hal_encoder_velocity(float *v) { *v = vel; return EPAC_OK; }
-bool epac_hal_encoder_velocity_is_mean(void) { return false; }
-/* pil_replay: the TICK lines carry no count (as pil_test.py sends velocities) */
-epac_status_t epac_hal_encoder_count(int32_t *count) { (void)count; return EPAC_ERR_UNSUPPORTED; }
-epac_status_t epac_hal_board_configure(const epac_board_config_t *board, epac_param_id_t *bad)
-{
-    (void)board;
-    if (bad != NULL) {
-        *bad = EPAC_PARAM_NONE;
-    }
-    return EPAC_OK;
-}
-epac_status_t epac_hal_motor_force(float f)
-{
-    if (!isfinite(f)) {
-        force = 0.0f;
-        return EPAC_ERR_ACTUATOR;
-    }
-    force = f;
-    return EPAC_OK;
-}
-float epac_hal_motor_force_limit_n(void) { return INFINITY; }
-epac_status_t epac_hal_motor_enable(bool enable) { (void)enable; return EPAC_OK; }
-void epac_hal_port_status(epac_port_status_t *st)
-{
-    *st = (epac_port_status_t){.clock = EPAC_CLOCK_CRYSTAL};
-}
-epac_status_t epac_hal_param_store_read(uint8_t *buf, size_t cap, size_t *len)
-{
-    (void)buf;
-    (void)cap;
-    *len = 0u;
-    return EPAC_ERR_UNSUPPORTED;
-}
-epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len)
-{
-    (void)rec;
-    (void)len;
-    return EPAC_ERR_UNSUPPORTED;
-}
-uint32_t epac_hal_time_us(void) { return now_us; }
-epac_status_t epac_hal_can_send(const epac_can_frame_t *f)
-{
-    if (n_tx >= MAX_CAN) {
-        return EPAC_ERR_BUSY;
-    }
-    tx[n_tx++] = *f;
-    return EPAC_OK;
-}
-epac_status_t epac_hal_can_receive(epac_can_frame_t *f)
-{
-    if (rx_next >= n_rx) {
-        return EPAC_ERR_EMPTY;
-    }
-    *f = rx[rx_next++];
-    return EPAC_OK;
-}
 _Noreturn void epac_hal_assert_failed(const char *file, int line)
 {
     fprintf(stderr, "pil_replay: assert %s:%d\n", file, line);
@@ -105,6 +44,8 @@ static uint32_t bits(float f)
 int main(int argc, char **argv)
 {
     static epac_drive_t d;
+    epac_port_null.tx = tx;
+    epac_port_null.tx_cap = MAX_CAN;
     epac_settings_t s;
     epac_settings_default(&s);
     for (int i = 1; i < argc; i++) {
@@ -127,12 +68,12 @@ int main(int argc, char **argv)
         lineno++;
         char *p = line;
         char *end = NULL;
-        now_us = (uint32_t)strtoul(p, &end, 10);
+        epac_port_null.time_us = (uint32_t)strtoul(p, &end, 10);
         p = end;
         const uint32_t vb = (uint32_t)strtoul(p, &end, 16);
         p = end;
-        memcpy(&vel, &vb, sizeof(vel));
-        n_rx = (unsigned)strtoul(p, &end, 10);
+        memcpy(&epac_port_null.v_m_per_s, &vb, sizeof(epac_port_null.v_m_per_s));
+        const unsigned n_rx = (unsigned)strtoul(p, &end, 10);
         p = end;
         if (end == NULL || n_rx > MAX_CAN) {
             fprintf(stderr, "pil_replay: stdin:%u: bad line\n", lineno);
@@ -159,15 +100,15 @@ int main(int argc, char **argv)
             }
             p += 16;
         }
-        rx_next = 0u;
-        n_tx = 0u;
+        epac_port_null_frames(rx, n_rx);
         const epac_status_t st = epac_drive_tick(&d);
         epac_drive_status_t ds;
         epac_drive_status(&d, &ds);
         printf("%d %d %d %08x %08x %08x %08x %u", (int)st, (int)ds.state, (int)ds.fault,
-               (unsigned)bits(force), (unsigned)bits(ds.zhat_m), (unsigned)bits(ds.vhat_m_per_s),
-               (unsigned)bits(ds.alpha_hat), n_tx);
-        for (unsigned i = 0; i < n_tx; i++) {
+               (unsigned)bits(epac_port_null.force_n), (unsigned)bits(ds.zhat_m),
+               (unsigned)bits(ds.vhat_m_per_s), (unsigned)bits(ds.alpha_hat),
+               (unsigned)epac_port_null.n_tx);
+        for (size_t i = 0; i < epac_port_null.n_tx; i++) {
             printf(" %x %u ", (unsigned)tx[i].id, (unsigned)tx[i].dlc);
             for (unsigned k = 0; k < 8u; k++) {
                 printf("%02x", tx[i].data[k]);

@@ -33,6 +33,7 @@
 #include "epac/epac_drive.h"
 #include "epac_can.h"
 #include "epac/epac_hal.h"
+#include "null/epac_port_null.h"
 #include "f405_regs.h"
 #include "f405_semihost.h"
 
@@ -42,58 +43,9 @@
 int main(void);
 _Noreturn void f405_fault_report(uint32_t sp, uint32_t exc_return);
 
-/* ---- the bench's HAL -------------------------------------------------------------- */
-static float bench_v;
-static float bench_force;
-static uint32_t bench_time_us;
-static uint32_t bench_tx;
-static epac_can_frame_t bench_rx;
-static uint32_t bench_rx_pending;
+/* ---- the bench's HAL: the null port (hal/null/epac_port_null.h) ------------------ */
+static epac_can_frame_t bench_rx;     /* the frame for the next tick, if any */
 
-epac_status_t epac_hal_init(void) { return EPAC_OK; }
-epac_status_t epac_hal_encoder_velocity(float *v) { *v = bench_v; return EPAC_OK; }
-bool epac_hal_encoder_velocity_is_mean(void) { return false; }
-/* the bench drives the compensator with velocities only */
-epac_status_t epac_hal_encoder_count(int32_t *count) { (void)count; return EPAC_ERR_UNSUPPORTED; }
-epac_status_t epac_hal_board_configure(const epac_board_config_t *board, epac_param_id_t *bad)
-{
-    (void)board;
-    if (bad != NULL) {
-        *bad = EPAC_PARAM_NONE;
-    }
-    return EPAC_OK;
-}
-epac_status_t epac_hal_motor_force(float f) { bench_force = f; return EPAC_OK; }
-float epac_hal_motor_force_limit_n(void) { return INFINITY; }
-epac_status_t epac_hal_motor_enable(bool enable) { (void)enable; return EPAC_OK; }
-void epac_hal_port_status(epac_port_status_t *st)
-{
-    *st = (epac_port_status_t){.clock = EPAC_CLOCK_CRYSTAL};
-}
-epac_status_t epac_hal_param_store_read(uint8_t *buf, size_t cap, size_t *len)
-{
-    (void)buf;
-    (void)cap;
-    *len = 0u;
-    return EPAC_ERR_UNSUPPORTED;
-}
-epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len)
-{
-    (void)rec;
-    (void)len;
-    return EPAC_ERR_UNSUPPORTED;
-}
-uint32_t epac_hal_time_us(void) { return bench_time_us; }
-epac_status_t epac_hal_can_send(const epac_can_frame_t *f) { (void)f; bench_tx++; return EPAC_OK; }
-epac_status_t epac_hal_can_receive(epac_can_frame_t *f)
-{
-    if (bench_rx_pending == 0u) {
-        return EPAC_ERR_EMPTY;
-    }
-    bench_rx_pending--;
-    *f = bench_rx;
-    return EPAC_OK;
-}
 _Noreturn void epac_hal_assert_failed(const char *file, int line)
 {
     (void)line;
@@ -226,7 +178,7 @@ static void bench_compensator(const char *label, epac_mode_t mode, float a_m_per
         if (i > 0u) {                 /* the first step only primes the observer */
             stats_add(&s, b - a);
         }
-        bench_force = comp.out.u_n;
+        epac_port_null.force_n = comp.out.u_n;
     }
 #ifdef BENCH_PARTS
     (void)label;
@@ -263,7 +215,8 @@ static void bench_parts(const epac_compensator_f32_t *c)
         uint32_t b = count_now();
         stats_add(&rho, b - a);
         a = count_now();
-        (void)epac_observer_step_f32(&observer, v, adapt.alpha_hat * r, bench_force, DT_S);
+        (void)epac_observer_step_f32(&observer, v, adapt.alpha_hat * r, epac_port_null.force_n,
+                                      DT_S);
         b = count_now();
         stats_add(&obs, b - a);
         const epac_adapt_in_f32_t ain = { .e_o_m_per_s = v - observer.vhat_m_per_s,
@@ -274,7 +227,7 @@ static void bench_parts(const epac_compensator_f32_t *c)
         b = count_now();
         stats_add(&ada, b - a);
         a = count_now();
-        bench_force = epac_controller_step_f32(&comp.controller, v, vd, vd_dot, observer.zhat_m,
+        epac_port_null.force_n = epac_controller_step_f32(&comp.controller, v, vd, vd_dot, observer.zhat_m,
                                                adapt.alpha_hat, r);
         b = count_now();
         stats_add(&ctl, b - a);
@@ -325,25 +278,25 @@ static void bench_drive(const char *label, epac_mode_t mode, float telemetry_hz,
     dcfg.telemetry_hz = telemetry_hz;
     dcfg.heartbeat_ms = heartbeat_ms;
     epac_param_id_t bad = EPAC_PARAM_NONE;
-    bench_time_us = 0u;
+    epac_port_null.time_us = 0u;
     if (epac_drive_init(&d, &cfg, &dcfg, &bad) != EPAC_OK) {
         f405_sh_puts("bench-mcu: drive init failed\n");
         f405_sh_exit(3u);
     }
     bench_rx = command_frame(1u);          /* Enable */
-    bench_rx_pending = 1u;
+    epac_port_null_frames(&bench_rx, 1u);
     float v = 0.0f;
     float vd = 0.0f;
     float vd_dot = 0.0f;
     (void)epac_drive_tick(&d);             /* tick 0: enable, first heartbeat */
     stats_t s = {0};
     for (uint32_t i = 1u; i < N_TICKS; i++) {
-        bench_time_us += 1000u;
+        epac_port_null.time_us += 1000u;
         sine_at(i, &v, &vd, &vd_dot);
-        bench_v = v;
+        epac_port_null.v_m_per_s = v;
         if (setvel) {
             bench_rx = setvel_frame(vd, vd_dot);
-            bench_rx_pending = 1u;
+            epac_port_null_frames(&bench_rx, 1u);
         } else if (i == 1u) {
             (void)epac_drive_set_velocity(&d, vd, vd_dot);
         }
@@ -382,7 +335,7 @@ static void bench_telemetry_parts(void)
     dcfg.watchdog_ms = 0u;
     dcfg.telemetry_hz = 0.0f;
     epac_param_id_t bad = EPAC_PARAM_NONE;
-    bench_time_us = 0u;
+    epac_port_null.time_us = 0u;
     if (epac_drive_init(&d, &cfg, &dcfg, &bad) != EPAC_OK ||
         epac_drive_command(&d, EPAC_DRIVE_CMD_ENABLE) != EPAC_OK) {
         f405_sh_puts("bench-mcu: drive init failed\n");
@@ -392,12 +345,12 @@ static void bench_telemetry_parts(void)
     stats_t flush = {0};
     stats_t hb = {0};
     for (uint32_t i = 1u; i < 200u; i++) {
-        bench_time_us += 1000u;
+        epac_port_null.time_us += 1000u;
         float v = 0.0f;
         float vd = 0.0f;
         float vd_dot = 0.0f;
         sine_at(i, &v, &vd, &vd_dot);
-        bench_v = v;
+        epac_port_null.v_m_per_s = v;
         (void)epac_drive_set_velocity(&d, vd, vd_dot);
         (void)epac_drive_tick(&d);
         uint32_t a = count_now();
