@@ -1065,7 +1065,7 @@ static sil_bus_client_stats_t record(size_t i)
     return cs;
 }
 
-/* Issue 7, A3: a client floods valid 8-byte frames as fast as TCP takes
+/* A client floods valid 8-byte frames as fast as TCP takes
  * them while another sends one frame every 10 ms.  Over 3 simulated
  * seconds: the bus carries no more bit times per simulated second than
  * 1 Mbit/s (plus the idle credit), the flooder's excess is dropped and
@@ -1167,7 +1167,7 @@ void test_socketcand_flood_capacity_per_client(void)
     TEST_ASSERT_EQUAL_UINT32(flood_got + other_got, (uint32_t)count_file_lines(LOG_PATH));
 }
 
-/* Issue 7, A3: with megabytes waiting in the socket, one pump reads at most
+/* With megabytes waiting in the socket, one pump reads at most
  * SIL_BUS_CLIENT_READ_BYTES, parses at most SIL_BUS_CLIENT_LINES_PER_PUMP
  * commands and carries at most the idle credit's worth of frames, however
  * long the bus clock jumped. */
@@ -1209,7 +1209,7 @@ void test_socketcand_pump_work_bounded(void)
     }
 }
 
-/* Issue 7, A5: each client's record: connection times on the bus clock,
+/* Each client's record: connection times on the bus clock,
  * frames in, refused lines, drops both ways; kept after it leaves. */
 void test_socketcand_client_records(void)
 {
@@ -1282,7 +1282,7 @@ static void expect_text(tcp_client_t *c, const char *want)
     clear(c);
 }
 
-/* Issue 11: the protocol as socketcand answers it: only the configured
+/* The protocol as socketcand answers it: only the configured
  * channel opens, unknown commands get "< error unknown command >", the
  * broadcast manager's jobs are named as not supported, raw mode has no
  * filters, statistics come in control mode. */

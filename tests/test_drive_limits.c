@@ -128,7 +128,7 @@ void test_set_velocity_beyond_v_max_refused(void)
     TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, drive.fault);
 }
 
-/* Issue 11, defect 5: random standard-id frames at the bus's full rate
+/* Random standard-id frames at the bus's full rate
  * (cangen style: random id, DLC and payload; 8 frames per 1 ms tick, about
  * what 1 Mbit/s carries) against the default drive, driving a simple plant
  * (10 kg, 50 N Coulomb friction).  The drive must move only within its

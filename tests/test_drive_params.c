@@ -132,7 +132,7 @@ void test_drive_param_telemetry_rate(void)
     TEST_ASSERT_EQUAL_UINT32(off, count_tx(EPAC_CMD_TELEMETRY_A));
 }
 
-/* Issue 7 A1: a ParamWrite and an Enable handled in the same tick.  The
+/* A ParamWrite and an Enable handled in the same tick.  The
  * drive must either drive (state OperationEnabled and a force) or say it is
  * not enabled; it must never report OperationEnabled while commanding 0 N. */
 void test_regress_param_write_and_enable_in_one_tick(void)
@@ -200,7 +200,7 @@ void test_velocity_kind_written_over_can(void)
     TEST_ASSERT_TRUE(drive.app.comp.robust.vel_avg);
 }
 
-/* Issue 7 A2: telemetry_hz so small that its tick count overflows uint32 is
+/* A telemetry_hz so small that its tick count overflows uint32 is
  * refused, by ParamWrite and at init alike. */
 void test_regress_tiny_telemetry_rate_refused(void)
 {

@@ -142,7 +142,7 @@ void test_telemetry_rate_against_the_period(void)
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_config_validate(&s.drive, 1e-4f, NULL));
 }
 
-/* Issue 7 A2: rates whose tick count would not fit 32 bits (or be inf). */
+/* Rates whose tick count would not fit 32 bits (or be inf). */
 void test_tiny_telemetry_rates_refused_everywhere(void)
 {
     const float tiny[] = {1.0e-40f, 2.0e-7f, 1.0e-9f, 1.0e-3f};

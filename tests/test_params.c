@@ -543,7 +543,7 @@ void test_status_strings_distinct(void)
     TEST_ASSERT_EQUAL_STRING("unknown-status", epac_status_str((epac_status_t)77));
 }
 
-/* Issue 7 A6: the sampled adaptation loop.  With c = (σ1/m) f_M v_max / f_m
+/* The sampled adaptation loop.  With c = (σ1/m) f_M v_max / f_m
  * the (ṽ, α̃) loop of epac_adapt.h is stable while dt γ c^2 < k.  The paper:
  * c = 1 * 200 * 80 / 50 = 320 m/s^2, N_a = 1e-3 * 0.1 * 320^2 / 100 = 0.1024. */
 void test_adaptation_loop_bound(void)

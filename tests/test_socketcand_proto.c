@@ -126,7 +126,7 @@ void test_parse_valid_commands(void)
     TEST_ASSERT_EQUAL_STRING("unsubscribe", cmd.verb);
 }
 
-/* Issue 7, A4: a standard id is exactly 3 hex digits, an extended one exactly 8. */
+/* A standard id is exactly 3 hex digits, an extended one exactly 8. */
 void test_parse_id_width_is_3_or_8_digits(void)
 {
     sil_scd_cmd_t cmd;

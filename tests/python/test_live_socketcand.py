@@ -183,7 +183,7 @@ def _stream(bus, seconds, amp, omega, t_offset=0.0, sent=None):
 
 
 def test_a_stall_costs_ticks_not_a_burst(live):
-    """Issue 11, defect 4: the SIL process is stopped (SIGSTOP) for 80 ms
+    """The SIL process is stopped (SIGSTOP) for 80 ms
     while the master streams.  The firmware must not run the missed ticks
     back to back (a burst that extrapolates v_d and then steps it back:
     a 5.3 m/s error spike after a 36 ms stall); the missed ticks are
@@ -255,7 +255,7 @@ def _send_line(name, **signals):
 
 
 def test_param_write_and_enable_in_one_tcp_write_drive(live):
-    """Issue 7, defect A1, end to end: ParamWrite k=50 and Enable in ONE TCP
+    """End to end: ParamWrite k=50 and Enable in ONE TCP
     write (so the drive handles both in one tick), then v_d = 1 m/s.  The
     drive used to report OperationEnabled while commanding 0 N forever.
     summary.json reports k at the start (100) and in force at the end (50)."""
@@ -288,7 +288,7 @@ def test_param_write_and_enable_in_one_tcp_write_drive(live):
 
 
 def test_summary_counts_each_client(live):
-    """Issue 7, defect A5: per-client frames, drops and bad lines in summary.json."""
+    """Per-client frames, drops and bad lines in summary.json."""
     proc, port, out = live
     good = _raw_client(port)
     bad = _raw_client(port)
