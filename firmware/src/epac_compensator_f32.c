@@ -107,6 +107,33 @@ static float apply_limit(const epac_compensator_f32_t *S, float u, int8_t *sat)
     return u;
 }
 
+/* The robust and PI modes' common end: the force limit on u_cmd (finite),
+ * its counters and side for the next step's anti-windup, the output's force
+ * fields.  The caller sets the mode's own outputs, then publishes S->out. */
+static EPAC_ALWAYS_INLINE void commit_force(epac_compensator_f32_t *S, float u_cmd)
+{
+    int8_t sat = 0;
+    const float u = apply_limit(S, u_cmd, &sat);
+    if (sat != 0) {
+        S->counters.saturations++;
+    }
+    S->pending.sat_dir = sat;
+    S->u_prev_n = u;
+    S->primed = true;
+    S->counters.steps++;
+    S->out.u_n = u;
+    S->out.u_cmd_n = u_cmd;
+    S->out.saturated = (sat != 0);
+}
+
+static EPAC_ALWAYS_INLINE void publish(const epac_compensator_f32_t *S,
+                                       epac_comp_out_f32_t *out)
+{
+    if (out != NULL) {
+        *out = S->out;
+    }
+}
+
 /* EPAC_MODE_ROBUST: epac_robust_step_f32 (estimator and law), then the
  * limit.  Inputs are validated by the caller. */
 static EPAC_NOINLINE epac_status_t robust_step(epac_compensator_f32_t *S,
@@ -122,39 +149,23 @@ static EPAC_NOINLINE epac_status_t robust_step(epac_compensator_f32_t *S,
         .clipped = (S->pending.sat_dir != 0),
     };
     epac_robust_out_f32_t rout;
-    int8_t sat = 0;
     const uint32_t held_before = S->robust.counters.frozen_clip;
-    epac_status_t st = epac_robust_step_f32(&S->robust, &rin, &rout);
+    const epac_status_t st = epac_robust_step_f32(&S->robust, &rin, &rout);
     if (S->robust.counters.frozen_clip != held_before) {
         S->adapt.frozen_count++;    /* the active mode's anti-windup hold */
     }
     /* EPAC_OK promises a finite u_cmd (the step checks it), and the limit
      * keeps it finite */
-    const float u = (st == EPAC_OK) ? apply_limit(S, rout.u_cmd_n, &sat) : 0.0f;
     if (st != EPAC_OK) {
-        S->counters.diverged++;
-        epac_compensator_reset_f32(S);
-        safe_output(S, out);
-        return EPAC_ERR_DIVERGED;
+        return diverged(S, out);
     }
-    if (sat != 0) {
-        S->counters.saturations++;
-    }
-    S->pending.sat_dir = sat;
-    S->u_prev_n = u;
-    S->primed = true;
-    S->counters.steps++;
-    S->out.u_n = u;
-    S->out.u_cmd_n = rout.u_cmd_n;
+    commit_force(S, rout.u_cmd_n);
     S->out.vhat_m_per_s = rout.vhat_m_per_s;
     S->out.zhat_m = rout.zhat_m;
     S->out.alpha_hat = rout.alpha;
     S->out.e_o_m_per_s = rout.e_o_m_per_s;
     S->out.vtilde_m_per_s = rout.vtilde_m_per_s;
-    S->out.saturated = (sat != 0);
-    if (out != NULL) {
-        *out = S->out;
-    }
+    publish(S, out);
     return EPAC_OK;
 }
 
@@ -181,26 +192,14 @@ static EPAC_NOINLINE epac_status_t pi_step(epac_compensator_f32_t *S,
     if (!(u_cmd - u_cmd == 0.0f)) {
         return diverged(S, out);
     }
-    int8_t sat = 0;
-    const float u = apply_limit(S, u_cmd, &sat);
-    if (sat != 0) {
-        S->counters.saturations++;
-    }
-    S->pending.sat_dir = sat;
-    S->u_prev_n = u;
-    S->primed = true;
-    S->counters.steps++;
-    S->out.u_n = u;
-    S->out.u_cmd_n = u_cmd;
+    commit_force(S, u_cmd);
+    /* no observer in this mode */
     S->out.vhat_m_per_s = 0.0f;
     S->out.zhat_m = 0.0f;
     S->out.alpha_hat = 0.0f;
     S->out.e_o_m_per_s = 0.0f;
     S->out.vtilde_m_per_s = S->pi.vtilde_m_per_s;
-    S->out.saturated = (sat != 0);
-    if (out != NULL) {
-        *out = S->out;
-    }
+    publish(S, out);
     return EPAC_OK;
 }
 
