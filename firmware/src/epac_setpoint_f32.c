@@ -128,7 +128,10 @@ void epac_setpoint_step_f32(epac_setpoint_f32_t *S)
         const float slewed = toward(prev, vd, am * dt);
         if (slewed != vd) {
             why |= EPAC_SP_LIMITED_A;
-            ad = (slewed - prev) / dt;
+            /* the slew's own rate, not (slewed - prev) / dt: that difference
+             * of two floats of a large |v_d| is off by their rounding (at
+             * 1574 m/s by 0.1 % of a_max dt) */
+            ad = (vd > prev) ? am : -am;
             vd = slewed;
         } else if (fabsf(ad) > am) {
             why |= EPAC_SP_LIMITED_A;
