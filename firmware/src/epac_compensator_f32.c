@@ -114,8 +114,10 @@ static EPAC_ALWAYS_INLINE void commit_force(epac_compensator_f32_t *S, float u_c
 {
     int8_t sat = 0;
     const float u = apply_limit(S, u_cmd, &sat);
+    S->out.saturated = false;
     if (sat != 0) {
         S->counters.saturations++;
+        S->out.saturated = true;
     }
     S->pending.sat_dir = sat;
     S->u_prev_n = u;
@@ -123,7 +125,6 @@ static EPAC_ALWAYS_INLINE void commit_force(epac_compensator_f32_t *S, float u_c
     S->counters.steps++;
     S->out.u_n = u;
     S->out.u_cmd_n = u_cmd;
-    S->out.saturated = (sat != 0);
 }
 
 static EPAC_ALWAYS_INLINE void publish(const epac_compensator_f32_t *S,
@@ -149,11 +150,13 @@ static EPAC_NOINLINE epac_status_t robust_step(epac_compensator_f32_t *S,
         .clipped = (S->pending.sat_dir != 0),
     };
     epac_robust_out_f32_t rout;
-    const uint32_t held_before = S->robust.counters.frozen_clip;
-    const epac_status_t st = epac_robust_step_f32(&S->robust, &rin, &rout);
-    if (S->robust.counters.frozen_clip != held_before) {
-        S->adapt.frozen_count++;    /* the active mode's anti-windup hold */
+    /* the active mode's anti-windup hold: the step holds its adaptation
+     * when it has a previous sample and that sample's force was clipped
+     * (robust.counters.frozen_clip counts the same steps) */
+    if (rin.clipped && S->robust.primed) {
+        S->adapt.frozen_count++;
     }
+    const epac_status_t st = epac_robust_step_f32(&S->robust, &rin, &rout);
     /* EPAC_OK promises a finite u_cmd (the step checks it), and the limit
      * keeps it finite */
     if (st != EPAC_OK) {

@@ -109,6 +109,9 @@ void epac_robust_init_f32(epac_robust_f32_t *S, const epac_config_f32_t *cfg)
     S->inv_vs_s_per_m = 1.0f / m->vs_m_per_s;
     S->k_ba = m->k_ba;
     S->inv_1m_kba = 1.0f / (1.0f - m->k_ba);
+    S->blend_a = ROB_PI_F * S->inv_1m_kba;
+    S->blend_b = -ROB_PI_F * (m->k_ba * S->inv_1m_kba + 0.5f);
+    S->blend_g = 0.5f * ROB_PI_F * S->inv_1m_kba;
     S->k_per_s = cfg->gains.k_per_s;
     S->lo_per_s = g->lo_per_s;
     S->lo2_per_s2 = g->lo_per_s * g->lo_per_s;
@@ -185,15 +188,15 @@ static inline float alpha_of(const epac_robust_f32_t *S, float s_n, float v_m_pe
         *gprime = 1.0f;
         return 1.0f;
     }
-    const float w = (ar - S->k_ba) * S->inv_1m_kba;
-    const float x = ROB_PI_F * (w - 0.5f);
+    /* x = π (w - 1/2), w = (|r| - k_ba) / (1 - k_ba): one multiply-add */
+    const float x = ar * S->blend_a + S->blend_b;
     const float x2 = x * x;
     const float sin_x = x * (SIN_C1 + x2 * (SIN_C3 + x2 * (SIN_C5 + x2 * (SIN_C7 + x2 * SIN_C9))));
     const float cos_x = COS_C0 + x2 * (COS_C2 + x2 * (COS_C4 + x2 * (COS_C6 + x2 * COS_C8)));
     /* the clamp only removes float32 rounding at the ends of the blend */
     const float alpha = clampf(0.5f + 0.5f * sin_x, 0.0f, 1.0f);
     /* dα/d|r| = (π/2) cos(x) / (1 - k_ba) */
-    *gprime = alpha + ar * (0.5f * ROB_PI_F) * cos_x * S->inv_1m_kba;
+    *gprime = alpha + ar * cos_x * S->blend_g;
     return alpha;
 }
 
@@ -245,6 +248,14 @@ static inline void adapt_step(epac_robust_f32_t *S, float e_o, float a_last, flo
             S->counters.proj_hits++;
         }
     }
+}
+
+/* The mean acceleration the model predicts for a force u that was not the
+ * command (clipped): out of line, so that the common step branches past
+ * it instead of executing it predicated (-Os if-converts the division) */
+static EPAC_NOINLINE float applied_accel(const epac_robust_f32_t *S, float u_applied_n)
+{
+    return (u_applied_n - S->fbar_prev_n) / S->theta[EPAC_ROB_MASS];
 }
 
 /* 4a. the model monitor, the integral's weight and the integral J
@@ -315,7 +326,7 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
          * from the command (clipped): only then a division */
         a_last = S->a_cmd_prev;
         if (in->u_applied_n != S->u_cmd_prev_n) {
-            a_last = (in->u_applied_n - S->fbar_prev_n) / th[EPAC_ROB_MASS];
+            a_last = applied_accel(S, in->u_applied_n);
         }
         if (S->vel_avg) {
             v = y + h * a_last;

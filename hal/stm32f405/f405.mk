@@ -42,14 +42,14 @@ $(F405_OUT)/lto/%.o: %.c | $(CODEC_HDR) $(LIMITS_HDR)
 F405_STARTUP_OBJ := $(F405_OUT)/obj/$(F405_SRC_DIR)/f405_startup.o
 # the objects of an image's sources: the start-up plain, the rest LTO
 # ($(2) = plain: every object plain, linked without LTO)
-f405_objs = $(foreach f,$(1),$(if $(or $(filter %/f405_startup.c,$(f)),$(2)),$(F405_OUT)/obj/$(f:%.c=%.o),$(F405_OUT)/lto/$(f:%.c=%.o)))
+f405_objs = $(foreach f,$(1),$(if $(or $(filter %/f405_startup.c,$(f)),$(filter sil/%,$(f)),$(2)),$(F405_OUT)/obj/$(f:%.c=%.o),$(F405_OUT)/lto/$(f:%.c=%.o)))
 # the stack frames of an image (see F405_LTO)
 f405_su = $(F405_STARTUP_OBJ:%.o=%.su) $(F405_OUT)/$(1).elf.ltrans0.ltrans.su
 
 # $(1) image name, $(2) sources, $(3) "plain" for an image without LTO
 define f405_image
 $(F405_OUT)/$(1).elf: $(call f405_objs,$(2),$(3)) $(F405_SRC_DIR)/f405.ld
-	$(ARM_CC) $(if $(3),$(filter-out $(F405_LTO),$(F405_LDFLAGS)),$(F405_LDFLAGS)) -Wl,-Map=$(F405_OUT)/$(1).map $$(filter %.o,$$^) $(F405_LIBS) -o $$@
+	$(ARM_CC) $(if $(3),$$(filter-out $(F405_LTO),$$(F405_LDFLAGS)),$$(F405_LDFLAGS)) -Wl,-Map=$(F405_OUT)/$(1).map $$(filter %.o,$$^) $(F405_LIBS) -o $$@
 $(F405_OUT)/$(1).hex: $(F405_OUT)/$(1).elf
 	$(ARM_OBJCOPY) -O ihex $$< $$@
 $(F405_OUT)/$(1).bin: $(F405_OUT)/$(1).elf
@@ -76,9 +76,11 @@ endif
 
 # ---- checks of the image (part of make test) ----
 F405_OWNED := f405_drive f405_can_rx
+# the offsets the QEMU tests read the drive's RAM by: rebuilt when any
+# header it includes changes (a stale layout reads the wrong bytes)
 $(F405_OUT)/layout.o: tests/qemu/layout.c $(CODEC_HDR) $(LIMITS_HDR)
 	@mkdir -p $(dir $@)
-	$(ARM_CC) $(F405_CFLAGS) $(F405_INC) -c $< -o $@
+	$(ARM_CC) $(F405_CFLAGS) $(F405_INC) -MMD -MP -c $< -o $@
 test-image: $(F405_IMAGE)
 	@tools/image-check $(F405_OUT)/epac.elf --su $(call f405_su,epac) --owned $(F405_OWNED) \
 	    --isr TIM3_IRQHandler CAN1_RX0_IRQHandler f405_fault_entry
@@ -91,8 +93,23 @@ test-qemu: $(F405_OUT)/epac.elf $(F405_OUT)/layout.o
 # does (LTO); the breakdown of a step into its parts from a second without
 # LTO (BENCH_PARTS), where each part is a function of its own: inlined into
 # the step, a part has no instructions of its own to count.
+# The closed-loop workload runs the SIL's plant on the MCU (double
+# precision in software, outside the counted calls), compiled without LTO
+# so that it cannot change what the compensator's step inlines.
+F405_BENCH_PLANT := $(addprefix sil/,sil_world.c sil_plant.c sil_actuator.c sil_sensor.c sil_rng.c)
 F405_BENCH_SRC := $(addprefix $(F405_SRC_DIR)/,f405_startup.c f405_semihost.c bench/f405_bench_main.c) \
-                  hal/null/epac_port_null.c $(FW_SRC)
+                  hal/null/epac_port_null.c $(F405_BENCH_PLANT) $(FW_SRC)
+$(F405_OUT)/lto/$(F405_SRC_DIR)/bench/f405_bench_main.o $(F405_OUT)/obj/$(F405_SRC_DIR)/bench/f405_bench_parts.o: F405_INC += -Isil
+# The plant's libm does not fit the board's 48 KiB code region: the bench
+# images (never flashed) get a larger one, the board image's layout
+# otherwise.
+F405_BENCH_LD := $(F405_OUT)/f405-bench.ld
+$(F405_BENCH_LD): $(F405_SRC_DIR)/f405.ld
+	@mkdir -p $(dir $@)
+	sed -e 's/LENGTH = 48K/LENGTH = 240K/' -e 's/ORIGIN = 0x0800C000/ORIGIN = 0x0803C000/' $< > $@
+$(F405_OUT)/epac-bench.elf $(F405_OUT)/epac-bench-parts.elf: $(F405_BENCH_LD)
+$(F405_OUT)/epac-bench.elf $(F405_OUT)/epac-bench-parts.elf: \
+    F405_LDFLAGS := $(subst -T $(F405_SRC_DIR)/f405.ld,-T $(F405_BENCH_LD),$(F405_LDFLAGS))
 $(eval $(call f405_image,epac-bench,$(F405_BENCH_SRC)))
 F405_BENCH_PARTS_SRC := $(F405_BENCH_SRC:$(F405_SRC_DIR)/bench/f405_bench_main.c=$(F405_SRC_DIR)/bench/f405_bench_parts.c)
 $(F405_OUT)/obj/$(F405_SRC_DIR)/bench/f405_bench_parts.o: $(F405_SRC_DIR)/bench/f405_bench_main.c | $(CODEC_HDR) $(LIMITS_HDR)

@@ -88,9 +88,10 @@
  * longer needed leaks away.  The flag the bus reports (ModelBad) is w >= 1/2
  * with a force error m0 l_o |ē| above 5 % of f_m.
  *
- * Measured (make compare): with k_i swept like the PI's, this mode is below
- * the best PI in every row; at the PI's default k_i it loses only where the
- * best PI's own k_i is far higher.
+ * Measured (make compare, docs/benchmarks.md): with k_i swept like the
+ * PI's, this mode is below the best PI in every row but the paper's ideal
+ * sine (1.09x, where an ideal sensor lets a PI run k_i = 2.56e6); at the
+ * PI's default k_i it loses only where the best PI's own k_i is far higher.
  *
  * ---- Why it is stable (sketch), and where the argument ends ----------------
  *
@@ -202,10 +203,12 @@
  * adaptation is held, a fourth while the force is clipped), polynomials for
  * the sine blend of eq. (7) and its derivative; no double, no libm call
  * (fabsf is inline), no loop: the adaptation is written out for the five
- * parameters, and the projection's common case is one compare.  458
- * Cortex-M4F instructions against the paper mode's 205 on make bench-mcu's
- * open-loop sine, where the monitor and the integral run in full (396
- * before them; docs/robust-mode.md "Cost"); while w = 0 the integral is one leak.
+ * parameters, and the projection's common case is one compare.  On the
+ * Cortex-M4F (make bench-mcu) 405 instructions against the paper mode's
+ * 204 in closed loop on the model's plant, 418 on a plant 3x the model and
+ * 446 on the open-loop stress, where the monitor and the integral run
+ * throughout (docs/robust-mode.md "Cost"); while w = 0 the integral is one
+ * leak.
  */
 #ifndef EPAC_ROBUST_H
 #define EPAC_ROBUST_H
@@ -282,6 +285,9 @@ typedef struct {
     float inv_vs_s_per_m;   /**< 1 / v_s [s/m] */
     float k_ba;             /**< z_ba / z_ss [-] */
     float inv_1m_kba;       /**< 1 / (1 - k_ba) [-] */
+    float blend_a;          /**< π / (1 - k_ba): x = blend_a |r| + blend_b [-] */
+    float blend_b;          /**< -π (k_ba / (1 - k_ba) + 1/2) [-] */
+    float blend_g;          /**< (π/2) / (1 - k_ba), dα/d|r| = blend_g cos x [-] */
     float k_per_s;          /**< k [1/s] */
     float lo_per_s;         /**< l_o [1/s] */
     float lo2_per_s2;       /**< l_o^2 [1/s^2] */

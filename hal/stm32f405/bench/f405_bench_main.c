@@ -10,15 +10,24 @@
  * figure is the counter difference around one call minus the empty-region
  * overhead.
  *
- * Workload: the paper's sine, v = 10 sin(10 t) m/s measured (v_d the same
- * plus a 1 % error), 1 kHz, 2000 periods, with this image's own HAL (no
- * peripherals): the encoder returns v, the force is recorded, the clock
- * advances 1000 us per tick, every CAN frame is accepted.
+ * Workload: the paper's sine v_d = 10 sin(10 t) m/s, 1 kHz, 2000 periods,
+ * with this image's own HAL (no peripherals): the encoder returns v, the
+ * force is recorded, the clock advances 1000 us per tick, every CAN frame
+ * is accepted.
  *   compensator step   epac_compensator_step_f32 alone (steps 2..2000), in
  *                      the paper's adaptive mode and in the robust mode
- *                      (epac_robust.h), on the sine and at low speed
- *                      (0.1 sin(t) m/s, where the Stribeck exponential is
- *                      never skipped and pre-sliding alternates with sliding)
+ *                      (epac_robust.h):
+ *                      - closed loop: v is the SIL's plant (sil/sil_world.h,
+ *                        paper Table 1, ideal sensor and actuator) driven by
+ *                        the step's own force, as on an axis;
+ *                      - open loop: v measured 1 % short of v_d whatever
+ *                        the force, a model error that never goes away (the
+ *                        robust mode's estimates sit at their bounds, its
+ *                        monitor flags the model and the integral runs: its
+ *                        costliest path), on the sine and at low speed
+ *                        (0.1 sin(t) m/s, where the Stribeck exponential is
+ *                        never skipped and pre-sliding alternates with
+ *                        sliding)
  *   drive tick plain   enabled, no frame in, telemetry off, no heartbeat due
  *   + SetVelocity      the same with one SetVelocity frame received per tick
  *   + telemetry        telemetry at the control rate (3 frames per tick)
@@ -36,6 +45,7 @@
 #include "null/epac_port_null.h"
 #include "f405_regs.h"
 #include "f405_semihost.h"
+#include "sil_world.h"
 
 #define N_TICKS 2000u
 #define DT_S 1e-3f
@@ -150,10 +160,34 @@ static void paper_config(epac_config_f32_t *cfg)
 static void bench_parts(const epac_compensator_f32_t *c);
 #endif
 
-/* One compensator run: mode, the wave v_d = a sin(w t). */
+/* The plant of a closed-loop run: the model's (paper Table 1), or one with
+ * the mass and the five friction levels times `scale` (make compare's
+ * "heavy" row: 3), which the model does not know of. */
+typedef enum { LOOP_OPEN, LOOP_CLOSED } loop_t;
+
+/* One compensator run: mode, the wave v_d = a sin(w t); closed: v from the
+ * SIL's plant (scaled by plant_scale) under the step's force, else v 1 %
+ * short of v_d. */
 static void bench_compensator(const char *label, epac_mode_t mode, float a_m_per_s,
-                              float w_rad_per_s)
+                              float w_rad_per_s, loop_t loop, double plant_scale)
 {
+    static sil_world_t world;
+    const bool closed = (loop == LOOP_CLOSED);
+    if (closed) {
+        sil_world_config_t wcfg;
+        sil_world_config_default(&wcfg);
+        sil_plant_params_t *p = &wcfg.plant;
+        p->mass_kg *= plant_scale;
+        p->sigma0_n_per_m *= plant_scale;
+        p->sigma1_ns_per_m *= plant_scale;
+        p->sigma2_ns_per_m *= plant_scale;
+        p->fc_n *= plant_scale;
+        p->fs_n *= plant_scale;
+        if (sil_world_init(&world, &wcfg, NULL) != 0) {
+            f405_sh_puts("bench-mcu: plant init failed\n");
+            f405_sh_exit(3u);
+        }
+    }
     epac_config_f32_t cfg;
     paper_config(&cfg);
     cfg.mode = mode;
@@ -167,6 +201,9 @@ static void bench_compensator(const char *label, epac_mode_t mode, float a_m_per
     for (uint32_t i = 0u; i < N_TICKS; i++) {
         epac_comp_in_f32_t in = { .dt_s = DT_S };
         wave_at(i, a_m_per_s, w_rad_per_s, &in.v_m_per_s, &in.vd_m_per_s, &in.vd_dot_m_per_s2);
+        if (closed) {
+            in.v_m_per_s = (float)sil_world_measure(&world);
+        }
         const uint32_t a = count_now();
         /* as the application calls it: the output read in comp.out */
         const epac_status_t st = epac_compensator_step_f32(&comp, &in, NULL);
@@ -179,6 +216,10 @@ static void bench_compensator(const char *label, epac_mode_t mode, float a_m_per
             stats_add(&s, b - a);
         }
         epac_port_null.force_n = comp.out.u_n;
+        if (closed && sil_world_advance(&world, (double)comp.out.u_n, (double)DT_S) != 0) {
+            f405_sh_puts("bench-mcu: plant step failed\n");
+            f405_sh_exit(3u);
+        }
     }
 #ifdef BENCH_PARTS
     (void)label;
@@ -376,15 +417,25 @@ static void bench_telemetry_parts(void)
 int main(void)
 {
     calibrate();
-    bench_compensator("compensator step: ", EPAC_MODE_ADAPTIVE, 10.0f, 10.0f);
+    bench_compensator("compensator step: ", EPAC_MODE_ADAPTIVE, 10.0f, 10.0f, LOOP_OPEN, 1.0);
 #ifdef BENCH_PARTS
     bench_telemetry_parts();
     f405_sh_exit(0u);
 #endif
-    bench_compensator("compensator step (robust mode): ", EPAC_MODE_ROBUST, 10.0f, 10.0f);
-    bench_compensator("compensator step, low speed 0.1 sin(t): ", EPAC_MODE_ADAPTIVE, 0.1f, 1.0f);
+    bench_compensator("compensator step (robust mode): ", EPAC_MODE_ROBUST, 10.0f, 10.0f,
+                      LOOP_OPEN, 1.0);
+    bench_compensator("compensator step, low speed 0.1 sin(t): ", EPAC_MODE_ADAPTIVE, 0.1f, 1.0f,
+                      LOOP_OPEN, 1.0);
     bench_compensator("compensator step, low speed 0.1 sin(t) (robust mode): ", EPAC_MODE_ROBUST,
-                      0.1f, 1.0f);
+                      0.1f, 1.0f, LOOP_OPEN, 1.0);
+    bench_compensator("compensator step, closed loop on the plant: ", EPAC_MODE_ADAPTIVE, 10.0f,
+                      10.0f, LOOP_CLOSED, 1.0);
+    bench_compensator("compensator step, closed loop on the plant (robust mode): ",
+                      EPAC_MODE_ROBUST, 10.0f, 10.0f, LOOP_CLOSED, 1.0);
+    bench_compensator("compensator step, closed loop, plant 3x the model, sin(5 t): ",
+                      EPAC_MODE_ADAPTIVE, 1.0f, 5.0f, LOOP_CLOSED, 3.0);
+    bench_compensator("compensator step, closed loop, plant 3x the model, sin(5 t) (robust mode): ",
+                      EPAC_MODE_ROBUST, 1.0f, 5.0f, LOOP_CLOSED, 3.0);
     bench_drive("drive tick (plain): ", EPAC_MODE_ADAPTIVE, 0.0f, 10000u, false, false);
     bench_drive("drive tick (plain, robust mode): ", EPAC_MODE_ROBUST, 0.0f, 10000u, false, false);
     bench_drive("drive tick (SetVelocity received): ", EPAC_MODE_ADAPTIVE, 0.0f, 10000u, true,
