@@ -72,26 +72,25 @@ void sil_mc_plant(const sil_plant_params_t *base, const sil_mc_draw_t *d, sil_pl
     }
 }
 
-/* The estimates of this tick inside their physical bounds (sil_mc.h)? */
+/* The estimates of this tick inside their physical bounds (sil_mc.h)?
+ * Read through the firmware's read-only API (epac_compensator.h). */
 static bool estimates_ok(const epac_compensator_f32_t *c)
 {
-    const epac_comp_out_f32_t *o = &c->out;
+    const epac_comp_out_f32_t *o = epac_compensator_output(c);
     if (!(o->alpha_hat >= 0.0f && o->alpha_hat <= 1.0f) || !isfinite(o->zhat_m) ||
         !isfinite(o->vhat_m_per_s)) {
         return false;
     }
-    if (c->mode != EPAC_MODE_ROBUST) {
-        return true;
+    epac_robust_estimates_t e;
+    if (!epac_compensator_estimates(c, &e)) {
+        return true;            /* no estimates but α̂ in the other modes */
     }
-    const epac_robust_f32_t *R = &c->robust;
     for (int i = 0; i < EPAC_ROB_NPAR; i++) {
-        if (!(R->theta[i] > 0.0f && R->theta[i] >= R->lo_bound[i] &&
-              R->theta[i] <= R->hi_bound[i])) {
+        if (!(e.theta[i] > 0.0f && e.theta[i] >= e.lo[i] && e.theta[i] <= e.hi[i])) {
             return false;
         }
     }
-    const double z_max = ((double)R->theta[EPAC_ROB_FC] + (double)R->dfs_n) /
-                         (double)R->theta[EPAC_ROB_SIGMA0];
+    const double z_max = (double)e.f_max_n / (double)e.theta[EPAC_ROB_SIGMA0];
     return fabs((double)o->zhat_m) <= z_max * (1.0 + 1.0e-6);
 }
 
@@ -165,7 +164,7 @@ int sil_mc_run(const sil_mc_config_t *mc, const epac_config_f32_t *fw, const sil
                 r->diverged = true;
             }
         }
-        const epac_compensator_f32_t *c = &app.comp;
+        const epac_compensator_f32_t *c = epac_app_compensator(&app);
         if (!estimates_ok(c)) {
             r->ticks_out_of_bounds++;
         }
@@ -196,11 +195,13 @@ int sil_mc_run(const sil_mc_config_t *mc, const epac_config_f32_t *fw, const sil
     r->max_err_m_per_s = mr.max_abs_err_m_per_s;
     r->alpha_min = a_min;
     r->alpha_max = a_max;
-    r->alpha_final = (double)app.comp.out.alpha_hat;
-    r->saturations = app.comp.counters.saturations;
-    if (app.comp.mode == EPAC_MODE_ROBUST) {
+    const epac_compensator_f32_t *comp = epac_app_compensator(&app);
+    r->alpha_final = (double)epac_compensator_output(comp)->alpha_hat;
+    r->saturations = comp->counters.saturations;
+    epac_robust_estimates_t est;
+    if (epac_compensator_estimates(comp, &est)) {
         for (int i = 0; i < EPAC_ROB_NPAR; i++) {
-            r->theta_final[i] = (double)app.comp.robust.theta[i];
+            r->theta_final[i] = (double)est.theta[i];
         }
     }
     if (r->diverged || !isfinite(r->rms_err_m_per_s)) {

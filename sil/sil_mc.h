@@ -18,6 +18,9 @@
  *  - robust: every adapted parameter m̂, σ̂0, f̂_m, σ̂1, σ̂2 > 0 and inside its
  *    configured box [rob_pmin, rob_pmax] x model, and |ẑ| <= (f̂_m + f_M -
  *    f_m) / σ̂0, the largest steady-state deflection of the estimated model.
+ * The run reads them only through the firmware's read-only API
+ * (epac_app_compensator, epac_compensator_output, epac_compensator_estimates),
+ * never the compensator's fields.
  * A run diverged when a compensator step reported EPAC_ERR_DIVERGED, the
  * plant state became non-finite or |v - v_d| exceeded SIL_MC_RUNAWAY_M_PER_S.
  */

@@ -78,6 +78,10 @@ void test_enabled_tick_matches_a_bare_compensator(void)
         epac_comp_out_f32_t out;
         TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_step_f32(&ref, &in, &out));
         TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, out.u_n, fake_hal.last_force_n);
+        /* the read-only view is the compensator the tick stepped */
+        const epac_compensator_f32_t *c = epac_app_compensator(&app);
+        TEST_ASSERT_TRUE(c == &app.comp);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, out.alpha_hat, epac_compensator_output(c)->alpha_hat);
     }
     TEST_ASSERT_EQUAL_UINT32(50u, fake_hal.encoder_calls);
     TEST_ASSERT_EQUAL_UINT32(50u, app.counters.ticks);

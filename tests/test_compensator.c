@@ -47,6 +47,7 @@ void test_negative_limit_exactly_and_beyond(void);
 void test_pi_mode_through_the_compensator(void);
 void test_pi_absurd_feedforward_is_diverged(void);
 void test_pi_first_step_after_reset_is_not_clipped(void);
+void test_read_only_outputs_and_estimates(void);
 
 static epac_config_f32_t cfg;
 static epac_compensator_f32_t comp;
@@ -711,6 +712,45 @@ void test_pi_first_step_after_reset_is_not_clipped(void)
     TEST_ASSERT_EQUAL_UINT32(0u, comp.adapt.frozen_count);
 }
 
+/* The read-only view (epac_compensator_output, _estimates): the outputs
+ * are the step's own; the estimates exist in the robust mode only and are
+ * the robust instance's θ̂, its box p_min θ0 .. p_max θ0 (defaults 0.5, 2)
+ * and f̂_m + f_M - f_m. */
+void test_read_only_outputs_and_estimates(void)
+{
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.5f, 2.0f, 1e-3f, &out));
+    const epac_comp_out_f32_t *o = epac_compensator_output(&comp);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, out.u_n, o->u_n);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, out.alpha_hat, o->alpha_hat);
+    epac_robust_estimates_t e;
+    memset(&e, 0x5a, sizeof(e));
+    const epac_robust_estimates_t before = e;
+    TEST_ASSERT_FALSE(epac_compensator_estimates(&comp, &e));  /* adaptive: none */
+    TEST_ASSERT_EQUAL_MEMORY(&before, &e, sizeof(e));
+
+    cfg.mode = EPAC_MODE_ROBUST;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    for (int n = 0; n < 300; n++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.2f, 0.0f, 1e-3f, &out));
+    }
+    TEST_ASSERT_TRUE(epac_compensator_estimates(&comp, &e));
+    const float theta0[EPAC_ROB_NPAR] = {cfg.model.mass_kg, cfg.model.sigma0_n_per_m,
+                                         cfg.model.fc_n, cfg.model.sigma1_ns_per_m,
+                                         cfg.model.sigma2_ns_per_m};
+    bool moved = false;
+    for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, comp.robust.theta[i], e.theta[i]);
+        TEST_ASSERT_FLOAT_WITHIN(1e-6f * theta0[i], cfg.robust.p_min * theta0[i], e.lo[i]);
+        TEST_ASSERT_FLOAT_WITHIN(1e-6f * theta0[i], cfg.robust.p_max * theta0[i], e.hi[i]);
+        moved = moved || (e.theta[i] != theta0[i]);
+    }
+    TEST_ASSERT_TRUE(moved);     /* 300 steps of a 0.2 m/s error adapt something */
+    TEST_ASSERT_FLOAT_WITHIN(1e-3f, e.theta[EPAC_ROB_FC] + cfg.model.fs_n - cfg.model.fc_n,
+                             e.f_max_n);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, out.zhat_m, epac_compensator_output(&comp)->zhat_m);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -745,5 +785,6 @@ int main(void)
     RUN_TEST(test_pi_mode_through_the_compensator);
     RUN_TEST(test_pi_absurd_feedforward_is_diverged);
     RUN_TEST(test_pi_first_step_after_reset_is_not_clipped);
+    RUN_TEST(test_read_only_outputs_and_estimates);
     return UNITY_END();
 }

@@ -280,3 +280,9 @@ epac_status_t epac_app_tick(epac_app_t *app)
     app->last_status = st;
     return st;
 }
+
+const epac_compensator_f32_t *epac_app_compensator(const epac_app_t *app)
+{
+    EPAC_ASSERT(app != NULL);
+    return &app->comp;
+}

@@ -313,3 +313,19 @@ bool epac_compensator_model_bad(const epac_compensator_f32_t *S)
     EPAC_ASSERT(S != NULL);
     return S->mode == EPAC_MODE_ROBUST && epac_robust_model_bad_f32(&S->robust);
 }
+
+const epac_comp_out_f32_t *epac_compensator_output(const epac_compensator_f32_t *S)
+{
+    EPAC_ASSERT(S != NULL);
+    return &S->out;
+}
+
+bool epac_compensator_estimates(const epac_compensator_f32_t *S, epac_robust_estimates_t *e)
+{
+    EPAC_ASSERT(S != NULL && e != NULL);
+    if (S->mode != EPAC_MODE_ROBUST) {
+        return false;
+    }
+    epac_robust_estimates_f32(&S->robust, e);
+    return true;
+}

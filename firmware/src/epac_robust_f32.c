@@ -469,3 +469,14 @@ bool epac_robust_model_bad_f32(const epac_robust_f32_t *S)
      * at most (status, telemetry) */
     return S->w_int >= 0.5f && fabsf(S->eo_lp) > S->bad_eo_m_per_s;
 }
+
+void epac_robust_estimates_f32(const epac_robust_f32_t *S, epac_robust_estimates_t *e)
+{
+    EPAC_ASSERT(S != NULL && e != NULL);
+    for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+        e->theta[i] = S->theta[i];
+        e->lo[i] = S->lo_bound[i];
+        e->hi[i] = S->hi_bound[i];
+    }
+    e->f_max_n = S->theta[EPAC_ROB_FC] + S->dfs_n;
+}

@@ -116,6 +116,11 @@ void epac_app_stop(epac_app_t *app, float a_m_per_s2);
 /** The position [m] (0 while the port gives no counts). */
 float epac_app_position_m(const epac_app_t *app);
 
+/** The compensator, read-only: its outputs (epac_compensator_output), its
+ *  estimates (epac_compensator_estimates) and counters, for a caller that
+ *  runs the application without the drive (sil/sil_mc.c). */
+const epac_compensator_f32_t *epac_app_compensator(const epac_app_t *app);
+
 /**
  * One control period: encoder velocity and count from the HAL, position,
  * the travel check, the set-point in use, compensator step with the nominal

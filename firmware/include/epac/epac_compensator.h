@@ -124,4 +124,11 @@ epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
  *  at odds with the axis (epac_robust.h); false in the other modes. */
 bool epac_compensator_model_bad(const epac_compensator_f32_t *S);
 
+/** The outputs of the last step (u, û, ẑ, α̂, e_o, ṽ), read-only. */
+const epac_comp_out_f32_t *epac_compensator_output(const epac_compensator_f32_t *S);
+
+/** In the robust mode, copy its estimates (epac_robust_estimates_f32) into
+ *  *e and return true; in every other mode return false, *e untouched. */
+bool epac_compensator_estimates(const epac_compensator_f32_t *S, epac_robust_estimates_t *e);
+
 #endif /* EPAC_COMPENSATOR_H */

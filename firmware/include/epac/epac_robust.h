@@ -359,6 +359,20 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
  *  and the model's force error is above 5 % of f_m (see above). */
 bool epac_robust_model_bad_f32(const epac_robust_f32_t *S);
 
+/** A read-only copy of the estimates, for a caller outside the firmware
+ *  (a Monte Carlo, a status tool): θ̂ in the order of EPAC_ROB_MASS ..
+ *  EPAC_ROB_SIGMA2, its projection box, and the bound of the bristle force
+ *  |s| <= f̂_m + (f_M - f_m). */
+typedef struct {
+    float theta[EPAC_ROB_NPAR];     /**< θ̂: m [kg], σ0 [N/m], f_m [N], σ1, σ2 [N s/m] */
+    float lo[EPAC_ROB_NPAR];        /**< the box's lower ends p_min θ0 */
+    float hi[EPAC_ROB_NPAR];        /**< the box's upper ends p_max θ0 */
+    float f_max_n;                  /**< f̂_m + f_M - f_m, |s| <= it [N] */
+} epac_robust_estimates_t;
+
+/** Copy the estimates of S into *e. */
+void epac_robust_estimates_f32(const epac_robust_f32_t *S, epac_robust_estimates_t *e);
+
 /** α(z, v) of eqs. (6)-(7) as the robust mode evaluates it, from the
  *  bristle force s = σ0 z and F = |f_ss(v)|: 0 when the signs differ or
  *  |s| <= k_ba F, 1 when |s| >= F, the sine blend between (polynomial, error
