@@ -17,11 +17,14 @@ import can
 import cantools
 import pytest
 
+from waiting import wait_until
+
 ROOT = Path(__file__).resolve().parents[2]
 SIL = ROOT / "build" / "bin" / "epac-sil"
 EPAC_MASTER = ROOT / ".venv" / "bin" / "epac-master"
 DBC = cantools.database.load_file(str(ROOT / "firmware" / "protocol" / "epac.dbc"))
 NODE = 3
+WAIT_S = 30.0   # deadline of a wait for something that must happen (a loaded 2-core machine)
 
 
 def fid(name):
@@ -182,6 +185,18 @@ def _stream(bus, seconds, amp, omega, t_offset=0.0, sent=None):
     return k
 
 
+def _heartbeat_where(bus, pred, timeout_s=WAIT_S):
+    """Read bus until a heartbeat of NODE satisfies pred (its signals), with
+    a deadline; that heartbeat's signals, or None."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        m = bus.recv(timeout=max(0.0, deadline - time.monotonic()))
+        name, sig = decode(m) if m is not None else (None, None)
+        if name == "Heartbeat" and pred(sig):
+            return sig
+    return None
+
+
 def test_a_stall_costs_ticks_not_a_burst(live):
     """The SIL process is stopped (SIGSTOP) for 80 ms
     while the master streams.  The firmware must not run the missed ticks
@@ -202,7 +217,11 @@ def test_a_stall_costs_ticks_not_a_burst(live):
             proc.send_signal(signal.SIGCONT)
         _stream(bus, 1.5, 1.0, 5.0, t_offset=1.58)
         send(bus, "Command", Command=2)
-        time.sleep(0.3)
+        # the drive has handled the Disable: its heartbeat (every 100 ms) no
+        # longer says OperationEnabled (a watchdog trip on a stalled master
+        # would also have ended it; nothing below depends on which)
+        assert _heartbeat_where(bus, lambda s: s["State"] != 1), \
+            f"still OperationEnabled {WAIT_S} s after the Disable"
     finally:
         bus.shutdown()
     proc.send_signal(signal.SIGTERM)
@@ -287,21 +306,69 @@ def test_param_write_and_enable_in_one_tcp_write_drive(live):
     assert moving and max(float(r["v"]) for r in moving) > 0.9
 
 
+def _received(sock, token, timeout_s=WAIT_S):
+    """Read sock until token has arrived (True) or timeout_s [s] have passed
+    or the connection closed (False)."""
+    deadline = time.monotonic() + timeout_s
+    got = b""
+    while token not in got:
+        left = deadline - time.monotonic()
+        if left <= 0.0:
+            return False
+        sock.settimeout(left)
+        try:
+            chunk = sock.recv(65536)
+        except socket.timeout:
+            return False
+        if not chunk:
+            return False
+        got = got[-len(token):] + chunk     # a token split over two reads
+    return True
+
+
+class _LineReader(threading.Thread):
+    """Collects the lines of a stream (the SIL's stderr) as they come."""
+
+    def __init__(self, stream):
+        super().__init__(daemon=True)
+        self.stream = stream
+        self.lines = []
+
+    def run(self):
+        for line in self.stream:
+            self.lines.append(line)
+
+    def text(self):
+        return "".join(self.lines)
+
+
 def test_summary_counts_each_client(live):
     """Per-client frames, drops and bad lines in summary.json."""
     proc, port, out = live
+    stderr = _LineReader(proc.stderr)
+    stderr.start()
     good = _raw_client(port)
     bad = _raw_client(port)
+    peers = ["%s:%d" % s.getsockname() for s in (good, bad)]
     try:
         good.sendall(_send_line("VersionQuery"))
         bad.sendall(b"< send 20 1 01 >< send 0020 1 01 >< bogus >")   # 2- and 4-digit ids
-        time.sleep(0.3)
+        # the drive's Version answer: the query was on the bus (frames_in counts
+        # a frame when the bus carries it, not when it is queued)
+        version = f"< frame {fid('Version'):03X} ".encode()
+        assert _received(good, version), "no Version frame for the good client"
+        # the answer to the last line: the two refused sends before it (no
+        # answer, only counted) have been read as well
+        assert _received(bad, b"< error unknown command >"), "no answer to '< bogus >'"
     finally:
         good.close()
         bad.close()
-    time.sleep(0.2)
+    # the SIL has seen both hang up (the record's disconnect time is set then)
+    gone = [f"sil_bus: socketcand client {peer} disconnected" for peer in peers]
+    assert wait_until(lambda: all(g in stderr.text() for g in gone), WAIT_S), stderr.text()
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=10)
+    stderr.join(10)
     s = json.loads((out / "summary.json").read_text())
     clients = s["bus"]["clients"]
     assert len(clients) == 2
@@ -310,6 +377,8 @@ def test_summary_counts_each_client(live):
     assert by_bad[1]["bad_lines"] == 3 and by_bad[1]["frames_in"] == 0
     assert all(c["disconnect_s"] is not None for c in clients)
     assert s["bus"]["bad_client_lines"] == 3
+
+
 class Flooder(threading.Thread):
     """A raw TCP socketcand client that sends frames of an id no drive uses
     as fast as TCP allows, and reads (and drops) what it is sent."""
@@ -369,7 +438,9 @@ def test_master_exits_in_bounded_time_on_a_flooded_socketcand(live, tmp_path):
     duration, timeout = 2.0, 1.0
     bound = timeout + timeout + duration + timeout + 1.0 + 0.5
     try:
-        time.sleep(0.5)
+        # both flooders past their handshake and sending
+        assert wait_until(lambda: all(f.sent > 0 for f in floods), WAIT_S), \
+            [f.sent for f in floods]
         t0 = time.monotonic()
         run = subprocess.run(
             [str(EPAC_MASTER), "-i", "socketcand", "-c", "can0", "--bus-kwargs",

@@ -503,7 +503,9 @@ def test_shutdown_is_bounded_on_a_bus_busier_than_the_master(channel):
     thread.start()
     try:
         link.start()
-        time.sleep(0.3)
+        # the link is reading the flood (and falling behind: its handler takes
+        # 1 ms a frame, the sender puts tens of frames on the bus a ms)
+        assert wait_until(lambda: link.rx_counts["TelemetryA"] > 0, timeout_s=30.0)
         t0 = time.monotonic()
         link.close()
         took = time.monotonic() - t0

@@ -30,12 +30,15 @@ import can
 import cantools
 import pytest
 
+from waiting import wait_until
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 DBC = ROOT / "firmware" / "protocol" / "epac.dbc"
 RELAY_SRC = ROOT / "tests" / "tools" / "bus_relay.c"
 RELAY_SECONDS = 60  # upper bound; each test stops its relay itself
 RECV_TIMEOUT_S = 2.0
-QUIET_S = 0.3  # how long "nothing more arrives" is watched
+QUIET_S = 0.3  # how long "nothing more arrives" is watched (an absence has no event to wait for)
+WAIT_S = 30.0  # deadline of a wait for something that must happen (a loaded 2-core machine)
 CHANNEL = "can0"
 LOG_IFACE = "socketcand0"
 ECHO_ID_OFFSET = 1
@@ -268,25 +271,54 @@ def relay_factory(relay_exe, tmp_path):
         sys.stderr.write(r.stderr)
 
 
-def raw_session(port, *commands, expect_close=False):
-    """Connect over plain TCP, send each command, return everything the
-    server sent (read until it is quiet or closes)."""
-    with socket.create_connection(("127.0.0.1", port), timeout=RECV_TIMEOUT_S) as s:
-        got = b""
-        for cmd in commands:
-            s.sendall(cmd.encode("ascii"))
-            time.sleep(0.05)
-        s.settimeout(QUIET_S)
+class RawClient:
+    """A socketcand client on a plain TCP socket that reads each reply as it
+    comes: reply() waits for the next "< ... >" with a deadline, closed()
+    for the server to end the connection, assert_quiet() watches that
+    nothing more comes."""
+
+    def __init__(self, port):
+        self.sock = socket.create_connection(("127.0.0.1", port), timeout=RECV_TIMEOUT_S)
+        self.buf = b""
+        self.eof = False
+
+    def send(self, command):
+        self.sock.sendall(command.encode("ascii"))
+
+    def _read(self, timeout_s):
+        """One recv of at most timeout_s [s]; False when nothing came."""
+        self.sock.settimeout(max(timeout_s, 1e-3))
         try:
-            while True:
-                chunk = s.recv(4096)
-                if not chunk:
-                    assert expect_close, f"server closed the connection: {got!r}"
-                    break
-                got += chunk
+            chunk = self.sock.recv(4096)
         except socket.timeout:
-            assert not expect_close, f"server did not close the connection: {got!r}"
-    return got.decode("ascii")
+            return False
+        self.eof = self.eof or not chunk
+        self.buf += chunk
+        return bool(chunk)
+
+    def reply(self):
+        deadline = time.monotonic() + WAIT_S
+        while b">" not in self.buf:
+            left = deadline - time.monotonic()
+            assert not self.eof, f"server closed the connection: {self.buf!r}"
+            assert left > 0.0, f"no reply within {WAIT_S} s: {self.buf!r}"
+            self._read(left)
+        end = self.buf.index(b">") + 1
+        msg, self.buf = self.buf[:end], self.buf[end:]
+        return msg.decode("ascii")
+
+    def closed(self):
+        deadline = time.monotonic() + WAIT_S
+        while not self.eof and time.monotonic() < deadline:
+            self._read(deadline - time.monotonic())
+        assert self.eof, f"server did not close the connection within {WAIT_S} s: {self.buf!r}"
+        assert self.buf == b"", f"more after the last reply: {self.buf!r}"
+
+    def assert_quiet(self):
+        assert not self._read(QUIET_S) and self.buf == b"", f"unexpected {self.buf!r}"
+
+    def close(self):
+        self.sock.close()
 
 
 def test_detect_available_configs_finds_the_bus(relay_factory):
@@ -344,12 +376,33 @@ def test_only_the_configured_channel_opens(relay_factory):
 
 def test_unknown_and_unsupported_commands_answered_as_socketcand(relay_factory):
     relay = relay_factory("socketcand:0")
-    got = raw_session(relay.port, "< open can0 >", "< filter 0 0 123 1 FF >", "< frobnicate >",
-                      "< send 20 1 01 >", "< rawmode >", "< filter 0 0 123 1 FF >", "< echo >")
-    assert got == ("< hi >< ok >< error filter not supported >< error unknown command >"
-                   "< ok >< error unknown command >< echo >")
-    got = raw_session(relay.port, "< open vcan0 >", expect_close=True)
-    assert got == "< hi >< error could not open bus >"
+    raw = RawClient(relay.port)
+    try:
+        assert raw.reply() == "< hi >"
+        # each answer read before the next command; "< send 20 1 01 >" (a 2-digit
+        # id) is refused without an answer, as socketcand does: the next reply is
+        # rawmode's
+        for command, answer in [("< open can0 >", "< ok >"),
+                                ("< filter 0 0 123 1 FF >", "< error filter not supported >"),
+                                ("< frobnicate >", "< error unknown command >"),
+                                ("< send 20 1 01 >", None),
+                                ("< rawmode >", "< ok >"),
+                                ("< filter 0 0 123 1 FF >", "< error unknown command >"),
+                                ("< echo >", "< echo >")]:
+            raw.send(command)
+            if answer is not None:
+                assert raw.reply() == answer, command
+        raw.assert_quiet()
+    finally:
+        raw.close()
+    refused = RawClient(relay.port)
+    try:
+        assert refused.reply() == "< hi >"
+        refused.send("< open vcan0 >")
+        assert refused.reply() == "< error could not open bus >"
+        refused.closed()
+    finally:
+        refused.close()
     assert relay.stop() == 0
     assert "bad_client_lines=5" in relay.stderr
 
@@ -360,6 +413,16 @@ def test_error_frame_text_is_what_python_can_reads():
     msg = can.interfaces.socketcand.socketcand.convert_ascii_message_to_can_message(
         "< error 004 12.500000 >")
     assert msg.is_error_frame and msg.arbitration_id == 0x004 and msg.timestamp == 12.5
+
+
+def logged_count(path, frame_id):
+    """Frames of 11-bit id frame_id in the complete lines of a candump -L log
+    that may still be being written."""
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        return 0
+    return text[:text.rfind("\n") + 1].count(f" {frame_id:03X}#")
 
 
 def test_flooding_client_is_held_to_the_bit_rate(relay_factory):
@@ -394,8 +457,10 @@ def test_flooding_client_is_held_to_the_bit_rate(relay_factory):
         while time.monotonic() < end:
             good.send(can.Message(arbitration_id=GOOD_ID, data=[sent & 0xFF], is_extended_id=False))
             sent += 1
-            time.sleep(GOOD_PERIOD_S)
-        time.sleep(QUIET_S)  # the last frames through TCP
+            time.sleep(GOOD_PERIOD_S)   # the pace of the good client, not a wait
+        # every good frame has been through TCP and on the bus: the log (written
+        # out at least once a second) holds all of them
+        wait_until(lambda: logged_count(relay.log_path, GOOD_ID) >= sent, WAIT_S, poll_s=0.1)
     finally:
         stop.set()
         good.shutdown()

@@ -3,6 +3,7 @@ input, the edges of each rule, the formats. Written to kill the mutants
 mutmut found alive (tests/mutation/mutate-py): each case is a behaviour a
 user or another tool relies on."""
 import math
+import re
 from pathlib import Path
 
 import can
@@ -322,51 +323,285 @@ def test_analysis_json_and_checks():
 
 # ---------------------------------------------------------------------------
 # epac-gains: the report's lines (the README's figures) and its formats
+#
+# The report's figures are computed here, with numpy, from the formulas
+# epac-gains documents (its --help, docs/model.md), never with
+# epac_tools.design, and compared with the figures the report prints:
+#
+#   A = [[-(sigma1+sigma2)/m, -sigma0/m], [1, 0]], b = (sigma1/m, -1), c = (1, 0),
+#   L = (l1, l2), F = A - L c, its poles eig(F);
+#   G_o(s) = c adj(sI - F) b / det(sI - F): for 2 states, F = [[f11, f12],
+#     [f21, f22]] and b = (b1, b2),
+#     num = b1 s + (f12 b2 - f22 b1), den = s^2 - tr(F) s + det(F);
+#   with num = n1 s + n0, den = s^2 + d1 s + d0:
+#     Re G_o(jw) |den(jw)|^2 = R(w^2), R(x) = n0 d0 + (n1 d1 - n0) x,
+#     w^2 Re G_o(jw) -> n1 d1 - n0;
+#   KY lemma, eq. (15): P = P^T with P b = c^T leaves one free t = p12
+#     (p11 = (1 - t b2)/b1, p22 = -t b1/b2); Q(t) = -(P F + F^T P) is affine
+#     in t, lambda_min(Q(t)) = a(t) - sqrt(d(t)^2 + o(t)^2) with a, d, o the
+#     affine mean, half difference and off-diagonal of Q; its maximum in
+#     closed form (below) is lambda_m;
+#   the inequalities k_o > (sigma0 V_M/f_m)^2/(0.5 lambda_m) and
+#     k > (sigma1 sigma0 V_M/(m f_m) + sigma0/m)^2/(0.25 lambda_m);
+#   the k_o injection of eq. (14): eig(F - s k_o b c), s = +1 and -1.
+#
+# Tolerance: the report prints its figures with 6 significant digits (%.6g,
+# the matrices %11.6g), so a printed figure is within half a unit of its 6th
+# digit, at most 5e-6 of its value. The tool's arithmetic and this file's
+# (eigenvalues, polynomials, its golden section on t against the closed form
+# here: it stops at |dt| ~ 1e-13, and at the maximum lambda_min is flat to
+# second order) differ by ~1e-12 relative, nothing next to that. So each
+# printed figure must be within PRINTED_REL of the value computed here, and
+# a zero entry within ZERO_ABS times the matrix's largest: a figure of the
+# tool's wrong by more than the print rounding fails.
+PRINTED_REL = 5e-6 + 1e-9
+ZERO_ABS = 1e-9
+UNSIGNED = r"(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?"
+NUMBER = r"[-+]?" + UNSIGNED
+
+
+def _by_hand(p, vmax=10.0):
+    """Every figure of the report for Params p, computed here."""
+    a_mat = np.array([[-(p.sigma1 + p.sigma2) / p.m, -p.sigma0 / p.m], [1.0, 0.0]])
+    b = np.array([p.sigma1 / p.m, -1.0])
+    c = np.array([1.0, 0.0])
+    f = a_mat - np.outer([p.l1, p.l2], c)
+    poles = np.linalg.eigvals(f)
+    num = np.array([b[0], f[0, 1] * b[1] - f[1, 1] * b[0]])
+    den = np.array([1.0, -np.trace(f), np.linalg.det(f)])
+    (n1, n0), d1, d0 = num, den[1], den[2]
+    # R(x) = n0 d0 + (n1 d1 - n0) x is linear: > 0 on x >= 0 iff R(0) > 0 and
+    # its slope >= 0
+    exact_positive = bool(n0 * d0 > 0.0 and n1 * d1 - n0 >= 0.0)
+    w2_limit = n1 * d1 - n0
+
+    def re_g(w):
+        """Re G_o(jw) = R(w^2) / |den(jw)|^2."""
+        return (n0 * d0 + (n1 * d1 - n0) * w * w) / ((d0 - w * w) ** 2 + (d1 * w) ** 2)
+    # the KY family P(t) = P0 + t N and Q(t) = Q0 + t Q1
+    p0 = np.array([[1.0 / b[0], 0.0], [0.0, 0.0]])
+    n_dir = np.array([[-b[1] / b[0], 1.0], [1.0, -b[0] / b[1]]])
+    q0, q1 = -(p0 @ f + f.T @ p0), -(n_dir @ f + f.T @ n_dir)
+    a0, a1 = np.trace(q0) / 2.0, np.trace(q1) / 2.0
+    h0, h1 = (q0[0, 0] - q0[1, 1]) / 2.0, (q1[0, 0] - q1[1, 1]) / 2.0
+    o0, o1 = q0[0, 1], q1[0, 1]
+    # lambda_min(Q(t)) = a0 + a1 t - sqrt(S u^2 + C) with u = t + K/S,
+    # S = h1^2 + o1^2, K = h0 h1 + o0 o1, C = h0^2 + o0^2 - K^2/S >= 0.
+    # With S > a1^2 the derivative a1 - S u / sqrt(S u^2 + C) is zero at
+    # u = a1 sqrt(C / (S (S - a1^2))): the maximum, attained. With S = a1^2 it
+    # rises towards a0 - a1 K/S as u -> sign(a1) inf (not attained).
+    s_, k_ = h1 * h1 + o1 * o1, h0 * h1 + o0 * o1
+    c_ = max(h0 * h0 + o0 * o0 - k_ * k_ / s_, 0.0)
+    attained = s_ > a1 * a1 * (1.0 + 1e-12)
+    if attained:
+        t = -k_ / s_ + a1 * math.sqrt(c_ / (s_ * (s_ - a1 * a1)))
+        lam_m = a0 + a1 * t - math.sqrt(s_ * (t + k_ / s_) ** 2 + c_)
+    else:
+        t = math.nan
+        lam_m = a0 - a1 * k_ / s_                       # the supremum
+    p_mat, q_mat = p0 + t * n_dir, q0 + t * q1
+    lam_p = float(np.min(np.linalg.eigvalsh(p_mat))) if attained else math.nan
+    hurwitz = bool(np.all(poles.real < 0.0))
+    ko_num = (p.sigma0 * vmax / p.fc) ** 2
+    k_num = (p.sigma1 * p.sigma0 * vmax / (p.m * p.fc) + p.sigma0 / p.m) ** 2
+    ko_bound = ko_num / (0.5 * lam_m) if lam_m > 0.0 else math.inf
+    k_bound = k_num / (0.25 * lam_m) if lam_m > 0.0 else math.inf
+    injection = {sign: np.linalg.eigvals(f - sign * p.ko * np.outer(b, c))
+                 for sign in (1.0, -1.0)}
+    # a certificate needs P > 0 too; without a finite maximiser (the
+    # supremum) Q > 0 with F Hurwitz forces P > 0 (Lyapunov)
+    kyp_found = bool(lam_m > 0.0 and (lam_p > 0.0 if attained else hurwitz))
+    return {
+        "A": a_mat, "b": b, "c": c, "F": f, "poles": poles, "hurwitz": hurwitz,
+        "obs_rank": int(np.linalg.matrix_rank(np.vstack([c, c @ a_mat]))),
+        "num": num, "den": den, "zeros": np.roots(num), "exact_positive": exact_positive,
+        "w2_limit": w2_limit, "re_g": re_g,
+        "spr": bool(hurwitz and n1 > 0.0 and exact_positive and w2_limit > 0.0),
+        "P": p_mat, "Q": q_mat, "lambda_p": lam_p, "lambda_m": lam_m, "attained": attained,
+        "kyp": kyp_found, "ko_num": ko_num, "k_num": k_num,
+        "ko_bound": ko_bound, "k_bound": k_bound,
+        "ko_met": p.ko > ko_bound, "k_met": p.k > k_bound, "injection": injection,
+    }
+
+
+def _numbers(text):
+    return [float(x) for x in re.findall(NUMBER, text)]
+
+
+def _line(lines, pattern):
+    """The groups of the one report line that matches pattern (all of it)."""
+    found = [m for m in (re.fullmatch(pattern, ln) for ln in lines) if m]
+    assert len(found) == 1, (pattern, lines)
+    return found[0].groups()
+
+
+def _matrix_after(lines, header):
+    i = lines.index(header)
+    return np.array([_numbers(lines[i + 1]), _numbers(lines[i + 2])])
+
+
+def _poly_coeffs(text):
+    """'s^2 + 15 s + 3.333' -> [1, 15, 3.333] (the report's polynomials: terms
+    joined by ' + ' or ' - ', a leading '-' on the first)."""
+    parts = re.split(r" ([-+]) ", text.strip())
+    coeffs = {}
+    for sign, term in zip(["+", *parts[1::2]], parts[0::2]):
+        m = re.fullmatch(rf"(-)?({UNSIGNED})?\s*(s)?(?:\^(\d+))?", term)
+        assert m and (m.group(2) or m.group(3)), (term, text)
+        value = float(m.group(2)) if m.group(2) else 1.0
+        negative = (sign == "-") != bool(m.group(1))
+        deg = int(m.group(4)) if m.group(4) else (1 if m.group(3) else 0)
+        coeffs[deg] = -value if negative else value
+    return [coeffs.get(d, 0.0) for d in range(max(coeffs), -1, -1)]
+
+
+def _complexes(text):
+    return sorted((complex(z.strip()) for z in text.split(",")),
+                  key=lambda z: (z.real, z.imag))
+
+
+def _close(printed, expected, what):
+    """printed (parsed from the report) is expected (computed here) within
+    the print rounding; an infinite figure (no bound) must be printed inf."""
+    printed, expected = np.asarray(printed, dtype=complex), np.asarray(expected, dtype=complex)
+    assert printed.shape == expected.shape, (what, printed, expected)
+    finite = np.isfinite(expected)
+    assert np.all(printed[~finite] == expected[~finite]), (what, printed, expected)
+    got, want = printed[finite], expected[finite]
+    scale = float(np.max(np.abs(want), initial=0.0)) or 1.0
+    ok = np.abs(got - want) <= PRINTED_REL * np.abs(want) + ZERO_ABS * scale
+    assert np.all(ok), f"{what}: printed {printed.tolist()}, computed here {expected.tolist()}"
+
+
+def _check_report(text, p, strict=False):
+    """Every figure of the report for p against _by_hand; returns its figures."""
+    want = _by_hand(p)
+    lines = text.splitlines()
+
+    def yes(flag):
+        return "yes" if flag else "NO"
+
+    _close(_matrix_after(lines, "  A ="), want["A"], "A")
+    b_txt, c_txt = _line(lines, r"  b = \((.*)\)\^T   c = \((.*)\)")
+    _close(_numbers(b_txt), want["b"], "b")
+    _close(_numbers(c_txt), want["c"], "c")
+    assert f"[1] (c, A) observable: {yes(want['obs_rank'] == 2)} " \
+           f"(rank [c; cA] = {want['obs_rank']})" in lines
+    assert f"[2] A - L c Hurwitz: {yes(want['hurwitz'])}" in lines
+    _close(_matrix_after(lines, "  A - L c ="), want["F"], "A - L c")
+    (poles,) = _line(lines, r"  poles: (.*)  \[1/s\]")
+    _close(_complexes(poles), sorted(want["poles"], key=lambda z: (z.real, z.imag)), "poles")
+    assert "[3] G_o(s) = c (sI - A + Lc)^-1 b strictly positive real: " \
+           f"{yes(want['spr'])}" in lines
+    num, den = _line(lines, r"  G_o\(s\) = \((.*)\) / \((.*)\)")
+    _close(_poly_coeffs(num), want["num"], "G_o numerator")
+    _close(_poly_coeffs(den), want["den"], "G_o denominator")
+    (zeros,) = _line(lines, r"  zeros: (.*)")
+    _close(_complexes(zeros), want["zeros"], "zeros")
+    assert f"  relative degree 1; denominator Hurwitz: {yes(want['hurwitz'])}" in lines
+    re0, re_min, w_min = _line(lines, rf"  Re G_o\(j0\) = ({NUMBER}); min Re G_o\(jw\) on \d+ log "
+                                      rf"points, w in \[.*\] rad/s: ({NUMBER}) at w = ({NUMBER})")
+    _close([float(re0)], [want["num"][1] / want["den"][2]], "Re G_o(j0)")
+    # the grid's minimum is Re G_o at the printed w; that w is rounded too, and
+    # moves Re G_o by its relative error times |d ln Re G_o / d ln w| (2 at most
+    # past the last corner), hence the wider tolerance
+    w = float(w_min)
+    re_at = [want["re_g"](w * (1.0 - 1e-6)), want["re_g"](w), want["re_g"](w * (1.0 + 1e-6))]
+    slope = abs(re_at[2] - re_at[0]) / (2e-6 * abs(re_at[1]))
+    assert abs(float(re_min) - re_at[1]) <= PRINTED_REL * (1.0 + slope) * abs(re_at[1]), \
+        (re_min, w_min, re_at[1])
+    assert "  Re G_o(jw) > 0 for all w (exact, roots in w^2): " \
+           f"{yes(want['exact_positive'])}" in lines
+    (limit,) = _line(lines, rf"  lim w\^2 Re G_o\(jw\) \(w -> inf\) = ({NUMBER})(?:  \(must be > 0\))?")
+    _close([float(limit)], [want["w2_limit"]], "lim w^2 Re G_o")
+    assert f"[4] KY lemma certificate, eq. (15): {yes(want['kyp'])}" in lines
+    lam_p, lam_m = _line(lines, rf"  lambda_min\(P\) = ({NUMBER}), lambda_m = lambda_min\(Q\) "
+                                rf"= ({NUMBER}), \|P b - c\^T\| = {NUMBER}")
+    if want["attained"]:
+        _close(_matrix_after(lines, "  P ="), want["P"], "P")
+        _close(_matrix_after(lines, "  Q = -(P (A - Lc) + (A - Lc)^T P) ="), want["Q"], "Q")
+        _close([float(lam_p), float(lam_m)], [want["lambda_p"], want["lambda_m"]],
+               "lambda_min(P), lambda_m")
+    else:
+        # only a supremum: the tool stops within its 1e-3 (relative) of it
+        assert want["lambda_m"] * (1.0 - 1e-3) <= float(lam_m) <= want["lambda_m"]
+    (vmax, lam_again) = _line(
+        lines, rf"sufficient inequalities at V_M = ({NUMBER}) m/s \(lambda_m = ({NUMBER})\)"
+               + (":" if strict else ", informational:"))
+    assert float(vmax) == 10.0 and lam_again == lam_m
+
+    def met(flag):
+        return "met" if flag else "not met"
+    ko = _line(lines, rf"  k_o > \(sigma0 V_M/f_m\)\^2 / \(0\.5 lambda_m\) = ({NUMBER}) / "
+                      rf"({NUMBER}) = ({NUMBER}|inf); k_o = {p.ko:g}: (met|not met)")
+    k = _line(lines, r"  k > \(sigma1 sigma0 V_M/\(m f_m\) \+ sigma0/m\)\^2 / \(0\.25 lambda_m\) "
+                     rf"= ({NUMBER}) / ({NUMBER}) = ({NUMBER}|inf); k = {p.k:g} 1/s: (met|not met)")
+    if want["attained"]:
+        _close([float(x) for x in ko[:3]],
+               [want["ko_num"], 0.5 * want["lambda_m"], want["ko_bound"]], "k_o inequality")
+        _close([float(x) for x in k[:3]],
+               [want["k_num"], 0.25 * want["lambda_m"], want["k_bound"]], "k inequality")
+    assert (ko[3], k[3]) == (met(want["ko_met"]), met(want["k_met"]))
+    for sign, label in ((1.0, r"s = \+1 \(error eq\. and Lyapunov; default\)"),
+                        (-1.0, r"s = -1 \(eq\. \(14\) as printed\)")):
+        eig, verdict = _line(lines, rf"  {label}: eigenvalues (.*) \[1/s\]: (Hurwitz|NOT Hurwitz.*)")
+        expected = sorted(want["injection"][sign], key=lambda z: (z.real, z.imag))
+        _close(_complexes(eig), expected, f"injection s = {sign:+g}")
+        assert verdict.startswith("Hurwitz" if all(z.real < 0 for z in expected) else "NOT")
+    failed = [name for name, ok in (("observable", want["obs_rank"] == 2),
+                                    ("observer_hurwitz", want["hurwitz"]),
+                                    ("spr_frequency", want["spr"]),
+                                    ("kyp_certificate", want["kyp"])) if not ok]
+    if strict:
+        failed += [name for name, ok in (("ko_inequality", want["ko_met"]),
+                                         ("k_inequality", want["k_met"])) if not ok]
+    assert lines[-1] == ("verdict: FAIL (" + ", ".join(failed) + ")" if failed
+                         else "verdict: PASS")
+    return want
+
 
 def test_report_lines_of_the_paper():
     text = gains.format_report(design.analyse(PAPER))
     lines = set(text.splitlines())
+    # the parameters as given (inputs, not figures)
     for line in [
         "  plant  m=10 kg  sigma0=100 N/m  sigma1=10 N*s/m  sigma2=0.4 N*s/m",
         "         f_m=50 N  f_M=200 N  v_s=0.001 m/s  k_ba=0.7169",
         "  gains  l1=13.96 1/s  l2=0.6667  k=100 1/s  k_o=10  gamma=0.1",
-        "    [      -1.04,         -10]",
-        "  b = (1, -1)^T   c = (1, 0)",
-        "[1] (c, A) observable: yes (rank [c; cA] = 2)",
-        "[2] A - L c Hurwitz: yes",
-        "    [     0.3333,           0]",
-        "  poles: -0.225593, -14.7744  [1/s]",
-        "[3] G_o(s) = c (sI - A + Lc)^-1 b strictly positive real: yes",
-        "  G_o(s) = (s + 10) / (s^2 + 15 s + 3.333)",
-        "  zeros: -10",
-        "  relative degree 1; denominator Hurwitz: yes",
-        "  Re G_o(jw) > 0 for all w (exact, roots in w^2): yes",
-        "  lim w^2 Re G_o(jw) (w -> inf) = 5",
-        "[4] KY lemma certificate, eq. (15): yes",
-        "sufficient inequalities at V_M = 10 m/s (lambda_m = 0.211544), informational:",
-        "  k_o > (sigma0 V_M/f_m)^2 / (0.5 lambda_m) = 400 / 0.105772 = 3781.72; "
-        "k_o = 10: not met",
-        "  k > (sigma1 sigma0 V_M/(m f_m) + sigma0/m)^2 / (0.25 lambda_m) = 900 / "
-        "0.0528859 = 17017.8; k = 100 1/s: not met",
-        "  s = +1 (error eq. and Lyapunov; default): eigenvalues -5.22559, -19.7744 [1/s]: "
-        "Hurwitz",
-        "  s = -1 (eq. (14) as printed): eigenvalues 7.6448, -12.6448 [1/s]: NOT Hurwitz "
-        "(the estimate diverges in slow motion)",
-        "verdict: PASS",
     ]:
         assert line in lines, line
     assert text.startswith("epac-gains: observer and controller gain check (paper, "
                            "section 3)\n\nparameters (SI):\n")
+    want = _check_report(text, PAPER)
+    # the paper's gains pass every check and meet neither sufficient inequality
+    assert want["spr"] and want["kyp"] and want["attained"]
+    assert not want["ko_met"] and not want["k_met"]
+    assert not all(z.real < 0 for z in want["injection"][-1.0])
+    assert "verdict: PASS" in lines
     strict = gains.format_report(design.analyse(PAPER), strict=True)
+    _check_report(strict, PAPER, strict=True)
     assert "verdict: FAIL (ko_inequality, k_inequality)" in strict
-    assert "sufficient inequalities at V_M = 10 m/s (lambda_m = 0.211544):" in \
-        strict.splitlines()
-    placed = gains.format_report(design.analyse(design.place(PAPER, [-3 + 2j, -3 - 2j]),
-                                                placed=[-3 + 2j, -3 - 2j]))
+    # placed L: F's characteristic polynomial s^2 + (1.04 + l1) s + 10 (1 - l2)
+    # is (s + 3)^2 + 4, so l1 = 4.96 1/s and l2 = -0.3
+    placed_params = design.place(PAPER, [-3 + 2j, -3 - 2j])
+    assert (placed_params.l1, placed_params.l2) == (pytest.approx(4.96), pytest.approx(-0.3))
+    placed = gains.format_report(design.analyse(placed_params, placed=[-3 + 2j, -3 - 2j]))
     assert "  L placed for observer poles: -3+2j, -3-2j" in placed
+    want = _check_report(placed, placed_params)
+    assert not want["spr"] and not want["kyp"]
     assert "verdict: FAIL (spr_frequency, kyp_certificate)" in placed
-    zero = gains.format_report(design.analyse(design.place(PAPER, [-10.0, -5.0])))
-    assert "  pole-zero cancellation at -10: minimal G_o(s) = (1) / (s + 5)" in zero
+    # an observer pole on the zero -sigma0/sigma1 = -10: (s + 10)/((s + 10)(s + 5))
+    zero_params = design.place(PAPER, [-10.0, -5.0])
+    zero = gains.format_report(design.analyse(zero_params))
+    want = _check_report(zero, zero_params)
+    assert not want["attained"]     # lambda_min(Q) only tends to its supremum
+    cancelled, min_num, min_den = _line(
+        zero.splitlines(), r"  pole-zero cancellation at (.*): minimal G_o\(s\) = \((.*)\) / \((.*)\)")
+    common = [z for z in want["zeros"] if np.min(np.abs(np.roots(want["den"]) - z)) < 1e-9]
+    _close(_complexes(cancelled), common, "cancelled root")
+    others = [r for r in np.roots(want["den"]) if np.min(np.abs(np.asarray(common) - r)) > 1e-9]
+    _close(_poly_coeffs(min_num), [want["num"][0]], "minimal numerator")
+    _close(_poly_coeffs(min_den), np.real(np.poly(others)), "minimal denominator")
 
 
 def test_small_formats():
