@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .campaign import CampaignError, read_meta, rerun_row, worst_rows
+from .campaign_store import CampaignError, read_meta, rerun_row, worst_rows
 from .cli import EXIT_OK
 
 #: metric units by name ending (summary.json's naming)
