@@ -213,7 +213,7 @@ void test_anti_windup_never_pushes_into_the_limit(void)
         v += 1e-3f * (out.u_n - f) / cfg.model.mass_kg;
     }
     TEST_ASSERT_GREATER_THAN_INT(100, (int)clipped_steps);
-    TEST_ASSERT_GREATER_THAN_INT(0, (int)comp.adapt.frozen_count);
+    TEST_ASSERT_GREATER_THAN_INT(0, (int)epac_compensator_frozen_count(&comp));
     TEST_ASSERT_EQUAL_INT(0, (int)violations);
     TEST_ASSERT_TRUE(isfinite(comp.out.alpha_hat));
 }
@@ -337,7 +337,7 @@ void test_robust_force_exactly_at_the_limit_is_not_saturated(void)
         TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.5f * (float)sign, 0.0f, 0.0f, 1e-3f, &out));
         TEST_ASSERT_EQUAL_UINT32(0u, comp.robust.counters.frozen_clip);
         TEST_ASSERT_EQUAL_UINT32(1u, comp.robust.counters.adapt_steps);
-        TEST_ASSERT_EQUAL_UINT32(0u, comp.adapt.frozen_count);
+        TEST_ASSERT_EQUAL_UINT32(0u, epac_compensator_frozen_count(&comp));
     }
 }
 
@@ -362,9 +362,9 @@ void test_anti_windup_only_where_alpha_hat_is_in_the_law(void)
         }
         TEST_ASSERT_GREATER_THAN_INT(100, (int)comp.counters.saturations);
         if (modes[k] == EPAC_MODE_ADAPTIVE) {
-            TEST_ASSERT_GREATER_THAN_INT(0, (int)comp.adapt.frozen_count);
+            TEST_ASSERT_GREATER_THAN_INT(0, (int)epac_compensator_frozen_count(&comp));
         } else {
-            TEST_ASSERT_EQUAL_UINT32(0u, comp.adapt.frozen_count);
+            TEST_ASSERT_EQUAL_UINT32(0u, epac_compensator_frozen_count(&comp));
             TEST_ASSERT_TRUE(comp.out.alpha_hat != cfg.gains.alpha_hat0);
         }
     }
@@ -411,7 +411,7 @@ void test_robust_limit_holds_adaptation_predictor_uses_applied_force(void)
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.1f, 1.5f, 2.0f, 1e-3f, &out));
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.00895396f, out.vhat_m_per_s);
     TEST_ASSERT_EQUAL_UINT32(1u, comp.robust.counters.frozen_clip);
-    TEST_ASSERT_EQUAL_UINT32(1u, comp.adapt.frozen_count);
+    TEST_ASSERT_EQUAL_UINT32(1u, epac_compensator_frozen_count(&comp));
     TEST_ASSERT_EQUAL_UINT32(0u, comp.robust.counters.adapt_steps);
     TEST_ASSERT_EQUAL_MEMORY(comp.robust.theta0, comp.robust.theta, sizeof(comp.robust.theta));
     TEST_ASSERT_EQUAL_UINT32(2u, comp.counters.saturations);
@@ -659,21 +659,21 @@ void test_pi_mode_through_the_compensator(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.e_o_m_per_s);
     TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.steps);
     TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.saturations);
-    TEST_ASSERT_EQUAL_UINT32(0u, comp.adapt.frozen_count);
+    TEST_ASSERT_EQUAL_UINT32(0u, epac_compensator_frozen_count(&comp));
 
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 1.0f, 0.0f, 1e-3f, &out));
-    TEST_ASSERT_EQUAL_UINT32(1u, comp.adapt.frozen_count);      /* held at +limit */
+    TEST_ASSERT_EQUAL_UINT32(1u, epac_compensator_frozen_count(&comp));      /* held at +limit */
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, -1.0e-3f, comp.pi.i_m);
 
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, -1.0f, 0.0f, 1e-3f, &out));
-    TEST_ASSERT_EQUAL_UINT32(1u, comp.adapt.frozen_count);      /* away from +limit */
+    TEST_ASSERT_EQUAL_UINT32(1u, epac_compensator_frozen_count(&comp));      /* away from +limit */
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, comp.pi.i_m);
     TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, -1000.0f, out.u_cmd_n);
     TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, -100.0f, out.u_n);
     TEST_ASSERT_EQUAL_UINT32(3u, comp.counters.saturations);   /* every step so far */
 
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, -1.0f, 0.0f, 1e-3f, &out));
-    TEST_ASSERT_EQUAL_UINT32(2u, comp.adapt.frozen_count);      /* held at -limit */
+    TEST_ASSERT_EQUAL_UINT32(2u, epac_compensator_frozen_count(&comp));      /* held at -limit */
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, comp.pi.i_m);
     TEST_ASSERT_EQUAL_UINT32(4u, comp.counters.steps);
 
@@ -709,7 +709,7 @@ void test_pi_first_step_after_reset_is_not_clipped(void)
     epac_compensator_reset_f32(&comp);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, 1.0f, 0.0f, 1e-3f, &out));
     TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 1097.94f, out.u_n);
-    TEST_ASSERT_EQUAL_UINT32(0u, comp.adapt.frozen_count);
+    TEST_ASSERT_EQUAL_UINT32(0u, epac_compensator_frozen_count(&comp));
 }
 
 /* The read-only view (epac_compensator_output, _estimates): the outputs

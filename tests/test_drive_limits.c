@@ -243,7 +243,7 @@ void test_heartbeat_flags_follow_saturation_and_freezing(void)
             hb = drive.counters.heartbeats;
             const struct epac_can_heartbeat_t h = last_heartbeat();
             const uint32_t sat = drive.app.comp.counters.saturations;
-            const uint32_t frz = drive.app.comp.adapt.frozen_count;
+            const uint32_t frz = epac_compensator_frozen_count(&drive.app.comp);
             TEST_ASSERT_EQUAL_UINT8(sat != sat0 ? 1u : 0u, h.flag_saturated);
             TEST_ASSERT_EQUAL_UINT8(frz != frz0 ? 1u : 0u, h.flag_adapt_frozen);
             seen_sat += (sat != sat0);

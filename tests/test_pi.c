@@ -160,7 +160,7 @@ void test_through_the_compensator_with_the_limit(void)
     TEST_ASSERT_FLOAT_WITHIN(1.0e-6f, -1.0f, out.vtilde_m_per_s);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_step_f32(&comp, &in, &out));
     TEST_ASSERT_EQUAL_UINT32(1u, comp.pi.counters.held);
-    TEST_ASSERT_EQUAL_UINT32(1u, comp.adapt.frozen_count);
+    TEST_ASSERT_EQUAL_UINT32(1u, epac_compensator_frozen_count(&comp));
     TEST_ASSERT_FLOAT_WITHIN(TOL_M, -1.0e-3f, comp.pi.i_m);
     epac_compensator_reset_f32(&comp);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, comp.pi.i_m);

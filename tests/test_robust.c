@@ -48,7 +48,7 @@ void test_encoder_mean_velocity_by_hand(void);
 void test_feed_forward_hold_correction_and_minmod(void);
 void test_projection_holds_under_adversarial_inputs(void);
 void test_zero_gains_keep_the_model(void);
-void test_box_fast_test_never_admits_a_value_outside(void);
+void test_box_compare_is_the_float_compare(void);
 void test_gprime_is_the_derivative_of_alpha_r(void);
 void test_stribeck_level_at_low_speed(void);
 void test_adaptation_runs_at_exactly_v_on(void);
@@ -444,55 +444,58 @@ void test_projection_holds_under_adversarial_inputs(void)
     TEST_ASSERT_TRUE(R.counters.frozen_clip > 1000u);
 }
 
-/* The projection's fast test (epac_robust_f32.c, project_step): a value t
- * that passes |t - mid| <= half_in must lie in [lo, hi], for every box the
- * validation allows, from the widest to a degenerate one, and for every
- * float near either bound; and the fast test must still take the values well
- * inside (the model's own value), or it is no fast path. */
-void test_box_fast_test_never_admits_a_value_outside(void)
+/* The projection's compare (epac_robust_f32.c, project_step) reads floats
+ * as signed 32-bit integers: inside the box exactly when
+ * (uint32_t)(bits - lo_bits) <= span_bits, below it exactly when
+ * bits < lo_bits.  For every box the validation allows, from the widest to
+ * a degenerate one, and for every float near either bound, for -0, +0, negative values, the
+ * largest finite float and infinity, both must agree with the float
+ * compares lo <= t <= hi and t < lo. */
+static void check_box_compare(const epac_robust_f32_t *S, int i, float t)
+{
+    int32_t bits;
+    memcpy(&bits, &t, sizeof(bits));
+    const bool inside = (uint32_t)bits - (uint32_t)S->box[i].lo_bits <= S->box[i].span_bits;
+    TEST_ASSERT_EQUAL_INT(t >= S->lo_bound[i] && t <= S->hi_bound[i], inside);
+    if (!inside) {
+        TEST_ASSERT_EQUAL_INT(t < S->lo_bound[i], bits < S->box[i].lo_bits);
+    }
+}
+
+void test_box_compare_is_the_float_compare(void)
 {
     static const float boxes[][2] = {
         {0.5f, 2.0f}, {1.0f, 1.0f}, {0.999f, 1.001f}, {1.0e-6f, 1.0e6f},
         {0.1f, 1.0f}, {1.0f, 3.0f}, {0.9999999f, 1.0000001f},
     };
-    uint32_t admitted_near = 0u;
-    uint32_t admitted_model = 0u;
+    static const float specials[] = {-0.0f, 0.0f, -1.0f, -3.0e38f, 1.0e-45f, 3.4028235e38f,
+                                     INFINITY, -INFINITY};
+    uint32_t inside_seen = 0u;
     for (size_t b = 0; b < sizeof(boxes) / sizeof(boxes[0]); b++) {
         cfg.robust.p_min = boxes[b][0];
         cfg.robust.p_max = boxes[b][1];
         TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
         epac_robust_init_f32(&R, &cfg);
         for (int i = 0; i < EPAC_ROB_NPAR; i++) {
-            const float lo = R.lo_bound[i];
-            const float hi = R.hi_bound[i];
-            const float ends[2] = {lo, hi};
+            const float ends[2] = {R.lo_bound[i], R.hi_bound[i]};
             for (int e = 0; e < 2; e++) {
                 float t = ends[e];
                 for (int k = 0; k < 256; k++) {
                     t = nextafterf(t, -INFINITY);
                 }
                 for (int k = 0; k < 512; k++) {
-                    if (fabsf(t - R.box_mid[i]) <= R.box_half_in[i]) {
-                        TEST_ASSERT_TRUE(t >= lo && t <= hi);
-                        admitted_near++;
-                    }
+                    check_box_compare(&R, i, t);
+                    inside_seen += (t >= R.lo_bound[i] && t <= R.hi_bound[i]);
                     t = nextafterf(t, INFINITY);
                 }
             }
-            /* the margin is 2^-20 hi: the model's value, when it lies well
-             * beyond that from both bounds, takes the fast path */
-            const float t0 = R.theta0[i];
-            if (t0 - lo > 4.0e-6f * hi && hi - t0 > 4.0e-6f * hi) {
-                TEST_ASSERT_TRUE(fabsf(t0 - R.box_mid[i]) <= R.box_half_in[i]);
-                admitted_model++;
+            for (size_t k = 0; k < sizeof(specials) / sizeof(specials[0]); k++) {
+                check_box_compare(&R, i, specials[k]);
             }
+            check_box_compare(&R, i, R.theta0[i]);
         }
     }
-    /* values within a few hundred ulps of a bound do take the fast path, and
-     * so does the model's value where it lies inside (two boxes; in the
-     * others it is a bound, or within the margin of one) */
-    TEST_ASSERT_TRUE(admitted_near > 1000u);
-    TEST_ASSERT_EQUAL_UINT32(2u * EPAC_ROB_NPAR, admitted_model);
+    TEST_ASSERT_TRUE(inside_seen > 1000u);
 }
 
 /* G'(r) = d(α r)/dr = α + r dα/dr, with dα/dr = (π/2) cos(π (w - 1/2)) /
@@ -993,7 +996,6 @@ void test_monitor_and_integral_follow_a_bias(void)
     epac_robust_init_f32(&R, &cfg);
     /* the flag's threshold: 0.05 f_m / (m l_o) = 0.05 * 50 / (10 * 50) */
     TEST_ASSERT_FLOAT_WITHIN(1e-9f, 5.0e-3f, R.bad_eo_m_per_s);
-    TEST_ASSERT_FLOAT_WITHIN(1e-9f, 5.0e-4f, R.ev_floor_m_per_s);
     TEST_ASSERT_FLOAT_WITHIN(1e-7f, 0.05f, R.ev_c);
     int first_bad;
     const int ev = bias_run(&R, 400, false, &first_bad);
@@ -1088,7 +1090,7 @@ int main(void)
     RUN_TEST(test_feed_forward_hold_correction_and_minmod);
     RUN_TEST(test_projection_holds_under_adversarial_inputs);
     RUN_TEST(test_zero_gains_keep_the_model);
-    RUN_TEST(test_box_fast_test_never_admits_a_value_outside);
+    RUN_TEST(test_box_compare_is_the_float_compare);
     RUN_TEST(test_gprime_is_the_derivative_of_alpha_r);
     RUN_TEST(test_stribeck_level_at_low_speed);
     RUN_TEST(test_adaptation_runs_at_exactly_v_on);

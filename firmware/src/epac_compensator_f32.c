@@ -150,12 +150,6 @@ static EPAC_NOINLINE epac_status_t robust_step(epac_compensator_f32_t *S,
         .clipped = (S->pending.sat_dir != 0),
     };
     epac_robust_out_f32_t rout;
-    /* the active mode's anti-windup hold: the step holds its adaptation
-     * when it has a previous sample and that sample's force was clipped
-     * (robust.counters.frozen_clip counts the same steps) */
-    if (rin.clipped && S->robust.primed) {
-        S->adapt.frozen_count++;
-    }
     const epac_status_t st = epac_robust_step_f32(&S->robust, &rin, &rout);
     /* EPAC_OK promises a finite u_cmd (the step checks it), and the limit
      * keeps it finite */
@@ -185,11 +179,7 @@ static EPAC_NOINLINE epac_status_t pi_step(epac_compensator_f32_t *S,
         .dt_s = in->dt_s,
         .clipped_dir = S->pending.sat_dir,
     };
-    const uint32_t held_before = S->pi.counters.held;
     const float u_cmd = epac_pi_step_f32(&S->pi, &pin);
-    if (S->pi.counters.held != held_before) {
-        S->adapt.frozen_count++;    /* the active mode's anti-windup hold */
-    }
     /* the integral is bounded, so only an absurd finite input (v̇_d ~ 3e38)
      * overflows m v̇_d */
     if (!(u_cmd - u_cmd == 0.0f)) {
@@ -328,4 +318,13 @@ bool epac_compensator_estimates(const epac_compensator_f32_t *S, epac_robust_est
     }
     epac_robust_estimates_f32(&S->robust, e);
     return true;
+}
+
+uint32_t epac_compensator_frozen_count(const epac_compensator_f32_t *S)
+{
+    EPAC_ASSERT(S != NULL);
+    /* each mode counts its own holds, and only the active mode steps
+     * between two inits (which clear all three): the sum is the active
+     * mode's count, kept out of the steps */
+    return S->adapt.frozen_count + S->robust.counters.frozen_clip + S->pi.counters.held;
 }

@@ -161,6 +161,7 @@ epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
         return st;
     }
     d->dcfg = *dcfg;
+    d->frozen_reported = epac_compensator_frozen_count(&d->app.comp);
     apply_motion(d);
     d->state = EPAC_STATE_SWITCH_ON_DISABLED;
     d->fault = EPAC_FAULT_NONE;
@@ -202,6 +203,7 @@ static epac_status_t put_in_force(epac_drive_t *d, const epac_settings_t *s, boo
             }
             return st;
         }
+        d->frozen_reported = epac_compensator_frozen_count(&d->app.comp);
     }
     d->dcfg = s->drive;
     d->telemetry_decim = telemetry_decimation(&d->dcfg, d->app.cfg.dt_s);
@@ -543,7 +545,7 @@ void epac_drive_sample(const epac_drive_t *d, epac_drive_sample_t *s)
 
 /* Map the control tick's status to the drive's faults (enabled only):
  * those that make the control untrustworthy cut at once. */
-static void check_tick(epac_drive_t *d, epac_status_t st, uint32_t frozen_before)
+static void check_tick(epac_drive_t *d, epac_status_t st)
 {
     if (st == EPAC_ERR_SENSOR) {
         if (++d->sensor_fault_run >= EPAC_SENSOR_FAULT_TICKS) {
@@ -561,9 +563,6 @@ static void check_tick(epac_drive_t *d, epac_status_t st, uint32_t frozen_before
     }
     if (d->app.comp.out.saturated) {
         d->proto.hb_flags |= EPAC_HBF_SATURATED;
-    }
-    if (d->app.comp.adapt.frozen_count != frozen_before) {
-        d->proto.hb_flags |= EPAC_HBF_ADAPT_FROZEN;
     }
 }
 
@@ -635,7 +634,6 @@ epac_status_t epac_drive_tick(epac_drive_t *d)
         begin_stop(d, EPAC_STATE_FAULT, EPAC_FAULT_WATCHDOG, stop_cat1(d));
     }
 
-    const uint32_t frozen_before = d->app.comp.adapt.frozen_count;
     const epac_status_t st = epac_app_tick(&d->app);   /* 0 N unless enabled */
     if (is_enabled_state(d->state)) {
         if ((d->app.events & EPAC_APP_EV_TRAVEL) != 0u) {
@@ -644,7 +642,7 @@ epac_status_t epac_drive_tick(epac_drive_t *d)
             d->counters.travel_stops++;
             begin_stop(d, EPAC_STATE_FAULT, EPAC_FAULT_TRAVEL_LIMIT, true);
         }
-        check_tick(d, st, frozen_before);
+        check_tick(d, st);
         progress_stop(d);
     }
 
@@ -662,6 +660,13 @@ epac_status_t epac_drive_tick(epac_drive_t *d)
     if (heartbeat) {
         poll_port(d);
         d->counters.heartbeats++;
+        /* an anti-windup hold since the last heartbeat: the count moved
+         * (it only grows between rebuilds, which take the new start) */
+        const uint32_t frozen = epac_compensator_frozen_count(&d->app.comp);
+        if (frozen != d->frozen_reported) {
+            d->proto.hb_flags |= EPAC_HBF_ADAPT_FROZEN;
+            d->frozen_reported = frozen;
+        }
         epac_protocol_queue_heartbeat(d);
         if (!port_status_equal(&d->port, &d->port_reported)) {
             /* the PortStatus follows its heartbeat when anything changed */

@@ -53,26 +53,29 @@ static float clampf(float x, float lo, float hi)
     return (x < lo) ? lo : ((x > hi) ? hi : x);
 }
 
-/* θ_i <- θ_i - step, projected onto [lo_i, hi_i].  The common case, well
- * inside the box, costs one compare: |t - mid_i| <= half_in_i, where
- * half_in_i is the half width less a margin (init) that covers the rounding
- * of t - mid_i, so that passing it proves lo_i <= t <= hi_i.  Near or beyond
- * a bound the exact clamp decides, and *hit is set when it moved t.  A NaN
- * step leaves θ_i NaN, for the step's finiteness check to find. */
+/* θ_i <- θ_i - step, projected onto [lo_i, hi_i].  Every bound is > 0
+ * (validation gives every model value a positive floor, and p_min > 0),
+ * and a float >= +0 orders against any
+ * other float as their bit patterns read as signed 32-bit integers do (a
+ * negative float, -0 included, reads negative).  So two integer compares
+ * decide the clamp exactly, an estimate inside its box or on a bound alike,
+ * without the FPU's compare and status transfer.  *hit is set when the
+ * clamp moved t.  A NaN t (only from a NaN e_o, which the step's
+ * finiteness check faults) lands on a bound. */
 static EPAC_ALWAYS_INLINE void project_step(epac_robust_f32_t *S, int i, float step,
                                             bool *hit)
 {
-    float t = S->theta[i] - step;
-    if (!(fabsf(t - S->box_mid[i]) <= S->box_half_in[i])) {
-        if (t < S->lo_bound[i]) {
-            t = S->lo_bound[i];
-            *hit = true;
-        } else if (t > S->hi_bound[i]) {
-            t = S->hi_bound[i];
-            *hit = true;
-        }
+    const float t = S->theta[i] - step;
+    int32_t bits;
+    memcpy(&bits, &t, sizeof(bits));
+    /* lo <= t <= hi in one unsigned compare: bits - lo_bits wraps to a
+     * large value below lo */
+    if ((uint32_t)bits - (uint32_t)S->box[i].lo_bits <= S->box[i].span_bits) {
+        S->theta[i] = t;
+    } else {
+        S->theta[i] = (bits < S->box[i].lo_bits) ? S->lo_bound[i] : S->hi_bound[i];
+        *hit = true;
     }
-    S->theta[i] = t;
 }
 
 void epac_robust_init_f32(epac_robust_f32_t *S, const epac_config_f32_t *cfg)
@@ -96,14 +99,11 @@ void epac_robust_init_f32(epac_robust_f32_t *S, const epac_config_f32_t *cfg)
         S->gain[i] = rel_gain[i] * t0 * t0;
         S->lo_bound[i] = g->p_min * t0;
         S->hi_bound[i] = g->p_max * t0;
-        /* the fast test of project_step: |fl(t - mid) - (t - mid_exact)| is
-         * below 2^-22 hi whenever it passes (t, mid and the half width are
-         * all below hi then), so a margin of 2^-20 hi is safe; a box
-         * narrower than that always takes the exact clamp */
-        S->box_mid[i] = 0.5f * (S->lo_bound[i] + S->hi_bound[i]);
-        const float half_in = 0.5f * (S->hi_bound[i] - S->lo_bound[i]) -
-                              9.5367431640625e-07f * S->hi_bound[i];
-        S->box_half_in[i] = (half_in > 0.0f) ? half_in : -1.0f;
+        /* project_step compares bit patterns (>= +0: see there) */
+        int32_t hi_bits;
+        memcpy(&S->box[i].lo_bits, &S->lo_bound[i], sizeof(S->box[i].lo_bits));
+        memcpy(&hi_bits, &S->hi_bound[i], sizeof(hi_bits));
+        S->box[i].span_bits = (uint32_t)hi_bits - (uint32_t)S->box[i].lo_bits;
     }
     S->dfs_n = m->fs_n - m->fc_n;
     S->inv_vs_s_per_m = 1.0f / m->vs_m_per_s;
@@ -125,7 +125,6 @@ void epac_robust_init_f32(epac_robust_f32_t *S, const epac_config_f32_t *cfg)
     /* m0 l_o |ē| > 0.05 f_m: the predictor's steady error for a force
      * error δ is δ / (m l_o) */
     S->bad_eo_m_per_s = EPAC_ROB_BAD_FC * m->fc_n / (m->mass_kg * g->lo_per_s);
-    S->ev_floor_m_per_s = EPAC_ROB_EV_FLOOR * S->bad_eo_m_per_s;
     epac_robust_reset_f32(S);
 }
 
@@ -271,16 +270,25 @@ static inline void integral_step(epac_robust_f32_t *S, float e_o, float vtilde, 
     S->eo2_lp = eo2_lp;
     const float abs_eo = fabsf(eo_lp);
     float w = S->w_int;
-    if (abs_eo > S->ev_floor_m_per_s && eo_lp * eo_lp > EPAC_ROB_EV_RATIO * eo2_lp) {
-        w += EPAC_ROB_W_UP_PER_S * dt;
-        if (w > 1.0f) {
-            w = 1.0f;
+    /* evidence: ē^2 > ρ ē2, as ē^2 / ρ > ē2 (ρ = 1/2: a factor of 2, exact);
+     * ē = 0 is none (ē2 >= 0).  No floor on |ē|: on an axis with an ideal
+     * sensor a model error of a micrometre per second is still a bias the
+     * integral removes (the paper's sine: 5.7e-5 -> 4.5e-5 m/s at the
+     * largest k_i of make compare) */
+    if (eo_lp * (eo_lp * EPAC_ROB_EV_RATIO_INV) > eo2_lp) {
+        if (w < 1.0f) {
+            w += EPAC_ROB_W_UP_PER_S * dt;
+            if (w > 1.0f) {
+                w = 1.0f;
+            }
+            S->w_int = w;
         }
     } else if (w > 0.0f) {
         w -= EPAC_ROB_W_DOWN_PER_S * dt;
         if (w < 0.0f) {
             w = 0.0f;
         }
+        S->w_int = w;
     } else {
         /* w = 0, the common case on an axis the model fits: nothing to
          * integrate, J only leaks (held while the force was clipped) */
@@ -289,7 +297,6 @@ static inline void integral_step(epac_robust_f32_t *S, float e_o, float vtilde, 
         }
         return;
     }
-    S->w_int = w;
     /* held while the force was clipped: anti-windup, as the adaptation */
     if (clipped) {
         return;
@@ -299,7 +306,14 @@ static inline void integral_step(epac_robust_f32_t *S, float e_o, float vtilde, 
         vt = (vt > 0.0f) ? EPAC_ROB_J_CLAMP * abs_eo : -EPAC_ROB_J_CLAMP * abs_eo;
     }
     const float j0 = S->j_m_per_s2;
-    float j = j0 + dt * (w * S->ki_per_s2 * vt - (1.0f - w) * EPAC_ROB_J_LEAK_PER_S * j0);
+    /* J̇ = w k_i ṽ - (1 - w) λ_J J; at w = 1, where a model error keeps w,
+     * the leak is 0 */
+    float j;
+    if (w == 1.0f) {
+        j = j0 + dt * S->ki_per_s2 * vt;
+    } else {
+        j = j0 + dt * (w * S->ki_per_s2 * vt - (1.0f - w) * EPAC_ROB_J_LEAK_PER_S * j0);
+    }
     if (fabsf(j) > S->j_max_m_per_s2) {
         j = (j > 0.0f) ? S->j_max_m_per_s2 : -S->j_max_m_per_s2;
     }
@@ -321,15 +335,29 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     float a_last = 0.0f;
     float e_o = 0.0f;
     float v = y;
+    float vbar = y;     /* used only with a previous sample */
     if (S->primed) {
         /* = the commanded acceleration, unless the force applied differed
-         * from the command (clipped): only then a division */
+         * from the command (clipped): only then a division.  "Differed" bit
+         * for bit, in the core's registers: -0 against +0 takes the
+         * division too, whose result is then the same model of the same
+         * force */
         a_last = S->a_cmd_prev;
-        if (in->u_applied_n != S->u_cmd_prev_n) {
+        uint32_t u_bits;
+        uint32_t cmd_bits;
+        memcpy(&u_bits, &in->u_applied_n, sizeof(u_bits));
+        memcpy(&cmd_bits, &S->u_cmd_prev_n, sizeof(cmd_bits));
+        if (u_bits != cmd_bits) {
             a_last = applied_accel(S, in->u_applied_n);
         }
+        /* v̄, the mean velocity over the last period: the measurement
+         * itself when it is a mean, then v at the sample is extrapolated
+         * from it; else the mean of the two samples */
         if (S->vel_avg) {
             v = y + h * a_last;
+            vbar = y;
+        } else {
+            vbar = 0.5f * (S->v_prev + v);
         }
         S->vhat_m_per_s += dt * (a_last + S->lo_per_s * S->e_o_prev);
         e_o = v - S->vhat_m_per_s;
@@ -345,8 +373,10 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     /* Stribeck level F(v) = |f_ss(v)| of eq. (23) with the adapted f_m */
     const float rv = v * S->inv_vs_s_per_m;
     const float rv2 = rv * rv;
-    const float bump = (rv2 < ROB_EXP_SKIP) ? S->dfs_n * epac_expf(-rv2) : 0.0f;
-    const float f_level = th[EPAC_ROB_FC] + bump;
+    float f_level = th[EPAC_ROB_FC];
+    if (rv2 < ROB_EXP_SKIP) {
+        f_level += S->dfs_n * epac_expf(-rv2);
+    }
     const float f_max = th[EPAC_ROB_FC] + S->dfs_n;
     const float abs_v = fabsf(v);
 
@@ -356,7 +386,6 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
      *    1/σ̂0 together */
     /* F >= p_min f_m0 > 0 */
     const float inv_f = 1.0f / f_level;
-    const float vbar = S->vel_avg ? y : 0.5f * (S->v_prev + v);
     const float s_arg = S->primed ? S->s_n + sigma0 * dt * (vbar - S->q_prev * S->s_n) : S->s_n;
     float gp = 0.0f;
     const float alpha = alpha_of(S, s_arg, v, inv_f, &gp);
@@ -431,11 +460,13 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     S->phi_prev[EPAC_ROB_SIGMA2] = v;
 
     const float zhat = s1 * inv_sigma0;
-    /* x - x is +0 for every finite x and NaN for NaN and +-Inf: one compare
-     * for the five (v̂ is finite exactly when e_o = v - v̂ is: v is) */
-    const float finite_probe = (u_cmd - u_cmd) + (zhat - zhat) +
-                               (S->psi_sigma0_m - S->psi_sigma0_m) +
-                               (S->psi_fc - S->psi_fc) + (e_o - e_o);
+    /* The five are finite when their sum is: a NaN or an infinity among
+     * them makes the sum NaN or infinite, and s - s is +0 exactly for a
+     * finite s (NaN otherwise).  A sum that overflows with all five finite
+     * (|u| near 3e38 N, an absurd command) is reported diverged too: the
+     * safe side.  (v̂ is finite exactly when e_o = v - v̂ is: v is.) */
+    const float sum = u_cmd + zhat + S->psi_sigma0_m + S->psi_fc + e_o;
+    const float finite_probe = sum - sum;
     if (!(finite_probe == 0.0f)) {
         return EPAC_ERR_DIVERGED;
     }

@@ -98,11 +98,13 @@ void epac_compensator_skip_f32(epac_compensator_f32_t *S);
  * estimator; the paper's observer and adaptation do not run), told the force
  * applied over the last period and whether it was clipped; out->alpha_hat
  * is then α(ẑ, v) in [0, 1] and out->vhat_m_per_s its velocity predictor;
- * adapt.frozen_count counts its adaptation steps held because the force was
- * clipped (the drive's FlagAdaptFrozen and the SIL's adapt_frozen read it).
+ * robust.counters.frozen_clip counts its adaptation steps held because the
+ * force was clipped.
  * In EPAC_MODE_PI they are epac_pi_step_f32 (no estimator: v̂, ẑ, α̂ and e_o
- * are 0), told on which side the force was clipped; adapt.frozen_count
- * counts its integration steps held by the anti-windup.
+ * are 0), told on which side the force was clipped; pi.counters.held counts
+ * its integration steps held by the anti-windup.  The active mode's count of
+ * either kind is epac_compensator_frozen_count (the drive's FlagAdaptFrozen
+ * and the SIL's adapt_frozen read it).
  *
  * The sampled velocity loop is ṽ(n+1) ≈ (1 - k dt) ṽ(n): stable for
  * k dt < 2, well damped for k dt <= 1.  Validation enforces k dt_nominal <= 1
@@ -123,6 +125,11 @@ epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
 /** The model monitor: true while the robust mode finds its friction model
  *  at odds with the axis (epac_robust.h); false in the other modes. */
 bool epac_compensator_model_bad(const epac_compensator_f32_t *S);
+
+/** Steps whose adaptation or integration the active mode held against the
+ *  force limit (anti-windup) since init: the paper mode's α̂ (adapt), the
+ *  robust mode's estimates, the PI mode's integral. */
+uint32_t epac_compensator_frozen_count(const epac_compensator_f32_t *S);
 
 /** The outputs of the last step (u, û, ẑ, α̂, e_o, ṽ), read-only. */
 const epac_comp_out_f32_t *epac_compensator_output(const epac_compensator_f32_t *S);

@@ -193,6 +193,7 @@ typedef struct epac_drive {
     uint32_t last_setvel_us;        /**< time of the last accepted SetVelocity */
     uint32_t last_heartbeat_us;     /**< time of the last heartbeat */
     bool heartbeat_sent;            /**< a heartbeat went out since init */
+    uint32_t frozen_reported;       /**< epac_compensator_frozen_count at the last heartbeat */
     bool state_changed;             /**< the state changed since the last heartbeat */
     uint32_t telemetry_decim;       /**< control ticks per telemetry sample, 0 = off */
     uint32_t tick_count;            /**< ticks since init */

@@ -89,9 +89,9 @@
  * with a force error m0 l_o |ē| above 5 % of f_m.
  *
  * Measured (make compare, docs/benchmarks.md): with k_i swept like the
- * PI's, this mode is below the best PI in every row but the paper's ideal
- * sine (1.09x, where an ideal sensor lets a PI run k_i = 2.56e6); at the
- * PI's default k_i it loses only where the best PI's own k_i is far higher.
+ * PI's, this mode is below the best PI in every row (0.04-0.88x its RMS);
+ * at the PI's default k_i it loses only where the best PI's own k_i is far
+ * higher.
  *
  * ---- Why it is stable (sketch), and where the argument ends ----------------
  *
@@ -203,12 +203,12 @@
  * adaptation is held, a fourth while the force is clipped), polynomials for
  * the sine blend of eq. (7) and its derivative; no double, no libm call
  * (fabsf is inline), no loop: the adaptation is written out for the five
- * parameters, and the projection's common case is one compare.  On the
- * Cortex-M4F (make bench-mcu) 405 instructions against the paper mode's
- * 204 in closed loop on the model's plant, 418 on a plant 3x the model and
- * 446 on the open-loop stress, where the monitor and the integral run
- * throughout (docs/robust-mode.md "Cost"); while w = 0 the integral is one
- * leak.
+ * parameters, and the projection is integer compares of the bit patterns.
+ * On the Cortex-M4F (make bench-mcu) 406 instructions against the paper
+ * mode's 204 in closed loop on the model's plant, 397 on a plant 3x the
+ * model and 420 on the open-loop stress, where the monitor and the integral
+ * run throughout (docs/robust-mode.md "Cost"); while w = 0 the integral is
+ * one leak.
  */
 #ifndef EPAC_ROBUST_H
 #define EPAC_ROBUST_H
@@ -256,12 +256,12 @@ typedef struct {
 /* The model monitor and the integral's schedule (see above) */
 #define EPAC_ROB_EV_TAU_S 0.02f     /**< τ_e, the monitor's filter [s] */
 #define EPAC_ROB_EV_RATIO 0.5f      /**< ρ: evidence while ē^2 > ρ ē2 */
+#define EPAC_ROB_EV_RATIO_INV 2.0f  /**< 1 / ρ, a power of 2 (the test divides by ρ exactly) */
 #define EPAC_ROB_W_UP_PER_S 2.0f   /**< w's rise with evidence [1/s] */
 #define EPAC_ROB_W_DOWN_PER_S 1.0f  /**< w's fall without [1/s] */
 #define EPAC_ROB_J_LEAK_PER_S 5.0f  /**< λ_J, J's leak at w = 0 [1/s] */
 #define EPAC_ROB_J_CLAMP 1.0f       /**< c: the integrated ṽ within c |ē| */
 #define EPAC_ROB_BAD_FC 0.05f       /**< the flag: m0 l_o |ē| > this x f_m */
-#define EPAC_ROB_EV_FLOOR 0.1f      /**< evidence needs |ē| > this x the flag's */
 
 /** Diagnostics; kept by reset, cleared by init. */
 typedef struct {
@@ -278,9 +278,10 @@ typedef struct {
     float gain[EPAC_ROB_NPAR];   /**< γ_i θ_i0^2, the rate of θ̂_i per e_o s_i */
     float lo_bound[EPAC_ROB_NPAR]; /**< p_min θ_i0 */
     float hi_bound[EPAC_ROB_NPAR]; /**< p_max θ_i0 */
-    float box_mid[EPAC_ROB_NPAR];  /**< (lo + hi) / 2 */
-    float box_half_in[EPAC_ROB_NPAR]; /**< (hi - lo) / 2 less a rounding
-                                           margin (-1: always clamp exactly) */
+    struct {
+        int32_t lo_bits;    /**< lo_bound's bit pattern (project_step) */
+        uint32_t span_bits; /**< hi_bound's bit pattern less lo_bits */
+    } box[EPAC_ROB_NPAR];   /**< the box as project_step compares it */
     float dfs_n;            /**< f_M - f_m of the model [N] */
     float inv_vs_s_per_m;   /**< 1 / v_s [s/m] */
     float k_ba;             /**< z_ba / z_ss [-] */
@@ -316,7 +317,6 @@ typedef struct {
     float ev_c;             /**< the monitor's filter coefficient dt / τ_e [-] */
     float j_max_m_per_s2;   /**< |J| limit: force_max / m0 (3e38: none) [m/s^2] */
     float bad_eo_m_per_s;   /**< |ē| above which the flag may show [m/s] */
-    float ev_floor_m_per_s; /**< |ē| below which there is no evidence [m/s] */
     float j_m_per_s2;       /**< the integral J [m/s^2] */
     float eo_lp;            /**< ē, e_o low-passed [m/s] */
     float eo2_lp;           /**< ē2, e_o^2 low-passed [m^2/s^2] */

@@ -70,7 +70,7 @@
     X(U32, comp.input_rejects, uint32_t, 0, d->app.comp.counters.input_rejects, JSON_COUNTERS, "input_rejects") \
     X(U32, comp.saturations, uint32_t, 0, d->app.comp.counters.saturations, JSON_COUNTERS, "saturations") \
     X(U32, comp.diverged, uint32_t, 0, d->app.comp.counters.diverged, JSON_COUNTERS, "diverged") \
-    X(U32, adapt_frozen, uint32_t, 0, d->app.comp.adapt.frozen_count, JSON_COUNTERS, "adapt_frozen") \
+    X(U32, adapt_frozen, uint32_t, 0, epac_compensator_frozen_count(&d->app.comp), JSON_COUNTERS, "adapt_frozen") \
     X(U8, port.can_tec, uint8_t, 0, d->port.can_tec, JSON_NONE, "") \
     X(U8, port.can_rec, uint8_t, 0, d->port.can_rec, JSON_NONE, "") \
     X(BOOL, port.can_error_passive, bool, 0, d->port.can_error_passive, JSON_NONE, "") \
