@@ -6,10 +6,10 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
-#include "epac/epac_app.h"
-#include "epac/epac_hal.h"
-#include "sil_port.h"
+#include "epac/epac_drive.h"
 #include "sil_rng.h"
+#include "sil_run.h"
+#include "sil_session.h"
 #include "sil_world.h"
 
 const char *const sil_mc_param_names[SIL_MC_NPARAM] = {"m", "sigma0", "sigma1", "sigma2",
@@ -73,16 +73,16 @@ void sil_mc_plant(const sil_plant_params_t *base, const sil_mc_draw_t *d, sil_pl
 }
 
 /* The estimates of this tick inside their physical bounds (sil_mc.h)?
- * Read through the firmware's read-only API (epac_compensator.h). */
-static bool estimates_ok(const epac_compensator_f32_t *c)
+ * Read from the drive's status snapshot and its read-only estimates
+ * (epac_drive_estimates), as any caller outside the firmware reads them. */
+static bool estimates_ok(const epac_drive_t *d, const epac_drive_status_t *st)
 {
-    const epac_comp_out_f32_t *o = epac_compensator_output(c);
-    if (!(o->alpha_hat >= 0.0f && o->alpha_hat <= 1.0f) || !isfinite(o->zhat_m) ||
-        !isfinite(o->vhat_m_per_s)) {
+    if (!(st->alpha_hat >= 0.0f && st->alpha_hat <= 1.0f) || !isfinite(st->zhat_m) ||
+        !isfinite(st->vhat_m_per_s)) {
         return false;
     }
     epac_robust_estimates_t e;
-    if (!epac_compensator_estimates(c, &e)) {
+    if (!epac_drive_estimates(d, &e)) {
         return true;            /* no estimates but α̂ in the other modes */
     }
     for (int i = 0; i < EPAC_ROB_NPAR; i++) {
@@ -91,7 +91,27 @@ static bool estimates_ok(const epac_compensator_f32_t *c)
         }
     }
     const double z_max = (double)e.f_max_n / (double)e.theta[EPAC_ROB_SIGMA0];
-    return fabs((double)o->zhat_m) <= z_max * (1.0 + 1.0e-6);
+    return fabs((double)st->zhat_m) <= z_max * (1.0 + 1.0e-6);
+}
+
+/* The run's settings: epac-sil --bus none --paper on the drawn world (a
+ * set-point per tick through the drive's API, used as it is: no a_max),
+ * the firmware config fw at the Monte Carlo's rate. */
+static void run_config(const sil_mc_config_t *mc, const epac_config_f32_t *fw,
+                       const sil_mc_draw_t *d, uint64_t index, sil_run_config_t *rc)
+{
+    sil_run_config_default(rc);
+    sil_run_config_paper(rc);
+    rc->fw = *fw;
+    rc->bus_spec = NULL;
+    rc->rate_hz = mc->rate_hz;
+    rc->duration_s = mc->duration_s;
+    rc->metrics = mc->metrics;
+    sil_mc_plant(&mc->base, d, &rc->world.plant);
+    rc->world.sensor.resolution_m = mc->sensor_res_m;
+    rc->world.sensor.noise_std_m_per_s = mc->sensor_noise_m_per_s;
+    rc->world.sensor.seed = sil_mc_sensor_seed(mc->seed, index);
+    rc->world.actuator.force_max_n = mc->actuator_force_max_n;
 }
 
 int sil_mc_run(const sil_mc_config_t *mc, const epac_config_f32_t *fw, const sil_scenario_t *sc,
@@ -108,105 +128,67 @@ int sil_mc_run(const sil_mc_config_t *mc, const epac_config_f32_t *fw, const sil
     }
     sil_mc_draw_t d;
     sil_mc_draw(mc->seed, index, mc->spread, &d);
-    sil_world_config_t wc;
-    sil_world_config_default(&wc);
-    sil_mc_plant(&mc->base, &d, &wc.plant);
-    wc.sensor.resolution_m = mc->sensor_res_m;
-    wc.sensor.noise_std_m_per_s = mc->sensor_noise_m_per_s;
-    wc.sensor.seed = sil_mc_sensor_seed(mc->seed, index);
-    wc.actuator.force_max_n = mc->actuator_force_max_n;
-    sil_world_t world;
-    const char *bad = NULL;
-    if (sil_world_init(&world, &wc, &bad) != 0) {
-        snprintf(err, err_len, "invalid world parameter '%s'", bad ? bad : "?");
+    sil_run_config_t rc;
+    run_config(mc, fw, &d, index, &rc);
+    if (sil_run_check(&rc, err, err_len) != SIL_OK) {
         return -1;
     }
-    sil_metrics_t metrics;
-    if (sil_metrics_init(&metrics, &mc->metrics, &bad) != 0) {
-        snprintf(err, err_len, "invalid metrics parameter '%s'", bad ? bad : "?");
+    /* the session of epac-sil --bus none: the drive, its port, the world,
+     * the metrics (which count the ticks in OperationEnabled) */
+    sil_session_t s;
+    if (sil_session_open(&s, &rc, NULL, err, err_len) != SIL_OK) {
         return -1;
     }
-    const double dt = 1.0 / mc->rate_hz;
-    epac_config_f32_t cfg = *fw;
-    cfg.dt_s = (float)dt;
-    /* the application alone, as epac-sil --bus none runs it inside the
-     * drive: the drive would switch the power stage on at Enable; here it
-     * is on from the start, so that the port hands the force to the world */
-    sil_port_t port;
-    sil_port_init(&port, &world);
-    port.motor_enabled = true;
-    sil_port_bind(&port);
-    epac_app_t app;
-    epac_param_id_t bad_param = EPAC_PARAM_NONE;
-    epac_status_t st = epac_app_init(&app, &cfg, &bad_param);
-    if (st != EPAC_OK) {
-        const epac_param_info_t *info = epac_param_info(bad_param);
-        snprintf(err, err_len, "invalid firmware parameter '%s': %s",
-                 info ? info->name : "?", epac_status_str(st));
-        sil_port_bind(NULL);
-        return -1;
-    }
-    epac_app_enable(&app, true);
-
-    const uint64_t n_ticks = (uint64_t)llround(mc->duration_s / dt);
+    (void)epac_drive_command(&s.drive, EPAC_DRIVE_CMD_ENABLE);
+    const uint64_t n_ticks = (uint64_t)llround(mc->duration_s * mc->rate_hz);
     double a_min = INFINITY;
     double a_max = -INFINITY;
+    char step_err[160] = "";
     for (uint64_t n = 0; n < n_ticks; n++) {
-        const double t = (double)n * dt;
+        const double t = sil_session_time_s(&s);
         double vd = 0.0;
         double vd_dot = 0.0;
         sil_scenario_eval(sc, t, &vd, &vd_dot);
-        (void)epac_app_set_setpoint(&app, (float)vd, (float)vd_dot);
-        st = epac_app_tick(&app);
-        if (st != EPAC_OK) {
+        (void)epac_drive_set_velocity(&s.drive, (float)vd, (float)vd_dot);
+        const sil_status_t st = sil_session_step(&s, vd, vd_dot,
+                                                 sil_scenario_time_since_edge(sc, t),
+                                                 step_err, sizeof(step_err));
+        const epac_drive_status_t *ds = &s.status;
+        if (ds->state == EPAC_STATE_FAULT) {
             r->faults++;
-            if (st == EPAC_ERR_DIVERGED) {
+            if (ds->fault == EPAC_FAULT_DIVERGED) {
                 r->diverged = true;
             }
         }
-        const epac_compensator_f32_t *c = epac_app_compensator(&app);
-        if (!estimates_ok(c)) {
+        if (!estimates_ok(&s.drive, ds)) {
             r->ticks_out_of_bounds++;
         }
-        a_min = fmin(a_min, (double)c->out.alpha_hat);
-        a_max = fmax(a_max, (double)c->out.alpha_hat);
-        const sil_plant_state_t *ps = sil_world_state(&world);
-        const sil_metrics_sample_t ms = {
-            .t_s = t,
-            .v_m_per_s = ps->v_m_per_s,
-            .vd_m_per_s = vd,
-            .z_m = ps->z_m,
-            .zhat_m = (double)c->out.zhat_m,
-            .alpha_hat = (double)c->out.alpha_hat,
-            .u_n = port.u_cmd_n,
-            .time_since_edge_s = sil_scenario_time_since_edge(sc, t),
-        };
-        (void)sil_metrics_add(&metrics, &ms);
+        a_min = fmin(a_min, (double)ds->alpha_hat);
+        a_max = fmax(a_max, (double)ds->alpha_hat);
         r->ticks++;
-        if (!isfinite(ps->v_m_per_s) || fabs(ps->v_m_per_s - vd) > SIL_MC_RUNAWAY_M_PER_S ||
-            sil_port_advance(&port, dt) != 0) {
+        const sil_plant_state_t *ps = sil_world_state(&s.world);
+        if (st != SIL_OK || !isfinite(ps->v_m_per_s) ||
+            fabs(ps->v_m_per_s - vd) > SIL_MC_RUNAWAY_M_PER_S) {
             r->diverged = true;
             break;
         }
     }
-    sil_metrics_result_t mr;
-    (void)sil_metrics_result(&metrics, &mr);
-    r->rms_err_m_per_s = mr.rms_err_m_per_s;
-    r->max_err_m_per_s = mr.max_abs_err_m_per_s;
-    r->alpha_min = a_min;
-    r->alpha_max = a_max;
-    const epac_compensator_f32_t *comp = epac_app_compensator(&app);
-    r->alpha_final = (double)epac_compensator_output(comp)->alpha_hat;
-    r->saturations = comp->counters.saturations;
     epac_robust_estimates_t est;
-    if (epac_compensator_estimates(comp, &est)) {
+    if (epac_drive_estimates(&s.drive, &est)) {
         for (int i = 0; i < EPAC_ROB_NPAR; i++) {
             r->theta_final[i] = (double)est.theta[i];
         }
     }
+    sil_run_result_t res;
+    sil_session_close(&s, &res);
+    r->rms_err_m_per_s = res.metrics.rms_err_m_per_s;
+    r->max_err_m_per_s = res.metrics.max_abs_err_m_per_s;
+    r->alpha_min = a_min;
+    r->alpha_max = a_max;
+    r->alpha_final = (double)res.drive.alpha_hat;
+    r->saturations = res.drive.comp.saturations;
     if (r->diverged || !isfinite(r->rms_err_m_per_s)) {
         r->diverged = true;
     }
-    sil_port_bind(NULL);
     return 0;
 }

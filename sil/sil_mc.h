@@ -1,10 +1,10 @@
 /*
  * sil_mc.h - one Monte Carlo run of the closed loop: a plant whose six model
  * parameters (m, σ0, σ1, σ2, f_m, f_M) are drawn around a base plant, the
- * firmware application through the SIL port (the same loop as
- * `epac-sil --bus none`, which equals the protocol run at a set-point per
- * tick), and per-tick checks that every estimate stays inside its physical
- * bounds.
+ * drive in a SIL session without a bus (sil_session.h: the loop of
+ * `epac-sil --bus none --paper`, which equals the protocol run at a
+ * set-point per tick), and per-tick checks that every estimate stays inside
+ * its physical bounds.
  *
  * Draws are uniform, factor = 1 + spread (2 U - 1), independent per
  * parameter; draw `index` depends only on (seed, index), so shards of a
@@ -18,9 +18,9 @@
  *  - robust: every adapted parameter m̂, σ̂0, f̂_m, σ̂1, σ̂2 > 0 and inside its
  *    configured box [rob_pmin, rob_pmax] x model, and |ẑ| <= (f̂_m + f_M -
  *    f_m) / σ̂0, the largest steady-state deflection of the estimated model.
- * The run reads them only through the firmware's read-only API
- * (epac_app_compensator, epac_compensator_output, epac_compensator_estimates),
- * never the compensator's fields.
+ * The run reads them as any caller outside the firmware does: the drive's
+ * status snapshot (α̂, ẑ, v̂) and its read-only estimates
+ * (epac_drive_estimates), never the firmware's fields.
  * A run diverged when a compensator step reported EPAC_ERR_DIVERGED, the
  * plant state became non-finite or |v - v_d| exceeded SIL_MC_RUNAWAY_M_PER_S.
  */

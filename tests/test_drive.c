@@ -17,6 +17,7 @@
  * unchanged in the robust mode.
  */
 #include <math.h>
+#include <string.h>
 #include "unity.h"
 #include "expect_assert.h"
 #include "epac/epac_drive.h"
@@ -24,6 +25,7 @@
 #include "drive_fixture.h"
 
 void test_starts_disabled_and_sends_heartbeat(void);
+void test_estimates_read_only_in_the_robust_mode(void);
 void test_enable_disable_cycle(void);
 void test_emergency_stop_latches_until_cleared(void);
 void test_broadcast_emergency_stop(void);
@@ -602,6 +604,34 @@ void test_watchdog_and_heartbeat_with_a_clock_that_runs_during_the_tick(void)
     TEST_ASSERT_EQUAL_UINT32(1u, drive.counters.watchdog_trips);
 }
 
+/* epac_drive_estimates: the robust mode's θ̂ and box as its compensator
+ * holds them, enabled and adapting or not; nothing in the other modes (the
+ * output left as it was). */
+void test_estimates_read_only_in_the_robust_mode(void)
+{
+    epac_robust_estimates_t e;
+    memset(&e, 0x5a, sizeof(e));
+    const epac_robust_estimates_t untouched = e;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
+    for (int n = 0; n < 200; n++) {
+        fake_hal.velocity_m_per_s = 0.5f;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_set_velocity(&drive, 0.6f, 0.0f));
+        tick();
+    }
+    const bool robust = (EPAC_DRIVE_TEST_MODE == EPAC_MODE_ROBUST);
+    TEST_ASSERT_EQUAL_INT(robust, epac_drive_estimates(&drive, &e));
+    if (!robust) {
+        TEST_ASSERT_EQUAL_MEMORY(&untouched, &e, sizeof(e));
+        return;
+    }
+    epac_robust_estimates_t want;
+    epac_robust_estimates_f32(&drive.app.comp.robust, &want);
+    TEST_ASSERT_EQUAL_MEMORY(&want, &e, sizeof(e));
+    for (int i = 0; i < EPAC_ROB_NPAR; i++) {
+        TEST_ASSERT_TRUE(e.lo[i] > 0.0f && e.lo[i] <= e.theta[i] && e.theta[i] <= e.hi[i]);
+    }
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -630,5 +660,6 @@ int main(void)
     RUN_TEST(test_uneven_ticks_watchdog_and_heartbeat);
     RUN_TEST(test_watchdog_of_1_ms_and_only_while_enabled);
     RUN_TEST(test_watchdog_and_heartbeat_with_a_clock_that_runs_during_the_tick);
+    RUN_TEST(test_estimates_read_only_in_the_robust_mode);
     return UNITY_END();
 }

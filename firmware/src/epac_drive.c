@@ -681,3 +681,9 @@ epac_status_t epac_drive_tick(epac_drive_t *d)
     (void)epac_txq_flush(&d->txq);
     return st;
 }
+
+bool epac_drive_estimates(const epac_drive_t *d, epac_robust_estimates_t *e)
+{
+    EPAC_ASSERT(d != NULL && e != NULL);
+    return epac_compensator_estimates(&d->app.comp, e);
+}

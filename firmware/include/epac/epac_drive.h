@@ -300,6 +300,11 @@ epac_status_t epac_drive_param_save(epac_drive_t *d, epac_store_report_t *rep);
  *  the outcome. */
 epac_status_t epac_drive_param_load(epac_drive_t *d, epac_store_report_t *rep);
 
+/** In the robust mode, copy its estimates (θ̂, their box, the bristle
+ *  force's bound: epac_robust_estimates_t) into *e and return true; in every
+ *  other mode return false, *e untouched.  Read-only. */
+bool epac_drive_estimates(const epac_drive_t *d, epac_robust_estimates_t *e);
+
 /** The read-only status snapshot. */
 void epac_drive_status(const epac_drive_t *d, epac_drive_status_t *st);
 
