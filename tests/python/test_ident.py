@@ -1,0 +1,156 @@
+"""epac-ident: the plan stays inside the travel and the budget, and the
+static fit recovers known parameters from synthetic holds (with their
+intervals), and flags an axis outside the model class."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from epac_tools import ident
+from epac_tools.cli import BadInput
+
+#: the paper's Table 1 (docs/model.md): f_m, f_M [N], v_s [m/s], sigma2 [N s/m]
+PAPER = {"fc": 50.0, "fs": 200.0, "vs": 1.0e-3, "sigma2": 0.4}
+
+
+def holds(params: dict, rng: np.random.Generator, noise_n: float, delta: float = 2.0,
+          load: float = 0.0, speeds: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Holds at log-spaced speeds both ways, each force a mean over the hold
+    with a measurement noise of noise_n [N]."""
+    if speeds is None:
+        speeds = np.geomspace(params["vs"] / 5.0, 2.0, 12)
+    v = np.concatenate([speeds, -speeds])
+    f = ident.stribeck_force(v, params["fc"], params["fs"], params["vs"], params["sigma2"],
+                             delta, load)
+    return v, f + rng.normal(0.0, noise_n, v.shape)
+
+
+@pytest.mark.parametrize("travel,vmax", [((-0.25, 0.25), 1.0), ((0.0, 0.05), 0.2),
+                                         ((-1.0, 1.0), 2.0)])
+def test_plan_stays_inside_the_travel_and_the_budget(travel, vmax):
+    lim = ident.PlanLimits(travel[0], travel[1], 1000.0, vmax, margin_m=0.005)
+    segs = ident.make_plan(lim)
+    assert ident.plan_inside(segs, lim)
+    assert sum(s.duration_s for s in segs) <= lim.budget_s
+    # every hold speed in both directions, holds out and back in pairs
+    held = [s.value for s in segs if s.kind == "hold"]
+    assert len(held) >= 4 and len(held) % 2 == 0
+    assert sorted(held) == sorted(-q for q in held)
+    assert all(abs(s.value) <= vmax for s in segs if s.kind == "hold")
+    # each hold's distance is what its speed and time give
+    a = lim.a_max_m_per_s2
+    for s in segs:
+        if s.kind == "hold":
+            v = abs(s.value)
+            steady = s.duration_s - 2.0 * v / a
+            assert abs(s.x_end_m - s.x_start_m) == pytest.approx(v * v / a + v * steady)
+    assert {s.kind for s in segs} == {"presliding", "hold", "accel"}
+
+
+def test_plan_refuses_what_cannot_run():
+    with pytest.raises(BadInput, match="travel"):
+        ident.make_plan(ident.PlanLimits(0.0, 0.001, 100.0, 1.0, margin_m=0.001))
+    with pytest.raises(BadInput, match="budget"):
+        ident.make_plan(ident.PlanLimits(-1.0, 1.0, 100.0, 1.0, budget_s=5.0))
+    with pytest.raises(BadInput):
+        ident.make_plan(ident.PlanLimits(-1.0, 1.0, -1.0, 1.0))
+    with pytest.raises(BadInput):
+        ident.make_plan(ident.PlanLimits(-1.0, 1.0, 100.0, math.nan))
+
+
+def test_static_fit_recovers_the_paper_map():
+    rng = np.random.default_rng(7)
+    v, f = holds(PAPER, rng, noise_n=0.5)
+    fit = ident.fit_static(v, f)
+    # f_m, f_M, v_s within 3 %; sigma2 (0.8 N at the fastest hold against
+    # 0.5 N of noise) within 0.1 N s/m; each inside its own interval
+    for k, want in PAPER.items():
+        if k == "sigma2":
+            assert fit.value[k] == pytest.approx(want, abs=0.1)
+        else:
+            assert fit.value[k] == pytest.approx(want, rel=0.03), k
+        lo, hi = fit.ci95[k]
+        assert lo < fit.value[k] < hi
+    assert fit.model_class_ok, fit.notes
+    assert fit.rms_residual_n == pytest.approx(0.5, rel=0.6)
+
+
+def test_static_intervals_cover_the_truth_about_95_percent():
+    rng = np.random.default_rng(11)
+    covered = {k: 0 for k in PAPER}
+    n = 60
+    for _ in range(n):
+        v, f = holds(PAPER, rng, noise_n=2.0)
+        fit = ident.fit_static(v, f)
+        for k, want in PAPER.items():
+            lo, hi = fit.ci95[k]
+            covered[k] += lo <= want <= hi
+    # 95 % intervals: over 60 fits at least 80 % must cover (a 1 % tail)
+    for k, c in covered.items():
+        assert c >= 0.8 * n, (k, c)
+
+
+def test_static_fit_flags_a_load_and_another_exponent():
+    rng = np.random.default_rng(3)
+    v, f = holds(PAPER, rng, noise_n=0.5, load=20.0)
+    fit = ident.fit_static(v, f)
+    assert not fit.model_class_ok
+    assert any("load" in n for n in fit.notes)
+    assert fit.load_n == pytest.approx(20.0, abs=1.0)
+    speeds = np.geomspace(PAPER["vs"] / 5.0, 2.0, 16)
+    v, f = holds(PAPER, rng, noise_n=0.05, delta=0.7, speeds=speeds)
+    fit = ident.fit_static(v, f, np.full(v.shape, 0.05))
+    assert not fit.model_class_ok
+    assert any("chi^2" in n for n in fit.notes)
+    # the same holds on the model's own curve pass the chi^2 test
+    v, f = holds(PAPER, rng, noise_n=0.05, speeds=speeds)
+    fit = ident.fit_static(v, f, np.full(v.shape, 0.05))
+    assert fit.model_class_ok, fit.notes
+
+
+def test_static_fit_without_errors_has_the_runs_test():
+    """Without the holds' errors only the order of the residuals' signs can
+    tell a misfit: a curve far from the model's (exponent 0.5) over many
+    holds gives long runs."""
+    rng = np.random.default_rng(9)
+    speeds = np.geomspace(PAPER["vs"] / 5.0, 2.0, 40)
+    v, f = holds(PAPER, rng, noise_n=0.01, delta=0.5, speeds=speeds)
+    fit = ident.fit_static(v, f)
+    assert not fit.model_class_ok
+    assert any("runs test" in n or "sigma2" in n for n in fit.notes), fit.notes
+
+
+def test_static_fit_refuses_too_little_data():
+    v = np.array([0.1, 0.2, -0.1, -0.2])
+    with pytest.raises(BadInput):
+        ident.fit_static(v, v)
+    with pytest.raises(BadInput):
+        ident.fit_static(np.array([0.1, np.nan] * 5), np.ones(10))
+
+
+def test_cli_plan_and_fit(tmp_path, capsys):
+    assert ident.run(["plan", "--travel=-0.25:0.25", "--force-max", "1000",
+                      "--v-max", "1", "--json"]) == 0
+    segs = json.loads(capsys.readouterr().out)
+    assert segs and all(-0.25 <= s["x_end_m"] <= 0.25 for s in segs)
+    rng = np.random.default_rng(5)
+    v, f = holds(PAPER, rng, noise_n=0.5)
+    csv = tmp_path / "holds.csv"
+    np.savetxt(csv, np.column_stack([v, f]), delimiter=",", header="v,f", comments="")
+    out = tmp_path / "static.json"
+    assert ident.run(["fit-static", str(csv), "-o", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["model_class_ok"] is True
+    assert doc["params"]["fc"]["value"] == pytest.approx(50.0, rel=0.03)
+    assert len(doc["params"]["fs"]["ci95"]) == 2
+    # a bad file: a clear error, exit 2, and no JSON written
+    bad = tmp_path / "bad.csv"
+    bad.write_text("v,f\n1,2\nx,y\n")
+    out2 = tmp_path / "none.json"
+    assert ident.run(["fit-static", str(bad), "-o", str(out2)]) == 2
+    assert not out2.exists()
+    assert "epac-ident: error" in capsys.readouterr().err

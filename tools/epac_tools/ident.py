@@ -1,0 +1,436 @@
+"""epac-ident: the identification experiment of an axis, and its static fit.
+
+Two steps, as the friction-identification literature does them (docs/tools.md
+"epac-ident"):
+
+1. a static Stribeck map from constant-velocity holds in the PI mode, which
+   gives f_m, f_M, v_s and sigma2 (eq. (23) with the paper's exponent 2:
+   f_ss(v) = sgn(v) (f_m + (f_M - f_m) exp(-(v/v_s)^2)) + sigma2 v);
+2. the dynamic parameters (sigma0, k_ba, sigma1) from pre-sliding: slow force
+   ramps below break-away and reversals at standstill, in a force set-point
+   mode.
+
+This module has what runs without a drive:
+
+* ``epac-ident plan`` -- the experiment for the given travel, force and
+  velocity limits and time budget: every segment starts where the one before
+  ended, and none leaves the travel;
+* ``epac-ident fit-static HOLDS.csv`` -- the static map by least squares
+  from the holds' mean velocities and mean forces, each parameter with its
+  95 % interval, and the checks that the axis is in the model class (a
+  constant load, an exponent other than 2).
+
+Running the plan on a drive (``run``), the fit of the dynamic parameters by
+output error, and ``apply`` need the drive's force set-point mode, which the
+protocol does not have yet.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .cli import EXIT_CHECK_FAILED, EXIT_OK, ArgumentParser, BadInput, run_main
+
+PROG = "epac-ident"
+
+#: Student's t, 97.5 % quantile, for 1..30 degrees of freedom (tables);
+#: beyond 30 the normal's 1.96 is within 4 %.
+_T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+         2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
+         2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
+
+
+def t975(dof: int) -> float:
+    """Two-sided 95 % quantile of Student's t with ``dof`` degrees of freedom."""
+    if dof < 1:
+        raise ValueError("no degrees of freedom left")
+    return _T975[dof - 1] if dof <= len(_T975) else 1.96
+
+
+# ---- the plan -------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class Segment:
+    """One piece of the experiment.
+
+    kind: 'hold' (constant velocity, PI mode), 'accel' (a constant
+    acceleration from standstill to standstill, PI mode) or 'presliding'
+    (a force ramp below break-away and back, force mode). For hold and
+    accel, ``value`` is the velocity [m/s] (signed) or acceleration
+    [m/s^2]; for presliding the ramp's peak force [N]. Positions [m] are
+    where the segment starts and ends (for presliding: the start, which it
+    must not leave by more than the pre-sliding range)."""
+    kind: str
+    mode: str
+    value: float
+    duration_s: float
+    x_start_m: float
+    x_end_m: float
+
+
+@dataclasses.dataclass(frozen=True)
+class PlanLimits:
+    """What the experiment must respect: travel [m], force [N], velocity
+    [m/s], acceleration [m/s^2] and the axis time budget [s]."""
+    x_min_m: float
+    x_max_m: float
+    force_max_n: float
+    v_max_m_per_s: float
+    a_max_m_per_s2: float = 1.0
+    budget_s: float = 120.0
+    speeds: int = 8
+    margin_m: float = 0.0
+
+    def check(self) -> None:
+        for name in ("x_min_m", "x_max_m", "force_max_n", "v_max_m_per_s",
+                     "a_max_m_per_s2", "budget_s", "margin_m"):
+            if not math.isfinite(getattr(self, name)):
+                raise BadInput(f"{name} must be finite")
+        if not self.x_max_m - self.x_min_m > 2.0 * self.margin_m:
+            raise BadInput("the travel must be longer than twice the margin")
+        if not (self.force_max_n > 0 and self.v_max_m_per_s > 0 and self.a_max_m_per_s2 > 0
+                and self.budget_s > 0):
+            raise BadInput("force, velocity, acceleration and budget must be > 0")
+        if not 2 <= self.speeds <= 40:
+            raise BadInput("speeds must be in [2, 40]")
+
+
+def _stop_distance_m(v: float, a: float) -> float:
+    return v * v / (2.0 * a)
+
+
+#: A hold: this long to settle at its speed, then this long of steady motion
+#: at most [s].
+HOLD_SETTLE_S = 0.5
+HOLD_STEADY_S = 1.0
+
+
+def make_plan(lim: PlanLimits) -> list[Segment]:
+    """The experiment: pre-sliding ramps at rest, holds at log-spaced speeds
+    from v_max/300 to 0.8 v_max, each out and back (both directions, ending
+    where the pair began), and three acceleration segments.
+
+    A hold reaches its speed and leaves it at a_max and covers at most half
+    the usable length (the travel less the margins): from anywhere in it,
+    one direction then has room for the pair.  It takes HOLD_SETTLE_S plus
+    up to HOLD_STEADY_S at speed; a speed whose hold cannot settle within
+    that length is dropped.  Raises BadInput when no speed fits or the plan
+    exceeds the budget."""
+    lim.check()
+    lo = lim.x_min_m + lim.margin_m
+    hi = lim.x_max_m - lim.margin_m
+    half = 0.5 * (hi - lo)
+    a = lim.a_max_m_per_s2
+    segs: list[Segment] = []
+    x = lo + half                          # the run starts by moving to the centre
+    # pre-sliding at rest: ramps to a fraction of the force limit and back;
+    # the run ends a ramp at the first sign of sliding (break-away)
+    for frac, sign in ((0.25, 1.0), (0.25, -1.0), (0.5, 1.0), (0.5, -1.0)):
+        segs.append(Segment("presliding", "force", sign * frac * lim.force_max_n, 4.0, x, x))
+    for v in (float(q) for q in np.geomspace(lim.v_max_m_per_s / 300.0,
+                                               0.8 * lim.v_max_m_per_s, lim.speeds)):
+        ramp = v * v / a                   # reach and leave the speed
+        steady_s = min(HOLD_SETTLE_S + HOLD_STEADY_S, (half - ramp) / v)
+        if steady_s < HOLD_SETTLE_S + 0.25:
+            continue                       # no settled stretch: drop this speed
+        dist = ramp + v * steady_s
+        first = 1.0 if hi - x >= dist else -1.0
+        for sign in (first, -first):
+            segs.append(Segment("hold", "pi", sign * v, 2.0 * v / a + steady_s, x,
+                                x + sign * dist))
+            x += sign * dist
+    if not any(s.kind == "hold" for s in segs):
+        raise BadInput("the travel is too short for a hold at the slowest speed")
+    # acceleration segments, standstill to standstill: accelerate at acc for
+    # half the distance, brake for the other half
+    for frac in (1.0, 0.5, 0.25):
+        acc = frac * a
+        sign = 1.0 if hi - x >= x - lo else -1.0
+        dist = min(max(hi - x, x - lo), lim.v_max_m_per_s ** 2 / acc)
+        duration = 2.0 * math.sqrt(dist / acc)
+        segs.append(Segment("accel", "pi", sign * acc, duration, x, x + sign * dist))
+        x += sign * dist
+    total = sum(s.duration_s for s in segs)
+    if total > lim.budget_s:
+        raise BadInput(f"the plan takes {total:.1f} s of axis time, over the budget of "
+                       f"{lim.budget_s:g} s: fewer speeds or a larger budget")
+    return segs
+
+
+def plan_inside(segs: Sequence[Segment], lim: PlanLimits) -> bool:
+    """Every segment starts where the one before ended and stays inside the
+    travel (a constant-velocity or acceleration segment is monotonic, so its
+    ends bound it)."""
+    x = segs[0].x_start_m if segs else 0.0
+    for s in segs:
+        if abs(s.x_start_m - x) > 1e-12:
+            return False
+        for xe in (s.x_start_m, s.x_end_m):
+            if not lim.x_min_m <= xe <= lim.x_max_m:
+                return False
+        x = s.x_end_m
+    return True
+
+
+# ---- the static map ---------------------------------------------------------------
+
+STATIC_NAMES = ("fc", "fs", "vs", "sigma2")
+
+
+@dataclasses.dataclass
+class StaticFit:
+    """The fitted static map: values, 95 % intervals, the residuals, and the
+    model-class verdict with its notes."""
+    value: dict[str, float]
+    ci95: dict[str, tuple[float, float]]
+    rms_residual_n: float
+    load_n: float
+    load_ci95: tuple[float, float]
+    model_class_ok: bool
+    notes: list[str]
+
+    def to_json(self) -> dict:
+        return {"params": {k: {"value": self.value[k], "ci95": list(self.ci95[k]),
+                               "segment": "hold"} for k in STATIC_NAMES},
+                "residual_rms_n": self.rms_residual_n,
+                "load_n": {"value": self.load_n, "ci95": list(self.load_ci95)},
+                "model_class_ok": self.model_class_ok,
+                "model_class_notes": self.notes}
+
+
+def _regressors(v: np.ndarray, vs: float, with_load: bool) -> np.ndarray:
+    s = np.sign(v)
+    cols = [s, s * np.exp(-(v / vs) ** 2), v]
+    if with_load:
+        cols.append(np.ones_like(v))
+    return np.stack(cols, axis=1)
+
+
+def _best_vs(v: np.ndarray, f: np.ndarray, with_load: bool, w: np.ndarray) -> float:
+    """v_s minimising the residual: the linear parameters solved exactly for
+    each v_s, a log grid over the measured speeds' range, then golden-section
+    refinement in log v_s."""
+    def sse(log_vs: float) -> float:
+        x = _regressors(v, math.exp(log_vs), with_load) * w[:, None]
+        theta, *_ = np.linalg.lstsq(x, f * w, rcond=None)
+        r = f * w - x @ theta
+        return float(r @ r)
+    speeds = np.abs(v[v != 0])
+    grid = np.linspace(math.log(speeds.min() / 10.0), math.log(speeds.max() * 10.0), 200)
+    vals = [sse(g) for g in grid]
+    k = int(np.argmin(vals))
+    a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+    phi = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - phi * (b - a), a + phi * (b - a)
+    for _ in range(80):
+        if sse(c) < sse(d):
+            b = d
+        else:
+            a = c
+        c, d = b - phi * (b - a), a + phi * (b - a)
+    return math.exp(0.5 * (a + b))
+
+
+def fit_static(v: np.ndarray, f: np.ndarray, f_se: np.ndarray | None = None) -> StaticFit:
+    """Fit f_ss(v) = sgn(v) (f_m + (f_M - f_m) exp(-(v/v_s)^2)) + sigma2 v
+    (eq. (23), exponent 2) plus a constant load to holds' mean velocities v
+    [m/s] and mean forces f [N], by least squares.
+
+    Intervals: the Gauss-Newton covariance s^2 (J^T J)^-1 at the optimum
+    (J over f_m, f_M - f_m, sigma2, the load and log v_s), times Student's t
+    at 97.5 %.  With the holds' standard errors f_se [N] the fit is weighted
+    by them, the covariance is (J^T W J)^-1, and a chi^2 beyond its 0.1 %
+    tail says the curve is not the model's.  Model class: a load clear of the noise is reported (the
+    model has none), as are sigma2 < 0 and f_M < f_m; so is a residual that is not noise -- long runs of
+    one sign in the residuals ordered by speed (a Stribeck shape other than
+    the model's exponent 2 leaves them: the runs test of _runs_z)."""
+    v = np.asarray(v, dtype=float)
+    f = np.asarray(f, dtype=float)
+    if v.shape != f.shape or v.ndim != 1:
+        raise BadInput("velocities and forces must be two columns of the same length")
+    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(f))):
+        raise BadInput("the holds hold a NaN or an infinity")
+    if f_se is not None:
+        f_se = np.asarray(f_se, dtype=float)
+        if f_se.shape != f.shape or not np.all(np.isfinite(f_se)) or not np.all(f_se > 0):
+            raise BadInput("the forces' standard errors must be finite and > 0, one per hold")
+    if np.count_nonzero(v > 0) < 3 or np.count_nonzero(v < 0) < 3:
+        raise BadInput("need at least three holds in each direction")
+    if len(v) < 8:
+        raise BadInput("need at least 8 holds for 5 parameters and their intervals")
+    # weights 1/se: every hold counts by how well its mean is known
+    w = np.ones_like(f) if f_se is None else 1.0 / f_se
+    vs = _best_vs(v, f, with_load=True, w=w)
+    x = _regressors(v, vs, with_load=True)
+    theta, *_ = np.linalg.lstsq(x * w[:, None], f * w, rcond=None)
+    r = f - x @ theta
+    dof = len(v) - 5
+    chi2 = float((r * w) @ (r * w))
+    # Jacobian: the four linear columns and d f / d log(vs)
+    e = np.exp(-(v / vs) ** 2)
+    d_logvs = np.sign(v) * theta[1] * e * 2.0 * (v / vs) ** 2
+    jac = np.column_stack([x, d_logvs]) * w[:, None]
+    # unknown errors: their scale from the residual; known ones: as given
+    s2 = chi2 / dof if f_se is None else 1.0
+    cov = s2 * np.linalg.pinv(jac.T @ jac)
+    t = t975(dof)
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    fc, dfs, sigma2, load = (float(q) for q in theta)
+    # f_M = f_m + dfs: var = var_fc + var_dfs + 2 cov
+    sd_fs = math.sqrt(max(cov[0, 0] + cov[1, 1] + 2.0 * cov[0, 1], 0.0))
+    value = {"fc": fc, "fs": fc + dfs, "vs": vs, "sigma2": sigma2}
+    ci = {"fc": (fc - t * sd[0], fc + t * sd[0]),
+          "fs": (fc + dfs - t * sd_fs, fc + dfs + t * sd_fs),
+          "vs": (vs * math.exp(-t * sd[4]), vs * math.exp(t * sd[4])),
+          "sigma2": (sigma2 - t * sd[2], sigma2 + t * sd[2])}
+    load_ci = (load - t * sd[3], load + t * sd[3])
+    notes: list[str] = []
+    # a load is reported when it is both clear of the noise (3.3 standard
+    # deviations: a clean axis raises this one time in a thousand, not the 95 %
+    # interval's one in twenty) and above 1 % of f_m
+    if abs(load) > 3.3 * sd[3] and abs(load) > 0.01 * abs(fc):
+        notes.append(f"a constant load of {load:.4g} N (95 % interval {load_ci[0]:.4g} .. "
+                     f"{load_ci[1]:.4g}): the model has none")
+    if ci["sigma2"][1] < 0.0:
+        notes.append(f"sigma2 {sigma2:.4g} N s/m < 0 (95 % interval up to "
+                     f"{ci['sigma2'][1]:.4g}): the force falls with speed beyond the "
+                     f"model's curve")
+    if dfs < -t * sd[1]:
+        notes.append(f"f_M {fc + dfs:.4g} N below f_m {fc:.4g} N: no Stribeck dip "
+                     f"of the model's kind")
+    if f_se is not None and chi2 > dof + 3.1 * math.sqrt(2.0 * dof):
+        notes.append(f"chi^2 {chi2:.4g} for {dof} degrees of freedom (the holds' own "
+                     f"errors; p < 0.001): the curve is not the model's (exponent 2)")
+    z = _runs_z(v, r)
+    if z < -2.5:
+        notes.append(f"the residuals (RMS {math.sqrt(s2):.3g} N) run in long stretches of "
+                     f"one sign along the speeds (runs test z = {z:.2f}): the Stribeck "
+                     f"curve is not the model's shape (exponent 2)")
+    rms = math.sqrt(float(r @ r) / dof)
+    return StaticFit(value, ci, rms, load, load_ci, not notes, notes)
+
+
+def _runs_z(v: np.ndarray, r: np.ndarray) -> float:
+    """Wald-Wolfowitz runs test of the residuals' signs along the speed, each
+    direction its own sequence (ordered by |v|), the two pooled: z of the
+    number of runs against its mean and variance for signs in random order.
+    Noise gives z near 0; a systematic misfit of the curve's shape gives few,
+    long runs, z well below 0.  0 when a sequence has a single sign kind."""
+    runs = mean = var = 0.0
+    for side in (v > 0, v < 0):
+        sg = np.sign(r[side][np.argsort(np.abs(v[side]))])
+        sg = sg[sg != 0]
+        n1 = float(np.count_nonzero(sg > 0))
+        n2 = float(np.count_nonzero(sg < 0))
+        n = n1 + n2
+        if n1 == 0 or n2 == 0:
+            continue
+        runs += 1.0 + float(np.count_nonzero(sg[1:] != sg[:-1]))
+        mean += 1.0 + 2.0 * n1 * n2 / n
+        var += 2.0 * n1 * n2 * (2.0 * n1 * n2 - n) / (n * n * (n - 1.0))
+    return (runs - mean) / math.sqrt(var) if var > 0 else 0.0
+
+
+def stribeck_force(v: np.ndarray, fc: float, fs: float, vs: float, sigma2: float,
+                   delta: float = 2.0, load: float = 0.0) -> np.ndarray:
+    """The steady force of a hold at v: f_ss(v) of eq. (23) with exponent
+    delta, plus sigma2 v and a constant load (what the drive's force must
+    overcome)."""
+    v = np.asarray(v, dtype=float)
+    return np.sign(v) * (fc + (fs - fc) * np.exp(-np.abs(v / vs) ** delta)) + sigma2 * v + load
+
+
+# ---- the command line --------------------------------------------------------------
+
+def build_parser() -> argparse.ArgumentParser:
+    p = ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="cmd", required=True)
+    pp = sub.add_parser("plan", help="print the experiment for the given limits")
+    pp.add_argument("--travel", required=True, metavar="MIN:MAX",
+                    help="travel [m] the axis may use, e.g. -0.25:0.25")
+    pp.add_argument("--force-max", type=float, required=True, help="force limit [N]")
+    pp.add_argument("--v-max", type=float, required=True, help="velocity limit [m/s]")
+    pp.add_argument("--a-max", type=float, default=1.0, help="acceleration [m/s^2] (1)")
+    pp.add_argument("--budget", type=float, default=120.0, help="axis time budget [s] (120)")
+    pp.add_argument("--speeds", type=int, default=8, help="hold speeds (8)")
+    pp.add_argument("--margin", type=float, default=0.01,
+                    help="distance kept from each end of the travel [m] (0.01)")
+    pp.add_argument("--json", action="store_true", help="the plan as JSON")
+    pf = sub.add_parser("fit-static", help="fit the static map to holds (CSV: v,f[,f_se])")
+    pf.add_argument("holds", type=Path,
+                    help="CSV with a header line and columns v [m/s], f [N] and, optionally, "
+                         "f_se [N], the standard error of each hold's mean force")
+    pf.add_argument("-o", "--out", type=Path, default=None, help="write the fit as JSON here")
+    return p
+
+
+def _travel(text: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(q) for q in text.split(":"))
+    except ValueError:
+        raise BadInput(f"--travel {text!r}: expected MIN:MAX in metres") from None
+    return lo, hi
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    lo, hi = _travel(args.travel)
+    lim = PlanLimits(lo, hi, args.force_max, args.v_max, args.a_max, args.budget, args.speeds,
+                     args.margin)
+    segs = make_plan(lim)
+    if args.json:
+        print(json.dumps([dataclasses.asdict(s) for s in segs], indent=2))
+        return EXIT_OK
+    print(f"{PROG}: {len(segs)} segments, {sum(s.duration_s for s in segs):.1f} s of axis "
+          f"time, travel {lo:g} .. {hi:g} m")
+    print(f"{'kind':<11} {'mode':<5} {'value':>15} {'time s':>8} {'from m':>9} {'to m':>9}")
+    for s in segs:
+        unit = {"hold": "m/s", "accel": "m/s^2", "presliding": "N"}[s.kind]
+        print(f"{s.kind:<11} {s.mode:<5} {s.value:>9.4g} {unit:<5} {s.duration_s:>8.2f} "
+              f"{s.x_start_m:>9.4f} {s.x_end_m:>9.4f}")
+    return EXIT_OK
+
+
+def _cmd_fit_static(args: argparse.Namespace) -> int:
+    try:
+        data = np.loadtxt(args.holds, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError) as exc:
+        raise BadInput(f"{args.holds}: {exc}") from None
+    if data.shape[1] < 2:
+        raise BadInput(f"{args.holds}: expected the columns v,f[,f_se]")
+    fit = fit_static(data[:, 0], data[:, 1], data[:, 2] if data.shape[1] >= 3 else None)
+    for k in STATIC_NAMES:
+        lo, hi = fit.ci95[k]
+        print(f"{k:<7} {fit.value[k]:.6g}   95 % {lo:.6g} .. {hi:.6g}")
+    print(f"residual RMS {fit.rms_residual_n:.4g} N; model class "
+          f"{'ok' if fit.model_class_ok else 'NOT ok'}")
+    for n in fit.notes:
+        print(f"  note: {n}")
+    if args.out is not None:
+        tmp = args.out.with_suffix(args.out.suffix + ".tmp")
+        tmp.write_text(json.dumps(fit.to_json(), indent=2) + "\n")
+        tmp.replace(args.out)                 # never a half-written file
+    return EXIT_OK if fit.model_class_ok else EXIT_CHECK_FAILED
+
+
+def _body(args: argparse.Namespace) -> int:
+    return _cmd_plan(args) if args.cmd == "plan" else _cmd_fit_static(args)
+
+
+def run(argv: Sequence[str] | None = None) -> int:
+    return run_main(PROG, build_parser, _body, argv)
+
+
+def main() -> None:
+    sys.exit(run())
+
+
+if __name__ == "__main__":
+    main()
