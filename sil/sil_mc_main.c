@@ -168,237 +168,407 @@ static double median_in_mass_bin(const double *rms, const double *fm, size_t n, 
     return percentile(scratch, k, 50.0);
 }
 
-int main(int argc, char **argv)
-{
-    sil_mc_config_t mc;
-    sil_mc_config_default(&mc);
-    epac_config_f32_t fw;
-    epac_config_default_f32(&fw);
-    /* the paper's idealised drive (epac-sil --paper): the robust mode's Monte
-     * Carlo is the paper's sine at 10 m/s with no force limit */
-    fw.force_max_n = 0.0f;
-    fw.v_max_m_per_s = 0.0f;
-    uint64_t runs = 1000u;
-    uint64_t first = 0u;
-    const char *scenario = "sine";
-    const char *csv_path = NULL;
-    int modes[MAX_MODES];
-    int n_modes = 0;
+/* ---- the command line ----------------------------------------------------------- */
 
+/* What epac-mc's options say. */
+typedef struct {
+    sil_mc_config_t mc;        /* the Monte Carlo's settings (sil_mc.h) */
+    epac_config_f32_t fw;      /* firmware parameters every mode starts from */
+    uint64_t runs;             /* --runs, plants, count */
+    uint64_t first;            /* --first, index of the first plant */
+    const char *scenario;      /* --scenario spec (points into argv) */
+    const char *csv_path;      /* --csv, NULL = no CSV */
+    int modes[MAX_MODES];      /* --mode, epac_mode_t values in the order given */
+    int n_modes;               /* how many modes[] holds */
+} mc_cli_t;
+
+/* A value outside its option's rule: "OPTION: 'VALUE' is not RULE"; exit status 2. */
+static int fail_value(const char *option, const char *val, const char *rule)
+{
+    fprintf(stderr, PROG ": error: %s: '%s' is not %s\n(try " PROG " --help)\n", option, val,
+            rule);
+    return 2;
+}
+
+/* The defaults: sil_mc_config_default, the firmware's defaults with the
+ * paper's idealised drive (epac-sil --paper: the robust mode's Monte Carlo
+ * is the paper's sine at 10 m/s with no force limit), 1000 plants from 0. */
+static void cli_default(mc_cli_t *cli)
+{
+    sil_mc_config_default(&cli->mc);
+    epac_config_default_f32(&cli->fw);
+    cli->fw.force_max_n = 0.0f;
+    cli->fw.v_max_m_per_s = 0.0f;
+    cli->runs = 1000u;
+    cli->first = 0u;
+    cli->scenario = "sine";
+    cli->csv_path = NULL;
+    cli->n_modes = 0;
+}
+
+/* --runs, --first, --seed: a whole number in [min, max].  0 when key is one
+ * of them and its value is good, 2 (printed) when not, -1 for another key. */
+static int parse_count_option(mc_cli_t *cli, const char *key, const char *val)
+{
+    const struct {
+        const char *name;
+        uint64_t *value;
+        uint64_t min, max;
+        const char *rule;
+    } counts[] = {
+        {"--runs", &cli->runs, 1u, MAX_RUNS, "a count in [1, 1000000]"},
+        {"--first", &cli->first, 0u, UINT64_MAX, "a non-negative integer"},
+        {"--seed", &cli->mc.seed, 0u, UINT64_MAX, "a non-negative integer"},
+    };
+    for (size_t k = 0; k < sizeof(counts) / sizeof(counts[0]); k++) {
+        if (strcmp(key, counts[k].name) == 0) {
+            uint64_t u = 0u;
+            if (!parse_u64(val, &u) || u < counts[k].min || u > counts[k].max) {
+                return fail_value(key, val, counts[k].rule);
+            }
+            *counts[k].value = u;
+            return 0;
+        }
+    }
+    return -1;
+}
+
+/* The real-valued options: a finite number in [min, max] ((min, max] when
+ * min_open).  0 when key is one of them and its value is good, 2 (printed)
+ * when not, -1 for another key. */
+static int parse_real_option(sil_mc_config_t *mc, const char *key, const char *val)
+{
+    const struct {
+        const char *name;
+        double *value;
+        double min, max;
+        bool min_open;
+        const char *rule;
+    } reals[] = {
+        {"--spread", &mc->spread, 0.0, 0.9, false, "in [0, 0.9]"},
+        {"--duration", &mc->duration_s, 0.0, 1.0e5, true, "a time in (0, 1e5] s"},
+        {"--rate", &mc->rate_hz, 10.0, 1.0e5, false, "a rate in [10, 1e5] Hz"},
+        {"--res", &mc->sensor_res_m, 0.0, HUGE_VAL, false, "a resolution >= 0 m"},
+        {"--noise", &mc->sensor_noise_m_per_s, 0.0, HUGE_VAL, false, "a std >= 0 m/s"},
+        {"--act-force-max", &mc->actuator_force_max_n, 0.0, HUGE_VAL, false, "a force >= 0 N"},
+    };
+    for (size_t k = 0; k < sizeof(reals) / sizeof(reals[0]); k++) {
+        if (strcmp(key, reals[k].name) == 0) {
+            double d = 0.0;
+            if (!sil_cli_parse_double(val, &d) || d < reals[k].min ||
+                (reals[k].min_open && d <= reals[k].min) || d > reals[k].max) {
+                return fail_value(key, val, reals[k].rule);
+            }
+            *reals[k].value = d;
+            return 0;
+        }
+    }
+    return -1;
+}
+
+/* --mode M: one more mode to run; 0, or exit status 2. */
+static int add_mode(mc_cli_t *cli, const char *val)
+{
+    int m = -1;
+    for (int k = 0; k < (int)EPAC_MODE_COUNT; k++) {
+        if (strcmp(val, sil_mode_names[k]) == 0) {
+            m = k;
+        }
+    }
+    if (m < 0) {
+        return fail_usage("--mode: '%s' is not adaptive, viscous, none, robust or pi", val);
+    }
+    if (cli->n_modes >= MAX_MODES) {
+        return fail_usage("--mode: at most 8 modes, '%s' is one too many", val);
+    }
+    cli->modes[cli->n_modes++] = m;
+    return 0;
+}
+
+/* One option with its value; 0, or exit status 2. */
+static int parse_option(mc_cli_t *cli, const char *key, const char *val)
+{
+    int st = parse_count_option(cli, key, val);
+    if (st < 0) {
+        st = parse_real_option(&cli->mc, key, val);
+    }
+    if (st >= 0) {
+        return st;
+    }
+    if (strcmp(key, "--scenario") == 0) {
+        cli->scenario = val;
+        return 0;
+    }
+    if (strcmp(key, "--csv") == 0) {
+        cli->csv_path = val;
+        return 0;
+    }
+    if (strcmp(key, "--mode") == 0) {
+        return add_mode(cli, val);
+    }
+    if (strcmp(key, "--set") == 0) {
+        return apply_set(&cli->fw, &cli->mc, val);
+    }
+    return fail_usage("unknown option '%s'", key);
+}
+
+/* argv into cli, the options in order (the first bad one ends it), then the
+ * default modes (adaptive and robust) and the base plant's check.  Exit
+ * status: 0 to run, 2 on a bad option; *help set (status 0) when --help
+ * printed the usage. */
+static int parse_args(mc_cli_t *cli, int argc, char **argv, bool *help)
+{
+    cli_default(cli);
+    *help = false;
     for (int i = 1; i < argc; i++) {
         const char *key = argv[i];
         if (strcmp(key, "--help") == 0 || strcmp(key, "-h") == 0) {
             usage(stdout);
+            *help = true;
             return 0;
         }
         if (i + 1 >= argc) {
             return fail_usage("'%s' needs a value or is unknown", key);
         }
-        const char *val = argv[++i];
-        double d = 0.0;
-        uint64_t u = 0u;
-        if (strcmp(key, "--runs") == 0) {
-            if (!parse_u64(val, &u) || u < 1u || u > MAX_RUNS) {
-                return fail_usage("--runs: '%s' is not a count in [1, 1000000]", val);
-            }
-            runs = u;
-        } else if (strcmp(key, "--first") == 0) {
-            if (!parse_u64(val, &u)) {
-                return fail_usage("--first: '%s' is not a non-negative integer", val);
-            }
-            first = u;
-        } else if (strcmp(key, "--seed") == 0) {
-            if (!parse_u64(val, &u)) {
-                return fail_usage("--seed: '%s' is not a non-negative integer", val);
-            }
-            mc.seed = u;
-        } else if (strcmp(key, "--spread") == 0) {
-            if (!sil_cli_parse_double(val, &d) || d < 0.0 || d > 0.9) {
-                return fail_usage("--spread: '%s' is not in [0, 0.9]", val);
-            }
-            mc.spread = d;
-        } else if (strcmp(key, "--scenario") == 0) {
-            scenario = val;
-        } else if (strcmp(key, "--duration") == 0) {
-            if (!sil_cli_parse_double(val, &d) || d <= 0.0 || d > 1.0e5) {
-                return fail_usage("--duration: '%s' is not a time in (0, 1e5] s", val);
-            }
-            mc.duration_s = d;
-        } else if (strcmp(key, "--rate") == 0) {
-            if (!sil_cli_parse_double(val, &d) || d < 10.0 || d > 1.0e5) {
-                return fail_usage("--rate: '%s' is not a rate in [10, 1e5] Hz", val);
-            }
-            mc.rate_hz = d;
-        } else if (strcmp(key, "--mode") == 0) {
-            int m = -1;
-            for (int k = 0; k < (int)EPAC_MODE_COUNT; k++) {
-                if (strcmp(val, sil_mode_names[k]) == 0) {
-                    m = k;
-                }
-            }
-            if (m < 0) {
-                return fail_usage("--mode: '%s' is not adaptive, viscous, none, robust or pi", val);
-            }
-            if (n_modes >= MAX_MODES) {
-                return fail_usage("--mode: at most 8 modes, '%s' is one too many", val);
-            }
-            modes[n_modes++] = m;
-        } else if (strcmp(key, "--set") == 0) {
-            const int st = apply_set(&fw, &mc, val);
-            if (st != 0) {
-                return st;
-            }
-        } else if (strcmp(key, "--res") == 0) {
-            if (!sil_cli_parse_double(val, &d) || d < 0.0) {
-                return fail_usage("--res: '%s' is not a resolution >= 0 m", val);
-            }
-            mc.sensor_res_m = d;
-        } else if (strcmp(key, "--noise") == 0) {
-            if (!sil_cli_parse_double(val, &d) || d < 0.0) {
-                return fail_usage("--noise: '%s' is not a std >= 0 m/s", val);
-            }
-            mc.sensor_noise_m_per_s = d;
-        } else if (strcmp(key, "--act-force-max") == 0) {
-            if (!sil_cli_parse_double(val, &d) || d < 0.0) {
-                return fail_usage("--act-force-max: '%s' is not a force >= 0 N", val);
-            }
-            mc.actuator_force_max_n = d;
-        } else if (strcmp(key, "--csv") == 0) {
-            csv_path = val;
-        } else {
-            return fail_usage("unknown option '%s'", key);
+        const int st = parse_option(cli, key, argv[++i]);
+        if (st != 0) {
+            return st;
         }
     }
-    if (n_modes == 0) {
-        modes[n_modes++] = EPAC_MODE_ADAPTIVE;
-        modes[n_modes++] = EPAC_MODE_ROBUST;
+    if (cli->n_modes == 0) {
+        cli->modes[cli->n_modes++] = EPAC_MODE_ADAPTIVE;
+        cli->modes[cli->n_modes++] = EPAC_MODE_ROBUST;
     }
     const char *bad = NULL;
-    if (sil_plant_params_validate(&mc.base, &bad) != 0) {
+    if (sil_plant_params_validate(&cli->mc.base, &bad) != 0) {
         return fail_usage("invalid base plant parameter '%s'", bad);
+    }
+    return 0;
+}
+
+/* ---- the runs ------------------------------------------------------------------- */
+
+/* One mode's counts over the plants: runs (count) with an estimate out of
+ * its bounds at some tick, a fault, a divergence, a clipped force, a final
+ * alpha outside [0, 1]; the range of alpha over every run (dimensionless). */
+typedef struct {
+    uint64_t oob_runs;
+    uint64_t fault_runs;
+    uint64_t div_runs;
+    uint64_t sat_runs;
+    uint64_t end_out_runs;
+    double alpha_lo;
+    double alpha_hi;
+} mode_tally_t;
+
+/* What the runs leave for the report: rms[k * runs + i] the RMS error of
+ * mode k on plant i (m/s, +inf when it diverged), fm[i] plant i's mass
+ * factor, scratch room for one mode's column, tally[k] mode k's counts. */
+typedef struct {
+    double *rms;
+    double *fm;
+    double *scratch;
+    mode_tally_t tally[MAX_MODES];
+} mc_results_t;
+
+/* The arrays for `runs` plants and n_modes modes, the tallies at zero; 0, or
+ * 1 out of memory (printed, nothing left allocated). */
+static int results_alloc(mc_results_t *res, uint64_t runs, int n_modes)
+{
+    res->rms = malloc(sizeof(double) * (size_t)runs * (size_t)n_modes);
+    res->fm = malloc(sizeof(double) * (size_t)runs);
+    res->scratch = malloc(sizeof(double) * (size_t)runs);
+    if (res->rms == NULL || res->fm == NULL || res->scratch == NULL) {
+        fprintf(stderr, PROG ": error: out of memory for %llu runs\n", (unsigned long long)runs);
+        free(res->rms);
+        free(res->fm);
+        free(res->scratch);
+        return 1;
+    }
+    for (int k = 0; k < MAX_MODES; k++) {
+        res->tally[k] = (mode_tally_t){.alpha_lo = (double)INFINITY, .alpha_hi = -(double)INFINITY};
+    }
+    return 0;
+}
+
+static void results_free(mc_results_t *res)
+{
+    free(res->rms);
+    free(res->fm);
+    free(res->scratch);
+}
+
+/* One run into its mode's tally. */
+static void tally_add(mode_tally_t *t, const sil_mc_result_t *r)
+{
+    t->oob_runs += (r->ticks_out_of_bounds > 0u);
+    t->fault_runs += (r->faults > 0u);
+    t->div_runs += r->diverged;
+    t->sat_runs += (r->saturations > 0u);
+    t->end_out_runs += !(r->alpha_final >= 0.0 && r->alpha_final <= 1.0);
+    t->alpha_lo = fmin(t->alpha_lo, r->alpha_min);
+    t->alpha_hi = fmax(t->alpha_hi, r->alpha_max);
+}
+
+/* The CSV's header line (the --help text describes the columns). */
+static void csv_header(FILE *csv)
+{
+    fprintf(csv, "mode,index,m,sigma0,sigma1,sigma2,fc,fs,rms_m_per_s,max_m_per_s,"
+                 "alpha_min,alpha_max,alpha_final,m_hat,sigma0_hat,fc_hat,sigma1_hat,sigma2_hat,"
+                 "ticks,ticks_out_of_bounds,faults,saturations,diverged\n");
+}
+
+/* One CSV row: mode, plant index, its draw's factors, the run's figures. */
+static void csv_row(FILE *csv, int mode, uint64_t index, const sil_mc_draw_t *draw,
+                    const sil_mc_result_t *r)
+{
+    fprintf(csv, "%s,%llu", sil_mode_names[mode], (unsigned long long)index);
+    for (int j = 0; j < SIL_MC_NPARAM; j++) {
+        fprintf(csv, ",%.6f", draw->factor[j]);
+    }
+    fprintf(csv, ",%.9g,%.9g,%.6g,%.6g,%.6g", r->rms_err_m_per_s, r->max_err_m_per_s,
+            r->alpha_min, r->alpha_max, r->alpha_final);
+    for (int j = 0; j < EPAC_ROB_NPAR; j++) {
+        fprintf(csv, ",%.6g", r->theta_final[j]);
+    }
+    fprintf(csv, ",%llu,%llu,%u,%u,%d\n", (unsigned long long)r->ticks,
+            (unsigned long long)r->ticks_out_of_bounds, r->faults, r->saturations,
+            r->diverged ? 1 : 0);
+}
+
+/* Every plant in every mode on scenario sc, into res (and a CSV row each
+ * when csv is not NULL).  0, or 2 when a run cannot start (printed). */
+static int run_all(const mc_cli_t *cli, const sil_scenario_t *sc, FILE *csv, mc_results_t *res)
+{
+    char err[512];
+    for (uint64_t i = 0; i < cli->runs; i++) {
+        const uint64_t index = cli->first + i;
+        sil_mc_draw_t draw;
+        sil_mc_draw(cli->mc.seed, index, cli->mc.spread, &draw);
+        res->fm[i] = draw.factor[SIL_MC_M];
+        for (int k = 0; k < cli->n_modes; k++) {
+            epac_config_f32_t cfg = cli->fw;
+            cfg.mode = (epac_mode_t)cli->modes[k];
+            sil_mc_result_t r;
+            if (sil_mc_run(&cli->mc, &cfg, sc, index, &r, err, sizeof(err)) != 0) {
+                fprintf(stderr, PROG ": error: %s\n", err);
+                return 2;
+            }
+            res->rms[(size_t)k * cli->runs + i] = r.diverged ? (double)INFINITY
+                                                             : r.rms_err_m_per_s;
+            tally_add(&res->tally[k], &r);
+            if (csv != NULL) {
+                csv_row(csv, cli->modes[k], index, &draw, &r);
+            }
+        }
+    }
+    return 0;
+}
+
+/* ---- the report ----------------------------------------------------------------- */
+
+/* Mode k's row of the table: the RMS error's median, p95 and max over the
+ * plants, the tally, and the medians of the plants with mass factor in
+ * [0.9, 1.1] and in [0, 0.8]. */
+static void print_mode_row(const mc_cli_t *cli, mc_results_t *res, int k)
+{
+    const size_t runs = (size_t)cli->runs;
+    const double *x = &res->rms[(size_t)k * runs];
+    const mode_tally_t *t = &res->tally[k];
+    size_t c1 = 0;
+    size_t c2 = 0;
+    const double near = median_in_mass_bin(x, res->fm, runs, 0.9, 1.1, res->scratch, &c1);
+    const double light = median_in_mass_bin(x, res->fm, runs, 0.0, 0.8, res->scratch, &c2);
+    memcpy(res->scratch, x, sizeof(double) * runs);
+    qsort(res->scratch, runs, sizeof(double), cmp_double);
+    printf("%-9s %6llu %9.5f %9.5f %9.5f %8llu %7llu %6llu %8llu %7llu   [%7.4f, %7.4f] "
+           "%9.5f %9.5f\n",
+           sil_mode_names[cli->modes[k]], (unsigned long long)cli->runs,
+           percentile(res->scratch, runs, 50.0), percentile(res->scratch, runs, 95.0),
+           res->scratch[runs - 1], (unsigned long long)t->oob_runs,
+           (unsigned long long)t->end_out_runs, (unsigned long long)t->fault_runs,
+           (unsigned long long)t->div_runs, (unsigned long long)t->sat_runs, t->alpha_lo,
+           t->alpha_hi, near, light);
+}
+
+/* The settings line, a row per mode, the notes on the columns. */
+static void print_report(const mc_cli_t *cli, mc_results_t *res)
+{
+    const sil_mc_config_t *mc = &cli->mc;
+    printf(PROG ": %s, %llu plants (seed %llu, first %llu), +/-%.0f %% on m sigma0 sigma1 "
+           "sigma2 fc fs, sensor res %g m noise %g m/s, %g s at %g Hz, RMS over t >= %g s\n",
+           cli->scenario, (unsigned long long)cli->runs, (unsigned long long)mc->seed,
+           (unsigned long long)cli->first, 100.0 * mc->spread, mc->sensor_res_m,
+           mc->sensor_noise_m_per_s, mc->duration_s, mc->rate_hz, mc->metrics.t_start_s);
+    printf("%-9s %6s %9s %9s %9s %8s %7s %6s %8s %7s %19s %9s %9s\n", "mode", "runs",
+           "rms med", "rms p95", "rms max", "out-of-b", "end-out", "faults", "diverged",
+           "clipped", "alpha [min, max]", "med m~1", "med m<0.8");
+    for (int k = 0; k < cli->n_modes; k++) {
+        print_mode_row(cli, res, k);
+    }
+    printf("out-of-b: runs with an estimate outside its physical bounds at some tick "
+           "(alpha outside [0, 1]; robust also\n  a parameter outside its box or "
+           "|zhat| > z_ss max); end-out: runs whose final alpha is outside [0, 1];\n"
+           "  clipped: runs where the force limit clipped; med m~1, med m<0.8: median "
+           "rms of the runs with the plant's\n  mass factor in [0.9, 1.1] and in "
+           "[0.7, 0.8]\n");
+}
+
+/* ---- main ----------------------------------------------------------------------- */
+
+/* --csv's file, opened with its header line; NULL in *csv without --csv.
+ * 0, or 1 when it cannot be opened (printed). */
+static int open_csv(const char *path, FILE **csv)
+{
+    *csv = NULL;
+    if (path == NULL) {
+        return 0;
+    }
+    *csv = fopen(path, "w");
+    if (*csv == NULL) {
+        fprintf(stderr, PROG ": error: cannot write %s: %s\n", path, strerror(errno));
+        return 1;
+    }
+    csv_header(*csv);
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    mc_cli_t cli;
+    bool help = false;
+    int status = parse_args(&cli, argc, argv, &help);
+    if (status != 0 || help) {
+        return status;
     }
     sil_scenario_t sc = {0};
     char err[512];
-    if (sil_scenario_parse(scenario, &sc, err, sizeof(err)) != 0) {
+    if (sil_scenario_parse(cli.scenario, &sc, err, sizeof(err)) != 0) {
         fprintf(stderr, PROG ": error: %s\n", err);
         return 2;
     }
     FILE *csv = NULL;
-    if (csv_path != NULL) {
-        csv = fopen(csv_path, "w");
-        if (csv == NULL) {
-            fprintf(stderr, PROG ": error: cannot write %s: %s\n", csv_path, strerror(errno));
-            sil_scenario_free(&sc);
-            return 1;
-        }
-        fprintf(csv, "mode,index,m,sigma0,sigma1,sigma2,fc,fs,rms_m_per_s,max_m_per_s,"
-                     "alpha_min,alpha_max,alpha_final,m_hat,sigma0_hat,fc_hat,sigma1_hat,sigma2_hat,"
-                     "ticks,ticks_out_of_bounds,faults,saturations,diverged\n");
-    }
-    double *rms = malloc(sizeof(double) * (size_t)runs * (size_t)n_modes);
-    double *fm = malloc(sizeof(double) * (size_t)runs);
-    double *scratch = malloc(sizeof(double) * (size_t)runs);
-    if (rms == NULL || fm == NULL || scratch == NULL) {
-        fprintf(stderr, PROG ": error: out of memory for %llu runs\n", (unsigned long long)runs);
-        free(rms);
-        free(fm);
-        free(scratch);
-        sil_scenario_free(&sc);
-        if (csv != NULL) {
+    mc_results_t res;
+    status = open_csv(cli.csv_path, &csv);
+    if (status == 0) {
+        status = results_alloc(&res, cli.runs, cli.n_modes);
+        if (status != 0 && csv != NULL) {
             fclose(csv);
         }
-        return 1;
     }
-    uint64_t oob_runs[MAX_MODES] = {0};
-    uint64_t fault_runs[MAX_MODES] = {0};
-    uint64_t div_runs[MAX_MODES] = {0};
-    uint64_t sat_runs[MAX_MODES] = {0};
-    uint64_t end_out_runs[MAX_MODES] = {0};
-    double a_lo[MAX_MODES];
-    double a_hi[MAX_MODES];
-    for (int k = 0; k < n_modes; k++) {
-        a_lo[k] = INFINITY;
-        a_hi[k] = -INFINITY;
+    if (status != 0) {
+        sil_scenario_free(&sc);
+        return status;
     }
-    int status = 0;
-    for (uint64_t i = 0; i < runs && status == 0; i++) {
-        const uint64_t index = first + i;
-        sil_mc_draw_t draw;
-        sil_mc_draw(mc.seed, index, mc.spread, &draw);
-        fm[i] = draw.factor[SIL_MC_M];
-        for (int k = 0; k < n_modes; k++) {
-            epac_config_f32_t cfg = fw;
-            cfg.mode = (epac_mode_t)modes[k];
-            sil_mc_result_t r;
-            if (sil_mc_run(&mc, &cfg, &sc, index, &r, err, sizeof(err)) != 0) {
-                fprintf(stderr, PROG ": error: %s\n", err);
-                status = 2;
-                break;
-            }
-            rms[(size_t)k * runs + i] = r.diverged ? (double)INFINITY : r.rms_err_m_per_s;
-            oob_runs[k] += (r.ticks_out_of_bounds > 0u);
-            fault_runs[k] += (r.faults > 0u);
-            div_runs[k] += r.diverged;
-            sat_runs[k] += (r.saturations > 0u);
-            end_out_runs[k] += !(r.alpha_final >= 0.0 && r.alpha_final <= 1.0);
-            a_lo[k] = fmin(a_lo[k], r.alpha_min);
-            a_hi[k] = fmax(a_hi[k], r.alpha_max);
-            if (csv != NULL) {
-                fprintf(csv, "%s,%llu", sil_mode_names[modes[k]], (unsigned long long)index);
-                for (int j = 0; j < SIL_MC_NPARAM; j++) {
-                    fprintf(csv, ",%.6f", draw.factor[j]);
-                }
-                fprintf(csv, ",%.9g,%.9g,%.6g,%.6g,%.6g", r.rms_err_m_per_s, r.max_err_m_per_s,
-                        r.alpha_min, r.alpha_max, r.alpha_final);
-                for (int j = 0; j < EPAC_ROB_NPAR; j++) {
-                    fprintf(csv, ",%.6g", r.theta_final[j]);
-                }
-                fprintf(csv, ",%llu,%llu,%u,%u,%d\n", (unsigned long long)r.ticks,
-                        (unsigned long long)r.ticks_out_of_bounds, r.faults, r.saturations,
-                        r.diverged ? 1 : 0);
-            }
-        }
-    }
+    status = run_all(&cli, &sc, csv, &res);
     if (csv != NULL && fclose(csv) != 0 && status == 0) {
-        fprintf(stderr, PROG ": error: cannot write %s\n", csv_path);
+        fprintf(stderr, PROG ": error: cannot write %s\n", cli.csv_path);
         status = 1;
     }
     if (status == 0) {
-        printf(PROG ": %s, %llu plants (seed %llu, first %llu), +/-%.0f %% on m sigma0 sigma1 "
-               "sigma2 fc fs, sensor res %g m noise %g m/s, %g s at %g Hz, RMS over t >= %g s\n",
-               scenario, (unsigned long long)runs, (unsigned long long)mc.seed,
-               (unsigned long long)first, 100.0 * mc.spread, mc.sensor_res_m,
-               mc.sensor_noise_m_per_s, mc.duration_s, mc.rate_hz, mc.metrics.t_start_s);
-        printf("%-9s %6s %9s %9s %9s %8s %7s %6s %8s %7s %19s %9s %9s\n", "mode", "runs",
-               "rms med", "rms p95", "rms max", "out-of-b", "end-out", "faults", "diverged",
-               "clipped", "alpha [min, max]", "med m~1", "med m<0.8");
-        for (int k = 0; k < n_modes; k++) {
-            double *x = &rms[(size_t)k * runs];
-            size_t c1 = 0;
-            size_t c2 = 0;
-            const double near = median_in_mass_bin(x, fm, (size_t)runs, 0.9, 1.1, scratch, &c1);
-            const double light = median_in_mass_bin(x, fm, (size_t)runs, 0.0, 0.8, scratch, &c2);
-            memcpy(scratch, x, sizeof(double) * (size_t)runs);
-            qsort(scratch, (size_t)runs, sizeof(double), cmp_double);
-            printf("%-9s %6llu %9.5f %9.5f %9.5f %8llu %7llu %6llu %8llu %7llu   [%7.4f, %7.4f] "
-                   "%9.5f %9.5f\n",
-                   sil_mode_names[modes[k]], (unsigned long long)runs,
-                   percentile(scratch, (size_t)runs, 50.0), percentile(scratch, (size_t)runs, 95.0),
-                   scratch[runs - 1], (unsigned long long)oob_runs[k],
-                   (unsigned long long)end_out_runs[k],
-                   (unsigned long long)fault_runs[k], (unsigned long long)div_runs[k],
-                   (unsigned long long)sat_runs[k], a_lo[k], a_hi[k], near, light);
-        }
-        printf("out-of-b: runs with an estimate outside its physical bounds at some tick "
-               "(alpha outside [0, 1]; robust also\n  a parameter outside its box or "
-               "|zhat| > z_ss max); end-out: runs whose final alpha is outside [0, 1];\n"
-               "  clipped: runs where the force limit clipped; med m~1, med m<0.8: median "
-               "rms of the runs with the plant's\n  mass factor in [0.9, 1.1] and in "
-               "[0.7, 0.8]\n");
+        print_report(&cli, &res);
     }
-    free(rms);
-    free(fm);
-    free(scratch);
+    results_free(&res);
     sil_scenario_free(&sc);
     return status;
 }

@@ -19,8 +19,7 @@ from can.io.canutils import CanutilsLogWriter
 from epac_tools import log as epac_log
 from epac_tools import logio
 from epac_tools.logio import Warnings, convert, read_frames
-from epac_tools.logstats import (Window, count_stuff_bits, crc15_bytes, frame_bits,
-                                 stuffable_bits)
+from epac_tools.logstats import STUFFING_MODES, Window, crc15_rows, frame_bits_array
 from epac_tools.protocol import Decoder, load_dbc
 from epac_tools.seq import samples_between
 
@@ -476,22 +475,32 @@ def test_convert_error_frames_survive(tmp_path):
 # --------------------------------------------------------------------------
 # bus load
 
-def test_crc15_check_value():
-    assert crc15_bytes(b"123456789") == 0x059E     # CRC-15/CAN catalogue check
+# The frame's bits, one frame at a time, as a transmitter puts them on the
+# wire: the oracle for logstats.frame_bits_array (the one place the reports
+# compute them, for numpy batches), written from the CAN 2.0 frame format
+# alone (a bit string, the CRC register bit by bit, the stuffed stream).
+
+def _oracle_crc15(bits: str) -> int:
+    """CRC-15/CAN: each bit shifted through the register (poly 0x4599)."""
+    crc = 0
+    for b in bits:
+        top = ((crc >> 14) & 1) ^ int(b)
+        crc = (crc << 1) & 0x7FFF
+        if top:
+            crc ^= 0x4599
+    return crc
 
 
-def test_frame_bits_hand_computed():
-    # id 0, dlc 0: SOF..DLC is 19 dominant bits and their CRC is 0, so the
-    # stuffable region is 34 zeros: a stuff bit after every 5 -> 6 stuff bits;
-    # 34 + 13 (CRC delim, ACK, ACK delim, EOF 7, IFS 3) + 6 = 53 bits.
-    assert stuffable_bits(0, False, False, 0, b"") == "0" * 34
-    assert frame_bits(0, False, False, 0, b"", "count") == (53, 6)
-    # unstuffed 47 + 8 n (11-bit), 67 + 8 n (29-bit); worst floor((L-1)/4)
-    assert frame_bits(0x28, False, False, 8, bytes(8), "none") == (111, 0)
-    assert frame_bits(0x28, False, False, 8, bytes(8), "worst") == (135, 24)
-    assert frame_bits(0x28, True, False, 8, bytes(8), "none") == (131, 0)
-    assert frame_bits(0x28, True, False, 0, b"", "worst") == (67 + 13, 13)
-    assert frame_bits(0x123, False, True, 8, b"", "none") == (47, 0)  # remote: no data
+def _oracle_stuffable(arb, ext, rtr, dlc, data) -> str:
+    """SOF to the end of the CRC, before stuffing (dominant = '0')."""
+    r = "1" if rtr else "0"
+    if ext:
+        head = f"0{(arb >> 18) & 0x7FF:011b}11{arb & 0x3FFFF:018b}{r}00{dlc & 0xF:04b}"
+    else:
+        head = f"0{arb & 0x7FF:011b}{r}00{dlc & 0xF:04b}"
+    body = "" if rtr else "".join(f"{b:08b}" for b in data[:min(dlc, 8)])
+    bits = head + body
+    return bits + f"{_oracle_crc15(bits):015b}"
 
 
 def _stuff(bits):
@@ -508,6 +517,60 @@ def _stuff(bits):
     return "".join(out)
 
 
+def _oracle_frame_bits(arb, ext, rtr, dlc, data, stuffing="count"):
+    """(total bits incl. CRC delimiter, ACK, EOF and IFS, stuff bits)."""
+    bits = _oracle_stuffable(arb, ext, rtr, dlc, data)
+    stuff = {"count": len(_stuff(bits)) - len(bits), "worst": (len(bits) - 1) // 4,
+             "none": 0}[stuffing]
+    return len(bits) + 13 + stuff, stuff
+
+
+def _frame_bits(arb, ext, rtr, dlc, data, stuffing="count"):
+    """logstats.frame_bits_array of one frame, as ints."""
+    row = np.zeros((1, 8), dtype=np.uint8)
+    row[0, :len(data)] = list(data)
+    bits, stuff = frame_bits_array([arb], [ext], [rtr], [dlc], row, stuffing)
+    return int(bits[0]), int(stuff[0])
+
+
+def _worst_data(arb, ext, dlc) -> bytes:
+    """The data bytes that make the most stuff bits after this header: each
+    data bit repeats the last level on the wire (a stuff bit included), so a
+    stuff bit follows every four data bits."""
+    head = _oracle_stuffable(arb, ext, False, dlc, b"")[:-15]     # SOF..DLC
+    wire = _stuff(head)
+    last, run = wire[-1], len(wire) - len(wire.rstrip(wire[-1]))
+    out = []
+    for _ in range(8 * min(dlc, 8)):
+        out.append(last)
+        run += 1
+        if run == 5:
+            last, run = ("1" if last == "0" else "0"), 1
+    text = "".join(out)
+    return bytes(int(text[i:i + 8], 2) for i in range(0, len(text), 8))
+
+
+def test_crc15_check_value():
+    bits = np.unpackbits(np.frombuffer(b"123456789", dtype=np.uint8))[None, :]
+    assert crc15_rows(bits)[0] == 0x059E      # CRC-15/CAN catalogue check
+    assert _oracle_crc15("".join(f"{b:08b}" for b in b"123456789")) == 0x059E
+
+
+def test_frame_bits_hand_computed():
+    # id 0, dlc 0: SOF..DLC is 19 dominant bits and their CRC is 0, so the
+    # stuffable region is 34 zeros: a stuff bit after every 5 -> 6 stuff bits;
+    # 34 + 13 (CRC delim, ACK, ACK delim, EOF 7, IFS 3) + 6 = 53 bits.
+    assert _oracle_stuffable(0, False, False, 0, b"") == "0" * 34
+    for frame_bits in (_frame_bits, _oracle_frame_bits):
+        assert frame_bits(0, False, False, 0, b"", "count") == (53, 6)
+        # unstuffed 47 + 8 n (11-bit), 67 + 8 n (29-bit); worst floor((L-1)/4)
+        assert frame_bits(0x28, False, False, 8, bytes(8), "none") == (111, 0)
+        assert frame_bits(0x28, False, False, 8, bytes(8), "worst") == (135, 24)
+        assert frame_bits(0x28, True, False, 8, bytes(8), "none") == (131, 0)
+        assert frame_bits(0x28, True, False, 0, b"", "worst") == (67 + 13, 13)
+        assert frame_bits(0x123, False, True, 8, b"", "none") == (47, 0)  # remote: no data
+
+
 @pytest.mark.parametrize("arb, ext, data", [
     (0x028, False, bytes.fromhex("011811813FF98501")),
     (0x7FF, False, b"\xff" * 8),
@@ -515,10 +578,56 @@ def _stuff(bits):
     (0x1ABCDE00, True, bytes.fromhex("0f0f0f0f")),
 ])
 def test_stuff_count_matches_reference_stream(arb, ext, data):
-    bits = stuffable_bits(arb, ext, False, len(data), data)
+    bits = _oracle_stuffable(arb, ext, False, len(data), data)
     stuffed = _stuff(bits)
     assert "000000" not in stuffed and "111111" not in stuffed
-    assert count_stuff_bits(bits) == len(stuffed) - len(bits)
+    assert _frame_bits(arb, ext, False, len(data), data)[1] == len(stuffed) - len(bits)
+
+
+def _random_frames(rng, n):
+    """n frames: both id widths, remote ones, DLC 0..15, data uniform or
+    made of long runs, and ids at their ends."""
+    ext = rng.random(n) < 0.5
+    arb = np.where(ext, rng.integers(0, 1 << 29, n), rng.integers(0, 1 << 11, n))
+    arb[:4] = [0, 0x7FF, 0, (1 << 29) - 1]
+    ext[:4] = [False, False, True, True]
+    rtr = rng.random(n) < 0.15
+    dlc = rng.integers(0, 16, n)
+    runs = np.array([0x00, 0xFF, 0x0F, 0xF0, 0x87, 0x78, 0xC3, 0x3C, 0xE1, 0x1E], dtype=np.uint8)
+    data = np.where((rng.random(n) < 0.5)[:, None],
+                    rng.integers(0, 256, (n, 8)).astype(np.uint8),
+                    rng.choice(runs, (n, 8)))
+    return arb, ext, rtr, dlc, data
+
+
+def test_frame_bits_array_matches_oracle_on_random_and_worst_frames():
+    rng = np.random.default_rng(20240611)
+    arb, ext, rtr, dlc, data = _random_frames(rng, 3000)
+    # worst cases: the data that stuffs the most after each header
+    worst = [(a, e, d) for e in (False, True) for a in ((0, 0x555, 0x7FF) if not e else
+                                                        (0, 0x15555555, (1 << 29) - 1))
+             for d in range(9)]
+    warb = np.array([w[0] for w in worst])
+    wdata = np.zeros((len(worst), 8), dtype=np.uint8)
+    for i, (a, e, d) in enumerate(worst):
+        wdata[i, :d] = list(_worst_data(a, e, d))
+    arb = np.concatenate((arb, warb))
+    ext = np.concatenate((ext, [w[1] for w in worst]))
+    rtr = np.concatenate((rtr, np.zeros(len(worst), dtype=bool)))
+    dlc = np.concatenate((dlc, [w[2] for w in worst]))
+    data = np.concatenate((data, wdata))
+    frames = [(int(arb[i]), bool(ext[i]), bool(rtr[i]), int(dlc[i]), bytes(data[i]))
+              for i in range(len(arb))]
+    for stuffing in STUFFING_MODES:
+        bits, stuff = frame_bits_array(arb, ext, rtr, dlc, data, stuffing)
+        want = [_oracle_frame_bits(*f, stuffing) for f in frames]
+        assert [(int(b), int(s)) for b, s in zip(bits, stuff)] == want, stuffing
+    counted = frame_bits_array(arb, ext, rtr, dlc, data)[1]
+    bound = frame_bits_array(arb, ext, rtr, dlc, data, "worst")[1]
+    assert np.all(counted <= bound)
+    # the worst-case data stuff every fourth data bit: near the bound
+    tail = counted[-len(worst):]
+    assert all(s >= 2 * d for s, (_, _, d) in zip(tail, worst))
 
 
 def test_bus_load_against_hand_computation(tmp_path, db):
@@ -533,7 +642,7 @@ def test_bus_load_against_hand_computation(tmp_path, db):
                       is_extended_id=True, data=bytes.fromhex("0102030405060708"))
     w.on_message_received(ext)
     w.stop()
-    ext_bits, _ = frame_bits(ext.arbitration_id, True, False, 8, bytes(ext.data), "count")
+    ext_bits, _ = _oracle_frame_bits(ext.arbitration_id, True, False, 8, bytes(ext.data))
     bus = report(path, db)["bus"]
     assert bus["bits"] == 10 * 53 + ext_bits
     # epoch timestamps in double: the 9 ms span is known to ~0.1 us

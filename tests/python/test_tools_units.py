@@ -614,7 +614,7 @@ def test_small_formats():
     assert gains._cplx(-5 + 1e-14j) == "-5" and gains._cplx(1 / 3, digits=3) == "0.333"
     assert gains._yes(True) == "yes" and gains._yes(False) == "NO"
     assert gains._matrix(np.array([[1.0, -2.5]])) == "    [          1,        -2.5]"
-    assert gains._finite_or_null({"a": [math.inf, 1.0, (math.nan,)]}) == \
+    assert gains.json_safe({"a": [math.inf, 1.0, (math.nan,)]}) == \
         {"a": [None, 1.0, [None]]}
     assert gains.emit_text(PAPER, "master") == ("param-write l1 13.96\nparam-write l2 0.6667\n"
                                                 "param-write k 100\nparam-write ko 10\n"

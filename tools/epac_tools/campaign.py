@@ -8,12 +8,8 @@ the in-process SIL binding (epac_tools.sil), on Dask distributed: a
 LocalCluster of worker processes on this machine by default, or an existing
 cluster (--scheduler tcp://HOST:PORT).
 
-Run i is draw ``i // G`` at grid point ``i % G`` (G grid points, the first
-axis slowest), so the first rows (--limit) hold every grid point of the
-first draws. A draw's random values depend only on the campaign's seed,
-the draw number and the axis name (a hash, not a stream), so the same file
-gives the same rows in any order, on any machine, and the grid points of
-one draw share their random plant (modes are compared on the same plants).
+Which draw at which grid point run i is, and why the same file gives the
+same rows in any order on any machine: campaign_spec's docstring.
 
 Resumable: finished rows are checkpointed next to the output as they come
 (OUT.parquet.parts/); a rerun of the same command skips them; the end merges

@@ -26,7 +26,7 @@ import math
 import os
 import pathlib
 import tomllib
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
 
@@ -343,22 +343,42 @@ def _check_name(where: str, n, start: dict) -> None:
                             "epac-sil --help lists them)")
 
 
+def _axis_tables(f: str, section: str, tables, keys: tuple[str, ...], start: dict,
+                 seen: set[str], check: Callable[[str, str], None] | None = None
+                 ) -> Iterator[tuple[int, str, dict, str]]:
+    """The tables of [[section]], checked: each a table of the given keys, with
+    a parameter's name (_check_name, then check(where, name) if given) that is
+    not already an axis (it goes into seen). Yields (j, where, table, name)."""
+    if not isinstance(tables, list):
+        raise CampaignError(f"{f}: {section} must be an array of tables ([[{section}]])")
+    for j, ax in enumerate(tables):
+        where = f"{f}: {section}[{j}]"
+        if not isinstance(ax, dict):
+            raise CampaignError(f"{where}: expected a table")
+        _keys(where, ax, keys)
+        n = ax.get("name")
+        _check_name(where, n, start)
+        if check is not None:
+            check(where, n)
+        if n in seen:
+            raise CampaignError(f"{where}.name: {n!r} is already an axis")
+        seen.add(n)
+        yield j, where, ax, n
+
+
+def _check_drawable(where: str, n: str) -> None:
+    """A random axis's name: a number (a numeric run key or a --set name)."""
+    if n == POLES or (n in RUN_KEYS and n not in RUN_NUMERIC):
+        raise CampaignError(f"{where}.name: {n!r} cannot be drawn (a number: "
+                            f"{', '.join(RUN_NUMERIC)} or a --set name)")
+
+
 def _grid_axes(f: str, grid_t, path: pathlib.Path, base: dict, base_params: dict,
                start: dict, seen: set[str]) -> list[GridAxis]:
     """The [[grid]] tables -> GridAxis each; their names go into seen."""
     grid: list[GridAxis] = []
-    if not isinstance(grid_t, list):
-        raise CampaignError(f"{f}: grid must be an array of tables ([[grid]])")
-    for j, ax in enumerate(grid_t):
-        where = f"{f}: grid[{j}]"
-        if not isinstance(ax, dict):
-            raise CampaignError(f"{where}: expected a table")
-        _keys(where, ax, ("name", "values", "start", "stop", "num", "scale"))
-        n = ax.get("name")
-        _check_name(where, n, start)
-        if n in seen:
-            raise CampaignError(f"{where}.name: {n!r} is already an axis")
-        seen.add(n)
+    keys = ("name", "values", "start", "stop", "num", "scale")
+    for j, where, ax, n in _axis_tables(f, "grid", grid_t, keys, start, seen):
         values = _grid_values(where, ax)
         if n == POLES:
             grid.append(_poles_axis(where, values, start, base_params))
@@ -402,21 +422,9 @@ def _random_axes(f: str, rnd_t, base: dict, base_params: dict, start: dict,
                  seen: set[str]) -> list[RandomAxis]:
     """The [[random]] tables -> RandomAxis each; their names go into seen."""
     rnd: list[RandomAxis] = []
-    if not isinstance(rnd_t, list):
-        raise CampaignError(f"{f}: random must be an array of tables ([[random]])")
-    for j, ax in enumerate(rnd_t):
-        where = f"{f}: random[{j}]"
-        if not isinstance(ax, dict):
-            raise CampaignError(f"{where}: expected a table")
-        _keys(where, ax, ("name", "relative", "uniform", "normal"))
-        n = ax.get("name")
-        _check_name(where, n, start)
-        if n == POLES or (n in RUN_KEYS and n not in RUN_NUMERIC):
-            raise CampaignError(f"{where}.name: {n!r} cannot be drawn (a number: "
-                                f"{', '.join(RUN_NUMERIC)} or a --set name)")
-        if n in seen:
-            raise CampaignError(f"{where}.name: {n!r} is already an axis")
-        seen.add(n)
+    keys = ("name", "relative", "uniform", "normal")
+    for _, where, ax, n in _axis_tables(f, "random", rnd_t, keys, start, seen,
+                                        _check_drawable):
         given = [k for k in ("relative", "uniform", "normal") if k in ax]
         if len(given) != 1:
             raise CampaignError(f"{where}: give exactly one of relative = PERCENT, "

@@ -220,6 +220,28 @@ def _plt():
     return plt
 
 
+def _save(plt, fig, path: pathlib.Path) -> pathlib.Path:
+    """fig laid out, written to path (PNG) and closed; path."""
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def _groups(res: Results, keys) -> list[tuple]:
+    """The distinct values of the text axes keys over the rows, in row order."""
+    return list(dict.fromkeys(tuple(r[k] for k in keys) for r in res.rows))
+
+
+def _group_runs(res: Results, keys, group: tuple, metric: str) -> tuple[np.ndarray, int, int]:
+    """The runs of a group (its values of the text axes keys) that ran (ok or
+    fault): the metric's finite values, how many ran, how many faulted."""
+    sel = [r for r in res.rows if tuple(r[k] for k in keys) == group
+           and r["status"] in ("ok", "fault")]
+    return (_finite([r[metric] for r in sel]), len(sel),
+            sum(1 for r in sel if r["status"] == "fault"))
+
+
 def _finite(v) -> np.ndarray:
     x = np.array([np.nan if a is None else a for a in v], dtype=float)
     return x[np.isfinite(x)]
@@ -238,13 +260,8 @@ def plot_montecarlo(res: Results, metric: str, out: pathlib.Path) -> list[pathli
     """CDF (groups overlaid) and histograms (groups side by side) of a metric."""
     plt = _plt()
     keys = res.text_axes()
-    groups = list(dict.fromkeys(tuple(r[k] for k in keys) for r in res.rows))
-    data = {}
-    for g in groups:
-        sel = [r for r in res.rows if tuple(r[k] for k in keys) == g
-               and r["status"] in ("ok", "fault")]
-        data[g] = (_finite([r[metric] for r in sel]), len(sel),
-                   sum(1 for r in sel if r["status"] == "fault"))
+    groups = _groups(res, keys)
+    data = {g: _group_runs(res, keys, g, metric) for g in groups}
     allx = np.concatenate([d[0] for d in data.values()]) if data else np.array([])
     if allx.size == 0:
         return []
@@ -266,11 +283,7 @@ def plot_montecarlo(res: Results, metric: str, out: pathlib.Path) -> list[pathli
     ax.set_title(f"{res.meta['name']}: CDF of {metric}")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
-    fig.tight_layout()
-    path = out / f"cdf_{metric}.png"
-    fig.savefig(path)
-    plt.close(fig)
-    written.append(path)
+    written.append(_save(plt, fig, out / f"cdf_{metric}.png"))
 
     fig, axes = plt.subplots(1, len(groups), figsize=(3.2 * len(groups) + 1, 3.6), dpi=100,
                              sharex=True, sharey=True, squeeze=False)
@@ -289,11 +302,7 @@ def plot_montecarlo(res: Results, metric: str, out: pathlib.Path) -> list[pathli
         ax.grid(True, alpha=0.3)
     axes[0][0].set_ylabel("runs")
     fig.suptitle(f"{res.meta['name']}: {metric}", fontsize=10)
-    fig.tight_layout()
-    path = out / f"hist_{metric}.png"
-    fig.savefig(path)
-    plt.close(fig)
-    written.append(path)
+    written.append(_save(plt, fig, out / f"hist_{metric}.png"))
     return written
 
 
@@ -301,18 +310,16 @@ def plot_overview_montecarlo(res: Results, metrics: list[str], out: pathlib.Path
     """One figure: the CDFs of up to three metrics, groups overlaid."""
     plt = _plt()
     keys = res.text_axes()
-    groups = list(dict.fromkeys(tuple(r[k] for k in keys) for r in res.rows))
+    groups = _groups(res, keys)
     metrics = metrics[:3]
     fig, axes = plt.subplots(1, len(metrics), figsize=(4.6 * len(metrics), 3.9), dpi=100,
                              squeeze=False)
     for ax, m in zip(axes[0], metrics):
         allx = _finite([r[m] for r in res.rows if r["status"] in ("ok", "fault")])
         for g in groups:
-            sel = [r for r in res.rows if tuple(r[k] for k in keys) == g
-                   and r["status"] in ("ok", "fault")]
-            x = np.sort(_finite([r[m] for r in sel]))
+            x, _, faults = _group_runs(res, keys, g, m)
+            x = np.sort(x)
             if x.size:
-                faults = sum(1 for r in sel if r["status"] == "fault")
                 ax.step(x, np.arange(1, x.size + 1) / x.size, where="post",
                         label=_group_label(keys, g) + (f" ({faults} faulted)" if faults else ""))
         if _logscale(allx):
@@ -327,11 +334,7 @@ def plot_overview_montecarlo(res: Results, metrics: list[str], out: pathlib.Path
     fig.suptitle(f"{res.meta['name']}: {n} runs ({draws} draws"
                  f"{', each in ' + str(len(groups)) + ' settings of ' + '/'.join(keys) if keys else ''}); "
                  f"drawn: {varied}", fontsize=10)
-    fig.tight_layout()
-    path = out / "overview.png"
-    fig.savefig(path)
-    plt.close(fig)
-    return [path]
+    return [_save(plt, fig, out / "overview.png")]
 
 
 _AGG = {"worst": np.max, "median": np.median, "best": np.min}
@@ -404,11 +407,8 @@ def plot_heatmaps(res: Results, metric: str, out: pathlib.Path,
             fig.colorbar(im, ax=ax, label=f"{metric} [{unit_of(metric)}]")
         how = f"{agg} over {', '.join(others)}" if others else "one run per cell"
         ax.set_title(f"{res.meta['name']}: {metric}\n({how}; grey: no run ran)", fontsize=9)
-        fig.tight_layout()
-        path = out / f"heatmap_{metric}_{_safe(a)}_{_safe(b)}{'' if agg == 'worst' else '_' + agg}.png"
-        fig.savefig(path)
-        plt.close(fig)
-        written.append(path)
+        name = f"heatmap_{metric}_{_safe(a)}_{_safe(b)}{'' if agg == 'worst' else '_' + agg}.png"
+        written.append(_save(plt, fig, out / name))
     return written
 
 
@@ -420,7 +420,7 @@ def plot_lines(res: Results, metric: str, out: pathlib.Path) -> list[pathlib.Pat
     if len(num) != 1:
         return []
     x_ax = num[0]
-    groups = list(dict.fromkeys(tuple(r[k] for k in text) for r in res.rows))
+    groups = _groups(res, text)
     fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=100)
     allx = np.array(res.axis_values(x_ax), dtype=float)
     for g in groups:
@@ -448,11 +448,7 @@ def plot_lines(res: Results, metric: str, out: pathlib.Path) -> list[pathlib.Pat
     ax.set_title(f"{res.meta['name']}: {metric} over {x_ax} (dotted: a run not ok)")
     ax.grid(True, alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = out / f"lines_{metric}_{_safe(x_ax)}.png"
-    fig.savefig(path)
-    plt.close(fig)
-    return [path]
+    return [_save(plt, fig, out / f"lines_{metric}_{_safe(x_ax)}.png")]
 
 
 def _safe(name: str) -> str:

@@ -7,6 +7,7 @@
 * ``ArgumentParser`` -- argparse that takes negative numbers (-1e9, -3+2j)
   for values;
 * argparse types ``finite_float``, ``positive_float``;
+* ``json_safe`` -- a document for strict JSON output (no NaN or infinity);
 * one ``--NAME VALUE`` option per model parameter (``add_param_options``,
   ``params_from_args``).
 
@@ -21,7 +22,7 @@ import math
 import os
 import re
 import sys
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 from .errors import (EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERRUPTED,
                      EXIT_OK, BadInput, ToolError)
@@ -29,7 +30,8 @@ from .model import PARAM_SPECS, Params, validate
 
 __all__ = ["EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED",
            "ToolError", "BadInput", "NEGATIVE_NUMBER", "ArgumentParser", "run_main",
-           "finite_float", "positive_float", "add_param_options", "params_from_args"]
+           "finite_float", "positive_float", "json_safe", "add_param_options",
+           "params_from_args"]
 
 #: What argparse must take for a (negative) number, not for an option:
 #: '-' then a digit or '.digit' (-5, -1e9, -.5, -3+2j), or -inf / -nan so
@@ -107,6 +109,18 @@ def positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got "
                                          f"{text!r}")
     return value
+
+
+def json_safe(x: Any) -> Any:
+    """x with every non-finite float as None (strict JSON: a figure without
+    a bound becomes null); tuples become lists."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_safe(v) for v in x]
+    return x
 
 
 def add_param_options(parser: argparse.ArgumentParser,

@@ -26,6 +26,7 @@ from .errors import (EXIT_BAD_INPUT, EXIT_BUS, EXIT_CHECK_FAILED, EXIT_DRIVE,
                      ToolError)
 from .link import PROG, Link
 from .model import SPEC_BY_NAME, format_value
+from .paths import numbered_lines
 from .protocol import (BROADCAST_NODE, MODE_CODES, MODE_NAMES, SAMPLE_NAMES,
                        STATE_DISABLED, STATE_ENABLED, STATE_FAULT, STATE_QUICKSTOP,
                        TELEMETRY_D, Decoded, Protocol, ProtocolError)
@@ -216,27 +217,22 @@ def parse_param_file(path: str, proto: Protocol) -> list[tuple[str, float,
     are skipped. Returns (name, value, line) triples; BadInput names the
     file and line."""
     out = []
-    try:
-        fh = open(path, encoding="utf-8")
-    except OSError as exc:
-        raise BadInput(f"{path}: cannot open: {exc.strerror}") from None
-    with fh:
-        for lineno, line in enumerate(fh, 1):
-            text = line.split("#", 1)[0].strip()
-            if not text:
-                continue
-            fields = text.split()
-            if len(fields) != 3 or fields[0] != "param-write":
-                raise BadInput(f"{path}:{lineno}: expected 'param-write NAME "
-                               f"VALUE', got {text!r}")
-            if fields[1] not in proto.param_ids:
-                raise BadInput(f"{path}:{lineno}: unknown parameter "
-                               f"{fields[1]!r}")
-            try:
-                value = param_value(fields[1], fields[2])
-            except BadInput as exc:
-                raise BadInput(f"{path}:{lineno}: {exc.message}") from None
-            out.append((fields[1], value, lineno))
+    for lineno, line in numbered_lines(path):
+        text = line.split("#", 1)[0].strip()
+        if not text:
+            continue
+        fields = text.split()
+        if len(fields) != 3 or fields[0] != "param-write":
+            raise BadInput(f"{path}:{lineno}: expected 'param-write NAME "
+                           f"VALUE', got {text!r}")
+        if fields[1] not in proto.param_ids:
+            raise BadInput(f"{path}:{lineno}: unknown parameter "
+                           f"{fields[1]!r}")
+        try:
+            value = param_value(fields[1], fields[2])
+        except BadInput as exc:
+            raise BadInput(f"{path}:{lineno}: {exc.message}") from None
+        out.append((fields[1], value, lineno))
     return out
 
 # ---------------------------------------------------------------------------
@@ -259,26 +255,43 @@ def _sigterm_as_interrupt():
         signal.signal(signal.SIGTERM, old)
 
 
-def cmd_run(args: argparse.Namespace, link: Link) -> int:
-    proto = link.proto
-    node = args.node
+class _Sender:
+    """The SetVelocity frames of one run: each v_d of the scenario encoded and
+    sent to the node, the wall time of the last one kept (the watchdog's
+    silence counts from it)."""
+
+    def __init__(self, link: Link, node: int, scenario_spec: str):
+        self.link = link
+        self.node = node
+        self.scenario_spec = scenario_spec
+        self.last_sent_s = time.time()
+
+    def send(self, vd: float, vd_dot: float) -> None:
+        """One SetVelocity (vd [m/s], vd_dot [m/s^2]); ToolError(EXIT_BAD_INPUT)
+        when the values do not fit the frame."""
+        try:
+            msg = self.link.proto.encode("SetVelocity", self.node,
+                                         {"Vd": vd, "VdDot": vd_dot})
+        except ProtocolError as exc:
+            raise ToolError(EXIT_BAD_INPUT, f"scenario {self.scenario_spec}: "
+                                            f"{exc}") from None
+        self.link.send_message(msg, "SetVelocity")
+        self.last_sent_s = time.time()
+
+
+def _run_scenario(spec: str):
+    """--scenario parsed, or ToolError(EXIT_BAD_INPUT)."""
     try:
-        scenario = parse_scenario(args.scenario)
+        return parse_scenario(spec)
     except ScenarioError as exc:
         raise ToolError(EXIT_BAD_INPUT, f"--scenario: {exc}") from None
-    stats = RunStats(node, args.heartbeat_ms / 1e3)
-    link.handlers.append(stats)
-    link.count_node = node
-    pacing = Pacing()
-    info = {"node": node, "bus": link.where, "scenario": args.scenario,
-            "scenario_text": scenario.text, "rate_hz": args.rate,
-            "duration_s": args.duration, "stop_mode": args.stop_mode,
-            "log": args.log}
-    code = EXIT_OK
-    error: ToolError | None = None
-    period = 1.0 / args.rate
-    n_frames = int(round(args.duration * args.rate))
 
+
+def _run_start_state(args: argparse.Namespace, link: Link) -> int:
+    """The node's state before the run, after its first heartbeat (silent:
+    EXIT_SILENT) and not in Fault/QuickStop (EXIT_DRIVE); --telemetry-hz
+    written first."""
+    proto, node = link.proto, args.node
     hb = wait_alive(link, node, args.timeout)
     state = hb.signals["State"]
     if state in (STATE_FAULT, STATE_QUICKSTOP):
@@ -289,148 +302,169 @@ def cmd_run(args: argparse.Namespace, link: Link) -> int:
         resp = param_access(link, node, proto.param_ids["telemetry_hz"],
                             args.telemetry_hz, args.timeout)
         print(format_param_response(proto, resp))
+    return state
 
-    last_sent = [time.time()]            # wall time of the last SetVelocity
-    stop_reason = "duration reached"
-    enabled_state = state == STATE_ENABLED
-    need_enable = not args.no_enable and not enabled_state
-    if enabled_state:
-        print(f"node {node} is already OperationEnabled; streaming at once")
 
-    def send_vd(vd: float, vd_dot: float) -> None:
-        try:
-            msg = proto.encode("SetVelocity", node, {"Vd": vd, "VdDot": vd_dot})
-        except ProtocolError as exc:
-            raise ToolError(EXIT_BAD_INPUT, f"scenario {args.scenario}: "
-                                            f"{exc}") from None
-        link.send_message(msg, "SetVelocity")
-        last_sent[0] = time.time()
+def _enable_refused(link: Link, node: int, timeout: float,
+                    last: list[Decoded]) -> ToolError:
+    """The error of an Enable that no heartbeat confirmed within timeout:
+    EXIT_SILENT when none came at all, else EXIT_DRIVE with the last state."""
+    if not last:
+        return ToolError(EXIT_SILENT, f"node {node} is silent: no heartbeat "
+                                      f"within {timeout:g} s after Enable on "
+                                      f"{link.where}")
+    return ToolError(EXIT_DRIVE, f"node {node} refused Enable: state still "
+                                 f"{describe_state(link.proto, last[0])} "
+                                 f"after {timeout:g} s")
 
-    with _sigterm_as_interrupt():
-        try:
-            t_start = time.perf_counter()
-            k = 0
-            if need_enable:
-                # Hold v_d(0) from just before Enable until a heartbeat shows
-                # OperationEnabled, so the watchdog never starves meanwhile.
-                vd0 = scenario(0.0)[0]
-                send_vd(vd0, 0.0)
-                pacing.hold_frames += 1
-                mark = link.mark()
-                link.send("Command", node,
-                          {"Command": proto.command_code("Enable")})
-                give_up = time.perf_counter() + args.timeout
-                next_t = time.perf_counter() + period
-                last: list[Decoded] = []
 
-                def seen(d: Decoded) -> bool:
-                    if d.name == "Heartbeat" and d.node == node:
-                        last[:] = [d]
-                        return d.signals["State"] != STATE_DISABLED
-                    return False
+def _enable_holding(args: argparse.Namespace, link: Link, scenario,
+                    sender: _Sender, pacing: Pacing) -> float:
+    """Send Enable and hold v_d(0) from just before it until a heartbeat
+    shows OperationEnabled, so the watchdog never starves meanwhile.
+    Returns the perf_counter time [s] the scenario starts at: one period
+    after the last hold frame."""
+    proto, node = link.proto, args.node
+    period = 1.0 / args.rate
+    vd0 = scenario(0.0)[0]
+    sender.send(vd0, 0.0)
+    pacing.hold_frames += 1
+    mark = link.mark()
+    link.send("Command", node, {"Command": proto.command_code("Enable")})
+    give_up = time.perf_counter() + args.timeout
+    next_t = time.perf_counter() + period
+    last: list[Decoded] = []
 
-                while True:
-                    hb = link.wait_for(seen, max(0.0, next_t
-                                                 - time.perf_counter()),
-                                       after=mark)
-                    if hb is not None:
-                        if hb.signals["State"] == STATE_ENABLED:
-                            break
-                        raise ToolError(EXIT_DRIVE, f"node {node} refused "
-                                        f"Enable: state "
+    def seen(d: Decoded) -> bool:
+        if d.name == "Heartbeat" and d.node == node:
+            last[:] = [d]
+            return d.signals["State"] != STATE_DISABLED
+        return False
+
+    while True:
+        hb = link.wait_for(seen, max(0.0, next_t - time.perf_counter()),
+                           after=mark)
+        if hb is not None:
+            if hb.signals["State"] == STATE_ENABLED:
+                return next_t
+            raise ToolError(EXIT_DRIVE, f"node {node} refused Enable: state "
                                         f"{describe_state(proto, hb)}")
-                    now = time.perf_counter()
-                    if now >= give_up:
-                        if not last:
-                            raise ToolError(EXIT_SILENT, f"node {node} is "
-                                            f"silent: no heartbeat within "
-                                            f"{args.timeout:g} s after Enable "
-                                            f"on {link.where}")
-                        raise ToolError(EXIT_DRIVE, f"node {node} refused "
-                                        f"Enable: state still "
-                                        f"{describe_state(proto, last[0])} "
-                                        f"after {args.timeout:g} s")
-                    if now >= next_t:
-                        send_vd(vd0, 0.0)
-                        pacing.hold_frames += 1
-                        next_t += period
-                        if next_t < now:
-                            next_t = now + period
-                # The scenario starts one period after the last hold frame.
-                t_start = next_t
-            stats.window = not args.no_enable
-            # Absolute deadlines: frame k is due at t_start + k * period.
-            while k < n_frames:
-                due = t_start + k * period
-                now = time.perf_counter()
-                if due > now:
-                    time.sleep(due - now)
-                    now = time.perf_counter()
-                late = now - due
-                if late > period:          # missed whole slots: skip them
-                    behind = min(int(late / period), n_frames - k)   # slots of the run only
-                    pacing.skipped_slots += behind
-                    k += behind
-                    if k >= n_frames:
-                        break
-                    due = t_start + k * period
-                    late = now - due
-                pacing.late_max_s = max(pacing.late_max_s, late)
-                vd, vd_dot = scenario(k * period)
-                send_vd(vd, vd_dot)
-                pacing.frames += 1
-                k += 1
-                link.check_bus()
-                lh = stats.last_hb
-                if lh is not None and lh.signals["State"] in (STATE_FAULT,
-                                                              STATE_QUICKSTOP):
-                    stop_reason = ("drive went to "
-                                   + describe_state(proto, lh))
-                    error = ToolError(EXIT_DRIVE, f"node {node} {stop_reason} "
-                                                  "during the run")
-                    break
-        except KeyboardInterrupt:
-            stop_reason = "interrupted"
-            code = EXIT_INTERRUPTED
-        except ToolError as exc:
-            if exc.code == EXIT_BUS:
-                raise
-            error = exc
-            stop_reason = f"error: {exc.message}"
-        stats.window = False
+        now = time.perf_counter()
+        if now >= give_up:
+            raise _enable_refused(link, node, args.timeout, last)
+        if now >= next_t:
+            sender.send(vd0, 0.0)
+            pacing.hold_frames += 1
+            next_t += period
+            if next_t < now:
+                next_t = now + period
 
-        # Stop.
-        try:
-            if args.stop_mode == "silent" and error is None:
-                tripped = link.wait_for(
-                    lambda d: (d.name == "Heartbeat" and d.node == node
-                               and d.signals["State"] == STATE_FAULT
-                               and d.signals["FaultCode"] ==
-                               proto.code_of("Heartbeat", "FaultCode",
-                                             "Watchdog")),
-                    args.timeout, after=link.mark())
-                # Time from the last SetVelocity to the arrival of the
-                # heartbeat showing the trip (an upper bound of the trip time).
-                info["watchdog"] = {
-                    "tripped": tripped is not None,
-                    "after_s": None if tripped is None else
-                    time.time() - last_sent[0]}
-                if tripped is None and code == EXIT_OK:
-                    error = ToolError(EXIT_CHECK_FAILED,
-                                      f"node {node}: watchdog did not trip "
-                                      f"within {args.timeout:g} s of silence")
-            elif error is None or error.code != EXIT_DRIVE:
-                try:
-                    command_and_confirm(link, node, "disable", args.timeout)
-                except ToolError as exc:
-                    if error is None:
-                        error = exc
-        except KeyboardInterrupt:
-            code = EXIT_INTERRUPTED
-    link.stop_reception()
-    stats.finish()
-    info["stop_reason"] = stop_reason
-    doc = run_summary(link, stats, pacing, info)
+
+def _stream(args: argparse.Namespace, link: Link, scenario, sender: _Sender,
+            stats: RunStats, pacing: Pacing,
+            t_start: float) -> tuple[str, ToolError | None]:
+    """The scenario's frames on absolute deadlines: frame k is due at
+    t_start + k / rate [s, perf_counter] and carries the scenario at
+    t = k / rate; a slot missed entirely is skipped, not sent late. Stops
+    early when the drive goes to Fault/QuickStop. Returns (stop reason,
+    error or None)."""
+    period = 1.0 / args.rate
+    n_frames = int(round(args.duration * args.rate))
+    k = 0
+    while k < n_frames:
+        due = t_start + k * period
+        now = time.perf_counter()
+        if due > now:
+            time.sleep(due - now)
+            now = time.perf_counter()
+        late = now - due
+        if late > period:          # missed whole slots: skip them
+            behind = min(int(late / period), n_frames - k)   # slots of the run only
+            pacing.skipped_slots += behind
+            k += behind
+            if k >= n_frames:
+                break
+            due = t_start + k * period
+            late = now - due
+        pacing.late_max_s = max(pacing.late_max_s, late)
+        sender.send(*scenario(k * period))
+        pacing.frames += 1
+        k += 1
+        link.check_bus()
+        lh = stats.last_hb
+        if lh is not None and lh.signals["State"] in (STATE_FAULT, STATE_QUICKSTOP):
+            stop_reason = "drive went to " + describe_state(link.proto, lh)
+            return stop_reason, ToolError(EXIT_DRIVE, f"node {args.node} "
+                                                      f"{stop_reason} during the run")
+    return "duration reached", None
+
+
+def _run_frames(args: argparse.Namespace, link: Link, scenario,
+                sender: _Sender, stats: RunStats, pacing: Pacing,
+                need_enable: bool) -> tuple[str, ToolError | None, int]:
+    """Enable (when need_enable) and stream the scenario; Ctrl-C / SIGTERM
+    and errors other than the bus's end it. Returns (stop reason, error or
+    None, exit status)."""
+    try:
+        t_start = time.perf_counter()
+        if need_enable:
+            t_start = _enable_holding(args, link, scenario, sender, pacing)
+        stats.window = not args.no_enable
+        stop_reason, error = _stream(args, link, scenario, sender, stats,
+                                     pacing, t_start)
+        return stop_reason, error, EXIT_OK
+    except KeyboardInterrupt:
+        return "interrupted", None, EXIT_INTERRUPTED
+    except ToolError as exc:
+        if exc.code == EXIT_BUS:
+            raise
+        return f"error: {exc.message}", exc, EXIT_OK
+
+
+def _await_watchdog(args: argparse.Namespace, link: Link,
+                    sender: _Sender) -> dict:
+    """--stop-mode silent: wait for the heartbeat that shows Fault with
+    FaultCode Watchdog. Returns the summary's "watchdog" entry: tripped,
+    and the time from the last SetVelocity to that heartbeat's arrival [s]
+    (an upper bound of the trip time)."""
+    proto, node = link.proto, args.node
+    tripped = link.wait_for(
+        lambda d: (d.name == "Heartbeat" and d.node == node
+                   and d.signals["State"] == STATE_FAULT
+                   and d.signals["FaultCode"] ==
+                   proto.code_of("Heartbeat", "FaultCode", "Watchdog")),
+        args.timeout, after=link.mark())
+    return {"tripped": tripped is not None,
+            "after_s": None if tripped is None else time.time() - sender.last_sent_s}
+
+
+def _run_stop(args: argparse.Namespace, link: Link, sender: _Sender,
+              info: dict, error: ToolError | None,
+              code: int) -> tuple[ToolError | None, int]:
+    """The end of a run: wait for the watchdog's trip (--stop-mode silent,
+    into info["watchdog"]) or Disable and its confirmation (not after the
+    drive's own Fault). Returns (error, exit status), updated."""
+    node = args.node
+    try:
+        if args.stop_mode == "silent" and error is None:
+            info["watchdog"] = _await_watchdog(args, link, sender)
+            if not info["watchdog"]["tripped"] and code == EXIT_OK:
+                error = ToolError(EXIT_CHECK_FAILED,
+                                  f"node {node}: watchdog did not trip "
+                                  f"within {args.timeout:g} s of silence")
+        elif error is None or error.code != EXIT_DRIVE:
+            try:
+                command_and_confirm(link, node, "disable", args.timeout)
+            except ToolError as exc:
+                if error is None:
+                    error = exc
+    except KeyboardInterrupt:
+        code = EXIT_INTERRUPTED
+    return error, code
+
+
+def _write_run_summary(args: argparse.Namespace, doc: dict) -> None:
+    """The summary on stdout, and as JSON into --json."""
     sys.stdout.write(format_summary(doc))
     if args.json:
         try:
@@ -440,6 +474,35 @@ def cmd_run(args: argparse.Namespace, link: Link) -> int:
         except OSError as exc:
             raise ToolError(EXIT_BAD_INPUT, f"cannot write {args.json}: "
                                             f"{exc.strerror}") from None
+
+
+def cmd_run(args: argparse.Namespace, link: Link) -> int:
+    """run: stream the scenario to the node and report how it went (master.py's
+    RUN_HELP gives the steps)."""
+    node = args.node
+    scenario = _run_scenario(args.scenario)
+    stats = RunStats(node, args.heartbeat_ms / 1e3)
+    link.handlers.append(stats)
+    link.count_node = node
+    pacing = Pacing()
+    info = {"node": node, "bus": link.where, "scenario": args.scenario,
+            "scenario_text": scenario.text, "rate_hz": args.rate,
+            "duration_s": args.duration, "stop_mode": args.stop_mode,
+            "log": args.log}
+    state = _run_start_state(args, link)
+    sender = _Sender(link, node, args.scenario)
+    if state == STATE_ENABLED:
+        print(f"node {node} is already OperationEnabled; streaming at once")
+    need_enable = not args.no_enable and state != STATE_ENABLED
+    with _sigterm_as_interrupt():
+        stop_reason, error, code = _run_frames(args, link, scenario, sender, stats,
+                                               pacing, need_enable)
+        stats.window = False
+        error, code = _run_stop(args, link, sender, info, error, code)
+    link.stop_reception()
+    stats.finish()
+    info["stop_reason"] = stop_reason
+    _write_run_summary(args, run_summary(link, stats, pacing, info))
     if error is not None:
         raise error
     return code
@@ -518,6 +581,20 @@ def ask(link: Link, node: int, query: str, answer: str, timeout: float,
     return resp
 
 
+def _value_name(link: Link, message: str, signal: str, signals: dict) -> str:
+    """signals[signal] by its name in the DBC's value table of message.signal,
+    or its number when the table has none."""
+    value = signals[signal]
+    return link.proto.choices(message, signal).get(value, str(value))
+
+
+def _ask_node(args: argparse.Namespace, link: Link, query: str, answer: str) -> dict:
+    """The signals of --node's answer to the signal-less frame query, asked
+    after a heartbeat of the node (ToolError(EXIT_SILENT) without one)."""
+    wait_alive(link, args.node, args.timeout)
+    return ask(link, args.node, query, answer, args.timeout).signals
+
+
 def param_store(link: Link, node: int, save: bool, timeout: float) -> Decoded:
     """ParamSave or ParamLoad; the matching ParamStoreResponse.
 
@@ -528,8 +605,7 @@ def param_store(link: Link, node: int, save: bool, timeout: float) -> Decoded:
     resp = ask(link, node, name, "ParamStoreResponse", timeout,
                lambda d: d.signals["Op"] == op)
     s = resp.signals
-    status = link.proto.choices("ParamStoreResponse", "Status").get(s["Status"],
-                                                                    str(s["Status"]))
+    status = _value_name(link, "ParamStoreResponse", "Status", s)
     if s["Status"] != 0:
         bad = (f", parameter {link.proto.param_label(s['BadParamId'])}"
                if s["BadParamId"] else "")
@@ -571,30 +647,24 @@ def cmd_param(args: argparse.Namespace, link: Link) -> int:
 
 
 def cmd_version(args: argparse.Namespace, link: Link) -> int:
-    node = args.node
-    wait_alive(link, node, args.timeout)
-    s = ask(link, node, "VersionQuery", "Version", args.timeout).signals
-    numeric = link.proto.choices("Version", "Numeric").get(s["Numeric"],
-                                                            str(s["Numeric"]))
-    print(f"node {node}: firmware {s['FwMajor']}.{s['FwMinor']}."
-          f"{s['FwPatch']}, protocol {s['ProtocolVersion']}, node id "
-          f"{s['NodeId']}, numeric {numeric}, device type "
-          f"0x{s['DeviceType']:04X}"
-          + ("" if s["DeviceType"] == 0x4550 else " (not an epac drive)"))
+    s = _ask_node(args, link, "VersionQuery", "Version")
+    numeric = _value_name(link, "Version", "Numeric", s)
+    firmware = f"{s['FwMajor']}.{s['FwMinor']}.{s['FwPatch']}"
+    foreign = "" if s["DeviceType"] == 0x4550 else " (not an epac drive)"
+    print(f"node {args.node}: firmware {firmware}, protocol {s['ProtocolVersion']}, "
+          f"node id {s['NodeId']}, numeric {numeric}, device type "
+          f"0x{s['DeviceType']:04X}{foreign}")
     return EXIT_OK
 
 
 def cmd_port_status(args: argparse.Namespace, link: Link) -> int:
-    node = args.node
-    wait_alive(link, node, args.timeout)
-    s = ask(link, node, "PortStatusQuery", "PortStatus", args.timeout).signals
-    clock = link.proto.choices("PortStatus", "ClockSource").get(s["ClockSource"],
-                                                                str(s["ClockSource"]))
-    print(f"node {node}: CAN TEC {s['CanTec']} REC {s['CanRec']}"
-          f"{' error-passive' if s['FlagErrorPassive'] else ''}"
-          f"{' bus-off' if s['FlagBusOff'] else ''}, bus-off entries "
-          f"{s['BusOffCount']}, received frames lost {s['RxOverflowCount']}, "
-          f"tick overruns {s['TickOverrunCount']}, clock {clock}")
+    s = _ask_node(args, link, "PortStatusQuery", "PortStatus")
+    clock = _value_name(link, "PortStatus", "ClockSource", s)
+    flags = ((" error-passive" if s["FlagErrorPassive"] else "")
+             + (" bus-off" if s["FlagBusOff"] else ""))
+    print(f"node {args.node}: CAN TEC {s['CanTec']} REC {s['CanRec']}{flags}, "
+          f"bus-off entries {s['BusOffCount']}, received frames lost "
+          f"{s['RxOverflowCount']}, tick overruns {s['TickOverrunCount']}, clock {clock}")
     return EXIT_OK
 
 

@@ -45,7 +45,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .cli import (EXIT_CHECK_FAILED, EXIT_OK, ArgumentParser, BadInput, ToolError,
-                  positive_float, run_main)
+                  json_safe, positive_float, run_main)
 from .mc import nearest_rank
 from .model import firmware_defaults, format_value
 
@@ -448,17 +448,6 @@ def format_markdown(doc: dict[str, Any]) -> str:
     notes = [notes[0]] + [f"- {n.strip()}" if n.startswith("  ") else f"\n{n}"
                           for n in notes[1:]]
     return "\n".join([*head, "", *rows, "", "\n".join(notes)]) + "\n"
-
-
-def json_safe(x: Any) -> Any:
-    """x with every non-finite float as None (strict JSON)."""
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [json_safe(v) for v in x]
-    return x
 
 
 # ---- the command ---------------------------------------------------------------

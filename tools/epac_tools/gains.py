@@ -22,7 +22,7 @@ import numpy as np
 
 from . import __version__
 from .cli import (EXIT_CHECK_FAILED, EXIT_OK, ArgumentParser, BadInput,
-                  add_param_options, params_from_args, run_main)
+                  add_param_options, json_safe, params_from_args, run_main)
 from .design import Analysis, NumericRangeError, analyse, place
 from .model import (GAIN_NAMES, PARAM_NAMES, Params, format_value,
                     master_lines, select, sil_set_options)
@@ -268,17 +268,6 @@ def _verdict(res: Analysis, strict: bool) -> str:
     return "verdict: PASS"
 
 
-def _finite_or_null(obj):
-    """JSON has no NaN or infinity: such figures (no bound) become null."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite_or_null(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite_or_null(v) for v in obj]
-    return obj
-
-
 def emit_text(params: Params, fmt: str, include_all: bool = False) -> str:
     """The gains (or all parameters) in the 'sil' or 'master' format."""
     names = PARAM_NAMES if include_all else GAIN_NAMES
@@ -330,7 +319,7 @@ def _body(args: argparse.Namespace) -> int:
         doc["emit"] = {"sil": emit_text(params, "sil", args.emit_all).strip(),
                        "master": emit_text(params, "master",
                                            args.emit_all).splitlines()}
-        text = json.dumps(_finite_or_null(doc), indent=2,
+        text = json.dumps(json_safe(doc), indent=2,
                           allow_nan=False) + "\n"
         if args.json == "-":
             sys.stdout.write(text)

@@ -1,8 +1,9 @@
 """The numbers behind `epac-log report` and `compare`.
 
 * CAN 2.0 frame length in bits with bit stuffing (counted on the frame's real
-  bits, CRC included, or the worst case), one frame at a time (the
-  reference) and for numpy batches; bus load at a bitrate;
+  bits, CRC included, or the worst case), for numpy batches of frames
+  (``frame_bits_array``, the one place it is computed); bus load at a
+  bitrate;
 * running statistics (Welford, and combined over arrays) for inter-arrival
   times;
 * the window of the tracking figures (``Window``), and the report's figures
@@ -28,7 +29,7 @@ from .errors import BadInput
 from .protocol import STATE_ENABLED
 
 # --------------------------------------------------------------------------
-# bus bits
+# bus bits: the length of each frame on the wire, for numpy batches of frames
 
 CRC15_POLY = 0x4599
 #: Bits after the CRC that are never stuffed: CRC delimiter, ACK slot, ACK
@@ -37,7 +38,7 @@ TRAILER_BITS = 1 + 1 + 1 + 7 + 3
 STUFFING_MODES = ("count", "worst", "none")
 
 
-def _crc15_table() -> list[int]:
+def _crc15_table() -> np.ndarray:
     """CRC-15/CAN of each byte fed MSB first into a zero register."""
     table = []
     for byte in range(256):
@@ -46,146 +47,45 @@ def _crc15_table() -> list[int]:
             reg = ((reg << 1) ^ CRC15_POLY) if reg & 0x4000 else (reg << 1)
             reg &= 0x7FFF
         table.append(reg)
-    return table
+    return np.array(table, dtype=np.int64)
 
 
 _CRC15_TABLE = _crc15_table()
 
-
-def crc15(bits: str) -> int:
-    """CRC-15/CAN (poly 0x4599, init 0) over a string of '0'/'1' bits, MSB
-    first: the leading len % 8 bits one by one, then a byte table."""
-    n = len(bits)
-    if n == 0:
-        return 0
-    value = int(bits, 2)
-    lead = n % 8
-    crc = 0
-    for i in range(n - 1, n - 1 - lead, -1):
-        top = ((crc >> 14) & 1) ^ ((value >> i) & 1)
-        crc = (crc << 1) & 0x7FFF
-        if top:
-            crc ^= CRC15_POLY
-    table = _CRC15_TABLE
-    for shift in range(n - lead - 8, -1, -8):
-        crc = ((crc << 8) & 0x7FFF) ^ table[((crc >> 7) ^ (value >> shift)) & 0xFF]
-    return crc
-
-
-def crc15_bytes(data: bytes) -> int:
-    """CRC-15/CAN over whole bytes, MSB first (check value of b'123456789'
-    is 0x059E)."""
-    return crc15("".join(f"{b:08b}" for b in data))
-
-
-def stuffable_bits(arb_id: int, is_extended: bool, is_remote: bool, dlc: int,
-                   data: bytes) -> str:
-    """The bits from SOF to the end of the CRC sequence, as transmitted
-    before stuffing (dominant = '0').
-
-    11-bit: SOF, ID(11), RTR, IDE=0, r0, DLC(4), data, CRC(15);
-    29-bit: SOF, ID(28..18), SRR=1, IDE=1, ID(17..0), RTR, r1, r0, DLC(4),
-    data, CRC(15). A remote frame has RTR = 1 and no data field.
-    """
-    rtr = "1" if is_remote else "0"
-    if is_extended:
-        head = (f"0{(arb_id >> 18) & 0x7FF:011b}11{arb_id & 0x3FFFF:018b}"
-                f"{rtr}00{dlc & 0xF:04b}")
-    else:
-        head = f"0{arb_id & 0x7FF:011b}{rtr}00{dlc & 0xF:04b}"
-    body = data[:8] if not is_remote else b""
-    bits = head + (f"{int.from_bytes(body, 'big'):0{8 * len(body)}b}" if body else "")
-    return bits + f"{crc15(bits):015b}"
-
-
-def _stuff_step(state: tuple, bit: int) -> tuple[int, tuple]:
-    """One bit through the stuffing rule: state (last level, run length)
-    -> (stuff bits inserted, new state)."""
-    last, run = state
-    run = run + 1 if bit == last else 1
-    if run == 5:
-        return 1, (1 - bit, 1)
-    return 0, (bit, run)
-
-
-#: States of the stuffing rule: (last level, run 1..4), and the start.
+#: States of the stuffing rule: (last level, run length 1..4), and the start.
 _STUFF_STATES = [(lvl, run) for lvl in (0, 1) for run in (1, 2, 3, 4)] + [(-1, 0)]
-_STUFF_INDEX = {st: i for i, st in enumerate(_STUFF_STATES)}
+_STUFF_START = len(_STUFF_STATES) - 1
 
 
-def _stuff_tables():
-    """Per state: (stuff count, next state) for each single bit and byte."""
-    bit_table, byte_table = [], []
-    for st in _STUFF_STATES:
-        bit_table.append([(c, _STUFF_INDEX[n]) for c, n in
-                          (_stuff_step(st, b) for b in (0, 1))])
-        row = []
-        for byte in range(256):
-            cur, count = st, 0
-            for i in range(7, -1, -1):
-                c, cur = _stuff_step(cur, (byte >> i) & 1)
-                count += c
-            row.append((count, _STUFF_INDEX[cur]))
-        byte_table.append(row)
-    return bit_table, byte_table
+def _stuff_tables() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The stuffing rule as a state machine: after five equal bits the
+    transmitter inserts one of the opposite level, which starts the next run
+    (a stuff bit never changes the bits that follow, only the state).
+
+    Returns (count, next state) per state and bit, and the same per state
+    and byte (MSB first), the byte's eight bit steps composed."""
+    index = {st: i for i, st in enumerate(_STUFF_STATES)}
+    bit_count = np.zeros((len(_STUFF_STATES), 2), dtype=np.int64)
+    bit_next = np.zeros_like(bit_count)
+    for i, (last, run) in enumerate(_STUFF_STATES):
+        for bit in (0, 1):
+            run_after = run + 1 if bit == last else 1
+            if run_after == 5:
+                bit_count[i, bit], bit_next[i, bit] = 1, index[(1 - bit, 1)]
+            else:
+                bit_next[i, bit] = index[(bit, run_after)]
+    state = np.repeat(np.arange(len(_STUFF_STATES)), 256)
+    byte = np.tile(np.arange(256), len(_STUFF_STATES))
+    count = np.zeros_like(state)
+    for i in range(7, -1, -1):
+        b = (byte >> i) & 1
+        count += bit_count[state, b]
+        state = bit_next[state, b]
+    shape = (len(_STUFF_STATES), 256)
+    return bit_count, bit_next, count.reshape(shape), state.reshape(shape)
 
 
-_STUFF_BIT, _STUFF_BYTE = _stuff_tables()
-
-
-def count_stuff_bits(bits: str) -> int:
-    """Stuff bits a transmitter inserts: after five equal bits one of the
-    opposite level, which itself starts the next run.
-
-    The rule is a 9-state machine (last level, run length 1..4, or start);
-    the leading len % 8 bits go through it one by one, the rest a byte at a
-    time through a precomputed table (a stuff bit never changes the bits
-    that follow, only the state).
-    """
-    n = len(bits)
-    if n == 0:
-        return 0
-    value = int(bits, 2)
-    lead = n % 8
-    state, count = _STUFF_INDEX[(-1, 0)], 0
-    for i in range(n - 1, n - 1 - lead, -1):
-        c, state = _STUFF_BIT[state][(value >> i) & 1]
-        count += c
-    table = _STUFF_BYTE
-    for shift in range(n - lead - 8, -1, -8):
-        c, state = table[state][(value >> shift) & 0xFF]
-        count += c
-    return count
-
-
-def frame_bits(arb_id: int, is_extended: bool, is_remote: bool, dlc: int,
-               data: bytes, stuffing: str = "count") -> tuple[int, int]:
-    """(total bits on the wire incl. IFS, of which stuff bits) of one frame.
-
-    Unstuffed length: 47 + 8 n bits (11-bit id) or 67 + 8 n (29-bit), n data
-    bytes (0 for a remote frame). stuffing: 'count' the real stuff bits,
-    'worst' = floor((L - 1) / 4) for L stuffable bits, 'none'.
-    """
-    n = 0 if is_remote else min(len(data), 8)
-    stuffable = (54 if is_extended else 34) + 8 * n
-    if stuffing == "none":
-        stuff = 0
-    elif stuffing == "worst":
-        stuff = (stuffable - 1) // 4
-    else:
-        stuff = count_stuff_bits(stuffable_bits(arb_id, is_extended, is_remote,
-                                                dlc, bytes(data)))
-    return stuffable + TRAILER_BITS + stuff, stuff
-
-
-# -- the same, for numpy batches of frames -------------------------------------
-
-_CRC15_NP = np.array(_CRC15_TABLE, dtype=np.int64)
-_STUFF_BIT_COUNT = np.array([[c for c, _ in row] for row in _STUFF_BIT], dtype=np.int64)
-_STUFF_BIT_NEXT = np.array([[n for _, n in row] for row in _STUFF_BIT], dtype=np.int64)
-_STUFF_BYTE_COUNT = np.array([[c for c, _ in row] for row in _STUFF_BYTE], dtype=np.int64)
-_STUFF_BYTE_NEXT = np.array([[n for _, n in row] for row in _STUFF_BYTE], dtype=np.int64)
-_STUFF_START = _STUFF_INDEX[(-1, 0)]
+_STUFF_BIT_COUNT, _STUFF_BIT_NEXT, _STUFF_BYTE_COUNT, _STUFF_BYTE_NEXT = _stuff_tables()
 
 
 def _bits_msb(values: np.ndarray, width: int) -> np.ndarray:
@@ -194,23 +94,24 @@ def _bits_msb(values: np.ndarray, width: int) -> np.ndarray:
     return ((values.astype(np.int64)[:, None] >> shifts) & 1).astype(np.uint8)
 
 
-def _crc15_rows(bits: np.ndarray) -> np.ndarray:
-    """CRC-15/CAN of each row of a 0/1 matrix (MSB first): zero bits put in
-    front do not change a CRC with a zero start, so the rows are padded to
-    whole bytes and fed through the byte table."""
+def crc15_rows(bits: np.ndarray) -> np.ndarray:
+    """CRC-15/CAN (poly 0x4599, init 0) of each row of a 0/1 matrix, MSB
+    first: zero bits put in front do not change a CRC with a zero start, so
+    the rows are padded to whole bytes and fed through a byte table."""
     n, length = bits.shape
     pad = (-length) % 8
     packed = np.packbits(np.concatenate((np.zeros((n, pad), dtype=np.uint8), bits), axis=1),
                          axis=1).astype(np.int64)
     crc = np.zeros(n, dtype=np.int64)
     for col in range(packed.shape[1]):
-        crc = ((crc << 8) & 0x7FFF) ^ _CRC15_NP[((crc >> 7) ^ packed[:, col]) & 0xFF]
+        crc = ((crc << 8) & 0x7FFF) ^ _CRC15_TABLE[((crc >> 7) ^ packed[:, col]) & 0xFF]
     return crc
 
 
-def _stuff_rows(bits: np.ndarray) -> np.ndarray:
-    """count_stuff_bits of each row of a 0/1 matrix: the leading len % 8 bits
-    one at a time, the rest a byte at a time (the same tables)."""
+def stuff_count_rows(bits: np.ndarray) -> np.ndarray:
+    """Stuff bits a transmitter inserts into each row of a 0/1 matrix: the
+    leading len % 8 bits through the state machine one at a time, the rest
+    a byte at a time."""
     n, length = bits.shape
     lead = length % 8
     state = np.full(n, _STUFF_START, dtype=np.int64)
@@ -227,11 +128,32 @@ def _stuff_rows(bits: np.ndarray) -> np.ndarray:
     return count
 
 
+def _head_bits(arb: np.ndarray, rtr: np.ndarray, dlc: np.ndarray, is_ext: bool) -> np.ndarray:
+    """The bits from SOF to the end of the DLC of frames of one id width,
+    as transmitted before stuffing (dominant = 0): 11-bit SOF, ID(11), RTR,
+    IDE=0, r0, DLC(4); 29-bit SOF, ID(28..18), SRR=1, IDE=1, ID(17..0), RTR,
+    r1, r0, DLC(4)."""
+    zero = np.zeros((arb.size, 1), dtype=np.uint8)
+    one = zero + 1
+    r = rtr.astype(np.uint8)[:, None]
+    if is_ext:
+        parts = [zero, _bits_msb(arb >> 18, 11), one, one, _bits_msb(arb & 0x3FFFF, 18),
+                 r, zero, zero, _bits_msb(dlc, 4)]
+    else:
+        parts = [zero, _bits_msb(arb & 0x7FF, 11), r, zero, zero, _bits_msb(dlc, 4)]
+    return np.concatenate(parts, axis=1)
+
+
 def frame_bits_array(arb, ext, rtr, dlc, data, stuffing: str = "count"
                      ) -> tuple[np.ndarray, np.ndarray]:
-    """frame_bits for arrays of frames (ids, 29-bit flags, remote flags,
-    dlc, (n, 8) data): (total bits, stuff bits) per frame, the same numbers
-    (tests check them against frame_bits)."""
+    """(total bits on the wire incl. IFS, of which stuff bits) of each frame
+    of CAN 2.0 arrays: ids, 29-bit flags, remote flags, DLC, (n, 8) data.
+
+    Unstuffed length: 47 + 8 n bits (11-bit id) or 67 + 8 n (29-bit), n =
+    min(DLC, 8) data bytes (0 for a remote frame). stuffing: 'count' the
+    stuff bits of each frame's real bits SOF..CRC (its CRC-15 computed),
+    'worst' = floor((L - 1) / 4) for L stuffable bits, 'none'. (The tests
+    check 'count' against a bit-by-bit transmitter.)"""
     ext = np.asarray(ext, dtype=bool)
     rtr = np.asarray(rtr, dtype=bool)
     dlc = np.asarray(dlc, dtype=np.int64)
@@ -249,22 +171,14 @@ def frame_bits_array(arb, ext, rtr, dlc, data, stuffing: str = "count"
                 sel = np.flatnonzero((ext == is_ext) & (nbytes == nb))
                 if sel.size == 0:
                     continue
-                a, r, d = arb[sel], rtr[sel].astype(np.int64), dlc[sel] & 0xF
-                zero = np.zeros(sel.size, dtype=np.int64)
-                one = zero + 1
-                if is_ext:
-                    head = [zero[:, None], _bits_msb(a >> 18, 11), one[:, None], one[:, None],
-                            _bits_msb(a & 0x3FFFF, 18), r[:, None], zero[:, None],
-                            zero[:, None], _bits_msb(d, 4)]
-                else:
-                    head = [zero[:, None], _bits_msb(a & 0x7FF, 11), r[:, None], zero[:, None],
-                            zero[:, None], _bits_msb(d, 4)]
-                parts = [h.astype(np.uint8) for h in head]
+                bits = _head_bits(arb[sel], rtr[sel], dlc[sel] & 0xF, is_ext)
                 if nb:
-                    parts.append(np.unpackbits(np.asarray(data)[sel, :nb], axis=1))
-                bits = np.concatenate(parts, axis=1)
-                crc = _crc15_rows(bits)
-                stuff[sel] = _stuff_rows(np.concatenate((bits, _bits_msb(crc, 15)), axis=1))
+                    bits = np.concatenate(
+                        (bits, np.unpackbits(np.asarray(data, dtype=np.uint8)[sel, :nb],
+                                             axis=1)), axis=1)
+                crc = crc15_rows(bits)
+                stuff[sel] = stuff_count_rows(np.concatenate((bits, _bits_msb(crc, 15)),
+                                                             axis=1))
     return stuffable + TRAILER_BITS + stuff, stuff
 
 

@@ -138,6 +138,19 @@ def _common(sub: argparse.ArgumentParser, node_help: str) -> None:
     can.cli.add_bus_arguments(sub)
 
 
+#: --node's help of the commands for one drive.
+DRIVE_NODE_HELP = "drive node id 1..62 (default 1)"
+
+
+def _subcommand(subs, name: str, node_help: str = DRIVE_NODE_HELP,
+                **kwargs) -> argparse.ArgumentParser:
+    """The sub-command ``name`` (subs.add_parser's keywords) with the
+    options every command has (_common)."""
+    p = subs.add_parser(name, **kwargs)
+    _common(p, node_help)
+    return p
+
+
 def build_parser() -> argparse.ArgumentParser:
     raw = argparse.RawDescriptionHelpFormatter
     parser = ArgumentParser(prog=PROG, description=DESCRIPTION,
@@ -148,10 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
     subs = parser.add_subparsers(dest="command", metavar="COMMAND",
                                  required=True)
 
-    p = subs.add_parser("run", help="stream a scenario, report the run",
-                        description=RUN_HELP, epilog=EPILOG,
-                        formatter_class=raw)
-    _common(p, "drive node id 1..62 (default 1)")
+    p = _subcommand(subs, "run", help="stream a scenario, report the run",
+                    description=RUN_HELP, epilog=EPILOG,
+                    formatter_class=raw)
     p.add_argument("--scenario", default="sine", metavar="SPEC",
                    help="sine[:AMP[:OMEGA]] | square[:AMP[:PERIOD]] | "
                         "step[:AMP[:T0]] | file:PATH (default sine)")
@@ -179,15 +191,15 @@ def build_parser() -> argparse.ArgumentParser:
                                  "QuickStopActive"),
                        ("clear", "ClearFault (Fault or QuickStopActive -> "
                                  "SwitchOnDisabled)")):
-        p = subs.add_parser(name, help=text, epilog=EPILOG,
-                            formatter_class=raw,
-                            description=f"Send Command {text}, and wait for "
-                            "a heartbeat of the node that confirms it. "
-                            "--node 63 broadcasts (id 0x7E0) to every node "
-                            "heard within --timeout and waits for all of "
-                            "them" + (" (not for enable)." if name == "enable"
-                                      else "."))
-        _common(p, "node id 1..62, 63 = broadcast (default 1)")
+        p = _subcommand(subs, name, help=text, epilog=EPILOG,
+                        formatter_class=raw,
+                        description=f"Send Command {text}, and wait for "
+                        "a heartbeat of the node that confirms it. "
+                        "--node 63 broadcasts (id 0x7E0) to every node "
+                        "heard within --timeout and waits for all of "
+                        "them" + (" (not for enable)." if name == "enable"
+                                  else "."),
+                        node_help="node id 1..62, 63 = broadcast (default 1)")
 
     p = subs.add_parser("param", help="read/write drive parameters",
                         description="Read or write the drive's parameters "
@@ -203,63 +215,56 @@ def build_parser() -> argparse.ArgumentParser:
         names = " ".join(Protocol().param_ids)
     except BadInput:          # no DBC, or an invalid one: say it generically
         names = "the names of the DBC's ParamId table"
-    q = psubs.add_parser("read", help="read one parameter",
-                         description=f"Read one parameter. NAME is one of "
-                         f"{names}, or a numeric id (e.g. 33 or 0x21).")
-    _common(q, "drive node id 1..62 (default 1)")
+    q = _subcommand(psubs, "read", help="read one parameter",
+                    description=f"Read one parameter. NAME is one of "
+                    f"{names}, or a numeric id (e.g. 33 or 0x21).")
     q.add_argument("name", metavar="NAME|ID")
-    q = psubs.add_parser("write", help="write one parameter",
-                         description=f"Write one parameter (SI units). NAME "
-                         f"is one of {names}, or a numeric id.")
-    _common(q, "drive node id 1..62 (default 1)")
+    q = _subcommand(psubs, "write", help="write one parameter",
+                    description=f"Write one parameter (SI units). NAME "
+                    f"is one of {names}, or a numeric id.")
     q.add_argument("name", metavar="NAME|ID")
     q.add_argument("value", type=param_value_text, metavar="VALUE",
                    help="a number in the parameter's SI unit; for mode also "
                         + ", ".join(f"{n} ({c})" for c, n in MODE_NAMES.items()))
-    q = psubs.add_parser("apply", help="write the parameters of a file",
-                         description="Write every 'param-write NAME VALUE' "
-                         "line of FILE (as printed by 'epac-gains --emit "
-                         "master'; blank lines and # comments allowed), in "
-                         "order; the file is checked completely first, and "
-                         "the first refused write stops (exit 6, naming the "
-                         "line).")
-    _common(q, "drive node id 1..62 (default 1)")
+    q = _subcommand(psubs, "apply", help="write the parameters of a file",
+                    description="Write every 'param-write NAME VALUE' "
+                    "line of FILE (as printed by 'epac-gains --emit "
+                    "master'; blank lines and # comments allowed), in "
+                    "order; the file is checked completely first, and "
+                    "the first refused write stops (exit 6, naming the "
+                    "line).")
     q.add_argument("file", metavar="FILE")
-    q = psubs.add_parser("save", help="save the parameters in force to the drive's store",
-                         description="ParamSave: the drive writes every parameter "
-                         "writable over CAN to its parameter store (a CRC-checked "
-                         "record; flash on a board) and answers ParamStoreResponse. "
-                         "Only while disabled. A status other than Ok exits 6.")
-    _common(q, "drive node id 1..62 (default 1)")
-    q = psubs.add_parser("load", help="put the stored parameters in force",
-                         description="ParamLoad: the drive reads its store and puts "
-                         "the record in force, all or nothing, through the same "
-                         "checks as a write (Corrupt: a damaged record; Invalid: "
-                         "a value refused, named). Only while disabled. A status "
-                         "other than Ok exits 6.")
-    _common(q, "drive node id 1..62 (default 1)")
+    q = _subcommand(psubs, "save", help="save the parameters in force to the drive's store",
+                    description="ParamSave: the drive writes every parameter "
+                    "writable over CAN to its parameter store (a CRC-checked "
+                    "record; flash on a board) and answers ParamStoreResponse. "
+                    "Only while disabled. A status other than Ok exits 6.")
+    q = _subcommand(psubs, "load", help="put the stored parameters in force",
+                    description="ParamLoad: the drive reads its store and puts "
+                    "the record in force, all or nothing, through the same "
+                    "checks as a write (Corrupt: a damaged record; Invalid: "
+                    "a value refused, named). Only while disabled. A status "
+                    "other than Ok exits 6.")
 
-    p = subs.add_parser("port-status", help="ask for the drive port's health",
-                        description="Send PortStatusQuery and print the PortStatus "
-                        "frame: CAN error counters, bus-off entries, received "
-                        "frames lost, control periods overrun, the clock the MCU "
-                        "runs on.", epilog=EPILOG, formatter_class=raw)
-    _common(p, "drive node id 1..62 (default 1)")
+    p = _subcommand(subs, "port-status", help="ask for the drive port's health",
+                    description="Send PortStatusQuery and print the PortStatus "
+                    "frame: CAN error counters, bus-off entries, received "
+                    "frames lost, control periods overrun, the clock the MCU "
+                    "runs on.", epilog=EPILOG, formatter_class=raw)
 
-    p = subs.add_parser("version", help="ask for the firmware version",
-                        description="Send VersionQuery and print the "
-                        "Version frame.", epilog=EPILOG, formatter_class=raw)
-    _common(p, "drive node id 1..62 (default 1)")
+    p = _subcommand(subs, "version", help="ask for the firmware version",
+                    description="Send VersionQuery and print the "
+                    "Version frame.", epilog=EPILOG, formatter_class=raw)
 
-    p = subs.add_parser("monitor", help="print heartbeats and telemetry",
-                        description="Decode and print the node's frames "
-                        "(heartbeat State/FaultCode/flags/counters; "
-                        "TelemetryA Seq V Vd [m/s], B Seq U [N] AlphaHat, "
-                        "C Seq ZHat [m] Eo [m/s]), one line each, with the "
-                        "frame's timestamp [s]; Seq gaps are reported as "
-                        "'#' lines. --node 63 shows every node.",
-                        epilog=EPILOG, formatter_class=raw)
-    _common(p, "node id 1..62, 63 = all nodes (default 1)")
+    p = _subcommand(subs, "monitor", help="print heartbeats and telemetry",
+                    description="Decode and print the node's frames "
+                    "(heartbeat State/FaultCode/flags/counters; "
+                    "TelemetryA Seq V Vd [m/s], B Seq U [N] AlphaHat, "
+                    "C Seq ZHat [m] Eo [m/s]), one line each, with the "
+                    "frame's timestamp [s]; Seq gaps are reported as "
+                    "'#' lines. --node 63 shows every node.",
+                    epilog=EPILOG, formatter_class=raw,
+                    node_help="node id 1..62, 63 = all nodes (default 1)")
     p.add_argument("--duration", type=float, default=0.0, metavar="S",
                    help="how long to monitor [s]; 0 = until Ctrl-C "
                         "(default 0)")

@@ -1,6 +1,7 @@
 """Where the tools find the repository files they read (the DBC, the
 firmware's default parameters, its build-time config): one rule for all of
-them.
+them; and the numbered lines of a text file the user names
+(``numbered_lines``).
 
 Order: an explicit path (an option such as --dbc) if given, then the
 environment variable if set (either must name an existing file), then the
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+from typing import Iterator
 
 from .errors import BadInput
 
@@ -53,3 +55,15 @@ def find_repo_file(relative: pathlib.PurePath, env: str,
     how = (f"give {option} PATH or set ${env}" if option else f"set ${env}=PATH")
     raise BadInput(f"{relative.name} not found ({how}); tried: "
                    + ", ".join(dict.fromkeys(tried)))
+
+
+def numbered_lines(path: str | os.PathLike,
+                   error: type[Exception] = BadInput) -> Iterator[tuple[int, str]]:
+    """(line number from 1, line) of the UTF-8 text file path;
+    ``error("PATH: cannot open: REASON")`` when it cannot be opened."""
+    try:
+        fh = open(path, encoding="utf-8")
+    except OSError as exc:
+        raise error(f"{path}: cannot open: {exc.strerror}") from None
+    with fh:
+        yield from enumerate(fh, 1)

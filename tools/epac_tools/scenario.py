@@ -13,6 +13,8 @@ import dataclasses
 import math
 from typing import Callable
 
+from .paths import numbered_lines
+
 
 class ScenarioError(ValueError):
     """A scenario spec or file that cannot be used (message names it)."""
@@ -90,47 +92,42 @@ def load_csv_scenario(path: str):
     ds: list[float] = []
     ncols = 0
     header_seen = False
-    try:
-        fh = open(path, encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot open: {exc.strerror}") from None
-    with fh:
-        for lineno, line in enumerate(fh, 1):
-            text = line.strip()
-            fields = text.split(",")
-            if not header_seen:
-                if not text:
-                    raise ScenarioError(f"{path}:{lineno}: expected a header "
-                                        "line (t,vd[,vd_dot])")
-                if len(fields) >= 2 and all(_is_number(f) for f in fields[:2]):
-                    raise ScenarioError(f"{path}:{lineno}: expected a header "
-                                        "line (t,vd[,vd_dot]), found numbers")
-                header_seen = True
-                continue
+    for lineno, line in numbered_lines(path, ScenarioError):
+        text = line.strip()
+        fields = text.split(",")
+        if not header_seen:
             if not text:
-                continue
-            vals = []
-            for col, f in enumerate(fields[:3], 1):
-                if not _is_number(f):
-                    raise ScenarioError(f"{path}:{lineno}: bad number in "
-                                        f"column {col}")
-                vals.append(float(f))
-            n = len(fields)
-            if n < 2 or n > 3:
-                raise ScenarioError(f"{path}:{lineno}: expected 2 or 3 columns "
-                                    f"(t,vd[,vd_dot]), found {n}")
-            if ncols == 0:
-                ncols = n
-            elif n != ncols:
-                raise ScenarioError(f"{path}:{lineno}: expected {ncols} columns "
-                                    f"like the first row, found {n}")
-            if ts and not vals[0] > ts[-1]:
-                raise ScenarioError(f"{path}:{lineno}: t = {vals[0]!r} is not "
-                                    f"greater than the previous t = {ts[-1]!r}")
-            ts.append(vals[0])
-            vs.append(vals[1])
-            if n == 3:
-                ds.append(vals[2])
+                raise ScenarioError(f"{path}:{lineno}: expected a header "
+                                    "line (t,vd[,vd_dot])")
+            if len(fields) >= 2 and all(_is_number(f) for f in fields[:2]):
+                raise ScenarioError(f"{path}:{lineno}: expected a header "
+                                    "line (t,vd[,vd_dot]), found numbers")
+            header_seen = True
+            continue
+        if not text:
+            continue
+        vals = []
+        for col, f in enumerate(fields[:3], 1):
+            if not _is_number(f):
+                raise ScenarioError(f"{path}:{lineno}: bad number in "
+                                    f"column {col}")
+            vals.append(float(f))
+        n = len(fields)
+        if n < 2 or n > 3:
+            raise ScenarioError(f"{path}:{lineno}: expected 2 or 3 columns "
+                                f"(t,vd[,vd_dot]), found {n}")
+        if ncols == 0:
+            ncols = n
+        elif n != ncols:
+            raise ScenarioError(f"{path}:{lineno}: expected {ncols} columns "
+                                f"like the first row, found {n}")
+        if ts and not vals[0] > ts[-1]:
+            raise ScenarioError(f"{path}:{lineno}: t = {vals[0]!r} is not "
+                                f"greater than the previous t = {ts[-1]!r}")
+        ts.append(vals[0])
+        vs.append(vals[1])
+        if n == 3:
+            ds.append(vals[2])
     if not header_seen:
         raise ScenarioError(f"{path}: empty file (expected a header line and "
                             "data rows)")
