@@ -29,8 +29,8 @@ static void usage(FILE *f)
     fprintf(f,
         "usage: " PROG " [options]\n"
         "\n"
-        "Seeded Monte Carlo of the epac closed loop (firmware application through\n"
-        "the SIL port, as epac-sil --bus none): each run draws the plant's m,\n"
+        "Seeded Monte Carlo of the epac closed loop (the drive in a SIL session,\n"
+        "as epac-sil --bus none --paper): each run draws the plant's m,\n"
         "sigma0, sigma1, sigma2, fc, fs uniformly within +/-SPREAD of the base\n"
         "plant (independently), runs every requested mode on that same plant with\n"
         "the same sensor noise, and checks every tick that the estimates stay in\n"
