@@ -64,6 +64,7 @@ void test_programmer_bugs_assert(void);
 void test_monitor_and_integral_follow_a_bias(void);
 void test_monitor_ignores_a_zero_mean_error(void);
 void test_integral_held_while_clipped_and_leaks_without_evidence(void);
+void test_integral_coefficients_and_the_leak_by_hand(void);
 
 static epac_config_f32_t cfg;
 static epac_robust_f32_t R;
@@ -1074,6 +1075,53 @@ void test_integral_held_while_clipped_and_leaks_without_evidence(void)
     TEST_ASSERT_FALSE(epac_robust_model_bad_f32(&R));
 }
 
+/* The monitor's and the integral's coefficients at init, and one step of
+ * the w = 0 path by hand:
+ *  - the filter's dt / τ_e caps at 1 (dt = 25 ms against τ_e = 20 ms);
+ *  - |J| <= force_max / m0: 0.5 N / 10 kg = 0.05; no force limit gives
+ *    3e38, the float range's own bound;
+ *  - with w = 0 and no evidence (e_o = 0, ē = 0), J leaks by dt λ_J:
+ *    J = 2 - 1e-3 * 5 * 2 = 1.99; a clipped force holds it at 2. */
+void test_integral_coefficients_and_the_leak_by_hand(void)
+{
+    epac_config_f32_t c25 = cfg;
+    c25.dt_s = 0.025f;                    /* dt / τ_e = 1.25 */
+    c25.gains.k_per_s = 20.0f;            /* k dt <= 1 */
+    c25.robust.lo_per_s = 20.0f;          /* l_o dt <= 1 */
+    c25.gains.ki_per_s2 = 1000.0f;        /* k_i dt^2 < 4 - 2 k dt */
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    TEST_ASSERT_EQUAL_INT_MESSAGE(EPAC_OK, epac_config_validate_f32(&c25, &bad),
+                                  epac_param_info(bad) ? epac_param_info(bad)->name : "?");
+    epac_robust_init_f32(&R, &c25);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 1.0f, R.ev_c);
+    cfg.force_max_n = 0.5f;
+    epac_robust_init_f32(&R, &cfg);
+    TEST_ASSERT_FLOAT_WITHIN(1e-9f, 0.05f, R.j_max_m_per_s2);
+    cfg.force_max_n = 0.0f;
+    epac_robust_init_f32(&R, &cfg);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 3.0e38f, R.j_max_m_per_s2);
+
+    zero_gains();
+    cfg.force_max_n = 500.0f;
+    for (int clipped = 0; clipped < 2; clipped++) {
+        epac_robust_init_f32(&R, &cfg);
+        epac_robust_out_f32_t out;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 0.5f, 0.5f, 0.0f, 0.0f, false, &out));
+        R.w_int = 0.0f;
+        R.j_m_per_s2 = 2.0f;
+        R.eo_lp = 0.0f;
+        R.eo2_lp = 0.0f;
+        /* y exactly the predictor's next v̂ (the force applied the command):
+         * e_o = 0 */
+        const float y = R.vhat_m_per_s + 1.0e-3f * (R.a_cmd_prev + R.lo_per_s * R.e_o_prev);
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, y, 0.5f, 0.0f, R.u_cmd_prev_n, clipped != 0,
+                                            &out));
+        TEST_ASSERT_FLOAT_WITHIN(1e-7f, 0.0f, out.e_o_m_per_s);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, R.w_int);
+        TEST_ASSERT_FLOAT_WITHIN(1e-6f, clipped ? 2.0f : 1.99f, R.j_m_per_s2);
+    }
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -1106,5 +1154,6 @@ int main(void)
     RUN_TEST(test_monitor_and_integral_follow_a_bias);
     RUN_TEST(test_monitor_ignores_a_zero_mean_error);
     RUN_TEST(test_integral_held_while_clipped_and_leaks_without_evidence);
+    RUN_TEST(test_integral_coefficients_and_the_leak_by_hand);
     return UNITY_END();
 }
