@@ -49,6 +49,9 @@ def test_plan_stays_inside_the_travel_and_the_budget(travel, vmax):
             steady = s.duration_s - 2.0 * v / a
             assert abs(s.x_end_m - s.x_start_m) == pytest.approx(v * v / a + v * steady)
     assert {s.kind for s in segs} == {"presliding", "hold", "accel"}
+    # the slowest hold is v_min, a third of the smallest v_s sought (1e-4)
+    assert min(abs(q) for q in held) == pytest.approx(lim.v_min_m_per_s)
+    assert lim.v_min_m_per_s <= 1.0e-4 / 3.0
 
 
 def test_plan_refuses_what_cannot_run():
@@ -60,6 +63,8 @@ def test_plan_refuses_what_cannot_run():
         ident.make_plan(ident.PlanLimits(-1.0, 1.0, -1.0, 1.0))
     with pytest.raises(BadInput):
         ident.make_plan(ident.PlanLimits(-1.0, 1.0, 100.0, math.nan))
+    with pytest.raises(BadInput, match="v_min"):
+        ident.make_plan(ident.PlanLimits(-1.0, 1.0, 100.0, 1.0, v_min_m_per_s=0.9))
 
 
 def test_static_fit_recovers_the_paper_map():

@@ -86,12 +86,15 @@ class PlanLimits:
     v_max_m_per_s: float
     a_max_m_per_s2: float = 1.0
     budget_s: float = 120.0
-    speeds: int = 8
+    speeds: int = 12
     margin_m: float = 0.0
+    #: the slowest hold [m/s]: a third of the smallest Stribeck velocity the
+    #: identification must see (1e-4 m/s), so that the dip is sampled
+    v_min_m_per_s: float = 3.0e-5
 
     def check(self) -> None:
         for name in ("x_min_m", "x_max_m", "force_max_n", "v_max_m_per_s",
-                     "a_max_m_per_s2", "budget_s", "margin_m"):
+                     "a_max_m_per_s2", "budget_s", "margin_m", "v_min_m_per_s"):
             if not math.isfinite(getattr(self, name)):
                 raise BadInput(f"{name} must be finite")
         if not self.x_max_m - self.x_min_m > 2.0 * self.margin_m:
@@ -101,6 +104,8 @@ class PlanLimits:
             raise BadInput("force, velocity, acceleration and budget must be > 0")
         if not 2 <= self.speeds <= 40:
             raise BadInput("speeds must be in [2, 40]")
+        if not 0 < self.v_min_m_per_s < 0.8 * self.v_max_m_per_s:
+            raise BadInput("v_min must be > 0 and below 0.8 v_max")
 
 
 def _stop_distance_m(v: float, a: float) -> float:
@@ -115,7 +120,7 @@ HOLD_STEADY_S = 1.0
 
 def make_plan(lim: PlanLimits) -> list[Segment]:
     """The experiment: pre-sliding ramps at rest, holds at log-spaced speeds
-    from v_max/300 to 0.8 v_max, each out and back (both directions, ending
+    from v_min to 0.8 v_max, each out and back (both directions, ending
     where the pair began), and three acceleration segments.
 
     A hold reaches its speed and leaves it at a_max and covers at most half
@@ -135,7 +140,7 @@ def make_plan(lim: PlanLimits) -> list[Segment]:
     # the run ends a ramp at the first sign of sliding (break-away)
     for frac, sign in ((0.25, 1.0), (0.25, -1.0), (0.5, 1.0), (0.5, -1.0)):
         segs.append(Segment("presliding", "force", sign * frac * lim.force_max_n, 4.0, x, x))
-    for v in (float(q) for q in np.geomspace(lim.v_max_m_per_s / 300.0,
+    for v in (float(q) for q in np.geomspace(lim.v_min_m_per_s,
                                                0.8 * lim.v_max_m_per_s, lim.speeds)):
         ramp = v * v / a                   # reach and leave the speed
         steady_s = min(HOLD_SETTLE_S + HOLD_STEADY_S, (half - ramp) / v)
@@ -360,7 +365,9 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("--v-max", type=float, required=True, help="velocity limit [m/s]")
     pp.add_argument("--a-max", type=float, default=1.0, help="acceleration [m/s^2] (1)")
     pp.add_argument("--budget", type=float, default=120.0, help="axis time budget [s] (120)")
-    pp.add_argument("--speeds", type=int, default=8, help="hold speeds (8)")
+    pp.add_argument("--speeds", type=int, default=12, help="hold speeds (12)")
+    pp.add_argument("--v-min", type=float, default=3.0e-5,
+                    help="the slowest hold [m/s] (3e-5: a third of the smallest v_s sought)")
     pp.add_argument("--margin", type=float, default=0.01,
                     help="distance kept from each end of the travel [m] (0.01)")
     pp.add_argument("--json", action="store_true", help="the plan as JSON")
@@ -383,7 +390,7 @@ def _travel(text: str) -> tuple[float, float]:
 def _cmd_plan(args: argparse.Namespace) -> int:
     lo, hi = _travel(args.travel)
     lim = PlanLimits(lo, hi, args.force_max, args.v_max, args.a_max, args.budget, args.speeds,
-                     args.margin)
+                     args.margin, args.v_min)
     segs = make_plan(lim)
     if args.json:
         print(json.dumps([dataclasses.asdict(s) for s in segs], indent=2))
