@@ -21,7 +21,8 @@
  * The run reads them as any caller outside the firmware does: the drive's
  * status snapshot (α̂, ẑ, v̂) and its read-only estimates
  * (epac_drive_estimates), never the firmware's fields.
- * A run diverged when a compensator step reported EPAC_ERR_DIVERGED, the
+ * A run diverged when the drive faulted with Diverged (its compensator's
+ * state became non-finite), the
  * plant state became non-finite or |v - v_d| exceeded SIL_MC_RUNAWAY_M_PER_S.
  */
 #ifndef SIL_MC_H
@@ -82,7 +83,7 @@ typedef struct {
     double theta_final[EPAC_ROB_NPAR]; /* robust: final m̂, σ̂0, f̂_m, σ̂1, σ̂2 (SI); NaN otherwise */
     uint64_t ticks;                /* control ticks run, count */
     uint64_t ticks_out_of_bounds;  /* ticks with an estimate outside its bounds, count */
-    uint32_t faults;               /* ticks whose control step reported an error, count */
+    uint32_t faults;               /* ticks that ended with the drive in Fault, count */
     uint32_t saturations;          /* ticks whose force was clipped, count */
     bool diverged;                 /* see the header comment */
 } sil_mc_result_t;

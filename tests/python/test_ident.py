@@ -159,3 +159,7 @@ def test_cli_plan_and_fit(tmp_path, capsys):
     assert ident.run(["fit-static", str(bad), "-o", str(out2)]) == 2
     assert not out2.exists()
     assert "epac-ident: error" in capsys.readouterr().err
+    empty = tmp_path / "empty.csv"
+    empty.write_text("v,f\n")
+    assert ident.run(["fit-static", str(empty), "-o", str(out2)]) == 2
+    assert "no holds" in capsys.readouterr().err and not out2.exists()

@@ -32,6 +32,7 @@ import dataclasses
 import json
 import math
 import sys
+import warnings
 from pathlib import Path
 from typing import Sequence
 
@@ -235,12 +236,16 @@ def _best_vs(v: np.ndarray, f: np.ndarray, with_load: bool, w: np.ndarray) -> fl
     a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
     phi = (math.sqrt(5.0) - 1.0) / 2.0
     c, d = b - phi * (b - a), a + phi * (b - a)
-    for _ in range(80):
-        if sse(c) < sse(d):
-            b = d
+    fc, fd = sse(c), sse(d)
+    for _ in range(80):             # one new evaluation per step
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - phi * (b - a)
+            fc = sse(c)
         else:
-            a = c
-        c, d = b - phi * (b - a), a + phi * (b - a)
+            a, c, fc = c, d, fd
+            d = a + phi * (b - a)
+            fd = sse(d)
     return math.exp(0.5 * (a + b))
 
 
@@ -407,9 +412,13 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 def _cmd_fit_static(args: argparse.Namespace) -> int:
     try:
-        data = np.loadtxt(args.holds, delimiter=",", skiprows=1, ndmin=2)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)   # an empty file: below
+            data = np.loadtxt(args.holds, delimiter=",", skiprows=1, ndmin=2)
     except (OSError, ValueError) as exc:
         raise BadInput(f"{args.holds}: {exc}") from None
+    if data.size == 0:
+        raise BadInput(f"{args.holds}: no holds")
     if data.shape[1] < 2:
         raise BadInput(f"{args.holds}: expected the columns v,f[,f_se]")
     fit = fit_static(data[:, 0], data[:, 1], data[:, 2] if data.shape[1] >= 3 else None)

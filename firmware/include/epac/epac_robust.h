@@ -256,7 +256,7 @@ typedef struct {
 /* The model monitor and the integral's schedule (see above) */
 #define EPAC_ROB_EV_TAU_S 0.02f     /**< τ_e, the monitor's filter [s] */
 #define EPAC_ROB_EV_RATIO 0.5f      /**< ρ: evidence while ē^2 > ρ ē2 */
-#define EPAC_ROB_EV_RATIO_INV 2.0f  /**< 1 / ρ, a power of 2 (the test divides by ρ exactly) */
+#define EPAC_ROB_EV_RATIO_INV (1.0f / EPAC_ROB_EV_RATIO) /**< 1 / ρ; ρ a power of 2 keeps the test's division exact */
 #define EPAC_ROB_W_UP_PER_S 2.0f   /**< w's rise with evidence [1/s] */
 #define EPAC_ROB_W_DOWN_PER_S 1.0f  /**< w's fall without [1/s] */
 #define EPAC_ROB_J_LEAK_PER_S 5.0f  /**< λ_J, J's leak at w = 0 [1/s] */
