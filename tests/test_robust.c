@@ -751,7 +751,8 @@ void test_bristle_step_in_sliding_by_hand(void)
     TEST_ASSERT_FLOAT_WITHIN(1e-6f * fabsf(R.psi_sigma0_m), R.psi_sigma0_m * (1.0f - c),
                              R.phi_prev[EPAC_ROB_SIGMA0]);
     TEST_ASSERT_FLOAT_WITHIN(1e-6f, R.psi_fc - c * (R.psi_fc - r), R.phi_prev[EPAC_ROB_FC]);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, R.zdot_prev, R.phi_prev[EPAC_ROB_SIGMA1]);
+    /* ż = v - q s at this sample (v = 1) */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 1.0f - R.q_prev * R.s_n, R.phi_prev[EPAC_ROB_SIGMA1]);
     TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 1.0f, R.phi_prev[EPAC_ROB_SIGMA2]);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 2.0f, 2.0f, 0.0f, u, false, &out));
     /* α of the step: eqs. (6)-(7) at the explicit predictor's end value

@@ -70,10 +70,17 @@ static EPAC_ALWAYS_INLINE void project_step(epac_robust_f32_t *S, int i, float s
     memcpy(&bits, &t, sizeof(bits));
     /* lo <= t <= hi in one unsigned compare: bits - lo_bits wraps to a
      * large value below lo */
-    if ((uint32_t)bits - (uint32_t)S->box[i].lo_bits <= S->box[i].span_bits) {
+    const int32_t lo_bits = S->box[i].lo_bits;
+    if ((uint32_t)bits - (uint32_t)lo_bits <= S->box[i].span_bits) {
         S->theta[i] = t;
     } else {
-        S->theta[i] = (bits < S->box[i].lo_bits) ? S->lo_bound[i] : S->hi_bound[i];
+        /* the bound, chosen and stored as its bit pattern: lo_bits is at
+         * hand, hi only loaded when it is the one */
+        int32_t bound_bits = lo_bits;
+        if (bits >= lo_bits) {
+            memcpy(&bound_bits, &S->hi_bound[i], sizeof(bound_bits));
+        }
+        memcpy(&S->theta[i], &bound_bits, sizeof(bound_bits));
         *hit = true;
     }
 }
@@ -141,8 +148,6 @@ void epac_robust_reset_f32(epac_robust_f32_t *S)
     S->psi_fc = 0.0f;
     S->vhat_m_per_s = 0.0f;
     S->e_o_prev = 0.0f;
-    S->v_prev = 0.0f;
-    S->zdot_prev = 0.0f;
     S->q_prev = 0.0f;
     S->lam_prev = 0.0f;
     S->lam_r_prev = 0.0f;
@@ -168,7 +173,7 @@ void epac_robust_unprime_f32(epac_robust_f32_t *S)
  * w = (|r| - k_ba) / (1 - k_ba) in (0, 1) (the reading on magnitudes of the
  * equation table of docs/firmware.md: |z| - (|z_ss| + |z_ba|)/2 over |z_ss| - |z_ba|,
  * divided through by |z_ss|). */
-static inline float alpha_of(const epac_robust_f32_t *S, float s_n, float v_m_per_s,
+static EPAC_ALWAYS_INLINE float alpha_of(const epac_robust_f32_t *S, float s_n, float v_m_per_s,
                              float inv_f_per_n, float *gprime)
 {
     *gprime = 0.0f;
@@ -210,30 +215,30 @@ float epac_robust_alpha_f32(const epac_robust_f32_t *S, float s_n, float v_m_per
  *    sensitivities of the previous sample, the mass's being the mean
  *    acceleration a_last the predictor integrated; frozen while the force
  *    was clipped or the motion is slow */
-static inline void adapt_step(epac_robust_f32_t *S, float e_o, float a_last, float v,
+static inline void adapt_step(epac_robust_f32_t *S, float e_o, float a_last, float abs_v,
                               float dt, bool clipped)
 {
     float *th = S->theta;
     if (clipped) {
         S->counters.frozen_clip++;
-    } else if (!(fabsf(v) >= S->v_on_m_per_s)) {
+    } else if (!(abs_v >= S->v_on_m_per_s)) {
         S->counters.frozen_slow++;
     } else {
-        S->phi_prev[EPAC_ROB_MASS] = a_last;
         /* 1 / (1 + Σ γ_i θ_i0^2 s_i^2 / (m̂ l_o^2)): the adaptation's rate
          * never exceeds l_o, however large the excitation (a square
          * wave's edge asks for 2000 m/s^2) */
         const float m_lo2 = th[EPAC_ROB_MASS] * S->lo2_per_s2;
         /* γ_i θ_i0^2 s_i, then N; written out for the five parameters
-         * (a loop costs the MCU a third more instructions per step) */
+         * (a loop costs the MCU a third more instructions per step); the
+         * mass's s_i is a_last itself */
         const float *phi = S->phi_prev;
         const float *gain = S->gain;
-        const float gp0 = gain[0] * phi[0];
+        const float gp0 = gain[0] * a_last;
         const float gp1 = gain[1] * phi[1];
         const float gp2 = gain[2] * phi[2];
         const float gp3 = gain[3] * phi[3];
         const float gp4 = gain[4] * phi[4];
-        const float excite = gp0 * phi[0] + gp1 * phi[1] + gp2 * phi[2] + gp3 * phi[3] +
+        const float excite = gp0 * a_last + gp1 * phi[1] + gp2 * phi[2] + gp3 * phi[3] +
                              gp4 * phi[4];
         const float step_gain = dt * e_o * m_lo2 / (m_lo2 + excite);
         bool hit = false;
@@ -243,9 +248,9 @@ static inline void adapt_step(epac_robust_f32_t *S, float e_o, float a_last, flo
         project_step(S, 3, step_gain * gp3, &hit);
         project_step(S, 4, step_gain * gp4, &hit);
         S->counters.adapt_steps++;
-        if (hit) {
-            S->counters.proj_hits++;
-        }
+        /* added, not branched on: one instruction more when nothing hit,
+         * two fewer when something did */
+        S->counters.proj_hits += hit ? 1u : 0u;
     }
 }
 
@@ -275,11 +280,16 @@ static inline void integral_step(epac_robust_f32_t *S, float e_o, float vtilde, 
      * sensor a model error of a micrometre per second is still a bias the
      * integral removes (the paper's sine: 5.7e-5 -> 4.7e-5 m/s at the
      * largest k_i of make compare) */
+    bool full;
     if (eo_lp * (eo_lp * EPAC_ROB_EV_RATIO_INV) > eo2_lp) {
-        if (w < 1.0f) {
+        /* w = 1 (a model error that stays) is known here, without a
+         * second compare below */
+        full = !(w < 1.0f);
+        if (!full) {
             w += EPAC_ROB_W_UP_PER_S * dt;
-            if (w > 1.0f) {
+            if (w >= 1.0f) {
                 w = 1.0f;
+                full = true;
             }
             S->w_int = w;
         }
@@ -289,6 +299,7 @@ static inline void integral_step(epac_robust_f32_t *S, float e_o, float vtilde, 
             w = 0.0f;
         }
         S->w_int = w;
+        full = false;
     } else {
         /* w = 0, the common case on an axis the model fits: nothing to
          * integrate, J only leaks (held while the force was clipped) */
@@ -309,7 +320,7 @@ static inline void integral_step(epac_robust_f32_t *S, float e_o, float vtilde, 
     /* J̇ = w k_i ṽ - (1 - w) λ_J J; at w = 1, where a model error keeps w,
      * the leak is 0 */
     float j;
-    if (w == 1.0f) {
+    if (full) {
         j = j0 + dt * S->ki_per_s2 * vt;
     } else {
         j = j0 + dt * (w * S->ki_per_s2 * vt - (1.0f - w) * EPAC_ROB_J_LEAK_PER_S * j0);
@@ -320,120 +331,40 @@ static inline void integral_step(epac_robust_f32_t *S, float e_o, float vtilde, 
     S->j_m_per_s2 = j;
 }
 
-epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f32_t *in,
-                                   epac_robust_out_f32_t *out)
+/* F(v) = |f_ss(v)| of eq. (23) with the adapted f_m: the Stribeck level
+ * the bristle force is scaled by */
+static EPAC_ALWAYS_INLINE float stribeck_level(const epac_robust_f32_t *S, float v)
 {
-    EPAC_ASSERT(S != NULL && in != NULL && out != NULL);
-    const float dt = in->dt_s;
-    const float h = 0.5f * dt;
-    float *th = S->theta;
-    const float y = in->y_m_per_s;
-
-    /* 1. the mean acceleration the model predicts for the last period (the
-     *    force applied, the mean friction predicted for it), the velocity at
-     *    the sample, the predictor's v̂ and e_o */
-    float a_last = 0.0f;
-    float e_o = 0.0f;
-    float v = y;
-    float vbar = y;     /* used only with a previous sample */
-    if (S->primed) {
-        /* = the commanded acceleration, unless the force applied differed
-         * from the command (clipped): only then a division.  "Differed" bit
-         * for bit, in the core's registers: -0 against +0 takes the
-         * division too, whose result is then the same model of the same
-         * force */
-        a_last = S->a_cmd_prev;
-        uint32_t u_bits;
-        uint32_t cmd_bits;
-        memcpy(&u_bits, &in->u_applied_n, sizeof(u_bits));
-        memcpy(&cmd_bits, &S->u_cmd_prev_n, sizeof(cmd_bits));
-        if (u_bits != cmd_bits) {
-            a_last = applied_accel(S, in->u_applied_n);
-        }
-        /* v̄, the mean velocity over the last period: the measurement
-         * itself when it is a mean, then v at the sample is extrapolated
-         * from it; else the mean of the two samples */
-        if (S->vel_avg) {
-            v = y + h * a_last;
-            vbar = y;
-        } else {
-            vbar = 0.5f * (S->v_prev + v);
-        }
-        S->vhat_m_per_s += dt * (a_last + S->lo_per_s * S->e_o_prev);
-        e_o = v - S->vhat_m_per_s;
-        adapt_step(S, e_o, a_last, v, dt, in->clipped);    /* 2. */
-    } else {
-        S->vhat_m_per_s = v;        /* no prediction yet: e_o = 0 */
-    }
-
-    const float sigma0 = th[EPAC_ROB_SIGMA0];
-    const float sigma1 = th[EPAC_ROB_SIGMA1];
-    const float sigma2 = th[EPAC_ROB_SIGMA2];
-
-    /* Stribeck level F(v) = |f_ss(v)| of eq. (23) with the adapted f_m */
     const float rv = v * S->inv_vs_s_per_m;
     const float rv2 = rv * rv;
-    float f_level = th[EPAC_ROB_FC];
+    float f_level = S->theta[EPAC_ROB_FC];
     if (rv2 < ROB_EXP_SKIP) {
         f_level += S->dfs_n * epac_expf(-rv2);
     }
-    const float f_max = th[EPAC_ROB_FC] + S->dfs_n;
-    const float abs_v = fabsf(v);
+    return f_level;
+}
 
-    /* 3. s, ψ_σ, ψ_F over the last period: predictor for α at the new end,
-     *    then the trapezoidal rule on the linear forms.  Two divisions: 1/F
-     *    (α needs it first), and one for the two implicit denominators and
-     *    1/σ̂0 together */
-    /* F >= p_min f_m0 > 0 */
-    const float inv_f = 1.0f / f_level;
-    const float s_arg = S->primed ? S->s_n + sigma0 * dt * (vbar - S->q_prev * S->s_n) : S->s_n;
-    float gp = 0.0f;
-    const float alpha = alpha_of(S, s_arg, v, inv_f, &gp);
-    const float q1 = alpha * abs_v * inv_f;
-    const float lam1 = sigma0 * abs_v * gp * inv_f;
-    float inv_sigma0;
-    if (S->primed) {
-        const float d_s = 1.0f + h * sigma0 * q1;
-        const float d_psi = 1.0f + h * lam1;
-        /* one division for 1/d_s, 1/d_psi and 1/σ̂0 */
-        const float inv_dd = 1.0f / (d_s * d_psi * sigma0);
-        const float inv_d_s = d_psi * sigma0 * inv_dd;
-        const float inv_d_psi = d_s * sigma0 * inv_dd;
-        /* s1 - s0 = (σ̂0 dt v̄ - dt/2 σ̂0 (q0 + q1) s0) / d_s, added with
-         * compensated (Kahan) summation: in pre-sliding s is a long sum of
-         * small increments (1e-3 N per step against |s| ~ 10 N at 0.01 m/s),
-         * and float32 rounding would otherwise drift it by ~1e-3 N over 10 s
-         * with nothing in the dynamics to pull it back (q = 0) */
-        const float ds = (sigma0 * dt * vbar - h * sigma0 * (S->q_prev + q1) * S->s_n)
-                         * inv_d_s;
-        const float ds_c = ds - S->s_comp_n;
-        float s1 = S->s_n + ds_c;
-        S->s_comp_n = (s1 - S->s_n) - ds_c;
-        if (fabsf(s1) > f_max) {
-            s1 = clampf(s1, -f_max, f_max);
-            S->s_comp_n = 0.0f;
-            S->counters.s_clips++;
-        }
-        const float zdot1 = v - q1 * s1;
-        const float r1 = s1 * inv_f;
-        const float keep = 1.0f - h * S->lam_prev;
-        S->psi_sigma0_m = (S->psi_sigma0_m * keep + h * (S->zdot_prev + zdot1)) * inv_d_psi;
-        S->psi_fc = (S->psi_fc * keep + h * (S->lam_r_prev + lam1 * r1)) * inv_d_psi;
-        inv_sigma0 = d_s * d_psi * inv_dd;
-        S->s_n = s1;
-    } else {
-        inv_sigma0 = 1.0f / sigma0;
-        /* no previous sample: the changes of v̇_d and ż below come out 0 */
-        S->vd_dot_prev = in->vd_dot_m_per_s2;
-        S->zdot_prev = v - q1 * S->s_n;
-    }
+/* 4.-5. of every step, the first included: the control for the coming
+ * period (mean acceleration and mean friction over it: the force is held),
+ * the sensitivities of this sample, the finiteness check and the state the
+ * next step starts from.  s_n is the bristle force at this sample, q1,
+ * lam1 and inv_f its terms, phi_prev[SIGMA1] still ż of the last sample. */
+static EPAC_ALWAYS_INLINE epac_status_t finish_step(epac_robust_f32_t *S,
+                                                    const epac_robust_in_f32_t *in,
+                                                    epac_robust_out_f32_t *out, float v,
+                                                    float e_o, float vtilde, float q1,
+                                                    float lam1, float inv_f, float inv_sigma0,
+                                                    float alpha)
+{
+    const float *th = S->theta;
+    const float h = 0.5f * in->dt_s;
+    const float sigma0 = th[EPAC_ROB_SIGMA0];
+    const float sigma1 = th[EPAC_ROB_SIGMA1];
+    const float sigma2 = th[EPAC_ROB_SIGMA2];
     const float s1 = S->s_n;
     const float zdot = v - q1 * s1;
     const float r1 = s1 * inv_f;
 
-    /* 4. control for the coming period: mean acceleration and mean friction
-     *    over it (the force is held) */
-    const float vtilde = v - in->vd_m_per_s;
     /* mean acceleration over the coming period, v̇_d + dt/2 v̈_d, with v̈_d dt
      * the change of v̇_d since the last sample, limited by minmod against the
      * change before it: on a smooth trajectory the two agree (the
@@ -442,18 +373,15 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
      * mean over the period) */
     const float dvd = in->vd_dot_m_per_s2 - S->vd_dot_prev;
     const float a_ff = in->vd_dot_m_per_s2 + 0.5f * minmodf(dvd, S->dvd_prev);
-    if (S->primed) {
-        integral_step(S, e_o, vtilde, dt, in->clipped);
-    }
     const float a_cmd = a_ff - S->k_per_s * vtilde - S->j_m_per_s2;
-    const float zdot_change = zdot - S->zdot_prev;
+    const float zdot_change = zdot - S->phi_prev[EPAC_ROB_SIGMA1];
     const float f_hat = s1 + sigma1 * zdot + sigma2 * v;
     const float f_bar = f_hat + h * (sigma0 * zdot + sigma2 * a_cmd) + 0.5f * sigma1 * zdot_change;
     const float u_cmd = th[EPAC_ROB_MASS] * a_cmd + f_bar;
 
-    /* 5. sensitivities of this sample: ∂(m v̇ + f)/∂θ_i (epac_robust.h) */
+    /* 5. sensitivities of this sample: ∂(m v̇ + f)/∂θ_i (epac_robust.h); the
+     *    mass's is the next step's a_last */
     const float c = sigma1 * lam1 * inv_sigma0;
-    S->phi_prev[EPAC_ROB_MASS] = 0.0f;   /* set from a_last at the next step */
     S->phi_prev[EPAC_ROB_SIGMA0] = S->psi_sigma0_m * (1.0f - c);
     S->phi_prev[EPAC_ROB_FC] = S->psi_fc - c * (S->psi_fc - r1);
     S->phi_prev[EPAC_ROB_SIGMA1] = zdot;
@@ -471,8 +399,6 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
         return EPAC_ERR_DIVERGED;
     }
     S->e_o_prev = e_o;
-    S->v_prev = v;
-    S->zdot_prev = zdot;
     S->q_prev = q1;
     S->lam_prev = lam1;
     S->lam_r_prev = lam1 * r1;
@@ -491,6 +417,120 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     out->e_o_m_per_s = e_o;
     out->vtilde_m_per_s = vtilde;
     return EPAC_OK;
+}
+
+/* The first sample after a reset or a lost one: no prediction to compare
+ * with (e_o = 0, v̂ = v), nothing to adapt or integrate, the bristle force
+ * kept, and the changes of v̇_d and ż taken as 0.  Its own path, so that
+ * every other step, the primed one, tests primed once. */
+static EPAC_ALWAYS_INLINE epac_status_t first_step(epac_robust_f32_t *S,
+                                              const epac_robust_in_f32_t *in,
+                                              epac_robust_out_f32_t *out)
+{
+    const float v = in->y_m_per_s;
+    const float sigma0 = S->theta[EPAC_ROB_SIGMA0];
+    S->vhat_m_per_s = v;
+    const float inv_f = 1.0f / stribeck_level(S, v);   /* F >= p_min f_m0 > 0 */
+    const float abs_v = fabsf(v);
+    float gp = 0.0f;
+    const float alpha = alpha_of(S, S->s_n, v, inv_f, &gp);
+    const float q1 = alpha * abs_v * inv_f;
+    const float lam1 = sigma0 * abs_v * gp * inv_f;
+    S->vd_dot_prev = in->vd_dot_m_per_s2;
+    S->phi_prev[EPAC_ROB_SIGMA1] = v - q1 * S->s_n;
+    return finish_step(S, in, out, v, 0.0f, v - in->vd_m_per_s, q1, lam1, inv_f,
+                       1.0f / sigma0, alpha);
+}
+
+epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f32_t *in,
+                                   epac_robust_out_f32_t *out)
+{
+    EPAC_ASSERT(S != NULL && in != NULL && out != NULL);
+    if (!S->primed) {
+        return first_step(S, in, out);
+    }
+    const float dt = in->dt_s;
+    const float h = 0.5f * dt;
+    const float y = in->y_m_per_s;
+
+    /* 1. the mean acceleration the model predicts for the last period (the
+     *    force applied, the mean friction predicted for it), the velocity at
+     *    the sample, the predictor's v̂ and e_o.  a_last is the commanded
+     *    acceleration, unless the force applied differed from the command
+     *    (clipped): only then a division.  "Differed" bit for bit, in the
+     *    core's registers: -0 against +0 takes the division too, whose
+     *    result is then the same model of the same force */
+    float a_last = S->a_cmd_prev;
+    uint32_t u_bits;
+    uint32_t cmd_bits;
+    memcpy(&u_bits, &in->u_applied_n, sizeof(u_bits));
+    memcpy(&cmd_bits, &S->u_cmd_prev_n, sizeof(cmd_bits));
+    if (u_bits != cmd_bits) {
+        a_last = applied_accel(S, in->u_applied_n);
+    }
+    /* v̄, the mean velocity over the last period: the measurement itself
+     * when it is a mean, then v at the sample is extrapolated from it; else
+     * the mean of the two samples */
+    float v = y;
+    float vbar;
+    if (S->vel_avg) {
+        v = y + h * a_last;
+        vbar = y;
+    } else {
+        vbar = 0.5f * (S->phi_prev[EPAC_ROB_SIGMA2] + v);   /* v of the last sample */
+    }
+    S->vhat_m_per_s += dt * (a_last + S->lo_per_s * S->e_o_prev);
+    const float e_o = v - S->vhat_m_per_s;
+    const float abs_v = fabsf(v);
+    adapt_step(S, e_o, a_last, abs_v, dt, in->clipped);    /* 2. */
+
+    const float *th = S->theta;
+    const float sigma0 = th[EPAC_ROB_SIGMA0];
+    const float f_max = th[EPAC_ROB_FC] + S->dfs_n;
+
+    /* 3. s, ψ_σ, ψ_F over the last period: predictor for α at the new end,
+     *    then the trapezoidal rule on the linear forms.  Two divisions: 1/F
+     *    (α needs it first), and one for the two implicit denominators and
+     *    1/σ̂0 together */
+    const float inv_f = 1.0f / stribeck_level(S, v);   /* F >= p_min f_m0 > 0 */
+    const float s_arg = S->s_n + sigma0 * dt * (vbar - S->q_prev * S->s_n);
+    float gp = 0.0f;
+    const float alpha = alpha_of(S, s_arg, v, inv_f, &gp);
+    const float q1 = alpha * abs_v * inv_f;
+    const float lam1 = sigma0 * abs_v * gp * inv_f;
+    const float d_s = 1.0f + h * sigma0 * q1;
+    const float d_psi = 1.0f + h * lam1;
+    /* one division for 1/d_s, 1/d_psi and 1/σ̂0 */
+    const float inv_dd = 1.0f / (d_s * d_psi * sigma0);
+    const float inv_d_s = d_psi * sigma0 * inv_dd;
+    const float inv_d_psi = d_s * sigma0 * inv_dd;
+    /* s1 - s0 = (σ̂0 dt v̄ - dt/2 σ̂0 (q0 + q1) s0) / d_s, added with
+     * compensated (Kahan) summation: in pre-sliding s is a long sum of
+     * small increments (1e-3 N per step against |s| ~ 10 N at 0.01 m/s),
+     * and float32 rounding would otherwise drift it by ~1e-3 N over 10 s
+     * with nothing in the dynamics to pull it back (q = 0) */
+    const float ds = (sigma0 * dt * vbar - h * sigma0 * (S->q_prev + q1) * S->s_n) * inv_d_s;
+    const float ds_c = ds - S->s_comp_n;
+    float s1 = S->s_n + ds_c;
+    S->s_comp_n = (s1 - S->s_n) - ds_c;
+    if (fabsf(s1) > f_max) {
+        s1 = clampf(s1, -f_max, f_max);
+        S->s_comp_n = 0.0f;
+        S->counters.s_clips++;
+    }
+    const float zdot1 = v - q1 * s1;
+    const float r1 = s1 * inv_f;
+    const float keep = 1.0f - h * S->lam_prev;
+    const float zdot_prev = S->phi_prev[EPAC_ROB_SIGMA1];   /* ż of the last sample */
+    S->psi_sigma0_m = (S->psi_sigma0_m * keep + h * (zdot_prev + zdot1)) * inv_d_psi;
+    S->psi_fc = (S->psi_fc * keep + h * (S->lam_r_prev + lam1 * r1)) * inv_d_psi;
+    S->s_n = s1;
+
+    /* 4a. the model monitor and the integral, before the control uses J */
+    const float vtilde = v - in->vd_m_per_s;
+    integral_step(S, e_o, vtilde, dt, in->clipped);
+    return finish_step(S, in, out, v, e_o, vtilde, q1, lam1, inv_f, d_s * d_psi * inv_dd,
+                       alpha);
 }
 
 bool epac_robust_model_bad_f32(const epac_robust_f32_t *S)

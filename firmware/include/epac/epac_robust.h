@@ -296,15 +296,15 @@ typedef struct {
     bool vel_avg;           /**< y is the mean over the last period */
     /* state (reset) */
     float theta[EPAC_ROB_NPAR]; /**< estimates m̂, σ̂0, f̂_m, σ̂1, σ̂2 */
-    float phi_prev[EPAC_ROB_NPAR]; /**< sensitivities s_i of the previous sample */
+    float phi_prev[EPAC_ROB_NPAR]; /**< sensitivities s_i of the previous sample;
+                                     *  [SIGMA1] = ż and [SIGMA2] = v of that sample,
+                                     *  [MASS] unused (the step's own â is s_m) */
     float s_n;              /**< bristle force s = σ̂0 ẑ [N] */
     float s_comp_n;         /**< rounding left out of s_n (compensated sum) [N] */
     float psi_sigma0_m;     /**< ∂s/∂σ0 [m] */
     float psi_fc;           /**< ∂s/∂f_m [-] */
     float vhat_m_per_s;     /**< predicted velocity [m/s] */
     float e_o_prev;         /**< e_o of the previous sample [m/s] */
-    float v_prev;           /**< v at the previous sample [m/s] */
-    float zdot_prev;        /**< ż at the previous sample [m/s] */
     float q_prev;           /**< q = α |v| / F at the previous sample [m/(N s)] */
     float lam_prev;         /**< λ at the previous sample [1/s] */
     float lam_r_prev;       /**< λ r, r = s/F, at the previous sample [1/s] */
