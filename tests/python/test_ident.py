@@ -49,9 +49,15 @@ def test_plan_stays_inside_the_travel_and_the_budget(travel, vmax):
             steady = s.duration_s - 2.0 * v / a
             assert abs(s.x_end_m - s.x_start_m) == pytest.approx(v * v / a + v * steady)
     assert {s.kind for s in segs} == {"presliding", "hold", "accel"}
-    # the slowest hold is v_min, a third of the smallest v_s sought (1e-4)
+    # the slowest hold is v_min; every hold moves settle_m (and at least
+    # 0.5 s) at its speed before a steady part of 0.25 s or more
     assert min(abs(q) for q in held) == pytest.approx(lim.v_min_m_per_s)
-    assert lim.v_min_m_per_s <= 1.0e-4 / 3.0
+    for s in segs:
+        if s.kind == "hold":
+            v = abs(s.value)
+            steady = s.duration_s - 2.0 * v / a
+            assert ident.hold_settle_s(v, lim) == max(0.5, lim.settle_m / v)
+            assert steady >= ident.hold_settle_s(v, lim) + 0.25
 
 
 def test_plan_refuses_what_cannot_run():
@@ -163,3 +169,31 @@ def test_cli_plan_and_fit(tmp_path, capsys):
     empty.write_text("v,f\n")
     assert ident.run(["fit-static", str(empty), "-o", str(out2)]) == 2
     assert "no holds" in capsys.readouterr().err and not out2.exists()
+
+
+def test_profile_moves_as_the_plan_says():
+    """The set-points of the plan: the travel of v_d over each segment is the
+    segment's distance, every segment ends at standstill, |v_d| and
+    |dv_d/dt| stay within v_max and the segment's acceleration, and dv_d/dt
+    is the slope of v_d."""
+    lim = ident.PlanLimits(-0.25, 0.25, 500.0, 1.0, settle_m=5e-3)
+    segs = ident.make_plan(lim)
+    t, vd, acc = ident.profile(segs, lim, 1000.0)
+    assert t.size == vd.size == acc.size and np.all(np.diff(t) > 0)
+    assert np.max(np.abs(vd)) <= lim.v_max_m_per_s
+    assert np.max(np.abs(acc)) <= lim.a_max_m_per_s2 + 1e-12
+    k = 0
+    edge = np.zeros(t.size, dtype=bool)       # a segment's first sample
+    for s in segs:
+        n = int(round(s.duration_s * 1000.0))
+        edge[k] = True
+        dist = float(np.sum(vd[k:k + n]) * 1e-3)
+        assert dist == pytest.approx(s.x_end_m - s.x_start_m, abs=2e-3 * abs(s.value) + 1e-6)
+        assert abs(vd[k]) <= lim.a_max_m_per_s2 * 1e-3 + 1e-12    # starts from rest
+        k += n
+    assert k == t.size
+    slope = np.diff(vd) / 1e-3
+    smooth = (np.diff(acc) == 0) & ~edge[1:]
+    assert np.allclose(slope[smooth], acc[1:][smooth], atol=1e-6)
+    with pytest.raises(BadInput, match="rate"):
+        ident.profile(segs, lim, 0.0)

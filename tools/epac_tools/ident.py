@@ -20,9 +20,10 @@ This module has what runs without a drive:
   95 % interval, and the checks that the axis is in the model class (a
   constant load, an exponent other than 2).
 
-Running the plan on a drive (``run``), the fit of the dynamic parameters by
-output error, and ``apply`` need the drive's force set-point mode, which the
-protocol does not have yet.
+``epac-ident fit LOG`` (ident_fit.py) fits the static map and the mass to
+the log of a run.  Running the plan on a drive (``run``), the fit of the
+dynamic parameters by output error, and ``apply`` need the drive's force
+set-point mode, which the protocol does not have yet.
 """
 
 from __future__ import annotations
@@ -89,13 +90,20 @@ class PlanLimits:
     budget_s: float = 120.0
     speeds: int = 12
     margin_m: float = 0.0
-    #: the slowest hold [m/s]: a third of the smallest Stribeck velocity the
-    #: identification must see (1e-4 m/s), so that the dip is sampled
-    v_min_m_per_s: float = 3.0e-5
+    #: the slowest hold [m/s]. A velocity loop holds a speed steadily only
+    #: once the bristles have slid (a hold slower than its pre-sliding range
+    #: per second stays elastic) and above the speeds where the Stribeck
+    #: dip's negative slope makes it stick and slip; holds that did neither
+    #: are left out by the fit (ident_fit.find_holds).
+    v_min_m_per_s: float = 1.0e-3
+    #: the distance [m] a hold moves at its speed before its steady part:
+    #: beyond the pre-sliding range of any stiffness above 1e4 N/m at these
+    #: forces (f_M / sigma0 < 2 mm)
+    settle_m: float = 2.0e-3
 
     def check(self) -> None:
         for name in ("x_min_m", "x_max_m", "force_max_n", "v_max_m_per_s",
-                     "a_max_m_per_s2", "budget_s", "margin_m", "v_min_m_per_s"):
+                     "a_max_m_per_s2", "budget_s", "margin_m", "v_min_m_per_s", "settle_m"):
             if not math.isfinite(getattr(self, name)):
                 raise BadInput(f"{name} must be finite")
         if not self.x_max_m - self.x_min_m > 2.0 * self.margin_m:
@@ -107,16 +115,23 @@ class PlanLimits:
             raise BadInput("speeds must be in [2, 40]")
         if not 0 < self.v_min_m_per_s < 0.8 * self.v_max_m_per_s:
             raise BadInput("v_min must be > 0 and below 0.8 v_max")
+        if not self.settle_m >= 0:
+            raise BadInput("settle must be >= 0")
 
 
 def _stop_distance_m(v: float, a: float) -> float:
     return v * v / (2.0 * a)
 
 
-#: A hold: this long to settle at its speed, then this long of steady motion
-#: at most [s].
+#: A hold: at least this long to settle at its speed (and at least
+#: PlanLimits.settle_m of travel), then this long of steady motion at most [s].
 HOLD_SETTLE_S = 0.5
 HOLD_STEADY_S = 1.0
+
+
+def hold_settle_s(v: float, lim: PlanLimits) -> float:
+    """How long a hold at speed v moves before its steady part [s]."""
+    return max(HOLD_SETTLE_S, lim.settle_m / abs(v))
 
 
 def make_plan(lim: PlanLimits) -> list[Segment]:
@@ -126,7 +141,7 @@ def make_plan(lim: PlanLimits) -> list[Segment]:
 
     A hold reaches its speed and leaves it at a_max and covers at most half
     the usable length (the travel less the margins): from anywhere in it,
-    one direction then has room for the pair.  It takes HOLD_SETTLE_S plus
+    one direction then has room for the pair.  It takes hold_settle_s plus
     up to HOLD_STEADY_S at speed; a speed whose hold cannot settle within
     that length is dropped.  Raises BadInput when no speed fits or the plan
     exceeds the budget."""
@@ -144,8 +159,9 @@ def make_plan(lim: PlanLimits) -> list[Segment]:
     for v in (float(q) for q in np.geomspace(lim.v_min_m_per_s,
                                                0.8 * lim.v_max_m_per_s, lim.speeds)):
         ramp = v * v / a                   # reach and leave the speed
-        steady_s = min(HOLD_SETTLE_S + HOLD_STEADY_S, (half - ramp) / v)
-        if steady_s < HOLD_SETTLE_S + 0.25:
+        settle_s = hold_settle_s(v, lim)
+        steady_s = min(settle_s + HOLD_STEADY_S, (half - ramp) / v)
+        if steady_s < settle_s + 0.25:
             continue                       # no settled stretch: drop this speed
         dist = ramp + v * steady_s
         first = 1.0 if hi - x >= dist else -1.0
@@ -184,6 +200,42 @@ def plan_inside(segs: Sequence[Segment], lim: PlanLimits) -> bool:
                 return False
         x = s.x_end_m
     return True
+
+
+def profile(segs: Sequence[Segment], lim: PlanLimits,
+            rate_hz: float = 1000.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plan's velocity set-points at rate_hz: t [s], v_d [m/s], dv_d/dt
+    [m/s^2].  A hold goes up to its speed at a_max, keeps it, and comes back
+    to standstill at a_max; an acceleration segment accelerates at its
+    value for half its time and brakes for the other half; a pre-sliding
+    segment keeps v_d = 0 (its force ramp is the force mode's, not a
+    velocity).  Every segment ends at standstill, where the next begins."""
+    if not (math.isfinite(rate_hz) and rate_hz > 0):
+        raise BadInput("the rate must be > 0")
+    dt = 1.0 / rate_hz
+    a = lim.a_max_m_per_s2
+    ts, vds, accs = [], [], []
+    t = 0.0
+    for s in segs:
+        n = max(1, int(round(s.duration_s * rate_hz)))
+        tt = np.arange(n) * dt
+        if s.kind == "hold":
+            sg, ramp = math.copysign(1.0, s.value), abs(s.value) / a
+            up, down = tt < ramp, tt >= s.duration_s - ramp
+            vd = np.where(up, sg * a * tt, np.where(down, sg * a * (s.duration_s - tt), s.value))
+            acc = np.where(up, sg * a, np.where(down, -sg * a, 0.0))
+        elif s.kind == "accel":
+            half = 0.5 * s.duration_s
+            vd = np.where(tt < half, s.value * tt, s.value * (s.duration_s - tt))
+            acc = np.where(tt < half, s.value, -s.value)
+        else:
+            vd = np.zeros(n)
+            acc = np.zeros(n)
+        ts.append(t + tt)
+        vds.append(vd)
+        accs.append(acc)
+        t += n * dt
+    return np.concatenate(ts), np.concatenate(vds), np.concatenate(accs)
 
 
 # ---- the static map ---------------------------------------------------------------
@@ -371,16 +423,34 @@ def build_parser() -> argparse.ArgumentParser:
     pp.add_argument("--a-max", type=float, default=1.0, help="acceleration [m/s^2] (1)")
     pp.add_argument("--budget", type=float, default=120.0, help="axis time budget [s] (120)")
     pp.add_argument("--speeds", type=int, default=12, help="hold speeds (12)")
-    pp.add_argument("--v-min", type=float, default=3.0e-5,
-                    help="the slowest hold [m/s] (3e-5: a third of the smallest v_s sought)")
+    pp.add_argument("--v-min", type=float, default=1.0e-3,
+                    help="the slowest hold [m/s] (1e-3: slower holds seldom slide steadily "
+                         "under a velocity loop)")
+    pp.add_argument("--settle", type=float, default=2.0e-3,
+                    help="distance a hold moves before its steady part [m] (2e-3: beyond "
+                         "the pre-sliding range)")
     pp.add_argument("--margin", type=float, default=0.01,
                     help="distance kept from each end of the travel [m] (0.01)")
     pp.add_argument("--json", action="store_true", help="the plan as JSON")
+    pp.add_argument("--scenario-csv", type=Path, default=None, metavar="FILE",
+                    help="also write the velocity set-points as an epac-sil scenario "
+                         "(t,vd,vd_dot; --scenario file:FILE --mode pi)")
+    pp.add_argument("--rate", type=float, default=1000.0,
+                    help="sample rate of --scenario-csv [Hz] (1000)")
     pf = sub.add_parser("fit-static", help="fit the static map to holds (CSV: v,f[,f_se])")
     pf.add_argument("holds", type=Path,
                     help="CSV with a header line and columns v [m/s], f [N] and, optionally, "
                          "f_se [N], the standard error of each hold's mean force")
     pf.add_argument("-o", "--out", type=Path, default=None, help="write the fit as JSON here")
+    pl = sub.add_parser("fit", help="fit the static map and the mass to the log of a run")
+    pl.add_argument("log", type=Path, help="CAN log of the run (.log candump -L, .asc, .blf)")
+    pl.add_argument("-o", "--out", type=Path, default=Path("."),
+                    help="folder for ident.json and stribeck.png (.)")
+    pl.add_argument("--node", type=int, default=None,
+                    help="the drive's node id (default: the one whose telemetry the log has)")
+    pl.add_argument("--settle", type=float, default=2.0e-3,
+                    help="distance a hold moves before its steady part [m] (2e-3)")
+    pl.add_argument("--dbc", default=None, help="the DBC (default: the repository's)")
     return p
 
 
@@ -395,8 +465,14 @@ def _travel(text: str) -> tuple[float, float]:
 def _cmd_plan(args: argparse.Namespace) -> int:
     lo, hi = _travel(args.travel)
     lim = PlanLimits(lo, hi, args.force_max, args.v_max, args.a_max, args.budget, args.speeds,
-                     args.margin, args.v_min)
+                     args.margin, args.v_min, args.settle)
     segs = make_plan(lim)
+    if args.scenario_csv is not None:
+        t, vd, acc = profile(segs, lim, args.rate)
+        tmp = args.scenario_csv.with_name(args.scenario_csv.name + ".tmp")
+        np.savetxt(tmp, np.column_stack([t, vd, acc]), delimiter=",", header="t,vd,vd_dot",
+                   comments="", fmt="%.9g")
+        tmp.replace(args.scenario_csv)
     if args.json:
         print(json.dumps([dataclasses.asdict(s) for s in segs], indent=2))
         return EXIT_OK
@@ -436,8 +512,37 @@ def _cmd_fit_static(args: argparse.Namespace) -> int:
     return EXIT_OK if fit.model_class_ok else EXIT_CHECK_FAILED
 
 
+def _cmd_fit(args: argparse.Namespace) -> int:
+    from . import ident_fit
+    from .protocol import load_dbc
+    if not args.log.is_file():
+        raise BadInput(f"{args.log}: no such file")
+    if not (math.isfinite(args.settle) and args.settle >= 0):
+        raise BadInput("--settle must be >= 0")
+    doc, figs = ident_fit.fit_log(args.log, load_dbc(args.dbc), node=args.node,
+                                  settle_m=args.settle)
+    args.out.mkdir(parents=True, exist_ok=True)
+    ident_fit.write_json(doc, args.out / "ident.json")
+    ident_fit.plot_stribeck(figs, args.out / "stribeck.png")
+    print(f"{PROG} fit: node {doc['node']}, {doc['holds_used']} holds used, "
+          f"{doc['holds_left_out']} left out, {doc['ramps_used']} ramps for the mass")
+    for k in ident_fit.PARAM_NAMES:
+        p = doc["params"][k]
+        if p["value"] is None:
+            print(f"{k:<7} not identified ({p['segment']})")
+        elif p["ci95"] is None:
+            print(f"{k:<7} {p['value']:.6g}   (no interval)")
+        else:
+            print(f"{k:<7} {p['value']:.6g}   95 % {p['ci95'][0]:.6g} .. {p['ci95'][1]:.6g}")
+    print(f"model class {'ok' if doc['model_class_ok'] else 'NOT ok'}")
+    for n in doc["model_class_notes"] + doc["not_identified"] + doc["notes"]:
+        print(f"  note: {n}")
+    print(f"wrote {args.out / 'ident.json'}, {args.out / 'stribeck.png'}")
+    return EXIT_OK if doc["model_class_ok"] else EXIT_CHECK_FAILED
+
+
 def _body(args: argparse.Namespace) -> int:
-    return _cmd_plan(args) if args.cmd == "plan" else _cmd_fit_static(args)
+    return {"plan": _cmd_plan, "fit-static": _cmd_fit_static, "fit": _cmd_fit}[args.cmd](args)
 
 
 def run(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,365 @@
+"""epac-ident fit: the static map and the mass of an axis from the CAN log of
+an identification run (docs/tools.md "epac-ident").
+
+The log is read as epac-log reads it (``logplot.series_from_log``: the
+drive's telemetry, TelemetryA's V and Vd, TelemetryB's U, TelemetryD's
+state), so any log of such a run works, whoever recorded it. The segments
+are found in the set-point the drive reports (Vd, the set-point in use),
+not taken from the plan:
+
+* a **hold** is a stretch of constant, non-zero v_d. Its steady part begins
+  once the axis has moved ``settle_m`` at the speed (and at least
+  ``HOLD_SETTLE_S``); there the force is the friction, f = f_ss(v) (+ a
+  load), eq. (23). A hold counts only when the axis slid steadily: its mean
+  velocity within ``HOLD_TRACK_REL`` of v_d and its force no more spread
+  than ``HOLD_SPREAD`` times the steadiest hold's (a velocity loop below the
+  Stribeck dip sticks and slips, and a hold slower than its pre-sliding
+  range stays elastic); the others are reported, not fitted;
+* a **ramp** is a stretch of constant, non-zero dv_d/dt (a hold's way to
+  its speed and back, an acceleration segment's halves). Over a ramp
+  m (v(t1) - v(t0)) = integral of (u - f_ss(v)) dt, with the fitted static
+  map: one estimate of the mass per ramp, and their spread gives its
+  interval.
+
+What needs pre-sliding data (sigma0, sigma1, k_ba: a force set-point mode
+on the drive) is reported as not identified, with the reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from .errors import BadInput
+from .ident import HOLD_SETTLE_S, STATIC_NAMES, StaticFit, fit_static, stribeck_force, t975
+
+#: every parameter ident.json names, in its order
+PARAM_NAMES = ("m", "sigma0", "sigma1", "sigma2", "fc", "fs", "vs", "kba")
+
+#: a hold counts when its mean velocity is within this fraction of v_d
+HOLD_TRACK_REL = 0.05
+#: ... and its force's standard deviation within this many times the
+#: smallest of the holds' (the noise the loop turns into force)
+HOLD_SPREAD = 4.0
+#: ... and its force stationary: the slope of its batch means over the
+#: steady part within this many of its standard errors (a bristle state
+#: still settling, at a speed whose pre-sliding range is long, drifts)
+HOLD_DRIFT_T = 3.0
+#: hold-to-hold repeatability of a mean force, relative: what a hold's
+#: standard error never goes below (the loop's small limit cycles in the
+#: Stribeck dip bias a mean by a few 0.1 %: without this floor the
+#: intervals of f_M and v_s would not cover it)
+HOLD_SE_FLOOR_REL = 3.0e-3
+#: ... and, in the Stribeck dip, this fraction of the bump the first fit
+#: finds there, (f_M - f_m) exp(-(v/v_s)^2): a hold on the dip's slope is
+#: where the loop's limit cycles and the bristles' slow settling bias the
+#: mean force most
+HOLD_SE_BUMP_REL = 0.03
+#: the dip is seen when the slowest steady hold still has this much of the
+#: Stribeck bump, exp(-(v/v_s)^2); else f_M and v_s are not identified
+DIP_SEEN = 0.05
+#: the least steady time a hold must have to count [s]
+HOLD_MIN_STEADY_S = 0.25
+#: batches for a hold's standard error of the mean force (the force is
+#: correlated from sample to sample; batch means are nearly independent)
+HOLD_BATCHES = 10
+#: a ramp counts for the mass when its velocity change is at least this
+#: fraction of the fastest ramp's, and its ends are this far inside it [s]
+RAMP_MIN_DV_REL = 0.2
+RAMP_TRIM_S = 0.02
+
+
+@dataclasses.dataclass
+class Hold:
+    """One constant-v_d stretch: its set-point, the steady part's mean
+    velocity [m/s] and mean force [N] with its standard error, where it
+    lies [s], and whether it counts (else why not)."""
+    vd: float
+    v: float
+    f: float
+    f_se: float
+    f_sd: float
+    t0: float
+    t1: float
+    used: bool = True
+    why: str = ""
+
+
+@dataclasses.dataclass
+class Ramp:
+    """One constant-dv_d/dt stretch [s] and its mass estimate [kg]."""
+    t0: float
+    t1: float
+    accel: float
+    dv: float
+    m: float = math.nan
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, end) index pairs of the True runs of mask."""
+    if mask.size == 0:
+        return []
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
+
+
+def _at(t_src: np.ndarray, x: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """x sampled at the times t (samples of one telemetry Seq share a time)."""
+    if t_src.size == 0:
+        return np.full(t.shape, np.nan)
+    return np.interp(t, t_src, x)
+
+
+def find_holds(s: dict, settle_m: float = 2.0e-3) -> list[Hold]:
+    """The holds of a series (``logplot.series_from_log``), each judged."""
+    t, vd, v = s["tA"], s["vd"], s["v"]
+    if t.size < 2:
+        return []
+    # Vd is quantised (1e-5 m/s in the DBC): constant means equal codes
+    const = np.concatenate([[False], np.diff(vd) == 0.0]) & (vd != 0.0)
+    holds: list[Hold] = []
+    for a, b in _runs(const):
+        a = max(a - 1, 0)                  # the first sample of the speed
+        target = float(vd[a])
+        t_start = float(t[a]) + max(HOLD_SETTLE_S, settle_m / abs(target))
+        t_end = float(t[b - 1])
+        if t_end - t_start < HOLD_MIN_STEADY_S:
+            continue
+        win = (t >= t_start) & (t <= t_end)
+        uw = (s["tB"] >= t_start) & (s["tB"] <= t_end)
+        u = s["u"][uw]
+        if u.size < 2 * HOLD_BATCHES:
+            continue
+        batches = np.array_split(u, HOLD_BATCHES)
+        means = np.array([q.mean() for q in batches])
+        h = Hold(target, float(v[win].mean()), float(u.mean()),
+                 float(means.std(ddof=1) / math.sqrt(HOLD_BATCHES)), float(u.std()),
+                 t_start, t_end)
+        # drift: the batch means' slope against its standard error
+        k = np.arange(HOLD_BATCHES, dtype=float) - 0.5 * (HOLD_BATCHES - 1)
+        slope = float(k @ means / (k @ k))
+        res = means - means.mean() - slope * k
+        se_slope = math.sqrt(float(res @ res) / (HOLD_BATCHES - 2) / float(k @ k))
+        if abs(slope) > HOLD_DRIFT_T * max(se_slope, 1e-12):
+            h.used, h.why = False, (f"force still drifting ({slope * HOLD_BATCHES:+.3g} N over "
+                                    f"the steady part, t = {slope / max(se_slope, 1e-12):.1f}): "
+                                    f"not settled")
+        holds.append(h)
+    if holds:
+        floor = min(h.f_sd for h in holds)
+        for h in holds:
+            if not h.used:
+                continue
+            if abs(h.v - h.vd) > HOLD_TRACK_REL * abs(h.vd):
+                h.used, h.why = False, (f"mean velocity {h.v:.4g} m/s is "
+                                        f"{abs(h.v / h.vd - 1.0) * 100:.0f} % off its set-point: "
+                                        f"not a steady slide (stick-slip or pre-sliding)")
+            elif h.f_sd > HOLD_SPREAD * floor:
+                h.used, h.why = False, (f"force spread {h.f_sd:.3g} N, {h.f_sd / floor:.1f}x "
+                                        f"the steadiest hold's: stick-slip")
+    return holds
+
+
+def find_ramps(s: dict) -> list[Ramp]:
+    """Stretches where v_d changes at a constant, non-zero rate, split where
+    v_d changes sign (the friction flips there, through pre-sliding)."""
+    t, vd = s["tA"], s["vd"]
+    if t.size < 3:
+        return []
+    dvd = np.diff(vd)
+    dt = np.diff(t)
+    rate = np.divide(dvd, dt, out=np.zeros_like(dvd), where=dt > 0)
+    # a change of a few of Vd's codes (1e-5 m/s) per sample is not a ramp
+    quantum = 3e-5 / max(float(np.median(dt)), 1e-9)
+    side = np.sign(vd[1:]) * np.sign(vd[:-1])
+    moving = (np.abs(rate) > quantum) & (side > 0)
+    ramps: list[Ramp] = []
+    for a, b in _runs(moving):
+        if b - a < 5:
+            continue
+        seg = rate[a:b]
+        sign = np.sign(np.median(seg))
+        if not np.all(np.sign(seg) == sign):
+            continue
+        ramps.append(Ramp(float(t[a]), float(t[b]), float(np.median(seg)),
+                          float(vd[b] - vd[a])))
+    return ramps
+
+
+def fit_mass(s: dict, fit: StaticFit, ramps: list[Ramp],
+             settle_m: float = 2.0e-3) -> tuple[float, tuple, int, list[str]]:
+    """m from the ramps: m = integral (u - f_ss(v)) dt / (v(t1) - v(t0)) over
+    each ramp (RAMP_TRIM_S in from its ends, where the loop still catches
+    up, and, for a ramp from standstill, from where the axis has moved
+    settle_m and reached RAMP_MIN_DV_REL of the ramp's change: before that
+    the bristles deflect and the friction is not yet eq. (23)'s); the mean of the estimates and its 95 %
+    interval from their spread (Student's t).  Returns (m, ci95, count,
+    notes)."""
+    notes: list[str] = []
+    if not ramps:
+        return math.nan, (math.nan, math.nan), 0, ["no ramp of the set-point in the log: "
+                                                   "the mass is not identified"]
+    big = max(abs(r.dv) for r in ramps)
+    tA, v = s["tA"], s["v"]
+    tB, u = s["tB"], s["u"]
+    # the axis's travel from its velocity (the fit needs no position frame)
+    x = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(tA))])
+    est = []
+    for r in ramps:
+        if abs(r.dv) < RAMP_MIN_DV_REL * big:
+            continue
+        inside = (tB >= r.t0 + RAMP_TRIM_S) & (tB <= r.t1 - RAMP_TRIM_S)
+        tt = tB[inside]
+        vv = _at(tA, v, tt)
+        # one contiguous window, from the first sample that slides
+        moved = np.abs(_at(tA, x, tt) - float(np.interp(r.t0, tA, x)))
+        from_rest = abs(float(np.interp(r.t0, tA, s["vd"]))) < 0.5 * abs(r.dv)
+        fast = np.flatnonzero((np.abs(vv) >= RAMP_MIN_DV_REL * abs(r.dv))
+                              & ((moved >= settle_m) | (not from_rest)))
+        if fast.size < 10:
+            continue
+        w = slice(fast[0], fast[-1] + 1)
+        tt, vv, uu = tt[w], vv[w], u[inside][w]
+        if np.any(np.sign(vv) != np.sign(vv[0])):
+            continue
+        f = stribeck_force(vv, fit.value["fc"], fit.value["fs"], fit.value["vs"],
+                           fit.value["sigma2"], load=fit.load_n)
+        dv = float(vv[-1] - vv[0])
+        if abs(dv) < 0.5 * RAMP_MIN_DV_REL * abs(r.dv):
+            continue
+        r.m = float(np.trapezoid(uu - f, tt)) / dv
+        est.append(r.m)
+    if len(est) < 2:
+        notes.append(f"{len(est)} usable ramp(s): the mass needs two for its interval")
+        return (est[0] if est else math.nan), (math.nan, math.nan), len(est), notes
+    e = np.array(est)
+    m = float(e.mean())
+    half = t975(len(e) - 1) * float(e.std(ddof=1)) / math.sqrt(len(e))
+    if np.any(e <= 0):
+        notes.append("a ramp gave a mass <= 0: the force is not the model's m dv/dt + f_ss(v)")
+    return m, (m - half, m + half), len(e), notes
+
+
+def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3,
+            warn=None) -> tuple[dict, dict]:
+    """ident.json's document from a log, and what the figures need."""
+    from .logplot import series_from_log
+    s = series_from_log(path, db, node=node, warn=warn)
+    if s["node"] is None or s["tA"].size == 0 or s["tB"].size == 0:
+        raise BadInput(f"{path}: no epac telemetry (TelemetryA and B) "
+                       f"{'' if node is None else f'of node {node} '}in the log")
+    holds = find_holds(s, settle_m)
+    used = [h for h in holds if h.used]
+    notes = [f"hold at {h.vd:+.4g} m/s left out: {h.why}" for h in holds if not h.used]
+    if len(used) < 8:
+        raise BadInput(f"{path}: {len(used)} steady holds of {len(holds)} (at least 8, three "
+                       f"each way, are needed for the static map)"
+                       + ("".join(f"\n  {n}" for n in notes)))
+    v = np.array([h.v for h in used])
+    f = np.array([h.f for h in used])
+    se = np.array([math.hypot(h.f_se, HOLD_SE_FLOOR_REL * abs(h.f)) for h in used])
+    fit = fit_static(v, f, se)
+    # second pass: the holds on the dip's slope weigh by what they can know
+    bump = (fit.value["fs"] - fit.value["fc"]) * np.exp(-(v / fit.value["vs"]) ** 2)
+    se = np.hypot(se, HOLD_SE_BUMP_REL * np.abs(bump))
+    fit = fit_static(v, f, se)
+    ramps = find_ramps(s)
+    m, m_ci, m_count, m_notes = fit_mass(s, fit, ramps, settle_m)
+    params: dict = {}
+    for k in STATIC_NAMES:
+        params[k] = {"value": fit.value[k], "ci95": list(fit.ci95[k]), "segment": "hold"}
+    v_slow = float(np.min(np.abs(v)))
+    seen = math.exp(-(v_slow / fit.value["vs"]) ** 2) if fit.value["vs"] > 0 else 0.0
+    unidentified = []
+    if seen < DIP_SEEN:
+        for k in ("fs", "vs"):
+            params[k] = {"value": None, "ci95": None, "segment": "hold"}
+        unidentified.append(
+            f"f_M and v_s: the slowest steady hold ({v_slow:.3g} m/s) is beyond the Stribeck "
+            f"dip the fit suggests (v_s {fit.value['vs']:.3g} m/s): slower steady holds are "
+            f"needed (a stiffer loop, longer holds); not identified")
+    params["m"] = {"value": m if math.isfinite(m) else None,
+                   "ci95": list(m_ci) if all(math.isfinite(q) for q in m_ci) else None,
+                   "segment": "ramp"}
+    for k in ("sigma0", "sigma1", "kba"):
+        params[k] = {"value": None, "ci95": None, "segment": "presliding"}
+    missing = ("sigma0, sigma1 and kba need pre-sliding segments (force ramps at rest, in the "
+               "drive's force set-point mode); this log has none: not identified")
+    class_notes = list(fit.notes) + m_notes
+    doc = {"log": str(path), "node": s["node"],
+           "params": {k: params[k] for k in PARAM_NAMES},
+           "load_n": {"value": fit.load_n, "ci95": list(fit.load_ci95)},
+           "residuals": {"static_rms_n": fit.rms_residual_n,
+                         "holds": [dataclasses.asdict(h) for h in holds],
+                         "mass_estimates_kg": [r.m for r in ramps if math.isfinite(r.m)]},
+           "holds_used": len(used), "holds_left_out": len(holds) - len(used),
+           "ramps_used": m_count,
+           "model_class_ok": fit.model_class_ok and not m_notes,
+           "model_class_notes": class_notes,
+           "not_identified": unidentified + [missing],
+           "notes": notes}
+    return doc, {"holds": holds, "fit": fit}
+
+
+def write_json(doc: dict, path: Path) -> None:
+    """ident.json, written whole or not at all."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(doc, indent=2, allow_nan=False, default=_json_default) + "\n")
+    tmp.replace(path)
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    raise TypeError(type(o).__name__)
+
+
+def plot_stribeck(figs: dict, path: Path) -> None:
+    """The static map: each hold's mean force against its speed (used and
+    left out), the fitted curve, and the residuals below."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    holds, fit = figs["holds"], figs["fit"]
+    fig, (ax, axr) = plt.subplots(2, 1, figsize=(8, 7), sharex=True,
+                                  gridspec_kw={"height_ratios": [3, 1]})
+    used = [h for h in holds if h.used]
+    out = [h for h in holds if not h.used]
+    for side, sg in (("+", 1.0), ("-", -1.0)):
+        hu = [h for h in used if h.v * sg > 0]
+        if hu:
+            ax.errorbar([abs(h.v) for h in hu], [abs(h.f) for h in hu],
+                        yerr=[2 * h.f_se for h in hu], fmt="o" if sg > 0 else "s",
+                        label=f"holds, v {side}0")
+    if out:
+        ax.plot([abs(h.v) for h in out if h.v != 0], [abs(h.f) for h in out if h.v != 0],
+                "x", color="grey", label="left out (not steady)")
+    speeds = [abs(h.v) for h in holds if h.v != 0]
+    grid = np.geomspace(min(speeds) / 2.0, max(speeds) * 2.0, 400)
+    val = fit.value
+    for sg in (1.0, -1.0):
+        curve = stribeck_force(sg * grid, val["fc"], val["fs"], val["vs"], val["sigma2"],
+                               load=fit.load_n)
+        ax.plot(grid, np.abs(curve), "-", color="k", lw=1,
+                label="fit, eq. (23)" if sg > 0 else None)
+    ax.set_xscale("log")
+    ax.set_ylabel("|force| [N]")
+    ax.set_title(f"static map: f_m {val['fc']:.4g} N, f_M {val['fs']:.4g} N, "
+                 f"v_s {val['vs']:.3g} m/s, sigma2 {val['sigma2']:.3g} N s/m")
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    res = [h.f - float(stribeck_force(np.array([h.v]), val["fc"], val["fs"], val["vs"],
+                                      val["sigma2"], load=fit.load_n)[0]) for h in used]
+    axr.errorbar([abs(h.v) for h in used], res, yerr=[2 * h.f_se for h in used], fmt="o")
+    axr.axhline(0.0, color="k", lw=0.8)
+    axr.set_xlabel("|v| [m/s]")
+    axr.set_ylabel("residual [N]")
+    axr.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
