@@ -187,6 +187,19 @@ def make_plan(lim: PlanLimits) -> list[Segment]:
     return segs
 
 
+def move_segment(x_from: float, x_to: float, lim: PlanLimits) -> Segment:
+    """A move from x_from to x_to [m] in the PI mode, shaped like a hold: up
+    to its speed at a_max, at that speed (at most half v_max), and down at
+    a_max; a triangle when the distance is too short to reach it."""
+    d = x_to - x_from
+    a = lim.a_max_m_per_s2
+    vp = min(0.5 * lim.v_max_m_per_s, math.sqrt(a * abs(d)))
+    if vp <= 0.0:
+        return Segment("move", "pi", 0.0, 0.0, x_from, x_to)
+    steady = max(abs(d) / vp - vp / a, 0.0)
+    return Segment("move", "pi", math.copysign(vp, d), 2.0 * vp / a + steady, x_from, x_to)
+
+
 def plan_inside(segs: Sequence[Segment], lim: PlanLimits) -> bool:
     """Every segment starts where the one before ended and stays inside the
     travel (a constant-velocity or acceleration segment is monotonic, so its
@@ -219,7 +232,7 @@ def profile(segs: Sequence[Segment], lim: PlanLimits,
     for s in segs:
         n = max(1, int(round(s.duration_s * rate_hz)))
         tt = np.arange(n) * dt
-        if s.kind == "hold":
+        if s.kind in ("hold", "move"):
             sg, ramp = math.copysign(1.0, s.value), abs(s.value) / a
             up, down = tt < ramp, tt >= s.duration_s - ramp
             vd = np.where(up, sg * a * tt, np.where(down, sg * a * (s.duration_s - tt), s.value))
@@ -451,6 +464,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--settle", type=float, default=2.0e-3,
                     help="distance a hold moves before its steady part [m] (2e-3)")
     pl.add_argument("--dbc", default=None, help="the DBC (default: the repository's)")
+    from .ident_run import add_arguments
+    pr = sub.add_parser("run", help="run the plan on a live drive over CAN, then fit its log")
+    add_arguments(pr)
     return p
 
 
@@ -542,6 +558,9 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 
 
 def _body(args: argparse.Namespace) -> int:
+    if args.cmd == "run":
+        from . import ident_run
+        return ident_run.run(args)
     return {"plan": _cmd_plan, "fit-static": _cmd_fit_static, "fit": _cmd_fit}[args.cmd](args)
 
 

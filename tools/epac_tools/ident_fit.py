@@ -165,29 +165,36 @@ def find_holds(s: dict, settle_m: float = 2.0e-3) -> list[Hold]:
     return holds
 
 
+def _median5(x: np.ndarray) -> np.ndarray:
+    """x through a running median of 5 (the ends as they are): a set-point
+    streamed over a bus jitters with the frames' arrival, sample by sample."""
+    if x.size < 5:
+        return x.copy()
+    w = np.lib.stride_tricks.sliding_window_view(x, 5)
+    return np.concatenate([x[:2], np.median(w, axis=1), x[-2:]])
+
+
 def find_ramps(s: dict) -> list[Ramp]:
-    """Stretches where v_d changes at a constant, non-zero rate, split where
-    v_d changes sign (the friction flips there, through pre-sliding)."""
+    """Stretches where v_d changes at a steady rate of one sign (judged on
+    the rate's running median), split where v_d changes sign (the friction
+    flips there, through pre-sliding)."""
     t, vd = s["tA"], s["vd"]
     if t.size < 3:
         return []
     dvd = np.diff(vd)
     dt = np.diff(t)
-    rate = np.divide(dvd, dt, out=np.zeros_like(dvd), where=dt > 0)
+    rate = _median5(np.divide(dvd, dt, out=np.zeros_like(dvd), where=dt > 0))
     # a change of a few of Vd's codes (1e-5 m/s) per sample is not a ramp
     quantum = 3e-5 / max(float(np.median(dt)), 1e-9)
     side = np.sign(vd[1:]) * np.sign(vd[:-1])
-    moving = (np.abs(rate) > quantum) & (side > 0)
     ramps: list[Ramp] = []
-    for a, b in _runs(moving):
-        if b - a < 5:
-            continue
-        seg = rate[a:b]
-        sign = np.sign(np.median(seg))
-        if not np.all(np.sign(seg) == sign):
-            continue
-        ramps.append(Ramp(float(t[a]), float(t[b]), float(np.median(seg)),
-                          float(vd[b] - vd[a])))
+    for sign in (1.0, -1.0):
+        for a, b in _runs((sign * rate > quantum) & (side > 0)):
+            if b - a < 5:
+                continue
+            ramps.append(Ramp(float(t[a]), float(t[b]), float(np.median(rate[a:b])),
+                              float(vd[b] - vd[a])))
+    ramps.sort(key=lambda r: r.t0)
     return ramps
 
 

@@ -1,0 +1,126 @@
+"""epac-ident run against a live SIL over socketcand: the plan runs, the log
+has both directions, the fit finds the plant, and the parameters the run
+changed are written back; a lost heartbeat and Ctrl-C bring the axis to a
+stop and leave the log, run.json and what could be fitted."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from waiting import wait_until
+
+ROOT = Path(__file__).resolve().parents[2]
+SIL = ROOT / "build" / "bin" / "epac-sil"
+IDENT = ROOT / ".venv" / "bin" / "epac-ident"
+NODE = 2
+WAIT_S = 60.0     # deadline of what must happen (a loaded 2-core machine)
+
+#: a plant with stiff bristles (pre-sliding range 0.75 mm), unlike the paper's
+PLANT = {"m": 10.0, "fc": 50.0, "fs": 75.0, "vs": 5e-3, "sigma2": 0.4, "sigma0": 1e5,
+         "sigma1": 300.0}
+
+
+@pytest.fixture
+def live(tmp_path):
+    if not SIL.exists():
+        pytest.fail(f"{SIL} missing: run make first")
+    out = tmp_path / "sil"
+    args = [str(SIL), "--live", "--paper", "--bus", "socketcand:0", "--node", str(NODE),
+            "--timeout", "240", "--set", "sensor.noise=1e-3", "--set", "sensor.res=1e-6",
+            "--out", str(out)]
+    for k, v in PLANT.items():
+        args += ["--set", f"plant.{k}={v}"]
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    assert "live on socketcand:0" in line, line + proc.stderr.read()
+    port = int(line.split(" port ")[1].split()[0])
+    yield proc, port
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGCONT)
+        proc.kill()
+        proc.wait()
+
+
+def ident_args(port: int, out: Path, *extra: str) -> list[str]:
+    """A shorter plan than the default (about 25 s of axis time): holds
+    from 6 mm/s, where this plant's loop slides steadily, to 0.4 m/s."""
+    return [str(IDENT), "run", "-i", "socketcand", "-c", "can0", "--bus-kwargs",
+            "host=127.0.0.1", f"port={port}", "--node", str(NODE), "--travel=-0.2:0.2",
+            "--force-max", "500", "--v-max", "0.5", "--speeds", "8", "--v-min", "6e-3",
+            "--settle", "5e-3",
+            "--timeout", "5", "-q", "-o", str(out), *extra]
+
+
+def test_run_identifies_the_live_axis_and_restores_the_drive(live, tmp_path):
+    proc, port = live
+    out = tmp_path / "id"
+    r = subprocess.run(ident_args(port, out), capture_output=True, text=True, timeout=600)
+    assert r.returncode in (0, 1), r.stdout + r.stderr      # 1: model class not ok
+    info = json.loads((out / "run.json").read_text())
+    assert info["stop_reason"] == "plan done", info
+    # every parameter it changed is back, and it said so
+    assert set(info["restored"]) == {"mode", "force_max", "v_max", "a_max", "pos_min",
+                                     "pos_max", "telemetry_hz"}
+    assert "restore_failed" not in info
+    # the pre-sliding segments are skipped, and the run says why
+    skipped = [s for s in info["segments"] if s["kind"] == "presliding"]
+    assert skipped and all("force set-point mode" in s["status"] for s in skipped)
+    assert all(s["status"] == "done" for s in info["segments"] if s["kind"] != "presliding")
+    doc = json.loads((out / "ident.json").read_text())
+    assert doc["params"]["fc"]["value"] == pytest.approx(PLANT["fc"], rel=0.02)
+    lo, hi = doc["params"]["m"]["ci95"]
+    assert lo < doc["params"]["m"]["value"] < hi
+    assert doc["params"]["m"]["value"] == pytest.approx(PLANT["m"], rel=0.2)
+    assert doc["run"]["stop_reason"] == "plan done"
+    # the log holds both directions: the master's SetVelocity (id NODE<<5|1)
+    # and the drive's telemetry
+    text = (out / "ident.log").read_text()
+    assert f" {(NODE << 5) | 1:03X}#" in text and f" {(NODE << 5) | 8:03X}#" in text
+    # the drive: still alive and disabled (its heartbeat, id NODE<<5|2,
+    # keeps coming) and no end stop was hit
+    assert proc.poll() is None
+
+
+def test_a_lost_heartbeat_stops_the_run_and_leaves_what_it_has(live, tmp_path):
+    """The SIL stops (SIGSTOP) for 1 s during the holds: the run stops on the
+    lost heartbeat, the drive's watchdog stops the axis, and the log and
+    run.json are there, with the reason."""
+    proc, port = live
+    out = tmp_path / "id"
+    run = subprocess.Popen(ident_args(port, out), stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    log = out / "ident.log"
+    # wait until holds stream (the log grows past the set-up), then stall
+    assert wait_until(lambda: log.exists() and log.stat().st_size > 400_000, WAIT_S)
+    proc.send_signal(signal.SIGSTOP)
+    time.sleep(1.0)                        # the stall itself (what is tested)
+    proc.send_signal(signal.SIGCONT)
+    stdout, stderr = run.communicate(timeout=WAIT_S * 3)
+    info = json.loads((out / "run.json").read_text())
+    assert "no heartbeat" in info["stop_reason"] or "Fault" in info["stop_reason"], info
+    assert run.returncode not in (0, 1), stdout + stderr
+    assert log.stat().st_size > 400_000
+    assert "fit" in info                    # fitted, or why not
+
+
+def test_ctrl_c_stops_the_axis_and_restores_the_drive(live, tmp_path):
+    proc, port = live
+    out = tmp_path / "id"
+    run = subprocess.Popen(ident_args(port, out), stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    log = out / "ident.log"
+    assert wait_until(lambda: log.exists() and log.stat().st_size > 400_000, WAIT_S)
+    run.send_signal(signal.SIGINT)
+    stdout, stderr = run.communicate(timeout=WAIT_S * 3)
+    assert run.returncode == 130, stdout + stderr
+    info = json.loads((out / "run.json").read_text())
+    assert info["stop_reason"] == "interrupted"
+    assert "stop_error" not in info, info          # the Disable was confirmed
+    assert set(info["restored"]) >= {"mode", "pos_min", "pos_max"}
+    assert proc.poll() is None

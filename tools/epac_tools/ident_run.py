@@ -1,0 +1,397 @@
+"""epac-ident run: the identification plan on a live drive, over any bus
+python-can opens (the options are epac-master's), then the fit of its log.
+
+Steps (docs/tools.md "epac-ident"):
+
+1. wait for the drive's heartbeat; refuse a drive that is enabled (the run
+   configures it) or in Fault/QuickStopActive (with the command that clears
+   it);
+2. read, then write, what the run needs: mode pi, force_max, v_max, a_max,
+   the travel as pos_min/pos_max (the drive brakes before either end and
+   refuses set-points beyond, whatever this tool sends) and telemetry_hz;
+3. Enable, then stream each segment's set-points (``ident.profile``) as
+   SetVelocity frames on absolute deadlines, a progress bar per segment;
+   a pre-sliding segment (force ramps at rest) needs the drive's force
+   set-point mode, which the protocol does not have yet: it is skipped,
+   and the run says so;
+4. stop at the end, or at once on a fault, a travel-limit brake, a lost
+   heartbeat or Ctrl-C / SIGTERM: Disable, which the drive carries out as a
+   controlled stop within its force limit, and wait for SwitchOnDisabled;
+5. write back every parameter it changed, close the log (``DIR/ident.log``,
+   every frame in both directions), and fit it (``ident_fit``): whatever
+   the run got through is fitted, ``DIR/ident.json`` and the PNG are
+   written even after a stop, and ``DIR/run.json`` says how the run ended.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import ident, ident_fit
+from .commands import (_sigterm_as_interrupt, command_and_confirm, describe_state,
+                       param_access, wait_alive)
+from .errors import (EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_DRIVE, EXIT_INTERRUPTED,
+                     EXIT_OK, EXIT_SILENT, BadInput, ToolError)
+from .link import Link, open_link
+from .protocol import (load_dbc, STATE_DISABLED, STATE_ENABLED, STATE_FAULT, STATE_QUICKSTOP,
+                       MODE_NAMES, Decoded)
+
+PROG = "epac-ident run"
+
+#: heartbeats that may be missed before the run stops (the drive's own
+#: watchdog stops it sooner when the master's frames stop reaching it)
+LOST_HEARTBEATS = 3
+
+
+class _Watch:
+    """What the main thread needs to know of the drive between frames (fed
+    in the Notifier thread): its last heartbeat and when it came, its last
+    TelemetryD state and flags."""
+
+    def __init__(self, node: int):
+        self.node = node
+        self.lock = threading.Lock()
+        self.hb: Decoded | None = None
+        self.hb_at = time.monotonic()
+        self.state_d: int | None = None
+        self.travel_brake = False
+        self.samples = 0
+        self.position: tuple[float, bool] | None = None   # (x [m], valid)
+        self.sample_seen = threading.Event()
+
+    def __call__(self, d: Decoded) -> None:
+        if d.node != self.node:
+            return
+        with self.lock:
+            if d.name == "Heartbeat":
+                self.hb = d
+                self.hb_at = time.monotonic()
+            elif d.name == "TelemetryD":
+                self.state_d = int(d.signals["State"])
+                self.travel_brake = self.travel_brake or bool(d.signals["FlagTravelBrake"])
+                self.samples += 1
+                self.position = (float(d.signals["Position"]),
+                                 bool(d.signals["FlagPositionValid"]))
+                self.sample_seen.set()
+
+    def trouble(self, proto, heartbeat_s: float) -> str | None:
+        """Why the run must stop now, or None."""
+        with self.lock:
+            hb, hb_at, state_d, brake = self.hb, self.hb_at, self.state_d, self.travel_brake
+        if hb is not None and hb.signals["State"] in (STATE_FAULT, STATE_QUICKSTOP):
+            return f"the drive went to {describe_state(proto, hb)}"
+        if state_d in (STATE_FAULT, STATE_QUICKSTOP):
+            return f"the drive went to {proto.state_name(state_d)} (telemetry)"
+        if brake:
+            return "the drive braked for a travel limit"
+        if time.monotonic() - hb_at > LOST_HEARTBEATS * heartbeat_s:
+            return f"no heartbeat for {time.monotonic() - hb_at:.2f} s: lost"
+        return None
+
+
+def _position(watch: _Watch, node: int, timeout: float) -> float:
+    """The axis position [m] from the drive's next TelemetryD; the run
+    needs one (an axis without a position cannot keep to its travel)."""
+    watch.sample_seen.clear()
+    if not watch.sample_seen.wait(timeout):
+        raise ToolError(EXIT_SILENT, f"node {node} sent no TelemetryD within {timeout:g} s")
+    with watch.lock:
+        x, valid = watch.position
+    if not valid:
+        raise ToolError(EXIT_DRIVE, f"node {node} has no valid position: the run keeps to "
+                                    f"the travel by it")
+    return x
+
+
+def _set_params(link: Link, node: int, values: dict, timeout: float) -> dict:
+    """Read each parameter, then write it; the values in force before, for
+    the restore (only those written)."""
+    proto = link.proto
+    saved: dict = {}
+    for name, value in values.items():
+        pid = proto.param_ids[name]
+        before = param_access(link, node, pid, None, timeout).signals["Value"]
+        param_access(link, node, pid, float(value), timeout)
+        saved[name] = before
+    return saved
+
+
+def _restore(link: Link, node: int, saved: dict, timeout: float) -> list[str]:
+    """Write back what the run changed, in reverse order; the failures."""
+    failed = []
+    for name in reversed(list(saved)):
+        try:
+            param_access(link, node, link.proto.param_ids[name], saved[name], timeout)
+        except ToolError as exc:
+            failed.append(f"{name}: {exc.message}")
+    return failed
+
+
+def _progress(total: int, label: str, quiet: bool):
+    if quiet or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, desc=label, unit="frame", leave=False, file=sys.stderr)
+
+
+#: a segment starts from where the plan says; the axis further off than
+#: this [m] (the velocity loop's error integrates: holds that stuck and
+#: slipped fall short) is moved there first
+DRIFT_M = 1.0e-3
+
+
+def _stream(args, link: Link, watch: _Watch, seg, lim, info: dict, entry: dict,
+            label: str) -> str | None:
+    """One segment's set-points on absolute deadlines (frame k at t0 + k /
+    rate); a slot missed entirely is skipped, never sent late.  Returns why
+    the run must stop, or None."""
+    node, rate = args.node, args.rate
+    _, vd, acc = ident.profile([seg], lim, rate)
+    period = 1.0 / rate
+    hb_s = args.heartbeat_ms / 1e3
+    bar = _progress(vd.size, label, args.quiet)
+    t0 = time.perf_counter()
+    try:
+        for k in range(vd.size):
+            due = t0 + k * period
+            now = time.perf_counter()
+            if due > now:
+                time.sleep(due - now)
+            elif now - due > period:
+                info["skipped_slots"] = info.get("skipped_slots", 0) + 1
+                continue
+            link.send("SetVelocity", node, {"Vd": float(vd[k]), "VdDot": float(acc[k])})
+            info["frames"] = info.get("frames", 0) + 1
+            if bar is not None:
+                bar.update(1)
+            link.check_bus()
+            why = watch.trouble(link.proto, hb_s)
+            if why is not None:
+                entry["status"] = f"stopped: {why}"
+                return why
+    finally:
+        if bar is not None:
+            bar.close()
+    # the last frame's v_d is 0: one more period for the drive to take it
+    link.send("SetVelocity", node, {"Vd": 0.0, "VdDot": 0.0})
+    return None
+
+
+def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict) -> str | None:
+    """The plan segment by segment, each from where it should start: a
+    move there first when the axis has drifted more than DRIFT_M.  Returns
+    why the run stopped early, or None."""
+    info["segments"] = []
+    for i, s in enumerate(segs):
+        entry = {"index": i, "kind": s.kind, "value": s.value, "status": "running"}
+        info["segments"].append(entry)
+        if s.kind == "presliding":
+            entry["status"] = "skipped: needs the drive's force set-point mode"
+            continue
+        with watch.lock:
+            x = watch.position[0] if watch.position is not None else s.x_start_m
+        if abs(x - s.x_start_m) > DRIFT_M:
+            move = ident.move_segment(x, s.x_start_m, lim)
+            info["moves"] = info.get("moves", 0) + 1
+            why = _stream(args, link, watch, move, lim, info, entry,
+                          f"{i + 1}/{len(segs)} move {s.x_start_m - x:+.3g} m")
+            if why is not None:
+                return why
+        why = _stream(args, link, watch, s, lim, info, entry,
+                      f"{i + 1}/{len(segs)} {s.kind} {s.value:+.3g}")
+        if why is not None:
+            return why
+        entry["status"] = "done"
+    return None
+
+
+def _enable(args, link: Link, watch: _Watch) -> None:
+    """Enable, holding v_d = 0 until a heartbeat shows OperationEnabled (the
+    watchdog must not starve meanwhile)."""
+    proto, node = link.proto, args.node
+    mark = link.mark()
+    link.send("SetVelocity", node, {"Vd": 0.0, "VdDot": 0.0})
+    link.send("Command", node, {"Command": proto.command_code("Enable")})
+    give_up = time.monotonic() + args.timeout
+    while time.monotonic() < give_up:
+        hb = link.wait_for(lambda d: d.name == "Heartbeat" and d.node == node
+                           and d.signals["State"] != STATE_DISABLED, 1.0 / args.rate,
+                           after=mark)
+        if hb is not None:
+            if hb.signals["State"] == STATE_ENABLED:
+                return
+            raise ToolError(EXIT_DRIVE, f"node {node} refused Enable: state "
+                                        f"{describe_state(proto, hb)}")
+        link.send("SetVelocity", node, {"Vd": 0.0, "VdDot": 0.0})
+    raise ToolError(EXIT_SILENT, f"node {node}: no heartbeat showed OperationEnabled within "
+                                 f"{args.timeout:g} s of Enable")
+
+
+def run(args: argparse.Namespace) -> int:
+    """epac-ident run (the options: ident.build_parser)."""
+    lo, hi = ident._travel(args.travel)
+    lim = ident.PlanLimits(lo, hi, args.force_max, args.v_max, args.a_max, args.budget,
+                           args.speeds, args.margin, args.v_min, args.settle)
+    segs = ident.make_plan(lim)
+    if not (math.isfinite(args.rate) and 10.0 <= args.rate <= 1000.0):
+        raise BadInput("--rate must be in [10, 1000] Hz")
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    args.log = str(out / "ident.log")
+    node = args.node
+    info: dict = {"node": node, "travel_m": [lo, hi], "force_max_n": args.force_max,
+                  "v_max_m_per_s": args.v_max, "a_max_m_per_s2": args.a_max,
+                  "plan_s": sum(s.duration_s for s in segs), "log": args.log}
+    code = EXIT_OK
+    error: ToolError | None = None
+    link = open_link(args)
+    watch = _Watch(node)
+    link.handlers.append(watch)
+    saved: dict = {}
+    try:
+        with _sigterm_as_interrupt():
+            try:
+                hb = wait_alive(link, node, args.timeout)
+                state = hb.signals["State"]
+                if state in (STATE_FAULT, STATE_QUICKSTOP):
+                    raise ToolError(EXIT_DRIVE, f"node {node} is in "
+                                                f"{describe_state(link.proto, hb)}: clear it "
+                                                f"first (epac-master clear --node {node})")
+                if state != STATE_DISABLED:
+                    raise ToolError(EXIT_DRIVE, f"node {node} is "
+                                                f"{describe_state(link.proto, hb)}: disable "
+                                                f"it first (epac-master disable --node {node}); "
+                                                f"the run configures the drive")
+                mode_pi = next(k for k, v in MODE_NAMES.items() if v == "pi")
+                saved = _set_params(link, node, {
+                    "mode": mode_pi, "force_max": args.force_max, "v_max": args.v_max,
+                    "a_max": args.a_max, "pos_min": lo, "pos_max": hi,
+                    "telemetry_hz": args.telemetry_hz}, args.timeout)
+                x0 = _position(watch, node, args.timeout)
+                if not lo <= x0 <= hi:
+                    raise ToolError(EXIT_DRIVE, f"node {node} stands at {x0:.6g} m, outside "
+                                                f"--travel {lo:g}:{hi:g}")
+                centre = segs[0].x_start_m
+                if abs(centre - x0) > 1e-4:        # the plan starts at the centre
+                    segs = [ident.move_segment(x0, centre, lim)] + segs
+                info["x_start_m"] = x0
+                _enable(args, link, watch)
+                why = _stream_segments(args, link, watch, segs, lim, info)
+                info["stop_reason"] = why or "plan done"
+                if why is not None:
+                    code = EXIT_DRIVE
+            except KeyboardInterrupt:
+                info["stop_reason"] = "interrupted"
+                code = EXIT_INTERRUPTED
+                for entry in info.get("segments", []):
+                    if entry["status"] == "running":
+                        entry["status"] = "interrupted"
+            except ToolError as exc:
+                info["stop_reason"] = f"error: {exc.message}"
+                error = exc
+            # the stop: Disable (a controlled stop within the force limit)
+            # unless the drive already stopped itself (Fault, QuickStop)
+            try:
+                hb = link.last_heartbeat.get(node)
+                if hb is not None and hb.signals["State"] not in (STATE_DISABLED, STATE_FAULT,
+                                                                   STATE_QUICKSTOP):
+                    stop_s = args.timeout + 2.0 * args.v_max * 1.0 / max(args.a_max, 1e-3)
+                    command_and_confirm(link, node, "disable", stop_s)
+            except ToolError as exc:
+                info["stop_error"] = exc.message
+            except KeyboardInterrupt:
+                code = EXIT_INTERRUPTED
+            hb = link.wait_for(lambda d: d.name == "Heartbeat" and d.node == node,
+                               args.timeout, after=link.mark())
+            if saved and hb is not None and hb.signals["State"] in (STATE_FAULT,
+                                                                     STATE_QUICKSTOP):
+                # a drive in Fault takes no ParamWrite, and clearing its fault
+                # is the user's call: what to write back goes into a file
+                info["restore_failed"] = [f"the drive is in {describe_state(link.proto, hb)}"]
+            elif saved:
+                failed = _restore(link, node, saved, args.timeout)
+                info["restored"] = sorted(set(saved) - {f.split(":")[0] for f in failed})
+                if failed:
+                    info["restore_failed"] = failed
+            if info.get("restore_failed"):
+                restore = out / "restore.txt"
+                restore.write_text("# what epac-ident run changed, as it was before\n"
+                                   + "".join(f"param-write {k} {v!r}\n"
+                                             for k, v in saved.items()))
+                info["restore_file"] = str(restore)
+    finally:
+        link.close()
+    # the fit of whatever the log holds
+    try:
+        doc, figs = ident_fit.fit_log(Path(args.log), load_dbc(args.dbc), node=node,
+                                      settle_m=args.settle)
+        doc["run"] = info
+        ident_fit.write_json(doc, out / "ident.json")
+        ident_fit.plot_stribeck(figs, out / "stribeck.png")
+        info["fit"] = "ok" if doc["model_class_ok"] else "model class not ok"
+        print(f"{PROG}: {info['stop_reason']}; fitted {doc['holds_used']} holds, "
+              f"wrote {out / 'ident.json'}")
+        if code == EXIT_OK and error is None and not doc["model_class_ok"]:
+            code = EXIT_CHECK_FAILED
+    except BadInput as exc:
+        info["fit"] = f"not fitted: {exc.message}"
+        print(f"{PROG}: {info['stop_reason']}; not fitted: {exc.message}", file=sys.stderr)
+        if code == EXIT_OK and error is None:
+            code = EXIT_CHECK_FAILED
+    tmp = out / "run.json.tmp"
+    tmp.write_text(json.dumps(info, indent=2) + "\n")
+    tmp.replace(out / "run.json")
+    for s in info.get("segments", []):
+        if s["status"] != "done":
+            print(f"  segment {s['index'] + 1} ({s['kind']} {s['value']:+.4g}): {s['status']}")
+    if info.get("restore_failed"):
+        print(f"{PROG}: the parameters the run changed are not restored ("
+              + "; ".join(info["restore_failed"]) + f"); to restore them: epac-master clear "
+              f"--node {node}, then epac-master param apply {info['restore_file']} "
+              f"--node {node}", file=sys.stderr)
+    if error is not None:
+        raise error
+    return code
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``run``: the plan's, the bus's (epac-master's), the output."""
+    import can.cli
+    from .master import node_id
+    p.add_argument("--node", type=node_id, default=1, metavar="N", help="drive node id (1)")
+    p.add_argument("--travel", required=True, metavar="MIN:MAX",
+                   help="travel [m] the axis may use, about where it stands now")
+    p.add_argument("--force-max", type=float, required=True, help="force limit [N]")
+    p.add_argument("--v-max", type=float, required=True, help="velocity limit [m/s]")
+    p.add_argument("--a-max", type=float, default=1.0, help="acceleration [m/s^2] (1)")
+    p.add_argument("--budget", type=float, default=120.0, help="axis time budget [s] (120)")
+    p.add_argument("--speeds", type=int, default=12, help="hold speeds (12)")
+    p.add_argument("--v-min", type=float, default=1.0e-3, help="the slowest hold [m/s] (1e-3)")
+    p.add_argument("--settle", type=float, default=2.0e-3,
+                   help="distance a hold moves before its steady part [m] (2e-3)")
+    p.add_argument("--margin", type=float, default=0.01,
+                   help="distance kept from each end of the travel [m] (0.01)")
+    p.add_argument("--rate", type=float, default=100.0,
+                   help="SetVelocity frames per second [Hz] (100; the drive interpolates)")
+    p.add_argument("--telemetry-hz", type=float, default=500.0,
+                   help="the drive's telemetry rate during the run [Hz] (500)")
+    p.add_argument("-o", "--out", type=Path, required=True,
+                   help="folder for ident.log, ident.json, stribeck.png, run.json")
+    p.add_argument("--timeout", type=float, default=1.0,
+                   help="how long to wait for a heartbeat or an answer [s] (1)")
+    p.add_argument("--heartbeat-ms", type=float, default=100.0,
+                   help="the drive's heartbeat period [ms] (100)")
+    p.add_argument("--dbc", default=None, help="the DBC (default: the repository's)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    can.cli.add_bus_arguments(p)
+
+
+__all__ = ["run", "add_arguments", "EXIT_BAD_INPUT"]
