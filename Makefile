@@ -95,6 +95,7 @@ TEST_EXTRA_test_drive_motion := tests/fakes/fake_hal.c tests/support/drive_check
 TEST_EXTRA_test_txq := tests/fakes/fake_hal.c tests/support/expect_assert.c
 TEST_EXTRA_test_param_table := tests/fakes/fake_hal.c tests/support/expect_assert.c
 TEST_EXTRA_test_protocol := tests/fakes/fake_hal.c tests/support/expect_assert.c
+TEST_EXTRA_test_node := tests/fakes/fake_hal.c tests/support/drive_check.c tests/support/expect_assert.c
 # the closed-loop files' shared run (tests/support/closed_loop_run.h)
 TEST_EXTRA_test_closed_loop := tests/support/closed_loop_run.c
 TEST_EXTRA_test_closed_loop_robust := tests/support/closed_loop_run.c

@@ -2,7 +2,7 @@
  * sil_master.c - in-process bus master (see sil_master.h).
  */
 #include <string.h>
-#include "epac/epac_drive.h"
+#include "epac/epac_protocol.h"
 #include "epac_can.h"
 #include "sil_master.h"
 

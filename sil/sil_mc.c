@@ -139,7 +139,7 @@ int sil_mc_run(const sil_mc_config_t *mc, const epac_config_f32_t *fw, const sil
     if (sil_session_open(&s, &rc, NULL, err, err_len) != SIL_OK) {
         return -1;
     }
-    (void)epac_drive_command(&s.drive, EPAC_DRIVE_CMD_ENABLE);
+    (void)epac_drive_command(&s.node.drive, EPAC_DRIVE_CMD_ENABLE);
     const uint64_t n_ticks = (uint64_t)llround(mc->duration_s * mc->rate_hz);
     double a_min = INFINITY;
     double a_max = -INFINITY;
@@ -149,7 +149,7 @@ int sil_mc_run(const sil_mc_config_t *mc, const epac_config_f32_t *fw, const sil
         double vd = 0.0;
         double vd_dot = 0.0;
         sil_scenario_eval(sc, t, &vd, &vd_dot);
-        (void)epac_drive_set_velocity(&s.drive, (float)vd, (float)vd_dot);
+        (void)epac_drive_set_velocity(&s.node.drive, (float)vd, (float)vd_dot);
         const sil_status_t st = sil_session_step(&s, vd, vd_dot,
                                                  sil_scenario_time_since_edge(sc, t),
                                                  step_err, sizeof(step_err));
@@ -160,7 +160,7 @@ int sil_mc_run(const sil_mc_config_t *mc, const epac_config_f32_t *fw, const sil
                 r->diverged = true;
             }
         }
-        if (!estimates_ok(&s.drive, ds)) {
+        if (!estimates_ok(&s.node.drive, ds)) {
             r->ticks_out_of_bounds++;
         }
         a_min = fmin(a_min, (double)ds->alpha_hat);
@@ -174,7 +174,7 @@ int sil_mc_run(const sil_mc_config_t *mc, const epac_config_f32_t *fw, const sil
         }
     }
     epac_robust_estimates_t est;
-    if (epac_drive_estimates(&s.drive, &est)) {
+    if (epac_drive_estimates(&s.node.drive, &est)) {
         for (int i = 0; i < EPAC_ROB_NPAR; i++) {
             r->theta_final[i] = (double)est.theta[i];
         }

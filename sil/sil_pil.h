@@ -8,7 +8,7 @@
  * in the same order: it samples the encoder through the SIL port (the same
  * sensor model, once), takes the frames queued for the drive's bus
  * endpoint (up to EPAC_PIL_MAX_CAN; the rest wait for the next period, as
- * in a controller's FIFO), sends TICK; the MCU runs epac_drive_tick and
+ * in a controller's FIFO), sends TICK; the MCU runs epac_node_tick and
  * answers STATUS (its status snapshot) and REPLY (the force, the power
  * stage, the frames it sent); the host hands the force and the stage's
  * state to the SIL port and the frames to the bus endpoint.  The world, the

@@ -135,7 +135,7 @@ sil_status_t sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE 
         }
         (void)sil_master_enable(&master);
     } else {
-        (void)epac_drive_command(&s.drive, EPAC_DRIVE_CMD_ENABLE);
+        (void)epac_drive_command(&s.node.drive, EPAC_DRIVE_CMD_ENABLE);
     }
 
     const uint64_t n_ticks = (uint64_t)llround(rc->duration_s * rc->rate_hz);
@@ -151,7 +151,7 @@ sil_status_t sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE 
             sil_bus_set_clock(s.bus, t);
             sil_master_step(&master, t, vd, vd_dot);   /* SetVelocity onto the bus */
         } else if (t + 1e-9 >= direct_next_s) {       /* the master's schedule, no bus */
-            (void)epac_drive_set_velocity(&s.drive, (float)vd, (float)vd_dot);
+            (void)epac_drive_set_velocity(&s.node.drive, (float)vd, (float)vd_dot);
             direct_next_s += direct_period_s;
         }
         st = sil_session_step(&s, vd, vd_dot, sil_scenario_time_since_edge(sc, t), step_err,

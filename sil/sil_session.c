@@ -19,7 +19,7 @@ static sil_status_t write_header(FILE *trace, char *err, size_t err_len)
 }
 
 /* The PIL target: the MCU starts the drive with these settings (the same
- * the local target's epac_drive_init gets) and the SIL actuator's limit
+ * the local target's epac_node_init gets) and the SIL actuator's limit
  * (what the SIL port's epac_hal_motor_force_limit_n says). */
 static sil_status_t open_pil(sil_session_t *s, const epac_config_f32_t *fw, FILE *trace,
                              char *err, size_t err_len)
@@ -98,7 +98,7 @@ sil_status_t sil_session_open(sil_session_t *s, const sil_run_config_t *rc, FILE
     epac_param_id_t bad = EPAC_PARAM_NONE;
     epac_status_t st = epac_hal_init();
     if (st == EPAC_OK) {
-        st = epac_drive_init(&s->drive, &fw, &s->dcfg, &bad);
+        st = epac_node_init(&s->node, &fw, &s->dcfg, &bad);
     }
     if (st != EPAC_OK || (s->bus != NULL && s->port.bus_ep < 0)) {
         const epac_param_info_t *info = epac_param_info(bad);
@@ -110,8 +110,8 @@ sil_status_t sil_session_open(sil_session_t *s, const sil_run_config_t *rc, FILE
         }
         return SIL_ERR_CONFIG;
     }
-    epac_drive_settings(&s->drive, &s->settings_start);
-    epac_drive_status(&s->drive, &s->status);
+    epac_drive_settings(&s->node.drive, &s->settings_start);
+    epac_node_status(&s->node, &s->status);
     if (trace != NULL && fprintf(trace, "%s\n", sil_trace_header) < 0) {
         snprintf(err, err_len, "cannot write the trace");
         sil_port_bind(NULL);
@@ -208,13 +208,13 @@ sil_status_t sil_session_step(sil_session_t *s, double vd_ref, double vd_dot_ref
             return SIL_ERR_IO;
         }
     } else {
-        (void)epac_drive_tick(&s->drive);   /* faults are in its status */
+        (void)epac_node_tick(&s->node);   /* faults are in its status */
     }
     if (s->bus != NULL) {
         (void)sil_bus_pump(s->bus, 0);
     }
     if (!s->on_pil) {
-        epac_drive_status(&s->drive, &s->status);
+        epac_node_status(&s->node, &s->status);
     }
     const epac_drive_status_t *st = &s->status;
     if ((double)st->u_n != s->port.u_cmd_n) {
@@ -284,7 +284,7 @@ void sil_session_close(sil_session_t *s, sil_run_result_t *res)
         sil_pil_close(&s->pil);
         s->on_pil = false;
     } else {
-        epac_drive_settings(&s->drive, &res->settings_end);
+        epac_drive_settings(&s->node.drive, &res->settings_end);
     }
     res->ticks = s->ticks;
     res->trace_rows = s->trace_rows;

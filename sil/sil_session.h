@@ -26,7 +26,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
-#include "epac/epac_drive.h"
+#include "epac/epac_node.h"
 #include "sil_bus.h"
 #include "sil_metrics.h"
 #include "sil_pil.h"
@@ -41,7 +41,8 @@ typedef struct {
     sil_port_t port;               /* the HAL's SIL port */
     sil_metrics_t metrics;         /* tracking figures */
     sil_bus_t *bus;                /* the bus, or NULL */
-    epac_drive_t drive;            /* the firmware (the local target) */
+    epac_node_t node;              /* the firmware (the local target): the drive,
+                                      its protocol and transmit queue */
     epac_drive_config_t dcfg;      /* the drive's settings at init: rc->drive with
                                       the world's sensor mapped onto the board's
                                       (sil_port_map_board) */

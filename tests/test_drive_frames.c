@@ -65,11 +65,11 @@ typedef struct {
 static uint32_t rej_count(rej_kind_t k)
 {
     switch (k) {
-    case REJ_DLC:        return drive.proto.counters.rej_dlc;
-    case REJ_UNKNOWN:    return drive.proto.counters.rej_unknown;
-    case REJ_NOT_FINITE: return drive.proto.counters.rej_not_finite;
-    case REJ_RANGE:      return drive.proto.counters.rej_range;
-    case REJ_STATE:      return drive.proto.counters.rej_state;
+    case REJ_DLC:        return dut.proto.counters.rej_dlc;
+    case REJ_UNKNOWN:    return dut.proto.counters.rej_unknown;
+    case REJ_NOT_FINITE: return dut.proto.counters.rej_not_finite;
+    case REJ_RANGE:      return dut.proto.counters.rej_range;
+    case REJ_STATE:      return dut.proto.counters.rej_state;
     }
     return 0u;
 }
@@ -130,19 +130,19 @@ void test_bad_frames_rejected_counted_and_safe(void)
     /* running, with a set-point in force: nothing bad may change it */
     fake_hal.velocity_m_per_s = 0.5f;
     enable_and_run();
-    const epac_config_f32_t cfg_before = drive.app.cfg;
+    const epac_config_f32_t cfg_before = dut.drive.app.cfg;
     for (size_t i = 0; i < sizeof(table) / sizeof(table[0]); i++) {
         send_setvel(1.0f, 0.0f);   /* keep the watchdog fed */
         tick();
-        const uint32_t rejected = drive.proto.counters.rx_rejected;
+        const uint32_t rejected = dut.proto.counters.rx_rejected;
         const uint32_t kind = rej_count(table[i].kind);
         inject(&table[i].frame);
         tick();
-        TEST_ASSERT_EQUAL_UINT32_MESSAGE(rejected + 1u, drive.proto.counters.rx_rejected, table[i].what);
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE(rejected + 1u, dut.proto.counters.rx_rejected, table[i].what);
         TEST_ASSERT_EQUAL_UINT32_MESSAGE(kind + 1u, rej_count(table[i].kind), table[i].what);
-        TEST_ASSERT_EQUAL_INT_MESSAGE(EPAC_STATE_OPERATION_ENABLED, drive.state, table[i].what);
-        TEST_ASSERT_FLOAT_WITHIN_MESSAGE(TOL_VALUE, 1.0f, drive.app.sp.cmd_vd_m_per_s, table[i].what);
-        TEST_ASSERT_EQUAL_MEMORY_MESSAGE(&cfg_before, &drive.app.cfg, sizeof(cfg_before), table[i].what);
+        TEST_ASSERT_EQUAL_INT_MESSAGE(EPAC_STATE_OPERATION_ENABLED, dut.drive.state, table[i].what);
+        TEST_ASSERT_FLOAT_WITHIN_MESSAGE(TOL_VALUE, 1.0f, dut.drive.app.sp.cmd_vd_m_per_s, table[i].what);
+        TEST_ASSERT_EQUAL_MEMORY_MESSAGE(&cfg_before, &dut.drive.app.cfg, sizeof(cfg_before), table[i].what);
         TEST_ASSERT_TRUE_MESSAGE(isfinite(fake_hal.last_force_n), table[i].what);
     }
     /* parameter writes while enabled: refused in this state */
@@ -150,7 +150,7 @@ void test_bad_frames_rejected_counted_and_safe(void)
     send_param_write(EPAC_PARAM_K, 50.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_REFUSED_IN_STATE, last_response().status);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, drive.app.cfg.gains.k_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, dut.drive.app.cfg.gains.k_per_s);
     /* the next heartbeat reports it: flag and count */
     for (int n = 0; n < 100; n++) {
         send_setvel(1.0f, 0.0f);
@@ -174,10 +174,10 @@ void test_other_nodes_and_extended_ids_are_ignored(void)
     inject(&ext);
     inject(&err);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
-    TEST_ASSERT_EQUAL_UINT32(2u, drive.proto.counters.rx_ignored);
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rx_error_frames);
-    TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.counters.rx_rejected);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, dut.drive.state);
+    TEST_ASSERT_EQUAL_UINT32(2u, dut.proto.counters.rx_ignored);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.proto.counters.rx_error_frames);
+    TEST_ASSERT_EQUAL_UINT32(0u, dut.proto.counters.rx_rejected);
 }
 
 void test_version(void)
@@ -234,7 +234,7 @@ void test_heartbeat_not_starved_by_telemetry(void)
         tick();
     }
     TEST_ASSERT_EQUAL_UINT32(10u, count_tx(EPAC_CMD_HEARTBEAT));
-    TEST_ASSERT_TRUE(drive.txq.overflow > 0u);       /* telemetry did pile up */
+    TEST_ASSERT_TRUE(dut.txq.overflow > 0u);       /* telemetry did pile up */
     TEST_ASSERT_TRUE(count_tx(EPAC_CMD_TELEMETRY_A) > 0u);
 }
 
@@ -242,11 +242,11 @@ void test_tx_overflow_counted_and_flagged(void)
 {
     fake_hal.can_tx_budget = 0;   /* the bus is gone */
     ticks(300);                   /* 30 telemetry samples = 90 frames > 16 */
-    TEST_ASSERT_TRUE(drive.txq.overflow > 0u);
+    TEST_ASSERT_TRUE(dut.txq.overflow > 0u);
     fake_hal.can_tx_budget = -1;
     ticks(100);
     const struct epac_can_heartbeat_t hb = last_heartbeat();
-    TEST_ASSERT_EQUAL_UINT16((uint16_t)drive.txq.overflow, hb.tx_overflow_count);
+    TEST_ASSERT_EQUAL_UINT16((uint16_t)dut.txq.overflow, hb.tx_overflow_count);
 }
 
 /* The snapshot reports what the drive does, tick by tick. */
@@ -258,15 +258,15 @@ void test_status_snapshot_is_what_the_drive_does(void)
         send_setvel(1.0f, 2.0f);
         tick();
         epac_drive_status_t st;
-        epac_drive_status(&drive, &st);
+        epac_node_status(&dut, &st);
         TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, st.state);
         TEST_ASSERT_FLOAT_WITHIN(0.0f, fake_hal.last_cmd_n, st.u_n);
         TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.4f, st.v_m_per_s);
         TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 1.0f, st.vd_m_per_s);
         TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 2.0f, st.vd_dot_m_per_s2);
-        TEST_ASSERT_FLOAT_WITHIN(0.0f, drive.app.comp.out.alpha_hat, st.alpha_hat);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, dut.drive.app.comp.out.alpha_hat, st.alpha_hat);
         TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.4f - st.vhat_m_per_s, st.e_o_m_per_s);
-        TEST_ASSERT_EQUAL_UINT32(drive.tick_count, st.tick_count);
+        TEST_ASSERT_EQUAL_UINT32(dut.drive.tick_count, st.tick_count);
     }
 }
 
@@ -324,7 +324,7 @@ void test_port_status_follows_a_heartbeat_when_it_changed(void)
     TEST_ASSERT_EQUAL_UINT8(1u, ps.flag_error_passive);
     TEST_ASSERT_EQUAL_UINT8(EPAC_CLOCK_INTERNAL_PLL, ps.clock_source);
     epac_drive_status_t st;
-    epac_drive_status(&drive, &st);
+    epac_node_status(&dut, &st);
     TEST_ASSERT_EQUAL_UINT32(70000u, st.port.tick_overruns);
     TEST_ASSERT_EQUAL_UINT32(2u, st.drive.port_reports);
 }
@@ -382,7 +382,7 @@ void test_port_status_query(void)
     inject(&bad);
     tick();
     TEST_ASSERT_EQUAL_UINT32(2u, count_tx(EPAC_CMD_PORT_STATUS));
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_dlc);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.proto.counters.rej_dlc);
 }
 
 /* The snapshot carries the counters and flags as the drive has them. */
@@ -399,20 +399,20 @@ void test_snapshot_counters_and_flags(void)
     }
     epac_drive_status_t st;
     memset(&st, 0, sizeof(st));
-    epac_drive_status(&drive, &st);
+    epac_node_status(&dut, &st);
     TEST_ASSERT_EQUAL_UINT32(61u, st.tick_count);
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, st.state);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 5.0f, drive.app.comp.force_max_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 5.0f, dut.drive.app.comp.force_max_n);
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 5.0f, fabsf(st.u_n));
     TEST_ASSERT_TRUE(st.saturated);
-    TEST_ASSERT_TRUE(drive.txq.overflow > 0u);
-    TEST_ASSERT_EQUAL_UINT32(drive.txq.overflow, st.tx_overflow);
+    TEST_ASSERT_TRUE(dut.txq.overflow > 0u);
+    TEST_ASSERT_EQUAL_UINT32(dut.txq.overflow, st.tx_overflow);
     TEST_ASSERT_EQUAL_UINT32(61u, st.app.ticks);
-    TEST_ASSERT_EQUAL_UINT32(drive.app.counters.sensor_faults, st.app.sensor_faults);
+    TEST_ASSERT_EQUAL_UINT32(dut.drive.app.counters.sensor_faults, st.app.sensor_faults);
     TEST_ASSERT_EQUAL_UINT32(1u, st.drive.heartbeats);   /* the first tick's */
     fake_hal.can_tx_budget = -1;
     ticks(250);
-    TEST_ASSERT_EQUAL_UINT32(drive.counters.heartbeats, count_tx(EPAC_CMD_HEARTBEAT));
+    TEST_ASSERT_EQUAL_UINT32(dut.drive.counters.heartbeats, count_tx(EPAC_CMD_HEARTBEAT));
     TEST_ASSERT_EQUAL_UINT32(4u, count_tx(EPAC_CMD_HEARTBEAT));   /* 0 ... 300 ms */
 }
 
@@ -424,9 +424,9 @@ void test_rx_frames_per_tick_bounded(void)
         inject(&f);
     }
     tick();
-    TEST_ASSERT_EQUAL_UINT32(EPAC_RX_MAX_PER_TICK, drive.proto.counters.rx_frames);
+    TEST_ASSERT_EQUAL_UINT32(EPAC_RX_MAX_PER_TICK, dut.proto.counters.rx_frames);
     tick();
-    TEST_ASSERT_EQUAL_UINT32(EPAC_RX_MAX_PER_TICK + 8u, drive.proto.counters.rx_frames);
+    TEST_ASSERT_EQUAL_UINT32(EPAC_RX_MAX_PER_TICK + 8u, dut.proto.counters.rx_frames);
 }
 
 /* Telemetry samples on the first tick and every decimation after it (100 Hz
@@ -445,7 +445,7 @@ void test_telemetry_phase_off_and_slow(void)
     reinit();
     ticks(300);
     TEST_ASSERT_EQUAL_UINT32(0u, count_tx(EPAC_CMD_TELEMETRY_A));
-    TEST_ASSERT_EQUAL_UINT32(0u, drive.counters.telemetry_samples);
+    TEST_ASSERT_EQUAL_UINT32(0u, dut.drive.counters.telemetry_samples);
     fake_hal_reset();
     dcfg.telemetry_hz = 0.05f;
     reinit();
@@ -478,7 +478,7 @@ void test_heartbeat_never_displaced_by_answers(void)
         counter = hb.counter;
         ticks(99);
     }
-    TEST_ASSERT_EQUAL_UINT32(2u * (32u - EPAC_TXQ_LEN), drive.txq.overflow);
+    TEST_ASSERT_EQUAL_UINT32(2u * (32u - EPAC_TXQ_LEN), dut.txq.overflow);
     TEST_ASSERT_EQUAL_UINT32(2u * 16u + 2u * EPAC_TXQ_LEN, count_tx(EPAC_CMD_PARAM_RESPONSE));
     TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_tx_overflow);
 }
@@ -493,37 +493,28 @@ void test_telemetry_decimation_rounds_to_nearest(void)
         uint32_t every;
     } cases[] = {{600.0f, 2u}, {400.0f, 3u}, {300.0f, 3u}, {1000.0f, 1u}, {0.05f, 20000u}};
     for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
-        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&drive, EPAC_PARAM_TELEMETRY_HZ,
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&dut.drive, EPAC_PARAM_TELEMETRY_HZ,
                                                               cases[i].hz, NULL));
-        TEST_ASSERT_EQUAL_UINT32(cases[i].every, drive.telemetry_decim);
+        TEST_ASSERT_EQUAL_UINT32(cases[i].every, dut.drive.telemetry_decim);
     }
     TEST_ASSERT_EQUAL_INT(EPAC_OK,
-                          epac_drive_param_write(&drive, EPAC_PARAM_TELEMETRY_HZ, 600.0f, NULL));
+                          epac_drive_param_write(&dut.drive, EPAC_PARAM_TELEMETRY_HZ, 600.0f, NULL));
     const uint32_t before = count_tx(EPAC_CMD_TELEMETRY_A);
     ticks(600);
     TEST_ASSERT_EQUAL_UINT32(300u, count_tx(EPAC_CMD_TELEMETRY_A) - before);
 }
 
-/* epac_drive_status writes every field of the list (epac_status_fields.h):
- * over a pattern no field holds after init, no listed member keeps it. */
+/* epac_node_status (the drive's copy and the link's counters) writes every
+ * field of the list (epac_status_fields.h): over a pattern no field holds
+ * after init, no listed member keeps it. */
 void test_status_copy_writes_every_listed_field(void)
 {
     epac_drive_status_t st;
     memset(&st, 0xA5, sizeof(st));
-    epac_drive_status(&drive, &st);
-    const uint8_t *raw = (const uint8_t *)&st;
+    epac_node_status(&dut, &st);
     int checked = 0;
-    for (size_t i = 0; i < N_FIELDS; i++) {
-        if (FIELDS[i].kind == 'p') {
-            continue;
-        }
-        bool all_pattern = true;
-        for (size_t b = 0; b < FIELDS[i].size; b++) {
-            all_pattern = all_pattern && raw[FIELDS[i].offset + b] == 0xA5u;
-        }
-        TEST_ASSERT_FALSE_MESSAGE(all_pattern, FIELDS[i].name);
-        checked++;
-    }
+    const char *left = status_field_left_as(&st, 0xA5u, &checked);
+    TEST_ASSERT_TRUE_MESSAGE(left == NULL, left != NULL ? left : "");
     TEST_ASSERT_EQUAL_INT(63, checked);   /* every field but the 4 padding bytes */
 }
 

@@ -75,13 +75,13 @@ void test_random_frames_never_crash_or_drive_unsafely(void)
             injected++;
         }
         tick();
-        TEST_ASSERT_TRUE(drive.state <= EPAC_STATE_FAULT);
+        TEST_ASSERT_TRUE(dut.drive.state <= EPAC_STATE_FAULT);
         TEST_ASSERT_TRUE(isfinite(fake_hal.last_force_n));
-        if (drive.state != EPAC_STATE_OPERATION_ENABLED) {
+        if (dut.drive.state != EPAC_STATE_OPERATION_ENABLED) {
             TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.0f, fake_hal.last_force_n);
         }
     }
-    const epac_proto_counters_t *c = &drive.proto.counters;
+    const epac_proto_counters_t *c = &dut.proto.counters;
     TEST_ASSERT_EQUAL_UINT32(injected, c->rx_frames);
     TEST_ASSERT_EQUAL_UINT32(c->rx_frames, c->rx_accepted + c->rx_rejected + c->rx_ignored +
                                                c->rx_error_frames);
@@ -96,17 +96,17 @@ void test_random_frames_never_crash_or_drive_unsafely(void)
 void test_overspeed_faults_with_zero_force_in_that_tick(void)
 {
     cfg.v_max_m_per_s = 20.0f;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
     fake_hal.velocity_m_per_s = 24.9f;
     enable_and_run();
     TEST_ASSERT_TRUE(fabsf(fake_hal.last_cmd_n) > 1.0f);
     fake_hal.velocity_m_per_s = -25.1f;
     send_setvel(1.0f, 0.0f);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_OVERSPEED, drive.fault);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_OVERSPEED, dut.drive.fault);
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.0f, fake_hal.last_cmd_n);
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.app.counters.overspeed);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.app.counters.overspeed);
     ticks(100);
     TEST_ASSERT_EQUAL_UINT8(EPAC_FAULT_OVERSPEED, last_heartbeat().fault_code);
 }
@@ -116,16 +116,16 @@ void test_overspeed_faults_with_zero_force_in_that_tick(void)
 void test_set_velocity_beyond_v_max_refused(void)
 {
     cfg.v_max_m_per_s = 20.0f;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
     enable_and_run();
-    const uint32_t range = drive.proto.counters.rej_range;
+    const uint32_t range = dut.proto.counters.rej_range;
     for (int n = 0; n < 150; n++) {
         send_setvel(20.5f, 0.0f);
         tick();
     }
-    TEST_ASSERT_EQUAL_UINT32(range + 150u, drive.proto.counters.rej_range);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 1.0f, drive.app.sp.cmd_vd_m_per_s);
-    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, drive.fault);
+    TEST_ASSERT_EQUAL_UINT32(range + 150u, dut.proto.counters.rej_range);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 1.0f, dut.drive.app.sp.cmd_vd_m_per_s);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, dut.drive.fault);
 }
 
 /* Random standard-id frames at the bus's full rate
@@ -137,9 +137,9 @@ void test_set_velocity_beyond_v_max_refused(void)
 void test_random_traffic_stays_within_the_limits(void)
 {
     epac_config_default_f32(&cfg);   /* the flashed drive's defaults */
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
-    const float fmax = drive.app.cfg.force_max_n;
-    const float vmax = drive.app.cfg.v_max_m_per_s;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
+    const float fmax = dut.drive.app.cfg.force_max_n;
+    const float vmax = dut.drive.app.cfg.v_max_m_per_s;
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 500.0f, fmax);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 2.0f, vmax);
     float v = 0.0f;
@@ -175,8 +175,8 @@ void test_random_traffic_stays_within_the_limits(void)
         tick();
         const float u = fake_hal.last_cmd_n;
         TEST_ASSERT_TRUE(fabsf(u) <= fmax);
-        TEST_ASSERT_TRUE(fabsf(drive.app.sp.cmd_vd_m_per_s) <= vmax);
-        if (drive.state == EPAC_STATE_OPERATION_ENABLED) {
+        TEST_ASSERT_TRUE(fabsf(dut.drive.app.sp.cmd_vd_m_per_s) <= vmax);
+        if (dut.drive.state == EPAC_STATE_OPERATION_ENABLED) {
             enabled_ticks++;
         }
         /* the plant over the next 1 ms: m dv/dt = u - f_c sgn(v) */
@@ -191,7 +191,7 @@ void test_random_traffic_stays_within_the_limits(void)
     }
     printf("  random traffic: enabled %u of 30000 ticks, |u| <= %.1f N, |v| <= %.3f m/s, "
            "watchdog trips %u, overspeed %u\n", enabled_ticks, (double)u_peak, (double)v_peak,
-           drive.counters.watchdog_trips, drive.app.counters.overspeed);
+           dut.drive.counters.watchdog_trips, dut.drive.app.counters.overspeed);
     TEST_ASSERT_TRUE(enabled_ticks > 1000u);   /* the traffic did drive it */
     TEST_ASSERT_TRUE(u_peak > 100.0f);
     TEST_ASSERT_TRUE(v_peak <= EPAC_OVERSPEED_FACTOR * vmax + 0.1f);
@@ -204,15 +204,15 @@ void test_divergence_faults_the_drive(void)
 {
     fake_hal.velocity_m_per_s = 0.4f;
     enable_and_run();
-    if (drive.app.comp.mode == EPAC_MODE_ROBUST) {
-        drive.app.comp.robust.vhat_m_per_s = INFINITY;
+    if (dut.drive.app.comp.mode == EPAC_MODE_ROBUST) {
+        dut.drive.app.comp.robust.vhat_m_per_s = INFINITY;
     } else {
-        drive.app.comp.observer.vhat_m_per_s = INFINITY;
+        dut.drive.app.comp.observer.vhat_m_per_s = INFINITY;
     }
     send_setvel(1.0f, 0.0f);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_DIVERGED, drive.fault);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_DIVERGED, dut.drive.fault);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_cmd_n);
 }
 
@@ -223,27 +223,27 @@ void test_heartbeat_flags_follow_saturation_and_freezing(void)
 {
     cfg.force_max_n = 150.0f;
     reinit();
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&dut.drive, EPAC_DRIVE_CMD_ENABLE));
     float v = 0.0f;
     uint32_t sat0 = 0u;
     uint32_t frz0 = 0u;
-    uint32_t hb = drive.counters.heartbeats;
+    uint32_t hb = dut.drive.counters.heartbeats;
     int seen_sat = 0;
     int seen_frz = 0;
     int seen_quiet = 0;
     for (int n = 0; n < 4000; n++) {
         const float t = (float)n * 1e-3f;
-        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_set_velocity(&drive, 2.0f * sinf(5.0f * t),
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_set_velocity(&dut.drive, 2.0f * sinf(5.0f * t),
                                                                10.0f * cosf(5.0f * t)));
         fake_hal.velocity_m_per_s = v;
         tick();
         const float f = 100.0f * ((v > 0.0f) ? 1.0f : ((v < 0.0f) ? -1.0f : 0.0f));
         v += 1e-3f * (fake_hal.last_cmd_n - f) / cfg.model.mass_kg;
-        if (drive.counters.heartbeats != hb) {
-            hb = drive.counters.heartbeats;
+        if (dut.drive.counters.heartbeats != hb) {
+            hb = dut.drive.counters.heartbeats;
             const struct epac_can_heartbeat_t h = last_heartbeat();
-            const uint32_t sat = drive.app.comp.counters.saturations;
-            const uint32_t frz = epac_compensator_frozen_count(&drive.app.comp);
+            const uint32_t sat = dut.drive.app.comp.counters.saturations;
+            const uint32_t frz = epac_compensator_frozen_count(&dut.drive.app.comp);
             TEST_ASSERT_EQUAL_UINT8(sat != sat0 ? 1u : 0u, h.flag_saturated);
             TEST_ASSERT_EQUAL_UINT8(frz != frz0 ? 1u : 0u, h.flag_adapt_frozen);
             seen_sat += (sat != sat0);
@@ -258,7 +258,7 @@ void test_heartbeat_flags_follow_saturation_and_freezing(void)
     TEST_ASSERT_GREATER_THAN_INT(0, seen_quiet);
     send_command(NODE, EPAC_CAN_COMMAND_COMMAND_EMERGENCY_STOP_CHOICE);
     ticks(250);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, dut.drive.state);
     TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_saturated);
     TEST_ASSERT_EQUAL_UINT8(0u, last_heartbeat().flag_adapt_frozen);
 }
@@ -271,11 +271,11 @@ void test_unbuilt_compensator_faults_the_enabled_drive(void)
 {
     fake_hal.velocity_m_per_s = 0.5f;
     enable_and_run();
-    memset(&drive.app.comp, 0, sizeof(drive.app.comp));   /* as a failed init leaves it */
+    memset(&dut.drive.app.comp, 0, sizeof(dut.drive.app.comp));   /* as a failed init leaves it */
     send_setvel(0.5f, 0.0f);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_DIVERGED, drive.fault);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_DIVERGED, dut.drive.fault);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_cmd_n);
 }
 

@@ -48,7 +48,7 @@ void test_board_settings_persist_and_apply_at_boot(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
-static epac_drive_t drive;
+static epac_node_t dut;
 static drive_check_t check;
 static bool tick_clear;
 static bool tick_estop;
@@ -68,7 +68,7 @@ void setUp(void)
     cfg.mode = EPAC_MODE_PI;
     epac_drive_config_default(&dcfg);   /* a_max 20 m/s^2, stop_cat 1, travel off */
     dcfg.node_id = NODE;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
 }
 
 void tearDown(void)
@@ -89,8 +89,8 @@ static void inject(const epac_can_frame_t *f)
 static void tick(void)
 {
     axis_sim_sense(&axis);
-    (void)epac_drive_tick(&drive);
-    const char *broken = drive_check_tick(&check, &drive, tick_clear, tick_estop);
+    (void)epac_node_tick(&dut);
+    const char *broken = drive_check_tick(&check, &dut, tick_clear, tick_estop);
     TEST_ASSERT_TRUE_MESSAGE(broken == NULL, broken ? broken : "");
     tick_clear = false;
     tick_estop = false;
@@ -127,7 +127,7 @@ static void cruise(float v, int n)
         send_setvel(v, 0.0f);
         tick();
     }
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
     TEST_ASSERT_FLOAT_WITHIN(0.02f, v, (float)v_m_per_s);
 }
 
@@ -137,7 +137,7 @@ static int stop_ticks(int max, double *peak_decel)
     int n = 0;
     double v_prev = v_m_per_s;
     *peak_decel = 0.0;
-    while (drive.state == EPAC_STATE_STOPPING && n < max) {
+    while (dut.drive.state == EPAC_STATE_STOPPING && n < max) {
         tick();
         const double a = fabs(v_m_per_s - v_prev) / 1.0e-3;
         *peak_decel = fmax(*peak_decel, a);
@@ -154,19 +154,19 @@ static int stop_ticks(int max, double *peak_decel)
 void test_disable_decelerates_then_cuts(void)
 {
     cruise(1.0f, 300);
-    TEST_ASSERT_FLOAT_WITHIN(1.0e-4f, 20.0f, drive.brake_m_per_s2);
+    TEST_ASSERT_FLOAT_WITHIN(1.0e-4f, 20.0f, dut.drive.brake_m_per_s2);
     send_command(EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_STOPPING, drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.stop_target);
-    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_NONE, drive.fault);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_STOPPING, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, dut.drive.stop_target);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_NONE, dut.drive.fault);
     TEST_ASSERT_TRUE(fake_hal.motor_enabled);
     TEST_ASSERT_TRUE(fake_hal.last_force_n < 0.0f);   /* braking */
     double peak = 0.0;
     const int n = stop_ticks(400, &peak);
     printf("  disable at 1 m/s: %d ticks to stand still, peak deceleration %.1f m/s^2\n", n,
            peak);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, dut.drive.state);
     TEST_ASSERT_TRUE(n >= 40 && n <= 120);
     TEST_ASSERT_TRUE(fabs(v_m_per_s) < 0.01);
     TEST_ASSERT_TRUE(peak < 30.0);                     /* within the force limit */
@@ -183,20 +183,20 @@ void test_emergency_stop_decelerates_into_quick_stop(void)
     cruise(-1.5f, 300);
     send_command(EPAC_CAN_COMMAND_COMMAND_EMERGENCY_STOP_CHOICE);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_STOPPING, drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, drive.stop_target);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_STOPPING, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, dut.drive.stop_target);
     TEST_ASSERT_TRUE(fake_hal.last_force_n > 0.0f);
     double peak = 0.0;
     (void)stop_ticks(400, &peak);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, dut.drive.state);
     TEST_ASSERT_TRUE(fabs(v_m_per_s) < 0.01);
     for (int i = 0; i < 50; i++) {
         tick();
     }
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, dut.drive.state);
     send_command(EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, dut.drive.state);
 }
 
 /* The master falls silent: after watchdog_ms the drive stops (Watchdog is
@@ -205,30 +205,30 @@ void test_watchdog_decelerates_into_its_fault(void)
 {
     cruise(1.0f, 300);
     int n = 0;
-    while (drive.state == EPAC_STATE_OPERATION_ENABLED && n < 200) {
+    while (dut.drive.state == EPAC_STATE_OPERATION_ENABLED && n < 200) {
         tick();
         n++;
     }
     TEST_ASSERT_EQUAL_INT(100, n);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_STOPPING, drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, drive.fault);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_STOPPING, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, dut.drive.fault);
     double peak = 0.0;
     (void)stop_ticks(400, &peak);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, drive.fault);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, dut.drive.fault);
     TEST_ASSERT_TRUE(fabs(v_m_per_s) < 0.01);
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.counters.watchdog_trips);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.counters.watchdog_trips);
 }
 
 /* stop_cat 0: Disable and the watchdog cut at once, the axis coasts. */
 void test_category_0_cuts_at_once(void)
 {
     dcfg.stop_cat = EPAC_STOP_CAT0;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
     cruise(1.0f, 300);
     send_command(EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, dut.drive.state);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
     TEST_ASSERT_TRUE(v_m_per_s > 0.9);   /* coasting: only friction slows it */
 }
@@ -241,22 +241,22 @@ void test_what_a_stop_refuses_and_what_it_takes(void)
     cruise(1.0f, 300);
     send_command(EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_STOPPING, drive.state);
-    const uint32_t rej = drive.proto.counters.rej_state;
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_STOPPING, dut.drive.state);
+    const uint32_t rej = dut.proto.counters.rej_state;
     send_setvel(1.0f, 0.0f);
     send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
     send_command(EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
     send_command(EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
     tick();
-    TEST_ASSERT_EQUAL_UINT32(rej + 3u, drive.proto.counters.rej_state);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_STOPPING, drive.state);
-    TEST_ASSERT_FLOAT_WITHIN(0.0f, 1.0f, drive.app.sp.cmd_vd_m_per_s);   /* unchanged */
+    TEST_ASSERT_EQUAL_UINT32(rej + 3u, dut.proto.counters.rej_state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_STOPPING, dut.drive.state);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 1.0f, dut.drive.app.sp.cmd_vd_m_per_s);   /* unchanged */
     send_command(EPAC_CAN_COMMAND_COMMAND_EMERGENCY_STOP_CHOICE);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, drive.stop_target);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, dut.drive.stop_target);
     double peak = 0.0;
     (void)stop_ticks(400, &peak);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_QUICK_STOP_ACTIVE, dut.drive.state);
 }
 
 /* A control it cannot trust (the encoder fails for 5 periods) cuts the
@@ -270,8 +270,8 @@ void test_sensor_fault_while_stopping_cuts_at_once(void)
     for (int i = 0; i < (int)EPAC_SENSOR_FAULT_TICKS; i++) {
         tick();
     }
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_SENSOR, drive.fault);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_SENSOR, dut.drive.fault);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
     TEST_ASSERT_FALSE(fake_hal.motor_enabled);
 }
@@ -286,7 +286,7 @@ void test_a_lone_set_point_cannot_run_away(void)
     for (int wd = 0; wd < 2; wd++) {
         if (wd == 1) {
             dcfg.watchdog_ms = 0u;
-            TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+            TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
             drive_check_init(&check);
             fake_hal.can_tx_count = 0u;   /* the new drive's transmit count starts again */
             x_m = 0.0;
@@ -299,22 +299,22 @@ void test_a_lone_set_point_cannot_run_away(void)
         for (int i = 0; i < 600; i++) {
             tick();
             v_peak = fmax(v_peak, fabs(v_m_per_s));
-            vd_peak = fmaxf(vd_peak, fabsf(drive.app.vd_used_m_per_s));
-            TEST_ASSERT_TRUE(fabsf(drive.app.vd_dot_used_m_per_s2) <= 20.0f * 1.0001f ||
-                             drive.state == EPAC_STATE_STOPPING);
+            vd_peak = fmaxf(vd_peak, fabsf(dut.drive.app.vd_used_m_per_s));
+            TEST_ASSERT_TRUE(fabsf(dut.drive.app.vd_dot_used_m_per_s2) <= 20.0f * 1.0001f ||
+                             dut.drive.state == EPAC_STATE_STOPPING);
         }
         printf("  lone set-point, watchdog %s: peak |v| %.3f m/s, |v_d in use| %.3f m/s\n",
                wd ? "off" : "on", v_peak, (double)vd_peak);
         TEST_ASSERT_TRUE(vd_peak <= 2.0f);
         TEST_ASSERT_TRUE(v_peak < 1.25 * 2.0);
-        TEST_ASSERT_EQUAL_UINT32(0u, drive.app.counters.overspeed);
+        TEST_ASSERT_EQUAL_UINT32(0u, dut.drive.app.counters.overspeed);
         if (wd == 0) {
-            TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
-            TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, drive.fault);
+            TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, dut.drive.state);
+            TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, dut.drive.fault);
         } else {
-            TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
-            TEST_ASSERT_FLOAT_WITHIN(1.0e-6f, 2.0f, drive.app.vd_used_m_per_s);
-            TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, drive.app.vd_dot_used_m_per_s2);
+            TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
+            TEST_ASSERT_FLOAT_WITHIN(1.0e-6f, 2.0f, dut.drive.app.vd_used_m_per_s);
+            TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, dut.drive.app.vd_dot_used_m_per_s2);
         }
     }
 }
@@ -335,9 +335,9 @@ void test_enable_starts_from_the_measured_velocity(void)
     tick();
     send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
-    TEST_ASSERT_FLOAT_WITHIN(0.05f, 0.7f, drive.app.vd_used_m_per_s);
-    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, drive.app.vd_dot_used_m_per_s2);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
+    TEST_ASSERT_FLOAT_WITHIN(0.05f, 0.7f, dut.drive.app.vd_used_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, dut.drive.app.vd_dot_used_m_per_s2);
     TEST_ASSERT_TRUE(fabsf(fake_hal.last_force_n) < 100.0f);
 }
 
@@ -347,34 +347,34 @@ void test_enable_starts_from_the_measured_velocity(void)
 void test_position_from_counts_across_the_wrap(void)
 {
     fake_hal.count = 0x7FFFFFF0;   /* the counter as it is: no axis model here */
-    (void)epac_drive_tick(&drive);
-    TEST_ASSERT_TRUE(drive.app.pos_valid);
-    const int64_t p0 = drive.app.pos_counts;
+    (void)epac_node_tick(&dut);
+    TEST_ASSERT_TRUE(dut.drive.app.pos_valid);
+    const int64_t p0 = dut.drive.app.pos_counts;
     TEST_ASSERT_EQUAL_UINT64((uint64_t)0x7FFFFFF0, (uint64_t)p0);
     for (int i = 0; i < 40; i++) {
         fake_hal.count = (int32_t)((uint32_t)fake_hal.count + 1u);
-        (void)epac_drive_tick(&drive);
+        (void)epac_node_tick(&dut);
     }
-    TEST_ASSERT_EQUAL_UINT64((uint64_t)(p0 + 40), (uint64_t)drive.app.pos_counts);
+    TEST_ASSERT_EQUAL_UINT64((uint64_t)(p0 + 40), (uint64_t)dut.drive.app.pos_counts);
     fake_hal.count = (int32_t)0xFFFFFFF0u;
-    (void)epac_drive_tick(&drive);
+    (void)epac_node_tick(&dut);
     for (int i = 0; i < 40; i++) {
         fake_hal.count = (int32_t)((uint32_t)fake_hal.count + 1u);
-        (void)epac_drive_tick(&drive);
+        (void)epac_node_tick(&dut);
     }
     TEST_ASSERT_EQUAL_UINT64((uint64_t)(p0 + 40 + (int64_t)(0xFFFFFFF0u - 0x80000018u) + 40),
-                             (uint64_t)drive.app.pos_counts);
-    const int64_t before = drive.app.pos_counts;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&drive, EPAC_PARAM_K, 80.0f, NULL));
-    TEST_ASSERT_EQUAL_UINT64((uint64_t)before, (uint64_t)drive.app.pos_counts);
+                             (uint64_t)dut.drive.app.pos_counts);
+    const int64_t before = dut.drive.app.pos_counts;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&dut.drive, EPAC_PARAM_K, 80.0f, NULL));
+    TEST_ASSERT_EQUAL_UINT64((uint64_t)before, (uint64_t)dut.drive.app.pos_counts);
     epac_drive_status_t st;
-    epac_drive_status(&drive, &st);
+    epac_node_status(&dut, &st);
     TEST_ASSERT_TRUE(st.pos_valid);
     TEST_ASSERT_FLOAT_WITHIN(1.0f, (float)((double)before * RES_M), st.pos_m);
     /* a port without counts: no position */
     fake_hal.count_status = EPAC_ERR_UNSUPPORTED;
-    (void)epac_drive_tick(&drive);
-    TEST_ASSERT_FALSE(drive.app.pos_valid);
+    (void)epac_node_tick(&dut);
+    TEST_ASSERT_FALSE(dut.drive.app.pos_valid);
 }
 
 /* Limits [-0.05, 0.2] m, cruising toward pos_max at 1 m/s: the drive brakes
@@ -385,7 +385,7 @@ void test_travel_limit_brakes_inside_then_faults(void)
 {
     dcfg.pos_min_m = -0.05f;
     dcfg.pos_max_m = 0.2f;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
     tick();   /* the first count: the position is known */
     send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
     send_setvel(1.0f, 0.0f);
@@ -393,18 +393,18 @@ void test_travel_limit_brakes_inside_then_faults(void)
     double x_peak = 0.0;
     int n = 0;
     bool braked_flag = false;
-    while (drive.state == EPAC_STATE_OPERATION_ENABLED && n < 2000) {
+    while (dut.drive.state == EPAC_STATE_OPERATION_ENABLED && n < 2000) {
         send_setvel(1.0f, 0.0f);
         tick();
         n++;
     }
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_STOPPING, drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_TRAVEL_LIMIT, drive.fault);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_STOPPING, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_TRAVEL_LIMIT, dut.drive.fault);
     const double x_trigger = x_m;
     epac_drive_sample_t s;
-    epac_drive_sample(&drive, &s);
+    epac_drive_sample(&dut.drive, &s);
     braked_flag = s.travel_brake;
-    for (int i = 0; i < 500 && drive.state == EPAC_STATE_STOPPING; i++) {
+    for (int i = 0; i < 500 && dut.drive.state == EPAC_STATE_STOPPING; i++) {
         send_setvel(1.0f, 0.0f);   /* refused: the stop goes on */
         tick();
         x_peak = fmax(x_peak, x_m);
@@ -412,11 +412,11 @@ void test_travel_limit_brakes_inside_then_faults(void)
     printf("  travel limit at 0.2 m from 1 m/s: braking began at %.4f m, stopped at %.4f m\n",
            x_trigger, x_peak);
     TEST_ASSERT_TRUE(braked_flag);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_TRAVEL_LIMIT, drive.fault);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_TRAVEL_LIMIT, dut.drive.fault);
     TEST_ASSERT_TRUE(x_peak < 0.2);
     TEST_ASSERT_TRUE(x_peak > 0.15);   /* it did not stop early for nothing */
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.counters.travel_stops);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.counters.travel_stops);
 }
 
 /* From v_max (2 m/s) toward a limit: still inside. */
@@ -424,19 +424,19 @@ void test_stop_from_full_speed_stays_inside_the_travel(void)
 {
     dcfg.pos_min_m = -0.5f;
     dcfg.pos_max_m = 0.5f;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
     tick();
     send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
     double x_lo = 0.0;
-    for (int i = 0; i < 3000 && drive.state != EPAC_STATE_FAULT; i++) {
-        if (drive.state == EPAC_STATE_OPERATION_ENABLED) {
+    for (int i = 0; i < 3000 && dut.drive.state != EPAC_STATE_FAULT; i++) {
+        if (dut.drive.state == EPAC_STATE_OPERATION_ENABLED) {
             send_setvel(-2.0f, 0.0f);
         }
         tick();
         x_lo = fmin(x_lo, x_m);
     }
     printf("  from 2 m/s toward -0.5 m: stopped at %.4f m\n", x_lo);
-    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_TRAVEL_LIMIT, drive.fault);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_TRAVEL_LIMIT, dut.drive.fault);
     TEST_ASSERT_TRUE(x_lo > -0.5);
 }
 
@@ -448,28 +448,28 @@ void test_travel_refusals(void)
 {
     dcfg.pos_min_m = -0.05f;
     dcfg.pos_max_m = 0.1f;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
     tick();
     send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
-    for (int i = 0; i < 3000 && drive.state != EPAC_STATE_FAULT; i++) {
-        if (drive.state == EPAC_STATE_OPERATION_ENABLED) {
+    for (int i = 0; i < 3000 && dut.drive.state != EPAC_STATE_FAULT; i++) {
+        if (dut.drive.state == EPAC_STATE_OPERATION_ENABLED) {
             send_setvel(0.5f, 0.0f);
         }
         tick();
     }
-    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_TRAVEL_LIMIT, drive.fault);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_TRAVEL_LIMIT, dut.drive.fault);
     send_command(EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
     tick();
     send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_drive_set_velocity(&drive, 0.5f, 0.0f));
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_set_velocity(&drive, -0.5f, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_drive_set_velocity(&dut.drive, 0.5f, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_set_velocity(&dut.drive, -0.5f, 0.0f));
     for (int i = 0; i < 100; i++) {
         send_setvel(-0.5f, 0.0f);
         tick();
     }
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
     TEST_ASSERT_TRUE(v_m_per_s < -0.3);
     /* no position: Enable refused while the limits are set */
     send_command(EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
@@ -478,7 +478,7 @@ void test_travel_refusals(void)
     (void)stop_ticks(400, &peak);
     fake_hal.count_status = EPAC_ERR_UNSUPPORTED;
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_command(&dut.drive, EPAC_DRIVE_CMD_ENABLE));
     /* no deceleration to brake at */
     epac_settings_t s = {.comp = cfg, .drive = dcfg};
     s.comp.force_max_n = 0.0f;
@@ -502,7 +502,7 @@ void test_random_traffic_never_reaches_the_ends(void)
     dcfg.pos_min_m = -0.1f;
     dcfg.pos_max_m = 0.1f;
     dcfg.watchdog_ms = 50u;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
     uint32_t rng = 12345u;
     double x_lo = 0.0;
     double x_hi = 0.0;
@@ -526,7 +526,7 @@ void test_random_traffic_never_reaches_the_ends(void)
             send_setvel(vd, ad);
             break;
         }
-        if (drive.state == EPAC_STATE_FAULT || drive.state == EPAC_STATE_QUICK_STOP_ACTIVE) {
+        if (dut.drive.state == EPAC_STATE_FAULT || dut.drive.state == EPAC_STATE_QUICK_STOP_ACTIVE) {
             if ((r & 0x3Fu) == 0u) {
                 send_command(EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
             }
@@ -534,14 +534,14 @@ void test_random_traffic_never_reaches_the_ends(void)
         tick();
         x_lo = fmin(x_lo, x_m);
         x_hi = fmax(x_hi, x_m);
-        if (drive.fault == EPAC_FAULT_TRAVEL_LIMIT && drive.state == EPAC_STATE_STOPPING) {
+        if (dut.drive.fault == EPAC_FAULT_TRAVEL_LIMIT && dut.drive.state == EPAC_STATE_STOPPING) {
             stops++;
         }
         TEST_ASSERT_TRUE_MESSAGE(x_m > -0.102 && x_m < 0.102, "the axis reached an end");
     }
     printf("  random traffic: x in [%.4f, %.4f] m, %u ticks braking at a limit, %u travel stops\n",
-           x_lo, x_hi, stops, drive.counters.travel_stops);
-    TEST_ASSERT_TRUE(drive.counters.travel_stops > 0u);   /* the limits were tried */
+           x_lo, x_hi, stops, dut.drive.counters.travel_stops);
+    TEST_ASSERT_TRUE(dut.drive.counters.travel_stops > 0u);   /* the limits were tried */
 }
 
 /* The board settings are parameters: written while disabled they reach
@@ -552,41 +552,41 @@ void test_board_settings_are_parameters(void)
     TEST_ASSERT_EQUAL_UINT32(1u, fake_hal.board_calls);   /* at init */
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 1.0e-6f, fake_hal.board.enc_res_m);
     TEST_ASSERT_EQUAL_INT(EPAC_OK,
-                          epac_drive_param_write(&drive, EPAC_PARAM_ENC_RES, 2.0e-6f, NULL));
+                          epac_drive_param_write(&dut.drive, EPAC_PARAM_ENC_RES, 2.0e-6f, NULL));
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 2.0e-6f, fake_hal.board.enc_res_m);
-    TEST_ASSERT_FLOAT_WITHIN(0.0f, 2.0e-6f, drive.app.enc_res_m);
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&drive, EPAC_PARAM_ENC_DIR, -1.0f, NULL));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 2.0e-6f, dut.drive.app.enc_res_m);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&dut.drive, EPAC_PARAM_ENC_DIR, -1.0f, NULL));
     TEST_ASSERT_FLOAT_WITHIN(0.0f, -1.0f, fake_hal.board.enc_dir);
     TEST_ASSERT_EQUAL_INT(EPAC_OK,
-                          epac_drive_param_write(&drive, EPAC_PARAM_AMP_N_PER_V, 600.0f, NULL));
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&drive, EPAC_PARAM_ENABLE_ACTIVE_HIGH,
+                          epac_drive_param_write(&dut.drive, EPAC_PARAM_AMP_N_PER_V, 600.0f, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&dut.drive, EPAC_PARAM_ENABLE_ACTIVE_HIGH,
                                                           0.0f, NULL));
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.board.enable_active_high);
     /* the port refuses: nothing changes */
-    const uint32_t writes = drive.counters.param_writes;
+    const uint32_t writes = dut.drive.counters.param_writes;
     fake_hal.board_status = EPAC_ERR_RANGE;
     fake_hal.board_bad = EPAC_PARAM_AMP_OFFSET_V;
     epac_param_id_t bad = EPAC_PARAM_NONE;
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE,
-                          epac_drive_param_write(&drive, EPAC_PARAM_AMP_OFFSET_V, 3.3f, &bad));
+                          epac_drive_param_write(&dut.drive, EPAC_PARAM_AMP_OFFSET_V, 3.3f, &bad));
     TEST_ASSERT_EQUAL_INT(EPAC_PARAM_AMP_OFFSET_V, bad);
     float v = 0.0f;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&drive, EPAC_PARAM_AMP_OFFSET_V, &v));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&dut.drive, EPAC_PARAM_AMP_OFFSET_V, &v));
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 1.65f, v);
-    TEST_ASSERT_EQUAL_UINT32(writes, drive.counters.param_writes);
+    TEST_ASSERT_EQUAL_UINT32(writes, dut.drive.counters.param_writes);
     fake_hal.board_status = EPAC_OK;
     /* out of the table's range, and while enabled */
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE,
-                          epac_drive_param_write(&drive, EPAC_PARAM_ENC_DIR, 0.0f, NULL));
+                          epac_drive_param_write(&dut.drive, EPAC_PARAM_ENC_DIR, 0.0f, NULL));
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE,
-                          epac_drive_param_write(&drive, EPAC_PARAM_ENC_RES, 0.0f, NULL));
+                          epac_drive_param_write(&dut.drive, EPAC_PARAM_ENC_RES, 0.0f, NULL));
     send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
     send_setvel(0.0f, 0.0f);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
     const uint32_t calls = fake_hal.board_calls;
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE,
-                          epac_drive_param_write(&drive, EPAC_PARAM_ENC_RES, 5.0e-6f, NULL));
+                          epac_drive_param_write(&dut.drive, EPAC_PARAM_ENC_RES, 5.0e-6f, NULL));
     TEST_ASSERT_EQUAL_UINT32(calls, fake_hal.board_calls);
     TEST_ASSERT_FALSE(fake_hal.board_while_enabled);
 }
@@ -596,9 +596,9 @@ void test_board_settings_are_parameters(void)
 void test_board_settings_persist_and_apply_at_boot(void)
 {
     TEST_ASSERT_EQUAL_INT(EPAC_OK,
-                          epac_drive_param_write(&drive, EPAC_PARAM_AMP_N_PER_V, 800.0f, NULL));
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&drive, EPAC_PARAM_ENC_DIR, -1.0f, NULL));
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_save(&drive, NULL));
+                          epac_drive_param_write(&dut.drive, EPAC_PARAM_AMP_N_PER_V, 800.0f, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&dut.drive, EPAC_PARAM_ENC_DIR, -1.0f, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_save(&dut.drive, NULL));
     fake_hal.board = (epac_board_config_t){0};
     epac_drive_t again;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&again, &cfg, &dcfg, NULL));

@@ -67,13 +67,13 @@ void test_param_read_and_write_at_tick_boundary(void)
     TEST_ASSERT_EQUAL_UINT8(EPAC_PARAM_K, r.param_id);
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 50.0f, r.value);
     /* in force in the compensator that runs next: its controller gain */
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 50.0f, drive.app.comp.controller.k_per_s);
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.counters.param_writes);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 50.0f, dut.drive.app.comp.controller.k_per_s);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.counters.param_writes);
     /* and the ko_sign switch is a parameter like the others */
     send_param_write(EPAC_PARAM_KO_SIGN, -1.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, -1.0f, drive.app.cfg.gains.ko_sign);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, -1.0f, dut.drive.app.cfg.gains.ko_sign);
 }
 
 void test_param_write_refusals(void)
@@ -86,21 +86,21 @@ void test_param_write_refusals(void)
     send_param_write(EPAC_PARAM_DT, 0.002f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_READ_ONLY, last_response().status);
-    const uint32_t not_finite = drive.proto.counters.rej_not_finite;
-    const uint32_t range = drive.proto.counters.rej_range;
+    const uint32_t not_finite = dut.proto.counters.rej_not_finite;
+    const uint32_t range = dut.proto.counters.rej_range;
     send_param_write(EPAC_PARAM_K, NAN);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
-    TEST_ASSERT_EQUAL_UINT32(not_finite + 1u, drive.proto.counters.rej_not_finite);
+    TEST_ASSERT_EQUAL_UINT32(not_finite + 1u, dut.proto.counters.rej_not_finite);
     send_param_write(EPAC_PARAM_SIGMA0, -1.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
     send_param_write(EPAC_PARAM_FS, 10.0f);   /* f_M < f_m */
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
-    TEST_ASSERT_EQUAL_UINT32(range + 2u, drive.proto.counters.rej_range);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, drive.app.cfg.model.sigma0_n_per_m);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 200.0f, drive.app.cfg.model.fs_n);
+    TEST_ASSERT_EQUAL_UINT32(range + 2u, dut.proto.counters.rej_range);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, dut.drive.app.cfg.model.sigma0_n_per_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 200.0f, dut.drive.app.cfg.model.fs_n);
     send_param_write(EPAC_PARAM_L2, 1.5f);   /* A - Lc not Hurwitz */
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
@@ -145,8 +145,8 @@ void test_regress_param_write_and_enable_in_one_tick(void)
     for (int n = 0; n < 20; n++) {
         send_setvel(1.0f, 0.0f);
         tick();
-        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
-        TEST_ASSERT_TRUE(drive.app.enabled);
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
+        TEST_ASSERT_TRUE(dut.drive.app.enabled);
         TEST_ASSERT_TRUE(fabsf(fake_hal.last_force_n) > 1.0f);
     }
 }
@@ -177,14 +177,14 @@ void test_velocity_kind_written_over_can(void)
         send_setvel(0.5f, 0.0f);
         tick();
         TEST_ASSERT_EQUAL_UINT8(steps[i].status, last_response().status);
-        TEST_ASSERT_EQUAL_INT(steps[i].mean, drive.app.comp.robust.vel_avg);
-        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+        TEST_ASSERT_EQUAL_INT(steps[i].mean, dut.drive.app.comp.robust.vel_avg);
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
         /* while enabled: refused, and the running compensator keeps its kind */
         send_param_write(EPAC_PARAM_ROB_VEL_AVG, steps[i].mean ? 0.0f : 1.0f);
         send_setvel(0.5f, 0.0f);
         tick();
         TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_REFUSED_IN_STATE, last_response().status);
-        TEST_ASSERT_EQUAL_INT(steps[i].mean, drive.app.comp.robust.vel_avg);
+        TEST_ASSERT_EQUAL_INT(steps[i].mean, dut.drive.app.comp.robust.vel_avg);
         send_command(NODE, EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
         tick();
     }
@@ -197,7 +197,7 @@ void test_velocity_kind_written_over_can(void)
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 1.0f, last_response().value);
-    TEST_ASSERT_TRUE(drive.app.comp.robust.vel_avg);
+    TEST_ASSERT_TRUE(dut.drive.app.comp.robust.vel_avg);
 }
 
 /* A telemetry_hz so small that its tick count overflows uint32 is
@@ -236,7 +236,7 @@ static struct epac_can_param_store_response_t last_store_response(void)
 static float param_value(epac_param_id_t id)
 {
     float v = NAN;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&drive, id, &v));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&dut.drive, id, &v));
     return v;
 }
 
@@ -252,7 +252,7 @@ static void reboot(void)
     memcpy(fake_hal.store, keep, len);
     fake_hal.store_len = len;
     drive_check_init(&check);
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
 }
 
 /* A record of the given entries in the fake's store. */
@@ -317,7 +317,7 @@ void test_param_save_and_load_round_trip(void)
     TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, r.status);
     TEST_ASSERT_EQUAL_UINT32(2u, r.seq);
     epac_drive_status_t st;
-    epac_drive_status(&drive, &st);
+    epac_node_status(&dut, &st);
     TEST_ASSERT_EQUAL_INT(EPAC_STORE_OK, st.store_boot.result);
     TEST_ASSERT_FALSE(st.store_bad);
     TEST_ASSERT_EQUAL_UINT32(1u, st.drive.param_loads);
@@ -336,8 +336,8 @@ void test_param_store_never_written_while_enabled(void)
     struct epac_can_param_store_response_t r = last_store_response();
     TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_REFUSED_IN_STATE, r.status);
     TEST_ASSERT_EQUAL_UINT32(0u, fake_hal.store_writes);
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_state);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.proto.counters.rej_state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
     send_setvel(1.0f, 0.0f);
     send_store_op(EPAC_CMD_PARAM_LOAD);
     tick();
@@ -346,8 +346,8 @@ void test_param_store_never_written_while_enabled(void)
     TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_param_refused);
     /* in Fault too (only SwitchOnDisabled writes) */
     ticks(150);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_param_save(&drive, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_param_save(&dut.drive, NULL));
     TEST_ASSERT_EQUAL_UINT32(0u, fake_hal.store_writes);
     send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
     send_store_op(EPAC_CMD_PARAM_SAVE);
@@ -358,7 +358,7 @@ void test_param_store_never_written_while_enabled(void)
     const epac_can_frame_t bad = mk(NODE, EPAC_CMD_PARAM_SAVE, 1u);
     inject(&bad);
     tick();
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_dlc);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.proto.counters.rej_dlc);
     TEST_ASSERT_EQUAL_UINT32(1u, fake_hal.store_writes);
 }
 
@@ -370,7 +370,7 @@ void test_boot_with_a_corrupt_record_keeps_the_defaults_and_says_so(void)
     reboot();
     TEST_ASSERT_FLOAT_WITHIN(0.0f, cfg.gains.k_per_s, param_value(EPAC_PARAM_K));
     epac_drive_status_t st;
-    epac_drive_status(&drive, &st);
+    epac_node_status(&dut, &st);
     TEST_ASSERT_EQUAL_INT(EPAC_STORE_CORRUPT, st.store_boot.result);
     TEST_ASSERT_TRUE(st.store_bad);
     tick();
@@ -416,7 +416,7 @@ void test_boot_record_is_all_or_nothing(void)
         store_record(cases[i].e, 2u);
         reboot();
         epac_drive_status_t st;
-        epac_drive_status(&drive, &st);
+        epac_node_status(&dut, &st);
         TEST_ASSERT_EQUAL_INT_MESSAGE(EPAC_STORE_INVALID, st.store_boot.result, cases[i].what);
         TEST_ASSERT_EQUAL_INT_MESSAGE(cases[i].bad, st.store_boot.bad_param, cases[i].what);
         TEST_ASSERT_TRUE_MESSAGE(st.store_bad, cases[i].what);
@@ -440,7 +440,7 @@ void test_store_absent_empty_and_failing(void)
     send_store_op(EPAC_CMD_PARAM_SAVE);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_NO_STORE, last_store_response().status);
-    TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.counters.rx_rejected);   /* answered, not refused */
+    TEST_ASSERT_EQUAL_UINT32(0u, dut.proto.counters.rx_rejected);   /* answered, not refused */
     /* an empty store: reported at boot, nothing changes, no flag */
     fake_hal.store_present = true;
     fake_hal.store_len = 0u;
@@ -459,7 +459,7 @@ void test_store_absent_empty_and_failing(void)
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_IO_ERROR, last_store_response().status);
     epac_drive_status_t st;
-    epac_drive_status(&drive, &st);
+    epac_node_status(&dut, &st);
     TEST_ASSERT_EQUAL_UINT32(0u, st.drive.param_saves);
     /* ... or to read at boot: IoError, the defaults, the flag */
     fake_hal.store_write_status = EPAC_OK;
@@ -468,8 +468,8 @@ void test_store_absent_empty_and_failing(void)
     reboot();
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 50.0f, param_value(EPAC_PARAM_K));
     fake_hal.store_read_status = EPAC_ERR_INPUT;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
-    epac_drive_status(&drive, &st);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
+    epac_node_status(&dut, &st);
     TEST_ASSERT_EQUAL_INT(EPAC_STORE_IO_ERROR, st.store_boot.result);
     TEST_ASSERT_TRUE(st.store_bad);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, cfg.gains.k_per_s, param_value(EPAC_PARAM_K));
@@ -477,8 +477,8 @@ void test_store_absent_empty_and_failing(void)
     fake_hal.store_read_status = EPAC_OK;
     memset(fake_hal.store, 0xFF, 64u);
     fake_hal.store_len = 64u;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
-    epac_drive_status(&drive, &st);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
+    epac_node_status(&dut, &st);
     TEST_ASSERT_EQUAL_INT(EPAC_STORE_CORRUPT, st.store_boot.result);
     TEST_ASSERT_TRUE(st.store_bad);
 }
@@ -488,12 +488,12 @@ void test_store_absent_empty_and_failing(void)
 void test_drive_setting_write_keeps_the_application(void)
 {
     ticks(10);
-    TEST_ASSERT_EQUAL_UINT32(10u, drive.app.counters.ticks);
+    TEST_ASSERT_EQUAL_UINT32(10u, dut.drive.app.counters.ticks);
     TEST_ASSERT_EQUAL_INT(EPAC_OK,
-                          epac_drive_param_write(&drive, EPAC_PARAM_HEARTBEAT_MS, 200.0f, NULL));
-    TEST_ASSERT_EQUAL_UINT32(10u, drive.app.counters.ticks);
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&drive, EPAC_PARAM_K, 50.0f, NULL));
-    TEST_ASSERT_EQUAL_UINT32(0u, drive.app.counters.ticks);   /* a compensator one does */
+                          epac_drive_param_write(&dut.drive, EPAC_PARAM_HEARTBEAT_MS, 200.0f, NULL));
+    TEST_ASSERT_EQUAL_UINT32(10u, dut.drive.app.counters.ticks);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&dut.drive, EPAC_PARAM_K, 50.0f, NULL));
+    TEST_ASSERT_EQUAL_UINT32(0u, dut.drive.app.counters.ticks);   /* a compensator one does */
 }
 
 /* A port whose force limit changed to one the drive cannot use (below the
@@ -507,13 +507,13 @@ void test_write_that_cannot_be_applied_changes_nothing(void)
     fake_hal.force_limit_n = 1.0e-4f;
     epac_param_id_t bad = EPAC_PARAM_NONE;
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_PORT,
-                          epac_drive_param_write(&drive, EPAC_PARAM_K, 50.0f, &bad));
+                          epac_drive_param_write(&dut.drive, EPAC_PARAM_K, 50.0f, &bad));
     TEST_ASSERT_EQUAL_INT(EPAC_PARAM_FORCE_MAX, bad);
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_NONE, drive.fault);
-    TEST_ASSERT_EQUAL_UINT32(0u, drive.counters.param_writes);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_NONE, dut.drive.fault);
+    TEST_ASSERT_EQUAL_UINT32(0u, dut.drive.counters.param_writes);
     float k = 0.0f;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&drive, EPAC_PARAM_K, &k));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&dut.drive, EPAC_PARAM_K, &k));
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, k);
     /* over CAN: OutOfRange, answered with the value in force */
     send_param_write(EPAC_PARAM_K, 50.0f);
@@ -526,7 +526,7 @@ void test_write_that_cannot_be_applied_changes_nothing(void)
     fake_hal.force_limit_n = INFINITY;
     send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_save(&drive, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_save(&dut.drive, NULL));
     epac_drive_t again;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&again, &cfg, &dcfg, NULL));
     TEST_ASSERT_EQUAL_INT(EPAC_STORE_OK, again.store_boot.result);
@@ -537,7 +537,7 @@ void test_write_that_cannot_be_applied_changes_nothing(void)
     send_setvel(1.0f, 0.0f);
     tick();
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
     TEST_ASSERT_TRUE(fabsf(fake_hal.last_force_n) > 1.0f);
 }
 
@@ -566,7 +566,7 @@ void test_negligible_gains_refused(void)
                                           EPAC_PARAM_ROB_LO};
     for (size_t i = 0; i < sizeof(ids) / sizeof(ids[0]); i++) {
         float before = 0.0f;
-        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&drive, ids[i], &before));
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&dut.drive, ids[i], &before));
         send_param_write((uint8_t)ids[i], 1.0e-38f);
         tick();
         const struct epac_can_param_response_t r = last_response();
@@ -575,7 +575,7 @@ void test_negligible_gains_refused(void)
         const epac_param_info_t *info = epac_param_info(ids[i]);
         TEST_ASSERT_TRUE(info->min > 1.0e-30f);
     }
-    TEST_ASSERT_EQUAL_UINT32(0u, drive.counters.param_writes);
+    TEST_ASSERT_EQUAL_UINT32(0u, dut.drive.counters.param_writes);
 }
 
 int main(void)

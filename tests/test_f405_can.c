@@ -10,7 +10,7 @@
 #include <stdint.h>
 #include <string.h>
 
-#include "epac/epac_drive.h"
+#include "epac/epac_protocol.h"
 #include "stm32f405/f405_can_util.h"
 
 void setUp(void);

@@ -13,6 +13,7 @@
 #include "expect_assert.h"
 #include "epac/epac_drive.h"
 #include "epac/epac_params.h"
+#include "epac/epac_protocol.h"
 #include "epac_can.h"
 #include "epac_can_limits.h"
 #include "epac/epac_config.h"

@@ -1,11 +1,14 @@
 /*
  * test_protocol.c - the drive's protocol layer (firmware/src/epac_protocol.c)
- * called directly, against the fake HAL: what the periodic frames carry at
- * the edges of the DBC's ranges (values beyond a signal's range are sent as
- * its end, counters beyond 16 bits as 65535), the heartbeat flags, and the
+ * alone: its own state, a transmit queue and a drive of the test's, no node
+ * and no tick, against the fake HAL.  What the periodic frames carry at the
+ * edges of the DBC's ranges (values beyond a signal's range are sent as its
+ * end, counters beyond 16 bits as 65535), the heartbeat flags, what each
+ * drive event turns into (flags, frames, their order), the answers, and the
  * programmer bugs that trip EPAC_ASSERT.  The frame-by-frame behaviour
- * through the drive's tick (bad-frame table, state machine, timing) is in
- * tests/test_drive_frames.c and tests/test_drive.c.
+ * through the node's tick (bad-frame table, state machine, timing) is in
+ * tests/test_drive_frames.c and tests/test_drive.c, the wiring in
+ * tests/test_node.c.
  */
 #include <math.h>
 #include <string.h>
@@ -33,10 +36,18 @@ void test_every_frame_sent_is_a_plain_data_frame(void);
 void test_version_frame_fields(void);
 void test_param_answers_and_counts(void);
 void test_frames_that_are_not_for_us_or_malformed(void);
+void test_report_without_events_sends_nothing(void);
+void test_report_event_flags_wait_for_the_heartbeat(void);
+void test_report_order_and_counters_after_the_other_frames(void);
+void test_report_port_status_carries_the_drive_port(void);
+void test_heartbeat_carries_the_drive_accessors(void);
+void test_store_response_fields_and_flag(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
-static epac_drive_t drive;
+static epac_drive_t drive;      /* the drive the layer calls and reads */
+static epac_protocol_t proto;   /* the layer under test */
+static epac_txq_t txq;          /* where its frames go */
 
 void setUp(void)
 {
@@ -45,6 +56,8 @@ void setUp(void)
     epac_drive_config_default(&dcfg);
     dcfg.node_id = NODE;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    epac_protocol_init(&proto);
+    epac_txq_init(&txq);
 }
 
 void tearDown(void)
@@ -55,11 +68,35 @@ void test_programmer_bugs_assert(void)
 {
     epac_can_frame_t f;
     memset(&f, 0, sizeof(f));
+    const epac_store_report_t rep = {.result = EPAC_STORE_OK};
+    epac_port_status_t ps;
+    memset(&ps, 0, sizeof(ps));
     EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_init(NULL));
-    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_receive(NULL, &f));
-    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_receive(&drive, NULL));
-    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_telemetry(NULL));
-    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_heartbeat(NULL));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_receive(NULL, &txq, &drive, &f));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_receive(&proto, NULL, &drive, &f));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_receive(&proto, &txq, NULL, &f));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_receive(&proto, &txq, &drive, NULL));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_report(NULL, &txq, &drive, 0u));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_report(&proto, NULL, &drive, 0u));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_report(&proto, &txq, NULL, 0u));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_telemetry(NULL, &txq, &drive));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_telemetry(&proto, NULL, &drive));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_telemetry(&proto, &txq, NULL));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_heartbeat(NULL, &txq, &drive));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_heartbeat(&proto, NULL, &drive));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_heartbeat(&proto, &txq, NULL));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_port_status(NULL, &txq, &drive, &ps));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_port_status(&proto, NULL, &drive, &ps));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_port_status(&proto, &txq, NULL, &ps));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_port_status(&proto, &txq, &drive, NULL));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_store_response(NULL, &txq, &drive,
+                                                                    EPAC_STORE_OP_SAVE, &rep));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_store_response(&proto, NULL, &drive,
+                                                                    EPAC_STORE_OP_SAVE, &rep));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_store_response(&proto, &txq, NULL,
+                                                                    EPAC_STORE_OP_SAVE, &rep));
+    EXPECT_EPAC_ASSERT(PROTO_C, epac_protocol_queue_store_response(&proto, &txq, &drive,
+                                                                    EPAC_STORE_OP_SAVE, NULL));
 }
 
 #define TOL_ENC 2e-5f   /* one step of the 1e-5 scaled telemetry signals */
@@ -67,7 +104,7 @@ void test_programmer_bugs_assert(void)
 /* Send what the queue holds and return the last frame sent with cmd. */
 static const epac_can_frame_t *sent(unsigned cmd)
 {
-    (void)epac_txq_flush(&drive.txq);
+    (void)epac_txq_flush(&txq);
     for (uint32_t k = 0; k < fake_hal.can_tx_count && k < FAKE_HAL_CAN_TX_MAX; k++) {
         const epac_can_frame_t *f =
             &fake_hal.can_tx[(fake_hal.can_tx_count - 1u - k) % FAKE_HAL_CAN_TX_MAX];
@@ -77,6 +114,23 @@ static const epac_can_frame_t *sent(unsigned cmd)
     }
     TEST_ASSERT_TRUE_MESSAGE(false, "frame not sent");
     return NULL;
+}
+
+/* Send what the queue holds; the last Heartbeat / ParamStoreResponse sent. */
+static struct epac_can_heartbeat_t sent_heartbeat(void)
+{
+    struct epac_can_heartbeat_t hb;
+    const epac_can_frame_t *f = sent(EPAC_CMD_HEARTBEAT);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_heartbeat_unpack(&hb, f->data, f->dlc));
+    return hb;
+}
+
+static struct epac_can_param_store_response_t sent_store_response(void)
+{
+    struct epac_can_param_store_response_t r;
+    const epac_can_frame_t *f = sent(EPAC_CMD_PARAM_STORE_RESPONSE);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_param_store_response_unpack(&r, f->data, f->dlc));
+    return r;
 }
 
 static void receive(unsigned node, unsigned cmd, uint8_t dlc, const uint8_t *data, uint8_t flags)
@@ -89,7 +143,7 @@ static void receive(unsigned node, unsigned cmd, uint8_t dlc, const uint8_t *dat
     if (data != NULL) {
         memcpy(f.data, data, 8u);
     }
-    epac_protocol_receive(&drive, &f);
+    epac_protocol_receive(&proto, &txq, &drive, &f);
 }
 
 /* Put sample s where epac_drive_sample reads the control tick's values. */
@@ -117,7 +171,7 @@ void test_telemetry_carries_the_snapshot_clamped_to_the_dbc(void)
         st.zhat_m = 4.0e-3f * scale[i];
         st.e_o_m_per_s = -0.75f * scale[i];
         set_sample(&st);
-        epac_protocol_queue_telemetry(&drive);
+        epac_protocol_queue_telemetry(&proto, &txq, &drive);
         struct epac_can_telemetry_a_t a;
         struct epac_can_telemetry_b_t b;
         struct epac_can_telemetry_c_t c;
@@ -162,9 +216,9 @@ void test_heartbeat_flags_each_and_cleared(void)
     dcfg.watchdog_ms = 1u;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
     for (size_t i = 0; i < sizeof(bits) / sizeof(bits[0]); i++) {
-        drive.proto.hb_flags = bits[i];
-        epac_protocol_queue_heartbeat(&drive);
-        TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.hb_flags);
+        proto.hb_flags = bits[i];
+        epac_protocol_queue_heartbeat(&proto, &txq, &drive);
+        TEST_ASSERT_EQUAL_UINT32(0u, proto.hb_flags);
         struct epac_can_heartbeat_t hb;
         const epac_can_frame_t *f = sent(EPAC_CMD_HEARTBEAT);
         TEST_ASSERT_EQUAL_INT(0, epac_can_heartbeat_unpack(&hb, f->data, f->dlc));
@@ -192,7 +246,7 @@ void test_telemetry_d_carries_the_axis(void)
     drive.fault = EPAC_FAULT_TRAVEL_LIMIT;
     drive.app.comp.out.saturated = true;
     drive.app.sp.limited = EPAC_SP_RAMP;
-    epac_protocol_queue_telemetry(&drive);
+    epac_protocol_queue_telemetry(&proto, &txq, &drive);
     struct epac_can_telemetry_a_t a;
     struct epac_can_telemetry_d_t x;
     const epac_can_frame_t *fa = sent(EPAC_CMD_TELEMETRY_A);
@@ -216,7 +270,7 @@ void test_telemetry_d_carries_the_axis(void)
     drive.app.sp.limited = 0u;
     drive.app.enc_res_m = 1.0e-2f;
     drive.app.pos_counts = 1000000000;            /* 1e7 m */
-    epac_protocol_queue_telemetry(&drive);
+    epac_protocol_queue_telemetry(&proto, &txq, &drive);
     fd = sent(EPAC_CMD_TELEMETRY_D);
     TEST_ASSERT_EQUAL_INT(0, epac_can_telemetry_d_unpack(&x, fd->data, fd->dlc));
     TEST_ASSERT_FLOAT_WITHIN(0.0f, EPAC_CAN_TELEMETRY_D_POSITION_MAX, x.position);
@@ -224,7 +278,7 @@ void test_telemetry_d_carries_the_axis(void)
     TEST_ASSERT_EQUAL_UINT8(0u, x.flag_travel_brake);
     TEST_ASSERT_EQUAL_UINT8(0u, x.flag_setpoint_limited);
     drive.app.pos_valid = false;
-    epac_protocol_queue_telemetry(&drive);
+    epac_protocol_queue_telemetry(&proto, &txq, &drive);
     fd = sent(EPAC_CMD_TELEMETRY_D);
     TEST_ASSERT_EQUAL_INT(0, epac_can_telemetry_d_unpack(&x, fd->data, fd->dlc));
     TEST_ASSERT_EQUAL_UINT8(0u, x.flag_position_valid);
@@ -237,9 +291,9 @@ void test_heartbeat_counters_saturate_at_16_bits(void)
     static const uint32_t n[] = {0xFFFEu, 0xFFFFu, 0x10000u, 0x12345u};
     static const uint16_t want[] = {0xFFFEu, 0xFFFFu, 0xFFFFu, 0xFFFFu};
     for (size_t i = 0; i < 4u; i++) {
-        drive.proto.counters.rx_rejected = n[i];
-        drive.txq.overflow = n[i];
-        epac_protocol_queue_heartbeat(&drive);
+        proto.counters.rx_rejected = n[i];
+        txq.overflow = n[i];
+        epac_protocol_queue_heartbeat(&proto, &txq, &drive);
         struct epac_can_heartbeat_t hb;
         const epac_can_frame_t *f = sent(EPAC_CMD_HEARTBEAT);
         TEST_ASSERT_EQUAL_INT(0, epac_can_heartbeat_unpack(&hb, f->data, f->dlc));
@@ -253,22 +307,22 @@ void test_tx_overflow_flag(void)
 {
     fake_hal.can_tx_budget = 0;
     for (uint32_t k = 0; k < 4u; k++) {   /* 16 low frames: exactly the room */
-        epac_protocol_queue_telemetry(&drive);
+        epac_protocol_queue_telemetry(&proto, &txq, &drive);
     }
-    TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.hb_flags & EPAC_HBF_TX_OVERFLOW);
-    epac_protocol_queue_telemetry(&drive);   /* 20 > 16 */
-    TEST_ASSERT_EQUAL_UINT32(EPAC_HBF_TX_OVERFLOW, drive.proto.hb_flags & EPAC_HBF_TX_OVERFLOW);
+    TEST_ASSERT_EQUAL_UINT32(0u, proto.hb_flags & EPAC_HBF_TX_OVERFLOW);
+    epac_protocol_queue_telemetry(&proto, &txq, &drive);   /* 20 > 16 */
+    TEST_ASSERT_EQUAL_UINT32(EPAC_HBF_TX_OVERFLOW, proto.hb_flags & EPAC_HBF_TX_OVERFLOW);
 }
 
 /* Everything the drive sends is a standard data frame: no EXT, RTR or ERR. */
 void test_every_frame_sent_is_a_plain_data_frame(void)
 {
-    epac_protocol_queue_telemetry(&drive);
-    epac_protocol_queue_heartbeat(&drive);
+    epac_protocol_queue_telemetry(&proto, &txq, &drive);
+    epac_protocol_queue_heartbeat(&proto, &txq, &drive);
     receive(NODE, EPAC_CMD_VERSION_QUERY, 0u, NULL, 0u);
     const uint8_t rd[8] = {(uint8_t)EPAC_PARAM_K};
     receive(NODE, EPAC_CMD_PARAM_READ, 1u, rd, 0u);
-    (void)epac_txq_flush(&drive.txq);
+    (void)epac_txq_flush(&txq);
     TEST_ASSERT_EQUAL_UINT32(7u, fake_hal.can_tx_count);
     for (uint32_t k = 0; k < fake_hal.can_tx_count; k++) {
         TEST_ASSERT_EQUAL_UINT32(0u, fake_hal.can_tx[k].flags);
@@ -302,9 +356,9 @@ void test_param_answers_and_counts(void)
     receive(NODE, EPAC_CMD_PARAM_WRITE, 8u, data, 0u);
     const uint8_t rd[8] = {(uint8_t)EPAC_PARAM_K};
     receive(NODE, EPAC_CMD_PARAM_READ, 1u, rd, 0u);
-    TEST_ASSERT_EQUAL_UINT32(2u, drive.proto.counters.rx_accepted);
-    TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.counters.rx_rejected);
-    TEST_ASSERT_EQUAL_UINT32(0u, drive.proto.hb_flags & EPAC_HBF_PARAM_REFUSED);
+    TEST_ASSERT_EQUAL_UINT32(2u, proto.counters.rx_accepted);
+    TEST_ASSERT_EQUAL_UINT32(0u, proto.counters.rx_rejected);
+    TEST_ASSERT_EQUAL_UINT32(0u, proto.hb_flags & EPAC_HBF_PARAM_REFUSED);
     struct epac_can_param_response_t r;
     const epac_can_frame_t *f = sent(EPAC_CMD_PARAM_RESPONSE);
     TEST_ASSERT_EQUAL_INT(0, epac_can_param_response_unpack(&r, f->data, f->dlc));
@@ -316,7 +370,7 @@ void test_param_answers_and_counts(void)
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_UNKNOWN_ID, r.status);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, r.value);
     receive(NODE, EPAC_CMD_PARAM_READ, 0u, rd, 0u);
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_dlc);
+    TEST_ASSERT_EQUAL_UINT32(1u, proto.counters.rej_dlc);
 }
 
 /* Frames not for this node or malformed: a lower node's Enable is ignored;
@@ -329,29 +383,168 @@ void test_frames_that_are_not_for_us_or_malformed(void)
 {
     const uint8_t en[8] = {EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE};
     receive(NODE - 1u, EPAC_CMD_COMMAND, 1u, en, 0u);
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rx_ignored);
+    TEST_ASSERT_EQUAL_UINT32(1u, proto.counters.rx_ignored);
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, drive.state);
     epac_can_frame_t f;
     memset(&f, 0, sizeof(f));
     f.id = 0x7FFu;
-    epac_protocol_receive(&drive, &f);
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_unknown);
+    epac_protocol_receive(&proto, &txq, &drive, &f);
+    TEST_ASSERT_EQUAL_UINT32(1u, proto.counters.rej_unknown);
     uint8_t sv[8] = {0};
     struct epac_can_set_velocity_t m = {.vd = 1.0f, .vd_dot = 0.0f};
     TEST_ASSERT_EQUAL_INT(8, epac_can_set_velocity_pack(sv, &m, sizeof(sv)));
     receive(NODE, 17u, 8u, sv, 0u);
-    TEST_ASSERT_EQUAL_UINT32(2u, drive.proto.counters.rej_unknown);
+    TEST_ASSERT_EQUAL_UINT32(2u, proto.counters.rej_unknown);
     receive(NODE, EPAC_CMD_SET_VELOCITY, 8u, sv, EPAC_CAN_FLAG_RTR);
-    TEST_ASSERT_EQUAL_UINT32(3u, drive.proto.counters.rej_unknown);
+    TEST_ASSERT_EQUAL_UINT32(3u, proto.counters.rej_unknown);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, drive.app.sp.cmd_vd_m_per_s);
     receive(NODE, 15u, 9u, NULL, 0u);
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_dlc);
+    TEST_ASSERT_EQUAL_UINT32(1u, proto.counters.rej_dlc);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&drive, EPAC_PARAM_V_MAX, 90.0f, NULL));
     m.vd = 85.0f;   /* beyond the DBC range of +-80 m/s */
     TEST_ASSERT_EQUAL_INT(8, epac_can_set_velocity_pack(sv, &m, sizeof(sv)));
     receive(NODE, EPAC_CMD_SET_VELOCITY, 8u, sv, 0u);
-    TEST_ASSERT_EQUAL_UINT32(1u, drive.proto.counters.rej_range);
+    TEST_ASSERT_EQUAL_UINT32(1u, proto.counters.rej_range);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, drive.app.sp.cmd_vd_m_per_s);
+}
+
+/* No event, no frame and no flag: the layer only reports what the tick said. */
+void test_report_without_events_sends_nothing(void)
+{
+    epac_protocol_report(&proto, &txq, &drive, 0u);
+    TEST_ASSERT_EQUAL_UINT32(0u, txq.pushed);
+    TEST_ASSERT_EQUAL_UINT32(0u, proto.hb_flags);
+    TEST_ASSERT_EQUAL_UINT8(0u, proto.telemetry_seq);
+    TEST_ASSERT_EQUAL_UINT8(0u, proto.hb_counter);
+}
+
+/* Saturated, AdaptFrozen and PortAlarm are collected from every tick's
+ * events and shown by the next heartbeat, then start afresh; the events
+ * that are no flags raise none. */
+void test_report_event_flags_wait_for_the_heartbeat(void)
+{
+    static const struct {
+        epac_drive_events_t ev;
+        uint16_t flag;
+    } map[] = {
+        {EPAC_DRIVE_EV_SATURATED, EPAC_HBF_SATURATED},
+        {EPAC_DRIVE_EV_ADAPT_FROZEN, EPAC_HBF_ADAPT_FROZEN},
+        {EPAC_DRIVE_EV_PORT_ALARM, EPAC_HBF_PORT_ALARM},
+        {EPAC_DRIVE_EV_STATE_CHANGED, 0u},
+    };
+    for (size_t i = 0; i < sizeof(map) / sizeof(map[0]); i++) {
+        epac_protocol_report(&proto, &txq, &drive, map[i].ev);
+        TEST_ASSERT_EQUAL_UINT32(map[i].flag, proto.hb_flags);
+        TEST_ASSERT_EQUAL_UINT32(0u, txq.pushed - txq.sent);   /* no frame yet */
+        epac_protocol_report(&proto, &txq, &drive, 0u);        /* a later tick */
+        TEST_ASSERT_EQUAL_UINT32(map[i].flag, proto.hb_flags); /* kept */
+        epac_protocol_report(&proto, &txq, &drive, EPAC_DRIVE_EV_HEARTBEAT);
+        TEST_ASSERT_EQUAL_UINT32(0u, proto.hb_flags);
+        const struct epac_can_heartbeat_t hb = sent_heartbeat();
+        TEST_ASSERT_EQUAL_UINT8(map[i].flag == EPAC_HBF_SATURATED, hb.flag_saturated);
+        TEST_ASSERT_EQUAL_UINT8(map[i].flag == EPAC_HBF_ADAPT_FROZEN, hb.flag_adapt_frozen);
+        TEST_ASSERT_EQUAL_UINT8(map[i].flag == EPAC_HBF_PORT_ALARM, hb.flag_port_alarm);
+        TEST_ASSERT_EQUAL_UINT8(0u, hb.flag_rx_rejected);
+        TEST_ASSERT_EQUAL_UINT8(0u, hb.flag_tx_overflow);
+    }
+    /* a tick's own flag and its heartbeat: in that very heartbeat */
+    epac_protocol_report(&proto, &txq, &drive, EPAC_DRIVE_EV_SATURATED | EPAC_DRIVE_EV_HEARTBEAT);
+    TEST_ASSERT_EQUAL_UINT8(1u, sent_heartbeat().flag_saturated);
+}
+
+/* One tick's report queues telemetry, then the heartbeat, then the
+ * PortStatus: the heartbeat level goes out first, heartbeat before
+ * PortStatus, and the heartbeat's overflow count and flag already include
+ * the telemetry this very report could not queue. */
+void test_report_order_and_counters_after_the_other_frames(void)
+{
+    fake_hal.can_tx_budget = 0;   /* the bus takes nothing: everything waits */
+    for (uint32_t k = 0; k < 4u; k++) {   /* 16 low frames: the low level is full */
+        epac_protocol_queue_telemetry(&proto, &txq, &drive);
+    }
+    TEST_ASSERT_EQUAL_UINT32(0u, txq.overflow);
+    epac_protocol_report(&proto, &txq, &drive,
+                         EPAC_DRIVE_EV_TELEMETRY | EPAC_DRIVE_EV_HEARTBEAT |
+                             EPAC_DRIVE_EV_PORT_STATUS);
+    TEST_ASSERT_EQUAL_UINT32(4u, txq.overflow);   /* the report's 4 telemetry frames */
+    TEST_ASSERT_EQUAL_UINT32(2u, epac_txq_pending(&txq, EPAC_TXQ_STATUS));
+    TEST_ASSERT_EQUAL_UINT8(5u, proto.telemetry_seq);
+    fake_hal.can_tx_budget = -1;
+    (void)epac_txq_flush(&txq);
+    TEST_ASSERT_EQUAL_UINT32(18u, fake_hal.can_tx_count);
+    TEST_ASSERT_EQUAL_UINT32(EPAC_CAN_ID(NODE, EPAC_CMD_HEARTBEAT), fake_hal.can_tx[0].id);
+    TEST_ASSERT_EQUAL_UINT32(EPAC_CAN_ID(NODE, EPAC_CMD_PORT_STATUS), fake_hal.can_tx[1].id);
+    TEST_ASSERT_EQUAL_UINT32(EPAC_CAN_ID(NODE, EPAC_CMD_TELEMETRY_A), fake_hal.can_tx[2].id);
+    struct epac_can_heartbeat_t hb;
+    TEST_ASSERT_EQUAL_INT(0, epac_can_heartbeat_unpack(&hb, fake_hal.can_tx[0].data,
+                                                       fake_hal.can_tx[0].dlc));
+    TEST_ASSERT_EQUAL_UINT8(1u, hb.flag_tx_overflow);
+    TEST_ASSERT_EQUAL_UINT16(4u, hb.tx_overflow_count);
+}
+
+/* The PortStatus a report sends is the port's status the drive polled
+ * (epac_drive_port), each field in its signal, counters saturated. */
+void test_report_port_status_carries_the_drive_port(void)
+{
+    drive.port.can_tec = 200u;
+    drive.port.can_rec = 17u;
+    drive.port.can_error_passive = true;
+    drive.port.can_bus_off = false;
+    drive.port.can_bus_off_count = 300u;       /* beyond 8 bits */
+    drive.port.can_rx_overflow = 70000u;       /* beyond 16 bits */
+    drive.port.tick_overruns = 12u;
+    drive.port.clock = EPAC_CLOCK_INTERNAL_PLL;
+    epac_protocol_report(&proto, &txq, &drive, EPAC_DRIVE_EV_PORT_STATUS);
+    struct epac_can_port_status_t ps;
+    const epac_can_frame_t *f = sent(EPAC_CMD_PORT_STATUS);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_port_status_unpack(&ps, f->data, f->dlc));
+    TEST_ASSERT_EQUAL_UINT8(200u, ps.can_tec);
+    TEST_ASSERT_EQUAL_UINT8(17u, ps.can_rec);
+    TEST_ASSERT_EQUAL_UINT8(1u, ps.flag_error_passive);
+    TEST_ASSERT_EQUAL_UINT8(0u, ps.flag_bus_off);
+    TEST_ASSERT_EQUAL_UINT8(255u, ps.bus_off_count);
+    TEST_ASSERT_EQUAL_UINT16(65535u, ps.rx_overflow_count);
+    TEST_ASSERT_EQUAL_UINT16(12u, ps.tick_overrun_count);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_CLOCK_INTERNAL_PLL, ps.clock_source);
+    TEST_ASSERT_EQUAL_UINT32(1u, fake_hal.can_tx_count);   /* no heartbeat without its event */
+}
+
+/* The heartbeat's State, FaultCode and FlagParamStoreBad are the drive's
+ * as its read-only API gives them, and its id is the drive's node. */
+void test_heartbeat_carries_the_drive_accessors(void)
+{
+    drive.state = EPAC_STATE_FAULT;
+    drive.fault = EPAC_FAULT_SENSOR;
+    drive.store_bad = true;
+    epac_protocol_queue_heartbeat(&proto, &txq, &drive);
+    const struct epac_can_heartbeat_t hb = sent_heartbeat();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STATE_FAULT, hb.state);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_FAULT_SENSOR, hb.fault_code);
+    TEST_ASSERT_EQUAL_UINT8(1u, hb.flag_param_store_bad);
+    TEST_ASSERT_EQUAL_UINT8(epac_drive_watchdog_on(&drive) ? 1u : 0u, hb.flag_watchdog_on);
+}
+
+/* A ParamStoreResponse carries the op and the report; a result other than
+ * Ok raises ParamRefused, an Ok one does not. */
+void test_store_response_fields_and_flag(void)
+{
+    const epac_store_report_t ok = {.result = EPAC_STORE_OK, .count = 9u,
+                                    .bad_param = EPAC_PARAM_NONE, .seq = 0x01020304u};
+    epac_protocol_queue_store_response(&proto, &txq, &drive, EPAC_STORE_OP_SAVE, &ok);
+    TEST_ASSERT_EQUAL_UINT32(0u, proto.hb_flags);
+    struct epac_can_param_store_response_t r = sent_store_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OP_SAVE, r.op);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, r.status);
+    TEST_ASSERT_EQUAL_UINT8(9u, r.count);
+    TEST_ASSERT_EQUAL_UINT32(0x01020304u, r.seq);
+    const epac_store_report_t bad = {.result = EPAC_STORE_INVALID, .count = 3u,
+                                     .bad_param = EPAC_PARAM_K, .seq = 7u};
+    epac_protocol_queue_store_response(&proto, &txq, &drive, EPAC_STORE_OP_BOOT, &bad);
+    TEST_ASSERT_EQUAL_UINT32(EPAC_HBF_PARAM_REFUSED, proto.hb_flags);
+    r = sent_store_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OP_BOOT, r.op);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_INVALID, r.status);
+    TEST_ASSERT_EQUAL_UINT8((uint8_t)EPAC_PARAM_K, r.bad_param_id);
 }
 
 int main(void)
@@ -367,5 +560,11 @@ int main(void)
     RUN_TEST(test_version_frame_fields);
     RUN_TEST(test_param_answers_and_counts);
     RUN_TEST(test_frames_that_are_not_for_us_or_malformed);
+    RUN_TEST(test_report_without_events_sends_nothing);
+    RUN_TEST(test_report_event_flags_wait_for_the_heartbeat);
+    RUN_TEST(test_report_order_and_counters_after_the_other_frames);
+    RUN_TEST(test_report_port_status_carries_the_drive_port);
+    RUN_TEST(test_heartbeat_carries_the_drive_accessors);
+    RUN_TEST(test_store_response_fields_and_flag);
     return UNITY_END();
 }

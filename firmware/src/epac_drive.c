@@ -1,7 +1,8 @@
 /*
  * epac_drive.c - the drive proper: states, watchdog, parameters in force,
- * the tick (see epac_drive.h).  Frames are the protocol layer's business
- * (epac_protocol.c), the transmit queue the queue's (epac_txq.c).
+ * the tick and what it reports (see epac_drive.h).  Frames are the protocol
+ * layer's business (epac_protocol.c), the transmit queue the queue's
+ * (epac_txq.c), their wiring the node's (epac_node.c).
  */
 #include <math.h>
 #include <stddef.h>
@@ -167,16 +168,11 @@ epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
     d->fault = EPAC_FAULT_NONE;
     d->telemetry_decim = telemetry_decimation(&d->dcfg, d->app.cfg.dt_s);
     d->half_period_us = half_period_us(d->app.cfg.dt_s);
-    epac_protocol_init(&d->proto);
-    epac_txq_init(&d->txq);
     d->port_reported.clock = EPAC_CLOCK_CRYSTAL;   /* the nominal status */
     d->port = d->port_reported;
 
     /* the stored settings replace the defaults, all or nothing */
     (void)epac_drive_param_load(d, &d->store_boot);
-    if (d->store_boot.result != EPAC_STORE_NO_STORE) {
-        epac_protocol_queue_store_response(d, EPAC_STORE_OP_BOOT, &d->store_boot);
-    }
     return EPAC_OK;
 }
 
@@ -228,7 +224,7 @@ static bool set_state(epac_drive_t *d, epac_drive_state_t s)
     const bool was_enabled = is_enabled_state(d->state);
     const bool enabled = is_enabled_state(s);
     if (s != d->state) {
-        d->state_changed = true;   /* reported by a heartbeat in this tick */
+        d->state_changed = true;   /* a heartbeat reports it in this tick */
     }
     d->state = s;
     epac_app_enable(&d->app, enabled);   /* 0 N at once otherwise */
@@ -515,11 +511,58 @@ epac_status_t epac_drive_param_load(epac_drive_t *d, epac_store_report_t *rep)
 #define STATUS_COPY_PAD8(m, src)
 #define STATUS_COPY(kind, m, t, max, src, jo, jn) STATUS_COPY_##kind(m, src)
 
+/* ... and the link's fields, which are the node's, 0 */
+#define STATUS_ZERO(kind, m, t, max, src, jo, jn) st->m = 0u;
+
 void epac_drive_status(const epac_drive_t *d, epac_drive_status_t *st)
 {
     EPAC_ASSERT(d != NULL && st != NULL);
     const epac_comp_out_f32_t *o = &d->app.comp.out;
-    EPAC_STATUS_FIELDS(STATUS_COPY)
+    EPAC_STATUS_DRIVE_FIELDS_A(STATUS_COPY)
+    EPAC_STATUS_LINK_FIELDS(STATUS_ZERO)
+    EPAC_STATUS_DRIVE_FIELDS_B(STATUS_COPY)
+}
+
+epac_drive_state_t epac_drive_state(const epac_drive_t *d)
+{
+    EPAC_ASSERT(d != NULL);
+    return d->state;
+}
+
+epac_fault_t epac_drive_fault(const epac_drive_t *d)
+{
+    EPAC_ASSERT(d != NULL);
+    return d->fault;
+}
+
+uint8_t epac_drive_node_id(const epac_drive_t *d)
+{
+    EPAC_ASSERT(d != NULL);
+    return d->dcfg.node_id;
+}
+
+bool epac_drive_watchdog_on(const epac_drive_t *d)
+{
+    EPAC_ASSERT(d != NULL);
+    return d->dcfg.watchdog_ms > 0u;
+}
+
+bool epac_drive_store_bad(const epac_drive_t *d)
+{
+    EPAC_ASSERT(d != NULL);
+    return d->store_bad;
+}
+
+const epac_port_status_t *epac_drive_port(const epac_drive_t *d)
+{
+    EPAC_ASSERT(d != NULL);
+    return &d->port;
+}
+
+const epac_store_report_t *epac_drive_store_boot(const epac_drive_t *d)
+{
+    EPAC_ASSERT(d != NULL);
+    return &d->store_boot;
 }
 
 void epac_drive_sample(const epac_drive_t *d, epac_drive_sample_t *s)
@@ -544,8 +587,9 @@ void epac_drive_sample(const epac_drive_t *d, epac_drive_sample_t *s)
 }
 
 /* Map the control tick's status to the drive's faults (enabled only):
- * those that make the control untrustworthy cut at once. */
-static void check_tick(epac_drive_t *d, epac_status_t st)
+ * those that make the control untrustworthy cut at once.  Returns the
+ * tick's EPAC_DRIVE_EV_SATURATED. */
+static epac_drive_events_t check_tick(epac_drive_t *d, epac_status_t st)
 {
     if (st == EPAC_ERR_SENSOR) {
         if (++d->sensor_fault_run >= EPAC_SENSOR_FAULT_TICKS) {
@@ -561,9 +605,7 @@ static void check_tick(epac_drive_t *d, epac_status_t st)
     } else if (st == EPAC_ERR_DIVERGED || st == EPAC_ERR_STATE) {
         enter_fault(d, EPAC_FAULT_DIVERGED);
     }
-    if (d->app.comp.out.saturated) {
-        d->proto.hb_flags |= EPAC_HBF_SATURATED;
-    }
+    return d->app.comp.out.saturated ? EPAC_DRIVE_EV_SATURATED : 0u;
 }
 
 /* Standstill at the end of a stop: below two counts per period (what the
@@ -597,10 +639,10 @@ static bool port_status_equal(const epac_port_status_t *a, const epac_port_statu
            a->clock == b->clock;
 }
 
-/* Poll the port; raise the heartbeat's port alarm when it is in trouble now
+/* Poll the port; EPAC_DRIVE_EV_PORT_ALARM when it is in trouble now
  * (bus-off, error passive, a fallback clock) or lost something since the
- * last report (bus-off entries, received frames, control periods). */
-static void poll_port(epac_drive_t *d)
+ * last report (bus-off entries, received frames, control periods), else 0. */
+static epac_drive_events_t poll_port(epac_drive_t *d)
 {
     epac_port_status_t *p = &d->port;
     epac_hal_port_status(p);
@@ -608,24 +650,18 @@ static void poll_port(epac_drive_t *d)
     if (p->can_bus_off || p->can_error_passive || p->clock != EPAC_CLOCK_CRYSTAL ||
         p->can_bus_off_count != r->can_bus_off_count ||
         p->can_rx_overflow != r->can_rx_overflow || p->tick_overruns != r->tick_overruns) {
-        d->proto.hb_flags |= EPAC_HBF_PORT_ALARM;
+        return EPAC_DRIVE_EV_PORT_ALARM;
     }
+    return 0u;
 }
 
-epac_status_t epac_drive_tick(epac_drive_t *d)
+epac_status_t epac_drive_tick(epac_drive_t *d, epac_drive_events_t *events)
 {
-    EPAC_ASSERT(d != NULL);
+    EPAC_ASSERT(d != NULL && events != NULL);
     d->tick_count++;
-
-    epac_can_frame_t f;
-    for (unsigned n = 0; n < EPAC_RX_MAX_PER_TICK; n++) {
-        if (epac_hal_can_receive(&f) != EPAC_OK) {
-            break;
-        }
-        epac_protocol_receive(d, &f);
-    }
-    /* the tick's time, read after its frames: every stamp they took
-     * (SetVelocity, Enable) lies before it, however the clock ran */
+    /* the tick's time, read after the period's frames (the node hands them
+     * to the protocol first): every stamp they took (SetVelocity, Enable)
+     * lies before it, however the clock ran */
     d->now_us = epac_hal_time_us();
 
     if (d->state == EPAC_STATE_OPERATION_ENABLED && d->dcfg.watchdog_ms > 0u &&
@@ -634,6 +670,7 @@ epac_status_t epac_drive_tick(epac_drive_t *d)
         begin_stop(d, EPAC_STATE_FAULT, EPAC_FAULT_WATCHDOG, stop_cat1(d));
     }
 
+    epac_drive_events_t ev = 0u;
     const epac_status_t st = epac_app_tick(&d->app);   /* 0 N unless enabled */
     if (is_enabled_state(d->state)) {
         if ((d->app.events & EPAC_APP_EV_TRAVEL) != 0u) {
@@ -642,43 +679,42 @@ epac_status_t epac_drive_tick(epac_drive_t *d)
             d->counters.travel_stops++;
             begin_stop(d, EPAC_STATE_FAULT, EPAC_FAULT_TRAVEL_LIMIT, true);
         }
-        check_tick(d, st);
+        ev |= check_tick(d, st);
         progress_stop(d);
     }
 
-    const bool telemetry = d->telemetry_decim > 0u &&
-                           ((d->tick_count - 1u) % d->telemetry_decim) == 0u;
+    /* samples on ticks 0, decim, 2 decim, ...: in step with the drive's t = 0 */
+    if (d->telemetry_decim > 0u && ((d->tick_count - 1u) % d->telemetry_decim) == 0u) {
+        d->counters.telemetry_samples++;
+        ev |= EPAC_DRIVE_EV_TELEMETRY;
+    }
     /* periodic, and at once on every change of state, so that a log shows
      * each state's stretch to the tick */
-    const bool heartbeat = !d->heartbeat_sent || d->state_changed ||
-        period_over(d, elapsed_us(d->now_us, d->last_heartbeat_us), d->dcfg.heartbeat_ms * 1000u);
-    /* samples on ticks 0, decim, 2 decim, ...: in step with the drive's t = 0 */
-    if (telemetry) {
-        d->counters.telemetry_samples++;
-        epac_protocol_queue_telemetry(d);
-    }
-    if (heartbeat) {
-        poll_port(d);
+    if (!d->heartbeat_sent || d->state_changed ||
+        period_over(d, elapsed_us(d->now_us, d->last_heartbeat_us), d->dcfg.heartbeat_ms * 1000u)) {
+        ev |= EPAC_DRIVE_EV_HEARTBEAT | poll_port(d);
+        if (d->state_changed) {
+            ev |= EPAC_DRIVE_EV_STATE_CHANGED;
+        }
         d->counters.heartbeats++;
         /* an anti-windup hold since the last heartbeat: the count moved
          * (it only grows between rebuilds, which take the new start) */
         const uint32_t frozen = epac_compensator_frozen_count(&d->app.comp);
         if (frozen != d->frozen_reported) {
-            d->proto.hb_flags |= EPAC_HBF_ADAPT_FROZEN;
+            ev |= EPAC_DRIVE_EV_ADAPT_FROZEN;
             d->frozen_reported = frozen;
         }
-        epac_protocol_queue_heartbeat(d);
         if (!port_status_equal(&d->port, &d->port_reported)) {
             /* the PortStatus follows its heartbeat when anything changed */
             d->port_reported = d->port;
             d->counters.port_reports++;
-            epac_protocol_queue_port_status(d, &d->port);
+            ev |= EPAC_DRIVE_EV_PORT_STATUS;
         }
         d->heartbeat_sent = true;
         d->state_changed = false;
         d->last_heartbeat_us = d->now_us;
     }
-    (void)epac_txq_flush(&d->txq);
+    *events = ev;
     return st;
 }
 

@@ -1,6 +1,6 @@
 /*
- * epac_protocol.c - frames in, drive calls out; snapshot in, frames out (see
- * epac_protocol.h).  The codec (epac_can.h) and the signal ranges
+ * epac_protocol.c - frames in, drive calls out; the drive's events and
+ * read-only API in, frames out (see epac_protocol.h).  The codec (epac_can.h) and the signal ranges
  * (epac_can_limits.h) are generated from firmware/protocol/epac.dbc.
  */
 #include <math.h>
@@ -9,6 +9,7 @@
 #include "epac/epac_config.h"
 #include "epac/epac_drive.h"
 #include "epac/epac_protocol.h"
+#include "epac/epac_txq.h"
 #include "epac/epac_version.h"
 #include "epac_can.h"
 #include "epac_can_limits.h"
@@ -22,16 +23,18 @@ void epac_protocol_init(epac_protocol_t *p)
     memset(p, 0, sizeof(*p));
 }
 
-static epac_can_frame_t frame_for(const epac_drive_t *d, unsigned cmd, uint8_t dlc)
+/* A frame of this node (node_id, the drive's: epac_drive_node_id). */
+static epac_can_frame_t frame_for(uint8_t node_id, unsigned cmd, uint8_t dlc)
 {
-    const epac_can_frame_t f = {.id = EPAC_CAN_ID(d->dcfg.node_id, cmd), .dlc = dlc};
+    const epac_can_frame_t f = {.id = EPAC_CAN_ID(node_id, cmd), .dlc = dlc};
     return f;   /* flags and data 0 */
 }
 
-static void push(epac_drive_t *d, epac_txq_prio_t prio, const epac_can_frame_t *f)
+static void push(epac_protocol_t *p, epac_txq_t *q, epac_txq_prio_t prio,
+                 const epac_can_frame_t *f)
 {
-    if (!epac_txq_push(&d->txq, prio, f)) {
-        d->proto.hb_flags |= EPAC_HBF_TX_OVERFLOW;
+    if (!epac_txq_push(q, prio, f)) {
+        p->hb_flags |= EPAC_HBF_TX_OVERFLOW;
     }
 }
 
@@ -60,7 +63,8 @@ static epac_param_status_t param_status(epac_status_t st)
 }
 
 /* ParamResponse with the value now in force (0 for an unknown id). */
-static void send_param_response(epac_drive_t *d, uint8_t id, epac_status_t st, uint8_t op)
+static void send_param_response(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,
+                                uint8_t id, epac_status_t st, uint8_t op)
 {
     struct epac_can_param_response_t msg;
     (void)epac_can_param_response_init(&msg);
@@ -70,15 +74,16 @@ static void send_param_response(epac_drive_t *d, uint8_t id, epac_status_t st, u
     msg.status = (uint8_t)param_status(st);
     msg.op = op;
     msg.value = value;
-    epac_can_frame_t f = frame_for(d, EPAC_CMD_PARAM_RESPONSE, EPAC_CAN_PARAM_RESPONSE_LENGTH);
+    epac_can_frame_t f = frame_for(epac_drive_node_id(d), EPAC_CMD_PARAM_RESPONSE,
+                                   EPAC_CAN_PARAM_RESPONSE_LENGTH);
     (void)epac_can_param_response_pack(f.data, &msg, sizeof(f.data));
-    push(d, EPAC_TXQ_HIGH, &f);
+    push(p, q, EPAC_TXQ_HIGH, &f);
     if (st != EPAC_OK) {
-        d->proto.hb_flags |= EPAC_HBF_PARAM_REFUSED;
+        p->hb_flags |= EPAC_HBF_PARAM_REFUSED;
     }
 }
 
-static void send_version(epac_drive_t *d)
+static void send_version(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d)
 {
     struct epac_can_version_t msg;
     (void)epac_can_version_init(&msg);
@@ -86,12 +91,13 @@ static void send_version(epac_drive_t *d)
     msg.fw_minor = EPAC_FW_VERSION_MINOR;
     msg.fw_patch = EPAC_FW_VERSION_PATCH;
     msg.protocol_version = EPAC_PROTOCOL_VERSION;
-    msg.node_id = d->dcfg.node_id;
+    msg.node_id = epac_drive_node_id(d);
     msg.numeric = EPAC_CAN_VERSION_NUMERIC_FLOAT32_CHOICE;
     msg.device_type = EPAC_DEVICE_TYPE;
-    epac_can_frame_t f = frame_for(d, EPAC_CMD_VERSION, EPAC_CAN_VERSION_LENGTH);
+    epac_can_frame_t f =
+        frame_for(epac_drive_node_id(d), EPAC_CMD_VERSION, EPAC_CAN_VERSION_LENGTH);
     (void)epac_can_version_pack(f.data, &msg, sizeof(f.data));
-    push(d, EPAC_TXQ_HIGH, &f);
+    push(p, q, EPAC_TXQ_HIGH, &f);
 }
 
 static rx_result_t rx_command(epac_drive_t *d, const epac_can_frame_t *f)
@@ -128,7 +134,8 @@ static rx_result_t rx_set_velocity(epac_drive_t *d, const epac_can_frame_t *f)
     return rx_result(epac_drive_set_velocity(d, msg.vd, msg.vd_dot));
 }
 
-static rx_result_t rx_param_read(epac_drive_t *d, const epac_can_frame_t *f)
+static rx_result_t rx_param_read(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,
+                                 const epac_can_frame_t *f)
 {
     if (f->dlc != EPAC_CAN_PARAM_READ_LENGTH) {
         return RX_DLC;
@@ -137,11 +144,12 @@ static rx_result_t rx_param_read(epac_drive_t *d, const epac_can_frame_t *f)
     (void)epac_can_param_read_unpack(&msg, f->data, f->dlc);
     float value = 0.0f;
     const epac_status_t st = epac_drive_param_read(d, (epac_param_id_t)msg.param_id, &value);
-    send_param_response(d, msg.param_id, st, EPAC_CAN_PARAM_RESPONSE_OP_READ_CHOICE);
+    send_param_response(p, q, d, msg.param_id, st, EPAC_CAN_PARAM_RESPONSE_OP_READ_CHOICE);
     return rx_result(st);
 }
 
-static rx_result_t rx_param_write(epac_drive_t *d, const epac_can_frame_t *f)
+static rx_result_t rx_param_write(epac_protocol_t *p, epac_txq_t *q, epac_drive_t *d,
+                                  const epac_can_frame_t *f)
 {
     if (f->dlc != EPAC_CAN_PARAM_WRITE_LENGTH) {
         return RX_DLC;
@@ -150,7 +158,7 @@ static rx_result_t rx_param_write(epac_drive_t *d, const epac_can_frame_t *f)
     (void)epac_can_param_write_unpack(&msg, f->data, f->dlc);
     const epac_status_t st =
         epac_drive_param_write(d, (epac_param_id_t)msg.param_id, msg.value, NULL);
-    send_param_response(d, msg.param_id, st, EPAC_CAN_PARAM_RESPONSE_OP_WRITE_CHOICE);
+    send_param_response(p, q, d, msg.param_id, st, EPAC_CAN_PARAM_RESPONSE_OP_WRITE_CHOICE);
     if (st == EPAC_ERR_STATE || st == EPAC_ERR_READ_ONLY || st == EPAC_ERR_UNKNOWN_PARAM) {
         return rx_result(st);
     }
@@ -158,9 +166,10 @@ static rx_result_t rx_param_write(epac_drive_t *d, const epac_can_frame_t *f)
     return (st == EPAC_OK) ? RX_OK : (isfinite(msg.value) ? RX_RANGE : RX_NOT_FINITE);
 }
 
-void epac_protocol_queue_store_response(epac_drive_t *d, int op, const epac_store_report_t *rep)
+void epac_protocol_queue_store_response(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,
+                                        epac_store_op_t op, const epac_store_report_t *rep)
 {
-    EPAC_ASSERT(d != NULL && rep != NULL);
+    EPAC_ASSERT(p != NULL && q != NULL && d != NULL && rep != NULL);
     struct epac_can_param_store_response_t msg;
     (void)epac_can_param_store_response_init(&msg);
     msg.op = (uint8_t)op;
@@ -168,42 +177,45 @@ void epac_protocol_queue_store_response(epac_drive_t *d, int op, const epac_stor
     msg.count = rep->count;
     msg.bad_param_id = (uint8_t)rep->bad_param;
     msg.seq = rep->seq;
-    epac_can_frame_t f = frame_for(d, EPAC_CMD_PARAM_STORE_RESPONSE,
+    epac_can_frame_t f = frame_for(epac_drive_node_id(d), EPAC_CMD_PARAM_STORE_RESPONSE,
                                    EPAC_CAN_PARAM_STORE_RESPONSE_LENGTH);
     (void)epac_can_param_store_response_pack(f.data, &msg, sizeof(f.data));
-    push(d, EPAC_TXQ_HIGH, &f);
+    push(p, q, EPAC_TXQ_HIGH, &f);
     if (rep->result != EPAC_STORE_OK) {
-        d->proto.hb_flags |= EPAC_HBF_PARAM_REFUSED;
+        p->hb_flags |= EPAC_HBF_PARAM_REFUSED;
     }
 }
 
 /* ParamSave / ParamLoad: the drive does it (or refuses), the answer says
  * how it went.  Only a refusal in this state counts as a refused frame; a
  * store that is missing, empty or damaged is an answer, not a bad frame. */
-static rx_result_t rx_param_store(epac_drive_t *d, const epac_can_frame_t *f, bool save)
+static rx_result_t rx_param_store(epac_protocol_t *p, epac_txq_t *q, epac_drive_t *d,
+                                  const epac_can_frame_t *f, bool save)
 {
     if (f->dlc != 0u) {
         return RX_DLC;
     }
-    epac_store_report_t *rep = &d->store_last;   /* in the instance: off the tick's stack */
+    epac_store_report_t *rep = &p->store_last;   /* in the instance: off the tick's stack */
     const epac_status_t st = save ? epac_drive_param_save(d, rep) : epac_drive_param_load(d, rep);
-    epac_protocol_queue_store_response(d, save ? EPAC_STORE_OP_SAVE : EPAC_STORE_OP_LOAD, rep);
+    epac_protocol_queue_store_response(p, q, d, save ? EPAC_STORE_OP_SAVE : EPAC_STORE_OP_LOAD,
+                                       rep);
     return (st == EPAC_ERR_STATE && rep->result == EPAC_STORE_REFUSED_IN_STATE) ? RX_STATE : RX_OK;
 }
 
-static rx_result_t rx_port_status_query(epac_drive_t *d, const epac_can_frame_t *f)
+static rx_result_t rx_port_status_query(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,
+                                        const epac_can_frame_t *f)
 {
     if (f->dlc != EPAC_CAN_PORT_STATUS_QUERY_LENGTH) {
         return RX_DLC;
     }
     epac_port_status_t ps;
     epac_hal_port_status(&ps);
-    epac_protocol_queue_port_status(d, &ps);
+    epac_protocol_queue_port_status(p, q, d, &ps);
     return RX_OK;
 }
 
-static rx_result_t rx_frame(epac_drive_t *d, const epac_can_frame_t *f, unsigned cmd,
-                            bool broadcast)
+static rx_result_t rx_frame(epac_protocol_t *p, epac_txq_t *q, epac_drive_t *d,
+                            const epac_can_frame_t *f, unsigned cmd, bool broadcast)
 {
     if (f->dlc > 8u) {
         return RX_DLC;
@@ -217,27 +229,28 @@ static rx_result_t rx_frame(epac_drive_t *d, const epac_can_frame_t *f, unsigned
     switch (cmd) {
     case EPAC_CMD_COMMAND:      return rx_command(d, f);
     case EPAC_CMD_SET_VELOCITY: return rx_set_velocity(d, f);
-    case EPAC_CMD_PARAM_READ:   return rx_param_read(d, f);
-    case EPAC_CMD_PARAM_WRITE:  return rx_param_write(d, f);
+    case EPAC_CMD_PARAM_READ:   return rx_param_read(p, q, d, f);
+    case EPAC_CMD_PARAM_WRITE:  return rx_param_write(p, q, d, f);
     case EPAC_CMD_VERSION_QUERY:
         if (f->dlc != EPAC_CAN_VERSION_QUERY_LENGTH) {
             return RX_DLC;
         }
-        send_version(d);
+        send_version(p, q, d);
         return RX_OK;
-    case EPAC_CMD_PARAM_SAVE:   return rx_param_store(d, f, true);
-    case EPAC_CMD_PARAM_LOAD:   return rx_param_store(d, f, false);
-    case EPAC_CMD_PORT_STATUS_QUERY: return rx_port_status_query(d, f);
+    case EPAC_CMD_PARAM_SAVE:   return rx_param_store(p, q, d, f, true);
+    case EPAC_CMD_PARAM_LOAD:   return rx_param_store(p, q, d, f, false);
+    case EPAC_CMD_PORT_STATUS_QUERY: return rx_port_status_query(p, q, d, f);
     default:
         /* our own transmit ids (an id clash on the bus) and unused cmd ids */
         return RX_UNKNOWN;
     }
 }
 
-void epac_protocol_receive(epac_drive_t *d, const epac_can_frame_t *f)
+void epac_protocol_receive(epac_protocol_t *p, epac_txq_t *q, epac_drive_t *d,
+                           const epac_can_frame_t *f)
 {
-    EPAC_ASSERT(d != NULL && f != NULL);
-    epac_proto_counters_t *c = &d->proto.counters;
+    EPAC_ASSERT(p != NULL && q != NULL && d != NULL && f != NULL);
+    epac_proto_counters_t *c = &p->counters;
     c->rx_frames++;
     if ((f->flags & EPAC_CAN_FLAG_ERR) != 0u) {
         c->rx_error_frames++;
@@ -245,19 +258,19 @@ void epac_protocol_receive(epac_drive_t *d, const epac_can_frame_t *f)
     }
     const unsigned node = (unsigned)(f->id >> 5);
     const unsigned cmd = (unsigned)(f->id & 0x1Fu);
-    const bool ours = node == d->dcfg.node_id;
+    const bool ours = node == epac_drive_node_id(d);
     const bool broadcast = node == EPAC_NODE_BROADCAST;
     if ((f->flags & EPAC_CAN_FLAG_EXT) != 0u || f->id > 0x7FFu || (!ours && !broadcast)) {
         c->rx_ignored++;   /* another node's traffic, or not our id space */
         return;
     }
-    const rx_result_t r = rx_frame(d, f, cmd, broadcast);
+    const rx_result_t r = rx_frame(p, q, d, f, cmd, broadcast);
     if (r == RX_OK) {
         c->rx_accepted++;
         return;
     }
     c->rx_rejected++;
-    d->proto.hb_flags |= EPAC_HBF_RX_REJECTED;
+    p->hb_flags |= EPAC_HBF_RX_REJECTED;
     switch (r) {
     case RX_DLC:        c->rej_dlc++; break;
     case RX_UNKNOWN:    c->rej_unknown++; break;
@@ -275,12 +288,13 @@ static float clampf(float v, float lo, float hi)
     return (v < lo) ? lo : ((v > hi) ? hi : v);
 }
 
-void epac_protocol_queue_telemetry(epac_drive_t *d)
+void epac_protocol_queue_telemetry(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d)
 {
-    EPAC_ASSERT(d != NULL);
+    EPAC_ASSERT(p != NULL && q != NULL && d != NULL);
     epac_drive_sample_t st;
     epac_drive_sample(d, &st);
-    const uint8_t seq = d->proto.telemetry_seq++;
+    const uint8_t seq = p->telemetry_seq++;
+    const uint8_t node_id = epac_drive_node_id(d);
     /* the messages are initialised whole (no _init calls: every signal is
      * set here), the scaled signals clamped to their DBC range */
     const struct epac_can_telemetry_a_t a = {
@@ -289,9 +303,9 @@ void epac_protocol_queue_telemetry(epac_drive_t *d)
         .vd = epac_can_telemetry_a_vd_encode(
             clampf(st.vd_m_per_s, EPAC_CAN_TELEMETRY_A_VD_MIN, EPAC_CAN_TELEMETRY_A_VD_MAX)),
     };
-    epac_can_frame_t f = frame_for(d, EPAC_CMD_TELEMETRY_A, EPAC_CAN_TELEMETRY_A_LENGTH);
+    epac_can_frame_t f = frame_for(node_id, EPAC_CMD_TELEMETRY_A, EPAC_CAN_TELEMETRY_A_LENGTH);
     (void)epac_can_telemetry_a_pack(f.data, &a, sizeof(f.data));
-    push(d, EPAC_TXQ_LOW, &f);
+    push(p, q, EPAC_TXQ_LOW, &f);
 
     const struct epac_can_telemetry_b_t b = {
         .seq = seq,
@@ -300,9 +314,9 @@ void epac_protocol_queue_telemetry(epac_drive_t *d)
             clampf(st.alpha_hat, EPAC_CAN_TELEMETRY_B_ALPHA_HAT_MIN,
                    EPAC_CAN_TELEMETRY_B_ALPHA_HAT_MAX)),
     };
-    f = frame_for(d, EPAC_CMD_TELEMETRY_B, EPAC_CAN_TELEMETRY_B_LENGTH);
+    f = frame_for(node_id, EPAC_CMD_TELEMETRY_B, EPAC_CAN_TELEMETRY_B_LENGTH);
     (void)epac_can_telemetry_b_pack(f.data, &b, sizeof(f.data));
-    push(d, EPAC_TXQ_LOW, &f);
+    push(p, q, EPAC_TXQ_LOW, &f);
 
     const struct epac_can_telemetry_c_t c = {
         .seq = seq,
@@ -310,9 +324,9 @@ void epac_protocol_queue_telemetry(epac_drive_t *d)
         .eo = epac_can_telemetry_c_eo_encode(
             clampf(st.e_o_m_per_s, EPAC_CAN_TELEMETRY_C_EO_MIN, EPAC_CAN_TELEMETRY_C_EO_MAX)),
     };
-    f = frame_for(d, EPAC_CMD_TELEMETRY_C, EPAC_CAN_TELEMETRY_C_LENGTH);
+    f = frame_for(node_id, EPAC_CMD_TELEMETRY_C, EPAC_CAN_TELEMETRY_C_LENGTH);
     (void)epac_can_telemetry_c_pack(f.data, &c, sizeof(f.data));
-    push(d, EPAC_TXQ_LOW, &f);
+    push(p, q, EPAC_TXQ_LOW, &f);
 
     const struct epac_can_telemetry_d_t ax = {
         .seq = seq,
@@ -326,9 +340,9 @@ void epac_protocol_queue_telemetry(epac_drive_t *d)
         .position = clampf(st.pos_m, EPAC_CAN_TELEMETRY_D_POSITION_MIN,
                            EPAC_CAN_TELEMETRY_D_POSITION_MAX),
     };
-    f = frame_for(d, EPAC_CMD_TELEMETRY_D, EPAC_CAN_TELEMETRY_D_LENGTH);
+    f = frame_for(node_id, EPAC_CMD_TELEMETRY_D, EPAC_CAN_TELEMETRY_D_LENGTH);
     (void)epac_can_telemetry_d_pack(f.data, &ax, sizeof(f.data));
-    push(d, EPAC_TXQ_LOW, &f);
+    push(p, q, EPAC_TXQ_LOW, &f);
 }
 
 static uint16_t saturate_u16(uint32_t v)
@@ -336,30 +350,31 @@ static uint16_t saturate_u16(uint32_t v)
     return (uint16_t)((v > 0xFFFFu) ? 0xFFFFu : v);
 }
 
-void epac_protocol_queue_heartbeat(epac_drive_t *d)
+void epac_protocol_queue_heartbeat(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d)
 {
-    EPAC_ASSERT(d != NULL);
-    const uint16_t fl = d->proto.hb_flags;
+    EPAC_ASSERT(p != NULL && q != NULL && d != NULL);
+    const uint16_t fl = p->hb_flags;
     struct epac_can_heartbeat_t hb;
     (void)epac_can_heartbeat_init(&hb);
-    hb.state = (uint8_t)d->state;
-    hb.fault_code = (uint8_t)d->fault;
+    hb.state = (uint8_t)epac_drive_state(d);
+    hb.fault_code = (uint8_t)epac_drive_fault(d);
     hb.flag_rx_rejected = (fl & EPAC_HBF_RX_REJECTED) ? 1u : 0u;
     hb.flag_tx_overflow = (fl & EPAC_HBF_TX_OVERFLOW) ? 1u : 0u;
     hb.flag_saturated = (fl & EPAC_HBF_SATURATED) ? 1u : 0u;
     hb.flag_adapt_frozen = (fl & EPAC_HBF_ADAPT_FROZEN) ? 1u : 0u;
-    hb.flag_watchdog_on = (d->dcfg.watchdog_ms > 0u) ? 1u : 0u;
+    hb.flag_watchdog_on = epac_drive_watchdog_on(d) ? 1u : 0u;
     hb.flag_param_refused = (fl & EPAC_HBF_PARAM_REFUSED) ? 1u : 0u;
     hb.flag_port_alarm = (fl & EPAC_HBF_PORT_ALARM) ? 1u : 0u;
-    hb.flag_param_store_bad = d->store_bad ? 1u : 0u;
-    hb.counter = d->proto.hb_counter++;
+    hb.flag_param_store_bad = epac_drive_store_bad(d) ? 1u : 0u;
+    hb.counter = p->hb_counter++;
     /* the counters as they are now, after this tick's other frames */
-    hb.rx_error_count = saturate_u16(d->proto.counters.rx_rejected);
-    hb.tx_overflow_count = saturate_u16(d->txq.overflow);
-    epac_can_frame_t f = frame_for(d, EPAC_CMD_HEARTBEAT, EPAC_CAN_HEARTBEAT_LENGTH);
+    hb.rx_error_count = saturate_u16(p->counters.rx_rejected);
+    hb.tx_overflow_count = saturate_u16(q->overflow);
+    epac_can_frame_t f =
+        frame_for(epac_drive_node_id(d), EPAC_CMD_HEARTBEAT, EPAC_CAN_HEARTBEAT_LENGTH);
     (void)epac_can_heartbeat_pack(f.data, &hb, sizeof(f.data));
-    push(d, EPAC_TXQ_STATUS, &f);
-    d->proto.hb_flags = 0u;
+    push(p, q, EPAC_TXQ_STATUS, &f);
+    p->hb_flags = 0u;
 }
 
 static uint8_t saturate_u8(uint32_t v)
@@ -367,9 +382,10 @@ static uint8_t saturate_u8(uint32_t v)
     return (uint8_t)((v > 0xFFu) ? 0xFFu : v);
 }
 
-void epac_protocol_queue_port_status(epac_drive_t *d, const epac_port_status_t *ps)
+void epac_protocol_queue_port_status(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,
+                                     const epac_port_status_t *ps)
 {
-    EPAC_ASSERT(d != NULL && ps != NULL);
+    EPAC_ASSERT(p != NULL && q != NULL && d != NULL && ps != NULL);
     struct epac_can_port_status_t msg;
     (void)epac_can_port_status_init(&msg);
     msg.can_tec = ps->can_tec;
@@ -380,7 +396,49 @@ void epac_protocol_queue_port_status(epac_drive_t *d, const epac_port_status_t *
     msg.flag_bus_off = ps->can_bus_off ? 1u : 0u;
     msg.rx_overflow_count = saturate_u16(ps->can_rx_overflow);
     msg.tick_overrun_count = saturate_u16(ps->tick_overruns);
-    epac_can_frame_t f = frame_for(d, EPAC_CMD_PORT_STATUS, EPAC_CAN_PORT_STATUS_LENGTH);
+    epac_can_frame_t f =
+        frame_for(epac_drive_node_id(d), EPAC_CMD_PORT_STATUS, EPAC_CAN_PORT_STATUS_LENGTH);
     (void)epac_can_port_status_pack(f.data, &msg, sizeof(f.data));
-    push(d, EPAC_TXQ_STATUS, &f);
+    push(p, q, EPAC_TXQ_STATUS, &f);
+}
+
+/* The tick's events that are heartbeat flags, with the flag each raises. */
+#define FLAG_EVENTS \
+    (EPAC_DRIVE_EV_SATURATED | EPAC_DRIVE_EV_ADAPT_FROZEN | EPAC_DRIVE_EV_PORT_ALARM)
+
+static uint16_t event_flags(epac_drive_events_t ev)
+{
+    uint16_t fl = 0u;
+    if ((ev & EPAC_DRIVE_EV_SATURATED) != 0u) {
+        fl |= EPAC_HBF_SATURATED;
+    }
+    if ((ev & EPAC_DRIVE_EV_ADAPT_FROZEN) != 0u) {
+        fl |= EPAC_HBF_ADAPT_FROZEN;
+    }
+    if ((ev & EPAC_DRIVE_EV_PORT_ALARM) != 0u) {
+        fl |= EPAC_HBF_PORT_ALARM;
+    }
+    return fl;
+}
+
+void epac_protocol_report(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,
+                          epac_drive_events_t events)
+{
+    EPAC_ASSERT(p != NULL && q != NULL && d != NULL);
+    if (events == 0u) {
+        return;   /* most ticks: nothing to report */
+    }
+    if ((events & FLAG_EVENTS) != 0u) {
+        p->hb_flags |= event_flags(events);
+    }
+    if ((events & EPAC_DRIVE_EV_TELEMETRY) != 0u) {
+        epac_protocol_queue_telemetry(p, q, d);
+    }
+    if ((events & EPAC_DRIVE_EV_HEARTBEAT) != 0u) {
+        epac_protocol_queue_heartbeat(p, q, d);
+    }
+    if ((events & EPAC_DRIVE_EV_PORT_STATUS) != 0u) {
+        /* after its heartbeat, on the same level */
+        epac_protocol_queue_port_status(p, q, d, epac_drive_port(d));
+    }
 }

@@ -114,7 +114,7 @@ typedef struct {
 
 typedef struct {
     uint32_t seq;                 /**< the TICK's seq */
-    uint8_t status;               /**< epac_drive_tick's status */
+    uint8_t status;               /**< epac_node_tick's status */
     uint8_t state;                /**< drive state */
     uint8_t fault;                /**< drive fault */
     uint8_t amp_enable;           /**< amplifier enable after the tick */

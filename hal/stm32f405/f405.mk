@@ -75,7 +75,7 @@ endif
 .PHONY: image flash
 
 # ---- checks of the image (part of make test) ----
-F405_OWNED := f405_drive f405_can_rx
+F405_OWNED := f405_node f405_can_rx
 # the offsets the QEMU tests read the drive's RAM by: rebuilt when any
 # header it includes changes (a stale layout reads the wrong bytes)
 $(F405_OUT)/layout.o: tests/qemu/layout.c $(CODEC_HDR) $(LIMITS_HDR)

@@ -2,30 +2,31 @@
  * f405_main.c - the board image: bring the port up, start the drive, run
  * its tick from TIM3 at the control rate; main then sleeps.
  *
- * The tick interrupt: acknowledge, read the CAN error state, run the drive
- * tick (which reads the encoder, runs the compensator, writes the DAC,
- * switches the amplifier enable as it enters or leaves OperationEnabled,
- * exchanges frames), count an overrun when the next period already began,
+ * The tick interrupt: acknowledge, read the CAN error state, run the node's
+ * tick (which exchanges frames, and whose drive reads the encoder, runs the
+ * compensator, writes the DAC, switches the amplifier enable as it enters
+ * or leaves OperationEnabled), count an overrun when the next period already began,
  * and only then feed the IWDG: a tick that hangs or keeps overrunning
  * resets the MCU within ~20 ms.  (A ParamSave erases and programs the
  * parameter sector inside the tick, only while disabled; the flash routine
  * feeds the IWDG while it waits, and the tick counts the overruns.)
  *
  * Start-up: epac_hal_init (clock, GPIO with the enable low, DAC at the
- * zero-force code, encoder, microsecond clock, CAN), then epac_drive_init
+ * zero-force code, encoder, microsecond clock, CAN), then epac_node_init
  * with the defaults, which loads the parameters stored in flash sector 3
  * over them (all or nothing), then the tick timer and the IWDG.
  */
 #include <stddef.h>
 #include <stdint.h>
-#include "epac/epac_drive.h"
 #include "epac/epac_hal.h"
+#include "epac/epac_node.h"
 #include "f405_board.h"
 #include "f405_port.h"
 
 /* The instances this caller owns (outside the port's static-RAM budget,
- * see tools/image-check): the drive and the CAN receive ring. */
-epac_drive_t f405_drive;
+ * see tools/image-check): the node (drive, protocol, transmit queue) and
+ * the CAN receive ring. */
+epac_node_t f405_node;
 f405_can_ring_t f405_can_rx;
 
 void TIM3_IRQHandler(void);
@@ -34,7 +35,8 @@ void TIM3_IRQHandler(void)
     const uint32_t t0 = epac_hal_time_us();
     f405_tick_ack();
     f405_can_poll();
-    (void)epac_drive_tick(&f405_drive);   /* it switches the amplifier (epac_hal_motor_enable) */
+    (void)epac_node_tick(&f405_node);   /* its drive switches the amplifier
+                                           (epac_hal_motor_enable) */
     f405_tick_stats_t *ts = &f405_port.tick;
     ts->ticks++;
     if (f405_tick_overran()) {
@@ -62,7 +64,7 @@ int main(void)
     epac_drive_config_default(&dcfg);
     dcfg.node_id = f405_port.cfg.node_id;
     epac_param_id_t bad = EPAC_PARAM_NONE;
-    if (epac_drive_init(&f405_drive, &cfg, &dcfg, &bad) != EPAC_OK) {
+    if (epac_node_init(&f405_node, &cfg, &dcfg, &bad) != EPAC_OK) {
         f405_port.init_error = F405_INIT_DRIVE;
         for (;;) {
             f405_safe_state();

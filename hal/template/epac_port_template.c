@@ -1,7 +1,7 @@
 /*
  * epac_port_template.c - the starting point of a new port.  Copy it to
  * hal/<board>/, fill in each function with the board's drivers, and call
- * epac_drive_tick() from a timer interrupt at the control rate (see
+ * epac_node_tick() from a timer interrupt at the control rate (see
  * port_main and port_tick_isr at the end).  It compiles as it is (and the
  * build checks that it does) so that the contract in epac_hal.h and this
  * template can never drift apart.
@@ -11,8 +11,8 @@
  */
 #include <math.h>
 #include <stddef.h>
-#include "epac/epac_drive.h"
 #include "epac/epac_hal.h"
+#include "epac/epac_node.h"
 
 epac_status_t epac_hal_init(void)
 {
@@ -150,18 +150,20 @@ _Noreturn void epac_hal_assert_failed(const char *file, int line)
 
 /* ---- how a port starts the core (epac_hal.h, "Who calls what") -------------- */
 
-static epac_drive_t port_drive;   /* the caller owns the instance */
+/* the caller owns the instance: the drive, its protocol and its transmit
+ * queue (epac_node.h) */
+static epac_node_t port_node;
 
 /* The control-rate timer interrupt: the one entry point of the core. */
 void port_tick_isr(void);
 void port_tick_isr(void)
 {
-    (void)epac_drive_tick(&port_drive);
+    (void)epac_node_tick(&port_node);
 }
 
-/* From the reset handler, after the C run-time is set up.  epac_drive_init
- * takes the defaults and replaces them with what the parameter store holds
- * (all or nothing; see epac_drive.h). */
+/* From the reset handler, after the C run-time is set up.  epac_node_init
+ * starts the drive with the defaults, which it replaces with what the
+ * parameter store holds (all or nothing; see epac_drive.h and epac_node.h). */
 int port_main(void);
 int port_main(void)
 {
@@ -172,7 +174,7 @@ int port_main(void)
     epac_drive_config_t dcfg;
     epac_config_default_f32(&cfg);        /* or the board's stored parameters */
     epac_drive_config_default(&dcfg);
-    if (epac_drive_init(&port_drive, &cfg, &dcfg, NULL) != EPAC_OK) {
+    if (epac_node_init(&port_node, &cfg, &dcfg, NULL) != EPAC_OK) {
         return 1;
     }
     /* start the control-rate timer here; its interrupt calls port_tick_isr */

@@ -54,7 +54,7 @@
 #include <string.h>
 #include "axis_sim.h"
 #include "drive_check.h"
-#include "epac/epac_drive.h"
+#include "epac/epac_node.h"
 #include "epac_can.h"
 #include "fake_hal.h"
 
@@ -91,7 +91,7 @@ static float take_float(input_t *in)
 #define AXIS_LIMIT_M 0.1f
 #define AXIS_END_M 0.105     /* the travel's ends, beyond the limits */
 
-static epac_drive_t drive;
+static epac_node_t dut;
 static drive_check_t check;
 static bool axis_mode;
 static axis_sim_t axis;
@@ -120,23 +120,23 @@ static uint32_t rejected_before;
 static void take_snap(frame_snap_t *sn)
 {
     memset(sn, 0, sizeof(*sn));
-    sn->state = drive.state;
-    sn->fault = drive.fault;
+    sn->state = dut.drive.state;
+    sn->fault = dut.drive.fault;
     for (int id = 1; id < (int)EPAC_PARAM_DRIVE_END; id++) {
         float v = 0.0f;
-        if (epac_drive_param_read(&drive, (epac_param_id_t)id, &v) == EPAC_OK) {
+        if (epac_drive_param_read(&dut.drive, (epac_param_id_t)id, &v) == EPAC_OK) {
             memcpy(&sn->param_bits[id], &v, sizeof(v));
         }
     }
-    sn->vd = drive.app.sp.cmd_vd_m_per_s;
-    sn->vd_dot = drive.app.sp.cmd_ad_m_per_s2;
-    sn->last_setvel_us = drive.last_setvel_us;
-    sn->store_seq = drive.store_seq;
-    sn->store_bad = drive.store_bad;
+    sn->vd = dut.drive.app.sp.cmd_vd_m_per_s;
+    sn->vd_dot = dut.drive.app.sp.cmd_ad_m_per_s2;
+    sn->last_setvel_us = dut.drive.last_setvel_us;
+    sn->store_seq = dut.drive.store_seq;
+    sn->store_bad = dut.drive.store_bad;
     sn->motor_enabled = fake_hal.motor_enabled;
     sn->store_len = fake_hal.store_len;
     sn->store_writes = fake_hal.store_writes;
-    sn->counters = drive.counters;
+    sn->counters = dut.drive.counters;
 }
 
 static bool snap_equal(const frame_snap_t *a, const frame_snap_t *b)
@@ -159,7 +159,7 @@ static void settle_frame(void)
         return;
     }
     frame_pending = false;
-    if (drive.proto.counters.rx_rejected == rejected_before) {
+    if (dut.proto.counters.rx_rejected == rejected_before) {
         return;
     }
     frame_snap_t now;
@@ -182,7 +182,7 @@ static void on_can_receive(void)
     if (fake_hal.can_rx_count > 0u) {
         frames_in_tick++;
         take_snap(&snap_before);
-        rejected_before = drive.proto.counters.rx_rejected;
+        rejected_before = dut.proto.counters.rx_rejected;
         frame_pending = true;
     }
 }
@@ -224,13 +224,13 @@ static void do_tick(void)
     if (axis_mode) {
         axis_sim_sense(&axis);
     }
-    (void)epac_drive_tick(&drive);
+    (void)epac_node_tick(&dut);
     if (axis_mode) {
         axis_sim_move(&axis);
         if (!(fabs(axis.x_m) < AXIS_END_M)) {
             fprintf(stderr, "fuzz_drive: invariant broken: the axis reached an end of its "
                             "travel (x = %g m, state %d, fault %d)\n",
-                    axis.x_m, (int)drive.state, (int)drive.fault);
+                    axis.x_m, (int)dut.drive.state, (int)dut.drive.fault);
             abort();
         }
     }
@@ -238,10 +238,10 @@ static void do_tick(void)
         fprintf(stderr, "fuzz_drive: a frame of the tick was never settled\n");
         abort();
     }
-    const char *broken = drive_check_tick(&check, &drive, tick_clear, tick_estop);
+    const char *broken = drive_check_tick(&check, &dut, tick_clear, tick_estop);
     if (broken != NULL) {
         fprintf(stderr, "fuzz_drive: invariant broken: %s (state %d, fault %d)\n", broken,
-                (int)drive.state, (int)drive.fault);
+                (int)dut.drive.state, (int)dut.drive.fault);
         abort();
     }
     /* frames left waiting (more than a tick takes) keep their marks */
@@ -293,11 +293,11 @@ static void start_drive(void)
         dcfg.pos_min_m = -AXIS_LIMIT_M;
         dcfg.pos_max_m = AXIS_LIMIT_M;
     }
-    const epac_status_t st = epac_drive_init(&drive, &cfg, &dcfg, NULL);
+    const epac_status_t st = epac_node_init(&dut, &cfg, &dcfg, NULL);
     if (st == EPAC_ERR_PORT && !epac_app_port_limit_usable(fake_hal.force_limit_n)) {
         /* refused at init, as it must be: start with a port that can */
         fake_hal.force_limit_n = INFINITY;
-        if (epac_drive_init(&drive, &cfg, &dcfg, NULL) != EPAC_OK) {
+        if (epac_node_init(&dut, &cfg, &dcfg, NULL) != EPAC_OK) {
             abort();
         }
     } else if (st != EPAC_OK) {

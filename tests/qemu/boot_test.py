@@ -47,7 +47,7 @@ def main():
     sym = symbols(elf)
     off = layout(obj)
     port = sym["f405_port"]
-    drive = sym["f405_drive"]
+    drive = sym["f405_node"]
     results = []
 
     def check(name, ok, detail):

@@ -16,11 +16,12 @@ void drive_check_init(drive_check_t *c)
     c->hb_sent_base = fake_hal.can_tx_by_cmd[EPAC_CMD_HEARTBEAT];
 }
 
-const char *drive_check_tick(drive_check_t *c, const epac_drive_t *d, bool clear_fault_seen,
+const char *drive_check_tick(drive_check_t *c, const epac_node_t *n, bool clear_fault_seen,
                              bool estop_seen)
 {
+    const epac_drive_t *d = &n->drive;
     epac_drive_status_t st;
-    epac_drive_status(d, &st);
+    epac_node_status(n, &st);
     const bool enabled = d->state == EPAC_STATE_OPERATION_ENABLED ||
                          d->state == EPAC_STATE_STOPPING;
     if ((unsigned)d->state > (unsigned)EPAC_STATE_STOPPING || st.state != d->state) {
@@ -74,9 +75,9 @@ const char *drive_check_tick(drive_check_t *c, const epac_drive_t *d, bool clear
     if (c->injected != r->rx_frames + fake_hal.can_rx_count) {
         return "an injected frame was neither taken nor is it waiting";
     }
-    if (st.tx_pushed != st.tx_sent + epac_txq_pending(&d->txq, EPAC_TXQ_STATUS) +
-                            epac_txq_pending(&d->txq, EPAC_TXQ_HIGH) +
-                            epac_txq_pending(&d->txq, EPAC_TXQ_LOW)) {
+    if (st.tx_pushed != st.tx_sent + epac_txq_pending(&n->txq, EPAC_TXQ_STATUS) +
+                            epac_txq_pending(&n->txq, EPAC_TXQ_HIGH) +
+                            epac_txq_pending(&n->txq, EPAC_TXQ_LOW)) {
         return "tx counters do not add up";
     }
     if (st.tx_sent != fake_hal.can_tx_count) {

@@ -1,7 +1,9 @@
 /*
- * drive_check.h - the drive's invariants, checked after every tick by the
- * drive tests (tests/test_drive*.c) and the drive fuzz target
- * (tests/fuzz/fuzz_drive.c), against the fake HAL (tests/fakes/fake_hal.h):
+ * drive_check.h - the invariants of a drive in its node (epac_node.h: the
+ * drive with its protocol and transmit queue), checked after every tick by
+ * the drive tests (tests/test_drive*.c, tests/test_node.c) and the drive
+ * fuzz target (tests/fuzz/fuzz_drive.c), against the fake HAL
+ * (tests/fakes/fake_hal.h):
  *
  *  - the state is one of the five, and the application is enabled exactly
  *    in OPERATION_ENABLED and STOPPING (a stop toward SwitchOnDisabled,
@@ -34,7 +36,7 @@
 
 #include <stdbool.h>
 #include <stdint.h>
-#include "epac/epac_drive.h"
+#include "epac/epac_node.h"
 
 typedef struct {
     bool have_prev;                 /* a tick was checked before */
@@ -48,11 +50,12 @@ typedef struct {
 
 void drive_check_init(drive_check_t *c);
 
-/* Check d after a tick.  clear_fault_seen / estop_seen: a ClearFault or an
- * EmergencyStop addressed to the drive (its node or the broadcast) was among
- * the frames of this tick.  NULL when every invariant holds, else a message
+/* Check node n (its drive, counters and queue) after a tick.
+ * clear_fault_seen / estop_seen: a ClearFault or an EmergencyStop addressed
+ * to the drive (its node or the broadcast) was among the frames of this
+ * tick.  NULL when every invariant holds, else a message
  * naming the first that failed. */
-const char *drive_check_tick(drive_check_t *c, const epac_drive_t *d, bool clear_fault_seen,
+const char *drive_check_tick(drive_check_t *c, const epac_node_t *n, bool clear_fault_seen,
                              bool estop_seen);
 
 #endif /* DRIVE_CHECK_H */

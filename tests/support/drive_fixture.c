@@ -8,7 +8,7 @@
 
 epac_config_f32_t cfg;
 epac_drive_config_t dcfg;
-epac_drive_t drive;
+epac_node_t dut;
 
 drive_check_t check;
 static bool tick_clear_fault;   /* a ClearFault was injected for this tick */
@@ -29,7 +29,7 @@ void drive_fixture_set_up(epac_mode_t mode)
      * defaults' decelerating stops, a_max and the travel limits) */
     dcfg.stop_cat = EPAC_STOP_CAT0;
     dcfg.a_max_m_per_s2 = 0.0f;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
 }
 
 /* A frame for the drive's next tick; ClearFault and EmergencyStop for this
@@ -46,12 +46,12 @@ void inject(const epac_can_frame_t *f)
     check.injected++;
 }
 
-/* One control period: the drive ticks, its invariants are checked
+/* One control period: the node ticks, the drive's invariants are checked
  * (tests/support/drive_check.h), then the clock moves by 1 ms. */
 void tick(void)
 {
-    (void)epac_drive_tick(&drive);
-    const char *broken = drive_check_tick(&check, &drive, tick_clear_fault, tick_estop);
+    (void)epac_node_tick(&dut);
+    const char *broken = drive_check_tick(&check, &dut, tick_clear_fault, tick_estop);
     TEST_ASSERT_TRUE_MESSAGE(broken == NULL, broken ? broken : "");
     tick_clear_fault = false;
     tick_estop = false;
@@ -140,7 +140,7 @@ void enable_and_run(void)
     send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
     send_setvel(1.0f, 0.0f);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
 }
 
 uint32_t heartbeats_until_next(void)
@@ -155,9 +155,9 @@ uint32_t heartbeats_until_next(void)
     return n;
 }
 
-/* Re-init the drive with dc (after changing a setting of the test's dcfg). */
+/* Re-init the node with dcfg (after changing a setting of the test's dcfg). */
 void reinit(void)
 {
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
     drive_check_init(&check);
 }

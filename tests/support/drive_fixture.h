@@ -2,10 +2,12 @@
  * drive_fixture.h - the fixture of the drive tests split by topic
  * (tests/test_drive.c: states, test_drive_params.c, test_drive_frames.c,
  * test_drive_limits.c, and their robust-mode twins tests/test_drive*_robust.c):
- * one drive on node NODE against the fake HAL (tests/fakes/fake_hal.h),
+ * one drive on node NODE, in a node (epac_node.h: the drive, its protocol
+ * and its transmit queue, the instance dut), against the fake HAL
+ * (tests/fakes/fake_hal.h),
  * with the compensator mode EPAC_DRIVE_TEST_MODE, stops that cut at once
  * and set-points used as they come; frames injected for its next tick and
- * ticks of 1 ms after each of which the drive's invariants
+ * node ticks of 1 ms after each of which the drive's invariants
  * (tests/support/drive_check.h) are checked; the frame helpers the topics
  * share.
  *
@@ -18,7 +20,7 @@
 
 #include <stdbool.h>
 #include <stdint.h>
-#include "epac/epac_drive.h"
+#include "epac/epac_node.h"
 #include "epac_can.h"
 #include "drive_check.h"
 #include "fake_hal.h"
@@ -32,20 +34,22 @@
 #endif
 #define TOL_VALUE 1.0e-6f
 
-/* The drive under test, its configurations (setUp's; a test may change
- * them and re-init) and the invariant checker's state. */
+/* The node whose drive is under test (dut.drive), its configurations
+ * (setUp's; a test may change them and re-init) and the invariant
+ * checker's state. */
 extern epac_config_f32_t cfg;
 extern epac_drive_config_t dcfg;
-extern epac_drive_t drive;
+extern epac_node_t dut;
 extern drive_check_t check;
 
 /* setUp's body: a fresh fake HAL and checker, the default configurations
- * with mode, node NODE, category-0 stops, no a_max; the drive initialised. */
+ * with mode, node NODE, category-0 stops, no a_max; the node initialised. */
 void drive_fixture_set_up(epac_mode_t mode);
 
 /* A frame for the drive's next tick (noted for the latch invariant). */
 void inject(const epac_can_frame_t *f);
-/* One control period: tick, check the invariants, the clock on by 1 ms. */
+/* One control period: the node's tick, check the invariants, the clock on
+ * by 1 ms. */
 void tick(void);
 void ticks(int n);
 epac_can_frame_t mk(unsigned node, unsigned cmd, uint8_t dlc);
@@ -61,7 +65,7 @@ struct epac_can_param_response_t last_response(void);
 void enable_and_run(void);
 /* Ticks until the next heartbeat has gone out; how many it took. */
 uint32_t heartbeats_until_next(void);
-/* Re-init the drive with cfg and dcfg (after a test changed them). */
+/* Re-init the node with cfg and dcfg (after a test changed them). */
 void reinit(void);
 
 #endif /* DRIVE_FIXTURE_H */

@@ -1,11 +1,13 @@
 /*
  * status_fields_table.h - the status field list (epac_status_fields.h) as
  * a table of offsets, sizes and kinds, for tests/test_status_fields.c and
- * tests/test_drive_frames.c (the drive's copy of it).
+ * tests/test_drive_frames.c and tests/test_node.c (the node's and the
+ * drive's copies of it).
  */
 #ifndef STATUS_FIELDS_TABLE_H
 #define STATUS_FIELDS_TABLE_H
 
+#include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 #include "epac/epac_drive.h"
@@ -43,5 +45,29 @@ typedef struct {
 
 static const field_t FIELDS[] = {EPAC_STATUS_FIELDS(FIELD)};
 #define N_FIELDS (sizeof(FIELDS) / sizeof(FIELDS[0]))
+
+/* For a copy written over a snapshot filled with `pattern`: the name of the
+ * first listed field (padding aside) whose every byte still holds it, or
+ * NULL; *checked counts the fields looked at. */
+static inline const char *status_field_left_as(const epac_drive_status_t *st, uint8_t pattern,
+                                               int *checked)
+{
+    const uint8_t *raw = (const uint8_t *)st;
+    *checked = 0;
+    for (size_t i = 0; i < N_FIELDS; i++) {
+        if (FIELDS[i].kind == 'p') {
+            continue;
+        }
+        bool all_pattern = true;
+        for (size_t b = 0; b < FIELDS[i].size; b++) {
+            all_pattern = all_pattern && raw[FIELDS[i].offset + b] == pattern;
+        }
+        if (all_pattern) {
+            return FIELDS[i].name;
+        }
+        (*checked)++;
+    }
+    return NULL;
+}
 
 #endif /* STATUS_FIELDS_TABLE_H */

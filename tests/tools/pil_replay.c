@@ -18,7 +18,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include "epac/epac_drive.h"
+#include "epac/epac_node.h"
 #include "epac/epac_hal.h"
 #include "null/epac_port_null.h"
 
@@ -43,7 +43,7 @@ static uint32_t bits(float f)
 
 int main(int argc, char **argv)
 {
-    static epac_drive_t d;
+    static epac_node_t n;
     epac_port_null.tx = tx;
     epac_port_null.tx_cap = MAX_CAN;
     epac_settings_t s;
@@ -58,7 +58,7 @@ int main(int argc, char **argv)
         }
     }
     epac_param_id_t bad = EPAC_PARAM_NONE;
-    if (epac_drive_init(&d, &s.comp, &s.drive, &bad) != EPAC_OK) {
+    if (epac_node_init(&n, &s.comp, &s.drive, &bad) != EPAC_OK) {
         fprintf(stderr, "pil_replay: drive init failed\n");
         return 2;
     }
@@ -101,9 +101,9 @@ int main(int argc, char **argv)
             p += 16;
         }
         epac_port_null_frames(rx, n_rx);
-        const epac_status_t st = epac_drive_tick(&d);
+        const epac_status_t st = epac_node_tick(&n);
         epac_drive_status_t ds;
-        epac_drive_status(&d, &ds);
+        epac_node_status(&n, &ds);
         printf("%d %d %d %08x %08x %08x %08x %u", (int)st, (int)ds.state, (int)ds.fault,
                (unsigned)bits(epac_port_null.force_n), (unsigned)bits(ds.zhat_m),
                (unsigned)bits(ds.vhat_m_per_s), (unsigned)bits(ds.alpha_hat),

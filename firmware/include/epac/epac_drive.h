@@ -1,9 +1,12 @@
 /*
  * epac_drive.h - the drive: the control application (epac_app.h) behind a
  * state machine (CiA 402 names where they fit), a SetVelocity watchdog and
- * the drive's settings.  The CAN protocol (epac_protocol.h) turns frames into
- * calls of this API and packs the drive's status snapshot into frames; a
- * port without CAN, or a test, calls the same API directly.
+ * the drive's settings.  The drive knows no frames: its tick says what
+ * happened (epac_drive_events_t) and its state is read through the
+ * accessors below; the CAN protocol (epac_protocol.h) turns frames into
+ * calls of this API and packs those events, the accessors and the control
+ * sample into frames, and the node (epac_node.h) ties the three together
+ * for a port.  A port without CAN, or a test, calls the same API directly.
  *
  * States:   SWITCH_ON_DISABLED --Enable--> OPERATION_ENABLED --Disable--> back
  *           any --EmergencyStop--> QUICK_STOP_ACTIVE (latched)
@@ -42,8 +45,7 @@
 #include <stdint.h>
 #include "epac/epac_app.h"
 #include "epac/epac_param_record.h"
-#include "epac/epac_protocol.h"
-#include "epac/epac_txq.h"
+#include "epac/epac_proto_counters.h"
 #include "epac/epac_hal.h"
 
 /** Drive states; the numbers are the Heartbeat State signal. */
@@ -105,7 +107,23 @@ typedef struct epac_store_report {
     uint32_t seq;                    /**< sequence number of the record read or written */
 } epac_store_report_t;
 
-#define EPAC_RX_MAX_PER_TICK 32u /**< received frames handled per tick */
+/** What a tick did that the bus reports, a bit set (epac_drive_tick's
+ *  *events): the protocol turns it into frames and heartbeat flags. */
+typedef uint32_t epac_drive_events_t;
+#define EPAC_DRIVE_EV_STATE_CHANGED 0x01u /**< the state changed since the last heartbeat
+                                               (always with EPAC_DRIVE_EV_HEARTBEAT) */
+#define EPAC_DRIVE_EV_SATURATED 0x02u     /**< enabled, and the force limit clipped */
+#define EPAC_DRIVE_EV_ADAPT_FROZEN 0x04u  /**< anti-windup held the adaptation since the
+                                               last heartbeat (with EPAC_DRIVE_EV_HEARTBEAT) */
+#define EPAC_DRIVE_EV_PORT_ALARM 0x08u    /**< the port polled for this heartbeat is in
+                                               trouble now or lost something since the
+                                               last PortStatus (with EPAC_DRIVE_EV_HEARTBEAT) */
+#define EPAC_DRIVE_EV_TELEMETRY 0x10u     /**< a telemetry sample is due (epac_drive_sample) */
+#define EPAC_DRIVE_EV_HEARTBEAT 0x20u     /**< a heartbeat is due */
+#define EPAC_DRIVE_EV_PORT_STATUS 0x40u   /**< the port's status changed since it was last
+                                               reported: a PortStatus of epac_drive_port
+                                               follows the heartbeat (with
+                                               EPAC_DRIVE_EV_HEARTBEAT) */
 
 /** Consecutive sensor faults (control periods) that fault an enabled drive. */
 #define EPAC_SENSOR_FAULT_TICKS 5u
@@ -118,16 +136,18 @@ typedef struct epac_store_report {
 typedef struct {
     uint32_t watchdog_trips;   /**< watchdog faults */
     uint32_t param_writes;     /**< parameter writes applied */
-    uint32_t telemetry_samples; /**< telemetry samples queued */
-    uint32_t heartbeats;       /**< heartbeats queued */
+    uint32_t telemetry_samples; /**< telemetry samples due (EPAC_DRIVE_EV_TELEMETRY) */
+    uint32_t heartbeats;       /**< heartbeats due (EPAC_DRIVE_EV_HEARTBEAT) */
     uint32_t param_saves;      /**< parameter records written to the store */
     uint32_t param_loads;      /**< parameter records loaded (boot included) */
-    uint32_t port_reports;     /**< PortStatus frames queued */
+    uint32_t port_reports;     /**< PortStatus reports due (EPAC_DRIVE_EV_PORT_STATUS) */
     uint32_t travel_stops;     /**< stops a travel limit started */
 } epac_drive_counters_t;
 
-/** The read-only status snapshot the drive publishes (for telemetry, the
- *  SIL, the tools): what it does, as it does it. */
+/** The read-only status snapshot (for the SIL, the PIL link, the tools):
+ *  what the drive does, as it does it, and the counters of the link it is
+ *  reached over.  rx and tx_* are the node's (epac_node_status fills them;
+ *  the drive alone, epac_drive_status, reports them as 0). */
 typedef struct epac_drive_status {
     epac_drive_state_t state;   /**< drive state */
     epac_fault_t fault;         /**< cause of FAULT (NONE otherwise) */
@@ -142,10 +162,10 @@ typedef struct epac_drive_status {
     float e_o_m_per_s;          /**< observer error e_o = v - v̂ [m/s] */
     bool saturated;             /**< the last force was clipped by the limit */
     epac_drive_counters_t drive; /**< drive counters */
-    epac_proto_counters_t rx;   /**< receive counters */
-    uint32_t tx_pushed;         /**< frames queued for transmission */
-    uint32_t tx_sent;           /**< frames the HAL accepted */
-    uint32_t tx_overflow;       /**< frames dropped, queue full */
+    epac_proto_counters_t rx;   /**< receive counters (the node's) */
+    uint32_t tx_pushed;         /**< frames queued for transmission (the node's) */
+    uint32_t tx_sent;           /**< frames the HAL accepted (the node's) */
+    uint32_t tx_overflow;       /**< frames dropped, queue full (the node's) */
     epac_app_counters_t app;    /**< application counters */
     epac_comp_counters_t comp;  /**< compensator counters */
     uint32_t adapt_frozen;      /**< anti-windup skips of α̂ */
@@ -187,7 +207,8 @@ typedef struct epac_drive {
     epac_drive_config_t dcfg;       /**< drive settings in force */
     epac_drive_state_t state;       /**< drive state */
     epac_fault_t fault;             /**< cause of FAULT (NONE otherwise) */
-    uint32_t now_us;                /**< HAL time of this tick, read after its frames [us] */
+    uint32_t now_us;                /**< HAL time of this tick, read as it starts (after
+                                         the period's frames) [us] */
     uint32_t half_period_us;        /**< half the control period, the tolerance of
                                          the watchdog's and heartbeat's decisions [us] */
     uint32_t last_setvel_us;        /**< time of the last accepted SetVelocity */
@@ -202,15 +223,12 @@ typedef struct epac_drive {
     uint32_t stop_ticks;            /**< ticks since its ramp reached 0 */
     float brake_m_per_s2;           /**< deceleration of stops and travel limits
                                          [m/s^2] (0: none, stops cut at once) */
-    epac_protocol_t proto;          /**< the protocol layer's state */
-    epac_txq_t txq;                 /**< the transmit queue */
     epac_drive_counters_t counters; /**< diagnostics */
     epac_settings_t scratch;        /**< the copy a parameter write or load validates
                                          (kept here, off the tick interrupt's stack) */
     uint8_t record[EPAC_PARAM_RECORD_MAX_BYTES]; /**< a stored record being read/written */
     uint32_t store_seq;             /**< sequence number of the record last loaded/saved */
     epac_store_report_t store_boot; /**< what the load at init found */
-    epac_store_report_t store_last; /**< the outcome of the last ParamSave/ParamLoad frame */
     bool store_bad;                 /**< see epac_drive_status_t.store_bad */
     epac_port_status_t port;        /**< the port's status last polled */
     epac_port_status_t port_reported; /**< ... and last sent in a PortStatus (initially
@@ -227,34 +245,35 @@ typedef struct epac_drive {
  * (epac_hal_param_store_read) and a stored record replaces them, all or
  * nothing, through the same checks as a parameter write
  * (epac_param_record_apply).  A record that cannot be used leaves the
- * defaults in force, sets store_bad (the heartbeat's FlagParamStoreBad)
- * and is reported, as every outcome but "no store" is, by a
- * ParamStoreResponse (Op Boot) in the first tick; store_boot in the status
- * snapshot says what was found.
+ * defaults in force and sets store_bad (the heartbeat's FlagParamStoreBad);
+ * store_boot in the status snapshot (and epac_drive_store_boot) says what
+ * was found, and the node reports every outcome but "no store" by a
+ * ParamStoreResponse (Op Boot) that goes out in the first tick.
  */
 epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
                               const epac_drive_config_t *dcfg,
                               epac_param_id_t *bad_param);
 
 /**
- * One control period, called from the port's timer:
- *  1. take up to EPAC_RX_MAX_PER_TICK frames from the HAL, each through the
- *     protocol (validated first; refused ones are counted and flagged, never
- *     applied);
- *  2. read the clock (after the frames, so that every stamp they took lies
+ * One control period, called once per period by the node (epac_node_tick),
+ * after the period's received frames went through the protocol:
+ *  1. read the clock (after the frames, so that every stamp they took lies
  *     before it), then the watchdog: enabled and no accepted SetVelocity for
  *     watchdog_ms -> FAULT(WATCHDOG), and this very tick commands 0 N.  The
  *     watchdog's and the heartbeat's periods are decided to the tick, with
  *     half a control period of tolerance, so that a clock that runs while
  *     the tick runs (a free-running timer) decides as one held still would;
  *     differences are taken modulo 2^32 (the clock wraps);
- *  3. the control tick (epac_app_tick), force 0 N unless enabled; faults it
+ *  2. the control tick (epac_app_tick), force 0 N unless enabled; faults it
  *     reports move the drive to FAULT;
- *  4. telemetry and heartbeat into the queue (the heartbeat every
- *     heartbeat_ms, and at once in a tick that changed the state), then the
- *     queue to the HAL, high priority first, as many as the HAL takes.
+ *  3. what the bus is to report, into *events (EPAC_DRIVE_EV_*, all other
+ *     bits 0): a telemetry sample every 1/telemetry_hz, in step with tick 0;
+ *     a heartbeat every heartbeat_ms and at once in a tick that changed the
+ *     state, for which the port's status is polled (epac_hal_port_status)
+ *     and compared with the one last reported.
+ * Returns the control tick's status (EPAC_OK, or the fault it reported).
  */
-epac_status_t epac_drive_tick(epac_drive_t *d);
+epac_status_t epac_drive_tick(epac_drive_t *d, epac_drive_events_t *events);
 
 /** A drive command.  EPAC_OK when done (or already so: Enable while enabled,
  *  Disable while disabled); EPAC_ERR_STATE when refused in this state
@@ -305,8 +324,34 @@ epac_status_t epac_drive_param_load(epac_drive_t *d, epac_store_report_t *rep);
  *  other mode return false, *e untouched.  Read-only. */
 bool epac_drive_estimates(const epac_drive_t *d, epac_robust_estimates_t *e);
 
-/** The read-only status snapshot. */
+/** The read-only status snapshot, the link's counters (rx, tx_*) 0. */
 void epac_drive_status(const epac_drive_t *d, epac_drive_status_t *st);
+
+/* Read-only accessors: what the protocol's frames carry besides the
+ * control sample. */
+
+/** The drive state now. */
+epac_drive_state_t epac_drive_state(const epac_drive_t *d);
+
+/** The cause of FAULT, or of the stop under way (NONE otherwise). */
+epac_fault_t epac_drive_fault(const epac_drive_t *d);
+
+/** The CAN node id in force (1..62). */
+uint8_t epac_drive_node_id(const epac_drive_t *d);
+
+/** The SetVelocity watchdog is on (watchdog_ms > 0). */
+bool epac_drive_watchdog_on(const epac_drive_t *d);
+
+/** The settings in force are not the stored ones (see
+ *  epac_drive_status_t.store_bad). */
+bool epac_drive_store_bad(const epac_drive_t *d);
+
+/** The port's status as the last heartbeat tick polled it; the pointer
+ *  stays valid as long as the drive, its contents until the next tick. */
+const epac_port_status_t *epac_drive_port(const epac_drive_t *d);
+
+/** What the load at init found (epac_drive_init). */
+const epac_store_report_t *epac_drive_store_boot(const epac_drive_t *d);
 
 /** The control sample of the last tick (the snapshot's v, v_d, u, α̂, ẑ,
  *  e_o, the position, state, fault and flags; what telemetry packs). */

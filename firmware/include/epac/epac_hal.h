@@ -2,16 +2,17 @@
  * epac_hal.h - the port contract: the only door between the portable firmware
  * and the world.  A port (an MCU board, the host SIL, a unit-test fake;
  * hal/ holds the ports) implements the functions below; what the core
- * provides for the port to call is epac/epac_drive.h.
+ * provides for the port to call is epac/epac_node.h (the node: the drive of
+ * epac/epac_drive.h with its CAN protocol and transmit queue).
  *
  * Who calls what, and in which context:
  *  - The port's start-up code (main) calls epac_hal_init() once, itself,
  *    before anything else: its own bring-up (clocks, encoder, force output
- *    held at 0 N, the microsecond clock, CAN).  Then epac_drive_init() once,
+ *    held at 0 N, the microsecond clock, CAN).  Then epac_node_init() once,
  *    then it starts the control-rate timer.
- *  - The timer interrupt calls epac_drive_tick() once per control period:
+ *  - The timer interrupt calls epac_node_tick() once per control period:
  *    the one entry point of the core.  Every function below except
- *    epac_hal_init() is called from inside it (tick context; epac_drive_init
+ *    epac_hal_init() is called from inside it (tick context; epac_node_init
  *    calls some of them too) and must not block, except the parameter
  *    store's, which the drive calls only while the power stage is off; the
  *    core is not reentrant, so nothing else may call into it while a tick
@@ -49,7 +50,7 @@ typedef struct {
 
 /** Bring up the encoder, the motor driver (force output at 0 N), the clock
  *  and the CAN controller.  Called once by the port itself, before
- *  epac_drive_init() (which already reads the force limit below). */
+ *  epac_node_init() (which already reads the force limit below). */
 epac_status_t epac_hal_init(void);
 
 /** Latest encoder velocity [m/s] of the moving mass (positive in the
@@ -164,8 +165,8 @@ epac_status_t epac_hal_param_store_write(const uint8_t *rec, size_t len);
  * assertion failed (a programmer bug, see EPAC_ASSERT); the port puts the
  * actuator in its safe state (force off) and stops; it must not return.
  *
- * What the core provides to the port, the drive, is epac/epac_drive.h
- * (epac_drive_init once after epac_hal_init, epac_drive_tick from the
+ * What the core provides to the port, the node, is epac/epac_node.h
+ * (epac_node_init once after epac_hal_init, epac_node_tick from the
  * control-rate timer interrupt); hal/template/epac_port_template.c shows
  * the calls in order. */
 

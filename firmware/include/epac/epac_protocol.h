@@ -4,11 +4,17 @@
  * DLC, command value, NaN/Inf, the DBC's signal ranges) and turned into a
  * call of the drive's API (epac_drive.h), whose answer decides whether the
  * frame counts as accepted or as refused, and why; a refused frame is never
- * applied.  The periodic and answer frames are packed from the drive's
- * status snapshot.  The state machine lives in the drive, the transmit queue
- * in epac_txq.h; packing and unpacking use the C codec that cantools
- * generates from the DBC at build time (epac_can.h), and every signal range
- * the layer clamps to or checks comes from the DBC (epac_can_limits.h).
+ * applied.  The periodic frames and the heartbeat's flags are built from
+ * what the drive's tick reports (epac_drive_events_t) and what the drive's
+ * read-only API gives (its control sample, state, fault, settings, the
+ * port's status); the answers from the drive calls' results.  The layer
+ * never reads the drive's fields.  The state machine lives in the drive,
+ * the transmit queue in epac_txq.h: every function takes the layer's own
+ * state, the queue its frames go to and the drive, explicitly (the node,
+ * epac_node.h, owns all three).  Packing and unpacking use the C codec that
+ * cantools generates from the DBC at build time (epac_can.h), and every
+ * signal range the layer clamps to or checks comes from the DBC
+ * (epac_can_limits.h).
  *
  * Id space: frame id = node_id << 5 | cmd_id, node 1..62, 63 = broadcast.
  */
@@ -17,7 +23,10 @@
 
 #include <stdbool.h>
 #include <stdint.h>
+#include "epac/epac_drive.h"
 #include "epac/epac_hal.h"
+#include "epac/epac_proto_counters.h"
+#include "epac/epac_txq.h"
 
 /** Protocol command ids (low 5 bits of the frame id). */
 enum {
@@ -59,53 +68,50 @@ typedef enum {
 #define EPAC_HBF_PARAM_REFUSED 0x20u /**< a parameter access was refused */
 #define EPAC_HBF_PORT_ALARM 0x40u   /**< the port is in trouble or lost something (PortStatus) */
 
-/** Receive counters.  Invariants: frames = accepted + rejected + ignored +
- *  error_frames; rejected = the sum of the rej_ counters. */
-typedef struct {
-    uint32_t rx_frames;        /**< frames taken from the HAL */
-    uint32_t rx_accepted;      /**< frames addressed to us and applied */
-    uint32_t rx_rejected;      /**< frames addressed to us and refused */
-    uint32_t rx_ignored;       /**< frames for other nodes / extended ids */
-    uint32_t rx_error_frames;  /**< error frames seen */
-    uint32_t rej_dlc;          /**< ... refused: wrong DLC */
-    uint32_t rej_unknown;      /**< ... refused: unknown command, cmd id, parameter */
-    uint32_t rej_not_finite;   /**< ... refused: NaN or Inf */
-    uint32_t rej_range;        /**< ... refused: value out of range */
-    uint32_t rej_state;        /**< ... refused: not allowed in this state */
-} epac_proto_counters_t;
-
 /** The layer's own state. */
 typedef struct {
     epac_proto_counters_t counters; /**< receive diagnostics */
     uint16_t hb_flags;         /**< EPAC_HBF_* collected since the last heartbeat */
     uint8_t hb_counter;        /**< Heartbeat Counter of the next heartbeat */
     uint8_t telemetry_seq;     /**< Seq of the next telemetry sample */
+    epac_store_report_t store_last; /**< the outcome of the last ParamSave/ParamLoad
+                                         frame (here, off the tick's stack) */
 } epac_protocol_t;
 
-struct epac_drive;
-struct epac_store_report;
-
-/** Counters and sequence numbers to 0. */
+/** Counters, flags and sequence numbers to 0. */
 void epac_protocol_init(epac_protocol_t *p);
 
 /** Handle one received frame for drive d: ignore it (another node, an
  *  extended id), count an error frame, or validate it and call the drive;
- *  count the outcome; answer parameter accesses and version queries. */
-void epac_protocol_receive(struct epac_drive *d, const epac_can_frame_t *f);
+ *  count the outcome, raise the flags it calls for; answer parameter
+ *  accesses, store operations, version and port status queries into q. */
+void epac_protocol_receive(epac_protocol_t *p, epac_txq_t *q, epac_drive_t *d,
+                           const epac_can_frame_t *f);
+
+/** What a drive tick reported (events, EPAC_DRIVE_EV_*), into frames and
+ *  flags, in this order: the tick's flags (Saturated, AdaptFrozen,
+ *  PortAlarm) joined to those collected; the telemetry sample when due;
+ *  the heartbeat when due; the PortStatus of epac_drive_port when it
+ *  changed. */
+void epac_protocol_report(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,
+                          epac_drive_events_t events);
 
 /** Queue TelemetryA/B/C/D of one sample (one Seq): the drive's control
  *  sample of this tick (epac_drive_sample). */
-void epac_protocol_queue_telemetry(struct epac_drive *d);
+void epac_protocol_queue_telemetry(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d);
 
-/** Queue a Heartbeat of the drive's state, fault and counters as they are
- *  now; the collected flags start afresh. */
-void epac_protocol_queue_heartbeat(struct epac_drive *d);
+/** Queue a Heartbeat of the drive's state, fault and settings, and of the
+ *  counters (the layer's refusals, the queue's overflows) as they are now;
+ *  the collected flags start afresh. */
+void epac_protocol_queue_heartbeat(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d);
 
 /** Queue a PortStatus of *ps. */
-void epac_protocol_queue_port_status(struct epac_drive *d, const epac_port_status_t *ps);
+void epac_protocol_queue_port_status(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,
+                                     const epac_port_status_t *ps);
 
-/** Queue a ParamStoreResponse for operation op (epac_store_op_t). */
-void epac_protocol_queue_store_response(struct epac_drive *d, int op,
-                                        const struct epac_store_report *rep);
+/** Queue a ParamStoreResponse of *rep for operation op; a result other
+ *  than OK raises ParamRefused. */
+void epac_protocol_queue_store_response(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,
+                                        epac_store_op_t op, const epac_store_report_t *rep);
 
 #endif /* EPAC_PROTOCOL_H */

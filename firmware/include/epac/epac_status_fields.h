@@ -3,7 +3,8 @@
  * (epac_drive_status_t, epac_drive.h) in one list.  Three things are
  * generated from it:
  *  - the snapshot itself, copied from the drive (epac_drive_status,
- *    firmware/src/epac_drive.c);
+ *    firmware/src/epac_drive.c: the drive's fields) and from the node
+ *    (epac_node_status, firmware/src/epac_node.c: the link's fields);
  *  - its wire form on the PIL link, in this order (hal/pil/epac_pil_link.c:
  *    little-endian, PAD8 a zero byte that keeps the words aligned);
  *  - the drive's figures in summary.json (sil/sil_summary.c), under the
@@ -18,15 +19,21 @@
  *            byte, unchecked; PAD8: a zero byte on the link only
  *   member   the field in epac_drive_status_t (PAD8: a placeholder name)
  *   ctype    its C type (E8 and ID8: the enum's)
- *   source   its value in the drive d (an expression of d; o is
- *            &d->app.comp.out)
+ *   source   its value: in the drive's fields (EPAC_STATUS_DRIVE_FIELDS_*)
+ *            an expression of the drive d (o is &d->app.comp.out); in the
+ *            link's (EPAC_STATUS_LINK_FIELDS) one of the node's protocol
+ *            state p and transmit queue q
  *   json_object  JSON_NONE, JSON_DRIVE ("drive") or JSON_COUNTERS
  *            ("counters"); json_name the key there
  */
 #ifndef EPAC_STATUS_FIELDS_H
 #define EPAC_STATUS_FIELDS_H
 
+/* The whole list, in its order: the drive's fields, the link's, the drive's. */
 #define EPAC_STATUS_FIELDS(X) \
+    EPAC_STATUS_DRIVE_FIELDS_A(X) EPAC_STATUS_LINK_FIELDS(X) EPAC_STATUS_DRIVE_FIELDS_B(X)
+
+#define EPAC_STATUS_DRIVE_FIELDS_A(X) \
     X(E8, state, epac_drive_state_t, EPAC_STATE_STOPPING, d->state, JSON_NONE, "") \
     X(E8, fault, epac_fault_t, EPAC_FAULT_TRAVEL_LIMIT, d->fault, JSON_NONE, "") \
     X(BOOL, saturated, bool, 0, o->saturated, JSON_NONE, "") \
@@ -46,20 +53,24 @@
     X(U32, drive.heartbeats, uint32_t, 0, d->counters.heartbeats, JSON_DRIVE, "heartbeats") \
     X(U32, drive.param_saves, uint32_t, 0, d->counters.param_saves, JSON_NONE, "") \
     X(U32, drive.param_loads, uint32_t, 0, d->counters.param_loads, JSON_NONE, "") \
-    X(U32, drive.port_reports, uint32_t, 0, d->counters.port_reports, JSON_NONE, "") \
-    X(U32, rx.rx_frames, uint32_t, 0, d->proto.counters.rx_frames, JSON_DRIVE, "rx_frames") \
-    X(U32, rx.rx_accepted, uint32_t, 0, d->proto.counters.rx_accepted, JSON_DRIVE, "rx_accepted") \
-    X(U32, rx.rx_rejected, uint32_t, 0, d->proto.counters.rx_rejected, JSON_DRIVE, "rx_rejected") \
-    X(U32, rx.rx_ignored, uint32_t, 0, d->proto.counters.rx_ignored, JSON_DRIVE, "rx_ignored") \
-    X(U32, rx.rx_error_frames, uint32_t, 0, d->proto.counters.rx_error_frames, JSON_DRIVE, "rx_error_frames") \
-    X(U32, rx.rej_dlc, uint32_t, 0, d->proto.counters.rej_dlc, JSON_DRIVE, "rej_dlc") \
-    X(U32, rx.rej_unknown, uint32_t, 0, d->proto.counters.rej_unknown, JSON_DRIVE, "rej_unknown") \
-    X(U32, rx.rej_not_finite, uint32_t, 0, d->proto.counters.rej_not_finite, JSON_DRIVE, "rej_not_finite") \
-    X(U32, rx.rej_range, uint32_t, 0, d->proto.counters.rej_range, JSON_DRIVE, "rej_range") \
-    X(U32, rx.rej_state, uint32_t, 0, d->proto.counters.rej_state, JSON_DRIVE, "rej_state") \
-    X(U32, tx_pushed, uint32_t, 0, d->txq.pushed, JSON_DRIVE, "tx_pushed") \
-    X(U32, tx_sent, uint32_t, 0, d->txq.sent, JSON_DRIVE, "tx_sent") \
-    X(U32, tx_overflow, uint32_t, 0, d->txq.overflow, JSON_DRIVE, "tx_overflow") \
+    X(U32, drive.port_reports, uint32_t, 0, d->counters.port_reports, JSON_NONE, "")
+
+#define EPAC_STATUS_LINK_FIELDS(X) \
+    X(U32, rx.rx_frames, uint32_t, 0, p->counters.rx_frames, JSON_DRIVE, "rx_frames") \
+    X(U32, rx.rx_accepted, uint32_t, 0, p->counters.rx_accepted, JSON_DRIVE, "rx_accepted") \
+    X(U32, rx.rx_rejected, uint32_t, 0, p->counters.rx_rejected, JSON_DRIVE, "rx_rejected") \
+    X(U32, rx.rx_ignored, uint32_t, 0, p->counters.rx_ignored, JSON_DRIVE, "rx_ignored") \
+    X(U32, rx.rx_error_frames, uint32_t, 0, p->counters.rx_error_frames, JSON_DRIVE, "rx_error_frames") \
+    X(U32, rx.rej_dlc, uint32_t, 0, p->counters.rej_dlc, JSON_DRIVE, "rej_dlc") \
+    X(U32, rx.rej_unknown, uint32_t, 0, p->counters.rej_unknown, JSON_DRIVE, "rej_unknown") \
+    X(U32, rx.rej_not_finite, uint32_t, 0, p->counters.rej_not_finite, JSON_DRIVE, "rej_not_finite") \
+    X(U32, rx.rej_range, uint32_t, 0, p->counters.rej_range, JSON_DRIVE, "rej_range") \
+    X(U32, rx.rej_state, uint32_t, 0, p->counters.rej_state, JSON_DRIVE, "rej_state") \
+    X(U32, tx_pushed, uint32_t, 0, q->pushed, JSON_DRIVE, "tx_pushed") \
+    X(U32, tx_sent, uint32_t, 0, q->sent, JSON_DRIVE, "tx_sent") \
+    X(U32, tx_overflow, uint32_t, 0, q->overflow, JSON_DRIVE, "tx_overflow")
+
+#define EPAC_STATUS_DRIVE_FIELDS_B(X) \
     X(U32, app.ticks, uint32_t, 0, d->app.counters.ticks, JSON_NONE, "") \
     X(U32, app.sensor_faults, uint32_t, 0, d->app.counters.sensor_faults, JSON_COUNTERS, "sensor_faults") \
     X(U32, app.actuator_faults, uint32_t, 0, d->app.counters.actuator_faults, JSON_COUNTERS, "actuator_faults") \

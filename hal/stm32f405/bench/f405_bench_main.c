@@ -28,7 +28,9 @@
  *                        (0.1 sin(t) m/s, where the Stribeck exponential is
  *                        never skipped and pre-sliding alternates with
  *                        sliding)
- *   drive tick plain   enabled, no frame in, telemetry off, no heartbeat due
+ *   drive tick         the port's whole tick, epac_node_tick (frames in, the
+ *                      drive's tick, frames out); plain: enabled, no frame
+ *                      in, telemetry off, no heartbeat due
  *   + SetVelocity      the same with one SetVelocity frame received per tick
  *   + telemetry        telemetry at the control rate (3 frames per tick)
  *   + heartbeat        the ticks on which a heartbeat is due (every 10 ms)
@@ -39,7 +41,7 @@
 #include <stdint.h>
 #include <string.h>
 #include "epac/epac_compensator.h"
-#include "epac/epac_drive.h"
+#include "epac/epac_node.h"
 #include "epac_can.h"
 #include "epac/epac_hal.h"
 #include "null/epac_port_null.h"
@@ -309,7 +311,7 @@ static epac_can_frame_t setvel_frame(float vd, float vd_dot)
 static void bench_drive(const char *label, epac_mode_t mode, float telemetry_hz,
                         uint32_t heartbeat_ms, bool setvel, bool only_heartbeat_ticks)
 {
-    static epac_drive_t d;
+    static epac_node_t n;
     epac_config_f32_t cfg;
     paper_config(&cfg);
     cfg.mode = mode;
@@ -320,7 +322,7 @@ static void bench_drive(const char *label, epac_mode_t mode, float telemetry_hz,
     dcfg.heartbeat_ms = heartbeat_ms;
     epac_param_id_t bad = EPAC_PARAM_NONE;
     epac_port_null.time_us = 0u;
-    if (epac_drive_init(&d, &cfg, &dcfg, &bad) != EPAC_OK) {
+    if (epac_node_init(&n, &cfg, &dcfg, &bad) != EPAC_OK) {
         f405_sh_puts("bench-mcu: drive init failed\n");
         f405_sh_exit(3u);
     }
@@ -329,7 +331,7 @@ static void bench_drive(const char *label, epac_mode_t mode, float telemetry_hz,
     float v = 0.0f;
     float vd = 0.0f;
     float vd_dot = 0.0f;
-    (void)epac_drive_tick(&d);             /* tick 0: enable, first heartbeat */
+    (void)epac_node_tick(&n);              /* tick 0: enable, first heartbeat */
     stats_t s = {0};
     for (uint32_t i = 1u; i < N_TICKS; i++) {
         epac_port_null.time_us += 1000u;
@@ -339,15 +341,15 @@ static void bench_drive(const char *label, epac_mode_t mode, float telemetry_hz,
             bench_rx = setvel_frame(vd, vd_dot);
             epac_port_null_frames(&bench_rx, 1u);
         } else if (i == 1u) {
-            (void)epac_drive_set_velocity(&d, vd, vd_dot);
+            (void)epac_drive_set_velocity(&n.drive, vd, vd_dot);
         }
         epac_drive_status_t ds;
-        epac_drive_status(&d, &ds);
+        epac_node_status(&n, &ds);
         const uint32_t hb_before = ds.drive.heartbeats;
         const uint32_t a = count_now();
-        (void)epac_drive_tick(&d);
+        (void)epac_node_tick(&n);
         const uint32_t b = count_now();
-        epac_drive_status(&d, &ds);
+        epac_node_status(&n, &ds);
         const bool hb_due = ds.drive.heartbeats != hb_before;   /* one went out in this tick */
         if (ds.state != EPAC_STATE_OPERATION_ENABLED) {
             f405_sh_puts("bench-mcu: the drive left OperationEnabled\n");
@@ -363,12 +365,13 @@ static void bench_drive(const char *label, epac_mode_t mode, float telemetry_hz,
 }
 
 #ifdef BENCH_PARTS
-/* Where a telemetry tick's instructions go: the drive's telemetry packing
+/* Where a telemetry tick's instructions go: the protocol's telemetry packing
  * and the queue's flush to the HAL, called alone on an enabled drive (in
  * the parts image, where they are functions of their own). */
 static void bench_telemetry_parts(void)
 {
-    static epac_drive_t d;
+    static epac_node_t n;
+    epac_drive_t *d = &n.drive;
     epac_config_f32_t cfg;
     paper_config(&cfg);
     epac_drive_config_t dcfg;
@@ -377,8 +380,8 @@ static void bench_telemetry_parts(void)
     dcfg.telemetry_hz = 0.0f;
     epac_param_id_t bad = EPAC_PARAM_NONE;
     epac_port_null.time_us = 0u;
-    if (epac_drive_init(&d, &cfg, &dcfg, &bad) != EPAC_OK ||
-        epac_drive_command(&d, EPAC_DRIVE_CMD_ENABLE) != EPAC_OK) {
+    if (epac_node_init(&n, &cfg, &dcfg, &bad) != EPAC_OK ||
+        epac_drive_command(d, EPAC_DRIVE_CMD_ENABLE) != EPAC_OK) {
         f405_sh_puts("bench-mcu: drive init failed\n");
         f405_sh_exit(3u);
     }
@@ -392,21 +395,21 @@ static void bench_telemetry_parts(void)
         float vd_dot = 0.0f;
         sine_at(i, &v, &vd, &vd_dot);
         epac_port_null.v_m_per_s = v;
-        (void)epac_drive_set_velocity(&d, vd, vd_dot);
-        (void)epac_drive_tick(&d);
+        (void)epac_drive_set_velocity(d, vd, vd_dot);
+        (void)epac_node_tick(&n);
         uint32_t a = count_now();
-        epac_protocol_queue_telemetry(&d);
+        epac_protocol_queue_telemetry(&n.proto, &n.txq, d);
         uint32_t b = count_now();
         stats_add(&pack, b - a);
         a = count_now();
-        (void)epac_txq_flush(&d.txq);
+        (void)epac_txq_flush(&n.txq);
         b = count_now();
         stats_add(&flush, b - a);
         a = count_now();
-        epac_protocol_queue_heartbeat(&d);
+        epac_protocol_queue_heartbeat(&n.proto, &n.txq, d);
         b = count_now();
         stats_add(&hb, b - a);
-        (void)epac_txq_flush(&d.txq);
+        (void)epac_txq_flush(&n.txq);
     }
     stats_print("  of which telemetry packed and queued (3 frames): ", &pack);
     stats_print("  of which queue to the HAL (3 frames): ", &flush);

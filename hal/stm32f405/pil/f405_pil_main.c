@@ -5,11 +5,11 @@
  * USART).  Lock step with the host (hal/pil/epac_pil_link.h):
  *
  *   HELLO; host STORE (optional) and SETUP (the settings, the force limit)
- *     -> epac_drive_init as on the board: the defaults, then the store
+ *     -> epac_node_init as on the board: the defaults, then the store
  *     -> READY
  *   host TICK (time, encoder reading, CAN frames in)
  *     -> the tick interrupt (TIM3's vector, pended in the NVIC by main) runs
- *        epac_drive_tick exactly as on the board
+ *        epac_node_tick exactly as on the board
  *     -> STATUS (the drive's snapshot) and REPLY (force, observer state, α̂,
  *        CAN frames out)
  *
@@ -42,9 +42,9 @@
 #include <stdint.h>
 #include <string.h>
 #include "epac/epac_config.h"
-#include "epac/epac_drive.h"
-#include "epac/epac_param_record.h"
 #include "epac/epac_hal.h"
+#include "epac/epac_node.h"
+#include "epac/epac_param_record.h"
 #include "f405_board.h"
 #include "f405_encoder.h"
 #include "f405_regs.h"
@@ -56,7 +56,7 @@ void TIM3_IRQHandler(void);
 void f405_nvic_enable(uint32_t irq, uint32_t prio);
 
 /* instances this image owns */
-epac_drive_t f405_drive;
+epac_node_t f405_node;
 static f405_clock_status_t pil_clock;
 static f405_enc_t pil_enc;
 static f405_enc_config_t pil_enc_cfg;    /* its config (the board's, with enc_res) */
@@ -64,7 +64,7 @@ static epac_board_config_t pil_board;    /* the board settings in force */
 static epac_pil_rx_t pil_rx;
 static epac_pil_tick_t pil_in;           /* the TICK being served */
 static epac_pil_reply_t pil_out;         /* its REPLY */
-static epac_drive_status_t pil_status;   /* the drive's snapshot after the tick */
+static epac_drive_status_t pil_status;   /* the node's snapshot after the tick */
 static uint8_t pil_rx_next;              /* next CAN frame of pil_in to deliver */
 static uint32_t pil_tick_ns0;            /* TIM2 when pil_in arrived [instructions
                                             under -icount shift=0] */
@@ -291,7 +291,7 @@ _Noreturn void epac_hal_assert_failed(const char *file, int line)
 void TIM3_IRQHandler(void)
 {
     const uint32_t t0 = F405_TIM2->CNT;
-    pil_tick_status = epac_drive_tick(&f405_drive);
+    pil_tick_status = epac_node_tick(&f405_node);
     /* instructions of the tick when QEMU runs with -icount shift=0 */
     pil_out.exec_instr = F405_TIM2->CNT - t0;
     pil_tick_done = true;
@@ -308,7 +308,7 @@ static void run_tick(void)
     __asm__ volatile("dsb\n\tisb" ::: "memory");
     while (!pil_tick_done) {
     }
-    epac_drive_status(&f405_drive, &pil_status);
+    epac_node_status(&f405_node, &pil_status);
     const epac_drive_status_t *o = &pil_status;
     pil_out.status = (uint8_t)pil_tick_status;
     pil_out.state = (uint8_t)o->state;
@@ -342,7 +342,7 @@ static void inject(uint8_t kind)
         (void)*(volatile uint32_t *)(uintptr_t)0x60000000u;   /* FSMC bank: nothing there */
         break;
     case 3u:
-        (void)epac_drive_tick(NULL);                          /* EPAC_ASSERT(d != NULL) */
+        (void)epac_node_tick(NULL);                           /* EPAC_ASSERT(n != NULL) */
         break;
     default:
         break;
@@ -465,10 +465,10 @@ static void setup(const uint8_t *p, size_t len)
         st = epac_param_record_apply(&s, &p[4], len - 4u, true, NULL, NULL, &bad);
     }
     if (st == EPAC_OK) {
-        st = epac_drive_init(&f405_drive, &s.comp, &s.drive, &bad);
+        st = epac_node_init(&f405_node, &s.comp, &s.drive, &bad);
     }
     if (st == EPAC_OK) {
-        epac_drive_status(&f405_drive, &pil_status);
+        epac_node_status(&f405_node, &pil_status);
         ready[2] = (uint8_t)pil_status.store_boot.result;
         pil_ready = true;
     }
@@ -480,7 +480,7 @@ static void setup(const uint8_t *p, size_t len)
 static void send_settings(void)
 {
     epac_settings_t s;
-    epac_drive_settings(&f405_drive, &s);
+    epac_drive_settings(&f405_node.drive, &s);
     uint8_t rec[EPAC_PARAM_RECORD_MAX_BYTES];
     size_t len = 0u;
     size_t count = 0u;
