@@ -13,38 +13,15 @@ from pathlib import Path
 
 import pytest
 
+from live_sil import IDENT, PLANT, WAIT_S, live_sil
 from waiting import wait_until
 
-ROOT = Path(__file__).resolve().parents[2]
-SIL = ROOT / "build" / "bin" / "epac-sil"
-IDENT = ROOT / ".venv" / "bin" / "epac-ident"
 NODE = 2
-WAIT_S = 60.0     # deadline of what must happen (a loaded 2-core machine)
-
-#: a plant with stiff bristles (pre-sliding range 0.75 mm), unlike the paper's
-PLANT = {"m": 10.0, "fc": 50.0, "fs": 75.0, "vs": 5e-3, "sigma2": 0.4, "sigma0": 1e5,
-         "sigma1": 300.0}
 
 
 @pytest.fixture
 def live(tmp_path):
-    if not SIL.exists():
-        pytest.fail(f"{SIL} missing: run make first")
-    out = tmp_path / "sil"
-    args = [str(SIL), "--live", "--paper", "--bus", "socketcand:0", "--node", str(NODE),
-            "--timeout", "240", "--set", "sensor.noise=1e-3", "--set", "sensor.res=1e-6",
-            "--out", str(out)]
-    for k, v in PLANT.items():
-        args += ["--set", f"plant.{k}={v}"]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    line = proc.stdout.readline()
-    assert "live on socketcand:0" in line, line + proc.stderr.read()
-    port = int(line.split(" port ")[1].split()[0])
-    yield proc, port
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGCONT)
-        proc.kill()
-        proc.wait()
+    yield from live_sil(tmp_path, NODE, PLANT)
 
 
 def ident_args(port: int, out: Path, *extra: str) -> list[str]:

@@ -467,6 +467,10 @@ def build_parser() -> argparse.ArgumentParser:
     from .ident_run import add_arguments
     pr = sub.add_parser("run", help="run the plan on a live drive over CAN, then fit its log")
     add_arguments(pr)
+    from .ident_apply import add_arguments as apply_arguments
+    pa = sub.add_parser("apply", help="write an identification (ident.json) into a drive, "
+                                      "all or nothing, and save it")
+    apply_arguments(pa)
     return p
 
 
@@ -561,6 +565,9 @@ def _body(args: argparse.Namespace) -> int:
     if args.cmd == "run":
         from . import ident_run
         return ident_run.run(args)
+    if args.cmd == "apply":
+        from . import ident_apply
+        return ident_apply.apply(args)
     return {"plan": _cmd_plan, "fit-static": _cmd_fit_static, "fit": _cmd_fit}[args.cmd](args)
 
 

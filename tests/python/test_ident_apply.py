@@ -1,0 +1,95 @@
+"""epac-ident apply: an identification written into a live drive, all or
+nothing, saved; a refused value leaves the drive as it was; --dry-run
+prints the writes and needs no bus."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from epac_tools import ident_apply
+from epac_tools.cli import BadInput
+from live_sil import IDENT, PLANT, live_sil
+
+ROOT = Path(__file__).resolve().parents[2]
+MASTER = ROOT / ".venv" / "bin" / "epac-master"
+NODE = 4
+
+
+@pytest.fixture
+def live(tmp_path):
+    yield from live_sil(tmp_path, NODE, PLANT)
+
+
+def ident_json(path: Path, **values) -> Path:
+    """An ident.json with the given values (None: not identified)."""
+    params = {n: {"value": values.get(n), "ci95": None, "segment": "hold"}
+              for n in ident_apply.PARAM_NAMES}
+    path.write_text(json.dumps({"params": params, "model_class_ok": True,
+                                "model_class_notes": []}))
+    return path
+
+
+def bus(port: int) -> list[str]:
+    return ["-i", "socketcand", "-c", "can0", "--bus-kwargs", "host=127.0.0.1", f"port={port}"]
+
+
+def read_param(port: int, name: str) -> float:
+    r = subprocess.run([str(MASTER), *bus(port), "param", "read", name, "--node", str(NODE),
+                        "--timeout", "5"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    # "node 4 read m (id 1): Ok, value 10 kg"
+    return float(r.stdout.split(", value ")[1].split()[0])
+
+
+def test_apply_writes_the_model_and_the_gains_and_saves(live, tmp_path):
+    proc, port = live
+    path = ident_json(tmp_path / "ident.json", m=12.5, fc=42.0, fs=61.0, vs=0.004,
+                      sigma2=0.9)
+    r = subprocess.run([str(IDENT), "apply", str(path), *bus(port), "--node", str(NODE),
+                        "--bandwidth", "150", "--timeout", "5"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "saved:" in r.stdout and "sigma0: not identified" in r.stdout
+    assert read_param(port, "m") == pytest.approx(12.5)
+    assert read_param(port, "fc") == pytest.approx(42.0)
+    assert read_param(port, "vs") == pytest.approx(0.004)
+    # the PI design for 150 rad/s at 45 deg (epac-gains pi): k near w_c
+    k = read_param(port, "k")
+    assert 100.0 < k < 150.0
+
+
+def test_a_refused_value_leaves_the_drive_as_it_was(live, tmp_path):
+    """k_ba = 1.5 is outside its range (z_ba < z_ss): the drive refuses it
+    after m, fc and the others were written; they are written back."""
+    proc, port = live
+    before = {n: read_param(port, n) for n in ("m", "fc", "kba")}
+    path = ident_json(tmp_path / "ident.json", m=12.5, fc=42.0, kba=1.5)
+    r = subprocess.run([str(IDENT), "apply", str(path), *bus(port), "--node", str(NODE),
+                        "--timeout", "5"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 6, r.stdout + r.stderr          # a ParamResponse not Ok
+    assert "written back" in r.stderr and "nothing saved" in r.stderr
+    assert {n: read_param(port, n) for n in before} == before
+
+
+def test_dry_run_prints_the_writes_without_a_bus(tmp_path, capsys):
+    path = ident_json(tmp_path / "ident.json", m=8.0, fc=30.0)
+    from epac_tools import ident
+    assert ident.run(["apply", str(path), "--dry-run", "--bandwidth", "100"]) == 0
+    out = capsys.readouterr().out
+    assert "param-write m 8" in out and "param-write fc 30" in out
+    assert "param-write k " in out and "param-write ki " in out
+    assert "sigma0: not identified" in out
+
+
+def test_a_file_that_is_not_an_identification_is_refused(tmp_path):
+    bad = tmp_path / "x.json"
+    bad.write_text('{"params": {"m": {"value": "heavy"}}}')
+    with pytest.raises(BadInput):
+        ident_apply.read_ident(bad)
+    empty = ident_json(tmp_path / "none.json")
+    with pytest.raises(BadInput, match="no identified parameter"):
+        ident_apply.read_ident(empty)
