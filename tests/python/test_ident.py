@@ -48,7 +48,12 @@ def test_plan_stays_inside_the_travel_and_the_budget(travel, vmax):
             v = abs(s.value)
             steady = s.duration_s - 2.0 * v / a
             assert abs(s.x_end_m - s.x_start_m) == pytest.approx(v * v / a + v * steady)
-    assert {s.kind for s in segs} == {"presliding", "hold", "accel"}
+    assert {s.kind for s in segs} == {"presliding", "reversal", "hold", "accel"}
+    # the force segments come last, below f_m (no sliding outlasts them)
+    kinds = [s.kind for s in segs]
+    first_force = kinds.index("presliding")
+    assert all(k in ("presliding", "reversal") for k in kinds[first_force:])
+    assert all(abs(s.value) < 1.0 for s in segs[first_force:])
     # the slowest hold is v_min; every hold moves settle_m (and at least
     # 0.5 s) at its speed before a steady part of 0.25 s or more
     assert min(abs(q) for q in held) == pytest.approx(lim.v_min_m_per_s)
@@ -197,3 +202,21 @@ def test_profile_moves_as_the_plan_says():
     assert np.allclose(slope[smooth], acc[1:][smooth], atol=1e-6)
     with pytest.raises(BadInput, match="rate"):
         ident.profile(segs, lim, 0.0)
+
+
+def test_force_profile_ramps_and_reverses_below_f_m():
+    lim = ident.PlanLimits(-0.25, 0.25, 500.0, 1.0)
+    segs = [s for s in ident.make_plan(lim) if s.kind in ("presliding", "reversal")]
+    for s in segs:
+        f = ident.force_profile(s, 50.0, 1000.0)
+        assert f.size == int(round(s.duration_s * 1000.0))
+        assert f[0] == 0.0 and abs(f[-1]) < 0.01 * 50.0
+        assert np.max(np.abs(f)) == pytest.approx(abs(s.value) * 50.0, rel=2e-3)
+        assert np.max(np.abs(f)) < 50.0
+    rev = next(s for s in segs if s.kind == "reversal")
+    f = ident.force_profile(rev, 50.0)
+    assert f.max() > 0.0 > f.min()                      # both ways
+    with pytest.raises(ValueError):
+        ident.force_profile(ident.make_plan(lim)[0], 50.0)
+    with pytest.raises(BadInput):
+        ident.force_profile(segs[0], 0.0)

@@ -46,9 +46,10 @@ def test_run_identifies_the_live_axis_and_restores_the_drive(live, tmp_path):
                                      "pos_max", "telemetry_hz"}
     assert "restore_failed" not in info
     # the pre-sliding segments are skipped, and the run says why
-    skipped = [s for s in info["segments"] if s["kind"] == "presliding"]
+    force = ("presliding", "reversal")
+    skipped = [s for s in info["segments"] if s["kind"] in force]
     assert skipped and all("force set-point mode" in s["status"] for s in skipped)
-    assert all(s["status"] == "done" for s in info["segments"] if s["kind"] != "presliding")
+    assert all(s["status"] == "done" for s in info["segments"] if s["kind"] not in force)
     doc = json.loads((out / "ident.json").read_text())
     assert doc["params"]["fc"]["value"] == pytest.approx(PLANT["fc"], rel=0.02)
     lo, hi = doc["params"]["m"]["ci95"]

@@ -64,12 +64,15 @@ class Segment:
     """One piece of the experiment.
 
     kind: 'hold' (constant velocity, PI mode), 'accel' (a constant
-    acceleration from standstill to standstill, PI mode) or 'presliding'
-    (a force ramp below break-away and back, force mode). For hold and
-    accel, ``value`` is the velocity [m/s] (signed) or acceleration
-    [m/s^2]; for presliding the ramp's peak force [N]. Positions [m] are
-    where the segment starts and ends (for presliding: the start, which it
-    must not leave by more than the pre-sliding range)."""
+    acceleration from standstill to standstill, PI mode), 'move' (to a
+    position, PI mode), 'presliding' (a force ramp at rest below break-away
+    and back, force mode) or 'reversal' (one period of a force sine at
+    rest, force mode). For hold, move and accel, ``value`` is the velocity
+    [m/s] (signed) or acceleration [m/s^2]; for presliding and reversal the
+    peak force as a fraction of f_m, signed (the force is known once the
+    holds have given f_m: the run fits them first). Positions [m] are where
+    the segment starts and ends (for the force segments: the start, which
+    the axis leaves only by its pre-sliding range)."""
     kind: str
     mode: str
     value: float
@@ -123,6 +126,16 @@ def _stop_distance_m(v: float, a: float) -> float:
     return v * v / (2.0 * a)
 
 
+#: The pre-sliding segments, after the holds: ramps to these fractions of
+#: the fitted f_m and back, and a reversal (a sine of this amplitude), each
+#: of PRESLIDING_S.  All stay below f_m: in the model no sliding outlasts a
+#: force under f_m (friction in sliding is at least f_m), so the axis stays
+#: at rest in its pre-sliding range; the last ramp reaches 0.95 f_m, where
+#: eq. (7)'s blend begins for k_ba f_M < 0.95 f_m.
+PRESLIDING_FRACTIONS = (0.4, 0.7, -0.95)
+REVERSAL_FRACTION = 0.8
+PRESLIDING_S = 3.0
+
 #: A hold: at least this long to settle at its speed (and at least
 #: PlanLimits.settle_m of travel), then this long of steady motion at most [s].
 HOLD_SETTLE_S = 0.5
@@ -135,9 +148,10 @@ def hold_settle_s(v: float, lim: PlanLimits) -> float:
 
 
 def make_plan(lim: PlanLimits) -> list[Segment]:
-    """The experiment: pre-sliding ramps at rest, holds at log-spaced speeds
-    from v_min to 0.8 v_max, each out and back (both directions, ending
-    where the pair began), and three acceleration segments.
+    """The experiment: holds at log-spaced speeds from v_min to 0.8 v_max,
+    each out and back (both directions, ending where the pair began), three
+    acceleration segments, then the pre-sliding ramps and a reversal at
+    rest (force mode, their forces fractions of the f_m the holds give).
 
     A hold reaches its speed and leaves it at a_max and covers at most half
     the usable length (the travel less the margins): from anywhere in it,
@@ -152,10 +166,6 @@ def make_plan(lim: PlanLimits) -> list[Segment]:
     a = lim.a_max_m_per_s2
     segs: list[Segment] = []
     x = lo + half                          # the run starts by moving to the centre
-    # pre-sliding at rest: ramps to a fraction of the force limit and back;
-    # the run ends a ramp at the first sign of sliding (break-away)
-    for frac, sign in ((0.25, 1.0), (0.25, -1.0), (0.5, 1.0), (0.5, -1.0)):
-        segs.append(Segment("presliding", "force", sign * frac * lim.force_max_n, 4.0, x, x))
     for v in (float(q) for q in np.geomspace(lim.v_min_m_per_s,
                                                0.8 * lim.v_max_m_per_s, lim.speeds)):
         ramp = v * v / a                   # reach and leave the speed
@@ -180,6 +190,11 @@ def make_plan(lim: PlanLimits) -> list[Segment]:
         duration = 2.0 * math.sqrt(dist / acc)
         segs.append(Segment("accel", "pi", sign * acc, duration, x, x + sign * dist))
         x += sign * dist
+    # pre-sliding at rest, back at the centre (the run moves there)
+    x = lo + half
+    for frac in PRESLIDING_FRACTIONS:
+        segs.append(Segment("presliding", "force", frac, PRESLIDING_S, x, x))
+    segs.append(Segment("reversal", "force", REVERSAL_FRACTION, PRESLIDING_S, x, x))
     total = sum(s.duration_s for s in segs)
     if total > lim.budget_s:
         raise BadInput(f"the plan takes {total:.1f} s of axis time, over the budget of "
@@ -206,7 +221,7 @@ def plan_inside(segs: Sequence[Segment], lim: PlanLimits) -> bool:
     ends bound it)."""
     x = segs[0].x_start_m if segs else 0.0
     for s in segs:
-        if abs(s.x_start_m - x) > 1e-12:
+        if abs(s.x_start_m - x) > 1e-12 and s.kind not in ("presliding", "reversal", "move"):
             return False
         for xe in (s.x_start_m, s.x_end_m):
             if not lim.x_min_m <= xe <= lim.x_max_m:
@@ -241,7 +256,7 @@ def profile(segs: Sequence[Segment], lim: PlanLimits,
             half = 0.5 * s.duration_s
             vd = np.where(tt < half, s.value * tt, s.value * (s.duration_s - tt))
             acc = np.where(tt < half, s.value, -s.value)
-        else:
+        else:                              # force segments stand still
             vd = np.zeros(n)
             acc = np.zeros(n)
         ts.append(t + tt)
@@ -249,6 +264,23 @@ def profile(segs: Sequence[Segment], lim: PlanLimits,
         accs.append(acc)
         t += n * dt
     return np.concatenate(ts), np.concatenate(vds), np.concatenate(accs)
+
+
+def force_profile(seg: Segment, fc_n: float, rate_hz: float = 1000.0) -> np.ndarray:
+    """The forces [N] of a pre-sliding or reversal segment at rate_hz, for
+    the fitted f_m: a ramp from 0 to its peak over half the segment and back
+    to 0, or one period of a sine."""
+    if seg.kind not in ("presliding", "reversal"):
+        raise ValueError(f"{seg.kind} is not a force segment")
+    if not (math.isfinite(fc_n) and fc_n > 0):
+        raise BadInput("f_m must be > 0 for the force segments")
+    n = max(2, int(round(seg.duration_s * rate_hz)))
+    t = np.arange(n) / rate_hz
+    peak = seg.value * fc_n
+    if seg.kind == "reversal":
+        return peak * np.sin(2.0 * math.pi * t / seg.duration_s)
+    half = 0.5 * seg.duration_s
+    return peak * np.where(t < half, t / half, (seg.duration_s - t) / half)
 
 
 # ---- the static map ---------------------------------------------------------------
@@ -500,7 +532,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
           f"time, travel {lo:g} .. {hi:g} m")
     print(f"{'kind':<11} {'mode':<5} {'value':>15} {'time s':>8} {'from m':>9} {'to m':>9}")
     for s in segs:
-        unit = {"hold": "m/s", "accel": "m/s^2", "presliding": "N"}[s.kind]
+        unit = {"hold": "m/s", "accel": "m/s^2", "move": "m/s", "presliding": "f_m",
+                "reversal": "f_m"}[s.kind]
         print(f"{s.kind:<11} {s.mode:<5} {s.value:>9.4g} {unit:<5} {s.duration_s:>8.2f} "
               f"{s.x_start_m:>9.4f} {s.x_end_m:>9.4f}")
     return EXIT_OK

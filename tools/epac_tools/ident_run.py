@@ -193,7 +193,7 @@ def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict) -> 
     for i, s in enumerate(segs):
         entry = {"index": i, "kind": s.kind, "value": s.value, "status": "running"}
         info["segments"].append(entry)
-        if s.kind == "presliding":
+        if s.kind in ("presliding", "reversal"):
             entry["status"] = "skipped: needs the drive's force set-point mode"
             continue
         with watch.lock:
