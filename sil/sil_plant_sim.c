@@ -4,7 +4,19 @@
 #include "sil_plant_sim.h"
 
 #include <math.h>
-#include "sil_plant.h"
+
+void sil_plant_sim_params(const double params[SIL_PLANT_SIM_NPARAMS], sil_plant_params_t *p)
+{
+    sil_plant_params_default(p);
+    p->mass_kg = params[0];
+    p->sigma0_n_per_m = params[1];
+    p->sigma1_ns_per_m = params[2];
+    p->sigma2_ns_per_m = params[3];
+    p->fc_n = params[4];
+    p->fs_n = params[5];
+    p->vs_m_per_s = params[6];
+    p->k_ba = params[7];
+}
 
 int sil_plant_simulate(const double params[SIL_PLANT_SIM_NPARAMS], double v0_m_per_s,
                        double z0_m, const double *u_n, size_t n, double dt_s,
@@ -16,15 +28,7 @@ int sil_plant_simulate(const double params[SIL_PLANT_SIM_NPARAMS], double v0_m_p
         return -1;
     }
     sil_plant_params_t p;
-    sil_plant_params_default(&p);
-    p.mass_kg = params[0];
-    p.sigma0_n_per_m = params[1];
-    p.sigma1_ns_per_m = params[2];
-    p.sigma2_ns_per_m = params[3];
-    p.fc_n = params[4];
-    p.fs_n = params[5];
-    p.vs_m_per_s = params[6];
-    p.k_ba = params[7];
+    sil_plant_sim_params(params, &p);
     sil_plant_t pl;
     if (sil_plant_init(&pl, &p) != 0) {
         return -1;

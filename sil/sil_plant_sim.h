@@ -7,12 +7,17 @@
 #define SIL_PLANT_SIM_H
 
 #include <stddef.h>
+#include "sil_plant.h"
 
 /** The order of the parameters sil_plant_simulate takes: m [kg], sigma0
  *  [N/m], sigma1 [N s/m], sigma2 [N s/m], f_m [N], f_M [N], v_s [m/s],
  *  k_ba [-] (the plant's of sil_plant.h; the paper's exponent 2, no ripple,
  *  load or end stops). */
 #define SIL_PLANT_SIM_NPARAMS 8
+
+/** The plant of params (the order above): sil_plant_params_default, then
+ *  the eight values.  Not validated here (sil_plant_params_validate). */
+void sil_plant_sim_params(const double params[SIL_PLANT_SIM_NPARAMS], sil_plant_params_t *p);
 
 /** Simulate the plant from x = 0, v = v0, z = z0 under the forces u[0..n-1]
  *  [N], each held over dt_s, with substeps RK4 steps per period

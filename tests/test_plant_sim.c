@@ -36,15 +36,11 @@ static void test_the_states_are_sil_plant_rk4_steps(void)
     }
     TEST_ASSERT_EQUAL_INT(0, sil_plant_simulate(PARAMS, 0.01, 1e-4, u, N_STEPS, 1e-3, 10, x, v));
     sil_plant_params_t p;
-    sil_plant_params_default(&p);
-    p.mass_kg = PARAMS[0];
-    p.sigma0_n_per_m = PARAMS[1];
-    p.sigma1_ns_per_m = PARAMS[2];
-    p.sigma2_ns_per_m = PARAMS[3];
-    p.fc_n = PARAMS[4];
-    p.fs_n = PARAMS[5];
-    p.vs_m_per_s = PARAMS[6];
-    p.k_ba = PARAMS[7];
+    sil_plant_sim_params(PARAMS, &p);
+    TEST_ASSERT_TRUE(p.mass_kg == PARAMS[0] && p.sigma0_n_per_m == PARAMS[1] &&
+                     p.sigma1_ns_per_m == PARAMS[2] && p.sigma2_ns_per_m == PARAMS[3] &&
+                     p.fc_n == PARAMS[4] && p.fs_n == PARAMS[5] &&
+                     p.vs_m_per_s == PARAMS[6] && p.k_ba == PARAMS[7] && p.delta == 2.0);
     sil_plant_t pl;
     TEST_ASSERT_EQUAL_INT(0, sil_plant_init(&pl, &p));
     const sil_plant_state_t s0 = {.x_m = 0.0, .v_m_per_s = 0.01, .z_m = 1e-4};

@@ -34,6 +34,16 @@ def ident_args(port: int, out: Path, *extra: str) -> list[str]:
             "--timeout", "5", "-q", "-o", str(out), *extra]
 
 
+def start_streaming(port: int, out: Path) -> tuple[subprocess.Popen, Path]:
+    """epac-ident run in the background, once its log has grown past the
+    set-up (the holds stream): the process and the log's path."""
+    run = subprocess.Popen(ident_args(port, out), stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    log = out / "ident.log"
+    assert wait_until(lambda: log.exists() and log.stat().st_size > 400_000, WAIT_S)
+    return run, log
+
+
 def test_run_identifies_the_live_axis_and_restores_the_drive(live, tmp_path):
     proc, port = live
     out = tmp_path / "id"
@@ -71,11 +81,7 @@ def test_a_lost_heartbeat_stops_the_run_and_leaves_what_it_has(live, tmp_path):
     run.json are there, with the reason."""
     proc, port = live
     out = tmp_path / "id"
-    run = subprocess.Popen(ident_args(port, out), stdout=subprocess.PIPE,
-                           stderr=subprocess.PIPE, text=True)
-    log = out / "ident.log"
-    # wait until holds stream (the log grows past the set-up), then stall
-    assert wait_until(lambda: log.exists() and log.stat().st_size > 400_000, WAIT_S)
+    run, log = start_streaming(port, out)
     proc.send_signal(signal.SIGSTOP)
     time.sleep(1.0)                        # the stall itself (what is tested)
     proc.send_signal(signal.SIGCONT)
@@ -90,10 +96,7 @@ def test_a_lost_heartbeat_stops_the_run_and_leaves_what_it_has(live, tmp_path):
 def test_ctrl_c_stops_the_axis_and_restores_the_drive(live, tmp_path):
     proc, port = live
     out = tmp_path / "id"
-    run = subprocess.Popen(ident_args(port, out), stdout=subprocess.PIPE,
-                           stderr=subprocess.PIPE, text=True)
-    log = out / "ident.log"
-    assert wait_until(lambda: log.exists() and log.stat().st_size > 400_000, WAIT_S)
+    run, log = start_streaming(port, out)
     run.send_signal(signal.SIGINT)
     stdout, stderr = run.communicate(timeout=WAIT_S * 3)
     assert run.returncode == 130, stdout + stderr

@@ -457,25 +457,30 @@ def stribeck_force(v: np.ndarray, fc: float, fs: float, vs: float, sigma2: float
 
 # ---- the command line --------------------------------------------------------------
 
+def add_plan_arguments(p: argparse.ArgumentParser) -> None:
+    """The plan's options (plan and run take the same)."""
+    p.add_argument("--travel", required=True, metavar="MIN:MAX",
+                   help="travel [m] the axis may use, e.g. -0.25:0.25")
+    p.add_argument("--force-max", type=float, required=True, help="force limit [N]")
+    p.add_argument("--v-max", type=float, required=True, help="velocity limit [m/s]")
+    p.add_argument("--a-max", type=float, default=1.0, help="acceleration [m/s^2] (1)")
+    p.add_argument("--budget", type=float, default=120.0, help="axis time budget [s] (120)")
+    p.add_argument("--speeds", type=int, default=12, help="hold speeds (12)")
+    p.add_argument("--v-min", type=float, default=1.0e-3,
+                   help="the slowest hold [m/s] (1e-3: slower holds seldom slide steadily "
+                        "under a velocity loop)")
+    p.add_argument("--settle", type=float, default=2.0e-3,
+                   help="distance a hold moves before its steady part [m] (2e-3: beyond "
+                        "the pre-sliding range)")
+    p.add_argument("--margin", type=float, default=0.01,
+                   help="distance kept from each end of the travel [m] (0.01)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="cmd", required=True)
     pp = sub.add_parser("plan", help="print the experiment for the given limits")
-    pp.add_argument("--travel", required=True, metavar="MIN:MAX",
-                    help="travel [m] the axis may use, e.g. -0.25:0.25")
-    pp.add_argument("--force-max", type=float, required=True, help="force limit [N]")
-    pp.add_argument("--v-max", type=float, required=True, help="velocity limit [m/s]")
-    pp.add_argument("--a-max", type=float, default=1.0, help="acceleration [m/s^2] (1)")
-    pp.add_argument("--budget", type=float, default=120.0, help="axis time budget [s] (120)")
-    pp.add_argument("--speeds", type=int, default=12, help="hold speeds (12)")
-    pp.add_argument("--v-min", type=float, default=1.0e-3,
-                    help="the slowest hold [m/s] (1e-3: slower holds seldom slide steadily "
-                         "under a velocity loop)")
-    pp.add_argument("--settle", type=float, default=2.0e-3,
-                    help="distance a hold moves before its steady part [m] (2e-3: beyond "
-                         "the pre-sliding range)")
-    pp.add_argument("--margin", type=float, default=0.01,
-                    help="distance kept from each end of the travel [m] (0.01)")
+    add_plan_arguments(pp)
     pp.add_argument("--json", action="store_true", help="the plan as JSON")
     pp.add_argument("--scenario-csv", type=Path, default=None, metavar="FILE",
                     help="also write the velocity set-points as an epac-sil scenario "
@@ -506,6 +511,13 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def limits_from_args(args: argparse.Namespace) -> PlanLimits:
+    """The PlanLimits the plan options give."""
+    lo, hi = _travel(args.travel)
+    return PlanLimits(lo, hi, args.force_max, args.v_max, args.a_max, args.budget, args.speeds,
+                      args.margin, args.v_min, args.settle)
+
+
 def _travel(text: str) -> tuple[float, float]:
     try:
         lo, hi = (float(q) for q in text.split(":"))
@@ -515,9 +527,8 @@ def _travel(text: str) -> tuple[float, float]:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    lo, hi = _travel(args.travel)
-    lim = PlanLimits(lo, hi, args.force_max, args.v_max, args.a_max, args.budget, args.speeds,
-                     args.margin, args.v_min, args.settle)
+    lim = limits_from_args(args)
+    lo, hi = lim.x_min_m, lim.x_max_m
     segs = make_plan(lim)
     if args.scenario_csv is not None:
         t, vd, acc = profile(segs, lim, args.rate)

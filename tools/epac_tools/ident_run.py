@@ -97,6 +97,18 @@ class _Watch:
         return None
 
 
+def _require_disabled(link: Link, node: int, hb: Decoded) -> None:
+    """The run configures the drive: it must be SwitchOnDisabled; else an
+    error that names the command that gets it there."""
+    state = hb.signals["State"]
+    if state == STATE_DISABLED:
+        return
+    fix = "clear" if state in (STATE_FAULT, STATE_QUICKSTOP) else "disable"
+    raise ToolError(EXIT_DRIVE, f"node {node} is {describe_state(link.proto, hb)}; the run "
+                                f"configures the drive, so it must be SwitchOnDisabled: "
+                                f"epac-master {fix} --node {node} first")
+
+
 def _position(watch: _Watch, node: int, timeout: float) -> float:
     """The axis position [m] from the drive's next TelemetryD; the run
     needs one (an axis without a position cannot keep to its travel)."""
@@ -237,9 +249,8 @@ def _enable(args, link: Link, watch: _Watch) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """epac-ident run (the options: ident.build_parser)."""
-    lo, hi = ident._travel(args.travel)
-    lim = ident.PlanLimits(lo, hi, args.force_max, args.v_max, args.a_max, args.budget,
-                           args.speeds, args.margin, args.v_min, args.settle)
+    lim = ident.limits_from_args(args)
+    lo, hi = lim.x_min_m, lim.x_max_m
     segs = ident.make_plan(lim)
     if not (math.isfinite(args.rate) and 10.0 <= args.rate <= 1000.0):
         raise BadInput("--rate must be in [10, 1000] Hz")
@@ -259,17 +270,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         with _sigterm_as_interrupt():
             try:
-                hb = wait_alive(link, node, args.timeout)
-                state = hb.signals["State"]
-                if state in (STATE_FAULT, STATE_QUICKSTOP):
-                    raise ToolError(EXIT_DRIVE, f"node {node} is in "
-                                                f"{describe_state(link.proto, hb)}: clear it "
-                                                f"first (epac-master clear --node {node})")
-                if state != STATE_DISABLED:
-                    raise ToolError(EXIT_DRIVE, f"node {node} is "
-                                                f"{describe_state(link.proto, hb)}: disable "
-                                                f"it first (epac-master disable --node {node}); "
-                                                f"the run configures the drive")
+                _require_disabled(link, node, wait_alive(link, node, args.timeout))
                 mode_pi = next(k for k, v in MODE_NAMES.items() if v == "pi")
                 saved = _set_params(link, node, {
                     "mode": mode_pi, "force_max": args.force_max, "v_max": args.v_max,
@@ -367,18 +368,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     import can.cli
     from .master import node_id
     p.add_argument("--node", type=node_id, default=1, metavar="N", help="drive node id (1)")
-    p.add_argument("--travel", required=True, metavar="MIN:MAX",
-                   help="travel [m] the axis may use, about where it stands now")
-    p.add_argument("--force-max", type=float, required=True, help="force limit [N]")
-    p.add_argument("--v-max", type=float, required=True, help="velocity limit [m/s]")
-    p.add_argument("--a-max", type=float, default=1.0, help="acceleration [m/s^2] (1)")
-    p.add_argument("--budget", type=float, default=120.0, help="axis time budget [s] (120)")
-    p.add_argument("--speeds", type=int, default=12, help="hold speeds (12)")
-    p.add_argument("--v-min", type=float, default=1.0e-3, help="the slowest hold [m/s] (1e-3)")
-    p.add_argument("--settle", type=float, default=2.0e-3,
-                   help="distance a hold moves before its steady part [m] (2e-3)")
-    p.add_argument("--margin", type=float, default=0.01,
-                   help="distance kept from each end of the travel [m] (0.01)")
+    ident.add_plan_arguments(p)
     p.add_argument("--rate", type=float, default=100.0,
                    help="SetVelocity frames per second [Hz] (100; the drive interpolates)")
     p.add_argument("--telemetry-hz", type=float, default=500.0,
