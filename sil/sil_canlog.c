@@ -11,6 +11,17 @@
 
 static const char hex_digits[] = "0123456789ABCDEF";
 
+/* "00" .. "FF": a data byte's two hex digits per lookup. */
+static const char hex_pairs[] =
+    "000102030405060708090A0B0C0D0E0F101112131415161718191A1B1C1D1E1F"
+    "202122232425262728292A2B2C2D2E2F303132333435363738393A3B3C3D3E3F"
+    "404142434445464748494A4B4C4D4E4F505152535455565758595A5B5C5D5E5F"
+    "606162636465666768696A6B6C6D6E6F707172737475767778797A7B7C7D7E7F"
+    "808182838485868788898A8B8C8D8E8F909192939495969798999A9B9C9D9E9F"
+    "A0A1A2A3A4A5A6A7A8A9AAABACADAEAFB0B1B2B3B4B5B6B7B8B9BABBBCBDBEBF"
+    "C0C1C2C3C4C5C6C7C8C9CACBCCCDCECFD0D1D2D3D4D5D6D7D8D9DADBDCDDDEDF"
+    "E0E1E2E3E4E5E6E7E8E9EAEBECEDEEEFF0F1F2F3F4F5F6F7F8F9FAFBFCFDFEFF";
+
 bool sil_can_frame_is_valid(const epac_can_frame_t *f)
 {
     const uint8_t known = (uint8_t)(EPAC_CAN_FLAG_EXT | EPAC_CAN_FLAG_RTR | EPAC_CAN_FLAG_ERR);
@@ -41,20 +52,26 @@ uint32_t sil_can_frame_bits(const epac_can_frame_t *f)
     return stuffed + TRAILER_BITS + (stuffed - 1u) / 4u;
 }
 
-/* Digits of v in decimal, at least 1. */
-static size_t dec_digits_u64(uint64_t v)
+/* Characters of v in "%010" PRIu64: 10, or its digits when it has more. */
+static size_t padded10_digits_u64(uint64_t v)
 {
-    size_t n = 1u;
-    while (v >= 10u) {
-        v /= 10u;
+    size_t n = 10u;
+    for (uint64_t rest = v / 10000000000u; rest > 0u; rest /= 10u) {
         n++;
     }
     return n;
 }
 
+/* "00" .. "99": two decimal digits per lookup. */
+static const char dec_pairs[] =
+    "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+    "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+    "8081828384858687888990919293949596979899";
+
 /* v in decimal, zero-padded to `digits` characters (digits >= the digits
  * of v), at p; returns the end.  64-bit steps only while v does not fit 32
- * bits (never for a simulated run's stamps, nor for Unix time until 2106). */
+ * bits (never for a simulated run's stamps, nor for Unix time until 2106),
+ * then two digits at a time. */
 static char *put_dec_u64(char *p, uint64_t v, size_t digits)
 {
     size_t i = digits;
@@ -63,9 +80,14 @@ static char *put_dec_u64(char *p, uint64_t v, size_t digits)
         v /= 10u;
     }
     uint32_t w = (uint32_t)v;
-    for (; i > 0u; i--) {
-        p[i - 1u] = (char)('0' + (int)(w % 10u));
-        w /= 10u;
+    for (; i > 1u; i -= 2u) {
+        const uint32_t two = w % 100u;
+        w /= 100u;
+        p[i - 2u] = dec_pairs[2u * two];
+        p[i - 1u] = dec_pairs[2u * two + 1u];
+    }
+    if (i == 1u) {
+        p[0] = (char)('0' + (int)(w % 10u));
     }
     return p + digits;
 }
@@ -97,10 +119,7 @@ size_t sil_canlog_format(char *buf, size_t len, uint64_t t_us, const char *iface
         return 0u;
     }
     const uint64_t sec = t_us / 1000000u;
-    size_t sec_digits = dec_digits_u64(sec);
-    if (sec_digits < 10u) {
-        sec_digits = 10u; /* %010: zero-padded to 10, wider when it must be */
-    }
+    const size_t sec_digits = padded10_digits_u64(sec); /* %010: zero-padded to 10, wider when it must be */
     uint32_t id = 0u;
     size_t id_digits = 8u;
     if ((f->flags & EPAC_CAN_FLAG_ERR) != 0u) {
@@ -138,8 +157,8 @@ size_t sil_canlog_format(char *buf, size_t len, uint64_t t_us, const char *iface
         }
     } else {
         for (size_t i = 0; i < f->dlc; i++) {
-            *p++ = hex_digits[f->data[i] >> 4];
-            *p++ = hex_digits[f->data[i] & 0x0Fu];
+            memcpy(p, &hex_pairs[2u * f->data[i]], 2u);
+            p += 2;
         }
     }
     *p++ = '\n';

@@ -87,10 +87,15 @@ double sil_zss(const sil_plant_params_t *p, double v_m_per_s);
 /* Break-away deflection, eq. (24): z_ba(v) = k_ba z_ss(v). m. */
 double sil_zba(const sil_plant_params_t *p, double v_m_per_s);
 
+/* sin(pi u) for |u| <= 1/2, as the blend of eq. (7) computes it: an odd
+ * polynomial u Q(u^2) (the minimax Q for the relative error), within
+ * 4.5e-16 (4 ulp) of sin(pi u) (measured in tests/test_plant.c). */
+double sil_plant_sinpi(double u);
+
 /* Elastoplastic switching function, eqs. (6)-(7), on magnitudes:
  * 0 when sgn(v) != sgn(z) (including z = 0 or v = 0) or |z| <= |z_ba|,
- * 1 when |z| >= |z_ss|, the sine blend alpha_m of eq. (7) in between.
- * Dimensionless, in [0, 1]. */
+ * 1 when |z| >= |z_ss|, the sine blend alpha_m of eq. (7) in between
+ * (its sine by sil_plant_sinpi). Dimensionless, in [0, 1]. */
 double sil_alpha(const sil_plant_params_t *p, double z_m, double v_m_per_s);
 
 /* Bristle rate, eq. (3): z' = v (1 - alpha(z, v) z / z_ss(v)). m/s. */
@@ -116,6 +121,33 @@ typedef struct {
     double work_j;     /* integral of f v dt, energy taken by friction, J */
 } sil_plant_state_t;
 
+/* The right-hand side of the step, eqs. (8) (with the ripple and the load),
+ * (3) and f v (eq. (2)), at the state s with the force u_n (N), for the
+ * parameters p: (x', v', z', work').  v' is the net force of
+ * sil_net_force_n times 1/m.  The step integrates exactly this function. */
+sil_plant_state_t sil_plant_rhs(const sil_plant_params_t *p, const sil_plant_state_t *s,
+                                double u_n);
+
+/* What eqs. (6)-(7) need of one |z_ss| (eq. (4)): |z_ss| and its
+ * reciprocal, |z_ba| = k_ba |z_ss| (eq. (24)), eq. (7)'s centre and the
+ * reciprocal of its width. */
+typedef struct {
+    double zss_m;            /* |z_ss|, m */
+    double inv_zss_per_m;    /* 1 / |z_ss|, 1/m */
+    double zba_m;            /* |z_ba|, m */
+    double mid_m;            /* (|z_ss| + |z_ba|) / 2, m */
+    double inv_width_per_m;  /* 1 / (|z_ss| - |z_ba|), 1/m */
+} sil_plant_zss_terms_t;
+
+/* The constants of one parameter set that the right-hand side uses. */
+typedef struct {
+    double inv_mass_per_kg;          /* 1 / m, 1/kg */
+    double inv_one_minus_kba;        /* 1 / (1 - k_ba), - */
+    double v_coulomb_m_per_s;        /* |v| >= this: f_ss = +-f_m exactly (beyond the
+                                        Stribeck dip), m/s */
+    sil_plant_zss_terms_t coulomb;   /* the terms of |z_ss| = f_m / sigma0 */
+} sil_plant_rhs_consts_t;
+
 /* Plant instance: parameters, state, simulated time and the end stops. */
 typedef struct {
     sil_plant_params_t p;     /* parameters (validated by sil_plant_init) */
@@ -126,9 +158,12 @@ typedef struct {
                                  when not 0, x is that stop and v = 0 */
     uint64_t end_stop_hits;   /* entries into contact with a stop, count */
     double first_hit_t_s;     /* plant time of the first hit, s; NAN if none */
+    sil_plant_rhs_consts_t rhs; /* derived from p by sil_plant_init: change p only
+                                   through sil_plant_init */
 } sil_plant_t;
 
-/* Copy p into pl, zero the state and time, start position x0 = 0, no hits.
+/* Copy p into pl (and its constants into pl->rhs), zero the state and
+ * time, start position x0 = 0, no hits.
  * Returns 0, or -1 (state still zeroed, parameters copied) when p fails
  * sil_plant_params_validate. */
 int sil_plant_init(sil_plant_t *pl, const sil_plant_params_t *p);
@@ -145,8 +180,8 @@ int sil_plant_set_state(sil_plant_t *pl, const sil_plant_state_t *s);
 int sil_plant_start(sil_plant_t *pl, const sil_plant_state_t *s);
 
 /* One classic fourth-order Runge-Kutta step of (x, v, z, work) of
- * eqs. (2), (3), (8) (with the ripple and the load) with the force u_n (N)
- * held over the step of h_s (s).
+ * eqs. (2), (3), (8) (with the ripple and the load; sil_plant_rhs) with the
+ * force u_n (N) held over the step of h_s (s).
  *
  * End stops (travel > 0), at x0 - travel and x0 + travel, checked after the
  * step: a step that ends at or beyond a stop moving outward (or at rest)
@@ -161,6 +196,10 @@ int sil_plant_start(sil_plant_t *pl, const sil_plant_state_t *s);
  * Returns 0, or -1 and leaves the plant unchanged when u_n is not finite or
  * h_s is not a finite positive number. */
 int sil_plant_rk4_step(sil_plant_t *pl, double u_n, double h_s);
+
+/* n steps of sil_plant_rk4_step with the same u_n and h_s: the same result
+ * as n calls. */
+int sil_plant_rk4_steps(sil_plant_t *pl, double u_n, double h_s, unsigned n);
 
 /* Plastic displacement w = x - z, eq. (1). m. */
 double sil_plant_plastic_m(const sil_plant_t *pl);

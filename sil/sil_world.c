@@ -96,11 +96,19 @@ int sil_world_advance(sil_world_t *w, double u_cmd_n, double dt_s)
     if (!(h_s > 0.0)) {
         return -1; /* dt_s so small that the substep underflows */
     }
-    for (unsigned i = 0; i < w->cfg.substeps; i++) {
+    if (w->act.cfg.tau_s <= 0.0) {
+        /* no lag: the actuator gives the same (limited) force in every
+         * substep, so the plant takes them all with that one force */
         const double f = sil_actuator_apply(&w->act, u_cmd_n, h_s);
-        /* f is finite: u_cmd_n and h_s were checked */
-        (void)sil_plant_rk4_step(&w->plant, f, h_s);
+        (void)sil_plant_rk4_steps(&w->plant, f, h_s, w->cfg.substeps);
         w->applied_force_n = f;
+    } else {
+        for (unsigned i = 0; i < w->cfg.substeps; i++) {
+            const double f = sil_actuator_apply(&w->act, u_cmd_n, h_s);
+            /* f is finite: u_cmd_n and h_s were checked */
+            (void)sil_plant_rk4_step(&w->plant, f, h_s);
+            w->applied_force_n = f;
+        }
     }
     w->read_fresh = false;
     return 0;

@@ -10,6 +10,7 @@
  */
 #include "unity.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
@@ -851,14 +852,57 @@ static void test_end_stops_off_and_centred_on_the_start(void)
     TEST_ASSERT_EQUAL_UINT64(2u, pl.end_stop_hits);
 }
 
-/* Without the added effects the step is the paper model's to the bit: the
- * RK4 step on eqs. (2), (3), (8) as the plant computed it before them. */
-static sil_plant_state_t deriv_paper(const sil_plant_state_t *s, double u)
+/* ---- the plant against the model's equations, computed plainly ------------
+ *
+ * The plant computes eq. (7)'s sine with a polynomial (sil_plant_sinpi),
+ * multiplies by reciprocals, and takes shorter paths through the RK4 step
+ * where eq. (3) is simpler (elastic, or blending beyond the Stribeck dip).
+ * Here are eqs. (2)-(4), (6)-(8), (23), (24), with the Stribeck exponent,
+ * the ripple and the load, computed as they are written (divisions, libm's
+ * sin and exp), and the classic RK4 step on them.  The plant must agree
+ * with them to within a few units of rounding of each quantity's scale. */
+
+static double ref_zss(const sil_plant_params_t *p, double v)   /* eqs. (4), (23) */
 {
-    const double zd = sil_zdot(&P, s->z_m, s->v_m_per_s);
-    const double f = P.sigma0_n_per_m * s->z_m + P.sigma1_ns_per_m * zd +
-                     P.sigma2_ns_per_m * s->v_m_per_s;
-    const sil_plant_state_t d = { s->v_m_per_s, (u - f) / P.mass_kg, zd, f * s->v_m_per_s };
+    if (v == 0.0) {
+        return p->fs_n / p->sigma0_n_per_m;
+    }
+    const double x = pow(fabs(v / p->vs_m_per_s), p->delta);
+    const double fss = p->fc_n + (p->fs_n - p->fc_n) * exp(-x);
+    return (v > 0.0 ? fss : -fss) / p->sigma0_n_per_m;
+}
+
+static double ref_alpha(const sil_plant_params_t *p, double z, double v)   /* eqs. (6)-(7) */
+{
+    if (!((z > 0.0 && v > 0.0) || (z < 0.0 && v < 0.0))) {
+        return 0.0;
+    }
+    const double zss = fabs(ref_zss(p, v));
+    const double zba = p->k_ba * zss;   /* eq. (24) */
+    const double az = fabs(z);
+    if (az <= zba) {
+        return 0.0;
+    }
+    if (az >= zss) {
+        return 1.0;
+    }
+    return 0.5 * sin(PI * (az - 0.5 * (zss + zba)) / (zss - zba)) + 0.5;
+}
+
+static double ref_zdot(const sil_plant_params_t *p, double z, double v)   /* eq. (3) */
+{
+    return v * (1.0 - ref_alpha(p, z, v) * z / ref_zss(p, v));
+}
+
+/* (x', v', z', work') of eqs. (2), (3), (8) with F_r and F_l */
+static sil_plant_state_t ref_rhs(const sil_plant_params_t *p, const sil_plant_state_t *s, double u)
+{
+    const double zd = ref_zdot(p, s->z_m, s->v_m_per_s);
+    const double f = p->sigma0_n_per_m * s->z_m + p->sigma1_ns_per_m * zd +
+                     p->sigma2_ns_per_m * s->v_m_per_s;
+    const double fr = p->ripple_n * sin(2.0 * PI * s->x_m / p->ripple_period_m);
+    const sil_plant_state_t d = { s->v_m_per_s, (u - f - fr - p->load_n) / p->mass_kg, zd,
+                                  f * s->v_m_per_s };
     return d;
 }
 
@@ -869,55 +913,114 @@ static sil_plant_state_t add_scaled(const sil_plant_state_t *s, double k, const 
     return r;
 }
 
-static void test_without_the_added_effects_the_step_is_the_papers(void)
+/* The scale of each derivative: the sum of the magnitudes of its terms. */
+static sil_plant_state_t ref_rhs_scale(const sil_plant_params_t *p, const sil_plant_state_t *s,
+                                       double u)
 {
-    sil_plant_t pl;
-    TEST_ASSERT_EQUAL_INT(0, sil_plant_init(&pl, &P));
-    sil_plant_state_t ref = pl.s;
-    const double h = 1e-3;
-    for (int i = 0; i < 4000; i++) {
-        const double u = 300.0 * sin(2.0 * (double)i * h);   /* slides both ways */
-        const sil_plant_state_t k1 = deriv_paper(&ref, u);
-        const sil_plant_state_t s1 = add_scaled(&ref, 0.5 * h, &k1);
-        const sil_plant_state_t k2 = deriv_paper(&s1, u);
-        const sil_plant_state_t s2 = add_scaled(&ref, 0.5 * h, &k2);
-        const sil_plant_state_t k3 = deriv_paper(&s2, u);
-        const sil_plant_state_t s3 = add_scaled(&ref, h, &k3);
-        const sil_plant_state_t k4 = deriv_paper(&s3, u);
-        const double w = h / 6.0;
-        ref.x_m = ref.x_m + w * (k1.x_m + 2.0 * k2.x_m + 2.0 * k3.x_m + k4.x_m);
-        ref.v_m_per_s = ref.v_m_per_s + w * (k1.v_m_per_s + 2.0 * k2.v_m_per_s +
-                                             2.0 * k3.v_m_per_s + k4.v_m_per_s);
-        ref.z_m = ref.z_m + w * (k1.z_m + 2.0 * k2.z_m + 2.0 * k3.z_m + k4.z_m);
-        ref.work_j = ref.work_j + w * (k1.work_j + 2.0 * k2.work_j + 2.0 * k3.work_j + k4.work_j);
-        TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, u, h));
-        TEST_ASSERT_EQUAL_MEMORY(&ref, &pl.s, sizeof(ref));
-    }
-    TEST_ASSERT_TRUE(fabs(pl.s.x_m) > 1.0);   /* it did slide */
-}
-
-/* The step computes the sliding terms of |z_ss| (beyond the Stribeck dip)
- * once per step instead of in each derivative: still the RK4 step of the
- * public right-hand side (sil_zdot, sil_friction_n, sil_net_force_n) to the
- * bit, from random states in every regime (z and v of either sign or 0, v
- * in the Stribeck dip and beyond, z elastic, blending and fully sliding),
- * for the paper's parameters and for others (a Stribeck exponent, ripple,
- * load, untidy f_m / sigma0). */
-static sil_plant_state_t deriv_public(const sil_plant_params_t *p, const sil_plant_state_t *s,
-                                      double u)
-{
-    const sil_plant_state_t d = {
-        s->v_m_per_s, sil_net_force_n(p, s->x_m, s->z_m, s->v_m_per_s, u) / p->mass_kg,
-        sil_zdot(p, s->z_m, s->v_m_per_s), sil_friction_n(p, s->z_m, s->v_m_per_s) * s->v_m_per_s};
+    const double zss = fabs(ref_zss(p, s->v_m_per_s));
+    const double zd = fabs(s->v_m_per_s) * (1.0 + fabs(s->z_m) / zss);
+    const double f = p->sigma0_n_per_m * fabs(s->z_m) + p->sigma1_ns_per_m * zd +
+                     p->sigma2_ns_per_m * fabs(s->v_m_per_s);
+    const sil_plant_state_t d = { fabs(s->v_m_per_s),
+                                  (fabs(u) + f + p->ripple_n + fabs(p->load_n)) / p->mass_kg, zd,
+                                  f * fabs(s->v_m_per_s) };
     return d;
 }
 
-#define RANDOM_STATES 20000
-#define RANDOM_SEED 20261223u
-
-static void test_step_is_rk4_of_the_public_rhs_in_every_regime(void)
+/* The classic RK4 step of ref_rhs; *scale gets each component's scale,
+ * |s0| + h (the derivatives' scales at the four stages). */
+static sil_plant_state_t ref_rk4(const sil_plant_params_t *p, const sil_plant_state_t *s0, double u,
+                                 double h, sil_plant_state_t *scale)
 {
-    sil_plant_params_t sets[3];
+    const sil_plant_state_t k1 = ref_rhs(p, s0, u);
+    const sil_plant_state_t s1 = add_scaled(s0, 0.5 * h, &k1);
+    const sil_plant_state_t k2 = ref_rhs(p, &s1, u);
+    const sil_plant_state_t s2 = add_scaled(s0, 0.5 * h, &k2);
+    const sil_plant_state_t k3 = ref_rhs(p, &s2, u);
+    const sil_plant_state_t s3 = add_scaled(s0, h, &k3);
+    const sil_plant_state_t k4 = ref_rhs(p, &s3, u);
+    const double w = h / 6.0;
+    if (scale != NULL) {
+        const sil_plant_state_t *st[4] = { s0, &s1, &s2, &s3 };
+        sil_plant_state_t a = { fabs(s0->x_m), fabs(s0->v_m_per_s), fabs(s0->z_m), fabs(s0->work_j) };
+        for (int i = 0; i < 4; i++) {
+            const sil_plant_state_t sc = ref_rhs_scale(p, st[i], u);
+            a = add_scaled(&a, h, &sc);
+        }
+        *scale = a;
+    }
+    const sil_plant_state_t r = {
+        s0->x_m + w * (k1.x_m + 2.0 * k2.x_m + 2.0 * k3.x_m + k4.x_m),
+        s0->v_m_per_s + w * (k1.v_m_per_s + 2.0 * k2.v_m_per_s + 2.0 * k3.v_m_per_s + k4.v_m_per_s),
+        s0->z_m + w * (k1.z_m + 2.0 * k2.z_m + 2.0 * k3.z_m + k4.z_m),
+        s0->work_j + w * (k1.work_j + 2.0 * k2.work_j + 2.0 * k3.work_j + k4.work_j)};
+    return r;
+}
+
+#define DBL_ULP 2.220446049250313e-16   /* 2^-52, one unit in the last place at 1 */
+/* the plant against the plain equations, in units of rounding of the scale */
+#define TOL_RHS_ULPS  4.0   /* each derivative (measured: 1.44) */
+#define TOL_STEP_ULPS 4.0   /* each component of one RK4 step (measured: 0.95) */
+/* sil_plant_sinpi against libm's sin(pi u) (measured: 4 ulp, 4.44e-16, near
+ * |u| = 0.47 where sin(pi u) is just below 1 and its ulp 1.1e-16) */
+#define TOL_SINPI_ULPS 4.0
+#define TOL_SINPI_ABS  5e-16
+
+/* |a - b| / (DBL_ULP scale), the larger of it and worst */
+static double ulps_worse(double worst, double a, double b, double scale)
+{
+    const double e = (scale > 0.0) ? fabs(a - b) / (DBL_ULP * scale) : ((a == b) ? 0.0 : (double)INFINITY);
+    return (e > worst || isnan(e)) ? e : worst;
+}
+
+/* sin(pi u) accurately from libm: sin(a) + cos(a) e, with a = fl(pi u) and
+ * e = pi u - a from pi in two parts (the error of pi u's rounding). */
+static double ref_sinpi(double u)
+{
+    static const double PI_HI = 3.141592653589793116;   /* fl(pi) */
+    static const double PI_LO = 1.2246467991473532e-16; /* pi - fl(pi) */
+    const double a = PI_HI * u;
+    const double e = fma(PI_HI, u, -a) + PI_LO * u;
+    return sin(a) + cos(a) * e;
+}
+
+/* sil_plant_sinpi against libm over a dense grid of [-1/2, 1/2] (2 000 001
+ * points, the ends and 0 included): within TOL_SINPI_ULPS units in the last
+ * place of sin(pi u) and within TOL_SINPI_ABS (so alpha = 1/2 + sin / 2 of
+ * eq. (7) within 2.2e-16); odd; 0, +-1 at 0, +-1/2. */
+static void test_sinpi_within_4_ulp_of_libm_on_a_dense_grid(void)
+{
+    const int n = 1000000;
+    double worst_ulps = 0.0;
+    double worst_abs = 0.0;
+    for (int i = -n; i <= n; i++) {
+        const double u = 0.5 * (double)i / (double)n;
+        const double ref = ref_sinpi(u);
+        const double got = sil_plant_sinpi(u);
+        const double ulp = (ref == 0.0) ? DBL_MIN : nextafter(fabs(ref), INFINITY) - fabs(ref);
+        const double e_ulps = fabs(got - ref) / ulp;
+        if (e_ulps > worst_ulps) {
+            worst_ulps = e_ulps;
+        }
+        if (fabs(got - ref) > worst_abs) {
+            worst_abs = fabs(got - ref);
+        }
+        TEST_ASSERT_TRUE(sil_plant_sinpi(-u) == -got);
+    }
+    printf("sil_plant_sinpi vs libm on [-1/2, 1/2]: max %.3g ulp, max |error| %.3g\n", worst_ulps,
+           worst_abs);
+    TEST_ASSERT_TRUE(worst_ulps <= TOL_SINPI_ULPS);
+    TEST_ASSERT_TRUE(worst_abs <= TOL_SINPI_ABS);
+    TEST_ASSERT_TRUE(sil_plant_sinpi(0.0) == 0.0);
+    TEST_ASSERT_DOUBLE_WITHIN(2.0 * DBL_ULP, 1.0, sil_plant_sinpi(0.5));
+    TEST_ASSERT_DOUBLE_WITHIN(2.0 * DBL_ULP, -1.0, sil_plant_sinpi(-0.5));
+}
+
+/* Parameter sets for the comparisons: the paper's; a Stribeck exponent,
+ * ripple and load; untidy f_m / sigma0 and k_ba with a wide dip; and
+ * end stops (the plant clamps after the step: the states stay inside). */
+static void comparison_sets(sil_plant_params_t sets[4])
+{
     sil_plant_params_default(&sets[0]);
     sets[1] = sets[0];
     sets[1].delta = 1.5;
@@ -929,41 +1032,154 @@ static void test_step_is_rk4_of_the_public_rhs_in_every_regime(void)
     sets[2].sigma0_n_per_m = 98.7;
     sets[2].vs_m_per_s = 0.013;
     sets[2].k_ba = 0.31;
+    sets[2].load_n = -7.5;
+    sets[3] = sets[0];
+    sets[3].delta = 3.0;
+    sets[3].travel_m = 10.0;
+}
+
+#define RANDOM_STATES 20000
+#define RANDOM_SEED 20261223u
+
+/* A random state of every regime: z and v of either sign or 0, |v| from
+ * 1e-6 (deep in the Stribeck dip) to 10 m/s (far beyond it), |z| up to
+ * 1.2 |z_ss(0)| (elastic, blending, fully sliding); u in +-1000 N. */
+static sil_plant_state_t random_state(sil_rng_t *r, const sil_plant_params_t *p, int i, double *u)
+{
+    const double zss_max_m = p->fs_n / p->sigma0_n_per_m;
+    const double sz = (sil_rng_uniform(r) < 0.5) ? -1.0 : 1.0;
+    const double sv = (sil_rng_uniform(r) < 0.5) ? -1.0 : 1.0;
+    const double v = (i % 50 == 0) ? 0.0 : sv * pow(10.0, -6.0 + 7.0 * sil_rng_uniform(r));
+    const double z = (i % 50 == 1) ? 0.0 : sz * 1.2 * zss_max_m * sil_rng_uniform(r);
+    *u = 2000.0 * (sil_rng_uniform(r) - 0.5);
+    const sil_plant_state_t s0 = {sil_rng_uniform(r), v, z, 10.0 * sil_rng_uniform(r)};
+    return s0;
+}
+
+/* The regimes of ref_alpha at s: 0 opposite signs or a zero, 1 elastic,
+ * 2 blending, 3 fully sliding; +4 inside the Stribeck dip. */
+static int regime_of(const sil_plant_params_t *p, const sil_plant_state_t *s)
+{
+    const double z = s->z_m;
+    const double v = s->v_m_per_s;
+    const int dip = (pow(fabs(v / p->vs_m_per_s), p->delta) < 746.0) ? 4 : 0;
+    if (!((z > 0.0 && v > 0.0) || (z < 0.0 && v < 0.0))) {
+        return dip;
+    }
+    const double zss = fabs(ref_zss(p, v));
+    const double az = fabs(z);
+    return dip + ((az <= p->k_ba * zss) ? 1 : (az >= zss) ? 3 : 2);
+}
+
+/* sil_alpha, sil_zdot and sil_plant_rhs against the plain equations, at
+ * 80 000 random states of every regime (each of the 8 seen often) and four
+ * parameter sets: each derivative within TOL_RHS_ULPS of its scale, alpha
+ * within TOL_RHS_ULPS of 1. */
+static void test_rhs_agrees_with_the_plain_equations_in_every_regime(void)
+{
+    sil_plant_params_t sets[4];
+    comparison_sets(sets);
+    sil_rng_t r;
+    sil_rng_seed(&r, RANDOM_SEED);
+    double worst = 0.0;
+    long seen[8] = {0};
+    for (size_t k = 0; k < 4u; k++) {
+        const sil_plant_params_t *p = &sets[k];
+        for (int i = 0; i < RANDOM_STATES; i++) {
+            double u = 0.0;
+            const sil_plant_state_t s = random_state(&r, p, i, &u);
+            seen[regime_of(p, &s)]++;
+            const sil_plant_state_t want = ref_rhs(p, &s, u);
+            const sil_plant_state_t sc = ref_rhs_scale(p, &s, u);
+            const sil_plant_state_t got = sil_plant_rhs(p, &s, u);
+            worst = ulps_worse(worst, got.x_m, want.x_m, sc.x_m);
+            worst = ulps_worse(worst, got.v_m_per_s, want.v_m_per_s, sc.v_m_per_s);
+            worst = ulps_worse(worst, got.z_m, want.z_m, sc.z_m);
+            worst = ulps_worse(worst, got.work_j, want.work_j, sc.work_j);
+            worst = ulps_worse(worst, sil_zdot(p, s.z_m, s.v_m_per_s), want.z_m, sc.z_m);
+            worst = ulps_worse(worst, sil_alpha(p, s.z_m, s.v_m_per_s),
+                               ref_alpha(p, s.z_m, s.v_m_per_s), 1.0);
+        }
+    }
+    printf("sil_plant_rhs vs the plain equations: max %.3g ulp of the scale\n", worst);
+    TEST_ASSERT_TRUE(worst <= TOL_RHS_ULPS);
+    for (int g = 0; g < 8; g++) {
+        TEST_ASSERT_TRUE_MESSAGE(seen[g] > 500, "a regime is not covered");
+    }
+}
+
+/* One step from each of the random states: the plant's RK4 step (on the
+ * blend, elastic or general path) against the classic RK4 step of the
+ * plain equations, each component within TOL_STEP_ULPS of its scale. */
+static void test_step_agrees_with_rk4_of_the_plain_equations_in_every_regime(void)
+{
+    sil_plant_params_t sets[4];
+    comparison_sets(sets);
     sil_rng_t r;
     sil_rng_seed(&r, RANDOM_SEED);
     const double h = 1e-4;
-    for (size_t k = 0; k < sizeof sets / sizeof sets[0]; k++) {
+    double worst = 0.0;
+    for (size_t k = 0; k < 4u; k++) {
         const sil_plant_params_t *p = &sets[k];
-        const double zss_max_m = p->fs_n / p->sigma0_n_per_m;
         for (int i = 0; i < RANDOM_STATES; i++) {
-            const double sz = (sil_rng_uniform(&r) < 0.5) ? -1.0 : 1.0;
-            const double sv = (sil_rng_uniform(&r) < 0.5) ? -1.0 : 1.0;
-            /* |v| log-uniform over 1e-6 .. 10 m/s, sometimes 0; |z| up to 1.2 |z_ss(0)| */
-            const double v = (i % 50 == 0) ? 0.0 : sv * pow(10.0, -6.0 + 7.0 * sil_rng_uniform(&r));
-            const double z = (i % 50 == 1) ? 0.0 : sz * 1.2 * zss_max_m * sil_rng_uniform(&r);
-            const double u = 2000.0 * (sil_rng_uniform(&r) - 0.5);
-            const sil_plant_state_t s0 = {sil_rng_uniform(&r), v, z, 0.0};
-            const sil_plant_state_t k1 = deriv_public(p, &s0, u);
-            const sil_plant_state_t s1 = add_scaled(&s0, 0.5 * h, &k1);
-            const sil_plant_state_t k2 = deriv_public(p, &s1, u);
-            const sil_plant_state_t s2 = add_scaled(&s0, 0.5 * h, &k2);
-            const sil_plant_state_t k3 = deriv_public(p, &s2, u);
-            const sil_plant_state_t s3 = add_scaled(&s0, h, &k3);
-            const sil_plant_state_t k4 = deriv_public(p, &s3, u);
-            const double w = h / 6.0;
-            const sil_plant_state_t ref = {
-                s0.x_m + w * (k1.x_m + 2.0 * k2.x_m + 2.0 * k3.x_m + k4.x_m),
-                s0.v_m_per_s + w * (k1.v_m_per_s + 2.0 * k2.v_m_per_s + 2.0 * k3.v_m_per_s +
-                                    k4.v_m_per_s),
-                s0.z_m + w * (k1.z_m + 2.0 * k2.z_m + 2.0 * k3.z_m + k4.z_m),
-                s0.work_j + w * (k1.work_j + 2.0 * k2.work_j + 2.0 * k3.work_j + k4.work_j)};
+            double u = 0.0;
+            const sil_plant_state_t s0 = random_state(&r, p, i, &u);
+            sil_plant_state_t sc;
+            const sil_plant_state_t want = ref_rk4(p, &s0, u, h, &sc);
             sil_plant_t pl;
             TEST_ASSERT_EQUAL_INT(0, sil_plant_init(&pl, p));
             TEST_ASSERT_EQUAL_INT(0, sil_plant_set_state(&pl, &s0));
             TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, u, h));
-            TEST_ASSERT_EQUAL_MEMORY(&ref, &pl.s, sizeof(ref));
+            TEST_ASSERT_EQUAL_INT(0, pl.contact);
+            worst = ulps_worse(worst, pl.s.x_m, want.x_m, sc.x_m);
+            worst = ulps_worse(worst, pl.s.v_m_per_s, want.v_m_per_s, sc.v_m_per_s);
+            worst = ulps_worse(worst, pl.s.z_m, want.z_m, sc.z_m);
+            worst = ulps_worse(worst, pl.s.work_j, want.work_j, sc.work_j);
         }
     }
+    printf("sil_plant_rk4_step vs RK4 of the plain equations: max %.3g ulp of the scale\n", worst);
+    TEST_ASSERT_TRUE(worst <= TOL_STEP_ULPS);
+}
+
+/* The paper's plant driven both ways through every regime for 4 s
+ * (40 000 steps of 1e-4 s), against RK4 of the plain equations from the
+ * same start: the trajectories stay within TOL_TRAJ of each other
+ * (relative to the largest |x|, |v|, |z| of the run), and sil_plant_rk4_steps
+ * is n calls of sil_plant_rk4_step to the bit. */
+#define TOL_TRAJ 1e-14   /* measured: 2e-16 */
+static void test_trajectory_agrees_with_rk4_of_the_plain_equations(void)
+{
+    sil_plant_t pl;
+    sil_plant_t pl_n;
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_init(&pl, &P));
+    TEST_ASSERT_EQUAL_INT(0, sil_plant_init(&pl_n, &P));
+    sil_plant_state_t ref = pl.s;
+    const double h = 1e-4;
+    double dx = 0.0;
+    double dv = 0.0;
+    double dz = 0.0;
+    double mx = 0.0;
+    double mv = 0.0;
+    double mz = 0.0;
+    for (int i = 0; i < 4000; i++) {
+        const double u = 300.0 * sin(2.0 * (double)i * 1e-3);   /* slides both ways */
+        for (int j = 0; j < 10; j++) {
+            ref = ref_rk4(&P, &ref, u, h, NULL);
+            TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_step(&pl, u, h));
+        }
+        TEST_ASSERT_EQUAL_INT(0, sil_plant_rk4_steps(&pl_n, u, h, 10u));
+        TEST_ASSERT_EQUAL_MEMORY(&pl.s, &pl_n.s, sizeof(pl.s));
+        TEST_ASSERT_TRUE(pl.t_s == pl_n.t_s);
+        dx = fmax(dx, fabs(pl.s.x_m - ref.x_m));
+        dv = fmax(dv, fabs(pl.s.v_m_per_s - ref.v_m_per_s));
+        dz = fmax(dz, fabs(pl.s.z_m - ref.z_m));
+        mx = fmax(mx, fabs(ref.x_m));
+        mv = fmax(mv, fabs(ref.v_m_per_s));
+        mz = fmax(mz, fabs(ref.z_m));
+    }
+    printf("paper plant, 4 s both ways: max |dx| %.3g m, |dv| %.3g m/s, |dz| %.3g m\n", dx, dv, dz);
+    TEST_ASSERT_TRUE(fabs(pl.s.x_m) > 1.0);   /* it did slide */
+    TEST_ASSERT_TRUE(dx <= TOL_TRAJ * mx && dv <= TOL_TRAJ * mv && dz <= TOL_TRAJ * mz);
 }
 
 /* ---- an end-stop hit fails a SIL run ----------------------------------------- */
@@ -1044,8 +1260,10 @@ int main(void)
     RUN_TEST(test_load_below_breakaway_stays_presliding);
     RUN_TEST(test_end_stops_hit_hold_and_release);
     RUN_TEST(test_end_stops_off_and_centred_on_the_start);
-    RUN_TEST(test_without_the_added_effects_the_step_is_the_papers);
-    RUN_TEST(test_step_is_rk4_of_the_public_rhs_in_every_regime);
+    RUN_TEST(test_sinpi_within_4_ulp_of_libm_on_a_dense_grid);
+    RUN_TEST(test_rhs_agrees_with_the_plain_equations_in_every_regime);
+    RUN_TEST(test_step_agrees_with_rk4_of_the_plain_equations_in_every_regime);
+    RUN_TEST(test_trajectory_agrees_with_rk4_of_the_plain_equations);
     RUN_TEST(test_end_stop_hit_fails_the_run);
     return UNITY_END();
 }
