@@ -652,8 +652,9 @@ typedef struct {
     double f_ext_n;   /* u_n - F_l, N */
 } blend_step_t;
 
-/* One stage of the blend path at s, u its u of eq. (7): the derivative
- * into k, and the next stage's u and v at the offset dz (s0 + dz k), each
+/* One stage of the blend path at s, u its u of eq. (7): the derivative of
+ * eqs. (3), (7), (8) and f v (eq. (2)) into k, and the next stage's u and v
+ * at the offset dz (s0 + dz k), each
  * as one product and one difference after Q (minus_y_q):
  *   z' = v (a - b Q(u^2)), a = 1 - r/2, b = u r/2 (blend_zdot with v
  *   factored out);
