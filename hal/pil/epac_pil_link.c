@@ -217,8 +217,6 @@ static float rf(cursor_t *c)
 #define STATUS_GET_F32(m, t, max) st->m = rf(&c);
 #define STATUS_GET(kind, m, t, max, src, jo, jn) STATUS_GET_##kind(m, t, max)
 
-_Static_assert(EPAC_STATUS_WIRE_BYTES == EPAC_PIL_STATUS_BYTES,
-               "EPAC_PIL_STATUS_BYTES is the length of epac_status_fields.h on the link");
 
 size_t epac_pil_put_status(uint8_t *p, const epac_drive_status_t *st)
 {

@@ -68,6 +68,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include "epac/epac_drive.h"
+#include "epac/epac_status_fields.h"
 #include "epac/epac_hal.h"
 
 #define EPAC_PIL_SOF 0xA5u
@@ -79,7 +80,10 @@
 #define EPAC_PIL_MAX_FRAME (EPAC_PIL_HEADER + EPAC_PIL_MAX_PAYLOAD + 2u)
 #define EPAC_PIL_MAX_CAN 8u      /**< CAN frames per TICK / REPLY */
 #define EPAC_PIL_CAN_BYTES 14u
-#define EPAC_PIL_STATUS_BYTES 208u /**< a status snapshot on the link */
+/** A status snapshot on the link: the length of the field list
+ *  (firmware/include/epac/epac_status_fields.h), which both ends are built
+ *  from */
+#define EPAC_PIL_STATUS_BYTES (EPAC_STATUS_WIRE_BYTES)
 #define EPAC_PIL_RECORD_MIN 16u  /**< the smallest parameter record (no entries) */
 
 typedef enum {
