@@ -299,6 +299,9 @@ class StaticFit:
     load_ci95: tuple[float, float]
     model_class_ok: bool
     notes: list[str]
+    #: covariance of (f_m, f_M - f_m, sigma2, load, log v_s), for what is
+    #: computed from the map (ident_fit's mass)
+    cov: np.ndarray | None = None
 
     def to_json(self) -> dict:
         return {"params": {k: {"value": self.value[k], "ci95": list(self.ci95[k]),
@@ -422,7 +425,7 @@ def fit_static(v: np.ndarray, f: np.ndarray, f_se: np.ndarray | None = None) -> 
                      f"one sign along the speeds (runs test z = {z:.2f}): the Stribeck "
                      f"curve is not the model's shape (exponent 2)")
     rms = math.sqrt(float(r @ r) / dof)
-    return StaticFit(value, ci, rms, load, load_ci, not notes, notes)
+    return StaticFit(value, ci, rms, load, load_ci, not notes, notes, cov)
 
 
 def _runs_z(v: np.ndarray, r: np.ndarray) -> float:

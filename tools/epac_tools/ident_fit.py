@@ -214,20 +214,24 @@ def fit_mass(s: dict, fit: StaticFit, ramps: list[Ramp],
     big = max(abs(r.dv) for r in ramps)
     tA, v = s["tA"], s["v"]
     tB, u = s["tB"], s["u"]
-    # the axis's travel from its velocity (the fit needs no position frame)
-    x = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(tA))])
-    est = []
+    est: list[float] = []
+    # an error of the static map, df, puts df / a into a ramp's mass: the
+    # ramps weigh by a^2
+    weights: list[float] = []
+    grads: list[list[float]] = []
     for r in ramps:
         if abs(r.dv) < RAMP_MIN_DV_REL * big:
             continue
         inside = (tB >= r.t0 + RAMP_TRIM_S) & (tB <= r.t1 - RAMP_TRIM_S)
         tt = tB[inside]
         vv = _at(tA, v, tt)
-        # one contiguous window, from the first sample that slides
-        moved = np.abs(_at(tA, x, tt) - float(np.interp(r.t0, tA, x)))
-        from_rest = abs(float(np.interp(r.t0, tA, s["vd"]))) < 0.5 * abs(r.dv)
-        fast = np.flatnonzero((np.abs(vv) >= RAMP_MIN_DV_REL * abs(r.dv))
-                              & ((moved >= settle_m) | (not from_rest)))
+        # only ramps toward rest: the axis slides throughout (a ramp from
+        # rest starts in pre-sliding, and its friction lags eq. (23)'s while
+        # the bristles settle); the window ends before the speed enters the
+        # Stribeck dip (RAMP_MIN_DV_REL of the change)
+        if abs(float(np.interp(r.t0, tA, s["vd"]))) < 0.5 * abs(r.dv):
+            continue
+        fast = np.flatnonzero(np.abs(vv) >= RAMP_MIN_DV_REL * abs(r.dv))
         if fast.size < 10:
             continue
         w = slice(fast[0], fast[-1] + 1)
@@ -241,19 +245,99 @@ def fit_mass(s: dict, fit: StaticFit, ramps: list[Ramp],
             continue
         r.m = float(np.trapezoid(uu - f, tt)) / dv
         est.append(r.m)
+        weights.append(r.accel * r.accel)
+        # d m / d (f_m, f_M - f_m, sigma2, load, log v_s): what the map's
+        # own uncertainty puts into this estimate
+        sg = np.sign(vv)
+        e = np.exp(-(vv / fit.value["vs"]) ** 2)
+        dfs = fit.value["fs"] - fit.value["fc"]
+        cols = [sg, sg * e, vv, np.ones_like(vv), dfs * sg * e * 2.0 * (vv / fit.value["vs"]) ** 2]
+        grads.append([-float(np.trapezoid(c, tt)) / dv for c in cols])
     if len(est) < 2:
         notes.append(f"{len(est)} usable ramp(s): the mass needs two for its interval")
         return (est[0] if est else math.nan), (math.nan, math.nan), len(est), notes
-    e = np.array(est)
-    m = float(e.mean())
-    half = t975(len(e) - 1) * float(e.std(ddof=1)) / math.sqrt(len(e))
+    e, w = np.array(est), np.array(weights)
+    w = w / w.sum()
+    m = float(w @ e)
+    # the weighted mean's standard error, with the effective number of ramps
+    n_eff = 1.0 / float(w @ w)
+    var = float(w @ (e - m) ** 2) * n_eff / max(n_eff - 1.0, 1.0)
+    # plus the static map's own uncertainty, carried through the weighted
+    # mean's gradient (the ramps share one map: it does not average out)
+    if fit.cov is not None:
+        g = w @ np.array(grads)
+        var_map = float(g @ fit.cov @ g)
+    else:
+        var_map = 0.0
+    half = t975(max(int(round(n_eff)) - 1, 1)) * math.sqrt(var / n_eff + var_map)
     if np.any(e <= 0):
         notes.append("a ramp gave a mass <= 0: the force is not the model's m dv/dt + f_ss(v)")
     return m, (m - half, m + half), len(e), notes
 
 
+#: SetForce frames further apart than this [s] belong to different runs of
+#: the force mode
+FORCE_GAP_S = 0.1
+
+
+def force_windows(path: Path, db, node: int) -> list[tuple[float, float]]:
+    """The time windows [s, after the log's first frame, as
+    series_from_log's times] of the force segments: stretches of the
+    master's SetForce frames to node, split where the force set-point comes
+    back to 0 (each segment starts and ends at rest at 0 N)."""
+    from .logio import read_batches
+    from .protocol import decode_arrays
+    try:
+        spec = db.get_message_by_name("SetForce")
+    except KeyError:                      # a DBC before the force mode
+        return []
+    fid = (node << 5) | (spec.frame_id & 0x1F)
+    ts, fs = [], []
+    t0 = None
+    for batch in read_batches(path):
+        if t0 is None and len(batch):
+            t0 = float(batch.t[0])
+        rows = np.flatnonzero((batch.arb == fid) & ~batch.ext & ~batch.rtr & ~batch.err
+                              & (batch.dlc >= spec.length))
+        if rows.size:
+            ts.append(batch.t[rows] - t0)
+            fs.append(decode_arrays(spec, batch.data[rows])["Force"])
+    if not ts:
+        return []
+    t, f = np.concatenate(ts), np.concatenate(fs)
+    windows = []
+    start = 0
+    for i in range(1, t.size + 1):
+        gap = i == t.size or t[i] - t[i - 1] > FORCE_GAP_S
+        # a segment ends where the set-point is back at 0 after being off it
+        back = (i < t.size and f[i] == 0.0 and np.any(f[start:i] != 0.0))
+        if gap or back:
+            if np.any(f[start:i] != 0.0):
+                windows.append((float(t[start]), float(t[i - 1])))
+            start = i
+    return windows
+
+
+def presliding_segments(s: dict, windows, dt: float):
+    """ident_oe segments of the windows: the applied force (TelemetryB's U)
+    and the position (TelemetryD's, from the window's start) on a grid of
+    dt [s]."""
+    from .ident_oe import Segment
+    out = []
+    pos_ok = np.isfinite(s["pos"])
+    for t0, t1 in windows:
+        grid = np.arange(t0, t1, dt)
+        inside = (s["tD"] >= t0 - dt) & (s["tD"] <= t1 + dt) & pos_ok
+        if grid.size < 50 or np.count_nonzero(inside) < 50:
+            continue
+        u = np.interp(grid, s["tB"], s["u"])
+        x = np.interp(grid, s["tD"][inside], s["pos"][inside])
+        out.append(Segment(u, x - x[0], dt))
+    return out
+
+
 def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3,
-            warn=None) -> tuple[dict, dict]:
+            warn=None, position_res_m: float = 1.0e-6) -> tuple[dict, dict]:
     """ident.json's document from a log, and what the figures need."""
     from .logplot import series_from_log
     s = series_from_log(path, db, node=node, warn=warn)
@@ -295,9 +379,30 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                    "segment": "ramp"}
     for k in ("sigma0", "sigma1", "kba"):
         params[k] = {"value": None, "ci95": None, "segment": "presliding"}
-    missing = ("sigma0, sigma1 and kba need pre-sliding segments (force ramps at rest, in the "
-               "drive's force set-point mode); this log has none: not identified")
     class_notes = list(fit.notes) + m_notes
+    oe = None
+    windows = force_windows(path, db, s["node"])
+    dt = float(np.median(np.diff(s["tB"]))) if s["tB"].size > 1 else 1e-3
+    segs = presliding_segments(s, windows, dt) if windows else []
+    missing = []
+    if not segs:
+        missing.append("sigma0, sigma1 and kba need pre-sliding segments (force ramps at "
+                       "rest, in the drive's force set-point mode); this log has none: not "
+                       "identified")
+    elif not math.isfinite(m):
+        missing.append("sigma0, sigma1 and kba: the output-error fit needs the mass, which "
+                       "the log does not give: not identified")
+    else:
+        from .ident_oe import fit_presliding
+        fixed = {"m": m, "sigma2": fit.value["sigma2"], "fc": fit.value["fc"],
+                 "fs": fit.value["fs"], "vs": fit.value["vs"]}
+        oe = fit_presliding(fixed, segs, noise_floor_m=position_res_m)
+        for k in ("sigma0", "sigma1", "kba"):
+            if oe.value[k] is not None:
+                params[k] = {"value": oe.value[k], "ci95": list(oe.ci95[k]),
+                             "segment": "presliding"}
+        class_notes += [n for n in oe.notes if "not the model's" in n]
+        missing += [n for n in oe.notes if "not identified" in n]
     doc = {"log": str(path), "node": s["node"],
            "params": {k: params[k] for k in PARAM_NAMES},
            "load_n": {"value": fit.load_n, "ci95": list(fit.load_ci95)},
@@ -306,11 +411,18 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                          "mass_estimates_kg": [r.m for r in ramps if math.isfinite(r.m)]},
            "holds_used": len(used), "holds_left_out": len(holds) - len(used),
            "ramps_used": m_count,
-           "model_class_ok": fit.model_class_ok and not m_notes,
+           "presliding_segments": len(segs),
+           "presliding_rms_m": None if oe is None else oe.rms_residual_m,
+           "model_class_ok": fit.model_class_ok and not m_notes and (oe is None
+                                                                     or oe.model_class_ok),
            "model_class_notes": class_notes,
-           "not_identified": unidentified + [missing],
+           "not_identified": unidentified + missing,
            "notes": notes}
-    return doc, {"holds": holds, "fit": fit}
+    return doc, {"holds": holds, "fit": fit, "presliding": segs, "oe": oe,
+                 "fixed": None if oe is None else dict(
+                     {"m": m, "sigma2": fit.value["sigma2"], "fc": fit.value["fc"],
+                      "fs": fit.value["fs"], "vs": fit.value["vs"]},
+                     **{k: v for k, v in oe.value.items() if v is not None})}
 
 
 def write_json(doc: dict, path: Path) -> None:
@@ -324,6 +436,49 @@ def _json_default(o):
     if isinstance(o, (np.floating, np.integer)):
         return o.item()
     raise TypeError(type(o).__name__)
+
+
+def plot_presliding(figs: dict, loop_path: Path, overlay_path: Path) -> bool:
+    """The pre-sliding force-displacement loops, measured and the model's,
+    and the output-error overlay of the position against time; False when
+    the log had no pre-sliding fit to draw."""
+    oe, segs, fixed = figs.get("oe"), figs.get("presliding"), figs.get("fixed")
+    if oe is None or not segs:
+        return False
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from .ident_oe import simulate
+    p = dict(fixed)
+    p.setdefault("kba", 0.7169)                 # not identified: the paper's, for the drawing
+    fig1, ax1 = plt.subplots(figsize=(7, 5))
+    fig2, axes = plt.subplots(len(segs), 1, figsize=(8, 2.2 * len(segs)), squeeze=False)
+    for i, sg in enumerate(segs):
+        x_model, _ = simulate(p, sg.u, sg.dt)
+        ax1.plot(sg.x * 1e6, sg.u, ".", ms=2, label=f"measured {i + 1}" if i < 4 else None)
+        ax1.plot(x_model[:-1] * 1e6, sg.u, "-", lw=1, label=f"model {i + 1}" if i < 4 else None)
+        t = np.arange(sg.u.size) * sg.dt
+        ax = axes[i, 0]
+        ax.plot(t, sg.x * 1e6, ".", ms=2, label="measured")
+        ax.plot(t, x_model[:-1] * 1e6, "-", lw=1, label="model")
+        ax.set_ylabel("x [um]")
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    axes[-1, 0].set_xlabel("t in the segment [s]")
+    fig2.suptitle(f"output error: RMS {oe.rms_residual_m * 1e6:.3g} um")
+    ax1.set_xlabel("displacement from the segment's start [um]")
+    ax1.set_ylabel("force [N]")
+    val = {k: v for k, v in oe.value.items() if v is not None}
+    ax1.set_title("pre-sliding: " + ", ".join(f"{k} {v:.4g}" for k, v in val.items()))
+    ax1.legend(fontsize=7)
+    ax1.grid(True, alpha=0.3)
+    fig1.tight_layout()
+    fig2.tight_layout()
+    fig1.savefig(loop_path, dpi=100)
+    fig2.savefig(overlay_path, dpi=100)
+    plt.close(fig1)
+    plt.close(fig2)
+    return True
 
 
 def plot_stribeck(figs: dict, path: Path) -> None:

@@ -10,10 +10,13 @@ Steps (docs/tools.md "epac-ident"):
    the travel as pos_min/pos_max (the drive brakes before either end and
    refuses set-points beyond, whatever this tool sends) and telemetry_hz;
 3. Enable, then stream each segment's set-points (``ident.profile``) as
-   SetVelocity frames on absolute deadlines, a progress bar per segment;
-   a pre-sliding segment (force ramps at rest) needs the drive's force
-   set-point mode, which the protocol does not have yet: it is skipped,
-   and the run says so;
+   SetVelocity frames on absolute deadlines, a progress bar per segment,
+   moving the axis to each segment's start first when it drifted; then,
+   with f_m from the holds streamed so far, the force segments (ramps and a
+   reversal at rest, ``ident.force_profile``) as SetForce frames in the
+   drive's force mode, each ended early at the first sign of sliding (a
+   drive whose DBC has no force mode: they are skipped, and run.json says
+   so);
 4. stop at the end, or at once on a fault, a travel-limit brake, a lost
    heartbeat or Ctrl-C / SIGTERM: Disable, which the drive carries out as a
    controlled stop within its force limit, and wait for SwitchOnDisabled;
@@ -66,6 +69,9 @@ class _Watch:
         self.samples = 0
         self.position: tuple[float, bool] | None = None   # (x [m], valid)
         self.sample_seen = threading.Event()
+        self.v = 0.0                                       # the last TelemetryA V [m/s]
+        # the telemetry so far, as ident_fit reads a log (series_of)
+        self.cols: dict[str, list] = {k: [] for k in ("tA", "v", "vd", "tB", "u")}
 
     def __call__(self, d: Decoded) -> None:
         if d.node != self.node:
@@ -74,6 +80,15 @@ class _Watch:
             if d.name == "Heartbeat":
                 self.hb = d
                 self.hb_at = time.monotonic()
+            elif d.name == "TelemetryA":
+                now = time.monotonic()
+                self.v = float(d.signals["V"])
+                self.cols["tA"].append(now)
+                self.cols["v"].append(self.v)
+                self.cols["vd"].append(float(d.signals["Vd"]))
+            elif d.name == "TelemetryB":
+                self.cols["tB"].append(time.monotonic())
+                self.cols["u"].append(float(d.signals["U"]))
             elif d.name == "TelemetryD":
                 self.state_d = int(d.signals["State"])
                 self.travel_brake = self.travel_brake or bool(d.signals["FlagTravelBrake"])
@@ -81,6 +96,11 @@ class _Watch:
                 self.position = (float(d.signals["Position"]),
                                  bool(d.signals["FlagPositionValid"]))
                 self.sample_seen.set()
+
+    def series_of(self) -> dict:
+        """The telemetry so far as ``logplot.series_from_log`` gives a log's."""
+        with self.lock:
+            return {k: np.array(v, dtype=float) for k, v in self.cols.items()}
 
     def trouble(self, proto, heartbeat_s: float) -> str | None:
         """Why the run must stop now, or None."""
@@ -197,16 +217,129 @@ def _stream(args, link: Link, watch: _Watch, seg, lim, info: dict, entry: dict,
     return None
 
 
+#: a force segment ends early when the axis slides (break-away): a speed
+#: above this [m/s] or a travel from the segment's start above BREAKAWAY_M;
+#: pre-sliding creeps at u'/sigma0, some 1e-4 m/s
+BREAKAWAY_V = 0.01
+BREAKAWAY_M = 5.0e-3
+#: the force comes back to 0 over this long after a break-away [s]
+BREAKAWAY_RAMP_S = 0.05
+
+FORCE_KINDS = ("presliding", "reversal")
+
+
+def _stream_force(args, link: Link, watch: _Watch, seg, fc_n: float, info: dict,
+                  entry: dict, label: str) -> str | None:
+    """One force segment's SetForce frames on absolute deadlines, for the
+    fitted f_m; at the first sign of sliding the force ramps back to 0 and
+    the segment ends.  Returns why the run must stop, or None."""
+    node, rate = args.node, args.rate
+    f = ident.force_profile(seg, fc_n, rate)
+    period = 1.0 / rate
+    hb_s = args.heartbeat_ms / 1e3
+    with watch.lock:
+        x0 = watch.position[0] if watch.position is not None else 0.0
+    bar = _progress(f.size, label, args.quiet)
+    t0 = time.perf_counter()
+    k, last = 0, 0.0
+    try:
+        while k < f.size:
+            due = t0 + k * period
+            now = time.perf_counter()
+            if due > now:
+                time.sleep(due - now)
+            elif now - due > period:
+                info["skipped_slots"] = info.get("skipped_slots", 0) + 1
+                k += 1
+                continue
+            last = float(f[k])
+            link.send("SetForce", node, {"Force": last})
+            info["frames"] = info.get("frames", 0) + 1
+            if bar is not None:
+                bar.update(1)
+            k += 1
+            link.check_bus()
+            why = watch.trouble(link.proto, hb_s)
+            if why is not None:
+                entry["status"] = f"stopped: {why}"
+                return why
+            with watch.lock:
+                v = watch.v
+                x = watch.position[0] if watch.position is not None else x0
+            if abs(v) > BREAKAWAY_V or abs(x - x0) > BREAKAWAY_M:
+                entry["status"] = f"break-away at {last:.4g} N: ended early"
+                # back to 0 over BREAKAWAY_RAMP_S, still on deadlines
+                n_down = max(1, int(BREAKAWAY_RAMP_S * rate))
+                for j in range(1, n_down + 1):
+                    time.sleep(max(0.0, t0 + (k + j) * period - time.perf_counter()))
+                    link.send("SetForce", node, {"Force": last * (1.0 - j / n_down)})
+                return None
+    finally:
+        if bar is not None:
+            bar.close()
+    link.send("SetForce", node, {"Force": 0.0})
+    return None
+
+
+def _static_fc(watch: _Watch, settle_m: float) -> float:
+    """f_m from the holds streamed so far (the force segments' scale)."""
+    s = watch.series_of()
+    holds = [h for h in ident_fit.find_holds(s, settle_m) if h.used]
+    if len(holds) < 8:
+        raise BadInput(f"{len(holds)} steady holds: the static fit needs 8")
+    fit = ident.fit_static(np.array([h.v for h in holds]), np.array([h.f for h in holds]),
+                           np.array([max(h.f_se, 1e-9) for h in holds]))
+    return float(fit.value["fc"])
+
+
+def _has_force_mode(link: Link) -> bool:
+    """The DBC in use has the force mode's frame and mode value."""
+    try:
+        link.proto.db.get_message_by_name("SetForce")
+    except KeyError:
+        return False
+    return "force" in MODE_NAMES.values()
+
+
+def _to_force_mode(args, link: Link, watch: _Watch) -> None:
+    """From the PI mode, enabled, to the force mode, enabled, at f_d = 0:
+    Disable (a controlled stop), mode 5, Enable holding SetForce 0."""
+    node = args.node
+    command_and_confirm(link, node, "disable", args.timeout + 2.0)
+    mode_force = next(k for k, v in MODE_NAMES.items() if v == "force")
+    param_access(link, node, link.proto.param_ids["mode"], float(mode_force), args.timeout)
+    _enable(args, link, watch, "SetForce", {"Force": 0.0})
+
+
 def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict) -> str | None:
     """The plan segment by segment, each from where it should start: a
-    move there first when the axis has drifted more than DRIFT_M.  Returns
-    why the run stopped early, or None."""
+    move there first when the axis has drifted more than DRIFT_M; the force
+    segments last, in the force mode, scaled by the f_m the holds gave.
+    Returns why the run stopped early, or None."""
     info["segments"] = []
+    fc_n: float | None = None
     for i, s in enumerate(segs):
         entry = {"index": i, "kind": s.kind, "value": s.value, "status": "running"}
         info["segments"].append(entry)
-        if s.kind in ("presliding", "reversal"):
-            entry["status"] = "skipped: needs the drive's force set-point mode"
+        label = f"{i + 1}/{len(segs)} {s.kind} {s.value:+.3g}"
+        if s.kind in FORCE_KINDS:
+            if not _has_force_mode(link):
+                entry["status"] = ("skipped: the drive's protocol (its DBC) has no force "
+                                   "set-point mode (SetForce, mode force)")
+                continue
+            if fc_n is None:
+                try:
+                    fc_n = _static_fc(watch, lim.settle_m)
+                except BadInput as exc:
+                    entry["status"] = f"skipped: no f_m to scale it ({exc.message})"
+                    continue
+                info["fc_for_force_n"] = fc_n
+                _to_force_mode(args, link, watch)
+            why = _stream_force(args, link, watch, s, fc_n, info, entry, label)
+            if why is not None:
+                return why
+            if entry["status"] == "running":
+                entry["status"] = "done"
             continue
         with watch.lock:
             x = watch.position[0] if watch.position is not None else s.x_start_m
@@ -217,20 +350,22 @@ def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict) -> 
                           f"{i + 1}/{len(segs)} move {s.x_start_m - x:+.3g} m")
             if why is not None:
                 return why
-        why = _stream(args, link, watch, s, lim, info, entry,
-                      f"{i + 1}/{len(segs)} {s.kind} {s.value:+.3g}")
+        why = _stream(args, link, watch, s, lim, info, entry, label)
         if why is not None:
             return why
         entry["status"] = "done"
     return None
 
 
-def _enable(args, link: Link, watch: _Watch) -> None:
-    """Enable, holding v_d = 0 until a heartbeat shows OperationEnabled (the
-    watchdog must not starve meanwhile)."""
+def _enable(args, link: Link, watch: _Watch, hold: str = "SetVelocity",
+            hold_signals: dict | None = None) -> None:
+    """Enable, holding a zero set-point (SetVelocity, or SetForce in the
+    force mode) until a heartbeat shows OperationEnabled (the watchdog must
+    not starve meanwhile)."""
     proto, node = link.proto, args.node
+    zero = hold_signals if hold_signals is not None else {"Vd": 0.0, "VdDot": 0.0}
     mark = link.mark()
-    link.send("SetVelocity", node, {"Vd": 0.0, "VdDot": 0.0})
+    link.send(hold, node, zero)
     link.send("Command", node, {"Command": proto.command_code("Enable")})
     give_up = time.monotonic() + args.timeout
     while time.monotonic() < give_up:
@@ -242,7 +377,7 @@ def _enable(args, link: Link, watch: _Watch) -> None:
                 return
             raise ToolError(EXIT_DRIVE, f"node {node} refused Enable: state "
                                         f"{describe_state(proto, hb)}")
-        link.send("SetVelocity", node, {"Vd": 0.0, "VdDot": 0.0})
+        link.send(hold, node, zero)
     raise ToolError(EXIT_SILENT, f"node {node}: no heartbeat showed OperationEnabled within "
                                  f"{args.timeout:g} s of Enable")
 
