@@ -18,7 +18,7 @@
 
 /* One name per epac_mode_t, in its order: a new mode needs its name here
  * (a missing one would be a NULL that --mode compares against). */
-const char *const sil_mode_names[] = {"adaptive", "viscous", "none", "robust", "pi"};
+const char *const sil_mode_names[] = {"adaptive", "viscous", "none", "robust", "pi", "force"};
 _Static_assert(sizeof(sil_mode_names) / sizeof(sil_mode_names[0]) == EPAC_MODE_COUNT,
                "sil_mode_names needs one name per epac_mode_t");
 
@@ -48,12 +48,17 @@ static const option_t options[] = {
      "square[:AMP:PERIOD]  +/-AMP, default 10 m/s, 2 s\n"
      "step[:AMP:T0]  0 then AMP from T0, default 1 m/s, 0.5 s\n"
      "file:PATH  CSV with header, columns t,vd[,vd_dot]\n"
-     "|v_d| must stay within v_max and the SetVelocity range, |v_d'| too"},
+     "|v_d| must stay within v_max and the SetVelocity range, |v_d'| too\n"
+     "force:PATH  CSV with header, columns t,f [s, N]: a force\n"
+     "set-point, linear between rows, sent as SetForce; only\n"
+     "with --mode force, which needs it"},
     {"--duration", OPT_DURATION, ARG_REAL, 1e-9, 1e6, "S", "simulated seconds, (0, 1e6] (default 10)"},
     {"--rate", OPT_RATE, ARG_REAL, 10.0, 1e5, "HZ", "control rate, [10, 1e5] Hz (default 1000)"},
     {"--substeps", OPT_SUBSTEPS, ARG_COUNT, 1, 100000, "N",
      "RK4 substeps per control period, [1, 100000] (default 10)"},
-    {"--mode", OPT_MODE, ARG_TEXT, 0, 0, "M", "adaptive | viscous | none | robust | pi (default adaptive)"},
+    {"--mode", OPT_MODE, ARG_TEXT, 0, 0, "M",
+     "adaptive | viscous | none | robust | pi | force (default\n"
+     "adaptive); force: the force set-point of --scenario force:PATH"},
     {"--paper", OPT_PAPER, ARG_NONE, 0, 0, NULL,
      "the paper's idealised drive: no force, velocity or set-point\n"
      "acceleration limit and stops that cut at once (the same as\n"
@@ -81,7 +86,7 @@ static const option_t options[] = {
      "(candump -L)"},
     {"--node", OPT_NODE, ARG_COUNT, 1, 62, "N", "drive node id, [1, 62] (default 1)"},
     {"--master-rate", OPT_MASTER_RATE, ARG_REAL, 1e-3, 1e6, "HZ",
-     "SetVelocity rate of the in-process master (default:\nthe control rate)"},
+     "SetVelocity (SetForce) rate of the in-process master\n(default: the control rate)"},
     {"--live", OPT_LIVE, ARG_NONE, 0, 0, NULL,
      "live mode: no scenario and no in-process master; the\n"
      "drive and plant run paced to wall time on --bus\n"
@@ -230,6 +235,23 @@ static sil_status_t check_scenario(const sil_scenario_t *sc, const sil_run_confi
     double vmax = 0.0;
     double amax = 0.0;
     sil_scenario_bounds(sc, &vmax, &amax);
+    const bool force_mode = rc->fw.mode == EPAC_MODE_FORCE;
+    if (sil_scenario_is_force(sc) != force_mode) {
+        return fail_usage(err, err_len, "--scenario: %s%s", force_mode
+                          ? "--mode force takes a force set-point, --scenario force:PATH"
+                          : "a force scenario (force:PATH) needs --mode force", "");
+    }
+    if (force_mode) {
+        if (vmax <= (double)EPAC_CAN_SET_FORCE_FORCE_MAX) {
+            return SIL_OK;
+        }
+        char f[64];
+        char fm[64];
+        snprintf(f, sizeof(f), "%g", vmax);
+        snprintf(fm, sizeof(fm), "%g", (double)EPAC_CAN_SET_FORCE_FORCE_MAX);
+        return fail_usage(err, err_len, "--scenario: |f| reaches %s N, beyond the SetForce "
+                          "range of the DBC, %s N", f, fm);
+    }
     const double vlim = (rc->fw.v_max_m_per_s > 0.0f)
                             ? fmin((double)rc->fw.v_max_m_per_s, (double)EPAC_CAN_SET_VELOCITY_VD_MAX)
                             : (double)EPAC_CAN_SET_VELOCITY_VD_MAX;
@@ -328,7 +350,8 @@ sil_status_t sil_cli_parse(sil_cli_t *cli, int argc, const char *const *argv, ch
                 }
             }
             if (m < 0) {
-                return fail_usage(err, err_len, "--mode: '%s' is not adaptive, viscous, none, robust or pi%s", val, "");
+                return fail_usage(err, err_len, "--mode: '%s' is not adaptive, viscous, none, robust, pi or force%s",
+                                  val, "");
             }
             rc->fw.mode = (epac_mode_t)m;
             break;

@@ -1,7 +1,7 @@
 /*
  * sil_master.h - the in-process bus master of batch SIL runs: it enables the
- * drive and streams the scenario's trajectory as SetVelocity frames over the
- * SIL bus, so every batch run exercises the real protocol (firmware/protocol/
+ * drive and streams the scenario's trajectory as SetVelocity frames (a force
+ * scenario's as SetForce frames) over the SIL bus, so every batch run exercises the real protocol (firmware/protocol/
  * epac.dbc).  It reads back everything the drive sends and counts it.
  */
 #ifndef SIL_MASTER_H
@@ -14,8 +14,8 @@ typedef struct {
     sil_bus_t *bus;            /* the bus */
     int ep;                    /* the master's endpoint */
     uint8_t node_id;           /* the drive it talks to */
-    double period_s;           /* SetVelocity period, s */
-    double next_send_s;        /* time of the next SetVelocity, s */
+    double period_s;           /* SetVelocity (SetForce) period, s */
+    double next_send_s;        /* time of the next SetVelocity (SetForce), s */
     uint64_t sent;             /* frames sent, count */
     uint64_t send_failures;    /* frames the bus refused, count */
     uint64_t received;         /* frames received from the drive, count */
@@ -36,6 +36,11 @@ int sil_master_enable(sil_master_t *m);
  *  [m/s^2]): send them when a SetVelocity is due, then drain and count what
  *  the drive sent. */
 void sil_master_step(sil_master_t *m, double t_s, double vd_m_per_s, double vd_dot_m_per_s2);
+
+/** As sil_master_step for the drive's force mode: at time t_s, send the
+ *  force set-point f_n [N] as a SetForce when one is due (on the same
+ *  schedule), then drain and count what the drive sent. */
+void sil_master_step_force(sil_master_t *m, double t_s, double f_n);
 
 /** Drain and count what the drive sent, sending nothing. */
 void sil_master_drain(sil_master_t *m);

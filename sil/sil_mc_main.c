@@ -270,7 +270,8 @@ static int parse_real_option(sil_mc_config_t *mc, const char *key, const char *v
 static int add_mode(mc_cli_t *cli, const char *val)
 {
     int m = -1;
-    for (int k = 0; k < (int)EPAC_MODE_COUNT; k++) {
+    /* the velocity modes: the force mode has no velocity to track */
+    for (int k = 0; k < (int)EPAC_MODE_FORCE; k++) {
         if (strcmp(val, sil_mode_names[k]) == 0) {
             m = k;
         }

@@ -142,6 +142,9 @@ sil_status_t sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE 
     const double direct_period_s = 1.0 / mrate;
     double direct_next_s = 0.0;
     char step_err[160] = "";
+    /* a force scenario's values are forces (SetForce); the trace and the
+     * metrics then take the set-point the drive used */
+    const bool by_force = sil_scenario_is_force(sc) != 0;
     for (uint64_t n = 0; n < n_ticks && st == SIL_OK; n++) {
         const double t = sil_session_time_s(&s);
         double vd = 0.0;
@@ -149,10 +152,22 @@ sil_status_t sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE 
         sil_scenario_eval(sc, t, &vd, &vd_dot);
         if (s.bus != NULL) {
             sil_bus_set_clock(s.bus, t);
-            sil_master_step(&master, t, vd, vd_dot);   /* SetVelocity onto the bus */
+            if (by_force) {
+                sil_master_step_force(&master, t, vd);   /* SetForce onto the bus */
+            } else {
+                sil_master_step(&master, t, vd, vd_dot);   /* SetVelocity onto the bus */
+            }
         } else if (t + 1e-9 >= direct_next_s) {       /* the master's schedule, no bus */
-            (void)epac_drive_set_velocity(&s.node.drive, (float)vd, (float)vd_dot);
+            if (by_force) {
+                (void)epac_drive_set_force(&s.node.drive, (float)vd);
+            } else {
+                (void)epac_drive_set_velocity(&s.node.drive, (float)vd, (float)vd_dot);
+            }
             direct_next_s += direct_period_s;
+        }
+        if (by_force) {
+            vd = NAN;
+            vd_dot = NAN;
         }
         st = sil_session_step(&s, vd, vd_dot, sil_scenario_time_since_edge(sc, t), step_err,
                               sizeof(step_err));

@@ -179,10 +179,13 @@ static int push_row(sil_scenario_t *sc, size_t *cap, const double vals[3], bool 
     return 0;
 }
 
-/* Load a CSV file (see the header). sc is empty on entry. */
-/* Read the CSV rows of fp (named path in messages) into sc. */
-static int load_stream(FILE *fp, const char *path, sil_scenario_t *sc, char *err, size_t err_len)
+/* Read the CSV rows of fp (named path in messages) into sc (empty on
+ * entry): t,vd[,vd_dot] (SIL_SCENARIO_FILE) or t,f (SIL_SCENARIO_FORCE). */
+static int load_stream(FILE *fp, const char *path, sil_scenario_kind_t kind, sil_scenario_t *sc,
+                       char *err, size_t err_len)
 {
+    const bool force = kind == SIL_SCENARIO_FORCE;
+    const char *cols = force ? "t,f" : "t,vd[,vd_dot]";
     char *line = NULL;
     size_t line_cap = 0;
     unsigned long lineno = 0;
@@ -190,7 +193,7 @@ static int load_stream(FILE *fp, const char *path, sil_scenario_t *sc, char *err
     size_t cap = 0;
     bool header_seen = false;
     int rc = 0;
-    sc->kind = SIL_SCENARIO_FILE;
+    sc->kind = kind;
 
     ssize_t got = 0;
     while ((got = getline(&line, &line_cap, fp)) >= 0) {
@@ -215,15 +218,15 @@ static int load_stream(FILE *fp, const char *path, sil_scenario_t *sc, char *err
         int bad_col = 0;
         if (!header_seen) {
             if (blank) {
-                set_err(err, err_len, "%s:%lu: expected a header line (t,vd[,vd_dot])",
-                        path, lineno);
+                set_err(err, err_len, "%s:%lu: expected a header line (%s)",
+                        path, lineno, cols);
                 rc = -1;
                 break;
             }
             if (split_row(line, vals, &bad_col) >= 2) {
                 set_err(err, err_len,
-                        "%s:%lu: expected a header line (t,vd[,vd_dot]), found numbers",
-                        path, lineno);
+                        "%s:%lu: expected a header line (%s), found numbers",
+                        path, lineno, cols);
                 rc = -1;
                 break;
             }
@@ -239,9 +242,9 @@ static int load_stream(FILE *fp, const char *path, sil_scenario_t *sc, char *err
             rc = -1;
             break;
         }
-        if (n < 2 || n > 3) {
-            set_err(err, err_len, "%s:%lu: expected 2 or 3 columns (t,vd[,vd_dot]), found %d",
-                    path, lineno, n);
+        if (n < 2 || n > (force ? 2 : 3)) {
+            set_err(err, err_len, "%s:%lu: expected %s columns (%s), found %d",
+                    path, lineno, force ? "2" : "2 or 3", cols, n);
             rc = -1;
             break;
         }
@@ -281,10 +284,12 @@ static int load_stream(FILE *fp, const char *path, sil_scenario_t *sc, char *err
     return rc;
 }
 
-static int load_file(const char *path, sil_scenario_t *sc, char *err, size_t err_len)
+static int load_file(const char *path, sil_scenario_kind_t kind, sil_scenario_t *sc, char *err,
+                     size_t err_len)
 {
     if (*path == '\0') {
-        set_err(err, err_len, "scenario 'file:': missing path");
+        set_err(err, err_len, "scenario '%s:': missing path",
+                (kind == SIL_SCENARIO_FORCE) ? "force" : "file");
         return -1;
     }
     FILE *fp = fopen(path, "r");
@@ -292,7 +297,7 @@ static int load_file(const char *path, sil_scenario_t *sc, char *err, size_t err
         set_err(err, err_len, "%s: cannot open: %s", path, strerror(errno));
         return -1;
     }
-    const int rc = load_stream(fp, path, sc, err, err_len);
+    const int rc = load_stream(fp, path, kind, sc, err, err_len);
     (void)fclose(fp);
     return rc;
 }
@@ -301,7 +306,7 @@ int sil_scenario_parse_stream(FILE *fp, const char *name, sil_scenario_t *sc, ch
                               size_t err_len)
 {
     sil_scenario_free(sc);
-    const int rc = load_stream(fp, name, sc, err, err_len);
+    const int rc = load_stream(fp, name, SIL_SCENARIO_FILE, sc, err, err_len);
     if (rc != 0) {
         sil_scenario_free(sc);
     }
@@ -326,7 +331,9 @@ int sil_scenario_parse(const char *spec, sil_scenario_t *sc, char *err, size_t e
     int np;
     int rc = 0;
     if (strncmp(spec, "file:", 5) == 0) {
-        rc = load_file(spec + 5, sc, err, err_len);
+        rc = load_file(spec + 5, SIL_SCENARIO_FILE, sc, err, err_len);
+    } else if (strncmp(spec, "force:", 6) == 0) {
+        rc = load_file(spec + 6, SIL_SCENARIO_FORCE, sc, err, err_len);
     } else if (strncmp(spec, "sine", 4) == 0) {
         np = parse_params(spec + 4, par, err, err_len, spec);
         sc->kind = SIL_SCENARIO_SINE;
@@ -359,7 +366,8 @@ int sil_scenario_parse(const char *spec, sil_scenario_t *sc, char *err, size_t e
         }
     } else {
         set_err(err, err_len,
-                "scenario '%s': unknown kind (expected sine, square, step or file:PATH)",
+                "scenario '%s': unknown kind (expected sine, square, step, file:PATH or "
+                "force:PATH)",
                 spec);
         rc = -1;
     }
@@ -410,6 +418,11 @@ static void eval_file(const sil_scenario_t *sc, double t_s, double *vd, double *
     }
 }
 
+int sil_scenario_is_force(const sil_scenario_t *sc)
+{
+    return sc != NULL && sc->kind == SIL_SCENARIO_FORCE;
+}
+
 void sil_scenario_eval(const sil_scenario_t *sc, double t_s, double *vd, double *vd_dot)
 {
     double v = 0.0;
@@ -429,6 +442,7 @@ void sil_scenario_eval(const sil_scenario_t *sc, double t_s, double *vd, double 
             v = t_s >= sc->t0_s ? sc->amp_m_per_s : 0.0;
             break;
         case SIL_SCENARIO_FILE:
+        case SIL_SCENARIO_FORCE:
             if (sc->n > 0) {
                 eval_file(sc, t_s, &v, &d);
             }
@@ -460,6 +474,7 @@ void sil_scenario_bounds(const sil_scenario_t *sc, double *vd_max, double *vd_do
         v = fabs(sc->amp_m_per_s);
         break;
     case SIL_SCENARIO_FILE:
+    case SIL_SCENARIO_FORCE:
         /* linear interpolation stays between the samples, and so does the
          * interpolated vd_dot column; without it the slopes are the values */
         for (size_t i = 0; i < sc->n; i++) {
@@ -497,6 +512,7 @@ double sil_scenario_time_since_edge(const sil_scenario_t *sc, double t_s)
         return t_s >= sc->t0_s ? t_s - sc->t0_s : NO_EDGE_S;
     case SIL_SCENARIO_SINE:
     case SIL_SCENARIO_FILE:
+    case SIL_SCENARIO_FORCE:
     case SIL_SCENARIO_NONE:
     default:
         return NO_EDGE_S;

@@ -15,6 +15,12 @@
  *                         interpolation; without vd_dot the segment slope is
  *                         used; before the first / after the last sample the
  *                         end value is held with v_d' = 0.
+ *   force:PATH            a force set-point f_d(t) for the drive's force mode:
+ *                         CSV with a header line, then rows t,f (s, N), t
+ *                         strictly increasing; linear interpolation, the end
+ *                         values held before the first / after the last
+ *                         sample.  sil_scenario_eval gives f_d [N] as its
+ *                         first value (and the slope as its second).
  */
 #ifndef SIL_SCENARIO_H
 #define SIL_SCENARIO_H
@@ -28,7 +34,8 @@ typedef enum {
     SIL_SCENARIO_SINE,
     SIL_SCENARIO_SQUARE,
     SIL_SCENARIO_STEP,
-    SIL_SCENARIO_FILE
+    SIL_SCENARIO_FILE,
+    SIL_SCENARIO_FORCE      /* force:PATH, a force set-point f_d(t) */
 } sil_scenario_kind_t;
 
 /* A parsed trajectory. Zero-initialize before the first parse; release with
@@ -41,7 +48,8 @@ typedef struct {
     double t0_s;               /* step time, s */
     size_t n;                  /* file: number of samples, count */
     double *t_s;               /* file: sample times, s (n entries) */
-    double *vd_m_per_s;        /* file: desired velocity, m/s (n entries) */
+    double *vd_m_per_s;        /* file: desired velocity, m/s (n entries);
+                                  force: the desired force, N */
     double *vd_dot_m_per_s2;   /* file: desired acceleration, m/s^2, or NULL
                                   when the file has no vd_dot column */
 } sil_scenario_t;
@@ -56,7 +64,11 @@ int sil_scenario_parse(const char *spec, sil_scenario_t *sc, char *err, size_t e
 int sil_scenario_parse_stream(FILE *fp, const char *name, sil_scenario_t *sc, char *err,
                               size_t err_len);
 
-/* v_d (m/s) and v_d' (m/s^2) at t_s (s). Either output pointer may be NULL.
+/* A force scenario (force:PATH): its values are forces for SetForce. */
+int sil_scenario_is_force(const sil_scenario_t *sc);
+
+/* v_d (m/s) and v_d' (m/s^2) at t_s (s); for a force scenario f_d (N) and
+ * its slope (N/s). Either output pointer may be NULL.
  * An empty scenario gives 0, 0. */
 void sil_scenario_eval(const sil_scenario_t *sc, double t_s, double *vd, double *vd_dot);
 
@@ -64,7 +76,8 @@ void sil_scenario_eval(const sil_scenario_t *sc, double t_s, double *vd, double 
  * INFINITY when there is none (sine, file, step before T0). */
 double sil_scenario_time_since_edge(const sil_scenario_t *sc, double t_s);
 
-/* The largest |v_d| (m/s) and |v_d'| (m/s^2) the scenario ever gives. */
+/* The largest |v_d| (m/s) and |v_d'| (m/s^2) the scenario ever gives (a
+ * force scenario: |f_d| in N and |f_d'| in N/s). */
 void sil_scenario_bounds(const sil_scenario_t *sc, double *vd_max, double *vd_dot_max);
 
 /* Free what sc owns and leave it empty; safe on an empty scenario. */

@@ -8,7 +8,7 @@
 #include "epac/epac_status_fields.h"
 
 /* One name per epac_mode_t, in its order (sil_cli.c's sil_mode_names). */
-static const char *const mode_names[] = {"adaptive", "viscous", "none", "robust", "pi"};
+static const char *const mode_names[] = {"adaptive", "viscous", "none", "robust", "pi", "force"};
 _Static_assert(sizeof(mode_names) / sizeof(mode_names[0]) == EPAC_MODE_COUNT,
                "mode_names needs one name per epac_mode_t");
 

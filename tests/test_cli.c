@@ -89,7 +89,7 @@ static void test_bad_options_name_themselves(void)
     TEST_ASSERT_EQUAL_STRING("option --duration needs a value", err);
     const char *c[] = {"epac-sil", "--mode", "fast"};
     TEST_ASSERT_EQUAL_INT(SIL_ERR_CONFIG, parse_bad(3, c));
-    TEST_ASSERT_EQUAL_STRING("--mode: 'fast' is not adaptive, viscous, none, robust or pi", err);
+    TEST_ASSERT_EQUAL_STRING("--mode: 'fast' is not adaptive, viscous, none, robust, pi or force", err);
     const char *d[] = {"epac-sil", "--set", "sigma0=abc"};
     TEST_ASSERT_EQUAL_INT(SIL_ERR_CONFIG, parse_bad(3, d));
     TEST_ASSERT_EQUAL_STRING("--set sigma0: 'abc' is not a finite number", err);

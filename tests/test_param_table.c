@@ -293,7 +293,7 @@ static const range_doc_t RANGES[] = {
     {EPAC_PARAM_ALPHA_HAT0, -100.0f, 100.0f, false, false, false, false, "-"},
     {EPAC_PARAM_DT, 1.0e-5f, 0.1f, false, false, false, false, "s"},
     {EPAC_PARAM_FORCE_MAX, 1.0e-3f, 1.0e7f, false, false, false, true, "N"},
-    {EPAC_PARAM_MODE, 0.0f, 4.0f, false, false, true, false, "-"},
+    {EPAC_PARAM_MODE, 0.0f, 5.0f, false, false, true, false, "-"},
     {EPAC_PARAM_V_MAX, 1.0e-3f, 1000.0f, false, false, false, true, "m/s"},
     {EPAC_PARAM_ROB_VEL_AVG, 0.0f, 2.0f, false, false, true, false, "-"},
     {EPAC_PARAM_ROB_LO, 1.0e-3f, 1.0e6f, false, false, false, false, "1/s"},

@@ -486,7 +486,8 @@ void test_param_set_non_finite_refused(void)
 void test_param_mode_set(void)
 {
     static const epac_mode_t modes[] = {EPAC_MODE_ADAPTIVE, EPAC_MODE_VISCOUS,
-                                        EPAC_MODE_NONE, EPAC_MODE_ROBUST, EPAC_MODE_PI};
+                                        EPAC_MODE_NONE, EPAC_MODE_ROBUST, EPAC_MODE_PI,
+                                        EPAC_MODE_FORCE};
     for (size_t i = 0; i < sizeof(modes) / sizeof(modes[0]); i++) {
         TEST_ASSERT_EQUAL_INT(EPAC_OK,
                               epac_param_set_f32(&cfg, EPAC_PARAM_MODE, (float)i));
@@ -495,9 +496,9 @@ void test_param_mode_set(void)
         TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_param_get_f32(&cfg, EPAC_PARAM_MODE, &got));
         TEST_ASSERT_FLOAT_WITHIN(TOL_ROUNDTRIP, (float)i, got);
     }
-    /* 5 (= COUNT), -1 and a non-integer are out of range; mode unchanged */
+    /* 6 (= COUNT), -1 and a non-integer are out of range; mode unchanged */
     cfg.mode = EPAC_MODE_VISCOUS;
-    static const float refused[] = {5.0f, -1.0f, 0.5f, 1.0001f, 100.0f};
+    static const float refused[] = {6.0f, -1.0f, 0.5f, 1.0001f, 100.0f};
     for (size_t i = 0; i < sizeof(refused) / sizeof(refused[0]); i++) {
         TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE,
                               epac_param_set_f32(&cfg, EPAC_PARAM_MODE, refused[i]));

@@ -374,8 +374,8 @@ void test_param_answers_and_counts(void)
 }
 
 /* Frames not for this node or malformed: a lower node's Enable is ignored;
- * id 0x7FF (broadcast, cmd 31) is refused as unknown; cmd ids 16..31 are not
- * 0..15 (a SetVelocity on cmd 17 is refused); an RTR SetVelocity with a good
+ * id 0x7FF (broadcast, cmd 31) is refused as unknown; cmd ids 18..31 are no
+ * command (a SetVelocity on cmd 18 is refused); an RTR SetVelocity with a good
  * payload is refused and not applied; DLC 9..15 of an unused cmd is a DLC
  * refusal; a SetVelocity beyond the DBC's range is refused even when v_max
  * would allow it. */
@@ -393,7 +393,7 @@ void test_frames_that_are_not_for_us_or_malformed(void)
     uint8_t sv[8] = {0};
     struct epac_can_set_velocity_t m = {.vd = 1.0f, .vd_dot = 0.0f};
     TEST_ASSERT_EQUAL_INT(8, epac_can_set_velocity_pack(sv, &m, sizeof(sv)));
-    receive(NODE, 17u, 8u, sv, 0u);
+    receive(NODE, 18u, 8u, sv, 0u);
     TEST_ASSERT_EQUAL_UINT32(2u, proto.counters.rej_unknown);
     receive(NODE, EPAC_CMD_SET_VELOCITY, 8u, sv, EPAC_CAN_FLAG_RTR);
     TEST_ASSERT_EQUAL_UINT32(3u, proto.counters.rej_unknown);

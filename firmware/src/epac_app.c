@@ -42,6 +42,7 @@ static epac_status_t build(epac_app_t *app, const epac_config_f32_t *cfg,
     app->cfg = *cfg;
     app->vd_used_m_per_s = 0.0f;
     app->vd_dot_used_m_per_s2 = 0.0f;
+    app->fd_n = 0.0f;
     app->enabled = false;
     app->u_n = 0.0f;
     app->events = 0u;
@@ -145,6 +146,47 @@ static bool leaves_travel(const epac_app_t *app, float pos, float v)
     return false;
 }
 
+/* The force f within the force limit (the merged limit: the compensator's
+ * clip gives the same value). */
+static float limit_force(const epac_app_t *app, float f)
+{
+    const float fm = app->cfg.force_max_n;
+    if (fm > 0.0f) {
+        return (f > fm) ? fm : ((f < -fm) ? -fm : f);
+    }
+    return f;
+}
+
+/* The force mode's travel check: would the axis at pos moving at v end
+ * beyond a limit if force f (within the limit) drove it for
+ * EPAC_APP_FORCE_LEAD_PERIODS periods and it braked then?  The force's
+ * gain of velocity is counted toward the end it pushes to, its loss never
+ * (no credit for friction or for a force that points the other way). */
+static bool force_leaves_travel(const epac_app_t *app, float pos, float v, float f)
+{
+    const float dv = f / app->cfg.model.mass_kg * (EPAC_APP_FORCE_LEAD_PERIODS * app->cfg.dt_s);
+    const float v_hi = (dv > 0.0f) ? v + dv : v;
+    const float v_lo = (dv < 0.0f) ? v + dv : v;
+    return leaves_travel(app, pos, v_hi) || leaves_travel(app, pos, v_lo);
+}
+
+epac_status_t epac_app_set_force(epac_app_t *app, float f_n)
+{
+    EPAC_ASSERT(app != NULL);
+    if (app->cfg.mode != EPAC_MODE_FORCE) {
+        return EPAC_ERR_STATE;
+    }
+    if (!isfinite(f_n)) {
+        return EPAC_ERR_NOT_FINITE;
+    }
+    if (force_leaves_travel(app, epac_app_position_m(app), app->v_meas_m_per_s,
+                            limit_force(app, f_n))) {
+        return EPAC_ERR_RANGE;
+    }
+    app->fd_n = f_n;
+    return EPAC_OK;
+}
+
 epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,
                                     float vd_dot_m_per_s2)
 {
@@ -172,6 +214,7 @@ void epac_app_enable(epac_app_t *app, bool enable)
         epac_setpoint_start_f32(&app->sp, app->v_meas_m_per_s);
     }
     app->enabled = enable;
+    app->fd_n = 0.0f;   /* never an old force set-point */
     if (!enable) {
         app->u_n = 0.0f;
         (void)epac_hal_motor_force(0.0f);
@@ -181,6 +224,7 @@ void epac_app_enable(epac_app_t *app, bool enable)
 void epac_app_stop(epac_app_t *app, float a_m_per_s2)
 {
     EPAC_ASSERT(app != NULL && a_m_per_s2 > 0.0f);
+    app->fd_n = 0.0f;
     epac_setpoint_stop_f32(&app->sp, app->v_meas_m_per_s, a_m_per_s2);
 }
 
@@ -224,19 +268,31 @@ epac_status_t epac_app_tick(epac_app_t *app)
     if (st == EPAC_OK) {
         st = read_position(app);
     }
+    const bool force_mode = app->cfg.mode == EPAC_MODE_FORCE;
     if (st == EPAC_OK) {
         app->v_meas_m_per_s = v;
         /* a travel limit: brake now if the axis could not stop inside later */
-        if (app->enabled && !app->sp.ramp && leaves_travel(app, epac_app_position_m(app), v)) {
+        if (app->enabled && !app->sp.ramp &&
+            (force_mode ? force_leaves_travel(app, epac_app_position_m(app), v,
+                                              limit_force(app, app->fd_n))
+                        : leaves_travel(app, epac_app_position_m(app), v))) {
+            app->fd_n = 0.0f;
             epac_setpoint_stop_f32(&app->sp, v, app->travel.a_brake_m_per_s2);
             app->events |= EPAC_APP_EV_TRAVEL;
             app->counters.travel_stops++;
         }
     }
-    /* the set-point in use: hold, v_max, a_max, a stop ramp */
-    epac_setpoint_step_f32(&app->sp);
-    app->vd_used_m_per_s = app->sp.vd_m_per_s;
-    app->vd_dot_used_m_per_s2 = app->sp.ad_m_per_s2;
+    /* the force mode's set-point drives until a stop ramp runs */
+    const bool by_force = force_mode && !app->sp.ramp;
+    if (by_force) {
+        app->vd_used_m_per_s = 0.0f;
+        app->vd_dot_used_m_per_s2 = 0.0f;
+    } else {
+        /* the set-point in use: hold, v_max, a_max, a stop ramp */
+        epac_setpoint_step_f32(&app->sp);
+        app->vd_used_m_per_s = app->sp.vd_m_per_s;
+        app->vd_dot_used_m_per_s2 = app->sp.ad_m_per_s2;
+    }
 
     float force = 0.0f;
     if (st != EPAC_OK) {
@@ -248,6 +304,13 @@ epac_status_t epac_app_tick(epac_app_t *app)
             app->counters.overspeed++;
             st = EPAC_ERR_OVERSPEED;
             epac_compensator_skip_f32(&app->comp);   /* 0 N over this period */
+        } else if (app->enabled && by_force) {
+            st = epac_compensator_force_step_f32(&app->comp, v, app->fd_n, app->cfg.dt_s, NULL);
+            if (st == EPAC_OK) {
+                force = app->comp.out.u_n;
+            } else {
+                app->counters.comp_faults++;
+            }
         } else if (app->enabled) {
             const epac_comp_in_f32_t in = {
                 .v_m_per_s = v,

@@ -85,7 +85,8 @@ void epac_compensator_reset_f32(epac_compensator_f32_t *S)
     S->u_prev_n = 0.0f;
     S->primed = false;
     memset(&S->out, 0, sizeof(S->out));
-    S->out.alpha_hat = (S->mode == EPAC_MODE_ROBUST || S->mode == EPAC_MODE_PI)
+    S->out.alpha_hat = (S->mode == EPAC_MODE_ROBUST || S->mode == EPAC_MODE_PI ||
+                        S->mode == EPAC_MODE_FORCE)
                            ? 0.0f : S->adapt.alpha_hat;
 }
 
@@ -226,7 +227,8 @@ epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
     if (S->mode == EPAC_MODE_ROBUST) {
         return robust_step(S, in, out);
     }
-    if (S->mode == EPAC_MODE_PI) {
+    /* the PI mode, and the force mode's stop ramps (epac_compensator.h) */
+    if (S->mode >= EPAC_MODE_PI) {
         return pi_step(S, in, out);
     }
 
@@ -295,6 +297,34 @@ epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
     if (out != NULL) {
         *out = S->out;
     }
+    return EPAC_OK;
+}
+
+epac_status_t epac_compensator_force_step_f32(epac_compensator_f32_t *S, float v_m_per_s,
+                                              float f_d_n, float dt_s,
+                                              epac_comp_out_f32_t *out)
+{
+    EPAC_ASSERT(S != NULL);
+    if (S->magic != COMP_MAGIC) {
+        if (out != NULL) {
+            *out = (epac_comp_out_f32_t){0};
+        }
+        return EPAC_ERR_STATE;
+    }
+    if (!isfinite(v_m_per_s) || !isfinite(f_d_n) || !(dt_s > 0.0f && dt_s <= S->dt_max_s)) {
+        S->counters.input_rejects++;
+        lose_sample(S);
+        safe_output(S, out);
+        return EPAC_ERR_INPUT;
+    }
+    commit_force(S, f_d_n);
+    /* no estimator, no velocity set-point: the force is the set-point */
+    S->out.vhat_m_per_s = 0.0f;
+    S->out.zhat_m = 0.0f;
+    S->out.alpha_hat = 0.0f;
+    S->out.e_o_m_per_s = 0.0f;
+    S->out.vtilde_m_per_s = 0.0f;
+    publish(S, out);
     return EPAC_OK;
 }
 

@@ -328,15 +328,36 @@ epac_status_t epac_drive_command(epac_drive_t *d, epac_drive_cmd_t cmd)
     return EPAC_ERR_RANGE;
 }
 
+static bool force_mode(const epac_drive_t *d)
+{
+    return d->app.cfg.mode == EPAC_MODE_FORCE;
+}
+
 epac_status_t epac_drive_set_velocity(epac_drive_t *d, float vd_m_per_s, float vd_dot_m_per_s2)
 {
     EPAC_ASSERT(d != NULL);
-    if (d->state == EPAC_STATE_STOPPING) {
-        return EPAC_ERR_STATE;   /* a stop ramp runs: the set-point would not be used */
+    if (d->state == EPAC_STATE_STOPPING || force_mode(d)) {
+        /* a stop ramp runs, or the force mode: the set-point would not be used */
+        return EPAC_ERR_STATE;
     }
     const epac_status_t st = epac_app_set_setpoint(&d->app, vd_m_per_s, vd_dot_m_per_s2);
     if (st == EPAC_OK) {
         d->last_setvel_us = epac_hal_time_us();   /* the only call that feeds the watchdog */
+    }
+    return st;
+}
+
+epac_status_t epac_drive_set_force(epac_drive_t *d, float f_n)
+{
+    EPAC_ASSERT(d != NULL);
+    if (d->state != EPAC_STATE_OPERATION_ENABLED || !force_mode(d)) {
+        /* another mode, a stop ramp runs, or the stage is off: the force
+         * would not be used (and an Enable starts from 0 N) */
+        return EPAC_ERR_STATE;
+    }
+    const epac_status_t st = epac_app_set_force(&d->app, f_n);
+    if (st == EPAC_OK) {
+        d->last_setvel_us = epac_hal_time_us();   /* feeds the watchdog as SetVelocity does */
     }
     return st;
 }

@@ -134,6 +134,22 @@ static rx_result_t rx_set_velocity(epac_drive_t *d, const epac_can_frame_t *f)
     return rx_result(epac_drive_set_velocity(d, msg.vd, msg.vd_dot));
 }
 
+static rx_result_t rx_set_force(epac_drive_t *d, const epac_can_frame_t *f)
+{
+    if (f->dlc != EPAC_CAN_SET_FORCE_LENGTH) {
+        return RX_DLC;
+    }
+    struct epac_can_set_force_t msg;
+    (void)epac_can_set_force_unpack(&msg, f->data, f->dlc);
+    if (!isfinite(msg.force)) {
+        return RX_NOT_FINITE;
+    }
+    if (!epac_can_set_force_force_is_in_range(msg.force)) {
+        return RX_RANGE;
+    }
+    return rx_result(epac_drive_set_force(d, msg.force));
+}
+
 static rx_result_t rx_param_read(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,
                                  const epac_can_frame_t *f)
 {
@@ -229,6 +245,7 @@ static rx_result_t rx_frame(epac_protocol_t *p, epac_txq_t *q, epac_drive_t *d,
     switch (cmd) {
     case EPAC_CMD_COMMAND:      return rx_command(d, f);
     case EPAC_CMD_SET_VELOCITY: return rx_set_velocity(d, f);
+    case EPAC_CMD_SET_FORCE:    return rx_set_force(d, f);
     case EPAC_CMD_PARAM_READ:   return rx_param_read(p, q, d, f);
     case EPAC_CMD_PARAM_WRITE:  return rx_param_write(p, q, d, f);
     case EPAC_CMD_VERSION_QUERY:

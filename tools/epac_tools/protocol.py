@@ -57,7 +57,7 @@ STATE_STOPPING = 4    # Stopping: a category-1 stop ramp, still under control (p
 
 #: Values of parameter ``mode`` (ParamId 17): the compensator's modes, as
 #: firmware/src/epac_param_table.c names them (EPAC_MODE_* in epac_params.h).
-MODE_NAMES = {0: "adaptive", 1: "viscous", 2: "none", 3: "robust", 4: "pi"}
+MODE_NAMES = {0: "adaptive", 1: "viscous", 2: "none", 3: "robust", 4: "pi", 5: "force"}
 MODE_CODES = {name: code for code, name in MODE_NAMES.items()}
 
 #: Command codes (the DBC's Command value table).

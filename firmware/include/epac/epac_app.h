@@ -18,6 +18,14 @@
  * [pos_min, pos_max] at the braking deceleration a_b (v^2 / (2 a_b) plus a
  * margin for the loop's lag), a stop ramp at a_b starts in that very tick
  * and the tick reports EPAC_APP_EV_TRAVEL (the drive stops and faults).
+ *
+ * The force mode (EPAC_MODE_FORCE): the force set-point f_d
+ * (epac_app_set_force) is the force, within the force limit; the set-point
+ * in use is 0 m/s while it drives.  The travel check then takes the
+ * velocity the force could add before the brake takes over (f/m over
+ * EPAC_APP_FORCE_LEAD_PERIODS periods, no credit for friction or for a
+ * force that points the other way), and a stop ramp is tracked by the PI
+ * law (epac_pi.h) instead.  Enable, disable and a stop ramp set f_d to 0.
  */
 #ifndef EPAC_APP_H
 #define EPAC_APP_H
@@ -41,6 +49,11 @@ typedef struct {
 /** Events of the last tick (epac_app_t.events). */
 #define EPAC_APP_EV_TRAVEL 0x01u  /**< a travel limit started a stop ramp */
 
+/** Periods over which the force mode's travel check lets the force
+ *  accelerate the axis before the brake takes over: the period the force is
+ *  applied for and the one in which the next tick sees its effect. */
+#define EPAC_APP_FORCE_LEAD_PERIODS 2.0f
+
 /** Travel limits in force (epac_app_set_travel). */
 typedef struct {
     bool on;                  /**< limits set (pos_min < pos_max) */
@@ -57,6 +70,9 @@ typedef struct {
     epac_app_travel_t travel;     /**< travel limits */
     float vd_used_m_per_s;        /**< v_d the last tick used [m/s] */
     float vd_dot_used_m_per_s2;   /**< v̇_d the last tick used [m/s^2] */
+    float fd_n;                   /**< the force mode's set-point f_d [N] (before
+                                       the limit; 0 after every enable, disable
+                                       and stop) */
     bool enabled;                 /**< force is 0 N unless enabled */
     float v_meas_m_per_s;         /**< last measured velocity [m/s] */
     float u_n;                    /**< force commanded at the last tick [N] */
@@ -105,12 +121,22 @@ void epac_app_set_motion(epac_app_t *app, float a_max_m_per_s2, float enc_res_m,
 epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,
                                     float vd_dot_m_per_s2);
 
+/** The force mode's force set-point f_d [N] (clipped to the force limit
+ *  where it is applied), used from the next tick on.  Refused, the old one
+ *  kept: EPAC_ERR_STATE outside EPAC_MODE_FORCE; EPAC_ERR_NOT_FINITE; with
+ *  travel limits and a known position, a force under which the axis at its
+ *  measured velocity could no longer stop inside the travel (the tick's
+ *  check, epac_app.h) (EPAC_ERR_RANGE). */
+epac_status_t epac_app_set_force(epac_app_t *app, float f_n);
+
 /** Enable (resets the estimator and starts the set-point in use from the
- *  measured velocity) or disable (force 0 N at once). */
+ *  measured velocity) or disable (force 0 N at once); either way the force
+ *  set-point f_d is 0. */
 void epac_app_enable(epac_app_t *app, bool enable);
 
 /** Start a stop ramp from the measured velocity to 0 at a_m_per_s2 (> 0);
- *  the master's set-points are ignored from now on until the next Enable. */
+ *  the master's set-points are ignored from now on until the next Enable
+ *  (f_d is 0). */
 void epac_app_stop(epac_app_t *app, float a_m_per_s2);
 
 /** The position [m] (0 while the port gives no counts). */

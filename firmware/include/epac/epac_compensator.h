@@ -102,7 +102,9 @@ void epac_compensator_skip_f32(epac_compensator_f32_t *S);
  * force was clipped.
  * In EPAC_MODE_PI they are epac_pi_step_f32 (no estimator: v̂, ẑ, α̂ and e_o
  * are 0), told on which side the force was clipped; pi.counters.held counts
- * its integration steps held by the anti-windup.  The active mode's count of
+ * its integration steps held by the anti-windup.  EPAC_MODE_FORCE steps the
+ * same PI law: it is the velocity loop of the force mode's stop ramps,
+ * whose force set-point itself goes through epac_compensator_force_step_f32.  The active mode's count of
  * either kind is epac_compensator_frozen_count (the drive's FlagAdaptFrozen
  * and the SIL's adapt_frozen read it).
  *
@@ -121,6 +123,21 @@ void epac_compensator_skip_f32(epac_compensator_f32_t *S);
 epac_status_t epac_compensator_step_f32(epac_compensator_f32_t *S,
                                         const epac_comp_in_f32_t *in,
                                         epac_comp_out_f32_t *out);
+
+/**
+ * One control period of the force mode (EPAC_MODE_FORCE) while the force
+ * set-point drives: u = f_d_n clipped to +/-force_max_n when a limit is set,
+ * counted as a saturation and flagged (out->saturated) as in every mode;
+ * v̂, ẑ, α̂, e_o and ṽ are 0 (no estimator, no velocity set-point).  The PI
+ * law's anti-windup is told on which side the force was clipped, so that a
+ * stop ramp that follows (epac_compensator_step_f32) starts from it.
+ * Returns EPAC_OK; EPAC_ERR_INPUT when v or f_d is not finite or dt is
+ * outside (0, dt_max] (0 N, counted; as epac_compensator_skip_f32);
+ * EPAC_ERR_STATE before a successful init.  out may be NULL (S->out).
+ */
+epac_status_t epac_compensator_force_step_f32(epac_compensator_f32_t *S, float v_m_per_s,
+                                              float f_d_n, float dt_s,
+                                              epac_comp_out_f32_t *out);
 
 /** The model monitor: true while the robust mode finds its friction model
  *  at odds with the axis (epac_robust.h); false in the other modes. */

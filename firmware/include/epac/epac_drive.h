@@ -24,7 +24,10 @@
  * (category 0).  A travel limit always brakes (category 1) and ends in
  * FAULT(TRAVEL_LIMIT).  Faults that make the control untrustworthy (sensor,
  * actuator, divergence, overspeed) cut at once, also while stopping.
- * During a stop, Enable, ClearFault and SetVelocity are refused (state);
+ * The force mode (EPAC_MODE_FORCE): SetForce instead of SetVelocity (each
+ * refused in the other's modes), the same watchdog, limits and stops; a
+ * stop's ramp is tracked by the PI law (epac_app.h).
+ * During a stop, Enable, ClearFault, SetVelocity and SetForce are refused (state);
  * an EmergencyStop makes its target QUICK_STOP_ACTIVE; the fault code is
  * the stop's cause, and the first cause stays.
  * Invariant, after every call: the application drives (is enabled) exactly
@@ -211,7 +214,8 @@ typedef struct epac_drive {
                                          the period's frames) [us] */
     uint32_t half_period_us;        /**< half the control period, the tolerance of
                                          the watchdog's and heartbeat's decisions [us] */
-    uint32_t last_setvel_us;        /**< time of the last accepted SetVelocity */
+    uint32_t last_setvel_us;        /**< time of the last accepted SetVelocity (or
+                                         SetForce: the watchdog's stamp) */
     uint32_t last_heartbeat_us;     /**< time of the last heartbeat */
     bool heartbeat_sent;            /**< a heartbeat went out since init */
     uint32_t frozen_reported;       /**< epac_compensator_frozen_count at the last heartbeat */
@@ -258,7 +262,8 @@ epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
  * One control period, called once per period by the node (epac_node_tick),
  * after the period's received frames went through the protocol:
  *  1. read the clock (after the frames, so that every stamp they took lies
- *     before it), then the watchdog: enabled and no accepted SetVelocity for
+ *     before it), then the watchdog: enabled and no accepted SetVelocity
+ *     (SetForce in the force mode) for
  *     watchdog_ms -> FAULT(WATCHDOG), and this very tick commands 0 N.  The
  *     watchdog's and the heartbeat's periods are decided to the tick, with
  *     half a control period of tolerance, so that a clock that runs while
@@ -284,10 +289,21 @@ epac_status_t epac_drive_tick(epac_drive_t *d, epac_drive_events_t *events);
  *  estimator. */
 epac_status_t epac_drive_command(epac_drive_t *d, epac_drive_cmd_t cmd);
 
-/** A new set-point (from the next tick on); the only call that feeds the
- *  watchdog.  EPAC_ERR_NOT_FINITE, or EPAC_ERR_RANGE when |vd| > v_max:
- *  refused, nothing changes. */
+/** A new set-point (from the next tick on); with epac_drive_set_force the
+ *  only call that feeds the watchdog.  EPAC_ERR_STATE while STOPPING or in
+ *  the force mode (EPAC_MODE_FORCE), EPAC_ERR_NOT_FINITE, or EPAC_ERR_RANGE
+ *  when |vd| > v_max or v_d points further out than the axis could stop
+ *  inside the travel from: refused, nothing changes. */
 epac_status_t epac_drive_set_velocity(epac_drive_t *d, float vd_m_per_s, float vd_dot_m_per_s2);
+
+/** The force mode's force set-point f_d [N] (from the next tick on; applied
+ *  within the force limit, epac_app_set_force); feeds the watchdog as
+ *  epac_drive_set_velocity does.  EPAC_ERR_STATE unless OPERATION_ENABLED
+ *  in the force mode (an Enable starts from f_d = 0, and a stop ramps the
+ *  velocity whatever the master sends), EPAC_ERR_NOT_FINITE, or
+ *  EPAC_ERR_RANGE for a force under which the axis could no longer stop
+ *  inside the travel: refused, nothing changes. */
+epac_status_t epac_drive_set_force(epac_drive_t *d, float f_n);
 
 /** The value in force of any parameter; EPAC_ERR_UNKNOWN_PARAM. */
 epac_status_t epac_drive_param_read(const epac_drive_t *d, epac_param_id_t id, float *value);

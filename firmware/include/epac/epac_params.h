@@ -20,8 +20,8 @@
 #include <stdbool.h>
 #include "epac/epac_status.h"
 
-/** Control law: eq. (16), three baselines (the PI loop among them), and the
- *  robust mode. */
+/** Control law: eq. (16), three baselines (the PI loop among them), the
+ *  robust mode, and the force set-point mode. */
 typedef enum {
     EPAC_MODE_ADAPTIVE = 0, /**< eq. (16): full computed-force compensator */
     EPAC_MODE_VISCOUS = 1,  /**< m(v̇_d - k ṽ) + (σ1+σ2) v only */
@@ -31,6 +31,10 @@ typedef enum {
                                  feed-forward (epac_robust.h) */
     EPAC_MODE_PI = 4,       /**< m(v̇_d - k ṽ - k_i ∫ṽ): the PI velocity loop
                                  drives ship, no friction model (epac_pi.h) */
+    EPAC_MODE_FORCE = 5,    /**< u = f_d, the master's force set-point
+                                 (SetForce), within the force limit; the
+                                 drive's stops run the PI law on their ramp
+                                 (epac_pi.h, docs/axis.md "The force mode") */
     EPAC_MODE_COUNT
 } epac_mode_t;
 
@@ -125,7 +129,8 @@ typedef struct {
 /** Drive settings besides the compensator config. */
 typedef struct {
     uint8_t node_id;        /**< CAN node id, 1..62 */
-    uint32_t watchdog_ms;   /**< SetVelocity timeout while enabled [ms], 0 = off */
+    uint32_t watchdog_ms;   /**< SetVelocity (SetForce in the force mode) timeout
+                                 while enabled [ms], 0 = off */
     uint32_t heartbeat_ms;  /**< heartbeat period [ms] */
     float telemetry_hz;     /**< telemetry rate [Hz], 0 = off, at most 1/dt */
     float a_max_m_per_s2;   /**< acceleration limit of the set-point in use
@@ -253,7 +258,7 @@ epac_param_id_t epac_param_find(const char *name);
  *  range, whole where it must be)?  Couplings are validate's job. */
 bool epac_param_in_range(const epac_param_info_t *info, float value);
 
-/** Read parameter id of cfg (compensator ids only; mode as 0..4). */
+/** Read parameter id of cfg (compensator ids only; mode as 0..5). */
 epac_status_t epac_param_get_f32(const epac_config_f32_t *cfg,
                                  epac_param_id_t id, float *value);
 
@@ -282,7 +287,7 @@ epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float va
  *  - EPAC_ERR_NOT_FINITE   any field NaN or Inf;
  *  - EPAC_ERR_NOT_POSITIVE a field that must be > 0 (EPAC_PF_POSITIVE) is not;
  *  - EPAC_ERR_RANGE        any other value outside its table range (k_ba in
- *                          (0, 1), ko_sign exactly -1 or +1, mode 0..4, ...);
+ *                          (0, 1), ko_sign exactly -1 or +1, mode 0..5, ...);
  *  - EPAC_ERR_ORDER        f_M < f_m (names fs);
  *  - EPAC_ERR_UNSTABLE     a stability bound fails:
  *      * A - Lc Hurwitz: trace < 0 and det = σ0 (1 - l2) / m > 0, i.e.

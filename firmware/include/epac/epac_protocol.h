@@ -47,6 +47,7 @@ enum {
     EPAC_CMD_PORT_STATUS_QUERY = 14,
     EPAC_CMD_PORT_STATUS = 15,
     EPAC_CMD_TELEMETRY_D = 16,
+    EPAC_CMD_SET_FORCE = 17,
 };
 #define EPAC_NODE_BROADCAST 63u
 #define EPAC_CAN_ID(node, cmd) ((uint32_t)(((uint32_t)(node) << 5) | (uint32_t)(cmd)))
