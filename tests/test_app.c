@@ -35,6 +35,7 @@ void test_overspeed_exactly_at_the_limit_and_only_enabled(void);
 void test_good_ticks_are_no_comp_faults(void);
 void test_setpoint_age_saturates(void);
 void test_exec_time_keeps_the_maximum(void);
+void test_force_set_point_refusals_and_clearing(void);
 
 static epac_config_f32_t cfg;
 static epac_app_t app;
@@ -468,6 +469,40 @@ void test_programmer_bugs_assert(void)
     EXPECT_EPAC_ASSERT(APP_C, (void)epac_app_tick(NULL));
 }
 
+/* The force mode's set-point: refused outside the mode (state) and when
+ * not finite; the force within the limit from the next tick on, the
+ * set-point in use 0; cleared by an enable, a disable and a stop ramp,
+ * which the PI law then tracks. */
+void test_force_set_point_refusals_and_clearing(void)
+{
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_app_set_force(&app, 1.0f));   /* adaptive */
+    cfg.mode = EPAC_MODE_FORCE;
+    cfg.force_max_n = 200.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
+    fake_hal.velocity_m_per_s = 0.25f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_force(&app, 5.0f));
+    epac_app_enable(&app, true);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, app.fd_n);   /* never an old set-point */
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_app_set_force(&app, NAN));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_app_set_force(&app, -INFINITY));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_force(&app, 350.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 200.0f, fake_hal.last_force_n);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 200.0f, app.u_n);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, app.vd_used_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, app.vd_dot_used_m_per_s2);
+    TEST_ASSERT_TRUE(app.comp.out.saturated);
+    /* a stop ramp: f_d 0, the PI law brakes from the measured velocity */
+    epac_app_stop(&app, 10.0f);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, app.fd_n);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_TRUE(app.vd_used_m_per_s > 0.2f && app.vd_used_m_per_s < 0.25f);
+    TEST_ASSERT_TRUE(fake_hal.last_force_n < 0.0f);
+    epac_app_enable(&app, false);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, app.fd_n);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -493,5 +528,6 @@ int main(void)
     RUN_TEST(test_good_ticks_are_no_comp_faults);
     RUN_TEST(test_setpoint_age_saturates);
     RUN_TEST(test_exec_time_keeps_the_maximum);
+    RUN_TEST(test_force_set_point_refusals_and_clearing);
     return UNITY_END();
 }

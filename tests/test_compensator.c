@@ -48,6 +48,7 @@ void test_pi_mode_through_the_compensator(void);
 void test_pi_absurd_feedforward_is_diverged(void);
 void test_pi_first_step_after_reset_is_not_clipped(void);
 void test_read_only_outputs_and_estimates(void);
+void test_force_mode_step_is_the_set_point_within_the_limit(void);
 
 static epac_config_f32_t cfg;
 static epac_compensator_f32_t comp;
@@ -751,6 +752,52 @@ void test_read_only_outputs_and_estimates(void)
     TEST_ASSERT_FLOAT_WITHIN(0.0f, out.zhat_m, epac_compensator_output(&comp)->zhat_m);
 }
 
+/* The force mode: the force step's force is f_d within +/-force_max,
+ * counted and flagged as a saturation where clipped, no estimator outputs;
+ * a bad input is refused with 0 N; the mode's own step
+ * (epac_compensator_step_f32, its stop ramps) is the PI law's, told on
+ * which side the force step was clipped. */
+void test_force_mode_step_is_the_set_point_within_the_limit(void)
+{
+    cfg.mode = EPAC_MODE_FORCE;
+    cfg.force_max_n = 100.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, comp.out.alpha_hat);
+    epac_comp_out_f32_t out;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_force_step_f32(&comp, 0.5f, 42.5f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 42.5f, out.u_n);
+    TEST_ASSERT_FALSE(out.saturated);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.vhat_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.zhat_m);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.alpha_hat);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.e_o_m_per_s);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_force_step_f32(&comp, 0.5f, 100.0f, 1e-3f, NULL));
+    TEST_ASSERT_FALSE(comp.out.saturated);   /* exactly at the limit */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_force_step_f32(&comp, 0.5f, -250.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, -100.0f, out.u_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, -250.0f, out.u_cmd_n);
+    TEST_ASSERT_TRUE(out.saturated);
+    TEST_ASSERT_EQUAL_UINT32(1u, comp.counters.saturations);
+    TEST_ASSERT_EQUAL_UINT32(3u, comp.counters.steps);
+    /* bad inputs: 0 N, counted */
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, epac_compensator_force_step_f32(&comp, 0.5f, NAN, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.u_n);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, epac_compensator_force_step_f32(&comp, INFINITY, 1.0f, 1e-3f, &out));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_INPUT, epac_compensator_force_step_f32(&comp, 0.0f, 1.0f, 1.0f, &out));
+    TEST_ASSERT_EQUAL_UINT32(3u, comp.counters.input_rejects);
+    /* clipped at -limit, then the PI law (a stop ramp): v = 0 above
+     * v_d = -1 (ṽ = +1) would wind further into -limit: held */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_force_step_f32(&comp, 0.0f, -250.0f, 1e-3f, &out));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(0.0f, -1.0f, 0.0f, 1e-3f, &out));
+    TEST_ASSERT_EQUAL_UINT32(1u, epac_compensator_frozen_count(&comp));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, -100.0f, out.u_n);   /* m (-k * 1) = -1000 -> -100 */
+    /* never built: refused */
+    epac_compensator_f32_t raw;
+    memset(&raw, 0, sizeof(raw));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_compensator_force_step_f32(&raw, 0.0f, 1.0f, 1e-3f, &out));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.0f, out.u_n);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -786,5 +833,6 @@ int main(void)
     RUN_TEST(test_pi_absurd_feedforward_is_diverged);
     RUN_TEST(test_pi_first_step_after_reset_is_not_clipped);
     RUN_TEST(test_read_only_outputs_and_estimates);
+    RUN_TEST(test_force_mode_step_is_the_set_point_within_the_limit);
     return UNITY_END();
 }

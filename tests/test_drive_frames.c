@@ -42,6 +42,10 @@ void test_telemetry_phase_off_and_slow(void);
 void test_heartbeat_never_displaced_by_answers(void);
 void test_telemetry_decimation_rounds_to_nearest(void);
 void test_status_copy_writes_every_listed_field(void);
+void test_force_mode_follows_the_set_point_within_the_limit(void);
+void test_force_mode_refusals_counted_and_safe(void);
+void test_force_mode_enable_starts_at_zero_and_stops_clear_it(void);
+void test_force_mode_watchdog_trips_when_set_force_stops(void);
 
 void setUp(void)
 {
@@ -79,6 +83,15 @@ static epac_can_frame_t setvel_raw(float vd, float vd_dot, uint8_t dlc)
     epac_can_frame_t f = mk(NODE, EPAC_CMD_SET_VELOCITY, 8u);
     struct epac_can_set_velocity_t m = {.vd = vd, .vd_dot = vd_dot};
     (void)epac_can_set_velocity_pack(f.data, &m, sizeof(f.data));
+    f.dlc = dlc;
+    return f;
+}
+
+static epac_can_frame_t setforce_raw(float f_n, uint8_t dlc)
+{
+    epac_can_frame_t f = mk(NODE, EPAC_CMD_SET_FORCE, 8u);
+    const struct epac_can_set_force_t m = {.force = f_n};
+    (void)epac_can_set_force_pack(f.data, &m, sizeof(f.data));
     f.dlc = dlc;
     return f;
 }
@@ -126,6 +139,7 @@ void test_bad_frames_rejected_counted_and_safe(void)
         {"our Heartbeat id from outside", mk(NODE, EPAC_CMD_HEARTBEAT, 8u), REJ_UNKNOWN},
         {"unused cmd id 31", mk(NODE, 31u, 8u), REJ_UNKNOWN},
         {"broadcast SetVelocity", mk(EPAC_NODE_BROADCAST, EPAC_CMD_SET_VELOCITY, 8u), REJ_UNKNOWN},
+        {"SetForce outside the force mode", setforce_raw(1.0f, 4u), REJ_STATE},
     };
     /* running, with a set-point in force: nothing bad may change it */
     fake_hal.velocity_m_per_s = 0.5f;
@@ -518,6 +532,190 @@ void test_status_copy_writes_every_listed_field(void)
     TEST_ASSERT_EQUAL_INT(63, checked);   /* every field but the 4 padding bytes */
 }
 
+
+/* ---- the force mode ---------------------------------------------------------- */
+
+/* The fixture's drive in the force mode, enabled: OperationEnabled at 0 N. */
+static void force_mode_enabled(void)
+{
+    cfg.mode = EPAC_MODE_FORCE;
+    reinit();
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+}
+
+/* The force is the set-point of the last SetForce, from the next tick on;
+ * beyond force_max (500 N) it is the limit, counted and flagged as a
+ * saturation (the heartbeat's Saturated, TelemetryD's FlagSaturated);
+ * TelemetryA's Vd is 0 (no velocity set-point), TelemetryB's U the force. */
+void test_force_mode_follows_the_set_point_within_the_limit(void)
+{
+    fake_hal.velocity_m_per_s = 0.2f;
+    force_mode_enabled();
+    static const float fd[] = {12.5f, -3.0f, 0.0f, 499.0f, -499.99f};
+    for (size_t i = 0; i < sizeof(fd) / sizeof(fd[0]); i++) {
+        send_force(fd[i], 4u);
+        tick();
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, fd[i], fake_hal.last_force_n);
+        TEST_ASSERT_FALSE(dut.drive.app.comp.out.saturated);
+    }
+    TEST_ASSERT_EQUAL_UINT32(0u, dut.drive.app.comp.counters.saturations);
+    send_force(2000.0f, 4u);
+    tick();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 500.0f, fake_hal.last_force_n);
+    send_force(-1.0e6f, 4u);   /* the DBC's end */
+    tick();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, -500.0f, fake_hal.last_force_n);
+    TEST_ASSERT_EQUAL_UINT32(2u, dut.drive.app.comp.counters.saturations);
+    epac_drive_sample_t s;
+    epac_drive_sample(&dut.drive, &s);
+    TEST_ASSERT_TRUE(s.saturated);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, -500.0f, s.u_n);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, s.vd_m_per_s);
+    TEST_ASSERT_FALSE(s.setpoint_limited);
+    /* held until the next SetForce (fed within the watchdog) */
+    for (int n = 0; n < 120; n++) {
+        if (n % 50 == 0) {
+            send_force(-1.0e6f, 4u);
+        }
+        tick();
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, -500.0f, fake_hal.last_force_n);
+    }
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
+    const struct epac_can_heartbeat_t hb = last_heartbeat();
+    TEST_ASSERT_EQUAL_UINT8(1u, hb.flag_saturated);
+    TEST_ASSERT_EQUAL_UINT8(0u, hb.flag_rx_rejected);
+    const epac_can_frame_t *a = last_tx(EPAC_CMD_TELEMETRY_A);
+    const epac_can_frame_t *b = last_tx(EPAC_CMD_TELEMETRY_B);
+    TEST_ASSERT_NOT_NULL(a);
+    TEST_ASSERT_NOT_NULL(b);
+    struct epac_can_telemetry_a_t ta;
+    struct epac_can_telemetry_b_t tb;
+    TEST_ASSERT_EQUAL_INT(0, epac_can_telemetry_a_unpack(&ta, a->data, a->dlc));
+    TEST_ASSERT_EQUAL_INT(0, epac_can_telemetry_b_unpack(&tb, b->data, b->dlc));
+    TEST_ASSERT_EQUAL_INT(0, (int)ta.vd);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, -500.0f, tb.u);
+    TEST_ASSERT_EQUAL_UINT32(0u, dut.proto.counters.rx_rejected);
+}
+
+/* In the force mode, every bad SetForce and every SetVelocity is refused,
+ * counted by its reason, flagged in the next heartbeat, and changes
+ * nothing: not the force set-point, not the force, not the state. */
+void test_force_mode_refusals_counted_and_safe(void)
+{
+    fake_hal.velocity_m_per_s = 0.1f;
+    force_mode_enabled();
+    const bad_frame_t table[] = {
+        {"SetForce DLC 3", setforce_raw(1.0f, 3u), REJ_DLC},
+        {"SetForce DLC 8", setforce_raw(1.0f, 8u), REJ_DLC},
+        {"SetForce DLC 0", setforce_raw(1.0f, 0u), REJ_DLC},
+        {"SetForce NaN", setforce_raw(NAN, 4u), REJ_NOT_FINITE},
+        {"SetForce +Inf", setforce_raw(INFINITY, 4u), REJ_NOT_FINITE},
+        {"SetForce -Inf", setforce_raw(-INFINITY, 4u), REJ_NOT_FINITE},
+        {"SetForce 2e6 N", setforce_raw(2.0e6f, 4u), REJ_RANGE},
+        {"SetForce -1.5e6 N", setforce_raw(-1.5e6f, 4u), REJ_RANGE},
+        {"SetVelocity in the force mode", setvel_raw(0.5f, 0.0f, 8u), REJ_STATE},
+        {"broadcast SetForce", mk(EPAC_NODE_BROADCAST, EPAC_CMD_SET_FORCE, 4u), REJ_UNKNOWN},
+    };
+    for (size_t i = 0; i < sizeof(table) / sizeof(table[0]); i++) {
+        send_force(40.0f, 4u);   /* keep the watchdog fed */
+        tick();
+        const uint32_t rejected = dut.proto.counters.rx_rejected;
+        const uint32_t kind = rej_count(table[i].kind);
+        const uint32_t stamp = dut.drive.last_setvel_us;
+        inject(&table[i].frame);
+        tick();
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE(rejected + 1u, dut.proto.counters.rx_rejected, table[i].what);
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE(kind + 1u, rej_count(table[i].kind), table[i].what);
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE(stamp, dut.drive.last_setvel_us, table[i].what);
+        TEST_ASSERT_EQUAL_INT_MESSAGE(EPAC_STATE_OPERATION_ENABLED, dut.drive.state, table[i].what);
+        TEST_ASSERT_FLOAT_WITHIN_MESSAGE(0.0f, 40.0f, dut.drive.app.fd_n, table[i].what);
+        TEST_ASSERT_FLOAT_WITHIN_MESSAGE(0.0f, 40.0f, fake_hal.last_force_n, table[i].what);
+    }
+    /* the API refuses the same, by status */
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_drive_set_force(&dut.drive, NAN));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_set_velocity(&dut.drive, 0.1f, 0.0f));
+    for (int n = 0; n < 100; n++) {
+        send_force(40.0f, 4u);
+        tick();
+    }
+    const struct epac_can_heartbeat_t hb = last_heartbeat();
+    TEST_ASSERT_EQUAL_UINT32(sizeof(table) / sizeof(table[0]), hb.rx_error_count);
+    TEST_ASSERT_EQUAL_UINT8(1u, hb.flag_rx_rejected);
+    TEST_ASSERT_EQUAL_UINT32(sizeof(table) / sizeof(table[0]), dut.proto.counters.rx_rejected);
+}
+
+/* Set-point safety: a SetForce while disabled is refused (state), so an
+ * Enable starts at 0 N, never at an old set-point; a Disable, a fault and
+ * ClearFault leave f_d at 0, and the next Enable starts at 0 N again. */
+void test_force_mode_enable_starts_at_zero_and_stops_clear_it(void)
+{
+    cfg.mode = EPAC_MODE_FORCE;
+    reinit();
+    send_force(30.0f, 4u);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.proto.counters.rej_state);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_set_force(&dut.drive, 30.0f));
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+    send_force(30.0f, 4u);
+    tick();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 30.0f, fake_hal.last_force_n);
+    /* Disable (category 0 here): 0 N, f_d cleared, a new Enable at 0 N */
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, dut.drive.state);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, dut.drive.app.fd_n);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    tick();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+    /* a fault (overspeed) and ClearFault: the same */
+    send_force(-30.0f, 4u);
+    tick();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, -30.0f, fake_hal.last_force_n);
+    fake_hal.velocity_m_per_s = 3.0f;   /* > 1.25 v_max */
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_OVERSPEED, dut.drive.fault);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, dut.drive.app.fd_n);
+    fake_hal.velocity_m_per_s = 0.0f;
+    send_force(-30.0f, 4u);   /* refused: Fault */
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+    TEST_ASSERT_EQUAL_UINT32(2u, dut.proto.counters.rej_state);
+}
+
+/* An accepted SetForce feeds the watchdog as SetVelocity does: a stream
+ * keeps the drive enabled, silence for watchdog_ms faults it (category 0
+ * here: 0 N in that very tick). */
+void test_force_mode_watchdog_trips_when_set_force_stops(void)
+{
+    force_mode_enabled();
+    for (int n = 0; n < 300; n++) {
+        send_force(10.0f, 4u);
+        tick();
+    }
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
+    int n = 0;
+    while (dut.drive.state == EPAC_STATE_OPERATION_ENABLED && n < 200) {
+        tick();
+        n++;
+    }
+    TEST_ASSERT_EQUAL_INT(100, n);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_WATCHDOG, dut.drive.fault);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.counters.watchdog_trips);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -537,5 +735,9 @@ int main(void)
     RUN_TEST(test_heartbeat_never_displaced_by_answers);
     RUN_TEST(test_telemetry_decimation_rounds_to_nearest);
     RUN_TEST(test_status_copy_writes_every_listed_field);
+    RUN_TEST(test_force_mode_follows_the_set_point_within_the_limit);
+    RUN_TEST(test_force_mode_refusals_counted_and_safe);
+    RUN_TEST(test_force_mode_enable_starts_at_zero_and_stops_clear_it);
+    RUN_TEST(test_force_mode_watchdog_trips_when_set_force_stops);
     return UNITY_END();
 }

@@ -7,7 +7,8 @@
  * position from encoder counts; the travel limits (the axis brakes to stay
  * inside, faults TravelLimit, refuses set-points that point further out);
  * the board's settings as parameters (refused while enabled, refused by
- * the port, persisted and applied at boot).
+ * the port, persisted and applied at boot); the force mode's stops (on the
+ * PI law) and travel limits.
  *
  * The axis is tests/support/axis_sim.h, fed by the fake HAL's force: a
  * mass of 10 kg (the model's) with 20 N of Coulomb and 2 N s/m of viscous
@@ -45,6 +46,10 @@ void test_travel_refusals(void);
 void test_random_traffic_never_reaches_the_ends(void);
 void test_board_settings_are_parameters(void);
 void test_board_settings_persist_and_apply_at_boot(void);
+void test_force_mode_disable_brakes_to_standstill(void);
+void test_force_mode_category_0_cuts_at_once(void);
+void test_force_mode_travel_limit_brakes_inside_then_faults(void);
+void test_force_mode_random_traffic_never_reaches_the_ends(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
@@ -116,6 +121,17 @@ static void send_setvel(float vd, float vd_dot)
     f.dlc = 8u;
     const struct epac_can_set_velocity_t m = {.vd = vd, .vd_dot = vd_dot};
     (void)epac_can_set_velocity_pack(f.data, &m, sizeof(f.data));
+    inject(&f);
+}
+
+static void send_force(float f_n)
+{
+    epac_can_frame_t f;
+    memset(&f, 0, sizeof(f));
+    f.id = EPAC_CAN_ID(NODE, EPAC_CMD_SET_FORCE);
+    f.dlc = EPAC_CAN_SET_FORCE_LENGTH;
+    const struct epac_can_set_force_t m = {.force = f_n};
+    (void)epac_can_set_force_pack(f.data, &m, sizeof(f.data));
     inject(&f);
 }
 
@@ -495,13 +511,16 @@ void test_travel_refusals(void)
 }
 
 /* 20 000 random frames of every kind against limits [-0.1, 0.1] m (ends
- * of the travel 2 mm beyond them): whatever the frames, the axis never
+ * of the travel 2 mm beyond them), in the mode the drive was built with:
+ * set-points up to +-2 m/s and +-100 m/s^2, or in the force mode forces up
+ * to +-600 N (beyond the 500 N limit); whatever the frames, the axis never
  * reaches an end. */
-void test_random_traffic_never_reaches_the_ends(void)
+static void random_traffic_never_reaches_the_ends(bool force)
 {
     dcfg.pos_min_m = -0.1f;
     dcfg.pos_max_m = 0.1f;
     dcfg.watchdog_ms = 50u;
+    cfg.mode = force ? EPAC_MODE_FORCE : EPAC_MODE_PI;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
     uint32_t rng = 12345u;
     double x_lo = 0.0;
@@ -512,8 +531,8 @@ void test_random_traffic_never_reaches_the_ends(void)
     for (int i = 0; i < 20000; i++) {
         rng = rng * 1664525u + 1013904223u;
         const uint32_t r = rng >> 8;
-        if (r % 150u == 0u) {   /* a new target now and then, up to +-2 m/s */
-            vd = ((float)((r >> 3) % 4001u) - 2000.0f) * 1.0e-3f;
+        if (r % 150u == 0u) {   /* a new target now and then */
+            vd = ((float)((r >> 3) % 4001u) - 2000.0f) * (force ? 0.3f : 1.0e-3f);
             ad = ((float)((r >> 14) % 201u) - 100.0f);
         }
         switch (r % 16u) {
@@ -523,7 +542,11 @@ void test_random_traffic_never_reaches_the_ends(void)
         case 1:
             break;   /* a frame lost: the hold and the watchdog */
         default:
-            send_setvel(vd, ad);
+            if (force) {
+                send_force(vd);
+            } else {
+                send_setvel(vd, ad);
+            }
             break;
         }
         if (dut.drive.state == EPAC_STATE_FAULT || dut.drive.state == EPAC_STATE_QUICK_STOP_ACTIVE) {
@@ -539,9 +562,15 @@ void test_random_traffic_never_reaches_the_ends(void)
         }
         TEST_ASSERT_TRUE_MESSAGE(x_m > -0.102 && x_m < 0.102, "the axis reached an end");
     }
-    printf("  random traffic: x in [%.4f, %.4f] m, %u ticks braking at a limit, %u travel stops\n",
-           x_lo, x_hi, stops, dut.drive.counters.travel_stops);
+    printf("  random traffic%s: x in [%.4f, %.4f] m, %u ticks braking at a limit, %u travel "
+           "stops\n", force ? " (force mode)" : "", x_lo, x_hi, stops,
+           dut.drive.counters.travel_stops);
     TEST_ASSERT_TRUE(dut.drive.counters.travel_stops > 0u);   /* the limits were tried */
+}
+
+void test_random_traffic_never_reaches_the_ends(void)
+{
+    random_traffic_never_reaches_the_ends(false);
 }
 
 /* The board settings are parameters: written while disabled they reach
@@ -615,6 +644,148 @@ void test_board_settings_persist_and_apply_at_boot(void)
     fake_hal.board_status = EPAC_OK;
 }
 
+/* ---- the force mode ---------------------------------------------------------- */
+
+/* The drive (the defaults: stops of category 1) rebuilt in the force mode,
+ * its first count read. */
+static void force_mode(void)
+{
+    cfg.mode = EPAC_MODE_FORCE;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
+    tick();
+}
+
+/* Enable, then push with f for n ticks (the axis: (f - 20 N - 2 v) / 10 kg). */
+static void push(float f, int n)
+{
+    send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    for (int i = 0; i < n; i++) {
+        send_force(f);
+        tick();
+    }
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
+}
+
+/* Disable in the force mode (category 1): the force set-point no longer
+ * drives; the PI law tracks a ramp from the measured velocity to 0 within
+ * the force limit, TelemetryA's Vd is that ramp's, and the force is cut
+ * once the axis stands still.  A SetForce meanwhile is refused (state). */
+void test_force_mode_disable_brakes_to_standstill(void)
+{
+    force_mode();
+    push(50.0f, 300);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 50.0f, fake_hal.last_force_n);
+    const double v0 = v_m_per_s;
+    TEST_ASSERT_TRUE(v0 > 0.5);
+    epac_drive_sample_t s;
+    epac_drive_sample(&dut.drive, &s);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, s.vd_m_per_s);
+    send_command(EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_STOPPING, dut.drive.state);
+    TEST_ASSERT_TRUE(fake_hal.last_force_n < 0.0f);   /* braking */
+    epac_drive_sample(&dut.drive, &s);
+    TEST_ASSERT_TRUE(s.vd_m_per_s > 0.3f && s.vd_m_per_s < (float)v0);
+    TEST_ASSERT_TRUE(s.setpoint_limited);
+    const uint32_t rej = dut.proto.counters.rej_state;
+    send_force(50.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(rej + 1u, dut.proto.counters.rej_state);
+    double peak = 0.0;
+    const int n = stop_ticks(400, &peak);
+    printf("  force mode, disable at %.2f m/s: %d ticks to stand still, peak deceleration "
+           "%.1f m/s^2\n", v0, n, peak);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, dut.drive.state);
+    TEST_ASSERT_TRUE(fabs(v_m_per_s) < 0.01);
+    TEST_ASSERT_TRUE(peak < 30.0);   /* within the force limit */
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+    TEST_ASSERT_FALSE(fake_hal.motor_enabled);
+}
+
+/* stop_cat 0: a Disable in the force mode cuts at once, the axis coasts. */
+void test_force_mode_category_0_cuts_at_once(void)
+{
+    dcfg.stop_cat = EPAC_STOP_CAT0;
+    force_mode();
+    push(50.0f, 300);
+    send_command(EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, dut.drive.state);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+    TEST_ASSERT_TRUE(v_m_per_s > 0.5);   /* coasting: only friction slows it */
+}
+
+/* A force that pushes toward a travel limit: the drive takes over in time
+ * (its check counts what the force adds), brakes to standstill inside the
+ * travel and faults TravelLimit.  At the limit a SetForce that pushes
+ * further out is refused (OutOfRange), one back inward taken. */
+void test_force_mode_travel_limit_brakes_inside_then_faults(void)
+{
+    dcfg.pos_min_m = -0.05f;
+    dcfg.pos_max_m = 0.2f;
+    force_mode();
+    send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    tick();
+    int n = 0;
+    while (dut.drive.state == EPAC_STATE_OPERATION_ENABLED && n < 2000) {
+        send_force(300.0f);
+        tick();
+        n++;
+    }
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_STOPPING, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_TRAVEL_LIMIT, dut.drive.fault);
+    const double x_trigger = x_m;
+    const double v_trigger = v_m_per_s;
+    epac_drive_sample_t s;
+    epac_drive_sample(&dut.drive, &s);
+    TEST_ASSERT_TRUE(s.travel_brake);
+    double x_peak = x_m;
+    const uint32_t rej = dut.proto.counters.rej_state;
+    int braking = 0;
+    for (; braking < 500 && dut.drive.state == EPAC_STATE_STOPPING; braking++) {
+        send_force(300.0f);   /* refused: the stop goes on */
+        tick();
+        x_peak = fmax(x_peak, x_m);
+    }
+    printf("  force mode, 300 N toward 0.2 m: braking began at %.4f m, %.2f m/s, stopped at "
+           "%.4f m\n", x_trigger, v_trigger, x_peak);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_FAULT, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_FAULT_TRAVEL_LIMIT, dut.drive.fault);
+    TEST_ASSERT_EQUAL_UINT32(rej + (uint32_t)braking, dut.proto.counters.rej_state);
+    TEST_ASSERT_TRUE(x_peak < 0.2);
+    TEST_ASSERT_TRUE(x_peak > 0.15);
+    TEST_ASSERT_TRUE(fabs(v_m_per_s) < 0.01);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.counters.travel_stops);
+    /* with room ahead a push out is taken (the check brakes it in time):
+     * at the limit itself, 0.5 mm ahead, it is refused; inward is taken */
+    send_command(EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_set_force(&dut.drive, 300.0f));   /* disabled */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&dut.drive, EPAC_PARAM_POS_MAX,
+                                                          (float)x_m + 5.0e-4f, NULL));
+    send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_drive_set_force(&dut.drive, 300.0f));
+    const uint32_t range = dut.proto.counters.rej_range;
+    send_force(300.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(range + 1u, dut.proto.counters.rej_range);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+    for (int i = 0; i < 100; i++) {
+        send_force(-60.0f);
+        tick();
+    }
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, -60.0f, fake_hal.last_force_n);
+    TEST_ASSERT_TRUE(v_m_per_s < -0.2);
+}
+
+void test_force_mode_random_traffic_never_reaches_the_ends(void)
+{
+    random_traffic_never_reaches_the_ends(true);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -633,5 +804,9 @@ int main(void)
     RUN_TEST(test_random_traffic_never_reaches_the_ends);
     RUN_TEST(test_board_settings_are_parameters);
     RUN_TEST(test_board_settings_persist_and_apply_at_boot);
+    RUN_TEST(test_force_mode_disable_brakes_to_standstill);
+    RUN_TEST(test_force_mode_category_0_cuts_at_once);
+    RUN_TEST(test_force_mode_travel_limit_brakes_inside_then_faults);
+    RUN_TEST(test_force_mode_random_traffic_never_reaches_the_ends);
     return UNITY_END();
 }

@@ -16,10 +16,15 @@
  *   13    the parameter store: present or not, writes failing or not, one
  *         bit of the stored record flipped; or a restart of the drive (its
  *         init loads the store)
- *   11    a valid SetVelocity with a float from the input (exact bits)
+ *   11    a valid SetVelocity with a float from the input (exact bits); in
+ *         the force mode a SetForce of a float from the input
  *   12    a ParamWrite of parameter (byte) with a float value (4 bytes)
  *   14    the port's force limit: none, 100 N, or one the drive cannot use
  *         (1e-4 N, 2e7 N, 0)
+ *
+ * Force mode (bit 4 of the first byte): the drive runs in the force mode
+ * (mode 5, SetForce), in either of the two modes below; otherwise the
+ * paper's mode, or the PI mode on the axis.
  *
  * Axis mode (the first byte odd): the drive has its defaults (stops of
  * category 1, a_max) and travel limits [-0.1, 0.1] m, and moves an axis
@@ -94,6 +99,7 @@ static float take_float(input_t *in)
 static epac_node_t dut;
 static drive_check_t check;
 static bool axis_mode;
+static bool force_mode;
 static axis_sim_t axis;
 static bool tick_clear;
 static bool tick_estop;
@@ -104,6 +110,7 @@ typedef struct {
     epac_fault_t fault;
     uint32_t param_bits[EPAC_PARAM_DRIVE_END];   /* every parameter's value, as bits */
     float vd, vd_dot;
+    float fd;
     uint32_t last_setvel_us;
     uint32_t store_seq;
     bool store_bad;
@@ -130,6 +137,7 @@ static void take_snap(frame_snap_t *sn)
     }
     sn->vd = dut.drive.app.sp.cmd_vd_m_per_s;
     sn->vd_dot = dut.drive.app.sp.cmd_ad_m_per_s2;
+    sn->fd = dut.drive.app.fd_n;
     sn->last_setvel_us = dut.drive.last_setvel_us;
     sn->store_seq = dut.drive.store_seq;
     sn->store_bad = dut.drive.store_bad;
@@ -145,6 +153,7 @@ static bool snap_equal(const frame_snap_t *a, const frame_snap_t *b)
            memcmp(a->param_bits, b->param_bits, sizeof(a->param_bits)) == 0 &&
            memcmp(&a->vd, &b->vd, sizeof(a->vd)) == 0 &&
            memcmp(&a->vd_dot, &b->vd_dot, sizeof(a->vd_dot)) == 0 &&
+           memcmp(&a->fd, &b->fd, sizeof(a->fd)) == 0 &&
            a->last_setvel_us == b->last_setvel_us && a->store_seq == b->store_seq &&
            a->store_bad == b->store_bad && a->motor_enabled == b->motor_enabled &&
            a->store_len == b->store_len && a->store_writes == b->store_writes &&
@@ -288,8 +297,11 @@ static void start_drive(void)
     epac_config_default_f32(&cfg);
     epac_drive_config_default(&dcfg);
     dcfg.node_id = NODE;
+    if (force_mode) {
+        cfg.mode = EPAC_MODE_FORCE;
+    }
     if (axis_mode) {
-        cfg.mode = EPAC_MODE_PI;
+        cfg.mode = force_mode ? EPAC_MODE_FORCE : EPAC_MODE_PI;
         dcfg.pos_min_m = -AXIS_LIMIT_M;
         dcfg.pos_max_m = AXIS_LIMIT_M;
     }
@@ -320,6 +332,17 @@ static void setvel(float vd, float vd_dot)
     inject(&f);
 }
 
+static void setforce(float f_n)
+{
+    epac_can_frame_t f;
+    memset(&f, 0, sizeof(f));
+    f.id = EPAC_CAN_ID(NODE, EPAC_CMD_SET_FORCE);
+    f.dlc = EPAC_CAN_SET_FORCE_LENGTH;
+    const struct epac_can_set_force_t m = {.force = f_n};
+    (void)epac_can_set_force_pack(f.data, &m, sizeof(f.data));
+    inject(&f);
+}
+
 static void param_write(uint8_t id, float value)
 {
     epac_can_frame_t f;
@@ -339,7 +362,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fake_hal.on_time_read = on_time_read;
     frame_pending = false;
     input_t in = {data, size};
-    axis_mode = (take(&in) & 1u) != 0u;
+    const uint8_t kind = take(&in);
+    axis_mode = (kind & 1u) != 0u;
+    force_mode = (kind & 0x10u) != 0u;
     axis_sim_init(&axis);
     start_drive();
     unsigned ticks = 0u;
@@ -386,8 +411,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             fake_hal.force_limit_n = limits[take(&in) % 5u];
         } else if (op == 11u) {
             const float vd = take_float(&in);
-            const float vd_dot = take_float(&in);
-            setvel(vd, vd_dot);
+            if (force_mode) {
+                setforce(vd);
+            } else {
+                setvel(vd, take_float(&in));
+            }
         } else {
             const uint8_t id = take(&in);
             param_write(id, take_float(&in));

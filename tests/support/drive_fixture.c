@@ -82,6 +82,15 @@ void send_command(unsigned node, uint8_t command)
     inject(&f);
 }
 
+void send_force(float f_n, uint8_t dlc)
+{
+    epac_can_frame_t fr = mk(NODE, EPAC_CMD_SET_FORCE, 8u);
+    const struct epac_can_set_force_t m = {.force = f_n};
+    TEST_ASSERT_EQUAL_INT(4, epac_can_set_force_pack(fr.data, &m, sizeof(fr.data)));
+    fr.dlc = dlc;
+    inject(&fr);
+}
+
 void send_setvel(float vd, float vd_dot)
 {
     epac_can_frame_t f = mk(NODE, EPAC_CMD_SET_VELOCITY, 8u);
