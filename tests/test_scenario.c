@@ -348,6 +348,38 @@ static void test_file_overlong_line_is_an_error(void)
     expect_err_contains("longer");
 }
 
+/* force:PATH: a force set-point, t,f, interpolated as a file; a third
+ * column or a velocity file's header error is refused by name. */
+static void test_force_file_two_columns_only(void)
+{
+    char spec[300];
+    const char *p = write_tmp("force", "t,f\n0,0\n2,10\n");
+    (void)snprintf(spec, sizeof(spec), "force:%s", p);
+    TEST_ASSERT_EQUAL_INT_MESSAGE(0, sil_scenario_parse(spec, &sc, err, sizeof(err)), err);
+    TEST_ASSERT_TRUE(sc.kind == SIL_SCENARIO_FORCE);
+    TEST_ASSERT_TRUE(sil_scenario_is_force(&sc));
+    double f = 0.0;
+    double fdot = 0.0;
+    eval(0.5, &f, &fdot);
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_V, 2.5, f);
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_V, 5.0, fdot);
+    eval(3.0, &f, &fdot);
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_V, 10.0, f);
+    double fmax = 0.0;
+    double fdmax = 0.0;
+    sil_scenario_bounds(&sc, &fmax, &fdmax);
+    TEST_ASSERT_DOUBLE_WITHIN(TOL_V, 10.0, fmax);
+    p = write_tmp("force3", "t,f\n0,0,1\n");
+    (void)snprintf(spec, sizeof(spec), "force:%s", p);
+    TEST_ASSERT_EQUAL_INT(-1, sil_scenario_parse(spec, &sc, err, sizeof(err)));
+    TEST_ASSERT_TRUE(strstr(err, ":2: expected 2 columns (t,f), found 3") != NULL);
+    TEST_ASSERT_FALSE(sil_scenario_is_force(&sc));
+    TEST_ASSERT_EQUAL_INT(-1, sil_scenario_parse("force:", &sc, err, sizeof(err)));
+    TEST_ASSERT_EQUAL_STRING("scenario 'force:': missing path", err);
+    TEST_ASSERT_EQUAL_INT(0, sil_scenario_parse("sine", &sc, err, sizeof(err)));
+    TEST_ASSERT_FALSE(sil_scenario_is_force(&sc));
+}
+
 static void test_free_is_idempotent(void)
 {
     const char *p = write_tmp("free", "t,vd\n0,1\n1,2\n");
@@ -372,6 +404,7 @@ int main(void)
     RUN_TEST(test_file_single_row_and_many_rows);
     RUN_TEST(test_file_errors_name_file_and_line);
     RUN_TEST(test_file_overlong_line_is_an_error);
+    RUN_TEST(test_force_file_two_columns_only);
     RUN_TEST(test_free_is_idempotent);
     return UNITY_END();
 }

@@ -92,7 +92,8 @@ void epac_compensator_reset_f32(epac_compensator_f32_t *S)
 
 /* The force limit of the robust path: clip u to +/-force_max_n (0 = no
  * limit); *sat = +1/-1 when clipped at +/-limit, 0 otherwise. */
-static float apply_limit(const epac_compensator_f32_t *S, float u, int8_t *sat)
+static EPAC_ALWAYS_INLINE float apply_limit(const epac_compensator_f32_t *S, float u,
+                                            int8_t *sat)
 {
     *sat = 0;
     if (S->limited) {

@@ -280,3 +280,17 @@ def test_batch_decoder_equals_cantools_on_random_payloads():
             for name, value in ref.items():
                 g = got[name][i]
                 assert g == value or (value != value and g != g), (m.name, name, i, g, value)
+
+
+def test_set_force_is_the_frame_the_firmware_takes():
+    """SetForce (cmd 17): the master's frame of one float32 Force [N], DLC 4,
+    the range the firmware checks (epac_can_limits.h) +-1e6 N; the random
+    round trips above cover it with every other message."""
+    m = DB.get_message_by_name("SetForce")
+    assert m.frame_id == 0x20 | 17 and m.length == 4 and m.senders == ["Master"]
+    (sig,) = m.signals
+    assert (sig.name, sig.start, sig.length, sig.is_float, sig.unit) == ("Force", 0, 32, True, "N")
+    assert (sig.minimum, sig.maximum) == (-1e6, 1e6)
+    assert m.decode(m.encode({"Force": -12.5})) == {"Force": -12.5}
+    limits = (GEN / "epac_can_limits.h").read_text()
+    assert "#define EPAC_CAN_SET_FORCE_FORCE_MAX (1000000.0f)" in limits

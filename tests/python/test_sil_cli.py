@@ -155,6 +155,57 @@ def test_file_scenario_follows_the_csv(tmp_path):
     assert abs(by_t[1.999]["v"] - 2.0) < 0.05          # and the drive follows it
 
 
+def test_force_mode_follows_the_force_scenario(tmp_path):
+    """--mode force --scenario force:PATH: the in-process master streams the
+    CSV's force (linear between rows) as SetForce; the drive applies it
+    within the force limit (force_max 5 N here), reports it as u and a
+    set-point in use of 0, and the bus carries one SetForce per tick and no
+    SetVelocity.  Over --bus none the harness calls epac_drive_set_force."""
+    ramp = tmp_path / "ramp.csv"
+    ramp.write_text("t,f\n0,0\n1,4\n2,-4\n2.5,-8\n3,0\n")
+    for bus in ["inproc", "none"]:
+        out = tmp_path / bus
+        run("--mode", "force", "--scenario", f"force:{ramp}", "--duration", "3",
+            "--set", "force_max=5", "--bus", bus, "--out", out, paper=False)
+        s = json.loads((out / "summary.json").read_text())
+        assert s["mode"] == "force" and s["outcome"]["report_mismatch_ticks"] == 0
+        assert s["drive"]["final_state"] == "OperationEnabled" and s["drive"]["rx_rejected"] == 0
+        by_t = {round(r["t"], 3): r for r in read_trace(out / "trace.csv")}
+        assert by_t[0.5]["u"] == pytest.approx(2.0, abs=1e-5)
+        assert by_t[1.5]["u"] == pytest.approx(0.0, abs=1e-5)
+        assert by_t[1.75]["u"] == pytest.approx(-2.0, abs=1e-5)
+        assert by_t[2.4]["u"] == pytest.approx(-5.0)            # the force limit
+        assert all(r["vd"] == 0.0 and r["vd_dot"] == 0.0 for r in by_t.values())
+        assert s["counters"]["saturations"] > 0
+    frames = (tmp_path / "inproc" / "bus.log").read_text().split()
+    assert sum(1 for w in frames if w.startswith("031#")) == 3000    # SetForce, node 1
+    assert not any(w.startswith("021#") for w in frames)              # no SetVelocity
+
+
+@pytest.mark.parametrize("content, args, needle", [
+    ("t,f\n0,1\n", ["--mode", "pi"], "needs --mode force"),
+    (None, ["--mode", "force"], "--mode force takes a force set-point"),
+    ("t,f\n0,1,2\n", ["--mode", "force"], "expected 2 columns (t,f), found 3"),
+    ("t,f\n0,abc\n", ["--mode", "force"], "bad number in column 2"),
+    ("t,f\n0,1\n0,2\n", ["--mode", "force"], "not greater than the previous"),
+    ("t,f\n", ["--mode", "force"], "no data rows"),
+    ("0,1\n", ["--mode", "force"], "expected a header line (t,f)"),
+    ("t,f\n0,2e6\n", ["--mode", "force"], "beyond the SetForce range"),
+    ("", ["--mode", "force", "--scenario", "force:"], "missing path"),
+    ("", ["--mode", "force", "--scenario", "force:/nonexistent/f.csv"], "cannot open"),
+])
+def test_bad_force_scenarios_are_usage_errors(tmp_path, content, args, needle):
+    path = tmp_path / "f.csv"
+    extra = []
+    if content is not None and "--scenario" not in args:
+        path.write_text(content)
+        extra = ["--scenario", f"force:{path}"]
+    proc = run(*args, *extra, "--duration", "0.1", "--out", tmp_path / "o", check=False)
+    assert proc.returncode == 2, proc.stderr
+    assert needle in proc.stderr, proc.stderr
+    assert not (tmp_path / "o" / "trace.csv").exists()
+
+
 def test_modes_square_and_step_run(tmp_path):
     for scen in ["square", "step"]:
         for mode in ["adaptive", "viscous", "none", "robust", "pi"]:
