@@ -89,9 +89,7 @@ static epac_can_frame_t setvel_raw(float vd, float vd_dot, uint8_t dlc)
 
 static epac_can_frame_t setforce_raw(float f_n, uint8_t dlc)
 {
-    epac_can_frame_t f = mk(NODE, EPAC_CMD_SET_FORCE, 8u);
-    const struct epac_can_set_force_t m = {.force = f_n};
-    (void)epac_can_set_force_pack(f.data, &m, sizeof(f.data));
+    epac_can_frame_t f = drive_check_set_force_frame(NODE, f_n);
     f.dlc = dlc;
     return f;
 }

@@ -58,6 +58,7 @@ static drive_check_t check;
 static bool tick_clear;
 static bool tick_estop;
 static axis_sim_t axis;
+static void force_mode(void);
 #define x_m (axis.x_m)
 #define v_m_per_s (axis.v_m_per_s)
 
@@ -126,13 +127,19 @@ static void send_setvel(float vd, float vd_dot)
 
 static void send_force(float f_n)
 {
-    epac_can_frame_t f;
-    memset(&f, 0, sizeof(f));
-    f.id = EPAC_CAN_ID(NODE, EPAC_CMD_SET_FORCE);
-    f.dlc = EPAC_CAN_SET_FORCE_LENGTH;
-    const struct epac_can_set_force_t m = {.force = f_n};
-    (void)epac_can_set_force_pack(f.data, &m, sizeof(f.data));
+    const epac_can_frame_t f = drive_check_set_force_frame(NODE, f_n);
     inject(&f);
+}
+
+/* Enable, then push with f for n ticks (the axis: (f - 20 N - 2 v) / 10 kg). */
+static void push(float f, int n)
+{
+    send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    for (int i = 0; i < n; i++) {
+        send_force(f);
+        tick();
+    }
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
 }
 
 /* Enable, then stream v_d = v for n ticks. */
@@ -236,17 +243,33 @@ void test_watchdog_decelerates_into_its_fault(void)
     TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.counters.watchdog_trips);
 }
 
-/* stop_cat 0: Disable and the watchdog cut at once, the axis coasts. */
-void test_category_0_cuts_at_once(void)
+/* stop_cat 0: a Disable cuts at once, the axis coasts (in the velocity
+ * modes from a cruise at 1 m/s, in the force mode from a push of 50 N). */
+static void category_0_cuts_at_once(bool force)
 {
     dcfg.stop_cat = EPAC_STOP_CAT0;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
-    cruise(1.0f, 300);
+    if (force) {
+        force_mode();
+        push(50.0f, 300);
+    } else {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_node_init(&dut, &cfg, &dcfg, NULL));
+        cruise(1.0f, 300);
+    }
     send_command(EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
     tick();
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, dut.drive.state);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
-    TEST_ASSERT_TRUE(v_m_per_s > 0.9);   /* coasting: only friction slows it */
+    TEST_ASSERT_TRUE(v_m_per_s > (force ? 0.5 : 0.9));   /* coasting: only friction slows it */
+}
+
+void test_category_0_cuts_at_once(void)
+{
+    category_0_cuts_at_once(false);
+}
+
+void test_force_mode_category_0_cuts_at_once(void)
+{
+    category_0_cuts_at_once(true);
 }
 
 /* During a stop: Enable, ClearFault and SetVelocity are refused in state
@@ -655,17 +678,6 @@ static void force_mode(void)
     tick();
 }
 
-/* Enable, then push with f for n ticks (the axis: (f - 20 N - 2 v) / 10 kg). */
-static void push(float f, int n)
-{
-    send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
-    for (int i = 0; i < n; i++) {
-        send_force(f);
-        tick();
-    }
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
-}
-
 /* Disable in the force mode (category 1): the force set-point no longer
  * drives; the PI law tracks a ramp from the measured velocity to 0 within
  * the force limit, TelemetryA's Vd is that ramp's, and the force is cut
@@ -700,19 +712,6 @@ void test_force_mode_disable_brakes_to_standstill(void)
     TEST_ASSERT_TRUE(peak < 30.0);   /* within the force limit */
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
     TEST_ASSERT_FALSE(fake_hal.motor_enabled);
-}
-
-/* stop_cat 0: a Disable in the force mode cuts at once, the axis coasts. */
-void test_force_mode_category_0_cuts_at_once(void)
-{
-    dcfg.stop_cat = EPAC_STOP_CAT0;
-    force_mode();
-    push(50.0f, 300);
-    send_command(EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
-    tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, dut.drive.state);
-    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
-    TEST_ASSERT_TRUE(v_m_per_s > 0.5);   /* coasting: only friction slows it */
 }
 
 /* A force that pushes toward a travel limit: the drive takes over in time

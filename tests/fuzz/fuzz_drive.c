@@ -334,12 +334,7 @@ static void setvel(float vd, float vd_dot)
 
 static void setforce(float f_n)
 {
-    epac_can_frame_t f;
-    memset(&f, 0, sizeof(f));
-    f.id = EPAC_CAN_ID(NODE, EPAC_CMD_SET_FORCE);
-    f.dlc = EPAC_CAN_SET_FORCE_LENGTH;
-    const struct epac_can_set_force_t m = {.force = f_n};
-    (void)epac_can_set_force_pack(f.data, &m, sizeof(f.data));
+    const epac_can_frame_t f = drive_check_set_force_frame(NODE, f_n);
     inject(&f);
 }
 

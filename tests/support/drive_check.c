@@ -3,7 +3,9 @@
  */
 #include <math.h>
 #include <stddef.h>
+#include <string.h>
 #include "drive_check.h"
+#include "epac_can.h"
 #include "fake_hal.h"
 
 void drive_check_init(drive_check_t *c)
@@ -142,4 +144,15 @@ const char *drive_check_tick(drive_check_t *c, const epac_node_t *n, bool clear_
     c->prev_fault = d->fault;
     c->prev_target = d->stop_target;
     return NULL;
+}
+
+epac_can_frame_t drive_check_set_force_frame(unsigned node, float f_n)
+{
+    epac_can_frame_t f;
+    memset(&f, 0, sizeof(f));
+    f.id = EPAC_CAN_ID(node, EPAC_CMD_SET_FORCE);
+    f.dlc = EPAC_CAN_SET_FORCE_LENGTH;
+    const struct epac_can_set_force_t m = {.force = f_n};
+    (void)epac_can_set_force_pack(f.data, &m, sizeof(f.data));
+    return f;
 }

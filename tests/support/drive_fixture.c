@@ -84,9 +84,7 @@ void send_command(unsigned node, uint8_t command)
 
 void send_force(float f_n, uint8_t dlc)
 {
-    epac_can_frame_t fr = mk(NODE, EPAC_CMD_SET_FORCE, 8u);
-    const struct epac_can_set_force_t m = {.force = f_n};
-    TEST_ASSERT_EQUAL_INT(4, epac_can_set_force_pack(fr.data, &m, sizeof(fr.data)));
+    epac_can_frame_t fr = drive_check_set_force_frame(NODE, f_n);
     fr.dlc = dlc;
     inject(&fr);
 }
