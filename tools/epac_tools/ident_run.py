@@ -217,11 +217,16 @@ def _stream(args, link: Link, watch: _Watch, seg, lim, info: dict, entry: dict,
     return None
 
 
-#: a force segment ends early when the axis slides (break-away): a speed
-#: above this [m/s] or a travel from the segment's start above BREAKAWAY_M;
-#: pre-sliding creeps at u'/sigma0, some 1e-4 m/s
-BREAKAWAY_V = 0.01
+#: a force segment ends early when the axis slides (break-away): a travel
+#: from the segment's start above BREAKAWAY_M (pre-sliding stays within
+#: f_M / sigma0, a few mm at the softest) or a speed above BREAKAWAY_V (a
+#: stiff contact released rings at some 0.1 m/s: speed alone says nothing)
+BREAKAWAY_V = 0.5
 BREAKAWAY_M = 5.0e-3
+#: in the force mode at f_d = 0 this long before the first force segment,
+#: for the bristles' spring-back from the PI mode's holding force to ring
+#: out [s]
+FORCE_SETTLE_S = 0.5
 #: the force comes back to 0 over this long after a break-away [s]
 BREAKAWAY_RAMP_S = 0.05
 
@@ -292,6 +297,19 @@ def _static_fc(watch: _Watch, settle_m: float) -> float:
     return float(fit.value["fc"])
 
 
+def _move_to(args, link: Link, watch: _Watch, seg, lim, info: dict, entry: dict,
+             label: str) -> str | None:
+    """A move (PI mode) to where seg starts when the axis is further off
+    than DRIFT_M; why the run must stop, or None."""
+    with watch.lock:
+        x = watch.position[0] if watch.position is not None else seg.x_start_m
+    if abs(x - seg.x_start_m) <= DRIFT_M:
+        return None
+    info["moves"] = info.get("moves", 0) + 1
+    return _stream(args, link, watch, ident.move_segment(x, seg.x_start_m, lim), lim, info,
+                   entry, f"{label} {seg.x_start_m - x:+.3g} m")
+
+
 def _has_force_mode(link: Link) -> bool:
     """The DBC in use has the force mode's frame and mode value."""
     try:
@@ -303,12 +321,17 @@ def _has_force_mode(link: Link) -> bool:
 
 def _to_force_mode(args, link: Link, watch: _Watch) -> None:
     """From the PI mode, enabled, to the force mode, enabled, at f_d = 0:
-    Disable (a controlled stop), mode 5, Enable holding SetForce 0."""
+    Disable (a controlled stop), mode force, Enable holding SetForce 0, then
+    FORCE_SETTLE_S more at 0 N on deadlines."""
     node = args.node
     command_and_confirm(link, node, "disable", args.timeout + 2.0)
     mode_force = next(k for k, v in MODE_NAMES.items() if v == "force")
     param_access(link, node, link.proto.param_ids["mode"], float(mode_force), args.timeout)
     _enable(args, link, watch, "SetForce", {"Force": 0.0})
+    t0 = time.perf_counter()
+    for k in range(int(FORCE_SETTLE_S * args.rate)):
+        time.sleep(max(0.0, t0 + k / args.rate - time.perf_counter()))
+        link.send("SetForce", node, {"Force": 0.0})
 
 
 def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict) -> str | None:
@@ -334,6 +357,11 @@ def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict) -> 
                     entry["status"] = f"skipped: no f_m to scale it ({exc.message})"
                     continue
                 info["fc_for_force_n"] = fc_n
+                # back to where the force segments stand, in the PI mode
+                why = _move_to(args, link, watch, s, lim, info, entry,
+                               f"{i + 1}/{len(segs)} move")
+                if why is not None:
+                    return why
                 _to_force_mode(args, link, watch)
             why = _stream_force(args, link, watch, s, fc_n, info, entry, label)
             if why is not None:
@@ -341,15 +369,9 @@ def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict) -> 
             if entry["status"] == "running":
                 entry["status"] = "done"
             continue
-        with watch.lock:
-            x = watch.position[0] if watch.position is not None else s.x_start_m
-        if abs(x - s.x_start_m) > DRIFT_M:
-            move = ident.move_segment(x, s.x_start_m, lim)
-            info["moves"] = info.get("moves", 0) + 1
-            why = _stream(args, link, watch, move, lim, info, entry,
-                          f"{i + 1}/{len(segs)} move {s.x_start_m - x:+.3g} m")
-            if why is not None:
-                return why
+        why = _move_to(args, link, watch, s, lim, info, entry, f"{i + 1}/{len(segs)} move")
+        if why is not None:
+            return why
         why = _stream(args, link, watch, s, lim, info, entry, label)
         if why is not None:
             return why
