@@ -22,6 +22,8 @@
  *            sendpdu), "< fdsend >" get "< error VERB not supported >".
  *   RAW      "< send >", "< sendrtr >"; every frame of the bus but the
  *            client's own comes as "< frame ID SECS.USECS DATA >",
+ *            stamped with the bus's timestamp, or in a live run with the
+ *            wall clock as socketcand stamps (sil_bus_socketcand.h),
  *            "< rtr ID SECS.USECS DLC >" or "< error CLASS SECS.USECS >"
  *            (CLASS = the error class of CAN_ERR_MASK in at least 3
  *            upper-case hex digits; like socketcand, the error data bytes are
@@ -86,6 +88,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "sil_bus_socketcand.h"
 #include "sil_canlog.h"
 #include "sil_socketcand_proto.h"
 
@@ -155,6 +158,25 @@ typedef struct {
     uint64_t client_frames;      /* frames of clients the bus carried, frames */
     uint64_t client_bytes;       /* their data bytes, bytes */
 } scd_ctx_t;
+
+/* Frames to clients stamped with the wall clock (sil_bus_socketcand.h). */
+static bool wall_stamps;
+
+void sil_bus_socketcand_wall_stamps(bool on)
+{
+    wall_stamps = on;
+}
+
+/* The stamp of a frame sent to the clients now [us]. */
+static uint64_t client_stamp_us(const sil_bus_t *bus)
+{
+    if (!wall_stamps) {
+        return sil_bus_frame_us(bus);
+    }
+    struct timespec ts;
+    (void)clock_gettime(CLOCK_REALTIME, &ts);
+    return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
+}
 
 static int64_t mono_ns(void)
 {
@@ -250,7 +272,7 @@ static void broadcast(scd_ctx_t *x, const epac_can_frame_t *f, int except)
             continue;
         }
         if (n == 0u) {
-            n = sil_scd_format_frame(msg, sizeof msg, sil_bus_frame_us(x->bus), f);
+            n = sil_scd_format_frame(msg, sizeof msg, client_stamp_us(x->bus), f);
             if (n == 0u) {
                 return;
             }

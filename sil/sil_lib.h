@@ -21,7 +21,7 @@
 
 /** The version of this interface; the binding refuses a library whose
  *  version differs from the one it was written for. */
-#define SIL_LIB_ABI_VERSION 1
+#define SIL_LIB_ABI_VERSION 2
 
 /** SIL_LIB_ABI_VERSION of the library. */
 int sil_lib_abi_version(void);
@@ -53,5 +53,37 @@ const double *sil_lib_trace(uint64_t *rows);
 
 /** Free the last run's summary and trace. */
 void sil_lib_release(void);
+
+/* ---- the firmware's parameter validation, without a run (sil_validate.c) ---- */
+
+/** The figures of the coupled bounds that sil_lib_validate fills (each one
+ *  beside the bound epac_config_validate_f32 holds it to). */
+enum {
+    SIL_LIB_FIG_K_DT = 0,          /**< k dt, <= 1 */
+    SIL_LIB_FIG_OBSERVER_STEP = 1, /**< the observer's dt |M(q)|_inf, <= 2 */
+    SIL_LIB_FIG_ADAPT_LOOP = 2,    /**< the adaptation loop number N_a, < 1 */
+    SIL_LIB_FIG_ROB_LO_DT = 3,     /**< rob_lo dt, <= 1 */
+    SIL_LIB_FIG_KI_DT2 = 4,        /**< k_i dt^2, < SIL_LIB_FIG_KI_BOUND */
+    SIL_LIB_FIG_KI_BOUND = 5,      /**< 4 - 2 k dt */
+    SIL_LIB_FIG_SPEED_BOUND = 6,   /**< V_M the bounds assume [m/s] */
+    SIL_LIB_FIG_DT = 7,            /**< the period validated [s] */
+    SIL_LIB_FIGURES = 8
+};
+
+/** The firmware's parameter table entry of name: its id (> 0), or -1 when no
+ *  parameter has that name.  Any out pointer may be NULL; unit and doc are
+ *  the table's own strings; value_default is the firmware's default. */
+int sil_lib_param_info(const char *name, const char **unit, const char **doc, double *min,
+                       double *max, unsigned *flags, double *value_default);
+
+/** The drive's validation of its defaults with the n values names[i] =
+ *  values[i] (SI units, the parameter table's names) written over them in
+ *  order: each value through epac_settings_set (its range), then the whole
+ *  through epac_settings_validate (the couplings, the stability bounds).
+ *  Returns epac_status_t (0 = EPAC_OK); else bad gets the refused
+ *  parameter's name and err the reason.  figures (may be NULL) gets the
+ *  SIL_LIB_FIG_* figures of the settings once every value is in. */
+int sil_lib_validate(int n, const char *const *names, const double *values, char *bad,
+                     size_t bad_len, double figures[SIL_LIB_FIGURES], char *err, size_t err_len);
 
 #endif /* SIL_LIB_H */

@@ -14,7 +14,9 @@
 #include <signal.h>
 #include <string.h>
 #include <time.h>
+#include <stdio.h>
 #include "epac/epac_hal.h"
+#include "sil_bus_socketcand.h"
 #include "sil_live.h"
 #include "sil_plant.h"
 #include "sil_session.h"
@@ -32,6 +34,29 @@ static void on_signal(int sig)
 {
     (void)sig;
     stop_requested = 1;
+}
+
+/* A fault event at this step (sil_live.h): the fault code became non-zero
+ * or changed, or the drive entered QuickStopActive; kept in res. */
+static void watch_faults(const sil_session_t *s, double t_s, epac_fault_t *last_fault,
+                         epac_drive_state_t *last_state, sil_live_result_t *res)
+{
+    const epac_fault_t f = (epac_fault_t)s->status.fault;
+    const epac_drive_state_t st = (epac_drive_state_t)s->status.state;
+    const bool fault_event = f != EPAC_FAULT_NONE && f != *last_fault;
+    const bool stop_event = st == EPAC_STATE_QUICK_STOP_ACTIVE && *last_state != st &&
+                            f == EPAC_FAULT_NONE;
+    if (fault_event || stop_event) {
+        if (res->fault_events < SIL_LIVE_FAULT_EVENTS) {
+            sil_live_fault_t *e = &res->faults[res->fault_events];
+            e->t_s = t_s;
+            e->state = (uint8_t)st;
+            e->fault = (uint8_t)f;
+        }
+        res->fault_events++;
+    }
+    *last_fault = f;
+    *last_state = st;
 }
 
 static double mono_s(void)
@@ -68,11 +93,16 @@ sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
         return SIL_ERR_CONFIG;
     }
     sil_session_t s;
+    /* the clients are programs on the wall clock: stamp their frames with it */
+    sil_bus_socketcand_wall_stamps(true);
     sil_status_t st = sil_session_open(&s, rc, trace, err, err_len);
     if (st != SIL_OK) {
+        sil_bus_socketcand_wall_stamps(false);
         res->run.status = st;
         return st;
     }
+    epac_fault_t last_fault = EPAC_FAULT_NONE;
+    epac_drive_state_t last_state = EPAC_STATE_SWITCH_ON_DISABLED;
     res->port = sil_bus_port(s.bus);
 
     struct sigaction sa;
@@ -147,17 +177,27 @@ sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
          * treat the end of a stall like a square wave's edge */
         const double t = sil_session_time_s(&s);
         st = sil_session_step(&s, NAN, NAN, t - stall_end_t, err, err_len);
+        watch_faults(&s, t, &last_fault, &last_state, res);
     }
     res->wall_s = mono_s() - t0;
     sigaction(SIGINT, &old_int, NULL);
     sigaction(SIGTERM, &old_term, NULL);
     sil_session_close(&s, &res->run);
+    sil_bus_socketcand_wall_stamps(false);
     /* a live drive's faults are events of the session (a master that stops
      * trips the watchdog), and so are the plant's end-stop hits (the master
      * drove it there; summary.json counts them); only an I/O error or a
      * non-finite state ends it */
     if (st == SIL_ERR_FAULT) {
         snprintf(res->run.reason, sizeof(res->run.reason), "%s", err);
+    } else if (res->fault_events > 0u) {
+        /* the session ran (status ok), and the reason says what happened */
+        const sil_live_fault_t *e = &res->faults[0];
+        snprintf(res->run.reason, sizeof(res->run.reason),
+                 "the drive went to %s (%s) at t = %.6g s; %llu fault event(s) in the session",
+                 epac_drive_state_str((epac_drive_state_t)e->state),
+                 epac_drive_fault_str((epac_fault_t)e->fault), e->t_s,
+                 (unsigned long long)res->fault_events);
     }
     res->run.status = st;
     return st;

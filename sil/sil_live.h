@@ -14,8 +14,20 @@
 #ifndef SIL_LIVE_H
 #define SIL_LIVE_H
 
+#include <stdint.h>
 #include <stdio.h>
 #include "sil_run.h"
+
+/** Fault events kept with their time (the count goes on past them). */
+#define SIL_LIVE_FAULT_EVENTS 16u
+
+/** One fault event of a live session: the drive's fault code became
+ *  non-zero (or changed), or it entered QuickStopActive. */
+typedef struct {
+    double t_s;                 /* simulated time of the first tick that showed it, s */
+    uint8_t state;              /* epac_drive_state_t at that tick */
+    uint8_t fault;              /* epac_fault_t at that tick (0 for an emergency stop) */
+} sil_live_fault_t;
 
 typedef struct {
     sil_run_config_t run;       /* firmware, world, metrics, drive, bus spec and log */
@@ -35,13 +47,16 @@ typedef struct {
     double late_max_s;          /* largest lateness of a tick start, s */
     double wall_s;              /* wall time of the run, s */
     unsigned port;              /* socketcand: the TCP port */
+    uint64_t fault_events;      /* fault events of the session (sil_live_fault_t), count */
+    sil_live_fault_t faults[SIL_LIVE_FAULT_EVENTS]; /* the first of them, in order */
 } sil_live_result_t;
 
 /** Run live.  `announce` gets one line once the bus is up ("epac-sil: live
  *  on BUS node N [port P]"), flushed, so a test or script can wait for it.
  *  Stops on SIGINT/SIGTERM or after timeout_s.  trace may be NULL.
- *  Returns SIL_OK (the drive's faults are events of a live session, in
- *  res->run.drive and first_fault_t_s), SIL_ERR_CONFIG / SIL_ERR_IO with err
+ *  Returns SIL_OK (the drive's faults are events of a live session: each
+ *  one in res->fault_events and res->faults, the first in first_fault_t_s
+ *  and in res->run.reason), SIL_ERR_CONFIG / SIL_ERR_IO with err
  *  set, or SIL_ERR_FAULT when the simulated state went non-finite. */
 sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
                       sil_live_result_t *res, char *err, size_t err_len);

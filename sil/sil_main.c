@@ -124,6 +124,15 @@ static void print_result(const sil_run_config_t *rc, const char *scenario, const
            "adapt frozen %u\n", d->app.sensor_faults, d->app.comp_faults, d->app.overspeed,
            d->comp.saturations, d->adapt_frozen);
     if (live != NULL) {
+        printf("  fault events   %llu", (unsigned long long)live->fault_events);
+        const uint64_t kept = live->fault_events < SIL_LIVE_FAULT_EVENTS ? live->fault_events
+                                                                         : SIL_LIVE_FAULT_EVENTS;
+        for (uint64_t i = 0; i < kept; i++) {
+            printf("%s %s (%s) at %.3f s", i ? "," : ":",
+                   epac_drive_state_str((epac_drive_state_t)live->faults[i].state),
+                   epac_drive_fault_str((epac_fault_t)live->faults[i].fault), live->faults[i].t_s);
+        }
+        printf("%s\n", kept < live->fault_events ? ", ..." : "");
         printf("  live           %.1f s wall, %llu overruns, latest tick %.3f ms late, "
                "%llu stalls (%llu ticks missed, longest %.1f ms), socket drops %llu\n",
                live->wall_s, (unsigned long long)live->overruns, 1e3 * live->late_max_s,
@@ -142,13 +151,15 @@ static void print_result(const sil_run_config_t *rc, const char *scenario, const
         printf("\n");
     }
     if (rc->bus_spec != NULL) {
-        printf("  bus %-9s  %llu frames (master sent %llu, drive sent %u), drive %s, "
+        /* live: the masters are outside (their frames arrived over the bus) */
+        printf("  bus %-9s  %llu frames (%s sent %llu, drive sent %u), drive %s, "
                "rejected %u, tx overflow %u\n", rc->bus_spec,
                (unsigned long long)(res->bus.tx_frames + res->bus.rx_frames),
-               (unsigned long long)res->master_sent, d->tx_sent, epac_drive_state_str(d->state),
-               d->rx.rx_rejected, d->tx_overflow);
+               live != NULL ? "outside masters" : "master",
+               (unsigned long long)(live != NULL ? res->bus.rx_frames : res->master_sent),
+               d->tx_sent, epac_drive_state_str(d->state), d->rx.rx_rejected, d->tx_overflow);
     }
-    if (res->status != SIL_OK) {
+    if (res->status != SIL_OK || res->reason[0] != '\0') {
         printf("  outcome        %s: %s\n", sil_status_str(res->status), res->reason);
     }
     printf("  wrote %s/trace.csv (%llu rows), %s%s/summary.json\n", out_dir,

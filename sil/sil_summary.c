@@ -155,7 +155,20 @@ int sil_summary_write(FILE *f, const sil_summary_t *s)
         json_u64(f, in1, "stalls_left_out", s->live->stalls_left_out, false);
         json_num(f, in1, "stall_max_s", s->live->stall_max_s, false);
         fprintf(f, "    \"late_max_s\": %.6f,\n", s->live->late_max_s);
-        fprintf(f, "    \"port\": %u\n", s->live->port);
+        fprintf(f, "    \"port\": %u,\n", s->live->port);
+        /* what the outside masters sent, and every fault of the session */
+        json_u64(f, in1, "master_frames", r->bus.rx_frames, false);
+        json_u64(f, in1, "fault_events", s->live->fault_events, false);
+        fprintf(f, "    \"faults\": [");
+        const uint64_t kept = s->live->fault_events < SIL_LIVE_FAULT_EVENTS
+                                  ? s->live->fault_events : SIL_LIVE_FAULT_EVENTS;
+        for (uint64_t i = 0; i < kept; i++) {
+            const sil_live_fault_t *e = &s->live->faults[i];
+            fprintf(f, "%s{\"t_s\": %.6f, \"state\": \"%s\", \"fault\": \"%s\"}", i ? ", " : "",
+                    e->t_s, epac_drive_state_str((epac_drive_state_t)e->state),
+                    epac_drive_fault_str((epac_fault_t)e->fault));
+        }
+        fprintf(f, "]\n");
         fprintf(f, "  },\n");
     }
     fprintf(f, "  \"drive\": {\n");

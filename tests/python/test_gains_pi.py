@@ -21,7 +21,7 @@ import sys
 import numpy as np
 import pytest
 
-from epac_tools import design, gains, gains_pi, model
+from epac_tools import design, fwcheck, gains, gains_pi, model
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 DEFAULTS_H = ROOT / "firmware" / "include" / "epac" / "epac_defaults.h"
@@ -435,7 +435,9 @@ def test_help_explains_units(capsys):
 
 def test_without_pi_the_command_is_unchanged(capsys):
     assert gains.run([]) == 0
-    assert capsys.readouterr().out == gains.format_report(design.analyse(model.PAPER))
+    # the check's report, with the firmware's validation of the same values
+    assert capsys.readouterr().out == gains.format_report(
+        design.analyse(model.PAPER), fw=fwcheck.check(model.PAPER.as_dict()))
     assert gains.run(["--k", "100", "--emit", "master", "--quiet"]) == 0
     assert "ki" not in capsys.readouterr().out
     assert gains.run(["--pm", "45"]) == 2          # pi's options belong to pi

@@ -13,6 +13,7 @@ epac_tools.gains_pi; every other command line is read as it always was.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -23,6 +24,7 @@ import numpy as np
 from . import __version__
 from .cli import (EXIT_CHECK_FAILED, EXIT_OK, ArgumentParser, BadInput,
                   add_param_options, json_safe, params_from_args, run_main)
+from . import fwcheck
 from .design import Analysis, NumericRangeError, analyse, place
 from .model import (GAIN_NAMES, PARAM_NAMES, Params, format_value,
                     master_lines, select, sil_set_options)
@@ -56,7 +58,15 @@ epac-gains pi designs the PI velocity mode's k and k_i for a phase margin
 EPILOG = """\
 units: m [kg], sigma0 [N/m], sigma1 and sigma2 [N*s/m], fc = f_m and
 fs = f_M [N], vs [m/s], kba [-], l1 [1/s], l2 [-], k [1/s], ko [-],
-gamma [-] (dimensionless), --vmax [m/s], --place poles [1/s].
+gamma [s/m^2] (the units of the drive's parameter table, epac-sil --help),
+--vmax [m/s], --place poles [1/s].
+
+The firmware's own validation decides too: the values go through the
+drive's epac_settings_validate (build/host/libepacsil.so, the very code the
+drive runs on a ParamWrite), over the drive's defaults (dt = 1 ms, v_max =
+2 m/s, ...; --set NAME=VALUE changes any of them); a set the drive refuses
+is a FAIL naming the drive's reason. epac-gains design proposes gains for a
+plant.
 
 --place P1 P2: observer poles, real (e.g. --place -10 -5) or a complex
 conjugate pair in Python notation (--place -3+2j -3-2j); the word "zero"
@@ -107,6 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="with --emit: all 13 parameters, not only gains")
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="no verdict line on stderr with --emit/--json -")
+    fwcheck.add_set_option(parser)
     return parser
 
 
@@ -169,7 +180,8 @@ def _yes(flag: bool) -> str:
     return "yes" if flag else "NO"
 
 
-def format_report(res: Analysis, strict: bool = False) -> str:
+def format_report(res: Analysis, strict: bool = False,
+                  fw: fwcheck.FwCheck | None = None) -> str:
     """The human-readable report."""
     p = res.params
     lines = []
@@ -251,13 +263,18 @@ def format_report(res: Analysis, strict: bool = False) -> str:
         eig = ", ".join(_cplx(complex(re, im)) for re, im in inj["eigenvalues"])
         add(f"  {label}: eigenvalues {eig} [1/s]: "
             + ("Hurwitz" if inj["hurwitz"] else "NOT Hurwitz (the estimate diverges in slow motion)"))
+    if fw is not None:
+        add("")
+        lines.extend(fwcheck.format_check(fw))
     add("")
-    add(_verdict(res, strict))
+    add(_verdict(res, strict, fw))
     return "\n".join(lines) + "\n"
 
 
-def _verdict(res: Analysis, strict: bool) -> str:
+def _verdict(res: Analysis, strict: bool, fw: fwcheck.FwCheck | None = None) -> str:
     failed = [name for name, ok in res.checks().items() if not ok]
+    if fw is not None and not fw.ok:
+        failed.append(f"firmware refuses: {fw.verdict_reason()}")
     if strict:
         if not res.ineq.ko_met:
             failed.append("ko_inequality")
@@ -286,6 +303,9 @@ def run(argv: Sequence[str] | None = None) -> int:
     if argv[:1] == ["pi"]:
         from . import gains_pi
         return gains_pi.run(argv[1:])
+    if argv[:1] == ["design"]:
+        from . import gains_design
+        return gains_design.run(argv[1:])
     return run_main("epac-gains", build_parser, _body, argv)
 
 
@@ -309,12 +329,14 @@ def _body(args: argparse.Namespace) -> int:
     except NumericRangeError as exc:
         raise BadInput(str(exc)) from None
 
-    ok = result.all_pass(args.strict)
-    verdict = _verdict(result, args.strict)
+    fw = fwcheck.check({**params.as_dict(), **dict(args.fw_set)})
+    ok = result.all_pass(args.strict) and fw.ok
+    verdict = _verdict(result, args.strict, fw)
     stdout_taken = args.emit is not None or args.json == "-"
     if args.json is not None:
         doc = result.as_dict()
         doc["strict"] = bool(args.strict)
+        doc["firmware"] = dataclasses.asdict(fw)
         doc["pass"] = ok
         doc["emit"] = {"sil": emit_text(params, "sil", args.emit_all).strip(),
                        "master": emit_text(params, "master",
@@ -335,7 +357,7 @@ def _body(args: argparse.Namespace) -> int:
         if not args.quiet or not ok:
             print(f"epac-gains: {verdict}", file=sys.stderr)
     else:
-        sys.stdout.write(format_report(result, args.strict))
+        sys.stdout.write(format_report(result, args.strict, fw))
     return EXIT_OK if ok else EXIT_CHECK_FAILED
 
 

@@ -14,6 +14,7 @@ import math
 import sys
 from typing import Sequence
 
+from . import fwcheck
 from .cli import (EXIT_CHECK_FAILED, EXIT_OK, ArgumentParser, BadInput,
                   finite_float, positive_float, run_main)
 from .design import (PI_VELOCITY_KINDS, PiDesign, PiDesignError, PiMargins,
@@ -114,6 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "the report")
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="no verdict line on stderr with --emit")
+    fwcheck.add_set_option(parser)
     return parser
 
 
@@ -127,6 +129,7 @@ class PiResult:
     dt: float             # control period [s]
     velocity: str         # "mean" or "sample"
     m: float              # model mass [kg]
+    fw: fwcheck.FwCheck | None = None   # the drive's own validation of k, ki, dt, m
 
     def bounds(self) -> dict[str, tuple[bool, str]]:
         """The firmware's bounds: name -> (met, the figure against it)."""
@@ -139,7 +142,10 @@ class PiResult:
         }
 
     def failed(self) -> list[str]:
-        return [name for name, (ok, _) in self.bounds().items() if not ok]
+        out = [name for name, (ok, _) in self.bounds().items() if not ok]
+        if self.fw is not None and not self.fw.ok and not out:
+            out.append("firmware validation")
+        return out
 
 
 def design_from_args(args: argparse.Namespace) -> PiResult:
@@ -157,15 +163,19 @@ def design_from_args(args: argparse.Namespace) -> PiResult:
     except PiDesignError as exc:
         raise BadInput(str(exc)) from None
     margins = pi_margins(design.k, design.ki, design.td, design.tau)
-    return PiResult(design, margins, args.dt, args.velocity, args.m)
+    fw = fwcheck.check({"m": args.m, "dt": args.dt, "k": design.k, "ki": design.ki,
+                        **dict(args.fw_set)})
+    return PiResult(design, margins, args.dt, args.velocity, args.m, fw)
 
 
 def _verdict(res: PiResult) -> str:
     failed = res.failed()
     if failed:
         figures = res.bounds()
-        return ("verdict: FAIL (" + ", ".join(failed) + ": "
-                + ", ".join(figures[n][1] for n in failed) + ")")
+        shown = [figures[n][1] for n in failed if n in figures]
+        if res.fw is not None and not res.fw.ok and not shown:
+            shown.append("the drive refuses: " + res.fw.verdict_reason())
+        return ("verdict: FAIL (" + ", ".join(failed) + ": " + ", ".join(shown) + ")")
     return "verdict: PASS"
 
 
@@ -213,6 +223,9 @@ def format_report(res: PiResult) -> str:
     add("firmware bounds:")
     for name, (ok, figure) in res.bounds().items():
         add(f"  {name:<10} {figure}: {'ok' if ok else 'VIOLATED'}")
+    if res.fw is not None:
+        add("")
+        lines.extend(fwcheck.format_check(res.fw))
     add("")
     add(_verdict(res))
     return "\n".join(lines) + "\n"

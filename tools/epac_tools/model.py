@@ -147,7 +147,7 @@ PARAM_SPECS: tuple[ParamSpec, ...] = (
               "any", True),
     ParamSpec("k", "1/s", "k", "velocity error gain", "pos", True),
     ParamSpec("ko", "1", "k_o", "observer nonlinear injection gain", "pos", True),
-    ParamSpec("gamma", "1", "gamma", "adaptation gain", "pos", True),
+    ParamSpec("gamma", "s/m^2", "gamma", "adaptation gain", "pos", True),
 )
 
 PARAM_NAMES: tuple[str, ...] = tuple(s.name for s in PARAM_SPECS)

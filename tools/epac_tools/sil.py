@@ -69,7 +69,7 @@ LIB_RELATIVE = pathlib.Path("build") / "host" / "libepacsil.so"
 #: Environment variable that overrides the library's location.
 LIB_ENV = "EPAC_SIL_LIB"
 #: The sil_lib.h interface this module is written for (SIL_LIB_ABI_VERSION).
-ABI_VERSION = 1
+ABI_VERSION = 2
 
 #: epac-sil's exit status / sil_status_t.
 EXIT_OK, EXIT_IO, EXIT_CONFIG, EXIT_FAULT = 0, 1, 2, 3
@@ -172,6 +172,15 @@ def _load(path: str | os.PathLike | None = None):
         lib.sil_lib_trace.argtypes = [ctypes.POINTER(ctypes.c_uint64)]
         lib.sil_lib_release.restype = None
         lib.sil_lib_release.argtypes = []
+        c_str_p = ctypes.POINTER(ctypes.c_char_p)
+        c_dbl_p = ctypes.POINTER(ctypes.c_double)
+        lib.sil_lib_param_info.restype = ctypes.c_int
+        lib.sil_lib_param_info.argtypes = [ctypes.c_char_p, c_str_p, c_str_p, c_dbl_p, c_dbl_p,
+                                           ctypes.POINTER(ctypes.c_uint), c_dbl_p]
+        lib.sil_lib_validate.restype = ctypes.c_int
+        lib.sil_lib_validate.argtypes = [ctypes.c_int, argv_t, c_dbl_p, ctypes.c_char_p,
+                                         ctypes.c_size_t, c_dbl_p, ctypes.c_char_p,
+                                         ctypes.c_size_t]
         lib.path = where
         _lib = lib
         return lib
@@ -363,6 +372,52 @@ def run_argv(args: list[str], *, trace: bool = True, wait: bool = False) -> dict
 
 
 # --------------------------------------------------------------------------
+# the firmware's parameter table and validation, without a run
+
+#: The figures sil_lib_validate fills, in the order of sil_lib.h's
+#: SIL_LIB_FIG_* (each beside the bound the firmware holds it to).
+FIGURES = ("k_dt", "observer_step", "adapt_loop", "rob_lo_dt", "ki_dt2", "ki_bound",
+           "speed_bound_m_per_s", "dt_s")
+
+
+def param_info(name: str) -> dict | None:
+    """The firmware's parameter table entry of ``name`` (the table of
+    firmware/src/epac_param_table.c, read through the library): id, unit,
+    doc, min, max, flags and the firmware's default; None when no parameter
+    has that name."""
+    lib = _load()
+    unit, doc = ctypes.c_char_p(), ctypes.c_char_p()
+    lo, hi, dflt = ctypes.c_double(), ctypes.c_double(), ctypes.c_double()
+    flags = ctypes.c_uint()
+    pid = lib.sil_lib_param_info(name.encode(), ctypes.byref(unit), ctypes.byref(doc),
+                                 ctypes.byref(lo), ctypes.byref(hi), ctypes.byref(flags),
+                                 ctypes.byref(dflt))
+    if pid < 0:
+        return None
+    return {"id": pid, "name": name, "unit": unit.value.decode(), "doc": doc.value.decode(),
+            "min": lo.value, "max": hi.value, "flags": flags.value, "default": dflt.value}
+
+
+def validate(values: Mapping[str, float]) -> dict:
+    """The drive's own validation (epac_settings_validate) of its defaults
+    with ``values`` (parameter table names, SI units) written over them in
+    order, as the drive does for ParamWrite. Returns {"ok", "status" (the
+    firmware's status code, 0 = ok), "bad" (the refused parameter's name or
+    None), "message", "figures" (FIGURES -> value)}. No simulation runs."""
+    lib = _load()
+    items = [(str(k), float(v)) for k, v in values.items()]
+    names = (ctypes.c_char_p * (len(items) + 1))(*[k.encode() for k, _ in items], None)
+    vals = (ctypes.c_double * max(1, len(items)))(*[v for _, v in items])
+    bad = ctypes.create_string_buffer(64)
+    err = ctypes.create_string_buffer(_ERR_LEN)
+    fig = (ctypes.c_double * len(FIGURES))()
+    st = lib.sil_lib_validate(len(items), names, vals, bad, len(bad), fig, err, _ERR_LEN)
+    return {"ok": st == 0, "status": st, "bad": bad.value.decode() or None,
+            "message": err.value.decode(errors="replace"),
+            "figures": dict(zip(FIGURES, list(fig)))}
+
+
+# --------------------------------------------------------------------------
 # trace.csv from the arrays
 
 def _g(x: float) -> str:
@@ -413,7 +468,7 @@ def metric_names() -> tuple[list[str], list[str]]:
     return list(r["metrics"]), list(r["counters"])
 
 
-__all__ = ["run", "run_argv", "argv", "check", "trace_columns", "trace_csv_lines", "write_run_dir",
+__all__ = ["run", "run_argv", "argv", "check", "validate", "param_info", "FIGURES", "trace_columns", "trace_csv_lines", "write_run_dir",
            "find_library", "library_path", "metric_names", "SilError", "SilConfigError",
            "SilIOError", "SilBusyError", "BUSES", "EXIT_OK", "EXIT_IO", "EXIT_CONFIG",
            "EXIT_FAULT"]
