@@ -11,8 +11,10 @@ Robust on a loaded machine, without wall-clock dependence:
 
 * the master is paced by the drive's own clock: it answers each burst of
   telemetry with one SetVelocity for the drive time of the latest sample
-  (socketcand frames carry the SIL's simulated time), so a stalled master
-  only makes the drive hold its set-point (the watchdog is off);
+  (the TelemetryA Seq counter unwrapped, one sample per 1/TELEMETRY_HZ of
+  drive time; the socketcand server stamps frames with the wall clock, as
+  socketcand does), so a stalled master only makes the drive hold its
+  set-point (the watchdog is off);
 * the SIL leaves the 0.2 s after each stall of its own (>= 5 missed ticks)
   out of its metrics; the stalls are exactly where trace.csv (a row per
   executed tick) jumps, so epac-log gets the same intervals (--exclude);
@@ -51,6 +53,7 @@ AMP, OMEGA = 1.0, 3.0          # v_d = AMP sin(OMEGA tau) [m/s], tau after the E
 T_DISABLE = 2.75 * math.pi / OMEGA  # 2.88 s: the axis at 0.7 m/s and v_d falling at
                                     # 2.1 m/s^2 (the drive holds that slope 0.1 s)
 COAST_S = 0.5                  # drive time logged after the Disable [s]
+TELEMETRY_HZ = 100.0           # the drive's default telemetry rate [Hz]
 RTF = 0.25                     # simulated s per wall s: a quarter speed, so that the SIL
                                # stalls (and leaves 0.2 s out) only after 20 ms of wall time
 MIN_SAMPLES = 20               # enabled samples left after the SIL's stalls, at least
@@ -111,16 +114,24 @@ class Master:
         _, resp = self.until(lambda n, s: n == "ParamResponse" and s["ParamId"] == pid)
         assert resp["Status"] == 0, resp
         self.bus.send(encode("Command", Command=ENABLE))
-        m, _ = self.until(lambda n, s: n == "TelemetryD" and s["State"] == 1)
-        t_on = m.timestamp
+        _, sig = self.until(lambda n, s: n == "TelemetryD" and s["State"] == 1)
+        seq = {"last": sig["Seq"], "count": 0}       # samples since the Enable's
+
+        def drive_time(s):
+            """The drive time [s] of a TelemetryA after the Enable's sample."""
+            seq["count"] += (s["Seq"] - seq["last"]) % 256
+            seq["last"] = s["Seq"]
+            return seq["count"] / TELEMETRY_HZ
+
+        t_on = 0.0
         t_off = None
         while True:
             m = self.recv()
             latest = None
             while m is not None:                   # drain: answer the latest sample only
-                name, _ = decode(m)
+                name, s = decode(m)
                 if name == "TelemetryA":
-                    latest = m.timestamp
+                    latest = drive_time(s)
                 m = self.bus.recv(timeout=0)
             if latest is None:
                 continue

@@ -29,6 +29,7 @@ from .model import SPEC_BY_NAME, format_value
 from .paths import numbered_lines
 from .protocol import (BROADCAST_NODE, MODE_CODES, MODE_NAMES, SAMPLE_NAMES,
                        STATE_DISABLED, STATE_ENABLED, STATE_FAULT, STATE_QUICKSTOP,
+                       STATE_STOPPING,
                        TELEMETRY_D, Decoded, Protocol, ProtocolError)
 from .runstats import Pacing, RunStats, _counts, format_summary, run_summary
 from .scenario import ScenarioError, parse_scenario
@@ -71,6 +72,19 @@ def describe_state(proto: Protocol, hb: Decoded) -> str:
     if s["FaultCode"]:
         text += f" (fault {proto.fault_name(s['FaultCode'])})"
     return text
+
+
+def way_out(state: int, node: int) -> str:
+    """The command that gets a drive out of ``state`` (for every refusal
+    that a state explains)."""
+    if state in (STATE_FAULT, STATE_QUICKSTOP):
+        return f"clear it first ({PROG} clear --node {node})"
+    if state == STATE_ENABLED:
+        return f"disable it first ({PROG} disable --node {node})"
+    if state == STATE_STOPPING:
+        return ("it is stopping: wait for SwitchOnDisabled (or Fault, then "
+                f"{PROG} clear --node {node})")
+    return f"it is disabled: {PROG} enable --node {node}, or {PROG} run --node {node}"
 
 
 def wait_alive(link: Link, node: int, timeout: float) -> Decoded:
@@ -133,7 +147,8 @@ def command_and_confirm(link: Link, node: int, what: str, timeout: float,
                                      f"{link.where}")
     hb = hb or last[0]
     raise ToolError(EXIT_DRIVE, f"node {node} refused {cmd}: state "
-                                f"{describe_state(link.proto, hb)}")
+                                f"{describe_state(link.proto, hb)}; "
+                                f"{way_out(hb.signals['State'], node)}")
 
 
 def param_access(link: Link, node: int, pid: int, value: float | None,
@@ -165,9 +180,18 @@ def param_access(link: Link, node: int, pid: int, value: float | None,
     status = resp.signals["Status"]
     if status != 0:
         what = f"{label} = {format_value(value)}" if op else label
+        hint = ""
+        if proto.status_name(status) == "RefusedInState":
+            hb = link.last_heartbeat.get(node)
+            state = hb.signals["State"] if hb is not None else STATE_ENABLED
+            hint = (f"; the drive takes writes only while disabled "
+                    f"(state {proto.state_name(state)}): {way_out(state, node)}"
+                    if hb is not None else
+                    f"; the drive takes writes only while disabled ({PROG} disable "
+                    f"--node {node})")
         raise ToolError(EXIT_PARAM, f"node {node} {name} {what}: "
                                     f"{proto.status_name(status)} (value in "
-                                    f"force {_fmt32(resp.signals['Value'])})")
+                                    f"force {_fmt32(resp.signals['Value'])}){hint}")
     return resp
 
 
@@ -287,10 +311,46 @@ def _run_scenario(spec: str):
         raise ToolError(EXIT_BAD_INPUT, f"--scenario: {exc}") from None
 
 
-def _run_start_state(args: argparse.Namespace, link: Link) -> int:
+def read_param(link: Link, node: int, name: str, timeout: float) -> float:
+    """One parameter's value in force (ParamRead)."""
+    resp = param_access(link, node, link.proto.param_ids[name], None, timeout)
+    return float(resp.signals["Value"])
+
+
+def scenario_peak(scenario, rate: float, duration: float) -> tuple[float, float]:
+    """The largest |v_d| of the frames a run sends [m/s], and when [s]."""
+    n = int(round(duration * rate))
+    peak, at = 0.0, 0.0
+    for k in range(n + 1):
+        vd = abs(scenario(k / rate)[0])
+        if vd > peak:
+            peak, at = vd, k / rate
+    return peak, at
+
+
+def _check_scenario_speed(args: argparse.Namespace, link: Link, scenario) -> None:
+    """Refuse (EXIT_BAD_INPUT) a scenario whose set-points the drive would
+    refuse: |v_d| above its v_max (the refused frames do not feed the
+    watchdog, and a loop pushed past 1.25 v_max faults on Overspeed)."""
+    v_max = read_param(link, args.node, "v_max", args.timeout)
+    peak, at = scenario_peak(scenario, args.rate, args.duration)
+    if v_max > 0.0 and peak > v_max:
+        raise ToolError(EXIT_BAD_INPUT,
+                        f"--scenario {args.scenario} reaches |v_d| = {peak:.6g} m/s (at "
+                        f"t = {at:.6g} s), above the drive's v_max = {v_max:.6g} m/s: the "
+                        "drive refuses every such SetVelocity (its watchdog then trips, or "
+                        "the axis faults on Overspeed); use a slower scenario (e.g. "
+                        f"--scenario sine:{0.75 * v_max:.3g}:10), or raise the limit while "
+                        f"disabled ({PROG} param write v_max {1.5 * peak:.3g} --node "
+                        f"{args.node})")
+
+
+def _run_start_state(args: argparse.Namespace, link: Link, scenario,
+                     restore: dict) -> int:
     """The node's state before the run, after its first heartbeat (silent:
-    EXIT_SILENT) and not in Fault/QuickStop (EXIT_DRIVE); --telemetry-hz
-    written first."""
+    EXIT_SILENT) and not in Fault/QuickStop (EXIT_DRIVE); the scenario
+    within the drive's v_max; --telemetry-hz written first (its old value
+    into ``restore``, which the end of the run writes back)."""
     proto, node = link.proto, args.node
     hb = wait_alive(link, node, args.timeout)
     state = hb.signals["State"]
@@ -298,11 +358,31 @@ def _run_start_state(args: argparse.Namespace, link: Link) -> int:
         raise ToolError(EXIT_DRIVE, f"node {node} is in "
                                     f"{describe_state(proto, hb)}; clear it "
                                     f"first ({PROG} clear --node {node})")
+    _check_scenario_speed(args, link, scenario)
     if args.telemetry_hz is not None:
+        old = read_param(link, node, "telemetry_hz", args.timeout)
         resp = param_access(link, node, proto.param_ids["telemetry_hz"],
                             args.telemetry_hz, args.timeout)
+        if old != float(resp.signals["Value"]):
+            restore["telemetry_hz"] = old
         print(format_param_response(proto, resp))
     return state
+
+
+def _restore_params(args: argparse.Namespace, link: Link, restore: dict) -> list[str]:
+    """Write back what the run changed (after the drive stopped); lines for
+    the summary. A write the drive refuses (in Fault it takes none) is said
+    with the command that finishes the job."""
+    out = []
+    for name, value in restore.items():
+        try:
+            param_access(link, args.node, link.proto.param_ids[name], value, args.timeout)
+            out.append(f"{name} restored to {format_value(value)} {param_unit(name)}".rstrip())
+        except ToolError as exc:
+            out.append(f"{name} NOT restored ({exc.message}); when the drive is "
+                       f"disabled: {PROG} param write {name} {format_value(value)} "
+                       f"--node {args.node}")
+    return out
 
 
 def _enable_refused(link: Link, node: int, timeout: float,
@@ -315,7 +395,8 @@ def _enable_refused(link: Link, node: int, timeout: float,
                                       f"{link.where}")
     return ToolError(EXIT_DRIVE, f"node {node} refused Enable: state still "
                                  f"{describe_state(link.proto, last[0])} "
-                                 f"after {timeout:g} s")
+                                 f"after {timeout:g} s; "
+                                 f"{way_out(last[0].signals['State'], node)}")
 
 
 def _enable_holding(args: argparse.Namespace, link: Link, scenario,
@@ -348,7 +429,8 @@ def _enable_holding(args: argparse.Namespace, link: Link, scenario,
             if hb.signals["State"] == STATE_ENABLED:
                 return next_t
             raise ToolError(EXIT_DRIVE, f"node {node} refused Enable: state "
-                                        f"{describe_state(proto, hb)}")
+                                        f"{describe_state(proto, hb)}; "
+                                        f"{way_out(hb.signals['State'], node)}")
         now = time.perf_counter()
         if now >= give_up:
             raise _enable_refused(link, node, args.timeout, last)
@@ -489,7 +571,9 @@ def cmd_run(args: argparse.Namespace, link: Link) -> int:
             "scenario_text": scenario.text, "rate_hz": args.rate,
             "duration_s": args.duration, "stop_mode": args.stop_mode,
             "log": args.log}
-    state = _run_start_state(args, link)
+    restore: dict[str, float] = {}
+    state = _run_start_state(args, link, scenario, restore)
+    rx_errors_start = link.last_heartbeat[node].signals["RxErrorCount"]
     sender = _Sender(link, node, args.scenario)
     if state == STATE_ENABLED:
         print(f"node {node} is already OperationEnabled; streaming at once")
@@ -499,10 +583,21 @@ def cmd_run(args: argparse.Namespace, link: Link) -> int:
                                                pacing, need_enable)
         stats.window = False
         error, code = _run_stop(args, link, sender, info, error, code)
+    if restore:
+        info["restored"] = _restore_params(args, link, restore)
     link.stop_reception()
     stats.finish()
     info["stop_reason"] = stop_reason
     _write_run_summary(args, run_summary(link, stats, pacing, info))
+    for line in info.get("restored", []):
+        print(line)
+    if error is not None and error.code == EXIT_DRIVE:
+        hb = link.last_heartbeat.get(node)
+        rejected = max(0, hb.signals["RxErrorCount"] - rx_errors_start) if hb else 0
+        more = (f"; the drive rejected {rejected} frame(s) during the run (heartbeat "
+                "RxErrorCount)" if rejected else "")
+        state = hb.signals["State"] if hb is not None else STATE_FAULT
+        error = ToolError(error.code, f"{error.message}{more}; {way_out(state, node)}")
     if error is not None:
         raise error
     return code
@@ -559,10 +654,18 @@ def cmd_state(args: argparse.Namespace, link: Link) -> int:
         if st == STATE_ENABLED:
             print(f"node {node}: already OperationEnabled")
             return EXIT_OK
-        print(f"note: the drive's watchdog trips unless SetVelocity frames "
-              f"follow (use '{PROG} run')", file=sys.stderr)
+        watchdog_ms = read_param(link, node, "watchdog_ms", args.timeout)
     hb = command_and_confirm(link, node, what, args.timeout)
     print(f"node {node}: {describe_state(proto, hb)}")
+    if what == "enable":
+        if watchdog_ms > 0:
+            print(f"note: node {node}'s watchdog faults it (Watchdog) unless a "
+                  f"SetVelocity frame comes at least every {watchdog_ms:g} ms (watchdog_ms): "
+                  f"stream them now ({PROG} run --node {node} streams a scenario), or "
+                  f"{PROG} disable --node {node}")
+        else:
+            print(f"note: node {node}'s watchdog is off (watchdog_ms 0): it holds the "
+                  "last SetVelocity until told otherwise")
     return EXIT_OK
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import logging
 import socket
 import struct
 import sys
@@ -27,6 +28,48 @@ from .protocol import (BROADCAST_NODE, SAMPLE_NAMES, Decoded, Protocol,
                        ProtocolError)
 
 PROG = "epac-master"
+
+#: python-can's socketcand client logs a warning for every TCP read that ends
+#: inside a frame ("Got incomplete message => waiting for more data": normal
+#: on a stream) and for every failed connect attempt of its 10 s retry loop
+#: (hundreds of thousands of lines at full CPU for a wrong port). Neither is
+#: news to the user: open_link probes the server itself and says once what
+#: is wrong; python-can's errors still show.
+SOCKETCAND_LOGGER = "can.interfaces.socketcand.socketcand"
+
+
+def quiet_socketcand() -> None:
+    """Keep python-can's socketcand chatter (its warnings) out of the output."""
+    logging.getLogger(SOCKETCAND_LOGGER).setLevel(logging.ERROR)
+
+
+#: How often a refused connection is tried again while --timeout lasts [s].
+CONNECT_RETRY_S = 0.05
+
+
+def probe_socketcand(host: str, port: int, timeout: float, where: str) -> None:
+    """Connect to the socketcand server at host:port and close again, trying
+    for up to ``timeout`` s (a server that is still starting refuses
+    connections for a moment); ToolError(EXIT_BUS) with one line when no
+    connection was made in that time. python-can's own client would retry
+    for 10 s whatever --timeout says."""
+    deadline = time.monotonic() + timeout
+    last: Exception | None = None
+    while True:
+        left = deadline - time.monotonic()
+        try:
+            with socket.create_connection((host, port), timeout=max(0.05, left)):
+                return
+        except OSError as exc:
+            last = exc
+        if time.monotonic() + CONNECT_RETRY_S >= deadline:
+            break
+        time.sleep(CONNECT_RETRY_S)
+    reason = getattr(last, "strerror", None) or str(last) or type(last).__name__
+    raise ToolError(EXIT_BUS, f"cannot open the bus {where}: no socketcand server at "
+                              f"{host}:{port} ({reason}, tried for {timeout:g} s; is the "
+                              "port right and the server running?)")
+
 
 #: At shutdown, frames still queued are read (and logged) for this long at
 #: most [s]; a bus that delivers more than that is left unread (and said so).
@@ -289,6 +332,16 @@ def open_link(args: argparse.Namespace) -> Link:
     # tcp_tune (TCP_NODELAY, quick ACKs) is on; --bus-kwargs tcp_tune=False
     # still turns it off.
     extra = {"tcp_tune": True} if cfg.get("interface") == "socketcand" else {}
+    if cfg.get("interface") == "socketcand":
+        quiet_socketcand()
+        kw = {**cfg, **dict(getattr(args, "bus_kwargs", None) or {})}
+        if kw.get("host") is None or kw.get("port") is None:
+            raise BadInput("socketcand needs host and port: --bus-kwargs host=HOST port=PORT")
+        try:
+            port = int(kw["port"])
+        except (TypeError, ValueError):
+            raise BadInput(f"socketcand port must be a number, got {kw['port']!r}") from None
+        probe_socketcand(str(kw["host"]), port, getattr(args, "timeout", 1.0), where)
     try:
         bus = can.cli.create_bus_from_namespace(args, **extra)
     except argparse.ArgumentError as exc:

@@ -235,7 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("decode", help="decode every frame into CSV",
                        description="Decode every frame of LOG with the DBC.",
                        epilog=DECODE_EPILOG, formatter_class=fmt)
-    p.add_argument("log", metavar="LOG", help=f"log file ({', '.join(ALL_SUFFIXES)})")
+    p.add_argument("log", metavar="LOG|DIR", help=f"log file ({', '.join(ALL_SUFFIXES)}) "
+                   "or a SIL output folder (its bus.log)")
     p.add_argument("-o", "--out", metavar="DIR", help="one CSV per message into DIR")
     p.add_argument("--long", metavar="CSV", help="one long table (a row per signal value)")
     p.add_argument("--json", metavar="PATH", help="decode summary as JSON ('-': stdout)")
@@ -245,7 +246,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Summarise LOG: tracking, estimates, timing, "
                                    "gaps, states, faults, bus load.",
                        epilog=REPORT_EPILOG, formatter_class=fmt)
-    p.add_argument("log", metavar="LOG", help=f"log file ({', '.join(ALL_SUFFIXES)})")
+    p.add_argument("log", metavar="LOG|DIR", help=f"log file ({', '.join(ALL_SUFFIXES)}) "
+                   "or a SIL output folder (its bus.log)")
     p.add_argument("--json", metavar="PATH", help="write the report as JSON ('-': stdout)")
     p.add_argument("--bitrate", type=finite_float, default=1_000_000.0, metavar="BIT/S",
                    help="nominal bitrate for the bus load [bit/s] (default 1000000)")
@@ -493,6 +495,39 @@ def report_log(path, db, window: Window = Window(), bitrate: float = 1e6,
     return out
 
 
+def require_drive(r: dict) -> None:
+    """BadInput unless the report is of an epac drive: a log without the
+    node's frames, or whose heartbeat ids carry another device's traffic
+    (State or FaultCode outside the DBC's tables in most of them), gets no
+    figures (they would be another device's bytes read as an epac drive's)."""
+    src = r.get("source", "the log")
+    node = r.get("node")
+    hb = r.get("heartbeat") or {}
+    valid, invalid = hb.get("count", 0) or 0, hb.get("invalid", 0) or 0
+    ids = ", ".join(f"{m['id']}" for m in (r.get("messages") or [])[:8])
+    if node is None:
+        raise BadInput(f"{src}: no frames of an epac drive in {r.get('frames', 0)} frames "
+                       f"(ids seen: {ids or 'none'}): not a log of this protocol "
+                       "(firmware/protocol/epac.dbc)")
+    if valid == 0 or invalid > valid:
+        raise BadInput(f"{src}: node {node} sent {valid} drive heartbeat(s) and {invalid} "
+                       "frame(s) on its heartbeat id that no epac drive sends (a State or "
+                       "FaultCode outside the DBC's tables): another device's traffic on "
+                       "these ids, not an epac drive's log; no figures given")
+
+
+def sil_bus_log(path: Path) -> Path:
+    """The bus.log of a SIL output folder (epac-sil --out DIR), or BadInput
+    saying what the folder holds."""
+    log = path / "bus.log"
+    if log.is_file():
+        return log
+    has = ", ".join(sorted(p.name for p in path.iterdir())[:6]) or "nothing"
+    raise BadInput(f"{path}: a folder without bus.log (it holds {has}): a SIL run with "
+                   "--bus none logs no frames; epac-log plot DIR and compare DIR read "
+                   "its trace.csv and summary.json")
+
+
 def window_from_args(args, db) -> Window:
     """The tracking window of --t-start, --t-end, --edge-window, --edge-jump
     and --state (names of the DBC's State table, or 'any')."""
@@ -718,6 +753,7 @@ def run_figures(path: Path, db, args, warn, progress=None) -> dict:
         return out
     rep = report_log(path, db, window=window, bitrate=args.bitrate, node=args.node,
                      origin=args.time_origin, warn=warn, progress=progress)
+    require_drive(rep)
     rep["message_rates_hz"] = {f"{m['name'] or m['id']}@{m['node']}": m["rate_hz"]
                                for m in rep["messages"] if m["rate_hz"] is not None}
     return rep
@@ -766,8 +802,14 @@ def _dispatch(args, warn, progress) -> int:
     if cmd == "decode":
         if args.out is None and args.long is None and args.json is None:
             raise BadInput("decode: give -o DIR, --long CSV and/or --json PATH")
-        s = decode_log(Path(args.log), db, Path(args.out) if args.out else None,
+        path = Path(args.log)
+        if path.is_dir():                  # a SIL output folder: its bus.log
+            path = sil_bus_log(path)
+        s = decode_log(path, db, Path(args.out) if args.out else None,
                        Path(args.long) if args.long else None, warn, progress)
+        if not s["decoded"]:
+            raise BadInput(f"{path}: no frame of the protocol (firmware/protocol/epac.dbc) "
+                           f"in {s['frames']} frames: not a log of an epac drive")
         if args.json:
             _write_json(_clean(s), args.json)
         if args.json != "-":
@@ -785,9 +827,13 @@ def _dispatch(args, warn, progress) -> int:
             v = getattr(args, name)
             if v is not None and v <= 0:
                 raise BadInput(f"--{name.replace('_', '-')} must be > 0 s")
-        r = report_log(Path(args.log), db, window_from_args(args, db),
+        path = Path(args.log)
+        if path.is_dir():                  # a SIL output folder: its bus.log
+            path = sil_bus_log(path)
+        r = report_log(path, db, window_from_args(args, db),
                        args.bitrate, args.stuffing, args.node, args.time_origin,
                        args.heartbeat_period, args.telemetry_period, warn, progress)
+        require_drive(r)
         r = _clean(r)
         if args.json:
             _write_json(r, args.json)

@@ -206,7 +206,21 @@ def _progress_bar(path: Path, size: int, enabled: Optional[bool]):
 
 def read_frames(path: os.PathLike, warn: Optional[Callable] = None,
                 progress: Optional[bool] = None) -> Iterator[tuple[can.Message, str]]:
-    """Yield (message, location) for every frame of a log, streaming.
+    """_read_frames_raw on one clock: a log whose frames carry two clocks
+    has the run's own clock moved onto the wall clock (clock_offset), as
+    read_batches does."""
+    warn = warn if warn is not None else Warnings()
+    offset = _two_clock_offset(path, warn)
+    for msg, where in _read_frames_raw(path, warn, progress):
+        if offset is not None and msg.timestamp < SIM_CLOCK_MAX_S:
+            msg.timestamp += offset
+        yield msg, where
+
+
+def _read_frames_raw(path: os.PathLike, warn: Optional[Callable] = None,
+                     progress: Optional[bool] = None) -> Iterator[tuple[can.Message, str]]:
+    """Yield (message, location) for every frame of a log, streaming, with
+    the timestamps of the file.
 
     location is the line number ('N') for text logs, 'object N' for BLF. warn(path,
     where, text) receives each problem (default: a Warnings to stderr).
@@ -339,9 +353,80 @@ _FD_LINE = re.compile(
     rb"[0-9A-Fa-f]((?:[0-9A-Fa-f]{2}){0,64})(?:[ \t]+[RrTt])?[ \t\r]*$")
 
 
+# --------------------------------------------------------------------------
+# one clock for the whole log
+
+#: A stamp at or after this is Unix time (2001-09-09) [s].
+WALL_CLOCK_MIN_S = 1.0e9
+#: A stamp below this is a run's own clock, counted from its start (about
+#: three years) [s].
+SIM_CLOCK_MAX_S = 1.0e8
+
+
+def clock_offset(t: np.ndarray) -> Optional[float]:
+    """The offset [s] that puts a log's run-clock stamps on its wall clock,
+    or None when the log has one clock.
+
+    A master on a bus whose server stamps the drive's frames with the
+    simulation's clock writes its own frames with Unix time and the drive's
+    with simulated time, in the order it saw them. That order bounds the
+    offset: a wall-stamped frame w written between run-clock frames p and n
+    has w - n <= offset <= w - p. The offset is the median of those
+    intervals' midpoints (the one bound there is at either end)."""
+    t = np.asarray(t, dtype=np.float64)
+    sim = t < SIM_CLOCK_MAX_S
+    wall = t >= WALL_CLOCK_MIN_S
+    if not sim.any() or not wall.any():
+        return None
+    idx = np.arange(t.size)
+    prev_i = np.maximum.accumulate(np.where(sim, idx, -1))
+    next_i = np.minimum.accumulate(np.where(sim, idx, t.size)[::-1])[::-1]
+    w = np.flatnonzero(wall)
+    have_p = prev_i[w] >= 0
+    have_n = next_i[w] < t.size
+    hi = t[w] - t[np.clip(prev_i[w], 0, None)]
+    lo = t[w] - t[np.clip(next_i[w], None, t.size - 1)]
+    mid = np.where(have_p & have_n, 0.5 * (lo + hi), np.where(have_p, hi, lo))
+    return float(np.median(mid))
+
+
+def _two_clock_offset(path: os.PathLike, warn: Callable) -> Optional[float]:
+    """clock_offset of the log at path when its first batch of frames holds
+    both clocks (a master's log has its own frames among the first), with a
+    warning that says so; None otherwise, without a second pass."""
+    def quiet(*_args) -> None:
+        return None
+
+    first = next(iter(_read_batches_raw(path, warn=quiet)), None)
+    if first is None or clock_offset(first.t) is None:
+        return None
+    t = np.concatenate([b.t for b in _read_batches_raw(path, warn=quiet)])
+    offset = clock_offset(t)
+    if offset is not None:
+        warn(path, "", f"two clocks in one log (the drive's frames on the simulation's "
+                       f"clock, the master's on the wall clock): the drive's moved by "
+                       f"{offset:+.6f} s onto the wall clock, by the order the master "
+                       "wrote them")
+    return offset
+
+
 def read_batches(path: os.PathLike, warn: Optional[Callable] = None,
                  progress: Optional[bool] = None,
                  size: Optional[int] = None) -> Iterator[FrameBatch]:
+    """_read_batches_raw on one clock: a log whose frames carry two clocks
+    has the run's own clock moved onto the wall clock (clock_offset), as
+    read_frames does."""
+    warn = warn if warn is not None else Warnings()
+    offset = _two_clock_offset(path, warn)
+    for batch in _read_batches_raw(path, warn, progress, size):
+        if offset is not None:
+            batch.t = np.where(batch.t < SIM_CLOCK_MAX_S, batch.t + offset, batch.t)
+        yield batch
+
+
+def _read_batches_raw(path: os.PathLike, warn: Optional[Callable] = None,
+                      progress: Optional[bool] = None,
+                      size: Optional[int] = None) -> Iterator[FrameBatch]:
     """Yield the frames of a log as FrameBatch arrays of up to ``size``
     frames (default BATCH_FRAMES), streaming (memory stays flat).
 
@@ -358,7 +443,7 @@ def read_batches(path: os.PathLike, warn: Optional[Callable] = None,
     warn = warn if warn is not None else Warnings()
     size = BATCH_FRAMES if size is None else int(size)
     if fmt != "log":
-        yield from _batches_of_messages(read_frames(path, warn=warn, progress=progress),
+        yield from _batches_of_messages(_read_frames_raw(path, warn=warn, progress=progress),
                                         size, "object" if fmt == "blf" else "line")
         return
     nbytes = path.stat().st_size
