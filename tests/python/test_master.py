@@ -66,6 +66,7 @@ class FakeDrive(threading.Thread):
         self.params = {pid: 1.0 for pid in PROTO.param_names}
         self.params[PID["watchdog_ms"]] = 100.0
         self.params[PID["telemetry_hz"]] = telemetry_hz
+        self.params[PID["v_max"]] = 0.0          # no velocity limit (the fake has none)
         self.received: list[can.Message] = []
         self.sent: list[can.Message] = []
         self.vd = 0.0
