@@ -843,7 +843,9 @@ def cmd_monitor(args: argparse.Namespace, link: Link) -> int:
     return EXIT_OK
 
 
-COMMAND_FUNCS = {"run": cmd_run, "enable": cmd_state, "disable": cmd_state,
+from .scope import cmd_scope  # noqa: E402 (the scope is a command like the others)
+
+COMMAND_FUNCS = {"scope": cmd_scope, "run": cmd_run, "enable": cmd_state, "disable": cmd_state,
                  "estop": cmd_state, "clear": cmd_state, "param": cmd_param,
                  "version": cmd_version, "monitor": cmd_monitor,
                  "port-status": cmd_port_status}

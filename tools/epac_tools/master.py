@@ -29,6 +29,7 @@ from .commands import COMMAND_FUNCS
 from .errors import (EXIT_BUS, EXIT_DRIVE, EXIT_PARAM, EXIT_SILENT,  # noqa: F401 (re-exported)
                      BadInput)
 from .link import PROG, open_link
+from .scope import add_scope_parser
 from .protocol import BROADCAST_NODE, MODE_NAMES, NODE_MAX, NODE_MIN, Protocol
 
 __all__ = ["run", "main", "build_parser", "PROG", "EXIT_BUS", "EXIT_SILENT",
@@ -255,6 +256,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = _subcommand(subs, "version", help="ask for the firmware version",
                     description="Send VersionQuery and print the "
                     "Version frame.", epilog=EPILOG, formatter_class=raw)
+
+    add_scope_parser(subs, _subcommand)
 
     p = _subcommand(subs, "monitor", help="print heartbeats and telemetry",
                     description="Decode and print the node's frames "
