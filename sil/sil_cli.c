@@ -12,6 +12,7 @@
 #include <string.h>
 #include "epac_can_limits.h"
 #include "sil_cli.h"
+#include "sil_socketcand_proto.h"
 #include "sil_params.h"
 
 #define PROG "epac-sil"
@@ -163,6 +164,45 @@ static sil_status_t fail_usage(char *err, size_t err_len, const char *fmt, const
 {
     snprintf(err, err_len, fmt, a, b);
     return SIL_ERR_CONFIG;
+}
+
+/* Is spec a --bus spec of the documented forms (the usage text)?  A spec
+ * that is not is a bad option (exit 2); one of these forms that cannot be
+ * opened (no such interface, the port taken) is the bus's failure (exit 1). */
+static bool bus_spec_ok(const char *spec)
+{
+    if (strcmp(spec, "inproc") == 0) {
+        return true;
+    }
+    if (strncmp(spec, "socketcan:", 10) == 0) {
+        const size_t n = strlen(spec + 10);
+        return n >= 1u && n <= 15u && strcspn(spec + 10, ", \t") == n; /* IFNAMSIZ - 1 */
+    }
+    if (strncmp(spec, "socketcand:", 11) != 0) {
+        return false;
+    }
+    const char *p = spec + 11;
+    const size_t digits = strspn(p, "0123456789");
+    if (digits < 1u || digits > 5u || strtoul(p, NULL, 10) > 65535ul) {
+        return false;
+    }
+    for (p += digits; *p == ','; ) {
+        const char *item = p + 1;
+        const size_t len = strcspn(item, ",");
+        char name[SIL_SCD_CHANNEL_MAX + 1u];
+        if (strncmp(item, "channel=", 8) == 0 && len > 8u && len - 8u <= SIL_SCD_CHANNEL_MAX) {
+            memcpy(name, item + 8, len - 8u);
+            name[len - 8u] = '\0';
+            if (!sil_scd_channel_is_valid(name)) {
+                return false;
+            }
+        } else if (!((len == 9u && strncmp(item, "beacon=on", 9) == 0) ||
+                     (len == 10u && strncmp(item, "beacon=off", 10) == 0))) {
+            return false;
+        }
+        p = item + len;
+    }
+    return *p == '\0';
 }
 
 bool sil_cli_parse_double(const char *s, double *out)
@@ -373,7 +413,14 @@ sil_status_t sil_cli_parse(sil_cli_t *cli, int argc, const char *const *argv, ch
             cli->out_dir = val;
             cli->out_given = true;
             break;
-        case OPT_BUS:       rc->bus_spec = (strcmp(val, "none") == 0) ? NULL : val; break;
+        case OPT_BUS:
+            if (strcmp(val, "none") != 0 && !bus_spec_ok(val)) {
+                return fail_usage(err, err_len, "--bus: '%s' is not inproc, none, socketcan:IFACE or "
+                                  "socketcand:PORT[,channel=NAME][,beacon=on|off] (PORT 0..65535)%s",
+                                  val, "");
+            }
+            rc->bus_spec = (strcmp(val, "none") == 0) ? NULL : val;
+            break;
         case OPT_NODE:      rc->drive.node_id = (uint8_t)u; break;
         case OPT_MASTER_RATE: rc->master_rate_hz = d; break;
         case OPT_PARAM_STORE:
