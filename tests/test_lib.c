@@ -216,6 +216,62 @@ static void test_lib_reports_the_interface(void)
     TEST_ASSERT_EQUAL_STRING(sil_trace_header, sil_lib_trace_header());
 }
 
+/* sil_lib_validate is the drive's own validation: the defaults pass, each
+ * coupled bound is refused naming the parameter the drive names, a value
+ * out of its range is refused by its own check, and the figures are those
+ * of the settings validated. */
+static void test_lib_validate_is_the_drives_validation(void)
+{
+    char bad[32];
+    char why[256];
+    double fig[SIL_LIB_FIGURES];
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, sil_lib_validate(0, NULL, NULL, bad, sizeof bad, fig,
+                                                    why, sizeof why));
+    TEST_ASSERT_EQUAL_STRING("", bad);
+    TEST_ASSERT_DOUBLE_WITHIN(1e-6, 0.1, fig[SIL_LIB_FIG_K_DT]);
+    TEST_ASSERT_DOUBLE_WITHIN(1e-9, 2.0, fig[SIL_LIB_FIG_SPEED_BOUND]);
+
+    const char *const k_names[] = {"k"};
+    const double k_values[] = {2000.0};
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNSTABLE, sil_lib_validate(1, k_names, k_values, bad,
+                                                              sizeof bad, fig, why, sizeof why));
+    TEST_ASSERT_EQUAL_STRING("dt", bad);
+    TEST_ASSERT_DOUBLE_WITHIN(1e-6, 2.0, fig[SIL_LIB_FIG_K_DT]);
+
+    const char *const g_names[] = {"m", "gamma"};
+    const double g_values[] = {2.0, 150.0};
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNSTABLE, sil_lib_validate(2, g_names, g_values, bad,
+                                                              sizeof bad, fig, why, sizeof why));
+    TEST_ASSERT_EQUAL_STRING("gamma", bad);
+    TEST_ASSERT_DOUBLE_WITHIN(1e-4, 2.4, fig[SIL_LIB_FIG_ADAPT_LOOP]);
+
+    const char *const r_names[] = {"kba"};
+    const double r_values[] = {1.5};
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, sil_lib_validate(1, r_names, r_values, bad, sizeof bad,
+                                                           NULL, why, sizeof why));
+    TEST_ASSERT_EQUAL_STRING("kba", bad);
+
+    const char *const u_names[] = {"nonsense"};
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNKNOWN_PARAM, sil_lib_validate(1, u_names, r_values, bad,
+                                                                   sizeof bad, NULL, why,
+                                                                   sizeof why));
+    TEST_ASSERT_TRUE(strstr(why, "not a firmware parameter") != NULL);
+}
+
+static void test_lib_param_info_is_the_table(void)
+{
+    const char *unit = NULL;
+    double lo = 0.0;
+    double dflt = 0.0;
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_GAMMA, sil_lib_param_info("gamma", &unit, NULL, &lo, NULL,
+                                                               NULL, &dflt));
+    TEST_ASSERT_EQUAL_STRING("s/m^2", unit);
+    TEST_ASSERT_DOUBLE_WITHIN(1e-12, 1e-9, lo);
+    TEST_ASSERT_DOUBLE_WITHIN(1e-7, 0.1, dflt);
+    TEST_ASSERT_EQUAL_INT(-1, sil_lib_param_info("nonsense", NULL, NULL, NULL, NULL, NULL, NULL));
+    TEST_ASSERT_EQUAL_INT(-1, sil_lib_param_info(NULL, NULL, NULL, NULL, NULL, NULL, NULL));
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -226,5 +282,7 @@ int main(void)
     RUN_TEST(test_lib_refuses_bad_arguments_naming_them);
     RUN_TEST(test_lib_fault_is_a_result);
     RUN_TEST(test_lib_reports_the_interface);
+    RUN_TEST(test_lib_validate_is_the_drives_validation);
+    RUN_TEST(test_lib_param_info_is_the_table);
     return UNITY_END();
 }
