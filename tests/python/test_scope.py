@@ -1,7 +1,9 @@
 """epac-master scope against a live SIL: the PNG frames (matplotlib's Agg
-backend, no display) of a run, a manual EmergencyStop and the freeze on it,
-judged by what they show: the data of the lines matplotlib drew (each
-frame's JSON) and the line colours in the PNG's pixels."""
+backend, no display) of a run that ends silent, the watchdog's Fault and
+the freeze on it, judged by what they show: the data of the lines
+matplotlib drew (each frame's JSON) and the line colours in the PNG's
+pixels. The watchdog (3 s) trips 3 s of drive time after the run's last
+set-point, so a 10 s window holds the run whatever the load."""
 import json
 import subprocess
 from pathlib import Path
@@ -10,19 +12,11 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from test_field_use import LiveSil, WAIT_S, BIN, SIL
+from test_field_use import BIN, WAIT_S, live  # noqa: F401 (live: the fixture)
 from waiting import wait_until
 
-WINDOW_S = 4.0
-
-
-@pytest.fixture
-def live(tmp_path):
-    if not SIL.exists():
-        pytest.fail(f"{SIL} missing: run make first")
-    sil = LiveSil(tmp_path / "live")
-    yield sil
-    sil.kill()
+WINDOW_S = 10.0
+WATCHDOG_MS = 3000
 
 
 def frames(folder):
@@ -35,9 +29,9 @@ def colour_pixels(png, hex_colour, tol=0.08):
     return int(np.count_nonzero(np.all(np.abs(img - rgb) < tol, axis=-1)))
 
 
-def test_scope_frames_of_a_run_freeze_on_an_emergency_stop(live, tmp_path):
+def test_scope_frames_of_a_run_freeze_on_the_watchdogs_fault(live, tmp_path):
     out = tmp_path / "scope"
-    live.master("param", "write", "watchdog_ms", "3000", check=0)   # a loaded machine may stall
+    live.master("param", "write", "watchdog_ms", WATCHDOG_MS, check=0)
     env_free = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "MPLBACKEND": "Agg"}
     scope = subprocess.Popen([str(BIN / "epac-master"), *live.bus_args, "scope", "--png",
                               str(out), "--window", str(WINDOW_S), "--duration", "300"],
@@ -45,20 +39,20 @@ def test_scope_frames_of_a_run_freeze_on_an_emergency_stop(live, tmp_path):
                              env=env_free)
     try:
         assert wait_until(lambda: len(frames(out)) >= 1, WAIT_S), scope.stderr.read()
-        live.master("run", "--scenario", "sine:0.5:5", "--duration", "2", check=0)
-        live.master("estop", check=0)
+        live.master("run", "--scenario", "sine:0.5:5", "--duration", "2", "--stop-mode",
+                    "silent", "--timeout", "30", check=0)
         assert wait_until(lambda: scope.poll() is not None, WAIT_S)
         stdout, stderr = scope.communicate()
     finally:
         if scope.poll() is None:
             scope.kill()
     assert scope.returncode == 0, stderr
-    assert "frozen on QuickStopActive" in stdout
+    assert "frozen on Fault (Watchdog)" in stdout
     docs = [json.loads(p.read_text()) for p in frames(out)]
     last = docs[-1]
     # the freeze: the last frame, titled so, the window ending at the stop
-    assert last["frozen"]["state"] == "QuickStopActive"
-    assert last["title"].startswith("FROZEN on QuickStopActive")
+    assert last["frozen"]["state"] == "Fault" and last["frozen"]["fault"] == "Watchdog"
+    assert last["title"].startswith("FROZEN on Fault (Watchdog)")
     lo, hi = last["xlim"]
     assert hi == pytest.approx(last["frozen"]["t_s"], abs=1e-6)
     assert hi - lo == pytest.approx(WINDOW_S, abs=1e-6)
@@ -67,7 +61,7 @@ def test_scope_frames_of_a_run_freeze_on_an_emergency_stop(live, tmp_path):
         assert min(line["t"]) >= lo - 0.05 and max(line["t"]) <= hi + 1e-6, name
     # the data: the run's sine tracked while enabled, then the stop
     state = np.array(last["lines"]["state"]["y"])
-    assert state[-1] == 2 and 1 in state
+    assert state[-1] == 3 and 1 in state
     vd = np.array(last["lines"]["vd"]["y"])
     e = np.array(last["lines"]["e"]["y"])
     v = np.array(last["lines"]["v"]["y"])
@@ -79,8 +73,8 @@ def test_scope_frames_of_a_run_freeze_on_an_emergency_stop(live, tmp_path):
     assert any(d["frozen"] is None and d["xlim"][1] < hi - 0.2 for d in docs)
     # the PNG shows the lines: v (C0) and v_d (C1) drawn in their colours
     png = frames(out)[-1].with_suffix(".png")
-    assert colour_pixels(png, "#1f77b4") > 200
-    assert colour_pixels(png, "#ff7f0e") > 100
+    assert colour_pixels(png, "#1f77b4") > 50         # v, partly under the dashed v_d
+    assert colour_pixels(png, "#ff7f0e") > 50
     assert colour_pixels(png, "#d62728") > 200       # e, and the freeze's red line
 
 

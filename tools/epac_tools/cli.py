@@ -30,7 +30,7 @@ from .model import PARAM_SPECS, Params, validate
 
 __all__ = ["EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED",
            "ToolError", "BadInput", "NEGATIVE_NUMBER", "ArgumentParser", "run_main",
-           "finite_float", "positive_float", "json_safe", "add_param_options",
+           "finite_float", "positive_float", "json_safe", "write_json", "add_param_options",
            "params_from_args"]
 
 #: What argparse must take for a (negative) number, not for an option:
@@ -121,6 +121,21 @@ def json_safe(x: Any) -> Any:
     if isinstance(x, (list, tuple)):
         return [json_safe(v) for v in x]
     return x
+
+
+def write_json(dest: str, doc: Any) -> None:
+    """doc as strict JSON (json_safe) into the file dest, or stdout for "-";
+    BadInput naming the file when it cannot be written."""
+    import json
+    text = json.dumps(json_safe(doc), indent=2, allow_nan=False) + "\n"
+    if dest == "-":
+        sys.stdout.write(text)
+        return
+    try:
+        with open(dest, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    except OSError as exc:
+        raise BadInput(f"cannot write {dest}: {exc.strerror}") from None
 
 
 def add_param_options(parser: argparse.ArgumentParser,

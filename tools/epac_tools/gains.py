@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 from typing import Sequence
@@ -23,7 +22,7 @@ import numpy as np
 
 from . import __version__
 from .cli import (EXIT_CHECK_FAILED, EXIT_OK, ArgumentParser, BadInput,
-                  add_param_options, json_safe, params_from_args, run_main)
+                  add_param_options, params_from_args, run_main, write_json)
 from . import fwcheck
 from .design import Analysis, NumericRangeError, analyse, place
 from .model import (GAIN_NAMES, PARAM_NAMES, Params, format_value,
@@ -341,16 +340,7 @@ def _body(args: argparse.Namespace) -> int:
         doc["emit"] = {"sil": emit_text(params, "sil", args.emit_all).strip(),
                        "master": emit_text(params, "master",
                                            args.emit_all).splitlines()}
-        text = json.dumps(json_safe(doc), indent=2,
-                          allow_nan=False) + "\n"
-        if args.json == "-":
-            sys.stdout.write(text)
-        else:
-            try:
-                with open(args.json, "w", encoding="utf-8") as fh:
-                    fh.write(text)
-            except OSError as exc:
-                raise BadInput(f"cannot write {args.json}: {exc.strerror}") from None
+        write_json(args.json, doc)
     if args.emit is not None:
         sys.stdout.write(emit_text(params, args.emit, args.emit_all))
     if stdout_taken:

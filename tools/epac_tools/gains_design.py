@@ -30,14 +30,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 from typing import Sequence
 
 from . import fwcheck
 from .cli import (EXIT_CHECK_FAILED, EXIT_OK, ArgumentParser, BadInput,
-                  finite_float, json_safe, positive_float, run_main)
+                  finite_float, positive_float, run_main, write_json)
 from .design import (PI_VELOCITY_KINDS, NumericRangeError, PiDesignError, analyse,
                      pi_delay, pi_design_bandwidth, pi_design_gain, pi_margins,
                      pi_max_bandwidth, place)
@@ -321,15 +320,7 @@ def body(args: argparse.Namespace) -> int:
     ok = all(d.checks().values())
     out_taken = args.emit is not None or args.json == "-"
     if args.json is not None:
-        text = json.dumps(json_safe(as_dict(d)), indent=2, allow_nan=False) + "\n"
-        if args.json == "-":
-            sys.stdout.write(text)
-        else:
-            try:
-                with open(args.json, "w", encoding="utf-8") as fh:
-                    fh.write(text)
-            except OSError as exc:
-                raise BadInput(f"cannot write {args.json}: {exc.strerror}") from None
+        write_json(args.json, as_dict(d))
     if args.emit == "master":
         sys.stdout.write("\n".join(master_lines(d.values())) + "\n")
     elif args.emit == "sil":
