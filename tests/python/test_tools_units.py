@@ -10,7 +10,7 @@ import can
 import numpy as np
 import pytest
 
-from epac_tools import design, gains, model
+from epac_tools import cli, design, gains, model
 from epac_tools.errors import BadInput
 from epac_tools.model import PAPER, Params
 from epac_tools.protocol import (BROADCAST_NODE, Protocol, ProtocolError, check_node,
@@ -614,7 +614,7 @@ def test_small_formats():
     assert gains._cplx(-5 + 1e-14j) == "-5" and gains._cplx(1 / 3, digits=3) == "0.333"
     assert gains._yes(True) == "yes" and gains._yes(False) == "NO"
     assert gains._matrix(np.array([[1.0, -2.5]])) == "    [          1,        -2.5]"
-    assert gains.json_safe({"a": [math.inf, 1.0, (math.nan,)]}) == \
+    assert cli.json_safe({"a": [math.inf, 1.0, (math.nan,)]}) == \
         {"a": [None, 1.0, [None]]}
     assert gains.emit_text(PAPER, "master") == ("param-write l1 13.96\nparam-write l2 0.6667\n"
                                                 "param-write k 100\nparam-write ko 10\n"
