@@ -66,7 +66,7 @@ def test_sigma0_and_sigma1_come_back_from_a_guess_that_is_off(seed):
     assert lo < plant["sigma0"] < hi
     # the ramps stay below k_ba f_M: k_ba is not identified, and the fit says why
     assert fit.value["kba"] is None and fit.ci95["kba"] is None
-    assert any("never passed" in n for n in fit.notes)
+    assert any("not identified" in n and "k_ba >" in n for n in fit.notes)
     assert fit.model_class_ok and fit.rms_residual_m < 1e-6
 
 

@@ -1,6 +1,7 @@
-"""epac-ident run against a live SIL over socketcand: the plan runs, the log
-has both directions, the fit finds the plant, and the parameters the run
-changed are written back; a lost heartbeat and Ctrl-C bring the axis to a
+"""epac-ident run against a live SIL over socketcand: the plan runs (the
+holds and ramps in the PI mode, the pre-sliding ramps in the force mode),
+the log has both directions, the fit finds the plant (sigma0 by output
+error), and the parameters the run changed are written back; a lost heartbeat and Ctrl-C bring the axis to a
 stop and leave the log, run.json and what could be fitted."""
 
 from __future__ import annotations
@@ -56,15 +57,24 @@ def test_run_identifies_the_live_axis_and_restores_the_drive(live, tmp_path):
                                      "pos_max", "telemetry_hz"}
     assert "restore_failed" not in info
     # the pre-sliding segments are skipped, and the run says why
-    force = ("presliding", "reversal")
-    skipped = [s for s in info["segments"] if s["kind"] in force]
-    assert skipped and all("force set-point mode" in s["status"] for s in skipped)
-    assert all(s["status"] == "done" for s in info["segments"] if s["kind"] not in force)
+    # every segment ran, the force ramps and the reversal in the force mode
+    # (below f_m: no break-away on this plant)
+    assert all(s["status"] == "done" for s in info["segments"]), info["segments"]
+    assert {s["kind"] for s in info["segments"]} >= {"hold", "accel", "presliding", "reversal"}
+    assert info["fc_for_force_n"] == pytest.approx(PLANT["fc"], rel=0.02)
     doc = json.loads((out / "ident.json").read_text())
     assert doc["params"]["fc"]["value"] == pytest.approx(PLANT["fc"], rel=0.02)
     lo, hi = doc["params"]["m"]["ci95"]
     assert lo < doc["params"]["m"]["value"] < hi
     assert doc["params"]["m"]["value"] == pytest.approx(PLANT["m"], rel=0.2)
+    # sigma0 by output error over the pre-sliding segments of the log
+    assert doc["presliding_segments"] == 4
+    s0 = doc["params"]["sigma0"]
+    assert s0["value"] == pytest.approx(PLANT["sigma0"], rel=0.05)
+    assert s0["ci95"][0] < PLANT["sigma0"] < s0["ci95"][1]
+    # the ramps stay below f_m < k_ba f_M: k_ba is not claimed
+    assert doc["params"]["kba"]["value"] is None
+    assert (out / "presliding.png").exists() and (out / "oe.png").exists()
     assert doc["run"]["stop_reason"] == "plan done"
     # the log holds both directions: the master's SetVelocity (id NODE<<5|1)
     # and the drive's telemetry
@@ -86,6 +96,7 @@ def test_a_lost_heartbeat_stops_the_run_and_leaves_what_it_has(live, tmp_path):
     time.sleep(1.0)                        # the stall itself (what is tested)
     proc.send_signal(signal.SIGCONT)
     stdout, stderr = run.communicate(timeout=WAIT_S * 3)
+    assert (out / "run.json").exists(), stdout + stderr
     info = json.loads((out / "run.json").read_text())
     assert "no heartbeat" in info["stop_reason"] or "Fault" in info["stop_reason"], info
     assert run.returncode not in (0, 1), stdout + stderr

@@ -591,6 +591,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     ident_fit.write_json(doc, args.out / "ident.json")
     ident_fit.plot_stribeck(figs, args.out / "stribeck.png")
+    drawn = ident_fit.plot_presliding(figs, args.out / "presliding.png", args.out / "oe.png")
     print(f"{PROG} fit: node {doc['node']}, {doc['holds_used']} holds used, "
           f"{doc['holds_left_out']} left out, {doc['ramps_used']} ramps for the mass")
     for k in ident_fit.PARAM_NAMES:
@@ -604,7 +605,8 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     print(f"model class {'ok' if doc['model_class_ok'] else 'NOT ok'}")
     for n in doc["model_class_notes"] + doc["not_identified"] + doc["notes"]:
         print(f"  note: {n}")
-    print(f"wrote {args.out / 'ident.json'}, {args.out / 'stribeck.png'}")
+    print(f"wrote {args.out / 'ident.json'}, {args.out / 'stribeck.png'}"
+          + (f", {args.out / 'presliding.png'}, {args.out / 'oe.png'}" if drawn else ""))
     return EXIT_OK if doc["model_class_ok"] else EXIT_CHECK_FAILED
 
 

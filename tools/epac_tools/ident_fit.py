@@ -151,7 +151,9 @@ def find_holds(s: dict, settle_m: float = 2.0e-3) -> list[Hold]:
                                     f"not settled")
         holds.append(h)
     if holds:
-        floor = min(h.f_sd for h in holds)
+        # the steadiest hold's spread (a hold of one repeated value, as a
+        # stalled drive sends, has none: the floor stays above 0)
+        floor = max(min(h.f_sd for h in holds), 1e-6)
         for h in holds:
             if not h.used:
                 continue
@@ -312,8 +314,12 @@ def force_windows(path: Path, db, node: int) -> list[tuple[float, float]]:
         # a segment ends where the set-point is back at 0 after being off it
         back = (i < t.size and f[i] == 0.0 and np.any(f[start:i] != 0.0))
         if gap or back:
-            if np.any(f[start:i] != 0.0):
-                windows.append((float(t[start]), float(t[i - 1])))
+            nz = np.flatnonzero(f[start:i] != 0.0)
+            if nz.size:
+                # from the last 0 N before the force leaves it (frames at 0 N
+                # before that are the drive settling, not the segment)
+                first = start + max(int(nz[0]) - 1, 0)
+                windows.append((float(t[first]), float(t[i - 1])))
             start = i
     return windows
 

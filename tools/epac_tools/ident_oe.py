@@ -199,10 +199,20 @@ def fit_presliding(fixed: dict, segs: Sequence[Segment], noise_floor_m: float = 
     # the force passes k_ba f_M at rest (eq. (7)'s blend starts): below,
     # alpha = 0 and the fit is flat in k_ba
     u_max = max(float(np.max(np.abs(sg.u))) for sg in segs)
-    if u_max < 1.02 * value["kba"] * fixed["fs"]:
-        notes.append(f"k_ba: the forces (up to {u_max:.4g} N) never passed k_ba f_M = "
-                     f"{value['kba'] * fixed['fs']:.4g} N, where eq. (7)'s blend begins: only "
-                     f"k_ba > {u_max / fixed['fs']:.3g} is known; not identified")
+    # a k_ba that puts the blend just beyond the largest force explains the
+    # data as well (within the 95 % chi^2 of one parameter): the data only
+    # bound it from below
+    k_edge = min(1.0 - 1e-6, 1.02 * u_max / fixed["fs"])
+    flat = False
+    if value["kba"] < k_edge:
+        th_edge = th.copy()
+        th_edge[2] = math.log(k_edge / (1.0 - k_edge))
+        r_edge = _residuals(th_edge, fixed, segs)
+        flat = float(r_edge @ r_edge) - cost <= 3.84 * s2 * corr
+    if flat or u_max < 1.02 * value["kba"] * fixed["fs"]:
+        notes.append(f"k_ba: the forces (up to {u_max:.4g} N) stay where the data are "
+                     f"explained as well without eq. (7)'s blend, which begins at k_ba f_M: "
+                     f"only k_ba > {u_max / fixed['fs']:.3g} is known; not identified")
         value["kba"] = None
         ci["kba"] = None
     if rms > 5.0 * noise_floor_m:

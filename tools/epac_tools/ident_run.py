@@ -494,14 +494,16 @@ def run(args: argparse.Namespace) -> int:
         doc["run"] = info
         ident_fit.write_json(doc, out / "ident.json")
         ident_fit.plot_stribeck(figs, out / "stribeck.png")
+        ident_fit.plot_presliding(figs, out / "presliding.png", out / "oe.png")
         info["fit"] = "ok" if doc["model_class_ok"] else "model class not ok"
         print(f"{PROG}: {info['stop_reason']}; fitted {doc['holds_used']} holds, "
               f"wrote {out / 'ident.json'}")
         if code == EXIT_OK and error is None and not doc["model_class_ok"]:
             code = EXIT_CHECK_FAILED
-    except BadInput as exc:
-        info["fit"] = f"not fitted: {exc.message}"
-        print(f"{PROG}: {info['stop_reason']}; not fitted: {exc.message}", file=sys.stderr)
+    except (BadInput, ValueError, np.linalg.LinAlgError) as exc:
+        # whatever the log holds, run.json says how the run ended
+        info["fit"] = f"not fitted: {getattr(exc, 'message', str(exc))}"
+        print(f"{PROG}: {info['stop_reason']}; {info['fit']}", file=sys.stderr)
         if code == EXIT_OK and error is None:
             code = EXIT_CHECK_FAILED
     tmp = out / "run.json.tmp"
