@@ -180,109 +180,102 @@ def _progress(total: int, label: str, quiet: bool):
 DRIFT_M = 1.0e-3
 
 
-def _stream(args, link: Link, watch: _Watch, seg, lim, info: dict, entry: dict,
-            label: str) -> str | None:
-    """One segment's set-points on absolute deadlines (frame k at t0 + k /
-    rate); a slot missed entirely is skipped, never sent late.  Returns why
-    the run must stop, or None."""
-    node, rate = args.node, args.rate
-    _, vd, acc = ident.profile([seg], lim, rate)
-    period = 1.0 / rate
-    hb_s = args.heartbeat_ms / 1e3
-    bar = _progress(vd.size, label, args.quiet)
-    t0 = time.perf_counter()
-    try:
-        for k in range(vd.size):
-            due = t0 + k * period
-            now = time.perf_counter()
-            if due > now:
-                time.sleep(due - now)
-            elif now - due > period:
-                info["skipped_slots"] = info.get("skipped_slots", 0) + 1
-                continue
-            link.send("SetVelocity", node, {"Vd": float(vd[k]), "VdDot": float(acc[k])})
-            info["frames"] = info.get("frames", 0) + 1
-            if bar is not None:
-                bar.update(1)
-            link.check_bus()
-            why = watch.trouble(link.proto, hb_s)
-            if why is not None:
-                entry["status"] = f"stopped: {why}"
-                return why
-    finally:
-        if bar is not None:
-            bar.close()
-    # the last frame's v_d is 0: one more period for the drive to take it
-    link.send("SetVelocity", node, {"Vd": 0.0, "VdDot": 0.0})
-    return None
-
-
 #: a force segment ends early when the axis slides (break-away): a travel
 #: from the segment's start above BREAKAWAY_M (pre-sliding stays within
 #: f_M / sigma0, a few mm at the softest) or a speed above BREAKAWAY_V (a
 #: stiff contact released rings at some 0.1 m/s: speed alone says nothing)
 BREAKAWAY_V = 0.5
 BREAKAWAY_M = 5.0e-3
+#: the force comes back to 0 over this long after a break-away [s]
+BREAKAWAY_RAMP_S = 0.05
 #: in the force mode at f_d = 0 this long before the first force segment,
 #: for the bristles' spring-back from the PI mode's holding force to ring
 #: out [s]
 FORCE_SETTLE_S = 0.5
-#: the force comes back to 0 over this long after a break-away [s]
-BREAKAWAY_RAMP_S = 0.05
 
 FORCE_KINDS = ("presliding", "reversal")
 
 
-def _stream_force(args, link: Link, watch: _Watch, seg, fc_n: float, info: dict,
-                  entry: dict, label: str) -> str | None:
-    """One force segment's SetForce frames on absolute deadlines, for the
-    fitted f_m; at the first sign of sliding the force ramps back to 0 and
-    the segment ends.  Returns why the run must stop, or None."""
-    node, rate = args.node, args.rate
-    f = ident.force_profile(seg, fc_n, rate)
-    period = 1.0 / rate
+def _paced(args, link: Link, watch: _Watch, frames, info: dict, entry: dict, label: str,
+           stop_early=None) -> str | None:
+    """Send frames (a list of (message, signals)) on absolute deadlines,
+    frame k at t0 + k / rate; a slot missed entirely is skipped, never sent
+    late.  After each frame: the drive's trouble ends the run (returned),
+    stop_early(k) -> True ends the stream (None returned).  A progress bar
+    per call on a terminal."""
+    period = 1.0 / args.rate
     hb_s = args.heartbeat_ms / 1e3
-    with watch.lock:
-        x0 = watch.position[0] if watch.position is not None else 0.0
-    bar = _progress(f.size, label, args.quiet)
+    bar = _progress(len(frames), label, args.quiet)
     t0 = time.perf_counter()
-    k, last = 0, 0.0
     try:
-        while k < f.size:
+        for k, (name, signals) in enumerate(frames):
             due = t0 + k * period
             now = time.perf_counter()
             if due > now:
                 time.sleep(due - now)
             elif now - due > period:
                 info["skipped_slots"] = info.get("skipped_slots", 0) + 1
-                k += 1
                 continue
-            last = float(f[k])
-            link.send("SetForce", node, {"Force": last})
+            link.send(name, args.node, signals)
             info["frames"] = info.get("frames", 0) + 1
             if bar is not None:
                 bar.update(1)
-            k += 1
             link.check_bus()
             why = watch.trouble(link.proto, hb_s)
             if why is not None:
                 entry["status"] = f"stopped: {why}"
                 return why
-            with watch.lock:
-                v = watch.v
-                x = watch.position[0] if watch.position is not None else x0
-            if abs(v) > BREAKAWAY_V or abs(x - x0) > BREAKAWAY_M:
-                entry["status"] = f"break-away at {last:.4g} N: ended early"
-                # back to 0 over BREAKAWAY_RAMP_S, still on deadlines
-                n_down = max(1, int(BREAKAWAY_RAMP_S * rate))
-                for j in range(1, n_down + 1):
-                    time.sleep(max(0.0, t0 + (k + j) * period - time.perf_counter()))
-                    link.send("SetForce", node, {"Force": last * (1.0 - j / n_down)})
+            if stop_early is not None and stop_early(k):
                 return None
     finally:
         if bar is not None:
             bar.close()
-    link.send("SetForce", node, {"Force": 0.0})
+    return None
+
+
+def _stream(args, link: Link, watch: _Watch, seg, lim, info: dict, entry: dict,
+            label: str) -> str | None:
+    """One velocity segment's set-points (``ident.profile``) as SetVelocity
+    frames; why the run must stop, or None."""
+    _, vd, acc = ident.profile([seg], lim, args.rate)
+    frames = [("SetVelocity", {"Vd": float(a), "VdDot": float(b)}) for a, b in zip(vd, acc)]
+    why = _paced(args, link, watch, frames, info, entry, label)
+    if why is None:
+        # the last frame's v_d is 0: one more for the drive to take it
+        link.send("SetVelocity", args.node, {"Vd": 0.0, "VdDot": 0.0})
+    return why
+
+
+def _stream_force(args, link: Link, watch: _Watch, seg, fc_n: float, info: dict,
+                  entry: dict, label: str) -> str | None:
+    """One force segment's SetForce frames, for the fitted f_m; at the
+    first sign of sliding (a travel of BREAKAWAY_M, or BREAKAWAY_V) the
+    force ramps back to 0 over BREAKAWAY_RAMP_S and the segment ends.
+    Returns why the run must stop, or None."""
+    f = ident.force_profile(seg, fc_n, args.rate)
+    with watch.lock:
+        x0 = watch.position[0] if watch.position is not None else 0.0
+    state = {"last": 0.0, "slid": False}
+
+    def slid(k: int) -> bool:
+        state["last"] = float(f[k])
+        with watch.lock:
+            v = watch.v
+            x = watch.position[0] if watch.position is not None else x0
+        state["slid"] = abs(v) > BREAKAWAY_V or abs(x - x0) > BREAKAWAY_M
+        return state["slid"]
+
+    why = _paced(args, link, watch, [("SetForce", {"Force": float(q)}) for q in f], info,
+                 entry, label, stop_early=slid)
+    if why is not None:
+        return why
+    if state["slid"]:
+        entry["status"] = f"break-away at {state['last']:.4g} N: ended early"
+        n_down = max(1, int(BREAKAWAY_RAMP_S * args.rate))
+        down = [("SetForce", {"Force": state["last"] * (1.0 - j / n_down)})
+                for j in range(1, n_down + 1)]
+        return _paced(args, link, watch, down, info, entry, label + " (back to 0)")
+    link.send("SetForce", args.node, {"Force": 0.0})
     return None
 
 
