@@ -29,6 +29,9 @@ from .errors import BadInput
 SIM_ORDER = ("m", "sigma0", "sigma1", "sigma2", "fc", "fs", "vs", "kba")
 #: what the output-error fit finds
 OE_NAMES = ("sigma0", "sigma1", "kba")
+#: how much better than the blend beyond the largest force a fitted k_ba
+#: must explain the data to be reported (a chi^2 of one parameter)
+KBA_EVIDENCE_CHI2 = 25.0
 #: RK4 steps per period of the force (the SIL's own, sil_world.h)
 SUBSTEPS = 10
 
@@ -200,15 +203,17 @@ def fit_presliding(fixed: dict, segs: Sequence[Segment], noise_floor_m: float = 
     # alpha = 0 and the fit is flat in k_ba
     u_max = max(float(np.max(np.abs(sg.u))) for sg in segs)
     # a k_ba that puts the blend just beyond the largest force explains the
-    # data as well (within the 95 % chi^2 of one parameter): the data only
-    # bound it from below
+    # data nearly as well (within 5 standard deviations, a chi^2 of 25 on
+    # the correlation-scaled residual: a live drive's residuals are not the
+    # white noise of the 95 % test, and a blend that grazes the largest
+    # forces absorbs their misfit): the data only bound it from below
     k_edge = min(1.0 - 1e-6, 1.02 * u_max / fixed["fs"])
     flat = False
     if value["kba"] < k_edge:
         th_edge = th.copy()
         th_edge[2] = math.log(k_edge / (1.0 - k_edge))
         r_edge = _residuals(th_edge, fixed, segs)
-        flat = float(r_edge @ r_edge) - cost <= 3.84 * s2 * corr
+        flat = float(r_edge @ r_edge) - cost <= KBA_EVIDENCE_CHI2 * s2 * corr
     if flat or u_max < 1.02 * value["kba"] * fixed["fs"]:
         notes.append(f"k_ba: the forces (up to {u_max:.4g} N) stay where the data are "
                      f"explained as well without eq. (7)'s blend, which begins at k_ba f_M: "
