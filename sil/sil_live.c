@@ -30,10 +30,13 @@
 
 static volatile sig_atomic_t stop_requested;
 
-static void on_signal(int sig)
+static volatile sig_atomic_t stop_sender;   /* the pid that sent it (si_pid) */
+
+static void on_signal(int sig, siginfo_t *info, void *ctx)
 {
-    (void)sig;
-    stop_requested = 1;
+    (void)ctx;
+    stop_sender = (info != NULL) ? (sig_atomic_t)info->si_pid : 0;
+    stop_requested = sig;
 }
 
 /* A fault event at this step (sil_live.h): the fault code became non-zero
@@ -107,7 +110,8 @@ sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
 
     struct sigaction sa;
     memset(&sa, 0, sizeof(sa));
-    sa.sa_handler = on_signal;
+    sa.sa_sigaction = on_signal;
+    sa.sa_flags = SA_SIGINFO;
     sigemptyset(&sa.sa_mask);
     struct sigaction old_int;
     struct sigaction old_term;
@@ -115,6 +119,7 @@ sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
     sigaction(SIGTERM, &sa, &old_term);
     signal(SIGPIPE, SIG_IGN);   /* a socketcand client may vanish */
     stop_requested = 0;
+    stop_sender = 0;
 
     if (announce != NULL) {
         fprintf(announce, "epac-sil: live on %s node %u", rc->bus_spec, (unsigned)rc->drive.node_id);
@@ -144,6 +149,7 @@ sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
             now = mono_s();
         }
         if (lc->timeout_s > 0.0 && now - t0 >= lc->timeout_s) {
+            res->ended_by = "timeout";
             break;
         }
         /* a whole period or more behind: the missed periods pass for the
@@ -180,6 +186,12 @@ sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
         watch_faults(&s, t, &last_fault, &last_state, res);
     }
     res->wall_s = mono_s() - t0;
+    if (stop_requested == SIGINT || stop_requested == SIGTERM) {
+        res->ended_by = (stop_requested == SIGINT) ? "SIGINT" : "SIGTERM";
+        res->ended_by_pid = (int)stop_sender;
+    } else if (st != SIL_OK) {
+        res->ended_by = "error";
+    }
     sigaction(SIGINT, &old_int, NULL);
     sigaction(SIGTERM, &old_term, NULL);
     sil_session_close(&s, &res->run);

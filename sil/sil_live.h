@@ -47,6 +47,9 @@ typedef struct {
     double late_max_s;          /* largest lateness of a tick start, s */
     double wall_s;              /* wall time of the run, s */
     unsigned port;              /* socketcand: the TCP port */
+    const char *ended_by;       /* what ended the session: "SIGINT", "SIGTERM", "timeout",
+                                   "error" (a static string) */
+    int ended_by_pid;           /* for a signal: the process that sent it (0: unknown) */
     uint64_t fault_events;      /* fault events of the session (sil_live_fault_t), count */
     sil_live_fault_t faults[SIL_LIVE_FAULT_EVENTS]; /* the first of them, in order */
 } sil_live_result_t;

@@ -133,9 +133,15 @@ static void print_result(const sil_run_config_t *rc, const char *scenario, const
                    epac_drive_fault_str((epac_fault_t)live->faults[i].fault), live->faults[i].t_s);
         }
         printf("%s\n", kept < live->fault_events ? ", ..." : "");
-        printf("  live           %.1f s wall, %llu overruns, latest tick %.3f ms late, "
-               "%llu stalls (%llu ticks missed, longest %.1f ms), socket drops %llu\n",
-               live->wall_s, (unsigned long long)live->overruns, 1e3 * live->late_max_s,
+        char by[48];
+        if (live->ended_by_pid > 0) {
+            snprintf(by, sizeof by, "%s from pid %d", live->ended_by, live->ended_by_pid);
+        } else {
+            snprintf(by, sizeof by, "%s", live->ended_by != NULL ? live->ended_by : "?");
+        }
+        printf("  live           %.1f s wall (ended by %s), %llu overruns, latest tick %.3f ms "
+               "late, %llu stalls (%llu ticks missed, longest %.1f ms), socket drops %llu\n",
+               live->wall_s, by, (unsigned long long)live->overruns, 1e3 * live->late_max_s,
                (unsigned long long)live->stalls, (unsigned long long)live->missed_ticks,
                1e3 * live->stall_max_s, (unsigned long long)res->bus.socket_drops);
     }

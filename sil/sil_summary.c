@@ -156,6 +156,8 @@ int sil_summary_write(FILE *f, const sil_summary_t *s)
         json_num(f, in1, "stall_max_s", s->live->stall_max_s, false);
         fprintf(f, "    \"late_max_s\": %.6f,\n", s->live->late_max_s);
         fprintf(f, "    \"port\": %u,\n", s->live->port);
+        fprintf(f, "    \"ended_by\": \"%s\",\n", s->live->ended_by != NULL ? s->live->ended_by : "");
+        fprintf(f, "    \"ended_by_pid\": %d,\n", s->live->ended_by_pid);
         /* what the outside masters sent, and every fault of the session */
         json_u64(f, in1, "master_frames", r->bus.rx_frames, false);
         json_u64(f, in1, "fault_events", s->live->fault_events, false);

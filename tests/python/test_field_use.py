@@ -42,8 +42,16 @@ class LiveSil:
         proc = subprocess.run([str(BIN / "epac-master"), *self.bus_args, *map(str, argv)],
                               capture_output=True, text=True, timeout=300)
         if check is not None:
-            assert proc.returncode == check, proc.stdout + proc.stderr
+            assert proc.returncode == check, proc.stdout + proc.stderr + self.state()
         return proc
+
+    def state(self) -> str:
+        """The SIL's state, for a failure's message."""
+        rc = self.proc.poll()
+        if rc is None:
+            return "(the SIL is running)"
+        out, err = self.proc.communicate()
+        return f"(the SIL exited {rc}: {out[-2000:]} {err[-2000:]})"
 
     def stop(self):
         """SIGTERM, then the summary.json and what the SIL printed."""

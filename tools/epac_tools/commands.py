@@ -131,12 +131,16 @@ def command_and_confirm(link: Link, node: int, what: str, timeout: float,
         before()
     last: list[Decoded] = []
 
+    # a heartbeat in Fault/QuickStop ends the wait, but not for ClearFault,
+    # whose first heartbeats may still show the state it starts from
+    final = () if what == "clear" else (STATE_FAULT, STATE_QUICKSTOP)
+
     def done(d: Decoded) -> bool:
         if d.name != "Heartbeat" or d.node != node:
             return False
         last[:] = [d]
         st = d.signals["State"]
-        return st in accepted or st in (STATE_FAULT, STATE_QUICKSTOP)
+        return st in accepted or st in final
 
     hb = link.wait_for(done, timeout, after=mark)
     if hb is not None and hb.signals["State"] in accepted:
@@ -146,9 +150,14 @@ def command_and_confirm(link: Link, node: int, what: str, timeout: float,
                                      f"within {timeout:g} s after {cmd} on "
                                      f"{link.where}")
     hb = hb or last[0]
+    st = hb.signals["State"]
+    if what == "clear" and st in (STATE_FAULT, STATE_QUICKSTOP):
+        raise ToolError(EXIT_DRIVE, f"node {node} refused {cmd}: state still "
+                                    f"{describe_state(link.proto, hb)} after {timeout:g} s: "
+                                    "its cause may persist; "
+                                    f"{PROG} monitor --node {node} shows the drive's state")
     raise ToolError(EXIT_DRIVE, f"node {node} refused {cmd}: state "
-                                f"{describe_state(link.proto, hb)}; "
-                                f"{way_out(hb.signals['State'], node)}")
+                                f"{describe_state(link.proto, hb)}; {way_out(st, node)}")
 
 
 def param_access(link: Link, node: int, pid: int, value: float | None,
