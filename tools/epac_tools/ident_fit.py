@@ -100,6 +100,98 @@ class Ramp:
     m: float = math.nan
 
 
+#: a log-time gap between two samples longer than this many sample periods
+#: may hide a wrap of the 8-bit Seq: its count of samples is taken from
+#: the gap's length instead
+SEQ_WRAP_GUARD = 200
+
+
+def sample_period_s(s: dict, telemetry_id: int, dt_id: int) -> list[tuple[float, float]]:
+    """The drive's telemetry sample period [s] in force from each time on
+    [(t, period)], from the log's ParamResponses of telemetry_hz and dt
+    (round(1 / (telemetry_hz dt)) control ticks of dt, as the drive
+    decimates: docs/protocol.md); [] when the log has neither."""
+    hz = dt = None
+    out: list[tuple[float, float]] = []
+    for t, pid, value in s.get("params", []):
+        if pid == telemetry_id:
+            hz = value
+        elif pid == dt_id:
+            dt = value
+        else:
+            continue
+        if hz is not None and dt is not None and hz > 0.0 and dt > 0.0:
+            out.append((t, max(round(1.0 / (hz * dt)), 1) * dt))
+    return out
+
+
+def to_drive_clock(s: dict, periods: list[tuple[float, float]]) -> tuple[dict, float]:
+    """The series with every time on the drive's clock, and how fast that
+    clock ran against the log's (a live SIL's --rtf; 1 for a drive).
+
+    A log is stamped by whoever recorded it (the wall clock, a SIL's time),
+    with the bus's jitter; the drive numbers its samples (telemetry Seq) at
+    a known period, so sample k after the first lies k periods later on
+    the drive's clock.  Each TelemetryA's time becomes the first sample's
+    plus its count of periods, and every other time of the log (the B and D
+    frames of the same samples, the master's SetForce frames, the states)
+    is carried over by interpolation between them.  Without periods (a log
+    without the ParamResponses) the series is returned as it is, rate 1."""
+    tA, seq = s["tA"], s.get("seqA", np.zeros(0))
+    if not periods or tA.size < 3 or seq.size != tA.size:
+        return s, 1.0
+    pt = np.array([p[0] for p in periods])
+    pv = np.array([p[1] for p in periods])
+    # the period of the step to sample i: the last response before it, or,
+    # before the first response, the first one's (the read before a write)
+    k = np.searchsorted(pt, tA[1:], side="right") - 1
+    period = pv[np.maximum(k, 0)]
+    step = (np.diff(seq.astype(np.int64)) % 256).astype(float)
+    dt_log = np.diff(tA)
+    ok = step > 0
+    rate = float(np.sum(step[ok] * period[ok]) / max(np.sum(dt_log[ok]), 1e-12))
+    if not (math.isfinite(rate) and rate > 0.0):
+        return s, 1.0
+    long = dt_log * rate > SEQ_WRAP_GUARD * period
+    step[long] = np.round(dt_log[long] * rate / period[long])
+    t_drive = float(tA[0]) * rate + np.concatenate([[0.0], np.cumsum(step * period)])
+    # strictly increasing log times for the interpolation (frames of one
+    # batch can share a stamp)
+    order = np.concatenate([[True], np.diff(tA) > 0])
+    xp, fp = tA[order], t_drive[order]
+
+    def carry(t):
+        t = np.asarray(t, dtype=float)
+        inside = np.interp(t, xp, fp)
+        # beyond the telemetry: the clock's rate from its ends
+        return np.where(t < xp[0], fp[0] + (t - xp[0]) * rate,
+                        np.where(t > xp[-1], fp[-1] + (t - xp[-1]) * rate, inside))
+
+    step_period = np.concatenate([[period[0]], period])
+
+    def by_seq(t, q):
+        # the A frame of the same sample: the nearest in log time, moved
+        # by the difference of the Seqs (frames sent in one batch can share
+        # a stamp, so the time alone may pick a neighbour)
+        i = np.clip(np.searchsorted(tA, t), 0, tA.size - 1)
+        delta = (q.astype(np.int64) - seq[i].astype(np.int64) + 128) % 256 - 128
+        return t_drive[i] + delta * step_period[i]
+
+    out = dict(s)
+    out["tA"] = t_drive
+    for key, seq_key in (("tB", "seqB"), ("tC", None), ("tD", "seqD"), ("tF", None)):
+        if key not in s or not np.size(s[key]):
+            continue
+        q = s.get(seq_key) if seq_key else None
+        out[key] = by_seq(s[key], q) if q is not None and np.size(q) == np.size(s[key]) \
+            else carry(s[key])
+    out["states"] = [(float(carry(t)), st) for t, st in s.get("states", [])]
+    out["params"] = [(float(carry(t)), pid, v) for t, pid, v in s.get("params", [])]
+    if s.get("t_last") is not None:
+        out["t_last"] = float(carry(s["t_last"]))
+    return out, rate
+
+
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """[start, end) index pairs of the True runs of mask."""
     if mask.size == 0:
@@ -282,31 +374,13 @@ def fit_mass(s: dict, fit: StaticFit, ramps: list[Ramp],
 FORCE_GAP_S = 0.1
 
 
-def force_windows(path: Path, db, node: int) -> list[tuple[float, float]]:
-    """The time windows [s, after the log's first frame, as
-    series_from_log's times] of the force segments: stretches of the
-    master's SetForce frames to node, split where the force set-point comes
-    back to 0 (each segment starts and ends at rest at 0 N)."""
-    from .logio import read_batches
-    from .protocol import decode_arrays
-    try:
-        spec = db.get_message_by_name("SetForce")
-    except KeyError:                      # a DBC before the force mode
+def force_windows(t: np.ndarray, f: np.ndarray) -> list[tuple[float, float]]:
+    """The time windows [s, on the series' clock] of the force segments:
+    stretches of the master's SetForce frames (times t, forces f: the
+    series' tF and force), split where the force set-point comes back to 0
+    (each segment starts and ends at rest at 0 N)."""
+    if t.size == 0:
         return []
-    fid = (node << 5) | (spec.frame_id & 0x1F)
-    ts, fs = [], []
-    t0 = None
-    for batch in read_batches(path):
-        if t0 is None and len(batch):
-            t0 = float(batch.t[0])
-        rows = np.flatnonzero((batch.arb == fid) & ~batch.ext & ~batch.rtr & ~batch.err
-                              & (batch.dlc >= spec.length))
-        if rows.size:
-            ts.append(batch.t[rows] - t0)
-            fs.append(decode_arrays(spec, batch.data[rows])["Force"])
-    if not ts:
-        return []
-    t, f = np.concatenate(ts), np.concatenate(fs)
     windows = []
     start = 0
     for i in range(1, t.size + 1):
@@ -342,6 +416,36 @@ def presliding_segments(s: dict, windows, dt: float):
     return out
 
 
+def fit_holds(used: list[Hold]) -> StaticFit:
+    """The static map of the steady holds: each weighed by its standard
+    error, never below HOLD_SE_FLOOR_REL of its force, then again with
+    HOLD_SE_BUMP_REL of the bump the first fit finds at its speed (the
+    holds on the dip's slope weigh by what they can know)."""
+    v = np.array([h.v for h in used])
+    f = np.array([h.f for h in used])
+    se = np.array([math.hypot(h.f_se, HOLD_SE_FLOOR_REL * abs(h.f)) for h in used])
+    fit = fit_static(v, f, se)
+    bump = (fit.value["fs"] - fit.value["fc"]) * np.exp(-(v / fit.value["vs"]) ** 2)
+    return fit_static(v, f, np.hypot(se, HOLD_SE_BUMP_REL * np.abs(bump)))
+
+
+def drive_clock_of(s: dict, db) -> tuple[dict, dict]:
+    """The series on the drive's clock (``to_drive_clock``, the sample
+    period from the log's ParamResponses), and what ident.json says of it."""
+    spec = next((m for m in db.messages if m.name == "ParamResponse"), None)
+    choices = {} if spec is None else {str(v): int(k) for k, v in
+                                       (spec.get_signal_by_name("ParamId").choices
+                                        or {}).items()}
+    periods = sample_period_s(s, choices.get("telemetry_hz", -1), choices.get("dt", -1))
+    if not periods:
+        return s, {"source": "log stamps", "rate": 1.0,
+                   "note": "the log has no ParamResponse of telemetry_hz and dt: its own "
+                           "stamps are taken for the drive's clock"}
+    out, rate = to_drive_clock(s, periods)
+    return out, {"source": "telemetry Seq", "rate": rate,
+                 "sample_period_s": periods[-1][1]}
+
+
 def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3,
             warn=None, position_res_m: float = 1.0e-6) -> tuple[dict, dict]:
     """ident.json's document from a log, and what the figures need."""
@@ -350,6 +454,7 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
     if s["node"] is None or s["tA"].size == 0 or s["tB"].size == 0:
         raise BadInput(f"{path}: no epac telemetry (TelemetryA and B) "
                        f"{'' if node is None else f'of node {node} '}in the log")
+    s, clock = drive_clock_of(s, db)
     holds = find_holds(s, settle_m)
     used = [h for h in holds if h.used]
     notes = [f"hold at {h.vd:+.4g} m/s left out: {h.why}" for h in holds if not h.used]
@@ -358,13 +463,7 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                        f"each way, are needed for the static map)"
                        + ("".join(f"\n  {n}" for n in notes)))
     v = np.array([h.v for h in used])
-    f = np.array([h.f for h in used])
-    se = np.array([math.hypot(h.f_se, HOLD_SE_FLOOR_REL * abs(h.f)) for h in used])
-    fit = fit_static(v, f, se)
-    # second pass: the holds on the dip's slope weigh by what they can know
-    bump = (fit.value["fs"] - fit.value["fc"]) * np.exp(-(v / fit.value["vs"]) ** 2)
-    se = np.hypot(se, HOLD_SE_BUMP_REL * np.abs(bump))
-    fit = fit_static(v, f, se)
+    fit = fit_holds(used)
     ramps = find_ramps(s)
     m, m_ci, m_count, m_notes = fit_mass(s, fit, ramps, settle_m)
     params: dict = {}
@@ -387,7 +486,11 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
         params[k] = {"value": None, "ci95": None, "segment": "presliding"}
     class_notes = list(fit.notes) + m_notes
     oe = None
-    windows = force_windows(path, db, s["node"])
+    # the plant model takes no negative damping: a sigma2 whose interval
+    # reaches below 0 is simulated as 0
+    fixed = {"m": m, "sigma2": max(fit.value["sigma2"], 0.0), "fc": fit.value["fc"],
+             "fs": fit.value["fs"], "vs": fit.value["vs"]}
+    windows = force_windows(s["tF"], s["force"])
     dt = float(np.median(np.diff(s["tB"]))) if s["tB"].size > 1 else 1e-3
     segs = presliding_segments(s, windows, dt) if windows else []
     missing = []
@@ -400,8 +503,6 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                        "the log does not give: not identified")
     else:
         from .ident_oe import fit_presliding
-        fixed = {"m": m, "sigma2": fit.value["sigma2"], "fc": fit.value["fc"],
-                 "fs": fit.value["fs"], "vs": fit.value["vs"]}
         oe = fit_presliding(fixed, segs, noise_floor_m=position_res_m)
         for k in ("sigma0", "sigma1", "kba"):
             if oe.value[k] is not None:
@@ -415,6 +516,7 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
            "residuals": {"static_rms_n": fit.rms_residual_n,
                          "holds": [dataclasses.asdict(h) for h in holds],
                          "mass_estimates_kg": [r.m for r in ramps if math.isfinite(r.m)]},
+           "drive_clock": clock,
            "holds_used": len(used), "holds_left_out": len(holds) - len(used),
            "ramps_used": m_count,
            "presliding_segments": len(segs),
@@ -426,9 +528,7 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
            "notes": notes}
     return doc, {"holds": holds, "fit": fit, "presliding": segs, "oe": oe,
                  "fixed": None if oe is None else dict(
-                     {"m": m, "sigma2": fit.value["sigma2"], "fc": fit.value["fc"],
-                      "fs": fit.value["fs"], "vs": fit.value["vs"]},
-                     **{k: v for k, v in oe.value.items() if v is not None})}
+                     fixed, **{k: v for k, v in oe.value.items() if v is not None})}
 
 
 def write_json(doc: dict, path: Path) -> None:

@@ -101,7 +101,15 @@ def _to_theta(p: dict) -> np.ndarray:
     return np.array([math.log(p["sigma0"]), math.log(p["sigma1"]), math.log(k / (1.0 - k))])
 
 
+#: the bounds of the fit's coordinates: log sigma0, log sigma1 (1 N/m ..
+#: 1e12 N/m, 1e-6 .. 1e9 N s/m) and logit k_ba (a step of Levenberg-Marquardt
+#: far from the data must not overflow the exponentials)
+THETA_LO = np.array([0.0, math.log(1e-6), -30.0])
+THETA_HI = np.array([math.log(1e12), math.log(1e9), 30.0])
+
+
 def _from_theta(th: np.ndarray) -> dict:
+    th = np.clip(th, THETA_LO, THETA_HI)
     return {"sigma0": math.exp(th[0]), "sigma1": math.exp(th[1]),
             "kba": 1.0 / (1.0 + math.exp(-th[2]))}
 
@@ -171,7 +179,7 @@ def fit_presliding(fixed: dict, segs: Sequence[Segment], noise_floor_m: float = 
         improved = False
         for _ in range(12):
             delta = np.linalg.solve(jtj + lam * np.diag(np.diag(jtj) + 1e-30), -g)
-            cand = th + delta
+            cand = np.clip(th + delta, THETA_LO, THETA_HI)
             try:
                 rc = _residuals(cand, fixed, segs)
             except BadInput:
@@ -192,10 +200,11 @@ def fit_presliding(fixed: dict, segs: Sequence[Segment], noise_floor_m: float = 
     cov = s2 * corr * np.linalg.pinv(jac.T @ jac)
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
     value = _from_theta(th)
-    ci = {"sigma0": (math.exp(th[0] - 1.96 * sd[0]), math.exp(th[0] + 1.96 * sd[0])),
-          "sigma1": (math.exp(th[1] - 1.96 * sd[1]), math.exp(th[1] + 1.96 * sd[1])),
-          "kba": (1.0 / (1.0 + math.exp(-(th[2] - 1.96 * sd[2]))),
-                  1.0 / (1.0 + math.exp(-(th[2] + 1.96 * sd[2]))))}
+    lo_th = np.clip(th - 1.96 * sd, THETA_LO, THETA_HI)
+    hi_th = np.clip(th + 1.96 * sd, THETA_LO, THETA_HI)
+    ci = {"sigma0": (math.exp(lo_th[0]), math.exp(hi_th[0])),
+          "sigma1": (math.exp(lo_th[1]), math.exp(hi_th[1])),
+          "kba": (1.0 / (1.0 + math.exp(-lo_th[2])), 1.0 / (1.0 + math.exp(-hi_th[2])))}
     rms = math.sqrt(cost / n)
     notes = []
     # k_ba shows only where the bristles pass z_ba = k_ba z_ss, i.e. where

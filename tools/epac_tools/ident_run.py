@@ -52,6 +52,24 @@ PROG = "epac-ident run"
 #: heartbeats that may be missed before the run stops (the drive's own
 #: watchdog stops it sooner when the master's frames stop reaching it)
 LOST_HEARTBEATS = 3
+#: ... and never less than this long [s, wall clock] (a drive emulated
+#: faster than real time beats more often than a host can be sure to look)
+LOST_FLOOR_S = 0.3
+#: the drive's clock is measured over at least this long [s, wall clock]
+#: and this many heartbeats before the run streams
+CLOCK_MEASURE_S = 0.5
+CLOCK_MEASURE_HEARTBEATS = 5
+#: a drive whose clock runs more than this much faster than the wall clock
+#: is an emulation (epac-sil --live --rtf): the run paces its frames on the
+#: drive's clock, and widens the drive's watchdog by the same factor so it
+#: keeps the margin it has in wall time, twice over (a host that keeps
+#: up with a drive ten times faster than real time has a tenth of the
+#: slack)
+CLOCK_FAST = 1.5
+WATCHDOG_WIDEN = 2.0
+#: the telemetry the run asks for, in samples a second of wall clock, at
+#: most (a host decodes some 10 000 frames a second; a sample is 4)
+TELEMETRY_WALL_HZ = 2000.0
 
 
 class _Watch:
@@ -71,7 +89,10 @@ class _Watch:
         self.sample_seen = threading.Event()
         self.v = 0.0                                       # the last TelemetryA V [m/s]
         # the telemetry so far, as ident_fit reads a log (series_of)
-        self.cols: dict[str, list] = {k: [] for k in ("tA", "v", "vd", "tB", "u")}
+        self.cols: dict[str, list] = {k: [] for k in ("tA", "v", "vd", "seqA", "tB", "u",
+                                                      "seqB")}
+        self.hb_counts: list[tuple[float, int]] = []      # (wall time, Counter)
+        self.sample_period_s = 0.0                         # the drive's, once read
 
     def __call__(self, d: Decoded) -> None:
         if d.node != self.node:
@@ -80,15 +101,18 @@ class _Watch:
             if d.name == "Heartbeat":
                 self.hb = d
                 self.hb_at = time.monotonic()
+                self.hb_counts.append((self.hb_at, int(d.signals["Counter"])))
             elif d.name == "TelemetryA":
                 now = time.monotonic()
                 self.v = float(d.signals["V"])
                 self.cols["tA"].append(now)
                 self.cols["v"].append(self.v)
                 self.cols["vd"].append(float(d.signals["Vd"]))
+                self.cols["seqA"].append(int(d.signals["Seq"]))
             elif d.name == "TelemetryB":
                 self.cols["tB"].append(time.monotonic())
                 self.cols["u"].append(float(d.signals["U"]))
+                self.cols["seqB"].append(int(d.signals["Seq"]))
             elif d.name == "TelemetryD":
                 self.state_d = int(d.signals["State"])
                 self.travel_brake = self.travel_brake or bool(d.signals["FlagTravelBrake"])
@@ -98,9 +122,25 @@ class _Watch:
                 self.sample_seen.set()
 
     def series_of(self) -> dict:
-        """The telemetry so far as ``logplot.series_from_log`` gives a log's."""
+        """The telemetry so far as ``logplot.series_from_log`` gives a log's,
+        on the drive's clock (``ident_fit.to_drive_clock``)."""
         with self.lock:
-            return {k: np.array(v, dtype=float) for k, v in self.cols.items()}
+            s = {k: np.array(v, dtype=float) for k, v in self.cols.items()}
+            period = self.sample_period_s
+        if period > 0.0:
+            s, _ = ident_fit.to_drive_clock(s, [(-math.inf, period)])
+        return s
+
+    def clock_rate(self, hb_s: float, since: float) -> tuple[float, int]:
+        """How fast the drive's clock runs against the wall clock, from the
+        heartbeats' Counter (one a heartbeat period of the drive's) since
+        the wall time ``since``: (rate, heartbeats it is judged on)."""
+        with self.lock:
+            hb = [(t, c) for t, c in self.hb_counts if t >= since]
+        if len(hb) < 2:
+            return math.nan, len(hb)
+        counts = sum((b[1] - a[1]) % 256 for a, b in zip(hb, hb[1:]))
+        return counts * hb_s / max(hb[-1][0] - hb[0][0], 1e-9), len(hb)
 
     def trouble(self, proto, heartbeat_s: float) -> str | None:
         """Why the run must stop now, or None."""
@@ -112,7 +152,7 @@ class _Watch:
             return f"the drive went to {proto.state_name(state_d)} (telemetry)"
         if brake:
             return "the drive braked for a travel limit"
-        if time.monotonic() - hb_at > LOST_HEARTBEATS * heartbeat_s:
+        if time.monotonic() - hb_at > max(LOST_HEARTBEATS * heartbeat_s, LOST_FLOOR_S):
             return f"no heartbeat for {time.monotonic() - hb_at:.2f} s: lost"
         return None
 
@@ -203,8 +243,8 @@ def _paced(args, link: Link, watch: _Watch, frames, info: dict, entry: dict, lab
     late.  After each frame: the drive's trouble ends the run (returned),
     stop_early(k) -> True ends the stream (None returned).  A progress bar
     per call on a terminal."""
-    period = 1.0 / args.rate
-    hb_s = args.heartbeat_ms / 1e3
+    period = 1.0 / (args.rate * args.clock_rate)
+    hb_s = args.heartbeat_ms / 1e3 / args.clock_rate
     bar = _progress(len(frames), label, args.quiet)
     t0 = time.perf_counter()
     try:
@@ -280,14 +320,37 @@ def _stream_force(args, link: Link, watch: _Watch, seg, fc_n: float, info: dict,
 
 
 def _static_fc(watch: _Watch, settle_m: float) -> float:
-    """f_m from the holds streamed so far (the force segments' scale)."""
-    s = watch.series_of()
-    holds = [h for h in ident_fit.find_holds(s, settle_m) if h.used]
+    """f_m from the holds streamed so far (the force segments' scale), by
+    the fit ``fit`` makes of the log (``ident_fit.fit_holds``)."""
+    holds = [h for h in ident_fit.find_holds(watch.series_of(), settle_m) if h.used]
     if len(holds) < 8:
         raise BadInput(f"{len(holds)} steady holds: the static fit needs 8")
-    fit = ident.fit_static(np.array([h.v for h in holds]), np.array([h.f for h in holds]),
-                           np.array([max(h.f_se, 1e-9) for h in holds]))
-    return float(fit.value["fc"])
+    return float(ident_fit.fit_holds(holds).value["fc"])
+
+
+def _holding(args, link: Link, fn, hold: str = "SetVelocity",
+             hold_signals: dict | None = None):
+    """fn() computed while the drive is fed a zero set-point on its
+    deadlines (the watchdog must not starve while the tool thinks): fn runs
+    in a thread, its result returned or its exception raised."""
+    zero = hold_signals if hold_signals is not None else {"Vd": 0.0, "VdDot": 0.0}
+    box: dict = {}
+
+    def work():
+        try:
+            box["value"] = fn()
+        except BaseException as exc:          # handed to the caller
+            box["error"] = exc
+
+    th = threading.Thread(target=work, daemon=True)
+    th.start()
+    period = 1.0 / (args.rate * args.clock_rate)
+    while th.is_alive():
+        link.send(hold, args.node, zero)
+        th.join(period)
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
 
 
 def _move_to(args, link: Link, watch: _Watch, seg, lim, info: dict, entry: dict,
@@ -322,8 +385,9 @@ def _to_force_mode(args, link: Link, watch: _Watch) -> None:
     param_access(link, node, link.proto.param_ids["mode"], float(mode_force), args.timeout)
     _enable(args, link, watch, "SetForce", {"Force": 0.0})
     t0 = time.perf_counter()
+    wall_rate = args.rate * args.clock_rate
     for k in range(int(FORCE_SETTLE_S * args.rate)):
-        time.sleep(max(0.0, t0 + k / args.rate - time.perf_counter()))
+        time.sleep(max(0.0, t0 + k / wall_rate - time.perf_counter()))
         link.send("SetForce", node, {"Force": 0.0})
 
 
@@ -345,7 +409,7 @@ def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict) -> 
                 continue
             if fc_n is None:
                 try:
-                    fc_n = _static_fc(watch, lim.settle_m)
+                    fc_n = _holding(args, link, lambda: _static_fc(watch, lim.settle_m))
                 except BadInput as exc:
                     entry["status"] = f"skipped: no f_m to scale it ({exc.message})"
                     continue
@@ -385,8 +449,8 @@ def _enable(args, link: Link, watch: _Watch, hold: str = "SetVelocity",
     give_up = time.monotonic() + args.timeout
     while time.monotonic() < give_up:
         hb = link.wait_for(lambda d: d.name == "Heartbeat" and d.node == node
-                           and d.signals["State"] != STATE_DISABLED, 1.0 / args.rate,
-                           after=mark)
+                           and d.signals["State"] != STATE_DISABLED,
+                           1.0 / (args.rate * args.clock_rate), after=mark)
         if hb is not None:
             if hb.signals["State"] == STATE_ENABLED:
                 return
@@ -395,6 +459,58 @@ def _enable(args, link: Link, watch: _Watch, hold: str = "SetVelocity",
         link.send(hold, node, zero)
     raise ToolError(EXIT_SILENT, f"node {node}: no heartbeat showed OperationEnabled within "
                                  f"{args.timeout:g} s of Enable")
+
+
+def _read(link: Link, node: int, name: str, timeout: float) -> float:
+    return float(param_access(link, node, link.proto.param_ids[name], None,
+                              timeout).signals["Value"])
+
+
+def _drive_clock(args, link: Link, watch: _Watch, info: dict) -> dict:
+    """The drive's clock against the wall clock (args.clock_rate, measured
+    from the heartbeats when 'auto'), its heartbeat period and telemetry
+    sample period; what the run sets on the drive for it: telemetry_hz
+    (at most TELEMETRY_WALL_HZ in wall time) and, on a fast clock, the
+    watchdog widened by the clock's rate."""
+    node = args.node
+    hb_ms = _read(link, node, "heartbeat_ms", args.timeout)
+    dt = _read(link, node, "dt", args.timeout)
+    watchdog_ms = _read(link, node, "watchdog_ms", args.timeout)
+    if args.clock_rate == "auto":
+        since = time.monotonic()
+        give_up = since + max(args.timeout, 1.0) + 2.0 * CLOCK_MEASURE_HEARTBEATS * hb_ms / 1e3
+        while True:
+            rate, n = watch.clock_rate(hb_ms / 1e3, since)
+            if (n > CLOCK_MEASURE_HEARTBEATS and time.monotonic() - since >= CLOCK_MEASURE_S) \
+                    or time.monotonic() > give_up:
+                break
+            time.sleep(0.02)
+        if not math.isfinite(rate):
+            raise ToolError(EXIT_SILENT, f"node {node}: too few heartbeats ({n}) in "
+                                         f"{time.monotonic() - since:.1f} s to time its clock")
+        # a drive's own clock is the wall clock, within the heartbeats' jitter
+        rate = 1.0 if abs(rate - 1.0) < 0.1 else rate
+    else:
+        rate = float(args.clock_rate)
+    args.clock_rate = rate
+    args.heartbeat_ms = hb_ms
+    # a whole number of control ticks a sample (as the drive decimates)
+    ticks = max(math.ceil(1.0 / (min(args.telemetry_hz, TELEMETRY_WALL_HZ / rate) * dt)
+                          - 1e-6), 1)
+    hz = 1.0 / (ticks * dt)
+    with watch.lock:
+        watch.sample_period_s = ticks * dt
+    info["drive_clock"] = {"rate": rate, "heartbeat_ms": hb_ms, "dt_s": dt,
+                           "telemetry_hz": hz}
+    values = {"telemetry_hz": hz}
+    if rate > CLOCK_FAST and watchdog_ms > 0.0:
+        values["watchdog_ms"] = float(min(round(WATCHDOG_WIDEN * watchdog_ms * rate), 60000))
+    if rate != 1.0 and not args.quiet:
+        print(f"{PROG}: node {node}'s clock runs {rate:.3g} times the wall clock: the run "
+              f"paces its frames on it" + (f", and widens the watchdog to "
+                                           f"{values['watchdog_ms']:g} ms of its time"
+                                           if "watchdog_ms" in values else ""))
+    return values
 
 
 def run(args: argparse.Namespace) -> int:
@@ -421,11 +537,12 @@ def run(args: argparse.Namespace) -> int:
         with _sigterm_as_interrupt():
             try:
                 _require_disabled(link, node, wait_alive(link, node, args.timeout))
+                run_values = _drive_clock(args, link, watch, info)
                 mode_pi = next(k for k, v in MODE_NAMES.items() if v == "pi")
-                saved = _set_params(link, node, {
+                saved = _set_params(link, node, dict({
                     "mode": mode_pi, "force_max": args.force_max, "v_max": args.v_max,
-                    "a_max": args.a_max, "pos_min": lo, "pos_max": hi,
-                    "telemetry_hz": args.telemetry_hz}, args.timeout)
+                    "a_max": args.a_max, "pos_min": lo, "pos_max": hi}, **run_values),
+                    args.timeout)
                 x0 = _position(watch, node, args.timeout)
                 if not lo <= x0 <= hi:
                     raise ToolError(EXIT_DRIVE, f"node {node} stands at {x0:.6g} m, outside "
@@ -515,6 +632,18 @@ def run(args: argparse.Namespace) -> int:
     return code
 
 
+def _clock_rate(text: str):
+    if text == "auto":
+        return text
+    try:
+        x = float(text)
+    except ValueError:
+        x = math.nan
+    if not (math.isfinite(x) and 1e-3 <= x <= 1e3):
+        raise argparse.ArgumentTypeError(f"{text!r}: 'auto' or a rate in [0.001, 1000]")
+    return x
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The options of ``run``: the plan's, the bus's (epac-master's), the output."""
     import can.cli
@@ -529,8 +658,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="folder for ident.log, ident.json, stribeck.png, run.json")
     p.add_argument("--timeout", type=float, default=1.0,
                    help="how long to wait for a heartbeat or an answer [s] (1)")
-    p.add_argument("--heartbeat-ms", type=float, default=100.0,
-                   help="the drive's heartbeat period [ms] (100)")
+    p.add_argument("--clock-rate", type=_clock_rate, default="auto", metavar="X|auto",
+                   help="how fast the drive's clock runs against the wall clock (auto: "
+                        "timed from its heartbeats; a SIL's --rtf); the run paces its "
+                        "frames on the drive's clock")
     p.add_argument("--dbc", default=None, help="the DBC (default: the repository's)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     can.cli.add_bus_arguments(p)

@@ -47,19 +47,26 @@ def series_from_log(path, db, node: Optional[int] = None, warn=None, progress=No
 
     The arrays grow as compact float arrays (8 bytes a value), never as
     lists of frames. Keys: tA, v, vd (TelemetryA), tB, u, ahat (B), tC,
-    zhat (C), tD, pos (D; pos NaN where the port has no position), states
+    zhat (C), tD, pos (D; pos NaN where the port has no position), seqA,
+    seqB, seqD (each sample's telemetry Seq, shared by its A..D frames: the
+    drive's own sample clock), tF, force (the master's SetForce frames to the
+    node), params [(t, ParamId, Value)] (the node's ParamResponses with
+    Status Ok, read or write: the values in force from t on), states
     [(t, State code)] at each change (TelemetryD's where the log has them,
     else the heartbeats' and the Command frames'), states_source
     ("TelemetryD", "Command frames", "heartbeat" or None), t_last, node.
     """
     from .logio import read_batches
     dec = Decoder(db)
-    cols = {k: array("d") for k in ("tA", "v", "vd", "tB", "u", "ahat", "tC", "zhat",
-                                    "tD", "pos")}
-    keys = {"TelemetryA": (("tA", None), ("v", "V"), ("vd", "Vd")),
-            "TelemetryB": (("tB", None), ("u", "U"), ("ahat", "AlphaHat")),
+    cols = {k: array("d") for k in ("tA", "v", "vd", "seqA", "tB", "u", "ahat", "seqB",
+                                    "tC", "zhat", "tD", "pos", "seqD", "tF", "force")}
+    keys = {"TelemetryA": (("tA", None), ("v", "V"), ("vd", "Vd"), ("seqA", "Seq")),
+            "TelemetryB": (("tB", None), ("u", "U"), ("ahat", "AlphaHat"), ("seqB", "Seq")),
             "TelemetryC": (("tC", None), ("zhat", "ZHat")),
-            TELEMETRY_D: (("tD", None), ("pos", "Position"))}
+            TELEMETRY_D: (("tD", None), ("pos", "Position"), ("seqD", "Seq"))}
+    force_spec = next((m for m in db.messages if m.name == "SetForce"), None)
+    resp_spec = next((m for m in db.messages if m.name == "ParamResponse"), None)
+    params: list = []
     d_states: list = []                       # TelemetryD's State at each change
     tl_states: list = []                      # the heartbeats' and commands'
     timeline = StateTimeline()
@@ -108,6 +115,22 @@ def series_from_log(path, db, node: Optional[int] = None, warn=None, progress=No
             for key, signal in keys[name]:
                 cols[key].frombytes(np.ascontiguousarray(
                     t if signal is None else sig[signal], dtype=np.float64).tobytes())
+        for spec in (force_spec, resp_spec):
+            if spec is None:
+                continue
+            rows = np.flatnonzero(mine & ((batch.arb & 0x1F) == (spec.frame_id & 0x1F))
+                                  & (batch.dlc >= spec.length))
+            if rows.size == 0:
+                continue
+            sig = decode_arrays(spec, batch.data[rows])
+            t = batch.t[rows] - t0
+            if spec is force_spec:
+                for key, col in (("tF", t), ("force", sig["Force"])):
+                    cols[key].frombytes(np.ascontiguousarray(col, dtype=np.float64).tobytes())
+            else:
+                params.extend((float(ti), int(pid), float(val)) for ti, pid, st, val in
+                              zip(t, sig["ParamId"], sig["Status"], sig["Value"])
+                              if int(st) == 0)
         cmd_rows = np.flatnonzero(ok & ((batch.arb & 0x1F) == (cmd_spec.frame_id & 0x1F))
                                   & ((node_of == chosen) | (node_of == BROADCAST_NODE))
                                   & (batch.dlc >= cmd_spec.length))
@@ -131,6 +154,7 @@ def series_from_log(path, db, node: Optional[int] = None, warn=None, progress=No
         out["states_source"] = "Command frames" if timeline.commands else "heartbeat"
     else:
         out["states"], out["states_source"] = [], None
+    out["params"] = params
     out["t_last"] = t_last
     out["node"] = chosen
     out["source"] = "log"
