@@ -48,7 +48,20 @@ def test_plan_stays_inside_the_travel_and_the_budget(travel, vmax):
             v = abs(s.value)
             steady = s.duration_s - 2.0 * v / a
             assert abs(s.x_end_m - s.x_start_m) == pytest.approx(v * v / a + v * steady)
-    assert {s.kind for s in segs} == {"presliding", "reversal", "hold", "accel"}
+    assert {s.kind for s in segs} == {"probe", "presliding", "reversal", "hold", "accel"}
+    # the mass probe comes first: out and back to where it began, within the
+    # travel, at no more than 0.4 v_max
+    probe = segs[0]
+    assert probe.kind == "probe" and [s.kind for s in segs].count("probe") == 1
+    assert probe.x_start_m == probe.x_end_m
+    reach = probe.x_start_m + ident.probe_reach_m(probe, lim)
+    assert travel[0] + lim.margin_m <= reach <= travel[1] - lim.margin_m
+    assert 0.0 < probe.value <= 0.4 * vmax
+    # an acceleration segment peaks at 0.8 v_max at most
+    for s in segs:
+        if s.kind == "accel":
+            dist = abs(s.x_end_m - s.x_start_m)
+            assert math.sqrt(abs(s.value) * dist) <= 0.8 * vmax * (1 + 1e-9)
     # the force segments come last, below f_m (no sliding outlasts them)
     kinds = [s.kind for s in segs]
     first_force = kinds.index("presliding")

@@ -54,7 +54,10 @@ def test_run_identifies_the_live_axis_and_restores_the_drive(live, tmp_path):
     assert info["stop_reason"] == "plan done", info
     # every parameter it changed is back, and it said so
     assert set(info["restored"]) == {"mode", "force_max", "v_max", "a_max", "pos_min",
-                                     "pos_max", "telemetry_hz"}
+                                     "pos_max", "telemetry_hz", "m", "l1", "l2", "ko", "gamma"}
+    # the mass probe gave the PI loop the axis's mass (from 0.5 kg)
+    assert info["probe"][0]["model_m"] == 0.5
+    assert info["model_m"] == pytest.approx(PLANT["m"], rel=0.1)
     assert "restore_failed" not in info
     # the pre-sliding segments are skipped, and the run says why
     # every segment ran, the force ramps and the reversal in the force mode

@@ -89,7 +89,7 @@ class PlanLimits:
     x_max_m: float
     force_max_n: float
     v_max_m_per_s: float
-    a_max_m_per_s2: float = 1.0
+    a_max_m_per_s2: float = 10.0
     budget_s: float = 120.0
     speeds: int = 12
     margin_m: float = 0.0
@@ -120,6 +120,11 @@ class PlanLimits:
             raise BadInput("v_min must be > 0 and below 0.8 v_max")
         if not self.settle_m >= 0:
             raise BadInput("settle must be >= 0")
+
+
+#: an acceleration segment peaks at this fraction of v_max at most (the
+#: drive faults on overspeed, and a loop overshoots a little)
+ACCEL_PEAK_REL = 0.8
 
 
 def _stop_distance_m(v: float, a: float) -> float:
@@ -166,6 +171,7 @@ def make_plan(lim: PlanLimits) -> list[Segment]:
     a = lim.a_max_m_per_s2
     segs: list[Segment] = []
     x = lo + half                          # the run starts by moving to the centre
+    segs.append(probe_segment(x, lim))
     for v in (float(q) for q in np.geomspace(lim.v_min_m_per_s,
                                                0.8 * lim.v_max_m_per_s, lim.speeds)):
         ramp = v * v / a                   # reach and leave the speed
@@ -186,7 +192,7 @@ def make_plan(lim: PlanLimits) -> list[Segment]:
     for frac in (1.0, 0.5, 0.25):
         acc = frac * a
         sign = 1.0 if hi - x >= x - lo else -1.0
-        dist = min(max(hi - x, x - lo), lim.v_max_m_per_s ** 2 / acc)
+        dist = min(max(hi - x, x - lo), (ACCEL_PEAK_REL * lim.v_max_m_per_s) ** 2 / acc)
         duration = 2.0 * math.sqrt(dist / acc)
         segs.append(Segment("accel", "pi", sign * acc, duration, x, x + sign * dist))
         x += sign * dist
@@ -200,6 +206,27 @@ def make_plan(lim: PlanLimits) -> list[Segment]:
         raise BadInput(f"the plan takes {total:.1f} s of axis time, over the budget of "
                        f"{lim.budget_s:g} s: fewer speeds or a larger budget")
     return segs
+
+
+#: The mass probe, first in the plan: out at PROBE_V_M_PER_S (at most
+#: PROBE_V_REL v_max) for PROBE_STEADY_S, and back, ramps at a_max.  The
+#: run repeats it, with the PI loop's model mass set to each estimate, until
+#: two agree (ident_run): the PI mode's gains are per kg of the model mass
+#: (u = m (dv_d/dt - k v~ - k_i int v~)), so a loop tuned for another mass
+#: than the axis's is sluggish or unstable, and every later segment needs
+#: the axis's.
+PROBE_V_M_PER_S = 0.3
+PROBE_V_REL = 0.4
+PROBE_STEADY_S = 0.1
+
+
+def probe_segment(x: float, lim: PlanLimits) -> Segment:
+    """The mass probe at x: out and back, ending where it began (value: the
+    speed out, m/s)."""
+    vp = min(PROBE_V_M_PER_S, PROBE_V_REL * lim.v_max_m_per_s)
+    a = lim.a_max_m_per_s2
+    one = 2.0 * vp / a + PROBE_STEADY_S
+    return Segment("probe", "pi", vp, 2.0 * one, x, x)
 
 
 def move_segment(x_from: float, x_to: float, lim: PlanLimits) -> Segment:
@@ -218,16 +245,25 @@ def move_segment(x_from: float, x_to: float, lim: PlanLimits) -> Segment:
 def plan_inside(segs: Sequence[Segment], lim: PlanLimits) -> bool:
     """Every segment starts where the one before ended and stays inside the
     travel (a constant-velocity or acceleration segment is monotonic, so its
-    ends bound it)."""
+    ends bound it; the probe goes out and back, so its reach does)."""
     x = segs[0].x_start_m if segs else 0.0
     for s in segs:
         if abs(s.x_start_m - x) > 1e-12 and s.kind not in ("presliding", "reversal", "move"):
+            return False
+        if s.kind == "probe" and not (lim.x_min_m <= s.x_start_m + probe_reach_m(s, lim)
+                                      <= lim.x_max_m):
             return False
         for xe in (s.x_start_m, s.x_end_m):
             if not lim.x_min_m <= xe <= lim.x_max_m:
                 return False
         x = s.x_end_m
     return True
+
+
+def probe_reach_m(seg: Segment, lim: PlanLimits) -> float:
+    """How far the probe goes out [m] (signed) before it comes back."""
+    one = 0.5 * seg.duration_s
+    return seg.value * (one - seg.value / lim.a_max_m_per_s2)
 
 
 def profile(segs: Sequence[Segment], lim: PlanLimits,
@@ -248,10 +284,13 @@ def profile(segs: Sequence[Segment], lim: PlanLimits,
         n = max(1, int(round(s.duration_s * rate_hz)))
         tt = np.arange(n) * dt
         if s.kind in ("hold", "move"):
-            sg, ramp = math.copysign(1.0, s.value), abs(s.value) / a
-            up, down = tt < ramp, tt >= s.duration_s - ramp
-            vd = np.where(up, sg * a * tt, np.where(down, sg * a * (s.duration_s - tt), s.value))
-            acc = np.where(up, sg * a, np.where(down, -sg * a, 0.0))
+            vd, acc = _trapezoid(tt, s.value, s.duration_s, a)
+        elif s.kind == "probe":
+            one = 0.5 * s.duration_s
+            out_v, out_a = _trapezoid(tt, s.value, one, a)
+            back_v, back_a = _trapezoid(tt - one, -s.value, one, a)
+            vd = np.where(tt < one, out_v, back_v)
+            acc = np.where(tt < one, out_a, back_a)
         elif s.kind == "accel":
             half = 0.5 * s.duration_s
             vd = np.where(tt < half, s.value * tt, s.value * (s.duration_s - tt))
@@ -264,6 +303,17 @@ def profile(segs: Sequence[Segment], lim: PlanLimits,
         accs.append(acc)
         t += n * dt
     return np.concatenate(ts), np.concatenate(vds), np.concatenate(accs)
+
+
+def _trapezoid(tt: np.ndarray, v: float, duration: float, a: float):
+    """v_d and dv_d/dt of a trapezoid at the times tt: up to v at a, at v,
+    down to 0 at a, over duration; 0 outside it."""
+    sg, ramp = math.copysign(1.0, v), abs(v) / a
+    up, down = tt < ramp, tt >= duration - ramp
+    inside = (tt >= 0.0) & (tt < duration)
+    vd = np.where(up, sg * a * tt, np.where(down, sg * a * (duration - tt), v))
+    acc = np.where(up, sg * a, np.where(down, -sg * a, 0.0))
+    return np.where(inside, vd, 0.0), np.where(inside, acc, 0.0)
 
 
 def force_profile(seg: Segment, fc_n: float, rate_hz: float = 1000.0) -> np.ndarray:
@@ -466,7 +516,9 @@ def add_plan_arguments(p: argparse.ArgumentParser) -> None:
                    help="travel [m] the axis may use, e.g. -0.25:0.25")
     p.add_argument("--force-max", type=float, required=True, help="force limit [N]")
     p.add_argument("--v-max", type=float, required=True, help="velocity limit [m/s]")
-    p.add_argument("--a-max", type=float, default=1.0, help="acceleration [m/s^2] (1)")
+    p.add_argument("--a-max", type=float, default=10.0,
+                   help="acceleration [m/s^2] (10; the run lowers it to what half the force "
+                        "left over the friction gives the mass the probe finds)")
     p.add_argument("--budget", type=float, default=120.0, help="axis time budget [s] (120)")
     p.add_argument("--speeds", type=int, default=12, help="hold speeds (12)")
     p.add_argument("--v-min", type=float, default=1.0e-3,
@@ -546,7 +598,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
           f"time, travel {lo:g} .. {hi:g} m")
     print(f"{'kind':<11} {'mode':<5} {'value':>15} {'time s':>8} {'from m':>9} {'to m':>9}")
     for s in segs:
-        unit = {"hold": "m/s", "accel": "m/s^2", "move": "m/s", "presliding": "f_m",
+        unit = {"hold": "m/s", "accel": "m/s^2", "move": "m/s", "probe": "m/s",
+                "presliding": "f_m",
                 "reversal": "f_m"}[s.kind]
         print(f"{s.kind:<11} {s.mode:<5} {s.value:>9.4g} {unit:<5} {s.duration_s:>8.2f} "
               f"{s.x_start_m:>9.4f} {s.x_end_m:>9.4f}")

@@ -292,6 +292,75 @@ def find_ramps(s: dict) -> list[Ramp]:
     return ramps
 
 
+#: the probe's samples count for its mass where the axis slides faster
+#: than this fraction of the probe's speed (away from the reversals, where
+#: the bristles deflect and the friction is not a function of v)
+PROBE_SLIDE_REL = 0.2
+#: ... and it needs this many of them
+PROBE_MIN_SAMPLES = 20
+
+
+@dataclasses.dataclass
+class ProbeFit:
+    """The mass probe's estimate: m [kg] with its standard error, the
+    samples it rests on, and why there is none (no motion)."""
+    m: float
+    m_se: float
+    samples: int
+    why: str = ""
+    friction_n: float = math.nan     # the largest stretch's friction [N]
+
+
+def probe_mass(s: dict, t0: float, t1: float, v_probe: float) -> ProbeFit:
+    """m by least squares over a probe's sliding stretches (t0..t1 on the
+    series' clock), in the integral form that needs no derivative of the
+    noisy velocity: over a stretch of one direction from its first sample,
+    m (v - v_0) + f_r (t - t_0) + sigma2 (x - x_0) = integral of u dt,
+    with f_r the stretch's own friction at rest of the Stribeck dip (f_m
+    sgn v, plus a load) and x the integral of v.  The probe runs in the PI
+    mode with whatever model mass the loop has, so it tracks well or not;
+    the regression uses what the axis did, not what it was asked to do.
+    Returns m = NaN (with why) when the axis barely slid."""
+    t, v = s["tA"], s["v"]
+    win = (t >= t0) & (t <= t1)
+    tw, vw = t[win], v[win]
+    if tw.size < PROBE_MIN_SAMPLES:
+        return ProbeFit(math.nan, math.nan, 0, f"{tw.size} samples in the probe")
+    uw = _at(s["tB"], s["u"], tw)
+    slide = np.abs(vw) > PROBE_SLIDE_REL * abs(v_probe)
+    n = int(np.count_nonzero(slide))
+    runs = [(a, b) for a, b in _runs(slide) if b - a >= 5]
+    if n < PROBE_MIN_SAMPLES or not runs:
+        return ProbeFit(math.nan, math.nan, n,
+                        f"the axis slid faster than {PROBE_SLIDE_REL * abs(v_probe):.3g} m/s "
+                        f"in {n} samples: no motion to weigh")
+    rows, rhs = [], []
+    for j, (a, b) in enumerate(runs):
+        tt, vv, uu = tw[a:b] - tw[a], vw[a:b], uw[a:b]
+        dt = np.diff(tt)
+        iu = np.concatenate([[0.0], np.cumsum(0.5 * (uu[1:] + uu[:-1]) * dt)])
+        ix = np.concatenate([[0.0], np.cumsum(0.5 * (vv[1:] + vv[:-1]) * dt)])
+        cols = np.zeros((tt.size, 2 + len(runs)))
+        cols[:, 0] = vv - vv[0]
+        cols[:, 1] = ix
+        cols[:, 2 + j] = tt
+        rows.append(cols[1:])
+        rhs.append(iu[1:])
+    X, y = np.vstack(rows), np.concatenate(rhs)
+    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+    r = y - X @ coef
+    dof = max(y.size - X.shape[1], 1)
+    # the cumulative residuals are correlated along each stretch: the
+    # error is judged as if each stretch gave a few independent samples
+    cov = float(r @ r) / dof * np.linalg.pinv(X.T @ X) * (y.size / max(len(runs) * 4, 1))
+    m = float(coef[0])
+    se = math.sqrt(max(float(cov[0, 0]), 0.0))
+    friction = float(np.max(np.abs(coef[2:])))
+    if not m > 0.0:
+        return ProbeFit(math.nan, se, n, f"the regression gave m = {m:.3g} kg")
+    return ProbeFit(m, se, n, friction_n=friction)
+
+
 def fit_mass(s: dict, fit: StaticFit, ramps: list[Ramp],
              settle_m: float = 2.0e-3) -> tuple[float, tuple, int, list[str]]:
     """m from the ramps: m = integral (u - f_ss(v)) dt / (v(t1) - v(t0)) over
@@ -486,10 +555,11 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
         params[k] = {"value": None, "ci95": None, "segment": "presliding"}
     class_notes = list(fit.notes) + m_notes
     oe = None
-    # the plant model takes no negative damping: a sigma2 whose interval
-    # reaches below 0 is simulated as 0
+    # the plant model takes no negative damping and no f_M below f_m: a
+    # sigma2 whose interval reaches below 0 is simulated as 0, an f_M the
+    # holds did not see as f_m
     fixed = {"m": m, "sigma2": max(fit.value["sigma2"], 0.0), "fc": fit.value["fc"],
-             "fs": fit.value["fs"], "vs": fit.value["vs"]}
+             "fs": max(fit.value["fs"], fit.value["fc"]), "vs": fit.value["vs"]}
     windows = force_windows(s["tF"], s["force"])
     dt = float(np.median(np.diff(s["tB"]))) if s["tB"].size > 1 else 1e-3
     segs = presliding_segments(s, windows, dt) if windows else []

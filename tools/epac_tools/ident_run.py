@@ -29,6 +29,7 @@ Steps (docs/tools.md "epac-ident"):
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -197,14 +198,47 @@ def _set_params(link: Link, node: int, values: dict, timeout: float) -> dict:
 
 
 def _restore(link: Link, node: int, saved: dict, timeout: float) -> list[str]:
-    """Write back what the run changed, in reverse order; the failures."""
-    failed = []
-    for name in reversed(list(saved)):
-        try:
-            param_access(link, node, link.proto.param_ids[name], saved[name], timeout)
-        except ToolError as exc:
-            failed.append(f"{name}: {exc.message}")
-    return failed
+    """Write back what the run changed (``_write_ordered``, from the last
+    changed); the failures."""
+    return _write_ordered(link, node, dict(reversed(list(saved.items()))), timeout)
+
+
+def _write_ordered(link: Link, node: int, values: dict, timeout: float) -> list[str]:
+    """Write every value, in an order the drive takes: the drive validates
+    the whole configuration at each write (a model mass with another mass's
+    observer gains is unstable), so a refused write waits for the others
+    and is tried again, pass after pass, while a pass writes something.
+    The failures ("name: why") of what could not be written."""
+    pending = dict(values)
+    why: dict = {}
+    while pending:
+        progress = False
+        for name, value in list(pending.items()):
+            try:
+                param_access(link, node, link.proto.param_ids[name], float(value), timeout)
+            except ToolError as exc:
+                if exc.code == EXIT_SILENT:
+                    raise
+                why[name] = exc.message
+                continue
+            del pending[name]
+            progress = True
+        if not progress:
+            break
+    return [f"{n}: {why[n]}" for n in pending]
+
+
+def _save_then_write(link: Link, node: int, values: dict, saved: dict,
+                     timeout: float) -> None:
+    """What the run changes, read first into ``saved`` (once: the value
+    before the run), then written (``_write_ordered``); a ToolError names
+    what was refused."""
+    for name in values:
+        if name not in saved:
+            saved[name] = _read(link, node, name, timeout)
+    failed = _write_ordered(link, node, values, timeout)
+    if failed:
+        raise ToolError(EXIT_DRIVE, f"node {node} refused " + "; ".join(failed))
 
 
 def _progress(total: int, label: str, quiet: bool):
@@ -328,6 +362,115 @@ def _static_fc(watch: _Watch, settle_m: float) -> float:
     return float(ident_fit.fit_holds(holds).value["fc"])
 
 
+#: the mass probe: tries at most, two estimates agreeing within this
+#: fraction end it, and a probe the axis did not slide in raises the model
+#: mass by this factor
+PROBE_TRIES = 5
+PROBE_AGREE = 0.2
+PROBE_RAISE = 4.0
+#: the model masses the probe may set [kg]
+PROBE_M_RANGE = (0.1, 1000.0)
+
+
+def model_for_mass(m_kg: float, dt_s: float, v_max: float) -> dict:
+    """The model mass and the observer and adaptation gains that go with
+    it (epac-gains design for the mass, the paper's friction: the drive
+    validates its adaptive modes' stability whatever the mode): the
+    parameters a run writes to give its PI loop the axis's mass."""
+    from . import gains_design
+    d = gains_design.design(gains_design.build_parser().parse_args(
+        ["--m", f"{m_kg:.6g}", "--dt", f"{dt_s:.9g}", "--v-max", f"{v_max:.6g}"]))
+    if not d.fw.ok:
+        raise ToolError(EXIT_DRIVE, f"no gains the firmware accepts for a model mass of "
+                                    f"{m_kg:.4g} kg: {d.fw.bad}: {d.fw.message}")
+    vals = d.values()
+    return {k: vals[k] for k in ("m", "l1", "l2", "ko", "gamma")}
+
+
+def _probe(args, link: Link, watch: _Watch, seg, lim, info: dict, entry: dict,
+           label: str, saved: dict) -> tuple[str | None, float, float]:
+    """The mass probe (``ident.probe_segment``), repeated with the PI loop's
+    model mass set to the estimate so far (the estimates' inverse-variance
+    mean; raised by PROBE_RAISE after a probe the axis did not slide in)
+    until the model mass and the estimate agree within PROBE_AGREE.
+    Leaves the drive enabled in the PI mode with that mass as its model
+    mass (info['probe'], info['model_m']).  Returns (why the run must stop
+    or None, the mass [kg], the largest friction the probe met [N])."""
+    node = args.node
+    m_model = args.m_guess
+    tries: list = []
+    info["probe"] = tries
+    good: list = []                            # (m, se)
+    friction = 0.0
+    dt = info["drive_clock"]["dt_s"]
+    for k in range(PROBE_TRIES):
+        m_model = min(max(m_model, PROBE_M_RANGE[0]), PROBE_M_RANGE[1])
+        command_and_confirm(link, node, "disable", args.timeout + 2.0)
+        _save_then_write(link, node, model_for_mass(m_model, dt, lim.v_max_m_per_s), saved,
+                         args.timeout)
+        _enable(args, link, watch)
+        with watch.lock:
+            i0 = len(watch.cols["tA"])
+        why = _stream(args, link, watch, seg, lim, info, entry,
+                      f"{label} (model {m_model:.3g} kg)")
+        if why is not None:
+            return why, m_model, friction
+
+        def weigh(i0=i0):
+            time.sleep(0.1 / args.clock_rate)    # the last samples in
+            s = watch.series_of()
+            return ident_fit.probe_mass(s, float(s["tA"][min(i0, s["tA"].size - 1)]),
+                                        float(s["tA"][-1]), seg.value)
+
+        fit = _holding(args, link, weigh)
+        tries.append({"model_m": m_model, "m": None if math.isnan(fit.m) else fit.m,
+                      "m_se": None if math.isnan(fit.m_se) else fit.m_se,
+                      "samples": fit.samples, "why": fit.why})
+        if math.isnan(fit.m):
+            m_model *= PROBE_RAISE
+            continue
+        friction = max(friction, fit.friction_n)
+        good.append((fit.m, max(fit.m_se, 1e-3 * fit.m)))
+        w = np.array([1.0 / q[1] ** 2 for q in good])
+        m_mean = float(np.sum(w * np.array([q[0] for q in good])) / np.sum(w))
+        agree = abs(m_mean / m_model - 1.0) <= PROBE_AGREE and len(good) >= 2
+        m_model = m_mean
+        if agree:
+            break
+    else:
+        entry["status"] = (f"done: the estimates did not settle in {PROBE_TRIES} probes; the "
+                           f"model mass is their mean, {m_model:.4g} kg")
+    info["model_m"] = m_model
+    return None, m_model, friction
+
+
+def _after_probe(args, link: Link, watch: _Watch, lim, m: float, friction: float,
+                 info: dict, saved: dict):
+    """The limits of the rest of the plan once the mass is known: the
+    acceleration no more than half the force the friction leaves gives the
+    mass (a loop that saturates overshoots, and the travel is short);
+    written to the drive with the model mass, then Enable again."""
+    a = lim.a_max_m_per_s2
+    spare = lim.force_max_n - AFTER_PROBE_FRICTION * friction
+    if spare > 0.0:
+        a = min(a, 0.5 * spare / m)
+    a = max(a, A_RUN_MIN)
+    info["a_run_m_per_s2"] = a
+    command_and_confirm(link, args.node, "disable", args.timeout + 2.0)
+    values = model_for_mass(m, info["drive_clock"]["dt_s"], lim.v_max_m_per_s)
+    values["a_max"] = a
+    _save_then_write(link, args.node, values, saved, args.timeout)
+    _enable(args, link, watch)
+    return dataclasses.replace(lim, a_max_m_per_s2=a)
+
+
+#: the friction the rest of the plan allows for, in multiples of the
+#: largest the probe met (the Stribeck peak is above the sliding level)
+AFTER_PROBE_FRICTION = 2.0
+#: the least acceleration a plan runs at [m/s^2]
+A_RUN_MIN = 0.05
+
+
 def _holding(args, link: Link, fn, hold: str = "SetVelocity",
              hold_signals: dict | None = None):
     """fn() computed while the drive is fed a zero set-point on its
@@ -391,17 +534,38 @@ def _to_force_mode(args, link: Link, watch: _Watch) -> None:
         link.send("SetForce", node, {"Force": 0.0})
 
 
-def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict) -> str | None:
+def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict,
+                     saved: dict) -> str | None:
     """The plan segment by segment, each from where it should start: a
     move there first when the axis has drifted more than DRIFT_M; the force
     segments last, in the force mode, scaled by the f_m the holds gave.
     Returns why the run stopped early, or None."""
     info["segments"] = []
     fc_n: float | None = None
-    for i, s in enumerate(segs):
+    i = -1
+    while i + 1 < len(segs):
+        i += 1
+        s = segs[i]
         entry = {"index": i, "kind": s.kind, "value": s.value, "status": "running"}
         info["segments"].append(entry)
         label = f"{i + 1}/{len(segs)} {s.kind} {s.value:+.3g}"
+        if s.kind == "probe":
+            why, m, friction = _probe(args, link, watch, s, lim, info, entry, label, saved)
+            if why is not None:
+                return why
+            if entry["status"] == "running":
+                entry["status"] = "done"
+            lim = _after_probe(args, link, watch, lim, m, friction, info, saved)
+            # the rest of the plan for the limits the mass gives
+            try:
+                rest = [q for q in ident.make_plan(lim) if q.kind != "probe"]
+            except BadInput as exc:
+                entry["status"] = f"done; no plan for the limits it gives: {exc.message}"
+                return f"no plan at a_max {lim.a_max_m_per_s2:.3g} m/s^2: {exc.message}"
+            segs = list(segs[:i + 1]) + rest
+            info["plan_s"] = sum(q.duration_s for q in segs)
+            info["plan_after_probe"] = len(segs) - i - 1
+            continue
         if s.kind in FORCE_KINDS:
             if not _has_force_mode(link):
                 entry["status"] = ("skipped: the drive's protocol (its DBC) has no force "
@@ -552,7 +716,7 @@ def run(args: argparse.Namespace) -> int:
                     segs = [ident.move_segment(x0, centre, lim)] + segs
                 info["x_start_m"] = x0
                 _enable(args, link, watch)
-                why = _stream_segments(args, link, watch, segs, lim, info)
+                why = _stream_segments(args, link, watch, segs, lim, info, saved)
                 info["stop_reason"] = why or "plan done"
                 if why is not None:
                     code = EXIT_DRIVE
@@ -654,6 +818,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="SetVelocity frames per second [Hz] (100; the drive interpolates)")
     p.add_argument("--telemetry-hz", type=float, default=500.0,
                    help="the drive's telemetry rate during the run [Hz] (500)")
+    p.add_argument("--m-guess", type=float, default=0.5, metavar="KG",
+                   help="the model mass the first mass probe assumes [kg] (0.5; keep it "
+                        "at or below the axis's: the PI loop's gains are per kg of it, and "
+                        "a loop tuned for a heavier axis may be unstable)")
     p.add_argument("-o", "--out", type=Path, required=True,
                    help="folder for ident.log, ident.json, stribeck.png, run.json")
     p.add_argument("--timeout", type=float, default=1.0,
