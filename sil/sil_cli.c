@@ -28,6 +28,7 @@ _Static_assert(sizeof(sil_mode_names) / sizeof(sil_mode_names[0]) == EPAC_MODE_C
 typedef enum {
     OPT_HELP, OPT_LIVE, OPT_SCENARIO, OPT_DURATION, OPT_RATE, OPT_SUBSTEPS, OPT_MODE, OPT_SET,
     OPT_SEED, OPT_DECIMATE, OPT_OUT, OPT_BUS, OPT_NODE, OPT_MASTER_RATE, OPT_RTF, OPT_TIMEOUT,
+    OPT_KEEP_STEP,
     OPT_PAPER, OPT_PARAM_STORE, OPT_PIL, OPT_PIL_ELF, OPT_PIL_TIMEOUT, OPT_PIL_ICOUNT,
 } opt_id_t;
 
@@ -112,6 +113,10 @@ static const option_t options[] = {
     {"--rtf", OPT_RTF, ARG_REAL, 1e-6, 1e4, "X",
      "live: real-time factor, simulated s per wall s, (0, 1e4] (default 1)"},
     {"--timeout", OPT_TIMEOUT, ARG_REAL, 0, 1e7, "S", "live: stop after S wall seconds (default 0 = never)"},
+    {"--keep-step", OPT_KEEP_STEP, ARG_NONE, 0, 0, NULL,
+     "live: a host that falls behind runs late instead of\n"
+     "stalling the drive (the plant and the drive keep in step;\n"
+     "summary.json live.shifts counts it)"},
     {"--help", OPT_HELP, ARG_NONE, 0, 0, NULL, "this text"},
 };
 #define N_OPTIONS (sizeof(options) / sizeof(options[0]))
@@ -436,6 +441,7 @@ sil_status_t sil_cli_parse(sil_cli_t *cli, int argc, const char *const *argv, ch
         case OPT_PIL_ICOUNT: cli->pil.icount = true; cli->pil_given = true; break;
         case OPT_RTF:       cli->rtf = d; break;
         case OPT_TIMEOUT:   cli->timeout_s = d; break;
+        case OPT_KEEP_STEP: cli->keep_step = true; break;
         }
     }
 

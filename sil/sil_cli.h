@@ -29,6 +29,7 @@ typedef struct {
     bool help;              /* --help or -h was given: print the usage, run nothing */
     bool out_given;         /* --out was given */
     double rtf;             /* --rtf, live real-time factor (default 1) */
+    bool keep_step;         /* --keep-step: live, run late rather than stall the drive */
     double timeout_s;       /* --timeout, live wall seconds, 0 = none */
     bool pil_given;         /* --pil, --pil-elf or --pil-icount: rc.pil points at pil */
     sil_pil_config_t pil;   /* the PIL target's settings (sil_pil.h) */

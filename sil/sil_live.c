@@ -131,7 +131,8 @@ sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
     }
 
     const double period_wall = s.dt_s / lc->rtf;
-    const double t0 = mono_s();
+    const double t_start = mono_s();
+    double t0 = t_start;              /* the schedule's origin (keep_step shifts it) */
     double stall_end_t = -INFINITY;   /* simulated time the last stall ended, s */
     for (uint64_t n = 0; !stop_requested && st == SIL_OK; n++) {
         const double deadline = t0 + (double)n * period_wall;
@@ -148,14 +149,20 @@ sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
             }
             now = mono_s();
         }
-        if (lc->timeout_s > 0.0 && now - t0 >= lc->timeout_s) {
+        if (lc->timeout_s > 0.0 && now - t_start >= lc->timeout_s) {
             res->ended_by = "timeout";
             break;
         }
         /* a whole period or more behind: the missed periods pass for the
          * plant only (see sil_live.h), then this tick runs on the grid */
         const uint64_t due = (uint64_t)floor((now - t0) / period_wall);
-        if (due > n) {
+        if (due > n && lc->keep_step) {
+            /* run this tick now, and the schedule from it */
+            const double shift = (double)(due - n) * period_wall;
+            t0 += shift;
+            res->shifts++;
+            res->shifted_s += shift;
+        } else if (due > n) {
             const uint64_t missed = due - n;
             res->stalls++;
             res->missed_ticks += missed;
@@ -185,7 +192,7 @@ sil_status_t sil_live(const sil_live_config_t *lc, FILE *announce, FILE *trace,
         st = sil_session_step(&s, NAN, NAN, t - stall_end_t, err, err_len);
         watch_faults(&s, t, &last_fault, &last_state, res);
     }
-    res->wall_s = mono_s() - t0;
+    res->wall_s = mono_s() - t_start;
     if (stop_requested == SIGINT || stop_requested == SIGTERM) {
         res->ended_by = (stop_requested == SIGINT) ? "SIGINT" : "SIGTERM";
         res->ended_by_pid = (int)stop_sender;

@@ -10,10 +10,16 @@
  * held (sil_session_skip), they are counted, and after a stall of 5 periods
  * or more the metrics leave out metrics.edge_window seconds (as the log
  * analysis leaves out a stall); then ticks resume on the wall-clock grid.
+ * With keep_step (--keep-step) nothing is skipped: a host a period or more
+ * behind shifts the schedule by what it lost, so the session runs late,
+ * slower than rtf, but the drive sees every period the plant lives through
+ * (what an identification against the drive's clock needs on a loaded
+ * host); the shifts are counted.
  */
 #ifndef SIL_LIVE_H
 #define SIL_LIVE_H
 
+#include <stdbool.h>
 #include <stdint.h>
 #include <stdio.h>
 #include "sil_run.h"
@@ -33,6 +39,8 @@ typedef struct {
     sil_run_config_t run;       /* firmware, world, metrics, drive, bus spec and log */
     double rtf;                 /* real-time factor: simulated s per wall s (1 = real time) */
     double timeout_s;           /* stop after this wall time, s; 0 = only on a signal */
+    bool keep_step;             /* a host behind runs late (the schedule shifts) instead of
+                                   stalling the drive: the plant and the drive keep in step */
 } sil_live_config_t;
 
 typedef struct {
@@ -45,6 +53,8 @@ typedef struct {
     uint64_t stalls_left_out;   /* stalls of 5 periods or more, after which the metrics
                                    left metrics.edge_window out, count */
     double late_max_s;          /* largest lateness of a tick start, s */
+    uint64_t shifts;            /* keep_step: times the schedule shifted, count */
+    double shifted_s;           /* keep_step: wall time the schedule shifted by in all, s */
     double wall_s;              /* wall time of the run, s */
     unsigned port;              /* socketcand: the TCP port */
     const char *ended_by;       /* what ended the session: "SIGINT", "SIGTERM", "timeout",

@@ -140,10 +140,12 @@ static void print_result(const sil_run_config_t *rc, const char *scenario, const
             snprintf(by, sizeof by, "%s", live->ended_by != NULL ? live->ended_by : "?");
         }
         printf("  live           %.1f s wall (ended by %s), %llu overruns, latest tick %.3f ms "
-               "late, %llu stalls (%llu ticks missed, longest %.1f ms), socket drops %llu\n",
+               "late, %llu stalls (%llu ticks missed, longest %.1f ms), %llu shifts (%.3f s), "
+               "socket drops %llu\n",
                live->wall_s, by, (unsigned long long)live->overruns, 1e3 * live->late_max_s,
                (unsigned long long)live->stalls, (unsigned long long)live->missed_ticks,
-               1e3 * live->stall_max_s, (unsigned long long)res->bus.socket_drops);
+               1e3 * live->stall_max_s, (unsigned long long)live->shifts, live->shifted_s,
+               (unsigned long long)res->bus.socket_drops);
     }
     if (res->pil) {
         static const char *const clocks[] = {"HSE+PLL", "HSI+PLL", "HSI"};
@@ -216,7 +218,8 @@ int main(int argc, char **argv)
     static sil_live_result_t live_res;
     sil_status_t st = SIL_OK;
     if (live) {
-        const sil_live_config_t lc = {.run = rc, .rtf = rtf, .timeout_s = timeout_s};
+        const sil_live_config_t lc = {.run = rc, .rtf = rtf, .timeout_s = timeout_s,
+                                      .keep_step = cli.keep_step};
         st = sil_live(&lc, stdout, trace, &live_res, err, sizeof(err));
         res = live_res.run;
     } else {

@@ -155,6 +155,8 @@ int sil_summary_write(FILE *f, const sil_summary_t *s)
         json_u64(f, in1, "stalls_left_out", s->live->stalls_left_out, false);
         json_num(f, in1, "stall_max_s", s->live->stall_max_s, false);
         fprintf(f, "    \"late_max_s\": %.6f,\n", s->live->late_max_s);
+        json_u64(f, in1, "shifts", s->live->shifts, false);
+        json_num(f, in1, "shifted_s", s->live->shifted_s, false);
         fprintf(f, "    \"port\": %u,\n", s->live->port);
         fprintf(f, "    \"ended_by\": \"%s\",\n", s->live->ended_by != NULL ? s->live->ended_by : "");
         fprintf(f, "    \"ended_by_pid\": %d,\n", s->live->ended_by_pid);

@@ -48,7 +48,8 @@ def test_plan_stays_inside_the_travel_and_the_budget(travel, vmax):
             v = abs(s.value)
             steady = s.duration_s - 2.0 * v / a
             assert abs(s.x_end_m - s.x_start_m) == pytest.approx(v * v / a + v * steady)
-    assert {s.kind for s in segs} == {"probe", "presliding", "reversal", "hold", "accel"}
+    assert {s.kind for s in segs} == {"probe", "presliding", "reversal", "breakaway", "hold",
+                                      "accel"}
     # the mass probe comes first: out and back to where it began, within the
     # travel, at no more than 0.4 v_max
     probe = segs[0]
@@ -62,11 +63,14 @@ def test_plan_stays_inside_the_travel_and_the_budget(travel, vmax):
         if s.kind == "accel":
             dist = abs(s.x_end_m - s.x_start_m)
             assert math.sqrt(abs(s.value) * dist) <= 0.8 * vmax * (1 + 1e-9)
-    # the force segments come last, below f_m (no sliding outlasts them)
+    # the force segments come last: the ramps and the reversal below f_m
+    # (no sliding outlasts them), then a break-away ramp each way
     kinds = [s.kind for s in segs]
     first_force = kinds.index("presliding")
-    assert all(k in ("presliding", "reversal") for k in kinds[first_force:])
-    assert all(abs(s.value) < 1.0 for s in segs[first_force:])
+    assert all(k in ident.FORCE_KINDS for k in kinds[first_force:])
+    assert all(abs(s.value) < 1.0 for s in segs[first_force:] if s.kind != "breakaway")
+    assert [s.value for s in segs if s.kind == "breakaway"] == [ident.BREAKAWAY_CAP_FC,
+                                                                -ident.BREAKAWAY_CAP_FC]
     # the slowest hold is v_min; every hold moves settle_m (and at least
     # 0.5 s) at its speed before a steady part of 0.25 s or more
     assert min(abs(q) for q in held) == pytest.approx(lim.v_min_m_per_s)
@@ -215,6 +219,18 @@ def test_profile_moves_as_the_plan_says():
     assert np.allclose(slope[smooth], acc[1:][smooth], atol=1e-6)
     with pytest.raises(BadInput, match="rate"):
         ident.profile(segs, lim, 0.0)
+
+
+def test_breakaway_ramps_rise_to_their_cap():
+    """A break-away ramp rises from 0 over its whole segment to 5 f_m, or to
+    0.9 of the force limit when that is lower, with its sign."""
+    lim = ident.PlanLimits(-0.25, 0.25, 500.0, 1.0)
+    up, down = [s for s in ident.make_plan(lim) if s.kind == "breakaway"]
+    f = ident.force_profile(up, 50.0, 1000.0, force_max_n=1000.0)
+    assert f[0] == 0.0 and np.all(np.diff(f) > 0)
+    assert f[-1] == pytest.approx(5.0 * 50.0, rel=2e-3)
+    f = ident.force_profile(down, 50.0, 1000.0, force_max_n=100.0)
+    assert np.all(np.diff(f) < 0) and f[-1] == pytest.approx(-0.9 * 100.0, rel=2e-3)
 
 
 def test_force_profile_ramps_and_reverses_below_f_m():

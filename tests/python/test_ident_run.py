@@ -62,8 +62,14 @@ def test_run_identifies_the_live_axis_and_restores_the_drive(live, tmp_path):
     # the pre-sliding segments are skipped, and the run says why
     # every segment ran, the force ramps and the reversal in the force mode
     # (below f_m: no break-away on this plant)
-    assert all(s["status"] == "done" for s in info["segments"]), info["segments"]
-    assert {s["kind"] for s in info["segments"]} >= {"hold", "accel", "presliding", "reversal"}
+    assert all(s["status"].startswith("done") for s in info["segments"]), info["segments"]
+    assert {s["kind"] for s in info["segments"]} >= {"probe", "hold", "accel", "presliding",
+                                                     "reversal", "breakaway"}
+    # each break-away ramp ended where the axis slid, at a force near
+    # k_ba f_M (the elastic range's end, eq. (7)), and the run brought it
+    # back in the PI mode for the next
+    slid = [s for s in info["segments"] if s["kind"] == "breakaway"]
+    assert len(slid) == 2 and all("slid at" in s["status"] for s in slid), slid
     assert info["fc_for_force_n"] == pytest.approx(PLANT["fc"], rel=0.02)
     doc = json.loads((out / "ident.json").read_text())
     assert doc["params"]["fc"]["value"] == pytest.approx(PLANT["fc"], rel=0.02)
@@ -71,12 +77,15 @@ def test_run_identifies_the_live_axis_and_restores_the_drive(live, tmp_path):
     assert lo < doc["params"]["m"]["value"] < hi
     assert doc["params"]["m"]["value"] == pytest.approx(PLANT["m"], rel=0.2)
     # sigma0 by output error over the pre-sliding segments of the log
-    assert doc["presliding_segments"] == 4
+    assert doc["presliding_segments"] == 6          # 4 ramps and reversal, 2 break-aways
     s0 = doc["params"]["sigma0"]
     assert s0["value"] == pytest.approx(PLANT["sigma0"], rel=0.05)
     assert s0["ci95"][0] < PLANT["sigma0"] < s0["ci95"][1]
-    # the ramps stay below f_m < k_ba f_M: k_ba is not claimed
-    assert doc["params"]["kba"]["value"] is None
+    # the break-away ramps pass k_ba f_M (the plant's k_ba is the SIL's
+    # default, 0.7169): k_ba within 0.1, inside its interval
+    kba = doc["params"]["kba"]
+    assert kba["value"] == pytest.approx(0.7169, abs=0.1), kba
+    assert kba["ci95"][0] <= kba["value"] <= kba["ci95"][1]
     assert (out / "presliding.png").exists() and (out / "oe.png").exists()
     assert doc["run"]["stop_reason"] == "plan done"
     # the log holds both directions: the master's SetVelocity (id NODE<<5|1)

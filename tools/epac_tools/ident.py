@@ -141,6 +141,18 @@ PRESLIDING_FRACTIONS = (0.4, 0.7, -0.95)
 REVERSAL_FRACTION = 0.8
 PRESLIDING_S = 3.0
 
+#: The break-away ramps, last, one each way: the force rises slowly from
+#: rest until the axis slides (the run then drops it to 0), at most to
+#: BREAKAWAY_CAP_FC f_m (f_M/f_m is 4 at most in the model class) and
+#: BREAKAWAY_CAP_FMAX of the force limit, over BREAKAWAY_S.  The force at
+#: the onset of sliding is f_M (the static friction, eq. (23) at v = 0), and
+#: the pre-sliding curve up to it bends where eq. (7)'s blend begins, at
+#: k_ba f_M: the only segments that show k_ba when k_ba f_M > f_m.
+BREAKAWAY_CAP_FC = 5.0
+BREAKAWAY_CAP_FMAX = 0.9
+BREAKAWAY_S = 4.0
+FORCE_KINDS = ("presliding", "reversal", "breakaway")
+
 #: A hold: at least this long to settle at its speed (and at least
 #: PlanLimits.settle_m of travel), then this long of steady motion at most [s].
 HOLD_SETTLE_S = 0.5
@@ -201,6 +213,8 @@ def make_plan(lim: PlanLimits) -> list[Segment]:
     for frac in PRESLIDING_FRACTIONS:
         segs.append(Segment("presliding", "force", frac, PRESLIDING_S, x, x))
     segs.append(Segment("reversal", "force", REVERSAL_FRACTION, PRESLIDING_S, x, x))
+    for sign in (1.0, -1.0):
+        segs.append(Segment("breakaway", "force", sign * BREAKAWAY_CAP_FC, BREAKAWAY_S, x, x))
     total = sum(s.duration_s for s in segs)
     if total > lim.budget_s:
         raise BadInput(f"the plan takes {total:.1f} s of axis time, over the budget of "
@@ -229,13 +243,26 @@ def probe_segment(x: float, lim: PlanLimits) -> Segment:
     return Segment("probe", "pi", vp, 2.0 * one, x, x)
 
 
+#: the default margin: this fraction of the travel, at least MARGIN_MIN_M
+MARGIN_REL = 0.05
+MARGIN_MIN_M = 0.01
+#: a move (back to where a segment starts) at most this fraction of v_max:
+#: it may head for an end of the travel, and must stop short of its margin
+MOVE_V_REL = 0.1
+#: ... at this fraction of a_max: a move starts from rest against bristles
+#: the last segment left loaded the other way, and a velocity loop breaking
+#: away through a Stribeck dip overshoots by about its integral's windup
+MOVE_A_REL = 0.25
+
+
 def move_segment(x_from: float, x_to: float, lim: PlanLimits) -> Segment:
     """A move from x_from to x_to [m] in the PI mode, shaped like a hold: up
-    to its speed at a_max, at that speed (at most half v_max), and down at
-    a_max; a triangle when the distance is too short to reach it."""
+    to its speed at MOVE_A_REL a_max, at that speed (at most MOVE_V_REL
+    v_max), and down; a triangle when the distance is too short to reach
+    it (at half the peak speed the distance would give)."""
     d = x_to - x_from
-    a = lim.a_max_m_per_s2
-    vp = min(0.5 * lim.v_max_m_per_s, math.sqrt(a * abs(d)))
+    a = MOVE_A_REL * lim.a_max_m_per_s2
+    vp = min(MOVE_V_REL * lim.v_max_m_per_s, 0.5 * math.sqrt(a * abs(d)))
     if vp <= 0.0:
         return Segment("move", "pi", 0.0, 0.0, x_from, x_to)
     steady = max(abs(d) / vp - vp / a, 0.0)
@@ -248,7 +275,7 @@ def plan_inside(segs: Sequence[Segment], lim: PlanLimits) -> bool:
     ends bound it; the probe goes out and back, so its reach does)."""
     x = segs[0].x_start_m if segs else 0.0
     for s in segs:
-        if abs(s.x_start_m - x) > 1e-12 and s.kind not in ("presliding", "reversal", "move"):
+        if abs(s.x_start_m - x) > 1e-12 and s.kind not in FORCE_KINDS + ("move",):
             return False
         if s.kind == "probe" and not (lim.x_min_m <= s.x_start_m + probe_reach_m(s, lim)
                                       <= lim.x_max_m):
@@ -284,7 +311,8 @@ def profile(segs: Sequence[Segment], lim: PlanLimits,
         n = max(1, int(round(s.duration_s * rate_hz)))
         tt = np.arange(n) * dt
         if s.kind in ("hold", "move"):
-            vd, acc = _trapezoid(tt, s.value, s.duration_s, a)
+            vd, acc = _trapezoid(tt, s.value, s.duration_s,
+                                 a * (MOVE_A_REL if s.kind == "move" else 1.0))
         elif s.kind == "probe":
             one = 0.5 * s.duration_s
             out_v, out_a = _trapezoid(tt, s.value, one, a)
@@ -316,17 +344,23 @@ def _trapezoid(tt: np.ndarray, v: float, duration: float, a: float):
     return np.where(inside, vd, 0.0), np.where(inside, acc, 0.0)
 
 
-def force_profile(seg: Segment, fc_n: float, rate_hz: float = 1000.0) -> np.ndarray:
-    """The forces [N] of a pre-sliding or reversal segment at rate_hz, for
-    the fitted f_m: a ramp from 0 to its peak over half the segment and back
-    to 0, or one period of a sine."""
-    if seg.kind not in ("presliding", "reversal"):
+def force_profile(seg: Segment, fc_n: float, rate_hz: float = 1000.0,
+                  force_max_n: float = math.inf) -> np.ndarray:
+    """The forces [N] of a force segment at rate_hz, for the fitted f_m: a
+    ramp from 0 to its peak over half the segment and back to 0
+    (presliding), one period of a sine (reversal), or one ramp from 0 to
+    the smaller of value f_m and BREAKAWAY_CAP_FMAX force_max_n over the
+    whole segment (breakaway: the run ends it at the onset of sliding)."""
+    if seg.kind not in FORCE_KINDS:
         raise ValueError(f"{seg.kind} is not a force segment")
     if not (math.isfinite(fc_n) and fc_n > 0):
         raise BadInput("f_m must be > 0 for the force segments")
     n = max(2, int(round(seg.duration_s * rate_hz)))
     t = np.arange(n) / rate_hz
     peak = seg.value * fc_n
+    if seg.kind == "breakaway":
+        peak = math.copysign(min(abs(peak), BREAKAWAY_CAP_FMAX * force_max_n), peak)
+        return peak * t / seg.duration_s
     if seg.kind == "reversal":
         return peak * np.sin(2.0 * math.pi * t / seg.duration_s)
     half = 0.5 * seg.duration_s
@@ -527,8 +561,10 @@ def add_plan_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--settle", type=float, default=2.0e-3,
                    help="distance a hold moves before its steady part [m] (2e-3: beyond "
                         "the pre-sliding range)")
-    p.add_argument("--margin", type=float, default=0.01,
-                   help="distance kept from each end of the travel [m] (0.01)")
+    p.add_argument("--margin", type=float, default=None,
+                   help="distance kept from each end of the travel [m] (5 %% of the "
+                        "travel, at least 0.01: the drive brakes for a limit a stopping "
+                        "distance and the loop's lag ahead of it)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -569,8 +605,9 @@ def build_parser() -> argparse.ArgumentParser:
 def limits_from_args(args: argparse.Namespace) -> PlanLimits:
     """The PlanLimits the plan options give."""
     lo, hi = _travel(args.travel)
+    margin = args.margin if args.margin is not None else max(MARGIN_REL * (hi - lo), MARGIN_MIN_M)
     return PlanLimits(lo, hi, args.force_max, args.v_max, args.a_max, args.budget, args.speeds,
-                      args.margin, args.v_min, args.settle)
+                      margin, args.v_min, args.settle)
 
 
 def _travel(text: str) -> tuple[float, float]:
@@ -599,7 +636,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     print(f"{'kind':<11} {'mode':<5} {'value':>15} {'time s':>8} {'from m':>9} {'to m':>9}")
     for s in segs:
         unit = {"hold": "m/s", "accel": "m/s^2", "move": "m/s", "probe": "m/s",
-                "presliding": "f_m",
+                "presliding": "f_m", "breakaway": "f_m",
                 "reversal": "f_m"}[s.kind]
         print(f"{s.kind:<11} {s.mode:<5} {s.value:>9.4g} {unit:<5} {s.duration_s:>8.2f} "
               f"{s.x_start_m:>9.4f} {s.x_end_m:>9.4f}")

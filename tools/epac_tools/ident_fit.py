@@ -361,72 +361,94 @@ def probe_mass(s: dict, t0: float, t1: float, v_probe: float) -> ProbeFit:
     return ProbeFit(m, se, n, friction_n=friction)
 
 
-def fit_mass(s: dict, fit: StaticFit, ramps: list[Ramp],
-             settle_m: float = 2.0e-3) -> tuple[float, tuple, int, list[str]]:
-    """m from the ramps: m = integral (u - f_ss(v)) dt / (v(t1) - v(t0)) over
-    each ramp (RAMP_TRIM_S in from its ends, where the loop still catches
-    up, and, for a ramp from standstill, from where the axis has moved
-    settle_m and reached RAMP_MIN_DV_REL of the ramp's change: before that
-    the bristles deflect and the friction is not yet eq. (23)'s); the mean of the estimates and its 95 %
-    interval from their spread (Student's t).  Returns (m, ci95, count,
-    notes)."""
+#: a sliding stretch counts for the mass when the axis slides one way
+#: faster than SLIDE_VS_MULT v_s and SLIDE_MIN_M_PER_S throughout (out of
+#: the Stribeck dip and the pre-sliding range: there the friction lags
+#: eq. (23)'s), for SLIDE_MIN_SAMPLES samples, and changes its speed by
+#: SLIDE_MIN_DV_REL of the largest change of any stretch
+SLIDE_VS_MULT = 3.0
+SLIDE_MIN_M_PER_S = 0.01
+SLIDE_MIN_SAMPLES = 8
+SLIDE_MIN_DV_REL = 0.2
+#: ... from where it has moved this many pre-sliding ranges (f_M / sigma0),
+#: at least SLIDE_SETTLE_MIN_M [m]
+SLIDE_SETTLE_RANGES = 5.0
+SLIDE_SETTLE_MIN_M = 1.0e-4
+
+
+def sliding_stretches(s: dict, fit: StaticFit, settle_m: float = 2.0e-3) -> list[tuple[int, int]]:
+    """[a, b) sample ranges of TelemetryA where the axis slides one way
+    (see SLIDE_VS_MULT), from where it has moved settle_m (the bristles
+    settled: before that the friction lags eq. (23)'s)."""
+    t, v = s["tA"], s["v"]
+    vs = fit.value["vs"] if math.isfinite(fit.value["vs"]) else 0.0
+    thr = max(SLIDE_VS_MULT * vs, SLIDE_MIN_M_PER_S)
+    out = []
+    for sign in (1.0, -1.0):
+        for a, b in _runs(sign * v > thr):
+            x = np.concatenate([[0.0], np.cumsum(np.abs(0.5 * (v[a + 1:b] + v[a:b - 1]))
+                                                 * np.diff(t[a:b]))])
+            a2 = a + int(np.searchsorted(x, settle_m))
+            if b - a2 >= SLIDE_MIN_SAMPLES:
+                out.append((a2, b))
+    return sorted(out)
+
+
+def fit_mass(s: dict, fit: StaticFit,
+             settle_m: float = 2.0e-3) -> tuple[float, tuple, list[float], list[str]]:
+    """m from every sliding stretch of the log (the probe, the holds' way
+    to their speed and back, the acceleration segments), each in the
+    integral form m (v - v_0) + c (t - t_0) = integral of (u - f_ss(v)) dt
+    with the fitted static map f_ss (eq. (23), a load) and the stretch's own
+    offset c (what the map misses at its speed); no derivative of the noisy
+    velocity, and whatever the loop did (the regression takes what the axis
+    did).  The estimates weigh by the square of their speed change (an error
+    df of the map puts about df T / dv into one); the mean's 95 % interval
+    from their spread (Student's t) and the map's own uncertainty carried
+    through (the stretches share one map: it does not average out).
+    Returns (m, ci95, the estimates, notes)."""
     notes: list[str] = []
-    if not ramps:
-        return math.nan, (math.nan, math.nan), 0, ["no ramp of the set-point in the log: "
-                                                   "the mass is not identified"]
-    big = max(abs(r.dv) for r in ramps)
     tA, v = s["tA"], s["v"]
-    tB, u = s["tB"], s["u"]
-    est: list[float] = []
-    # an error of the static map, df, puts df / a into a ramp's mass: the
-    # ramps weigh by a^2
-    weights: list[float] = []
-    grads: list[list[float]] = []
-    for r in ramps:
-        if abs(r.dv) < RAMP_MIN_DV_REL * big:
+    u_at = _at(s["tB"], s["u"], tA)
+    stretches = sliding_stretches(s, fit, settle_m)
+    cand = []
+    for a, b in stretches:
+        dv = float(np.ptp(v[a:b]))
+        cand.append((a, b, dv))
+    big = max((c[2] for c in cand), default=0.0)
+    est, weights, grads = [], [], []
+    val = fit.value
+    for a, b, dv in cand:
+        if dv < SLIDE_MIN_DV_REL * big or dv <= 0.0:
             continue
-        inside = (tB >= r.t0 + RAMP_TRIM_S) & (tB <= r.t1 - RAMP_TRIM_S)
-        tt = tB[inside]
-        vv = _at(tA, v, tt)
-        # only ramps toward rest: the axis slides throughout (a ramp from
-        # rest starts in pre-sliding, and its friction lags eq. (23)'s while
-        # the bristles settle); the window ends before the speed enters the
-        # Stribeck dip (RAMP_MIN_DV_REL of the change)
-        if abs(float(np.interp(r.t0, tA, s["vd"]))) < 0.5 * abs(r.dv):
-            continue
-        fast = np.flatnonzero(np.abs(vv) >= RAMP_MIN_DV_REL * abs(r.dv))
-        if fast.size < 10:
-            continue
-        w = slice(fast[0], fast[-1] + 1)
-        tt, vv, uu = tt[w], vv[w], u[inside][w]
-        if np.any(np.sign(vv) != np.sign(vv[0])):
-            continue
-        f = stribeck_force(vv, fit.value["fc"], fit.value["fs"], fit.value["vs"],
-                           fit.value["sigma2"], load=fit.load_n)
-        dv = float(vv[-1] - vv[0])
-        if abs(dv) < 0.5 * RAMP_MIN_DV_REL * abs(r.dv):
-            continue
-        r.m = float(np.trapezoid(uu - f, tt)) / dv
-        est.append(r.m)
-        weights.append(r.accel * r.accel)
-        # d m / d (f_m, f_M - f_m, sigma2, load, log v_s): what the map's
-        # own uncertainty puts into this estimate
+        tt, vv, uu = tA[a:b], v[a:b], u_at[a:b]
+        f = stribeck_force(vv, val["fc"], val["fs"], val["vs"], val["sigma2"],
+                           load=fit.load_n)
+
+        def cumint(y):
+            return np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(tt))])
+
+        X = np.column_stack([vv - vv[0], tt - tt[0]])[1:]
+        pinv = np.linalg.pinv(X)
+        coef = pinv @ cumint(uu - f)[1:]
+        m_j = float(coef[0])
+        est.append(m_j)
+        weights.append(dv * dv)
+        # d m_j / d (f_m, f_M - f_m, sigma2, load, log v_s)
         sg = np.sign(vv)
-        e = np.exp(-(vv / fit.value["vs"]) ** 2)
-        dfs = fit.value["fs"] - fit.value["fc"]
-        cols = [sg, sg * e, vv, np.ones_like(vv), dfs * sg * e * 2.0 * (vv / fit.value["vs"]) ** 2]
-        grads.append([-float(np.trapezoid(c, tt)) / dv for c in cols])
+        e = np.exp(-(vv / val["vs"]) ** 2)
+        dfs = val["fs"] - val["fc"]
+        cols = [sg, sg * e, vv, np.ones_like(vv), dfs * sg * e * 2.0 * (vv / val["vs"]) ** 2]
+        grads.append([-float((pinv @ cumint(c)[1:])[0]) for c in cols])
     if len(est) < 2:
-        notes.append(f"{len(est)} usable ramp(s): the mass needs two for its interval")
-        return (est[0] if est else math.nan), (math.nan, math.nan), len(est), notes
+        notes.append(f"{len(est)} sliding stretch(es) with a change of speed: the mass needs "
+                     f"two for its interval")
+        return (est[0] if est else math.nan), (math.nan, math.nan), est, notes
     e, w = np.array(est), np.array(weights)
     w = w / w.sum()
     m = float(w @ e)
-    # the weighted mean's standard error, with the effective number of ramps
     n_eff = 1.0 / float(w @ w)
     var = float(w @ (e - m) ** 2) * n_eff / max(n_eff - 1.0, 1.0)
-    # plus the static map's own uncertainty, carried through the weighted
-    # mean's gradient (the ramps share one map: it does not average out)
     if fit.cov is not None:
         g = w @ np.array(grads)
         var_map = float(g @ fit.cov @ g)
@@ -434,8 +456,9 @@ def fit_mass(s: dict, fit: StaticFit, ramps: list[Ramp],
         var_map = 0.0
     half = t975(max(int(round(n_eff)) - 1, 1)) * math.sqrt(var / n_eff + var_map)
     if np.any(e <= 0):
-        notes.append("a ramp gave a mass <= 0: the force is not the model's m dv/dt + f_ss(v)")
-    return m, (m - half, m + half), len(e), notes
+        notes.append("a sliding stretch gave a mass <= 0: the force is not the model's "
+                     "m dv/dt + f_ss(v)")
+    return m, (m - half, m + half), est, notes
 
 
 #: SetForce frames further apart than this [s] belong to different runs of
@@ -465,6 +488,43 @@ def force_windows(t: np.ndarray, f: np.ndarray) -> list[tuple[float, float]]:
                 windows.append((float(t[first]), float(t[i - 1])))
             start = i
     return windows
+
+
+#: the onset of sliding in a force window: the first speed above this [m/s]
+#: (pre-sliding creeps at the ramp's rate over sigma0, under 1 cm/s at the
+#: softest bristles of the model class)
+ONSET_V = 0.02
+#: the output-error fit takes a break-away ramp up to this long before the
+#: onset [s]: the elastic and the plastic pre-sliding, not the slip (an
+#: open-loop simulation of a slip diverges from the axis within samples)
+ONSET_BEFORE_S = 0.01
+
+
+@dataclasses.dataclass
+class Breakaway:
+    """A force window in which the axis slid: when [s] and at what force
+    [N, signed] (the force set-point, the drive's U, at the onset)."""
+    t0: float
+    t_onset: float
+    force_n: float
+    rate_n_per_s: float
+
+
+def find_breakaways(s: dict, windows) -> list[Breakaway]:
+    """The force windows in which the axis slid (ONSET_V), each with the
+    force at the onset of sliding and the rate the force rose at."""
+    out = []
+    for t0, t1 in windows:
+        inside = (s["tA"] >= t0) & (s["tA"] <= t1)
+        idx = np.flatnonzero(inside & (np.abs(s["v"]) > ONSET_V))
+        if idx.size == 0:
+            continue
+        t_on = float(s["tA"][idx[0]])
+        rise = (s["tF"] >= t0) & (s["tF"] <= t_on)
+        rate = abs(float(np.polyfit(s["tF"][rise], s["force"][rise], 1)[0])) \
+            if np.count_nonzero(rise) > 2 else 0.0
+        out.append(Breakaway(t0, t_on, float(_at(s["tB"], s["u"], np.array([t_on]))[0]), rate))
+    return out
 
 
 def presliding_segments(s: dict, windows, dt: float):
@@ -533,8 +593,22 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                        + ("".join(f"\n  {n}" for n in notes)))
     v = np.array([h.v for h in used])
     fit = fit_holds(used)
-    ramps = find_ramps(s)
-    m, m_ci, m_count, m_notes = fit_mass(s, fit, ramps, settle_m)
+    # the stretches for the mass start once the bristles have settled: a few
+    # pre-sliding ranges f_M / sigma0 in (sigma0 from the elastic start of
+    # the force ramps, where the log has them), at most settle_m
+    windows = force_windows(s["tF"], s["force"])
+    slide_settle_m = settle_m
+    pre = presliding_segments(s, windows, float(np.median(np.diff(s["tB"])))) if windows else []
+    if pre:
+        from .ident_oe import initial_guess
+        s0 = initial_guess({"m": 1.0}, pre)["sigma0"]
+        slide_settle_m = min(settle_m, max(SLIDE_SETTLE_RANGES * max(fit.value["fs"],
+                                                                     fit.value["fc"]) / s0,
+                                           SLIDE_SETTLE_MIN_M))
+    m, m_ci, m_est, m_notes = fit_mass(s, fit, slide_settle_m)
+    if not m > 0.0:
+        m_notes.append(f"the sliding stretches give a mass of {m:.4g} kg: not identified")
+        m, m_ci = math.nan, (math.nan, math.nan)
     params: dict = {}
     for k in STATIC_NAMES:
         params[k] = {"value": fit.value[k], "ci95": list(fit.ci95[k]), "segment": "hold"}
@@ -550,19 +624,32 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
             f"needed (a stiffer loop, longer holds); not identified")
     params["m"] = {"value": m if math.isfinite(m) else None,
                    "ci95": list(m_ci) if all(math.isfinite(q) for q in m_ci) else None,
-                   "segment": "ramp"}
+                   "segment": "sliding"}
     for k in ("sigma0", "sigma1", "kba"):
         params[k] = {"value": None, "ci95": None, "segment": "presliding"}
     class_notes = list(fit.notes) + m_notes
+    # the break-away ramps: the force at the onset of sliding.  In the model
+    # (eqs. (2)-(7)) a slow ramp deflects the bristles elastically up to
+    # z_ba = k_ba z_ss, then they creep plastically; once the creep is
+    # faster than v_s, z_ss(v) drops toward f_m / sigma0 and the axis breaks
+    # away: the onset lies between k_ba f_M and f_M, near k_ba f_M when v_s
+    # is small.  The output-error fit below takes the ramps up to just past
+    # the onset, so it weighs k_ba, f_M's part and v_s's as the model does.
+    bks = find_breakaways(s, windows)
     oe = None
     # the plant model takes no negative damping and no f_M below f_m: a
     # sigma2 whose interval reaches below 0 is simulated as 0, an f_M the
     # holds did not see as f_m
+    fs_sim = params["fs"]["value"] if params["fs"]["value"] is not None else fit.value["fs"]
+    vs_sim = params["vs"]["value"] if params["vs"]["value"] is not None else fit.value["vs"]
     fixed = {"m": m, "sigma2": max(fit.value["sigma2"], 0.0), "fc": fit.value["fc"],
-             "fs": max(fit.value["fs"], fit.value["fc"]), "vs": fit.value["vs"]}
-    windows = force_windows(s["tF"], s["force"])
+             "fs": max(fs_sim, fit.value["fc"]), "vs": vs_sim}
     dt = float(np.median(np.diff(s["tB"]))) if s["tB"].size > 1 else 1e-3
-    segs = presliding_segments(s, windows, dt) if windows else []
+    # a break-away window up to the onset of sliding: the pre-sliding curve
+    # to f_M, bent where eq. (7)'s blend begins, at k_ba f_M
+    onset = {b.t0: b.t_onset - ONSET_BEFORE_S for b in bks}
+    oe_windows = [(t0, onset.get(t0, t1)) for t0, t1 in windows]
+    segs = presliding_segments(s, oe_windows, dt) if windows else []
     missing = []
     if not segs:
         missing.append("sigma0, sigma1 and kba need pre-sliding segments (force ramps at "
@@ -573,7 +660,13 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                        "the log does not give: not identified")
     else:
         from .ident_oe import fit_presliding
-        oe = fit_presliding(fixed, segs, noise_floor_m=position_res_m)
+        try:
+            oe = fit_presliding(fixed, segs, noise_floor_m=position_res_m)
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
+            oe = None
+            missing.append(f"sigma0, sigma1 and kba: the output-error fit did not converge "
+                           f"({exc}); not identified")
+    if oe is not None:
         for k in ("sigma0", "sigma1", "kba"):
             if oe.value[k] is not None:
                 params[k] = {"value": oe.value[k], "ci95": list(oe.ci95[k]),
@@ -585,11 +678,14 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
            "load_n": {"value": fit.load_n, "ci95": list(fit.load_ci95)},
            "residuals": {"static_rms_n": fit.rms_residual_n,
                          "holds": [dataclasses.asdict(h) for h in holds],
-                         "mass_estimates_kg": [r.m for r in ramps if math.isfinite(r.m)]},
+                         "mass_estimates_kg": m_est},
            "drive_clock": clock,
            "holds_used": len(used), "holds_left_out": len(holds) - len(used),
-           "ramps_used": m_count,
+           "ramps_used": len(m_est),
            "presliding_segments": len(segs),
+           "breakaways": [dataclasses.asdict(b) for b in bks],
+           "breakaway_force_n": (float(np.mean([abs(b.force_n) for b in bks]))
+                                 if bks else None),
            "presliding_rms_m": None if oe is None else oe.rms_residual_m,
            "model_class_ok": fit.model_class_ok and not m_notes and (oe is None
                                                                      or oe.model_class_ok),

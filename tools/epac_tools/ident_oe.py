@@ -185,7 +185,11 @@ def fit_presliding(fixed: dict, segs: Sequence[Segment], noise_floor_m: float = 
             except BadInput:
                 lam *= 10.0
                 continue
-            c = float(rc @ rc)
+            with np.errstate(over="ignore", invalid="ignore"):
+                c = float(rc @ rc)
+            if not math.isfinite(c):          # a simulation that ran away
+                lam *= 10.0
+                continue
             if c < cost:
                 th, r, lam, improved = cand, rc, max(lam / 10.0, 1e-9), True
                 done = cost - c < 1e-10 * cost

@@ -46,7 +46,7 @@ from .errors import (EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_DRIVE, EXIT_INTERRU
                      EXIT_OK, EXIT_SILENT, BadInput, ToolError)
 from .link import Link, open_link
 from .protocol import (load_dbc, STATE_DISABLED, STATE_ENABLED, STATE_FAULT, STATE_QUICKSTOP,
-                       MODE_NAMES, Decoded)
+                       MODE_CODES, MODE_NAMES, Decoded)
 
 PROG = "epac-ident run"
 
@@ -68,6 +68,14 @@ CLOCK_MEASURE_HEARTBEATS = 5
 #: slack)
 CLOCK_FAST = 1.5
 WATCHDOG_WIDEN = 2.0
+#: the run paces its frames on the drive's clock (``_Watch.drive_now``):
+#: frame k goes when that clock reaches its time less DRIVE_LEAD_S [s] (it
+#: must arrive before the drive needs it), looking every PACE_POLL_S [s,
+#: wall] at most; the clock runs on from the last sample for at most
+#: DRIVE_AHEAD_SAMPLES sample periods
+DRIVE_LEAD_S = 2.0e-3
+PACE_POLL_S = 2.0e-3
+DRIVE_AHEAD_SAMPLES = 2.0
 #: the telemetry the run asks for, in samples a second of wall clock, at
 #: most (a host decodes some 10 000 frames a second; a sample is 4)
 TELEMETRY_WALL_HZ = 2000.0
@@ -94,6 +102,12 @@ class _Watch:
                                                       "seqB")}
         self.hb_counts: list[tuple[float, int]] = []      # (wall time, Counter)
         self.sample_period_s = 0.0                         # the drive's, once read
+        self.clock_rate = 1.0                              # drive s per wall s, once timed
+        # the drive's clock: its samples so far (the telemetry Seq, unwrapped)
+        # and when the last came (wall)
+        self.sample_count = 0
+        self.last_seq: int | None = None
+        self.sample_at: float | None = None
 
     def __call__(self, d: Decoded) -> None:
         if d.node != self.node:
@@ -109,7 +123,11 @@ class _Watch:
                 self.cols["tA"].append(now)
                 self.cols["v"].append(self.v)
                 self.cols["vd"].append(float(d.signals["Vd"]))
-                self.cols["seqA"].append(int(d.signals["Seq"]))
+                seq = int(d.signals["Seq"])
+                self.cols["seqA"].append(seq)
+                if self.last_seq is not None:
+                    self.sample_count += (seq - self.last_seq) % 256
+                self.last_seq, self.sample_at = seq, now
             elif d.name == "TelemetryB":
                 self.cols["tB"].append(time.monotonic())
                 self.cols["u"].append(float(d.signals["U"]))
@@ -132,7 +150,20 @@ class _Watch:
             s, _ = ident_fit.to_drive_clock(s, [(-math.inf, period)])
         return s
 
-    def clock_rate(self, hb_s: float, since: float) -> tuple[float, int]:
+    def drive_now(self) -> float | None:
+        """The drive's clock now [s]: its last sample's time, plus the wall
+        time since it came at the clock's rate (at most DRIVE_AHEAD_SAMPLES
+        periods: a drive that stopped sending has stopped, as far as the
+        run can tell); None before the clock is known."""
+        with self.lock:
+            n, at, period, rate = (self.sample_count, self.sample_at, self.sample_period_s,
+                                   self.clock_rate)
+        if at is None or period <= 0.0:
+            return None
+        ahead = min((time.monotonic() - at) * rate, DRIVE_AHEAD_SAMPLES * period)
+        return n * period + ahead
+
+    def timed_rate(self, hb_s: float, since: float) -> tuple[float, int]:
         """How fast the drive's clock runs against the wall clock, from the
         heartbeats' Counter (one a heartbeat period of the drive's) since
         the wall time ``since``: (rate, heartbeats it is judged on)."""
@@ -267,27 +298,42 @@ BREAKAWAY_RAMP_S = 0.05
 #: out [s]
 FORCE_SETTLE_S = 0.5
 
-FORCE_KINDS = ("presliding", "reversal")
+#: a break-away segment ends at the first sign of sliding: a speed above
+#: this [m/s] (pre-sliding creeps at the ramp's rate over sigma0, a few
+#: mm/s at the softest bristles); the force drops to 0 at once and stays
+#: there BREAKAWAY_REST_S [s] of the drive's clock
+BREAKAWAY_SLIP_V = 0.03
+BREAKAWAY_REST_S = 0.3
 
 
 def _paced(args, link: Link, watch: _Watch, frames, info: dict, entry: dict, label: str,
            stop_early=None) -> str | None:
-    """Send frames (a list of (message, signals)) on absolute deadlines,
-    frame k at t0 + k / rate; a slot missed entirely is skipped, never sent
-    late.  After each frame: the drive's trouble ends the run (returned),
+    """Send frames (a list of (message, signals)) on absolute deadlines of
+    the drive's clock (``_Watch.drive_now``: a drive that runs slower or
+    faster than the wall clock, a live SIL behind its --rtf, is fed at its
+    own pace), frame k at t0 + k / rate; a slot missed entirely is skipped,
+    never sent late.  After each frame: the drive's trouble ends the run (returned),
     stop_early(k) -> True ends the stream (None returned).  A progress bar
     per call on a terminal."""
-    period = 1.0 / (args.rate * args.clock_rate)
+    period = 1.0 / args.rate                      # [s of the drive's clock]
     hb_s = args.heartbeat_ms / 1e3 / args.clock_rate
     bar = _progress(len(frames), label, args.quiet)
-    t0 = time.perf_counter()
+    t0 = watch.drive_now()
+    wall0 = time.perf_counter()
     try:
         for k, (name, signals) in enumerate(frames):
-            due = t0 + k * period
-            now = time.perf_counter()
-            if due > now:
-                time.sleep(due - now)
-            elif now - due > period:
+            due = (t0 if t0 is not None else 0.0) + k * period
+            while True:
+                now = (watch.drive_now() if t0 is not None
+                       else (time.perf_counter() - wall0) * args.clock_rate)
+                if now >= due - DRIVE_LEAD_S:
+                    break
+                why = watch.trouble(link.proto, hb_s)
+                if why is not None:
+                    entry["status"] = f"stopped: {why}"
+                    return why
+                time.sleep(min((due - DRIVE_LEAD_S - now) / args.clock_rate, PACE_POLL_S))
+            if now - due > period:
                 info["skipped_slots"] = info.get("skipped_slots", 0) + 1
                 continue
             link.send(name, args.node, signals)
@@ -324,9 +370,12 @@ def _stream_force(args, link: Link, watch: _Watch, seg, fc_n: float, info: dict,
                   entry: dict, label: str) -> str | None:
     """One force segment's SetForce frames, for the fitted f_m; at the
     first sign of sliding (a travel of BREAKAWAY_M, or BREAKAWAY_V) the
-    force ramps back to 0 over BREAKAWAY_RAMP_S and the segment ends.
-    Returns why the run must stop, or None."""
-    f = ident.force_profile(seg, fc_n, args.rate)
+    force ramps back to 0 over BREAKAWAY_RAMP_S and the segment ends.  A
+    break-away segment slides by design: at a speed above BREAKAWAY_SLIP_V
+    the force drops to 0 at once (friction stops the axis) and stays there
+    BREAKAWAY_REST_S.  Returns why the run must stop, or None."""
+    f = ident.force_profile(seg, fc_n, args.rate, args.force_max)
+    breakaway = seg.kind == "breakaway"
     with watch.lock:
         x0 = watch.position[0] if watch.position is not None else 0.0
     state = {"last": 0.0, "slid": False}
@@ -336,13 +385,24 @@ def _stream_force(args, link: Link, watch: _Watch, seg, fc_n: float, info: dict,
         with watch.lock:
             v = watch.v
             x = watch.position[0] if watch.position is not None else x0
-        state["slid"] = abs(v) > BREAKAWAY_V or abs(x - x0) > BREAKAWAY_M
+        if breakaway:
+            state["slid"] = abs(v) > BREAKAWAY_SLIP_V
+        else:
+            state["slid"] = abs(v) > BREAKAWAY_V or abs(x - x0) > BREAKAWAY_M
         return state["slid"]
 
     why = _paced(args, link, watch, [("SetForce", {"Force": float(q)}) for q in f], info,
                  entry, label, stop_early=slid)
     if why is not None:
         return why
+    if state["slid"] and breakaway:
+        entry["status"] = f"done: slid at {state['last']:.4g} N"
+        rest = [("SetForce", {"Force": 0.0})] * max(1, int(BREAKAWAY_REST_S * args.rate))
+        return _paced(args, link, watch, rest, info, entry, label + " (at rest)")
+    if breakaway:
+        entry["status"] = (f"done: no sliding up to {state['last']:.4g} N (the cap: "
+                           f"{ident.BREAKAWAY_CAP_FC:g} f_m, {ident.BREAKAWAY_CAP_FMAX:g} "
+                           f"force_max)")
     if state["slid"]:
         entry["status"] = f"break-away at {state['last']:.4g} N: ended early"
         n_down = max(1, int(BREAKAWAY_RAMP_S * args.rate))
@@ -518,15 +578,24 @@ def _has_force_mode(link: Link) -> bool:
     return "force" in MODE_NAMES.values()
 
 
-def _to_force_mode(args, link: Link, watch: _Watch) -> None:
-    """From the PI mode, enabled, to the force mode, enabled, at f_d = 0:
-    Disable (a controlled stop), mode force, Enable holding SetForce 0, then
-    FORCE_SETTLE_S more at 0 N on deadlines."""
+def _to_mode(args, link: Link, watch: _Watch, mode: str) -> None:
+    """Disable (a controlled stop), write the mode, Enable holding its zero
+    set-point (SetForce 0 in the force mode, else SetVelocity 0)."""
     node = args.node
     command_and_confirm(link, node, "disable", args.timeout + 2.0)
-    mode_force = next(k for k, v in MODE_NAMES.items() if v == "force")
-    param_access(link, node, link.proto.param_ids["mode"], float(mode_force), args.timeout)
-    _enable(args, link, watch, "SetForce", {"Force": 0.0})
+    param_access(link, node, link.proto.param_ids["mode"], float(MODE_CODES[mode]),
+                 args.timeout)
+    if mode == "force":
+        _enable(args, link, watch, "SetForce", {"Force": 0.0})
+    else:
+        _enable(args, link, watch)
+
+
+def _to_force_mode(args, link: Link, watch: _Watch) -> None:
+    """From the PI mode, enabled, to the force mode, enabled, at f_d = 0
+    (``_to_mode``), then FORCE_SETTLE_S more at 0 N on deadlines."""
+    node = args.node
+    _to_mode(args, link, watch, "force")
     t0 = time.perf_counter()
     wall_rate = args.rate * args.clock_rate
     for k in range(int(FORCE_SETTLE_S * args.rate)):
@@ -542,6 +611,7 @@ def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict,
     Returns why the run stopped early, or None."""
     info["segments"] = []
     fc_n: float | None = None
+    in_force = mode_force_left = False
     i = -1
     while i + 1 < len(segs):
         i += 1
@@ -566,7 +636,7 @@ def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict,
             info["plan_s"] = sum(q.duration_s for q in segs)
             info["plan_after_probe"] = len(segs) - i - 1
             continue
-        if s.kind in FORCE_KINDS:
+        if s.kind in ident.FORCE_KINDS:
             if not _has_force_mode(link):
                 entry["status"] = ("skipped: the drive's protocol (its DBC) has no force "
                                    "set-point mode (SetForce, mode force)")
@@ -578,17 +648,27 @@ def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict,
                     entry["status"] = f"skipped: no f_m to scale it ({exc.message})"
                     continue
                 info["fc_for_force_n"] = fc_n
+            if not in_force:
                 # back to where the force segments stand, in the PI mode
+                if mode_force_left:
+                    _to_mode(args, link, watch, "pi")
                 why = _move_to(args, link, watch, s, lim, info, entry,
                                f"{i + 1}/{len(segs)} move")
                 if why is not None:
                     return why
                 _to_force_mode(args, link, watch)
+                in_force = True
             why = _stream_force(args, link, watch, s, fc_n, info, entry, label)
             if why is not None:
                 return why
             if entry["status"] == "running":
                 entry["status"] = "done"
+            with watch.lock:
+                x = watch.position[0] if watch.position is not None else s.x_start_m
+            if abs(x - s.x_start_m) > DRIFT_M:
+                # slid (a break-away): the next force segment starts where
+                # the plan says, reached in the PI mode
+                in_force, mode_force_left = False, True
             continue
         why = _move_to(args, link, watch, s, lim, info, entry, f"{i + 1}/{len(segs)} move")
         if why is not None:
@@ -644,7 +724,7 @@ def _drive_clock(args, link: Link, watch: _Watch, info: dict) -> dict:
         since = time.monotonic()
         give_up = since + max(args.timeout, 1.0) + 2.0 * CLOCK_MEASURE_HEARTBEATS * hb_ms / 1e3
         while True:
-            rate, n = watch.clock_rate(hb_ms / 1e3, since)
+            rate, n = watch.timed_rate(hb_ms / 1e3, since)
             if (n > CLOCK_MEASURE_HEARTBEATS and time.monotonic() - since >= CLOCK_MEASURE_S) \
                     or time.monotonic() > give_up:
                 break
@@ -664,6 +744,7 @@ def _drive_clock(args, link: Link, watch: _Watch, info: dict) -> dict:
     hz = 1.0 / (ticks * dt)
     with watch.lock:
         watch.sample_period_s = ticks * dt
+        watch.clock_rate = rate
     info["drive_clock"] = {"rate": rate, "heartbeat_ms": hb_ms, "dt_s": dt,
                            "telemetry_hz": hz}
     values = {"telemetry_hz": hz}

@@ -96,7 +96,8 @@ def substeps(plant: dict, rate_hz: float = 1000.0) -> int:
 
 def sil_command(plant: dict, out: Path, rtf: float, node: int, extra=()) -> list[str]:
     args = [str(SIL), "--live", "--paper", "--bus", "socketcand:0", "--node", str(node),
-            "--rtf", f"{rtf:g}", "--timeout", "600", "--substeps", str(substeps(plant)), "--set", "sensor.noise=1e-3",
+            "--rtf", f"{rtf:g}", "--keep-step", "--timeout", "600",
+            "--substeps", str(substeps(plant)), "--set", "sensor.noise=1e-3",
             "--set", f"sensor.res={ENC_RES_M:g}", "--param-store", str(out / "store.bin"),
             "--out", str(out / "sil")]
     for k, v in plant.items():
@@ -152,6 +153,12 @@ def run_one(seed: int, out: Path, rtf: float, node: int = 1, extra_sil=(),
     except (OSError, ValueError) as exc:
         row["error"] = f"no ident.json ({exc}); {(out / 'ident.out').read_text()[-300:]}"
         return row
+    try:
+        live = json.loads((out / "sil" / "summary.json").read_text()).get("live", {})
+        row["sil_stalls"] = live.get("stalls")
+        row["sil_shifted_s"] = live.get("shifted_s")
+    except (OSError, ValueError):
+        pass
     row["params"] = {k: v["value"] for k, v in doc["params"].items()}
     row["ci95"] = {k: v["ci95"] for k, v in doc["params"].items()}
     row["model_class_ok"] = doc["model_class_ok"]
@@ -160,7 +167,7 @@ def run_one(seed: int, out: Path, rtf: float, node: int = 1, extra_sil=(),
     row["stop_reason"] = info.get("stop_reason")
     row["axis_s"] = info.get("plan_s")
     row["faults"] = [s["status"] for s in info.get("segments", [])
-                     if s["status"] not in ("done",) and not s["status"].startswith("break")]
+                     if not s["status"].startswith(("done", "break"))]
     return row
 
 
