@@ -63,16 +63,37 @@ def test_apply_writes_the_model_and_the_gains_and_saves(live, tmp_path):
 
 
 def test_a_refused_value_leaves_the_drive_as_it_was(live, tmp_path):
-    """k_ba = 1.5 is outside its range (z_ba < z_ss): the drive refuses it
-    after m, fc and the others were written; they are written back."""
+    """k_ba = 1.5 is outside its range (z_ba < z_ss): the design of the gains
+    for the model checks it with the firmware's own validation and refuses
+    the whole set before a frame is sent (exit 2, the reason named); the
+    drive is as it was."""
     proc, port = live
     before = {n: read_param(port, n) for n in ("m", "fc", "kba")}
     path = ident_json(tmp_path / "ident.json", m=12.5, fc=42.0, kba=1.5)
     r = subprocess.run([str(IDENT), "apply", str(path), *bus(port), "--node", str(NODE),
                         "--timeout", "5"], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 6, r.stdout + r.stderr          # a ParamResponse not Ok
-    assert "written back" in r.stderr and "nothing saved" in r.stderr
+    assert r.returncode == 2, r.stdout + r.stderr
+    assert "kba" in r.stderr and "[0, 1)" in r.stderr
     assert {n: read_param(port, n) for n in before} == before
+
+
+def test_apply_writes_the_gains_for_the_identified_mass(tmp_path):
+    """A light axis (0.5 kg: the paper's gains would make the drive refuse
+    the model as unstable): apply writes the observer and adaptation gains
+    epac-gains design gives for it, and the firmware's validation accepts
+    the whole set."""
+    from epac_tools import fwcheck, ident
+    import argparse
+    p = argparse.ArgumentParser()
+    ident_apply.add_arguments(p)
+    args = p.parse_args([str(tmp_path / "x.json"), "--dry-run"])
+    plan, notes = ident_apply.writes({"m": 0.5}, args)
+    names = [n for n, _ in plan]
+    assert names[0] == "m"
+    assert {"k", "ki", "l1", "l2", "ko", "gamma"} <= set(names)
+    assert fwcheck.check(dict(plan)).ok
+    # the mass alone, with the paper's gains, is refused
+    assert not fwcheck.check({"m": 0.5}).ok
 
 
 def test_dry_run_prints_the_writes_without_a_bus(tmp_path, capsys):

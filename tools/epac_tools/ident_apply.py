@@ -23,7 +23,6 @@ import sys
 from pathlib import Path
 
 from .commands import describe_state, param_access, param_store, wait_alive
-from .design import PiDesignError, pi_delay, pi_design_bandwidth, pi_margins
 from .errors import EXIT_DRIVE, EXIT_OK, BadInput, ToolError
 from .ident_fit import PARAM_NAMES
 from .link import open_link
@@ -59,20 +58,45 @@ def read_ident(path: Path) -> dict:
 
 
 def writes(ident: dict, args: argparse.Namespace) -> tuple[list[tuple[str, float]], list[str]]:
-    """The parameters to write, in order, and notes for the user."""
-    notes = [f"{n}: not identified, the drive keeps its value"
-             for n in PARAM_NAMES if n not in ident]
-    out = [(n, ident[n]) for n in PARAM_NAMES if n in ident]
+    """The parameters to write and notes for the user: the identified model
+    (an f_M not identified is written as f_m when the drive's own would be
+    below it: no Stribeck dip, rather than a model the drive refuses), then
+    every gain ``epac-gains design`` gives for that model (the PI mode's k,
+    k_i at --bandwidth and --pm, the observer's L and k_o, the adaptation's
+    gamma: the drive validates the observer and adaptation loops for the
+    model whatever the mode, so the gains follow the mass)."""
+    from . import gains_design
+    notes = []
+    model = dict(ident)
+    if "fs" not in model and "fc" in model:
+        default_fs = float(gains_design.Params().fs)
+        if default_fs < model["fc"]:
+            model["fs"] = model["fc"]
+            notes.append(f"fs: not identified, and the drive's default ({default_fs:g} N) is "
+                         f"below the identified f_m: written as f_m ({model['fc']:.6g} N, no "
+                         f"Stribeck dip)")
+    notes += [f"{n}: not identified, the drive keeps its value"
+              for n in PARAM_NAMES if n not in model]
+    out = [(n, model[n]) for n in PARAM_NAMES if n in model]
+    argv = [f"--{n}={model[n]:.9g}" for n in PARAM_NAMES if n in model]
+    argv += ["--dt", f"{args.dt:.9g}", "--pm", f"{args.pm:g}"]
     if args.bandwidth is not None:
-        try:
-            d = pi_design_bandwidth(args.bandwidth, args.pm, pi_delay(args.dt, "mean"), 0.0)
-        except PiDesignError as exc:
-            raise BadInput(f"--bandwidth {args.bandwidth:g}: {exc}") from None
-        pm = pi_margins(d.k, d.ki, d.td, d.tau)
-        out += [("k", d.k), ("ki", d.ki)]
-        notes.append(f"k {d.k:.6g} 1/s, k_i {d.ki:.6g} 1/s^2 (epac-gains pi --bandwidth "
-                     f"{args.bandwidth:g} --pm {args.pm:g}: phase margin "
-                     f"{pm.pm_deg:.1f} deg measured)")
+        argv += ["--bandwidth", f"{args.bandwidth:g}"]
+    try:
+        d = gains_design.design(gains_design.build_parser().parse_args(argv))
+    except BadInput as exc:
+        raise BadInput(f"no gains for the identified model: {exc.message}") from None
+    if not d.fw.ok:
+        raise BadInput(f"no gains for the identified model the drive accepts: {d.fw.bad}: "
+                       f"{d.fw.message}")
+    gains = d.values()
+    out += [(n, gains[n]) for n in ("k", "ki", "l1", "l2", "ko", "gamma")]
+    pm = d.pi_margins
+    notes.append(f"gains of epac-gains design for the identified model: k {gains['k']:.6g} "
+                 f"1/s, k_i {gains['ki']:.6g} 1/s^2 (phase margin {pm.pm_deg:.1f} deg"
+                 + (f", --bandwidth {args.bandwidth:g}" if args.bandwidth is not None else "")
+                 + f"), l1 {gains['l1']:.6g}, l2 {gains['l2']:.6g}, k_o {gains['ko']:.6g}, "
+                 f"gamma {gains['gamma']:.6g}")
     return out, notes
 
 
@@ -98,9 +122,13 @@ def apply(args: argparse.Namespace) -> int:
                   for n, _ in plan}
         done: list[str] = []
         try:
-            for name, value in plan:
-                param_access(link, node, pids[name], value, args.timeout)
-                done.append(name)
+            # in an order the drive takes (it validates the whole
+            # configuration at each write: ident_run._write_ordered)
+            from .ident_run import _write_ordered
+            failed = _write_ordered(link, node, dict(plan), args.timeout)
+            done = [n for n, _ in plan if not any(f.startswith(n + ":") for f in failed)]
+            if failed:
+                raise ToolError(EXIT_DRIVE, f"node {node} refused " + "; ".join(failed))
         except ToolError as exc:
             undo_failed = []
             for name in reversed(done):
