@@ -78,22 +78,28 @@ def test_a_refused_value_leaves_the_drive_as_it_was(live, tmp_path):
 
 
 def test_apply_writes_the_gains_for_the_identified_mass(tmp_path):
-    """A light axis (0.5 kg: the paper's gains would make the drive refuse
-    the model as unstable): apply writes the observer and adaptation gains
-    epac-gains design gives for it, and the firmware's validation accepts
-    the whole set."""
-    from epac_tools import fwcheck, ident
+    """An axis unlike the paper's (0.5 kg, stiff bristles, 200 N of
+    friction): apply writes the gains epac-gains design gives for the
+    identified model, and the firmware's own validation accepts the set."""
+    from epac_tools import fwcheck
     import argparse
     p = argparse.ArgumentParser()
     ident_apply.add_arguments(p)
     args = p.parse_args([str(tmp_path / "x.json"), "--dry-run"])
-    plan, notes = ident_apply.writes({"m": 0.5}, args)
+    model = {"m": 0.5, "fc": 200.0, "fs": 400.0}
+    plan, notes = ident_apply.writes(model, args)
     names = [n for n, _ in plan]
-    assert names[0] == "m"
+    assert names[:3] == ["m", "fc", "fs"]
     assert {"k", "ki", "l1", "l2", "ko", "gamma"} <= set(names)
     assert fwcheck.check(dict(plan)).ok
-    # the mass alone, with the paper's gains, is refused
-    assert not fwcheck.check({"m": 0.5}).ok
+    assert any(n.startswith("gains of epac-gains design") for n in notes)
+    # bristles stiffer than the observer takes at 1 ms: the static model and
+    # the mass go in, sigma0 and sigma1 stay the drive's, and it says why
+    plan, notes = ident_apply.writes(dict(model, sigma0=1e5, sigma1=300.0), args)
+    names = [n for n, _ in plan]
+    assert "sigma0" not in names and "sigma1" not in names and "m" in names
+    assert fwcheck.check(dict(plan)).ok
+    assert any("not written" in n and "observer" in n for n in notes), notes
 
 
 def test_dry_run_prints_the_writes_without_a_bus(tmp_path, capsys):

@@ -158,6 +158,12 @@ class Design:
         return out
 
 
+def _ko_max() -> float:
+    """The largest k_o the firmware's parameter table takes."""
+    from . import sil
+    return float(sil.param_info("ko")["max"])
+
+
 def _fw_values(p: Params, ki: float, dt: float, v_max: float) -> dict[str, float]:
     vals = {n: float(getattr(p, n)) for n in PLANT_NAMES}
     vals.update({"l1": p.l1, "l2": p.l2, "k": p.k, "ko": p.ko, "gamma": p.gamma, "ki": ki,
@@ -223,6 +229,7 @@ def design(args: argparse.Namespace) -> Design:
         ko_bound = res.ineq.ko_bound
         # k_o: twice the paper's bound, where the observer's accuracy bound allows
         ko = KO_FACTOR * ko_bound if math.isfinite(ko_bound) and ko_bound > 0 else p.ko
+        ko = min(ko, _ko_max())             # the firmware's range
         step = math.inf
         for _ in range(HALVINGS):
             fw = fwcheck.check(_fw_values(p.replace(ko=ko), pi.ki, args.dt, args.v_max))
@@ -237,9 +244,11 @@ def design(args: argparse.Namespace) -> Design:
         notes.append(f"observer pole halved to -{p_o:.6g} 1/s (the firmware's observer "
                      "accuracy bound)")
     if ko < KO_FACTOR * ko_bound:
+        why = ("its parameter range ends at " + format_value(_ko_max())
+               if ko >= _ko_max() * (1 - 1e-6) else
+               "the firmware's observer accuracy bound at this dt and V_M allows no more")
         notes.append(f"k_o = {ko:.6g} is below the paper's sufficient bound x{KO_FACTOR:g} "
-                     f"({KO_FACTOR * ko_bound:.6g}): the firmware's observer accuracy bound "
-                     "at this dt and V_M allows no more")
+                     f"({KO_FACTOR * ko_bound:.6g}): {why}")
 
     # gamma for the adaptation loop number
     na = args.na

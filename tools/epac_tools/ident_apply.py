@@ -30,6 +30,8 @@ from .model import format_value
 from .protocol import STATE_DISABLED
 
 PROG = "epac-ident apply"
+#: the dynamic parameters of the model (the pre-sliding fit's)
+DYNAMIC_NAMES = ("sigma0", "sigma1", "kba")
 
 
 def read_ident(path: Path) -> dict:
@@ -77,18 +79,38 @@ def writes(ident: dict, args: argparse.Namespace) -> tuple[list[tuple[str, float
                          f"Stribeck dip)")
     notes += [f"{n}: not identified, the drive keeps its value"
               for n in PARAM_NAMES if n not in model]
-    out = [(n, model[n]) for n in PARAM_NAMES if n in model]
-    argv = [f"--{n}={model[n]:.9g}" for n in PARAM_NAMES if n in model]
-    argv += ["--dt", f"{args.dt:.9g}", "--pm", f"{args.pm:g}"]
-    if args.bandwidth is not None:
-        argv += ["--bandwidth", f"{args.bandwidth:g}"]
-    try:
-        d = gains_design.design(gains_design.build_parser().parse_args(argv))
-    except BadInput as exc:
-        raise BadInput(f"no gains for the identified model: {exc.message}") from None
+
+    def design(values: dict):
+        argv = [f"--{n}={values[n]:.9g}" for n in PARAM_NAMES if n in values]
+        argv += ["--dt", f"{args.dt:.9g}", "--pm", f"{args.pm:g}"]
+        if args.bandwidth is not None:
+            argv += ["--bandwidth", f"{args.bandwidth:g}"]
+        try:
+            return gains_design.design(gains_design.build_parser().parse_args(argv))
+        except BadInput as exc:
+            raise BadInput(f"no gains for the identified model: {exc.message}") from None
+
+    d = design(model)
+    if not d.fw.ok and d.fw.bad in ("l1", "l2", "ko", "dt") and \
+            any(n in model for n in DYNAMIC_NAMES):
+        # bristles too stiff for the observer at this dt: the drive's
+        # validation refuses the model whatever the gains; the static model
+        # and the mass (all the PI mode and the static compensation use)
+        # go in, the dynamic parameters stay the drive's
+        first = d.fw
+        static = {n: v for n, v in model.items() if n not in DYNAMIC_NAMES}
+        d = design(static)
+        if d.fw.ok:
+            dropped = [n for n in DYNAMIC_NAMES if n in model]
+            notes.append(f"{', '.join(dropped)}: not written: with them the observer fails the "
+                         f"firmware's bound ({first.bad}: {first.message}); the adaptive and "
+                         f"robust modes cannot run the identified bristles at this dt, and "
+                         f"the drive keeps its values")
+            model = static
     if not d.fw.ok:
         raise BadInput(f"no gains for the identified model the drive accepts: {d.fw.bad}: "
                        f"{d.fw.message}")
+    out = [(n, model[n]) for n in PARAM_NAMES if n in model]
     gains = d.values()
     out += [(n, gains[n]) for n in ("k", "ki", "l1", "l2", "ko", "gamma")]
     pm = d.pi_margins
