@@ -77,6 +77,10 @@ def writes(ident: dict, args: argparse.Namespace) -> tuple[list[tuple[str, float
             notes.append(f"fs: not identified, and the drive's default ({default_fs:g} N) is "
                          f"below the identified f_m: written as f_m ({model['fc']:.6g} N, no "
                          f"Stribeck dip)")
+    if "fs" in model and "fc" in model and model["fs"] < model["fc"]:
+        notes.append(f"fs: {model['fs']:.6g} N is below f_m (no Stribeck dip seen): written "
+                     f"as f_m, {model['fc']:.6g} N")
+        model["fs"] = model["fc"]
     notes += [f"{n}: not identified, the drive keeps its value"
               for n in PARAM_NAMES if n not in model]
 

@@ -171,6 +171,58 @@ def run_one(seed: int, out: Path, rtf: float, node: int = 1, extra_sil=(),
     return row
 
 
+#: the after-apply check: the robust mode on this scenario with the model
+#: epac-ident apply writes, against the same with the plant's true values,
+#: and against the best PI of epac-compare's sweep, on the same plant
+COMPARE_SCENARIO = "sine:0.5:3"
+GOAL_APPLY_VS_TRUE = 1.5
+GOAL_APPLY_VS_PI = 0.2
+COMPARE = Path(sys.executable).with_name("epac-compare")
+
+
+def model_sets(values: dict) -> list[str]:
+    """epac-sil --set words of the model and gains epac-ident apply would
+    write for these values (its ``writes``; k and k_i left to the
+    comparison's own PI sweep)."""
+    from . import ident_apply
+    p = argparse.ArgumentParser()
+    ident_apply.add_arguments(p)
+    args = p.parse_args(["ident.json", "--dry-run"])
+    plan, _ = ident_apply.writes({k: v for k, v in values.items() if v is not None}, args)
+    return [f"{n}={v:.9g}" for n, v in plan if n not in ("k", "ki")]
+
+
+def compare_after_apply(row: dict, out: Path) -> dict:
+    """make compare's figures for the plant: rows 'true' (the model the
+    plant's values) and 'ident' (what apply writes), robust and best PI."""
+    plant = row["plant"]
+    base = ["--scenario", COMPARE_SCENARIO, "--set", "sensor.noise=1e-3",
+            "--set", f"sensor.res={ENC_RES_M:g}"]
+    for k, v in plant.items():
+        base += ["--set", f"plant.{k}={v:.9g}"]
+    rows = {}
+    try:
+        rows["true"] = base + [w for q in model_sets(plant) for w in ("--set", q)]
+        rows["ident"] = base + [w for q in model_sets(row["params"]) for w in ("--set", q)]
+    except Exception as exc:                   # what apply would refuse
+        return {"error": f"apply refuses the model: {getattr(exc, 'message', exc)}"}
+    argv = [str(COMPARE), "--rows", "true,ident", "--mc", "0", "--jobs", "2",
+            "--duration", "10", "--json", str(out / "compare.json")]
+    for name, words in rows.items():
+        argv += ["--row", name, shlex.join(words)]
+    r = subprocess.run(argv, capture_output=True, text=True, timeout=1800)
+    if r.returncode != 0:
+        return {"error": f"epac-compare exited {r.returncode}: {r.stderr.strip()[-300:]}"}
+    doc = json.loads((out / "compare.json").read_text())
+    res = {}
+    for entry in doc["rows"]:
+        robust = entry.get("modes", {}).get("robust", {})
+        res[entry["name"]] = {"robust": robust.get("rms_m_per_s")
+                              if robust.get("status") == "ok" else None,
+                              "best_pi": (entry.get("best_pi") or {}).get("rms_m_per_s")}
+    return res
+
+
 def errors(row: dict) -> dict:
     """Each parameter's error: relative, k_ba's absolute; None where not
     identified."""
@@ -242,6 +294,29 @@ def table(rows: list[dict]) -> str:
                  f"{float(np.max(axis)) if axis else math.nan:8.1f}s max")
     clean = sum(1 for r in ok_rows if r.get("stop_reason") == "plan done")
     lines.append(f"{'plan done':<10} {'no fault, no travel':<22} {clean:>3}/{len(rows):<3}")
+    cmp_rows = [r for r in ok_rows if "compare" in r]
+    if cmp_rows:
+        lines.append("")
+        lines.append(f"after apply, robust on {COMPARE_SCENARIO} (RMS m/s):")
+        lines.append(f"{'seed':>5} {'true':>10} {'applied':>10} {'best PI':>10} "
+                     f"{'app/true':>9} {'app/PI':>8}")
+        vs_true = vs_pi = 0
+        for r in cmp_rows:
+            c = r["compare"]
+            if "error" in c:
+                lines.append(f"{r['seed']:>5} {c['error']}")
+                continue
+            t, a, pi = c["true"]["robust"], c["ident"]["robust"], c["ident"]["best_pi"]
+            q1 = a / t if a is not None and t else None
+            q2 = a / pi if a is not None and pi else None
+            vs_true += q1 is not None and q1 <= GOAL_APPLY_VS_TRUE
+            vs_pi += q2 is not None and q2 <= GOAL_APPLY_VS_PI
+
+            def f(x, w=10, p=3):
+                return f"{'-':>{w}}" if x is None else f"{x:>{w}.{p}g}"
+            lines.append(f"{r['seed']:>5} {f(t)} {f(a)} {f(pi)} {f(q1, 9)} {f(q2, 8)}")
+        lines.append(f"applied <= {GOAL_APPLY_VS_TRUE:g} x true: {vs_true}/{len(cmp_rows)}; "
+                     f"applied <= {GOAL_APPLY_VS_PI:g} x best PI: {vs_pi}/{len(cmp_rows)}")
     return "\n".join(lines)
 
 
@@ -260,6 +335,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=2, help="plants at once (2)")
     p.add_argument("-o", "--out", type=Path, default=ROOT / "build" / "ident-sweep")
     p.add_argument("--json", type=Path, default=None, help="also write the rows here")
+    p.add_argument("--compare", action="store_true",
+                   help="after each run, the robust mode on sine:0.5:3 with the model apply "
+                        "writes, against the true model and the best PI (epac-compare)")
     return p
 
 
@@ -270,7 +348,10 @@ def _body(args: argparse.Namespace) -> int:
         raise BadInput(f"{IDENT} missing: run make venv first")
 
     def one(seed: int) -> dict:
-        return run_one(seed, args.out / f"seed{seed}", args.rtf)
+        row = run_one(seed, args.out / f"seed{seed}", args.rtf)
+        if args.compare and "params" in row:
+            row["compare"] = compare_after_apply(row, args.out / f"seed{seed}")
+        return row
 
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         rows = list(pool.map(one, args.seeds))
