@@ -147,18 +147,6 @@ def test_holds_that_did_not_slide_steadily_are_left_out():
     assert 0.0 < holds[0].f_se < 0.1
 
 
-def test_ramps_split_where_the_set_point_changes_sign():
-    """A set-point going from +0.2 to -0.2 m/s at 1 m/s^2 is two ramps
-    (the friction flips at v = 0), each with its own velocity change."""
-    t = np.arange(1000) * 1e-3
-    vd = np.round((0.2 - 1.0 * np.clip(t - 0.3, 0.0, 0.4)) / 1e-5) * 1e-5
-    ramps = ident_fit.find_ramps({"tA": t, "vd": vd})
-    assert len(ramps) == 2
-    assert ramps[0].dv == pytest.approx(-0.2, abs=2e-3)
-    assert ramps[1].dv == pytest.approx(-0.2, abs=2e-3)
-    assert all(r.accel == pytest.approx(-1.0, rel=0.02) for r in ramps)
-
-
 def test_a_log_without_telemetry_is_an_error(tmp_path):
     log = tmp_path / "other.log"
     log.write_text("(1.000000) can0 123#0011223344556677\n(1.001000) can0 7FF#00\n")
@@ -166,3 +154,98 @@ def test_a_log_without_telemetry_is_an_error(tmp_path):
         ident_fit.fit_log(log, load_dbc())
     assert ident.run(["fit", str(log), "-o", str(tmp_path / "o")]) == 2
     assert not (tmp_path / "o" / "ident.json").exists()
+
+
+def test_the_drive_clock_comes_from_the_telemetry_seq():
+    """A log stamped by a host while the drive ran 10 times faster than its
+    wall clock, with the bus's jitter and frames of one read sharing a
+    stamp: every sample's time on the drive's clock is k periods after the
+    first (the period from the ParamResponses of telemetry_hz and dt),
+    TelemetryB frames go with their own sample by Seq, and the rate comes
+    out 10."""
+    rng = np.random.default_rng(5)
+    n, period = 3000, 5e-3
+    drive_t = np.arange(n) * period
+    wall = drive_t / 10.0 + rng.uniform(0.0, 2e-4, n)
+    wall = np.maximum.accumulate(np.floor(wall / 4e-4) * 4e-4)   # batched stamps
+    seq = np.arange(n) % 256
+    s = {"tA": wall, "v": np.zeros(n), "vd": np.zeros(n), "seqA": seq.astype(float),
+         "tB": wall + 1e-5, "u": np.zeros(n), "seqB": seq.astype(float),
+         "tD": np.zeros(0), "pos": np.zeros(0), "tF": wall[::7] + 2e-5,
+         "force": np.zeros(len(wall[::7])), "states": [], "t_last": float(wall[-1]),
+         "params": [(0.0, 15, 1e-3), (0.0, 33, 200.0)]}
+    periods = ident_fit.sample_period_s(s, 33, 15)
+    assert periods == [(0.0, pytest.approx(period))]
+    out, rate = ident_fit.to_drive_clock(s, periods)
+    assert rate == pytest.approx(10.0, rel=0.01)
+    assert np.allclose(out["tA"] - out["tA"][0], drive_t, atol=1e-9)
+    assert np.allclose(out["tB"] - out["tA"][0], drive_t, atol=1e-9)
+    # the master's frames land between the samples they came between
+    assert np.all(np.diff(out["tF"]) >= 0)
+    assert np.max(np.abs((out["tF"] - out["tA"][0]) - drive_t[::7])) < 3 * period
+    # without the ParamResponses the log's own stamps stand
+    same, rate1 = ident_fit.to_drive_clock(s, [])
+    assert same is s and rate1 == 1.0
+
+
+def test_the_probe_weighs_the_axis_whatever_the_loop(tmp_path):
+    """The mass probe of the plan on a SIL plant of 3 kg, in the PI mode with
+    the model mass at the right value and at a third of it (a sluggish
+    loop): the integral regression gives the mass within 5 % both times."""
+    lim = ident.PlanLimits(-0.25, 0.25, 500.0, 1.0)
+    seg = ident.probe_segment(0.0, lim)
+    rest = ident.Segment("move", "pi", 0.0, 0.3, 0.0, 0.0)
+    t, vd, acc = ident.profile([rest, seg, rest], lim, 1000.0)
+    path = tmp_path / "probe.csv"
+    np.savetxt(path, np.column_stack([t, vd, acc]), delimiter=",", header="t,vd,vd_dot",
+               comments="", fmt="%.9g")
+    for m_model in (3.0, 1.0):
+        out = tmp_path / f"m{m_model:g}"
+        args = [str(SIL), "--paper", "--scenario", f"file:{path}", "--duration",
+                f"{t[-1]:.6f}", "--mode", "pi", "--set", f"m={m_model:g}", "--set",
+                "gamma=1e-3", "--set", "sensor.noise=1e-3", "--set", "sensor.res=1e-6",
+                "--set", "plant.m=3", "--set", "plant.fc=30", "--set", "plant.fs=60",
+                "--set", "plant.vs=2e-3", "--set", "plant.sigma0=1e5",
+                "--set", "plant.sigma1=550", "--out", str(out)]
+        subprocess.run(args, check=True, capture_output=True, timeout=120)
+        d = np.genfromtxt(out / "trace.csv", delimiter=",", names=True)
+        s = {"tA": d["t"], "v": d["v"], "tB": d["t"], "u": d["u"]}
+        fit = ident_fit.probe_mass(s, 0.3, float(t[-1]), seg.value)
+        assert fit.m == pytest.approx(3.0, rel=0.05), (m_model, fit)
+        assert fit.friction_n == pytest.approx(30.0, rel=0.1)
+    # a probe the axis did not slide in gives no mass, and says why
+    still = {"tA": d["t"], "v": np.zeros(d["t"].size), "tB": d["t"], "u": d["u"]}
+    fit = ident_fit.probe_mass(still, 0.3, float(t[-1]), seg.value)
+    assert math.isnan(fit.m) and "no motion" in fit.why
+
+
+def test_a_breakaway_is_found_at_the_onset_of_sliding():
+    """A force ramp at 20 N/s whose axis creeps, then slides at 40 N: the
+    break-away's force is the ramp's at the first speed above ONSET_V."""
+    t = np.arange(4000) * 1e-3
+    f = 20.0 * t
+    v = np.where(f < 40.0, 1e-4, 0.5 * (f - 40.0) + 1e-4)
+    s = {"tA": t, "v": v, "tB": t, "u": f, "tF": t[::10], "force": f[::10]}
+    (bk,) = ident_fit.find_breakaways(s, [(0.0, 3.999)])
+    # v = 0.5 (f - 40) passes ONSET_V at f = 40 + ONSET_V / 0.5, to a sample
+    assert bk.force_n == pytest.approx(40.0 + ident_fit.ONSET_V / 0.5, abs=0.03)
+    assert bk.rate_n_per_s == pytest.approx(20.0, rel=1e-6)
+    # a ramp that never slides is no break-away
+    assert ident_fit.find_breakaways(dict(s, v=np.full(t.size, 1e-4)), [(0.0, 3.999)]) == []
+
+
+def test_a_truncated_log_is_an_error_and_leaves_no_ident_json(scenario, tmp_path):
+    """The log of a run cut short mid-line (a recorder killed): what it
+    holds is read, a clear error says what is missing, and no ident.json is
+    written."""
+    plant = {"m": 10.0, "fc": 50.0, "fs": 75.0, "vs": 5e-3, "sigma2": 0.4,
+             "sigma0": 1e5, "sigma1": 300.0}
+    log = sil_run(scenario, plant, tmp_path / "run")
+    text = log.read_bytes()
+    cut = tmp_path / "cut.log"
+    cut.write_bytes(text[: len(text) // 8 + 17])      # mid-line, early in the holds
+    out = tmp_path / "fit"
+    assert ident.run(["fit", str(cut), "-o", str(out)]) == 2
+    assert not (out / "ident.json").exists()
+    with pytest.raises(BadInput, match="steady holds"):
+        ident_fit.fit_log(cut, load_dbc())

@@ -128,3 +128,22 @@ def test_ctrl_c_stops_the_axis_and_restores_the_drive(live, tmp_path):
     assert "stop_error" not in info, info          # the Disable was confirmed
     assert set(info["restored"]) >= {"mode", "pos_min", "pos_max"}
     assert proc.poll() is None
+
+
+def test_a_lost_bus_stops_the_run_and_leaves_a_readable_log(live, tmp_path):
+    """The SIL dies (SIGKILL: the socketcand connection drops) during the
+    holds: the run stops with the reason, writes run.json, and the log it
+    wrote up to then reads back (the fit says what it lacks)."""
+    proc, port = live
+    out = tmp_path / "id"
+    run, log = start_streaming(port, out)
+    proc.kill()
+    proc.wait()
+    stdout, stderr = run.communicate(timeout=WAIT_S * 3)
+    info = json.loads((out / "run.json").read_text())
+    assert run.returncode not in (0, 1), (stdout, stderr, info)
+    assert info["stop_reason"] != "plan done", info
+    assert "fit" in info
+    from epac_tools.logio import read_batches
+    frames = sum(len(b) for b in read_batches(log))
+    assert frames > 1000

@@ -503,3 +503,35 @@ def test_master_opens_socketcand_with_tcp_tune(live, monkeypatch):
                        f"port={port}", "tcp_tune=False", "version", "--node", str(NODE),
                        "--timeout", "2"])
     assert code == 0 and seen.get("tcp_tune") is False
+
+
+def test_keep_step_runs_late_instead_of_stalling(tmp_path):
+    """--keep-step: the SIL stopped (SIGSTOP) for 80 ms misses no tick of
+    the drive's; the schedule shifts by what was lost (summary.json
+    live.shifts, shifted_s), and plant time is the ticks' (wall time less
+    the shifts)."""
+    out = tmp_path / "live"
+    proc = subprocess.Popen(
+        [str(SIL), "--live", "--keep-step", "--paper", "--bus", "socketcand:0",
+         "--node", str(NODE), "--timeout", "60", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        assert "live on socketcand:0" in line, line + proc.stderr.read()
+        time.sleep(0.3)                    # the stall below is what is tested
+        proc.send_signal(signal.SIGSTOP)
+        time.sleep(0.08)
+        proc.send_signal(signal.SIGCONT)
+        time.sleep(0.3)
+    finally:
+        proc.send_signal(signal.SIGCONT)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=WAIT_S)
+    assert proc.returncode == 0, proc.stderr.read()
+    s = json.loads((out / "summary.json").read_text())
+    live_figs = s["live"]
+    assert live_figs["stalls"] == 0 and live_figs["missed_ticks"] == 0, live_figs
+    assert live_figs["shifts"] >= 1 and live_figs["shifted_s"] >= 0.06, live_figs
+    # every period the plant lived through was a tick of the drive's
+    assert s["ticks"] == pytest.approx((live_figs["wall_s"] - live_figs["shifted_s"]) * 1000,
+                                       abs=5 + 0.02 * s["ticks"])

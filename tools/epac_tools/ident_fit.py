@@ -1,11 +1,12 @@
-"""epac-ident fit: the static map and the mass of an axis from the CAN log of
-an identification run (docs/tools.md "epac-ident").
+"""epac-ident fit: the model of an axis from the CAN log of an
+identification run (docs/tools.md "epac-ident").
 
 The log is read as epac-log reads it (``logplot.series_from_log``: the
-drive's telemetry, TelemetryA's V and Vd, TelemetryB's U, TelemetryD's
-state), so any log of such a run works, whoever recorded it. The segments
-are found in the set-point the drive reports (Vd, the set-point in use),
-not taken from the plan:
+drive's telemetry, the master's SetForce frames, the ParamResponses), so any
+log of such a run works, whoever recorded it, and every time is put on the
+drive's own clock first (``to_drive_clock``: sample k of the telemetry Seq
+is k sample periods after the first, whatever stamped the log).  The
+segments are found in what the log shows, not taken from the plan:
 
 * a **hold** is a stretch of constant, non-zero v_d. Its steady part begins
   once the axis has moved ``settle_m`` at the speed (and at least
@@ -14,15 +15,18 @@ not taken from the plan:
   velocity within ``HOLD_TRACK_REL`` of v_d and its force no more spread
   than ``HOLD_SPREAD`` times the steadiest hold's (a velocity loop below the
   Stribeck dip sticks and slips, and a hold slower than its pre-sliding
-  range stays elastic); the others are reported, not fitted;
-* a **ramp** is a stretch of constant, non-zero dv_d/dt (a hold's way to
-  its speed and back, an acceleration segment's halves). Over a ramp
-  m (v(t1) - v(t0)) = integral of (u - f_ss(v)) dt, with the fitted static
-  map: one estimate of the mass per ramp, and their spread gives its
-  interval.
+  range stays elastic); the others are reported, not fitted.  The holds
+  give f_m, f_M, v_s and sigma2 (``fit_holds``);
+* a **sliding stretch** is a stretch where the axis slides one way, out of
+  the Stribeck dip (the probe, a hold's way to its speed and back, the
+  acceleration segments): m (v - v_0) + c (t - t_0) = integral of
+  (u - f_ss(v)) dt, one estimate of the mass per stretch (``fit_mass``);
+* a **force window** is a stretch of the master's SetForce frames: the
+  pre-sliding ramps, the reversal and the break-away ramps (each up to the
+  onset of sliding, ``find_breakaways``).  sigma0, sigma1 and k_ba come from
+  them by output error (ident_oe), with the static map and the mass fixed.
 
-What needs pre-sliding data (sigma0, sigma1, k_ba: a force set-point mode
-on the drive) is reported as not identified, with the reason.
+What the log cannot give is reported as not identified, with the reason.
 """
 
 from __future__ import annotations
@@ -68,10 +72,6 @@ HOLD_MIN_STEADY_S = 0.25
 #: batches for a hold's standard error of the mean force (the force is
 #: correlated from sample to sample; batch means are nearly independent)
 HOLD_BATCHES = 10
-#: a ramp counts for the mass when its velocity change is at least this
-#: fraction of the fastest ramp's, and its ends are this far inside it [s]
-RAMP_MIN_DV_REL = 0.2
-RAMP_TRIM_S = 0.02
 
 
 @dataclasses.dataclass
@@ -88,16 +88,6 @@ class Hold:
     t1: float
     used: bool = True
     why: str = ""
-
-
-@dataclasses.dataclass
-class Ramp:
-    """One constant-dv_d/dt stretch [s] and its mass estimate [kg]."""
-    t0: float
-    t1: float
-    accel: float
-    dv: float
-    m: float = math.nan
 
 
 #: a log-time gap between two samples longer than this many sample periods
@@ -257,39 +247,6 @@ def find_holds(s: dict, settle_m: float = 2.0e-3) -> list[Hold]:
                 h.used, h.why = False, (f"force spread {h.f_sd:.3g} N, {h.f_sd / floor:.1f}x "
                                         f"the steadiest hold's: stick-slip")
     return holds
-
-
-def _median5(x: np.ndarray) -> np.ndarray:
-    """x through a running median of 5 (the ends as they are): a set-point
-    streamed over a bus jitters with the frames' arrival, sample by sample."""
-    if x.size < 5:
-        return x.copy()
-    w = np.lib.stride_tricks.sliding_window_view(x, 5)
-    return np.concatenate([x[:2], np.median(w, axis=1), x[-2:]])
-
-
-def find_ramps(s: dict) -> list[Ramp]:
-    """Stretches where v_d changes at a steady rate of one sign (judged on
-    the rate's running median), split where v_d changes sign (the friction
-    flips there, through pre-sliding)."""
-    t, vd = s["tA"], s["vd"]
-    if t.size < 3:
-        return []
-    dvd = np.diff(vd)
-    dt = np.diff(t)
-    rate = _median5(np.divide(dvd, dt, out=np.zeros_like(dvd), where=dt > 0))
-    # a change of a few of Vd's codes (1e-5 m/s) per sample is not a ramp
-    quantum = 3e-5 / max(float(np.median(dt)), 1e-9)
-    side = np.sign(vd[1:]) * np.sign(vd[:-1])
-    ramps: list[Ramp] = []
-    for sign in (1.0, -1.0):
-        for a, b in _runs((sign * rate > quantum) & (side > 0)):
-            if b - a < 5:
-                continue
-            ramps.append(Ramp(float(t[a]), float(t[b]), float(np.median(rate[a:b])),
-                              float(vd[b] - vd[a])))
-    ramps.sort(key=lambda r: r.t0)
-    return ramps
 
 
 #: the probe's samples count for its mass where the axis slides faster

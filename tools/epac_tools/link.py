@@ -235,6 +235,12 @@ class Link:
         except can.CanError as exc:
             raise ToolError(EXIT_BUS, f"cannot send {name} on {self.where}: "
                                       f"{exc}") from None
+        except OSError as exc:
+            # a socketcand server gone (BrokenPipeError, ConnectionResetError):
+            # the bus is lost, which is not a closed stdout
+            self.bus_error = self.bus_error or f"connection lost ({exc})"
+            raise ToolError(EXIT_BUS, f"cannot send {name} on {self.where}: the bus "
+                                      f"connection is lost ({exc})") from None
         msg.timestamp = time.time()
         msg.is_rx = False
         if msg.channel is None and self.channel is not None:

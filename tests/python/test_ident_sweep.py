@@ -1,0 +1,70 @@
+"""ident-sweep: the plants it draws span the identification's ranges, the
+SIL gets enough substeps for each, and the table counts each goal from the
+rows (its own live runs are the resolution's, not a test's)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from epac_tools import ident_sweep
+
+
+def test_the_plants_span_the_ranges_and_are_seeded():
+    plants = [ident_sweep.draw_plant(seed) for seed in range(2000, 2400)]
+    assert ident_sweep.draw_plant(2026) == ident_sweep.draw_plant(2026)
+    col = {k: np.array([p[k] for p in plants]) for k in plants[0]}
+    assert 0.5 <= col["m"].min() and col["m"].max() <= 50.0
+    assert 1.0 <= col["fc"].min() and col["fc"].max() <= 200.0
+    ratio = col["fs"] / col["fc"]
+    assert 1.2 <= ratio.min() and ratio.max() <= 4.0
+    assert 1e-4 <= col["vs"].min() and col["vs"].max() <= 1e-2
+    assert 0.1 <= col["sigma2"].min() and col["sigma2"].max() <= 50.0
+    reach = col["fs"] / col["sigma0"]
+    assert 1e-5 <= reach.min() and reach.max() <= 1e-2
+    zeta = col["sigma1"] / (2.0 * np.sqrt(col["sigma0"] * col["m"]))
+    assert 0.1 <= zeta.min() and zeta.max() <= 1.0
+    assert 0.3 <= col["kba"].min() and col["kba"].max() <= 0.9
+    # the draws reach into each range's ends (log-uniform: a decade each)
+    assert col["m"].min() < 1.0 and col["m"].max() > 25.0
+    assert reach.min() < 3e-5 and reach.max() > 3e-3
+
+
+def test_substeps_keep_the_rk4_step_inside_its_region():
+    """The sliding bristles relax at sigma0 |v| / f_m: the substeps keep h
+    times that (at 1.5 m/s) within 2, and never fewer than the SIL's 10."""
+    soft = {"m": 10.0, "fc": 50.0, "sigma0": 1e4, "sigma1": 300.0, "sigma2": 1.0}
+    assert ident_sweep.substeps(soft) == 10
+    stiff = dict(soft, sigma0=6e6, fc=36.0)
+    n = ident_sweep.substeps(stiff)
+    assert 6e6 * 1.5 / 36.0 / (1000.0 * n) <= 2.0 < 6e6 * 1.5 / 36.0 / (1000.0 * (n - 1))
+
+
+def _row(seed, errs, stop="plan done", axis=60.0):
+    plant = ident_sweep.draw_plant(seed)
+    params = {k: (None if e is None else (plant[k] + e if k == "kba" else plant[k] * (1 + e)))
+              for k, e in errs.items()}
+    return {"seed": seed, "plant": plant, "params": params, "ci95": {}, "stop_reason": stop,
+            "axis_s": axis, "wall_s": 5.0}
+
+
+def test_the_table_counts_each_goal_from_the_rows():
+    good = {"m": 0.01, "fc": 0.001, "fs": 0.03, "sigma2": 0.02, "vs": 0.1, "sigma0": 0.1,
+            "sigma1": 0.3, "kba": 0.05}
+    bad = dict(good, m=0.08, kba=None, sigma1=0.9)
+    rows = [_row(1, good), _row(2, bad, stop="the drive went to Fault (fault Overspeed)",
+                                axis=130.0), {"seed": 3, "plant": {}, "error": "no ident.json"}]
+    text = ident_sweep.table(rows)
+    lines = {ln.split()[0]: ln for ln in text.splitlines() if ln.strip()}
+    assert "1/3" in lines["m"] and "2/3" in lines["fc"]
+    assert "1/3" in lines["kba"] and "1/3" in lines["sigma1"]
+    assert "1/3" in lines["plan"]                   # one run ended as planned
+    assert "no ident.json" in text
+    # the miss is starred in its row, the not-identified shown as '-'
+    row2 = next(ln for ln in text.splitlines() if ln.startswith("    2"))
+    assert "+8.0*" in row2 and " - " in row2
+    assert ident_sweep.goal_met("kba", 0.09, {}) and not ident_sweep.goal_met("kba", 0.11, {})
+    coarse = {"fs": 1.0, "sigma0": 1.0 / 50e-6}     # 50 counts of pre-sliding
+    assert ident_sweep.goal_met("sigma0", 0.4, coarse)
+    assert not ident_sweep.goal_met("sigma0", 0.4, {"fs": 1.0, "sigma0": 1.0 / 1e-3})
+    assert not ident_sweep.goal_met("m", None, {})
