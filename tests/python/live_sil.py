@@ -19,10 +19,11 @@ PLANT = {"m": 10.0, "fc": 50.0, "fs": 75.0, "vs": 5e-3, "sigma2": 0.4, "sigma0":
          "sigma1": 300.0}
 
 
-def live_sil(tmp_path: Path, node: int, plant: dict):
+def live_sil(tmp_path: Path, node: int, plant: dict, extra=()):
     """Generator for a fixture: (process, port) of a live SIL of node
     ``node`` on the plant, with the noisy encoder of make compare and a
-    parameter store (a file: ParamSave works)."""
+    parameter store (a file: ParamSave works); ``extra``: more epac-sil
+    options (--rtf 10 --keep-step)."""
     if not SIL.exists():
         pytest.fail(f"{SIL} missing: run make first")
     args = [str(SIL), "--live", "--paper", "--bus", "socketcand:0", "--node", str(node),
@@ -30,6 +31,7 @@ def live_sil(tmp_path: Path, node: int, plant: dict):
             "--param-store", str(tmp_path / "store.bin"), "--out", str(tmp_path / "sil")]
     for k, v in plant.items():
         args += ["--set", f"plant.{k}={v}"]
+    args += list(extra)
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stdout.readline()
     assert "live on socketcand:0" in line, line + proc.stderr.read()

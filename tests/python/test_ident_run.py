@@ -140,6 +140,7 @@ def test_a_lost_bus_stops_the_run_and_leaves_a_readable_log(live, tmp_path):
     proc.kill()
     proc.wait()
     stdout, stderr = run.communicate(timeout=WAIT_S * 3)
+    assert (out / "run.json").exists(), (run.returncode, stdout, stderr)
     info = json.loads((out / "run.json").read_text())
     assert run.returncode not in (0, 1), (stdout, stderr, info)
     assert info["stop_reason"] != "plan done", info
@@ -147,3 +148,33 @@ def test_a_lost_bus_stops_the_run_and_leaves_a_readable_log(live, tmp_path):
     from epac_tools.logio import read_batches
     frames = sum(len(b) for b in read_batches(log))
     assert frames > 1000
+
+
+@pytest.mark.parametrize("extra,flag", [
+    ({"delta": 1.5}, "Stribeck exponent"),
+    ({"ripple": 5.0, "ripple_period": 0.01}, "force ripple"),
+    ({"load": 20.0}, "constant load"),
+])
+def test_a_plant_outside_the_model_class_is_flagged(tmp_path, extra, flag):
+    """The live test's plant with a Stribeck exponent of 1.5, a position
+    ripple of 5 N every 10 mm, or a constant load of 20 N, at ten times real
+    time with the default plan: ident.json says model_class_ok false with a
+    note naming it, and so does stdout (exit 1)."""
+    gen = live_sil(tmp_path, NODE, dict(PLANT, **extra), extra=("--rtf", "10",
+                                                                "--keep-step"))
+    proc, port = next(gen)
+    try:
+        out = tmp_path / "id"
+        # the whole default plan (holds from 1 mm/s: the dip's shape shows)
+        args = [a for a in ident_args(port, out)]
+        for opt in ("--speeds", "--v-min", "--settle"):
+            i = args.index(opt)
+            del args[i:i + 2]
+        r = subprocess.run(args, capture_output=True, text=True, timeout=600)
+        assert r.returncode == 1, r.stdout + r.stderr
+        doc = json.loads((out / "ident.json").read_text())
+        assert doc["model_class_ok"] is False
+        assert any(flag in n for n in doc["model_class_notes"]), doc["model_class_notes"]
+        assert "model class NOT ok" in r.stdout and flag in r.stdout
+    finally:
+        gen.close()

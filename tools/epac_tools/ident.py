@@ -669,6 +669,28 @@ def _cmd_fit_static(args: argparse.Namespace) -> int:
     return EXIT_OK if fit.model_class_ok else EXIT_CHECK_FAILED
 
 
+def report_fit(doc: dict, out: Path, drawn: bool) -> None:
+    """What a fit found, on stdout: each parameter with its interval, the
+    model class and every note (fit, and run at its end)."""
+    from .ident_fit import PARAM_NAMES
+    print(f"{PROG} fit: node {doc['node']}, {doc['holds_used']} holds used, "
+          f"{doc['holds_left_out']} left out, {doc['ramps_used']} sliding stretches for the "
+          f"mass, {doc['presliding_segments']} force windows")
+    for k in PARAM_NAMES:
+        p = doc["params"][k]
+        if p["value"] is None:
+            print(f"{k:<7} not identified ({p['segment']})")
+        elif p["ci95"] is None:
+            print(f"{k:<7} {p['value']:.6g}   (no interval)")
+        else:
+            print(f"{k:<7} {p['value']:.6g}   95 % {p['ci95'][0]:.6g} .. {p['ci95'][1]:.6g}")
+    print(f"model class {'ok' if doc['model_class_ok'] else 'NOT ok'}")
+    for n in doc["model_class_notes"] + doc["not_identified"] + doc["notes"]:
+        print(f"  note: {n}")
+    print(f"wrote {out / 'ident.json'}, {out / 'stribeck.png'}"
+          + (f", {out / 'presliding.png'}, {out / 'oe.png'}" if drawn else ""))
+
+
 def _cmd_fit(args: argparse.Namespace) -> int:
     from . import ident_fit
     from .protocol import load_dbc
@@ -682,21 +704,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     ident_fit.write_json(doc, args.out / "ident.json")
     ident_fit.plot_stribeck(figs, args.out / "stribeck.png")
     drawn = ident_fit.plot_presliding(figs, args.out / "presliding.png", args.out / "oe.png")
-    print(f"{PROG} fit: node {doc['node']}, {doc['holds_used']} holds used, "
-          f"{doc['holds_left_out']} left out, {doc['ramps_used']} ramps for the mass")
-    for k in ident_fit.PARAM_NAMES:
-        p = doc["params"][k]
-        if p["value"] is None:
-            print(f"{k:<7} not identified ({p['segment']})")
-        elif p["ci95"] is None:
-            print(f"{k:<7} {p['value']:.6g}   (no interval)")
-        else:
-            print(f"{k:<7} {p['value']:.6g}   95 % {p['ci95'][0]:.6g} .. {p['ci95'][1]:.6g}")
-    print(f"model class {'ok' if doc['model_class_ok'] else 'NOT ok'}")
-    for n in doc["model_class_notes"] + doc["not_identified"] + doc["notes"]:
-        print(f"  note: {n}")
-    print(f"wrote {args.out / 'ident.json'}, {args.out / 'stribeck.png'}"
-          + (f", {args.out / 'presliding.png'}, {args.out / 'oe.png'}" if drawn else ""))
+    report_fit(doc, args.out, drawn)
     return EXIT_OK if doc["model_class_ok"] else EXIT_CHECK_FAILED
 
 

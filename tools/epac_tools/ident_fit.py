@@ -515,6 +515,87 @@ def fit_holds(used: list[Hold]) -> StaticFit:
     return fit_static(v, f, np.hypot(se, HOLD_SE_BUMP_REL * np.abs(bump)))
 
 
+#: the Stribeck exponents the exponent test tries (eq. (23) has 2)
+DELTA_GRID = np.linspace(0.5, 4.0, 36)
+
+
+def stribeck_exponent(used: list[Hold], fit: StaticFit) -> tuple[float, tuple] | None:
+    """The Stribeck exponent delta the holds prefer, f_ss = sgn(v) (f_m +
+    (f_M - f_m) exp(-|v/v_s|^delta)) + sigma2 v (+ a load), with its 95 %
+    interval from the profile (chi^2 + 3.84, scaled by the residual per
+    degree of freedom when above 1): for each delta, v_s on a log grid and
+    the linear parameters solved exactly, weighed as fit_holds weighs.
+    None where the holds see too little of the dip to tell."""
+    v = np.array([h.v for h in used])
+    f = np.array([h.f for h in used])
+    se = np.array([math.hypot(h.f_se, HOLD_SE_FLOOR_REL * abs(h.f)) for h in used])
+    w = 1.0 / se
+    sg = np.sign(v)
+    vs_grid = np.geomspace(np.min(np.abs(v)) / 10.0, np.max(np.abs(v)), 120)
+
+    def chi2(delta: float) -> float:
+        best = math.inf
+        for vs in vs_grid:
+            e = np.exp(-np.abs(v / vs) ** delta)
+            x = np.column_stack([sg * (1.0 - e), sg * e, v, np.ones_like(v)]) * w[:, None]
+            th, *_ = np.linalg.lstsq(x, f * w, rcond=None)
+            r = f * w - x @ th
+            best = min(best, float(r @ r))
+        return best
+
+    bump = (fit.value["fs"] - fit.value["fc"]) * np.exp(-(v / fit.value["vs"]) ** 2)
+    if np.count_nonzero(np.abs(bump) > 3.0 * se) < 3:
+        return None
+    c = np.array([chi2(d) for d in DELTA_GRID])
+    scale = max(float(c.min()) / max(v.size - 5, 1), 1.0)
+    k = int(np.argmin(c))
+    inside = DELTA_GRID[c <= c[k] + 3.84 * scale]
+    return float(DELTA_GRID[k]), (float(inside.min()), float(inside.max()))
+
+
+#: position ripple: the periods tried [m] (log-spaced), the least amplitude
+#: flagged relative to f_m, and how many standard errors it must stand out
+RIPPLE_PERIODS = np.geomspace(1e-3, 0.1, 120)
+RIPPLE_MIN_REL = 0.01
+RIPPLE_SIGMAS = 6.0
+
+
+def position_ripple(s: dict, used: list[Hold]) -> tuple[float, float, float] | None:
+    """A force that depends on where the axis is (cogging, a lead screw's
+    pitch): over the steady parts of the holds, the force less each hold's
+    mean against the position (TelemetryD's), fitted with a sine and a cosine
+    of 2 pi x / P for each period P of RIPPLE_PERIODS.  Returns (amplitude
+    [N], period [m], amplitude / its standard error) of the strongest, or
+    None without positions."""
+    pos_ok = np.isfinite(s["pos"])
+    xs, rs = [], []
+    for h in used:
+        inside = (s["tD"] >= h.t0) & (s["tD"] <= h.t1) & pos_ok
+        if np.count_nonzero(inside) < 20:
+            continue
+        x = s["pos"][inside]
+        u = _at(s["tB"], s["u"], s["tD"][inside])
+        xs.append(x)
+        rs.append(u - u.mean())
+    if not xs:
+        return None
+    x, r = np.concatenate(xs), np.concatenate(rs)
+    best = None
+    for period in RIPPLE_PERIODS:
+        ph = 2.0 * math.pi * x / period
+        a = np.column_stack([np.sin(ph), np.cos(ph)])
+        th, *_ = np.linalg.lstsq(a, r, rcond=None)
+        res = r - a @ th
+        s2 = float(res @ res) / max(r.size - 2, 1)
+        amp = math.hypot(*th)
+        # neighbouring samples of one hold are correlated: the error is
+        # judged on a tenth of the samples
+        se = math.sqrt(2.0 * s2 / max(r.size / 10.0, 1.0))
+        if best is None or amp / se > best[2]:
+            best = (amp, float(period), amp / max(se, 1e-30))
+    return best
+
+
 def drive_clock_of(s: dict, db) -> tuple[dict, dict]:
     """The series on the drive's clock (``to_drive_clock``, the sample
     period from the log's ParamResponses), and what ident.json says of it."""
@@ -550,6 +631,19 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                        + ("".join(f"\n  {n}" for n in notes)))
     v = np.array([h.v for h in used])
     fit = fit_holds(used)
+    shape_notes = []
+    delta = stribeck_exponent(used, fit)
+    if delta is not None and not delta[1][0] <= 2.0 <= delta[1][1]:
+        shape_notes.append(f"the Stribeck exponent the holds give is {delta[0]:.2g} (95 % "
+                           f"interval {delta[1][0]:.2g} .. {delta[1][1]:.2g}), not eq. "
+                           f"(23)'s 2: the curve is not the model's")
+    ripple = position_ripple(s, used)
+    if ripple is not None and ripple[2] > RIPPLE_SIGMAS and \
+            ripple[0] > RIPPLE_MIN_REL * abs(fit.value["fc"]):
+        shape_notes.append(f"a force ripple of {ripple[0]:.3g} N with a period of "
+                           f"{ripple[1] * 1e3:.3g} mm in the position ({ripple[2]:.0f} standard "
+                           f"errors) over the holds: a force that depends on where the axis "
+                           f"is is not the model's")
     # the stretches for the mass start once the bristles have settled: a few
     # pre-sliding ranges f_M / sigma0 in (sigma0 from the elastic start of
     # the force ramps, where the log has them), at most settle_m
@@ -584,7 +678,7 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                    "segment": "sliding"}
     for k in ("sigma0", "sigma1", "kba"):
         params[k] = {"value": None, "ci95": None, "segment": "presliding"}
-    class_notes = list(fit.notes) + m_notes
+    class_notes = list(fit.notes) + shape_notes + m_notes
     # the break-away ramps: the force at the onset of sliding.  In the model
     # (eqs. (2)-(7)) a slow ramp deflects the bristles elastically up to
     # z_ba = k_ba z_ss, then they creep plastically; once the creep is
@@ -644,7 +738,12 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
            "breakaway_force_n": (float(np.mean([abs(b.force_n) for b in bks]))
                                  if bks else None),
            "presliding_rms_m": None if oe is None else oe.rms_residual_m,
-           "model_class_ok": fit.model_class_ok and not m_notes and (oe is None
+           "stribeck_exponent": None if delta is None else {"value": delta[0],
+                                                            "ci95": list(delta[1])},
+           "position_ripple": None if ripple is None else {
+               "amplitude_n": ripple[0], "period_m": ripple[1], "sigmas": ripple[2]},
+           "model_class_ok": fit.model_class_ok and not m_notes and not shape_notes and (
+               oe is None
                                                                      or oe.model_class_ok),
            "model_class_notes": class_notes,
            "not_identified": unidentified + missing,

@@ -68,14 +68,17 @@ CLOCK_MEASURE_HEARTBEATS = 5
 #: slack)
 CLOCK_FAST = 1.5
 WATCHDOG_WIDEN = 2.0
-#: the run paces its frames on the drive's clock (``_Watch.drive_now``):
-#: frame k goes when that clock reaches its time less DRIVE_LEAD_S [s] (it
-#: must arrive before the drive needs it), looking every PACE_POLL_S [s,
-#: wall] at most; the clock runs on from the last sample for at most
-#: DRIVE_AHEAD_SAMPLES sample periods
+#: the run paces its frames on the drive's clock: frame k goes when that
+#: clock reaches its time less DRIVE_LEAD_S [s] (it must arrive before the
+#: drive needs it), looking every PACE_POLL_S [s, wall] at most.  The clock
+#: is the wall clock at the drive's measured rate, never more than
+#: DRIVE_AHEAD_MAX_S [s] ahead of the drive's samples (``_Watch.drive_now``,
+#: which runs on from the last sample for at most DRIVE_AHEAD_SAMPLES
+#: sample periods)
 DRIVE_LEAD_S = 2.0e-3
 PACE_POLL_S = 2.0e-3
 DRIVE_AHEAD_SAMPLES = 2.0
+DRIVE_AHEAD_MAX_S = 0.1
 #: the telemetry the run asks for, in samples a second of wall clock, at
 #: most (a host decodes some 10 000 frames a second; a sample is 4)
 TELEMETRY_WALL_HZ = 2000.0
@@ -324,8 +327,16 @@ def _paced(args, link: Link, watch: _Watch, frames, info: dict, entry: dict, lab
         for k, (name, signals) in enumerate(frames):
             due = (t0 if t0 is not None else 0.0) + k * period
             while True:
-                now = (watch.drive_now() if t0 is not None
-                       else (time.perf_counter() - wall0) * args.clock_rate)
+                # the wall clock at the drive's rate, held back to at most
+                # DRIVE_AHEAD_MAX_S ahead of what the drive's samples show
+                # (a drive that runs late, a live SIL that shifted its
+                # schedule, is fed at its own pace; the telemetry's own
+                # latency does not delay the frames)
+                now = (t0 if t0 is not None else 0.0) + (time.perf_counter() - wall0) \
+                    * args.clock_rate
+                shown = watch.drive_now()
+                if shown is not None:
+                    now = min(now, shown + DRIVE_AHEAD_MAX_S)
                 if now >= due - DRIVE_LEAD_S:
                     break
                 why = watch.trouble(link.proto, hb_s)
@@ -822,18 +833,27 @@ def run(args: argparse.Namespace) -> int:
                 info["stop_error"] = exc.message
             except KeyboardInterrupt:
                 code = EXIT_INTERRUPTED
-            hb = link.wait_for(lambda d: d.name == "Heartbeat" and d.node == node,
-                               args.timeout, after=link.mark())
-            if saved and hb is not None and hb.signals["State"] in (STATE_FAULT,
-                                                                     STATE_QUICKSTOP):
-                # a drive in Fault takes no ParamWrite, and clearing its fault
-                # is the user's call: what to write back goes into a file
-                info["restore_failed"] = [f"the drive is in {describe_state(link.proto, hb)}"]
-            elif saved:
-                failed = _restore(link, node, saved, args.timeout)
-                info["restored"] = sorted(set(saved) - {f.split(":")[0] for f in failed})
-                if failed:
-                    info["restore_failed"] = failed
+            try:
+                hb = link.wait_for(lambda d: d.name == "Heartbeat" and d.node == node,
+                                   args.timeout, after=link.mark())
+                if saved and hb is not None and hb.signals["State"] in (STATE_FAULT,
+                                                                         STATE_QUICKSTOP):
+                    # a drive in Fault takes no ParamWrite, and clearing its
+                    # fault is the user's call: what to write back goes into a
+                    # file
+                    info["restore_failed"] = [f"the drive is in "
+                                              f"{describe_state(link.proto, hb)}"]
+                elif saved:
+                    failed = _restore(link, node, saved, args.timeout)
+                    info["restored"] = sorted(set(saved) - {f.split(":")[0] for f in failed})
+                    if failed:
+                        info["restore_failed"] = failed
+            except ToolError as exc:
+                # the bus is gone: nothing can be written back, and the file
+                # says what to
+                info.setdefault("stop_error", exc.message)
+                if saved:
+                    info["restore_failed"] = [f"no bus: {exc.message}"]
             if info.get("restore_failed"):
                 restore = out / "restore.txt"
                 restore.write_text("# what epac-ident run changed, as it was before\n"
@@ -849,10 +869,11 @@ def run(args: argparse.Namespace) -> int:
         doc["run"] = info
         ident_fit.write_json(doc, out / "ident.json")
         ident_fit.plot_stribeck(figs, out / "stribeck.png")
-        ident_fit.plot_presliding(figs, out / "presliding.png", out / "oe.png")
+        drawn = ident_fit.plot_presliding(figs, out / "presliding.png", out / "oe.png")
         info["fit"] = "ok" if doc["model_class_ok"] else "model class not ok"
         print(f"{PROG}: {info['stop_reason']}; fitted {doc['holds_used']} holds, "
               f"wrote {out / 'ident.json'}")
+        ident.report_fit(doc, out, drawn)
         if code == EXIT_OK and error is None and not doc["model_class_ok"]:
             code = EXIT_CHECK_FAILED
     except (BadInput, ValueError, np.linalg.LinAlgError) as exc:
