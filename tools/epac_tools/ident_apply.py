@@ -130,7 +130,12 @@ def apply(args: argparse.Namespace) -> int:
     ident = read_ident(args.ident)
     plan, notes = writes(ident, args)
     for n in notes:
-        print(f"note: {n}")
+        print(f"note: {n}", file=sys.stderr if args.as_sil else sys.stdout)
+    if args.as_sil:
+        # the same values as epac-sil options (an epac-compare --row, a SIL
+        # run of the identified model)
+        print(" ".join(f"--set {name}={format_value(value)}" for name, value in plan))
+        return EXIT_OK
     for name, value in plan:
         print(f"param-write {name} {format_value(value)}")
     if args.dry_run:
@@ -192,6 +197,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dry-run", action="store_true",
                    help="print the param-write lines only; no bus")
     p.add_argument("--no-save", action="store_true", help="write, but no ParamSave")
+    p.add_argument("--as-sil", action="store_true",
+                   help="print the writes as epac-sil --set options on one line (the notes "
+                        "on stderr); no bus")
     p.add_argument("--timeout", type=float, default=1.0,
                    help="how long to wait for a heartbeat or an answer [s] (1)")
     p.add_argument("--dbc", default=None, help="the DBC (default: the repository's)")

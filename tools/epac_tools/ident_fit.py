@@ -515,8 +515,12 @@ def fit_holds(used: list[Hold]) -> StaticFit:
     return fit_static(v, f, np.hypot(se, HOLD_SE_BUMP_REL * np.abs(bump)))
 
 
-#: the Stribeck exponents the exponent test tries (eq. (23) has 2)
+#: the Stribeck exponents the exponent test tries (eq. (23) has 2); an
+#: exponent flagged is this far from 2 at least, besides 2 outside its
+#: interval (a velocity loop's limit cycles in the dip bend the holds' mean
+#: forces a little)
 DELTA_GRID = np.linspace(0.5, 4.0, 36)
+DELTA_MATERIAL = 0.3
 
 
 def stribeck_exponent(used: list[Hold], fit: StaticFit) -> tuple[float, tuple] | None:
@@ -529,7 +533,8 @@ def stribeck_exponent(used: list[Hold], fit: StaticFit) -> tuple[float, tuple] |
     v = np.array([h.v for h in used])
     f = np.array([h.f for h in used])
     se = np.array([math.hypot(h.f_se, HOLD_SE_FLOOR_REL * abs(h.f)) for h in used])
-    w = 1.0 / se
+    bump = (fit.value["fs"] - fit.value["fc"]) * np.exp(-(v / fit.value["vs"]) ** 2)
+    w = 1.0 / np.hypot(se, HOLD_SE_BUMP_REL * np.abs(bump))    # as fit_holds weighs
     sg = np.sign(v)
     vs_grid = np.geomspace(np.min(np.abs(v)) / 10.0, np.max(np.abs(v)), 120)
 
@@ -543,7 +548,6 @@ def stribeck_exponent(used: list[Hold], fit: StaticFit) -> tuple[float, tuple] |
             best = min(best, float(r @ r))
         return best
 
-    bump = (fit.value["fs"] - fit.value["fc"]) * np.exp(-(v / fit.value["vs"]) ** 2)
     if np.count_nonzero(np.abs(bump) > 3.0 * se) < 3:
         return None
     c = np.array([chi2(d) for d in DELTA_GRID])
@@ -633,7 +637,8 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
     fit = fit_holds(used)
     shape_notes = []
     delta = stribeck_exponent(used, fit)
-    if delta is not None and not delta[1][0] <= 2.0 <= delta[1][1]:
+    if delta is not None and not delta[1][0] <= 2.0 <= delta[1][1] and \
+            abs(delta[0] - 2.0) > DELTA_MATERIAL:
         shape_notes.append(f"the Stribeck exponent the holds give is {delta[0]:.2g} (95 % "
                            f"interval {delta[1][0]:.2g} .. {delta[1][1]:.2g}), not eq. "
                            f"(23)'s 2: the curve is not the model's")
