@@ -25,6 +25,7 @@
 
 void test_random_frames_never_crash_or_drive_unsafely(void);
 void test_overspeed_faults_with_zero_force_in_that_tick(void);
+void test_overspeed_counter_counts_every_overspeed_fault(void);
 void test_set_velocity_beyond_v_max_refused(void);
 void test_random_traffic_stays_within_the_limits(void);
 void test_divergence_faults_the_drive(void);
@@ -109,6 +110,52 @@ void test_overspeed_faults_with_zero_force_in_that_tick(void)
     TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.app.counters.overspeed);
     ticks(100);
     TEST_ASSERT_EQUAL_UINT8(EPAC_FAULT_OVERSPEED, last_heartbeat().fault_code);
+}
+
+/* The field's case (issue 19): a run that overspeeds, then the tool's
+ * parameter write-back, ClearFault, a second run that overspeeds.  The
+ * overspeed counter (the SIL summary's "overspeed") counts each Overspeed
+ * fault, checked after every tick: by the fixture's invariants (it never
+ * goes down, moves only into Fault, and every Overspeed fault moves it)
+ * and here against the faults seen.  A compensator parameter write used to
+ * rebuild the application with its counters zeroed: the summary then read
+ * 0 after a fault that happened. */
+void test_overspeed_counter_counts_every_overspeed_fault(void)
+{
+    cfg.v_max_m_per_s = 20.0f;
+    reinit();
+    uint32_t faults = 0u;
+    for (int run = 0; run < 2; run++) {
+        fake_hal.velocity_m_per_s = 1.0f;
+        enable_and_run();
+        bool faulted = false;
+        for (int n = 0; n < 50; n++) {
+            fake_hal.velocity_m_per_s = (n < 20) ? 1.0f : 26.0f;   /* 26 > 1.25 * 20 */
+            send_setvel(1.0f, 0.0f);
+            const epac_drive_state_t before = dut.drive.state;
+            tick();
+            if (before != EPAC_STATE_FAULT && dut.drive.state == EPAC_STATE_FAULT &&
+                dut.drive.fault == EPAC_FAULT_OVERSPEED) {
+                faults++;
+                faulted = true;
+            }
+            TEST_ASSERT_EQUAL_UINT32(faults, dut.drive.app.counters.overspeed);
+        }
+        TEST_ASSERT_TRUE(faulted);
+        fake_hal.velocity_m_per_s = 0.0f;
+        send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
+        tick();
+        TEST_ASSERT_EQUAL_INT(EPAC_STATE_SWITCH_ON_DISABLED, dut.drive.state);
+        /* the write-back after the run: the compensator is rebuilt */
+        send_param_write(EPAC_PARAM_K, 90.0f + (float)run);
+        tick();
+        TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
+        TEST_ASSERT_EQUAL_UINT32(faults, dut.drive.app.counters.overspeed);
+        epac_drive_status_t st;
+        epac_node_status(&dut, &st);
+        TEST_ASSERT_EQUAL_UINT32(faults, st.app.overspeed);
+    }
+    TEST_ASSERT_EQUAL_UINT32(2u, faults);
 }
 
 /* A SetVelocity beyond v_max (inside the DBC's range) is refused and
@@ -284,6 +331,7 @@ int main(void)
     UNITY_BEGIN();
     RUN_TEST(test_random_frames_never_crash_or_drive_unsafely);
     RUN_TEST(test_overspeed_faults_with_zero_force_in_that_tick);
+    RUN_TEST(test_overspeed_counter_counts_every_overspeed_fault);
     RUN_TEST(test_set_velocity_beyond_v_max_refused);
     RUN_TEST(test_random_traffic_stays_within_the_limits);
     RUN_TEST(test_divergence_faults_the_drive);

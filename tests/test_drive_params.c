@@ -483,8 +483,10 @@ void test_store_absent_empty_and_failing(void)
     TEST_ASSERT_TRUE(st.store_bad);
 }
 
-/* Writing a drive setting (heartbeat_ms) does not rebuild the application:
- * its counters keep counting. */
+/* Writing a drive setting (heartbeat_ms) does not rebuild the application;
+ * a compensator parameter does (the new gain in force), and the counters
+ * count on through both: they count since init, not since the last write
+ * (a fault counted before a write stays counted). */
 void test_drive_setting_write_keeps_the_application(void)
 {
     ticks(10);
@@ -492,8 +494,10 @@ void test_drive_setting_write_keeps_the_application(void)
     TEST_ASSERT_EQUAL_INT(EPAC_OK,
                           epac_drive_param_write(&dut.drive, EPAC_PARAM_HEARTBEAT_MS, 200.0f, NULL));
     TEST_ASSERT_EQUAL_UINT32(10u, dut.drive.app.counters.ticks);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, dut.drive.app.comp.controller.k_per_s);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&dut.drive, EPAC_PARAM_K, 50.0f, NULL));
-    TEST_ASSERT_EQUAL_UINT32(0u, dut.drive.app.counters.ticks);   /* a compensator one does */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 50.0f, dut.drive.app.comp.controller.k_per_s);
+    TEST_ASSERT_EQUAL_UINT32(10u, dut.drive.app.counters.ticks);   /* kept by the rebuild */
 }
 
 /* A port whose force limit changed to one the drive cannot use (below the

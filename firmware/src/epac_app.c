@@ -46,7 +46,9 @@ static epac_status_t build(epac_app_t *app, const epac_config_f32_t *cfg,
     app->enabled = false;
     app->u_n = 0.0f;
     app->events = 0u;
-    app->counters = (epac_app_counters_t){0};
+    /* the counters are kept: a rebuild (a parameter write, a load) is no
+     * new start, and a fault counted before it stays counted (the SIL's
+     * summary and the snapshot read them after the run's last writes) */
     /* the actuator's own limit wins when it is the tighter one */
     const float hal_max = epac_hal_motor_force_limit_n();
     if (hal_max < INFINITY && (app->cfg.force_max_n == 0.0f || hal_max < app->cfg.force_max_n)) {
@@ -81,6 +83,7 @@ epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
     app->enc_res_m = (float)EPAC_DEFAULT_ENC_RES;
     app->travel = (epac_app_travel_t){0};
     app->sp.cfg.a_max_m_per_s2 = 0.0f;
+    app->counters = (epac_app_counters_t){0};   /* only here: a rebuild keeps them */
     return build(app, cfg, bad_param);
 }
 

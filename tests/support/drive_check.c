@@ -16,6 +16,7 @@ void drive_check_init(drive_check_t *c)
     c->injected = 0u;
     c->tx_unlimited = true;
     c->hb_sent_base = fake_hal.can_tx_by_cmd[EPAC_CMD_HEARTBEAT];
+    c->prev_overspeed = 0u;
 }
 
 const char *drive_check_tick(drive_check_t *c, const epac_node_t *n, bool clear_fault_seen,
@@ -139,6 +140,19 @@ const char *drive_check_tick(drive_check_t *c, const epac_node_t *n, bool clear_
          d->state != EPAC_STATE_QUICK_STOP_ACTIVE && d->state != EPAC_STATE_STOPPING)) {
         return "a fault cause outside Fault/QuickStop/Stopping, or Fault without a cause";
     }
+    /* the overspeed counter against the faults it counts */
+    const uint32_t os = d->app.counters.overspeed;
+    if (c->have_prev && os < c->prev_overspeed) {
+        return "the overspeed counter went down (a rebuild or a command reset it)";
+    }
+    if (c->have_prev && os != c->prev_overspeed && d->state != EPAC_STATE_FAULT) {
+        return "the overspeed counter moved without an overspeed fault";
+    }
+    if (c->have_prev && c->prev_state != EPAC_STATE_FAULT && d->state == EPAC_STATE_FAULT &&
+        d->fault == EPAC_FAULT_OVERSPEED && os == c->prev_overspeed) {
+        return "an Overspeed fault that the overspeed counter did not count";
+    }
+    c->prev_overspeed = os;
     c->have_prev = true;
     c->prev_state = d->state;
     c->prev_fault = d->fault;

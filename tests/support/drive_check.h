@@ -29,7 +29,12 @@
  *    left only for SWITCH_ON_DISABLED, in a tick that received a ClearFault;
  *    FAULT likewise (or for QUICK_STOP_ACTIVE on an EmergencyStop), and its
  *    cause does not change while latched; a cause is set in FAULT, and is
- *    kept through an EmergencyStop that follows it, nowhere else.
+ *    kept through an EmergencyStop that follows it, nowhere else;
+ *  - the overspeed counter (app.counters.overspeed, the SIL summary's
+ *    "overspeed") matches the faults: it never goes down (a parameter
+ *    write, a load, a ClearFault keep it), it moves only in a tick that
+ *    ends in FAULT (an overspeed cuts at once), and
+ *    every entry into FAULT with the cause Overspeed moved it.
  */
 #ifndef DRIVE_CHECK_H
 #define DRIVE_CHECK_H
@@ -46,6 +51,7 @@ typedef struct {
     uint32_t injected;              /* frames the test gave the fake HAL, in all */
     bool tx_unlimited;              /* the fake took every frame offered since init */
     uint32_t hb_sent_base;          /* heartbeats the fake had sent at init */
+    uint32_t prev_overspeed;        /* app.counters.overspeed after the previous tick */
 } drive_check_t;
 
 void drive_check_init(drive_check_t *c);

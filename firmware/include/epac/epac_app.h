@@ -35,7 +35,9 @@
 #include "epac/epac_compensator.h"
 #include "epac/epac_setpoint.h"
 
-/** Diagnostic counters of the application layer. */
+/** Diagnostic counters of the application layer: 0 at epac_app_init, kept
+ *  through epac_app_rebuild (they count since the start, not since the
+ *  last parameter write). */
 typedef struct {
     uint32_t ticks;           /**< ticks run */
     uint32_t sensor_faults;   /**< encoder reads that failed or were not finite */
@@ -97,9 +99,10 @@ typedef struct {
 epac_status_t epac_app_init(epac_app_t *app, const epac_config_f32_t *cfg,
                             epac_param_id_t *bad_param);
 
-/** As epac_app_init, but the position, the measured velocity and the
- *  motion settings (epac_app_set_motion) are kept: a parameter written
- *  while disabled did not move the axis. */
+/** As epac_app_init, but the position, the measured velocity, the
+ *  motion settings (epac_app_set_motion) and the counters are kept: a
+ *  parameter written while disabled did not move the axis, and a fault
+ *  counted before it stays counted. */
 epac_status_t epac_app_rebuild(epac_app_t *app, const epac_config_f32_t *cfg,
                                epac_param_id_t *bad_param);
 
