@@ -111,6 +111,7 @@ TEST_EXTRA_test_robust := tests/support/expect_assert.c
 TEST_EXTRA_test_pi := tests/support/expect_assert.c
 TEST_EXTRA_test_pstore := tests/support/expect_assert.c
 TEST_EXTRA_test_param_record := tests/support/expect_assert.c
+TEST_EXTRA_test_param_stage := tests/support/expect_assert.c
 # The STM32F405 port: its host-testable logic, the image, the PIL and the bench.
 include hal/stm32f405/f405.mk
 

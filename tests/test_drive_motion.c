@@ -630,7 +630,7 @@ void test_board_settings_are_parameters(void)
     /* out of the table's range, and while enabled */
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE,
                           epac_drive_param_write(&dut.drive, EPAC_PARAM_ENC_DIR, 0.0f, NULL));
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE,
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_POSITIVE,
                           epac_drive_param_write(&dut.drive, EPAC_PARAM_ENC_RES, 0.0f, NULL));
     send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
     send_setvel(0.0f, 0.0f);

@@ -6,7 +6,10 @@
  * model parameters, the telemetry rate and rob_vel_avg as parameters, the
  * port's force limit at init, and the parameter store (ParamSave,
  * ParamLoad, the load at init: all or nothing, defaults when the record is
- * bad, never written while enabled) against the fake's RAM store.
+ * bad, never written while enabled) against the fake's RAM store; the
+ * reasons of refusals (ParamRefusal: the constraint and its bound), atomic
+ * parameter sets (ParamStage, ParamCommit: all or nothing, order-proof,
+ * every interleaving with its status and counter) and the factory reset.
  *
  * The fixture (setUp's drive, inject/tick and the frame helpers, NODE) is
  * tests/support/drive_fixture.h; the drive's invariants
@@ -39,6 +42,12 @@ void test_drive_setting_write_keeps_the_application(void);
 void test_write_that_cannot_be_applied_changes_nothing(void);
 void test_init_refuses_a_port_limit_it_cannot_use(void);
 void test_negligible_gains_refused(void);
+void test_atomic_set_is_all_or_nothing_and_order_proof(void);
+void test_stage_interleavings(void);
+void test_node_reset_mid_stage(void);
+void test_stage_more_than_there_are_parameters(void);
+void test_stale_stage_expires(void);
+void test_factory_defaults(void);
 
 void setUp(void)
 {
@@ -91,26 +100,52 @@ void test_param_write_refusals(void)
     send_param_write(EPAC_PARAM_K, NAN);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+    expect_refusal(EPAC_PARAM_K, EPAC_PSTATUS_OUT_OF_RANGE, EPAC_CONSTRAINT_FINITE, 0.0f);
     TEST_ASSERT_EQUAL_UINT32(not_finite + 1u, dut.proto.counters.rej_not_finite);
     send_param_write(EPAC_PARAM_SIGMA0, -1.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+    expect_refusal(EPAC_PARAM_SIGMA0, EPAC_PSTATUS_OUT_OF_RANGE, EPAC_CONSTRAINT_MIN, 1.0e-3f);
     send_param_write(EPAC_PARAM_FS, 10.0f);   /* f_M < f_m */
     tick();
-    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_INCONSISTENT, last_response().status);
+    expect_refusal(EPAC_PARAM_FS, EPAC_PSTATUS_INCONSISTENT, EPAC_CONSTRAINT_FS_GE_FC, 50.0f);
     TEST_ASSERT_EQUAL_UINT32(range + 2u, dut.proto.counters.rej_range);
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, dut.drive.app.cfg.model.sigma0_n_per_m);
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 200.0f, dut.drive.app.cfg.model.fs_n);
     send_param_write(EPAC_PARAM_L2, 1.5f);   /* A - Lc not Hurwitz */
     tick();
-    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_UNSTABLE, last_response().status);
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 0.6667f, last_response().value);   /* value in force */
+    expect_refusal(EPAC_PARAM_L2, EPAC_PSTATUS_UNSTABLE, EPAC_CONSTRAINT_OBSERVER_L2, 1.0f);
     send_param_write(EPAC_PARAM_WATCHDOG_MS, 12.5f);   /* not whole ms */
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+    expect_refusal(EPAC_PARAM_WATCHDOG_MS, EPAC_PSTATUS_OUT_OF_RANGE, EPAC_CONSTRAINT_INTEGER,
+                   0.0f);
     send_param_write(EPAC_PARAM_TELEMETRY_HZ, 5000.0f);   /* above the control rate */
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, last_response().status);
+    expect_refusal(EPAC_PARAM_TELEMETRY_HZ, EPAC_PSTATUS_OUT_OF_RANGE,
+                   EPAC_CONSTRAINT_TELEMETRY_RATE, 1000.0f);
+    /* a coupled bound names the parameter it bounds, with the bound: gamma
+     * 150 with m 2 breaks N_a < 1 (the field's case, issue 19) */
+    send_param_write(EPAC_PARAM_MASS, 2.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
+    send_param_write(EPAC_PARAM_GAMMA, 150.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_UNSTABLE, last_response().status);
+    {
+        epac_config_f32_t c2 = dut.drive.app.cfg;
+        c2.gains.gamma = 150.0f;
+        const float bound = 150.0f / epac_config_adapt_loop_number(&c2);
+        expect_refusal(EPAC_PARAM_GAMMA, EPAC_PSTATUS_UNSTABLE, EPAC_CONSTRAINT_ADAPT_LOOP, bound);
+        c2.gains.gamma = 0.999f * bound;   /* just inside: accepted */
+        TEST_ASSERT_TRUE(epac_config_adapt_loop_number(&c2) < 1.0f);
+        c2.gains.gamma = 1.001f * bound;
+        TEST_ASSERT_TRUE(epac_config_adapt_loop_number(&c2) > 1.0f);
+    }
     ticks(100);   /* the next heartbeat carries the refusal flag */
     TEST_ASSERT_EQUAL_UINT8(1u, last_heartbeat().flag_param_refused);
     ticks(100);   /* and the one after it is clean again */
@@ -519,11 +554,12 @@ void test_write_that_cannot_be_applied_changes_nothing(void)
     float k = 0.0f;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&dut.drive, EPAC_PARAM_K, &k));
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, k);
-    /* over CAN: OutOfRange, answered with the value in force */
+    /* over CAN: PortRefused, answered with the value in force */
     send_param_write(EPAC_PARAM_K, 50.0f);
     tick();
     const struct epac_can_param_response_t r = last_response();
-    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OUT_OF_RANGE, r.status);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_PORT_REFUSED, r.status);
+    expect_refusal(EPAC_PARAM_FORCE_MAX, EPAC_PSTATUS_PORT_REFUSED, EPAC_CONSTRAINT_PORT, 0.0f);
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, r.value);
     /* the port's limit back to a usable one: what follows stores and runs
      * the settings that were in force all along */
@@ -582,6 +618,309 @@ void test_negligible_gains_refused(void)
     TEST_ASSERT_EQUAL_UINT32(0u, dut.drive.counters.param_writes);
 }
 
+/* ---- atomic parameter sets (ParamStage, ParamCommit) -------------------------------- */
+
+/* The settings in force, to compare bit for bit ("exactly as it was"). */
+static epac_settings_t settings_now(void)
+{
+    epac_settings_t st;
+    memset(&st, 0, sizeof(st));
+    epac_drive_settings(&dut.drive, &st);
+    return st;
+}
+
+static void expect_settings(const epac_settings_t *want)
+{
+    const epac_settings_t now = settings_now();
+    TEST_ASSERT_EQUAL_MEMORY(want, &now, sizeof(now));
+}
+
+static void expect_commit(uint8_t op, uint8_t status, uint8_t count, uint8_t constraint)
+{
+    const struct epac_can_param_commit_response_t r = last_commit_response();
+    TEST_ASSERT_EQUAL_UINT8(op, r.op);
+    TEST_ASSERT_EQUAL_UINT8(status, r.status);
+    TEST_ASSERT_EQUAL_UINT8(count, r.count);
+    TEST_ASSERT_EQUAL_UINT8(constraint, r.constraint);
+}
+
+/* Begin and one tick: a stage is open. */
+static void begin_stage(void)
+{
+    send_param_commit(EPAC_COMMIT_OP_BEGIN, 0u);
+    tick();
+    expect_commit(EPAC_COMMIT_OP_BEGIN, EPAC_PSTATUS_OK, 0u, EPAC_CONSTRAINT_NONE);
+    TEST_ASSERT_TRUE(dut.drive.stage.open);
+}
+
+static void stage(uint8_t id, float value, uint8_t status)
+{
+    send_param_stage(id, value);
+    tick();
+    const struct epac_can_param_response_t r = last_response();
+    TEST_ASSERT_EQUAL_UINT8(id, r.param_id);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_POP_STAGE, r.op);
+    TEST_ASSERT_EQUAL_UINT8(status, r.status);
+    if (status == EPAC_PSTATUS_OK) {
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, value, r.value);   /* the value staged */
+    }
+}
+
+/* The field's case (issue 19): with gamma at 150 (stable with m = 10),
+ * writing m = 2 alone is refused, naming gamma and its bound; staged, the
+ * order does not matter: m and gamma commit together. A set whose whole is
+ * unstable is refused by one answer that names gamma and the bound, and
+ * leaves every setting exactly as it was. */
+void test_atomic_set_is_all_or_nothing_and_order_proof(void)
+{
+    send_param_write(EPAC_PARAM_GAMMA, 150.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
+    const epac_settings_t before = settings_now();
+    send_param_write(EPAC_PARAM_MASS, 2.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_UNSTABLE, last_response().status);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 10.0f, last_response().value);   /* m in force */
+    epac_config_f32_t c2 = dut.drive.app.cfg;
+    c2.model.mass_kg = 2.0f;
+    const float bound = 150.0f / epac_config_adapt_loop_number(&c2);
+    expect_refusal(EPAC_PARAM_GAMMA, EPAC_PSTATUS_UNSTABLE, EPAC_CONSTRAINT_ADAPT_LOOP, bound);
+    expect_settings(&before);
+
+    /* staged, m before gamma, an unstable whole: refused, nothing changed */
+    const uint32_t writes = dut.drive.counters.param_writes;
+    begin_stage();
+    stage(EPAC_PARAM_MASS, 2.0f, EPAC_PSTATUS_OK);
+    stage(EPAC_PARAM_K, 50.0f, EPAC_PSTATUS_OK);
+    expect_settings(&before);   /* nothing in force before the commit */
+    send_param_commit(EPAC_COMMIT_OP_COMMIT, 2u);
+    tick();
+    const struct epac_can_param_commit_response_t r = last_commit_response();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_UNSTABLE, r.status);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PARAM_GAMMA, r.bad_param_id);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_CONSTRAINT_ADAPT_LOOP, r.constraint);
+    c2.gains.k_per_s = 50.0f;
+    const float bound2 = 150.0f / epac_config_adapt_loop_number(&c2);
+    TEST_ASSERT_FLOAT_WITHIN(1.0e-6f * bound2, bound2, r.bound);
+    expect_settings(&before);
+    TEST_ASSERT_EQUAL_UINT32(writes, dut.drive.counters.param_writes);
+    TEST_ASSERT_FALSE(dut.drive.stage.open);   /* a commit closes it either way */
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.stage.counters.refused);
+
+    /* m before gamma, a stable whole: both in force, one rebuild */
+    begin_stage();
+    stage(EPAC_PARAM_MASS, 2.0f, EPAC_PSTATUS_OK);
+    stage(EPAC_PARAM_GAMMA, 0.004f, EPAC_PSTATUS_OK);
+    send_param_commit(EPAC_COMMIT_OP_COMMIT, 2u);
+    tick();
+    expect_commit(EPAC_COMMIT_OP_COMMIT, EPAC_PSTATUS_OK, 2u, EPAC_CONSTRAINT_NONE);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 2.0f, dut.drive.app.cfg.model.mass_kg);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.004f, dut.drive.app.cfg.gains.gamma);
+    TEST_ASSERT_EQUAL_UINT32(writes + 2u, dut.drive.counters.param_writes);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.stage.counters.commits);
+}
+
+/* Each interleaving has one outcome, a status and a counter:
+ * Enable while staged discards the stage (a later Commit: NoStage,
+ * StageLeftState); a ParamWrite, a ParamLoad, Defaults and a second Begin
+ * while staged are refused (StageOpen); ParamSave and reads are not; two
+ * Commits: the second finds none (StageClosed); an Abort discards it
+ * (StageAborted); a Commit whose count differs (a ParamStage lost or
+ * refused) is refused and closes the stage. */
+void test_stage_interleavings(void)
+{
+    fake_hal.store_present = true;
+    const epac_settings_t before = settings_now();
+    /* Enable while staged */
+    begin_stage();
+    stage(EPAC_PARAM_K, 50.0f, EPAC_PSTATUS_OK);
+    enable_and_run();
+    TEST_ASSERT_FALSE(dut.drive.stage.open);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.stage.counters.state_discards);
+    send_param_commit(EPAC_COMMIT_OP_COMMIT, 1u);
+    tick();
+    expect_commit(EPAC_COMMIT_OP_COMMIT, EPAC_PSTATUS_NO_STAGE, 0u,
+                  EPAC_CONSTRAINT_STAGE_LEFT_STATE);
+    send_param_commit(EPAC_COMMIT_OP_BEGIN, 0u);   /* and none opens while enabled */
+    tick();
+    expect_commit(EPAC_COMMIT_OP_BEGIN, EPAC_PSTATUS_REFUSED_IN_STATE, 0u, EPAC_CONSTRAINT_NONE);
+    send_param_stage(EPAC_PARAM_K, 50.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_NO_STAGE, last_response().status);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
+    tick();
+    expect_settings(&before);
+
+    /* what a stage refuses and what it allows */
+    begin_stage();
+    stage(EPAC_PARAM_K, 50.0f, EPAC_PSTATUS_OK);
+    send_param_write(EPAC_PARAM_SIGMA2, 0.5f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_STAGE_OPEN, last_response().status);
+    expect_refusal(EPAC_PARAM_SIGMA2, EPAC_PSTATUS_STAGE_OPEN, EPAC_CONSTRAINT_STAGE_OPEN, 1.0f);
+    send_param_commit(EPAC_COMMIT_OP_BEGIN, 0u);
+    tick();
+    expect_commit(EPAC_COMMIT_OP_BEGIN, EPAC_PSTATUS_STAGE_OPEN, 1u, EPAC_CONSTRAINT_STAGE_OPEN);
+    send_param_commit(EPAC_COMMIT_OP_DEFAULTS, 0u);
+    tick();
+    expect_commit(EPAC_COMMIT_OP_DEFAULTS, EPAC_PSTATUS_STAGE_OPEN, 0u,
+                  EPAC_CONSTRAINT_STAGE_OPEN);
+    send_store_op(EPAC_CMD_PARAM_LOAD);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_REFUSED_IN_STATE, last_store_response().status);
+    send_store_op(EPAC_CMD_PARAM_SAVE);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_STORE_OK, last_store_response().status);
+    TEST_ASSERT_TRUE(dut.drive.stage.open);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.stage.count);
+    expect_settings(&before);
+
+    /* a count that differs: refused, closed, nothing applied */
+    stage(EPAC_PARAM_SIGMA0, -1.0f, EPAC_PSTATUS_OUT_OF_RANGE);   /* refused, not staged */
+    expect_refusal(EPAC_PARAM_SIGMA0, EPAC_PSTATUS_OUT_OF_RANGE, EPAC_CONSTRAINT_MIN, 1.0e-3f);
+    send_param_commit(EPAC_COMMIT_OP_COMMIT, 2u);   /* the master staged two */
+    tick();
+    expect_commit(EPAC_COMMIT_OP_COMMIT, EPAC_PSTATUS_COUNT_MISMATCH, 1u,
+                  EPAC_CONSTRAINT_STAGE_COUNT);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 1.0f, last_commit_response().bound);
+    expect_settings(&before);
+    /* a second commit finds no stage */
+    send_param_commit(EPAC_COMMIT_OP_COMMIT, 1u);
+    tick();
+    expect_commit(EPAC_COMMIT_OP_COMMIT, EPAC_PSTATUS_NO_STAGE, 0u, EPAC_CONSTRAINT_STAGE_CLOSED);
+
+    /* abort */
+    begin_stage();
+    stage(EPAC_PARAM_K, 50.0f, EPAC_PSTATUS_OK);
+    stage(EPAC_PARAM_KI, 100.0f, EPAC_PSTATUS_OK);
+    send_param_commit(EPAC_COMMIT_OP_ABORT, 0u);
+    tick();
+    expect_commit(EPAC_COMMIT_OP_ABORT, EPAC_PSTATUS_OK, 2u, EPAC_CONSTRAINT_NONE);
+    send_param_commit(EPAC_COMMIT_OP_ABORT, 0u);
+    tick();
+    expect_commit(EPAC_COMMIT_OP_ABORT, EPAC_PSTATUS_NO_STAGE, 0u, EPAC_CONSTRAINT_STAGE_ABORTED);
+    send_param_commit(EPAC_COMMIT_OP_COMMIT, 2u);
+    tick();
+    expect_commit(EPAC_COMMIT_OP_COMMIT, EPAC_PSTATUS_NO_STAGE, 0u, EPAC_CONSTRAINT_STAGE_ABORTED);
+    expect_settings(&before);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.stage.counters.aborts);
+    TEST_ASSERT_EQUAL_UINT32(0u, dut.drive.stage.counters.commits);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.stage.counters.refused);
+    /* a frame that is no operation, and a short one: refused, no answer */
+    const uint32_t answers = count_tx(EPAC_CMD_PARAM_COMMIT_RESPONSE);
+    const uint32_t unknown = dut.proto.counters.rej_unknown;
+    const uint32_t dlc = dut.proto.counters.rej_dlc;
+    send_param_commit(4u, 0u);
+    tick();
+    epac_can_frame_t shortf = mk(NODE, EPAC_CMD_PARAM_COMMIT, 1u);
+    inject(&shortf);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(answers, count_tx(EPAC_CMD_PARAM_COMMIT_RESPONSE));
+    TEST_ASSERT_EQUAL_UINT32(unknown + 1u, dut.proto.counters.rej_unknown);
+    TEST_ASSERT_EQUAL_UINT32(dlc + 1u, dut.proto.counters.rej_dlc);
+}
+
+/* A node reset mid-stage loses it (RAM): a Commit then finds none, and
+ * says none was opened since start. */
+void test_node_reset_mid_stage(void)
+{
+    begin_stage();
+    stage(EPAC_PARAM_K, 50.0f, EPAC_PSTATUS_OK);
+    drive_fixture_set_up(EPAC_DRIVE_TEST_MODE);   /* power cycled: node, fake HAL */
+    send_param_commit(EPAC_COMMIT_OP_COMMIT, 1u);
+    tick();
+    expect_commit(EPAC_COMMIT_OP_COMMIT, EPAC_PSTATUS_NO_STAGE, 0u, EPAC_CONSTRAINT_STAGE_NEVER);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 100.0f, dut.drive.app.cfg.gains.k_per_s);
+}
+
+/* More ParamStage frames than there are parameters: a staged id takes the
+ * new value (the stage never holds more than one entry per parameter, so
+ * it never overflows); unknown and read-only ids are refused and not
+ * staged.  Every writable parameter staged at its value in force commits
+ * to exactly the settings in force. */
+void test_stage_more_than_there_are_parameters(void)
+{
+    const epac_settings_t before = settings_now();
+    begin_stage();
+    uint8_t writable = 0u;
+    for (int pass = 0; pass < 2; pass++) {
+        for (int id = 1; id < 256; id++) {
+            const epac_param_info_t *info = epac_param_info((epac_param_id_t)id);
+            float v = 0.0f;
+            if (info == NULL) {
+                if (pass == 0 && (id == 31 || id == 45 || id == 255)) {
+                    stage((uint8_t)id, 1.0f, EPAC_PSTATUS_UNKNOWN_ID);
+                }
+                continue;
+            }
+            TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_read(&dut.drive, info->id, &v));
+            const bool ro = (info->flags & EPAC_PF_READ_ONLY) != 0u;
+            stage((uint8_t)id, v, ro ? EPAC_PSTATUS_READ_ONLY : EPAC_PSTATUS_OK);
+            if (!ro && pass == 0) {
+                writable++;
+            }
+        }
+        TEST_ASSERT_EQUAL_UINT32(writable, dut.drive.stage.count);
+    }
+    TEST_ASSERT_TRUE(writable > 40u);
+    send_param_commit(EPAC_COMMIT_OP_COMMIT, writable);
+    tick();
+    expect_commit(EPAC_COMMIT_OP_COMMIT, EPAC_PSTATUS_OK, writable, EPAC_CONSTRAINT_NONE);
+    expect_settings(&before);
+}
+
+/* A stage left untouched for EPAC_PARAM_STAGE_TIMEOUT_MS is discarded by
+ * the tick (a master gone): a Commit after it finds none (StageExpired);
+ * one touched in time lives on. */
+void test_stale_stage_expires(void)
+{
+    begin_stage();
+    for (int i = 0; i < 3; i++) {
+        ticks((int)EPAC_PARAM_STAGE_TIMEOUT_MS - 100);
+        stage(EPAC_PARAM_K, 50.0f + (float)i, EPAC_PSTATUS_OK);   /* touched in time */
+    }
+    TEST_ASSERT_TRUE(dut.drive.stage.open);
+    ticks((int)EPAC_PARAM_STAGE_TIMEOUT_MS + 1);
+    TEST_ASSERT_FALSE(dut.drive.stage.open);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.stage.counters.expiries);
+    send_param_commit(EPAC_COMMIT_OP_COMMIT, 1u);
+    tick();
+    expect_commit(EPAC_COMMIT_OP_COMMIT, EPAC_PSTATUS_NO_STAGE, 0u,
+                  EPAC_CONSTRAINT_STAGE_EXPIRED);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 100.0f, dut.drive.app.cfg.gains.k_per_s);
+    /* a ParamWrite is taken again */
+    send_param_write(EPAC_PARAM_K, 60.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
+}
+
+/* Defaults: the settings epac_drive_init was given, in force, only while
+ * disabled; the store untouched. */
+void test_factory_defaults(void)
+{
+    const epac_settings_t factory = settings_now();
+    send_param_write(EPAC_PARAM_K, 60.0f);
+    tick();
+    send_param_write(EPAC_PARAM_HEARTBEAT_MS, 250.0f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT32(250u, dut.drive.dcfg.heartbeat_ms);
+    enable_and_run();
+    send_param_commit(EPAC_COMMIT_OP_DEFAULTS, 0u);
+    tick();
+    expect_commit(EPAC_COMMIT_OP_DEFAULTS, EPAC_PSTATUS_REFUSED_IN_STATE, 0u,
+                  EPAC_CONSTRAINT_NONE);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 60.0f, dut.drive.app.cfg.gains.k_per_s);
+    send_command(NODE, EPAC_CAN_COMMAND_COMMAND_DISABLE_CHOICE);
+    tick();
+    const uint32_t writes = fake_hal.store_writes;
+    send_param_commit(EPAC_COMMIT_OP_DEFAULTS, 0u);
+    tick();
+    expect_commit(EPAC_COMMIT_OP_DEFAULTS, EPAC_PSTATUS_OK, 0u, EPAC_CONSTRAINT_NONE);
+    expect_settings(&factory);
+    TEST_ASSERT_EQUAL_UINT32(writes, fake_hal.store_writes);
+    TEST_ASSERT_EQUAL_UINT32(1u, dut.drive.defaults_applied);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -600,5 +939,11 @@ int main(void)
     RUN_TEST(test_write_that_cannot_be_applied_changes_nothing);
     RUN_TEST(test_init_refuses_a_port_limit_it_cannot_use);
     RUN_TEST(test_negligible_gains_refused);
+    RUN_TEST(test_atomic_set_is_all_or_nothing_and_order_proof);
+    RUN_TEST(test_stage_interleavings);
+    RUN_TEST(test_node_reset_mid_stage);
+    RUN_TEST(test_stage_more_than_there_are_parameters);
+    RUN_TEST(test_stale_stage_expires);
+    RUN_TEST(test_factory_defaults);
     return UNITY_END();
 }

@@ -394,7 +394,7 @@ void test_frames_that_are_not_for_us_or_malformed(void)
     uint8_t sv[8] = {0};
     struct epac_can_set_velocity_t m = {.vd = 1.0f, .vd_dot = 0.0f};
     TEST_ASSERT_EQUAL_INT(8, epac_can_set_velocity_pack(sv, &m, sizeof(sv)));
-    receive(NODE, 18u, 8u, sv, 0u);
+    receive(NODE, 22u, 8u, sv, 0u);   /* the first cmd id not in use */
     TEST_ASSERT_EQUAL_UINT32(2u, proto.counters.rej_unknown);
     receive(NODE, EPAC_CMD_SET_VELOCITY, 8u, sv, EPAC_CAN_FLAG_RTR);
     TEST_ASSERT_EQUAL_UINT32(3u, proto.counters.rej_unknown);

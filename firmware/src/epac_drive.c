@@ -162,6 +162,8 @@ epac_status_t epac_drive_init(epac_drive_t *d, const epac_config_f32_t *cfg,
         return st;
     }
     d->dcfg = *dcfg;
+    d->factory = s;   /* what a factory reset puts back */
+    epac_param_stage_init(&d->stage);
     d->frozen_reported = epac_compensator_frozen_count(&d->app.comp);
     apply_motion(d);
     d->state = EPAC_STATE_SWITCH_ON_DISABLED;
@@ -225,6 +227,11 @@ static bool set_state(epac_drive_t *d, epac_drive_state_t s)
     const bool enabled = is_enabled_state(s);
     if (s != d->state) {
         d->state_changed = true;   /* a heartbeat reports it in this tick */
+    }
+    if (s != EPAC_STATE_SWITCH_ON_DISABLED) {
+        /* a stage lives only while disabled: an Enable or EmergencyStop
+         * discards it, and a later Commit is told so */
+        epac_param_stage_close(&d->stage, EPAC_STAGE_END_STATE);
     }
     d->state = s;
     epac_app_enable(&d->app, enabled);   /* 0 N at once otherwise */
@@ -381,13 +388,41 @@ epac_status_t epac_drive_param_read(const epac_drive_t *d, epac_param_id_t id, f
                                                  : epac_param_get_f32(&d->app.cfg, id, value);
 }
 
-epac_status_t epac_drive_param_write(epac_drive_t *d, epac_param_id_t id, float value,
-                                     epac_param_id_t *bad_param)
+/* A refusal's reason without a constraint (the id, the state). */
+static void fault_none(epac_param_fault_t *fault, epac_param_id_t id)
+{
+    if (fault != NULL) {
+        *fault = (epac_param_fault_t){id, EPAC_CONSTRAINT_NONE, 0.0f};
+    }
+}
+
+/* Settings s, changed from those in force, checked as a whole and put in
+ * force (all or nothing); *fault says why not.  comp_changed: a
+ * compensator parameter is among the changes (the application is rebuilt). */
+static epac_status_t check_and_apply(epac_drive_t *d, const epac_settings_t *s, bool comp_changed,
+                                     epac_param_fault_t *fault)
+{
+    epac_param_fault_t f;
+    epac_status_t st = epac_settings_check(s, &f);
+    if (st == EPAC_OK) {
+        epac_param_id_t bad = EPAC_PARAM_NONE;
+        st = put_in_force(d, s, comp_changed, &bad);
+        if (st != EPAC_OK) {
+            /* the port's refusal (its board settings, its force limit) */
+            f = (epac_param_fault_t){bad, EPAC_CONSTRAINT_PORT, 0.0f};
+        }
+    }
+    if (fault != NULL) {
+        *fault = f;
+    }
+    return st;
+}
+
+epac_status_t epac_drive_param_write_fault(epac_drive_t *d, epac_param_id_t id, float value,
+                                           epac_param_fault_t *fault)
 {
     EPAC_ASSERT(d != NULL);
-    if (bad_param != NULL) {
-        *bad_param = id;
-    }
+    fault_none(fault, id);
     const epac_param_info_t *info = epac_param_info(id);
     if (info == NULL) {
         return EPAC_ERR_UNKNOWN_PARAM;
@@ -398,27 +433,169 @@ epac_status_t epac_drive_param_write(epac_drive_t *d, epac_param_id_t id, float 
     if (d->state != EPAC_STATE_SWITCH_ON_DISABLED) {
         return EPAC_ERR_STATE;
     }
+    if (d->stage.open) {
+        if (fault != NULL) {
+            *fault = (epac_param_fault_t){id, EPAC_CONSTRAINT_STAGE_OPEN, (float)d->stage.count};
+        }
+        return EPAC_ERR_STAGE_OPEN;
+    }
     /* the same checks as at init, on a copy: nothing changes unless all pass */
     epac_settings_t *s = &d->scratch;
     epac_drive_settings(d, s);
-    epac_status_t st = epac_settings_set(s, id, value);
+    epac_status_t st = epac_param_check_value(info, value, fault);
     if (st == EPAC_OK) {
-        st = epac_settings_validate(s, bad_param);
+        (void)epac_settings_set(s, id, value);   /* in range: cannot fail */
+        /* disabled, so the rebuild is safe: it applies at once, and an
+         * Enable that follows in the same tick enables the new compensator;
+         * the port's refusal (EPAC_ERR_PORT) leaves everything as it was */
+        st = check_and_apply(d, s, (info->flags & EPAC_PF_DRIVE) == 0u, fault);
     }
     if (st != EPAC_OK) {
-        return st;
-    }
-    /* disabled, so the rebuild is safe: it applies at once, and an Enable
-     * that follows in the same tick enables the new compensator */
-    st = put_in_force(d, s, (info->flags & EPAC_PF_DRIVE) == 0u, bad_param);
-    if (st != EPAC_OK) {
-        /* the port's force limit is one the application cannot use
-         * (EPAC_ERR_PORT): refused, and the rebuild, all or nothing, left
-         * everything as it was */
         return st;
     }
     d->counters.param_writes++;
     return EPAC_OK;
+}
+
+epac_status_t epac_drive_param_write(epac_drive_t *d, epac_param_id_t id, float value,
+                                     epac_param_id_t *bad_param)
+{
+    epac_param_fault_t f;
+    const epac_status_t st = epac_drive_param_write_fault(d, id, value, &f);
+    if (bad_param != NULL) {
+        *bad_param = f.param;
+    }
+    return st;
+}
+
+/* ---- atomic parameter sets ----------------------------------------------------- */
+
+epac_status_t epac_drive_stage_begin(epac_drive_t *d)
+{
+    EPAC_ASSERT(d != NULL);
+    if (d->state != EPAC_STATE_SWITCH_ON_DISABLED) {
+        return EPAC_ERR_STATE;
+    }
+    return epac_param_stage_begin(&d->stage, epac_hal_time_us());
+}
+
+epac_status_t epac_drive_stage_put(epac_drive_t *d, epac_param_id_t id, float value,
+                                   epac_param_fault_t *fault)
+{
+    EPAC_ASSERT(d != NULL);
+    fault_none(fault, id);
+    if (!d->stage.open) {
+        if (fault != NULL) {
+            fault->constraint = (epac_constraint_t)d->stage.last_end;
+        }
+        return EPAC_ERR_NO_STAGE;
+    }
+    if (d->state != EPAC_STATE_SWITCH_ON_DISABLED) {
+        return EPAC_ERR_STATE;   /* not reached: leaving it closes the stage */
+    }
+    const epac_param_info_t *info = epac_param_info(id);
+    if (info == NULL) {
+        return EPAC_ERR_UNKNOWN_PARAM;
+    }
+    if ((info->flags & EPAC_PF_READ_ONLY) != 0u) {
+        return EPAC_ERR_READ_ONLY;
+    }
+    const epac_status_t st = epac_param_check_value(info, value, fault);
+    if (st != EPAC_OK) {
+        epac_param_stage_touch(&d->stage, epac_hal_time_us());
+        return st;
+    }
+    return epac_param_stage_put(&d->stage, id, value, epac_hal_time_us());
+}
+
+epac_status_t epac_drive_stage_commit(epac_drive_t *d, uint32_t count, epac_param_fault_t *fault,
+                                      uint32_t *applied)
+{
+    EPAC_ASSERT(d != NULL);
+    fault_none(fault, EPAC_PARAM_NONE);
+    if (applied != NULL) {
+        *applied = 0u;
+    }
+    epac_param_stage_t *stg = &d->stage;
+    if (!stg->open) {
+        if (fault != NULL) {
+            fault->constraint = (epac_constraint_t)stg->last_end;
+        }
+        return EPAC_ERR_NO_STAGE;
+    }
+    const uint32_t n = stg->count;
+    if (applied != NULL) {
+        *applied = n;
+    }
+    epac_status_t st = EPAC_OK;
+    if (d->state != EPAC_STATE_SWITCH_ON_DISABLED) {
+        st = EPAC_ERR_STATE;   /* not reached: leaving it closes the stage */
+    } else if (count != n) {
+        st = EPAC_ERR_COUNT;
+        if (fault != NULL) {
+            *fault = (epac_param_fault_t){EPAC_PARAM_NONE, EPAC_CONSTRAINT_STAGE_COUNT, (float)n};
+        }
+    } else {
+        /* the settings in force with every staged value, checked once */
+        epac_settings_t *s = &d->scratch;
+        epac_drive_settings(d, s);
+        bool comp_changed = false;
+        for (uint32_t i = 0u; i < n; i++) {
+            const epac_param_id_t id = (epac_param_id_t)stg->entries[i].id;
+            (void)epac_settings_set(s, id, stg->entries[i].value);   /* checked when staged */
+            comp_changed = comp_changed || (epac_param_info(id)->flags & EPAC_PF_DRIVE) == 0u;
+        }
+        st = check_and_apply(d, s, comp_changed, fault);
+    }
+    epac_param_stage_close(stg, EPAC_STAGE_END_COMMITTED);
+    if (st != EPAC_OK) {
+        stg->counters.refused++;
+        return st;
+    }
+    stg->counters.commits++;
+    d->counters.param_writes += n;
+    return EPAC_OK;
+}
+
+epac_status_t epac_drive_stage_abort(epac_drive_t *d, uint32_t *discarded)
+{
+    EPAC_ASSERT(d != NULL);
+    if (discarded != NULL) {
+        *discarded = d->stage.count;
+    }
+    if (!d->stage.open) {
+        return EPAC_ERR_NO_STAGE;
+    }
+    epac_param_stage_close(&d->stage, EPAC_STAGE_END_ABORTED);
+    return EPAC_OK;
+}
+
+epac_status_t epac_drive_param_defaults(epac_drive_t *d, epac_param_fault_t *fault)
+{
+    EPAC_ASSERT(d != NULL);
+    fault_none(fault, EPAC_PARAM_NONE);
+    if (d->state != EPAC_STATE_SWITCH_ON_DISABLED) {
+        return EPAC_ERR_STATE;
+    }
+    if (d->stage.open) {
+        if (fault != NULL) {
+            *fault = (epac_param_fault_t){EPAC_PARAM_NONE, EPAC_CONSTRAINT_STAGE_OPEN,
+                                          (float)d->stage.count};
+        }
+        return EPAC_ERR_STAGE_OPEN;
+    }
+    d->scratch = d->factory;
+    const epac_status_t st = check_and_apply(d, &d->scratch, true, fault);
+    if (st == EPAC_OK) {
+        d->defaults_applied++;
+    }
+    return st;
+}
+
+const epac_param_stage_t *epac_drive_stage(const epac_drive_t *d)
+{
+    EPAC_ASSERT(d != NULL);
+    return &d->stage;
 }
 
 /* ---- the parameter store --------------------------------------------------------- */
@@ -476,7 +653,7 @@ epac_status_t epac_drive_param_save(epac_drive_t *d, epac_store_report_t *rep)
 epac_status_t epac_drive_param_load(epac_drive_t *d, epac_store_report_t *rep)
 {
     EPAC_ASSERT(d != NULL);
-    if (d->state != EPAC_STATE_SWITCH_ON_DISABLED) {
+    if (d->state != EPAC_STATE_SWITCH_ON_DISABLED || d->stage.open) {
         report(rep, EPAC_STORE_REFUSED_IN_STATE, 0u, EPAC_PARAM_NONE, 0u);
         return EPAC_ERR_STATE;
     }
@@ -689,6 +866,10 @@ epac_status_t epac_drive_tick(epac_drive_t *d, epac_drive_events_t *events)
         period_over(d, elapsed_us(d->now_us, d->last_setvel_us), d->dcfg.watchdog_ms * 1000u)) {
         d->counters.watchdog_trips++;
         begin_stop(d, EPAC_STATE_FAULT, EPAC_FAULT_WATCHDOG, stop_cat1(d));
+    }
+
+    if (epac_param_stage_is_stale(&d->stage, d->now_us, EPAC_PARAM_STAGE_TIMEOUT_MS * 1000u)) {
+        epac_param_stage_close(&d->stage, EPAC_STAGE_END_EXPIRED);   /* a master gone */
     }
 
     epac_drive_events_t ev = 0u;

@@ -283,59 +283,70 @@ epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float va
     return EPAC_OK;
 }
 
-epac_status_t epac_drive_config_validate(const epac_drive_config_t *dcfg, float dt_s,
-                                         epac_param_id_t *bad_param)
+epac_status_t epac_drive_config_check(const epac_drive_config_t *dcfg, float dt_s,
+                                     epac_param_fault_t *fault)
 {
     EPAC_ASSERT(dcfg != NULL);
     epac_status_t st = EPAC_OK;
-    epac_param_id_t bad = EPAC_PARAM_NONE;
-    for (int i = (int)EPAC_PARAM_DRIVE_FIRST; i < (int)EPAC_PARAM_DRIVE_END; i++) {
+    epac_param_fault_t f = {EPAC_PARAM_NONE, EPAC_CONSTRAINT_NONE, 0.0f};
+    for (int i = (int)EPAC_PARAM_DRIVE_FIRST; i < (int)EPAC_PARAM_DRIVE_END && st == EPAC_OK; i++) {
         float v = 0.0f;
         (void)epac_drive_config_get(dcfg, (epac_param_id_t)i, &v);
-        const epac_param_info_t *info = epac_param_info((epac_param_id_t)i);
-        if (!epac_param_in_range(info, v)) {
-            st = !isfinite(v) ? EPAC_ERR_NOT_FINITE
-                 : ((info->flags & EPAC_PF_POSITIVE) != 0u && !(v > 0.0f)) ? EPAC_ERR_NOT_POSITIVE
-                                                                             : EPAC_ERR_RANGE;
-            bad = (epac_param_id_t)i;
-            break;
-        }
+        st = epac_param_check_value(epac_param_info((epac_param_id_t)i), v, &f);
     }
     /* at most one telemetry sample per control period */
     if (st == EPAC_OK && !(dcfg->telemetry_hz * dt_s <= 1.0f + 1.0e-6f)) {
         st = EPAC_ERR_RANGE;
-        bad = EPAC_PARAM_TELEMETRY_HZ;
+        f = (epac_param_fault_t){EPAC_PARAM_TELEMETRY_HZ, EPAC_CONSTRAINT_TELEMETRY_RATE,
+                                 1.0f / dt_s};
     }
+    if (fault != NULL) {
+        *fault = f;
+    }
+    return st;
+}
+
+epac_status_t epac_drive_config_validate(const epac_drive_config_t *dcfg, float dt_s,
+                                         epac_param_id_t *bad_param)
+{
+    epac_param_fault_t f;
+    const epac_status_t st = epac_drive_config_check(dcfg, dt_s, &f);
     if (bad_param != NULL) {
-        *bad_param = bad;
+        *bad_param = f.param;
+    }
+    return st;
+}
+
+epac_status_t epac_settings_check(const epac_settings_t *s, epac_param_fault_t *fault)
+{
+    EPAC_ASSERT(s != NULL);
+    epac_param_fault_t f;
+    epac_status_t st = epac_config_check_f32(&s->comp, &f);
+    if (st == EPAC_OK) {
+        st = epac_drive_config_check(&s->drive, s->comp.dt_s, &f);
+    }
+    /* a stop of category 1 and the travel limits brake at a_max or within
+     * the force limit: with both off there is no deceleration to brake at */
+    const bool decel = s->drive.a_max_m_per_s2 > 0.0f || s->comp.force_max_n > 0.0f;
+    if (st == EPAC_OK && !decel && s->drive.stop_cat == EPAC_STOP_CAT1) {
+        st = EPAC_ERR_RANGE;
+        f = (epac_param_fault_t){EPAC_PARAM_STOP_CAT, EPAC_CONSTRAINT_BRAKE, EPAC_STOP_CAT0};
+    } else if (st == EPAC_OK && !decel && s->drive.pos_min_m < s->drive.pos_max_m) {
+        st = EPAC_ERR_RANGE;
+        f = (epac_param_fault_t){EPAC_PARAM_POS_MAX, EPAC_CONSTRAINT_BRAKE, s->drive.pos_min_m};
+    }
+    if (fault != NULL) {
+        *fault = f;
     }
     return st;
 }
 
 epac_status_t epac_settings_validate(const epac_settings_t *s, epac_param_id_t *bad_param)
 {
-    EPAC_ASSERT(s != NULL);
-    epac_status_t st = epac_config_validate_f32(&s->comp, bad_param);
-    if (st == EPAC_OK) {
-        st = epac_drive_config_validate(&s->drive, s->comp.dt_s, bad_param);
+    epac_param_fault_t f;
+    const epac_status_t st = epac_settings_check(s, &f);
+    if (bad_param != NULL) {
+        *bad_param = f.param;
     }
-    if (st != EPAC_OK) {
-        return st;
-    }
-    /* a stop of category 1 and the travel limits brake at a_max or within
-     * the force limit: with both off there is no deceleration to brake at */
-    const bool decel = s->drive.a_max_m_per_s2 > 0.0f || s->comp.force_max_n > 0.0f;
-    epac_param_id_t bad = EPAC_PARAM_NONE;
-    if (!decel && s->drive.stop_cat == EPAC_STOP_CAT1) {
-        bad = EPAC_PARAM_STOP_CAT;
-    } else if (!decel && s->drive.pos_min_m < s->drive.pos_max_m) {
-        bad = EPAC_PARAM_POS_MAX;
-    }
-    if (bad != EPAC_PARAM_NONE) {
-        if (bad_param != NULL) {
-            *bad_param = bad;
-        }
-        return EPAC_ERR_RANGE;
-    }
-    return EPAC_OK;
+    return st;
 }

@@ -135,16 +135,6 @@ epac_status_t epac_param_set_f32(epac_config_f32_t *cfg, epac_param_id_t id,
     return EPAC_OK;
 }
 
-/* Record a failure unless an earlier one was recorded already. */
-static void fail(epac_status_t *st, epac_param_id_t *bad, epac_status_t code,
-                 epac_param_id_t id)
-{
-    if (*st == EPAC_OK) {
-        *st = code;
-        *bad = id;
-    }
-}
-
 float epac_config_speed_bound(const epac_config_f32_t *cfg)
 {
     return (cfg->v_max_m_per_s > 0.0f) ? cfg->v_max_m_per_s : EPAC_V_UNLIMITED_M_PER_S;
@@ -178,22 +168,71 @@ float epac_config_adapt_loop_number(const epac_config_f32_t *cfg)
     return cfg->dt_s * cfg->gains.gamma * c * c / cfg->gains.k_per_s;
 }
 
-epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
-                                       epac_param_id_t *bad_param)
+/* Record a failure (status, constraint, the bound it sets on id) unless an
+ * earlier one was recorded already. */
+static void fail(epac_status_t *st, epac_param_fault_t *f, epac_status_t code,
+                 epac_param_id_t id, epac_constraint_t constraint, float bound)
+{
+    if (*st == EPAC_OK) {
+        *st = code;
+        f->param = id;
+        f->constraint = constraint;
+        f->bound = bound;
+    }
+}
+
+epac_status_t epac_param_check_value(const epac_param_info_t *info, float value,
+                                     epac_param_fault_t *fault)
+{
+    EPAC_ASSERT(info != NULL);
+    epac_param_fault_t f = {info->id, EPAC_CONSTRAINT_NONE, 0.0f};
+    epac_status_t st = EPAC_OK;
+    if (!isfinite(value)) {
+        fail(&st, &f, EPAC_ERR_NOT_FINITE, info->id, EPAC_CONSTRAINT_FINITE, 0.0f);
+    } else if (!epac_param_in_range(info, value)) {
+        const uint16_t fl = info->flags;
+        const bool below_zero = (fl & EPAC_PF_POSITIVE) != 0u && !(value > 0.0f);
+        const epac_status_t code = below_zero ? EPAC_ERR_NOT_POSITIVE : EPAC_ERR_RANGE;
+        if ((fl & EPAC_PF_SIGN) != 0u) {
+            fail(&st, &f, code, info->id, EPAC_CONSTRAINT_SIGN, 1.0f);
+        } else if ((fl & EPAC_PF_INTEGER) != 0u && value != floorf(value)) {
+            fail(&st, &f, code, info->id, EPAC_CONSTRAINT_INTEGER, 0.0f);
+        } else if (((fl & EPAC_PF_MIN_EXCL) != 0u) ? !(value > info->min) : !(value >= info->min)) {
+            fail(&st, &f, code, info->id, EPAC_CONSTRAINT_MIN, info->min);
+        } else {
+            fail(&st, &f, code, info->id, EPAC_CONSTRAINT_MAX, info->max);
+        }
+    }
+    if (fault != NULL) {
+        *fault = (st == EPAC_OK) ? (epac_param_fault_t){EPAC_PARAM_NONE, EPAC_CONSTRAINT_NONE, 0.0f}
+                                 : f;
+    }
+    return st;
+}
+
+/* The bound a product bound x * c <= limit sets on x, given x and the
+ * product's value now (the product is linear in x): limit * x / product. */
+static float linear_bound(float x, float product, float limit)
+{
+    return (product != 0.0f && isfinite(product)) ? limit * x / product : 0.0f;
+}
+
+epac_status_t epac_config_check_f32(const epac_config_f32_t *cfg, epac_param_fault_t *fault)
 {
     EPAC_ASSERT(cfg != NULL);
     epac_status_t st = EPAC_OK;
-    epac_param_id_t bad = EPAC_PARAM_NONE;
+    epac_param_fault_t f = {EPAC_PARAM_NONE, EPAC_CONSTRAINT_NONE, 0.0f};
 
     /* 1. every float field finite (checked first: comparisons with NaN lie) */
     for (int i = (int)EPAC_PARAM_NONE + 1; i < (int)EPAC_PARAM_COUNT && st == EPAC_OK; i++) {
         float v = 0.0f;
         if (epac_param_get_f32(cfg, (epac_param_id_t)i, &v) == EPAC_OK && !isfinite(v)) {
-            fail(&st, &bad, EPAC_ERR_NOT_FINITE, (epac_param_id_t)i);
+            fail(&st, &f, EPAC_ERR_NOT_FINITE, (epac_param_id_t)i, EPAC_CONSTRAINT_FINITE, 0.0f);
         }
     }
     if (st == EPAC_OK && (unsigned)cfg->mode >= (unsigned)EPAC_MODE_COUNT) {
-        fail(&st, &bad, EPAC_ERR_RANGE, EPAC_PARAM_MODE);
+        fail(&st, &f, EPAC_ERR_RANGE, EPAC_PARAM_MODE, EPAC_CONSTRAINT_MAX,
+             (float)(EPAC_MODE_COUNT - 1));
     }
 
     /* 2. each value in its own range (the table); a value that must be > 0
@@ -203,53 +242,72 @@ epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
         const epac_param_info_t *info = epac_param_info((epac_param_id_t)i);
         float v = 0.0f;
         (void)epac_param_get_f32(cfg, (epac_param_id_t)i, &v);
-        if (!epac_param_in_range(info, v)) {
-            const bool below_zero = (info->flags & EPAC_PF_POSITIVE) != 0u && !(v > 0.0f);
-            fail(&st, &bad, below_zero ? EPAC_ERR_NOT_POSITIVE : EPAC_ERR_RANGE,
-                 (epac_param_id_t)i);
-        }
+        st = epac_param_check_value(info, v, &f);
     }
 
     /* 3. order */
     const epac_model_f32_t *m = &cfg->model;
     const epac_gains_f32_t *g = &cfg->gains;
     if (st == EPAC_OK && m->fs_n < m->fc_n) {
-        fail(&st, &bad, EPAC_ERR_ORDER, EPAC_PARAM_FS);
+        fail(&st, &f, EPAC_ERR_ORDER, EPAC_PARAM_FS, EPAC_CONSTRAINT_FS_GE_FC, m->fc_n);
     }
 
     /* 4. stability (epac_params.h): A - Lc Hurwitz, sampled loop k dt <= 1,
-     *    the observer's accuracy limit, the sampled adaptation loop */
-    if (st == EPAC_OK &&
-        !(g->l1_per_s > -(m->sigma1_ns_per_m + m->sigma2_ns_per_m) / m->mass_kg)) {
-        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_L1);
+     *    the observer's accuracy limit, the sampled adaptation loop; each
+     *    failure names the parameter and the bound it sets on it */
+    const float l1_min = -(m->sigma1_ns_per_m + m->sigma2_ns_per_m) / m->mass_kg;
+    if (st == EPAC_OK && !(g->l1_per_s > l1_min)) {
+        fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_L1, EPAC_CONSTRAINT_OBSERVER_L1, l1_min);
     }
     if (st == EPAC_OK && !(g->l2 < 1.0f)) {
-        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_L2);
+        fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_L2, EPAC_CONSTRAINT_OBSERVER_L2, 1.0f);
     }
     if (st == EPAC_OK && g->k_per_s * cfg->dt_s > 1.0f) {
-        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT);
+        fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT, EPAC_CONSTRAINT_VELOCITY_LOOP,
+             1.0f / g->k_per_s);
     }
-    if (st == EPAC_OK && !(epac_config_observer_step_number(cfg) <= 2.0f)) {
-        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT);
+    if (st == EPAC_OK) {
+        const float n_obs = epac_config_observer_step_number(cfg);
+        if (!(n_obs <= 2.0f)) {
+            fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT, EPAC_CONSTRAINT_OBSERVER_STEP,
+                 linear_bound(cfg->dt_s, n_obs, 2.0f));
+        }
     }
-    if (st == EPAC_OK && !(epac_config_adapt_loop_number(cfg) < 1.0f)) {
-        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_GAMMA);
+    if (st == EPAC_OK) {
+        const float n_a = epac_config_adapt_loop_number(cfg);
+        if (!(n_a < 1.0f)) {
+            fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_GAMMA, EPAC_CONSTRAINT_ADAPT_LOOP,
+                 linear_bound(g->gamma, n_a, 1.0f));
+        }
     }
     /* the robust mode's explicit velocity predictor, stable for l_o dt < 2
      * and kept well damped (epac_robust.h); checked in every mode, as the
      * whole tuning is, so that a later mode write meets a valid one */
     if (st == EPAC_OK && cfg->robust.lo_per_s * cfg->dt_s > 1.0f) {
-        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_ROB_LO);
+        fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_ROB_LO, EPAC_CONSTRAINT_ROBUST_PREDICTOR,
+             1.0f / cfg->dt_s);
     }
     /* the sampled PI loop (epac_pi.h), checked in every mode as the robust
      * tuning is: k_i dt^2 < 4 - 2 k dt */
+    const float ki_max = (4.0f - 2.0f * g->k_per_s * cfg->dt_s) / (cfg->dt_s * cfg->dt_s);
     if (st == EPAC_OK && !(g->ki_per_s2 * cfg->dt_s * cfg->dt_s <
                            4.0f - 2.0f * g->k_per_s * cfg->dt_s)) {
-        fail(&st, &bad, EPAC_ERR_UNSTABLE, EPAC_PARAM_KI);
+        fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_KI, EPAC_CONSTRAINT_PI_LOOP, ki_max);
     }
 
+    if (fault != NULL) {
+        *fault = f;
+    }
+    return st;
+}
+
+epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
+                                       epac_param_id_t *bad_param)
+{
+    epac_param_fault_t f;
+    const epac_status_t st = epac_config_check_f32(cfg, &f);
     if (bad_param != NULL) {
-        *bad_param = bad;
+        *bad_param = f.param;
     }
     return st;
 }

@@ -51,35 +51,73 @@ static rx_result_t rx_result(epac_status_t st)
     }
 }
 
-static epac_param_status_t param_status(epac_status_t st)
+epac_param_status_t epac_protocol_param_status(epac_status_t st, const epac_param_fault_t *fault)
 {
+    const epac_constraint_t c = (fault != NULL) ? fault->constraint : EPAC_CONSTRAINT_NONE;
+    if (st != EPAC_OK && c == EPAC_CONSTRAINT_PORT) {
+        return EPAC_PSTATUS_PORT_REFUSED;
+    }
+    if (st != EPAC_OK && c == EPAC_CONSTRAINT_BRAKE) {
+        return EPAC_PSTATUS_INCONSISTENT;
+    }
     switch (st) {
     case EPAC_OK:                return EPAC_PSTATUS_OK;
     case EPAC_ERR_UNKNOWN_PARAM: return EPAC_PSTATUS_UNKNOWN_ID;
     case EPAC_ERR_STATE:         return EPAC_PSTATUS_REFUSED_IN_STATE;
     case EPAC_ERR_READ_ONLY:     return EPAC_PSTATUS_READ_ONLY;
+    case EPAC_ERR_UNSTABLE:      return EPAC_PSTATUS_UNSTABLE;
+    case EPAC_ERR_ORDER:         return EPAC_PSTATUS_INCONSISTENT;
+    case EPAC_ERR_PORT:          return EPAC_PSTATUS_PORT_REFUSED;
+    case EPAC_ERR_NO_STAGE:      return EPAC_PSTATUS_NO_STAGE;
+    case EPAC_ERR_STAGE_OPEN:    return EPAC_PSTATUS_STAGE_OPEN;
+    case EPAC_ERR_COUNT:         return EPAC_PSTATUS_COUNT_MISMATCH;
     default:                     return EPAC_PSTATUS_OUT_OF_RANGE;
     }
 }
 
-/* ParamResponse with the value now in force (0 for an unknown id). */
+/* The ParamRefusal after a refused ParamWrite or ParamStage of id: the
+ * constraint and its bound (fault). */
+static void send_param_refusal(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,
+                               uint8_t id, epac_status_t st, uint8_t op,
+                               const epac_param_fault_t *fault)
+{
+    struct epac_can_param_refusal_t msg;
+    (void)epac_can_param_refusal_init(&msg);
+    msg.param_id = (fault->param != EPAC_PARAM_NONE) ? (uint8_t)fault->param : id;
+    msg.op = op;
+    msg.status = (uint8_t)epac_protocol_param_status(st, fault);
+    msg.constraint = (uint8_t)fault->constraint;
+    msg.bound = fault->bound;
+    epac_can_frame_t f = frame_for(epac_drive_node_id(d), EPAC_CMD_PARAM_REFUSAL,
+                                   EPAC_CAN_PARAM_REFUSAL_LENGTH);
+    (void)epac_can_param_refusal_pack(f.data, &msg, sizeof(f.data));
+    push(p, q, EPAC_TXQ_HIGH, &f);
+}
+
+/* ParamResponse with the value now in force (0 for an unknown id), or for
+ * a value staged, that value; a refused write or stage is followed by its
+ * ParamRefusal (fault). */
 static void send_param_response(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,
-                                uint8_t id, epac_status_t st, uint8_t op)
+                                uint8_t id, epac_status_t st, uint8_t op,
+                                const epac_param_fault_t *fault, float staged)
 {
     struct epac_can_param_response_t msg;
     (void)epac_can_param_response_init(&msg);
     float value = 0.0f;
     (void)epac_drive_param_read(d, (epac_param_id_t)id, &value);
     msg.param_id = id;
-    msg.status = (uint8_t)param_status(st);
+    msg.status = (uint8_t)epac_protocol_param_status(st, fault);
     msg.op = op;
-    msg.value = value;
+    msg.value = (op == EPAC_POP_STAGE && st == EPAC_OK) ? staged : value;
     epac_can_frame_t f = frame_for(epac_drive_node_id(d), EPAC_CMD_PARAM_RESPONSE,
                                    EPAC_CAN_PARAM_RESPONSE_LENGTH);
     (void)epac_can_param_response_pack(f.data, &msg, sizeof(f.data));
     push(p, q, EPAC_TXQ_HIGH, &f);
     if (st != EPAC_OK) {
         p->hb_flags |= EPAC_HBF_PARAM_REFUSED;
+        if (op != EPAC_POP_READ && fault != NULL) {
+            send_param_refusal(p, q, d, id, st, op, fault);
+        }
     }
 }
 
@@ -160,8 +198,28 @@ static rx_result_t rx_param_read(epac_protocol_t *p, epac_txq_t *q, const epac_d
     (void)epac_can_param_read_unpack(&msg, f->data, f->dlc);
     float value = 0.0f;
     const epac_status_t st = epac_drive_param_read(d, (epac_param_id_t)msg.param_id, &value);
-    send_param_response(p, q, d, msg.param_id, st, EPAC_CAN_PARAM_RESPONSE_OP_READ_CHOICE);
+    send_param_response(p, q, d, msg.param_id, st, EPAC_POP_READ, NULL, 0.0f);
     return rx_result(st);
+}
+
+/* A refusal of a write, stage or commit -> the reason the frame counts
+ * under: the state (a stage that is not there or in the way), the id, or
+ * the value (not finite, out of range, unstable, the port's). */
+static rx_result_t rx_param_result(epac_status_t st, float value)
+{
+    switch (st) {
+    case EPAC_OK:
+        return RX_OK;
+    case EPAC_ERR_STATE:
+    case EPAC_ERR_READ_ONLY:
+    case EPAC_ERR_NO_STAGE:
+    case EPAC_ERR_STAGE_OPEN:
+        return RX_STATE;
+    case EPAC_ERR_UNKNOWN_PARAM:
+        return RX_UNKNOWN;
+    default:
+        return isfinite(value) ? RX_RANGE : RX_NOT_FINITE;
+    }
 }
 
 static rx_result_t rx_param_write(epac_protocol_t *p, epac_txq_t *q, epac_drive_t *d,
@@ -172,14 +230,83 @@ static rx_result_t rx_param_write(epac_protocol_t *p, epac_txq_t *q, epac_drive_
     }
     struct epac_can_param_write_t msg;
     (void)epac_can_param_write_unpack(&msg, f->data, f->dlc);
+    epac_param_fault_t *fault = &p->fault_last;
     const epac_status_t st =
-        epac_drive_param_write(d, (epac_param_id_t)msg.param_id, msg.value, NULL);
-    send_param_response(p, q, d, msg.param_id, st, EPAC_CAN_PARAM_RESPONSE_OP_WRITE_CHOICE);
-    if (st == EPAC_ERR_STATE || st == EPAC_ERR_READ_ONLY || st == EPAC_ERR_UNKNOWN_PARAM) {
-        return rx_result(st);
+        epac_drive_param_write_fault(d, (epac_param_id_t)msg.param_id, msg.value, fault);
+    send_param_response(p, q, d, msg.param_id, st, EPAC_POP_WRITE, fault, 0.0f);
+    return rx_param_result(st, msg.value);
+}
+
+static rx_result_t rx_param_stage(epac_protocol_t *p, epac_txq_t *q, epac_drive_t *d,
+                                  const epac_can_frame_t *f)
+{
+    if (f->dlc != EPAC_CAN_PARAM_STAGE_LENGTH) {
+        return RX_DLC;
     }
-    /* a value the drive refused: not finite, or out of range or unstable */
-    return (st == EPAC_OK) ? RX_OK : (isfinite(msg.value) ? RX_RANGE : RX_NOT_FINITE);
+    struct epac_can_param_stage_t msg;
+    (void)epac_can_param_stage_unpack(&msg, f->data, f->dlc);
+    epac_param_fault_t *fault = &p->fault_last;
+    const epac_status_t st =
+        epac_drive_stage_put(d, (epac_param_id_t)msg.param_id, msg.value, fault);
+    send_param_response(p, q, d, msg.param_id, st, EPAC_POP_STAGE, fault, msg.value);
+    return rx_param_result(st, msg.value);
+}
+
+/* ParamCommit: Begin, Commit, Abort or Defaults, answered by one
+ * ParamCommitResponse (with the refusal's parameter, constraint and bound). */
+static rx_result_t rx_param_commit(epac_protocol_t *p, epac_txq_t *q, epac_drive_t *d,
+                                   const epac_can_frame_t *f)
+{
+    if (f->dlc != EPAC_CAN_PARAM_COMMIT_LENGTH) {
+        return RX_DLC;
+    }
+    struct epac_can_param_commit_t msg;
+    (void)epac_can_param_commit_unpack(&msg, f->data, f->dlc);
+    if (!epac_can_param_commit_op_is_in_range(msg.op)) {
+        return RX_UNKNOWN;   /* no such operation */
+    }
+    epac_param_fault_t *fault = &p->fault_last;
+    *fault = (epac_param_fault_t){EPAC_PARAM_NONE, EPAC_CONSTRAINT_NONE, 0.0f};
+    uint32_t count = 0u;
+    epac_status_t st = EPAC_OK;
+    switch (msg.op) {
+    case EPAC_COMMIT_OP_BEGIN:
+        st = epac_drive_stage_begin(d);
+        if (st == EPAC_ERR_STAGE_OPEN) {
+            count = epac_drive_stage(d)->count;
+            *fault = (epac_param_fault_t){EPAC_PARAM_NONE, EPAC_CONSTRAINT_STAGE_OPEN,
+                                          (float)count};
+        }
+        break;
+    case EPAC_COMMIT_OP_COMMIT:
+        st = epac_drive_stage_commit(d, msg.count, fault, &count);
+        break;
+    case EPAC_COMMIT_OP_ABORT:
+        st = epac_drive_stage_abort(d, &count);
+        if (st == EPAC_ERR_NO_STAGE) {
+            fault->constraint = (epac_constraint_t)epac_drive_stage(d)->last_end;
+        }
+        break;
+    default:
+        st = epac_drive_param_defaults(d, fault);
+        break;
+    }
+    struct epac_can_param_commit_response_t r;
+    (void)epac_can_param_commit_response_init(&r);
+    r.op = msg.op;
+    r.status = (uint8_t)epac_protocol_param_status(st, fault);
+    r.count = (uint8_t)((count > 255u) ? 255u : count);
+    r.bad_param_id = (uint8_t)fault->param;
+    r.constraint = (uint8_t)fault->constraint;
+    r.bound = fault->bound;
+    epac_can_frame_t out = frame_for(epac_drive_node_id(d), EPAC_CMD_PARAM_COMMIT_RESPONSE,
+                                     EPAC_CAN_PARAM_COMMIT_RESPONSE_LENGTH);
+    (void)epac_can_param_commit_response_pack(out.data, &r, sizeof(out.data));
+    push(p, q, EPAC_TXQ_HIGH, &out);
+    if (st != EPAC_OK) {
+        p->hb_flags |= EPAC_HBF_PARAM_REFUSED;
+    }
+    return rx_param_result(st, 0.0f);
 }
 
 void epac_protocol_queue_store_response(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,
@@ -248,6 +375,8 @@ static rx_result_t rx_frame(epac_protocol_t *p, epac_txq_t *q, epac_drive_t *d,
     case EPAC_CMD_SET_FORCE:    return rx_set_force(d, f);
     case EPAC_CMD_PARAM_READ:   return rx_param_read(p, q, d, f);
     case EPAC_CMD_PARAM_WRITE:  return rx_param_write(p, q, d, f);
+    case EPAC_CMD_PARAM_STAGE:  return rx_param_stage(p, q, d, f);
+    case EPAC_CMD_PARAM_COMMIT: return rx_param_commit(p, q, d, f);
     case EPAC_CMD_VERSION_QUERY:
         if (f->dlc != EPAC_CAN_VERSION_QUERY_LENGTH) {
             return RX_DLC;

@@ -22,6 +22,9 @@ const char *epac_status_str(epac_status_t status)
     case EPAC_ERR_OVERSPEED:     return "overspeed";
     case EPAC_ERR_UNSUPPORTED:   return "unsupported";
     case EPAC_ERR_PORT:          return "port";
+    case EPAC_ERR_NO_STAGE:      return "no-stage";
+    case EPAC_ERR_STAGE_OPEN:    return "stage-open";
+    case EPAC_ERR_COUNT:         return "count-mismatch";
     case EPAC_STATUS_COUNT:      break;
     }
     return "unknown-status";

@@ -18,7 +18,11 @@
  *         init loads the store)
  *   11    a valid SetVelocity with a float from the input (exact bits); in
  *         the force mode a SetForce of a float from the input
- *   12    a ParamWrite of parameter (byte) with a float value (4 bytes)
+ *   12    a ParamWrite of parameter (byte < 128) with a float value (4
+ *         bytes); a byte >= 128 is an atomic set's frame instead (bits 6-5):
+ *         0 a ParamStage of parameter (bits 5-0) with a float value, 1 a
+ *         ParamCommit Commit of count (bits 4-0), 2 a Begin, 3 an Abort
+ *         (bit 4 clear) or Defaults (set)
  *   14    the port's force limit: none, 100 N, or one the drive cannot use
  *         (1e-4 N, 2e7 N, 0)
  *
@@ -29,7 +33,7 @@
  * Axis mode (the first byte odd): the drive has its defaults (stops of
  * category 1, a_max) and travel limits [-0.1, 0.1] m, and moves an axis
  * (tests/support/axis_sim.h) whose encoder it reads; the input's frames are
- * every kind but parameter writes (which could move the limits themselves
+ * every kind but parameter writes and atomic sets (which could move the limits themselves
  * or weaken the braking), and the operations on time and the HAL (8, 9,
  * 10, 13, 14: a stalled clock leaves the axis unwatched,
  * a sensor that fails cuts the force and lets the axis coast) are left
@@ -338,6 +342,33 @@ static void setforce(float f_n)
     inject(&f);
 }
 
+/* An atomic set's frame (op 12 with a byte >= 128, see the header). */
+static void param_set_frame(uint8_t how, input_t *in)
+{
+    epac_can_frame_t f;
+    memset(&f, 0, sizeof(f));
+    const unsigned kind = (how >> 5) & 3u;
+    if (kind == 0u) {
+        f.id = EPAC_CAN_ID(NODE, EPAC_CMD_PARAM_STAGE);
+        f.dlc = EPAC_CAN_PARAM_STAGE_LENGTH;
+        const struct epac_can_param_stage_t m = {.param_id = (uint8_t)(how & 0x3Fu),
+                                                 .value = take_float(in)};
+        (void)epac_can_param_stage_pack(f.data, &m, sizeof(f.data));
+    } else {
+        static const uint8_t ops[] = {EPAC_COMMIT_OP_COMMIT, EPAC_COMMIT_OP_BEGIN,
+                                      EPAC_COMMIT_OP_ABORT};
+        f.id = EPAC_CAN_ID(NODE, EPAC_CMD_PARAM_COMMIT);
+        f.dlc = EPAC_CAN_PARAM_COMMIT_LENGTH;
+        uint8_t op = ops[kind - 1u];
+        if (kind == 3u && (how & 0x10u) != 0u) {
+            op = EPAC_COMMIT_OP_DEFAULTS;
+        }
+        const struct epac_can_param_commit_t m = {.op = op, .count = (uint8_t)(how & 0x1Fu)};
+        (void)epac_can_param_commit_pack(f.data, &m, sizeof(f.data));
+    }
+    inject(&f);
+}
+
 static void param_write(uint8_t id, float value)
 {
     epac_can_frame_t f;
@@ -370,7 +401,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         }
         if (op <= 5u) {
             epac_can_frame_t f = frame_from(&in);
-            if (axis_mode && (f.id & 0x1Fu) == EPAC_CMD_PARAM_WRITE) {
+            const uint32_t cmd = f.id & 0x1Fu;
+            if (axis_mode && (cmd == EPAC_CMD_PARAM_WRITE || cmd == EPAC_CMD_PARAM_STAGE ||
+                              cmd == EPAC_CMD_PARAM_COMMIT)) {
                 f.id = (f.id & ~0x1Fu) | EPAC_CMD_PARAM_READ;   /* no parameter writes */
             }
             inject(&f);
@@ -413,7 +446,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             }
         } else {
             const uint8_t id = take(&in);
-            param_write(id, take_float(&in));
+            if (id >= 128u) {
+                param_set_frame(id, &in);
+            } else {
+                param_write(id, take_float(&in));
+            }
         }
     }
     /* let everything queued drain */

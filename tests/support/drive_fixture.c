@@ -2,6 +2,7 @@
  * drive_fixture.c - the drive tests' fixture (see drive_fixture.h), moved
  * unchanged from tests/test_drive.c.
  */
+#include <math.h>
 #include <string.h>
 #include "unity.h"
 #include "drive_fixture.h"
@@ -139,6 +140,66 @@ struct epac_can_param_response_t last_response(void)
     const epac_can_frame_t *f = last_tx(EPAC_CMD_PARAM_RESPONSE);
     TEST_ASSERT_NOT_NULL(f);
     TEST_ASSERT_EQUAL_INT(0, epac_can_param_response_unpack(&r, f->data, f->dlc));
+    return r;
+}
+
+/* How many frames ago (0 = the last one sent) the last frame with cmd id
+ * `cmd` went out, or -1. */
+static int32_t tx_age(unsigned cmd)
+{
+    const uint32_t n = fake_hal.can_tx_count;
+    const uint32_t kept = (n < FAKE_HAL_CAN_TX_MAX) ? n : FAKE_HAL_CAN_TX_MAX;
+    for (uint32_t k = 0; k < kept; k++) {
+        const epac_can_frame_t *f = &fake_hal.can_tx[(n - 1u - k) % FAKE_HAL_CAN_TX_MAX];
+        if ((f->id & 0x1Fu) == cmd) {
+            return (int32_t)k;
+        }
+    }
+    return -1;
+}
+
+struct epac_can_param_refusal_t last_refusal(void)
+{
+    struct epac_can_param_refusal_t r;
+    const epac_can_frame_t *f = last_tx(EPAC_CMD_PARAM_REFUSAL);
+    TEST_ASSERT_NOT_NULL(f);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_param_refusal_unpack(&r, f->data, f->dlc));
+    /* it follows the ParamResponse it explains */
+    TEST_ASSERT_EQUAL_INT((int)tx_age(EPAC_CMD_PARAM_RESPONSE) - 1, (int)tx_age(EPAC_CMD_PARAM_REFUSAL));
+    return r;
+}
+
+void expect_refusal(uint8_t param, uint8_t status, uint8_t constraint, float bound)
+{
+    const struct epac_can_param_refusal_t r = last_refusal();
+    TEST_ASSERT_EQUAL_UINT8(param, r.param_id);
+    TEST_ASSERT_EQUAL_UINT8(status, r.status);
+    TEST_ASSERT_EQUAL_UINT8(constraint, r.constraint);
+    TEST_ASSERT_FLOAT_WITHIN(1.0e-6f * fabsf(bound) + 1.0e-12f, bound, r.bound);
+}
+
+void send_param_stage(uint8_t id, float value)
+{
+    epac_can_frame_t f = mk(NODE, EPAC_CMD_PARAM_STAGE, 8u);
+    struct epac_can_param_stage_t m = {.param_id = id, .value = value};
+    TEST_ASSERT_EQUAL_INT(8, epac_can_param_stage_pack(f.data, &m, sizeof(f.data)));
+    inject(&f);
+}
+
+void send_param_commit(uint8_t op, uint8_t count)
+{
+    epac_can_frame_t f = mk(NODE, EPAC_CMD_PARAM_COMMIT, 2u);
+    struct epac_can_param_commit_t m = {.op = op, .count = count};
+    TEST_ASSERT_EQUAL_INT(2, epac_can_param_commit_pack(f.data, &m, sizeof(f.data)));
+    inject(&f);
+}
+
+struct epac_can_param_commit_response_t last_commit_response(void)
+{
+    struct epac_can_param_commit_response_t r;
+    const epac_can_frame_t *f = last_tx(EPAC_CMD_PARAM_COMMIT_RESPONSE);
+    TEST_ASSERT_NOT_NULL(f);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_param_commit_response_unpack(&r, f->data, f->dlc));
     return r;
 }
 

@@ -63,6 +63,16 @@ const epac_can_frame_t *last_tx(unsigned cmd);
 uint32_t count_tx(unsigned cmd);
 struct epac_can_heartbeat_t last_heartbeat(void);
 struct epac_can_param_response_t last_response(void);
+/* The last ParamRefusal sent (it must be the frame right after the last
+ * ParamResponse: the fake's ring order), and a check of its fields (bound
+ * within a relative 1e-6). */
+struct epac_can_param_refusal_t last_refusal(void);
+void expect_refusal(uint8_t param, uint8_t status, uint8_t constraint, float bound);
+/* A ParamStage of id = value, a ParamCommit of op with count; the last
+ * ParamCommitResponse sent. */
+void send_param_stage(uint8_t id, float value);
+void send_param_commit(uint8_t op, uint8_t count);
+struct epac_can_param_commit_response_t last_commit_response(void);
 /* Enable with a set-point of 1 m/s and one tick: OperationEnabled. */
 void enable_and_run(void);
 /* Ticks until the next heartbeat has gone out; how many it took. */

@@ -26,6 +26,7 @@ from .errors import (EXIT_BAD_INPUT, EXIT_BUS, EXIT_CHECK_FAILED, EXIT_DRIVE,
                      ToolError)
 from .link import PROG, Link
 from .model import SPEC_BY_NAME, format_value
+from . import paramtree
 from .paths import numbered_lines
 from .protocol import (BROADCAST_NODE, MODE_CODES, MODE_NAMES, SAMPLE_NAMES,
                        STATE_DISABLED, STATE_ENABLED, STATE_FAULT, STATE_QUICKSTOP,
@@ -198,9 +199,19 @@ def param_access(link: Link, node: int, pid: int, value: float | None,
                     if hb is not None else
                     f"; the drive takes writes only while disabled ({PROG} disable "
                     f"--node {node})")
+        why = ""
+        if op:
+            # the drive says why (ParamRefusal: the constraint and its bound)
+            from .paramtree import POP_WRITE, refusal_text, wait_refusal
+            ref = wait_refusal(link, node, POP_WRITE, mark, timeout)
+            if ref is not None and ref.signals["Constraint"] != 0:
+                why = ": " + refusal_text(
+                    link, node, ref.signals["Status"], ref.signals["Constraint"],
+                    ref.signals["ParamId"], ref.signals["Bound"], {label: value},
+                    lambda n: read_param(link, node, n, timeout))
         raise ToolError(EXIT_PARAM, f"node {node} {name} {what}: "
                                     f"{proto.status_name(status)} (value in "
-                                    f"force {_fmt32(resp.signals['Value'])}){hint}")
+                                    f"force {_fmt32(resp.signals['Value'])}){why}{hint}")
     return resp
 
 
@@ -721,7 +732,15 @@ def param_store(link: Link, node: int, save: bool, timeout: float) -> Decoded:
     if s["Status"] != 0:
         bad = (f", parameter {link.proto.param_label(s['BadParamId'])}"
                if s["BadParamId"] else "")
-        raise ToolError(EXIT_PARAM, f"node {node} {name}: {status}{bad}")
+        hint = ""
+        if status == "RefusedInState":
+            hb = link.last_heartbeat.get(node)
+            if hb is not None and hb.signals["State"] == STATE_DISABLED:
+                hint = (f"; an atomic set is open on the drive: let its master commit it, or "
+                        f"{PROG} param abort --node {node}")
+            else:
+                hint = paramtree.state_hint(link, node)
+        raise ToolError(EXIT_PARAM, f"node {node} {name}: {status}{bad}{hint}")
     return resp
 
 
@@ -735,17 +754,52 @@ def cmd_param(args: argparse.Namespace, link: Link) -> int:
         print(f"node {node} {args.param_command}: Ok, {s['Count']} parameter(s), "
               f"record {s['Seq']}")
         return EXIT_OK
-    if args.param_command == "apply":
+    if args.param_command in ("apply", "restore"):
         items = parse_param_file(args.file, proto)
-        for name, value, lineno in items:
-            try:
-                resp = param_access(link, node, proto.param_ids[name], value,
-                                    args.timeout)
-            except ToolError as exc:
-                raise ToolError(exc.code, f"{args.file}:{lineno}: "
-                                          f"{exc.message}") from None
-            print(format_param_response(proto, resp))
-        print(f"{args.file}: {len(items)} parameter(s) written")
+        paramtree.apply_atomic(link, node, [(n, v, f"{args.file}:{ln}") for n, v, ln in items],
+                               args.timeout)
+        if args.param_command == "restore":
+            bad = paramtree.read_back(link, node, [(n, v, f"{args.file}:{ln}")
+                                                   for n, v, ln in items], args.timeout)
+            if bad:
+                raise ToolError(EXIT_CHECK_FAILED, f"node {node}: restored, but "
+                                + "; ".join(bad))
+            print(f"{args.file}: {len(items)} parameter(s) restored, every one read back "
+                  "bit exact")
+        else:
+            print(f"{args.file}: {len(items)} parameter(s) written")
+        return EXIT_OK
+    if args.param_command in ("list", "backup"):
+        rows = paramtree.param_table(link, node, args.timeout)
+        if args.param_command == "list":
+            if getattr(args, "json", False):
+                sys.stdout.write(json.dumps(rows, indent=2) + "\n")
+            else:
+                sys.stdout.write(paramtree.format_table(rows))
+            return EXIT_OK
+        text = paramtree.backup_text(rows, node, link.where)
+        try:
+            with open(args.file, "w", encoding="utf-8") as fh:
+                fh.write(text)
+        except OSError as exc:
+            raise ToolError(EXIT_BAD_INPUT, f"cannot write {args.file}: "
+                                            f"{exc.strerror}") from None
+        writable = sum(1 for r in rows if not r["read_only"])
+        print(f"{args.file}: {writable} parameter(s) of node {node} backed up "
+              f"({len(rows) - writable} read-only as comments)")
+        return EXIT_OK
+    if args.param_command in ("defaults", "abort"):
+        op = paramtree.OP_DEFAULTS if args.param_command == "defaults" else paramtree.OP_ABORT
+        what = "ParamCommit " + ("Defaults" if op == paramtree.OP_DEFAULTS else "Abort")
+        resp = paramtree.commit_op(link, node, op, 0, args.timeout)
+        if resp.signals["Status"] != 0:
+            raise paramtree.commit_refusal(link, node, resp, {}, None, what)
+        if op == paramtree.OP_DEFAULTS:
+            print(f"node {node}: factory defaults in force (the store is unchanged: "
+                  f"{PROG} param save --node {node} keeps them over a restart)")
+        else:
+            print(f"node {node}: atomic set aborted, {resp.signals['Count']} staged "
+                  "parameter(s) discarded")
         return EXIT_OK
     try:
         pid = proto.param_id(args.name)

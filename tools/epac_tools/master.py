@@ -227,14 +227,50 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("value", type=param_value_text, metavar="VALUE",
                    help="a number in the parameter's SI unit; for mode also "
                         + ", ".join(f"{n} ({c})" for c, n in MODE_NAMES.items()))
-    q = _subcommand(psubs, "apply", help="write the parameters of a file",
+    q = _subcommand(psubs, "apply", help="write the parameters of a file, all or nothing",
                     description="Write every 'param-write NAME VALUE' "
                     "line of FILE (as printed by 'epac-gains --emit "
-                    "master'; blank lines and # comments allowed), in "
-                    "order; the file is checked completely first, and "
-                    "the first refused write stops (exit 6, naming the "
-                    "line).")
+                    "master'; blank lines and # comments allowed) as one "
+                    "atomic set: ParamCommit Begin, a ParamStage per line "
+                    "(a name given twice: the last value), ParamCommit "
+                    "Commit. The drive checks the whole set once, so the "
+                    "order of the lines never matters, and applies all of "
+                    "it or nothing: a refusal (exit 6) names the line, the "
+                    "constraint and its bound, and leaves the drive exactly "
+                    "as it was. The file is checked completely first.")
     q.add_argument("file", metavar="FILE")
+    q = _subcommand(psubs, "list", help="every parameter with its value, unit, range, meaning",
+                    description="Read every parameter of the DBC's ParamId "
+                    "table from the drive and print id, name, value (the "
+                    "float32 read, shortest exact decimal), unit, range, "
+                    "read-only ('ro') and meaning. Range and meaning are the "
+                    "firmware's table (firmware/src/epac_param_table.c, read "
+                    "through build/host/libepacsil.so; '?' without it).")
+    q.add_argument("--json", action="store_true",
+                   help="print the rows as JSON instead")
+    q = _subcommand(psubs, "backup", help="save every parameter of the drive to a file",
+                    description="Read every parameter and write FILE: one "
+                    "'param-write NAME VALUE' line per writable parameter, "
+                    "each value the shortest decimal of the float32 read "
+                    "(param restore writes the very bits back); the "
+                    "read-only ones (dt, node_id) as comments.")
+    q.add_argument("file", metavar="FILE")
+    q = _subcommand(psubs, "restore", help="write a backup back, all or nothing",
+                    description="Write FILE (a backup, or any param apply "
+                    "file) as one atomic set, as param apply does, then read "
+                    "every parameter of it back and check it bit for bit "
+                    "(exit 1 on a difference).")
+    q.add_argument("file", metavar="FILE")
+    q = _subcommand(psubs, "defaults", help="factory reset: the drive's defaults in force",
+                    description="ParamCommit Defaults: the drive puts the "
+                    "defaults it started from (its firmware's, for its "
+                    "board) in force, all or nothing. Only while disabled "
+                    "and with no atomic set open. The parameter store is "
+                    "not written: param save keeps them over a restart.")
+    q = _subcommand(psubs, "abort", help="discard an atomic set left open on the drive",
+                    description="ParamCommit Abort: discard the atomic set "
+                    "staged on the drive (one a master left open blocks "
+                    "writes until it expires, 5 s after its last frame).")
     q = _subcommand(psubs, "save", help="save the parameters in force to the drive's store",
                     description="ParamSave: the drive writes every parameter "
                     "writable over CAN to its parameter store (a CRC-checked "

@@ -48,6 +48,7 @@
 #include <stdint.h>
 #include "epac/epac_app.h"
 #include "epac/epac_param_record.h"
+#include "epac/epac_param_stage.h"
 #include "epac/epac_proto_counters.h"
 #include "epac/epac_hal.h"
 
@@ -237,6 +238,10 @@ typedef struct epac_drive {
     epac_port_status_t port;        /**< the port's status last polled */
     epac_port_status_t port_reported; /**< ... and last sent in a PortStatus (initially
                                          the nominal status: all 0, crystal clock) */
+    epac_param_stage_t stage;       /**< the atomic set being staged (epac_param_stage.h) */
+    epac_settings_t factory;        /**< the defaults epac_drive_init was given: what
+                                         epac_drive_param_defaults puts back */
+    uint32_t defaults_applied;      /**< factory resets done (epac_drive_param_defaults) */
 } epac_drive_t;
 
 /**
@@ -319,6 +324,69 @@ epac_status_t epac_drive_param_read(const epac_drive_t *d, epac_param_id_t id, f
 epac_status_t epac_drive_param_write(epac_drive_t *d, epac_param_id_t id, float value,
                                      epac_param_id_t *bad_param);
 
+/** epac_drive_param_write with the whole reason of a refusal: *fault (may
+ *  be NULL) names the parameter, the constraint and its bound
+ *  (epac_param_fault_t; for a refusal in this state or of the id, the
+ *  constraint is NONE, or STAGE_OPEN while a stage is open).  Refused with
+ *  EPAC_ERR_STAGE_OPEN while an atomic set is staged (it waits for its
+ *  Commit or Abort: the stage is validated against the settings in force
+ *  at its Commit). */
+epac_status_t epac_drive_param_write_fault(epac_drive_t *d, epac_param_id_t id, float value,
+                                           epac_param_fault_t *fault);
+
+/**
+ * Atomic parameter sets (docs/protocol.md "Atomic parameter sets"): Begin,
+ * values staged one by one, then one Commit that validates the settings in
+ * force with every staged value as a whole and applies all or nothing.
+ * Only in SWITCH_ON_DISABLED; a stage is discarded when the drive leaves
+ * it (EPAC_STAGE_END_STATE) and when untouched for
+ * EPAC_PARAM_STAGE_TIMEOUT_MS (checked by the tick: EXPIRED).  A node reset
+ * loses it (RAM).  While one is open, ParamWrite, ParamLoad, a second Begin
+ * and Defaults are refused (EPAC_ERR_STAGE_OPEN); reads and ParamSave are
+ * not (they neither change nor depend on the stage).
+ *
+ * epac_drive_stage_begin: EPAC_OK (open, empty), EPAC_ERR_STATE,
+ * EPAC_ERR_STAGE_OPEN (the open one stays).
+ */
+epac_status_t epac_drive_stage_begin(epac_drive_t *d);
+
+/** Stage value for id (replacing a value staged for it before).
+ *  EPAC_ERR_NO_STAGE, EPAC_ERR_STATE, EPAC_ERR_UNKNOWN_PARAM,
+ *  EPAC_ERR_READ_ONLY, or the value's own check (finite, the table's range:
+ *  epac_param_check_value, *fault says which bound): a refused value is
+ *  not staged and the stage stays open (the Commit's count then tells the
+ *  master's and the drive's apart).  *fault may be NULL. */
+epac_status_t epac_drive_stage_put(epac_drive_t *d, epac_param_id_t id, float value,
+                                   epac_param_fault_t *fault);
+
+/** Commit the stage: count is the number of parameters the master staged.
+ *  The stage closes whatever the outcome.  EPAC_ERR_NO_STAGE (*fault's
+ *  constraint says why: EPAC_CONSTRAINT_STAGE_*, the last stage's end),
+ *  EPAC_ERR_STATE, EPAC_ERR_COUNT (count differs: a lost or refused
+ *  ParamStage; bound = the drive's count), or validation's or the port's
+ *  refusal of the whole (epac_settings_check, *fault names the parameter,
+ *  constraint and bound): then nothing changed.  EPAC_OK: every staged
+ *  value is in force (the compensator rebuilt once if any of its
+ *  parameters was staged).  *applied (may be NULL) gets the number of
+ *  entries staged. */
+epac_status_t epac_drive_stage_commit(epac_drive_t *d, uint32_t count, epac_param_fault_t *fault,
+                                      uint32_t *applied);
+
+/** Abort the stage: EPAC_OK (*discarded, may be NULL, gets its entries) or
+ *  EPAC_ERR_NO_STAGE. */
+epac_status_t epac_drive_stage_abort(epac_drive_t *d, uint32_t *discarded);
+
+/** Factory reset: the defaults epac_drive_init was given in force (as a
+ *  Commit of all of them would: all or nothing, the port takes the board's
+ *  settings).  The store is not written (a ParamSave after it is).  Only in
+ *  SWITCH_ON_DISABLED (EPAC_ERR_STATE) with no stage open
+ *  (EPAC_ERR_STAGE_OPEN); EPAC_ERR_PORT when the port refuses (nothing
+ *  changed). */
+epac_status_t epac_drive_param_defaults(epac_drive_t *d, epac_param_fault_t *fault);
+
+/** The stage and its counters (read-only). */
+const epac_param_stage_t *epac_drive_stage(const epac_drive_t *d);
+
 /** ParamSave: write the settings in force (every parameter writable over
  *  CAN) to the port's store as a record with the next sequence number.
  *  Only in SWITCH_ON_DISABLED (EPAC_ERR_STATE otherwise: the store is never
@@ -328,7 +396,8 @@ epac_status_t epac_drive_param_write(epac_drive_t *d, epac_param_id_t id, float 
 epac_status_t epac_drive_param_save(epac_drive_t *d, epac_store_report_t *rep);
 
 /** ParamLoad: read the store's record and put it in force, all or nothing,
- *  as at init; only in SWITCH_ON_DISABLED.  EPAC_OK (store_bad cleared);
+ *  as at init; only in SWITCH_ON_DISABLED with no stage open (else
+ *  EPAC_ERR_STATE, reported as REFUSED_IN_STATE).  EPAC_OK (store_bad cleared);
  *  EPAC_ERR_STATE; EPAC_ERR_EMPTY (nothing stored: nothing changes); the
  *  HAL's read status; or the record's problem (epac_param_record_apply:
  *  the settings in force stay, store_bad is set).  rep (may be NULL) gets

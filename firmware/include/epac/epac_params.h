@@ -233,6 +233,65 @@ typedef struct {
     uint16_t flags;         /**< EPAC_PF_* */
 } epac_param_info_t;
 
+/** The constraint a refused value or configuration broke: the Constraint
+ *  signal of ParamRefusal and ParamCommitResponse (firmware/protocol/
+ *  epac.dbc; the numbers are part of the protocol: append, never renumber).
+ *  Each names the bound it sets on the parameter it names (the fault's
+ *  param), in that parameter's unit. */
+typedef enum {
+    EPAC_CONSTRAINT_NONE = 0,
+    EPAC_CONSTRAINT_FINITE = 1,          /**< NaN or Inf (bound 0) */
+    EPAC_CONSTRAINT_MIN = 2,             /**< value >= bound (> with EPAC_PF_MIN_EXCL;
+                                              0 too with EPAC_PF_ZERO_OFF) */
+    EPAC_CONSTRAINT_MAX = 3,             /**< value <= bound (< with EPAC_PF_MAX_EXCL) */
+    EPAC_CONSTRAINT_INTEGER = 4,         /**< a whole number (bound 0) */
+    EPAC_CONSTRAINT_SIGN = 5,            /**< exactly -1 or +1 (bound 1) */
+    EPAC_CONSTRAINT_FS_GE_FC = 6,        /**< f_M >= f_m: fs >= bound = fc */
+    EPAC_CONSTRAINT_OBSERVER_L1 = 7,     /**< A - Lc Hurwitz: l1 > bound = -(σ1+σ2)/m */
+    EPAC_CONSTRAINT_OBSERVER_L2 = 8,     /**< A - Lc Hurwitz: l2 < bound = 1 */
+    EPAC_CONSTRAINT_VELOCITY_LOOP = 9,   /**< k dt <= 1: dt <= bound = 1/k */
+    EPAC_CONSTRAINT_OBSERVER_STEP = 10,  /**< dt |M(q)|_inf <= 2 (epac_observer.h):
+                                              dt <= bound */
+    EPAC_CONSTRAINT_ADAPT_LOOP = 11,     /**< N_a = dt γ (σ1/m)^2 φ_max^2 / k < 1
+                                              (epac_adapt.h): gamma < bound */
+    EPAC_CONSTRAINT_ROBUST_PREDICTOR = 12, /**< rob_lo dt <= 1: rob_lo <= bound = 1/dt */
+    EPAC_CONSTRAINT_PI_LOOP = 13,        /**< k_i dt^2 < 4 - 2 k dt (epac_pi.h):
+                                              ki < bound */
+    EPAC_CONSTRAINT_TELEMETRY_RATE = 14, /**< one sample per period at most:
+                                              telemetry_hz <= bound = 1/dt */
+    EPAC_CONSTRAINT_BRAKE = 15,          /**< stop_cat 1 (bound 0: it must be 0) or
+                                              travel limits (pos_max <= bound =
+                                              pos_min: off) need a_max > 0 or
+                                              force_max > 0 to brake at */
+    EPAC_CONSTRAINT_PORT = 16,           /**< the port refused the board settings or
+                                              reports a force limit the drive cannot
+                                              use (bound 0) */
+    /* an atomic set (docs/protocol.md): why a stage was not there, or not
+     * taken (bound: the number of entries where one is given) */
+    EPAC_CONSTRAINT_STAGE_NEVER = 17,    /**< no stage was opened since start */
+    EPAC_CONSTRAINT_STAGE_CLOSED = 18,   /**< the last stage was closed by a Commit */
+    EPAC_CONSTRAINT_STAGE_ABORTED = 19,  /**< the last stage was aborted */
+    EPAC_CONSTRAINT_STAGE_EXPIRED = 20,  /**< the last stage was discarded as stale
+                                              (EPAC_PARAM_STAGE_TIMEOUT_MS) */
+    EPAC_CONSTRAINT_STAGE_LEFT_STATE = 21, /**< the last stage was discarded: the drive
+                                              left SwitchOnDisabled */
+    EPAC_CONSTRAINT_STAGE_COUNT = 22,    /**< the Commit's Count is not the number of
+                                              entries staged (bound: the drive's) */
+    EPAC_CONSTRAINT_STAGE_OPEN = 23,     /**< a stage is open (bound: its entries): a
+                                              ParamWrite, ParamLoad, Begin or Defaults
+                                              waits for its Commit or Abort */
+    EPAC_CONSTRAINT_COUNT
+} epac_constraint_t;
+
+/** Why a value or a configuration was refused: the parameter named, the
+ *  constraint it broke and the bound that constraint sets on it. */
+typedef struct {
+    epac_param_id_t param;          /**< the parameter named (NONE: none) */
+    epac_constraint_t constraint;   /**< which constraint (NONE: none) */
+    float bound;                    /**< the bound on param (epac_constraint_t)
+                                         [param's unit] */
+} epac_param_fault_t;
+
 /** Fill cfg with the paper's Tables 1 and 2 (epac_defaults.h), 1 kHz, the
  *  adaptive mode, a flashed drive's safe limits (force_max 500 N,
  *  v_max 2 m/s; the paper's own runs switch both off, 0) and the robust
@@ -257,6 +316,13 @@ epac_param_id_t epac_param_find(const char *name);
 /** Is value allowed for the parameter on its own (finite, in the table's
  *  range, whole where it must be)?  Couplings are validate's job. */
 bool epac_param_in_range(const epac_param_info_t *info, float value);
+
+/** Is value allowed for the parameter on its own?  EPAC_OK, or
+ *  EPAC_ERR_NOT_FINITE / EPAC_ERR_NOT_POSITIVE / EPAC_ERR_RANGE with *fault
+ *  (may be NULL) naming the parameter, the constraint (FINITE, MIN, MAX,
+ *  INTEGER, SIGN) and its bound; on EPAC_OK *fault is all NONE. */
+epac_status_t epac_param_check_value(const epac_param_info_t *info, float value,
+                                     epac_param_fault_t *fault);
 
 /** Read parameter id of cfg (compensator ids only; mode as 0..5). */
 epac_status_t epac_param_get_f32(const epac_config_f32_t *cfg,
@@ -309,6 +375,12 @@ epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float va
 epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
                                        epac_param_id_t *bad_param);
 
+/** epac_config_validate_f32 with the whole reason: *fault (may be NULL)
+ *  gets the parameter named, the constraint and the bound it sets on that
+ *  parameter (epac_constraint_t): e.g. N_a >= 1 names gamma with the γ at
+ *  which N_a = 1 as the bound.  All NONE on EPAC_OK. */
+epac_status_t epac_config_check_f32(const epac_config_f32_t *cfg, epac_param_fault_t *fault);
+
 /** Validate drive settings against the period dt_s: every value in its
  *  range, telemetry at most one sample per control period.  EPAC_OK or
  *  EPAC_ERR_RANGE / EPAC_ERR_NOT_FINITE / EPAC_ERR_NOT_POSITIVE with
@@ -316,10 +388,18 @@ epac_status_t epac_config_validate_f32(const epac_config_f32_t *cfg,
 epac_status_t epac_drive_config_validate(const epac_drive_config_t *dcfg, float dt_s,
                                          epac_param_id_t *bad_param);
 
+/** epac_drive_config_validate with the whole reason (as epac_config_check_f32). */
+epac_status_t epac_drive_config_check(const epac_drive_config_t *dcfg, float dt_s,
+                                      epac_param_fault_t *fault);
+
 /** Both validations, compensator first, then the couplings between them:
  *  stop_cat 1 and travel limits need a deceleration to brake at (a_max > 0
  *  or force_max > 0; EPAC_ERR_RANGE naming stop_cat or pos_max). */
 epac_status_t epac_settings_validate(const epac_settings_t *s, epac_param_id_t *bad_param);
+
+/** epac_settings_validate with the whole reason (as epac_config_check_f32;
+ *  the couplings are EPAC_CONSTRAINT_BRAKE). */
+epac_status_t epac_settings_check(const epac_settings_t *s, epac_param_fault_t *fault);
 
 /** The speed V_M the bounds assume: v_max, or EPAC_V_UNLIMITED_M_PER_S when
  *  the limit is off. */

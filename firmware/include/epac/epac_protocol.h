@@ -48,18 +48,39 @@ enum {
     EPAC_CMD_PORT_STATUS = 15,
     EPAC_CMD_TELEMETRY_D = 16,
     EPAC_CMD_SET_FORCE = 17,
+    EPAC_CMD_PARAM_STAGE = 18,
+    EPAC_CMD_PARAM_COMMIT = 19,
+    EPAC_CMD_PARAM_COMMIT_RESPONSE = 20,
+    EPAC_CMD_PARAM_REFUSAL = 21,
 };
 #define EPAC_NODE_BROADCAST 63u
 #define EPAC_CAN_ID(node, cmd) ((uint32_t)(((uint32_t)(node) << 5) | (uint32_t)(cmd)))
 
-/** ParamResponse Status values. */
+/** ParamResponse, ParamCommitResponse and ParamRefusal Status values. */
 typedef enum {
     EPAC_PSTATUS_OK = 0,
     EPAC_PSTATUS_UNKNOWN_ID = 1,
-    EPAC_PSTATUS_OUT_OF_RANGE = 2,
-    EPAC_PSTATUS_REFUSED_IN_STATE = 3,
+    EPAC_PSTATUS_OUT_OF_RANGE = 2,     /**< a value outside its range (ParamRefusal: which end) */
+    EPAC_PSTATUS_REFUSED_IN_STATE = 3, /**< not SwitchOnDisabled */
     EPAC_PSTATUS_READ_ONLY = 4,
+    EPAC_PSTATUS_UNSTABLE = 5,         /**< a stability bound of the combination fails */
+    EPAC_PSTATUS_INCONSISTENT = 6,     /**< two values contradict (f_M < f_m, braking) */
+    EPAC_PSTATUS_PORT_REFUSED = 7,     /**< the port refused the settings */
+    EPAC_PSTATUS_NO_STAGE = 8,         /**< an atomic set's frame with no stage open */
+    EPAC_PSTATUS_STAGE_OPEN = 9,       /**< refused while a stage is open */
+    EPAC_PSTATUS_COUNT_MISMATCH = 10,  /**< a Commit's Count is not the stage's */
 } epac_param_status_t;
+
+/** ParamResponse / ParamRefusal Op values. */
+#define EPAC_POP_READ 0u
+#define EPAC_POP_WRITE 1u
+#define EPAC_POP_STAGE 2u
+
+/** ParamCommit / ParamCommitResponse Op values. */
+#define EPAC_COMMIT_OP_BEGIN 0u
+#define EPAC_COMMIT_OP_COMMIT 1u
+#define EPAC_COMMIT_OP_ABORT 2u
+#define EPAC_COMMIT_OP_DEFAULTS 3u
 
 /** Heartbeat flag bits (the order of the flag signals in the DBC). */
 #define EPAC_HBF_RX_REJECTED 0x01u  /**< a received frame was refused */
@@ -77,6 +98,8 @@ typedef struct {
     uint8_t telemetry_seq;     /**< Seq of the next telemetry sample */
     epac_store_report_t store_last; /**< the outcome of the last ParamSave/ParamLoad
                                          frame (here, off the tick's stack) */
+    epac_param_fault_t fault_last;  /**< the reason of the last refused parameter
+                                         access or commit (off the tick's stack) */
 } epac_protocol_t;
 
 /** Counters, flags and sequence numbers to 0. */
@@ -85,7 +108,10 @@ void epac_protocol_init(epac_protocol_t *p);
 /** Handle one received frame for drive d: ignore it (another node, an
  *  extended id), count an error frame, or validate it and call the drive;
  *  count the outcome, raise the flags it calls for; answer parameter
- *  accesses, store operations, version and port status queries into q. */
+ *  accesses (a refused write or stage also by a ParamRefusal that names
+ *  the constraint and its bound), atomic sets (ParamStage, ParamCommit:
+ *  ParamCommitResponse), store operations, version and port status
+ *  queries into q. */
 void epac_protocol_receive(epac_protocol_t *p, epac_txq_t *q, epac_drive_t *d,
                            const epac_can_frame_t *f);
 
@@ -109,6 +135,10 @@ void epac_protocol_queue_heartbeat(epac_protocol_t *p, epac_txq_t *q, const epac
 /** Queue a PortStatus of *ps. */
 void epac_protocol_queue_port_status(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,
                                      const epac_port_status_t *ps);
+
+/** The ParamResponse / ParamCommitResponse Status of a drive call's status
+ *  and the reason it gave. */
+epac_param_status_t epac_protocol_param_status(epac_status_t st, const epac_param_fault_t *fault);
 
 /** Queue a ParamStoreResponse of *rep for operation op; a result other
  *  than OK raises ParamRefused. */

@@ -29,6 +29,9 @@ typedef enum {
     EPAC_ERR_UNSUPPORTED,   /**< the port does not provide this (no parameter store) */
     EPAC_ERR_PORT,          /**< the port reports a value the drive cannot use (a
                                  force limit outside the force_max range) */
+    EPAC_ERR_NO_STAGE,      /**< an atomic set's frame with no stage open */
+    EPAC_ERR_STAGE_OPEN,    /**< refused while a stage is open (Commit or Abort it) */
+    EPAC_ERR_COUNT,         /**< a Commit's count is not the number of entries staged */
     EPAC_STATUS_COUNT
 } epac_status_t;
 
