@@ -69,6 +69,8 @@ class FakeDrive(threading.Thread):
         self.params[PID["v_max"]] = 0.0          # no velocity limit (the fake has none)
         self.received: list[can.Message] = []
         self.sent: list[can.Message] = []
+        self.stage: dict | None = None       # an open atomic set: pid -> value
+        self.commits: list[tuple[int, int]] = []   # (Op, Status) of each ParamCommit
         self.vd = 0.0
         self.seq = 0
         self.samples = 0
@@ -153,6 +155,48 @@ class FakeDrive(threading.Thread):
             self._send("ParamResponse", {
                 "ParamId": pid, "Status": status, "Op": op,
                 "Value": self.params.get(pid, 0.0)})
+            if op and status:
+                self._send("ParamRefusal", {"ParamId": pid, "Op": op, "Status": status,
+                                            "Constraint": 0, "Bound": 0.0})
+        elif dec.name == "ParamStage":
+            # an atomic set (protocol 6): staged, applied by the Commit
+            pid = s["ParamId"]
+            status = 0
+            if self.stage is None:
+                status = 8
+            elif pid not in self.params:
+                status = 1
+            elif pid in self.refuse:
+                status = self.refuse[pid]
+            else:
+                self.stage[pid] = s["Value"]
+            self._send("ParamResponse", {"ParamId": pid, "Status": status, "Op": 2,
+                                         "Value": s["Value"] if status == 0 else
+                                         self.params.get(pid, 0.0)})
+            if status:
+                self._send("ParamRefusal", {"ParamId": pid, "Op": 2, "Status": status,
+                                            "Constraint": 3, "Bound": 1.0})
+        elif dec.name == "ParamCommit":
+            op, count, status = s["Op"], 0, 0
+            if self.state != 0:
+                status = 3
+            elif op == 0:
+                status = 9 if self.stage is not None else 0
+                self.stage = {} if self.stage is None else self.stage
+            elif op in (1, 2):
+                if self.stage is None:
+                    status = 8
+                else:
+                    count = len(self.stage)
+                    if op == 1 and s["Count"] != count:
+                        status = 10
+                    elif op == 1:
+                        self.params.update(self.stage)
+                    self.stage = None
+            self.commits.append((op, status))
+            self._send("ParamCommitResponse", {"Op": op, "Status": status, "Count": count,
+                                               "BadParamId": 0, "Constraint": 0,
+                                               "Bound": 0.0})
         elif dec.name == "VersionQuery":
             self._send("Version", {"FwMajor": 1, "FwMinor": 2, "FwPatch": 3,
                                    "ProtocolVersion": 1, "NodeId": self.node,
@@ -463,9 +507,14 @@ def test_param_read_write_apply(channel, drive_factory, tmp_path, capsys):
     assert run_master(channel, "param", "apply", str(f)) == 0
     assert abs(drive.params[PID["l2"]] - 0.6667) < 1e-6
     assert drive.params[PID["k"]] == 100.0
+    ko = drive.params[PID["ko"]]
     f.write_text("param-write ko 10\nparam-write gamma 99\n")
     assert run_master(channel, "param", "apply", str(f)) == 6
-    assert "gains.txt:2" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "gains.txt:2" in err and "nothing was applied" in err
+    assert drive.params[PID["ko"]] == ko           # all or nothing: ko not written
+    assert drive.commits[-2:] == [(0, 0), (2, 0)]  # Begin, then Abort
+    assert drive.stage is None
     f.write_text("param-write nosuch 1\n")
     assert run_master(channel, "param", "apply", str(f)) == 2
     assert "gains.txt:1: unknown parameter" in capsys.readouterr().err
