@@ -43,6 +43,8 @@ void test_report_port_status_carries_the_drive_port(void);
 void test_heartbeat_carries_the_drive_accessors(void);
 void test_store_response_fields_and_flag(void);
 void test_set_force_validated_then_the_drive_decides(void);
+void test_param_codes_are_the_dbcs(void);
+void test_refused_write_and_stage_are_followed_by_their_refusal(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
@@ -375,8 +377,8 @@ void test_param_answers_and_counts(void)
 }
 
 /* Frames not for this node or malformed: a lower node's Enable is ignored;
- * id 0x7FF (broadcast, cmd 31) is refused as unknown; cmd ids 18..31 are no
- * command (a SetVelocity on cmd 18 is refused); an RTR SetVelocity with a good
+ * id 0x7FF (broadcast, cmd 31) is refused as unknown; cmd ids 22..31 are no
+ * command (a SetVelocity on cmd 22 is refused); an RTR SetVelocity with a good
  * payload is refused and not applied; DLC 9..15 of an unused cmd is a DLC
  * refusal; a SetVelocity beyond the DBC's range is refused even when v_max
  * would allow it. */
@@ -598,6 +600,106 @@ void test_set_force_validated_then_the_drive_decides(void)
     TEST_ASSERT_EQUAL_UINT32(10u, proto.counters.rx_rejected);
 }
 
+/* The firmware's command ids, statuses, operations and constraint codes
+ * are the DBC's (the codec's generated ids and value tables). */
+void test_param_codes_are_the_dbcs(void)
+{
+    TEST_ASSERT_EQUAL_UINT32(EPAC_CAN_PARAM_STAGE_FRAME_ID & 0x1Fu, EPAC_CMD_PARAM_STAGE);
+    TEST_ASSERT_EQUAL_UINT32(EPAC_CAN_PARAM_COMMIT_FRAME_ID & 0x1Fu, EPAC_CMD_PARAM_COMMIT);
+    TEST_ASSERT_EQUAL_UINT32(EPAC_CAN_PARAM_COMMIT_RESPONSE_FRAME_ID & 0x1Fu,
+                             EPAC_CMD_PARAM_COMMIT_RESPONSE);
+    TEST_ASSERT_EQUAL_UINT32(EPAC_CAN_PARAM_REFUSAL_FRAME_ID & 0x1Fu, EPAC_CMD_PARAM_REFUSAL);
+    TEST_ASSERT_EQUAL_INT(EPAC_CAN_PARAM_RESPONSE_STATUS_UNSTABLE_CHOICE, EPAC_PSTATUS_UNSTABLE);
+    TEST_ASSERT_EQUAL_INT(EPAC_CAN_PARAM_RESPONSE_STATUS_INCONSISTENT_CHOICE,
+                          EPAC_PSTATUS_INCONSISTENT);
+    TEST_ASSERT_EQUAL_INT(EPAC_CAN_PARAM_RESPONSE_STATUS_PORT_REFUSED_CHOICE,
+                          EPAC_PSTATUS_PORT_REFUSED);
+    TEST_ASSERT_EQUAL_INT(EPAC_CAN_PARAM_RESPONSE_STATUS_NO_STAGE_CHOICE, EPAC_PSTATUS_NO_STAGE);
+    TEST_ASSERT_EQUAL_INT(EPAC_CAN_PARAM_RESPONSE_STATUS_STAGE_OPEN_CHOICE,
+                          EPAC_PSTATUS_STAGE_OPEN);
+    TEST_ASSERT_EQUAL_INT(EPAC_CAN_PARAM_RESPONSE_STATUS_COUNT_MISMATCH_CHOICE,
+                          EPAC_PSTATUS_COUNT_MISMATCH);
+    TEST_ASSERT_EQUAL_INT(EPAC_CAN_PARAM_RESPONSE_OP_STAGE_CHOICE, EPAC_POP_STAGE);
+    TEST_ASSERT_EQUAL_INT(EPAC_CAN_PARAM_COMMIT_OP_BEGIN_CHOICE, EPAC_COMMIT_OP_BEGIN);
+    TEST_ASSERT_EQUAL_INT(EPAC_CAN_PARAM_COMMIT_OP_COMMIT_CHOICE, EPAC_COMMIT_OP_COMMIT);
+    TEST_ASSERT_EQUAL_INT(EPAC_CAN_PARAM_COMMIT_OP_ABORT_CHOICE, EPAC_COMMIT_OP_ABORT);
+    TEST_ASSERT_EQUAL_INT(EPAC_CAN_PARAM_COMMIT_OP_DEFAULTS_CHOICE, EPAC_COMMIT_OP_DEFAULTS);
+    static const struct {
+        int dbc;
+        epac_constraint_t fw;
+    } c[] = {
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_NONE_CHOICE, EPAC_CONSTRAINT_NONE},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_FINITE_CHOICE, EPAC_CONSTRAINT_FINITE},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_MIN_CHOICE, EPAC_CONSTRAINT_MIN},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_MAX_CHOICE, EPAC_CONSTRAINT_MAX},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_INTEGER_CHOICE, EPAC_CONSTRAINT_INTEGER},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_SIGN_CHOICE, EPAC_CONSTRAINT_SIGN},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_FS_AT_LEAST_FC_CHOICE, EPAC_CONSTRAINT_FS_GE_FC},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_OBSERVER_L1_CHOICE, EPAC_CONSTRAINT_OBSERVER_L1},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_OBSERVER_L2_CHOICE, EPAC_CONSTRAINT_OBSERVER_L2},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_VELOCITY_LOOP_CHOICE, EPAC_CONSTRAINT_VELOCITY_LOOP},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_OBSERVER_STEP_CHOICE, EPAC_CONSTRAINT_OBSERVER_STEP},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_ADAPT_LOOP_CHOICE, EPAC_CONSTRAINT_ADAPT_LOOP},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_ROBUST_PREDICTOR_CHOICE,
+         EPAC_CONSTRAINT_ROBUST_PREDICTOR},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_PI_LOOP_CHOICE, EPAC_CONSTRAINT_PI_LOOP},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_TELEMETRY_RATE_CHOICE, EPAC_CONSTRAINT_TELEMETRY_RATE},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_BRAKE_CHOICE, EPAC_CONSTRAINT_BRAKE},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_PORT_CHOICE, EPAC_CONSTRAINT_PORT},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_STAGE_NEVER_CHOICE, EPAC_CONSTRAINT_STAGE_NEVER},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_STAGE_CLOSED_CHOICE, EPAC_CONSTRAINT_STAGE_CLOSED},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_STAGE_ABORTED_CHOICE, EPAC_CONSTRAINT_STAGE_ABORTED},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_STAGE_EXPIRED_CHOICE, EPAC_CONSTRAINT_STAGE_EXPIRED},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_STAGE_LEFT_STATE_CHOICE,
+         EPAC_CONSTRAINT_STAGE_LEFT_STATE},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_STAGE_COUNT_CHOICE, EPAC_CONSTRAINT_STAGE_COUNT},
+        {EPAC_CAN_PARAM_REFUSAL_CONSTRAINT_STAGE_OPEN_CHOICE, EPAC_CONSTRAINT_STAGE_OPEN},
+    };
+    TEST_ASSERT_EQUAL_UINT32((uint32_t)EPAC_CONSTRAINT_COUNT, sizeof(c) / sizeof(c[0]));
+    for (size_t i = 0; i < sizeof(c) / sizeof(c[0]); i++) {
+        TEST_ASSERT_EQUAL_INT(c[i].dbc, (int)c[i].fw);
+        TEST_ASSERT_TRUE(epac_can_param_refusal_constraint_is_in_range((uint8_t)c[i].fw));
+        TEST_ASSERT_TRUE(epac_can_param_commit_response_constraint_is_in_range((uint8_t)c[i].fw));
+    }
+}
+
+/* A refused ParamWrite is answered by its ParamResponse and then its
+ * ParamRefusal (both counted as one refused frame: rej_range); a refused
+ * ParamStage with no stage open likewise (rej_state); a ParamCommit with a
+ * DLC other than 2 is a DLC refusal and answered by nothing. */
+void test_refused_write_and_stage_are_followed_by_their_refusal(void)
+{
+    uint8_t data[8] = {0};
+    struct epac_can_param_write_t w = {.param_id = (uint8_t)EPAC_PARAM_L2, .value = 1.5f};
+    TEST_ASSERT_EQUAL_INT(8, epac_can_param_write_pack(data, &w, sizeof(data)));
+    const uint32_t p0 = txq.pushed;
+    receive(NODE, EPAC_CMD_PARAM_WRITE, 8u, data, 0u);
+    TEST_ASSERT_EQUAL_UINT32(1u, proto.counters.rej_range);
+    TEST_ASSERT_EQUAL_UINT32(2u, txq.pushed - p0);   /* ParamResponse, ParamRefusal */
+    struct epac_can_param_refusal_t r;
+    const epac_can_frame_t *f = sent(EPAC_CMD_PARAM_REFUSAL);
+    TEST_ASSERT_NOT_NULL(f);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_param_refusal_unpack(&r, f->data, f->dlc));
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PARAM_L2, r.param_id);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_POP_WRITE, r.op);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_UNSTABLE, r.status);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_CONSTRAINT_OBSERVER_L2, r.constraint);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 1.0f, r.bound);
+    struct epac_can_param_stage_t stg = {.param_id = (uint8_t)EPAC_PARAM_K, .value = 50.0f};
+    TEST_ASSERT_EQUAL_INT(8, epac_can_param_stage_pack(data, &stg, sizeof(data)));
+    receive(NODE, EPAC_CMD_PARAM_STAGE, 8u, data, 0u);
+    TEST_ASSERT_EQUAL_UINT32(1u, proto.counters.rej_state);
+    f = sent(EPAC_CMD_PARAM_REFUSAL);
+    TEST_ASSERT_EQUAL_INT(0, epac_can_param_refusal_unpack(&r, f->data, f->dlc));
+    TEST_ASSERT_EQUAL_UINT8(EPAC_POP_STAGE, r.op);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_NO_STAGE, r.status);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_CONSTRAINT_STAGE_NEVER, r.constraint);
+    const uint32_t pushed = txq.pushed;
+    receive(NODE, EPAC_CMD_PARAM_COMMIT, 1u, data, 0u);
+    TEST_ASSERT_EQUAL_UINT32(1u, proto.counters.rej_dlc);
+    TEST_ASSERT_EQUAL_UINT32(pushed, txq.pushed);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -618,5 +720,7 @@ int main(void)
     RUN_TEST(test_heartbeat_carries_the_drive_accessors);
     RUN_TEST(test_store_response_fields_and_flag);
     RUN_TEST(test_set_force_validated_then_the_drive_decides);
+    RUN_TEST(test_param_codes_are_the_dbcs);
+    RUN_TEST(test_refused_write_and_stage_are_followed_by_their_refusal);
     return UNITY_END();
 }

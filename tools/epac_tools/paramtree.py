@@ -112,7 +112,7 @@ CONSTRAINTS = {
                      "the observer's accuracy dt |M(q)|_inf <= 2 at |v| = v_max, eq. (14), "
                      "epac_observer.h"),
     "AdaptLoop": ("{name} must be < {bound} {unit}",
-                  "observer/adaptation stability: N_a = dt gamma (sigma1/m)^2 phi_max^2 / k "
+                  "the sampled adaptation loop N_a = dt gamma (sigma1/m)^2 phi_max^2 / k "
                   "< 1, eq. (17), epac_adapt.h"),
     "RobustPredictor": ("{name} must be <= {bound} {unit}",
                         "the robust mode's velocity predictor rob_lo dt <= 1"),
