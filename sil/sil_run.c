@@ -36,6 +36,43 @@ void sil_run_config_paper(sil_run_config_t *rc)
     rc->drive.stop_cat = EPAC_STOP_CAT0;  /* with no deceleration to stop within */
 }
 
+/* Each constraint's relation to its bound and its name (epac_constraint_t);
+ * NULL: no bound to state. */
+static const char *const constraint_rel[EPAC_CONSTRAINT_COUNT] = {
+    [EPAC_CONSTRAINT_MIN] = ">=", [EPAC_CONSTRAINT_MAX] = "<=",
+    [EPAC_CONSTRAINT_FS_GE_FC] = ">=", [EPAC_CONSTRAINT_OBSERVER_L1] = ">",
+    [EPAC_CONSTRAINT_OBSERVER_L2] = "<", [EPAC_CONSTRAINT_VELOCITY_LOOP] = "<=",
+    [EPAC_CONSTRAINT_OBSERVER_STEP] = "<=", [EPAC_CONSTRAINT_ADAPT_LOOP] = "<",
+    [EPAC_CONSTRAINT_ROBUST_PREDICTOR] = "<=", [EPAC_CONSTRAINT_PI_LOOP] = "<",
+    [EPAC_CONSTRAINT_TELEMETRY_RATE] = "<=",
+};
+static const char *const constraint_name[EPAC_CONSTRAINT_COUNT] = {
+    [EPAC_CONSTRAINT_MIN] = "its range", [EPAC_CONSTRAINT_MAX] = "its range",
+    [EPAC_CONSTRAINT_FS_GE_FC] = "f_M >= f_m",
+    [EPAC_CONSTRAINT_OBSERVER_L1] = "A - Lc Hurwitz",
+    [EPAC_CONSTRAINT_OBSERVER_L2] = "A - Lc Hurwitz",
+    [EPAC_CONSTRAINT_VELOCITY_LOOP] = "the sampled velocity loop k dt <= 1",
+    [EPAC_CONSTRAINT_OBSERVER_STEP] = "the observer's accuracy dt |M(q)| <= 2",
+    [EPAC_CONSTRAINT_ADAPT_LOOP] = "the sampled adaptation loop N_a < 1",
+    [EPAC_CONSTRAINT_ROBUST_PREDICTOR] = "the robust predictor rob_lo dt <= 1",
+    [EPAC_CONSTRAINT_PI_LOOP] = "the sampled PI loop ki dt^2 < 4 - 2 k dt",
+    [EPAC_CONSTRAINT_TELEMETRY_RATE] = "one sample per control period",
+};
+
+void sil_param_fault_text(epac_status_t st, const epac_param_fault_t *f, char *err,
+                          size_t err_len)
+{
+    const epac_param_info_t *info = epac_param_info(f->param);
+    const int n = snprintf(err, err_len, "invalid firmware parameter '%s': %s",
+                           info ? info->name : "?", epac_status_str(st));
+    const unsigned c = (unsigned)f->constraint;
+    if (n > 0 && (size_t)n < err_len && info != NULL && c < (unsigned)EPAC_CONSTRAINT_COUNT &&
+        constraint_rel[c] != NULL) {
+        (void)snprintf(err + n, err_len - (size_t)n, " (%s %s %.7g %s: %s)", info->name,
+                       constraint_rel[c], (double)f->bound, info->unit, constraint_name[c]);
+    }
+}
+
 sil_status_t sil_run_check(const sil_run_config_t *rc, char *err, size_t err_len)
 {
     if (!(rc->duration_s > 0.0) || !isfinite(rc->duration_s) || rc->decimate < 1u ||
@@ -47,12 +84,10 @@ sil_status_t sil_run_check(const sil_run_config_t *rc, char *err, size_t err_len
     /* the drive's own validation, with the period the run will give it */
     epac_settings_t s = {.comp = rc->fw, .drive = rc->drive};
     s.comp.dt_s = (float)(1.0 / rc->rate_hz);
-    epac_param_id_t bad = EPAC_PARAM_NONE;
-    const epac_status_t st = epac_settings_validate(&s, &bad);
+    epac_param_fault_t fault;
+    const epac_status_t st = epac_settings_check(&s, &fault);
     if (st != EPAC_OK) {
-        const epac_param_info_t *info = epac_param_info(bad);
-        snprintf(err, err_len, "invalid firmware parameter '%s': %s",
-                 info ? info->name : "?", epac_status_str(st));
+        sil_param_fault_text(st, &fault, err, err_len);
         return SIL_ERR_CONFIG;
     }
     const char *field = NULL;

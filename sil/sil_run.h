@@ -114,6 +114,13 @@ void sil_run_config_paper(sil_run_config_t *rc);
  *  SIL_ERR_CONFIG with a message in err naming the parameter. */
 sil_status_t sil_run_check(const sil_run_config_t *rc, char *err, size_t err_len);
 
+/** The drive's refusal of a configuration as text: "invalid firmware
+ *  parameter 'gamma': unstable (gamma < 62.5 s/m^2: the sampled adaptation
+ *  loop)", the bound being the one epac_settings_check names (the same the
+ *  drive sends in ParamRefusal).  Into err (err_len bytes). */
+void sil_param_fault_text(epac_status_t st, const epac_param_fault_t *f, char *err,
+                          size_t err_len);
+
 /** The exact header line of trace.csv (without newline). */
 extern const char sil_trace_header[];
 

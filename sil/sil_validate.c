@@ -10,6 +10,7 @@
 #include <string.h>
 #include "epac/epac_params.h"
 #include "sil_lib.h"
+#include "sil_run.h"
 
 int sil_lib_param_info(const char *name, const char **unit, const char **doc, double *min,
                        double *max, unsigned *flags, double *value_default)
@@ -98,13 +99,12 @@ int sil_lib_validate(int n, const char *const *names, const double *values, char
     if (figures != NULL) {
         figures_of(&s, figures);
     }
-    epac_param_id_t id = EPAC_PARAM_NONE;
-    const epac_status_t st = epac_settings_validate(&s, &id);
+    epac_param_fault_t fault;
+    const epac_status_t st = epac_settings_check(&s, &fault);
     if (st != EPAC_OK) {
-        const epac_param_info_t *info = epac_param_info(id);
+        const epac_param_info_t *info = epac_param_info(fault.param);
         (void)snprintf(bad, bad_len, "%s", info != NULL ? info->name : "?");
-        (void)snprintf(err, err_len, "invalid firmware parameter '%s': %s",
-                       info != NULL ? info->name : "?", epac_status_str(st));
+        sil_param_fault_text(st, &fault, err, err_len);
     }
     return (int)st;
 }
