@@ -167,6 +167,16 @@ def refusal_text(link: Link, node: int, status: int, constraint: int, pid: int,
     body = text.format(name=name, bound=_value(bound) if cname not in (
         "StageCount", "StageOpen") else f"{bound:g}", unit=unit, ge=ge, le=le,
         prog=PROG, node=node).replace("  ", " ").rstrip()
+    if cname == "VelocityLoop" and name == "dt" and read is not None:
+        # dt is the port's (read-only): the bound that matters is k's, 1/dt
+        try:
+            dt = values.get("dt", read("dt"))
+            drive_bound = f"dt <= 1/k = {_value(bound)} s"
+            name, unit, bound = "k", param_unit("k"), 1.0 / dt
+            values.setdefault("dt", dt)
+            body = f"k must be <= 1/dt = {_value(bound)} {unit} ({drive_bound})"
+        except (ToolError, ZeroDivisionError):
+            pass
     # the value of the parameter named, and what it was checked with
     head = ""
     if name:
@@ -184,13 +194,6 @@ def refusal_text(link: Link, node: int, status: int, constraint: int, pid: int,
             head += ": "
         elif others:
             head = "with " + ", ".join(others) + ": "
-    if cname == "VelocityLoop" and read is not None:
-        # dt is the port's: say it for k too
-        try:
-            dt = read("dt")
-            body += f" (k must be <= 1/dt = {_value(1.0 / dt)} 1/s)"
-        except (ToolError, ZeroDivisionError):
-            pass
     if cname in ("Min", "Max") and info is not None:
         body += f" (range {range_text(info)})"
     return head + body + (f" ({source})" if source else "")
