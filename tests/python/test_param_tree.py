@@ -1,8 +1,10 @@
 """epac-master's parameter tree against a live SIL over socketcand (the
 drive's defaults, a parameter store): a refusal names the constraint and
 its bound, an atomic apply with a bad middle entry leaves every parameter
-as it was, backup then restore round-trips bit exact, the factory reset;
-and the pieces of epac_tools.paramtree that need no bus.
+as it was, backup then restore round-trips bit exact, the factory reset, a
+set another master left open (refused writes that name the way out, the
+abort) and a set an Enable discards; and the pieces of
+epac_tools.paramtree that need no bus.
 
 Every check is on what the drive answered, never on time: each command has
 generous deadlines (--timeout 5, 120 s per process) for a loaded machine.
@@ -14,8 +16,11 @@ import json
 import re
 import struct
 import subprocess
+import threading
+import time
 from pathlib import Path
 
+import can
 import pytest
 
 from epac_tools import paramtree
@@ -151,6 +156,84 @@ def test_factory_reset(live, tmp_path):
     # the store still holds the saved set: a load brings it back
     ok(master(port, "param", "load"))
     assert value_of(port, "k") == 60.0
+
+
+class StageKeeper(threading.Thread):
+    """Another master on the bus with an atomic set open: Begin, then k =
+    50 staged again every 0.5 s, so that the set never goes stale however
+    slowly the machine runs epac-master meanwhile."""
+
+    def __init__(self, port: int):
+        super().__init__(daemon=True)
+        self.proto = Protocol()
+        self.bus = can.Bus(interface="socketcand", host="127.0.0.1", port=port,
+                           channel="can0", tcp_tune=True)
+        self.halt = threading.Event()
+
+    def send(self, name: str, **signals) -> None:
+        self.bus.send(self.proto.encode(name, NODE, signals))
+
+    def answer(self, name: str, timeout_s: float = 30.0) -> dict:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            m = self.bus.recv(timeout=0.5)
+            d = self.proto.decode(m) if m is not None else None
+            if d is not None and d.name == name and d.node == NODE:
+                return d.signals
+        raise AssertionError(f"no {name} within {timeout_s} s")
+
+    def run(self) -> None:
+        while not self.halt.wait(0.5):
+            self.send("ParamStage", ParamId=self.proto.param_ids["k"], Value=50.0)
+
+    def stop(self) -> None:
+        self.halt.set()
+        if self.ident is not None:   # started
+            self.join(5.0)
+        self.bus.shutdown()
+
+
+def test_an_open_set_blocks_writes_until_aborted_and_an_enable_discards_it(live, tmp_path):
+    _, port = live
+    other = StageKeeper(port)
+    try:
+        other.send("ParamCommit", Op=0, Count=0)          # Begin
+        assert other.answer("ParamCommitResponse")["Status"] == 0
+        other.start()
+        r = master(port, "param", "write", "sigma2", "0.5")
+        assert r.returncode == 6 and "StageOpen" in r.stderr, r.stdout + r.stderr
+        assert f"epac-master param abort --node {NODE}" in r.stderr
+        r = master(port, "param", "apply", str(_file(tmp_path / "s.txt", "sigma2 0.5")))
+        assert r.returncode == 6 and "StageOpen" in r.stderr, r.stdout + r.stderr
+        assert "param abort" in r.stderr
+        assert "1 staged parameter(s) discarded" in ok(master(port, "param", "abort"))
+    finally:
+        other.stop()
+    assert value_of(port, "k") == 100.0                   # nothing of it applied
+    ok(master(port, "param", "write", "sigma2", "0.5"))
+    # an Enable discards a set (watchdog off: the drive stays enabled); the
+    # Commit that follows is told why, and nothing of the set is in force
+    ok(master(port, "param", "write", "watchdog_ms", "0"))
+    other = StageKeeper(port)
+    try:
+        other.send("ParamCommit", Op=0, Count=0)
+        assert other.answer("ParamCommitResponse")["Status"] == 0
+        other.start()
+        ok(master(port, "enable"))
+    finally:
+        other.stop()
+    other = StageKeeper(port)
+    try:
+        other.send("ParamCommit", Op=1, Count=1)
+        a = other.answer("ParamCommitResponse")
+    finally:
+        other.bus.shutdown()
+    proto = Protocol()
+    assert proto.status_name(a["Status"]) == "NoStage"
+    assert proto.choices("ParamCommitResponse", "Constraint")[a["Constraint"]] == \
+        "StageLeftState"
+    ok(master(port, "disable"))
+    assert value_of(port, "k") == 100.0
 
 
 # ---------------------------------------------------------------------------
