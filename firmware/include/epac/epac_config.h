@@ -35,6 +35,17 @@
 #define EPAC_V_UNLIMITED_M_PER_S 80.0f
 #endif
 
+/** An atomic parameter set (epac_param_stage.h) untouched this long is
+ *  discarded as stale, ms: a master that began one and went away must not
+ *  block the drive's parameter writes for long, and a master on a loaded
+ *  host must have time between its frames. */
+#ifndef EPAC_PARAM_STAGE_TIMEOUT_MS
+#define EPAC_PARAM_STAGE_TIMEOUT_MS 5000u
+#endif
+#if (EPAC_PARAM_STAGE_TIMEOUT_MS < 100u) || (EPAC_PARAM_STAGE_TIMEOUT_MS > 600000u)
+#error "EPAC_PARAM_STAGE_TIMEOUT_MS must lie in [100, 600000] ms"
+#endif
+
 /** Assertions for programmer bugs.  Define EPAC_ASSERT_DISABLE to compile them
  *  out (not recommended: they cost a compare and a branch). */
 /** Implemented by the port (epac/epac_hal.h): put the actuator in its safe

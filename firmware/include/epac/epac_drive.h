@@ -36,7 +36,9 @@
  * One config in force: the compensator's is app.cfg (with the port's force
  * limit applied, epac_app_init), the drive's is dcfg; parameter reads return
  * those values, writes validate a copy and apply it at once (only while
- * SWITCH_ON_DISABLED, so nothing runs on a half-applied config).
+ * SWITCH_ON_DISABLED, so nothing runs on a half-applied config); an atomic
+ * set (epac_drive_stage_*) stages values and validates them with the rest
+ * as a whole at its commit, all or nothing.
  *
  * Context: every function here runs in the tick's context (the port's timer
  * interrupt, or the SIL loop); none is reentrant.

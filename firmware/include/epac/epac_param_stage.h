@@ -17,6 +17,7 @@
 
 #include <stdbool.h>
 #include <stdint.h>
+#include "epac/epac_config.h"
 #include "epac/epac_params.h"
 #include "epac/epac_pstore.h"
 #include "epac/epac_status.h"
@@ -26,11 +27,8 @@
 #define EPAC_PARAM_STAGE_MAX \
     ((uint32_t)(EPAC_PARAM_COUNT - 1) + (uint32_t)(EPAC_PARAM_DRIVE_END - EPAC_PARAM_DRIVE_FIRST))
 
-/** A stage untouched (no Begin, ParamStage or ParamCommit frame) this long
- *  is discarded as stale [ms]. */
-#ifndef EPAC_PARAM_STAGE_TIMEOUT_MS
-#define EPAC_PARAM_STAGE_TIMEOUT_MS 5000u
-#endif
+/* A stage untouched (no Begin or ParamStage frame) for
+ * EPAC_PARAM_STAGE_TIMEOUT_MS (epac_config.h) is discarded as stale. */
 
 /** Why a stage was closed (the last one: what a later Commit is told).
  *  The values are epac_constraint_t's stage codes (the Constraint signal of
