@@ -151,12 +151,13 @@ def test_a_lost_bus_stops_the_run_and_leaves_a_readable_log(live, tmp_path):
 
 
 @pytest.mark.parametrize("extra,flag", [
-    ({"delta": 1.5}, "Stribeck exponent"),
+    ({"delta": 1.5, "vs": 1e-2}, "Stribeck exponent"),
     ({"ripple": 5.0, "ripple_period": 0.01}, "force ripple"),
     ({"load": 20.0}, "constant load"),
 ])
 def test_a_plant_outside_the_model_class_is_flagged(tmp_path, extra, flag):
-    """The live test's plant with a Stribeck exponent of 1.5, a position
+    """The live test's plant with a Stribeck exponent of 1.5 (and v_s 10
+    mm/s: the exponent shows where the holds sample the dip), a position
     ripple of 5 N every 10 mm, or a constant load of 20 N, at ten times real
     time with the default plan: ident.json says model_class_ok false with a
     note naming it, and so does stdout (exit 1)."""

@@ -370,6 +370,8 @@ def force_profile(seg: Segment, fc_n: float, rate_hz: float = 1000.0,
 # ---- the static map ---------------------------------------------------------------
 
 STATIC_NAMES = ("fc", "fs", "vs", "sigma2")
+#: the half-width of log v_s's interval at most (e^23: 20 decades)
+LOG_VS_CI_CAP = 23.0
 
 
 @dataclasses.dataclass
@@ -483,7 +485,10 @@ def fit_static(v: np.ndarray, f: np.ndarray, f_se: np.ndarray | None = None) -> 
     value = {"fc": fc, "fs": fc + dfs, "vs": vs, "sigma2": sigma2}
     ci = {"fc": (fc - t * sd[0], fc + t * sd[0]),
           "fs": (fc + dfs - t * sd_fs, fc + dfs + t * sd_fs),
-          "vs": (vs * math.exp(-t * sd[4]), vs * math.exp(t * sd[4])),
+          # log v_s's interval, its exponent capped (a v_s the holds do not
+          # bound has an interval of 20 decades, not an overflow)
+          "vs": (vs * math.exp(-min(t * sd[4], LOG_VS_CI_CAP)),
+                 vs * math.exp(min(t * sd[4], LOG_VS_CI_CAP))),
           "sigma2": (sigma2 - t * sd[2], sigma2 + t * sd[2])}
     load_ci = (load - t * sd[3], load + t * sd[3])
     notes: list[str] = []

@@ -157,7 +157,8 @@ def apply(args: argparse.Namespace) -> int:
             # configuration at each write: ident_run._write_ordered)
             from .ident_run import _write_ordered
             failed = _write_ordered(link, node, dict(plan), args.timeout)
-            done = [n for n, _ in plan if not any(f.startswith(n + ":") for f in failed)]
+            done = [] if any(f.startswith("*:") for f in failed) else \
+                [n for n, _ in plan if not any(f.startswith(n + ":") for f in failed)]
             if failed:
                 raise ToolError(EXIT_DRIVE, f"node {node} refused " + "; ".join(failed))
         except ToolError as exc:

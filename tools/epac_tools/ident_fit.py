@@ -88,6 +88,7 @@ class Hold:
     t1: float
     used: bool = True
     why: str = ""
+    drift_n: float = 0.0        # the force's change over the steady part [N]
 
 
 #: a log-time gap between two samples longer than this many sample periods
@@ -227,6 +228,7 @@ def find_holds(s: dict, settle_m: float = 2.0e-3) -> list[Hold]:
         slope = float(k @ means / (k @ k))
         res = means - means.mean() - slope * k
         se_slope = math.sqrt(float(res @ res) / (HOLD_BATCHES - 2) / float(k @ k))
+        h.drift_n = slope * HOLD_BATCHES
         if abs(slope) > HOLD_DRIFT_T * max(se_slope, 1e-12):
             h.used, h.why = False, (f"force still drifting ({slope * HOLD_BATCHES:+.3g} N over "
                                     f"the steady part, t = {slope / max(se_slope, 1e-12):.1f}): "
@@ -520,19 +522,25 @@ def fit_holds(used: list[Hold]) -> StaticFit:
 #: interval (a velocity loop's limit cycles in the dip bend the holds' mean
 #: forces a little)
 DELTA_GRID = np.linspace(0.5, 4.0, 36)
-DELTA_MATERIAL = 0.3
+DELTA_MATERIAL = 0.2
 
 
-def stribeck_exponent(used: list[Hold], fit: StaticFit) -> tuple[float, tuple] | None:
+def stribeck_exponent(used: list[Hold], fit: StaticFit,
+                      drifting: list[Hold] = ()) -> tuple[float, tuple] | None:
     """The Stribeck exponent delta the holds prefer, f_ss = sgn(v) (f_m +
     (f_M - f_m) exp(-|v/v_s|^delta)) + sigma2 v (+ a load), with its 95 %
     interval from the profile (chi^2 + 3.84, scaled by the residual per
     degree of freedom when above 1): for each delta, v_s on a log grid and
-    the linear parameters solved exactly, weighed as fit_holds weighs.
-    None where the holds see too little of the dip to tell."""
-    v = np.array([h.v for h in used])
-    f = np.array([h.f for h in used])
-    se = np.array([math.hypot(h.f_se, HOLD_SE_FLOOR_REL * abs(h.f)) for h in used])
+    the linear parameters solved exactly, weighed as fit_holds weighs.  The
+    holds left out only because their force still drifted count too, their
+    error widened by half the drift (the slow holds, deep in the dip, are
+    where the exponent shows).  None where the holds see too little of the
+    dip to tell."""
+    holds = list(used) + list(drifting)
+    v = np.array([h.v for h in holds])
+    f = np.array([h.f for h in holds])
+    se = np.array([math.hypot(math.hypot(h.f_se, HOLD_SE_FLOOR_REL * abs(h.f)),
+                              0.5 * h.drift_n) for h in holds])
     bump = (fit.value["fs"] - fit.value["fc"]) * np.exp(-(v / fit.value["vs"]) ** 2)
     w = 1.0 / np.hypot(se, HOLD_SE_BUMP_REL * np.abs(bump))    # as fit_holds weighs
     sg = np.sign(v)
@@ -636,7 +644,8 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
     v = np.array([h.v for h in used])
     fit = fit_holds(used)
     shape_notes = []
-    delta = stribeck_exponent(used, fit)
+    delta = stribeck_exponent(used, fit, [h for h in holds if not h.used
+                                          and h.why.startswith("force still drifting")])
     if delta is not None and not delta[1][0] <= 2.0 <= delta[1][1] and \
             abs(delta[0] - 2.0) > DELTA_MATERIAL:
         shape_notes.append(f"the Stribeck exponent the holds give is {delta[0]:.2g} (95 % "

@@ -238,11 +238,25 @@ def _restore(link: Link, node: int, saved: dict, timeout: float) -> list[str]:
 
 
 def _write_ordered(link: Link, node: int, values: dict, timeout: float) -> list[str]:
-    """Write every value, in an order the drive takes: the drive validates
-    the whole configuration at each write (a model mass with another mass's
-    observer gains is unstable), so a refused write waits for the others
-    and is tried again, pass after pass, while a pass writes something.
-    The failures ("name: why") of what could not be written."""
+    """Write every value as one atomic set (``paramtree.apply_atomic``: the
+    drive validates the whole configuration once, at the commit, and
+    applies all or nothing), or, on a drive whose protocol has no atomic
+    sets, in an order it takes: it validates the whole configuration at
+    each write (a model mass with another mass's observer gains is
+    unstable), so a refused write waits for the others and is tried again,
+    pass after pass, while a pass writes something.  The failures
+    ("name: why") of what could not be written ("*: why" for a refused
+    set, of which nothing was written)."""
+    if "ParamStage" in {m.name for m in link.proto.db.messages}:
+        from .paramtree import apply_atomic
+        try:
+            apply_atomic(link, node, [(n, float(v), "epac-ident") for n, v in values.items()],
+                         timeout, say=lambda _m: None)
+        except ToolError as exc:
+            if exc.code == EXIT_SILENT:
+                raise
+            return [f"*: {exc.message}"]
+        return []
     pending = dict(values)
     why: dict = {}
     while pending:
@@ -658,6 +672,11 @@ def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict,
                 except BadInput as exc:
                     entry["status"] = f"skipped: no f_m to scale it ({exc.message})"
                     continue
+                if not (math.isfinite(fc_n) and fc_n > 0.0):
+                    entry["status"] = (f"skipped: the holds give f_m = {fc_n:.4g} N, no "
+                                       f"force to scale it by")
+                    fc_n = None
+                    continue
                 info["fc_for_force_n"] = fc_n
             if not in_force:
                 # back to where the force segments stand, in the PI mode
@@ -845,7 +864,8 @@ def run(args: argparse.Namespace) -> int:
                                               f"{describe_state(link.proto, hb)}"]
                 elif saved:
                     failed = _restore(link, node, saved, args.timeout)
-                    info["restored"] = sorted(set(saved) - {f.split(":")[0] for f in failed})
+                    info["restored"] = ([] if any(f.startswith("*:") for f in failed) else
+                                        sorted(set(saved) - {f.split(":")[0] for f in failed}))
                     if failed:
                         info["restore_failed"] = failed
             except ToolError as exc:
