@@ -96,6 +96,10 @@ class OEFit:
         return not any("not the model's" in n for n in self.notes)
 
 
+#: a k_ba above this is the fit at its bound, not an estimate
+KBA_AT_BOUND = 0.999
+
+
 def _to_theta(p: dict) -> np.ndarray:
     k = min(max(p["kba"], 1e-6), 1.0 - 1e-6)
     return np.array([math.log(p["sigma0"]), math.log(p["sigma1"]), math.log(k / (1.0 - k))])
@@ -227,7 +231,12 @@ def fit_presliding(fixed: dict, segs: Sequence[Segment], noise_floor_m: float = 
         th_edge[2] = math.log(k_edge / (1.0 - k_edge))
         r_edge = _residuals(th_edge, fixed, segs)
         flat = float(r_edge @ r_edge) - cost <= KBA_EVIDENCE_CHI2 * s2 * corr
-    if flat or u_max < 1.02 * value["kba"] * fixed["fs"]:
+    if value["kba"] > KBA_AT_BOUND:
+        notes.append(f"k_ba: the fit ran to its bound ({value['kba']:.6g}): the data put the "
+                     f"blend of eq. (7) nowhere the model can; not identified")
+        value["kba"] = None
+        ci["kba"] = None
+    elif flat or u_max < 1.02 * value["kba"] * fixed["fs"]:
         notes.append(f"k_ba: the forces (up to {u_max:.4g} N) stay where the data are "
                      f"explained as well without eq. (7)'s blend, which begins at k_ba f_M: "
                      f"only k_ba > {u_max / fixed['fs']:.3g} is known; not identified")
