@@ -122,19 +122,18 @@ def test_a_file_that_is_not_an_identification_is_refused(tmp_path):
         ident_apply.read_ident(empty)
 
 
-def test_values_the_drive_cannot_take_are_mended_or_left_out(tmp_path):
-    """A sigma2 whose interval reached below 0 (-0.09) is written as the
-    drive's least, a k_ba at the fit's bound (1.0) is not written; each says
-    why, and the firmware's validation takes the rest."""
+def test_a_sigma2_below_the_drives_range_is_written_as_its_least(tmp_path):
+    """A sigma2 whose interval reached below 0 (-0.09: no viscous friction
+    seen) is written as the least the drive takes, and apply says so; the
+    firmware's validation takes the set."""
     from epac_tools import fwcheck
     import argparse
     p = argparse.ArgumentParser()
     ident_apply.add_arguments(p)
     args = p.parse_args([str(tmp_path / "x.json"), "--dry-run"])
-    plan, notes = ident_apply.writes({"m": 3.0, "fc": 20.0, "fs": 30.0, "sigma2": -0.09,
-                                      "kba": 1.0}, args)
+    plan, notes = ident_apply.writes({"m": 3.0, "fc": 20.0, "fs": 30.0, "sigma2": -0.09},
+                                     args)
     values = dict(plan)
-    assert 0.0 < values["sigma2"] < 1e-5 and "kba" not in values
+    assert 0.0 < values["sigma2"] < 1e-5
     assert any(n.startswith("sigma2:") and "below the drive's range" in n for n in notes)
-    assert any(n.startswith("kba:") and "not written" in n for n in notes)
     assert fwcheck.check(values).ok

@@ -84,10 +84,6 @@ def writes(ident: dict, args: argparse.Namespace) -> tuple[list[tuple[str, float
                      f"interval reaches 0: no viscous friction seen): written as "
                      f"{sigma2_min:g}")
         model["sigma2"] = sigma2_min
-    if "kba" in model and not 0.0 <= model["kba"] < 1.0:
-        notes.append(f"kba: {model['kba']:.6g} is outside [0, 1) (the fit ran to its bound): "
-                     f"not written, the drive keeps its value")
-        del model["kba"]
     if "fs" in model and "fc" in model and model["fs"] < model["fc"]:
         notes.append(f"fs: {model['fs']:.6g} N is below f_m (no Stribeck dip seen): written "
                      f"as f_m, {model['fc']:.6g} N")
