@@ -112,14 +112,13 @@ void test_overspeed_faults_with_zero_force_in_that_tick(void)
     TEST_ASSERT_EQUAL_UINT8(EPAC_FAULT_OVERSPEED, last_heartbeat().fault_code);
 }
 
-/* The field's case (issue 19): a run that overspeeds, then the tool's
+/* A run that overspeeds, then the tool's
  * parameter write-back, ClearFault, a second run that overspeeds.  The
  * overspeed counter (the SIL summary's "overspeed") counts each Overspeed
  * fault, checked after every tick: by the fixture's invariants (it never
  * goes down, moves only into Fault, and every Overspeed fault moves it)
- * and here against the faults seen.  A compensator parameter write used to
- * rebuild the application with its counters zeroed: the summary then read
- * 0 after a fault that happened. */
+ * and here against the faults seen: a compensator parameter write rebuilds
+ * the application, and its counters must survive the rebuild. */
 void test_overspeed_counter_counts_every_overspeed_fault(void)
 {
     cfg.v_max_m_per_s = 20.0f;

@@ -129,7 +129,7 @@ void test_param_write_refusals(void)
     expect_refusal(EPAC_PARAM_TELEMETRY_HZ, EPAC_PSTATUS_OUT_OF_RANGE,
                    EPAC_CONSTRAINT_TELEMETRY_RATE, 1000.0f);
     /* a coupled bound names the parameter it bounds, with the bound: gamma
-     * 150 with m 2 breaks N_a < 1 (the field's case, issue 19) */
+     * 150 with m 2 breaks N_a < 1 */
     send_param_write(EPAC_PARAM_MASS, 2.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
@@ -666,7 +666,7 @@ static void stage(uint8_t id, float value, uint8_t status)
     }
 }
 
-/* The field's case (issue 19): with gamma at 150 (stable with m = 10),
+/* With gamma at 150 (stable with m = 10),
  * writing m = 2 alone is refused, naming gamma and its bound; staged, the
  * order does not matter: m and gamma commit together. A set whose whole is
  * unstable is refused by one answer that names gamma and the bound, and

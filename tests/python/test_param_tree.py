@@ -61,7 +61,7 @@ def value_of(port: int, name: str) -> float:
 
 
 def test_a_refusal_names_the_constraint_and_its_bound(live, tmp_path):
-    """The field's case (issue 19): with gamma 150 (stable for m = 10 at
+    """With gamma 150 (stable for m = 10 at
     v_max 2 m/s), m = 2 is refused as Unstable, naming gamma and its bound
     N_a < 1 sets: gamma < k / (dt (sigma1/m)^2 phi_max^2) = 62.5 s/m^2."""
     _, port = live

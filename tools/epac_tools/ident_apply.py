@@ -3,15 +3,15 @@
 What it writes (docs/tools.md "epac-ident"): every model parameter the
 identification gave a value (m, sigma0, sigma1, sigma2, fc, fs, vs, kba;
 those it could not identify keep the drive's value, and it says so), and
-the PI gains k and k_i that ``epac-gains pi`` designs for the crossover
-``--bandwidth`` and phase margin ``--pm`` (k_i is also the robust mode's
-integral gain; the gains are in 1/s and 1/s^2, so the identified mass
-enters the force through the drive's m). Then ParamSave.
+every gain ``epac-gains design`` gives for that model (``writes``). Then
+ParamSave.
 
-All or nothing: every value it will write is read first; when the drive
-refuses one, the ones already written are written back, in reverse order,
-and nothing is saved. ``--dry-run`` prints the writes as ``param-write``
-lines (the format ``epac-master param apply`` reads) and touches no bus.
+All or nothing: one atomic set (``ident_run.write_params``: the drive
+validates the whole configuration at the commit); on a drive without
+atomic sets every value is read first and, when the drive refuses one, the
+ones already written are written back and nothing is saved.  ``--dry-run``
+prints the writes as ``param-write`` lines (the format ``epac-master param
+apply`` reads), ``--as-sil`` as epac-sil options; neither touches a bus.
 """
 
 from __future__ import annotations
@@ -160,10 +160,10 @@ def apply(args: argparse.Namespace) -> int:
                   for n, _ in plan}
         done: list[str] = []
         try:
-            # in an order the drive takes (it validates the whole
-            # configuration at each write: ident_run._write_ordered)
-            from .ident_run import _write_ordered
-            failed = _write_ordered(link, node, dict(plan), args.timeout)
+            # one atomic set, or in an order the drive takes
+            # (ident_run.write_params)
+            from .ident_run import write_params
+            failed = write_params(link, node, dict(plan), args.timeout)
             done = [] if any(f.startswith("*:") for f in failed) else \
                 [n for n, _ in plan if not any(f.startswith(n + ":") for f in failed)]
             if failed:

@@ -658,15 +658,22 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                            f"{ripple[1] * 1e3:.3g} mm in the position ({ripple[2]:.0f} standard "
                            f"errors) over the holds: a force that depends on where the axis "
                            f"is is not the model's")
-    # the stretches for the mass start once the bristles have settled: a few
-    # pre-sliding ranges f_M / sigma0 in (sigma0 from the elastic start of
-    # the force ramps, where the log has them), at most settle_m
+    # the force windows, once: the output-error fit's segments (a
+    # break-away window up to the onset of sliding: the pre-sliding curve to
+    # f_M, bent where eq. (7)'s blend begins, at k_ba f_M)
     windows = force_windows(s["tF"], s["force"])
+    bks = find_breakaways(s, windows)
+    dt = float(np.median(np.diff(s["tB"]))) if s["tB"].size > 1 else 1e-3
+    onset = {b.t0: b.t_onset - ONSET_BEFORE_S for b in bks}
+    segs = presliding_segments(s, [(t0, onset.get(t0, t1)) for t0, t1 in windows], dt) \
+        if windows else []
+    # the stretches for the mass start once the bristles have settled: a few
+    # pre-sliding ranges f_M / sigma0 in (sigma0 from the elastic starts of
+    # those segments, where the log has them), at most settle_m
     slide_settle_m = settle_m
-    pre = presliding_segments(s, windows, float(np.median(np.diff(s["tB"])))) if windows else []
-    if pre:
+    if segs:
         from .ident_oe import initial_guess
-        s0 = initial_guess({"m": 1.0}, pre)["sigma0"]
+        s0 = initial_guess({"m": 1.0}, segs)["sigma0"]
         slide_settle_m = min(settle_m, max(SLIDE_SETTLE_RANGES * max(fit.value["fs"],
                                                                      fit.value["fc"]) / s0,
                                            SLIDE_SETTLE_MIN_M))
@@ -698,9 +705,9 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
     # z_ba = k_ba z_ss, then they creep plastically; once the creep is
     # faster than v_s, z_ss(v) drops toward f_m / sigma0 and the axis breaks
     # away: the onset lies between k_ba f_M and f_M, near k_ba f_M when v_s
-    # is small.  The output-error fit below takes the ramps up to just past
-    # the onset, so it weighs k_ba, f_M's part and v_s's as the model does.
-    bks = find_breakaways(s, windows)
+    # is small.  The output-error fit below takes the ramps up to just before
+    # the onset (the segments above), so it weighs k_ba, f_M's part and v_s's
+    # as the model does.
     oe = None
     # the plant model takes no negative damping and no f_M below f_m: a
     # sigma2 whose interval reaches below 0 is simulated as 0, an f_M the
@@ -709,12 +716,6 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
     vs_sim = params["vs"]["value"] if params["vs"]["value"] is not None else fit.value["vs"]
     fixed = {"m": m, "sigma2": max(fit.value["sigma2"], 0.0), "fc": fit.value["fc"],
              "fs": max(fs_sim, fit.value["fc"]), "vs": vs_sim}
-    dt = float(np.median(np.diff(s["tB"]))) if s["tB"].size > 1 else 1e-3
-    # a break-away window up to the onset of sliding: the pre-sliding curve
-    # to f_M, bent where eq. (7)'s blend begins, at k_ba f_M
-    onset = {b.t0: b.t_onset - ONSET_BEFORE_S for b in bks}
-    oe_windows = [(t0, onset.get(t0, t1)) for t0, t1 in windows]
-    segs = presliding_segments(s, oe_windows, dt) if windows else []
     missing = []
     if not segs:
         missing.append("sigma0, sigma1 and kba need pre-sliding segments (force ramps at "

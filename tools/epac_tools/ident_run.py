@@ -232,12 +232,12 @@ def _set_params(link: Link, node: int, values: dict, timeout: float) -> dict:
 
 
 def _restore(link: Link, node: int, saved: dict, timeout: float) -> list[str]:
-    """Write back what the run changed (``_write_ordered``, from the last
+    """Write back what the run changed (``write_params``, from the last
     changed); the failures."""
-    return _write_ordered(link, node, dict(reversed(list(saved.items()))), timeout)
+    return write_params(link, node, dict(reversed(list(saved.items()))), timeout)
 
 
-def _write_ordered(link: Link, node: int, values: dict, timeout: float) -> list[str]:
+def write_params(link: Link, node: int, values: dict, timeout: float) -> list[str]:
     """Write every value as one atomic set (``paramtree.apply_atomic``: the
     drive validates the whole configuration once, at the commit, and
     applies all or nothing), or, on a drive whose protocol has no atomic
@@ -279,12 +279,12 @@ def _write_ordered(link: Link, node: int, values: dict, timeout: float) -> list[
 def _save_then_write(link: Link, node: int, values: dict, saved: dict,
                      timeout: float) -> None:
     """What the run changes, read first into ``saved`` (once: the value
-    before the run), then written (``_write_ordered``); a ToolError names
+    before the run), then written (``write_params``); a ToolError names
     what was refused."""
     for name in values:
         if name not in saved:
             saved[name] = _read(link, node, name, timeout)
-    failed = _write_ordered(link, node, values, timeout)
+    failed = write_params(link, node, values, timeout)
     if failed:
         raise ToolError(EXIT_DRIVE, f"node {node} refused " + "; ".join(failed))
 
