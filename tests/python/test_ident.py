@@ -48,8 +48,8 @@ def test_plan_stays_inside_the_travel_and_the_budget(travel, vmax):
             v = abs(s.value)
             steady = s.duration_s - 2.0 * v / a
             assert abs(s.x_end_m - s.x_start_m) == pytest.approx(v * v / a + v * steady)
-    assert {s.kind for s in segs} == {"probe", "presliding", "reversal", "breakaway", "hold",
-                                      "accel"}
+    assert {s.kind for s in segs} == {"probe", "presliding", "reversal", "breakaway", "creep",
+                                      "hold", "accel"}
     # the mass probe comes first: out and back to where it began, within the
     # travel, at no more than 0.4 v_max
     probe = segs[0]
@@ -64,13 +64,20 @@ def test_plan_stays_inside_the_travel_and_the_budget(travel, vmax):
             dist = abs(s.x_end_m - s.x_start_m)
             assert math.sqrt(abs(s.value) * dist) <= 0.8 * vmax * (1 + 1e-9)
     # the force segments come last: the ramps and the reversal below f_m
-    # (no sliding outlasts them), then a break-away ramp each way
+    # (no sliding outlasts them), then a break-away ramp each way at each
+    # rate, then a creep ramp each way
     kinds = [s.kind for s in segs]
     first_force = kinds.index("presliding")
     assert all(k in ident.FORCE_KINDS for k in kinds[first_force:])
-    assert all(abs(s.value) < 1.0 for s in segs[first_force:] if s.kind != "breakaway")
-    assert [s.value for s in segs if s.kind == "breakaway"] == [ident.BREAKAWAY_CAP_FC,
-                                                                -ident.BREAKAWAY_CAP_FC]
+    assert all(abs(s.value) < 1.0 for s in segs[first_force:]
+               if s.kind in ("presliding", "reversal"))
+    bks = [s for s in segs if s.kind == "breakaway"]
+    assert [s.value for s in bks] == [ident.BREAKAWAY_CAP_FC, -ident.BREAKAWAY_CAP_FC] * len(
+        ident.BREAKAWAY_DURATIONS_S)
+    assert [s.duration_s for s in bks] == [d for d in ident.BREAKAWAY_DURATIONS_S
+                                           for _ in (1, -1)]
+    assert kinds[-2:] == ["creep", "creep"]
+    assert [s.value for s in segs[-2:]] == [ident.CREEP_START_REL, -ident.CREEP_START_REL]
     # the slowest hold is v_min; every hold moves settle_m (and at least
     # 0.5 s) at its speed before a steady part of 0.25 s or more
     assert min(abs(q) for q in held) == pytest.approx(lim.v_min_m_per_s)
@@ -225,12 +232,37 @@ def test_breakaway_ramps_rise_to_their_cap():
     """A break-away ramp rises from 0 over its whole segment to 5 f_m, or to
     0.9 of the force limit when that is lower, with its sign."""
     lim = ident.PlanLimits(-0.25, 0.25, 500.0, 1.0)
-    up, down = [s for s in ident.make_plan(lim) if s.kind == "breakaway"]
+    up, down = [s for s in ident.make_plan(lim) if s.kind == "breakaway"][:2]
     f = ident.force_profile(up, 50.0, 1000.0, force_max_n=1000.0)
     assert f[0] == 0.0 and np.all(np.diff(f) > 0)
     assert f[-1] == pytest.approx(5.0 * 50.0, rel=2e-3)
     f = ident.force_profile(down, 50.0, 1000.0, force_max_n=100.0)
     assert np.all(np.diff(f) < 0) and f[-1] == pytest.approx(-0.9 * 100.0, rel=2e-3)
+
+
+def test_a_creep_ramp_starts_below_the_onset_and_rises_slowly_to_its_top():
+    """A creep ramp rises at the 4 s break-away ramp's rate to 0.9 of the
+    onset it is given, then on to 4.2 f_m (under the break-away cap) by
+    the end of its slow part, and back to 0; without an onset it is
+    refused."""
+    lim = ident.PlanLimits(-0.25, 0.25, 500.0, 1.0)
+    up, down = [s for s in ident.make_plan(lim) if s.kind == "creep"]
+    rate = 1000.0
+    f = ident.force_profile(up, 50.0, rate, force_max_n=1000.0, onset_n=60.0)
+    assert f.size == int(round(up.duration_s * rate))
+    fast = 5.0 * 50.0 / 4.0                  # the 4 s ramp's rate [N/s]
+    rise = int(round(54.0 / fast * rate))
+    assert np.diff(f[:rise]) == pytest.approx(np.full(rise - 1, fast / rate), rel=1e-6)
+    slow = np.diff(f[rise + 2:int(ident.CREEP_S * rate) - 2]) * rate
+    assert slow == pytest.approx(np.full(slow.size, (4.2 * 50.0 - 54.0)
+                                         / (ident.CREEP_S - 54.0 / fast)), rel=1e-6)
+    assert np.max(f) == pytest.approx(4.2 * 50.0, rel=1e-3)
+    assert f[-1] == pytest.approx(0.0, abs=1.0) and np.all(f >= 0.0)
+    # the other way, and the cap of the force limit
+    g = ident.force_profile(down, 50.0, rate, force_max_n=150.0, onset_n=-60.0)
+    assert np.all(g <= 0.0) and np.min(g) == pytest.approx(-0.9 * 150.0, rel=1e-3)
+    with pytest.raises(BadInput, match="onset"):
+        ident.force_profile(up, 50.0, rate, force_max_n=1000.0)
 
 
 def test_force_profile_ramps_and_reverses_below_f_m():

@@ -7,6 +7,8 @@ said to be."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -88,3 +90,152 @@ def test_the_fit_refuses_what_it_cannot_use():
     with pytest.raises(BadInput, match="needs vs"):
         ident_oe.fit_presliding({k: v for k, v in FIXED.items() if k != "vs"},
                                 segments(TRUE, np.random.default_rng(1)))
+
+
+# ---- the break-away ramps --------------------------------------------------
+
+#: a plant whose Stribeck dip (v_s 1 mm/s) no velocity hold shows, with its
+#: pre-sliding range f_M / sigma0 of 1 mm and k_ba f_M below f_m
+NARROW = {"m": 10.0, "sigma0": 7.5e4, "sigma1": 2.0 * 0.5 * math.sqrt(7.5e4 * 10.0),
+          "sigma2": 1.0, "fc": 50.0, "fs": 75.0, "vs": 1e-3, "kba": 0.6}
+BK_DT = 5e-3
+
+
+def measured_ramp(params: dict, u: np.ndarray, rng) -> tuple:
+    """A ramp as the log gives it: the onset at the first measured speed
+    (noise 1 mm/s) above the fit's threshold, and the positions up to it;
+    censored at its peak when the axis never slid."""
+    x, v = ident_oe.simulate(params, u, BK_DT)
+    speed = np.abs(v[:-1] + rng.normal(0.0, 1e-3, u.size))
+    pos = np.round((x[:-1] + rng.normal(0.0, 2e-7, u.size)) / RES_M) * RES_M
+    idx = np.flatnonzero(speed > ident_fit_onset())
+    if idx.size == 0:
+        k = int(np.argmax(np.abs(u)))
+        rate = (u[k] - u[k - 10]) / (10 * BK_DT)
+        return ident_oe.Ramp(u[:k + 1], BK_DT, k, float(u[k]), float(rate), True), \
+            ident_oe.Segment(u, pos, BK_DT), None
+    n = int(idx[0])
+    rate = (u[n] - u[n - 10]) / (10 * BK_DT)
+    seg = ident_oe.Segment(u[:max(n - 2, 50)], pos[:max(n - 2, 50)], BK_DT)
+    return ident_oe.Ramp.from_measured(u, BK_DT, n, float(rate)), seg, float(u[n])
+
+
+def ident_fit_onset() -> float:
+    from epac_tools import ident_fit
+    return ident_fit.ONSET_V
+
+
+def plan_ramps(params: dict, rng) -> tuple[list, list]:
+    """The plan's break-away ramps (both ways, both rates) and creep ramps
+    on the plant: the ramps and their pre-sliding segments."""
+    from epac_tools import ident
+    ramps, segs, onsets = [], [], {}
+    for dur in ident.BREAKAWAY_DURATIONS_S:
+        for sign in (1.0, -1.0):
+            seg = ident.Segment("breakaway", "force", sign * ident.BREAKAWAY_CAP_FC, dur, 0, 0)
+            r, s, on = measured_ramp(params, ident.force_profile(seg, params["fc"],
+                                                                 1.0 / BK_DT), rng)
+            ramps.append(r)
+            segs.append(s)
+            if on is not None:
+                onsets[(sign, dur)] = on
+    for sign in (1.0, -1.0):
+        seg = ident.Segment("creep", "force", sign * ident.CREEP_START_REL,
+                            ident.CREEP_S + ident.CREEP_DOWN_S, 0, 0)
+        on = onsets[(sign, max(ident.BREAKAWAY_DURATIONS_S))]
+        r, s, _ = measured_ramp(params, ident.force_profile(seg, params["fc"], 1.0 / BK_DT,
+                                                            onset_n=on), rng)
+        ramps.append(r)
+        segs.append(s)
+    return ramps, segs
+
+
+def test_a_slower_ramp_breaks_away_nearer_f_m():
+    """In the model the onset force rises toward f_M as the ramp slows
+    against sigma0 v_s, and lies above f_m: the rate dependence the
+    break-away fit reads."""
+    onsets = []
+    for dur in (0.4, 4.0, 40.0):
+        n = int(dur / BK_DT)
+        u = 250.0 * np.arange(n) / n
+        onsets.append(ident_oe.ramp_onset_n(NARROW, ident_oe.Ramp(u, BK_DT, n - 1,
+                                                                  float(u[-1]), 250 / dur)))
+    assert NARROW["fc"] < onsets[1] < onsets[2] < NARROW["fs"]
+    assert onsets[2] - onsets[1] > 0.1 * (NARROW["fs"] - NARROW["fc"])
+    # a plant that never slides gives the ramp's last force
+    stuck = dict(NARROW, fc=500.0, fs=600.0)
+    r = ident_oe.Ramp(np.linspace(0.0, 100.0, 200), BK_DT, 199, 100.0, 100.0)
+    assert ident_oe.ramp_onset_n(stuck, r) == pytest.approx(100.0)
+
+
+def test_a_censored_ramp_only_penalises_a_model_that_slides_below_its_peak():
+    u = np.linspace(0.0, 60.0, 600)
+    r = ident_oe.Ramp(u, BK_DT, 599, 60.0, 60.0 / 3.0, censored=True)
+    assert ident_oe._bk_residual(dict(NARROW, fc=80.0, fs=100.0), r) == 0.0
+    assert ident_oe._bk_residual(dict(NARROW, fc=40.0, fs=45.0), r) < -1.0
+    with pytest.raises(BadInput, match="onset"):
+        ident_oe.Ramp.from_measured(u, BK_DT, 600, 20.0)
+
+
+@pytest.mark.parametrize("seed", [11, 12])
+def test_the_joint_fit_finds_f_m_v_s_and_k_ba_from_the_ramps(seed):
+    """From sigma0 and sigma1 off by some 10 % and no idea of f_M, v_s or
+    k_ba (the holds saw no dip), the onsets' grid and the joint output
+    error give all five back, each inside its interval."""
+    rng = np.random.default_rng(seed)
+    ramps, bk_segs = plan_ramps(NARROW, rng)
+    segs = [ident_oe.Segment(s.u, s.x, BK_DT) for s in bk_segs]
+    fixed = {k: NARROW[k] for k in ("m", "sigma2", "fc")}
+    start = {"sigma0": NARROW["sigma0"] * 1.1, "sigma1": NARROW["sigma1"] * 0.9}
+    bk = ident_oe.fit_breakaway(dict(fixed, **start), ramps)
+    joint = ident_oe.fit_joint(dict(fixed, **bk.best), ident_oe.trim_sliding(segs, 7e4),
+                               ramps, ("fs", "vs"), 1e-6, dict(start, **bk.best))
+    v, ci = joint.value, joint.ci95
+    assert v["fs"] == pytest.approx(NARROW["fs"], rel=0.05)
+    assert v["vs"] == pytest.approx(NARROW["vs"], rel=0.2)
+    assert abs(v["kba"] - NARROW["kba"]) < 0.1
+    assert v["sigma0"] == pytest.approx(NARROW["sigma0"], rel=0.05)
+    for k in ("fs", "vs", "kba", "sigma0"):
+        assert ci[k][0] < NARROW[k] < ci[k][1], (k, v[k], ci[k])
+    assert max(abs(q) for q in joint.onset_residuals_n) < 0.05 * NARROW["fc"]
+
+
+def test_onsets_that_cannot_tell_f_m_leave_it_unidentified():
+    """A plant whose every ramp is fast against sigma0 v_s breaks away near
+    f_m whatever f_M is: the profile of the onsets widens f_M's interval
+    past the limit, and the fit does not report a value."""
+    soft = dict(NARROW, sigma0=7.5e3, sigma1=2.0 * 0.5 * math.sqrt(7.5e3 * 10.0), vs=1e-4)
+    rng = np.random.default_rng(5)
+    ramps, _ = plan_ramps(soft, rng)
+    fixed = {k: soft[k] for k in ("m", "sigma0", "sigma1", "sigma2", "fc")}
+    bk = ident_oe.fit_breakaway(fixed, ramps)
+    ci, notes = ident_oe.profile_widen(fixed, ramps, bk.best,
+                                       {k: (0.99 * bk.best[k], 1.01 * bk.best[k])
+                                        for k in ("fs", "vs")})
+    assert bk.value["fs"] is None or ci["fs"][1] / ci["fs"][0] > ident_oe.BK_CI_OPEN["fs"]
+    assert ci["fs"][1] / ci["fs"][0] > 1.5 and any(n.startswith("fs") for n in notes)
+
+
+def test_trim_sliding_cuts_a_segment_where_the_axis_slides():
+    u = np.linspace(0.0, 60.0, 400)
+    x = u / 7.5e4
+    x[300:] += np.arange(100) * 2e-4               # sliding from sample 300
+    (s,) = ident_oe.trim_sliding([ident_oe.Segment(u, x, BK_DT)], 7.5e4)
+    assert 300 < s.u.size <= 312
+    assert ident_oe.trim_sliding([ident_oe.Segment(u[:40], x[:40], BK_DT)], 7.5e4) == []
+
+
+def test_substeps_follow_the_stiffness_and_a_divergence_is_reported():
+    assert ident_oe.substeps_for(TRUE, 1e-3) == ident_oe.SUBSTEPS
+    stiff = dict(TRUE, sigma0=1e9, m=0.5)
+    n = ident_oe.substeps_for(stiff, 5e-3)
+    k = n // ident_oe.SUBSTEPS
+    assert n > ident_oe.SUBSTEPS and n % ident_oe.SUBSTEPS == 0 and k & (k - 1) == 0
+    assert n <= ident_oe.SIM_SUBSTEPS_MAX
+    # sliding hard at a step the RK4 cannot follow: diverges, and says so
+    u = np.concatenate([[0.0], np.full(400, 50.0)])
+    slide = dict(TRUE, sigma0=1e6, sigma1=1.0, m=0.5, fc=1.0, fs=1.2)
+    with pytest.raises(BadInput, match="diverged"):
+        ident_oe.simulate(slide, u, 5e-3)
+    x, _ = ident_oe.simulate(slide, u, 5e-3, check=False)
+    assert not np.all(np.isfinite(x))

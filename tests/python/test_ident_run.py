@@ -69,7 +69,10 @@ def test_run_identifies_the_live_axis_and_restores_the_drive(live, tmp_path):
     # k_ba f_M (the elastic range's end, eq. (7)), and the run brought it
     # back in the PI mode for the next
     slid = [s for s in info["segments"] if s["kind"] == "breakaway"]
-    assert len(slid) == 2 and all("slid at" in s["status"] for s in slid), slid
+    assert len(slid) == 4 and all("slid at" in s["status"] for s in slid), slid
+    # then a creep ramp each way, from the 4 s ramp's onset that way
+    creep = [s for s in info["segments"] if s["kind"] == "creep"]
+    assert len(creep) == 2 and all(s["status"].startswith("done") for s in creep), creep
     assert info["fc_for_force_n"] == pytest.approx(PLANT["fc"], rel=0.02)
     doc = json.loads((out / "ident.json").read_text())
     assert doc["params"]["fc"]["value"] == pytest.approx(PLANT["fc"], rel=0.02)
@@ -77,7 +80,13 @@ def test_run_identifies_the_live_axis_and_restores_the_drive(live, tmp_path):
     assert lo < doc["params"]["m"]["value"] < hi
     assert doc["params"]["m"]["value"] == pytest.approx(PLANT["m"], rel=0.2)
     # sigma0 by output error over the pre-sliding segments of the log
-    assert doc["presliding_segments"] == 6          # 4 ramps and reversal, 2 break-aways
+    # 3 ramps and the reversal, the 4 s break-aways and the creep ramps (a
+    # 0.4 s ramp's window before its onset may be too short to be one)
+    assert 8 <= doc["presliding_segments"] <= 10
+    # every break-away ramp an onset the fit matched within a few % of f_m
+    fit = doc["breakaway_fit"]
+    assert len(fit["ramps"]) == 6
+    assert max(abs(r["residual_n"]) for r in fit["ramps"]) < 0.05 * PLANT["fc"], fit
     s0 = doc["params"]["sigma0"]
     assert s0["value"] == pytest.approx(PLANT["sigma0"], rel=0.05)
     assert s0["ci95"][0] < PLANT["sigma0"] < s0["ci95"][1]

@@ -141,17 +141,34 @@ PRESLIDING_FRACTIONS = (0.4, 0.7, -0.95)
 REVERSAL_FRACTION = 0.8
 PRESLIDING_S = 3.0
 
-#: The break-away ramps, last, one each way: the force rises slowly from
-#: rest until the axis slides (the run then drops it to 0), at most to
-#: BREAKAWAY_CAP_FC f_m (f_M/f_m is 4 at most in the model class) and
-#: BREAKAWAY_CAP_FMAX of the force limit, over BREAKAWAY_S.  The force at
-#: the onset of sliding is f_M (the static friction, eq. (23) at v = 0), and
-#: the pre-sliding curve up to it bends where eq. (7)'s blend begins, at
-#: k_ba f_M: the only segments that show k_ba when k_ba f_M > f_m.
+#: The break-away ramps, last, each way at each of BREAKAWAY_DURATIONS_S:
+#: the force rises from rest until the axis slides (the run then drops it
+#: to 0), at most to BREAKAWAY_CAP_FC f_m (f_M/f_m is 4 at most in the model
+#: class) and BREAKAWAY_CAP_FMAX of the force limit, over the duration.  In
+#: the model (eqs. (2)-(7), (24)) the bristles deflect elastically up to
+#: z_ba = k_ba z_ss, then creep plastically; once the creep passes v_s,
+#: z_ss(v) drops toward f_m / sigma0 and the axis breaks away.  A ramp slow
+#: against sigma0 v_s breaks away at f_M, a fast one soon after the blend
+#: begins (near max(k_ba f_M, f_m)): the onsets at two rates, and the creep
+#: ramps after them, trace f_M, k_ba and v_s (ident_oe.fit_breakaway).
 BREAKAWAY_CAP_FC = 5.0
 BREAKAWAY_CAP_FMAX = 0.9
-BREAKAWAY_S = 4.0
-FORCE_KINDS = ("presliding", "reversal", "breakaway")
+BREAKAWAY_DURATIONS_S = (4.0, 0.4)
+#: The creep ramps, after the break-away ramps, one each way: the force
+#: rises at the 4 s break-away ramp's rate to CREEP_START_REL of the onset
+#: of the slowest break-away ramp that slid that way, then slowly, on to
+#: CREEP_TOP_FC f_m (f_M is at most 4 f_m in the model class; under the
+#: break-away cap) over CREEP_S in all (the axis breaks away at a force
+#: nearer f_M the slower the ramp), and back to 0 over CREEP_DOWN_S when it
+#: did not slide.  A creep ramp needs a break-away onset that way: without
+#: one the run skips it.
+CREEP_START_REL = 0.9
+CREEP_TOP_FC = 4.2
+CREEP_S = 12.0
+CREEP_DOWN_S = 0.5
+FORCE_KINDS = ("presliding", "reversal", "breakaway", "creep")
+#: the force segments that end at the onset of sliding
+SLIDING_KINDS = ("breakaway", "creep")
 
 #: A hold: at least this long to settle at its speed (and at least
 #: PlanLimits.settle_m of travel), then this long of steady motion at most [s].
@@ -213,8 +230,12 @@ def make_plan(lim: PlanLimits) -> list[Segment]:
     for frac in PRESLIDING_FRACTIONS:
         segs.append(Segment("presliding", "force", frac, PRESLIDING_S, x, x))
     segs.append(Segment("reversal", "force", REVERSAL_FRACTION, PRESLIDING_S, x, x))
+    for duration in BREAKAWAY_DURATIONS_S:
+        for sign in (1.0, -1.0):
+            segs.append(Segment("breakaway", "force", sign * BREAKAWAY_CAP_FC, duration, x, x))
     for sign in (1.0, -1.0):
-        segs.append(Segment("breakaway", "force", sign * BREAKAWAY_CAP_FC, BREAKAWAY_S, x, x))
+        segs.append(Segment("creep", "force", sign * CREEP_START_REL, CREEP_S + CREEP_DOWN_S,
+                            x, x))
     total = sum(s.duration_s for s in segs)
     if total > lim.budget_s:
         raise BadInput(f"the plan takes {total:.1f} s of axis time, over the budget of "
@@ -345,12 +366,16 @@ def _trapezoid(tt: np.ndarray, v: float, duration: float, a: float):
 
 
 def force_profile(seg: Segment, fc_n: float, rate_hz: float = 1000.0,
-                  force_max_n: float = math.inf) -> np.ndarray:
+                  force_max_n: float = math.inf, onset_n: float | None = None) -> np.ndarray:
     """The forces [N] of a force segment at rate_hz, for the fitted f_m: a
     ramp from 0 to its peak over half the segment and back to 0
-    (presliding), one period of a sine (reversal), or one ramp from 0 to
-    the smaller of value f_m and BREAKAWAY_CAP_FMAX force_max_n over the
-    whole segment (breakaway: the run ends it at the onset of sliding)."""
+    (presliding), one period of a sine (reversal), one ramp from 0 to the
+    smaller of value f_m and BREAKAWAY_CAP_FMAX force_max_n over the whole
+    segment (breakaway: the run ends it at the onset of sliding), or a
+    creep ramp from the slowest break-away ramp's onset that way, onset_n [N]
+    (creep: to value |onset_n| at the 4 s break-away ramp's rate, then on
+    to CREEP_TOP_FC f_m, then down to 0 over CREEP_DOWN_S; all under the
+    break-away cap)."""
     if seg.kind not in FORCE_KINDS:
         raise ValueError(f"{seg.kind} is not a force segment")
     if not (math.isfinite(fc_n) and fc_n > 0):
@@ -358,9 +383,24 @@ def force_profile(seg: Segment, fc_n: float, rate_hz: float = 1000.0,
     n = max(2, int(round(seg.duration_s * rate_hz)))
     t = np.arange(n) / rate_hz
     peak = seg.value * fc_n
+    cap = min(BREAKAWAY_CAP_FC * fc_n, BREAKAWAY_CAP_FMAX * force_max_n)
     if seg.kind == "breakaway":
         peak = math.copysign(min(abs(peak), BREAKAWAY_CAP_FMAX * force_max_n), peak)
         return peak * t / seg.duration_s
+    if seg.kind == "creep":
+        if onset_n is None or not (math.isfinite(onset_n) and onset_n != 0.0):
+            raise BadInput("a creep ramp starts from a break-away onset that way")
+        sign = math.copysign(1.0, seg.value)
+        start = min(abs(seg.value * onset_n), cap)
+        rise_s = start / (cap / max(BREAKAWAY_DURATIONS_S))
+        up_s = seg.duration_s - CREEP_DOWN_S
+        top = max(min(CREEP_TOP_FC * fc_n, cap), start)
+        slow = (top - start) / max(up_s - rise_s, 1e-9)
+        f = np.where(t < rise_s, start * t / rise_s, start + slow * (t - rise_s))
+        f = np.minimum(f, top)
+        top = float(np.interp(up_s, t, f))
+        f = np.where(t < up_s, f, top * np.clip(1.0 - (t - up_s) / CREEP_DOWN_S, 0.0, 1.0))
+        return sign * f
     if seg.kind == "reversal":
         return peak * np.sin(2.0 * math.pi * t / seg.duration_s)
     half = 0.5 * seg.duration_s
@@ -642,7 +682,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     for s in segs:
         unit = {"hold": "m/s", "accel": "m/s^2", "move": "m/s", "probe": "m/s",
                 "presliding": "f_m", "breakaway": "f_m",
-                "reversal": "f_m"}[s.kind]
+                "reversal": "f_m", "creep": "F_on"}[s.kind]
         print(f"{s.kind:<11} {s.mode:<5} {s.value:>9.4g} {unit:<5} {s.duration_s:>8.2f} "
               f"{s.x_start_m:>9.4f} {s.x_end_m:>9.4f}")
     return EXIT_OK

@@ -67,6 +67,8 @@ HOLD_SE_BUMP_REL = 0.03
 #: the dip is seen when the slowest steady hold still has this much of the
 #: Stribeck bump, exp(-(v/v_s)^2); else f_M and v_s are not identified
 DIP_SEEN = 0.05
+#: ... and v_s's 95 % interval spans at most this factor
+DIP_VS_CI_RATIO = 4.0
 #: the least steady time a hold must have to count [s]
 HOLD_MIN_STEADY_S = 0.25
 #: batches for a hold's standard error of the mean force (the force is
@@ -404,6 +406,21 @@ def fit_mass(s: dict, fit: StaticFit,
                      f"two for its interval")
         return (est[0] if est else math.nan), (math.nan, math.nan), est, notes
     e, w = np.array(est), np.array(weights)
+    # a stretch whose speed changes at one rate throughout cannot tell the
+    # mass from its offset (v - v_0 and t - t_0 in proportion): its
+    # estimate is anything; such outliers (MASS_OUTLIER_MADS robust
+    # standard deviations off the median) are left out
+    med = float(np.median(e))
+    mad = 1.4826 * float(np.median(np.abs(e - med)))
+    keep = np.abs(e - med) <= max(MASS_OUTLIER_MADS * mad, MASS_OUTLIER_MIN_REL * abs(med))
+    if np.count_nonzero(keep) >= 2 and not np.all(keep):
+        notes_out = [f"{np.count_nonzero(~keep)} sliding stretch(es) left out of the mass: "
+                     f"{', '.join(f'{q:.4g}' for q in e[~keep])} kg against the median "
+                     f"{med:.4g} kg"]
+        e, w = e[keep], w[keep]
+        grads = [g for g, k in zip(grads, keep) if k]
+    else:
+        notes_out = []
     w = w / w.sum()
     m = float(w @ e)
     n_eff = 1.0 / float(w @ w)
@@ -417,7 +434,14 @@ def fit_mass(s: dict, fit: StaticFit,
     if np.any(e <= 0):
         notes.append("a sliding stretch gave a mass <= 0: the force is not the model's "
                      "m dv/dt + f_ss(v)")
-    return m, (m - half, m + half), est, notes
+    return m, (m - half, m + half), est, notes + notes_out
+
+
+#: the mass's outliers: further than this many robust standard deviations
+#: (1.4826 MAD) from the median of the stretches' estimates, and than this
+#: fraction of it
+MASS_OUTLIER_MADS = 5.0
+MASS_OUTLIER_MIN_REL = 0.05
 
 
 #: SetForce frames further apart than this [s] belong to different runs of
@@ -501,6 +525,50 @@ def presliding_segments(s: dict, windows, dt: float):
         u = np.interp(grid, s["tB"], s["u"])
         x = np.interp(grid, s["tD"][inside], s["pos"][inside])
         out.append(Segment(u, x - x[0], dt))
+    return out
+
+
+#: a force window that did not slide but rose above this multiple of f_m
+#: is a creep ramp that ran out of time: an onset above its peak
+CENSORED_ABOVE_FC = 1.05
+#: the rate a ramp is carried on at past its onset: its rise over the last
+#: this long [s] (at least 5 samples)
+RAMP_RATE_S = 0.05
+
+
+def breakaway_ramps(s: dict, windows, bks: list[Breakaway], fc: float, dt: float):
+    """ident_oe ramps of the force windows that slid (up to their onset)
+    and of those that rose above CENSORED_ABOVE_FC f_m without sliding (up
+    to their peak, censored), the force (TelemetryB's U) on a grid of dt
+    [s] from the window's start."""
+    from .ident_oe import Ramp
+    onset = {b.t0: b for b in bks}
+    out = []
+    for t0, t1 in windows:
+        grid = np.arange(t0, t1, dt)
+        if grid.size < 10:
+            continue
+        u = np.interp(grid, s["tB"], s["u"])
+        b = onset.get(t0)
+        if b is not None:
+            n_on = int(round((b.t_onset - t0) / dt))
+            censored = False
+        else:
+            n_on = int(np.argmax(np.abs(u)))
+            censored = True
+            if not abs(u[n_on]) > CENSORED_ABOVE_FC * fc:
+                continue
+        if not 5 <= n_on < grid.size:
+            continue
+        k = max(5, int(round(RAMP_RATE_S / dt)))
+        k = min(k, n_on)
+        rate = (u[n_on] - u[n_on - k]) / (k * dt)
+        if not rate * u[n_on] > 0:
+            continue
+        if censored:
+            out.append(Ramp(u[:n_on + 1], dt, n_on, float(u[n_on]), float(rate), True))
+        else:
+            out.append(Ramp.from_measured(u, dt, n_on, float(rate)))
     return out
 
 
@@ -678,6 +746,9 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                                                                      fit.value["fc"]) / s0,
                                            SLIDE_SETTLE_MIN_M))
     m, m_ci, m_est, m_notes = fit_mass(s, fit, slide_settle_m)
+    # outliers left out are the fit's business, not the model class's
+    notes += [n for n in m_notes if "left out of the mass" in n]
+    m_notes = [n for n in m_notes if "left out of the mass" not in n]
     if not m > 0.0:
         m_notes.append(f"the sliding stretches give a mass of {m:.4g} kg: not identified")
         m, m_ci = math.nan, (math.nan, math.nan)
@@ -686,14 +757,22 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
         params[k] = {"value": fit.value[k], "ci95": list(fit.ci95[k]), "segment": "hold"}
     v_slow = float(np.min(np.abs(v)))
     seen = math.exp(-(v_slow / fit.value["vs"]) ** 2) if fit.value["vs"] > 0 else 0.0
+    # ... and it is a dip: f_M's interval above f_m (a fit with f_M at f_m
+    # found no bump to place) and v_s's within DIP_VS_CI_RATIO (holds that
+    # stuck and slipped in a narrower dip give a wide bump anywhere)
+    vs_lo, vs_hi = fit.ci95["vs"]
+    dip = (seen >= DIP_SEEN and fit.ci95["fs"][0] > fit.value["fc"]
+           and vs_lo > 0 and vs_hi / vs_lo <= DIP_VS_CI_RATIO)
     unidentified = []
-    if seen < DIP_SEEN:
+    if not dip:
         for k in ("fs", "vs"):
             params[k] = {"value": None, "ci95": None, "segment": "hold"}
         unidentified.append(
-            f"f_M and v_s: the slowest steady hold ({v_slow:.3g} m/s) is beyond the Stribeck "
-            f"dip the fit suggests (v_s {fit.value['vs']:.3g} m/s): slower steady holds are "
-            f"needed (a stiffer loop, longer holds); not identified")
+            f"f_M and v_s: the holds do not show the Stribeck dip (the slowest steady one, "
+            f"{v_slow:.3g} m/s, against the fit's v_s {fit.value['vs']:.3g} m/s, f_M "
+            f"{fit.value['fs']:.4g} N, f_m {fit.value['fc']:.4g} N): slower steady holds "
+            f"are needed (a stiffer loop, longer holds), or the break-away ramps; not "
+            f"identified")
     params["m"] = {"value": m if math.isfinite(m) else None,
                    "ci95": list(m_ci) if all(math.isfinite(q) for q in m_ci) else None,
                    "segment": "sliding"}
@@ -717,6 +796,11 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
     fixed = {"m": m, "sigma2": max(fit.value["sigma2"], 0.0), "fc": fit.value["fc"],
              "fs": max(fs_sim, fit.value["fc"]), "vs": vs_sim}
     missing = []
+    joint = bk = None
+    ramps: list = []
+    ci_w: dict = {}
+    widen_notes: list = []
+    bristle_notes: list = []
     if not segs:
         missing.append("sigma0, sigma1 and kba need pre-sliding segments (force ramps at "
                        "rest, in the drive's force set-point mode); this log has none: not "
@@ -726,19 +810,91 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                        "the log does not give: not identified")
     else:
         from .ident_oe import fit_presliding
+        # with break-away ramps to fit after, the segments below f_m only
+        # (in a model whose f_M or v_s is wrong a ramp beyond f_m slides)
+        ramps = breakaway_ramps(s, windows, bks, fit.value["fc"], dt)
+        below = [sg for sg in segs if float(np.max(np.abs(sg.u))) < fit.value["fc"]]
+        first = below if below and any(not r.censored for r in ramps) else segs
         try:
-            oe = fit_presliding(fixed, segs, noise_floor_m=position_res_m)
+            oe = fit_presliding(fixed, first, noise_floor_m=position_res_m)
         except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
             oe = None
             missing.append(f"sigma0, sigma1 and kba: the output-error fit did not converge "
                            f"({exc}); not identified")
-    if oe is not None:
+    # the break-away ramps' onsets give f_M, v_s and k_ba; the bristles'
+    # creep before an onset shows k_ba and v_s.  From the pre-sliding fit's
+    # sigma0 and sigma1 (segments below f_m only: a ramp beyond it slides
+    # in a model whose f_M is wrong), the onsets' best f_M, v_s, k_ba
+    # (ident_oe.fit_breakaway), then all five by output error over every
+    # segment and the onsets together (fit_joint), f_M's and v_s's
+    # intervals checked on the onsets' profile (profile_widen).  f_M comes
+    # from the onsets where they pin it, else from the holds' dip; v_s from
+    # the onsets where they pin it, else from the holds' dip.
+    if oe is not None and ramps and not all(r.censored for r in ramps):
+        from .ident_oe import fit_breakaway, fit_joint, profile_widen, trim_sliding
+        try:
+            start = {k: oe.value[k] for k in ("sigma0", "sigma1")}
+            bk = fit_breakaway(dict(fixed, **start, kba=oe.value["kba"] or 0.5), ramps)
+            weight = max(oe.rms_residual_m, position_res_m) * math.sqrt(oe.corr_samples)
+            joint_segs = trim_sliding(segs, start["sigma0"])
+            joint = fit_joint(dict(fixed, **bk.best), joint_segs, ramps, ("fs", "vs"), weight,
+                              dict(start, **bk.best))
+            ci_w, widen_notes = profile_widen(
+                {k: v for k, v in dict(fixed, **joint.best).items()
+                 if k not in ("fs", "vs", "kba")},
+                ramps, {k: joint.best[k] for k in ("fs", "vs", "kba")}, joint.ci95)
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError, BadInput) as exc:
+            missing.append(f"the break-away fit did not converge ({exc}); sigma0, sigma1 "
+                           f"and kba from the pre-sliding alone")
+            joint = None
+    if joint is not None:
+        from .ident_oe import BK_CI_OPEN
+        for k in ("sigma0", "sigma1", "kba"):
+            params[k] = {"value": joint.value[k],
+                         "ci95": None if joint.ci95[k] is None else list(joint.ci95[k]),
+                         "segment": "presliding+breakaway"}
+        missing += [n for n in joint.notes if "not identified" in n
+                    and not n.startswith(("fs", "vs"))]
+        # holds whose f_M the onsets contradict saw no dip: stick-slip in a
+        # narrower one biases their forces (their v_s goes with it)
+        fs_ci = ci_w.get("fs")
+        if dip and joint.value["fs"] is not None and fs_ci is not None and not (
+                fs_ci[0] <= fit.value["fs"] <= fs_ci[1]):
+            dip = False
+            for k in ("fs", "vs"):
+                params[k] = {"value": None, "ci95": None, "segment": "hold"}
+            notes.append(f"the holds' f_M {fit.value['fs']:.4g} N lies outside the "
+                         f"break-away onsets' interval {fs_ci[0]:.4g} .. {fs_ci[1]:.4g} N: "
+                         f"their dip is left out")
+        for k in ("fs", "vs"):
+            ci_k = ci_w.get(k)
+            pinned = joint.value[k] is not None and ci_k is not None and (
+                ci_k[1] / ci_k[0] <= BK_CI_OPEN[k])
+            if pinned:
+                params[k] = {"value": joint.value[k], "ci95": list(ci_k),
+                             "segment": "breakaway"}
+                notes += [n for n in widen_notes if n.startswith(k)]
+            elif not dip:
+                params[k] = {"value": None, "ci95": None, "segment": "breakaway"}
+                why = next((n for n in joint.notes + widen_notes if n.startswith(k)), "")
+                missing.append(f"{k}: neither the holds (no dip) nor the break-away onsets "
+                               f"pin it ({why}); not identified")
+        # the per-parameter outcome above replaces the holds' verdict
+        unidentified[:] = [n for n in unidentified if not n.startswith("f_M and v_s")]
+        if joint.rms_residual_m > 5.0 * position_res_m:
+            bristle_notes.append(
+                f"pre-sliding residual RMS {joint.rms_residual_m:.3g} m is "
+                f"{joint.rms_residual_m / position_res_m:.0f}x the position's noise floor "
+                f"{position_res_m:.3g} m: the bristle dynamics are not the model's "
+                f"(eqs. (2)-(7))")
+    if oe is not None and joint is None:
         for k in ("sigma0", "sigma1", "kba"):
             if oe.value[k] is not None:
                 params[k] = {"value": oe.value[k], "ci95": list(oe.ci95[k]),
                              "segment": "presliding"}
-        class_notes += [n for n in oe.notes if "not the model's" in n]
+        bristle_notes += [n for n in oe.notes if "not the model's" in n]
         missing += [n for n in oe.notes if "not identified" in n]
+    class_notes += bristle_notes
     doc = {"log": str(path), "node": s["node"],
            "params": {k: params[k] for k in PARAM_NAMES},
            "load_n": {"value": fit.load_n, "ci95": list(fit.load_ci95)},
@@ -752,20 +908,30 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
            "breakaways": [dataclasses.asdict(b) for b in bks],
            "breakaway_force_n": (float(np.mean([abs(b.force_n) for b in bks]))
                                  if bks else None),
-           "presliding_rms_m": None if oe is None else oe.rms_residual_m,
+           "breakaway_fit": None if joint is None else {
+               "free": ["fs", "vs", "kba"],
+               "ramps": [{"onset_n": r.f_on, "rate_n_per_s": r.rate_n_per_s,
+                          "censored": r.censored, "residual_n": q}
+                         for r, q in zip(ramps, joint.onset_residuals_n)]},
+           "presliding_rms_m": (joint.rms_residual_m if joint is not None else
+                                None if oe is None else oe.rms_residual_m),
            "stribeck_exponent": None if delta is None else {"value": delta[0],
                                                             "ci95": list(delta[1])},
            "position_ripple": None if ripple is None else {
                "amplitude_n": ripple[0], "period_m": ripple[1], "sigmas": ripple[2]},
-           "model_class_ok": fit.model_class_ok and not m_notes and not shape_notes and (
-               oe is None
-                                                                     or oe.model_class_ok),
+           "model_class_ok": (fit.model_class_ok and not m_notes and not shape_notes
+                              and not bristle_notes),
            "model_class_notes": class_notes,
            "not_identified": unidentified + missing,
            "notes": notes}
+    model = dict(fixed, **{k: params[k]["value"] for k in ("sigma0", "sigma1", "kba", "fs", "vs")
+                           if params[k]["value"] is not None})
+    if joint is not None:
+        model.update(joint.best)            # drawn with its best, pinned or not
     return doc, {"holds": holds, "fit": fit, "presliding": segs, "oe": oe,
-                 "fixed": None if oe is None else dict(
-                     fixed, **{k: v for k, v in oe.value.items() if v is not None})}
+                 "rms_m": (joint.rms_residual_m if joint is not None else
+                           None if oe is None else oe.rms_residual_m),
+                 "fixed": None if oe is None else model}
 
 
 def write_json(doc: dict, path: Path) -> None:
@@ -808,7 +974,7 @@ def plot_presliding(figs: dict, loop_path: Path, overlay_path: Path) -> bool:
         ax.grid(True, alpha=0.3)
     axes[0, 0].legend(fontsize=8)
     axes[-1, 0].set_xlabel("t in the segment [s]")
-    fig2.suptitle(f"output error: RMS {oe.rms_residual_m * 1e6:.3g} um")
+    fig2.suptitle(f"output error: RMS {figs['rms_m'] * 1e6:.3g} um")
     ax1.set_xlabel("displacement from the segment's start [um]")
     ax1.set_ylabel("force [N]")
     val = {k: v for k, v in oe.value.items() if v is not None}

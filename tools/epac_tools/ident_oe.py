@@ -6,7 +6,12 @@ position is compared with the measured one (docs/tools.md "epac-ident").
 
 With the static map and the mass from the holds and ramps held fixed, the
 three are found by Levenberg-Marquardt on log sigma0, log sigma1 and
-logit k_ba (every value the search can reach is a valid plant). Each
+logit k_ba (every value the search can reach is a valid plant).  The
+break-away ramps add f_M and v_s: the force at which the model slides
+under each ramp's forces is compared with the measured onset
+(``fit_breakaway``), then all five are fitted to the positions and the
+onsets together (``fit_joint``), f_M's and v_s's intervals checked on the
+onsets' profile (``profile_widen``). Each
 segment starts at rest, where the force balance gives the bristles'
 deflection z0 = u(0) / sigma0 (eqs. (2), (8) at v = 0). The intervals are
 the Gauss-Newton covariance of the residuals, widened by the residuals'
@@ -32,8 +37,34 @@ OE_NAMES = ("sigma0", "sigma1", "kba")
 #: how much better than the blend beyond the largest force a fitted k_ba
 #: must explain the data to be reported (a chi^2 of one parameter)
 KBA_EVIDENCE_CHI2 = 25.0
-#: RK4 steps per period of the force (the SIL's own, sil_world.h)
+#: RK4 steps per period of the force, at least (the SIL's own, sil_world.h)
 SUBSTEPS = 10
+#: ... and more where the plant is stiffer: h |lambda| within this, lambda
+#: the fastest of the bristles' rates at rest (the roots of m s^2 +
+#: (sigma1 + sigma2) s + sigma0) and in sliding up to SIM_V_REF (sigma0 |v|
+#: / f_m, eq. (2)); a trial plant of a fit that slides faster than that may
+#: diverge, which simulate reports
+SIM_H_LAMBDA = 1.0
+SIM_V_REF_M_PER_S = 0.02
+SIM_SUBSTEPS_MAX = 640
+
+
+def substeps_for(params: dict, dt: float) -> int:
+    """RK4 steps per period dt [s] for the plant params: SUBSTEPS times a
+    power of two (so that nearby plants of a fit share it), at most
+    SIM_SUBSTEPS_MAX."""
+    m, s0 = float(params["m"]), float(params["sigma0"])
+    tr = (float(params["sigma1"]) + max(float(params["sigma2"]), 0.0)) / m
+    disc = 0.25 * tr * tr - s0 / m
+    ring = 0.5 * tr + math.sqrt(disc) if disc > 0 else math.sqrt(s0 / m)
+    slide = s0 * SIM_V_REF_M_PER_S / float(params["fc"])
+    need = max(ring, slide) * dt / SIM_H_LAMBDA
+    if not math.isfinite(need):
+        return SIM_SUBSTEPS_MAX
+    n = SUBSTEPS
+    while n < need and 2 * n <= SIM_SUBSTEPS_MAX:
+        n *= 2
+    return n
 
 
 def _lib():
@@ -50,10 +81,12 @@ def _lib():
 
 
 def simulate(params: dict, u: np.ndarray, dt: float, v0: float = 0.0,
-             z0: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+             z0: float | None = None, check: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """The plant's x and v [m, m/s] at the start of each of the forces u [N]
     (each held over dt [s]) and after the last, from x = 0; z0 defaults to
-    u[0] / sigma0, the deflection at rest under the first force."""
+    u[0] / sigma0, the deflection at rest under the first force.  A
+    simulation that diverged (a plant sliding faster than its substeps
+    follow) raises BadInput, unless check is False."""
     u = np.ascontiguousarray(u, dtype=float)
     if u.ndim != 1 or u.size == 0:
         raise BadInput("the forces must be a non-empty sequence")
@@ -64,10 +97,13 @@ def simulate(params: dict, u: np.ndarray, dt: float, v0: float = 0.0,
     v = np.empty(u.size + 1)
     dp = ctypes.POINTER(ctypes.c_double)
     rc = _lib().sil_plant_simulate(p.ctypes.data_as(dp), float(v0), float(z0),
-                                   u.ctypes.data_as(dp), u.size, float(dt), SUBSTEPS,
+                                   u.ctypes.data_as(dp), u.size, float(dt),
+                                   substeps_for(params, dt),
                                    x.ctypes.data_as(dp), v.ctypes.data_as(dp))
     if rc != 0:
         raise BadInput(f"the plant refuses these parameters or forces: {params}")
+    if check and not (np.all(np.isfinite(x)) and np.all(np.isfinite(v))):
+        raise BadInput(f"the simulation diverged: {params}")
     return x, v
 
 
@@ -118,13 +154,67 @@ def _from_theta(th: np.ndarray) -> dict:
             "kba": 1.0 / (1.0 + math.exp(-th[2]))}
 
 
+#: a simulated position that diverged counts as this far off [m]
+DIVERGED_M = 1.0
+#: the joint fit's position residuals, in units of their weight, at most
+RESIDUAL_CLIP = 1.0e4
+
+
+def _sim_x(p: dict, s: Segment) -> np.ndarray:
+    """The model's position over a segment; where a trial plant slides
+    faster than its substeps follow and diverges, DIVERGED_M off (a
+    residual the fit steps away from)."""
+    x, _ = simulate(p, s.u, s.dt, check=False)
+    return np.nan_to_num(x[:-1], nan=DIVERGED_M, posinf=DIVERGED_M, neginf=-DIVERGED_M)
+
+
 def _residuals(th: np.ndarray, fixed: dict, segs: Sequence[Segment]) -> np.ndarray:
     p = dict(fixed, **_from_theta(th))
+    return np.concatenate([_sim_x(p, s) - s.x for s in segs])
+
+
+#: a segment's positions are compared up to where the axis has moved
+#: plastically by more than this many of its elastic deflections |u| /
+#: sigma0 (beyond it slides: an open-loop simulation of a slip leaves the
+#: axis within samples, and the onset residuals weigh the slip)
+TRIM_PLASTIC_REL = 2.0
+#: ... and at least this far [m] (the encoder's counts)
+TRIM_MIN_M = 2.0e-5
+
+
+def trim_sliding(segs: Sequence[Segment], sigma0: float) -> list[Segment]:
+    """The segments cut where the axis begins to slide (TRIM_PLASTIC_REL);
+    one left with fewer than 50 samples is dropped."""
     out = []
     for s in segs:
-        x, _ = simulate(p, s.u, s.dt)
-        out.append(x[:-1] - s.x)
-    return np.concatenate(out)
+        reach = np.maximum.accumulate(np.abs(s.u)) / sigma0
+        plastic = np.abs(s.x - (s.u - s.u[0]) / sigma0)
+        over = np.flatnonzero(plastic > np.maximum(TRIM_PLASTIC_REL * reach, TRIM_MIN_M))
+        n = int(over[0]) if over.size else s.u.size
+        if n >= 50:
+            out.append(Segment(s.u[:n], s.x[:n], s.dt))
+    return out
+
+
+def _jacobian(fun, th: np.ndarray, r: np.ndarray, rel_step: float) -> np.ndarray:
+    """Forward differences of fun at th (r = fun(th)); a step the plant
+    refuses or that diverges is taken backwards, and a column neither way
+    gives is 0 (the fit does not move that coordinate, its interval is
+    open)."""
+    jac = np.zeros((r.size, th.size))
+    for j in range(th.size):
+        step = rel_step * max(1.0, abs(th[j]))
+        for h in (step, -step):
+            t2 = th.copy()
+            t2[j] += h
+            try:
+                col = (fun(t2) - r) / h
+            except BadInput:
+                continue
+            if np.all(np.isfinite(col)):
+                jac[:, j] = col
+                break
+    return jac
 
 
 def _corr_length(r: np.ndarray) -> float:
@@ -172,12 +262,7 @@ def fit_presliding(fixed: dict, segs: Sequence[Segment], noise_floor_m: float = 
     lam = 1e-3
     it = 0
     for it in range(1, max_iter + 1):
-        jac = np.empty((r.size, th.size))
-        for j in range(th.size):
-            step = 1e-4 * max(1.0, abs(th[j]))
-            t2 = th.copy()
-            t2[j] += step
-            jac[:, j] = (_residuals(t2, fixed, segs) - r) / step
+        jac = _jacobian(lambda q: _residuals(q, fixed, segs), th, r, 1e-4)
         jtj = jac.T @ jac
         g = jac.T @ r
         improved = False
@@ -247,3 +332,453 @@ def fit_presliding(fixed: dict, segs: Sequence[Segment], noise_floor_m: float = 
                      f"position's noise floor {noise_floor_m:.3g} m: the bristle dynamics are "
                      f"not the model's (eqs. (2)-(7))")
     return OEFit(value, ci, rms, noise_floor_m, corr, it, notes)
+
+
+# ---- the break-away ramps ------------------------------------------------------
+#
+# In the model a force ramp at rest deflects the bristles elastically up to
+# z_ba = k_ba z_ss(v) (eq. (24)); beyond, they creep (eq. (7)'s blend), and
+# the creep speeds up until it passes v_s, where z_ss(v) drops toward
+# f_m / sigma0 and the axis breaks away.  A slow ramp (rate << sigma0 v_s)
+# breaks away near f_M, a fast one soon after the blend begins, near
+# max(k_ba f_M, f_m): the onset force against the ramp's rate traces f_M,
+# k_ba and v_s (through sigma0 v_s) together, where neither the holds (a
+# Stribeck dip too narrow for a velocity loop to hold steady in) nor the
+# elastic part of a ramp can.
+
+#: the onset of sliding in the simulated ramps: the speed that marks it in
+#: the measured ones (ident_fit.ONSET_V) [m/s]
+RAMP_ONSET_V = 0.02
+#: a ramp is simulated on past its measured onset, at its rate, by this
+#: fraction of the onset force more (beyond: the model's onset is "later")
+RAMP_EXTEND_REL = 0.6
+#: the onset force's own uncertainty beyond the sampling [fraction]
+RAMP_FORCE_REL = 2.0e-3
+#: what the break-away fit may free, in its coordinates' order
+BK_NAMES = ("fs", "vs", "kba")
+#: the bounds of those coordinates: log(f_M - f_m) [N], log v_s [m/s],
+#: logit k_ba
+BK_LO = np.array([math.log(1e-6), math.log(1e-7), -12.0])
+BK_HI = np.array([math.log(1e7), math.log(10.0), 12.0])
+
+
+@dataclasses.dataclass
+class Ramp:
+    """One break-away ramp: the forces u [N] applied from rest, one per dt
+    [s], up to and including the sample at which the axis was first seen
+    sliding (index n_on, its force f_on [N]), then the ramp carried on at
+    its rate (rate_n_per_s, signed) by RAMP_EXTEND_REL of f_on."""
+    u: np.ndarray
+    dt: float
+    n_on: int
+    f_on: float
+    rate_n_per_s: float
+    #: the axis did not slide up to f_on (a creep ramp's peak): the model
+    #: must not slide below it either
+    censored: bool = False
+
+    @classmethod
+    def from_measured(cls, u: np.ndarray, dt: float, n_on: int,
+                      rate_n_per_s: float) -> "Ramp":
+        u = np.asarray(u, dtype=float)
+        if not 0 < n_on < u.size:
+            raise BadInput("a ramp's onset must lie inside its forces")
+        f_on = float(u[n_on])
+        extra = RAMP_EXTEND_REL * abs(f_on)
+        n_ext = max(2, int(math.ceil(extra / max(abs(rate_n_per_s) * dt, 1e-12))))
+        n_ext = min(n_ext, 200000)
+        tail = f_on + rate_n_per_s * dt * np.arange(1, n_ext + 1)
+        return cls(np.concatenate([u[:n_on + 1], tail]), dt, n_on, f_on, rate_n_per_s)
+
+    @property
+    def sigma_n(self) -> float:
+        """The onset force's standard uncertainty [N]: a sample of the
+        ramp (the onset is seen at a sample) and RAMP_FORCE_REL of it."""
+        return math.hypot(abs(self.rate_n_per_s) * self.dt, RAMP_FORCE_REL * abs(self.f_on))
+
+
+def ramp_onset_n(params: dict, ramp: Ramp) -> float:
+    """The force [N] at which the model slides (speed RAMP_ONSET_V) under
+    the ramp's forces, interpolated between samples; the ramp's last force
+    when it does not."""
+    # past the onset the model slides: where its substeps no longer follow
+    # it, it diverges, which is sliding too
+    _, v = simulate(params, ramp.u, ramp.dt, check=False)
+    speed = np.nan_to_num(np.abs(v[:-1]), nan=np.inf)
+    idx = np.flatnonzero(speed > RAMP_ONSET_V)
+    if idx.size == 0:
+        return float(ramp.u[-1])
+    k = int(idx[0])
+    if k == 0:
+        return float(ramp.u[0])
+    frac = (RAMP_ONSET_V - speed[k - 1]) / (speed[k] - speed[k - 1])
+    return float(ramp.u[k - 1] + frac * (ramp.u[k] - ramp.u[k - 1]))
+
+
+@dataclasses.dataclass
+class BreakawayFit:
+    value: dict
+    ci95: dict
+    #: the best values, also of those the onsets do not pin
+    best: dict
+    residuals_n: list
+    chi2: float
+    notes: list
+
+
+def _bk_theta(p: dict, free: Sequence[str]) -> np.ndarray:
+    full = {"fs": math.log(max(p["fs"] - p["fc"], 1e-6)),
+            "vs": math.log(p["vs"]),
+            "kba": math.log(min(max(p["kba"], 1e-5), 1 - 1e-5)
+                            / (1.0 - min(max(p["kba"], 1e-5), 1 - 1e-5)))}
+    return np.array([full[k] for k in free])
+
+
+def _bk_params(th: np.ndarray, fixed: dict, free: Sequence[str]) -> dict:
+    lo = np.array([BK_LO[BK_NAMES.index(k)] for k in free])
+    hi = np.array([BK_HI[BK_NAMES.index(k)] for k in free])
+    th = np.clip(th, lo, hi)
+    p = dict(fixed)
+    for k, t in zip(free, th):
+        if k == "fs":
+            p["fs"] = fixed["fc"] + math.exp(t)
+        elif k == "vs":
+            p["vs"] = math.exp(t)
+        else:
+            p["kba"] = 1.0 / (1.0 + math.exp(-t))
+    return p
+
+
+def _bk_residual(p: dict, r: Ramp) -> float:
+    f = ramp_onset_n(p, r)
+    if r.censored:
+        # only a model that slides before the peak is wrong
+        return min(abs(f) - abs(r.f_on), 0.0) / r.sigma_n
+    return (f - r.f_on) / r.sigma_n
+
+
+def _bk_residuals(th, fixed, free, ramps) -> np.ndarray:
+    p = _bk_params(th, fixed, free)
+    return np.array([_bk_residual(p, r) for r in ramps])
+
+
+#: the starting grid of the break-away fit: v_s [m/s], k_ba, and f_M as a
+#: multiple of the largest onset force (a fast ramp breaks away below f_M)
+BK_GRID_VS = np.geomspace(3e-5, 3e-2, 7)
+BK_GRID_KBA = (0.3, 0.6, 0.9)
+BK_GRID_FS = (1.0, 1.2, 1.6)
+#: an interval wider than this is no estimate: hi / lo for f_M and v_s,
+#: hi - lo for k_ba
+BK_CI_MAX = {"fs": 1.2, "vs": 2.0, "kba": 0.2}
+#: ... and one wider than this is none (the value is not reported)
+BK_CI_OPEN = {"fs": 2.0, "vs": 30.0, "kba": 0.6}
+
+
+def fit_breakaway(fixed: dict, ramps: Sequence[Ramp], free: Sequence[str] = BK_NAMES,
+                  max_iter: int = 40, start: dict | None = None) -> BreakawayFit:
+    """f_M, v_s and k_ba (those of ``free``) from the onset forces of the
+    break-away ramps, by least squares on the model's onsets (the plant
+    model simulated over each ramp), the rest of the model in ``fixed``
+    (m, sigma0, sigma1, sigma2, fc, and fs, vs, kba where not free).  A
+    grid over the free parameters starts Levenberg-Marquardt; the 95 %
+    intervals are the Gauss-Newton covariance, its scale the larger of the
+    residuals' variance and the onsets' own (Ramp.sigma_n).  A parameter
+    the onsets do not pin (its interval is wider than BK_CI_MAX,
+    or is open) is returned as None with a note."""
+    free = tuple(k for k in BK_NAMES if k in free)
+    if not ramps:
+        raise BadInput("no break-away ramp to fit")
+    if not free:
+        raise BadInput("nothing to fit")
+    need = ("m", "sigma0", "sigma1", "sigma2", "fc") + tuple(
+        k for k in BK_NAMES if k not in free)
+    for k in need:
+        if not (k in fixed and fixed[k] is not None and math.isfinite(fixed[k])):
+            raise BadInput(f"the break-away fit needs {k}")
+    if all(r.censored for r in ramps):
+        raise BadInput("no break-away ramp slid: the onsets give no force to fit")
+    f_top = max(abs(r.f_on) for r in ramps if not r.censored)
+    grid = {"fs": [max(g * f_top, fixed["fc"] * 1.0001) for g in BK_GRID_FS],
+            "vs": list(BK_GRID_VS), "kba": list(BK_GRID_KBA)}
+    base = dict(fixed)
+    base.setdefault("fs", f_top)
+    base.setdefault("vs", 1e-3)
+    base.setdefault("kba", 0.5)
+    best, best_cost = None, math.inf
+    import itertools
+    combos = list(itertools.product(*(grid[k] for k in free)))
+    if start is not None:
+        combos.insert(0, tuple(start[k] for k in free))
+    for combo in combos:
+        p = dict(base, **dict(zip(free, combo)))
+        th = _bk_theta(p, free)
+        try:
+            r = _bk_residuals(th, fixed, free, ramps)
+        except BadInput:
+            continue
+        c = float(r @ r)
+        if c < best_cost:
+            best, best_cost = th, c
+    if best is None:
+        raise BadInput("the plant refuses every starting point of the break-away fit")
+    lo = np.array([BK_LO[BK_NAMES.index(k)] for k in free])
+    hi = np.array([BK_HI[BK_NAMES.index(k)] for k in free])
+    th = best
+    fixed_all = dict(base, **{k: fixed[k] for k in fixed})
+    r = _bk_residuals(th, fixed_all, free, ramps)
+    cost = float(r @ r)
+    lam = 1e-2
+    jac = np.zeros((r.size, th.size))
+    for _ in range(max_iter):
+        jac = _jacobian(lambda q: _bk_residuals(q, fixed_all, free, ramps), th, r, 1e-3)
+        jtj, g = jac.T @ jac, jac.T @ r
+        improved = False
+        done = False
+        for _ in range(10):
+            cand = np.clip(th + np.linalg.solve(jtj + lam * np.diag(np.diag(jtj) + 1e-12), -g),
+                           lo, hi)
+            rc = _bk_residuals(cand, fixed_all, free, ramps)
+            c = float(rc @ rc)
+            if c < cost:
+                done = cost - c < 1e-8 * max(cost, 1e-30)
+                th, r, cost, lam, improved = cand, rc, c, max(lam / 10.0, 1e-9), True
+                break
+            lam *= 10.0
+        if not improved or done:
+            break
+    n, npar = r.size, th.size
+    s2 = max(cost / (n - npar), 1.0) if n > npar else 1.0
+    from .ident import t975
+    tq = t975(n - npar) if n > npar else 1.96
+    cov = s2 * np.linalg.pinv(jac.T @ jac)
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    p_best = _bk_params(th, fixed_all, free)
+    value, ci, notes = {}, {}, []
+    for j, k in enumerate(free):
+        a, b = th[j] - tq * sd[j], th[j] + tq * sd[j]
+        pa = _bk_params(np.where(np.arange(th.size) == j, a, th), fixed_all, free)[k]
+        pb = _bk_params(np.where(np.arange(th.size) == j, b, th), fixed_all, free)[k]
+        val = p_best[k]
+        lo_k, hi_k = min(pa, pb), max(pa, pb)
+        at_bound = th[j] <= lo[j] + 1e-9 or th[j] >= hi[j] - 1e-9
+        if k == "kba":
+            spread = hi_k - lo_k
+        else:
+            spread = hi_k / lo_k if lo_k > 0 else math.inf
+        if at_bound or not (sd[j] > 0 and math.isfinite(sd[j])) or \
+                not spread <= BK_CI_OPEN[k]:
+            notes.append(f"{k}: the break-away onsets do not pin it (best {val:.4g}, 95 % "
+                         f"interval {lo_k:.4g} .. {hi_k:.4g}); not identified")
+            value[k], ci[k] = None, None
+        else:
+            if not spread <= BK_CI_MAX[k]:
+                notes.append(f"{k}: the break-away onsets pin it loosely ({val:.4g}, 95 % "
+                             f"interval {lo_k:.4g} .. {hi_k:.4g})")
+            value[k], ci[k] = val, (lo_k, hi_k)
+    res = [float(q) * rr.sigma_n for q, rr in zip(r, ramps)]
+    return BreakawayFit(value, ci, {k: p_best[k] for k in free}, res, cost, notes)
+
+
+def _lm(fun, th: np.ndarray, lo: np.ndarray, hi: np.ndarray, max_iter: int,
+        rel_step: float = 1e-4):
+    """Levenberg-Marquardt on residuals fun(theta) inside [lo, hi]:
+    (theta, residuals, Jacobian, cost, iterations).  A candidate the plant
+    refuses, or whose cost is not finite, is a failed step."""
+    th = np.clip(th, lo, hi)
+    r = fun(th)
+    cost = float(r @ r)
+    lam = 1e-3
+    jac = np.zeros((r.size, th.size))
+    it = 0
+    for it in range(1, max_iter + 1):
+        jac = _jacobian(fun, th, r, rel_step)
+        jtj, g = jac.T @ jac, jac.T @ r
+        improved = done = False
+        for _ in range(12):
+            cand = np.clip(th + np.linalg.solve(jtj + lam * np.diag(np.diag(jtj) + 1e-30), -g),
+                           lo, hi)
+            try:
+                rc = fun(cand)
+            except BadInput:
+                lam *= 10.0
+                continue
+            with np.errstate(over="ignore", invalid="ignore"):
+                c = float(rc @ rc)
+            if not math.isfinite(c):
+                lam *= 10.0
+                continue
+            if c < cost:
+                done = cost - c < 1e-10 * cost
+                th, r, cost, lam, improved = cand, rc, c, max(lam / 10.0, 1e-9), True
+                break
+            lam *= 10.0
+        if not improved or done:
+            break
+    return th, r, jac, cost, it
+
+
+#: what the joint fit may free beyond OE_NAMES
+JOINT_EXTRA = ("fs", "vs")
+#: its starting grid: k_ba, and f_M - f_m as multiples of the onsets' best
+JOINT_GRID_KBA = (0.3, 0.5, 0.7, 0.9)
+JOINT_GRID_FS = (0.7, 1.0, 1.5)
+
+
+@dataclasses.dataclass
+class JointFit:
+    value: dict
+    ci95: dict
+    #: the best values, also of those not pinned
+    best: dict
+    rms_residual_m: float
+    onset_residuals_n: list
+    notes: list
+
+
+def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
+              extra: Sequence[str], weight_m: float, start: dict,
+              max_iter: int = 40) -> JointFit:
+    """sigma0, sigma1, k_ba and those of ``extra`` (f_M, v_s) by output
+    error over the pre-sliding segments (their positions, each residual
+    over weight_m [m]: the first fit's residual scale) and the break-away
+    ramps' onsets (each over its Ramp.sigma_n) together, from start (k_ba,
+    f_M and v_s first alone, from the best of a grid, sigma0 and sigma1
+    held; then all).  The onsets give f_M and v_s where the holds did not
+    see the dip; the creep of the bristles before them shows k_ba and v_s.
+    95 % intervals from the Gauss-Newton covariance (its scale below); a
+    parameter whose interval is wider than BK_CI_OPEN is returned as None,
+    with a note."""
+    extra = tuple(k for k in JOINT_EXTRA if k in extra)
+    names = OE_NAMES + extra
+    if not segs:
+        raise BadInput("no pre-sliding segment to fit")
+    if not (weight_m > 0 and math.isfinite(weight_m)):
+        raise BadInput("the position residuals' weight must be > 0")
+    lo = np.concatenate([THETA_LO, [BK_LO[BK_NAMES.index(k)] for k in extra]])
+    hi = np.concatenate([THETA_HI, [BK_HI[BK_NAMES.index(k)] for k in extra]])
+
+    def params(th: np.ndarray) -> dict:
+        th = np.clip(th, lo, hi)
+        p = dict(fixed, **_from_theta(th[:3]))
+        return _bk_params(th[3:], p, extra) if extra else p
+
+    def fun(th: np.ndarray) -> np.ndarray:
+        p = params(th)
+        # a trial plant that slides where the axis did not is off by the
+        # slide: bounded, so that one such segment cannot swamp the rest
+        out = [np.clip((_sim_x(p, s) - s.x) / weight_m, -RESIDUAL_CLIP, RESIDUAL_CLIP)
+               for s in segs]
+        out.append(np.array([_bk_residual(p, r) for r in ramps]))
+        return np.concatenate(out)
+
+    p0 = dict(fixed, **start)
+    th0 = np.concatenate([_to_theta(p0), _bk_theta(p0, extra) if extra else []])
+    # first k_ba (and f_M, v_s) alone, sigma0 and sigma1 held where the
+    # fit below f_m put them: from the best of a grid, then by
+    # Levenberg-Marquardt; then all together
+    sub = [2] + list(range(3, 3 + len(extra)))
+
+    def fun_sub(q: np.ndarray) -> np.ndarray:
+        full = th0.copy()
+        full[sub] = q
+        return fun(full)
+
+    best_q, best_c = th0[sub], math.inf
+    grid = {"kba": [math.log(k / (1 - k)) for k in JOINT_GRID_KBA],
+            "fs": [th0[3 + extra.index("fs")] + math.log(f) for f in JOINT_GRID_FS]
+            if "fs" in extra else [],
+            "vs": [math.log(v) for v in BK_GRID_VS] if "vs" in extra else []}
+    import itertools
+    axes = [grid["kba"]] + [grid[k] for k in extra]
+    for combo in [tuple(th0[sub])] + list(itertools.product(*axes)):
+        try:
+            rr = fun_sub(np.array(combo))
+        except BadInput:
+            continue
+        c = float(rr @ rr)
+        if c < best_c:
+            best_q, best_c = np.array(combo), c
+    q, _, _, _, _ = _lm(fun_sub, best_q, lo[sub], hi[sub], max_iter)
+    th0 = th0.copy()
+    th0[sub] = q
+    th, r, jac, cost, _ = _lm(fun, th0, lo, hi, max_iter)
+    n, npar = r.size, th.size
+    # the scale of the covariance: the larger of the weights' own, the
+    # positions' residual variance times their correlation length (as the
+    # first fit's, fit_presliding) and the onsets' mean chi^2
+    n_x = sum(s.x.size for s in segs)
+    r_x, r_on = r[:n_x], r[n_x:]
+    s2 = max(1.0, float(r_x @ r_x) / max(n_x - npar, 1) * _corr_length(r_x),
+             float(r_on @ r_on) / r_on.size if r_on.size else 0.0)
+    cov = s2 * np.linalg.pinv(jac.T @ jac)
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    best = params(th)
+    value, ci, notes = {}, {}, []
+    for j, k in enumerate(names):
+        pa = params(np.where(np.arange(npar) == j, th - 1.96 * sd, th))[k]
+        pb = params(np.where(np.arange(npar) == j, th + 1.96 * sd, th))[k]
+        lo_k, hi_k = min(pa, pb), max(pa, pb)
+        at_bound = th[j] <= lo[j] + 1e-9 or th[j] >= hi[j] - 1e-9
+        if k == "kba":
+            spread = hi_k - lo_k
+        else:
+            spread = hi_k / lo_k if lo_k > 0 else math.inf
+        limit_open = BK_CI_OPEN.get(k, math.inf)
+        if at_bound or not (sd[j] > 0 and math.isfinite(sd[j])) or not spread <= limit_open:
+            notes.append(f"{k}: the pre-sliding and the break-away onsets do not pin it (best "
+                         f"{best[k]:.4g}, 95 % interval {lo_k:.4g} .. {hi_k:.4g}); not "
+                         f"identified")
+            value[k], ci[k] = None, None
+        else:
+            if not spread <= BK_CI_MAX.get(k, math.inf):
+                notes.append(f"{k}: pinned loosely ({best[k]:.4g}, 95 % interval "
+                             f"{lo_k:.4g} .. {hi_k:.4g})")
+            value[k], ci[k] = best[k], (lo_k, hi_k)
+    rms = float(np.sqrt(np.mean(r_x ** 2))) * weight_m
+    onsets = [float(q) * rr.sigma_n for q, rr in zip(r[n_x:], ramps)]
+    return JointFit(value, ci, {k: best[k] for k in names}, rms, onsets, notes)
+
+
+#: the profile check of the onsets: each of f_M and v_s held at these
+#: multiples of its best, the others refitted
+PROFILE_FACTORS = {"fs": (0.6, 0.8, 1.25, 1.6, 2.5), "vs": (0.1, 0.3, 0.6, 1.6, 3.0, 10.0)}
+#: chi^2 of one parameter at 95 %
+CHI2_95_1 = 3.84
+
+
+def profile_widen(fixed: dict, ramps: Sequence[Ramp], best: dict,
+                  ci: dict) -> tuple[dict, list]:
+    """The intervals of f_M and v_s widened to every multiple of their
+    best (PROFILE_FACTORS) that the onsets cannot tell from it: with it
+    held, the others refitted, the onsets' chi^2 rises by less than
+    CHI2_95_1 times their variance.  The Gauss-Newton interval is the
+    curvature at the best; where the onsets trade f_M against v_s along a
+    curved valley it is too narrow.  Returns the intervals and a note per
+    widened one."""
+    p_best = dict(fixed, **best)
+    r0 = np.array([_bk_residual(p_best, r) for r in ramps])
+    n_free = 3
+    s2 = max(float(r0 @ r0) / (len(ramps) - n_free), 1.0) if len(ramps) > n_free else 1.0
+    out, notes = dict(ci), []
+    for k in ("fs", "vs"):
+        if ci.get(k) is None:
+            continue
+        lo, hi = ci[k]
+        others = tuple(q for q in BK_NAMES if q != k)
+        base = float(r0 @ r0)
+        for f in PROFILE_FACTORS[k]:
+            held = best[k] * f
+            if k == "fs" and held <= fixed["fc"]:
+                continue
+            try:
+                fit = fit_breakaway(dict(dict(fixed, **best), **{k: held}), ramps, others,
+                                    max_iter=15, start=best)
+            except (BadInput, np.linalg.LinAlgError):
+                continue
+            if fit.chi2 - base <= CHI2_95_1 * s2:
+                lo, hi = min(lo, held), max(hi, held)
+        if (lo, hi) != tuple(ci[k]):
+            notes.append(f"{k}: the onsets fit as well with {k} from {lo:.4g} to {hi:.4g} "
+                         f"(the others refitted): its interval widened to that")
+        out[k] = (lo, hi)
+    return out, notes

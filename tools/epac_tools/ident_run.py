@@ -398,9 +398,21 @@ def _stream_force(args, link: Link, watch: _Watch, seg, fc_n: float, info: dict,
     force ramps back to 0 over BREAKAWAY_RAMP_S and the segment ends.  A
     break-away segment slides by design: at a speed above BREAKAWAY_SLIP_V
     the force drops to 0 at once (friction stops the axis) and stays there
-    BREAKAWAY_REST_S.  Returns why the run must stop, or None."""
-    f = ident.force_profile(seg, fc_n, args.rate, args.force_max)
-    breakaway = seg.kind == "breakaway"
+    BREAKAWAY_REST_S; so does a creep ramp (``ident.force_profile``, from
+    the onset of the slowest break-away ramp that way, skipped without
+    one).  Returns why the run must stop, or None."""
+    breakaway = seg.kind in ident.SLIDING_KINDS
+    onset = None
+    if seg.kind == "creep":
+        # from the onset of the slowest break-away ramp that slid that way
+        # (a fast ramp on soft bristles "slides" at the speed of their
+        # elastic deflection, long before the break-away)
+        same = [(d, abs(q)) for d, q in info.get("onsets_n", []) if q * seg.value > 0]
+        if not same:
+            entry["status"] = "skipped: no break-away ramp slid that way"
+            return None
+        onset = math.copysign(max(same)[1], seg.value)
+    f = ident.force_profile(seg, fc_n, args.rate, args.force_max, onset_n=onset)
     with watch.lock:
         x0 = watch.position[0] if watch.position is not None else 0.0
     state = {"last": 0.0, "slid": False}
@@ -422,8 +434,13 @@ def _stream_force(args, link: Link, watch: _Watch, seg, fc_n: float, info: dict,
         return why
     if state["slid"] and breakaway:
         entry["status"] = f"done: slid at {state['last']:.4g} N"
+        if seg.kind == "breakaway":
+            info.setdefault("onsets_n", []).append((seg.duration_s, state["last"]))
         rest = [("SetForce", {"Force": 0.0})] * max(1, int(BREAKAWAY_REST_S * args.rate))
         return _paced(args, link, watch, rest, info, entry, label + " (at rest)")
+    if seg.kind == "creep":
+        entry["status"] = f"done: no sliding up to {float(np.max(np.abs(f))):.4g} N"
+        return None
     if breakaway:
         entry["status"] = (f"done: no sliding up to {state['last']:.4g} N (the cap: "
                            f"{ident.BREAKAWAY_CAP_FC:g} f_m, {ident.BREAKAWAY_CAP_FMAX:g} "

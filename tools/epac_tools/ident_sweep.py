@@ -117,6 +117,8 @@ def run_one(seed: int, out: Path, rtf: float, node: int = 1, extra_sil=(),
     """One plant: the live SIL, the run, the errors."""
     plant = draw_plant(seed)
     out.mkdir(parents=True, exist_ok=True)
+    # a run that writes no ident.json must not leave an earlier one to read
+    (out / "id" / "ident.json").unlink(missing_ok=True)
     sil_args = sil_command(plant, out, rtf, node, extra_sil)
     sil = subprocess.Popen(sil_args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True)
