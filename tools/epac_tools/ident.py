@@ -557,6 +557,66 @@ def fit_static(v: np.ndarray, f: np.ndarray, f_se: np.ndarray | None = None) -> 
     return StaticFit(value, ci, rms, load, load_ci, not notes, notes, cov)
 
 
+#: the least holds of the sliding-only map, and each way
+SLIDING_MAP_MIN = 5
+SLIDING_MAP_EACH_WAY = 2
+
+
+def fit_static_sliding(v: np.ndarray, f: np.ndarray, f_se: np.ndarray) -> StaticFit:
+    """The static map of holds that all lie beyond the Stribeck dip (a
+    light axis with much friction sticks and slips at the slower speeds,
+    leaving too few holds for fit_static's five parameters): f_ss(v) =
+    sgn(v) f_m + sigma2 v plus a constant load, by weighted least squares
+    (the holds' standard errors f_se [N]).  f_M and v_s are not seen: f_M
+    is returned at f_m with f_m's interval, v_s a tenth of the slowest
+    hold's speed with the interval (0, that speed) -- for the break-away
+    ramps to give (ident_fit)."""
+    v = np.asarray(v, dtype=float)
+    f = np.asarray(f, dtype=float)
+    f_se = np.asarray(f_se, dtype=float)
+    if v.shape != f.shape or v.ndim != 1 or f_se.shape != f.shape:
+        raise BadInput("velocities, forces and errors must be columns of one length")
+    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(f)) and np.all(f_se > 0)):
+        raise BadInput("the holds hold a NaN, an infinity or an error <= 0")
+    if (np.count_nonzero(v > 0) < SLIDING_MAP_EACH_WAY
+            or np.count_nonzero(v < 0) < SLIDING_MAP_EACH_WAY or v.size < SLIDING_MAP_MIN):
+        raise BadInput(f"need at least {SLIDING_MAP_MIN} holds, {SLIDING_MAP_EACH_WAY} each way")
+    x = np.column_stack([np.sign(v), v, np.ones_like(v)])
+    w = 1.0 / f_se
+    theta, *_ = np.linalg.lstsq(x * w[:, None], f * w, rcond=None)
+    r = f - x @ theta
+    dof = v.size - 3
+    chi2 = float((r * w) @ (r * w))
+    cov3 = np.linalg.pinv((x * w[:, None]).T @ (x * w[:, None]))
+    t = t975(dof)
+    sd = np.sqrt(np.maximum(np.diag(cov3), 0.0))
+    fc, sigma2, load = (float(q) for q in theta)
+    v_slow = float(np.min(np.abs(v)))
+    value = {"fc": fc, "fs": fc, "vs": 0.1 * v_slow, "sigma2": sigma2}
+    ci = {"fc": (fc - t * sd[0], fc + t * sd[0]), "fs": (fc - t * sd[0], fc + t * sd[0]),
+          "vs": (0.0, v_slow), "sigma2": (sigma2 - t * sd[1], sigma2 + t * sd[1])}
+    load_ci = (load - t * sd[2], load + t * sd[2])
+    # the covariance of (f_m, f_M - f_m, sigma2, load, log v_s): the dip's
+    # entries 0 (no hold sees it)
+    cov = np.zeros((5, 5))
+    idx = [0, 2, 3]
+    cov[np.ix_(idx, idx)] = cov3
+    notes: list[str] = []
+    if abs(load) > 3.3 * sd[2] and abs(load) > 0.01 * abs(fc):
+        notes.append(f"a constant load of {load:.4g} N (95 % interval {load_ci[0]:.4g} .. "
+                     f"{load_ci[1]:.4g}): the model has none")
+    if ci["sigma2"][1] < 0.0:
+        notes.append(f"sigma2 {sigma2:.4g} N s/m < 0 (95 % interval up to "
+                     f"{ci['sigma2'][1]:.4g}): the force falls with speed beyond the "
+                     f"model's curve")
+    if dof > 0 and chi2 > dof + 3.1 * math.sqrt(2.0 * dof):
+        notes.append(f"chi^2 {chi2:.4g} for {dof} degrees of freedom (the holds' own "
+                     f"errors; p < 0.001): the sliding force is not the model's "
+                     f"f_m + sigma2 v")
+    rms = math.sqrt(float(r @ r) / max(dof, 1))
+    return StaticFit(value, ci, rms, load, load_ci, not notes, notes, cov)
+
+
 def _runs_z(v: np.ndarray, r: np.ndarray) -> float:
     """Wald-Wolfowitz runs test of the residuals' signs along the speed, each
     direction its own sequence (ordered by |v|), the two pooled: z of the

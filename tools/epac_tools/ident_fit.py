@@ -40,6 +40,7 @@ from typing import Optional
 import numpy as np
 
 from .errors import BadInput
+from . import ident
 from .ident import HOLD_SETTLE_S, STATIC_NAMES, StaticFit, fit_static, stribeck_force, t975
 
 #: every parameter ident.json names, in its order
@@ -236,18 +237,19 @@ def find_holds(s: dict, settle_m: float = 2.0e-3) -> list[Hold]:
                                     f"the steady part, t = {slope / max(se_slope, 1e-12):.1f}): "
                                     f"not settled")
         holds.append(h)
-    if holds:
-        # the steadiest hold's spread (a hold of one repeated value, as a
-        # stalled drive sends, has none: the floor stays above 0)
-        floor = max(min(h.f_sd for h in holds), 1e-6)
-        for h in holds:
-            if not h.used:
-                continue
-            if abs(h.v - h.vd) > HOLD_TRACK_REL * abs(h.vd):
-                h.used, h.why = False, (f"mean velocity {h.v:.4g} m/s is "
-                                        f"{abs(h.v / h.vd - 1.0) * 100:.0f} % off its set-point: "
-                                        f"not a steady slide (stick-slip or pre-sliding)")
-            elif h.f_sd > HOLD_SPREAD * floor:
+    for h in holds:
+        if h.used and abs(h.v - h.vd) > HOLD_TRACK_REL * abs(h.vd):
+            h.used, h.why = False, (f"mean velocity {h.v:.4g} m/s is "
+                                    f"{abs(h.v / h.vd - 1.0) * 100:.0f} % off its set-point: "
+                                    f"not a steady slide (stick-slip or pre-sliding)")
+    steady = [h for h in holds if h.used]
+    if steady:
+        # the steadiest spread of the holds that slid at their speed (a
+        # hold of one repeated value, as a stalled drive sends, has none:
+        # the floor stays above 0)
+        floor = max(min(h.f_sd for h in steady), 1e-6)
+        for h in steady:
+            if h.f_sd > HOLD_SPREAD * floor:
                 h.used, h.why = False, (f"force spread {h.f_sd:.3g} N, {h.f_sd / floor:.1f}x "
                                         f"the steadiest hold's: stick-slip")
     return holds
@@ -572,6 +574,29 @@ def breakaway_ramps(s: dict, windows, bks: list[Breakaway], fc: float, dt: float
     return out
 
 
+def full_map(used: list[Hold]) -> bool:
+    """Enough holds for the whole static map: 8, three each way."""
+    v = np.array([h.v for h in used])
+    return len(used) >= 8 and np.count_nonzero(v > 0) >= 3 and np.count_nonzero(v < 0) >= 3
+
+
+def static_map(used: list[Hold]) -> StaticFit:
+    """The static map of the steady holds: the whole (fit_holds) with 8 or
+    more, three each way; else its part beyond the dip
+    (ident.fit_static_sliding: f_m, sigma2), f_M and v_s left to the
+    break-away ramps; BadInput with fewer."""
+    if full_map(used):
+        return fit_holds(used)
+    try:
+        return ident.fit_static_sliding(
+            np.array([h.v for h in used]), np.array([h.f for h in used]),
+            np.array([math.hypot(h.f_se, HOLD_SE_FLOOR_REL * abs(h.f)) for h in used]))
+    except BadInput as exc:
+        raise BadInput(f"at least 8, three each way, are needed for the static map, or "
+                       f"{ident.SLIDING_MAP_MIN}, {ident.SLIDING_MAP_EACH_WAY} each way, for "
+                       f"its part beyond the dip ({exc.message})") from None
+
+
 def fit_holds(used: list[Hold]) -> StaticFit:
     """The static map of the steady holds: each weighed by its standard
     error, never below HOLD_SE_FLOOR_REL of its force, then again with
@@ -705,12 +730,15 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
     holds = find_holds(s, settle_m)
     used = [h for h in holds if h.used]
     notes = [f"hold at {h.vd:+.4g} m/s left out: {h.why}" for h in holds if not h.used]
-    if len(used) < 8:
-        raise BadInput(f"{path}: {len(used)} steady holds of {len(holds)} (at least 8, three "
-                       f"each way, are needed for the static map)"
-                       + ("".join(f"\n  {n}" for n in notes)))
     v = np.array([h.v for h in used])
-    fit = fit_holds(used)
+    try:
+        fit = static_map(used)
+    except BadInput as exc:
+        raise BadInput(f"{path}: {len(used)} steady holds of {len(holds)}: {exc.message}"
+                       + ("".join(f"\n  {n}" for n in notes))) from None
+    if not full_map(used):
+        notes.append(f"{len(used)} steady holds: the static map beyond the dip only (f_m, "
+                     f"sigma2); f_M and v_s from the break-away ramps")
     shape_notes = []
     delta = stribeck_exponent(used, fit, [h for h in holds if not h.used
                                           and h.why.startswith("force still drifting")])

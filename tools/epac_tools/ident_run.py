@@ -457,11 +457,12 @@ def _stream_force(args, link: Link, watch: _Watch, seg, fc_n: float, info: dict,
 
 def _static_fc(watch: _Watch, settle_m: float) -> float:
     """f_m from the holds streamed so far (the force segments' scale), by
-    the fit ``fit`` makes of the log (``ident_fit.fit_holds``)."""
+    the fit ``fit`` makes of the log (``ident_fit.static_map``)."""
     holds = [h for h in ident_fit.find_holds(watch.series_of(), settle_m) if h.used]
-    if len(holds) < 8:
-        raise BadInput(f"{len(holds)} steady holds: the static fit needs 8")
-    return float(ident_fit.fit_holds(holds).value["fc"])
+    try:
+        return float(ident_fit.static_map(holds).value["fc"])
+    except BadInput as exc:
+        raise BadInput(f"{len(holds)} steady holds: {exc.message}") from None
 
 
 #: the mass probe: tries at most, two estimates agreeing within this
