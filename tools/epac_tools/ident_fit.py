@@ -957,6 +957,11 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
     if joint is not None:
         model.update(joint.best)            # drawn with its best, pinned or not
     return doc, {"holds": holds, "fit": fit, "presliding": segs, "oe": oe,
+                 "onsets": [abs(r.f_on) for r in ramps if not r.censored],
+                 "stribeck_model": ({k: params[k]["value"] for k in ("fs", "vs")}
+                                    if all(params[k]["value"] is not None
+                                           and params[k]["segment"] == "breakaway"
+                                           for k in ("fs", "vs")) else None),
                  "rms_m": (joint.rms_residual_m if joint is not None else
                            None if oe is None else oe.rms_residual_m),
                  "fixed": None if oe is None else model}
@@ -1005,8 +1010,8 @@ def plot_presliding(figs: dict, loop_path: Path, overlay_path: Path) -> bool:
     fig2.suptitle(f"output error: RMS {figs['rms_m'] * 1e6:.3g} um")
     ax1.set_xlabel("displacement from the segment's start [um]")
     ax1.set_ylabel("force [N]")
-    val = {k: v for k, v in oe.value.items() if v is not None}
-    ax1.set_title("pre-sliding: " + ", ".join(f"{k} {v:.4g}" for k, v in val.items()))
+    ax1.set_title("pre-sliding: " + ", ".join(f"{k} {p[k]:.4g}"
+                                              for k in ("sigma0", "sigma1", "kba")))
     ax1.legend(fontsize=7)
     ax1.grid(True, alpha=0.3)
     fig1.tight_layout()
@@ -1020,7 +1025,8 @@ def plot_presliding(figs: dict, loop_path: Path, overlay_path: Path) -> bool:
 
 def plot_stribeck(figs: dict, path: Path) -> None:
     """The static map: each hold's mean force against its speed (used and
-    left out), the fitted curve, and the residuals below."""
+    left out), the fitted curve (and the model's, where the break-away
+    ramps gave f_M and v_s, with their onsets), and the residuals below."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -1046,10 +1052,25 @@ def plot_stribeck(figs: dict, path: Path) -> None:
                                load=fit.load_n)
         ax.plot(grid, np.abs(curve), "-", color="k", lw=1,
                 label="fit, eq. (23)" if sg > 0 else None)
+    # the model the fit reports, where the break-away ramps gave its f_M
+    # and v_s, and their onsets (at the left edge: the ramps start at rest)
+    model = figs.get("stribeck_model") or {}
+    title = val
+    if model:
+        for sg in (1.0, -1.0):
+            curve = stribeck_force(sg * grid, val["fc"], model["fs"], model["vs"],
+                                   val["sigma2"], load=fit.load_n)
+            ax.plot(grid, np.abs(curve), "--", color="C3", lw=1,
+                    label="f_M, v_s from the break-away ramps" if sg > 0 else None)
+        title = dict(val, fs=model["fs"], vs=model["vs"])
+    onsets = figs.get("onsets") or []
+    if onsets:
+        ax.plot(np.full(len(onsets), grid[0]), onsets, ">", color="C3", ms=7,
+                label="break-away onsets (at rest)")
     ax.set_xscale("log")
     ax.set_ylabel("|force| [N]")
-    ax.set_title(f"static map: f_m {val['fc']:.4g} N, f_M {val['fs']:.4g} N, "
-                 f"v_s {val['vs']:.3g} m/s, sigma2 {val['sigma2']:.3g} N s/m")
+    ax.set_title(f"static map: f_m {title['fc']:.4g} N, f_M {title['fs']:.4g} N, "
+                 f"v_s {title['vs']:.3g} m/s, sigma2 {title['sigma2']:.3g} N s/m")
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     res = [h.f - float(stribeck_force(np.array([h.v]), val["fc"], val["fs"], val["vs"],
