@@ -1,6 +1,7 @@
 """ident-sweep: the plants it draws span the identification's ranges, the
-SIL gets enough substeps for each, and the table counts each goal from the
-rows (its own live runs are the resolution's, not a test's)."""
+SIL gets enough substeps for each, the table counts each goal from the
+rows, and three seeded plants, run live as the sweep runs them, meet the
+goals their runs can reach (the whole sweep's table is the resolution's)."""
 
 from __future__ import annotations
 
@@ -68,3 +69,36 @@ def test_the_table_counts_each_goal_from_the_rows():
     assert ident_sweep.goal_met("sigma0", 0.4, coarse)
     assert not ident_sweep.goal_met("sigma0", 0.4, {"fs": 1.0, "sigma0": 1.0 / 1e-3})
     assert not ident_sweep.goal_met("m", None, {})
+
+
+#: seeded plants of the sweep, live in CI: the figures each must reach
+#: (the issue's goals; each plant's the ones its run can reach: 2028 a
+#: wide Stribeck dip the holds see, 2039 and 2032 narrow ones only the
+#: break-away ramps show)
+LIVE_SEEDS = {
+    2028: ("m", "fc", "fs", "vs", "sigma0", "kba"),
+    2032: ("m", "fc", "fs", "vs", "sigma0", "kba"),
+    2039: ("m", "fc", "fs", "vs", "sigma0", "sigma1", "kba"),
+}
+
+
+@pytest.mark.parametrize("seed", sorted(LIVE_SEEDS))
+def test_a_seeded_live_plant_meets_the_goals(seed, tmp_path):
+    """ident-sweep's own run of one seed: a live SIL at --rtf 10 --keep-step
+    with the drive's model at the paper's defaults, epac-ident run within
+    +-0.25 m, 5 f_M, 1 m/s: the plan ends as planned, within the axis time,
+    with no fault, each figure listed within its goal and the truth inside
+    each reported interval of f_M, v_s and sigma0."""
+    if not ident_sweep.SIL.exists():
+        pytest.fail(f"{ident_sweep.SIL} missing: run make first")
+    row = ident_sweep.run_one(seed, tmp_path / f"seed{seed}", 10.0)
+    assert "error" not in row, row.get("error")
+    assert row["stop_reason"] == "plan done" and not row["faults"], row
+    assert row["axis_s"] <= ident_sweep.GOAL_AXIS_S
+    errs = ident_sweep.errors(row)
+    missed = {k: errs[k] for k in LIVE_SEEDS[seed]
+              if not ident_sweep.goal_met(k, errs[k], row["plant"])}
+    assert not missed, (missed, row["params"], row["plant"])
+    for k in ("fs", "vs", "sigma0"):
+        lo, hi = row["ci95"][k]
+        assert lo <= row["plant"][k] <= hi, (k, row["ci95"][k], row["plant"][k])

@@ -562,7 +562,8 @@ SLIDING_MAP_MIN = 5
 SLIDING_MAP_EACH_WAY = 2
 
 
-def fit_static_sliding(v: np.ndarray, f: np.ndarray, f_se: np.ndarray) -> StaticFit:
+def fit_static_sliding(v: np.ndarray, f: np.ndarray, f_se: np.ndarray,
+                       dip: tuple[float, float] | None = None) -> StaticFit:
     """The static map of holds that all lie beyond the Stribeck dip (a
     light axis with much friction sticks and slips at the slower speeds,
     leaving too few holds for fit_static's five parameters): f_ss(v) =
@@ -570,7 +571,9 @@ def fit_static_sliding(v: np.ndarray, f: np.ndarray, f_se: np.ndarray) -> Static
     (the holds' standard errors f_se [N]).  f_M and v_s are not seen: f_M
     is returned at f_m with f_m's interval, v_s a tenth of the slowest
     hold's speed with the interval (0, that speed) -- for the break-away
-    ramps to give (ident_fit)."""
+    ramps to give (ident_fit).  With dip = (f_M, v_s) known (from the
+    break-away ramps), the map is eq. (23)'s whole, f_m, sigma2 and the
+    load fitted under that dip: every hold counts, the dip's tail too."""
     v = np.asarray(v, dtype=float)
     f = np.asarray(f, dtype=float)
     f_se = np.asarray(f_se, dtype=float)
@@ -581,10 +584,12 @@ def fit_static_sliding(v: np.ndarray, f: np.ndarray, f_se: np.ndarray) -> Static
     if (np.count_nonzero(v > 0) < SLIDING_MAP_EACH_WAY
             or np.count_nonzero(v < 0) < SLIDING_MAP_EACH_WAY or v.size < SLIDING_MAP_MIN):
         raise BadInput(f"need at least {SLIDING_MAP_MIN} holds, {SLIDING_MAP_EACH_WAY} each way")
-    x = np.column_stack([np.sign(v), v, np.ones_like(v)])
+    e = np.zeros_like(v) if dip is None else np.exp(-(v / dip[1]) ** 2)
+    y = f - (0.0 if dip is None else dip[0]) * np.sign(v) * e
+    x = np.column_stack([np.sign(v) * (1.0 - e), v, np.ones_like(v)])
     w = 1.0 / f_se
-    theta, *_ = np.linalg.lstsq(x * w[:, None], f * w, rcond=None)
-    r = f - x @ theta
+    theta, *_ = np.linalg.lstsq(x * w[:, None], y * w, rcond=None)
+    r = y - x @ theta
     dof = v.size - 3
     chi2 = float((r * w) @ (r * w))
     cov3 = np.linalg.pinv((x * w[:, None]).T @ (x * w[:, None]))
@@ -595,6 +600,9 @@ def fit_static_sliding(v: np.ndarray, f: np.ndarray, f_se: np.ndarray) -> Static
     value = {"fc": fc, "fs": fc, "vs": 0.1 * v_slow, "sigma2": sigma2}
     ci = {"fc": (fc - t * sd[0], fc + t * sd[0]), "fs": (fc - t * sd[0], fc + t * sd[0]),
           "vs": (0.0, v_slow), "sigma2": (sigma2 - t * sd[1], sigma2 + t * sd[1])}
+    if dip is not None:
+        value.update(fs=float(dip[0]), vs=float(dip[1]))
+        ci.update(fs=(float(dip[0]), float(dip[0])), vs=(float(dip[1]), float(dip[1])))
     load_ci = (load - t * sd[2], load + t * sd[2])
     # the covariance of (f_m, f_M - f_m, sigma2, load, log v_s): the dip's
     # entries 0 (no hold sees it)

@@ -339,13 +339,15 @@ SLIDE_SETTLE_RANGES = 5.0
 SLIDE_SETTLE_MIN_M = 1.0e-4
 
 
-def sliding_stretches(s: dict, fit: StaticFit, settle_m: float = 2.0e-3) -> list[tuple[int, int]]:
+def sliding_stretches(s: dict, fit: StaticFit, settle_m: float = 2.0e-3,
+                      v_min: float = 0.0) -> list[tuple[int, int]]:
     """[a, b) sample ranges of TelemetryA where the axis slides one way
-    (see SLIDE_VS_MULT), from where it has moved settle_m (the bristles
-    settled: before that the friction lags eq. (23)'s)."""
+    (see SLIDE_VS_MULT; and faster than v_min [m/s]), from where it has
+    moved settle_m (the bristles settled: before that the friction lags
+    eq. (23)'s)."""
     t, v = s["tA"], s["v"]
     vs = fit.value["vs"] if math.isfinite(fit.value["vs"]) else 0.0
-    thr = max(SLIDE_VS_MULT * vs, SLIDE_MIN_M_PER_S)
+    thr = max(SLIDE_VS_MULT * vs, SLIDE_MIN_M_PER_S, v_min)
     out = []
     for sign in (1.0, -1.0):
         for a, b in _runs(sign * v > thr):
@@ -357,8 +359,8 @@ def sliding_stretches(s: dict, fit: StaticFit, settle_m: float = 2.0e-3) -> list
     return sorted(out)
 
 
-def fit_mass(s: dict, fit: StaticFit,
-             settle_m: float = 2.0e-3) -> tuple[float, tuple, list[float], list[str]]:
+def fit_mass(s: dict, fit: StaticFit, settle_m: float = 2.0e-3,
+             v_min: float = 0.0) -> tuple[float, tuple, list[float], list[str]]:
     """m from every sliding stretch of the log (the probe, the holds' way
     to their speed and back, the acceleration segments), each in the
     integral form m (v - v_0) + c (t - t_0) = integral of (u - f_ss(v)) dt
@@ -373,7 +375,7 @@ def fit_mass(s: dict, fit: StaticFit,
     notes: list[str] = []
     tA, v = s["tA"], s["v"]
     u_at = _at(s["tB"], s["u"], tA)
-    stretches = sliding_stretches(s, fit, settle_m)
+    stretches = sliding_stretches(s, fit, settle_m, v_min)
     cand = []
     for a, b in stretches:
         dv = float(np.ptp(v[a:b]))
@@ -530,6 +532,8 @@ def presliding_segments(s: dict, windows, dt: float):
     return out
 
 
+#: f_M's interval from the onsets, at least this fraction each side
+ONSET_FS_CI_FLOOR_REL = 5.0e-3
 #: a force window that did not slide but rose above this multiple of f_m
 #: is a creep ramp that ran out of time: an onset above its peak
 CENSORED_ABOVE_FC = 1.05
@@ -588,13 +592,19 @@ def static_map(used: list[Hold]) -> StaticFit:
     if full_map(used):
         return fit_holds(used)
     try:
-        return ident.fit_static_sliding(
-            np.array([h.v for h in used]), np.array([h.f for h in used]),
-            np.array([math.hypot(h.f_se, HOLD_SE_FLOOR_REL * abs(h.f)) for h in used]))
+        return static_map_beyond_dip(used)
     except BadInput as exc:
         raise BadInput(f"at least 8, three each way, are needed for the static map, or "
                        f"{ident.SLIDING_MAP_MIN}, {ident.SLIDING_MAP_EACH_WAY} each way, for "
                        f"its part beyond the dip ({exc.message})") from None
+
+
+def static_map_beyond_dip(used: list[Hold]) -> StaticFit:
+    """The static map's part beyond the dip (ident.fit_static_sliding) of
+    the steady holds, weighed as fit_holds weighs."""
+    return ident.fit_static_sliding(
+        np.array([h.v for h in used]), np.array([h.f for h in used]),
+        np.array([math.hypot(h.f_se, HOLD_SE_FLOOR_REL * abs(h.f)) for h in used]))
 
 
 def fit_holds(used: list[Hold]) -> StaticFit:
@@ -773,7 +783,31 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
         slide_settle_m = min(settle_m, max(SLIDE_SETTLE_RANGES * max(fit.value["fs"],
                                                                      fit.value["fc"]) / s0,
                                            SLIDE_SETTLE_MIN_M))
-    m, m_ci, m_est, m_notes = fit_mass(s, fit, slide_settle_m)
+    v_slow = float(np.min(np.abs(v)))
+    seen = math.exp(-(v_slow / fit.value["vs"]) ** 2) if fit.value["vs"] > 0 else 0.0
+    # ... and it is a dip: f_M's interval above f_m (a fit with f_M at f_m
+    # found no bump to place) and v_s's within DIP_VS_CI_RATIO (holds that
+    # stuck and slipped in a narrower dip give a wide bump anywhere)
+    vs_lo, vs_hi = fit.ci95["vs"]
+    dip = (seen >= DIP_SEEN and fit.ci95["fs"][0] > fit.value["fc"]
+           and vs_lo > 0 and vs_hi / vs_lo <= DIP_VS_CI_RATIO)
+    # the mass needs the map where the axis slides: without a dip the holds
+    # saw, the map beyond it (f_m, sigma2, a load), and only where the holds
+    # show it, from the slowest steady hold's speed up (a bump the holds
+    # put at high speed is not the axis's)
+    mass_map, v_floor = fit, 0.0
+    if not dip:
+        v_floor = v_slow
+        try:
+            mass_map = static_map_beyond_dip(used)
+        except BadInput:
+            mass_map = fit
+    m, m_ci, m_est, m_notes = fit_mass(s, mass_map, slide_settle_m, v_min=v_floor)
+    # ... and that map is the one reported and simulated (f_m and sigma2 of
+    # a fit that put a bump where there is none are off by it); the model
+    # class stays the whole fit's verdict
+    full_notes, full_ok = list(fit.notes), fit.model_class_ok
+    fit = mass_map
     # outliers left out are the fit's business, not the model class's
     notes += [n for n in m_notes if "left out of the mass" in n]
     m_notes = [n for n in m_notes if "left out of the mass" not in n]
@@ -783,14 +817,6 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
     params: dict = {}
     for k in STATIC_NAMES:
         params[k] = {"value": fit.value[k], "ci95": list(fit.ci95[k]), "segment": "hold"}
-    v_slow = float(np.min(np.abs(v)))
-    seen = math.exp(-(v_slow / fit.value["vs"]) ** 2) if fit.value["vs"] > 0 else 0.0
-    # ... and it is a dip: f_M's interval above f_m (a fit with f_M at f_m
-    # found no bump to place) and v_s's within DIP_VS_CI_RATIO (holds that
-    # stuck and slipped in a narrower dip give a wide bump anywhere)
-    vs_lo, vs_hi = fit.ci95["vs"]
-    dip = (seen >= DIP_SEEN and fit.ci95["fs"][0] > fit.value["fc"]
-           and vs_lo > 0 and vs_hi / vs_lo <= DIP_VS_CI_RATIO)
     unidentified = []
     if not dip:
         for k in ("fs", "vs"):
@@ -806,7 +832,7 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                    "segment": "sliding"}
     for k in ("sigma0", "sigma1", "kba"):
         params[k] = {"value": None, "ci95": None, "segment": "presliding"}
-    class_notes = list(fit.notes) + shape_notes + m_notes
+    class_notes = full_notes + shape_notes + m_notes
     # the break-away ramps: the force at the onset of sliding.  In the model
     # (eqs. (2)-(7)) a slow ramp deflects the bristles elastically up to
     # z_ba = k_ba z_ss, then they creep plastically; once the creep is
@@ -899,8 +925,14 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
             pinned = joint.value[k] is not None and ci_k is not None and (
                 ci_k[1] / ci_k[0] <= BK_CI_OPEN[k])
             if pinned:
-                params[k] = {"value": joint.value[k], "ci95": list(ci_k),
-                             "segment": "breakaway"}
+                val_k = joint.value[k]
+                if k == "fs":
+                    # the onsets are seen on sampled telemetry, a sample's
+                    # rise of speed late or early: f_M's interval at least
+                    # +-ONSET_FS_CI_FLOOR_REL of it
+                    ci_k = (min(ci_k[0], val_k * (1.0 - ONSET_FS_CI_FLOOR_REL)),
+                            max(ci_k[1], val_k * (1.0 + ONSET_FS_CI_FLOOR_REL)))
+                params[k] = {"value": val_k, "ci95": list(ci_k), "segment": "breakaway"}
                 notes += [n for n in widen_notes if n.startswith(k)]
             elif not dip:
                 params[k] = {"value": None, "ci95": None, "segment": "breakaway"}
@@ -909,6 +941,22 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                                f"pin it ({why}); not identified")
         # the per-parameter outcome above replaces the holds' verdict
         unidentified[:] = [n for n in unidentified if not n.startswith("f_M and v_s")]
+        # with the dip from the onsets, f_m and sigma2 again from every
+        # hold under it (holds in the dip's tail bias a map beyond it)
+        if not dip and all(params[k]["segment"] == "breakaway" and params[k]["value"]
+                           is not None for k in ("fs", "vs")):
+            try:
+                under = ident.fit_static_sliding(
+                    np.array([h.v for h in used]), np.array([h.f for h in used]),
+                    np.array([math.hypot(h.f_se, HOLD_SE_FLOOR_REL * abs(h.f))
+                              for h in used]),
+                    dip=(params["fs"]["value"], params["vs"]["value"]))
+                for k in ("fc", "sigma2"):
+                    params[k] = {"value": under.value[k], "ci95": list(under.ci95[k]),
+                                 "segment": "hold"}
+                fit = under
+            except BadInput:
+                pass
         if joint.rms_residual_m > 5.0 * position_res_m:
             bristle_notes.append(
                 f"pre-sliding residual RMS {joint.rms_residual_m:.3g} m is "
@@ -947,7 +995,7 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                                                             "ci95": list(delta[1])},
            "position_ripple": None if ripple is None else {
                "amplitude_n": ripple[0], "period_m": ripple[1], "sigmas": ripple[2]},
-           "model_class_ok": (fit.model_class_ok and not m_notes and not shape_notes
+           "model_class_ok": (full_ok and not m_notes and not shape_notes
                               and not bristle_notes),
            "model_class_notes": class_notes,
            "not_identified": unidentified + missing,
