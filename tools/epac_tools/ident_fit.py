@@ -340,13 +340,13 @@ SLIDE_SETTLE_MIN_M = 1.0e-4
 
 
 def sliding_stretches(s: dict, fit: StaticFit, settle_m: float = 2.0e-3,
-                      v_min: float = 0.0) -> list[tuple[int, int]]:
+                      v_min: float = 0.0, use_vs: bool = True) -> list[tuple[int, int]]:
     """[a, b) sample ranges of TelemetryA where the axis slides one way
-    (see SLIDE_VS_MULT; and faster than v_min [m/s]), from where it has
-    moved settle_m (the bristles settled: before that the friction lags
-    eq. (23)'s)."""
+    (see SLIDE_VS_MULT, unless use_vs is False; and faster than v_min
+    [m/s]), from where it has moved settle_m (the bristles settled: before
+    that the friction lags eq. (23)'s)."""
     t, v = s["tA"], s["v"]
-    vs = fit.value["vs"] if math.isfinite(fit.value["vs"]) else 0.0
+    vs = fit.value["vs"] if math.isfinite(fit.value["vs"]) and use_vs else 0.0
     thr = max(SLIDE_VS_MULT * vs, SLIDE_MIN_M_PER_S, v_min)
     out = []
     for sign in (1.0, -1.0):
@@ -359,8 +359,8 @@ def sliding_stretches(s: dict, fit: StaticFit, settle_m: float = 2.0e-3,
     return sorted(out)
 
 
-def fit_mass(s: dict, fit: StaticFit, settle_m: float = 2.0e-3,
-             v_min: float = 0.0) -> tuple[float, tuple, list[float], list[str]]:
+def fit_mass(s: dict, fit: StaticFit, settle_m: float = 2.0e-3, v_min: float = 0.0,
+             use_vs: bool = True) -> tuple[float, tuple, list[float], list[str]]:
     """m from every sliding stretch of the log (the probe, the holds' way
     to their speed and back, the acceleration segments), each in the
     integral form m (v - v_0) + c (t - t_0) = integral of (u - f_ss(v)) dt
@@ -375,7 +375,7 @@ def fit_mass(s: dict, fit: StaticFit, settle_m: float = 2.0e-3,
     notes: list[str] = []
     tA, v = s["tA"], s["v"]
     u_at = _at(s["tB"], s["u"], tA)
-    stretches = sliding_stretches(s, fit, settle_m, v_min)
+    stretches = sliding_stretches(s, fit, settle_m, v_min, use_vs)
     cand = []
     for a, b in stretches:
         dv = float(np.ptp(v[a:b]))
@@ -791,23 +791,13 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
     vs_lo, vs_hi = fit.ci95["vs"]
     dip = (seen >= DIP_SEEN and fit.ci95["fs"][0] > fit.value["fc"]
            and vs_lo > 0 and vs_hi / vs_lo <= DIP_VS_CI_RATIO)
-    # the mass needs the map where the axis slides: without a dip the holds
-    # saw, the map beyond it (f_m, sigma2, a load), and only where the holds
-    # show it, from the slowest steady hold's speed up (a bump the holds
-    # put at high speed is not the axis's)
-    mass_map, v_floor = fit, 0.0
-    if not dip:
-        v_floor = v_slow
-        try:
-            mass_map = static_map_beyond_dip(used)
-        except BadInput:
-            mass_map = fit
-    m, m_ci, m_est, m_notes = fit_mass(s, mass_map, slide_settle_m, v_min=v_floor)
-    # ... and that map is the one reported and simulated (f_m and sigma2 of
-    # a fit that put a bump where there is none are off by it); the model
-    # class stays the whole fit's verdict
+    # the mass needs the map where the axis slides: beyond 3 v_s where the
+    # holds saw the dip; without one, from the slowest steady hold's speed
+    # up, where the map is the holds' own (a bump a fit puts among fast
+    # holds is not a v_s to keep 3x away from)
+    m, m_ci, m_est, m_notes = fit_mass(s, fit, slide_settle_m,
+                                       v_min=0.0 if dip else v_slow, use_vs=dip)
     full_notes, full_ok = list(fit.notes), fit.model_class_ok
-    fit = mass_map
     # outliers left out are the fit's business, not the model class's
     notes += [n for n in m_notes if "left out of the mass" in n]
     m_notes = [n for n in m_notes if "left out of the mass" not in n]
@@ -891,24 +881,23 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
             bk = fit_breakaway(dict(fixed, **start, kba=oe.value["kba"] or 0.5), ramps)
             weight = max(oe.rms_residual_m, position_res_m) * math.sqrt(oe.corr_samples)
             joint_segs = trim_sliding(segs, start["sigma0"])
-            joint = fit_joint(dict(fixed, **bk.best), joint_segs, ramps, ("fs", "vs"), weight,
-                              dict(start, **bk.best))
-            ci_w, widen_notes = profile_widen(
-                {k: v for k, v in dict(fixed, **joint.best).items()
-                 if k not in ("fs", "vs", "kba")},
-                ramps, {k: joint.best[k] for k in ("fs", "vs", "kba")}, joint.ci95)
+
+            def joint_pass(fixed_now: dict, start_now: dict):
+                jf = fit_joint(fixed_now, joint_segs, ramps, ("fs", "vs"), weight, start_now)
+                ci, wn = profile_widen(
+                    {k: v for k, v in dict(fixed_now, **jf.best).items()
+                     if k not in ("fs", "vs", "kba")},
+                    ramps, {k: jf.best[k] for k in ("fs", "vs", "kba")}, jf.ci95)
+                return jf, ci, wn
+
+            joint, ci_w, widen_notes = joint_pass(dict(fixed, **bk.best),
+                                                  dict(start, **bk.best))
         except (np.linalg.LinAlgError, ValueError, FloatingPointError, BadInput) as exc:
             missing.append(f"the break-away fit did not converge ({exc}); sigma0, sigma1 "
                            f"and kba from the pre-sliding alone")
             joint = None
     if joint is not None:
         from .ident_oe import BK_CI_OPEN
-        for k in ("sigma0", "sigma1", "kba"):
-            params[k] = {"value": joint.value[k],
-                         "ci95": None if joint.ci95[k] is None else list(joint.ci95[k]),
-                         "segment": "presliding+breakaway"}
-        missing += [n for n in joint.notes if "not identified" in n
-                    and not n.startswith(("fs", "vs"))]
         # holds whose f_M the onsets contradict saw no dip: stick-slip in a
         # narrower one biases their forces (their v_s goes with it)
         fs_ci = ci_w.get("fs")
@@ -920,19 +909,57 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
             notes.append(f"the holds' f_M {fit.value['fs']:.4g} N lies outside the "
                          f"break-away onsets' interval {fs_ci[0]:.4g} .. {fs_ci[1]:.4g} N: "
                          f"their dip is left out")
+
+        def pinned_dip() -> dict:
+            """f_M and v_s the onsets pin, with their intervals."""
+            out = {}
+            for k in ("fs", "vs"):
+                ci_k = ci_w.get(k)
+                if joint.value[k] is not None and ci_k is not None and (
+                        ci_k[1] / ci_k[0] <= BK_CI_OPEN[k]):
+                    if k == "fs":
+                        # the onsets are seen on sampled telemetry, a
+                        # sample's rise of speed late or early: f_M's
+                        # interval at least +-ONSET_FS_CI_FLOOR_REL of it
+                        v_k = joint.value[k]
+                        ci_k = (min(ci_k[0], v_k * (1.0 - ONSET_FS_CI_FLOOR_REL)),
+                                max(ci_k[1], v_k * (1.0 + ONSET_FS_CI_FLOOR_REL)))
+                    out[k] = (joint.value[k], ci_k)
+            return out
+
+        # with the dip from the onsets, f_m and sigma2 again from every
+        # hold under it (holds in the dip's tail bias a map without it),
+        # and the joint fit once more on that map
+        # (without both, the map beyond the dip: the holds' whole fit put
+        # its bump where the onsets say there is none)
+        got = pinned_dip()
+        if not dip:
+            try:
+                under = ident.fit_static_sliding(
+                    np.array([h.v for h in used]), np.array([h.f for h in used]),
+                    np.array([math.hypot(h.f_se, HOLD_SE_FLOOR_REL * abs(h.f))
+                              for h in used]),
+                    dip=(got["fs"][0], got["vs"][0]) if len(got) == 2 else None)
+                for k in ("fc", "sigma2"):
+                    params[k] = {"value": under.value[k], "ci95": list(under.ci95[k]),
+                                 "segment": "hold"}
+                fit = under
+                fixed = dict(fixed, fc=under.value["fc"], sigma2=max(under.value["sigma2"], 0.0))
+                joint, ci_w, widen_notes = joint_pass(dict(fixed, **joint.best),
+                                                      dict(joint.best))
+                got = pinned_dip()
+            except (BadInput, np.linalg.LinAlgError, ValueError, FloatingPointError):
+                pass
+        for k in ("sigma0", "sigma1", "kba"):
+            params[k] = {"value": joint.value[k],
+                         "ci95": None if joint.ci95[k] is None else list(joint.ci95[k]),
+                         "segment": "presliding+breakaway"}
+        missing += [n for n in joint.notes if "not identified" in n
+                    and not n.startswith(("fs", "vs"))]
         for k in ("fs", "vs"):
-            ci_k = ci_w.get(k)
-            pinned = joint.value[k] is not None and ci_k is not None and (
-                ci_k[1] / ci_k[0] <= BK_CI_OPEN[k])
-            if pinned:
-                val_k = joint.value[k]
-                if k == "fs":
-                    # the onsets are seen on sampled telemetry, a sample's
-                    # rise of speed late or early: f_M's interval at least
-                    # +-ONSET_FS_CI_FLOOR_REL of it
-                    ci_k = (min(ci_k[0], val_k * (1.0 - ONSET_FS_CI_FLOOR_REL)),
-                            max(ci_k[1], val_k * (1.0 + ONSET_FS_CI_FLOOR_REL)))
-                params[k] = {"value": val_k, "ci95": list(ci_k), "segment": "breakaway"}
+            if k in got:
+                params[k] = {"value": got[k][0], "ci95": list(got[k][1]),
+                             "segment": "breakaway"}
                 notes += [n for n in widen_notes if n.startswith(k)]
             elif not dip:
                 params[k] = {"value": None, "ci95": None, "segment": "breakaway"}
@@ -941,22 +968,6 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                                f"pin it ({why}); not identified")
         # the per-parameter outcome above replaces the holds' verdict
         unidentified[:] = [n for n in unidentified if not n.startswith("f_M and v_s")]
-        # with the dip from the onsets, f_m and sigma2 again from every
-        # hold under it (holds in the dip's tail bias a map beyond it)
-        if not dip and all(params[k]["segment"] == "breakaway" and params[k]["value"]
-                           is not None for k in ("fs", "vs")):
-            try:
-                under = ident.fit_static_sliding(
-                    np.array([h.v for h in used]), np.array([h.f for h in used]),
-                    np.array([math.hypot(h.f_se, HOLD_SE_FLOOR_REL * abs(h.f))
-                              for h in used]),
-                    dip=(params["fs"]["value"], params["vs"]["value"]))
-                for k in ("fc", "sigma2"):
-                    params[k] = {"value": under.value[k], "ci95": list(under.ci95[k]),
-                                 "segment": "hold"}
-                fit = under
-            except BadInput:
-                pass
         if joint.rms_residual_m > 5.0 * position_res_m:
             bristle_notes.append(
                 f"pre-sliding residual RMS {joint.rms_residual_m:.3g} m is "
