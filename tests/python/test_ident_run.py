@@ -188,3 +188,15 @@ def test_a_plant_outside_the_model_class_is_flagged(tmp_path, extra, flag):
         assert "model class NOT ok" in r.stdout and flag in r.stdout
     finally:
         gen.close()
+
+
+def test_the_run_accelerates_by_the_force_the_friction_leaves():
+    """After the probe: half the force left over twice the friction, over
+    the mass, at most a_max; the least acceleration, not a_max, when the
+    friction leaves no force over (a heavy axis with a small force limit)."""
+    from epac_tools import ident, ident_run
+    lim = ident.PlanLimits(-0.25, 0.25, 100.0, 1.0, a_max_m_per_s2=10.0)
+    assert ident_run.run_acceleration(lim, 1.0, 10.0) == 10.0          # 40 m/s^2 possible
+    assert ident_run.run_acceleration(lim, 20.0, 10.0) == pytest.approx(2.0)
+    assert ident_run.run_acceleration(lim, 20.0, 60.0) == ident_run.A_RUN_MIN
+    assert ident_run.run_acceleration(lim, 1e6, 1.0) == ident_run.A_RUN_MIN

@@ -498,12 +498,13 @@ def _probe(args, link: Link, watch: _Watch, seg, lim, info: dict, entry: dict,
     until the model mass and the estimate agree within PROBE_AGREE.
     Leaves the drive enabled in the PI mode with that mass as its model
     mass (info['probe'], info['model_m']).  Returns (why the run must stop
-    or None, the mass [kg], the largest friction the probe met [N])."""
+    or None, the mass [kg], the friction the probes met, their median [N])."""
     node = args.node
     m_model = args.m_guess
     tries: list = []
     info["probe"] = tries
     good: list = []                            # (m, se)
+    frictions: list = []
     friction = 0.0
     dt = info["drive_clock"]["dt_s"]
     for k in range(PROBE_TRIES):
@@ -532,7 +533,10 @@ def _probe(args, link: Link, watch: _Watch, seg, lim, info: dict, entry: dict,
         if math.isnan(fit.m):
             m_model *= PROBE_RAISE
             continue
-        friction = max(friction, fit.friction_n)
+        frictions.append(fit.friction_n)
+        # the probes' median: one at a model mass far off saturates and
+        # leaves its offset in the friction
+        friction = float(np.median([q for q in frictions if math.isfinite(q)] or [0.0]))
         good.append((fit.m, max(fit.m_se, 1e-3 * fit.m)))
         w = np.array([1.0 / q[1] ** 2 for q in good])
         m_mean = float(np.sum(w * np.array([q[0] for q in good])) / np.sum(w))
@@ -553,11 +557,7 @@ def _after_probe(args, link: Link, watch: _Watch, lim, m: float, friction: float
     acceleration no more than half the force the friction leaves gives the
     mass (a loop that saturates overshoots, and the travel is short);
     written to the drive with the model mass, then Enable again."""
-    a = lim.a_max_m_per_s2
-    spare = lim.force_max_n - AFTER_PROBE_FRICTION * friction
-    if spare > 0.0:
-        a = min(a, 0.5 * spare / m)
-    a = max(a, A_RUN_MIN)
+    a = run_acceleration(lim, m, friction)
     info["a_run_m_per_s2"] = a
     command_and_confirm(link, args.node, "disable", args.timeout + 2.0)
     values = model_for_mass(m, info["drive_clock"]["dt_s"], lim.v_max_m_per_s)
@@ -567,8 +567,18 @@ def _after_probe(args, link: Link, watch: _Watch, lim, m: float, friction: float
     return dataclasses.replace(lim, a_max_m_per_s2=a)
 
 
+def run_acceleration(lim, m: float, friction: float) -> float:
+    """The acceleration [m/s^2] of the plan after the probe: half the force
+    that AFTER_PROBE_FRICTION times the friction leaves gives the mass m
+    [kg], at most lim's a_max, at least A_RUN_MIN (also when no force is
+    left over)."""
+    spare = lim.force_max_n - AFTER_PROBE_FRICTION * friction
+    a = min(lim.a_max_m_per_s2, 0.5 * spare / m) if spare > 0.0 else A_RUN_MIN
+    return max(a, A_RUN_MIN)
+
+
 #: the friction the rest of the plan allows for, in multiples of the
-#: largest the probe met (the Stribeck peak is above the sliding level)
+#: probes' (the Stribeck peak is above the sliding level)
 AFTER_PROBE_FRICTION = 2.0
 #: the least acceleration a plan runs at [m/s^2]
 A_RUN_MIN = 0.05
