@@ -534,6 +534,19 @@ def presliding_segments(s: dict, windows, dt: float):
 
 #: f_M's interval from the onsets, at least this fraction each side
 ONSET_FS_CI_FLOOR_REL = 5.0e-3
+#: sigma0's interval, at least this fraction each side: the output error
+#: simulates the forces of the telemetry's samples, interpolated between
+#: them, not the drive's every tick (a live SIL at --rtf 10 logs one sample
+#: in five); measured bias up to 0.4 %
+SIGMA0_CI_FLOOR_REL = 1.0e-2
+
+
+def _floor_sigma0(params: dict) -> None:
+    p = params["sigma0"]
+    if p["value"] is not None and p["ci95"] is not None:
+        v = p["value"]
+        p["ci95"] = [min(p["ci95"][0], v * (1.0 - SIGMA0_CI_FLOOR_REL)),
+                     max(p["ci95"][1], v * (1.0 + SIGMA0_CI_FLOOR_REL))]
 #: a force window that did not slide but rose above this multiple of f_m
 #: is a creep ramp that ran out of time: an onset above its peak
 CENSORED_ABOVE_FC = 1.05
@@ -954,6 +967,7 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
             params[k] = {"value": joint.value[k],
                          "ci95": None if joint.ci95[k] is None else list(joint.ci95[k]),
                          "segment": "presliding+breakaway"}
+        _floor_sigma0(params)
         missing += [n for n in joint.notes if "not identified" in n
                     and not n.startswith(("fs", "vs"))]
         for k in ("fs", "vs"):
@@ -981,6 +995,7 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
                              "segment": "presliding"}
         bristle_notes += [n for n in oe.notes if "not the model's" in n]
         missing += [n for n in oe.notes if "not identified" in n]
+        _floor_sigma0(params)
     class_notes += bristle_notes
     doc = {"log": str(path), "node": s["node"],
            "params": {k: params[k] for k in PARAM_NAMES},
