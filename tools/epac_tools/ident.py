@@ -475,6 +475,23 @@ def _best_vs(v: np.ndarray, f: np.ndarray, with_load: bool, w: np.ndarray) -> fl
     return math.exp(0.5 * (a + b))
 
 
+def _sliding_notes(fc: float, sigma2: float, sigma2_ci: tuple, load: float, load_sd: float,
+                   load_ci: tuple) -> list[str]:
+    """The model-class notes of a static map's sliding part: a load clear
+    of the noise (3.3 standard deviations: a clean axis raises this one
+    time in a thousand, not the 95 % interval's one in twenty) and above 1 %
+    of f_m; a sigma2 whose interval lies below 0."""
+    notes: list[str] = []
+    if abs(load) > 3.3 * load_sd and abs(load) > 0.01 * abs(fc):
+        notes.append(f"a constant load of {load:.4g} N (95 % interval {load_ci[0]:.4g} .. "
+                     f"{load_ci[1]:.4g}): the model has none")
+    if sigma2_ci[1] < 0.0:
+        notes.append(f"sigma2 {sigma2:.4g} N s/m < 0 (95 % interval up to "
+                     f"{sigma2_ci[1]:.4g}): the force falls with speed beyond the "
+                     f"model's curve")
+    return notes
+
+
 def fit_static(v: np.ndarray, f: np.ndarray, f_se: np.ndarray | None = None) -> StaticFit:
     """Fit f_ss(v) = sgn(v) (f_m + (f_M - f_m) exp(-(v/v_s)^2)) + sigma2 v
     (eq. (23), exponent 2) plus a constant load to holds' mean velocities v
@@ -531,17 +548,7 @@ def fit_static(v: np.ndarray, f: np.ndarray, f_se: np.ndarray | None = None) -> 
                  vs * math.exp(min(t * sd[4], LOG_VS_CI_CAP))),
           "sigma2": (sigma2 - t * sd[2], sigma2 + t * sd[2])}
     load_ci = (load - t * sd[3], load + t * sd[3])
-    notes: list[str] = []
-    # a load is reported when it is both clear of the noise (3.3 standard
-    # deviations: a clean axis raises this one time in a thousand, not the 95 %
-    # interval's one in twenty) and above 1 % of f_m
-    if abs(load) > 3.3 * sd[3] and abs(load) > 0.01 * abs(fc):
-        notes.append(f"a constant load of {load:.4g} N (95 % interval {load_ci[0]:.4g} .. "
-                     f"{load_ci[1]:.4g}): the model has none")
-    if ci["sigma2"][1] < 0.0:
-        notes.append(f"sigma2 {sigma2:.4g} N s/m < 0 (95 % interval up to "
-                     f"{ci['sigma2'][1]:.4g}): the force falls with speed beyond the "
-                     f"model's curve")
+    notes = _sliding_notes(fc, sigma2, ci["sigma2"], load, sd[3], load_ci)
     if dfs < -t * sd[1]:
         notes.append(f"f_M {fc + dfs:.4g} N below f_m {fc:.4g} N: no Stribeck dip "
                      f"of the model's kind")
@@ -609,14 +616,7 @@ def fit_static_sliding(v: np.ndarray, f: np.ndarray, f_se: np.ndarray,
     cov = np.zeros((5, 5))
     idx = [0, 2, 3]
     cov[np.ix_(idx, idx)] = cov3
-    notes: list[str] = []
-    if abs(load) > 3.3 * sd[2] and abs(load) > 0.01 * abs(fc):
-        notes.append(f"a constant load of {load:.4g} N (95 % interval {load_ci[0]:.4g} .. "
-                     f"{load_ci[1]:.4g}): the model has none")
-    if ci["sigma2"][1] < 0.0:
-        notes.append(f"sigma2 {sigma2:.4g} N s/m < 0 (95 % interval up to "
-                     f"{ci['sigma2'][1]:.4g}): the force falls with speed beyond the "
-                     f"model's curve")
+    notes = _sliding_notes(fc, sigma2, ci["sigma2"], load, sd[2], load_ci)
     if dof > 0 and chi2 > dof + 3.1 * math.sqrt(2.0 * dof):
         notes.append(f"chi^2 {chi2:.4g} for {dof} degrees of freedom (the holds' own "
                      f"errors; p < 0.001): the sliding force is not the model's "

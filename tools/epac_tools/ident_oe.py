@@ -474,6 +474,39 @@ BK_CI_MAX = {"fs": 1.2, "vs": 2.0, "kba": 0.2}
 BK_CI_OPEN = {"fs": 2.0, "vs": 30.0, "kba": 0.6}
 
 
+def _intervals(params, th: np.ndarray, cov: np.ndarray, tq: float, lo: np.ndarray,
+               hi: np.ndarray, names: Sequence[str], source: str) -> tuple[dict, dict, list]:
+    """Values, 95 % intervals (coordinate j at +-tq standard deviations,
+    mapped by params(theta) -> dict) and notes of the fitted names: a
+    coordinate at its bound, with no finite deviation, or an interval wider
+    than BK_CI_OPEN (hi / lo; k_ba's hi - lo) gives None and "not
+    identified"; one wider than BK_CI_MAX a note that it is pinned
+    loosely."""
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    best = params(th)
+    value, ci, notes = {}, {}, []
+    for j, k in enumerate(names):
+        step = np.where(np.arange(th.size) == j, tq * sd[j], 0.0)
+        pa, pb = params(th - step)[k], params(th + step)[k]
+        lo_k, hi_k = min(pa, pb), max(pa, pb)
+        at_bound = th[j] <= lo[j] + 1e-9 or th[j] >= hi[j] - 1e-9
+        if k == "kba":
+            spread = hi_k - lo_k
+        else:
+            spread = hi_k / lo_k if lo_k > 0 else math.inf
+        if at_bound or not (sd[j] > 0 and math.isfinite(sd[j])) or \
+                not spread <= BK_CI_OPEN.get(k, math.inf):
+            notes.append(f"{k}: {source} do not pin it (best {best[k]:.4g}, 95 % interval "
+                         f"{lo_k:.4g} .. {hi_k:.4g}); not identified")
+            value[k], ci[k] = None, None
+        else:
+            if not spread <= BK_CI_MAX.get(k, math.inf):
+                notes.append(f"{k}: {source} pin it loosely ({best[k]:.4g}, 95 % interval "
+                             f"{lo_k:.4g} .. {hi_k:.4g})")
+            value[k], ci[k] = best[k], (lo_k, hi_k)
+    return value, ci, notes
+
+
 def fit_breakaway(fixed: dict, ramps: Sequence[Ramp], free: Sequence[str] = BK_NAMES,
                   max_iter: int = 40, start: dict | None = None) -> BreakawayFit:
     """f_M, v_s and k_ba (those of ``free``) from the onset forces of the
@@ -523,58 +556,17 @@ def fit_breakaway(fixed: dict, ramps: Sequence[Ramp], free: Sequence[str] = BK_N
         raise BadInput("the plant refuses every starting point of the break-away fit")
     lo = np.array([BK_LO[BK_NAMES.index(k)] for k in free])
     hi = np.array([BK_HI[BK_NAMES.index(k)] for k in free])
-    th = best
     fixed_all = dict(base, **{k: fixed[k] for k in fixed})
-    r = _bk_residuals(th, fixed_all, free, ramps)
-    cost = float(r @ r)
-    lam = 1e-2
-    jac = np.zeros((r.size, th.size))
-    for _ in range(max_iter):
-        jac = _jacobian(lambda q: _bk_residuals(q, fixed_all, free, ramps), th, r, 1e-3)
-        jtj, g = jac.T @ jac, jac.T @ r
-        improved = False
-        done = False
-        for _ in range(10):
-            cand = np.clip(th + np.linalg.solve(jtj + lam * np.diag(np.diag(jtj) + 1e-12), -g),
-                           lo, hi)
-            rc = _bk_residuals(cand, fixed_all, free, ramps)
-            c = float(rc @ rc)
-            if c < cost:
-                done = cost - c < 1e-8 * max(cost, 1e-30)
-                th, r, cost, lam, improved = cand, rc, c, max(lam / 10.0, 1e-9), True
-                break
-            lam *= 10.0
-        if not improved or done:
-            break
+    th, r, jac, cost, _ = _lm(lambda q: _bk_residuals(q, fixed_all, free, ramps), best,
+                              lo, hi, max_iter, rel_step=1e-3)
     n, npar = r.size, th.size
     s2 = max(cost / (n - npar), 1.0) if n > npar else 1.0
     from .ident import t975
     tq = t975(n - npar) if n > npar else 1.96
     cov = s2 * np.linalg.pinv(jac.T @ jac)
-    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
     p_best = _bk_params(th, fixed_all, free)
-    value, ci, notes = {}, {}, []
-    for j, k in enumerate(free):
-        a, b = th[j] - tq * sd[j], th[j] + tq * sd[j]
-        pa = _bk_params(np.where(np.arange(th.size) == j, a, th), fixed_all, free)[k]
-        pb = _bk_params(np.where(np.arange(th.size) == j, b, th), fixed_all, free)[k]
-        val = p_best[k]
-        lo_k, hi_k = min(pa, pb), max(pa, pb)
-        at_bound = th[j] <= lo[j] + 1e-9 or th[j] >= hi[j] - 1e-9
-        if k == "kba":
-            spread = hi_k - lo_k
-        else:
-            spread = hi_k / lo_k if lo_k > 0 else math.inf
-        if at_bound or not (sd[j] > 0 and math.isfinite(sd[j])) or \
-                not spread <= BK_CI_OPEN[k]:
-            notes.append(f"{k}: the break-away onsets do not pin it (best {val:.4g}, 95 % "
-                         f"interval {lo_k:.4g} .. {hi_k:.4g}); not identified")
-            value[k], ci[k] = None, None
-        else:
-            if not spread <= BK_CI_MAX[k]:
-                notes.append(f"{k}: the break-away onsets pin it loosely ({val:.4g}, 95 % "
-                             f"interval {lo_k:.4g} .. {hi_k:.4g})")
-            value[k], ci[k] = val, (lo_k, hi_k)
+    value, ci, notes = _intervals(lambda q: _bk_params(q, fixed_all, free), th, cov, tq,
+                                  lo, hi, free, "the break-away onsets")
     res = [float(q) * rr.sigma_n for q, rr in zip(r, ramps)]
     return BreakawayFit(value, ci, {k: p_best[k] for k in free}, res, cost, notes)
 
@@ -711,29 +703,9 @@ def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
     s2 = max(1.0, float(r_x @ r_x) / max(n_x - npar, 1) * _corr_length(r_x),
              float(r_on @ r_on) / r_on.size if r_on.size else 0.0)
     cov = s2 * np.linalg.pinv(jac.T @ jac)
-    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
     best = params(th)
-    value, ci, notes = {}, {}, []
-    for j, k in enumerate(names):
-        pa = params(np.where(np.arange(npar) == j, th - 1.96 * sd, th))[k]
-        pb = params(np.where(np.arange(npar) == j, th + 1.96 * sd, th))[k]
-        lo_k, hi_k = min(pa, pb), max(pa, pb)
-        at_bound = th[j] <= lo[j] + 1e-9 or th[j] >= hi[j] - 1e-9
-        if k == "kba":
-            spread = hi_k - lo_k
-        else:
-            spread = hi_k / lo_k if lo_k > 0 else math.inf
-        limit_open = BK_CI_OPEN.get(k, math.inf)
-        if at_bound or not (sd[j] > 0 and math.isfinite(sd[j])) or not spread <= limit_open:
-            notes.append(f"{k}: the pre-sliding and the break-away onsets do not pin it (best "
-                         f"{best[k]:.4g}, 95 % interval {lo_k:.4g} .. {hi_k:.4g}); not "
-                         f"identified")
-            value[k], ci[k] = None, None
-        else:
-            if not spread <= BK_CI_MAX.get(k, math.inf):
-                notes.append(f"{k}: pinned loosely ({best[k]:.4g}, 95 % interval "
-                             f"{lo_k:.4g} .. {hi_k:.4g})")
-            value[k], ci[k] = best[k], (lo_k, hi_k)
+    value, ci, notes = _intervals(params, th, cov, 1.96, lo, hi, names,
+                                  "the pre-sliding and the break-away onsets")
     rms = float(np.sqrt(np.mean(r_x ** 2))) * weight_m
     onsets = [float(q) * rr.sigma_n for q, rr in zip(r[n_x:], ramps)]
     return JointFit(value, ci, {k: best[k] for k in names}, rms, onsets, notes)
