@@ -72,7 +72,7 @@ def test_the_table_counts_each_goal_from_the_rows():
 
 
 #: seeded plants of the sweep, live in CI: the figures each must reach
-#: (the issue's goals; each plant's the ones its run can reach: 2028 a
+#: (the goals of ident_sweep.GOAL_*; each plant's the ones its run can reach: 2028 a
 #: wide Stribeck dip the holds see, 2039 and 2032 narrow ones only the
 #: break-away ramps show)
 LIVE_SEEDS = {
