@@ -39,6 +39,7 @@ void test_same_seed_same_trace_bytes(void);
 void test_integral_rescues_a_model_three_times_off(void);
 void test_integral_stays_out_where_the_model_fits(void);
 void test_integral_removes_a_constant_load(void);
+void test_stiff_bristles_through_an_encoder(void);
 
 static sil_run_config_t rc;
 
@@ -393,6 +394,57 @@ void test_integral_removes_a_constant_load(void)
     TEST_ASSERT_TRUE(r[1].metrics.rms_err_m_per_s * 4.0 <= r[0].metrics.rms_err_m_per_s);
 }
 
+/* Bristles stiff for the 1 ms period (the sweep's seeded plant 2028 of
+ * tools/epac_tools/ident_sweep.py: 2.97 kg, σ0 4.77e5 N/m, σ1 2014 N s/m,
+ * f_m 23 N, f_M 75 N: σ̂0 |v| dt / F reaches 10 on sine:0.5:3), the model
+ * the plant's own, through the 1 um encoder with 1 mm/s noise.  The
+ * explicit predictor of the bristle force overshot past 0 there and the
+ * trapezoidal step rang, and the mode lost to the PI 65x (0.28 m/s RMS,
+ * measured 2026-12-24); with the L-stable steps it must beat the PI mode at
+ * the k_i of make compare's best on this plant (8e4 1/s^2) by 3x, and
+ * the paper's observer modes refuse the model (epac_mode_runs_observer). */
+static void stiff_plant(sil_run_config_t *c, epac_mode_t mode, float ki)
+{
+    cl_config_paper(c, mode);
+    c->fw.gains.ki_per_s2 = ki;
+    c->world.plant.mass_kg = 2.96807339;
+    c->world.plant.fc_n = 23.0935552;
+    c->world.plant.fs_n = 75.3894827;
+    c->world.plant.vs_m_per_s = 0.00932937299;
+    c->world.plant.sigma2_ns_per_m = 18.758393;
+    c->world.plant.sigma0_n_per_m = 477055.917;
+    c->world.plant.sigma1_ns_per_m = 2014.24121;
+    c->world.plant.k_ba = 0.587063058;
+    c->fw.model.mass_kg = 2.96807339f;
+    c->fw.model.fc_n = 23.0935552f;
+    c->fw.model.fs_n = 75.3894827f;
+    c->fw.model.vs_m_per_s = 0.00932937299f;
+    c->fw.model.sigma2_ns_per_m = 18.758393f;
+    c->fw.model.sigma0_n_per_m = 477055.917f;
+    c->fw.model.sigma1_ns_per_m = 2014.24121f;
+    c->fw.model.k_ba = 0.587063058f;
+    c->world.sensor.resolution_m = 1.0e-6;
+    c->world.sensor.noise_std_m_per_s = 1.0e-3;
+    c->world.sensor.seed = 7u;
+}
+
+void test_stiff_bristles_through_an_encoder(void)
+{
+    sil_run_result_t rob, pi;
+    stiff_plant(&rc, EPAC_MODE_ADAPTIVE, 9794.0f);
+    epac_param_id_t bad = EPAC_PARAM_NONE;
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNSTABLE, epac_config_validate_f32(&rc.fw, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_DT, bad);
+    stiff_plant(&rc, EPAC_MODE_ROBUST, 9794.0f);
+    run("sine:0.5:3", &rob);
+    stiff_plant(&rc, EPAC_MODE_PI, 8.0e4f);
+    run("sine:0.5:3", &pi);
+    printf("  stiff bristles, encoder + noise: robust %.3g, PI k_i 8e4 %.3g m/s\n",
+           rob.metrics.rms_err_m_per_s, pi.metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(rob.metrics.rms_err_m_per_s * 3.0 <= pi.metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(rob.metrics.rms_err_m_per_s <= 2.0e-3);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -409,5 +461,6 @@ int main(void)
     RUN_TEST(test_integral_rescues_a_model_three_times_off);
     RUN_TEST(test_integral_stays_out_where_the_model_fits);
     RUN_TEST(test_integral_removes_a_constant_load);
+    RUN_TEST(test_stiff_bristles_through_an_encoder);
     return UNITY_END();
 }

@@ -306,9 +306,10 @@ void test_direct_api_without_frames(void)
                           epac_drive_param_write(&dut.drive, EPAC_PARAM_DT, 0.002f, &bad));
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&dut.drive, EPAC_DRIVE_CMD_DISABLE));
     tick();
+    /* the sampled PI loop's bound holds in every mode: k_i dt^2 = 10 */
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNSTABLE,
-                          epac_drive_param_write(&dut.drive, EPAC_PARAM_GAMMA, 1.0e6f, &bad));
-    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_GAMMA, bad);
+                          epac_drive_param_write(&dut.drive, EPAC_PARAM_KI, 1.0e7f, &bad));
+    TEST_ASSERT_EQUAL_INT(EPAC_PARAM_KI, bad);
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE,
                           epac_drive_param_write(&dut.drive, EPAC_PARAM_TELEMETRY_HZ, 1.0e-40f, &bad));
     TEST_ASSERT_EQUAL_INT(EPAC_PARAM_TELEMETRY_HZ, bad);

@@ -43,6 +43,7 @@ void test_write_that_cannot_be_applied_changes_nothing(void);
 void test_init_refuses_a_port_limit_it_cannot_use(void);
 void test_negligible_gains_refused(void);
 void test_atomic_set_is_all_or_nothing_and_order_proof(void);
+void test_stiff_bristles_run_in_the_modes_without_the_observer(void);
 void test_stage_interleavings(void);
 void test_node_reset_mid_stage(void);
 void test_stage_more_than_there_are_parameters(void);
@@ -83,6 +84,19 @@ void test_param_read_and_write_at_tick_boundary(void)
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, -1.0f, dut.drive.app.cfg.gains.ko_sign);
+}
+
+/* The adaptation loop's bound (N_a < 1) holds the modes that run eq. (17)
+ * (epac_mode_runs_observer): a test of the refusals it makes runs the
+ * drive in the paper's mode; in those modes already, nothing is written. */
+static void run_an_observer_mode(void)
+{
+    if (!epac_mode_runs_observer(dut.drive.app.cfg.mode)) {
+        send_param_write(EPAC_PARAM_MODE, (float)EPAC_MODE_ADAPTIVE);
+        tick();
+        TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
+    }
+    TEST_ASSERT_TRUE(epac_mode_runs_observer(dut.drive.app.cfg.mode));
 }
 
 void test_param_write_refusals(void)
@@ -130,6 +144,7 @@ void test_param_write_refusals(void)
                    EPAC_CONSTRAINT_TELEMETRY_RATE, 1000.0f);
     /* a coupled bound names the parameter it bounds, with the bound: gamma
      * 150 with m 2 breaks N_a < 1 */
+    run_an_observer_mode();
     send_param_write(EPAC_PARAM_MASS, 2.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
@@ -671,8 +686,53 @@ static void stage(uint8_t id, float value, uint8_t status)
  * order does not matter: m and gamma commit together. A set whose whole is
  * unstable is refused by one answer that names gamma and the bound, and
  * leaves every setting exactly as it was. */
+/* Bristles too stiff for the paper's explicit observer at 1 ms (σ0 = 5e6
+ * N/m: dt |M(q)| far above 2) are refused in the modes that run it, and run
+ * in the robust, PI and force modes; a later write of an observer mode over
+ * them is refused, naming dt and the observer's bound, and leaves the mode
+ * and the model as they were. */
+void test_stiff_bristles_run_in_the_modes_without_the_observer(void)
+{
+    static const epac_mode_t observer_modes[] = {EPAC_MODE_ADAPTIVE, EPAC_MODE_VISCOUS,
+                                                 EPAC_MODE_NONE};
+    run_an_observer_mode();
+    send_param_write(EPAC_PARAM_SIGMA0, 5.0e6f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_UNSTABLE, last_response().status);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_CONSTRAINT_OBSERVER_STEP, last_refusal().constraint);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, 100.0f, dut.drive.app.cfg.model.sigma0_n_per_m);
+
+    send_param_write(EPAC_PARAM_MODE, (float)EPAC_MODE_ROBUST);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
+    send_param_write(EPAC_PARAM_SIGMA0, 5.0e6f);
+    tick();
+    TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
+    TEST_ASSERT_FLOAT_WITHIN(1.0f, 5.0e6f, dut.drive.app.cfg.model.sigma0_n_per_m);
+    TEST_ASSERT_FLOAT_WITHIN(1.0f, 5.0e6f, dut.drive.app.comp.robust.theta0[EPAC_ROB_SIGMA0]);
+    const epac_settings_t before = settings_now();
+    for (size_t i = 0; i < sizeof(observer_modes) / sizeof(observer_modes[0]); i++) {
+        send_param_write(EPAC_PARAM_MODE, (float)observer_modes[i]);
+        tick();
+        TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_UNSTABLE, last_response().status);
+        const struct epac_can_param_refusal_t f = last_refusal();
+        TEST_ASSERT_EQUAL_UINT8(EPAC_PARAM_DT, f.param_id);
+        TEST_ASSERT_EQUAL_UINT8(EPAC_CONSTRAINT_OBSERVER_STEP, f.constraint);
+        TEST_ASSERT_TRUE(f.bound > 0.0f && f.bound < 1.0e-3f);
+        expect_settings(&before);
+    }
+    const epac_mode_t other[] = {EPAC_MODE_PI, EPAC_MODE_FORCE, EPAC_MODE_ROBUST};
+    for (size_t i = 0; i < sizeof(other) / sizeof(other[0]); i++) {
+        send_param_write(EPAC_PARAM_MODE, (float)other[i]);
+        tick();
+        TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
+        TEST_ASSERT_EQUAL_INT(other[i], dut.drive.app.cfg.mode);
+    }
+}
+
 void test_atomic_set_is_all_or_nothing_and_order_proof(void)
 {
+    run_an_observer_mode();
     send_param_write(EPAC_PARAM_GAMMA, 150.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
@@ -940,6 +1000,7 @@ int main(void)
     RUN_TEST(test_init_refuses_a_port_limit_it_cannot_use);
     RUN_TEST(test_negligible_gains_refused);
     RUN_TEST(test_atomic_set_is_all_or_nothing_and_order_proof);
+    RUN_TEST(test_stiff_bristles_run_in_the_modes_without_the_observer);
     RUN_TEST(test_stage_interleavings);
     RUN_TEST(test_node_reset_mid_stage);
     RUN_TEST(test_stage_more_than_there_are_parameters);

@@ -58,6 +58,7 @@ void test_projection_at_the_bounds(void);
 void test_unprimed_step_after_a_lost_sample_by_hand(void);
 void test_reset_equals_a_fresh_instance(void);
 void test_bristle_step_in_sliding_by_hand(void);
+void test_a_stiff_bristle_lands_on_its_steady_state(void);
 void test_reset_and_unprime(void);
 void test_two_halves_equal_one_run(void);
 void test_programmer_bugs_assert(void);
@@ -724,10 +725,10 @@ void test_unprimed_step_after_a_lost_sample_by_hand(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, (float)u_want, out.u_cmd_n);
 }
 
-/* One bristle step in sliding by hand: the trapezoidal rule of
- * epac_robust.h, s1 = (s0 (1 - dt/2 σ̂0 q0) + σ̂0 dt v̄) / (1 + dt/2 σ̂0 q1)
- * with v̄ the mean velocity and q1 = α1 |v| / F from the step's own α
- * (F = f̂_m at 2 m/s). */
+/* One bristle step in sliding by hand: the L-stable step of epac_robust.h,
+ * s1 = s0 + σ̂0 dt (v̄ - q̄ s0) g(x), g(x) = (1 + x/2) / (1 + x (1 + x/2)),
+ * x = σ̂0 q̄ dt, q̄ = (q0 + q1)/2, with v̄ the mean velocity and
+ * q1 = α1 |v| / F from the step's own α (F = f̂_m at 2 m/s). */
 void test_bristle_step_in_sliding_by_hand(void)
 {
     zero_gains();   /* estimates fixed at the model */
@@ -755,17 +756,53 @@ void test_bristle_step_in_sliding_by_hand(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 1.0f - R.q_prev * R.s_n, R.phi_prev[EPAC_ROB_SIGMA1]);
     TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 1.0f, R.phi_prev[EPAC_ROB_SIGMA2]);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 2.0f, 2.0f, 0.0f, u, false, &out));
-    /* α of the step: eqs. (6)-(7) at the explicit predictor's end value
-     * s0 + σ̂0 dt (v̄ - q0 s0) */
+    /* α of the step: eqs. (6)-(7) at the implicit-Euler predictor's end
+     * value s0 + σ̂0 dt (v̄ - q0 s0) / (1 + σ̂0 dt q0) */
     float gp = 0.0f;
-    const float s_pred = (float)(s0 + 100.0 * 1.0e-3 * (1.5 - q0 * s0));
+    const float s_pred = (float)(s0 + 100.0 * 1.0e-3 * (1.5 - q0 * s0) / (1.0 + 100.0e-3 * q0));
     TEST_ASSERT_FLOAT_WITHIN(1e-5f, epac_robust_alpha_f32(&R, s_pred, 2.0f, 1.0f / 50.0f, &gp),
                              out.alpha);
-    const double h_s0 = 0.5e-3 * 100.0;
     const double q1 = (double)out.alpha * 2.0 / 50.0;
-    const double s1 = (s0 * (1.0 - h_s0 * q0) + 100.0 * 1.0e-3 * 1.5) / (1.0 + h_s0 * q1);
+    const double qbar = 0.5 * (q0 + q1);
+    const double x = 100.0 * qbar * 1.0e-3;
+    const double g = (1.0 + 0.5 * x) / (1.0 + x * (1.0 + 0.5 * x));
+    const double s1 = s0 + 100.0 * 1.0e-3 * (1.5 - qbar * s0) * g;
     TEST_ASSERT_FLOAT_WITHIN(1e-5f, (float)s1, R.s_n);
     TEST_ASSERT_TRUE(fabs(s1 - s0) > 0.01);
+}
+
+/* A bristle far too stiff for the period (σ̂0 = 1e7 N/m: σ̂0 |v| dt / F =
+ * 200 at 1 m/s, the bristle saturating in 1 % of the period): through a
+ * reversal the bristle force lands on the new steady state -F within two
+ * steps and stays there, never past it, never rings about it (the
+ * trapezoidal rule's factor tends to -1 there, and an explicit predictor
+ * overshot past 0 and flipped α, leaving s at twice the friction), and the
+ * command's friction stays within f_M + the viscous and damping terms. */
+void test_a_stiff_bristle_lands_on_its_steady_state(void)
+{
+    zero_gains();
+    cfg.model.sigma0_n_per_m = 1.0e7f;
+    epac_robust_init_f32(&R, &cfg);
+    epac_robust_out_f32_t out;
+    float u = 0.0f;
+    const float f_max = R.theta[EPAC_ROB_FC] + R.dfs_n;
+    const float m = R.theta[EPAC_ROB_MASS];
+    for (int n = 0; n < 400; n++) {
+        const float v = (n < 200) ? 1.0f : -1.0f;
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, v, v, 0.0f, u, false, &out));
+        u = out.u_cmd_n;
+        TEST_ASSERT_TRUE(fabsf(R.s_n) <= f_max);
+        /* F at |v| = 1 m/s is f_m (the Stribeck bump is e^-1e6) */
+        const float f_ss = (v > 0.0f) ? 50.0f : -50.0f;
+        const int since = (n < 200) ? n : n - 200;
+        if (since >= 2) {
+            TEST_ASSERT_FLOAT_WITHIN(0.01f * 50.0f, f_ss, R.s_n);
+        }
+        /* u = m a_cmd + the period's mean friction; a_cmd = -k ṽ = 0 here */
+        const float visc = R.theta[EPAC_ROB_SIGMA2] * 1.0f;
+        const float damp = R.theta[EPAC_ROB_SIGMA1] * 4.0f;   /* |ż| <= 2 |v|, and its change */
+        TEST_ASSERT_TRUE(fabsf(u - m * 0.0f) <= f_max + visc + damp + 1.0f);
+    }
 }
 
 /* reset is init without the coefficients: the same inputs after a reset
@@ -1149,6 +1186,7 @@ int main(void)
     RUN_TEST(test_unprimed_step_after_a_lost_sample_by_hand);
     RUN_TEST(test_reset_equals_a_fresh_instance);
     RUN_TEST(test_bristle_step_in_sliding_by_hand);
+    RUN_TEST(test_a_stiff_bristle_lands_on_its_steady_state);
     RUN_TEST(test_reset_and_unprime);
     RUN_TEST(test_two_halves_equal_one_run);
     RUN_TEST(test_programmer_bugs_assert);

@@ -266,14 +266,18 @@ epac_status_t epac_config_check_f32(const epac_config_f32_t *cfg, epac_param_fau
         fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT, EPAC_CONSTRAINT_VELOCITY_LOOP,
              1.0f / g->k_per_s);
     }
-    if (st == EPAC_OK) {
+    /* the observer's and the adaptation's bounds hold the modes that run
+     * them; a mode write is validated with the whole configuration, so
+     * switching to one of them over a model they cannot run is refused */
+    const bool observer = epac_mode_runs_observer(cfg->mode);
+    if (st == EPAC_OK && observer) {
         const float n_obs = epac_config_observer_step_number(cfg);
         if (!(n_obs <= 2.0f)) {
             fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT, EPAC_CONSTRAINT_OBSERVER_STEP,
                  linear_bound(cfg->dt_s, n_obs, 2.0f));
         }
     }
-    if (st == EPAC_OK) {
+    if (st == EPAC_OK && observer) {
         const float n_a = epac_config_adapt_loop_number(cfg);
         if (!(n_a < 1.0f)) {
             fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_GAMMA, EPAC_CONSTRAINT_ADAPT_LOOP,

@@ -375,8 +375,17 @@ static EPAC_ALWAYS_INLINE epac_status_t finish_step(epac_robust_f32_t *S,
     const float a_ff = in->vd_dot_m_per_s2 + 0.5f * minmodf(dvd, S->dvd_prev);
     const float a_cmd = a_ff - S->k_per_s * vtilde - S->j_m_per_s2;
     const float zdot_change = zdot - S->phi_prev[EPAC_ROB_SIGMA1];
-    const float f_hat = s1 + sigma1 * zdot + sigma2 * v;
-    const float f_bar = f_hat + h * (sigma0 * zdot + sigma2 * a_cmd) + 0.5f * sigma1 * zdot_change;
+    /* the bristle force's mean over the period, s + dt/2 σ̂0 ż, within the
+     * bound every s keeps (|s| <= f_max): a stiff bristle (σ̂0 |ż| dt far
+     * above f_M) reaches its end within the period, and the straight
+     * extrapolation would ask for forces many times f_M */
+    const float f_max = th[EPAC_ROB_FC] + S->dfs_n;
+    float s_mean = s1 + h * sigma0 * zdot;
+    if (fabsf(s_mean) > f_max) {
+        s_mean = (s_mean > 0.0f) ? f_max : -f_max;
+    }
+    const float f_bar = s_mean + sigma1 * zdot + sigma2 * v + h * sigma2 * a_cmd +
+                        0.5f * sigma1 * zdot_change;
     const float u_cmd = th[EPAC_ROB_MASS] * a_cmd + f_bar;
 
     /* 5. sensitivities of this sample: ∂(m v̇ + f)/∂θ_i (epac_robust.h); the
@@ -488,28 +497,45 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     const float sigma0 = th[EPAC_ROB_SIGMA0];
     const float f_max = th[EPAC_ROB_FC] + S->dfs_n;
 
-    /* 3. s, ψ_σ, ψ_F over the last period: predictor for α at the new end,
-     *    then the trapezoidal rule on the linear forms.  Two divisions: 1/F
-     *    (α needs it first), and one for the two implicit denominators and
-     *    1/σ̂0 together */
-    const float inv_f = 1.0f / stribeck_level(S, v);   /* F >= p_min f_m0 > 0 */
-    const float s_arg = S->s_n + sigma0 * dt * (vbar - S->q_prev * S->s_n);
+    /* 3. s, ψ_σ, ψ_F over the last period: a predictor of s for α at the
+     *    new end (implicit Euler with the last sample's q: L-stable, so a
+     *    stiff bristle's prediction lands near its steady state instead of
+     *    overshooting past 0 and flipping α), then an L-stable second-order
+     *    step on the linear forms.  Two divisions: 1/F with the
+     *    predictor's 1/(1 + x0) (α needs both first), and one for the two
+     *    steps' denominators and 1/σ̂0 together */
+    const float f_level = stribeck_level(S, v);   /* F >= p_min f_m0 > 0 */
+    const float den_pred = 1.0f + sigma0 * dt * S->q_prev;
+    const float inv_fp = 1.0f / (f_level * den_pred);
+    const float inv_f = den_pred * inv_fp;
+    const float s_arg = S->s_n + sigma0 * dt * (vbar - S->q_prev * S->s_n) * (f_level * inv_fp);
     float gp = 0.0f;
     const float alpha = alpha_of(S, s_arg, v, inv_f, &gp);
     const float q1 = alpha * abs_v * inv_f;
     const float lam1 = sigma0 * abs_v * gp * inv_f;
-    const float d_s = 1.0f + h * sigma0 * q1;
-    const float d_psi = 1.0f + h * lam1;
-    /* one division for 1/d_s, 1/d_psi and 1/σ̂0 */
-    const float inv_dd = 1.0f / (d_s * d_psi * sigma0);
-    const float inv_d_s = d_psi * sigma0 * inv_dd;
-    const float inv_d_psi = d_s * sigma0 * inv_dd;
-    /* s1 - s0 = (σ̂0 dt v̄ - dt/2 σ̂0 (q0 + q1) s0) / d_s, added with
+    /* x = σ̂0 q̄ dt and y = λ̄ dt, the two linear forms' rates over the
+     * period (trapezoidal means of the ends); their steps use
+     * g(x) = (1 + x/2) / (1 + x (1 + x/2)), the increment's factor of the
+     * L-stable rational step 1 - x g(x) = 1 / (1 + x + x^2/2) ~ e^-x: exact
+     * to second order, as the trapezoidal rule, and for a stiff bristle
+     * (x >> 1: σ̂0 |v| dt above F, the bristle saturating within the
+     * period) it lands on the steady state instead of ringing about it */
+    const float x_s = h * sigma0 * (S->q_prev + q1);
+    const float x_psi = h * (S->lam_prev + lam1);
+    const float dx = 1.0f + 0.5f * x_s;
+    const float dy = 1.0f + 0.5f * x_psi;
+    const float den_x = 1.0f + x_s * dx;
+    const float den_y = 1.0f + x_psi * dy;
+    /* one division for 1/den_x, 1/den_y and 1/σ̂0 */
+    const float inv_dd = 1.0f / (den_x * den_y * sigma0);
+    const float g_x = dx * den_y * sigma0 * inv_dd;
+    const float g_y = dy * den_x * sigma0 * inv_dd;
+    /* s1 - s0 = σ̂0 dt (v̄ - q̄ s0) g(x), added with
      * compensated (Kahan) summation: in pre-sliding s is a long sum of
      * small increments (1e-3 N per step against |s| ~ 10 N at 0.01 m/s),
      * and float32 rounding would otherwise drift it by ~1e-3 N over 10 s
      * with nothing in the dynamics to pull it back (q = 0) */
-    const float ds = (sigma0 * dt * vbar - h * sigma0 * (S->q_prev + q1) * S->s_n) * inv_d_s;
+    const float ds = sigma0 * dt * (vbar - 0.5f * (S->q_prev + q1) * S->s_n) * g_x;
     const float ds_c = ds - S->s_comp_n;
     float s1 = S->s_n + ds_c;
     S->s_comp_n = (s1 - S->s_n) - ds_c;
@@ -520,16 +546,18 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     }
     const float zdot1 = v - q1 * s1;
     const float r1 = s1 * inv_f;
-    const float keep = 1.0f - h * S->lam_prev;
     const float zdot_prev = S->phi_prev[EPAC_ROB_SIGMA1];   /* ż of the last sample */
-    S->psi_sigma0_m = (S->psi_sigma0_m * keep + h * (zdot_prev + zdot1)) * inv_d_psi;
-    S->psi_fc = (S->psi_fc * keep + h * (S->lam_r_prev + lam1 * r1)) * inv_d_psi;
+    /* ψ1 - ψ0 = dt (f̄ - λ̄ ψ0) g(y), f the forcing (ż for ∂s/∂σ0, λ r for
+     * ∂s/∂f_m), the same step as s's */
+    const float lam_bar = 0.5f * (S->lam_prev + lam1);
+    S->psi_sigma0_m += dt * (0.5f * (zdot_prev + zdot1) - lam_bar * S->psi_sigma0_m) * g_y;
+    S->psi_fc += dt * (0.5f * (S->lam_r_prev + lam1 * r1) - lam_bar * S->psi_fc) * g_y;
     S->s_n = s1;
 
     /* 4a. the model monitor and the integral, before the control uses J */
     const float vtilde = v - in->vd_m_per_s;
     integral_step(S, e_o, vtilde, dt, in->clipped);
-    return finish_step(S, in, out, v, e_o, vtilde, q1, lam1, inv_f, d_s * d_psi * inv_dd,
+    return finish_step(S, in, out, v, e_o, vtilde, q1, lam1, inv_f, den_x * den_y * inv_dd,
                        alpha);
 }
 

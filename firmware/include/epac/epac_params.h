@@ -38,6 +38,20 @@ typedef enum {
     EPAC_MODE_COUNT
 } epac_mode_t;
 
+/** The modes that run the paper's observer (eq. 14) and adaptation
+ *  (eq. 17): adaptive, viscous and none (the last two for their estimates,
+ *  whose divergence would reset the step to 0 N).  Only these are held to
+ *  the observer's accuracy limit and the sampled adaptation loop
+ *  (epac_config_validate_f32): the robust mode integrates its bristle
+ *  model with an L-stable step (epac_robust.h) and the PI and force modes
+ *  have none, so a model with bristles too stiff for the explicit observer
+ *  at dt runs there, and a write of one of these three modes over it is
+ *  refused. */
+static inline bool epac_mode_runs_observer(epac_mode_t mode)
+{
+    return mode == EPAC_MODE_ADAPTIVE || mode == EPAC_MODE_VISCOUS || mode == EPAC_MODE_NONE;
+}
+
 /** The friction/rigid-body model the compensator uses (paper Table 1). */
 typedef struct {
     float mass_kg;          /**< m, moving mass [kg] */
@@ -359,10 +373,11 @@ epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float va
  *      * A - Lc Hurwitz: trace < 0 and det = σ0 (1 - l2) / m > 0, i.e.
  *        l1 > -(σ1+σ2)/m (names l1) and l2 < 1 (names l2);
  *      * the sampled velocity loop: k dt <= 1 (names dt);
- *      * the observer's accuracy limit (epac_observer.h): dt |M(q)|_inf <= 2
+ *      * in the modes that run the observer (epac_mode_runs_observer), the
+ *        observer's accuracy limit (epac_observer.h): dt |M(q)|_inf <= 2
  *        at |v| = V_M, α̂ = 1 (names dt), V_M = v_max or, with v_max off,
  *        EPAC_V_UNLIMITED_M_PER_S;
- *      * the sampled adaptation loop (epac_adapt.h):
+ *      * in the same modes, the sampled adaptation loop (epac_adapt.h):
  *        dt γ (σ1/m)^2 φ_max^2 < k with φ_max = f_M V_M / f_m, the largest
  *        |ẑ v / z_ss(v)| for |v| <= V_M (names gamma);
  *      * the robust mode's explicit velocity predictor (epac_robust.h):
