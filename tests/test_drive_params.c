@@ -86,8 +86,9 @@ void test_param_read_and_write_at_tick_boundary(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_VALUE, -1.0f, dut.drive.app.cfg.gains.ko_sign);
 }
 
-/* The adaptation loop's bound (N_a < 1) holds the modes that run eq. (17)
- * (epac_mode_runs_observer): a test of the refusals it makes runs the
+/* The observer's bounds (A - Lc Hurwitz, its accuracy limit) and the
+ * adaptation loop's (N_a < 1) hold the modes that run eqs. (14) and (17)
+ * (epac_mode_runs_observer): a test of the refusals they make runs the
  * drive in the paper's mode; in those modes already, nothing is written. */
 static void run_an_observer_mode(void)
 {
@@ -101,6 +102,7 @@ static void run_an_observer_mode(void)
 
 void test_param_write_refusals(void)
 {
+    run_an_observer_mode();   /* the observer's bounds among the refusals */
     epac_can_frame_t rd = mk(NODE, EPAC_CMD_PARAM_READ, 1u);
     rd.data[0] = 200u;
     inject(&rd);
@@ -144,7 +146,6 @@ void test_param_write_refusals(void)
                    EPAC_CONSTRAINT_TELEMETRY_RATE, 1000.0f);
     /* a coupled bound names the parameter it bounds, with the bound: gamma
      * 150 with m 2 breaks N_a < 1 */
-    run_an_observer_mode();
     send_param_write(EPAC_PARAM_MASS, 2.0f);
     tick();
     TEST_ASSERT_EQUAL_UINT8(EPAC_PSTATUS_OK, last_response().status);
@@ -453,7 +454,7 @@ void test_boot_record_is_all_or_nothing(void)
         epac_pstore_entry_t e[2];
         epac_param_id_t bad;
     } cases[] = {
-        {"unstable l2 (validation)", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_L2, 2.0f}}, EPAC_PARAM_L2},
+        {"unstable ki (validation)", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_KI, 1.0e7f}}, EPAC_PARAM_KI},
         {"k out of range", {{EPAC_PARAM_FC, 40.0f}, {EPAC_PARAM_K, -1.0f}}, EPAC_PARAM_K},
         {"read-only dt", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_DT, 0.002f}}, EPAC_PARAM_DT},
         {"read-only node_id", {{EPAC_PARAM_K, 50.0f}, {EPAC_PARAM_NODE_ID, 9.0f}}, EPAC_PARAM_NODE_ID},

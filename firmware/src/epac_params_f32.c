@@ -255,21 +255,22 @@ epac_status_t epac_config_check_f32(const epac_config_f32_t *cfg, epac_param_fau
     /* 4. stability (epac_params.h): A - Lc Hurwitz, sampled loop k dt <= 1,
      *    the observer's accuracy limit, the sampled adaptation loop; each
      *    failure names the parameter and the bound it sets on it */
+    /* the observer's bounds (A - Lc Hurwitz, its accuracy limit) and the
+     * adaptation's hold the modes that run them (epac_mode_runs_observer);
+     * a mode write is validated with the whole configuration, so switching
+     * to one of them over a model or gains they cannot run is refused */
+    const bool observer = epac_mode_runs_observer(cfg->mode);
     const float l1_min = -(m->sigma1_ns_per_m + m->sigma2_ns_per_m) / m->mass_kg;
-    if (st == EPAC_OK && !(g->l1_per_s > l1_min)) {
+    if (st == EPAC_OK && observer && !(g->l1_per_s > l1_min)) {
         fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_L1, EPAC_CONSTRAINT_OBSERVER_L1, l1_min);
     }
-    if (st == EPAC_OK && !(g->l2 < 1.0f)) {
+    if (st == EPAC_OK && observer && !(g->l2 < 1.0f)) {
         fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_L2, EPAC_CONSTRAINT_OBSERVER_L2, 1.0f);
     }
     if (st == EPAC_OK && g->k_per_s * cfg->dt_s > 1.0f) {
         fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT, EPAC_CONSTRAINT_VELOCITY_LOOP,
              1.0f / g->k_per_s);
     }
-    /* the observer's and the adaptation's bounds hold the modes that run
-     * them; a mode write is validated with the whole configuration, so
-     * switching to one of them over a model they cannot run is refused */
-    const bool observer = epac_mode_runs_observer(cfg->mode);
     if (st == EPAC_OK && observer) {
         const float n_obs = epac_config_observer_step_number(cfg);
         if (!(n_obs <= 2.0f)) {

@@ -93,13 +93,29 @@ def test_apply_writes_the_gains_for_the_identified_mass(tmp_path):
     assert {"k", "ki", "l1", "l2", "ko", "gamma"} <= set(names)
     assert fwcheck.check(dict(plan)).ok
     assert any(n.startswith("gains of epac-gains design") for n in notes)
-    # bristles stiffer than the observer takes at 1 ms: the static model and
-    # the mass go in, sigma0 and sigma1 stay the drive's, and it says why
-    plan, notes = ident_apply.writes(dict(model, sigma0=1e5, sigma1=300.0), args)
+    assert dict(plan)["mode"] == 3.0          # the robust mode, by default
+    # bristles stiffer than the paper's observer takes at 1 ms: the robust
+    # mode (the default) runs them, so they are written with it, and the
+    # drive's validation takes the set
+    stiff = dict(model, sigma0=1e5, sigma1=300.0)
+    plan, notes = ident_apply.writes(stiff, args)
+    values = dict(plan)
+    assert values["sigma0"] == 1e5 and values["sigma1"] == 300.0 and values["mode"] == 3.0
+    assert fwcheck.check(values).ok
+    assert not fwcheck.check(dict(values, mode=0.0)).ok    # the paper mode refuses them
+    # for a mode that runs the observer the static model and the mass go
+    # in, sigma0 and sigma1 stay the drive's, and it says why
+    args = p.parse_args([str(tmp_path / "x.json"), "--dry-run", "--mode", "adaptive"])
+    plan, notes = ident_apply.writes(stiff, args)
     names = [n for n, _ in plan]
     assert "sigma0" not in names and "sigma1" not in names and "m" in names
+    assert dict(plan)["mode"] == 0.0
     assert fwcheck.check(dict(plan)).ok
     assert any("not written" in n and "observer" in n for n in notes), notes
+    # keep: no mode written, checked as the paper's mode takes it
+    args = p.parse_args([str(tmp_path / "x.json"), "--dry-run", "--mode", "keep"])
+    plan, notes = ident_apply.writes(stiff, args)
+    assert "mode" not in dict(plan) and "sigma0" not in dict(plan)
 
 
 def test_dry_run_prints_the_writes_without_a_bus(tmp_path, capsys):
@@ -109,6 +125,7 @@ def test_dry_run_prints_the_writes_without_a_bus(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "param-write m 8" in out and "param-write fc 30" in out
     assert "param-write k " in out and "param-write ki " in out
+    assert "param-write mode 3" in out and "mode: robust (3)" in out
     assert "sigma0: not identified" in out
 
 

@@ -2,9 +2,10 @@
 
 What it writes (docs/tools.md "epac-ident"): every model parameter the
 identification gave a value (m, sigma0, sigma1, sigma2, fc, fs, vs, kba;
-those it could not identify keep the drive's value, and it says so), and
-every gain ``epac-gains design`` gives for that model (``writes``). Then
-ParamSave.
+those it could not identify keep the drive's value, and it says so), every
+gain ``epac-gains design`` gives for that model, and the mode (``--mode``,
+the robust mode by default: the compensator the model is for; ``keep``
+leaves the drive's) (``writes``). Then ParamSave.
 
 All or nothing: one atomic set (``ident_run.write_params``: the drive
 validates the whole configuration at the commit); on a drive without
@@ -27,7 +28,7 @@ from .errors import EXIT_DRIVE, EXIT_OK, BadInput, ToolError
 from .ident_fit import PARAM_NAMES
 from .link import open_link
 from .model import format_value
-from .protocol import STATE_DISABLED
+from .protocol import MODE_CODES, OBSERVER_MODES, STATE_DISABLED
 
 PROG = "epac-ident apply"
 #: the dynamic parameters of the model (the pre-sliding fit's)
@@ -102,6 +103,15 @@ def writes(ident: dict, args: argparse.Namespace) -> tuple[list[tuple[str, float
             raise BadInput(f"no gains for the identified model: {exc.message}") from None
 
     d = design(model)
+    mode = getattr(args, "mode", "robust")
+    if not d.fw.ok and mode not in ("keep", *OBSERVER_MODES):
+        # the design's check is the paper mode's; the mode written runs no
+        # observer (epac_mode_runs_observer), and its bounds are the drive's
+        # verdict on the set with that mode
+        from . import fwcheck
+        fw = fwcheck.check(dict(d.fw.values, mode=float(MODE_CODES[mode])))
+        if fw.ok:
+            d.fw = fw
     if not d.fw.ok and d.fw.bad in ("l1", "l2", "ko", "dt") and \
             any(n in model for n in DYNAMIC_NAMES):
         # bristles too stiff for the observer at this dt: the drive's
@@ -114,9 +124,10 @@ def writes(ident: dict, args: argparse.Namespace) -> tuple[list[tuple[str, float
         if d.fw.ok:
             dropped = [n for n in DYNAMIC_NAMES if n in model]
             notes.append(f"{', '.join(dropped)}: not written: with them the observer fails the "
-                         f"firmware's bound ({first.bad}: {first.message}); the adaptive and "
-                         f"robust modes cannot run the identified bristles at this dt, and "
-                         f"the drive keeps its values")
+                         f"firmware's bound ({first.bad}: {first.message}); the {mode} mode "
+                         f"(and every mode that runs the paper's observer) cannot run the "
+                         f"identified bristles at this dt, and the drive keeps its values "
+                         f"(--mode robust runs them)")
             model = static
     if not d.fw.ok:
         raise BadInput(f"no gains for the identified model the drive accepts: {d.fw.bad}: "
@@ -124,6 +135,10 @@ def writes(ident: dict, args: argparse.Namespace) -> tuple[list[tuple[str, float
     out = [(n, model[n]) for n in PARAM_NAMES if n in model]
     gains = d.values()
     out += [(n, gains[n]) for n in ("k", "ki", "l1", "l2", "ko", "gamma")]
+    if mode != "keep":
+        out.append(("mode", float(MODE_CODES[mode])))
+        notes.append(f"mode: {mode} ({MODE_CODES[mode]})"
+                     + (", the compensator the model is for" if mode == "robust" else ""))
     pm = d.pi_margins
     notes.append(f"gains of epac-gains design for the identified model: k {gains['k']:.6g} "
                  f"1/s, k_i {gains['ki']:.6g} 1/s^2 (phase margin {pm.pm_deg:.1f} deg"
@@ -202,6 +217,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pm", type=float, default=45.0, help="phase margin [deg] (45)")
     p.add_argument("--dt", type=float, default=1.0 / ctrl_rate_hz_default(),
                    help="the drive's control period for the design [s]")
+    p.add_argument("--mode", choices=("keep", *MODE_CODES), default="robust",
+                   help="the mode to leave the drive in (robust: the compensator the "
+                        "model is for; keep: the drive's, the model then checked as the "
+                        "paper's mode takes it)")
     p.add_argument("--dry-run", action="store_true",
                    help="print the param-write lines only; no bus")
     p.add_argument("--no-save", action="store_true", help="write, but no ParamSave")

@@ -184,14 +184,15 @@ COMPARE = Path(sys.executable).with_name("epac-compare")
 
 def model_sets(values: dict) -> list[str]:
     """epac-sil --set words of the model and gains epac-ident apply would
-    write for these values (its ``writes``; k and k_i left to the
-    comparison's own PI sweep)."""
+    write for these values (its ``writes``, for the robust mode; k, k_i and
+    the mode left to the comparison, which runs every mode and sweeps the
+    PI)."""
     from . import ident_apply
     p = argparse.ArgumentParser()
     ident_apply.add_arguments(p)
     args = p.parse_args(["ident.json", "--dry-run"])
     plan, _ = ident_apply.writes({k: v for k, v in values.items() if v is not None}, args)
-    return [f"{n}={v:.9g}" for n, v in plan if n not in ("k", "ki")]
+    return [f"{n}={v:.9g}" for n, v in plan if n not in ("k", "ki", "mode")]
 
 
 def compare_after_apply(row: dict, out: Path) -> dict:

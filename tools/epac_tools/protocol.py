@@ -59,6 +59,10 @@ STATE_STOPPING = 4    # Stopping: a category-1 stop ramp, still under control (p
 #: firmware/src/epac_param_table.c names them (EPAC_MODE_* in epac_params.h).
 MODE_NAMES = {0: "adaptive", 1: "viscous", 2: "none", 3: "robust", 4: "pi", 5: "force"}
 MODE_CODES = {name: code for code, name in MODE_NAMES.items()}
+#: The modes that run the paper's observer and adaptation, and so are held to
+#: their bounds at dt (epac_mode_runs_observer, epac_params.h): a model with
+#: bristles too stiff for them runs in the others.
+OBSERVER_MODES = ("adaptive", "viscous", "none")
 
 #: Command codes (the DBC's Command value table).
 CMD_ENABLE = 1

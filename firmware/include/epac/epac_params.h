@@ -41,8 +41,8 @@ typedef enum {
 /** The modes that run the paper's observer (eq. 14) and adaptation
  *  (eq. 17): adaptive, viscous and none (the last two for their estimates,
  *  whose divergence would reset the step to 0 N).  Only these are held to
- *  the observer's accuracy limit and the sampled adaptation loop
- *  (epac_config_validate_f32): the robust mode integrates its bristle
+ *  the observer's bounds (A - Lc Hurwitz, the accuracy limit) and the
+ *  sampled adaptation loop (epac_config_validate_f32): the robust mode integrates its bristle
  *  model with an L-stable step (epac_robust.h) and the PI and force modes
  *  have none, so a model with bristles too stiff for the explicit observer
  *  at dt runs there, and a write of one of these three modes over it is
@@ -370,7 +370,8 @@ epac_status_t epac_settings_set(epac_settings_t *s, epac_param_id_t id, float va
  *                          (0, 1), ko_sign exactly -1 or +1, mode 0..5, ...);
  *  - EPAC_ERR_ORDER        f_M < f_m (names fs);
  *  - EPAC_ERR_UNSTABLE     a stability bound fails:
- *      * A - Lc Hurwitz: trace < 0 and det = σ0 (1 - l2) / m > 0, i.e.
+ *      * in the modes that run the observer (epac_mode_runs_observer),
+ *        A - Lc Hurwitz: trace < 0 and det = σ0 (1 - l2) / m > 0, i.e.
  *        l1 > -(σ1+σ2)/m (names l1) and l2 < 1 (names l2);
  *      * the sampled velocity loop: k dt <= 1 (names dt);
  *      * in the modes that run the observer (epac_mode_runs_observer), the
