@@ -505,10 +505,13 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
      *    predictor's 1/(1 + x0) (α needs both first), and one for the two
      *    steps' denominators and 1/σ̂0 together */
     const float f_level = stribeck_level(S, v);   /* F >= p_min f_m0 > 0 */
-    const float den_pred = 1.0f + sigma0 * dt * S->q_prev;
+    const float sd = sigma0 * dt;
+    const float x0 = sd * S->q_prev;
+    const float s_push = sd * vbar - x0 * S->s_n;   /* σ̂0 dt (v̄ - q0 s0) */
+    const float den_pred = 1.0f + x0;
     const float inv_fp = 1.0f / (f_level * den_pred);
     const float inv_f = den_pred * inv_fp;
-    const float s_arg = S->s_n + sigma0 * dt * (vbar - S->q_prev * S->s_n) * (f_level * inv_fp);
+    const float s_arg = S->s_n + s_push * (f_level * inv_fp);
     float gp = 0.0f;
     const float alpha = alpha_of(S, s_arg, v, inv_f, &gp);
     const float q1 = alpha * abs_v * inv_f;
@@ -520,7 +523,7 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
      * to second order, as the trapezoidal rule, and for a stiff bristle
      * (x >> 1: σ̂0 |v| dt above F, the bristle saturating within the
      * period) it lands on the steady state instead of ringing about it */
-    const float x_s = h * sigma0 * (S->q_prev + q1);
+    const float x_s = 0.5f * (x0 + sd * q1);
     const float x_psi = h * (S->lam_prev + lam1);
     const float dx = 1.0f + 0.5f * x_s;
     const float dy = 1.0f + 0.5f * x_psi;
@@ -528,14 +531,15 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     const float den_y = 1.0f + x_psi * dy;
     /* one division for 1/den_x, 1/den_y and 1/σ̂0 */
     const float inv_dd = 1.0f / (den_x * den_y * sigma0);
-    const float g_x = dx * den_y * sigma0 * inv_dd;
-    const float g_y = dy * den_x * sigma0 * inv_dd;
-    /* s1 - s0 = σ̂0 dt (v̄ - q̄ s0) g(x), added with
-     * compensated (Kahan) summation: in pre-sliding s is a long sum of
+    const float inv_s0_dd = sigma0 * inv_dd;
+    const float inv_den_x = den_y * inv_s0_dd;
+    const float inv_den_y = den_x * inv_s0_dd;
+    /* s1 - s0 = σ̂0 dt (v̄ - q̄ s0) g(x) = (σ̂0 dt v̄ - x s0) dx / den_x, added
+     * with compensated (Kahan) summation: in pre-sliding s is a long sum of
      * small increments (1e-3 N per step against |s| ~ 10 N at 0.01 m/s),
      * and float32 rounding would otherwise drift it by ~1e-3 N over 10 s
      * with nothing in the dynamics to pull it back (q = 0) */
-    const float ds = sigma0 * dt * (vbar - 0.5f * (S->q_prev + q1) * S->s_n) * g_x;
+    const float ds = (sd * vbar - x_s * S->s_n) * dx * inv_den_x;
     const float ds_c = ds - S->s_comp_n;
     float s1 = S->s_n + ds_c;
     S->s_comp_n = (s1 - S->s_n) - ds_c;
@@ -547,11 +551,12 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     const float zdot1 = v - q1 * s1;
     const float r1 = s1 * inv_f;
     const float zdot_prev = S->phi_prev[EPAC_ROB_SIGMA1];   /* ż of the last sample */
-    /* ψ1 - ψ0 = dt (f̄ - λ̄ ψ0) g(y), f the forcing (ż for ∂s/∂σ0, λ r for
+    /* ψ1 = ψ0 + dt (f̄ - λ̄ ψ0) g(y) = (ψ0 + dt f̄ dy) / den_y (as
+     * 1 - y g(y) = 1 / den_y), f the forcing (ż for ∂s/∂σ0, λ r for
      * ∂s/∂f_m), the same step as s's */
-    const float lam_bar = 0.5f * (S->lam_prev + lam1);
-    S->psi_sigma0_m += dt * (0.5f * (zdot_prev + zdot1) - lam_bar * S->psi_sigma0_m) * g_y;
-    S->psi_fc += dt * (0.5f * (S->lam_r_prev + lam1 * r1) - lam_bar * S->psi_fc) * g_y;
+    const float h_dy = h * dy;
+    S->psi_sigma0_m = (S->psi_sigma0_m + h_dy * (zdot_prev + zdot1)) * inv_den_y;
+    S->psi_fc = (S->psi_fc + h_dy * (S->lam_r_prev + lam1 * r1)) * inv_den_y;
     S->s_n = s1;
 
     /* 4a. the model monitor and the integral, before the control uses J */
