@@ -230,13 +230,27 @@ def test_markdown(tmp_path):
     (["--jobs", "0"], "--jobs"),
     (["--mc", "-3"], "--mc"),
     (["--row", "sine", "--scenario sine"], "not a new row name"),
-    (["--row", "x", "--mode pi"], "only --scenario S and --set N=V"),
+    (["--row", "x", "--mode pi"], "only --scenario S, --set N=V and --substeps N"),
+    (["--row", "x", "--substeps 0"], "only --scenario S, --set N=V and --substeps N"),
+    (["--row", "x", "--substeps many"], "only --scenario S, --set N=V and --substeps N"),
     (["--rows", "x", "--row", "x", "--set nope=1", "--mc", "0"], "epac-sil refused it"),
     (["--epac-sil", "/nonexistent/epac-sil", "--rows", "sine"], "missing"),
 ])
 def test_bad_input_exit_2(args, needle):
     code, _, err = run_compare(args)
     assert code == 2 and needle in err, err
+
+
+def test_a_row_gives_the_plant_its_substeps():
+    """--substeps N in a --row reaches every run of the row (the SIL's plant
+    needs more than --paper's 10 for stiff bristles)."""
+    from epac_tools import compare
+    args = compare.build_parser().parse_args(
+        ["--rows", "stiff", "--row", "stiff", "--scenario sine:0.5:3 --substeps 64 --set k=50"])
+    rows, mc = compare.select_rows(args)
+    row = next(r for r in rows if r.name == "stiff")
+    assert row.options() == ["--scenario", "sine:0.5:3", "--set", "k=50", "--substeps", "64"]
+    assert not mc
 
 
 def write_trace(path, t, vd, v):

@@ -101,6 +101,9 @@ def test_apply_writes_the_gains_for_the_identified_mass(tmp_path):
     plan, notes = ident_apply.writes(stiff, args)
     values = dict(plan)
     assert values["sigma0"] == 1e5 and values["sigma1"] == 300.0 and values["mode"] == 3.0
+    # an identified sigma1 is adapted fast in the robust mode
+    assert values["rob_gsigma1"] == ident_apply.ROB_G_SIGMA1_IDENTIFIED
+    assert any(n.startswith("rob_gsigma1:") for n in notes)
     assert fwcheck.check(values).ok
     assert not fwcheck.check(dict(values, mode=0.0)).ok    # the paper mode refuses them
     # for a mode that runs the observer the static model and the mass go
@@ -126,6 +129,11 @@ def test_dry_run_prints_the_writes_without_a_bus(tmp_path, capsys):
     assert "param-write m 8" in out and "param-write fc 30" in out
     assert "param-write k " in out and "param-write ki " in out
     assert "param-write mode 3" in out and "mode: robust (3)" in out
+    # as epac-sil options: the same writes but the mode (a SIL run and
+    # epac-compare's rows choose it with --mode)
+    assert ident.run(["apply", str(path), "--as-sil", "--bandwidth", "100"]) == 0
+    words = capsys.readouterr().out.split()
+    assert "m=8" in words and "fc=30" in words and not any(w.startswith("mode=") for w in words)
     assert "sigma0: not identified" in out
 
 

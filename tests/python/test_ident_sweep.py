@@ -1,14 +1,21 @@
 """ident-sweep: the plants it draws span the identification's ranges, the
 SIL gets enough substeps for each, the table counts each goal from the
-rows, and three seeded plants, run live as the sweep runs them, meet the
+rows, the comparison after apply runs the identified model on the true
+plant, and three seeded plants, run live as the sweep runs them, meet the
 goals their runs can reach (the whole sweep's table is the resolution's)."""
 
 from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from epac_tools import ident_sweep
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_the_plants_span_the_ranges_and_are_seeded():
@@ -69,6 +76,33 @@ def test_the_table_counts_each_goal_from_the_rows():
     assert ident_sweep.goal_met("sigma0", 0.4, coarse)
     assert not ident_sweep.goal_met("sigma0", 0.4, {"fs": 1.0, "sigma0": 1.0 / 1e-3})
     assert not ident_sweep.goal_met("m", None, {})
+
+
+def test_the_comparison_runs_the_identified_model_on_the_true_plant(tmp_path):
+    """A bare model name sets the SIL's plant too (epac-sil keeps them
+    matched), so the comparison's rows must give the plant's words last: the
+    identified row's run then has the true plant and the identified model
+    (its summary.json says both)."""
+    plant = ident_sweep.draw_plant(2028)
+    ident = dict(plant, sigma0=0.5 * plant["sigma0"], sigma1=2.0 * plant["sigma1"],
+                 fc=1.1 * plant["fc"])
+    res = ident_sweep.compare_after_apply({"plant": plant, "params": ident}, tmp_path)
+    assert "error" not in res, res
+    doc = json.loads((tmp_path / "compare.json").read_text())
+    row = next(r for r in doc["rows"] if r["name"] == "ident")
+    argv = row["modes"]["robust"]["argv"]
+    out = tmp_path / "run"
+    r = subprocess.run([str(ROOT / "build" / "bin" / "epac-sil"), *argv[1:], "--duration", "1.5",
+                        "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    params = json.loads((out / "summary.json").read_text())["params"]
+    for k in ("sigma0", "sigma1", "fc", "m"):
+        assert params[f"plant.{k}"] == pytest.approx(plant[k], rel=1e-6), k
+    assert params["sigma0"] == pytest.approx(ident["sigma0"], rel=1e-6)
+    assert params["sigma1"] == pytest.approx(ident["sigma1"], rel=1e-6)
+    assert params["fc"] == pytest.approx(ident["fc"], rel=1e-6)
+    # the substeps the live run gives this plant
+    assert argv[argv.index("--substeps") + 1] == str(ident_sweep.substeps(plant))
 
 
 #: seeded plants of the sweep, live in CI: the figures each must reach

@@ -87,12 +87,15 @@ class Row:
     text: str
     scenario: str
     sets: tuple[str, ...] = ()
+    substeps: int | None = None     # the plant's substeps (None: the base's)
 
     def options(self) -> list[str]:
         """The row's epac-sil options (after the base ones)."""
         out = ["--scenario", self.scenario]
         for word in self.sets:
             out += ["--set", word]
+        if self.substeps is not None:
+            out += ["--substeps", str(self.substeps)]
         return out
 
 
@@ -490,7 +493,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the rows to run, by name (default: all, with mc)")
     p.add_argument("--row", nargs=2, action="append", default=[], metavar=("NAME", "OPTIONS"),
                    help="one more row: NAME and its epac-sil options as one string "
-                        "(--scenario S --set N=V ...), run whatever --rows says; repeatable")
+                        "(--scenario S --set N=V ... [--substeps N], the plant's substeps for "
+                        "stiff bristles), run whatever --rows says; repeatable")
     p.add_argument("--duration", type=positive_float, default=10.0,
                    help="simulated seconds per run, > 1 (default 10)")
     p.add_argument("--seed", type=int, default=1,
@@ -529,17 +533,20 @@ def select_rows(args: argparse.Namespace) -> tuple[list[Row], bool]:
         words = shlex.split(text)
         if not re.fullmatch(r"[\w.-]+", name) or name in ROW_NAMES or name == "mc":
             raise BadInput(f"--row: {name!r} is not a new row name (letters, digits, . _ -)")
-        scenario, sets, i = "sine", [], 0
+        scenario, sets, substeps, i = "sine", [], None, 0
         while i < len(words):
             if words[i] == "--scenario" and i + 1 < len(words):
                 scenario = words[i + 1]
             elif words[i] == "--set" and i + 1 < len(words):
                 sets.append(words[i + 1])
+            elif words[i] == "--substeps" and i + 1 < len(words) and \
+                    re.fullmatch(r"[1-9][0-9]{0,5}", words[i + 1]):
+                substeps = int(words[i + 1])
             else:
-                raise BadInput(f"--row {name}: only --scenario S and --set N=V, got "
-                               f"{words[i]!r}")
+                raise BadInput(f"--row {name}: only --scenario S, --set N=V and --substeps N "
+                               f"(a whole number >= 1), got {' '.join(words[i:i + 2])!r}")
             i += 2
-        rows.append(Row(name, "given with --row", scenario, tuple(sets)))
+        rows.append(Row(name, "given with --row", scenario, tuple(sets), substeps))
     if args.rows is None:
         return rows, True
     wanted = [w.strip() for w in args.rows.split(",") if w.strip()]

@@ -33,6 +33,15 @@ from .protocol import MODE_CODES, OBSERVER_MODES, STATE_DISABLED
 PROG = "epac-ident apply"
 #: the dynamic parameters of the model (the pre-sliding fit's)
 DYNAMIC_NAMES = ("sigma0", "sigma1", "kba")
+#: the robust mode's adaptation gain of sigma1 written with an identified
+#: sigma1 (the drive's default 0.6 is for a model within +-30 %): the
+#: identification gives sigma1 within 50 % at best, and where sigma1 exceeds
+#: m k a model off by 40 % costs the robust mode up to 20x its RMS (the sweep's
+#: seeded plant 2026, sine:0.5:3); adapted at this gain the 20 plants of
+#: tools/ident-sweep reached the true model's RMS within 1.5x on 10 of them
+#: against 3 at 0.6 (measured 2026-12-24 at 0.6, 50, 200, 500, 1000, 2000,
+#: 5000: 1000 the best; docs/tools.md)
+ROB_G_SIGMA1_IDENTIFIED = 1000.0
 
 
 def read_ident(path: Path) -> dict:
@@ -111,6 +120,10 @@ def writes(ident: dict, args: argparse.Namespace) -> tuple[list[tuple[str, float
         from . import fwcheck
         fw = fwcheck.check(dict(d.fw.values, mode=float(MODE_CODES[mode])))
         if fw.ok:
+            notes.append(f"the modes that run the paper's observer ({', '.join(OBSERVER_MODES)}) "
+                         f"cannot run this model at dt ({d.fw.bad}: {d.fw.message}); the "
+                         f"{mode} mode can, and a later write of one of those modes is "
+                         f"refused by the drive")
             d.fw = fw
     if not d.fw.ok and d.fw.bad in ("l1", "l2", "ko", "dt") and \
             any(n in model for n in DYNAMIC_NAMES):
@@ -135,6 +148,11 @@ def writes(ident: dict, args: argparse.Namespace) -> tuple[list[tuple[str, float
     out = [(n, model[n]) for n in PARAM_NAMES if n in model]
     gains = d.values()
     out += [(n, gains[n]) for n in ("k", "ki", "l1", "l2", "ko", "gamma")]
+    if "sigma1" in model and mode in ("robust", "keep"):
+        out.append(("rob_gsigma1", ROB_G_SIGMA1_IDENTIFIED))
+        notes.append(f"rob_gsigma1: {ROB_G_SIGMA1_IDENTIFIED:g} (the robust mode adapts "
+                     f"sigma1 fast: an identified sigma1 is within 50 % at best, and the "
+                     f"mode needs it closer)")
     if mode != "keep":
         out.append(("mode", float(MODE_CODES[mode])))
         notes.append(f"mode: {mode} ({MODE_CODES[mode]})"
@@ -155,8 +173,10 @@ def apply(args: argparse.Namespace) -> int:
         print(f"note: {n}", file=sys.stderr if args.as_sil else sys.stdout)
     if args.as_sil:
         # the same values as epac-sil options (an epac-compare --row, a SIL
-        # run of the identified model)
-        print(" ".join(f"--set {name}={format_value(value)}" for name, value in plan))
+        # run of the identified model), the mode left to the run's --mode
+        # (epac-compare runs every mode on a row)
+        print(" ".join(f"--set {name}={format_value(value)}" for name, value in plan
+                       if name != "mode"))
         return EXIT_OK
     for name, value in plan:
         print(f"param-write {name} {format_value(value)}")
@@ -226,7 +246,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-save", action="store_true", help="write, but no ParamSave")
     p.add_argument("--as-sil", action="store_true",
                    help="print the writes as epac-sil --set options on one line (the notes "
-                        "on stderr); no bus")
+                        "on stderr; the mode left to epac-sil's --mode); no bus")
     p.add_argument("--timeout", type=float, default=1.0,
                    help="how long to wait for a heartbeat or an answer [s] (1)")
     p.add_argument("--dbc", default=None, help="the DBC (default: the repository's)")

@@ -199,14 +199,21 @@ def compare_after_apply(row: dict, out: Path) -> dict:
     """make compare's figures for the plant: rows 'true' (the model the
     plant's values) and 'ident' (what apply writes), robust and best PI."""
     plant = row["plant"]
-    base = ["--scenario", COMPARE_SCENARIO, "--set", "sensor.noise=1e-3",
-            "--set", f"sensor.res={ENC_RES_M:g}"]
-    for k, v in plant.items():
-        base += ["--set", f"plant.{k}={v:.9g}"]
+    # the plant's substeps as in the live run: at --paper's 10 the SIL's
+    # plant itself diverges for the stiffest bristles drawn (seed 2033:
+    # sigma0 6.2e6 N/m on 0.74 kg), whatever the drive does
+    base = ["--scenario", COMPARE_SCENARIO, "--substeps", str(substeps(plant)),
+            "--set", "sensor.noise=1e-3", "--set", f"sensor.res={ENC_RES_M:g}"]
+    # the plant after the model: a bare model name (--set sigma0=...) sets
+    # the SIL's plant too ("keeps the model and the plant matched"), so the
+    # plant's words must come last or the identified row runs on a plant
+    # made of the identified values
+    plant_words = [w for k, v in plant.items() for w in ("--set", f"plant.{k}={v:.9g}")]
     rows = {}
     try:
-        rows["true"] = base + [w for q in model_sets(plant) for w in ("--set", q)]
-        rows["ident"] = base + [w for q in model_sets(row["params"]) for w in ("--set", q)]
+        rows["true"] = base + [w for q in model_sets(plant) for w in ("--set", q)] + plant_words
+        rows["ident"] = (base + [w for q in model_sets(row["params"]) for w in ("--set", q)]
+                         + plant_words)
     except Exception as exc:                   # what apply would refuse
         return {"error": f"apply refuses the model: {getattr(exc, 'message', exc)}"}
     argv = [str(COMPARE), "--rows", "true,ident", "--mc", "0", "--jobs", "2",
@@ -302,8 +309,8 @@ def table(rows: list[dict]) -> str:
         lines.append("")
         lines.append(f"after apply, robust on {COMPARE_SCENARIO} (RMS m/s):")
         lines.append(f"{'seed':>5} {'true':>10} {'applied':>10} {'best PI':>10} "
-                     f"{'app/true':>9} {'app/PI':>8}")
-        vs_true = vs_pi = 0
+                     f"{'app/true':>9} {'app/PI':>8} {'true/PI':>8}")
+        vs_true = vs_pi = true_pi = 0
         for r in cmp_rows:
             c = r["compare"]
             if "error" in c:
@@ -312,14 +319,19 @@ def table(rows: list[dict]) -> str:
             t, a, pi = c["true"]["robust"], c["ident"]["robust"], c["ident"]["best_pi"]
             q1 = a / t if a is not None and t else None
             q2 = a / pi if a is not None and pi else None
+            q3 = t / pi if t is not None and pi else None
             vs_true += q1 is not None and q1 <= GOAL_APPLY_VS_TRUE
             vs_pi += q2 is not None and q2 <= GOAL_APPLY_VS_PI
+            true_pi += q3 is not None and q3 <= GOAL_APPLY_VS_PI
 
             def f(x, w=10, p=3):
                 return f"{'-':>{w}}" if x is None else f"{x:>{w}.{p}g}"
-            lines.append(f"{r['seed']:>5} {f(t)} {f(a)} {f(pi)} {f(q1, 9)} {f(q2, 8)}")
+            lines.append(f"{r['seed']:>5} {f(t)} {f(a)} {f(pi)} {f(q1, 9)} {f(q2, 8)} "
+                         f"{f(q3, 8)}")
         lines.append(f"applied <= {GOAL_APPLY_VS_TRUE:g} x true: {vs_true}/{len(cmp_rows)}; "
-                     f"applied <= {GOAL_APPLY_VS_PI:g} x best PI: {vs_pi}/{len(cmp_rows)}")
+                     f"applied <= {GOAL_APPLY_VS_PI:g} x best PI: {vs_pi}/{len(cmp_rows)}; "
+                     f"(the compensator's own limit) true <= {GOAL_APPLY_VS_PI:g} x best PI: "
+                     f"{true_pi}/{len(cmp_rows)}")
     return "\n".join(lines)
 
 

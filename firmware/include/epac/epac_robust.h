@@ -169,16 +169,22 @@
  *   period ago);
  * - mean velocity over the last period v̄ = (v_prev + v)/2, or y itself when
  *   y is that mean (vel_avg = 1: then ∫ v dt is exactly the encoder's count);
- * - bristle force and the two sensitivities: trapezoidal rule on their linear
- *   form (ṡ = σ̂0 (v - q s), dψ/dt = forcing - λ ψ), with q and λ taken at
- *   both ends and the end values from an explicit Euler predictor:
- *       s1 = (s0 (1 - dt/2 σ̂0 q0) + σ̂0 dt v̄) / (1 + dt/2 σ̂0 q1),
+ * - bristle force and the two sensitivities: their linear forms
+ *   (ṡ = σ̂0 (v - q s), dψ/dt = forcing - λ ψ), q and λ the means of both
+ *   ends, q1 and λ1 from α at a predictor's end value, the implicit Euler
+ *   step s0 + σ̂0 dt (v̄ - q0 s0) / (1 + σ̂0 dt q0); then the L-stable
+ *   rational step R(x) = 1 / (1 + x + x²/2) ~ e^-x, x = σ̂0 q̄ dt:
+ *       s1 = s0 + σ̂0 dt (v̄ - q̄ s0) g(x),  g(x) = (1 + x/2) / (1 + x (1 + x/2)),
+ *       ψ1 = (ψ0 + dt f̄ (1 + y/2)) / (1 + y (1 + y/2)),  y = λ̄ dt,
  *   s summed with compensation (a long pre-sliding is a long sum of small
- *   increments that nothing in the dynamics corrects).  The linear part is
- *   A-stable for any dt; the predictor is accurate while λ dt is small:
- *   λ <= 5.37 σ̂0 |v| / F, λ dt < 0.5 up to |v| = 47 m/s with the model's
- *   σ0 and f_m, up to 12 m/s at the corner σ̂0 = 2 σ0, f̂_m = f_m / 2 of the
- *   default box;
+ *   increments that nothing in the dynamics corrects).  Second order as the
+ *   trapezoidal rule it replaced, and for a bristle stiff against the period
+ *   (x >> 1: σ̂0 |v| dt above F, the bristle saturating within one period;
+ *   x reaches 10 on the sweep's seeded plant 2028 at 0.5 m/s) it lands on
+ *   the steady state, where the trapezoidal factor tends to -1 and rings,
+ *   and the explicit predictor it had overshot past 0 and flipped α, leaving
+ *   s at twice the friction (that plant: 0.28 m/s RMS through the encoder,
+ *   0.00098 with these steps, tests/test_closed_loop_robust.c);
  * - velocity predictor: explicit Euler, v̂(n) = v̂(n-1) + dt (â + l_o e_o(n-1)),
  *   stable for l_o dt < 2 (validation: l_o dt <= 1);
  * - adaptation: explicit Euler with e_o(n) and the sensitivities of sample
@@ -193,7 +199,10 @@
  *   set-point stream slower than the loop, where one of the two changes is 0;
  *   friction f̄ = f̂ + dt/2 (σ̂0 ż + σ̂2 a_cmd) + σ̂1 (ż - ż_prev)/2, its value
  *   at the middle of the coming period (first order, a backward difference
- *   for z̈);
+ *   for z̈), with the bristle force's part s + dt/2 σ̂0 ż held within
+ *   ±(f̂_m + f_M - f_m), the bound every s keeps: a stiff bristle reaches
+ *   its end within the period, and the straight extrapolation would ask for
+ *   many times f_M (σ̂0 = 1e7 N/m at 0.5 m/s: 2500 N);
  * - the sampled velocity loop is ṽ(n+1) = (1 - (m̂/m) k dt) ṽ(n) + dt δ/m:
  *   stable while (m̂/m) k dt < 2, i.e. for any m̂ <= p_max m0 with the
  *   validated k dt <= 1 as long as the plant's mass exceeds p_max m0 k dt/2.
@@ -344,7 +353,7 @@ void epac_robust_unprime_f32(epac_robust_f32_t *S);
  *     e_o = v - v̂;
  *  2. adaptation with e_o and the previous sample's sensitivities, unless the
  *     force was clipped or |v| < v_on; projection;
- *  3. s, ψ_σ, ψ_F from the previous sample to this one (trapezoidal);
+ *  3. s, ψ_σ, ψ_F from the previous sample to this one (L-stable steps);
  *  4. α(ẑ, v), ż, f̂ and its mid-period value f̄; the monitor, w and J;
  *     u_cmd = m̂ (a_ff - k ṽ - J) + f̄;
  *  5. the sensitivities of this sample, kept for the next step.
