@@ -278,7 +278,7 @@ static inline void integral_step(epac_robust_f32_t *S, float e_o, float vtilde, 
     /* evidence: ē^2 > ρ ē2, as ē^2 / ρ > ē2 (ρ = 1/2: a factor of 2, exact);
      * ē = 0 is none (ē2 >= 0).  No floor on |ē|: on an axis with an ideal
      * sensor a model error of a micrometre per second is still a bias the
-     * integral removes (the paper's sine: 5.7e-5 -> 4.7e-5 m/s at the
+     * integral removes (the paper's sine: 5.7e-5 -> 4.9e-5 m/s at the
      * largest k_i of make compare) */
     bool full;
     if (eo_lp * (eo_lp * EPAC_ROB_EV_RATIO_INV) > eo2_lp) {

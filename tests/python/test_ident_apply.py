@@ -101,9 +101,6 @@ def test_apply_writes_the_gains_for_the_identified_mass(tmp_path):
     plan, notes = ident_apply.writes(stiff, args)
     values = dict(plan)
     assert values["sigma0"] == 1e5 and values["sigma1"] == 300.0 and values["mode"] == 3.0
-    # an identified sigma1 is adapted fast in the robust mode
-    assert values["rob_gsigma1"] == ident_apply.ROB_G_SIGMA1_IDENTIFIED
-    assert any(n.startswith("rob_gsigma1:") for n in notes)
     assert fwcheck.check(values).ok
     assert not fwcheck.check(dict(values, mode=0.0)).ok    # the paper mode refuses them
     # for a mode that runs the observer the static model and the mass go

@@ -33,15 +33,6 @@ from .protocol import MODE_CODES, OBSERVER_MODES, STATE_DISABLED
 PROG = "epac-ident apply"
 #: the dynamic parameters of the model (the pre-sliding fit's)
 DYNAMIC_NAMES = ("sigma0", "sigma1", "kba")
-#: the robust mode's adaptation gain of sigma1 written with an identified
-#: sigma1 (the drive's default 0.6 is for a model within +-30 %): the
-#: identification gives sigma1 within 50 % at best, and where sigma1 exceeds
-#: m k a model off by 40 % costs the robust mode up to 20x its RMS (the sweep's
-#: seeded plant 2026, sine:0.5:3); adapted at this gain the 20 plants of
-#: tools/ident-sweep reached the true model's RMS within 1.5x on 10 of them
-#: against 3 at 0.6 (measured 2026-12-24 at 0.6, 50, 200, 500, 1000, 2000,
-#: 5000: 1000 the best; docs/tools.md)
-ROB_G_SIGMA1_IDENTIFIED = 1000.0
 
 
 def read_ident(path: Path) -> dict:
@@ -148,11 +139,6 @@ def writes(ident: dict, args: argparse.Namespace) -> tuple[list[tuple[str, float
     out = [(n, model[n]) for n in PARAM_NAMES if n in model]
     gains = d.values()
     out += [(n, gains[n]) for n in ("k", "ki", "l1", "l2", "ko", "gamma")]
-    if "sigma1" in model and mode in ("robust", "keep"):
-        out.append(("rob_gsigma1", ROB_G_SIGMA1_IDENTIFIED))
-        notes.append(f"rob_gsigma1: {ROB_G_SIGMA1_IDENTIFIED:g} (the robust mode adapts "
-                     f"sigma1 fast: an identified sigma1 is within 50 % at best, and the "
-                     f"mode needs it closer)")
     if mode != "keep":
         out.append(("mode", float(MODE_CODES[mode])))
         notes.append(f"mode: {mode} ({MODE_CODES[mode]})"
