@@ -217,6 +217,41 @@ static float linear_bound(float x, float product, float limit)
     return (product != 0.0f && isfinite(product)) ? limit * x / product : 0.0f;
 }
 
+/* A - Lc Hurwitz (the observer's linear part): l1 > -(σ1 + σ2)/m, l2 < 1. */
+static EPAC_NOINLINE epac_status_t observer_hurwitz(const epac_config_f32_t *cfg,
+                                                   epac_param_fault_t *f)
+{
+    const epac_model_f32_t *m = &cfg->model;
+    epac_status_t st = EPAC_OK;
+    const float l1_min = -(m->sigma1_ns_per_m + m->sigma2_ns_per_m) / m->mass_kg;
+    if (!(cfg->gains.l1_per_s > l1_min)) {
+        fail(&st, f, EPAC_ERR_UNSTABLE, EPAC_PARAM_L1, EPAC_CONSTRAINT_OBSERVER_L1, l1_min);
+    } else if (!(cfg->gains.l2 < 1.0f)) {
+        fail(&st, f, EPAC_ERR_UNSTABLE, EPAC_PARAM_L2, EPAC_CONSTRAINT_OBSERVER_L2, 1.0f);
+    }
+    return st;
+}
+
+/* The observer's accuracy limit dt |M(q)| <= 2 and the sampled adaptation
+ * loop N_a < 1. */
+static EPAC_NOINLINE epac_status_t observer_step_and_adaptation(const epac_config_f32_t *cfg,
+                                                               epac_param_fault_t *f)
+{
+    epac_status_t st = EPAC_OK;
+    const float n_obs = epac_config_observer_step_number(cfg);
+    if (!(n_obs <= 2.0f)) {
+        fail(&st, f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT, EPAC_CONSTRAINT_OBSERVER_STEP,
+             linear_bound(cfg->dt_s, n_obs, 2.0f));
+        return st;
+    }
+    const float n_a = epac_config_adapt_loop_number(cfg);
+    if (!(n_a < 1.0f)) {
+        fail(&st, f, EPAC_ERR_UNSTABLE, EPAC_PARAM_GAMMA, EPAC_CONSTRAINT_ADAPT_LOOP,
+             linear_bound(cfg->gains.gamma, n_a, 1.0f));
+    }
+    return st;
+}
+
 epac_status_t epac_config_check_f32(const epac_config_f32_t *cfg, epac_param_fault_t *fault)
 {
     EPAC_ASSERT(cfg != NULL);
@@ -258,32 +293,19 @@ epac_status_t epac_config_check_f32(const epac_config_f32_t *cfg, epac_param_fau
     /* the observer's bounds (A - Lc Hurwitz, its accuracy limit) and the
      * adaptation's hold the modes that run them (epac_mode_runs_observer);
      * a mode write is validated with the whole configuration, so switching
-     * to one of them over a model or gains they cannot run is refused */
+     * to one of them over a model or gains they cannot run is refused.
+     * Out of line: this function's frame is on the drive tick's deepest
+     * stack path (a ParamLoad, tools/image-check) */
     const bool observer = epac_mode_runs_observer(cfg->mode);
-    const float l1_min = -(m->sigma1_ns_per_m + m->sigma2_ns_per_m) / m->mass_kg;
-    if (st == EPAC_OK && observer && !(g->l1_per_s > l1_min)) {
-        fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_L1, EPAC_CONSTRAINT_OBSERVER_L1, l1_min);
-    }
-    if (st == EPAC_OK && observer && !(g->l2 < 1.0f)) {
-        fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_L2, EPAC_CONSTRAINT_OBSERVER_L2, 1.0f);
+    if (st == EPAC_OK && observer) {
+        st = observer_hurwitz(cfg, &f);
     }
     if (st == EPAC_OK && g->k_per_s * cfg->dt_s > 1.0f) {
         fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT, EPAC_CONSTRAINT_VELOCITY_LOOP,
              1.0f / g->k_per_s);
     }
     if (st == EPAC_OK && observer) {
-        const float n_obs = epac_config_observer_step_number(cfg);
-        if (!(n_obs <= 2.0f)) {
-            fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_DT, EPAC_CONSTRAINT_OBSERVER_STEP,
-                 linear_bound(cfg->dt_s, n_obs, 2.0f));
-        }
-    }
-    if (st == EPAC_OK && observer) {
-        const float n_a = epac_config_adapt_loop_number(cfg);
-        if (!(n_a < 1.0f)) {
-            fail(&st, &f, EPAC_ERR_UNSTABLE, EPAC_PARAM_GAMMA, EPAC_CONSTRAINT_ADAPT_LOOP,
-                 linear_bound(g->gamma, n_a, 1.0f));
-        }
+        st = observer_step_and_adaptation(cfg, &f);
     }
     /* the robust mode's explicit velocity predictor, stable for l_o dt < 2
      * and kept well damped (epac_robust.h); checked in every mode, as the
