@@ -112,6 +112,20 @@ def test_apply_writes_the_gains_for_the_identified_mass(tmp_path):
     assert dict(plan)["mode"] == 0.0
     assert fwcheck.check(dict(plan)).ok
     assert any("not written" in n and "observer" in n for n in notes), notes
+    # heavily damped stiff bristles: the paper's adaptation gain designed
+    # for them (~4e-12) is below the drive's range; the robust mode does
+    # not run that adaptation, so it is written as the range's least, and
+    # an observer mode leaves the bristles the drive's
+    damped = {"m": 0.742, "fc": 36.5, "fs": 107.4, "sigma0": 5.56e6, "sigma1": 1.56e5,
+              "sigma2": 30.2, "kba": 0.43}
+    args_r = p.parse_args([str(tmp_path / "x.json"), "--dry-run"])
+    plan, notes = ident_apply.writes(damped, args_r)
+    values = dict(plan)
+    assert values["sigma1"] == 1.56e5 and values["gamma"] == pytest.approx(1e-9, rel=1e-6)
+    assert fwcheck.check(values).ok
+    assert any(n.startswith("gamma:") and "below the drive's range" in n for n in notes)
+    plan, notes = ident_apply.writes(damped, args)          # --mode adaptive
+    assert "sigma1" not in dict(plan) and fwcheck.check(dict(plan)).ok
     # keep: no mode written, checked as the paper's mode takes it
     args = p.parse_args([str(tmp_path / "x.json"), "--dry-run", "--mode", "keep"])
     plan, notes = ident_apply.writes(stiff, args)

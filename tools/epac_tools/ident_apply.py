@@ -104,19 +104,31 @@ def writes(ident: dict, args: argparse.Namespace) -> tuple[list[tuple[str, float
 
     d = design(model)
     mode = getattr(args, "mode", "robust")
+    gamma_floor = None
     if not d.fw.ok and mode not in ("keep", *OBSERVER_MODES):
         # the design's check is the paper mode's; the mode written runs no
         # observer (epac_mode_runs_observer), and its bounds are the drive's
-        # verdict on the set with that mode
+        # verdict on the set with that mode.  The paper's adaptation gain
+        # gamma runs in none of those modes: one designed below the drive's
+        # range (heavily damped bristles give ~1e-12) is written as its least
         from . import fwcheck
-        fw = fwcheck.check(dict(d.fw.values, mode=float(MODE_CODES[mode])))
+        values = dict(d.fw.values, mode=float(MODE_CODES[mode]))
+        gamma_min = float(sil.param_info("gamma")["min"])
+        if values.get("gamma", gamma_min) < gamma_min:
+            gamma_floor = gamma_min
+            values["gamma"] = gamma_min
+        fw = fwcheck.check(values)
+        if fw.ok and gamma_floor is not None:
+            notes.append(f"gamma: {d.fw.values['gamma']:.6g} s/m^2 as designed is below the "
+                         f"drive's range; written as {gamma_min:g} (the {mode} mode does not "
+                         f"run the paper's adaptation)")
         if fw.ok:
             notes.append(f"the modes that run the paper's observer ({', '.join(OBSERVER_MODES)}) "
                          f"cannot run this model at dt ({d.fw.bad}: {d.fw.message}); the "
                          f"{mode} mode can, and a later write of one of those modes is "
                          f"refused by the drive")
             d.fw = fw
-    if not d.fw.ok and d.fw.bad in ("l1", "l2", "ko", "dt") and \
+    if not d.fw.ok and d.fw.bad in ("l1", "l2", "ko", "dt", "gamma") and \
             any(n in model for n in DYNAMIC_NAMES):
         # bristles too stiff for the observer at this dt: the drive's
         # validation refuses the model whatever the gains; the static model
@@ -138,6 +150,8 @@ def writes(ident: dict, args: argparse.Namespace) -> tuple[list[tuple[str, float
                        f"{d.fw.message}")
     out = [(n, model[n]) for n in PARAM_NAMES if n in model]
     gains = d.values()
+    if gamma_floor is not None and d.fw.ok:
+        gains["gamma"] = gamma_floor
     out += [(n, gains[n]) for n in ("k", "ki", "l1", "l2", "ko", "gamma")]
     if mode != "keep":
         out.append(("mode", float(MODE_CODES[mode])))
