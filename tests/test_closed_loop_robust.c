@@ -397,10 +397,8 @@ void test_integral_removes_a_constant_load(void)
 /* Bristles stiff for the 1 ms period (the sweep's seeded plant 2028 of
  * tools/epac_tools/ident_sweep.py: 2.97 kg, σ0 4.77e5 N/m, σ1 2014 N s/m,
  * f_m 23 N, f_M 75 N: σ̂0 |v| dt / F reaches 10 on sine:0.5:3), the model
- * the plant's own, through the 1 um encoder with 1 mm/s noise.  The
- * explicit predictor of the bristle force overshot past 0 there and the
- * trapezoidal step rang, and the mode lost to the PI 65x (0.28 m/s RMS,
- * measured 2026-12-24); with the L-stable steps it must beat the PI mode at
+ * the plant's own, through the 1 um encoder with 1 mm/s noise: with the
+ * L-stable bristle steps (epac_robust.h) the mode must beat the PI mode at
  * the k_i of make compare's best on this plant (8e4 1/s^2) by 3x, and
  * the paper's observer modes refuse the model (epac_mode_runs_observer). */
 static void stiff_plant(sil_run_config_t *c, epac_mode_t mode, float ki)

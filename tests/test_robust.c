@@ -776,8 +776,8 @@ void test_bristle_step_in_sliding_by_hand(void)
  * reversal the bristle force lands on the new steady state -F within two
  * steps and stays there, never past it, never rings about it (the
  * trapezoidal rule's factor tends to -1 there, and an explicit predictor
- * overshot past 0 and flipped α, leaving s at twice the friction), and the
- * command's friction stays within f_M + the viscous and damping terms. */
+ * would overshoot past 0 and flip α, leaving s at twice the friction), and
+ * the command stays within f_M + the viscous and damping terms. */
 void test_a_stiff_bristle_lands_on_its_steady_state(void)
 {
     zero_gains();
@@ -786,7 +786,6 @@ void test_a_stiff_bristle_lands_on_its_steady_state(void)
     epac_robust_out_f32_t out;
     float u = 0.0f;
     const float f_max = R.theta[EPAC_ROB_FC] + R.dfs_n;
-    const float m = R.theta[EPAC_ROB_MASS];
     for (int n = 0; n < 400; n++) {
         const float v = (n < 200) ? 1.0f : -1.0f;
         TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, v, v, 0.0f, u, false, &out));
@@ -798,10 +797,11 @@ void test_a_stiff_bristle_lands_on_its_steady_state(void)
         if (since >= 2) {
             TEST_ASSERT_FLOAT_WITHIN(0.01f * 50.0f, f_ss, R.s_n);
         }
-        /* u = m a_cmd + the period's mean friction; a_cmd = -k ṽ = 0 here */
+        /* u = m a_cmd + the period's mean friction, a_cmd = -k ṽ = 0 here:
+         * within f_max + σ2 |v| + σ1 (|ż| + |Δż|/2), |ż| <= 2 |v| */
         const float visc = R.theta[EPAC_ROB_SIGMA2] * 1.0f;
-        const float damp = R.theta[EPAC_ROB_SIGMA1] * 4.0f;   /* |ż| <= 2 |v|, and its change */
-        TEST_ASSERT_TRUE(fabsf(u - m * 0.0f) <= f_max + visc + damp + 1.0f);
+        const float damp = R.theta[EPAC_ROB_SIGMA1] * 4.0f;
+        TEST_ASSERT_TRUE(fabsf(u) <= f_max + visc + damp + 1.0f);
     }
 }
 

@@ -177,14 +177,13 @@
  *       s1 = s0 + σ̂0 dt (v̄ - q̄ s0) g(x),  g(x) = (1 + x/2) / (1 + x (1 + x/2)),
  *       ψ1 = (ψ0 + dt f̄ (1 + y/2)) / (1 + y (1 + y/2)),  y = λ̄ dt,
  *   s summed with compensation (a long pre-sliding is a long sum of small
- *   increments that nothing in the dynamics corrects).  Second order as the
- *   trapezoidal rule it replaced, and for a bristle stiff against the period
+ *   increments that nothing in the dynamics corrects).  Second order, as
+ *   the trapezoidal rule, and for a bristle stiff against the period
  *   (x >> 1: σ̂0 |v| dt above F, the bristle saturating within one period;
  *   x reaches 10 on the sweep's seeded plant 2028 at 0.5 m/s) it lands on
  *   the steady state, where the trapezoidal factor tends to -1 and rings,
- *   and the explicit predictor it had overshot past 0 and flipped α, leaving
- *   s at twice the friction (that plant: 0.28 m/s RMS through the encoder,
- *   0.00098 with these steps, tests/test_closed_loop_robust.c);
+ *   and an explicit predictor would overshoot past 0 and flip α
+ *   (tests/test_closed_loop_robust.c runs that plant);
  * - velocity predictor: explicit Euler, v̂(n) = v̂(n-1) + dt (â + l_o e_o(n-1)),
  *   stable for l_o dt < 2 (validation: l_o dt <= 1);
  * - adaptation: explicit Euler with e_o(n) and the sensitivities of sample
