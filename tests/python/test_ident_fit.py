@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from epac_tools import ident, ident_fit
+from epac_tools import ident, ident_fit, ident_oe
 from epac_tools.cli import BadInput
 from epac_tools.protocol import load_dbc
 
@@ -186,6 +186,80 @@ def test_the_drive_clock_comes_from_the_telemetry_seq():
     # without the ParamResponses the log's own stamps stand
     same, rate1 = ident_fit.to_drive_clock(s, [])
     assert same is s and rate1 == 1.0
+
+
+def test_the_force_of_every_tick_is_rebuilt_from_the_samples_and_the_frames():
+    """The force mode holds each set-point until the next (a staircase whose
+    steps fall between the telemetry's samples, five ticks apart): each
+    step is put at the first tick after its frame (within the samples'
+    bracket); a step whose frame the log lacks at the bracket's middle; and
+    a pre-sliding segment of such a log simulates the forces of the ticks
+    (Segment.every) from the last sample before the window, at rest."""
+    tick, every = 1e-3, 5
+    n_ticks = 400
+    frames_t = 0.0004 + np.arange(0, n_ticks, 10) * tick + 3.3e-3   # a step every 10 ticks
+    frames_f = 0.5 * np.arange(1, frames_t.size + 1)
+    truth = np.zeros(n_ticks)
+    for t_f, f in zip(frames_t, frames_f):
+        truth[int(math.ceil(t_f / tick - 1e-6)):] = f
+    tb = np.arange(0, n_ticks, every) * tick
+    ub = truth[::every]
+    u = ident_fit.tick_forces(tb, ub, every, frames_t, frames_f, tick)
+    assert u.size == (tb.size - 1) * every + 1
+    assert np.array_equal(u, truth[:u.size])
+    # without the frames each step sits in its bracket's middle: a tick
+    # or two off, never outside the samples' values
+    mid = ident_fit.tick_forces(tb, ub, every, np.zeros(0), np.zeros(0), tick)
+    assert np.array_equal(mid[::every], ub) and not np.array_equal(mid, truth[:mid.size])
+    steps = np.flatnonzero(np.diff(mid)) - np.flatnonzero(np.diff(truth[:mid.size]))
+    assert np.max(np.abs(steps)) <= 2
+    # a window of that log: a segment at the ticks, its positions at the samples
+    s = {"tB": tb, "u": ub, "tD": tb, "pos": 1e-6 * np.arange(tb.size, dtype=float),
+         "tF": frames_t, "force": frames_f}
+    (seg,) = ident_fit.presliding_segments(s, [(frames_t[0] - 1e-4, tb[-1])], every * tick, tick)
+    assert seg.every == every and seg.dt == tick and seg.x.size == tb.size
+    assert seg.u_samples[0] == 0.0 and np.array_equal(seg.u_samples, ub)
+    # a telemetry rate that is not a whole number of ticks: the samples' grid
+    (coarse,) = ident_fit.presliding_segments(s, [(frames_t[0] - 1e-4, tb[-1])],
+                                              every * tick, 0.0013)
+    assert coarse.every == 1 and coarse.dt == every * tick
+
+
+def test_a_stiff_plant_slides_at_its_onset_when_the_ramp_is_simulated_at_the_ticks():
+    """Plant 2030 of the sweep (3.1 kg, sigma0 1.56e6 N/m, k_ba f_M above
+    f_m) under the plan's 4 s break-away ramp, set-points at 100 Hz held
+    over 1 ms ticks, seen every 5 ticks: the ramp as the fit builds it
+    from such a log, one force a tick, makes the plant's own model slide
+    at the measured onset (within two standard errors of it); the same forces
+    held over the samples' 5 ms (the log without its tick) make it slide
+    some 50 N late, dozens of the onset's standard errors."""
+    plant = {"m": 3.1, "sigma0": 1.56e6, "sigma1": 1394.0, "sigma2": 0.26, "fc": 71.6,
+             "fs": 253.6, "vs": 5.6e-4, "kba": 0.328}
+    tick, every = 1e-3, 5
+    seg = ident.Segment("breakaway", "force", ident.BREAKAWAY_CAP_FC, 4.0, 0.0, 0.0)
+    frames_f = ident.force_profile(seg, plant["fc"], 100.0)
+    frames_t = 0.0037 + np.arange(frames_f.size) * 0.01
+    u = np.zeros(frames_f.size * 10 + 10)
+    for t_f, f in zip(frames_t, frames_f):
+        u[int(math.ceil(t_f / tick - 1e-6)):] = f
+    # past the onset the plant slides off: its RK4 diverges, which is sliding
+    x, v = ident_oe.simulate(plant, u, tick, check=False)
+    v, x = np.nan_to_num(v, nan=1.0), np.nan_to_num(x, nan=1.0)
+    tb = np.arange(0, u.size, every) * tick
+    vb, ub = v[:-1][::every], u[::every]
+    k_on = int(np.flatnonzero(np.abs(vb) > ident_fit.ONSET_V)[0])
+    s = {"tB": tb, "u": ub, "tA": tb, "v": vb, "tD": tb, "pos": x[:-1][::every],
+         "tF": frames_t, "force": frames_f}
+    bk = ident_fit.Breakaway(float(frames_t[0] - 1e-4), float(tb[k_on]), float(ub[k_on]), 0.0)
+    window = [(bk.t0, float(tb[-1]))]
+    (at_ticks,) = ident_fit.breakaway_ramps(s, window, [bk], plant["fc"], every * tick, tick)
+    assert at_ticks.dt == tick and at_ticks.f_on == pytest.approx(ub[k_on])
+    # within two of the onset's standard errors: the frames' steps are 0.9 N,
+    # the samples see the onset up to a sample late
+    assert abs(ident_oe.ramp_onset_n(plant, at_ticks) - at_ticks.f_on) < 2.0 * at_ticks.sigma_n
+    (held,) = ident_fit.breakaway_ramps(s, window, [bk], plant["fc"], every * tick, None)
+    assert held.dt == every * tick and held.sigma_n == pytest.approx(at_ticks.sigma_n, rel=0.01)
+    assert ident_oe.ramp_onset_n(plant, held) - held.f_on > 20.0 * held.sigma_n
 
 
 def test_the_probe_weighs_the_axis_whatever_the_loop(tmp_path):

@@ -200,6 +200,28 @@ def test_the_joint_fit_finds_f_m_v_s_and_k_ba_from_the_ramps(seed):
     assert max(abs(q) for q in joint.onset_residuals_n) < 0.05 * NARROW["fc"]
 
 
+def test_the_joint_fit_finds_sigma1_from_a_start_in_another_valley(monkeypatch):
+    """A start whose sigma1 is 2.5 times the plant's (the first fit below
+    f_m sees the damping only as a lag behind slow ramps): from it alone
+    the joint output error settles in another valley of its cost (sigma1
+    and v_s far off); from the multiples of it that it also starts from
+    (JOINT_SIGMA1_STARTS), the lowest cost is the plant's."""
+    rng = np.random.default_rng(11)
+    ramps, bk_segs = plan_ramps(NARROW, rng)
+    segs = ident_oe.trim_sliding([ident_oe.Segment(s.u, s.x, BK_DT) for s in bk_segs], 7e4)
+    fixed = {k: NARROW[k] for k in ("m", "sigma2", "fc")}
+    start = {"sigma0": NARROW["sigma0"] * 1.1, "sigma1": NARROW["sigma1"] * 0.9}
+    bk = ident_oe.fit_breakaway(dict(fixed, **start), ramps)
+    off = dict(start, **bk.best, sigma1=NARROW["sigma1"] * 2.5)
+    joint = ident_oe.fit_joint(dict(fixed, **bk.best), segs, ramps, ("fs", "vs"), 1e-6, off)
+    assert joint.best["sigma1"] == pytest.approx(NARROW["sigma1"], rel=0.05)
+    assert joint.best["vs"] == pytest.approx(NARROW["vs"], rel=0.1)
+    assert abs(joint.best["kba"] - NARROW["kba"]) < 0.02
+    monkeypatch.setattr(ident_oe, "JOINT_SIGMA1_STARTS", (1.0,))
+    alone = ident_oe.fit_joint(dict(fixed, **bk.best), segs, ramps, ("fs", "vs"), 1e-6, off)
+    assert abs(alone.best["sigma1"] / NARROW["sigma1"] - 1.0) > 0.3
+
+
 def test_onsets_that_cannot_tell_f_m_leave_it_unidentified():
     """A plant whose every ramp is fast against sigma0 v_s breaks away near
     f_m whatever f_M is: the profile of the onsets widens f_M's interval

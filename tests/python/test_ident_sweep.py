@@ -110,10 +110,12 @@ def test_the_comparison_runs_the_identified_model_on_the_true_plant(tmp_path):
 #: every run measured, the machine loaded or not: 2028 a wide Stribeck dip
 #: the holds see, 2039 and 2032 narrow ones only the break-away ramps show;
 #: 2032's v_s, from the ramps' onsets, came within -13 % .. +0.5 % on an idle
-#: machine and +44 % once under CI's load, so it is the sweep's, not CI's)
+#: machine and +44 % once under CI's load, so it is the sweep's, not CI's;
+#: its sigma1 came +18 % .. +23 % in refits of one of its logs and is
+#: asserted since the output error at the ticks)
 LIVE_SEEDS = {
     2028: ("m", "fc", "fs", "vs", "sigma0", "kba"),
-    2032: ("m", "fc", "fs", "sigma0", "kba"),
+    2032: ("m", "fc", "fs", "sigma0", "sigma1", "kba"),
     2039: ("m", "fc", "fs", "sigma0", "kba"),
 }
 

@@ -514,30 +514,91 @@ def find_breakaways(s: dict, windows) -> list[Breakaway]:
     return out
 
 
-def presliding_segments(s: dict, windows, dt: float):
-    """ident_oe segments of the windows: the applied force (TelemetryB's U)
-    and the position (TelemetryD's, from the window's start) on a grid of
-    dt [s]."""
+def tick_forces(tb: np.ndarray, ub: np.ndarray, every: int, tf: np.ndarray,
+                ff: np.ndarray, tick: float) -> np.ndarray:
+    """The force [N] of every control tick from the first telemetry sample
+    tb[0] to the last (every ticks a sample), from the samples' forces ub
+    (the drive's U at tb, on the drive's clock) and the master's set-points
+    ff at tf: the force mode holds a set-point until the next (a staircase),
+    so where two samples differ it changed at one tick in between, taken at
+    the set-point's frame (the first tick after it; its time carries the
+    bus's jitter, so it is held inside the samples' bracket), or, without a
+    frame of that value there, at the bracket's middle."""
+    n = tb.size
+    u = np.repeat(ub[:-1], every)
+    u = np.concatenate([u, ub[-1:]])
+    scale = max(float(np.max(np.abs(ub))), 1e-9)
+    for k in np.flatnonzero(ub[1:] != ub[:-1]):
+        lo, hi = tb[k], tb[k + 1]
+        near = np.flatnonzero((tf > lo - (hi - lo)) & (tf <= hi + tick))
+        j = (every + 1) // 2
+        if near.size:
+            best = near[np.argmin(np.abs(ff[near] - ub[k + 1]))]
+            if abs(ff[best] - ub[k + 1]) <= 1e-3 * scale:
+                j = int(np.clip(math.ceil((tf[best] - lo) / tick - 1e-6), 1, every))
+        u[k * every + j:(k + 1) * every] = ub[k + 1]
+    return u[:(n - 1) * every + 1]
+
+
+def ticks_per_sample(dt: float, tick: float | None) -> int:
+    """How many control ticks of tick [s] one telemetry sample of dt [s]
+    spans; 1 without the tick or where dt is not a whole number of them."""
+    if tick is None or not tick > 0.0:
+        return 1
+    every = max(int(round(dt / tick)), 1)
+    return every if abs(every * tick - dt) <= 1e-3 * dt else 1
+
+
+def window_forces(s: dict, t0: float, t1: float, dt: float, tick: float | None):
+    """The forces of a force window [t0, t1] as the model is to integrate
+    them: (u [N], their period [s], ticks a sample, the sample indices of
+    the window in s["tB"], or None).  With the drive's tick, of which the
+    telemetry's period dt is a whole number, one force a tick
+    (``tick_forces``) from the last sample at or before t0 (at rest, at
+    the force before the window: a sample just after the start can hold
+    the first set-point already, its deflection not yet); else (or across
+    a gap in the telemetry) the samples' forces interpolated on a grid of
+    dt from t0 (held over a sample's period, they lag the drive's by half
+    one, as much as a stiff axis's bristle damping delays the position,
+    and a stiff plant's slip is not followed)."""
+    every = ticks_per_sample(dt, tick)
+    if every > 1:
+        first = max(int(np.searchsorted(s["tB"], t0, side="right")) - 1, 0)
+        ib = first + np.flatnonzero(s["tB"][first:] <= t1)
+        if ib.size >= 2 and not np.any(np.abs(np.diff(s["tB"][ib]) - dt) > 0.25 * tick):
+            u = tick_forces(s["tB"][ib], s["u"][ib], every, s["tF"], s["force"], tick)
+            return u, tick, every, ib
+    grid = np.arange(t0, t1, dt)
+    return np.interp(grid, s["tB"], s["u"]), dt, 1, None
+
+
+def presliding_segments(s: dict, windows, dt: float, tick: float | None = None):
+    """ident_oe segments of the windows: the applied force (TelemetryB's U,
+    ``window_forces``) and the position (TelemetryD's, from the window's
+    start) at the telemetry's samples, dt [s] apart."""
     from .ident_oe import Segment
     out = []
     pos_ok = np.isfinite(s["pos"])
     for t0, t1 in windows:
-        grid = np.arange(t0, t1, dt)
         inside = (s["tD"] >= t0 - dt) & (s["tD"] <= t1 + dt) & pos_ok
-        if grid.size < 50 or np.count_nonzero(inside) < 50:
+        if np.count_nonzero(inside) < 50:
             continue
-        u = np.interp(grid, s["tB"], s["u"])
-        x = np.interp(grid, s["tD"][inside], s["pos"][inside])
-        out.append(Segment(u, x - x[0], dt))
+        u, step, every, ib = window_forces(s, t0, t1, dt, tick)
+        t_x = s["tB"][ib] if ib is not None else np.arange(t0, t1, dt)
+        if t_x.size < 50:
+            continue
+        x = np.interp(t_x, s["tD"][inside], s["pos"][inside])
+        out.append(Segment(u, x - x[0], step, every))
     return out
 
 
 #: f_M's interval from the onsets, at least this fraction each side
 ONSET_FS_CI_FLOOR_REL = 5.0e-3
 #: sigma0's interval, at least this fraction each side: the output error
-#: simulates the forces of the telemetry's samples, interpolated between
-#: them, not the drive's every tick (a live SIL at --rtf 10 logs one sample
-#: in five); measured bias up to 0.4 %
+#: knows the drive's forces between the telemetry's samples (a live SIL at
+#: --rtf 10 logs one sample in five ticks) only from the master's frames
+#: (``tick_forces``), and a log without the tick only as the samples'
+#: forces interpolated; measured bias of the latter up to 0.4 %
 SIGMA0_CI_FLOOR_REL = 1.0e-2
 
 
@@ -555,39 +616,43 @@ CENSORED_ABOVE_FC = 1.05
 RAMP_RATE_S = 0.05
 
 
-def breakaway_ramps(s: dict, windows, bks: list[Breakaway], fc: float, dt: float):
+def breakaway_ramps(s: dict, windows, bks: list[Breakaway], fc: float, dt: float,
+                    tick: float | None = None):
     """ident_oe ramps of the force windows that slid (up to their onset)
     and of those that rose above CENSORED_ABOVE_FC f_m without sliding (up
-    to their peak, censored), the force (TelemetryB's U) on a grid of dt
-    [s] from the window's start."""
+    to their peak, censored), the force (TelemetryB's U) from the window's
+    start as ``window_forces`` gives it (one a tick where the log tells
+    the tick: on a stiff plant a force held over a sample's period does
+    not slide where the drive's did)."""
     from .ident_oe import Ramp
     onset = {b.t0: b for b in bks}
     out = []
     for t0, t1 in windows:
-        grid = np.arange(t0, t1, dt)
-        if grid.size < 10:
+        u, step, every, ib = window_forces(s, t0, t1, dt, tick)
+        if u.size < 10 * every:
             continue
-        u = np.interp(grid, s["tB"], s["u"])
+        start = float(s["tB"][ib[0]]) if ib is not None else t0
         b = onset.get(t0)
         if b is not None:
-            n_on = int(round((b.t_onset - t0) / dt))
+            n_on = int(round((b.t_onset - start) / step))
             censored = False
         else:
             n_on = int(np.argmax(np.abs(u)))
             censored = True
             if not abs(u[n_on]) > CENSORED_ABOVE_FC * fc:
                 continue
-        if not 5 <= n_on < grid.size:
+        if not 5 * every <= n_on < u.size:
             continue
-        k = max(5, int(round(RAMP_RATE_S / dt)))
+        k = max(5 * every, int(round(RAMP_RATE_S / step)))
         k = min(k, n_on)
-        rate = (u[n_on] - u[n_on - k]) / (k * dt)
+        rate = (u[n_on] - u[n_on - k]) / (k * step)
         if not rate * u[n_on] > 0:
             continue
         if censored:
-            out.append(Ramp(u[:n_on + 1], dt, n_on, float(u[n_on]), float(rate), True))
+            out.append(Ramp(u[:n_on + 1], step, n_on, float(u[n_on]), float(rate), True,
+                            seen_dt=dt))
         else:
-            out.append(Ramp.from_measured(u, dt, n_on, float(rate)))
+            out.append(Ramp.from_measured(u, step, n_on, float(rate), seen_dt=dt))
     return out
 
 
@@ -737,8 +802,11 @@ def drive_clock_of(s: dict, db) -> tuple[dict, dict]:
                    "note": "the log has no ParamResponse of telemetry_hz and dt: its own "
                            "stamps are taken for the drive's clock"}
     out, rate = to_drive_clock(s, periods)
-    return out, {"source": "telemetry Seq", "rate": rate,
-                 "sample_period_s": periods[-1][1]}
+    ticks = [v for _, pid, v in s.get("params", []) if pid == choices.get("dt", -1) and v > 0]
+    doc = {"source": "telemetry Seq", "rate": rate, "sample_period_s": periods[-1][1]}
+    if ticks:
+        doc["tick_s"] = ticks[-1]
+    return out, doc
 
 
 def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3,
@@ -784,7 +852,8 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
     bks = find_breakaways(s, windows)
     dt = float(np.median(np.diff(s["tB"]))) if s["tB"].size > 1 else 1e-3
     onset = {b.t0: b.t_onset - ONSET_BEFORE_S for b in bks}
-    segs = presliding_segments(s, [(t0, onset.get(t0, t1)) for t0, t1 in windows], dt) \
+    segs = presliding_segments(s, [(t0, onset.get(t0, t1)) for t0, t1 in windows], dt,
+                               clock.get("tick_s")) \
         if windows else []
     # the stretches for the mass start once the bristles have settled: a few
     # pre-sliding ranges f_M / sigma0 in (sigma0 from the elastic starts of
@@ -869,7 +938,7 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
         from .ident_oe import fit_presliding
         # with break-away ramps to fit after, the segments below f_m only
         # (in a model whose f_M or v_s is wrong a ramp beyond f_m slides)
-        ramps = breakaway_ramps(s, windows, bks, fit.value["fc"], dt)
+        ramps = breakaway_ramps(s, windows, bks, fit.value["fc"], dt, clock.get("tick_s"))
         below = [sg for sg in segs if float(np.max(np.abs(sg.u))) < fit.value["fc"]]
         first = below if below and any(not r.censored for r in ramps) else segs
         try:
@@ -1071,12 +1140,14 @@ def plot_presliding(figs: dict, loop_path: Path, overlay_path: Path) -> bool:
     fig2, axes = plt.subplots(len(segs), 1, figsize=(8, 2.2 * len(segs)), squeeze=False)
     for i, sg in enumerate(segs):
         x_model, _ = simulate(p, sg.u, sg.dt)
-        ax1.plot(sg.x * 1e6, sg.u, ".", ms=2, label=f"measured {i + 1}" if i < 4 else None)
-        ax1.plot(x_model[:-1] * 1e6, sg.u, "-", lw=1, label=f"model {i + 1}" if i < 4 else None)
-        t = np.arange(sg.u.size) * sg.dt
+        x_model = x_model[:-1][::sg.every][:sg.x.size]
+        u = sg.u_samples
+        ax1.plot(sg.x * 1e6, u, ".", ms=2, label=f"measured {i + 1}" if i < 4 else None)
+        ax1.plot(x_model * 1e6, u, "-", lw=1, label=f"model {i + 1}" if i < 4 else None)
+        t = np.arange(sg.x.size) * sg.dt * sg.every
         ax = axes[i, 0]
         ax.plot(t, sg.x * 1e6, ".", ms=2, label="measured")
-        ax.plot(t, x_model[:-1] * 1e6, "-", lw=1, label="model")
+        ax.plot(t, x_model * 1e6, "-", lw=1, label="model")
         ax.set_ylabel("x [um]")
         ax.grid(True, alpha=0.3)
     axes[0, 0].legend(fontsize=8)

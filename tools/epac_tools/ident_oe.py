@@ -37,7 +37,9 @@ OE_NAMES = ("sigma0", "sigma1", "kba")
 #: how much better than the blend beyond the largest force a fitted k_ba
 #: must explain the data to be reported (a chi^2 of one parameter)
 KBA_EVIDENCE_CHI2 = 25.0
-#: RK4 steps per period of the force, at least (the SIL's own, sil_world.h)
+#: RK4 steps per period of the force, at least (the SIL's own a control
+#: tick, sil_world.h: a model integrated more coarsely than the plant it
+#: is fitted to differs from it in the bristles' creep)
 SUBSTEPS = 10
 #: ... and more where the plant is stiffer: h |lambda| within this, lambda
 #: the fastest of the bristles' rates at rest (the roots of m s^2 +
@@ -109,12 +111,19 @@ def simulate(params: dict, u: np.ndarray, dt: float, v0: float = 0.0,
 
 @dataclasses.dataclass
 class Segment:
-    """One pre-sliding segment: forces u [N] held over dt [s], and the
-    measured position x [m] at the start of each period, from the
-    segment's start."""
+    """One pre-sliding segment: forces u [N] held over dt [s] (the drive's
+    control ticks where the log gives them), and the measured position x
+    [m] from the segment's start at the start of every every-th period
+    (one a telemetry sample: x has u.size // every values)."""
     u: np.ndarray
     x: np.ndarray
     dt: float
+    every: int = 1
+
+    @property
+    def u_samples(self) -> np.ndarray:
+        """The forces at the position's samples."""
+        return self.u[::self.every][:self.x.size]
 
 
 @dataclasses.dataclass
@@ -165,7 +174,8 @@ def _sim_x(p: dict, s: Segment) -> np.ndarray:
     faster than its substeps follow and diverges, DIVERGED_M off (a
     residual the fit steps away from)."""
     x, _ = simulate(p, s.u, s.dt, check=False)
-    return np.nan_to_num(x[:-1], nan=DIVERGED_M, posinf=DIVERGED_M, neginf=-DIVERGED_M)
+    return np.nan_to_num(x[:-1][::s.every][:s.x.size], nan=DIVERGED_M, posinf=DIVERGED_M,
+                         neginf=-DIVERGED_M)
 
 
 def _residuals(th: np.ndarray, fixed: dict, segs: Sequence[Segment]) -> np.ndarray:
@@ -187,12 +197,13 @@ def trim_sliding(segs: Sequence[Segment], sigma0: float) -> list[Segment]:
     one left with fewer than 50 samples is dropped."""
     out = []
     for s in segs:
-        reach = np.maximum.accumulate(np.abs(s.u)) / sigma0
-        plastic = np.abs(s.x - (s.u - s.u[0]) / sigma0)
+        u = s.u_samples
+        reach = np.maximum.accumulate(np.abs(u)) / sigma0
+        plastic = np.abs(s.x - (u - u[0]) / sigma0)
         over = np.flatnonzero(plastic > np.maximum(TRIM_PLASTIC_REL * reach, TRIM_MIN_M))
-        n = int(over[0]) if over.size else s.u.size
+        n = int(over[0]) if over.size else s.x.size
         if n >= 50:
-            out.append(Segment(s.u[:n], s.x[:n], s.dt))
+            out.append(Segment(s.u[:n * s.every], s.x[:n], s.dt, s.every))
     return out
 
 
@@ -238,8 +249,9 @@ def initial_guess(fixed: dict, segs: Sequence[Segment]) -> dict:
     z_ba), sigma1 at half the bristles' critical damping, k_ba 0.5."""
     du, dx = [], []
     for s in segs:
-        n = max(3, s.u.size // 5)
-        du.append(s.u[:n] - s.u[0])
+        u = s.u_samples
+        n = max(3, u.size // 5)
+        du.append(u[:n] - u[0])
         dx.append(s.x[:n] - s.x[0])
     du_a, dx_a = np.concatenate(du), np.concatenate(dx)
     sigma0 = float(du_a @ du_a / (du_a @ dx_a)) if du_a @ dx_a > 0 else 1e5
@@ -376,10 +388,13 @@ class Ramp:
     #: the axis did not slide up to f_on (a creep ramp's peak): the model
     #: must not slide below it either
     censored: bool = False
+    #: the period [s] at which the onset was seen (the telemetry's, when
+    #: the forces are the drive's ticks); dt when None
+    seen_dt: float | None = None
 
     @classmethod
     def from_measured(cls, u: np.ndarray, dt: float, n_on: int,
-                      rate_n_per_s: float) -> "Ramp":
+                      rate_n_per_s: float, seen_dt: float | None = None) -> "Ramp":
         u = np.asarray(u, dtype=float)
         if not 0 < n_on < u.size:
             raise BadInput("a ramp's onset must lie inside its forces")
@@ -388,13 +403,15 @@ class Ramp:
         n_ext = max(2, int(math.ceil(extra / max(abs(rate_n_per_s) * dt, 1e-12))))
         n_ext = min(n_ext, 200000)
         tail = f_on + rate_n_per_s * dt * np.arange(1, n_ext + 1)
-        return cls(np.concatenate([u[:n_on + 1], tail]), dt, n_on, f_on, rate_n_per_s)
+        return cls(np.concatenate([u[:n_on + 1], tail]), dt, n_on, f_on, rate_n_per_s,
+                   seen_dt=seen_dt)
 
     @property
     def sigma_n(self) -> float:
         """The onset force's standard uncertainty [N]: a sample of the
         ramp (the onset is seen at a sample) and RAMP_FORCE_REL of it."""
-        return math.hypot(abs(self.rate_n_per_s) * self.dt, RAMP_FORCE_REL * abs(self.f_on))
+        seen = self.dt if self.seen_dt is None else self.seen_dt
+        return math.hypot(abs(self.rate_n_per_s) * seen, RAMP_FORCE_REL * abs(self.f_on))
 
 
 def ramp_onset_n(params: dict, ramp: Ramp) -> float:
@@ -402,10 +419,16 @@ def ramp_onset_n(params: dict, ramp: Ramp) -> float:
     the ramp's forces, interpolated between samples; the ramp's last force
     when it does not."""
     # past the onset the model slides: where its substeps no longer follow
-    # it, it diverges, which is sliding too
-    _, v = simulate(params, ramp.u, ramp.dt, check=False)
-    speed = np.nan_to_num(np.abs(v[:-1]), nan=np.inf)
-    idx = np.flatnonzero(speed > RAMP_ONSET_V)
+    # it, it diverges, which is sliding too.  First up to a little past the
+    # measured onset (the simulation is causal: an onset found there is
+    # the whole ramp's), the rest only where the model has not slid by then
+    n_first = min(ramp.u.size, ramp.n_on + 1 + max(ramp.n_on // 10, 10))
+    for n in (n_first, ramp.u.size):
+        _, v = simulate(params, ramp.u[:n], ramp.dt, check=False)
+        speed = np.nan_to_num(np.abs(v[:-1]), nan=np.inf)
+        idx = np.flatnonzero(speed > RAMP_ONSET_V)
+        if idx.size or n == ramp.u.size:
+            break
     if idx.size == 0:
         return float(ramp.u[-1])
     k = int(idx[0])
@@ -614,6 +637,8 @@ JOINT_EXTRA = ("fs", "vs")
 #: its starting grid: k_ba, and f_M - f_m as multiples of the onsets' best
 JOINT_GRID_KBA = (0.3, 0.5, 0.7, 0.9)
 JOINT_GRID_FS = (0.7, 1.0, 1.5)
+#: the joint fit starts from the first fit's sigma1 times each of these
+JOINT_SIGMA1_STARTS = (1.0, 3.0, 0.33)
 
 
 @dataclasses.dataclass
@@ -663,37 +688,64 @@ def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
         out.append(np.array([_bk_residual(p, r) for r in ramps]))
         return np.concatenate(out)
 
-    p0 = dict(fixed, **start)
-    th0 = np.concatenate([_to_theta(p0), _bk_theta(p0, extra) if extra else []])
-    # first k_ba (and f_M, v_s) alone, sigma0 and sigma1 held where the
-    # fit below f_m put them: from the best of a grid, then by
-    # Levenberg-Marquardt; then all together
     sub = [2] + list(range(3, 3 + len(extra)))
-
-    def fun_sub(q: np.ndarray) -> np.ndarray:
-        full = th0.copy()
-        full[sub] = q
-        return fun(full)
-
-    best_q, best_c = th0[sub], math.inf
-    grid = {"kba": [math.log(k / (1 - k)) for k in JOINT_GRID_KBA],
-            "fs": [th0[3 + extra.index("fs")] + math.log(f) for f in JOINT_GRID_FS]
-            if "fs" in extra else [],
-            "vs": [math.log(v) for v in BK_GRID_VS] if "vs" in extra else []}
     import itertools
-    axes = [grid["kba"]] + [grid[k] for k in extra]
-    for combo in [tuple(th0[sub])] + list(itertools.product(*axes)):
+
+    def descend(start_now: dict, grid_q: np.ndarray | None):
+        """k_ba (and f_M, v_s) alone, sigma0 and sigma1 held where
+        start_now puts them, from grid_q (or the best of a grid), by
+        Levenberg-Marquardt; then all together.  Returns _lm's and the
+        sub-fit's start."""
+        p0 = dict(fixed, **start_now)
+        th0 = np.concatenate([_to_theta(p0), _bk_theta(p0, extra) if extra else []])
+
+        def fun_sub(q: np.ndarray) -> np.ndarray:
+            full = th0.copy()
+            full[sub] = q
+            return fun(full)
+
+        if grid_q is None:
+            grid_q, best_c = th0[sub], math.inf
+            grid = {"kba": [math.log(k / (1 - k)) for k in JOINT_GRID_KBA],
+                    "fs": [th0[3 + extra.index("fs")] + math.log(f) for f in JOINT_GRID_FS]
+                    if "fs" in extra else [],
+                    "vs": [math.log(v) for v in BK_GRID_VS] if "vs" in extra else []}
+            # k_ba's and v_s's axes with the start's own value too (the
+            # onsets can pin v_s between the grid's points, where its
+            # neighbours fit badly); f_M's holds it (a factor 1)
+            axes = [grid["kba"] + [th0[2]]] + [grid[k] + ([] if k == "fs" else [th0[3 + i]])
+                                               for i, k in enumerate(extra)]
+            for combo in itertools.product(*axes):
+                try:
+                    rr = fun_sub(np.array(combo))
+                except BadInput:
+                    continue
+                c = float(rr @ rr)
+                if c < best_c:
+                    grid_q, best_c = np.array(combo), c
+        q, _, _, _, _ = _lm(fun_sub, grid_q, lo[sub], hi[sub], max_iter)
+        th0 = th0.copy()
+        th0[sub] = q
+        return _lm(fun, th0, lo, hi, max_iter), grid_q
+
+    # from the start's sigma1 and from multiples of it: the fit below f_m
+    # sees the bristles' damping only as a lag of sigma1 / sigma0 behind the
+    # slow ramps (under a sample on stiff bristles) and with f_M and k_ba
+    # not yet known, so its sigma1 can lie in another valley of the joint
+    # cost than the onsets and the creep put it; the lowest cost wins (the
+    # grid of k_ba, f_M and v_s once, at the first)
+    found = None
+    grid_q = None
+    for f in JOINT_SIGMA1_STARTS:
         try:
-            rr = fun_sub(np.array(combo))
+            got, grid_q = descend(dict(start, sigma1=start["sigma1"] * f), grid_q)
         except BadInput:
             continue
-        c = float(rr @ rr)
-        if c < best_c:
-            best_q, best_c = np.array(combo), c
-    q, _, _, _, _ = _lm(fun_sub, best_q, lo[sub], hi[sub], max_iter)
-    th0 = th0.copy()
-    th0[sub] = q
-    th, r, jac, cost, _ = _lm(fun, th0, lo, hi, max_iter)
+        if found is None or got[3] < found[3]:
+            found = got
+    if found is None:
+        raise BadInput("the joint fit found no plant that follows the segments")
+    th, r, jac, cost, _ = found
     n, npar = r.size, th.size
     # the scale of the covariance: the larger of the weights' own, the
     # positions' residual variance times their correlation length (as the
