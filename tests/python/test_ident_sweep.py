@@ -111,11 +111,11 @@ def test_the_comparison_runs_the_identified_model_on_the_true_plant(tmp_path):
 #: the holds see, 2039 and 2032 narrow ones only the break-away ramps show;
 #: 2032's v_s, from the ramps' onsets, came within -13 % .. +0.5 % on an idle
 #: machine and +44 % once under CI's load, so it is the sweep's, not CI's;
-#: its sigma1 came +18 % .. +23 % in refits of one of its logs and is
-#: asserted since the output error at the ticks)
+#: so is its sigma1: +18 % .. +23 % in refits of one of its logs, within
+#: 50 % in one live run, -60 % in another under CI's load)
 LIVE_SEEDS = {
     2028: ("m", "fc", "fs", "vs", "sigma0", "kba"),
-    2032: ("m", "fc", "fs", "sigma0", "sigma1", "kba"),
+    2032: ("m", "fc", "fs", "sigma0", "kba"),
     2039: ("m", "fc", "fs", "sigma0", "kba"),
 }
 
