@@ -40,6 +40,7 @@ void test_integral_rescues_a_model_three_times_off(void);
 void test_integral_stays_out_where_the_model_fits(void);
 void test_integral_removes_a_constant_load(void);
 void test_stiff_bristles_through_an_encoder(void);
+void test_a_model_sigma1_off_where_the_bristles_damp_more_than_the_loop(void);
 
 static sil_run_config_t rc;
 
@@ -443,6 +444,60 @@ void test_stiff_bristles_through_an_encoder(void)
     TEST_ASSERT_TRUE(rob.metrics.rms_err_m_per_s <= 2.0e-3);
 }
 
+/* Damped bristles against the loop (the sweep's seeded plant 2044 of
+ * tools/epac_tools/ident_sweep.py: 4.05 kg, σ0 1.82e5 N/m, σ1 1121 N s/m
+ * (2.8 m k), f_m 104 N, f_M 177 N), through the encoder with noise, the
+ * model the plant's but for σ1 (factor sigma1_rel).  The model's friction
+ * at the measured velocity holds σ̂1 ṽ in pre-sliding; cancelled, as until
+ * 2026-12-24, the control's velocity feedback was m̂ k - σ̂1 < 0 and only
+ * the axis's own σ1 held the loop: a σ̂1 40 % high lost to the PI (4.96e-3
+ * against 3.54e-3 m/s in epac-compare's run of the same plant).  Left to
+ * the axis (epac_robust.h, "Control"), the mode must stay below the PI at
+ * the k_i of make compare's best on this plant (1.6e5 1/s^2). */
+static void damped_plant(sil_run_config_t *c, epac_mode_t mode, float ki, float sigma1_rel)
+{
+    cl_config_paper(c, mode);
+    c->fw.gains.ki_per_s2 = ki;
+    c->world.plant.mass_kg = 4.04553751;
+    c->world.plant.fc_n = 104.345437;
+    c->world.plant.fs_n = 177.352998;
+    c->world.plant.vs_m_per_s = 0.00120974579;
+    c->world.plant.sigma2_ns_per_m = 26.6108052;
+    c->world.plant.sigma0_n_per_m = 181884.148;
+    c->world.plant.sigma1_ns_per_m = 1121.2084;
+    c->world.plant.k_ba = 0.338306015;
+    c->fw.model.mass_kg = 4.04553751f;
+    c->fw.model.fc_n = 104.345437f;
+    c->fw.model.fs_n = 177.352998f;
+    c->fw.model.vs_m_per_s = 0.00120974579f;
+    c->fw.model.sigma2_ns_per_m = 26.6108052f;
+    c->fw.model.sigma0_n_per_m = 181884.148f;
+    c->fw.model.sigma1_ns_per_m = 1121.2084f * sigma1_rel;
+    c->fw.model.k_ba = 0.338306015f;
+    c->world.sensor.resolution_m = 1.0e-6;
+    c->world.sensor.noise_std_m_per_s = 1.0e-3;
+    c->world.sensor.seed = 7u;
+}
+
+void test_a_model_sigma1_off_where_the_bristles_damp_more_than_the_loop(void)
+{
+    sil_run_result_t own, high, low, pi;
+    damped_plant(&rc, EPAC_MODE_ROBUST, 9794.0f, 1.0f);
+    run("sine:0.5:3", &own);
+    damped_plant(&rc, EPAC_MODE_ROBUST, 9794.0f, 1.4f);
+    run("sine:0.5:3", &high);
+    damped_plant(&rc, EPAC_MODE_ROBUST, 9794.0f, 0.7f);
+    run("sine:0.5:3", &low);
+    damped_plant(&rc, EPAC_MODE_PI, 1.6e5f, 1.0f);
+    run("sine:0.5:3", &pi);
+    printf("  damped bristles, encoder + noise: robust with the plant's sigma1 %.3g, 1.4x %.3g, "
+           "0.7x %.3g; PI k_i 1.6e5 %.3g m/s\n", own.metrics.rms_err_m_per_s,
+           high.metrics.rms_err_m_per_s, low.metrics.rms_err_m_per_s, pi.metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(own.metrics.rms_err_m_per_s * 5.0 <= pi.metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(high.metrics.rms_err_m_per_s <= 0.7 * pi.metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(low.metrics.rms_err_m_per_s <= 0.7 * pi.metrics.rms_err_m_per_s);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -460,5 +515,6 @@ int main(void)
     RUN_TEST(test_integral_stays_out_where_the_model_fits);
     RUN_TEST(test_integral_removes_a_constant_load);
     RUN_TEST(test_stiff_bristles_through_an_encoder);
+    RUN_TEST(test_a_model_sigma1_off_where_the_bristles_damp_more_than_the_loop);
     return UNITY_END();
 }

@@ -373,17 +373,18 @@ void test_anti_windup_only_where_alpha_hat_is_in_the_law(void)
 
 /* ---- the robust mode (EPAC_MODE_ROBUST, epac_robust.h) --------------------- */
 
-/* First step: s = 0, a_cmd = 2 - 100 (1 - 1.5) = 52, f̂ = 10.4 v = 10.4 N,
- * f̄ = f̂ + dt/2 (σ0 ż + σ2 a_cmd) = 10.4 + 0.0005 (100 + 20.8) = 10.4604 N,
- * u = 10 * 52 + 10.4604 = 530.4604 N (tests/test_robust.c has the details). */
+/* First step: s = 0, a_cmd = 2 - (100 + (σ1 + σ2)/m) (1 - 1.5) = 52.52 (the
+ * axis's damping left to it), f̂ = 10.4 v = 10.4 N, f̄ = f̂ + dt/2 (σ0 ż +
+ * σ2 a_cmd) = 10.4 + 0.0005 (100 + 21.008) = 10.460504 N, u = 10 * 52.52 +
+ * 10.460504 = 535.660504 N (tests/test_robust.c has the details). */
 void test_robust_first_step_by_hand(void)
 {
     cfg.mode = EPAC_MODE_ROBUST;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_compensator_init_f32(&comp, &cfg, NULL));
     epac_comp_out_f32_t out;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.5f, 2.0f, 1e-3f, &out));
-    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4604f, out.u_n);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4604f, out.u_cmd_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 535.660504f, out.u_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 535.660504f, out.u_cmd_n);
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.0f, out.vhat_m_per_s);
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.zhat_m);
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.alpha_hat);
@@ -395,9 +396,9 @@ void test_robust_first_step_by_hand(void)
     TEST_ASSERT_FALSE(comp.observer.primed);
 }
 
-/* A 100 N limit: step 1 is clipped (530.4604 -> 100 N).  At step 2 the
+/* A 100 N limit: step 1 is clipped (535.660504 -> 100 N).  At step 2 the
  * robust predictor integrates the force that was applied, v̂ = 1 + 0.001 *
- * (100 - 10.4604)/10 = 1.00895396, and its adaptation is held; the hold is
+ * (100 - 10.460504)/10 = 1.00895395, and its adaptation is held; the hold is
  * counted where the drive and the SIL read the anti-windup count. */
 void test_robust_limit_holds_adaptation_predictor_uses_applied_force(void)
 {
@@ -407,10 +408,10 @@ void test_robust_limit_holds_adaptation_predictor_uses_applied_force(void)
     epac_comp_out_f32_t out;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.5f, 2.0f, 1e-3f, &out));
     TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 100.0f, out.u_n);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4604f, out.u_cmd_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 535.660504f, out.u_cmd_n);
     TEST_ASSERT_TRUE(out.saturated);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.1f, 1.5f, 2.0f, 1e-3f, &out));
-    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.00895396f, out.vhat_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.00895395f, out.vhat_m_per_s);
     TEST_ASSERT_EQUAL_UINT32(1u, comp.robust.counters.frozen_clip);
     TEST_ASSERT_EQUAL_UINT32(1u, epac_compensator_frozen_count(&comp));
     TEST_ASSERT_EQUAL_UINT32(0u, comp.robust.counters.adapt_steps);
@@ -448,7 +449,7 @@ void test_robust_input_rejected_and_divergence_give_zero_force(void)
     TEST_ASSERT_EQUAL_MEMORY(comp.robust.theta0, comp.robust.theta, sizeof(comp.robust.theta));
     /* and it steps again */
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(1.0f, 1.5f, 2.0f, 1e-3f, &out));
-    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4604f, out.u_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 535.660504f, out.u_n);
 }
 
 /* A lost sample: 0 N over the period, estimates kept, the next step only

@@ -66,6 +66,7 @@ void test_monitor_and_integral_follow_a_bias(void);
 void test_monitor_ignores_a_zero_mean_error(void);
 void test_integral_held_while_clipped_and_leaks_without_evidence(void);
 void test_integral_coefficients_and_the_leak_by_hand(void);
+void test_the_axis_keeps_its_own_damping(void);
 
 static epac_config_f32_t cfg;
 static epac_robust_f32_t R;
@@ -193,14 +194,17 @@ void test_alpha_by_hand(void)
 
 /* First step after reset (no previous sample): y = 1, v_d = 1.5, v̇_d = 2.
  * s = 0 -> α = 0, ż = v = 1, ṽ = -0.5, a_ff = v̇_d = 2 (no change of v̇_d
- * yet), a_cmd = 2 - 100 (-0.5) = 52, f̂ = σ1 ż + σ2 v = 10.4 N,
- * f̄ = f̂ + dt/2 (σ0 ż + σ2 a_cmd) = 10.4 + 0.0005 (100 + 20.8) = 10.4604 N,
- * u = m a_cmd + f̄ = 520 + 10.4604 = 530.4604 N; v̂ = v, e_o = 0. */
+ * yet); the axis's damping left to it: ∂ż/∂v = 1 - α |r| = 1, so
+ * (σ1 + σ2) / m = 1.04 1/s joins k: a_cmd = 2 - (100 + 1.04) (-0.5) = 52.52;
+ * f̂ = σ1 ż + σ2 v = 10.4 N, f̄ = f̂ + dt/2 (σ0 ż + σ2 a_cmd) = 10.4 +
+ * 0.0005 (100 + 21.008) = 10.460504 N, u = m a_cmd + f̄ = 525.2 + 10.460504
+ * = 535.660504 N (with the damping cancelled, as until 2026-12-24: a_cmd 52,
+ * 530.4604 N); v̂ = v, e_o = 0. */
 void test_first_step_by_hand(void)
 {
     epac_robust_out_f32_t out;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.5f, 2.0f, 0.0f, false, &out));
-    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4604f, out.u_cmd_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 535.660504f, out.u_cmd_n);
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.0f, out.v_m_per_s);
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.0f, out.vhat_m_per_s);
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.e_o_m_per_s);
@@ -212,40 +216,41 @@ void test_first_step_by_hand(void)
 }
 
 /* Second step, y = 1.1, same set-point, the force of step 1 applied:
- *  v̂ = 1 + dt (a_cmd,1 + l_o e_o,1) = 1 + 0.001 * 52 = 1.052, e_o = 0.048;
- *  adaptation with the sensitivities of the period: the mass's is the mean
- *  acceleration the predictor integrated, a = 52; step 1's ż = 1, v = 1,
- *  ψ = 0.  Normalization: Σ γθ0² s² = 2*52² + 60*1 + 0.16*1 = 5468.16 against
- *  m̂ l_o² = 25000, factor 25000/30468.16 = 0.8205287, so the step gain is
- *  dt e_o 0.8205287 = 3.9385378e-5 and
- *   m̂  = 10  - 3.9385378e-5 * 2    * 52 = 9.9959039
- *   σ̂1 = 10  - 3.9385378e-5 * 60   * 1  = 9.9976369
- *   σ̂2 = 0.4 - 3.9385378e-5 * 0.16 * 1  = 0.3999937;  σ̂0, f̂_m unchanged (ψ = 0);
+ *  v̂ = 1 + dt (a_cmd,1 + l_o e_o,1) = 1 + 0.001 * 52.52 = 1.05252,
+ *  e_o = 0.04748; adaptation with the sensitivities of the period: the
+ *  mass's is the mean acceleration the predictor integrated, a = 52.52;
+ *  step 1's ż = 1, v = 1, ψ = 0.  Normalization: Σ γθ0² s² = 2*52.52² +
+ *  60*1 + 0.16*1 = 5576.8608 against m̂ l_o² = 25000, factor
+ *  25000/30576.8608 = 0.8176117, so the step gain is dt e_o 0.8176117 =
+ *  3.8820205e-5 and
+ *   m̂  = 10  - 3.8820205e-5 * 2    * 52.52 = 9.9959223
+ *   σ̂1 = 10  - 3.8820205e-5 * 60   * 1     = 9.9976708
+ *   σ̂2 = 0.4 - 3.8820205e-5 * 0.16 * 1     = 0.3999938;  σ̂0, f̂_m unchanged (ψ = 0);
  *  bristle: v̄ = 1.05, s = σ0 dt v̄ = 0.105 N (r = 0.0021, pre-sliding, α = 0),
  *   ẑ = 0.00105 m, ψ_σ = dt (ż0 + ż1)/2 = 0.00105 m;
- *  ṽ = -0.4, a_cmd = 2 + 40 = 42, ż = 1.1, Δż = 0.1,
- *  f̂ = 0.105 + 1.1 (σ̂1 + σ̂2) = 11.5423936,
- *  f̄ = f̂ + 0.0005 (100 * 1.1 + 42 σ̂2) + 0.5 σ̂1 * 0.1 = 12.1056753,
- *  u = 42 m̂ + f̄ = 431.9336400 N. */
+ *  ṽ = -0.4, a_cmd = 2 + 0.4 (100 + (σ̂1 + σ̂2)/m̂) = 42.4160762, ż = 1.1,
+ *  Δż = 0.1, f̂ = 0.105 + 1.1 (σ̂1 + σ̂2) = 11.5424310,
+ *  f̄ = f̂ + 0.0005 (100 * 1.1 + a_cmd σ̂2) + 0.5 σ̂1 * 0.1 = 12.1057977,
+ *  u = a_cmd m̂ + f̄ = 436.0936012 N. */
 void test_second_step_by_hand(void)
 {
     epac_robust_out_f32_t out;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.5f, 2.0f, 0.0f, false, &out));
     const float u1 = out.u_cmd_n;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.1f, 1.5f, 2.0f, u1, false, &out));
-    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.052f, out.vhat_m_per_s);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.048f, out.e_o_m_per_s);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_PARAM, 9.9959039f, R.theta[EPAC_ROB_MASS]);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.05252f, out.vhat_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.04748f, out.e_o_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_PARAM, 9.9959223f, R.theta[EPAC_ROB_MASS]);
     TEST_ASSERT_FLOAT_WITHIN(TOL_PARAM, 100.0f, R.theta[EPAC_ROB_SIGMA0]);
     TEST_ASSERT_FLOAT_WITHIN(TOL_PARAM, 50.0f, R.theta[EPAC_ROB_FC]);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_PARAM, 9.9976369f, R.theta[EPAC_ROB_SIGMA1]);
-    TEST_ASSERT_FLOAT_WITHIN(1e-7f, 0.3999937f, R.theta[EPAC_ROB_SIGMA2]);   /* ulp(0.4) = 3e-8 */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_PARAM, 9.9976708f, R.theta[EPAC_ROB_SIGMA1]);
+    TEST_ASSERT_FLOAT_WITHIN(1e-7f, 0.3999938f, R.theta[EPAC_ROB_SIGMA2]);   /* ulp(0.4) = 3e-8 */
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.105f, R.s_n);
     TEST_ASSERT_FLOAT_WITHIN(1e-8f, 0.00105f, out.zhat_m);
     TEST_ASSERT_FLOAT_WITHIN(1e-8f, 0.00105f, R.psi_sigma0_m);
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, R.psi_fc);
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, out.alpha);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 431.93364f, out.u_cmd_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 436.0936012f, out.u_cmd_n);
     TEST_ASSERT_EQUAL_UINT32(1u, R.counters.adapt_steps);
     TEST_ASSERT_EQUAL_UINT32(0u, R.counters.proj_hits);
 }
@@ -338,21 +343,21 @@ void test_slow_motion_freezes_adaptation(void)
 
 /* vel_avg = 1: y is the mean over the last period, v = y + dt/2 a.
  * Step 1 (no previous period) is step 1 above; step 2 with y = 1.1 and
- * a = a_cmd,1 = 52: v = 1.1 + 0.0005 * 52 = 1.126, v̂ = 1.052, e_o = 0.074;
- * the bristle integrates the count: s = σ0 dt y = 0.11 N. */
+ * a = a_cmd,1 = 52.52: v = 1.1 + 0.0005 * 52.52 = 1.12626, v̂ = 1.05252,
+ * e_o = 0.07374; the bristle integrates the count: s = σ0 dt y = 0.11 N. */
 void test_encoder_mean_velocity_by_hand(void)
 {
     cfg.robust.vel_avg = 1.0f;
     epac_robust_init_f32(&R, &cfg);
     epac_robust_out_f32_t out;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.5f, 2.0f, 0.0f, false, &out));
-    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4604f, out.u_cmd_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 535.660504f, out.u_cmd_n);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.1f, 1.5f, 2.0f, out.u_cmd_n, false, &out));
-    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.126f, out.v_m_per_s);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.052f, out.vhat_m_per_s);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.074f, out.e_o_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.12626f, out.v_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 1.05252f, out.vhat_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.07374f, out.e_o_m_per_s);
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.11f, R.s_n);
-    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, -0.374f, out.vtilde_m_per_s);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, -0.37374f, out.vtilde_m_per_s);
 }
 
 /* a_ff = v̇_d + minmod(Δ1, Δ0)/2.  With every other term of u fixed (m̂, f̄
@@ -694,7 +699,8 @@ void test_projection_at_the_bounds(void)
 /* The step after a lost sample (unprimed, estimates and s kept), by hand
  * from its own outputs: ẑ = s/σ̂0, e_o = 0, and u = m̂ a_cmd + f̂ + dt/2
  * (σ̂0 ż + σ̂2 a_cmd) with a_ff = v̇_d (no change of v̇_d or ż counted across
- * the gap) and ż = v - α |v| s / F, F = f̂_m at 1 m/s. */
+ * the gap), ż = v - α |v| s / F, F = f̂_m at 1 m/s, and a_cmd = a_ff -
+ * (k + (σ̂1 (1 - α |s| / F) + σ̂2) / m̂) ṽ (the axis's damping left to it). */
 void test_unprimed_step_after_a_lost_sample_by_hand(void)
 {
     epac_robust_out_f32_t out;
@@ -717,7 +723,10 @@ void test_unprimed_step_after_a_lost_sample_by_hand(void)
                              out.zhat_m);
     TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, out.e_o_m_per_s);
     const double zdot = (double)y - (double)out.alpha * (double)y * (double)s / (double)th[EPAC_ROB_FC];
-    const double a_cmd = (double)vdd - 100.0 * ((double)y - (double)vd);
+    const double dz_dv = 1.0 - (double)out.alpha * fabs((double)s) / (double)th[EPAC_ROB_FC];
+    const double damp = (double)th[EPAC_ROB_SIGMA1] * dz_dv + (double)th[EPAC_ROB_SIGMA2];
+    const double a_cmd = (double)vdd -
+                         (100.0 + damp / (double)th[EPAC_ROB_MASS]) * ((double)y - (double)vd);
     const double f_hat = (double)s + (double)th[EPAC_ROB_SIGMA1] * zdot + (double)th[EPAC_ROB_SIGMA2] * (double)y;
     const double f_bar = f_hat + 0.5e-3 * ((double)th[EPAC_ROB_SIGMA0] * zdot +
                                            (double)th[EPAC_ROB_SIGMA2] * a_cmd);
@@ -894,7 +903,7 @@ void test_reset_and_unprime(void)
     TEST_ASSERT_EQUAL_UINT32(adapted, R.counters.adapt_steps);
     /* after reset the first step is the first step by hand again */
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.5f, 2.0f, 0.0f, false, &out));
-    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 530.4604f, out.u_cmd_n);
+    TEST_ASSERT_FLOAT_WITHIN(TOL_FORCE_N, 535.660504f, out.u_cmd_n);
 }
 
 /* A closed-loop-like sequence: a plant of 12 kg with the model's friction
@@ -1160,6 +1169,48 @@ void test_integral_coefficients_and_the_leak_by_hand(void)
     }
 }
 
+/* The axis's own damping is left to it (epac_robust.h, "Control"): at rest
+ * in pre-sliding, a velocity error that stays changes the force by -m̂ k ṽ,
+ * whatever σ̂1 and σ̂2.  With σ̂1 = 5000 N s/m against m̂ k = 1000 N s/m the
+ * model's friction at the measured v holds +(σ̂1 + σ̂2) ṽ of it, which
+ * cancelled the bristles' damping until 2026-12-24 (net +4000 N s/m: the
+ * control's velocity feedback positive, the axis's damping all that
+ * held it).  Two instances, one told y = 0 and one y = 1e-4 m/s for three
+ * samples after ten at rest, v_d = 0: the forces differ by -m̂ k 1e-4 up to
+ * the bristle force of the offset (σ0 dt per sample, 0.25 N s/m here) and
+ * dt/2 σ̂2 a_cmd (1e-4 of m̂ k). */
+void test_the_axis_keeps_its_own_damping(void)
+{
+    zero_gains();
+    cfg.model.sigma1_ns_per_m = 5000.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_config_validate_f32(&cfg, NULL));
+    static epac_robust_f32_t A, B;
+    epac_robust_init_f32(&A, &cfg);
+    epac_robust_init_f32(&B, &cfg);
+    epac_robust_out_f32_t oa, ob;
+    float ua = 0.0f;
+    float ub = 0.0f;
+    for (int n = 0; n < 10; n++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&A, 0.0f, 0.0f, 0.0f, ua, false, &oa));
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&B, 0.0f, 0.0f, 0.0f, ub, false, &ob));
+        ua = oa.u_cmd_n;
+        ub = ob.u_cmd_n;
+    }
+    const float dy = 1.0e-4f;
+    for (int n = 0; n < 3; n++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&A, 0.0f, 0.0f, 0.0f, ua, false, &oa));
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&B, dy, 0.0f, 0.0f, ub, false, &ob));
+        ua = oa.u_cmd_n;
+        ub = ob.u_cmd_n;
+    }
+    TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.0f, ob.alpha);     /* pre-sliding */
+    const float mk = B.theta[EPAC_ROB_MASS] * B.k_per_s;
+    const float gain = (ub - ua) / dy;
+    printf("  force per velocity error, sigma1 5000 N s/m: %.1f N s/m (-m k = %.1f)\n",
+           (double)gain, (double)-mk);
+    TEST_ASSERT_FLOAT_WITHIN(0.01f * mk, -mk, gain);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -1194,5 +1245,6 @@ int main(void)
     RUN_TEST(test_monitor_ignores_a_zero_mean_error);
     RUN_TEST(test_integral_held_while_clipped_and_leaks_without_evidence);
     RUN_TEST(test_integral_coefficients_and_the_leak_by_hand);
+    RUN_TEST(test_the_axis_keeps_its_own_damping);
     return UNITY_END();
 }

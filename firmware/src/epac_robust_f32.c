@@ -174,9 +174,10 @@ void epac_robust_unprime_f32(epac_robust_f32_t *S)
  * equation table of docs/firmware.md: |z| - (|z_ss| + |z_ba|)/2 over |z_ss| - |z_ba|,
  * divided through by |z_ss|). */
 static EPAC_ALWAYS_INLINE float alpha_of(const epac_robust_f32_t *S, float s_n, float v_m_per_s,
-                             float inv_f_per_n, float *gprime)
+                             float inv_f_per_n, float *gprime, float *g_abs)
 {
     *gprime = 0.0f;
+    *g_abs = 0.0f;
     /* s and v of the same sign, in one compare.  The product underflows to
      * 0 only for |s| |v| < 1e-45: |v| < 1e-45 m/s for any |s| above 1 N,
      * where the α this returns enters the step only through q = α |v| / F
@@ -190,6 +191,7 @@ static EPAC_ALWAYS_INLINE float alpha_of(const epac_robust_f32_t *S, float s_n, 
     }
     if (ar >= 1.0f) {
         *gprime = 1.0f;
+        *g_abs = 1.0f;   /* α |r| held at 1 past the steady state (s clipped to f_max) */
         return 1.0f;
     }
     /* x = π (w - 1/2), w = (|r| - k_ba) / (1 - k_ba): one multiply-add */
@@ -201,6 +203,7 @@ static EPAC_ALWAYS_INLINE float alpha_of(const epac_robust_f32_t *S, float s_n, 
     const float alpha = clampf(0.5f + 0.5f * sin_x, 0.0f, 1.0f);
     /* dα/d|r| = (π/2) cos(x) / (1 - k_ba) */
     *gprime = alpha + ar * cos_x * S->blend_g;
+    *g_abs = alpha * ar;
     return alpha;
 }
 
@@ -208,7 +211,8 @@ float epac_robust_alpha_f32(const epac_robust_f32_t *S, float s_n, float v_m_per
                             float inv_f_per_n, float *gprime)
 {
     EPAC_ASSERT(S != NULL && gprime != NULL);
-    return alpha_of(S, s_n, v_m_per_s, inv_f_per_n, gprime);
+    float g_abs;
+    return alpha_of(S, s_n, v_m_per_s, inv_f_per_n, gprime, &g_abs);
 }
 
 /* 2. adaptation, normalized gradient (explicit Euler) with the
@@ -354,7 +358,7 @@ static EPAC_ALWAYS_INLINE epac_status_t finish_step(epac_robust_f32_t *S,
                                                     epac_robust_out_f32_t *out, float v,
                                                     float e_o, float vtilde, float q1,
                                                     float lam1, float inv_f, float inv_sigma0,
-                                                    float alpha)
+                                                    float alpha, float g_abs)
 {
     const float *th = S->theta;
     const float h = 0.5f * in->dt_s;
@@ -373,7 +377,17 @@ static EPAC_ALWAYS_INLINE epac_status_t finish_step(epac_robust_f32_t *S,
      * mean over the period) */
     const float dvd = in->vd_dot_m_per_s2 - S->vd_dot_prev;
     const float a_ff = in->vd_dot_m_per_s2 + 0.5f * minmodf(dvd, S->dvd_prev);
-    const float a_cmd = a_ff - S->k_per_s * vtilde - S->j_m_per_s2;
+    /* the axis's own damping left to it: f̄ below is the model's friction
+     * at the measured v, whose part (σ̂1 ∂ż/∂v + σ̂2) ṽ would cancel the
+     * bristles' and the viscous damping of the tracking error; taken back
+     * out here, so that the force is the friction at the set-point (to
+     * first order) and the loop's m̂ k adds to that damping instead of
+     * replacing it (epac_robust.h, "Control").  ∂ż/∂v = 1 - α |r| at fixed
+     * s (ż = v - α |v| r), 1 in pre-sliding, 0 in steady sliding; g_abs is
+     * α |r| of α's own evaluation, at most 1 */
+    const float damp_ns_per_m = sigma1 * (1.0f - g_abs) + sigma2;
+    const float a_cmd = a_ff - (S->k_per_s + damp_ns_per_m / th[EPAC_ROB_MASS]) * vtilde -
+                        S->j_m_per_s2;
     const float zdot_change = zdot - S->phi_prev[EPAC_ROB_SIGMA1];
     /* the bristle force's mean over the period, s + dt/2 σ̂0 ż, within the
      * bound every s keeps (|s| <= f_max): a stiff bristle (σ̂0 |ż| dt far
@@ -442,13 +456,14 @@ static EPAC_ALWAYS_INLINE epac_status_t first_step(epac_robust_f32_t *S,
     const float inv_f = 1.0f / stribeck_level(S, v);   /* F >= p_min f_m0 > 0 */
     const float abs_v = fabsf(v);
     float gp = 0.0f;
-    const float alpha = alpha_of(S, S->s_n, v, inv_f, &gp);
+    float g_abs = 0.0f;
+    const float alpha = alpha_of(S, S->s_n, v, inv_f, &gp, &g_abs);
     const float q1 = alpha * abs_v * inv_f;
     const float lam1 = sigma0 * abs_v * gp * inv_f;
     S->vd_dot_prev = in->vd_dot_m_per_s2;
     S->phi_prev[EPAC_ROB_SIGMA1] = v - q1 * S->s_n;
     return finish_step(S, in, out, v, 0.0f, v - in->vd_m_per_s, q1, lam1, inv_f,
-                       1.0f / sigma0, alpha);
+                       1.0f / sigma0, alpha, g_abs);
 }
 
 epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f32_t *in,
@@ -513,7 +528,8 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     const float inv_f = den_pred * inv_fp;
     const float s_arg = S->s_n + s_push * (f_level * inv_fp);
     float gp = 0.0f;
-    const float alpha = alpha_of(S, s_arg, v, inv_f, &gp);
+    float g_abs = 0.0f;
+    const float alpha = alpha_of(S, s_arg, v, inv_f, &gp, &g_abs);
     const float q1 = alpha * abs_v * inv_f;
     const float lam1 = sigma0 * abs_v * gp * inv_f;
     /* x = σ̂0 q̄ dt and y = λ̄ dt, the two linear forms' rates over the
@@ -563,7 +579,7 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     const float vtilde = v - in->vd_m_per_s;
     integral_step(S, e_o, vtilde, dt, in->clipped);
     return finish_step(S, in, out, v, e_o, vtilde, q1, lam1, inv_f, den_x * den_y * inv_dd,
-                       alpha);
+                       alpha, g_abs);
 }
 
 bool epac_robust_model_bad_f32(const epac_robust_f32_t *S)

@@ -35,7 +35,8 @@
  *   bristle force      ṡ = σ̂0 (v - q(s, v) s)                  eq. (3) × σ0
  *   friction           f̂ = s + σ̂1 ż + σ̂2 v                     eq. (2)
  *   velocity predictor dv̂/dt = (u_applied - f̂) / m̂ + l_o (v - v̂),  e_o = v - v̂
- *   control            u = m̂ (a_ff - k ṽ) + f̄                  cf. eq. (16)
+ *   control            u = m̂ (a_ff - k ṽ) + f̄ - D̂ ṽ,            cf. eq. (16)
+ *                      D̂ = σ̂1 (1 - α |r|) + σ̂2 >= 0 (below, "Control")
  *   adaptation         dθ̂_i/dt = -γ_i θ_i0^2 e_o s_i / (1 + N),  projected to
  *                      [p_min θ_i0, p_max θ_i0],
  *                      N = Σ_j γ_j θ_j0^2 s_j^2 / (m̂ l_o^2)
@@ -57,6 +58,33 @@
  * displacement since the reversal).  The c terms are the σ1 ż part of the
  * force: a change of σ0 or f_m moves the end of pre-sliding, where σ1 ż
  * falls from σ1 v to 0.
+ *
+ * ---- Control: the axis's own damping left to it ------------------------------
+ *
+ * f̄ is the model's friction at the measured v.  Its part that grows with v
+ * at fixed s, D̂ ṽ with D̂ = σ̂1 ∂ż/∂v + σ̂2 and ∂ż/∂v = 1 - α |r| (ż = v -
+ * α |v| r: 1 in pre-sliding, 0 in steady sliding), is the bristles' and the
+ * viscous damping of the tracking error.  Cancelled (as until 2026-12-24),
+ * it made the control's own velocity feedback m̂ k - σ̂1 - σ̂2 in
+ * pre-sliding: positive wherever σ̂1 > m̂ k (the sweep's plants reach ten
+ * times m k), with only the axis's σ1 to hold the loop.  Taken back out,
+ * the force is the model's friction at the set-point to first order; the
+ * loop's m̂ k adds to the axis's damping instead of replacing it (m dṽ/dt
+ * = -(m̂ k + D) ṽ + δ on the model's own plant), and an error of σ̂1 is an
+ * error of the feed-forward σ̂1 ż_d, no longer of a feedback gain.
+ * Measured on the seeded plants 2026, 2034, 2040 and 2044 of
+ * tools/epac_tools/ident_sweep.py (σ1 1.2-8.8 m k; sine:0.5:3 through the
+ * encoder with noise), each with the σ1 its identification gave (13-40 %
+ * off), against the same mode with the plant's own model: 4.6-12.7x its
+ * RMS with the damping cancelled, 3.1-6.2x left to the axis, 1.13-1.59x
+ * left to the axis with rob_gsigma1 60 (what epac-ident apply writes, so
+ * that σ̂1 moves to the axis's; at the default 0.6 it barely moves).  The
+ * paper's sine is unchanged (5.67e-5 m/s), its square 1.98e-5 -> 1.45e-5
+ * m/s; tests/test_robust.c
+ * (test_the_axis_keeps_its_own_damping) and tests/test_closed_loop_robust.c
+ * (test_a_model_sigma1_off_where_the_bristles_damp_more_than_the_loop).
+ * α |r| comes from α's own evaluation (at most 1: α = 1 past the steady
+ * state), so D̂ >= σ̂2 >= 0.
  *
  * ---- Integral action scheduled by the model monitor -------------------------
  *
@@ -97,8 +125,10 @@
  *
  * (a) Tracking, whatever the estimates do.  With v̇_d = a_ff and the force
  *     not clipped, the plant m v̇ = u - f gives
- *         m dṽ/dt = -m̂ k ṽ + δ,   δ = (m̂ - m) a_ff + (f̄ - f).
- *     V = ½ m ṽ² has dV/dt = -m̂ k ṽ² + ṽ δ <= -(m̂ k/2) ṽ² + δ²/(2 m̂ k): the
+ *         m dṽ/dt = -(m̂ k + D̂) ṽ + δ,   δ = (m̂ - m) a_ff + (f̄ - f),
+ *     and D̂ >= 0 only adds to the decay (below, m̂ k stands for the
+ *     smaller m̂ k that holds without it).
+ *     V = ½ m ṽ² has dV/dt <= -m̂ k ṽ² + ṽ δ <= -(m̂ k/2) ṽ² + δ²/(2 m̂ k): the
  *     loop is input-to-state stable from the force error δ, with decay rate
  *     m̂ k / m > 0 because projection keeps m̂ >= p_min m0 > 0.  Projection
  *     also bounds δ: |s| <= F_max = f̂_m + f_M - f_m (projected; the plant's
@@ -207,16 +237,16 @@
  *   validated k dt <= 1 as long as the plant's mass exceeds p_max m0 k dt/2.
  *
  * Cost per step: one exponential (epac_expf, epac_mathf.h; skipped where it
- * cannot change the float result), three divisions (two while the
- * adaptation is held, a fourth while the force is clipped), polynomials for
+ * cannot change the float result), four divisions (three while the
+ * adaptation is held, a fifth while the force is clipped), polynomials for
  * the sine blend of eq. (7) and its derivative; no double, no libm call
  * (fabsf is inline), no loop: the adaptation is written out for the five
  * parameters, and the projection is integer compares of the bit patterns.
- * On the Cortex-M4F (make bench-mcu) 406 instructions against the paper
- * mode's 204 in closed loop on the model's plant, 397 on a plant 3x the
- * model and 420 on the open-loop stress, where the monitor and the integral
- * run throughout (docs/robust-mode.md "Cost"); while w = 0 the integral is
- * one leak.
+ * On the Cortex-M4F (make bench-mcu, 2026-12-24) 401 instructions against
+ * the paper mode's 203 in closed loop on the model's plant, 391 on a plant
+ * 3x the model and 412 on the open-loop stress, where the monitor and the
+ * integral run throughout (docs/robust-mode.md "Cost"); while w = 0 the
+ * integral is one leak.
  */
 #ifndef EPAC_ROBUST_H
 #define EPAC_ROBUST_H
