@@ -33,6 +33,16 @@ from .protocol import MODE_CODES, OBSERVER_MODES, STATE_DISABLED
 PROG = "epac-ident apply"
 #: the dynamic parameters of the model (the pre-sliding fit's)
 DYNAMIC_NAMES = ("sigma0", "sigma1", "kba")
+#: the robust mode's adaptation gain of sigma1 written with the model
+#: (rob_gsigma1, 1/(N m); the drive's default is 0.6).  sigma1 is the
+#: least certain of the values the mode uses (its 95 % interval often
+#: +-50 %), and where the bristles damp more than the loop (sigma1 > m k)
+#: the mode's RMS follows it closely; at 60 the estimate moves to the
+#: axis's within its box.  Measured (docs/tools.md, "After apply"): the
+#: sweep's 19 refitted plants within 1.5x of the plant's own model on 12
+#: (7 at 0.6), the worst 2.0x (6.2x); higher gains went unstable on plant
+#: 2035 (1.1 kg, sigma1 ten times m k) with its own model, at 100 already.
+ROB_GSIGMA1 = 60.0
 
 
 def read_ident(path: Path) -> dict:
@@ -153,6 +163,11 @@ def writes(ident: dict, args: argparse.Namespace) -> tuple[list[tuple[str, float
     if gamma_floor is not None and d.fw.ok:
         gains["gamma"] = gamma_floor
     out += [(n, gains[n]) for n in ("k", "ki", "l1", "l2", "ko", "gamma")]
+    if mode == "robust" and args.rob_gsigma1 is not None:
+        out.append(("rob_gsigma1", float(args.rob_gsigma1)))
+        notes.append(f"rob_gsigma1: {args.rob_gsigma1:g} 1/(N m), the robust mode's adaptation "
+                     f"of sigma1 (the drive's default 0.6), so that its estimate moves to the "
+                     f"axis's: sigma1 is the least certain of the model's values")
     if mode != "keep":
         out.append(("mode", float(MODE_CODES[mode])))
         notes.append(f"mode: {mode} ({MODE_CODES[mode]})"
@@ -225,6 +240,18 @@ def apply(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _gain(text: str) -> float | None:
+    if text == "keep":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number or 'keep': {text!r}") from None
+    if not (math.isfinite(value) and value >= 0.0):
+        raise argparse.ArgumentTypeError(f"a gain >= 0: {text!r}")
+    return value
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     import can.cli
     from .master import node_id
@@ -241,6 +268,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the mode to leave the drive in (robust: the compensator the "
                         "model is for; keep: the drive's, the model then checked as the "
                         "paper's mode takes it)")
+    p.add_argument("--rob-gsigma1", type=_gain, default=ROB_GSIGMA1, metavar="G",
+                   help=f"with --mode robust, the adaptation gain of sigma1 to write "
+                        f"[1/(N m)] ({ROB_GSIGMA1:g}; 'keep': the drive's)")
     p.add_argument("--dry-run", action="store_true",
                    help="print the param-write lines only; no bus")
     p.add_argument("--no-save", action="store_true", help="write, but no ParamSave")
