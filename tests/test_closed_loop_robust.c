@@ -41,6 +41,7 @@ void test_integral_stays_out_where_the_model_fits(void);
 void test_integral_removes_a_constant_load(void);
 void test_stiff_bristles_through_an_encoder(void);
 void test_a_model_sigma1_off_where_the_bristles_damp_more_than_the_loop(void);
+void test_a_light_axis_with_much_friction_reverses_on_every_noise_seed(void);
 
 static sil_run_config_t rc;
 
@@ -498,6 +499,61 @@ void test_a_model_sigma1_off_where_the_bristles_damp_more_than_the_loop(void)
     TEST_ASSERT_TRUE(low.metrics.rms_err_m_per_s <= 0.7 * pi.metrics.rms_err_m_per_s);
 }
 
+/* A light axis with much friction (the sweep's seeded plant 2035: 1.09 kg,
+ * f_m 74 N, f_M 233 N, σ0 8.4e5 N/m, σ1 1126 N s/m), its own model, through
+ * the encoder with noise.  At a reversal the loop brakes at a_cmd; the
+ * encoder's velocity is the period's mean, and the ends' velocities are
+ * extrapolated with that acceleration.  Until 2026-12-24 the bristles
+ * relaxed at the ends' |v|: a brake the axis did not follow made them relax
+ * too slowly, their force rose past the axis's friction and held the axis
+ * sliding against the brake, 0.09-0.18 m/s RMS on 5 of 6 noise seeds
+ * against the PI's 0.0084 (epac_robust_f32.c: the period's relaxation at
+ * the measured mean speed).  On every seed the mode must now stay 5x below
+ * the PI at the k_i of make compare's best on this plant (1.6e5 1/s^2). */
+static void light_plant(sil_run_config_t *c, epac_mode_t mode, float ki, uint64_t seed)
+{
+    cl_config_paper(c, mode);
+    c->fw.gains.ki_per_s2 = ki;
+    c->world.plant.mass_kg = 1.09438292;
+    c->world.plant.fc_n = 74.0014931;
+    c->world.plant.fs_n = 232.729791;
+    c->world.plant.vs_m_per_s = 0.000127948666;
+    c->world.plant.sigma2_ns_per_m = 6.79949537;
+    c->world.plant.sigma0_n_per_m = 841625.641;
+    c->world.plant.sigma1_ns_per_m = 1125.65923;
+    c->world.plant.k_ba = 0.627977459;
+    c->fw.model.mass_kg = 1.09438292f;
+    c->fw.model.fc_n = 74.0014931f;
+    c->fw.model.fs_n = 232.729791f;
+    c->fw.model.vs_m_per_s = 0.000127948666f;
+    c->fw.model.sigma2_ns_per_m = 6.79949537f;
+    c->fw.model.sigma0_n_per_m = 841625.641f;
+    c->fw.model.sigma1_ns_per_m = 1125.65923f;
+    c->fw.model.k_ba = 0.627977459f;
+    c->world.sensor.resolution_m = 1.0e-6;
+    c->world.sensor.noise_std_m_per_s = 1.0e-3;
+    c->world.sensor.seed = seed;
+}
+
+void test_a_light_axis_with_much_friction_reverses_on_every_noise_seed(void)
+{
+    sil_run_result_t pi;
+    light_plant(&rc, EPAC_MODE_PI, 1.6e5f, 7u);
+    run("sine:0.5:3", &pi);
+    double worst = 0.0;
+    for (uint64_t seed = 1u; seed <= 6u; seed++) {
+        sil_run_result_t rob;
+        light_plant(&rc, EPAC_MODE_ROBUST, 9794.0f, seed);
+        run("sine:0.5:3", &rob);
+        if (rob.metrics.rms_err_m_per_s > worst) {
+            worst = rob.metrics.rms_err_m_per_s;
+        }
+    }
+    printf("  light axis, much friction, encoder + noise: robust worst of 6 seeds %.3g, "
+           "PI k_i 1.6e5 %.3g m/s\n", worst, pi.metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(worst * 5.0 <= pi.metrics.rms_err_m_per_s);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -516,5 +572,6 @@ int main(void)
     RUN_TEST(test_integral_removes_a_constant_load);
     RUN_TEST(test_stiff_bristles_through_an_encoder);
     RUN_TEST(test_a_model_sigma1_off_where_the_bristles_damp_more_than_the_loop);
+    RUN_TEST(test_a_light_axis_with_much_friction_reverses_on_every_noise_seed);
     return UNITY_END();
 }

@@ -151,6 +151,7 @@ void epac_robust_reset_f32(epac_robust_f32_t *S)
     S->q_prev = 0.0f;
     S->lam_prev = 0.0f;
     S->lam_r_prev = 0.0f;
+    S->aof_prev = 0.0f;
     S->fbar_prev_n = 0.0f;
     S->a_cmd_prev = 0.0f;
     S->u_cmd_prev_n = 0.0f;
@@ -462,6 +463,7 @@ static EPAC_ALWAYS_INLINE epac_status_t first_step(epac_robust_f32_t *S,
     const float lam1 = sigma0 * abs_v * gp * inv_f;
     S->vd_dot_prev = in->vd_dot_m_per_s2;
     S->phi_prev[EPAC_ROB_SIGMA1] = v - q1 * S->s_n;
+    S->aof_prev = alpha * inv_f;
     return finish_step(S, in, out, v, 0.0f, v - in->vd_m_per_s, q1, lam1, inv_f,
                        1.0f / sigma0, alpha, g_abs);
 }
@@ -538,8 +540,23 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
      * L-stable rational step 1 - x g(x) = 1 / (1 + x + x^2/2) ~ e^-x: exact
      * to second order, as the trapezoidal rule, and for a stiff bristle
      * (x >> 1: σ̂0 |v| dt above F, the bristle saturating within the
-     * period) it lands on the steady state instead of ringing about it */
-    const float x_s = 0.5f * (x0 + sd * q1);
+     * period) it lands on the steady state instead of ringing about it.
+     * Through an encoder (vel_avg) the ends' velocities are extrapolated
+     * with the acceleration the model predicted, the period's mean speed is
+     * measured: q̄ = |v̄| (α/F at both ends)/2.  With the ends' own |v| a
+     * command the axis did not follow (the braking of a reversal on a light
+     * axis with much friction) made the bristles relax too slowly, their
+     * force rose past the axis's friction and held it sliding against the
+     * brake: plant 2035 of tools/epac_tools/ident_sweep.py with its own
+     * model lost to the PI 10-20x on 5 of 6 noise seeds until 2026-12-24 */
+    float x_s;
+    if (S->vel_avg) {
+        const float aof1 = alpha * inv_f;
+        x_s = 0.5f * sd * fabsf(vbar) * (S->aof_prev + aof1);
+        S->aof_prev = aof1;
+    } else {
+        x_s = 0.5f * (x0 + sd * q1);   /* aof_prev unused: vel_avg is fixed at init */
+    }
     const float x_psi = h * (S->lam_prev + lam1);
     const float dx = 1.0f + 0.5f * x_s;
     const float dy = 1.0f + 0.5f * x_psi;

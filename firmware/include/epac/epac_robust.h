@@ -346,6 +346,7 @@ typedef struct {
     float q_prev;           /**< q = α |v| / F at the previous sample [m/(N s)] */
     float lam_prev;         /**< λ at the previous sample [1/s] */
     float lam_r_prev;       /**< λ r, r = s/F, at the previous sample [1/s] */
+    float aof_prev;         /**< α/F at the previous sample [1/N] */
     float fbar_prev_n;      /**< mean friction predicted for the last period [N] */
     float a_cmd_prev;       /**< acceleration commanded for the last period [m/s^2] */
     float u_cmd_prev_n;     /**< force commanded for the last period [N] */
