@@ -207,7 +207,16 @@
  *       s1 = s0 + σ̂0 dt (v̄ - q̄ s0) g(x),  g(x) = (1 + x/2) / (1 + x (1 + x/2)),
  *       ψ1 = (ψ0 + dt f̄ (1 + y/2)) / (1 + y (1 + y/2)),  y = λ̄ dt,
  *   s summed with compensation (a long pre-sliding is a long sum of small
- *   increments that nothing in the dynamics corrects).  Second order, as
+ *   increments that nothing in the dynamics corrects).  Through an encoder
+ *   (vel_avg = 1) the ends' v are extrapolations with the predicted â and
+ *   the mean speed is measured, so s's step takes q̄ = |y| (α0/F0 + α1/F1)/2
+ *   instead: with the ends' |v| a brake the axis did not follow let the
+ *   bristle force rise past the axis's friction and hold it sliding against
+ *   the brake (the sweep's plant 2035, 1.09 kg with f_m 74 N: 0.09-0.18 m/s
+ *   on 5 of 6 noise seeds with its own model until 2026-12-24, 6e-4 now;
+ *   tests/test_closed_loop_robust.c).  Without the encoder the ends' v are
+ *   measured and the trapezoid of q stands (the |v̄| form cost the paper's
+ *   ideal square 1.4e-5 -> 4.5e-5 m/s).  Second order, as
  *   the trapezoidal rule, and for a bristle stiff against the period
  *   (x >> 1: σ̂0 |v| dt above F, the bristle saturating within one period;
  *   x reaches 10 on the sweep's seeded plant 2028 at 0.5 m/s) it lands on
@@ -242,9 +251,9 @@
  * the sine blend of eq. (7) and its derivative; no double, no libm call
  * (fabsf is inline), no loop: the adaptation is written out for the five
  * parameters, and the projection is integer compares of the bit patterns.
- * On the Cortex-M4F (make bench-mcu, 2026-12-24) 401 instructions against
- * the paper mode's 203 in closed loop on the model's plant, 391 on a plant
- * 3x the model and 412 on the open-loop stress, where the monitor and the
+ * On the Cortex-M4F (make bench-mcu, 2026-12-24) 404 instructions against
+ * the paper mode's 203 in closed loop on the model's plant, 394 on a plant
+ * 3x the model and 415 on the open-loop stress, where the monitor and the
  * integral run throughout (docs/robust-mode.md "Cost"); while w = 0 the
  * integral is one leak.
  */
