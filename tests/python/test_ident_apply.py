@@ -96,8 +96,8 @@ def test_apply_writes_the_gains_for_the_identified_mass(tmp_path):
     assert dict(plan)["mode"] == 3.0          # the robust mode, by default
     # with its adaptation of sigma1 raised, so that the estimate moves to
     # the axis's (ident_apply.ROB_GSIGMA1); 'keep' leaves the drive's
-    assert dict(plan)["rob_gsigma1"] == ident_apply.ROB_GSIGMA1 == 60.0
-    assert any(n.startswith("rob_gsigma1: 60 ") for n in notes), notes
+    assert dict(plan)["rob_gsigma1"] == ident_apply.ROB_GSIGMA1 == 200.0
+    assert any(n.startswith("rob_gsigma1: 200 ") for n in notes), notes
     kept = p.parse_args([str(tmp_path / "x.json"), "--dry-run", "--rob-gsigma1", "keep"])
     assert "rob_gsigma1" not in dict(ident_apply.writes(model, kept)[0])
     other = p.parse_args([str(tmp_path / "x.json"), "--dry-run", "--rob-gsigma1", "6"])
@@ -150,7 +150,7 @@ def test_dry_run_prints_the_writes_without_a_bus(tmp_path, capsys):
     assert "param-write m 8" in out and "param-write fc 30" in out
     assert "param-write k " in out and "param-write ki " in out
     assert "param-write mode 3" in out and "mode: robust (3)" in out
-    assert "param-write rob_gsigma1 60" in out
+    assert "param-write rob_gsigma1 200" in out
     # as epac-sil options: the same writes but the mode (a SIL run and
     # epac-compare's rows choose it with --mode)
     assert ident.run(["apply", str(path), "--as-sil", "--bandwidth", "100"]) == 0

@@ -223,6 +223,23 @@ def test_the_force_of_every_tick_is_rebuilt_from_the_samples_and_the_frames():
     (coarse,) = ident_fit.presliding_segments(s, [(frames_t[0] - 1e-4, tb[-1])],
                                               every * tick, 0.0013)
     assert coarse.every == 1 and coarse.dt == every * tick
+    # a gap in the telemetry (a sample lost on the bus) inside the window:
+    # the ticks between the samples either side are unknown, so the window
+    # goes back to the samples' grid from its start, its forces the
+    # samples' interpolated (window_forces)
+    keep = np.ones(tb.size, dtype=bool)
+    keep[40] = False
+    gap = {k: (v[keep] if k in ("tB", "u", "tD", "pos") else v) for k, v in s.items()}
+    t0, t1 = frames_t[0] - 1e-4, tb[-1]
+    u_gap, step, per, ib = ident_fit.window_forces(gap, t0, t1, every * tick, tick)
+    assert step == every * tick and per == 1 and ib is None
+    grid = np.arange(t0, t1, every * tick)
+    assert np.array_equal(u_gap, np.interp(grid, gap["tB"], gap["u"]))
+    (lost,) = ident_fit.presliding_segments(gap, [(t0, t1)], every * tick, tick)
+    assert lost.every == 1 and lost.dt == every * tick and lost.x.size == grid.size
+    # the same window without the gap is at the ticks
+    u_ok, step_ok, per_ok, ib_ok = ident_fit.window_forces(s, t0, t1, every * tick, tick)
+    assert step_ok == tick and per_ok == every and ib_ok is not None
 
 
 def test_a_stiff_plant_slides_at_its_onset_when_the_ramp_is_simulated_at_the_ticks():

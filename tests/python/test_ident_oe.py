@@ -222,6 +222,35 @@ def test_the_joint_fit_finds_sigma1_from_a_start_in_another_valley(monkeypatch):
     assert abs(alone.best["sigma1"] / NARROW["sigma1"] - 1.0) > 0.3
 
 
+def test_the_joint_fit_stops_at_its_work_budget_and_says_so():
+    """The joint fit counts the model's RK4 steps (work_steps: the same on
+    any machine) and stops past its budget where it is, with a note: the
+    same fit with the budget set to a tenth of what it needs runs well under
+    half of it, from one sigma1 start, and says so; with the default budget
+    it converges, without the note."""
+    rng = np.random.default_rng(11)
+    ramps, bk_segs = plan_ramps(NARROW, rng)
+    segs = ident_oe.trim_sliding([ident_oe.Segment(s.u, s.x, BK_DT) for s in bk_segs], 7e4)
+    fixed = {k: NARROW[k] for k in ("m", "sigma2", "fc")}
+    start = {"sigma0": NARROW["sigma0"] * 1.1, "sigma1": NARROW["sigma1"] * 0.9}
+    bk = ident_oe.fit_breakaway(dict(fixed, **start), ramps)
+    begin = dict(start, **bk.best)
+    w0 = ident_oe.work_steps()
+    full = ident_oe.fit_joint(dict(fixed, **bk.best), segs, ramps, ("fs", "vs"), 1e-6, begin)
+    needed = ident_oe.work_steps() - w0
+    assert 0 < needed < ident_oe.JOINT_WORK_MAX_STEPS
+    assert not any("work budget" in n for n in full.notes)
+    assert full.best["sigma1"] == pytest.approx(NARROW["sigma1"], rel=0.05)
+    w0 = ident_oe.work_steps()
+    cut = ident_oe.fit_joint(dict(fixed, **bk.best), segs, ramps, ("fs", "vs"), 1e-6, begin,
+                             work_max_steps=0.1 * needed)
+    used = ident_oe.work_steps() - w0
+    assert used < 0.5 * needed
+    (note,) = [n for n in cut.notes if "work budget" in n]
+    assert "1 of 3 sigma1 starts" in note and "not a converged fit" in note
+    assert all(math.isfinite(v) for v in cut.best.values())
+
+
 def test_onsets_that_cannot_tell_f_m_leave_it_unidentified():
     """A plant whose every ramp is fast against sigma0 v_s breaks away near
     f_m whatever f_M is: the profile of the onsets widens f_M's interval

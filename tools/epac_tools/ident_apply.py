@@ -37,12 +37,15 @@ DYNAMIC_NAMES = ("sigma0", "sigma1", "kba")
 #: (rob_gsigma1, 1/(N m); the drive's default is 0.6).  sigma1 is the
 #: least certain of the values the mode uses (its 95 % interval often
 #: +-50 %), and where the bristles damp more than the loop (sigma1 > m k)
-#: the mode's RMS follows it closely; at 60 the estimate moves to the
+#: the mode's RMS follows it closely; at 200 the estimate moves to the
 #: axis's within its box.  Measured (docs/tools.md, "After apply"): the
-#: sweep's 19 refitted plants within 1.5x of the plant's own model on 12
-#: (7 at 0.6), the worst 2.0x (6.2x); higher gains went unstable on plant
-#: 2035 (1.1 kg, sigma1 ten times m k) with its own model, at 100 already.
-ROB_GSIGMA1 = 60.0
+#: sweep's 19 refitted plants within 1.5x of the plant's own model on 14
+#: (11 at 60, 7 at the default), at most 0.2x the best PI on 11 (10, 4);
+#: plant 2035 (1.1 kg, sigma1 ten times m k) stays within 2e-3 m/s (the
+#: PI: 8.4e-3) with its sigma1 0.5x to 2x off.  The cost: the paper's
+#: square through an ideal sensor 1.4e-5 -> 2.4e-4 m/s (its goal 5e-4);
+#: through the noisy encoder it is 2.44e-4 at any of these gains.
+ROB_GSIGMA1 = 200.0
 
 
 def read_ident(path: Path) -> dict:

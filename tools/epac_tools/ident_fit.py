@@ -1039,6 +1039,7 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
         _floor_sigma0(params)
         missing += [n for n in joint.notes if "not identified" in n
                     and not n.startswith(("fs", "vs"))]
+        notes += [n for n in joint.notes if "work budget" in n]
         for k in ("fs", "vs"):
             if k in got:
                 params[k] = {"value": got[k][0], "ci95": list(got[k][1]),

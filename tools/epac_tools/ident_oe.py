@@ -82,6 +82,16 @@ def _lib():
     return lib
 
 
+#: RK4 steps simulated so far in this process (simulate adds each call's):
+#: what a fit's work budget counts, the same on any machine, unlike time
+_WORK = {"steps": 0}
+
+
+def work_steps() -> int:
+    """RK4 steps simulate has run in this process."""
+    return _WORK["steps"]
+
+
 def simulate(params: dict, u: np.ndarray, dt: float, v0: float = 0.0,
              z0: float | None = None, check: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """The plant's x and v [m, m/s] at the start of each of the forces u [N]
@@ -98,9 +108,10 @@ def simulate(params: dict, u: np.ndarray, dt: float, v0: float = 0.0,
     x = np.empty(u.size + 1)
     v = np.empty(u.size + 1)
     dp = ctypes.POINTER(ctypes.c_double)
+    substeps = substeps_for(params, dt)
+    _WORK["steps"] += u.size * substeps
     rc = _lib().sil_plant_simulate(p.ctypes.data_as(dp), float(v0), float(z0),
-                                   u.ctypes.data_as(dp), u.size, float(dt),
-                                   substeps_for(params, dt),
+                                   u.ctypes.data_as(dp), u.size, float(dt), substeps,
                                    x.ctypes.data_as(dp), v.ctypes.data_as(dp))
     if rc != 0:
         raise BadInput(f"the plant refuses these parameters or forces: {params}")
@@ -595,10 +606,12 @@ def fit_breakaway(fixed: dict, ramps: Sequence[Ramp], free: Sequence[str] = BK_N
 
 
 def _lm(fun, th: np.ndarray, lo: np.ndarray, hi: np.ndarray, max_iter: int,
-        rel_step: float = 1e-4):
+        rel_step: float = 1e-4, spent=None):
     """Levenberg-Marquardt on residuals fun(theta) inside [lo, hi]:
     (theta, residuals, Jacobian, cost, iterations).  A candidate the plant
-    refuses, or whose cost is not finite, is a failed step."""
+    refuses, or whose cost is not finite, is a failed step.  spent() true
+    (a work budget used up) ends it before the next iteration, with the
+    Jacobian at the point it returns."""
     th = np.clip(th, lo, hi)
     r = fun(th)
     cost = float(r @ r)
@@ -607,6 +620,8 @@ def _lm(fun, th: np.ndarray, lo: np.ndarray, hi: np.ndarray, max_iter: int,
     it = 0
     for it in range(1, max_iter + 1):
         jac = _jacobian(fun, th, r, rel_step)
+        if spent is not None and spent():
+            break
         jtj, g = jac.T @ jac, jac.T @ r
         improved = done = False
         for _ in range(12):
@@ -639,6 +654,12 @@ JOINT_GRID_KBA = (0.3, 0.5, 0.7, 0.9)
 JOINT_GRID_FS = (0.7, 1.0, 1.5)
 #: the joint fit starts from the first fit's sigma1 times each of these
 JOINT_SIGMA1_STARTS = (1.0, 3.0, 0.33)
+#: its work budget: RK4 steps of the plant model (simulate), some 10 s of
+#: one core per 1e8.  A joint fit of the sweep's plants took 0.9e8-1.7e8
+#: (work_steps); the stiffest (seed 2033, sigma0 6.2e6 N/m on 0.74 kg, 640
+#: substeps a tick) some 1e10, 15 min.  Past the budget the fit stops where
+#: it is (no further start, no further iteration), with a note
+JOINT_WORK_MAX_STEPS = 1.5e9
 
 
 @dataclasses.dataclass
@@ -654,7 +675,7 @@ class JointFit:
 
 def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
               extra: Sequence[str], weight_m: float, start: dict,
-              max_iter: int = 40) -> JointFit:
+              max_iter: int = 40, work_max_steps: float = JOINT_WORK_MAX_STEPS) -> JointFit:
     """sigma0, sigma1, k_ba and those of ``extra`` (f_M, v_s) by output
     error over the pre-sliding segments (their positions, each residual
     over weight_m [m]: the first fit's residual scale) and the break-away
@@ -664,8 +685,14 @@ def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
     see the dip; the creep of the bristles before them shows k_ba and v_s.
     95 % intervals from the Gauss-Newton covariance (its scale below); a
     parameter whose interval is wider than BK_CI_OPEN is returned as None,
-    with a note."""
+    with a note.  Past work_max_steps RK4 steps of the model the fit stops
+    where it is (the best so far, its intervals at that point), with a
+    note."""
     extra = tuple(k for k in JOINT_EXTRA if k in extra)
+    work_start = work_steps()
+
+    def spent() -> bool:
+        return work_steps() - work_start > work_max_steps
     names = OE_NAMES + extra
     if not segs:
         raise BadInput("no pre-sliding segment to fit")
@@ -716,6 +743,8 @@ def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
             axes = [grid["kba"] + [th0[2]]] + [grid[k] + ([] if k == "fs" else [th0[3 + i]])
                                                for i, k in enumerate(extra)]
             for combo in itertools.product(*axes):
+                if spent() and math.isfinite(best_c):
+                    break
                 try:
                     rr = fun_sub(np.array(combo))
                 except BadInput:
@@ -723,10 +752,10 @@ def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
                 c = float(rr @ rr)
                 if c < best_c:
                     grid_q, best_c = np.array(combo), c
-        q, _, _, _, _ = _lm(fun_sub, grid_q, lo[sub], hi[sub], max_iter)
+        q, _, _, _, _ = _lm(fun_sub, grid_q, lo[sub], hi[sub], max_iter, spent=spent)
         th0 = th0.copy()
         th0[sub] = q
-        return _lm(fun, th0, lo, hi, max_iter), grid_q
+        return _lm(fun, th0, lo, hi, max_iter, spent=spent), grid_q
 
     # from the start's sigma1 and from multiples of it: the fit below f_m
     # sees the bristles' damping only as a lag of sigma1 / sigma0 behind the
@@ -736,7 +765,11 @@ def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
     # grid of k_ba, f_M and v_s once, at the first)
     found = None
     grid_q = None
+    starts_run = 0
     for f in JOINT_SIGMA1_STARTS:
+        if found is not None and spent():
+            break
+        starts_run += 1
         try:
             got, grid_q = descend(dict(start, sigma1=start["sigma1"] * f), grid_q)
         except BadInput:
@@ -758,6 +791,11 @@ def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
     best = params(th)
     value, ci, notes = _intervals(params, th, cov, 1.96, lo, hi, names,
                                   "the pre-sliding and the break-away onsets")
+    if spent():
+        notes.append(f"the joint fit stopped at its work budget ({work_max_steps:.3g} RK4 steps "
+                     f"of the model, {work_steps() - work_start:.3g} run; "
+                     f"{starts_run} of {len(JOINT_SIGMA1_STARTS)} sigma1 starts): its values "
+                     f"are where it stopped, not a converged fit")
     rms = float(np.sqrt(np.mean(r_x ** 2))) * weight_m
     onsets = [float(q) * rr.sigma_n for q, rr in zip(r[n_x:], ramps)]
     return JointFit(value, ci, {k: best[k] for k in names}, rms, onsets, notes)

@@ -76,8 +76,8 @@
  * tools/epac_tools/ident_sweep.py (σ1 1.2-8.8 m k; sine:0.5:3 through the
  * encoder with noise), each with the σ1 its identification gave (13-40 %
  * off), against the same mode with the plant's own model: 4.6-12.7x its
- * RMS with the damping cancelled, 3.1-6.2x left to the axis, 1.13-1.59x
- * left to the axis with rob_gsigma1 60 (what epac-ident apply writes, so
+ * RMS with the damping cancelled, 3.1-6.2x left to the axis, 1.04-1.48x
+ * left to the axis with rob_gsigma1 200 (what epac-ident apply writes, so
  * that σ̂1 moves to the axis's; at the default 0.6 it barely moves).  The
  * paper's sine is unchanged (5.67e-5 m/s), its square 1.98e-5 -> 1.45e-5
  * m/s; tests/test_robust.c
