@@ -655,7 +655,7 @@ JOINT_GRID_FS = (0.7, 1.0, 1.5)
 #: the joint fit starts from the first fit's sigma1 times each of these
 JOINT_SIGMA1_STARTS = (1.0, 3.0, 0.33)
 #: its work budget: RK4 steps of the plant model (simulate), some 10 s of
-#: one core per 1e8.  A joint fit of the sweep's plants took 0.9e8-1.7e8
+#: one core per 1e8.  A joint fit of the sweep's plants took 0.8e8-4.2e8
 #: (work_steps); the stiffest (seed 2033, sigma0 6.2e6 N/m on 0.74 kg, 640
 #: substeps a tick) some 1e10, 15 min.  Past the budget the fit stops where
 #: it is (no further start, no further iteration), with a note
