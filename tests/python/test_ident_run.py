@@ -12,7 +12,6 @@ import subprocess
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from live_sil import IDENT, PLANT, WAIT_S, live_sil
@@ -201,27 +200,3 @@ def test_the_run_accelerates_by_the_force_the_friction_leaves():
     assert ident_run.run_acceleration(lim, 20.0, 10.0) == pytest.approx(2.0)
     assert ident_run.run_acceleration(lim, 20.0, 60.0) == ident_run.A_RUN_MIN
     assert ident_run.run_acceleration(lim, 1e6, 1.0) == ident_run.A_RUN_MIN
-
-
-def test_a_force_ramp_past_a_missed_slot_does_not_jump():
-    """A slot the master missed under load is skipped (never sent late); the
-    force sent next moves from the last one by at most FORCE_SLEW_REL times
-    the profile's step, then catches up: a 32 N jump on plant 2039's stiff
-    bristles rang the axis past the break-away speed at 79 N (f_m 126 N).
-    Without a missed slot every frame is the profile's own force."""
-    from epac_tools import ident_run
-    f = np.linspace(0.0, 600.0, 41)                    # 15 N a frame
-    shape, sent = ident_run.force_shaper(f)
-    assert [shape(k, {"Force": 0.0})["Force"] for k in range(f.size)] == list(f)
-    shape, sent = ident_run.force_shaper(f)
-    ks = [0, 1, 2, 5, 6, 7, 8] + list(range(9, 41))   # slots 3 and 4 missed
-    out = [shape(k, {"Force": float(f[k])})["Force"] for k in ks]
-    steps = np.diff(out)
-    assert np.max(np.abs(steps)) <= ident_run.FORCE_SLEW_REL * 15.0 + 1e-9
-    assert out[3] == pytest.approx(30.0 + 22.5)         # not f[5] = 75
-    assert out[-1] == pytest.approx(600.0) and sent() == out[-1]
-    # down as up: a ramp back to 0 after a skip is held to the same rate
-    g = f[::-1].copy()
-    shape, _ = ident_run.force_shaper(g)
-    out = [shape(k, {"Force": float(g[k])})["Force"] for k in (0, 1, 10, 11)]
-    assert out[2] == pytest.approx(g[1] - 22.5)

@@ -321,47 +321,16 @@ FORCE_SETTLE_S = 0.5
 #: there BREAKAWAY_REST_S [s] of the drive's clock
 BREAKAWAY_SLIP_V = 0.03
 BREAKAWAY_REST_S = 0.3
-#: a force segment's set-point moves by at most this multiple of its
-#: profile's largest step a frame.  A slot the master missed under load is
-#: skipped, never sent late, and the next frame's force would jump by the
-#: missed slots' steps; on stiff bristles such a jump rings the axis past
-#: BREAKAWAY_SLIP_V (a live run of the sweep's plant 2039 on a loaded
-#: machine ended its 0.4 s break-away ramp at 79 N, f_m 126 N, 15 ms after
-#: a 32 N jump, and its creep ramps at 225 N and 184 N against 403 N).
-#: Past a skip the ramp catches up at this rate
-FORCE_SLEW_REL = 1.5
-
-
-def force_shaper(f: np.ndarray):
-    """The shape _paced gives a force segment's frames: frame k's force is
-    f[k] within FORCE_SLEW_REL times the profile's largest step of the
-    force last sent (from f[0]); sent() is that last force.  Without a
-    skipped slot every frame is f[k] itself."""
-    f = np.asarray(f, dtype=float)
-    step = FORCE_SLEW_REL * (float(np.max(np.abs(np.diff(f)))) if f.size > 1 else 0.0)
-    last = {"f": float(f[0]) if f.size else 0.0}
-
-    def shape(k: int, signals: dict) -> dict:
-        target = float(f[k])
-        d = target - last["f"]
-        last["f"] = target if abs(d) <= step else last["f"] + math.copysign(step, d)
-        return dict(signals, Force=last["f"])
-
-    def sent() -> float:
-        return last["f"]
-
-    return shape, sent
 
 
 def _paced(args, link: Link, watch: _Watch, frames, info: dict, entry: dict, label: str,
-           stop_early=None, shape=None) -> str | None:
+           stop_early=None) -> str | None:
     """Send frames (a list of (message, signals)) on absolute deadlines of
     the drive's clock (``_Watch.drive_now``: a drive that runs slower or
     faster than the wall clock, a live SIL behind its --rtf, is fed at its
     own pace), frame k at t0 + k / rate; a slot missed entirely is skipped,
     never sent late.  After each frame: the drive's trouble ends the run (returned),
-    stop_early(k) -> True ends the stream (None returned); shape(k, signals)
-    gives the signals sent for frame k (``force_shaper``).  A progress bar
+    stop_early(k) -> True ends the stream (None returned).  A progress bar
     per call on a terminal."""
     period = 1.0 / args.rate                      # [s of the drive's clock]
     hb_s = args.heartbeat_ms / 1e3 / args.clock_rate
@@ -392,7 +361,7 @@ def _paced(args, link: Link, watch: _Watch, frames, info: dict, entry: dict, lab
             if now - due > period:
                 info["skipped_slots"] = info.get("skipped_slots", 0) + 1
                 continue
-            link.send(name, args.node, signals if shape is None else shape(k, signals))
+            link.send(name, args.node, signals)
             info["frames"] = info.get("frames", 0) + 1
             if bar is not None:
                 bar.update(1)
@@ -447,10 +416,9 @@ def _stream_force(args, link: Link, watch: _Watch, seg, fc_n: float, info: dict,
     with watch.lock:
         x0 = watch.position[0] if watch.position is not None else 0.0
     state = {"last": 0.0, "slid": False}
-    shape, sent = force_shaper(f)
 
     def slid(k: int) -> bool:
-        state["last"] = sent()
+        state["last"] = float(f[k])
         with watch.lock:
             v = watch.v
             x = watch.position[0] if watch.position is not None else x0
@@ -461,7 +429,7 @@ def _stream_force(args, link: Link, watch: _Watch, seg, fc_n: float, info: dict,
         return state["slid"]
 
     why = _paced(args, link, watch, [("SetForce", {"Force": float(q)}) for q in f], info,
-                 entry, label, stop_early=slid, shape=shape)
+                 entry, label, stop_early=slid)
     if why is not None:
         return why
     if state["slid"] and breakaway:
