@@ -396,48 +396,65 @@ void test_integral_removes_a_constant_load(void)
     TEST_ASSERT_TRUE(r[1].metrics.rms_err_m_per_s * 4.0 <= r[0].metrics.rms_err_m_per_s);
 }
 
-/* Bristles stiff for the 1 ms period (the sweep's seeded plant 2028 of
- * tools/epac_tools/ident_sweep.py: 2.97 kg, σ0 4.77e5 N/m, σ1 2014 N s/m,
- * f_m 23 N, f_M 75 N: σ̂0 |v| dt / F reaches 10 on sine:0.5:3), the model
- * the plant's own, through the 1 um encoder with 1 mm/s noise: with the
- * L-stable bristle steps (epac_robust.h) the mode must beat the PI mode at
- * the k_i of make compare's best on this plant (8e4 1/s^2) by 3x, and
- * the paper's observer modes refuse the model (epac_mode_runs_observer). */
-static void stiff_plant(sil_run_config_t *c, epac_mode_t mode, float ki)
+/* Three of the sweep's seeded plants (tools/epac_tools/ident_sweep.py), each
+ * through the 1 um encoder with 1 mm/s noise, the model the plant's own
+ * (sweep_plant, its σ̂1 scaled by sigma1_rel). */
+typedef struct {
+    double mass_kg, fc_n, fs_n, vs_m_per_s, sigma2_ns_per_m, sigma0_n_per_m,
+        sigma1_ns_per_m, k_ba;
+} sweep_plant_t;
+
+/* 2028: bristles stiff for the 1 ms period (σ̂0 |v| dt / F reaches 10 on
+ * sine:0.5:3) */
+static const sweep_plant_t PLANT_2028 = {2.96807339, 23.0935552, 75.3894827, 0.00932937299,
+                                         18.758393, 477055.917, 2014.24121, 0.587063058};
+/* 2044: bristles that damp more than the loop (σ1 2.8 m k) */
+static const sweep_plant_t PLANT_2044 = {4.04553751, 104.345437, 177.352998, 0.00120974579,
+                                         26.6108052, 181884.148, 1121.2084, 0.338306015};
+/* 2035: a light axis with much friction (f_m / m 68 m/s^2, f_M / m 213) */
+static const sweep_plant_t PLANT_2035 = {1.09438292, 74.0014931, 232.729791, 0.000127948666,
+                                         6.79949537, 841625.641, 1125.65923, 0.627977459};
+
+static void sweep_plant(sil_run_config_t *c, const sweep_plant_t *p, epac_mode_t mode,
+                        float ki, float sigma1_rel, uint64_t seed)
 {
     cl_config_paper(c, mode);
     c->fw.gains.ki_per_s2 = ki;
-    c->world.plant.mass_kg = 2.96807339;
-    c->world.plant.fc_n = 23.0935552;
-    c->world.plant.fs_n = 75.3894827;
-    c->world.plant.vs_m_per_s = 0.00932937299;
-    c->world.plant.sigma2_ns_per_m = 18.758393;
-    c->world.plant.sigma0_n_per_m = 477055.917;
-    c->world.plant.sigma1_ns_per_m = 2014.24121;
-    c->world.plant.k_ba = 0.587063058;
-    c->fw.model.mass_kg = 2.96807339f;
-    c->fw.model.fc_n = 23.0935552f;
-    c->fw.model.fs_n = 75.3894827f;
-    c->fw.model.vs_m_per_s = 0.00932937299f;
-    c->fw.model.sigma2_ns_per_m = 18.758393f;
-    c->fw.model.sigma0_n_per_m = 477055.917f;
-    c->fw.model.sigma1_ns_per_m = 2014.24121f;
-    c->fw.model.k_ba = 0.587063058f;
+    c->world.plant.mass_kg = p->mass_kg;
+    c->world.plant.fc_n = p->fc_n;
+    c->world.plant.fs_n = p->fs_n;
+    c->world.plant.vs_m_per_s = p->vs_m_per_s;
+    c->world.plant.sigma2_ns_per_m = p->sigma2_ns_per_m;
+    c->world.plant.sigma0_n_per_m = p->sigma0_n_per_m;
+    c->world.plant.sigma1_ns_per_m = p->sigma1_ns_per_m;
+    c->world.plant.k_ba = p->k_ba;
+    c->fw.model.mass_kg = (float)p->mass_kg;
+    c->fw.model.fc_n = (float)p->fc_n;
+    c->fw.model.fs_n = (float)p->fs_n;
+    c->fw.model.vs_m_per_s = (float)p->vs_m_per_s;
+    c->fw.model.sigma2_ns_per_m = (float)p->sigma2_ns_per_m;
+    c->fw.model.sigma0_n_per_m = (float)p->sigma0_n_per_m;
+    c->fw.model.sigma1_ns_per_m = (float)p->sigma1_ns_per_m * sigma1_rel;
+    c->fw.model.k_ba = (float)p->k_ba;
     c->world.sensor.resolution_m = 1.0e-6;
     c->world.sensor.noise_std_m_per_s = 1.0e-3;
-    c->world.sensor.seed = 7u;
+    c->world.sensor.seed = seed;
 }
 
+/* Plant 2028: with the L-stable bristle steps (epac_robust.h) the mode must
+ * beat the PI mode at the k_i of make compare's best on this plant (8e4
+ * 1/s^2) by 3x, and the paper's observer modes refuse the model
+ * (epac_mode_runs_observer). */
 void test_stiff_bristles_through_an_encoder(void)
 {
     sil_run_result_t rob, pi;
-    stiff_plant(&rc, EPAC_MODE_ADAPTIVE, 9794.0f);
+    sweep_plant(&rc, &PLANT_2028, EPAC_MODE_ADAPTIVE, 9794.0f, 1.0f, 7u);
     epac_param_id_t bad = EPAC_PARAM_NONE;
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_UNSTABLE, epac_config_validate_f32(&rc.fw, &bad));
     TEST_ASSERT_EQUAL_INT(EPAC_PARAM_DT, bad);
-    stiff_plant(&rc, EPAC_MODE_ROBUST, 9794.0f);
+    sweep_plant(&rc, &PLANT_2028, EPAC_MODE_ROBUST, 9794.0f, 1.0f, 7u);
     run("sine:0.5:3", &rob);
-    stiff_plant(&rc, EPAC_MODE_PI, 8.0e4f);
+    sweep_plant(&rc, &PLANT_2028, EPAC_MODE_PI, 8.0e4f, 1.0f, 7u);
     run("sine:0.5:3", &pi);
     printf("  stiff bristles, encoder + noise: robust %.3g, PI k_i 8e4 %.3g m/s\n",
            rob.metrics.rms_err_m_per_s, pi.metrics.rms_err_m_per_s);
@@ -445,51 +462,22 @@ void test_stiff_bristles_through_an_encoder(void)
     TEST_ASSERT_TRUE(rob.metrics.rms_err_m_per_s <= 2.0e-3);
 }
 
-/* Damped bristles against the loop (the sweep's seeded plant 2044 of
- * tools/epac_tools/ident_sweep.py: 4.05 kg, σ0 1.82e5 N/m, σ1 1121 N s/m
- * (2.8 m k), f_m 104 N, f_M 177 N), through the encoder with noise, the
- * model the plant's but for σ1 (factor sigma1_rel).  The model's friction
- * at the measured velocity holds σ̂1 ṽ in pre-sliding; cancelled, as until
- * 2026-12-24, the control's velocity feedback was m̂ k - σ̂1 < 0 and only
- * the axis's own σ1 held the loop: a σ̂1 40 % high lost to the PI (4.96e-3
- * against 3.54e-3 m/s in epac-compare's run of the same plant).  Left to
- * the axis (epac_robust.h, "Control"), the mode must stay below the PI at
- * the k_i of make compare's best on this plant (1.6e5 1/s^2). */
-static void damped_plant(sil_run_config_t *c, epac_mode_t mode, float ki, float sigma1_rel)
-{
-    cl_config_paper(c, mode);
-    c->fw.gains.ki_per_s2 = ki;
-    c->world.plant.mass_kg = 4.04553751;
-    c->world.plant.fc_n = 104.345437;
-    c->world.plant.fs_n = 177.352998;
-    c->world.plant.vs_m_per_s = 0.00120974579;
-    c->world.plant.sigma2_ns_per_m = 26.6108052;
-    c->world.plant.sigma0_n_per_m = 181884.148;
-    c->world.plant.sigma1_ns_per_m = 1121.2084;
-    c->world.plant.k_ba = 0.338306015;
-    c->fw.model.mass_kg = 4.04553751f;
-    c->fw.model.fc_n = 104.345437f;
-    c->fw.model.fs_n = 177.352998f;
-    c->fw.model.vs_m_per_s = 0.00120974579f;
-    c->fw.model.sigma2_ns_per_m = 26.6108052f;
-    c->fw.model.sigma0_n_per_m = 181884.148f;
-    c->fw.model.sigma1_ns_per_m = 1121.2084f * sigma1_rel;
-    c->fw.model.k_ba = 0.338306015f;
-    c->world.sensor.resolution_m = 1.0e-6;
-    c->world.sensor.noise_std_m_per_s = 1.0e-3;
-    c->world.sensor.seed = 7u;
-}
-
+/* Plant 2044, its model's σ̂1 off by 1.4x and 0.7x.  In pre-sliding the
+ * model's friction at the measured velocity holds σ̂1 ṽ; cancelled whole,
+ * the control's own velocity feedback would be m̂ k - σ̂1 < 0 here and an
+ * error of σ̂1 an error of a feedback gain.  With the damping left to the
+ * axis (epac_robust.h, "Control") the mode must stay below the PI at the
+ * k_i of make compare's best on this plant (1.6e5 1/s^2) either way. */
 void test_a_model_sigma1_off_where_the_bristles_damp_more_than_the_loop(void)
 {
     sil_run_result_t own, high, low, pi;
-    damped_plant(&rc, EPAC_MODE_ROBUST, 9794.0f, 1.0f);
+    sweep_plant(&rc, &PLANT_2044, EPAC_MODE_ROBUST, 9794.0f, 1.0f, 7u);
     run("sine:0.5:3", &own);
-    damped_plant(&rc, EPAC_MODE_ROBUST, 9794.0f, 1.4f);
+    sweep_plant(&rc, &PLANT_2044, EPAC_MODE_ROBUST, 9794.0f, 1.4f, 7u);
     run("sine:0.5:3", &high);
-    damped_plant(&rc, EPAC_MODE_ROBUST, 9794.0f, 0.7f);
+    sweep_plant(&rc, &PLANT_2044, EPAC_MODE_ROBUST, 9794.0f, 0.7f, 7u);
     run("sine:0.5:3", &low);
-    damped_plant(&rc, EPAC_MODE_PI, 1.6e5f, 1.0f);
+    sweep_plant(&rc, &PLANT_2044, EPAC_MODE_PI, 1.6e5f, 1.0f, 7u);
     run("sine:0.5:3", &pi);
     printf("  damped bristles, encoder + noise: robust with the plant's sigma1 %.3g, 1.4x %.3g, "
            "0.7x %.3g; PI k_i 1.6e5 %.3g m/s\n", own.metrics.rms_err_m_per_s,
@@ -499,51 +487,23 @@ void test_a_model_sigma1_off_where_the_bristles_damp_more_than_the_loop(void)
     TEST_ASSERT_TRUE(low.metrics.rms_err_m_per_s <= 0.7 * pi.metrics.rms_err_m_per_s);
 }
 
-/* A light axis with much friction (the sweep's seeded plant 2035: 1.09 kg,
- * f_m 74 N, f_M 233 N, σ0 8.4e5 N/m, σ1 1126 N s/m), its own model, through
- * the encoder with noise.  At a reversal the loop brakes at a_cmd; the
- * encoder's velocity is the period's mean, and the ends' velocities are
- * extrapolated with that acceleration.  Until 2026-12-24 the bristles
- * relaxed at the ends' |v|: a brake the axis did not follow made them relax
- * too slowly, their force rose past the axis's friction and held the axis
- * sliding against the brake, 0.09-0.18 m/s RMS on 5 of 6 noise seeds
- * against the PI's 0.0084 (epac_robust_f32.c: the period's relaxation at
- * the measured mean speed).  On every seed the mode must now stay 5x below
- * the PI at the k_i of make compare's best on this plant (1.6e5 1/s^2). */
-static void light_plant(sil_run_config_t *c, epac_mode_t mode, float ki, uint64_t seed)
-{
-    cl_config_paper(c, mode);
-    c->fw.gains.ki_per_s2 = ki;
-    c->world.plant.mass_kg = 1.09438292;
-    c->world.plant.fc_n = 74.0014931;
-    c->world.plant.fs_n = 232.729791;
-    c->world.plant.vs_m_per_s = 0.000127948666;
-    c->world.plant.sigma2_ns_per_m = 6.79949537;
-    c->world.plant.sigma0_n_per_m = 841625.641;
-    c->world.plant.sigma1_ns_per_m = 1125.65923;
-    c->world.plant.k_ba = 0.627977459;
-    c->fw.model.mass_kg = 1.09438292f;
-    c->fw.model.fc_n = 74.0014931f;
-    c->fw.model.fs_n = 232.729791f;
-    c->fw.model.vs_m_per_s = 0.000127948666f;
-    c->fw.model.sigma2_ns_per_m = 6.79949537f;
-    c->fw.model.sigma0_n_per_m = 841625.641f;
-    c->fw.model.sigma1_ns_per_m = 1125.65923f;
-    c->fw.model.k_ba = 0.627977459f;
-    c->world.sensor.resolution_m = 1.0e-6;
-    c->world.sensor.noise_std_m_per_s = 1.0e-3;
-    c->world.sensor.seed = seed;
-}
-
+/* Plant 2035 on six noise seeds.  At a reversal the loop brakes at a_cmd;
+ * the encoder's velocity is the period's mean.  Were the bristles relaxed
+ * at the period's ends' speeds, extrapolated with that acceleration, a
+ * brake the axis does not follow would relax them too slowly: their force
+ * would rise past the axis's friction and hold it sliding against the
+ * brake (epac_robust_f32.c relaxes them at the measured mean speed).  On
+ * every seed the mode must stay 5x below the PI at the k_i of make
+ * compare's best on this plant (1.6e5 1/s^2). */
 void test_a_light_axis_with_much_friction_reverses_on_every_noise_seed(void)
 {
     sil_run_result_t pi;
-    light_plant(&rc, EPAC_MODE_PI, 1.6e5f, 7u);
+    sweep_plant(&rc, &PLANT_2035, EPAC_MODE_PI, 1.6e5f, 1.0f, 7u);
     run("sine:0.5:3", &pi);
     double worst = 0.0;
     for (uint64_t seed = 1u; seed <= 6u; seed++) {
         sil_run_result_t rob;
-        light_plant(&rc, EPAC_MODE_ROBUST, 9794.0f, seed);
+        sweep_plant(&rc, &PLANT_2035, EPAC_MODE_ROBUST, 9794.0f, 1.0f, seed);
         run("sine:0.5:3", &rob);
         if (rob.metrics.rms_err_m_per_s > worst) {
             worst = rob.metrics.rms_err_m_per_s;

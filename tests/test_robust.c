@@ -198,7 +198,7 @@ void test_alpha_by_hand(void)
  * (σ1 + σ2) / m = 1.04 1/s joins k: a_cmd = 2 - (100 + 1.04) (-0.5) = 52.52;
  * f̂ = σ1 ż + σ2 v = 10.4 N, f̄ = f̂ + dt/2 (σ0 ż + σ2 a_cmd) = 10.4 +
  * 0.0005 (100 + 21.008) = 10.460504 N, u = m a_cmd + f̄ = 525.2 + 10.460504
- * = 535.660504 N (with the damping cancelled, as until 2026-12-24: a_cmd 52,
+ * = 535.660504 N (with the damping cancelled it would be a_cmd 52,
  * 530.4604 N); v̂ = v, e_o = 0. */
 void test_first_step_by_hand(void)
 {
@@ -1172,10 +1172,9 @@ void test_integral_coefficients_and_the_leak_by_hand(void)
 /* The axis's own damping is left to it (epac_robust.h, "Control"): at rest
  * in pre-sliding, a velocity error that stays changes the force by -m̂ k ṽ,
  * whatever σ̂1 and σ̂2.  With σ̂1 = 5000 N s/m against m̂ k = 1000 N s/m the
- * model's friction at the measured v holds +(σ̂1 + σ̂2) ṽ of it, which
- * cancelled the bristles' damping until 2026-12-24 (net +4000 N s/m: the
- * control's velocity feedback positive, the axis's damping all that
- * held it).  Two instances, one told y = 0 and one y = 1e-4 m/s for three
+ * model's friction at the measured v holds +(σ̂1 + σ̂2) ṽ of it; cancelled,
+ * it would leave net +4000 N s/m (the control's velocity feedback
+ * positive, the axis's damping all that holds it).  Two instances, one told y = 0 and one y = 1e-4 m/s for three
  * samples after ten at rest, v_d = 0: the forces differ by -m̂ k 1e-4 up to
  * the bristle force of the offset (σ0 dt per sample, 0.25 N s/m here) and
  * dt/2 σ̂2 a_cmd (1e-4 of m̂ k). */

@@ -544,11 +544,11 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
      * Through an encoder (vel_avg) the ends' velocities are extrapolated
      * with the acceleration the model predicted, the period's mean speed is
      * measured: q̄ = |v̄| (α/F at both ends)/2.  With the ends' own |v| a
-     * command the axis did not follow (the braking of a reversal on a light
-     * axis with much friction) made the bristles relax too slowly, their
-     * force rose past the axis's friction and held it sliding against the
-     * brake: plant 2035 of tools/epac_tools/ident_sweep.py with its own
-     * model lost to the PI 10-20x on 5 of 6 noise seeds until 2026-12-24 */
+     * command the axis does not follow (the braking of a reversal on a
+     * light axis with much friction) would relax the bristles too slowly:
+     * their force would rise past the axis's friction and hold it sliding
+     * against the brake (plant 2035 of tools/epac_tools/ident_sweep.py,
+     * tests/test_closed_loop_robust.c) */
     float x_s;
     if (S->vel_avg) {
         const float aof1 = alpha * inv_f;

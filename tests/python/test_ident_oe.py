@@ -177,19 +177,27 @@ def test_a_censored_ramp_only_penalises_a_model_that_slides_below_its_peak():
         ident_oe.Ramp.from_measured(u, BK_DT, 600, 20.0)
 
 
+def joint_setup(seed: int) -> tuple:
+    """What the joint fit starts from in the tests below: the plan's ramps
+    on NARROW (noise from seed), their pre-sliding segments cut where the
+    axis slides, the parameters it holds (m, sigma2, f_m), a start with
+    sigma0 and sigma1 off by some 10 % and no idea of f_M, v_s or k_ba, and
+    the break-away fit from that start."""
+    ramps, bk_segs = plan_ramps(NARROW, np.random.default_rng(seed))
+    segs = ident_oe.trim_sliding([ident_oe.Segment(s.u, s.x, BK_DT) for s in bk_segs], 7e4)
+    fixed = {k: NARROW[k] for k in ("m", "sigma2", "fc")}
+    start = {"sigma0": NARROW["sigma0"] * 1.1, "sigma1": NARROW["sigma1"] * 0.9}
+    return ramps, segs, fixed, start, ident_oe.fit_breakaway(dict(fixed, **start), ramps)
+
+
 @pytest.mark.parametrize("seed", [11, 12])
 def test_the_joint_fit_finds_f_m_v_s_and_k_ba_from_the_ramps(seed):
     """From sigma0 and sigma1 off by some 10 % and no idea of f_M, v_s or
     k_ba (the holds saw no dip), the onsets' grid and the joint output
     error give all five back, each inside its interval."""
-    rng = np.random.default_rng(seed)
-    ramps, bk_segs = plan_ramps(NARROW, rng)
-    segs = [ident_oe.Segment(s.u, s.x, BK_DT) for s in bk_segs]
-    fixed = {k: NARROW[k] for k in ("m", "sigma2", "fc")}
-    start = {"sigma0": NARROW["sigma0"] * 1.1, "sigma1": NARROW["sigma1"] * 0.9}
-    bk = ident_oe.fit_breakaway(dict(fixed, **start), ramps)
-    joint = ident_oe.fit_joint(dict(fixed, **bk.best), ident_oe.trim_sliding(segs, 7e4),
-                               ramps, ("fs", "vs"), 1e-6, dict(start, **bk.best))
+    ramps, segs, fixed, start, bk = joint_setup(seed)
+    joint = ident_oe.fit_joint(dict(fixed, **bk.best), segs, ramps, ("fs", "vs"), 1e-6,
+                               dict(start, **bk.best))
     v, ci = joint.value, joint.ci95
     assert v["fs"] == pytest.approx(NARROW["fs"], rel=0.05)
     assert v["vs"] == pytest.approx(NARROW["vs"], rel=0.2)
@@ -206,12 +214,7 @@ def test_the_joint_fit_finds_sigma1_from_a_start_in_another_valley(monkeypatch):
     the joint output error settles in another valley of its cost (sigma1
     and v_s far off); from the multiples of it that it also starts from
     (JOINT_SIGMA1_STARTS), the lowest cost is the plant's."""
-    rng = np.random.default_rng(11)
-    ramps, bk_segs = plan_ramps(NARROW, rng)
-    segs = ident_oe.trim_sliding([ident_oe.Segment(s.u, s.x, BK_DT) for s in bk_segs], 7e4)
-    fixed = {k: NARROW[k] for k in ("m", "sigma2", "fc")}
-    start = {"sigma0": NARROW["sigma0"] * 1.1, "sigma1": NARROW["sigma1"] * 0.9}
-    bk = ident_oe.fit_breakaway(dict(fixed, **start), ramps)
+    ramps, segs, fixed, start, bk = joint_setup(11)
     off = dict(start, **bk.best, sigma1=NARROW["sigma1"] * 2.5)
     joint = ident_oe.fit_joint(dict(fixed, **bk.best), segs, ramps, ("fs", "vs"), 1e-6, off)
     assert joint.best["sigma1"] == pytest.approx(NARROW["sigma1"], rel=0.05)
@@ -228,12 +231,7 @@ def test_the_joint_fit_stops_at_its_work_budget_and_says_so():
     same fit with the budget set to a tenth of what it needs runs well under
     half of it, from one sigma1 start, and says so; with the default budget
     it converges, without the note."""
-    rng = np.random.default_rng(11)
-    ramps, bk_segs = plan_ramps(NARROW, rng)
-    segs = ident_oe.trim_sliding([ident_oe.Segment(s.u, s.x, BK_DT) for s in bk_segs], 7e4)
-    fixed = {k: NARROW[k] for k in ("m", "sigma2", "fc")}
-    start = {"sigma0": NARROW["sigma0"] * 1.1, "sigma1": NARROW["sigma1"] * 0.9}
-    bk = ident_oe.fit_breakaway(dict(fixed, **start), ramps)
+    ramps, segs, fixed, start, bk = joint_setup(11)
     begin = dict(start, **bk.best)
     w0 = ident_oe.work_steps()
     full = ident_oe.fit_joint(dict(fixed, **bk.best), segs, ramps, ("fs", "vs"), 1e-6, begin)

@@ -74,6 +74,14 @@ def test_run_identifies_the_live_axis_and_restores_the_drive(live, tmp_path):
     creep = [s for s in info["segments"] if s["kind"] == "creep"]
     assert len(creep) == 2 and all(s["status"].startswith("done") for s in creep), creep
     assert info["fc_for_force_n"] == pytest.approx(PLANT["fc"], rel=0.02)
+    # every force segment started from rest (0 N, the axis still), and the
+    # axis time the run took, on the drive's clock, is the plan's give or
+    # take its moves, rests and the ramps that ended at the onset
+    force = [s for s in info["segments"] if s["kind"] in ("presliding", "reversal",
+                                                          "breakaway", "creep")]
+    assert force and all(s["rest"].startswith("at rest after") for s in force), force
+    assert "not_at_rest" not in info
+    assert 0.5 * info["plan_s"] < info["axis_s"] < 1.5 * info["plan_s"], info
     doc = json.loads((out / "ident.json").read_text())
     assert doc["params"]["fc"]["value"] == pytest.approx(PLANT["fc"], rel=0.02)
     lo, hi = doc["params"]["m"]["ci95"]

@@ -322,6 +322,17 @@ FORCE_SETTLE_S = 0.5
 BREAKAWAY_SLIP_V = 0.03
 BREAKAWAY_REST_S = 0.3
 
+#: every force segment starts from rest: 0 N until the axis has moved at
+#: most REST_M over the last REST_WINDOW_S of the drive's clock (a few
+#: encoder counts: an axis still creeping from the segment before, or a
+#: soft pre-sliding spring still ringing, would break away early or start
+#: the output-error fit from a state it does not know), for at most
+#: REST_MAX_S; an axis not at rest by then starts the segment anyway, and
+#: run.json says so (the segment's "rest", the run's "not_at_rest")
+REST_M = 5.0e-6
+REST_WINDOW_S = 0.2
+REST_MAX_S = 2.0
+
 
 def _paced(args, link: Link, watch: _Watch, frames, info: dict, entry: dict, label: str,
            stop_early=None) -> str | None:
@@ -389,6 +400,46 @@ def _stream(args, link: Link, watch: _Watch, seg, lim, info: dict, entry: dict,
         # the last frame's v_d is 0: one more for the drive to take it
         link.send("SetVelocity", args.node, {"Vd": 0.0, "VdDot": 0.0})
     return why
+
+
+def _rest(args, link: Link, watch: _Watch, info: dict, entry: dict,
+          label: str) -> str | None:
+    """0 N on the drive's deadlines until the axis is at rest (REST_M over
+    REST_WINDOW_S), at most REST_MAX_S; entry["rest"] says how long it took
+    or that it did not come to rest.  Returns why the run must stop, or None."""
+    seen: list[tuple[float, float]] = []         # (drive clock [s], x [m])
+    state = {"still": False}
+
+    def still(_k: int) -> bool:
+        now = watch.drive_now()
+        with watch.lock:
+            pos = watch.position
+        if now is None or pos is None:
+            return False
+        seen.append((now, pos[0]))
+        while len(seen) > 1 and now - seen[1][0] >= REST_WINDOW_S:
+            del seen[0]
+        xs = [x for _, x in seen]
+        state["still"] = (now - seen[0][0] >= REST_WINDOW_S
+                          and max(xs) - min(xs) <= REST_M)
+        return state["still"]
+
+    t0 = watch.drive_now()
+    n = max(1, int(REST_MAX_S * args.rate))
+    why = _paced(args, link, watch, [("SetForce", {"Force": 0.0})] * n, info, entry,
+                 label + " (to rest)", stop_early=still)
+    if why is not None:
+        return why
+    t1 = watch.drive_now()
+    took = (t1 - t0) if t0 is not None and t1 is not None else math.nan
+    if state["still"]:
+        entry["rest"] = f"at rest after {took:.3g} s"
+    else:
+        moved = (max(x for _, x in seen) - min(x for _, x in seen)) if seen else math.nan
+        entry["rest"] = (f"not at rest after {REST_MAX_S:g} s (moved {moved:.3g} m over the "
+                         f"last {REST_WINDOW_S:g} s); started anyway")
+        info["not_at_rest"] = info.get("not_at_rest", 0) + 1
+    return None
 
 
 def _stream_force(args, link: Link, watch: _Watch, seg, fc_n: float, info: dict,
@@ -716,6 +767,9 @@ def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict,
                     return why
                 _to_force_mode(args, link, watch)
                 in_force = True
+            why = _rest(args, link, watch, info, entry, label)
+            if why is not None:
+                return why
             why = _stream_force(args, link, watch, s, fc_n, info, entry, label)
             if why is not None:
                 return why
@@ -855,7 +909,15 @@ def run(args: argparse.Namespace) -> int:
                     segs = [ident.move_segment(x0, centre, lim)] + segs
                 info["x_start_m"] = x0
                 _enable(args, link, watch)
-                why = _stream_segments(args, link, watch, segs, lim, info, saved)
+                axis_t0 = watch.drive_now()
+                try:
+                    why = _stream_segments(args, link, watch, segs, lim, info, saved)
+                finally:
+                    axis_t1 = watch.drive_now()
+                    if axis_t0 is not None and axis_t1 is not None:
+                        # the axis time the run took, on the drive's clock:
+                        # the plan with its moves, mode changes and rests
+                        info["axis_s"] = axis_t1 - axis_t0
                 info["stop_reason"] = why or "plan done"
                 if why is not None:
                     code = EXIT_DRIVE

@@ -167,7 +167,11 @@ def run_one(seed: int, out: Path, rtf: float, node: int = 1, extra_sil=(),
     row["notes"] = doc.get("model_class_notes", []) + doc.get("not_identified", [])
     info = doc.get("run", {})
     row["stop_reason"] = info.get("stop_reason")
-    row["axis_s"] = info.get("plan_s")
+    # the axis time the run took (the drive's clock, moves and rests
+    # included; a run.json without it: the plan's)
+    row["axis_s"] = info.get("axis_s", info.get("plan_s"))
+    row["plan_s"] = info.get("plan_s")
+    row["not_at_rest"] = info.get("not_at_rest", 0)
     row["faults"] = [s["status"] for s in info.get("segments", [])
                      if not s["status"].startswith(("done", "break"))]
     return row

@@ -64,10 +64,10 @@
  * f̄ is the model's friction at the measured v.  Its part that grows with v
  * at fixed s, D̂ ṽ with D̂ = σ̂1 ∂ż/∂v + σ̂2 and ∂ż/∂v = 1 - α |r| (ż = v -
  * α |v| r: 1 in pre-sliding, 0 in steady sliding), is the bristles' and the
- * viscous damping of the tracking error.  Cancelled (as until 2026-12-24),
- * it made the control's own velocity feedback m̂ k - σ̂1 - σ̂2 in
+ * viscous damping of the tracking error.  Cancelled, it would make the
+ * control's own velocity feedback m̂ k - σ̂1 - σ̂2 in
  * pre-sliding: positive wherever σ̂1 > m̂ k (the sweep's plants reach ten
- * times m k), with only the axis's σ1 to hold the loop.  Taken back out,
+ * times m k), with only the axis's σ1 to hold the loop.  Left to the axis,
  * the force is the model's friction at the set-point to first order; the
  * loop's m̂ k adds to the axis's damping instead of replacing it (m dṽ/dt
  * = -(m̂ k + D) ṽ + δ on the model's own plant), and an error of σ̂1 is an
@@ -210,11 +210,11 @@
  *   increments that nothing in the dynamics corrects).  Through an encoder
  *   (vel_avg = 1) the ends' v are extrapolations with the predicted â and
  *   the mean speed is measured, so s's step takes q̄ = |y| (α0/F0 + α1/F1)/2
- *   instead: with the ends' |v| a brake the axis did not follow let the
+ *   instead: with the ends' |v| a brake the axis does not follow lets the
  *   bristle force rise past the axis's friction and hold it sliding against
- *   the brake (the sweep's plant 2035, 1.09 kg with f_m 74 N: 0.09-0.18 m/s
- *   on 5 of 6 noise seeds with its own model until 2026-12-24, 6e-4 now;
- *   tests/test_closed_loop_robust.c).  Without the encoder the ends' v are
+ *   the brake (the sweep's plant 2035, 1.09 kg with f_m 74 N, its own model:
+ *   0.09-0.18 m/s on 5 of 6 noise seeds with the ends' |v|, 6e-4 with the
+ *   mean speed; tests/test_closed_loop_robust.c).  Without the encoder the ends' v are
  *   measured and the trapezoid of q stands (the |v̄| form cost the paper's
  *   ideal square 1.4e-5 -> 4.5e-5 m/s).  Second order, as
  *   the trapezoidal rule, and for a bristle stiff against the period
