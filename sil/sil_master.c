@@ -57,14 +57,15 @@ void sil_master_step(sil_master_t *m, double t_s, double vd_m_per_s, double vd_d
     sil_master_drain(m);
 }
 
-void sil_master_step_force(sil_master_t *m, double t_s, double f_n)
+void sil_master_step_force(sil_master_t *m, double t_s, double f_n, double f_rate_n_per_s)
 {
     if (t_s + 1e-9 >= m->next_send_s) {
         epac_can_frame_t f;
         memset(&f, 0, sizeof(f));
         f.id = EPAC_CAN_ID(m->node_id, EPAC_CMD_SET_FORCE);
         f.dlc = EPAC_CAN_SET_FORCE_LENGTH;
-        const struct epac_can_set_force_t sf = {.force = (float)f_n};
+        const struct epac_can_set_force_t sf = {.force = (float)f_n,
+                                                .force_rate = (float)f_rate_n_per_s};
         (void)epac_can_set_force_pack(f.data, &sf, sizeof(f.data));
         send_frame(m, &f);
         m->next_send_s += m->period_s;

@@ -38,9 +38,10 @@ int sil_master_enable(sil_master_t *m);
 void sil_master_step(sil_master_t *m, double t_s, double vd_m_per_s, double vd_dot_m_per_s2);
 
 /** As sil_master_step for the drive's force mode: at time t_s, send the
- *  force set-point f_n [N] as a SetForce when one is due (on the same
- *  schedule), then drain and count what the drive sent. */
-void sil_master_step_force(sil_master_t *m, double t_s, double f_n);
+ *  force set-point f_n [N] and the rate [N/s] the drive is to ramp to it
+ *  at (0: at once) as a SetForce when one is due (on the same schedule),
+ *  then drain and count what the drive sent. */
+void sil_master_step_force(sil_master_t *m, double t_s, double f_n, double f_rate_n_per_s);
 
 /** Drain and count what the drive sent, sending nothing. */
 void sil_master_drain(sil_master_t *m);

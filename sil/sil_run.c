@@ -188,13 +188,13 @@ sil_status_t sil_run(const sil_run_config_t *rc, const sil_scenario_t *sc, FILE 
         if (s.bus != NULL) {
             sil_bus_set_clock(s.bus, t);
             if (by_force) {
-                sil_master_step_force(&master, t, vd);   /* SetForce onto the bus */
+                sil_master_step_force(&master, t, vd, 0.0);   /* SetForce onto the bus, at once */
             } else {
                 sil_master_step(&master, t, vd, vd_dot);   /* SetVelocity onto the bus */
             }
         } else if (t + 1e-9 >= direct_next_s) {       /* the master's schedule, no bus */
             if (by_force) {
-                (void)epac_drive_set_force(&s.node.drive, (float)vd);
+                (void)epac_drive_set_force(&s.node.drive, (float)vd, 0.0f);
             } else {
                 (void)epac_drive_set_velocity(&s.node.drive, (float)vd, (float)vd_dot);
             }

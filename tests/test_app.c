@@ -36,6 +36,8 @@ void test_good_ticks_are_no_comp_faults(void);
 void test_setpoint_age_saturates(void);
 void test_exec_time_keeps_the_maximum(void);
 void test_force_set_point_refusals_and_clearing(void);
+void test_force_set_point_ramps_at_its_rate(void);
+void test_force_mode_speed_limit(void);
 
 static epac_config_f32_t cfg;
 static epac_app_t app;
@@ -475,17 +477,19 @@ void test_programmer_bugs_assert(void)
  * which the PI law then tracks. */
 void test_force_set_point_refusals_and_clearing(void)
 {
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_app_set_force(&app, 1.0f));   /* adaptive */
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_app_set_force(&app, 1.0f, 0.0f));   /* adaptive */
     cfg.mode = EPAC_MODE_FORCE;
     cfg.force_max_n = 200.0f;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
     fake_hal.velocity_m_per_s = 0.25f;
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_force(&app, 5.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_force(&app, 5.0f, 0.0f));
     epac_app_enable(&app, true);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, app.fd_n);   /* never an old set-point */
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_app_set_force(&app, NAN));
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_app_set_force(&app, -INFINITY));
-    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_force(&app, 350.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_app_set_force(&app, NAN, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_app_set_force(&app, -INFINITY, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_app_set_force(&app, 1.0f, NAN));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_app_set_force(&app, 1.0f, INFINITY));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_force(&app, 350.0f, 0.0f));
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 200.0f, fake_hal.last_force_n);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 200.0f, app.u_n);
@@ -501,6 +505,92 @@ void test_force_set_point_refusals_and_clearing(void)
     epac_app_enable(&app, false);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, app.fd_n);
+}
+
+/* The force set-point's ramp: the set-point in use moves toward f_d by the
+ * rate that came with it a tick, lands on f_d and stays; the force
+ * applied is the ramp's (within the limit); a new set-point ramps from
+ * where the last one's ramp stands, a rate of 0 takes f_d at once, a
+ * negative rate is refused; an enable starts again from 0 N. */
+void test_force_set_point_ramps_at_its_rate(void)
+{
+    cfg.mode = EPAC_MODE_FORCE;
+    cfg.force_max_n = 1000.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
+    epac_app_enable(&app, true);
+    const float dt = cfg.dt_s;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_force(&app, 30.0f, 200.0f));
+    const int n_ramp = (int)lroundf(30.0f / (200.0f * dt));   /* 150 ticks */
+    for (int k = 1; k <= n_ramp + 20; k++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+        const float want = (k <= n_ramp) ? 200.0f * (float)k * dt : 30.0f;
+        TEST_ASSERT_FLOAT_WITHIN(1e-3f, want, app.fd_used_n);
+        TEST_ASSERT_FLOAT_WITHIN(1e-3f, want, fake_hal.last_force_n);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, app.u_n, fake_hal.last_force_n);
+    }
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 30.0f, fake_hal.last_force_n);   /* on f_d, not past it */
+    /* down from where it stands, at the new rate */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_force(&app, -5.0f, 100.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 30.0f - 100.0f * dt, fake_hal.last_force_n);
+    /* a rate of 0: at once */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_force(&app, 0.0f, 0.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_app_set_force(&app, 10.0f, -1.0f));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, app.fd_rate_n_per_s);   /* the old one kept */
+    /* the limit applies to the ramp's force */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_force(&app, 2000.0f, 1.0e6f));
+    for (int k = 0; k < 3; k++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    }
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 2000.0f, app.fd_used_n);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 1000.0f, fake_hal.last_force_n);
+    /* an enable starts the ramp again from 0 N */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_force(&app, 10.0f, 200.0f));
+    epac_app_enable(&app, false);
+    epac_app_enable(&app, true);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, app.fd_rate_n_per_s);
+    for (int k = 0; k < 5; k++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+    }
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_force(&app, 10.0f, 200.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 200.0f * dt, fake_hal.last_force_n);
+}
+
+/* The force mode's speed limit: at |v| >= v_max no force that pushes the
+ * axis further out (0 N, flagged as the velocity limit), a force against
+ * the motion taken, below v_max the set-point's ramp again from 0 N. */
+void test_force_mode_speed_limit(void)
+{
+    cfg.mode = EPAC_MODE_FORCE;
+    cfg.force_max_n = 1000.0f;
+    cfg.v_max_m_per_s = 1.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_init(&app, &cfg, NULL));
+    epac_app_enable(&app, true);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_force(&app, 50.0f, 0.0f));
+    fake_hal.velocity_m_per_s = 1.05f;          /* over v_max, under the overspeed */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+    TEST_ASSERT_EQUAL_UINT8(EPAC_SP_LIMITED_V, app.sp.limited);
+    fake_hal.velocity_m_per_s = -1.05f;         /* the force brakes it: taken */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 50.0f, fake_hal.last_force_n);
+    TEST_ASSERT_EQUAL_UINT8(0u, app.sp.limited);
+    fake_hal.velocity_m_per_s = 0.5f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 50.0f, fake_hal.last_force_n);
+    /* a ramp clamped at the limit starts again from 0 N below it */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_set_force(&app, 50.0f, 1000.0f));
+    fake_hal.velocity_m_per_s = 1.0f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+    fake_hal.velocity_m_per_s = 0.9f;
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_app_tick(&app));
+    TEST_ASSERT_FLOAT_WITHIN(1e-4f, 1000.0f * cfg.dt_s, fake_hal.last_force_n);
+    TEST_ASSERT_EQUAL_UINT8(0u, app.sp.limited);
 }
 
 int main(void)
@@ -529,5 +619,7 @@ int main(void)
     RUN_TEST(test_setpoint_age_saturates);
     RUN_TEST(test_exec_time_keeps_the_maximum);
     RUN_TEST(test_force_set_point_refusals_and_clearing);
+    RUN_TEST(test_force_set_point_ramps_at_its_rate);
+    RUN_TEST(test_force_mode_speed_limit);
     return UNITY_END();
 }

@@ -89,9 +89,14 @@ static epac_can_frame_t setvel_raw(float vd, float vd_dot, uint8_t dlc)
 
 static epac_can_frame_t setforce_raw(float f_n, uint8_t dlc)
 {
-    epac_can_frame_t f = drive_check_set_force_frame(NODE, f_n);
+    epac_can_frame_t f = drive_check_set_force_frame(NODE, f_n, 0.0f);
     f.dlc = dlc;
     return f;
+}
+
+static epac_can_frame_t setforce_rate_raw(float f_n, float f_rate_n_per_s)
+{
+    return drive_check_set_force_frame(NODE, f_n, f_rate_n_per_s);
 }
 
 static epac_can_frame_t command_raw(uint8_t value, uint8_t dlc)
@@ -137,7 +142,7 @@ void test_bad_frames_rejected_counted_and_safe(void)
         {"our Heartbeat id from outside", mk(NODE, EPAC_CMD_HEARTBEAT, 8u), REJ_UNKNOWN},
         {"unused cmd id 31", mk(NODE, 31u, 8u), REJ_UNKNOWN},
         {"broadcast SetVelocity", mk(EPAC_NODE_BROADCAST, EPAC_CMD_SET_VELOCITY, 8u), REJ_UNKNOWN},
-        {"SetForce outside the force mode", setforce_raw(1.0f, 4u), REJ_STATE},
+        {"SetForce outside the force mode", setforce_raw(1.0f, EPAC_CAN_SET_FORCE_LENGTH), REJ_STATE},
     };
     /* running, with a set-point in force: nothing bad may change it */
     fake_hal.velocity_m_per_s = 0.5f;
@@ -554,16 +559,16 @@ void test_force_mode_follows_the_set_point_within_the_limit(void)
     force_mode_enabled();
     static const float fd[] = {12.5f, -3.0f, 0.0f, 499.0f, -499.99f};
     for (size_t i = 0; i < sizeof(fd) / sizeof(fd[0]); i++) {
-        send_force(fd[i], 4u);
+        send_force(fd[i], EPAC_CAN_SET_FORCE_LENGTH);
         tick();
         TEST_ASSERT_FLOAT_WITHIN(0.0f, fd[i], fake_hal.last_force_n);
         TEST_ASSERT_FALSE(dut.drive.app.comp.out.saturated);
     }
     TEST_ASSERT_EQUAL_UINT32(0u, dut.drive.app.comp.counters.saturations);
-    send_force(2000.0f, 4u);
+    send_force(2000.0f, EPAC_CAN_SET_FORCE_LENGTH);
     tick();
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 500.0f, fake_hal.last_force_n);
-    send_force(-1.0e6f, 4u);   /* the DBC's end */
+    send_force(-1.0e6f, EPAC_CAN_SET_FORCE_LENGTH);   /* the DBC's end */
     tick();
     TEST_ASSERT_FLOAT_WITHIN(0.0f, -500.0f, fake_hal.last_force_n);
     TEST_ASSERT_EQUAL_UINT32(2u, dut.drive.app.comp.counters.saturations);
@@ -576,7 +581,7 @@ void test_force_mode_follows_the_set_point_within_the_limit(void)
     /* held until the next SetForce (fed within the watchdog) */
     for (int n = 0; n < 120; n++) {
         if (n % 50 == 0) {
-            send_force(-1.0e6f, 4u);
+            send_force(-1.0e6f, EPAC_CAN_SET_FORCE_LENGTH);
         }
         tick();
         TEST_ASSERT_FLOAT_WITHIN(0.0f, -500.0f, fake_hal.last_force_n);
@@ -607,18 +612,22 @@ void test_force_mode_refusals_counted_and_safe(void)
     force_mode_enabled();
     const bad_frame_t table[] = {
         {"SetForce DLC 3", setforce_raw(1.0f, 3u), REJ_DLC},
-        {"SetForce DLC 8", setforce_raw(1.0f, 8u), REJ_DLC},
+        {"SetForce DLC 4 (protocol 6's, no rate)", setforce_raw(1.0f, 4u), REJ_DLC},
         {"SetForce DLC 0", setforce_raw(1.0f, 0u), REJ_DLC},
-        {"SetForce NaN", setforce_raw(NAN, 4u), REJ_NOT_FINITE},
-        {"SetForce +Inf", setforce_raw(INFINITY, 4u), REJ_NOT_FINITE},
-        {"SetForce -Inf", setforce_raw(-INFINITY, 4u), REJ_NOT_FINITE},
-        {"SetForce 2e6 N", setforce_raw(2.0e6f, 4u), REJ_RANGE},
-        {"SetForce -1.5e6 N", setforce_raw(-1.5e6f, 4u), REJ_RANGE},
+        {"SetForce NaN", setforce_raw(NAN, EPAC_CAN_SET_FORCE_LENGTH), REJ_NOT_FINITE},
+        {"SetForce +Inf", setforce_raw(INFINITY, EPAC_CAN_SET_FORCE_LENGTH), REJ_NOT_FINITE},
+        {"SetForce -Inf", setforce_raw(-INFINITY, EPAC_CAN_SET_FORCE_LENGTH), REJ_NOT_FINITE},
+        {"SetForce 2e6 N", setforce_raw(2.0e6f, EPAC_CAN_SET_FORCE_LENGTH), REJ_RANGE},
+        {"SetForce -1.5e6 N", setforce_raw(-1.5e6f, EPAC_CAN_SET_FORCE_LENGTH), REJ_RANGE},
+        {"SetForce rate NaN", setforce_rate_raw(1.0f, NAN), REJ_NOT_FINITE},
+        {"SetForce rate -Inf", setforce_rate_raw(1.0f, -INFINITY), REJ_NOT_FINITE},
+        {"SetForce rate 2e8 N/s", setforce_rate_raw(1.0f, 2.0e8f), REJ_RANGE},
+        {"SetForce rate -1 N/s", setforce_rate_raw(1.0f, -1.0f), REJ_RANGE},
         {"SetVelocity in the force mode", setvel_raw(0.5f, 0.0f, 8u), REJ_STATE},
-        {"broadcast SetForce", mk(EPAC_NODE_BROADCAST, EPAC_CMD_SET_FORCE, 4u), REJ_UNKNOWN},
+        {"broadcast SetForce", mk(EPAC_NODE_BROADCAST, EPAC_CMD_SET_FORCE, EPAC_CAN_SET_FORCE_LENGTH), REJ_UNKNOWN},
     };
     for (size_t i = 0; i < sizeof(table) / sizeof(table[0]); i++) {
-        send_force(40.0f, 4u);   /* keep the watchdog fed */
+        send_force(40.0f, EPAC_CAN_SET_FORCE_LENGTH);   /* keep the watchdog fed */
         tick();
         const uint32_t rejected = dut.proto.counters.rx_rejected;
         const uint32_t kind = rej_count(table[i].kind);
@@ -633,10 +642,10 @@ void test_force_mode_refusals_counted_and_safe(void)
         TEST_ASSERT_FLOAT_WITHIN_MESSAGE(0.0f, 40.0f, fake_hal.last_force_n, table[i].what);
     }
     /* the API refuses the same, by status */
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_drive_set_force(&dut.drive, NAN));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_NOT_FINITE, epac_drive_set_force(&dut.drive, NAN, 0.0f));
     TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_set_velocity(&dut.drive, 0.1f, 0.0f));
     for (int n = 0; n < 100; n++) {
-        send_force(40.0f, 4u);
+        send_force(40.0f, EPAC_CAN_SET_FORCE_LENGTH);
         tick();
     }
     const struct epac_can_heartbeat_t hb = last_heartbeat();
@@ -652,15 +661,15 @@ void test_force_mode_enable_starts_at_zero_and_stops_clear_it(void)
 {
     cfg.mode = EPAC_MODE_FORCE;
     reinit();
-    send_force(30.0f, 4u);
+    send_force(30.0f, EPAC_CAN_SET_FORCE_LENGTH);
     tick();
     TEST_ASSERT_EQUAL_UINT32(1u, dut.proto.counters.rej_state);
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_set_force(&dut.drive, 30.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_set_force(&dut.drive, 30.0f, 0.0f));
     send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
     tick();
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
-    send_force(30.0f, 4u);
+    send_force(30.0f, EPAC_CAN_SET_FORCE_LENGTH);
     tick();
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 30.0f, fake_hal.last_force_n);
     /* Disable (category 0 here): 0 N, f_d cleared, a new Enable at 0 N */
@@ -672,7 +681,7 @@ void test_force_mode_enable_starts_at_zero_and_stops_clear_it(void)
     tick();
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
     /* a fault (overspeed) and ClearFault: the same */
-    send_force(-30.0f, 4u);
+    send_force(-30.0f, EPAC_CAN_SET_FORCE_LENGTH);
     tick();
     TEST_ASSERT_FLOAT_WITHIN(0.0f, -30.0f, fake_hal.last_force_n);
     fake_hal.velocity_m_per_s = 3.0f;   /* > 1.25 v_max */
@@ -682,7 +691,7 @@ void test_force_mode_enable_starts_at_zero_and_stops_clear_it(void)
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, dut.drive.app.fd_n);
     fake_hal.velocity_m_per_s = 0.0f;
-    send_force(-30.0f, 4u);   /* refused: Fault */
+    send_force(-30.0f, EPAC_CAN_SET_FORCE_LENGTH);   /* refused: Fault */
     send_command(NODE, EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
     send_command(NODE, EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
     tick();
@@ -698,7 +707,7 @@ void test_force_mode_watchdog_trips_when_set_force_stops(void)
 {
     force_mode_enabled();
     for (int n = 0; n < 300; n++) {
-        send_force(10.0f, 4u);
+        send_force(10.0f, EPAC_CAN_SET_FORCE_LENGTH);
         tick();
     }
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);

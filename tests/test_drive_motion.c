@@ -50,6 +50,7 @@ void test_force_mode_disable_brakes_to_standstill(void);
 void test_force_mode_category_0_cuts_at_once(void);
 void test_force_mode_travel_limit_brakes_inside_then_faults(void);
 void test_force_mode_random_traffic_never_reaches_the_ends(void);
+void test_force_mode_ramp_is_a_ramp_whatever_the_frames_gaps(void);
 
 static epac_config_f32_t cfg;
 static epac_drive_config_t dcfg;
@@ -127,7 +128,7 @@ static void send_setvel(float vd, float vd_dot)
 
 static void send_force(float f_n)
 {
-    const epac_can_frame_t f = drive_check_set_force_frame(NODE, f_n);
+    const epac_can_frame_t f = drive_check_set_force_frame(NODE, f_n, 0.0f);
     inject(&f);
 }
 
@@ -678,6 +679,48 @@ static void force_mode(void)
     tick();
 }
 
+/* A force ramp over the bus, 0 to 30 N at 100 N/s, asked for by a master
+ * whose frames (each the same: 30 N at 100 N/s) come 1 to 40 ticks apart:
+ * the drive runs the ramp at its own ticks, the force applied is the
+ * ramp's at every tick and the drive's sample reports it; then 0 N at
+ * once (a rate of 0).  Streamed frame by frame instead, the force would
+ * step at each late frame, up to 4 N here. */
+void test_force_mode_ramp_is_a_ramp_whatever_the_frames_gaps(void)
+{
+    force_mode();
+    send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
+    const epac_can_frame_t zero = drive_check_set_force_frame(NODE, 0.0f, 0.0f);
+    inject(&zero);
+    tick();
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
+    static const int gaps[] = {1, 3, 7, 12, 25, 40, 2, 9, 31, 5, 17, 40, 1, 1, 22};
+    const float rate = 100.0f;
+    const double dt = (double)TICK_US * 1e-6;
+    const epac_can_frame_t ramp = drive_check_set_force_frame(NODE, 30.0f, rate);
+    int next = 0;
+    size_t g = 0;
+    double worst = 0.0;
+    for (int k = 1; k <= 400; k++) {
+        if (k - 1 == next) {
+            inject(&ramp);
+            next += gaps[g++ % (sizeof(gaps) / sizeof(gaps[0]))];
+        }
+        tick();
+        const double want = fmin((double)rate * (double)k * dt, 30.0);
+        TEST_ASSERT_FLOAT_WITHIN(1e-3f, (float)want, fake_hal.last_force_n);
+        epac_drive_sample_t smp;
+        epac_drive_sample(&dut.drive, &smp);
+        TEST_ASSERT_FLOAT_WITHIN(0.0f, fake_hal.last_force_n, smp.u_n);
+        worst = fmax(worst, fabs((double)fake_hal.last_force_n - want));
+    }
+    printf("  force ramp over frames 1-40 ticks apart: worst error %.2g N\n", worst);
+    inject(&zero);
+    tick();
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, 0.0f, fake_hal.last_force_n);
+    TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
+    TEST_ASSERT_EQUAL_UINT32(0u, dut.proto.counters.rx_rejected);
+}
+
 /* Disable in the force mode (category 1): the force set-point no longer
  * drives; the PI law tracks a ramp from the measured velocity to 0 within
  * the force limit, TelemetryA's Vd is that ramp's, and the force is cut
@@ -759,13 +802,13 @@ void test_force_mode_travel_limit_brakes_inside_then_faults(void)
      * at the limit itself, 0.5 mm ahead, it is refused; inward is taken */
     send_command(EPAC_CAN_COMMAND_COMMAND_CLEAR_FAULT_CHOICE);
     tick();
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_set_force(&dut.drive, 300.0f));   /* disabled */
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_STATE, epac_drive_set_force(&dut.drive, 300.0f, 0.0f));   /* disabled */
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_param_write(&dut.drive, EPAC_PARAM_POS_MAX,
                                                           (float)x_m + 5.0e-4f, NULL));
     send_command(EPAC_CAN_COMMAND_COMMAND_ENABLE_CHOICE);
     tick();
     TEST_ASSERT_EQUAL_INT(EPAC_STATE_OPERATION_ENABLED, dut.drive.state);
-    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_drive_set_force(&dut.drive, 300.0f));
+    TEST_ASSERT_EQUAL_INT(EPAC_ERR_RANGE, epac_drive_set_force(&dut.drive, 300.0f, 0.0f));
     const uint32_t range = dut.proto.counters.rej_range;
     send_force(300.0f);
     tick();
@@ -807,5 +850,6 @@ int main(void)
     RUN_TEST(test_force_mode_category_0_cuts_at_once);
     RUN_TEST(test_force_mode_travel_limit_brakes_inside_then_faults);
     RUN_TEST(test_force_mode_random_traffic_never_reaches_the_ends);
+    RUN_TEST(test_force_mode_ramp_is_a_ramp_whatever_the_frames_gaps);
     return UNITY_END();
 }

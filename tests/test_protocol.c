@@ -550,54 +550,69 @@ void test_store_response_fields_and_flag(void)
     TEST_ASSERT_EQUAL_UINT8((uint8_t)EPAC_PARAM_K, r.bad_param_id);
 }
 
-/* SetForce: the DLC, NaN/Inf and the DBC's range are the layer's checks,
- * each counted by its reason and flagged; a valid frame goes to the drive,
- * which refuses it outside the force mode and while disabled (state) and
- * takes it in the force mode, enabled (accepted, f_d set). */
+/* SetForce: the DLC (4, protocol 6's frame without the rate, is one of the
+ * wrong ones), NaN/Inf and the DBC's range of either signal are the layer's
+ * checks, each counted by its reason and flagged; a valid frame goes to the
+ * drive, which refuses it outside the force mode and while disabled (state)
+ * and takes it in the force mode, enabled (accepted, f_d and its rate set). */
 void test_set_force_validated_then_the_drive_decides(void)
 {
     uint8_t d[8] = {0};
-    struct epac_can_set_force_t m = {.force = 12.0f};
-    TEST_ASSERT_EQUAL_INT(4, epac_can_set_force_pack(d, &m, sizeof(d)));
-    receive(NODE, EPAC_CMD_SET_FORCE, 3u, d, 0u);
-    receive(NODE, EPAC_CMD_SET_FORCE, 5u, d, 0u);
+    struct epac_can_set_force_t m = {.force = 12.0f, .force_rate = 0.0f};
+    TEST_ASSERT_EQUAL_INT(8, epac_can_set_force_pack(d, &m, sizeof(d)));
+    receive(NODE, EPAC_CMD_SET_FORCE, 4u, d, 0u);
+    receive(NODE, EPAC_CMD_SET_FORCE, 7u, d, 0u);
     TEST_ASSERT_EQUAL_UINT32(2u, proto.counters.rej_dlc);
-    receive(NODE, EPAC_CMD_SET_FORCE, 4u, d, 0u);   /* adaptive mode */
+    receive(NODE, EPAC_CMD_SET_FORCE, 8u, d, 0u);   /* adaptive mode */
     TEST_ASSERT_EQUAL_UINT32(1u, proto.counters.rej_state);
     static const float bad[] = {NAN, INFINITY, -INFINITY};
     for (size_t i = 0; i < sizeof(bad) / sizeof(bad[0]); i++) {
         m.force = bad[i];
         (void)epac_can_set_force_pack(d, &m, sizeof(d));
-        receive(NODE, EPAC_CMD_SET_FORCE, 4u, d, 0u);
+        receive(NODE, EPAC_CMD_SET_FORCE, 8u, d, 0u);
+        m.force = 12.0f;
+        m.force_rate = bad[i];
+        (void)epac_can_set_force_pack(d, &m, sizeof(d));
+        receive(NODE, EPAC_CMD_SET_FORCE, 8u, d, 0u);
+        m.force_rate = 0.0f;
     }
-    TEST_ASSERT_EQUAL_UINT32(3u, proto.counters.rej_not_finite);
+    TEST_ASSERT_EQUAL_UINT32(6u, proto.counters.rej_not_finite);
     m.force = EPAC_CAN_SET_FORCE_FORCE_MAX * 1.01f;
     (void)epac_can_set_force_pack(d, &m, sizeof(d));
-    receive(NODE, EPAC_CMD_SET_FORCE, 4u, d, 0u);
+    receive(NODE, EPAC_CMD_SET_FORCE, 8u, d, 0u);
     m.force = -EPAC_CAN_SET_FORCE_FORCE_MAX * 1.01f;
     (void)epac_can_set_force_pack(d, &m, sizeof(d));
-    receive(NODE, EPAC_CMD_SET_FORCE, 4u, d, 0u);
-    TEST_ASSERT_EQUAL_UINT32(2u, proto.counters.rej_range);
-    TEST_ASSERT_EQUAL_UINT32(8u, proto.counters.rx_rejected);
+    receive(NODE, EPAC_CMD_SET_FORCE, 8u, d, 0u);
+    m.force = 12.0f;
+    m.force_rate = EPAC_CAN_SET_FORCE_FORCE_RATE_MAX * 1.01f;
+    (void)epac_can_set_force_pack(d, &m, sizeof(d));
+    receive(NODE, EPAC_CMD_SET_FORCE, 8u, d, 0u);
+    m.force_rate = -1.0f;   /* the DBC's range starts at 0 */
+    (void)epac_can_set_force_pack(d, &m, sizeof(d));
+    receive(NODE, EPAC_CMD_SET_FORCE, 8u, d, 0u);
+    TEST_ASSERT_EQUAL_UINT32(4u, proto.counters.rej_range);
+    TEST_ASSERT_EQUAL_UINT32(13u, proto.counters.rx_rejected);
     TEST_ASSERT_TRUE((proto.hb_flags & EPAC_HBF_RX_REJECTED) != 0u);
     /* the force mode: refused while disabled, taken enabled */
     cfg.mode = EPAC_MODE_FORCE;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_init(&drive, &cfg, &dcfg, NULL));
-    m.force = EPAC_CAN_SET_FORCE_FORCE_MAX;   /* the range's end is in it */
+    m.force = EPAC_CAN_SET_FORCE_FORCE_MAX;   /* the ranges' ends are in them */
+    m.force_rate = EPAC_CAN_SET_FORCE_FORCE_RATE_MAX;
     (void)epac_can_set_force_pack(d, &m, sizeof(d));
-    receive(NODE, EPAC_CMD_SET_FORCE, 4u, d, 0u);
+    receive(NODE, EPAC_CMD_SET_FORCE, 8u, d, 0u);
     TEST_ASSERT_EQUAL_UINT32(2u, proto.counters.rej_state);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, epac_drive_command(&drive, EPAC_DRIVE_CMD_ENABLE));
-    receive(NODE, EPAC_CMD_SET_FORCE, 4u, d, 0u);
+    receive(NODE, EPAC_CMD_SET_FORCE, 8u, d, 0u);
     TEST_ASSERT_EQUAL_UINT32(1u, proto.counters.rx_accepted);
     TEST_ASSERT_FLOAT_WITHIN(0.0f, EPAC_CAN_SET_FORCE_FORCE_MAX, drive.app.fd_n);
+    TEST_ASSERT_FLOAT_WITHIN(0.0f, EPAC_CAN_SET_FORCE_FORCE_RATE_MAX, drive.app.fd_rate_n_per_s);
     /* and SetVelocity is refused there */
     uint8_t sv[8] = {0};
     const struct epac_can_set_velocity_t v = {.vd = 0.5f, .vd_dot = 0.0f};
     (void)epac_can_set_velocity_pack(sv, &v, sizeof(sv));
     receive(NODE, EPAC_CMD_SET_VELOCITY, 8u, sv, 0u);
     TEST_ASSERT_EQUAL_UINT32(3u, proto.counters.rej_state);
-    TEST_ASSERT_EQUAL_UINT32(10u, proto.counters.rx_rejected);
+    TEST_ASSERT_EQUAL_UINT32(15u, proto.counters.rx_rejected);
 }
 
 /* The firmware's command ids, statuses, operations and constraint codes

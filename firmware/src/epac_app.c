@@ -34,6 +34,13 @@ static epac_status_t check_config(const epac_config_f32_t *cfg, epac_param_id_t 
     return epac_config_validate_f32(cfg, bad_param);
 }
 
+/* No force set-point: f_d = 0, taken at once (every enable, disable, stop). */
+static void clear_force(epac_app_t *app)
+{
+    app->fd_n = 0.0f;
+    app->fd_rate_n_per_s = 0.0f;
+}
+
 /* Everything but the position, the measured velocity and the motion
  * settings (a_max, enc_res, travel) from a checked config. */
 static epac_status_t build(epac_app_t *app, const epac_config_f32_t *cfg,
@@ -42,7 +49,8 @@ static epac_status_t build(epac_app_t *app, const epac_config_f32_t *cfg,
     app->cfg = *cfg;
     app->vd_used_m_per_s = 0.0f;
     app->vd_dot_used_m_per_s2 = 0.0f;
-    app->fd_n = 0.0f;
+    clear_force(app);
+    app->fd_used_n = 0.0f;
     app->enabled = false;
     app->u_n = 0.0f;
     app->events = 0u;
@@ -173,21 +181,45 @@ static bool force_leaves_travel(const epac_app_t *app, float pos, float v, float
     return leaves_travel(app, pos, v_hi) || leaves_travel(app, pos, v_lo);
 }
 
-epac_status_t epac_app_set_force(epac_app_t *app, float f_n)
+epac_status_t epac_app_set_force(epac_app_t *app, float f_n, float f_rate_n_per_s)
 {
     EPAC_ASSERT(app != NULL);
     if (app->cfg.mode != EPAC_MODE_FORCE) {
         return EPAC_ERR_STATE;
     }
-    if (!isfinite(f_n)) {
+    if (!isfinite(f_n) || !isfinite(f_rate_n_per_s)) {
         return EPAC_ERR_NOT_FINITE;
+    }
+    if (f_rate_n_per_s < 0.0f) {
+        return EPAC_ERR_RANGE;
     }
     if (force_leaves_travel(app, epac_app_position_m(app), app->v_meas_m_per_s,
                             limit_force(app, f_n))) {
         return EPAC_ERR_RANGE;
     }
     app->fd_n = f_n;
+    app->fd_rate_n_per_s = f_rate_n_per_s;
     return EPAC_OK;
+}
+
+/* The force set-point this tick: the last one's moved toward f_d by at
+ * most its rate times dt (a ramp the drive runs at its own ticks), or f_d
+ * itself at a rate of 0. */
+static float force_in_use(const epac_app_t *app)
+{
+    const float rate = app->fd_rate_n_per_s;
+    if (!(rate > 0.0f)) {
+        return app->fd_n;
+    }
+    const float step = rate * app->cfg.dt_s;
+    const float from = app->fd_used_n;
+    if (app->fd_n > from + step) {
+        return from + step;
+    }
+    if (app->fd_n < from - step) {
+        return from - step;
+    }
+    return app->fd_n;
 }
 
 epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,
@@ -217,7 +249,7 @@ void epac_app_enable(epac_app_t *app, bool enable)
         epac_setpoint_start_f32(&app->sp, app->v_meas_m_per_s);
     }
     app->enabled = enable;
-    app->fd_n = 0.0f;   /* never an old force set-point */
+    clear_force(app);   /* never an old force set-point */
     if (!enable) {
         app->u_n = 0.0f;
         (void)epac_hal_motor_force(0.0f);
@@ -227,7 +259,7 @@ void epac_app_enable(epac_app_t *app, bool enable)
 void epac_app_stop(epac_app_t *app, float a_m_per_s2)
 {
     EPAC_ASSERT(app != NULL && a_m_per_s2 > 0.0f);
-    app->fd_n = 0.0f;
+    clear_force(app);
     epac_setpoint_stop_f32(&app->sp, app->v_meas_m_per_s, a_m_per_s2);
 }
 
@@ -272,14 +304,27 @@ epac_status_t epac_app_tick(epac_app_t *app)
         st = read_position(app);
     }
     const bool force_mode = app->cfg.mode == EPAC_MODE_FORCE;
+    /* the force set-point this tick (its ramp moves on every tick); at
+     * |v| >= v_max none that pushes further out (the force mode's speed
+     * limit, flagged as the velocity limit) */
+    app->fd_used_n = (force_mode && app->enabled && !app->sp.ramp) ? force_in_use(app) : 0.0f;
+    if (force_mode && !app->sp.ramp) {
+        app->sp.limited = 0u;
+        if (st == EPAC_OK && app->cfg.v_max_m_per_s > 0.0f &&
+            fabsf(v) >= app->cfg.v_max_m_per_s && app->fd_used_n * v > 0.0f) {
+            app->fd_used_n = 0.0f;
+            app->sp.limited = EPAC_SP_LIMITED_V;
+        }
+    }
     if (st == EPAC_OK) {
         app->v_meas_m_per_s = v;
         /* a travel limit: brake now if the axis could not stop inside later */
         if (app->enabled && !app->sp.ramp &&
             (force_mode ? force_leaves_travel(app, epac_app_position_m(app), v,
-                                              limit_force(app, app->fd_n))
+                                              limit_force(app, app->fd_used_n))
                         : leaves_travel(app, epac_app_position_m(app), v))) {
-            app->fd_n = 0.0f;
+            clear_force(app);
+            app->fd_used_n = 0.0f;
             epac_setpoint_stop_f32(&app->sp, v, app->travel.a_brake_m_per_s2);
             app->events |= EPAC_APP_EV_TRAVEL;
             app->counters.travel_stops++;
@@ -308,7 +353,8 @@ epac_status_t epac_app_tick(epac_app_t *app)
             st = EPAC_ERR_OVERSPEED;
             epac_compensator_skip_f32(&app->comp);   /* 0 N over this period */
         } else if (app->enabled && by_force) {
-            st = epac_compensator_force_step_f32(&app->comp, v, app->fd_n, app->cfg.dt_s, NULL);
+            st = epac_compensator_force_step_f32(&app->comp, v, app->fd_used_n, app->cfg.dt_s,
+                                                 NULL);
             if (st == EPAC_OK) {
                 force = app->comp.out.u_n;
             } else {

@@ -354,7 +354,7 @@ epac_status_t epac_drive_set_velocity(epac_drive_t *d, float vd_m_per_s, float v
     return st;
 }
 
-epac_status_t epac_drive_set_force(epac_drive_t *d, float f_n)
+epac_status_t epac_drive_set_force(epac_drive_t *d, float f_n, float f_rate_n_per_s)
 {
     EPAC_ASSERT(d != NULL);
     if (d->state != EPAC_STATE_OPERATION_ENABLED || !force_mode(d)) {
@@ -362,7 +362,7 @@ epac_status_t epac_drive_set_force(epac_drive_t *d, float f_n)
          * would not be used (and an Enable starts from 0 N) */
         return EPAC_ERR_STATE;
     }
-    const epac_status_t st = epac_app_set_force(&d->app, f_n);
+    const epac_status_t st = epac_app_set_force(&d->app, f_n, f_rate_n_per_s);
     if (st == EPAC_OK) {
         d->last_setvel_us = epac_hal_time_us();   /* feeds the watchdog as SetVelocity does */
     }

@@ -179,13 +179,14 @@ static rx_result_t rx_set_force(epac_drive_t *d, const epac_can_frame_t *f)
     }
     struct epac_can_set_force_t msg;
     (void)epac_can_set_force_unpack(&msg, f->data, f->dlc);
-    if (!isfinite(msg.force)) {
+    if (!isfinite(msg.force) || !isfinite(msg.force_rate)) {
         return RX_NOT_FINITE;
     }
-    if (!epac_can_set_force_force_is_in_range(msg.force)) {
+    if (!epac_can_set_force_force_is_in_range(msg.force) ||
+        !epac_can_set_force_force_rate_is_in_range(msg.force_rate)) {
         return RX_RANGE;
     }
-    return rx_result(epac_drive_set_force(d, msg.force));
+    return rx_result(epac_drive_set_force(d, msg.force, msg.force_rate));
 }
 
 static rx_result_t rx_param_read(epac_protocol_t *p, epac_txq_t *q, const epac_drive_t *d,

@@ -16,8 +16,8 @@
  *   13    the parameter store: present or not, writes failing or not, one
  *         bit of the stored record flipped; or a restart of the drive (its
  *         init loads the store)
- *   11    a valid SetVelocity with a float from the input (exact bits); in
- *         the force mode a SetForce of a float from the input
+ *   11    a valid SetVelocity with two floats from the input (exact bits);
+ *         in the force mode a SetForce of two (the force and its rate)
  *   12    a ParamWrite of parameter (byte < 128) with a float value (4
  *         bytes); a byte >= 128 is an atomic set's frame instead (bits 6-5):
  *         0 a ParamStage of parameter (bits 5-0) with a float value, 1 a
@@ -336,9 +336,9 @@ static void setvel(float vd, float vd_dot)
     inject(&f);
 }
 
-static void setforce(float f_n)
+static void setforce(float f_n, float f_rate_n_per_s)
 {
-    const epac_can_frame_t f = drive_check_set_force_frame(NODE, f_n);
+    const epac_can_frame_t f = drive_check_set_force_frame(NODE, f_n, f_rate_n_per_s);
     inject(&f);
 }
 
@@ -440,7 +440,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         } else if (op == 11u) {
             const float vd = take_float(&in);
             if (force_mode) {
-                setforce(vd);
+                setforce(vd, take_float(&in));
             } else {
                 setvel(vd, take_float(&in));
             }

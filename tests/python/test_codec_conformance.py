@@ -283,14 +283,22 @@ def test_batch_decoder_equals_cantools_on_random_payloads():
 
 
 def test_set_force_is_the_frame_the_firmware_takes():
-    """SetForce (cmd 17): the master's frame of one float32 Force [N], DLC 4,
-    the range the firmware checks (epac_can_limits.h) +-1e6 N; the random
-    round trips above cover it with every other message."""
+    """SetForce (cmd 17): the master's frame of two float32s, Force [N] and
+    ForceRate [N/s] (the drive ramps its set-point to Force at that rate),
+    DLC 8, the ranges the firmware checks (epac_can_limits.h) +-1e6 N and
+    0 to 1e8 N/s; the random round trips above cover it with every other
+    message."""
     m = DB.get_message_by_name("SetForce")
-    assert m.frame_id == 0x20 | 17 and m.length == 4 and m.senders == ["Master"]
-    (sig,) = m.signals
-    assert (sig.name, sig.start, sig.length, sig.is_float, sig.unit) == ("Force", 0, 32, True, "N")
-    assert (sig.minimum, sig.maximum) == (-1e6, 1e6)
-    assert m.decode(m.encode({"Force": -12.5})) == {"Force": -12.5}
+    assert m.frame_id == 0x20 | 17 and m.length == 8 and m.senders == ["Master"]
+    force, rate = m.signals
+    assert (force.name, force.start, force.length, force.is_float, force.unit) == \
+        ("Force", 0, 32, True, "N")
+    assert (rate.name, rate.start, rate.length, rate.is_float, rate.unit) == \
+        ("ForceRate", 32, 32, True, "N/s")
+    assert (force.minimum, force.maximum) == (-1e6, 1e6)
+    assert (rate.minimum, rate.maximum) == (0, 1e8)
+    assert m.decode(m.encode({"Force": -12.5, "ForceRate": 250.0})) == \
+        {"Force": -12.5, "ForceRate": 250.0}
     limits = (GEN / "epac_can_limits.h").read_text()
+    assert "#define EPAC_CAN_SET_FORCE_FORCE_RATE_MAX (100000000.0f)" in limits
     assert "#define EPAC_CAN_SET_FORCE_FORCE_MAX (1000000.0f)" in limits

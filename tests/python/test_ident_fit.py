@@ -188,6 +188,70 @@ def test_the_drive_clock_comes_from_the_telemetry_seq():
     assert same is s and rate1 == 1.0
 
 
+def drive_slew(frames_t, frames_f, frames_r, n_ticks, tick):
+    """The force of each tick as the drive takes SetForce frames (the force
+    mode's law, epac_app.h): from the first tick at or after a frame, the
+    set-point in use moves toward its force by at most its rate a tick (0:
+    at once)."""
+    u = np.zeros(n_ticks)
+    first = np.ceil(np.asarray(frames_t) / tick - 1e-9).astype(int)
+    f = 0.0
+    for i in range(n_ticks):
+        j = int(np.searchsorted(first, i, side="right")) - 1
+        if j >= 0:
+            target, rate = frames_f[j], frames_r[j]
+            step = rate * tick
+            f = target if rate == 0.0 else (min(f + step, target) if target >= f
+                                            else max(f - step, target))
+        u[i] = f
+    return u
+
+
+def test_a_ramp_the_drive_runs_is_rebuilt_at_every_tick():
+    """Protocol 7's frames carry the rate the drive ramps its force set-point
+    at, toward the frame's force: a master asking for a ramp to 60 N at
+    200 N/s (frames ten ticks apart, some 3.3 ticks late), down to 20 N at
+    500 N/s, then 0 N at once (the drop at an onset), each sample five
+    ticks apart: the forces are rebuilt tick for tick, the ramp's start and
+    its landing inside a bracket included; the same samples read as a
+    staircase (no rates) are off by up to a sample's rise."""
+    tick, every = 1e-3, 5
+    n_ticks = 600
+    late = 3.3e-3 * (np.arange(60) % 3 == 1)
+    frames_t = 0.0123 + np.arange(0, 600, 10)[:60] * tick + late
+    frames_f = np.where(frames_t < 0.4, 60.0, np.where(frames_t < 0.5431, 20.0, 0.0))
+    frames_r = np.where(frames_t < 0.4, 200.0, np.where(frames_t < 0.5431, 500.0, 0.0))
+    frames_t = np.concatenate([[0.0071], frames_t])
+    frames_f = np.concatenate([[0.0], frames_f])
+    frames_r = np.concatenate([[0.0], frames_r])
+    truth = drive_slew(frames_t, frames_f, frames_r, n_ticks, tick)
+    assert truth.max() == pytest.approx(60.0) and truth[-1] == 0.0
+    tb = np.arange(0, n_ticks, every) * tick
+    ub = truth[::every]
+    u = ident_fit.tick_forces(tb, ub, every, frames_t, frames_f, tick, frames_r)
+    assert u.size == (tb.size - 1) * every + 1
+    assert np.array_equal(u[::every], ub)
+    err = np.abs(u - truth[:u.size])
+    assert np.max(err) < 1e-9, (np.max(err), int(np.argmax(err)))
+    stair = ident_fit.tick_forces(tb, ub, every, frames_t, frames_f, tick)
+    assert np.max(np.abs(stair - truth[:stair.size])) > 2 * 200.0 * tick
+
+
+def test_force_windows_end_where_the_force_is_back_at_0_at_once():
+    """A force window runs from the last 0 N frame before the force leaves
+    0 to the frame that brings it back at once: a frame asking for 0 N at a
+    rate (a ramp down the drive runs) stays inside it; a frame gap starts a
+    new one; without rates (protocol 6) every 0 N frame ends one."""
+    t = np.arange(12) * 0.01
+    f = np.array([0.0, 0.0, 50.0, 50.0, 0.0, 0.0, 0.0, 0.0, 30.0, 30.0, 0.0, 0.0])
+    r = np.array([0.0, 0.0, 100.0, 100.0, 100.0, 100.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    assert ident_fit.force_windows(t, f, r) == [(t[1], t[5]), (t[7], t[9])]
+    assert ident_fit.force_windows(t, f) == [(t[1], t[3]), (t[7], t[9])]
+    gap = t.copy()
+    gap[8:] += 1.0
+    assert ident_fit.force_windows(gap, f, r) == [(t[1], t[5]), (gap[8], gap[9])]
+
+
 def test_the_force_of_every_tick_is_rebuilt_from_the_samples_and_the_frames():
     """The force mode holds each set-point until the next (a staircase whose
     steps fall between the telemetry's samples, five ticks apart): each

@@ -160,13 +160,13 @@ const char *drive_check_tick(drive_check_t *c, const epac_node_t *n, bool clear_
     return NULL;
 }
 
-epac_can_frame_t drive_check_set_force_frame(unsigned node, float f_n)
+epac_can_frame_t drive_check_set_force_frame(unsigned node, float f_n, float f_rate_n_per_s)
 {
     epac_can_frame_t f;
     memset(&f, 0, sizeof(f));
     f.id = EPAC_CAN_ID(node, EPAC_CMD_SET_FORCE);
     f.dlc = EPAC_CAN_SET_FORCE_LENGTH;
-    const struct epac_can_set_force_t m = {.force = f_n};
+    const struct epac_can_set_force_t m = {.force = f_n, .force_rate = f_rate_n_per_s};
     (void)epac_can_set_force_pack(f.data, &m, sizeof(f.data));
     return f;
 }

@@ -64,8 +64,8 @@ void drive_check_init(drive_check_t *c);
 const char *drive_check_tick(drive_check_t *c, const epac_node_t *n, bool clear_fault_seen,
                              bool estop_seen);
 
-/* A SetForce frame of f_n [N] for node, DLC 4 (the drive tests' and the
- * fuzz target's one way to build it). */
-epac_can_frame_t drive_check_set_force_frame(unsigned node, float f_n);
+/* A SetForce frame of f_n [N] and its rate [N/s] for node, the DBC's DLC
+ * (the drive tests' and the fuzz target's one way to build it). */
+epac_can_frame_t drive_check_set_force_frame(unsigned node, float f_n, float f_rate_n_per_s);
 
 #endif /* DRIVE_CHECK_H */

@@ -85,7 +85,7 @@ void send_command(unsigned node, uint8_t command)
 
 void send_force(float f_n, uint8_t dlc)
 {
-    epac_can_frame_t fr = drive_check_set_force_frame(NODE, f_n);
+    epac_can_frame_t fr = drive_check_set_force_frame(NODE, f_n, 0.0f);
     fr.dlc = dlc;
     inject(&fr);
 }

@@ -55,7 +55,8 @@ void ticks(int n);
 epac_can_frame_t mk(unsigned node, unsigned cmd, uint8_t dlc);
 void send_command(unsigned node, uint8_t command);
 void send_setvel(float vd, float vd_dot);
-/* A SetForce of f [N] with DLC dlc (the DBC's is 4). */
+/* A SetForce of f [N], no rate, with DLC dlc (the DBC's is
+ * EPAC_CAN_SET_FORCE_LENGTH). */
 void send_force(float f, uint8_t dlc);
 void send_param_write(uint8_t id, float value);
 /* The last frame sent with cmd id `cmd` (within the fake's ring), or NULL. */

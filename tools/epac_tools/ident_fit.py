@@ -453,11 +453,14 @@ MASS_OUTLIER_MIN_REL = 0.05
 FORCE_GAP_S = 0.1
 
 
-def force_windows(t: np.ndarray, f: np.ndarray) -> list[tuple[float, float]]:
+def force_windows(t: np.ndarray, f: np.ndarray,
+                  rate: np.ndarray | None = None) -> list[tuple[float, float]]:
     """The time windows [s, on the series' clock] of the force segments:
-    stretches of the master's SetForce frames (times t, forces f: the
-    series' tF and force), split where the force set-point comes back to 0
-    (each segment starts and ends at rest at 0 N)."""
+    stretches of the master's SetForce frames (times t, forces f and the
+    rates the drive ramps to them at: the series' tF, force, force_rate),
+    split where the force set-point comes back to 0 at once (each segment
+    starts and ends at rest at 0 N; a frame asking for 0 N at a rate is a
+    ramp down inside the segment)."""
     if t.size == 0:
         return []
     windows = []
@@ -465,7 +468,8 @@ def force_windows(t: np.ndarray, f: np.ndarray) -> list[tuple[float, float]]:
     for i in range(1, t.size + 1):
         gap = i == t.size or t[i] - t[i - 1] > FORCE_GAP_S
         # a segment ends where the set-point is back at 0 after being off it
-        back = (i < t.size and f[i] == 0.0 and np.any(f[start:i] != 0.0))
+        back = (i < t.size and f[i] == 0.0 and (rate is None or rate[i] == 0.0)
+                and np.any(f[start:i] != 0.0))
         if gap or back:
             nz = np.flatnonzero(f[start:i] != 0.0)
             if nz.size:
@@ -507,29 +511,75 @@ def find_breakaways(s: dict, windows) -> list[Breakaway]:
         if idx.size == 0:
             continue
         t_on = float(s["tA"][idx[0]])
-        rise = (s["tF"] >= t0) & (s["tF"] <= t_on)
-        rate = abs(float(np.polyfit(s["tF"][rise], s["force"][rise], 1)[0])) \
+        # the rate of the drive's own force (the frames of a ramp the drive
+        # runs all ask for its end)
+        rise = (s["tB"] >= t0) & (s["tB"] <= t_on)
+        rate = abs(float(np.polyfit(s["tB"][rise], s["u"][rise], 1)[0])) \
             if np.count_nonzero(rise) > 2 else 0.0
         out.append(Breakaway(t0, t_on, float(_at(s["tB"], s["u"], np.array([t_on]))[0]), rate))
     return out
 
 
+def _slew(f0: float, target: float, rate: float, tick: float, n: int) -> np.ndarray:
+    """n ticks of the drive's force set-point from f0 toward target at rate
+    [N/s] (0: at once): the force mode's law (epac_app.h)."""
+    if not rate > 0.0:
+        return np.full(n, target)
+    k = np.arange(1, n + 1, dtype=float)
+    step = rate * tick
+    return np.where(target >= f0, np.minimum(f0 + step * k, target),
+                    np.maximum(f0 - step * k, target))
+
+
 def tick_forces(tb: np.ndarray, ub: np.ndarray, every: int, tf: np.ndarray,
-                ff: np.ndarray, tick: float) -> np.ndarray:
+                ff: np.ndarray, tick: float, frate: np.ndarray | None = None) -> np.ndarray:
     """The force [N] of every control tick from the first telemetry sample
     tb[0] to the last (every ticks a sample), from the samples' forces ub
     (the drive's U at tb, on the drive's clock) and the master's set-points
-    ff at tf: the force mode holds a set-point until the next (a staircase),
-    so where two samples differ it changed at one tick in between, taken at
-    the set-point's frame (the first tick after it; its time carries the
-    bus's jitter, so it is held inside the samples' bracket), or, without a
-    frame of that value there, at the bracket's middle."""
+    ff at tf with the rates frate [N/s] the drive ramps to them at (0 or
+    None, as in protocol 6's frames: at once).  Where two samples differ,
+    the drive's law runs from the earlier sample's force with the set-point
+    in force there; where the frames show another set-point coming inside
+    the bracket, from the tick whose ramp lands nearest the later sample
+    (a frame's time carries the bus's jitter).  Without rates the mode
+    holds each set-point until the next (a staircase): the step is taken
+    at the set-point's frame (the first tick after it, held inside the
+    samples' bracket), or, without a frame of that value there, at the
+    bracket's middle."""
     n = tb.size
     u = np.repeat(ub[:-1], every)
     u = np.concatenate([u, ub[-1:]])
     scale = max(float(np.max(np.abs(ub))), 1e-9)
+    rated = frate is not None and tf.size > 0 and bool(np.any(frate > 0.0))
+
+    def command_at(t: float) -> tuple[float, float] | None:
+        last = int(np.searchsorted(tf, t, side="right")) - 1
+        return (float(ff[last]), float(frate[last])) if last >= 0 else None
+
     for k in np.flatnonzero(ub[1:] != ub[:-1]):
         lo, hi = tb[k], tb[k + 1]
+        if rated:
+            old, new = command_at(lo), command_at(hi + tick)
+            if old is not None and new is not None:
+                if new == old:
+                    u[k * every + 1:(k + 1) * every] = _slew(float(ub[k]), *old, tick, every)[:-1]
+                    continue
+                # the frame's own tick breaks a tie (a step lands anywhere)
+                came = np.flatnonzero((tf > lo - tick) & (tf <= hi + tick)
+                                      & (ff == new[0]) & (frate == new[1]))
+                j_frame = int(np.clip(math.ceil((tf[came[0]] - lo) / tick - 1e-6), 1, every)) \
+                    if came.size else (every + 1) // 2
+                best, best_key = None, (math.inf, math.inf)
+                for j in range(1, every + 1):
+                    a = _slew(float(ub[k]), *old, tick, j - 1)
+                    b = _slew(float(a[-1]) if a.size else float(ub[k]), *new, tick,
+                              every - j + 1)
+                    trial = np.concatenate([a, b])
+                    key = (round(abs(float(trial[-1]) - float(ub[k + 1])), 9), abs(j - j_frame))
+                    if key < best_key:
+                        best, best_key = trial, key
+                u[k * every + 1:(k + 1) * every] = best[:-1]
+                continue
         near = np.flatnonzero((tf > lo - (hi - lo)) & (tf <= hi + tick))
         j = (every + 1) // 2
         if near.size:
@@ -566,7 +616,8 @@ def window_forces(s: dict, t0: float, t1: float, dt: float, tick: float | None):
         first = max(int(np.searchsorted(s["tB"], t0, side="right")) - 1, 0)
         ib = first + np.flatnonzero(s["tB"][first:] <= t1)
         if ib.size >= 2 and not np.any(np.abs(np.diff(s["tB"][ib]) - dt) > 0.25 * tick):
-            u = tick_forces(s["tB"][ib], s["u"][ib], every, s["tF"], s["force"], tick)
+            u = tick_forces(s["tB"][ib], s["u"][ib], every, s["tF"], s["force"], tick,
+                            s.get("force_rate"))
             return u, tick, every, ib
     grid = np.arange(t0, t1, dt)
     return np.interp(grid, s["tB"], s["u"]), dt, 1, None
@@ -848,7 +899,7 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
     # the force windows, once: the output-error fit's segments (a
     # break-away window up to the onset of sliding: the pre-sliding curve to
     # f_M, bent where eq. (7)'s blend begins, at k_ba f_M)
-    windows = force_windows(s["tF"], s["force"])
+    windows = force_windows(s["tF"], s["force"], s.get("force_rate"))
     bks = find_breakaways(s, windows)
     dt = float(np.median(np.diff(s["tB"]))) if s["tB"].size > 1 else 1e-3
     onset = {b.t0: b.t_onset - ONSET_BEFORE_S for b in bks}

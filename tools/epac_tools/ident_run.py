@@ -14,7 +14,9 @@ Steps (docs/tools.md "epac-ident"):
    moving the axis to each segment's start first when it drifted; then,
    with f_m from the holds streamed so far, the force segments (ramps and a
    reversal at rest, ``ident.force_profile``) as SetForce frames in the
-   drive's force mode, each ended early at the first sign of sliding (a
+   drive's force mode (each straight piece asked for as its end force at
+   its rate: the drive runs the ramps, ``force_frames``), each from rest
+   and ended early at the first sign of sliding (a
    drive whose DBC has no force mode: they are skipped, and run.json says
    so);
 4. stop at the end, or at once on a fault, a travel-limit brake, a lost
@@ -402,6 +404,38 @@ def _stream(args, link: Link, watch: _Watch, seg, lim, info: dict, entry: dict,
     return why
 
 
+#: SetForce at 0 N, at once
+ZERO_FORCE = {"Force": 0.0, "ForceRate": 0.0}
+
+
+def force_frames(f: np.ndarray, rate_hz: float) -> list:
+    """SetForce frames for the forces f [N] due at rate_hz, the profile cut
+    into its straight pieces: each frame of a piece asks for the piece's
+    last force at the piece's rate [N/s] (the drive ramps its set-point
+    there itself, at its own ticks: a frame that comes late or early
+    changes nothing inside a ramp, and the watchdog is fed as before); a
+    force that does not change, and the last, at once (rate 0)."""
+    f = np.asarray(f, dtype=float)
+    n = f.size
+    if n == 0:
+        return []
+    slope = np.diff(f) * rate_hz
+    out = []
+    k = 0
+    while k < n - 1:
+        j = k
+        tol = 1e-6 * max(abs(slope[k]), 1e-3 * rate_hz * max(float(np.max(np.abs(f))), 1e-9))
+        while j + 1 < n - 1 and abs(slope[j + 1] - slope[k]) <= tol:
+            j += 1
+        rate = abs(float(slope[k]))
+        for _ in range(k, j + 1):
+            out.append(("SetForce", {"Force": float(f[j + 1]) if rate > 0.0 else float(f[k]),
+                                     "ForceRate": rate}))
+        k = j + 1
+    out.append(("SetForce", {"Force": float(f[-1]), "ForceRate": 0.0}))
+    return out
+
+
 def _rest(args, link: Link, watch: _Watch, info: dict, entry: dict,
           label: str) -> str | None:
     """0 N on the drive's deadlines until the axis is at rest (REST_M over
@@ -426,7 +460,7 @@ def _rest(args, link: Link, watch: _Watch, info: dict, entry: dict,
 
     t0 = watch.drive_now()
     n = max(1, int(REST_MAX_S * args.rate))
-    why = _paced(args, link, watch, [("SetForce", {"Force": 0.0})] * n, info, entry,
+    why = _paced(args, link, watch, [("SetForce", ZERO_FORCE)] * n, info, entry,
                  label + " (to rest)", stop_early=still)
     if why is not None:
         return why
@@ -479,15 +513,15 @@ def _stream_force(args, link: Link, watch: _Watch, seg, fc_n: float, info: dict,
             state["slid"] = abs(v) > BREAKAWAY_V or abs(x - x0) > BREAKAWAY_M
         return state["slid"]
 
-    why = _paced(args, link, watch, [("SetForce", {"Force": float(q)}) for q in f], info,
-                 entry, label, stop_early=slid)
+    why = _paced(args, link, watch, force_frames(f, args.rate), info, entry, label,
+                 stop_early=slid)
     if why is not None:
         return why
     if state["slid"] and breakaway:
         entry["status"] = f"done: slid at {state['last']:.4g} N"
         if seg.kind == "breakaway":
             info.setdefault("onsets_n", []).append((seg.duration_s, state["last"]))
-        rest = [("SetForce", {"Force": 0.0})] * max(1, int(BREAKAWAY_REST_S * args.rate))
+        rest = [("SetForce", ZERO_FORCE)] * max(1, int(BREAKAWAY_REST_S * args.rate))
         return _paced(args, link, watch, rest, info, entry, label + " (at rest)")
     if seg.kind == "creep":
         entry["status"] = f"done: no sliding up to {float(np.max(np.abs(f))):.4g} N"
@@ -499,10 +533,10 @@ def _stream_force(args, link: Link, watch: _Watch, seg, fc_n: float, info: dict,
     if state["slid"]:
         entry["status"] = f"break-away at {state['last']:.4g} N: ended early"
         n_down = max(1, int(BREAKAWAY_RAMP_S * args.rate))
-        down = [("SetForce", {"Force": state["last"] * (1.0 - j / n_down)})
-                for j in range(1, n_down + 1)]
+        down = force_frames(np.array([state["last"] * (1.0 - j / n_down)
+                                      for j in range(1, n_down + 1)]), args.rate)
         return _paced(args, link, watch, down, info, entry, label + " (back to 0)")
-    link.send("SetForce", args.node, {"Force": 0.0})
+    link.send("SetForce", args.node, ZERO_FORCE)
     return None
 
 
@@ -690,7 +724,7 @@ def _to_mode(args, link: Link, watch: _Watch, mode: str) -> None:
     param_access(link, node, link.proto.param_ids["mode"], float(MODE_CODES[mode]),
                  args.timeout)
     if mode == "force":
-        _enable(args, link, watch, "SetForce", {"Force": 0.0})
+        _enable(args, link, watch, "SetForce", ZERO_FORCE)
     else:
         _enable(args, link, watch)
 
@@ -704,7 +738,7 @@ def _to_force_mode(args, link: Link, watch: _Watch) -> None:
     wall_rate = args.rate * args.clock_rate
     for k in range(int(FORCE_SETTLE_S * args.rate)):
         time.sleep(max(0.0, t0 + k / wall_rate - time.perf_counter()))
-        link.send("SetForce", node, {"Force": 0.0})
+        link.send("SetForce", node, ZERO_FORCE)
 
 
 def _stream_segments(args, link: Link, watch: _Watch, segs, lim, info: dict,

@@ -40,6 +40,10 @@ STATE_SHADES = {0: ("#b0b0b0", "SwitchOnDisabled"), 1: ("#9be39b", "OperationEna
                 4: ("#80b0ff", "Stopping")}
 
 
+#: the SetForce frame of protocol 6: the force alone [bytes]
+FORCE_V6_LENGTH = 4
+
+
 def series_from_log(path, db, node: Optional[int] = None, warn=None, progress=None,
                     origin: str = "first") -> dict:
     """Telemetry and states of one node as numpy arrays (t in s after the
@@ -49,8 +53,9 @@ def series_from_log(path, db, node: Optional[int] = None, warn=None, progress=No
     lists of frames. Keys: tA, v, vd (TelemetryA), tB, u, ahat (B), tC,
     zhat (C), tD, pos (D; pos NaN where the port has no position), seqA,
     seqB, seqD (each sample's telemetry Seq, shared by its A..D frames: the
-    drive's own sample clock), tF, force (the master's SetForce frames to the
-    node), params [(t, ParamId, Value)] (the node's ParamResponses with
+    drive's own sample clock), tF, force, force_rate (the master's SetForce
+    frames to the node: the force and its rate, 0 in a protocol 6 frame),
+    params [(t, ParamId, Value)] (the node's ParamResponses with
     Status Ok, read or write: the values in force from t on), states
     [(t, State code)] at each change (TelemetryD's where the log has them,
     else the heartbeats' and the Command frames'), states_source
@@ -59,7 +64,8 @@ def series_from_log(path, db, node: Optional[int] = None, warn=None, progress=No
     from .logio import read_batches
     dec = Decoder(db)
     cols = {k: array("d") for k in ("tA", "v", "vd", "seqA", "tB", "u", "ahat", "seqB",
-                                    "tC", "zhat", "tD", "pos", "seqD", "tF", "force")}
+                                    "tC", "zhat", "tD", "pos", "seqD", "tF", "force",
+                                    "force_rate")}
     keys = {"TelemetryA": (("tA", None), ("v", "V"), ("vd", "Vd"), ("seqA", "Seq")),
             "TelemetryB": (("tB", None), ("u", "U"), ("ahat", "AlphaHat"), ("seqB", "Seq")),
             "TelemetryC": (("tC", None), ("zhat", "ZHat")),
@@ -118,14 +124,19 @@ def series_from_log(path, db, node: Optional[int] = None, warn=None, progress=No
         for spec in (force_spec, resp_spec):
             if spec is None:
                 continue
+            # a SetForce of protocol 6 (4 bytes: the force, no rate) is read
+            # as one with the rate 0: the drive then held each force
+            least = FORCE_V6_LENGTH if spec is force_spec else spec.length
             rows = np.flatnonzero(mine & ((batch.arb & 0x1F) == (spec.frame_id & 0x1F))
-                                  & (batch.dlc >= spec.length))
+                                  & (batch.dlc >= least))
             if rows.size == 0:
                 continue
             sig = decode_arrays(spec, batch.data[rows])
             t = batch.t[rows] - t0
             if spec is force_spec:
-                for key, col in (("tF", t), ("force", sig["Force"])):
+                rate = (np.where(batch.dlc[rows] >= spec.length, sig["ForceRate"], 0.0)
+                        if "ForceRate" in sig else np.zeros(rows.size))
+                for key, col in (("tF", t), ("force", sig["Force"]), ("force_rate", rate)):
                     cols[key].frombytes(np.ascontiguousarray(col, dtype=np.float64).tobytes())
             else:
                 params.extend((float(ti), int(pid), float(val)) for ti, pid, st, val in

@@ -21,7 +21,15 @@
  *
  * The force mode (EPAC_MODE_FORCE): the force set-point f_d
  * (epac_app_set_force) is the force, within the force limit; the set-point
- * in use is 0 m/s while it drives.  The travel check then takes the
+ * in use is 0 m/s while it drives.  The force set-point in use moves
+ * toward f_d by at most the rate that came with it a tick (0: at once): a
+ * ramp the master asks for is run by the drive at its own ticks, whatever
+ * its frames' timing (a force streamed frame by frame steps at each late
+ * or early frame, and the steps ring a stiff axis's bristles).  At |v| >=
+ * v_max (when set) the set-point in use is 0 where it would push the axis
+ * further out (the speed limit of ODrive's torque mode; the sample's
+ * setpoint_limited), so a master slow to see a break-away does not run
+ * the axis into its overspeed fault.  The travel check then takes the
  * velocity the force could add before the brake takes over (f/m over
  * EPAC_APP_FORCE_LEAD_PERIODS periods, no credit for friction or for a
  * force that points the other way), and a stop ramp is tracked by the PI
@@ -72,9 +80,14 @@ typedef struct {
     epac_app_travel_t travel;     /**< travel limits */
     float vd_used_m_per_s;        /**< v_d the last tick used [m/s] */
     float vd_dot_used_m_per_s2;   /**< v̇_d the last tick used [m/s^2] */
-    float fd_n;                   /**< the force mode's set-point f_d [N] (before
-                                       the limit; 0 after every enable, disable
-                                       and stop) */
+    float fd_n;                   /**< the force mode's set-point f_d [N] as sent
+                                       (before the limit; 0 after every enable,
+                                       disable and stop) */
+    float fd_rate_n_per_s;        /**< the most the set-point in use moves
+                                       toward it a second [N/s], 0 = at once
+                                       (0 likewise) */
+    float fd_used_n;              /**< the force set-point the last tick used
+                                       [N] (the ramp's, before the limit) */
     bool enabled;                 /**< force is 0 N unless enabled */
     float v_meas_m_per_s;         /**< last measured velocity [m/s] */
     float u_n;                    /**< force commanded at the last tick [N] */
@@ -124,13 +137,15 @@ void epac_app_set_motion(epac_app_t *app, float a_max_m_per_s2, float enc_res_m,
 epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,
                                     float vd_dot_m_per_s2);
 
-/** The force mode's force set-point f_d [N] (clipped to the force limit
- *  where it is applied), used from the next tick on.  Refused, the old one
- *  kept: EPAC_ERR_STATE outside EPAC_MODE_FORCE; EPAC_ERR_NOT_FINITE; with
- *  travel limits and a known position, a force under which the axis at its
- *  measured velocity could no longer stop inside the travel (the tick's
- *  check, epac_app.h) (EPAC_ERR_RANGE). */
-epac_status_t epac_app_set_force(epac_app_t *app, float f_n);
+/** The force mode's force set-point f_d [N] and the rate [N/s] at which
+ *  the set-point in use goes to it (0: at once), from the next tick on;
+ *  the force is the set-point in use clipped to the force limit.  Refused,
+ *  the old one kept: EPAC_ERR_STATE outside EPAC_MODE_FORCE;
+ *  EPAC_ERR_NOT_FINITE (either); EPAC_ERR_RANGE for a negative rate and,
+ *  with travel limits and a known position, for a force f_d under which
+ *  the axis at its measured velocity could no longer stop inside the
+ *  travel (the tick's check, epac_app.h). */
+epac_status_t epac_app_set_force(epac_app_t *app, float f_n, float f_rate_n_per_s);
 
 /** Enable (resets the estimator and starts the set-point in use from the
  *  measured velocity) or disable (force 0 N at once); either way the force

@@ -303,14 +303,15 @@ epac_status_t epac_drive_command(epac_drive_t *d, epac_drive_cmd_t cmd);
  *  inside the travel from: refused, nothing changes. */
 epac_status_t epac_drive_set_velocity(epac_drive_t *d, float vd_m_per_s, float vd_dot_m_per_s2);
 
-/** The force mode's force set-point f_d [N] (from the next tick on; applied
- *  within the force limit, epac_app_set_force); feeds the watchdog as
+/** The force mode's force set-point f_d [N] and the rate [N/s] at which
+ *  the set-point in use goes to it (0: at once; from the next tick on,
+ *  applied within the force limit, epac_app_set_force); feeds the watchdog as
  *  epac_drive_set_velocity does.  EPAC_ERR_STATE unless OPERATION_ENABLED
  *  in the force mode (an Enable starts from f_d = 0, and a stop ramps the
  *  velocity whatever the master sends), EPAC_ERR_NOT_FINITE, or
- *  EPAC_ERR_RANGE for a force under which the axis could no longer stop
- *  inside the travel: refused, nothing changes. */
-epac_status_t epac_drive_set_force(epac_drive_t *d, float f_n);
+ *  EPAC_ERR_RANGE for a negative rate or a force under which the axis
+ *  could no longer stop inside the travel: refused, nothing changes. */
+epac_status_t epac_drive_set_force(epac_drive_t *d, float f_n, float f_rate_n_per_s);
 
 /** The value in force of any parameter; EPAC_ERR_UNKNOWN_PARAM. */
 epac_status_t epac_drive_param_read(const epac_drive_t *d, epac_param_id_t id, float *value);
