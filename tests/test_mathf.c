@@ -1,8 +1,9 @@
 /*
  * test_mathf.c - firmware/src/epac_mathf.c: epac_expf against double exp
  * (the stated relative bound on a dense grid over the whole normal range,
- * around 0 float by float, and the edges), and epac_fminf / epac_roundf
- * against the C library's fminf / roundf, special values included.
+ * around 0 float by float, and the edges), epac_fminf / epac_roundf
+ * against the C library's fminf / roundf, special values included, and
+ * epac_towardf by hand.
  */
 #include "unity.h"
 
@@ -26,6 +27,7 @@ void test_expf_exact_and_special_values(void);
 void test_expf_edges(void);
 void test_fminf_matches_libm(void);
 void test_roundf_matches_libm(void);
+void test_towardf_moves_by_at_most_its_step(void);
 
 void setUp(void)
 {
@@ -185,6 +187,25 @@ void test_roundf_matches_libm(void)
     }
 }
 
+/* epac_towardf: a step up or down, never past the target, the target
+ * itself within a step or with a step of 0 only when already there. */
+void test_towardf_moves_by_at_most_its_step(void)
+{
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 1.5f, epac_towardf(1.0f, 3.0f, 0.5f));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 0.5f, epac_towardf(1.0f, -3.0f, 0.5f));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 3.0f, epac_towardf(2.8f, 3.0f, 0.5f));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, -3.0f, epac_towardf(-2.8f, -3.0f, 0.5f));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 1.0f, epac_towardf(1.0f, 3.0f, 0.0f));
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 3.0f, epac_towardf(3.0f, 3.0f, 0.0f));
+    float x = 0.0f;
+    for (int k = 0; k < 30; k++) {
+        const float next = epac_towardf(x, 1.0f, 0.1f);
+        TEST_ASSERT_TRUE(next >= x && next <= 1.0f && next - x <= 0.1f + 1e-7f);
+        x = next;
+    }
+    TEST_ASSERT_FLOAT_WITHIN(TOL_EXACT, 1.0f, x);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -195,5 +216,6 @@ int main(void)
     RUN_TEST(test_expf_edges);
     RUN_TEST(test_fminf_matches_libm);
     RUN_TEST(test_roundf_matches_libm);
+    RUN_TEST(test_towardf_moves_by_at_most_its_step);
     return UNITY_END();
 }

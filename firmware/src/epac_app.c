@@ -211,15 +211,7 @@ static float force_in_use(const epac_app_t *app)
     if (!(rate > 0.0f)) {
         return app->fd_n;
     }
-    const float step = rate * app->cfg.dt_s;
-    const float from = app->fd_used_n;
-    if (app->fd_n > from + step) {
-        return from + step;
-    }
-    if (app->fd_n < from - step) {
-        return from - step;
-    }
-    return app->fd_n;
+    return epac_towardf(app->fd_used_n, app->fd_n, rate * app->cfg.dt_s);
 }
 
 epac_status_t epac_app_set_setpoint(epac_app_t *app, float vd_m_per_s,

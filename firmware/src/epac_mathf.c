@@ -54,6 +54,18 @@ float epac_fminf(float a, float b)
     return (b < a || a != a) ? b : a;
 }
 
+float epac_towardf(float x, float target, float step)
+{
+    const float d = target - x;
+    if (d > step) {
+        return x + step;
+    }
+    if (d < -step) {
+        return x - step;
+    }
+    return target;
+}
+
 float epac_roundf(float x)
 {
     const float ax = fabsf(x);

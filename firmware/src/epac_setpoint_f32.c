@@ -6,6 +6,7 @@
 #include <stddef.h>
 #include "epac/epac_config.h"
 #include "epac/epac_setpoint.h"
+#include "epac/epac_mathf.h"
 
 void epac_setpoint_configure_f32(epac_setpoint_f32_t *S, const epac_setpoint_config_t *cfg)
 {
@@ -65,19 +66,6 @@ void epac_setpoint_stop_f32(epac_setpoint_f32_t *S, float v_from_m_per_s, float 
     S->vd_m_per_s = v;
 }
 
-/* x moved toward target by at most step (>= 0) */
-static float toward(float x, float target, float step)
-{
-    const float d = target - x;
-    if (d > step) {
-        return x + step;
-    }
-    if (d < -step) {
-        return x - step;
-    }
-    return target;
-}
-
 void epac_setpoint_step_f32(epac_setpoint_f32_t *S)
 {
     EPAC_ASSERT(S != NULL);
@@ -85,7 +73,7 @@ void epac_setpoint_step_f32(epac_setpoint_f32_t *S)
     uint8_t why = 0u;
     if (S->ramp) {
         const float prev = S->vd_m_per_s;
-        const float vd = toward(prev, 0.0f, S->ramp_a_m_per_s2 * dt);
+        const float vd = epac_towardf(prev, 0.0f, S->ramp_a_m_per_s2 * dt);
         S->ad_m_per_s2 = (vd - prev) / dt;
         S->vd_m_per_s = vd;
         S->limited = EPAC_SP_RAMP;
@@ -125,7 +113,7 @@ void epac_setpoint_step_f32(epac_setpoint_f32_t *S)
     const float am = S->cfg.a_max_m_per_s2;
     if (am > 0.0f) {
         const float prev = S->vd_m_per_s;
-        const float slewed = toward(prev, vd, am * dt);
+        const float slewed = epac_towardf(prev, vd, am * dt);
         if (slewed != vd) {
             why |= EPAC_SP_LIMITED_A;
             /* the slew's own rate, not (slewed - prev) / dt: that difference

@@ -12,6 +12,7 @@ import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from live_sil import IDENT, PLANT, WAIT_S, live_sil
@@ -208,3 +209,66 @@ def test_the_run_accelerates_by_the_force_the_friction_leaves():
     assert ident_run.run_acceleration(lim, 20.0, 10.0) == pytest.approx(2.0)
     assert ident_run.run_acceleration(lim, 20.0, 60.0) == ident_run.A_RUN_MIN
     assert ident_run.run_acceleration(lim, 1e6, 1.0) == ident_run.A_RUN_MIN
+
+
+def drive_force(frames, arrive_tick, n_ticks, tick):
+    """The force of each tick as the drive takes SetForce frames arriving
+    at the given ticks (the force mode's law, epac_app.h: toward Force by at
+    most ForceRate a tick, 0 at once); frames of one tick: the last wins."""
+    f, k, out = 0.0, 0, []
+    for i in range(n_ticks):
+        while k < len(frames) and arrive_tick[k] <= i:
+            sig = frames[k][1]
+            k += 1
+        if k:
+            target, rate = sig["Force"], sig["ForceRate"]
+            step = rate * tick
+            f = target if rate == 0.0 else min(max(target, f - step), f + step)
+        out.append(f)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("kind,value,duration", [("breakaway", 5.0, 4.0),
+                                                 ("presliding", -0.95, 3.0),
+                                                 ("creep", 0.9, 12.5),
+                                                 ("reversal", 0.8, 3.0)])
+def test_force_frames_are_the_profile_whatever_the_frames_timing(kind, value, duration):
+    """force_frames cuts a segment's profile into straight pieces, each frame
+    asking for its piece's end at its rate, the last at once: frames on time
+    give the profile at every frame's slot; frames late by up to two slots,
+    skipped, or two in one tick (a loaded master) leave a ramp's forces as
+    they were once the ramp began, and every force stays inside the
+    profile's range (no overshoot past a piece's end)."""
+    from epac_tools import ident, ident_run
+    rate_hz, per = 100.0, 10                       # frames at 100 Hz, ticks at 1 kHz
+    tick = 1.0 / (rate_hz * per)
+    seg = ident.Segment(kind, "force", value, duration, 0.0, 0.0)
+    f = ident.force_profile(seg, 100.0, rate_hz, 2000.0, onset_n=300.0)
+    frames = ident_run.force_frames(f, rate_hz)
+    assert len(frames) == f.size and frames[-1][1]["ForceRate"] == 0.0
+    if kind != "reversal":
+        pieces = {(s["Force"], s["ForceRate"]) for _, s in frames}
+        assert len(pieces) <= 5, pieces           # a few pieces, not a stream
+    n = f.size * per
+    on_time = drive_force(frames, [k * per for k in range(len(frames))], n, tick)
+    # each frame's ramp lands on the profile's next value by the next slot
+    scale = max(1.0, float(np.max(np.abs(f))))
+    assert np.allclose(on_time[per - 1::per][:-1], f[1:], rtol=0.0, atol=1e-9 * scale)
+    rng = np.random.default_rng(3)
+    late = np.array([k * per + int(rng.integers(0, 2 * per)) for k in range(len(frames))])
+    late[1:] = np.maximum.accumulate(late[1:])
+    late[0] = 0                                    # the first on time
+    keep = rng.random(len(frames)) > 0.3          # 30 % skipped
+    keep[0] = keep[-1] = True
+    idx = np.flatnonzero(keep)
+    jittered = drive_force([frames[i] for i in idx], late[idx], n + 3 * per, tick)[:n]
+    lo, hi = min(0.0, float(np.min(f))), max(0.0, float(np.max(f)))
+    assert np.all(jittered >= lo - 1e-9) and np.all(jittered <= hi + 1e-9)
+    if kind in ("breakaway", "presliding"):
+        # the first piece, a ramp asked for in its first frame: the same
+        # at every tick until the next piece's first frame is due
+        first_change = next(i for i, (_, s) in enumerate(frames)
+                            if (s["Force"], s["ForceRate"]) != (frames[0][1]["Force"],
+                                                                frames[0][1]["ForceRate"]))
+        span = first_change * per
+        assert np.array_equal(jittered[:span], on_time[:span])

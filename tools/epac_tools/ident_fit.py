@@ -565,8 +565,9 @@ def tick_forces(tb: np.ndarray, ub: np.ndarray, every: int, tf: np.ndarray,
                     u[k * every + 1:(k + 1) * every] = _slew(float(ub[k]), *old, tick, every)[:-1]
                     continue
                 # the frame's own tick breaks a tie (a step lands anywhere)
-                came = np.flatnonzero((tf > lo - tick) & (tf <= hi + tick)
-                                      & (ff == new[0]) & (frate == new[1]))
+                a0 = int(np.searchsorted(tf, lo - tick, side="right"))
+                a1 = int(np.searchsorted(tf, hi + tick, side="right"))
+                came = a0 + np.flatnonzero((ff[a0:a1] == new[0]) & (frate[a0:a1] == new[1]))
                 j_frame = int(np.clip(math.ceil((tf[came[0]] - lo) / tick - 1e-6), 1, every)) \
                     if came.size else (every + 1) // 2
                 best, best_key = None, (math.inf, math.inf)
@@ -1212,7 +1213,7 @@ def plot_presliding(figs: dict, loop_path: Path, overlay_path: Path) -> bool:
     ax1.legend(fontsize=7)
     ax1.grid(True, alpha=0.3)
     fig1.tight_layout()
-    fig2.tight_layout()
+    fig2.tight_layout(rect=(0.0, 0.0, 1.0, 0.985))   # the suptitle above the axes
     fig1.savefig(loop_path, dpi=100)
     fig2.savefig(overlay_path, dpi=100)
     plt.close(fig1)

@@ -420,17 +420,17 @@ def force_frames(f: np.ndarray, rate_hz: float) -> list:
     if n == 0:
         return []
     slope = np.diff(f) * rate_hz
+    # slopes that differ by float rounding only are one piece
+    tol = 1e-9 * rate_hz * max(float(np.max(np.abs(f))), 1e-9)
     out = []
     k = 0
     while k < n - 1:
         j = k
-        tol = 1e-6 * max(abs(slope[k]), 1e-3 * rate_hz * max(float(np.max(np.abs(f))), 1e-9))
         while j + 1 < n - 1 and abs(slope[j + 1] - slope[k]) <= tol:
             j += 1
         rate = abs(float(slope[k]))
-        for _ in range(k, j + 1):
-            out.append(("SetForce", {"Force": float(f[j + 1]) if rate > 0.0 else float(f[k]),
-                                     "ForceRate": rate}))
+        frame = ("SetForce", {"Force": float(f[j + 1]), "ForceRate": rate})
+        out.extend([frame] * (j - k + 1))
         k = j + 1
     out.append(("SetForce", {"Force": float(f[-1]), "ForceRate": 0.0}))
     return out

@@ -1,7 +1,8 @@
 /*
  * epac_mathf.h - the few float32 functions the control tick needs, without a
  * C library call: a bounded-error exponential for the Stribeck curve
- * (eq. (23): f_ss = f_m + (f_M - f_m) exp(-(v/v_s)^2)), and fminf / roundf.
+ * (eq. (23): f_ss = f_m + (f_M - f_m) exp(-(v/v_s)^2)), fminf / roundf, and
+ * the slew step both set-point ramps take (epac_towardf).
  *
  * Why: on the Cortex-M4F newlib's expf costs about as much as the rest of a
  * compensator step, and linking it brings newlib's errno and its reentrancy
@@ -42,5 +43,10 @@ float epac_fminf(float a, float b);
  *  (C11 7.12.9.6); integers, +-INFINITY and NaN are returned as they are;
  *  the sign of x is kept (roundf(-0.3f) = -0.0f). */
 float epac_roundf(float x);
+
+/** x moved toward target by at most step (>= 0): target itself when it is
+ *  within step (the acceleration limit of epac_setpoint.h, the force mode's
+ *  ramp of epac_app.h). */
+float epac_towardf(float x, float target, float step);
 
 #endif /* EPAC_MATHF_H */
