@@ -42,6 +42,7 @@ void test_integral_removes_a_constant_load(void);
 void test_stiff_bristles_through_an_encoder(void);
 void test_a_model_sigma1_off_where_the_bristles_damp_more_than_the_loop(void);
 void test_a_light_axis_with_much_friction_reverses_on_every_noise_seed(void);
+void test_a_light_axis_with_a_model_k_ba_near_1(void);
 
 static sil_run_config_t rc;
 
@@ -514,6 +515,36 @@ void test_a_light_axis_with_much_friction_reverses_on_every_noise_seed(void)
     TEST_ASSERT_TRUE(worst * 5.0 <= pi.metrics.rms_err_m_per_s);
 }
 
+/* Plant 2035 with the model's k_ba near 1 (a narrow blend: α from 0 to 1
+ * within 10 % of F), as an identification once gave it: 0.898 against the
+ * plant's 0.628, and 0.80 with σ̂1 twice the plant's.  The bristle is stiff
+ * for the period (σ̂0 |v| dt / F = 1.7 at 0.15 m/s), ẑ overshoots its steady
+ * state a little in sliding, and the sample's ż is then -|v| or so: taken as
+ * the rate over the period (σ̂1 ż in the force), the command swung by
+ * σ̂1 |v| every few periods, and with σ̂1 2x the command's change term fed
+ * σ̂1/2 (v_n - v_n-1) forward, above m̂/dt (measured so: 0.26 and 0.20 m/s
+ * RMS; the second diverged on other noise seeds).  With the period's mean
+ * rate and the change term's gain capped (epac_robust_f32.c) both must stay
+ * below half the PI's RMS at the k_i of make compare's best on this plant
+ * (1.6e5 1/s^2); measured 2.6e-3 and 3.3e-3 against 8.1e-3. */
+void test_a_light_axis_with_a_model_k_ba_near_1(void)
+{
+    sil_run_result_t pi, narrow, both;
+    sweep_plant(&rc, &PLANT_2035, EPAC_MODE_PI, 1.6e5f, 1.0f, 7u);
+    run("sine:0.5:3", &pi);
+    sweep_plant(&rc, &PLANT_2035, EPAC_MODE_ROBUST, 9794.0f, 1.0f, 7u);
+    rc.fw.model.k_ba = 0.898f;
+    run("sine:0.5:3", &narrow);
+    sweep_plant(&rc, &PLANT_2035, EPAC_MODE_ROBUST, 9794.0f, 2.0f, 7u);
+    rc.fw.model.k_ba = 0.80f;
+    run("sine:0.5:3", &both);
+    printf("  light axis, model k_ba 0.898: robust %.3g; k_ba 0.80, sigma1 2x: %.3g; "
+           "PI k_i 1.6e5 %.3g m/s\n", narrow.metrics.rms_err_m_per_s,
+           both.metrics.rms_err_m_per_s, pi.metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(narrow.metrics.rms_err_m_per_s * 2.0 <= pi.metrics.rms_err_m_per_s);
+    TEST_ASSERT_TRUE(both.metrics.rms_err_m_per_s * 2.0 <= pi.metrics.rms_err_m_per_s);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -533,5 +564,6 @@ int main(void)
     RUN_TEST(test_stiff_bristles_through_an_encoder);
     RUN_TEST(test_a_model_sigma1_off_where_the_bristles_damp_more_than_the_loop);
     RUN_TEST(test_a_light_axis_with_much_friction_reverses_on_every_noise_seed);
+    RUN_TEST(test_a_light_axis_with_a_model_k_ba_near_1);
     return UNITY_END();
 }

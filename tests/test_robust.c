@@ -699,8 +699,9 @@ void test_projection_at_the_bounds(void)
 /* The step after a lost sample (unprimed, estimates and s kept), by hand
  * from its own outputs: ẑ = s/σ̂0, e_o = 0, and u = m̂ a_cmd + f̂ + dt/2
  * (σ̂0 ż + σ̂2 a_cmd) with a_ff = v̇_d (no change of v̇_d or ż counted across
- * the gap), ż = v - α |v| s / F, F = f̂_m at 1 m/s, and a_cmd = a_ff -
- * (k + (σ̂1 (1 - α |s| / F) + σ̂2) / m̂) ṽ (the axis's damping left to it). */
+ * the gap), f̂ = s + σ̂1 ż g(x1) + σ̂2 v (the period's mean ż), ż = v - α |v|
+ * s / F, x1 = σ̂0 dt α |v| / F, F = f̂_m at 1 m/s, and a_cmd = a_ff - (k +
+ * (σ̂1 (1 - α |s| / F) g(x1) + σ̂2) / m̂) ṽ (the axis's damping left to it). */
 void test_unprimed_step_after_a_lost_sample_by_hand(void)
 {
     epac_robust_out_f32_t out;
@@ -724,10 +725,15 @@ void test_unprimed_step_after_a_lost_sample_by_hand(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, out.e_o_m_per_s);
     const double zdot = (double)y - (double)out.alpha * (double)y * (double)s / (double)th[EPAC_ROB_FC];
     const double dz_dv = 1.0 - (double)out.alpha * fabs((double)s) / (double)th[EPAC_ROB_FC];
-    const double damp = (double)th[EPAC_ROB_SIGMA1] * dz_dv + (double)th[EPAC_ROB_SIGMA2];
+    /* the period's mean ż: ż g(x1), x1 = σ̂0 dt α |v| / F */
+    const double x1 = (double)th[EPAC_ROB_SIGMA0] * 1.0e-3 * (double)out.alpha * (double)y /
+                      (double)th[EPAC_ROB_FC];
+    const double g1 = (1.0 + 0.5 * x1) / (1.0 + x1 * (1.0 + 0.5 * x1));
+    const double damp = (double)th[EPAC_ROB_SIGMA1] * dz_dv * g1 + (double)th[EPAC_ROB_SIGMA2];
     const double a_cmd = (double)vdd -
                          (100.0 + damp / (double)th[EPAC_ROB_MASS]) * ((double)y - (double)vd);
-    const double f_hat = (double)s + (double)th[EPAC_ROB_SIGMA1] * zdot + (double)th[EPAC_ROB_SIGMA2] * (double)y;
+    const double f_hat = (double)s + (double)th[EPAC_ROB_SIGMA1] * zdot * g1 +
+                         (double)th[EPAC_ROB_SIGMA2] * (double)y;
     const double f_bar = f_hat + 0.5e-3 * ((double)th[EPAC_ROB_SIGMA0] * zdot +
                                            (double)th[EPAC_ROB_SIGMA2] * a_cmd);
     const double u_want = (double)th[EPAC_ROB_MASS] * a_cmd + f_bar;
@@ -761,8 +767,13 @@ void test_bristle_step_in_sliding_by_hand(void)
     TEST_ASSERT_FLOAT_WITHIN(1e-6f * fabsf(R.psi_sigma0_m), R.psi_sigma0_m * (1.0f - c),
                              R.phi_prev[EPAC_ROB_SIGMA0]);
     TEST_ASSERT_FLOAT_WITHIN(1e-6f, R.psi_fc - c * (R.psi_fc - r), R.phi_prev[EPAC_ROB_FC]);
-    /* ż = v - q s at this sample (v = 1) */
-    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 1.0f - R.q_prev * R.s_n, R.phi_prev[EPAC_ROB_SIGMA1]);
+    /* ż = v - q s at this sample (v = 1); σ̂1's the period's mean of it,
+     * ż g(x), x = σ̂0 q dt */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 1.0f - R.q_prev * R.s_n, R.zdot_prev);
+    const double xq = (double)th[EPAC_ROB_SIGMA0] * (double)R.q_prev * 1.0e-3;
+    const double gq = (1.0 + 0.5 * xq) / (1.0 + xq * (1.0 + 0.5 * xq));
+    TEST_ASSERT_TRUE(gq < 0.9999);   /* apart from ż by more than the tolerance */
+    TEST_ASSERT_FLOAT_WITHIN(1e-6f, (float)((double)R.zdot_prev * gq), R.phi_prev[EPAC_ROB_SIGMA1]);
     TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 1.0f, R.phi_prev[EPAC_ROB_SIGMA2]);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 2.0f, 2.0f, 0.0f, u, false, &out));
     /* α of the step: eqs. (6)-(7) at the implicit-Euler predictor's end

@@ -10,6 +10,7 @@ import json
 import signal
 import subprocess
 import time
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -166,6 +167,35 @@ def test_a_lost_bus_stops_the_run_and_leaves_a_readable_log(live, tmp_path):
     from epac_tools.logio import read_batches
     frames = sum(len(b) for b in read_batches(log))
     assert frames > 1000
+
+
+@pytest.mark.parametrize("protocol", [6, 1])
+def test_a_drive_of_an_older_protocol_is_refused_before_anything_is_written(
+        tmp_path, capsys, protocol):
+    """A drive whose SetForce has no ForceRate (protocol 6 and before) would
+    refuse the run's 8-byte SetForce by its length: the run says so from the
+    drive's Version and stops before it writes a parameter or enables."""
+    from test_master import PROTO, FakeDrive
+    from epac_tools import ident
+    from epac_tools.errors import EXIT_DRIVE
+    channel = "epac_" + uuid.uuid4().hex[:8]
+    drive = FakeDrive(channel, node=NODE, protocol=protocol)
+    drive.start()
+    try:
+        code = ident.run(["run", "-i", "virtual", "-c", channel, "--node", str(NODE),
+                          "--travel=-0.2:0.2", "--force-max", "500", "--v-max", "0.5",
+                          "--timeout", "2", "-q", "-o", str(tmp_path / "id")])
+    finally:
+        drive.stop()
+    err = capsys.readouterr().err
+    assert code == EXIT_DRIVE, err
+    assert f"protocol {protocol}; epac-ident run needs protocol 7 or later" in err
+    asked = [PROTO.decode(m).name for m in drive.received if PROTO.decode(m) is not None]
+    assert "VersionQuery" in asked
+    assert not {"ParamWrite", "Command", "SetVelocity", "SetForce"} & set(asked), asked
+    assert drive.state == 0                  # never enabled
+    info = json.loads((tmp_path / "id" / "run.json").read_text())
+    assert "protocol" in info["stop_reason"], info
 
 
 @pytest.mark.parametrize("extra,flag", [

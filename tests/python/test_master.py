@@ -48,7 +48,8 @@ class FakeDrive(threading.Thread):
     def __init__(self, channel, node=1, *, state=0, fault=0,
                  heartbeat_s=0.1, telemetry_hz=100.0, watchdog_s=1.0,
                  v_error=0.0, skip_seq=(), telemetry_always=False,
-                 refuse=None, wait_for_peer=True, quiet_after_disable=False):
+                 refuse=None, wait_for_peer=True, quiet_after_disable=False,
+                 protocol=1):
         super().__init__(daemon=True)
         self.channel = channel
         self.node = node
@@ -63,6 +64,7 @@ class FakeDrive(threading.Thread):
         self.refuse = dict(refuse or {})
         self.wait_for_peer = wait_for_peer
         self.quiet_after_disable = quiet_after_disable
+        self.protocol = protocol            # Version's ProtocolVersion
         self.params = {pid: 1.0 for pid in PROTO.param_names}
         self.params[PID["watchdog_ms"]] = 100.0
         self.params[PID["telemetry_hz"]] = telemetry_hz
@@ -199,7 +201,7 @@ class FakeDrive(threading.Thread):
                                                "Bound": 0.0})
         elif dec.name == "VersionQuery":
             self._send("Version", {"FwMajor": 1, "FwMinor": 2, "FwPatch": 3,
-                                   "ProtocolVersion": 1, "NodeId": self.node,
+                                   "ProtocolVersion": self.protocol, "NodeId": self.node,
                                    "Numeric": 0, "DeviceType": 0x4550})
 
     # -- thread ------------------------------------------------------------

@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from . import ident, ident_fit
-from .commands import (_sigterm_as_interrupt, command_and_confirm, describe_state,
+from .commands import (_sigterm_as_interrupt, ask, command_and_confirm, describe_state,
                        param_access, wait_alive)
 from .errors import (EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_DRIVE, EXIT_INTERRUPTED,
                      EXIT_OK, EXIT_SILENT, BadInput, ToolError)
@@ -51,6 +51,14 @@ from .protocol import (load_dbc, STATE_DISABLED, STATE_ENABLED, STATE_FAULT, STA
                        MODE_CODES, MODE_NAMES, Decoded)
 
 PROG = "epac-ident run"
+
+#: the oldest protocol whose SetForce carries ForceRate (the drive runs the
+#: force ramps, firmware/protocol/epac.dbc); a drive of an older one refuses
+#: the run's 8-byte SetForce by its length, and its watchdog would fault the
+#: force segments
+FORCE_RATE_PROTOCOL = 7
+#: Version's DeviceType of an epac drive ("EP")
+EPAC_DEVICE_TYPE = 0x4550
 
 #: heartbeats that may be missed before the run stops (the drive's own
 #: watchdog stops it sooner when the master's frames stop reaching it)
@@ -204,6 +212,22 @@ def _require_disabled(link: Link, node: int, hb: Decoded) -> None:
     raise ToolError(EXIT_DRIVE, f"node {node} is {describe_state(link.proto, hb)}; the run "
                                 f"configures the drive, so it must be SwitchOnDisabled: "
                                 f"epac-master {fix} --node {node} first")
+
+
+def _require_protocol(link: Link, node: int, timeout: float) -> dict:
+    """The drive's Version: an epac drive of FORCE_RATE_PROTOCOL or later,
+    else an error that says which it is (asked before anything is written)."""
+    s = ask(link, node, "VersionQuery", "Version", timeout).signals
+    fw = f"{s['FwMajor']}.{s['FwMinor']}.{s['FwPatch']}"
+    if s["DeviceType"] != EPAC_DEVICE_TYPE:
+        raise ToolError(EXIT_DRIVE, f"node {node} is not an epac drive (device type "
+                                    f"0x{s['DeviceType']:04X})")
+    if s["ProtocolVersion"] < FORCE_RATE_PROTOCOL:
+        raise ToolError(EXIT_DRIVE, f"node {node} runs firmware {fw}, protocol "
+                                    f"{s['ProtocolVersion']}; epac-ident run needs protocol "
+                                    f"{FORCE_RATE_PROTOCOL} or later (SetForce with ForceRate): "
+                                    f"flash firmware 0.9.0 or later")
+    return {"firmware": fw, "protocol": s["ProtocolVersion"]}
 
 
 def _position(watch: _Watch, node: int, timeout: float) -> float:
@@ -928,6 +952,7 @@ def run(args: argparse.Namespace) -> int:
         with _sigterm_as_interrupt():
             try:
                 _require_disabled(link, node, wait_alive(link, node, args.timeout))
+                info["drive"] = _require_protocol(link, node, args.timeout)
                 run_values = _drive_clock(args, link, watch, info)
                 mode_pi = next(k for k, v in MODE_NAMES.items() if v == "pi")
                 saved = _set_params(link, node, dict({
