@@ -516,17 +516,17 @@ void test_a_light_axis_with_much_friction_reverses_on_every_noise_seed(void)
 }
 
 /* Plant 2035 with the model's k_ba near 1 (a narrow blend: α from 0 to 1
- * within 10 % of F), as an identification once gave it: 0.898 against the
- * plant's 0.628, and 0.80 with σ̂1 twice the plant's.  The bristle is stiff
- * for the period (σ̂0 |v| dt / F = 1.7 at 0.15 m/s), ẑ overshoots its steady
- * state a little in sliding, and the sample's ż is then -|v| or so: taken as
- * the rate over the period (σ̂1 ż in the force), the command swung by
- * σ̂1 |v| every few periods, and with σ̂1 2x the command's change term fed
- * σ̂1/2 (v_n - v_n-1) forward, above m̂/dt (measured so: 0.26 and 0.20 m/s
- * RMS; the second diverged on other noise seeds).  With the period's mean
- * rate and the change term's gain capped (epac_robust_f32.c) both must stay
+ * within 10 % of F), as identifications gave it: 0.898 against the plant's
+ * 0.628, and 0.80 with σ̂1 twice the plant's.  The bristle is stiff for the
+ * period (σ̂0 |v| dt / F = 1.7 at 0.15 m/s).  With the bristle predictor's
+ * rate from the last sample's extrapolated speed, a sliding bristle's
+ * prediction fell short of its steady state where the axis did not follow
+ * the command, α fell in the narrow blend, the bristle step overshot to
+ * 2 F / (α0 + α1) and the force swung every few periods: measured 0.26 and
+ * 0.20 m/s RMS (the second diverged at 1.8 s on noise seed 1).  With the
+ * measured mean speed in the predictor (epac_robust_f32.c) both must stay
  * below half the PI's RMS at the k_i of make compare's best on this plant
- * (1.6e5 1/s^2); measured 2.6e-3 and 3.3e-3 against 8.1e-3. */
+ * (1.6e5 1/s^2); measured 1.5e-3 and 2.7e-3 against 8.1e-3. */
 void test_a_light_axis_with_a_model_k_ba_near_1(void)
 {
     sil_run_result_t pi, narrow, both;

@@ -45,6 +45,7 @@ void test_presliding_sensitivities(void);
 void test_clipped_force_freezes_adaptation(void);
 void test_slow_motion_freezes_adaptation(void);
 void test_encoder_mean_velocity_by_hand(void);
+void test_encoder_predictor_rate_is_the_mean_speed_by_hand(void);
 void test_feed_forward_hold_correction_and_minmod(void);
 void test_projection_holds_under_adversarial_inputs(void);
 void test_zero_gains_keep_the_model(void);
@@ -358,6 +359,46 @@ void test_encoder_mean_velocity_by_hand(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.07374f, out.e_o_m_per_s);
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, 0.11f, R.s_n);
     TEST_ASSERT_FLOAT_WITHIN(TOL_STATE, -0.37374f, out.vtilde_m_per_s);
+}
+
+/* vel_avg = 1, the bristle predictor for α: s0 + σ̂0 dt (v̄ - q0 s0) / (1 +
+ * σ̂0 dt q0) with q0 = |v̄| (α/F of the last sample), the measured mean speed,
+ * not the last sample's α |v| / F at its extrapolated v.  A stiff bristle
+ * (σ̂0 = 1e5 N/m: σ̂0 |v| dt / F = 2 at 1 m/s) slides steadily at 1 m/s;
+ * then the force applied is 10 kN off the command for two periods
+ * (a_last = 1000 m/s^2: v = y + 0.5 m/s): with the extrapolated speed the
+ * prediction would fall to 3/4 of F and α near 0 (a sliding bristle read as
+ * sticking); with the mean speed it stays at F, α = 1. */
+void test_encoder_predictor_rate_is_the_mean_speed_by_hand(void)
+{
+    zero_gains();
+    cfg.robust.vel_avg = 1.0f;
+    cfg.model.sigma0_n_per_m = 1.0e5f;
+    epac_robust_init_f32(&R, &cfg);
+    epac_robust_out_f32_t out;
+    float u = 0.0f;
+    for (int n = 0; n < 50; n++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.0f, 0.0f, u, false, &out));
+        u = out.u_cmd_n;
+    }
+    TEST_ASSERT_FLOAT_WITHIN(1e-6f, 1.0f, out.alpha);
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.0f, 0.0f, u + 1.0e4f, false, &out));
+    u = out.u_cmd_n;
+    const double s0 = (double)R.s_n;
+    const double aof0 = (double)R.aof_prev;
+    const double q_ext = (double)R.q_prev;
+    TEST_ASSERT_TRUE(q_ext > 1.2 * aof0);          /* the extrapolated speed is past 1.2 m/s */
+    TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.0f, 0.0f, u + 1.0e4f, false, &out));
+    const double sd = 1.0e5 * 1.0e-3;
+    const float s_pred = (float)(s0 + sd * (1.0 - aof0 * s0) / (1.0 + sd * aof0));
+    const float s_ext = (float)(s0 + sd * (1.0 - q_ext * s0) / (1.0 + sd * q_ext));
+    float gp = 0.0f;
+    const float v = out.v_m_per_s;
+    const float want = epac_robust_alpha_f32(&R, s_pred, v, 1.0f / 50.0f, &gp);
+    const float other = epac_robust_alpha_f32(&R, s_ext, v, 1.0f / 50.0f, &gp);
+    TEST_ASSERT_FLOAT_WITHIN(1e-6f, 1.0f, want);
+    TEST_ASSERT_TRUE(other < 0.5f);
+    TEST_ASSERT_FLOAT_WITHIN(1e-5f, want, out.alpha);
 }
 
 /* a_ff = v̇_d + minmod(Δ1, Δ0)/2.  With every other term of u fixed (m̂, f̄
@@ -699,9 +740,8 @@ void test_projection_at_the_bounds(void)
 /* The step after a lost sample (unprimed, estimates and s kept), by hand
  * from its own outputs: ẑ = s/σ̂0, e_o = 0, and u = m̂ a_cmd + f̂ + dt/2
  * (σ̂0 ż + σ̂2 a_cmd) with a_ff = v̇_d (no change of v̇_d or ż counted across
- * the gap), f̂ = s + σ̂1 ż g(x1) + σ̂2 v (the period's mean ż), ż = v - α |v|
- * s / F, x1 = σ̂0 dt α |v| / F, F = f̂_m at 1 m/s, and a_cmd = a_ff - (k +
- * (σ̂1 (1 - α |s| / F) g(x1) + σ̂2) / m̂) ṽ (the axis's damping left to it). */
+ * the gap), ż = v - α |v| s / F, F = f̂_m at 1 m/s, and a_cmd = a_ff -
+ * (k + (σ̂1 (1 - α |s| / F) + σ̂2) / m̂) ṽ (the axis's damping left to it). */
 void test_unprimed_step_after_a_lost_sample_by_hand(void)
 {
     epac_robust_out_f32_t out;
@@ -725,15 +765,10 @@ void test_unprimed_step_after_a_lost_sample_by_hand(void)
     TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 0.0f, out.e_o_m_per_s);
     const double zdot = (double)y - (double)out.alpha * (double)y * (double)s / (double)th[EPAC_ROB_FC];
     const double dz_dv = 1.0 - (double)out.alpha * fabs((double)s) / (double)th[EPAC_ROB_FC];
-    /* the period's mean ż: ż g(x1), x1 = σ̂0 dt α |v| / F */
-    const double x1 = (double)th[EPAC_ROB_SIGMA0] * 1.0e-3 * (double)out.alpha * (double)y /
-                      (double)th[EPAC_ROB_FC];
-    const double g1 = (1.0 + 0.5 * x1) / (1.0 + x1 * (1.0 + 0.5 * x1));
-    const double damp = (double)th[EPAC_ROB_SIGMA1] * dz_dv * g1 + (double)th[EPAC_ROB_SIGMA2];
+    const double damp = (double)th[EPAC_ROB_SIGMA1] * dz_dv + (double)th[EPAC_ROB_SIGMA2];
     const double a_cmd = (double)vdd -
                          (100.0 + damp / (double)th[EPAC_ROB_MASS]) * ((double)y - (double)vd);
-    const double f_hat = (double)s + (double)th[EPAC_ROB_SIGMA1] * zdot * g1 +
-                         (double)th[EPAC_ROB_SIGMA2] * (double)y;
+    const double f_hat = (double)s + (double)th[EPAC_ROB_SIGMA1] * zdot + (double)th[EPAC_ROB_SIGMA2] * (double)y;
     const double f_bar = f_hat + 0.5e-3 * ((double)th[EPAC_ROB_SIGMA0] * zdot +
                                            (double)th[EPAC_ROB_SIGMA2] * a_cmd);
     const double u_want = (double)th[EPAC_ROB_MASS] * a_cmd + f_bar;
@@ -767,13 +802,8 @@ void test_bristle_step_in_sliding_by_hand(void)
     TEST_ASSERT_FLOAT_WITHIN(1e-6f * fabsf(R.psi_sigma0_m), R.psi_sigma0_m * (1.0f - c),
                              R.phi_prev[EPAC_ROB_SIGMA0]);
     TEST_ASSERT_FLOAT_WITHIN(1e-6f, R.psi_fc - c * (R.psi_fc - r), R.phi_prev[EPAC_ROB_FC]);
-    /* ż = v - q s at this sample (v = 1); σ̂1's the period's mean of it,
-     * ż g(x), x = σ̂0 q dt */
-    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 1.0f - R.q_prev * R.s_n, R.zdot_prev);
-    const double xq = (double)th[EPAC_ROB_SIGMA0] * (double)R.q_prev * 1.0e-3;
-    const double gq = (1.0 + 0.5 * xq) / (1.0 + xq * (1.0 + 0.5 * xq));
-    TEST_ASSERT_TRUE(gq < 0.9999);   /* apart from ż by more than the tolerance */
-    TEST_ASSERT_FLOAT_WITHIN(1e-6f, (float)((double)R.zdot_prev * gq), R.phi_prev[EPAC_ROB_SIGMA1]);
+    /* ż = v - q s at this sample (v = 1) */
+    TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 1.0f - R.q_prev * R.s_n, R.phi_prev[EPAC_ROB_SIGMA1]);
     TEST_ASSERT_FLOAT_WITHIN(TOL_IDENTICAL, 1.0f, R.phi_prev[EPAC_ROB_SIGMA2]);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 2.0f, 2.0f, 0.0f, u, false, &out));
     /* α of the step: eqs. (6)-(7) at the implicit-Euler predictor's end
@@ -1234,6 +1264,7 @@ int main(void)
     RUN_TEST(test_clipped_force_freezes_adaptation);
     RUN_TEST(test_slow_motion_freezes_adaptation);
     RUN_TEST(test_encoder_mean_velocity_by_hand);
+    RUN_TEST(test_encoder_predictor_rate_is_the_mean_speed_by_hand);
     RUN_TEST(test_feed_forward_hold_correction_and_minmod);
     RUN_TEST(test_projection_holds_under_adversarial_inputs);
     RUN_TEST(test_zero_gains_keep_the_model);

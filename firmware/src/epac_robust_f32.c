@@ -157,7 +157,6 @@ void epac_robust_reset_f32(epac_robust_f32_t *S)
     S->u_cmd_prev_n = 0.0f;
     S->vd_dot_prev = 0.0f;
     S->dvd_prev = 0.0f;
-    S->zdot_prev = 0.0f;
     S->j_m_per_s2 = 0.0f;
     S->eo_lp = 0.0f;
     S->eo2_lp = 0.0f;
@@ -350,14 +349,6 @@ static EPAC_ALWAYS_INLINE float stribeck_level(const epac_robust_f32_t *S, float
     return f_level;
 }
 
-/* g(x) = (1 + x/2) / (1 + x (1 + x/2)): the L-stable step's increment
- * factor (epac_robust_step_f32, 3.), 1 at x = 0, 2/x for x >> 1 */
-static EPAC_ALWAYS_INLINE float mean_rate_factor(float x)
-{
-    const float dx = 1.0f + 0.5f * x;
-    return dx / (1.0f + x * dx);
-}
-
 /* 4.-5. of every step, the first included: the control for the coming
  * period (mean acceleration and mean friction over it: the force is held),
  * the sensitivities of this sample, the finiteness check and the state the
@@ -387,43 +378,18 @@ static EPAC_ALWAYS_INLINE epac_status_t finish_step(epac_robust_f32_t *S,
      * mean over the period) */
     const float dvd = in->vd_dot_m_per_s2 - S->vd_dot_prev;
     const float a_ff = in->vd_dot_m_per_s2 + 0.5f * minmodf(dvd, S->dvd_prev);
-    /* the bristles' mean rate over the coming period, v held: the L-stable
-     * step (below, in epac_robust_step_f32) moves s by σ̂0 dt ż g(x1) over
-     * it, x1 = σ̂0 q1 dt, so the mean of ż is ż g(x1).  In pre-sliding
-     * (q1 = 0) that is ż; for a bristle stiff for the period (x1 >> 1, the
-     * bristle at its steady state within it) it is 2/x1 of ż, and the
-     * sample's own ż would ask σ̂1 ż of a rate the bristle does not keep:
-     * with a model k_ba near 1 (a narrow blend) ẑ overshoots its steady
-     * state by a little, ż at the sample is then -|v| or so, and the
-     * command swung by σ̂1 |v| a period (plant 2035 of
-     * tests/test_closed_loop_robust.c, a model k_ba of 0.898 against the
-     * plant's 0.628: 0.26 m/s RMS with the sample's ż, 0.003 with the
-     * mean's) */
-    const float g1 = mean_rate_factor(sigma0 * in->dt_s * q1);
-    const float zdot_m = zdot * g1;
     /* the axis's own damping left to it: f̄ below is the model's friction
-     * at the measured v, whose part (σ̂1 ∂ż̄/∂v + σ̂2) ṽ would cancel the
+     * at the measured v, whose part (σ̂1 ∂ż/∂v + σ̂2) ṽ would cancel the
      * bristles' and the viscous damping of the tracking error; taken back
      * out here, so that the force is the friction at the set-point (to
      * first order) and the loop's m̂ k adds to that damping instead of
      * replacing it (epac_robust.h, "Control").  ∂ż/∂v = 1 - α |r| at fixed
      * s (ż = v - α |v| r), 1 in pre-sliding, 0 in steady sliding; g_abs is
-     * α |r| of α's own evaluation, at most 1; ż̄ = ż g(x1) */
-    const float damp_ns_per_m = sigma1 * (1.0f - g_abs) * g1 + sigma2;
+     * α |r| of α's own evaluation, at most 1 */
+    const float damp_ns_per_m = sigma1 * (1.0f - g_abs) + sigma2;
     const float a_cmd = a_ff - (S->k_per_s + damp_ns_per_m / th[EPAC_ROB_MASS]) * vtilde -
                         S->j_m_per_s2;
-    /* the change of ż̄ over the period, half of the last one's: in
-     * pre-sliding ż̄ = v, so this feeds k_ch (v_n - v_n-1) forward, and the
-     * velocity's recursion v_n+1 - v_n = (k_ch dt / m) (v_n - v_n-1) grows
-     * for k_ch dt > m.  With the half change, k_ch = σ̂1 / 2, that is a
-     * bristle damping σ̂1 > 2 m̂ / dt (2035's model of 2300 N s/m on
-     * 1.07 kg: the command diverged); so k_ch is capped at m̂ / (4 dt), the
-     * recursion's root at 1/4 */
-    const float zdot_change = zdot_m - S->phi_prev[EPAC_ROB_SIGMA1];
-    float k_ch = 0.5f * sigma1;
-    if (k_ch * in->dt_s > 0.25f * th[EPAC_ROB_MASS]) {
-        k_ch = 0.25f * th[EPAC_ROB_MASS] / in->dt_s;
-    }
+    const float zdot_change = zdot - S->phi_prev[EPAC_ROB_SIGMA1];
     /* the bristle force's mean over the period, s + dt/2 σ̂0 ż, within the
      * bound every s keeps (|s| <= f_max): a stiff bristle (σ̂0 |ż| dt far
      * above f_M) reaches its end within the period, and the straight
@@ -433,8 +399,8 @@ static EPAC_ALWAYS_INLINE epac_status_t finish_step(epac_robust_f32_t *S,
     if (fabsf(s_mean) > f_max) {
         s_mean = (s_mean > 0.0f) ? f_max : -f_max;
     }
-    const float f_bar = s_mean + sigma1 * zdot_m + sigma2 * v + h * sigma2 * a_cmd +
-                        k_ch * zdot_change;
+    const float f_bar = s_mean + sigma1 * zdot + sigma2 * v + h * sigma2 * a_cmd +
+                        0.5f * sigma1 * zdot_change;
     const float u_cmd = th[EPAC_ROB_MASS] * a_cmd + f_bar;
 
     /* 5. sensitivities of this sample: ∂(m v̇ + f)/∂θ_i (epac_robust.h); the
@@ -442,8 +408,7 @@ static EPAC_ALWAYS_INLINE epac_status_t finish_step(epac_robust_f32_t *S,
     const float c = sigma1 * lam1 * inv_sigma0;
     S->phi_prev[EPAC_ROB_SIGMA0] = S->psi_sigma0_m * (1.0f - c);
     S->phi_prev[EPAC_ROB_FC] = S->psi_fc - c * (S->psi_fc - r1);
-    S->phi_prev[EPAC_ROB_SIGMA1] = zdot_m;   /* ∂f̄/∂σ1: the mean rate */
-    S->zdot_prev = zdot;
+    S->phi_prev[EPAC_ROB_SIGMA1] = zdot;
     S->phi_prev[EPAC_ROB_SIGMA2] = v;
 
     const float zhat = s1 * inv_sigma0;
@@ -497,9 +462,7 @@ static EPAC_ALWAYS_INLINE epac_status_t first_step(epac_robust_f32_t *S,
     const float q1 = alpha * abs_v * inv_f;
     const float lam1 = sigma0 * abs_v * gp * inv_f;
     S->vd_dot_prev = in->vd_dot_m_per_s2;
-    /* ż and its period's mean as the last sample's: no change counted */
-    S->zdot_prev = v - q1 * S->s_n;
-    S->phi_prev[EPAC_ROB_SIGMA1] = S->zdot_prev * mean_rate_factor(sigma0 * in->dt_s * q1);
+    S->phi_prev[EPAC_ROB_SIGMA1] = v - q1 * S->s_n;
     S->aof_prev = alpha * inv_f;
     return finish_step(S, in, out, v, 0.0f, v - in->vd_m_per_s, q1, lam1, inv_f,
                        1.0f / sigma0, alpha, g_abs);
@@ -559,14 +522,15 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
      *    predictor's 1/(1 + x0) (α needs both first), and one for the two
      *    steps' denominators and 1/σ̂0 together.  Through an encoder the
      *    predictor's rate is the period's measured mean speed times the last
-     *    sample's α/F, as the bristle step's below: with the last sample's q
-     *    (its extrapolated |v|) a command the axis did not follow made q
-     *    large against σ̂0 |v̄| dt / F, the prediction fell short of the
-     *    steady state, and in a narrow blend (a model k_ba near 1) α fell
-     *    with it, the step then overshot to 2F / (α0 + α1): the force swung
-     *    every few periods and grew (plant 2035 with k_ba 0.898, σ̂1 2x and
-     *    f̂_M -13 %, an identification's model: diverged at 1.7 s; with the
-     *    mean speed 4.2e-3 m/s RMS, half the PI's) */
+     *    sample's α/F, as in the bristle step below.  With the last sample's
+     *    q (α |v| / F at its extrapolated |v|) a command the axis did not
+     *    follow made that rate large against σ̂0 |v̄| dt / F, the prediction
+     *    of a sliding bristle fell short of its steady state, and in a
+     *    narrow blend (a model k_ba near 1) α fell with it: the step then
+     *    overshot to 2 F / (α0 + α1), the force swung every few periods and
+     *    grew (plant 2035 of tests/test_closed_loop_robust.c with a model
+     *    k_ba of 0.898 against its 0.628: 0.26 m/s RMS against the PI's
+     *    0.0081; 0.0016 with the mean speed) */
     const float f_level = stribeck_level(S, v);   /* F >= p_min f_m0 > 0 */
     const float sd = sigma0 * dt;
     const float x0 = S->vel_avg ? sd * fabsf(vbar) * S->aof_prev : sd * S->q_prev;
@@ -629,7 +593,7 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
     }
     const float zdot1 = v - q1 * s1;
     const float r1 = s1 * inv_f;
-    const float zdot_prev = S->zdot_prev;   /* ż of the last sample */
+    const float zdot_prev = S->phi_prev[EPAC_ROB_SIGMA1];   /* ż of the last sample */
     /* ψ1 = ψ0 + dt (f̄ - λ̄ ψ0) g(y) = (ψ0 + dt f̄ dy) / den_y (as
      * 1 - y g(y) = 1 / den_y), f the forcing (ż for ∂s/∂σ0, λ r for
      * ∂s/∂f_m), the same step as s's */

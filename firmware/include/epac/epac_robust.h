@@ -361,7 +361,6 @@ typedef struct {
     float u_cmd_prev_n;     /**< force commanded for the last period [N] */
     float vd_dot_prev;      /**< v̇_d at the previous sample [m/s^2] */
     float dvd_prev;         /**< change of v̇_d at the previous sample [m/s^2] */
-    float zdot_prev;        /**< ż at the previous sample (ψ_σ's forcing) [m/s] */
     float ki_per_s2;        /**< k_i, the integral's gain [1/s^2] (0: none) */
     float ev_c;             /**< the monitor's filter coefficient dt / τ_e [-] */
     float j_max_m_per_s2;   /**< |J| limit: force_max / m0 (3e38: none) [m/s^2] */
