@@ -147,6 +147,43 @@ def test_holds_that_did_not_slide_steadily_are_left_out():
     assert 0.0 < holds[0].f_se < 0.1
 
 
+#: the steady holds of a live run of the sweep's plant 2036 (44 kg, f_m
+#: 8.48 N, f_M 22.3 N, v_s 0.35 mm/s, sigma2 1.9 N s/m): velocity [m/s],
+#: mean force [N], its standard error [N].  The slowest two hold 6.9 and
+#: 7.2 N, below f_m (the heavy axis sticks and slips at 1-2 mm/s)
+HOLDS_2036 = [
+    (-0.001039, -6.85, 0.4526), (0.001862, 7.2029, 0.4598), (0.003344, 8.0075, 0.1996),
+    (-0.003304, -8.1285, 0.6334), (0.006204, 8.364, 0.2819), (-0.006278, -8.0323, 0.2499),
+    (0.011382, 8.4403, 0.2619), (-0.011365, -8.5174, 0.4663), (0.020823, 8.7773, 0.2574),
+    (-0.020831, -8.7102, 0.2964), (0.038215, 9.0382, 0.3379), (-0.038202, -9.1445, 0.4548),
+    (0.070257, 9.1728, 0.1918), (-0.070307, -8.9013, 0.2808), (0.129321, 8.2839, 0.4384),
+    (-0.129114, -9.2118, 0.2286), (-0.100041, -8.4698, 0.2798)]
+
+
+def test_a_whole_map_without_friction_gives_way_to_the_map_beyond_the_dip():
+    """On those holds the whole map (eq. (23)) reads the low slow holds as a
+    dip upside down: f_m < 0 with a v_s beyond the holds and sigma2 91 N s/m,
+    which the plant model refuses (the output-error fit then failed and the
+    run was not fitted at all).  The map beyond the dip takes its place,
+    with f_m within 5 % of the plant's, and a note that says why."""
+    used = [ident_fit.Hold(vd=v, v=v, f=f, f_se=se, f_sd=se, t0=0.0, t1=1.0)
+            for v, f, se in HOLDS_2036]
+    whole = ident_fit.fit_holds(used)
+    assert whole.value["fc"] < 0.0
+    fit, note = ident_fit.beyond_dip_if_no_friction(used, whole)
+    assert fit.value["fc"] == pytest.approx(8.475, rel=0.05)
+    assert fit.value["fs"] == fit.value["fc"]         # the dip left to the ramps
+    assert "no friction at f_m <= 0" in note and "beyond the dip" in note
+    # the plant's own map at the same speeds and errors: kept as it is
+    model = [ident_fit.Hold(vd=v, v=v, f=math.copysign(8.475 + 13.79 * math.exp(
+        -(v / 3.504e-4) ** 2), v) + 1.917 * v, f_se=se, f_sd=se, t0=0.0, t1=1.0)
+        for v, _, se in HOLDS_2036]
+    whole = ident_fit.fit_holds(model)
+    kept, none = ident_fit.beyond_dip_if_no_friction(model, whole)
+    assert none == "" and kept is whole
+    assert kept.value["fc"] == pytest.approx(8.475, rel=0.01)
+
+
 def test_a_log_without_telemetry_is_an_error(tmp_path):
     log = tmp_path / "other.log"
     log.write_text("(1.000000) can0 123#0011223344556677\n(1.001000) can0 7FF#00\n")

@@ -729,6 +729,21 @@ def static_map(used: list[Hold]) -> StaticFit:
                        f"its part beyond the dip ({exc.message})") from None
 
 
+def beyond_dip_if_no_friction(used: list[Hold], fit: StaticFit) -> tuple[StaticFit, str]:
+    """The whole map (fit) kept unless its f_m is <= 0: then it traded f_m
+    against a bump and a sigma2 that no hold bounds (slow holds whose mean
+    force lies below f_m, a heavy axis's stick-slip at 1 mm/s, read as a dip
+    upside down), and the map beyond the dip is what the holds show; with
+    the note that says so (else '')."""
+    if not full_map(used) or fit.value["fc"] > 0.0:
+        return fit, ""
+    note = (f"the whole static map gave f_m {fit.value['fc']:.4g} N, f_M "
+            f"{fit.value['fs']:.4g} N, v_s {fit.value['vs']:.3g} m/s, sigma2 "
+            f"{fit.value['sigma2']:.4g} N s/m (no friction at f_m <= 0): the map beyond "
+            f"the dip instead")
+    return static_map_beyond_dip(used), note
+
+
 def static_map_beyond_dip(used: list[Hold]) -> StaticFit:
     """The static map's part beyond the dip (ident.fit_static_sliding) of
     the steady holds, weighed as fit_holds weighs."""
@@ -879,7 +894,10 @@ def fit_log(path: Path, db, node: Optional[int] = None, settle_m: float = 2.0e-3
     except BadInput as exc:
         raise BadInput(f"{path}: {len(used)} steady holds of {len(holds)}: {exc.message}"
                        + ("".join(f"\n  {n}" for n in notes))) from None
-    if not full_map(used):
+    fit, fallback = beyond_dip_if_no_friction(used, fit)
+    if fallback:
+        notes.append(fallback)
+    elif not full_map(used):
         notes.append(f"{len(used)} steady holds: the static map beyond the dip only (f_m, "
                      f"sigma2); f_M and v_s from the break-away ramps")
     shape_notes = []
