@@ -518,15 +518,15 @@ void test_a_light_axis_with_much_friction_reverses_on_every_noise_seed(void)
 /* Plant 2035 with the model's k_ba near 1 (a narrow blend: α from 0 to 1
  * within 10 % of F), as identifications gave it: 0.898 against the plant's
  * 0.628, and 0.80 with σ̂1 twice the plant's.  The bristle is stiff for the
- * period (σ̂0 |v| dt / F = 1.7 at 0.15 m/s).  With the bristle predictor's
- * rate from the last sample's extrapolated speed, a sliding bristle's
- * prediction fell short of its steady state where the axis did not follow
- * the command, α fell in the narrow blend, the bristle step overshot to
- * 2 F / (α0 + α1) and the force swung every few periods: measured 0.26 and
- * 0.20 m/s RMS (the second diverged at 1.8 s on noise seed 1).  With the
- * measured mean speed in the predictor (epac_robust_f32.c) both must stay
- * below half the PI's RMS at the k_i of make compare's best on this plant
- * (1.6e5 1/s^2); measured 1.5e-3 and 2.7e-3 against 8.1e-3. */
+ * period (σ̂0 |v| dt / F = 1.7 at 0.15 m/s).  Were the bristle predictor's
+ * rate the last sample's at its extrapolated speed, a sliding bristle's
+ * prediction would fall short of its steady state where the axis does not
+ * follow the command, α would fall in the narrow blend, the bristle step
+ * overshoot to 2 F / (α0 + α1) and the force swing every few periods (0.26
+ * and 0.20 m/s RMS).  With the measured mean speed in the predictor
+ * (epac_robust_f32.c) both must stay below half the PI's RMS at the k_i of
+ * make compare's best on this plant (1.6e5 1/s^2); measured 1.5e-3 and
+ * 2.7e-3 against 8.1e-3. */
 void test_a_light_axis_with_a_model_k_ba_near_1(void)
 {
     sil_run_result_t pi, narrow, both;

@@ -108,6 +108,16 @@ static epac_status_t step(epac_robust_f32_t *S, float y, float vd, float vd_dot,
     return epac_robust_step_f32(S, &in, out);
 }
 
+/* n steps of R at v = v_d = v (v̇_d = 0), each told that its own command
+ * was applied; *u is the last command */
+static void hold_speed(float v, int n, float *u, epac_robust_out_f32_t *out)
+{
+    for (int k = 0; k < n; k++) {
+        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, v, v, 0.0f, *u, false, out));
+        *u = out->u_cmd_n;
+    }
+}
+
 void test_init_coefficients(void)
 {
     static const float theta0[EPAC_ROB_NPAR] = {10.0f, 100.0f, 50.0f, 10.0f, 0.4f};
@@ -265,10 +275,7 @@ void test_steady_sliding_by_hand(void)
 {
     epac_robust_out_f32_t out;
     float u = 0.0f;
-    for (int n = 0; n < 3000; n++) {
-        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 2.0f, 2.0f, 0.0f, u, false, &out));
-        u = out.u_cmd_n;
-    }
+    hold_speed(2.0f, 3000, &u, &out);
     TEST_ASSERT_FLOAT_WITHIN(1e-3f, 50.0f, R.s_n);
     TEST_ASSERT_FLOAT_WITHIN(1e-5f, 0.5f, out.zhat_m);    /* z_ss = f_m/σ0 */
     TEST_ASSERT_FLOAT_WITHIN(1e-6f, 1.0f, out.alpha);
@@ -291,10 +298,7 @@ void test_presliding_sensitivities(void)
     float u = 0.0f;
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 0.01f, 0.01f, 0.0f, u, false, &out));
     u = out.u_cmd_n;
-    for (int n = 0; n < 1000; n++) {
-        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 0.01f, 0.01f, 0.0f, u, false, &out));
-        u = out.u_cmd_n;
-    }
+    hold_speed(0.01f, 1000, &u, &out);
     TEST_ASSERT_FLOAT_WITHIN(1e-6f, 1.0f, R.s_n);
     TEST_ASSERT_FLOAT_WITHIN(1e-8f, 0.01f, out.zhat_m);
     /* ψ_σ is a plain float sum (a sensitivity needs no compensated sum):
@@ -377,10 +381,7 @@ void test_encoder_predictor_rate_is_the_mean_speed_by_hand(void)
     epac_robust_init_f32(&R, &cfg);
     epac_robust_out_f32_t out;
     float u = 0.0f;
-    for (int n = 0; n < 50; n++) {
-        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.0f, 0.0f, u, false, &out));
-        u = out.u_cmd_n;
-    }
+    hold_speed(1.0f, 50, &u, &out);
     TEST_ASSERT_FLOAT_WITHIN(1e-6f, 1.0f, out.alpha);
     TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.0f, 0.0f, u + 1.0e4f, false, &out));
     u = out.u_cmd_n;
@@ -611,10 +612,7 @@ void test_stribeck_level_at_low_speed(void)
     epac_robust_init_f32(&R, &cfg);
     epac_robust_out_f32_t out;
     float u = 0.0f;
-    for (int n = 0; n < 5000; n++) {     /* 5 s: 10 mm, twenty z_ss */
-        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 0.002f, 0.002f, 0.0f, u, false, &out));
-        u = out.u_cmd_n;
-    }
+    hold_speed(0.002f, 5000, &u, &out); /* 5 s: 10 mm, twenty z_ss */
     const float f_want = (float)(50.0 + 150.0 * exp(-4.0));
     TEST_ASSERT_FLOAT_WITHIN(1e-3f, f_want, R.s_n);
     TEST_ASSERT_FLOAT_WITHIN(1e-8f, f_want / 1.0e5f, out.zhat_m);
@@ -785,10 +783,7 @@ void test_bristle_step_in_sliding_by_hand(void)
     epac_robust_init_f32(&R, &cfg);
     epac_robust_out_f32_t out;
     float u = 0.0f;
-    for (int n = 0; n < 450; n++) {            /* 0.45 m at 1 m/s: into the blend */
-        TEST_ASSERT_EQUAL_INT(EPAC_OK, step(&R, 1.0f, 1.0f, 0.0f, u, false, &out));
-        u = out.u_cmd_n;
-    }
+    hold_speed(1.0f, 450, &u, &out); /* 0.45 m at 1 m/s: into the blend */
     const double s0 = (double)R.s_n;
     const double q0 = (double)R.q_prev;
     TEST_ASSERT_TRUE(out.alpha > 0.2f && out.alpha < 1.0f);   /* inside the blend */

@@ -522,15 +522,14 @@ epac_status_t epac_robust_step_f32(epac_robust_f32_t *S, const epac_robust_in_f3
      *    predictor's 1/(1 + x0) (α needs both first), and one for the two
      *    steps' denominators and 1/σ̂0 together.  Through an encoder the
      *    predictor's rate is the period's measured mean speed times the last
-     *    sample's α/F, as in the bristle step below.  With the last sample's
-     *    q (α |v| / F at its extrapolated |v|) a command the axis did not
-     *    follow made that rate large against σ̂0 |v̄| dt / F, the prediction
-     *    of a sliding bristle fell short of its steady state, and in a
-     *    narrow blend (a model k_ba near 1) α fell with it: the step then
-     *    overshot to 2 F / (α0 + α1), the force swung every few periods and
-     *    grew (plant 2035 of tests/test_closed_loop_robust.c with a model
-     *    k_ba of 0.898 against its 0.628: 0.26 m/s RMS against the PI's
-     *    0.0081; 0.0016 with the mean speed) */
+     *    sample's α/F, as in the bristle step below, not the last sample's
+     *    q (α |v| / F at its extrapolated |v|): where the axis does not
+     *    follow the command that q is large against σ̂0 |v̄| dt / F, the
+     *    prediction of a sliding bristle falls short of its steady state, in
+     *    a narrow blend (a model k_ba near 1) α falls with it, and the step
+     *    then lands at 2 F / (α0 + α1), above F: the force swings every few
+     *    periods and grows (tests/test_closed_loop_robust.c,
+     *    test_a_light_axis_with_a_model_k_ba_near_1) */
     const float f_level = stribeck_level(S, v);   /* F >= p_min f_m0 > 0 */
     const float sd = sigma0 * dt;
     const float x0 = S->vel_avg ? sd * fabsf(vbar) * S->aof_prev : sd * S->q_prev;

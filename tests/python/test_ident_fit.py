@@ -163,8 +163,8 @@ HOLDS_2036 = [
 def test_a_whole_map_without_friction_gives_way_to_the_map_beyond_the_dip():
     """On those holds the whole map (eq. (23)) reads the low slow holds as a
     dip upside down: f_m < 0 with a v_s beyond the holds and sigma2 91 N s/m,
-    which the plant model refuses (the output-error fit then failed and the
-    run was not fitted at all).  The map beyond the dip takes its place,
+    which the plant model of the output-error fit refuses.  The map beyond
+    the dip takes its place,
     with f_m within 5 % of the plant's, and a note that says why."""
     used = [ident_fit.Hold(vd=v, v=v, f=f, f_se=se, f_sd=se, t0=0.0, t1=1.0)
             for v, f, se in HOLDS_2036]

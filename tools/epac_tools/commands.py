@@ -28,7 +28,7 @@ from .link import PROG, Link
 from .model import SPEC_BY_NAME, format_value
 from . import paramtree
 from .paths import numbered_lines
-from .protocol import (BROADCAST_NODE, MODE_CODES, MODE_NAMES, SAMPLE_NAMES,
+from .protocol import (BROADCAST_NODE, DEVICE_TYPE_EPAC, MODE_CODES, MODE_NAMES, SAMPLE_NAMES,
                        STATE_DISABLED, STATE_ENABLED, STATE_FAULT, STATE_QUICKSTOP,
                        STATE_STOPPING,
                        TELEMETRY_D, Decoded, Protocol, ProtocolError)
@@ -816,7 +816,7 @@ def cmd_version(args: argparse.Namespace, link: Link) -> int:
     s = _ask_node(args, link, "VersionQuery", "Version")
     numeric = _value_name(link, "Version", "Numeric", s)
     firmware = f"{s['FwMajor']}.{s['FwMinor']}.{s['FwPatch']}"
-    foreign = "" if s["DeviceType"] == 0x4550 else " (not an epac drive)"
+    foreign = "" if s["DeviceType"] == DEVICE_TYPE_EPAC else " (not an epac drive)"
     print(f"node {args.node}: firmware {firmware}, protocol {s['ProtocolVersion']}, "
           f"node id {s['NodeId']}, numeric {numeric}, device type "
           f"0x{s['DeviceType']:04X}{foreign}")

@@ -47,7 +47,7 @@ from .commands import (_sigterm_as_interrupt, ask, command_and_confirm, describe
 from .errors import (EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_DRIVE, EXIT_INTERRUPTED,
                      EXIT_OK, EXIT_SILENT, BadInput, ToolError)
 from .link import Link, open_link
-from .protocol import (load_dbc, STATE_DISABLED, STATE_ENABLED, STATE_FAULT, STATE_QUICKSTOP,
+from .protocol import (DEVICE_TYPE_EPAC, load_dbc, STATE_DISABLED, STATE_ENABLED, STATE_FAULT, STATE_QUICKSTOP,
                        MODE_CODES, MODE_NAMES, Decoded)
 
 PROG = "epac-ident run"
@@ -57,8 +57,6 @@ PROG = "epac-ident run"
 #: the run's 8-byte SetForce by its length, and its watchdog would fault the
 #: force segments
 FORCE_RATE_PROTOCOL = 7
-#: Version's DeviceType of an epac drive ("EP")
-EPAC_DEVICE_TYPE = 0x4550
 
 #: heartbeats that may be missed before the run stops (the drive's own
 #: watchdog stops it sooner when the master's frames stop reaching it)
@@ -219,7 +217,7 @@ def _require_protocol(link: Link, node: int, timeout: float) -> dict:
     else an error that says which it is (asked before anything is written)."""
     s = ask(link, node, "VersionQuery", "Version", timeout).signals
     fw = f"{s['FwMajor']}.{s['FwMinor']}.{s['FwPatch']}"
-    if s["DeviceType"] != EPAC_DEVICE_TYPE:
+    if s["DeviceType"] != DEVICE_TYPE_EPAC:
         raise ToolError(EXIT_DRIVE, f"node {node} is not an epac drive (device type "
                                     f"0x{s['DeviceType']:04X})")
     if s["ProtocolVersion"] < FORCE_RATE_PROTOCOL:

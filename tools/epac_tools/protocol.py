@@ -37,6 +37,7 @@ DBC_ENV = "EPAC_DBC"
 NODE_MIN = 1           # lowest drive node id
 NODE_MAX = 62          # highest drive node id
 BROADCAST_NODE = 63    # node id of the broadcast Command (id 0x7E0)
+DEVICE_TYPE_EPAC = 0x4550   # Version's DeviceType of an epac drive ("EP")
 CMD_MASK = 0x1F        # low 5 bits of a frame id: the command id
 NODE_SHIFT = 5         # frame id = node << NODE_SHIFT | cmd
 
