@@ -302,3 +302,83 @@ def test_force_frames_are_the_profile_whatever_the_frames_timing(kind, value, du
                                                                 frames[0][1]["ForceRate"]))
         span = first_change * per
         assert np.array_equal(jittered[:span], on_time[:span])
+
+
+class _StalledReader:
+    """A _Watch whose reader thread has stopped after the first sample: the
+    drive's clock it shows stays at 0 s; after give_up_s of wall time it
+    reports a lost heartbeat (what ends a stream that waits for samples)."""
+
+    def __init__(self, give_up_s: float):
+        self.t_end = time.perf_counter() + give_up_s
+
+    def drive_now(self) -> float:
+        return 0.0
+
+    def trouble(self, _proto, _hb_s) -> str | None:
+        return "no heartbeat: lost" if time.perf_counter() > self.t_end else None
+
+
+class _SendLog:
+    proto = None
+
+    def __init__(self):
+        self.sent: list[tuple[str, dict]] = []
+
+    def send(self, name: str, _node: int, signals: dict) -> None:
+        self.sent.append((name, dict(signals)))
+
+    def check_bus(self) -> None:
+        pass
+
+
+def paced_args():
+    from types import SimpleNamespace
+    # 100 frames a second on a drive clock that runs with the wall clock
+    return SimpleNamespace(rate=100.0, heartbeat_ms=100.0, clock_rate=1.0, quiet=True,
+                           node=NODE)
+
+
+def test_a_reader_that_lags_never_holds_the_axis_at_speed():
+    """A hold at 0.1 m/s, then its ramp down to rest, paced while the
+    reader of the drive's samples has stalled (their clock stays at 0 s):
+    the hold's frames past DRIVE_AHEAD_MAX_S wait for samples that do not
+    come, but the ramp down goes on the wall clock's schedule and reaches
+    0 m/s, and the waiting hold frames give way to it (not sent late,
+    which would hold the axis at speed for as long as the reader lags)."""
+    from epac_tools import ident_run
+    hold = [("SetVelocity", {"Vd": 0.1, "VdDot": 0.0})] * 20
+    down = [("SetVelocity", {"Vd": 0.1 * (1 - i / 20), "VdDot": -0.5}) for i in range(1, 21)]
+    link, info, entry = _SendLog(), {}, {}
+    why = ident_run._paced(paced_args(), link, _StalledReader(3.0), hold + down, info,
+                           entry, "hold")
+    assert why is None, entry
+    vd = [s["Vd"] for _, s in link.sent]
+    held = int(ident_run.DRIVE_AHEAD_MAX_S * 100.0) + 1
+    assert vd.count(0.1) <= held                   # the rest of the hold gave way
+    assert vd[-1] == 0.0                           # the ramp reached rest
+    assert all(b <= a for a, b in zip(vd, vd[1:]))
+    assert info["skipped_slots"] >= 20 - held
+    assert info["ahead_of_samples"] >= 1
+
+
+def test_frames_that_speed_the_axis_up_still_wait_for_the_drives_samples():
+    """A ramp up paced while the samples stall: no more than
+    DRIVE_AHEAD_MAX_S of it goes ahead of them, and the stream ends on the
+    lost heartbeat, not by running the ramp blind."""
+    from epac_tools import ident_run
+    up = [("SetVelocity", {"Vd": 0.005 * i, "VdDot": 0.5}) for i in range(40)]
+    link, info, entry = _SendLog(), {}, {}
+    why = ident_run._paced(paced_args(), link, _StalledReader(0.5), up, info, entry, "up")
+    assert why is not None and "lost" in why
+    assert len(link.sent) <= int(ident_run.DRIVE_AHEAD_MAX_S * 100.0) + 1
+    assert "ahead_of_samples" not in info
+
+
+def test_what_slows_the_axis():
+    from epac_tools.ident_run import slows
+    assert slows({"Vd": 0.1}, {"Vd": 0.05}) and slows({"Vd": -0.1}, {"Vd": 0.0})
+    assert slows({"Vd": 0.1}, {"Vd": -0.1})        # the other way: through rest
+    assert not slows({"Vd": 0.1}, {"Vd": 0.1}) and not slows({"Vd": 0.0}, {"Vd": -0.01})
+    assert slows({"Force": 3.0, "ForceRate": 1.0}, {"Force": 1.0, "ForceRate": 1.0})
+    assert not slows({"Force": 1.0, "ForceRate": 1.0}, {"Force": 3.0, "ForceRate": 1.0})

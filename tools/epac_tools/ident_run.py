@@ -358,13 +358,26 @@ REST_WINDOW_S = 0.2
 REST_MAX_S = 2.0
 
 
+def slows(before: dict, after: dict) -> bool:
+    """Whether the set-point after (a SetVelocity's or a SetForce's
+    signals) brings the axis nearer rest than before: a smaller speed or
+    force, or the other sign."""
+    key = "Vd" if "Vd" in after else "Force"
+    if key not in before:
+        return False
+    a, b = float(before[key]), float(after[key])
+    return abs(b) < abs(a) or a * b < 0.0
+
+
 def _paced(args, link: Link, watch: _Watch, frames, info: dict, entry: dict, label: str,
            stop_early=None) -> str | None:
     """Send frames (a list of (message, signals)) on absolute deadlines of
     the drive's clock (``_Watch.drive_now``: a drive that runs slower or
     faster than the wall clock, a live SIL behind its --rtf, is fed at its
     own pace), frame k at t0 + k / rate; a slot missed entirely is skipped,
-    never sent late.  After each frame: the drive's trouble ends the run (returned),
+    never sent late.  A frame that brings the axis nearer rest (``slows``)
+    goes on the wall clock's schedule at the drive's measured rate, never
+    held for samples that lag.  After each frame: the drive's trouble ends the run (returned),
     stop_early(k) -> True ends the stream (None returned).  A progress bar
     per call on a terminal."""
     period = 1.0 / args.rate                      # [s of the drive's clock]
@@ -372,29 +385,54 @@ def _paced(args, link: Link, watch: _Watch, frames, info: dict, entry: dict, lab
     bar = _progress(len(frames), label, args.quiet)
     t0 = watch.drive_now()
     wall0 = time.perf_counter()
+    base = t0 if t0 is not None else 0.0
+    # a frame that brings the axis nearer rest goes on the wall clock's
+    # schedule whatever the drive's samples show, and the frames before it
+    # that wait for those samples give way to it: a reader that lags
+    # behind the drive must not hold the axis at speed (at --rtf 10 a
+    # reader 0.1 s late would be a hold 1 s longer)
+    n = len(frames)
+    urgent = [k > 0 and slows(frames[k - 1][1], frames[k][1]) for k in range(n)]
+    next_urgent = [n] * (n + 1)
+    for k in range(n - 1, -1, -1):
+        next_urgent[k] = k if urgent[k] else next_urgent[k + 1]
     try:
-        for k, (name, signals) in enumerate(frames):
-            due = (t0 if t0 is not None else 0.0) + k * period
+        k = 0
+        while k < n:
+            name, signals = frames[k]
+            due = base + k * period
             while True:
                 # the wall clock at the drive's rate, held back to at most
                 # DRIVE_AHEAD_MAX_S ahead of what the drive's samples show
                 # (a drive that runs late, a live SIL that shifted its
                 # schedule, is fed at its own pace; the telemetry's own
                 # latency does not delay the frames)
-                now = (t0 if t0 is not None else 0.0) + (time.perf_counter() - wall0) \
-                    * args.clock_rate
+                wall = base + (time.perf_counter() - wall0) * args.clock_rate
                 shown = watch.drive_now()
-                if shown is not None:
-                    now = min(now, shown + DRIVE_AHEAD_MAX_S)
+                now = wall if shown is None else min(wall, shown + DRIVE_AHEAD_MAX_S)
                 if now >= due - DRIVE_LEAD_S:
                     break
+                if urgent[k] and wall >= due - DRIVE_LEAD_S:
+                    # ahead of what the samples show: run.json counts them
+                    info["ahead_of_samples"] = info.get("ahead_of_samples", 0) + 1
+                    now = wall
+                    break
+                j = next_urgent[k]
+                if j < n and wall >= base + j * period - DRIVE_LEAD_S:
+                    break                          # frame j's turn: k..j-1 give way
                 why = watch.trouble(link.proto, hb_s)
                 if why is not None:
                     entry["status"] = f"stopped: {why}"
                     return why
                 time.sleep(min((due - DRIVE_LEAD_S - now) / args.clock_rate, PACE_POLL_S))
+            j = next_urgent[k]
+            if now < due - DRIVE_LEAD_S and j < n:
+                info["skipped_slots"] = info.get("skipped_slots", 0) + (j - k)
+                k = j
+                continue
             if now - due > period:
                 info["skipped_slots"] = info.get("skipped_slots", 0) + 1
+                k += 1
                 continue
             link.send(name, args.node, signals)
             info["frames"] = info.get("frames", 0) + 1
@@ -407,6 +445,7 @@ def _paced(args, link: Link, watch: _Watch, frames, info: dict, entry: dict, lab
                 return why
             if stop_early is not None and stop_early(k):
                 return None
+            k += 1
     finally:
         if bar is not None:
             bar.close()
