@@ -198,6 +198,42 @@ def test_a_drive_of_an_older_protocol_is_refused_before_anything_is_written(
     assert "protocol" in info["stop_reason"], info
 
 
+def test_a_drive_that_never_answers_version_is_refused_before_anything_is_written(
+        tmp_path, capsys):
+    """A node that sends heartbeats but never answers VersionQuery (not an
+    epac drive, or firmware before Version): the run says so, exits as for
+    a silent node and writes nothing to the drive."""
+    from test_master import PROTO, FakeDrive
+    from epac_tools import ident
+    from epac_tools.errors import EXIT_SILENT
+
+    class NoVersion(FakeDrive):
+        def _handle(self, msg, now):
+            dec = PROTO.decode(msg)
+            if dec is not None and dec.name == "VersionQuery":
+                return
+            super()._handle(msg, now)
+
+    channel = "epac_" + uuid.uuid4().hex[:8]
+    drive = NoVersion(channel, node=NODE, protocol=7)
+    drive.start()
+    try:
+        code = ident.run(["run", "-i", "virtual", "-c", channel, "--node", str(NODE),
+                          "--travel=-0.2:0.2", "--force-max", "500", "--v-max", "0.5",
+                          "--timeout", "1", "-q", "-o", str(tmp_path / "id")])
+    finally:
+        drive.stop()
+    err = capsys.readouterr().err
+    assert code == EXIT_SILENT, err
+    assert f"node {NODE} did not answer VersionQuery" in err, err
+    asked = [PROTO.decode(m).name for m in drive.received if PROTO.decode(m) is not None]
+    assert "VersionQuery" in asked
+    assert not {"ParamWrite", "Command", "SetVelocity", "SetForce"} & set(asked), asked
+    assert drive.state == 0                  # never enabled
+    info = json.loads((tmp_path / "id" / "run.json").read_text())
+    assert "VersionQuery" in info["stop_reason"], info
+
+
 @pytest.mark.parametrize("extra,flag", [
     ({"delta": 1.5, "vs": 1e-2}, "Stribeck exponent"),
     ({"ripple": 5.0, "ripple_period": 0.01}, "force ripple"),
