@@ -169,32 +169,43 @@ def test_a_lost_bus_stops_the_run_and_leaves_a_readable_log(live, tmp_path):
     assert frames > 1000
 
 
+def refused_before_writing(drive, tmp_path, capsys, timeout_s):
+    """Run `epac-ident run` against `drive` (a FakeDrive the run must refuse)
+    and check that it asked the drive's version and then wrote nothing to it:
+    no parameter, command or set-point, never enabled. Returns the exit code,
+    stderr and run.json for the caller's own checks of the reason."""
+    from test_master import PROTO
+    from epac_tools import ident
+    drive.start()
+    try:
+        code = ident.run(["run", "-i", "virtual", "-c", drive.channel,
+                          "--node", str(NODE),
+                          "--travel=-0.2:0.2", "--force-max", "500", "--v-max", "0.5",
+                          "--timeout", str(timeout_s), "-q",
+                          "-o", str(tmp_path / "id")])
+    finally:
+        drive.stop()
+    err = capsys.readouterr().err
+    asked = [PROTO.decode(m).name for m in drive.received if PROTO.decode(m) is not None]
+    assert "VersionQuery" in asked
+    assert not {"ParamWrite", "Command", "SetVelocity", "SetForce"} & set(asked), asked
+    assert drive.state == 0                  # never enabled
+    info = json.loads((tmp_path / "id" / "run.json").read_text())
+    return code, err, info
+
+
 @pytest.mark.parametrize("protocol", [6, 1])
 def test_a_drive_of_an_older_protocol_is_refused_before_anything_is_written(
         tmp_path, capsys, protocol):
     """A drive whose SetForce has no ForceRate (protocol 6 and before) would
     refuse the run's 8-byte SetForce by its length: the run says so from the
     drive's Version and stops before it writes a parameter or enables."""
-    from test_master import PROTO, FakeDrive
-    from epac_tools import ident
+    from test_master import FakeDrive
     from epac_tools.errors import EXIT_DRIVE
-    channel = "epac_" + uuid.uuid4().hex[:8]
-    drive = FakeDrive(channel, node=NODE, protocol=protocol)
-    drive.start()
-    try:
-        code = ident.run(["run", "-i", "virtual", "-c", channel, "--node", str(NODE),
-                          "--travel=-0.2:0.2", "--force-max", "500", "--v-max", "0.5",
-                          "--timeout", "2", "-q", "-o", str(tmp_path / "id")])
-    finally:
-        drive.stop()
-    err = capsys.readouterr().err
+    drive = FakeDrive("epac_" + uuid.uuid4().hex[:8], node=NODE, protocol=protocol)
+    code, err, info = refused_before_writing(drive, tmp_path, capsys, timeout_s=2)
     assert code == EXIT_DRIVE, err
     assert f"protocol {protocol}; epac-ident run needs protocol 7 or later" in err
-    asked = [PROTO.decode(m).name for m in drive.received if PROTO.decode(m) is not None]
-    assert "VersionQuery" in asked
-    assert not {"ParamWrite", "Command", "SetVelocity", "SetForce"} & set(asked), asked
-    assert drive.state == 0                  # never enabled
-    info = json.loads((tmp_path / "id" / "run.json").read_text())
     assert "protocol" in info["stop_reason"], info
 
 
@@ -204,7 +215,6 @@ def test_a_drive_that_never_answers_version_is_refused_before_anything_is_writte
     epac drive, or firmware before Version): the run says so, exits as for
     a silent node and writes nothing to the drive."""
     from test_master import PROTO, FakeDrive
-    from epac_tools import ident
     from epac_tools.errors import EXIT_SILENT
 
     class NoVersion(FakeDrive):
@@ -214,23 +224,10 @@ def test_a_drive_that_never_answers_version_is_refused_before_anything_is_writte
                 return
             super()._handle(msg, now)
 
-    channel = "epac_" + uuid.uuid4().hex[:8]
-    drive = NoVersion(channel, node=NODE, protocol=7)
-    drive.start()
-    try:
-        code = ident.run(["run", "-i", "virtual", "-c", channel, "--node", str(NODE),
-                          "--travel=-0.2:0.2", "--force-max", "500", "--v-max", "0.5",
-                          "--timeout", "1", "-q", "-o", str(tmp_path / "id")])
-    finally:
-        drive.stop()
-    err = capsys.readouterr().err
+    drive = NoVersion("epac_" + uuid.uuid4().hex[:8], node=NODE, protocol=7)
+    code, err, info = refused_before_writing(drive, tmp_path, capsys, timeout_s=1)
     assert code == EXIT_SILENT, err
     assert f"node {NODE} did not answer VersionQuery" in err, err
-    asked = [PROTO.decode(m).name for m in drive.received if PROTO.decode(m) is not None]
-    assert "VersionQuery" in asked
-    assert not {"ParamWrite", "Command", "SetVelocity", "SetForce"} & set(asked), asked
-    assert drive.state == 0                  # never enabled
-    info = json.loads((tmp_path / "id" / "run.json").read_text())
     assert "VersionQuery" in info["stop_reason"], info
 
 
