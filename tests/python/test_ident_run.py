@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import signal
 import subprocess
+import threading
 import time
 import uuid
 from pathlib import Path
@@ -406,6 +407,149 @@ def test_frames_that_speed_the_axis_up_still_wait_for_the_drives_samples():
     assert why is not None and "lost" in why
     assert len(link.sent) <= int(ident_run.DRIVE_AHEAD_MAX_S * 100.0) + 1
     assert "ahead_of_samples" not in info
+
+
+class _VirtualTime:
+    """time for ident_run._paced: a clock that moves only when it sleeps
+    (the test's timing is the code's, whatever the host's load)."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def perf_counter(self) -> float:
+        return self.t
+
+    monotonic = perf_counter
+
+    def sleep(self, s: float) -> None:
+        self.t += max(s, 1e-4)
+
+
+class _FastAxis(_SendLog):
+    """A drive on the virtual clock whose own clock runs ``rate`` times it
+    and whose axis moves ``gain`` times as far as the SetVelocity frames
+    ask: the link the frames go to and the _Watch that reads it, its
+    samples on time.  ``sent_at``: the drive's clock at each frame."""
+
+    def __init__(self, vt: _VirtualTime, rate: float, gain: float):
+        super().__init__()
+        self.vt, self.rate, self.gain = vt, rate, gain
+        self.lock = threading.Lock()
+        self.sent_at: list[float] = []
+        self.x, self.vd, self.t_x = 0.0, 0.0, 0.0
+
+    def drive_now(self) -> float:
+        return self.vt.t * self.rate
+
+    def trouble(self, _proto, _hb_s) -> str | None:
+        return None
+
+    def _advance(self) -> None:
+        now = self.drive_now()
+        self.x += self.gain * self.vd * (now - self.t_x)
+        self.t_x = now
+
+    def position_now(self) -> tuple[float, bool]:
+        self._advance()
+        return (self.x, True)
+
+    def send(self, name: str, node: int, signals: dict) -> None:
+        self._advance()
+        super().send(name, node, signals)
+        self.sent_at.append(self.drive_now())
+        self.vd = float(signals["Vd"])
+
+
+def test_a_drive_faster_than_it_was_timed_gets_its_frames_on_its_own_clock(monkeypatch):
+    """A live SIL timed at its --rtf while its host was loaded runs twice
+    as fast once the load goes: the frames follow its samples, each sent
+    by its time on the drive's clock, not on the wall clock at the old
+    rate (which would send the ramp down of a hold ever later: a hold
+    longer than planned, into the travel's end)."""
+    from epac_tools import ident_run
+    vt = _VirtualTime()
+    monkeypatch.setattr(ident_run, "time", vt)
+    drive = _FastAxis(vt, rate=2.0, gain=1.0)
+    hold = [("SetVelocity", {"Vd": 0.1, "VdDot": 0.0})] * 20
+    down = [("SetVelocity", {"Vd": 0.1 * (1 - i / 20), "VdDot": -0.5}) for i in range(1, 21)]
+    info, entry = {}, {}
+    why = ident_run._paced(paced_args(), drive, drive, hold + down, info, entry, "hold")
+    assert why is None, entry
+    assert len(drive.sent) + info.get("skipped_slots", 0) == 40
+    assert drive.sent[-1][1]["Vd"] == 0.0
+    period = 1.0 / paced_args().rate
+    frames = hold + down
+    k = 0
+    for (_, sig), at in zip(drive.sent, drive.sent_at):
+        while frames[k][1] != sig:
+            k += 1                                 # a skipped slot
+        assert at <= k * period + period, (k, at)  # never a period late
+        k += 1
+
+
+@pytest.mark.parametrize("gain", [2.0, 0.5])
+def test_a_hold_ends_by_distance_on_an_axis_ahead_of_its_frames(monkeypatch, gain):
+    """A hold of 1 s at 0.1 m/s, then its ramp down, with plan_x (as
+    _stream gives it): on an axis that moves twice as far as its frames
+    say, the ramp down starts once it has come the plan's 0.1 m (some 50
+    frames of the hold, not 100) and runs whole to rest, counted in
+    ended_by_position; on an axis that lags (half as far) the hold runs
+    its whole time and nothing is cut."""
+    from epac_tools import ident_run
+    vt = _VirtualTime()
+    monkeypatch.setattr(ident_run, "time", vt)
+    drive = _FastAxis(vt, rate=1.0, gain=gain)
+    rate = paced_args().rate
+    hold = [("SetVelocity", {"Vd": 0.1, "VdDot": 0.0})] * 100
+    down = [("SetVelocity", {"Vd": 0.1 * (1 - i / 20), "VdDot": -0.5}) for i in range(1, 21)]
+    vd = np.array([s["Vd"] for _, s in hold + down])
+    plan_x = np.concatenate(([0.0], np.cumsum(vd)[:-1])) / rate    # VdDot 0 in the hold
+    info, entry = {}, {}
+    why = ident_run._paced(paced_args(), drive, drive, hold + down, info, entry, "hold",
+                           plan_x=plan_x)
+    assert why is None, entry
+    sent = [s["Vd"] for _, s in drive.sent]
+    assert sent[-20:] == [s["Vd"] for _, s in down]            # the whole ramp down
+    if gain > 1.0:
+        assert 45 <= sent.count(0.1) <= 55, sent.count(0.1)
+        assert info["ended_by_position"] == 1
+        assert entry["cut_s"] == pytest.approx(0.01 * (100 - sent.count(0.1)), abs=0.02)
+        # the plan's 0.1 m, then the ramp down at twice its 9.5 mm (the
+        # hold's 100 frames would have taken it 0.22 m)
+        assert drive.x < 0.1 + gain * 0.0095 + 0.005, drive.x
+    else:
+        assert sent.count(0.1) == 100
+        assert "ended_by_position" not in info and "cut_s" not in entry
+
+
+def test_the_drives_clock_counts_the_wait_of_samples_read_late():
+    """_Watch on a loaded host: a sample read 50 ms after the bus stamped
+    it (and after the others) moves the drive's clock on by those 50 ms at
+    its rate, and its position by the velocity over them; a bus whose
+    stamps run 0.3 s behind the host's clock throughout adds nothing."""
+    from epac_tools import ident_run
+    from epac_tools.protocol import Decoded
+    w = ident_run._Watch(NODE)
+    w.sample_period_s, w.clock_rate = 0.004, 10.0
+    offset = 0.3                                   # the bus's own clock
+
+    def sample(seq: int, late_s: float) -> None:
+        t = time.time() - offset - late_s
+        w(Decoded("TelemetryA", NODE, {"V": 0.2, "Vd": 0.2, "Seq": seq}, t))
+        w(Decoded("TelemetryD", NODE, {"State": 1, "FlagTravelBrake": 0, "Position": 0.1,
+                                       "FlagPositionValid": 1, "Seq": seq}, t))
+
+    for seq in range(10):
+        sample(seq, 0.0)
+    now = w.drive_now()
+    assert 9 * 0.004 <= now <= 9 * 0.004 + 2 * 0.004 + 1e-3      # the offset cancels
+    assert w.position_now()[0] == pytest.approx(0.1, abs=1e-3)
+    sample(10, 0.05)
+    now = w.drive_now()
+    assert now >= 10 * 0.004 + 0.05 * 10.0 - 0.01                 # 0.5 s of the drive's
+    assert now <= 10 * 0.004 + 0.05 * 10.0 + 2 * 0.004 + 0.01
+    assert w.position_now()[0] == pytest.approx(0.1 + 0.2 * 0.5, abs=0.005)
+    assert w.position_now()[1] is True
 
 
 def test_what_slows_the_axis():

@@ -87,6 +87,9 @@ DRIVE_LEAD_S = 2.0e-3
 PACE_POLL_S = 2.0e-3
 DRIVE_AHEAD_SAMPLES = 2.0
 DRIVE_AHEAD_MAX_S = 0.1
+#: a sample read more than this late by its own timestamp [s, wall] says
+#: nothing of the host's clock (a bus that stamps on its own): not used
+BACKLOG_MAX_S = 1.0
 #: the telemetry the run asks for, in samples a second of wall clock, at
 #: most (a host decodes some 10 000 frames a second; a sample is 4)
 TELEMETRY_WALL_HZ = 2000.0
@@ -119,6 +122,13 @@ class _Watch:
         self.sample_count = 0
         self.last_seq: int | None = None
         self.sample_at: float | None = None
+        # how long [s, wall] the last sample waited before it was read: its
+        # age by its own timestamp when it came (time.time() less the
+        # frame's), less the least such age so far (a bus whose timestamps
+        # run on another clock, a fixed offset from the host's, adds
+        # nothing); 0 where a bus gives no usable timestamps
+        self.backlog_s = 0.0
+        self.age_min_s = math.inf
 
     def __call__(self, d: Decoded) -> None:
         if d.node != self.node:
@@ -139,6 +149,12 @@ class _Watch:
                 if self.last_seq is not None:
                     self.sample_count += (seq - self.last_seq) % 256
                 self.last_seq, self.sample_at = seq, now
+                age = time.time() - d.timestamp
+                if math.isfinite(age) and abs(age) < BACKLOG_MAX_S:
+                    self.age_min_s = min(self.age_min_s, age)
+                    self.backlog_s = min(age - self.age_min_s, BACKLOG_MAX_S)
+                else:
+                    self.backlog_s = 0.0
             elif d.name == "TelemetryB":
                 self.cols["tB"].append(time.monotonic())
                 self.cols["u"].append(float(d.signals["U"]))
@@ -163,16 +179,29 @@ class _Watch:
 
     def drive_now(self) -> float | None:
         """The drive's clock now [s]: its last sample's time, plus the wall
-        time since it came at the clock's rate (at most DRIVE_AHEAD_SAMPLES
-        periods: a drive that stopped sending has stopped, as far as the
-        run can tell); None before the clock is known."""
+        time it waited to be read (``backlog_s``: a reader behind on a
+        loaded host reads samples the drive sent a while ago) and the wall
+        time since, at the clock's rate (that part at most
+        DRIVE_AHEAD_SAMPLES periods: a drive that stopped sending has
+        stopped, as far as the run can tell); None before the clock is
+        known."""
         with self.lock:
-            n, at, period, rate = (self.sample_count, self.sample_at, self.sample_period_s,
-                                   self.clock_rate)
+            n, at, period, rate, backlog = (self.sample_count, self.sample_at,
+                                            self.sample_period_s, self.clock_rate,
+                                            self.backlog_s)
         if at is None or period <= 0.0:
             return None
         ahead = min((time.monotonic() - at) * rate, DRIVE_AHEAD_SAMPLES * period)
-        return n * period + ahead
+        return n * period + backlog * rate + ahead
+
+    def position_now(self) -> tuple[float, bool] | None:
+        """The last position (x [m], valid), moved on at the last measured
+        velocity over the wait it had before it was read (``backlog_s``)."""
+        with self.lock:
+            pos, v, backlog, rate = self.position, self.v, self.backlog_s, self.clock_rate
+        if pos is None:
+            return None
+        return (pos[0] + v * backlog * rate, pos[1])
 
     def timed_rate(self, hb_s: float, since: float) -> tuple[float, int]:
         """How fast the drive's clock runs against the wall clock, from the
@@ -369,8 +398,25 @@ def slows(before: dict, after: dict) -> bool:
     return abs(b) < abs(a) or a * b < 0.0
 
 
+#: a segment ends by distance (``_paced``) once the axis has come further
+#: than the plan by AHEAD_SLACK_M plus AHEAD_SLACK_S [s] at its speed (the
+#: loop's own ripple about the set-point's path is not a late frame)
+AHEAD_SLACK_M = 1.0e-3
+AHEAD_SLACK_S = 0.01
+
+
+def _came_as_far(watch: _Watch, x0: float, dx_m: float, v: float) -> bool:
+    """Whether the axis, moving at the set-point v, has come dx_m [m] from
+    x0, and the slack, by its last valid position (never at v = 0)."""
+    pos = watch.position_now()
+    if pos is None or not pos[1] or v == 0.0:
+        return False
+    ahead = (pos[0] - x0 - dx_m) * math.copysign(1.0, v)
+    return ahead >= AHEAD_SLACK_M + abs(v) * AHEAD_SLACK_S
+
+
 def _paced(args, link: Link, watch: _Watch, frames, info: dict, entry: dict, label: str,
-           stop_early=None) -> str | None:
+           stop_early=None, plan_x=None) -> str | None:
     """Send frames (a list of (message, signals)) on absolute deadlines of
     the drive's clock (``_Watch.drive_now``: a drive that runs slower or
     faster than the wall clock, a live SIL behind its --rtf, is fed at its
@@ -379,13 +425,30 @@ def _paced(args, link: Link, watch: _Watch, frames, info: dict, entry: dict, lab
     goes on the wall clock's schedule at the drive's measured rate, never
     held for samples that lag.  After each frame: the drive's trouble ends the run (returned),
     stop_early(k) -> True ends the stream (None returned).  A progress bar
-    per call on a terminal."""
+    per call on a terminal.
+
+    The clock the frames go by follows the drive's samples wherever they
+    show it ahead of the wall clock at the rate measured before the run (a
+    live SIL that ran slow while its host was loaded, then caught up, would
+    otherwise be fed its deceleration late: at --rtf 10 a rate 20 % low is
+    a hold 0.3 s longer at the end of 1.5 s).  With plan_x (the planned
+    displacement [m] from the first frame's start at each frame), a segment
+    also ends by distance: once the measured position has come as far as
+    the plan has at the next frame that slows the axis, that frame goes at
+    once and the rest follow from it (run.json counts ``ended_by_position``):
+    an axis never runs further than the plan because the frames were late."""
     period = 1.0 / args.rate                      # [s of the drive's clock]
     hb_s = args.heartbeat_ms / 1e3 / args.clock_rate
     bar = _progress(len(frames), label, args.quiet)
     t0 = watch.drive_now()
     wall0 = time.perf_counter()
     base = t0 if t0 is not None else 0.0
+    lead = 0.0        # [s] the wall clock's estimate moved on to the drive's samples
+    early = 0.0       # [s] the frames after a jump by distance go this much sooner
+    x0 = None
+    if plan_x is not None:
+        pos = watch.position_now()
+        x0 = pos[0] if pos is not None and pos[1] else None
     # a frame that brings the axis nearer rest goes on the wall clock's
     # schedule whatever the drive's samples show, and the frames before it
     # that wait for those samples give way to it: a reader that lags
@@ -400,16 +463,31 @@ def _paced(args, link: Link, watch: _Watch, frames, info: dict, entry: dict, lab
         k = 0
         while k < n:
             name, signals = frames[k]
-            due = base + k * period
+            due = base + k * period - early
+            jumped = False
             while True:
-                # the wall clock at the drive's rate, held back to at most
-                # DRIVE_AHEAD_MAX_S ahead of what the drive's samples show
-                # (a drive that runs late, a live SIL that shifted its
-                # schedule, is fed at its own pace; the telemetry's own
-                # latency does not delay the frames)
-                wall = base + (time.perf_counter() - wall0) * args.clock_rate
+                # the wall clock at the drive's rate, never behind what the
+                # drive's samples show (a drive that runs faster than it was
+                # timed is followed), held back to at most DRIVE_AHEAD_MAX_S
+                # ahead of them (a drive that runs late, a live SIL that
+                # shifted its schedule, is fed at its own pace; the
+                # telemetry's own latency does not delay the frames)
+                wall = base + (time.perf_counter() - wall0) * args.clock_rate + lead
                 shown = watch.drive_now()
+                if shown is not None and shown > wall:
+                    lead += shown - wall
+                    wall = shown
                 now = wall if shown is None else min(wall, shown + DRIVE_AHEAD_MAX_S)
+                j = next_urgent[k]
+                if k < j < n and x0 is not None and _came_as_far(watch, x0, plan_x[j],
+                                                                 float(signals["Vd"])):
+                    # as far as the plan at frame j: it goes now
+                    info["ended_by_position"] = info.get("ended_by_position", 0) + 1
+                    sooner = base + j * period - early - now     # than frame j's slot
+                    entry["cut_s"] = entry.get("cut_s", 0.0) + max(sooner, 0.0)
+                    early += sooner
+                    jumped = True
+                    break
                 if now >= due - DRIVE_LEAD_S:
                     break
                 if urgent[k] and wall >= due - DRIVE_LEAD_S:
@@ -417,14 +495,16 @@ def _paced(args, link: Link, watch: _Watch, frames, info: dict, entry: dict, lab
                     info["ahead_of_samples"] = info.get("ahead_of_samples", 0) + 1
                     now = wall
                     break
-                j = next_urgent[k]
-                if j < n and wall >= base + j * period - DRIVE_LEAD_S:
+                if j < n and wall >= base + j * period - early - DRIVE_LEAD_S:
                     break                          # frame j's turn: k..j-1 give way
                 why = watch.trouble(link.proto, hb_s)
                 if why is not None:
                     entry["status"] = f"stopped: {why}"
                     return why
                 time.sleep(min((due - DRIVE_LEAD_S - now) / args.clock_rate, PACE_POLL_S))
+            if jumped:
+                k = next_urgent[k]
+                continue
             j = next_urgent[k]
             if now < due - DRIVE_LEAD_S and j < n:
                 info["skipped_slots"] = info.get("skipped_slots", 0) + (j - k)
@@ -458,7 +538,11 @@ def _stream(args, link: Link, watch: _Watch, seg, lim, info: dict, entry: dict,
     frames; why the run must stop, or None."""
     _, vd, acc = ident.profile([seg], lim, args.rate)
     frames = [("SetVelocity", {"Vd": float(a), "VdDot": float(b)}) for a, b in zip(vd, acc)]
-    why = _paced(args, link, watch, frames, info, entry, label)
+    # the displacement the plan has made before each frame takes effect
+    # (the drive holds each frame's v_d on its slope: a first-order hold)
+    step = vd / args.rate + 0.5 * acc / args.rate ** 2
+    plan_x = np.concatenate(([0.0], np.cumsum(step)[:-1]))
+    why = _paced(args, link, watch, frames, info, entry, label, plan_x=plan_x)
     if why is None:
         # the last frame's v_d is 0: one more for the drive to take it
         link.send("SetVelocity", args.node, {"Vd": 0.0, "VdDot": 0.0})
@@ -759,8 +843,8 @@ def _move_to(args, link: Link, watch: _Watch, seg, lim, info: dict, entry: dict,
              label: str) -> str | None:
     """A move (PI mode) to where seg starts when the axis is further off
     than DRIFT_M; why the run must stop, or None."""
-    with watch.lock:
-        x = watch.position[0] if watch.position is not None else seg.x_start_m
+    pos = watch.position_now()
+    x = pos[0] if pos is not None else seg.x_start_m
     if abs(x - seg.x_start_m) <= DRIFT_M:
         return None
     info["moves"] = info.get("moves", 0) + 1
