@@ -225,6 +225,36 @@ def test_the_joint_fit_finds_sigma1_from_a_start_in_another_valley(monkeypatch):
     assert abs(alone.best["sigma1"] / NARROW["sigma1"] - 1.0) > 0.3
 
 
+def test_the_joint_fit_finds_f_m_from_a_break_away_fit_stuck_in_a_corner():
+    """The break-away fit can end in a corner of its cost (f_M at its bound
+    of f_m + 1e7 N, v_s at 1e-7 m/s: a bump no onset sees).  No multiple of
+    that f_M reaches the onsets; the joint fit's grid also holds multiples
+    of the largest onset force, and from there finds f_M, v_s and k_ba."""
+    ramps, segs, fixed, start, bk = joint_setup(11)
+    corner = {"fs": fixed["fc"] + 1e7, "vs": 1e-7, "kba": bk.best["kba"]}
+    joint = ident_oe.fit_joint(dict(fixed, **corner), segs, ramps, ("fs", "vs"), 1e-6,
+                               dict(start, **corner))
+    assert joint.value["fs"] == pytest.approx(NARROW["fs"], rel=0.02)
+    assert joint.value["vs"] == pytest.approx(NARROW["vs"], rel=0.05)
+    assert abs(joint.value["kba"] - NARROW["kba"]) < 0.01
+
+
+def test_each_k_ba_of_the_grid_descends_and_the_lowest_cost_wins(monkeypatch):
+    """The grid's cost is a poor guide across k_ba: on these ramps, with
+    the grid's k_ba at 0.3 and 0.7, the best cell is 0.7's, whose descent
+    ends in another valley (f_M near 130 N, v_s under 1e-4 m/s); 0.3's
+    cell fits worse but descends to the plant.  Each k_ba's best cell
+    descends, and the lowest cost wins."""
+    monkeypatch.setattr(ident_oe, "JOINT_GRID_KBA", (0.3, 0.7))
+    ramps, segs, fixed, start, bk = joint_setup(13)
+    joint = ident_oe.fit_joint(dict(fixed, **bk.best), segs, ramps, ("fs", "vs"), 1e-6,
+                               dict(start, **bk.best))
+    assert abs(joint.best["kba"] - NARROW["kba"]) < 0.01
+    assert joint.best["fs"] == pytest.approx(NARROW["fs"], rel=0.02)
+    assert joint.best["vs"] == pytest.approx(NARROW["vs"], rel=0.05)
+    assert joint.best["sigma1"] == pytest.approx(NARROW["sigma1"], rel=0.05)
+
+
 def test_the_joint_fit_stops_at_its_work_budget_and_says_so():
     """The joint fit counts the model's RK4 steps (work_steps: the same on
     any machine) and stops past its budget where it is, with a note: the

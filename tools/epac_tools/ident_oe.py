@@ -649,17 +649,21 @@ def _lm(fun, th: np.ndarray, lo: np.ndarray, hi: np.ndarray, max_iter: int,
 
 #: what the joint fit may free beyond OE_NAMES
 JOINT_EXTRA = ("fs", "vs")
-#: its starting grid: k_ba, and f_M - f_m as multiples of the onsets' best
+#: its starting grid: k_ba, and f_M - f_m as multiples of the start's (the
+#: break-away fit's best); f_M also at BK_GRID_FS times the largest onset
+#: force, as the break-away fit's own grid (its best can lie in a corner,
+#: f_M at its bound over a v_s under a micrometre a second, where no
+#: multiple reaches the onsets')
 JOINT_GRID_KBA = (0.3, 0.5, 0.7, 0.9)
 JOINT_GRID_FS = (0.7, 1.0, 1.5)
 #: the joint fit starts from the first fit's sigma1 times each of these
 JOINT_SIGMA1_STARTS = (1.0, 3.0, 0.33)
 #: its work budget: RK4 steps of the plant model (simulate), some 10 s of
-#: one core per 1e8.  A joint fit of the sweep's plants took 0.8e8-4.2e8
+#: one core per 1e8.  A joint fit of the sweep's plants took up to 1.3e9
 #: (work_steps); the stiffest (seed 2033, sigma0 6.2e6 N/m on 0.74 kg, 640
 #: substeps a tick) some 1e10, 15 min.  Past the budget the fit stops where
 #: it is (no further start, no further iteration), with a note
-JOINT_WORK_MAX_STEPS = 1.5e9
+JOINT_WORK_MAX_STEPS = 3e9
 
 
 @dataclasses.dataclass
@@ -681,7 +685,9 @@ def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
     over weight_m [m]: the first fit's residual scale) and the break-away
     ramps' onsets (each over its Ramp.sigma_n) together, from start (k_ba,
     f_M and v_s first alone, from the best of a grid, sigma0 and sigma1
-    held; then all).  The onsets give f_M and v_s where the holds did not
+    held, from the best cell of a grid and from the best of the descents
+    from each k_ba's best cell; then all from each, the lowest cost
+    kept).  The onsets give f_M and v_s where the holds did not
     see the dip; the creep of the bristles before them shows k_ba and v_s.
     95 % intervals from the Gauss-Newton covariance (its scale below); a
     parameter whose interval is wider than BK_CI_OPEN is returned as None,
@@ -717,12 +723,15 @@ def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
 
     sub = [2] + list(range(3, 3 + len(extra)))
     import itertools
+    slid = [abs(r.f_on) for r in ramps if not r.censored]
+    f_top = max(slid) if slid else fixed["fc"] * 1.5
 
-    def descend(start_now: dict, grid_q: np.ndarray | None):
+    def descend(start_now: dict, cells: list | None):
         """k_ba (and f_M, v_s) alone, sigma0 and sigma1 held where
-        start_now puts them, from grid_q (or the best of a grid), by
-        Levenberg-Marquardt; then all together.  Returns _lm's and the
-        sub-fit's start."""
+        start_now puts them, by Levenberg-Marquardt from each of cells
+        (None: from the grid's best cell and from the best of the descents
+        from each k_ba's best cell); then all together from each, the
+        lowest cost kept.  Returns _lm's and the cells."""
         p0 = dict(fixed, **start_now)
         th0 = np.concatenate([_to_theta(p0), _bk_theta(p0, extra) if extra else []])
 
@@ -731,47 +740,80 @@ def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
             full[sub] = q
             return fun(full)
 
-        if grid_q is None:
-            grid_q, best_c = th0[sub], math.inf
+        descended = {}
+        if cells is None:
             grid = {"kba": [math.log(k / (1 - k)) for k in JOINT_GRID_KBA],
                     "fs": [th0[3 + extra.index("fs")] + math.log(f) for f in JOINT_GRID_FS]
+                    + [math.log(max(g * f_top - fixed["fc"], 1e-6)) for g in BK_GRID_FS]
                     if "fs" in extra else [],
                     "vs": [math.log(v) for v in BK_GRID_VS] if "vs" in extra else []}
             # k_ba's and v_s's axes with the start's own value too (the
             # onsets can pin v_s between the grid's points, where its
-            # neighbours fit badly); f_M's holds it (a factor 1)
-            axes = [grid["kba"] + [th0[2]]] + [grid[k] + ([] if k == "fs" else [th0[3 + i]])
-                                               for i, k in enumerate(extra)]
-            for combo in itertools.product(*axes):
-                if spent() and math.isfinite(best_c):
+            # neighbours fit badly); f_M's holds it (a factor 1).  The
+            # grid's cost is a poor guide across k_ba: a cell that fits
+            # badly can lie in the valley of the plant, the best cell in
+            # another (the sweep's plant 2035: k_ba 0.86 from the best
+            # cell, 0.63 = the plant's from k_ba 0.3's, a fourth of the
+            # cost), so each k_ba's best cell descends too, and the best
+            # of those goes on beside the grid's best
+            axes = [grid[k] + ([] if k == "fs" else [th0[3 + i]]) for i, k in enumerate(extra)]
+            grid_best, grid_c = None, math.inf
+            kba_best, kba_c = None, math.inf
+            for kba in grid["kba"] + [th0[2]]:
+                if spent() and grid_best is not None:
                     break
-                try:
-                    rr = fun_sub(np.array(combo))
-                except BadInput:
+                cell_q, cell_c = None, math.inf
+                for combo in itertools.product(*axes):
+                    q_try = np.array((kba,) + combo)
+                    try:
+                        rr = fun_sub(q_try)
+                    except BadInput:
+                        continue
+                    c = float(rr @ rr)
+                    if c < cell_c:
+                        cell_q, cell_c = q_try, c
+                if cell_q is None:
                     continue
-                c = float(rr @ rr)
-                if c < best_c:
-                    grid_q, best_c = np.array(combo), c
-        q, _, _, _, _ = _lm(fun_sub, grid_q, lo[sub], hi[sub], max_iter, spent=spent)
-        th0 = th0.copy()
-        th0[sub] = q
-        return _lm(fun, th0, lo, hi, max_iter, spent=spent), grid_q
+                q_k, _, _, c_k, _ = _lm(fun_sub, cell_q, lo[sub], hi[sub], max_iter, spent=spent)
+                descended[id(cell_q)] = q_k
+                if cell_c < grid_c:
+                    grid_best, grid_c = cell_q, cell_c
+                if c_k < kba_c:
+                    kba_best, kba_c = cell_q, c_k
+            if grid_best is None:
+                grid_best = th0[sub]
+            cells = [grid_best] + ([kba_best] if kba_best is not None
+                                   and kba_best is not grid_best else [])
+        best = None
+        for cell in cells:
+            if best is not None and spent():
+                break
+            q = descended.get(id(cell))
+            if q is None:
+                q, _, _, _, _ = _lm(fun_sub, cell, lo[sub], hi[sub], max_iter, spent=spent)
+            th_now = th0.copy()
+            th_now[sub] = q
+            got = _lm(fun, th_now, lo, hi, max_iter, spent=spent)
+            if best is None or got[3] < best[3]:
+                best = got
+        return best, cells
 
     # from the start's sigma1 and from multiples of it: the fit below f_m
     # sees the bristles' damping only as a lag of sigma1 / sigma0 behind the
     # slow ramps (under a sample on stiff bristles) and with f_M and k_ba
     # not yet known, so its sigma1 can lie in another valley of the joint
     # cost than the onsets and the creep put it; the lowest cost wins (the
-    # grid of k_ba, f_M and v_s once, at the first)
+    # grid of k_ba, f_M and v_s once, at the first: the later starts
+    # descend from its cells)
     found = None
-    grid_q = None
+    cells = None
     starts_run = 0
     for f in JOINT_SIGMA1_STARTS:
         if found is not None and spent():
             break
         starts_run += 1
         try:
-            got, grid_q = descend(dict(start, sigma1=start["sigma1"] * f), grid_q)
+            got, cells = descend(dict(start, sigma1=start["sigma1"] * f), cells)
         except BadInput:
             continue
         if found is None or got[3] < found[3]:
