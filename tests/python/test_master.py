@@ -707,3 +707,31 @@ def test_socketcan_receive_buffer_is_widened():
         assert link.widen_rx_buffer(vbus) is None
     finally:
         vbus.shutdown()
+
+
+def test_a_sent_frame_is_stamped_before_the_bus_can_answer_it(tmp_path):
+    """A socketcand server (or a kernel) stamps an answer when it comes,
+    which can be before the request's send returns on a loaded host: the
+    request is stamped before it goes, so that a log never has an answer
+    older than its request (CI once saw a ParamResponse 0.24 ms before
+    its ParamWrite)."""
+    from epac_tools.link import Link
+    channel = f"epac_{uuid.uuid4().hex[:8]}"
+    bus = can.Bus(interface="virtual", channel=channel)
+    arrived = []
+    real_send = bus.send
+
+    def send_then_stall(msg, timeout=None):
+        real_send(msg, timeout)
+        arrived.append(time.time())       # the far end has it: an answer's stamp
+        time.sleep(0.005)                 # the sender is descheduled a while
+
+    bus.send = send_then_stall
+    link = Link(bus, PROTO, f"virtual/{channel}", log_path=str(tmp_path / "l.log"))
+    try:
+        msg = link.send("ParamRead", 2, {"ParamId": 32})
+    finally:
+        link.close()
+    assert len(arrived) == 1 and msg.timestamp <= arrived[0]
+    logged = [m for m in can.LogReader(str(tmp_path / "l.log"))]
+    assert len(logged) == 1 and logged[0].timestamp <= arrived[0] + 1e-6

@@ -230,6 +230,10 @@ class Link:
     def send_message(self, msg: can.Message, name: str) -> None:
         self.start()
         self.check_bus()
+        # stamped before it goes: an answer the bus stamps on arrival (a
+        # socketcand server's wall clock, a kernel's) can come back before
+        # send returns, and must not be logged earlier than its request
+        sent_at = time.time()
         try:
             self.bus.send(msg, timeout=0.2)
         except can.CanError as exc:
@@ -241,7 +245,7 @@ class Link:
             self.bus_error = self.bus_error or f"connection lost ({exc})"
             raise ToolError(EXIT_BUS, f"cannot send {name} on {self.where}: the bus "
                                       f"connection is lost ({exc})") from None
-        msg.timestamp = time.time()
+        msg.timestamp = sent_at
         msg.is_rx = False
         if msg.channel is None and self.channel is not None:
             msg.channel = self.channel
