@@ -713,8 +713,7 @@ def test_a_sent_frame_is_stamped_before_the_bus_can_answer_it(tmp_path):
     """A socketcand server (or a kernel) stamps an answer when it comes,
     which can be before the request's send returns on a loaded host: the
     request is stamped before it goes, so that a log never has an answer
-    older than its request (CI once saw a ParamResponse 0.24 ms before
-    its ParamWrite)."""
+    older than its request."""
     from epac_tools.link import Link
     channel = f"epac_{uuid.uuid4().hex[:8]}"
     bus = can.Bus(interface="virtual", channel=channel)

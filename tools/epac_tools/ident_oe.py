@@ -571,21 +571,13 @@ def fit_breakaway(fixed: dict, ramps: Sequence[Ramp], free: Sequence[str] = BK_N
     base.setdefault("fs", f_top)
     base.setdefault("vs", 1e-3)
     base.setdefault("kba", 0.5)
-    best, best_cost = None, math.inf
     import itertools
     combos = list(itertools.product(*(grid[k] for k in free)))
     if start is not None:
         combos.insert(0, tuple(start[k] for k in free))
-    for combo in combos:
-        p = dict(base, **dict(zip(free, combo)))
-        th = _bk_theta(p, free)
-        try:
-            r = _bk_residuals(th, fixed, free, ramps)
-        except BadInput:
-            continue
-        c = float(r @ r)
-        if c < best_cost:
-            best, best_cost = th, c
+    best, _ = _least_cost(lambda q: _bk_residuals(q, fixed, free, ramps),
+                          (_bk_theta(dict(base, **dict(zip(free, combo))), free)
+                           for combo in combos))
     if best is None:
         raise BadInput("the plant refuses every starting point of the break-away fit")
     lo = np.array([BK_LO[BK_NAMES.index(k)] for k in free])
@@ -603,6 +595,22 @@ def fit_breakaway(fixed: dict, ramps: Sequence[Ramp], free: Sequence[str] = BK_N
                                   lo, hi, free, "the break-away onsets")
     res = [float(q) * rr.sigma_n for q, rr in zip(r, ramps)]
     return BreakawayFit(value, ci, {k: p_best[k] for k in free}, res, cost, notes)
+
+
+def _least_cost(fun, candidates) -> tuple[np.ndarray | None, float]:
+    """The candidate theta of least cost (the squared residuals fun gives)
+    and its cost; one the plant refuses is passed over; (None, inf) when it
+    refuses them all."""
+    best, best_c = None, math.inf
+    for th in candidates:
+        try:
+            r = fun(th)
+        except BadInput:
+            continue
+        c = float(r @ r)
+        if c < best_c:
+            best, best_c = th, c
+    return best, best_c
 
 
 def _lm(fun, th: np.ndarray, lo: np.ndarray, hi: np.ndarray, max_iter: int,
@@ -762,16 +770,8 @@ def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
             for kba in grid["kba"] + [th0[2]]:
                 if spent() and grid_best is not None:
                     break
-                cell_q, cell_c = None, math.inf
-                for combo in itertools.product(*axes):
-                    q_try = np.array((kba,) + combo)
-                    try:
-                        rr = fun_sub(q_try)
-                    except BadInput:
-                        continue
-                    c = float(rr @ rr)
-                    if c < cell_c:
-                        cell_q, cell_c = q_try, c
+                cell_q, cell_c = _least_cost(fun_sub, (np.array((kba,) + combo)
+                                                       for combo in itertools.product(*axes)))
                 if cell_q is None:
                     continue
                 q_k, _, _, c_k, _ = _lm(fun_sub, cell_q, lo[sub], hi[sub], max_iter, spent=spent)
