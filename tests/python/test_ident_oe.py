@@ -177,16 +177,17 @@ def test_a_censored_ramp_only_penalises_a_model_that_slides_below_its_peak():
         ident_oe.Ramp.from_measured(u, BK_DT, 600, 20.0)
 
 
-def joint_setup(seed: int) -> tuple:
+def joint_setup(seed: int, plant: dict = NARROW) -> tuple:
     """What the joint fit starts from in the tests below: the plan's ramps
-    on NARROW (noise from seed), their pre-sliding segments cut where the
+    on plant (noise from seed), their pre-sliding segments cut where the
     axis slides, the parameters it holds (m, sigma2, f_m), a start with
     sigma0 and sigma1 off by some 10 % and no idea of f_M, v_s or k_ba, and
     the break-away fit from that start."""
-    ramps, bk_segs = plan_ramps(NARROW, np.random.default_rng(seed))
-    segs = ident_oe.trim_sliding([ident_oe.Segment(s.u, s.x, BK_DT) for s in bk_segs], 7e4)
-    fixed = {k: NARROW[k] for k in ("m", "sigma2", "fc")}
-    start = {"sigma0": NARROW["sigma0"] * 1.1, "sigma1": NARROW["sigma1"] * 0.9}
+    ramps, bk_segs = plan_ramps(plant, np.random.default_rng(seed))
+    segs = ident_oe.trim_sliding([ident_oe.Segment(s.u, s.x, BK_DT) for s in bk_segs],
+                                 plant["sigma0"] * 14.0 / 15.0)
+    fixed = {k: plant[k] for k in ("m", "sigma2", "fc")}
+    start = {"sigma0": plant["sigma0"] * 1.1, "sigma1": plant["sigma1"] * 0.9}
     return ramps, segs, fixed, start, ident_oe.fit_breakaway(dict(fixed, **start), ramps)
 
 
@@ -213,7 +214,9 @@ def test_the_joint_fit_finds_sigma1_from_a_start_in_another_valley(monkeypatch):
     f_m sees the damping only as a lag behind slow ramps): from it alone
     the joint output error settles in another valley of its cost (sigma1
     and v_s far off); from the multiples of it that it also starts from
-    (JOINT_SIGMA1_STARTS), the lowest cost is the plant's."""
+    (JOINT_SIGMA1_STARTS, the damping ratios' left out), the lowest cost
+    is the plant's."""
+    monkeypatch.setattr(ident_oe, "JOINT_SIGMA1_ZETAS", ())
     ramps, segs, fixed, start, bk = joint_setup(11)
     off = dict(start, **bk.best, sigma1=NARROW["sigma1"] * 2.5)
     joint = ident_oe.fit_joint(dict(fixed, **bk.best), segs, ramps, ("fs", "vs"), 1e-6, off)
@@ -223,6 +226,63 @@ def test_the_joint_fit_finds_sigma1_from_a_start_in_another_valley(monkeypatch):
     monkeypatch.setattr(ident_oe, "JOINT_SIGMA1_STARTS", (1.0,))
     alone = ident_oe.fit_joint(dict(fixed, **bk.best), segs, ramps, ("fs", "vs"), 1e-6, off)
     assert abs(alone.best["sigma1"] / NARROW["sigma1"] - 1.0) > 0.3
+
+
+#: a plant like the sweep's 2038: 10.4 kg on stiff bristles (sigma0
+#: 1.07e6 N/m, a damping ratio of 0.52), a narrow dip (v_s 0.11 mm/s), k_ba
+#: 0.455
+STIFF = {"m": 10.4, "sigma0": 1.07e6, "sigma1": 3447.0, "sigma2": 23.3, "fc": 184.6,
+         "fs": 339.0, "vs": 1.09e-4, "kba": 0.455}
+
+
+def test_the_joint_fit_finds_sigma1_from_a_damping_ratio_when_the_first_fit_is_far_off(
+        monkeypatch):
+    """A start whose sigma1 is a sixteenth of the plant's (a damping ratio
+    of 0.03; the sweep's plant 2038 had its first fit's so): from it alone
+    the joint fit settles in another valley (k_ba near 0, v_s several
+    times the plant's), as 2038's did; with the starts on the grid of
+    damping ratios (JOINT_SIGMA1_ZETAS, each with a grid of its own) it
+    finds the plant."""
+    monkeypatch.setattr(ident_oe, "JOINT_SIGMA1_STARTS", (1.0,))
+    ramps, segs, fixed, start, bk = joint_setup(11, STIFF)
+    off = dict(start, **bk.best, sigma1=STIFF["sigma1"] / 16.0)
+    joint = ident_oe.fit_joint(dict(fixed, **bk.best), segs, ramps, ("fs", "vs"), 1e-6, off)
+    assert joint.best["sigma1"] == pytest.approx(STIFF["sigma1"], rel=0.05)
+    assert joint.best["fs"] == pytest.approx(STIFF["fs"], rel=0.02)
+    assert joint.best["vs"] == pytest.approx(STIFF["vs"], rel=0.1)
+    assert abs(joint.best["kba"] - STIFF["kba"]) < 0.02
+    alone = ident_oe.fit_joint(dict(fixed, **bk.best), segs, ramps, ("fs", "vs"), 1e-6, off,
+                               zetas=())
+    assert abs(alone.best["kba"] - STIFF["kba"]) > 0.2
+    assert alone.best["vs"] > 2.0 * STIFF["vs"]
+
+
+def test_the_sigma1_starts_are_the_multiples_then_the_damping_ratios_apart_from_them():
+    """The joint fit's sigma1 starts: the first fit's times
+    JOINT_SIGMA1_STARTS (descending from the first one's grid cells), then
+    sigma1 = 2 zeta sqrt(sigma0 m) for each zeta of JOINT_SIGMA1_ZETAS
+    (each with a grid of its own) but those within JOINT_SIGMA1_APART of
+    a start before them."""
+    fixed = {"m": 10.0}
+    start = {"sigma0": 1e5, "sigma1": 2.0 * 0.5 * math.sqrt(1e5 * 10.0)}
+    got = ident_oe.sigma1_starts(start, fixed)
+    n = len(ident_oe.JOINT_SIGMA1_STARTS)
+    assert [s for s, _ in got[:n]] == pytest.approx(
+        [start["sigma1"] * f for f in ident_oe.JOINT_SIGMA1_STARTS])
+    assert [own for _, own in got] == [False] * n + [True] * (len(got) - n)
+    crit = 2.0 * math.sqrt(1e5 * 10.0)
+    zetas = [s / crit for s, _ in got[n:]]
+    for z in ident_oe.JOINT_SIGMA1_ZETAS:
+        near = min(abs(math.log(z * crit / s)) for s, _ in got)
+        assert any(math.isclose(z, q) for q in zetas) or (
+            near <= math.log(ident_oe.JOINT_SIGMA1_APART))
+    for i, (s, _) in enumerate(got):
+        assert all(abs(math.log(s / t)) > math.log(ident_oe.JOINT_SIGMA1_APART)
+                   for t, _ in got[:i])
+    # zeta 0.5 is the start's own: not again; 0.1 lies 1.65x below the least
+    # multiple (0.165)
+    assert not any(math.isclose(0.5, q) for q in zetas)
+    assert any(math.isclose(0.1, q) for q in zetas)
 
 
 def test_the_joint_fit_finds_f_m_from_a_break_away_fit_stuck_in_a_corner():
@@ -275,7 +335,9 @@ def test_the_joint_fit_stops_at_its_work_budget_and_says_so():
     used = ident_oe.work_steps() - w0
     assert used < 0.5 * needed
     (note,) = [n for n in cut.notes if "work budget" in n]
-    assert "1 of 3 sigma1 starts" in note and "not a converged fit" in note
+    n_starts = len(ident_oe.sigma1_starts(begin, fixed))
+    assert n_starts > len(ident_oe.JOINT_SIGMA1_STARTS)
+    assert f"1 of {n_starts} sigma1 starts" in note and "not a converged fit" in note
     assert all(math.isfinite(v) for v in cut.best.values())
 
 

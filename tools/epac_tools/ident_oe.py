@@ -666,12 +666,40 @@ JOINT_GRID_KBA = (0.3, 0.5, 0.7, 0.9)
 JOINT_GRID_FS = (0.7, 1.0, 1.5)
 #: the joint fit starts from the first fit's sigma1 times each of these
 JOINT_SIGMA1_STARTS = (1.0, 3.0, 0.33)
+#: and from the sigma1 of each of these damping ratios of the bristles on
+#: the mass (sigma1 = 2 zeta sqrt(sigma0 m), sigma0 the first fit's), each
+#: with a grid of its own, where no start lies within JOINT_SIGMA1_APART of
+#: it: the valley of the plant in f_M, v_s and k_ba is found from a grid at
+#: a sigma1 within some 0.8 to 1.3 times the plant's, and the first fit
+#: (below f_m) can be off by more than ten times
+JOINT_SIGMA1_ZETAS = (0.1, 0.15, 0.22, 0.33, 0.5, 0.75, 1.0)
+JOINT_SIGMA1_APART = 1.4
 #: its work budget: RK4 steps of the plant model (simulate), some 10 s of
 #: one core per 1e8.  A joint fit of the sweep's plants took up to 1.3e9
-#: (work_steps); the stiffest (seed 2033, sigma0 6.2e6 N/m on 0.74 kg, 640
-#: substeps a tick) some 1e10, 15 min.  Past the budget the fit stops where
-#: it is (no further start, no further iteration), with a note
+#: (work_steps) from the multiples' starts; the damping ratios' starts
+#: take 1e9 more on plant 2038 (10.4 kg, sigma0 1.07e6 N/m) and bring 2037
+#: (31 kg, 1.35e6 N/m) to the budget after 6 of its 7 starts; the stiffest
+#: (seed 2033, sigma0 6.2e6 N/m on 0.74 kg, 640 substeps a tick) some
+#: 1e10, 15 min.  Past the budget the fit stops where it is (no further
+#: start, no further iteration), with a note
 JOINT_WORK_MAX_STEPS = 3e9
+
+
+def sigma1_starts(start: dict, fixed: dict,
+                  zetas: Sequence[float] | None = None) -> list[tuple[float, bool]]:
+    """The joint fit's sigma1 starts [N s/m], each with whether it searches
+    a grid of its own: start's sigma1 times each of JOINT_SIGMA1_STARTS
+    (the first's grid serves them all), then 2 zeta sqrt(sigma0 m) for
+    each zeta of zetas (None: JOINT_SIGMA1_ZETAS; sigma0 start's, m
+    fixed's) that lies more than JOINT_SIGMA1_APART from every start
+    before it."""
+    out = [(start["sigma1"] * f, False) for f in JOINT_SIGMA1_STARTS]
+    crit = 2.0 * math.sqrt(start["sigma0"] * fixed["m"])
+    for z in JOINT_SIGMA1_ZETAS if zetas is None else zetas:
+        s1 = z * crit
+        if all(abs(math.log(s1 / s)) > math.log(JOINT_SIGMA1_APART) for s, _ in out):
+            out.append((s1, True))
+    return out
 
 
 @dataclasses.dataclass
@@ -687,7 +715,8 @@ class JointFit:
 
 def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
               extra: Sequence[str], weight_m: float, start: dict,
-              max_iter: int = 40, work_max_steps: float = JOINT_WORK_MAX_STEPS) -> JointFit:
+              max_iter: int = 40, work_max_steps: float = JOINT_WORK_MAX_STEPS,
+              zetas: Sequence[float] | None = None) -> JointFit:
     """sigma0, sigma1, k_ba and those of ``extra`` (f_M, v_s) by output
     error over the pre-sliding segments (their positions, each residual
     over weight_m [m]: the first fit's residual scale) and the break-away
@@ -695,7 +724,9 @@ def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
     f_M and v_s first alone, from the best of a grid, sigma0 and sigma1
     held, from the best cell of a grid and from the best of the descents
     from each k_ba's best cell; then all from each, the lowest cost
-    kept).  The onsets give f_M and v_s where the holds did not
+    kept), from each sigma1 of sigma1_starts(start, fixed, zetas) (the
+    lowest cost kept; zetas () leaves the damping ratios' starts out).
+    The onsets give f_M and v_s where the holds did not
     see the dip; the creep of the bristles before them shows k_ba and v_s.
     95 % intervals from the Gauss-Newton covariance (its scale below); a
     parameter whose interval is wider than BK_CI_OPEN is returned as None,
@@ -803,19 +834,23 @@ def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
     # slow ramps (under a sample on stiff bristles) and with f_M and k_ba
     # not yet known, so its sigma1 can lie in another valley of the joint
     # cost than the onsets and the creep put it; the lowest cost wins (the
-    # grid of k_ba, f_M and v_s once, at the first: the later starts
-    # descend from its cells)
+    # grid of k_ba, f_M and v_s at the first: the later multiples descend
+    # from its cells; the damping ratios' starts each search a grid of
+    # their own)
+    starts = sigma1_starts(start, fixed, zetas)
     found = None
     cells = None
     starts_run = 0
-    for f in JOINT_SIGMA1_STARTS:
+    for s1, own_grid in starts:
         if found is not None and spent():
             break
         starts_run += 1
         try:
-            got, cells = descend(dict(start, sigma1=start["sigma1"] * f), cells)
+            got, got_cells = descend(dict(start, sigma1=s1), None if own_grid else cells)
         except BadInput:
             continue
+        if cells is None:
+            cells = got_cells
         if found is None or got[3] < found[3]:
             found = got
     if found is None:
@@ -836,7 +871,7 @@ def fit_joint(fixed: dict, segs: Sequence[Segment], ramps: Sequence[Ramp],
     if spent():
         notes.append(f"the joint fit stopped at its work budget ({work_max_steps:.3g} RK4 steps "
                      f"of the model, {work_steps() - work_start:.3g} run; "
-                     f"{starts_run} of {len(JOINT_SIGMA1_STARTS)} sigma1 starts): its values "
+                     f"{starts_run} of {len(starts)} sigma1 starts): its values "
                      f"are where it stopped, not a converged fit")
     rms = float(np.sqrt(np.mean(r_x ** 2))) * weight_m
     onsets = [float(q) * rr.sigma_n for q, rr in zip(r[n_x:], ramps)]
