@@ -26,8 +26,11 @@ def live_sil(tmp_path: Path, node: int, plant: dict, extra=()):
     options (--rtf 10 --keep-step)."""
     if not SIL.exists():
         pytest.fail(f"{SIL} missing: run make first")
+    # the SIL's own timeout is a net for a test that never stops it; it
+    # outlives the longest of them (an epac-ident run and its fit, 600 s at
+    # most), whose drive must still answer at the end
     args = [str(SIL), "--live", "--paper", "--bus", "socketcand:0", "--node", str(node),
-            "--timeout", "240", "--set", "sensor.noise=1e-3", "--set", "sensor.res=1e-6",
+            "--timeout", "900", "--set", "sensor.noise=1e-3", "--set", "sensor.res=1e-6",
             "--param-store", str(tmp_path / "store.bin"), "--out", str(tmp_path / "sil")]
     for k, v in plant.items():
         args += ["--set", f"plant.{k}={v}"]
